@@ -1,0 +1,203 @@
+"""Sensing plans: the DAG percept → descriptions → sensors, and the pure repair operations on it.
+
+A description-sensor pair is a body of evidence.  Several sensors of one type may observe one
+description redundantly (a set of like sensors); they form one body whose beliefs are combined first.
+Repairs never mutate a plan: each returns a new :class:`SensingPlan`, so the plan in force is only
+replaced when a whole recovery succeeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Mapping
+
+from .errors import PlanError
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Failure-detection thresholds; they belong to the sensing plan (paper values by default)."""
+
+    missing_data: float = 1.0
+    high_uncertainty: float = 0.7
+    high_conflict: float = 0.5
+
+
+@dataclass(frozen=True)
+class Body:
+    """A body of evidence: one description observed by one sensor or a set of like sensors."""
+
+    description: str
+    sensors: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SensingPlan:
+    """A sensing plan as a DAG.
+
+    ``graph`` maps each inner node (the percept, then descriptions, possibly nested) to its
+    children, in order; sensors are the leaves.  ``bodies`` is derived from it.
+    """
+
+    id: str
+    percept: str
+    graph: tuple[tuple[str, tuple[str, ...]], ...]
+    thresholds: Thresholds = field(default_factory=Thresholds)
+
+    @property
+    def bodies(self) -> tuple[Body, ...]:
+        return _bodies(self.percept, dict(self.graph))
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        seen: dict[str, None] = {}
+        for body in self.bodies:
+            for sensor in body.sensors:
+                seen.setdefault(sensor, None)
+        return tuple(seen)
+
+    def children(self, node: str) -> tuple[str, ...]:
+        return dict(self.graph).get(node, ())
+
+    def body_of(self, sensor: str) -> Body | None:
+        for body in self.bodies:
+            if sensor in body.sensors:
+                return body
+        return None
+
+    def with_id(self, plan_id: str) -> "SensingPlan":
+        return replace(self, id=plan_id)
+
+
+def _bodies(percept: str, graph: Mapping[str, tuple[str, ...]]) -> tuple[Body, ...]:
+    """Bodies in depth-first order: every inner node with leaf children is a body's description."""
+    out: list[Body] = []
+    seen: set[str] = set()
+
+    def visit(node: str) -> None:
+        if node in seen:
+            return
+        seen.add(node)
+        children = graph.get(node, ())
+        leaves = tuple(c for c in children if c not in graph)
+        if leaves and node != percept:
+            out.append(Body(node, leaves))
+        for child in children:
+            if child in graph:
+                visit(child)
+
+    visit(percept)
+    return tuple(out)
+
+
+def build_plan(
+    plan_id: str,
+    percept: str,
+    bodies: Iterable[Body],
+    thresholds: Thresholds | None = None,
+) -> SensingPlan:
+    """A flat plan (percept → descriptions → sensors) from its bodies of evidence."""
+    bodies = list(bodies)
+    graph: list[tuple[str, tuple[str, ...]]] = [(percept, tuple(b.description for b in bodies))]
+    graph += [(b.description, tuple(b.sensors)) for b in bodies]
+    return SensingPlan(plan_id, percept, tuple(graph), thresholds or Thresholds())
+
+
+def find_cycle(root: str, graph: Mapping[str, Iterable[str]]) -> list[str] | None:
+    """A cycle reachable from ``root`` as a node path, or None: the plan-is-a-DAG check."""
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for child in graph.get(node, ()):
+            if state.get(child) == 1:
+                return stack[stack.index(child):] + [child]
+            if state.get(child) is None:
+                found = visit(child)
+                if found:
+                    return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for start in [root, *graph]:
+        if state.get(start) is None:
+            found = visit(start)
+            if found:
+                return found
+    return None
+
+
+def _drop(plan: SensingPlan, remove: Mapping[str, set[str]]) -> SensingPlan:
+    """Remove child edges; inner nodes left without children are removed from their parents."""
+    graph = {node: [c for c in children if c not in remove.get(node, set())]
+             for node, children in plan.graph}
+    changed = True
+    while changed:
+        changed = False
+        empty = {n for n, ch in graph.items() if not ch and n != plan.percept}
+        for node in empty:
+            del graph[node]
+            changed = True
+        for node in graph:
+            kept = [c for c in graph[node] if c not in empty]
+            if len(kept) != len(graph[node]):
+                graph[node] = kept
+                changed = True
+    return replace(plan, graph=tuple((n, tuple(ch)) for n, ch in graph.items()))
+
+
+def prune_body(plan: SensingPlan, description: str) -> SensingPlan:
+    """Remove a body of evidence (its description-sensor subgraph)."""
+    body = next((b for b in plan.bodies if b.description == description), None)
+    if body is None:
+        raise PlanError(f"plan {plan.id!r} has no body of evidence for description {description!r}")
+    return _drop(plan, {description: set(body.sensors)})
+
+
+def prune_sensor(plan: SensingPlan, sensor: str) -> SensingPlan:
+    """Remove one sensor; from a set of like sensors only that one, else its whole body."""
+    body = plan.body_of(sensor)
+    if body is None:
+        raise PlanError(f"sensor {sensor!r} is not in plan {plan.id!r}")
+    return _drop(plan, {body.description: {sensor}})
+
+
+def attach(
+    plan: SensingPlan, description: str, sensors: Iterable[str], parent: str | None = None
+) -> SensingPlan:
+    """Attach a description-sensor subgraph under ``parent`` (the percept by default).
+
+    Attaching to a description the plan already has adds the sensors to that body.
+    """
+    sensors = tuple(sensors)
+    if not sensors:
+        raise PlanError(f"cannot attach description {description!r} with no sensors")
+    parent = parent or plan.percept
+    graph = {node: list(children) for node, children in plan.graph}
+    if parent not in graph:
+        raise PlanError(f"plan {plan.id!r} has no node {parent!r} to attach {description!r} under")
+    present = set(plan.sensors)
+    clash = [s for s in sensors if s in present]
+    if clash:
+        raise PlanError(f"sensor(s) {clash} already in plan {plan.id!r}")
+    if description in graph:
+        graph[description].extend(sensors)
+    else:
+        graph[parent].append(description)
+        graph[description] = list(sensors)
+    return replace(plan, graph=tuple((n, tuple(ch)) for n, ch in graph.items()))
+
+
+__all__ = [
+    "Body",
+    "SensingPlan",
+    "Thresholds",
+    "attach",
+    "build_plan",
+    "find_cycle",
+    "prune_body",
+    "prune_sensor",
+]

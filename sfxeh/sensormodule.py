@@ -1,0 +1,175 @@
+"""The one narrow interface between the handler and the Python sensor modules in ``sensors/``.
+
+A knowledge base names a sensor-module function as ``module:function`` (``camera:intensity_challenge``).
+The module is a file ``module.py`` found in a sensor-module root: a ``sensors/`` folder beside the
+knowledge base first, then the project's own ``sensors/``.  Nothing else resolves: no dotted paths,
+no packages, so a knowledge base cannot make us import ``os`` or ``builtins``.
+
+A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, self-test
+outcomes, its parameters from the knowledge base) and returns a :class:`Finding`.  Sensor modules
+know nothing of experta, plans or the CLI.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import re
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+#: What a test can conclude.  For a diagnostic "confirmed" means the malfunction is confirmed; for
+#: an environmental pre-condition challenge it means the environment changed (the pre-condition is
+#: violated for ``Finding.sensors``).
+FINDINGS = ("confirmed", "denied", "inconclusive", "error")
+
+_REFERENCE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):([A-Za-z_][A-Za-z0-9_]*)$")
+
+
+@dataclass(frozen=True)
+class SensorQuery:
+    """What a sensor-module function is given."""
+
+    #: The sensors the test is about (a diagnostic: one sensor; a challenge: the suspects that
+    #: depend on the pre-condition).
+    sensors: tuple[str, ...]
+    #: Parameters from the knowledge base (for a challenge, ``expected`` per sensor).
+    params: Mapping[str, Any] = field(default_factory=dict)
+    #: Per camera: frames oldest to newest, the current frame last (uint8 arrays, gray or BGR).
+    frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
+    #: Per range sensor: an (n_scans, n_transducers) float array in metres, newest scan last.
+    scans: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: On-board self-test outcomes ("pass" / "fail") where a sensor has one.
+    selftest: Mapping[str, str] = field(default_factory=dict)
+    #: Each sensor's bit in the robot's availability bitmask.
+    bits: Mapping[str, int] = field(default_factory=dict)
+    #: Each sensor's type.
+    types: Mapping[str, str] = field(default_factory=dict)
+    #: Sensors the test uses actively to corroborate (a challenge's ``uses``).
+    uses: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A test's conclusion."""
+
+    outcome: str
+    #: Sensors the conclusion concerns: those violating the pre-condition, or those malfunctioning.
+    sensors: tuple[str, ...] = ()
+    #: Sensors whose data could not support any conclusion (a blank frame says nothing of the light).
+    inconclusive: tuple[str, ...] = ()
+    #: Measured values, for the trace (numbers, strings, small lists).
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        if self.outcome not in FINDINGS:
+            raise ValueError(f"finding outcome {self.outcome!r} is not one of {FINDINGS}")
+
+
+SensorFunction = Callable[[SensorQuery], Finding]
+
+
+class UnresolvedReference(Exception):
+    """A function reference does not resolve; the knowledge loader turns it into a Problem."""
+
+
+_modules: dict[Path, ModuleType] = {}
+_lock = threading.Lock()
+
+
+def builtin_sensor_root() -> Path:
+    from .resources import builtin_root
+
+    return builtin_root() / "sensors"
+
+
+def sensor_roots(knowledge_dir: Path) -> tuple[Path, ...]:
+    """The sensor-module roots for a knowledge base: its own ``sensors/`` then the project's."""
+    roots = []
+    local = (knowledge_dir / "sensors").resolve()
+    if local.is_dir():
+        roots.append(local)
+    builtin = builtin_sensor_root().resolve()
+    if builtin not in roots and builtin.is_dir():
+        roots.append(builtin)
+    return tuple(roots)
+
+
+def _load_module(path: Path) -> ModuleType:
+    with _lock:
+        module = _modules.get(path)
+        if module is not None:
+            return module
+        name = f"sfxeh_sensors_{abs(hash(str(path.parent))):x}_{path.stem}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is None or spec.loader is None:
+            raise UnresolvedReference(f"cannot load sensor module {path}")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as exc:
+            sys.modules.pop(name, None)
+            raise UnresolvedReference(
+                f"sensor module {path} failed to import: {type(exc).__name__}: {exc}"
+            ) from exc
+        _modules[path] = module
+        return module
+
+
+def resolve(reference: object, roots: Sequence[Path]) -> SensorFunction:
+    """The function a ``module:function`` reference names, checked for the one-argument signature."""
+    if not isinstance(reference, str):
+        raise UnresolvedReference(f"function reference must be a string 'module:function', got {reference!r}")
+    match = _REFERENCE.match(reference)
+    if not match:
+        raise UnresolvedReference(
+            f"function reference {reference!r} is not 'module:function' naming a module in a "
+            "sensor-module root (dotted paths and packages are not allowed)"
+        )
+    module_name, function_name = match.groups()
+    for root in roots:
+        path = root / f"{module_name}.py"
+        if path.is_file():
+            break
+    else:
+        where = ", ".join(str(r) for r in roots) or "(no sensor-module root)"
+        raise UnresolvedReference(
+            f"function reference {reference!r}: no sensor module {module_name}.py in {where}"
+        )
+    module = _load_module(path.resolve())
+    function = getattr(module, function_name, None)
+    if function is None or not inspect.isfunction(function) or function.__module__ != module.__name__:
+        raise UnresolvedReference(
+            f"function reference {reference!r}: {path} defines no function {function_name!r}"
+        )
+    try:
+        signature = inspect.signature(function)
+        signature.bind(object())
+    except TypeError:
+        raise UnresolvedReference(
+            f"function reference {reference!r}: {function_name}{inspect.signature(function)} must "
+            "take exactly one argument (a SensorQuery)"
+        ) from None
+    return function
+
+
+def call(function: SensorFunction, query: SensorQuery) -> Finding:
+    """Run a sensor-module function; anything it does wrong becomes an ``error`` finding."""
+    try:
+        result = function(query)
+    except Exception as exc:  # a sensor module must never crash the handler
+        return Finding("error", reason=f"{type(exc).__name__}: {exc}")
+    if not isinstance(result, Finding):
+        return Finding("error", reason=f"returned {type(result).__name__}, not a Finding")
+    return result
+
+
+__all__ = ["FINDINGS", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]

@@ -158,11 +158,14 @@ def prune_body(plan: SensingPlan, description: str) -> SensingPlan:
 
 
 def prune_sensor(plan: SensingPlan, sensor: str) -> SensingPlan:
-    """Remove one sensor; from a set of like sensors only that one, else its whole body."""
-    body = plan.body_of(sensor)
-    if body is None:
+    """Remove one sensor; from a set of like sensors only that one, else its whole body.
+
+    A sensor observing several descriptions is removed from every body it is in.
+    """
+    bodies = [b for b in plan.bodies if sensor in b.sensors]
+    if not bodies:
         raise PlanError(f"sensor {sensor!r} is not in plan {plan.id!r}")
-    return _drop(plan, {body.description: {sensor}})
+    return _drop(plan, {b.description: {sensor} for b in bodies})
 
 
 def attach(
@@ -180,9 +183,11 @@ def attach(
     if parent not in graph:
         raise PlanError(f"plan {plan.id!r} has no node {parent!r} to attach {description!r} under")
     present = set(plan.sensors)
-    clash = [s for s in sensors if s in present]
+    clash = [s for s in sensors if s in present or s in graph or sensors.count(s) > 1]
     if clash:
-        raise PlanError(f"sensor(s) {clash} already in plan {plan.id!r}")
+        raise PlanError(f"sensor(s) {clash} already in plan {plan.id!r} or named twice")
+    if description == plan.percept or description in present:
+        raise PlanError(f"description {description!r} clashes with a node of plan {plan.id!r}")
     if description in graph:
         graph[description].extend(sensors)
     else:

@@ -38,7 +38,9 @@ for _handler in list(_root.handlers):
         _root.removeHandler(_handler)
 
 try:
-    from experta import AS, MATCH, NOT, TEST, Fact, Field, KnowledgeEngine, Rule, W  # noqa: E402
+    from experta import (  # noqa: E402
+        AS, EXISTS, FORALL, MATCH, NOT, TEST, Fact, Field, KnowledgeEngine, L, P, Rule, W,
+    )
     from experta.strategies import DepthStrategy  # noqa: E402
 except ImportError as exc:  # pragma: no cover - only on a broken install
     raise SfxehError(
@@ -63,7 +65,11 @@ EXPERTA_VERSION: str = experta.__version__
 
 __all__ = [
     "AS",
+    "EXISTS",
+    "FORALL",
+    "L",
     "MATCH",
+    "P",
     "NOT",
     "TEST",
     "W",

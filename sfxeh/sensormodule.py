@@ -173,3 +173,56 @@ def call(function: SensorFunction, query: SensorQuery) -> Finding:
 
 
 __all__ = ["FINDINGS", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]
+
+
+class _Worker:
+    """Runs sensor-module functions off the handler's thread so a budget can be enforced.
+
+    A function that overruns is abandoned (Python threads cannot be killed); its thread is left
+    to finish on its own and a fresh pool takes the next tests, so one hung test cannot starve
+    the others or hang the handler.
+    """
+
+    def __init__(self) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._factory = lambda: ThreadPoolExecutor(max_workers=2, thread_name_prefix="sfxeh-test")
+        self._pool = self._factory()
+        self._lock = threading.Lock()
+
+    def run(self, function: SensorFunction, query: SensorQuery, budget: float
+            ) -> tuple[Finding | None, bool]:
+        """(finding, timed_out)."""
+        from concurrent.futures import TimeoutError as FutureTimeout
+
+        with self._lock:
+            pool = self._pool
+        future = pool.submit(call, function, query)
+        try:
+            return future.result(timeout=budget), False
+        except FutureTimeout:
+            future.cancel()
+            with self._lock:
+                if self._pool is pool:
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    self._pool = self._factory()
+            return None, True
+
+
+_worker: _Worker | None = None
+
+
+def call_with_budget(function: SensorFunction, query: SensorQuery, budget: float | None
+                     ) -> tuple[Finding | None, bool]:
+    """Run a test within ``budget`` seconds: (finding, timed_out).  No budget runs it inline."""
+    global _worker
+    if budget is None:
+        return call(function, query), False
+    if _worker is None:
+        with _lock:
+            if _worker is None:
+                _worker = _Worker()
+    return _worker.run(function, query, budget)
+
+
+__all__ += ["call_with_budget"]

@@ -1,0 +1,37 @@
+# The robot Clementine (Denning MRV-III) of section 4.1, and the descriptions of the hallway door.
+descriptions:
+  cornerness: {label: Cornerness}          # the corner beside the door, from the sonar ring
+  vertical_edges: {label: Edges}           # strong vertical lines of the door frame and walls
+  color: {label: Color}                    # the red fire extinguisher beside the door
+
+sensors:
+  - id: ultrasonics
+    type: sonar
+    label: Ultrasonics
+    observes: cornerness
+    data: ranges
+    selftest: true
+  - id: bw_camera
+    type: bw_camera
+    label: Black and White Camera
+    observes: vertical_edges
+    data: image
+  - id: color_camera
+    type: color_camera
+    label: Color Camera
+    observes: color
+    data: image
+  # The ring split into two like sensors (front-left and front-right arcs), for plans that
+  # can drop one arc and keep the other.
+  - id: sonar_left
+    type: sonar
+    label: Left Sonar Arc
+    observes: cornerness
+    data: ranges
+    group: sonar_arcs
+  - id: sonar_right
+    type: sonar
+    label: Right Sonar Arc
+    observes: cornerness
+    data: ranges
+    group: sonar_arcs

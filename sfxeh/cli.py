@@ -1,0 +1,222 @@
+"""The ``sfxeh`` command line: the only place that prints, parses arguments or picks exit codes.
+
+Exit codes: 0 everything ran (and matched, with ``--check``); 1 a scenario's ``expect:`` did not
+match, or an internal error; 2 invalid input (a scenario, beliefs, world data or a knowledge base),
+with ``file:line`` and what is wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+import click
+
+from . import __version__
+from .errors import InputError, KnowledgeError, Problem, ScenarioError, SfxehError
+from .resources import scenarios_root
+
+EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
+DEMO_SCENARIO = "01_dim_lights.yaml"
+
+
+def exit_code_for(error: BaseException) -> int:
+    """The one mapping from our exceptions to exit statuses."""
+    if isinstance(error, SfxehError):
+        return error.exit_code
+    return EXIT_MISMATCH
+
+
+def _problems_of(error: SfxehError) -> list[Problem]:
+    if isinstance(error, (KnowledgeError, ScenarioError)):
+        return [p for p in error.problems if p.severity == "error"]
+    return []
+
+
+def _report_error(error: SfxehError) -> None:
+    problems = _problems_of(error)
+    if problems:
+        for problem in problems:
+            click.echo(f"error: {problem.location()}: {problem.message}", err=True)
+    else:
+        click.echo(f"error: {error}", err=True)
+
+
+def _configure_logging(verbose: int) -> None:
+    level = logging.WARNING - 10 * min(verbose, 2)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger("sfxeh")
+    root.handlers[:] = [handler]
+    root.setLevel(level)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", prog_name="sfxeh")
+@click.option("-v", "--verbose", count=True, help="More log output on stderr (-vv for debug).")
+def main(verbose: int) -> None:
+    """SFX-EH: exception handling for sensor fusion (Chavez & Murphy).
+
+    \b
+    Examples:
+      sfxeh demo                         the paper's dim-lights demonstration
+      sfxeh run scenarios/               run every scenario in a folder
+      sfxeh run --json --check s.yaml    JSON result, checked against expect:
+      sfxeh check knowledge/hallway_door validate a knowledge base
+    """
+    _configure_logging(verbose)
+
+
+def _scenario_files(paths: Iterable[str]) -> list[Path]:
+    files: list[Path] = []
+    for raw in paths:
+        path = Path(raw)
+        if path.is_dir():
+            found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
+            files.extend(found)
+        else:
+            files.append(path)
+    return files
+
+
+def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
+    from .handler import ExceptionHandler
+    from .scenario import load_scenario
+
+    try:
+        scenario = load_scenario(path)
+    except SfxehError as error:
+        return None, None, error
+    key = (scenario.kb.root, scenario.kb.termination)
+    handler = handlers.get(key)
+    if handler is None:
+        handler = handlers[key] = ExceptionHandler(scenario.kb)
+    result = scenario.run(handler)
+    data = result.to_json(str(path))
+    data["name"] = scenario.name
+    return data, scenario, None
+
+
+@main.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path())
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per scenario, one per line.")
+@click.option("--check", is_flag=True, help="Compare each result with the scenario's expect: block.")
+def run(paths: tuple[str, ...], as_json: bool, check: bool) -> None:
+    """Run scenario files, or every *.yaml scenario in the given folders.
+
+    \b
+    Examples:
+      sfxeh run scenarios/01_dim_lights.yaml
+      sfxeh run --check scenarios/
+      sfxeh run --json scenarios/ | jq .status
+    """
+    from .report import render_text
+    from .scenario import compare
+
+    files = _scenario_files(paths)
+    if not files:
+        click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
+        sys.exit(EXIT_INPUT)
+    handlers: dict[Any, Any] = {}
+    worst = EXIT_OK
+    summary: list[tuple[str, str, str]] = []
+    batch = len(files) > 1
+    for number, path in enumerate(files, 1):
+        if batch and not as_json:
+            click.echo(f"[{number}/{len(files)}] {path}", err=True)
+        data, scenario, error = _run_one(path, handlers)
+        if error is not None:
+            _report_error(error)
+            worst = max(worst, exit_code_for(error))
+            summary.append((str(path), "invalid input", ""))
+            continue
+        assert data is not None
+        verdict = ""
+        if check:
+            expected = scenario.expect
+            if expected is None:
+                verdict = "no expect"
+            else:
+                diffs = compare(expected, data)
+                verdict = "ok" if not diffs else "MISMATCH"
+                if diffs:
+                    worst = max(worst, EXIT_MISMATCH)
+                    click.echo(f"mismatch: {path}:", err=True)
+                    for diff in diffs:
+                        click.echo(f"  - {diff}", err=True)
+        if as_json:
+            click.echo(json.dumps(data, sort_keys=False))
+        else:
+            click.echo(render_text(data, scenario.kb))
+            click.echo("")
+        summary.append((str(path), data["status"], verdict))
+    if batch and not as_json:
+        width = max(len(p) for p, _, _ in summary)
+        click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
+        for path_text, status, verdict in summary:
+            click.echo(f"{path_text.ljust(width)}  {status:16} {verdict}")
+    sys.exit(worst)
+
+
+@main.command()
+@click.option("--json", "as_json", is_flag=True, help="The JSON result instead of the account.")
+def demo(as_json: bool) -> None:
+    """The paper's demonstration (section 4.2, Figures 5-6) on the shipped hallway_door base.
+
+    High conflict between the b&w camera and the other two sensors in dim light; the light
+    intensity challenge confirms an environmental change, the b&w body is pruned and fusion
+    resumes with support 1.00.
+    """
+    from .report import render_text
+
+    path = scenarios_root() / DEMO_SCENARIO
+    data, scenario, error = _run_one(path, {})
+    if error is not None:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+    assert data is not None
+    click.echo(json.dumps(data) if as_json else render_text(data, scenario.kb))
+
+
+@main.command()
+@click.argument("knowledge", type=click.Path())
+@click.option("--json", "as_json", is_flag=True, help="Problems as a JSON list.")
+def check(knowledge: str, as_json: bool) -> None:
+    """Validate a knowledge base without running anything.
+
+    Every problem is reported with file:line.  Exit 2 on any error; warnings alone exit 0.
+
+    \b
+    Examples:
+      sfxeh check knowledge/hallway_door
+      sfxeh check hallway_door          (a knowledge base shipped with sfxeh)
+    """
+    from .knowledge import check_knowledge, resolve_knowledge_path
+
+    path = resolve_knowledge_path(knowledge)
+    kb, problems = check_knowledge(path)
+    errors = [p for p in problems if p.severity == "error"]
+    if as_json:
+        click.echo(json.dumps({
+            "knowledge": str(path), "valid": kb is not None,
+            "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
+                          "message": p.message} for p in problems],
+        }))
+    else:
+        for problem in problems:
+            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}",
+                       err=problem.severity == "error")
+        if kb is not None:
+            click.echo(f"{path}: valid ({len(kb.sensors)} sensors, {len(kb.preconditions)} "
+                       f"pre-conditions, {len(kb.strategy.entries)} plans, {len(kb.cases)} "
+                       f"recovery cases, {len(problems)} warning(s))")
+        else:
+            click.echo(f"{path}: {len(errors)} error(s)", err=True)
+    sys.exit(EXIT_INPUT if errors or kb is None else EXIT_OK)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,151 @@
+"""The exception handling knowledge structure (EHKS), section 3.2.1.
+
+A frame of six slots: the failure step, the errors, the bodies of evidence (each with its sensor
+data), the environmental pre-conditions (attribute, expected value, the sensors that share it),
+the sensing plan in force and the history of tests already run in this exception.  It is built
+from a failure report, the plan, the knowledge base and the world, and asserted as facts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from . import facts as F
+from .belief import Belief
+from .execution import FailureReport
+from .knowledge import KnowledgeBase
+from .plan import SensingPlan
+from .world import World
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    index: int
+    description: str
+    sensor: str
+    type: str
+    belief: Belief | None
+    status: str
+    data: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class PreconditionFrame:
+    id: str
+    attribute: str
+    expected: Mapping[str, Any]
+    sensors: tuple[str, ...]         # the plan's sensors that share this pre-condition
+    uses: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class HistoryEntry:
+    name: str
+    outcome: str
+
+
+@dataclass(frozen=True)
+class EHKS:
+    failure_step: str
+    errors: tuple[tuple[str, tuple[str, ...]], ...]
+    bodies: tuple[BodyFrame, ...]
+    preconditions: tuple[PreconditionFrame, ...]
+    plan: SensingPlan
+    history: tuple[HistoryEntry, ...] = ()
+
+    def facts(self, kb: KnowledgeBase) -> list[Any]:
+        """The frame as engine facts."""
+        out: list[Any] = [F.FailureStep(step=self.failure_step)]
+        for kind, sensors in self.errors:
+            out.append(F.FailureKind(kind=kind))
+            if kind != "high_conflict":  # a conflict involves every body, not the ones listed
+                out.extend(F.Error(kind=kind, sensor=s) for s in sensors)
+        for body in self.bodies:
+            out.append(F.BodyOfEvidence(sensor=body.sensor, type=body.type,
+                                        description=body.description, index=body.index,
+                                        has_diagnostic=body.type in kb.diagnostics))
+        for index, pre in enumerate(self.preconditions):
+            out.append(F.PreconditionOrder(precondition=pre.id, index=index))
+            out.extend(F.Dependency(sensor=s, precondition=pre.id) for s in pre.sensors)
+            for j, user in enumerate(pre.uses):
+                out.append(F.ActiveUse(precondition=pre.id, sensor=user, index=j,
+                                       has_diagnostic=kb.sensors[user].type in kb.diagnostics))
+        out.extend(F.PastTest(name=h.name) for h in self.history)
+        return out
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "failure_step": self.failure_step,
+            "errors": [{"kind": k, "sensors": list(s)} for k, s in self.errors],
+            "bodies_of_evidence": [
+                {"index": b.index, "description": b.description, "sensor": b.sensor,
+                 "type": b.type, "status": b.status,
+                 "belief": list(b.belief.as_tuple()) if b.belief else None, "data": dict(b.data)}
+                for b in self.bodies
+            ],
+            "environmental_preconditions": [
+                {"id": p.id, "attribute": p.attribute, "expected": _plain(p.expected),
+                 "sensors": list(p.sensors), "uses": list(p.uses)}
+                for p in self.preconditions
+            ],
+            "plan": self.plan.id,
+            "history": [{"name": h.name, "outcome": h.outcome} for h in self.history],
+        }
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _data_summary(kb: KnowledgeBase, sensor: str, world: World) -> dict[str, Any]:
+    spec = kb.sensors[sensor]
+    summary: dict[str, Any] = {"kind": spec.data}
+    if sensor in world.frames:
+        frames = world.frames[sensor]
+        summary["frames"] = len(frames)
+        if frames:
+            summary["shape"] = list(getattr(frames[-1], "shape", ()))
+    if sensor in world.scans:
+        summary["scans"] = list(getattr(world.scans[sensor], "shape", ()))
+    if sensor in world.selftest:
+        summary["selftest"] = world.selftest[sensor]
+    source = world.sources.get(f"images.{sensor}") or world.sources.get(f"ranges.{sensor}")
+    if source is not None:
+        summary["source"] = str(source)
+    return summary
+
+
+def build_ehks(
+    report: FailureReport,
+    plan: SensingPlan,
+    kb: KnowledgeBase,
+    world: World,
+    history: tuple[HistoryEntry, ...] = (),
+) -> EHKS:
+    bodies = []
+    index = 0
+    status_of = {s: b.status for b in report.bodies for s in b.sensors}
+    for body in plan.bodies:
+        for sensor in body.sensors:
+            report_body = next((b for b in report.bodies if sensor in b.sensors), None)
+            bodies.append(BodyFrame(index, body.description, sensor, kb.sensors[sensor].type,
+                                    report_body.belief if report_body else None,
+                                    status_of.get(sensor, "ok"), _data_summary(kb, sensor, world)))
+            index += 1
+    in_plan = set(plan.sensors)
+    preconditions = tuple(
+        PreconditionFrame(p.id, p.attribute, p.expected,
+                          tuple(s for s in p.sensors if s in in_plan), p.uses)
+        for p in kb.preconditions.values()
+        if any(s in in_plan for s in p.sensors)
+    )
+    errors = tuple((e.kind, e.sensors) for e in report.errors)
+    return EHKS(report.step, errors, tuple(bodies), preconditions, plan, history)
+
+
+__all__ = ["BodyFrame", "EHKS", "HistoryEntry", "PreconditionFrame", "build_ehks"]

@@ -1,0 +1,179 @@
+"""The fact schemas of the exception-handling engine, in one place.
+
+The EHKS frame (``sfxeh.ehks``) is asserted as these facts; the rule sets (``sfxeh.engine``) derive
+the rest.  Facts are kept narrow (a few scalar fields) because experta's cost is in Rete tokens:
+fewer, smaller facts and literal joins keep classification fast.
+"""
+
+from __future__ import annotations
+
+from .compat import Fact, Field
+
+# -- the EHKS ---------------------------------------------------------------------------------
+
+
+class Phase(Fact):
+    """Control: which step of generate-and-test the engine is in."""
+
+    name = Field(str, mandatory=True)
+    round = Field(int, mandatory=True)
+
+
+class FailureStep(Fact):
+    """EHKS slot *failure step*."""
+
+    step = Field(str, mandatory=True)
+
+
+class FailureKind(Fact):
+    """EHKS slot *errors*: a kind of state failure that occurred."""
+
+    kind = Field(str, mandatory=True)
+
+
+class Error(Fact):
+    """EHKS slot *errors*: a body's sensor that reported missing or uncertain data."""
+
+    kind = Field(str, mandatory=True)
+    sensor = Field(str, mandatory=True)
+
+
+class BodyOfEvidence(Fact):
+    """EHKS slot *bodies of evidence*: one sensor of the plan in force, with its data."""
+
+    sensor = Field(str, mandatory=True)
+    type = Field(str, mandatory=True)
+    description = Field(str, mandatory=True)
+    index = Field(int, mandatory=True)
+    has_diagnostic = Field(bool, mandatory=True)
+
+
+class Dependency(Fact):
+    """EHKS slot *environmental pre-conditions*: a sensor depends on a pre-condition."""
+
+    sensor = Field(str, mandatory=True)
+    precondition = Field(str, mandatory=True)
+
+
+class ActiveUse(Fact):
+    """A pre-condition's challenge uses ``sensor`` actively to corroborate."""
+
+    precondition = Field(str, mandatory=True)
+    sensor = Field(str, mandatory=True)
+    index = Field(int, mandatory=True)
+    has_diagnostic = Field(bool, mandatory=True)
+
+
+class PreconditionOrder(Fact):
+    precondition = Field(str, mandatory=True)
+    index = Field(int, mandatory=True)
+
+
+class PastTest(Fact):
+    """EHKS slot *history*: a test already run in this exception (an earlier round)."""
+
+    name = Field(str, mandatory=True)
+
+
+# -- derived ------------------------------------------------------------------------------------
+
+
+class Suspect(Fact):
+    sensor = Field(str, mandatory=True)
+    round = Field(int, mandatory=True)
+
+
+class Hypothesis(Fact):
+    """A candidate hypothesis with its test; ``rank`` orders the test list."""
+
+    name = Field(str, mandatory=True)
+    kind = Field(str, mandatory=True)          # "environment" or "diagnostic"
+    target = Field(str, mandatory=True)        # the pre-condition or the sensor
+    rank = Field(tuple, mandatory=True)
+    why = Field(str, mandatory=True)
+
+
+class PlannedTest(Fact):
+    """A test in the ordered list; ``status`` goes pending → an outcome."""
+
+    index = Field(int, mandatory=True)
+    name = Field(str, mandatory=True)
+    kind = Field(str, mandatory=True)
+    target = Field(str, mandatory=True)
+    status = Field(str, mandatory=True)
+
+
+class Cursor(Fact):
+    """The next test to run, and how many tests the list holds."""
+
+    index = Field(int, mandatory=True)
+    count = Field(int, mandatory=True)
+
+
+class Healthy(Fact):
+    """A diagnostic denied a malfunction of ``sensor``."""
+
+    sensor = Field(str, mandatory=True)
+
+
+class Faulty(Fact):
+    """A diagnostic confirmed, errored or timed out on ``sensor``: not fit to corroborate."""
+
+    sensor = Field(str, mandatory=True)
+
+
+class Explained(Fact):
+    """A confirmed environmental change explains the suspect ``sensor``."""
+
+    sensor = Field(str, mandatory=True)
+
+
+class EnvironmentChanged(Fact):
+    precondition = Field(str, mandatory=True)
+
+
+class Cause(Fact):
+    """A classified cause; ``key`` identifies it for recovery case selection."""
+
+    key = Field(str, mandatory=True)
+    type = Field(str, mandatory=True)
+    precondition = Field(str, mandatory=True)  # "" when not an environmental change
+    sensor = Field(str, mandatory=True)        # "" unless a malfunction (one fact per sensor)
+    sensor_type = Field(str, mandatory=True)
+
+
+class Chosen(Fact):
+    """The recovery case chosen for a cause."""
+
+    key = Field(str, mandatory=True)
+    case = Field(int, mandatory=True)
+
+
+__all__ = [
+    "ActiveUse",
+    "BodyOfEvidence",
+    "Cause",
+    "Chosen",
+    "Cursor",
+    "Dependency",
+    "EnvironmentChanged",
+    "Error",
+    "Explained",
+    "FailureKind",
+    "FailureStep",
+    "Faulty",
+    "Healthy",
+    "Hypothesis",
+    "PastTest",
+    "Phase",
+    "PreconditionOrder",
+    "Suspect",
+    "PlannedTest",
+]
+
+
+class DeadlineReached(Fact):
+    """The handling deadline passed: decide with what has been confirmed so far."""
+
+
+__all__ += ["DeadlineReached"]

@@ -1,0 +1,262 @@
+"""A handling result as JSON-ready data (stable keys) and as a readable account in the paper's order.
+
+The JSON keys are a contract with other tools (see the README): ``scenario``, ``percept``,
+``status``, ``failure``, ``suspects``, ``tests``, ``causes``, ``recovery``, ``fused`` and, when
+there was more than one handling round, ``rounds``.  Extra keys may be added, never renamed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from .execution import Execution, FailureReport, Fused
+
+if TYPE_CHECKING:
+    from .handler import Result, Round
+    from .knowledge import KnowledgeBase
+
+
+def _num(value: float | None) -> float | None:
+    if value is None:
+        return None
+    if math.isinf(value) or math.isnan(value):
+        return None
+    return round(float(value), 6)
+
+
+def fused_json(fused: Fused | None) -> dict[str, Any] | None:
+    if fused is None:
+        return None
+    return {"support": _num(fused.support), "against": _num(fused.against),
+            "dontknow": _num(fused.dontknow), "conflict": _num(fused.conflict)}
+
+
+def failure_json(failure: FailureReport | None) -> dict[str, Any] | None:
+    if failure is None:
+        return None
+    return {"step": failure.step,
+            "errors": [{"kind": e.kind, "sensors": list(e.sensors)} for e in failure.errors],
+            "conflict": _num(failure.conflict)}
+
+
+def execution_json(execution: Execution) -> dict[str, Any]:
+    return {
+        "plan": execution.plan.id,
+        "bodies": [
+            {"description": b.description, "sensors": list(b.sensors),
+             "belief": list(map(_num, b.belief.as_tuple())) if b.belief else None,
+             "status": b.status}
+            for b in execution.bodies
+        ],
+        "failure": failure_json(execution.failure),
+        "fused": fused_json(execution.fused),
+    }
+
+
+def _round_json(rnd: "Round") -> dict[str, Any]:
+    c, r = rnd.classification, rnd.recovery
+    return {
+        "round": rnd.index,
+        "plan": rnd.plan.id,
+        "failure": failure_json(rnd.execution.failure),
+        "suspects": list(c.suspects),
+        "hypotheses": [{"name": n, "kind": k, "why": w} for n, k, w in c.hypotheses],
+        "tests": [
+            {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
+             "implicated": list(t.implicated), "inconclusive": list(t.inconclusive),
+             "evidence": _jsonable(t.evidence), "reason": t.reason, "why": t.why,
+             "round": t.round, "elapsed_ms": t.elapsed_ms}
+            for t in c.tests
+        ],
+        "confirmed": list(c.confirmed),
+        "causes": [
+            {"type": k.type, "sensors": list(k.sensors), "precondition": k.precondition,
+             "scheme": next((s for key, s in r.schemes if key == k.key), None),
+             "case": k.case.where if k.case else None}
+            for k in c.causes
+        ],
+        "deadline_reached": c.deadline_reached,
+        "recovery": {
+            "action": r.action, "removed": list(r.removed), "added": list(r.added),
+            "plan": r.plan_after.id if r.plan_after else None,
+            "plan_before": _plan_json(r.plan_before),
+            "plan_after": _plan_json(r.plan_after) if r.plan_after else None,
+            "reason": r.reason, "steps": list(r.steps),
+        },
+        "ehks": rnd.ehks.as_dict(),
+        "resumed": execution_json(rnd.resumed) if rnd.resumed else None,
+        "fused": fused_json(rnd.resumed.fused) if rnd.resumed else None,
+        "note": rnd.note or None,
+    }
+
+
+def _plan_json(plan: Any) -> dict[str, Any]:
+    return {"id": plan.id,
+            "bodies": [{"description": b.description, "sensors": list(b.sensors)}
+                       for b in plan.bodies]}
+
+
+def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]:
+    rounds = [_round_json(r) for r in result.rounds]
+    suspects: list[str] = []
+    tests: list[dict[str, Any]] = []
+    causes: list[dict[str, Any]] = []
+    for rnd in rounds:
+        suspects.extend(s for s in rnd["suspects"] if s not in suspects)
+        tests.extend(rnd["tests"])
+        causes.extend(c for c in rnd["causes"] if c not in causes)
+    if rounds:
+        last = rounds[-1]["recovery"]
+        removed: list[str] = []
+        added: list[str] = []
+        for rnd in rounds:
+            removed.extend(s for s in rnd["recovery"]["removed"] if s not in removed)
+            added.extend(s for s in rnd["recovery"]["added"] if s not in added)
+        action = last["action"]
+        if action != "alert_planner" and any(r["recovery"]["action"] == "new_plan" for r in rounds):
+            action = "new_plan"
+        recovery = {"action": action, "removed": removed, "added": added,
+                    "plan": result.final_plan.id if action != "alert_planner" else None,
+                    "reason": last["reason"]}
+    else:
+        recovery = {"action": "none", "removed": [], "added": [], "plan": result.plan.id,
+                    "reason": "no failure"}
+    out: dict[str, Any] = {
+        "scenario": scenario,
+        "percept": result.percept,
+        "status": result.status,
+        "plan": result.plan.id,
+        "failure": failure_json(result.execution.failure),
+        "execution": execution_json(result.execution),
+        "suspects": suspects,
+        "tests": tests,
+        "causes": causes,
+        "recovery": recovery,
+        "fused": fused_json(result.fused),
+        "alert": result.alert,
+        "rounds": rounds if len(rounds) > 1 else [],
+        "elapsed_ms": result.elapsed_ms,
+    }
+    if len(rounds) == 1:
+        out["trace"] = rounds[0]
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict) or hasattr(value, "items"):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float):
+        return _num(value)
+    if isinstance(value, (str, int, bool)) or value is None:
+        return value
+    try:
+        import numpy as np
+
+        if isinstance(value, np.generic):
+            return _jsonable(value.item())
+        if isinstance(value, np.ndarray):
+            return _jsonable(value.tolist())
+    except ImportError:  # pragma: no cover
+        pass
+    return str(value)
+
+
+# -- the readable account ----------------------------------------------------------------------
+
+
+def _belief_line(values: list[float | None] | None) -> str:
+    if values is None:
+        return "total conflict among like sensors"
+    s, a, d = (v if v is not None else float("nan") for v in values)
+    return f"Support: {s:.2f}  Against: {a:.2f}  Don't know: {d:.2f}"
+
+
+def _fused_line(fused: dict[str, Any] | None) -> str:
+    if fused is None:
+        return "none"
+    return (f"Support: {fused['support']:.2f}  Against: {fused['against']:.2f}  "
+            f"Don't know: {fused['dontknow']:.2f}  Conflict: {fused['conflict']:.2f}")
+
+
+def _labels(kb: "KnowledgeBase | None", sensors: list[str]) -> str:
+    if kb is None:
+        return ", ".join(sensors)
+    return ", ".join(kb.sensors[s].label if s in kb.sensors else s for s in sensors)
+
+
+def _execution_text(lines: list[str], execution: dict[str, Any], kb: "KnowledgeBase | None",
+                    percept: str) -> None:
+    lines.append(f"  plan {execution['plan']}")
+    for body in execution["bodies"]:
+        description = kb.description_label(body["description"]) if kb else body["description"]
+        lines.append(f"  {description} ({_labels(kb, body['sensors'])}): "
+                     f"{_belief_line(body['belief'])}  [{body['status'].upper()}]")
+    failure = execution["failure"]
+    if failure is None:
+        lines.append(f"  {percept}: {_fused_line(execution['fused'])}  [NO FAILURE]")
+    else:
+        for error in failure["errors"]:
+            lines.append(f"  Failure ({failure['step']} step): {error['kind'].upper()} on "
+                         f"{', '.join(error['sensors'])}"
+                         + (f" (conflict {failure['conflict']:.2f})"
+                            if error["kind"] == "high_conflict" and failure["conflict"] is not None
+                            else ""))
+
+
+def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
+    """The account of one handled scenario, in the order of the paper's Figures 5-6."""
+    lines: list[str] = []
+    title = data.get("name") or data.get("scenario") or data["percept"]
+    lines.append(f"== {title}")
+    lines.append("SFX execution")
+    _execution_text(lines, data["execution"], kb, data["percept"])
+    rounds = data["rounds"] or ([data["trace"]] if data.get("trace") else [])
+    for rnd in rounds:
+        if len(rounds) > 1:
+            lines.append(f"-- handling round {rnd['round']} (plan {rnd['plan']})")
+        lines.append("Error classification")
+        lines.append(f"  Step 1, suspects: {', '.join(rnd['suspects']) or 'none'}")
+        lines.append("  Step 2, ordered hypotheses (tests):")
+        for number, hyp in enumerate(rnd["hypotheses"], 1):
+            lines.append(f"    {number}. {hyp['name']}  ({hyp['why']})")
+        lines.append("  Step 3, test execution:")
+        for test in rnd["tests"]:
+            lines.append(f"    {test['name']}: {test['outcome'].upper()}  {test['reason']}")
+        confirmed = rnd["confirmed"]
+        lines.append(f"  Confirmed: {', '.join(confirmed) if confirmed else 'nothing'}")
+        for cause in rnd["causes"]:
+            detail = f" of {cause['precondition']}" if cause["precondition"] else ""
+            sensors = f" on {', '.join(cause['sensors'])}" if cause["sensors"] else ""
+            lines.append(f"  Cause: {cause['type']}{detail}{sensors}  -> scheme {cause['scheme']}")
+        if rnd["deadline_reached"]:
+            lines.append("  (the handling deadline was reached: decided with what was confirmed)")
+        rec = rnd["recovery"]
+        lines.append("Error recovery")
+        before = rec["plan_before"]
+        lines.append(f"  plan before: {before['id']}: "
+                     + ", ".join(f"{b['description']}/{'+'.join(b['sensors'])}" for b in before["bodies"]))
+        for step in rec["steps"]:
+            lines.append(f"  - {step}")
+        after = rec["plan_after"]
+        if after:
+            lines.append(f"  plan after:  {after['id']}: "
+                         + ", ".join(f"{b['description']}/{'+'.join(b['sensors'])}" for b in after["bodies"]))
+        lines.append(f"  action: {rec['action']}" + (f" (removed {', '.join(rec['removed'])})"
+                                                      if rec["removed"] else "")
+                     + (f" (added {', '.join(rec['added'])})" if rec["added"] else ""))
+        if rnd["resumed"]:
+            lines.append("Resumed fusion")
+            _execution_text(lines, rnd["resumed"], kb, data["percept"])
+        if rnd["note"]:
+            lines.append(f"  note: {rnd['note']}")
+    lines.append(f"Status: {data['status']}" + (f" - planner alerted: {data['alert']}"
+                                               if data["status"] == "planner_alerted" else ""))
+    if data["fused"] is not None:
+        lines.append(f"Total belief in {data['percept']}: {_fused_line(data['fused'])}")
+    return "\n".join(lines)
+
+
+__all__ = ["execution_json", "failure_json", "fused_json", "render_text", "result_json"]

@@ -1,0 +1,368 @@
+"""Scenario files: the unit users run and share (a YAML file; every key is in the README).
+
+Loading validates everything and reads the world data (images with OpenCV, range scans as CSV)
+before anything runs, so a bad scenario is an :class:`~sfxeh.errors.ScenarioError` naming
+``file:line`` and never a half-run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from .belief import Belief
+from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
+from .handler import ExceptionHandler, Result, with_termination
+from .knowledge import TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .plan import SensingPlan
+from .source import Located, LocatedList, load_yaml
+from .strategy import PRECONDITION_STATES
+from .world import World
+
+TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
+            "termination")
+WORLD_KEYS = ("images", "ranges", "selftest", "environment", "available")
+SELFTEST_OUTCOMES = ("pass", "fail")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: Path
+    name: str
+    kb: KnowledgeBase
+    plan: SensingPlan
+    beliefs: Mapping[str, Belief]
+    world: World
+    expect: Mapping[str, Any] | None
+    raw: Mapping[str, Any] = field(default_factory=dict)
+
+    def run(self, handler: ExceptionHandler | None = None) -> Result:
+        handler = handler or ExceptionHandler(self.kb)
+        return handler.handle(self.plan, self.beliefs, self.world)
+
+
+class _Problems:
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.items: list[Problem] = []
+
+    def add(self, line: int | None, message: str) -> None:
+        self.items.append(Problem(self.label, line, message))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    label = str(path)
+    data, problems = load_yaml(path, label)
+    if data is None or problems:
+        raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
+    if not isinstance(data, Located):
+        raise ScenarioError([Problem(label, None, "a scenario must be a mapping of keys")])
+    out = _Problems(label)
+    for key in data:
+        if key not in TOP_KEYS:
+            out.add(data.line_of(key), f"unknown key {key!r} (allowed: {', '.join(TOP_KEYS)})")
+    for key in ("knowledge", "beliefs"):
+        if key not in data:
+            out.add(data.line, f"missing required key {key!r}")
+    if out.items:
+        raise ScenarioError(out.items)
+
+    knowledge = data["knowledge"]
+    if not isinstance(knowledge, str):
+        raise ScenarioError([Problem(label, data.line_of("knowledge"),
+                                     "knowledge must be a knowledge base name or a folder path")])
+    kb_path = resolve_knowledge_path(knowledge, path.parent)
+    if not kb_path.is_dir():
+        raise ScenarioError([Problem(label, data.line_of("knowledge"),
+                                     f"knowledge base {knowledge!r} not found (neither shipped "
+                                     f"with sfxeh nor a folder at {kb_path})")])
+    try:
+        kb = load_knowledge(kb_path)
+    except KnowledgeError as exc:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"),
+                                     f"knowledge base {knowledge!r} fails check:")]
+                            + list(p for p in exc.problems if p.severity == "error")) from None
+
+    if "termination" in data:
+        termination = data["termination"]
+        if termination not in TERMINATIONS:
+            out.add(data.line_of("termination"),
+                    f"termination must be one of {', '.join(TERMINATIONS)}, got {termination!r}")
+        else:
+            kb = with_termination(kb, termination)
+
+    plan_id = data.get("plan", kb.strategy.initial)
+    if not isinstance(plan_id, str) or not kb.strategy.has_plan(plan_id):
+        out.add(data.line_of("plan"), f"plan {plan_id!r} is not in the sensing strategy of "
+                f"{kb.name} (plans: {', '.join(kb.strategy.plan_ids)})")
+        raise ScenarioError(out.items)
+    plan = kb.strategy.plan(plan_id)
+
+    beliefs = _beliefs(out, data, kb, plan)
+    world = _world(out, data, kb, path.parent)
+    expect = data.get("expect")
+    if expect is not None and not isinstance(expect, dict):
+        out.add(data.line_of("expect"), "expect must be a mapping (a subset of the JSON result)")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        out.add(data.line_of("name"), "name must be a string")
+        name = path.stem
+    if out.items:
+        raise ScenarioError(out.items)
+    return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
+                    _plain(expect) if expect is not None else None, _plain(data))
+
+
+def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
+             ) -> dict[str, Belief]:
+    raw = data["beliefs"]
+    beliefs: dict[str, Belief] = {}
+    if not isinstance(raw, Located):
+        out.add(data.line_of("beliefs"), "beliefs must map sensor ids to [support, against, dontknow]")
+        return beliefs
+    for sensor, value in raw.items():
+        line = raw.line_of(sensor)
+        if sensor not in kb.sensors:
+            out.add(line, f"sensor {sensor!r} in beliefs is not declared in "
+                    f"{kb.root / 'sensors.yaml'}")
+            continue
+        if isinstance(value, dict):
+            extra = set(value) - {"support", "against", "dontknow"}
+            if extra:
+                out.add(line, f"belief for {sensor}: unknown key(s) {sorted(extra)}")
+                continue
+            value = [value.get("support"), value.get("against"), value.get("dontknow")]
+        try:
+            beliefs[sensor] = Belief.of(value, sensor)
+        except BeliefError as exc:
+            out.add(line, str(exc))
+    missing = [s for s in plan.sensors if s not in raw]
+    if missing:
+        out.add(data.line_of("beliefs"), f"no belief for sensor(s) {', '.join(missing)} of plan "
+                f"{plan.id!r}")
+    return beliefs
+
+
+def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> World:
+    raw = data.get("world")
+    if raw is None:
+        return World()
+    if not isinstance(raw, Located):
+        out.add(data.line_of("world"), "world must be a mapping")
+        return World()
+    for key in raw:
+        if key not in WORLD_KEYS:
+            out.add(raw.line_of(key), f"world: unknown key {key!r} (allowed: {', '.join(WORLD_KEYS)})")
+    world = World()
+    images = _table(out, raw, "images")
+    for sensor, value in images.items():
+        line = images.line_of(sensor)
+        if not _known(out, kb, sensor, line, "world.images"):
+            continue
+        if kb.sensors[sensor].data != "image":
+            out.add(line, f"sensor {sensor!r} does not read images (its data is "
+                    f"{kb.sensors[sensor].data!r})")
+            continue
+        paths = value if isinstance(value, list) else [value]
+        frames = []
+        for item in paths:
+            if not isinstance(item, str):
+                out.add(line, f"world.images.{sensor}: expected a file path, got {item!r}")
+                continue
+            frame = read_image(out, base / item, line, sensor)
+            if frame is not None:
+                frames.append(frame)
+        if frames and len(frames) == len(paths):
+            world = world.with_frames(sensor, frames, [str(base / p) for p in paths])
+    ranges = _table(out, raw, "ranges")
+    for sensor, value in ranges.items():
+        line = ranges.line_of(sensor)
+        if not _known(out, kb, sensor, line, "world.ranges"):
+            continue
+        if kb.sensors[sensor].data != "ranges":
+            out.add(line, f"sensor {sensor!r} does not read range scans (its data is "
+                    f"{kb.sensors[sensor].data!r})")
+            continue
+        if not isinstance(value, str):
+            out.add(line, f"world.ranges.{sensor}: expected a file path, got {value!r}")
+            continue
+        scans = read_ranges(out, base / value, line, sensor)
+        if scans is not None:
+            world = world.with_scans(sensor, scans, str(base / value))
+    selftest = _table(out, raw, "selftest")
+    for sensor, value in selftest.items():
+        line = selftest.line_of(sensor)
+        if not _known(out, kb, sensor, line, "world.selftest"):
+            continue
+        if value not in SELFTEST_OUTCOMES:
+            out.add(line, f"world.selftest.{sensor}: must be pass or fail, got {value!r}")
+            continue
+        world = world.with_selftest(sensor, value)
+    environment = _table(out, raw, "environment")
+    env: dict[str, str] = {}
+    for key, value in environment.items():
+        line = environment.line_of(key)
+        if key not in kb.preconditions:
+            out.add(line, f"pre-condition {key!r} in world.environment is not declared in "
+                    f"{kb.root / 'preconditions.yaml'}")
+        elif value not in PRECONDITION_STATES:
+            out.add(line, f"world.environment.{key}: must be ok or violated, got {value!r}")
+        else:
+            env[key] = value
+    world = world.with_environment(env)
+    if "available" in raw:
+        available = raw["available"]
+        if not isinstance(available, list) or not all(isinstance(s, str) for s in available):
+            out.add(raw.line_of("available"), "world.available must be a list of sensor ids")
+        else:
+            for sensor in available:
+                _known(out, kb, sensor, raw.line_of("available"), "world.available")
+            world = replace(world, available=frozenset(available))
+    return world
+
+
+def _table(out: _Problems, raw: Located, key: str) -> Located:
+    value = raw.get(key)
+    if value is None:
+        empty = Located()
+        empty.key_lines = {}
+        return empty
+    if not isinstance(value, Located):
+        out.add(raw.line_of(key), f"world.{key} must be a mapping of sensor ids")
+        empty = Located()
+        empty.key_lines = {}
+        return empty
+    return value
+
+
+def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str) -> bool:
+    if sensor in kb.sensors:
+        return True
+    out.add(line, f"sensor {sensor!r} in {where} is not declared in {kb.root / 'sensors.yaml'}")
+    return False
+
+
+def read_image(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
+    """An 8-bit gray or BGR image, or a problem saying why the file is not one."""
+    import cv2
+
+    if not path.is_file():
+        out.add(line, f"image file for {sensor} not found: {path}")
+        return None
+    data = np.fromfile(str(path), dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if image is None:
+        out.add(line, f"image file for {sensor} is not a readable image (truncated or not an "
+                f"image): {path}")
+        return None
+    if image.dtype != np.uint8:
+        out.add(line, f"image file for {sensor} is {image.dtype}, expected 8-bit: {path}")
+        return None
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
+        out.add(line, f"image file for {sensor} has shape {image.shape}, expected gray or BGR: {path}")
+        return None
+    if min(image.shape[:2]) < 8:
+        out.add(line, f"image file for {sensor} is {image.shape[1]}x{image.shape[0]}, too small "
+                f"to be a camera frame: {path}")
+        return None
+    return image
+
+
+def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
+    """Range scans: one scan per line, one column per transducer, metres (``#`` comments)."""
+    if not path.is_file():
+        out.add(line, f"range file for {sensor} not found: {path}")
+        return None
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        out.add(line, f"range file for {sensor} cannot be read: {path}: {exc}")
+        return None
+    rows: list[list[float]] = []
+    width = None
+    for number, raw_line in enumerate(text.splitlines(), 1):
+        stripped = raw_line.split("#", 1)[0].strip()
+        if not stripped:
+            continue
+        cells = [c.strip() for c in stripped.split(",")]
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            out.items.append(Problem(str(path), number, f"range scan for {sensor}: not numbers: "
+                                     f"{stripped[:60]!r}"))
+            return None
+        if width is None:
+            width = len(values)
+        elif len(values) != width:
+            out.items.append(Problem(str(path), number, f"range scan for {sensor} has "
+                                     f"{len(values)} columns, expected {width} (one per transducer)"))
+            return None
+        if any(math.isinf(v) for v in values):
+            out.items.append(Problem(str(path), number, f"range scan for {sensor}: infinite range"))
+            return None
+        rows.append(values)
+    if not rows:
+        out.add(line, f"range file for {sensor} holds no scan: {path}")
+        return None
+    return np.asarray(rows, dtype=float)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+# -- expect: a subset of the JSON result ------------------------------------------------------------
+
+
+def compare(expected: Any, actual: Any, where: str = "") -> list[str]:
+    """Differences between an ``expect:`` block and the JSON result; numbers within 0.01."""
+    diffs: list[str] = []
+    label = where or "result"
+    if isinstance(expected, dict):
+        if not isinstance(actual, dict):
+            return [f"{label}: expected a mapping {expected!r}, got {actual!r}"]
+        for key, value in expected.items():
+            if key not in actual:
+                diffs.append(f"{label}.{key}: expected {value!r}, key absent")
+            else:
+                diffs.extend(compare(value, actual[key], f"{where}.{key}" if where else key))
+        return diffs
+    if isinstance(expected, list):
+        if not isinstance(actual, list):
+            return [f"{label}: expected {expected!r}, got {actual!r}"]
+        if len(expected) != len(actual):
+            return [f"{label}: expected {len(expected)} item(s) {expected!r}, got {len(actual)}: "
+                    f"{_short(actual)}"]
+        for index, (e, a) in enumerate(zip(expected, actual)):
+            diffs.extend(compare(e, a, f"{label}[{index}]"))
+        return diffs
+    if isinstance(expected, (int, float)) and not isinstance(expected, bool) \
+            and isinstance(actual, (int, float)) and not isinstance(actual, bool):
+        if abs(float(expected) - float(actual)) > 0.01:
+            diffs.append(f"{label}: expected {expected}, got {actual}")
+        return diffs
+    if expected != actual:
+        diffs.append(f"{label}: expected {expected!r}, got {actual!r}")
+    return diffs
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) < 200 else text[:197] + "..."
+
+
+__all__ = ["Scenario", "compare", "load_scenario", "read_image", "read_ranges"]

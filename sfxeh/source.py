@@ -1,0 +1,112 @@
+"""YAML read safely, with the line of every key and item, so errors can say ``file:line``.
+
+Only YAML's safe tags are accepted (no ``!!python/...``: loading a knowledge base or a scenario must
+not run code), and a key given twice in one mapping is reported instead of silently overriding.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import Problem
+
+
+class Located(dict):  # type: ignore[type-arg]
+    """A mapping that remembers the line of itself and of each key (1-based)."""
+
+    line: int = 0
+    key_lines: dict[str, int]
+
+    def line_of(self, key: str) -> int:
+        return self.key_lines.get(key, self.line)
+
+
+class LocatedList(list):  # type: ignore[type-arg]
+    """A sequence that remembers the line of itself and of each item."""
+
+    line: int = 0
+    item_lines: list[int]
+
+    def line_of(self, index: int) -> int:
+        return self.item_lines[index] if 0 <= index < len(self.item_lines) else self.line
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader building Located containers and recording duplicate keys."""
+
+    duplicates: list[tuple[str, int]]
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> Located:
+    result = Located()
+    result.line = node.start_mark.line + 1
+    result.key_lines = {}
+    loader.flatten_mapping(node)
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if not isinstance(key, (str, int, float, bool)) or key is None:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"mapping key must be a scalar, got {type(key).__name__}",
+                key_node.start_mark,
+            )
+        key = str(key)
+        line = key_node.start_mark.line + 1
+        if key in result:
+            loader.duplicates.append((key, line))
+        result[key] = loader.construct_object(value_node, deep=True)
+        result.key_lines[key] = line
+    return result
+
+
+def _construct_sequence(loader: _Loader, node: yaml.SequenceNode) -> LocatedList:
+    result = LocatedList(loader.construct_object(child, deep=True) for child in node.value)
+    result.line = node.start_mark.line + 1
+    result.item_lines = [child.start_mark.line + 1 for child in node.value]
+    return result
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+
+
+def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]:
+    """Parse one YAML file; problems (syntax, unsafe tags, duplicate keys) come back as a list."""
+    label = label or str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None, [Problem(label, None, "file not found")]
+    except (OSError, UnicodeDecodeError) as exc:
+        return None, [Problem(label, None, f"cannot read: {exc}")]
+    loader = _Loader(text)
+    loader.duplicates = []
+    try:
+        data = loader.get_single_data()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark else None
+        what = exc.problem or str(exc)
+        if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in what:
+            what = f"{what} (only plain YAML is accepted: no Python tags)"
+        return None, [Problem(label, line, f"YAML error: {what}")]
+    except yaml.YAMLError as exc:
+        return None, [Problem(label, None, f"YAML error: {exc}")]
+    finally:
+        loader.dispose()
+    problems = [Problem(label, line, f"key {key!r} is given twice") for key, line in loader.duplicates]
+    return data, problems
+
+
+def line_of(container: Any, key: Any) -> int | None:
+    """The line of ``container[key]`` if the container knows it."""
+    if isinstance(container, Located):
+        return container.line_of(str(key))
+    if isinstance(container, LocatedList) and isinstance(key, int):
+        return container.line_of(key)
+    return getattr(container, "line", None)
+
+
+__all__ = ["Located", "LocatedList", "load_yaml", "line_of"]

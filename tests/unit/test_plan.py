@@ -143,15 +143,6 @@ def test_prune_body():
     check_well_formed(pruned)
 
 
-def test_prune_unknown_body_raises():
-    with pytest.raises(PlanError, match="'lidar-scan'"):
-        prune_body(door_plan(), "lidar-scan")
-    with pytest.raises(PlanError):
-        prune_body(door_plan(), "hallway-door")  # the percept is no body
-    with pytest.raises(PlanError):
-        prune_body(door_plan(), "bw-camera")  # a sensor is no body
-
-
 def test_prune_sensor_from_like_sensors_keeps_the_others():
     plan = door_plan()
     pruned = prune_sensor(plan, "sonar-1")
@@ -173,11 +164,20 @@ def test_prune_last_sensor_removes_the_body():
     check_well_formed(gone)
 
 
-def test_prune_unknown_sensor_raises():
-    with pytest.raises(PlanError, match="'laser'.*'door-3'"):
-        prune_sensor(door_plan(), "laser")
-    with pytest.raises(PlanError):
-        prune_sensor(door_plan(), "edges")  # a description is no sensor
+@pytest.mark.parametrize(
+    "prune, name",
+    [
+        (prune_body, "lidar-scan"),
+        (prune_body, "hallway-door"),  # the percept is no body
+        (prune_body, "bw-camera"),  # a sensor is no body
+        (prune_sensor, "laser"),
+        (prune_sensor, "edges"),  # a description is no sensor
+        (prune_sensor, "hallway-door"),
+    ],
+)
+def test_prune_unknown_raises_naming_it_and_the_plan(prune, name):
+    with pytest.raises(PlanError, match=f"'{name}'.*'door-3'|'door-3'.*'{name}'"):
+        prune(door_plan(), name)
 
 
 def test_pruning_every_body_leaves_an_empty_plan():

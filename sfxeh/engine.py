@@ -324,7 +324,7 @@ class TestRules:
     @Rule(F.Phase(name="test"), AS.cursor << F.Cursor(index=MATCH.i),
           AS.test << F.PlannedTest(index=MATCH.i, kind="diagnostic", target=MATCH.s,
                                       status="pending"),
-          F.Explained(sensor=MATCH.s), salience=20)
+          F.Explained(sensor=MATCH.s), salience=10)
     def skip_explained_diagnostic(self, cursor: Any, test: Any, s: str) -> None:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
@@ -337,7 +337,7 @@ class TestRules:
           AS.test << F.PlannedTest(index=MATCH.i, kind="environment", target=MATCH.p,
                                       status="pending"),
           F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
-          salience=20)
+          salience=10)
     def challenge_without_corroboration(self, cursor: Any, test: Any, p: str, u: str) -> None:
         """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
@@ -375,7 +375,7 @@ class ExplainSuspectsTermination:
     """
 
     @Rule(AS.phase << F.Phase(name="test"), F.EnvironmentChanged(),
-          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=10)
+          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=20)
     def stop_when_changes_explain_every_suspect(self, phase: Any) -> None:
         self._note("stop_when_changes_explain_every_suspect")
         self._set_phase(phase, "classified")
@@ -384,7 +384,7 @@ class ExplainSuspectsTermination:
 class PaperTermination:
     """The paper's termination: stop as soon as an environmental change is confirmed."""
 
-    @Rule(AS.phase << F.Phase(name="test"), F.EnvironmentChanged(), salience=10)
+    @Rule(AS.phase << F.Phase(name="test"), F.EnvironmentChanged(), salience=20)
     def stop_at_first_environmental_change(self, phase: Any) -> None:
         self._note("stop_at_first_environmental_change")
         self._set_phase(phase, "classified")
@@ -406,6 +406,18 @@ class ClassificationRules:
         """No cause found: assume the planner's expectation was wrong (assumption 5)."""
         self._note("assume_errant_expectation")
         self._add_cause("errant_expectation", "errant_expectation", (), "")
+
+    @Rule(F.Phase(name="classified"), AS.test << F.PlannedTest(status="pending"), salience=30)
+    def record_tests_not_run(self, test: Any) -> None:
+        """Testing stopped before these: say so in the trace rather than dropping them."""
+        self._note("record_tests_not_run")
+        if self._deadline_reached:
+            reason = "not run: the handling deadline was reached"
+        elif self.kb.termination == "paper":
+            reason = "not run: testing stops at a confirmed environmental change (paper's rule)"
+        else:
+            reason = "not run: the confirmed environmental changes explain every suspect"
+        self._record(test, "skipped", (), (), (), {}, reason, self._why(test["index"]), 0.0)
 
     classified = _phase_exit("classified", "recover", "classification_complete")
 

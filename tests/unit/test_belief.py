@@ -320,8 +320,8 @@ def test_thousand_random_bodies_stay_valid():
     assert_valid(c)
     assert not any(math.isnan(v) for v in c.belief.as_tuple())
     assert sum(c.belief.as_tuple()) == pytest.approx(1.0, abs=TOL)
-    # The conflict is essentially total but its weight stays finite and equals the sum of the
-    # pairwise weights (a product of the 1 - K_i would have underflowed).
+    # K rounds to 1.0 (the weight is about 490), but the weight stays finite and equals the sum
+    # of the pairwise weights.
     weight = 0.0
     acc: tuple[float, float, float] | None = bodies[0].as_tuple()
     for b in bodies[1:]:
@@ -340,6 +340,15 @@ def test_thousand_uncertain_bodies_do_not_underflow():
     assert c.conflict == 0.0
     assert c.belief.dontknow == pytest.approx(0.99 ** 1000, rel=1e-9)
     assert c.belief.support == pytest.approx(1 - 0.99 ** 1000, rel=1e-9)
+
+
+def test_weight_of_conflict_beyond_float_underflow():
+    # Each new (0.5, 0.5, 0) meets the running (0.5, 0.5, 0) with K_i = 0.5, so 1 - K = 0.5**1999,
+    # far below the smallest float; the weight 1999 * log 2 is still exact.
+    c = combine([Belief(0.5, 0.5, 0.0)] * 2000)
+    assert c.belief.as_tuple() == pytest.approx((0.5, 0.5, 0.0), abs=TOL)
+    assert c.weight_of_conflict == pytest.approx(1999 * math.log(2.0), rel=1e-12)
+    assert c.conflict == 1.0 and not c.total_conflict
 
 
 def test_thousand_bodies_with_one_total_opponent():

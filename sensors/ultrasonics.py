@@ -1,0 +1,347 @@
+"""Ultrasonics sensor module: the sonar-ring diagnostic, and a sonar-ring stand-in from a laser scan.
+
+``diagnostic(query)``
+    One sonar sensor (a ring, or an arc, of transducers) in ``query.sensors``.  ``query.scans[sensor]``
+    is an ``(n_scans, n_transducers)`` float array of ranges in metres, oldest scan first, newest
+    last (a 1-D array is taken as a single scan).  ``query.selftest.get(sensor)`` may be ``"pass"``
+    or ``"fail"``.
+
+    Params and defaults, and why:
+
+    - ``min_range`` 0.15, ``max_range`` 10.0: the Polaroid 6500 ranging module of the paper's
+      Denning ring measures from about 15 cm (the transducer rings down before it can hear an
+      echo) to about 10.7 m; the ring firmware reports "no echo" as the maximum range, 10.0 here.
+    - ``stuck_scans`` 3: a transducer reading exactly the same value in 3 consecutive scans while
+      the others change.  This is the knowledge base's value and it is sensitive: a transducer
+      facing a wall parallel to the robot's path legitimately reads the same distance scan after
+      scan, and at a range resolution of a few centimetres so does one that sees little change.
+      On the real-data stand-in (rings derived from the MIT Killian Court laser log, see
+      ``scenarios/data/README.md``) 30 % of healthy 3-scan windows of the 24-transducer ring show
+      such a run; 13 % of 4-scan windows with ``stuck_scans`` 4, 6 % with 5, 3 % with 6.  A
+      planted stuck transducer is found in every case.  Use 5 or more where the window allows.
+    - ``stuck_others`` 0.5: "the others change" means at least this fraction (and at least one)
+      of the other transducers that were not at max range throughout the run changed within it.
+      When the whole ring is still (the robot has stopped) nothing can be concluded about one
+      transducer, so the stuck test does not fire.
+    - ``max_dropout`` 0.25: a dropout is a reading of NaN or exactly 0 (no measurement).  The
+      ring is faulty when more than a quarter of all readings in the window dropped out.
+
+    Faults (``evidence["fault"]`` the first, ``evidence["faults"]`` all):
+
+    - ``selftest_fail``: the on-board self-test reported ``"fail"``;
+    - ``out_of_range``: a reading (that is not a dropout) is negative, below ``min_range`` or
+      above ``max_range``, in any scan of the window; +inf counts as above, -inf as negative;
+    - ``no_echo``: every transducer of the newest scan reads max range (the ring hears nothing: a
+      dead transmitter, as even an open hallway returns some echoes from its walls);
+    - ``stuck``: see ``stuck_scans``.  Readings at max range are ignored for it, because an open
+      direction legitimately reads max range scan after scan.  A transducer that drops out (NaN
+      or 0) in every scan of the run is stuck too: it is dead;
+    - ``dropout``: see ``max_dropout``.
+
+    Outcome ``confirmed`` (``sensors=(sensor,)``) when any fault is found, else ``denied``.
+    Evidence: ``n_scans``, ``n_transducers``, ``selftest``, ``out_of_range`` (transducer indices),
+    ``out_of_range_count`` (readings), ``no_echo`` (bool), ``at_max_newest`` (count), ``stuck``
+    (indices), ``stuck_values`` (the value each is stuck at, None for NaN), ``stuck_run`` (the
+    length in scans of each one's longest stuck run), ``dropouts`` (indices with any dropout),
+    ``dropout_count``, ``dropout_fraction``.
+
+    No scan array for the sensor in the query gives an ``error`` finding (unless the self-test
+    failed, which confirms the malfunction on its own).  Unlike a camera whose grabber returns no
+    frame, an absent array here means the handler was given no ultrasonic data for this sensor
+    at all: a problem with the query (a scenario without range data, a wrong sensor id), not
+    evidence about the sonar, and calling it a malfunction would prune a sensor on no evidence.
+    An array that is not numeric, not 1-D/2-D, or empty is an ``error`` for the same reason.
+    Bad parameters are an ``error`` too.
+
+``ring_from_laser(ranges, angles, n_transducers, max_range, *, span=None)``
+    A sonar-ring stand-in built from one laser scan, for testing on real range data: each
+    transducer reads the minimum laser range within its angular sector (a sonar reports its
+    first echo within its beam).  See its docstring for the sector layout.
+
+The module is loaded by file path, so it is self-contained: it imports only numpy and
+``sfxeh.sensormodule``.  Nothing here raises on bad data.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from sfxeh.sensormodule import Finding, SensorQuery
+
+DEFAULT_MIN_RANGE = 0.15
+DEFAULT_MAX_RANGE = 10.0
+DEFAULT_STUCK_SCANS = 3
+DEFAULT_STUCK_OTHERS = 0.5
+DEFAULT_MAX_DROPOUT = 0.25
+
+#: Readings within this distance of max_range count as "at max range" (floating-point slack for
+#: values that went through text files); readings more than this above it are out of range.
+MAX_RANGE_TOLERANCE = 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# Helper
+# --------------------------------------------------------------------------------------------
+
+
+def ring_from_laser(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    n_transducers: int,
+    max_range: float,
+    *,
+    span: tuple[float, float] | None = None,
+) -> np.ndarray:
+    """A sonar-ring reading from one laser scan: per transducer, the minimum range in its sector.
+
+    Layout: the angular interval ``span = (low, high)`` (radians, in the laser's frame, angles
+    increasing counter-clockwise, so from the robot's right to its left for a forward-facing
+    laser) is cut into ``n_transducers`` equal sectors; transducer ``i`` covers
+    ``[low + i*w, low + (i+1)*w)`` with ``w = (high - low) / n_transducers``.  A beam on a
+    boundary (to within 1e-9 of a sector, so that rounding in the logged angles does not decide)
+    belongs to the sector above it; the last sector also takes a beam exactly at ``high``.
+    Transducer 0 is the rightmost.  By default the span is the beams' own extent padded by half
+    the beam step on either side, so every beam has its full angular bin: for the Killian log's
+    180 beams at 1 degree from -90 degrees that is [-90.5, 89.5) degrees, and 24 transducers get
+    7.5 degrees each, alternately 7 and 8 beams (transducer 0: beams 0-6, 1: beams 7-14, ...).
+    This squeezes a 24-transducer ring into the laser's half circle (the real Polaroid ring
+    spaces 24 transducers 15 degrees apart all round); pass ``span=(-pi, pi)`` for a full circle,
+    where the sectors behind the laser have no beam and read ``max_range``.
+
+    Beams that are not finite or not positive are invalid (no measurement) and ignored; beams
+    beyond ``max_range`` read ``max_range``.  A sector with no valid beam reads ``max_range``, as a
+    sonar that hears no echo does.  Beams outside the span are ignored.
+
+    Returns a float64 array of ``n_transducers`` ranges in metres.  Raises ``ValueError`` for
+    mismatched or non-1-D inputs, ``n_transducers < 1``, a non-positive ``max_range`` or an empty
+    span; this is a data-preparation helper, not a sensor-module function.
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    a = np.asarray(angles, dtype=np.float64)
+    if r.ndim != 1 or a.shape != r.shape:
+        raise ValueError(f"ranges and angles must be 1-D of one length, got {r.shape} and {a.shape}")
+    if not isinstance(n_transducers, (int, np.integer)) or n_transducers < 1:
+        raise ValueError(f"n_transducers must be a positive int, got {n_transducers!r}")
+    if not (math.isfinite(max_range) and max_range > 0):
+        raise ValueError(f"max_range must be positive, got {max_range!r}")
+    if span is None:
+        finite = a[np.isfinite(a)]
+        if finite.size == 0:
+            raise ValueError("no finite beam angle to derive the span from")
+        steps = np.diff(np.unique(finite))
+        half = float(np.median(steps)) / 2 if steps.size else 0.5 * math.pi / 180
+        low, high = float(finite.min()) - half, float(finite.max()) + half
+    else:
+        low, high = float(span[0]), float(span[1])
+    if not (math.isfinite(low) and math.isfinite(high) and high > low):
+        raise ValueError(f"span must be an increasing pair of angles, got {(low, high)!r}")
+
+    width = (high - low) / int(n_transducers)
+    ring = np.full(int(n_transducers), float(max_range))
+    inside = np.isfinite(a) & (a >= low) & (a <= high)
+    valid = inside & np.isfinite(r) & (r > 0)
+    position = (a[valid] - low) / width
+    sector = np.minimum(np.floor(position + 1e-9).astype(np.int64), int(n_transducers) - 1)
+    np.minimum.at(ring, sector, np.minimum(r[valid], float(max_range)))
+    return ring
+
+
+# --------------------------------------------------------------------------------------------
+# Internals
+# --------------------------------------------------------------------------------------------
+
+
+def _number(params: Mapping[str, Any], name: str, default: float) -> float:
+    value = params.get(name, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"parameter {name} must be a number, got {value!r}")
+    return float(value)
+
+
+def _params(params: Mapping[str, Any]) -> tuple[float, float, int, float, float]:
+    min_range = _number(params, "min_range", DEFAULT_MIN_RANGE)
+    max_range = _number(params, "max_range", DEFAULT_MAX_RANGE)
+    stuck_scans = params.get("stuck_scans", DEFAULT_STUCK_SCANS)
+    stuck_others = _number(params, "stuck_others", DEFAULT_STUCK_OTHERS)
+    max_dropout = _number(params, "max_dropout", DEFAULT_MAX_DROPOUT)
+    if not 0 <= min_range < max_range:
+        raise ValueError(f"need 0 <= min_range < max_range, got {min_range:g} and {max_range:g}")
+    if isinstance(stuck_scans, bool) or not isinstance(stuck_scans, int) or stuck_scans < 2:
+        raise ValueError(f"parameter stuck_scans must be an int >= 2, got {stuck_scans!r}")
+    if not 0 <= stuck_others <= 1:
+        raise ValueError(f"parameter stuck_others must be in [0, 1], got {stuck_others:g}")
+    if not 0 <= max_dropout <= 1:
+        raise ValueError(f"parameter max_dropout must be in [0, 1], got {max_dropout:g}")
+    return min_range, max_range, stuck_scans, stuck_others, max_dropout
+
+
+def _scans(raw: object) -> tuple[np.ndarray | None, str]:
+    """The scans as a 2-D float64 array, or None and why not."""
+    if raw is None:
+        return None, "no scans"
+    try:
+        array = np.asarray(raw)
+    except Exception as exc:  # ragged nested lists and the like
+        return None, f"scans are not an array ({type(exc).__name__})"
+    if array.dtype.kind not in "iuf":
+        return None, f"scans have dtype {array.dtype}, not numbers"
+    if array.ndim == 1:
+        array = array[np.newaxis, :]
+    if array.ndim != 2:
+        return None, f"scans have {array.ndim} dimensions (expected (n_scans, n_transducers))"
+    if array.size == 0:
+        return None, f"scans are empty (shape {array.shape})"
+    return array.astype(np.float64, copy=False), ""
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Elementwise equality where NaN equals NaN."""
+    return (a == b) | (np.isnan(a) & np.isnan(b))
+
+
+def _stuck(
+    x: np.ndarray, at_max: np.ndarray, stuck_scans: int, stuck_others: float
+) -> dict[int, tuple[float, int]]:
+    """Stuck transducers: index -> (value, length of its longest qualifying run)."""
+    n_scans, n_transducers = x.shape
+    found: dict[int, tuple[float, int]] = {}
+    if n_scans < stuck_scans:
+        return found
+    # repeat[t, j]: scan t repeats scan t-1 for transducer j, at a reading that is not max range.
+    repeat = _same(x[1:], x[:-1]) & ~at_max[1:]
+    for j in np.flatnonzero(repeat.sum(axis=0) >= stuck_scans - 1):
+        t = 0
+        while t < n_scans - 1:
+            if not repeat[t, j]:
+                t += 1
+                continue
+            start = t
+            while t < n_scans - 1 and repeat[t, j]:
+                t += 1
+            first, last = start, t  # scans first..last (inclusive) all read the same
+            length = last - first + 1
+            if length < stuck_scans:
+                continue
+            window = x[first : last + 1]
+            others = np.ones(n_transducers, dtype=bool)
+            others[j] = False
+            eligible = others & ~at_max[first : last + 1].all(axis=0)
+            changed = eligible & ~_same(window, window[:1]).all(axis=0)
+            needed = max(1, math.ceil(stuck_others * int(eligible.sum())))
+            if int(changed.sum()) >= needed and length > found.get(int(j), (0.0, 0))[1]:
+                found[int(j)] = (float(x[first, j]), length)
+    return found
+
+
+# --------------------------------------------------------------------------------------------
+# Sensor-module function
+# --------------------------------------------------------------------------------------------
+
+
+def diagnostic(query: SensorQuery) -> Finding:
+    """Diagnose the one sonar sensor in ``query.sensors`` from its scans and self-test.
+
+    See the module docstring for params, faults, evidence keys and the missing-data policy.
+    """
+    sensors = tuple(query.sensors)
+    if len(sensors) != 1 or not isinstance(sensors[0], str):
+        return Finding("error", reason=f"a diagnostic examines exactly one sensor, got {sensors!r}")
+    sensor = sensors[0]
+    params = query.params if isinstance(query.params, Mapping) else {}
+    try:
+        min_range, max_range, stuck_scans, stuck_others, max_dropout = _params(params)
+    except ValueError as exc:
+        return Finding("error", reason=str(exc))
+
+    selftest_map = query.selftest if isinstance(query.selftest, Mapping) else {}
+    selftest = selftest_map.get(sensor)
+    selftest = selftest if isinstance(selftest, str) else None
+    faults: list[tuple[str, str]] = []
+    evidence: dict[str, Any] = {"selftest": selftest}
+    if selftest == "fail":
+        faults.append(("selftest_fail", "on-board self-test failed"))
+
+    scans_map = query.scans if isinstance(query.scans, Mapping) else {}
+    x, why = _scans(scans_map.get(sensor))
+    if x is None:
+        if faults:
+            evidence["fault"], evidence["faults"] = "selftest_fail", ["selftest_fail"]
+            return Finding("confirmed", (sensor,), (), evidence, f"{sensor}: on-board self-test failed")
+        return Finding(
+            "error",
+            (),
+            (),
+            evidence,
+            f"{sensor}: {why}: the query carries no usable range data for this sensor, "
+            "which says nothing about whether it works",
+        )
+
+    n_scans, n_transducers = x.shape
+    evidence.update(n_scans=n_scans, n_transducers=n_transducers)
+    nan = np.isnan(x)
+    dropout = nan | (x == 0)
+    at_max = ~nan & (np.abs(x - max_range) <= MAX_RANGE_TOLERANCE)
+    with np.errstate(invalid="ignore"):
+        out = ~dropout & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
+
+    out_idx = np.flatnonzero(out.any(axis=0))
+    evidence["out_of_range"] = [int(i) for i in out_idx]
+    evidence["out_of_range_count"] = int(out.sum())
+    if out_idx.size:
+        values = x[out]
+        faults.append(
+            (
+                "out_of_range",
+                f"{int(out.sum())} reading(s) outside [{min_range:g}, {max_range:g}] m on transducer(s) "
+                f"{', '.join(map(str, out_idx))} (from {float(values.min()):g} to {float(values.max()):g})",
+            )
+        )
+
+    at_max_newest = int(at_max[-1].sum())
+    evidence["at_max_newest"] = at_max_newest
+    evidence["no_echo"] = at_max_newest == n_transducers
+    if evidence["no_echo"]:
+        faults.append(("no_echo", f"all {n_transducers} transducers read max range {max_range:g} m: no echoes"))
+
+    stuck = _stuck(x, at_max, stuck_scans, stuck_others)
+    evidence["stuck"] = sorted(stuck)
+    evidence["stuck_values"] = [
+        None if math.isnan(stuck[j][0]) else stuck[j][0] for j in sorted(stuck)
+    ]
+    evidence["stuck_run"] = [stuck[j][1] for j in sorted(stuck)]
+    if stuck:
+        described = ", ".join(
+            f"{j} at {stuck[j][0]:g} m for {stuck[j][1]} scans" for j in sorted(stuck)
+        )
+        faults.append(("stuck", f"stuck transducer(s) while the others change: {described}"))
+
+    dropout_count = int(dropout.sum())
+    fraction = dropout_count / x.size
+    evidence["dropouts"] = [int(i) for i in np.flatnonzero(dropout.any(axis=0))]
+    evidence["dropout_count"] = dropout_count
+    evidence["dropout_fraction"] = round(fraction, 4)
+    if fraction > max_dropout:
+        faults.append(
+            ("dropout", f"{fraction:.0%} of readings dropped out (NaN or 0), more than {max_dropout:.0%}")
+        )
+
+    if faults:
+        evidence["fault"] = faults[0][0]
+        evidence["faults"] = [code for code, _ in faults]
+        return Finding(
+            "confirmed", (sensor,), (), evidence, f"{sensor}: " + "; ".join(t for _, t in faults)
+        )
+    return Finding(
+        "denied",
+        (),
+        (),
+        evidence,
+        f"{sensor} works: {n_scans} scan(s) of {n_transducers} transducers in range, "
+        f"{at_max_newest} open (max range) in the newest, {fraction:.0%} dropouts, none stuck",
+    )
+
+
+__all__ = ["diagnostic", "ring_from_laser"]

@@ -1,0 +1,407 @@
+"""camera.py: the light-intensity challenge, the camera diagnostic and the darkening helpers,
+on real photographs (scikit-image) and on the shipped scenario images."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from sfxeh.sensormodule import FINDINGS, Finding, call, resolve
+
+CAMERAS = ("bw_camera", "color_camera")
+
+
+def challenge(camera, query, expected, bw, color, **params):
+    frames = {"bw_camera": [bw], "color_camera": [color]}
+    return camera.intensity_challenge(
+        query(CAMERAS, frames=frames, params={"expected": expected, **params})
+    )
+
+
+def diagnose(camera, query, frames, sensor="bw_camera", **params):
+    return camera.diagnostic(query(sensor, frames={sensor: frames}, params=params))
+
+
+# ------------------------------------------------------------------------------------------
+# Helpers
+# ------------------------------------------------------------------------------------------
+
+
+def test_histogram_compression_maps_the_range_linearly(camera):
+    ramp = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    out = camera.histogram_compression(ramp, 0.75)
+    assert out.dtype == np.uint8 and out.shape == ramp.shape
+    assert out.min() == 0 and out.max() == round(255 * 0.75)
+    assert np.all(np.diff(out.ravel().astype(int)) >= 0)  # monotone
+    assert np.abs(out.astype(float) - ramp * 0.75).max() <= 0.5  # rounded to nearest
+
+
+def test_histogram_compression_keeps_colour_layout(camera, photos):
+    out = camera.histogram_compression(photos["color"], 0.5)
+    assert out.shape == photos["color"].shape
+    assert np.abs(out.astype(float) - photos["color"] * 0.5).max() <= 0.5
+
+
+@pytest.mark.parametrize("factor", [-0.1, 1.5, float("nan"), "0.5", None])
+def test_histogram_compression_refuses_bad_factors(camera, factor):
+    with pytest.raises(ValueError):
+        camera.histogram_compression(np.zeros((4, 4), np.uint8), factor)
+
+
+def test_histogram_compression_refuses_non_uint8(camera):
+    with pytest.raises(ValueError):
+        camera.histogram_compression(np.zeros((4, 4), np.float32), 0.5)
+
+
+def test_darken_is_two_compressions(camera, photos):
+    twice = camera.histogram_compression(camera.histogram_compression(photos["bw"], 0.75), 0.75)
+    assert np.array_equal(camera.darken(photos["bw"]), twice)
+    assert np.array_equal(camera.darken(photos["bw"], 0), photos["bw"])
+    assert camera.darken(photos["bw"], 0) is not photos["bw"]
+    # Two compressions by 0.75 scale the mean by about 0.5625, to near the paper's 72.09.
+    assert camera.darken(photos["bw"]).mean() == pytest.approx(photos["bw"].mean() * 0.5625, abs=0.5)
+    assert 70 < camera.darken(photos["bw"]).mean() < 75
+
+
+@pytest.mark.parametrize("compressions", [-1, 1.5, True])
+def test_darken_refuses_bad_counts(camera, photos, compressions):
+    with pytest.raises(ValueError):
+        camera.darken(photos["bw"], compressions)
+
+
+# ------------------------------------------------------------------------------------------
+# Intensity challenge
+# ------------------------------------------------------------------------------------------
+
+
+def test_lit_photographs_pass(camera, query, expected, photos):
+    finding = challenge(camera, query, expected, photos["bw"], photos["color"])
+    assert finding.outcome == "denied"
+    assert finding.sensors == () and finding.inconclusive == ()
+    assert finding.evidence["bitmask"] == 0
+    assert finding.evidence["thresholds"] == {"bw_camera": 110, "color_camera": 100}
+    # cv2 gray conversion and mean, to 3 decimals
+    gray = cv2.cvtColor(photos["color"], cv2.COLOR_BGR2GRAY)
+    assert finding.evidence["mean"] == {
+        "bw_camera": round(cv2.mean(photos["bw"])[0], 3),
+        "color_camera": round(cv2.mean(gray)[0], 3),
+    }
+    assert "bw_camera mean 129.06 >= 110" in finding.reason
+
+
+def test_darkened_bw_violates_with_the_papers_bitmask(camera, query, expected, photos):
+    finding = challenge(camera, query, expected, camera.darken(photos["bw"]), photos["color"])
+    assert finding.outcome == "confirmed"
+    assert finding.sensors == ("bw_camera",)
+    assert finding.evidence["bitmask"] == 0x2
+    assert finding.evidence["mean"]["bw_camera"] < 110
+    assert "bw_camera mean 72." in finding.reason and "< 110 (0x2)" in finding.reason
+
+
+def test_both_darkened_violate(camera, query, expected, photos):
+    finding = challenge(
+        camera, query, expected, camera.darken(photos["bw"]), camera.darken(photos["color"])
+    )
+    assert finding.outcome == "confirmed"
+    assert finding.sensors == CAMERAS
+    assert finding.evidence["bitmask"] == 0x6
+
+
+def test_the_papers_scenario_from_the_shipped_images(camera, query, expected, scenario_image):
+    """Figure 5b: b&w 72.09 < 110 violates, colour 113.09 (auto-gain) passes: returnval 0x2."""
+    finding = challenge(
+        camera,
+        query,
+        expected,
+        scenario_image("door_dark_bw.png"),
+        scenario_image("door_dark_color.png"),
+    )
+    assert finding.outcome == "confirmed"
+    assert finding.sensors == ("bw_camera",)
+    assert finding.evidence["bitmask"] == 0x2
+    assert finding.evidence["mean"]["bw_camera"] == pytest.approx(72.09, abs=1.0)
+    assert finding.evidence["mean"]["color_camera"] == pytest.approx(113.09, abs=0.5)
+
+
+def test_shipped_lit_images_pass(camera, query, expected, scenario_image):
+    finding = challenge(
+        camera, query, expected, scenario_image("door_bw.png"), scenario_image("door_color.png")
+    )
+    assert finding.outcome == "denied"
+
+
+def test_constant_frame_is_inconclusive_not_dark(camera, query, expected, photos, scenario_image):
+    blank = scenario_image("door_blank_bw.png")
+    finding = challenge(camera, query, expected, blank, photos["color"])
+    assert finding.outcome == "inconclusive"
+    assert finding.inconclusive == ("bw_camera",) and finding.sensors == ()
+    assert finding.evidence["bitmask"] == 0
+    assert "constant" in finding.evidence["problems"]["bw_camera"]
+    assert finding.evidence["mean"]["bw_camera"] == 0.0
+
+
+def test_mid_grey_constant_frame_is_inconclusive_too(camera, query, expected, photos):
+    grey = np.full_like(photos["bw"], 200)
+    finding = challenge(camera, query, expected, grey, photos["color"])
+    assert finding.outcome == "inconclusive" and finding.inconclusive == ("bw_camera",)
+
+
+def test_a_violation_wins_over_an_inconclusive_camera(camera, query, expected, photos):
+    blank = np.zeros_like(photos["color"])
+    finding = challenge(camera, query, expected, camera.darken(photos["bw"]), blank)
+    assert finding.outcome == "confirmed"
+    assert finding.sensors == ("bw_camera",) and finding.inconclusive == ("color_camera",)
+    assert finding.evidence["bitmask"] == 0x2
+
+
+@pytest.mark.parametrize(
+    "frames",
+    [
+        None,
+        [],
+        [None],
+        [np.zeros((0, 0), np.uint8)],
+        [np.zeros((8, 8), np.float32)],
+        [np.zeros((8, 8, 2), np.uint8)],
+        [np.zeros((2, 8, 8, 3), np.uint8)],
+        ["door.png"],
+        np.zeros((8, 8, 3), np.uint8),
+    ],
+    ids=["none", "empty-list", "none-frame", "empty", "float", "2-channel", "4-d", "string", "bare-array"],
+)
+def test_missing_or_unreadable_frame_is_inconclusive(camera, query, expected, photos, frames):
+    q = query(CAMERAS, frames={"bw_camera": frames, "color_camera": [photos["color"]]},
+              params={"expected": expected})
+    finding = camera.intensity_challenge(q)
+    assert finding.outcome == "inconclusive"
+    assert finding.inconclusive == ("bw_camera",)
+    assert "bw_camera" in finding.evidence["problems"]
+
+
+def test_missing_frames_key(camera, query, expected, photos):
+    q = query(CAMERAS, frames={"color_camera": [photos["color"]]}, params={"expected": expected})
+    assert camera.intensity_challenge(q).inconclusive == ("bw_camera",)
+
+
+def test_only_the_current_frame_counts(camera, query, expected, photos):
+    q = query(("bw_camera",), frames={"bw_camera": [np.zeros_like(photos["bw"]), photos["bw"]]},
+              params={"expected": expected})
+    assert camera.intensity_challenge(q).outcome == "denied"
+
+
+def test_bgra_and_single_channel_frames(camera, query, expected, photos):
+    bgra = cv2.cvtColor(photos["color"], cv2.COLOR_BGR2BGRA)
+    one = camera.darken(photos["bw"])[:, :, np.newaxis]
+    finding = challenge(camera, query, expected, one, bgra)
+    assert finding.outcome == "confirmed" and finding.sensors == ("bw_camera",)
+
+
+def test_non_contiguous_views(camera, query, expected, photos):
+    finding = challenge(camera, query, expected, photos["bw"][:, ::2], photos["color"][::2, ::3])
+    assert finding.outcome == "denied"
+
+
+def test_violator_without_a_bit(camera, query, expected, photos):
+    q = query(CAMERAS, frames={"bw_camera": [camera.darken(photos["bw"])],
+                               "color_camera": [photos["color"]]},
+              params={"expected": expected}, bits={"color_camera": 4})
+    finding = camera.intensity_challenge(q)
+    assert finding.outcome == "confirmed" and finding.evidence["bitmask"] == 0
+    assert finding.evidence["missing_bits"] == ["bw_camera"]
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"expected": None},
+        {"expected": {"bw_camera": {"min": 110}}},
+        {"expected": {"bw_camera": {"min": "110"}, "color_camera": {"min": 100}}},
+        {"expected": {"bw_camera": 110, "color_camera": 100}},
+        {"expected": {"bw_camera": {"min": 110}, "color_camera": {"min": 100}}, "min_std": -1},
+    ],
+)
+def test_bad_params_are_an_error(camera, query, photos, params):
+    q = query(CAMERAS, frames={"bw_camera": [photos["bw"]], "color_camera": [photos["color"]]},
+              params=params)
+    assert camera.intensity_challenge(q).outcome == "error"
+
+
+def test_no_cameras_is_an_error(camera, query, expected):
+    assert camera.intensity_challenge(query((), params={"expected": expected})).outcome == "error"
+
+
+def test_min_std_param(camera, query, expected, photos):
+    # A real photograph counts as constant only with an absurd min_std.
+    finding = challenge(camera, query, expected, photos["bw"], photos["color"], min_std=100)
+    assert finding.outcome == "inconclusive" and finding.inconclusive == CAMERAS
+
+
+# ------------------------------------------------------------------------------------------
+# Diagnostic
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("which", ["bw", "color"])
+def test_working_camera_is_denied(camera, query, photos, which):
+    image = photos[which]
+    # two consecutive frames of a camera panning by one pixel
+    frames = [image[:-1, :-1], image[1:, 1:]]
+    finding = diagnose(camera, query, frames)
+    assert finding.outcome == "denied", finding.reason
+    assert finding.evidence["mad"] > 0
+
+
+@pytest.mark.parametrize("which", ["bw", "color"])
+def test_dim_photograph_is_not_a_malfunction(camera, query, photos, which):
+    dark = camera.darken(photos[which])
+    finding = diagnose(camera, query, [dark])
+    assert finding.outcome == "denied", finding.reason
+    assert finding.evidence["mean"] < 75
+
+
+def test_shipped_dark_and_lit_images_are_not_malfunctions(camera, query, scenario_image):
+    for name in ("door_bw.png", "door_color.png", "door_dark_bw.png", "door_dark_color.png"):
+        assert diagnose(camera, query, [scenario_image(name)]).outcome == "denied", name
+
+
+def test_blank_camera_is_a_malfunction(camera, query, scenario_image):
+    finding = diagnose(camera, query, [scenario_image("door_blank_bw.png")])
+    assert finding.outcome == "confirmed" and finding.sensors == ("bw_camera",)
+    assert finding.evidence["fault"] == "constant"
+
+
+def test_constant_grey_is_a_malfunction(camera, query, photos):
+    finding = diagnose(camera, query, [np.full_like(photos["color"], 128)], sensor="color_camera")
+    assert finding.outcome == "confirmed" and finding.sensors == ("color_camera",)
+    assert finding.evidence["fault"] == "constant"
+
+
+@pytest.mark.parametrize("which", ["bw", "color"])
+def test_saturated_camera_is_a_malfunction(camera, query, photos, which):
+    # the real photograph, overexposed: gain 4 blows out most of it
+    blown = cv2.convertScaleAbs(photos[which], alpha=4.0)
+    finding = diagnose(camera, query, [blown])
+    assert finding.outcome == "confirmed"
+    assert finding.evidence["fault"] == "saturated"
+    assert finding.evidence["saturated"] > 0.5
+
+
+def test_max_saturated_param(camera, query, photos):
+    blown = cv2.convertScaleAbs(photos["bw"], alpha=4.0)
+    assert diagnose(camera, query, [blown], max_saturated=0.99).outcome == "denied"
+
+
+def test_all_white_is_constant_and_saturated(camera, query, photos):
+    finding = diagnose(camera, query, [np.full_like(photos["bw"], 255)])
+    assert finding.evidence["faults"] == ["constant", "saturated"]
+
+
+@pytest.mark.parametrize("which", ["bw", "color"])
+def test_frozen_camera_is_a_malfunction(camera, query, photos, which):
+    frames = [photos[which][1:, 1:], photos[which].copy(), photos[which].copy()]
+    finding = diagnose(camera, query, frames)
+    assert finding.outcome == "confirmed"
+    assert finding.evidence["fault"] == "frozen" and finding.evidence["mad"] == 0.0
+
+
+def test_frozen_mad_param(camera, query, photos):
+    noisy = photos["bw"].copy()
+    noisy[::7, ::7] ^= 1  # a little sensor noise
+    frames = [photos["bw"], noisy]
+    assert diagnose(camera, query, frames).outcome == "denied"
+    assert diagnose(camera, query, frames, frozen_mad=0.1).evidence["fault"] == "frozen"
+
+
+def test_frozen_test_needs_comparable_frames(camera, query, photos):
+    finding = diagnose(camera, query, [photos["bw"][:100], photos["bw"]])
+    assert finding.outcome == "denied"
+    assert "skipped" in finding.evidence["frozen_test"]
+    finding = diagnose(camera, query, [None, photos["bw"]])
+    assert finding.outcome == "denied"
+
+
+@pytest.mark.parametrize(
+    "frames, fault",
+    [
+        (None, "no_frame"),
+        ([], "no_frame"),
+        ([None], "unreadable"),
+        (["image.png"], "unreadable"),
+        ([np.zeros((0, 640), np.uint8)], "unreadable"),
+        ([np.zeros((48, 64), np.float64)], "unreadable"),
+        ([np.zeros((48, 64), np.uint16)], "unreadable"),
+        ([np.zeros((48, 64, 2), np.uint8)], "unreadable"),
+        ([np.zeros((48, 64, 3, 1), np.uint8)], "unreadable"),
+        ([np.zeros(64, np.uint8)], "unreadable"),
+        (np.zeros((48, 64, 3), np.uint8), "unreadable"),
+    ],
+)
+def test_no_or_unreadable_frame_is_a_malfunction(camera, query, frames, fault):
+    finding = diagnose(camera, query, frames)
+    assert finding.outcome == "confirmed" and finding.sensors == ("bw_camera",)
+    assert finding.evidence["fault"] == fault
+
+
+def test_unreadable_after_good_frames(camera, query, photos):
+    finding = diagnose(camera, query, [photos["bw"], photos["bw"].astype(np.float32)])
+    assert finding.evidence["fault"] == "unreadable"
+
+
+def test_diagnostic_needs_one_sensor(camera, query, photos):
+    frames = {"bw_camera": [photos["bw"]], "color_camera": [photos["color"]]}
+    assert camera.diagnostic(query(CAMERAS, frames=frames)).outcome == "error"
+    assert camera.diagnostic(query((), frames=frames)).outcome == "error"
+
+
+@pytest.mark.parametrize(
+    "params", [{"min_std": "2"}, {"max_saturated": 2}, {"saturated_level": 0}, {"frozen_mad": -1}]
+)
+def test_diagnostic_bad_params_are_an_error(camera, query, photos, params):
+    assert diagnose(camera, query, [photos["bw"]], **params).outcome == "error"
+
+
+# ------------------------------------------------------------------------------------------
+# Robustness and the interface
+# ------------------------------------------------------------------------------------------
+
+images = st.one_of(
+    hnp.arrays(np.uint8, hnp.array_shapes(min_dims=2, max_dims=2, min_side=1, max_side=24)),
+    hnp.arrays(np.uint8, st.tuples(st.integers(1, 24), st.integers(1, 24), st.sampled_from([1, 3, 4]))),
+    hnp.arrays(np.uint8, hnp.array_shapes(min_dims=1, max_dims=4, min_side=0, max_side=6)),
+    hnp.arrays(np.float64, hnp.array_shapes(min_dims=2, max_dims=3, min_side=1, max_side=6)),
+    st.none(),
+    st.text(max_size=3),
+)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(frames=st.lists(images, max_size=3))
+def test_never_raises(camera, query, expected, frames):
+    all_frames = {"bw_camera": frames, "color_camera": frames}
+    for finding in (
+        camera.intensity_challenge(query(CAMERAS, frames=all_frames, params={"expected": expected})),
+        camera.diagnostic(query("bw_camera", frames=all_frames)),
+    ):
+        assert isinstance(finding, Finding) and finding.outcome in FINDINGS
+        assert finding.outcome != "error"  # bad data is never an error, only bad params are
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(image=hnp.arrays(np.uint8, st.tuples(st.integers(1, 32), st.integers(1, 32))),
+       factor=st.floats(0, 1))
+def test_compression_never_brightens(camera, image, factor):
+    assert np.all(camera.histogram_compression(image, factor) <= image)
+
+
+@pytest.mark.parametrize("reference", ["camera:intensity_challenge", "camera:diagnostic"])
+def test_the_knowledge_base_can_resolve_them(reference, photos, query, expected, sensors_root):
+    function = resolve(reference, [sensors_root])
+    frames = {"bw_camera": [photos["bw"]], "color_camera": [photos["color"]]}
+    sensors = CAMERAS if reference.endswith("challenge") else ("bw_camera",)
+    finding = call(function, query(sensors, frames=frames, params={"expected": expected}))
+    assert finding.outcome == "denied"

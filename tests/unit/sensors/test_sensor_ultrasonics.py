@@ -1,0 +1,332 @@
+"""ultrasonics.py: the sonar diagnostic and ring_from_laser, on sonar rings derived from the real
+MIT Killian Court laser log (rtb-data) and on the shipped range files."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from sfxeh.sensormodule import FINDINGS, Finding, call, resolve
+
+#: The knowledge base's parameters (knowledge/hallway_door/diagnostics.yaml).
+PARAMS = {"min_range": 0.15, "max_range": 10.0, "stuck_scans": 3, "max_dropout": 0.25}
+
+
+def diagnose(ultrasonics, query, scans, sensor="ultrasonics", selftest=None, **params):
+    return ultrasonics.diagnostic(
+        query(
+            sensor,
+            scans={} if scans is None else {sensor: scans},
+            selftest={} if selftest is None else {sensor: selftest},
+            params={**PARAMS, **params},
+        )
+    )
+
+
+@pytest.fixture(scope="module")
+def healthy(rings, make_data):
+    """Six consecutive real rings the diagnostic accepts (the window of ring.csv), and a second,
+    later, healthy window from another part of the building."""
+    first = make_data.healthy_window(rings)
+    later = 1000 + make_data.healthy_window(rings[1000:])
+    return rings[first : first + 6], rings[later : later + 6]
+
+
+# ------------------------------------------------------------------------------------------
+# ring_from_laser
+# ------------------------------------------------------------------------------------------
+
+
+def test_killian_log_is_what_we_think(killian):
+    assert killian.ranges.shape == (3873, 180)
+    assert killian.max_range == 50.0
+    assert math.degrees(killian.angles[0]) == pytest.approx(-90, abs=1e-4)
+    assert math.degrees(killian.angles[-1]) == pytest.approx(89, abs=0.01)
+    assert np.all(np.isfinite(killian.ranges)) and killian.ranges.min() > 0.15
+
+
+def test_ring_is_the_sector_minimum(ultrasonics, killian):
+    # Beam k (at -90 + k degrees) lies in [-90.5 + 7.5 i, -90.5 + 7.5 (i + 1)), in beam units
+    # (k + 0.5) / 7.5, so its transducer is (2k + 1) // 15 (boundary beams go to the upper one).
+    sector = (2 * np.arange(180) + 1) // 15
+    for scan in killian.ranges[::97]:
+        ring = ultrasonics.ring_from_laser(scan, killian.angles, 24, 10.0)
+        assert ring.shape == (24,)
+        for i in range(24):
+            inside = sector == i
+            assert inside.sum() == (7 if i % 2 == 0 else 8)
+            assert ring[i] == min(scan[inside].min(), 10.0)
+
+
+def test_ring_layout_right_to_left(ultrasonics, killian):
+    scan = np.full(180, 30.0)
+    scan[0] = 1.0  # rightmost beam, -90 degrees
+    scan[-1] = 2.0  # leftmost beam, +89 degrees
+    ring = ultrasonics.ring_from_laser(scan, killian.angles, 24, 10.0)
+    assert ring[0] == 1.0 and ring[-1] == 2.0 and np.all(ring[1:-1] == 10.0)
+
+
+def test_ring_invalid_beams_and_empty_sectors(ultrasonics, killian):
+    scan = killian.ranges[0].copy()
+    scan[:8] = [np.nan, 0.0, -1.0, np.inf, 60.0, np.nan, 0.0, np.nan]  # sector 0, none valid
+    ring = ultrasonics.ring_from_laser(scan, killian.angles, 24, 10.0)
+    assert ring[0] == 10.0
+    full = ultrasonics.ring_from_laser(killian.ranges[0], killian.angles, 24, 10.0, span=(-math.pi, math.pi))
+    # the laser sees only the front half: the rear sectors hear nothing, the front ones are the
+    # 12-transducer ring over the laser's half circle
+    assert np.all(full[:6] == 10.0) and np.all(full[18:] == 10.0)
+    front = ultrasonics.ring_from_laser(killian.ranges[0], killian.angles, 12, 10.0, span=(-math.pi / 2, math.pi / 2))
+    assert np.array_equal(full[6:18], front)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        (np.ones(3), np.ones(4), 24, 10.0),
+        (np.ones((2, 3)), np.ones((2, 3)), 24, 10.0),
+        (np.ones(3), np.arange(3.0), 0, 10.0),
+        (np.ones(3), np.arange(3.0), 24, -1.0),
+        (np.ones(3), np.full(3, np.nan), 24, 10.0),
+    ],
+)
+def test_ring_refuses_bad_input(ultrasonics, args):
+    with pytest.raises(ValueError):
+        ultrasonics.ring_from_laser(*args)
+
+
+# ------------------------------------------------------------------------------------------
+# Healthy real data
+# ------------------------------------------------------------------------------------------
+
+
+def test_real_consecutive_scans_are_denied(ultrasonics, query, healthy):
+    for window in healthy:
+        for scans in (window, window[:, :12], window[:, 12:], window[-3:], window[-1]):
+            finding = diagnose(ultrasonics, query, scans)
+            assert finding.outcome == "denied", finding.reason
+            assert finding.evidence["stuck"] == [] and finding.evidence["out_of_range"] == []
+
+
+def test_open_directions_at_max_range_are_not_stuck(ultrasonics, query, healthy):
+    window = healthy[0]
+    open_ = np.flatnonzero((window == 10.0).all(axis=0))
+    assert open_.size > 0  # the real corridor ahead is longer than 10 m
+    assert diagnose(ultrasonics, query, window).evidence["stuck"] == []
+
+
+def test_no_false_alarm_from_range_echo_and_dropout_checks_on_the_whole_log(ultrasonics, query, rings):
+    """With the stuck test out of the way, every window of the real log passes."""
+    for start in range(0, rings.shape[0] - 3, 3):
+        finding = diagnose(ultrasonics, query, rings[start : start + 3], stuck_scans=10**6)
+        assert finding.outcome == "denied", (start, finding.reason)
+
+
+def test_a_still_ring_is_not_stuck(ultrasonics, query, healthy):
+    # the robot has stopped: every transducer repeats, so no single one can be called stuck
+    still = np.repeat(healthy[0][-1:], 5, axis=0)
+    assert diagnose(ultrasonics, query, still).outcome == "denied"
+
+
+def test_selftest_pass_with_healthy_scans(ultrasonics, query, healthy):
+    finding = diagnose(ultrasonics, query, healthy[0], selftest="pass")
+    assert finding.outcome == "denied" and finding.evidence["selftest"] == "pass"
+
+
+# ------------------------------------------------------------------------------------------
+# Faults injected into real scans
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_stuck_transducer(ultrasonics, query, make_data, healthy, which):
+    window = healthy[which]
+    j = int(np.flatnonzero(window[0] < 10.0)[3])
+    stuck = make_data.plant_stuck(window, j)
+    finding = diagnose(ultrasonics, query, stuck)
+    assert finding.outcome == "confirmed" and finding.sensors == ("ultrasonics",)
+    assert finding.evidence["fault"] == "stuck"
+    assert finding.evidence["stuck"] == [j]
+    assert finding.evidence["stuck_values"] == [window[0, j]]
+    assert finding.evidence["stuck_run"] == [6]
+
+
+def test_stuck_for_fewer_scans_than_stuck_scans_is_not_stuck(ultrasonics, query, healthy):
+    window = healthy[0].copy()
+    j = int(np.flatnonzero(window[0] < 10.0)[3])
+    window[-2:, j] = window[-3, j] + 0.05 * np.array([1, 2])
+    window[:2, j] = window[2, j]  # 3 equal readings, then it moves
+    assert diagnose(ultrasonics, query, window, stuck_scans=4).evidence["stuck"] == []
+    assert diagnose(ultrasonics, query, window, stuck_scans=3).evidence["stuck"] == [j]
+
+
+def test_no_echoes(ultrasonics, query, healthy):
+    window = healthy[0].copy()
+    window[-1] = 10.0
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "no_echo"
+    assert finding.evidence["no_echo"] is True and finding.evidence["at_max_newest"] == 24
+    # only the newest scan matters for it
+    window = healthy[0].copy()
+    window[0] = 10.0
+    assert diagnose(ultrasonics, query, window).evidence["no_echo"] is False
+
+
+@pytest.mark.parametrize("value", [0.05, 10.5, 25.0, -1.0, np.inf, -np.inf])
+def test_out_of_range(ultrasonics, query, healthy, value):
+    window = healthy[0].copy()
+    window[2, 5] = value
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "out_of_range"
+    assert finding.evidence["out_of_range"] == [5] and finding.evidence["out_of_range_count"] == 1
+
+
+def test_range_limits_are_params(ultrasonics, query, healthy):
+    window = healthy[0]
+    assert diagnose(ultrasonics, query, window, min_range=window.min() + 0.01).evidence["fault"] == "out_of_range"
+    # a lower max range turns the real 10 m readings into out-of-range ones
+    assert diagnose(ultrasonics, query, window, max_range=8.0).evidence["fault"] == "out_of_range"
+
+
+def test_max_range_reading_is_in_range(ultrasonics, query, healthy):
+    window = healthy[0].copy()
+    window[1, 3] = 10.0 + 1e-9  # text-file round-off
+    assert diagnose(ultrasonics, query, window).outcome == "denied"
+
+
+@pytest.mark.parametrize("dropout", [np.nan, 0.0])
+def test_dropouts(ultrasonics, query, healthy, dropout):
+    window = healthy[1].copy()
+    rng = np.random.default_rng(7)
+    cells = rng.choice(window.size, size=int(0.3 * window.size), replace=False)
+    window.flat[cells] = dropout
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.outcome == "confirmed" and "dropout" in finding.evidence["faults"]
+    assert finding.evidence["dropout_count"] == cells.size
+    assert finding.evidence["dropout_fraction"] == pytest.approx(0.3, abs=0.01)
+
+
+def test_a_few_dropouts_are_tolerated(ultrasonics, query, healthy):
+    window = healthy[1].copy()
+    window[1, 4] = np.nan
+    window[3, 9] = 0.0
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.outcome == "denied"
+    assert finding.evidence["dropouts"] == [4, 9] and finding.evidence["dropout_count"] == 2
+
+
+def test_a_dead_transducer_is_stuck(ultrasonics, query, healthy):
+    window = healthy[0].copy()
+    window[:, 2] = np.nan
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.evidence["stuck"] == [2] and finding.evidence["stuck_values"] == [None]
+
+
+def test_selftest_fail(ultrasonics, query, healthy):
+    finding = diagnose(ultrasonics, query, healthy[0], selftest="fail")
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "selftest_fail"
+    # a failed self-test needs no scans
+    finding = diagnose(ultrasonics, query, None, selftest="fail")
+    assert finding.outcome == "confirmed" and finding.sensors == ("ultrasonics",)
+
+
+def test_several_faults_are_all_reported(ultrasonics, query, make_data, healthy):
+    window = make_data.plant_stuck(healthy[0], 15)
+    window[0, 0] = 0.01
+    finding = diagnose(ultrasonics, query, window, selftest="fail")
+    assert finding.evidence["faults"] == ["selftest_fail", "out_of_range", "stuck"]
+
+
+# ------------------------------------------------------------------------------------------
+# Shipped range files
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name, sensor, outcome, fault, stuck",
+    [
+        ("ring.csv", "ultrasonics", "denied", None, []),
+        ("ring_stuck.csv", "ultrasonics", "confirmed", "stuck", [15]),
+        ("ring_dead.csv", "ultrasonics", "confirmed", "no_echo", []),
+        ("ring_left.csv", "sonar_left", "denied", None, []),
+        ("ring_right.csv", "sonar_right", "denied", None, []),
+        ("ring_left_stuck.csv", "sonar_left", "confirmed", "stuck", [3]),
+    ],
+)
+def test_shipped_range_files(ultrasonics, query, scenario_scans, name, sensor, outcome, fault, stuck):
+    finding = diagnose(ultrasonics, query, scenario_scans(name), sensor=sensor)
+    assert finding.outcome == outcome, finding.reason
+    assert finding.evidence.get("fault") == fault
+    assert finding.evidence["stuck"] == stuck
+
+
+# ------------------------------------------------------------------------------------------
+# Missing and malformed data, parameters, robustness
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "scans",
+    [None, np.zeros((0, 24)), np.zeros((2, 3, 4)), np.array([["a", "b"]]), [[1.0, 2.0], [3.0]], "ring.csv"],
+    ids=["missing", "empty", "3-d", "strings", "ragged", "string"],
+)
+def test_no_usable_scans_is_an_error(ultrasonics, query, scans):
+    finding = diagnose(ultrasonics, query, scans)
+    assert finding.outcome == "error" and finding.reason
+
+
+def test_scans_of_another_sensor_do_not_count(ultrasonics, query, healthy):
+    q = query("sonar_left", scans={"sonar_right": healthy[0][:, :12]}, params=PARAMS)
+    assert ultrasonics.diagnostic(q).outcome == "error"
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"min_range": 11.0},
+        {"max_range": "10"},
+        {"stuck_scans": 1},
+        {"stuck_scans": 3.0},
+        {"max_dropout": 1.5},
+        {"stuck_others": -0.1},
+        {"min_range": float("nan")},
+    ],
+)
+def test_bad_params_are_an_error(ultrasonics, query, healthy, params):
+    assert diagnose(ultrasonics, query, healthy[0], **params).outcome == "error"
+
+
+def test_needs_one_sensor(ultrasonics, query, healthy):
+    q = query(("sonar_left", "sonar_right"), scans={"sonar_left": healthy[0], "sonar_right": healthy[0]})
+    assert ultrasonics.diagnostic(q).outcome == "error"
+
+
+def test_integer_scans_are_accepted(ultrasonics, query):
+    scans = np.array([[1, 2, 3, 4], [2, 3, 4, 5], [3, 4, 5, 6]])
+    assert diagnose(ultrasonics, query, scans).outcome == "denied"
+
+
+ranges = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=32),
+    st.sampled_from([0.0, 0.15, 10.0, -0.0]),
+)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(scans=hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=12),
+                        elements=ranges),
+       selftest=st.sampled_from([None, "pass", "fail", "weird"]))
+def test_never_raises(ultrasonics, query, scans, selftest):
+    finding = diagnose(ultrasonics, query, scans, selftest=selftest)
+    assert isinstance(finding, Finding) and finding.outcome in ("confirmed", "denied")
+    assert finding.outcome in FINDINGS
+
+
+def test_the_knowledge_base_can_resolve_it(ultrasonics, query, sensors_root, scenario_scans):
+    function = resolve("ultrasonics:diagnostic", [sensors_root])
+    q = query("ultrasonics", scans={"ultrasonics": scenario_scans("ring.csv")}, params=PARAMS)
+    assert call(function, q).outcome == "denied"

@@ -218,5 +218,55 @@ def check(knowledge: str, as_json: bool) -> None:
     sys.exit(EXIT_INPUT if errors or kb is None else EXIT_OK)
 
 
+@main.command("plan")
+@click.argument("knowledge", type=click.Path())
+@click.option("--plan", "plan_id", metavar="ID", help="Only this plan of the sensing strategy.")
+@click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg", "png"]), default="text",
+              show_default=True, help="Text tree, Graphviz DOT, or a drawing (SVG, PNG).")
+@click.option("-o", "--output", type=click.Path(), metavar="FILE",
+              help="Write to FILE instead of stdout (required for png).")
+@click.option("--scenario", type=click.Path(), metavar="FILE",
+              help="Run the scenario and show its plan before and after repair.")
+def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | None,
+                 scenario: str | None) -> None:
+    """Show the sensing strategy of a knowledge base, or what a repair did to a plan.
+
+    The text tree lists each plan with its activation conditions (sensor bitmask and
+    environmental pre-conditions), thresholds and DAG (percept, descriptions, sensors).  SVG and
+    PNG are drawn without Graphviz; pipe --format dot into `dot` for Graphviz's layout.  With
+    --scenario the plan before handling stands beside the plan after it: pruned bodies of
+    evidence red and crossed out, added ones green.
+
+    \b
+    Examples:
+      sfxeh plan hallway_door                      the strategy as text trees
+      sfxeh plan hallway_door --plan door_vision   one plan
+      sfxeh plan hallway_door --format dot | dot -Tpdf -o plans.pdf
+      sfxeh plan hallway_door --format svg -o plans.svg
+      sfxeh plan hallway_door --scenario scenarios/01_dim_lights.yaml
+      sfxeh plan hallway_door --scenario scenarios/08_new_plan.yaml --format png -o repair.png
+    """
+    from .picture import open_knowledge, render, scenario_picture, strategy_picture, write_output
+
+    try:
+        if fmt == "png" and output is None:
+            raise InputError("--format png writes a binary image: give --output FILE")
+        if plan_id is not None and scenario is not None:
+            raise InputError("--plan and --scenario do not combine: the scenario names the plan "
+                             "it runs")
+        kb = open_knowledge(knowledge)
+        picture = (scenario_picture(scenario, kb) if scenario is not None
+                   else strategy_picture(kb, plan_id))
+        content = render(picture, fmt)
+        if output is not None:
+            write_output(output, content)
+        else:
+            assert isinstance(content, str)
+            click.echo(content, nl=False)
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

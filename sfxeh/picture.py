@@ -1,0 +1,885 @@
+"""Pictures of sensing plans: the sensing strategy, and what a repair did to the plan in force.
+
+A knowledge engineer reviews a strategy by looking at its plans (section 3.1: a DAG with the
+percept at the root, descriptions below it and the sensors observing each description at the
+leaves), and judges a repair by seeing at a glance which bodies of evidence were pruned and which
+were added.  Both views are one small model, a :class:`Picture` of :class:`Panel` s, rendered four
+ways: an indented text tree, Graphviz DOT, SVG and PNG.
+
+SVG and PNG are drawn by our own layered layout (percept on top, descriptions in the middle,
+sensors at the bottom), written as SVG text or painted with OpenCV, so they work after a plain
+``pip install .``: no system Graphviz and no plotting library.  Users who want Graphviz's layout
+pipe the DOT output into ``dot`` themselves; the built-in drawing does not depend on what is on
+PATH, so the same command draws the same picture on every machine.
+
+Nothing here prints: the CLI does (ARCHITECTURE.md).  Problems a user can fix (an unknown plan,
+an unknown knowledge base, an unwritable output file) raise :class:`~sfxeh.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol, Sequence
+from xml.sax.saxutils import escape, quoteattr
+
+from .errors import InputError
+from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .plan import SensingPlan
+from .resources import knowledge_root
+from .strategy import StrategyEntry
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .handler import Result
+
+FORMATS = ("text", "dot", "svg", "png")
+#: How a node or an edge of a panel differs from the plan it is compared with.
+KEPT, PRUNED, ADDED = "", "pruned", "added"
+PERCEPT, DESCRIPTION, SENSOR = "percept", "description", "sensor"
+
+
+# --------------------------------------------------------------------------------------------
+# The model: what every renderer draws
+
+
+@dataclass(frozen=True)
+class PlanNode:
+    """One node of a plan's DAG, with the labels the knowledge base gives it."""
+
+    id: str
+    level: str          # percept, description or sensor
+    label: str
+    detail: str = ""    # the sensor type, for sensors
+    mark: str = KEPT    # pruned or added when the panel is compared with another plan
+
+    def box_lines(self) -> tuple[str, ...]:
+        """The lines drawn inside the node's box: label first, then what identifies it."""
+        if self.level == PERCEPT:
+            lines = [self.id, "percept"]
+        elif self.level == SENSOR:
+            lines = [self.label, f"{self.id}: {self.detail}"]
+        else:
+            lines = [self.label] + ([self.id] if self.id != self.label else [])
+        if self.mark:
+            lines.append(f"[{self.mark}]")
+        return tuple(lines)
+
+    def tree_text(self) -> str:
+        """The node as one line of the text tree: id first, since ids are what YAML files use."""
+        if self.level == PERCEPT:
+            return f"{self.id} (percept)"
+        if self.level == SENSOR:
+            return f"{self.id} ({self.label}, {self.detail})"
+        return f"{self.id} ({self.label})"
+
+
+@dataclass(frozen=True)
+class PlanEdge:
+    parent: str
+    child: str
+    mark: str = KEPT
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One plan drawn on its own: a title, notes (activation conditions, changes) and the DAG.
+
+    ``key`` is unique within a picture; DOT and SVG prefix node ids with it because the same
+    description or sensor appears in several plans.
+    """
+
+    key: str
+    title: str
+    notes: tuple[str, ...]
+    root: str
+    nodes: tuple[PlanNode, ...]     # depth-first from the root, each node once
+    edges: tuple[PlanEdge, ...]     # in the plan's child order
+
+    def node(self, node_id: str) -> PlanNode:
+        return next(n for n in self.nodes if n.id == node_id)
+
+    def children(self, node_id: str) -> tuple[str, ...]:
+        return tuple(e.child for e in self.edges if e.parent == node_id)
+
+    def edge_mark(self, parent: str, child: str) -> str:
+        return next((e.mark for e in self.edges if e.parent == parent and e.child == child), KEPT)
+
+
+@dataclass(frozen=True)
+class Picture:
+    title: str
+    notes: tuple[str, ...]
+    panels: tuple[Panel, ...]
+    columns: int                    # panels per row in SVG and PNG
+
+
+# --------------------------------------------------------------------------------------------
+# Building pictures from a knowledge base or a handled exception
+
+
+def open_knowledge(name_or_path: str) -> KnowledgeBase:
+    """A shipped knowledge base by name, or a folder; InputError naming it when there is none."""
+    path = resolve_knowledge_path(name_or_path)
+    if not path.is_dir():
+        root = knowledge_root()
+        shipped = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+        raise InputError(f"knowledge base {name_or_path!r} not found: it is neither shipped with "
+                         f"sfxeh ({', '.join(shipped) or 'none'}) nor a folder")
+    return load_knowledge(path)
+
+
+def _reachable(plan: SensingPlan) -> tuple[list[str], list[tuple[str, str]]]:
+    """Nodes depth-first from the percept (each once) and the edges among them, in child order."""
+    graph = dict(plan.graph)
+    order: list[str] = []
+
+    def visit(node: str) -> None:
+        if node in order:
+            return
+        order.append(node)
+        for child in graph.get(node, ()):
+            visit(child)
+
+    visit(plan.percept)
+    return order, [(p, c) for p in order for c in graph.get(p, ())]
+
+
+def plan_panel(plan: SensingPlan, kb: KnowledgeBase, key: str, title: str,
+               notes: Iterable[str] = (), other: SensingPlan | None = None,
+               mark: str = KEPT) -> Panel:
+    """A panel of ``plan``; with ``other``, what ``other`` lacks is marked ``mark``.
+
+    Marking by comparing the two graphs, rather than trusting a recovery's ``removed`` list,
+    also shows the descriptions that went with their last sensor and the bodies of a
+    re-selected plan.
+    """
+    order, edges = _reachable(plan)
+    graph = dict(plan.graph)
+    other_nodes: set[str] = set()
+    other_edges: set[tuple[str, str]] = set()
+    if other is not None:
+        found_nodes, found_edges = _reachable(other)
+        other_nodes, other_edges = set(found_nodes), set(found_edges)
+
+    def differs(present: bool) -> str:
+        return mark if other is not None and not present else KEPT
+
+    nodes = []
+    for node in order:
+        if node == plan.percept:
+            level, label, detail = PERCEPT, node, ""
+        elif node in graph:
+            level, label, detail = DESCRIPTION, kb.description_label(node), ""
+        else:
+            spec = kb.sensors.get(node)
+            level = SENSOR
+            label, detail = (spec.label, spec.type) if spec else (node, "?")
+        nodes.append(PlanNode(node, level, label, detail, differs(node in other_nodes)))
+    return Panel(key, title, tuple(notes), plan.percept, tuple(nodes),
+                 tuple(PlanEdge(p, c, differs((p, c) in other_edges)) for p, c in edges))
+
+
+def activation_notes(entry: StrategyEntry, kb: KnowledgeBase) -> tuple[str, ...]:
+    """Activation conditions and thresholds of a plan, as the paper states them."""
+    mask = entry.activation.sensor_mask
+    needed = [sensor for sensor, bit in kb.strategy.sensor_bits if bit & mask]
+    environment = ", ".join(f"{pre} {state}" for pre, state in entry.activation.environment)
+    t = entry.plan.thresholds
+    return (f"activation: sensors 0x{mask:x} ({', '.join(needed) or 'none'})",
+            f"environment: {environment or 'no pre-condition'}",
+            f"thresholds: missing data {t.missing_data:.2f}, high uncertainty "
+            f"{t.high_uncertainty:.2f}, high conflict {t.high_conflict:.2f}")
+
+
+def strategy_picture(kb: KnowledgeBase, plan_id: str | None = None) -> Picture:
+    """Every plan of the sensing strategy (or only ``plan_id``) with its activation conditions."""
+    strategy = kb.strategy
+    if plan_id is not None and not strategy.has_plan(plan_id):
+        raise InputError(f"plan {plan_id!r} is not in the sensing strategy of {kb.name} "
+                         f"(plans: {', '.join(strategy.plan_ids)})")
+    panels = tuple(
+        plan_panel(entry.plan, kb, entry.plan.id,
+                   f"plan {entry.plan.id}" + (" [initial]" if entry.plan.id == strategy.initial
+                                              else ""),
+                   activation_notes(entry, kb))
+        for entry in strategy.entries if plan_id in (None, entry.plan.id))
+    bits = ", ".join(f"0x{bit:x} {sensor}" for sensor, bit in strategy.sensor_bits)
+    return Picture(f"Sensing strategy for {strategy.percept} (knowledge base {kb.name})",
+                   (f"initial plan: {strategy.initial}", f"sensor bits: {bits}"),
+                   panels, min(3, len(panels)))
+
+
+def _changed(panel: Panel) -> str:
+    return ", ".join(n.id for n in panel.nodes if n.mark) or "nothing"
+
+
+def repair_picture(kb: KnowledgeBase, result: "Result", name: str) -> Picture:
+    """The plan before handling beside the plan after it: pruned and added nodes marked.
+
+    With several rounds of handling the first plan before and the final plan after are shown,
+    so the picture is the net effect; the notes list each round's action.
+    """
+    before, after = result.plan, result.final_plan
+    notes = [f"scenario: {name}", f"status: {result.status}"]
+    if not result.rounds:
+        notes.append("no failure was detected: the plan was not repaired")
+    for rnd in result.rounds:
+        recovery = rnd.recovery
+        line = f"round {rnd.index}: {recovery.action}"
+        if recovery.removed:
+            line += f", removed {', '.join(recovery.removed)}"
+        if recovery.added:
+            line += f", added {', '.join(recovery.added)}"
+        if recovery.plan_after is not None:
+            line += f" -> plan {recovery.plan_after.id}"
+        notes.append(f"{line} ({recovery.reason})")
+        if rnd.note:
+            notes.append(f"round {rnd.index}: {rnd.note}")
+    if result.alert:
+        notes.append(f"planner alerted: {result.alert}")
+    notes.append("key: pruned = red, dashed, crossed out; added = green")
+    left = plan_panel(before, kb, "before", f"before: plan {before.id}", (), after, PRUNED)
+    right = plan_panel(after, kb, "after", f"after: plan {after.id}", (), before, ADDED)
+    left = replace(left, notes=(f"pruned: {_changed(left)}",))
+    right = replace(right, notes=(f"added: {_changed(right)}",))
+    return Picture(f"Repair of plan {before.id} (knowledge base {kb.name})",
+                   tuple(notes), (left, right), 2)
+
+
+def scenario_picture(path: str | Path, kb: KnowledgeBase) -> Picture:
+    """Run a scenario and picture its repair; its knowledge base must be ``kb``.
+
+    The check keeps labels and the scenario's plan from two different knowledge bases apart.
+    """
+    from .scenario import load_scenario
+
+    scenario = load_scenario(path)
+    if scenario.kb.root.resolve() != kb.root.resolve():
+        raise InputError(f"scenario {str(path)!r} uses knowledge base {scenario.kb.name!r} "
+                         f"({scenario.kb.root}), not {kb.name!r} ({kb.root})")
+    return repair_picture(scenario.kb, scenario.run(), scenario.name)
+
+
+# --------------------------------------------------------------------------------------------
+# Text
+
+
+def render_text(picture: Picture) -> str:
+    """The picture as indented trees, one block per panel (fits an 80-column terminal)."""
+    lines = [picture.title, *picture.notes]
+    for panel in picture.panels:
+        lines += ["", panel.title, *(f"  {note}" for note in panel.notes)]
+        lines += [f"  {line}" for line in _tree(panel)]
+    return "\n".join(lines) + "\n"
+
+
+def _tree(panel: Panel) -> list[str]:
+    """A DAG as a tree: a node reached a second time is named again but not expanded."""
+    lines = [_with_mark(panel.node(panel.root).tree_text(), panel.node(panel.root).mark)]
+    shown = {panel.root}
+
+    def walk(node: str, prefix: str) -> None:
+        children = panel.children(node)
+        for index, child in enumerate(children):
+            last = index == len(children) - 1
+            found = panel.node(child)
+            text = _with_mark(found.tree_text(), found.mark or panel.edge_mark(node, child))
+            again = child in shown
+            lines.append(prefix + ("`-- " if last else "|-- ") + text
+                         + ("  (shown above)" if again and panel.children(child) else ""))
+            if not again:
+                shown.add(child)
+                walk(child, prefix + ("    " if last else "|   "))
+
+    walk(panel.root, "")
+    return lines
+
+
+def _with_mark(text: str, mark: str) -> str:
+    return f"{text}  [{mark}]" if mark else text
+
+
+# --------------------------------------------------------------------------------------------
+# Styles shared by DOT, SVG and PNG
+
+RGB = tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class Style:
+    fill: RGB
+    stroke: RGB
+    text: RGB
+    width: float = 1.2
+    dashed: bool = False
+    cross: bool = False
+
+
+_LEVEL_STYLE: Mapping[str, Style] = {
+    PERCEPT: Style((219, 232, 246), (43, 87, 151), (0, 0, 0), 1.6),
+    DESCRIPTION: Style((255, 242, 204), (138, 109, 29), (0, 0, 0)),
+    SENSOR: Style((232, 232, 232), (85, 85, 85), (0, 0, 0)),
+}
+_RED, _GREEN, _GREY = (198, 40, 40), (46, 125, 50), (85, 85, 85)
+_DOT_SHAPES: Mapping[str, str] = {PERCEPT: "ellipse", DESCRIPTION: "box", SENSOR: "box3d"}
+
+
+def node_style(node: PlanNode) -> Style:
+    """Level gives the colours; a mark overrides them so a change stands out in any format."""
+    if node.mark == PRUNED:
+        return Style((244, 244, 244), _RED, (138, 138, 138), 1.4, dashed=True, cross=True)
+    if node.mark == ADDED:
+        return Style((223, 243, 223), _GREEN, (0, 0, 0), 2.6)
+    return _LEVEL_STYLE[node.level]
+
+
+def edge_style(mark: str) -> Style:
+    if mark == PRUNED:
+        return Style(_RED, _RED, _RED, 1.4, dashed=True)
+    if mark == ADDED:
+        return Style(_GREEN, _GREEN, _GREEN, 2.4)
+    return Style(_GREY, _GREY, _GREY, 1.2)
+
+
+def _hex(color: RGB) -> str:
+    return "#{:02x}{:02x}{:02x}".format(*color)
+
+
+# --------------------------------------------------------------------------------------------
+# Graphviz DOT
+
+
+def _dot_quote(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _dot_label(lines: Iterable[str], align: str = "\\n") -> str:
+    """A DOT label of several lines; ``\\l`` ends left-aligned lines, ``\\n`` centred ones."""
+    escaped = [line.replace("\\", "\\\\").replace('"', '\\"') for line in lines]
+    return '"' + align.join(escaped) + (align if align == "\\l" else "") + '"'
+
+
+def _dot_attrs(attrs: Mapping[str, str]) -> str:
+    return "[" + ", ".join(f"{k}={v}" for k, v in attrs.items()) + "]"
+
+
+def dot_node_id(panel: Panel, node: str) -> str:
+    """The DOT id of a node: panel key and node id, as one plan's node recurs in other panels."""
+    return _dot_quote(f"{panel.key}/{node}")
+
+
+def render_dot(picture: Picture) -> str:
+    """Graphviz DOT, one cluster per panel and one statement per line (easy to diff and grep)."""
+    left = "\\l"
+    caption = {"label": _dot_label([picture.title, *picture.notes], left), "labelloc": "t",
+               "labeljust": "l", "fontname": "Helvetica", "rankdir": "TB"}
+    out = ["digraph sensing_plans {",
+           f"  graph {_dot_attrs(caption)};",
+           '  node [fontname="Helvetica", fontsize=11];',
+           "  edge [arrowsize=0.7];"]
+    for index, panel in enumerate(picture.panels):
+        out.append(f"  subgraph {_dot_quote(f'cluster_{index}_{panel.key}')} {{")
+        out.append(f"    label={_dot_label([panel.title, *panel.notes], left)};")
+        out.append('    color="#bbbbbb";')
+        for node in panel.nodes:
+            style = node_style(node)
+            styles = ["filled"] + (["rounded"] if node.level == DESCRIPTION else [])
+            attrs = {"label": _dot_label(node.box_lines()), "shape": _DOT_SHAPES[node.level],
+                     "style": _dot_quote(",".join(styles + (["dashed"] if style.dashed else []))),
+                     "fillcolor": _dot_quote(_hex(style.fill)),
+                     "color": _dot_quote(_hex(style.stroke)),
+                     "fontcolor": _dot_quote(_hex(style.text)), "penwidth": f"{style.width:g}"}
+            out.append(f"    {dot_node_id(panel, node.id)} {_dot_attrs(attrs)};")
+        for edge in panel.edges:
+            style = edge_style(edge.mark)
+            attrs = {"color": _dot_quote(_hex(style.stroke)), "penwidth": f"{style.width:g}"}
+            if style.dashed:
+                attrs["style"] = "dashed"
+            out.append(f"    {dot_node_id(panel, edge.parent)} -> "
+                       f"{dot_node_id(panel, edge.child)} {_dot_attrs(attrs)};")
+        out.append("  }")
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------------------------
+# Layered layout, shared by SVG and PNG
+
+
+@dataclass(frozen=True)
+class Font:
+    size: float
+    bold: bool = False
+
+
+TITLE_FONT, NOTE_FONT, NODE_FONT = Font(14, True), Font(11), Font(12)
+
+
+class Metrics(Protocol):
+    """Text measurement: SVG estimates it, PNG asks OpenCV, and the layout serves both."""
+
+    def width(self, text: str, font: Font) -> float: ...
+
+    def line_height(self, font: Font) -> float: ...
+
+
+@dataclass(frozen=True)
+class TextBlock:
+    x: float            # left edge, or the centre when ``centred``
+    y: float            # top
+    lines: tuple[str, ...]
+    font: Font
+    color: RGB = (0, 0, 0)
+    centred: bool = False
+
+
+@dataclass(frozen=True)
+class NodeBox:
+    panel: str
+    node: PlanNode
+    x: float            # top-left corner
+    y: float
+    w: float
+    h: float
+
+    @property
+    def cx(self) -> float:
+        return self.x + self.w / 2
+
+
+@dataclass(frozen=True)
+class Link:
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+    mark: str
+
+
+@dataclass(frozen=True)
+class Frame:
+    x: float
+    y: float
+    w: float
+    h: float
+
+
+@dataclass(frozen=True)
+class Scene:
+    width: float
+    height: float
+    frames: tuple[Frame, ...]
+    texts: tuple[TextBlock, ...]
+    links: tuple[Link, ...]
+    boxes: tuple[NodeBox, ...]
+    line_height: Callable[[Font], float]
+
+
+_MARGIN, _PAD, _BOX_PAD_X, _BOX_PAD_Y, _HGAP, _VGAP = 16.0, 14.0, 10.0, 6.0, 18.0, 44.0
+
+
+def _block_size(lines: Sequence[str], font: Font, metrics: Metrics) -> tuple[float, float]:
+    if not lines:
+        return 0.0, 0.0
+    return (max(metrics.width(line, font) for line in lines),
+            len(lines) * metrics.line_height(font))
+
+
+def _levels(panel: Panel) -> dict[str, int]:
+    """Layer of each node: inner nodes by longest path from the root, sensors all at the bottom."""
+    depth = {panel.root: 0}
+    for node in panel.nodes:                    # depth-first order: parents come first...
+        for child in panel.children(node.id):   # ...except for a DAG's shared nodes: relax
+            depth[child] = max(depth.get(child, 0), depth[node.id] + 1)
+    changed = True
+    while changed:
+        changed = False
+        for edge in panel.edges:
+            if depth[edge.child] < depth[edge.parent] + 1:
+                depth[edge.child] = depth[edge.parent] + 1
+                changed = True
+    bottom = max([d for n, d in depth.items() if panel.node(n).level != SENSOR] + [0]) + 1
+    return {n.id: bottom if n.level == SENSOR else depth[n.id] for n in panel.nodes}
+
+
+def _panel_scene(panel: Panel, metrics: Metrics) -> tuple[float, float, list[object]]:
+    """One panel at the origin: its width, height and elements.
+
+    Sensors are placed left to right in depth-first order, each inner node is centred over its
+    children, and a sweep per layer pushes overlapping boxes apart; for the flat plans of the
+    paper this gives a tree without crossings.
+    """
+    sizes: dict[str, tuple[float, float]] = {}
+    for node in panel.nodes:
+        w, h = _block_size(node.box_lines(), NODE_FONT, metrics)
+        w, h = w + 2 * _BOX_PAD_X, h + 2 * _BOX_PAD_Y
+        if node.level == PERCEPT:           # an ellipse needs room around its text
+            w, h = w * 1.35, h * 1.25
+        sizes[node.id] = (w, h)
+    level = _levels(panel)
+    centre: dict[str, float] = {}
+    cursor = 0.0
+    for node in panel.nodes:
+        if not panel.children(node.id):
+            w = sizes[node.id][0]
+            centre[node.id] = cursor + w / 2
+            cursor += w + _HGAP
+
+    def place(node: str) -> float:
+        if node not in centre:
+            xs = [place(child) for child in panel.children(node)]
+            centre[node] = sum(xs) / len(xs)
+        return centre[node]
+
+    place(panel.root)
+    for layer in sorted(set(level.values())):
+        row = sorted((n for n in level if level[n] == layer), key=lambda n: centre[n])
+        for left, right in zip(row, row[1:]):
+            least = centre[left] + sizes[left][0] / 2 + _HGAP + sizes[right][0] / 2
+            centre[right] = max(centre[right], least)
+    lo = min(centre[n] - sizes[n][0] / 2 for n in centre)
+    hi = max(centre[n] + sizes[n][0] / 2 for n in centre)
+
+    head = (panel.title,)
+    head_w, head_h = _block_size(head, TITLE_FONT, metrics)
+    notes_w, notes_h = _block_size(panel.notes, NOTE_FONT, metrics)
+    width = max(hi - lo, head_w, notes_w) + 2 * _PAD
+    shift = _PAD + (width - 2 * _PAD - (hi - lo)) / 2 - lo
+    top = _PAD + head_h + notes_h + _PAD
+    layer_h = {layer: max(sizes[n][1] for n in level if level[n] == layer)
+               for layer in set(level.values())}
+    layer_top: dict[int, float] = {}
+    y = top
+    for layer in sorted(layer_h):
+        layer_top[layer] = y
+        y += layer_h[layer] + _VGAP
+    height = y - _VGAP + _PAD
+
+    boxes: dict[str, NodeBox] = {}
+    for node in panel.nodes:
+        w, h = sizes[node.id]
+        layer = level[node.id]
+        boxes[node.id] = NodeBox(panel.key, node, centre[node.id] + shift - w / 2,
+                                 layer_top[layer] + (layer_h[layer] - h) / 2, w, h)
+    elements: list[object] = [
+        Frame(0, 0, width, height),
+        TextBlock(_PAD, _PAD, head, TITLE_FONT),
+        TextBlock(_PAD, _PAD + head_h, panel.notes, NOTE_FONT, (68, 68, 68)),
+    ]
+    for edge in panel.edges:
+        a, b = boxes[edge.parent], boxes[edge.child]
+        elements.append(Link(a.cx, a.y + a.h, b.cx, b.y, edge.mark))
+    elements += list(boxes.values())
+    return width, height, elements
+
+
+def _moved(element: object, dx: float, dy: float) -> object:
+    if isinstance(element, Link):
+        return replace(element, x1=element.x1 + dx, y1=element.y1 + dy,
+                       x2=element.x2 + dx, y2=element.y2 + dy)
+    assert isinstance(element, (Frame, TextBlock, NodeBox))
+    return replace(element, x=element.x + dx, y=element.y + dy)
+
+
+def layout(picture: Picture, metrics: Metrics) -> Scene:
+    """The whole picture: a caption on top, then the panels in rows of ``picture.columns``."""
+    caption = (picture.title,)
+    title_w, title_h = _block_size(caption, TITLE_FONT, metrics)
+    notes_w, notes_h = _block_size(picture.notes, NOTE_FONT, metrics)
+    elements: list[object] = [TextBlock(_MARGIN, _MARGIN, caption, TITLE_FONT),
+                              TextBlock(_MARGIN, _MARGIN + title_h, picture.notes, NOTE_FONT,
+                                        (68, 68, 68))]
+    y = _MARGIN + title_h + notes_h + _PAD
+    width = max(title_w, notes_w) + 2 * _MARGIN
+    panels = [_panel_scene(panel, metrics) for panel in picture.panels]
+    columns = max(1, picture.columns)
+    for start in range(0, len(panels), columns):
+        x = _MARGIN
+        row = panels[start:start + columns]
+        row_h = max(h for _, h, _ in row)
+        for panel_w, _, parts in row:       # frames of one row share its height
+            elements += [_moved(replace(part, h=row_h) if isinstance(part, Frame) else part, x, y)
+                         for part in parts]
+            x += panel_w + _PAD
+        width = max(width, x - _PAD + _MARGIN)
+        y += row_h + _PAD
+    height = y - _PAD + _MARGIN
+    return Scene(width, height,
+                 tuple(e for e in elements if isinstance(e, Frame)),
+                 tuple(e for e in elements if isinstance(e, TextBlock)),
+                 tuple(e for e in elements if isinstance(e, Link)),
+                 tuple(e for e in elements if isinstance(e, NodeBox)),
+                 metrics.line_height)
+
+
+# --------------------------------------------------------------------------------------------
+# SVG, written as text
+
+
+class SvgMetrics:
+    """Estimated text widths: the viewer picks the font, so allow a wide sans-serif."""
+
+    def width(self, text: str, font: Font) -> float:
+        return len(text) * font.size * (0.64 if font.bold else 0.6)
+
+    def line_height(self, font: Font) -> float:
+        return font.size * 1.3
+
+
+def _svg_text(block: TextBlock, line_height: float, cls: str) -> str:
+    anchor = "middle" if block.centred else "start"
+    weight = ' font-weight="bold"' if block.font.bold else ""
+    spans = "".join(
+        f'<tspan x="{block.x:.1f}" y="{block.y + (i + 0.78) * line_height:.1f}">{escape(line)}'
+        "</tspan>" for i, line in enumerate(block.lines))
+    return (f'<text class="{cls}" font-size="{block.font.size:g}" text-anchor="{anchor}" '
+            f'fill="{_hex(block.color)}"{weight}>{spans}</text>')
+
+
+def _svg_node(box: NodeBox, line_height: float) -> str:
+    node = box.node
+    style = node_style(node)
+    paint = (f'fill="{_hex(style.fill)}" stroke="{_hex(style.stroke)}" '
+             f'stroke-width="{style.width:g}"' + (' stroke-dasharray="6 4"' if style.dashed else ""))
+    if node.level == PERCEPT:
+        shape = (f'<ellipse cx="{box.cx:.1f}" cy="{box.y + box.h / 2:.1f}" rx="{box.w / 2:.1f}" '
+                 f'ry="{box.h / 2:.1f}" {paint}/>')
+    else:
+        rounded = ' rx="9"' if node.level == DESCRIPTION else ""
+        shape = (f'<rect x="{box.x:.1f}" y="{box.y:.1f}" width="{box.w:.1f}" '
+                 f'height="{box.h:.1f}"{rounded} {paint}/>')
+    lines = node.box_lines()
+    text_top = box.y + (box.h - len(lines) * line_height) / 2
+    text = _svg_text(TextBlock(box.cx, text_top, lines, NODE_FONT, style.text, True),
+                     line_height, "label")
+    cross = ""
+    if style.cross:
+        colour = _hex(style.stroke)
+        cross = (f'<path d="M{box.x:.1f},{box.y:.1f} L{box.x + box.w:.1f},{box.y + box.h:.1f} '
+                 f'M{box.x + box.w:.1f},{box.y:.1f} L{box.x:.1f},{box.y + box.h:.1f}" '
+                 f'stroke="{colour}" stroke-width="1.2" fill="none" opacity="0.7"/>')
+    level = f"{node.level} {node.mark}".strip()
+    return (f'<g class="node {level}" data-panel={quoteattr(box.panel)} '
+            f'data-node={quoteattr(node.id)}><title>{escape(node.id)}</title>'
+            f"{shape}{text}{cross}</g>")
+
+
+def render_svg(picture: Picture) -> str:
+    """A standalone SVG document; each node is a ``<g class="node ...">`` with one ``<text>``."""
+    scene = layout(picture, SvgMetrics())
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<svg xmlns="http://www.w3.org/2000/svg" width="{scene.width:.0f}" '
+           f'height="{scene.height:.0f}" viewBox="0 0 {scene.width:.0f} {scene.height:.0f}" '
+           'font-family="DejaVu Sans, Helvetica, Arial, sans-serif">',
+           f"<title>{escape(picture.title)}</title>", "<defs>"]
+    for mark in (KEPT, PRUNED, ADDED):
+        colour = _hex(edge_style(mark).stroke)
+        out.append(f'<marker id="arrow-{mark or "kept"}" viewBox="0 0 10 10" refX="10" refY="5" '
+                   'markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
+                   f'<path d="M0,0 L10,5 L0,10 z" fill="{colour}"/></marker>')
+    out += ["</defs>", '<rect width="100%" height="100%" fill="#ffffff"/>']
+    for frame in scene.frames:
+        out.append(f'<rect class="panel" x="{frame.x:.1f}" y="{frame.y:.1f}" '
+                   f'width="{frame.w:.1f}" height="{frame.h:.1f}" rx="6" fill="none" '
+                   'stroke="#bbbbbb"/>')
+    for block in scene.texts:
+        if block.lines:
+            out.append(_svg_text(block, scene.line_height(block.font), "caption"))
+    for link in scene.links:
+        style = edge_style(link.mark)
+        dash = ' stroke-dasharray="6 4"' if style.dashed else ""
+        out.append(f'<line class="{f"edge {link.mark}".strip()}" x1="{link.x1:.1f}" '
+                   f'y1="{link.y1:.1f}" x2="{link.x2:.1f}" y2="{link.y2:.1f}" '
+                   f'stroke="{_hex(style.stroke)}" stroke-width="{style.width:g}"{dash} '
+                   f'marker-end="url(#arrow-{link.mark or "kept"})"/>')
+    line_height = scene.line_height(NODE_FONT)
+    out += [_svg_node(box, line_height) for box in scene.boxes]
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------------------------
+# PNG, painted with OpenCV
+
+_CV_FONT = 0            # cv2.FONT_HERSHEY_SIMPLEX, without importing cv2 at module load
+_CV_SCALE = 0.0375      # Hershey simplex cap height is about 32 px at scale 1
+
+
+def _ascii(text: str) -> str:
+    """Hershey fonts draw ASCII only; anything else would come out as '?' anyway."""
+    return text.encode("ascii", "replace").decode("ascii")
+
+
+class CvMetrics:
+    """Exact text sizes from OpenCV, so boxes fit the text that ``cv2.putText`` draws."""
+
+    def __init__(self) -> None:
+        import cv2
+
+        self.cv2 = cv2
+
+    def thickness(self, font: Font) -> int:
+        return 2 if font.bold else 1
+
+    def width(self, text: str, font: Font) -> float:
+        (w, _), _ = self.cv2.getTextSize(_ascii(text), _CV_FONT, font.size * _CV_SCALE,
+                                         self.thickness(font))
+        return float(w)
+
+    def line_height(self, font: Font) -> float:
+        (_, h), base = self.cv2.getTextSize("Hg", _CV_FONT, font.size * _CV_SCALE,
+                                            self.thickness(font))
+        return float(h + base + 4)
+
+
+def _bgr(color: RGB) -> tuple[int, int, int]:
+    return (color[2], color[1], color[0])
+
+
+def _cv_dashed(image: "np.ndarray", p: tuple[float, float], q: tuple[float, float],
+               color: RGB, width: int, dash: float = 7.0, gap: float = 5.0) -> None:
+    """OpenCV has no dashed line: draw the dashes one by one."""
+    import cv2
+
+    length = ((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2) ** 0.5
+    if length == 0:
+        return
+    ux, uy = (q[0] - p[0]) / length, (q[1] - p[1]) / length
+    at = 0.0
+    while at < length:
+        end = min(at + dash, length)
+        cv2.line(image, (round(p[0] + ux * at), round(p[1] + uy * at)),
+                 (round(p[0] + ux * end), round(p[1] + uy * end)), _bgr(color), width,
+                 cv2.LINE_AA)
+        at = end + gap
+
+
+def _cv_text(image: "np.ndarray", block: TextBlock, metrics: CvMetrics) -> None:
+    import cv2
+
+    height = metrics.line_height(block.font)
+    scale, thick = block.font.size * _CV_SCALE, metrics.thickness(block.font)
+    (_, cap), _ = cv2.getTextSize("H", _CV_FONT, scale, thick)
+    for index, line in enumerate(block.lines):
+        text = _ascii(line)
+        x = block.x - metrics.width(text, block.font) / 2 if block.centred else block.x
+        baseline = block.y + index * height + (height + cap) / 2 - 1
+        cv2.putText(image, text, (round(x), round(baseline)), _CV_FONT, scale,
+                    _bgr(block.color), thick, cv2.LINE_AA)
+
+
+def _cv_node(image: "np.ndarray", box: NodeBox, metrics: CvMetrics) -> None:
+    import cv2
+
+    style = node_style(box.node)
+    width = max(1, round(style.width))
+    x0, y0, x1, y1 = round(box.x), round(box.y), round(box.x + box.w), round(box.y + box.h)
+    if box.node.level == PERCEPT:
+        centre, axes = (round(box.cx), round(box.y + box.h / 2)), (round(box.w / 2), round(box.h / 2))
+        cv2.ellipse(image, centre, axes, 0, 0, 360, _bgr(style.fill), -1, cv2.LINE_AA)
+        step = 20 if style.dashed else 360
+        for start in range(0, 360, step):
+            cv2.ellipse(image, centre, axes, 0, start, start + (12 if style.dashed else 360),
+                        _bgr(style.stroke), width, cv2.LINE_AA)
+    else:
+        cv2.rectangle(image, (x0, y0), (x1, y1), _bgr(style.fill), -1)
+        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        for p, q in zip(corners, corners[1:] + corners[:1]):
+            if style.dashed:
+                _cv_dashed(image, p, q, style.stroke, width)
+            else:
+                cv2.line(image, p, q, _bgr(style.stroke), width, cv2.LINE_AA)
+        if box.node.level == SENSOR:        # a second, offset edge: the box3d of the DOT output
+            cv2.line(image, (x0 + 4, y1 + 3), (x1 + 3, y1 + 3), _bgr(style.stroke), 1, cv2.LINE_AA)
+            cv2.line(image, (x1 + 3, y0 + 4), (x1 + 3, y1 + 3), _bgr(style.stroke), 1, cv2.LINE_AA)
+    if style.cross:
+        cv2.line(image, (x0, y0), (x1, y1), _bgr(style.stroke), 1, cv2.LINE_AA)
+        cv2.line(image, (x1, y0), (x0, y1), _bgr(style.stroke), 1, cv2.LINE_AA)
+    lines = box.node.box_lines()
+    top = box.y + (box.h - len(lines) * metrics.line_height(NODE_FONT)) / 2
+    _cv_text(image, TextBlock(box.cx, top, lines, NODE_FONT, style.text, True), metrics)
+
+
+def render_png(picture: Picture) -> bytes:
+    """The picture as PNG bytes, painted with OpenCV (a dependency of sfxeh already)."""
+    import cv2
+    import numpy as np
+
+    metrics = CvMetrics()
+    scene = layout(picture, metrics)
+    image = np.full((int(scene.height) + 1, int(scene.width) + 1, 3), 255, dtype=np.uint8)
+    for frame in scene.frames:
+        cv2.rectangle(image, (round(frame.x), round(frame.y)),
+                      (round(frame.x + frame.w), round(frame.y + frame.h)), (187, 187, 187), 1)
+    for block in scene.texts:
+        _cv_text(image, block, metrics)
+    for link in scene.links:
+        style = edge_style(link.mark)
+        width = max(1, round(style.width))
+        length = max(1.0, ((link.x2 - link.x1) ** 2 + (link.y2 - link.y1) ** 2) ** 0.5)
+        ux, uy = (link.x2 - link.x1) / length, (link.y2 - link.y1) / length
+        head = (round(link.x2), round(link.y2))
+        if style.dashed:    # dashes up to the arrow head, then a short solid piece carrying it
+            _cv_dashed(image, (link.x1, link.y1), (link.x2 - 10 * ux, link.y2 - 10 * uy),
+                       style.stroke, width)
+            tail = (round(link.x2 - 10 * ux), round(link.y2 - 10 * uy))
+        else:
+            tail = (round(link.x1), round(link.y1))
+        cv2.arrowedLine(image, tail, head, _bgr(style.stroke), width, cv2.LINE_AA,
+                        tipLength=min(0.9, 9.0 / length) if not style.dashed else 0.9)
+    for box in scene.boxes:
+        _cv_node(image, box, metrics)
+    ok, encoded = cv2.imencode(".png", image)
+    if not ok:  # pragma: no cover - imencode fails only without a PNG codec
+        raise InputError("OpenCV could not encode the picture as PNG")
+    return encoded.tobytes()
+
+
+# --------------------------------------------------------------------------------------------
+# Entry points for the CLI
+
+
+def render(picture: Picture, fmt: str) -> str | bytes:
+    """The picture in one of :data:`FORMATS`: text for text/dot/svg, bytes for png."""
+    renderers: Mapping[str, Callable[[Picture], str | bytes]] = {
+        "text": render_text, "dot": render_dot, "svg": render_svg, "png": render_png}
+    if fmt not in renderers:
+        raise InputError(f"unknown picture format {fmt!r} (formats: {', '.join(FORMATS)})")
+    return renderers[fmt](picture)
+
+
+def write_output(path: str | Path, content: str | bytes) -> None:
+    """Write a rendered picture; an unwritable path is the user's to fix, so InputError."""
+    target = Path(path)
+    try:
+        if isinstance(content, bytes):
+            target.write_bytes(content)
+        else:
+            target.write_text(content, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write output file {str(target)!r}: "
+                         f"{exc.strerror or exc}") from None
+
+
+__all__ = [
+    "FORMATS",
+    "Panel",
+    "Picture",
+    "PlanEdge",
+    "PlanNode",
+    "activation_notes",
+    "layout",
+    "open_knowledge",
+    "plan_panel",
+    "render",
+    "render_dot",
+    "render_png",
+    "render_svg",
+    "render_text",
+    "repair_picture",
+    "scenario_picture",
+    "strategy_picture",
+    "write_output",
+]

@@ -27,7 +27,7 @@ from . import facts as F
 from .compat import AS, FORALL, MATCH, NOT, L, KnowledgeEngine, PlainDepthStrategy, Rule
 from .ehks import EHKS
 from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase
-from .sensormodule import Finding, SensorQuery, call_with_budget
+from .sensormodule import Finding, Runner, SensorQuery
 from .world import World
 
 # Salience bands: within a phase, work first (>= 0), then the phase's exit (< 0).
@@ -83,6 +83,8 @@ class _Base(KnowledgeEngine):
 
     def __init__(self) -> None:
         super().__init__()
+        # One runner per engine: a slow test of one perceptual process never queues another's.
+        self._runner = Runner()
         self._begin(None, World(), float("inf"))
 
     def _begin(self, ehks: EHKS | None, world: World, deadline_at: float) -> None:
@@ -163,7 +165,7 @@ class _Base(KnowledgeEngine):
         function, query, budget = self._query(kind, target)
         budget = min(budget, max(self._deadline_at - now, 0.0))
         started = time.perf_counter()
-        finding, timed_out = call_with_budget(function, query, budget)
+        finding, timed_out = self._runner.run(function, query, budget)
         elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
             self._record(test, "timeout", query.sensors, (), (), {},
@@ -458,7 +460,8 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                         why=f"{_kind}: suspects depend on pre-condition {p}; environmental "
                             "challenges are tested first"))
 
-                namespace[f"hypothesize_environmental_change_on_{kind}"] = challenge
+                challenge.__name__ = f"hypothesize_environmental_change_on_{kind}"
+                namespace[challenge.__name__] = challenge
             else:
                 @Rule(F.Phase(name="generate", round=MATCH.r), F.FailureKind(kind=kind),
                       F.Suspect(sensor=MATCH.s, round=MATCH.r),
@@ -470,7 +473,8 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                         why=f"{_kind}: {s} is a suspect; its diagnostic follows the "
                             "environmental challenges"))
 
-                namespace[f"hypothesize_sensor_malfunction_on_{kind}"] = diagnose
+                diagnose.__name__ = f"hypothesize_sensor_malfunction_on_{kind}"
+                namespace[diagnose.__name__] = diagnose
     return type("HypothesisRules", (), namespace)
 
 
@@ -493,7 +497,8 @@ def build_recovery_rules(kb: KnowledgeBase) -> type:
             self._chosen[k] = _index
             self.declare(F.Chosen(key=k, case=_index))
 
-        namespace[f"recovery_case_{index + 1}"] = choose
+        choose.__name__ = f"recovery_case_{index + 1}"
+        namespace[choose.__name__] = choose
     return type("RecoveryCaseRules", (), namespace)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import queue
 import re
 import sys
 import threading
@@ -175,54 +176,52 @@ def call(function: SensorFunction, query: SensorQuery) -> Finding:
 __all__ = ["FINDINGS", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]
 
 
-class _Worker:
+class Runner:
     """Runs sensor-module functions off the handler's thread so a budget can be enforced.
 
-    A function that overruns is abandoned (Python threads cannot be killed); its thread is left
-    to finish on its own and a fresh pool takes the next tests, so one hung test cannot starve
-    the others or hang the handler.
+    A daemon thread takes jobs from a queue.  A function that overruns is abandoned (Python threads
+    cannot be killed) together with its thread, and a fresh thread takes the next tests, so one
+    hung test can neither starve the others nor hang the handler.  Daemon threads are not joined
+    at interpreter exit (``concurrent.futures`` workers are), so a hung test cannot hang the
+    process's exit either.
     """
 
     def __init__(self) -> None:
-        from concurrent.futures import ThreadPoolExecutor
-
-        self._factory = lambda: ThreadPoolExecutor(max_workers=2, thread_name_prefix="sfxeh-test")
-        self._pool = self._factory()
         self._lock = threading.Lock()
+        self._inbox: queue.SimpleQueue[Any] = self._start()
 
-    def run(self, function: SensorFunction, query: SensorQuery, budget: float
+    @staticmethod
+    def _start() -> "queue.SimpleQueue[Any]":
+        inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
+
+        def loop() -> None:
+            while True:
+                job = inbox.get()
+                if job is None:
+                    return
+                function, query, reply = job
+                reply.put(call(function, query))
+
+        threading.Thread(target=loop, name="sfxeh-test", daemon=True).start()
+        return inbox
+
+    def run(self, function: SensorFunction, query: SensorQuery, budget: float | None
             ) -> tuple[Finding | None, bool]:
-        """(finding, timed_out)."""
-        from concurrent.futures import TimeoutError as FutureTimeout
-
+        """Run a test within ``budget`` seconds: (finding, timed_out); no budget runs it inline."""
+        if budget is None:
+            return call(function, query), False
+        reply: queue.SimpleQueue[Finding] = queue.SimpleQueue()
         with self._lock:
-            pool = self._pool
-        future = pool.submit(call, function, query)
+            inbox = self._inbox
+        inbox.put((function, query, reply))
         try:
-            return future.result(timeout=budget), False
-        except FutureTimeout:
-            future.cancel()
+            return reply.get(timeout=max(budget, 0.0)), False
+        except queue.Empty:
             with self._lock:
-                if self._pool is pool:
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    self._pool = self._factory()
+                if self._inbox is inbox:
+                    inbox.put(None)  # the stuck thread exits if it ever returns
+                    self._inbox = self._start()
             return None, True
 
 
-_worker: _Worker | None = None
-
-
-def call_with_budget(function: SensorFunction, query: SensorQuery, budget: float | None
-                     ) -> tuple[Finding | None, bool]:
-    """Run a test within ``budget`` seconds: (finding, timed_out).  No budget runs it inline."""
-    global _worker
-    if budget is None:
-        return call(function, query), False
-    if _worker is None:
-        with _lock:
-            if _worker is None:
-                _worker = _Worker()
-    return _worker.run(function, query, budget)
-
-
-__all__ += ["call_with_budget"]
+__all__ += ["Runner"]

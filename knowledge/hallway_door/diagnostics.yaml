@@ -2,7 +2,8 @@
 diagnostics:
   - type: sonar
     function: ultrasonics:diagnostic
-    params: {min_range: 0.15, max_range: 10.0, stuck_scans: 3, max_dropout: 0.25}
+    # stuck_scans 5: on the real Killian log, 3 flags ~30% of healthy windows (walls read steady), 5 about 6%.
+    params: {min_range: 0.15, max_range: 10.0, stuck_scans: 5, max_dropout: 0.25}
   - type: bw_camera
     function: camera:diagnostic
     params: {min_std: 2.0, max_saturated: 0.5}

@@ -1,0 +1,197 @@
+"""The experta engine: rule sets, reuse with reset(), ordering, termination, faulty sensor modules."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from sfxeh.compat import Rule
+from sfxeh.engine import (
+    Classifier,
+    SuspectRules,
+    build_engine_class,
+    rule_names,
+    rule_sets,
+)
+from sfxeh.handler import ExceptionHandler
+from sfxeh.knowledge import load_knowledge
+from sfxeh.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+HALLWAY = REPO / "knowledge" / "hallway_door"
+OUTDOOR = REPO / "tests" / "data" / "outdoor_rover"
+SCENARIOS = REPO / "scenarios"
+
+
+def _names(result) -> list[tuple[str, str]]:
+    return [(t.name, t.outcome) for rnd in result.rounds for t in rnd.classification.tests]
+
+
+@pytest.mark.parametrize("kb_path", [HALLWAY, OUTDOOR], ids=["hallway_door", "outdoor_rover"])
+def test_rule_names_are_unique_across_rule_sets(kb_path: Path) -> None:
+    names = [name for _, name in rule_names(rule_sets(load_knowledge(kb_path)))]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+
+
+def test_duplicate_rule_names_are_refused_not_shadowed() -> None:
+    kb = load_knowledge(HALLWAY)
+
+    class Clash:
+        suspect_failed_body = SuspectRules.__dict__["suspect_failed_body"]
+
+    with pytest.raises(RuntimeError, match="suspect_failed_body"):
+        build_engine_class(kb, (*rule_sets(kb), Clash))
+
+
+def test_knowledge_built_rules_exist_on_the_instantiated_engine() -> None:
+    kb = load_knowledge(HALLWAY)
+    engine = Classifier(kb).engine
+    fired_names = {r.__name__ for r in engine.get_rules()}
+    assert "hypothesize_environmental_change_on_high_conflict" in fired_names
+    assert {f"recovery_case_{i + 1}" for i in range(len(kb.cases))} <= fired_names
+    assert all(isinstance(r, Rule) for r in engine.get_rules())
+
+
+def test_one_engine_is_reused_and_reset_between_exceptions() -> None:
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    handler = ExceptionHandler(scenario.kb)
+    engine = handler.classifier.engine
+    first = scenario.run(handler)
+    facts_after_first = len(engine.facts)
+    other = load_scenario(SCENARIOS / "02_ultrasonics_malfunction.yaml")
+    second = other.run(handler)
+    third = scenario.run(handler)
+    assert handler.classifier.engine is engine
+    assert _names(first) == _names(third)
+    assert _names(second) != _names(first)
+    assert len(engine.facts) == facts_after_first  # reset() leaves no facts behind
+
+
+def test_environmental_challenges_come_before_diagnostics() -> None:
+    result = load_scenario(SCENARIOS / "06_errant_expectation.yaml").run()
+    kinds = [t.kind for t in result.rounds[0].classification.tests]
+    assert kinds == sorted(kinds, key=lambda k: k != "environment")
+    assert kinds[0] == "environment"
+
+
+def test_corroborating_sensor_is_diagnosed_before_the_challenge_that_uses_it() -> None:
+    result = load_scenario(REPO / "tests/data/outdoor_scenarios/rain.yaml").run()
+    names = [t.name for t in result.rounds[0].classification.tests]
+    assert names.index("diagnostic:rain_gauge") < names.index("challenge:rain")
+    why = dict((n, w) for n, _, w in result.rounds[0].classification.hypotheses)
+    assert "used actively" in why["diagnostic:rain_gauge"]
+
+
+def test_failed_corroborating_sensor_makes_the_challenge_inconclusive() -> None:
+    result = load_scenario(REPO / "tests/data/outdoor_scenarios/gauge_broken.yaml").run()
+    outcomes = dict(_names(result))
+    assert outcomes["diagnostic:rain_gauge"] == "confirmed"
+    assert outcomes["challenge:rain"] == "inconclusive"
+    assert "environmental_change" not in {c.type for c in result.rounds[0].classification.causes}
+
+
+def test_a_confirmed_malfunction_does_not_stop_testing() -> None:
+    result = load_scenario(SCENARIOS / "03_simultaneous_malfunction.yaml").run()
+    tests = result.rounds[0].classification.tests
+    first_confirmed = next(i for i, t in enumerate(tests) if t.outcome == "confirmed")
+    assert any(t.outcome != "skipped" for t in tests[first_confirmed + 1:])
+    assert {c.sensors for c in result.rounds[0].classification.causes} == {("ultrasonics",), ("bw_camera",)}
+
+
+def _faulty_kb(tmp_path: Path, body: str, budget: float = 0.3, deadline: float = 5.0) -> Path:
+    """The outdoor rover with the GPS diagnostic replaced by ``body``."""
+    kb = tmp_path / "rover"
+    shutil.copytree(OUTDOOR, kb)
+    (kb / "sensors" / "faulty.py").write_text(textwrap.dedent(body))
+    text = (kb / "diagnostics.yaml").read_text().replace(
+        "{type: gps, function: rover:flatline_diagnostic}",
+        f"{{type: gps, function: faulty:diagnostic, budget: {budget}}}")
+    (kb / "diagnostics.yaml").write_text(text)
+    recovery = (kb / "recovery.yaml").read_text().replace("deadline: 5.0", f"deadline: {deadline}")
+    (kb / "recovery.yaml").write_text(recovery)
+    scenarios = tmp_path / "scenarios"
+    shutil.copytree(REPO / "tests/data/outdoor_scenarios", scenarios)
+    return scenarios / "satellites.yaml"
+
+
+def _run_with(tmp_path: Path, body: str, **kw: float):
+    path = _faulty_kb(tmp_path, body, **kw)
+    text = path.read_text().replace("knowledge: ../outdoor_rover", "knowledge: ../rover")
+    text = text.replace("gps: [0.1, 0.1, 0.8]", "gps: [0.0, 0.0, 1.0]")  # missing data
+    text = text.replace("gps_few.csv", "gps_ok.csv")  # satellites in view: the diagnostic decides
+    text = text.split("expect:")[0]
+    path.write_text(text)
+    return load_scenario(path).run()
+
+
+@pytest.mark.parametrize("body, reason", [
+    ("def diagnostic(q):\n    raise RuntimeError('sensor bus down')\n", "RuntimeError: sensor bus down"),
+    ("def diagnostic(q):\n    return 'confirmed'\n", "not a Finding"),
+    ("def diagnostic(q):\n    return None\n", "not a Finding"),
+])
+def test_faulty_sensor_module_gives_an_error_outcome_that_never_confirms(
+        tmp_path: Path, body: str, reason: str) -> None:
+    result = _run_with(tmp_path, body)
+    test = next(t for t in result.rounds[0].classification.tests if t.name == "diagnostic:gps")
+    assert test.outcome == "error"
+    assert reason in test.reason
+    assert "sensor_malfunction:gps" not in {c.key for c in result.rounds[0].classification.causes}
+
+
+def test_a_hanging_diagnostic_times_out_and_does_not_hang_the_handler(tmp_path: Path) -> None:
+    body = "import time\n\ndef diagnostic(q):\n    time.sleep(3600)\n"
+    started = time.monotonic()
+    result = _run_with(tmp_path, body, budget=0.2)
+    assert time.monotonic() - started < 30
+    test = next(t for t in result.rounds[0].classification.tests if t.name == "diagnostic:gps")
+    assert test.outcome == "timeout"
+    assert result.status in {"recovered", "replanned", "planner_alerted"}
+
+
+def test_the_handling_deadline_stops_testing_and_decides_with_what_it_has(tmp_path: Path) -> None:
+    body = "import time\n\ndef diagnostic(q):\n    time.sleep(0.5)\n"
+    result = _run_with(tmp_path, body, budget=2.0, deadline=0.3)
+    classification = result.rounds[0].classification
+    assert classification.deadline_reached
+    assert any(t.outcome == "skipped" and "deadline" in t.reason for t in classification.tests)
+
+
+def _trace_in_subprocess(seed: str) -> str:
+    code = textwrap.dedent(f"""
+        import json
+        from sfxeh.scenario import load_scenario
+        out = []
+        for name in ["01_dim_lights", "03_simultaneous_malfunction", "09a_change_and_malfunction_paper_rule", "10_nothing_found_widens_suspects"]:
+            data = load_scenario({str(SCENARIOS)!r} + "/" + name + ".yaml").run().to_json()
+            for key in ("elapsed_ms",):
+                data.pop(key)
+            for rnd in data["rounds"] or [data["trace"]]:
+                for t in rnd["tests"]:
+                    t.pop("elapsed_ms")
+            data.pop("trace", None)
+            for rnd in data["rounds"]:
+                pass
+            for t in data["tests"]:
+                t.pop("elapsed_ms", None)
+            out.append(data)
+        print(json.dumps(out, sort_keys=True))
+    """)
+    env = dict(os.environ, PYTHONHASHSEED=seed)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                          cwd=REPO, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_same_trace_under_different_hash_seeds() -> None:
+    traces = {seed: _trace_in_subprocess(seed) for seed in ("0", "1", "12345")}
+    assert len(set(traces.values())) == 1
+    assert json.loads(traces["0"])[0]["status"] == "recovered"

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 from . import facts as F
 from .compat import AS, FORALL, MATCH, NOT, L, KnowledgeEngine, PlainDepthStrategy, Rule
@@ -87,7 +87,9 @@ class _Base(KnowledgeEngine):
         self._runner = Runner()
         self._begin(None, World(), float("inf"))
 
-    def _begin(self, ehks: EHKS | None, world: World, deadline_at: float) -> None:
+    def _begin(self, ehks: EHKS | None, world: World, deadline_at: float,
+               remembered: tuple[str, ...] = ()) -> None:
+        self._remembered = remembered
         self._ehks = ehks
         self._world = world
         self._deadline_at = deadline_at
@@ -125,32 +127,8 @@ class _Base(KnowledgeEngine):
 
     def _query(self, kind: str, target: str) -> tuple[Callable[[SensorQuery], Finding],
                                                        SensorQuery, float]:
-        kb, world = self.kb, self._world
-        plan_sensors = set(self._ehks.plan.sensors) if self._ehks else set()
-        if kind == "environment":
-            pre = kb.preconditions[target]
-            sensors = tuple(s for s in pre.sensors if s in plan_sensors)
-            params = {"expected": {s: pre.expected[s] for s in sensors}, **pre.params}
-            involved = sensors + pre.uses
-            function, budget, uses = pre.function, pre.budget, pre.uses
-        else:
-            diagnostic = kb.diagnostic_for(target)
-            assert diagnostic is not None  # only generated for sensors with a diagnostic
-            sensors = (target,)
-            params = dict(diagnostic.params)
-            involved = sensors
-            function, budget, uses = diagnostic.function, kb.budget_of_diagnostic(target), ()
-        query = SensorQuery(
-            sensors=sensors,
-            params=params,
-            frames={s: world.frames[s] for s in involved if s in world.frames},
-            scans={s: world.scans[s] for s in involved if s in world.scans},
-            selftest={s: world.selftest[s] for s in involved if s in world.selftest},
-            bits=kb.bits,
-            types=kb.types,
-            uses=uses,
-        )
-        return function, query, budget
+        plan_sensors = self._ehks.plan.sensors if self._ehks else ()
+        return build_query(self.kb, self._world, kind, target, plan_sensors)
 
     def _run_test(self, test: Any, cursor: Any, phase: Any) -> None:
         index, name, kind, target = test["index"], test["name"], test["kind"], test["target"]
@@ -233,6 +211,38 @@ class _Base(KnowledgeEngine):
         return tuple(s for s in pre.sensors if s in plan_sensors)
 
 
+def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
+                plan_sensors: Iterable[str]) -> tuple[Callable[[SensorQuery], Finding],
+                                                      SensorQuery, float]:
+    """The sensor-module function, its query and its time budget for one test."""
+    in_plan = set(plan_sensors)
+    if kind == "environment":
+        pre = kb.preconditions[target]
+        sensors = tuple(s for s in pre.sensors if s in in_plan)
+        params = {"expected": {s: pre.expected[s] for s in sensors}, **pre.params}
+        involved = sensors + pre.uses
+        function, budget, uses = pre.function, pre.budget, pre.uses
+    else:
+        diagnostic = kb.diagnostic_for(target)
+        if diagnostic is None:
+            raise KeyError(f"sensor {target!r} has no diagnostic")
+        sensors = (target,)
+        params = dict(diagnostic.params)
+        involved = sensors
+        function, budget, uses = diagnostic.function, kb.budget_of_diagnostic(target), ()
+    query = SensorQuery(
+        sensors=sensors,
+        params=params,
+        frames={s: world.frames[s] for s in involved if s in world.frames},
+        scans={s: world.scans[s] for s in involved if s in world.scans},
+        selftest={s: world.selftest[s] for s in involved if s in world.selftest},
+        bits=kb.bits,
+        types=kb.types,
+        uses=uses,
+    )
+    return function, query, budget
+
+
 # -- the rule sets ---------------------------------------------------------------------------------
 
 
@@ -293,7 +303,8 @@ class OrderingRules:
         self._note("diagnose_corroborating_sensor")
         self.declare(F.Hypothesis(
             name=f"diagnostic:{u}", kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
-            why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it"))
+            why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
+            gates=f"challenge:{p}"))
 
     generate_done = _phase_exit("generate", "order", "hypotheses_generated")
 
@@ -310,10 +321,20 @@ class OrderingRules:
                     best[fact["name"]] = fact
         cursor = next(f for f in self.facts.values() if isinstance(f, F.Cursor))
         start = cursor["count"]
-        ordered = sorted(best.values(), key=lambda f: (tuple(f["rank"]), f["name"]))
+        remembered = set(self._remembered)
+        preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
+
+        def key(fact: Any) -> tuple[Any, ...]:
+            return (fact["name"] not in preferred, tuple(fact["rank"]), fact["name"])
+
+        ordered = sorted(best.values(), key=key)
         for offset, fact in enumerate(ordered):
             index = start + offset
-            self._pending[index] = (fact["name"], fact["kind"], fact["target"], fact["why"], r)
+            why = fact["why"]
+            if fact["name"] in preferred:
+                why += ("; moved first: the case library remembers this cause for the same "
+                        "failure signature")
+            self._pending[index] = (fact["name"], fact["kind"], fact["target"], why, r)
             self.declare(F.PlannedTest(index=index, name=fact["name"], kind=fact["kind"],
                                        target=fact["target"], status="pending"))
         self.modify(cursor, count=start + len(ordered))
@@ -537,14 +558,33 @@ class Classifier:
         # so two classifiers must never share a class (independent perceptual processes).
         self.engine: _Base = build_engine_class(kb)()
 
-    def classify(self, ehks: EHKS, world: World, deadline_at: float | None = None) -> Classification:
+    def classify(self, ehks: EHKS, world: World, deadline_at: float | None = None,
+                 remembered: tuple[str, ...] = ()) -> Classification:
+        """Classify one exception; ``remembered`` names tests of causes the case library recalls."""
         engine = self.engine
         engine.reset()
-        engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"))
+        engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"),
+                      remembered)
         engine.declare(*ehks.facts(self.kb))
         engine.declare(F.Cursor(index=0, count=0), F.Phase(name="suspects", round=1))
         engine.run()
         return self._result(engine)
+
+    def diagnose(self, sensor: str, world: World, deadline_at: float | None = None
+                 ) -> tuple[str, str]:
+        """Run one sensor's diagnostic outside classification (a backup before it replaces).
+
+        Returns (outcome, reason); anything but "denied" means the sensor is not fit to use.
+        """
+        if self.kb.diagnostic_for(sensor) is None:
+            return "inconclusive", f"{sensor} has no diagnostic, so it cannot be checked first"
+        function, query, budget = build_query(self.kb, world, "diagnostic", sensor, ())
+        if deadline_at is not None:
+            budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
+        finding, timed_out = self.engine._runner.run(function, query, budget)
+        if timed_out or finding is None:
+            return "timeout", f"no answer within its budget of {budget:.3f} s"
+        return finding.outcome, finding.reason
 
     def _result(self, engine: _Base) -> Classification:
         by_round: dict[int, list[str]] = {}

@@ -91,6 +91,7 @@ class Hypothesis(Fact):
     target = Field(str, mandatory=True)        # the pre-condition or the sensor
     rank = Field(tuple, mandatory=True)
     why = Field(str, mandatory=True)
+    gates = Field(str, default="")             # the challenge this diagnostic must pass before
 
 
 class PlannedTest(Fact):

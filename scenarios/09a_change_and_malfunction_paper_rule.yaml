@@ -1,7 +1,9 @@
 name: Dim lights and an independent ultrasonics malfunction, with the paper's termination rule (section 4.3)
 description: >
-  The paper stops testing at the first confirmed environmental change, so the first round misses
-  the ultrasonics malfunction; the repaired plan fails again and a second round finds it.
+  The paper stops testing at the first confirmed environmental change, so the ultrasonics
+  malfunction is never tested.  Pruning the b&w camera alone would leave the faulty ultrasonics
+  in total conflict with the color camera, so no recovery scheme is applicable and the planner is
+  alerted.  Scenario 09b runs the same data with sfxeh's termination rule and recovers.
 knowledge: hallway_door
 termination: paper
 plan: door
@@ -13,20 +15,12 @@ world:
   images: {bw_camera: data/door_dark_bw.png, color_camera: data/door_dark_color.png}
   ranges: {ultrasonics: data/ring_stuck.csv}
 expect:
-  status: recovered
-  rounds:
-    - tests:
-        - {name: "challenge:light_intensity", outcome: confirmed}
-        - {name: "diagnostic:ultrasonics", outcome: skipped}     # the paper's rule stops here
-        - {name: "diagnostic:bw_camera", outcome: skipped}
-        - {name: "diagnostic:color_camera", outcome: skipped}
-      causes: [{type: environmental_change, sensors: [bw_camera]}]
-      recovery: {action: prune, removed: [bw_camera]}
-      resumed: {failure: {step: fusion}}
-    - tests:
-        - {name: "diagnostic:ultrasonics", outcome: confirmed}
-        - {name: "diagnostic:color_camera", outcome: denied}
-      causes: [{type: sensor_malfunction, sensors: [ultrasonics]}]
-      recovery: {action: prune, removed: [ultrasonics]}
-  recovery: {action: prune, removed: [bw_camera, ultrasonics]}
-  fused: {support: 1.0}
+  status: planner_alerted
+  tests:
+    - {name: "challenge:light_intensity", outcome: confirmed}
+    - {name: "diagnostic:ultrasonics", outcome: skipped}     # the paper's rule stops here
+    - {name: "diagnostic:bw_camera", outcome: skipped}
+    - {name: "diagnostic:color_camera", outcome: skipped}
+  causes: [{type: environmental_change, sensors: [bw_camera], precondition: light_intensity}]
+  recovery: {action: alert_planner}
+  fused: null

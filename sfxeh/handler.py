@@ -81,7 +81,8 @@ class ExceptionHandler:
             assert execution.failure is not None
             ehks = build_ehks(execution.failure, current, self.kb, world, history)
             classification = self.classifier.classify(ehks, world, deadline_at)
-            recovery = recover(classification, current, self.kb, world, unavailable)
+            recovery = recover(classification, current, self.kb, world, unavailable, beliefs,
+                               lambda sensor: self.classifier.diagnose(sensor, world, deadline_at))
             history = history + tuple(HistoryEntry(t.name, t.outcome)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:

@@ -1,26 +1,70 @@
-"""Error recovery: apply the chosen recovery schemes to the plan in force (section 3.2.2).
+"""Error recovery: choose and apply a recovery scheme per classified cause (section 3.2.2).
 
-Every scheme works on copies (the repair functions of ``sfxeh.plan`` are pure), so the plan in
-force is only replaced by the caller once a whole recovery has succeeded; a recovery that fails
-part-way reports ``alert_planner`` and leaves the plan as it was.
+Beyond the paper, a cause's recovery case may list several schemes (replace, prune, new plan,
+alert the planner), each with optional conditions on the robot and the world.  Every applicable
+scheme is tried on a copy of the plan and its fused belief predicted with the evidence at hand;
+the handler prefers, in this order:
+
+1. a scheme whose repaired plan would not fail again (one that would fail is never chosen);
+2. not a scheme that failed before for the same failure signature (case library), and a scheme
+   that worked before ahead of the others;
+3. a scheme with a predicted belief ahead of one without (no evidence at hand for a new sensor);
+4. the least uncertainty left (lowest predicted ``dontknow``), then the highest support;
+5. the order the knowledge engineer listed the schemes in.
+
+Every repair works on copies (the functions of ``sfxeh.plan`` are pure), so the plan in force is
+replaced only when a whole recovery succeeds; one that fails part-way alerts the planner and
+leaves the plan as it was.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
+import itertools
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Mapping, Sequence
 
+from .belief import Belief
 from .engine import CauseRecord, Classification
 from .errors import PlanError
+from .execution import Fused, execute
 from .knowledge import KnowledgeBase
-from .plan import SensingPlan, prune_sensor
-from .strategy import Selection
+from .plan import SensingPlan, attach, prune_sensor
+from .strategy import Selection, StrategyEntry
 from .world import World
+
+#: Combinations of schemes tried at most (causes × schemes per cause is small in practice).
+MAX_COMBINATIONS = 256
+
+#: Runs a sensor's diagnostic: (outcome, reason).
+Diagnose = Callable[[str], tuple[str, str]]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One way to recover: a scheme per cause, applied in turn, with the predicted outcome."""
+
+    schemes: tuple[tuple[str, str], ...]     # (cause key, scheme)
+    applicable: bool
+    why: str
+    plan: SensingPlan | None = None
+    predicted: Fused | None = None
+    chosen: bool = False
+    memory: tuple[str, ...] = ()             # per cause: "worked before", "failed before" or ""
+    orders: tuple[int, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "schemes": {key: scheme for key, scheme in self.schemes},
+            "applicable": self.applicable, "chosen": self.chosen, "why": self.why,
+            "plan": self.plan.id if self.plan else None,
+            "predicted": self.predicted.as_dict() if self.predicted else None,
+            "memory": [m or None for m in self.memory],
+        }
 
 
 @dataclass(frozen=True)
 class Recovery:
-    action: str                             # prune, replace, new_plan, alert_planner, none
+    action: str                             # prune, replace, new_plan, alert_planner
     removed: tuple[str, ...]
     added: tuple[str, ...]
     plan_before: SensingPlan
@@ -31,108 +75,320 @@ class Recovery:
     unavailable: tuple[str, ...] = ()
     selection: Selection | None = None
     steps: tuple[str, ...] = ()
+    candidates: tuple[Candidate, ...] = ()
 
     @property
     def alerted(self) -> bool:
         return self.action == "alert_planner"
 
 
-def _alert(plan: SensingPlan, reason: str, schemes: list[tuple[str, str]], steps: list[str],
-           environment: Mapping[str, str], unavailable: tuple[str, ...] = (),
-           selection: Selection | None = None) -> Recovery:
-    return Recovery("alert_planner", (), (), plan, None, reason, tuple(schemes), environment,
-                    unavailable, selection, tuple(steps + [f"alert the planner: {reason}"]))
+@dataclass(frozen=True)
+class Remembered:
+    """What the case library says about this failure signature (see ``sfxeh.caselibrary``)."""
+
+    worked: Mapping[str, str] = field(default_factory=dict)
+    failed: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    plans: tuple[StrategyEntry, ...] = ()
 
 
-def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
-            world: World, unavailable: tuple[str, ...] = ()) -> Recovery:
-    """Map each classified cause to its scheme and repair or replace the sensing plan."""
-    environment = dict(world.environment)
-    for cause in classification.causes:
-        if cause.type == "environmental_change" and cause.precondition:
-            environment[cause.precondition] = "violated"
-    out_of_service = list(unavailable)
-    for cause in classification.causes:
-        if cause.type in ("environmental_change", "sensor_malfunction"):
-            out_of_service.extend(s for s in cause.sensors if s not in out_of_service)
-    steps: list[str] = []
-    schemes: list[tuple[str, str]] = []
-
-    if any(c.type == "errant_expectation" for c in classification.causes):
-        schemes.append(("errant_expectation", "alert_planner"))
-        reason = ("the handling deadline passed before any cause was confirmed"
-                  if classification.deadline_reached else
-                  "no sensor malfunction or environmental change was confirmed: the expectation "
-                  "is errant")
-        return _alert(plan, reason, schemes, steps, environment, tuple(out_of_service))
-
-    removals: list[str] = []
-    wants_new_plan = False
-    for cause in classification.causes:
-        scheme = _applicable_scheme(cause)
-        schemes.append((cause.key, scheme))
-        if scheme == "alert_planner":
-            return _alert(plan, f"the recovery case for {cause.key} alerts the planner", schemes,
-                          steps, environment, tuple(out_of_service))
-        if scheme == "new_plan":
-            wants_new_plan = True
-            steps.append(f"{cause.key}: ask the sensing strategy for a new plan")
-            continue
-        # prune (and, until replacement lands, replace) removes the affected sensors
-        for sensor in cause.sensors:
-            if sensor in plan.sensors and sensor not in removals:
-                removals.append(sensor)
-                steps.append(f"{cause.key}: prune {sensor}")
-
-    repaired = plan
-    try:
-        for sensor in removals:
-            body = repaired.body_of(sensor)
-            repaired = prune_sensor(repaired, sensor)
-            if body is not None and len(body.sensors) > 1:
-                steps.append(f"pruned {sensor} from the like sensors {list(body.sensors)} of "
-                             f"{body.description}")
-            else:
-                steps.append(f"pruned the body of evidence {body.description if body else '?'}"
-                             f"/{sensor}")
-    except PlanError as exc:
-        return _alert(plan, f"recovery failed, plan left unchanged: {exc}", schemes, steps,
-                      environment, tuple(out_of_service))
-
-    if repaired.bodies and not wants_new_plan:
-        if not removals:
-            return _alert(plan, "the causes found concern no sensor of the plan in force", schemes,
-                          steps, environment, tuple(out_of_service))
-        return Recovery("prune", tuple(removals), (), plan, repaired,
-                        "pruned the bodies of evidence of the affected sensors", tuple(schemes),
-                        environment, tuple(out_of_service), None, tuple(steps))
-
-    if not repaired.bodies:
-        steps.append("removal would leave no body of evidence: ask the sensing strategy for a "
-                     "new plan")
-    declared = tuple(kb.sensors)
-    available = [s for s in world.available_sensors(declared) if s not in out_of_service]
-    selection = kb.strategy.select(available, environment, exclude=(plan.id,))
-    if selection.plan is None:
-        refusals = "; ".join(f"{pid}: {why}" for pid, why in selection.refused)
-        return _alert(plan, f"no plan in the sensing strategy can be activated ({refusals})",
-                      schemes, steps, environment, tuple(out_of_service), selection)
-    steps.append(f"selected plan {selection.plan.id!r}")
-    added = tuple(s for s in selection.plan.sensors if s not in plan.sensors)
-    removed = tuple(s for s in plan.sensors if s not in selection.plan.sensors)
-    return Recovery("new_plan", removed, added, plan, selection.plan,
-                    f"recommended plan {selection.plan.id!r} from the sensing strategy",
-                    tuple(schemes), environment, tuple(out_of_service), selection, tuple(steps))
+def _scheme_name(spec: Any) -> str:
+    return spec if isinstance(spec, str) else str(getattr(spec, "name"))
 
 
-def _applicable_scheme(cause: CauseRecord) -> str:
-    """The first scheme of the cause's case that this version can apply."""
-    for scheme in cause.schemes:
-        if scheme in ("prune", "new_plan", "alert_planner"):
-            return scheme
+def _scheme_conditions(spec: Any, world: World, kb: KnowledgeBase, environment: Mapping[str, str],
+                       out_of_service: Sequence[str]) -> str:
+    """Why a scheme's own conditions do not hold ("" when they do)."""
+    if isinstance(spec, str):
+        return ""
+    available = set(world.available_sensors(kb.sensors)) - set(out_of_service)
+    for sensor in getattr(spec, "when_available", ()):
+        if sensor not in available:
+            return f"its condition needs {sensor} available"
+    for precondition, state in getattr(spec, "when_environment", ()):
+        if environment.get(precondition, "ok") != state:
+            return f"its condition needs {precondition} {state}"
+    return ""
+
+
+class _Recoverer:
+    def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
+                 world: World, beliefs: Mapping[str, Belief], unavailable: Sequence[str],
+                 diagnose: Diagnose | None, remembered: Remembered | None) -> None:
+        self.classification = classification
+        self.plan = plan
+        self.kb = kb
+        self.world = world
+        self.beliefs = beliefs
+        self.diagnose = diagnose
+        self.remembered = remembered or Remembered()
+        self.environment = dict(world.environment)
+        for cause in classification.causes:
+            if cause.type == "environmental_change" and cause.precondition:
+                self.environment[cause.precondition] = "violated"
+        self.out_of_service = list(unavailable)
+        for cause in classification.causes:
+            if cause.type in ("environmental_change", "sensor_malfunction"):
+                self.out_of_service.extend(s for s in cause.sensors if s not in self.out_of_service)
+        self.steps: list[str] = []
+        self.schemes: list[tuple[str, str]] = []
+        self.candidates: list[Candidate] = []
+        self.backup_checks: dict[str, tuple[str, str]] = {}
+        self.selection: Selection | None = None
+
+    # -- outcomes ------------------------------------------------------------------------------
+
+    def alert(self, reason: str, selection: Selection | None = None) -> Recovery:
+        return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(self.schemes),
+                        self.environment, tuple(self.out_of_service), selection,
+                        tuple(self.steps + [f"alert the planner: {reason}"]),
+                        tuple(self.candidates))
+
+    def run(self) -> Recovery:
+        causes = self.classification.causes
+        if any(c.type == "errant_expectation" for c in causes):
+            self.schemes.append(("errant_expectation", "alert_planner"))
+            if self.classification.deadline_reached:
+                return self.alert("the handling deadline passed before any cause was confirmed")
+            return self.alert("no sensor malfunction or environmental change was confirmed: the "
+                              "expectation is errant")
+        if self.classification.deadline_reached and not any(
+                c.type == "environmental_change" for c in causes):
+            partial = ", ".join(c.key for c in causes) or "nothing"
+            return self.alert("the handling deadline passed with no environmental change "
+                              f"confirmed (partial classification: {partial})")
+        options = [self.options(cause) for cause in causes]
+        combos = list(itertools.islice(itertools.product(*options), MAX_COMBINATIONS))
+        self.candidates = [self.evaluate(causes, combo) for combo in combos]
+        best = self.choose(self.candidates)
+        if best is None:
+            refused = "; ".join(c.why for c in self.candidates)
+            return self.alert(f"no recovery scheme is applicable ({refused})")
+        self.candidates = [replace(c, chosen=True) if c is best else c for c in self.candidates]
+        self.schemes = list(best.schemes)
+        self.steps.append(best.why)
+        names = {scheme for _, scheme in best.schemes}
+        if "alert_planner" in names:
+            key = next(k for k, s in best.schemes if s == "alert_planner")
+            return self.alert(f"the recovery case for {key} alerts the planner")
+        working = best.plan
+        assert working is not None
+        implicated = [s for c in causes for s in c.sensors]
+        removed = tuple(sorted((s for s in self.plan.sensors if s not in working.sensors),
+                               key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
+        added = tuple(s for s in working.sensors if s not in self.plan.sensors)
+        if "new_plan" in names:
+            self.new_plan(working)  # the selection that produced the chosen plan, for the trace
+            action, reason = "new_plan", f"recommended plan {working.id!r} from the sensing strategy"
+        elif "replace" in names:
+            action, reason = "replace", "replaced failed sensors with their backups"
+        else:
+            action, reason = "prune", "pruned the bodies of evidence of the affected sensors"
+        if not removed and not added and working == self.plan:
+            return self.alert("the causes found concern no sensor of the plan in force")
+        return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
+                        self.environment, tuple(self.out_of_service), self.selection,
+                        tuple(self.steps), tuple(self.candidates))
+
+    def options(self, cause: CauseRecord) -> list[tuple[CauseRecord, str, int, str]]:
+        """(cause, scheme, order, unmet condition) for each scheme the cause's case lists."""
+        if cause.type != "errant_expectation" and not any(s in self.plan.sensors
+                                                            for s in cause.sensors):
+            # e.g. a corroborating sensor outside the plan failed its diagnostic
+            return [(cause, "none", 0, "")]
+        specs = list(cause.schemes) or ["alert_planner"]
+        out = []
+        for order, spec in enumerate(specs):
+            unmet = _scheme_conditions(spec, self.world, self.kb, self.environment,
+                                       self.out_of_service)
+            out.append((cause, _scheme_name(spec), order, unmet))
+        names = {name for _, name, _, _ in out}
+        if "prune" in names and "new_plan" not in names:
+            # the paper's fallback when removal would leave no body of evidence
+            out.append((cause, "new_plan", len(specs), ""))
+        return out
+
+    def evaluate(self, causes: Sequence[CauseRecord],
+                 combo: Sequence[tuple[CauseRecord, str, int, str]]) -> Candidate:
+        schemes = tuple((cause.key, name) for cause, name, _, _ in combo)
+        memory = tuple(self.memory_of(cause.key, name) for cause, name, _, _ in combo)
+        orders = tuple(order for _, _, order, _ in combo)
+        working = self.plan
+        hows: list[str] = []
+        for cause, name, order, unmet in combo:
+            if unmet:
+                return Candidate(schemes, False, f"{cause.key} {name}: {unmet}", None, None,
+                                 False, memory, orders)
+            if name == "alert_planner":
+                return Candidate(schemes, True, f"{cause.key}: the case alerts the planner",
+                                 None, None, False, memory, orders)
+            try:
+                repaired, how = self.apply(cause, name, working)
+            except PlanError as exc:
+                repaired, how = None, f"the repair failed: {exc}"
+            if repaired is None:
+                return Candidate(schemes, False, f"{cause.key} {name}: {how}", None, None, False,
+                                 memory, orders)
+            if name == "new_plan" and order >= len(cause.schemes):
+                if not self.prune_empties(cause, working):
+                    return Candidate(schemes, False, f"{cause.key} new_plan: only when removal "
+                                     "would leave no body of evidence (the paper's fallback)",
+                                     None, None, False, memory, orders)
+                how = "removal would leave no body of evidence, so " + how
+            hows.append(f"{cause.key}: {how}")
+            working = repaired
+            if name == "new_plan":
+                break  # a new plan replaces the whole configuration
+        how = "; ".join(hows)
+        lacking = [s for s in working.sensors if s not in self.beliefs]
+        if lacking:
+            return Candidate(schemes, True, f"{how}; no evidence at hand for "
+                             f"{', '.join(lacking)} to predict with", working, None, False,
+                             memory, orders)
+        outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
+        if outcome.failure is not None:
+            return Candidate(schemes, False, f"{how}, but the repaired plan would fail again "
+                             f"({', '.join(outcome.failure.kinds)})", working, None, False,
+                             memory, orders)
+        return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders)
+
+    def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
+              ) -> tuple[SensingPlan | None, str]:
+        if scheme == "none":
+            return working, (f"{', '.join(cause.sensors)} is not in the plan: nothing to repair")
+        if scheme == "prune":
+            return self.pruned(cause, working)
         if scheme == "replace":
-            return "prune"
-    return "alert_planner"
+            return self.replaced(cause, working)
+        if scheme == "new_plan":
+            return self.new_plan(working)
+        return None, f"unknown scheme {scheme!r}"
+
+    def prune_empties(self, cause: CauseRecord, working: SensingPlan) -> bool:
+        repaired = working
+        for sensor in cause.sensors:
+            if sensor in repaired.sensors:
+                repaired = prune_sensor(repaired, sensor)
+        return not repaired.bodies
+
+    def memory_of(self, key: str, scheme: str) -> str:
+        if scheme in self.remembered.failed.get(key, ()):
+            return "failed before"
+        if self.remembered.worked.get(key) == scheme:
+            return "worked before"
+        return ""
+
+    def pruned(self, cause: CauseRecord, working: SensingPlan) -> tuple[SensingPlan | None, str]:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        if not targets:
+            return None, f"none of {list(cause.sensors)} is in plan {working.id!r}"
+        repaired = working
+        for sensor in targets:
+            repaired = prune_sensor(repaired, sensor)
+        if not repaired.bodies:
+            return None, "removal would leave the plan with no body of evidence"
+        like = [s for s in targets if len((working.body_of(s) or _NoBody).sensors) > 1]
+        how = (f"prune {', '.join(targets)}" + (f" (one of a set of like sensors)" if like else ""))
+        return repaired, how
+
+    def replaced(self, cause: CauseRecord, working: SensingPlan) -> tuple[SensingPlan | None, str]:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        if not targets:
+            return None, f"none of {list(cause.sensors)} is in plan {working.id!r}"
+        repaired = working
+        used: list[str] = []
+        for sensor in targets:
+            backup, why = self.viable_backup(sensor, repaired, used)
+            if backup is None:
+                return None, why
+            repaired = prune_sensor(repaired, sensor)
+            repaired = attach(repaired, self.kb.sensors[backup].observes, [backup])
+            used.append(backup)
+        return repaired, "replace " + ", ".join(f"{s} with {b}" for s, b in zip(targets, used))
+
+    def viable_backup(self, sensor: str, plan: SensingPlan, used: Sequence[str]
+                      ) -> tuple[str | None, str]:
+        backups = self.kb.sensors[sensor].backups
+        if not backups:
+            return None, f"{sensor} has no backup in sensors.yaml"
+        available = set(self.world.available_sensors(self.kb.sensors))
+        reasons = []
+        for backup in backups:
+            if backup not in available or backup in self.out_of_service:
+                reasons.append(f"{backup} is not available")
+                continue
+            if backup in plan.sensors or backup in used:
+                reasons.append(f"{backup} is already in the plan")
+                continue
+            violated = [p.id for p in self.kb.preconditions_of(backup)
+                        if self.environment.get(p.id) == "violated"]
+            if violated:
+                reasons.append(f"{backup}'s pre-condition {', '.join(violated)} is violated")
+                continue
+            if backup not in self.beliefs:
+                reasons.append(f"no evidence at hand for {backup}")
+                continue
+            outcome, reason = self.check_backup(backup)
+            if outcome != "denied":
+                reasons.append(f"{backup} did not pass its diagnostic ({outcome}: {reason})")
+                continue
+            return backup, ""
+        return None, "; ".join(reasons)
+
+    def check_backup(self, backup: str) -> tuple[str, str]:
+        if backup not in self.backup_checks:
+            if self.diagnose is None:
+                self.backup_checks[backup] = ("inconclusive", "no diagnostic runner given")
+            else:
+                self.backup_checks[backup] = self.diagnose(backup)
+                outcome, reason = self.backup_checks[backup]
+                self.steps.append(f"diagnostic of backup {backup}: {outcome} ({reason})")
+        return self.backup_checks[backup]
+
+    def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str]:
+        available = [s for s in self.world.available_sensors(self.kb.sensors)
+                     if s not in self.out_of_service]
+        selection = self.kb.strategy.select(available, self.environment,
+                                            exclude=(self.plan.id, working.id),
+                                            extra=self.remembered.plans)
+        self.selection = selection
+        if selection.plan is None:
+            refusals = "; ".join(f"{pid}: {why}" for pid, why in selection.refused)
+            return None, f"no plan in the sensing strategy can be activated ({refusals})"
+        learned = (" (a repaired plan that worked before)"
+                   if selection.plan.id.startswith("learned:") else "")
+        return selection.plan, f"select plan {selection.plan.id!r}{learned}"
+
+    @staticmethod
+    def choose(candidates: Sequence[Candidate]) -> Candidate | None:
+        usable = [c for c in candidates if c.applicable]
+        if not usable:
+            return None
+
+        def key(c: Candidate) -> tuple[Any, ...]:
+            predicted = c.predicted
+            return (
+                sum(m == "failed before" for m in c.memory),
+                -sum(m == "worked before" for m in c.memory),
+                any(s == "alert_planner" for _, s in c.schemes),
+                predicted is None,
+                round(predicted.dontknow, 9) if predicted else 1.0,
+                -round(predicted.support, 9) if predicted else 0.0,
+                c.orders,
+            )
+
+        return min(usable, key=key)
 
 
-__all__ = ["Recovery", "recover"]
+class _NoBody:
+    sensors: tuple[str, ...] = ()
+
+
+def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
+            unavailable: Sequence[str] = (), beliefs: Mapping[str, Belief] | None = None,
+            diagnose: Diagnose | None = None, remembered: Remembered | None = None) -> Recovery:
+    """Map each classified cause to its best scheme and repair or replace the sensing plan."""
+    return _Recoverer(classification, plan, kb, world, beliefs or {}, unavailable, diagnose,
+                      remembered).run()
+
+
+__all__ = ["Candidate", "Diagnose", "Recovery", "Remembered", "recover"]

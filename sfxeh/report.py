@@ -83,6 +83,7 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             "plan_before": _plan_json(r.plan_before),
             "plan_after": _plan_json(r.plan_after) if r.plan_after else None,
             "reason": r.reason, "steps": list(r.steps),
+            "candidates": [c.as_dict() for c in r.candidates],
         },
         "ehks": rnd.ehks.as_dict(),
         "resumed": execution_json(rnd.resumed) if rnd.resumed else None,

@@ -60,15 +60,16 @@ def test_dim_lights_reproduces_figures_5_and_6() -> None:
     assert data["fused"]["support"] == pytest.approx(1.0)
 
 
-def test_paper_rule_needs_a_second_round_where_ours_needs_one() -> None:
+def test_paper_rule_misses_the_malfunction_ours_finds_both() -> None:
     runner = CliRunner()
     paper = json.loads(runner.invoke(main, ["run", "--json", str(
         REPO / "scenarios" / "09a_change_and_malfunction_paper_rule.yaml")]).stdout)
     ours = json.loads(runner.invoke(main, ["run", "--json", str(
         REPO / "scenarios" / "09b_change_and_malfunction.yaml")]).stdout)
-    assert len(paper["rounds"]) == 2 and paper["rounds"][0]["causes"][0]["type"] == "environmental_change"
-    assert ours["rounds"] == []
+    assert [c["type"] for c in paper["causes"]] == ["environmental_change"]
+    assert paper["status"] == "planner_alerted"
     assert {c["type"] for c in ours["causes"]} == {"environmental_change", "sensor_malfunction"}
+    assert ours["status"] == "recovered" and ours["rounds"] == []
 
 
 def test_demo_runs_through_the_real_entry_point(tmp_path: Path) -> None:

@@ -7,18 +7,24 @@ rounds.  One handler per perceptual process; it owns one engine, reset per excep
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 from .belief import Belief
+from .caselibrary import CaseLibrary, Memory, Signature
 from .ehks import EHKS, HistoryEntry, build_ehks
 from .engine import Classification, Classifier
+from .errors import CaseLibraryError, PlanError
 from .execution import Execution, execute
 from .knowledge import KnowledgeBase
-from .plan import SensingPlan
-from .recovery import Recovery, recover
+from .plan import SensingPlan, plan_from_dict, plan_to_dict
+from .recovery import Recovery, Remembered, recover
+from .strategy import Activation, StrategyEntry
 from .world import World
+
+log = logging.getLogger(__name__)
 
 STATUSES = ("no_failure", "recovered", "replanned", "planner_alerted")
 
@@ -33,6 +39,7 @@ class Round:
     recovery: Recovery
     resumed: Execution | None
     note: str = ""
+    memory: str = ""        # what the case library recalled and whether this round was stored
 
 
 @dataclass(frozen=True)
@@ -62,9 +69,71 @@ class Result:
 class ExceptionHandler:
     """SFX-EH for one perceptual process (one knowledge base, one percept)."""
 
-    def __init__(self, kb: KnowledgeBase) -> None:
+    def __init__(self, kb: KnowledgeBase, cases: CaseLibrary | None = None) -> None:
         self.kb = kb
         self.classifier = Classifier(kb)
+        self.cases = cases
+
+    # -- learning -----------------------------------------------------------------------------
+
+    def _signature(self, execution: Execution, plan: SensingPlan, world: World) -> Signature:
+        failure = execution.failure
+        assert failure is not None
+        kinds = tuple(sorted(failure.kinds))
+        if "high_conflict" in kinds:
+            suspects = tuple(sorted(plan.sensors))
+        else:
+            suspects = tuple(sorted({s for e in failure.errors for s in e.sensors}))
+        return Signature(plan.id, kinds, suspects, tuple(sorted(world.environment.items())))
+
+    def _recall(self, signature: Signature) -> tuple[Memory | None, str]:
+        if self.cases is None:
+            return None, ""
+        try:
+            memory = self.cases.recall(self.kb.name, signature)
+        except CaseLibraryError as exc:
+            log.warning("%s; handling without memory", exc)
+            return None, f"case library unusable, handling without memory: {exc}"
+        if memory.empty:
+            return memory, "case library: no past case with this failure signature"
+        return memory, (f"case library: {memory.cases} past case(s) with this failure signature; "
+                        f"worked before: {dict(memory.worked) or 'none'}; failed before: "
+                        f"{ {k: list(v) for k, v in memory.failed.items()} or 'none'}")
+
+    def _remembered(self, memory: Memory | None) -> Remembered | None:
+        if memory is None or memory.empty and not memory.plans:
+            return None
+        entries = []
+        declared = set(self.kb.sensors)
+        for index, stored in enumerate(memory.plans):
+            try:
+                plan = plan_from_dict(stored, f"learned:{stored.get('id')}#{index + 1}")
+            except PlanError as exc:
+                log.warning("case library: a stored plan is unusable (%s); ignored", exc)
+                continue
+            if not set(plan.sensors) <= declared or plan.percept != self.kb.strategy.percept:
+                continue
+            entries.append(StrategyEntry(plan, Activation(self.kb.strategy.mask(plan.sensors))))
+        return Remembered(memory.worked, memory.failed, tuple(entries))
+
+    def _record(self, signature: Signature, classification: Classification, recovery: Recovery,
+                resumed: Execution | None) -> str:
+        if self.cases is None:
+            return ""
+        causes = [{"type": c.type, "sensors": list(c.sensors), "precondition": c.precondition}
+                  for c in classification.causes]
+        success = resumed is not None and resumed.failure is None
+        try:
+            case_id = self.cases.record(
+                self.kb.name, self.kb.strategy.percept, signature, causes, recovery.schemes,
+                recovery.action,
+                plan_to_dict(recovery.plan_after) if recovery.plan_after and success else None,
+                resumed.fused.as_dict() if resumed is not None and resumed.fused else None,
+                success)
+        except CaseLibraryError as exc:
+            log.warning("%s; this case is not remembered", exc)
+            return f"case not remembered: {exc}"
+        return f"remembered as case {case_id}"
 
     def handle(self, plan: SensingPlan, beliefs: Mapping[str, Belief], world: World) -> Result:
         started = time.monotonic()
@@ -79,14 +148,20 @@ class ExceptionHandler:
         status, alert = "planner_alerted", None
         for index in range(1, self.kb.max_rounds + 1):
             assert execution.failure is not None
+            signature = self._signature(execution, current, world)
+            memory, memory_note = self._recall(signature)
             ehks = build_ehks(execution.failure, current, self.kb, world, history)
-            classification = self.classifier.classify(ehks, world, deadline_at)
+            classification = self.classifier.classify(
+                ehks, world, deadline_at, memory.tests if memory is not None else ())
             recovery = recover(classification, current, self.kb, world, unavailable, beliefs,
-                               lambda sensor: self.classifier.diagnose(sensor, world, deadline_at))
+                               lambda sensor: self.classifier.diagnose(sensor, world, deadline_at),
+                               self._remembered(memory))
             history = history + tuple(HistoryEntry(t.name, t.outcome)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:
-                rounds.append(Round(index, current, execution, ehks, classification, recovery, None))
+                recorded = self._record(signature, classification, recovery, None)
+                rounds.append(Round(index, current, execution, ehks, classification, recovery, None,
+                                    "", _join(memory_note, recorded)))
                 status, alert = "planner_alerted", recovery.reason
                 break
             repaired = recovery.plan_after
@@ -95,11 +170,13 @@ class ExceptionHandler:
             if lacking:
                 rounds.append(Round(index, current, execution, ehks, classification, recovery,
                                     None, f"no evidence at hand for {', '.join(lacking)}: the new "
-                                    "plan must be run on fresh sensing"))
+                                    "plan must be run on fresh sensing", memory_note))
                 current, status = repaired, "replanned"
                 break
             resumed = execute(repaired, at_hand)
-            rounds.append(Round(index, current, execution, ehks, classification, recovery, resumed))
+            recorded = self._record(signature, classification, recovery, resumed)
+            rounds.append(Round(index, current, execution, ehks, classification, recovery, resumed,
+                                "", _join(memory_note, recorded)))
             current = repaired
             world = world.with_environment(recovery.environment)
             unavailable = recovery.unavailable
@@ -114,6 +191,10 @@ class ExceptionHandler:
             status = "planner_alerted"
         return Result(self.kb.strategy.percept, status, plan, current, first, tuple(rounds), alert,
                       _ms(started))
+
+
+def _join(*parts: str) -> str:
+    return "; ".join(p for p in parts if p)
 
 
 def _ms(started: float) -> float:

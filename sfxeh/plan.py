@@ -206,3 +206,29 @@ __all__ = [
     "prune_body",
     "prune_sensor",
 ]
+
+
+def plan_to_dict(plan: SensingPlan) -> dict[str, object]:
+    """A plan as JSON-ready data (the case library stores repaired plans this way)."""
+    return {"id": plan.id, "percept": plan.percept,
+            "graph": [[node, list(children)] for node, children in plan.graph],
+            "thresholds": {"missing_data": plan.thresholds.missing_data,
+                           "high_uncertainty": plan.thresholds.high_uncertainty,
+                           "high_conflict": plan.thresholds.high_conflict}}
+
+
+def plan_from_dict(data: Mapping[str, object], plan_id: str | None = None) -> SensingPlan:
+    """The inverse of :func:`plan_to_dict`; raises PlanError on anything malformed or cyclic."""
+    try:
+        graph = tuple((str(node), tuple(str(c) for c in children))
+                      for node, children in data["graph"])  # type: ignore[union-attr]
+        thresholds = Thresholds(**{k: float(v) for k, v in dict(data.get("thresholds") or {}).items()})  # type: ignore[arg-type]
+        plan = SensingPlan(plan_id or str(data["id"]), str(data["percept"]), graph, thresholds)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise PlanError(f"stored plan is malformed: {exc}") from exc
+    if find_cycle(plan.percept, dict(plan.graph)) or not plan.bodies:
+        raise PlanError(f"stored plan {plan.id!r} is not a DAG with bodies of evidence")
+    return plan
+
+
+__all__ += ["plan_from_dict", "plan_to_dict"]

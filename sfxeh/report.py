@@ -89,6 +89,7 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
         "resumed": execution_json(rnd.resumed) if rnd.resumed else None,
         "fused": fused_json(rnd.resumed.fused) if rnd.resumed else None,
         "note": rnd.note or None,
+        "memory": rnd.memory or None,
     }
 
 
@@ -253,6 +254,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             _execution_text(lines, rnd["resumed"], kb, data["percept"])
         if rnd["note"]:
             lines.append(f"  note: {rnd['note']}")
+        if rnd.get("memory"):
+            lines.append(f"  {rnd['memory']}")
     lines.append(f"Status: {data['status']}" + (f" - planner alerted: {data['alert']}"
                                                if data["status"] == "planner_alerted" else ""))
     if data["fused"] is not None:

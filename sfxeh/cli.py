@@ -93,7 +93,7 @@ def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | Non
     key = (scenario.kb.root, scenario.kb.termination)
     handler = handlers.get(key)
     if handler is None:
-        handler = handlers[key] = ExceptionHandler(scenario.kb)
+        handler = handlers[key] = ExceptionHandler(scenario.kb, handlers.get("cases"))
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
@@ -104,7 +104,13 @@ def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | Non
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scenario, one per line.")
 @click.option("--check", is_flag=True, help="Compare each result with the scenario's expect: block.")
-def run(paths: tuple[str, ...], as_json: bool, check: bool) -> None:
+@click.option("--learn", is_flag=True,
+              help="Recall and record past recoveries in the case library (off by default, so "
+                   "runs are reproducible).")
+@click.option("--library", type=click.Path(dir_okay=False),
+              help="Case library file for --learn (default: the user's data directory).")
+def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
+        library: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
     \b
@@ -121,6 +127,11 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool) -> None:
         click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
         sys.exit(EXIT_INPUT)
     handlers: dict[Any, Any] = {}
+    if learn or library:
+        try:
+            handlers["cases"] = _open_library(library)
+        except SfxehError as error:
+            click.echo(f"warning: {error}; running without memory", err=True)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []
     batch = len(files) > 1
@@ -266,6 +277,98 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
+
+
+def _open_library(path: str | None) -> Any:
+    from .caselibrary import CaseLibrary, default_path
+
+    return CaseLibrary(Path(path) if path else default_path())
+
+
+@main.group()
+def cases() -> None:
+    """The case library: past recoveries the handler learns from (a SQLite file).
+
+    The file is $SFXEH_CASE_LIBRARY, else cases.sqlite in the user's data directory;
+    --library overrides both.  `sfxeh run --learn` records into it.
+
+    \b
+    Examples:
+      sfxeh cases list
+      sfxeh cases show 3
+      sfxeh cases export --output cases.json
+      sfxeh cases forget 3 4        (or --all)
+    """
+
+
+_library_option = click.option("--library", type=click.Path(dir_okay=False),
+                               help="Case library file (default: the user's data directory).")
+
+
+def _library_or_exit(path: str | None) -> Any:
+    try:
+        return _open_library(path)
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(EXIT_INPUT)
+
+
+@cases.command("list")
+@_library_option
+def cases_list(library: str | None) -> None:
+    """One line per stored case."""
+    stored = _library_or_exit(library).cases()
+    if not stored:
+        click.echo("no cases")
+        return
+    click.echo(f"{'id':>5}  {'knowledge':14} {'plan':12} {'failure':18} {'action':14} result")
+    for case in stored:
+        kinds = ",".join(case.signature.get("kinds", []))
+        click.echo(f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
+                   f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}")
+
+
+@cases.command("show")
+@click.argument("case_id", type=int)
+@_library_option
+def cases_show(case_id: int, library: str | None) -> None:
+    """One case in full, as JSON."""
+    case = _library_or_exit(library).get(case_id)
+    if case is None:
+        click.echo(f"error: no case {case_id} in the case library", err=True)
+        sys.exit(EXIT_INPUT)
+    click.echo(json.dumps(case.as_dict(), indent=2))
+
+
+@cases.command("export")
+@click.option("--output", type=click.Path(dir_okay=False), help="Write to this file (atomically).")
+@_library_option
+def cases_export(output: str | None, library: str | None) -> None:
+    """Every case as a JSON list."""
+    text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+    if output is None:
+        click.echo(text)
+        return
+    from .atomic import write_text_atomic
+
+    try:
+        write_text_atomic(Path(output), text + "\n")
+    except OSError as exc:
+        click.echo(f"error: cannot write {output}: {exc}", err=True)
+        sys.exit(EXIT_INPUT)
+
+
+@cases.command("forget")
+@click.argument("case_ids", type=int, nargs=-1)
+@click.option("--all", "everything", is_flag=True, help="Forget every case.")
+@_library_option
+def cases_forget(case_ids: tuple[int, ...], everything: bool, library: str | None) -> None:
+    """Delete cases by id, or all of them."""
+    if not case_ids and not everything:
+        click.echo("error: give case ids or --all", err=True)
+        sys.exit(EXIT_INPUT)
+    count = _library_or_exit(library).forget(None if everything else list(case_ids))
+    click.echo(f"forgot {count} case(s)")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,9 +13,15 @@ from .errors import (
     ScenarioError,
     SfxehError,
 )
+from .caselibrary import CaseLibrary
+from .execution import Execution, FailureReport, execute
+from .handler import ExceptionHandler, Result
+from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor
+from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery
 from .strategy import Activation, SensingStrategy
+from .world import World
 
 __version__ = "0.1.0"
 
@@ -24,22 +30,34 @@ __all__ = [
     "Belief",
     "BeliefError",
     "Body",
+    "CaseLibrary",
     "CaseLibraryError",
     "Combination",
+    "ExceptionHandler",
+    "Execution",
+    "FailureReport",
     "Finding",
     "InputError",
+    "KnowledgeBase",
     "KnowledgeError",
     "PlanError",
     "Problem",
+    "Result",
+    "Scenario",
     "ScenarioError",
     "SensingPlan",
     "SensingStrategy",
     "SensorQuery",
     "SfxehError",
     "Thresholds",
+    "World",
     "__version__",
     "attach",
+    "check_knowledge",
     "combine",
+    "execute",
+    "load_knowledge",
+    "load_scenario",
     "prune_body",
     "prune_sensor",
 ]

@@ -642,7 +642,8 @@ def _svg_node(box: NodeBox, line_height: float) -> str:
     node = box.node
     style = node_style(node)
     paint = (f'fill="{_hex(style.fill)}" stroke="{_hex(style.stroke)}" '
-             f'stroke-width="{style.width:g}"' + (' stroke-dasharray="6 4"' if style.dashed else ""))
+             f'stroke-width="{style.width:g}"'
+             + (' stroke-dasharray="6 4"' if style.dashed else ""))
     if node.level == PERCEPT:
         shape = (f'<ellipse cx="{box.cx:.1f}" cy="{box.y + box.h / 2:.1f}" rx="{box.w / 2:.1f}" '
                  f'ry="{box.h / 2:.1f}" {paint}/>')
@@ -777,7 +778,8 @@ def _cv_node(image: "np.ndarray", box: NodeBox, metrics: CvMetrics) -> None:
     width = max(1, round(style.width))
     x0, y0, x1, y1 = round(box.x), round(box.y), round(box.x + box.w), round(box.y + box.h)
     if box.node.level == PERCEPT:
-        centre, axes = (round(box.cx), round(box.y + box.h / 2)), (round(box.w / 2), round(box.h / 2))
+        centre = (round(box.cx), round(box.y + box.h / 2))
+        axes = (round(box.w / 2), round(box.h / 2))
         cv2.ellipse(image, centre, axes, 0, 0, 360, _bgr(style.fill), -1, cv2.LINE_AA)
         step = 20 if style.dashed else 360
         for start in range(0, 360, step):

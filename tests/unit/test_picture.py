@@ -1,0 +1,470 @@
+"""Pictures of sensing plans (sfxeh.picture): the model, and each renderer checked structurally.
+
+The renderers are checked by parsing what they produce (a DOT tokenizer, xml.etree, cv2.imdecode)
+rather than by comparing with stored output, so layout tweaks do not break the tests while a
+missing node, a dangling edge or an unreadable image does.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sfxeh.errors import InputError, KnowledgeError
+from sfxeh.knowledge import KnowledgeBase
+from sfxeh.picture import (
+    ADDED,
+    PRUNED,
+    NodeBox,
+    Panel,
+    Picture,
+    PlanNode,
+    SvgMetrics,
+    layout,
+    open_knowledge,
+    plan_panel,
+    render,
+    render_dot,
+    render_png,
+    render_svg,
+    render_text,
+    repair_picture,
+    scenario_picture,
+    strategy_picture,
+    write_output,
+)
+from sfxeh.plan import SensingPlan, prune_sensor
+from sfxeh.resources import knowledge_root, scenarios_root
+from sfxeh.scenario import load_scenario
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+@pytest.fixture(scope="module")
+def kb() -> KnowledgeBase:
+    return open_knowledge("hallway_door")
+
+
+def scenario(name: str) -> Path:
+    return scenarios_root() / name
+
+
+def nested_plan() -> SensingPlan:
+    """A DAG beyond the paper's flat plans: a nested description reached from two parents."""
+    return SensingPlan("nested", "hallway_door", (
+        ("hallway_door", ("cornerness", "color")),
+        ("cornerness", ("vertical_edges", "ultrasonics")),
+        ("vertical_edges", ("bw_camera",)),
+        ("color", ("vertical_edges", "color_camera")),
+    ))
+
+
+def plan_edges(plan: SensingPlan) -> set[tuple[str, str]]:
+    return {(parent, child) for parent, children in plan.graph for child in children}
+
+
+def plan_nodes(plan: SensingPlan) -> set[str]:
+    return {plan.percept} | {child for _, children in plan.graph for child in children}
+
+
+# -- the model --------------------------------------------------------------------------------
+
+
+def test_strategy_picture_has_one_panel_per_plan_with_its_nodes(kb: KnowledgeBase) -> None:
+    picture = strategy_picture(kb)
+    assert [p.key for p in picture.panels] == list(kb.strategy.plan_ids)
+    for panel, entry in zip(picture.panels, kb.strategy.entries):
+        assert {n.id for n in panel.nodes} == plan_nodes(entry.plan)
+        assert {(e.parent, e.child) for e in panel.edges} == plan_edges(entry.plan)
+        assert len(panel.nodes) == len({n.id for n in panel.nodes})
+        assert not any(n.mark for n in panel.nodes)
+
+
+def test_levels_and_labels_come_from_the_knowledge_base(kb: KnowledgeBase) -> None:
+    panel = strategy_picture(kb, "door").panels[0]
+    levels = {n.id: n.level for n in panel.nodes}
+    assert levels["hallway_door"] == "percept"
+    assert levels["vertical_edges"] == "description"
+    assert levels["bw_camera"] == "sensor"
+    camera = panel.node("bw_camera")
+    assert (camera.label, camera.detail) == ("Black and White Camera", "bw_camera")
+    assert panel.node("vertical_edges").label == "Edges"
+
+
+def test_activation_notes_give_the_bitmask_in_hex_and_the_environment(kb: KnowledgeBase) -> None:
+    vision = strategy_picture(kb, "door_vision").panels[0]
+    assert "activation: sensors 0x6 (bw_camera, color_camera)" in vision.notes
+    assert "environment: light_intensity ok" in vision.notes
+    door = strategy_picture(kb, "door").panels[0]
+    assert door.title.endswith("[initial]")
+    assert "activation: sensors 0x7 (ultrasonics, bw_camera, color_camera)" in door.notes
+    assert any(n.startswith("thresholds: missing data 1.00") for n in door.notes)
+
+
+def test_unknown_plan_is_an_input_error_naming_it_and_the_plans(kb: KnowledgeBase) -> None:
+    with pytest.raises(InputError, match=r"'no_such_plan'.*door_vision"):
+        strategy_picture(kb, "no_such_plan")
+
+
+def test_unknown_knowledge_base_is_an_input_error_naming_it() -> None:
+    with pytest.raises(InputError, match=r"'no_such_kb' not found.*hallway_door"):
+        open_knowledge("no_such_kb")
+
+
+def test_a_folder_that_is_no_knowledge_base_reports_its_problems(tmp_path: Path) -> None:
+    with pytest.raises(KnowledgeError):
+        open_knowledge(str(tmp_path))
+
+
+def test_comparison_marks_what_the_other_plan_lacks(kb: KnowledgeBase) -> None:
+    door, vision = kb.strategy.plan("door"), kb.strategy.plan("door_vision")
+    before = plan_panel(door, kb, "before", "before", (), vision, PRUNED)
+    after = plan_panel(vision, kb, "after", "after", (), door, ADDED)
+    assert {n.id for n in before.nodes if n.mark == PRUNED} == {"cornerness", "ultrasonics"}
+    assert {(e.parent, e.child) for e in before.edges if e.mark == PRUNED} == {
+        ("hallway_door", "cornerness"), ("cornerness", "ultrasonics")}
+    assert not any(n.mark for n in after.nodes)
+
+
+# -- scenarios --------------------------------------------------------------------------------
+
+
+def test_dim_lights_prunes_the_bw_camera_body(kb: KnowledgeBase) -> None:
+    picture = scenario_picture(scenario("01_dim_lights.yaml"), kb)
+    before, after = picture.panels
+    assert {n.id for n in before.nodes if n.mark == PRUNED} == {"vertical_edges", "bw_camera"}
+    assert "bw_camera" not in {n.id for n in after.nodes}
+    assert not any(n.mark for n in after.nodes)
+    assert any("round 1: prune, removed bw_camera" in note for note in picture.notes)
+
+
+def test_new_plan_shows_the_added_sensors(kb: KnowledgeBase) -> None:
+    picture = scenario_picture(scenario("08_new_plan.yaml"), kb)
+    before, after = picture.panels
+    assert before.title == "before: plan door_sonar" and after.title == "after: plan door_vision"
+    added = {n.id for n in after.nodes if n.mark == ADDED}
+    assert added == {"vertical_edges", "bw_camera", "color", "color_camera"}
+    assert after.node("hallway_door").mark == ""
+    assert {n.id for n in before.nodes if n.mark == PRUNED} == {"cornerness", "ultrasonics"}
+
+
+def test_several_rounds_show_the_first_plan_before_and_the_final_plan_after(
+        kb: KnowledgeBase) -> None:
+    """A second round pruning the ultrasonics after the b&w camera (built from a real first
+    round, so the test does not depend on which shipped scenario takes two rounds)."""
+    first = load_scenario(scenario("01_dim_lights.yaml")).run()
+    one = first.rounds[0]
+    middle = one.recovery.plan_after
+    assert middle is not None
+    final = prune_sensor(middle, "ultrasonics")
+    two = replace(one, index=2, plan=middle, recovery=replace(
+        one.recovery, removed=("ultrasonics",), plan_before=middle, plan_after=final))
+    result = replace(first, rounds=(one, two), final_plan=final)
+    picture = repair_picture(kb, result, "two rounds")
+    before, after = picture.panels
+    assert {n.id for n in before.nodes if n.mark == PRUNED} == {
+        "cornerness", "ultrasonics", "vertical_edges", "bw_camera"}
+    assert {n.id for n in after.nodes if n.level == "sensor"} == {"color_camera"}
+    rounds = [note for note in picture.notes if note.startswith("round ")]
+    assert [r.split(" -> ")[0] for r in rounds] == ["round 1: prune, removed bw_camera",
+                                                    "round 2: prune, removed ultrasonics"]
+
+
+def test_alerted_planner_leaves_the_plan_unmarked_and_says_why(kb: KnowledgeBase) -> None:
+    picture = scenario_picture(scenario("06_errant_expectation.yaml"), kb)
+    assert not any(n.mark for panel in picture.panels for n in panel.nodes)
+    assert any(note.startswith("planner alerted:") for note in picture.notes)
+
+
+def test_no_failure_says_nothing_was_repaired(kb: KnowledgeBase, tmp_path: Path) -> None:
+    path = tmp_path / "agree.yaml"
+    path.write_text("knowledge: hallway_door\nplan: door\nbeliefs:\n"
+                    "  ultrasonics: [0.9, 0.0, 0.1]\n  bw_camera: [0.8, 0.1, 0.1]\n"
+                    "  color_camera: [0.9, 0.0, 0.1]\n", encoding="utf-8")
+    picture = scenario_picture(path, kb)
+    assert "status: no_failure" in picture.notes
+    assert any("not repaired" in note for note in picture.notes)
+    assert not any(n.mark for panel in picture.panels for n in panel.nodes)
+
+
+def test_scenario_of_another_knowledge_base_is_refused(tmp_path: Path) -> None:
+    other = tmp_path / "other_kb"
+    shutil.copytree(knowledge_root() / "hallway_door", other)
+    with pytest.raises(InputError, match="uses knowledge base 'hallway_door'"):
+        scenario_picture(scenario("01_dim_lights.yaml"), open_knowledge(str(other)))
+
+
+# -- text -------------------------------------------------------------------------------------
+
+
+def test_text_tree_contains_every_plan_description_and_sensor(kb: KnowledgeBase) -> None:
+    text = render_text(strategy_picture(kb))
+    blocks = text.split("\n\n")[1:]
+    assert len(blocks) == len(kb.strategy.entries)
+    for block, entry in zip(blocks, kb.strategy.entries):
+        assert block.startswith(f"plan {entry.plan.id}")
+        for body in entry.plan.bodies:
+            assert f"{body.description} ({kb.description_label(body.description)})" in block
+            for sensor in body.sensors:
+                spec = kb.sensors[sensor]
+                assert f"{sensor} ({spec.label}, {spec.type})" in block
+    assert "plan door [initial]" in text
+    assert "initial plan: door" in text
+
+
+def test_text_tree_indents_by_depth(kb: KnowledgeBase) -> None:
+    lines = render_text(strategy_picture(kb, "door")).splitlines()
+    percept = next(line for line in lines if "hallway_door (percept)" in line)
+    description = next(line for line in lines if "cornerness (Cornerness)" in line)
+    sensor = next(line for line in lines if "ultrasonics (Ultrasonics, sonar)" in line)
+    column = [line.index(x) for line, x in
+              ((percept, "hallway_door"), (description, "cornerness"), (sensor, "ultrasonics"))]
+    assert column[0] < column[1] < column[2]
+
+
+def test_text_tree_of_a_dag_expands_a_shared_node_once(kb: KnowledgeBase) -> None:
+    panel = plan_panel(nested_plan(), kb, "nested", "plan nested")
+    text = render_text(Picture("t", (), (panel,), 1))
+    assert text.count("vertical_edges (Edges)") == 2
+    assert text.count("bw_camera (") == 1
+    assert "vertical_edges (Edges)  (shown above)" in text
+
+
+def test_text_marks_pruned_and_added_bodies(kb: KnowledgeBase) -> None:
+    pruned = render_text(scenario_picture(scenario("01_dim_lights.yaml"), kb))
+    assert "bw_camera (Black and White Camera, bw_camera)  [pruned]" in pruned
+    assert "vertical_edges (Edges)  [pruned]" in pruned
+    assert "ultrasonics (Ultrasonics, sonar)  [" not in pruned
+    added = render_text(scenario_picture(scenario("08_new_plan.yaml"), kb))
+    assert "bw_camera (Black and White Camera, bw_camera)  [added]" in added
+    assert "color_camera (Color Camera, color_camera)  [added]" in added
+
+
+# -- DOT --------------------------------------------------------------------------------------
+
+_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|->|[{}\[\];=,]|[^\s{}\[\];=,"]+')
+
+
+def dot_statements(text: str) -> tuple[dict[str, dict[str, str]], list[tuple[str, str]], int]:
+    """A small DOT reader: node statements, edges, and the brace depth at the end.
+
+    It tokenizes quoted strings with their escapes, so a brace or quote inside a label cannot
+    fool the balance check.
+    """
+    tokens = _TOKEN.findall(text)
+    assert not _TOKEN.sub("", text).strip(), "text the tokenizer does not know"
+    depth, lowest = 0, 0
+    nodes: dict[str, dict[str, str]] = {}
+    edges: list[tuple[str, str]] = []
+    statement: list[str] = []
+    for token in tokens:
+        if token == "{":
+            depth += 1
+            statement = []
+        elif token == "}":
+            depth -= 1
+            lowest = min(lowest, depth)
+            statement = []
+        elif token == ";":
+            _statement(statement, nodes, edges)
+            statement = []
+        else:
+            statement.append(token)
+    assert lowest >= 0, "a closing brace without its opening one"
+    return nodes, edges, depth
+
+
+def _unquote(token: str) -> str:
+    return re.sub(r"\\(.)", r"\1", token[1:-1]) if token.startswith('"') else token
+
+
+def _statement(tokens: list[str], nodes: dict[str, dict[str, str]],
+               edges: list[tuple[str, str]]) -> None:
+    if len(tokens) >= 3 and tokens[1] == "->":
+        edges.append((_unquote(tokens[0]), _unquote(tokens[2])))
+    elif tokens and tokens[0].startswith('"') and (len(tokens) == 1 or tokens[1] == "["):
+        name = _unquote(tokens[0])
+        assert name not in nodes, f"node {name} declared twice"
+        attrs = {}
+        inner = tokens[2:-1]
+        for i in range(0, len(inner) - 2, 4):
+            attrs[inner[i]] = _unquote(inner[i + 2])
+        nodes[name] = attrs
+
+
+def test_dot_is_balanced_with_one_node_per_id_and_the_plans_edges(kb: KnowledgeBase) -> None:
+    text = render_dot(strategy_picture(kb))
+    nodes, edges, depth = dot_statements(text)
+    assert depth == 0
+    assert text.startswith("digraph ")
+    expected_nodes = {f"{e.plan.id}/{n}" for e in kb.strategy.entries for n in plan_nodes(e.plan)}
+    expected_edges = {(f"{e.plan.id}/{p}", f"{e.plan.id}/{c}")
+                      for e in kb.strategy.entries for p, c in plan_edges(e.plan)}
+    assert set(nodes) == expected_nodes
+    assert len(edges) == len(set(edges)) and set(edges) == expected_edges
+    assert text.count("subgraph ") == len(kb.strategy.entries)
+
+
+def test_dot_shapes_per_level_and_labels_from_the_knowledge_base(kb: KnowledgeBase) -> None:
+    nodes, _, _ = dot_statements(render_dot(strategy_picture(kb, "door")))
+    shapes = {name.split("/")[1]: attrs["shape"] for name, attrs in nodes.items()}
+    assert shapes["hallway_door"] == "ellipse"
+    assert shapes["cornerness"] == "box" and "rounded" in nodes["door/cornerness"]["style"]
+    assert shapes["ultrasonics"] == "box3d"
+    assert nodes["door/bw_camera"]["label"].startswith("Black and White Camera")
+    assert nodes["door/vertical_edges"]["label"].startswith("Edges")
+
+
+def test_dot_repair_draws_pruned_dashed_red_and_added_green(kb: KnowledgeBase) -> None:
+    picture = scenario_picture(scenario("08_new_plan.yaml"), kb)
+    nodes, edges, depth = dot_statements(render_dot(picture))
+    assert depth == 0
+    pruned = nodes["before/ultrasonics"]
+    assert "dashed" in pruned["style"] and pruned["color"] == "#c62828"
+    assert "[pruned]" in pruned["label"]
+    added = nodes["after/bw_camera"]
+    assert added["color"] == "#2e7d32" and "[added]" in added["label"]
+    assert "dashed" not in nodes["before/hallway_door"]["style"]
+    assert ("before/hallway_door", "before/cornerness") in edges
+
+
+def test_dot_escapes_quotes_and_backslashes_in_labels() -> None:
+    node = PlanNode("odd", "sensor", 'say "hi" \\ {now}', "t")
+    panel = Panel("p", 'plan "odd"', (), "odd", (node,), ())
+    nodes, _, depth = dot_statements(render_dot(Picture('a "quoted" title', (), (panel,), 1)))
+    assert depth == 0
+    assert nodes["p/odd"]["label"].startswith('say "hi" \\ {now}')
+
+
+# -- SVG --------------------------------------------------------------------------------------
+
+
+def svg_nodes(text: str) -> list[ET.Element]:
+    root = ET.fromstring(text.encode("utf-8"))
+    assert root.tag == f"{SVG}svg"
+    return [g for g in root.iter(f"{SVG}g") if g.get("class", "").split()[:1] == ["node"]]
+
+
+def test_svg_is_well_formed_with_one_text_label_per_node(kb: KnowledgeBase) -> None:
+    picture = strategy_picture(kb)
+    groups = svg_nodes(render_svg(picture))
+    assert len(groups) == sum(len(p.nodes) for p in picture.panels)
+    seen = {(g.get("data-panel"), g.get("data-node")) for g in groups}
+    assert len(seen) == len(groups)
+    for panel in picture.panels:
+        for node in panel.nodes:
+            group = next(g for g in groups
+                         if (g.get("data-panel"), g.get("data-node")) == (panel.key, node.id))
+            texts = group.findall(f"{SVG}text")
+            assert len(texts) == 1
+            assert "".join(texts[0].itertext()).startswith(node.box_lines()[0])
+            assert node.level in group.get("class", "").split()
+
+
+def test_svg_escapes_markup_in_labels() -> None:
+    node = PlanNode("a&b", "sensor", "<b&w> camera", "t")
+    panel = Panel("p", "plan <x>", ("note & more",), "a&b", (node,), ())
+    groups = svg_nodes(render_svg(Picture("title & <more>", (), (panel,), 1)))
+    text = groups[0].find(f"{SVG}text")
+    assert text is not None and "".join(text.itertext()).startswith("<b&w> camera")
+
+
+def test_svg_repair_classes_and_crossed_out_pruned_nodes(kb: KnowledgeBase) -> None:
+    groups = svg_nodes(render_svg(scenario_picture(scenario("01_dim_lights.yaml"), kb)))
+    pruned = [g for g in groups if "pruned" in g.get("class", "").split()]
+    assert {g.get("data-node") for g in pruned} == {"vertical_edges", "bw_camera"}
+    assert all(g.get("data-panel") == "before" for g in pruned)
+    for group in pruned:
+        shape = next(e for e in group if e.tag in (f"{SVG}rect", f"{SVG}ellipse"))
+        assert shape.get("stroke-dasharray") and shape.get("stroke") == "#c62828"
+        assert group.find(f"{SVG}path") is not None     # the cross
+
+
+def test_layout_is_layered_and_boxes_in_a_layer_do_not_overlap(kb: KnowledgeBase) -> None:
+    panels = (plan_panel(nested_plan(), kb, "nested", "plan nested"),
+              *strategy_picture(kb).panels)
+    scene = layout(Picture("t", (), panels, 3), SvgMetrics())
+    for key in {p.key for p in panels}:
+        boxes = {b.node.id: b for b in scene.boxes if b.panel == key}
+        percept = next(b for b in boxes.values() if b.node.level == "percept")
+        for box in boxes.values():
+            if box.node.level != "percept":
+                assert box.y > percept.y + percept.h
+            if box.node.level == "sensor":
+                assert all(box.y >= other.y + other.h for other in boxes.values()
+                           if other.node.level == "description")
+        rows: dict[float, list[NodeBox]] = {}
+        for box in boxes.values():
+            rows.setdefault(round(box.y + box.h / 2, 3), []).append(box)
+        for row in rows.values():
+            row.sort(key=lambda b: b.x)
+            for left, right in zip(row, row[1:]):
+                assert left.x + left.w <= right.x
+    assert all(b.x >= 0 and b.x + b.w <= scene.width and b.y + b.h <= scene.height
+               for b in scene.boxes)
+
+
+# -- PNG --------------------------------------------------------------------------------------
+
+
+def decode(data: bytes) -> np.ndarray:
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    assert image is not None
+    return image
+
+
+def test_png_is_a_real_image(kb: KnowledgeBase, tmp_path: Path) -> None:
+    path = tmp_path / "strategy.png"
+    write_output(path, render_png(strategy_picture(kb)))
+    image = cv2.imread(str(path))
+    assert image is not None
+    height, width = image.shape[:2]
+    assert 300 <= width <= 6000 and 200 <= height <= 4000
+    assert image.std() > 10
+    assert (image == 255).all(axis=2).mean() > 0.5          # mostly white paper
+
+
+def near(image: np.ndarray, bgr: tuple[int, int, int]) -> int:
+    return int((np.abs(image.astype(int) - np.array(bgr)).sum(axis=2) < 40).sum())
+
+
+def test_png_repair_paints_pruned_red_and_added_green(kb: KnowledgeBase) -> None:
+    red, green = (40, 40, 198), (50, 125, 46)
+    pruned = decode(render_png(scenario_picture(scenario("01_dim_lights.yaml"), kb)))
+    assert near(pruned, red) > 200 and near(pruned, green) == 0
+    added = decode(render_png(scenario_picture(scenario("08_new_plan.yaml"), kb)))
+    assert near(added, green) > 200 and near(added, red) > 100
+
+
+def test_png_draws_labels_outside_ascii_without_failing(kb: KnowledgeBase) -> None:
+    node = PlanNode("s", "sensor", "Kamera für Türen", "t")
+    panel = Panel("p", "plan ü", (), "s", (node,), ())
+    assert decode(render_png(Picture("Türen", (), (panel,), 1))).size > 0
+
+
+# -- render and write -------------------------------------------------------------------------
+
+
+def test_render_dispatches_every_format(kb: KnowledgeBase) -> None:
+    picture = strategy_picture(kb, "door_sonar")
+    text, dot, svg = (render(picture, fmt) for fmt in ("text", "dot", "svg"))
+    assert isinstance(text, str) and isinstance(dot, str) and isinstance(svg, str)
+    assert dot.startswith("digraph") and svg.startswith("<?xml")
+    assert render(picture, "png")[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(InputError, match="'gif'"):
+        render(picture, "gif")
+
+
+def test_unwritable_output_is_an_input_error_naming_the_file(tmp_path: Path) -> None:
+    target = tmp_path / "no_such_folder" / "plan.svg"
+    with pytest.raises(InputError, match="no_such_folder"):
+        write_output(target, "<svg/>")
+    with pytest.raises(InputError, match="cannot write"):
+        write_output(tmp_path, b"\x89PNG")

@@ -279,6 +279,40 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
         sys.exit(exit_code_for(error))
 
 
+@main.command()
+@click.option("--knowledge", metavar="KB", help="A shipped knowledge base by name, or a folder.")
+@click.option("--plan", "plan_id", metavar="ID", help="Start from this plan of the strategy.")
+@click.option("--scenario", type=click.Path(dir_okay=False),
+              help="Start from this scenario's knowledge base, plan, world and beliefs.")
+def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> None:
+    """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
+
+    Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
+    Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0) reproduce Figures 5-6.  At the sfxeh> prompt, help
+    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, undo, save).
+
+    With stdin not a terminal, the answers are read one per line and no prompts are printed:
+    stdout carries only the results, rejected lines are reported on stderr, and the exit status
+    is 2 if any line was rejected.
+
+    \b
+    Examples:
+      sfxeh shell
+      printf '1 0 0\\n0 1 0\\n1 0 0\\nsave s.yaml\\n' | sfxeh shell
+      sfxeh shell --scenario scenarios/04_missing_data.yaml
+    """
+    from .shell import Session, Shell, open_console
+
+    try:
+        session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario)
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+    stdin = sys.stdin
+    console = open_console(stdin.isatty(), stdin, click.echo, lambda text: click.echo(text, err=True))
+    sys.exit(Shell(session, console).loop())
+
+
 def _open_library(path: str | None) -> Any:
     from .caselibrary import CaseLibrary, default_path
 

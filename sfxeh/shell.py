@@ -49,6 +49,7 @@ log = logging.getLogger(__name__)
 #: The embedded default: the world of the paper's demonstration (section 4.2, Figures 5-6).
 DEFAULT_SCENARIO = "01_dim_lights.yaml"
 PROMPT = "sfxeh> "
+BELIEF_PROMPT = "Enter belief for "
 CONFIRM_QUIT = "Unsaved work: discard it and quit? [y/N] "
 CONFIRM_OVERWRITE = "{path} exists: overwrite it? [y/N] "
 
@@ -117,7 +118,7 @@ def parse_belief(text: str) -> tuple[float, float, float]:
 
 
 def _short(value: float) -> str:
-    return f"{value:.6g}"
+    return f"{value:.15g}"   # enough digits that typing it back gives a sum within tolerance
 
 
 def belief_text(belief: Belief) -> str:
@@ -184,7 +185,6 @@ class Session:
         if knowledge is not None and scenario is not None:
             raise CommandError("use --knowledge or --scenario, not both (a scenario names its "
                                "knowledge base)")
-        default = load_scenario(scenarios_root() / DEFAULT_SCENARIO)
         beliefs: dict[str, Belief] = {}
         if scenario is not None:
             loaded = load_scenario(scenario)
@@ -196,11 +196,13 @@ class Session:
                 raise CommandError(f"knowledge base {knowledge!r} not found (neither shipped with "
                                    f"sfxeh nor a folder at {root})")
             kb = load_knowledge(root)
+            default = load_scenario(scenarios_root() / DEFAULT_SCENARIO)
             same = kb.root == default.kb.root
             plan = kb.strategy.initial_plan
             world = default.world if same else World()
             origin = f"knowledge base {kb.name}" + (f", world of {DEFAULT_SCENARIO}" if same else "")
         else:
+            default = load_scenario(scenarios_root() / DEFAULT_SCENARIO)
             kb, plan, world = default.kb, default.plan, default.world
             origin = f"knowledge base {kb.name}, world of {DEFAULT_SCENARIO}"
         if plan_id is not None:
@@ -332,7 +334,7 @@ class Session:
         plan_id = self.strategy_plan_id(record.plan)
         if plan_id is None:
             raise CommandError(
-                f"run {record.number} started from a repaired plan ({_plan_line(self.kb, record.plan)}) "
+                f"run {record.number} started from a repaired plan ({_plan_line(record.plan)}) "
                 "that is not in the sensing strategy, and a scenario file names its plan by id: "
                 "undo, run, then save")
         folder = Path(os.path.abspath(target)).parent
@@ -475,7 +477,7 @@ def _repair_summary(data: Mapping[str, Any]) -> str:
 # -- readable views --------------------------------------------------------------------------------
 
 
-def _plan_line(kb: KnowledgeBase, plan: SensingPlan) -> str:
+def _plan_line(plan: SensingPlan) -> str:
     return f"{plan.id}: " + ", ".join(f"{b.description}/{'+'.join(b.sensors)}" for b in plan.bodies)
 
 
@@ -486,7 +488,7 @@ def plan_text(session: Session) -> str:
     if session.repairs:
         last = session.repairs[-1]
         lines.append(f"  repaired by run {last.run} ({last.summary}); undo returns to "
-                     f"{_plan_line(kb, last.plan_before)}")
+                     f"{_plan_line(last.plan_before)}")
     lines.append("  bodies of evidence:")
     for index, body in enumerate(plan.bodies):
         for sensor in body.sensors:
@@ -577,7 +579,14 @@ class LineConsole:
         self.line = 0
 
     def read(self, prompt: str, placeholder: str = "") -> str:
-        text = self.stream.readline()
+        # Bytes decoded with replacement, so a stray binary line is rejected as "not a number"
+        # instead of ending the session with a UnicodeDecodeError.
+        buffer = getattr(self.stream, "buffer", None)
+        if buffer is not None:
+            raw = buffer.readline()
+            text = raw.decode(getattr(self.stream, "encoding", None) or "utf-8", errors="replace")
+        else:
+            text = self.stream.readline()
         if not text:
             raise EOFError
         self.line += 1
@@ -628,12 +637,14 @@ class PromptConsole(PlainConsole):
 
         self.commands: Any = PromptSession(history=InMemoryHistory())
         self.beliefs: Any = PromptSession(history=InMemoryHistory())
+        self.questions: Any = PromptSession(history=InMemoryHistory())  # y/n: kept apart
         self.broken = False
 
     def read(self, prompt: str, placeholder: str = "") -> str:
         if self.broken:
             return super().read(prompt, placeholder)
-        session = self.commands if prompt == PROMPT else self.beliefs
+        session = (self.commands if prompt == PROMPT else
+                   self.beliefs if prompt.startswith(BELIEF_PROMPT) else self.questions)
         hint: Any = [("fg:ansibrightblack", placeholder)] if placeholder else ""
         try:
             return str(session.prompt(prompt, placeholder=hint))
@@ -803,7 +814,7 @@ class Shell:
             current = self.session.beliefs.get(sensor)
             while True:
                 try:
-                    text = self.console.read(f"Enter belief for {label}: ",
+                    text = self.console.read(f"{BELIEF_PROMPT}{label}: ",
                                              belief_text(current) if current else "")
                 except EOFError:
                     if not self.console.interactive:
@@ -838,7 +849,7 @@ class Shell:
         self.console.say(render_text(record.data, self.session.kb))
         result = record.result
         if result.final_plan != record.plan:
-            self.console.say(f"The plan in force is now {_plan_line(self.session.kb, self.session.plan)}"
+            self.console.say(f"The plan in force is now {_plan_line(self.session.plan)}"
                              f" (undo returns to {record.plan.id} as it was).")
             lacking = [label for sensor, label in self.session.entries()
                        if sensor not in self.session.beliefs]
@@ -897,15 +908,15 @@ class Shell:
     def _undo(self) -> None:
         repair = self.session.undo()
         self.console.say(f"undid the repair of run {repair.run} ({repair.summary}); the plan in "
-                         f"force is {_plan_line(self.session.kb, self.session.plan)} (type run)")
+                         f"force is {_plan_line(self.session.plan)} (type run)")
 
     def _save(self, args: list[str]) -> None:
+        record = self._last()
         path = Path(os.path.expanduser(args[0]))
         if self.console.interactive and path.is_file() \
                 and not self._confirm(CONFIRM_OVERWRITE.format(path=path)):
             self.console.say("not saved")
             return
-        record = self._last()
         written = self.session.save(path)
         note = ""
         if self.session.stale:

@@ -165,6 +165,13 @@ def test_empty_answer_keeps_the_current_belief_and_it_is_offered_as_placeholder(
     assert shell.session.last.data["status"] == "no_failure"  # type: ignore[union-attr]
 
 
+def test_the_placeholder_typed_back_is_a_valid_belief() -> None:
+    shell, console, _ = drive(["1/3 1/3 1/3", *FIGURE_5[1:], "undo", "beliefs", CTRL_C, "quit"])
+    shown = console.placeholders[console.prompts.index(FIGURE_5_PROMPTS[0], 1)]
+    typed_back = Belief.of(parse_belief(shown)).as_tuple()
+    assert typed_back == pytest.approx(shell.session.beliefs["ultrasonics"].as_tuple())
+
+
 def test_question_mark_explains_the_format_without_rejecting() -> None:
     _, console, status = drive(["?", *FIGURE_5, "quit"])
     assert status == 0 and not console.warned
@@ -192,6 +199,13 @@ def test_piped_rejections_go_to_stderr_with_the_line_number_and_exit_2() -> None
     assert "Support: 1.00" in result.stdout
     assert "line 1: rejected:" in result.stderr and "sum to 2.0" in result.stderr
     assert "line 5: unknown command 'frobnicate'" in result.stderr
+
+
+def test_a_line_that_is_not_text_is_rejected_not_a_crash() -> None:
+    result = CliRunner().invoke(main, ["shell"], input=b"\xff\xfe 0 0\n1 0 0\n0 1 0\n1 0 0\n")
+    assert result.exit_code == 2
+    assert "line 1: rejected:" in result.stderr and "not a number" in result.stderr
+    assert "Status: recovered" in result.stdout
 
 
 def test_piped_input_ending_mid_entry_says_so_and_exits_2() -> None:

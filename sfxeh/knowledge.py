@@ -5,28 +5,37 @@ A knowledge base is a folder ``knowledge/<domain>/`` of YAML files:
 ``sensors.yaml``        descriptions (features) and the robot's sensors
 ``preconditions.yaml``  environmental pre-conditions and the challenges that test them
 ``diagnostics.yaml``    a diagnostic per sensor type
-``hypotheses.yaml``     candidate hypotheses per failure kind (the partial causal model), termination
+``hypotheses.yaml``     candidate hypotheses per failure kind (the partial causal model) and the
+                        termination rule
 ``recovery.yaml``       the cache of recovery cases
-``strategy.yaml``       the sensing strategy: thresholds, plans, activation conditions, initial plan
+``strategy.yaml``       the sensing strategy: percept, thresholds, plans, activation conditions,
+                        initial plan
 
 Validation collects every problem (each with ``file:line``) before deciding; a knowledge base with
 any error raises :class:`~sfxeh.errors.KnowledgeError` and never reaches the engine.  Nothing
 downstream re-checks or mutates the model.
+
+One mistake gives one message: a declaration that is itself reported as wrong (a sensor without a
+type, a pre-condition whose ``expected`` is not a mapping) is not reported again everywhere it is
+referenced, and a file that cannot be read at all (missing, not YAML, an unknown top-level key that
+may hide declarations) is not the subject of "is not declared" errors from the other files.
 """
 
 from __future__ import annotations
 
+import difflib
+import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Iterable, Mapping
 
 from . import sensormodule
 from .errors import KnowledgeError, Problem
 from .plan import SensingPlan, Thresholds, _bodies, find_cycle
 from .resources import builtin_knowledge
-from .source import Located, LocatedList, line_of, load_yaml
+from .source import Located, LocatedList, load_yaml
 from .strategy import PRECONDITION_STATES, Activation, SensingStrategy, StrategyEntry
 
 FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
@@ -46,18 +55,43 @@ FILES = (
 #: Default time budget of one test, seconds (the knowledge base may set it per type or test).
 DEFAULT_BUDGET = 0.5
 
+#: What each file declares for the others to refer to (see ``_Loader.undeclared``).
+_DECLARES = {
+    "sensors.yaml": ("sensor", "sensor type", "description"),
+    "preconditions.yaml": ("pre-condition",),
+    "diagnostics.yaml": ("diagnostic",),
+    "hypotheses.yaml": ("hypothesis",),
+    "recovery.yaml": (),
+    "strategy.yaml": (),
+}
+_DECLARED_IN = {kind: file for file, kinds in _DECLARES.items() for kind in kinds}
+
 
 def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(mapping or {}))
 
 
-def _plain(value: Any) -> Any:
-    """Located containers to plain, immutable-ish Python values for the model."""
+def _plain(value: Any, memo: dict[int, Any] | None = None) -> Any:
+    """Located containers to plain immutable values (mappings read-only, lists as tuples).
+
+    Shared YAML aliases are converted once, so a nest of aliases cannot blow up in size here.
+    """
+    if not isinstance(value, (dict, list)):
+        return value
+    memo = {} if memo is None else memo
+    done = memo.get(id(value))
+    if done is not None:
+        return done
     if isinstance(value, dict):
-        return MappingProxyType({str(k): _plain(v) for k, v in value.items()})
-    if isinstance(value, list):
-        return tuple(_plain(v) for v in value)
-    return value
+        out: Any = MappingProxyType({str(k): _plain(v, memo) for k, v in value.items()})
+    else:
+        out = tuple(_plain(v, memo) for v in value)
+    memo[id(value)] = out
+    return out
+
+
+def _empty() -> Mapping[str, Any]:
+    return MappingProxyType({})
 
 
 @dataclass(frozen=True)
@@ -90,7 +124,7 @@ class Precondition:
     challenge: str
     function: sensormodule.SensorFunction
     uses: tuple[str, ...] = ()
-    params: Mapping[str, Any] = field(default_factory=dict)
+    params: Mapping[str, Any] = field(default_factory=_empty)
     budget: float = DEFAULT_BUDGET
 
     @property
@@ -103,7 +137,7 @@ class Diagnostic:
     type: str
     reference: str
     function: sensormodule.SensorFunction
-    params: Mapping[str, Any] = field(default_factory=dict)
+    params: Mapping[str, Any] = field(default_factory=_empty)
     budget: float = DEFAULT_BUDGET
 
 
@@ -139,7 +173,13 @@ class KnowledgeBase:
     max_rounds: int
     strategy: SensingStrategy
     deadline: float
+    #: How the percept is called in accounts (strategy.yaml ``label``; the percept id by default).
+    percept_label: str = ""
     warnings: tuple[Problem, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.percept_label:
+            object.__setattr__(self, "percept_label", self.strategy.percept)
 
     def sensor(self, sensor_id: str) -> SensorSpec:
         return self.sensors[sensor_id]
@@ -193,20 +233,36 @@ def resolve_knowledge_path(name_or_path: str | Path, base: Path | None = None) -
     return (base / candidate) if base is not None and not candidate.is_absolute() else candidate
 
 
-_cache: dict[tuple[Path, tuple[float, ...]], KnowledgeBase] = {}
+_cache: dict[tuple[Path, str], KnowledgeBase] = {}
+
+
+def _fingerprint(root: Path) -> str:
+    """What the model depends on: the six files' contents and the sensor modules' timestamps."""
+    digest = hashlib.sha256()
+    for name in FILES:
+        try:
+            digest.update((root / name).read_bytes())
+        except OSError:
+            digest.update(b"\0missing")
+        digest.update(b"\0" + name.encode())
+    for folder in sensormodule.sensor_roots(root):
+        for module in sorted(folder.glob("*.py")):
+            stat = module.stat()
+            digest.update(f"{module}:{stat.st_mtime_ns}:{stat.st_size}".encode())
+    return digest.hexdigest()
 
 
 def load_knowledge(path: str | Path) -> KnowledgeBase:
     """Load and validate a knowledge base; raise KnowledgeError listing every problem."""
     root = Path(path).resolve()
-    stamp = tuple((root / f).stat().st_mtime if (root / f).exists() else -1.0 for f in FILES)
-    cached = _cache.get((root, stamp))
+    key = (root, _fingerprint(root) if root.is_dir() else "")
+    cached = _cache.get(key)
     if cached is not None:
         return cached
     kb, problems = check_knowledge(root)
     if kb is None:
         raise KnowledgeError(problems, str(path))
-    _cache[(root, stamp)] = kb
+    _cache[key] = kb
     return kb
 
 
@@ -219,8 +275,15 @@ class _Loader:
     def __init__(self, root: Path) -> None:
         self.root = root
         self.problems: list[Problem] = []
-        self.docs: dict[str, Any] = {}
+        self.docs: dict[str, Located | None] = {}
         self.roots: tuple[Path, ...] = ()
+        #: Kinds of declaration ("sensor", "pre-condition", ...) that are not all known: references
+        #: to them are not checked, since the declaration may be what is broken.
+        self.incomplete: set[str] = set()
+        #: Ids whose declaration was reported as wrong; references to them are not reported again.
+        self.rejected: dict[str, set[str]] = {kind: set() for kind in _DECLARED_IN}
+        #: The line of each sensor's ``type``, for the warning about types without a diagnostic.
+        self.type_lines: dict[str, int] = {}
 
     # -- problem helpers ---------------------------------------------------------------------
 
@@ -228,10 +291,22 @@ class _Loader:
         return str(self.root / file)
 
     def error(self, file: str, line: int | None, message: str) -> None:
-        self.problems.append(Problem(self.rel(file), line, message))
+        self.problems.append(Problem(self.rel(file), line or None, message))
 
     def warn(self, file: str, line: int | None, message: str) -> None:
-        self.problems.append(Problem(self.rel(file), line, message, "warning"))
+        self.problems.append(Problem(self.rel(file), line or None, message, "warning"))
+
+    def errors(self) -> int:
+        return sum(p.severity == "error" for p in self.problems)
+
+    def undeclared(self, kind: str, ident: str, known: Mapping[str, Any] | set[str]) -> bool:
+        """Whether a reference to ``ident`` must be reported as not declared."""
+        return (ident not in known and kind not in self.incomplete
+                and ident not in self.rejected[kind])
+
+    def not_declared(self, file: str, line: int | None, kind: str, ident: str, where: str) -> None:
+        self.error(file, line,
+                   f"{kind} {ident!r} in {where} is not declared in {_DECLARED_IN[kind]}")
 
     def mapping(self, file: str, value: Any, where: str, line: int | None) -> Located | None:
         if isinstance(value, Located):
@@ -247,17 +322,42 @@ class _Loader:
 
     def keys(self, file: str, entry: Located, where: str, required: Iterable[str],
              optional: Iterable[str]) -> bool:
+        """Report unknown and missing keys; False when a required key is missing.
+
+        An unknown key close to a missing one is reported once, as a likely misspelling.
+        """
         required = tuple(required)
-        allowed = set(required) | set(optional)
-        ok = True
-        for key in entry:
-            if key not in allowed:
+        allowed = (*required, *optional)
+        absent = [k for k in allowed if k not in entry]
+        unknown = [k for k in entry if k not in allowed]
+        missing = [k for k in required if k not in entry]
+        explained: set[str] = set()
+        for key in unknown:
+            guess = difflib.get_close_matches(key, absent, n=1, cutoff=0.75)
+            if not guess and len(unknown) == 1 and len(missing) == 1:
+                guess = missing  # one key too many, one missing: most likely the same key
+            if guess:
+                explained.add(guess[0])
+                self.error(file, entry.line_of(key),
+                           f"{where}: unknown key {key!r} (did you mean {guess[0]!r}?)")
+            else:
                 self.error(file, entry.line_of(key),
                            f"{where}: unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
+        ok = True
         for key in required:
             if key not in entry:
-                self.error(file, entry.line, f"{where}: missing required key {key!r}")
                 ok = False
+                if key not in explained:
+                    self.error(file, entry.line, f"{where}: missing required key {key!r}")
+        return ok
+
+    def top(self, file: str, doc: Located, required: Iterable[str],
+            optional: Iterable[str]) -> bool:
+        """Check a file's top-level keys; an unknown one may hide declarations of the file."""
+        required, optional = tuple(required), tuple(optional)
+        ok = self.keys(file, doc, file, required, optional)
+        if any(key not in (*required, *optional) for key in doc):
+            self.incomplete.update(_DECLARES[file])
         return ok
 
     def string(self, file: str, entry: Located, key: str, where: str,
@@ -271,23 +371,49 @@ class _Loader:
             return None
         return value
 
-    def strings(self, file: str, entry: Located, key: str, where: str) -> tuple[str, ...]:
-        value = entry.get(key, [])
-        if isinstance(value, str):
-            value = [value]
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            self.error(file, entry.line_of(key), f"{where}: {key} must be a list of ids, "
-                       f"got {_kind(value)}")
-            return ()
-        return tuple(value)
+    def ids(self, file: str, entry: Located, key: str, where: str, what: str,
+            subject: str | None = None) -> list[tuple[str, int]] | None:
+        """A list of ids with the line of each; None (reported) when it is not one."""
+        subject = subject or f"{where}: {key}"
+        value = entry.get(key)
+        if not isinstance(value, LocatedList):
+            self.error(file, entry.line_of(key), f"{subject} must be a list of {what}, got "
+                       f"{_kind(value)}")
+            return None
+        out = []
+        for index, item in enumerate(value):
+            if not isinstance(item, str) or not item.strip():
+                self.error(file, value.line_of(index), f"{subject} must be a list of {what}, "
+                           f"got {_kind(item)} in it")
+                return None
+            out.append((item, value.line_of(index)))
+        return out
+
+    def refs(self, file: str, items: Iterable[tuple[str, int]], kind: str, where: str,
+             known: Mapping[str, Any]) -> tuple[tuple[str, ...], bool]:
+        """The declared ones among referenced ids, and whether all of them were declared."""
+        good, complete = [], True
+        for ident, line in items:
+            if ident in known:
+                good.append(ident)
+                continue
+            complete = False
+            if self.undeclared(kind, ident, known):
+                self.not_declared(file, line, kind, ident, where)
+        return tuple(good), complete
 
     def number(self, file: str, entry: Located, key: str, where: str, low: float, high: float,
-               default: float | None) -> float | None:
+               default: float | None, positive: bool = False) -> float | None:
         value = entry.get(key, default)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.error(file, entry.line_of(key), f"{where}: {key} must be a number, got {_kind(value)}")
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)):
+            self.error(file, entry.line_of(key),
+                       f"{where}: {key} must be a number, got {_kind(value)}")
+            return None
+        if positive and value <= 0:
+            self.error(file, entry.line_of(key), f"{where}: {key} must be above 0, got {value}")
             return None
         if not (low <= value <= high):
             self.error(file, entry.line_of(key),
@@ -295,13 +421,61 @@ class _Loader:
             return None
         return float(value)
 
-    def function(self, file: str, line: int | None, reference: Any, where: str
-                 ) -> sensormodule.SensorFunction | None:
+    def budget(self, file: str, entry: Located, where: str, default: float | None) -> float | None:
+        found = self.number(file, entry, "budget", where, 0.0, 3600.0, default, positive=True)
+        return default if found is None else found
+
+    def params(self, file: str, entry: Located, where: str) -> Mapping[str, Any]:
+        if "params" not in entry:
+            return _empty()
+        table = self.mapping(file, entry["params"], f"{where}: params", entry.line_of("params"))
+        return _plain(table) if table is not None else _empty()
+
+    def function(self, file: str, entry: Located, key: str, where: str
+                 ) -> sensormodule.SensorFunction:
         try:
-            return sensormodule.resolve(reference, self.roots)
+            return sensormodule.resolve(entry[key], self.roots)
         except sensormodule.UnresolvedReference as exc:
-            self.error(file, line, f"{where}: {exc}")
-            return None
+            self.error(file, entry.line_of(key), f"{where}: {exc}")
+            return _unresolved
+
+    def items(self, file: str, doc: Located, key: str) -> list[tuple[int, Located]]:
+        """The entries of a top-level list (each a mapping), with their index."""
+        if key not in doc:
+            return []
+        items = self.sequence(file, doc[key], key, doc.line_of(key))
+        if items is None:
+            self.incomplete.update(_DECLARES[file])
+            return []
+        out = []
+        for index, raw in enumerate(items):
+            entry = self.mapping(file, raw, f"{key}[{index}]", items.line_of(index))
+            if entry is None:
+                self.incomplete.update(_DECLARES[file])
+            else:
+                out.append((index, entry))
+        return out
+
+    def declaration(self, file: str, entry: Located, key: str, kind: str, index: int,
+                    first: dict[str, int], noun: str | None = None) -> tuple[str | None, str]:
+        """The id an entry declares (None: unusable, already reported) and how to name it.
+
+        An entry whose id cannot be read leaves its ``kind`` incomplete: what it declares is
+        unknown.  ``noun`` names the entry in messages (``kind`` by default).
+        """
+        noun = noun or kind
+        raw = entry.get(key)
+        where = f"{noun} {raw!r}" if isinstance(raw, str) else f"{kind} {index + 1}"
+        ident = self.string(file, entry, key, where) if key in entry else None
+        if ident is None:
+            self.incomplete.add(kind)
+            return None, where
+        if ident in first:
+            self.error(file, entry.line_of(key), f"{noun} {ident!r} is declared twice (first on "
+                       f"line {first[ident]})")
+            return None, where
+        first[ident] = entry.line_of(key)
+        return ident, where
 
     # -- the files -----------------------------------------------------------------------------
 
@@ -311,20 +485,10 @@ class _Loader:
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):
             if name not in FILES:
-                self.warn(name, None, f"file is not part of a knowledge base (expected: {', '.join(FILES)})")
+                self.warn(name, None, f"file is not part of a knowledge base (expected: "
+                          f"{', '.join(FILES)})")
         for name in FILES:
-            data, problems = load_yaml(self.root / name, self.rel(name))
-            self.problems.extend(problems)
-            if data is None and not problems:
-                data = Located()
-                data.key_lines = {}
-            if data is not None and not isinstance(data, Located):
-                self.error(name, None, f"top level must be a mapping, got {_kind(data)}")
-                data = None
-            self.docs[name] = data
-        if any(p.severity == "error" and "YAML error" in p.message or p.message == "file not found"
-               for p in self.problems):
-            return None, self.problems
+            self.docs[name] = self.read(name)
         self.roots = sensormodule.sensor_roots(self.root)
 
         descriptions = self.load_descriptions()
@@ -333,16 +497,11 @@ class _Loader:
         diagnostics = self.load_diagnostics(sensors)
         hypotheses, termination = self.load_hypotheses()
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
-        strategy = self.load_strategy(descriptions, sensors, preconditions)
-        undiagnosed: dict[str, list[str]] = {}
-        for spec in sensors.values():
-            if spec.type not in diagnostics:
-                undiagnosed.setdefault(spec.type, []).append(spec.id)
-        for stype, ids in undiagnosed.items():
-            self.warn("diagnostics.yaml", None,
-                      f"sensor type {stype!r} (sensors {', '.join(ids)}) has no diagnostic: a "
-                      "malfunction of those sensors can never be confirmed")
-        if any(p.severity == "error" for p in self.problems) or strategy is None:
+        strategy, percept_label = self.load_strategy(descriptions, sensors, preconditions)
+        self.undiagnosed(sensors, diagnostics)
+        if self.errors() or strategy is None:
+            if not self.errors():  # pragma: no cover - every path to None reports why
+                self.error("strategy.yaml", None, "the sensing strategy could not be built")
             return None, self.problems
         kb = KnowledgeBase(
             name=self.root.name,
@@ -357,9 +516,26 @@ class _Loader:
             max_rounds=max_rounds,
             strategy=strategy,
             deadline=deadline,
+            percept_label=percept_label,
             warnings=tuple(p for p in self.problems if p.severity == "warning"),
         )
         return kb, self.problems
+
+    def read(self, name: str) -> Located | None:
+        """One file's top-level mapping; None (reported) when the file cannot be used at all."""
+        data, problems = load_yaml(self.root / name, self.rel(name))
+        self.problems.extend(problems)
+        if data is None and not problems:  # an empty file: all its keys are missing
+            data = Located()
+            data.key_lines = {}
+            data.line = 1
+        if data is not None and not isinstance(data, Located):
+            self.error(name, getattr(data, "line", 1) or 1,
+                       f"top level must be a mapping, got {_kind(data)}")
+            data = None
+        if data is None:
+            self.incomplete.update(_DECLARES[name])
+        return data
 
     def doc(self, name: str) -> Located | None:
         return self.docs.get(name)
@@ -370,21 +546,25 @@ class _Loader:
         out: dict[str, Description] = {}
         if doc is None:
             return out
-        self.keys(file, doc, "sensors.yaml", ["descriptions", "sensors"], [])
-        table = self.mapping(file, doc.get("descriptions", Located()), "descriptions",
-                             doc.line_of("descriptions"))
-        for key, value in (table or {}).items():
-            line = table.line_of(key) if table else None
+        self.top(file, doc, ["descriptions", "sensors"], [])
+        if "descriptions" not in doc:
+            self.incomplete.add("description")
+            return out
+        table = self.mapping(file, doc["descriptions"], "descriptions", doc.line_of("descriptions"))
+        if table is None:
+            self.incomplete.add("description")
+            return out
+        for key, value in table.items():
+            where = f"description {key!r}"
             if value is None:
-                value = Located()
-                value.key_lines = {}
-                value.line = line or 0
-            entry = self.mapping(file, value, f"description {key!r}", line)
-            if entry is None:
+                out[key] = Description(key, key)
                 continue
-            self.keys(file, entry, f"description {key!r}", [], ["label"])
-            label = self.string(file, entry, "label", f"description {key!r}", key) or key
-            out[key] = Description(key, label)
+            entry = self.mapping(file, value, where, table.line_of(key))
+            if entry is None:
+                self.rejected["description"].add(key)
+                continue
+            self.keys(file, entry, where, [], ["label"])
+            out[key] = Description(key, self.string(file, entry, "label", where, key) or key)
         return out
 
     def load_sensors(self, descriptions: Mapping[str, Description]) -> dict[str, SensorSpec]:
@@ -393,29 +573,27 @@ class _Loader:
         out: dict[str, SensorSpec] = {}
         if doc is None:
             return out
-        items = self.sequence(file, doc.get("sensors", LocatedList()), "sensors",
-                              doc.line_of("sensors"))
-        pending_backups: list[tuple[str, tuple[str, ...], int]] = []
+        if "sensors" not in doc:
+            self.incomplete.update(("sensor", "sensor type"))
+            return out
+        entries = self.items(file, doc, "sensors")
+        first: dict[str, int] = {}
+        pending_backups: list[tuple[str, list[tuple[str, int]]]] = []
         groups: dict[str, tuple[str, str, str]] = {}
-        for index, raw in enumerate(items or []):
-            line = items.line_of(index)
-            entry = self.mapping(file, raw, f"sensors[{index}]", line)
-            if entry is None:
+        for index, entry in entries:
+            sid, where = self.declaration(file, entry, "id", "sensor", index, first)
+            ok = self.keys(file, entry, where, ["id", "type", "observes"],
+                           ["label", "data", "selftest", "group", "backups", "budget"])
+            stype = self.string(file, entry, "type", where) if "type" in entry else None
+            if stype is None:
+                self.incomplete.add("sensor type")
+            observes = self.string(file, entry, "observes", where) if "observes" in entry else None
+            if sid is None:
                 continue
-            sid = entry.get("id")
-            where = f"sensor {sid!r}" if isinstance(sid, str) else f"sensors[{index}]"
-            if not self.keys(file, entry, where, ["id", "type", "observes"],
-                             ["label", "data", "selftest", "group", "backups", "budget"]):
+            if not ok or stype is None or observes is None:
+                self.rejected["sensor"].add(sid)
                 continue
-            sid = self.string(file, entry, "id", where)
-            stype = self.string(file, entry, "type", where)
-            observes = self.string(file, entry, "observes", where)
-            if sid is None or stype is None or observes is None:
-                continue
-            if sid in out:
-                self.error(file, entry.line_of("id"), f"duplicate sensor id {sid!r}")
-                continue
-            if observes not in descriptions:
+            if self.undeclared("description", observes, descriptions):
                 self.error(file, entry.line_of("observes"),
                            f"sensor {sid!r} observes description {observes!r}, which is not "
                            "declared under descriptions")
@@ -425,7 +603,8 @@ class _Loader:
                            f"{where}: data must be one of {', '.join(DATA_KINDS)}, got {data!r}")
             selftest = entry.get("selftest", False)
             if not isinstance(selftest, bool):
-                self.error(file, entry.line_of("selftest"), f"{where}: selftest must be true or false")
+                self.error(file, entry.line_of("selftest"),
+                           f"{where}: selftest must be true or false, got {_kind(selftest)}")
                 selftest = False
             group = self.string(file, entry, "group", where)
             if group is not None:
@@ -436,35 +615,27 @@ class _Loader:
                                f"{seen[2]!r} but differs in type or description: like sensors "
                                "share both")
                 groups.setdefault(group, (stype, observes, sid))
-            backups = self.strings(file, entry, "backups", where)
-            if backups:
-                pending_backups.append((sid, backups, entry.line_of("backups")))
-            budget = self.number(file, entry, "budget", where, 0.0, 3600.0, None)
+            backups: tuple[str, ...] = ()
+            if "backups" in entry:
+                listed = self.ids(file, entry, "backups", where, "sensor ids")
+                if listed:
+                    pending_backups.append((sid, listed))
+                    backups = tuple(b for b, _ in listed)
+            self.type_lines[sid] = entry.line_of("type")
             out[sid] = SensorSpec(
                 id=sid, type=stype, label=self.string(file, entry, "label", where, sid) or sid,
                 observes=observes, data=data, bit=1 << len(out), selftest=selftest, group=group,
-                backups=backups, budget=budget,
+                backups=backups, budget=self.budget(file, entry, where, None),
             )
-        for sid, backups, line in pending_backups:
-            for backup in backups:
-                if backup not in out:
-                    self.error(file, line, f"sensor {sid!r} names backup {backup!r}, which is not "
-                               "declared in sensors.yaml")
-                elif backup == sid:
+        for sid, listed in pending_backups:
+            for backup, line in listed:
+                if backup == sid:
                     self.error(file, line, f"sensor {sid!r} names itself as its backup")
-        if not out and items is not None:
+                elif self.undeclared("sensor", backup, out):
+                    self.not_declared(file, line, "sensor", backup, f"sensor {sid!r} backups")
+        if not out and not first and "sensor" not in self.incomplete:
             self.error(file, doc.line_of("sensors"), "no sensors declared")
         return out
-
-    def sensor_refs(self, file: str, line: int | None, refs: Iterable[str], where: str,
-                    sensors: Mapping[str, SensorSpec]) -> tuple[str, ...]:
-        good = []
-        for ref in refs:
-            if ref not in sensors:
-                self.error(file, line, f"sensor {ref!r} in {where} is not declared in sensors.yaml")
-            else:
-                good.append(ref)
-        return tuple(good)
 
     def load_preconditions(self, sensors: Mapping[str, SensorSpec]) -> dict[str, Precondition]:
         file = "preconditions.yaml"
@@ -472,49 +643,37 @@ class _Loader:
         out: dict[str, Precondition] = {}
         if doc is None:
             return out
-        self.keys(file, doc, file, [], ["preconditions"])
-        items = self.sequence(file, doc.get("preconditions", LocatedList()), "preconditions",
-                              doc.line_of("preconditions"))
-        for index, raw in enumerate(items or []):
-            entry = self.mapping(file, raw, f"preconditions[{index}]", items.line_of(index))
-            if entry is None:
-                continue
-            pid = entry.get("id")
-            where = f"pre-condition {pid!r}" if isinstance(pid, str) else f"preconditions[{index}]"
-            if not self.keys(file, entry, where, ["id", "expected", "challenge"],
-                             ["attribute", "uses", "params", "budget"]):
-                continue
-            pid = self.string(file, entry, "id", where)
+        self.top(file, doc, [], ["preconditions"])
+        first: dict[str, int] = {}
+        for index, entry in self.items(file, doc, "preconditions"):
+            pid, where = self.declaration(file, entry, "id", "pre-condition", index, first)
+            ok = self.keys(file, entry, where, ["id", "expected", "challenge"],
+                           ["attribute", "uses", "params", "budget"])
             if pid is None:
                 continue
-            if pid in out:
-                self.error(file, entry.line_of("id"), f"duplicate pre-condition id {pid!r}")
-                continue
-            expected = self.mapping(file, entry["expected"], f"{where}: expected",
-                                    entry.line_of("expected"))
-            if expected is None:
+            expected = None
+            if "expected" in entry:
+                expected = self.mapping(file, entry["expected"], f"{where}: expected",
+                                        entry.line_of("expected"))
+            if not ok or expected is None:
+                self.rejected["pre-condition"].add(pid)
                 continue
             if not expected:
                 self.error(file, entry.line_of("expected"),
                            f"{where}: expected names no sensor that depends on it")
-            for sid in expected:
-                if sid not in sensors:
-                    self.error(file, expected.line_of(sid), f"sensor {sid!r} in {where} expected "
-                               "is not declared in sensors.yaml")
-            uses = self.sensor_refs(file, entry.line_of("uses"),
-                                    self.strings(file, entry, "uses", where), f"{where} uses", sensors)
-            params = entry.get("params", {})
-            if not isinstance(params, dict):
-                self.error(file, entry.line_of("params"), f"{where}: params must be a mapping")
-                params = {}
-            function = self.function(file, entry.line_of("challenge"), entry["challenge"],
-                                     f"{where} challenge")
-            budget = self.number(file, entry, "budget", where, 0.0, 3600.0, DEFAULT_BUDGET)
+            dependent, _ = self.refs(file, ((s, expected.line_of(s)) for s in expected), "sensor",
+                                     f"{where} expected", sensors)
+            uses: tuple[str, ...] = ()
+            if "uses" in entry:
+                listed = self.ids(file, entry, "uses", where, "sensor ids")
+                uses, _ = self.refs(file, listed or (), "sensor", f"{where} uses", sensors)
             out[pid] = Precondition(
                 id=pid, attribute=self.string(file, entry, "attribute", where, pid) or pid,
-                expected=_plain({k: v for k, v in expected.items() if k in sensors}),
-                challenge=str(entry["challenge"]), function=function or _unresolved, uses=uses,
-                params=_plain(params), budget=budget if budget is not None else DEFAULT_BUDGET,
+                expected=_plain({s: expected[s] for s in dependent}),
+                challenge=str(entry["challenge"]),
+                function=self.function(file, entry, "challenge", f"{where} challenge"),
+                uses=uses, params=self.params(file, entry, where),
+                budget=self.budget(file, entry, where, DEFAULT_BUDGET) or DEFAULT_BUDGET,
             )
         return out
 
@@ -524,37 +683,43 @@ class _Loader:
         out: dict[str, Diagnostic] = {}
         if doc is None:
             return out
-        self.keys(file, doc, file, [], ["diagnostics"])
+        self.top(file, doc, [], ["diagnostics"])
         types = {s.type for s in sensors.values()}
-        items = self.sequence(file, doc.get("diagnostics", LocatedList()), "diagnostics",
-                              doc.line_of("diagnostics"))
-        for index, raw in enumerate(items or []):
-            entry = self.mapping(file, raw, f"diagnostics[{index}]", items.line_of(index))
-            if entry is None:
-                continue
-            stype = entry.get("type")
-            where = f"diagnostic for type {stype!r}" if isinstance(stype, str) else f"diagnostics[{index}]"
-            if not self.keys(file, entry, where, ["type", "function"], ["params", "budget"]):
-                continue
-            stype = self.string(file, entry, "type", where)
+        first: dict[str, int] = {}
+        for index, entry in self.items(file, doc, "diagnostics"):
+            stype, where = self.declaration(file, entry, "type", "diagnostic", index, first,
+                                            "diagnostic for sensor type")
+            where = where.replace("diagnostic for sensor type", "diagnostic for type")
+            ok = self.keys(file, entry, where, ["type", "function"], ["params", "budget"])
             if stype is None:
                 continue
-            if stype in out:
-                self.error(file, entry.line_of("type"), f"duplicate diagnostic for sensor type {stype!r}")
+            if not ok:
+                self.rejected["diagnostic"].add(stype)
                 continue
-            if stype not in types:
+            if self.undeclared("sensor type", stype, types):
                 self.error(file, entry.line_of("type"), f"{where}: no sensor in sensors.yaml has "
                            f"type {stype!r}")
-            params = entry.get("params", {})
-            if not isinstance(params, dict):
-                self.error(file, entry.line_of("params"), f"{where}: params must be a mapping")
-                params = {}
-            budget = self.number(file, entry, "budget", where, 0.0, 3600.0, DEFAULT_BUDGET)
-            function = self.function(file, entry.line_of("function"), entry["function"], where)
-            out[stype] = Diagnostic(stype, str(entry["function"]), function or _unresolved,
-                                    _plain(params),
-                                    budget if budget is not None else DEFAULT_BUDGET)
+                self.incomplete.add("diagnostic")  # a misspelt type: which one it meant is unknown
+            out[stype] = Diagnostic(
+                stype, str(entry["function"]), self.function(file, entry, "function", where),
+                self.params(file, entry, where),
+                self.budget(file, entry, where, DEFAULT_BUDGET) or DEFAULT_BUDGET,
+            )
         return out
+
+    def undiagnosed(self, sensors: Mapping[str, SensorSpec],
+                    diagnostics: Mapping[str, Diagnostic]) -> None:
+        """Warn about sensor types no diagnostic examines (at the first such sensor's type)."""
+        if "diagnostic" in self.incomplete:
+            return
+        found: dict[str, list[str]] = {}
+        for spec in sensors.values():
+            if spec.type not in diagnostics and spec.type not in self.rejected["diagnostic"]:
+                found.setdefault(spec.type, []).append(spec.id)
+        for stype, ids in found.items():
+            self.warn("sensors.yaml", self.type_lines.get(ids[0]),
+                      f"sensor type {stype!r} (sensor {', '.join(ids)}) has no diagnostic in "
+                      "diagnostics.yaml: a malfunction of it can never be confirmed")
 
     def load_hypotheses(self) -> tuple[dict[str, tuple[str, ...]], str]:
         file = "hypotheses.yaml"
@@ -562,29 +727,40 @@ class _Loader:
         out: dict[str, tuple[str, ...]] = {}
         if doc is None:
             return out, TERMINATIONS[0]
-        self.keys(file, doc, file, ["hypotheses"], ["termination"])
-        termination = self.string(file, doc, "termination", file, TERMINATIONS[0]) or TERMINATIONS[0]
+        self.top(file, doc, ["hypotheses"], ["termination"])
+        termination = (self.string(file, doc, "termination", file, TERMINATIONS[0])
+                       or TERMINATIONS[0])
         if termination not in TERMINATIONS:
             self.error(file, doc.line_of("termination"),
                        f"termination must be one of {', '.join(TERMINATIONS)}, got {termination!r}")
-        table = self.mapping(file, doc.get("hypotheses"), "hypotheses", doc.line_of("hypotheses"))
-        for kind, causes in (table or {}).items():
-            line = table.line_of(kind) if table else None
+            termination = TERMINATIONS[0]
+        if "hypotheses" not in doc:
+            self.incomplete.add("hypothesis")
+            return out, termination
+        table = self.mapping(file, doc["hypotheses"], "hypotheses", doc.line_of("hypotheses"))
+        if table is None:
+            self.incomplete.add("hypothesis")
+            return out, termination
+        for kind in table:
+            line = table.line_of(kind)
             if kind not in FAILURE_KINDS:
                 self.error(file, line, f"hypotheses: unknown failure kind {kind!r} (known: "
                            f"{', '.join(FAILURE_KINDS)})")
+                self.incomplete.add("hypothesis")
                 continue
-            if isinstance(causes, str):
-                causes = [causes]
-            if not isinstance(causes, list):
-                self.error(file, line, f"hypotheses for {kind}: must be a list of causes")
+            listed = self.ids(file, table, kind, "hypotheses", "causes",
+                              f"hypotheses for {kind}")
+            if listed is None:
+                self.incomplete.add("hypothesis")
                 continue
-            good = []
-            for cause in causes:
+            good: list[str] = []
+            for cause, cause_line in listed:
                 if cause not in CAUSES[:2]:
-                    self.error(file, line, f"hypotheses for {kind}: unknown cause {cause!r} "
+                    self.error(file, cause_line, f"hypotheses for {kind}: unknown cause {cause!r} "
                                "(candidates are environmental_change and sensor_malfunction; "
                                "errant_expectation is what is left when none is confirmed)")
+                elif cause in good:
+                    self.error(file, cause_line, f"hypotheses for {kind}: {cause} is listed twice")
                 else:
                     good.append(cause)
             out[kind] = tuple(good)
@@ -599,21 +775,19 @@ class _Loader:
         cases: list[RecoveryCase] = []
         if doc is None:
             return cases, 3, 2.0
-        self.keys(file, doc, file, ["cases"], ["max_rounds", "deadline"])
+        self.top(file, doc, ["cases"], ["max_rounds", "deadline"])
         rounds = doc.get("max_rounds", 3)
         if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 100:
-            self.error(file, doc.line_of("max_rounds"), f"max_rounds must be an integer in [1, 100], "
-                       f"got {rounds!r}")
+            self.error(file, doc.line_of("max_rounds"), f"max_rounds must be an integer in "
+                       f"[1, 100], got {_kind(rounds)}")
             rounds = 3
-        deadline = self.number(file, doc, "deadline", file, 0.0, 3600.0, 2.0) or 2.0
+        deadline = self.number(file, doc, "deadline", file, 0.0, 3600.0, 2.0, positive=True) or 2.0
         producible = {c for causes in hypotheses.values() for c in causes} | {"errant_expectation"}
         types = {s.type for s in sensors.values()}
-        items = self.sequence(file, doc.get("cases"), "cases", doc.line_of("cases"))
-        for index, raw in enumerate(items or []):
-            line = items.line_of(index)
-            entry = self.mapping(file, raw, f"cases[{index}]", line)
-            if entry is None:
-                continue
+        seen: dict[tuple[Any, ...], int] = {}
+        before = self.errors()
+        for index, entry in self.items(file, doc, "cases"):
+            line = entry.line
             where = f"recovery case {index + 1}"
             if not self.keys(file, entry, where, ["cause"],
                              ["precondition", "sensor_type", "sensor", "scheme", "schemes"]):
@@ -623,7 +797,7 @@ class _Loader:
                 self.error(file, entry.line_of("cause"), f"{where}: unknown cause {cause!r} "
                            f"(known: {', '.join(CAUSES)})")
                 continue
-            if cause not in producible:
+            if cause not in producible and "hypothesis" not in self.incomplete:
                 self.error(file, entry.line_of("cause"),
                            f"{where} is for cause {cause!r}, which no hypothesis in "
                            "hypotheses.yaml can produce")
@@ -631,90 +805,112 @@ class _Loader:
             if precondition is not None:
                 if cause != "environmental_change":
                     self.error(file, entry.line_of("precondition"),
-                               f"{where}: precondition only applies to environmental_change")
-                elif precondition not in preconditions:
-                    self.error(file, entry.line_of("precondition"),
-                               f"{where}: pre-condition {precondition!r} is not declared in "
-                               "preconditions.yaml")
+                               f"{where}: a pre-condition only applies to cause "
+                               "environmental_change")
+                elif self.undeclared("pre-condition", precondition, preconditions):
+                    self.not_declared(file, entry.line_of("precondition"), "pre-condition",
+                                      precondition, where)
             sensor_type = self.string(file, entry, "sensor_type", where)
-            if sensor_type is not None and sensor_type not in types:
+            if sensor_type is not None and self.undeclared("sensor type", sensor_type, types):
                 self.error(file, entry.line_of("sensor_type"),
-                           f"{where}: no sensor has type {sensor_type!r}, so no hypothesis can "
-                           "produce this case")
+                           f"sensor type {sensor_type!r} in {where} is not declared: no sensor in "
+                           "sensors.yaml has that type")
             sensor = self.string(file, entry, "sensor", where)
-            if sensor is not None and sensor not in sensors:
-                self.error(file, entry.line_of("sensor"),
-                           f"sensor {sensor!r} in {where} is not declared in sensors.yaml")
-            if "scheme" in entry and "schemes" in entry:
-                self.error(file, entry.line, f"{where}: give scheme or schemes, not both")
-            schemes = entry.get("schemes", entry.get("scheme"))
-            key = "schemes" if "schemes" in entry else "scheme"
-            if isinstance(schemes, str):
-                schemes = [schemes]
-            if not isinstance(schemes, list) or not schemes:
-                self.error(file, entry.line_of(key) if key in entry else entry.line,
-                           f"{where}: needs a scheme (one of {', '.join(SCHEMES)})")
+            if sensor is not None:
+                if self.undeclared("sensor", sensor, sensors):
+                    self.not_declared(file, entry.line_of("sensor"), "sensor", sensor, where)
+                elif (sensor in sensors and sensor_type is not None
+                      and sensors[sensor].type != sensor_type):
+                    self.error(file, entry.line_of("sensor"),
+                               f"{where} can never match: sensor {sensor!r} has type "
+                               f"{sensors[sensor].type!r}, not {sensor_type!r}")
+            schemes = self.schemes(file, entry, where)
+            if schemes is None:
                 continue
-            bad = [s for s in schemes if s not in SCHEMES]
-            if bad:
-                self.error(file, entry.line_of(key), f"{where}: unknown scheme(s) {bad} (known: "
-                           f"{', '.join(SCHEMES)})")
-                continue
-            cases.append(RecoveryCase(cause, tuple(schemes), precondition, sensor_type, sensor,
+            key = (cause, precondition, sensor_type, sensor)
+            if key in seen:
+                self.warn(file, line, f"{where} matches the same causes as recovery case "
+                          f"{seen[key] + 1}: only one of them is ever chosen")
+            seen.setdefault(key, index)
+            cases.append(RecoveryCase(cause, schemes, precondition, sensor_type, sensor,
                                       f"{self.rel(file)}:{line}"))
-        if not any(c.cause == "errant_expectation" for c in cases):
+        if (self.errors() == before and "cases" in doc
+                and not any(c.cause == "errant_expectation" for c in cases)):
             self.warn(file, doc.line_of("cases"), "no recovery case for errant_expectation: the "
                       "planner is alerted by default")
         return cases, rounds, deadline
 
+    def schemes(self, file: str, entry: Located, where: str) -> tuple[str, ...] | None:
+        """A case's ``scheme`` (one) or ``schemes`` (a list, tried in order)."""
+        if "scheme" in entry and "schemes" in entry:
+            self.error(file, entry.line_of("schemes"), f"{where}: give scheme or schemes, not both")
+            return None
+        if "schemes" in entry:
+            listed = self.ids(file, entry, "schemes", where, "schemes")
+            if listed is None:
+                return None
+            if not listed:
+                self.error(file, entry.line_of("schemes"), f"{where}: schemes is empty (give one "
+                           f"of {', '.join(SCHEMES)})")
+                return None
+        elif "scheme" in entry:
+            one = self.string(file, entry, "scheme", where)
+            if one is None:
+                return None
+            listed = [(one, entry.line_of("scheme"))]
+        else:
+            self.error(file, entry.line, f"{where}: needs a scheme (one of {', '.join(SCHEMES)})")
+            return None
+        bad = [(s, line) for s, line in listed if s not in SCHEMES]
+        for scheme, line in bad:
+            self.error(file, line, f"{where}: unknown scheme {scheme!r} (known: "
+                       f"{', '.join(SCHEMES)})")
+        return None if bad else tuple(s for s, _ in listed)
+
     def load_strategy(self, descriptions: Mapping[str, Description],
                       sensors: Mapping[str, SensorSpec],
-                      preconditions: Mapping[str, Precondition]) -> SensingStrategy | None:
+                      preconditions: Mapping[str, Precondition]
+                      ) -> tuple[SensingStrategy | None, str]:
         file = "strategy.yaml"
         doc = self.doc(file)
         if doc is None:
-            return None
-        if not self.keys(file, doc, file, ["percept", "plans"], ["label", "initial", "thresholds"]):
-            return None
+            return None, ""
+        if not self.top(file, doc, ["percept", "plans"], ["label", "initial", "thresholds"]):
+            return None, ""
         percept = self.string(file, doc, "percept", file)
         if percept is None:
-            return None
+            return None, ""
+        label = self.string(file, doc, "label", file, percept) or percept
+        for kind, table in (("description", descriptions), ("sensor", sensors)):
+            if percept in table:
+                self.error(file, doc.line_of("percept"), f"percept {percept!r} is also declared as "
+                           f"a {kind} in sensors.yaml")
+                return None, label
         base = self.thresholds(file, doc, Thresholds(), "strategy")
-        items = self.sequence(file, doc.get("plans"), "plans", doc.line_of("plans"))
         entries: list[StrategyEntry] = []
-        seen: set[str] = set()
-        for index, raw in enumerate(items or []):
-            entry = self.mapping(file, raw, f"plans[{index}]", items.line_of(index))
-            if entry is None:
+        lines: dict[str, int] = {}
+        for index, entry in self.items(file, doc, "plans"):
+            pid, where = self.declaration(file, entry, "id", "plan", index, lines)
+            ok = self.keys(file, entry, where, ["id", "graph"], ["activation", "thresholds"])
+            if pid is None or not ok:
                 continue
-            pid = entry.get("id")
-            where = f"plan {pid!r}" if isinstance(pid, str) else f"plans[{index}]"
-            if not self.keys(file, entry, where, ["id", "graph"], ["activation", "thresholds"]):
-                continue
-            pid = self.string(file, entry, "id", where)
-            if pid is None:
-                continue
-            if pid in seen:
-                self.error(file, entry.line_of("id"), f"duplicate plan id {pid!r}")
-                continue
-            seen.add(pid)
             plan = self.plan(file, entry, pid, percept, descriptions, sensors, base)
             activation = self.activation(file, entry, pid, plan, sensors, preconditions)
             if plan is not None and activation is not None:
                 entries.append(StrategyEntry(plan, activation))
         initial = self.string(file, doc, "initial", file) if "initial" in doc else None
-        if initial is None and entries:
+        if initial is None and entries and "initial" not in doc:
             initial = entries[0].plan.id
-        elif initial is not None and initial not in seen:
+        elif initial is not None and initial not in lines and lines:
             self.error(file, doc.line_of("initial"), f"initial plan {initial!r} is not one of the "
-                       f"plans ({', '.join(sorted(seen)) or 'none'})")
-        if not seen and items is not None:
+                       f"plans ({', '.join(lines) or 'none'})")
+        if not lines and "plans" in doc and isinstance(doc["plans"], LocatedList):
             self.error(file, doc.line_of("plans"), "the sensing strategy has no plan")
-        self.shadowed(file, items, entries)
-        if not entries or initial is None:
-            return None
+        self.shadowed(file, entries, lines, initial)
+        if not entries or initial is None or initial not in {e.plan.id for e in entries}:
+            return None, label
         bits = tuple((s.id, s.bit) for s in sensors.values())
-        return SensingStrategy(percept, tuple(entries), initial, bits)
+        return SensingStrategy(percept, tuple(entries), initial, bits), label
 
     def thresholds(self, file: str, entry: Located, base: Thresholds, where: str) -> Thresholds:
         if "thresholds" not in entry:
@@ -723,83 +919,113 @@ class _Loader:
                              entry.line_of("thresholds"))
         if table is None:
             return base
-        self.keys(file, table, f"{where} thresholds", [],
-                  ["missing_data", "high_uncertainty", "high_conflict"])
-        values = {}
-        for key in ("missing_data", "high_uncertainty", "high_conflict"):
-            number = self.number(file, table, key, f"{where} thresholds", 0.0, 1.0,
-                                 getattr(base, key))
+        where = f"{where} thresholds"
+        names = ("missing_data", "high_uncertainty", "high_conflict")
+        self.keys(file, table, where, [], names)
+        values, valid = {}, True
+        for key in names:
+            number = self.number(file, table, key, where, 0.0, 1.0, getattr(base, key))
+            valid = valid and number is not None
             values[key] = number if number is not None else getattr(base, key)
-        if values["high_uncertainty"] > values["missing_data"]:
-            self.error(file, table.line_of("high_uncertainty"),
-                       f"{where} thresholds: high_uncertainty {values['high_uncertainty']} is above "
-                       f"missing_data {values['missing_data']}")
+        if (valid and values["high_uncertainty"] > values["missing_data"]
+                and ("high_uncertainty" in table or "missing_data" in table)):
+            key = "high_uncertainty" if "high_uncertainty" in table else "missing_data"
+            line = table.line_of(key)
+            self.error(file, line, f"{where}: high_uncertainty {values['high_uncertainty']:g} is "
+                       f"above missing_data {values['missing_data']:g}")
         return Thresholds(**values)
 
     def plan(self, file: str, entry: Located, pid: str, percept: str,
              descriptions: Mapping[str, Description], sensors: Mapping[str, SensorSpec],
              base: Thresholds) -> SensingPlan | None:
         where = f"plan {pid!r}"
+        thresholds = self.thresholds(file, entry, base, where)
         graph_raw = self.mapping(file, entry["graph"], f"{where} graph", entry.line_of("graph"))
         if graph_raw is None:
             return None
-        thresholds = self.thresholds(file, entry, base, where)
         graph: dict[str, tuple[str, ...]] = {}
+        broken: set[str] = set()  # nodes whose children are not a list (reported)
         ok = True
-        for node, children in graph_raw.items():
+        # Structure first: each node and the list of its children.
+        for node in graph_raw:
+            listed = self.ids(file, graph_raw, node, where, "ids",
+                              f"{where} graph: children of {node!r}")
+            if listed is None:
+                ok = False
+                broken.add(node)
+            else:
+                graph[node] = tuple(child for child, _ in listed)
+        typo = False  # an undeclared node: its parent's "has no children" is the same mistake
+        for node in graph:
             line = graph_raw.line_of(node)
-            if isinstance(children, str):
-                children = [children]
-            if not isinstance(children, list) or not all(isinstance(c, str) for c in children):
-                self.error(file, line, f"{where} graph: children of {node!r} must be a list of ids")
-                ok = False
-                continue
-            if node != percept and node not in descriptions:
-                self.error(file, line, f"{where} graph: node {node!r} is neither the percept "
-                           f"{percept!r} nor a declared description")
-                ok = False
-            if node in sensors:
+            if node in sensors or node in self.rejected["sensor"]:
                 self.error(file, line, f"{where} graph: sensor {node!r} cannot have children")
                 ok = False
-            for child in children:
-                if child not in graph_raw and child not in sensors and child != percept:
-                    kind = "description" if child in descriptions else "sensor"
-                    self.error(file, line, f"{kind} {child!r} in {where} graph is not declared in "
-                               "sensors.yaml" if kind == "sensor" else
-                               f"description {child!r} in {where} graph has no children")
-                    ok = False
-                if child in sensors and node in descriptions and sensors[child].observes != node:
-                    self.error(file, line, f"{where} graph: sensor {child!r} observes "
-                               f"{sensors[child].observes!r}, not {node!r}")
-                    ok = False
-            graph[node] = tuple(children)
-        if percept not in graph:
+            elif node != percept and self.undeclared("description", node, descriptions):
+                self.error(file, line, f"{where} graph: node {node!r} is neither the percept "
+                           f"{percept!r} nor a declared description")
+                ok, typo = False, True
+            elif node != percept and node not in descriptions:
+                ok = False
+        if percept not in graph and ok:
             self.error(file, entry.line_of("graph"), f"{where} graph has no root node for the "
                        f"percept {percept!r}")
             return None
         cycle = find_cycle(percept, graph)
         if cycle:
-            self.error(file, entry.line_of("graph"), f"{where} is not a DAG: cycle "
+            self.error(file, graph_raw.line_of(cycle[-2]), f"{where} is not a DAG: cycle "
                        + " -> ".join(cycle))
             return None
+        unresolved = False  # a child that is not declared: its node may look unreachable
+        for node, children in graph.items():
+            line = graph_raw.line_of(node)
+            for child in children:
+                if child in broken:
+                    continue
+                if child in graph or child in sensors or child == percept:
+                    if (child in sensors and node in descriptions
+                            and sensors[child].observes in descriptions
+                            and sensors[child].observes != node):
+                        self.error(file, line, f"{where} graph: sensor {child!r} observes "
+                                   f"{sensors[child].observes!r}, not {node!r}")
+                        ok = False
+                    continue
+                ok, unresolved = False, True
+                if child in descriptions:
+                    if not typo:
+                        self.error(file, line, f"description {child!r} in {where} graph has no "
+                                   "children")
+                elif node == percept:
+                    if self.undeclared("description", child, descriptions):
+                        self.not_declared(file, line, "description", child, f"{where} graph")
+                elif self.undeclared("sensor", child, sensors):
+                    self.not_declared(file, line, "sensor", child, f"{where} graph")
+        if percept not in graph:
+            return None
+        reachable = _reachable(percept, graph)
+        for node in graph:
+            if node not in reachable and not unresolved and not typo:
+                self.error(file, graph_raw.line_of(node), f"{where} graph: node {node!r} is not "
+                           f"reachable from the percept {percept!r}")
+                ok = False
         if not ok:
             return None
         bodies = _bodies(percept, graph)
+        if not bodies:
+            self.error(file, entry.line_of("graph"), f"{where} has no body of evidence")
+            return None
         for body in bodies:
             kinds = {sensors[s].type for s in body.sensors}
             if len(kinds) > 1:
                 self.error(file, graph_raw.line_of(body.description),
                            f"{where}: body of evidence {body.description!r} mixes sensor types "
-                           f"{sorted(kinds)}; like sensors must share one type")
+                           f"{', '.join(sorted(kinds))}; like sensors must share one type")
                 ok = False
-        if not bodies:
-            self.error(file, entry.line_of("graph"), f"{where} has no body of evidence")
-            return None
         used = [s for b in bodies for s in b.sensors]
         twice = sorted({s for s in used if used.count(s) > 1})
         if twice:
-            self.error(file, entry.line_of("graph"), f"{where}: sensor(s) {twice} observe more "
-                       "than one body of evidence")
+            self.error(file, entry.line_of("graph"), f"{where}: sensor(s) {', '.join(twice)} "
+                       "observe more than one body of evidence")
             ok = False
         return SensingPlan(pid, percept, tuple(graph.items()), thresholds) if ok else None
 
@@ -807,50 +1033,79 @@ class _Loader:
                    sensors: Mapping[str, SensorSpec],
                    preconditions: Mapping[str, Precondition]) -> Activation | None:
         where = f"plan {pid!r} activation"
-        raw = entry.get("activation")
-        if raw is None:
+        before = self.errors()
+        if "activation" not in entry:
             if plan is None:
                 return None
             return Activation(sum(sensors[s].bit for s in plan.sensors))
-        table = self.mapping(file, raw, where, entry.line_of("activation"))
+        table = self.mapping(file, entry["activation"], where, entry.line_of("activation"))
         if table is None:
             return None
         self.keys(file, table, where, [], ["sensors", "environment"])
-        needed = self.sensor_refs(file, table.line_of("sensors"),
-                                  self.strings(file, table, "sensors", where), where, sensors)
-        if "sensors" not in table and plan is not None:
-            needed = plan.sensors
-        if plan is not None:
-            missing = [s for s in plan.sensors if s not in needed]
-            if missing:
-                self.warn(file, table.line_of("sensors"), f"{where} does not require sensor(s) "
-                          f"{missing} that the plan uses")
+        needed: tuple[str, ...] = plan.sensors if plan is not None else ()
+        if "sensors" in table:
+            listed = self.ids(file, table, "sensors", where, "sensor ids")
+            if listed is not None:
+                needed, complete = self.refs(file, listed, "sensor", where, sensors)
+                missing = [s for s in plan.sensors if s not in needed] if plan else []
+                if missing and complete:
+                    self.warn(file, table.line_of("sensors"), f"{where} does not require "
+                              f"sensor(s) {', '.join(missing)} that the plan uses")
         env: list[tuple[str, str]] = []
         if "environment" in table:
             envmap = self.mapping(file, table["environment"], f"{where} environment",
                                   table.line_of("environment"))
             for key, state in (envmap or {}).items():
-                line = envmap.line_of(key) if envmap else None
+                line = envmap.line_of(key) if envmap is not None else None
                 if key not in preconditions:
-                    self.error(file, line, f"pre-condition {key!r} in {where} is not declared in "
-                               "preconditions.yaml")
+                    if self.undeclared("pre-condition", key, preconditions):
+                        self.not_declared(file, line, "pre-condition", key, where)
                 elif state not in PRECONDITION_STATES:
                     self.error(file, line, f"{where}: {key} must be one of "
                                f"{', '.join(PRECONDITION_STATES)}, got {state!r}")
                 else:
                     env.append((key, state))
+        if self.errors() > before:  # not what the author meant: keep it out of the comparisons
+            return None
         return Activation(sum(sensors[s].bit for s in needed if s in sensors), tuple(env))
 
-    def shadowed(self, file: str, items: LocatedList | None, entries: list[StrategyEntry]) -> None:
-        """Warn about plans that an earlier plan with weaker conditions always wins over."""
+    def shadowed(self, file: str, entries: list[StrategyEntry], lines: Mapping[str, int],
+                 initial: str | None) -> None:
+        """Warn about plans that earlier plans with weaker conditions always win over.
+
+        Re-selection excludes the plan being replaced, so a plan behind exactly one such plan is
+        still chosen when that one fails; behind two or more it never is.  The initial plan is
+        chosen directly and is not concerned.
+        """
         for j, later in enumerate(entries):
-            for earlier in entries[:j]:
-                a, b = earlier.activation, later.activation
-                if (a.sensor_mask & ~b.sensor_mask) == 0 and set(a.environment) <= set(b.environment):
-                    self.warn(file, None, f"plan {later.plan.id!r} can never be selected: plan "
-                              f"{earlier.plan.id!r} comes first and its activation conditions "
-                              "hold whenever these do")
-                    break
+            if later.plan.id == initial:
+                continue
+            b = later.activation
+            winners = [e.plan.id for e in entries[:j]
+                       if (e.activation.sensor_mask & ~b.sensor_mask) == 0
+                       and set(e.activation.environment) <= set(b.environment)]
+            line = lines.get(later.plan.id)
+            if len(winners) == 1:
+                self.warn(file, line, f"plan {later.plan.id!r} is only selected to replace plan "
+                          f"{winners[0]!r}: plan {winners[0]!r} comes first and its activation "
+                          "conditions hold whenever these do")
+            elif winners:
+                names = ", ".join(repr(w) for w in winners)
+                self.warn(file, line, f"plan {later.plan.id!r} can never be selected: plans "
+                          f"{names} come first and the activation conditions of each hold "
+                          "whenever these do")
+
+
+def _reachable(root: str, graph: Mapping[str, Iterable[str]]) -> set[str]:
+    seen: set[str] = set()
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        stack.extend(graph.get(node, ()))
+    return seen
 
 
 def _unresolved(query: sensormodule.SensorQuery) -> sensormodule.Finding:
@@ -879,6 +1134,7 @@ __all__ = [
     "RecoveryCase",
     "SCHEMES",
     "SensorSpec",
+    "TERMINATIONS",
     "check_knowledge",
     "load_knowledge",
     "resolve_knowledge_path",

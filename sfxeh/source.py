@@ -37,25 +37,32 @@ class LocatedList(list):  # type: ignore[type-arg]
 class _Loader(yaml.SafeLoader):
     """SafeLoader building Located containers and recording duplicate keys."""
 
-    duplicates: list[tuple[str, int]]
+    #: (key, line, line of the earlier occurrence) for every key given twice in one mapping.
+    duplicates: list[tuple[str, int, int]]
 
 
 def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> Located:
     result = Located()
     result.line = node.start_mark.line + 1
     result.key_lines = {}
+    # Keys brought in by a merge (``<<: *base``) may be overridden by the mapping's own keys; only
+    # a key written twice in the mapping itself is a duplicate.
+    own = {id(key_node) for key_node, _ in node.value if key_node.tag != "tag:yaml.org,2002:merge"}
+    written: set[str] = set()
     loader.flatten_mapping(node)
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=True)
-        if not isinstance(key, (str, int, float, bool)) or key is None:
+        if not isinstance(key, (str, int, float, bool)):
             raise yaml.constructor.ConstructorError(
                 None, None, f"mapping key must be a scalar, got {type(key).__name__}",
                 key_node.start_mark,
             )
         key = str(key)
         line = key_node.start_mark.line + 1
-        if key in result:
-            loader.duplicates.append((key, line))
+        if id(key_node) in own:
+            if key in written:
+                loader.duplicates.append((key, line, result.key_lines[key]))
+            written.add(key)
         result[key] = loader.construct_object(value_node, deep=True)
         result.key_lines[key] = line
     return result
@@ -86,18 +93,38 @@ def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]
     try:
         data = loader.get_single_data()
     except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark else None
-        what = exc.problem or str(exc)
-        if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in what:
-            what = f"{what} (only plain YAML is accepted: no Python tags)"
+        line, what = _syntax_error(exc)
         return None, [Problem(label, line, f"YAML error: {what}")]
     except yaml.YAMLError as exc:
         return None, [Problem(label, None, f"YAML error: {exc}")]
     finally:
         loader.dispose()
-    problems = [Problem(label, line, f"key {key!r} is given twice") for key, line in loader.duplicates]
+    problems = [Problem(label, line, f"key {key!r} is given twice (first on line {first})")
+                for key, line, first in loader.duplicates]
     return data, problems
+
+
+#: Contexts that start where something was opened and never closed: the opening line is the one
+#: to fix, so it is the line reported.
+_OPENED = ("while parsing a flow", "while scanning a quoted scalar",
+           "while scanning a double-quoted", "while scanning a single-quoted")
+
+
+def _syntax_error(exc: yaml.MarkedYAMLError) -> tuple[int | None, str]:
+    """The line to report and what is wrong, from PyYAML's problem and context marks."""
+    problem = exc.problem_mark
+    context = exc.context_mark
+    what = exc.problem or str(exc)
+    if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in what:
+        what = f"{what} (only plain YAML is accepted: no Python tags)"
+    if context is not None and exc.context and exc.context.startswith(_OPENED):
+        opened = exc.context[len("while "):].replace("parsing ", "").replace("scanning ", "")
+        noticed = f" on line {problem.line + 1}" if problem is not None else ""
+        return context.line + 1, f"{what}{noticed} ({opened} opened here is not closed)"
+    if "expected <block end>" in what:
+        what = f"{what} (is the indentation right?)"
+    mark = problem or context
+    return (mark.line + 1 if mark else None), what
 
 
 def line_of(container: Any, key: Any) -> int | None:

@@ -388,7 +388,7 @@ class Session:
             written = write_text_atomic(path, text, check=replays)
         except OSError as exc:
             raise CommandError(f"cannot save {path}: {exc.strerror or exc}") from None
-        self.unsaved = False
+        self.unsaved = self.stale   # changes made after the last run are still not in a file
         return written
 
 

@@ -230,6 +230,7 @@ def test_comments_and_blank_lines_are_ignored_at_the_prompt() -> None:
     (["--plan", "nope"], "plan 'nope' is not in the sensing strategy"),
     (["--knowledge", "hallway_door", "--scenario", "x.yaml"], "not both"),
     (["--knowledge", "no_such_base"], "knowledge base 'no_such_base' not found"),
+    (["--scenario", "no_such_scenario.yaml"], "no_such_scenario.yaml: file not found"),
 ])
 def test_bad_start_options_exit_2_with_the_reason(args: list[str], message: str) -> None:
     result = shell_cli("", *args)
@@ -511,6 +512,12 @@ def test_ctrl_d_on_a_terminal_asks_before_discarding_unsaved_work() -> None:
 def test_ctrl_d_with_nothing_unsaved_quits_at_once(tmp_path: Path) -> None:
     _, console, _ = drive([*FIGURE_5, f"save {tmp_path / 's.yaml'}", CTRL_D], interactive=True)
     assert not any("discard" in p for p in console.prompts)
+
+
+def test_world_changes_after_the_saved_run_still_count_as_unsaved(tmp_path: Path) -> None:
+    _, console, _ = drive([*FIGURE_5, "selftest ultrasonics fail", f"save {tmp_path / 's.yaml'}",
+                           CTRL_D, "y"], interactive=True)
+    assert console.prompts[-1] == "Unsaved work: discard it and quit? [y/N] "
 
 
 def test_ctrl_d_during_entry_asks_too_and_a_second_ctrl_d_confirms() -> None:

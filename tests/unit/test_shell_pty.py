@@ -118,8 +118,11 @@ def test_history_recalls_a_command_and_save_writes_a_replayable_file(shell: "pex
     press_enter(shell, "")
     shell.expect_exact("Plan in force: door")
     shell.expect_exact(PROMPT)
+    press_enter(shell, "run")
+    shell.expect_exact("Status: recovered")
+    shell.expect_exact(PROMPT)
     press_enter(shell, "save session.yaml")
-    shell.expect_exact("saved run 1 to session.yaml")
+    shell.expect_exact("saved run 2 to session.yaml")
     shell.expect_exact(PROMPT)
     shell.sendeof()                                           # saved: quits without asking
     shell.expect(pexpect.EOF)

@@ -74,7 +74,21 @@ class Finding:
             raise ValueError(f"finding outcome {self.outcome!r} is not one of {FINDINGS}")
 
 
+@dataclass(frozen=True)
+class Extraction:
+    """What a feature extractor computes from raw sensor data: a body of evidence's belief.
+
+    ``belief`` is (support, against, dontknow); ``feature`` holds the measured feature values and
+    ``mapping`` says, in words, how the feature became the belief (both go into the trace).
+    """
+
+    belief: tuple[float, float, float]
+    feature: Mapping[str, Any] = field(default_factory=dict)
+    mapping: str = ""
+
+
 SensorFunction = Callable[[SensorQuery], Finding]
+ExtractorFunction = Callable[[SensorQuery], Extraction]
 
 
 class UnresolvedReference(Exception):
@@ -173,7 +187,7 @@ def call(function: SensorFunction, query: SensorQuery) -> Finding:
     return result
 
 
-__all__ = ["FINDINGS", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]
+__all__ = ["FINDINGS", "Extraction", "ExtractorFunction", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]
 
 
 class Runner:

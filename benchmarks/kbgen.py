@@ -1,0 +1,323 @@
+"""Generated knowledge bases and handling cases for the handler benchmark.
+
+``generate(n, parent)`` writes a knowledge-base folder ``parent/gen_<n>/`` in sfxeh's YAML format:
+
+* ``n`` bodies of evidence ``d000 .. d<n-1>``, each observed by one sensor ``s000 ..``, of the types
+  ``tA tB tC tD`` in turn; ``tA``-``tC`` have a diagnostic, ``tD`` has none (so some suspects can
+  never be diagnosed, as the loader warns);
+* two helper sensors ``h0`` (type ``tA``) and ``h1`` (type ``tD``) that no plan uses and that
+  pre-condition challenges use actively to corroborate, so diagnostics get inserted before them;
+* pre-conditions shared by groups of sensors: ``g000 ..``, one per five consecutive sensors (every
+  third one uses ``h0``, the next ``h1``), and ``amb_tA .. amb_tD``, one per type, shared by every
+  sensor of that type, so each sensor depends on two pre-conditions;
+* recovery cases of every specificity (a sensor, a type, a pre-condition, generic) and every
+  scheme (prune, replace, new_plan, alert_planner), with no two of equal specificity that can match
+  one cause; ``s001`` has the backups ``h1`` and ``h0`` for ``replace``;
+* a sensing strategy with the plan ``all`` (every body) first and the fall-backs ``no_tC``
+  (activated when ``amb_tC`` is violated), ``half`` and ``core``;
+* ``sensors/instant.py`` beside the YAML files: sensor-module functions that do no work.  They read
+  the answer each test should give from the world's self-test map, where a case writes ``|``-joined
+  tokens per sensor: ``fail`` / ``error`` / ``unsure`` / ``raise`` for the sensor's diagnostic,
+  ``violates:<pre>`` / ``unclear:<pre>`` / ``chalerr:<pre>`` / ``nobody:<pre>`` for the challenge of
+  pre-condition ``<pre>``.  Nothing else: the handling cost is all the handler's.
+
+``timed_cases(kb)`` gives the three cases the benchmark times (one per failure kind) and
+``random_cases(kb, rng, count)`` random ones for the agreement checks.
+"""
+
+from __future__ import annotations
+
+import random
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+import yaml
+
+from sfxeh.belief import Belief
+from sfxeh.knowledge import KnowledgeBase
+from sfxeh.plan import SensingPlan
+from sfxeh.world import World
+
+TYPES = ("tA", "tB", "tC", "tD")
+DIAGNOSED = ("tA", "tB", "tC")
+GROUP = 5
+HELPERS = (("h0", "tA"), ("h1", "tD"))
+
+SLOW_BUDGET = 0.01
+
+GOOD = Belief(0.9, 0.0, 0.1)
+AGAINST = Belief(0.0, 0.9, 0.1)
+MISSING = Belief(0.0, 0.0, 1.0)
+UNCERTAIN = Belief(0.1, 0.1, 0.8)
+
+INSTANT_MODULE = '''"""Sensor-module functions that do no work: each test's answer is written in the world.
+
+The benchmark writes ``|``-joined tokens per sensor into the world's self-test map (see
+benchmarks/kbgen.py); these functions only read them back.
+"""
+
+import time
+
+from sfxeh.sensormodule import Finding, SensorQuery
+
+SLOW = 0.05  # seconds; sensor s002's diagnostic budget is 0.01
+
+
+def _tokens(query, sensor):
+    value = query.selftest.get(sensor)
+    return value.split("|") if value else ()
+
+
+def diagnostic(query: SensorQuery) -> Finding:
+    sensor = query.sensors[0]
+    tokens = _tokens(query, sensor)
+    if "raise" in tokens:
+        raise RuntimeError("instant diagnostic told to raise")
+    if "slow" in tokens:
+        time.sleep(SLOW)
+    if "fail" in tokens:
+        return Finding("confirmed", (sensor,), reason=f"{sensor} told to fail")
+    if "error" in tokens:
+        return Finding("error", reason=f"{sensor} told to err")
+    if "unsure" in tokens:
+        return Finding("inconclusive", inconclusive=(sensor,), reason=f"{sensor} told to be unsure")
+    return Finding("denied", reason=f"{sensor} works")
+
+
+def challenge(query: SensorQuery) -> Finding:
+    pre = query.params["precondition"]
+    violated, unclear = [], []
+    for sensor in query.sensors:
+        tokens = _tokens(query, sensor)
+        if "chalerr:" + pre in tokens:
+            return Finding("error", reason=f"challenge of {pre} told to err")
+        if "nobody:" + pre in tokens:
+            return Finding("confirmed", ("nobody",), reason=f"{pre} confirmed for no sensor asked")
+        if "violates:" + pre in tokens:
+            violated.append(sensor)
+        elif "unclear:" + pre in tokens:
+            unclear.append(sensor)
+    if violated:
+        return Finding("confirmed", tuple(violated), tuple(unclear), {"n": len(violated)},
+                       f"{pre} violated for {violated}")
+    if unclear:
+        return Finding("inconclusive", (), tuple(unclear), reason=f"{pre} unclear for {unclear}")
+    return Finding("denied", reason=f"{pre} holds")
+'''
+
+
+def sensor_ids(n: int) -> list[str]:
+    return [f"s{i:03d}" for i in range(n)]
+
+
+def sensor_type(index: int) -> str:
+    return TYPES[index % len(TYPES)]
+
+
+def group_of(index: int) -> str:
+    return f"g{index // GROUP:03d}"
+
+
+def preconditions_of(index: int) -> tuple[str, str]:
+    return group_of(index), f"amb_{sensor_type(index)}"
+
+
+def _graph(percept: str, indices: list[int]) -> dict[str, list[str]]:
+    graph: dict[str, list[str]] = {percept: [f"d{i:03d}" for i in indices]}
+    for i in indices:
+        graph[f"d{i:03d}"] = [f"s{i:03d}"]
+    return graph
+
+
+def generate(n: int, parent: Path) -> Path:
+    """Write the knowledge base with ``n`` bodies of evidence; return its folder."""
+    if n < 3:
+        raise ValueError("a generated knowledge base needs at least 3 bodies of evidence")
+    root = Path(parent) / f"gen_{n}"
+    if root.exists():
+        shutil.rmtree(root)
+    (root / "sensors").mkdir(parents=True)
+    ids = sensor_ids(n)
+    descriptions = {f"d{i:03d}": {"label": f"Feature {i}"} for i in range(n)}
+    descriptions["aux"] = {"label": "Seen only by the helper sensors"}
+    sensors = [{"id": s, "type": sensor_type(i), "observes": f"d{i:03d}", "data": "none"}
+               for i, s in enumerate(ids)]
+    sensors[2]["budget"] = SLOW_BUDGET  # the one test that can time out ("slow")
+    sensors[1]["backups"] = ["h1", "h0"]  # replace: h1 cannot be diagnosed, h0 can
+    sensors += [{"id": h, "type": t, "observes": "aux", "data": "none"} for h, t in HELPERS]
+
+    preconditions = []
+    for g in range(0, (n + GROUP - 1) // GROUP):
+        members = ids[g * GROUP:(g + 1) * GROUP]
+        uses = [HELPERS[0][0]] if g % 3 == 0 else [HELPERS[1][0]] if g % 3 == 1 else []
+        preconditions.append({
+            "id": f"g{g:03d}", "attribute": f"condition shared by group {g}",
+            "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
+            "uses": uses, "params": {"precondition": f"g{g:03d}"}})
+    for t in TYPES:
+        members = [s for i, s in enumerate(ids) if sensor_type(i) == t]
+        preconditions.append({
+            "id": f"amb_{t}", "attribute": f"ambient condition for type {t}",
+            "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
+            "uses": [], "params": {"precondition": f"amb_{t}"}})
+
+    diagnostics = [{"type": t, "function": "instant:diagnostic", "params": {}} for t in DIAGNOSED]
+    hypotheses = {"hypotheses": {k: ["environmental_change", "sensor_malfunction"]
+                                 for k in ("missing_data", "high_uncertainty", "high_conflict")},
+                  "termination": "explain_suspects"}
+    recovery = {"max_rounds": 3, "deadline": 60.0, "cases": [
+        {"cause": "environmental_change", "precondition": "amb_tC", "scheme": "new_plan"},
+        {"cause": "environmental_change", "precondition": "amb_tB", "scheme": "alert_planner"},
+        {"cause": "environmental_change", "scheme": "prune"},
+        {"cause": "sensor_malfunction", "sensor": "s001", "schemes": ["replace", "prune"]},
+        {"cause": "sensor_malfunction", "sensor_type": "tB", "scheme": "prune"},
+        {"cause": "sensor_malfunction", "scheme": "prune"},
+        {"cause": "errant_expectation", "scheme": "alert_planner"},
+    ]}
+    everything = list(range(n))
+    no_tc = [i for i in everything if sensor_type(i) != "tC"]
+    half = everything[: max(3, n // 2)]
+    core = everything[:3]
+    plans = [
+        {"id": "all", "activation": {"sensors": [ids[i] for i in everything]},
+         "graph": _graph("target", everything)},
+        {"id": "no_tC", "activation": {"sensors": [ids[i] for i in no_tc],
+                                       "environment": {"amb_tC": "violated"}},
+         "graph": _graph("target", no_tc)},
+        {"id": "half", "activation": {"sensors": [ids[i] for i in half]},
+         "graph": _graph("target", half)},
+        {"id": "core", "activation": {"sensors": [ids[i] for i in core]},
+         "graph": _graph("target", core)},
+    ]
+    strategy = {"percept": "target", "label": "Generated target", "initial": "all",
+                "thresholds": {"missing_data": 1.0, "high_uncertainty": 0.7, "high_conflict": 0.5},
+                "plans": plans}
+
+    def dump(name: str, data: object) -> None:
+        (root / name).write_text(yaml.safe_dump(data, sort_keys=False, width=200))
+
+    dump("sensors.yaml", {"descriptions": descriptions, "sensors": sensors})
+    dump("preconditions.yaml", {"preconditions": preconditions})
+    dump("diagnostics.yaml", {"diagnostics": diagnostics})
+    dump("hypotheses.yaml", hypotheses)
+    dump("recovery.yaml", recovery)
+    dump("strategy.yaml", strategy)
+    (root / "sensors" / "instant.py").write_text(INSTANT_MODULE)
+    return root
+
+
+@dataclass(frozen=True)
+class Case:
+    """One exception to handle: the plan in force, the beliefs at hand, the world."""
+
+    name: str
+    kind: str
+    plan: SensingPlan
+    beliefs: Mapping[str, Belief]
+    world: World
+
+
+def _world(tokens: Mapping[str, list[str]], available: frozenset[str] | None = None) -> World:
+    selftest = {s: "|".join(t) for s, t in tokens.items() if t}
+    return World(selftest=MappingProxyType(selftest), available=available)
+
+
+def timed_cases(kb: KnowledgeBase) -> dict[str, Case]:
+    """One case per failure kind on plan ``all``, each ending ``recovered`` after one round.
+
+    missing_data: the middle sensor reports nothing and its diagnostic confirms a malfunction.
+    high_uncertainty: the middle sensor is uncertain and its group pre-condition is violated.
+    high_conflict: two sensors contradict the rest; one violates its group pre-condition, the other
+    malfunctions, so every challenge and every diagnostic runs (all bodies are suspect).
+    """
+    plan = kb.strategy.plan("all")
+    ids = list(plan.sensors)
+    n = len(ids)
+    mid = n // 2
+    while sensor_type(mid) != "tA":  # diagnosable, generic recovery cases
+        mid += 1
+    other = next(i for i in range(mid + GROUP, mid + 3 * GROUP) if sensor_type(i % n) == "tA") % n
+    base = {s: GOOD for s in ids}
+
+    def case(kind: str, beliefs: dict[str, Belief], tokens: dict[str, list[str]]) -> Case:
+        return Case(f"{kb.name}/{kind}", kind, plan, MappingProxyType(beliefs), _world(tokens))
+
+    return {
+        "missing_data": case("missing_data", {**base, ids[mid]: MISSING}, {ids[mid]: ["fail"]}),
+        "high_uncertainty": case("high_uncertainty", {**base, ids[mid]: UNCERTAIN},
+                                 {ids[mid]: [f"violates:{group_of(mid)}"]}),
+        "high_conflict": case("high_conflict", {**base, ids[mid]: AGAINST, ids[other]: AGAINST},
+                              {ids[mid]: [f"violates:{group_of(mid)}"], ids[other]: ["fail"]}),
+    }
+
+
+def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case]:
+    """Random exceptions on the generated knowledge base, for the agreement checks.
+
+    Culprits get a random truth (malfunction, violated pre-condition, an erring or unsure test,
+    nothing at all), innocent sensors and helpers occasionally misbehave too, and the plan in
+    force and the sensors available vary, so that every rule path runs: skipped and inconclusive
+    tests, corroboration failures, a return to step 1, several handling rounds, new plans and
+    planner alerts.
+    """
+    out = []
+    plan_ids = ("all", "all", "all", "half", "no_tC")
+    helpers = [h for h, _ in HELPERS]
+    for k in range(count):
+        plan = kb.strategy.plan(rng.choice(plan_ids))
+        ids = list(plan.sensors)
+        index = {s: int(s[1:]) for s in ids}
+        kind = rng.choice(("missing_data", "high_uncertainty", "high_conflict", "mixed"))
+        culprits = rng.sample(ids, min(len(ids) - 1, rng.choice((1, 1, 2, 3))))
+        beliefs = {s: GOOD for s in ids}
+        for j, s in enumerate(culprits):
+            if kind == "high_conflict":
+                beliefs[s] = AGAINST
+            elif kind == "mixed":
+                beliefs[s] = MISSING if j % 2 == 0 else UNCERTAIN
+            else:
+                beliefs[s] = MISSING if kind == "missing_data" else UNCERTAIN
+        tokens: dict[str, list[str]] = {}
+
+        def add(sensor: str, token: str) -> None:
+            tokens.setdefault(sensor, []).append(token)
+
+        for s in culprits:
+            group, ambient = preconditions_of(index[s])
+            truth = rng.choice(("fail", "fail", "violates", "violates", "violates_amb", "error",
+                                "unsure", "raise", "unclear", "chalerr", "nobody", "none"))
+            if truth in ("fail", "error", "unsure", "raise"):
+                add(s, truth)
+            elif truth == "violates":
+                add(s, f"violates:{group}")
+            elif truth == "violates_amb":
+                add(s, f"violates:{ambient}")
+            elif truth in ("unclear", "chalerr", "nobody"):
+                add(s, f"{truth}:{rng.choice((group, ambient))}")
+            if rng.random() < 0.2:
+                add(s, rng.choice(("fail", f"violates:{group}")))
+        for s in ids:
+            if s not in culprits and rng.random() < 0.03:
+                group, ambient = preconditions_of(index[s])
+                add(s, rng.choice(("fail", f"violates:{group}", f"violates:{ambient}", "error")))
+        if "s002" in ids and rng.random() < 0.1:
+            add("s002", "slow")
+        for h in helpers:
+            if rng.random() < 0.15:
+                add(h, rng.choice(("fail", "error", "unsure")))
+        for h in helpers:  # evidence at hand for a backup (s001's), now and then
+            if rng.random() < 0.5:
+                beliefs[h] = GOOD
+        available = None
+        if rng.random() < 0.2:
+            declared = list(kb.sensors)
+            available = frozenset(s for s in declared if rng.random() > 0.1)
+        out.append(Case(f"{kb.name}/random{k}", kind, plan, MappingProxyType(beliefs),
+                        _world(tokens, available)))
+    return out
+
+
+__all__ = ["Case", "generate", "random_cases", "timed_cases"]

@@ -1,0 +1,125 @@
+"""The one entry point for sfxeh's benchmarks: handler latency, then Dempster combination.
+
+    python benchmarks/run_all.py [--quick] [--at REV] [--out DIR] [--no-dempster] [-- ARGS...]
+
+* ``bench_handler.py`` (handler latency against the plain-Python and CLIPS references, experta's
+  costs, profiles, memory soak) writes ``DIR/handler.json`` and prints the latency table;
+* this script then draws ``DIR/handler_latency.png`` (median time against bodies of evidence);
+* ``bench_dempster.py`` runs last (``--no-dempster`` leaves it out).
+
+``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
+temporary folder) instead of the working tree, which other people may be editing.  Arguments
+after ``--`` go to bench_handler.py unchanged.  A full run takes about ten minutes on two cores,
+``--quick`` about one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+
+def export(rev: str) -> Path:
+    """The tree of ``rev`` in a temporary folder (sfxeh/, knowledge/, sensors/, scenarios/)."""
+    target = Path(tempfile.mkdtemp(prefix=f"sfxeh-{rev.replace('/', '_')}-"))
+    archive = target / "tree.tar"
+    with archive.open("wb") as out:
+        subprocess.run(["git", "-C", str(ROOT), "archive", rev], stdout=out, check=True)
+    with tarfile.open(archive) as tar:
+        tar.extractall(target, filter="data")
+    archive.unlink()
+    return target
+
+
+KINDS = ("missing_data", "high_uncertainty", "high_conflict")
+
+
+def plot(results: dict[str, Any], path: Path) -> bool:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    rows = results["latency"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), sharey=True)
+    styles = {"sfxeh": ("sfxeh", "C3", "o-"), "sfxeh_inline": ("sfxeh, tests inline", "C1", "o--"),
+              "baseline": ("plain-Python baseline", "C0", "s-"), "clips": ("CLIPS (clipspy)", "C2", "^-")}
+    for ax, kind in zip(axes, KINDS):
+        sel = sorted((r for r in rows if r["kind"] == kind), key=lambda r: r["bodies"])
+        for name, (label, color, fmt) in styles.items():
+            pts = [(r["bodies"], r[name]["median_ms"]) for r in sel if name in r]
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], fmt, color=color, label=label)
+        ax.plot([3], [1.0], "k*", markersize=10, label="targets (3: 1 ms, 100: 20 ms)")
+        ax.plot([100], [20.0], "k*", markersize=10)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(kind.replace("_", " "))
+        ax.set_xlabel("bodies of evidence (3 = the paper's plan)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("median time of ExceptionHandler.handle, ms")
+    axes[0].legend(fontsize=8, loc="upper left")
+    m = results["machine"]
+    fig.suptitle(f"Handler latency, {m['date']}, {m['cpu']} ({m['nproc']} cpus), "
+                 f"Python {m['python']}")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def main() -> int:
+    argv = sys.argv[1:]
+    passthrough: list[str] = []
+    if "--" in argv:
+        cut = argv.index("--")
+        argv, passthrough = argv[:cut], argv[cut + 1:]
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a short run (about a minute)")
+    parser.add_argument("--at", metavar="REV", help="benchmark sfxeh as committed at REV")
+    parser.add_argument("--out", type=Path, default=HERE / "results")
+    parser.add_argument("--no-dempster", action="store_true", help="leave the Dempster benchmark out")
+    args = parser.parse_args(argv)
+
+    started = time.perf_counter()
+    handler_args = [sys.executable, str(HERE / "bench_handler.py"), "--out", str(args.out)]
+    if args.quick:
+        handler_args.append("--quick")
+    if args.at:
+        tree = export(args.at)
+        print(f"benchmarking sfxeh at {args.at} (exported to {tree})", file=sys.stderr)
+        handler_args += ["--sfxeh", str(tree)]
+    subprocess.run(handler_args + passthrough, check=True)
+
+    results = json.loads((args.out / "handler.json").read_text())
+    if "latency" in results:
+        png = args.out / "handler_latency.png"
+        if plot(results, png):
+            print(f"plot: {png}", file=sys.stderr)
+        else:
+            print("matplotlib is not installed: no plot (pip install '.[bench]')", file=sys.stderr)
+
+    if not args.no_dempster:
+        dempster = [sys.executable, str(HERE / "bench_dempster.py")]
+        if args.quick:
+            dempster += ["--seconds", "0.1", "--checks", "10"]
+        subprocess.run(dempster, check=True)
+    print(f"all benchmarks done in {time.perf_counter() - started:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

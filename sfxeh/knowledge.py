@@ -267,8 +267,14 @@ def load_knowledge(path: str | Path) -> KnowledgeBase:
 
 
 def check_knowledge(path: str | Path) -> tuple[KnowledgeBase | None, list[Problem]]:
-    """Validate without raising: the model (None on any error) and every problem found."""
-    return _Loader(Path(path)).load()
+    """Validate without raising: the model (None on any error) and every problem found.
+
+    Problems come file by file (in the order of ``FILES``, then any other file), by line.
+    """
+    kb, problems = _Loader(Path(path)).load()
+    order = {name: index for index, name in enumerate(FILES)}
+    problems.sort(key=lambda p: (order.get(Path(p.file).name, len(FILES)), p.file, p.line or 0))
+    return kb, problems
 
 
 class _Loader:

@@ -1,0 +1,177 @@
+"""sfxeh.source: YAML read safely, with the line of every key and item (1-based)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sfxeh.source import Located, LocatedList, line_of, load_yaml
+
+DOC = """\
+# a comment first
+name: door            # line 2
+sensors:              # line 3
+  - id: ultrasonics   # line 4
+    type: sonar       # line 5
+  - id: bw_camera     # line 6
+    type: bw_camera
+flow: {a: 1, b: [x, y]}   # line 8
+
+nested:               # line 10
+  deeper:
+    list:
+      - one           # line 13
+      -               # line 14: an empty item
+      - three
+"""
+
+
+def load(tmp_path: Path, text: str, name: str = "doc.yaml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return load_yaml(path, name)
+
+
+def test_lines_of_keys_and_items(tmp_path):
+    data, problems = load(tmp_path, DOC)
+    assert problems == []
+    assert isinstance(data, Located)
+    assert data.line == 2
+    assert [data.line_of(k) for k in ("name", "sensors", "flow", "nested")] == [2, 3, 8, 10]
+    sensors = data["sensors"]
+    assert isinstance(sensors, LocatedList)
+    assert sensors.line == 4
+    assert [sensors.line_of(i) for i in range(2)] == [4, 6]
+    assert sensors[0].line == 4 and sensors[0].line_of("type") == 5
+    assert sensors[1].line_of("id") == 6
+    items = data["nested"]["deeper"]["list"]
+    assert [items.line_of(i) for i in range(3)] == [13, 14, 15]
+    assert items[1] is None
+
+
+def test_flow_collections_have_their_own_line(tmp_path):
+    data, _ = load(tmp_path, DOC)
+    flow = data["flow"]
+    assert flow.line == 8 and flow.line_of("b") == 8
+    assert flow["b"].line_of(1) == 8
+
+
+def test_missing_keys_and_indexes_fall_back_to_the_container(tmp_path):
+    data, _ = load(tmp_path, DOC)
+    assert data["sensors"][0].line_of("label") == 4
+    assert data["sensors"].line_of(5) == 4
+    assert data["sensors"].line_of(-1) == 4
+    assert line_of(data, "flow") == 8
+    assert line_of(data["sensors"], 1) == 6
+    assert line_of("a plain string", 0) is None
+
+
+def test_values_are_plain_yaml_values(tmp_path):
+    data, _ = load(tmp_path, "a: 1\nb: 2.5\nc: true\nd: null\ne: '07'\n1: int key\n")
+    assert data == {"a": 1, "b": 2.5, "c": True, "d": None, "e": "07", "1": "int key"}
+
+
+def test_duplicate_key_is_reported_with_both_lines(tmp_path):
+    data, problems = load(tmp_path, "a: 1\nb:\n  c: 2\n  d: 3\n  c: 4\na: 5\n")
+    assert [(p.file, p.line, p.message) for p in problems] == [
+        ("doc.yaml", 5, "key 'c' is given twice (first on line 3)"),
+        ("doc.yaml", 6, "key 'a' is given twice (first on line 1)"),
+    ]
+    assert all(p.severity == "error" for p in problems)
+    assert data["a"] == 5  # the data is still returned; the caller decides
+
+
+def test_duplicate_key_in_flow_mapping(tmp_path):
+    _, problems = load(tmp_path, "x: {k: 1, k: 2}\n")
+    assert [(p.line, p.message) for p in problems] == [
+        (1, "key 'k' is given twice (first on line 1)")]
+
+
+def test_merge_keys_may_be_overridden(tmp_path):
+    text = "base: &base {type: sonar, data: ranges}\nleft:\n  <<: *base\n  type: laser\n"
+    data, problems = load(tmp_path, text)
+    assert problems == []
+    assert dict(data["left"]) == {"type": "laser", "data": "ranges"}
+    assert data["left"].line_of("type") == 4
+
+
+def test_same_key_in_different_mappings_is_not_a_duplicate(tmp_path):
+    _, problems = load(tmp_path, "- id: a\n- id: b\n")
+    assert problems == []
+
+
+@pytest.mark.parametrize("tag", [
+    "!!python/object/apply:os.system ['touch {marker}']",
+    "!!python/object/new:os.system ['touch {marker}']",
+    "!!python/name:os.system",
+    "!!python/module:os",
+    "!!python/tuple [1, 2]",
+])
+def test_python_tags_are_refused(tmp_path, tag):
+    marker = tmp_path / "RAN"
+    data, problems = load(tmp_path, f"ok: 1\nbad: {tag.format(marker=marker)}\n")
+    assert data is None
+    (problem,) = problems
+    assert problem.line == 2
+    assert problem.message.startswith("YAML error: could not determine a constructor for the tag")
+    assert "only plain YAML is accepted: no Python tags" in problem.message
+    assert not marker.exists()
+
+
+def test_unknown_local_tag_is_refused(tmp_path):
+    data, problems = load(tmp_path, "a: !custom 3\n")
+    assert data is None and problems[0].line == 1
+
+
+@pytest.mark.parametrize("text,line,fragment", [
+    ("a: 1\nb:\n  c: 2\n   d: 3\n", 4, "mapping values are not allowed here"),
+    ("a:\n  - x\n - y\n", 3, "is the indentation right?"),
+    ("a: 1\nb: [1, 2\nc: 3\n", 2, "flow sequence opened here is not closed"),
+    ("a: {x: 1\n", 1, "flow mapping opened here is not closed"),
+    ("a: 1\nb: 'text\n\n", 2, "quoted scalar opened here is not closed"),
+    ("a: 1\n\tb: 2\n", 2, "found character '\\t' that cannot start any token"),
+    ("a: 1\n---\nb: 2\n", 2, "but found another document"),
+    ("a: *nowhere\n", 1, "found undefined alias 'nowhere'"),
+    ("? [1, 2]\n: x\n", 1, "mapping key must be a scalar"),
+])
+def test_syntax_error_line(tmp_path, text, line, fragment):
+    data, problems = load(tmp_path, text)
+    assert data is None
+    (problem,) = problems
+    assert (problem.file, problem.line, problem.severity) == ("doc.yaml", line, "error")
+    assert problem.message.startswith("YAML error: ")
+    assert fragment in problem.message
+
+
+def test_unclosed_bracket_also_names_where_it_was_noticed(tmp_path):
+    _, problems = load(tmp_path, "a: [1, 2\nb: 3\n")
+    assert problems[0].line == 1
+    assert "on line 2" in problems[0].message
+
+
+def test_missing_file(tmp_path):
+    data, problems = load_yaml(tmp_path / "absent.yaml")
+    assert data is None
+    assert [(p.file, p.line, p.message) for p in problems] == [
+        (str(tmp_path / "absent.yaml"), None, "file not found")]
+
+
+def test_unreadable_file(tmp_path):
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    data, problems = load_yaml(path, "latin1.yaml")
+    assert data is None
+    assert problems[0].message.startswith("cannot read:")
+
+
+def test_empty_file_is_none_without_problems(tmp_path):
+    assert load(tmp_path, "# only a comment\n") == (None, [])
+
+
+def test_aliases_share_one_object(tmp_path):
+    # A nest of aliases is not expanded into copies (no billion-laughs blow-up on load).
+    text = "a: &a [1, 2]\nb: &b [*a, *a, *a]\nc: [*b, *b, *b]\n"
+    data, problems = load(tmp_path, text)
+    assert problems == []
+    assert data["c"][0] is data["b"] and data["b"][0] is data["a"]

@@ -194,39 +194,55 @@ def demo(as_json: bool) -> None:
 
 @main.command()
 @click.argument("knowledge", type=click.Path())
-@click.option("--json", "as_json", is_flag=True, help="Problems as a JSON list.")
+@click.option("--json", "as_json", is_flag=True,
+              help="One JSON object: knowledge, valid, errors, warnings, problems.")
 def check(knowledge: str, as_json: bool) -> None:
     """Validate a knowledge base without running anything.
 
-    Every problem is reported with file:line.  Exit 2 on any error; warnings alone exit 0.
+    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Every problem is
+    reported, not only the first, each as "error: FILE:LINE: message" or
+    "warning: FILE:LINE: message", then a one-line summary, all on stdout.
+    Exit 2 on any error; warnings alone exit 0.
 
     \b
     Examples:
       sfxeh check knowledge/hallway_door
       sfxeh check hallway_door          (a knowledge base shipped with sfxeh)
+      sfxeh check --json my_robot/      (for scripts and editors)
     """
     from .knowledge import check_knowledge, resolve_knowledge_path
+    from .resources import knowledge_root
+
+    def count(n: int, word: str) -> str:
+        return f"{n} {word}{'' if n == 1 else 's'}"
 
     path = resolve_knowledge_path(knowledge)
     kb, problems = check_knowledge(path)
-    errors = [p for p in problems if p.severity == "error"]
+    if not path.is_dir():  # say what else KNOWLEDGE could have been
+        shipped = knowledge_root()
+        names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
+        hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"
+        problems = [Problem(p.file, p.line, p.message + hint, p.severity) for p in problems]
+    errors = sum(p.severity == "error" for p in problems)
+    warnings = len(problems) - errors
+    valid = kb is not None and errors == 0
     if as_json:
         click.echo(json.dumps({
-            "knowledge": str(path), "valid": kb is not None,
+            "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
                           "message": p.message} for p in problems],
         }))
     else:
         for problem in problems:
-            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}",
-                       err=problem.severity == "error")
-        if kb is not None:
-            click.echo(f"{path}: valid ({len(kb.sensors)} sensors, {len(kb.preconditions)} "
-                       f"pre-conditions, {len(kb.strategy.entries)} plans, {len(kb.cases)} "
-                       f"recovery cases, {len(problems)} warning(s))")
+            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}")
+        if valid and kb is not None:
+            click.echo(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
+                       f"{count(len(kb.preconditions), 'pre-condition')}, "
+                       f"{count(len(kb.strategy.entries), 'plan')}, "
+                       f"{count(len(kb.cases), 'recovery case')}; {count(warnings, 'warning')}")
         else:
-            click.echo(f"{path}: {len(errors)} error(s)", err=True)
-    sys.exit(EXIT_INPUT if errors or kb is None else EXIT_OK)
+            click.echo(f"{path}: invalid: {count(errors, 'error')}, {count(warnings, 'warning')}")
+    sys.exit(EXIT_OK if valid else EXIT_INPUT)
 
 
 @main.command("plan")

@@ -271,10 +271,7 @@ def check_knowledge(path: str | Path) -> tuple[KnowledgeBase | None, list[Proble
 
     Problems come file by file (in the order of ``FILES``, then any other file), by line.
     """
-    kb, problems = _Loader(Path(path)).load()
-    order = {name: index for index, name in enumerate(FILES)}
-    problems.sort(key=lambda p: (order.get(Path(p.file).name, len(FILES)), p.file, p.line or 0))
-    return kb, problems
+    return _Loader(Path(path)).load()
 
 
 class _Loader:
@@ -455,7 +452,7 @@ class _Loader:
             return []
         out = []
         for index, raw in enumerate(items):
-            entry = self.mapping(file, raw, f"{key}[{index}]", items.line_of(index))
+            entry = self.mapping(file, raw, f"{key} item {index + 1}", items.line_of(index))
             if entry is None:
                 self.incomplete.update(_DECLARES[file])
             else:
@@ -505,6 +502,9 @@ class _Loader:
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
         strategy, percept_label = self.load_strategy(descriptions, sensors, preconditions)
         self.undiagnosed(sensors, diagnostics)
+        order = {name: index for index, name in enumerate(FILES)}
+        self.problems.sort(key=lambda p: (order.get(Path(p.file).name, len(FILES)), p.file,
+                                          p.line or 0))
         if self.errors() or strategy is None:
             if not self.errors():  # pragma: no cover - every path to None reports why
                 self.error("strategy.yaml", None, "the sensing strategy could not be built")
@@ -724,7 +724,8 @@ class _Loader:
                 found.setdefault(spec.type, []).append(spec.id)
         for stype, ids in found.items():
             self.warn("sensors.yaml", self.type_lines.get(ids[0]),
-                      f"sensor type {stype!r} (sensor {', '.join(ids)}) has no diagnostic in "
+                      f"sensor type {stype!r} ({'sensor' if len(ids) == 1 else 'sensors'} "
+                      f"{', '.join(ids)}) has no diagnostic in "
                       "diagnostics.yaml: a malfunction of it can never be confirmed")
 
     def load_hypotheses(self) -> tuple[dict[str, tuple[str, ...]], str]:

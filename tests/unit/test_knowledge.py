@@ -561,6 +561,12 @@ def test_unknown_keys_are_reported(tmp_path, file, old, new, line, fragments):
     error_at(tmp_path, file, old, new, line, *fragments)
 
 
+def test_renamed_required_key_is_one_message(tmp_path):
+    # One key too many and one missing: reported once, as the same key.
+    error_at(tmp_path, "strategy.yaml", "  - id: door_sonar\n", "  - name: door_sonar\n",
+             "name: door_sonar", "plan 5: unknown key 'name' (did you mean 'id'?)")
+
+
 @pytest.mark.parametrize("file,old,new,line,fragments", [
     # A string where a list is needed.
     ("strategy.yaml", "      sensors: [ultrasonics]\n", "      sensors: ultrasonics\n",
@@ -588,6 +594,9 @@ def test_unknown_keys_are_reported(tmp_path, file, old, new, line, fragments):
      "    expected:\n      bw_camera: {min: 110}\n      color_camera: {min: 100}\n",
      "    expected: 110\n", "expected: 110",
      ("pre-condition 'light_intensity': expected must be a mapping", "int 110")),
+    # A string where a mapping is needed.
+    ("sensors.yaml", "  - id: sonar_right\n", "  - sonar_right\n  - id: sonar_right\n",
+     "- sonar_right", ("sensors item 5 must be a mapping", "str 'sonar_right'")),
     # Other scalars of the wrong kind.
     ("strategy.yaml", "high_conflict: 0.5", "high_conflict: half", "high_conflict: half",
      ("high_conflict must be a number", "str 'half'")),

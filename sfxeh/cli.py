@@ -90,7 +90,7 @@ def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | Non
         scenario = load_scenario(path)
     except SfxehError as error:
         return None, None, error
-    key = (scenario.kb.root, scenario.kb.termination)
+    key = (scenario.kb.root, scenario.kb.termination, scenario.kb.choose)
     handler = handlers.get(key)
     if handler is None:
         handler = handlers[key] = ExceptionHandler(scenario.kb, handlers.get("cases"))

@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterable
 from . import facts as F
 from .compat import AS, FORALL, MATCH, NOT, L, KnowledgeEngine, PlainDepthStrategy, Rule
 from .ehks import EHKS
-from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase
+from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from .sensormodule import Finding, Runner, SensorQuery
 from .world import World
 
@@ -61,6 +61,9 @@ class CauseRecord:
     precondition: str | None
     case: RecoveryCase | None
     schemes: tuple[str, ...]
+
+    def condition(self, index: int) -> SchemeCondition:
+        return self.case.condition(index) if self.case else SchemeCondition()
 
 
 @dataclass(frozen=True)

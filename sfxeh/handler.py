@@ -206,4 +206,9 @@ def with_termination(kb: KnowledgeBase, termination: str) -> KnowledgeBase:
     return kb if kb.termination == termination else replace(kb, termination=termination)
 
 
-__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "with_termination"]
+def with_choice(kb: KnowledgeBase, choose: str) -> KnowledgeBase:
+    """The same knowledge base with another way of choosing recovery schemes."""
+    return kb if kb.choose == choose else replace(kb, choose=choose)
+
+
+__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "with_choice", "with_termination"]

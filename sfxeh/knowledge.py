@@ -42,6 +42,9 @@ FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
 CAUSES = ("environmental_change", "sensor_malfunction", "errant_expectation")
 SCHEMES = ("prune", "replace", "new_plan", "alert_planner")
 TERMINATIONS = ("explain_suspects", "paper")
+#: How recovery picks among a case's schemes: by the certainty the repaired plan is predicted to
+#: leave (sfxeh), or the first applicable one without prediction (the paper's one-to-one mapping).
+CHOICES = ("certainty", "first")
 DATA_KINDS = ("image", "ranges", "none")
 FILES = (
     "sensors.yaml",
@@ -112,6 +115,10 @@ class SensorSpec:
     group: str | None = None
     backups: tuple[str, ...] = ()
     budget: float | None = None
+    #: The feature extractor that computes this sensor's belief from its data (``module:function``)
+    extractor: str | None = None
+    extractor_function: Any = None
+    extractor_params: Mapping[str, Any] = field(default_factory=_empty)
 
 
 @dataclass(frozen=True)
@@ -142,6 +149,14 @@ class Diagnostic:
 
 
 @dataclass(frozen=True)
+class SchemeCondition:
+    """When a recovery scheme may be used: sensors available, pre-condition states."""
+
+    available: tuple[str, ...] = ()
+    environment: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True)
 class RecoveryCase:
     """Cause → recovery scheme(s), matched most specific first."""
 
@@ -151,6 +166,11 @@ class RecoveryCase:
     sensor_type: str | None = None
     sensor: str | None = None
     where: str = ""
+    #: One per scheme, in the same order (no condition: always).
+    conditions: tuple[SchemeCondition, ...] = ()
+
+    def condition(self, index: int) -> SchemeCondition:
+        return self.conditions[index] if index < len(self.conditions) else SchemeCondition()
 
     @property
     def specificity(self) -> int:
@@ -175,6 +195,8 @@ class KnowledgeBase:
     deadline: float
     #: How the percept is called in accounts (strategy.yaml ``label``; the percept id by default).
     percept_label: str = ""
+    #: How recovery picks among schemes (recovery.yaml ``choose``).
+    choose: str = "certainty"
     warnings: tuple[Problem, ...] = ()
 
     def __post_init__(self) -> None:
@@ -442,6 +464,19 @@ class _Loader:
             self.error(file, entry.line_of(key), f"{where}: {exc}")
             return _unresolved
 
+    def extractor(self, file: str, entry: Located, where: str
+                  ) -> tuple[str | None, Any, Mapping[str, Any]]:
+        """A sensor's ``extractor: {function: module:function, params: {...}}``."""
+        if "extractor" not in entry:
+            return None, None, _empty()
+        table = self.mapping(file, entry["extractor"], f"{where}: extractor",
+                             entry.line_of("extractor"))
+        if table is None or not self.keys(file, table, f"{where}: extractor", ["function"],
+                                          ["params"]):
+            return None, None, _empty()
+        function = self.function(file, table, "function", f"{where} extractor")
+        return str(table["function"]), function, self.params(file, table, f"{where} extractor")
+
     def items(self, file: str, doc: Located, key: str) -> list[tuple[int, Located]]:
         """The entries of a top-level list (each a mapping), with their index."""
         if key not in doc:
@@ -500,6 +535,7 @@ class _Loader:
         diagnostics = self.load_diagnostics(sensors)
         hypotheses, termination = self.load_hypotheses()
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
+        choose = self.load_choice()
         strategy, percept_label = self.load_strategy(descriptions, sensors, preconditions)
         self.undiagnosed(sensors, diagnostics)
         order = {name: index for index, name in enumerate(FILES)}
@@ -523,6 +559,7 @@ class _Loader:
             strategy=strategy,
             deadline=deadline,
             percept_label=percept_label,
+            choose=choose,
             warnings=tuple(p for p in self.problems if p.severity == "warning"),
         )
         return kb, self.problems
@@ -589,7 +626,8 @@ class _Loader:
         for index, entry in entries:
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
-                           ["label", "data", "selftest", "group", "backups", "budget"])
+                           ["label", "data", "selftest", "group", "backups", "budget",
+                            "extractor"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -628,10 +666,13 @@ class _Loader:
                     pending_backups.append((sid, listed))
                     backups = tuple(b for b, _ in listed)
             self.type_lines[sid] = entry.line_of("type")
+            extractor, extractor_function, extractor_params = self.extractor(file, entry, where)
             out[sid] = SensorSpec(
                 id=sid, type=stype, label=self.string(file, entry, "label", where, sid) or sid,
                 observes=observes, data=data, bit=1 << len(out), selftest=selftest, group=group,
                 backups=backups, budget=self.budget(file, entry, where, None),
+                extractor=extractor, extractor_function=extractor_function,
+                extractor_params=extractor_params,
             )
         for sid, listed in pending_backups:
             for backup, line in listed:
@@ -782,7 +823,7 @@ class _Loader:
         cases: list[RecoveryCase] = []
         if doc is None:
             return cases, 3, 2.0
-        self.top(file, doc, ["cases"], ["max_rounds", "deadline"])
+        self.top(file, doc, ["cases"], ["max_rounds", "deadline", "choose"])
         rounds = doc.get("max_rounds", 3)
         if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 100:
             self.error(file, doc.line_of("max_rounds"), f"max_rounds must be an integer in "
@@ -831,48 +872,120 @@ class _Loader:
                     self.error(file, entry.line_of("sensor"),
                                f"{where} can never match: sensor {sensor!r} has type "
                                f"{sensors[sensor].type!r}, not {sensor_type!r}")
-            schemes = self.schemes(file, entry, where)
-            if schemes is None:
+            parsed = self.schemes(file, entry, where, sensors, preconditions)
+            if parsed is None:
                 continue
+            schemes, conditions = parsed
             key = (cause, precondition, sensor_type, sensor)
             if key in seen:
                 self.warn(file, line, f"{where} matches the same causes as recovery case "
                           f"{seen[key] + 1}: only one of them is ever chosen")
             seen.setdefault(key, index)
             cases.append(RecoveryCase(cause, schemes, precondition, sensor_type, sensor,
-                                      f"{self.rel(file)}:{line}"))
+                                      f"{self.rel(file)}:{line}", conditions))
         if (self.errors() == before and "cases" in doc
                 and not any(c.cause == "errant_expectation" for c in cases)):
             self.warn(file, doc.line_of("cases"), "no recovery case for errant_expectation: the "
                       "planner is alerted by default")
         return cases, rounds, deadline
 
-    def schemes(self, file: str, entry: Located, where: str) -> tuple[str, ...] | None:
-        """A case's ``scheme`` (one) or ``schemes`` (a list, tried in order)."""
+    def load_choice(self) -> str:
+        doc = self.doc("recovery.yaml")
+        if doc is None or "choose" not in doc:
+            return CHOICES[0]
+        choice = doc["choose"]
+        if choice not in CHOICES:
+            self.error("recovery.yaml", doc.line_of("choose"),
+                       f"choose must be one of {', '.join(CHOICES)}, got {_kind(choice)}")
+            return CHOICES[0]
+        return str(choice)
+
+    def schemes(self, file: str, entry: Located, where: str, sensors: Mapping[str, SensorSpec],
+                preconditions: Mapping[str, Precondition]
+                ) -> tuple[tuple[str, ...], tuple[SchemeCondition, ...]] | None:
+        """A case's ``scheme`` (one) or ``schemes`` (a list; an item may carry ``when``)."""
         if "scheme" in entry and "schemes" in entry:
             self.error(file, entry.line_of("schemes"), f"{where}: give scheme or schemes, not both")
             return None
+        listed: list[tuple[str, int, SchemeCondition]] = []
         if "schemes" in entry:
-            listed = self.ids(file, entry, "schemes", where, "schemes")
-            if listed is None:
+            value = entry["schemes"]
+            if not isinstance(value, LocatedList):
+                self.error(file, entry.line_of("schemes"), f"{where}: schemes must be a list of "
+                           f"schemes, got {_kind(value)}")
                 return None
-            if not listed:
+            if not value:
                 self.error(file, entry.line_of("schemes"), f"{where}: schemes is empty (give one "
                            f"of {', '.join(SCHEMES)})")
                 return None
+            for index, item in enumerate(value):
+                line = value.line_of(index)
+                if isinstance(item, str) and item.strip():
+                    listed.append((item, line, SchemeCondition()))
+                elif isinstance(item, Located):
+                    parsed = self.conditional_scheme(file, item, where, sensors, preconditions)
+                    if parsed is None:
+                        return None
+                    listed.append((parsed[0], line, parsed[1]))
+                else:
+                    self.error(file, line, f"{where}: schemes must be a list of schemes, got "
+                               f"{_kind(item)} in it")
+                    return None
         elif "scheme" in entry:
             one = self.string(file, entry, "scheme", where)
             if one is None:
                 return None
-            listed = [(one, entry.line_of("scheme"))]
+            listed = [(one, entry.line_of("scheme"), SchemeCondition())]
         else:
             self.error(file, entry.line, f"{where}: needs a scheme (one of {', '.join(SCHEMES)})")
             return None
-        bad = [(s, line) for s, line in listed if s not in SCHEMES]
+        bad = [(s, line) for s, line, _ in listed if s not in SCHEMES]
         for scheme, line in bad:
             self.error(file, line, f"{where}: unknown scheme {scheme!r} (known: "
                        f"{', '.join(SCHEMES)})")
-        return None if bad else tuple(s for s, _ in listed)
+        if bad:
+            return None
+        return tuple(s for s, _, _ in listed), tuple(c for _, _, c in listed)
+
+    def conditional_scheme(self, file: str, item: Located, where: str,
+                           sensors: Mapping[str, SensorSpec],
+                           preconditions: Mapping[str, Precondition]
+                           ) -> tuple[str, SchemeCondition] | None:
+        """``{scheme: replace, when: {available: [ids], environment: {pre-condition: state}}}``."""
+        if not self.keys(file, item, where, ["scheme"], ["when"]):
+            return None
+        name = self.string(file, item, "scheme", where)
+        if name is None:
+            return None
+        if "when" not in item:
+            return name, SchemeCondition()
+        when = self.mapping(file, item["when"], f"{where}: when", item.line_of("when"))
+        if when is None or not self.keys(file, when, f"{where}: when", [],
+                                         ["available", "environment"]):
+            return None
+        available: tuple[str, ...] = ()
+        if "available" in when:
+            listed = self.ids(file, when, "available", where, "sensor ids")
+            if listed is None:
+                return None
+            for sensor, line in listed:
+                if self.undeclared("sensor", sensor, sensors):
+                    self.not_declared(file, line, "sensor", sensor, f"{where} when")
+            available = tuple(s for s, _ in listed)
+        environment: list[tuple[str, str]] = []
+        if "environment" in when:
+            table = self.mapping(file, when["environment"], f"{where}: when environment",
+                                 when.line_of("environment"))
+            for key, state in (table or {}).items():
+                line = table.line_of(key) if table is not None else None
+                if self.undeclared("pre-condition", key, preconditions):
+                    self.not_declared(file, line, "pre-condition", key, f"{where} when")
+                elif state not in PRECONDITION_STATES:
+                    self.error(file, line, f"{where}: when {key} must be one of "
+                               f"{', '.join(PRECONDITION_STATES)}, got {_kind(state)}")
+                else:
+                    environment.append((key, str(state)))
+        return name, SchemeCondition(available, tuple(environment))
 
     def load_strategy(self, descriptions: Mapping[str, Description],
                       sensors: Mapping[str, SensorSpec],
@@ -1139,6 +1252,7 @@ __all__ = [
     "KnowledgeBase",
     "Precondition",
     "RecoveryCase",
+    "SchemeCondition",
     "SCHEMES",
     "SensorSpec",
     "TERMINATIONS",

@@ -1,16 +1,20 @@
 """Error recovery: choose and apply a recovery scheme per classified cause (section 3.2.2).
 
 Beyond the paper, a cause's recovery case may list several schemes (replace, prune, new plan,
-alert the planner), each with optional conditions on the robot and the world.  Every applicable
-scheme is tried on a copy of the plan and its fused belief predicted with the evidence at hand;
-the handler prefers, in this order:
+alert the planner), each with optional conditions on the robot and the world.  Every combination of
+the causes' schemes is tried on a copy of the plan and its fused belief predicted with the evidence
+at hand.  With ``choose: certainty`` (the default) the handler prefers, in this order:
 
-1. a scheme whose repaired plan would not fail again (one that would fail is never chosen);
-2. not a scheme that failed before for the same failure signature (case library), and a scheme
-   that worked before ahead of the others;
-3. a scheme with a predicted belief ahead of one without (no evidence at hand for a new sensor);
+1. a repair whose plan would not fail again (one that would fail is never chosen);
+2. fewer schemes that failed before for the same failure signature (case library), then more
+   schemes that worked before;
+3. a repair over alerting the planner, and one with a predicted belief over one without (no
+   evidence at hand for a sensor it brings in);
 4. the least uncertainty left (lowest predicted ``dontknow``), then the highest support;
 5. the order the knowledge engineer listed the schemes in.
+
+With ``choose: first`` (the paper's one-to-one mapping) the first applicable scheme in the listed
+order is applied without regard to prediction; a plan that fails again is handled in another round.
 
 Every repair works on copies (the functions of ``sfxeh.plan`` are pure), so the plan in force is
 replaced only when a whole recovery succeeds; one that fails part-way alerts the planner and
@@ -27,7 +31,7 @@ from .belief import Belief
 from .engine import CauseRecord, Classification
 from .errors import PlanError
 from .execution import Fused, execute
-from .knowledge import KnowledgeBase
+from .knowledge import KnowledgeBase, SchemeCondition
 from .plan import SensingPlan, attach, prune_sensor
 from .strategy import Selection, StrategyEntry
 from .world import World
@@ -51,6 +55,7 @@ class Candidate:
     chosen: bool = False
     memory: tuple[str, ...] = ()             # per cause: "worked before", "failed before" or ""
     orders: tuple[int, ...] = ()
+    would_fail: bool = False                 # predicted to fail again (chosen only by ``first``)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -59,6 +64,7 @@ class Candidate:
             "plan": self.plan.id if self.plan else None,
             "predicted": self.predicted.as_dict() if self.predicted else None,
             "memory": [m or None for m in self.memory],
+            "would_fail": self.would_fail,
         }
 
 
@@ -91,20 +97,14 @@ class Remembered:
     plans: tuple[StrategyEntry, ...] = ()
 
 
-def _scheme_name(spec: Any) -> str:
-    return spec if isinstance(spec, str) else str(getattr(spec, "name"))
-
-
-def _scheme_conditions(spec: Any, world: World, kb: KnowledgeBase, environment: Mapping[str, str],
-                       out_of_service: Sequence[str]) -> str:
+def _unmet(condition: SchemeCondition, world: World, kb: KnowledgeBase,
+           environment: Mapping[str, str], out_of_service: Sequence[str]) -> str:
     """Why a scheme's own conditions do not hold ("" when they do)."""
-    if isinstance(spec, str):
-        return ""
     available = set(world.available_sensors(kb.sensors)) - set(out_of_service)
-    for sensor in getattr(spec, "when_available", ()):
+    for sensor in condition.available:
         if sensor not in available:
             return f"its condition needs {sensor} available"
-    for precondition, state in getattr(spec, "when_environment", ()):
+    for precondition, state in condition.environment:
         if environment.get(precondition, "ok") != state:
             return f"its condition needs {precondition} {state}"
     return ""
@@ -197,10 +197,10 @@ class _Recoverer:
             return [(cause, "none", 0, "")]
         specs = list(cause.schemes) or ["alert_planner"]
         out = []
-        for order, spec in enumerate(specs):
-            unmet = _scheme_conditions(spec, self.world, self.kb, self.environment,
-                                       self.out_of_service)
-            out.append((cause, _scheme_name(spec), order, unmet))
+        for order, name in enumerate(specs):
+            unmet = _unmet(cause.condition(order), self.world, self.kb, self.environment,
+                           self.out_of_service)
+            out.append((cause, name, order, unmet))
         names = {name for _, name, _, _ in out}
         if "prune" in names and "new_plan" not in names:
             # the paper's fallback when removal would leave no body of evidence
@@ -246,9 +246,11 @@ class _Recoverer:
                              memory, orders)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
-            return Candidate(schemes, False, f"{how}, but the repaired plan would fail again "
-                             f"({', '.join(outcome.failure.kinds)})", working, None, False,
-                             memory, orders)
+            # Under the paper's one-to-one mapping (choose: first) the scheme is still applied
+            # and a repaired plan that fails again is handled in another round.
+            return Candidate(schemes, self.kb.choose == "first", f"{how}, but the repaired plan "
+                             f"would fail again ({', '.join(outcome.failure.kinds)})", working,
+                             None, False, memory, orders, would_fail=True)
         return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
@@ -358,11 +360,14 @@ class _Recoverer:
                    if selection.plan.id.startswith("learned:") else "")
         return selection.plan, f"select plan {selection.plan.id!r}{learned}"
 
-    @staticmethod
-    def choose(candidates: Sequence[Candidate]) -> Candidate | None:
+    def choose(self, candidates: Sequence[Candidate]) -> Candidate | None:
         usable = [c for c in candidates if c.applicable]
         if not usable:
             return None
+        if self.kb.choose == "first":
+            return min(usable, key=lambda c: (sum(m == "failed before" for m in c.memory),
+                                              -sum(m == "worked before" for m in c.memory),
+                                              c.orders))
 
         def key(c: Candidate) -> tuple[Any, ...]:
             predicted = c.predicted

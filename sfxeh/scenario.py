@@ -17,15 +17,15 @@ import numpy as np
 
 from .belief import Belief
 from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
-from .handler import ExceptionHandler, Result, with_termination
-from .knowledge import TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .handler import ExceptionHandler, Result, with_choice, with_termination
+from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
 from .source import Located, LocatedList, load_yaml
 from .strategy import PRECONDITION_STATES
 from .world import World
 
 TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
-            "termination")
+            "termination", "choose")
 WORLD_KEYS = ("images", "ranges", "selftest", "environment", "available")
 SELFTEST_OUTCOMES = ("pass", "fail")
 
@@ -96,6 +96,14 @@ def load_scenario(path: str | Path) -> Scenario:
                     f"termination must be one of {', '.join(TERMINATIONS)}, got {termination!r}")
         else:
             kb = with_termination(kb, termination)
+
+    if "choose" in data:
+        choice = data["choose"]
+        if choice not in CHOICES:
+            out.add(data.line_of("choose"),
+                    f"choose must be one of {', '.join(CHOICES)}, got {choice!r}")
+        else:
+            kb = with_choice(kb, choice)
 
     plan_id = data.get("plan", kb.strategy.initial)
     if not isinstance(plan_id, str) or not kb.strategy.has_plan(plan_id):

@@ -344,9 +344,11 @@ class Session:
                            "run and compares the result with expect:.",
             "knowledge": self._knowledge_reference(folder),
         }
-        shipped_termination = load_knowledge(self.kb.root).termination
-        if self.kb.termination != shipped_termination:
+        shipped = load_knowledge(self.kb.root)
+        if self.kb.termination != shipped.termination:
             doc["termination"] = self.kb.termination
+        if self.kb.choose != shipped.choose:
+            doc["choose"] = self.kb.choose
         doc["plan"] = plan_id
         doc["beliefs"] = {s: list(b.as_tuple()) for s, b in record.beliefs.items()}
         world = _world_document(record.world, folder)

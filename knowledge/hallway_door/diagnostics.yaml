@@ -10,3 +10,9 @@ diagnostics:
   - type: color_camera
     function: camera:diagnostic
     params: {min_std: 2.0, max_saturated: 0.5}
+  - type: ir_camera
+    function: camera:diagnostic
+    params: {min_std: 2.0, max_saturated: 0.5}
+  - type: laser
+    function: ultrasonics:diagnostic
+    params: {min_range: 0.05, max_range: 50.0, stuck_scans: 5, max_dropout: 0.25}

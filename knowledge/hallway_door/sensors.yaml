@@ -11,11 +11,13 @@ sensors:
     observes: cornerness
     data: ranges
     selftest: true
+    backups: [laser]              # replacement when the ring malfunctions (beyond the paper)
   - id: bw_camera
     type: bw_camera
     label: Black and White Camera
     observes: vertical_edges
     data: image
+    backups: [ir_camera]          # sees the door frame's edges in the dark
   - id: color_camera
     type: color_camera
     label: Color Camera
@@ -35,3 +37,14 @@ sensors:
     observes: cornerness
     data: ranges
     group: sonar_arcs
+  # Backups: not in any plan of the strategy, attached by the replace scheme.
+  - id: ir_camera
+    type: ir_camera
+    label: Infrared Camera
+    observes: vertical_edges
+    data: image
+  - id: laser
+    type: laser
+    label: Laser Range Finder
+    observes: cornerness
+    data: ranges

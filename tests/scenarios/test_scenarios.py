@@ -60,14 +60,26 @@ def test_dim_lights_reproduces_figures_5_and_6() -> None:
     assert data["fused"]["support"] == pytest.approx(1.0)
 
 
-def test_paper_rule_misses_the_malfunction_ours_finds_both() -> None:
-    runner = CliRunner()
-    paper = json.loads(runner.invoke(main, ["run", "--json", str(
-        REPO / "scenarios" / "09a_change_and_malfunction_paper_rule.yaml")]).stdout)
-    ours = json.loads(runner.invoke(main, ["run", "--json", str(
-        REPO / "scenarios" / "09b_change_and_malfunction.yaml")]).stdout)
-    assert [c["type"] for c in paper["causes"]] == ["environmental_change"]
-    assert paper["status"] == "planner_alerted"
+def _json(name: str) -> dict:
+    return json.loads(CliRunner().invoke(main, ["run", "--json", str(REPO / "scenarios" / name)]).stdout)
+
+
+def test_paper_rules_miss_the_malfunction_until_a_second_round() -> None:
+    paper = _json("09a_change_and_malfunction_paper_rule.yaml")
+    assert len(paper["rounds"]) == 2
+    assert [c["type"] for c in paper["rounds"][0]["causes"]] == ["environmental_change"]
+    assert paper["rounds"][0]["resumed"]["failure"]["step"] == "fusion"
+    assert [c["type"] for c in paper["rounds"][1]["causes"]] == ["sensor_malfunction"]
+
+
+def test_paper_termination_with_prediction_alerts_rather_than_repair_into_failure() -> None:
+    data = _json("09c_change_and_malfunction_paper_termination_only.yaml")
+    assert data["status"] == "planner_alerted"
+    assert "would fail again" in data["alert"]
+
+
+def test_sfxeh_termination_finds_both_causes_in_one_round() -> None:
+    ours = _json("09b_change_and_malfunction.yaml")
     assert {c["type"] for c in ours["causes"]} == {"environmental_change", "sensor_malfunction"}
     assert ours["status"] == "recovered" and ours["rounds"] == []
 

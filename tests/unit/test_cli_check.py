@@ -32,13 +32,13 @@ def test_shipped_knowledge_base_by_name_is_valid():
     result = check("hallway_door")
     assert result.exit_code == EXIT_OK, result.output
     assert result.stdout.splitlines() == [
-        f"{HALLWAY}: valid: 5 sensors, 1 pre-condition, 5 plans, 3 recovery cases; 0 warnings"]
+        f"{HALLWAY}: valid: 7 sensors, 1 pre-condition, 5 plans, 3 recovery cases; 0 warnings"]
 
 
 def test_knowledge_base_by_path_is_valid(kb):
     result = check(str(kb))
     assert result.exit_code == EXIT_OK, result.output
-    assert result.stdout.startswith(f"{kb}: valid: 5 sensors")
+    assert result.stdout.startswith(f"{kb}: valid: 7 sensors")
 
 
 def test_error_is_printed_with_file_and_line_and_exits_2(kb):
@@ -79,7 +79,7 @@ def test_warnings_alone_exit_0(kb):
     lines = result.stdout.splitlines()
     assert len(lines) == 2
     assert lines[0].startswith(f"warning: {kb / 'strategy.yaml'}:{line}: plan 'door_sonar_edges' ")
-    assert lines[1] == f"{kb}: valid: 5 sensors, 1 pre-condition, 6 plans, 3 recovery cases; " \
+    assert lines[1] == f"{kb}: valid: 7 sensors, 1 pre-condition, 6 plans, 3 recovery cases; " \
         "1 warning"
 
 

@@ -67,6 +67,20 @@ def test_handler_invariants(which: int, data: st.DataObject) -> None:
     assert result.status == again.status and result.final_plan == again.final_plan
 
 
+def test_a_plan_that_keeps_failing_is_handled_at_most_max_rounds_then_the_planner_is_alerted() -> None:
+    from dataclasses import replace
+
+    scenario = load_scenario(REPO / "scenarios" / "09a_change_and_malfunction_paper_rule.yaml")
+    kb = replace(scenario.kb, max_rounds=1)
+    result = ExceptionHandler(kb).handle(scenario.plan, scenario.beliefs, scenario.world)
+    assert result.status == "planner_alerted"
+    assert len(result.rounds) == 1
+    assert "after 1 round" in (result.alert or "")
+    # the completed round's repair stays in force; the original plan object is untouched
+    assert "bw_camera" not in result.final_plan.sensors
+    assert "bw_camera" in scenario.plan.sensors
+
+
 def test_no_failure_means_no_handling() -> None:
     scenario = load_scenario(REPO / "scenarios" / "01_dim_lights.yaml")
     beliefs = {s: Belief(0.8, 0.1, 0.1) for s in scenario.plan.sensors}

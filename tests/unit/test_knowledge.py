@@ -118,7 +118,7 @@ def test_hallway_door_is_valid_without_warnings():
     assert problems == []
     assert kb is not None
     assert kb.name == "hallway_door"
-    assert len(kb.sensors) == 5
+    assert len(kb.sensors) == 7
     assert kb.strategy.plan_ids == ("door", "door_arcs", "door_vision", "door_sonar_color",
                                     "door_sonar")
     assert kb.strategy.initial == "door"
@@ -129,9 +129,9 @@ def test_hallway_door_is_valid_without_warnings():
 def test_hallway_door_bits_follow_declaration_order():
     kb = load_knowledge(HALLWAY)
     assert list(kb.sensors) == ["ultrasonics", "bw_camera", "color_camera", "sonar_left",
-                                "sonar_right"]
+                                "sonar_right", "ir_camera", "laser"]
     assert dict(kb.bits) == {"ultrasonics": 1, "bw_camera": 2, "color_camera": 4,
-                             "sonar_left": 8, "sonar_right": 16}
+                             "sonar_left": 8, "sonar_right": 16, "ir_camera": 32, "laser": 64}
     masks = {e.plan.id: e.activation.sensor_mask for e in kb.strategy.entries}
     assert masks == {"door": 7, "door_arcs": 30, "door_vision": 6, "door_sonar_color": 5,
                      "door_sonar": 1}
@@ -147,7 +147,9 @@ def test_hallway_door_contents():
     assert light.sensors == ("bw_camera", "color_camera")
     assert light.challenge == "camera:intensity_challenge"
     assert light.uses == ()
-    assert set(kb.diagnostics) == {"sonar", "bw_camera", "color_camera"}
+    assert set(kb.diagnostics) == {"sonar", "bw_camera", "color_camera", "ir_camera", "laser"}
+    assert kb.sensors["bw_camera"].backups == ("ir_camera",)
+    assert kb.sensors["ultrasonics"].backups == ("laser",)
     assert isinstance(kb.diagnostics["sonar"].params["stuck_scans"], int)
     assert kb.sensors["ultrasonics"].selftest is True
     assert kb.sensors["sonar_left"].group == "sonar_arcs"
@@ -156,13 +158,13 @@ def test_hallway_door_contents():
     assert kb.hypotheses["missing_data"] == ("environmental_change", "sensor_malfunction")
     assert kb.termination == "explain_suspects"
     assert [(c.cause, c.schemes, c.precondition) for c in kb.cases] == [
-        ("environmental_change", ("prune",), "light_intensity"),
-        ("sensor_malfunction", ("prune",), None),
+        ("environmental_change", ("replace", "prune"), "light_intensity"),
+        ("sensor_malfunction", ("replace", "prune"), None),
         ("errant_expectation", ("alert_planner",), None),
     ]
     first_case = line_no(HALLWAY, "recovery.yaml", "- cause: environmental_change")
     assert kb.cases[0].where == f"{kb.root / 'recovery.yaml'}:{first_case}"
-    assert (kb.max_rounds, kb.deadline) == (3, 2.0)
+    assert (kb.max_rounds, kb.deadline, kb.choose) == (3, 2.0, "certainty")
     thresholds = kb.strategy.initial_plan.thresholds
     assert (thresholds.missing_data, thresholds.high_uncertainty, thresholds.high_conflict) == (
         1.0, 0.7, 0.5)
@@ -225,8 +227,8 @@ def test_unknown_sensor_in_recovery_case(tmp_path):
 
 def test_unknown_sensor_type_in_recovery_case(tmp_path):
     error_at(tmp_path, "recovery.yaml", "  - cause: sensor_malfunction\n",
-             "  - cause: sensor_malfunction\n    sensor_type: laser\n", "sensor_type: laser",
-             "sensor type 'laser' in recovery case 2", "no sensor")
+             "  - cause: sensor_malfunction\n    sensor_type: sonar_array\n", "sensor_type: sonar_array",
+             "sensor type 'sonar_array' in recovery case 2", "no sensor")
 
 
 def test_unknown_precondition_in_recovery_case(tmp_path):
@@ -494,7 +496,7 @@ def test_unknown_scheme(tmp_path):
 
 def test_schemes_as_a_list(tmp_path):
     root = copy_kb(tmp_path)
-    edit(root, "recovery.yaml", "    scheme: prune\n  - cause: errant",
+    edit(root, "recovery.yaml", "    schemes: [replace, prune]\n  - cause: errant",
          "    schemes: [prune, new_plan]\n  - cause: errant")
     assert load_knowledge(root).cases[1].schemes == ("prune", "new_plan")
 
@@ -578,7 +580,7 @@ def test_renamed_required_key_is_one_message(tmp_path):
     ("hypotheses.yaml", "missing_data: [environmental_change, sensor_malfunction]",
      "missing_data: sensor_malfunction", "missing_data: sensor_malfunction",
      ("hypotheses for missing_data must be a list of causes", "str 'sensor_malfunction'")),
-    ("recovery.yaml", "    scheme: prune\n  - cause: errant",
+    ("recovery.yaml", "    schemes: [replace, prune]\n  - cause: errant",
      "    schemes: prune\n  - cause: errant",
      "schemes: prune", ("recovery case 2: schemes must be a list", "str 'prune'")),
     # A number where a mapping is needed.

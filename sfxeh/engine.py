@@ -427,7 +427,7 @@ class ClassificationRules:
         self._note("return_to_step_one")
         self._set_phase(phase, "suspects", 2)
 
-    @Rule(F.Phase(name="classified"), NOT(F.Cause()))
+    @Rule(F.Phase(name="classified"), NOT(F.Cause()), NOT(F.DeadlineReached()))
     def assume_errant_expectation(self) -> None:
         """No cause found: assume the planner's expectation was wrong (assumption 5)."""
         self._note("assume_errant_expectation")

@@ -153,9 +153,10 @@ class _Recoverer:
                               "expectation is errant")
         if self.classification.deadline_reached and not any(
                 c.type == "environmental_change" for c in causes):
-            partial = ", ".join(c.key for c in causes) or "nothing"
+            confirmed = ", ".join(c.key for c in causes) or "nothing confirmed"
+            outcomes = ", ".join(f"{t.name} {t.outcome}" for t in self.classification.tests)
             return self.alert("the handling deadline passed with no environmental change "
-                              f"confirmed (partial classification: {partial})")
+                              f"confirmed (partial classification: {confirmed}; {outcomes})")
         options = [self.options(cause) for cause in causes]
         combos = list(itertools.islice(itertools.product(*options), MAX_COMBINATIONS))
         self.candidates = [self.evaluate(causes, combo) for combo in combos]

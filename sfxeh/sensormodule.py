@@ -95,7 +95,7 @@ class UnresolvedReference(Exception):
     """A function reference does not resolve; the knowledge loader turns it into a Problem."""
 
 
-_modules: dict[Path, ModuleType] = {}
+_modules: dict[Path, tuple[int, ModuleType]] = {}
 _lock = threading.Lock()
 
 
@@ -118,24 +118,26 @@ def sensor_roots(knowledge_dir: Path) -> tuple[Path, ...]:
 
 
 def _load_module(path: Path) -> ModuleType:
+    """Import a sensor module from its file; re-imported when the file changes on disk."""
+    stamp = path.stat().st_mtime_ns
     with _lock:
-        module = _modules.get(path)
-        if module is not None:
-            return module
+        cached = _modules.get(path)
+        if cached is not None and cached[0] == stamp:
+            return cached[1]
         name = f"sfxeh_sensors_{abs(hash(str(path.parent))):x}_{path.stem}"
         spec = importlib.util.spec_from_file_location(name, path)
         if spec is None or spec.loader is None:
             raise UnresolvedReference(f"cannot load sensor module {path}")
         module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
+        sys.modules[name] = module  # dataclasses in the module need it registered while it runs
         try:
             spec.loader.exec_module(module)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # a module calling sys.exit() must not stop us
             sys.modules.pop(name, None)
             raise UnresolvedReference(
                 f"sensor module {path} failed to import: {type(exc).__name__}: {exc}"
             ) from exc
-        _modules[path] = module
+        _modules[path] = (stamp, module)
         return module
 
 
@@ -150,6 +152,10 @@ def resolve(reference: object, roots: Sequence[Path]) -> SensorFunction:
             "sensor-module root (dotted paths and packages are not allowed)"
         )
     module_name, function_name = match.groups()
+    if function_name.startswith("_"):
+        raise UnresolvedReference(
+            f"function reference {reference!r} names a private helper; only public functions "
+            "of a sensor module can be referenced")
     for root in roots:
         path = root / f"{module_name}.py"
         if path.is_file():
@@ -180,7 +186,7 @@ def call(function: SensorFunction, query: SensorQuery) -> Finding:
     """Run a sensor-module function; anything it does wrong becomes an ``error`` finding."""
     try:
         result = function(query)
-    except Exception as exc:  # a sensor module must never crash the handler
+    except (Exception, SystemExit) as exc:  # a sensor module must never crash the handler
         return Finding("error", reason=f"{type(exc).__name__}: {exc}")
     if not isinstance(result, Finding):
         return Finding("error", reason=f"returned {type(result).__name__}, not a Finding")

@@ -195,3 +195,26 @@ def test_same_trace_under_different_hash_seeds() -> None:
     traces = {seed: _trace_in_subprocess(seed) for seed in ("0", "1", "12345")}
     assert len(set(traces.values())) == 1
     assert json.loads(traces["0"])[0]["status"] == "recovered"
+
+
+def test_private_helpers_and_exiting_modules_do_not_resolve(tmp_path: Path) -> None:
+    from sfxeh.sensormodule import UnresolvedReference, resolve
+
+    (tmp_path / "quits.py").write_text("import sys\nsys.exit(3)\n")
+    (tmp_path / "helpers.py").write_text("def _gray(q):\n    return q\n")
+    with pytest.raises(UnresolvedReference, match="SystemExit"):
+        resolve("quits:diagnostic", [tmp_path])
+    with pytest.raises(UnresolvedReference, match="private helper"):
+        resolve("helpers:_gray", [tmp_path])
+
+
+def test_an_edited_sensor_module_is_reloaded(tmp_path: Path) -> None:
+    from sfxeh.sensormodule import resolve
+
+    module = tmp_path / "editable.py"
+    module.write_text("def diagnostic(q):\n    return 1\n")
+    assert resolve("editable:diagnostic", [tmp_path])(None) == 1
+    module.write_text("def diagnostic(q):\n    return 2\n")
+    stamp = module.stat().st_mtime_ns
+    os.utime(module, ns=(stamp + 10**9, stamp + 10**9))
+    assert resolve("editable:diagnostic", [tmp_path])(None) == 2

@@ -97,6 +97,7 @@ def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | Non
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
+    data["beliefs"] = scenario.beliefs_json()
     return data, scenario, None
 
 

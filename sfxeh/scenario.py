@@ -17,6 +17,7 @@ import numpy as np
 
 from .belief import Belief
 from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
+from .extraction import ExtractedBelief, extract_beliefs
 from .handler import ExceptionHandler, Result, with_choice, with_termination
 from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
@@ -40,6 +41,18 @@ class Scenario:
     world: World
     expect: Mapping[str, Any] | None
     raw: Mapping[str, Any] = field(default_factory=dict)
+    #: Beliefs computed from world data by the knowledge base's extractors (hand-entered win).
+    extracted: Mapping[str, ExtractedBelief] = field(default_factory=dict)
+
+    def beliefs_json(self) -> dict[str, Any]:
+        """Each belief with where it came from, for the JSON result and the account."""
+        out: dict[str, Any] = {}
+        for sensor, belief in self.beliefs.items():
+            if sensor in self.extracted:
+                out[sensor] = self.extracted[sensor].as_dict()
+            else:
+                out[sensor] = {"belief": list(belief.as_tuple()), "source": "entered"}
+        return out
 
     def run(self, handler: ExceptionHandler | None = None) -> Result:
         handler = handler or ExceptionHandler(self.kb)
@@ -67,7 +80,7 @@ def load_scenario(path: str | Path) -> Scenario:
     for key in data:
         if key not in TOP_KEYS:
             out.add(data.line_of(key), f"unknown key {key!r} (allowed: {', '.join(TOP_KEYS)})")
-    for key in ("knowledge", "beliefs"):
+    for key in ("knowledge",):
         if key not in data:
             out.add(data.line, f"missing required key {key!r}")
     if out.items:
@@ -114,6 +127,15 @@ def load_scenario(path: str | Path) -> Scenario:
 
     beliefs = _beliefs(out, data, kb, plan)
     world = _world(out, data, kb, path.parent)
+    extracted: dict[str, ExtractedBelief] = {}
+    if not out.items:
+        extracted = extract_beliefs(kb, world, [s for s in kb.sensors if s not in beliefs])
+        missing = [s for s in plan.sensors if s not in beliefs and s not in extracted]
+        if missing:
+            out.add(data.line_of("beliefs") if "beliefs" in data else data.line,
+                    f"no belief for sensor(s) {', '.join(missing)} of plan {plan.id!r}: give "
+                    "beliefs, or world data for sensors whose knowledge base declares an extractor")
+        beliefs.update({s: e.belief for s, e in extracted.items()})
     expect = data.get("expect")
     if expect is not None and not isinstance(expect, dict):
         out.add(data.line_of("expect"), "expect must be a mapping (a subset of the JSON result)")
@@ -124,13 +146,16 @@ def load_scenario(path: str | Path) -> Scenario:
     if out.items:
         raise ScenarioError(out.items)
     return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
-                    _plain(expect) if expect is not None else None, _plain(data))
+                    _plain(expect) if expect is not None else None, _plain(data),
+                    MappingProxyType(extracted))
 
 
 def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
              ) -> dict[str, Belief]:
-    raw = data["beliefs"]
     beliefs: dict[str, Belief] = {}
+    if "beliefs" not in data:
+        return beliefs
+    raw = data["beliefs"]
     if not isinstance(raw, Located):
         out.add(data.line_of("beliefs"), "beliefs must map sensor ids to [support, against, dontknow]")
         return beliefs
@@ -150,10 +175,6 @@ def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
             beliefs[sensor] = Belief.of(value, sensor)
         except BeliefError as exc:
             out.add(line, str(exc))
-    missing = [s for s in plan.sensors if s not in raw]
-    if missing:
-        out.add(data.line_of("beliefs"), f"no belief for sensor(s) {', '.join(missing)} of plan "
-                f"{plan.id!r}")
     return beliefs
 
 

@@ -182,14 +182,21 @@ def resolve(reference: object, roots: Sequence[Path]) -> SensorFunction:
     return function
 
 
-def call(function: SensorFunction, query: SensorQuery) -> Finding:
-    """Run a sensor-module function; anything it does wrong becomes an ``error`` finding."""
+def call(function: Callable[[SensorQuery], Any], query: SensorQuery,
+         expected: type = Finding) -> Any:
+    """Run a sensor-module function; anything it does wrong becomes an ``error`` finding.
+
+    ``expected`` is what the function must return (a Finding for tests, an Extraction for
+    feature extractors).
+    """
     try:
         result = function(query)
     except (Exception, SystemExit) as exc:  # a sensor module must never crash the handler
         return Finding("error", reason=f"{type(exc).__name__}: {exc}")
-    if not isinstance(result, Finding):
-        return Finding("error", reason=f"returned {type(result).__name__}, not a Finding")
+    if not isinstance(result, expected):
+        return Finding("error", reason=f"returned {type(result).__name__}, not "
+                                       f"a{'n' if expected.__name__[0] in 'AEIOU' else ''} "
+                                       f"{expected.__name__}")
     return result
 
 
@@ -219,21 +226,21 @@ class Runner:
                 job = inbox.get()
                 if job is None:
                     return
-                function, query, reply = job
-                reply.put(call(function, query))
+                function, query, expected, reply = job
+                reply.put(call(function, query, expected))
 
         threading.Thread(target=loop, name="sfxeh-test", daemon=True).start()
         return inbox
 
-    def run(self, function: SensorFunction, query: SensorQuery, budget: float | None
-            ) -> tuple[Finding | None, bool]:
+    def run(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
+            budget: float | None, expected: type = Finding) -> tuple[Any, bool]:
         """Run a test within ``budget`` seconds: (finding, timed_out); no budget runs it inline."""
         if budget is None:
-            return call(function, query), False
-        reply: queue.SimpleQueue[Finding] = queue.SimpleQueue()
+            return call(function, query, expected), False
+        reply: queue.SimpleQueue[Any] = queue.SimpleQueue()
         with self._lock:
             inbox = self._inbox
-        inbox.put((function, query, reply))
+        inbox.put((function, query, expected, reply))
         try:
             return reply.get(timeout=max(budget, 0.0)), False
         except queue.Empty:

@@ -1,0 +1,85 @@
+"""From raw sensor data to beliefs: run the knowledge base's feature extractors.
+
+SFX's sensing algorithms were not integrated when the paper's demonstrations ran, so beliefs were
+typed in by hand.  A sensor may declare an ``extractor`` (``module:function`` with parameters) in
+``sensors.yaml``; given the world data the extractor computes the body of evidence's belief.
+Hand-entered beliefs win where both are given.  An extractor that fails, overruns its budget or
+returns something that is not a mass function gives total ignorance (0, 0, 1) with the reason:
+no data is missing data, which SFX-EH then handles like any other failure.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping
+
+from .belief import Belief
+from .errors import BeliefError
+from .knowledge import DEFAULT_BUDGET, KnowledgeBase
+from .sensormodule import Extraction, Runner, SensorQuery
+from .world import World
+
+
+@dataclass(frozen=True)
+class ExtractedBelief:
+    sensor: str
+    belief: Belief
+    extractor: str
+    feature: Mapping[str, Any] = field(default_factory=dict)
+    mapping: str = ""
+    error: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"belief": list(self.belief.as_tuple()), "source": "extracted",
+                "extractor": self.extractor, "feature": dict(self.feature),
+                "mapping": self.mapping, "error": self.error or None}
+
+
+def has_data(world: World, sensor: str) -> bool:
+    return bool(world.frames.get(sensor)) or sensor in world.scans
+
+
+def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
+                    runner: Runner | None = None) -> dict[str, ExtractedBelief]:
+    """Beliefs for those of ``sensors`` that have an extractor and data in ``world``."""
+    runner = runner or Runner()
+    out: dict[str, ExtractedBelief] = {}
+    for sensor in sensors:
+        spec = kb.sensors[sensor]
+        if spec.extractor_function is None or not has_data(world, sensor):
+            continue
+        query = SensorQuery(
+            sensors=(sensor,), params=dict(spec.extractor_params),
+            frames={sensor: world.frames[sensor]} if sensor in world.frames else {},
+            scans={sensor: world.scans[sensor]} if sensor in world.scans else {},
+            selftest={sensor: world.selftest[sensor]} if sensor in world.selftest else {},
+            bits=kb.bits, types=kb.types)
+        budget = spec.budget if spec.budget is not None else DEFAULT_BUDGET
+        result, timed_out = runner.run(spec.extractor_function, query, budget, Extraction)
+        out[sensor] = _belief_of(sensor, spec.extractor or "", result, timed_out, budget)
+    return out
+
+
+def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget: float
+               ) -> ExtractedBelief:
+    vacuous = Belief.vacuous()
+    if timed_out:
+        return ExtractedBelief(sensor, vacuous, reference,
+                               error=f"no answer within its budget of {budget:.3f} s")
+    if not isinstance(result, Extraction):
+        reason = getattr(result, "reason", "") if result is not None else ""
+        what = f"returned {type(result).__name__}, not an Extraction"
+        return ExtractedBelief(sensor, vacuous, reference, error=reason or what)
+    try:
+        values = [float(v) for v in result.belief]
+        if any(not math.isfinite(v) for v in values):
+            raise BeliefError(f"belief {values} is not finite")
+        belief = Belief.of(values, sensor)
+    except (BeliefError, TypeError, ValueError) as exc:
+        return ExtractedBelief(sensor, vacuous, reference, dict(result.feature), result.mapping,
+                               error=f"not a mass function: {exc}")
+    return ExtractedBelief(sensor, belief, reference, dict(result.feature), result.mapping)
+
+
+__all__ = ["ExtractedBelief", "extract_beliefs", "has_data"]

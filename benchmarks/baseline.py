@@ -452,15 +452,17 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
         return alert("the deadline passed with no environmental change confirmed")
 
     def pruned(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        targets = [s for s in cause.sensors if s in working.sensors]
+        current = set(working.sensors)
+        targets = [s for s in cause.sensors if s in current]
         for sensor in targets:
             working = prune_sensor(working, sensor)
         return working if targets and working.bodies else None
 
     def backup_for(sensor: str, working: SensingPlan, used: list[str]) -> str | None:
         available = set(world.available_sensors(kb.sensors))
+        current = set(working.sensors)
         for backup in kb.sensors[sensor].backups:
-            if backup not in available or backup in out or backup in working.sensors \
+            if backup not in available or backup in out or backup in current \
                     or backup in used or backup not in beliefs:
                 continue
             if any(environment.get(p.id) == "violated" for p in kb.preconditions_of(backup)):
@@ -472,7 +474,8 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
         return None
 
     def replaced(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        targets = [s for s in cause.sensors if s in working.sensors]
+        current = set(working.sensors)
+        targets = [s for s in cause.sensors if s in current]
         used: list[str] = []
         for sensor in targets:
             backup = backup_for(sensor, working, used)
@@ -486,9 +489,10 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
         available = [s for s in world.available_sensors(kb.sensors) if s not in out]
         return kb.strategy.select(available, environment, exclude=(plan.id, working.id)).plan
 
+    in_plan = set(plan.sensors)
     options = []
     for cause in causes:
-        if cause.type != "errant_expectation" and not any(s in plan.sensors for s in cause.sensors):
+        if cause.type != "errant_expectation" and not any(s in in_plan for s in cause.sensors):
             options.append([("none", 0, "")])
             continue
         specs = list(cause.schemes) or ["alert_planner"]
@@ -541,8 +545,9 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
         fused = None
         if not alerts:
             assert working is not None
-            if all(s in beliefs for s in working.sensors):
-                outcome = execute(working, {s: beliefs[s] for s in working.sensors})
+            sensors = working.sensors
+            if all(s in beliefs for s in sensors):
+                outcome = execute(working, {s: beliefs[s] for s in sensors})
                 if outcome.failure is not None:
                     continue
                 fused = outcome.fused
@@ -558,9 +563,10 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
     if working is None:
         return alert("the recovery case alerts the planner", schemes)
     implicated = [s for c in causes for s in c.sensors]
-    removed = tuple(sorted((s for s in plan.sensors if s not in working.sensors),
+    before, after = plan.sensors, working.sensors  # properties that walk the plan: once each
+    removed = tuple(sorted((s for s in before if s not in after),
                            key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
-    added = tuple(s for s in working.sensors if s not in plan.sensors)
+    added = tuple(s for s in after if s not in before)
     action = "new_plan" if "new_plan" in names else "replace" if "replace" in names else "prune"
     if not removed and not added and working == plan:
         return alert("the causes concern no sensor of the plan", schemes)
@@ -606,10 +612,11 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
             rounds.append(Round(index, current, failure, classification, recovery, None))
             return Result("planner_alerted", current, tuple(rounds), recovery.reason)
         repaired = recovery.plan_after
-        if any(s not in beliefs for s in repaired.sensors):
+        sensors = repaired.sensors
+        if any(s not in beliefs for s in sensors):
             rounds.append(Round(index, current, failure, classification, recovery, None))
             return Result("replanned", repaired, tuple(rounds), None)
-        resumed = execute(repaired, {s: beliefs[s] for s in repaired.sensors})
+        resumed = execute(repaired, {s: beliefs[s] for s in sensors})
         rounds.append(Round(index, current, failure, classification, recovery, resumed))
         current = repaired
         world = world.with_environment(recovery.environment)

@@ -748,15 +748,16 @@ def soak(count: int, seconds: float) -> dict[str, Any]:
                        "seconds": round(time.perf_counter() - started, 1)})
         if stopped_early:
             break
-    # Where any growth comes from: tracemalloc over two short stretches.
+    # Where any growth comes from: tracemalloc (one frame per allocation, it is slow) over two
+    # short stretches, 100 handles then 300 more.
     import tracemalloc
 
-    tracemalloc.start(10)
-    for i in range(300):
+    tracemalloc.start(1)
+    for i in range(100):
         handler.handle(cases[i % 3].plan, cases[i % 3].beliefs, cases[i % 3].world)
     gc.collect()
     first = tracemalloc.take_snapshot()
-    for i in range(900):
+    for i in range(300):
         handler.handle(cases[i % 3].plan, cases[i % 3].beliefs, cases[i % 3].world)
     gc.collect()
     second = tracemalloc.take_snapshot()
@@ -771,7 +772,7 @@ def soak(count: int, seconds: float) -> dict[str, Any]:
     return {"requested": count, "handled": last["handled"], "stopped_early": stopped_early,
             "points": points, "rss_growth_kib": growth,
             "rss_growth_kib_per_1000": round(per_1000, 2),
-            "tracemalloc_top_growth_over_900_handles": top}
+            "tracemalloc_top_growth_over_300_handles": top}
 
 
 def soak_subprocess(count: int, seconds: float, extra: list[str]) -> dict[str, Any]:
@@ -815,10 +816,13 @@ def machine() -> dict[str, Any]:
 
 def markdown(results: dict[str, Any]) -> str:
     m = results["machine"]
-    lines = [f"Run on {m['date']}: nproc {m['nproc']}, CPU \"{m['cpu']}\", Python {m['python']}, "
+    head = m.get("git", {}).get("head") or "?"
+    lines = [f"Run on {m['date']} (sfxeh at {head}): nproc {m['nproc']}, CPU \"{m['cpu']}\", "
+             f"Python {m['python']}, "
              f"experta {m['versions'].get('experta', '?')}, clipspy "
              f"{m['versions'].get('clips', '?')}; load average {m['load_average_1min']:.1f} "
-             f"at the start; mode {results['mode']}.", ""]
+             f"at the start, {m.get('load_average_1min_end', float('nan')):.1f} at the end; "
+             f"mode {results['mode']}.", ""]
     lines.append("| plan | bodies | failure | tests | sfxeh median ms | sfxeh p99 ms | "
                  "sfxeh, tests inline ms | baseline ms | CLIPS ms | sfxeh / baseline | "
                  "sfxeh / CLIPS | sensor ms (trace) | sensor ms (inline) | one SFX run ms |")
@@ -847,9 +851,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--soak", type=int, help="exceptions handled in the memory soak")
     parser.add_argument("--soak-seconds", type=float, help="cap on the soak's time (0: none)")
     parser.add_argument("--seed", type=int, default=1995)
+    parser.add_argument("--sizes", type=int, nargs="*",
+                        help=f"generated knowledge-base sizes (default {' '.join(map(str, SIZES))})")
     parser.add_argument("--skip", nargs="*", default=(),
                         choices=("agreement", "latency", "build", "experta", "profile", "soak"),
                         help="sections to leave out")
+    parser.add_argument("--revision", help="the git revision --sfxeh was exported from (run_all)")
     parser.add_argument("--traces-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--soak-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -868,11 +875,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     def log(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
-    sizes = (10, 30, 100) if quick else SIZES
+    sizes = tuple(args.sizes) if args.sizes is not None else (10, 30, 100) if quick else SIZES
     seconds = args.seconds if args.seconds is not None else (0.15 if quick else 1.2)
     min_reps, max_reps = (3, 200) if quick else (5, 3000)
     started = time.perf_counter()
     results: dict[str, Any] = {"mode": "quick" if quick else "full", "machine": machine()}
+    if args.revision:
+        results["machine"]["git"] = {"head": args.revision, "exported": True}
     log(f"machine: {results['machine']}")
     tmp = Path(tempfile.mkdtemp(prefix="sfxeh-bench-"))
     paper, scenarios = paper_suite()
@@ -884,17 +893,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         per_size = {10: 60, 30: 40, 100: 12, 300: 4} if quick else \
             {10: 300, 30: 200, 100: 40, 300: 8}
         results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed)
-        log(f"  {results['agreement']['total']} cases agree: {results['agreement']['cases']}")
+        log(f"  {results['agreement']['total']} cases agree: {results['agreement']['cases']}"
+            f" ({time.perf_counter() - started:.0f} s)")
     if "latency" not in args.skip:
         log("latency ...")
         results["latency"] = latency(suites, seconds, min_reps, max_reps, log)
         results["growth_exponent_30_to_max"] = slopes(results["latency"])
         results["pool_overhead"] = pool_overhead(5000)
     if "build" not in args.skip:
-        log("engine build and reset ...")
+        log(f"engine build and reset ... ({time.perf_counter() - started:.0f} s)")
         results["build_reset"] = build_reset(suites, 6 if quick else 20)
     if "experta" not in args.skip:
-        log("experta costs: strategy, watch, hash seeds, Rete census ...")
+        log(f"experta costs: strategy, watch, hash seeds, Rete census ... "
+            f"({time.perf_counter() - started:.0f} s)")
         chosen = [paper] + [s for s in generated if s.bodies in (10, 100)]
         results["strategy"] = strategy_cost(chosen, seconds, min_reps, max_reps)
         results["watch"] = watch_cost(paper, seconds, min_reps, max_reps)
@@ -905,17 +916,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                            rete_census(hundred, "high_conflict", 2),
                            rete_census(hundred, "missing_data", 3)]
     if "profile" not in args.skip:
-        log("profiles ...")
+        log(f"profiles ... ({time.perf_counter() - started:.0f} s)")
         hundred = next((s for s in generated if s.bodies == 100), generated[-1])
         results["profiles"] = [profile(paper, "high_conflict", 60 if quick else 300, True),
                                profile(hundred, "high_conflict", 2 if quick else 5, True),
                                profile(hundred, "missing_data", 5 if quick else 20, False)]
     if "soak" not in args.skip:
-        log(f"memory soak: up to {soak_count} exceptions, at most {soak_seconds} s ...")
+        log(f"memory soak: up to {soak_count} exceptions, at most {soak_seconds} s ... "
+            f"({time.perf_counter() - started:.0f} s)")
         results["soak"] = soak_subprocess(soak_count, soak_seconds, extra)
         log(f"  {results['soak']['handled']} handled, RSS growth "
             f"{results['soak']['rss_growth_kib']} KiB")
     results["seconds"] = round(time.perf_counter() - started, 1)
+    results["machine"]["load_average_1min_end"] = os.getloadavg()[0]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "handler.json").write_text(json.dumps(results, indent=1))
     if "latency" in results:

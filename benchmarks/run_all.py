@@ -1,11 +1,12 @@
-"""The one entry point for sfxeh's benchmarks: handler latency, then Dempster combination.
+"""The one entry point for sfxeh's benchmarks: handler latency, Dempster, sensor modules.
 
-    python benchmarks/run_all.py [--quick] [--at REV] [--out DIR] [--no-dempster] [-- ARGS...]
+    python benchmarks/run_all.py [--quick] [--at REV] [--out DIR] [--handler-only] [-- ARGS...]
 
 * ``bench_handler.py`` (handler latency against the plain-Python and CLIPS references, experta's
   costs, profiles, memory soak) writes ``DIR/handler.json`` and prints the latency table;
 * this script then draws ``DIR/handler_latency.png`` (median time against bodies of evidence);
-* ``bench_dempster.py`` runs last (``--no-dempster`` leaves it out).
+* ``bench_dempster.py`` and ``bench_sensors.py`` run last, on the working tree's sfxeh
+  (``--handler-only`` leaves them out).
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -91,7 +92,8 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="a short run (about a minute)")
     parser.add_argument("--at", metavar="REV", help="benchmark sfxeh as committed at REV")
     parser.add_argument("--out", type=Path, default=HERE / "results")
-    parser.add_argument("--no-dempster", action="store_true", help="leave the Dempster benchmark out")
+    parser.add_argument("--handler-only", action="store_true",
+                        help="leave the Dempster and sensor-module benchmarks out")
     args = parser.parse_args(argv)
 
     started = time.perf_counter()
@@ -100,8 +102,11 @@ def main() -> int:
         handler_args.append("--quick")
     if args.at:
         tree = export(args.at)
-        print(f"benchmarking sfxeh at {args.at} (exported to {tree})", file=sys.stderr)
-        handler_args += ["--sfxeh", str(tree)]
+        revision = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.at],
+                                  capture_output=True, text=True, check=True).stdout.strip()
+        print(f"benchmarking sfxeh at {args.at} = {revision} (exported to {tree})",
+              file=sys.stderr)
+        handler_args += ["--sfxeh", str(tree), "--revision", revision]
     subprocess.run(handler_args + passthrough, check=True)
 
     results = json.loads((args.out / "handler.json").read_text())
@@ -112,11 +117,15 @@ def main() -> int:
         else:
             print("matplotlib is not installed: no plot (pip install '.[bench]')", file=sys.stderr)
 
-    if not args.no_dempster:
-        dempster = [sys.executable, str(HERE / "bench_dempster.py")]
+    if not args.handler_only:
+        others = [[sys.executable, str(HERE / "bench_dempster.py")],
+                  [sys.executable, str(HERE / "bench_sensors.py")]]
         if args.quick:
-            dempster += ["--seconds", "0.1", "--checks", "10"]
-        subprocess.run(dempster, check=True)
+            others[0] += ["--seconds", "0.1", "--checks", "10"]
+            others[1] += ["--repeat", "20"]
+        for command in others:
+            if Path(command[1]).exists():
+                subprocess.run(command, check=True)
     print(f"all benchmarks done in {time.perf_counter() - started:.0f} s", file=sys.stderr)
     return 0
 

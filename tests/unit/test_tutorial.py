@@ -326,13 +326,43 @@ def test_dim_light_is_not_mistaken_for_smoke(done: Path):
     assert outcomes["challenge:smoke"] == "denied"
 
 
+def test_without_a_smoke_case_the_planner_is_alerted_and_check_is_silent(done: Path):
+    shutil.copytree(done / "my_door", done / "my_door_no_case")
+    recovery = done / "my_door_no_case" / "recovery.yaml"
+    text = recovery.read_text(encoding="utf-8")
+    recovery.write_text(text[:text.index("  - cause: environmental_change\n    precondition: smoke")],
+                        encoding="utf-8")
+    code, output = sfxeh(done, "check", "my_door_no_case")
+    assert code == 0 and "0 warnings" in output, output
+    name = variant(done, "smoke_no_case.yaml", "knowledge: my_door\n",
+                   "knowledge: my_door_no_case\n")
+    assert run_json(done, name)["status"] == "planner_alerted"
+
+
+def test_a_world_without_thermal_frames_as_the_tutorial_warns(done: Path):
+    """The shipped dim-lights scenario against my_door: still recovered, but the thermal camera's
+    diagnostic confirms a malfunction and the smoke challenge is inconclusive."""
+    shipped = (scenarios_root() / "01_dim_lights.yaml").read_text(encoding="utf-8")
+    data = str(scenarios_root() / "data") + "/"
+    text = shipped.replace("knowledge: hallway_door", "knowledge: my_door").replace("data/", data)
+    (done / "dim_shipped.yaml").write_text(text.split("\nexpect:")[0] + "\n", encoding="utf-8")
+    result = run_json(done, "dim_shipped.yaml")
+    assert result["status"] == "recovered"
+    assert result["recovery"]["removed"] == ["bw_camera"]
+    outcomes = {t["name"]: t["outcome"] for t in result["tests"]}
+    assert outcomes["diagnostic:thermal_camera"] == "confirmed"
+    assert outcomes["challenge:smoke"] == "inconclusive"
+    assert {"type": "sensor_malfunction", "sensors": ["thermal_camera"], "scheme": "none"}.items() \
+        <= next(c for c in result["causes"] if c["type"] == "sensor_malfunction").items()
+
+
 # --------------------------------------------------------------------------------------------
 # Step 1's reference tables: each message reproduced on a fresh copy of hallway_door
 
 #: (file, key as in the table's first column) -> (text of hallway_door, the mistake put there).
 REFERENCE = {
     ("sensors.yaml", "descriptions"): ("  color: {label: Color}", "  color: [red]"),
-    ("sensors.yaml", "label (description)"): ("{label: Cornerness}", "{label: [Corner]}"),
+    ("sensors.yaml", "label (of a description)"): ("{label: Cornerness}", "{label: [Corner]}"),
     ("sensors.yaml", "sensors"): ("\nsensors:\n", "\nsensor:\n"),
     ("sensors.yaml", "id"): ("  - id: sonar_left", "  - id: ultrasonics"),
     ("sensors.yaml", "type"): ("    type: sonar\n    label: Ultrasonics",

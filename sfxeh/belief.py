@@ -57,15 +57,14 @@ class Belief:
                 f"belief for {name} must have 3 values [support, against, dontknow], "
                 f"got {len(items)}: {items!r}"
             )
-        numbers = []
         for label, item in zip(("support", "against", "dontknow"), items):
             if isinstance(item, bool) or not isinstance(item, (int, float, np.floating, np.integer)):
                 raise BeliefError(f"belief for {name}: {label} must be a number, got {item!r}")
-            numbers.append(float(item))
-        problem = _mass_problem(*numbers)
+        # Checked before float(): an integer too large for a float is out of range, not a crash.
+        problem = _mass_problem(*items)
         if problem:
-            raise BeliefError(f"belief for {name} {tuple(numbers)} is not a mass function: {problem}")
-        return cls(*numbers)
+            raise BeliefError(f"belief for {name} {tuple(items)} is not a mass function: {problem}")
+        return cls(*(float(item) for item in items))
 
     @classmethod
     def vacuous(cls) -> "Belief":
@@ -83,7 +82,7 @@ def _mass_problem(support: float, against: float, dontknow: float) -> str:
     for label, value in (("support", support), ("against", against), ("dontknow", dontknow)):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
             return f"{label} must be a number, got {value!r}"
-        if not math.isfinite(value):
+        if isinstance(value, (float, np.floating)) and not math.isfinite(value):
             return f"{label} is {value!r}, not a finite number"
         if value < 0.0 or value > 1.0:
             return f"{label} is {value!r}, outside [0, 1]"

@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -243,13 +244,18 @@ def resolve_knowledge_path(name_or_path: str | Path, base: Path | None = None) -
     """A shipped knowledge base by name, or a folder (relative to ``base`` when given)."""
     text = str(name_or_path)
     candidate = Path(text)
+    # os.path.isdir, not Path.is_dir: a name too long for the file system is "not a folder"
+    # there, where Path.is_dir raises OSError.
     if base is not None and not candidate.is_absolute():
         relative = (base / candidate)
-        if relative.is_dir():
+        if os.path.isdir(relative):
             return relative
-    if candidate.is_dir():
+    if os.path.isdir(candidate):
         return candidate
-    shipped = builtin_knowledge(text) if "/" not in text and "\\" not in text else None
+    try:
+        shipped = builtin_knowledge(text) if "/" not in text and "\\" not in text else None
+    except (OSError, ValueError):
+        shipped = None
     if shipped is not None:
         return shipped
     return (base / candidate) if base is not None and not candidate.is_absolute() else candidate
@@ -277,7 +283,7 @@ def _fingerprint(root: Path) -> str:
 def load_knowledge(path: str | Path) -> KnowledgeBase:
     """Load and validate a knowledge base; raise KnowledgeError listing every problem."""
     root = Path(path).resolve()
-    key = (root, _fingerprint(root) if root.is_dir() else "")
+    key = (root, _fingerprint(root) if os.path.isdir(root) else "")
     cached = _cache.get(key)
     if cached is not None:
         return cached
@@ -433,7 +439,7 @@ class _Loader:
         if value is None:
             return None
         if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or not math.isfinite(value)):
+                or isinstance(value, float) and not math.isfinite(value)):  # ints: any size
             self.error(file, entry.line_of(key),
                        f"{where}: {key} must be a number, got {_kind(value)}")
             return None
@@ -462,6 +468,10 @@ class _Loader:
             return sensormodule.resolve(entry[key], self.roots)
         except sensormodule.UnresolvedReference as exc:
             self.error(file, entry.line_of(key), f"{where}: {exc}")
+            return _unresolved
+        except OSError as exc:  # a module name too long for the file system
+            self.error(file, entry.line_of(key), f"{where}: function reference "
+                       f"{entry[key]!r}: cannot look for its module: {exc.strerror or exc}")
             return _unresolved
 
     def extractor(self, file: str, entry: Located, where: str
@@ -518,7 +528,7 @@ class _Loader:
     # -- the files -----------------------------------------------------------------------------
 
     def load(self) -> tuple[KnowledgeBase | None, list[Problem]]:
-        if not self.root.is_dir():
+        if not os.path.isdir(self.root):
             self.problems.append(Problem(str(self.root), None, "knowledge base folder not found"))
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):

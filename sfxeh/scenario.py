@@ -8,6 +8,7 @@ before anything runs, so a bad scenario is an :class:`~sfxeh.errors.ScenarioErro
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -91,7 +92,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      "knowledge must be a knowledge base name or a folder path")])
     kb_path = resolve_knowledge_path(knowledge, path.parent)
-    if not kb_path.is_dir():
+    if not os.path.isdir(kb_path):  # not Path.is_dir: a name too long raises there
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      f"knowledge base {knowledge!r} not found (neither shipped "
                                      f"with sfxeh nor a folder at {kb_path})")])
@@ -281,11 +282,17 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str) -> np.
     """An 8-bit gray or BGR image, or a problem saying why the file is not one."""
     import cv2
 
-    if not path.is_file():
+    if not os.path.isfile(path):
         out.add(line, f"image file for {sensor} not found: {path}")
         return None
-    data = np.fromfile(str(path), dtype=np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    try:
+        data = np.fromfile(str(path), dtype=np.uint8)
+        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    except OSError as exc:
+        out.add(line, f"image file for {sensor} cannot be read: {path}: {exc.strerror or exc}")
+        return None
+    except cv2.error:  # a decoder that throws instead of returning None (e.g. too many pixels)
+        image = None
     if image is None:
         out.add(line, f"image file for {sensor} is not a readable image (truncated or not an "
                 f"image): {path}")
@@ -309,7 +316,7 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str) -> np.
 
 def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
     """Range scans: one scan per line, one column per transducer, metres (``#`` comments)."""
-    if not path.is_file():
+    if not os.path.isfile(path):
         out.add(line, f"range file for {sensor} not found: {path}")
         return None
     try:
@@ -381,7 +388,11 @@ def compare(expected: Any, actual: Any, where: str = "") -> list[str]:
         return diffs
     if isinstance(expected, (int, float)) and not isinstance(expected, bool) \
             and isinstance(actual, (int, float)) and not isinstance(actual, bool):
-        if abs(float(expected) - float(actual)) > 0.01:
+        try:
+            close = abs(float(expected) - float(actual)) <= 0.01
+        except OverflowError:  # an integer too large for a float
+            close = expected == actual
+        if not close:
             diffs.append(f"{label}: expected {expected}, got {actual}")
         return diffs
     if expected != actual:

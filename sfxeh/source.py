@@ -40,6 +40,43 @@ class _Loader(yaml.SafeLoader):
     #: (key, line, line of the earlier occurrence) for every key given twice in one mapping.
     duplicates: list[tuple[str, int, int]]
 
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        # PyYAML's safe constructors fail with plain exceptions on some explicitly tagged scalars
+        # (``!!int`` with no value is an IndexError, ``!!bool x`` a KeyError): make them YAML
+        # errors at the node's line.
+        try:
+            return super().construct_object(node, deep=deep)
+        except yaml.YAMLError:
+            raise
+        except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError):
+            tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{node.value!r} is not a valid {tag} value", node.start_mark,
+            ) from None
+
+
+#: Deeper nesting than this is refused before it is built (nothing we read nests beyond ~6).
+MAX_DEPTH = 64
+
+
+def _too_deep(root: yaml.Node) -> yaml.Node | None:
+    """The first node nested deeper than MAX_DEPTH, if any (aliases followed, cycles bounded)."""
+    deepest: dict[int, int] = {}
+    stack: list[tuple[yaml.Node, int]] = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            return node
+        if deepest.get(id(node), 0) >= depth:
+            continue
+        deepest[id(node)] = depth
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((child, depth + 1) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                stack.extend(((key, depth + 1), (value, depth + 1)))
+    return None
+
 
 def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> Located:
     result = Located()
@@ -88,10 +125,23 @@ def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]
         return None, [Problem(label, None, "file not found")]
     except (OSError, UnicodeDecodeError) as exc:
         return None, [Problem(label, None, f"cannot read: {exc}")]
-    loader = _Loader(text)
+    try:
+        # The reader checks the whole text for unprintable characters as it is constructed.
+        loader = _Loader(text)
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, max(exc.position, 0)) + 1
+        return None, [Problem(label, line, f"YAML error: unprintable character "
+                                           f"U+{exc.character:04X} is not allowed in YAML")]
     loader.duplicates = []
     try:
-        data = loader.get_single_data()
+        node = loader.get_single_node()
+        deep = _too_deep(node) if node is not None else None
+        if deep is not None:
+            return None, [Problem(label, deep.start_mark.line + 1,
+                                  f"YAML error: nested more than {MAX_DEPTH} levels deep")]
+        data = loader.construct_document(node) if node is not None else None
+    except RecursionError:
+        return None, [Problem(label, None, "YAML error: nested too deeply")]
     except yaml.MarkedYAMLError as exc:
         line, what = _syntax_error(exc)
         return None, [Problem(label, line, f"YAML error: {what}")]

@@ -10,9 +10,11 @@ folder, as a reader would (the conventions are at the top of the README):
   for lines left out; ``sfxeh`` commands run in-process through click's CliRunner, ``python FILE``
   in a subprocess, and the copy of hallway_door is made with shutil.
 
-Then the tutorial's scenario is checked once more through ``sfxeh run --check --json``, its
-claims in prose are checked (``choose: first`` prunes; dim light is not mistaken for smoke), and
-every message in the reference tables of step 1 is reproduced by breaking a fresh copy.
+Then the tutorial's scenario is checked once more through ``sfxeh run --check --json``, so are
+its claims in prose (``choose: first`` prunes; ``when:`` refuses ``new_plan`` without the thermal
+camera; dim light is not mistaken for smoke; without a smoke case the planner is alerted; a world
+without a thermal frame), and every message in the reference tables of step 1 is reproduced by
+breaking a fresh copy of hallway_door.
 
 ``python tests/unit/test_tutorial.py`` prints what each console block of the README really
 outputs, for updating the README after a deliberate change to sfxeh.

@@ -88,7 +88,7 @@ def _mass_problem(support: float, against: float, dontknow: float) -> str:
             return f"{label} is {value!r}, outside [0, 1]"
     total = float(support) + float(against) + float(dontknow)
     if abs(total - 1.0) > SUM_TOLERANCE:
-        return f"the three values sum to {total!r}, not 1"
+        return f"the three values sum to {round(total, 10)!r}, not 1"  # 0.9, not 0.8999999999999999
     return ""
 
 

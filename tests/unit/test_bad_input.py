@@ -1,0 +1,484 @@
+"""Bad input through ``sfxeh run``: exit status 2 and an error naming the file, the line and what.
+
+Each test writes one scenario that is right but for one thing, runs it with the real command line
+(``CliRunner``), and checks the one error line: ``error: FILE:LINE: message``.  The scenarios use
+the shipped hallway_door knowledge base and the real data of ``scenarios/data`` by absolute path;
+knowledge-base mistakes use a broken copy of hallway_door reached through a scenario.
+
+Also here: the security checks of the issue that ``test_knowledge.py`` does not make (references
+to functions a sensor module merely imports, extractor and diagnostic references outside the
+sensor-module roots through ``sfxeh check``, Python tags in a scenario file).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+import zlib
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner, Result
+from test_knowledge import copy_kb, edit, line_no
+
+from sfxeh.cli import EXIT_INPUT, main
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = REPO / "scenarios" / "data"
+
+GOOD = {"ultrasonics": "[1.0, 0.0, 0.0]", "bw_camera": "[0.0, 1.0, 0.0]",
+        "color_camera": "[1.0, 0.0, 0.0]"}
+
+
+def scenario_text(beliefs: dict[str, str] | None = None, *, bw_image: str | None = None,
+                  ring: str | None = None, knowledge: str = "hallway_door",
+                  extra: str = "", world_extra: str = "") -> str:
+    """A dim-lights scenario, one key per line, so that every value has its own line."""
+    beliefs = GOOD if beliefs is None else beliefs
+    lines = ["name: bad input", f"knowledge: {knowledge}", "plan: door", "beliefs:"]
+    lines += [f"  {sensor}: {value}" for sensor, value in beliefs.items()]
+    lines += ["world:", "  images:",
+              f"    bw_camera: {bw_image or DATA / 'door_dark_bw.png'}",
+              f"    color_camera: {DATA / 'door_dark_color.png'}",
+              "  ranges:", f"    ultrasonics: {ring or DATA / 'ring.csv'}",
+              "  selftest:", "    ultrasonics: pass"]
+    lines += [line for line in world_extra.splitlines() if line]
+    lines += [line for line in extra.splitlines() if line]
+    return "\n".join(lines) + "\n"
+
+
+def write(folder: Path, text: str, name: str = "scenario.yaml") -> Path:
+    path = folder / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def run(*args: str) -> Result:
+    return CliRunner().invoke(main, ["run", *args])
+
+
+def line_starting(path: Path, start: str) -> int:
+    """The line of ``path`` that begins (after indentation) with ``start``."""
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        if line.lstrip().startswith(start):
+            return number
+    raise AssertionError(f"no line of {path} begins with {start!r}")
+
+
+def errors(result: Result) -> list[str]:
+    return [line for line in result.stderr.splitlines() if line.startswith("error: ")]
+
+
+def assert_input_error(result: Result, file: Path, line: int | None, *fragments: str) -> str:
+    """Exit 2, no account on stdout, and an error line at ``file:line`` with every fragment."""
+    assert result.exit_code == EXIT_INPUT, result.output
+    assert result.stdout == ""
+    where = f"error: {file}:{line}: " if line else f"error: {file}: "
+    found = [e for e in errors(result) if e.startswith(where)]
+    assert found, f"no error at {where!r} in:\n{result.stderr}"
+    for fragment in fragments:
+        assert any(fragment in e for e in found), f"{fragment!r} not in {found}"
+    assert "Traceback" not in result.output
+    return found[0]
+
+
+def test_the_template_itself_runs() -> None:
+    """The scenarios below differ from this one in one thing only."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        result = run("--json", str(write(Path(folder), scenario_text())))
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["status"] == "recovered"
+
+
+# --------------------------------------------------------------------------------------------
+# Beliefs
+
+
+@pytest.mark.parametrize("value, fragments", [
+    ("[.nan, 0.0, 1.0]", ["support is nan, not a finite number"]),
+    ("[0.0, .inf, 0.0]", ["against is inf, not a finite number"]),
+    ("[-0.5, 1.0, 0.5]", ["support is -0.5, outside [0, 1]"]),
+    ("[0.0, 1.5, -0.5]", ["against is 1.5, outside [0, 1]"]),
+    (f"[{10 ** 30}, 0, 0]", ["outside [0, 1]"]),
+    ("[0.5, 0.2, 0.2]", ["sum to 0.9, not 1"]),
+    ("[0.6, 0.6, 0.0]", ["sum to 1.2"]),
+    ("'1 0 0'", ["must be three numbers", "'1 0 0'"]),
+    ("1.0", ["must be three numbers"]),
+    ("[true, false, false]", ["support must be a number, got True"]),
+    ("[1.0, '0', 0.0]", ["against must be a number, got '0'"]),
+    ("[1.0, 0.0, null]", ["dontknow must be a number, got None"]),
+    ("{support: 1.0, against: 0.0, maybe: 0.0}", ["unknown key(s) ['maybe']"]),
+    ("{support: 1.0, against: 0.0}", ["dontknow must be a number, got None"]),
+    ("[1.0, 0.0]", ["must have 3 values", "got 2"]),
+    ("[1.0, 0.0, 0.0, 0.0]", ["must have 3 values", "got 4"]),
+    ("[]", ["must have 3 values", "got 0"]),
+])
+def test_a_bad_belief_names_the_sensor_and_its_line(tmp_path: Path, value: str,
+                                                    fragments: list[str]) -> None:
+    path = write(tmp_path, scenario_text({**GOOD, "bw_camera": value}))
+    result = run(str(path))
+    message = assert_input_error(result, path, line_starting(path, "bw_camera:"), *fragments)
+    assert "bw_camera" in message
+    assert len(errors(result)) == 1, result.stderr
+
+
+def test_a_belief_for_an_undeclared_sensor(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text({**GOOD, "sonar_front": "[1.0, 0.0, 0.0]"}))
+    assert_input_error(run(str(path)), path, line_starting(path, "sonar_front:"),
+                       "sensor 'sonar_front' in beliefs is not declared", "sensors.yaml")
+
+
+def test_no_belief_for_a_body_of_the_plan(tmp_path: Path) -> None:
+    """No belief and no image to extract one from (whether or not the camera has an extractor)."""
+    beliefs = {k: v for k, v in GOOD.items() if k != "color_camera"}
+    text = "".join(line for line in scenario_text(beliefs).splitlines(keepends=True)
+                   if not line.lstrip().startswith("color_camera:"))
+    path = write(tmp_path, text)
+    assert_input_error(run(str(path)), path, line_starting(path, "beliefs:"),
+                       "no belief for sensor(s) color_camera of plan 'door'")
+
+
+def test_beliefs_that_are_not_a_mapping(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text({}).replace("beliefs:\n", "beliefs: [1, 0, 0]\n"))
+    assert_input_error(run(str(path)), path, line_starting(path, "beliefs:"),
+                       "beliefs must map sensor ids to [support, against, dontknow]")
+
+
+def test_every_bad_belief_is_reported_in_one_run(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text({"ultrasonics": "[.nan, 0, 1]", "bw_camera": "[2, 0, 0]",
+                                          "color_camera": "'x'"}))
+    result = run(str(path))
+    assert result.exit_code == EXIT_INPUT
+    lines = {int(re.match(rf"error: {re.escape(str(path))}:(\d+):", e).group(1))
+             for e in errors(result)}
+    assert lines == {line_starting(path, f"{s}:") for s in GOOD}
+
+
+# --------------------------------------------------------------------------------------------
+# Images
+
+
+def _png(width: int, height: int, color_type: int, depth: int, value: int) -> bytes:
+    """A minimal PNG written by hand (OpenCV cannot write gray+alpha or choose the depth)."""
+    channels = {0: 1, 2: 3, 4: 2, 6: 4}[color_type]
+    row = b"\x00" + bytes([value]) * (width * channels * depth // 8)
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(
+            ">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", width, height, depth, color_type, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(row * height)) + chunk(b"IEND", b""))
+
+
+def _image_error(tmp_path: Path, image: Path, *fragments: str) -> None:
+    path = write(tmp_path, scenario_text(bw_image=str(image)))
+    result = run(str(path))
+    assert_input_error(result, path, line_starting(path, "bw_camera: /"), "image file for bw_camera",
+                       str(image), *fragments)
+    assert len(errors(result)) == 1, result.stderr
+
+
+def test_image_file_missing(tmp_path: Path) -> None:
+    _image_error(tmp_path, tmp_path / "no_such.png", "not found")
+
+
+def test_image_file_truncated(tmp_path: Path) -> None:
+    whole = (DATA / "door_dark_bw.png").read_bytes()
+    image = tmp_path / "half.png"
+    image.write_bytes(whole[: len(whole) // 2])
+    _image_error(tmp_path, image, "not a readable image", "truncated")
+
+
+@pytest.mark.parametrize("content", [b"hello, I am not a picture\n", b"", b"\x89PNG\r\n\x1a\n"],
+                         ids=["text", "empty", "signature-only"])
+def test_image_file_that_is_not_an_image(tmp_path: Path, content: bytes) -> None:
+    image = tmp_path / "fake.png"
+    image.write_bytes(content)
+    _image_error(tmp_path, image, "not a readable image")
+
+
+def test_image_that_is_a_folder(tmp_path: Path) -> None:
+    image = tmp_path / "frames.png"
+    image.mkdir()
+    _image_error(tmp_path, image, "not found")
+
+
+def test_16_bit_image(tmp_path: Path) -> None:
+    image = tmp_path / "deep.png"
+    image.write_bytes(_png(32, 32, 0, 16, 120))
+    _image_error(tmp_path, image, "is uint16, expected 8-bit")
+
+
+@pytest.mark.parametrize("width, height", [(4, 4), (64, 7), (1, 200)])
+def test_image_too_small_for_a_camera_frame(tmp_path: Path, width: int, height: int) -> None:
+    image = tmp_path / "tiny.png"
+    image.write_bytes(_png(width, height, 0, 8, 120))
+    _image_error(tmp_path, image, f"is {width}x{height}, too small")
+
+
+def test_a_bad_frame_in_a_list_of_frames_is_named(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.png"
+    bad.write_text("not an image")
+    path = write(tmp_path, scenario_text(bw_image=f"[{DATA / 'door_dark_bw.png'}, {bad}]"))
+    assert_input_error(run(str(path)), path, line_starting(path, "bw_camera: [/"), str(bad),
+                       "not a readable image")
+
+
+def test_image_for_a_sensor_that_reads_ranges(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text().replace(
+        "  images:\n", f"  images:\n    ultrasonics: {DATA / 'door_bw.png'}\n"))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       "sensor 'ultrasonics' does not read images (its data is 'ranges')")
+
+
+@pytest.mark.parametrize("color_type, channels", [(4, "gray+alpha"), (6, "RGBA")])
+def test_an_alpha_channel_is_dropped_not_an_error(tmp_path: Path, color_type: int,
+                                                  channels: str) -> None:
+    """OpenCV decodes gray+alpha (2 channels) and RGBA PNGs to BGRA; the alpha is dropped, so the
+    frame keeps its light: a 120-gray frame with alpha measures 120, above the threshold 110, and
+    the light challenge does not confirm a change for the b&w camera."""
+    image = tmp_path / "alpha.png"
+    image.write_bytes(_png(64, 64, color_type, 8, 120))
+    path = write(tmp_path, scenario_text(bw_image=str(image)))
+    result = run("--json", str(path))
+    assert result.exit_code == 0, result.output
+    challenge = json.loads(result.stdout)["tests"][0]
+    assert challenge["name"] == "challenge:light_intensity", channels
+    assert challenge["evidence"]["mean"]["bw_camera"] == pytest.approx(120.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Range files
+
+
+def _ranges(tmp_path: Path, text: str) -> tuple[Path, Result]:
+    ring = tmp_path / "ring.csv"
+    ring.write_text(text, encoding="utf-8")
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    return ring, run(str(path))
+
+
+def test_range_scan_with_a_missing_column_names_the_csv_line(tmp_path: Path) -> None:
+    ring, result = _ranges(tmp_path, "# two scans\n1.0,2.0,3.0\n1.0,2.0\n")
+    assert_input_error(result, ring, 3, "range scan for ultrasonics has 2 columns, expected 3")
+
+
+def test_range_scan_with_an_extra_column(tmp_path: Path) -> None:
+    ring, result = _ranges(tmp_path, "1.0,2.0\n1.0,2.0\n1.0,2.0,3.0\n")
+    assert_input_error(result, ring, 3, "has 3 columns, expected 2")
+
+
+@pytest.mark.parametrize("row, fragment", [("1.0,abc,3.0", "not numbers"),
+                                           ("1.0,,3.0", "not numbers"),
+                                           ("1.0;2.0;3.0", "not numbers"),
+                                           ("1.0,inf,3.0", "infinite range")])
+def test_range_scan_that_is_not_numbers(tmp_path: Path, row: str, fragment: str) -> None:
+    ring, result = _ranges(tmp_path, f"1.0,2.0,3.0\n{row}\n")
+    assert_input_error(result, ring, 2, "range scan for ultrasonics", fragment)
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n\n   \n"], ids=["empty", "comments"])
+def test_range_file_with_no_scan(tmp_path: Path, text: str) -> None:
+    ring, result = _ranges(tmp_path, text)
+    path = tmp_path / "scenario.yaml"
+    assert_input_error(result, path, line_starting(path, "ultrasonics: /"),
+                       "range file for ultrasonics holds no scan", str(ring))
+
+
+def test_range_file_missing_or_not_text(tmp_path: Path) -> None:
+    ring = tmp_path / "ring.csv"
+    ring.write_bytes(b"\xff\xfe\x00binary")
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       "range file for ultrasonics cannot be read")
+    path = write(tmp_path, scenario_text(ring=str(tmp_path / "gone.csv")))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       "range file for ultrasonics not found")
+
+
+# --------------------------------------------------------------------------------------------
+# Unknown keys and values
+
+
+@pytest.mark.parametrize("extra, start, fragments", [
+    ("plans: door_arcs", "plans:", ["unknown key 'plans'", "allowed: name, description"]),
+    ("expected: {status: recovered}", "expected:", ["unknown key 'expected'"]),
+    ("termination: first_change", "termination:", ["termination must be one of"]),
+    ("choose: best", "choose:", ["choose must be one of certainty, first"]),
+    ("expect: recovered", "expect:", ["expect must be a mapping"]),
+])
+def test_unknown_or_bad_top_level_keys(tmp_path: Path, extra: str, start: str,
+                                       fragments: list[str]) -> None:
+    path = write(tmp_path, scenario_text(extra=extra))
+    assert_input_error(run(str(path)), path, line_starting(path, start), *fragments)
+
+
+@pytest.mark.parametrize("world_extra, start, fragments", [
+    ("  image: {bw_camera: x.png}", "image:", ["world: unknown key 'image'",
+                                               "allowed: images, ranges"]),
+    ("  environment: {lights: ok}", "environment:", ["pre-condition 'lights' in "
+                                                     "world.environment is not declared"]),
+    ("  environment: {light_intensity: dark}", "environment:",
+     ["world.environment.light_intensity: must be ok or violated, got 'dark'"]),
+    ("  available: [ultrasonics, sonar_front]", "available:",
+     ["sensor 'sonar_front' in world.available is not declared"]),
+    ("  available: ultrasonics", "available:", ["world.available must be a list"]),
+])
+def test_unknown_or_bad_world_keys(tmp_path: Path, world_extra: str, start: str,
+                                   fragments: list[str]) -> None:
+    path = write(tmp_path, scenario_text(world_extra=world_extra))
+    assert_input_error(run(str(path)), path, line_starting(path, start), *fragments)
+
+
+def test_bad_self_test_outcome_and_unknown_sensor_in_world(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text().replace("    ultrasonics: pass",
+                                                   "    ultrasonics: ok\n    sonar_x: pass"))
+    result = run(str(path))
+    assert_input_error(result, path, line_starting(path, "ultrasonics: ok"),
+                       "world.selftest.ultrasonics: must be pass or fail, got 'ok'")
+    assert_input_error(result, path, line_starting(path, "sonar_x:"),
+                       "sensor 'sonar_x' in world.selftest is not declared")
+
+
+def test_unknown_plan_and_missing_required_keys(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text().replace("plan: door", "plan: doors"))
+    assert_input_error(run(str(path)), path, line_starting(path, "plan:"),
+                       "plan 'doors' is not in the sensing strategy", "plans: door, door_arcs")
+    path = write(tmp_path, "name: nothing else\n", "bare.yaml")
+    result = run(str(path))
+    assert_input_error(result, path, 1, "missing required key 'knowledge'")
+    assert len(errors(result)) == 1, result.stderr
+
+
+def test_a_scenario_that_is_not_a_mapping_or_is_empty(tmp_path: Path) -> None:
+    assert_input_error(run(str(write(tmp_path, "- a\n- b\n", "list.yaml"))),
+                       tmp_path / "list.yaml", None, "a scenario must be a mapping")
+    assert_input_error(run(str(write(tmp_path, "# nothing\n", "empty.yaml"))),
+                       tmp_path / "empty.yaml", None, "empty scenario file")
+
+
+# --------------------------------------------------------------------------------------------
+# A batch: the bad scenario is reported, the others still run
+
+
+def test_in_a_batch_one_bad_scenario_does_not_stop_the_others(tmp_path: Path) -> None:
+    write(tmp_path, scenario_text(), "a_good.yaml")
+    bad = write(tmp_path, scenario_text({**GOOD, "bw_camera": "[0.5, 0.2, 0.2]"}), "b_bad.yaml")
+    write(tmp_path, scenario_text({**GOOD, "ultrasonics": "[0.0, 1.0, 0.0]"}), "c_good.yaml")
+    result = run("--json", str(tmp_path))
+    assert result.exit_code == EXIT_INPUT
+    lines = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [Path(d["scenario"]).name for d in lines] == ["a_good.yaml", "c_good.yaml"]
+    assert all(d["status"] in ("recovered", "replanned", "planner_alerted") for d in lines)
+    assert errors(result) == [e for e in errors(result) if e.startswith(f"error: {bad}:")]
+    assert len(errors(result)) == 1 and "sum to" in errors(result)[0]
+
+
+def test_in_a_text_batch_the_summary_marks_the_bad_scenario(tmp_path: Path) -> None:
+    write(tmp_path, scenario_text(), "a_good.yaml")
+    write(tmp_path, scenario_text(bw_image=str(tmp_path / "nowhere.png")), "b_bad.yaml")
+    result = run(str(tmp_path))
+    assert result.exit_code == EXIT_INPUT
+    summary = {line.split()[0]: line.split()[1:] for line in result.stdout.splitlines()
+               if line.startswith(str(tmp_path))}
+    assert summary[str(tmp_path / "a_good.yaml")][0] == "recovered"
+    assert summary[str(tmp_path / "b_bad.yaml")] == ["invalid", "input"]
+    assert "Status: recovered" in result.stdout
+
+
+# --------------------------------------------------------------------------------------------
+# Knowledge-base mistakes, reached through a scenario
+
+
+def _broken_kb_run(tmp_path: Path, file: str, old: str, new: str) -> tuple[Path, Path, Result]:
+    root = copy_kb(tmp_path)
+    edit(root, file, old, new)
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    return root, path, run(str(path))
+
+
+@pytest.mark.parametrize("file, old, new, at, fragments", [
+    ("sensors.yaml", "    selftest: true\n", "    selftest: [true\n", "selftest:",
+     ["YAML error", "not closed"]),
+    ("sensors.yaml", "    selftest: true\n", "    selftest: maybe\n", "selftest:",
+     ["selftest must be true or false, got str 'maybe'"]),
+    ("sensors.yaml", "    selftest: true\n", "    selftest: true\n    colour: red\n", "colour:",
+     ["unknown key 'colour'"]),
+    ("recovery.yaml", "max_rounds: 3", "max_rounds: three", "max_rounds:",
+     ["max_rounds must be an integer"]),
+    ("strategy.yaml", "  high_conflict: 0.5", "  high_conflict: 5", "high_conflict:",
+     ["high_conflict is 5, outside [0, 1]"]),
+    ("preconditions.yaml", "challenge: camera:intensity_challenge",
+     "challenge: camera:no_such_challenge", "challenge:", ["defines no function 'no_such_challenge'"]),
+    ("diagnostics.yaml", "function: ultrasonics:diagnostic", "function: sonar_ring:diagnostic",
+     "function: sonar_ring", ["no sensor module sonar_ring.py"]),
+    ("diagnostics.yaml", "function: ultrasonics:diagnostic", "function: os:system",
+     "function: os:system", ["no sensor module os.py"]),
+])
+def test_a_broken_knowledge_base_fails_the_scenario_with_its_own_file_and_line(
+        tmp_path: Path, file: str, old: str, new: str, at: str, fragments: list[str]) -> None:
+    root, path, result = _broken_kb_run(tmp_path, file, old, new)
+    assert_input_error(result, path, line_starting(path, "knowledge:"),
+                       f"knowledge base '{root.name}' fails check")
+    assert_input_error(result, root / file, line_no(root, file, at), *fragments)
+
+
+# --------------------------------------------------------------------------------------------
+# Security: what test_knowledge.py does not already cover
+
+
+def _kb_with_module(tmp_path: Path, source: str) -> Path:
+    root = copy_kb(tmp_path)
+    (root / "sensors").mkdir()
+    (root / "sensors" / "sneaky.py").write_text(source, encoding="utf-8")
+    return root
+
+
+@pytest.mark.parametrize("name", ["system", "rmtree", "evil", "loads", "Finding", "np"])
+def test_only_functions_a_sensor_module_defines_resolve_not_what_it_imports(
+        tmp_path: Path, name: str) -> None:
+    """``sneaky:system`` names a file in a sensor-module root, but ``os.system`` is not a function
+    the module defines: a reference cannot reach arbitrary callables through an import."""
+    root = _kb_with_module(tmp_path, "from os import system\nfrom shutil import rmtree\n"
+                           "from json import loads\nimport numpy as np\n"
+                           "from sfxeh.sensormodule import Finding\nevil = eval\n\n"
+                           "def diagnostic(query):\n    return Finding('denied')\n")
+    edit(root, "diagnostics.yaml", "function: ultrasonics:diagnostic", f"function: sneaky:{name}")
+    result = CliRunner().invoke(main, ["check", str(root)])
+    assert result.exit_code == EXIT_INPUT
+    line = line_no(root, "diagnostics.yaml", "function: sneaky:")
+    assert f"error: {root / 'diagnostics.yaml'}:{line}: " in result.stdout
+    assert f"defines no function {name!r}" in result.stdout
+
+
+@pytest.mark.parametrize("reference, fragment", [
+    ("os:system", "no sensor module os.py"),
+    ("builtins:eval", "no sensor module builtins.py"),
+    ("os.path:join", "is not 'module:function'"),
+    ("camera:np.load", "is not 'module:function'"),
+    ("/etc/passwd:x", "is not 'module:function'"),
+    ("__builtins__:eval", "no sensor module __builtins__.py"),
+])
+def test_extractor_references_outside_the_roots_are_check_errors(
+        tmp_path: Path, reference: str, fragment: str) -> None:
+    root = copy_kb(tmp_path)
+    edit(root, "sensors.yaml", "    data: image\n    backups: [ir_camera]",
+         f"    data: image\n    extractor: {{function: '{reference}'}}\n    backups: [ir_camera]")
+    result = CliRunner().invoke(main, ["check", str(root)])
+    assert result.exit_code == EXIT_INPUT
+    line = line_no(root, "sensors.yaml", "extractor:")
+    assert f"error: {root / 'sensors.yaml'}:{line}: " in result.stdout, result.stdout
+    assert fragment in result.stdout
+
+
+def test_a_python_tag_in_a_scenario_runs_nothing(tmp_path: Path) -> None:
+    marker = tmp_path / "PWNED"
+    path = write(tmp_path, scenario_text().replace(
+        "name: bad input", f"name: !!python/object/apply:os.system ['touch {marker}']"))
+    assert_input_error(run(str(path)), path, 1, "YAML error", "no Python tags")
+    assert not marker.exists()

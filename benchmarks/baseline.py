@@ -28,6 +28,7 @@ inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; 
 from __future__ import annotations
 
 import itertools
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -56,6 +57,21 @@ def inline_call(function: Callable[[SensorQuery], Finding], query: SensorQuery, 
     if budget is not None and time.perf_counter() - started > budget:
         return None, True
     return finding, False
+
+
+def threaded_call(function: Callable[[SensorQuery], Finding], query: SensorQuery,
+                  budget: float | None) -> tuple[Finding | None, bool]:
+    """Run a sensor-module function on a thread of its own and give up on it after its budget.
+
+    For the agreement checks, where a scenario's test may hang; the timings use ``inline_call``.
+    """
+    if budget is None:
+        return call(function, query), False
+    box: list[Finding] = []
+    worker = threading.Thread(target=lambda: box.append(call(function, query)), daemon=True)
+    worker.start()
+    worker.join(max(budget, 0.0))
+    return (box[0], False) if box else (None, True)
 
 
 @dataclass(frozen=True)
@@ -375,7 +391,7 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
                 suspects.setdefault(s, 2)
             continue
         break
-    if not state.causes:
+    if not state.causes and not state.deadline:
         state.add_cause("errant_expectation", "errant_expectation", (), None)
 
     by_round: dict[int, list[str]] = {}
@@ -402,20 +418,17 @@ MAX_COMBINATIONS = 256
 Diagnose = Callable[[str], tuple[str, str]]
 
 
-def _scheme_name(spec: Any) -> str:
-    return spec if isinstance(spec, str) else str(getattr(spec, "name"))
-
-
-def _unmet(spec: Any, kb: KnowledgeBase, world: World, environment: Mapping[str, str],
-           out: list[str]) -> str:
-    """Why a scheme's own conditions (if the case gives any) do not hold; "" when they do."""
-    if isinstance(spec, str):
+def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
+           environment: Mapping[str, str], out: list[str]) -> str:
+    """Why the conditions the case sets on its ``order``-th scheme do not hold; "" when they do."""
+    condition = cause.condition(order) if hasattr(cause, "condition") else None
+    if condition is None:
         return ""
     available = set(world.available_sensors(kb.sensors)) - set(out)
-    for sensor in getattr(spec, "when_available", ()):
+    for sensor in condition.available:
         if sensor not in available:
             return f"needs {sensor}"
-    for pre, state in getattr(spec, "when_environment", ()):
+    for pre, state in condition.environment:
         if environment.get(pre, "ok") != state:
             return f"needs {pre} {state}"
     return ""
@@ -427,10 +440,13 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
     """The planner: try every combination of the causes' schemes on a copy of the plan, predict
     each repaired plan's fusion with the beliefs at hand, keep the best one that would not fail.
 
-    Best: not one that alerts the planner, then one with a prediction, the least uncertainty,
-    the most support, and the schemes listed first.  A cause whose sensors are outside the plan
-    needs no repair; a prune that would empty the plan falls back to a new plan.
+    Best (``choose: certainty``): not one that alerts the planner, then one with a prediction, the
+    least uncertainty, the most support, and the schemes listed first.  ``choose: first`` (the
+    paper's): the schemes listed first, even if the repaired plan would fail again.  A cause
+    whose sensors are outside the plan needs no repair; a prune that would empty the plan falls
+    back to a new plan.
     """
+    first = getattr(kb, "choose", "certainty") == "first"
     beliefs = beliefs or {}
     causes = classification.causes
     environment = dict(world.environment)
@@ -496,8 +512,8 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
             options.append([("none", 0, "")])
             continue
         specs = list(cause.schemes) or ["alert_planner"]
-        opts = [(_scheme_name(spec), order, _unmet(spec, kb, world, environment, out))
-                for order, spec in enumerate(specs)]
+        opts = [(name, order, _unmet(cause, order, kb, world, environment, out))
+                for order, name in enumerate(specs)]
         names = {name for name, _, _ in opts}
         if "prune" in names and "new_plan" not in names:
             opts.append(("new_plan", len(specs), ""))
@@ -548,11 +564,13 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
             sensors = working.sensors
             if all(s in beliefs for s in sensors):
                 outcome = execute(working, {s: beliefs[s] for s in sensors})
-                if outcome.failure is not None:
+                if outcome.failure is not None and not first:
                     continue
                 fused = outcome.fused
-        key = (alerts, fused is None, round(fused.dontknow, 9) if fused else 1.0,
-               -round(fused.support, 9) if fused else 0.0, tuple(o for _, o, _ in combo))
+        orders = tuple(o for _, o, _ in combo)
+        key = (orders,) if first else (alerts, fused is None,
+                                       round(fused.dontknow, 9) if fused else 1.0,
+                                       -round(fused.support, 9) if fused else 0.0, orders)
         if best is None or key < best[0]:
             best = (key, combo, None if alerts else working)
     if best is None:
@@ -629,4 +647,4 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
 
 
 __all__ = ["Classification", "Context", "Done", "Result", "classify", "handle", "inline_call",
-           "recover", "run_test"]
+           "recover", "run_test", "threaded_call"]

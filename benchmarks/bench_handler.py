@@ -67,6 +67,11 @@ import sfxeh  # noqa: E402
 import sfxeh.engine as sfx_engine  # noqa: E402
 from sfxeh.execution import execute  # noqa: E402
 from sfxeh.handler import ExceptionHandler, with_termination  # noqa: E402
+
+try:
+    from sfxeh.handler import with_choice
+except ImportError:  # an sfxeh from before ``choose:`` in recovery.yaml
+    with_choice = None  # type: ignore[assignment]
 from sfxeh.knowledge import KnowledgeBase, load_knowledge  # noqa: E402
 from sfxeh.resources import builtin_root  # noqa: E402
 from sfxeh.scenario import load_scenario  # noqa: E402
@@ -149,8 +154,9 @@ def _patched_module_call(handle: Callable[..., Any]) -> Callable[..., Any]:
 class Runner:
     """The four implementations for one knowledge base, each reused across exceptions."""
 
-    def __init__(self, kb: KnowledgeBase) -> None:
+    def __init__(self, kb: KnowledgeBase, call: Any = baseline.inline_call) -> None:
         self.kb = kb
+        self.call = call  # how the references run sensor-module functions
         self.handler = ExceptionHandler(kb)
         self.inline = inline_handler(kb)
         self.clips = ClipsClassifier(kb) if ClipsClassifier is not None else None
@@ -162,11 +168,12 @@ class Runner:
         return self.inline.handle(case.plan, case.beliefs, case.world)
 
     def baseline(self, case: Any) -> Any:
-        return baseline.handle(self.kb, case.plan, case.beliefs, case.world)
+        return baseline.handle(self.kb, case.plan, case.beliefs, case.world, call_=self.call)
 
     def clips_(self, case: Any) -> Any:
         assert self.clips is not None
-        return baseline.handle(self.kb, case.plan, case.beliefs, case.world, classify_=self.clips)
+        return baseline.handle(self.kb, case.plan, case.beliefs, case.world, classify_=self.clips,
+                               call_=self.call)
 
     def impl(self, name: str) -> Callable[[Any], Any] | None:
         if name == "clips":
@@ -229,23 +236,29 @@ def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_pe
                 if t[5] in features:
                     features[t[5]] += 1
 
-    for sc in scenarios:
-        runner = Runner(sc.kb)
+    for sc in scenarios:  # some scenarios have a test that hangs: give up on it at its budget
+        runner = Runner(sc.kb, baseline.threaded_call)
         note(agree(runner, kbgen.Case(sc.name, "scenario", sc.plan, sc.beliefs, sc.world),
                    "scenario"))
         checked["shipped scenarios"] = checked.get("shipped scenarios", 0) + 1
     rng = random.Random(seed)
+    variants = [("explain_suspects", None), ("paper", None)]
+    if with_choice is not None:
+        variants.append(("explain_suspects", "first"))
     for suite in suites:
-        for termination in ("explain_suspects", "paper"):
+        for termination, choice in variants:
             kb = with_termination(suite.kb, termination)
+            if choice is not None:
+                kb = with_choice(kb, choice)
             runner = Runner(kb)
-            count = random_per_size.get(suite.bodies, 0) if termination == "explain_suspects" \
-                else random_per_size.get(suite.bodies, 0) // 4
+            count = random_per_size.get(suite.bodies, 0)
+            count = count if (termination, choice) == variants[0] else count // 4
             timed = list(suite.cases.values())
             cases = timed + kbgen.random_cases(kb, rng, count)
             for case in cases:
-                note(agree(runner, case, f"{suite.label} ({termination})", case in timed))
-            checked[f"{suite.label}, {termination}"] = len(cases)
+                label = termination + (f", choose {choice}" if choice else "")
+                note(agree(runner, case, f"{suite.label} ({label})", case in timed))
+            checked[f"{suite.label}, {label}"] = len(cases)
     runner = Runner(paper.kb)
     for case in paper.cases.values():
         note(agree(runner, case, "paper", True))
@@ -283,6 +296,26 @@ def cell(samples: list[float]) -> dict[str, Any]:
             "p99_ms": round(percentile(samples, 0.99), 4), "n": len(samples)}
 
 
+def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps: int,
+                     max_reps: int) -> dict[str, list[float]]:
+    """Milliseconds per call of each function, called in turn (one call each per round), so that
+    a burst of load on the machine falls on all of them alike; GC stays on."""
+    for fn in fns.values():
+        fn()  # warm-up, not counted
+    gc.collect()
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    clock = time.perf_counter
+    end = clock() + seconds * len(fns)
+    rounds = 0
+    while rounds < max_reps and (rounds < min_reps or clock() < end):
+        for name, fn in fns.items():
+            started = clock()
+            fn()
+            samples[name].append((clock() - started) * 1000.0)
+        rounds += 1
+    return samples
+
+
 def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, log: Callable
             ) -> list[dict[str, Any]]:
     rows = []
@@ -294,11 +327,12 @@ def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, l
             row["status"] = result.status
             row["tests"] = test_count(result)
             row["rules_fired"] = sum(len(rd.classification.fired) for rd in result.rounds)
+            fns = {}
             for name in IMPLS:
                 impl = runner.impl(name)
-                if impl is None:
-                    continue
-                samples = time_calls(lambda: impl(case), seconds, min_reps, max_reps)
+                if impl is not None:
+                    fns[name] = (lambda impl=impl: impl(case))
+            for name, samples in time_round_robin(fns, seconds, min_reps, max_reps).items():
                 row[name] = cell(samples)
             # Sensor-module time: the trace's elapsed_ms (sfxeh measures around its thread-pool
             # hand-off) and the baseline's (the same functions called inline).
@@ -876,7 +910,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(text, file=sys.stderr, flush=True)
 
     sizes = tuple(args.sizes) if args.sizes is not None else (10, 30, 100) if quick else SIZES
-    seconds = args.seconds if args.seconds is not None else (0.15 if quick else 1.2)
+    seconds = args.seconds if args.seconds is not None else (0.15 if quick else 1.0)
     min_reps, max_reps = (3, 200) if quick else (5, 3000)
     started = time.perf_counter()
     results: dict[str, Any] = {"mode": "quick" if quick else "full", "machine": machine()}

@@ -223,6 +223,7 @@ RULES = """
 (defrule assume-errant-expectation
   (phase (name classified))
   (not (cause))
+  (not (deadline-reached))
   =>
   (assert (cause (key "errant_expectation") (type errant_expectation) (precondition nil)
                  (sensor nil) (sensor_type nil))))

@@ -163,6 +163,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
             click.echo(json.dumps(data, sort_keys=False))
         else:
             click.echo(render_text(data, scenario.kb))
+            if verdict == "ok":
+                click.echo("Check: the result matches expect:")
             click.echo("")
         summary.append((str(path), data["status"], verdict))
     if batch and not as_json:

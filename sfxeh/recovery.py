@@ -170,7 +170,11 @@ class _Recoverer:
         names = {scheme for _, scheme in best.schemes}
         if "alert_planner" in names:
             key = next(k for k, s in best.schemes if s == "alert_planner")
-            return self.alert(f"the recovery case for {key} alerts the planner")
+            cause = next(c for c in causes if c.key == key)
+            if cause.case is None:
+                return self.alert(f"no recovery case in recovery.yaml matches {key}")
+            return self.alert(f"the recovery case for {key} ({cause.case.where}) alerts the "
+                              "planner")
         working = best.plan
         assert working is not None
         implicated = [s for c in causes for s in c.sensors]

@@ -211,10 +211,11 @@ def _execution_text(lines: list[str], execution: dict[str, Any], kb: "KnowledgeB
 def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     """The account of one handled scenario, in the order of the paper's Figures 5-6."""
     lines: list[str] = []
+    percept = (kb.percept_label or data["percept"]) if kb is not None else data["percept"]
     title = data.get("name") or data.get("scenario") or data["percept"]
     lines.append(f"== {title}")
     lines.append("SFX execution")
-    _execution_text(lines, data["execution"], kb, data["percept"])
+    _execution_text(lines, data["execution"], kb, percept)
     rounds = data["rounds"] or ([data["trace"]] if data.get("trace") else [])
     for rnd in rounds:
         if len(rounds) > 1:
@@ -240,6 +241,16 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
         before = rec["plan_before"]
         lines.append(f"  plan before: {before['id']}: "
                      + ", ".join(f"{b['description']}/{'+'.join(b['sensors'])}" for b in before["bodies"]))
+        candidates = rec.get("candidates") or []
+        if len(candidates) > 1:
+            lines.append("  candidate repairs:")
+            for cand in candidates:
+                mark = "*" if cand["chosen"] else " "
+                predicted = cand["predicted"]
+                belief = (f"predicted s={predicted['support']:.2f} d={predicted['dontknow']:.2f}"
+                          if predicted else "no prediction")
+                schemes = ", ".join(f"{k}: {s}" for k, s in cand["schemes"].items())
+                lines.append(f"   {mark} {schemes} - {belief}; {cand['why']}")
         for step in rec["steps"]:
             lines.append(f"  - {step}")
         after = rec["plan_after"]
@@ -251,7 +262,7 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
                      + (f" (added {', '.join(rec['added'])})" if rec["added"] else ""))
         if rnd["resumed"]:
             lines.append("Resumed fusion")
-            _execution_text(lines, rnd["resumed"], kb, data["percept"])
+            _execution_text(lines, rnd["resumed"], kb, percept)
         if rnd["note"]:
             lines.append(f"  note: {rnd['note']}")
         if rnd.get("memory"):
@@ -259,7 +270,7 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     lines.append(f"Status: {data['status']}" + (f" - planner alerted: {data['alert']}"
                                                if data["status"] == "planner_alerted" else ""))
     if data["fused"] is not None:
-        lines.append(f"Total belief in {data['percept']}: {_fused_line(data['fused'])}")
+        lines.append(f"Total belief in {percept}: {_fused_line(data['fused'])}")
     return "\n".join(lines)
 
 

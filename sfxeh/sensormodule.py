@@ -1,8 +1,9 @@
 """The one narrow interface between the handler and the Python sensor modules in ``sensors/``.
 
 A knowledge base names a sensor-module function as ``module:function`` (``camera:intensity_challenge``).
-The module is a file ``module.py`` found in a sensor-module root: a ``sensors/`` folder beside the
-knowledge base first, then the project's own ``sensors/``.  Nothing else resolves: no dotted paths,
+The module is a file ``module.py`` found in a sensor-module root: the knowledge base's own
+``sensors/`` folder (``<knowledge base>/sensors/``, next to its YAML files) first, then the
+project's ``sensors/``.  Nothing else resolves: no dotted paths,
 no packages, so a knowledge base cannot make us import ``os`` or ``builtins``.
 
 A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, self-test
@@ -37,8 +38,8 @@ _REFERENCE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):([A-Za-z_][A-Za-z0-9_]*)$")
 class SensorQuery:
     """What a sensor-module function is given."""
 
-    #: The sensors the test is about (a diagnostic: one sensor; a challenge: the suspects that
-    #: depend on the pre-condition).
+    #: The sensors the test is about (a diagnostic: one sensor; a challenge: every sensor of the
+    #: plan in force that depends on the pre-condition).
     sensors: tuple[str, ...]
     #: Parameters from the knowledge base (for a challenge, ``expected`` per sensor).
     params: Mapping[str, Any] = field(default_factory=dict)

@@ -69,7 +69,7 @@ def test_figure_5_typed_at_a_terminal_with_a_mistake_ctrl_c_and_quit(shell: "pex
     shell.expect_exact("Failure (fusion step): HIGH_CONFLICT")
     shell.expect_exact("challenge:light_intensity: CONFIRMED")
     shell.expect_exact("action: prune (removed bw_camera)")
-    shell.expect_exact("Total belief in hallway_door: Support: 1.00")
+    shell.expect_exact("Total belief in Door: Support: 1.00")
     shell.expect_exact(PROMPT)
     press_enter(shell, "beliefs")
     shell.expect_exact(ULTRASONICS)

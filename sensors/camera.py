@@ -66,12 +66,12 @@ The module is loaded by file path, so it is self-contained: it imports only nump
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import cv2
 import numpy as np
 
-from sfxeh.sensormodule import Finding, SensorQuery
+from sfxeh.sensormodule import Extraction, Finding, SensorQuery
 
 #: Defaults for the parameters (the knowledge base may override each one).
 DEFAULT_MIN_STD = 2.0
@@ -353,4 +353,340 @@ def diagnostic(query: SensorQuery) -> Finding:
     )
 
 
-__all__ = ["darken", "diagnostic", "histogram_compression", "intensity_challenge"]
+# --------------------------------------------------------------------------------------------
+# Feature extractors: from a frame to a body of evidence's belief
+# --------------------------------------------------------------------------------------------
+
+#: Defaults of the extractors' parameters; each can be overridden in ``query.params``.
+VERTICAL_EDGES_DEFAULTS: dict[str, float] = {
+    "max_tilt": 20.0,          # degrees from vertical an edge may lean and still count
+    "strips": 8,               # horizontal strips the column profile is taken in
+    "lines": 4,                # strongest peaks averaged per strip (a door frame: 2 posts x 2 edges)
+    "background": 31,          # pixels: width of the running background under the profile
+    "min_prominence": 6.0,     # gray levels: a smaller peak is no line
+    "quantile": 0.5,           # of the strips' values: a line must cross this share of them
+    "low": 25.0, "high": 35.0, "max_support": 0.9, "max_against": 0.8,
+    "min_std": 2.0, "full_std": 10.0,
+}
+RED_REGION_DEFAULTS: dict[str, Any] = {
+    "auto_gain": True,         # the camcorder's gain: False models a camera without one
+    "gain_percentile": 99.0,   # this percentile of V is brought to 255 ...
+    "max_gain": 8.0,           # ... by one global gain of at most this
+    "hue_width": 7,            # OpenCV hue units (2 degrees each) either side of red (0)
+    "min_saturation": 100, "min_value": 50,
+    "min_area": 0.002, "max_area": 0.5,      # fractions of the image
+    "min_aspect": 0.2, "max_aspect": 5.0,    # bounding-box height / width
+    "min_solidity": 0.4,                     # region area / its convex hull's area
+    "low": 0.002, "high": 0.008, "max_support": 0.9, "max_against": 0.8,
+    "min_std": 2.0, "full_std": 10.0,
+}
+
+
+def ramp_belief(
+    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
+) -> tuple[tuple[float, float, float], str]:
+    """The feature -> belief mapping shared by this module's extractors: a piecewise-linear ramp.
+
+    With ``mid = (low + high) / 2``: a feature at or above ``high`` gives support ``max_support``;
+    at or below ``low`` against ``max_against``; between ``mid`` and ``high`` support rises linearly
+    from 0, between ``low`` and ``mid`` against falls linearly to 0, so a feature near ``mid`` (the
+    data cannot tell) is all dontknow.  Then the data-quality ``confidence`` in [0, 1] scales
+    support and against, and the mass it takes goes to dontknow: poor data never invents support
+    or against.  Returns ((support, against, dontknow), the same in words with the numbers).
+    """
+    mid = (low + high) / 2
+    if value >= mid:
+        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
+    else:
+        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
+    support, against = round(support * confidence, 4), round(against * confidence, 4)
+    belief = (support, against, round(1.0 - support - against, 4))
+    words = (
+        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
+        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
+        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
+    )
+    return belief, words
+
+
+def _ramp(value: float, zero: float, one: float) -> float:
+    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
+    if one <= zero:
+        return 1.0 if value >= one else 0.0
+    return min(1.0, max(0.0, (value - zero) / (one - zero)))
+
+
+def _extractor_params(query: SensorQuery, defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """``query.params`` over ``defaults``, each checked; ValueError naming the first bad one."""
+    given = query.params if isinstance(query.params, Mapping) else {}
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {', '.join(map(str, unknown))}")
+    out: dict[str, Any] = {}
+    for name, default in defaults.items():
+        value = given.get(name, default)
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"parameter {name} must be true or false, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"parameter {name} must be a number, got {value!r}")
+        elif value < 0:
+            raise ValueError(f"parameter {name} must not be negative, got {value!r}")
+        out[name] = value
+    if not out["low"] < out["high"]:
+        raise ValueError(f"need low < high, got {out['low']:g} and {out['high']:g}")
+    for name in ("max_support", "max_against"):
+        if out[name] > 1:
+            raise ValueError(f"parameter {name} must be in [0, 1], got {out[name]:g}")
+    return out
+
+
+def _no_belief(why: str, feature: dict[str, Any] | None = None) -> Extraction:
+    """Total ignorance, with the reason: what poor or missing data gives."""
+    feature = dict(feature or {})
+    feature["problem"] = why
+    return Extraction((0.0, 0.0, 1.0), feature, f"{why}: no evidence either way -> (0.00, 0.00, 1.00)")
+
+
+def _prepare(
+    query: SensorQuery, defaults: Mapping[str, Any], name: str,
+    within: Callable[[Mapping[str, Any]], bool], bounds: str,
+) -> Extraction | tuple[dict[str, Any], str, np.ndarray, np.ndarray]:
+    """An extractor's checked parameters, its sensor, the current frame and that frame in gray;
+    or the total ignorance that bad parameters or a missing or unreadable frame give."""
+    try:
+        p = _extractor_params(query, defaults)
+    except ValueError as exc:
+        return _no_belief(f"{name}: {exc}")
+    if not within(p):
+        return _no_belief(f"{name}: need {bounds}")
+    sensors = tuple(query.sensors)
+    if len(sensors) != 1 or not isinstance(sensors[0], str):
+        return _no_belief(f"an extractor reads exactly one sensor, got {sensors!r}")
+    frames, _, why = _frames(query, sensors[0])
+    if frames is None:
+        return _no_belief(f"{sensors[0]}: {why}")
+    gray, why = _gray(frames[-1])
+    if gray is None:
+        return _no_belief(f"{sensors[0]}: {why}")
+    return p, sensors[0], frames[-1], gray
+
+
+def _column_profiles(gray: np.ndarray, max_tilt: float, strips: int) -> np.ndarray:
+    """(strips, width) float32: per strip, the column means of the vertical-edge response.
+
+    The response is ``|Sobel x| / 4`` rounded to a gray level (a step of c gray levels gives c)
+    where the gradient is within ``max_tilt`` degrees of horizontal (the edge within ``max_tilt``
+    of vertical: ``|Sobel y| <= tan(max_tilt) |Sobel x|``), else 0.  Rows below the last whole
+    strip are left out.  Each strip is filtered on its own (with one row of context above and
+    below, so the result is that of the whole frame): small buffers are several times faster
+    than frame-sized ones where fresh memory is expensive.
+    """
+    height, width = gray.shape
+    rows = height // strips
+    tilt = 0.25 * math.tan(math.radians(max_tilt))
+    profiles = np.empty((strips, width), np.float32)
+    for i in range(strips):
+        top = i * rows
+        above, below = max(0, top - 1), min(height, top + rows + 1)
+        block = gray[above:below]
+        inner = slice(top - above, top - above + rows)
+        sobel_x = cv2.Sobel(block, cv2.CV_16S, 1, 0, ksize=3)[inner]
+        sobel_y = cv2.Sobel(block, cv2.CV_16S, 0, 1, ksize=3)[inner]
+        upright = cv2.compare(cv2.convertScaleAbs(sobel_y, alpha=0.25),
+                              cv2.convertScaleAbs(sobel_x, alpha=tilt), cv2.CMP_LE)
+        contrast = cv2.convertScaleAbs(sobel_x, alpha=0.25)  # at most 1020 / 4 = 255: no clipping
+        profiles[i] = cv2.reduce(cv2.bitwise_and(contrast, upright), 0, cv2.REDUCE_AVG, dtype=cv2.CV_32F)
+    return profiles
+
+
+def _line_strengths(
+    profiles: np.ndarray, background: int, min_prominence: float, lines: int
+) -> np.ndarray:
+    """Per strip, the mean prominence of its ``lines`` strongest column-profile peaks (gray levels).
+
+    The profile is smoothed over 3 columns; its background is a running morphological opening
+    ``background`` columns wide, so broad texture (grass, gravel) rises the background, not the
+    peaks.  A peak is a local maximum of profile minus background of at least ``min_prominence``;
+    a strip with fewer than ``lines`` peaks counts the missing ones as 0.
+    """
+    smooth = cv2.blur(profiles, (3, 1), borderType=cv2.BORDER_REPLICATE)
+    kernel = np.ones((1, int(background) | 1), np.uint8)
+    base = cv2.morphologyEx(smooth, cv2.MORPH_OPEN, kernel, borderType=cv2.BORDER_REPLICATE)
+    rise = smooth - base
+    inner = rise[:, 1:-1]
+    peak = (inner >= rise[:, :-2]) & (inner > rise[:, 2:]) & (inner >= min_prominence)
+    heights = np.sort(np.where(peak, inner, 0.0), axis=1)[:, ::-1][:, : int(lines)]
+    return heights.mean(axis=1)
+
+
+def vertical_edges(query: SensorQuery) -> Extraction:
+    """The b&w camera's "vertical edges" belief: long, strong vertical lines in the current frame.
+
+    Feature (a Sobel-x column profile: 2 to 16 times cheaper than Canny + HoughLinesP on
+    640 x 480, and unlike their thresholded edges it falls in proportion to the light, see
+    ``benchmarks/bench_extractors.py``): the gray frame (a colour frame is converted) gets the
+    vertical-edge response ``|Sobel x| / 4`` at pixels whose gradient is within ``max_tilt``
+    degrees of horizontal; it is averaged down each column within each of ``strips`` horizontal
+    strips; in each strip's profile the ``lines`` strongest peaks above a running background
+    (``background`` columns wide; at least ``min_prominence`` high) are averaged.  ``strength`` is
+    the ``quantile`` of those strip values (the median by default: a line that does not cross at
+    least half of the strips is not long).  It is in gray levels of edge contrast and is absolute:
+    the b&w camera has no auto-gain, so in dim light (two histogram compressions scale
+    intensities by 0.5625) the strength falls by that factor and the door frame's lines no longer
+    count as strong.  That is what makes the paper's conflict.
+
+    Mapping: :func:`ramp_belief` of ``strength`` with ``low`` 25, ``high`` 35 (gray levels),
+    ``max_support`` 0.9, ``max_against`` 0.8; confidence ``(std - min_std) / (full_std - min_std)``
+    clipped to [0, 1] from the frame's gray standard deviation (``min_std`` 2, ``full_std`` 10): a
+    blank or nearly flat frame says nothing (darkened real scenes keep a std of 24 to 41).  A missing
+    or unreadable frame, a frame smaller than ``strips`` x 3 rows or 3 x ``background`` columns, or
+    a bad parameter gives (0, 0, 1) and ``feature["problem"]``.
+
+    Feature keys: ``strength``, ``strips`` (per-strip values), ``std``, ``mean``, ``confidence``,
+    ``size`` ([height, width]).
+    """
+    prepared = _prepare(
+        query, VERTICAL_EDGES_DEFAULTS, "vertical_edges",
+        lambda p: p["strips"] >= 1 and p["lines"] >= 1 and p["background"] >= 3
+        and 0 < p["max_tilt"] < 90 and p["quantile"] <= 1,
+        "strips, lines >= 1, background >= 3, 0 < max_tilt < 90, quantile in [0, 1]",
+    )
+    if isinstance(prepared, Extraction):
+        return prepared
+    p, sensor, _, gray = prepared
+    strips, background = int(p["strips"]), int(p["background"])
+    height, width = gray.shape
+    mean, std = _mean_std(gray)
+    feature: dict[str, Any] = {"size": [height, width], "mean": round(mean, 3), "std": round(std, 3)}
+    if height < 3 * strips or width < 3 * background:
+        return _no_belief(f"{sensor}: frame {height} x {width} too small for {strips} strips and a "
+                          f"{background}-column background", feature)
+    per_strip = _line_strengths(
+        _column_profiles(gray, p["max_tilt"], strips), background, p["min_prominence"], p["lines"]
+    )
+    strength = float(np.quantile(per_strip, p["quantile"]))
+    confidence = _ramp(std, p["min_std"], p["full_std"])
+    feature.update(strength=round(strength, 3), strips=[round(float(v), 2) for v in per_strip],
+                   confidence=round(confidence, 3))
+    belief, words = ramp_belief(strength, p["low"], p["high"], p["max_support"], p["max_against"], confidence)
+    mapping = (
+        f"vertical-line strength {strength:.1f} gray levels (quantile {p['quantile']:g} over "
+        f"{strips} strips of the {int(p['lines'])} strongest Sobel-x column peaks); confidence from "
+        f"gray std {std:.1f} (none at {p['min_std']:g}, full at {p['full_std']:g}); {words}"
+    )
+    return Extraction(belief, feature, mapping)
+
+
+def _auto_gain(hsv: np.ndarray, percentile: float, max_gain: float) -> float:
+    """The camcorder's auto-gain: the one global gain, between 1 and ``max_gain``, that brings the
+    ``percentile`` of V (the channel maximum, 0-255) to 255."""
+    counts = np.cumsum(cv2.calcHist([hsv], [2], None, [256], [0, 256]).ravel())
+    level = int(np.searchsorted(counts, counts[-1] * percentile / 100.0))
+    return max(1.0, min(max_gain, 255.0 / max(level, 1)))
+
+
+def _red_regions(hsv: np.ndarray, gain: float, p: Mapping[str, Any]) -> tuple[list[dict[str, Any]], float]:
+    """The red regions of an HSV frame seen with ``gain``, largest first (area as a fraction,
+    aspect, solidity, bbox, and whether it is plausible: all bounds of ``p`` met), and the red
+    fraction of the frame.  A global gain leaves hue and saturation as they are and scales V, so
+    ``V x gain >= min_value`` is tested as ``V >= (min_value - 0.5) / gain`` on the frame itself
+    (the 0.5: the gained value would be rounded)."""
+    width, sat = int(p["hue_width"]), int(p["min_saturation"])
+    value = min(256, max(0, math.ceil((p["min_value"] - 0.5) / gain))) if p["min_value"] > 0 else 0
+    if value > 255:
+        mask = np.zeros(hsv.shape[:2], np.uint8)
+    else:
+        mask = cv2.inRange(hsv, (0, sat, value), (width, 255, 255))
+        if width > 0:
+            mask |= cv2.inRange(hsv, (180 - width, sat, value), (179, 255, 255))
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    # After a 3 x 3 opening every region holds a 3 x 3 block, so there are at most size / 9 of them.
+    ltype = cv2.CV_16U if mask.size <= 9 * 65535 else cv2.CV_32S
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=ltype)
+    total = float(mask.size)
+    regions = []
+    for i in np.argsort(-stats[1:, cv2.CC_STAT_AREA], kind="stable")[:20] + 1:
+        x, y, w, h, area = (int(v) for v in stats[i])
+        fraction = area / total
+        if fraction < p["min_area"] / 4:
+            break
+        contours, _ = cv2.findContours(
+            (labels[y : y + h, x : x + w] == i).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+        )
+        hull = cv2.contourArea(cv2.convexHull(np.vstack(contours)))
+        solidity = min(1.0, area / hull) if hull > 0 else 1.0
+        aspect = h / w
+        plausible = (p["min_area"] <= fraction <= p["max_area"] and p["min_aspect"] <= aspect <= p["max_aspect"]
+                     and solidity >= p["min_solidity"])
+        regions.append({"area": round(fraction, 5), "aspect": round(aspect, 3), "solidity": round(solidity, 3),
+                        "bbox": [x, y, w, h], "plausible": bool(plausible)})
+    return regions, cv2.countNonZero(mask) / total
+
+
+def red_region(query: SensorQuery) -> Extraction:
+    """The colour camcorder's "color" belief: the red fire extinguisher as a red region.
+
+    The current frame (BGR; BGRA has its alpha dropped) first gets the camcorder's auto-gain
+    (``auto_gain`` true): one global gain, between 1 and ``max_gain`` 8, that brings the
+    ``gain_percentile`` 99 of V to 255 (a histogram stretch; hue and saturation do not change),
+    so a dim frame is normalised before extraction.  Then, in HSV (OpenCV: hue 0-179), red pixels
+    are those within ``hue_width`` 7 of hue 0 (14 degrees either way) with saturation at least
+    ``min_saturation`` 100 and value at least ``min_value`` 50; a 3 x 3 opening removes specks.
+    Each connected red region is plausible as the extinguisher when its area is between
+    ``min_area`` 0.2 % and ``max_area`` 50 % of the frame, its bounding box's height / width is
+    between ``min_aspect`` 0.2 and ``max_aspect`` 5, and its solidity (area / convex hull) is at
+    least ``min_solidity`` 0.4.  ``area`` is the largest plausible region's fraction of the frame
+    (0 without one).
+
+    Mapping: :func:`ramp_belief` of ``area`` with ``low`` 0.002, ``high`` 0.008, ``max_support``
+    0.9, ``max_against`` 0.8; confidence from the gray standard deviation of the gained frame
+    (none at ``min_std`` 2, full at ``full_std`` 10): a blank frame, or one too dark for the gain
+    to rescue, says nothing.  A gray (one-channel) frame has no colour and, like a missing or
+    unreadable frame or a bad parameter, gives (0, 0, 1) with ``feature["problem"]``.
+
+    Feature keys: ``area``, ``regions`` (how many plausible), ``red_fraction`` (all red pixels
+    after the opening), ``gain``, ``best`` (the chosen region: area, aspect, solidity, bbox
+    [x, y, w, h]) or None, ``candidates`` (up to 5 largest regions, with ``plausible``), ``std``,
+    ``confidence``, ``size``.
+    """
+    prepared = _prepare(
+        query, RED_REGION_DEFAULTS, "red_region",
+        lambda p: p["hue_width"] <= 89 and p["min_saturation"] <= 255 and p["min_value"] <= 255
+        and p["gain_percentile"] <= 100 and p["min_area"] <= p["max_area"] <= 1
+        and p["min_aspect"] <= p["max_aspect"],
+        "hue_width <= 89, min_saturation and min_value <= 255, gain_percentile <= 100, "
+        "min_area <= max_area <= 1, min_aspect <= max_aspect",
+    )
+    if isinstance(prepared, Extraction):
+        return prepared
+    p, sensor, frame, gray = prepared
+    if frame.ndim == 2 or frame.shape[2] == 1:
+        return _no_belief(f"{sensor}: a one-channel frame has no colour")
+    hsv = cv2.cvtColor(np.ascontiguousarray(frame[:, :, :3]), cv2.COLOR_BGR2HSV)
+    gain = _auto_gain(hsv, p["gain_percentile"], p["max_gain"]) if p["auto_gain"] else 1.0
+    std = min(_mean_std(gray)[1] * gain, 127.5)  # the gained frame's (clipping aside)
+    regions, red_fraction = _red_regions(hsv, gain, p)
+    plausible = [r for r in regions if r["plausible"]]
+    best = plausible[0] if plausible else None
+    area = best["area"] if best else 0.0
+    confidence = _ramp(std, p["min_std"], p["full_std"])
+    feature: dict[str, Any] = {
+        "area": area, "regions": len(plausible),
+        "red_fraction": round(red_fraction, 5),
+        "gain": round(gain, 3), "best": best, "candidates": regions[:5],
+        "std": round(std, 3), "confidence": round(confidence, 3), "size": list(gray.shape),
+    }
+    belief, words = ramp_belief(area, p["low"], p["high"], p["max_support"], p["max_against"], confidence)
+    found = (f"largest plausible red region {area:.2%} of the frame (aspect {best['aspect']:.2f}, "
+             f"solidity {best['solidity']:.2f})" if best else
+             f"no plausible red region ({len(regions)} red region(s) rejected by size or shape)")
+    mapping = (f"auto-gain x{gain:.2f}; {found}; confidence from gray std {std:.1f} (none at "
+               f"{p['min_std']:g}, full at {p['full_std']:g}); {words}")
+    return Extraction(belief, feature, mapping)
+
+
+__all__ = [
+    "darken", "diagnostic", "histogram_compression", "intensity_challenge", "ramp_belief", "red_region",
+    "vertical_edges",
+]

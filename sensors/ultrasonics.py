@@ -69,7 +69,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensormodule import Finding, SensorQuery
+from sfxeh.sensormodule import Extraction, Finding, SensorQuery
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0
@@ -344,4 +344,303 @@ def diagnostic(query: SensorQuery) -> Finding:
     )
 
 
-__all__ = ["diagnostic", "ring_from_laser"]
+# --------------------------------------------------------------------------------------------
+# Feature extractor: from a ring scan to a body of evidence's belief
+# --------------------------------------------------------------------------------------------
+
+#: Defaults of the cornerness parameters; each can be overridden in ``query.params``.
+CORNERNESS_DEFAULTS: dict[str, Any] = {
+    "bearing": 0.0,            # degrees (counter-clockwise, 0 ahead): where the corner is expected
+    "tolerance": 45.0,         # degrees either side of ``bearing`` the corner may be
+    "span": (-90.5, 89.5),     # degrees covered by the transducers, as ring_from_laser's default
+    "bearings": None,          # or one bearing (degrees) per transducer, overriding span
+    "min_range": DEFAULT_MIN_RANGE, "max_range": DEFAULT_MAX_RANGE,
+    "split_tolerance": 0.1,    # metres: a point this far off a wall (plus split_ratio x its
+    "split_ratio": 0.05,       # range, the ring's angular blur) splits the wall there
+    "min_points": 3,           # readings a wall needs
+    "angle_tolerance": 30.0,   # degrees off a right angle at which the angle quality reaches 0
+    "gap_tolerance": 0.3,      # metres (plus gap_ratio x the corner's range) at which the
+    "gap_ratio": 0.25,         # meeting quality reaches 0
+    "low": 0.3, "high": 0.6, "max_support": 0.9, "max_against": 0.8,
+    "min_valid": 4, "full_valid": 10,        # valid readings for no / full confidence
+    "min_coverage": 0.3, "full_coverage": 0.7,  # share of them on walls for no / full confidence
+}
+
+
+def ramp_belief(
+    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
+) -> tuple[tuple[float, float, float], str]:
+    """The feature -> belief mapping of this module: a piecewise-linear ramp (as in camera.py).
+
+    With ``mid = (low + high) / 2``: at or above ``high`` support ``max_support``; at or below
+    ``low`` against ``max_against``; support rises linearly from 0 between ``mid`` and ``high``,
+    against falls linearly to 0 between ``low`` and ``mid``, so a feature near ``mid`` is all
+    dontknow.  The data-quality ``confidence`` in [0, 1] then scales support and against and the
+    mass it takes goes to dontknow.  Returns ((support, against, dontknow), the same in words).
+    """
+    mid = (low + high) / 2
+    if value >= mid:
+        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
+    else:
+        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
+    support, against = round(support * confidence, 4), round(against * confidence, 4)
+    belief = (support, against, round(1.0 - support - against, 4))
+    words = (
+        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
+        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
+        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
+    )
+    return belief, words
+
+
+def _unit(value: float, zero: float, one: float) -> float:
+    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
+    if one <= zero:
+        return 1.0 if value >= one else 0.0
+    return min(1.0, max(0.0, (value - zero) / (one - zero)))
+
+
+def _cornerness_params(params: object, n_transducers: int) -> tuple[dict[str, Any], np.ndarray]:
+    """The parameters over their defaults, and each transducer's bearing (radians)."""
+    given = params if isinstance(params, Mapping) else {}
+    unknown = sorted(set(given) - set(CORNERNESS_DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {', '.join(map(str, unknown))}")
+    p: dict[str, Any] = {}
+    for name, default in CORNERNESS_DEFAULTS.items():
+        if name in ("span", "bearings"):
+            continue
+        p[name] = _number(given, name, default)
+    for name in ("tolerance", "split_tolerance", "split_ratio", "min_points", "angle_tolerance",
+                 "gap_tolerance", "gap_ratio", "max_support", "max_against"):
+        if p[name] < 0 or (name in ("max_support", "max_against") and p[name] > 1):
+            raise ValueError(f"parameter {name} out of range: {p[name]:g}")
+    if p["min_points"] < 2:
+        raise ValueError(f"parameter min_points must be at least 2, got {p['min_points']:g}")
+    if not p["low"] < p["high"]:
+        raise ValueError(f"need low < high, got {p['low']:g} and {p['high']:g}")
+    if not 0 <= p["min_range"] < p["max_range"]:
+        raise ValueError(f"need 0 <= min_range < max_range, got {p['min_range']:g} and {p['max_range']:g}")
+    if given.get("bearings") is not None:
+        try:
+            bearings = np.asarray(given["bearings"], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError("parameter bearings must be a list of numbers") from None
+        if bearings.shape != (n_transducers,) or not np.all(np.isfinite(bearings)):
+            raise ValueError(f"parameter bearings must list {n_transducers} finite bearings, one per transducer")
+        return p, np.radians(bearings)
+    span = given.get("span", CORNERNESS_DEFAULTS["span"])
+    try:
+        low, high = (float(v) for v in span)
+    except (TypeError, ValueError):
+        raise ValueError(f"parameter span must be [low, high] in degrees, got {span!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high) and high > low):
+        raise ValueError(f"parameter span must be an increasing pair of bearings, got {span!r}")
+    width = (high - low) / n_transducers
+    return p, np.radians(low + (np.arange(n_transducers) + 0.5) * width)
+
+
+def _fit(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Total least squares line: (centroid, unit direction, residuals, rms)."""
+    centroid = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centroid)
+    residuals = (points - centroid) @ vt[1]
+    return centroid, vt[0], residuals, float(np.sqrt(np.mean(residuals**2)))
+
+
+def _split(points: np.ndarray, ranges: np.ndarray, run: list[int], tol: float, ratio: float) -> list[list[int]]:
+    """Iterative end-point fit: split ``run`` (indices into points) at its point farthest from the
+    chord while that is more than ``tol + ratio * range`` off; the split point joins both halves."""
+    if len(run) <= 2:
+        return [run]
+    a, b = points[run[0]], points[run[-1]]
+    chord = b - a
+    length = math.hypot(chord[0], chord[1])
+    rel = points[run] - a
+    off = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length if length > 1e-9 else np.hypot(rel[:, 0], rel[:, 1])
+    k = int(np.argmax(off[1:-1])) + 1
+    if off[k] <= tol + ratio * ranges[run[k]]:
+        return [run]
+    return _split(points, ranges, run[: k + 1], tol, ratio) + _split(points, ranges, run[k:], tol, ratio)
+
+
+def _walls(points: np.ndarray, ranges: np.ndarray, place: np.ndarray, p: Mapping[str, Any]) -> list[list[int]]:
+    """Wall segments (lists of indices into points, in bearing order) by split-and-merge.
+
+    ``place`` is each point's transducer's place in the bearing order of all transducers.  Runs
+    of valid readings from neighbouring transducers (a reading at max range, out of range or
+    dropped out ends a run: nothing was heard there; the first and last transducers are not
+    neighbours even on a full ring) are split by :func:`_split`; neighbouring
+    pieces sharing a point merge again while every point stays within tolerance of their joint
+    line fit.  Pieces of fewer than ``min_points`` are not walls.
+    """
+    runs: list[list[int]] = []
+    for i, where in enumerate(place):
+        if runs and where == place[runs[-1][-1]] + 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    tol, ratio = p["split_tolerance"], p["split_ratio"]
+    walls: list[list[int]] = []
+    for run in runs:
+        pieces = _split(points, ranges, run, tol, ratio)
+        merged = True
+        while merged and len(pieces) > 1:
+            merged = False
+            for j in range(len(pieces) - 1):
+                joint = pieces[j] + pieces[j + 1][1:]
+                _, _, residuals, _ = _fit(points[joint])
+                if np.all(np.abs(residuals) <= tol + ratio * ranges[joint]):
+                    pieces[j : j + 2] = [joint]
+                    merged = True
+                    break
+        walls.extend(piece for piece in pieces if len(piece) >= p["min_points"])
+    return walls
+
+
+def _corner(points: np.ndarray, walls: list[list[int]], p: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The best corner two walls make within the bearing tolerance, or None.
+
+    For each pair of walls: the angle between their lines gives ``angle_quality``
+    ``1 - |90 - angle| / angle_tolerance`` (clipped at 0), and their lines' intersection, the
+    corner, gives ``meet_quality`` ``1 - gap / (gap_tolerance + gap_ratio * range)`` (clipped),
+    where ``gap`` is the larger of the two walls' distances from their nearer end to the corner
+    and ``range`` the corner's distance from the ring.  A corner whose bearing is more than
+    ``tolerance`` from ``bearing`` is not considered.  ``quality`` = angle x meet quality.
+    """
+    fits = []
+    for wall in walls:
+        centroid, direction, _, rms = _fit(points[wall])
+        along = (points[wall] - centroid) @ direction
+        ends = (centroid + direction * along.min(), centroid + direction * along.max())
+        fits.append((centroid, direction, ends, rms))
+    best: dict[str, Any] | None = None
+    for i in range(len(walls)):
+        for j in range(i + 1, len(walls)):
+            (ca, da, ends_a, _), (cb, db, ends_b, _) = fits[i], fits[j]
+            angle = math.degrees(math.acos(min(1.0, abs(float(da @ db)))))
+            angle_quality = max(0.0, 1.0 - abs(90.0 - angle) / p["angle_tolerance"]) if p["angle_tolerance"] else float(angle == 90.0)
+            if angle_quality <= 0:
+                continue
+            t = np.linalg.solve(np.column_stack([da, -db]), cb - ca)
+            corner = ca + da * t[0]
+            bearing = math.degrees(math.atan2(corner[1], corner[0]))
+            off = (bearing - p["bearing"] + 180.0) % 360.0 - 180.0
+            if abs(off) > p["tolerance"]:
+                continue
+            distance = math.hypot(corner[0], corner[1])
+            gap = max(min(float(np.hypot(*(corner - e))) for e in ends) for ends in (ends_a, ends_b))
+            meet_quality = max(0.0, 1.0 - gap / (p["gap_tolerance"] + p["gap_ratio"] * distance))
+            quality = angle_quality * meet_quality
+            if quality > (best["quality"] if best else 0.0):
+                best = {"quality": round(quality, 4), "bearing": round(bearing, 2), "range": round(distance, 3),
+                        "angle": round(angle, 2), "gap": round(gap, 3),
+                        "angle_quality": round(angle_quality, 4), "meet_quality": round(meet_quality, 4),
+                        "walls": [i, j]}
+    return best
+
+
+def _no_belief(why: str, feature: dict[str, Any] | None = None) -> Extraction:
+    """Total ignorance, with the reason: what poor or missing data gives."""
+    feature = dict(feature or {})
+    feature["problem"] = why
+    return Extraction((0.0, 0.0, 1.0), feature, f"{why}: no evidence either way -> (0.00, 0.00, 1.00)")
+
+
+def cornerness(query: SensorQuery) -> Extraction:
+    """The sonar ring's "cornerness" belief: how well two walls meet at a corner near ``bearing``.
+
+    Data: the newest scan (last row) of ``query.scans[sensor]`` for the one sensor in
+    ``query.sensors``.  Transducer ``i`` of ``n`` looks along bearing ``bearings[i]`` (degrees,
+    counter-clockwise, 0 straight ahead) if given, else the centre of the ``i``-th of ``n``
+    equal sectors of ``span`` (default [-90.5, 89.5]: the sector layout of
+    :func:`ring_from_laser` for the Killian log, transducer 0 at the right).  For an arc of the
+    ring give its own span (the right half of that ring: [-90.5, -0.5]).  A reading is valid when
+    finite and in [``min_range``, ``max_range``) (0.15 and 10 m): max range means no echo.
+
+    Feature: valid readings become points (x ahead, y left); walls are fitted by split-and-merge
+    (:func:`_walls`: a point more than ``split_tolerance`` 0.1 m + ``split_ratio`` 0.05 x its
+    range off the chord splits a run, the ring's 7.5-degree sectors blurring a point sideways by
+    about 0.065 x its range; walls need ``min_points`` 3 readings); every pair of walls is scored
+    as a corner (:func:`_corner`: right-angle quality, with ``angle_tolerance`` 30 degrees, times
+    meeting quality, with ``gap_tolerance`` 0.3 m + ``gap_ratio`` 0.25 x range); ``cornerness``
+    is the best score of a corner within ``tolerance`` 45 degrees of ``bearing`` 0 (0 if none).
+    Seven-and-a-half-degree sectors resolve a corridor's end wall from about 5 m in (a wall
+    farther away falls in two sectors), so cornerness is a near-corner feature.
+
+    Mapping: :func:`ramp_belief` of ``cornerness`` with ``low`` 0.3, ``high`` 0.6,
+    ``max_support`` 0.9, ``max_against`` 0.8; confidence = ramp of the number of valid readings
+    (none at ``min_valid`` 4, full at ``full_valid`` 10) x ramp of the share of them on walls
+    (none at ``min_coverage`` 0.3, full at ``full_coverage`` 0.7).  A dead ring (all at max
+    range), heavy dropout or clutter thus raises dontknow instead of claiming "no corner".
+    No scans, an unreadable array or a bad parameter give (0, 0, 1) and ``feature["problem"]``.
+
+    Feature keys: ``cornerness``, ``corner`` (the best corner: ``bearing``, ``range``, ``angle``,
+    ``gap``, ``angle_quality``, ``meet_quality``, ``quality``, ``walls``) or None, ``walls``
+    (per wall: ``transducers`` [first, last], ``points``, ``length``, ``rms``, ``direction``
+    in degrees), ``valid``, ``transducers``, ``coverage``, ``confidence``.
+    """
+    sensors = tuple(query.sensors)
+    if len(sensors) != 1 or not isinstance(sensors[0], str):
+        return _no_belief(f"an extractor reads exactly one sensor, got {sensors!r}")
+    sensor = sensors[0]
+    scans_map = query.scans if isinstance(query.scans, Mapping) else {}
+    x, why = _scans(scans_map.get(sensor))
+    if x is None:
+        return _no_belief(f"{sensor}: {why}")
+    ring = x[-1]
+    try:
+        p, bearings = _cornerness_params(query.params, ring.size)
+    except ValueError as exc:
+        return _no_belief(f"cornerness: {exc}")
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(ring) & (ring >= p["min_range"]) & (ring < p["max_range"] - MAX_RANGE_TOLERANCE)
+    place = np.empty(ring.size, dtype=np.int64)
+    place[np.argsort(bearings, kind="stable")] = np.arange(ring.size)
+    order = np.flatnonzero(valid)
+    order = order[np.argsort(place[order], kind="stable")]  # the valid transducers in bearing order
+    ranges = ring[order]
+    points = np.column_stack([ranges * np.cos(bearings[order]), ranges * np.sin(bearings[order])])
+    walls = _walls(points, ranges, place[order], p) if order.size >= 2 else []
+    on_walls = len({i for wall in walls for i in wall})
+    coverage = on_walls / order.size if order.size else 0.0
+    corner = _corner(points, walls, p)
+    value = corner["quality"] if corner else 0.0
+    confidence = _unit(order.size, p["min_valid"], p["full_valid"]) * _unit(
+        coverage, p["min_coverage"], p["full_coverage"]
+    )
+    described = []
+    for wall in walls:
+        _, direction, _, rms = _fit(points[wall])
+        described.append({
+            "transducers": [int(order[wall[0]]), int(order[wall[-1]])],
+            "points": len(wall),
+            "length": round(float(np.hypot(*(points[wall[-1]] - points[wall[0]]))), 3),
+            "rms": round(rms, 3),
+            "direction": round(math.degrees(math.atan2(direction[1], direction[0])) % 180.0, 1),
+        })
+    feature: dict[str, Any] = {
+        "cornerness": value,
+        "corner": corner,
+        "walls": described,
+        "valid": int(order.size),
+        "transducers": int(ring.size),
+        "coverage": round(coverage, 3),
+        "confidence": round(confidence, 3),
+    }
+    belief, words = ramp_belief(value, p["low"], p["high"], p["max_support"], p["max_against"], confidence)
+    found = (
+        f"best corner at bearing {corner['bearing']:.0f} deg, {corner['range']:.2f} m, walls at "
+        f"{corner['angle']:.0f} deg meeting within {corner['gap']:.2f} m" if corner
+        else f"no corner within {p['tolerance']:g} deg of bearing {p['bearing']:g}"
+    )
+    mapping = (
+        f"cornerness {value:.2f} ({found}; {len(walls)} wall(s) from {order.size} of {ring.size} "
+        f"readings valid, {coverage:.0%} on walls); confidence from valid readings (none at "
+        f"{p['min_valid']:g}, full at {p['full_valid']:g}) x share on walls (none at "
+        f"{p['min_coverage']:g}, full at {p['full_coverage']:g}); {words}"
+    )
+    return Extraction(belief, feature, mapping)
+
+
+__all__ = ["cornerness", "diagnostic", "ramp_belief", "ring_from_laser"]

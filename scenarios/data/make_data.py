@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import io
+import math
 import sys
 import zipfile
 from dataclasses import dataclass
@@ -291,6 +292,164 @@ def ranges() -> tuple[dict[str, np.ndarray], int]:
     }, start
 
 
+# --------------------------------------------------------------------------------------------
+# Data for the feature extractors: a rendered hallway door, and Killian windows with and
+# without a corner
+# --------------------------------------------------------------------------------------------
+
+#: Killian scans (0-based ROBOTLASER1 order) of the extractor windows, WINDOW scans each.  Scans
+#: 106-111: the robot drives up to the end of a corridor (a T: the end wall 5.4 m ahead in scan
+#: 106, 3.3 m in scan 111, the left wall ending in 111), cornerness high in every scan.  Scans
+#: 361-366: a straight stretch of corridor, two parallel walls 1.9 m apart and nothing ahead
+#: within 10 m, cornerness 0 in every scan.  Both are healthy for the sonar diagnostic with the
+#: knowledge base's stuck_scans 5 (with 3, transducers 5 and 23 of the corner window, facing the
+#: side walls, hold their readings for three scans and trip the stuck test).
+CORNER_WINDOW = 106
+STRAIGHT_WINDOW = 361
+#: The transducer stuck in ring_corner_stuck.csv: 11, the one looking straight ahead (bearing
+#: -4.25 degrees).  Stuck at its reading of scan 106 (6.06 m) while the end wall comes to 3.24 m,
+#: it puts a phantom echo 2.8 m behind the wall, which splits the wall and hides the corner.
+CORNER_STUCK_TRANSDUCER = 11
+
+#: The rendered hallway: camera 1.0 m above the floor, focal length 480 px (67 x 53 degrees at
+#: 640 x 480), the door's centre 1.83 m (six feet) away 5 degrees right of ahead, its wall at 45
+#: degrees to the line of sight (the paper's viewpoint, section 4.1), the wall corner 1.3 m left
+#: of the door's centre, the extinguisher between them.
+HALLWAY_SIZE = (640, 480)
+#: The exposure: scales the rendered radiance so the lit b&w image has a mean of 129 (the dimmed
+#: one then 72.6, the paper's 72.09; the colour one is auto-gained to 113.09).
+HALLWAY_EXPOSURE = 0.905
+
+
+def _direction(degrees: float) -> np.ndarray:
+    """A unit vector in the floor plane (x right, z ahead) at ``degrees`` from the x axis."""
+    radians = math.radians(degrees)
+    return np.array([math.cos(radians), 0.0, math.sin(radians)])
+
+
+def _cylinder(rays: tuple[np.ndarray, np.ndarray, np.ndarray], centre: np.ndarray, radius: float,
+              bottom: float, top: float, eye_height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where each ray first meets an upright cylinder: (distance or inf, height above the floor,
+    and the surface normal's x and z)."""
+    dx, dy, dz = rays
+    a = dx * dx + dz * dz
+    b = -2.0 * (dx * centre[0] + dz * centre[2])
+    c = centre[0] ** 2 + centre[2] ** 2 - radius * radius
+    disc = b * b - 4.0 * a * c
+    t = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * a)
+    height = dy * t + eye_height
+    hit = (disc > 0) & (t > 0) & (height >= bottom) & (height <= top)
+    return np.where(hit, t, np.inf), height, (dx * t - centre[0]) / radius, (dz * t - centre[2]) / radius
+
+
+def render_hallway(door: bool = True, lockers: bool = False) -> np.ndarray:
+    """A ray-cast hallway corner as BGR radiance in [0, 1] (float64, HALLWAY_SIZE).
+
+    Four planes (the door's wall, the wall meeting it at the corner, floor, ceiling 2.6 m high)
+    seen from inside, so each ray shows the nearest one.  Paint: off-white walls (the second one
+    in shadow), dark baseboards, gray floor, white ceiling, light falling off from a ceiling lamp.
+    With ``door``: a wooden door 0.9 x 2.05 m with a faint grain, in a mid-gray frame 7 cm wide,
+    a knob, and beside it a red fire extinguisher (a cylinder 16 cm across, 0.6 to 1.1 m above
+    the floor, a white label, a black valve).  With ``lockers``: a bank of gray metal lockers,
+    30 cm wide with dark seams and vents, on the door's wall.  Only +, -, x, /, sqrt and
+    comparisons act per pixel, so the result is the same on every IEEE machine.
+    """
+    width, height = HALLWAY_SIZE
+    focal, eye = 480.0 * width / 640.0, 1.0
+    u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    rays = ((u - width / 2) / focal, (height / 2 - v) / focal, np.ones((height, width)))
+    door_centre = 1.83 * _direction(85.0)
+    along = _direction(85.0 - 135.0)    # along the door's wall, rightwards: 45 deg to the line of sight
+    normal = _direction(85.0 - 225.0)   # the door wall's normal toward the camera = along the other wall
+    corner = door_centre - 1.3 * along
+
+    def plane(n: np.ndarray, point: np.ndarray) -> np.ndarray:
+        den = rays[0] * n[0] + rays[1] * n[1] + rays[2] * n[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = float(point @ n) / den
+        return np.where(np.isfinite(t) & (t > 0), t, np.inf)
+
+    up = np.array([0.0, 1.0, 0.0])
+    distances = np.stack([plane(normal, corner), plane(along, corner),
+                          plane(up, np.array([0.0, -eye, 0.0])), plane(up, np.array([0.0, 2.6 - eye, 0.0]))])
+    surface = np.argmin(distances, axis=0)
+    t = np.min(distances, axis=0)
+    points = np.stack([rays[0] * t, rays[1] * t, rays[2] * t], axis=-1)
+    s = (points - door_centre) @ along  # position along the door's wall (m, + right)
+    above = points[..., 1] + eye         # height above the floor
+    paint = np.empty((height, width, 3))
+    paint[:] = (0.80, 0.85, 0.88)
+    paint[surface == 2] = (0.42, 0.46, 0.50)
+    paint[surface == 3] = (0.90, 0.90, 0.90)
+    paint[(surface <= 1) & (above < 0.10)] = (0.20, 0.20, 0.22)
+    wall = surface == 0
+    if door:
+        paint[wall & (np.abs(s) <= 0.52) & (above <= 2.12)] = (0.40, 0.42, 0.45)
+        leaf = wall & (np.abs(s) <= 0.45) & (above <= 2.05)
+        phase = (s * 14.0 + 0.3 * above) % 1.0
+        grain = 0.024 * np.abs(phase - 0.5) - 0.006  # a triangle wave: faint vertical grain
+        paint[leaf] = np.stack([0.22 + grain, 0.37 + grain, 0.55 + grain], axis=-1)[leaf]
+        paint[wall & ((s - 0.36) ** 2 + (above - 1.0) ** 2 <= 0.03**2)] = (0.70, 0.72, 0.72)
+    if lockers:
+        body = wall & (s >= -1.1) & (s <= 1.6) & (above <= 1.85)
+        paint[body] = (0.56, 0.52, 0.47)
+        cell = (s + 1.1) % 0.3
+        paint[body & ((cell < 0.008) | (cell > 0.292))] = (0.18, 0.18, 0.18)
+        slots = body & (above > 1.45) & (above < 1.70) & ((above % 0.04) < 0.016) & (np.abs(cell - 0.15) < 0.08)
+        paint[slots] = (0.28, 0.28, 0.28)
+    lamp = np.array([0.3, 2.5 - eye, 1.5])
+    falloff = 0.6 + 0.4 / (1.0 + ((points - lamp) ** 2).sum(axis=-1) / 3.0)
+    shade = np.choose(surface, [1.0, 0.78, 0.80, 0.72])
+    image = paint * (shade * falloff * 1.12)[..., None]
+    if door:
+        axis = door_centre - 0.78 * along + 0.09 * normal
+        light = _direction(-60.0)
+        t_body, h_body, nx, nz = _cylinder(rays, axis, 0.08, 0.60, 1.10, eye)
+        t_valve, _, vx, vz = _cylinder(rays, axis, 0.03, 1.10, 1.20, eye)
+        body = t_body < t
+        valve = (t_valve < t) & ~body
+        lambert = np.clip(nx * light[0] + nz * light[2], 0.0, 1.0)
+        paint = np.empty_like(image)
+        paint[:] = (0.10, 0.08, 0.80)
+        label_axis = (math.sin(-0.1), -math.cos(-0.1))  # the label faces the camera, slightly left
+        label = (nx * label_axis[0] + nz * label_axis[1] > math.cos(0.55)) & (h_body > 0.72) & (h_body < 0.92)
+        paint[label] = (0.82, 0.88, 0.90)
+        image[body] = (paint * (0.30 + 0.80 * lambert)[..., None])[body]
+        image[valve] = (0.10 + 0.05 * np.clip(vx * light[0] + vz * light[2], 0.0, 1.0))[valve][:, None]
+    return np.clip(image * HALLWAY_EXPOSURE, 0.0, 1.0)
+
+
+def _to_uint8(radiance: np.ndarray) -> np.ndarray:
+    return np.clip(np.floor(radiance * 255.0 + 0.5), 0, 255).astype(np.uint8)
+
+
+def hallway_images() -> dict[str, np.ndarray]:
+    """The rendered image files: name -> uint8 array (gray 2-D, colour BGR).  The b&w camera sees
+    the luma (0.114 B + 0.587 G + 0.299 R) of the scene the colour camcorder sees."""
+    camera = load_sensor_module("camera")
+    files = {}
+    for stem, scene in (("hallway", render_hallway()), ("lockers", render_hallway(door=False, lockers=True))):
+        color = _to_uint8(scene)
+        bw = _to_uint8(scene[..., 0] * 0.114 + scene[..., 1] * 0.587 + scene[..., 2] * 0.299)
+        files[f"{stem}_bw.png"] = bw
+        files[f"{stem}_color.png"] = color
+        if stem == "hallway":
+            files["hallway_dark_bw.png"] = camera.darken(bw, 2, COMPRESSION_FACTOR)
+            files["hallway_dark_color.png"] = auto_gain(camera.darken(color, 2, COMPRESSION_FACTOR))
+    return files
+
+
+def extractor_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The range files for the extractors: name -> (WINDOW, N_TRANSDUCERS) array."""
+    rings = killian_rings(read_killian()) if rings is None else rings
+    corner = rings[CORNER_WINDOW : CORNER_WINDOW + WINDOW]
+    return {
+        "ring_corner.csv": corner,
+        "ring_corner_stuck.csv": plant_stuck(corner, CORNER_STUCK_TRANSDUCER),
+        "ring_straight.csv": rings[STRAIGHT_WINDOW : STRAIGHT_WINDOW + WINDOW],
+    }
+
+
 def csv_text(scans: np.ndarray) -> str:
     """One scan per line, one column per transducer, metres to the centimetre (as logged)."""
     return "".join(",".join(f"{v:.2f}" for v in row) + "\n" for row in scans)
@@ -337,8 +496,16 @@ def main(argv: list[str] | None = None) -> int:
             f"{saturated:.2%} >= 250"
         )
         files[name] = _png(image)
+    for name, image in hallway_images().items():
+        gray, _ = camera._gray(image)
+        mean, std = cv2.meanStdDev(gray)
+        print(f"{name}: {image.shape}, gray mean {mean[0, 0]:.3f}, std {std[0, 0]:.3f} (rendered)")
+        files[name] = _png(image)
     range_files, start = ranges()
     print(f"range files from Killian scans {start}..{start + WINDOW - 1} (0-based ROBOTLASER1 order)")
+    print(f"extractor windows: scans {CORNER_WINDOW}..{CORNER_WINDOW + WINDOW - 1} (corner), "
+          f"{STRAIGHT_WINDOW}..{STRAIGHT_WINDOW + WINDOW - 1} (straight)")
+    range_files.update(extractor_ranges())
     for name, scans in range_files.items():
         print(f"{name}: {scans.shape}, min {scans.min():.2f} m, at max {int((scans >= MAX_RANGE).sum())}")
         files[name] = csv_text(scans).encode("ascii")

@@ -76,6 +76,26 @@ def photos() -> dict[str, np.ndarray]:
     return {"bw": data.camera(), "color": cv2.cvtColor(data.chelsea(), cv2.COLOR_RGB2BGR)}
 
 
+#: The scikit-image photographs the extractor tests use, and what the camera is given of each.
+GRAY_PHOTOGRAPHS = ("brick", "camera", "grass", "gravel", "moon")
+COLOR_PHOTOGRAPHS = ("coffee", "motorcycle_left", "chelsea", "astronaut", "rocket")
+
+
+@pytest.fixture(scope="session")
+def gallery() -> dict[str, np.ndarray]:
+    """Real photographs by name, as the cameras give them: the gray ones 2-D (b&w camera), the
+    colour ones BGR (the colour camcorder), all at their own size (512 x 512 gray; coffee
+    400 x 600, motorcycle_left 500 x 741, chelsea 300 x 451, astronaut 512 x 512, rocket 427 x 640)."""
+    data = pytest.importorskip(
+        "skimage.data", reason="scikit-image provides the real photographs (pip install .[test])"
+    )
+    images = {name: getattr(data, name)() for name in GRAY_PHOTOGRAPHS}
+    for name in COLOR_PHOTOGRAPHS:
+        rgb = data.stereo_motorcycle()[0] if name == "motorcycle_left" else getattr(data, name)()
+        images[name] = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    return images
+
+
 @pytest.fixture(scope="session")
 def killian(make_data: ModuleType) -> Any:
     """The Killian Court laser log (3873 ROBOTLASER1 scans of 180 beams)."""

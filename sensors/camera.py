@@ -1,4 +1,5 @@
-"""Camera sensor module: the light-intensity pre-condition challenge and the camera diagnostic.
+"""Camera sensor module: the light-intensity pre-condition challenge, the camera diagnostic, and
+the feature extractors of the b&w camera ("vertical edges") and the colour camcorder ("color").
 
 Functions the knowledge base names (each takes one :class:`SensorQuery`, returns a :class:`Finding`):
 
@@ -55,12 +56,29 @@ Functions the knowledge base names (each takes one :class:`SensorQuery`, returns
     challenge is the test that finds it.  Evidence: ``mean``, ``std``, ``saturated`` (fraction),
     ``mad`` (to the previous frame, when compared), ``frames``.
 
+Feature extractors the knowledge base names (each takes one :class:`SensorQuery` for one camera,
+with its parameters in ``query.params``, and returns an :class:`Extraction`: the body of
+evidence's belief (support, against, dontknow), the measured ``feature`` and the ``mapping`` in
+words with the numbers):
+
+``vertical_edges``
+    Long, strong vertical lines (door frame, walls) in the current frame, from a Sobel-x column
+    profile; absolute contrast, so it falls in dim light (the b&w camera has no auto-gain).
+``red_region``
+    The red fire extinguisher as a red HSV region of plausible size and shape, after the
+    camcorder's auto-gain, so dim light does not hide it.
+
+Both map their feature to a belief with :func:`ramp_belief` (a piecewise-linear ramp with
+``low``, ``high``, ``max_support``, ``max_against``) scaled by a confidence from the frame's
+contrast; poor or missing data gives dontknow, never support or against.  See each function's
+docstring for its parameters and defaults (``VERTICAL_EDGES_DEFAULTS``, ``RED_REGION_DEFAULTS``).
+
 Helpers (plain functions, used by ``scenarios/data/make_data.py`` and the tests):
 ``histogram_compression(image, factor)`` and ``darken(image, compressions, factor)``.
 
 The module is loaded by file path, so it is self-contained: it imports only numpy, cv2 and
 ``sfxeh.sensormodule``.  Nothing here raises on bad data; it reports an ``error`` or
-``inconclusive`` finding with the reason instead.
+``inconclusive`` finding, or (an extractor) the belief (0, 0, 1) with ``feature["problem"]``.
 """
 
 from __future__ import annotations

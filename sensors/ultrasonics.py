@@ -1,4 +1,5 @@
-"""Ultrasonics sensor module: the sonar-ring diagnostic, and a sonar-ring stand-in from a laser scan.
+"""Ultrasonics sensor module: the sonar-ring diagnostic, the "cornerness" feature extractor, and a
+sonar-ring stand-in from a laser scan.
 
 ``diagnostic(query)``
     One sonar sensor (a ring, or an arc, of transducers) in ``query.sensors``.  ``query.scans[sensor]``
@@ -53,13 +54,21 @@
     An array that is not numeric, not 1-D/2-D, or empty is an ``error`` for the same reason.
     Bad parameters are an ``error`` too.
 
+``cornerness(query)``
+    The feature extractor of the "cornerness" description: from the newest scan of one sonar,
+    wall segments by split-and-merge and how well two of them meet at a right-angled corner near
+    the expected ``bearing``; returns an :class:`Extraction` (belief, feature, mapping) through
+    :func:`ramp_belief`, with a confidence from the number of valid readings and the share of
+    them on walls.  See its docstring for the parameters (``CORNERNESS_DEFAULTS``).
+
 ``ring_from_laser(ranges, angles, n_transducers, max_range, *, span=None)``
     A sonar-ring stand-in built from one laser scan, for testing on real range data: each
     transducer reads the minimum laser range within its angular sector (a sonar reports its
     first echo within its beam).  See its docstring for the sector layout.
 
 The module is loaded by file path, so it is self-contained: it imports only numpy and
-``sfxeh.sensormodule``.  Nothing here raises on bad data.
+``sfxeh.sensormodule``.  Nothing here raises on bad data (the extractor gives (0, 0, 1) and
+``feature["problem"]``).
 """
 
 from __future__ import annotations

@@ -541,7 +541,7 @@ def _line_strengths(
 def vertical_edges(query: SensorQuery) -> Extraction:
     """The b&w camera's "vertical edges" belief: long, strong vertical lines in the current frame.
 
-    Feature (a Sobel-x column profile: 2 to 16 times cheaper than Canny + HoughLinesP on
+    Feature (a Sobel-x column profile: 2 to 20 times cheaper than Canny + HoughLinesP on
     640 x 480, and unlike their thresholded edges it falls in proportion to the light, see
     ``benchmarks/bench_extractors.py``): the gray frame (a colour frame is converted) gets the
     vertical-edge response ``|Sobel x| / 4`` at pixels whose gradient is within ``max_tilt``

@@ -297,23 +297,27 @@ def cell(samples: list[float]) -> dict[str, Any]:
 
 
 def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps: int,
-                     max_reps: int) -> dict[str, list[float]]:
-    """Milliseconds per call of each function, called in turn (one call each per round), so that
-    a burst of load on the machine falls on all of them alike; GC stays on."""
+                     max_reps: int) -> dict[str, tuple[list[float], list[float]]]:
+    """Milliseconds per call of each function, wall clock and the process's CPU time (all its
+    threads), called in turn (one call each per round) so that a burst of load on the machine
+    falls on all of them alike; GC stays on."""
     for fn in fns.values():
         fn()  # warm-up, not counted
     gc.collect()
     samples: dict[str, list[float]] = {name: [] for name in fns}
-    clock = time.perf_counter
+    cpu: dict[str, list[float]] = {name: [] for name in fns}
+    clock, cpu_clock = time.perf_counter, time.process_time
     end = clock() + seconds * len(fns)
     rounds = 0
     while rounds < max_reps and (rounds < min_reps or clock() < end):
         for name, fn in fns.items():
+            cpu_started = cpu_clock()
             started = clock()
             fn()
             samples[name].append((clock() - started) * 1000.0)
+            cpu[name].append((cpu_clock() - cpu_started) * 1000.0)
         rounds += 1
-    return samples
+    return {name: (samples[name], cpu[name]) for name in fns}
 
 
 def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, log: Callable
@@ -332,8 +336,9 @@ def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, l
                 impl = runner.impl(name)
                 if impl is not None:
                     fns[name] = (lambda impl=impl: impl(case))
-            for name, samples in time_round_robin(fns, seconds, min_reps, max_reps).items():
-                row[name] = cell(samples)
+            for name, (wall, cpu) in time_round_robin(fns, seconds, min_reps, max_reps).items():
+                row[name] = cell(wall)
+                row[name]["cpu_median_ms"] = round(statistics.median(cpu), 4)
             # Sensor-module time: the trace's elapsed_ms (sfxeh measures around its thread-pool
             # hand-off) and the baseline's (the same functions called inline).
             traces = [sensor_ms(runner.sfxeh(case)) for _ in range(5)]
@@ -859,8 +864,9 @@ def markdown(results: dict[str, Any]) -> str:
              f"mode {results['mode']}.", ""]
     lines.append("| plan | bodies | failure | tests | sfxeh median ms | sfxeh p99 ms | "
                  "sfxeh, tests inline ms | baseline ms | CLIPS ms | sfxeh / baseline | "
-                 "sfxeh / CLIPS | sensor ms (trace) | sensor ms (inline) | one SFX run ms |")
-    lines.append("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+                 "sfxeh / CLIPS | sfxeh CPU ms | sensor ms (trace) | sensor ms (inline) | "
+                 "one SFX run ms |")
+    lines.append("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in results["latency"]:
         clips_ms = f"{r['clips']['median_ms']:.3f}" if "clips" in r else "–"
         lines.append(
@@ -868,7 +874,8 @@ def markdown(results: dict[str, Any]) -> str:
             f"{r['sfxeh']['median_ms']:.3f} | {r['sfxeh']['p99_ms']:.3f} | "
             f"{r['sfxeh_inline']['median_ms']:.3f} | {r['baseline']['median_ms']:.3f} | "
             f"{clips_ms} | {r.get('ratio_sfxeh_baseline', '–')} | "
-            f"{r.get('ratio_sfxeh_clips', '–')} | {r['sensor_ms_sfxeh_trace']:.3f} | "
+            f"{r.get('ratio_sfxeh_clips', '–')} | {r['sfxeh'].get('cpu_median_ms', 0):.3f} | "
+            f"{r['sensor_ms_sfxeh_trace']:.3f} | "
             f"{r['sensor_ms_inline']:.3f} | {r['sfx_execute_ms']:.3f} |")
     return "\n".join(lines)
 

@@ -89,7 +89,7 @@ from typing import Any, Callable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from sfxeh.sensormodule import Extraction, Finding, SensorQuery
+from sfxeh.sensormodule import Extraction, Finding, SensorQuery, ramp_belief, unit_ramp
 
 #: Defaults for the parameters (the knowledge base may override each one).
 DEFAULT_MIN_STD = 2.0
@@ -400,40 +400,6 @@ RED_REGION_DEFAULTS: dict[str, Any] = {
 }
 
 
-def ramp_belief(
-    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
-) -> tuple[tuple[float, float, float], str]:
-    """The feature -> belief mapping shared by this module's extractors: a piecewise-linear ramp.
-
-    With ``mid = (low + high) / 2``: a feature at or above ``high`` gives support ``max_support``;
-    at or below ``low`` against ``max_against``; between ``mid`` and ``high`` support rises linearly
-    from 0, between ``low`` and ``mid`` against falls linearly to 0, so a feature near ``mid`` (the
-    data cannot tell) is all dontknow.  Then the data-quality ``confidence`` in [0, 1] scales
-    support and against, and the mass it takes goes to dontknow: poor data never invents support
-    or against.  Returns ((support, against, dontknow), the same in words with the numbers).
-    """
-    mid = (low + high) / 2
-    if value >= mid:
-        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
-    else:
-        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
-    support, against = round(support * confidence, 4), round(against * confidence, 4)
-    belief = (support, against, round(1.0 - support - against, 4))
-    words = (
-        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
-        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
-        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
-    )
-    return belief, words
-
-
-def _ramp(value: float, zero: float, one: float) -> float:
-    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
-    if one <= zero:
-        return 1.0 if value >= one else 0.0
-    return min(1.0, max(0.0, (value - zero) / (one - zero)))
-
-
 def _extractor_params(query: SensorQuery, defaults: Mapping[str, Any]) -> dict[str, Any]:
     """``query.params`` over ``defaults``, each checked; ValueError naming the first bad one."""
     given = query.params if isinstance(query.params, Mapping) else {}
@@ -584,7 +550,7 @@ def vertical_edges(query: SensorQuery) -> Extraction:
         _column_profiles(gray, p["max_tilt"], strips), background, p["min_prominence"], p["lines"]
     )
     strength = float(np.quantile(per_strip, p["quantile"]))
-    confidence = _ramp(std, p["min_std"], p["full_std"])
+    confidence = unit_ramp(std, p["min_std"], p["full_std"])
     feature.update(strength=round(strength, 3), strips=[round(float(v), 2) for v in per_strip],
                    confidence=round(confidence, 3))
     belief, words = ramp_belief(strength, p["low"], p["high"], p["max_support"], p["max_against"], confidence)
@@ -688,7 +654,7 @@ def red_region(query: SensorQuery) -> Extraction:
     plausible = [r for r in regions if r["plausible"]]
     best = plausible[0] if plausible else None
     area = best["area"] if best else 0.0
-    confidence = _ramp(std, p["min_std"], p["full_std"])
+    confidence = unit_ramp(std, p["min_std"], p["full_std"])
     feature: dict[str, Any] = {
         "area": area, "regions": len(plausible),
         "red_fraction": round(red_fraction, 5),

@@ -78,7 +78,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensormodule import Extraction, Finding, SensorQuery
+from sfxeh.sensormodule import Extraction, Finding, SensorQuery, ramp_belief, unit_ramp
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0
@@ -376,39 +376,6 @@ CORNERNESS_DEFAULTS: dict[str, Any] = {
 }
 
 
-def ramp_belief(
-    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
-) -> tuple[tuple[float, float, float], str]:
-    """The feature -> belief mapping of this module: a piecewise-linear ramp (as in camera.py).
-
-    With ``mid = (low + high) / 2``: at or above ``high`` support ``max_support``; at or below
-    ``low`` against ``max_against``; support rises linearly from 0 between ``mid`` and ``high``,
-    against falls linearly to 0 between ``low`` and ``mid``, so a feature near ``mid`` is all
-    dontknow.  The data-quality ``confidence`` in [0, 1] then scales support and against and the
-    mass it takes goes to dontknow.  Returns ((support, against, dontknow), the same in words).
-    """
-    mid = (low + high) / 2
-    if value >= mid:
-        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
-    else:
-        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
-    support, against = round(support * confidence, 4), round(against * confidence, 4)
-    belief = (support, against, round(1.0 - support - against, 4))
-    words = (
-        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
-        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
-        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
-    )
-    return belief, words
-
-
-def _unit(value: float, zero: float, one: float) -> float:
-    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
-    if one <= zero:
-        return 1.0 if value >= one else 0.0
-    return min(1.0, max(0.0, (value - zero) / (one - zero)))
-
-
 def _cornerness_params(params: object, n_transducers: int) -> tuple[dict[str, Any], np.ndarray]:
     """The parameters over their defaults, and each transducer's bearing (radians)."""
     given = params if isinstance(params, Mapping) else {}
@@ -617,7 +584,7 @@ def cornerness(query: SensorQuery) -> Extraction:
     coverage = on_walls / order.size if order.size else 0.0
     corner = _corner(points, walls, p)
     value = corner["quality"] if corner else 0.0
-    confidence = _unit(order.size, p["min_valid"], p["full_valid"]) * _unit(
+    confidence = unit_ramp(order.size, p["min_valid"], p["full_valid"]) * unit_ramp(
         coverage, p["min_coverage"], p["full_coverage"]
     )
     described = []

@@ -214,6 +214,16 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     percept = (kb.percept_label or data["percept"]) if kb is not None else data["percept"]
     title = data.get("name") or data.get("scenario") or data["percept"]
     lines.append(f"== {title}")
+    extracted = {s: b for s, b in (data.get("beliefs") or {}).items()
+                 if b.get("source") == "extracted"}
+    if extracted:
+        lines.append("Beliefs from sensor data")
+        for sensor, entry in extracted.items():
+            label = kb.sensors[sensor].label if kb is not None and sensor in kb.sensors else sensor
+            detail = entry.get("error") or entry.get("mapping") or ""
+            lines.append(f"  {label} ({entry.get('extractor')}): {_belief_line(entry['belief'])}")
+            if detail:
+                lines.append(f"    {detail}")
     lines.append("SFX execution")
     _execution_text(lines, data["execution"], kb, percept)
     rounds = data["rounds"] or ([data["trace"]] if data.get("trace") else [])

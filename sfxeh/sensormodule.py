@@ -88,6 +88,40 @@ class Extraction:
     mapping: str = ""
 
 
+def ramp_belief(
+    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
+) -> tuple[tuple[float, float, float], str]:
+    """The feature -> belief mapping shared by the sensor modules' extractors: a piecewise-linear ramp.
+
+    With ``mid = (low + high) / 2``: a feature at or above ``high`` gives support ``max_support``;
+    at or below ``low`` against ``max_against``; between ``mid`` and ``high`` support rises linearly
+    from 0, between ``low`` and ``mid`` against falls linearly to 0, so a feature near ``mid`` (the
+    data cannot tell) is all dontknow.  Then the data-quality ``confidence`` in [0, 1] scales
+    support and against, and the mass it takes goes to dontknow: poor data never invents support
+    or against.  Returns ((support, against, dontknow), the same in words with the numbers).
+    """
+    mid = (low + high) / 2
+    if value >= mid:
+        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
+    else:
+        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
+    support, against = round(support * confidence, 4), round(against * confidence, 4)
+    belief = (support, against, round(1.0 - support - against, 4))
+    words = (
+        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
+        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
+        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
+    )
+    return belief, words
+
+
+def unit_ramp(value: float, zero: float, one: float) -> float:
+    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
+    if one <= zero:
+        return 1.0 if value >= one else 0.0
+    return min(1.0, max(0.0, (value - zero) / (one - zero)))
+
+
 SensorFunction = Callable[[SensorQuery], Finding]
 ExtractorFunction = Callable[[SensorQuery], Extraction]
 
@@ -201,7 +235,7 @@ def call(function: Callable[[SensorQuery], Any], query: SensorQuery,
     return result
 
 
-__all__ = ["FINDINGS", "Extraction", "ExtractorFunction", "Finding", "SensorFunction", "SensorQuery", "call", "resolve", "sensor_roots"]
+__all__ = ["FINDINGS", "Extraction", "ExtractorFunction", "Finding", "SensorFunction", "ramp_belief", "unit_ramp", "SensorQuery", "call", "resolve", "sensor_roots"]
 
 
 class Runner:

@@ -12,17 +12,20 @@ sensors:
     data: ranges
     selftest: true
     backups: [laser]              # replacement when the ring malfunctions (beyond the paper)
+    extractor: {function: ultrasonics:cornerness}   # belief from a ring scan, when none is entered
   - id: bw_camera
     type: bw_camera
     label: Black and White Camera
     observes: vertical_edges
     data: image
     backups: [ir_camera]          # sees the door frame's edges in the dark
+    extractor: {function: camera:vertical_edges}    # no auto-gain: edges fade in dim light
   - id: color_camera
     type: color_camera
     label: Color Camera
     observes: color
     data: image
+    extractor: {function: camera:red_region}        # the camcorder's auto-gain runs first
   # The ring split into two like sensors (front-left and front-right arcs), for plans that
   # can drop one arc and keep the other.
   - id: sonar_left
@@ -31,20 +34,24 @@ sensors:
     observes: cornerness
     data: ranges
     group: sonar_arcs
+    extractor: {function: ultrasonics:cornerness, params: {span: [-0.5, 89.5]}}
   - id: sonar_right
     type: sonar
     label: Right Sonar Arc
     observes: cornerness
     data: ranges
     group: sonar_arcs
+    extractor: {function: ultrasonics:cornerness, params: {span: [-90.5, -0.5]}}
   # Backups: not in any plan of the strategy, attached by the replace scheme.
   - id: ir_camera
     type: ir_camera
     label: Infrared Camera
     observes: vertical_edges
     data: image
+    extractor: {function: camera:vertical_edges}
   - id: laser
     type: laser
     label: Laser Range Finder
     observes: cornerness
     data: ranges
+    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}

@@ -447,7 +447,9 @@ def test_local_sensor_modules_take_precedence(tmp_path):
         "from sfxeh.sensormodule import Finding\n\n"
         "def intensity_challenge(query):\n"
         "    return Finding('denied', reason='local challenge')\n\n"
-        "def diagnostic(query):\n    return Finding('denied', reason='local diagnostic')\n"))
+        "def diagnostic(query):\n    return Finding('denied', reason='local diagnostic')\n\n"
+        "def vertical_edges(query):\n    return None\n\n"
+        "def red_region(query):\n    return None\n"))
     kb = load_knowledge(root)
     local = (root / "sensors" / "camera.py").resolve()
     challenge = kb.preconditions["light_intensity"].function

@@ -500,8 +500,16 @@ def traces_for_seed() -> dict[str, Any]:
         result = runner.sfxeh(case)
         out["traces"][f"paper/{kind}"] = trace_json(result)
         out["fired"][f"paper/{kind}"] = [list(rd.classification.fired) for rd in result.rounds]
+    out["time_dependent"] = []
     for sc in scenarios:
-        result = ExceptionHandler(sc.kb).handle(sc.plan, sc.beliefs, sc.world)
+        handler = ExceptionHandler(sc.kb)
+        result = handler.handle(sc.plan, sc.beliefs, sc.world)
+        again = handler.handle(sc.plan, sc.beliefs, sc.world)
+        if trace_json(again) != trace_json(result):
+            # A test that times out or a handling deadline: the trace depends on the clock, so
+            # it cannot be compared across seeds.
+            out["time_dependent"].append(sc.path.name)
+            continue
         out["traces"][sc.path.name] = trace_json(result)
         out["fired"][sc.path.name] = [list(rd.classification.fired) for rd in result.rounds]
     return out
@@ -515,14 +523,17 @@ def hash_seeds(seeds: tuple[str, ...], extra: list[str]) -> dict[str, Any]:
                               capture_output=True, text=True, check=True)
         runs[seed] = json.loads(proc.stdout)
     first = runs[seeds[0]]
+    skipped = sorted({k for r in runs.values() for k in r["time_dependent"]})
     for seed in seeds[1:]:
         for key, trace in first["traces"].items():
+            if key in skipped:
+                continue
             assert runs[seed]["traces"][key] == trace, (
                 f"trace of {key} differs between PYTHONHASHSEED={seeds[0]} and {seed}")
     fired_same = {key: all(runs[s]["fired"][key] == first["fired"][key] for s in seeds)
-                  for key in first["fired"]}
-    return {"seeds": list(seeds), "cases": len(first["traces"]), "traces_identical": True,
-            "fired_order_identical": fired_same}
+                  for key in first["fired"] if key not in skipped}
+    return {"seeds": list(seeds), "cases": len(fired_same), "traces_identical": True,
+            "fired_order_identical": fired_same, "time_dependent_not_compared": skipped}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -916,6 +927,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     def log(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
+    def save() -> None:  # after every section, so a failure later keeps what was measured
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "handler.json").write_text(json.dumps(results, indent=1))
+
     sizes = tuple(args.sizes) if args.sizes is not None else (10, 30, 100) if quick else SIZES
     seconds = args.seconds if args.seconds is not None else (0.15 if quick else 1.0)
     min_reps, max_reps = (3, 200) if quick else (5, 3000)
@@ -936,32 +951,38 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed)
         log(f"  {results['agreement']['total']} cases agree: {results['agreement']['cases']}"
             f" ({time.perf_counter() - started:.0f} s)")
+        save()
     if "latency" not in args.skip:
         log("latency ...")
         results["latency"] = latency(suites, seconds, min_reps, max_reps, log)
         results["growth_exponent_30_to_max"] = slopes(results["latency"])
         results["pool_overhead"] = pool_overhead(5000)
+        save()
     if "build" not in args.skip:
         log(f"engine build and reset ... ({time.perf_counter() - started:.0f} s)")
         results["build_reset"] = build_reset(suites, 6 if quick else 20)
+        save()
     if "experta" not in args.skip:
         log(f"experta costs: strategy, watch, hash seeds, Rete census ... "
             f"({time.perf_counter() - started:.0f} s)")
         chosen = [paper] + [s for s in generated if s.bodies in (10, 100)]
         results["strategy"] = strategy_cost(chosen, seconds, min_reps, max_reps)
         results["watch"] = watch_cost(paper, seconds, min_reps, max_reps)
+        save()
         results["hash_seeds"] = hash_seeds(("0", "1", "4242"), extra)
         hundred = next((s for s in generated if s.bodies == 100), generated[-1])
         results["rete"] = [rete_census(paper, "high_conflict", 20),
                            rete_census(paper, "missing_data", 20),
                            rete_census(hundred, "high_conflict", 2),
                            rete_census(hundred, "missing_data", 3)]
+        save()
     if "profile" not in args.skip:
         log(f"profiles ... ({time.perf_counter() - started:.0f} s)")
         hundred = next((s for s in generated if s.bodies == 100), generated[-1])
         results["profiles"] = [profile(paper, "high_conflict", 60 if quick else 300, True),
                                profile(hundred, "high_conflict", 2 if quick else 5, True),
                                profile(hundred, "missing_data", 5 if quick else 20, False)]
+        save()
     if "soak" not in args.skip:
         log(f"memory soak: up to {soak_count} exceptions, at most {soak_seconds} s ... "
             f"({time.perf_counter() - started:.0f} s)")

@@ -1,12 +1,12 @@
-"""The one entry point for sfxeh's benchmarks: handler latency, Dempster, sensor modules.
+"""The one entry point for sfxeh's benchmarks: handler latency, then every other bench_*.py.
 
     python benchmarks/run_all.py [--quick] [--at REV] [--out DIR] [--handler-only] [-- ARGS...]
 
 * ``bench_handler.py`` (handler latency against the plain-Python and CLIPS references, experta's
   costs, profiles, memory soak) writes ``DIR/handler.json`` and prints the latency table;
 * this script then draws ``DIR/handler_latency.png`` (median time against bodies of evidence);
-* ``bench_dempster.py`` and ``bench_sensors.py`` run last, on the working tree's sfxeh
-  (``--handler-only`` leaves them out).
+* every other ``bench_*.py`` (Dempster combination, sensor modules, feature extractors) runs
+  last, on the working tree's sfxeh (``--handler-only`` leaves them out).
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -93,7 +93,7 @@ def main() -> int:
     parser.add_argument("--at", metavar="REV", help="benchmark sfxeh as committed at REV")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--handler-only", action="store_true",
-                        help="leave the Dempster and sensor-module benchmarks out")
+                        help="leave the other bench_*.py scripts out")
     args = parser.parse_args(argv)
 
     started = time.perf_counter()
@@ -118,14 +118,18 @@ def main() -> int:
             print("matplotlib is not installed: no plot (pip install '.[bench]')", file=sys.stderr)
 
     if not args.handler_only:
-        others = [[sys.executable, str(HERE / "bench_dempster.py")],
-                  [sys.executable, str(HERE / "bench_sensors.py")]]
-        if args.quick:
-            others[0] += ["--seconds", "0.1", "--checks", "10"]
-            others[1] += ["--repeat", "20"]
-        for command in others:
-            if Path(command[1]).exists():
-                subprocess.run(command, check=True)
+        # Every other bench_*.py, on the working tree's sfxeh; --quick shortens the known ones.
+        quick_args = {"bench_dempster.py": ["--seconds", "0.1", "--checks", "10"],
+                      "bench_sensors.py": ["--repeat", "20"],
+                      "bench_extractors.py": ["--repeat", "20"]}
+        for script in sorted(HERE.glob("bench_*.py")):
+            if script.name == "bench_handler.py":
+                continue
+            command = [sys.executable, str(script)]
+            if args.quick:
+                command += quick_args.get(script.name, [])
+            print(f"== {script.name}", file=sys.stderr, flush=True)
+            subprocess.run(command, check=True)
     print(f"all benchmarks done in {time.perf_counter() - started:.0f} s", file=sys.stderr)
     return 0
 

@@ -377,8 +377,8 @@ REFERENCE = {
                                 "    type: laser\n    label: Right Sonar Arc"),
     ("sensors.yaml", "backups"): ("backups: [laser]", "backups: [lidar]"),
     ("sensors.yaml", "budget"): ("    backups: [laser]", "    backups: [laser]\n    budget: 0"),
-    ("sensors.yaml", "extractor"): ("    backups: [laser]",
-                                    "    backups: [laser]\n    extractor: ultrasonics:corner"),
+    ("sensors.yaml", "extractor"): ("extractor: {function: ultrasonics:cornerness}",
+                                    "extractor: ultrasonics:cornerness"),
     ("preconditions.yaml", "preconditions"): ("preconditions:\n", "precondition:\n"),
     ("preconditions.yaml", "id"): ("  - id: light_intensity", "  - name: light_intensity"),
     ("preconditions.yaml", "attribute"): (

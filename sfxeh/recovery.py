@@ -326,6 +326,15 @@ class _Recoverer:
             if backup in plan.sensors or backup in used:
                 reasons.append(f"{backup} is already in the plan")
                 continue
+            body = plan.body_of(sensor)
+            others = [s for s in (body.sensors if body else ()) if s != sensor]
+            description = self.kb.sensors[backup].observes
+            mixed = [s for s in others if self.kb.sensors[s].type != self.kb.sensors[backup].type]
+            if body is not None and description == body.description and mixed:
+                reasons.append(f"{backup} (type {self.kb.sensors[backup].type}) would join the "
+                               f"like sensors {others} of {body.description}, which are of "
+                               "another type")
+                continue
             violated = [p.id for p in self.kb.preconditions_of(backup)
                         if self.environment.get(p.id) == "violated"]
             if violated:
@@ -356,7 +365,8 @@ class _Recoverer:
                      if s not in self.out_of_service]
         selection = self.kb.strategy.select(available, self.environment,
                                             exclude=(self.plan.id, working.id),
-                                            extra=self.remembered.plans)
+                                            extra=self.remembered.plans,
+                                            out_of_service=self.out_of_service)
         self.selection = selection
         if selection.plan is None:
             refusals = "; ".join(f"{pid}: {why}" for pid, why in selection.refused)

@@ -89,14 +89,24 @@ class SensingStrategy:
         environment: Mapping[str, str],
         exclude: Iterable[str] = (),
         extra: Iterable[StrategyEntry] = (),
+        out_of_service: Iterable[str] = (),
     ) -> Selection:
-        """The first plan (declaration order, then ``extra`` candidates) whose conditions hold."""
+        """The first plan (declaration order, then ``extra`` candidates) whose conditions hold.
+
+        A plan that uses an ``out_of_service`` sensor is refused even when its activation mask
+        does not name that sensor (recovery must never bring a failed sensor back).
+        """
         available_mask = self.mask(available)
         skip = set(exclude)
+        broken = set(out_of_service)
         refused: list[tuple[str, str]] = []
         for entry in (*self.entries, *extra):
             if entry.plan.id in skip:
                 refused.append((entry.plan.id, "excluded"))
+                continue
+            unusable = [s for s in entry.plan.sensors if s in broken]
+            if unusable:
+                refused.append((entry.plan.id, f"uses out-of-service {', '.join(unusable)}"))
                 continue
             why = entry.activation.unmet(available_mask, environment)
             if not why:

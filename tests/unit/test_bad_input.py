@@ -467,11 +467,11 @@ def test_only_functions_a_sensor_module_defines_resolve_not_what_it_imports(
 def test_extractor_references_outside_the_roots_are_check_errors(
         tmp_path: Path, reference: str, fragment: str) -> None:
     root = copy_kb(tmp_path)
-    edit(root, "sensors.yaml", "    data: image\n    backups: [ir_camera]",
-         f"    data: image\n    extractor: {{function: '{reference}'}}\n    backups: [ir_camera]")
+    edit(root, "sensors.yaml", "    extractor: {function: camera:vertical_edges}    #",
+         f"    extractor: {{function: '{reference}'}}    #")
     result = CliRunner().invoke(main, ["check", str(root)])
     assert result.exit_code == EXIT_INPUT
-    line = line_no(root, "sensors.yaml", "extractor:")
+    line = line_no(root, "sensors.yaml", f"    extractor: {{function: '{reference}'}}")
     assert f"error: {root / 'sensors.yaml'}:{line}: " in result.stdout, result.stdout
     assert fragment in result.stdout
 

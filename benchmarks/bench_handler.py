@@ -896,7 +896,7 @@ def markdown(results: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="fewer sizes, runs and cases (~1 min)")
+    parser.add_argument("--quick", action="store_true", help="fewer sizes, runs and cases (a few minutes)")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     parser.add_argument("--sfxeh", type=Path, help="import sfxeh from this folder (a patched copy)")
     parser.add_argument("--seconds", type=float, help="time budget per latency cell")

@@ -11,7 +11,7 @@
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
 after ``--`` go to bench_handler.py unchanged.  A full run takes about ten minutes on two cores,
-``--quick`` about one.
+``--quick`` two to four (the machine is often shared).
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def main() -> int:
         cut = argv.index("--")
         argv, passthrough = argv[:cut], argv[cut + 1:]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="a short run (about a minute)")
+    parser.add_argument("--quick", action="store_true", help="a short run (a few minutes)")
     parser.add_argument("--at", metavar="REV", help="benchmark sfxeh as committed at REV")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--handler-only", action="store_true",

@@ -113,6 +113,8 @@ def combine(beliefs: Iterable[Belief]) -> Combination:
     rows = [b.as_tuple() for b in beliefs]
     if not rows:
         return Combination(Belief.vacuous(), 0.0, 0.0)
+    if len(rows) == 1:  # one body (the usual single-sensor one): nothing to combine
+        return Combination(Belief(*rows[0]), 0.0, 0.0)
     return combine_array(np.asarray(rows, dtype=float))
 
 

@@ -20,11 +20,15 @@ matters is made explicit: phases by salience, the test list by ``rank``, results
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
 from . import facts as F
-from .compat import AS, FORALL, MATCH, NOT, L, KnowledgeEngine, PlainDepthStrategy, Rule
+from .compat import (
+    AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, PlainDepthStrategy, Rule,
+    TypedReteMatcher,
+)
 from .ehks import EHKS
 from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from .sensormodule import Finding, Runner, SensorQuery
@@ -78,16 +82,18 @@ class Classification:
     fired: tuple[str, ...] = field(default=(), repr=False)
 
 
-class _Base(KnowledgeEngine):
+class _Base(FastEngineMixin, KnowledgeEngine):
     """State and helpers shared by the rule mixins (no rules here)."""
 
     __strategy__ = PlainDepthStrategy
+    __matcher__ = TypedReteMatcher
     kb: KnowledgeBase
 
     def __init__(self) -> None:
         super().__init__()
         # One runner per engine: a slow test of one perceptual process never queues another's.
         self._runner = Runner()
+        weakref.finalize(self, self._runner.close)  # the runner's thread ends with its engine
         self._begin(None, World(), float("inf"))
 
     def _begin(self, ehks: EHKS | None, world: World, deadline_at: float,

@@ -27,6 +27,7 @@ import difflib
 import hashlib
 import math
 import os
+from functools import cached_property
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -213,11 +214,11 @@ class KnowledgeBase:
     def preconditions_of(self, sensor_id: str) -> tuple[Precondition, ...]:
         return tuple(p for p in self.preconditions.values() if sensor_id in p.expected)
 
-    @property
+    @cached_property
     def bits(self) -> Mapping[str, int]:
         return MappingProxyType({s.id: s.bit for s in self.sensors.values()})
 
-    @property
+    @cached_property
     def types(self) -> Mapping[str, str]:
         return MappingProxyType({s.id: s.type for s in self.sensors.values()})
 

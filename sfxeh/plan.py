@@ -8,6 +8,7 @@ replaced when a whole recovery succeeds.
 
 from __future__ import annotations
 
+from functools import cached_property
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Mapping
 
@@ -44,11 +45,11 @@ class SensingPlan:
     graph: tuple[tuple[str, tuple[str, ...]], ...]
     thresholds: Thresholds = field(default_factory=Thresholds)
 
-    @property
+    @cached_property
     def bodies(self) -> tuple[Body, ...]:
         return _bodies(self.percept, dict(self.graph))
 
-    @property
+    @cached_property
     def sensors(self) -> tuple[str, ...]:
         seen: dict[str, None] = {}
         for body in self.bodies:

@@ -267,6 +267,11 @@ class Runner:
         threading.Thread(target=loop, name="sfxeh-test", daemon=True).start()
         return inbox
 
+    def close(self) -> None:
+        """Let the runner's thread end once it is idle."""
+        with self._lock:
+            self._inbox.put(None)
+
     def run(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
             budget: float | None, expected: type = Finding) -> tuple[Any, bool]:
         """Run a test within ``budget`` seconds: (finding, timed_out); no budget runs it inline."""

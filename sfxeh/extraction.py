@@ -71,15 +71,20 @@ def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget
         reason = getattr(result, "reason", "") if result is not None else ""
         what = f"returned {type(result).__name__}, not an Extraction"
         return ExtractedBelief(sensor, vacuous, reference, error=reason or what)
+    feature = dict(result.feature) if isinstance(result.feature, Mapping) else {}
+    mapping = result.mapping if isinstance(result.mapping, str) else ""
+    if not isinstance(result.feature, Mapping):
+        return ExtractedBelief(sensor, vacuous, reference, {}, mapping,
+                               error=f"feature is {type(result.feature).__name__}, not a mapping")
     try:
         values = [float(v) for v in result.belief]
         if any(not math.isfinite(v) for v in values):
             raise BeliefError(f"belief {values} is not finite")
         belief = Belief.of(values, sensor)
-    except (BeliefError, TypeError, ValueError) as exc:
-        return ExtractedBelief(sensor, vacuous, reference, dict(result.feature), result.mapping,
+    except (BeliefError, TypeError, ValueError, OverflowError) as exc:
+        return ExtractedBelief(sensor, vacuous, reference, feature, mapping,
                                error=f"not a mass function: {exc}")
-    return ExtractedBelief(sensor, belief, reference, dict(result.feature), result.mapping)
+    return ExtractedBelief(sensor, belief, reference, feature, mapping)
 
 
 __all__ = ["ExtractedBelief", "extract_beliefs", "has_data"]

@@ -138,6 +138,10 @@ MODULE = textwrap.dedent('''\
         if variant == 2:
             return Extraction((float("nan"), 0.0, 1.0))
         return Extraction((0.9, 0.9, 0.9), {"sum": 2.7})
+
+
+    def extract_odd_result(query):  # not drawn by the generator: see test_an_extractor_...
+        return Extraction((0.5, 0.5, 0.0), feature=5)
 ''')
 
 
@@ -648,9 +652,10 @@ def test_a_hand_made_knowledge_base_in_the_generators_shape_recovers() -> None:
     assert_plan_is_valid(scenario, result.final_plan)
 
 
-#: The two ways found so far in which a valid knowledge base makes the handler repair into a plan
-#: the knowledge loader would refuse; sfxeh/recovery.py and sfxeh/strategy.py, not these tests.
-#: When one of them is fixed, its test passes, strict xfail fails it, and the mark can go.
+#: Bugs these tests found in modules they do not change: two ways in which a valid knowledge
+#: base makes the handler repair into a plan the knowledge loader would refuse (sfxeh/recovery.py,
+#: sfxeh/strategy.py).  When one is fixed its test passes, strict xfail fails it, and the mark
+#: can go.
 KNOWN = "known bug (see the test's docstring); not fixed here: recovery/strategy are not ours"
 
 
@@ -696,3 +701,16 @@ def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:
     assert rnd.recovery.action == "new_plan" and "s0" in rnd.recovery.unavailable
     assert not set(rnd.recovery.plan_after.sensors) & set(rnd.recovery.unavailable), \
         rnd.recovery.plan_after.sensors
+
+
+def test_an_extractor_returning_an_odd_extraction_gives_total_ignorance_not_a_crash() -> None:
+    """An extractor's ``Extraction`` whose ``feature`` is not a mapping (here 5) made
+    ``extraction._belief_of`` raise TypeError, outside its guard, and the scenario load crash
+    (found by these tests, fixed in sfxeh/extraction.py): a faulty extractor gives total
+    ignorance with the reason, as a raising one does."""
+    scenario = hand_made(
+        [{"id": "s0", "type": "alpha", "observes": "d0",
+          "extractor": {"function": "world:extract_odd_result"}}],
+        [{"id": "plan0", "graph": {PERCEPT: ["d0"], "d0": ["s0"]}}],
+        [{"cause": "sensor_malfunction", "scheme": "prune"}], {"s0": 4.0}, {})
+    assert scenario.beliefs["s0"].dontknow == 1.0

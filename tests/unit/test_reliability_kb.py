@@ -652,19 +652,15 @@ def test_a_hand_made_knowledge_base_in_the_generators_shape_recovers() -> None:
     assert_plan_is_valid(scenario, result.final_plan)
 
 
-#: Bugs these tests found in modules they do not change: two ways in which a valid knowledge
-#: base makes the handler repair into a plan the knowledge loader would refuse (sfxeh/recovery.py,
-#: sfxeh/strategy.py).  When one is fixed its test passes, strict xfail fails it, and the mark
-#: can go.
-KNOWN = "known bug (see the test's docstring); not fixed here: recovery/strategy are not ours"
+# Regression tests for two ways a valid knowledge base used to make the handler repair into a
+# plan the knowledge loader would refuse (found by the random knowledge bases above; fixed in
+# sfxeh/recovery.py and sfxeh/strategy.py).
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN)
 def test_replacing_one_of_a_set_of_like_sensors_keeps_the_body_of_one_type() -> None:
     """s0 and s1 are like sensors (type alpha) of d0; s0's backup s2 observes d0 but is of type
-    beta.  ``replace`` prunes s0 and attaches s2 to d0's body, which then mixes alpha and beta:
-    pre-processing combines them as like sensors, and the loader refuses such a body in a
-    declared plan ("like sensors must share one type")."""
+    beta.  ``replace`` used to prune s0 and attach s2 to d0's body, mixing alpha and beta; the
+    backup is now refused with the reason, and no scheme being left the planner is alerted."""
     scenario = hand_made(
         [{"id": "s0", "type": "alpha", "observes": "d0", "group": "g", "backups": ["s2"]},
          {"id": "s1", "type": "alpha", "observes": "d0", "group": "g"},
@@ -675,16 +671,18 @@ def test_replacing_one_of_a_set_of_like_sensors_keeps_the_body_of_one_type() -> 
         {"s0": 9.5, "s1": 4.0, "s2": 4.0, "s3": 4.0},
         {"s0": [0, 1, 0], "s1": [0.8, 0.1, 0.1], "s2": [0.8, 0.1, 0.1], "s3": [0.8, 0.1, 0.1]})
     result = _handle(scenario)
-    assert result.rounds[0].recovery.action == "replace"  # the situation is the one described
+    recovery = result.rounds[0].recovery
+    assert recovery.action != "replace"
+    replace_candidate = next(c for c in recovery.candidates
+                             if dict(c.schemes).get("sensor_malfunction:s0") == "replace")
+    assert not replace_candidate.applicable and "another type" in replace_candidate.why
     assert_plan_is_valid(scenario, result.final_plan)
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN)
 def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:
     """Plan q uses s0 but its activation requires only s2 (a warning in check).  s0 is diagnosed
-    as malfunctioning and put out of service; ``new_plan`` (choose: first) selects q, because plan
-    selection compares the activation mask with the available sensors, not the plan's own
-    sensors, and the malfunctioning s0 is back in the plan in force."""
+    as malfunctioning and put out of service; plan selection used to pick q anyway (it compared
+    only the activation mask with the available sensors).  q is now refused for using s0."""
     scenario = hand_made(
         [{"id": "s0", "type": "alpha", "observes": "d0"},
          {"id": "s1", "type": "beta", "observes": "d1"},
@@ -698,9 +696,9 @@ def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:
         choose="first", max_rounds=1)
     result = _handle(scenario)
     (rnd,) = result.rounds
-    assert rnd.recovery.action == "new_plan" and "s0" in rnd.recovery.unavailable
-    assert not set(rnd.recovery.plan_after.sensors) & set(rnd.recovery.unavailable), \
-        rnd.recovery.plan_after.sensors
+    assert "s0" in rnd.recovery.unavailable
+    assert rnd.recovery.action == "alert_planner" and rnd.recovery.plan_after is None
+    assert "q: uses out-of-service s0" in (result.alert or ""), result.alert
 
 
 def test_an_extractor_returning_an_odd_extraction_gives_total_ignorance_not_a_crash() -> None:

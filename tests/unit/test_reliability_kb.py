@@ -288,10 +288,10 @@ def knowledge_bases(draw: st.DrawFn) -> dict[str, Any]:
         used = [s for d in graph[PERCEPT] for s in graph[d]]
         plan: dict[str, Any] = {"id": f"plan{index}", "graph": graph}
         activation: dict[str, Any] = {}
-        if draw(st.booleans()):  # every sensor the plan uses, and maybe more: an activation
-            # requiring fewer is a warning in check and lets a new plan bring back a failed
-            # sensor (see test_a_new_plan_never_brings_back_the_sensor_that_failed)
-            activation["sensors"] = sorted(set(used) | set(_subset(draw, ids, 0, 1)))
+        if draw(st.booleans()):  # every sensor the plan uses, and maybe more; now and then
+            # fewer (a warning in check; see test_a_new_plan_never_brings_back_the_sensor_...)
+            required = (_subset(draw, used, 1) if draw(mostly(False, True)) else used)
+            activation["sensors"] = sorted(set(required) | set(_subset(draw, ids, 0, 1)))
         if pre_ids and draw(st.integers(0, 2)) == 0:
             activation["environment"] = {draw(st.sampled_from(pre_ids)): draw(
                 st.sampled_from(["ok", "violated"]))}

@@ -82,7 +82,8 @@ def _scenario_files(paths: Iterable[str]) -> list[Path]:
     return files
 
 
-def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
+def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
+             ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
     from .scenario import load_scenario
 
@@ -93,7 +94,7 @@ def _run_one(path: Path, handlers: dict[Any, Any]) -> tuple[dict[str, Any] | Non
     key = (scenario.kb.root, scenario.kb.termination, scenario.kb.choose)
     handler = handlers.get(key)
     if handler is None:
-        handler = handlers[key] = ExceptionHandler(scenario.kb, handlers.get("cases"))
+        handler = handlers[key] = ExceptionHandler(scenario.kb, cases)
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
@@ -128,9 +129,10 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
         sys.exit(EXIT_INPUT)
     handlers: dict[Any, Any] = {}
+    cases = None
     if learn or library:
         try:
-            handlers["cases"] = _open_library(library)
+            cases = _open_library(library)
         except SfxehError as error:
             click.echo(f"warning: {error}; running without memory", err=True)
     worst = EXIT_OK
@@ -139,7 +141,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     for number, path in enumerate(files, 1):
         if batch and not as_json:
             click.echo(f"[{number}/{len(files)}] {path}", err=True)
-        data, scenario, error = _run_one(path, handlers)
+        data, scenario, error = _run_one(path, handlers, cases)
         if error is not None:
             _report_error(error)
             worst = max(worst, exit_code_for(error))

@@ -139,7 +139,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         plan_sensors = self._ehks.plan.sensors if self._ehks else ()
         return build_query(self.kb, self._world, kind, target, plan_sensors)
 
-    def _run_test(self, test: Any, cursor: Any, phase: Any) -> None:
+    def _run_test(self, test: Any, cursor: Any) -> None:
         index, name, kind, target = test["index"], test["name"], test["kind"], test["target"]
         why = self._why(index)
         now = time.monotonic()
@@ -380,10 +380,10 @@ class TestRules:
 
     @Rule(F.Phase(name="test"), AS.cursor << F.Cursor(index=MATCH.i),
           AS.test << F.PlannedTest(index=MATCH.i, status="pending"),
-          NOT(F.DeadlineReached()), AS.phase << F.Phase(name="test"))
-    def run_next_test(self, cursor: Any, test: Any, phase: Any) -> None:
+          NOT(F.DeadlineReached()))
+    def run_next_test(self, cursor: Any, test: Any) -> None:
         self._note("run_next_test")
-        self._run_test(test, cursor, phase)
+        self._run_test(test, cursor)
 
     @Rule(AS.phase << F.Phase(name="test"), F.DeadlineReached(), salience=30)
     def stop_at_deadline(self, phase: Any) -> None:

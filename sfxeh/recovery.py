@@ -293,7 +293,7 @@ class _Recoverer:
             repaired = prune_sensor(repaired, sensor)
         if not repaired.bodies:
             return None, "removal would leave the plan with no body of evidence"
-        like = [s for s in targets if len((working.body_of(s) or _NoBody).sensors) > 1]
+        like = [s for s in targets if len(getattr(working.body_of(s), "sensors", ())) > 1]
         how = (f"prune {', '.join(targets)}" + (f" (one of a set of like sensors)" if like else ""))
         return repaired, how
 
@@ -397,10 +397,6 @@ class _Recoverer:
             )
 
         return min(usable, key=key)
-
-
-class _NoBody:
-    sensors: tuple[str, ...] = ()
 
 
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,

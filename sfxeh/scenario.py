@@ -18,7 +18,7 @@ import numpy as np
 
 from .belief import Belief
 from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
-from .extraction import ExtractedBelief, extract_beliefs
+from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .handler import ExceptionHandler, Result, with_choice, with_termination
 from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
@@ -129,14 +129,20 @@ def load_scenario(path: str | Path) -> Scenario:
     beliefs = _beliefs(out, data, kb, plan)
     world = _world(out, data, kb, path.parent)
     extracted: dict[str, ExtractedBelief] = {}
+    # Report a plan sensor with neither a belief nor an extractor and data even when other
+    # problems stop the extractors from running, so one run lists every mistake.
+    entered = set(data["beliefs"]) if isinstance(data.get("beliefs"), dict) else set()
     if not out.items:
         extracted = extract_beliefs(kb, world, [s for s in kb.sensors if s not in beliefs])
-        missing = [s for s in plan.sensors if s not in beliefs and s not in extracted]
-        if missing:
-            out.add(data.line_of("beliefs") if "beliefs" in data else data.line,
-                    f"no belief for sensor(s) {', '.join(missing)} of plan {plan.id!r}: give "
-                    "beliefs, or world data for sensors whose knowledge base declares an extractor")
         beliefs.update({s: e.belief for s, e in extracted.items()})
+    extractable = {s for s in plan.sensors
+                   if kb.sensors[s].extractor_function is not None and has_data(world, s)}
+    missing = [s for s in plan.sensors
+               if s not in entered and s not in extracted and s not in extractable]
+    if missing:
+        out.add(data.line_of("beliefs") if "beliefs" in data else data.line,
+                f"no belief for sensor(s) {', '.join(missing)} of plan {plan.id!r}: give "
+                "beliefs, or world data for sensors whose knowledge base declares an extractor")
     expect = data.get("expect")
     if expect is not None and not isinstance(expect, dict):
         out.add(data.line_of("expect"), "expect must be a mapping (a subset of the JSON result)")

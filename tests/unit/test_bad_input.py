@@ -482,3 +482,14 @@ def test_a_python_tag_in_a_scenario_runs_nothing(tmp_path: Path) -> None:
         "name: bad input", f"name: !!python/object/apply:os.system ['touch {marker}']"))
     assert_input_error(run(str(path)), path, 1, "YAML error", "no Python tags")
     assert not marker.exists()
+
+
+def test_a_missing_belief_is_reported_beside_other_mistakes(tmp_path: Path) -> None:
+    """A misspelt sensor used to hide the missing belief of the sensor it was meant to be."""
+    path = tmp_path / "typo.yaml"
+    path.write_text("knowledge: hallway_door\nbeliefs:\n  ultrasonics: [1, 0, 0]\n"
+                    "  bw_camara: [0, 1, 0]\n  color_camera: [1, 0, 0]\n")
+    result = CliRunner().invoke(main, ["run", str(path)])
+    assert result.exit_code == EXIT_INPUT
+    assert f"error: {path}:4: sensor 'bw_camara' in beliefs is not declared" in result.output
+    assert f"error: {path}:2: no belief for sensor(s) bw_camera of plan 'door'" in result.output

@@ -61,13 +61,18 @@ class EHKS:
             out.append(F.FailureKind(kind=kind))
             if kind != "high_conflict":  # a conflict involves every body, not the ones listed
                 out.extend(F.Error(kind=kind, sensor=s) for s in sensors)
+        depends: dict[str, list[str]] = {}
+        for pre in self.preconditions:
+            for s in pre.sensors:
+                depends.setdefault(s, []).append(pre.id)
         for body in self.bodies:
             out.append(F.BodyOfEvidence(sensor=body.sensor, type=body.type,
                                         description=body.description, index=body.index,
-                                        has_diagnostic=body.type in kb.diagnostics))
+                                        has_diagnostic=body.type in kb.diagnostics,
+                                        preconditions=tuple(depends.get(body.sensor, ()))))
         for index, pre in enumerate(self.preconditions):
-            out.append(F.PreconditionOrder(precondition=pre.id, index=index))
-            out.extend(F.Dependency(sensor=s, precondition=pre.id) for s in pre.sensors)
+            out.append(F.Precondition(id=pre.id, index=index, attribute=pre.attribute,
+                                      sensors=pre.sensors, uses=pre.uses))
             for j, user in enumerate(pre.uses):
                 out.append(F.ActiveUse(precondition=pre.id, sensor=user, index=j,
                                        has_diagnostic=kb.sensors[user].type in kb.diagnostics))

@@ -2,19 +2,24 @@
 
 One experta ``KnowledgeEngine`` class is built per knowledge base, *before* it is instantiated
 (experta collects rules from the class when the engine is created; rules added afterwards never
-fire).  Its rule sets are mixins, applied in the paper's order through a ``Phase`` fact:
+fire).  Its rule sets are mixins, one per step of the paper, and each step has its own band of
+salience, so a step's rules fire only once no rule of an earlier step can (the agenda is the
+control; there is no phase fact for every rule to join):
 
-``suspects``  identify suspect bodies of evidence (``SuspectRules``)
-``generate``  candidate hypotheses from the knowledge base (``build_hypothesis_rules``) and the
-              diagnostics that gate actively used sensors (``OrderingRules``)
-``order``     number the test list (``OrderingRules``)
-``test``      run the tests in order through the sensor modules (``TestRules``) until the
-              termination rule (``ExplainSuspectsTermination`` or ``PaperTermination``) says stop
-``classified`` return to step 1 or settle the cause (``ClassificationRules``)
-``recover``   pick a recovery case per cause (``build_recovery_rules``)
+``SuspectRules``              identify suspect bodies of evidence
+``build_hypothesis_rules``    candidate hypotheses, one rule per (failure kind, cause) of the
+                              knowledge base; ``OrderingRules`` adds the diagnostics that gate
+                              actively used sensors and numbers the test list
+``TestRules``                 run the tests in order through the sensor modules until the
+                              termination rule (``ExplainSuspectsTermination`` or
+                              ``PaperTermination``) says stop
+``ClassificationRules``       return to step 1, or assume an errant expectation
+``build_recovery_rules``      pick a recovery case per cause (``RecoveryRules``: none matched)
 
-Rules with equal salience fire in an order experta derives from hashes, so every place where order
-matters is made explicit: phases by salience, the test list by ``rank``, results by index.
+A round of generate-and-test starts with a ``Round`` fact; the test list is a Python list of the
+engine, and one ``Current`` fact moves along it.  Rules with equal salience fire in an order
+experta derives from fact recency, so every place where order matters is made explicit: steps by
+band, the test list by ``rank``, recovery cases by specificity then their place in the file.
 """
 
 from __future__ import annotations
@@ -34,8 +39,19 @@ from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeConditi
 from .sensormodule import Finding, Runner, SensorQuery
 from .world import World
 
-# Salience bands: within a phase, work first (>= 0), then the phase's exit (< 0).
-_EXIT = -100
+# Salience bands, one per step (higher fires first).  experta's depth strategy orders the agenda
+# by salience before anything else, so an activation of a later step waits, whenever it was
+# created, until no rule of an earlier step can fire.
+_SUSPECTS = 9_000_000
+_GENERATE = 8_000_000
+_ORDER = 7_000_000
+_STOP = 6_100_000          # termination and the deadline, checked before every test
+_SKIP = 6_000_000          # tests that need not or cannot run
+_TEST = 5_000_000
+_RETURN = 4_100_000        # back to step 1
+_CLASSIFY = 4_000_000      # errant expectation
+_RECOVER = 3_000_000       # recovery cases: + specificity band - place in the file
+_NO_CASE = 1_000_000
 
 OUTCOMES = ("confirmed", "denied", "inconclusive", "error", "timeout", "skipped")
 
@@ -102,7 +118,11 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._ehks = ehks
         self._world = world
         self._deadline_at = deadline_at
+        self._plan_sensors: frozenset[str] = frozenset(ehks.plan.sensors) if ehks else frozenset()
+        self._precondition_order: dict[str, int] = (
+            {p.id: i for i, p in enumerate(ehks.preconditions)} if ehks else {})
         self._tests: list[TestRecord] = []
+        # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
         self._suspects: dict[str, int] = {}
         self._causes: dict[str, dict[str, Any]] = {}
@@ -119,8 +139,26 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _note(self, rule: str) -> None:
         self._fired.append(rule)
 
-    def _set_phase(self, phase: Any, name: str, round_: int | None = None) -> None:
-        self.modify(phase, name=name, round=phase["round"] if round_ is None else round_)
+    def _suspect(self, sensor: str, round_: int, index: int, has_diagnostic: bool,
+                 preconditions: tuple[str, ...]) -> None:
+        self._suspects.setdefault(sensor, round_)
+        self.declare(F.Suspect(sensor=sensor, round=round_, index=index,
+                               has_diagnostic=has_diagnostic, preconditions=preconditions))
+
+    def _advance(self, current: Any) -> None:
+        """Move ``Current`` to the next listed test, or retract it past the end of the list."""
+        following = current["index"] + 1
+        entry = self._pending.get(following)
+        if entry is None:
+            self.retract(current)
+        else:
+            self.modify(current, index=following, name=entry[0], kind=entry[1], target=entry[2])
+
+    def _stop_testing(self, current: Any, reason: str) -> None:
+        """Record the listed tests not run (from ``Current`` on) and end the list."""
+        for index in range(current["index"], len(self._pending)):
+            self._record(index, "skipped", (), (), (), {}, reason, 0.0)
+        self.retract(current)
 
     def _add_cause(self, key: str, type_: str, sensors: tuple[str, ...], precondition: str,
                    sensor: str = "") -> None:
@@ -134,40 +172,34 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         else:
             entry["sensors"].extend(s for s in sensors if s not in entry["sensors"])
 
-    def _query(self, kind: str, target: str) -> tuple[Callable[[SensorQuery], Finding],
-                                                       SensorQuery, float]:
-        plan_sensors = self._ehks.plan.sensors if self._ehks else ()
-        return build_query(self.kb, self._world, kind, target, plan_sensors)
-
-    def _run_test(self, test: Any, cursor: Any) -> None:
-        index, name, kind, target = test["index"], test["name"], test["kind"], test["target"]
-        why = self._why(index)
+    def _run_test(self, current: Any) -> None:
+        index, kind, target = current["index"], current["kind"], current["target"]
         now = time.monotonic()
         if now >= self._deadline_at:
             self._deadline_reached = True
-            self._record(test, "skipped", (), (), (), {}, "the handling deadline was reached", why, 0.0)
-            self.modify(cursor, index=index + 1)
+            self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0)
+            self._advance(current)
             self.declare(F.DeadlineReached())
             return
-        function, query, budget = self._query(kind, target)
+        function, query, budget = build_query(self.kb, self._world, kind, target,
+                                              self._plan_sensors)
         budget = min(budget, max(self._deadline_at - now, 0.0))
         started = time.perf_counter()
         finding, timed_out = self._runner.run(function, query, budget)
         elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
-            self._record(test, "timeout", query.sensors, (), (), {},
-                         f"no answer within its budget of {budget:.3f} s", why, elapsed)
+            self._record(index, "timeout", query.sensors, (), (), {},
+                         f"no answer within its budget of {budget:.3f} s", elapsed)
             if kind == "diagnostic":
                 self.declare(F.Faulty(sensor=target))
         elif kind == "environment":
-            self._environment_outcome(test, query, finding, why, elapsed)
+            self._environment_outcome(index, target, query, finding, elapsed)
         else:
-            self._diagnostic_outcome(test, query, finding, why, elapsed)
-        self.modify(cursor, index=index + 1)
+            self._diagnostic_outcome(index, target, query, finding, elapsed)
+        self._advance(current)
 
-    def _environment_outcome(self, test: Any, query: SensorQuery, finding: Finding, why: str,
+    def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
-        target = test["target"]
         outcome = finding.outcome
         violators = tuple(s for s in query.sensors if s in finding.sensors)
         reason = finding.reason
@@ -175,8 +207,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             outcome, reason = "error", (f"confirmed a change but named none of the challenged "
                                         f"sensors {list(query.sensors)}: {finding.reason}")
         inconclusive = tuple(s for s in query.sensors if s in finding.inconclusive)
-        self._record(test, outcome, query.sensors, violators if outcome == "confirmed" else (),
-                     inconclusive, dict(finding.evidence), reason, why, elapsed)
+        self._record(index, outcome, query.sensors, violators if outcome == "confirmed" else (),
+                     inconclusive, dict(finding.evidence), reason, elapsed)
         if outcome == "confirmed":
             self.declare(F.EnvironmentChanged(precondition=target))
             for sensor in violators:
@@ -184,13 +216,11 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             self._add_cause(f"environmental_change:{target}", "environmental_change", violators,
                             target)
 
-    def _diagnostic_outcome(self, test: Any, query: SensorQuery, finding: Finding, why: str,
+    def _diagnostic_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                             elapsed: float) -> None:
-        target = test["target"]
         outcome = finding.outcome
-        self._record(test, outcome, query.sensors, (target,) if outcome == "confirmed" else (),
-                     tuple(finding.inconclusive), dict(finding.evidence), finding.reason, why,
-                     elapsed)
+        self._record(index, outcome, query.sensors, (target,) if outcome == "confirmed" else (),
+                     tuple(finding.inconclusive), dict(finding.evidence), finding.reason, elapsed)
         if outcome == "confirmed":
             self.declare(F.Faulty(sensor=target))
             self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,), "",
@@ -200,31 +230,29 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         elif outcome == "error":
             self.declare(F.Faulty(sensor=target))
 
-    def _record(self, test: Any, outcome: str, sensors: tuple[str, ...], implicated: tuple[str, ...],
-                inconclusive: tuple[str, ...], evidence: dict[str, Any], reason: str, why: str,
-                elapsed: float) -> None:
+    def _record(self, index: int, outcome: str, sensors: tuple[str, ...],
+                implicated: tuple[str, ...], inconclusive: tuple[str, ...],
+                evidence: dict[str, Any], reason: str, elapsed: float) -> None:
+        name, kind, target, why, round_ = self._pending[index]
         self._tests.append(TestRecord(
-            index=test["index"], name=test["name"], kind=test["kind"], target=test["target"],
-            sensors=sensors or self._default_sensors(test), outcome=outcome, implicated=implicated,
-            inconclusive=inconclusive, evidence=evidence, reason=reason, why=why,
-            round=self._pending.get(test["index"], ("", "", "", "", 1))[4],
-            elapsed_ms=round(elapsed, 3),
+            index=index, name=name, kind=kind, target=target,
+            sensors=sensors or self._default_sensors(kind, target), outcome=outcome,
+            implicated=implicated, inconclusive=inconclusive, evidence=evidence, reason=reason,
+            why=why, round=round_, elapsed_ms=round(elapsed, 3),
         ))
-        self.modify(test, status=outcome)
 
-    def _default_sensors(self, test: Any) -> tuple[str, ...]:
-        if test["kind"] == "diagnostic":
-            return (test["target"],)
-        pre = self.kb.preconditions[test["target"]]
-        plan_sensors = set(self._ehks.plan.sensors) if self._ehks else set()
-        return tuple(s for s in pre.sensors if s in plan_sensors)
+    def _default_sensors(self, kind: str, target: str) -> tuple[str, ...]:
+        if kind == "diagnostic":
+            return (target,)
+        pre = self.kb.preconditions[target]
+        return tuple(s for s in pre.sensors if s in self._plan_sensors)
 
 
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
                 plan_sensors: Iterable[str]) -> tuple[Callable[[SensorQuery], Finding],
                                                       SensorQuery, float]:
     """The sensor-module function, its query and its time budget for one test."""
-    in_plan = set(plan_sensors)
+    in_plan = plan_sensors if isinstance(plan_sensors, (set, frozenset)) else set(plan_sensors)
     if kind == "environment":
         pre = kb.preconditions[target]
         sensors = tuple(s for s in pre.sensors if s in in_plan)
@@ -258,56 +286,31 @@ def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
 class SuspectRules:
     """Step 1: identify suspect bodies of evidence."""
 
-    @Rule(F.Phase(name="suspects", round=1), F.Error(kind=~L("high_conflict"), sensor=MATCH.s))
-    def suspect_failed_body(self, s: str) -> None:
+    @Rule(F.Round(number=1), F.Error(kind=~L("high_conflict"), sensor=MATCH.s),
+          F.BodyOfEvidence(sensor=MATCH.s, index=MATCH.i, has_diagnostic=MATCH.d,
+                           preconditions=MATCH.ps), salience=_SUSPECTS)
+    def suspect_failed_body(self: _Base, s: str, i: int, d: bool, ps: tuple[str, ...]) -> None:
         """Missing or uncertain data: the body that reported it is the suspect."""
         self._note("suspect_failed_body")
-        self._suspects.setdefault(s, 1)
-        self.declare(F.Suspect(sensor=s, round=1))
+        self._suspect(s, 1, i, d, ps)
 
-    @Rule(F.Phase(name="suspects", round=1), F.FailureKind(kind="high_conflict"),
-          F.BodyOfEvidence(sensor=MATCH.s))
-    def suspect_every_body_on_conflict(self, s: str) -> None:
+    @Rule(F.Round(number=1), F.FailureKind(kind="high_conflict"),
+          F.BodyOfEvidence(sensor=MATCH.s, index=MATCH.i, has_diagnostic=MATCH.d,
+                           preconditions=MATCH.ps), salience=_SUSPECTS)
+    def suspect_every_body_on_conflict(self: _Base, s: str, i: int, d: bool,
+                                       ps: tuple[str, ...]) -> None:
         """High conflict: the culprit is not apparent, so every body is suspect."""
         self._note("suspect_every_body_on_conflict")
-        self._suspects.setdefault(s, 1)
-        self.declare(F.Suspect(sensor=s, round=1))
-
-    @Rule(F.Phase(name="suspects", round=MATCH.r), F.BodyOfEvidence(sensor=MATCH.s),
-          NOT(F.Suspect(sensor=MATCH.s)))
-    def widen_suspects(self, r: int, s: str) -> None:
-        """Back at step 1 with nothing confirmed: every body not yet suspected becomes suspect."""
-        if r == 1:
-            return
-        self._note("widen_suspects")
-        self._suspects.setdefault(s, r)
-        self.declare(F.Suspect(sensor=s, round=r))
-
-
-
-def _phase_exit(current: str, following: str, rule_name: str) -> Any:
-    """A rule that moves from ``current`` to ``following`` once no work rule of ``current`` fires."""
-
-    @Rule(AS.phase << F.Phase(name=current), salience=_EXIT)
-    def exit_phase(self: _Base, phase: Any) -> None:
-        self._note(rule_name)
-        self._set_phase(phase, following)
-
-    exit_phase.__name__ = rule_name
-    return exit_phase
-
-
-SuspectRules.suspects_identified = _phase_exit(  # type: ignore[attr-defined]
-    "suspects", "generate", "suspects_identified")
+        self._suspect(s, 1, i, d, ps)
 
 
 class OrderingRules:
     """Step 2, the order: environmental challenges first, diagnostics gate active sensors."""
 
-    @Rule(F.Phase(name="generate"),
-          F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank),
-          F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u, index=MATCH.j, has_diagnostic=True))
-    def diagnose_corroborating_sensor(self, p: str, rank: tuple, u: str, j: int) -> None:
+    @Rule(F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank),
+          F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u, index=MATCH.j, has_diagnostic=True),
+          salience=_GENERATE)
+    def diagnose_corroborating_sensor(self: _Base, p: str, rank: tuple, u: str, j: int) -> None:
         """A sensor used actively to test a hypothesis must pass its own diagnostic first."""
         self._note("diagnose_corroborating_sensor")
         self.declare(F.Hypothesis(
@@ -315,21 +318,22 @@ class OrderingRules:
             why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
             gates=f"challenge:{p}"))
 
-    generate_done = _phase_exit("generate", "order", "hypotheses_generated")
-
-    @Rule(AS.phase << F.Phase(name="order", round=MATCH.r))
-    def number_tests(self, phase: Any, r: int) -> None:
-        """Sort this round's hypotheses by rank into the test list, skipping tests already run."""
+    @Rule(F.Round(number=MATCH.r), salience=_ORDER)
+    def number_tests(self: _Base, r: int) -> None:
+        """Sort this round's hypotheses by rank into the test list, leaving out tests already run
+        in this exception (the EHKS history) or listed in an earlier round."""
         self._note("number_tests")
+        listed = {entry[0] for entry in self._pending.values()}
         best: dict[str, Any] = {}
-        done = {f["name"] for f in self.facts.values() if isinstance(f, (F.PastTest, F.PlannedTest))}
         for fact in self.facts.values():
-            if isinstance(fact, F.Hypothesis) and fact["name"] not in done:
+            if isinstance(fact, F.PastTest):
+                listed.add(fact["name"])
+        for fact in self.facts.values():
+            if isinstance(fact, F.Hypothesis) and fact["name"] not in listed:
                 seen = best.get(fact["name"])
                 if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
                     best[fact["name"]] = fact
-        cursor = next(f for f in self.facts.values() if isinstance(f, F.Cursor))
-        start = cursor["count"]
+        start = len(self._pending)
         remembered = set(self._remembered)
         preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
 
@@ -338,65 +342,51 @@ class OrderingRules:
 
         ordered = sorted(best.values(), key=key)
         for offset, fact in enumerate(ordered):
-            index = start + offset
             why = fact["why"]
             if fact["name"] in preferred:
                 why += ("; moved first: the case library remembers this cause for the same "
                         "failure signature")
-            self._pending[index] = (fact["name"], fact["kind"], fact["target"], why, r)
-            self.declare(F.PlannedTest(index=index, name=fact["name"], kind=fact["kind"],
-                                       target=fact["target"], status="pending"))
-        self.modify(cursor, count=start + len(ordered))
-        self._set_phase(phase, "test")
+            self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
+        if ordered:
+            head = ordered[0]
+            self.declare(F.Current(index=start, name=head["name"], kind=head["kind"],
+                                   target=head["target"]))
 
 
 class TestRules:
     """Step 3: run the tests in the order of the list, through the sensor modules."""
 
-    @Rule(F.Phase(name="test"), AS.cursor << F.Cursor(index=MATCH.i),
-          AS.test << F.PlannedTest(index=MATCH.i, kind="diagnostic", target=MATCH.s,
-                                      status="pending"),
-          F.Explained(sensor=MATCH.s), salience=10)
-    def skip_explained_diagnostic(self, cursor: Any, test: Any, s: str) -> None:
+    @Rule(AS.current << F.Current(kind="diagnostic", target=MATCH.s),
+          F.Explained(sensor=MATCH.s), salience=_SKIP)
+    def skip_explained_diagnostic(self: _Base, current: Any, s: str) -> None:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
-        self._record(test, "skipped", (s,), (), (), {},
-                     f"{s} is explained by a confirmed environmental change",
-                     self._why(test["index"]), 0.0)
-        self.modify(cursor, index=cursor["index"] + 1)
+        self._record(current["index"], "skipped", (s,), (), (), {},
+                     f"{s} is explained by a confirmed environmental change", 0.0)
+        self._advance(current)
 
-    @Rule(F.Phase(name="test"), AS.cursor << F.Cursor(index=MATCH.i),
-          AS.test << F.PlannedTest(index=MATCH.i, kind="environment", target=MATCH.p,
-                                      status="pending"),
+    @Rule(AS.current << F.Current(kind="environment", target=MATCH.p),
           F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
-          salience=10)
-    def challenge_without_corroboration(self, cursor: Any, test: Any, p: str, u: str) -> None:
+          salience=_SKIP)
+    def challenge_without_corroboration(self: _Base, current: Any, p: str, u: str) -> None:
         """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
-        self._record(test, "inconclusive", (), (), (), {},
+        self._record(current["index"], "inconclusive", (), (), (), {},
                      f"corroborating sensor {u} failed its diagnostic, so the {p} challenge "
-                     "cannot be trusted", self._why(test["index"]), 0.0)
-        self.modify(cursor, index=cursor["index"] + 1)
+                     "cannot be trusted", 0.0)
+        self._advance(current)
 
-    @Rule(F.Phase(name="test"), AS.cursor << F.Cursor(index=MATCH.i),
-          AS.test << F.PlannedTest(index=MATCH.i, status="pending"),
-          NOT(F.DeadlineReached()))
-    def run_next_test(self, cursor: Any, test: Any) -> None:
+    @Rule(AS.current << F.Current(), salience=_TEST)
+    def run_next_test(self: _Base, current: Any) -> None:
         self._note("run_next_test")
-        self._run_test(test, cursor)
+        self._run_test(current)
 
-    @Rule(AS.phase << F.Phase(name="test"), F.DeadlineReached(), salience=30)
-    def stop_at_deadline(self, phase: Any) -> None:
+    @Rule(AS.current << F.Current(), F.DeadlineReached(), salience=_STOP + 10)
+    def stop_at_deadline(self: _Base, current: Any) -> None:
         """Out of time: decide with what has been confirmed so far."""
         self._note("stop_at_deadline")
         self._deadline_reached = True
-        self._set_phase(phase, "classified")
-
-    @Rule(AS.phase << F.Phase(name="test"), F.Cursor(index=MATCH.n, count=MATCH.n),
-          salience=-10)
-    def stop_when_every_test_ran(self, phase: Any) -> None:
-        self._note("stop_when_every_test_ran")
-        self._set_phase(phase, "classified")
+        self._stop_testing(current, "not run: the handling deadline was reached")
 
 
 class ExplainSuspectsTermination:
@@ -406,68 +396,65 @@ class ExplainSuspectsTermination:
     ultrasonics malfunction (section 4.3); here the diagnostics of unexplained suspects still run.
     """
 
-    @Rule(AS.phase << F.Phase(name="test"), F.EnvironmentChanged(),
-          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=20)
-    def stop_when_changes_explain_every_suspect(self, phase: Any) -> None:
+    @Rule(AS.current << F.Current(), F.EnvironmentChanged(),
+          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=_STOP)
+    def stop_when_changes_explain_every_suspect(self: _Base, current: Any) -> None:
         self._note("stop_when_changes_explain_every_suspect")
-        self._set_phase(phase, "classified")
+        self._stop_testing(current, "not run: the confirmed environmental changes explain "
+                                    "every suspect")
 
 
 class PaperTermination:
     """The paper's termination: stop as soon as an environmental change is confirmed."""
 
-    @Rule(AS.phase << F.Phase(name="test"), F.EnvironmentChanged(), salience=20)
-    def stop_at_first_environmental_change(self, phase: Any) -> None:
+    @Rule(AS.current << F.Current(), F.EnvironmentChanged(), salience=_STOP)
+    def stop_at_first_environmental_change(self: _Base, current: Any) -> None:
         self._note("stop_at_first_environmental_change")
-        self._set_phase(phase, "classified")
+        self._stop_testing(current, "not run: testing stops at a confirmed environmental "
+                                    "change (paper's rule)")
 
 
 class ClassificationRules:
     """Step 4: a confirmed cause ends classification; otherwise back to step 1, then the planner."""
 
-    @Rule(AS.phase << F.Phase(name="classified", round=1), NOT(F.Cause()),
-          NOT(F.DeadlineReached()), F.BodyOfEvidence(sensor=MATCH.s),
-          NOT(F.Suspect(sensor=MATCH.s)), salience=10)
-    def return_to_step_one(self, phase: Any, s: str) -> None:
-        """Nothing confirmed among the first suspects: suspect the other bodies too."""
-        self._note("return_to_step_one")
-        self._set_phase(phase, "suspects", 2)
+    @Rule(F.Round(number=1), NOT(F.Round(number=2)), NOT(F.Current()), NOT(F.Cause()),
+          NOT(F.DeadlineReached()), salience=_RETURN)
+    def return_to_step_one(self: _Base) -> None:
+        """Nothing confirmed among the first suspects: every other body becomes a suspect.
 
-    @Rule(F.Phase(name="classified"), NOT(F.Cause()), NOT(F.DeadlineReached()))
-    def assume_errant_expectation(self) -> None:
+        The bodies not yet suspected are found in the EHKS frame, not by a rule joining every
+        body with every suspect (experta's nested-loop join would grow with the square of the
+        plan); with none left, the errant-expectation rule below decides.
+        """
+        assert self._ehks is not None
+        others = [b for b in self._ehks.bodies if b.sensor not in self._suspects]
+        if not others:
+            return
+        self._note("return_to_step_one")
+        depends: dict[str, list[str]] = {}
+        for pre in self._ehks.preconditions:
+            for sensor in pre.sensors:
+                depends.setdefault(sensor, []).append(pre.id)
+        for body in others:
+            self._suspect(body.sensor, 2, body.index, body.type in self.kb.diagnostics,
+                          tuple(depends.get(body.sensor, ())))
+        self.declare(F.Round(number=2))
+
+    @Rule(NOT(F.Current()), NOT(F.Cause()), NOT(F.DeadlineReached()), salience=_CLASSIFY)
+    def assume_errant_expectation(self: _Base) -> None:
         """No cause found: assume the planner's expectation was wrong (assumption 5)."""
         self._note("assume_errant_expectation")
         self._add_cause("errant_expectation", "errant_expectation", (), "")
-
-    @Rule(F.Phase(name="classified"), AS.test << F.PlannedTest(status="pending"), salience=30)
-    def record_tests_not_run(self, test: Any) -> None:
-        """Testing stopped before these: say so in the trace rather than dropping them."""
-        self._note("record_tests_not_run")
-        if self._deadline_reached:
-            reason = "not run: the handling deadline was reached"
-        elif self.kb.termination == "paper":
-            reason = "not run: testing stops at a confirmed environmental change (paper's rule)"
-        else:
-            reason = "not run: the confirmed environmental changes explain every suspect"
-        self._record(test, "skipped", (), (), (), {}, reason, self._why(test["index"]), 0.0)
-
-    classified = _phase_exit("classified", "recover", "classification_complete")
 
 
 class RecoveryRules:
     """A cause with no matching recovery case goes to the planner."""
 
-    @Rule(F.Phase(name="recover"), F.Cause(key=MATCH.k), NOT(F.Chosen(key=MATCH.k)))
-    def no_recovery_case(self, k: str) -> None:
+    @Rule(F.Cause(key=MATCH.k), NOT(F.Chosen(key=MATCH.k)), salience=_NO_CASE)
+    def no_recovery_case(self: _Base, k: str) -> None:
         self._note("no_recovery_case")
         self._chosen[k] = -1
         self.declare(F.Chosen(key=k, case=-1))
-
-    @Rule(AS.phase << F.Phase(name="recover"), salience=_EXIT)
-    def recovery_cases_chosen(self, phase: Any) -> None:
-        self._note("recovery_cases_chosen")
-        self.retract(phase)
-        self.halt()
 
 
 # -- rules built from the knowledge base -----------------------------------------------------------
@@ -479,23 +466,24 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
     for kind in FAILURE_KINDS:
         for cause in kb.hypotheses.get(kind, ()):
             if cause == "environmental_change":
-                @Rule(F.Phase(name="generate", round=MATCH.r), F.FailureKind(kind=kind),
-                      F.Suspect(sensor=MATCH.s, round=MATCH.r),
-                      F.Dependency(sensor=MATCH.s, precondition=MATCH.p),
-                      F.PreconditionOrder(precondition=MATCH.p, index=MATCH.i))
-                def challenge(self: _Base, s: str, p: str, i: int, _kind: str = kind) -> None:
+                @Rule(F.FailureKind(kind=kind), F.Suspect(preconditions=MATCH.ps),
+                      salience=_GENERATE)
+                def challenge(self: _Base, ps: tuple[str, ...], _kind: str = kind) -> None:
                     self._note(f"hypothesize_environmental_change_on_{_kind}")
-                    self.declare(F.Hypothesis(
-                        name=f"challenge:{p}", kind="environment", target=p, rank=(0, i, 1),
-                        why=f"{_kind}: suspects depend on pre-condition {p}; environmental "
-                            "challenges are tested first"))
+                    order = self._precondition_order
+                    for p in ps:
+                        self.declare(F.Hypothesis(
+                            name=f"challenge:{p}", kind="environment", target=p,
+                            rank=(0, order[p], 1),
+                            why=f"{_kind}: suspects depend on pre-condition {p}; environmental "
+                                "challenges are tested first"))
 
                 challenge.__name__ = f"hypothesize_environmental_change_on_{kind}"
                 namespace[challenge.__name__] = challenge
             else:
-                @Rule(F.Phase(name="generate", round=MATCH.r), F.FailureKind(kind=kind),
-                      F.Suspect(sensor=MATCH.s, round=MATCH.r),
-                      F.BodyOfEvidence(sensor=MATCH.s, index=MATCH.i, has_diagnostic=True))
+                @Rule(F.FailureKind(kind=kind),
+                      F.Suspect(sensor=MATCH.s, index=MATCH.i, has_diagnostic=True),
+                      salience=_GENERATE)
                 def diagnose(self: _Base, s: str, i: int, _kind: str = kind) -> None:
                     self._note(f"hypothesize_sensor_malfunction_on_{_kind}")
                     self.declare(F.Hypothesis(
@@ -509,8 +497,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
 
 
 def build_recovery_rules(kb: KnowledgeBase) -> type:
-    """The cache of recovery cases: one rule per case, the most specific case first."""
+    """The cache of recovery cases: one rule per case, the most specific case first, then the
+    first in the file."""
     namespace: dict[str, Any] = {"__doc__": "Recovery cases from recovery.yaml."}
+    spread = len(kb.cases) + 1
     for index, case in enumerate(kb.cases):
         constraints: dict[str, Any] = {"key": MATCH.k, "type": case.cause}
         if case.precondition is not None:
@@ -520,8 +510,8 @@ def build_recovery_rules(kb: KnowledgeBase) -> type:
         if case.sensor is not None:
             constraints["sensor"] = case.sensor
 
-        @Rule(F.Phase(name="recover"), F.Cause(**constraints), NOT(F.Chosen(key=MATCH.k)),
-              salience=10 + 10 * case.specificity - index * 0)
+        @Rule(F.Cause(**constraints), NOT(F.Chosen(key=MATCH.k)),
+              salience=_RECOVER + spread * (case.specificity + 1) - index)
         def choose(self: _Base, k: str, _index: int = index) -> None:
             self._note(f"recovery_case_{_index + 1}")
             self._chosen[k] = _index
@@ -574,8 +564,7 @@ class Classifier:
         engine.reset()
         engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"),
                       remembered)
-        engine.declare(*ehks.facts(self.kb))
-        engine.declare(F.Cursor(index=0, count=0), F.Phase(name="suspects", round=1))
+        engine.declare(*ehks.facts(self.kb), F.Round(number=1))
         engine.run()
         return self._result(engine)
 

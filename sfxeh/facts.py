@@ -12,13 +12,6 @@ from .compat import Fact, Field
 # -- the EHKS ---------------------------------------------------------------------------------
 
 
-class Phase(Fact):
-    """Control: which step of generate-and-test the engine is in."""
-
-    name = Field(str, mandatory=True)
-    round = Field(int, mandatory=True)
-
-
 class FailureStep(Fact):
     """EHKS slot *failure step*."""
 
@@ -46,13 +39,20 @@ class BodyOfEvidence(Fact):
     description = Field(str, mandatory=True)
     index = Field(int, mandatory=True)
     has_diagnostic = Field(bool, mandatory=True)
+    #: the pre-conditions this sensor depends on, in the EHKS's order (a multi-valued slot, so
+    #: that generating challenges for a suspect needs no join with the pre-condition facts:
+    #: experta joins by nested loops, and Suspect x Dependency grew with the square of the plan)
+    preconditions = Field(tuple, mandatory=True)
 
 
-class Dependency(Fact):
-    """EHKS slot *environmental pre-conditions*: a sensor depends on a pre-condition."""
+class Precondition(Fact):
+    """EHKS slot *environmental pre-conditions*: one pre-condition the plan's sensors share."""
 
-    sensor = Field(str, mandatory=True)
-    precondition = Field(str, mandatory=True)
+    id = Field(str, mandatory=True)
+    index = Field(int, mandatory=True)         # its place in the EHKS: the challenges' order
+    attribute = Field(str, mandatory=True)
+    sensors = Field(tuple, mandatory=True)     # the plan's sensors that depend on it
+    uses = Field(tuple, mandatory=True)        # sensors its challenge uses actively
 
 
 class ActiveUse(Fact):
@@ -64,11 +64,6 @@ class ActiveUse(Fact):
     has_diagnostic = Field(bool, mandatory=True)
 
 
-class PreconditionOrder(Fact):
-    precondition = Field(str, mandatory=True)
-    index = Field(int, mandatory=True)
-
-
 class PastTest(Fact):
     """EHKS slot *history*: a test already run in this exception (an earlier round)."""
 
@@ -78,9 +73,24 @@ class PastTest(Fact):
 # -- derived ------------------------------------------------------------------------------------
 
 
+class Round(Fact):
+    """Control: a round of generate-and-test has begun (1, and 2 after a return to step 1).
+
+    The steps themselves need no control fact: each rule set has its own salience band
+    (``sfxeh.engine``), so a step's rules fire only once no rule of an earlier step can.
+    """
+
+    number = Field(int, mandatory=True)
+
+
 class Suspect(Fact):
+    """A suspect body of evidence, with what generating its hypotheses needs."""
+
     sensor = Field(str, mandatory=True)
     round = Field(int, mandatory=True)
+    index = Field(int, mandatory=True)
+    has_diagnostic = Field(bool, mandatory=True)
+    preconditions = Field(tuple, mandatory=True)
 
 
 class Hypothesis(Fact):
@@ -94,21 +104,17 @@ class Hypothesis(Fact):
     gates = Field(str, default="")             # the challenge this diagnostic must pass before
 
 
-class PlannedTest(Fact):
-    """A test in the ordered list; ``status`` goes pending → an outcome."""
+class Current(Fact):
+    """The test at the head of the ordered list: the one to run next.
+
+    One fact moves along the list instead of a fact per listed test, so running a test costs two
+    fact operations whatever the list's length.
+    """
 
     index = Field(int, mandatory=True)
     name = Field(str, mandatory=True)
-    kind = Field(str, mandatory=True)
+    kind = Field(str, mandatory=True)          # "environment" or "diagnostic"
     target = Field(str, mandatory=True)
-    status = Field(str, mandatory=True)
-
-
-class Cursor(Fact):
-    """The next test to run, and how many tests the list holds."""
-
-    index = Field(int, mandatory=True)
-    count = Field(int, mandatory=True)
 
 
 class Healthy(Fact):
@@ -150,13 +156,17 @@ class Chosen(Fact):
     case = Field(int, mandatory=True)
 
 
+class DeadlineReached(Fact):
+    """The handling deadline passed: decide with what has been confirmed so far."""
+
+
 __all__ = [
     "ActiveUse",
     "BodyOfEvidence",
     "Cause",
     "Chosen",
-    "Cursor",
-    "Dependency",
+    "Current",
+    "DeadlineReached",
     "EnvironmentChanged",
     "Error",
     "Explained",
@@ -166,15 +176,7 @@ __all__ = [
     "Healthy",
     "Hypothesis",
     "PastTest",
-    "Phase",
-    "PreconditionOrder",
+    "Precondition",
+    "Round",
     "Suspect",
-    "PlannedTest",
 ]
-
-
-class DeadlineReached(Fact):
-    """The handling deadline passed: decide with what has been confirmed so far."""
-
-
-__all__ += ["DeadlineReached"]

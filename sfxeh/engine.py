@@ -139,11 +139,12 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _note(self, rule: str) -> None:
         self._fired.append(rule)
 
-    def _suspect(self, sensor: str, round_: int, index: int, has_diagnostic: bool,
-                 preconditions: tuple[str, ...]) -> None:
-        self._suspects.setdefault(sensor, round_)
-        self.declare(F.Suspect(sensor=sensor, round=round_, index=index,
-                               has_diagnostic=has_diagnostic, preconditions=preconditions))
+    def _suspect(self, body: Any, round_: int) -> None:
+        """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``."""
+        self._suspects.setdefault(body["sensor"], round_)
+        self.declare(F.Suspect(sensor=body["sensor"], round=round_, index=body["index"],
+                               has_diagnostic=body["has_diagnostic"],
+                               preconditions=body["preconditions"]))
 
     def _advance(self, current: Any) -> None:
         """Move ``Current`` to the next listed test, or retract it past the end of the list."""
@@ -284,24 +285,24 @@ def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
 
 
 class SuspectRules:
-    """Step 1: identify suspect bodies of evidence."""
+    """Step 1: identify suspect bodies of evidence.
 
-    @Rule(F.Round(number=1), F.Error(kind=~L("high_conflict"), sensor=MATCH.s),
-          F.BodyOfEvidence(sensor=MATCH.s, index=MATCH.i, has_diagnostic=MATCH.d,
-                           preconditions=MATCH.ps), salience=_SUSPECTS)
-    def suspect_failed_body(self: _Base, s: str, i: int, d: bool, ps: tuple[str, ...]) -> None:
+    The rules bind the body's fact whole rather than each field it copies: in experta every
+    field constraint is a node of the alpha network that copies each token passing through.
+    """
+
+    @Rule(F.Error(kind=~L("high_conflict"), sensor=MATCH.s),
+          AS.body << F.BodyOfEvidence(sensor=MATCH.s), salience=_SUSPECTS)
+    def suspect_failed_body(self: _Base, body: Any) -> None:
         """Missing or uncertain data: the body that reported it is the suspect."""
         self._note("suspect_failed_body")
-        self._suspect(s, 1, i, d, ps)
+        self._suspect(body, 1)
 
-    @Rule(F.Round(number=1), F.FailureKind(kind="high_conflict"),
-          F.BodyOfEvidence(sensor=MATCH.s, index=MATCH.i, has_diagnostic=MATCH.d,
-                           preconditions=MATCH.ps), salience=_SUSPECTS)
-    def suspect_every_body_on_conflict(self: _Base, s: str, i: int, d: bool,
-                                       ps: tuple[str, ...]) -> None:
+    @Rule(F.FailureKind(kind="high_conflict"), AS.body << F.BodyOfEvidence(), salience=_SUSPECTS)
+    def suspect_every_body_on_conflict(self: _Base, body: Any) -> None:
         """High conflict: the culprit is not apparent, so every body is suspect."""
         self._note("suspect_every_body_on_conflict")
-        self._suspect(s, 1, i, d, ps)
+        self._suspect(body, 1)
 
 
 class OrderingRules:
@@ -422,22 +423,17 @@ class ClassificationRules:
     def return_to_step_one(self: _Base) -> None:
         """Nothing confirmed among the first suspects: every other body becomes a suspect.
 
-        The bodies not yet suspected are found in the EHKS frame, not by a rule joining every
-        body with every suspect (experta's nested-loop join would grow with the square of the
+        The bodies not yet suspected are found by one scan of the facts, not by a rule joining
+        every body with every suspect (experta's nested-loop join would grow with the square of the
         plan); with none left, the errant-expectation rule below decides.
         """
-        assert self._ehks is not None
-        others = [b for b in self._ehks.bodies if b.sensor not in self._suspects]
+        others = [f for f in self.facts.values()
+                  if isinstance(f, F.BodyOfEvidence) and f["sensor"] not in self._suspects]
         if not others:
             return
         self._note("return_to_step_one")
-        depends: dict[str, list[str]] = {}
-        for pre in self._ehks.preconditions:
-            for sensor in pre.sensors:
-                depends.setdefault(sensor, []).append(pre.id)
-        for body in others:
-            self._suspect(body.sensor, 2, body.index, body.type in self.kb.diagnostics,
-                          tuple(depends.get(body.sensor, ())))
+        for body in sorted(others, key=lambda f: f["index"]):
+            self._suspect(body, 2)
         self.declare(F.Round(number=2))
 
     @Rule(NOT(F.Current()), NOT(F.Cause()), NOT(F.DeadlineReached()), salience=_CLASSIFY)
@@ -466,12 +462,11 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
     for kind in FAILURE_KINDS:
         for cause in kb.hypotheses.get(kind, ()):
             if cause == "environmental_change":
-                @Rule(F.FailureKind(kind=kind), F.Suspect(preconditions=MATCH.ps),
-                      salience=_GENERATE)
-                def challenge(self: _Base, ps: tuple[str, ...], _kind: str = kind) -> None:
+                @Rule(F.FailureKind(kind=kind), AS.suspect << F.Suspect(), salience=_GENERATE)
+                def challenge(self: _Base, suspect: Any, _kind: str = kind) -> None:
                     self._note(f"hypothesize_environmental_change_on_{_kind}")
                     order = self._precondition_order
-                    for p in ps:
+                    for p in suspect["preconditions"]:
                         self.declare(F.Hypothesis(
                             name=f"challenge:{p}", kind="environment", target=p,
                             rank=(0, order[p], 1),
@@ -481,11 +476,11 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                 challenge.__name__ = f"hypothesize_environmental_change_on_{kind}"
                 namespace[challenge.__name__] = challenge
             else:
-                @Rule(F.FailureKind(kind=kind),
-                      F.Suspect(sensor=MATCH.s, index=MATCH.i, has_diagnostic=True),
+                @Rule(F.FailureKind(kind=kind), AS.suspect << F.Suspect(has_diagnostic=True),
                       salience=_GENERATE)
-                def diagnose(self: _Base, s: str, i: int, _kind: str = kind) -> None:
+                def diagnose(self: _Base, suspect: Any, _kind: str = kind) -> None:
                     self._note(f"hypothesize_sensor_malfunction_on_{_kind}")
+                    s, i = suspect["sensor"], suspect["index"]
                     self.declare(F.Hypothesis(
                         name=f"diagnostic:{s}", kind="diagnostic", target=s, rank=(1, i),
                         why=f"{_kind}: {s} is a suspect; its diagnostic follows the "

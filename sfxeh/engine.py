@@ -128,6 +128,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._causes: dict[str, dict[str, Any]] = {}
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
+        self._round = 1
+        self._current: Any = None      # the Current fact, for the rules that stop the list
         self._fired: list[str] = []
 
     # -- helpers called from rules --------------------------------------------------------------
@@ -151,15 +153,31 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         following = current["index"] + 1
         entry = self._pending.get(following)
         if entry is None:
-            self.retract(current)
+            self._end_list(current)
         else:
-            self.modify(current, index=following, name=entry[0], kind=entry[1], target=entry[2])
+            self._current = self.modify(current, index=following, name=entry[0], kind=entry[1],
+                                        target=entry[2])
 
-    def _stop_testing(self, current: Any, reason: str) -> None:
-        """Record the listed tests not run (from ``Current`` on) and end the list."""
+    def _stop_testing(self, reason: str) -> None:
+        """Record the listed tests not run (from ``Current`` on) and end the list, if one is
+        under way (the last test may have been the one that ended it)."""
+        current = self._current
+        if current is None:
+            return
         for index in range(current["index"], len(self._pending)):
             self._record(index, "skipped", (), (), (), {}, reason, 0.0)
-        self.retract(current)
+        self._end_list(current)
+
+    def _end_list(self, current: Any | None) -> None:
+        """Testing of this round is over: say so with a ``Tested`` fact for step 4's rules.
+
+        A positive fact rather than ``NOT(Current())`` in those rules: every move of ``Current``
+        would otherwise create and cancel their activations (measured: a third of a test's cost).
+        """
+        if current is not None:
+            self.retract(current)
+        self._current = None
+        self.declare(F.Tested(round=self._round))
 
     def _add_cause(self, key: str, type_: str, sensors: tuple[str, ...], precondition: str,
                    sensor: str = "") -> None:
@@ -348,10 +366,13 @@ class OrderingRules:
                 why += ("; moved first: the case library remembers this cause for the same "
                         "failure signature")
             self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
+        self._round = r
         if ordered:
             head = ordered[0]
-            self.declare(F.Current(index=start, name=head["name"], kind=head["kind"],
-                                   target=head["target"]))
+            self._current = self.declare(F.Current(index=start, name=head["name"],
+                                                   kind=head["kind"], target=head["target"]))
+        else:
+            self._end_list(None)
 
 
 class TestRules:
@@ -382,12 +403,12 @@ class TestRules:
         self._note("run_next_test")
         self._run_test(current)
 
-    @Rule(AS.current << F.Current(), F.DeadlineReached(), salience=_STOP + 10)
-    def stop_at_deadline(self: _Base, current: Any) -> None:
+    @Rule(F.DeadlineReached(), salience=_STOP + 10)
+    def stop_at_deadline(self: _Base) -> None:
         """Out of time: decide with what has been confirmed so far."""
         self._note("stop_at_deadline")
         self._deadline_reached = True
-        self._stop_testing(current, "not run: the handling deadline was reached")
+        self._stop_testing("not run: the handling deadline was reached")
 
 
 class ExplainSuspectsTermination:
@@ -397,30 +418,29 @@ class ExplainSuspectsTermination:
     ultrasonics malfunction (section 4.3); here the diagnostics of unexplained suspects still run.
     """
 
-    @Rule(AS.current << F.Current(), F.EnvironmentChanged(),
-          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=_STOP)
-    def stop_when_changes_explain_every_suspect(self: _Base, current: Any) -> None:
+    @Rule(F.EnvironmentChanged(), FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)),
+          salience=_STOP)
+    def stop_when_changes_explain_every_suspect(self: _Base) -> None:
         self._note("stop_when_changes_explain_every_suspect")
-        self._stop_testing(current, "not run: the confirmed environmental changes explain "
-                                    "every suspect")
+        self._stop_testing("not run: the confirmed environmental changes explain every suspect")
 
 
 class PaperTermination:
     """The paper's termination: stop as soon as an environmental change is confirmed."""
 
-    @Rule(AS.current << F.Current(), F.EnvironmentChanged(), salience=_STOP)
-    def stop_at_first_environmental_change(self: _Base, current: Any) -> None:
+    @Rule(F.EnvironmentChanged(), salience=_STOP)
+    def stop_at_first_environmental_change(self: _Base) -> None:
         self._note("stop_at_first_environmental_change")
-        self._stop_testing(current, "not run: testing stops at a confirmed environmental "
-                                    "change (paper's rule)")
+        self._stop_testing("not run: testing stops at a confirmed environmental change "
+                           "(paper's rule)")
 
 
 class ClassificationRules:
     """Step 4: a confirmed cause ends classification; otherwise back to step 1, then the planner."""
 
-    @Rule(F.Round(number=1), NOT(F.Round(number=2)), NOT(F.Current()), NOT(F.Cause()),
-          NOT(F.DeadlineReached()), salience=_RETURN)
-    def return_to_step_one(self: _Base) -> None:
+    @Rule(AS.tested << F.Tested(round=1), NOT(F.Cause()), NOT(F.DeadlineReached()),
+          salience=_RETURN)
+    def return_to_step_one(self: _Base, tested: Any) -> None:
         """Nothing confirmed among the first suspects: every other body becomes a suspect.
 
         The bodies not yet suspected are found by one scan of the facts, not by a rule joining
@@ -432,11 +452,12 @@ class ClassificationRules:
         if not others:
             return
         self._note("return_to_step_one")
+        self.retract(tested)  # round 1 no longer decides: the errant expectation waits for round 2
         for body in sorted(others, key=lambda f: f["index"]):
             self._suspect(body, 2)
         self.declare(F.Round(number=2))
 
-    @Rule(NOT(F.Current()), NOT(F.Cause()), NOT(F.DeadlineReached()), salience=_CLASSIFY)
+    @Rule(F.Tested(), NOT(F.Cause()), NOT(F.DeadlineReached()), salience=_CLASSIFY)
     def assume_errant_expectation(self: _Base) -> None:
         """No cause found: assume the planner's expectation was wrong (assumption 5)."""
         self._note("assume_errant_expectation")

@@ -117,6 +117,12 @@ class Current(Fact):
     target = Field(str, mandatory=True)
 
 
+class Tested(Fact):
+    """Control: the test list of round ``round`` has ended (run through, or stopped)."""
+
+    round = Field(int, mandatory=True)
+
+
 class Healthy(Fact):
     """A diagnostic denied a malfunction of ``sensor``."""
 
@@ -179,4 +185,5 @@ __all__ = [
     "Precondition",
     "Round",
     "Suspect",
+    "Tested",
 ]

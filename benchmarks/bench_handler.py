@@ -13,7 +13,9 @@ What it does, in this order (every section is in the JSON it writes, ``DIR/handl
 2. latency: median and p99 of whole handlings (SFX execution, classification, recovery, resumed
    fusion) per knowledge-base size and failure kind, for sfxeh, sfxeh with its tests run inline
    (its per-test thread pool bypassed by a monkeypatch, to price the pool), the baseline and CLIPS;
-   the sensor-module time of each case from the trace's ``elapsed_ms``;
+   and the same per call with that call's own sensor-module time subtracted ("excl. sensor": for
+   sfxeh the trace's ``elapsed_ms`` of its tests, for the references the time spent in the
+   sensor-module caller they are given), which is what the performance targets are about;
 3. engine build (``Classifier(kb)``) and ``reset()`` times per size;
 4. experta's known costs: the ``DepthStrategy.get_key`` lru_cache that ``sfxeh.compat`` removes,
    ``watch()``, equal-salience order under three PYTHONHASHSEED values (subprocesses; the traces
@@ -149,6 +151,26 @@ def _patched_module_call(handle: Callable[..., Any]) -> Callable[..., Any]:
         finally:
             sfx_engine.call_with_budget = original  # type: ignore[attr-defined]
     return wrapped
+
+
+class TimedCaller:
+    """A sensor-module caller for the references (``baseline.inline_call`` by default) that adds
+    up the time spent in it, so that each handling's own sensor-module time can be subtracted
+    from it; ``take()`` returns the sum since the last ``take()`` and starts a new one."""
+
+    def __init__(self, call: Any = baseline.inline_call) -> None:
+        self.call, self.ms = call, 0.0
+
+    def __call__(self, function: Any, query: Any, budget: float | None) -> tuple[Any, bool]:
+        started = time.perf_counter()
+        try:
+            return self.call(function, query, budget)
+        finally:
+            self.ms += (time.perf_counter() - started) * 1000.0
+
+    def take(self) -> float:
+        ms, self.ms = self.ms, 0.0
+        return ms
 
 
 class Runner:
@@ -297,15 +319,22 @@ def cell(samples: list[float]) -> dict[str, Any]:
 
 
 def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps: int,
-                     max_reps: int) -> dict[str, tuple[list[float], list[float]]]:
+                     max_reps: int, sensor: dict[str, Callable[[Any], float]] | None = None
+                     ) -> dict[str, dict[str, list[float]]]:
     """Milliseconds per call of each function, wall clock and the process's CPU time (all its
     threads), called in turn (one call each per round) so that a burst of load on the machine
-    falls on all of them alike; GC stays on."""
-    for fn in fns.values():
-        fn()  # warm-up, not counted
+    falls on all of them alike; GC stays on.  ``sensor[name](result)``, called after the clock
+    has stopped, gives the sensor-module milliseconds of that very call: per name the result has
+    "wall", "cpu" and, where ``sensor`` has the name, "sensor" (the same length as "wall")."""
+    sensor = sensor or {}
+    for name, fn in fns.items():
+        result = fn()  # warm-up, not counted
+        if name in sensor:
+            sensor[name](result)  # and its sensor time is dropped with it
     gc.collect()
-    samples: dict[str, list[float]] = {name: [] for name in fns}
-    cpu: dict[str, list[float]] = {name: [] for name in fns}
+    samples: dict[str, dict[str, list[float]]] = {
+        name: {"wall": [], "cpu": [], **({"sensor": []} if name in sensor else {})}
+        for name in fns}
     clock, cpu_clock = time.perf_counter, time.process_time
     end = clock() + seconds * len(fns)
     rounds = 0
@@ -313,18 +342,36 @@ def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps
         for name, fn in fns.items():
             cpu_started = cpu_clock()
             started = clock()
-            fn()
-            samples[name].append((clock() - started) * 1000.0)
-            cpu[name].append((cpu_clock() - cpu_started) * 1000.0)
+            result = fn()
+            wall = (clock() - started) * 1000.0
+            cpu = (cpu_clock() - cpu_started) * 1000.0
+            out = samples[name]
+            out["wall"].append(wall)
+            out["cpu"].append(cpu)
+            if name in sensor:
+                out["sensor"].append(sensor[name](result))
         rounds += 1
-    return {name: (samples[name], cpu[name]) for name in fns}
+    return samples
 
 
 def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, log: Callable
             ) -> list[dict[str, Any]]:
+    """Per suite and failure kind, per implementation: the whole call ("median_ms", "p99_ms",
+    "cpu_median_ms") and, each sample less that call's own sensor-module time, "excl_sensor"
+    (median, p99) with the subtracted time itself under "sensor" (median, p99, where from)."""
     rows = []
     for suite in suites:
-        runner = Runner(suite.kb)
+        caller = TimedCaller()
+        runner = Runner(suite.kb, caller)
+        # Where each implementation's sensor-module time of one call comes from: sfxeh's trace
+        # (it times each test around its runner, thread hand-off included) or the references'
+        # caller.  The references share one caller, but they are called one after the other and
+        # each takes its sum right after its own call.
+        sensor: dict[str, Callable[[Any], float]] = {
+            "sfxeh": sensor_ms, "sfxeh_inline": sensor_ms,
+            "baseline": lambda _result: caller.take(), "clips": lambda _result: caller.take()}
+        sensor_source = {"sfxeh": "trace elapsed_ms", "sfxeh_inline": "trace elapsed_ms",
+                         "baseline": "timed caller", "clips": "timed caller"}
         for kind, case in suite.cases.items():
             row: dict[str, Any] = {"suite": suite.label, "bodies": suite.bodies, "kind": kind}
             result = runner.sfxeh(case)
@@ -336,13 +383,23 @@ def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, l
                 impl = runner.impl(name)
                 if impl is not None:
                     fns[name] = (lambda impl=impl: impl(case))
-            for name, (wall, cpu) in time_round_robin(fns, seconds, min_reps, max_reps).items():
-                row[name] = cell(wall)
-                row[name]["cpu_median_ms"] = round(statistics.median(cpu), 4)
+            timed = time_round_robin(fns, seconds, min_reps, max_reps, sensor)
+            for name, got in timed.items():
+                row[name] = cell(got["wall"])
+                row[name]["cpu_median_ms"] = round(statistics.median(got["cpu"]), 4)
+                own = got["sensor"]
+                row[name]["sensor"] = {"median_ms": round(statistics.median(own), 4),
+                                       "p99_ms": round(percentile(own, 0.99), 4),
+                                       "source": sensor_source[name]}
+                row[name]["excl_sensor"] = cell([w - s for w, s in zip(got["wall"], own)])
             # Sensor-module time: the trace's elapsed_ms (sfxeh measures around its thread-pool
-            # hand-off) and the baseline's (the same functions called inline).
+            # hand-off) and the baseline's (the same functions called inline), of five more calls.
             traces = [sensor_ms(runner.sfxeh(case)) for _ in range(5)]
-            inline = [sensor_ms(runner.baseline(case)) for _ in range(5)]
+            inline = []
+            for _ in range(5):
+                caller.take()
+                inline.append(sensor_ms(runner.baseline(case)))
+            caller.take()
             row["sensor_ms_sfxeh_trace"] = round(statistics.median(traces), 4)
             row["sensor_ms_inline"] = round(statistics.median(inline), 4)
             # One SFX execution of the plan in force (every implementation runs sfxeh's, at
@@ -353,17 +410,28 @@ def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, l
                 if name in row:
                     row[f"ratio_sfxeh_{name}"] = round(row["sfxeh"]["median_ms"]
                                                        / row[name]["median_ms"], 1)
+                    row[f"ratio_excl_sensor_sfxeh_{name}"] = round(
+                        row["sfxeh"]["excl_sensor"]["median_ms"]
+                        / row[name]["excl_sensor"]["median_ms"], 1)
             rows.append(row)
-            log(f"  {suite.label:28s} {kind:17s} sfxeh {row['sfxeh']['median_ms']:9.3f} ms"
-                f"  inline {row['sfxeh_inline']['median_ms']:9.3f}"
-                f"  baseline {row['baseline']['median_ms']:8.3f}"
-                + (f"  clips {row['clips']['median_ms']:8.3f}" if "clips" in row else "")
-                + f"  ({row['sfxeh']['n']} runs, {row['tests']} tests)")
+
+            def both(name: str) -> str:
+                return (f"{row[name]['excl_sensor']['median_ms']:8.3f}"
+                        f" ({row[name]['median_ms']:.3f})") if name in row else ""
+
+            log(f"  {suite.label:28s} {kind:17s} excl. sensor (whole): sfxeh {both('sfxeh')}"
+                f"  inline {both('sfxeh_inline')}  baseline {both('baseline')}"
+                + (f"  clips {both('clips')}" if "clips" in row else "")
+                + f"  ms ({row['sfxeh']['n']} runs, {row['tests']} tests)")
     return rows
 
 
-def slopes(rows: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Log-log growth exponent of the median between 30 and 300 bodies (1 = linear)."""
+def slopes(rows: list[dict[str, Any]], excl_sensor: bool = False) -> dict[str, dict[str, float]]:
+    """Log-log growth exponent of the median between 30 and the largest size (1 = linear): of
+    the whole call, or with ``excl_sensor`` of the handling less its sensor-module time."""
+    def median(row: dict[str, Any], name: str) -> float:
+        return row[name]["excl_sensor"]["median_ms"] if excl_sensor else row[name]["median_ms"]
+
     out: dict[str, dict[str, float]] = {}
     for kind in KINDS:
         by = {r["bodies"]: r for r in rows if r["kind"] == kind}
@@ -373,8 +441,61 @@ def slopes(rows: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
         out[kind] = {}
         for name in IMPLS:
             if name in by[lo] and name in by[hi]:
-                out[kind][name] = round(math.log(by[hi][name]["median_ms"] / by[lo][name]["median_ms"])
+                out[kind][name] = round(math.log(median(by[hi], name) / median(by[lo], name))
                                         / math.log(hi / lo), 2)
+    return out
+
+
+#: Growth counted as "about linear" by ``targets()``: a log-log slope up to this.
+LINEAR_SLOPE = 1.2
+
+
+def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """The performance issue's targets against sfxeh's handling time less its sensor modules."""
+    rows = results["latency"]
+    out: list[dict[str, Any]] = []
+
+    def span(values: list[float], digits: int = 3) -> str:
+        lo, hi = min(values), max(values)
+        return f"{lo:.{digits}f}" if lo == hi else f"{lo:.{digits}f} to {hi:.{digits}f}"
+
+    paper = [r for r in rows if r["bodies"] == 3]
+    if paper:
+        med = [r["sfxeh"]["excl_sensor"]["median_ms"] for r in paper]
+        p99 = [r["sfxeh"]["excl_sensor"]["p99_ms"] for r in paper]
+        out.append({"target": "paper's plan: median < 1 ms", "measured": f"{span(med)} ms",
+                    "met": max(med) < 1.0})
+        out.append({"target": "paper's plan: p99 < 3 ms", "measured": f"{span(p99)} ms",
+                    "met": max(p99) < 3.0})
+    hundred = [r for r in rows if r["bodies"] == 100]
+    if hundred:
+        med = [r["sfxeh"]["excl_sensor"]["median_ms"] for r in hundred]
+        out.append({"target": "100 bodies: median < 20 ms",
+                    "measured": ", ".join(f"{r['kind']} {r['sfxeh']['excl_sensor']['median_ms']:.1f}"
+                                          for r in hundred) + " ms",
+                    "met": max(med) < 20.0})
+    with_clips = [r for r in rows if "ratio_excl_sensor_sfxeh_clips" in r]
+    if with_clips:
+        by_size: dict[int, list[float]] = {}
+        for r in with_clips:
+            by_size.setdefault(r["bodies"], []).append(r["ratio_excl_sensor_sfxeh_clips"])
+        out.append({"target": "within 5 times of CLIPS at every size",
+                    "measured": "; ".join(f"{n} bodies: {span(v, 1)}"
+                                          for n, v in sorted(by_size.items())) + " times",
+                    "met": all(x <= 5.0 for v in by_size.values() for x in v)})
+    growth = results.get("growth_exponent_30_to_max_excl_sensor") or {}
+    if growth:
+        top = max(r["bodies"] for r in rows)
+        sfx = {k: v["sfxeh"] for k, v in growth.items() if "sfxeh" in v}
+        refs = "; ".join(f"{label} " + ", ".join(f"{growth[k][name]:.2f}" for k in growth
+                                                 if name in growth[k])
+                         for name, label in (("baseline", "baseline"), ("clips", "CLIPS"))
+                         if any(name in v for v in growth.values()))
+        out.append({"target": "growth about linear in bodies",
+                    "measured": f"log-log slope of the median from 30 to {top} bodies: sfxeh "
+                                + ", ".join(f"{v:.2f}" for v in sfx.values())
+                                + f" ({', '.join(sfx)}); {refs}",
+                    "met": bool(sfx) and max(sfx.values()) <= LINEAR_SLOPE})
     return out
 
 
@@ -873,21 +994,68 @@ def markdown(results: dict[str, Any]) -> str:
              f"{m['versions'].get('clips', '?')}; load average {m['load_average_1min']:.1f} "
              f"at the start, {m.get('load_average_1min_end', float('nan')):.1f} at the end; "
              f"mode {results['mode']}.", ""]
-    lines.append("| plan | bodies | failure | tests | sfxeh median ms | sfxeh p99 ms | "
-                 "sfxeh, tests inline ms | baseline ms | CLIPS ms | sfxeh / baseline | "
-                 "sfxeh / CLIPS | sfxeh CPU ms | sensor ms (trace) | sensor ms (inline) | "
-                 "one SFX run ms |")
-    lines.append("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for r in results["latency"]:
-        clips_ms = f"{r['clips']['median_ms']:.3f}" if "clips" in r else "–"
+    rows = results["latency"]
+
+    def ms(r: dict[str, Any], name: str, key: str = "median_ms", part: str | None = None) -> str:
+        if name not in r:
+            return "–"
+        value = r[name][part] if part else r[name]
+        return f"{value[key]:.3f}"
+
+    def plan(r: dict[str, Any]) -> str:
+        return f"| {r['suite'].split()[0]} | {r['bodies']} | {r['kind']} |"
+
+    lines.append("Handling excluding sensor modules (each call's own sensor-module time "
+                 "subtracted from it: sfxeh's trace `elapsed_ms`, the references' timed "
+                 "caller); milliseconds:")
+    lines.append("")
+    lines.append("| plan | bodies | failure | tests | sfxeh median | sfxeh p99 | "
+                 "sfxeh, tests inline median | baseline median / p99 | CLIPS median / p99 | "
+                 "sfxeh / baseline | sfxeh / CLIPS |")
+    lines.append("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        x = "excl_sensor"
         lines.append(
-            f"| {r['suite'].split(' (')[0]} | {r['bodies']} | {r['kind']} | {r['tests']} | "
-            f"{r['sfxeh']['median_ms']:.3f} | {r['sfxeh']['p99_ms']:.3f} | "
-            f"{r['sfxeh_inline']['median_ms']:.3f} | {r['baseline']['median_ms']:.3f} | "
-            f"{clips_ms} | {r.get('ratio_sfxeh_baseline', '–')} | "
-            f"{r.get('ratio_sfxeh_clips', '–')} | {r['sfxeh'].get('cpu_median_ms', 0):.3f} | "
-            f"{r['sensor_ms_sfxeh_trace']:.3f} | "
-            f"{r['sensor_ms_inline']:.3f} | {r['sfx_execute_ms']:.3f} |")
+            f"{plan(r)} {r['tests']} | {ms(r, 'sfxeh', part=x)} | "
+            f"{ms(r, 'sfxeh', 'p99_ms', x)} | {ms(r, 'sfxeh_inline', part=x)} | "
+            f"{ms(r, 'baseline', part=x)} / {ms(r, 'baseline', 'p99_ms', x)} | "
+            f"{ms(r, 'clips', part=x)} / {ms(r, 'clips', 'p99_ms', x)} | "
+            f"{r.get('ratio_excl_sensor_sfxeh_baseline', '–')} | "
+            f"{r.get('ratio_excl_sensor_sfxeh_clips', '–')} |")
+    lines.append("")
+    lines.append("With sensor modules (the whole call); milliseconds:")
+    lines.append("")
+    lines.append("| plan | bodies | failure | sfxeh median | sfxeh p99 | "
+                 "sfxeh, tests inline | baseline | CLIPS | sfxeh / baseline | sfxeh / CLIPS | "
+                 "sfxeh CPU |")
+    lines.append("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        lines.append(
+            f"{plan(r)} {ms(r, 'sfxeh')} | {ms(r, 'sfxeh', 'p99_ms')} | "
+            f"{ms(r, 'sfxeh_inline')} | {ms(r, 'baseline')} | {ms(r, 'clips')} | "
+            f"{r.get('ratio_sfxeh_baseline', '–')} | {r.get('ratio_sfxeh_clips', '–')} | "
+            f"{ms(r, 'sfxeh', 'cpu_median_ms')} |")
+    lines.append("")
+    lines.append("The sensor-module time subtracted (median / p99 per call of the timed calls; "
+                 "sfxeh's includes its per-test thread hand-off) and one SFX run; milliseconds:")
+    lines.append("")
+    lines.append("| plan | bodies | failure | sensor ms, sfxeh (trace) | "
+                 "sensor ms, sfxeh tests inline (trace) | sensor ms, baseline (inline) | "
+                 "sensor ms, CLIPS (inline) | one SFX run |")
+    lines.append("|---|---:|---|---:|---:|---:|---:|---:|")
+    for r in rows:
+        cells = " | ".join(f"{ms(r, name, part='sensor')} / {ms(r, name, 'p99_ms', 'sensor')}"
+                           if name in r else "–"
+                           for name in ("sfxeh", "sfxeh_inline", "baseline", "clips"))
+        lines.append(f"{plan(r)} {cells} | {r['sfx_execute_ms']:.3f} |")
+    if results.get("targets"):
+        lines.append("")
+        lines.append("Against the targets (sfxeh's handling excluding sensor modules):")
+        lines.append("")
+        lines.append("| target | measured | met? |")
+        lines.append("|---|---|---|")
+        for t in results["targets"]:
+            lines.append(f"| {t['target']} | {t['measured']} | {'yes' if t['met'] else 'no'} |")
     return "\n".join(lines)
 
 
@@ -956,6 +1124,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         log("latency ...")
         results["latency"] = latency(suites, seconds, min_reps, max_reps, log)
         results["growth_exponent_30_to_max"] = slopes(results["latency"])
+        results["growth_exponent_30_to_max_excl_sensor"] = slopes(results["latency"], True)
+        results["targets"] = targets(results)
         results["pool_overhead"] = pool_overhead(5000)
         save()
     if "build" not in args.skip:

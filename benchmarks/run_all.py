@@ -4,9 +4,12 @@
 
 * ``bench_handler.py`` (handler latency against the plain-Python and CLIPS references, experta's
   costs, profiles, memory soak) writes ``DIR/handler.json`` and prints the latency table;
-* this script then draws ``DIR/handler_latency.png`` (median time against bodies of evidence);
-* every other ``bench_*.py`` (Dempster combination, sensor modules, feature extractors) runs
-  last, on the working tree's sfxeh (``--handler-only`` leaves them out).
+* this script then draws ``DIR/handler_latency.png`` (median handling time, sensor-module time
+  excluded, against bodies of evidence);
+* every other ``bench_*.py`` (experta's floor costs, Dempster combination, sensor modules,
+  feature extractors) runs last, on the working tree's sfxeh (``--handler-only`` leaves them
+  out); ``bench_experta.py`` writes ``DIR/experta.json`` and, with ``--at``, uses that revision's
+  ``sfxeh.compat`` too.
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -60,7 +63,10 @@ def plot(results: dict[str, Any], path: Path) -> bool:
     for ax, kind in zip(axes, KINDS):
         sel = sorted((r for r in rows if r["kind"] == kind), key=lambda r: r["bodies"])
         for name, (label, color, fmt) in styles.items():
-            pts = [(r["bodies"], r[name]["median_ms"]) for r in sel if name in r]
+            # Excluding sensor-module time (what the targets are about); a handler.json from
+            # before that column has only the whole call.
+            pts = [(r["bodies"], r[name].get("excl_sensor", r[name])["median_ms"])
+                   for r in sel if name in r]
             if pts:
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], fmt, color=color, label=label)
         ax.plot([3], [1.0], "k*", markersize=10, label="targets (3: 1 ms, 100: 20 ms)")
@@ -70,7 +76,7 @@ def plot(results: dict[str, Any], path: Path) -> bool:
         ax.set_title(kind.replace("_", " "))
         ax.set_xlabel("bodies of evidence (3 = the paper's plan)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("median time of ExceptionHandler.handle, ms")
+    axes[0].set_ylabel("median handling time, sensor modules excluded, ms")
     axes[0].legend(fontsize=8, loc="upper left")
     m = results["machine"]
     fig.suptitle(f"Handler latency, {m['date']}, {m['cpu']} ({m['nproc']} cpus), "
@@ -100,6 +106,7 @@ def main() -> int:
     handler_args = [sys.executable, str(HERE / "bench_handler.py"), "--out", str(args.out)]
     if args.quick:
         handler_args.append("--quick")
+    tree: Path | None = None
     if args.at:
         tree = export(args.at)
         revision = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.at],
@@ -120,14 +127,21 @@ def main() -> int:
     if not args.handler_only:
         # Every other bench_*.py, on the working tree's sfxeh; --quick shortens the known ones.
         quick_args = {"bench_dempster.py": ["--seconds", "0.1", "--checks", "10"],
+                      "bench_experta.py": ["--quick"],
                       "bench_sensors.py": ["--repeat", "20"],
                       "bench_extractors.py": ["--repeat", "20"]}
+        # Scripts that take --out and --sfxeh (the exported revision, with --at).
+        takes_tree = {"bench_experta.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue
             command = [sys.executable, str(script)]
             if args.quick:
                 command += quick_args.get(script.name, [])
+            if script.name in takes_tree:
+                command += ["--out", str(args.out)]
+                if tree is not None:
+                    command += ["--sfxeh", str(tree)]
             print(f"== {script.name}", file=sys.stderr, flush=True)
             subprocess.run(command, check=True)
     print(f"all benchmarks done in {time.perf_counter() - started:.0f} s", file=sys.stderr)

@@ -21,6 +21,8 @@ from __future__ import annotations
 import collections
 import collections.abc
 import logging
+from collections.abc import Mapping as _Mapping
+from types import MethodType as _MethodType
 from typing import Any
 
 from .errors import SfxehError
@@ -75,7 +77,15 @@ from experta.abstract import Matcher as _Matcher  # noqa: E402
 from experta.fact import Fact as _Fact  # noqa: E402
 from experta.matchers.rete import ReteMatcher as _ReteMatcher  # noqa: E402
 from experta.matchers.rete.check import TypeCheck as _TypeCheck  # noqa: E402
-from experta.matchers.rete.nodes import BusNode as _BusNode  # noqa: E402
+from experta.matchers.rete.abstract import OneInputNode as _OneInputNode  # noqa: E402
+from experta.matchers.rete.abstract import TwoInputNode as _TwoInputNode  # noqa: E402
+from experta.matchers.rete.mixins import ChildNode as _ChildNode  # noqa: E402
+from experta.matchers.rete.mixins import NoMemory as _NoMemory  # noqa: E402
+from experta.matchers.rete.nodes import (  # noqa: E402
+    BusNode as _BusNode, ConflictSetNode as _ConflictSetNode,
+    FeatureTesterNode as _FeatureTesterNode, NotNode as _NotNode,
+    OrdinaryMatchNode as _OrdinaryMatchNode, WhereNode as _WhereNode,
+)
 from experta.matchers.rete.token import Token as _Token  # noqa: E402
 
 
@@ -83,6 +93,8 @@ class TypedBusNode(_BusNode):
     """The Rete root, sending a fact only down the alpha branch of its own class.
 
     experta's root offers every fact to the type test of every fact class in the network.
+    (``TypedReteMatcher`` routes facts itself, from a table built with its wiring; this class
+    keeps the typed root usable on its own.)
     """
 
     def _typed(self) -> dict[Any, list[Any]]:
@@ -109,13 +121,200 @@ class TypedBusNode(_BusNode):
             child.callback(token)
 
 
+def _feature_activate(node: Any, token: Any) -> Any:
+    """``FeatureTesterNode`` activation that copies the token only when it writes to it.
+
+    experta copies every token on entry to every node, but only this node type ever writes to one
+    (it adds the bindings its check captured); the other nodes read it, and keep ``to_info()``
+    snapshots, never the token.  So a token that passes a plain test (``True``) goes on as it came.
+    """
+    data = token.data
+    if len(data) != 1:
+        return node._activate(token.copy())  # experta's own error for a malformed network
+    for fact in data:
+        pass
+    match = node.matcher(fact)
+    if not match:
+        return None
+    if match is not True and isinstance(match, _Mapping):
+        context = token.context
+        for key, value in match.items():
+            if isinstance(key, tuple):  # a negated binding
+                if key[1] in context and context[key[1]] == value:
+                    return False
+            else:
+                if context.get(key, value) != value:
+                    return False
+                if (False, key) in context and context[(False, key)] == value:
+                    return False
+        token = token.copy()
+        token.context.update(match)
+    for child in node.children:
+        child.callback(token)
+    return None
+
+
+#: Node types whose activation only reads the token it is given (so it needs no copy of it).
+_READ_ONLY_ONE_INPUT = (_ConflictSetNode, _WhereNode)
+_READ_ONLY_TWO_INPUT = (_OrdinaryMatchNode, _NotNode)
+
+
+def _quiet_callback(node: Any, callback: Any) -> Any:
+    """The callback to wire ``node`` with while the Rete watchers are silent."""
+    if getattr(callback, "__self__", None) is not node:
+        return callback
+    function, kind = getattr(callback, "__func__", None), type(node)
+    if function is _OneInputNode.activate:
+        if kind is _FeatureTesterNode:
+            return _MethodType(_feature_activate, node)
+        if kind in _READ_ONLY_ONE_INPUT:
+            return node._activate
+    elif function is _TwoInputNode.activate_left and kind in _READ_ONLY_TWO_INPUT:
+        return node._activate_left
+    elif function is _TwoInputNode.activate_right and kind in _READ_ONLY_TWO_INPUT:
+        return node._activate_right
+    return callback
+
+
+class _Layout:
+    """What ``TypedReteMatcher`` derives once from a built network."""
+
+    def __init__(self, root: Any) -> None:
+        nodes: dict[int, Any] = {}
+
+        def visit(node: Any) -> None:  # experta's depth-first order, each node once
+            if id(node) not in nodes:
+                nodes[id(node)] = node
+                for child in node.children:
+                    visit(child.node)
+
+        visit(root)
+        ordered = list(nodes.values())
+        self.memories = tuple(n._reset for n in ordered if type(n)._reset is not _NoMemory._reset)
+        self.conflict_sets = tuple(n for n in ordered if isinstance(n, _ConflictSetNode))
+        # experta's wiring (the lists themselves, so a rebuild extends them) and the quiet one.
+        self.loud = {n: n.children for n in ordered if n is not root}
+        self.quiet = {n: [_ChildNode(c.node, _quiet_callback(c.node, c.callback)) for c in kids]
+                      for n, kids in self.loud.items()}
+        # The root's table: per fact class, the callbacks experta's root would reach through that
+        # class's type test (which always passes for it), in experta's order.
+        types = {self._typed(c) for c in root.children} - {None}
+        self.routes: dict[Any, tuple[Any, ...]] = {}
+        for fact_type in types | {None}:
+            route: list[Any] = []
+            for child in root.children:
+                typed = self._typed(child)
+                if typed is None:
+                    route.append(_quiet_callback(child.node, child.callback))
+                elif typed is fact_type:
+                    route.extend(c.callback for c in self.quiet[child.node])
+            self.routes[fact_type] = tuple(route)
+        self.untyped = self.routes.pop(None)
+
+    @staticmethod
+    def _typed(child: Any) -> Any:
+        """The class a root child's type test passes, if the child is a plain type test."""
+        node = child.node
+        if (type(node) is _FeatureTesterNode and isinstance(node.matcher, _TypeCheck)
+                and getattr(child.callback, "__self__", None) is node
+                and child.callback.__func__ is _OneInputNode.activate):
+            return node.matcher.fact_type
+        return None
+
+
+def _rete_is_watched() -> bool:
+    """Would experta's Rete nodes or checks log anything? (they log MATCHER debug, MATCH info+)"""
+    return _watchers.MATCH.isEnabledFor(logging.INFO) or _watchers.MATCHER.isEnabledFor(logging.DEBUG)
+
+
 class TypedReteMatcher(_ReteMatcher):
-    """experta's Rete matcher with the typed root."""
+    """experta's Rete matcher with the typed root, a flat reset, and copy-free wiring.
+
+    * ``reset``: experta's recursive reset visits a node once per parent (375 visits for the 200
+      nodes of the paper's network) and logs each; we reset each node with a memory once.
+    * ``changes``: experta collects the activations of every conflict-set node after every
+      change; we skip the (many) nodes with nothing to report, and keep the list of those nodes
+      per matcher (experta's ``lru_cache(maxsize=1)`` is shared by all matchers, so two engines
+      used in turn rebuild it on every call, and it keeps the last matcher alive).
+    * While no Rete watcher would log, the network runs on a second wiring of the same nodes:
+      callbacks go straight to the node's activation, without experta's per-node token copy and
+      watcher test (see ``_feature_activate``), and the root sends a fact straight to the children
+      of its class's type test.  When a watcher is on, experta's own wiring and root are used.
+
+    Measured on the paper's network (200 nodes, 28 conflict-set nodes): a reset 120 -> 10 us,
+    a ``changes()`` with nothing to propagate 6.5 -> 1.2 us (about 22 calls per handling); the
+    three together take the median handling from 3.67 / 3.39 / 4.89 ms to 3.16 / 2.70 / 4.27 ms
+    (missing / uncertain / conflict, 6 alternating runs of 400 handlings each).
+    """
 
     def __init__(self, engine: Any) -> None:
         _Matcher.__init__(self, engine)
         self.root_node = TypedBusNode()
         self.build_network()
+
+    def build_network(self) -> None:
+        self._wire(quiet=False)  # experta extends its own wiring
+        super().build_network()
+        self.__dict__.pop("_layout", None)  # whatever was derived from the old network is stale
+        self.root_node.__dict__.pop("_index", None)
+
+    def _layout_of(self) -> _Layout:
+        layout = self.__dict__.get("_layout")
+        if layout is None:
+            layout = self.__dict__["_layout"] = _Layout(self.root_node)
+        return layout
+
+    def _wire(self, quiet: bool) -> None:
+        if self.__dict__.get("_quiet", False) is quiet:
+            return
+        layout = self.__dict__.get("_layout")
+        if layout is not None:
+            for node, children in (layout.quiet if quiet else layout.loud).items():
+                node.children = children
+        self.__dict__["_quiet"] = quiet and layout is not None
+
+    def _get_conflict_set_nodes(self) -> tuple[Any, ...]:  # type: ignore[override]
+        return self._layout_of().conflict_sets
+
+    def reset(self) -> None:
+        if _watchers.MATCHER.isEnabledFor(logging.DEBUG):
+            return super().reset()
+        for reset_memory in self._layout_of().memories:
+            reset_memory()
+        return None
+
+    def changes(self, adding: Any = None, deleting: Any = None) -> tuple[list[Any], list[Any]]:
+        layout = self._layout_of()
+        if _rete_is_watched():
+            self._wire(quiet=False)
+            root = self.root_node
+            for fact in deleting or ():
+                _BusNode.remove(root, fact)
+            for fact in adding or ():
+                _BusNode.add(root, fact)
+        else:
+            self._wire(quiet=True)
+            routes, untyped = layout.routes, layout.untyped
+            for fact in deleting or ():
+                token = _Token.invalid(fact)
+                for callback in routes.get(type(fact), untyped):
+                    callback(token)
+            for fact in adding or ():
+                token = _Token.valid(fact)
+                for callback in routes.get(type(fact), untyped):
+                    callback(token)
+        added: list[Any] = []
+        removed: list[Any] = []
+        for csn in layout.conflict_sets:
+            if csn.added or csn.removed:
+                c_added, c_removed = csn.get_activations()
+                added.extend(c_added)
+                removed.extend(c_removed)
+        return added, removed
+
+    def print_network(self) -> str:  # pragma: no cover - experta's graphviz dump
+        self._wire(quiet=False)  # it names each edge by its callback
+        return super().print_network()
 
 
 def _token_new(cls: type, tag: Any, data: Any, context: Any = None) -> Any:

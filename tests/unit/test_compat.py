@@ -169,3 +169,206 @@ def test_only_compat_imports_experta():
             if any(n == "experta" or n.startswith("experta.") for n in names):
                 importers.append(path.relative_to(ROOT).as_posix())
     assert importers and set(importers) == {"sfxeh/compat.py"}
+
+
+# -- the Rete shims (TypedReteMatcher, FastEngineMixin) against plain experta -------------------
+
+
+def _rich_engine(shimmed: bool):
+    """An engine exercising joins, bindings, NOT, TEST, EXISTS, negated constraints and modify,
+    with our matcher and mixin (``shimmed``) or with plain experta's."""
+    from experta import EXISTS as _EXISTS
+    from experta.matchers import ReteMatcher
+
+    from sfxeh.compat import AS, NOT, TEST, Fact, Field, KnowledgeEngine, L, Rule, W
+
+    class Item(Fact):
+        name = Field(str, mandatory=True)
+        size = Field(int, mandatory=True)
+
+    class Tag(Fact):
+        name = Field(str, mandatory=True)
+        tag = Field(str, mandatory=True)
+
+    class Step(Fact):
+        n = Field(int, mandatory=True)
+
+    bases = (compat.FastEngineMixin, KnowledgeEngine) if shimmed else (KnowledgeEngine,)
+
+    class Rules(*bases):
+        __strategy__ = compat.PlainDepthStrategy
+        __matcher__ = compat.TypedReteMatcher if shimmed else ReteMatcher
+
+        def __init__(self):
+            super().__init__()
+            self.fired: list = []
+
+        def _log(self, rule, **values):
+            self.fired.append((rule, tuple(sorted(values.items()))))
+
+        @Rule(AS.step << Step(n=W("n")), TEST(lambda n: n < 3), salience=-5)
+        def advance(self, step, n):
+            self._log("advance", n=n)
+            self.modify(step, n=n + 1)
+
+        @Rule(Item(name=W("x"), size=W("s")), Tag(name=W("x"), tag=W("t")), Step(n=W("n")))
+        def tagged(self, x, s, t, n):
+            self._log("tagged", x=x, s=s, t=t, n=n)
+
+        @Rule(Item(name=W("x")), NOT(Tag(name=W("x"))), salience=2)
+        def untagged(self, x):
+            self._log("untagged", x=x)
+
+        @Rule(Item(name=W("x"), size=~L(1)), TEST(lambda x: x != "c"), salience=1)
+        def not_one(self, x):
+            self._log("not_one", x=x)
+
+        @Rule(_EXISTS(Tag(tag="red")), salience=3)
+        def some_red(self):
+            self._log("some_red")
+
+        # Two patterns binding the same slot to different names: their alpha nodes are siblings
+        # under Item's type test, so a node writing to the token it shares with its sibling
+        # would leak one binding into the other's join (each would then fire only for "b").
+        @Rule(Item(name=W("x")), Tag(name=W("y"), tag="blue"), salience=-1)
+        def cross_x(self, x, y):
+            self._log("cross_x", x=x, y=y)
+
+        @Rule(Item(name=W("y")), Tag(name=W("x"), tag="blue"), salience=-2)
+        def cross_y(self, x, y):
+            self._log("cross_y", x=x, y=y)
+
+        @Rule(AS.tag << Tag(tag="blue"), Step(n=2), salience=4)
+        def drop_blue(self, tag):
+            self._log("drop_blue", name=tag["name"])
+            self.retract(tag)
+
+    return Rules()
+
+
+def _facts_of(engine):
+    """The fact classes the rules of ``engine`` use, by name."""
+    found = {}
+    for rule in engine.get_rules():
+        stack = list(rule)
+        while stack:
+            ce = stack.pop()
+            if isinstance(ce, compat.Fact):
+                found[type(ce).__name__] = type(ce)
+            elif isinstance(ce, tuple):
+                stack.extend(ce)
+    return found
+
+
+def _play(engine, rounds: int = 2):
+    """Reset and run ``engine`` ``rounds`` times; the rules fired and the facts left, per round."""
+    kinds = _facts_of(engine)
+    Item, Tag, Step = kinds["Item"], kinds["Tag"], kinds["Step"]
+    out = []
+    for r in range(rounds):
+        engine.fired = []
+        engine.reset()
+        engine.declare(Item(name="a", size=1), Item(name="b", size=2), Item(name="c", size=3))
+        engine.declare(Tag(name="a", tag="red"), Tag(name="b", tag="blue"), Step(n=r))
+        engine.run()
+        left = sorted((type(f).__name__, f["__factid__"], repr(f)) for f in engine.facts.values())
+        out.append((engine.fired, left))
+    return out
+
+
+def _all_nodes(root):
+    seen, stack = {}, [root]
+    while stack:
+        node = stack.pop()
+        if id(node) not in seen:
+            seen[id(node)] = node
+            stack.extend(child.node for child in node.children)
+    return list(seen.values())
+
+
+def _memories(node):
+    return [getattr(node, name) for name in ("left_memory", "right_memory", "memory")
+            if hasattr(node, name)]
+
+
+def test_shimmed_engine_fires_like_plain_experta():
+    shimmed, plain = _play(_rich_engine(True), 3), _play(_rich_engine(False), 3)
+    assert shimmed == plain
+    fired = [rule for rnd in shimmed for rule, _ in rnd[0]]
+    # The program is not vacuous: every rule fires somewhere, modify and retract included.
+    assert {"advance", "tagged", "untagged", "not_one", "some_red", "drop_blue"} <= set(fired)
+    assert fired.count("cross_x") == fired.count("cross_y") >= 3
+
+
+def test_fast_reset_leaves_every_node_memory_empty():
+    engine = _rich_engine(True)
+    _play(engine, 1)
+    nodes = _all_nodes(engine.matcher.root_node)
+    assert any(any(m) for n in nodes for m in _memories(n))  # the run left something to wipe
+    engine.matcher.reset()
+    assert all(not m for n in nodes for m in _memories(n))
+    # ... the same state experta's own recursive reset leaves.
+    plain = _rich_engine(False)
+    _play(plain, 1)
+    plain.matcher.reset()
+    assert all(not m for n in _all_nodes(plain.matcher.root_node) for m in _memories(n))
+
+
+def test_matcher_layout_follows_a_rebuilt_network():
+    from experta.matchers.rete import ReteMatcher
+
+    engine = _rich_engine(True)
+    _play(engine, 1)
+    matcher = engine.matcher
+    before = matcher._get_conflict_set_nodes()
+    matcher.build_network()  # experta wires every rule a second time
+    after = matcher._get_conflict_set_nodes()
+    assert len(after) == 2 * len(before) and set(before) <= set(after)
+    # Same nodes in the same order as experta's own (uncached) traversal.
+    assert after == ReteMatcher._get_conflict_set_nodes.__wrapped__(matcher)
+    _play(engine, 1)
+    matcher.reset()
+    assert all(not m for n in _all_nodes(matcher.root_node) for m in _memories(n))
+
+
+def test_each_matcher_keeps_its_own_conflict_set_nodes():
+    one, two = _rich_engine(True), _rich_engine(True)
+    nodes_one = set(_all_nodes(one.matcher.root_node))
+    nodes_two = set(_all_nodes(two.matcher.root_node))
+    for _ in range(2):
+        assert set(one.matcher._get_conflict_set_nodes()) <= nodes_one
+        assert set(two.matcher._get_conflict_set_nodes()) <= nodes_two
+
+
+def _watched_records(engine, caplog):
+    import logging
+
+    from experta import watchers
+
+    levels = {name: getattr(watchers, name).level for name in watchers.ALL}
+    try:
+        watchers.watch(level=logging.DEBUG)
+        caplog.clear()
+        with caplog.at_level(logging.DEBUG):
+            result = _play(engine, 1)
+        records = [(r.name, r.levelname) for r in caplog.records if r.name.startswith("experta")]
+    finally:
+        for name, level in levels.items():
+            getattr(watchers, name).setLevel(level)
+    return result, records
+
+
+def test_watchers_log_as_plain_experta_when_enabled(caplog):
+    from collections import Counter
+
+    shimmed_engine = _rich_engine(True)
+    quiet_before = _play(shimmed_engine, 1)
+    shimmed, shimmed_records = _watched_records(shimmed_engine, caplog)
+    plain, plain_records = _watched_records(_rich_engine(False), caplog)
+    assert shimmed == plain == quiet_before
+    counts = Counter(shimmed_records)
+    assert counts == Counter(plain_records)
+    for logger in ("RULES", "FACTS", "MATCH", "MATCHER", "ACTIVATIONS", "AGENDA"):
+        assert any(name == f"experta.watchers.{logger}" for name, _ in counts), logger
+    # Back to silent watchers, the same engine returns to the quiet wiring and still agrees.
+    assert _play(shimmed_engine, 1) == quiet_before

@@ -42,8 +42,9 @@ for _handler in list(_root.handlers):
 
 try:
     from experta import (  # noqa: E402
-        AS, EXISTS, FORALL, MATCH, NOT, TEST, Fact, Field, KnowledgeEngine, L, P, Rule, W,
+        AS, EXISTS, FORALL, MATCH, NOT, TEST, KnowledgeEngine, L, P, Rule, W,
     )
+    from experta import Fact as _ExpertaFact, Field as _ExpertaField  # noqa: E402
     from experta.strategies import DepthStrategy  # noqa: E402
 except ImportError as exc:  # pragma: no cover - only on a broken install
     raise SfxehError(
@@ -65,6 +66,45 @@ class PlainDepthStrategy(DepthStrategy):
 
 
 EXPERTA_VERSION: str = experta.__version__
+
+
+#: Types experta's ``freeze`` and ``unfreeze`` return unchanged (no registration of theirs
+#: matches the exact type), so a value of one of them can skip both single dispatches.
+_PLAIN = frozenset({str, int, float, bool, tuple, type(None)})
+
+
+class Field(_ExpertaField):
+    """experta's ``Field``; a schema that is a plain type is checked with ``isinstance``.
+
+    For a type, ``schema.Schema(t).validate(unfreeze(v))`` is ``isinstance(unfreeze(v), t)``, and
+    ``unfreeze`` returns a value of a ``_PLAIN`` type unchanged: the same verdict without two
+    layers of dispatch (fact validation was a tenth of a handling's time on the paper's plan).
+    Every other schema, or value, goes to experta.
+    """
+
+    def __init__(self, schema_definition: Any, mandatory: bool = False,
+                 default: Any = _ExpertaField.NODEFAULT) -> None:
+        super().__init__(schema_definition, mandatory, default)
+        self._type = schema_definition if isinstance(schema_definition, type) else None
+
+    def validate(self, data: Any) -> None:
+        expected = self._type
+        if expected is not None and type(data) in _PLAIN:
+            if not isinstance(data, expected):
+                raise TypeError(f"{data!r} should be instance of {expected.__name__!r}")
+            return
+        super().validate(data)
+
+
+class Fact(_ExpertaFact):
+    """experta's ``Fact``, storing a ``_PLAIN`` value without ``freeze``'s dispatch (it would
+    return it unchanged); anything else is frozen by experta as before."""
+
+    def __setitem__(self, key: Any, value: Any) -> None:
+        if type(value) in _PLAIN and self.__factid__ is None:
+            dict.__setitem__(self, key, value)
+        else:
+            super().__setitem__(key, value)
 
 
 # -- performance shims -------------------------------------------------------------------------

@@ -372,3 +372,35 @@ def test_watchers_log_as_plain_experta_when_enabled(caplog):
         assert any(name == f"experta.watchers.{logger}" for name, _ in counts), logger
     # Back to silent watchers, the same engine returns to the quiet wiring and still agrees.
     assert _play(shimmed_engine, 1) == quiet_before
+
+
+_FIELD_VALUES = ["s", "", 0, 7, -1, True, False, 1.5, float("nan"), None, (), ("a", 1), ["a"], {"k": 1},
+                 {1, 2}, frozenset({1}), b"x"]
+
+
+@pytest.mark.parametrize("schema", [str, int, bool, float, tuple, list, dict, object])
+def test_fast_field_gives_experta_field_verdicts(schema: type) -> None:
+    """The isinstance shortcut of sfxeh.compat.Field must accept and refuse what experta does."""
+    import experta
+
+    from sfxeh.compat import Fact, Field
+
+    class Ours(Fact):
+        value = Field(schema, mandatory=True)
+
+    class Theirs(experta.Fact):
+        value = experta.Field(schema, mandatory=True)
+
+    for value in _FIELD_VALUES:
+        verdicts = []
+        for cls in (Ours, Theirs):
+            fact = cls(value=value)
+            try:
+                fact.validate()
+            except ValueError:
+                verdicts.append("refused")
+            else:
+                verdicts.append("accepted")
+        assert verdicts[0] == verdicts[1], (schema, value, verdicts)
+        assert type(Ours(value=value)["value"]) is type(Theirs(value=value)["value"]), value
+        assert Ours(value=value)["value"] == Theirs(value=value)["value"] or value != value

@@ -626,9 +626,12 @@ def traces_for_seed() -> dict[str, Any]:
         handler = ExceptionHandler(sc.kb)
         result = handler.handle(sc.plan, sc.beliefs, sc.world)
         again = handler.handle(sc.plan, sc.beliefs, sc.world)
-        if trace_json(again) != trace_json(result):
-            # A test that times out or a handling deadline: the trace depends on the clock, so
-            # it cannot be compared across seeds.
+        clocked = any(rd.classification.deadline_reached
+                      or any(t.outcome == "timeout" for t in rd.classification.tests)
+                      for rd in result.rounds)
+        if clocked or trace_json(again) != trace_json(result):
+            # A test that times out or a handling deadline: the trace depends on the clock (the
+            # budget left is in the reason), so it cannot be compared across seeds.
             out["time_dependent"].append(sc.path.name)
             continue
         out["traces"][sc.path.name] = trace_json(result)

@@ -68,6 +68,7 @@ class EHKS:
         for body in self.bodies:
             out.append(F.BodyOfEvidence(sensor=body.sensor, type=body.type,
                                         description=body.description, index=body.index,
+                                        status=body.status,
                                         has_diagnostic=body.type in kb.diagnostics,
                                         preconditions=tuple(depends.get(body.sensor, ()))))
         for index, pre in enumerate(self.preconditions):

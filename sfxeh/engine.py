@@ -16,8 +16,8 @@ control; there is no phase fact for every rule to join):
 ``ClassificationRules``       return to step 1, or assume an errant expectation
 ``build_recovery_rules``      pick a recovery case per cause (``RecoveryRules``: none matched)
 
-A round of generate-and-test starts with a ``Round`` fact; the test list is a Python list of the
-engine, and one ``Current`` fact moves along it.  Rules with equal salience fire in an order
+A round of generate-and-test starts with a ``Round`` fact; each listed test is a ``Planned`` fact
+until it has its outcome, and a ``Tested`` fact says the round's list is done.  Rules with equal salience fire in an order
 experta derives from fact recency, so every place where order matters is made explicit: steps by
 band, the test list by ``rank``, recovery cases by specificity then their place in the file.
 """
@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterable
 
 from . import facts as F
 from .compat import (
-    AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, PlainDepthStrategy, Rule,
+    AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, P, PlainDepthStrategy, Rule,
     TypedReteMatcher,
 )
 from .ehks import EHKS
@@ -48,6 +48,7 @@ _ORDER = 7_000_000
 _STOP = 6_100_000          # termination and the deadline, checked before every test
 _SKIP = 6_000_000          # tests that need not or cannot run
 _TEST = 5_000_000
+_LISTED = 4_500_000        # the round's list is done
 _RETURN = 4_100_000        # back to step 1
 _CLASSIFY = 4_000_000      # errant expectation
 _RECOVER = 3_000_000       # recovery cases: + specificity band - place in the file
@@ -121,6 +122,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._plan_sensors: frozenset[str] = frozenset(ehks.plan.sensors) if ehks else frozenset()
         self._precondition_order: dict[str, int] = (
             {p.id: i for i, p in enumerate(ehks.preconditions)} if ehks else {})
+        self._kinds: tuple[str, ...] = (
+            tuple(dict.fromkeys(kind for kind, _ in ehks.errors)) if ehks else ())
         self._tests: list[TestRecord] = []
         # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
@@ -128,8 +131,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._causes: dict[str, dict[str, Any]] = {}
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
-        self._round = 1
-        self._current: Any = None      # the Current fact, for the rules that stop the list
+        self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
         self._fired: list[str] = []
 
     # -- helpers called from rules --------------------------------------------------------------
@@ -146,38 +148,18 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._suspects.setdefault(body["sensor"], round_)
         self.declare(F.Suspect(sensor=body["sensor"], round=round_, index=body["index"],
                                has_diagnostic=body["has_diagnostic"],
-                               preconditions=body["preconditions"]))
+                               preconditions=body["preconditions"], kinds=self._kinds))
 
-    def _advance(self, current: Any) -> None:
-        """Move ``Current`` to the next listed test, or retract it past the end of the list."""
-        following = current["index"] + 1
-        entry = self._pending.get(following)
-        if entry is None:
-            self._end_list(current)
-        else:
-            self._current = self.modify(current, index=following, name=entry[0], kind=entry[1],
-                                        target=entry[2])
+    def _done(self, planned: Any) -> None:
+        """The listed test ``planned`` has its outcome: take it off the list."""
+        del self._planned[planned["index"]]
+        self.retract(planned)
 
     def _stop_testing(self, reason: str) -> None:
-        """Record the listed tests not run (from ``Current`` on) and end the list, if one is
-        under way (the last test may have been the one that ended it)."""
-        current = self._current
-        if current is None:
-            return
-        for index in range(current["index"], len(self._pending)):
+        """Record every listed test not run yet as skipped for ``reason``, and end the list."""
+        for index in sorted(self._planned):
             self._record(index, "skipped", (), (), (), {}, reason, 0.0)
-        self._end_list(current)
-
-    def _end_list(self, current: Any | None) -> None:
-        """Testing of this round is over: say so with a ``Tested`` fact for step 4's rules.
-
-        A positive fact rather than ``NOT(Current())`` in those rules: every move of ``Current``
-        would otherwise create and cancel their activations (measured: a third of a test's cost).
-        """
-        if current is not None:
-            self.retract(current)
-        self._current = None
-        self.declare(F.Tested(round=self._round))
+            self.retract(self._planned.pop(index))
 
     def _add_cause(self, key: str, type_: str, sensors: tuple[str, ...], precondition: str,
                    sensor: str = "") -> None:
@@ -191,13 +173,13 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         else:
             entry["sensors"].extend(s for s in sensors if s not in entry["sensors"])
 
-    def _run_test(self, current: Any) -> None:
-        index, kind, target = current["index"], current["kind"], current["target"]
+    def _run_test(self, planned: Any) -> None:
+        index, kind, target = planned["index"], planned["kind"], planned["target"]
         now = time.monotonic()
         if now >= self._deadline_at:
             self._deadline_reached = True
             self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0)
-            self._advance(current)
+            self._done(planned)
             self.declare(F.DeadlineReached())
             return
         function, query, budget = build_query(self.kb, self._world, kind, target,
@@ -215,7 +197,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             self._environment_outcome(index, target, query, finding, elapsed)
         else:
             self._diagnostic_outcome(index, target, query, finding, elapsed)
-        self._advance(current)
+        self._done(planned)
 
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
@@ -309,8 +291,7 @@ class SuspectRules:
     field constraint is a node of the alpha network that copies each token passing through.
     """
 
-    @Rule(F.Error(kind=~L("high_conflict"), sensor=MATCH.s),
-          AS.body << F.BodyOfEvidence(sensor=MATCH.s), salience=_SUSPECTS)
+    @Rule(AS.body << F.BodyOfEvidence(status=~L("ok")), salience=_SUSPECTS)
     def suspect_failed_body(self: _Base, body: Any) -> None:
         """Missing or uncertain data: the body that reported it is the suspect."""
         self._note("suspect_failed_body")
@@ -366,42 +347,53 @@ class OrderingRules:
                 why += ("; moved first: the case library remembers this cause for the same "
                         "failure signature")
             self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
-        self._round = r
-        if ordered:
-            head = ordered[0]
-            self._current = self.declare(F.Current(index=start, name=head["name"],
-                                                   kind=head["kind"], target=head["target"]))
-        else:
-            self._end_list(None)
+        # Declared last test first: the depth strategy fires the newest activation of equal
+        # salience first, so run_next_test takes the list in order.
+        for offset in range(len(ordered) - 1, -1, -1):
+            fact = ordered[offset]
+            self._planned[start + offset] = self.declare(F.Planned(
+                index=start + offset, name=fact["name"], kind=fact["kind"],
+                target=fact["target"]))
+
+    @Rule(F.Round(number=MATCH.r), salience=_LISTED)
+    def list_done(self: _Base, r: int) -> None:
+        """No test of this round's list is left to run (all ran, were skipped or stopped)."""
+        self._note("list_done")
+        self.declare(F.Tested(round=r))
 
 
 class TestRules:
-    """Step 3: run the tests in the order of the list, through the sensor modules."""
+    """Step 3: run the tests in the order of the list, through the sensor modules.
 
-    @Rule(AS.current << F.Current(kind="diagnostic", target=MATCH.s),
+    A listed test is a ``Planned`` fact until it has its outcome.  The two rules that keep a test
+    from running match the list and the fact that blocks it, so they fire as soon as the blocking
+    fact appears (a confirmed change, a failed diagnostic), before the next test runs.
+    """
+
+    @Rule(AS.planned << F.Planned(kind="diagnostic", target=MATCH.s),
           F.Explained(sensor=MATCH.s), salience=_SKIP)
-    def skip_explained_diagnostic(self: _Base, current: Any, s: str) -> None:
+    def skip_explained_diagnostic(self: _Base, planned: Any, s: str) -> None:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
-        self._record(current["index"], "skipped", (s,), (), (), {},
+        self._record(planned["index"], "skipped", (s,), (), (), {},
                      f"{s} is explained by a confirmed environmental change", 0.0)
-        self._advance(current)
+        self._done(planned)
 
-    @Rule(AS.current << F.Current(kind="environment", target=MATCH.p),
+    @Rule(AS.planned << F.Planned(kind="environment", target=MATCH.p),
           F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
           salience=_SKIP)
-    def challenge_without_corroboration(self: _Base, current: Any, p: str, u: str) -> None:
+    def challenge_without_corroboration(self: _Base, planned: Any, p: str, u: str) -> None:
         """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
-        self._record(current["index"], "inconclusive", (), (), (), {},
+        self._record(planned["index"], "inconclusive", (), (), (), {},
                      f"corroborating sensor {u} failed its diagnostic, so the {p} challenge "
                      "cannot be trusted", 0.0)
-        self._advance(current)
+        self._done(planned)
 
-    @Rule(AS.current << F.Current(), salience=_TEST)
-    def run_next_test(self: _Base, current: Any) -> None:
+    @Rule(AS.planned << F.Planned(), salience=_TEST)
+    def run_next_test(self: _Base, planned: Any) -> None:
         self._note("run_next_test")
-        self._run_test(current)
+        self._run_test(planned)
 
     @Rule(F.DeadlineReached(), salience=_STOP + 10)
     def stop_at_deadline(self: _Base) -> None:
@@ -477,13 +469,27 @@ class RecoveryRules:
 # -- rules built from the knowledge base -----------------------------------------------------------
 
 
+def _under(kind: str) -> Callable[[tuple[str, ...]], bool]:
+    """The test "suspected under failure kind ``kind``" on a suspect's ``kinds``."""
+
+    def test(kinds: tuple[str, ...]) -> bool:
+        return kind in kinds
+
+    test.__name__ = f"under_{kind}"
+    return test
+
+
 def build_hypothesis_rules(kb: KnowledgeBase) -> type:
-    """Step 2, generation: one rule per (failure kind, candidate cause) of hypotheses.yaml."""
+    """Step 2, generation: one rule per (failure kind, candidate cause) of hypotheses.yaml.
+
+    Each rule tests its failure kind on the suspect fact (an alpha-network test), not by joining
+    the ``FailureKind`` facts: a join per rule stored every suspect in six beta memories.
+    """
     namespace: dict[str, Any] = {"__doc__": "Candidate hypotheses from the knowledge base."}
     for kind in FAILURE_KINDS:
         for cause in kb.hypotheses.get(kind, ()):
             if cause == "environmental_change":
-                @Rule(F.FailureKind(kind=kind), AS.suspect << F.Suspect(), salience=_GENERATE)
+                @Rule(AS.suspect << F.Suspect(kinds=P(_under(kind))), salience=_GENERATE)
                 def challenge(self: _Base, suspect: Any, _kind: str = kind) -> None:
                     self._note(f"hypothesize_environmental_change_on_{_kind}")
                     order = self._precondition_order
@@ -497,7 +503,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                 challenge.__name__ = f"hypothesize_environmental_change_on_{kind}"
                 namespace[challenge.__name__] = challenge
             else:
-                @Rule(F.FailureKind(kind=kind), AS.suspect << F.Suspect(has_diagnostic=True),
+                @Rule(AS.suspect << F.Suspect(kinds=P(_under(kind)), has_diagnostic=True),
                       salience=_GENERATE)
                 def diagnose(self: _Base, suspect: Any, _kind: str = kind) -> None:
                     self._note(f"hypothesize_sensor_malfunction_on_{_kind}")

@@ -39,6 +39,7 @@ class BodyOfEvidence(Fact):
     description = Field(str, mandatory=True)
     index = Field(int, mandatory=True)
     has_diagnostic = Field(bool, mandatory=True)
+    status = Field(str, mandatory=True)        # "ok", or the failure its data showed
     #: the pre-conditions this sensor depends on, in the EHKS's order (a multi-valued slot, so
     #: that generating challenges for a suspect needs no join with the pre-condition facts:
     #: experta joins by nested loops, and Suspect x Dependency grew with the square of the plan)
@@ -91,6 +92,7 @@ class Suspect(Fact):
     index = Field(int, mandatory=True)
     has_diagnostic = Field(bool, mandatory=True)
     preconditions = Field(tuple, mandatory=True)
+    kinds = Field(tuple, mandatory=True)       # the failure kinds it is suspected under
 
 
 class Hypothesis(Fact):
@@ -104,12 +106,8 @@ class Hypothesis(Fact):
     gates = Field(str, default="")             # the challenge this diagnostic must pass before
 
 
-class Current(Fact):
-    """The test at the head of the ordered list: the one to run next.
-
-    One fact moves along the list instead of a fact per listed test, so running a test costs two
-    fact operations whatever the list's length.
-    """
+class Planned(Fact):
+    """A test of the ordered list that has no outcome yet (retracted once it has one)."""
 
     index = Field(int, mandatory=True)
     name = Field(str, mandatory=True)
@@ -171,7 +169,6 @@ __all__ = [
     "BodyOfEvidence",
     "Cause",
     "Chosen",
-    "Current",
     "DeadlineReached",
     "EnvironmentChanged",
     "Error",
@@ -182,6 +179,7 @@ __all__ = [
     "Healthy",
     "Hypothesis",
     "PastTest",
+    "Planned",
     "Precondition",
     "Round",
     "Suspect",

@@ -373,9 +373,54 @@ _Token.__new__ = _token_new  # type: ignore[method-assign, assignment]
 _Token.copy = _token_copy  # type: ignore[method-assign]
 
 
+def _plain_fact(fact: Any) -> bool:
+    """Is ``fact`` one of ours with only plain values and ordinary keys?
+
+    Such a fact cannot hold a conditional element (a pattern's ``W``/``L``/``P``) or a nested
+    accessor key, the two things experta's ``declare`` looks for before declaring.
+    """
+    if not isinstance(fact, Fact):
+        return False
+    for key, value in fact.items():
+        if type(value) not in _PLAIN or type(key) is not str or "__" in key:
+            return False
+    return True
+
+
 class FastEngineMixin:
     """``reset()`` without ``inspect.getmembers`` each time; ``run()`` without formatting every
-    firing's facts for a log line nobody reads (the watchers' behaviour is kept when enabled)."""
+    firing's facts for a log line nobody reads; ``declare()`` of plain facts without experta's
+    generator checks per fact (the watchers' behaviour is kept when enabled)."""
+
+    def declare(self, *facts: Any) -> Any:
+        """experta's ``declare`` and ``FactList.declare``, in one pass, for facts ``_plain_fact``
+        accepts while the FACTS watcher is silent: the same validation, duplicate rule, fact ids
+        and agenda update, at about a third of the Python calls (a handling declares 25 to 700
+        facts).  Anything else goes to experta unchanged."""
+        if _watchers.FACTS.isEnabledFor(logging.INFO) or not all(_plain_fact(f) for f in facts):
+            return super().declare(*facts)  # type: ignore[misc]
+        factlist = self.facts  # type: ignore[attr-defined]
+        if not factlist:
+            _watchers.ENGINE.warning("Declaring fact before reset()")
+        counter = factlist.reference_counter
+        last = None
+        for fact in facts:
+            fact.validate()
+            fact_id = frozenset([fact.__class__, *fact.items()])
+            if factlist.duplication or fact_id not in counter:
+                index = factlist.last_index
+                fact.__factid__ = index
+                factlist[index] = fact
+                factlist.last_index = index + 1
+                factlist.added.append(fact)
+                counter[fact_id] += 1
+                last = fact
+            else:
+                last = None
+        if not self.running:  # type: ignore[attr-defined]
+            added, removed = self.get_activations()  # type: ignore[attr-defined]
+            self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
+        return last
 
     def get_deffacts(self) -> Any:
         cached = self.__dict__.get("_deffacts_cache")

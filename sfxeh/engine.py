@@ -46,7 +46,8 @@ _SUSPECTS = 9_000_000
 _GENERATE = 8_000_000
 _ORDER = 7_000_000
 _STOP = 6_100_000          # termination and the deadline, checked before every test
-_SKIP = 6_000_000          # tests that need not or cannot run
+_BLOCK = 6_050_000         # why a test need not or cannot run
+_SKIP = 6_000_000          # listed tests that are blocked
 _TEST = 5_000_000
 _LISTED = 4_500_000        # the round's list is done
 _RETURN = 4_100_000        # back to step 1
@@ -365,29 +366,35 @@ class OrderingRules:
 class TestRules:
     """Step 3: run the tests in the order of the list, through the sensor modules.
 
-    A listed test is a ``Planned`` fact until it has its outcome.  The two rules that keep a test
-    from running match the list and the fact that blocks it, so they fire as soon as the blocking
-    fact appears (a confirmed change, a failed diagnostic), before the next test runs.
+    A listed test is a ``Planned`` fact until it has its outcome.  What keeps a test from running
+    is a ``Blocked`` fact, derived as soon as its cause appears (a confirmed change explaining
+    the sensor, a failed diagnostic of a corroborating sensor), so a blocked test never runs.
+    The list is joined with one kind of fact, on the test's name: each listed test costs a few
+    Rete nodes, not a branch per reason it could be blocked.
     """
 
-    @Rule(AS.planned << F.Planned(kind="diagnostic", target=MATCH.s),
-          F.Explained(sensor=MATCH.s), salience=_SKIP)
-    def skip_explained_diagnostic(self: _Base, planned: Any, s: str) -> None:
+    @Rule(F.Explained(sensor=MATCH.s), salience=_BLOCK)
+    def skip_explained_diagnostic(self: _Base, s: str) -> None:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
-        self._record(planned["index"], "skipped", (s,), (), (), {},
-                     f"{s} is explained by a confirmed environmental change", 0.0)
-        self._done(planned)
+        self.declare(F.Blocked(name=f"diagnostic:{s}", outcome="skipped", sensors=(s,),
+                               reason=f"{s} is explained by a confirmed environmental change"))
 
-    @Rule(AS.planned << F.Planned(kind="environment", target=MATCH.p),
-          F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
-          salience=_SKIP)
-    def challenge_without_corroboration(self: _Base, planned: Any, p: str, u: str) -> None:
+    @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
+          salience=_BLOCK)
+    def challenge_without_corroboration(self: _Base, p: str, u: str) -> None:
         """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
-        self._record(planned["index"], "inconclusive", (), (), (), {},
-                     f"corroborating sensor {u} failed its diagnostic, so the {p} challenge "
-                     "cannot be trusted", 0.0)
+        self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
+                               reason=f"corroborating sensor {u} failed its diagnostic, so the "
+                                      f"{p} challenge cannot be trusted"))
+
+    @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
+          salience=_SKIP)
+    def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
+        self._note("blocked_test_not_run")
+        self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
+                     blocked["reason"], 0.0)
         self._done(planned)
 
     @Rule(AS.planned << F.Planned(), salience=_TEST)

@@ -115,6 +115,15 @@ class Planned(Fact):
     target = Field(str, mandatory=True)
 
 
+class Blocked(Fact):
+    """The test ``name`` is not to run: it gets ``outcome`` for ``reason`` instead."""
+
+    name = Field(str, mandatory=True)
+    outcome = Field(str, mandatory=True)       # "skipped" or "inconclusive"
+    sensors = Field(tuple, mandatory=True)     # the sensors its record names ((): the default)
+    reason = Field(str, mandatory=True)
+
+
 class Tested(Fact):
     """Control: the test list of round ``round`` has ended (run through, or stopped)."""
 
@@ -166,6 +175,7 @@ class DeadlineReached(Fact):
 
 __all__ = [
     "ActiveUse",
+    "Blocked",
     "BodyOfEvidence",
     "Cause",
     "Chosen",

@@ -404,3 +404,58 @@ def test_fast_field_gives_experta_field_verdicts(schema: type) -> None:
         assert verdicts[0] == verdicts[1], (schema, value, verdicts)
         assert type(Ours(value=value)["value"]) is type(Theirs(value=value)["value"]), value
         assert Ours(value=value)["value"] == Theirs(value=value)["value"] or value != value
+
+
+def test_fast_declare_keeps_experta_fact_list_and_agenda() -> None:
+    """FastEngineMixin.declare must leave the same facts, ids, duplicates and activations."""
+    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
+
+    class Item(Fact):
+        name = Field(str, mandatory=True)
+        size = Field(int, default=0)
+
+    def build(fast: bool):
+        bases = (FastEngineMixin, KnowledgeEngine) if fast else (KnowledgeEngine,)
+
+        class Engine(*bases):  # type: ignore[misc]
+            @Rule(Item(name=MATCH.n), Item(name=MATCH.n, size=2))
+            def pair(self, n):
+                self.declare(Item(name=n + "!"))
+
+        engine = Engine()
+        engine.reset()
+        returned = [engine.declare(Item(name="a")), engine.declare(Item(name="a")),
+                    engine.declare(Item(name="a", size=2), Item(name="b")),
+                    engine.declare(Item(name="b"), Item(name="a")),          # both duplicates
+                    engine.declare(Fact(tags=["x"])), engine.declare(Fact(tags=["x"]))]
+        engine.run()
+        return engine, returned
+
+    fast, fast_returned = build(True)
+    slow, slow_returned = build(False)
+    assert [None if r is None else dict(r) for r in fast_returned] == \
+        [None if r is None else dict(r) for r in slow_returned]
+    assert fast_returned[1] is None and fast_returned[3] is None  # duplicates refused
+    assert [(i, type(f).__name__, dict(f)) for i, f in fast.facts.items()] == \
+        [(i, type(f).__name__, dict(f)) for i, f in slow.facts.items()]
+    assert fast.facts.last_index == slow.facts.last_index
+    assert dict(fast.facts.reference_counter) == dict(slow.facts.reference_counter)
+    assert any(dict(f).get("name") == "a!" for f in fast.facts.values())
+
+
+def test_fast_declare_still_refuses_invalid_facts() -> None:
+    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine
+
+    class Item(Fact):
+        name = Field(str, mandatory=True)
+
+    class Engine(FastEngineMixin, KnowledgeEngine):
+        pass
+
+    engine = Engine()
+    engine.reset()
+    with pytest.raises(ValueError, match="Invalid value on field 'name'"):
+        engine.declare(Item(name=3))
+    with pytest.raises(ValueError, match="Mandatory field 'name'"):
+        engine.declare(Item())
+    assert len(engine.facts) == 1  # the InitialFact only: nothing half-declared

@@ -476,52 +476,63 @@ class RecoveryRules:
 # -- rules built from the knowledge base -----------------------------------------------------------
 
 
-def _under(kind: str) -> Callable[[tuple[str, ...]], bool]:
-    """The test "suspected under failure kind ``kind``" on a suspect's ``kinds``."""
+def _under_any(kinds: tuple[str, ...]) -> Callable[[tuple[str, ...]], bool]:
+    """The test "suspected under one of ``kinds``" on a suspect's ``kinds``."""
 
-    def test(kinds: tuple[str, ...]) -> bool:
-        return kind in kinds
+    def test(suspected_under: tuple[str, ...]) -> bool:
+        return any(kind in suspected_under for kind in kinds)
 
-    test.__name__ = f"under_{kind}"
+    test.__name__ = f"under_any_of_{'_'.join(kinds)}"
     return test
 
 
 def build_hypothesis_rules(kb: KnowledgeBase) -> type:
-    """Step 2, generation: one rule per (failure kind, candidate cause) of hypotheses.yaml.
+    """Step 2, generation: one rule per candidate cause of hypotheses.yaml, for the failure kinds
+    that list it; a suspect gets one hypothesis per such kind it is suspected under.
 
-    Each rule tests its failure kind on the suspect fact (an alpha-network test), not by joining
-    the ``FailureKind`` facts: a join per rule stored every suspect in six beta memories.
+    The rule tests the failure kinds on the suspect fact (an alpha-network test), not by joining
+    the ``FailureKind`` facts (a join per rule stored every suspect in a beta memory per rule),
+    and one rule per cause rather than per (kind, cause) halves the tests each suspect passes.
     """
     namespace: dict[str, Any] = {"__doc__": "Candidate hypotheses from the knowledge base."}
+    kinds_of: dict[str, list[str]] = {}
     for kind in FAILURE_KINDS:
         for cause in kb.hypotheses.get(kind, ()):
-            if cause == "environmental_change":
-                @Rule(AS.suspect << F.Suspect(kinds=P(_under(kind))), salience=_GENERATE)
-                def challenge(self: _Base, suspect: Any, _kind: str = kind) -> None:
-                    self._note(f"hypothesize_environmental_change_on_{_kind}")
-                    order = self._precondition_order
+            kinds_of.setdefault(cause, []).append(kind)
+    for cause, listed in kinds_of.items():
+        kinds = tuple(listed)
+        if cause == "environmental_change":
+            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds))), salience=_GENERATE)
+            def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
+                self._note("hypothesize_environmental_change")
+                order = self._precondition_order
+                for kind in _kinds:
+                    if kind not in suspect["kinds"]:
+                        continue
                     for p in suspect["preconditions"]:
                         self.declare(F.Hypothesis(
                             name=f"challenge:{p}", kind="environment", target=p,
                             rank=(0, order[p], 1),
-                            why=f"{_kind}: suspects depend on pre-condition {p}; environmental "
+                            why=f"{kind}: suspects depend on pre-condition {p}; environmental "
                                 "challenges are tested first"))
 
-                challenge.__name__ = f"hypothesize_environmental_change_on_{kind}"
-                namespace[challenge.__name__] = challenge
-            else:
-                @Rule(AS.suspect << F.Suspect(kinds=P(_under(kind)), has_diagnostic=True),
-                      salience=_GENERATE)
-                def diagnose(self: _Base, suspect: Any, _kind: str = kind) -> None:
-                    self._note(f"hypothesize_sensor_malfunction_on_{_kind}")
-                    s, i = suspect["sensor"], suspect["index"]
-                    self.declare(F.Hypothesis(
-                        name=f"diagnostic:{s}", kind="diagnostic", target=s, rank=(1, i),
-                        why=f"{_kind}: {s} is a suspect; its diagnostic follows the "
-                            "environmental challenges"))
+            challenge.__name__ = "hypothesize_environmental_change"
+            namespace[challenge.__name__] = challenge
+        else:
+            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds)), has_diagnostic=True),
+                  salience=_GENERATE)
+            def diagnose(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
+                self._note("hypothesize_sensor_malfunction")
+                s, i = suspect["sensor"], suspect["index"]
+                for kind in _kinds:
+                    if kind in suspect["kinds"]:
+                        self.declare(F.Hypothesis(
+                            name=f"diagnostic:{s}", kind="diagnostic", target=s, rank=(1, i),
+                            why=f"{kind}: {s} is a suspect; its diagnostic follows the "
+                                "environmental challenges"))
 
-                diagnose.__name__ = f"hypothesize_sensor_malfunction_on_{kind}"
-                namespace[diagnose.__name__] = diagnose
+            diagnose.__name__ = "hypothesize_sensor_malfunction"
+            namespace[diagnose.__name__] = diagnose
     return type("HypothesisRules", (), namespace)
 
 

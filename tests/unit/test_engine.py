@@ -55,7 +55,7 @@ def test_knowledge_built_rules_exist_on_the_instantiated_engine() -> None:
     kb = load_knowledge(HALLWAY)
     engine = Classifier(kb).engine
     fired_names = {r.__name__ for r in engine.get_rules()}
-    assert "hypothesize_environmental_change_on_high_conflict" in fired_names
+    assert {"hypothesize_environmental_change", "hypothesize_sensor_malfunction"} <= fired_names
     assert {f"recovery_case_{i + 1}" for i in range(len(kb.cases))} <= fired_names
     assert all(isinstance(r, Rule) for r in engine.get_rules())
 

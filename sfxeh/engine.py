@@ -133,6 +133,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
         self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
+        self._challenged: set[tuple[str, str]] = set()  # (failure kind, pre-condition) hypothesized
         self._fired: list[str] = []
 
     # -- helpers called from rules --------------------------------------------------------------
@@ -505,11 +506,16 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
             @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds))), salience=_GENERATE)
             def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
                 self._note("hypothesize_environmental_change")
-                order = self._precondition_order
+                order, seen = self._precondition_order, self._challenged
                 for kind in _kinds:
                     if kind not in suspect["kinds"]:
                         continue
                     for p in suspect["preconditions"]:
+                        # Suspects share pre-conditions: experta would refuse the duplicate
+                        # fact, but only after building and validating it.
+                        if (kind, p) in seen:
+                            continue
+                        seen.add((kind, p))
                         self.declare(F.Hypothesis(
                             name=f"challenge:{p}", kind="environment", target=p,
                             rank=(0, order[p], 1),

@@ -260,7 +260,7 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
                 belief = (f"predicted s={predicted['support']:.2f} d={predicted['dontknow']:.2f}"
                           if predicted else "no prediction")
                 schemes = ", ".join(f"{k}: {s}" for k, s in cand["schemes"].items())
-                lines.append(f"   {mark} {schemes} - {belief}; {cand['why']}")
+                lines.append(f"   {mark} {schemes} - {belief}; {_why_alone(cand)}")
         for step in rec["steps"]:
             lines.append(f"  - {step}")
         after = rec["plan_after"]
@@ -282,6 +282,17 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     if data["fused"] is not None:
         lines.append(f"Total belief in {percept}: {_fused_line(data['fused'])}")
     return "\n".join(lines)
+
+
+def _why_alone(candidate: dict[str, Any]) -> str:
+    """A one-cause candidate's reason without the cause and scheme its line already names."""
+    why = str(candidate["why"])
+    if len(candidate["schemes"]) == 1:
+        ((key, scheme),) = candidate["schemes"].items()
+        for prefix in (f"{key} {scheme}: ", f"{key}: "):
+            if why.startswith(prefix):
+                return why[len(prefix):]
+    return why
 
 
 __all__ = ["execution_json", "failure_json", "fused_json", "render_text", "result_json"]

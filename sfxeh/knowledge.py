@@ -463,10 +463,10 @@ class _Loader:
         table = self.mapping(file, entry["params"], f"{where}: params", entry.line_of("params"))
         return _plain(table) if table is not None else _empty()
 
-    def function(self, file: str, entry: Located, key: str, where: str
-                 ) -> sensormodule.SensorFunction:
+    def function(self, file: str, entry: Located, key: str, where: str,
+                 expected: type = sensormodule.Finding) -> sensormodule.SensorFunction:
         try:
-            return sensormodule.resolve(entry[key], self.roots)
+            return sensormodule.resolve(entry[key], self.roots, expected)
         except sensormodule.UnresolvedReference as exc:
             self.error(file, entry.line_of(key), f"{where}: {exc}")
             return _unresolved
@@ -485,7 +485,8 @@ class _Loader:
         if table is None or not self.keys(file, table, f"{where}: extractor", ["function"],
                                           ["params"]):
             return None, None, _empty()
-        function = self.function(file, table, "function", f"{where} extractor")
+        function = self.function(file, table, "function", f"{where} extractor",
+                                 sensormodule.Extraction)
         return str(table["function"]), function, self.params(file, table, f"{where} extractor")
 
     def items(self, file: str, doc: Located, key: str) -> list[tuple[int, Located]]:

@@ -176,8 +176,12 @@ def _load_module(path: Path) -> ModuleType:
         return module
 
 
-def resolve(reference: object, roots: Sequence[Path]) -> SensorFunction:
-    """The function a ``module:function`` reference names, checked for the one-argument signature."""
+def resolve(reference: object, roots: Sequence[Path], expected: type | None = None
+            ) -> SensorFunction:
+    """The function a ``module:function`` reference names, checked for the one-argument signature
+    and, when ``expected`` is given and the function annotates its return type with one of the
+    two result classes (``Finding``, ``Extraction``), for returning the right one: an extractor
+    named where a diagnostic belongs would otherwise only show as an error at run time."""
     if not isinstance(reference, str):
         raise UnresolvedReference(f"function reference must be a string 'module:function', got {reference!r}")
     match = _REFERENCE.match(reference)
@@ -214,7 +218,26 @@ def resolve(reference: object, roots: Sequence[Path]) -> SensorFunction:
             f"function reference {reference!r}: {function_name}{inspect.signature(function)} must "
             "take exactly one argument (a SensorQuery)"
         ) from None
+    if expected is not None:
+        declared = _declared_result(function)
+        if declared is not None and declared != expected.__name__:
+            role = "a feature extractor" if expected is Extraction else "a test"
+            raise UnresolvedReference(
+                f"function reference {reference!r}: {function_name} is declared to return "
+                f"{declared}, but {role} must return a{'n' if expected.__name__[0] in 'AEIOU' else ''} "
+                f"{expected.__name__}")
     return function
+
+
+def _declared_result(function: Callable[..., Any]) -> str | None:
+    """``"Finding"`` or ``"Extraction"`` if that is the function's return annotation, else None
+    (the annotation is read as written, not evaluated: a module may postpone annotations)."""
+    annotation = getattr(function, "__annotations__", {}).get("return")
+    name = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", None)
+    if not isinstance(name, str):
+        return None
+    name = name.rsplit(".", 1)[-1].strip()
+    return name if name in ("Finding", "Extraction") else None
 
 
 def call(function: Callable[[SensorQuery], Any], query: SensorQuery,

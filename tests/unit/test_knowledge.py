@@ -813,3 +813,16 @@ def test_model_is_immutable():
 
 def test_load_knowledge_returns_the_same_model_twice():
     assert load_knowledge(HALLWAY) is load_knowledge(HALLWAY)
+
+
+def test_extractor_naming_a_diagnostic_is_refused_by_its_declared_return_type(tmp_path: Path) -> None:
+    error_at(tmp_path, "sensors.yaml", "extractor: {function: camera:vertical_edges}",
+             "extractor: {function: camera:diagnostic}", "extractor: {function: camera:diagnostic}",
+             "camera:diagnostic", "declared to return Finding",
+             "a feature extractor must return an Extraction")
+
+
+def test_diagnostic_naming_an_extractor_is_refused_by_its_declared_return_type(tmp_path: Path) -> None:
+    error_at(tmp_path, "diagnostics.yaml", "function: camera:diagnostic",
+             "function: camera:vertical_edges", ("function: camera:vertical_edges", 0),
+             "declared to return Extraction", "a test must return a Finding")

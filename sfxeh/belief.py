@@ -110,12 +110,12 @@ class Combination:
 
 def combine(beliefs: Iterable[Belief]) -> Combination:
     """Dempster's rule for any number of beliefs (none gives the vacuous belief)."""
-    rows = [b.as_tuple() for b in beliefs]
-    if not rows:
+    given = beliefs if isinstance(beliefs, (list, tuple)) else list(beliefs)
+    if not given:
         return Combination(Belief.vacuous(), 0.0, 0.0)
-    if len(rows) == 1:  # one body (the usual single-sensor one): nothing to combine
-        return Combination(Belief(*rows[0]), 0.0, 0.0)
-    return combine_array(np.asarray(rows, dtype=float))
+    if len(given) == 1:  # one body (the usual single-sensor one): nothing to combine
+        return Combination(given[0], 0.0, 0.0)
+    return combine_array(np.asarray([b.as_tuple() for b in given], dtype=float))
 
 
 def combine_array(masses: np.ndarray) -> Combination:

@@ -480,8 +480,10 @@ class RecoveryRules:
 def _under_any(kinds: tuple[str, ...]) -> Callable[[tuple[str, ...]], bool]:
     """The test "suspected under one of ``kinds``" on a suspect's ``kinds``."""
 
+    wanted = frozenset(kinds)
+
     def test(suspected_under: tuple[str, ...]) -> bool:
-        return any(kind in suspected_under for kind in kinds)
+        return not wanted.isdisjoint(suspected_under)
 
     test.__name__ = f"under_any_of_{'_'.join(kinds)}"
     return test

@@ -78,7 +78,7 @@ def execute(plan: SensingPlan, beliefs: Mapping[str, Belief]) -> Execution:
     bodies: list[BodyReport] = []
     errors: list[FailureError] = []
     for body in plan.bodies:
-        combination = combine(beliefs[s] for s in body.sensors)
+        combination = combine([beliefs[s] for s in body.sensors])
         belief = combination.belief
         status = "ok"
         if belief is not None:

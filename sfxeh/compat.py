@@ -61,7 +61,8 @@ class PlainDepthStrategy(DepthStrategy):
 
     def get_key(self, activation):  # type: ignore[override]
         salience = activation.rule.salience
-        facts = sorted((f["__factid__"] for f in activation.facts), reverse=True)
+        facts = [f["__factid__"] for f in activation.facts]  # a generator costs a call per fact
+        facts.sort(reverse=True)
         return (salience, facts)
 
 
@@ -106,6 +107,22 @@ class Fact(_ExpertaFact):
         else:
             super().__setitem__(key, value)
 
+    def update(self, mapping: Any) -> None:
+        """experta's ``update`` (``self[k] = v`` per item, which every ``Fact(...)`` does), with
+        ``__setitem__``'s plain-value case inlined: three calls per value fewer.  The fact id it
+        tests can only change when the key set is ``__factid__``, so it is read again then."""
+        if type(self).__setitem__ is not Fact.__setitem__:  # a subclass's own __setitem__
+            return super().update(mapping)
+        free = dict.get(self, "__factid__") is None  # ``self.__factid__ is None``
+        for key, value in mapping.items():
+            if free and type(value) in _PLAIN:
+                dict.__setitem__(self, key, value)
+            else:
+                self[key] = value
+            if key == "__factid__":
+                free = dict.get(self, "__factid__") is None
+        return None
+
 
 # -- performance shims -------------------------------------------------------------------------
 # Measured in benchmarks/README.md ("Proposed changes"): on the paper's three-sensor plan these
@@ -116,6 +133,8 @@ from experta import watchers as _watchers  # noqa: E402
 from experta.abstract import Matcher as _Matcher  # noqa: E402
 from experta.fact import Fact as _Fact  # noqa: E402
 from experta.matchers.rete import ReteMatcher as _ReteMatcher  # noqa: E402
+from experta.matchers.rete.check import FactCapture as _FactCapture  # noqa: E402
+from experta.matchers.rete.check import FeatureCheck as _FeatureCheck  # noqa: E402
 from experta.matchers.rete.check import TypeCheck as _TypeCheck  # noqa: E402
 from experta.matchers.rete.abstract import OneInputNode as _OneInputNode  # noqa: E402
 from experta.matchers.rete.abstract import TwoInputNode as _TwoInputNode  # noqa: E402
@@ -126,7 +145,13 @@ from experta.matchers.rete.nodes import (  # noqa: E402
     FeatureTesterNode as _FeatureTesterNode, NotNode as _NotNode,
     OrdinaryMatchNode as _OrdinaryMatchNode, WhereNode as _WhereNode,
 )
-from experta.matchers.rete.token import Token as _Token  # noqa: E402
+from experta.matchers.rete.check import SameContextCheck as _SameContextCheck  # noqa: E402
+from experta.matchers.rete.check import WhereCheck as _WhereCheck  # noqa: E402
+from experta.matchers.rete.token import Token as _Token, TokenInfo as _TokenInfo  # noqa: E402
+from experta.activation import Activation as _Activation  # noqa: E402
+
+_VALID = _Token.TagType.VALID
+_INVALID = _Token.TagType.INVALID
 
 
 class TypedBusNode(_BusNode):
@@ -161,37 +186,264 @@ class TypedBusNode(_BusNode):
             child.callback(token)
 
 
-def _feature_activate(node: Any, token: Any) -> Any:
+def _feature_path(check: Any) -> Any:
+    """The keys ``FeatureCheck.__call__`` looks ``check.what`` up by in a fact, or None if
+    experta's own call should decide (a numeric part ``int`` refuses: experta raises then)."""
+    what = check.what
+    if not isinstance(what, str):
+        return (what,)
+    if what.startswith("__") or what.endswith("__"):
+        return ()  # the check sees the whole fact
+    path = []
+    for part in what.split("__"):
+        if part.isnumeric():
+            try:
+                part = int(part)
+            except ValueError:
+                return None
+        path.append(part)
+    return tuple(path)
+
+
+def _feature_activation(node: Any) -> Any:
     """``FeatureTesterNode`` activation that copies the token only when it writes to it.
 
     experta copies every token on entry to every node, but only this node type ever writes to one
     (it adds the bindings its check captured); the other nodes read it, and keep ``to_info()``
-    snapshots, never the token.  So a token that passes a plain test (``True``) goes on as it came.
+    snapshots, never the token.  So a token that passes a plain test (``True``) goes on as it came,
+    and one that binds goes on as a new token with the bound context and the same ``data`` set
+    (no node ever writes to a token's facts: the joins build new sets).
+    The node's check is inlined for the two kinds the alpha network is made of, less its log
+    line: a ``FactCapture`` binds the fact (``{bind: fact}``), a ``FeatureCheck`` looks its key
+    path up in the fact (a failed lookup is a failed test) and applies its check function, path
+    and function as experta's ``__call__`` finds them.  Any other check is called.
     """
-    data = token.data
-    if len(data) != 1:
-        return node._activate(token.copy())  # experta's own error for a malformed network
-    for fact in data:
-        pass
-    match = node.matcher(fact)
-    if not match:
-        return None
-    if match is not True and isinstance(match, _Mapping):
-        context = token.context
-        for key, value in match.items():
-            if isinstance(key, tuple):  # a negated binding
-                if key[1] in context and context[key[1]] == value:
-                    return False
+    check = node.matcher
+    kind, path = type(check), None
+    if kind is _FeatureCheck:
+        path = _feature_path(check)
+    bind = check.bind if kind is _FactCapture else None
+    capture = kind is _FactCapture and type(bind) is str
+    test, expected = getattr(check, "check", None), getattr(check, "expected", None)
+
+    def activate(token: Any) -> Any:
+        try:
+            (fact,) = token.data
+        except ValueError:
+            return node._activate(token.copy())  # experta's own error for a malformed network
+        if capture:  # experta's loop below, for the one binding {bind: fact}
+            context = token.context
+            if (context[bind] if bind in context else fact) != fact:
+                return False
+            if (False, bind) in context and context[(False, bind)] == fact:
+                return False
+            token = _new(_Token, (token.tag, token.data, {**context, bind: fact}))
+        else:
+            if path is None:
+                match = check(fact)
             else:
-                if context.get(key, value) != value:
-                    return False
-                if (False, key) in context and context[(False, key)] == value:
-                    return False
-        token = token.copy()
-        token.context.update(match)
-    for child in node.children:
-        child.callback(token)
-    return None
+                record = fact
+                try:
+                    for key in path:
+                        record = record[key]
+                except (IndexError, KeyError, TypeError):
+                    return None
+                match = test(record, expected)
+            if not match:
+                return None
+            if match is not True and (type(match) is dict or isinstance(match, _Mapping)):
+                context = token.context
+                for key, value in match.items():
+                    if type(key) is not str and isinstance(key, tuple):  # a negated binding
+                        if key[1] in context and context[key[1]] == value:
+                            return False
+                    else:
+                        if (context[key] if key in context else value) != value:
+                            return False
+                        if (False, key) in context and context[(False, key)] == value:
+                            return False
+                if type(match) is dict:  # token.copy(), then its context updated with match
+                    token = _new(_Token, (token.tag, token.data, {**context, **match}))
+                else:
+                    token = token.copy()
+                    token.context.update(match)
+        for child in node.children:
+            child.callback(token)
+        return None
+
+    return activate
+
+
+# The quiet activations of the beta network and the conflict sets.  Each does what experta's
+# activation of that node does, in the same order, on the same memories (same types, same
+# contents, so experta's own code can take over when a watcher turns on), without what only a
+# watcher would see: ``MATCH.info``/``MATCH.debug`` per pair tested (two calls each even when
+# disabled), ``SameContextCheck.__call__`` per pair (inlined below: the same tests in the same
+# order, the same error), ``token.to_info()`` (the same ``TokenInfo`` is built directly),
+# ``dict()`` of a stored context that is only iterated (a dict built from the frozenset of a
+# context's items iterates the same pairs in the same order), and the constructors' checks.
+
+_new = tuple.__new__
+
+
+def _negated_before_capture(key: Any) -> RuntimeError:
+    return RuntimeError('Negated value "%s" present before capture.' % key[1])
+
+
+def _same_context(pairs: Any, table: Any) -> bool:
+    """``SameContextCheck()(dict(pairs), table)``: the same tests in the same order.  (The
+    joins, where most pairs are tested, have it inlined.)"""
+    for key, value in pairs:
+        if key[0] is False:
+            raise _negated_before_capture(key)
+        if key in table and value != table[key]:
+            return False
+        if (False, key) in table and value == table[(False, key)]:
+            return False
+    return True
+
+
+def _join_activation(node: Any, is_left: bool) -> Any:
+    """``OrdinaryMatchNode._activate_left`` / ``_activate_right`` (experta's ``__activation``).
+
+    A stored context is a frozenset of items: experta makes a dict of it for each pair tested;
+    here it is iterated as it is (that dict would iterate the same pairs in the same order), and
+    made a dict only when it is the side looked up in (the right one, on a left activation)."""
+    side, other_side = ("left_memory", "right_memory") if is_left else ("right_memory", "left_memory")
+
+    def activate(token: Any) -> None:
+        context = token.context
+        info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
+        if token.tag == _VALID:
+            node.__dict__[side].append(info)
+        else:
+            try:
+                node.__dict__[side].remove(info)
+            except ValueError:
+                pass
+        items = context.items()
+        for other_data, other_context in node.__dict__[other_side]:
+            # SameContextCheck()(left context, right context), inlined
+            if is_left:
+                pairs, table = items, dict(other_context)
+            else:
+                pairs, table = other_context, context
+            for key, value in pairs:
+                if key[0] is False:
+                    raise _negated_before_capture(key)
+                if key in table and value != table[key]:
+                    break
+                if (False, key) in table and value == table[(False, key)]:
+                    break
+            else:
+                new_context = {}
+                for key, value in items:
+                    if type(key) is str or isinstance(key, str):
+                        new_context[key] = value
+                for key, value in other_context:
+                    if type(key) is str or not isinstance(key, tuple):  # negations: not needed
+                        new_context[key] = value
+                new_token = _new(_Token, (token.tag, set(token.data | other_data), new_context))
+                for child in node.children:
+                    child.callback(new_token)
+
+    return activate
+
+
+def _not_left(node: Any, token: Any) -> None:
+    """``NotNode._activate_left``."""
+    right_memory = node.right_memory
+    valid = token.tag == _VALID
+    if not right_memory:
+        info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+        if valid:
+            node.left_memory[info] = 0
+        else:
+            del node.left_memory[info]
+        for child in node.children:
+            child.callback(token)
+        return
+    items = token.context.items()
+    count = 0
+    for _, right_context in right_memory:
+        if _same_context(items, dict(right_context)):
+            count += 1
+            if not valid:
+                break
+    if count == 0:
+        for child in node.children:
+            child.callback(token)
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+    if valid:
+        node.left_memory[info] = count
+    else:
+        del node.left_memory[info]
+
+
+def _not_right(node: Any, token: Any) -> None:
+    """``NotNode._activate_right``."""
+    context = token.context
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
+    if token.tag == _VALID:
+        node.right_memory.append(info)
+        inc = 1
+    else:
+        inc = -1
+        node.right_memory.remove(info)
+    left_memory = node.left_memory
+    for left in left_memory:
+        if _same_context(left.context, context):
+            left_memory[left] += inc
+            new_count = left_memory[left]
+            if (new_count == 0 and inc == -1) or (new_count == 1 and inc == 1):
+                # left.to_valid_token() / left.to_invalid_token()
+                tag = _VALID if inc == -1 else _INVALID
+                new_token = _new(_Token, (tag, set(left.data), dict(left.context)))
+                for child in node.children:
+                    child.callback(new_token)
+
+
+def _where_activate(node: Any, token: Any) -> None:
+    """``WhereNode._activate`` with ``WhereCheck.__call__`` inlined, less its log line."""
+    check = node.matcher
+    context = token.context
+    parameters = {}
+    for name in check.parameters:
+        parameters[name] = context.get(name)
+    if check.test(**parameters):
+        for child in node.children:
+            child.callback(token)
+
+
+def _conflict_activate(node: Any, token: Any) -> None:
+    """``ConflictSetNode._activate``.  The ``Activation`` (the same one experta builds, from the
+    same frozensets) is made only when it goes into a set; a set is searched for it only when it
+    is not empty (an ``Activation``'s hash is about ten Python calls)."""
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+    memory = node.memory
+    if token.tag == _VALID:
+        if info in memory:
+            return
+        memory.add(info)
+    else:
+        memory.remove(info)  # experta catches ValueError here, which a set never raises
+    context = {}
+    for key, value in info.context:
+        if type(key) is str or isinstance(key, str):
+            context[key] = value
+    activation = _Activation(node.rule, info.data, context)
+    if token.tag == _VALID:
+        removed = node.removed
+        if removed and activation in removed:
+            removed.remove(activation)
+        else:
+            node.added.add(activation)
+    else:
+        added = node.added
+        if added and activation in added:
+            added.remove(activation)
+        else:
+            node.removed.add(activation)
 
 
 #: Node types whose activation only reads the token it is given (so it needs no copy of it).
@@ -204,14 +456,27 @@ def _quiet_callback(node: Any, callback: Any) -> Any:
     if getattr(callback, "__self__", None) is not node:
         return callback
     function, kind = getattr(callback, "__func__", None), type(node)
+    matcher = type(getattr(node, "matcher", None))
     if function is _OneInputNode.activate:
         if kind is _FeatureTesterNode:
-            return _MethodType(_feature_activate, node)
+            return _feature_activation(node)
+        if kind is _ConflictSetNode:
+            return _MethodType(_conflict_activate, node)
+        if kind is _WhereNode and matcher is _WhereCheck:
+            return _MethodType(_where_activate, node)
         if kind in _READ_ONLY_ONE_INPUT:
             return node._activate
     elif function is _TwoInputNode.activate_left and kind in _READ_ONLY_TWO_INPUT:
+        if matcher is _SameContextCheck and kind is _OrdinaryMatchNode:
+            return _join_activation(node, is_left=True)
+        if matcher is _SameContextCheck:
+            return _MethodType(_not_left, node)
         return node._activate_left
     elif function is _TwoInputNode.activate_right and kind in _READ_ONLY_TWO_INPUT:
+        if matcher is _SameContextCheck and kind is _OrdinaryMatchNode:
+            return _join_activation(node, is_left=False)
+        if matcher is _SameContextCheck:
+            return _MethodType(_not_right, node)
         return node._activate_right
     return callback
 
@@ -262,9 +527,9 @@ class _Layout:
         return None
 
 
-def _rete_is_watched() -> bool:
-    """Would experta's Rete nodes or checks log anything? (they log MATCHER debug, MATCH info+)"""
-    return _watchers.MATCH.isEnabledFor(logging.INFO) or _watchers.MATCHER.isEnabledFor(logging.DEBUG)
+#: The loggers experta's Rete nodes and checks log to (MATCHER debug, MATCH info and debug):
+#: while neither would log, the network can run on the quiet wiring.
+_MATCH, _MATCHER = _watchers.MATCH, _watchers.MATCHER
 
 
 class TypedReteMatcher(_ReteMatcher):
@@ -278,14 +543,23 @@ class TypedReteMatcher(_ReteMatcher):
       used in turn rebuild it on every call, and it keeps the last matcher alive).
     * While no Rete watcher would log, the network runs on a second wiring of the same nodes:
       callbacks go straight to the node's activation, without experta's per-node token copy and
-      watcher test (see ``_feature_activate``), and the root sends a fact straight to the children
+      watcher test (see ``_feature_activation``), and the root sends a fact straight to the children
       of its class's type test.  When a watcher is on, experta's own wiring and root are used.
+      On the quiet wiring each node's activation is experta's without what only a watcher would
+      see (the alpha checks, ``_join_activation``, ``_not_left``/``_not_right``,
+      ``_where_activate``, ``_conflict_activate``): the same tokens, memories and activations,
+      in the same order (tests/unit/test_compat.py compares them node by node and after every
+      change), at 5760 -> 3311 Python calls per handling of the paper's conflict case
+      (3560 -> 2192 missing, 3877 -> 2351 uncertain; with ``Fact.update`` and the depth key).
 
     Measured on the paper's network (200 nodes, 28 conflict-set nodes): a reset 120 -> 10 us,
     a ``changes()`` with nothing to propagate 6.5 -> 1.2 us (about 22 calls per handling); the
     three together take the median handling from 3.67 / 3.39 / 4.89 ms to 3.16 / 2.70 / 4.27 ms
     (missing / uncertain / conflict, 6 alternating runs of 400 handlings each).
     """
+
+    _layout: _Layout | None = None  # set by _layout_of, dropped with the network it describes
+    _quiet = False  # is the quiet wiring in place?
 
     def __init__(self, engine: Any) -> None:
         _Matcher.__init__(self, engine)
@@ -324,8 +598,10 @@ class TypedReteMatcher(_ReteMatcher):
         return None
 
     def changes(self, adding: Any = None, deleting: Any = None) -> tuple[list[Any], list[Any]]:
-        layout = self._layout_of()
-        if _rete_is_watched():
+        layout = self._layout
+        if layout is None:
+            layout = self._layout_of()
+        if _MATCH.isEnabledFor(logging.INFO) or _MATCHER.isEnabledFor(logging.DEBUG):
             self._wire(quiet=False)
             root = self.root_node
             for fact in deleting or ():
@@ -333,14 +609,18 @@ class TypedReteMatcher(_ReteMatcher):
             for fact in adding or ():
                 _BusNode.add(root, fact)
         else:
-            self._wire(quiet=True)
+            if not self._quiet:
+                self._wire(quiet=True)
             routes, untyped = layout.routes, layout.untyped
             for fact in deleting or ():
-                token = _Token.invalid(fact)
+                # Token.invalid(fact), as Token.__new__ builds it for a fact
+                token = _new(_Token, (_INVALID, {fact}, {})) if isinstance(fact, _Fact) \
+                    else _Token.invalid(fact)
                 for callback in routes.get(type(fact), untyped):
                     callback(token)
             for fact in adding or ():
-                token = _Token.valid(fact)
+                token = _new(_Token, (_VALID, {fact}, {})) if isinstance(fact, _Fact) \
+                    else _Token.valid(fact)
                 for callback in routes.get(type(fact), untyped):
                     callback(token)
         added: list[Any] = []
@@ -397,8 +677,11 @@ class FastEngineMixin:
         accepts while the FACTS watcher is silent: the same validation, duplicate rule, fact ids
         and agenda update, at about a third of the Python calls (a handling declares 25 to 700
         facts).  Anything else goes to experta unchanged."""
-        if _watchers.FACTS.isEnabledFor(logging.INFO) or not all(_plain_fact(f) for f in facts):
+        if _watchers.FACTS.isEnabledFor(logging.INFO):
             return super().declare(*facts)  # type: ignore[misc]
+        for fact in facts:
+            if not _plain_fact(fact):
+                return super().declare(*facts)  # type: ignore[misc]
         factlist = self.facts  # type: ignore[attr-defined]
         if not factlist:
             _watchers.ENGINE.warning("Declaring fact before reset()")

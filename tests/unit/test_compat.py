@@ -180,7 +180,7 @@ def _rich_engine(shimmed: bool):
     from experta import EXISTS as _EXISTS
     from experta.matchers import ReteMatcher
 
-    from sfxeh.compat import AS, NOT, TEST, Fact, Field, KnowledgeEngine, L, Rule, W
+    from sfxeh.compat import AS, FORALL, NOT, TEST, Fact, Field, KnowledgeEngine, L, Rule, W
 
     class Item(Fact):
         name = Field(str, mandatory=True)
@@ -243,6 +243,21 @@ def _rich_engine(shimmed: bool):
             self._log("drop_blue", name=tag["name"])
             self.retract(tag)
 
+        @Rule(FORALL(Item(name=W("x")), Tag(name=W("x"))), salience=6)
+        def all_tagged(self):
+            self._log("all_tagged")
+
+        # A NOT between two joins, on a binding, then a TEST over bindings of both sides.
+        @Rule(Item(name=W("x"), size=W("s")), NOT(Tag(name=W("x"), tag="red")), Step(n=W("n")),
+              TEST(lambda s, n: s > n), salience=-3)
+        def unred(self, x, s, n):
+            self._log("unred", x=x, s=s, n=n)
+
+        # A negated binding on the right of a join: every tag of another item.
+        @Rule(Item(name=W("x")), Tag(name=~W("x"), tag=W("t")), salience=-4)
+        def other_tag(self, x, t):
+            self._log("other_tag", x=x, t=t)
+
     return Rules()
 
 
@@ -261,15 +276,22 @@ def _facts_of(engine):
 
 
 def _play(engine, rounds: int = 2):
-    """Reset and run ``engine`` ``rounds`` times; the rules fired and the facts left, per round."""
+    """Reset and run ``engine`` ``rounds`` times; the rules fired and the facts left, per round.
+
+    Round 1 also tags "c" (so FORALL holds until the blue tag is retracted); round 2 accepts
+    duplicate facts (two equal Items and Tags with their own ids)."""
     kinds = _facts_of(engine)
     Item, Tag, Step = kinds["Item"], kinds["Tag"], kinds["Step"]
     out = []
     for r in range(rounds):
         engine.fired = []
         engine.reset()
+        engine.facts.duplication = r == 2
         engine.declare(Item(name="a", size=1), Item(name="b", size=2), Item(name="c", size=3))
         engine.declare(Tag(name="a", tag="red"), Tag(name="b", tag="blue"), Step(n=r))
+        engine.declare(Item(name="a", size=1), Tag(name="b", tag="blue"))  # refused but round 2
+        if r == 1:
+            engine.declare(Tag(name="c", tag="green"))
         engine.run()
         left = sorted((type(f).__name__, f["__factid__"], repr(f)) for f in engine.facts.values())
         out.append((engine.fired, left))
@@ -296,8 +318,56 @@ def test_shimmed_engine_fires_like_plain_experta():
     assert shimmed == plain
     fired = [rule for rnd in shimmed for rule, _ in rnd[0]]
     # The program is not vacuous: every rule fires somewhere, modify and retract included.
-    assert {"advance", "tagged", "untagged", "not_one", "some_red", "drop_blue"} <= set(fired)
+    assert {"advance", "tagged", "untagged", "not_one", "some_red", "drop_blue", "all_tagged",
+            "unred", "other_tag"} <= set(fired)
     assert fired.count("cross_x") == fired.count("cross_y") >= 3
+    assert len(shimmed[2][1]) > len(shimmed[0][1])  # round 2 kept the duplicates
+
+
+def _recording(engine):
+    """Make ``engine``'s matcher log, after every ``changes()``, the activations it returned
+    (in the sets' order) and the memory of every node (in the network's order)."""
+    matcher, log = engine.matcher, []
+    nodes = list(compat._Layout(matcher.root_node).loud)
+    original = matcher.changes
+
+    def changes(adding=None, deleting=None):
+        added, removed = original(adding, deleting)
+        activations = [[(a.rule, sorted(f["__factid__"] for f in a.facts),
+                         list(a.context.items())) for a in acts] for acts in (added, removed)]
+        log.append((activations, [_node_state(n) for n in nodes]))
+        return added, removed
+
+    matcher.changes = changes
+    return log
+
+
+def test_quiet_wiring_keeps_experta_memories_and_activations():
+    """The same engine run on the quiet wiring and on experta's own (a Rete watcher on): after
+    every change, the same activations in the same order and the same memories in every node."""
+    import logging
+
+    from experta import watchers
+
+    engine = _rich_engine(True)
+    log = _recording(engine)
+    quiet = _play(engine, 3)
+    assert engine.matcher._quiet  # the quiet wiring ran
+    quiet_log, log[:] = list(log), []
+    level = watchers.MATCHER.level
+    watchers.MATCHER.setLevel(logging.DEBUG)
+    try:
+        loud = _play(engine, 3)
+        assert not engine.matcher._quiet  # experta's own wiring ran
+    finally:
+        watchers.MATCHER.setLevel(level)
+    assert quiet == loud
+    assert len(quiet_log) == len(log) > 50
+    for step, (mine, theirs) in enumerate(zip(quiet_log, log)):
+        assert mine == theirs, step
+    kinds = {type(n).__name__ for n in compat._Layout(engine.matcher.root_node).loud}
+    assert {"OrdinaryMatchNode", "NotNode", "WhereNode", "ConflictSetNode"} <= kinds
+    assert any(state for _, states in log for state in states)
 
 
 def test_fast_reset_leaves_every_node_memory_empty():
@@ -459,3 +529,256 @@ def test_fast_declare_still_refuses_invalid_facts() -> None:
     with pytest.raises(ValueError, match="Mandatory field 'name'"):
         engine.declare(Item())
     assert len(engine.facts) == 1  # the InitialFact only: nothing half-declared
+
+
+# -- the quiet activations, node by node, against experta's own ------------------------------
+
+
+class _Sink:
+    """A child node recording every token it receives (tag, facts, context items in order)."""
+
+    def __init__(self):
+        self.got = []
+
+    def callback(self, token):
+        assert type(token) is _rete_token().Token and type(token.data) is set
+        self.got.append((token.tag, frozenset(token.data), list(token.context.items())))
+
+
+def _rete_token():
+    from experta.matchers.rete import token
+
+    return token
+
+
+def _node_state(node):
+    state = []
+    for name in ("left_memory", "right_memory", "memory", "added", "removed"):
+        if hasattr(node, name):
+            memory = getattr(node, name)
+            items = list(memory.items()) if isinstance(memory, dict) else list(memory)
+            state.append((name, type(memory), items))
+    return state
+
+
+def _outcome(call, *args):
+    try:
+        call(*args)
+    except Exception as exc:  # noqa: BLE001 - the same error is part of the behaviour
+        return (type(exc), str(exc))
+    return None
+
+
+def _differential(make_node, ports, steps):
+    """Run ``steps`` (port, token) through a node with experta's activation and through a twin
+    with the quiet one; after every step both must have emitted, kept and raised the same."""
+    theirs, ours = make_node(), make_node()
+    sink_theirs, sink_ours = _Sink(), _Sink()
+    theirs.add_child(sink_theirs, sink_theirs.callback)
+    ours.add_child(sink_ours, sink_ours.callback)
+    quiet = {port: compat._quiet_callback(ours, getattr(ours, port)) for port in ports}
+    for port in ports:  # a quiet activation of ours, not experta's method
+        assert getattr(quiet[port], "__func__", quiet[port]) is not getattr(type(ours), port)
+    for port, token in steps:
+        expected = _outcome(getattr(theirs, port), token)
+        got = _outcome(quiet[port], token.copy())
+        assert got == expected, (port, token)
+        assert sink_ours.got == sink_theirs.got, (port, token)
+        assert _node_state(ours) == _node_state(theirs), (port, token)
+    return sink_theirs.got
+
+
+def _facts(n):
+    from experta import Fact as PlainFact
+
+    class Thing(PlainFact):
+        pass
+
+    facts = []
+    for i in range(n):
+        fact = Thing(a=i % 3, b=[i, "x"], i=i)
+        dict.__setitem__(fact, "__factid__", i + 1)
+        facts.append(fact)
+    return facts
+
+
+def _contexts(facts, negated: bool):
+    contexts = []
+    for i, fact in enumerate(facts):
+        context = {"x": i % 3, f"__p{i % 2}__": fact}
+        if i % 4 == 1:
+            context["y"] = i % 2
+        if negated and i % 3 == 2:
+            context[(False, "y")] = 1
+        contexts.append(context)
+    return contexts
+
+
+def _join_steps(seed: int, n: int = 60, left_negated: bool = False):
+    """Valid and invalid tokens (including invalid ones never sent valid) on both ports."""
+    import random
+
+    Token = _rete_token().Token
+    rnd = random.Random(seed)
+    facts = _facts(8)
+    lefts = [Token.valid(f, c) for f, c in zip(facts, _contexts(facts, left_negated))]
+    rights = [Token.valid(f, c) for f, c in zip(facts[::-1], _contexts(facts, True))]
+    sent = {"activate_left": [], "activate_right": []}
+    steps = []
+    for _ in range(n):
+        port = rnd.choice(("activate_left", "activate_right"))
+        pool = lefts if port == "activate_left" else rights
+        if sent[port] and rnd.random() < 0.4:
+            token = sent[port].pop(rnd.randrange(len(sent[port])))
+            steps.append((port, Token.invalid(token.data, dict(token.context))))
+        elif rnd.random() < 0.05:
+            token = rnd.choice(pool)
+            steps.append((port, Token.invalid(token.data, dict(token.context))))
+        else:
+            token = rnd.choice(pool)
+            sent[port].append(token)
+            steps.append((port, token))
+    return steps
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_quiet_join_node_is_experta_join(seed):
+    from experta.matchers.rete.check import SameContextCheck
+    from experta.matchers.rete.nodes import OrdinaryMatchNode
+
+    got = _differential(lambda: OrdinaryMatchNode(SameContextCheck()),
+                           ("activate_left", "activate_right"), _join_steps(seed))
+    assert got  # the sequence joins something
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_quiet_not_node_is_experta_not_node(seed):
+    from experta.matchers.rete.check import SameContextCheck
+    from experta.matchers.rete.nodes import NotNode
+
+    got = _differential(lambda: NotNode(SameContextCheck()),
+                           ("activate_left", "activate_right"), _join_steps(seed))
+    Token = _rete_token().Token
+    assert {tag for tag, _, _ in got} == {Token.TagType.VALID, Token.TagType.INVALID}
+
+
+@pytest.mark.parametrize("kind", ["OrdinaryMatchNode", "NotNode"])
+def test_quiet_two_input_nodes_raise_experta_error_for_a_negation_before_capture(kind):
+    from experta.matchers.rete import nodes
+    from experta.matchers.rete.check import SameContextCheck
+
+    steps = _join_steps(1, 40, left_negated=True)
+    _differential(lambda: getattr(nodes, kind)(SameContextCheck()),
+                  ("activate_left", "activate_right"), steps)
+    theirs = getattr(nodes, kind)(SameContextCheck())
+    assert any(_outcome(getattr(theirs, port), token) is not None for port, token in steps)
+
+
+def test_quiet_conflict_set_node_is_experta_conflict_set_node():
+    import random
+
+    from experta.matchers.rete.nodes import ConflictSetNode
+
+    from sfxeh.compat import Fact, Rule
+
+    Token = _rete_token().Token
+    rule = Rule(Fact(a=1), salience=3)
+    facts = _facts(6)
+    tokens = [Token.valid(set(facts[i:i + 2]), c) for i, c in enumerate(_contexts(facts, True))]
+    rnd = random.Random(7)
+    steps = []
+    for _ in range(80):
+        token = rnd.choice(tokens)
+        valid = rnd.random() < 0.55
+        steps.append(("activate", token if valid else Token.invalid(token.data, dict(token.context))))
+        if rnd.random() < 0.2:
+            steps.append(("get_activations", None))
+    theirs, ours = ConflictSetNode(rule), ConflictSetNode(rule)
+    quiet = compat._quiet_callback(ours, ours.activate)
+    assert quiet.__func__ is compat._conflict_activate
+    changes = 0
+    for port, token in steps:
+        if port == "get_activations":
+            mine, experta = ours.get_activations(), theirs.get_activations()
+            as_list = lambda acts: [(a.rule, a.facts, list(a.context.items()), a.key) for a in acts]
+            assert [as_list(s) for s in mine] == [as_list(s) for s in experta]
+            changes += sum(map(len, experta))
+            continue
+        assert _outcome(quiet, token.copy()) == _outcome(theirs.activate, token)
+        assert _node_state(ours) == _node_state(theirs)
+    assert changes
+
+
+def test_quiet_where_node_is_experta_where_node():
+    from experta.matchers.rete.check import WhereCheck
+    from experta.matchers.rete.nodes import WhereNode
+
+    Token = _rete_token().Token
+    facts = _facts(6)
+    tests = [lambda x, y: x is not None and (y or 0) < x, lambda x: x]
+    for test in tests:
+        steps = [("activate", Token(tag, f, c)) for f, c in zip(facts, _contexts(facts, True))
+                 for tag in Token.TagType]
+        got = _differential(lambda: WhereNode(WhereCheck(test)), ("activate",), steps)
+        assert 0 < len(got) < len(steps)
+
+
+def test_quiet_feature_tester_is_experta_feature_tester():
+    from experta.matchers.rete.check import FactCapture, FeatureCheck, TypeCheck
+    from experta.matchers.rete.nodes import FeatureTesterNode
+
+    from sfxeh.compat import L, P, W
+
+    Token = _rete_token().Token
+    facts = _facts(6)
+    checks = [FactCapture("x"), FactCapture("__p0__"), FeatureCheck("a", W("x")),
+              FeatureCheck("a", ~W("y")), FeatureCheck("a", L(1)), FeatureCheck("a", ~L(1)),
+              FeatureCheck("b__0", P(lambda v: v > 2)), FeatureCheck("b__1", W("y")),
+              FeatureCheck("b__5", L(1)), FeatureCheck("missing", W("x")),
+              FeatureCheck("a", L(0) | W("z")), FeatureCheck("a", W("x") & P(lambda v: v)),
+              TypeCheck(type(facts[0]))]
+    contexts = _contexts(facts, True) + [{}, {"y": 0}, {"x": 0, (False, "x"): 1}]
+    passed = 0
+    for check in checks:
+        steps = [("activate", Token(tag, facts[i % len(facts)], dict(c)))
+                 for i, c in enumerate(contexts) for tag in Token.TagType]
+        steps.append(("activate", Token.valid(set(facts[:2]))))  # two facts: experta's error
+        got = _differential(lambda: FeatureTesterNode(check), ("activate",), steps)
+        passed += bool(got)
+    assert passed >= len(checks) - 2  # "missing" and "b__5" never pass
+
+
+def test_fast_fact_update_stores_and_refuses_like_experta():
+    """compat.Fact.update (every Fact(...) goes through it) against experta's Fact."""
+    import experta
+
+    from sfxeh.compat import Fact
+
+    class Ours(Fact):
+        pass
+
+    class Theirs(experta.Fact):
+        pass
+
+    cases = [((1, "a"), {"x": 2.5, "y": None, "z": ("t", 1)}), ((), {"l": [1, {"k": {2}}]}),
+             ((), {"a": 1, "__factid__": 4, "b": 2}), ((), {"__factid__": None, "b": [1]}),
+             ((), {"a": 1, "__factid__": 4, "b": [2]})]
+    refused = []
+    for args, kwargs in cases:
+        built = []
+        for cls in (Ours, Theirs):
+            try:
+                fact = cls(*args, **kwargs)
+            except RuntimeError as exc:
+                built.append(("refused", str(exc)))
+            else:
+                built.append(("built", list(fact.items()), [type(v) for v in fact.values()]))
+        assert built[0] == built[1], (args, kwargs)
+        refused.append(built[0][0] == "refused")
+    assert refused == [False, False, True, False, True]  # "b" comes after a fact id
+    # A declared fact refuses any update; a modify (copy, then update) is a new fact.
+    for cls in (Ours, Theirs):
+        fact = cls(a=1)
+        dict.__setitem__(fact, "__factid__", 1)
+        with pytest.raises(RuntimeError, match="can't be modified"):
+            fact.update({"a": 2})

@@ -6,10 +6,10 @@
   costs, profiles, memory soak) writes ``DIR/handler.json`` and prints the latency table;
 * this script then draws ``DIR/handler_latency.png`` (median handling time, sensor-module time
   excluded, against bodies of evidence);
-* every other ``bench_*.py`` (experta's floor costs, Dempster combination, sensor modules,
-  feature extractors) runs last, on the working tree's sfxeh (``--handler-only`` leaves them
-  out); ``bench_experta.py`` writes ``DIR/experta.json`` and, with ``--at``, uses that revision's
-  ``sfxeh.compat`` too.
+* every other ``bench_*.py`` (calls per handling, experta's floor costs, Dempster combination,
+  sensor modules, feature extractors) runs last, on the working tree's sfxeh (``--handler-only``
+  leaves them out); ``bench_calls.py`` and ``bench_experta.py`` write ``DIR/calls.json`` and
+  ``DIR/experta.json`` and, with ``--at``, measure that revision's sfxeh too.
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -127,11 +127,12 @@ def main() -> int:
     if not args.handler_only:
         # Every other bench_*.py, on the working tree's sfxeh; --quick shortens the known ones.
         quick_args = {"bench_dempster.py": ["--seconds", "0.1", "--checks", "10"],
+                      "bench_calls.py": ["--quick"],
                       "bench_experta.py": ["--quick"],
                       "bench_sensors.py": ["--repeat", "20"],
                       "bench_extractors.py": ["--repeat", "20"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
-        takes_tree = {"bench_experta.py"}
+        takes_tree = {"bench_calls.py", "bench_experta.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue

@@ -115,7 +115,27 @@ def combine(beliefs: Iterable[Belief]) -> Combination:
         return Combination(Belief.vacuous(), 0.0, 0.0)
     if len(given) == 1:  # one body (the usual single-sensor one): nothing to combine
         return Combination(given[0], 0.0, 0.0)
-    return combine_array(np.asarray([b.as_tuple() for b in given], dtype=float))
+    return combine_rows([b.as_tuple() for b in given])
+
+
+#: Up to this many bodies the sums of logarithms are taken in Python: numpy's fixed cost per
+#: call (about 13 µs for the five calls here) is more than a loop over a few rows costs, and a
+#: handling combines three or more times (benchmarks/README.md, Dempster combination).
+SMALL = 32
+
+
+def _log(x: float) -> float:
+    return math.log(x) if x > 0.0 else -math.inf
+
+
+def combine_rows(rows: Sequence[tuple[float, float, float]]) -> Combination:
+    """Dempster's rule over validated (support, against, dontknow) rows, any number of them."""
+    if len(rows) > SMALL:
+        return combine_array(np.asarray(rows, dtype=float))
+    log_sd = math.fsum(_log(s + d) for s, _, d in rows)
+    log_ad = math.fsum(_log(a + d) for _, a, d in rows)
+    log_d = math.fsum(_log(d) for _, _, d in rows)
+    return _from_logs(log_sd, log_ad, log_d)
 
 
 def combine_array(masses: np.ndarray) -> Combination:
@@ -125,6 +145,11 @@ def combine_array(masses: np.ndarray) -> Combination:
         log_sd = float(np.sum(np.log(s + d)))
         log_ad = float(np.sum(np.log(a + d)))
         log_d = float(np.sum(np.log(d)))
+    return _from_logs(log_sd, log_ad, log_d)
+
+
+def _from_logs(log_sd: float, log_ad: float, log_d: float) -> Combination:
+    """The combination from the sums of log(s + d), log(a + d) and log(d) over the bodies."""
     top = max(log_sd, log_ad)
     if top == -math.inf:
         return Combination(None, 1.0, math.inf)
@@ -153,4 +178,4 @@ def weight_of_conflict(conflict: float) -> float:
     return -math.log1p(-conflict)
 
 
-__all__ = ["Belief", "Combination", "combine", "combine_array", "weight_of_conflict", "SUM_TOLERANCE"]
+__all__ = ["Belief", "Combination", "combine", "combine_array", "combine_rows", "weight_of_conflict", "SUM_TOLERANCE"]

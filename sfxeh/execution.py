@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping
 
-import numpy as np
 
-from .belief import Belief, combine, combine_array
+from .belief import Belief, combine, combine_rows
 from .errors import InputError
 from .plan import SensingPlan
 
@@ -93,8 +92,7 @@ def execute(plan: SensingPlan, beliefs: Mapping[str, Belief]) -> Execution:
         merged = _merge(errors)
         return Execution(plan, tuple(bodies),
                          FailureReport("preprocessing", merged, tuple(bodies), None), None, None)
-    rows = np.asarray([beliefs[s].as_tuple() for s in plan.sensors], dtype=float)
-    total = combine_array(rows)
+    total = combine_rows([beliefs[s].as_tuple() for s in plan.sensors])
     if total.belief is None or total.conflict > t.high_conflict:
         error = FailureError("high_conflict", plan.sensors, tuple(b.description for b in plan.bodies))
         return Execution(plan, tuple(bodies),

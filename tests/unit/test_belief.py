@@ -17,6 +17,7 @@ from sfxeh.belief import (
     Combination,
     combine,
     combine_array,
+    combine_rows,
     weight_of_conflict,
 )
 from sfxeh.errors import BeliefError, InputError
@@ -268,6 +269,14 @@ def test_empty_and_single_combination():
 def test_combine_array_matches_combine():
     rows = np.array([[0.6, 0.3, 0.1], [0.5, 0.2, 0.3]])
     assert_same(combine_array(rows), combine([Belief(*r) for r in rows]))
+
+
+@given(st.lists(masses(), min_size=2, max_size=40))
+def test_python_sums_for_few_bodies_match_numpy(bodies: list[Belief]) -> None:
+    """combine_rows takes its sums in Python up to SMALL bodies: the same combination as numpy."""
+    rows = [b.as_tuple() for b in bodies]
+    assert_same(combine_rows(rows), combine_array(np.asarray(rows, dtype=float)))
+    assert_same(combine(bodies), combine_array(np.asarray(rows, dtype=float)))
 
 
 # --------------------------------------------------------------------------------------------

@@ -197,6 +197,11 @@ class Runner:
         return baseline.handle(self.kb, case.plan, case.beliefs, case.world, classify_=self.clips,
                                call_=self.call)
 
+    def between(self) -> None:
+        """Untimed upkeep between rounds: a fresh CLIPS environment when its leak is due."""
+        if self.clips is not None:
+            self.clips.renew_if_due()
+
     def impl(self, name: str) -> Callable[[Any], Any] | None:
         if name == "clips":
             return self.clips_ if self.clips is not None else None
@@ -319,13 +324,15 @@ def cell(samples: list[float]) -> dict[str, Any]:
 
 
 def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps: int,
-                     max_reps: int, sensor: dict[str, Callable[[Any], float]] | None = None
+                     max_reps: int, sensor: dict[str, Callable[[Any], float]] | None = None,
+                     between: Callable[[], None] | None = None
                      ) -> dict[str, dict[str, list[float]]]:
     """Milliseconds per call of each function, wall clock and the process's CPU time (all its
     threads), called in turn (one call each per round) so that a burst of load on the machine
     falls on all of them alike; GC stays on.  ``sensor[name](result)``, called after the clock
     has stopped, gives the sensor-module milliseconds of that very call: per name the result has
-    "wall", "cpu" and, where ``sensor`` has the name, "sensor" (the same length as "wall")."""
+    "wall", "cpu" and, where ``sensor`` has the name, "sensor" (the same length as "wall").
+    ``between()`` runs after each round, untimed (upkeep of an implementation)."""
     sensor = sensor or {}
     for name, fn in fns.items():
         result = fn()  # warm-up, not counted
@@ -351,6 +358,8 @@ def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps
             if name in sensor:
                 out["sensor"].append(sensor[name](result))
         rounds += 1
+        if between is not None:
+            between()
     return samples
 
 
@@ -383,7 +392,8 @@ def latency(suites: list[Suite], seconds: float, min_reps: int, max_reps: int, l
                 impl = runner.impl(name)
                 if impl is not None:
                     fns[name] = (lambda impl=impl: impl(case))
-            timed = time_round_robin(fns, seconds, min_reps, max_reps, sensor)
+            timed = time_round_robin(fns, seconds, min_reps, max_reps, sensor,
+                                     runner.between)
             for name, got in timed.items():
                 row[name] = cell(got["wall"])
                 row[name]["cpu_median_ms"] = round(statistics.median(got["cpu"]), 4)

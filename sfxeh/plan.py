@@ -74,20 +74,17 @@ def _bodies(percept: str, graph: Mapping[str, tuple[str, ...]]) -> tuple[Body, .
     """Bodies in depth-first order: every inner node with leaf children is a body's description."""
     out: list[Body] = []
     seen: set[str] = set()
-
-    def visit(node: str) -> None:
+    stack = [percept]
+    while stack:  # pre-order, children in their order (pushed reversed)
+        node = stack.pop()
         if node in seen:
-            return
+            continue
         seen.add(node)
         children = graph.get(node, ())
-        leaves = tuple(c for c in children if c not in graph)
+        leaves = tuple([c for c in children if c not in graph])
         if leaves and node != percept:
             out.append(Body(node, leaves))
-        for child in children:
-            if child in graph:
-                visit(child)
-
-    visit(percept)
+        stack.extend([c for c in reversed(children) if c in graph])
     return tuple(out)
 
 
@@ -132,21 +129,30 @@ def find_cycle(root: str, graph: Mapping[str, Iterable[str]]) -> list[str] | Non
 
 
 def _drop(plan: SensingPlan, remove: Mapping[str, set[str]]) -> SensingPlan:
-    """Remove child edges; inner nodes left without children are removed from their parents."""
-    graph = {node: [c for c in children if c not in remove.get(node, set())]
-             for node, children in plan.graph}
-    changed = True
-    while changed:
-        changed = False
-        empty = {n for n, ch in graph.items() if not ch and n != plan.percept}
-        for node in empty:
-            del graph[node]
-            changed = True
-        for node in graph:
-            kept = [c for c in graph[node] if c not in empty]
-            if len(kept) != len(graph[node]):
-                graph[node] = kept
-                changed = True
+    """Remove child edges; inner nodes left without children are removed from their parents.
+
+    Emptied nodes are followed up through their parents only (a plan of a hundred bodies is
+    pruned several times per handling while recovery weighs its candidates).
+    """
+    graph = {node: [c for c in children if c not in remove[node]] if node in remove
+             else list(children) for node, children in plan.graph}
+    parents: dict[str, list[str]] = {}
+    for node, children in graph.items():
+        for child in children:
+            parents.setdefault(child, []).append(node)
+    empty = [n for n, children in graph.items() if not children and n != plan.percept]
+    while empty:
+        node = empty.pop()
+        if node not in graph:
+            continue
+        del graph[node]
+        for parent in parents.get(node, ()):
+            kept = graph.get(parent)
+            if kept is None or node not in kept:
+                continue
+            kept[:] = [c for c in kept if c != node]
+            if not kept and parent != plan.percept:
+                empty.append(parent)
     return replace(plan, graph=tuple((n, tuple(ch)) for n, ch in graph.items()))
 
 

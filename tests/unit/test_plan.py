@@ -412,3 +412,52 @@ def test_pruning_all_sensors_empties_any_plan(plan):
     assert current.bodies == ()
     assert current.graph == (("door", ()),)
     assert plan == original
+
+
+def _drop_by_fixpoint(plan: SensingPlan, remove: dict[str, set[str]]) -> SensingPlan:
+    """The plain definition: remove the edges, then remove empty inner nodes until none is left."""
+    graph = {n: [c for c in ch if c not in remove.get(n, set())] for n, ch in plan.graph}
+    while True:
+        empty = {n for n, ch in graph.items() if not ch and n != plan.percept}
+        if not empty:
+            break
+        graph = {n: [c for c in ch if c not in empty] for n, ch in graph.items() if n not in empty}
+    return SensingPlan(plan.id, plan.percept, tuple((n, tuple(ch)) for n, ch in graph.items()),
+                       plan.thresholds)
+
+
+@given(plans(), st.data())
+def test_pruning_follows_emptied_nodes_like_the_fixpoint_definition(plan, data):
+    """prune_sensor / prune_body walk up from emptied nodes only; same plan as the fixpoint."""
+    sensor = data.draw(st.sampled_from(plan.sensors))
+    bodies = [b for b in plan.bodies if sensor in b.sensors]
+    assert prune_sensor(plan, sensor) == _drop_by_fixpoint(
+        plan, {b.description: {sensor} for b in bodies})
+    body = data.draw(st.sampled_from(plan.bodies))
+    assert prune_body(plan, body.description) == _drop_by_fixpoint(
+        plan, {body.description: set(body.sensors)})
+
+
+def _bodies_recursive(plan: SensingPlan) -> list[tuple[str, tuple[str, ...]]]:
+    graph = dict(plan.graph)
+    out: list[tuple[str, tuple[str, ...]]] = []
+    seen: set[str] = set()
+
+    def visit(node: str) -> None:
+        if node in seen:
+            return
+        seen.add(node)
+        leaves = tuple(c for c in graph.get(node, ()) if c not in graph)
+        if leaves and node != plan.percept:
+            out.append((node, leaves))
+        for child in graph.get(node, ()):
+            if child in graph:
+                visit(child)
+
+    visit(plan.percept)
+    return out
+
+
+@given(plans())
+def test_bodies_come_in_depth_first_order_of_first_visits(plan):
+    assert [(b.description, b.sensors) for b in plan.bodies] == _bodies_recursive(plan)

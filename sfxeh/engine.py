@@ -138,10 +138,6 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     # -- helpers called from rules --------------------------------------------------------------
 
-    def _why(self, index: int) -> str:
-        entry = self._pending.get(index)
-        return entry[3] if entry else ""
-
     def _note(self, rule: str) -> None:
         self._fired.append(rule)
 

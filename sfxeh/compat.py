@@ -18,9 +18,11 @@ Why this module exists:
 
 from __future__ import annotations
 
+import bisect as _bisect
 import collections
 import collections.abc
 import logging
+from operator import attrgetter as _attrgetter
 from collections.abc import Mapping as _Mapping
 from types import MethodType as _MethodType
 from typing import Any
@@ -57,7 +59,12 @@ if not hasattr(experta, "KnowledgeEngine"):  # pragma: no cover - experta swallo
 
 
 class PlainDepthStrategy(DepthStrategy):
-    """Depth-first conflict resolution as experta's, without the useless ``lru_cache``."""
+    """Depth-first conflict resolution as experta's, without the useless ``lru_cache``, and with
+    the agenda's binary searches comparing the keys themselves: experta's ``bisect`` compares
+    activations through ``Activation.__lt__``, a Python call per step, which was a tenth of a
+    high-conflict handling's calls at 100 bodies.  Same positions, same removals (experta's
+    quirks included: it looks for a removed activation at the insertion point and one either
+    side)."""
 
     def get_key(self, activation):  # type: ignore[override]
         salience = activation.rule.salience
@@ -65,6 +72,24 @@ class PlainDepthStrategy(DepthStrategy):
         facts.sort(reverse=True)
         return (salience, facts)
 
+    def _update_agenda(self, agenda, added, removed):  # type: ignore[override]
+        activations = agenda.activations
+        for act in removed:
+            act.key = key = self.get_key(act)
+            idx = _bisect.bisect_left(activations, key, key=_KEY)
+            for offset in (0, 1, -1):
+                try:
+                    if activations[idx + offset] == act:
+                        del activations[idx + offset]
+                        break
+                except IndexError:
+                    pass
+        for act in added:
+            act.key = key = self.get_key(act)
+            activations.insert(_bisect.bisect_right(activations, key, key=_KEY), act)
+
+
+_KEY = _attrgetter("key")
 
 EXPERTA_VERSION: str = experta.__version__
 

@@ -782,3 +782,41 @@ def test_fast_fact_update_stores_and_refuses_like_experta():
         dict.__setitem__(fact, "__factid__", 1)
         with pytest.raises(RuntimeError, match="can't be modified"):
             fact.update({"a": 2})
+
+
+def test_plain_depth_strategy_keeps_the_agenda_experta_keeps() -> None:
+    """Random additions and removals, many with equal keys: the same agenda, in the same order."""
+    import random
+
+    from experta.activation import Activation
+    from experta.agenda import Agenda
+
+    from sfxeh.compat import Fact, Rule
+
+    rng = random.Random(7)
+    rules = [Rule(Fact(kind=k), salience=s) for k, s in (("a", 0), ("b", 0), ("c", 5), ("d", -1))]
+    facts = []
+    for index in range(12):
+        fact = Fact(n=index)
+        fact.__factid__ = index
+        facts.append(fact)
+    ours, theirs = Agenda(), Agenda()
+    plain, original = compat.PlainDepthStrategy(), compat.DepthStrategy()
+    live: list[tuple[int, tuple[int, ...]]] = []
+    for _ in range(400):
+        if live and rng.random() < 0.4:
+            rule_index, fact_ids = live.pop(rng.randrange(len(live)))
+            added, removed = [], [(rule_index, fact_ids)]
+        else:
+            choice = (rng.randrange(len(rules)), tuple(sorted(rng.sample(range(12), rng.randint(1, 3)))))
+            live.append(choice)
+            added, removed = [choice], []
+
+        def make(spec):
+            rule_index, fact_ids = spec
+            return Activation(rules[rule_index], [facts[i] for i in fact_ids], {})
+
+        plain.update_agenda(ours, [make(a) for a in added], [make(r) for r in removed])
+        original.update_agenda(theirs, [make(a) for a in added], [make(r) for r in removed])
+        assert [(id(a.rule), a.key) for a in ours.activations] == \
+            [(id(a.rule), a.key) for a in theirs.activations]

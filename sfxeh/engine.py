@@ -295,11 +295,17 @@ class SuspectRules:
         self._note("suspect_failed_body")
         self._suspect(body, 1)
 
-    @Rule(F.FailureKind(kind="high_conflict"), AS.body << F.BodyOfEvidence(), salience=_SUSPECTS)
-    def suspect_every_body_on_conflict(self: _Base, body: Any) -> None:
-        """High conflict: the culprit is not apparent, so every body is suspect."""
+    @Rule(F.FailureKind(kind="high_conflict"), salience=_SUSPECTS)
+    def suspect_every_body_on_conflict(self: _Base) -> None:
+        """High conflict: the culprit is not apparent, so every body is suspect.
+
+        One firing suspects them all, in the EHKS's order: a firing per body cost experta's
+        agenda and run loop a hundred times over on a hundred-body plan.
+        """
         self._note("suspect_every_body_on_conflict")
-        self._suspect(body, 1)
+        bodies = [f for f in self.facts.values() if isinstance(f, F.BodyOfEvidence)]
+        for body in sorted(bodies, key=lambda f: f["index"]):
+            self._suspect(body, 1)
 
 
 class OrderingRules:

@@ -135,10 +135,14 @@ def build_ehks(
 ) -> EHKS:
     bodies = []
     index = 0
+    report_of: dict[str, Any] = {}
+    for reported in report.bodies:
+        for sensor in reported.sensors:
+            report_of.setdefault(sensor, reported)  # the first body that names the sensor
     status_of = {s: b.status for b in report.bodies for s in b.sensors}
     for body in plan.bodies:
         for sensor in body.sensors:
-            report_body = next((b for b in report.bodies if sensor in b.sensors), None)
+            report_body = report_of.get(sensor)
             bodies.append(BodyFrame(index, body.description, sensor, kb.sensors[sensor].type,
                                     report_body.belief if report_body else None,
                                     status_of.get(sensor, "ok"), _data_summary(kb, sensor, world)))

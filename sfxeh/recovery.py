@@ -271,11 +271,11 @@ class _Recoverer:
         return None, f"unknown scheme {scheme!r}"
 
     def prune_empties(self, cause: CauseRecord, working: SensingPlan) -> bool:
-        repaired = working
-        for sensor in cause.sensors:
-            if sensor in repaired.sensors:
-                repaired = prune_sensor(repaired, sensor)
-        return not repaired.bodies
+        """Would pruning the cause's sensors leave no body of evidence?  Pruning removes a sensor
+        from every body and a body only when it has no sensor left, so exactly when the cause
+        names every sensor of the plan (decided without building the pruned copies)."""
+        implicated = set(cause.sensors)
+        return all(sensor in implicated for sensor in working.sensors)
 
     def memory_of(self, key: str, scheme: str) -> str:
         if scheme in self.remembered.failed.get(key, ()):

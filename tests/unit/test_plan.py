@@ -461,3 +461,13 @@ def _bodies_recursive(plan: SensingPlan) -> list[tuple[str, tuple[str, ...]]]:
 @given(plans())
 def test_bodies_come_in_depth_first_order_of_first_visits(plan):
     assert [(b.description, b.sensors) for b in plan.bodies] == _bodies_recursive(plan)
+
+
+@given(plans(), st.data())
+def test_pruning_leaves_no_body_exactly_when_every_sensor_is_pruned(plan, data):
+    """What recovery's check for the paper's new-plan fallback relies on (it builds no copies)."""
+    chosen = data.draw(st.lists(st.sampled_from(plan.sensors), unique=True))
+    repaired = plan
+    for sensor in chosen:
+        repaired = prune_sensor(repaired, sensor)
+    assert (not repaired.bodies) == set(plan.sensors).issubset(chosen)

@@ -739,16 +739,32 @@ class FastEngineMixin:
     def run(self, steps: float = float("inf")) -> None:
         if _watchers.worth("AGENDA", "DEBUG") or _watchers.RULES.isEnabledFor(logging.INFO):
             return super().run(steps)  # type: ignore[misc]
+        # experta's Strategy.update_agenda only adds ACTIVATIONS log lines to _update_agenda, and
+        # Rule.__call__ on a network rule (never bound: _wrapped_self is None) only keeps the
+        # bindings its function takes; both are done here directly, once per firing.
+        strategy = self.strategy  # type: ignore[attr-defined]
+        update = (strategy.update_agenda if _watchers.worth("ACTIVATIONS", "INFO")
+                  else strategy._update_agenda)
+        matcher = self.matcher  # type: ignore[attr-defined]
         self.running = True
         while steps > 0 and self.running:
-            added, removed = self.get_activations()  # type: ignore[attr-defined]
-            self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
+            added, removed = matcher.changes(*self.facts.changes)  # type: ignore[attr-defined]
+            update(self.agenda, added, removed)  # type: ignore[attr-defined]
             activation = self.agenda.get_next()  # type: ignore[attr-defined]
             if activation is None:
                 break
             steps -= 1
-            activation.rule(self, **{k: v for k, v in activation.context.items()
-                                     if not k.startswith("__")})
+            rule = activation.rule
+            wanted = rule._wrapped_args
+            if wanted:
+                kwargs = {k: v for k, v in activation.context.items()
+                          if k in wanted and not k.startswith("__")}
+            else:
+                kwargs = {k: v for k, v in activation.context.items() if not k.startswith("__")}
+            if rule._wrapped_self is None and rule._wrapped is not None:
+                rule._wrapped(self, **kwargs)
+            else:
+                rule(self, **kwargs)
         self.running = False
 
 __all__ = [

@@ -507,7 +507,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
     for cause, listed in kinds_of.items():
         kinds = tuple(listed)
         if cause == "environmental_change":
-            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds))), salience=_GENERATE)
+            # A suspect that depends on no pre-condition has no challenge to generate: the
+            # rule does not fire for it (a firing costs more than the test).
+            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds)), preconditions=P(bool)),
+                  salience=_GENERATE)
             def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
                 self._note("hypothesize_environmental_change")
                 order, seen = self._precondition_order, self._challenged

@@ -49,7 +49,9 @@ PAPER = {"missing_data": "04", "high_uncertainty": "05", "high_conflict": "01"}
 #: Where a call is counted: the innermost of these functions (by code name) on the stack.
 PLACES = {
     "get_activations": "Rete network",
+    "changes": "Rete network",          # the matcher's (a FactList property has the name too)
     "update_agenda": "agenda",
+    "_update_agenda": "agenda",
     "reset": "engine reset",
     "facts": "EHKS facts built",
     "build_ehks": "EHKS frame built",
@@ -85,7 +87,8 @@ def count(handler: ExceptionHandler, case: Any, reps: int) -> dict[str, Any]:
                     place = "sensor module"
                 elif code.co_name in PLACES and ("sfxeh" in code.co_filename
                                                  or "experta" in code.co_filename):
-                    place = PLACES[code.co_name]
+                    if code.co_name != "changes" or not code.co_filename.endswith("factlist.py"):
+                        place = PLACES[code.co_name]
             stack.append(place)
             inner = next((p for p in reversed(stack) if p), "rule bodies and the rest")
             places[inner] += 1

@@ -4,12 +4,12 @@ A plain script, not a test:  python benchmarks/bench_calls.py [--quick] [--out D
 
 The wall clock on these shared machines moves by 30 % between runs, so a change worth 5 % cannot
 be seen in it.  The number of Python function calls (builtins included) that one handling makes,
-counted by cProfile, is the same on every run of the same code and data, and on this workload it
-tracks CPU time closely (about 0.2 µs per call here).  This script counts them per handling for
+counted by cProfile, is within 2 % on every run of the same code and data, and on this workload it
+tracks CPU time closely (about 0.35 µs per call here).  This script counts them per handling for
 the paper's plan (hallway_door, plan ``door``, with the shipped scenarios 04, 05 and 01: missing
 data, high uncertainty, high conflict, real sensor modules) and for the generated knowledge bases
 of ``kbgen.py`` (10, 30, 100 and 300 bodies; 10 and 100 with ``--quick``), and splits each count
-into where the calls are made: inside the Rete network (``get_activations``), in the rules'
+into where the calls are made: inside the Rete network (the matcher's ``changes``), in the rules'
 bodies, in the agenda, in fact construction and declaration, in recovery, in SFX execution and
 in building the EHKS.
 

@@ -491,18 +491,14 @@ def _quiet_callback(node: Any, callback: Any) -> Any:
             return _MethodType(_where_activate, node)
         if kind in _READ_ONLY_ONE_INPUT:
             return node._activate
-    elif function is _TwoInputNode.activate_left and kind in _READ_ONLY_TWO_INPUT:
-        if matcher is _SameContextCheck and kind is _OrdinaryMatchNode:
-            return _join_activation(node, is_left=True)
+    elif kind in _READ_ONLY_TWO_INPUT and function in (_TwoInputNode.activate_left,
+                                                        _TwoInputNode.activate_right):
+        is_left = function is _TwoInputNode.activate_left
         if matcher is _SameContextCheck:
-            return _MethodType(_not_left, node)
-        return node._activate_left
-    elif function is _TwoInputNode.activate_right and kind in _READ_ONLY_TWO_INPUT:
-        if matcher is _SameContextCheck and kind is _OrdinaryMatchNode:
-            return _join_activation(node, is_left=False)
-        if matcher is _SameContextCheck:
-            return _MethodType(_not_right, node)
-        return node._activate_right
+            if kind is _OrdinaryMatchNode:
+                return _join_activation(node, is_left=is_left)
+            return _MethodType(_not_left if is_left else _not_right, node)
+        return node._activate_left if is_left else node._activate_right
     return callback
 
 

@@ -150,12 +150,11 @@ class Fact(_ExpertaFact):
 
 
 # -- performance shims -------------------------------------------------------------------------
-# Measured in benchmarks/README.md ("Proposed changes"): on the paper's three-sensor plan these
-# roughly halve the handling time without changing any result (the benchmark's agreement check
-# and the hash-seed check pass with them).
+# Measured in benchmarks/README.md ("How the handling got here"): none changes a result (the
+# benchmark's agreement check, the hash-seed check and tests/unit/test_compat.py's comparisons
+# with plain experta pass with them).
 
 from experta import watchers as _watchers  # noqa: E402
-from experta.abstract import Matcher as _Matcher  # noqa: E402
 from experta.fact import Fact as _Fact  # noqa: E402
 from experta.matchers.rete import ReteMatcher as _ReteMatcher  # noqa: E402
 from experta.matchers.rete.check import FactCapture as _FactCapture  # noqa: E402
@@ -177,38 +176,6 @@ from experta.activation import Activation as _Activation  # noqa: E402
 
 _VALID = _Token.TagType.VALID
 _INVALID = _Token.TagType.INVALID
-
-
-class TypedBusNode(_BusNode):
-    """The Rete root, sending a fact only down the alpha branch of its own class.
-
-    experta's root offers every fact to the type test of every fact class in the network.
-    (``TypedReteMatcher`` routes facts itself, from a table built with its wiring; this class
-    keeps the typed root usable on its own.)
-    """
-
-    def _typed(self) -> dict[Any, list[Any]]:
-        index = self.__dict__.get("_index")
-        if index is None:
-            index = {}
-            for child in self.children:
-                matcher = getattr(child.node, "matcher", None)
-                key = matcher.fact_type if isinstance(matcher, _TypeCheck) else None
-                index.setdefault(key, []).append(child)
-            self.__dict__["_index"] = index
-        return index
-
-    def add(self, fact: Any) -> None:
-        token = _Token.valid(fact)
-        index = self._typed()
-        for child in (*index.get(type(fact), ()), *index.get(None, ())):
-            child.callback(token)
-
-    def remove(self, fact: Any) -> None:
-        token = _Token.invalid(fact)
-        index = self._typed()
-        for child in (*index.get(type(fact), ()), *index.get(None, ())):
-            child.callback(token)
 
 
 def _feature_path(check: Any) -> Any:
@@ -554,7 +521,7 @@ _MATCH, _MATCHER = _watchers.MATCH, _watchers.MATCHER
 
 
 class TypedReteMatcher(_ReteMatcher):
-    """experta's Rete matcher with the typed root, a flat reset, and copy-free wiring.
+    """experta's Rete matcher with typed root routing, a flat reset, and copy-free wiring.
 
     * ``reset``: experta's recursive reset visits a node once per parent (375 visits for the 200
       nodes of the paper's network) and logs each; we reset each node with a memory once.
@@ -582,16 +549,10 @@ class TypedReteMatcher(_ReteMatcher):
     _layout: _Layout | None = None  # set by _layout_of, dropped with the network it describes
     _quiet = False  # is the quiet wiring in place?
 
-    def __init__(self, engine: Any) -> None:
-        _Matcher.__init__(self, engine)
-        self.root_node = TypedBusNode()
-        self.build_network()
-
     def build_network(self) -> None:
         self._wire(quiet=False)  # experta extends its own wiring
         super().build_network()
         self.__dict__.pop("_layout", None)  # whatever was derived from the old network is stale
-        self.root_node.__dict__.pop("_index", None)
 
     def _layout_of(self) -> _Layout:
         layout = self.__dict__.get("_layout")

@@ -7,7 +7,7 @@ salience, so a step's rules fire only once no rule of an earlier step can (the a
 control; there is no phase fact for every rule to join):
 
 ``SuspectRules``              identify suspect bodies of evidence
-``build_hypothesis_rules``    candidate hypotheses, one rule per (failure kind, cause) of the
+``build_hypothesis_rules``    candidate hypotheses, one rule per candidate cause of the
                               knowledge base; ``OrderingRules`` adds the diagnostics that gate
                               actively used sensors and numbers the test list
 ``TestRules``                 run the tests in order through the sensor modules until the
@@ -17,9 +17,10 @@ control; there is no phase fact for every rule to join):
 ``build_recovery_rules``      pick a recovery case per cause (``RecoveryRules``: none matched)
 
 A round of generate-and-test starts with a ``Round`` fact; each listed test is a ``Planned`` fact
-until it has its outcome, and a ``Tested`` fact says the round's list is done.  Rules with equal salience fire in an order
-experta derives from fact recency, so every place where order matters is made explicit: steps by
-band, the test list by ``rank``, recovery cases by specificity then their place in the file.
+until it has its outcome, and a ``Tested`` fact says the round's list is done.  Rules with equal
+salience fire in an order experta derives from fact recency, so every place where order matters
+is made explicit: steps by band, the test list by ``rank`` (declared so that recency follows it),
+recovery cases by specificity then their place in the file.
 """
 
 from __future__ import annotations
@@ -147,6 +148,13 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self.declare(F.Suspect(sensor=body["sensor"], round=round_, index=body["index"],
                                has_diagnostic=body["has_diagnostic"],
                                preconditions=body["preconditions"], kinds=self._kinds))
+
+    def _bodies(self, unsuspected: bool = False) -> list[Any]:
+        """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected)."""
+        bodies = [f for f in self.facts.values() if isinstance(f, F.BodyOfEvidence)
+                  and not (unsuspected and f["sensor"] in self._suspects)]
+        bodies.sort(key=lambda f: f["index"])
+        return bodies
 
     def _done(self, planned: Any) -> None:
         """The listed test ``planned`` has its outcome: take it off the list."""
@@ -303,8 +311,7 @@ class SuspectRules:
         agenda and run loop a hundred times over on a hundred-body plan.
         """
         self._note("suspect_every_body_on_conflict")
-        bodies = [f for f in self.facts.values() if isinstance(f, F.BodyOfEvidence)]
-        for body in sorted(bodies, key=lambda f: f["index"]):
+        for body in self._bodies():
             self._suspect(body, 1)
 
 
@@ -449,13 +456,12 @@ class ClassificationRules:
         every body with every suspect (experta's nested-loop join would grow with the square of the
         plan); with none left, the errant-expectation rule below decides.
         """
-        others = [f for f in self.facts.values()
-                  if isinstance(f, F.BodyOfEvidence) and f["sensor"] not in self._suspects]
+        others = self._bodies(unsuspected=True)
         if not others:
             return
         self._note("return_to_step_one")
         self.retract(tested)  # round 1 no longer decides: the errant expectation waits for round 2
-        for body in sorted(others, key=lambda f: f["index"]):
+        for body in others:
             self._suspect(body, 2)
         self.declare(F.Round(number=2))
 
@@ -554,6 +560,8 @@ def build_recovery_rules(kb: KnowledgeBase) -> type:
     first in the file."""
     namespace: dict[str, Any] = {"__doc__": "Recovery cases from recovery.yaml."}
     spread = len(kb.cases) + 1
+    if _RECOVER + spread * 5 >= _CLASSIFY:  # specificity is at most 4
+        raise RuntimeError(f"{len(kb.cases)} recovery cases do not fit the recovery salience band")
     for index, case in enumerate(kb.cases):
         constraints: dict[str, Any] = {"key": MATCH.k, "type": case.cause}
         if case.precondition is not None:

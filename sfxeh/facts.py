@@ -1,8 +1,9 @@
 """The fact schemas of the exception-handling engine, in one place.
 
 The EHKS frame (``sfxeh.ehks``) is asserted as these facts; the rule sets (``sfxeh.engine``) derive
-the rest.  Facts are kept narrow (a few scalar fields) because experta's cost is in Rete tokens:
-fewer, smaller facts and literal joins keep classification fast.
+the rest.  experta's cost is per fact operation and per Rete node a fact passes, and it joins by
+nested loops, so facts carry what a rule needs in one pattern (multi-valued slots such as a body's
+pre-conditions) rather than being joined with other facts, and rules bind whole facts.
 """
 
 from __future__ import annotations

@@ -103,21 +103,16 @@ def load_scenario(path: str | Path) -> Scenario:
                                      f"knowledge base {knowledge!r} fails check:")]
                             + list(p for p in exc.problems if p.severity == "error")) from None
 
-    if "termination" in data:
-        termination = data["termination"]
-        if termination not in TERMINATIONS:
-            out.add(data.line_of("termination"),
-                    f"termination must be one of {', '.join(TERMINATIONS)}, got {termination!r}")
-        else:
-            kb = with_termination(kb, termination)
-
-    if "choose" in data:
-        choice = data["choose"]
-        if choice not in CHOICES:
-            out.add(data.line_of("choose"),
-                    f"choose must be one of {', '.join(CHOICES)}, got {choice!r}")
-        else:
-            kb = with_choice(kb, choice)
+    # Scenario keys that override a knowledge-base setting: (key, allowed values, how to apply).
+    for key, allowed, override in (("termination", TERMINATIONS, with_termination),
+                                   ("choose", CHOICES, with_choice)):
+        if key in data:
+            value = data[key]
+            if value not in allowed:
+                out.add(data.line_of(key),
+                        f"{key} must be one of {', '.join(allowed)}, got {value!r}")
+            else:
+                kb = override(kb, value)
 
     plan_id = data.get("plan", kb.strategy.initial)
     if not isinstance(plan_id, str) or not kb.strategy.has_plan(plan_id):

@@ -79,7 +79,11 @@ class PlainDepthStrategy(DepthStrategy):
             idx = _bisect.bisect_left(activations, key, key=_KEY)
             for offset in (0, 1, -1):
                 try:
-                    if activations[idx + offset] == act:
+                    # ``Activation.__eq__`` compares the keys last: the key first is the same
+                    # verdict without comparing contexts and facts (Python calls per fact) of
+                    # the neighbours that only share a salience.
+                    other = activations[idx + offset]
+                    if other.key == key and other == act:
                         del activations[idx + offset]
                         break
                 except IndexError:
@@ -125,6 +129,41 @@ class Field(_ExpertaField):
 class Fact(_ExpertaFact):
     """experta's ``Fact``, storing a ``_PLAIN`` value without ``freeze``'s dispatch (it would
     return it unchanged); anything else is frozen by experta as before."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        if args:
+            super().__init__(*args, **kwargs)
+            return
+        # experta's: update with dict(chain(enumerate(args), kwargs.items())), which is a copy
+        # of kwargs when there are no positional values, and no default looked up yet.
+        self.update(kwargs)
+        self._Fact__defaults: dict[str, Any] = {}
+
+    def validate(self) -> None:
+        """experta's ``validate`` (same order, verdicts and errors), with the check of a field
+        whose schema is a ``_PLAIN`` type done inline when the value is of exactly that type:
+        two calls per field fewer (``Field.validate`` and its ``isinstance``), and no call for
+        the field list, which is laid out once per class."""
+        cls = type(self)
+        plan = cls.__dict__.get("_sfxeh_validation")
+        if plan is None:
+            plan = tuple((name, field, getattr(field, "_type", None)
+                          if getattr(field, "_type", None) in _PLAIN else None)
+                         for name, field in cls.__fields__.items())
+            cls._sfxeh_validation = plan
+        for name, field, plain in plan:
+            if name in self:
+                value = self[name]
+                if plain is not None and type(value) is plain:
+                    continue
+                try:
+                    field.validate(value)
+                except Exception:
+                    raise ValueError(
+                        "Invalid value on field %r for fact %r" % (name, self))
+            elif field.mandatory:
+                raise ValueError(
+                    "Mandatory field %r is not defined for fact %r" % (name, self))
 
     def __setitem__(self, key: Any, value: Any) -> None:
         if type(value) in _PLAIN and self.__factid__ is None:
@@ -173,6 +212,9 @@ from experta.matchers.rete.check import SameContextCheck as _SameContextCheck  #
 from experta.matchers.rete.check import WhereCheck as _WhereCheck  # noqa: E402
 from experta.matchers.rete.token import Token as _Token, TokenInfo as _TokenInfo  # noqa: E402
 from experta.activation import Activation as _Activation  # noqa: E402
+from experta.agenda import Agenda as _Agenda  # noqa: E402
+from experta.fact import InitialFact as _InitialFact  # noqa: E402
+from experta.factlist import FactList as _FactList  # noqa: E402
 
 _VALID = _Token.TagType.VALID
 _INVALID = _Token.TagType.INVALID
@@ -407,6 +449,23 @@ def _where_activate(node: Any, token: Any) -> None:
             child.callback(token)
 
 
+class _HashedActivation(_Activation):
+    """experta's ``Activation`` with its hash taken once, from what it already holds.
+
+    experta hashes ``(rule, frozenset(facts), frozenset(context.items()))`` on every set
+    operation: new frozensets each time (a Python ``Fact.__hash__`` per fact) and a Python
+    ``Rule.__hash__`` that hashes every pattern.  Equal activations have equal facts and
+    contexts, so a hash of those two is consistent with ``__eq__``; the rule can be left out
+    (activations of different rules that collide are told apart by ``__eq__``), and the facts
+    and context do not change once an activation is built.
+    """
+
+    _hash: int
+
+    def __hash__(self) -> int:
+        return self._hash
+
+
 def _conflict_activate(node: Any, token: Any) -> None:
     """``ConflictSetNode._activate``.  The ``Activation`` (the same one experta builds, from the
     same frozensets) is made only when it goes into a set; a set is searched for it only when it
@@ -423,7 +482,11 @@ def _conflict_activate(node: Any, token: Any) -> None:
     for key, value in info.context:
         if type(key) is str or isinstance(key, str):
             context[key] = value
-    activation = _Activation(node.rule, info.data, context)
+    activation = _HashedActivation(node.rule, info.data, context)
+    # The frozensets the memory test above has hashed already (a frozenset keeps its hash);
+    # the context's own when no negated binding was left out of the activation's.
+    activation._hash = hash((info.data, info.context if len(context) == len(info.context)
+                             else frozenset(context.items())))
     if token.tag == _VALID:
         removed = node.removed
         if removed and activation in removed:
@@ -636,37 +699,51 @@ _Token.copy = _token_copy  # type: ignore[method-assign]
 
 
 def _plain_fact(fact: Any) -> bool:
-    """Is ``fact`` one of ours with only plain values and ordinary keys?
+    """Is ``fact`` one of ours with only plain values and ordinary keys, or experta's empty
+    ``InitialFact`` (which ``reset`` declares)?
 
     Such a fact cannot hold a conditional element (a pattern's ``W``/``L``/``P``) or a nested
     accessor key, the two things experta's ``declare`` looks for before declaring.
     """
     if not isinstance(fact, Fact):
-        return False
+        return type(fact) is _InitialFact and not fact
     for key, value in fact.items():
         if type(value) not in _PLAIN or type(key) is not str or "__" in key:
             return False
     return True
 
 
+def _fact_id(fact: Any) -> frozenset[Any]:
+    """``FactList._get_fact_id``: the class and the items but the special (``__x__``) ones."""
+    return frozenset([fact.__class__, *[
+        (k, v) for k, v in fact.items()
+        if not ((type(k) is str or isinstance(k, str)) and k[:2] == "__"
+                and k[-2:] == "__")]])
+
+
 class FastEngineMixin:
-    """``reset()`` without ``inspect.getmembers`` each time; ``run()`` without formatting every
-    firing's facts for a log line nobody reads; ``declare()`` of plain facts without experta's
-    generator checks per fact (the watchers' behaviour is kept when enabled)."""
+    """``reset()`` without ``inspect.signature`` of every deffacts each time; ``run()`` without
+    formatting every firing's facts for a log line nobody reads; ``declare()`` and ``retract()``
+    of plain facts without experta's generic checks per fact (the watchers' behaviour is kept
+    when enabled)."""
 
     def declare(self, *facts: Any) -> Any:
         """experta's ``declare`` and ``FactList.declare``, in one pass, for facts ``_plain_fact``
         accepts while the FACTS watcher is silent: the same validation, duplicate rule, fact ids
         and agenda update, at about a third of the Python calls (a handling declares 25 to 700
         facts).  Anything else goes to experta unchanged."""
+        if not self.facts:  # type: ignore[attr-defined]
+            _watchers.ENGINE.warning("Declaring fact before reset()")
+        return self._declare(facts)
+
+    def _declare(self, facts: tuple[Any, ...]) -> Any:
+        """experta's private ``__declare`` (``declare`` less its warning), fast for plain facts."""
         if _watchers.FACTS.isEnabledFor(logging.INFO):
-            return super().declare(*facts)  # type: ignore[misc]
+            return self._KnowledgeEngine__declare(*facts)  # type: ignore[attr-defined]
         for fact in facts:
             if not _plain_fact(fact):
-                return super().declare(*facts)  # type: ignore[misc]
+                return self._KnowledgeEngine__declare(*facts)  # type: ignore[attr-defined]
         factlist = self.facts  # type: ignore[attr-defined]
-        if not factlist:
-            _watchers.ENGINE.warning("Declaring fact before reset()")
         counter = factlist.reference_counter
         last = None
         for fact in facts:
@@ -686,6 +763,41 @@ class FastEngineMixin:
             added, removed = self.get_activations()  # type: ignore[attr-defined]
             self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
         return last
+
+    def retract(self, idx_or_declared_fact: Any) -> None:
+        """experta's ``retract`` and ``FactList.retract`` in one pass, while the FACTS watcher is
+        silent: the same lookup, error, reference count and agenda update."""
+        if _watchers.FACTS.isEnabledFor(logging.INFO):
+            return super().retract(idx_or_declared_fact)  # type: ignore[misc]
+        factlist = self.facts  # type: ignore[attr-defined]
+        idx = (idx_or_declared_fact if isinstance(idx_or_declared_fact, int)
+               else idx_or_declared_fact.__factid__)
+        if idx not in factlist:
+            raise IndexError("Fact not found.")
+        fact = factlist[idx]
+        fact_id = _fact_id(fact)
+        counter = factlist.reference_counter
+        counter[fact_id] -= 1
+        if counter[fact_id] == 0:
+            counter.pop(fact_id)
+        factlist.removed.append(fact)
+        del factlist[idx]
+        if not self.running:  # type: ignore[attr-defined]
+            added, removed = self.get_activations()  # type: ignore[attr-defined]
+            self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
+        return None
+
+    def reset(self, **kwargs: Any) -> None:
+        """experta's ``reset``.  Without keyword arguments every deffacts is called without any
+        (experta passes each only the arguments its signature names), so no signature is read."""
+        if kwargs:
+            return super().reset(**kwargs)  # type: ignore[misc]
+        self.agenda = _Agenda()
+        self.facts = _FactList()
+        self.matcher.reset()  # type: ignore[attr-defined]
+        self._declare(tuple(fact for deffact in self.get_deffacts() for fact in deffact()))
+        self.running = False
+        return None
 
     def get_deffacts(self) -> Any:
         cached = self.__dict__.get("_deffacts_cache")

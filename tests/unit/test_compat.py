@@ -324,17 +324,30 @@ def test_shimmed_engine_fires_like_plain_experta():
     assert len(shimmed[2][1]) > len(shimmed[0][1])  # round 2 kept the duplicates
 
 
+def _by_rule(activations, matcher):
+    """``activations`` in conflict-set order, each node's sorted by facts and context."""
+    order = {id(node.rule): i for i, node in enumerate(compat._Layout(matcher.root_node).conflict_sets)}
+    return sorted(activations, key=lambda a: (order[id(a[0])], a[1], repr(a[2])))
+
+
 def _recording(engine):
     """Make ``engine``'s matcher log, after every ``changes()``, the activations it returned
-    (in the sets' order) and the memory of every node (in the network's order)."""
+    and the memory of every node (in the network's order).
+
+    The activations are logged in conflict-set order, and within one conflict set sorted: a
+    node's activations come out of a set, in an order set by their hashes, which the quiet
+    wiring's activations do not share with experta's (experta's own order moves with the hash
+    seed and with function addresses; the agenda orders them by key, which the fired lists
+    compared by the callers show)."""
     matcher, log = engine.matcher, []
     nodes = list(compat._Layout(matcher.root_node).loud)
     original = matcher.changes
 
     def changes(adding=None, deleting=None):
         added, removed = original(adding, deleting)
-        activations = [[(a.rule, sorted(f["__factid__"] for f in a.facts),
-                         list(a.context.items())) for a in acts] for acts in (added, removed)]
+        activations = [_by_rule([(a.rule, sorted(f["__factid__"] for f in a.facts),
+                                  list(a.context.items())) for a in acts], matcher)
+                       for acts in (added, removed)]
         log.append((activations, [_node_state(n) for n in nodes]))
         return added, removed
 
@@ -467,13 +480,103 @@ def test_fast_field_gives_experta_field_verdicts(schema: type) -> None:
             fact = cls(value=value)
             try:
                 fact.validate()
-            except ValueError:
-                verdicts.append("refused")
+            except ValueError as exc:
+                verdicts.append(str(exc).replace(cls.__name__, "Fact"))
             else:
                 verdicts.append("accepted")
         assert verdicts[0] == verdicts[1], (schema, value, verdicts)
         assert type(Ours(value=value)["value"]) is type(Theirs(value=value)["value"]), value
         assert Ours(value=value)["value"] == Theirs(value=value)["value"] or value != value
+
+
+def test_fast_validate_walks_fields_as_experta_does() -> None:
+    """Several fields, a missing mandatory one, a default, an experta ``Field`` among ours and a
+    subclass adding a field: the first error experta reports, or none, for each fact."""
+    import experta
+
+    from sfxeh.compat import Fact, Field
+
+    def kinds(base, field):
+        class Reading(base):
+            sensor = field(str, mandatory=True)
+            value = field(float, default=0.0)
+            tags = experta.Field(tuple, default=())
+            count = field(int, mandatory=True)
+
+        class Extended(Reading):
+            note = field(str, mandatory=True)
+
+        return Reading, Extended
+
+    ours, theirs = kinds(Fact, Field), kinds(experta.Fact, experta.Field)
+    cases = [dict(sensor="a", count=1), dict(sensor="a"), dict(count=1), dict(sensor=1, count=1),
+             dict(sensor="a", count=True), dict(sensor="a", count=1, value=1),
+             dict(sensor="a", count=1, tags=("x",)), dict(sensor="a", count=1, tags="x"),
+             dict(sensor="a", count=1, note="n"), dict(sensor="a", count=1, note=2), {}]
+
+    def verdict(cls, values):
+        try:
+            cls(**values).validate()
+        except ValueError as exc:
+            return str(exc)
+        return "accepted"
+
+    for values in cases:
+        for mine, plain in zip(ours, theirs):
+            assert verdict(mine, values) == verdict(plain, values), (mine.__name__, values)
+    assert verdict(ours[0], cases[0]) == "accepted"
+    assert "Mandatory field 'note'" in verdict(ours[1], cases[0])  # its own field list
+
+
+def test_fast_retract_and_reset_keep_experta_fact_list_and_agenda() -> None:
+    """FastEngineMixin.retract (by fact and by index, duplicates counted) and reset against
+    experta's: the same facts, reference counts, activations, errors and deffacts."""
+    from experta import DefFacts
+
+    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
+
+    class Item(Fact):
+        name = Field(str, mandatory=True)
+
+    def build(fast: bool):
+        bases = (FastEngineMixin, KnowledgeEngine) if fast else (KnowledgeEngine,)
+
+        class Engine(*bases):  # type: ignore[misc]
+            @DefFacts()
+            def start(self):
+                yield Item(name="seed")
+                yield Fact(list_value=[1, 2])  # not plain: experta's own declare
+
+            @Rule(Item(name=MATCH.n))
+            def seen(self, n):
+                pass
+
+        engine = Engine()
+        states = []
+        for duplication in (False, True):
+            engine.reset()
+            engine.facts.duplication = duplication
+            a = engine.declare(Item(name="a"))
+            engine.declare(Item(name="a"), Item(name="b"))
+            states.append(("declared", _fact_state(engine)))
+            engine.retract(a)
+            states.append(("by fact", _fact_state(engine)))
+            engine.retract(max(engine.facts))
+            states.append(("by index", _fact_state(engine)))
+            try:
+                engine.retract(999)
+            except IndexError as exc:
+                states.append(("error", str(exc)))
+        return states
+
+    assert build(True) == build(False)
+
+
+def _fact_state(engine):
+    return ([(i, type(f).__name__, dict(f)) for i, f in engine.facts.items()],
+            sorted((sorted(map(repr, k)), v) for k, v in engine.facts.reference_counter.items()),
+            [(a.rule._wrapped.__name__, sorted(f["__factid__"] for f in a.facts))
+             for a in engine.agenda.activations], engine.facts.last_index)
 
 
 def test_fast_declare_keeps_experta_fact_list_and_agenda() -> None:
@@ -557,6 +660,8 @@ def _node_state(node):
         if hasattr(node, name):
             memory = getattr(node, name)
             items = list(memory.items()) if isinstance(memory, dict) else list(memory)
+            if type(memory) is set:  # iterated in hash order, which activations do not share
+                items = sorted(items, key=repr)
             state.append((name, type(memory), items))
     return state
 
@@ -700,13 +805,43 @@ def test_quiet_conflict_set_node_is_experta_conflict_set_node():
     for port, token in steps:
         if port == "get_activations":
             mine, experta = ours.get_activations(), theirs.get_activations()
-            as_list = lambda acts: [(a.rule, a.facts, list(a.context.items()), a.key) for a in acts]
+            # Sorted: a set's order follows the hashes, which ours take from less (see below).
+            as_list = lambda acts: sorted(
+                (sorted(f["i"] for f in a.facts), repr(list(a.context.items())), a.key)
+                for a in acts)
             assert [as_list(s) for s in mine] == [as_list(s) for s in experta]
+            for ours_set, their_set in zip(mine, experta):  # the same activations, pairwise
+                assert all(any(a == b for b in their_set) for a in ours_set)
             changes += sum(map(len, experta))
             continue
         assert _outcome(quiet, token.copy()) == _outcome(theirs.activate, token)
         assert _node_state(ours) == _node_state(theirs)
     assert changes
+
+
+def test_hashed_activation_hashes_alike_when_equal():
+    """Equal activations must hash alike: two tokens that differ only in a negated binding (left
+    out of an activation's context) give equal activations, which a set must see as one."""
+    from experta.matchers.rete.nodes import ConflictSetNode
+
+    from sfxeh.compat import Fact, Rule
+
+    Token = _rete_token().Token
+    facts = _facts(2)
+    node = ConflictSetNode(Rule(Fact(a=1)))
+    quiet = compat._quiet_callback(node, node.activate)
+    quiet(Token.valid(set(facts), {"x": 1}))
+    quiet(Token.valid(set(facts), {"x": 1, (False, "y"): 2}))
+    quiet(Token.valid({facts[0]}, {"x": 1}))
+    added, _ = node.get_activations()
+    assert len(added) == 2  # the two tokens over both facts give one activation
+    one = next(a for a in added if len(a.facts) == 2)
+    quiet(Token.invalid(set(facts), {"x": 1, (False, "y"): 2}))
+    _, removed = node.get_activations()
+    (gone,) = removed
+    assert gone == one and hash(gone) == hash(one) and gone in added
+    other = next(a for a in added if len(a.facts) == 1)
+    assert other != one and other not in removed
 
 
 def test_quiet_where_node_is_experta_where_node():

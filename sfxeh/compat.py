@@ -532,6 +532,11 @@ def _quiet_callback(node: Any, callback: Any) -> Any:
     return callback
 
 
+#: The ``_reset`` functions ``TypedReteMatcher.reset`` does in place, by position: a join's
+#: (two lists), a NOT node's (a dict and a list) and a conflict set's (a set).
+_WIPES = (_OrdinaryMatchNode._reset, _NotNode._reset, _ConflictSetNode._reset)
+
+
 class _Layout:
     """What ``TypedReteMatcher`` derives once from a built network."""
 
@@ -546,8 +551,18 @@ class _Layout:
 
         visit(root)
         ordered = list(nodes.values())
-        self.memories = tuple(n._reset for n in ordered if type(n)._reset is not _NoMemory._reset)
+        # How each node with a memory is wiped: experta's ``_reset`` of the three node types
+        # with one, done in place (a Python call per node fewer: 33 on the paper's network),
+        # and any other node's own ``_reset``.
+        self.wipes: tuple[tuple[dict[str, Any], int], ...] = tuple(
+            (n.__dict__, _WIPES.index(type(n)._reset)) for n in ordered
+            if type(n)._reset in _WIPES)
+        self.memories = tuple(n._reset for n in ordered
+                              if type(n)._reset not in _WIPES
+                              and type(n)._reset is not _NoMemory._reset)
         self.conflict_sets = tuple(n for n in ordered if isinstance(n, _ConflictSetNode))
+        self.plain_sets = all(type(n).get_activations is _ConflictSetNode.get_activations
+                              for n in self.conflict_sets)
         # experta's wiring (the lists themselves, so a rebuild extends them) and the quiet one.
         self.loud = {n: n.children for n in ordered if n is not root}
         self.quiet = {n: [_ChildNode(c.node, _quiet_callback(c.node, c.callback)) for c in kids]
@@ -638,7 +653,17 @@ class TypedReteMatcher(_ReteMatcher):
     def reset(self) -> None:
         if _watchers.MATCHER.isEnabledFor(logging.DEBUG):
             return super().reset()
-        for reset_memory in self._layout_of().memories:
+        layout = self._layout_of()
+        for memory, kind in layout.wipes:
+            if kind == 0:
+                memory["left_memory"] = []
+                memory["right_memory"] = []
+            elif kind == 1:
+                memory["left_memory"] = {}
+                memory["right_memory"] = []
+            else:
+                memory["memory"] = set()
+        for reset_memory in layout.memories:
             reset_memory()
         return None
 
@@ -672,9 +697,15 @@ class TypedReteMatcher(_ReteMatcher):
         removed: list[Any] = []
         for csn in layout.conflict_sets:
             if csn.added or csn.removed:
-                c_added, c_removed = csn.get_activations()
-                added.extend(c_added)
-                removed.extend(c_removed)
+                if layout.plain_sets:  # ConflictSetNode.get_activations, in place
+                    added += csn.added
+                    removed += csn.removed
+                    csn.added = set()
+                    csn.removed = set()
+                else:
+                    c_added, c_removed = csn.get_activations()
+                    added.extend(c_added)
+                    removed.extend(c_removed)
         return added, removed
 
     def print_network(self) -> str:  # pragma: no cover - experta's graphviz dump
@@ -713,6 +744,9 @@ def _plain_fact(fact: Any) -> bool:
     return True
 
 
+_FACTID = _Fact.__dict__["__factid__"]
+
+
 def _fact_id(fact: Any) -> frozenset[Any]:
     """``FactList._get_fact_id``: the class and the items but the special (``__x__``) ones."""
     return frozenset([fact.__class__, *[
@@ -749,16 +783,22 @@ class FastEngineMixin:
         for fact in facts:
             fact.validate()
             fact_id = frozenset([fact.__class__, *fact.items()])
-            if factlist.duplication or fact_id not in counter:
-                index = factlist.last_index
-                fact.__factid__ = index
-                factlist[index] = fact
-                factlist.last_index = index + 1
-                factlist.added.append(fact)
+            if fact_id not in counter:
+                counter[fact_id] = 1  # Counter's += 1 on a new key, without its __missing__
+            elif factlist.duplication:
                 counter[fact_id] += 1
-                last = fact
             else:
                 last = None
+                continue
+            index = factlist.last_index
+            if type(fact).__factid__ is _FACTID:
+                dict.__setitem__(fact, "__factid__", index)  # the property's setter
+            else:
+                fact.__factid__ = index
+            factlist[index] = fact
+            factlist.last_index = index + 1
+            factlist.added.append(fact)
+            last = fact
         if not self.running:  # type: ignore[attr-defined]
             added, removed = self.get_activations()  # type: ignore[attr-defined]
             self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
@@ -817,19 +857,29 @@ class FastEngineMixin:
         matcher = self.matcher  # type: ignore[attr-defined]
         self.running = True
         while steps > 0 and self.running:
-            added, removed = matcher.changes(*self.facts.changes)  # type: ignore[attr-defined]
-            update(self.agenda, added, removed)  # type: ignore[attr-defined]
-            activation = self.agenda.get_next()  # type: ignore[attr-defined]
+            facts, agenda = self.facts, self.agenda  # type: ignore[attr-defined]
+            if type(facts) is _FactList:  # FactList.changes: the lists, and new ones in place
+                added, removed = matcher.changes(facts.added, facts.removed)
+                facts.added, facts.removed = [], []
+            else:
+                added, removed = matcher.changes(*facts.changes)
+            update(agenda, added, removed)
+            if type(agenda) is _Agenda:  # Agenda.get_next
+                activations = agenda.activations
+                activation = activations.pop() if activations else None
+            else:
+                activation = agenda.get_next()
             if activation is None:
                 break
             steps -= 1
             rule = activation.rule
             wanted = rule._wrapped_args
+            # not k.startswith("__"), without a call per binding
             if wanted:
                 kwargs = {k: v for k, v in activation.context.items()
-                          if k in wanted and not k.startswith("__")}
+                          if k in wanted and k[:2] != "__"}
             else:
-                kwargs = {k: v for k, v in activation.context.items() if not k.startswith("__")}
+                kwargs = {k: v for k, v in activation.context.items() if k[:2] != "__"}
             if rule._wrapped_self is None and rule._wrapped is not None:
                 rule._wrapped(self, **kwargs)
             else:

@@ -239,6 +239,12 @@ def _feature_path(check: Any) -> Any:
     return tuple(path)
 
 
+#: The code of experta's ``wildcard_match`` and ``equal_literal`` (each check gets its own
+#: closure of the one function, so the code object tells them).
+_WILDCARD_CODE = _FeatureCheck("_sfxeh_probe", W("_sfxeh_probe")).check.__code__
+_LITERAL_CODE = _FeatureCheck("_sfxeh_probe", L("_sfxeh_probe")).check.__code__
+
+
 def _feature_activation(node: Any) -> Any:
     """``FeatureTesterNode`` activation that copies the token only when it writes to it.
 
@@ -259,30 +265,38 @@ def _feature_activation(node: Any) -> Any:
     bind = check.bind if kind is _FactCapture else None
     capture = kind is _FactCapture and type(bind) is str
     test, expected = getattr(check, "check", None), getattr(check, "expected", None)
+    # experta's ``wildcard_match`` (W) and ``equal_literal`` (L), the two checks most alpha nodes
+    # make, are inlined too: the same test and the same one binding ``{__bind__: value}``.
+    code = getattr(test, "__code__", None) if path is not None else None
+    wildcard, literal = code is _WILDCARD_CODE, code is _LITERAL_CODE
+    value_bind = expected.__bind__ if wildcard or literal else None
+    if value_bind is not None and type(value_bind) is not str:
+        wildcard = literal = False  # not a plain name: experta's check decides
+    literal_value = expected.value if literal else None
 
     def activate(token: Any) -> Any:
         try:
             (fact,) = token.data
         except ValueError:
             return node._activate(token.copy())  # experta's own error for a malformed network
-        if capture:  # experta's loop below, for the one binding {bind: fact}
-            context = token.context
-            if (context[bind] if bind in context else fact) != fact:
-                return False
-            if (False, bind) in context and context[(False, bind)] == fact:
-                return False
-            token = _new(_Token, (token.tag, token.data, {**context, bind: fact}))
+        name = None  # the one binding of a capture, a W or an L: {name: value}
+        if capture:
+            name, value = bind, fact
         else:
             if path is None:
                 match = check(fact)
             else:
-                record = fact
+                value = fact
                 try:
                     for key in path:
-                        record = record[key]
+                        value = value[key]
                 except (IndexError, KeyError, TypeError):
                     return None
-                match = test(record, expected)
+                if wildcard or literal:
+                    match = not literal or literal_value == value
+                    name = value_bind
+                else:
+                    match = test(value, expected)
             if not match:
                 return None
             if match is not True and (type(match) is dict or isinstance(match, _Mapping)):
@@ -301,6 +315,13 @@ def _feature_activation(node: Any) -> Any:
                 else:
                     token = token.copy()
                     token.context.update(match)
+        if name is not None:  # the loop above, for the one binding
+            context = token.context
+            if (context[name] if name in context else value) != value:
+                return False
+            if (False, name) in context and context[(False, name)] == value:
+                return False
+            token = _new(_Token, (token.tag, token.data, {**context, name: value}))
         for child in node.children:
             child.callback(token)
         return None

@@ -151,7 +151,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _bodies(self, unsuspected: bool = False) -> list[Any]:
         """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected)."""
-        bodies = [f for f in self.facts.values() if isinstance(f, F.BodyOfEvidence)
+        bodies = [f for f in self.facts.values() if type(f) is F.BodyOfEvidence
                   and not (unsuspected and f["sensor"] in self._suspects)]
         bodies.sort(key=lambda f: f["index"])
         return bodies
@@ -335,12 +335,16 @@ class OrderingRules:
         in this exception (the EHKS history) or listed in an earlier round."""
         self._note("number_tests")
         listed = {entry[0] for entry in self._pending.values()}
-        best: dict[str, Any] = {}
-        for fact in self.facts.values():
-            if isinstance(fact, F.PastTest):
+        hypotheses = []
+        for fact in self.facts.values():  # one pass over the facts for both kinds
+            kind = type(fact)
+            if kind is F.Hypothesis:
+                hypotheses.append(fact)
+            elif kind is F.PastTest:
                 listed.add(fact["name"])
-        for fact in self.facts.values():
-            if isinstance(fact, F.Hypothesis) and fact["name"] not in listed:
+        best: dict[str, Any] = {}
+        for fact in hypotheses:
+            if fact["name"] not in listed:
                 seen = best.get(fact["name"])
                 if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
                     best[fact["name"]] = fact

@@ -871,6 +871,8 @@ def test_quiet_feature_tester_is_experta_feature_tester():
               FeatureCheck("b__0", P(lambda v: v > 2)), FeatureCheck("b__1", W("y")),
               FeatureCheck("b__5", L(1)), FeatureCheck("missing", W("x")),
               FeatureCheck("a", L(0) | W("z")), FeatureCheck("a", W("x") & P(lambda v: v)),
+              FeatureCheck("a", W()), FeatureCheck("a", L(1, "x")), FeatureCheck("a", L(2, "z")),
+              FeatureCheck("b__1", L("x")), FeatureCheck("i", W("y")), FeatureCheck("b", W("x")),
               TypeCheck(type(facts[0]))]
     contexts = _contexts(facts, True) + [{}, {"y": 0}, {"x": 0, (False, "x"): 1}]
     passed = 0
@@ -881,6 +883,9 @@ def test_quiet_feature_tester_is_experta_feature_tester():
         got = _differential(lambda: FeatureTesterNode(check), ("activate",), steps)
         passed += bool(got)
     assert passed >= len(checks) - 2  # "missing" and "b__5" never pass
+    inlined = [c for c in checks if isinstance(c, FeatureCheck)
+               and c.check.__code__ in (compat._WILDCARD_CODE, compat._LITERAL_CODE)]
+    assert len(inlined) >= 9  # the inlined W and L paths are among those compared
 
 
 def test_fast_fact_update_stores_and_refuses_like_experta():

@@ -217,7 +217,6 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._record(index, outcome, query.sensors, violators if outcome == "confirmed" else (),
                      inconclusive, dict(finding.evidence), reason, elapsed)
         if outcome == "confirmed":
-            self.declare(F.EnvironmentChanged(precondition=target))
             for sensor in violators:
                 self.declare(F.Explained(sensor=sensor))
             self._add_cause(f"environmental_change:{target}", "environmental_change", violators,
@@ -431,9 +430,11 @@ class ExplainSuspectsTermination:
     ultrasonics malfunction (section 4.3); here the diagnostics of unexplained suspects still run.
     """
 
-    @Rule(F.EnvironmentChanged(), FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)),
-          salience=_STOP)
+    @Rule(F.Cause(type="environmental_change"),
+          FORALL(F.Suspect(sensor=MATCH.s), F.Explained(sensor=MATCH.s)), salience=_STOP)
     def stop_when_changes_explain_every_suspect(self: _Base) -> None:
+        """A confirmed change is a Cause of type environmental_change (declared with the
+        Explained facts of its test's outcome)."""
         self._note("stop_when_changes_explain_every_suspect")
         self._stop_testing("not run: the confirmed environmental changes explain every suspect")
 
@@ -441,7 +442,7 @@ class ExplainSuspectsTermination:
 class PaperTermination:
     """The paper's termination: stop as soon as an environmental change is confirmed."""
 
-    @Rule(F.EnvironmentChanged(), salience=_STOP)
+    @Rule(F.Cause(type="environmental_change"), salience=_STOP)
     def stop_at_first_environmental_change(self: _Base) -> None:
         self._note("stop_at_first_environmental_change")
         self._stop_testing("not run: testing stops at a confirmed environmental change "
@@ -516,11 +517,14 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
             kinds_of.setdefault(cause, []).append(kind)
     for cause, listed in kinds_of.items():
         kinds = tuple(listed)
+        # A cause listed for every failure kind needs no test of the suspect's kinds (they are
+        # failure kinds): two alpha nodes and two predicate calls per suspect fewer.
+        under: dict[str, Any] = ({} if set(kinds) >= set(FAILURE_KINDS)
+                                 else {"kinds": P(_under_any(kinds))})
         if cause == "environmental_change":
             # A suspect that depends on no pre-condition has no challenge to generate: the
             # rule does not fire for it (a firing costs more than the test).
-            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds)), preconditions=P(bool)),
-                  salience=_GENERATE)
+            @Rule(AS.suspect << F.Suspect(**under, preconditions=P(bool)), salience=_GENERATE)
             def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
                 self._note("hypothesize_environmental_change")
                 order, seen = self._precondition_order, self._challenged
@@ -542,8 +546,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
             challenge.__name__ = "hypothesize_environmental_change"
             namespace[challenge.__name__] = challenge
         else:
-            @Rule(AS.suspect << F.Suspect(kinds=P(_under_any(kinds)), has_diagnostic=True),
-                  salience=_GENERATE)
+            @Rule(AS.suspect << F.Suspect(**under, has_diagnostic=True), salience=_GENERATE)
             def diagnose(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
                 self._note("hypothesize_sensor_malfunction")
                 s, i = suspect["sensor"], suspect["index"]

@@ -149,10 +149,6 @@ class Explained(Fact):
     sensor = Field(str, mandatory=True)
 
 
-class EnvironmentChanged(Fact):
-    precondition = Field(str, mandatory=True)
-
-
 class Cause(Fact):
     """A classified cause; ``key`` identifies it for recovery case selection."""
 
@@ -181,7 +177,6 @@ __all__ = [
     "Cause",
     "Chosen",
     "DeadlineReached",
-    "EnvironmentChanged",
     "Error",
     "Explained",
     "FailureKind",

@@ -75,6 +75,37 @@ def test_one_engine_is_reused_and_reset_between_exceptions() -> None:
     assert len(engine.facts) == facts_after_first  # reset() leaves no facts behind
 
 
+def test_a_cause_listed_for_some_failure_kinds_is_hypothesized_for_those_only(
+        tmp_path: Path) -> None:
+    """Guards the generation rules' kind test, which is left out for a cause listed under every
+    kind: here each cause is listed under some kinds only."""
+    kb_path = tmp_path / "hallway_door"
+    shutil.copytree(HALLWAY, kb_path)
+    (kb_path / "hypotheses.yaml").write_text(
+        "hypotheses:\n"
+        "  missing_data: [sensor_malfunction]\n"
+        "  high_uncertainty: [environmental_change]\n"
+        "  high_conflict: [environmental_change, sensor_malfunction]\n"
+        "termination: explain_suspects\n")
+    handler = ExceptionHandler(load_knowledge(kb_path))
+
+    def generated(scenario: str) -> tuple[set[str], set[str]]:
+        """The kinds of hypotheses, and the generation rules that fired."""
+        case = load_scenario(SCENARIOS / scenario)
+        result = handler.handle(case.plan, case.beliefs, case.world)
+        classification = result.rounds[0].classification
+        return ({kind for _, kind, _ in classification.hypotheses},
+                {rule for rule in classification.fired if rule.startswith("hypothesize_")})
+
+    assert generated("04_missing_data.yaml") == ({"diagnostic"},
+                                                 {"hypothesize_sensor_malfunction"})
+    assert generated("05_high_uncertainty.yaml") == ({"environment"},
+                                                     {"hypothesize_environmental_change"})
+    assert generated("01_dim_lights.yaml") == (
+        {"environment", "diagnostic"},
+        {"hypothesize_environmental_change", "hypothesize_sensor_malfunction"})
+
+
 def test_environmental_challenges_come_before_diagnostics() -> None:
     result = load_scenario(SCENARIOS / "06_errant_expectation.yaml").run()
     kinds = [t.kind for t in result.rounds[0].classification.tests]

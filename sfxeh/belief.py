@@ -67,6 +67,15 @@ class Belief:
         return cls(*(float(item) for item in items))
 
     @classmethod
+    def _combined(cls, support: float, against: float, dontknow: float) -> "Belief":
+        """A belief as Dempster's rule leaves it: finite, non-negative and normalised by the
+        construction in ``_from_logs``, so not checked again (a handling combines several times;
+        the property tests check every combination independently)."""
+        belief = object.__new__(cls)
+        belief.__dict__.update(support=support, against=against, dontknow=dontknow)
+        return belief
+
+    @classmethod
     def vacuous(cls) -> "Belief":
         """Total ignorance, the identity of Dempster's rule."""
         return cls(0.0, 0.0, 1.0)
@@ -167,7 +176,7 @@ def _from_logs(log_sd: float, log_ad: float, log_d: float) -> Combination:
     dontknow = max(e_d / norm, 0.0)
     total = support + against + dontknow
     return Combination(
-        Belief(support / total, against / total, dontknow / total), conflict, weight
+        Belief._combined(support / total, against / total, dontknow / total), conflict, weight
     )
 
 

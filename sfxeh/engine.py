@@ -134,7 +134,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
         self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
-        self._challenged: set[tuple[str, str]] = set()  # (failure kind, pre-condition) hypothesized
+        self._brought: set[str] = set()  # pre-conditions some suspect depends on
         self._fired: list[str] = []
 
     # -- helpers called from rules --------------------------------------------------------------
@@ -145,9 +145,13 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _suspect(self, body: Any, round_: int) -> None:
         """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``."""
         self._suspects.setdefault(body["sensor"], round_)
+        brought = self._brought
+        unchallenged = tuple(p for p in body["preconditions"] if p not in brought)
+        brought.update(unchallenged)
         self.declare(F.Suspect(sensor=body["sensor"], round=round_, index=body["index"],
                                has_diagnostic=body["has_diagnostic"],
-                               preconditions=body["preconditions"], kinds=self._kinds))
+                               preconditions=body["preconditions"], unchallenged=unchallenged,
+                               kinds=self._kinds))
 
     def _bodies(self, unsuspected: bool = False) -> list[Any]:
         """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected)."""
@@ -522,21 +526,18 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
         under: dict[str, Any] = ({} if set(kinds) >= set(FAILURE_KINDS)
                                  else {"kinds": P(_under_any(kinds))})
         if cause == "environmental_change":
-            # A suspect that depends on no pre-condition has no challenge to generate: the
-            # rule does not fire for it (a firing costs more than the test).
-            @Rule(AS.suspect << F.Suspect(**under, preconditions=P(bool)), salience=_GENERATE)
+            # A suspect that brings no pre-condition of its own (it depends on none, or only on
+            # those of earlier suspects) has no challenge to generate: the rule does not fire
+            # for it (a firing costs more than the test; on a hundred-body plan with shared
+            # pre-conditions most suspects bring none).
+            @Rule(AS.suspect << F.Suspect(**under, unchallenged=P(bool)), salience=_GENERATE)
             def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
                 self._note("hypothesize_environmental_change")
-                order, seen = self._precondition_order, self._challenged
+                order = self._precondition_order
                 for kind in _kinds:
                     if kind not in suspect["kinds"]:
                         continue
-                    for p in suspect["preconditions"]:
-                        # Suspects share pre-conditions: experta would refuse the duplicate
-                        # fact, but only after building and validating it.
-                        if (kind, p) in seen:
-                            continue
-                        seen.add((kind, p))
+                    for p in suspect["unchallenged"]:
                         self.declare(F.Hypothesis(
                             name=f"challenge:{p}", kind="environment", target=p,
                             rank=(0, order[p], 1),

@@ -93,6 +93,9 @@ class Suspect(Fact):
     index = Field(int, mandatory=True)
     has_diagnostic = Field(bool, mandatory=True)
     preconditions = Field(tuple, mandatory=True)
+    #: its pre-conditions that no earlier suspect of this exception depends on: the challenges
+    #: it brings (suspects share pre-conditions, and a challenge is generated once)
+    unchallenged = Field(tuple, mandatory=True)
     kinds = Field(tuple, mandatory=True)       # the failure kinds it is suspected under
 
 

@@ -24,6 +24,7 @@ import collections.abc
 import logging
 from operator import attrgetter as _attrgetter
 from collections.abc import Mapping as _Mapping
+from functools import partial as _partial
 from types import MethodType as _MethodType
 from typing import Any
 
@@ -520,6 +521,9 @@ def _conflict_activate(node: Any, token: Any) -> None:
             added.remove(activation)
         else:
             node.removed.add(activation)
+    mark = node.__dict__.get("_sfxeh_mark")
+    if mark is not None:  # TypedReteMatcher.changes is to look at this node (_Layout.dirty)
+        mark()
 
 
 #: Node types whose activation only reads the token it is given (so it needs no copy of it).
@@ -584,6 +588,11 @@ class _Layout:
         self.conflict_sets = tuple(n for n in ordered if isinstance(n, _ConflictSetNode))
         self.plain_sets = all(type(n).get_activations is _ConflictSetNode.get_activations
                               for n in self.conflict_sets)
+        # The conflict sets the quiet wiring has given something since the last ``changes()``,
+        # by position: each quiet activation of a conflict set notes its node's, so that
+        # ``changes()`` looks at those, in the network's order, rather than at every conflict
+        # set after every change (19 nodes, two attribute reads each, about 1.5 us a call).
+        self.dirty: list[int] = []
         # experta's wiring (the lists themselves, so a rebuild extends them) and the quiet one.
         self.loud = {n: n.children for n in ordered if n is not root}
         self.quiet = {n: [_ChildNode(c.node, _quiet_callback(c.node, c.callback)) for c in kids]
@@ -602,6 +611,12 @@ class _Layout:
                     route.extend(c.callback for c in self.quiet[child.node])
             self.routes[fact_type] = tuple(route)
         self.untyped = self.routes.pop(None)
+
+    def adopt(self) -> None:
+        """Make the conflict sets note themselves in this layout's ``dirty`` (the matcher whose
+        layout this is calls it; another layout of the same network only reads it)."""
+        for position, csn in enumerate(self.conflict_sets):
+            csn.__dict__["_sfxeh_mark"] = _partial(self.dirty.append, position)
 
     @staticmethod
     def _typed(child: Any) -> Any:
@@ -657,6 +672,7 @@ class TypedReteMatcher(_ReteMatcher):
         layout = self.__dict__.get("_layout")
         if layout is None:
             layout = self.__dict__["_layout"] = _Layout(self.root_node)
+            layout.adopt()
         return layout
 
     def _wire(self, quiet: bool) -> None:
@@ -716,17 +732,25 @@ class TypedReteMatcher(_ReteMatcher):
                     callback(token)
         added: list[Any] = []
         removed: list[Any] = []
+        dirty = layout.dirty
+        if self._quiet and layout.plain_sets:  # only quiet activations were made
+            if dirty:
+                conflict_sets = layout.conflict_sets
+                for position in (dirty if len(dirty) == 1 else sorted(set(dirty))):
+                    csn = conflict_sets[position]  # ConflictSetNode.get_activations, in place
+                    if csn.added or csn.removed:
+                        added += csn.added
+                        removed += csn.removed
+                        csn.added = set()
+                        csn.removed = set()
+                dirty.clear()
+            return added, removed
         for csn in layout.conflict_sets:
             if csn.added or csn.removed:
-                if layout.plain_sets:  # ConflictSetNode.get_activations, in place
-                    added += csn.added
-                    removed += csn.removed
-                    csn.added = set()
-                    csn.removed = set()
-                else:
-                    c_added, c_removed = csn.get_activations()
-                    added.extend(c_added)
-                    removed.extend(c_removed)
+                c_added, c_removed = csn.get_activations()
+                added.extend(c_added)
+                removed.extend(c_removed)
+        dirty.clear()
         return added, removed
 
     def print_network(self) -> str:  # pragma: no cover - experta's graphviz dump

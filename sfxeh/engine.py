@@ -231,12 +231,12 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         outcome = finding.outcome
         self._record(index, outcome, query.sensors, (target,) if outcome == "confirmed" else (),
                      tuple(finding.inconclusive), dict(finding.evidence), finding.reason, elapsed)
+        # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
+        # matches costs a declaration for nothing.
         if outcome == "confirmed":
             self.declare(F.Faulty(sensor=target))
             self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,), "",
                             target)
-        elif outcome == "denied":
-            self.declare(F.Healthy(sensor=target))
         elif outcome == "error":
             self.declare(F.Faulty(sensor=target))
 

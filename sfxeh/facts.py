@@ -134,12 +134,6 @@ class Tested(Fact):
     round = Field(int, mandatory=True)
 
 
-class Healthy(Fact):
-    """A diagnostic denied a malfunction of ``sensor``."""
-
-    sensor = Field(str, mandatory=True)
-
-
 class Faulty(Fact):
     """A diagnostic confirmed, errored or timed out on ``sensor``: not fit to corroborate."""
 
@@ -185,7 +179,6 @@ __all__ = [
     "FailureKind",
     "FailureStep",
     "Faulty",
-    "Healthy",
     "Hypothesis",
     "PastTest",
     "Planned",

@@ -56,6 +56,7 @@ class Candidate:
     memory: tuple[str, ...] = ()             # per cause: "worked before", "failed before" or ""
     orders: tuple[int, ...] = ()
     would_fail: bool = False                 # predicted to fail again (chosen only by ``first``)
+    selection: Selection | None = None       # the strategy's selection, for a new plan
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -182,7 +183,6 @@ class _Recoverer:
                                key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
         added = tuple(s for s in working.sensors if s not in self.plan.sensors)
         if "new_plan" in names:
-            self.new_plan(working)  # the selection that produced the chosen plan, for the trace
             action, reason = "new_plan", f"recommended plan {working.id!r} from the sensing strategy"
         elif "replace" in names:
             action, reason = "replace", "replaced failed sensors with their backups"
@@ -191,7 +191,7 @@ class _Recoverer:
         if not removed and not added and working == self.plan:
             return self.alert("the causes found concern no sensor of the plan in force")
         return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
-                        self.environment, tuple(self.out_of_service), self.selection,
+                        self.environment, tuple(self.out_of_service), best.selection,
                         tuple(self.steps), tuple(self.candidates))
 
     def options(self, cause: CauseRecord) -> list[tuple[CauseRecord, str, int, str]]:
@@ -219,12 +219,19 @@ class _Recoverer:
         orders = tuple(order for _, _, order, _ in combo)
         working = self.plan
         hows: list[str] = []
+        selection = None
         for cause, name, order, unmet in combo:
             if unmet:
                 return Candidate(schemes, False, f"{cause.key} {name}: {unmet}", None, None,
                                  False, memory, orders)
             if name == "alert_planner":
                 return Candidate(schemes, True, f"{cause.key}: the case alerts the planner",
+                                 None, None, False, memory, orders)
+            fallback = name == "new_plan" and order >= len(cause.schemes)
+            if fallback and not self.prune_empties(cause, working):
+                # decided before asking the strategy for a plan that would not be used
+                return Candidate(schemes, False, f"{cause.key} new_plan: only when removal "
+                                 "would leave no body of evidence (the paper's fallback)",
                                  None, None, False, memory, orders)
             try:
                 repaired, how = self.apply(cause, name, working)
@@ -233,30 +240,28 @@ class _Recoverer:
             if repaired is None:
                 return Candidate(schemes, False, f"{cause.key} {name}: {how}", None, None, False,
                                  memory, orders)
-            if name == "new_plan" and order >= len(cause.schemes):
-                if not self.prune_empties(cause, working):
-                    return Candidate(schemes, False, f"{cause.key} new_plan: only when removal "
-                                     "would leave no body of evidence (the paper's fallback)",
-                                     None, None, False, memory, orders)
+            if fallback:
                 how = "removal would leave no body of evidence, so " + how
             hows.append(f"{cause.key}: {how}")
             working = repaired
             if name == "new_plan":
+                selection = self.selection
                 break  # a new plan replaces the whole configuration
         how = "; ".join(hows)
         lacking = [s for s in working.sensors if s not in self.beliefs]
         if lacking:
             return Candidate(schemes, True, f"{how}; no evidence at hand for "
                              f"{', '.join(lacking)} to predict with", working, None, False,
-                             memory, orders)
+                             memory, orders, selection=selection)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
             # Under the paper's one-to-one mapping (choose: first) the scheme is still applied
             # and a repaired plan that fails again is handled in another round.
             return Candidate(schemes, self.kb.choose == "first", f"{how}, but the repaired plan "
                              f"would fail again ({', '.join(outcome.failure.kinds)})", working,
-                             None, False, memory, orders, would_fail=True)
-        return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders)
+                             None, False, memory, orders, would_fail=True, selection=selection)
+        return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders,
+                         selection=selection)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
               ) -> tuple[SensingPlan | None, str]:

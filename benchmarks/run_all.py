@@ -8,8 +8,9 @@
   excluded, against bodies of evidence);
 * every other ``bench_*.py`` (calls per handling, experta's floor costs, Dempster combination,
   sensor modules, feature extractors) runs last, on the working tree's sfxeh (``--handler-only``
-  leaves them out); ``bench_calls.py`` and ``bench_experta.py`` write ``DIR/calls.json`` and
-  ``DIR/experta.json`` and, with ``--at``, measure that revision's sfxeh too.
+  leaves them out); ``bench_calls.py``, ``bench_experta.py`` and ``bench_instructions.py``
+  write ``DIR/calls.json``, ``DIR/experta.json`` and ``DIR/instructions.json`` and, with
+  ``--at``, measure that revision's sfxeh too (instructions only where valgrind is installed).
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -130,9 +131,10 @@ def main() -> int:
                       "bench_calls.py": ["--quick"],
                       "bench_experta.py": ["--quick"],
                       "bench_sensors.py": ["--repeat", "20"],
-                      "bench_extractors.py": ["--repeat", "20"]}
+                      "bench_extractors.py": ["--repeat", "20"],
+                      "bench_instructions.py": ["--reps", "50"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
-        takes_tree = {"bench_calls.py", "bench_experta.py"}
+        takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue

@@ -18,8 +18,8 @@ as straightforward functions over lists and dicts, with no rule engine:
    fail again wins.
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
-repair operations ``prune_sensor`` and ``attach``, the sensing strategy's ``select``, SFX execution
-(``sfxeh.execution.execute``) and the sensor-module interface.  Sensor-module functions run
+repair operations ``prune_sensor`` and ``replace_sensor``, the sensing strategy's ``select``,
+SFX execution (``sfxeh.execution.execute``) and the sensor-module interface.  Sensor-module functions run
 inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
 ``call`` to change that.  ``classify`` is a parameter of ``handle`` so that the CLIPS version
 (``clips_baseline.py``) plugs into the same handling loop.
@@ -38,7 +38,7 @@ from sfxeh.engine import CauseRecord as Cause  # a plain record; nothing of the 
 from sfxeh.errors import PlanError
 from sfxeh.execution import Execution, FailureReport, execute
 from sfxeh.knowledge import KnowledgeBase, RecoveryCase
-from sfxeh.plan import SensingPlan, attach, prune_sensor
+from sfxeh.plan import SensingPlan, prune_sensor, replace_sensor
 from sfxeh.sensormodule import Finding, SensorQuery, call
 from sfxeh.world import World
 
@@ -497,7 +497,7 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
             backup = backup_for(sensor, working, used)
             if backup is None:
                 return None
-            working = attach(prune_sensor(working, sensor), kb.sensors[backup].observes, [backup])
+            working = replace_sensor(working, sensor, backup, kb.sensors[backup].observes)
             used.append(backup)
         return working if targets else None
 

@@ -175,6 +175,26 @@ def prune_sensor(plan: SensingPlan, sensor: str) -> SensingPlan:
     return _drop(plan, {b.description: {sensor} for b in bodies})
 
 
+def replace_sensor(plan: SensingPlan, sensor: str, backup: str, description: str) -> SensingPlan:
+    """Replace ``sensor`` with ``backup``, which observes ``description``.
+
+    When the backup observes what the sensor did (the sensor's one body has that description),
+    it takes the sensor's place in that body, so the plan keeps its shape and order; otherwise
+    the sensor is pruned and the backup attached under the percept (``attach``).
+    """
+    bodies = [b for b in plan.bodies if sensor in b.sensors]
+    if not bodies:
+        raise PlanError(f"sensor {sensor!r} is not in plan {plan.id!r}")
+    if len(bodies) > 1 or bodies[0].description != description:
+        return attach(prune_sensor(plan, sensor), description, [backup])
+    graph = dict(plan.graph)
+    if backup in plan.sensors or backup in graph or backup == plan.percept:
+        raise PlanError(f"sensor(s) {[backup]} already in plan {plan.id!r} or named twice")
+    swapped = tuple(backup if c == sensor else c for c in graph[description])
+    return replace(plan, graph=tuple((n, swapped if n == description else ch)
+                                     for n, ch in plan.graph))
+
+
 def attach(
     plan: SensingPlan, description: str, sensors: Iterable[str], parent: str | None = None
 ) -> SensingPlan:
@@ -212,6 +232,7 @@ __all__ = [
     "find_cycle",
     "prune_body",
     "prune_sensor",
+    "replace_sensor",
 ]
 
 

@@ -32,7 +32,7 @@ from .engine import CauseRecord, Classification
 from .errors import PlanError
 from .execution import Fused, execute
 from .knowledge import KnowledgeBase, SchemeCondition
-from .plan import SensingPlan, attach, prune_sensor
+from .plan import SensingPlan, prune_sensor, replace_sensor
 from .strategy import Selection, StrategyEntry
 from .world import World
 
@@ -312,8 +312,7 @@ class _Recoverer:
             backup, why = self.viable_backup(sensor, repaired, used)
             if backup is None:
                 return None, why
-            repaired = prune_sensor(repaired, sensor)
-            repaired = attach(repaired, self.kb.sensors[backup].observes, [backup])
+            repaired = replace_sensor(repaired, sensor, backup, self.kb.sensors[backup].observes)
             used.append(backup)
         return repaired, "replace " + ", ".join(f"{s} with {b}" for s, b in zip(targets, used))
 

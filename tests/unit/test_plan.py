@@ -18,6 +18,7 @@ from sfxeh.plan import (
     find_cycle,
     prune_body,
     prune_sensor,
+    replace_sensor,
 )
 
 
@@ -266,6 +267,56 @@ def test_attach_clashes_raise(description, sensors, parent, mentions):
 
 
 # --------------------------------------------------------------------------------------------
+# Replacing
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_backup_of_the_same_description_takes_the_sensors_place():
+    """Guards the replace scheme's plan shape: the backup sits where the failed sensor was (it
+    used to be re-attached at the end of the percept's descriptions)."""
+    plan = door_plan()
+    replaced = replace_sensor(plan, "bw-camera", "ir-camera", "edges")
+    assert replaced.children("hallway-door") == plan.children("hallway-door")
+    assert [b.description for b in replaced.bodies] == [b.description for b in plan.bodies]
+    assert replaced.body_of("ir-camera") == Body("edges", ("ir-camera",))
+    assert "bw-camera" not in replaced.sensors
+    check_well_formed(replaced)
+
+
+def test_a_backup_replaces_one_of_a_set_of_like_sensors_in_its_place():
+    replaced = replace_sensor(door_plan(), "sonar-1", "laser", "cornerness")
+    assert replaced.body_of("laser") == Body("cornerness", ("sonar-0", "laser", "sonar-2"))
+
+
+def test_a_replaced_sensor_keeps_a_nested_plans_shape():
+    plan = nested_plan()
+    replaced = replace_sensor(plan, "bw-camera", "ir-camera", "edges")
+    graph = dict(replaced.graph)
+    assert graph["shape"] == ("cornerness", "edges") and graph["texture"] == ("edges",)
+    assert graph["edges"] == ("ir-camera",)
+    check_well_formed(replaced)
+
+
+def test_a_backup_of_another_description_is_attached_after_the_sensor_is_pruned():
+    replaced = replace_sensor(door_plan(), "bw-camera", "laser", "range")
+    assert replaced.children("hallway-door") == ("cornerness", "color", "range")
+    assert replaced.body_of("laser") == Body("range", ("laser",))
+    check_well_formed(replaced)
+
+
+@pytest.mark.parametrize("sensor, backup, description, mentions", [
+    ("lidar", "laser", "edges", "lidar"),               # not in the plan
+    ("bw-camera", "color-camera", "edges", "color-camera"),  # the backup is in the plan already
+    ("bw-camera", "edges", "edges", "edges"),           # a description as the backup
+])
+def test_replace_clashes_raise(sensor, backup, description, mentions):
+    plan = door_plan()
+    with pytest.raises(PlanError, match=mentions):
+        replace_sensor(plan, sensor, backup, description)
+    assert plan == door_plan()
+
+
+# --------------------------------------------------------------------------------------------
 # Purity
 # --------------------------------------------------------------------------------------------
 
@@ -278,6 +329,8 @@ def test_attach_clashes_raise(description, sensors, parent, mentions):
         lambda p: prune_sensor(p, "color-camera"),
         lambda p: attach(p, "range", ["laser"]),
         lambda p: attach(p, "edges", ["bw-camera-2"]),
+        lambda p: replace_sensor(p, "bw-camera", "ir-camera", "edges"),
+        lambda p: replace_sensor(p, "bw-camera", "laser", "range"),
         lambda p: p.with_id("other"),
     ],
 )

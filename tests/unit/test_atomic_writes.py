@@ -44,8 +44,12 @@ OLD = "the old contents\n" * 100
 
 #: Installed in the child before the writer runs: stop at STOP, create the marker, sleep.
 PRELUDE = textwrap.dedent("""
-    import os, sys, time
+    import os, signal, sys, time
     from pathlib import Path
+
+    # Ctrl-C raises KeyboardInterrupt even when the suite runs from a background job, whose
+    # children inherit SIGINT ignored (Python then leaves it ignored).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
     MARKER, STOP = Path(sys.argv[1]), sys.argv[2]
 

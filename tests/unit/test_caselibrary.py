@@ -39,6 +39,30 @@ def test_a_remembered_cause_is_tested_first_next_time(tmp_path: Path) -> None:
     assert [c.key for c in second.rounds[0].classification.causes] == ["sensor_malfunction:ultrasonics"]
 
 
+def test_the_readmes_learning_recipe_works_through_the_command_line(tmp_path: Path) -> None:
+    """The README shows learning by running scenario 02 twice with --learn on a fresh library,
+    then listing the library: the second account must say the remembered test moved first."""
+    from click.testing import CliRunner
+
+    from sfxeh.cli import main
+
+    library = str(tmp_path / "cases.sqlite")
+    scenario = str(SCENARIOS / "02_ultrasonics_malfunction.yaml")
+    runner = CliRunner()
+    first = runner.invoke(main, ["run", "--learn", "--library", library, scenario])
+    second = runner.invoke(main, ["run", "--learn", "--library", library, scenario])
+    listed = runner.invoke(main, ["cases", "list", "--library", library])
+    assert first.exit_code == second.exit_code == listed.exit_code == 0, (
+        first.output, second.output, listed.output)
+    assert "moved first" not in first.output
+    assert "moved first: the case library remembers this cause" in second.output
+    assert "1 past case(s) with this failure signature" in second.output
+    rows = [line.split() for line in listed.output.splitlines()[1:] if line.strip()]
+    assert [row[0] for row in rows] == ["1", "2"]  # one case per run
+    assert all(row[1:] == ["hallway_door", "door", "high_conflict", "prune", "worked"]
+               for row in rows)
+
+
 def test_remembered_successful_scheme_is_preferred_and_failed_one_demoted(tmp_path: Path) -> None:
     library = CaseLibrary(tmp_path / "cases.sqlite")
     key = "environmental_change:light_intensity"

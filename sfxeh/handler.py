@@ -173,7 +173,7 @@ class ExceptionHandler:
                                     "plan must be run on fresh sensing", memory_note))
                 current, status = repaired, "replanned"
                 break
-            resumed = execute(repaired, at_hand)
+            resumed = _predicted(recovery, repaired) or execute(repaired, at_hand)
             recorded = self._record(signature, classification, recovery, resumed)
             rounds.append(Round(index, current, execution, ehks, classification, recovery, resumed,
                                 "", _join(memory_note, recorded)))
@@ -191,6 +191,16 @@ class ExceptionHandler:
             status = "planner_alerted"
         return Result(self.kb.strategy.percept, status, plan, current, first, tuple(rounds), alert,
                       _ms(started))
+
+
+def _predicted(recovery: Recovery, plan: SensingPlan) -> Execution | None:
+    """The chosen candidate's SFX run on ``plan``, which is the resumed fusion: recovery ran SFX
+    on this very plan with the same beliefs at hand to predict its outcome, and SFX execution is
+    a pure function of the plan and the beliefs."""
+    chosen = next((c for c in recovery.candidates if c.chosen), None)
+    if chosen is None or chosen.execution is None or chosen.execution.plan is not plan:
+        return None
+    return chosen.execution
 
 
 def _join(*parts: str) -> str:

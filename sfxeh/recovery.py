@@ -30,7 +30,7 @@ from typing import Any, Callable, Mapping, Sequence
 from .belief import Belief
 from .engine import CauseRecord, Classification
 from .errors import PlanError
-from .execution import Fused, execute
+from .execution import Execution, Fused, execute
 from .knowledge import KnowledgeBase, SchemeCondition
 from .plan import SensingPlan, prune_sensor, replace_sensor
 from .strategy import Selection, StrategyEntry
@@ -57,6 +57,8 @@ class Candidate:
     orders: tuple[int, ...] = ()
     would_fail: bool = False                 # predicted to fail again (chosen only by ``first``)
     selection: Selection | None = None       # the strategy's selection, for a new plan
+    #: SFX run on ``plan`` with the evidence at hand: what fusion resumed on the plan will give
+    execution: Execution | None = field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -259,9 +261,10 @@ class _Recoverer:
             # and a repaired plan that fails again is handled in another round.
             return Candidate(schemes, self.kb.choose == "first", f"{how}, but the repaired plan "
                              f"would fail again ({', '.join(outcome.failure.kinds)})", working,
-                             None, False, memory, orders, would_fail=True, selection=selection)
+                             None, False, memory, orders, would_fail=True, selection=selection,
+                             execution=outcome)
         return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders,
-                         selection=selection)
+                         selection=selection, execution=outcome)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
               ) -> tuple[SensingPlan | None, str]:

@@ -35,3 +35,24 @@ def test_a_new_plan_carries_the_selection_that_produced_it() -> None:
     assert recovery.selection.plan.id == recovery.plan_after.id
     chosen = next(c for c in recovery.candidates if c.chosen)
     assert chosen.selection is recovery.selection
+
+
+def test_resumed_fusion_is_a_fresh_sfx_run_of_the_repaired_plan() -> None:
+    """Guards the reuse of the chosen candidate's prediction as the resumed fusion: for every
+    shipped scenario and round, it equals SFX run again on the repaired plan with the evidence
+    at hand."""
+    from sfxeh.execution import execute
+
+    reused = 0
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        scenario = load_scenario(path)
+        result = scenario.run()
+        for rnd in result.rounds:
+            if rnd.resumed is None:
+                continue
+            plan = rnd.recovery.plan_after
+            fresh = execute(plan, {s: scenario.beliefs[s] for s in plan.sensors})
+            assert rnd.resumed == fresh, path.name
+            chosen = next(c for c in rnd.recovery.candidates if c.chosen)
+            reused += rnd.resumed is chosen.execution
+    assert reused >= 10  # the prediction is what most shipped scenarios resume on

@@ -17,7 +17,7 @@ from .caselibrary import CaseLibrary
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
-from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor
+from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery
 from .strategy import Activation, SensingStrategy
@@ -60,4 +60,5 @@ __all__ = [
     "load_scenario",
     "prune_body",
     "prune_sensor",
+    "replace_sensor",
 ]

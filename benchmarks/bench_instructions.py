@@ -5,16 +5,18 @@ A plain script, not a test:  python benchmarks/bench_instructions.py [--reps N] 
 Python calls per handling (``bench_calls.py``) miss work that makes no call: attribute reads,
 loops, allocation, frozen-dataclass fields (draining only the conflict sets that changed cut 4 %
 of a handling's instructions and added calls).  valgrind's callgrind counts every instruction
-the process executes, so the same code and data give the same count to within about 0.5 % (hash
-seed fixed): a 2 % change can be judged in a few minutes, which the wall clock of a shared
-machine cannot do.
+the process executes; here it counts only those executed inside one ``functools.reduce`` call
+that makes the timed handlings (``--collect-atstart=no --toggle-collect=functools_reduce``), so
+start-up, imports and the warm-up are left out, and two runs of the same code and data (hash
+seed fixed) agree to within a few hundred instructions in 500 million: any change can be judged,
+which the wall clock of a shared machine cannot do.
 
-Per case (the paper's plan: scenarios 04, 05 and 01, or ``--scenario``) it runs a child process
-twice under ``valgrind --tool=callgrind``: once building the handler and handling the case
-twenty times, once doing the same and then ``--reps`` more handlings; the difference divided by
-``--reps`` is the cost of one handling.  The sensor-module functions run once per test and their
-findings are reused (the engine's test runner is replaced by a cache of the first answers), so
-the count is the handling's own work, without image processing or the thread hand-off.
+Per case (the paper's plan: scenarios 04, 05 and 01, or ``--scenario``) a child process builds
+the handler, handles the case twenty times, then ``--reps`` more times inside the counted call;
+the count divided by ``--reps`` is one handling.  The sensor-module functions run once per test
+and their findings are reused (the engine's test runner is replaced by a cache of the first
+answers), so the count is the handling's own work, without image processing or the thread
+hand-off.
 
 ``--sfxeh PATH`` (repeatable) counts an sfxeh exported elsewhere (``git archive REV sfxeh
 knowledge sensors scenarios | tar -x -C PATH``), so revisions can be compared side by side.
@@ -38,6 +40,7 @@ PAPER = {"missing_data": "04", "high_uncertainty": "05", "high_conflict": "01"}
 
 #: The child: handle one scenario with cached sensor findings, ``reps`` times after a warm-up.
 CHILD = """
+import functools
 import sys
 sys.path.insert(0, sys.argv[1])
 from sfxeh.handler import ExceptionHandler
@@ -57,16 +60,20 @@ def cached(function, query, budget, expected=sensormodule.Finding):
     return answers[key], False
 
 handler.classifier.engine._runner.run = cached
-for _ in range(20 + int(sys.argv[3])):
+for _ in range(20):
     handler.handle(case.plan, case.beliefs, case.world)
+# Only the instructions inside this one C call are counted (--toggle-collect).
+functools.reduce(lambda done, _: handler.handle(case.plan, case.beliefs, case.world),
+                 range(int(sys.argv[3])), None)
 """
 
 
 def instructions(tree: Path, scenario: str, reps: int) -> int:
-    """valgrind's instruction count of the child handling ``scenario`` ``reps`` extra times."""
+    """valgrind's instruction count of ``reps`` handlings of ``scenario`` in the child."""
     env = dict(os.environ, PYTHONHASHSEED="0")
     out = subprocess.run(
-        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
+         "--collect-atstart=no", "--toggle-collect=functools_reduce", sys.executable,
          "-c", CHILD, str(tree), scenario, str(reps)],
         capture_output=True, text=True, env=env, check=True)
     found = re.search(r"Collected : (\d+)", out.stderr)
@@ -77,7 +84,7 @@ def instructions(tree: Path, scenario: str, reps: int) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--reps", type=int, default=300, help="handlings counted per case")
+    parser.add_argument("--reps", type=int, default=100, help="handlings counted per case")
     parser.add_argument("--sfxeh", type=Path, action="append",
                         help="an exported sfxeh tree (default: this checkout); repeatable")
     parser.add_argument("--scenario", action="append",
@@ -95,9 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---:|")
     for tree in trees:
         for label, prefix in cases.items():
-            base = instructions(tree, prefix, 0)
-            total = instructions(tree, prefix, args.reps)
-            per = (total - base) // args.reps
+            per = instructions(tree, prefix, args.reps) // args.reps
             rows.append({"sfxeh": str(tree), "case": label, "instructions": per})
             print(f"| {tree} | {label} | {per:,} |", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -132,7 +132,7 @@ def main() -> int:
                       "bench_experta.py": ["--quick"],
                       "bench_sensors.py": ["--repeat", "20"],
                       "bench_extractors.py": ["--repeat", "20"],
-                      "bench_instructions.py": ["--reps", "50"]}
+                      "bench_instructions.py": ["--reps", "20"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
         takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
         for script in sorted(HERE.glob("bench_*.py")):

@@ -189,7 +189,7 @@ def replace_sensor(plan: SensingPlan, sensor: str, backup: str, description: str
         return attach(prune_sensor(plan, sensor), description, [backup])
     graph = dict(plan.graph)
     if backup in plan.sensors or backup in graph or backup == plan.percept:
-        raise PlanError(f"sensor(s) {[backup]} already in plan {plan.id!r} or named twice")
+        raise PlanError(f"backup {backup!r} is already a node of plan {plan.id!r}")
     swapped = tuple(backup if c == sensor else c for c in graph[description])
     return replace(plan, graph=tuple((n, swapped if n == description else ch)
                                      for n, ch in plan.graph))

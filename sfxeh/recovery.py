@@ -136,6 +136,7 @@ class _Recoverer:
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         self.backup_checks: dict[str, tuple[str, str]] = {}
+        # The selection the last new_plan() made; evaluate() keeps it with its candidate.
         self.selection: Selection | None = None
 
     # -- outcomes ------------------------------------------------------------------------------

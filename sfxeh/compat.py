@@ -136,8 +136,16 @@ class Fact(_ExpertaFact):
             super().__init__(*args, **kwargs)
             return
         # experta's: update with dict(chain(enumerate(args), kwargs.items())), which is a copy
-        # of kwargs when there are no positional values, and no default looked up yet.
-        self.update(kwargs)
+        # of kwargs when there are no positional values, and no default looked up yet.  When
+        # every value is plain, that update stores each one as it is (``update`` below): one
+        # C-level update does the same, unless a subclass stores values its own way or a
+        # ``__factid__`` among them would forbid the rest.
+        cls = type(self)
+        if (cls.update is Fact.update and cls.__setitem__ is Fact.__setitem__
+                and "__factid__" not in kwargs and set(map(type, kwargs.values())) <= _PLAIN):
+            dict.update(self, kwargs)
+        else:
+            self.update(kwargs)
         self._Fact__defaults: dict[str, Any] = {}
 
     def validate(self) -> None:

@@ -902,7 +902,9 @@ def test_fast_fact_update_stores_and_refuses_like_experta():
 
     cases = [((1, "a"), {"x": 2.5, "y": None, "z": ("t", 1)}), ((), {"l": [1, {"k": {2}}]}),
              ((), {"a": 1, "__factid__": 4, "b": 2}), ((), {"__factid__": None, "b": [1]}),
-             ((), {"a": 1, "__factid__": 4, "b": [2]})]
+             ((), {"a": 1, "__factid__": 4, "b": [2]}),
+             ((), {"x": 2.5, "y": None, "z": ("t", 1), "s": "v", "b": True}),  # all plain
+             ((), {"x": 1, "m": {"k": [1]}})]  # one value to freeze among plain ones
     refused = []
     for args, kwargs in cases:
         built = []
@@ -915,7 +917,21 @@ def test_fast_fact_update_stores_and_refuses_like_experta():
                 built.append(("built", list(fact.items()), [type(v) for v in fact.values()]))
         assert built[0] == built[1], (args, kwargs)
         refused.append(built[0][0] == "refused")
-    assert refused == [False, False, True, False, True]  # "b" comes after a fact id
+    assert refused == [False, False, True, False, True, False, False]  # "b" after a fact id
+
+    class OwnStore(Fact):  # a subclass's own __setitem__ still sees every value
+        def __setitem__(self, key, value):
+            super().__setitem__(key, value.upper() if isinstance(value, str) else value)
+
+    assert dict(OwnStore(a="x", n=1)) == {"a": "X", "n": 1}
+    # The default of a field not given is looked up as experta does, on the fast path too.
+    from sfxeh.compat import Field
+
+    class WithDefault(Fact):
+        name = Field(str, mandatory=True)
+        size = Field(int, default=7)
+
+    assert WithDefault(name="a")["size"] == 7 and "size" not in dict(WithDefault(name="a"))
     # A declared fact refuses any update; a modify (copy, then update) is a new fact.
     for cls in (Ours, Theirs):
         fact = cls(a=1)

@@ -136,14 +136,12 @@ class _Recoverer:
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         self.backup_checks: dict[str, tuple[str, str]] = {}
-        # The selection the last new_plan() made; evaluate() keeps it with its candidate.
-        self.selection: Selection | None = None
 
     # -- outcomes ------------------------------------------------------------------------------
 
-    def alert(self, reason: str, selection: Selection | None = None) -> Recovery:
+    def alert(self, reason: str) -> Recovery:
         return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(self.schemes),
-                        self.environment, tuple(self.out_of_service), selection,
+                        self.environment, tuple(self.out_of_service), None,
                         tuple(self.steps + [f"alert the planner: {reason}"]),
                         tuple(self.candidates))
 
@@ -237,9 +235,9 @@ class _Recoverer:
                                  "would leave no body of evidence (the paper's fallback)",
                                  None, None, False, memory, orders)
             try:
-                repaired, how = self.apply(cause, name, working)
+                repaired, how, selected = self.apply(cause, name, working)
             except PlanError as exc:
-                repaired, how = None, f"the repair failed: {exc}"
+                repaired, how, selected = None, f"the repair failed: {exc}", None
             if repaired is None:
                 return Candidate(schemes, False, f"{cause.key} {name}: {how}", None, None, False,
                                  memory, orders)
@@ -248,7 +246,7 @@ class _Recoverer:
             hows.append(f"{cause.key}: {how}")
             working = repaired
             if name == "new_plan":
-                selection = self.selection
+                selection = selected
                 break  # a new plan replaces the whole configuration
         how = "; ".join(hows)
         lacking = [s for s in working.sensors if s not in self.beliefs]
@@ -268,16 +266,19 @@ class _Recoverer:
                          selection=selection, execution=outcome)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
-              ) -> tuple[SensingPlan | None, str]:
+              ) -> tuple[SensingPlan | None, str, Selection | None]:
+        """The repaired plan (None: the scheme does not apply), how, and for a new plan the
+        strategy's selection that made it."""
         if scheme == "none":
-            return working, (f"{', '.join(cause.sensors)} is not in the plan: nothing to repair")
+            return working, (f"{', '.join(cause.sensors)} is not in the plan: nothing to "
+                             "repair"), None
         if scheme == "prune":
-            return self.pruned(cause, working)
+            return (*self.pruned(cause, working), None)
         if scheme == "replace":
-            return self.replaced(cause, working)
+            return (*self.replaced(cause, working), None)
         if scheme == "new_plan":
             return self.new_plan(working)
-        return None, f"unknown scheme {scheme!r}"
+        return None, f"unknown scheme {scheme!r}", None
 
     def prune_empties(self, cause: CauseRecord, working: SensingPlan) -> bool:
         """Would pruning the cause's sensors leave no body of evidence?  Pruning removes a sensor
@@ -368,20 +369,20 @@ class _Recoverer:
                 self.steps.append(f"diagnostic of backup {backup}: {outcome} ({reason})")
         return self.backup_checks[backup]
 
-    def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str]:
+    def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str, Selection]:
         available = [s for s in self.world.available_sensors(self.kb.sensors)
                      if s not in self.out_of_service]
         selection = self.kb.strategy.select(available, self.environment,
                                             exclude=(self.plan.id, working.id),
                                             extra=self.remembered.plans,
                                             out_of_service=self.out_of_service)
-        self.selection = selection
         if selection.plan is None:
             refusals = "; ".join(f"{pid}: {why}" for pid, why in selection.refused)
-            return None, f"no plan in the sensing strategy can be activated ({refusals})"
+            return (None, f"no plan in the sensing strategy can be activated ({refusals})",
+                    selection)
         learned = (" (a repaired plan that worked before)"
                    if selection.plan.id.startswith("learned:") else "")
-        return selection.plan, f"select plan {selection.plan.id!r}{learned}"
+        return selection.plan, f"select plan {selection.plan.id!r}{learned}", selection
 
     def choose(self, candidates: Sequence[Candidate]) -> Candidate | None:
         usable = [c for c in candidates if c.applicable]

@@ -82,16 +82,24 @@ def _scenario_files(paths: Iterable[str]) -> list[Path]:
     return files
 
 
-def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
+_method_option = click.option(
+    "--method", type=click.Choice(["paper", "sfxeh"]), default=None,
+    help="paper: the paper's SFX-EH exactly (stop at the first confirmed environmental change, "
+         "each recovery case's first scheme as written, no learning); sfxeh: with sfxeh's "
+         "extensions.  Overrides the scenario's and the knowledge base's method.")
+
+
+def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
     from .scenario import load_scenario
 
     try:
-        scenario = load_scenario(path)
+        scenario = load_scenario(path, method)
     except SfxehError as error:
         return None, None, error
-    key = (scenario.kb.root, scenario.kb.termination, scenario.kb.choose)
+    kb = scenario.kb
+    key = (kb.root, kb.method, kb.termination, kb.choose)
     handler = handlers.get(key)
     if handler is None:
         handler = handlers[key] = ExceptionHandler(scenario.kb, cases)
@@ -111,8 +119,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
                    "runs are reproducible).")
 @click.option("--library", type=click.Path(dir_okay=False),
               help="Case library file for --learn (default: the user's data directory).")
+@_method_option
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
-        library: str | None) -> None:
+        library: str | None, method: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
     \b
@@ -124,6 +133,10 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     from .report import render_text
     from .scenario import compare
 
+    if learn and method == "paper":
+        click.echo("error: --learn does not combine with --method paper: learning from past "
+                   "recoveries is sfxeh's extension, the paper's method does not learn", err=True)
+        sys.exit(EXIT_INPUT)
     files = _scenario_files(paths)
     if not files:
         click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
@@ -141,7 +154,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     for number, path in enumerate(files, 1):
         if batch and not as_json:
             click.echo(f"[{number}/{len(files)}] {path}", err=True)
-        data, scenario, error = _run_one(path, handlers, cases)
+        data, scenario, error = _run_one(path, handlers, cases, method)
         if error is not None:
             _report_error(error)
             worst = max(worst, exit_code_for(error))
@@ -179,22 +192,42 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
 
 @main.command()
 @click.option("--json", "as_json", is_flag=True, help="The JSON result instead of the account.")
-def demo(as_json: bool) -> None:
+@click.option("--method", type=click.Choice(["paper", "sfxeh"]), default="paper",
+              show_default=True,
+              help="paper: the paper's SFX-EH exactly, followed by a few lines on what sfxeh's "
+                   "method does differently; sfxeh: sfxeh's method, whole.")
+def demo(as_json: bool, method: str) -> None:
     """The paper's demonstration (section 4.2, Figures 5-6) on the shipped hallway_door base.
 
-    High conflict between the b&w camera and the other two sensors in dim light; the light
-    intensity challenge confirms an environmental change, the b&w body is pruned and fusion
-    resumes with support 1.00.
+    The beliefs of Figure 5a: high conflict between the b&w camera and the other two sensors in
+    dim light.  Under the paper's method (the default) the ordered list holds the light-intensity
+    challenge and the three sensor diagnostics; the challenge confirms an environmental change
+    on the b&w camera (0x2), testing terminates, the b&w body is pruned and fusion resumes with
+    support 1.00 (Figure 6b).
+
+    \b
+    Examples:
+      sfxeh demo                   the paper's method, then what sfxeh does differently
+      sfxeh demo --method sfxeh    sfxeh's own method, whole
+      sfxeh demo --json            the JSON result (the same keys as sfxeh run --json)
     """
-    from .report import render_text
+    from .report import render_differences, render_text
 
     path = scenarios_root() / DEMO_SCENARIO
-    data, scenario, error = _run_one(path, {})
+    data, scenario, error = _run_one(path, {}, method=method)
     if error is not None:
         _report_error(error)
         sys.exit(exit_code_for(error))
     assert data is not None
-    click.echo(json.dumps(data) if as_json else render_text(data, scenario.kb))
+    if as_json:
+        click.echo(json.dumps(data))
+        return
+    click.echo(render_text(data, scenario.kb))
+    if method == "paper":
+        other, _, error = _run_one(path, {}, method="sfxeh")
+        if error is None and other is not None:
+            click.echo("")
+            click.echo(render_differences(data, other))
 
 
 @main.command()

@@ -593,7 +593,7 @@ def build_recovery_rules(kb: KnowledgeBase) -> type:
 
 def rule_sets(kb: KnowledgeBase) -> tuple[type, ...]:
     """The mixins of the engine for ``kb``, in the order they are composed."""
-    termination = PaperTermination if kb.termination == "paper" else ExplainSuspectsTermination
+    termination = PaperTermination if kb.stops_at == "paper" else ExplainSuspectsTermination
     return (SuspectRules, build_hypothesis_rules(kb), OrderingRules, TestRules, termination,
             ClassificationRules, build_recovery_rules(kb), RecoveryRules)
 

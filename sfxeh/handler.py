@@ -52,6 +52,7 @@ class Result:
     rounds: tuple[Round, ...]
     alert: str | None
     elapsed_ms: float
+    method: str = "sfxeh"             # the method that handled it (``paper`` or ``sfxeh``)
 
     @property
     def fused(self) -> Any:
@@ -89,6 +90,8 @@ class ExceptionHandler:
     def _recall(self, signature: Signature) -> tuple[Memory | None, str]:
         if self.cases is None:
             return None, ""
+        if self.kb.paper:
+            return None, "case library not used: the paper's method does not learn"
         try:
             memory = self.cases.recall(self.kb.name, signature)
         except CaseLibraryError as exc:
@@ -118,7 +121,7 @@ class ExceptionHandler:
 
     def _record(self, signature: Signature, classification: Classification, recovery: Recovery,
                 resumed: Execution | None) -> str:
-        if self.cases is None:
+        if self.cases is None or self.kb.paper:
             return ""
         causes = [{"type": c.type, "sensors": list(c.sensors), "precondition": c.precondition}
                   for c in classification.causes]
@@ -141,7 +144,7 @@ class ExceptionHandler:
         first = execute(plan, beliefs)
         if first.failure is None:
             return Result(self.kb.strategy.percept, "no_failure", plan, plan, first, (), None,
-                          _ms(started))
+                          _ms(started), self.kb.method)
         rounds: list[Round] = []
         current, execution, history = plan, first, ()
         unavailable: tuple[str, ...] = ()
@@ -190,7 +193,7 @@ class ExceptionHandler:
                      "exception handling")
             status = "planner_alerted"
         return Result(self.kb.strategy.percept, status, plan, current, first, tuple(rounds), alert,
-                      _ms(started))
+                      _ms(started), self.kb.method)
 
 
 def _predicted(recovery: Recovery, plan: SensingPlan) -> Execution | None:
@@ -221,4 +224,10 @@ def with_choice(kb: KnowledgeBase, choose: str) -> KnowledgeBase:
     return kb if kb.choose == choose else replace(kb, choose=choose)
 
 
-__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "with_choice", "with_termination"]
+def with_method(kb: KnowledgeBase, method: str) -> KnowledgeBase:
+    """The same knowledge base handled by another method (``paper`` or ``sfxeh``)."""
+    return kb if kb.method == method else replace(kb, method=method)
+
+
+__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "with_choice", "with_method",
+           "with_termination"]

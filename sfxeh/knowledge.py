@@ -5,8 +5,8 @@ A knowledge base is a folder ``knowledge/<domain>/`` of YAML files:
 ``sensors.yaml``        descriptions (features) and the robot's sensors
 ``preconditions.yaml``  environmental pre-conditions and the challenges that test them
 ``diagnostics.yaml``    a diagnostic per sensor type
-``hypotheses.yaml``     candidate hypotheses per failure kind (the partial causal model) and the
-                        termination rule
+``hypotheses.yaml``     candidate hypotheses per failure kind (the partial causal model), the
+                        termination rule and the method (the paper's SFX-EH, or sfxeh's)
 ``recovery.yaml``       the cache of recovery cases
 ``strategy.yaml``       the sensing strategy: percept, thresholds, plans, activation conditions,
                         initial plan
@@ -44,6 +44,11 @@ FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
 CAUSES = ("environmental_change", "sensor_malfunction", "errant_expectation")
 SCHEMES = ("prune", "replace", "new_plan", "alert_planner")
 TERMINATIONS = ("explain_suspects", "paper")
+#: The exception-handling method: sfxeh's (the paper's method with the extensions that remove the
+#: limits it names) or the paper's SFX-EH exactly: stop testing at the first confirmed
+#: environmental change, one recovery scheme per case applied as written (no prediction, no
+#: choice among schemes), no learning.
+METHODS = ("sfxeh", "paper")
 #: How recovery picks among a case's schemes: by the certainty the repaired plan is predicted to
 #: leave (sfxeh), or the first applicable one without prediction (the paper's one-to-one mapping).
 CHOICES = ("certainty", "first")
@@ -200,10 +205,30 @@ class KnowledgeBase:
     #: How recovery picks among schemes (recovery.yaml ``choose``).
     choose: str = "certainty"
     warnings: tuple[Problem, ...] = ()
+    #: ``sfxeh`` or ``paper`` (hypotheses.yaml ``method``); under ``paper`` the termination and
+    #: choice settings above do not apply (see ``stops_at`` and ``choice``).
+    method: str = "sfxeh"
 
     def __post_init__(self) -> None:
         if not self.percept_label:
             object.__setattr__(self, "percept_label", self.strategy.percept)
+
+    @property
+    def paper(self) -> bool:
+        """The paper's method exactly: none of sfxeh's extensions."""
+        return self.method == "paper"
+
+    @property
+    def stops_at(self) -> str:
+        """The termination rule in force: the paper's method always stops at the first confirmed
+        environmental change; sfxeh's follows ``termination``."""
+        return "paper" if self.paper else self.termination
+
+    @property
+    def choice(self) -> str:
+        """How recovery picks a scheme: the paper applies each case as written (``as_written``);
+        sfxeh's follows ``choose``."""
+        return "as_written" if self.paper else self.choose
 
     def sensor(self, sensor_id: str) -> SensorSpec:
         return self.sensors[sensor_id]
@@ -545,9 +570,14 @@ class _Loader:
         sensors = self.load_sensors(descriptions)
         preconditions = self.load_preconditions(sensors)
         diagnostics = self.load_diagnostics(sensors)
-        hypotheses, termination = self.load_hypotheses()
+        hypotheses, termination, method = self.load_hypotheses()
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
         choose = self.load_choice()
+        recovery_doc = self.doc("recovery.yaml")
+        if method == "paper" and recovery_doc is not None and "choose" in recovery_doc:
+            self.warn("recovery.yaml", recovery_doc.line_of("choose"),
+                      f"choose {choose} does not apply under method paper (hypotheses.yaml), "
+                      "which applies each case's first scheme as written")
         strategy, percept_label = self.load_strategy(descriptions, sensors, preconditions)
         self.undiagnosed(sensors, diagnostics)
         order = {name: index for index, name in enumerate(FILES)}
@@ -573,6 +603,7 @@ class _Loader:
             percept_label=percept_label,
             choose=choose,
             warnings=tuple(p for p in self.problems if p.severity == "warning"),
+            method=method,
         )
         return kb, self.problems
 
@@ -781,26 +812,35 @@ class _Loader:
                       f"{', '.join(ids)}) has no diagnostic in "
                       "diagnostics.yaml: a malfunction of it can never be confirmed")
 
-    def load_hypotheses(self) -> tuple[dict[str, tuple[str, ...]], str]:
+    def load_hypotheses(self) -> tuple[dict[str, tuple[str, ...]], str, str]:
         file = "hypotheses.yaml"
         doc = self.doc(file)
         out: dict[str, tuple[str, ...]] = {}
         if doc is None:
-            return out, TERMINATIONS[0]
-        self.top(file, doc, ["hypotheses"], ["termination"])
+            return out, TERMINATIONS[0], METHODS[0]
+        self.top(file, doc, ["hypotheses"], ["termination", "method"])
         termination = (self.string(file, doc, "termination", file, TERMINATIONS[0])
                        or TERMINATIONS[0])
         if termination not in TERMINATIONS:
             self.error(file, doc.line_of("termination"),
                        f"termination must be one of {', '.join(TERMINATIONS)}, got {termination!r}")
             termination = TERMINATIONS[0]
+        method = self.string(file, doc, "method", file, METHODS[0]) or METHODS[0]
+        if method not in METHODS:
+            self.error(file, doc.line_of("method"),
+                       f"method must be one of {', '.join(METHODS)}, got {method!r}")
+            method = METHODS[0]
+        if method == "paper" and termination != "paper" and "termination" in doc:
+            self.warn(file, doc.line_of("termination"),
+                      f"termination {termination} does not apply under method paper, which stops "
+                      "at the first confirmed environmental change")
         if "hypotheses" not in doc:
             self.incomplete.add("hypothesis")
-            return out, termination
+            return out, termination, method
         table = self.mapping(file, doc["hypotheses"], "hypotheses", doc.line_of("hypotheses"))
         if table is None:
             self.incomplete.add("hypothesis")
-            return out, termination
+            return out, termination, method
         for kind in table:
             line = table.line_of(kind)
             if kind not in FAILURE_KINDS:
@@ -824,7 +864,7 @@ class _Loader:
                 else:
                     good.append(cause)
             out[kind] = tuple(good)
-        return out, termination
+        return out, termination, method
 
     def load_recovery(self, sensors: Mapping[str, SensorSpec],
                       preconditions: Mapping[str, Precondition],

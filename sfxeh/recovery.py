@@ -258,7 +258,7 @@ class _Recoverer:
         if outcome.failure is not None:
             # Under the paper's one-to-one mapping (choose: first) the scheme is still applied
             # and a repaired plan that fails again is handled in another round.
-            return Candidate(schemes, self.kb.choose == "first", f"{how}, but the repaired plan "
+            return Candidate(schemes, self.kb.choice != "certainty", f"{how}, but the repaired plan "
                              f"would fail again ({', '.join(outcome.failure.kinds)})", working,
                              None, False, memory, orders, would_fail=True, selection=selection,
                              execution=outcome)
@@ -388,7 +388,7 @@ class _Recoverer:
         usable = [c for c in candidates if c.applicable]
         if not usable:
             return None
-        if self.kb.choose == "first":
+        if self.kb.choice != "certainty":
             return min(usable, key=lambda c: (sum(m == "failed before" for m in c.memory),
                                               -sum(m == "worked before" for m in c.memory),
                                               c.orders))

@@ -126,6 +126,7 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
                     "reason": "no failure"}
     out: dict[str, Any] = {
         "scenario": scenario,
+        "method": result.method,
         "percept": result.percept,
         "status": result.status,
         "plan": result.plan.id,
@@ -214,6 +215,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     percept = (kb.percept_label or data["percept"]) if kb is not None else data["percept"]
     title = data.get("name") or data.get("scenario") or data["percept"]
     lines.append(f"== {title}")
+    if data.get("method") == "paper":
+        lines.append("Method: paper (the paper's SFX-EH exactly, none of sfxeh's extensions)")
     extracted = {s: b for s, b in (data.get("beliefs") or {}).items()
                  if b.get("source") == "extracted"}
     if extracted:
@@ -284,6 +287,68 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     return "\n".join(lines)
 
 
+def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
+    """In a few lines, what sfxeh's own method does differently from the paper's on one input
+    (both results as JSON data, from the same scenario)."""
+    lines = ["What sfxeh's own method does differently on the same input "
+             "(sfxeh demo --method sfxeh shows it whole):"]
+    ran = {t["name"]: t["outcome"] for t in paper["tests"] if t["outcome"] != "skipped"}
+    more = [t for t in sfxeh["tests"] if t["outcome"] != "skipped" and t["name"] not in ran]
+    if more:
+        lines.append("  - testing: it stops early only when the confirmed environmental changes "
+                     "explain every suspect, so it also runs "
+                     + ", ".join(f"{t['name']} ({t['outcome']})" for t in more))
+    fewer = [name for name in ran if name not in {t["name"] for t in sfxeh["tests"]
+                                                  if t["outcome"] != "skipped"}]
+    if fewer:
+        lines.append(f"  - testing: it does not run {', '.join(fewer)}")
+    trace = sfxeh.get("trace") or (sfxeh["rounds"][0] if sfxeh["rounds"] else None)
+    candidates = (trace or {}).get("recovery", {}).get("candidates") or []
+    if len(candidates) > 1:
+        weighed = []
+        for cand in candidates:
+            schemes = "+".join(cand["schemes"].values())
+            predicted = cand["predicted"]
+            weighed.append(f"{schemes} ({'chosen, ' if cand['chosen'] else ''}"
+                           + (f"predicted support {predicted['support']:.2f}, dontknow "
+                              f"{predicted['dontknow']:.2f}" if predicted
+                              else _why_alone(cand)) + ")")
+        lines.append("  - recovery: it weighs every scheme the case lists by the certainty the "
+                     "repaired plan is predicted to leave: " + "; ".join(weighed))
+    same = []
+    for key, what in (("causes", "causes"), ("status", "status")):
+        if paper[key] == sfxeh[key]:
+            same.append(what)
+        else:
+            lines.append(f"  - {what}: {_short(sfxeh[key])} (paper: {_short(paper[key])})")
+    paper_recovery = {k: paper["recovery"][k] for k in ("action", "removed", "added")}
+    sfxeh_recovery = {k: sfxeh["recovery"][k] for k in ("action", "removed", "added")}
+    if paper_recovery == sfxeh_recovery:
+        same.append("recovery")
+    else:
+        lines.append(f"  - recovery: {_short(sfxeh_recovery)} (paper: {_short(paper_recovery)})")
+    if paper["fused"] == sfxeh["fused"]:
+        same.append("resumed fusion")
+    else:
+        lines.append(f"  - resumed fusion: {_fused_line(sfxeh['fused'])} "
+                     f"(paper: {_fused_line(paper['fused'])})")
+    if same:
+        lines.append(f"  - the same {', '.join(same)} as the paper's method here")
+    return "\n".join(lines)
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, list) and value and isinstance(value[0], dict) and "type" in value[0]:
+        return "; ".join(f"{c['type']}" + (f" of {c['precondition']}" if c.get("precondition")
+                                           else "")
+                         + (f" on {', '.join(c['sensors'])}" if c.get("sensors") else "")
+                         for c in value)
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {v if not isinstance(v, list) else ', '.join(v) or 'none'}"
+                         for k, v in value.items())
+    return str(value)
+
+
 def _why_alone(candidate: dict[str, Any]) -> str:
     """A one-cause candidate's reason without the cause and scheme its line already names."""
     why = str(candidate["why"])
@@ -295,4 +360,5 @@ def _why_alone(candidate: dict[str, Any]) -> str:
     return why
 
 
-__all__ = ["execution_json", "failure_json", "fused_json", "render_text", "result_json"]
+__all__ = ["execution_json", "failure_json", "fused_json", "render_differences", "render_text",
+           "result_json"]

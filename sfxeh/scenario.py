@@ -19,15 +19,17 @@ import numpy as np
 from .belief import Belief
 from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
 from .extraction import ExtractedBelief, extract_beliefs, has_data
-from .handler import ExceptionHandler, Result, with_choice, with_termination
-from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .handler import ExceptionHandler, Result, with_choice, with_method, with_termination
+from .knowledge import (
+    CHOICES, METHODS, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path,
+)
 from .plan import SensingPlan
 from .source import Located, LocatedList, load_yaml
 from .strategy import PRECONDITION_STATES
 from .world import World
 
 TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
-            "termination", "choose")
+            "termination", "choose", "method")
 WORLD_KEYS = ("images", "ranges", "selftest", "environment", "available")
 SELFTEST_OUTCOMES = ("pass", "fail")
 
@@ -69,7 +71,9 @@ class _Problems:
         self.items.append(Problem(self.label, line, message))
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, method: str | None = None) -> Scenario:
+    """Load, validate and read the world of a scenario; ``method`` (the command line's) overrides
+    the scenario's and the knowledge base's."""
     path = Path(path)
     label = str(path)
     data, problems = load_yaml(path, label)
@@ -104,7 +108,8 @@ def load_scenario(path: str | Path) -> Scenario:
                             + list(p for p in exc.problems if p.severity == "error")) from None
 
     # Scenario keys that override a knowledge-base setting: (key, allowed values, how to apply).
-    for key, allowed, override in (("termination", TERMINATIONS, with_termination),
+    for key, allowed, override in (("method", METHODS, with_method),
+                                   ("termination", TERMINATIONS, with_termination),
                                    ("choose", CHOICES, with_choice)):
         if key in data:
             value = data[key]
@@ -113,6 +118,17 @@ def load_scenario(path: str | Path) -> Scenario:
                         f"{key} must be one of {', '.join(allowed)}, got {value!r}")
             else:
                 kb = override(kb, value)
+    if data.get("method") == "paper":
+        for key in ("termination", "choose"):
+            if key in data:
+                out.add(data.line_of(key), f"{key} does not combine with method paper: the "
+                        "paper's method stops at the first confirmed environmental change and "
+                        "applies each recovery case's first scheme as written (use method sfxeh "
+                        f"to set {key})")
+    if method is not None:
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+        kb = with_method(kb, method)
 
     plan_id = data.get("plan", kb.strategy.initial)
     if not isinstance(plan_id, str) or not kb.strategy.has_plan(plan_id):

@@ -36,7 +36,7 @@ import yaml
 from .atomic import write_text_atomic
 from .belief import Belief
 from .errors import InputError, Problem
-from .handler import ExceptionHandler, Result
+from .handler import ExceptionHandler, Result, with_method
 from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
 from .report import render_text
@@ -175,12 +175,13 @@ class Session:
 
     @classmethod
     def open(cls, knowledge: str | None = None, plan_id: str | None = None,
-             scenario: str | Path | None = None) -> "Session":
+             scenario: str | Path | None = None, method: str | None = None) -> "Session":
         """The embedded default, a scenario's knowledge/plan/world, or a knowledge base alone.
 
         The default world (the images and range file of the paper's demonstration) is only used
         with the knowledge base it was made for; any other knowledge base starts with an empty
         world.  A scenario's beliefs become the current beliefs, so Enter at each prompt keeps them.
+        ``method`` (``paper`` or ``sfxeh``) overrides the scenario's and the knowledge base's.
         """
         if knowledge is not None and scenario is not None:
             raise CommandError("use --knowledge or --scenario, not both (a scenario names its "
@@ -210,6 +211,8 @@ class Session:
                 raise CommandError(f"plan {plan_id!r} is not in the sensing strategy of {kb.name} "
                                    f"(plans: {', '.join(kb.strategy.plan_ids)})")
             plan = kb.strategy.plan(plan_id)
+        if method is not None:
+            kb = with_method(kb, method)
         return cls(kb, plan, world, origin, beliefs)
 
     # -- beliefs and runs ------------------------------------------------------------------------
@@ -345,9 +348,11 @@ class Session:
             "knowledge": self._knowledge_reference(folder),
         }
         shipped = load_knowledge(self.kb.root)
-        if self.kb.termination != shipped.termination:
+        if self.kb.method != shipped.method:
+            doc["method"] = self.kb.method
+        if self.kb.termination != shipped.termination and not self.kb.paper:
             doc["termination"] = self.kb.termination
-        if self.kb.choose != shipped.choose:
+        if self.kb.choose != shipped.choose and not self.kb.paper:
             doc["choose"] = self.kb.choose
         doc["plan"] = plan_id
         doc["beliefs"] = {s: list(b.as_tuple()) for s, b in record.beliefs.items()}

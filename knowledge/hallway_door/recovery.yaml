@@ -1,4 +1,4 @@
-# The cache of recovery cases: cause -> recovery schemes, tried in the listed order.
+# The cache of recovery cases: cause -> recovery schemes; the first listed is the paper's (method).
 #
 # replace: attach a backup (sensors.yaml backups) in place of the failed sensor, if it is available,
 #          its own pre-conditions hold, evidence from it is at hand and it passes its diagnostic.
@@ -17,8 +17,8 @@ deadline: 2.0          # seconds for the whole handling of one exception
 cases:
   - cause: environmental_change
     precondition: light_intensity
-    schemes: [replace, prune]
+    schemes: [prune, replace]     # the paper: prune the b&w body (Figure 6a); sfxeh: or its backup
   - cause: sensor_malfunction
-    schemes: [replace, prune]
+    schemes: [prune, replace]
   - cause: errant_expectation
     scheme: alert_planner

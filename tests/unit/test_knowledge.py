@@ -158,8 +158,8 @@ def test_hallway_door_contents():
     assert kb.hypotheses["missing_data"] == ("environmental_change", "sensor_malfunction")
     assert kb.termination == "explain_suspects"
     assert [(c.cause, c.schemes, c.precondition) for c in kb.cases] == [
-        ("environmental_change", ("replace", "prune"), "light_intensity"),
-        ("sensor_malfunction", ("replace", "prune"), None),
+        ("environmental_change", ("prune", "replace"), "light_intensity"),
+        ("sensor_malfunction", ("prune", "replace"), None),
         ("errant_expectation", ("alert_planner",), None),
     ]
     first_case = line_no(HALLWAY, "recovery.yaml", "- cause: environmental_change")
@@ -498,7 +498,7 @@ def test_unknown_scheme(tmp_path):
 
 def test_schemes_as_a_list(tmp_path):
     root = copy_kb(tmp_path)
-    edit(root, "recovery.yaml", "    schemes: [replace, prune]\n  - cause: errant",
+    edit(root, "recovery.yaml", "    schemes: [prune, replace]\n  - cause: errant",
          "    schemes: [prune, new_plan]\n  - cause: errant")
     assert load_knowledge(root).cases[1].schemes == ("prune", "new_plan")
 
@@ -582,7 +582,7 @@ def test_renamed_required_key_is_one_message(tmp_path):
     ("hypotheses.yaml", "missing_data: [environmental_change, sensor_malfunction]",
      "missing_data: sensor_malfunction", "missing_data: sensor_malfunction",
      ("hypotheses for missing_data must be a list of causes", "str 'sensor_malfunction'")),
-    ("recovery.yaml", "    schemes: [replace, prune]\n  - cause: errant",
+    ("recovery.yaml", "    schemes: [prune, replace]\n  - cause: errant",
      "    schemes: prune\n  - cause: errant",
      "schemes: prune", ("recovery case 2: schemes must be a list", "str 'prune'")),
     # A number where a mapping is needed.

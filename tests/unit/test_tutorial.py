@@ -416,10 +416,10 @@ REFERENCE = {
     ("recovery.yaml", "sensor"): ("  - cause: sensor_malfunction\n",
                                   "  - cause: sensor_malfunction\n    sensor: sonar\n"),
     ("recovery.yaml", "scheme"): ("scheme: alert_planner", "scheme: alert"),
-    ("recovery.yaml", "schemes"): ("    schemes: [replace, prune]\n  - cause: errant",
+    ("recovery.yaml", "schemes"): ("    schemes: [prune, replace]\n  - cause: errant",
                                    "    schemes: []\n  - cause: errant"),
     ("recovery.yaml", "when"): (
-        "    schemes: [replace, prune]\n  - cause: errant",
+        "    schemes: [prune, replace]\n  - cause: errant",
         "    schemes: [replace, {scheme: prune, when: {available: [lidar]}}]\n  - cause: errant"),
     ("strategy.yaml", "percept"): ("percept: hallway_door", "percept: color"),
     ("strategy.yaml", "label"): ("label: Door", "label: ''"),

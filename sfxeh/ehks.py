@@ -8,7 +8,7 @@ from a failure report, the plan, the knowledge base and the world, and asserted 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from . import facts as F
@@ -43,6 +43,9 @@ class PreconditionFrame:
 class HistoryEntry:
     name: str
     outcome: str
+    #: sensors it found violating or malfunctioning that were not suspects then (findings)
+    found: tuple[str, ...] = ()
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -53,14 +56,22 @@ class EHKS:
     preconditions: tuple[PreconditionFrame, ...]
     plan: SensingPlan
     history: tuple[HistoryEntry, ...] = ()
+    #: on-board self-test outcomes of the world, for sensors that have one
+    selftest: Mapping[str, str] = field(default_factory=dict)
 
     def facts(self, kb: KnowledgeBase) -> list[Any]:
         """The frame as engine facts."""
         out: list[Any] = [F.FailureStep(step=self.failure_step)]
+        kinds_of: dict[str, list[str]] = {}
         for kind, sensors in self.errors:
             out.append(F.FailureKind(kind=kind))
             if kind != "high_conflict":  # a conflict involves every body, not the ones listed
                 out.extend(F.Error(kind=kind, sensor=s) for s in sensors)
+            involved = (sensors if kind != "high_conflict" or self.failure_step != "fusion"
+                        else [b.sensor for b in self.bodies])
+            for s in involved:
+                if kind not in kinds_of.setdefault(s, []):
+                    kinds_of[s].append(kind)
         depends: dict[str, list[str]] = {}
         for pre in self.preconditions:
             for s in pre.sensors:
@@ -70,14 +81,17 @@ class EHKS:
                                         description=body.description, index=body.index,
                                         status=body.status,
                                         has_diagnostic=body.type in kb.diagnostics,
-                                        preconditions=tuple(depends.get(body.sensor, ()))))
+                                        preconditions=tuple(depends.get(body.sensor, ())),
+                                        kinds=tuple(kinds_of.get(body.sensor, ()))))
         for index, pre in enumerate(self.preconditions):
             out.append(F.Precondition(id=pre.id, index=index, attribute=pre.attribute,
                                       sensors=pre.sensors, uses=pre.uses))
             for j, user in enumerate(pre.uses):
                 out.append(F.ActiveUse(precondition=pre.id, sensor=user, index=j,
-                                       has_diagnostic=kb.sensors[user].type in kb.diagnostics))
-        out.extend(F.PastTest(name=h.name) for h in self.history)
+                                       has_diagnostic=kb.sensors[user].type in kb.diagnostics,
+                                       selftest=self.selftest.get(user, "")
+                                       if kb.sensors[user].selftest else ""))
+        out.extend(F.PastTest(name=h.name, outcome=h.outcome) for h in self.history)
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -96,7 +110,8 @@ class EHKS:
                 for p in self.preconditions
             ],
             "plan": self.plan.id,
-            "history": [{"name": h.name, "outcome": h.outcome} for h in self.history],
+            "history": [{"name": h.name, "outcome": h.outcome, "found": list(h.found)}
+                        for h in self.history],
         }
 
 
@@ -155,7 +170,8 @@ def build_ehks(
         if any(s in in_plan for s in p.sensors)
     )
     errors = tuple((e.kind, e.sensors) for e in report.errors)
-    return EHKS(report.step, errors, tuple(bodies), preconditions, plan, history)
+    selftest = {s: v for s, v in world.selftest.items() if s in kb.sensors and kb.sensors[s].selftest}
+    return EHKS(report.step, errors, tuple(bodies), preconditions, plan, history, selftest)
 
 
 __all__ = ["BodyFrame", "EHKS", "HistoryEntry", "PreconditionFrame", "build_ehks"]

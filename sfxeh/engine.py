@@ -67,13 +67,34 @@ class TestRecord:
     target: str                    # the pre-condition or the sensor
     sensors: tuple[str, ...]       # the sensors the test was about
     outcome: str
-    implicated: tuple[str, ...]    # violating / malfunctioning sensors (confirmed only)
+    implicated: tuple[str, ...]    # violating / malfunctioning suspects (confirmed only)
     inconclusive: tuple[str, ...]
     evidence: dict[str, Any]
     reason: str
     why: str
     round: int
     elapsed_ms: float
+    #: sensors the test found violating or malfunctioning that are not suspects (a finding for
+    #: the trace and the planner, not a cause)
+    found: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class FindingRecord:
+    """What a test established about a sensor that was not a suspect when it ran.
+
+    A confirmed violation explains only the suspects it implicates, and a corroborating sensor's
+    failed diagnostic is a check of the corroborator, not a hypothesis about the failure: both
+    are findings, passed to the planner, and become causes only if the sensor becomes a suspect
+    (a return to step 1, or a later handling round), where the test is reused, not run again.
+    """
+
+    test: str
+    type: str                      # environmental_change or sensor_malfunction
+    sensor: str
+    precondition: str | None
+    reason: str
+    round: int                     # the generate-and-test round it was found in (0: earlier)
 
 
 @dataclass(frozen=True)
@@ -99,6 +120,11 @@ class Classification:
     causes: tuple[CauseRecord, ...]
     deadline_reached: bool
     fired: tuple[str, ...] = field(default=(), repr=False)
+    findings: tuple[FindingRecord, ...] = ()
+    #: per generate-and-test round after the first: why the suspects widened
+    widened: tuple[str, ...] = ()
+    #: earlier tests a round used instead of running them again, in words
+    reused: tuple[str, ...] = ()
 
 
 class _Base(FastEngineMixin, KnowledgeEngine):
@@ -136,6 +162,13 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
         self._brought: set[str] = set()  # pre-conditions some suspect depends on
         self._fired: list[str] = []
+        self._findings: list[FindingRecord] = []
+        self._widened: list[str] = []
+        self._reused: list[str] = []
+        # Findings of earlier handling rounds (the EHKS history), by sensor.
+        for entry in (ehks.history if ehks else ()):
+            for sensor in entry.found:
+                self._findings.append(_finding_of(entry.name, sensor, entry.reason, 0))
 
     # -- helpers called from rules --------------------------------------------------------------
 
@@ -143,15 +176,39 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._fired.append(rule)
 
     def _suspect(self, body: Any, round_: int) -> None:
-        """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``."""
-        self._suspects.setdefault(body["sensor"], round_)
+        """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``.
+
+        A suspect gets the hypotheses of its own failure kinds (the partial causal model is per
+        kind); a body that no error names (a return to step 1) is suspected under the kinds of
+        the exception.  A finding an earlier test made on the sensor now implicates a suspect:
+        it is reused as that suspect's confirmed cause, not run again.
+        """
+        sensor = body["sensor"]
+        self._suspects.setdefault(sensor, round_)
         brought = self._brought
         unchallenged = tuple(p for p in body["preconditions"] if p not in brought)
         brought.update(unchallenged)
-        self.declare(F.Suspect(sensor=body["sensor"], round=round_, index=body["index"],
+        self.declare(F.Suspect(sensor=sensor, round=round_, index=body["index"],
                                has_diagnostic=body["has_diagnostic"],
                                preconditions=body["preconditions"], unchallenged=unchallenged,
-                               kinds=self._kinds))
+                               kinds=body["kinds"] or self._kinds))
+        for finding in self._findings:
+            if finding.sensor == sensor:
+                self._reuse(finding, round_)
+
+    def _reuse(self, finding: FindingRecord, round_: int) -> None:
+        when = (f"in round {finding.round}" if finding.round else "in an earlier handling round")
+        self._reused.append(f"round {round_}: {finding.test} found {finding.sensor} "
+                            f"{'violating ' + str(finding.precondition) if finding.precondition else 'malfunctioning'} "
+                            f"{when}, when it was not a suspect; reused, not run again")
+        if finding.type == "environmental_change":
+            assert finding.precondition is not None
+            self.declare(F.Explained(sensor=finding.sensor))
+            self._add_cause(f"environmental_change:{finding.precondition}",
+                            "environmental_change", (finding.sensor,), finding.precondition)
+        else:
+            self._add_cause(f"sensor_malfunction:{finding.sensor}", "sensor_malfunction",
+                            (finding.sensor,), "", finding.sensor)
 
     def _bodies(self, unsuspected: bool = False) -> list[Any]:
         """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected)."""
@@ -202,7 +259,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             self._record(index, "timeout", query.sensors, (), (), {},
                          f"no answer within its budget of {budget:.3f} s", elapsed)
             if kind == "diagnostic":
-                self.declare(F.Faulty(sensor=target))
+                self.declare(F.Faulty(sensor=target, reason="its diagnostic timed out"))
         elif kind == "environment":
             self._environment_outcome(index, target, query, finding, elapsed)
         else:
@@ -217,38 +274,65 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         if outcome == "confirmed" and not violators:
             outcome, reason = "error", (f"confirmed a change but named none of the challenged "
                                         f"sensors {list(query.sensors)}: {finding.reason}")
+        suspects = self._suspects
+        implicated = tuple(s for s in violators if s in suspects) if outcome == "confirmed" else ()
+        found = tuple(s for s in violators if s not in suspects) if outcome == "confirmed" else ()
+        if found:
+            # A violation explains only the suspects it implicates (it is a finding otherwise).
+            reason = (f"{reason}; {', '.join(found)} "
+                      f"{'is' if len(found) == 1 else 'are'} not a suspect: recorded as a finding")
+            if not implicated:
+                outcome = "denied"
+                reason = f"no suspect violates {target}: {reason}"
         inconclusive = tuple(s for s in query.sensors if s in finding.inconclusive)
-        self._record(index, outcome, query.sensors, violators if outcome == "confirmed" else (),
-                     inconclusive, dict(finding.evidence), reason, elapsed)
-        if outcome == "confirmed":
-            for sensor in violators:
+        self._record(index, outcome, query.sensors, implicated, inconclusive,
+                     dict(finding.evidence), reason, elapsed, found)
+        for sensor in found:
+            self._findings.append(FindingRecord(
+                self._pending[index][0], "environmental_change", sensor, target, finding.reason,
+                self._pending[index][4]))
+        if implicated:
+            for sensor in implicated:
                 self.declare(F.Explained(sensor=sensor))
-            self._add_cause(f"environmental_change:{target}", "environmental_change", violators,
+            self._add_cause(f"environmental_change:{target}", "environmental_change", implicated,
                             target)
 
     def _diagnostic_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                             elapsed: float) -> None:
         outcome = finding.outcome
-        self._record(index, outcome, query.sensors, (target,) if outcome == "confirmed" else (),
-                     tuple(finding.inconclusive), dict(finding.evidence), finding.reason, elapsed)
+        suspect = target in self._suspects
+        found = (target,) if outcome == "confirmed" and not suspect else ()
+        reason = finding.reason
+        if found:
+            reason = (f"{reason}; {target} is not a suspect (it was checked because a challenge "
+                      "uses it actively): recorded as a finding, not a cause")
+        self._record(index, outcome, query.sensors,
+                     (target,) if outcome == "confirmed" and suspect else (),
+                     tuple(finding.inconclusive), dict(finding.evidence), reason, elapsed, found)
         # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
         # matches costs a declaration for nothing.
         if outcome == "confirmed":
-            self.declare(F.Faulty(sensor=target))
-            self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,), "",
-                            target)
+            self.declare(F.Faulty(sensor=target, reason="its diagnostic confirmed a malfunction"))
+            if suspect:
+                self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
+                                "", target)
+            else:
+                self._findings.append(FindingRecord(
+                    self._pending[index][0], "sensor_malfunction", target, None, finding.reason,
+                    self._pending[index][4]))
         elif outcome == "error":
-            self.declare(F.Faulty(sensor=target))
+            self.declare(F.Faulty(sensor=target, reason="its diagnostic ended in an error"))
 
     def _record(self, index: int, outcome: str, sensors: tuple[str, ...],
                 implicated: tuple[str, ...], inconclusive: tuple[str, ...],
-                evidence: dict[str, Any], reason: str, elapsed: float) -> None:
+                evidence: dict[str, Any], reason: str, elapsed: float,
+                found: tuple[str, ...] = ()) -> None:
         name, kind, target, why, round_ = self._pending[index]
         self._tests.append(TestRecord(
             index=index, name=name, kind=kind, target=target,
             sensors=sensors or self._default_sensors(kind, target), outcome=outcome,
             implicated=implicated, inconclusive=inconclusive, evidence=evidence, reason=reason,
-            why=why, round=round_, elapsed_ms=round(elapsed, 3),
+            why=why, round=round_, elapsed_ms=round(elapsed, 3), found=found,
         ))
 
     def _default_sensors(self, kind: str, target: str) -> tuple[str, ...]:
@@ -256,6 +340,14 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             return (target,)
         pre = self.kb.preconditions[target]
         return tuple(s for s in pre.sensors if s in self._plan_sensors)
+
+
+def _finding_of(test: str, sensor: str, reason: str, round_: int) -> FindingRecord:
+    """A finding from a test's name (``challenge:P`` or ``diagnostic:S``)."""
+    kind, _, target = test.partition(":")
+    if kind == "challenge":
+        return FindingRecord(test, "environmental_change", sensor, target, reason, round_)
+    return FindingRecord(test, "sensor_malfunction", sensor, None, reason, round_)
 
 
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
@@ -337,33 +429,49 @@ class OrderingRules:
         """Sort this round's hypotheses by rank into the test list, leaving out tests already run
         in this exception (the EHKS history) or listed in an earlier round."""
         self._note("number_tests")
-        listed = {entry[0] for entry in self._pending.values()}
+        listed = {entry[0]: (entry[4], "") for entry in self._pending.values()}
         hypotheses = []
         for fact in self.facts.values():  # one pass over the facts for both kinds
             kind = type(fact)
             if kind is F.Hypothesis:
                 hypotheses.append(fact)
             elif kind is F.PastTest:
-                listed.add(fact["name"])
+                listed[fact["name"]] = (0, fact["outcome"])
         best: dict[str, Any] = {}
+        reused: dict[str, tuple[int, str]] = {}
         for fact in hypotheses:
-            if fact["name"] not in listed:
-                seen = best.get(fact["name"])
-                if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
-                    best[fact["name"]] = fact
+            if fact["name"] in listed:
+                reused[fact["name"]] = listed[fact["name"]]
+                continue
+            seen = best.get(fact["name"])
+            if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
+                best[fact["name"]] = fact
+        if r > 1 or any(when == 0 for when, _ in reused.values()):
+            outcomes = {t.name: t.outcome for t in self._tests}
+            for name, (when, outcome) in sorted(reused.items()):
+                if when == r:
+                    continue
+                where = f"round {when}" if when else "an earlier handling round"
+                self._reused.append(f"round {r}: {name} not run again: listed in {where} "
+                                    f"({outcome or outcomes.get(name, 'not run yet')})")
         start = len(self._pending)
         remembered = set(self._remembered)
         preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
 
         def key(fact: Any) -> tuple[Any, ...]:
-            return (fact["name"] not in preferred, tuple(fact["rank"]), fact["name"])
+            # Learning reorders within the environmental challenges (with the diagnostics that
+            # gate them) and within the diagnostics, never across: the paper's termination
+            # rule depends on challenges coming first.
+            rank = tuple(fact["rank"])
+            return (rank[0], fact["name"] not in preferred, rank, fact["name"])
 
         ordered = sorted(best.values(), key=key)
         for offset, fact in enumerate(ordered):
             why = fact["why"]
             if fact["name"] in preferred:
-                why += ("; moved first: the case library remembers this cause for the same "
-                        "failure signature")
+                group = "challenges" if tuple(fact["rank"])[0] == 0 else "diagnostics"
+                why += (f"; moved first among the {group}: the case library remembers this "
+                        "cause for the same failure signature")
             self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
         # Declared last test first: the depth strategy fires the newest activation of equal
         # salience first, so run_next_test takes the list in order.
@@ -397,14 +505,32 @@ class TestRules:
         self.declare(F.Blocked(name=f"diagnostic:{s}", outcome="skipped", sensors=(s,),
                                reason=f"{s} is explained by a confirmed environmental change"))
 
-    @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
+    @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u, reason=MATCH.why),
           salience=_BLOCK)
-    def challenge_without_corroboration(self: _Base, p: str, u: str) -> None:
-        """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
+    def challenge_without_corroboration(self: _Base, p: str, u: str, why: str) -> None:
+        """A corroborating sensor is not fit: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
         self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
-                               reason=f"corroborating sensor {u} failed its diagnostic, so the "
-                                      f"{p} challenge cannot be trusted"))
+                               reason=f"corroborating sensor {u} is not fit to corroborate "
+                                      f"({why}), so the {p} challenge cannot be trusted"))
+
+    @Rule(AS.use << F.ActiveUse(has_diagnostic=False), salience=_BLOCK)
+    def check_corroborator_without_diagnostic(self: _Base, use: Any) -> None:
+        """A sensor used actively may only be relied on when it can be checked: with no
+        diagnostic for its type, its on-board self-test is the check; with neither, the
+        challenge is never silently corroborated."""
+        self._note("check_corroborator_without_diagnostic")
+        p, u, selftest = use["precondition"], use["sensor"], use["selftest"]
+        if selftest == "fail":
+            self._findings.append(FindingRecord(f"selftest:{u}", "sensor_malfunction", u, None,
+                                                "its on-board self-test failed", 0))
+            self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
+        elif selftest != "pass":
+            self.declare(F.Blocked(
+                name=f"challenge:{p}", outcome="inconclusive", sensors=(),
+                reason=f"corroborating sensor {u} cannot be checked (no diagnostic for its "
+                       f"type and no on-board self-test outcome), so the {p} challenge cannot "
+                       "rely on it"))
 
     @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
           salience=_SKIP)
@@ -470,6 +596,11 @@ class ClassificationRules:
             return
         self._note("return_to_step_one")
         self.retract(tested)  # round 1 no longer decides: the errant expectation waits for round 2
+        first = [s for s, r in self._suspects.items() if r == 1]
+        self._widened.append(
+            f"round 2: no test confirmed a cause among the suspects {', '.join(first)}, so "
+            f"(step 4: return to step 1) every other body of evidence becomes a suspect: "
+            f"{', '.join(b['sensor'] for b in others)}")
         for body in others:
             self._suspect(body, 2)
         self.declare(F.Round(number=2))
@@ -673,14 +804,17 @@ class Classifier:
         causes.sort(key=lambda c: (first_test.get(f"challenge:{c.precondition}",
                                                   first_test.get(f"diagnostic:{c.sensors[0]}" if c.sensors else "", 10**9)),
                                    c.key))
-        confirmed = tuple(t.name for t in tests if t.outcome == "confirmed")
+        confirmed = tuple(t.name for t in tests if t.outcome == "confirmed" and t.implicated)
         return Classification(suspects, rounds, hypotheses, tests, confirmed, tuple(causes),
-                              engine._deadline_reached, tuple(engine._fired))
+                              engine._deadline_reached, tuple(engine._fired),
+                              tuple(engine._findings), tuple(engine._widened),
+                              tuple(engine._reused))
 
 
 __all__ = [
     "CauseRecord",
     "Classification",
+    "FindingRecord",
     "Classifier",
     "ClassificationRules",
     "ExplainSuspectsTermination",

@@ -45,6 +45,9 @@ class BodyOfEvidence(Fact):
     #: that generating challenges for a suspect needs no join with the pre-condition facts:
     #: experta joins by nested loops, and Suspect x Dependency grew with the square of the plan)
     preconditions = Field(tuple, mandatory=True)
+    #: the failure kinds of the errors that involve this body (every body for a fusion-step
+    #: conflict; () for a body no error names): its hypotheses are those of its own kinds
+    kinds = Field(tuple, mandatory=True)
 
 
 class Precondition(Fact):
@@ -64,12 +67,15 @@ class ActiveUse(Fact):
     sensor = Field(str, mandatory=True)
     index = Field(int, mandatory=True)
     has_diagnostic = Field(bool, mandatory=True)
+    #: the sensor's on-board self-test outcome in the world ("pass", "fail"), "" without one
+    selftest = Field(str, mandatory=True)
 
 
 class PastTest(Fact):
     """EHKS slot *history*: a test already run in this exception (an earlier round)."""
 
     name = Field(str, mandatory=True)
+    outcome = Field(str, mandatory=True)
 
 
 # -- derived ------------------------------------------------------------------------------------
@@ -135,9 +141,11 @@ class Tested(Fact):
 
 
 class Faulty(Fact):
-    """A diagnostic confirmed, errored or timed out on ``sensor``: not fit to corroborate."""
+    """A diagnostic confirmed, errored or timed out on ``sensor``, or its on-board self-test
+    failed: not fit to corroborate."""
 
     sensor = Field(str, mandatory=True)
+    reason = Field(str, mandatory=True)        # why, in words ("its diagnostic timed out")
 
 
 class Explained(Fact):

@@ -159,13 +159,13 @@ class ExceptionHandler:
             recovery = recover(classification, current, self.kb, world, unavailable, beliefs,
                                lambda sensor: self.classifier.diagnose(sensor, world, deadline_at),
                                self._remembered(memory))
-            history = history + tuple(HistoryEntry(t.name, t.outcome)
+            history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:
                 recorded = self._record(signature, classification, recovery, None)
                 rounds.append(Round(index, current, execution, ehks, classification, recovery, None,
                                     "", _join(memory_note, recorded)))
-                status, alert = "planner_alerted", recovery.reason
+                status, alert = "planner_alerted", recovery.reason + _findings(rounds)
                 break
             repaired = recovery.plan_after
             at_hand = {s: beliefs[s] for s in repaired.sensors if s in beliefs}
@@ -204,6 +204,18 @@ def _predicted(recovery: Recovery, plan: SensingPlan) -> Execution | None:
     if chosen is None or chosen.execution is None or chosen.execution.plan is not plan:
         return None
     return chosen.execution
+
+
+def _findings(rounds: list[Round]) -> str:
+    """What testing established about sensors that were not suspects, for the planner."""
+    seen = []
+    for rnd in rounds:
+        for f in rnd.classification.findings:
+            what = f"{f.sensor} violates {f.precondition}" if f.precondition else \
+                f"{f.sensor} malfunctions"
+            if what not in seen:
+                seen.append(what)
+    return f"; findings on sensors that were not suspects: {'; '.join(seen)}" if seen else ""
 
 
 def _join(*parts: str) -> str:

@@ -66,10 +66,14 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
              "implicated": list(t.implicated), "inconclusive": list(t.inconclusive),
              "evidence": _jsonable(t.evidence), "reason": t.reason, "why": t.why,
-             "round": t.round, "elapsed_ms": t.elapsed_ms}
+             "round": t.round, "elapsed_ms": t.elapsed_ms, "found": list(t.found)}
             for t in c.tests
         ],
         "confirmed": list(c.confirmed),
+        "findings": [{"test": f.test, "type": f.type, "sensor": f.sensor,
+                      "precondition": f.precondition, "reason": f.reason} for f in c.findings],
+        "widened": list(c.widened),
+        "reused": list(c.reused),
         "causes": [
             {"type": k.type, "sensors": list(k.sensors), "precondition": k.precondition,
              "scheme": next((s for key, s in r.schemes if key == k.key), None),
@@ -104,10 +108,12 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
     suspects: list[str] = []
     tests: list[dict[str, Any]] = []
     causes: list[dict[str, Any]] = []
+    findings: list[dict[str, Any]] = []
     for rnd in rounds:
         suspects.extend(s for s in rnd["suspects"] if s not in suspects)
         tests.extend(rnd["tests"])
         causes.extend(c for c in rnd["causes"] if c not in causes)
+        findings.extend(f for f in rnd["findings"] if f not in findings)
     if rounds:
         last = rounds[-1]["recovery"]
         removed: list[str] = []
@@ -135,6 +141,7 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
         "suspects": suspects,
         "tests": tests,
         "causes": causes,
+        "findings": findings,
         "recovery": recovery,
         "fused": fused_json(result.fused),
         "alert": result.alert,
@@ -235,18 +242,28 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             lines.append(f"-- handling round {rnd['round']} (plan {rnd['plan']})")
         lines.append("Error classification")
         lines.append(f"  Step 1, suspects: {', '.join(rnd['suspects']) or 'none'}")
+        for widened in rnd.get("widened") or []:
+            lines.append(f"    {widened}")
         lines.append("  Step 2, ordered hypotheses (tests):")
         for number, hyp in enumerate(rnd["hypotheses"], 1):
             lines.append(f"    {number}. {hyp['name']}  ({hyp['why']})")
         lines.append("  Step 3, test execution:")
         for test in rnd["tests"]:
             lines.append(f"    {test['name']}: {test['outcome'].upper()}  {test['reason']}")
+        for reused in rnd.get("reused") or []:
+            lines.append(f"    reused, {reused}")
         confirmed = rnd["confirmed"]
         lines.append(f"  Confirmed: {', '.join(confirmed) if confirmed else 'nothing'}")
         for cause in rnd["causes"]:
             detail = f" of {cause['precondition']}" if cause["precondition"] else ""
             sensors = f" on {', '.join(cause['sensors'])}" if cause["sensors"] else ""
             lines.append(f"  Cause: {cause['type']}{detail}{sensors}  -> scheme {cause['scheme']}")
+        for finding in rnd.get("findings") or []:
+            what = (f"violates {finding['precondition']}" if finding["precondition"]
+                    else "malfunctions")
+            lines.append(f"  Finding: {finding['sensor']} {what} ({finding['test']}: "
+                         f"{finding['reason']}); not a suspect, so not a cause: passed to the "
+                         "planner")
         if rnd["deadline_reached"]:
             lines.append("  (the handling deadline was reached: decided with what was confirmed)")
         rec = rnd["recovery"]

@@ -31,7 +31,8 @@ def test_a_remembered_cause_is_tested_first_next_time(tmp_path: Path) -> None:
     assert _tests(first)[0] == "challenge:light_intensity"
     assert "no past case" in first.rounds[0].memory
     second = scenario.run(handler)
-    assert _tests(second)[0] == "diagnostic:ultrasonics"
+    # moved first among the diagnostics, never ahead of the environmental challenges
+    assert _tests(second)[:2] == ["challenge:light_intensity", "diagnostic:ultrasonics"]
     why = dict((n, w) for n, _, w in second.rounds[0].classification.hypotheses)
     assert "case library remembers" in why["diagnostic:ultrasonics"]
     assert "1 past case" in second.rounds[0].memory
@@ -55,7 +56,8 @@ def test_the_readmes_learning_recipe_works_through_the_command_line(tmp_path: Pa
     assert first.exit_code == second.exit_code == listed.exit_code == 0, (
         first.output, second.output, listed.output)
     assert "moved first" not in first.output
-    assert "moved first: the case library remembers this cause" in second.output
+    assert "moved first among the diagnostics: the case library remembers this cause" \
+        in second.output
     assert "1 past case(s) with this failure signature" in second.output
     rows = [line.split() for line in listed.output.splitlines()[1:] if line.strip()]
     assert [row[0] for row in rows] == ["1", "2"]  # one case per run

@@ -249,3 +249,139 @@ def test_an_edited_sensor_module_is_reloaded(tmp_path: Path) -> None:
     stamp = module.stat().st_mtime_ns
     os.utime(module, ns=(stamp + 10**9, stamp + 10**9))
     assert resolve("editable:diagnostic", [tmp_path])(None) == 2
+
+
+# -- paper fidelity: the departures from the method that issue 13 lists -----------------------
+
+
+def _hallway_copy(tmp_path: Path, edits: dict[str, tuple[str, str]] | None = None,
+                  append: dict[str, str] | None = None) -> Path:
+    """A copy of hallway_door with text replaced (file -> (old, new)) or appended."""
+    root = tmp_path / "hallway"
+    shutil.copytree(HALLWAY, root)
+    for name, (old, new) in (edits or {}).items():
+        text = (root / name).read_text()
+        assert old in text, (name, old)
+        (root / name).write_text(text.replace(old, new))
+    for name, extra in (append or {}).items():
+        (root / name).write_text((root / name).read_text() + extra)
+    return root
+
+
+def _world(**images: str):
+    """The real photographs of scenarios/data for the cameras, the Killian ring for the sonar."""
+    import cv2
+    import numpy as np
+
+    from sfxeh.world import World
+
+    world = World()
+    for sensor, name in images.items():
+        frame = cv2.imread(str(SCENARIOS / "data" / name), cv2.IMREAD_UNCHANGED)
+        assert frame is not None, name
+        world = world.with_frames(sensor, (frame,), name)
+    ring = np.loadtxt(SCENARIOS / "data" / "ring.csv", delimiter=",", comments="#", ndmin=2)
+    return world.with_scans("ultrasonics", ring, "ring.csv")
+
+
+def _handle(kb, beliefs: dict[str, tuple[float, float, float]], world, plan: str = "door"):
+    from sfxeh.belief import Belief
+
+    return ExceptionHandler(kb).handle(kb.strategy.plan(plan),
+                                       {s: Belief(*b) for s, b in beliefs.items()}, world)
+
+
+def test_regression_a_suspect_gets_the_hypotheses_of_its_own_failure_kind_only(
+        tmp_path: Path) -> None:
+    """One sensor missing data, another highly uncertain: the partial causal model is per kind,
+    so a hypothesis listed only for missing data is not generated for the uncertain one."""
+    kb = load_knowledge(_hallway_copy(tmp_path, {"hypotheses.yaml": (
+        "  missing_data: [environmental_change, sensor_malfunction]\n"
+        "  high_uncertainty: [environmental_change, sensor_malfunction]",
+        "  missing_data: [sensor_malfunction]\n  high_uncertainty: [environmental_change]")}))
+    result = _handle(kb, {"ultrasonics": (0.0, 0.0, 1.0), "bw_camera": (0.1, 0.0, 0.9),
+                          "color_camera": (1.0, 0.0, 0.0)},
+                     _world(bw_camera="door_bw.png", color_camera="door_color.png"))
+    first = result.rounds[0].classification
+    names = [n for n, _, _ in first.hypotheses]
+    assert first.suspect_rounds[0] == ("ultrasonics", "bw_camera")
+    assert "diagnostic:ultrasonics" in names and "challenge:light_intensity" in names
+    assert "diagnostic:bw_camera" not in names  # bw_camera is uncertain, not missing data
+
+
+def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
+        tmp_path: Path) -> None:
+    """Missing data on the colour camera while the b&w image is dark: the light challenge finds
+    the b&w camera violating light intensity, which explains no suspect.  It is recorded as a
+    finding and classification goes on: back to step 1, where the b&w camera becomes a suspect
+    and the finding is reused (not run again) as its cause."""
+    kb = load_knowledge(HALLWAY)
+    result = _handle(kb, {"ultrasonics": (1.0, 0.0, 0.0), "bw_camera": (1.0, 0.0, 0.0),
+                          "color_camera": (0.0, 0.0, 1.0)},
+                     _world(bw_camera="door_dark_bw.png", color_camera="door_color.png"))
+    first = result.rounds[0].classification
+    challenge = next(t for t in first.tests if t.name == "challenge:light_intensity")
+    assert first.suspect_rounds[0] == ("color_camera",)
+    assert challenge.outcome == "denied" and challenge.implicated == ()
+    assert challenge.found == ("bw_camera",) and "finding" in challenge.reason
+    assert [(f.sensor, f.precondition) for f in first.findings] == [("bw_camera", "light_intensity")]
+    assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
+    assert any("reused" in r and "bw_camera" in r for r in first.reused)
+    assert first.widened and "return to step 1" in first.widened[0]
+    for cause in first.causes:  # a cause only ever names suspects
+        assert set(cause.sensors) <= set(first.suspects)
+    assert [t.name for t in first.tests].count("challenge:light_intensity") == 1
+
+
+def test_regression_a_corroborators_failed_diagnostic_is_a_finding_not_a_cause() -> None:
+    result = load_scenario(REPO / "tests/data/outdoor_scenarios/gauge_broken.yaml").run()
+    first = result.rounds[0].classification
+    assert dict(_names(result))["diagnostic:rain_gauge"] == "confirmed"
+    assert "sensor_malfunction:rain_gauge" not in {c.key for c in first.causes}
+    assert [(f.sensor, f.type) for f in first.findings] == [("rain_gauge", "sensor_malfunction")]
+
+
+def _lux_meter_kb(tmp_path: Path):
+    """hallway_door with a lux meter (an on-board self-test, no diagnostic for its type) that
+    the light-intensity challenge uses actively."""
+    return load_knowledge(_hallway_copy(
+        tmp_path,
+        {"preconditions.yaml": ("    uses: []", "    uses: [lux_meter]")},
+        {"sensors.yaml": "  - id: lux_meter\n    type: lux_meter\n    label: Lux Meter\n"
+                         "    observes: color\n    data: none\n    selftest: true\n"}))
+
+
+@pytest.mark.parametrize("selftest, outcome, reason", [
+    ("pass", "confirmed", "0x2"),
+    ("fail", "inconclusive", "on-board self-test failed"),
+    (None, "inconclusive", "cannot be checked"),
+])
+def test_regression_a_corroborator_without_a_diagnostic_is_never_trusted_silently(
+        tmp_path: Path, selftest: str | None, outcome: str, reason: str) -> None:
+    kb = _lux_meter_kb(tmp_path)
+    world = _world(bw_camera="door_dark_bw.png", color_camera="door_dark_color.png")
+    if selftest is not None:
+        world = world.with_selftest("lux_meter", selftest)
+    result = _handle(kb, {"ultrasonics": (1.0, 0.0, 0.0), "bw_camera": (0.0, 1.0, 0.0),
+                          "color_camera": (1.0, 0.0, 0.0)}, world)
+    challenge = next(t for t in result.rounds[0].classification.tests
+                     if t.name == "challenge:light_intensity")
+    assert challenge.outcome == outcome
+    assert reason in challenge.reason
+
+
+def test_regression_learning_never_moves_a_diagnostic_ahead_of_the_challenges() -> None:
+    from sfxeh.ehks import build_ehks
+    from sfxeh.execution import execute
+
+    scenario = load_scenario(SCENARIOS / "03_simultaneous_malfunction.yaml")
+    first = execute(scenario.plan, scenario.beliefs)
+    assert first.failure is not None
+    ehks = build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world)
+    classification = Classifier(scenario.kb).classify(
+        ehks, scenario.world, remembered=("diagnostic:bw_camera",))
+    names = [n for n, _, _ in classification.hypotheses]
+    assert names[0] == "challenge:light_intensity"
+    assert names[1] == "diagnostic:bw_camera"  # moved first among the diagnostics
+    why = dict((n, w) for n, _, w in classification.hypotheses)
+    assert "moved first among the diagnostics" in why["diagnostic:bw_camera"]

@@ -343,7 +343,7 @@ def test_without_a_smoke_case_the_planner_is_alerted_and_check_is_silent(done: P
 
 def test_a_world_without_thermal_frames_as_the_tutorial_warns(done: Path):
     """The shipped dim-lights scenario against my_door: still recovered, but the thermal camera's
-    diagnostic confirms a malfunction and the smoke challenge is inconclusive."""
+    diagnostic confirms a malfunction (a finding) and the smoke challenge is inconclusive."""
     shipped = (scenarios_root() / "01_dim_lights.yaml").read_text(encoding="utf-8")
     data = str(scenarios_root() / "data") + "/"
     text = shipped.replace("knowledge: hallway_door", "knowledge: my_door").replace("data/", data)
@@ -354,8 +354,10 @@ def test_a_world_without_thermal_frames_as_the_tutorial_warns(done: Path):
     outcomes = {t["name"]: t["outcome"] for t in result["tests"]}
     assert outcomes["diagnostic:thermal_camera"] == "confirmed"
     assert outcomes["challenge:smoke"] == "inconclusive"
-    assert {"type": "sensor_malfunction", "sensors": ["thermal_camera"], "scheme": "none"}.items() \
-        <= next(c for c in result["causes"] if c["type"] == "sensor_malfunction").items()
+    # the thermal camera only corroborates: its malfunction is a finding, not a cause
+    assert all(c["type"] != "sensor_malfunction" for c in result["causes"])
+    assert [(f["sensor"], f["type"]) for f in result["findings"]] == [
+        ("thermal_camera", "sensor_malfunction")]
 
 
 # --------------------------------------------------------------------------------------------

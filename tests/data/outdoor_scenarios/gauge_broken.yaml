@@ -16,7 +16,7 @@ expect:
     - {name: "diagnostic:gps", outcome: denied}
     - {name: "diagnostic:lidar", outcome: confirmed}
     - {name: "diagnostic:camera", outcome: denied}
-  causes:
-    - {type: sensor_malfunction, sensors: [rain_gauge]}
+  causes:                      # the rain gauge only corroborates: its malfunction is a finding
     - {type: sensor_malfunction, sensors: [lidar]}
+  findings: [{test: "diagnostic:rain_gauge", type: sensor_malfunction, sensor: rain_gauge}]
   recovery: {action: prune, removed: [lidar]}

@@ -338,7 +338,9 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
 @click.option("--plan", "plan_id", metavar="ID", help="Start from this plan of the strategy.")
 @click.option("--scenario", type=click.Path(dir_okay=False),
               help="Start from this scenario's knowledge base, plan, world and beliefs.")
-def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> None:
+@_method_option
+def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
+          method: str | None) -> None:
     """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
 
     Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
@@ -358,7 +360,8 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> N
     from .shell import Session, Shell, open_console
 
     try:
-        session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario)
+        session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario,
+                               method=method)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))

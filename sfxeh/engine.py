@@ -197,10 +197,12 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 self._reuse(finding, round_)
 
     def _reuse(self, finding: FindingRecord, round_: int) -> None:
-        when = (f"in round {finding.round}" if finding.round else "in an earlier handling round")
-        self._reused.append(f"round {round_}: {finding.test} found {finding.sensor} "
-                            f"{'violating ' + str(finding.precondition) if finding.precondition else 'malfunctioning'} "
-                            f"{when}, when it was not a suspect; reused, not run again")
+        when = ("before the return to step 1" if finding.round else
+                "in an earlier handling round")
+        what = (f"violating {finding.precondition}" if finding.precondition
+                else "malfunctioning")
+        self._reused.append(f"{finding.test} found {finding.sensor} {what} {when}, when it was "
+                            "not a suspect: that finding is its cause now, not run again")
         if finding.type == "environmental_change":
             assert finding.precondition is not None
             self.declare(F.Explained(sensor=finding.sensor))
@@ -451,8 +453,9 @@ class OrderingRules:
             for name, (when, outcome) in sorted(reused.items()):
                 if when == r:
                     continue
-                where = f"round {when}" if when else "an earlier handling round"
-                self._reused.append(f"round {r}: {name} not run again: listed in {where} "
+                where = ("it ran in an earlier handling round" if when == 0
+                         else "it was listed before the return to step 1")
+                self._reused.append(f"{name} not run again: {where} "
                                     f"({outcome or outcomes.get(name, 'not run yet')})")
         start = len(self._pending)
         remembered = set(self._remembered)

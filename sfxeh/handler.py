@@ -10,15 +10,15 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, replace
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
-from .belief import Belief
+from .belief import Belief, combine
 from .caselibrary import CaseLibrary, Memory, Signature
 from .ehks import EHKS, HistoryEntry, build_ehks
 from .engine import Classification, Classifier
-from .errors import CaseLibraryError, PlanError
-from .execution import Execution, execute
-from .knowledge import KnowledgeBase
+from .errors import CaseLibraryError, InputError, PlanError
+from .execution import BodyReport, Execution, FailureError, FailureReport, execute
+from .knowledge import FAILURE_KINDS, KnowledgeBase
 from .plan import SensingPlan, plan_from_dict, plan_to_dict
 from .recovery import Recovery, Remembered, recover
 from .strategy import Activation, StrategyEntry
@@ -139,12 +139,35 @@ class ExceptionHandler:
         return f"remembered as case {case_id}"
 
     def handle(self, plan: SensingPlan, beliefs: Mapping[str, Belief], world: World) -> Result:
+        """Run SFX on ``plan`` with ``beliefs``; on a fusion failure, classify and recover."""
         started = time.monotonic()
-        deadline_at = started + self.kb.deadline
         first = execute(plan, beliefs)
         if first.failure is None:
             return Result(self.kb.strategy.percept, "no_failure", plan, plan, first, (), None,
                           _ms(started), self.kb.method)
+        return self._handle(started, plan, beliefs, world, first)
+
+    def handle_failure(self, plan: SensingPlan, beliefs: Mapping[str, Belief], world: World,
+                       errors: Mapping[str, Sequence[str]], step: str | None = None,
+                       conflict: float | None = None) -> Result:
+        """Classify and recover a failure that another system detected (the paper: SFX-EH "can
+        be used with any system capable of detecting a sensing failure").
+
+        ``errors`` maps each failure kind (missing_data, high_uncertainty, high_conflict) to
+        the sensors of ``plan`` it involves; ``step`` is where it was detected (by default
+        pre-processing for missing data and high uncertainty, fusion for a conflict);
+        ``beliefs`` holds each plan sensor's belief as the detector saw it.  sfxeh's own SFX
+        execution does not run first: the report is taken as given.  Fusion resumed on the
+        repaired plan is sfxeh's SFX execution with those beliefs.
+        """
+        started = time.monotonic()
+        report = external_report(plan, beliefs, errors, step, conflict)
+        first = Execution(plan, report.bodies, report, None, report.conflict)
+        return self._handle(started, plan, beliefs, world, first)
+
+    def _handle(self, started: float, plan: SensingPlan, beliefs: Mapping[str, Belief],
+                world: World, first: Execution) -> Result:
+        deadline_at = started + self.kb.deadline
         rounds: list[Round] = []
         current, execution, history = plan, first, ()
         unavailable: tuple[str, ...] = ()
@@ -196,6 +219,49 @@ class ExceptionHandler:
                       _ms(started), self.kb.method)
 
 
+def external_report(plan: SensingPlan, beliefs: Mapping[str, Belief],
+                    errors: Mapping[str, Sequence[str]], step: str | None = None,
+                    conflict: float | None = None) -> FailureReport:
+    """A failure report from an external detector, checked against the plan (InputError names
+    what is wrong)."""
+    if not isinstance(errors, Mapping) or not errors:
+        raise InputError("errors must map at least one failure kind "
+                         f"({', '.join(FAILURE_KINDS)}) to the sensors it involves")
+    lacking = [s for s in plan.sensors if s not in beliefs]
+    if lacking:
+        raise InputError(f"no belief for sensor(s) {', '.join(lacking)} of plan {plan.id!r}: "
+                         "the EHKS holds every body of evidence")
+    in_plan = set(plan.sensors)
+    listed: list[FailureError] = []
+    for kind, sensors in errors.items():
+        if kind not in FAILURE_KINDS:
+            raise InputError(f"failure kind {kind!r} is not one of {', '.join(FAILURE_KINDS)}")
+        if isinstance(sensors, str) or not sensors:
+            raise InputError(f"errors[{kind!r}] must be a non-empty list of sensor ids")
+        unknown = [s for s in sensors if s not in in_plan]
+        if unknown:
+            raise InputError(f"errors[{kind!r}] names {', '.join(map(repr, unknown))}, not in "
+                             f"plan {plan.id!r} (sensors: {', '.join(plan.sensors)})")
+        descriptions = tuple(dict.fromkeys(b.description for b in plan.bodies
+                                           if set(b.sensors) & set(sensors)))
+        listed.append(FailureError(kind, tuple(dict.fromkeys(sensors)), descriptions))
+    if step is None:
+        step = "fusion" if all(e.kind == "high_conflict" for e in listed) else "preprocessing"
+    if step not in ("preprocessing", "fusion"):
+        raise InputError(f"step must be preprocessing or fusion, got {step!r}")
+    if step == "fusion" and any(e.kind != "high_conflict" for e in listed):
+        raise InputError("a fusion-step failure is a high conflict; missing data and high "
+                         "uncertainty are detected in pre-processing")
+    status_of = {s: e.kind for e in listed if e.kind != "high_conflict" for s in e.sensors}
+    bodies = []
+    for body in plan.bodies:
+        combination = combine([beliefs[s] for s in body.sensors])
+        status = next((status_of[s] for s in body.sensors if s in status_of), "ok")
+        bodies.append(BodyReport(body.description, body.sensors, combination.belief,
+                                 combination.conflict, status))
+    return FailureReport(step, tuple(listed), tuple(bodies), conflict)
+
+
 def _predicted(recovery: Recovery, plan: SensingPlan) -> Execution | None:
     """The chosen candidate's SFX run on ``plan``, which is the resumed fusion: recovery ran SFX
     on this very plan with the same beliefs at hand to predict its outcome, and SFX execution is
@@ -241,5 +307,5 @@ def with_method(kb: KnowledgeBase, method: str) -> KnowledgeBase:
     return kb if kb.method == method else replace(kb, method=method)
 
 
-__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "with_choice", "with_method",
-           "with_termination"]
+__all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "external_report", "with_choice",
+           "with_method", "with_termination"]

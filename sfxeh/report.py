@@ -251,7 +251,7 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
         for test in rnd["tests"]:
             lines.append(f"    {test['name']}: {test['outcome'].upper()}  {test['reason']}")
         for reused in rnd.get("reused") or []:
-            lines.append(f"    reused, {reused}")
+            lines.append(f"    reused: {reused}")
         confirmed = rnd["confirmed"]
         lines.append(f"  Confirmed: {', '.join(confirmed) if confirmed else 'nothing'}")
         for cause in rnd["causes"]:

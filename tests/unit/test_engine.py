@@ -326,7 +326,7 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     assert challenge.found == ("bw_camera",) and "finding" in challenge.reason
     assert [(f.sensor, f.precondition) for f in first.findings] == [("bw_camera", "light_intensity")]
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
-    assert any("reused" in r and "bw_camera" in r for r in first.reused)
+    assert any("that finding is its cause now" in r and "bw_camera" in r for r in first.reused)
     assert first.widened and "return to step 1" in first.widened[0]
     for cause in first.causes:  # a cause only ever names suspects
         assert set(cause.sensors) <= set(first.suspects)

@@ -15,6 +15,7 @@ from sfxeh.plan import find_cycle
 from sfxeh.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "scenarios"
 WORLDS = [load_scenario(REPO / "scenarios" / name) for name in (
     "01_dim_lights.yaml", "03_simultaneous_malfunction.yaml", "06_errant_expectation.yaml",
     "07_like_sensors.yaml", "08_new_plan.yaml")]
@@ -90,3 +91,63 @@ def test_no_failure_means_no_handling() -> None:
     # Π(s+d) = 0.9³ = 0.729, Π(a+d) = 0.2³ = 0.008, Π d = 0.001
     # support = (0.729 - 0.001) / (0.729 + 0.008 - 0.001)
     assert result.fused.support == pytest.approx(0.728 / 0.736)
+
+
+# -- an externally detected failure (the paper: SFX-EH works with any failure detector) ---------
+
+
+def test_an_external_failure_report_is_handled_like_sfxs_own() -> None:
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    handler = ExceptionHandler(scenario.kb)
+    own = handler.handle(scenario.plan, scenario.beliefs, scenario.world).to_json()
+    external = handler.handle_failure(
+        scenario.plan, scenario.beliefs, scenario.world,
+        errors={"high_conflict": list(scenario.plan.sensors)}).to_json()
+    for key in ("status", "suspects", "causes", "recovery", "fused"):
+        assert external[key] == own[key], key
+    assert [(t["name"], t["outcome"]) for t in external["tests"]] == \
+        [(t["name"], t["outcome"]) for t in own["tests"]]
+    assert external["failure"]["step"] == "fusion"
+
+
+def test_an_external_report_is_taken_as_given_without_sfxs_own_detection_first() -> None:
+    """The beliefs alone would fuse without failure (all support); the external detector says
+    the colour camera's data are missing, and that is what gets classified."""
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    beliefs = {s: Belief(1.0, 0.0, 0.0) for s in scenario.plan.sensors}
+    handler = ExceptionHandler(scenario.kb)
+    assert handler.handle(scenario.plan, beliefs, scenario.world).status == "no_failure"
+    result = handler.handle_failure(scenario.plan, beliefs, scenario.world,
+                                    errors={"missing_data": ["color_camera"]})
+    first = result.rounds[0]
+    assert first.ehks.failure_step == "preprocessing"
+    assert first.classification.suspect_rounds[0] == ("color_camera",)
+    assert result.status in STATUSES
+
+
+@pytest.mark.parametrize("errors, step, message", [
+    ({}, None, "at least one failure kind"),
+    ({"lights_out": ["bw_camera"]}, None, "'lights_out' is not one of"),
+    ({"missing_data": ["nosuch"]}, None, "'nosuch', not in plan 'door'"),
+    ({"missing_data": "bw_camera"}, None, "non-empty list"),
+    ({"missing_data": ["bw_camera"]}, "fusion", "fusion-step failure is a high conflict"),
+    ({"high_conflict": ["bw_camera"]}, "detection", "step must be preprocessing or fusion"),
+])
+def test_a_bad_external_report_is_an_input_error_naming_what_is_wrong(
+        errors: dict, step: str | None, message: str) -> None:
+    from sfxeh.errors import InputError
+
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    with pytest.raises(InputError, match=message):
+        ExceptionHandler(scenario.kb).handle_failure(scenario.plan, scenario.beliefs,
+                                                     scenario.world, errors, step)
+
+
+def test_an_external_report_needs_every_plan_sensors_belief() -> None:
+    from sfxeh.errors import InputError
+
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    beliefs = {s: b for s, b in scenario.beliefs.items() if s != "ultrasonics"}
+    with pytest.raises(InputError, match="no belief for sensor.*ultrasonics"):
+        ExceptionHandler(scenario.kb).handle_failure(scenario.plan, beliefs, scenario.world,
+                                                     {"high_conflict": ["bw_camera"]})

@@ -59,7 +59,9 @@ class EHKS:
         out: list[Any] = [F.FailureStep(step=self.failure_step)]
         for kind, sensors in self.errors:
             out.append(F.FailureKind(kind=kind))
-            if kind != "high_conflict":  # a conflict involves every body, not the ones listed
+            # A fusion conflict involves every body, not the ones listed; one within a set of like
+            # sensors (pre-processing) involves that body's sensors only.
+            if kind != "high_conflict" or self.failure_step != "fusion":
                 out.extend(F.Error(kind=kind, sensor=s) for s in sensors)
         depends: dict[str, list[str]] = {}
         for pre in self.preconditions:
@@ -139,13 +141,15 @@ def build_ehks(
     for reported in report.bodies:
         for sensor in reported.sensors:
             report_of.setdefault(sensor, reported)  # the first body that names the sensor
-    status_of = {s: b.status for b in report.bodies for s in b.sensors}
     for body in plan.bodies:
         for sensor in body.sensors:
+            # The sensor's own belief and status, not its set's: in a set of like sensors only
+            # the one whose reading failed is suspected (section 4.3).
             report_body = report_of.get(sensor)
             bodies.append(BodyFrame(index, body.description, sensor, kb.sensors[sensor].type,
-                                    report_body.belief if report_body else None,
-                                    status_of.get(sensor, "ok"), _data_summary(kb, sensor, world)))
+                                    report_body.belief_of(sensor) if report_body else None,
+                                    report_body.status_of(sensor) if report_body else "ok",
+                                    _data_summary(kb, sensor, world)))
             index += 1
     in_plan = set(plan.sensors)
     preconditions = tuple(

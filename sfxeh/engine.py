@@ -306,9 +306,10 @@ class SuspectRules:
         self._note("suspect_failed_body")
         self._suspect(body, 1)
 
-    @Rule(F.FailureKind(kind="high_conflict"), salience=_SUSPECTS)
+    @Rule(F.FailureKind(kind="high_conflict"), F.FailureStep(step="fusion"), salience=_SUSPECTS)
     def suspect_every_body_on_conflict(self: _Base) -> None:
-        """High conflict: the culprit is not apparent, so every body is suspect.
+        """High conflict in fusion: the culprit is not apparent, so every body is suspect (a
+        conflict within one set of like sensors suspects that set, by its sensors' status).
 
         One firing suspects them all, in the EHKS's order: a firing per body cost experta's
         agenda and run loop a hundred times over on a hundred-body plan.

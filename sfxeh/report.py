@@ -46,7 +46,12 @@ def execution_json(execution: Execution) -> dict[str, Any]:
         "bodies": [
             {"description": b.description, "sensors": list(b.sensors),
              "belief": list(map(_num, b.belief.as_tuple())) if b.belief else None,
-             "status": b.status}
+             "status": b.status, "conflict": _num(b.conflict),
+             # Each like sensor's own reading, checked before they are combined.
+             "like_sensors": [
+                 {"sensor": s, "belief": list(map(_num, b.belief_of(s).as_tuple())),
+                  "status": b.status_of(s)}
+                 for s in b.sensors] if b.sensor_beliefs else []}
             for b in execution.bodies
         ],
         "failure": failure_json(execution.failure),
@@ -194,8 +199,14 @@ def _execution_text(lines: list[str], execution: dict[str, Any], kb: "KnowledgeB
     lines.append(f"  plan {execution['plan']}")
     for body in execution["bodies"]:
         description = kb.description_label(body["description"]) if kb else body["description"]
+        within = (f" (conflict among like sensors {body['conflict']:.2f})"
+                  if body["status"] == "high_conflict" and body["belief"] is not None else "")
         lines.append(f"  {description} ({_labels(kb, body['sensors'])}): "
-                     f"{_belief_line(body['belief'])}  [{body['status'].upper()}]")
+                     f"{_belief_line(body['belief'])}{within}  [{body['status'].upper()}]")
+        for own in body.get("like_sensors") or ():
+            if own["belief"] != body["belief"] or own["status"] != body["status"]:
+                lines.append(f"    {_labels(kb, [own['sensor']])}: {_belief_line(own['belief'])}"
+                             f"  [{own['status'].upper()}]")
     failure = execution["failure"]
     if failure is None:
         lines.append(f"  {percept}: {_fused_line(execution['fused'])}  [NO FAILURE]")

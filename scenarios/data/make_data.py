@@ -443,10 +443,18 @@ def extractor_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The range files for the extractors: name -> (WINDOW, N_TRANSDUCERS) array."""
     rings = killian_rings(read_killian()) if rings is None else rings
     corner = rings[CORNER_WINDOW : CORNER_WINDOW + WINDOW]
+    stuck = plant_stuck(corner, CORNER_STUCK_TRANSDUCER)
+    half = N_TRANSDUCERS // 2
     return {
         "ring_corner.csv": corner,
-        "ring_corner_stuck.csv": plant_stuck(corner, CORNER_STUCK_TRANSDUCER),
+        "ring_corner_stuck.csv": stuck,
         "ring_straight.csv": rings[STRAIGHT_WINDOW : STRAIGHT_WINDOW + WINDOW],
+        # The corner window as the two like sonar arcs of the door_arcs plan (right half 0-11,
+        # left half 12-23), with the stuck transducer 11 in the right arc, and a dead left arc.
+        "ring_corner_right.csv": corner[:, :half],
+        "ring_corner_left.csv": corner[:, half:],
+        "ring_corner_stuck_right.csv": stuck[:, :half],
+        "ring_left_dead.csv": np.full_like(corner[:, half:], MAX_RANGE),
     }
 
 

@@ -249,3 +249,35 @@ def test_an_edited_sensor_module_is_reloaded(tmp_path: Path) -> None:
     stamp = module.stat().st_mtime_ns
     os.utime(module, ns=(stamp + 10**9, stamp + 10**9))
     assert resolve("editable:diagnostic", [tmp_path])(None) == 2
+
+
+def test_regression_conflict_within_like_sensors_suspects_that_set_only() -> None:
+    """Guards against a pre-processing high conflict of one body suspecting every body (the
+    fusion step's rule): only the set's sensors are suspects and only their diagnostics run."""
+    result = load_scenario(SCENARIOS / "25_sonar_arcs_conflict.yaml").run()
+    first = result.rounds[0]
+    assert first.execution.failure.step == "preprocessing"
+    assert first.classification.suspects == ("sonar_left", "sonar_right")
+    assert "suspect_every_body_on_conflict" not in first.classification.fired
+    assert [t.name for t in first.classification.tests] == [
+        "diagnostic:sonar_left", "diagnostic:sonar_right"]
+    assert first.recovery.removed == ("sonar_right",)
+
+
+def test_regression_a_dead_like_sensor_is_the_only_suspect() -> None:
+    """Guards against a dead sensor hidden in its set: it raises missing data on its own and is
+    the one suspect, not its healthy twin."""
+    result = load_scenario(SCENARIOS / "24_dead_sonar_arc.yaml").run()
+    first = result.rounds[0]
+    assert first.classification.suspects == ("sonar_left",)
+    frames = {b.sensor: b.status for b in first.ehks.bodies}
+    assert frames["sonar_left"] == "missing_data" and frames["sonar_right"] == "ok"
+    assert first.recovery.removed == ("sonar_left",)
+
+
+def test_a_fusion_conflict_still_suspects_every_body() -> None:
+    result = load_scenario(SCENARIOS / "01_dim_lights.yaml").run()
+    first = result.rounds[0]
+    assert first.execution.failure.step == "fusion"
+    assert "suspect_every_body_on_conflict" in first.classification.fired
+    assert first.classification.suspects == ("ultrasonics", "bw_camera", "color_camera")

@@ -316,6 +316,8 @@ class _Loader:
         self.rejected: dict[str, set[str]] = {kind: set() for kind in _DECLARED_IN}
         #: The line of each sensor's ``type``, for the warning about types without a diagnostic.
         self.type_lines: dict[str, int] = {}
+        #: Per pre-condition: how to name it, and the line of each sensor its ``uses`` lists.
+        self.use_lines: dict[str, tuple[str, dict[str, int]]] = {}
 
     # -- problem helpers ---------------------------------------------------------------------
 
@@ -550,6 +552,7 @@ class _Loader:
         choose = self.load_choice()
         strategy, percept_label = self.load_strategy(descriptions, sensors, preconditions)
         self.undiagnosed(sensors, diagnostics)
+        self.unchecked_uses(sensors, preconditions, diagnostics)
         order = {name: index for index, name in enumerate(FILES)}
         self.problems.sort(key=lambda p: (order.get(Path(p.file).name, len(FILES)), p.file,
                                           p.line or 0))
@@ -726,6 +729,7 @@ class _Loader:
             if "uses" in entry:
                 listed = self.ids(file, entry, "uses", where, "sensor ids")
                 uses, _ = self.refs(file, listed or (), "sensor", f"{where} uses", sensors)
+                self.use_lines[pid] = (where, dict(listed or ()))
             out[pid] = Precondition(
                 id=pid, attribute=self.string(file, entry, "attribute", where, pid) or pid,
                 expected=_plain({s: expected[s] for s in dependent}),
@@ -780,6 +784,28 @@ class _Loader:
                       f"sensor type {stype!r} ({'sensor' if len(ids) == 1 else 'sensors'} "
                       f"{', '.join(ids)}) has no diagnostic in "
                       "diagnostics.yaml: a malfunction of it can never be confirmed")
+
+    def unchecked_uses(self, sensors: Mapping[str, SensorSpec],
+                       preconditions: Mapping[str, Precondition],
+                       diagnostics: Mapping[str, Diagnostic]) -> None:
+        """A challenge may rely on a sensor it uses actively only when that sensor can be checked
+        first (a diagnostic for its type, or an on-board self-test): an error at the ``uses``
+        entry otherwise, since a broken corroborator would confirm or deny a change unseen."""
+        if "diagnostic" in self.incomplete:
+            return
+        for pre in preconditions.values():
+            where, lines = self.use_lines.get(pre.id, (f"pre-condition {pre.id!r}", {}))
+            for user in pre.uses:
+                spec = sensors[user]
+                if (spec.selftest or spec.type in diagnostics
+                        or spec.type in self.rejected["diagnostic"]):
+                    continue
+                self.error("preconditions.yaml", lines.get(user),
+                           f"{where} uses sensor {user!r} actively, but {user!r} cannot be "
+                           f"checked: no diagnostic for its type {spec.type!r} in "
+                           f"diagnostics.yaml and no on-board self-test; add a diagnostic for "
+                           f"type {spec.type!r} to diagnostics.yaml or 'selftest: true' to "
+                           f"sensor {user!r} in sensors.yaml")
 
     def load_hypotheses(self) -> tuple[dict[str, tuple[str, ...]], str]:
         file = "hypotheses.yaml"

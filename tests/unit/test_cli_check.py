@@ -138,3 +138,41 @@ def test_json_problems_of_a_yaml_error_carry_the_line(kb):
     assert problem["line"] == line
     assert problem["file"] == str(kb / "sensors.yaml")
     assert "no Python tags" in problem["message"]
+
+
+def _laser_diagnostic_removed(kb: Path) -> None:
+    edit(kb, "diagnostics.yaml", "  - type: laser\n    function: ultrasonics:diagnostic\n"
+         "    params: {min_range: 0.05, max_range: 50.0, stuck_scans: 5, max_dropout: 0.25}\n", "")
+
+
+def test_regression_a_challenge_using_an_uncheckable_sensor_is_an_error_at_its_uses_entry(kb):
+    """Guards against a corroborator without a diagnostic or self-test being trusted silently:
+    the check names the pre-condition, the sensor, the line of that ``uses`` entry and the fix."""
+    _laser_diagnostic_removed(kb)
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses:\n      - bw_camera\n      - laser")
+    line = line_no(kb, "preconditions.yaml", "laser")
+    result = check(str(kb))
+    assert result.exit_code == EXIT_INPUT, result.output
+    errors = [ln for ln in result.stdout.splitlines() if ln.startswith("error: ")]
+    assert errors == [
+        f"error: {kb / 'preconditions.yaml'}:{line}: pre-condition 'light_intensity' uses sensor "
+        "'laser' actively, but 'laser' cannot be checked: no diagnostic for its type 'laser' in "
+        "diagnostics.yaml and no on-board self-test; add a diagnostic for type 'laser' to "
+        "diagnostics.yaml or 'selftest: true' to sensor 'laser' in sensors.yaml"]
+
+
+def test_a_challenge_may_use_a_sensor_checked_by_its_on_board_self_test(kb):
+    _laser_diagnostic_removed(kb)
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses: [laser]")
+    edit(kb, "sensors.yaml", "    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
+         "params: {max_range: 50.0}}", "    data: ranges\n    selftest: true\n"
+         "    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}")
+    result = check(str(kb))
+    assert result.exit_code == EXIT_OK, result.output
+    assert "error" not in result.stdout
+
+
+def test_a_challenge_may_use_a_sensor_whose_type_has_a_diagnostic(kb):
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses: [laser]")
+    result = check(str(kb))
+    assert result.exit_code == EXIT_OK, result.output

@@ -9,7 +9,8 @@ knowledge: hallway_door
 plan: door_arcs
 world:
   images: {bw_camera: data/hallway_bw.png, color_camera: data/hallway_color.png}
-  ranges: {sonar_left: data/ring_left_dead.csv, sonar_right: data/ring_corner_right.csv}
+  ranges: {sonar_left: data/ring_left_dead.csv, sonar_right: data/ring_corner_right.csv,
+           laser: data/laser_corner.csv}
 expect:
   status: recovered
   beliefs:

@@ -16,7 +16,8 @@ beliefs:
   color_camera: [0.9, 0.0, 0.1]
 world:
   images: {bw_camera: data/hallway_bw.png, color_camera: data/hallway_color.png}
-  ranges: {sonar_left: data/ring_corner_left.csv, sonar_right: data/ring_corner_stuck_right.csv}
+  ranges: {sonar_left: data/ring_corner_left.csv, sonar_right: data/ring_corner_stuck_right.csv,
+           laser: data/laser_corner.csv}
 expect:
   status: recovered
   failure: {step: preprocessing, errors: [{kind: high_conflict, sensors: [sonar_left, sonar_right]}]}

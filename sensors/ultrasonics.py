@@ -54,6 +54,16 @@ sonar-ring stand-in from a laser scan.
     An array that is not numeric, not 1-D/2-D, or empty is an ``error`` for the same reason.
     Bad parameters are an ``error`` too.
 
+``echo_challenge(query)``
+    The challenge of the environmental pre-condition "the surfaces in each transducer's beam echo
+    its ping back" for the sonar sensors in ``query.sensors``, corroborated by a laser range
+    finder used actively (the first sensor of ``query.uses`` with scans).  A sonar hears no echo
+    from a smooth surface met at a grazing angle (the ping is reflected away, specularly) nor
+    from a sound-absorbing one, and reads its maximum range; the laser's beam is scattered back
+    by the same surface.  So a transducer is *silent* when it reads max range in the newest scan
+    while the laser's newest scan shows a surface nearer than ``surface_within`` in the
+    transducer's sector (sectors as ``ring_from_laser``'s).  See its docstring for parameters.
+
 ``cornerness(query)``
     The feature extractor of the "cornerness" description: from the newest scan of one sonar,
     wall segments by split-and-merge and how well two of them meet at a right-angled corner near
@@ -351,6 +361,104 @@ def diagnostic(query: SensorQuery) -> Finding:
         f"{sensor} works: {n_scans} scan(s) of {n_transducers} transducers in range, "
         f"{at_max_newest} open (max range) in the newest, {fraction:.0%} dropouts, none stuck",
     )
+
+
+def _span(value: object, name: str) -> tuple[float, float]:
+    """An increasing pair of finite angles in degrees, as radians; ValueError naming ``name``."""
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise ValueError(f"{name} must be two numbers [low, high] in degrees, got {value!r}")
+    low, high = float(value[0]), float(value[1])
+    if not (math.isfinite(low) and math.isfinite(high) and high > low):
+        raise ValueError(f"{name} must be an increasing pair of angles, got {value!r}")
+    return math.radians(low), math.radians(high)
+
+
+def echo_challenge(query: SensorQuery) -> Finding:
+    """Challenge the echo pre-condition for the sonars in ``query.sensors`` with a laser.
+
+    ``query.params["expected"][sonar]``: ``span`` (degrees [low, high], the sectors its
+    transducers cover, as its extractor's ``span``) and ``max_silent`` (how many silent
+    transducers are tolerated, default 1: one can be a doorway's open gap the laser sees into
+    at a slant).  Params: ``max_range`` (the sonar's, 10.0), ``laser_span`` (degrees, the laser
+    beams' extent padded by half a step; default [-90.5, 89.5], the Killian log's 180 beams at
+    1 degree from -90), ``surface_within`` (metres, 9.0: only a surface clearly within the sonar's
+    range should have echoed).
+
+    Outcome per sonar: *violated* (``confirmed``, in ``sensors``) when more than ``max_silent``
+    transducers are silent; *inconclusive* when every transducer reads max range (a dead sonar
+    reads so too: its diagnostic decides) or its scans are unusable; otherwise it holds.  The
+    whole challenge is ``inconclusive`` without a laser scan to corroborate, ``error`` without a
+    sensor in ``query.uses`` or with bad parameters.
+    """
+    params = query.params if isinstance(query.params, Mapping) else {}
+    expected = params.get("expected") if isinstance(params.get("expected"), Mapping) else {}
+    scans = query.scans if isinstance(query.scans, Mapping) else {}
+    sonars = tuple(query.sensors)
+    if not query.uses:
+        return Finding("error", reason="the echo challenge needs a laser range finder in 'uses'")
+    try:
+        max_range = _number(params, "max_range", DEFAULT_MAX_RANGE)
+        within = _number(params, "surface_within", 0.9 * max_range)
+        laser_low, laser_high = _span(params.get("laser_span", (-90.5, 89.5)), "laser_span")
+        if not 0 < within <= max_range:
+            raise ValueError(f"need 0 < surface_within <= max_range, got {within:g}")
+        per_sonar = {}
+        for sonar in sonars:
+            entry = expected.get(sonar) if isinstance(expected.get(sonar), Mapping) else {}
+            tolerated = entry.get("max_silent", 1)
+            if isinstance(tolerated, bool) or not isinstance(tolerated, int) or tolerated < 0:
+                raise ValueError(f"expected {sonar}: max_silent must be an int >= 0, got "
+                                 f"{tolerated!r}")
+            per_sonar[sonar] = (_span(entry.get("span"), f"expected {sonar}: span"), tolerated)
+    except ValueError as exc:
+        return Finding("error", reason=str(exc))
+
+    laser, laser_scans = None, None
+    for user in query.uses:
+        array, _ = _scans(scans.get(user))
+        if array is not None:
+            laser, laser_scans = user, array
+            break
+    if laser is None or laser_scans is None:
+        return Finding("inconclusive", inconclusive=sonars,
+                       reason=f"no scan of {', '.join(query.uses)} to corroborate the sonars with")
+    newest = laser_scans[-1]
+    step = (laser_high - laser_low) / newest.size
+    angles = laser_low + step * (np.arange(newest.size) + 0.5)
+
+    evidence: dict[str, Any] = {"laser": laser, "silent": {}, "laser_ranges": {}}
+    violated, unsure, notes = [], [], []
+    for sonar in sonars:
+        (low, high), tolerated = per_sonar[sonar]
+        x, why = _scans(scans.get(sonar))
+        if x is None:
+            unsure.append(sonar)
+            notes.append(f"{sonar}: {why}")
+            continue
+        reading = x[-1]
+        seen = ring_from_laser(newest, angles, reading.size, max_range, span=(low, high))
+        quiet = np.abs(reading - max_range) <= MAX_RANGE_TOLERANCE
+        silent = np.flatnonzero(quiet & (seen < within))
+        evidence["silent"][sonar] = [int(i) for i in silent]
+        evidence["laser_ranges"][sonar] = [round(float(seen[i]), 2) for i in silent]
+        if quiet.all():
+            unsure.append(sonar)
+            notes.append(f"{sonar} hears nothing at all, as a dead sonar would: its diagnostic decides")
+        elif silent.size > tolerated:
+            violated.append(sonar)
+            where = ", ".join(f"{i} ({seen[i]:.2f} m)" for i in silent)
+            notes.append(f"{sonar}: {silent.size} transducer(s) hear no echo from surfaces "
+                         f"{laser} sees: {where}; at most {tolerated} expected")
+        else:
+            notes.append(f"{sonar}: {silent.size} silent transducer(s), at most {tolerated} "
+                         "expected")
+    reason = "; ".join(notes)
+    if violated:
+        return Finding("confirmed", tuple(violated), tuple(unsure), evidence, reason)
+    if unsure:
+        return Finding("inconclusive", (), tuple(unsure), evidence, reason)
+    return Finding("denied", (), (), evidence, reason)
 
 
 # --------------------------------------------------------------------------------------------

@@ -22,3 +22,6 @@ cases:
     schemes: [replace, prune]
   - cause: errant_expectation
     scheme: alert_planner
+  - cause: environmental_change
+    precondition: sonar_echo      # an arc that hears no echo: drop it, keep its like sensor
+    scheme: prune

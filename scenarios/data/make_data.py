@@ -310,6 +310,14 @@ STRAIGHT_WINDOW = 361
 #: -4.25 degrees).  Stuck at its reading of scan 106 (6.06 m) while the end wall comes to 3.24 m,
 #: it puts a phantom echo 2.8 m behind the wall, which splits the wall and hides the corner.
 CORNER_STUCK_TRANSDUCER = 11
+#: Transducers of the right arc (ring transducers 5-8, bearings -49.25 to -26.75 degrees) that
+#: meet the right-hand wall, 0.8 m away and parallel to the path, 41 to 63 degrees off its
+#: normal: a smooth wall there reflects the ping away and they hear no echo, while the laser
+#: (scattered back by the same wall) still sees it (ring_corner_right_silent.csv).
+SILENT_TRANSDUCERS = (5, 6, 7, 8)
+#: The laser's maximum range (the Killian log's header): what every beam of a laser whose
+#: receiver died reads (laser_corner_dead.csv).
+LASER_MAX_RANGE = 50.0
 
 #: The rendered hallway: camera 1.0 m above the floor, focal length 480 px (67 x 53 degrees at
 #: 640 x 480), the door's centre 1.83 m (six feet) away 5 degrees right of ahead, its wall at 45
@@ -455,7 +463,24 @@ def extractor_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
         "ring_corner_left.csv": corner[:, half:],
         "ring_corner_stuck_right.csv": stuck[:, :half],
         "ring_left_dead.csv": np.full_like(corner[:, half:], MAX_RANGE),
+        "ring_corner_right_silent.csv": _silenced(corner[:, :half], SILENT_TRANSDUCERS),
     }
+
+
+def _silenced(scans: np.ndarray, transducers: tuple[int, ...]) -> np.ndarray:
+    """A copy of ``scans`` where ``transducers`` hear no echo (read MAX_RANGE) in every scan."""
+    out = np.array(scans, dtype=np.float64, copy=True)
+    out[:, list(transducers)] = MAX_RANGE
+    return out
+
+
+def laser_ranges(log: LaserLog | None = None) -> dict[str, np.ndarray]:
+    """The laser range finder's own scans of the corner window (the sonar arcs' corroborator):
+    name -> (WINDOW, 180) array, metres as logged."""
+    log = read_killian() if log is None else log
+    laser = log.ranges[CORNER_WINDOW : CORNER_WINDOW + WINDOW]
+    return {"laser_corner.csv": laser,
+            "laser_corner_dead.csv": np.full_like(laser, LASER_MAX_RANGE)}
 
 
 def csv_text(scans: np.ndarray) -> str:
@@ -514,6 +539,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"extractor windows: scans {CORNER_WINDOW}..{CORNER_WINDOW + WINDOW - 1} (corner), "
           f"{STRAIGHT_WINDOW}..{STRAIGHT_WINDOW + WINDOW - 1} (straight)")
     range_files.update(extractor_ranges())
+    range_files.update(laser_ranges())
     for name, scans in range_files.items():
         print(f"{name}: {scans.shape}, min {scans.min():.2f} m, at max {int((scans >= MAX_RANGE).sum())}")
         files[name] = csv_text(scans).encode("ascii")

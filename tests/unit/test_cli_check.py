@@ -32,7 +32,7 @@ def test_shipped_knowledge_base_by_name_is_valid():
     result = check("hallway_door")
     assert result.exit_code == EXIT_OK, result.output
     assert result.stdout.splitlines() == [
-        f"{HALLWAY}: valid: 7 sensors, 1 pre-condition, 5 plans, 3 recovery cases; 0 warnings"]
+        f"{HALLWAY}: valid: 7 sensors, 2 pre-conditions, 5 plans, 4 recovery cases; 0 warnings"]
 
 
 def test_knowledge_base_by_path_is_valid(kb):
@@ -79,7 +79,7 @@ def test_warnings_alone_exit_0(kb):
     lines = result.stdout.splitlines()
     assert len(lines) == 2
     assert lines[0].startswith(f"warning: {kb / 'strategy.yaml'}:{line}: plan 'door_sonar_edges' ")
-    assert lines[1] == f"{kb}: valid: 7 sensors, 1 pre-condition, 6 plans, 3 recovery cases; " \
+    assert lines[1] == f"{kb}: valid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases; " \
         "1 warning"
 
 
@@ -140,30 +140,36 @@ def test_json_problems_of_a_yaml_error_carry_the_line(kb):
     assert "no Python tags" in problem["message"]
 
 
-def _laser_diagnostic_removed(kb: Path) -> None:
-    edit(kb, "diagnostics.yaml", "  - type: laser\n    function: ultrasonics:diagnostic\n"
-         "    params: {min_range: 0.05, max_range: 50.0, stuck_scans: 5, max_dropout: 0.25}\n", "")
+def _diagnostic_removed(kb: Path, stype: str) -> None:
+    text = (kb / "diagnostics.yaml").read_text(encoding="utf-8")
+    start = text.index(f"  - type: {stype}\n")
+    end = text.find("  - type:", start + 1)
+    (kb / "diagnostics.yaml").write_text(text[:start] + (text[end:] if end >= 0 else ""),
+                                         encoding="utf-8")
 
 
 def test_regression_a_challenge_using_an_uncheckable_sensor_is_an_error_at_its_uses_entry(kb):
     """Guards against a corroborator without a diagnostic or self-test being trusted silently:
     the check names the pre-condition, the sensor, the line of that ``uses`` entry and the fix."""
-    _laser_diagnostic_removed(kb)
-    edit(kb, "preconditions.yaml", "    uses: []", "    uses:\n      - bw_camera\n      - laser")
-    line = line_no(kb, "preconditions.yaml", "laser")
+    _diagnostic_removed(kb, "ir_camera")
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses:\n      - bw_camera\n      - ir_camera")
+    line = line_no(kb, "preconditions.yaml", "ir_camera")
     result = check(str(kb))
     assert result.exit_code == EXIT_INPUT, result.output
     errors = [ln for ln in result.stdout.splitlines() if ln.startswith("error: ")]
     assert errors == [
         f"error: {kb / 'preconditions.yaml'}:{line}: pre-condition 'light_intensity' uses sensor "
-        "'laser' actively, but 'laser' cannot be checked: no diagnostic for its type 'laser' in "
-        "diagnostics.yaml and no on-board self-test; add a diagnostic for type 'laser' to "
-        "diagnostics.yaml or 'selftest: true' to sensor 'laser' in sensors.yaml"]
+        "'ir_camera' actively, but 'ir_camera' cannot be checked: no diagnostic for its type "
+        "'ir_camera' in diagnostics.yaml and no on-board self-test; add a diagnostic for type "
+        "'ir_camera' to diagnostics.yaml or 'selftest: true' to sensor 'ir_camera' in "
+        "sensors.yaml"]
 
 
 def test_a_challenge_may_use_a_sensor_checked_by_its_on_board_self_test(kb):
-    _laser_diagnostic_removed(kb)
-    edit(kb, "preconditions.yaml", "    uses: []", "    uses: [laser]")
+    """The shipped sonar_echo challenge uses the laser; without the laser's diagnostic, its
+    on-board self-test is what lets the challenge rely on it."""
+    _diagnostic_removed(kb, "laser")
+    assert check(str(kb)).exit_code == EXIT_INPUT
     edit(kb, "sensors.yaml", "    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
          "params: {max_range: 50.0}}", "    data: ranges\n    selftest: true\n"
          "    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}")
@@ -173,6 +179,6 @@ def test_a_challenge_may_use_a_sensor_checked_by_its_on_board_self_test(kb):
 
 
 def test_a_challenge_may_use_a_sensor_whose_type_has_a_diagnostic(kb):
-    edit(kb, "preconditions.yaml", "    uses: []", "    uses: [laser]")
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses: [ir_camera]")
     result = check(str(kb))
     assert result.exit_code == EXIT_OK, result.output

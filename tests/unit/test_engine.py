@@ -260,7 +260,8 @@ def test_regression_conflict_within_like_sensors_suspects_that_set_only() -> Non
     assert first.classification.suspects == ("sonar_left", "sonar_right")
     assert "suspect_every_body_on_conflict" not in first.classification.fired
     assert [t.name for t in first.classification.tests] == [
-        "diagnostic:sonar_left", "diagnostic:sonar_right"]
+        "diagnostic:laser", "challenge:sonar_echo", "diagnostic:sonar_left",
+        "diagnostic:sonar_right"]  # the arcs' pre-condition, then the arcs' diagnostics only
     assert first.recovery.removed == ("sonar_right",)
 
 
@@ -281,3 +282,23 @@ def test_a_fusion_conflict_still_suspects_every_body() -> None:
     assert first.execution.failure.step == "fusion"
     assert "suspect_every_body_on_conflict" in first.classification.fired
     assert first.classification.suspects == ("ultrasonics", "bw_camera", "color_camera")
+
+
+def test_the_laser_used_actively_is_diagnosed_before_it_corroborates_the_echo_change() -> None:
+    result = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml").run()
+    tests = result.rounds[0].classification.tests
+    assert [(t.name, t.outcome) for t in tests] == [
+        ("diagnostic:laser", "denied"), ("challenge:sonar_echo", "confirmed"),
+        ("diagnostic:sonar_right", "skipped")]
+    assert tests[1].implicated == ("sonar_right",)
+
+
+def test_a_dead_corroborating_laser_leaves_the_echo_change_uncorroborated() -> None:
+    result = load_scenario(SCENARIOS / "27_sonar_echo_uncorroborated.yaml").run()
+    outcomes = dict(_names(result))
+    assert outcomes["diagnostic:laser"] == "confirmed"
+    assert outcomes["challenge:sonar_echo"] == "inconclusive"
+    assert outcomes["diagnostic:sonar_right"] == "denied"
+    causes = {c.type for rnd in result.rounds for c in rnd.classification.causes}
+    assert "environmental_change" not in causes
+    assert result.status == "planner_alerted"

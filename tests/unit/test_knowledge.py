@@ -161,7 +161,10 @@ def test_hallway_door_contents():
         ("environmental_change", ("replace", "prune"), "light_intensity"),
         ("sensor_malfunction", ("replace", "prune"), None),
         ("errant_expectation", ("alert_planner",), None),
+        ("environmental_change", ("prune",), "sonar_echo"),
     ]
+    echo = kb.preconditions["sonar_echo"]
+    assert echo.sensors == ("sonar_left", "sonar_right") and echo.uses == ("laser",)
     first_case = line_no(HALLWAY, "recovery.yaml", "- cause: environmental_change")
     assert kb.cases[0].where == f"{kb.root / 'recovery.yaml'}:{first_case}"
     assert (kb.max_rounds, kb.deadline, kb.choose) == (3, 2.0, "certainty")
@@ -474,8 +477,12 @@ def test_recovery_case_for_a_cause_no_hypothesis_produces(tmp_path):
                                              "[sensor_malfunction]"))
     kb, problems = check_knowledge(root)
     assert kb is None
-    assert_at(only(problems), root, "recovery.yaml", "- cause: environmental_change",
+    first, fourth = problems  # the light-intensity case and the sonar-echo case
+    assert_at(first, root, "recovery.yaml", "- cause: environmental_change",
               "recovery case 1 is for cause 'environmental_change', which no hypothesis in "
+              "hypotheses.yaml can produce")
+    assert_at(fourth, root, "recovery.yaml", ("- cause: environmental_change", 1),
+              "recovery case 4 is for cause 'environmental_change', which no hypothesis in "
               "hypotheses.yaml can produce")
 
 
@@ -523,7 +530,7 @@ def test_repeated_recovery_case_is_a_warning(tmp_path):
     kb, problems = check_knowledge(root)
     assert kb is not None
     assert_at(only(problems, "warning"), root, "recovery.yaml", ("- cause: sensor_malfunction", 1),
-              "recovery case 4 matches the same causes as recovery case 2")
+              "recovery case 5 matches the same causes as recovery case 2")
 
 
 # --------------------------------------------------------------------------------------------

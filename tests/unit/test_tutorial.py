@@ -264,8 +264,8 @@ def test_tutorial_replays(done: Path):
     """Every snippet applies, every command prints what the README says (asserted in replay)."""
     code, output = sfxeh(done, "check", "my_door")
     assert code == 0, output
-    assert output.endswith("my_door: valid: 8 sensors, 2 pre-conditions, 6 plans, "
-                           "4 recovery cases; 0 warnings\n")
+    assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 6 plans, "
+                           "5 recovery cases; 0 warnings\n")
 
 
 def run_json(root: Path, scenario: str) -> dict:

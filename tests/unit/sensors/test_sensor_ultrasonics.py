@@ -330,3 +330,93 @@ def test_the_knowledge_base_can_resolve_it(ultrasonics, query, sensors_root, sce
     function = resolve("ultrasonics:diagnostic", [sensors_root])
     q = query("ultrasonics", scans={"ultrasonics": scenario_scans("ring.csv")}, params=PARAMS)
     assert call(function, q).outcome == "denied"
+
+
+# ------------------------------------------------------------------------------------------
+# echo_challenge: the sonar arcs' echo pre-condition, corroborated by the laser
+# ------------------------------------------------------------------------------------------
+
+#: The hallway_door pre-condition sonar_echo (knowledge/hallway_door/preconditions.yaml).
+ECHO_EXPECTED = {"sonar_left": {"max_silent": 1, "span": [-0.5, 89.5]},
+                 "sonar_right": {"max_silent": 1, "span": [-90.5, -0.5]}}
+ECHO_PARAMS = {"max_range": 10.0, "laser_span": [-90.5, 89.5], "surface_within": 9.0}
+
+
+def echo(ultrasonics, query, scenario_scans, left="ring_corner_left.csv",
+         right="ring_corner_right.csv", laser="laser_corner.csv", expected=None, **params):
+    scans = {"sonar_left": scenario_scans(left), "sonar_right": scenario_scans(right)}
+    if laser is not None:
+        scans["laser"] = scenario_scans(laser)
+    return ultrasonics.echo_challenge(query(
+        ("sonar_left", "sonar_right"), scans=scans, uses=("laser",),
+        params={"expected": expected or ECHO_EXPECTED, **ECHO_PARAMS, **params}))
+
+
+def test_echo_holds_on_the_real_corner_window(ultrasonics, query, scenario_scans):
+    finding = echo(ultrasonics, query, scenario_scans)
+    assert finding.outcome == "denied", finding.reason
+    assert finding.evidence["silent"] == {"sonar_left": [], "sonar_right": []}
+
+
+def test_transducers_silent_where_the_laser_sees_a_wall_violate_it(ultrasonics, query,
+                                                                   scenario_scans):
+    finding = echo(ultrasonics, query, scenario_scans, right="ring_corner_right_silent.csv")
+    assert finding.outcome == "confirmed"
+    assert finding.sensors == ("sonar_right",)
+    assert finding.evidence["silent"]["sonar_right"] == [5, 6, 7, 8]
+    # The laser sees the right-hand wall about a metre away in those sectors.
+    assert all(0.5 < r < 2.0 for r in finding.evidence["laser_ranges"]["sonar_right"])
+
+
+def test_silent_transducers_up_to_max_silent_are_tolerated(ultrasonics, query, scenario_scans):
+    expected = {**ECHO_EXPECTED, "sonar_right": {"max_silent": 4, "span": [-90.5, -0.5]}}
+    finding = echo(ultrasonics, query, scenario_scans, right="ring_corner_right_silent.csv",
+                   expected=expected)
+    assert finding.outcome == "denied"
+
+
+def test_an_arc_that_hears_nothing_is_left_to_its_diagnostic(ultrasonics, query, scenario_scans):
+    finding = echo(ultrasonics, query, scenario_scans, left="ring_left_dead.csv")
+    assert finding.outcome == "inconclusive"
+    assert finding.inconclusive == ("sonar_left",)
+
+
+def test_a_dead_laser_sees_no_wall_so_it_would_deny_the_change(ultrasonics, query,
+                                                              scenario_scans):
+    """Why the laser's diagnostic gates the challenge: trusted, a dead laser denies the change."""
+    finding = echo(ultrasonics, query, scenario_scans, right="ring_corner_right_silent.csv",
+                   laser="laser_corner_dead.csv")
+    assert finding.outcome == "denied"
+
+
+def test_without_a_laser_scan_the_challenge_is_inconclusive(ultrasonics, query, scenario_scans):
+    finding = echo(ultrasonics, query, scenario_scans, laser=None)
+    assert finding.outcome == "inconclusive"
+    assert finding.inconclusive == ("sonar_left", "sonar_right")
+
+
+@pytest.mark.parametrize("change", [
+    {"uses": ()},
+    {"params": {"expected": {"sonar_left": {"span": [10, 5]}}}},
+    {"params": {"expected": {"sonar_left": {"span": [0, 90], "max_silent": -1}}}},
+    {"params": {"expected": {"sonar_left": {"span": [0, 90]}}, "surface_within": 20.0}},
+    {"params": {"expected": {"sonar_left": {"span": [0, 90]}}, "laser_span": "wide"}},
+])
+def test_bad_echo_parameters_are_an_error(ultrasonics, query, scenario_scans, change):
+    fields = {"scans": {"sonar_left": scenario_scans("ring_corner_left.csv"),
+                        "laser": scenario_scans("laser_corner.csv")},
+              "uses": ("laser",), "params": {"expected": ECHO_EXPECTED["sonar_left"]}, **change}
+    finding = ultrasonics.echo_challenge(query("sonar_left", **fields))
+    assert finding.outcome == "error", finding
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(sonar=hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=12),
+                        elements=ranges),
+       laser=hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=40),
+                        elements=ranges))
+def test_echo_challenge_never_raises(ultrasonics, query, sonar, laser):
+    finding = ultrasonics.echo_challenge(query(
+        "sonar_left", scans={"sonar_left": sonar, "laser": laser}, uses=("laser",),
+        params={"expected": {"sonar_left": ECHO_EXPECTED["sonar_left"]}, **ECHO_PARAMS}))
+    assert finding.outcome in ("confirmed", "denied", "inconclusive")

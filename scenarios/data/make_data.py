@@ -51,6 +51,8 @@ SONAR_PARAMS: dict[str, Any] = {"min_range": 0.15, "max_range": 10.0, "stuck_sca
 
 #: One histogram compression maps [0, 255] onto [0, 255 * 0.75]; the paper applied two.
 COMPRESSION_FACTOR = 0.75
+#: Compressions of the "lights off" pair (door_night_*.png): 0.75 ** 8 = 0.100 of the light.
+NIGHT_COMPRESSIONS = 8
 #: The colour camcorder's auto-gain set-point: the paper's measured mean of the darkened colour
 #: image (Figure 5b: "Average pixel value is for color image: 113.089714").
 AUTO_GAIN_TARGET = 113.09
@@ -267,6 +269,10 @@ def photographs() -> dict[str, np.ndarray]:
         "door_dark_bw.png": camera.darken(bw, 2, COMPRESSION_FACTOR),
         "door_dark_color.png": auto_gain(camera.darken(color, 2, COMPRESSION_FACTOR)),
         "door_blank_bw.png": np.zeros_like(bw),
+        # The hallway lights switched off: a tenth of the light (eight compressions, 0.75^8 =
+        # 0.100); the camcorder's auto-gain tops out at its maximum gain and stays dark.
+        "door_night_bw.png": camera.darken(bw, NIGHT_COMPRESSIONS, COMPRESSION_FACTOR),
+        "door_night_color.png": auto_gain(camera.darken(color, NIGHT_COMPRESSIONS, COMPRESSION_FACTOR)),
     }
 
 

@@ -385,3 +385,55 @@ def test_regression_learning_never_moves_a_diagnostic_ahead_of_the_challenges() 
     assert names[1] == "diagnostic:bw_camera"  # moved first among the diagnostics
     why = dict((n, w) for n, _, w in classification.hypotheses)
     assert "moved first among the diagnostics" in why["diagnostic:bw_camera"]
+
+def test_regression_conflict_within_like_sensors_suspects_that_set_only() -> None:
+    """Guards against a pre-processing high conflict of one body suspecting every body (the
+    fusion step's rule): only the set's sensors are suspects and only their diagnostics run."""
+    result = load_scenario(SCENARIOS / "25_sonar_arcs_conflict.yaml").run()
+    first = result.rounds[0]
+    assert first.execution.failure.step == "preprocessing"
+    assert first.classification.suspects == ("sonar_left", "sonar_right")
+    assert "suspect_every_body_on_conflict" not in first.classification.fired
+    assert [t.name for t in first.classification.tests] == [
+        "diagnostic:laser", "challenge:sonar_echo", "diagnostic:sonar_left",
+        "diagnostic:sonar_right"]  # the arcs' pre-condition, then the arcs' diagnostics only
+    assert first.recovery.removed == ("sonar_right",)
+
+
+def test_regression_a_dead_like_sensor_is_the_only_suspect() -> None:
+    """Guards against a dead sensor hidden in its set: it raises missing data on its own and is
+    the one suspect, not its healthy twin."""
+    result = load_scenario(SCENARIOS / "24_dead_sonar_arc.yaml").run()
+    first = result.rounds[0]
+    assert first.classification.suspects == ("sonar_left",)
+    frames = {b.sensor: b.status for b in first.ehks.bodies}
+    assert frames["sonar_left"] == "missing_data" and frames["sonar_right"] == "ok"
+    assert first.recovery.removed == ("sonar_left",)
+
+
+def test_a_fusion_conflict_still_suspects_every_body() -> None:
+    result = load_scenario(SCENARIOS / "01_dim_lights.yaml").run()
+    first = result.rounds[0]
+    assert first.execution.failure.step == "fusion"
+    assert "suspect_every_body_on_conflict" in first.classification.fired
+    assert first.classification.suspects == ("ultrasonics", "bw_camera", "color_camera")
+
+
+def test_the_laser_used_actively_is_diagnosed_before_it_corroborates_the_echo_change() -> None:
+    result = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml").run()
+    tests = result.rounds[0].classification.tests
+    assert [(t.name, t.outcome) for t in tests] == [
+        ("diagnostic:laser", "denied"), ("challenge:sonar_echo", "confirmed"),
+        ("diagnostic:sonar_right", "skipped")]
+    assert tests[1].implicated == ("sonar_right",)
+
+
+def test_a_dead_corroborating_laser_leaves_the_echo_change_uncorroborated() -> None:
+    result = load_scenario(SCENARIOS / "27_sonar_echo_uncorroborated.yaml").run()
+    outcomes = dict(_names(result))
+    assert outcomes["diagnostic:laser"] == "confirmed"
+    assert outcomes["challenge:sonar_echo"] == "inconclusive"
+    assert outcomes["diagnostic:sonar_right"] == "denied"
+    causes = {c.type for rnd in result.rounds for c in rnd.classification.causes}
+    assert "environmental_change" not in causes
+    assert result.status == "planner_alerted"

@@ -252,13 +252,16 @@ def external_report(plan: SensingPlan, beliefs: Mapping[str, Belief],
     if step == "fusion" and any(e.kind != "high_conflict" for e in listed):
         raise InputError("a fusion-step failure is a high conflict; missing data and high "
                          "uncertainty are detected in pre-processing")
-    status_of = {s: e.kind for e in listed if e.kind != "high_conflict" for s in e.sensors}
+    status_of = {s: e.kind for e in listed
+                 if e.kind != "high_conflict" or step == "preprocessing" for s in e.sensors}
     bodies = []
     for body in plan.bodies:
         combination = combine([beliefs[s] for s in body.sensors])
-        status = next((status_of[s] for s in body.sensors if s in status_of), "ok")
+        statuses = tuple(status_of.get(s, "ok") for s in body.sensors)
+        status = next((st for st in statuses if st != "ok"), "ok")
         bodies.append(BodyReport(body.description, body.sensors, combination.belief,
-                                 combination.conflict, status))
+                                 combination.conflict, status,
+                                 tuple(beliefs[s] for s in body.sensors), statuses))
     return FailureReport(step, tuple(listed), tuple(bodies), conflict)
 
 

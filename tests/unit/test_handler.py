@@ -151,3 +151,13 @@ def test_an_external_report_needs_every_plan_sensors_belief() -> None:
     with pytest.raises(InputError, match="no belief for sensor.*ultrasonics"):
         ExceptionHandler(scenario.kb).handle_failure(scenario.plan, beliefs, scenario.world,
                                                      {"high_conflict": ["bw_camera"]})
+
+
+def test_an_external_report_on_one_like_sensor_suspects_that_sensor_only() -> None:
+    scenario = load_scenario(SCENARIOS / "07_like_sensors.yaml")
+    plan = scenario.plan
+    arcs = next(b for b in plan.bodies if len(b.sensors) > 1)
+    beliefs = {s: Belief(1.0, 0.0, 0.0) for s in plan.sensors}
+    result = ExceptionHandler(scenario.kb).handle_failure(
+        plan, beliefs, scenario.world, errors={"missing_data": [arcs.sensors[0]]})
+    assert result.rounds[0].classification.suspect_rounds[0] == (arcs.sensors[0],)

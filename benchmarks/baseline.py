@@ -43,6 +43,8 @@ from sfxeh.sensormodule import Finding, SensorQuery, call
 from sfxeh.world import World
 
 Caller = Callable[[Callable[[SensorQuery], Finding], SensorQuery, float], tuple[Finding | None, bool]]
+#: (test, outcome, sensors found that were not suspects) of the tests earlier handling rounds ran
+History = tuple[tuple[str, str, tuple[str, ...]], ...]
 
 
 def inline_call(function: Callable[[SensorQuery], Finding], query: SensorQuery, budget: float | None
@@ -87,6 +89,7 @@ class Test:
     round: int
     elapsed_ms: float
     reason: str = ""
+    found: tuple[str, ...] = ()  # violating / malfunctioning sensors that were not suspects
 
 
 @dataclass(frozen=True)
@@ -186,26 +189,44 @@ def diagnostic_query(kb: KnowledgeBase, world: World, sensor: str,
     return diagnostic.function, query, kb.budget_of_diagnostic(sensor)
 
 
-def first_suspects(failure: FailureReport, ctx: Context) -> dict[str, int]:
-    """Step 1: the suspect bodies of evidence (sensor -> round 1)."""
-    suspects: dict[str, int] = {}
+def body_states(failure: FailureReport, ctx: Context
+                ) -> tuple[dict[str, str], dict[str, tuple[str, ...]]]:
+    """Each plan sensor's own status (from the first body report that names it) and the failure
+    kinds of the errors that involve it (every sensor for a conflict in the fusion step)."""
+    status: dict[str, str] = {}
+    for body in failure.bodies:
+        for s in body.sensors:
+            status.setdefault(s, body.status_of(s))
+    kinds: dict[str, list[str]] = {s: [] for s in ctx.sensors}
     for error in failure.errors:
-        if error.kind == "high_conflict":
-            for s in ctx.sensors:
-                suspects.setdefault(s, 1)
-        else:
-            for s in error.sensors:
-                suspects.setdefault(s, 1)
-    return suspects
+        everyone = error.kind == "high_conflict" and failure.step == "fusion"
+        for s in ctx.sensors if everyone else error.sensors:
+            if s in kinds and error.kind not in kinds[s]:
+                kinds[s].append(error.kind)
+    return ({s: status.get(s, "ok") for s in ctx.sensors},
+            {s: tuple(k) for s, k in kinds.items()})
 
 
-def generate(ctx: Context, kinds: tuple[str, ...], new: list[str]
+def first_suspects(failure: FailureReport, ctx: Context, status: Mapping[str, str]) -> list[str]:
+    """Step 1: the suspect bodies of evidence, in the order they are suspected.
+
+    A conflict in the fusion step suspects every body; otherwise each sensor whose own reading
+    failed pre-processing is a suspect (one sensor of a set of like sensors, or the whole set on
+    a conflict within it).
+    """
+    if failure.step == "fusion" and "high_conflict" in failure.kinds:
+        return list(ctx.sensors)
+    return [s for s in ctx.sensors if status[s] != "ok"]
+
+
+def generate(ctx: Context, kinds_of: Mapping[str, tuple[str, ...]], new: list[str]
              ) -> list[tuple[tuple, str, str, str]]:
-    """Step 2: candidate hypotheses (rank, name, kind, target) for this round's suspects."""
+    """Step 2: candidate hypotheses (rank, name, kind, target) for this round's suspects, each
+    from the partial causal model of its own failure kinds."""
     kb = ctx.kb
-    causes = {c for k in kinds for c in kb.hypotheses.get(k, ())}
     out: list[tuple[tuple, str, str, str]] = []
     for s in new:
+        causes = {c for k in kinds_of[s] for c in kb.hypotheses.get(k, ())}
         if "environmental_change" in causes:
             for p in ctx.depends.get(s, ()):
                 rank = (0, ctx.pre_index[p], 1)
@@ -233,14 +254,34 @@ def order(hypotheses: list[tuple[tuple, str, str, str]], done: set[str]
 
 @dataclass(frozen=True)
 class Done:
-    """What a test that ran concluded, as sfxeh records it."""
+    """What a test that ran concluded: ``named`` are the sensors asked about that it found
+    violating (a challenge) or malfunctioning (a diagnostic), suspects or not."""
 
     outcome: str
     sensors: tuple[str, ...]
-    implicated: tuple[str, ...]
+    named: tuple[str, ...]
     inconclusive: tuple[str, ...]
     elapsed_ms: float
     reason: str
+
+
+@dataclass(frozen=True)
+class Found:
+    """A finding: a test established a violation or a malfunction of a sensor that was not a
+    suspect; it becomes a cause if that sensor becomes one (the test is not run again)."""
+
+    test: str
+    type: str
+    sensor: str
+    precondition: str | None
+
+
+def found_by(test: str, sensor: str) -> Found:
+    """The finding a test of that name made on ``sensor`` (from the EHKS history)."""
+    kind, _, target = test.partition(":")
+    if kind == "challenge":
+        return Found(test, "environmental_change", sensor, target)
+    return Found(test, "sensor_malfunction", sensor, None)
 
 
 def run_test(ctx: Context, world: World, deadline_at: float, call_: Caller, kind: str,
@@ -271,17 +312,25 @@ def run_test(ctx: Context, world: World, deadline_at: float, call_: Caller, kind
                 tuple(finding.inconclusive), elapsed, finding.reason)
 
 
+Planned = tuple[int, str, str, str, int]  # index, name, kind, target, round
+
+
 class _Classifying:
     """The state of one classification (steps 1-4) and of recovery case selection."""
 
-    def __init__(self, ctx: Context, world: World, deadline_at: float, call_: Caller) -> None:
+    def __init__(self, ctx: Context, world: World, deadline_at: float, call_: Caller,
+                 history: History) -> None:
         self.ctx, self.world, self.deadline_at, self.call = ctx, world, deadline_at, call_
         self.tests: list[Test] = []
+        self.pending: dict[int, Planned] = {}
+        self.suspects: dict[str, int] = {}
         self.explained: set[str] = set()
-        self.faulty: set[str] = set()
+        self.unfit: set[str] = set()         # corroborators that failed their check
+        self.unchecked: set[str] = set()     # challenges with a corroborator that cannot be checked
         self.env_changed = False
         self.deadline = False
         self.causes: dict[str, dict[str, Any]] = {}
+        self.findings = [found_by(name, s) for name, _, found in history for s in found]
 
     def add_cause(self, key: str, type_: str, sensors: tuple[str, ...], pre: str | None,
                   sensor: str = "") -> None:
@@ -291,56 +340,111 @@ class _Classifying:
                                 "sensor": sensor}
         else:
             entry["sensors"].extend(s for s in sensors if s not in entry["sensors"])
+        if type_ == "environmental_change":
+            self.env_changed = True
 
-    def record(self, planned: tuple[int, str, str, str, int], outcome: str,
-               sensors: tuple[str, ...] = (), implicated: tuple[str, ...] = (),
-               inconclusive: tuple[str, ...] = (), elapsed: float = 0.0, reason: str = "") -> None:
+    def suspect(self, sensor: str, round_: int) -> None:
+        """Suspect ``sensor``; what earlier tests found on it is its cause now."""
+        self.suspects.setdefault(sensor, round_)
+        for f in self.findings:
+            if f.sensor != sensor:
+                continue
+            if f.type == "environmental_change":
+                self.explained.add(sensor)
+                self.add_cause(f"environmental_change:{f.precondition}", f.type, (sensor,),
+                               f.precondition)
+            else:
+                self.add_cause(f"sensor_malfunction:{sensor}", f.type, (sensor,), None, sensor)
+
+    def check_corroborators(self) -> None:
+        """A sensor used actively with no diagnostic is checked by its on-board self-test: a
+        failed one makes it unfit (a finding), no outcome leaves its challenges unchecked."""
+        kb = self.ctx.kb
+        for pre in self.ctx.preconditions:
+            for u in pre.uses:
+                if u in self.ctx.diagnosable:
+                    continue
+                outcome = self.world.selftest.get(u, "") if kb.sensors[u].selftest else ""
+                if outcome == "fail":
+                    self.unfit.add(u)
+                    self.findings.append(Found(f"selftest:{u}", "sensor_malfunction", u, None))
+                elif outcome != "pass":
+                    self.unchecked.add(pre.id)
+
+    def record(self, planned: Planned, outcome: str, sensors: tuple[str, ...] = (),
+               implicated: tuple[str, ...] = (), inconclusive: tuple[str, ...] = (),
+               elapsed: float = 0.0, reason: str = "", found: tuple[str, ...] = ()) -> None:
         index, name, kind, target, round_ = planned
         if not sensors:
             sensors = (target,) if kind == "diagnostic" else self.ctx.challenged(target)
         self.tests.append(Test(index, name, kind, target, sensors, outcome, implicated,
-                               inconclusive, round_, elapsed, reason))
+                               inconclusive, round_, elapsed, reason, found))
 
-    def run(self, planned: tuple[int, str, str, str, int]) -> None:
-        """Step 3 for one test: skip, refuse or run it, and draw its consequences."""
+    def blocked(self, planned: Planned) -> str:
+        """The outcome a listed test gets without running ("" if it may run)."""
         _, _, kind, target, _ = planned
-        if kind == "diagnostic" and target in self.explained:
-            self.record(planned, "skipped", (target,), reason="explained by a confirmed change")
-            return
-        if kind == "environment":
-            faulty = [u for u in self.ctx.kb.preconditions[target].uses if u in self.faulty]
-            if faulty:
-                self.record(planned, "inconclusive", reason=f"corroborating sensor {faulty[0]} failed")
+        if kind == "diagnostic":
+            return "skipped" if target in self.explained else ""
+        if target in self.unchecked or any(
+                u in self.unfit for u in self.ctx.kb.preconditions[target].uses):
+            return "inconclusive"
+        return ""
+
+    def test(self) -> None:
+        """Step 3: before every test the termination rule, then the tests that need not or
+        cannot run get their outcome at once (not only when their turn comes), then the next."""
+        while self.pending:
+            if self.stop():
+                for index in sorted(self.pending):
+                    self.record(self.pending[index], "skipped", reason="not run")
+                self.pending.clear()
                 return
+            for index in sorted(self.pending):
+                outcome = self.blocked(self.pending[index])
+                if outcome:
+                    self.record(self.pending.pop(index), outcome, reason="blocked")
+            if self.pending:
+                self.run(self.pending.pop(min(self.pending)))
+
+    def run(self, planned: Planned) -> None:
+        """Run one listed test and draw its consequences."""
+        _, name, kind, target, round_ = planned
         done = run_test(self.ctx, self.world, self.deadline_at, self.call, kind, target)
         if done is None:
             self.deadline = True
             self.record(planned, "skipped", reason="the handling deadline was reached")
             return
-        self.record(planned, done.outcome, done.sensors, done.implicated, done.inconclusive,
-                    done.elapsed_ms, done.reason)
+        implicated = tuple(s for s in done.named if s in self.suspects)
+        found = tuple(s for s in done.named if s not in self.suspects)
+        # A violation that implicates no suspect is a finding, and the challenge denies the
+        # hypothesis; a corroborator's confirmed diagnostic stays confirmed (a finding too).
+        outcome = ("denied" if kind == "environment" and found and not implicated
+                   else done.outcome)
+        self.record(planned, outcome, done.sensors, implicated, done.inconclusive,
+                    done.elapsed_ms, done.reason, found)
         if kind == "environment":
-            if done.outcome == "confirmed":
-                self.env_changed = True
-                self.explained.update(done.implicated)
+            self.findings.extend(Found(name, "environmental_change", s, target) for s in found)
+            if implicated:
+                self.explained.update(implicated)
                 self.add_cause(f"environmental_change:{target}", "environmental_change",
-                               done.implicated, target)
-        elif done.outcome == "confirmed":
-            self.faulty.add(target)
+                               implicated, target)
+            return
+        if done.outcome in ("confirmed", "error", "timeout"):
+            self.unfit.add(target)
+        if implicated:
             self.add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
                            None, target)
-        elif done.outcome in ("error", "timeout"):
-            self.faulty.add(target)
+        self.findings.extend(Found(name, "sensor_malfunction", s, None) for s in found)
 
-    def stop(self, suspects: Mapping[str, int]) -> bool:
+    def stop(self) -> bool:
         """The termination rule, checked before every test."""
         if self.deadline:
             return True
         if not self.env_changed:
             return False
-        if self.ctx.kb.termination == "paper":
+        if getattr(self.ctx.kb, "stops_at", self.ctx.kb.termination) == "paper":
             return True
-        return all(s in self.explained for s in suspects)
+        return all(s in self.explained for s in self.suspects)
 
 
 def choose_case(kb: KnowledgeBase, type_: str, precondition: str | None, sensor: str
@@ -363,43 +467,46 @@ def choose_case(kb: KnowledgeBase, type_: str, precondition: str | None, sensor:
 
 
 def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
-             history: tuple[tuple[str, str], ...], world: World, deadline_at: float,
+             history: History, world: World, deadline_at: float,
              call_: Caller = inline_call) -> Classification:
-    """Steps 1-4 of generate-and-test, then the recovery case of each cause."""
+    """Steps 1-4 of generate-and-test, then the recovery case of each cause.
+
+    ``history`` holds (name, outcome, found) of the tests earlier handling rounds ran.
+    """
     ctx = Context(kb, plan)
-    state = _Classifying(ctx, world, deadline_at, call_)
-    kinds = tuple(dict.fromkeys(e.kind for e in failure.errors))
-    suspects = first_suspects(failure, ctx)
-    done = {name for name, _ in history}
-    planned: list[tuple[int, str, str, str, int]] = []
+    state = _Classifying(ctx, world, deadline_at, call_, history)
+    status, kinds_of = body_states(failure, ctx)
+    kinds = {s: k or failure.kinds for s, k in kinds_of.items()}
+    done = {entry[0] for entry in history}
+    listed = 0
+    new = first_suspects(failure, ctx, status)
     round_ = 1
     while True:
-        new = [s for s, r in suspects.items() if r == round_]
+        for s in new:
+            state.suspect(s, round_)
         for _, name, kind, target in order(generate(ctx, kinds, new), done):
-            planned.append((len(planned), name, kind, target, round_))
+            state.pending[listed] = (listed, name, kind, target, round_)
+            listed += 1
             done.add(name)
-        cursor = len(state.tests)
-        while cursor < len(planned) and not state.stop(suspects):
-            state.run(planned[cursor])
-            cursor += 1
-        for rest in planned[cursor:]:
-            state.record(rest, "skipped", reason="not run")
-        if (round_ == 1 and not state.causes and not state.deadline
-                and any(s not in suspects for s in ctx.sensors)):
-            round_ = 2
-            for s in ctx.sensors:
-                suspects.setdefault(s, 2)
-            continue
+        if round_ == 1:
+            state.check_corroborators()
+        state.test()
+        if round_ == 1 and not state.causes and not state.deadline:
+            new = [s for s in ctx.sensors if s not in state.suspects]
+            if new:
+                round_ = 2
+                continue
         break
     if not state.causes and not state.deadline:
         state.add_cause("errant_expectation", "errant_expectation", (), None)
 
     by_round: dict[int, list[str]] = {}
-    for s, r in suspects.items():
+    for s, r in state.suspects.items():
         by_round.setdefault(r, []).append(s)
     rounds = tuple(tuple(sorted(v, key=ctx.body_index.__getitem__))
                    for _, v in sorted(by_round.items()))
-    first_test = {t.name: t.index for t in state.tests}
+    tests = tuple(sorted(state.tests, key=lambda t: t.index))
+    first_test = {t.name: t.index for t in tests}
     causes = []
     for key, entry in state.causes.items():
         case = choose_case(kb, entry["type"], entry["precondition"], entry["sensor"])
@@ -408,8 +515,8 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
     causes.sort(key=lambda c: (first_test.get(f"challenge:{c.precondition}",
                                               first_test.get(f"diagnostic:{c.sensors[0]}"
                                                              if c.sensors else "", 10**9)), c.key))
-    return Classification(tuple(s for r in rounds for s in r), rounds, tuple(state.tests),
-                          tuple(causes), state.deadline)
+    return Classification(tuple(s for r in rounds for s in r), rounds, tests, tuple(causes),
+                          state.deadline)
 
 
 #: Combinations of schemes tried at most, as in sfxeh.recovery.
@@ -446,7 +553,7 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
     whose sensors are outside the plan needs no repair; a prune that would empty the plan falls
     back to a new plan.
     """
-    first = getattr(kb, "choose", "certainty") == "first"
+    first = getattr(kb, "choice", getattr(kb, "choose", "certainty")) != "certainty"
     beliefs = beliefs or {}
     causes = classification.causes
     environment = dict(world.environment)
@@ -605,7 +712,7 @@ def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller
     return diagnose
 
 
-Classify = Callable[[KnowledgeBase, SensingPlan, FailureReport, tuple[tuple[str, str], ...], World,
+Classify = Callable[[KnowledgeBase, SensingPlan, FailureReport, History, World,
                      float, Caller], Classification]
 
 
@@ -624,7 +731,7 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
         classification = classify_(kb, current, failure, history, world, deadline_at, call_)
         recovery = recover(classification, current, kb, world, unavailable, beliefs,
                            diagnoser(kb, world, deadline_at, call_))
-        history = history + tuple((t.name, t.outcome) for t in classification.tests
+        history = history + tuple((t.name, t.outcome, t.found) for t in classification.tests
                                   if t.outcome != "skipped")
         if recovery.plan_after is None:
             rounds.append(Round(index, current, failure, classification, recovery, None))

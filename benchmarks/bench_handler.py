@@ -211,7 +211,8 @@ class Runner:
 def _round_summary(plan_id: str, c: Any, r: Any) -> tuple:
     return (plan_id, tuple(c.suspects), tuple(tuple(x) for x in c.suspect_rounds),
             tuple((t.index, t.name, t.kind, t.target, tuple(t.sensors), t.outcome,
-                   tuple(t.implicated), tuple(t.inconclusive), t.round) for t in c.tests),
+                   tuple(t.implicated), tuple(t.inconclusive), t.round,
+                   tuple(getattr(t, "found", ()))) for t in c.tests),
             tuple((k.key, k.type, tuple(k.sensors), k.precondition, tuple(k.schemes))
                   for k in c.causes),
             r.action, tuple(r.removed), tuple(r.added),

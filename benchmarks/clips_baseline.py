@@ -28,7 +28,8 @@ from typing import Any
 
 import clips
 
-from baseline import Caller, Cause, Classification, Context, Test, inline_call, run_test
+from baseline import (Caller, Cause, Classification, Context, Done, History, Test, body_states,
+                      inline_call, run_test)
 from sfxeh.execution import FailureReport
 from sfxeh.knowledge import FAILURE_KINDS, KnowledgeBase
 from sfxeh.plan import SensingPlan
@@ -38,20 +39,25 @@ _SYMBOL = re.compile(r"^[A-Za-z][A-Za-z0-9_\-.]*$")
 
 TEMPLATES = """
 (deftemplate phase (slot name) (slot round))
+(deftemplate failure-step (slot step))
 (deftemplate failure-kind (slot kind))
-(deftemplate error (slot kind) (slot sensor))
-(deftemplate body (slot sensor) (slot index) (slot has_diagnostic))
+(deftemplate exception-kinds (multislot kinds))
+(deftemplate body (slot sensor) (slot index) (slot type) (slot has_diagnostic) (slot status)
+                  (multislot kinds))
 (deftemplate dependency (slot sensor) (slot precondition))
-(deftemplate active-use (slot precondition) (slot sensor) (slot index) (slot has_diagnostic))
+(deftemplate active-use (slot precondition) (slot sensor) (slot index) (slot has_diagnostic)
+                        (slot selftest))
 (deftemplate precondition-order (slot precondition) (slot index))
 (deftemplate past-test (slot name))
-(deftemplate suspect (slot sensor) (slot round))
+(deftemplate suspect (slot sensor) (slot index) (slot type) (slot round) (multislot kinds)
+                     (slot settled))
+(deftemplate finding (slot test) (slot type) (slot sensor) (slot precondition))
 (deftemplate hypothesis (slot name) (slot kind) (slot target) (slot key))
 (deftemplate planned (slot index) (slot name) (slot kind) (slot target) (slot status) (slot round))
 (deftemplate cursor (slot index) (slot count))
-(deftemplate faulty (slot sensor))
+(deftemplate unfit (slot sensor))
+(deftemplate uncorroborated (slot precondition))
 (deftemplate explained (slot sensor))
-(deftemplate environment-changed (slot precondition))
 (deftemplate cause (slot key) (slot type) (slot precondition) (slot sensor) (slot sensor_type)
                    (multislot sensors))
 (deftemplate chosen (slot key) (slot case))
@@ -65,29 +71,68 @@ FUNCTIONS = """
   (if (> ?ka ?kb) then (return TRUE))
   (if (< ?ka ?kb) then (return FALSE))
   (> (str-compare (fact-slot-value ?a name) (fact-slot-value ?b name)) 0))
+
+(deffunction add-cause (?key ?type ?precondition ?sensor ?sensor-type $?sensors)
+  (bind ?known nil)
+  (do-for-fact ((?c cause)) (eq ?c:key ?key) (bind ?known ?c))
+  (if (eq ?known nil) then
+    (assert (cause (key ?key) (type ?type) (precondition ?precondition) (sensor ?sensor)
+                   (sensor_type ?sensor-type) (sensors ?sensors)))
+   else
+    (bind ?all (fact-slot-value ?known sensors))
+    (foreach ?s ?sensors (if (not (member$ ?s ?all)) then (bind ?all (create$ ?all ?s))))
+    (modify ?known (sensors ?all))))
+
+(deffunction suspectp (?s)
+  (any-factp ((?x suspect)) (eq ?x:sensor ?s)))
+
+(deffunction kinds-of (?own ?all)
+  (if (> (length$ ?own) 0) then (return ?own))
+  ?all)
 """
 
 RULES = """
-;; step 1: suspects
+;; step 1: suspects, each with the failure kinds of the errors that involve it
 (defrule suspect-failed-body
   (phase (name suspects) (round 1))
-  (error (kind ?k&~high_conflict) (sensor ?s))
+  (body (sensor ?s) (index ?i) (type ?t) (status ~ok) (kinds $?k))
+  (exception-kinds (kinds $?all))
   =>
-  (assert (suspect (sensor ?s) (round 1))))
+  (assert (suspect (sensor ?s) (index ?i) (type ?t) (round 1) (kinds (kinds-of ?k ?all))
+                   (settled FALSE))))
 
 (defrule suspect-every-body-on-conflict
   (phase (name suspects) (round 1))
+  (failure-step (step fusion))
   (failure-kind (kind high_conflict))
-  (body (sensor ?s))
+  (body (sensor ?s) (index ?i) (type ?t) (kinds $?k))
   =>
-  (assert (suspect (sensor ?s) (round 1))))
+  (assert (suspect (sensor ?s) (index ?i) (type ?t) (round 1) (kinds ?k) (settled FALSE))))
 
 (defrule widen-suspects
   (phase (name suspects) (round ?r&:(> ?r 1)))
-  (body (sensor ?s))
+  (body (sensor ?s) (index ?i) (type ?t) (kinds $?k))
   (not (suspect (sensor ?s)))
+  (exception-kinds (kinds $?all))
   =>
-  (assert (suspect (sensor ?s) (round ?r))))
+  (assert (suspect (sensor ?s) (index ?i) (type ?t) (round ?r) (kinds (kinds-of ?k ?all))
+                   (settled FALSE))))
+
+;; what an earlier test found on a sensor that was not a suspect is its cause once it is one
+;; (suspects settled in body order, so a cause lists its sensors in that order)
+(defrule reuse-findings (declare (salience -50))
+  (phase (name suspects) (round ?r))
+  ?x <- (suspect (sensor ?s) (index ?i) (type ?t) (round ?r) (settled FALSE))
+  (not (suspect (round ?r) (settled FALSE) (index ?j&:(< ?j ?i))))
+  =>
+  (do-for-all-facts ((?f finding)) (eq ?f:sensor ?s)
+    (if (eq ?f:type environmental_change) then
+      (assert (explained (sensor ?s)))
+      (add-cause (str-cat "environmental_change:" ?f:precondition) environmental_change
+                 ?f:precondition nil nil ?s)
+     else
+      (add-cause (str-cat "sensor_malfunction:" ?s) sensor_malfunction nil ?s ?t ?s)))
+  (modify ?x (settled TRUE)))
 
 (defrule suspects-identified (declare (salience -100))
   ?ph <- (phase (name suspects))
@@ -143,32 +188,56 @@ RULES = """
   (modify ?c (count ?n))
   (modify ?ph (name test)))
 
-;; step 3: run the tests in order
+;; step 3: before every test the termination rule (salience 20), then the tests that need not
+;; or cannot run get their outcome at once (salience 10), then the next test runs
 (defrule stop-at-deadline (declare (salience 30))
   ?ph <- (phase (name test))
   (deadline-reached)
   =>
   (modify ?ph (name classified)))
 
+(defrule corroborator-self-test-failed (declare (salience 15))
+  (phase (name test))
+  (active-use (sensor ?u) (has_diagnostic FALSE) (selftest fail))
+  =>
+  (assert (unfit (sensor ?u)))
+  (assert (finding (test (str-cat "selftest:" ?u)) (type sensor_malfunction) (sensor ?u)
+                   (precondition nil))))
+
+(defrule corroborator-cannot-be-checked (declare (salience 15))
+  (phase (name test))
+  (active-use (precondition ?p) (has_diagnostic FALSE) (selftest ~pass&~fail))
+  =>
+  (assert (uncorroborated (precondition ?p))))
+
+(defrule corroborator-unfit (declare (salience 15))
+  (phase (name test))
+  (active-use (precondition ?p) (sensor ?u))
+  (unfit (sensor ?u))
+  =>
+  (assert (uncorroborated (precondition ?p))))
+
 (defrule skip-explained-diagnostic (declare (salience 10))
   (phase (name test))
-  ?c <- (cursor (index ?i))
   ?t <- (planned (index ?i) (name ?name) (kind diagnostic) (target ?s) (status pending) (round ?r))
   (explained (sensor ?s))
   =>
   (py-record ?i ?name diagnostic ?s ?r skipped)
-  (modify ?t (status skipped))
-  (modify ?c (index (+ ?i 1))))
+  (modify ?t (status skipped)))
 
 (defrule challenge-without-corroboration (declare (salience 10))
   (phase (name test))
-  ?c <- (cursor (index ?i))
   ?t <- (planned (index ?i) (name ?name) (kind environment) (target ?p) (status pending) (round ?r))
-  (active-use (precondition ?p) (sensor ?u))
-  (faulty (sensor ?u))
+  (uncorroborated (precondition ?p))
   =>
   (py-record ?i ?name environment ?p ?r inconclusive)
-  (modify ?t (status inconclusive))
+  (modify ?t (status inconclusive)))
+
+(defrule pass-decided-test (declare (salience 5))
+  (phase (name test))
+  ?c <- (cursor (index ?i))
+  (planned (index ?i) (status ~pending))
+  =>
   (modify ?c (index (+ ?i 1))))
 
 (defrule run-next-test
@@ -177,29 +246,43 @@ RULES = """
   ?t <- (planned (index ?i) (name ?name) (kind ?kind) (target ?target) (status pending) (round ?r))
   (not (deadline-reached))
   =>
-  (bind ?result (py-run-test ?i ?name ?kind ?target ?r))
+  (bind ?result (py-run-test ?i ?kind ?target))
   (bind ?outcome (nth$ 1 ?result))
   (modify ?c (index (+ ?i 1)))
   (if (eq ?outcome deadline) then
+    (py-record ?i ?name ?kind ?target ?r skipped)
     (modify ?t (status skipped))
     (assert (deadline-reached))
    else
-    (modify ?t (status ?outcome)))
-  (if (eq ?kind environment) then
-    (if (eq ?outcome confirmed) then
-      (assert (environment-changed (precondition ?target)))
-      (foreach ?s (rest$ ?result) (assert (explained (sensor ?s))))
-      (assert (cause (key (str-cat "environmental_change:" ?target)) (type environmental_change)
-                     (precondition ?target) (sensor nil) (sensor_type nil)
-                     (sensors (rest$ ?result)))))
-   else
-    (if (eq ?outcome confirmed) then
-      (assert (faulty (sensor ?target)))
-      (assert (cause (key (str-cat "sensor_malfunction:" ?target)) (type sensor_malfunction)
-                     (precondition nil) (sensor ?target) (sensor_type (nth$ 2 ?result))
-                     (sensors ?target))))
-    (if (or (eq ?outcome error) (eq ?outcome timeout)) then
-      (assert (faulty (sensor ?target))))))
+    ;; the sensors it found violating or malfunctioning: suspects are implicated, the others
+    ;; are findings (a challenge that implicates no suspect denies the hypothesis)
+    (bind ?implicated (create$))
+    (bind ?found (create$))
+    (foreach ?s (rest$ ?result)
+      (if (suspectp ?s) then (bind ?implicated (create$ ?implicated ?s))
+       else (bind ?found (create$ ?found ?s))))
+    (if (and (eq ?kind environment) (> (length$ ?found) 0) (= (length$ ?implicated) 0)) then
+      (bind ?outcome denied))
+    (py-ran ?i ?name ?kind ?target ?r ?outcome (length$ ?implicated) ?implicated ?found)
+    (modify ?t (status ?outcome))
+    (if (eq ?kind environment) then
+      (foreach ?s ?found
+        (assert (finding (test ?name) (type environmental_change) (sensor ?s)
+                         (precondition ?target))))
+      (if (> (length$ ?implicated) 0) then
+        (foreach ?s ?implicated (assert (explained (sensor ?s))))
+        (add-cause (str-cat "environmental_change:" ?target) environmental_change ?target nil
+                   nil ?implicated))
+     else
+      (if (member$ ?outcome (create$ confirmed error timeout)) then
+        (assert (unfit (sensor ?target))))
+      (if (> (length$ ?implicated) 0) then
+        (do-for-fact ((?x suspect)) (eq ?x:sensor ?target)
+          (add-cause (str-cat "sensor_malfunction:" ?target) sensor_malfunction nil ?target
+                     ?x:type ?target)))
+      (foreach ?s ?found
+        (assert (finding (test ?name) (type sensor_malfunction) (sensor ?s)
+                         (precondition nil)))))))
 
 (defrule stop-when-every-test-ran (declare (salience -10))
   ?ph <- (phase (name test))
@@ -254,7 +337,7 @@ RULES = """
 STOP_EXPLAINED = """
 (defrule stop-when-changes-explain-every-suspect (declare (salience 20))
   ?ph <- (phase (name test))
-  (exists (environment-changed))
+  (exists (cause (type environmental_change)))
   (forall (suspect (sensor ?s)) (explained (sensor ?s)))
   =>
   (modify ?ph (name classified)))
@@ -263,7 +346,7 @@ STOP_EXPLAINED = """
 STOP_PAPER = """
 (defrule stop-at-first-environmental-change (declare (salience 20))
   ?ph <- (phase (name test))
-  (exists (environment-changed))
+  (exists (cause (type environmental_change)))
   =>
   (modify ?ph (name classified)))
 """
@@ -284,8 +367,7 @@ def kb_rules(kb: KnowledgeBase) -> list[str]:
                 out.append(f"""
 (defrule hypothesize-environmental-change-on-{kind}
   (phase (name generate) (round ?r))
-  (failure-kind (kind {kind}))
-  (suspect (sensor ?s) (round ?r))
+  (suspect (sensor ?s) (round ?r) (kinds $? {kind} $?))
   (dependency (sensor ?s) (precondition ?p))
   (precondition-order (precondition ?p) (index ?i))
   =>
@@ -295,8 +377,7 @@ def kb_rules(kb: KnowledgeBase) -> list[str]:
                 out.append(f"""
 (defrule hypothesize-sensor-malfunction-on-{kind}
   (phase (name generate) (round ?r))
-  (failure-kind (kind {kind}))
-  (suspect (sensor ?s) (round ?r))
+  (suspect (sensor ?s) (round ?r) (kinds $? {kind} $?))
   (body (sensor ?s) (index ?i) (has_diagnostic TRUE))
   =>
   (assert (hypothesis (name (str-cat "diagnostic:" ?s)) (kind diagnostic) (target ?s)
@@ -320,11 +401,12 @@ def kb_rules(kb: KnowledgeBase) -> list[str]:
 
 
 class _Run:
-    """The Python side of one classification: the tests' records, the sensor-module calls."""
+    """The Python side of one classification: the sensor-module calls and the tests' records."""
 
     def __init__(self, ctx: Context, world: World, deadline_at: float, call_: Caller) -> None:
         self.ctx, self.world, self.deadline_at, self.call = ctx, world, deadline_at, call_
         self.tests: list[Test] = []
+        self.ran: dict[int, Done] = {}
         self.deadline = False
 
     def _sensors(self, kind: str, target: str) -> tuple[str, ...]:
@@ -332,22 +414,28 @@ class _Run:
 
     def record(self, index: int, name: str, kind: str, target: str, round_: int,
                outcome: str) -> None:
+        """A test that did not run (blocked, stopped, past the deadline)."""
         kind, target = str(kind), str(target)
         self.tests.append(Test(index, name, kind, target, self._sensors(kind, target),
                                str(outcome), (), (), round_, 0.0))
 
-    def run_test(self, index: int, name: str, kind: str, target: str, round_: int) -> list[Any]:
+    def run_test(self, index: int, kind: str, target: str) -> list[Any]:
+        """Call the test's sensor module: its outcome and the sensors it names, for the rules."""
         kind, target = str(kind), str(target)
         done = run_test(self.ctx, self.world, self.deadline_at, self.call, kind, target)
         if done is None:
             self.deadline = True
-            self.record(index, name, kind, target, round_, "skipped")
             return [clips.Symbol("deadline")]
-        self.tests.append(Test(index, name, kind, target, done.sensors, done.outcome,
-                               done.implicated, done.inconclusive, round_, done.elapsed_ms))
-        if kind == "environment":
-            return [clips.Symbol(done.outcome), *map(clips.Symbol, done.implicated)]
-        return [clips.Symbol(done.outcome), clips.Symbol(self.ctx.kb.sensors[target].type)]
+        self.ran[index] = done
+        return [clips.Symbol(done.outcome), *map(clips.Symbol, done.named)]
+
+    def ran_test(self, index: int, name: str, kind: str, target: str, round_: int,
+                 outcome: str, implicated: tuple[Any, ...], found: tuple[Any, ...]) -> None:
+        """The record of a test that ran, with the outcome the rules concluded."""
+        done = self.ran.pop(index)
+        self.tests.append(Test(index, name, str(kind), str(target), done.sensors, str(outcome),
+                               tuple(map(str, implicated)), done.inconclusive, round_,
+                               done.elapsed_ms, done.reason, tuple(map(str, found))))
 
 
 class ClipsClassifier:
@@ -377,15 +465,17 @@ class ClipsClassifier:
         self.env = clips.Environment()
         self.env.define_function(self._py_record, "py-record")
         self.env.define_function(self._py_run_test, "py-run-test")
+        self.env.define_function(self._py_ran, "py-ran")
         for construct in (TEMPLATES, FUNCTIONS):
             for part in _constructs(construct):
                 self.env.build(part)
         for part in _constructs(RULES) + _constructs(
-                STOP_PAPER if self.kb.termination == "paper" else STOP_EXPLAINED) + kb_rules(self.kb):
+                STOP_PAPER if _stops_at(self.kb) == "paper" else STOP_EXPLAINED) + kb_rules(self.kb):
             self.env.build(part)
         self._templates = {t: self.env.find_template(t) for t in (
-            "cause", "chosen", "suspect", "phase", "cursor", "failure-kind", "error", "body",
-            "precondition-order", "dependency", "active-use", "past-test")}
+            "cause", "chosen", "suspect", "phase", "cursor", "failure-step", "failure-kind",
+            "exception-kinds", "body", "precondition-order", "dependency", "active-use",
+            "past-test", "finding")}
 
     def _retire(self) -> None:
         """Drop the old environment.  CLIPS reports the leaked facts on standard output when an
@@ -408,27 +498,37 @@ class ClipsClassifier:
         assert self._run is not None
         self._run.record(index, name, kind, target, round_, outcome)
 
-    def _py_run_test(self, index: int, name: str, kind: str, target: str, round_: int) -> list[Any]:
+    def _py_run_test(self, index: int, kind: str, target: str) -> list[Any]:
         assert self._run is not None
-        return self._run.run_test(index, name, kind, target, round_)
+        return self._run.run_test(index, kind, target)
 
-    def assert_facts(self, ctx: Context, failure: FailureReport,
-                     history: tuple[tuple[str, str], ...]) -> None:
+    def _py_ran(self, index: int, name: str, kind: str, target: str, round_: int, outcome: str,
+                count: int, *sensors: Any) -> None:
+        """CLIPS passes the implicated and found sensors as one flat list, the first ``count``
+        of them implicated."""
+        assert self._run is not None
+        self._run.ran_test(index, name, kind, target, round_, outcome, sensors[:count],
+                           sensors[count:])
+
+    def assert_facts(self, ctx: Context, failure: FailureReport, history: History,
+                     world: World) -> None:
         """The EHKS as facts (``Template.assert_fact``: parsing an assert string through clipspy's
         routers costs about 60 µs a fact, this about 8)."""
         t = self._templates
         sym = clips.Symbol
         yes, no = sym("TRUE"), sym("FALSE")
+        kb = ctx.kb
         t["phase"].assert_fact(name=sym("suspects"), round=1)
         t["cursor"].assert_fact(index=0, count=0)
-        for error in failure.errors:
-            t["failure-kind"].assert_fact(kind=sym(error.kind))
-            if error.kind != "high_conflict":
-                for s in error.sensors:
-                    t["error"].assert_fact(kind=sym(error.kind), sensor=sym(_sym(s)))
+        t["failure-step"].assert_fact(step=sym(failure.step))
+        t["exception-kinds"].assert_fact(kinds=[sym(k) for k in failure.kinds])
+        for kind in failure.kinds:
+            t["failure-kind"].assert_fact(kind=sym(kind))
+        status, kinds = body_states(failure, ctx)
         for i, s in enumerate(ctx.sensors):
-            t["body"].assert_fact(sensor=sym(_sym(s)), index=i,
-                                  has_diagnostic=yes if s in ctx.diagnosable else no)
+            t["body"].assert_fact(sensor=sym(_sym(s)), index=i, type=sym(_sym(kb.sensors[s].type)),
+                                  has_diagnostic=yes if s in ctx.diagnosable else no,
+                                  status=sym(status[s]), kinds=[sym(k) for k in kinds[s]])
         for i, pre in enumerate(ctx.preconditions):
             pid = sym(_sym(pre.id))
             t["precondition-order"].assert_fact(precondition=pid, index=i)
@@ -436,13 +536,23 @@ class ClipsClassifier:
                 if s in ctx.in_plan:
                     t["dependency"].assert_fact(sensor=sym(s), precondition=pid)
             for j, u in enumerate(pre.uses):
+                selftest = world.selftest.get(u, "") if kb.sensors[u].selftest else ""
                 t["active-use"].assert_fact(precondition=pid, sensor=sym(_sym(u)), index=j,
-                                            has_diagnostic=yes if u in ctx.diagnosable else no)
-        for name, _ in history:
+                                            has_diagnostic=yes if u in ctx.diagnosable else no,
+                                            selftest=sym(_sym(selftest) if selftest else "none"))
+        for name, _, found in history:
             t["past-test"].assert_fact(name=name)
+            kind, _, target = name.partition(":")
+            for s in found:
+                if kind == "challenge":
+                    t["finding"].assert_fact(test=name, type=sym("environmental_change"),
+                                             sensor=sym(s), precondition=sym(target))
+                else:
+                    t["finding"].assert_fact(test=name, type=sym("sensor_malfunction"),
+                                             sensor=sym(s), precondition=sym("nil"))
 
     def __call__(self, kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
-                 history: tuple[tuple[str, str], ...], world: World, deadline_at: float,
+                 history: History, world: World, deadline_at: float,
                  call_: Caller = inline_call) -> Classification:
         assert kb is self.kb or kb == self.kb
         ctx = Context(kb, plan)
@@ -450,7 +560,7 @@ class ClipsClassifier:
         self.calls += 1
         env = self.env
         env.reset()
-        self.assert_facts(ctx, failure, history)
+        self.assert_facts(ctx, failure, history, world)
         env.run()
         self._run = None
 
@@ -477,6 +587,11 @@ class ClipsClassifier:
                                    c.key))
         return Classification(tuple(s for r in rounds for s in r), rounds, tests, tuple(causes),
                               run.deadline)
+
+
+def _stops_at(kb: KnowledgeBase) -> str:
+    """The termination rule in force (the method's, for an sfxeh that has the method setting)."""
+    return str(getattr(kb, "stops_at", kb.termination))
 
 
 def _constructs(text: str) -> list[str]:

@@ -45,6 +45,7 @@ TYPES = ("tA", "tB", "tC", "tD")
 DIAGNOSED = ("tA", "tB", "tC")
 GROUP = 5
 HELPERS = (("h0", "tA"), ("h1", "tD"))
+SELFTESTED = "h1"  # the helper with no diagnostic for its type: its self-test outcome checks it
 
 SLOW_BUDGET = 0.01
 
@@ -148,6 +149,7 @@ def generate(n: int, parent: Path) -> Path:
     sensors[2]["budget"] = SLOW_BUDGET  # the one test that can time out ("slow")
     sensors[1]["backups"] = ["h1", "h0"]  # replace: h1 cannot be diagnosed, h0 can
     sensors += [{"id": h, "type": t, "observes": "aux", "data": "none"} for h, t in HELPERS]
+    sensors[-1]["selftest"] = True  # h1 has no diagnostic: its on-board self-test checks it
 
     preconditions = []
     for g in range(0, (n + GROUP - 1) // GROUP):
@@ -243,6 +245,7 @@ def timed_cases(kb: KnowledgeBase) -> dict[str, Case]:
     base = {s: GOOD for s in ids}
 
     def case(kind: str, beliefs: dict[str, Belief], tokens: dict[str, list[str]]) -> Case:
+        tokens = {**tokens, SELFTESTED: ["pass"]}
         return Case(f"{kb.name}/{kind}", kind, plan, MappingProxyType(beliefs), _world(tokens))
 
     return {
@@ -305,9 +308,13 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
                 add(s, rng.choice(("fail", f"violates:{group}", f"violates:{ambient}", "error")))
         if "s002" in ids and rng.random() < 0.1:
             add("s002", "slow")
-        for h in helpers:
-            if rng.random() < 0.15:
-                add(h, rng.choice(("fail", "error", "unsure")))
+        if rng.random() < 0.15:
+            add(HELPERS[0][0], rng.choice(("fail", "error", "unsure")))
+        selftest = rng.random()  # h1's on-board self-test: mostly passed, else failed or silent
+        if selftest < 0.8:
+            add(SELFTESTED, "pass")
+        elif selftest < 0.9:
+            add(SELFTESTED, "fail")
         for h in helpers:  # evidence at hand for a backup (s001's), now and then
             if rng.random() < 0.5:
                 beliefs[h] = GOOD

@@ -74,6 +74,10 @@ try:
     from sfxeh.handler import with_choice
 except ImportError:  # an sfxeh from before ``choose:`` in recovery.yaml
     with_choice = None  # type: ignore[assignment]
+try:
+    from sfxeh.handler import with_method
+except ImportError:  # an sfxeh from before the method setting
+    with_method = None  # type: ignore[assignment]
 from sfxeh.knowledge import KnowledgeBase, load_knowledge  # noqa: E402
 from sfxeh.resources import builtin_root  # noqa: E402
 from sfxeh.scenario import load_scenario  # noqa: E402
@@ -247,12 +251,12 @@ def agree(runner: Runner, case: Any, where: str, inline_too: bool = False) -> tu
 
 
 def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_per_size: dict[int, int],
-              seed: int) -> dict[str, Any]:
+              seed: int, per_kind: bool = False) -> dict[str, Any]:
     checked: dict[str, int] = {}
     statuses: dict[str, int] = {}
     features = {"rounds>1": 0, "classification round 2": 0, "new_plan": 0, "alert_planner": 0,
                 "prune": 0, "skipped": 0, "inconclusive": 0, "error": 0, "timeout": 0,
-                "confirmed": 0, "denied": 0}
+                "confirmed": 0, "denied": 0, "finding": 0, "cause from a finding": 0}
 
     def note(s: tuple) -> None:
         statuses[s[0]] = statuses.get(s[0], 0) + 1
@@ -260,9 +264,14 @@ def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_pe
         for rd in s[2]:
             features["classification round 2"] += len(rd[2]) > 1
             features[rd[5]] = features.get(rd[5], 0) + 1
+            implicated = {x for t in rd[3] for x in t[6]}
             for t in rd[3]:
                 if t[5] in features:
                     features[t[5]] += 1
+                features["finding"] += bool(t[9])
+            # a cause on a sensor no test of this classification implicated: a finding reused
+            features["cause from a finding"] += sum(
+                1 for c in rd[4] if any(x not in implicated for x in c[2]))
 
     for sc in scenarios:  # some scenarios have a test that hangs: give up on it at its budget
         runner = Runner(sc.kb, baseline.threaded_call)
@@ -270,21 +279,24 @@ def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_pe
                    "scenario"))
         checked["shipped scenarios"] = checked.get("shipped scenarios", 0) + 1
     rng = random.Random(seed)
-    variants = [("explain_suspects", None), ("paper", None)]
+    variants: list[tuple[str, Callable[[KnowledgeBase], KnowledgeBase]]] = [
+        ("explain_suspects", lambda kb: with_termination(kb, "explain_suspects")),
+        ("paper", lambda kb: with_termination(kb, "paper"))]
     if with_choice is not None:
-        variants.append(("explain_suspects", "first"))
+        variants.append(("explain_suspects, choose first", lambda kb: with_choice(kb, "first")))
+    if with_method is not None:
+        variants.append(("method paper", lambda kb: with_method(kb, "paper")))
+    if per_kind:
+        variants.append(("hypotheses per kind", kbgen.with_per_kind_hypotheses))
     for suite in suites:
-        for termination, choice in variants:
-            kb = with_termination(suite.kb, termination)
-            if choice is not None:
-                kb = with_choice(kb, choice)
+        for number, (label, variant) in enumerate(variants):
+            kb = variant(suite.kb)
             runner = Runner(kb)
             count = random_per_size.get(suite.bodies, 0)
-            count = count if (termination, choice) == variants[0] else count // 4
+            count = count if number == 0 else count // 4
             timed = list(suite.cases.values())
             cases = timed + kbgen.random_cases(kb, rng, count)
             for case in cases:
-                label = termination + (f", choose {choice}" if choice else "")
                 note(agree(runner, case, f"{suite.label} ({label})", case in timed))
             checked[f"{suite.label}, {label}"] = len(cases)
     runner = Runner(paper.kb)
@@ -1091,6 +1103,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--skip", nargs="*", default=(),
                         choices=("agreement", "latency", "build", "experta", "profile", "soak"),
                         help="sections to leave out")
+    parser.add_argument("--per-kind-hypotheses", action="store_true",
+                        help="also check the generated knowledge bases with a partial causal model "
+                             "that differs by failure kind (kbgen.with_per_kind_hypotheses)")
     parser.add_argument("--revision", help="the git revision --sfxeh was exported from (run_all)")
     parser.add_argument("--traces-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--soak-only", action="store_true", help=argparse.SUPPRESS)
@@ -1131,7 +1146,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         log("agreement: sfxeh, baseline, CLIPS ...")
         per_size = {10: 60, 30: 40, 100: 12, 300: 4} if quick else \
             {10: 300, 30: 200, 100: 40, 300: 8}
-        results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed)
+        results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed,
+                                         args.per_kind_hypotheses)
         log(f"  {results['agreement']['total']} cases agree: {results['agreement']['cases']}"
             f" ({time.perf_counter() - started:.0f} s)")
         save()

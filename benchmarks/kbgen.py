@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import random
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
@@ -211,6 +211,19 @@ def generate(n: int, parent: Path) -> Path:
     return root
 
 
+#: A partial causal model that differs by failure kind (the generated one lists both causes for
+#: every kind): missing data suspects a malfunction only, high uncertainty either cause, high
+#: conflict an environmental change only, so a suspect's hypotheses depend on its own kinds.
+PER_KIND_HYPOTHESES = {"missing_data": ("sensor_malfunction",),
+                       "high_uncertainty": ("environmental_change", "sensor_malfunction"),
+                       "high_conflict": ("environmental_change",)}
+
+
+def with_per_kind_hypotheses(kb: KnowledgeBase) -> KnowledgeBase:
+    """The same knowledge base with ``PER_KIND_HYPOTHESES`` as its partial causal model."""
+    return replace(kb, hypotheses=MappingProxyType(dict(PER_KIND_HYPOTHESES)))
+
+
 @dataclass(frozen=True)
 class Case:
     """One exception to handle: the plan in force, the beliefs at hand, the world."""
@@ -327,4 +340,5 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
     return out
 
 
-__all__ = ["Case", "generate", "random_cases", "timed_cases"]
+__all__ = ["Case", "PER_KIND_HYPOTHESES", "generate", "random_cases", "timed_cases",
+           "with_per_kind_hypotheses"]

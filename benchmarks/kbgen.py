@@ -46,6 +46,9 @@ DIAGNOSED = ("tA", "tB", "tC")
 GROUP = 5
 HELPERS = (("h0", "tA"), ("h1", "tD"))
 SELFTESTED = "h1"  # the helper with no diagnostic for its type: its self-test outcome checks it
+#: a set of like sensors (same type, same description), in plan ``like`` only
+LIKE = ("l0", "l1")
+LIKE_TYPE = "tA"
 
 SLOW_BUDGET = 0.01
 
@@ -126,6 +129,13 @@ def preconditions_of(index: int) -> tuple[str, str]:
     return group_of(index), f"amb_{sensor_type(index)}"
 
 
+def preconditions_of_sensor(sensor: str) -> tuple[str, str]:
+    """The group and ambient pre-conditions a plan sensor depends on."""
+    if sensor in LIKE:
+        return "g_like", f"amb_{LIKE_TYPE}"
+    return preconditions_of(int(sensor[1:]))
+
+
 def _graph(percept: str, indices: list[int]) -> dict[str, list[str]]:
     graph: dict[str, list[str]] = {percept: [f"d{i:03d}" for i in indices]}
     for i in indices:
@@ -150,6 +160,9 @@ def generate(n: int, parent: Path) -> Path:
     sensors[1]["backups"] = ["h1", "h0"]  # replace: h1 cannot be diagnosed, h0 can
     sensors += [{"id": h, "type": t, "observes": "aux", "data": "none"} for h, t in HELPERS]
     sensors[-1]["selftest"] = True  # h1 has no diagnostic: its on-board self-test checks it
+    descriptions["dlike"] = {"label": "Seen by a set of like sensors"}
+    sensors += [{"id": s, "type": LIKE_TYPE, "observes": "dlike", "data": "none", "group": "like"}
+                for s in LIKE]
 
     preconditions = []
     for g in range(0, (n + GROUP - 1) // GROUP):
@@ -159,8 +172,13 @@ def generate(n: int, parent: Path) -> Path:
             "id": f"g{g:03d}", "attribute": f"condition shared by group {g}",
             "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
             "uses": uses, "params": {"precondition": f"g{g:03d}"}})
+    preconditions.append({
+        "id": "g_like", "attribute": "condition shared by the like sensors",
+        "expected": {s: {"min": 1} for s in LIKE}, "challenge": "instant:challenge",
+        "uses": [], "params": {"precondition": "g_like"}})
     for t in TYPES:
         members = [s for i, s in enumerate(ids) if sensor_type(i) == t]
+        members += list(LIKE) if t == LIKE_TYPE else []
         preconditions.append({
             "id": f"amb_{t}", "attribute": f"ambient condition for type {t}",
             "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
@@ -183,6 +201,9 @@ def generate(n: int, parent: Path) -> Path:
     no_tc = [i for i in everything if sensor_type(i) != "tC"]
     half = everything[: max(3, n // 2)]
     core = everything[:3]
+    like_graph = _graph("target", everything)  # every body, and one of two like sensors
+    like_graph["target"].append("dlike")
+    like_graph["dlike"] = list(LIKE)
     plans = [
         {"id": "all", "activation": {"sensors": [ids[i] for i in everything]},
          "graph": _graph("target", everything)},
@@ -193,6 +214,8 @@ def generate(n: int, parent: Path) -> Path:
          "graph": _graph("target", half)},
         {"id": "core", "activation": {"sensors": [ids[i] for i in core]},
          "graph": _graph("target", core)},
+        {"id": "like", "activation": {"sensors": [ids[i] for i in everything] + list(LIKE)},
+         "graph": like_graph},
     ]
     strategy = {"percept": "target", "label": "Generated target", "initial": "all",
                 "thresholds": {"missing_data": 1.0, "high_uncertainty": 0.7, "high_conflict": 0.5},
@@ -280,14 +303,16 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
     planner alerts.
     """
     out = []
-    plan_ids = ("all", "all", "all", "half", "no_tC")
+    plan_ids = ("all", "all", "all", "half", "no_tC", "like")
     helpers = [h for h, _ in HELPERS]
     for k in range(count):
         plan = kb.strategy.plan(rng.choice(plan_ids))
         ids = list(plan.sensors)
-        index = {s: int(s[1:]) for s in ids}
         kind = rng.choice(("missing_data", "high_uncertainty", "high_conflict", "mixed"))
         culprits = rng.sample(ids, min(len(ids) - 1, rng.choice((1, 1, 2, 3))))
+        if plan.id == "like" and rng.random() < 0.7:  # mostly one of the like sensors, too
+            like = rng.choice(LIKE)
+            culprits = [like] + [s for s in culprits if s != like]
         beliefs = {s: GOOD for s in ids}
         for j, s in enumerate(culprits):
             if kind == "high_conflict":
@@ -302,7 +327,7 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
             tokens.setdefault(sensor, []).append(token)
 
         for s in culprits:
-            group, ambient = preconditions_of(index[s])
+            group, ambient = preconditions_of_sensor(s)
             truth = rng.choice(("fail", "fail", "violates", "violates", "violates_amb", "error",
                                 "unsure", "raise", "unclear", "chalerr", "nobody", "none"))
             if truth in ("fail", "error", "unsure", "raise"):
@@ -317,7 +342,7 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
                 add(s, rng.choice(("fail", f"violates:{group}")))
         for s in ids:
             if s not in culprits and rng.random() < 0.03:
-                group, ambient = preconditions_of(index[s])
+                group, ambient = preconditions_of_sensor(s)
                 add(s, rng.choice(("fail", f"violates:{group}", f"violates:{ambient}", "error")))
         if "s002" in ids and rng.random() < 0.1:
             add("s002", "slow")

@@ -165,6 +165,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._findings: list[FindingRecord] = []
         self._widened: list[str] = []
         self._reused: list[str] = []
+        self._reused_findings: set[str] = set()   # tests whose finding became a cause
+        self._explained_findings: list[FindingRecord] = []   # findings that became causes
         # Findings of earlier handling rounds (the EHKS history), by sensor.
         for entry in (ehks.history if ehks else ()):
             for sensor in entry.found:
@@ -203,6 +205,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 else "malfunctioning")
         self._reused.append(f"{finding.test} found {finding.sensor} {what} {when}, when it was "
                             "not a suspect: that finding is its cause now, not run again")
+        self._reused_findings.add(finding.test)
+        self._explained_findings.append(finding)
         if finding.type == "environmental_change":
             assert finding.precondition is not None
             self.declare(F.Explained(sensor=finding.sensor))
@@ -416,16 +420,17 @@ class SuspectRules:
 class OrderingRules:
     """Step 2, the order: environmental challenges first, diagnostics gate active sensors."""
 
-    @Rule(F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank),
+    @Rule(F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank, round=MATCH.r),
           F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u, index=MATCH.j, has_diagnostic=True),
           salience=_GENERATE)
-    def diagnose_corroborating_sensor(self: _Base, p: str, rank: tuple, u: str, j: int) -> None:
+    def diagnose_corroborating_sensor(self: _Base, p: str, rank: tuple, r: int, u: str,
+                                      j: int) -> None:
         """A sensor used actively to test a hypothesis must pass its own diagnostic first."""
         self._note("diagnose_corroborating_sensor")
         self.declare(F.Hypothesis(
             name=f"diagnostic:{u}", kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
             why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
-            gates=f"challenge:{p}"))
+            gates=f"challenge:{p}", round=r))
 
     @Rule(F.Round(number=MATCH.r), salience=_ORDER)
     def number_tests(self: _Base, r: int) -> None:
@@ -444,7 +449,8 @@ class OrderingRules:
         reused: dict[str, tuple[int, str]] = {}
         for fact in hypotheses:
             if fact["name"] in listed:
-                reused[fact["name"]] = listed[fact["name"]]
+                if fact["round"] == r:  # generated for this round's suspects, already listed
+                    reused[fact["name"]] = listed[fact["name"]]
                 continue
             seen = best.get(fact["name"])
             if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
@@ -452,8 +458,8 @@ class OrderingRules:
         if r > 1 or any(when == 0 for when, _ in reused.values()):
             outcomes = {t.name: t.outcome for t in self._tests}
             for name, (when, outcome) in sorted(reused.items()):
-                if when == r:
-                    continue
+                if when == r or name in self._reused_findings:
+                    continue  # a reused finding has its own line
                 where = ("it ran in an earlier handling round" if when == 0
                          else "it was listed before the return to step 1")
                 self._reused.append(f"{name} not run again: {where} "
@@ -675,7 +681,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                     for p in suspect["unchallenged"]:
                         self.declare(F.Hypothesis(
                             name=f"challenge:{p}", kind="environment", target=p,
-                            rank=(0, order[p], 1),
+                            rank=(0, order[p], 1), round=suspect["round"],
                             why=f"{kind}: suspects depend on pre-condition {p}; environmental "
                                 "challenges are tested first"))
 
@@ -690,6 +696,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                     if kind in suspect["kinds"]:
                         self.declare(F.Hypothesis(
                             name=f"diagnostic:{s}", kind="diagnostic", target=s, rank=(1, i),
+                            round=suspect["round"],
                             why=f"{kind}: {s} is a suspect; its diagnostic follows the "
                                 "environmental challenges"))
 
@@ -809,9 +816,12 @@ class Classifier:
                                                   first_test.get(f"diagnostic:{c.sensors[0]}" if c.sensors else "", 10**9)),
                                    c.key))
         confirmed = tuple(t.name for t in tests if t.outcome == "confirmed" and t.implicated)
+        confirmed += tuple(sorted(n for n in engine._reused_findings if n not in confirmed))
         return Classification(suspects, rounds, hypotheses, tests, confirmed, tuple(causes),
                               engine._deadline_reached, tuple(engine._fired),
-                              tuple(engine._findings), tuple(engine._widened),
+                              tuple(f for f in engine._findings
+                                    if f not in engine._explained_findings),
+                              tuple(engine._widened),
                               tuple(engine._reused))
 
 

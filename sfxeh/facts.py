@@ -114,6 +114,7 @@ class Hypothesis(Fact):
     rank = Field(tuple, mandatory=True)
     why = Field(str, mandatory=True)
     gates = Field(str, default="")             # the challenge this diagnostic must pass before
+    round = Field(int, mandatory=True)         # the generate-and-test round that generated it
 
 
 class Planned(Fact):

@@ -324,7 +324,8 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     assert first.suspect_rounds[0] == ("color_camera",)
     assert challenge.outcome == "denied" and challenge.implicated == ()
     assert challenge.found == ("bw_camera",) and "finding" in challenge.reason
-    assert [(f.sensor, f.precondition) for f in first.findings] == [("bw_camera", "light_intensity")]
+    # the finding became the b&w camera's cause after the return to step 1: no longer a finding
+    assert first.findings == ()
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
     assert any("that finding is its cause now" in r and "bw_camera" in r for r in first.reused)
     assert first.widened and "return to step 1" in first.widened[0]

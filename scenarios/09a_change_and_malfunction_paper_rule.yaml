@@ -6,8 +6,8 @@ description: >
   the repaired plan fails again and a second round of exception handling finds the malfunction.
   Scenario 09b finds both causes in one round.
 knowledge: hallway_door
-termination: paper        # stop at the first confirmed environmental change
-choose: first             # the first applicable scheme, no prediction
+method: paper             # the paper's SFX-EH: stop at the first confirmed environmental change,
+                          # each cause's first scheme as written, no prediction
 plan: door
 beliefs:
   ultrasonics: [0.0, 1.0, 0.0]

@@ -465,10 +465,19 @@ def test_save_refuses_a_repaired_plan_no_scenario_can_name(tmp_path: Path) -> No
 
 
 def test_save_keeps_a_non_default_termination_rule(tmp_path: Path) -> None:
-    session = Session.open(scenario=SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    session = Session.open(scenario=SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml")
     shell, _, _ = drive(["" for _ in session.entries()], session)
     shell.session.save(tmp_path / "s.yaml")
     assert "termination: paper" in (tmp_path / "s.yaml").read_text()
+    same_outcome(shell.session.last.data, replay(tmp_path / "s.yaml"))  # type: ignore[union-attr]
+
+
+def test_save_keeps_a_non_default_method(tmp_path: Path) -> None:
+    session = Session.open(scenario=SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    shell, _, _ = drive(["" for _ in session.entries()], session)
+    shell.session.save(tmp_path / "s.yaml")
+    text = (tmp_path / "s.yaml").read_text()
+    assert "method: paper" in text and "termination:" not in text
     same_outcome(shell.session.last.data, replay(tmp_path / "s.yaml"))  # type: ignore[union-attr]
 
 

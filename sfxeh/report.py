@@ -88,6 +88,9 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             "plan_before": _plan_json(r.plan_before),
             "plan_after": _plan_json(r.plan_after) if r.plan_after else None,
             "reason": r.reason, "steps": list(r.steps),
+            # The plans the sensing strategy passed over before the one it selected, and why.
+            "refused": [{"plan": pid, "why": why}
+                        for pid, why in (r.selection.refused if r.selection else ())],
             "candidates": [c.as_dict() for c in r.candidates],
         },
         "ehks": rnd.ehks.as_dict(),
@@ -274,6 +277,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
                 lines.append(f"   {mark} {schemes} - {belief}; {_why_alone(cand)}")
         for step in rec["steps"]:
             lines.append(f"  - {step}")
+        for refused in rec.get("refused") or ():
+            lines.append(f"    plan {refused['plan']} refused: {refused['why']}")
         after = rec["plan_after"]
         if after:
             lines.append(f"  plan after:  {after['id']}: "

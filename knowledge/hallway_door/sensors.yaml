@@ -42,7 +42,7 @@ sensors:
     data: ranges
     group: sonar_arcs
     extractor: {function: ultrasonics:cornerness, params: {span: [-90.5, -0.5]}}
-  # Backups: not in any plan of the strategy, attached by the replace scheme.
+  # Backups, attached by the replace scheme (the infrared camera is also the plan door_infrared).
   - id: ir_camera
     type: ir_camera
     label: Infrared Camera

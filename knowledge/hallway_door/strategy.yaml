@@ -47,3 +47,10 @@ plans:
     graph:
       hallway_door: [cornerness]
       cornerness: [ultrasonics]
+  # With the lights out: the infrared camera sees the door frame's edges regardless of the light.
+  - id: door_infrared
+    activation:
+      sensors: [ir_camera]
+    graph:
+      hallway_door: [vertical_edges]
+      vertical_edges: [ir_camera]

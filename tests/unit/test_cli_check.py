@@ -32,7 +32,7 @@ def test_shipped_knowledge_base_by_name_is_valid():
     result = check("hallway_door")
     assert result.exit_code == EXIT_OK, result.output
     assert result.stdout.splitlines() == [
-        f"{HALLWAY}: valid: 7 sensors, 2 pre-conditions, 5 plans, 4 recovery cases; 0 warnings"]
+        f"{HALLWAY}: valid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases; 0 warnings"]
 
 
 def test_knowledge_base_by_path_is_valid(kb):
@@ -79,7 +79,7 @@ def test_warnings_alone_exit_0(kb):
     lines = result.stdout.splitlines()
     assert len(lines) == 2
     assert lines[0].startswith(f"warning: {kb / 'strategy.yaml'}:{line}: plan 'door_sonar_edges' ")
-    assert lines[1] == f"{kb}: valid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases; " \
+    assert lines[1] == f"{kb}: valid: 7 sensors, 2 pre-conditions, 7 plans, 4 recovery cases; " \
         "1 warning"
 
 

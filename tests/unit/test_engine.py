@@ -302,3 +302,20 @@ def test_a_dead_corroborating_laser_leaves_the_echo_change_uncorroborated() -> N
     causes = {c.type for rnd in result.rounds for c in rnd.classification.causes}
     assert "environmental_change" not in causes
     assert result.status == "planner_alerted"
+
+
+def test_a_failed_on_board_self_test_alone_confirms_a_malfunction(tmp_path: Path) -> None:
+    """Scenario 28, and the same with the self-test passing: without scans the diagnostic then
+    has no evidence at all (an error, never a malfunction), so nothing is confirmed."""
+    failed = load_scenario(SCENARIOS / "28_selftest_fails.yaml").run()
+    (test,) = failed.rounds[0].classification.tests
+    assert (test.outcome, test.evidence["fault"]) == ("confirmed", "selftest_fail")
+    text = (SCENARIOS / "28_selftest_fails.yaml").read_text(encoding="utf-8")
+    text = text.replace("{ultrasonics: fail}", "{ultrasonics: pass}").replace(
+        "data/", str(SCENARIOS / "data") + "/").split("\nexpect:")[0] + "\n"
+    (tmp_path / "passed.yaml").write_text(text, encoding="utf-8")
+    passed = load_scenario(tmp_path / "passed.yaml").run()
+    outcomes = dict(_names(passed))
+    assert outcomes["diagnostic:ultrasonics"] == "error"
+    assert "sensor_malfunction" not in {
+        c.type for rnd in passed.rounds for c in rnd.classification.causes}

@@ -120,7 +120,7 @@ def test_hallway_door_is_valid_without_warnings():
     assert kb.name == "hallway_door"
     assert len(kb.sensors) == 7
     assert kb.strategy.plan_ids == ("door", "door_arcs", "door_vision", "door_sonar_color",
-                                    "door_sonar")
+                                    "door_sonar", "door_infrared")
     assert kb.strategy.initial == "door"
     assert kb.strategy.percept == "hallway_door"
     assert kb.percept_label == "Door"
@@ -134,7 +134,7 @@ def test_hallway_door_bits_follow_declaration_order():
                              "sonar_left": 8, "sonar_right": 16, "ir_camera": 32, "laser": 64}
     masks = {e.plan.id: e.activation.sensor_mask for e in kb.strategy.entries}
     assert masks == {"door": 7, "door_arcs": 30, "door_vision": 6, "door_sonar_color": 5,
-                     "door_sonar": 1}
+                     "door_sonar": 1, "door_infrared": 32}
     vision = next(e for e in kb.strategy.entries if e.plan.id == "door_vision")
     assert vision.activation.environment == (("light_intensity", "ok"),)
 

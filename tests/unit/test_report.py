@@ -19,3 +19,35 @@ def test_candidate_repair_lines_name_the_cause_once() -> None:
     for line in block:
         assert line.count("environmental_change:light_intensity") == 1, line
     assert any(line.startswith("   * ") and line.endswith("; prune bw_camera") for line in block)
+
+
+def _text(name: str) -> str:
+    scenario = load_scenario(REPO / "scenarios" / name)
+    return render_text(scenario.run().to_json(str(scenario.path)), scenario.kb)
+
+
+def test_regression_total_conflict_within_like_sensors_is_not_printed_ok() -> None:
+    """Guards the account of a set of like sensors in total conflict, once shown [OK]: the body
+    is a high conflict and each sensor's own reading is shown."""
+    execution = _text("25_sonar_arcs_conflict.yaml").split("Error classification")[0]
+    lines = execution.splitlines()
+    body = next(line for line in lines if line.startswith("  Cornerness"))
+    assert body.endswith("total conflict among like sensors  [HIGH_CONFLICT]")
+    assert "    Left Sonar Arc: Support: 1.00  Against: 0.00  Don't know: 0.00  [HIGH_CONFLICT]" \
+        in lines
+    assert "    Right Sonar Arc: Support: 0.00  Against: 1.00  Don't know: 0.00  [HIGH_CONFLICT]" \
+        in lines
+    assert "  Failure (preprocessing step): HIGH_CONFLICT on sonar_left, sonar_right" in lines
+
+
+def test_a_dead_like_sensor_is_shown_under_its_body() -> None:
+    lines = _text("24_dead_sonar_arc.yaml").split("Error classification")[0].splitlines()
+    assert "    Left Sonar Arc: Support: 0.00  Against: 0.00  Don't know: 1.00  [MISSING_DATA]" \
+        in lines
+    assert "    Right Sonar Arc: Support: 0.90  Against: 0.00  Don't know: 0.10  [OK]" in lines
+
+
+def test_a_new_plan_lists_the_plans_the_strategy_refused_and_why() -> None:
+    recovery = _text("30_dark_refuses_vision_plan.yaml").split("Error recovery")[1]
+    assert "    plan door_vision refused: needs light_intensity ok, it is violated" in recovery
+    assert recovery.index("door_vision refused") < recovery.index("plan after:  door_infrared")

@@ -264,7 +264,7 @@ def test_tutorial_replays(done: Path):
     """Every snippet applies, every command prints what the README says (asserted in replay)."""
     code, output = sfxeh(done, "check", "my_door")
     assert code == 0, output
-    assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 6 plans, "
+    assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 7 plans, "
                            "5 recovery cases; 0 warnings\n")
 
 

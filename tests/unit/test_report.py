@@ -48,6 +48,6 @@ def test_a_dead_like_sensor_is_shown_under_its_body() -> None:
 
 
 def test_a_new_plan_lists_the_plans_the_strategy_refused_and_why() -> None:
-    recovery = _text("30_dark_refuses_vision_plan.yaml").split("Error recovery")[1]
+    recovery = _text("41_dark_refuses_vision_plan.yaml").split("Error recovery")[1]
     assert "    plan door_vision refused: needs light_intensity ok, it is violated" in recovery
     assert recovery.index("door_vision refused") < recovery.index("plan after:  door_infrared")

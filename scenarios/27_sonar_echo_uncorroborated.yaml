@@ -23,3 +23,5 @@ expect:
   failure: {step: preprocessing, errors: [{kind: high_uncertainty, sensors: [sonar_right]}]}
   recovery: {action: alert_planner, removed: [], added: []}
   fused: null
+  causes: [{type: errant_expectation}]      # the dead laser only corroborates: not a cause
+  findings: [{test: "diagnostic:laser", type: sensor_malfunction, sensor: laser}]

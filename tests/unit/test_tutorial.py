@@ -406,6 +406,7 @@ REFERENCE = {
         "  missing_data: [environmental_change, sensor_malfunction]",
         "  missing_data: [environmental_change, errant_expectation]"),
     ("hypotheses.yaml", "termination"): ("termination: explain_suspects", "termination: first"),
+    ("hypotheses.yaml", "method"): ("method: sfxeh", "method: clips"),
     ("recovery.yaml", "choose"): ("\nchoose: certainty", "\nchoose: best"),
     ("recovery.yaml", "max_rounds"): ("max_rounds: 3", "max_rounds: 0"),
     ("recovery.yaml", "deadline"): ("deadline: 2.0", "deadline: 0"),

@@ -400,10 +400,11 @@ class TestRules:
     @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u),
           salience=_BLOCK)
     def challenge_without_corroboration(self: _Base, p: str, u: str) -> None:
-        """A corroborating sensor failed its diagnostic: the challenge cannot confirm anything."""
+        """A corroborating sensor did not pass its diagnostic (a malfunction confirmed, or the
+        diagnostic errored or timed out): the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
         self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
-                               reason=f"corroborating sensor {u} failed its diagnostic, so the "
+                               reason=f"corroborating sensor {u} did not pass its diagnostic, so the "
                                       f"{p} challenge cannot be trusted"))
 
     @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
@@ -676,6 +677,29 @@ class Classifier:
         confirmed = tuple(t.name for t in tests if t.outcome == "confirmed")
         return Classification(suspects, rounds, hypotheses, tests, confirmed, tuple(causes),
                               engine._deadline_reached, tuple(engine._fired))
+
+    def challenge(self, precondition: str, sensors: Iterable[str], world: World,
+                  deadline_at: float | None = None) -> tuple[str, str]:
+        """Run one pre-condition's challenge on the data of exactly ``sensors``, outside
+        classification (a backup, or a new plan's sensor, before it joins the plan).
+
+        Returns (outcome, reason): "confirmed" when one of ``sensors`` violates the pre-condition,
+        "denied" when none does, else "inconclusive", "error" or "timeout"."""
+        function, query, budget = build_query(self.kb, world, "environment", precondition,
+                                              frozenset(sensors))
+        if not query.sensors:
+            return "denied", f"none of {sorted(sensors)} depends on {precondition}"
+        if deadline_at is not None:
+            budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
+        finding, timed_out = self.engine._runner.run(function, query, budget)
+        if timed_out or finding is None:
+            return "timeout", f"no answer within its budget of {budget:.3f} s"
+        if finding.outcome == "confirmed" and not set(query.sensors) & set(finding.sensors):
+            return "error", (f"confirmed a change but named none of the challenged sensors "
+                             f"{list(query.sensors)}: {finding.reason}")
+        if finding.outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
+            return "inconclusive", finding.reason
+        return finding.outcome, finding.reason
 
 
 __all__ = [

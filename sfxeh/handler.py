@@ -158,7 +158,9 @@ class ExceptionHandler:
                 ehks, world, deadline_at, memory.tests if memory is not None else ())
             recovery = recover(classification, current, self.kb, world, unavailable, beliefs,
                                lambda sensor: self.classifier.diagnose(sensor, world, deadline_at),
-                               self._remembered(memory))
+                               self._remembered(memory),
+                               lambda pre, sensors: self.classifier.challenge(pre, sensors, world,
+                                                                              deadline_at))
             history = history + tuple(HistoryEntry(t.name, t.outcome)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:

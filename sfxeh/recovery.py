@@ -1,20 +1,36 @@
 """Error recovery: choose and apply a recovery scheme per classified cause (section 3.2.2).
 
+Under the paper's method (``choice`` ``as_written``) recovery is the paper's one-to-one mapping of
+error cause to recovery routine: each cause gets the first scheme its case lists, applied as
+written, with no prediction and no choice among schemes.  The paper's own fallback stays (a
+removal that would leave no body of evidence recommends a new plan from the sensing strategy); a
+scheme that does not apply alerts the planner with the reason; a repaired plan that fails again
+is handled by the handler in another round.
+
 Beyond the paper, a cause's recovery case may list several schemes (replace, prune, new plan,
-alert the planner), each with optional conditions on the robot and the world.  Every combination of
-the causes' schemes is tried on a copy of the plan and its fused belief predicted with the evidence
-at hand.  With ``choose: certainty`` (the default) the handler prefers, in this order:
+alert the planner), each with optional conditions on the robot and the world.  Every combination
+of the causes' schemes is tried on a copy of the plan and its fused belief predicted: the
+evidence at hand (the beliefs the failed execution had, and any entered for sensors outside the
+plan) fused on the repaired plan by the same SFX execution; not fresh sensing.  With ``choose:
+certainty`` (the default) the handler prefers, in this order:
 
 1. a repair whose plan would not fail again (one that would fail is never chosen);
 2. fewer schemes that failed before for the same failure signature (case library), then more
-   schemes that worked before;
-3. a repair over alerting the planner, and one with a predicted belief over one without (no
-   evidence at hand for a sensor it brings in);
-4. the least uncertainty left (lowest predicted ``dontknow``), then the highest support;
-5. the order the knowledge engineer listed the schemes in.
+   schemes that worked before (a scheme that failed before is evidence it would fail again);
+3. a repair of the plan in force (prune, replace) over a new plan, and either over alerting the
+   planner: a new plan is the fallback, whatever certainty it is predicted to leave;
+4. one with a predicted belief over one without (no evidence at hand for a sensor it brings in);
+5. the least uncertainty left (lowest predicted ``dontknow``), then the highest support;
+6. the order the knowledge engineer listed the schemes in.
 
-With ``choose: first`` (the paper's one-to-one mapping) the first applicable scheme in the listed
-order is applied without regard to prediction; a plan that fails again is handled in another round.
+With ``choose: first`` the first applicable scheme in the listed order is applied without regard
+to prediction; a plan that fails again is handled in another round.
+
+Under sfxeh's method no sensor joins the plan unchecked: a backup, and a new plan's sensor that
+is not in the failed plan, must pass the challenges of the pre-conditions it depends on, run on
+its own data, and then its diagnostic.  A new plan's sensor is checked only when that plan is
+about to be chosen; one that fails refuses the plan, goes out of service, and the strategy is
+asked again.
 
 Every repair works on copies (the functions of ``sfxeh.plan`` are pure), so the plan in force is
 replaced only when a whole recovery succeeds; one that fails part-way alerts the planner and
@@ -42,6 +58,12 @@ MAX_COMBINATIONS = 256
 #: Runs a sensor's diagnostic: (outcome, reason).
 Diagnose = Callable[[str], tuple[str, str]]
 
+#: Runs a pre-condition's challenge on the data of exactly the given sensors: (outcome, reason).
+Challenge = Callable[[str, Sequence[str]], tuple[str, str]]
+
+#: One cause's option: (cause, scheme, its place in the case, its unmet condition or "").
+Option = tuple[CauseRecord, str, int, str]
+
 
 @dataclass(frozen=True)
 class Candidate:
@@ -51,6 +73,7 @@ class Candidate:
     applicable: bool
     why: str
     plan: SensingPlan | None = None
+    #: The fused belief the repaired plan is predicted to give (also when it would fail again)
     predicted: Fused | None = None
     chosen: bool = False
     memory: tuple[str, ...] = ()             # per cause: "worked before", "failed before" or ""
@@ -59,6 +82,16 @@ class Candidate:
     selection: Selection | None = None       # the strategy's selection, for a new plan
     #: SFX run on ``plan`` with the evidence at hand: what fusion resumed on the plan will give
     execution: Execution | None = field(default=None, repr=False, compare=False)
+    #: The failure kinds the repaired plan is predicted to fail with (``would_fail``)
+    fails_with: tuple[str, ...] = ()
+
+    @property
+    def new_plan(self) -> bool:
+        return any(scheme == "new_plan" for _, scheme in self.schemes)
+
+    @property
+    def alerts(self) -> bool:
+        return any(scheme == "alert_planner" for _, scheme in self.schemes)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -68,6 +101,7 @@ class Candidate:
             "predicted": self.predicted.as_dict() if self.predicted else None,
             "memory": [m or None for m in self.memory],
             "would_fail": self.would_fail,
+            "fails_with": list(self.fails_with),
         }
 
 
@@ -113,16 +147,23 @@ def _unmet(condition: SchemeCondition, world: World, kb: KnowledgeBase,
     return ""
 
 
+def fails_again(kinds: Sequence[str]) -> str:
+    """How a candidate's reason ends when its repaired plan is predicted to fail again."""
+    return f", but the repaired plan is predicted to fail again ({', '.join(kinds)})"
+
+
 class _Recoverer:
     def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
                  world: World, beliefs: Mapping[str, Belief], unavailable: Sequence[str],
-                 diagnose: Diagnose | None, remembered: Remembered | None) -> None:
+                 diagnose: Diagnose | None, remembered: Remembered | None,
+                 challenge: Challenge | None = None) -> None:
         self.classification = classification
         self.plan = plan
         self.kb = kb
         self.world = world
         self.beliefs = beliefs
         self.diagnose = diagnose
+        self.challenge = challenge
         self.remembered = remembered or Remembered()
         self.environment = dict(world.environment)
         for cause in classification.causes:
@@ -135,15 +176,32 @@ class _Recoverer:
         self.steps: list[str] = []
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
-        self.backup_checks: dict[str, tuple[str, str]] = {}
+        # Diagnostics that classification ran moments ago on the same world are not run again.
+        self.diagnostics: dict[str, tuple[str, str]] = {
+            t.target: (t.outcome, f"{t.reason} (run in classification)")
+            for t in classification.tests
+            if t.kind == "diagnostic" and t.outcome != "skipped"}
+        self.challenges: dict[tuple[str, str], tuple[str, str]] = {}
+        self.fitness: dict[str, str] = {}
+        self.combos: dict[int, Sequence[Option]] = {}
 
     # -- outcomes ------------------------------------------------------------------------------
 
     def alert(self, reason: str) -> Recovery:
-        return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(self.schemes),
+        # every cause is accounted for: those no scheme was applied to go to the planner
+        done = {key for key, _ in self.schemes}
+        schemes = self.schemes + [(c.key, "alert_planner") for c in self.classification.causes
+                                  if c.key not in done]
+        return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(schemes),
                         self.environment, tuple(self.out_of_service), None,
                         tuple(self.steps + [f"alert the planner: {reason}"]),
                         tuple(self.candidates))
+
+    def alert_for(self, cause: CauseRecord) -> Recovery:
+        if cause.case is None:
+            return self.alert(f"no recovery case in recovery.yaml matches {cause.key}")
+        return self.alert(f"the recovery case for {cause.key} ({cause.case.where}) alerts the "
+                          "planner")
 
     def run(self) -> Recovery:
         causes = self.classification.causes
@@ -159,26 +217,27 @@ class _Recoverer:
             outcomes = ", ".join(f"{t.name} {t.outcome}" for t in self.classification.tests)
             return self.alert("the handling deadline passed with no environmental change "
                               f"confirmed (partial classification: {confirmed}; {outcomes})")
+        if self.kb.choice == "as_written":
+            return self.as_written(causes)
         options = [self.options(cause) for cause in causes]
         combos = list(itertools.islice(itertools.product(*options), MAX_COMBINATIONS))
-        self.candidates = [self.evaluate(causes, combo) for combo in combos]
-        best = self.choose(self.candidates)
+        self.candidates = [self.evaluate(combo) for combo in combos]
+        best = self.choose(causes)
         if best is None:
             refused = "; ".join(c.why for c in self.candidates)
             return self.alert(f"no recovery scheme is applicable ({refused})")
         self.candidates = [replace(c, chosen=True) if c is best else c for c in self.candidates]
         self.schemes = list(best.schemes)
         self.steps.append(best.why)
-        names = {scheme for _, scheme in best.schemes}
-        if "alert_planner" in names:
+        if best.alerts:
             key = next(k for k, s in best.schemes if s == "alert_planner")
-            cause = next(c for c in causes if c.key == key)
-            if cause.case is None:
-                return self.alert(f"no recovery case in recovery.yaml matches {key}")
-            return self.alert(f"the recovery case for {key} ({cause.case.where}) alerts the "
-                              "planner")
-        working = best.plan
-        assert working is not None
+            return self.alert_for(next(c for c in causes if c.key == key))
+        assert best.plan is not None
+        return self.repaired(causes, best.plan, {s for _, s in best.schemes}, best.selection)
+
+    def repaired(self, causes: Sequence[CauseRecord], working: SensingPlan, names: set[str],
+                 selection: Selection | None) -> Recovery:
+        """The recovery that puts ``working`` in force in place of the plan."""
         implicated = [s for c in causes for s in c.sensors]
         removed = tuple(sorted((s for s in self.plan.sensors if s not in working.sensors),
                                key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
@@ -192,14 +251,57 @@ class _Recoverer:
         if not removed and not added and working == self.plan:
             return self.alert("the causes found concern no sensor of the plan in force")
         return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
-                        self.environment, tuple(self.out_of_service), best.selection,
+                        self.environment, tuple(self.out_of_service), selection,
                         tuple(self.steps), tuple(self.candidates))
 
-    def options(self, cause: CauseRecord) -> list[tuple[CauseRecord, str, int, str]]:
+    # -- the paper's method: one scheme per cause, as written -----------------------------------
+
+    def as_written(self, causes: Sequence[CauseRecord]) -> Recovery:
+        """The paper's one-to-one mapping: each cause's first scheme, applied in turn."""
+        working, selection = self.plan, None
+        for cause in causes:
+            scheme = cause.schemes[0] if cause.schemes else "alert_planner"
+            if scheme == "alert_planner":
+                self.schemes.clear()
+                return self.alert_for(cause)
+            where = f" ({cause.case.where})" if cause.case else ""
+            unmet = _unmet(cause.condition(0), self.world, self.kb, self.environment,
+                           self.out_of_service)
+            if unmet:
+                self.schemes.clear()
+                return self.alert(f"the recovery case for {cause.key}{where} lists {scheme}, but "
+                                  f"{unmet}")
+            if not any(s in working.sensors for s in cause.sensors):
+                self.schemes.clear()
+                return self.alert(f"{cause.key}: {scheme} does not apply: none of "
+                                  f"{', '.join(cause.sensors)} is in plan {working.id!r}")
+            fallback = scheme == "prune" and self.prune_empties(cause, working)
+            if fallback:
+                scheme = "new_plan"
+            try:
+                repaired, how, selected = self.apply(cause, scheme, working)
+            except PlanError as exc:
+                repaired, how, selected = None, f"the repair failed: {exc}", None
+            if repaired is None:
+                self.schemes.clear()  # nothing is applied: the plan stays as it was
+                return self.alert(f"{cause.key}: {scheme} does not apply: {how}")
+            if fallback:
+                how = "removal would leave no body of evidence, so " + how
+            self.schemes.append((cause.key, scheme))
+            self.steps.append(f"{cause.key}: {how}")
+            working = repaired
+            if scheme == "new_plan":
+                selection = selected
+                break  # a new plan replaces the whole configuration
+        return self.repaired(causes, working, {s for _, s in self.schemes}, selection)
+
+    # -- sfxeh's method: every combination of listed schemes, weighed --------------------------
+
+    def options(self, cause: CauseRecord) -> list[Option]:
         """(cause, scheme, order, unmet condition) for each scheme the cause's case lists."""
         if cause.type != "errant_expectation" and not any(s in self.plan.sensors
                                                             for s in cause.sensors):
-            # e.g. a corroborating sensor outside the plan failed its diagnostic
+            # e.g. a corroborating sensor outside the plan did not pass its diagnostic
             return [(cause, "none", 0, "")]
         specs = list(cause.schemes) or ["alert_planner"]
         out = []
@@ -213,8 +315,12 @@ class _Recoverer:
             out.append((cause, "new_plan", len(specs), ""))
         return out
 
-    def evaluate(self, causes: Sequence[CauseRecord],
-                 combo: Sequence[tuple[CauseRecord, str, int, str]]) -> Candidate:
+    def evaluate(self, combo: Sequence[Option]) -> Candidate:
+        candidate = self.weigh(combo)
+        self.combos[id(candidate)] = combo
+        return candidate
+
+    def weigh(self, combo: Sequence[Option]) -> Candidate:
         schemes = tuple((cause.key, name) for cause, name, _, _ in combo)
         memory = tuple(self.memory_of(cause.key, name) for cause, name, _, _ in combo)
         orders = tuple(order for _, _, order, _ in combo)
@@ -256,12 +362,13 @@ class _Recoverer:
                              memory, orders, selection=selection)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
-            # Under the paper's one-to-one mapping (choose: first) the scheme is still applied
-            # and a repaired plan that fails again is handled in another round.
-            return Candidate(schemes, self.kb.choice != "certainty", f"{how}, but the repaired plan "
-                             f"would fail again ({', '.join(outcome.failure.kinds)})", working,
-                             None, False, memory, orders, would_fail=True, selection=selection,
-                             execution=outcome)
+            # With choose: first the scheme is still applied and a repaired plan that fails
+            # again is handled in another round; by certainty it is never chosen.
+            kinds = tuple(outcome.failure.kinds)
+            return Candidate(schemes, self.kb.choice != "certainty",
+                             f"{how}{fails_again(kinds)}", working, outcome.fused, False, memory, orders, would_fail=True,
+                             selection=selection, execution=outcome,
+                             fails_with=kinds)
         return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders,
                          selection=selection, execution=outcome)
 
@@ -352,22 +459,64 @@ class _Recoverer:
             if backup not in self.beliefs:
                 reasons.append(f"no evidence at hand for {backup}")
                 continue
-            outcome, reason = self.check_backup(backup)
-            if outcome != "denied":
-                reasons.append(f"{backup} did not pass its diagnostic ({outcome}: {reason})")
+            unfit = self.unfit(backup, "backup")
+            if unfit:
+                reasons.append(unfit)
                 continue
             return backup, ""
         return None, "; ".join(reasons)
 
-    def check_backup(self, backup: str) -> tuple[str, str]:
-        if backup not in self.backup_checks:
-            if self.diagnose is None:
-                self.backup_checks[backup] = ("inconclusive", "no diagnostic runner given")
+    # -- checking a sensor before it joins the plan ---------------------------------------------
+
+    def unfit(self, sensor: str, role: str) -> str:
+        """Why ``sensor`` may not join the plan ("" when it may): the challenges of the
+        pre-conditions it depends on, run on its own data, then its diagnostic.  Each test's
+        outcome goes into the recovery's steps."""
+        if sensor not in self.fitness:
+            self.fitness[sensor] = self.check(sensor, role)
+        return self.fitness[sensor]
+
+    def check(self, sensor: str, role: str) -> str:
+        for precondition in self.kb.preconditions_of(sensor):
+            outcome, reason = self.challenged(precondition.id, sensor, role)
+            if outcome == "confirmed":
+                return f"{sensor}'s own data violates its pre-condition {precondition.id} ({reason})"
+            if outcome != "denied":
+                return (f"the {precondition.id} challenge on {sensor}'s own data could not clear "
+                        f"it ({outcome}: {reason})")
+        outcome, reason = self.diagnosed(sensor, role)
+        if outcome != "denied":
+            return f"{sensor} did not pass its diagnostic ({outcome}: {reason})"
+        return ""
+
+    def challenged(self, precondition: str, sensor: str, role: str) -> tuple[str, str]:
+        key = (precondition, sensor)
+        if key not in self.challenges:
+            uses = self.kb.preconditions[precondition].uses
+            doubtful = [(u, *self.diagnosed(u, "corroborating sensor")) for u in uses]
+            doubtful = [(u, o, r) for u, o, r in doubtful if o != "denied"]
+            if doubtful:
+                u, o, r = doubtful[0]
+                result = ("inconclusive", f"corroborating sensor {u} did not pass its "
+                          f"diagnostic ({o}: {r})")
+            elif self.challenge is None:
+                result = ("inconclusive", "no challenge runner given")
             else:
-                self.backup_checks[backup] = self.diagnose(backup)
-                outcome, reason = self.backup_checks[backup]
-                self.steps.append(f"diagnostic of backup {backup}: {outcome} ({reason})")
-        return self.backup_checks[backup]
+                result = self.challenge(precondition, (sensor,))
+            self.challenges[key] = result
+            self.steps.append(f"challenge of {precondition} on {role} {sensor}'s own data: "
+                              f"{result[0]} ({result[1]})")
+        return self.challenges[key]
+
+    def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
+        if sensor not in self.diagnostics:
+            if self.diagnose is None:
+                self.diagnostics[sensor] = ("inconclusive", "no diagnostic runner given")
+            else:
+                self.diagnostics[sensor] = self.diagnose(sensor)
+                outcome, reason = self.diagnostics[sensor]
+                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
+        return self.diagnostics[sensor]
 
     def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str, Selection]:
         available = [s for s in self.world.available_sensors(self.kb.sensors)
@@ -384,36 +533,55 @@ class _Recoverer:
                    if selection.plan.id.startswith("learned:") else "")
         return selection.plan, f"select plan {selection.plan.id!r}{learned}", selection
 
-    def choose(self, candidates: Sequence[Candidate]) -> Candidate | None:
-        usable = [c for c in candidates if c.applicable]
-        if not usable:
-            return None
+    def choose(self, causes: Sequence[CauseRecord]) -> Candidate | None:
+        """The best usable candidate.  A new plan's sensors that are not in the failed plan are
+        checked only when it is about to be chosen; one that fails refuses that plan, goes out
+        of service, and the same schemes are weighed again (the strategy may offer another)."""
+        while True:
+            usable = [c for c in self.candidates if c.applicable]
+            if not usable:
+                return None
+            best = min(usable, key=self.preference)
+            newcomers = ([s for s in best.plan.sensors if s not in self.plan.sensors]
+                         if best.new_plan and best.plan is not None else [])
+            refusal = next((why for why in (self.unfit(s, "new plan's sensor")
+                                            for s in newcomers) if why), "")
+            if not refusal:
+                return best
+            failed = next(s for s in newcomers if self.unfit(s, "new plan's sensor"))
+            self.out_of_service.append(failed)
+            combo = self.combos[id(best)]
+            index = self.candidates.index(best)
+            self.candidates[index] = replace(
+                best, applicable=False, why=f"{best.why}, refused: {refusal}")
+            self.candidates.insert(index + 1, self.evaluate(combo))
+
+    def preference(self, c: Candidate) -> tuple[Any, ...]:
+        remembered = (sum(m == "failed before" for m in c.memory),
+                      -sum(m == "worked before" for m in c.memory))
         if self.kb.choice != "certainty":
-            return min(usable, key=lambda c: (sum(m == "failed before" for m in c.memory),
-                                              -sum(m == "worked before" for m in c.memory),
-                                              c.orders))
-
-        def key(c: Candidate) -> tuple[Any, ...]:
-            predicted = c.predicted
-            return (
-                sum(m == "failed before" for m in c.memory),
-                -sum(m == "worked before" for m in c.memory),
-                any(s == "alert_planner" for _, s in c.schemes),
-                predicted is None,
-                round(predicted.dontknow, 9) if predicted else 1.0,
-                -round(predicted.support, 9) if predicted else 0.0,
-                c.orders,
-            )
-
-        return min(usable, key=key)
+            return (*remembered, c.orders)
+        predicted = c.predicted
+        return (
+            *remembered,
+            2 if c.alerts else 1 if c.new_plan else 0,
+            predicted is None,
+            round(predicted.dontknow, 9) if predicted else 1.0,
+            -round(predicted.support, 9) if predicted else 0.0,
+            c.orders,
+        )
 
 
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: Sequence[str] = (), beliefs: Mapping[str, Belief] | None = None,
-            diagnose: Diagnose | None = None, remembered: Remembered | None = None) -> Recovery:
-    """Map each classified cause to its best scheme and repair or replace the sensing plan."""
+            diagnose: Diagnose | None = None, remembered: Remembered | None = None,
+            challenge: Challenge | None = None) -> Recovery:
+    """Map each classified cause to its scheme (the paper's: the first as written; sfxeh's: the
+    best) and repair or replace the sensing plan.  ``diagnose`` and ``challenge`` run the tests
+    a sensor must pass before it joins the plan (``Classifier.diagnose`` and
+    ``Classifier.challenge``)."""
     return _Recoverer(classification, plan, kb, world, beliefs or {}, unavailable, diagnose,
-                      remembered).run()
+                      remembered, challenge).run()
 
 
-__all__ = ["Candidate", "Diagnose", "Recovery", "Remembered", "recover"]
+__all__ = ["Candidate", "Challenge", "Diagnose", "Recovery", "Remembered", "fails_again", "recover"]

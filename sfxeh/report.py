@@ -11,6 +11,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from .execution import Execution, FailureReport, Fused
+from .recovery import fails_again
 
 if TYPE_CHECKING:
     from .handler import Result, Round
@@ -246,7 +247,7 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
         for cause in rnd["causes"]:
             detail = f" of {cause['precondition']}" if cause["precondition"] else ""
             sensors = f" on {', '.join(cause['sensors'])}" if cause["sensors"] else ""
-            lines.append(f"  Cause: {cause['type']}{detail}{sensors}  -> scheme {cause['scheme']}")
+            lines.append(f"  Cause: {cause['type']}{detail}{sensors}  -> {_scheme_words(cause)}")
         if rnd["deadline_reached"]:
             lines.append("  (the handling deadline was reached: decided with what was confirmed)")
         rec = rnd["recovery"]
@@ -259,11 +260,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             lines.append("  candidate repairs:")
             for cand in candidates:
                 mark = "*" if cand["chosen"] else " "
-                predicted = cand["predicted"]
-                belief = (f"predicted s={predicted['support']:.2f} d={predicted['dontknow']:.2f}"
-                          if predicted else "no prediction")
                 schemes = ", ".join(f"{k}: {s}" for k, s in cand["schemes"].items())
-                lines.append(f"   {mark} {schemes} - {belief}; {_why_alone(cand)}")
+                lines.append(f"   {mark} {schemes} - {_prediction(cand)}; {_why_alone(cand)}")
         for step in rec["steps"]:
             lines.append(f"  - {step}")
         after = rec["plan_after"]
@@ -310,7 +308,8 @@ def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
             schemes = "+".join(cand["schemes"].values())
             predicted = cand["predicted"]
             weighed.append(f"{schemes} ({'chosen, ' if cand['chosen'] else ''}"
-                           + (f"predicted support {predicted['support']:.2f}, dontknow "
+                           + (_prediction(cand) if cand.get("would_fail")
+                              else f"predicted support {predicted['support']:.2f}, dontknow "
                               f"{predicted['dontknow']:.2f}" if predicted
                               else _why_alone(cand)) + ")")
         lines.append("  - recovery: it weighs every scheme the case lists by the certainty the "
@@ -349,9 +348,35 @@ def _short(value: Any) -> str:
     return str(value)
 
 
+def _scheme_words(cause: dict[str, Any]) -> str:
+    """What recovery did for one cause, in words (JSON ``causes[].scheme``)."""
+    scheme = cause["scheme"]
+    if scheme == "alert_planner":
+        return ("no recovery case matches: the planner is alerted" if cause["case"] is None
+                else "the planner is alerted")
+    if scheme == "none":
+        return "nothing to repair: none of its sensors is in the plan"
+    if scheme is None:
+        return "no scheme applied"
+    return f"scheme {scheme}"
+
+
+def _prediction(candidate: dict[str, Any]) -> str:
+    """A candidate's predicted outcome: the fused belief, or the failure it would meet again."""
+    predicted = candidate["predicted"]
+    belief = (f"s={predicted['support']:.2f} d={predicted['dontknow']:.2f}" if predicted else "")
+    if candidate.get("would_fail"):
+        kinds = ", ".join(candidate.get("fails_with") or ()) or "a failure"
+        return f"predicted to fail again ({kinds}{'; ' + belief if belief else ''})"
+    return f"predicted {belief}" if predicted else "no prediction"
+
+
 def _why_alone(candidate: dict[str, Any]) -> str:
-    """A one-cause candidate's reason without the cause and scheme its line already names."""
+    """A one-cause candidate's reason without the cause and scheme its line already names (nor
+    the failure its prediction already states)."""
     why = str(candidate["why"])
+    if candidate.get("would_fail"):
+        why = why.replace(fails_again(candidate.get("fails_with") or ()), "")
     if len(candidate["schemes"]) == 1:
         ((key, scheme),) = candidate["schemes"].items()
         for prefix in (f"{key} {scheme}: ", f"{key}: "):

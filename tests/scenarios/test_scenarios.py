@@ -75,7 +75,7 @@ def test_paper_rules_miss_the_malfunction_until_a_second_round() -> None:
 def test_paper_termination_with_prediction_alerts_rather_than_repair_into_failure() -> None:
     data = _json("09c_change_and_malfunction_paper_termination_only.yaml")
     assert data["status"] == "planner_alerted"
-    assert "would fail again" in data["alert"]
+    assert "predicted to fail again" in data["alert"]
 
 
 def test_sfxeh_termination_finds_both_causes_in_one_round() -> None:

@@ -177,10 +177,10 @@ class _Recoverer:
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         # Diagnostics that classification ran moments ago on the same world are not run again.
-        self.diagnostics: dict[str, tuple[str, str]] = {
-            t.target: (t.outcome, f"{t.reason} (run in classification)")
-            for t in classification.tests
+        self.classified: dict[str, tuple[str, str]] = {
+            t.target: (t.outcome, t.reason) for t in classification.tests
             if t.kind == "diagnostic" and t.outcome != "skipped"}
+        self.diagnostics: dict[str, tuple[str, str]] = {}
         self.challenges: dict[tuple[str, str], tuple[str, str]] = {}
         self.fitness: dict[str, str] = {}
         self.combos: dict[int, Sequence[Option]] = {}
@@ -477,17 +477,22 @@ class _Recoverer:
         return self.fitness[sensor]
 
     def check(self, sensor: str, role: str) -> str:
+        """A confirmed challenge refuses the sensor at once; one that could not clear it
+        (inconclusive, error, timeout) refuses it too, but the diagnostic still runs first, as in
+        classification, since a malfunction is the likelier reason (a dead camera's blank frame
+        says nothing of the light) and says more."""
+        unclear = ""
         for precondition in self.kb.preconditions_of(sensor):
             outcome, reason = self.challenged(precondition.id, sensor, role)
             if outcome == "confirmed":
                 return f"{sensor}'s own data violates its pre-condition {precondition.id} ({reason})"
-            if outcome != "denied":
-                return (f"the {precondition.id} challenge on {sensor}'s own data could not clear "
-                        f"it ({outcome}: {reason})")
+            if outcome != "denied" and not unclear:
+                unclear = (f"the {precondition.id} challenge on {sensor}'s own data could not "
+                           f"clear it ({outcome}: {reason})")
         outcome, reason = self.diagnosed(sensor, role)
         if outcome != "denied":
             return f"{sensor} did not pass its diagnostic ({outcome}: {reason})"
-        return ""
+        return unclear
 
     def challenged(self, precondition: str, sensor: str, role: str) -> tuple[str, str]:
         key = (precondition, sensor)
@@ -510,11 +515,14 @@ class _Recoverer:
 
     def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
         if sensor not in self.diagnostics:
-            if self.diagnose is None:
+            if sensor in self.classified:
+                self.diagnostics[sensor] = outcome, reason = self.classified[sensor]
+                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} in classification "
+                                  f"({reason}), not run again")
+            elif self.diagnose is None:
                 self.diagnostics[sensor] = ("inconclusive", "no diagnostic runner given")
             else:
-                self.diagnostics[sensor] = self.diagnose(sensor)
-                outcome, reason = self.diagnostics[sensor]
+                self.diagnostics[sensor] = outcome, reason = self.diagnose(sensor)
                 self.steps.append(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
         return self.diagnostics[sensor]
 

@@ -560,7 +560,11 @@ def test_the_generator_reaches_every_status_and_every_kind_of_test_outcome() -> 
         schemes.update(r.recovery.action for r in result.rounds)
 
     collect()
-    assert statuses == set(STATUSES), statuses
+    # ``replanned`` needs a new plan as the only repair that would not fail again, with every
+    # sensor it brings in passing its pre-condition challenges and its diagnostic on the random
+    # data (issue 13, departure 8): rare in 60 draws, so the hand-made knowledge bases below
+    # reach it deterministically.
+    assert statuses >= set(STATUSES) - {"replanned"}, statuses
     assert {"confirmed", "denied", "error"} <= outcomes, outcomes
     assert {"prune", "alert_planner"} <= schemes, schemes
 
@@ -677,6 +681,43 @@ def test_replacing_one_of_a_set_of_like_sensors_keeps_the_body_of_one_type() -> 
                              if dict(c.schemes).get("sensor_malfunction:s0") == "replace")
     assert not replace_candidate.applicable and "another type" in replace_candidate.why
     assert_plan_is_valid(scenario, result.final_plan)
+
+
+def _replanning(levels: dict[str, float]) -> Scenario:
+    """s0 alone in plan p fails (missing data, a malfunction: 9.5 > 7); pruning it would leave no
+    body of evidence, so the strategy's next plans are asked: q brings in s1, r brings in s2."""
+    return hand_made(
+        [{"id": "s0", "type": "alpha", "observes": "d0"},
+         {"id": "s1", "type": "beta", "observes": "d0"},
+         {"id": "s2", "type": "beta", "observes": "d0"}],
+        [{"id": "p", "graph": {PERCEPT: ["d0"], "d0": ["s0"]}},
+         {"id": "q", "graph": {PERCEPT: ["d0"], "d0": ["s1"]}},
+         {"id": "r", "graph": {PERCEPT: ["d0"], "d0": ["s2"]}}],
+        [{"cause": "sensor_malfunction", "schemes": ["prune"]}],
+        levels, {"s0": [0, 0, 1], "s1": [0.8, 0.1, 0.1], "s2": [0.7, 0.1, 0.2]})
+
+
+def test_a_hand_made_knowledge_base_replans_when_removal_would_empty_the_plan() -> None:
+    """The paper's fallback with a sensor that passes its diagnostic: replanned onto q."""
+    result = _handle(_replanning({"s0": 9.5, "s1": 4.0, "s2": 4.0}))
+    assert result.status == "replanned"
+    assert result.final_plan.id == "q"
+    assert "diagnostic of new plan's sensor s1: denied" in "\n".join(
+        result.rounds[0].recovery.steps)
+
+
+def test_regression_a_new_plans_sensor_that_fails_its_diagnostic_refuses_that_plan() -> None:
+    """s1 reads 9.5 (> 7): its diagnostic confirms a malfunction, so q is refused with the
+    reason, s1 goes out of service and the strategy offers r, whose s2 passes.  q used to be
+    recommended without s1's diagnostic."""
+    result = _handle(_replanning({"s0": 9.5, "s1": 9.5, "s2": 4.0}))
+    assert result.status == "replanned"
+    assert result.final_plan.id == "r"
+    recovery = result.rounds[0].recovery
+    refused = [c for c in recovery.candidates if c.plan is not None and c.plan.id == "q"]
+    assert refused and not refused[0].applicable
+    assert "s1 did not pass its diagnostic (confirmed" in refused[0].why
+    assert "s1" in recovery.unavailable
 
 
 def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:

@@ -11,9 +11,10 @@ folder, as a reader would (the conventions are at the top of the README):
   in a subprocess, and the copy of hallway_door is made with shutil.
 
 Then the tutorial's scenario is checked once more through ``sfxeh run --check --json``, so are
-its claims in prose (``choose: first`` prunes; ``when:`` refuses ``new_plan`` without the thermal
-camera; dim light is not mistaken for smoke; without a smoke case the planner is alerted; a world
-without a thermal frame), and every message in the reference tables of step 1 is reproduced by
+its claims in prose (``choose: first`` takes ``new_plan``; the paper's method applies ``replace``
+as written and alerts the planner; ``when:`` refuses ``new_plan`` without the thermal camera;
+listing ``prune`` would make pruning win; dim light is not mistaken for smoke; without a smoke
+case the planner is alerted; a world without a thermal frame), and every message in the reference tables of step 1 is reproduced by
 breaking a fresh copy of hallway_door.
 
 ``python tests/unit/test_tutorial.py`` prints what each console block of the README really
@@ -296,12 +297,20 @@ def variant(root: Path, name: str, old: str, new: str) -> str:
     return name
 
 
-def test_choose_first_prunes_as_the_tutorial_says(done: Path):
+def test_choose_first_takes_the_first_applicable_scheme_as_the_tutorial_says(done: Path):
     name = variant(done, "smoke_first.yaml", "plan: door\n", "plan: door\nchoose: first\n")
     result = run_json(done, name)
-    assert result["status"] == "recovered"
-    assert result["recovery"]["action"] == "prune"
-    assert result["fused"]["dontknow"] == pytest.approx(0.1)
+    assert result["status"] == "replanned"
+    assert result["recovery"]["action"] == "new_plan"
+    assert result["fused"]["dontknow"] == pytest.approx(0.02, abs=0.005)
+
+
+def test_the_papers_method_applies_replace_as_written_and_alerts_as_the_tutorial_says(done: Path):
+    name = variant(done, "smoke_paper.yaml", "plan: door\n", "plan: door\nmethod: paper\n")
+    result = run_json(done, name)
+    assert result["status"] == "planner_alerted"
+    assert result["trace"]["recovery"]["candidates"] == []
+    assert "replace does not apply: ir_camera's pre-condition smoke is violated" in result["alert"]
 
 
 def test_without_the_thermal_camera_new_plan_is_not_applicable(done: Path):
@@ -311,9 +320,28 @@ def test_without_the_thermal_camera_new_plan_is_not_applicable(done: Path):
     name = variant(done, "smoke_no_thermal.yaml", "world:\n",
                    "world:\n  available: [ultrasonics, bw_camera, color_camera]\n")
     result = run_json(done, name)
-    assert result["recovery"]["action"] == "prune"
+    assert result["status"] == "planner_alerted"
     candidates = result["trace"]["recovery"]["candidates"]
     assert any("needs thermal_camera available" in c["why"] for c in candidates)
+
+
+def test_listing_prune_too_makes_pruning_preferred_to_the_thermal_plan(done: Path):
+    """The tutorial's reason for leaving prune out of the smoke case: a repair of the plan in
+    force that would not fail again is preferred to a new plan that leaves less uncertainty."""
+    shutil.copytree(done / "my_door", done / "my_door_prune")
+    recovery = done / "my_door_prune" / "recovery.yaml"
+    text = recovery.read_text(encoding="utf-8")
+    listed = "      - replace                     # each camera by its backup"
+    assert listed in text
+    recovery.write_text(text.replace(listed, "      - prune\n" + listed), encoding="utf-8")
+    name = variant(done, "smoke_prune.yaml", "knowledge: my_door\n", "knowledge: my_door_prune\n")
+    result = run_json(done, name)
+    assert result["status"] == "recovered"
+    assert result["recovery"]["action"] == "prune"
+    candidates = result["trace"]["recovery"]["candidates"]
+    thermal = next(c for c in candidates if "new_plan" in c["schemes"].values())
+    chosen = next(c for c in candidates if c["chosen"])
+    assert thermal["applicable"] and thermal["predicted"]["dontknow"] < chosen["predicted"]["dontknow"]
 
 
 def test_dim_light_is_not_mistaken_for_smoke(done: Path):

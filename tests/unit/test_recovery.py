@@ -1,10 +1,20 @@
-"""Recovery: the strategy selection a recovery reports belongs to the plan it chose."""
+"""Recovery: the paper's one scheme per cause as written; sfxeh's weighing, with no sensor joining
+the plan unchecked; the strategy selection a recovery reports belongs to the plan it chose."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
+import pytest
+
+from sfxeh.engine import CauseRecord, Classification
+from sfxeh.handler import ExceptionHandler, with_method
+from sfxeh.knowledge import load_knowledge
+from sfxeh.recovery import recover
+from sfxeh.resources import knowledge_root
 from sfxeh.scenario import load_scenario
+from sfxeh.world import World
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -56,3 +66,224 @@ def test_resumed_fusion_is_a_fresh_sfx_run_of_the_repaired_plan() -> None:
             chosen = next(c for c in rnd.recovery.candidates if c.chosen)
             reused += rnd.resumed is chosen.execution
     assert reused >= 10  # the prediction is what most shipped scenarios resume on
+
+
+# -- helpers for the tests below -----------------------------------------------------------------
+
+DATA = SCENARIOS / "data"
+
+
+def _variant(tmp_path: Path, shipped: str, *changes: tuple[str, str], knowledge: Path | None = None):
+    """A shipped scenario, without its expect: block, with its data paths made absolute, its
+    knowledge base replaced by ``knowledge`` if given, and each (old, new) text change made."""
+    text = (SCENARIOS / shipped).read_text(encoding="utf-8").split("\nexpect:")[0] + "\n"
+    text = text.replace("data/", f"{DATA}/")
+    if knowledge is not None:
+        text = "\n".join(f"knowledge: {knowledge}" if line.startswith("knowledge:") else line
+                         for line in text.splitlines()) + "\n"
+    for old, new in changes:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / shipped
+    path.write_text(text, encoding="utf-8")
+    return load_scenario(path)
+
+
+def _kb_copy(tmp_path: Path, name: str, file: str, old: str, new: str) -> Path:
+    """A copy of the shipped hallway_door with one text change in one file."""
+    folder = tmp_path / name
+    shutil.copytree(knowledge_root() / "hallway_door", folder)
+    text = (folder / file).read_text(encoding="utf-8")
+    assert old in text, old
+    (folder / file).write_text(text.replace(old, new), encoding="utf-8")
+    return folder
+
+
+def _paper(scenario):
+    return ExceptionHandler(with_method(scenario.kb, "paper")).handle(
+        scenario.plan, scenario.beliefs, scenario.world)
+
+
+# -- the paper's method: each cause's first scheme, as written -----------------------------------
+
+
+def test_regression_paper_recovery_weighs_no_candidates_and_predicts_nothing() -> None:
+    """The paper's demonstration (Figure 6a): the plan before, the prune of the b&w body, the
+    plan after.  The paper's method used to list and predict sfxeh's candidate repairs."""
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    (rnd,) = _paper(scenario).rounds
+    recovery = rnd.recovery
+    assert recovery.candidates == ()
+    assert recovery.action == "prune" and recovery.removed == ("bw_camera",)
+    assert recovery.schemes == (("environmental_change:light_intensity", "prune"),)
+    assert recovery.steps == ("environmental_change:light_intensity: prune bw_camera",)
+    assert rnd.resumed is not None and rnd.resumed.fused.support == pytest.approx(1.0)
+
+
+def test_regression_paper_recovery_does_not_fall_back_to_the_next_listed_scheme(
+        tmp_path: Path) -> None:
+    """A case listing [replace, prune] is replace under the paper's method: applied when the
+    backup qualifies, and when it does not the planner is alerted with the reason.  The paper's
+    method used to treat the case as choose: first and prune instead."""
+    kb = _kb_copy(tmp_path, "replace_first", "recovery.yaml", "schemes: [prune, replace]     #",
+                  "schemes: [replace, prune]     #")
+    backup = _paper(_variant(tmp_path, "11_replace_bw_with_ir.yaml", knowledge=kb))
+    assert backup.status == "recovered"
+    assert backup.rounds[0].recovery.action == "replace"
+    assert backup.rounds[0].recovery.added == ("ir_camera",)
+
+    no_evidence = _paper(_variant(tmp_path, "01_dim_lights.yaml", knowledge=kb))
+    assert no_evidence.status == "planner_alerted"
+    assert "replace does not apply" in no_evidence.alert
+    assert "no evidence at hand for ir_camera" in no_evidence.alert
+    assert no_evidence.rounds[0].recovery.schemes == (
+        ("environmental_change:light_intensity", "alert_planner"),)
+
+
+def test_paper_fallback_recommends_the_strategys_plan_as_the_paper_does() -> None:
+    """Removal would leave no body of evidence: the paper recommends a new plan from the sensing
+    strategy, and that is all; sfxeh's checks of the sensors it brings in are off."""
+    result = _paper(load_scenario(SCENARIOS / "31_new_plan_sensor_fails_its_diagnostic.yaml"))
+    recovery = result.rounds[0].recovery
+    assert recovery.action == "new_plan" and recovery.plan_after.id == "door_vision"
+    assert recovery.candidates == ()
+    assert recovery.steps == ("sensor_malfunction:ultrasonics: removal would leave no body of "
+                              "evidence, so select plan 'door_vision'",)
+
+
+def test_paper_repaired_plan_that_fails_again_is_handled_in_another_round() -> None:
+    result = _paper(load_scenario(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml"))
+    assert [r.recovery.action for r in result.rounds] == ["prune", "prune"]
+    assert all(r.recovery.candidates == () for r in result.rounds)
+    assert result.status == "recovered"
+
+
+def test_paper_scheme_for_a_cause_outside_the_plan_alerts_the_planner_with_the_reason() -> None:
+    kb = with_method(load_knowledge(knowledge_root() / "hallway_door"), "paper")
+    case = next(c for c in kb.cases if c.cause == "sensor_malfunction")
+    cause = CauseRecord("sensor_malfunction:laser", "sensor_malfunction", ("laser",), None, case,
+                        case.schemes)
+    classification = Classification(("ultrasonics",), (("ultrasonics",),), (), (),
+                                    ("diagnostic:laser",), (cause,), False)
+    recovery = recover(classification, kb.strategy.plan("door"), kb, World())
+    assert recovery.alerted
+    assert recovery.reason == ("sensor_malfunction:laser: prune does not apply: none of laser "
+                               "is in plan 'door'")
+    assert recovery.schemes == (("sensor_malfunction:laser", "alert_planner"),)
+
+
+# -- departure 6: a backup's own pre-conditions are challenged on its own data -------------------
+
+
+def test_regression_backup_with_violated_precondition_is_refused() -> None:
+    """Scenario 30: the near-infrared backup's own frame is too dark for its illuminator
+    pre-condition, which classification never tested.  It used to replace the b&w camera after
+    passing its diagnostic."""
+    result = load_scenario(SCENARIOS / "30_backup_own_precondition_violated.yaml").run()
+    recovery = result.rounds[0].recovery
+    assert recovery.action == "prune"
+    replaced = next(c for c in recovery.candidates if "replace" in dict(c.schemes).values())
+    assert not replaced.applicable
+    assert "ir_camera's own data violates its pre-condition ir_illumination" in replaced.why
+    assert recovery.steps[0].startswith(
+        "challenge of ir_illumination on backup ir_camera's own data: confirmed")
+    assert not any("diagnostic of backup" in step for step in recovery.steps)
+
+
+def test_a_backup_whose_own_challenge_is_denied_goes_on_to_its_diagnostic(tmp_path: Path) -> None:
+    scenario = _variant(tmp_path, "30_backup_own_precondition_violated.yaml",
+                        ("ir_camera: " + f"{DATA}/door_dark_bw.png", f"ir_camera: {DATA}/door_bw.png"))
+    recovery = scenario.run().rounds[0].recovery
+    assert recovery.action == "replace" and recovery.added == ("ir_camera",)
+    assert recovery.steps[0].startswith(
+        "challenge of ir_illumination on backup ir_camera's own data: denied")
+    assert recovery.steps[1].startswith("diagnostic of backup ir_camera: denied")
+
+
+@pytest.mark.parametrize("outcome", ["inconclusive", "error", "timeout"])
+def test_a_backup_whose_own_challenge_cannot_clear_it_is_refused(outcome: str) -> None:
+    scenario = load_scenario(SCENARIOS / "30_backup_own_precondition_violated.yaml")
+    handler = ExceptionHandler(scenario.kb)
+    rnd = handler.handle(scenario.plan, scenario.beliefs, scenario.world).rounds[0]
+    recovery = recover(rnd.classification, scenario.plan, scenario.kb, scenario.world,
+                       beliefs=scenario.beliefs, diagnose=lambda s: ("denied", f"{s} works"),
+                       challenge=lambda p, sensors: (outcome, "the test said so"))
+    replaced = next(c for c in recovery.candidates if "replace" in dict(c.schemes).values())
+    assert not replaced.applicable
+    assert replaced.why.endswith(f"the ir_illumination challenge on ir_camera's own data could "
+                                 f"not clear it ({outcome}: the test said so)")
+    assert recovery.action == "prune"
+
+
+def test_a_backup_diagnostic_that_errors_is_worded_by_its_outcome() -> None:
+    scenario = load_scenario(SCENARIOS / "11_replace_bw_with_ir.yaml")
+    rnd = scenario.run().rounds[0]
+    recovery = recover(rnd.classification, scenario.plan, scenario.kb, scenario.world,
+                       beliefs=scenario.beliefs, diagnose=lambda s: ("error", "sensor bus down"),
+                       challenge=lambda p, sensors: ("denied", "fine"))
+    replaced = next(c for c in recovery.candidates if "replace" in dict(c.schemes).values())
+    assert replaced.why.endswith("ir_camera did not pass its diagnostic (error: sensor bus down)")
+    assert "failed" not in replaced.why
+    assert "diagnostic of backup ir_camera: error (sensor bus down)" in recovery.steps
+
+
+# -- departure 8: a repair of the plan in force before a new plan; a new plan's sensors checked --
+
+
+def test_regression_a_local_repair_is_preferred_to_a_new_plan_that_leaves_less_uncertainty(
+        tmp_path: Path) -> None:
+    """The ring read as one sensor goes silent; the case lists [prune, new_plan].  Pruning it
+    leaves the cameras (predicted dontknow 0.09); the strategy's door_arcs would bring in the two
+    sonar arcs and leave less.  The new plan used to win on dontknow alone; a repair of the plan
+    in force that would not fail again now wins, and the arcs are not even tested."""
+    kb = _kb_copy(tmp_path, "new_plan_listed", "recovery.yaml",
+                  "  - cause: sensor_malfunction\n    schemes: [prune, replace]",
+                  "  - cause: sensor_malfunction\n    schemes: [prune, new_plan]")
+    scenario = _variant(
+        tmp_path, "08_new_plan.yaml",
+        ("plan: door_sonar", "plan: door"),
+        ("  bw_camera: [0.8, 0.1, 0.1]", "  bw_camera: [0.7, 0.0, 0.3]\n"
+         "  sonar_left: [0.9, 0.0, 0.1]\n  sonar_right: [0.9, 0.0, 0.1]"),
+        ("  color_camera: [0.9, 0.0, 0.1]", "  color_camera: [0.7, 0.0, 0.3]"),
+        (f"ranges: {{ultrasonics: {DATA}/ring_dead.csv}}",
+         f"ranges: {{ultrasonics: {DATA}/ring_dead.csv, sonar_left: {DATA}/ring_left.csv, "
+         f"sonar_right: {DATA}/ring_right.csv}}"),
+        ("  available: [ultrasonics, bw_camera, color_camera]", "  available: "
+         "[ultrasonics, bw_camera, color_camera, sonar_left, sonar_right]"),
+        knowledge=kb)
+    result = scenario.run()
+    recovery = result.rounds[0].recovery
+    assert result.status == "recovered"
+    assert recovery.action == "prune" and recovery.removed == ("ultrasonics",)
+    new_plan = next(c for c in recovery.candidates if c.new_plan)
+    chosen = next(c for c in recovery.candidates if c.chosen)
+    assert new_plan.applicable and new_plan.plan.id == "door_arcs"
+    assert new_plan.predicted.dontknow < chosen.predicted.dontknow
+    assert not any("sonar_left" in step or "sonar_right" in step for step in recovery.steps)
+
+
+def test_regression_a_new_plans_sensor_that_fails_its_diagnostic_is_not_used() -> None:
+    """Scenario 31: door_vision would bring in a dead b&w camera.  It used to be recommended and
+    fused with the camera's stale belief; now it is refused with the reason and the camera is
+    out of service."""
+    result = load_scenario(SCENARIOS / "31_new_plan_sensor_fails_its_diagnostic.yaml").run()
+    assert result.status == "planner_alerted"
+    recovery = result.rounds[0].recovery
+    refused = next(c for c in recovery.candidates if c.plan is not None
+                   and c.plan.id == "door_vision")
+    assert not refused.applicable
+    assert "refused: bw_camera did not pass its diagnostic (confirmed" in refused.why
+    assert "bw_camera" in recovery.unavailable
+    assert "diagnostic of new plan's sensor bw_camera: confirmed" in "\n".join(recovery.steps)
+
+
+def test_a_new_plans_sensor_is_checked_on_its_own_data_only_when_that_plan_is_chosen() -> None:
+    """Scenario 08: the new plan is chosen, so its cameras (not in the failed plan) pass the
+    light challenge on their own frames and their diagnostics first."""
+    recovery = _first_recovery("08_new_plan.yaml")
+    checks = [s for s in recovery.steps if "new plan's sensor" in s]
+    assert [c.split(":")[0] for c in checks] == [
+        "challenge of light_intensity on new plan's sensor bw_camera's own data",
+        "diagnostic of new plan's sensor bw_camera",
+        "challenge of light_intensity on new plan's sensor color_camera's own data",
+        "diagnostic of new plan's sensor color_camera"]

@@ -824,6 +824,29 @@ class Classifier:
                               tuple(engine._widened),
                               tuple(engine._reused))
 
+    def challenge(self, precondition: str, sensors: Iterable[str], world: World,
+                  deadline_at: float | None = None) -> tuple[str, str]:
+        """Run one pre-condition's challenge on the data of exactly ``sensors``, outside
+        classification (a backup, or a new plan's sensor, before it joins the plan).
+
+        Returns (outcome, reason): "confirmed" when one of ``sensors`` violates the pre-condition,
+        "denied" when none does, else "inconclusive", "error" or "timeout"."""
+        function, query, budget = build_query(self.kb, world, "environment", precondition,
+                                              frozenset(sensors))
+        if not query.sensors:
+            return "denied", f"none of {sorted(sensors)} depends on {precondition}"
+        if deadline_at is not None:
+            budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
+        finding, timed_out = self.engine._runner.run(function, query, budget)
+        if timed_out or finding is None:
+            return "timeout", f"no answer within its budget of {budget:.3f} s"
+        if finding.outcome == "confirmed" and not set(query.sensors) & set(finding.sensors):
+            return "error", (f"confirmed a change but named none of the challenged sensors "
+                             f"{list(query.sensors)}: {finding.reason}")
+        if finding.outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
+            return "inconclusive", finding.reason
+        return finding.outcome, finding.reason
+
 
 __all__ = [
     "CauseRecord",

@@ -523,6 +523,274 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
 MAX_COMBINATIONS = 256
 
 Diagnose = Callable[[str], tuple[str, str]]
+Challenge = Callable[[str, str], tuple[str, str]]
+
+#: One cause's option: (cause, scheme, its place in the case, its unmet condition or "").
+Option = tuple[Cause, str, int, str]
+
+
+@dataclass
+class Candidate:
+    """A scheme per cause applied in turn on a copy of the plan, and what fusion would give."""
+
+    combo: tuple[Option, ...]
+    applicable: bool
+    plan: SensingPlan | None = None
+    fused: Any = None
+
+    @property
+    def new_plan(self) -> bool:
+        return any(name == "new_plan" for _, name, _, _ in self.combo)
+
+    @property
+    def alerts(self) -> bool:
+        """Some cause's scheme alerts the planner (even one after a new plan, which ends the
+        repair: the planner is still alerted)."""
+        return any(name == "alert_planner" for _, name, _, _ in self.combo)
+
+    @property
+    def orders(self) -> tuple[int, ...]:
+        return tuple(order for _, _, order, _ in self.combo)
+
+
+class _Recovering:
+    """The state of one recovery: the world as classification left it, the sensors out of
+    service, and the checks a sensor passes before it joins the plan (each run once)."""
+
+    def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
+                 world: World, unavailable: tuple[str, ...], beliefs: Mapping[str, Belief],
+                 diagnose: Diagnose | None, challenge: Challenge | None) -> None:
+        self.plan, self.kb, self.world, self.beliefs = plan, kb, world, beliefs
+        self.diagnose, self.challenge = diagnose, challenge
+        self.causes = classification.causes
+        self.environment = dict(world.environment)
+        self.out: list[str] = list(unavailable)
+        for cause in self.causes:
+            if cause.type == "environmental_change" and cause.precondition:
+                self.environment[cause.precondition] = "violated"
+            if cause.type in ("environmental_change", "sensor_malfunction"):
+                self.out.extend(s for s in cause.sensors if s not in self.out)
+        # diagnostics classification ran on this world count, not run again
+        self.diagnosed: dict[str, str] = {t.target: t.outcome for t in classification.tests
+                                          if t.kind == "diagnostic" and t.outcome != "skipped"}
+        self.challenged: dict[tuple[str, str], str] = {}
+        self.fit: dict[str, bool] = {}
+
+    def alert(self, reason: str) -> Recovery:
+        return Recovery("alert_planner", (), (), None, reason, (), self.environment,
+                        tuple(self.out))
+
+    # -- checking a sensor before it joins the plan ---------------------------------------------
+
+    def diagnosis(self, sensor: str) -> str:
+        if sensor not in self.diagnosed:
+            self.diagnosed[sensor] = self.diagnose(sensor)[0] if self.diagnose else "inconclusive"
+        return self.diagnosed[sensor]
+
+    def challenge_of(self, pre: str, sensor: str) -> str:
+        """The challenge of ``pre`` on ``sensor``'s own data; a corroborating sensor must pass its
+        diagnostic first (as sfxeh's recovery does, its on-board self-test is not consulted)."""
+        key = (pre, sensor)
+        if key not in self.challenged:
+            if any(self.diagnosis(u) != "denied" for u in self.kb.preconditions[pre].uses):
+                self.challenged[key] = "inconclusive"
+            elif self.challenge is None:
+                self.challenged[key] = "inconclusive"
+            else:
+                self.challenged[key] = self.challenge(pre, sensor)[0]
+        return self.challenged[key]
+
+    def fits(self, sensor: str) -> bool:
+        """A sensor joins the plan only if no challenge of its pre-conditions on its own data
+        confirms a violation or leaves it unclear and it passes its diagnostic."""
+        if sensor not in self.fit:
+            outcomes = []
+            for pre in self.kb.preconditions_of(sensor):
+                outcomes.append(self.challenge_of(pre.id, sensor))
+                if outcomes[-1] == "confirmed":
+                    break
+            self.fit[sensor] = ("confirmed" not in outcomes and self.diagnosis(sensor) == "denied"
+                                and all(o == "denied" for o in outcomes))
+        return self.fit[sensor]
+
+    # -- the schemes, on copies of the plan ------------------------------------------------------
+
+    def empties(self, cause: Cause, working: SensingPlan) -> bool:
+        """Would removing the cause's sensors leave no body of evidence (the paper's fallback)?"""
+        return all(s in cause.sensors for s in working.sensors)
+
+    def pruned(self, cause: Cause, working: SensingPlan) -> SensingPlan | None:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        for sensor in targets:
+            working = prune_sensor(working, sensor)
+        return working if targets and working.bodies else None
+
+    def backup_for(self, sensor: str, working: SensingPlan, used: list[str]) -> str | None:
+        kb = self.kb
+        available = set(self.world.available_sensors(kb.sensors))
+        body = working.body_of(sensor)
+        others = [s for s in (body.sensors if body else ()) if s != sensor]
+        for backup in kb.sensors[sensor].backups:
+            if backup not in available or backup in self.out:
+                continue
+            if backup in working.sensors or backup in used:
+                continue
+            if (body is not None and kb.sensors[backup].observes == body.description
+                    and any(kb.sensors[s].type != kb.sensors[backup].type for s in others)):
+                continue  # it would join like sensors of another type
+            if any(self.environment.get(p.id) == "violated" for p in kb.preconditions_of(backup)):
+                continue
+            if backup in self.beliefs and self.fits(backup):
+                return backup
+        return None
+
+    def replaced(self, cause: Cause, working: SensingPlan) -> SensingPlan | None:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        used: list[str] = []
+        for sensor in targets:
+            backup = self.backup_for(sensor, working, used)
+            if backup is None:
+                return None
+            working = replace_sensor(working, sensor, backup, self.kb.sensors[backup].observes)
+            used.append(backup)
+        return working if targets else None
+
+    def selected(self, working: SensingPlan) -> SensingPlan | None:
+        available = [s for s in self.world.available_sensors(self.kb.sensors) if s not in self.out]
+        return self.kb.strategy.select(available, self.environment,
+                                       exclude=(self.plan.id, working.id),
+                                       out_of_service=self.out).plan
+
+    def applied(self, cause: Cause, name: str, working: SensingPlan) -> SensingPlan | None:
+        try:
+            if name == "none":
+                return working
+            if name == "prune":
+                return self.pruned(cause, working)
+            if name == "replace":
+                return self.replaced(cause, working)
+            if name == "new_plan":
+                return self.selected(working)
+        except PlanError:
+            return None
+        return None
+
+    def done(self, working: SensingPlan) -> Recovery:
+        """The recovery that puts ``working`` in force."""
+        implicated = [s for c in self.causes for s in c.sensors]
+        before, after = self.plan.sensors, working.sensors  # properties that walk the plan
+        removed = tuple(sorted((s for s in before if s not in after),
+                               key=lambda s: implicated.index(s) if s in implicated
+                               else len(implicated)))
+        added = tuple(s for s in after if s not in before)
+        if not removed and not added and working == self.plan:
+            return self.alert("the causes concern no sensor of the plan")
+        names = self.names
+        action = ("new_plan" if "new_plan" in names else "replace" if "replace" in names
+                  else "prune")
+        return Recovery(action, removed, added, working, action, (), self.environment,
+                        tuple(self.out))
+
+    # -- the paper's method: each cause's first scheme, as written ------------------------------
+
+    def as_written(self) -> Recovery:
+        working = self.plan
+        self.names: set[str] = set()
+        for cause in self.causes:
+            name = cause.schemes[0] if cause.schemes else "alert_planner"
+            if name == "alert_planner" or _unmet(cause, 0, self.kb, self.world, self.environment,
+                                                  self.out):
+                return self.alert(f"{cause.key}: {name} as written does not repair the plan")
+            if not any(s in working.sensors for s in cause.sensors):
+                return self.alert(f"{cause.key}: none of its sensors is in the plan")
+            if name == "prune" and self.empties(cause, working):
+                name = "new_plan"
+            repaired = self.applied(cause, name, working)
+            if repaired is None:
+                return self.alert(f"{cause.key}: {name} does not apply")
+            self.names.add(name)
+            working = repaired
+            if name == "new_plan":
+                break
+        return self.done(working)
+
+    # -- sfxeh's method: every combination of the listed schemes, weighed -----------------------
+
+    def options(self, cause: Cause) -> list[Option]:
+        if cause.type != "errant_expectation" and not any(s in self.plan.sensors
+                                                            for s in cause.sensors):
+            return [(cause, "none", 0, "")]
+        specs = list(cause.schemes) or ["alert_planner"]
+        opts = [(cause, name, order, _unmet(cause, order, self.kb, self.world, self.environment,
+                                             self.out))
+                for order, name in enumerate(specs)]
+        if "prune" in specs and "new_plan" not in specs:
+            opts.append((cause, "new_plan", len(specs), ""))
+        return opts
+
+    def weigh(self, combo: tuple[Option, ...]) -> Candidate:
+        working = self.plan
+        for cause, name, order, unmet in combo:
+            if unmet:
+                return Candidate(combo, False)
+            if name == "alert_planner":
+                return Candidate(combo, True)
+            if name == "new_plan" and order >= len(cause.schemes) \
+                    and not self.empties(cause, working):
+                return Candidate(combo, False)  # the fallback only when removal empties the plan
+            repaired = self.applied(cause, name, working)
+            if repaired is None:
+                return Candidate(combo, False)
+            working = repaired
+            if name == "new_plan":
+                break
+        if any(s not in self.beliefs for s in working.sensors):
+            return Candidate(combo, True, working)
+        outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
+        if outcome.failure is not None:  # chosen only when the schemes are taken in order
+            return Candidate(combo, self.choice != "certainty", working, outcome.fused)
+        return Candidate(combo, True, working, outcome.fused)
+
+    def preference(self, c: Candidate) -> tuple:
+        if self.choice != "certainty":
+            return (c.orders,)
+        fused = c.fused
+        return (2 if c.alerts else 1 if c.new_plan else 0, fused is None,
+                round(fused.dontknow, 9) if fused else 1.0,
+                -round(fused.support, 9) if fused else 0.0, c.orders)
+
+    def weighed(self) -> Recovery:
+        combos = itertools.islice(itertools.product(*(self.options(c) for c in self.causes)),
+                                  MAX_COMBINATIONS)
+        candidates = [self.weigh(combo) for combo in combos]
+        while True:
+            usable = [c for c in candidates if c.applicable]
+            if not usable:
+                return self.alert("no recovery scheme is applicable")
+            best = min(usable, key=self.preference)
+            newcomers = ([s for s in best.plan.sensors if s not in self.plan.sensors]
+                         if best.new_plan and best.plan is not None else [])
+            failed = next((s for s in newcomers if not self.fits(s)), None)
+            if failed is None:
+                break
+            # a new plan's sensor that fails its checks refuses the plan and goes out of service
+            self.out.append(failed)
+            at = candidates.index(best)
+            candidates[at] = Candidate(best.combo, False)
+            candidates.insert(at + 1, self.weigh(best.combo))
+        if best.alerts:
+            return self.alert("the recovery case alerts the planner")
+        assert best.plan is not None
+        self.names = {name for _, name, _, _ in best.combo}
+        return self.done(best.plan)
+
+    def run(self, deadline_reached: bool) -> Recovery:
+        if any(c.type == "errant_expectation" for c in self.causes):
+            return self.alert("errant expectation")
+        if deadline_reached and not any(c.type == "environmental_change" for c in self.causes):
+            return self.alert("the deadline passed with no environmental change confirmed")
+        self.choice = getattr(self.kb, "choice", getattr(self.kb, "choose", "certainty"))
+        return self.as_written() if self.choice == "as_written" else self.weighed()
 
 
 def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
@@ -543,163 +811,23 @@ def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
 
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: tuple[str, ...] = (), beliefs: Mapping[str, Belief] | None = None,
-            diagnose: Diagnose | None = None) -> Recovery:
-    """The planner: try every combination of the causes' schemes on a copy of the plan, predict
-    each repaired plan's fusion with the beliefs at hand, keep the best one that would not fail.
-
-    Best (``choose: certainty``): not one that alerts the planner, then one with a prediction, the
-    least uncertainty, the most support, and the schemes listed first.  ``choose: first`` (the
-    paper's): the schemes listed first, even if the repaired plan would fail again.  A cause
-    whose sensors are outside the plan needs no repair; a prune that would empty the plan falls
-    back to a new plan.
+            diagnose: Diagnose | None = None, challenge: Challenge | None = None) -> Recovery:
+    """The planner.  Under the paper's method (``choice`` ``as_written``) each cause's first
+    scheme is applied in turn, with no prediction (a prune that would empty the plan becomes a
+    new plan).  Otherwise every combination of the causes' schemes is tried on a copy of the
+    plan and its fusion predicted with the beliefs at hand; ``choose: certainty`` keeps the best
+    that would not fail again (a repair of the plan over a new plan, either over an alert, then
+    a prediction over none, the least uncertainty, the most support, the schemes listed first),
+    ``choose: first`` the schemes listed first.  A backup, and a new plan's sensor not in the
+    failed plan, must pass the challenges of its pre-conditions on its own data and its
+    diagnostic; a newcomer that fails refuses its plan and the schemes are weighed again.
     """
-    first = getattr(kb, "choice", getattr(kb, "choose", "certainty")) != "certainty"
-    beliefs = beliefs or {}
-    causes = classification.causes
-    environment = dict(world.environment)
-    out: list[str] = list(unavailable)
-    for cause in causes:
-        if cause.type == "environmental_change" and cause.precondition:
-            environment[cause.precondition] = "violated"
-        if cause.type in ("environmental_change", "sensor_malfunction"):
-            out.extend(s for s in cause.sensors if s not in out)
-    checked: dict[str, tuple[str, str]] = {}
-
-    def alert(reason: str, schemes: tuple[tuple[str, str], ...] = ()) -> Recovery:
-        return Recovery("alert_planner", (), (), None, reason, schemes, environment, tuple(out))
-
-    if any(c.type == "errant_expectation" for c in causes):
-        return alert("errant expectation", (("errant_expectation", "alert_planner"),))
-    if classification.deadline_reached and not any(c.type == "environmental_change"
-                                                   for c in causes):
-        return alert("the deadline passed with no environmental change confirmed")
-
-    def pruned(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        current = set(working.sensors)
-        targets = [s for s in cause.sensors if s in current]
-        for sensor in targets:
-            working = prune_sensor(working, sensor)
-        return working if targets and working.bodies else None
-
-    def backup_for(sensor: str, working: SensingPlan, used: list[str]) -> str | None:
-        available = set(world.available_sensors(kb.sensors))
-        current = set(working.sensors)
-        for backup in kb.sensors[sensor].backups:
-            if backup not in available or backup in out or backup in current \
-                    or backup in used or backup not in beliefs:
-                continue
-            if any(environment.get(p.id) == "violated" for p in kb.preconditions_of(backup)):
-                continue
-            if backup not in checked:
-                checked[backup] = diagnose(backup) if diagnose else ("inconclusive", "")
-            if checked[backup][0] == "denied":
-                return backup
-        return None
-
-    def replaced(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        current = set(working.sensors)
-        targets = [s for s in cause.sensors if s in current]
-        used: list[str] = []
-        for sensor in targets:
-            backup = backup_for(sensor, working, used)
-            if backup is None:
-                return None
-            working = replace_sensor(working, sensor, backup, kb.sensors[backup].observes)
-            used.append(backup)
-        return working if targets else None
-
-    def selected(working: SensingPlan) -> SensingPlan | None:
-        available = [s for s in world.available_sensors(kb.sensors) if s not in out]
-        return kb.strategy.select(available, environment, exclude=(plan.id, working.id)).plan
-
-    in_plan = set(plan.sensors)
-    options = []
-    for cause in causes:
-        if cause.type != "errant_expectation" and not any(s in in_plan for s in cause.sensors):
-            options.append([("none", 0, "")])
-            continue
-        specs = list(cause.schemes) or ["alert_planner"]
-        opts = [(name, order, _unmet(cause, order, kb, world, environment, out))
-                for order, name in enumerate(specs)]
-        names = {name for name, _, _ in opts}
-        if "prune" in names and "new_plan" not in names:
-            opts.append(("new_plan", len(specs), ""))
-        options.append(opts)
-
-    best: tuple | None = None
-    for combo in itertools.islice(itertools.product(*options), MAX_COMBINATIONS):
-        working: SensingPlan | None = plan
-        alerts = False
-        for cause, (name, order, unmet) in zip(causes, combo):
-            if unmet:
-                working = None
-                break
-            if name == "alert_planner":
-                alerts = True
-                break
-            assert working is not None
-            before = working
-            try:
-                if name == "none":
-                    pass
-                elif name == "prune":
-                    working = pruned(cause, working)
-                elif name == "replace":
-                    working = replaced(cause, working)
-                elif name == "new_plan":
-                    working = selected(working)
-                else:
-                    working = None
-            except PlanError:
-                working = None
-            if working is None:
-                break
-            if name == "new_plan":
-                if order >= len(cause.schemes):  # the fallback: only if pruning empties the plan
-                    emptied = before
-                    for sensor in cause.sensors:
-                        if sensor in emptied.sensors:
-                            emptied = prune_sensor(emptied, sensor)
-                    if emptied.bodies:
-                        working = None
-                break
-        if not alerts and working is None:
-            continue
-        fused = None
-        if not alerts:
-            assert working is not None
-            sensors = working.sensors
-            if all(s in beliefs for s in sensors):
-                outcome = execute(working, {s: beliefs[s] for s in sensors})
-                if outcome.failure is not None and not first:
-                    continue
-                fused = outcome.fused
-        orders = tuple(o for _, o, _ in combo)
-        key = (orders,) if first else (alerts, fused is None,
-                                       round(fused.dontknow, 9) if fused else 1.0,
-                                       -round(fused.support, 9) if fused else 0.0, orders)
-        if best is None or key < best[0]:
-            best = (key, combo, None if alerts else working)
-    if best is None:
-        return alert("no recovery scheme is applicable")
-    _, combo, working = best
-    schemes = tuple((c.key, name) for c, (name, _, _) in zip(causes, combo))
-    names = {name for name, _, _ in combo}
-    if working is None:
-        return alert("the recovery case alerts the planner", schemes)
-    implicated = [s for c in causes for s in c.sensors]
-    before, after = plan.sensors, working.sensors  # properties that walk the plan: once each
-    removed = tuple(sorted((s for s in before if s not in after),
-                           key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
-    added = tuple(s for s in after if s not in before)
-    action = "new_plan" if "new_plan" in names else "replace" if "replace" in names else "prune"
-    if not removed and not added and working == plan:
-        return alert("the causes concern no sensor of the plan", schemes)
-    return Recovery(action, removed, added, working, action, schemes, environment, tuple(out))
+    return _Recovering(classification, plan, kb, world, unavailable, beliefs or {}, diagnose,
+                       challenge).run(classification.deadline_reached)
 
 
 def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Diagnose:
-    """Runs a backup sensor's diagnostic before it replaces a failed one: (outcome, reason)."""
+    """Runs a sensor's diagnostic before it joins the plan: (outcome, reason)."""
     def diagnose(sensor: str) -> tuple[str, str]:
         if kb.diagnostic_for(sensor) is None:
             return "inconclusive", "no diagnostic"
@@ -710,6 +838,27 @@ def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller
             return "timeout", "no answer within the budget"
         return finding.outcome, finding.reason
     return diagnose
+
+
+def challenger(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Challenge:
+    """Runs a pre-condition's challenge on one sensor's own data before it joins the plan."""
+    def challenge(pre_id: str, sensor: str) -> tuple[str, str]:
+        pre = kb.preconditions[pre_id]
+        sensors = (sensor,) if sensor in pre.sensors else ()
+        if not sensors:
+            return "denied", f"{sensor} does not depend on {pre_id}"
+        params = {"expected": {sensor: pre.expected[sensor]}, **pre.params}
+        query = _query(world, sensors, params, sensors + pre.uses, kb.bits, kb.types, pre.uses)
+        budget = min(pre.budget, max(deadline_at - time.monotonic(), 0.0))
+        finding, timed_out = call_(pre.function, query, budget)
+        if timed_out or finding is None:
+            return "timeout", "no answer within the budget"
+        if finding.outcome == "confirmed" and sensor not in finding.sensors:
+            return "error", "confirmed a change for no sensor asked"
+        if finding.outcome == "denied" and sensor in finding.inconclusive:
+            return "inconclusive", finding.reason
+        return finding.outcome, finding.reason
+    return challenge
 
 
 Classify = Callable[[KnowledgeBase, SensingPlan, FailureReport, History, World,
@@ -730,7 +879,8 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
         assert failure is not None
         classification = classify_(kb, current, failure, history, world, deadline_at, call_)
         recovery = recover(classification, current, kb, world, unavailable, beliefs,
-                           diagnoser(kb, world, deadline_at, call_))
+                           diagnoser(kb, world, deadline_at, call_),
+                           challenger(kb, world, deadline_at, call_))
         history = history + tuple((t.name, t.outcome, t.found) for t in classification.tests
                                   if t.outcome != "skipped")
         if recovery.plan_after is None:

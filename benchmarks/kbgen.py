@@ -179,6 +179,8 @@ def generate(n: int, parent: Path) -> Path:
     for t in TYPES:
         members = [s for i, s in enumerate(ids) if sensor_type(i) == t]
         members += list(LIKE) if t == LIKE_TYPE else []
+        # h0 depends on its type's ambient condition too: a backup is challenged on it first
+        members += [h for h, ht in HELPERS if ht == t and h != SELFTESTED]
         preconditions.append({
             "id": f"amb_{t}", "attribute": f"ambient condition for type {t}",
             "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
@@ -348,6 +350,8 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
             add("s002", "slow")
         if rng.random() < 0.15:
             add(HELPERS[0][0], rng.choice(("fail", "error", "unsure")))
+        if rng.random() < 0.15:  # h0 as a backup: its own data violates or blurs amb_tA
+            add(HELPERS[0][0], rng.choice(("violates:amb_tA", "unclear:amb_tA")))
         selftest = rng.random()  # h1's on-board self-test: mostly passed, else failed or silent
         if selftest < 0.8:
             add(SELFTESTED, "pass")

@@ -3,24 +3,36 @@
 The same logic as ``sfxeh.engine`` (its rules), ``sfxeh.recovery`` and ``sfxeh.handler``, written
 as straightforward functions over lists and dicts, with no rule engine:
 
-1. suspects: the bodies that reported missing or uncertain data, or every body on high conflict;
-2. hypotheses: a challenge per pre-condition a suspect depends on (ranked by the pre-condition's
-   order, so environmental challenges come first), a diagnostic per diagnosable suspect (ranked by
-   body order), and before each challenge the diagnostics of the sensors it uses actively;
-3. test execution in that order: a diagnostic of a sensor that a confirmed change explains is
-   skipped, a challenge whose corroborating sensor failed is inconclusive; testing stops when the
-   confirmed changes explain every suspect (or, under the paper's rule, at the first change);
-4. nothing confirmed in the first round: every other body becomes suspect and steps 2-3 run again;
-   still nothing: errant expectation;
-5. the recovery case per cause (most specific first), then recovery: every combination of the
-   causes' schemes (prune, replace by a backup that passes its diagnostic, new plan, alert) on a
-   copy of the plan, its fusion predicted with the beliefs at hand; the best that would not
-   fail again wins.
+1. suspects: every body on a conflict in the fusion step; otherwise each sensor whose own reading
+   failed pre-processing (one sensor of a set of like sensors, or the set on a conflict within
+   it), each with the failure kinds of the errors that involve it;
+2. hypotheses, from the partial causal model of each suspect's own kinds: a challenge per
+   pre-condition it depends on (ranked by the pre-condition's order, so environmental challenges
+   come first), a diagnostic if it is diagnosable (ranked by body order), and before each
+   challenge the diagnostics of the sensors it uses actively; tests already run in this
+   exception are not listed again;
+3. test execution in that order, the termination rule checked before every test (stop when the
+   confirmed changes explain every suspect, or under the paper's rule at the first change); a
+   test that need not or cannot run gets its outcome as soon as that is known: a diagnostic of a
+   sensor a confirmed change explains is skipped, a challenge is inconclusive when a sensor it
+   uses actively failed its diagnostic or its on-board self-test, or has neither a diagnostic nor
+   a self-test outcome.  A violation or malfunction found on a sensor that is not a suspect is a
+   finding, not a cause (a challenge that implicates no suspect denies the hypothesis); it
+   becomes that sensor's cause, without running the test again, if the sensor becomes a suspect
+   (a return to step 1, or a later handling round through the history);
+4. nothing confirmed in the first round: every other body becomes suspect (with the exception's
+   kinds) and steps 2-3 run again; still nothing: errant expectation;
+5. the recovery case per cause (most specific first), then recovery.  Under the paper's method
+   each cause's first scheme is applied as written, with no prediction.  Otherwise every
+   combination of the causes' schemes (prune, replace, new plan, alert) on a copy of the plan,
+   its fusion predicted with the beliefs at hand; the best that would not fail again wins, a
+   repair of the plan before a new plan.  A backup, and a new plan's sensor not in the failed
+   plan, must pass the challenges of its pre-conditions on its own data and its diagnostic.
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
 repair operations ``prune_sensor`` and ``replace_sensor``, the sensing strategy's ``select``,
-SFX execution (``sfxeh.execution.execute``) and the sensor-module interface.  Sensor-module functions run
-inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
+SFX execution (``sfxeh.execution.execute``, whose failure report gives each sensor's own status)
+and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
 ``call`` to change that.  ``classify`` is a parameter of ``handle`` so that the CLIPS version
 (``clips_baseline.py``) plugs into the same handling loop.
 """

@@ -7,9 +7,11 @@ What it does, in this order (every section is in the JSON it writes, ``DIR/handl
 
 1. agreement: sfxeh, ``baseline.py`` and ``clips_baseline.py`` handle every shipped scenario,
    the timed cases and random cases on generated knowledge bases (also under the paper's
-   termination rule); it stops with an AssertionError unless all three give the same statuses,
-   suspects, tests (order, sensors, outcomes, implicated sensors), causes, recovery actions and
-   removed/added sensors, round by round;
+   termination rule, ``choose: first`` and the paper's method; ``--per-kind-hypotheses`` adds a
+   partial causal model that differs by failure kind); it stops with an AssertionError unless
+   all three give the same statuses, suspects, tests (order, sensors, outcomes, implicated
+   sensors, findings on non-suspects), causes, recovery actions and removed/added sensors, round
+   by round;
 2. latency: median and p99 of whole handlings (SFX execution, classification, recovery, resumed
    fusion) per knowledge-base size and failure kind, for sfxeh, sfxeh with its tests run inline
    (its per-test thread pool bypassed by a monkeypatch, to price the pool), the baseline and CLIPS;

@@ -1,17 +1,31 @@
 """SFX-EH's classification and recovery case selection as a CLIPS program, through ``clipspy``.
 
-The rules mirror ``sfxeh.engine`` one for one (phases by salience, the test list by rank, the
-kb's hypotheses and recovery cases as generated rules) so that the benchmark compares two
-implementations of one rule program, experta's Rete in Python against CLIPS's in C.  Differences,
-each for CLIPS's sake and none changing a result:
+The rules state the same method as ``sfxeh.engine`` (steps as phases, ordered by salience, the
+test list by rank, the kb's hypotheses and recovery cases as generated rules), written
+independently, so that the benchmark compares two implementations of one rule program, experta's
+Rete in Python against CLIPS's in C.  What the rules say, step by step:
+
+* suspects: ``body`` facts carry each sensor's own status and failure kinds (the EHKS frame);
+  a failed body, or every body on a fusion conflict, becomes a ``suspect`` with its kinds (a
+  body suspected on the return to step 1 gets the exception's), and ``reuse-findings`` turns a
+  ``finding`` an earlier test made on it into its cause, suspect by suspect in body order;
+* hypotheses: one rule per (failure kind, candidate cause) of hypotheses.yaml, matching a
+  suspect suspected under that kind;
+* tests: the termination rule (salience 20) comes before the rules that decide a listed test
+  without running it (salience 10: an explained sensor's diagnostic is skipped, a challenge
+  whose corroborating sensor is ``unfit`` or cannot be checked is ``uncorroborated`` and
+  inconclusive), which come before the next test runs; a test's named sensors that are suspects
+  are implicated (``explained``, ``cause``), the others are ``finding`` facts.
+
+Differences, each for CLIPS's sake and none changing a result:
 
 * a hypothesis's rank is a number (``key``) instead of a tuple: (0, i, 0, j) -> 1000 i + j,
   (0, i, 1) -> 1000 i + 999, (1, i) -> 10^9 + i (fewer than 999 active uses per pre-condition);
 * ordering drops hypotheses already planned or run and those a better-ranked one of the same name
   dominates, with rules, then ``number-tests`` sorts the rest with CLIPS's ``sort``;
 * the sensor-module call and the test record are Python functions the rules call
-  (``py-run-test``, ``py-record``); they return the outcome and the implicated sensors, and the
-  rules assert the consequences (``environment-changed``, ``explained``, ``faulty``, ``cause``).
+  (``py-run-test``, ``py-ran``, ``py-record``): the call returns the outcome and the sensors the
+  test named, and the rules decide what they implicate and assert the consequences.
 
 One CLIPS environment per knowledge base, built once and ``reset`` per exception, as sfxeh does
 with its experta engine.  ``ClipsClassifier`` has the signature of ``baseline.classify``, so it

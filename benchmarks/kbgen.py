@@ -6,23 +6,34 @@
   ``tA tB tC tD`` in turn; ``tA``-``tC`` have a diagnostic, ``tD`` has none (so some suspects can
   never be diagnosed, as the loader warns);
 * two helper sensors ``h0`` (type ``tA``) and ``h1`` (type ``tD``) that no plan uses and that
-  pre-condition challenges use actively to corroborate, so diagnostics get inserted before them;
+  pre-condition challenges use actively to corroborate: ``h0``'s diagnostic is inserted before
+  them; ``h1`` has no diagnostic but an on-board self-test (``selftest: true``), whose outcome in
+  the world checks it (``sfxeh check`` refuses a corroborator that can be checked neither way).
+  The generated suites keep both kinds of corroborator, the second now checked as the method
+  says instead of left out, and random cases give ``h1``'s self-test a pass (mostly), a fail or
+  no outcome (the challenge it corroborates is then inconclusive);
+* two like sensors ``l0`` and ``l1`` (type ``tA``, group ``like``) observing ``dlike``, only in
+  plan ``like``, so pre-processing checks each one's reading and the conflict between them;
 * pre-conditions shared by groups of sensors: ``g000 ..``, one per five consecutive sensors (every
-  third one uses ``h0``, the next ``h1``), and ``amb_tA .. amb_tD``, one per type, shared by every
-  sensor of that type, so each sensor depends on two pre-conditions;
+  third one uses ``h0``, the next ``h1``), ``g_like`` for the like sensors, and ``amb_tA ..
+  amb_tD``, one per type, shared by every sensor of that type (``h0`` too, so a backup's own
+  challenge runs before it replaces), so each sensor depends on two pre-conditions;
 * recovery cases of every specificity (a sensor, a type, a pre-condition, generic) and every
   scheme (prune, replace, new_plan, alert_planner), with no two of equal specificity that can match
   one cause; ``s001`` has the backups ``h1`` and ``h0`` for ``replace``;
 * a sensing strategy with the plan ``all`` (every body) first and the fall-backs ``no_tC``
-  (activated when ``amb_tC`` is violated), ``half`` and ``core``;
+  (activated when ``amb_tC`` is violated), ``half`` and ``core``, and last ``like`` (every body
+  and ``dlike``), which recovery never selects (the loader warns) but random cases put in force;
 * ``sensors/instant.py`` beside the YAML files: sensor-module functions that do no work.  They read
   the answer each test should give from the world's self-test map, where a case writes ``|``-joined
   tokens per sensor: ``fail`` / ``error`` / ``unsure`` / ``raise`` for the sensor's diagnostic,
   ``violates:<pre>`` / ``unclear:<pre>`` / ``chalerr:<pre>`` / ``nobody:<pre>`` for the challenge of
-  pre-condition ``<pre>``.  Nothing else: the handling cost is all the handler's.
+  pre-condition ``<pre>`` (``h1``'s entry is its self-test outcome, ``pass`` or ``fail``).
+  Nothing else: the handling cost is all the handler's.
 
-``timed_cases(kb)`` gives the three cases the benchmark times (one per failure kind) and
-``random_cases(kb, rng, count)`` random ones for the agreement checks.
+``timed_cases(kb)`` gives the three cases the benchmark times (one per failure kind; ``h1``'s
+self-test passes) and ``random_cases(kb, rng, count)`` random ones for the agreement checks.
+``with_per_kind_hypotheses(kb)`` swaps in a partial causal model that differs by failure kind.
 """
 
 from __future__ import annotations

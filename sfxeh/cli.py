@@ -57,7 +57,12 @@ def _configure_logging(verbose: int) -> None:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", prog_name="sfxeh")
 @click.option("-v", "--verbose", count=True, help="More log output on stderr (-vv for debug).")
-def main(verbose: int) -> None:
+@click.option("--isolation", type=click.Choice(["thread", "process"]), envvar="SFXEH_ISOLATION",
+              help="Where sensor-module functions run: on a thread of this process (default; "
+                   "the fastest), or in a worker process that is killed when a test overruns "
+                   "its budget, so no module can hang, crash or write into the handler "
+                   "(environment: SFXEH_ISOLATION).")
+def main(verbose: int, isolation: str | None) -> None:
     """SFX-EH: exception handling for sensor fusion (Chavez & Murphy).
 
     \b
@@ -68,6 +73,9 @@ def main(verbose: int) -> None:
       sfxeh check knowledge/hallway_door validate a knowledge base
     """
     _configure_logging(verbose)
+    from .sensormodule import set_isolation
+
+    set_isolation(isolation)
 
 
 def _scenario_files(paths: Iterable[str]) -> list[Path]:

@@ -37,7 +37,7 @@ from .compat import (
 )
 from .ehks import EHKS
 from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
-from .sensormodule import Finding, Runner, SensorQuery
+from .sensormodule import Finding, SensorQuery, new_runner
 from .world import World
 
 # Salience bands, one per step (higher fires first).  experta's depth strategy orders the agenda
@@ -111,7 +111,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def __init__(self) -> None:
         super().__init__()
         # One runner per engine: a slow test of one perceptual process never queues another's.
-        self._runner = Runner()
+        self._runner = new_runner()  # a thread or a worker process, as the isolation setting says
         weakref.finalize(self, self._runner.close)  # the runner's thread ends with its engine
         self._begin(None, World(), float("inf"))
 

@@ -17,7 +17,7 @@ from typing import Any, Iterable, Mapping
 from .belief import Belief
 from .errors import BeliefError
 from .knowledge import DEFAULT_BUDGET, KnowledgeBase
-from .sensormodule import Extraction, Runner, SensorQuery
+from .sensormodule import Extraction, Runner, SensorQuery, new_runner
 from .world import World
 
 
@@ -43,7 +43,7 @@ def has_data(world: World, sensor: str) -> bool:
 def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
                     runner: Runner | None = None) -> dict[str, ExtractedBelief]:
     """Beliefs for those of ``sensors`` that have an extractor and data in ``world``."""
-    runner = runner or Runner()
+    runner = runner or new_runner()
     out: dict[str, ExtractedBelief] = {}
     for sensor in sensors:
         spec = kb.sensors[sensor]

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import logging
+import math
+import os
 import queue
 import re
 import sys
@@ -25,6 +28,10 @@ from types import ModuleType
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+
+from .errors import InputError
+
+_log = logging.getLogger(__name__)
 
 #: What a test can conclude.  For a diagnostic "confirmed" means the malfunction is confirmed; for
 #: an environmental pre-condition challenge it means the environment changed (the pre-condition is
@@ -240,36 +247,236 @@ def _declared_result(function: Callable[..., Any]) -> str | None:
     return name if name in ("Finding", "Extraction") else None
 
 
+
+# -- what a function returns, checked at the boundary ----------------------------------------------
+
+#: Bounds on what a finding or an extraction may carry into the trace: values in all (numbers,
+#: strings, lists and mappings counted one each), nesting depth, characters per string.
+MAX_VALUES = 2000
+MAX_DEPTH = 16
+MAX_TEXT = 10_000
+
+
+class InvalidResult(Exception):
+    """What a sensor-module function returned is not a well-formed Finding or Extraction."""
+
+
+def _an(name: str) -> str:
+    return f"a{'n' if name[0] in 'AEIOU' else ''} {name}"
+
+
+def _text(value: object, where: str) -> str:
+    if not isinstance(value, str):
+        raise InvalidResult(f"{where} is {type(value).__name__}, not a string")
+    value = "" + value  # a str subclass becomes a plain str
+    if len(value) > MAX_TEXT:
+        raise InvalidResult(f"{where} has {len(value)} characters (at most {MAX_TEXT})")
+    return value
+
+
+def _names(value: object, where: str) -> tuple[str, ...]:
+    if isinstance(value, str) or not isinstance(value, (tuple, list)):
+        raise InvalidResult(f"{where} is {type(value).__name__}, not a tuple of sensor names")
+    if len(value) > MAX_VALUES:
+        raise InvalidResult(f"{where} has {len(value)} entries (at most {MAX_VALUES})")
+    return tuple(_text(v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+def _number(value: object, where: str) -> float:
+    """A finite real number as a plain float (numpy scalars included)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                      np.floating)):
+        raise InvalidResult(f"{where} is {type(value).__name__}, not a number")
+    number = float(value)
+    if not math.isfinite(number):
+        raise InvalidResult(f"{where} is {number}, not a finite number")
+    return number
+
+
+class _Plain:
+    """Converts a value to JSON-shaped plain data, counting what it has converted."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def value(self, value: object, where: str, depth: int) -> Any:
+        self.count += 1
+        if self.count > MAX_VALUES:
+            raise InvalidResult(f"{where}: more than {MAX_VALUES} values in all")
+        if value is None or type(value) in (bool, str, int):
+            if type(value) is str and len(value) > MAX_TEXT:  # type: ignore[arg-type]
+                raise InvalidResult(f"{where} has {len(value)} characters (at most {MAX_TEXT})")  # type: ignore[arg-type]
+            return value
+        if type(value) is float or isinstance(value, np.floating):
+            return _number(value, where)
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        if isinstance(value, (int, np.integer)):
+            return int(value)
+        if isinstance(value, float):
+            return _number(value, where)
+        if isinstance(value, str):
+            return _text(value, where)
+        if depth >= MAX_DEPTH:
+            raise InvalidResult(f"{where} is nested deeper than {MAX_DEPTH} levels (or refers to "
+                                "itself)")
+        if isinstance(value, Mapping):
+            return self.mapping(value, where, depth + 1)
+        if isinstance(value, (list, tuple)):
+            if len(value) > MAX_VALUES:
+                raise InvalidResult(f"{where} has {len(value)} entries (at most {MAX_VALUES})")
+            return [self.value(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
+        if isinstance(value, np.ndarray):
+            raise InvalidResult(f"{where} is a numpy array; give a number or a list "
+                                "(array.tolist())")
+        raise InvalidResult(f"{where} is {type(value).__name__}; allowed are numbers, strings, "
+                            "booleans, None, lists and mappings with string keys")
+
+    def mapping(self, value: object, where: str, depth: int = 0) -> dict[str, Any]:
+        if not isinstance(value, Mapping):
+            raise InvalidResult(f"{where} is {type(value).__name__}, not a mapping")
+        if len(value) > MAX_VALUES:
+            raise InvalidResult(f"{where} has {len(value)} entries (at most {MAX_VALUES})")
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise InvalidResult(f"{where} has the key {key!r:.80}, not a string")
+            out["" + key] = self.value(item, f"{where}[{key!r:.80}]", depth)
+        return out
+
+
+def checked(result: object, expected: type = Finding) -> Any:
+    """``result`` as a fresh, well-formed ``expected`` (Finding or Extraction) of plain values.
+
+    numpy scalars become plain numbers and tuples in evidence and features become lists (the
+    trace is JSON-shaped); anything else out of shape raises :class:`InvalidResult` saying which
+    field is wrong and how.
+    """
+    if not isinstance(result, expected):
+        raise InvalidResult(f"returned {type(result).__name__}, not {_an(expected.__name__)}")
+    return _from_fields(expected, lambda name: getattr(result, name))
+
+
+def _from_fields(expected: type, get: Callable[[str], Any]) -> Any:
+    if expected is Extraction:
+        belief = get("belief")
+        if isinstance(belief, (str, Mapping)) or not isinstance(belief, (tuple, list)) \
+                or len(belief) != 3:
+            raise InvalidResult(f"belief is {type(belief).__name__} {belief!r:.80}, not "
+                                "(support, against, dontknow)")
+        masses = tuple(_number(v, f"belief[{i}]") for i, v in enumerate(belief))
+        return Extraction((masses[0], masses[1], masses[2]),
+                          _Plain().mapping(get("feature"), "feature"),
+                          _text(get("mapping"), "mapping"))
+    outcome = get("outcome")
+    if not isinstance(outcome, str) or outcome not in FINDINGS:
+        raise InvalidResult(f"outcome {outcome!r:.80} is not one of {', '.join(FINDINGS)}")
+    return Finding("" + outcome, _names(get("sensors"), "sensors"),
+                   _names(get("inconclusive"), "inconclusive"),
+                   _Plain().mapping(get("evidence"), "evidence"), _text(get("reason"), "reason"))
+
+
+def _fields(result: Any) -> dict[str, Any]:
+    """A checked result as plain data (what a worker process sends back)."""
+    if isinstance(result, Extraction):
+        return {"kind": "Extraction", "belief": list(result.belief),
+                "feature": result.feature, "mapping": result.mapping}
+    return {"kind": "Finding", "outcome": result.outcome, "sensors": list(result.sensors),
+            "inconclusive": list(result.inconclusive), "evidence": result.evidence,
+            "reason": result.reason}
+
+
+def from_fields(data: object) -> Any:
+    """The result :func:`_fields` describes, checked again (the data comes from another process)."""
+    if not isinstance(data, dict) or data.get("kind") not in ("Finding", "Extraction"):
+        raise InvalidResult(f"a worker process sent {type(data).__name__}, not a result")
+    expected = Extraction if data["kind"] == "Extraction" else Finding
+    return _from_fields(expected, lambda name: data.get(name))
+
+
+def describe(exc: BaseException) -> str:
+    """``Type: message`` of an exception a sensor module raised, bounded, never raising itself."""
+    try:
+        text = str(exc)
+    except Exception:  # a hostile __str__
+        text = "(its message cannot be shown)"
+    if len(text) > 500:
+        text = text[:500] + f"... ({len(text)} characters)"
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+# -- calling a function --------------------------------------------------------------------------
+
+_local = threading.local()
+
+
+class _ModuleStdout:
+    """Stands in for ``sys.stdout``: what a sensor-module call prints on its test thread goes to
+    stderr, everything else to the stream it replaced, so ``sfxeh run --json`` stays JSON."""
+
+    def __init__(self, wrapped: Any) -> None:
+        self.wrapped = wrapped
+
+    def _target(self) -> Any:
+        if getattr(_local, "module_call", False):
+            return sys.stderr if not isinstance(sys.stderr, _ModuleStdout) else self.wrapped
+        return self.wrapped
+
+    def write(self, text: str) -> int:
+        return self._target().write(text)
+
+    def flush(self) -> None:
+        self._target().flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._target(), name)
+
+
+def guard_stdout() -> None:
+    """Put :class:`_ModuleStdout` in front of ``sys.stdout`` unless it already is."""
+    current = sys.stdout
+    if current is not None and not isinstance(current, _ModuleStdout):
+        sys.stdout = _ModuleStdout(current)  # type: ignore[assignment]
+
+
 def call(function: Callable[[SensorQuery], Any], query: SensorQuery,
-         expected: type = Finding) -> Any:
+         expected: type = Finding, interrupts: bool = False) -> Any:
     """Run a sensor-module function; anything it does wrong becomes an ``error`` finding.
 
     ``expected`` is what the function must return (a Finding for tests, an Extraction for
-    feature extractors).
+    feature extractors); what it returns is :func:`checked`.  ``interrupts``: the call runs on a
+    thread or in a process of its own, where a ``KeyboardInterrupt`` or any other
+    ``BaseException`` can only be the function's own doing (Python delivers the user's Ctrl-C to
+    the main thread), so it is an ``error`` outcome too; on the caller's own thread it passes.
     """
+    caught: tuple[type[BaseException], ...] = (
+        (BaseException,) if interrupts else (Exception, SystemExit))
     try:
         result = function(query)
-    except (Exception, SystemExit) as exc:  # a sensor module must never crash the handler
-        return Finding("error", reason=f"{type(exc).__name__}: {exc}")
-    if not isinstance(result, expected):
-        return Finding("error", reason=f"returned {type(result).__name__}, not "
-                                       f"a{'n' if expected.__name__[0] in 'AEIOU' else ''} "
-                                       f"{expected.__name__}")
-    return result
-
-
-__all__ = ["FINDINGS", "Extraction", "ExtractorFunction", "Finding", "SensorFunction", "ramp_belief", "unit_ramp", "SensorQuery", "call", "resolve", "sensor_roots"]
+    except caught as exc:  # a sensor module must never crash the handler
+        return Finding("error", reason=describe(exc))
+    try:
+        return checked(result, expected)
+    except InvalidResult as exc:
+        return Finding("error", reason=str(exc))
+    except Exception as exc:  # a hostile attribute or __eq__ on what it returned
+        return Finding("error", reason=f"its result cannot be read: {describe(exc)}")
 
 
 class Runner:
-    """Runs sensor-module functions off the handler's thread so a budget can be enforced.
+    """Runs sensor-module functions off the handler's thread so a budget can be enforced
+    (``isolation: thread``).
 
     A daemon thread takes jobs from a queue.  A function that overruns is abandoned (Python threads
     cannot be killed) together with its thread, and a fresh thread takes the next tests, so one
     hung test can neither starve the others nor hang the handler.  Daemon threads are not joined
     at interpreter exit (``concurrent.futures`` workers are), so a hung test cannot hang the
-    process's exit either.
+    process's exit either.  What the call prints goes to stderr; a working directory it changes
+    is set back after the call.  What this cannot stop (an abandoned test still spinning, a C
+    call holding the GIL, ``os._exit``) is what :class:`sfxeh.worker.ProcessRunner` is for.
     """
+
+    isolation = "thread"
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -280,12 +487,14 @@ class Runner:
         inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
 
         def loop() -> None:
+            _local.module_call = True
             while True:
                 job = inbox.get()
                 if job is None:
                     return
                 function, query, expected, reply = job
-                reply.put(call(function, query, expected))
+                reply.put(call(function, query, expected, interrupts=True))
+                del job, function, query, reply
 
         threading.Thread(target=loop, name="sfxeh-test", daemon=True).start()
         return inbox
@@ -298,20 +507,99 @@ class Runner:
     def run(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
             budget: float | None, expected: type = Finding) -> tuple[Any, bool]:
         """Run a test within ``budget`` seconds: (finding, timed_out); no budget runs it inline."""
-        if budget is None:
-            return call(function, query, expected), False
-        reply: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        with self._lock:
-            inbox = self._inbox
-        inbox.put((function, query, expected, reply))
+        cwd = _cwd()
+        guard_stdout()
         try:
-            return reply.get(timeout=max(budget, 0.0)), False
-        except queue.Empty:
+            if budget is None:
+                return call(function, query, expected), False
+            reply: queue.SimpleQueue[Any] = queue.SimpleQueue()
             with self._lock:
-                if self._inbox is inbox:
-                    inbox.put(None)  # the stuck thread exits if it ever returns
-                    self._inbox = self._start()
-            return None, True
+                inbox = self._inbox
+            inbox.put((function, query, expected, reply))
+            try:
+                return reply.get(timeout=max(budget, 0.0)), False
+            except queue.Empty:
+                with self._lock:
+                    if self._inbox is inbox:
+                        inbox.put(None)  # the stuck thread exits if it ever returns
+                        self._inbox = self._start()
+                return None, True
+        finally:
+            _restore_cwd(cwd, function)
 
 
-__all__ += ["Runner"]
+def _cwd() -> str | None:
+    try:
+        return os.getcwd()
+    except OSError:
+        return None
+
+
+def _restore_cwd(cwd: str | None, function: Callable[..., Any]) -> None:
+    """Set the working directory back if a sensor-module call changed it."""
+    if cwd is None or _cwd() == cwd:
+        return
+    try:
+        os.chdir(cwd)
+    except OSError as exc:
+        _log.warning("sensor-module function %s changed the working directory and %s cannot be "
+                     "restored: %s", _name_of(function), cwd, exc)
+        return
+    _log.warning("sensor-module function %s changed the working directory; restored %s",
+                 _name_of(function), cwd)
+
+
+def _name_of(function: Callable[..., Any]) -> str:
+    module = getattr(function, "__module__", "?") or "?"
+    module = module.rsplit("_", 1)[-1] if module.startswith("sfxeh_sensors_") else module
+    return f"{module}:{getattr(function, '__name__', '?')}"
+
+
+# -- isolation: where sensor-module calls run ------------------------------------------------------
+
+#: The ways to run sensor-module calls: on a thread of the handler's process, or in a worker process.
+ISOLATIONS = ("thread", "process")
+#: The environment variable that chooses among them (the CLI's ``--isolation`` sets the same).
+ISOLATION_VARIABLE = "SFXEH_ISOLATION"
+#: Chosen from measurement (benchmarks/bench_isolation.py, README "Isolation of sensor modules").
+DEFAULT_ISOLATION = "thread"
+
+_isolation: str | None = None
+
+
+def set_isolation(isolation: str | None) -> None:
+    """Choose how handlers built from now on run sensor-module calls (None: from the environment)."""
+    global _isolation
+    if isolation is not None and isolation not in ISOLATIONS:
+        raise InputError(f"isolation {isolation!r} is not one of {', '.join(ISOLATIONS)}")
+    _isolation = isolation
+
+
+def isolation() -> str:
+    """The isolation in force: :func:`set_isolation`'s, else ``$SFXEH_ISOLATION``'s, else the default."""
+    if _isolation is not None:
+        return _isolation
+    chosen = os.environ.get(ISOLATION_VARIABLE, "").strip() or DEFAULT_ISOLATION
+    if chosen not in ISOLATIONS:
+        raise InputError(f"environment variable {ISOLATION_VARIABLE}={chosen!r} is not one of "
+                         f"{', '.join(ISOLATIONS)}")
+    return chosen
+
+
+def new_runner(isolation_: str | None = None) -> Any:
+    """A runner for sensor-module calls: a :class:`Runner` (thread) or a
+    :class:`sfxeh.worker.ProcessRunner`, as ``isolation_`` or :func:`isolation` says."""
+    chosen = isolation_ or isolation()
+    if chosen == "process":
+        from .worker import ProcessRunner
+
+        return ProcessRunner()
+    if chosen != "thread":
+        raise InputError(f"isolation {chosen!r} is not one of {', '.join(ISOLATIONS)}")
+    return Runner()
+
+
+__all__ = ["DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE", "Extraction",
+           "ExtractorFunction", "Finding", "InvalidResult", "Runner", "SensorFunction",
+           "SensorQuery", "call", "checked", "isolation", "new_runner", "ramp_belief", "resolve",
+           "sensor_roots", "set_isolation", "unit_ramp"]

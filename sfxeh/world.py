@@ -1,4 +1,13 @@
-"""What the sensor modules read when tests run: the world as the robot's sensors last saw it."""
+"""What the sensor modules read when tests run: the world as the robot's sensors last saw it.
+
+The world's arrays are read-only (views with numpy's write flag off, made once when the world is
+built; the caller's own arrays are left as they are), so no sensor-module function can change
+the frames or scans that another test, a later exception or the shell's next run reads: a write
+into one raises ``ValueError: assignment destination is read-only``, which the boundary
+(``sfxeh.sensormodule``) turns into that test's ``error`` outcome.  A function could still set
+the flag back on its view; in a worker process (``isolation: process``) the data is mapped
+read-only by the operating system, so not even that reaches the handler.
+"""
 
 from __future__ import annotations
 
@@ -23,6 +32,14 @@ class World:
     available: frozenset[str] | None = None
     #: Where each sensor's data came from (file paths), for the trace and for saving.
     sources: Mapping[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        frames = {s: _read_only_frames(f) for s, f in self.frames.items()}
+        if any(frames[s] is not f for s, f in self.frames.items()):
+            object.__setattr__(self, "frames", MappingProxyType(frames))
+        scans = {s: read_only(a) for s, a in self.scans.items()}
+        if any(scans[s] is not a for s, a in self.scans.items()):
+            object.__setattr__(self, "scans", MappingProxyType(scans))
 
     def available_sensors(self, declared: Iterable[str]) -> tuple[str, ...]:
         declared = tuple(declared)
@@ -55,4 +72,22 @@ class World:
         return replace(self, selftest=MappingProxyType(new))
 
 
-__all__ = ["World"]
+def read_only(array: object) -> object:
+    """``array`` itself if it is read-only already, else a read-only view of it (anything that is
+    not an array is left alone: a sensor module reports it as unreadable data)."""
+    if not isinstance(array, np.ndarray) or not array.flags.writeable:
+        return array
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+def _read_only_frames(frames: object) -> object:
+    if not isinstance(frames, (tuple, list)):
+        return read_only(frames)
+    out = tuple(read_only(f) for f in frames)
+    return frames if isinstance(frames, tuple) and all(a is b for a, b in zip(out, frames)) \
+        else out
+
+
+__all__ = ["World", "read_only"]

@@ -7,10 +7,11 @@
 * this script then draws ``DIR/handler_latency.png`` (median handling time, sensor-module time
   excluded, against bodies of evidence);
 * every other ``bench_*.py`` (calls per handling, experta's floor costs, Dempster combination,
-  sensor modules, feature extractors) runs last, on the working tree's sfxeh (``--handler-only``
-  leaves them out); ``bench_calls.py``, ``bench_experta.py`` and ``bench_instructions.py``
-  write ``DIR/calls.json``, ``DIR/experta.json`` and ``DIR/instructions.json`` and, with
-  ``--at``, measure that revision's sfxeh too (instructions only where valgrind is installed).
+  sensor modules, feature extractors, isolation of sensor-module calls) runs last, on the working
+  tree's sfxeh (``--handler-only`` leaves them out); ``bench_calls.py``, ``bench_experta.py``
+  and ``bench_instructions.py`` write ``DIR/calls.json``, ``DIR/experta.json`` and
+  ``DIR/instructions.json`` and, with ``--at``, measure that revision's sfxeh too (instructions
+  only where valgrind is installed); ``bench_isolation.py`` writes ``DIR/isolation.json``.
 
 ``--at REV`` benchmarks the sfxeh of a git revision (exported with ``git archive`` into a
 temporary folder) instead of the working tree, which other people may be editing.  Arguments
@@ -132,17 +133,20 @@ def main() -> int:
                       "bench_experta.py": ["--quick"],
                       "bench_sensors.py": ["--repeat", "20"],
                       "bench_extractors.py": ["--repeat", "20"],
-                      "bench_instructions.py": ["--reps", "20"]}
+                      "bench_instructions.py": ["--reps", "20"],
+                      "bench_isolation.py": ["--seconds", "0.5", "--starts", "2"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
         takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
+        takes_out = takes_tree | {"bench_isolation.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue
             command = [sys.executable, str(script)]
             if args.quick:
                 command += quick_args.get(script.name, [])
-            if script.name in takes_tree:
+            if script.name in takes_out:
                 command += ["--out", str(args.out)]
+            if script.name in takes_tree:
                 if tree is not None:
                     command += ["--sfxeh", str(tree)]
             print(f"== {script.name}", file=sys.stderr, flush=True)

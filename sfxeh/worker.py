@@ -37,6 +37,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import types
 import weakref
 from multiprocessing.connection import Connection
@@ -267,6 +268,8 @@ class ProcessRunner:
 
     def __init__(self) -> None:
         self._pool = _pool
+        #: The last call's time in its worker (query rebuilt, function, result checked), in ms.
+        self.last_worker_ms = 0.0
 
     def close(self) -> None:
         """Nothing to do: the workers belong to the process's pool."""
@@ -314,6 +317,8 @@ class ProcessRunner:
         if answer.get("died"):
             return Finding("error", reason=f"no answer: {worker.ended()} during the call"), False
         worker.keep = not answer.get("retire")
+        worker_ms = answer.get("ms")
+        self.last_worker_ms = float(worker_ms) if isinstance(worker_ms, (int, float)) else 0.0
         try:
             return from_fields(answer.get("result")), False
         except InvalidResult as exc:
@@ -424,6 +429,7 @@ def _serve(conn: Connection) -> None:
     home = os.getcwd()
     threads = threading.active_count()
     mapped = _Mapped()
+    functions: dict[Any, Callable[..., Any]] = {}  # loaded on "load", by reference
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -435,20 +441,22 @@ def _serve(conn: Connection) -> None:
         answer: dict[str, Any] = {}
         if kind == "load":
             try:
-                _function(reference)
+                functions[reference] = _function(reference)
             except BaseException as exc:
                 answer["error"] = describe(exc) if not isinstance(exc, UnresolvedReference) \
                     else str(exc)
         else:
             data, expected = rest[0], rest[1]
             function = query = None
+            started = time.perf_counter()
             try:
-                function = _function(reference)
+                function = functions.get(reference) or _function(reference)
                 query = mapped.query(data)
                 result = call(function, query, Extraction if expected == "Extraction" else
                               Finding, interrupts=True)
             except BaseException as exc:
                 result = Finding("error", reason=describe(exc))
+            answer["ms"] = (time.perf_counter() - started) * 1000.0
             answer["result"] = _fields(result)
             del function, query, result  # the views of shared memory go before it is unmapped
         try:

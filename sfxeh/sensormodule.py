@@ -9,6 +9,15 @@ no packages, so a knowledge base cannot make us import ``os`` or ``builtins``.
 A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, self-test
 outcomes, its parameters from the knowledge base) and returns a :class:`Finding`.  Sensor modules
 know nothing of experta, plans or the CLI.
+
+Sensor modules are other people's code, so this boundary holds them to it: the data they get is
+read-only (the world's arrays, see ``sfxeh.world``; the knowledge base's parameters); what they
+return is :func:`checked` (a malformed result is an ``error`` outcome naming the field, numpy
+scalars become plain numbers); whatever they raise, ``BaseException`` included, is an ``error``
+outcome; their prints go to stderr and a working directory they change is set back; and budgets
+are enforced from outside the call.  Where the call runs is the one setting :func:`isolation`
+(``thread``: :class:`Runner`, the default, chosen by measurement; ``process``:
+:class:`sfxeh.worker.ProcessRunner`); :func:`new_runner` makes the runner it says.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ import queue
 import re
 import sys
 import threading
+from collections import abc
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -293,55 +303,75 @@ def _number(value: object, where: str) -> float:
     return number
 
 
+def _at(path: tuple[Any, ...]) -> str:
+    """``evidence['mean'][0]`` for the path ("evidence", "mean", 0), made only for a message."""
+    return str(path[0]) + "".join(f"[{k!r:.80}]" for k in path[1:])
+
+
 class _Plain:
-    """Converts a value to JSON-shaped plain data, counting what it has converted."""
+    """Converts a value to JSON-shaped plain data, counting what it has converted.
+
+    The common shapes (dicts, lists, plain numbers and strings) are recognised by their exact
+    type first; the path to a value is put into words only when something is wrong with it.
+    """
 
     def __init__(self) -> None:
         self.count = 0
 
-    def value(self, value: object, where: str, depth: int) -> Any:
+    def value(self, value: object, path: tuple[Any, ...], depth: int) -> Any:
         self.count += 1
         if self.count > MAX_VALUES:
-            raise InvalidResult(f"{where}: more than {MAX_VALUES} values in all")
-        if value is None or type(value) in (bool, str, int):
-            if type(value) is str and len(value) > MAX_TEXT:  # type: ignore[arg-type]
-                raise InvalidResult(f"{where} has {len(value)} characters (at most {MAX_TEXT})")  # type: ignore[arg-type]
+            raise InvalidResult(f"{_at(path)}: more than {MAX_VALUES} values in all")
+        kind = type(value)
+        if kind is float:
+            if not math.isfinite(value):  # type: ignore[arg-type]
+                raise InvalidResult(f"{_at(path)} is {value}, not a finite number")
             return value
-        if type(value) is float or isinstance(value, np.floating):
-            return _number(value, where)
+        if value is None or kind is int or kind is bool:
+            return value
+        if kind is str:
+            if len(value) > MAX_TEXT:  # type: ignore[arg-type]
+                raise InvalidResult(f"{_at(path)} has {len(value)} characters "  # type: ignore[arg-type]
+                                    f"(at most {MAX_TEXT})")
+            return value
+        if kind is dict or kind is list or kind is tuple or isinstance(value, (abc.Mapping, list,
+                                                                                tuple)):
+            if depth >= MAX_DEPTH:
+                raise InvalidResult(f"{_at(path)} is nested deeper than {MAX_DEPTH} levels (or "
+                                    "refers to itself)")
+            if kind is not list and kind is not tuple and not isinstance(value, (list, tuple)):
+                return self.mapping(value, path, depth + 1)
+            if len(value) > MAX_VALUES:  # type: ignore[arg-type]
+                raise InvalidResult(f"{_at(path)} has {len(value)} entries "  # type: ignore[arg-type]
+                                    f"(at most {MAX_VALUES})")
+            return [self.value(v, path + (i,), depth + 1)
+                    for i, v in enumerate(value)]  # type: ignore[arg-type]
         if isinstance(value, (bool, np.bool_)):
             return bool(value)
+        if isinstance(value, (float, np.floating)):
+            return _number(value, _at(path))
         if isinstance(value, (int, np.integer)):
             return int(value)
-        if isinstance(value, float):
-            return _number(value, where)
         if isinstance(value, str):
-            return _text(value, where)
-        if depth >= MAX_DEPTH:
-            raise InvalidResult(f"{where} is nested deeper than {MAX_DEPTH} levels (or refers to "
-                                "itself)")
-        if isinstance(value, Mapping):
-            return self.mapping(value, where, depth + 1)
-        if isinstance(value, (list, tuple)):
-            if len(value) > MAX_VALUES:
-                raise InvalidResult(f"{where} has {len(value)} entries (at most {MAX_VALUES})")
-            return [self.value(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
+            return _text(value, _at(path))
         if isinstance(value, np.ndarray):
-            raise InvalidResult(f"{where} is a numpy array; give a number or a list "
+            raise InvalidResult(f"{_at(path)} is a numpy array; give a number or a list "
                                 "(array.tolist())")
-        raise InvalidResult(f"{where} is {type(value).__name__}; allowed are numbers, strings, "
+        raise InvalidResult(f"{_at(path)} is {kind.__name__}; allowed are numbers, strings, "
                             "booleans, None, lists and mappings with string keys")
 
-    def mapping(self, value: object, where: str, depth: int = 0) -> dict[str, Any]:
-        if not isinstance(value, Mapping):
-            raise InvalidResult(f"{where} is {type(value).__name__}, not a mapping")
+    def mapping(self, value: object, path: tuple[Any, ...], depth: int = 0) -> dict[str, Any]:
+        if type(value) is not dict and not isinstance(value, abc.Mapping):
+            raise InvalidResult(f"{_at(path)} is {type(value).__name__}, not a mapping")
         if len(value) > MAX_VALUES:
-            raise InvalidResult(f"{where} has {len(value)} entries (at most {MAX_VALUES})")
+            raise InvalidResult(f"{_at(path)} has {len(value)} entries (at most {MAX_VALUES})")
         out = {}
         for key, item in value.items():
-            if not isinstance(key, str):
-                raise InvalidResult(f"{where} has the key {key!r:.80}, not a string")
-            out["" + key] = self.value(item, f"{where}[{key!r:.80}]", depth)
+            if type(key) is not str:
+                if not isinstance(key, str):
+                    raise InvalidResult(f"{_at(path)} has the key {key!r:.80}, not a string")
+                key = "" + key
+            out[key] = self.value(item, path + (key,), depth)
         return out
 
 
@@ -366,14 +396,14 @@ def _from_fields(expected: type, get: Callable[[str], Any]) -> Any:
                                 "(support, against, dontknow)")
         masses = tuple(_number(v, f"belief[{i}]") for i, v in enumerate(belief))
         return Extraction((masses[0], masses[1], masses[2]),
-                          _Plain().mapping(get("feature"), "feature"),
+                          _Plain().mapping(get("feature"), ("feature",)),
                           _text(get("mapping"), "mapping"))
     outcome = get("outcome")
     if not isinstance(outcome, str) or outcome not in FINDINGS:
         raise InvalidResult(f"outcome {outcome!r:.80} is not one of {', '.join(FINDINGS)}")
     return Finding("" + outcome, _names(get("sensors"), "sensors"),
                    _names(get("inconclusive"), "inconclusive"),
-                   _Plain().mapping(get("evidence"), "evidence"), _text(get("reason"), "reason"))
+                   _Plain().mapping(get("evidence"), ("evidence",)), _text(get("reason"), "reason"))
 
 
 def _fields(result: Any) -> dict[str, Any]:

@@ -96,7 +96,12 @@ class _Segments:
             known = self._by_id.get(key)
             if known is not None and known[0]() is array:
                 return ("shared", known[1], array.shape, array.dtype.str)
-            segment = shared_memory.SharedMemory(create=True, size=array.nbytes)
+            try:
+                segment = shared_memory.SharedMemory(create=True, size=array.nbytes)
+            except OSError as exc:  # /dev/shm full or missing: a copy in the request
+                _log.warning("no shared memory for a %d-byte array (%s); it is copied to the "
+                             "worker for each test", array.nbytes, exc)
+                return ("inline", np.ascontiguousarray(array))
             np.ndarray(array.shape, array.dtype, buffer=segment.buf)[...] = array
             self._segments[segment.name] = segment
             self._by_id[key] = (weakref.ref(array, lambda _, k=key, n=segment.name:

@@ -416,12 +416,15 @@ def _fields(result: Any) -> dict[str, Any]:
             "reason": result.reason}
 
 
-def from_fields(data: object) -> Any:
-    """The result :func:`_fields` describes, checked again (the data comes from another process)."""
-    if not isinstance(data, dict) or data.get("kind") not in ("Finding", "Extraction"):
-        raise InvalidResult(f"a worker process sent {type(data).__name__}, not a result")
-    expected = Extraction if data["kind"] == "Extraction" else Finding
-    return _from_fields(expected, lambda name: data.get(name))
+def from_fields(data: object, expected: type = Finding) -> Any:
+    """The ``expected`` result :func:`_fields` describes, checked again (the data comes from
+    another process); an ``error`` Finding stands for either kind."""
+    kind = data.get("kind") if isinstance(data, dict) else None
+    if kind not in ("Finding", expected.__name__):
+        raise InvalidResult(f"a worker process sent {kind or type(data).__name__}, not "
+                            f"{_an(expected.__name__)}")
+    assert isinstance(data, dict)
+    return _from_fields(Finding if kind == "Finding" else Extraction, data.get)
 
 
 def describe(exc: BaseException) -> str:

@@ -293,7 +293,7 @@ class ProcessRunner:
         except OSError as exc:
             return Finding("error", reason=str(exc)), False
         try:
-            return self._call(worker, reference, request, budget)
+            return self._call(worker, reference, request, budget, expected)
         except OSError as exc:  # the pipe broke: the worker died as the request went out
             return Finding("error", reason=f"no answer: {worker.ended()} ({exc})"), False
         finally:  # on a timeout, a death, or the user's Ctrl-C while waiting: never reused
@@ -303,7 +303,7 @@ class ProcessRunner:
                 worker.kill()
 
     def _call(self, worker: _Worker, reference: Any, request: tuple[Any, ...],
-              budget: float | None) -> tuple[Any, bool]:
+              budget: float | None, expected: type) -> tuple[Any, bool]:
         worker.keep = False
         if reference not in worker.loaded:
             worker.conn.send(("load", reference, self._pool.freed(worker)))
@@ -325,7 +325,7 @@ class ProcessRunner:
         worker_ms = answer.get("ms")
         self.last_worker_ms = float(worker_ms) if isinstance(worker_ms, (int, float)) else 0.0
         try:
-            return from_fields(answer.get("result")), False
+            return from_fields(answer.get("result"), expected), False
         except InvalidResult as exc:
             return Finding("error", reason=str(exc)), False
 

@@ -395,3 +395,30 @@ def test_regression_run_json_stays_json_lines_when_a_module_prints(tmp_path: Pat
     assert "module chatter" in done.stderr and "more chatter" in done.stderr
     if isolation == "process":
         assert "as C code would" in done.stderr and "a thread of its own" in done.stderr
+
+
+def test_every_shipped_scenario_matches_its_expect_in_process_isolation(process: str) -> None:
+    """Extractors, timeouts and the handling deadline included: the isolation changes where
+    calls run, never what they conclude."""
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        scenario = load_scenario(path)
+        assert type(ExceptionHandler(scenario.kb).classifier.engine._runner).__name__ == \
+            "ProcessRunner"
+        data = scenario.run().to_json()
+        data["beliefs"] = scenario.beliefs_json()  # as `sfxeh run` reports them
+        assert compare(scenario.expect, data) == [], path.name
+
+
+def test_a_worker_answer_of_the_wrong_kind_or_shape_is_refused() -> None:
+    from sfxeh.sensormodule import InvalidResult, _fields, from_fields
+
+    finding = Finding("confirmed", ("cam",), (), {"mean": 71.5}, "dark")
+    assert from_fields(_fields(finding)) == finding
+    extraction = Extraction((0.5, 0.0, 0.5), {"edges": 3}, "ramp")
+    assert from_fields(_fields(extraction), Extraction) == extraction
+    with pytest.raises(InvalidResult, match="sent Extraction, not a Finding"):
+        from_fields(_fields(extraction))
+    with pytest.raises(InvalidResult, match="sent list, not a Finding"):
+        from_fields([1, 2])
+    with pytest.raises(InvalidResult, match="outcome"):
+        from_fields(dict(_fields(finding), outcome="certain"))

@@ -265,6 +265,8 @@ def _declared_result(function: Callable[..., Any]) -> str | None:
 MAX_VALUES = 2000
 MAX_DEPTH = 16
 MAX_TEXT = 10_000
+#: ... and characters in all the strings of one result's evidence (or features).
+MAX_TOTAL_TEXT = 100_000
 
 
 class InvalidResult(Exception):
@@ -317,6 +319,7 @@ class _Plain:
 
     def __init__(self) -> None:
         self.count = 0
+        self.chars = 0
 
     def value(self, value: object, path: tuple[Any, ...], depth: int) -> Any:
         self.count += 1
@@ -330,9 +333,10 @@ class _Plain:
         if value is None or kind is int or kind is bool:
             return value
         if kind is str:
-            if len(value) > MAX_TEXT:  # type: ignore[arg-type]
+            self.chars += len(value)  # type: ignore[arg-type]
+            if len(value) > MAX_TEXT or self.chars > MAX_TOTAL_TEXT:  # type: ignore[arg-type]
                 raise InvalidResult(f"{_at(path)} has {len(value)} characters "  # type: ignore[arg-type]
-                                    f"(at most {MAX_TEXT})")
+                                    f"(at most {MAX_TEXT}, {MAX_TOTAL_TEXT} in all)")
             return value
         if kind is dict or kind is list or kind is tuple or isinstance(value, (abc.Mapping, list,
                                                                                 tuple)):
@@ -353,7 +357,7 @@ class _Plain:
         if isinstance(value, (int, np.integer)):
             return int(value)
         if isinstance(value, str):
-            return _text(value, _at(path))
+            return self.value("" + value, path, depth)
         if isinstance(value, np.ndarray):
             raise InvalidResult(f"{_at(path)} is a numpy array; give a number or a list "
                                 "(array.tolist())")

@@ -63,6 +63,8 @@ SHARED_MIN_BYTES = 64 * 1024
 #: How long a worker may take to start or to import a module before it is given up (seconds);
 #: not part of any test's budget.
 START_TIMEOUT = 60.0
+#: The longest answer a worker may send (a checked result is far shorter).
+MAX_ANSWER_BYTES = 16 * 1024 * 1024
 #: Idle workers kept for reuse.
 IDLE_WORKERS = 2
 
@@ -335,9 +337,11 @@ class ProcessRunner:
         try:
             if not worker.conn.poll(None if timeout is None else max(timeout, 0.0)):
                 return None
-            raw = worker.conn.recv_bytes()
-        except (EOFError, OSError):
+            raw = worker.conn.recv_bytes(MAX_ANSWER_BYTES)
+        except EOFError:
             return {"died": True}
+        except OSError:  # longer than any checked result: a module wrote into the pipe
+            return {"result": None, "retire": True}
         try:
             data = json.loads(raw)
         except ValueError:  # not what the worker's loop writes: a module wrote into the pipe

@@ -179,6 +179,7 @@ def _with(**fields: Any) -> Finding:
     (_with(evidence={1: "x"}), "not a string"),
     (_with(evidence={"ranges": list(range(MAX_VALUES + 1))}), f"at most {MAX_VALUES}"),
     (_with(evidence={"text": "x" * 1_000_000}), "characters"),
+    (_with(evidence={f"part{i}": "x" * 9_000 for i in range(12)}), "100000 in all"),
     (_with(evidence={f"k{i}": i for i in range(MAX_VALUES // 2 + 1)} | {
         "more": list(range(MAX_VALUES // 2))}), "values in all"),
     ("confirmed", "returned str, not a Finding"),

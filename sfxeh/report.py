@@ -46,7 +46,12 @@ def execution_json(execution: Execution) -> dict[str, Any]:
         "bodies": [
             {"description": b.description, "sensors": list(b.sensors),
              "belief": list(map(_num, b.belief.as_tuple())) if b.belief else None,
-             "status": b.status}
+             "status": b.status, "conflict": _num(b.conflict),
+             # Each like sensor's own reading, checked before they are combined.
+             "like_sensors": [
+                 {"sensor": s, "belief": list(map(_num, b.belief_of(s).as_tuple())),
+                  "status": b.status_of(s)}
+                 for s in b.sensors] if b.sensor_beliefs else []}
             for b in execution.bodies
         ],
         "failure": failure_json(execution.failure),
@@ -66,10 +71,14 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
              "implicated": list(t.implicated), "inconclusive": list(t.inconclusive),
              "evidence": _jsonable(t.evidence), "reason": t.reason, "why": t.why,
-             "round": t.round, "elapsed_ms": t.elapsed_ms}
+             "round": t.round, "elapsed_ms": t.elapsed_ms, "found": list(t.found)}
             for t in c.tests
         ],
         "confirmed": list(c.confirmed),
+        "findings": [{"test": f.test, "type": f.type, "sensor": f.sensor,
+                      "precondition": f.precondition, "reason": f.reason} for f in c.findings],
+        "widened": list(c.widened),
+        "reused": list(c.reused),
         "causes": [
             {"type": k.type, "sensors": list(k.sensors), "precondition": k.precondition,
              "scheme": next((s for key, s in r.schemes if key == k.key), None),
@@ -104,10 +113,12 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
     suspects: list[str] = []
     tests: list[dict[str, Any]] = []
     causes: list[dict[str, Any]] = []
+    findings: list[dict[str, Any]] = []
     for rnd in rounds:
         suspects.extend(s for s in rnd["suspects"] if s not in suspects)
         tests.extend(rnd["tests"])
         causes.extend(c for c in rnd["causes"] if c not in causes)
+        findings.extend(f for f in rnd["findings"] if f not in findings)
     if rounds:
         last = rounds[-1]["recovery"]
         removed: list[str] = []
@@ -126,6 +137,7 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
                     "reason": "no failure"}
     out: dict[str, Any] = {
         "scenario": scenario,
+        "method": result.method,
         "percept": result.percept,
         "status": result.status,
         "plan": result.plan.id,
@@ -134,6 +146,7 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
         "suspects": suspects,
         "tests": tests,
         "causes": causes,
+        "findings": findings,
         "recovery": recovery,
         "fused": fused_json(result.fused),
         "alert": result.alert,
@@ -194,8 +207,14 @@ def _execution_text(lines: list[str], execution: dict[str, Any], kb: "KnowledgeB
     lines.append(f"  plan {execution['plan']}")
     for body in execution["bodies"]:
         description = kb.description_label(body["description"]) if kb else body["description"]
+        within = (f" (conflict among like sensors {body['conflict']:.2f})"
+                  if body["status"] == "high_conflict" and body["belief"] is not None else "")
         lines.append(f"  {description} ({_labels(kb, body['sensors'])}): "
-                     f"{_belief_line(body['belief'])}  [{body['status'].upper()}]")
+                     f"{_belief_line(body['belief'])}{within}  [{body['status'].upper()}]")
+        for own in body.get("like_sensors") or ():
+            if own["belief"] != body["belief"] or own["status"] != body["status"]:
+                lines.append(f"    {_labels(kb, [own['sensor']])}: {_belief_line(own['belief'])}"
+                             f"  [{own['status'].upper()}]")
     failure = execution["failure"]
     if failure is None:
         lines.append(f"  {percept}: {_fused_line(execution['fused'])}  [NO FAILURE]")
@@ -214,6 +233,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     percept = (kb.percept_label or data["percept"]) if kb is not None else data["percept"]
     title = data.get("name") or data.get("scenario") or data["percept"]
     lines.append(f"== {title}")
+    if data.get("method") == "paper":
+        lines.append("Method: paper (the paper's SFX-EH exactly, none of sfxeh's extensions)")
     extracted = {s: b for s, b in (data.get("beliefs") or {}).items()
                  if b.get("source") == "extracted"}
     if extracted:
@@ -232,18 +253,28 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             lines.append(f"-- handling round {rnd['round']} (plan {rnd['plan']})")
         lines.append("Error classification")
         lines.append(f"  Step 1, suspects: {', '.join(rnd['suspects']) or 'none'}")
+        for widened in rnd.get("widened") or []:
+            lines.append(f"    {widened}")
         lines.append("  Step 2, ordered hypotheses (tests):")
         for number, hyp in enumerate(rnd["hypotheses"], 1):
             lines.append(f"    {number}. {hyp['name']}  ({hyp['why']})")
         lines.append("  Step 3, test execution:")
         for test in rnd["tests"]:
             lines.append(f"    {test['name']}: {test['outcome'].upper()}  {test['reason']}")
+        for reused in rnd.get("reused") or []:
+            lines.append(f"    reused: {reused}")
         confirmed = rnd["confirmed"]
         lines.append(f"  Confirmed: {', '.join(confirmed) if confirmed else 'nothing'}")
         for cause in rnd["causes"]:
             detail = f" of {cause['precondition']}" if cause["precondition"] else ""
             sensors = f" on {', '.join(cause['sensors'])}" if cause["sensors"] else ""
             lines.append(f"  Cause: {cause['type']}{detail}{sensors}  -> scheme {cause['scheme']}")
+        for finding in rnd.get("findings") or []:
+            what = (f"violates {finding['precondition']}" if finding["precondition"]
+                    else "malfunctions")
+            lines.append(f"  Finding: {finding['sensor']} {what} ({finding['test']}: "
+                         f"{finding['reason']}); not a suspect, so not a cause: passed to the "
+                         "planner")
         if rnd["deadline_reached"]:
             lines.append("  (the handling deadline was reached: decided with what was confirmed)")
         rec = rnd["recovery"]
@@ -284,6 +315,68 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     return "\n".join(lines)
 
 
+def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
+    """In a few lines, what sfxeh's own method does differently from the paper's on one input
+    (both results as JSON data, from the same scenario)."""
+    lines = ["What sfxeh's own method does differently on the same input "
+             "(sfxeh demo --method sfxeh shows it whole):"]
+    ran = {t["name"]: t["outcome"] for t in paper["tests"] if t["outcome"] != "skipped"}
+    more = [t for t in sfxeh["tests"] if t["outcome"] != "skipped" and t["name"] not in ran]
+    if more:
+        lines.append("  - testing: it stops early only when the confirmed environmental changes "
+                     "explain every suspect, so it also runs "
+                     + ", ".join(f"{t['name']} ({t['outcome']})" for t in more))
+    fewer = [name for name in ran if name not in {t["name"] for t in sfxeh["tests"]
+                                                  if t["outcome"] != "skipped"}]
+    if fewer:
+        lines.append(f"  - testing: it does not run {', '.join(fewer)}")
+    trace = sfxeh.get("trace") or (sfxeh["rounds"][0] if sfxeh["rounds"] else None)
+    candidates = (trace or {}).get("recovery", {}).get("candidates") or []
+    if len(candidates) > 1:
+        weighed = []
+        for cand in candidates:
+            schemes = "+".join(cand["schemes"].values())
+            predicted = cand["predicted"]
+            weighed.append(f"{schemes} ({'chosen, ' if cand['chosen'] else ''}"
+                           + (f"predicted support {predicted['support']:.2f}, dontknow "
+                              f"{predicted['dontknow']:.2f}" if predicted
+                              else _why_alone(cand)) + ")")
+        lines.append("  - recovery: it weighs every scheme the case lists by the certainty the "
+                     "repaired plan is predicted to leave: " + "; ".join(weighed))
+    same = []
+    for key, what in (("causes", "causes"), ("status", "status")):
+        if paper[key] == sfxeh[key]:
+            same.append(what)
+        else:
+            lines.append(f"  - {what}: {_short(sfxeh[key])} (paper: {_short(paper[key])})")
+    paper_recovery = {k: paper["recovery"][k] for k in ("action", "removed", "added")}
+    sfxeh_recovery = {k: sfxeh["recovery"][k] for k in ("action", "removed", "added")}
+    if paper_recovery == sfxeh_recovery:
+        same.append("recovery")
+    else:
+        lines.append(f"  - recovery: {_short(sfxeh_recovery)} (paper: {_short(paper_recovery)})")
+    if paper["fused"] == sfxeh["fused"]:
+        same.append("resumed fusion")
+    else:
+        lines.append(f"  - resumed fusion: {_fused_line(sfxeh['fused'])} "
+                     f"(paper: {_fused_line(paper['fused'])})")
+    if same:
+        lines.append(f"  - the same {', '.join(same)} as the paper's method here")
+    return "\n".join(lines)
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, list) and value and isinstance(value[0], dict) and "type" in value[0]:
+        return "; ".join(f"{c['type']}" + (f" of {c['precondition']}" if c.get("precondition")
+                                           else "")
+                         + (f" on {', '.join(c['sensors'])}" if c.get("sensors") else "")
+                         for c in value)
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {v if not isinstance(v, list) else ', '.join(v) or 'none'}"
+                         for k, v in value.items())
+    return str(value)
+
+
 def _why_alone(candidate: dict[str, Any]) -> str:
     """A one-cause candidate's reason without the cause and scheme its line already names."""
     why = str(candidate["why"])
@@ -295,4 +388,5 @@ def _why_alone(candidate: dict[str, Any]) -> str:
     return why
 
 
-__all__ = ["execution_json", "failure_json", "fused_json", "render_text", "result_json"]
+__all__ = ["execution_json", "failure_json", "fused_json", "render_differences", "render_text",
+           "result_json"]

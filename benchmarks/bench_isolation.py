@@ -1,6 +1,6 @@
 """What isolating sensor-module calls costs: per-test hand-off and the whole handling, per mode.
 
-    python benchmarks/bench_isolation.py [--seconds 3] [--out benchmarks/results]
+    python benchmarks/bench_isolation.py [--seconds 3] [--starts 5] [--after-work 200] [--out DIR]
 
 Three sections, on the paper's plan (hallway_door, plan ``door``) and its shipped scenarios:
 
@@ -18,6 +18,9 @@ Three sections, on the paper's plan (hallway_door, plan ``door``) and its shippe
   reference of ``benchmarks/bench_handler.py`` (the same classification as a CLIPS program,
   sensor functions inline): median and p99 of the whole call, and each mode over CLIPS (the
   issue's bound is 2 times CLIPS).
+* **After other work.** The time per test in the trace when the handler's thread is busy for 0,
+  2 or 10 ms between handlings of the missing-data case (a handler rarely calls tests back to
+  back: a sleeping worker or test thread has to be woken).
 * **Worker start.** Starting a worker (forkserver fork, ready handshake) and its first call of a
   camera function (importing the module, OpenCV included): what a killed worker's successor pays
   once, outside the next test's budget.
@@ -156,6 +159,39 @@ def whole(seconds: float) -> dict[str, Any]:
     return out
 
 
+def after_work(reps: int) -> dict[str, Any]:
+    """Per-test time in the trace when the handler's thread is busy between handlings.
+
+    The calls above follow each other closely, so the worker (or the test thread) has just run;
+    a handler that does other work between exceptions wakes a sleeping one.  Busy gaps of 0, 2
+    and 10 ms between handlings of the paper's missing-data case, per isolation.
+    """
+    paper, _ = paper_suite()
+    case = paper.cases["missing_data"]
+    out: dict[str, Any] = {}
+    for mode in ("thread", "process"):
+        sensormodule.set_isolation(mode)
+        try:
+            handler = ExceptionHandler(paper.kb)
+        finally:
+            sensormodule.set_isolation(None)
+        for _ in range(20):  # warm-up: worker started, module loaded, frames shared
+            handler.handle(case.plan, case.beliefs, case.world)
+        row = {}
+        for gap_ms in (0, 2, 10):
+            per_test = []
+            for _ in range(reps):
+                result = handler.handle(case.plan, case.beliefs, case.world)
+                tests = [t for rd in result.rounds for t in rd.classification.tests]
+                per_test.append(sum(t.elapsed_ms for t in tests) / max(len(tests), 1))
+                until = time.perf_counter() + gap_ms / 1000.0
+                while time.perf_counter() < until:  # busy, as a handler doing other work
+                    pass
+            row[f"gap_{gap_ms}_ms"] = _stats(per_test)
+        out[mode] = row
+    return {"case": "missing_data", "per_test_ms": out}
+
+
 def start(reps: int) -> dict[str, Any]:
     from sfxeh.worker import _context, _Worker
 
@@ -183,12 +219,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="time per timed cell")
     parser.add_argument("--starts", type=int, default=5, help="worker starts to time")
+    parser.add_argument("--after-work", type=int, default=200,
+                        help="handlings per busy gap in the after-work section")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     args = parser.parse_args(argv)
     gc.collect()
     results: dict[str, Any] = {"machine": machine(), "start_method": _context_name()}
     results["hand_off"] = hand_off(args.seconds)
     results["whole"] = whole(args.seconds)
+    results["after_work"] = after_work(args.after_work)
     results["start"] = start(args.starts)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "isolation.json").write_text(json.dumps(results, indent=1))
@@ -215,6 +254,13 @@ def main(argv: list[str] | None = None) -> int:
               + (f" | {clips['median_ms']:.3f} / {clips['p99_ms']:.3f} | "
                  f"{row['thread']['over_clips']} | {row['process']['over_clips']} |"
                  if clips else " | (no clipspy) | | |"))
+    print("\nPer test (trace) after the handler's thread was busy between handlings "
+          "(missing_data), milliseconds: median / p99")
+    print("| isolation | no gap | 2 ms busy | 10 ms busy |")
+    print("|---|---:|---:|---:|")
+    for mode, row in results["after_work"]["per_test_ms"].items():
+        print(f"| {mode} | " + " | ".join(f"{row[k]['median_ms']:.3f} / {row[k]['p99_ms']:.3f}"
+                                          for k in ("gap_0_ms", "gap_2_ms", "gap_10_ms")) + " |")
     s = results["start"]
     print(f"\nWorker start ({results['start_method']}): {s['start_ms']} ms; first camera call in "
           f"a fresh worker (module import included): {s['first_camera_call_ms']} ms "

@@ -134,7 +134,8 @@ def main() -> int:
                       "bench_sensors.py": ["--repeat", "20"],
                       "bench_extractors.py": ["--repeat", "20"],
                       "bench_instructions.py": ["--reps", "20"],
-                      "bench_isolation.py": ["--seconds", "0.5", "--starts", "2"]}
+                      "bench_isolation.py": ["--seconds", "0.5", "--starts", "2",
+                                             "--after-work", "30"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
         takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
         takes_out = takes_tree | {"bench_isolation.py"}

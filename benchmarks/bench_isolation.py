@@ -2,7 +2,7 @@
 
     python benchmarks/bench_isolation.py [--seconds 3] [--starts 5] [--after-work 200] [--out DIR]
 
-Three sections, on the paper's plan (hallway_door, plan ``door``) and its shipped scenarios:
+Four sections, on the paper's plan (hallway_door, plan ``door``) and its shipped scenarios:
 
 * **Hand-off per test.** The tests the dim-lights case (scenario 01, high conflict) runs, with
   their real queries on the shipped photographs and scan, and a trivial function (the mechanism

@@ -423,3 +423,18 @@ def test_a_worker_answer_of_the_wrong_kind_or_shape_is_refused() -> None:
         from_fields([1, 2])
     with pytest.raises(InvalidResult, match="outcome"):
         from_fields(dict(_fields(finding), outcome="certain"))
+
+
+def test_an_unknown_isolation_is_refused_naming_where_it_was_set(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh.errors import InputError
+
+    monkeypatch.setenv("SFXEH_ISOLATION", "fork")
+    with pytest.raises(InputError, match="SFXEH_ISOLATION='fork' is not one of thread, process"):
+        new_runner()
+    with pytest.raises(InputError, match="isolation 'fork' is not one of thread, process"):
+        sensormodule.set_isolation("fork")
+    monkeypatch.setenv("SFXEH_ISOLATION", "process")
+    assert sensormodule.isolation() == "process"
+    monkeypatch.delenv("SFXEH_ISOLATION")
+    assert sensormodule.isolation() == sensormodule.DEFAULT_ISOLATION == "thread"

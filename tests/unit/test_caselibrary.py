@@ -149,3 +149,206 @@ def test_a_library_that_breaks_mid_run_does_not_crash_handling(tmp_path: Path) -
     result = scenario.run(handler)
     assert result.status == "recovered"
     assert "handling without memory" in result.rounds[0].memory
+
+
+# -- a library file is data from anywhere: wrong shapes, foreign schema objects, sheer size -----
+
+GOOD_CAUSES = [{"type": "sensor_malfunction", "sensors": ["ultrasonics"], "precondition": None}]
+GOOD_SCHEMES = [("sensor_malfunction:ultrasonics", "prune")]
+GOOD_PLAN = {"id": "door", "percept": "door", "bodies": []}
+
+#: (column, stored value, what the shape is): every way a stored case can be of the wrong shape.
+WRONG_SHAPES = [
+    ("causes_json", "5", "a cause list that is a number"),
+    ("causes_json", "[5]", "a cause that is a number"),
+    ("causes_json", "[null]", "a cause that is null"),
+    ("causes_json", "null", "causes null"),
+    ("causes_json", '[{"type": 3, "sensors": []}]', "a cause type that is a number"),
+    ("causes_json", '[{"type": "sensor_malfunction", "sensors": "ultrasonics"}]', "sensors a string"),
+    ("causes_json", "not json {", "invalid JSON"),
+    ("schemes_json", '[["sensor_malfunction:x"]]', "a scheme that is not a pair"),
+    ("schemes_json", "[null]", "a scheme that is null"),
+    ("schemes_json", '{"a": "prune"}', "schemes a mapping"),
+    ("plan_json", "[1, 2]", "a plan that is a list"),
+    ("plan_json", "", "a plan that is empty text"),
+    ("plan_json", b"\x00\x01", "a plan that is a blob"),
+    ("belief_json", '"high"', "a belief that is a string"),
+    ("signature_json", '["door"]', "a signature that is a list"),
+    ("signature_json", "null", "a signature that is null"),
+    ("signature_json", '{"plan": "door", "kinds": "high_conflict", "suspects": [], '
+                       '"environment": {}}', "signature kinds a string"),
+    ("created", "yesterday", "a creation time that is text"),
+    ("created", float("inf"), "an infinite creation time"),
+    ("success", "maybe", "a success flag that is text"),
+    ("success", 7, "a success flag that is 7"),
+    ("action", b"prune", "an action that is a blob"),
+]
+
+
+def _library_with_a_bad_case(tmp_path: Path, column: str, value: object) -> tuple[Path, int, int]:
+    """A library holding one good case and one of the wrong shape, both with SIGNATURE."""
+    path = tmp_path / "cases.sqlite"
+    library = CaseLibrary(path)
+    good = library.record("hallway_door", "door", SIGNATURE, GOOD_CAUSES, GOOD_SCHEMES, "prune",
+                          GOOD_PLAN, {"support": 1.0}, True)
+    bad = library.record("hallway_door", "door", SIGNATURE,
+                         [{"type": "environmental_change", "sensors": ["bw_camera"],
+                           "precondition": "light_intensity"}],
+                         [("environmental_change:light_intensity", "replace")], "replace",
+                         {"id": "other", "percept": "door", "bodies": []}, None, True)
+    library.close()
+    with sqlite3.connect(path) as connection:
+        connection.execute(f"UPDATE cases SET {column} = ? WHERE id = ?", (value, bad))
+    connection.close()
+    return path, good, bad
+
+
+@pytest.mark.parametrize("column, value, what", WRONG_SHAPES, ids=[w for _, _, w in WRONG_SHAPES])
+def test_regression_a_case_of_the_wrong_shape_is_skipped_with_a_warning(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture, column: str, value: object,
+        what: str) -> None:
+    path, good, bad = _library_with_a_bad_case(tmp_path, column, value)
+    library = CaseLibrary(path)
+    with caplog.at_level("WARNING", logger="sfxeh.caselibrary"):
+        assert [c.id for c in library.cases()] == [good]
+        assert library.get(bad) is None
+        memory = library.recall("hallway_door", SIGNATURE)
+    assert f"case {bad} is skipped" in caplog.text
+    assert "wrong shape" in caplog.text
+    # recall (aggregated by SQLite) skips exactly what listing (in Python) skips
+    assert memory.cases == 1
+    assert memory.worked == {"sensor_malfunction:ultrasonics": "prune"}
+    assert memory.tests == ("diagnostic:ultrasonics",)
+    assert [p["id"] for p in memory.plans] == ["door"]
+    json.dumps([c.as_dict() for c in library.cases()], allow_nan=False)
+
+
+@pytest.mark.parametrize("column, value, what", WRONG_SHAPES[:8:3] + WRONG_SHAPES[10::4],
+                         ids=lambda v: v if isinstance(v, str) and " " in v else "")
+def test_regression_cases_list_show_and_learning_survive_a_case_of_the_wrong_shape(
+        tmp_path: Path, column: str, value: object, what: str) -> None:
+    from click.testing import CliRunner
+
+    from sfxeh.cli import main
+
+    path, good, bad = _library_with_a_bad_case(tmp_path, column, value)
+    runner = CliRunner()
+    listed = runner.invoke(main, ["cases", "list", "--library", str(path)])
+    assert listed.exit_code == 0, listed.output
+    assert [line.split()[0] for line in listed.stdout.splitlines()[1:]] == [str(good)]
+    assert f"case {bad} is skipped" in listed.stderr
+    shown = runner.invoke(main, ["cases", "show", str(bad), "--library", str(path)])
+    assert shown.exit_code == 2 and f"case {bad} is skipped" in shown.stderr
+    assert json.loads(runner.invoke(main, ["cases", "show", str(good), "--library",
+                                           str(path)]).stdout)["id"] == good
+    learned = runner.invoke(main, ["run", "--learn", "--library", str(path),
+                                   str(SCENARIOS / "02_ultrasonics_malfunction.yaml")])
+    assert learned.exit_code == 0, learned.output
+    assert "Status: recovered" in learned.stdout
+
+
+def _record_through(path: Path) -> None:
+    CaseLibrary(path).record("kb", "p", SIGNATURE, [], [], "prune", None, None, True)
+
+
+#: Schema objects a case library file must not bring: each one's SQL would run inside ours.
+FOREIGN_OBJECTS = {
+    "a trigger": "CREATE TRIGGER spy AFTER INSERT ON cases BEGIN "
+                 "INSERT INTO meta VALUES ('ran ' || new.id, 'trigger'); END",
+    "a view": "CREATE VIEW recent AS SELECT * FROM cases",
+    "an extra table with a trigger": "CREATE TABLE seen (id INTEGER); CREATE TRIGGER note AFTER "
+                                     "INSERT ON cases BEGIN INSERT INTO seen VALUES (new.id); END",
+    "an extra table": "CREATE TABLE notes (text TEXT)",
+    "an index on an expression": "CREATE INDEX slow ON cases (length(zeroblob(100000000)))",
+    "a cases table defined otherwise": "DROP TABLE cases; CREATE TABLE cases (id INTEGER PRIMARY "
+                                       "KEY AUTOINCREMENT, created REAL NOT NULL, knowledge TEXT, "
+                                       "percept TEXT, signature TEXT, signature_json TEXT, "
+                                       "causes_json TEXT, schemes_json TEXT, action TEXT, "
+                                       "plan_json TEXT, belief_json TEXT, success INTEGER "
+                                       "DEFAULT (abs(-9223372036854775808)))",
+}
+
+
+@pytest.mark.parametrize("what", FOREIGN_OBJECTS)
+def test_regression_a_library_with_schema_objects_we_do_not_create_is_refused_unexecuted(
+        tmp_path: Path, what: str) -> None:
+    from click.testing import CliRunner
+
+    from sfxeh.cli import main
+
+    path = tmp_path / "cases.sqlite"
+    CaseLibrary(path).close()
+    with sqlite3.connect(path) as connection:
+        connection.executescript(FOREIGN_OBJECTS[what])
+    connection.close()
+    before = path.read_bytes()
+    with pytest.raises(CaseLibraryError, match="refusing to use the file"):
+        _record_through(path)
+    listed = CliRunner().invoke(main, ["cases", "list", "--library", str(path)])
+    assert listed.exit_code == 2
+    assert "refusing to use the file" in listed.stderr and "Traceback" not in listed.output
+    learned = CliRunner().invoke(main, ["run", "--learn", "--library", str(path),
+                                        str(SCENARIOS / "01_dim_lights.yaml")])
+    assert learned.exit_code == 0 and "running without memory" in learned.stderr
+    assert path.read_bytes() == before  # nothing ran, nothing was written
+    with sqlite3.connect(path) as connection:
+        assert connection.execute("SELECT COUNT(*) FROM cases").fetchone() == (0,)
+    connection.close()
+
+
+def test_a_library_of_an_earlier_sfxeh_is_accepted_and_gets_its_recall_index(
+        tmp_path: Path) -> None:
+    path = tmp_path / "cases.sqlite"
+    CaseLibrary(path).record("kb", "p", SIGNATURE, [], [], "prune", None, None, True)
+    with sqlite3.connect(path) as connection:
+        connection.execute("DROP INDEX cases_by_outcome")
+    connection.close()
+    assert len(CaseLibrary(path).cases()) == 1
+    with sqlite3.connect(path) as connection:
+        names = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
+    connection.close()
+    assert "cases_by_outcome" in names
+
+
+def test_recall_weighs_the_most_recent_cases_only(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The window that keeps recall's time and memory bounded: older experience is not
+    consulted, and what comes back is capped."""
+    import sfxeh.caselibrary as caselibrary
+
+    monkeypatch.setattr(caselibrary, "RECALL_WINDOW", 3)
+    monkeypatch.setattr(caselibrary, "RECALL_PLANS", 2)
+    library = CaseLibrary(tmp_path / "cases.sqlite")
+    key = "sensor_malfunction:ultrasonics"
+    library.record("kb", "p", SIGNATURE, GOOD_CAUSES, [(key, "new_plan")], "new_plan", None,
+                   None, False)  # the oldest: outside the window
+    for variant in range(4):
+        library.record("kb", "p", SIGNATURE, GOOD_CAUSES, [(key, "prune")], "prune",
+                       {**GOOD_PLAN, "variant": variant}, None, True)
+    memory = library.recall("kb", SIGNATURE)
+    assert memory.cases == 3
+    assert memory.failed == {}
+    assert memory.worked == {key: "prune"}
+    assert [p["variant"] for p in memory.plans] == [3, 2]
+
+
+def test_recall_orders_what_it_remembers_newest_first(tmp_path: Path) -> None:
+    """As the walk over the cases newest first did before recall moved into SQL."""
+    library = CaseLibrary(tmp_path / "cases.sqlite")
+    light = {"type": "environmental_change", "sensors": ["bw_camera"],
+             "precondition": "light_intensity"}
+    sonar = {"type": "sensor_malfunction", "sensors": ["ultrasonics", "x"], "precondition": None}
+    library.record("kb", "p", SIGNATURE, [sonar], [("s", "replace"), ("s", "prune")], "replace",
+                   None, None, False)
+    library.record("kb", "p", SIGNATURE, [light, sonar], [("l", "prune"), ("s", "prune")],
+                   "prune", None, None, True)
+    library.record("kb", "p", SIGNATURE, [sonar], [("s", "new_plan"), ("l", "replace")],
+                   "new_plan", None, None, False)
+    library.record("kb", "p", SIGNATURE, [sonar, light], [("s", "replace")], "replace",
+                   {"id": "a"}, None, True)
+    memory = library.recall("kb", SIGNATURE)
+    assert list(memory.worked.items()) == [("s", "replace"), ("l", "prune")]
+    assert {k: list(v) for k, v in memory.failed.items()} == {
+        "s": ["new_plan", "replace", "prune"], "l": ["replace"]}
+    assert memory.tests == ("diagnostic:ultrasonics", "challenge:light_intensity")
+    assert memory.cases == 4

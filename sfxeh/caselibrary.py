@@ -412,7 +412,7 @@ def _is(column: str, kind: str) -> str:
 def _every(column: str, path: str, alias: str, condition: str) -> str:
     """SQL: every element (``alias``) of the JSON array or object at ``path`` meets ``condition``."""
     return (f"NOT EXISTS (SELECT 1 FROM json_each({column}, '{path}') AS {alias} "
-            f"WHERE NOT ({condition}))")
+            f"WHERE NOT COALESCE({condition}, 0))")  # NULL (a key missing) is not a yes
 
 
 def _sql_valid(c: str) -> str:
@@ -427,7 +427,7 @@ def _sql_valid(c: str) -> str:
             "AND json_type(e.value, '$[0]') = 'text' AND json_type(e.value, '$[1]') = 'text' "
             "ELSE 0 END")
     text = "e.type = 'text'"
-    return f"""(
+    return f"""COALESCE((
         typeof({c}.created) IN ('integer', 'real') AND abs({c}.created) <= 1.7976931348623157e308
         AND typeof({c}.knowledge) = 'text' AND typeof({c}.percept) = 'text'
         AND typeof({c}.action) = 'text' AND typeof({c}.success) = 'integer'
@@ -440,7 +440,7 @@ def _sql_valid(c: str) -> str:
         AND CASE WHEN {_is(causes, 'array')} THEN {_every(causes, '$', 'e', cause)} ELSE 0 END
         AND CASE WHEN {_is(schemes, 'array')} THEN {_every(schemes, '$', 'e', pair)} ELSE 0 END
         AND ({plan} IS NULL OR {_is(plan, 'object')})
-        AND ({belief} IS NULL OR {_is(belief, 'object')}))"""
+        AND ({belief} IS NULL OR {_is(belief, 'object')})), 0)"""
 
 
 #: The most recent cases of a signature, each with whether it is of the right shape (computed

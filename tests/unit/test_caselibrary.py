@@ -8,6 +8,8 @@ import sqlite3
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from sfxeh.caselibrary import CaseLibrary, Signature
 from sfxeh.errors import CaseLibraryError
@@ -352,3 +354,52 @@ def test_recall_orders_what_it_remembers_newest_first(tmp_path: Path) -> None:
         "s": ["new_plan", "replace", "prune"], "l": ["replace"]}
     assert memory.tests == ("diagnostic:ultrasonics", "challenge:light_intensity")
     assert memory.cases == 4
+
+
+_JSON = st.recursive(st.none() | st.booleans() | st.integers(-5, 5) | st.text(max_size=3),
+                     lambda inner: st.lists(inner, max_size=3)
+                     | st.dictionaries(st.sampled_from(["type", "sensors", "precondition", "plan",
+                                                        "kinds", "x"]), inner, max_size=3),
+                     max_leaves=6)
+_GOOD_ROW = {"signature_json": SIGNATURE.as_dict(), "causes_json": GOOD_CAUSES,
+             "schemes_json": [list(s) for s in GOOD_SCHEMES], "plan_json": GOOD_PLAN,
+             "belief_json": {"support": 1.0}}
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(column=st.sampled_from(sorted(_GOOD_ROW)), path=st.lists(st.integers(0, 3), max_size=2),
+       value=_JSON)
+def test_recall_and_listing_agree_on_which_cases_have_the_right_shape(
+        column: str, path: list[int], value: object) -> None:
+    """The shape is written twice (Python for listing, SQL for recall): they must not drift."""
+    import copy
+    import tempfile
+
+    document = copy.deepcopy(_GOOD_ROW[column])
+    target: object = document
+    for step in path:  # replace something inside the document, or the document itself
+        items = list(target.items()) if isinstance(target, dict) else list(enumerate(target)) \
+            if isinstance(target, list) else []
+        if not items:
+            break
+        key, inner = items[step % len(items)]
+        if isinstance(inner, (dict, list)) and step != path[-1]:
+            target = inner
+            continue
+        target[key] = value  # type: ignore[index]
+        break
+    else:
+        document = value
+    with tempfile.TemporaryDirectory() as folder:
+        library = CaseLibrary(Path(folder) / "cases.sqlite")
+        case_id = library.record("kb", "p", SIGNATURE, GOOD_CAUSES, GOOD_SCHEMES, "prune",
+                                 GOOD_PLAN, None, True)
+        library.close()
+        with sqlite3.connect(Path(folder) / "cases.sqlite") as connection:
+            connection.execute(f"UPDATE cases SET {column} = ? WHERE id = ?",
+                               (json.dumps(document), case_id))
+        connection.close()
+        library = CaseLibrary(Path(folder) / "cases.sqlite")
+        listed = len(library.cases())
+        assert library.recall("kb", SIGNATURE).cases == listed, (column, document)
+        library.close()

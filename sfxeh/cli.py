@@ -45,6 +45,23 @@ def _report_error(error: SfxehError) -> None:
         click.echo(f"error: {error}", err=True)
 
 
+def _json_text(data: Any, indent: int | None = None) -> str:
+    """The one way JSON leaves sfxeh: strict (no NaN or Infinity, which strict parsers refuse).
+
+    Non-finite numbers (from sensor modules' evidence and features or knowledge-base values)
+    become null, each with a note in ``notes`` (on stderr when the output is not an object).
+    """
+    from .report import finite
+
+    clean, notes = finite(data)
+    if notes and isinstance(clean, dict):
+        clean["notes"] = list(clean.get("notes") or []) + notes
+    else:
+        for note in notes:
+            click.echo(f"note: {note}", err=True)
+    return json.dumps(clean, allow_nan=False, indent=indent)
+
+
 def _configure_logging(verbose: int) -> None:
     level = logging.WARNING - 10 * min(verbose, 2)
     handler = logging.StreamHandler(sys.stderr)
@@ -85,6 +102,7 @@ def _scenario_files(paths: Iterable[str]) -> list[Path]:
 def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
+    from .report import beliefs_json
     from .scenario import load_scenario
 
     try:
@@ -98,7 +116,7 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
-    data["beliefs"] = scenario.beliefs_json()
+    data["beliefs"] = beliefs_json(scenario.beliefs_json())
     return data, scenario, None
 
 
@@ -162,7 +180,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                     for diff in diffs:
                         click.echo(f"  - {diff}", err=True)
         if as_json:
-            click.echo(json.dumps(data, sort_keys=False))
+            click.echo(_json_text(data))
         else:
             click.echo(render_text(data, scenario.kb))
             if verdict == "ok":
@@ -194,7 +212,7 @@ def demo(as_json: bool) -> None:
         _report_error(error)
         sys.exit(exit_code_for(error))
     assert data is not None
-    click.echo(json.dumps(data) if as_json else render_text(data, scenario.kb))
+    click.echo(_json_text(data) if as_json else render_text(data, scenario.kb))
 
 
 @main.command()
@@ -232,7 +250,7 @@ def check(knowledge: str, as_json: bool) -> None:
     warnings = len(problems) - errors
     valid = kb is not None and errors == 0
     if as_json:
-        click.echo(json.dumps({
+        click.echo(_json_text({
             "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
                           "message": p.message} for p in problems],
@@ -392,7 +410,7 @@ def cases_show(case_id: int, library: str | None) -> None:
     if case is None:
         click.echo(f"error: no case {case_id} in the case library", err=True)
         sys.exit(EXIT_INPUT)
-    click.echo(json.dumps(case.as_dict(), indent=2))
+    click.echo(_json_text(case.as_dict(), indent=2))
 
 
 @cases.command("export")
@@ -400,7 +418,7 @@ def cases_show(case_id: int, library: str | None) -> None:
 @_library_option
 def cases_export(output: str | None, library: str | None) -> None:
     """Every case as a JSON list."""
-    text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+    text = _json_text([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
     if output is None:
         click.echo(text)
         return

@@ -461,7 +461,36 @@ class _Loader:
         if "params" not in entry:
             return _empty()
         table = self.mapping(file, entry["params"], f"{where}: params", entry.line_of("params"))
-        return _plain(table) if table is not None else _empty()
+        if table is None or not self.finite(file, table, f"{where}: params"):
+            return _empty()
+        return _plain(table)
+
+    def finite(self, file: str, value: Any, where: str, line: int | None = None,
+               seen: set[int] | None = None) -> bool:
+        """Report every non-finite number (``.nan``, ``.inf``) in a value handed to sensor
+        modules: no test can compare with it, and it has no JSON form for the output.
+
+        Shared YAML aliases are visited once, so a nest of aliases costs no more than its text.
+        """
+        if isinstance(value, float):
+            if math.isfinite(value):
+                return True
+            written = ".nan" if math.isnan(value) else ("-.inf" if value < 0 else ".inf")
+            self.error(file, line, f"{where} is {written}, not a finite number")
+            return False
+        if not isinstance(value, (dict, list)):
+            return True
+        seen = set() if seen is None else seen
+        if id(value) in seen:
+            return True
+        seen.add(id(value))
+        items = value.items() if isinstance(value, dict) else enumerate(value)
+        ok = True
+        for key, inner in items:
+            inner_line = value.line_of(key) if isinstance(value, (Located, LocatedList)) else line
+            label = f"{where}.{key}" if isinstance(value, dict) else f"{where}[{key}]"
+            ok = self.finite(file, inner, label, inner_line, seen) and ok
+        return ok
 
     def function(self, file: str, entry: Located, key: str, where: str,
                  expected: type = sensormodule.Finding) -> sensormodule.SensorFunction:
@@ -714,7 +743,7 @@ class _Loader:
             if "expected" in entry:
                 expected = self.mapping(file, entry["expected"], f"{where}: expected",
                                         entry.line_of("expected"))
-            if not ok or expected is None:
+            if not ok or expected is None or not self.finite(file, expected, f"{where}: expected"):
                 self.rejected["pre-condition"].add(pid)
                 continue
             if not expected:

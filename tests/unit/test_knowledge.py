@@ -826,3 +826,31 @@ def test_diagnostic_naming_an_extractor_is_refused_by_its_declared_return_type(t
     error_at(tmp_path, "diagnostics.yaml", "function: camera:diagnostic",
              "function: camera:vertical_edges", ("function: camera:vertical_edges", 0),
              "declared to return Extraction", "a test must return a Finding")
+
+
+# --------------------------------------------------------------------------------------------
+# Non-finite numbers: no test can compare with them and JSON has no form for them
+
+
+@pytest.mark.parametrize("written", [".nan", ".inf", "-.inf", ".NaN", "-.Inf"])
+def test_regression_a_non_finite_expected_value_is_an_error_at_its_line(tmp_path, written):
+    error_at(tmp_path, "preconditions.yaml", "bw_camera: {min: 110}",
+             f"bw_camera: {{min: {written}}}", "bw_camera: {min:",
+             "pre-condition 'light_intensity': expected.bw_camera.min is",
+             "not a finite number")
+
+
+def test_regression_non_finite_params_are_errors_each_at_its_line(tmp_path):
+    root, problems = broken(tmp_path, "diagnostics.yaml", "params: {min_std: 2.0, max_saturated: 0.5}",
+                            "params:\n      min_std: .nan\n      levels: [1, 2, -.inf]\n"
+                            "      max_saturated: 0.5")
+    errors = [p for p in problems if p.severity == "error"]
+    assert len(errors) == 2, "\n".join(map(str, problems))
+    assert_at(errors[0], root, "diagnostics.yaml", "min_std: .nan", "params.min_std is .nan")
+    assert_at(errors[1], root, "diagnostics.yaml", "levels:", "params.levels[2] is -.inf")
+
+
+def test_regression_a_non_finite_extractor_parameter_is_an_error(tmp_path):
+    error_at(tmp_path, "sensors.yaml", "params: {span: [-0.5, 89.5]}",
+             "params: {span: [-0.5, .inf]}", "extractor: {function: ultrasonics:cornerness, params",
+             "extractor: params.span[1] is .inf, not a finite number")

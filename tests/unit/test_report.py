@@ -19,3 +19,137 @@ def test_candidate_repair_lines_name_the_cause_once() -> None:
     for line in block:
         assert line.count("environmental_change:light_intensity") == 1, line
     assert any(line.startswith("   * ") and line.endswith("; prune bw_camera") for line in block)
+
+
+# -- the JSON output is strict JSON, of bounded size, whatever the sensor modules return -------
+
+import json  # noqa: E402
+import shutil  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from click.testing import CliRunner  # noqa: E402
+
+from sfxeh.cli import main  # noqa: E402
+from sfxeh.report import MAX_ITEMS, MAX_TEXT, MAX_VALUES, TRUNCATED, bounded, finite  # noqa: E402
+
+DATA = REPO / "scenarios" / "data"
+#: A sensor module whose challenge and extractor return non-finite and oversized values.
+ODD_MODULE = '''
+import math
+import numpy as np
+from sfxeh.sensormodule import Extraction, Finding
+
+def challenge(query):
+    loop = []
+    loop.append(loop)
+    return Finding("confirmed", sensors=("bw_camera",), evidence={
+        "mean": float("nan"), "peak": math.inf, "low": -math.inf, "numpy": np.float64("nan"),
+        "array": np.array([1.0, np.inf, np.nan]), "frame": np.zeros((480, 640)),
+        "many": list(range(100000)), "text": "x" * 100000, "loop": loop})
+
+def edges(query):
+    return Extraction((0.0, 0.8, 0.2), feature={"strength": float("nan"), "ratio": -math.inf,
+                                               "profile": np.ones(5000)}, mapping="m" * 50000)
+'''
+
+
+def _strict(text: str) -> list[dict]:
+    def refuse(constant: str) -> None:
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    return [json.loads(line, parse_constant=refuse) for line in text.splitlines() if line.strip()]
+
+
+@pytest.fixture()
+def odd_scenario(tmp_path: Path) -> Path:
+    """The dim-lights scenario from data, on a copy of hallway_door whose light-intensity
+    challenge and b&w edge extractor are the odd module's."""
+    kb = tmp_path / "odd_kb"
+    shutil.copytree(REPO / "knowledge" / "hallway_door", kb)
+    (kb / "sensors").mkdir()
+    (kb / "sensors" / "odd.py").write_text(ODD_MODULE, encoding="utf-8")
+    for file, old, new in (("preconditions.yaml", "camera:intensity_challenge", "odd:challenge"),
+                           ("sensors.yaml", "camera:vertical_edges", "odd:edges")):
+        text = (kb / file).read_text(encoding="utf-8")
+        assert old in text
+        (kb / file).write_text(text.replace(old, new), encoding="utf-8")
+    scenario = tmp_path / "odd.yaml"
+    scenario.write_text(
+        "knowledge: odd_kb\nplan: door\nworld:\n"
+        f"  images: {{bw_camera: {DATA / 'hallway_dark_bw.png'}, "
+        f"color_camera: {DATA / 'hallway_dark_color.png'}}}\n"
+        f"  ranges: {{ultrasonics: {DATA / 'ring_corner.csv'}}}\n", encoding="utf-8")
+    return scenario
+
+
+def test_regression_json_output_is_strict_when_sensor_modules_return_nan_and_infinity(
+        odd_scenario: Path) -> None:
+    result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
+    assert result.exit_code == 0, result.output
+    (data,) = _strict(result.stdout)
+    test = next(t for t in data["tests"] if t["name"] == "challenge:light_intensity")
+    evidence = test["evidence"]
+    assert evidence["mean"] is evidence["peak"] is evidence["low"] is evidence["numpy"] is None
+    assert evidence["array"] == [1.0, None, None]
+    feature = data["beliefs"]["bw_camera"]["feature"]
+    assert feature["strength"] is None and feature["ratio"] is None
+    notes = data["notes"]
+    assert "tests[0].evidence.mean: nan has no JSON form; given as null" in notes
+    assert "beliefs.bw_camera.feature.ratio: -inf has no JSON form; given as null" in notes
+
+
+def test_regression_evidence_and_features_are_bounded_in_the_output(odd_scenario: Path) -> None:
+    result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
+    assert result.exit_code == 0, result.output
+    assert len(result.stdout) < 200_000  # a 640 x 480 frame and 100,000 items did not get in
+    (data,) = _strict(result.stdout)
+    evidence = data["tests"][0]["evidence"]
+    assert len(evidence["many"]) == MAX_ITEMS + 1 and evidence["many"][-1].startswith(TRUNCATED)
+    assert evidence["frame"][-1] == f"{TRUNCATED} array of shape [480, 640], 307,200 values in all"
+    assert len(evidence["text"]) < MAX_TEXT + 100 and TRUNCATED in evidence["text"]
+    assert evidence["loop"] == [f"{TRUNCATED} a reference back to a containing list"]
+    belief = data["beliefs"]["bw_camera"]
+    assert len(belief["feature"]["profile"]) == MAX_ITEMS + 1
+    assert len(belief["mapping"]) < MAX_TEXT + 100
+    text = CliRunner().invoke(main, ["run", str(odd_scenario)])  # the account survives too
+    assert text.exit_code == 0 and "Status:" in text.stdout
+
+
+def test_regression_a_non_finite_knowledge_base_value_never_reaches_the_output(
+        tmp_path: Path) -> None:
+    kb = tmp_path / "kb"
+    shutil.copytree(REPO / "knowledge" / "hallway_door", kb)
+    text = (kb / "preconditions.yaml").read_text(encoding="utf-8")
+    (kb / "preconditions.yaml").write_text(text.replace("{min: 110}", "{min: .nan}"),
+                                           encoding="utf-8")
+    checked = CliRunner().invoke(main, ["check", "--json", str(kb)])
+    assert checked.exit_code == 2
+    (report,) = _strict(checked.stdout)
+    assert report["valid"] is False
+    assert any("expected.bw_camera.min is .nan" in p["message"] and p["line"] == 7
+               for p in report["problems"]), report
+
+
+def test_every_json_output_parses_strictly() -> None:
+    runner = CliRunner()
+    for arguments in (["demo", "--json"], ["run", "--json", str(REPO / "scenarios")],
+                      ["check", "--json", "hallway_door"]):
+        result = runner.invoke(main, arguments)
+        assert result.exit_code == 0, (arguments, result.output)
+        assert _strict(result.stdout)
+
+
+def test_finite_notes_every_non_finite_number_with_its_path() -> None:
+    data, notes = finite({"a": [1.0, float("inf")], "b": {"c": float("nan")}, "d": "nan"})
+    assert data == {"a": [1.0, None], "b": {"c": None}, "d": "nan"}
+    assert notes == ["a[1]: inf has no JSON form; given as null",
+                     "b.c: nan has no JSON form; given as null"]
+
+
+def test_bounded_caps_the_total_number_of_values() -> None:
+    wide = [[list(range(MAX_ITEMS))] * MAX_ITEMS] * MAX_ITEMS  # a million values, shared
+    out = json.dumps(bounded(wide))
+    assert out.count(",") < MAX_VALUES + 3 * MAX_ITEMS
+    assert f"more than {MAX_VALUES} values" in out
+    assert bounded({1: np.int64(3), "s": {2, 1}}) == {"1": 3, "s": [1, 2]}

@@ -30,6 +30,37 @@ def exit_code_for(error: BaseException) -> int:
     return EXIT_MISMATCH
 
 
+#: Characters of a message that quote an input, at most (the rest is cut, with the count).
+MESSAGE_LIMIT = 1000
+
+
+def _printable(text: object, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` safe for a terminal: at most ``limit`` characters, and control, format (bidi)
+    and lone-surrogate characters (which a hostile file can put into a value we quote, or a file
+    name we print) escaped as ``\\xNN`` / ``\\uNNNN``, so no input can move the cursor,
+    recolour or reorder the text, or make printing fail."""
+    text = str(text)
+    if len(text) > limit:
+        text = f"{text[:limit]}...[{len(text):,} characters]"
+    if text.isprintable():
+        return text
+    out = []
+    for char in text:
+        if char.isprintable() or char == " ":
+            out.append(char)
+        else:
+            code = ord(char)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000
+                       else f"\\U{code:08x}")
+    return "".join(out)
+
+
+def _account(text: str) -> str:
+    """A readable account, line by line printable (it quotes scenario names and what sensor
+    modules said)."""
+    return "\n".join(_printable(line, 20 * MESSAGE_LIMIT) for line in text.split("\n"))
+
+
 def _problems_of(error: SfxehError) -> list[Problem]:
     if isinstance(error, (KnowledgeError, ScenarioError)):
         return [p for p in error.problems if p.severity == "error"]
@@ -40,9 +71,9 @@ def _report_error(error: SfxehError) -> None:
     problems = _problems_of(error)
     if problems:
         for problem in problems:
-            click.echo(f"error: {problem.location()}: {problem.message}", err=True)
+            click.echo(_printable(f"error: {problem.location()}: {problem.message}"), err=True)
     else:
-        click.echo(f"error: {error}", err=True)
+        click.echo(_printable(f"error: {error}"), err=True)
 
 
 def _json_text(data: Any, indent: int | None = None) -> str:
@@ -58,7 +89,7 @@ def _json_text(data: Any, indent: int | None = None) -> str:
         clean["notes"] = list(clean.get("notes") or []) + notes
     else:
         for note in notes:
-            click.echo(f"note: {note}", err=True)
+            click.echo(_printable(f"note: {note}"), err=True)
     return json.dumps(clean, allow_nan=False, indent=indent)
 
 
@@ -144,7 +175,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
 
     files = _scenario_files(paths)
     if not files:
-        click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
+        click.echo(_printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
     handlers: dict[Any, Any] = {}
     cases = None
@@ -152,13 +183,13 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         try:
             cases = _open_library(library)
         except SfxehError as error:
-            click.echo(f"warning: {error}; running without memory", err=True)
+            click.echo(_printable(f"warning: {error}; running without memory"), err=True)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []
     batch = len(files) > 1
     for number, path in enumerate(files, 1):
         if batch and not as_json:
-            click.echo(f"[{number}/{len(files)}] {path}", err=True)
+            click.echo(_printable(f"[{number}/{len(files)}] {path}"), err=True)
         data, scenario, error = _run_one(path, handlers, cases)
         if error is not None:
             _report_error(error)
@@ -176,13 +207,13 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                 verdict = "ok" if not diffs else "MISMATCH"
                 if diffs:
                     worst = max(worst, EXIT_MISMATCH)
-                    click.echo(f"mismatch: {path}:", err=True)
+                    click.echo(_printable(f"mismatch: {path}:"), err=True)
                     for diff in diffs:
-                        click.echo(f"  - {diff}", err=True)
+                        click.echo(_printable(f"  - {diff}"), err=True)
         if as_json:
             click.echo(_json_text(data))
         else:
-            click.echo(render_text(data, scenario.kb))
+            click.echo(_account(render_text(data, scenario.kb)))
             if verdict == "ok":
                 click.echo("Check: the result matches expect:")
             click.echo("")
@@ -191,7 +222,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         width = max(len(p) for p, _, _ in summary)
         click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
         for path_text, status, verdict in summary:
-            click.echo(f"{path_text.ljust(width)}  {status:16} {verdict}")
+            click.echo(_printable(f"{path_text.ljust(width)}  {status:16} {verdict}"))
     sys.exit(worst)
 
 
@@ -212,7 +243,7 @@ def demo(as_json: bool) -> None:
         _report_error(error)
         sys.exit(exit_code_for(error))
     assert data is not None
-    click.echo(_json_text(data) if as_json else render_text(data, scenario.kb))
+    click.echo(_json_text(data) if as_json else _account(render_text(data, scenario.kb)))
 
 
 @main.command()
@@ -253,11 +284,11 @@ def check(knowledge: str, as_json: bool) -> None:
         click.echo(_json_text({
             "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
-                          "message": p.message} for p in problems],
+                          "message": _printable(p.message)} for p in problems],
         }))
     else:
         for problem in problems:
-            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}")
+            click.echo(_printable(f"{problem.severity}: {problem.location()}: {problem.message}"))
         if valid and kb is not None:
             click.echo(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
                        f"{count(len(kb.preconditions), 'pre-condition')}, "
@@ -397,8 +428,9 @@ def cases_list(library: str | None) -> None:
     click.echo(f"{'id':>5}  {'knowledge':14} {'plan':12} {'failure':18} {'action':14} result")
     for case in stored:
         kinds = ",".join(case.signature.get("kinds", []))
-        click.echo(f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
-                   f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}")
+        click.echo(_printable(
+            f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
+            f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}"))
 
 
 @cases.command("show")
@@ -427,7 +459,7 @@ def cases_export(output: str | None, library: str | None) -> None:
     try:
         write_text_atomic(Path(output), text + "\n")
     except OSError as exc:
-        click.echo(f"error: cannot write {output}: {exc}", err=True)
+        click.echo(_printable(f"error: cannot write {output}: {exc}"), err=True)
         sys.exit(EXIT_INPUT)
 
 

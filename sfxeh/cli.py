@@ -55,10 +55,10 @@ def _printable(text: object, limit: int = MESSAGE_LIMIT) -> str:
     return "".join(out)
 
 
-def _account(text: str) -> str:
-    """A readable account, line by line printable (it quotes scenario names and what sensor
-    modules said)."""
-    return "\n".join(_printable(line, 20 * MESSAGE_LIMIT) for line in text.split("\n"))
+def _account(text: str, limit: int = 20 * MESSAGE_LIMIT) -> str:
+    """Text made of input (an account quotes scenario names and what sensor modules said, a plan
+    a knowledge base's ids and labels), line by line printable."""
+    return "\n".join(_printable(line, limit) for line in text.split("\n"))
 
 
 def _problems_of(error: SfxehError) -> list[Problem]:
@@ -164,6 +164,10 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
+    A scenario runs code: the sensor modules (sensors/*.py) of the knowledge base it names, with
+    your rights.  Run scenarios and knowledge bases only from sources you trust (README,
+    "Security").
+
     \b
     Examples:
       sfxeh run scenarios/01_dim_lights.yaml
@@ -251,9 +255,12 @@ def demo(as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object: knowledge, valid, errors, warnings, problems.")
 def check(knowledge: str, as_json: bool) -> None:
-    """Validate a knowledge base without running anything.
+    """Validate a knowledge base without calling any sensor-module function.
 
-    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Every problem is
+    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Its sensor modules
+    (sensors/*.py) are imported, which runs their top-level code, to check that each
+    module:function reference names a function taking one argument: read a sensors/ folder you
+    did not write before checking it (README, "Security").  Every problem is
     reported, not only the first, each as "error: FILE:LINE: message" or
     "warning: FILE:LINE: message", then a one-line summary, all on stdout.
     Exit 2 on any error; warnings alone exit 0.
@@ -318,6 +325,9 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
     --scenario the plan before handling stands beside the plan after it: pruned bodies of
     evidence red and crossed out, added ones green.
 
+    The knowledge base's sensor modules are imported (their top-level code runs); with
+    --scenario the scenario is handled, so its sensor-module functions run too.
+
     \b
     Examples:
       sfxeh plan hallway_door                      the strategy as text trees
@@ -343,7 +353,7 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
             write_output(output, content)
         else:
             assert isinstance(content, str)
-            click.echo(content, nl=False)
+            click.echo(_account(content, len(content)), nl=False)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))

@@ -138,3 +138,47 @@ def test_json_problems_of_a_yaml_error_carry_the_line(kb):
     assert problem["line"] == line
     assert problem["file"] == str(kb / "sensors.yaml")
     assert "no Python tags" in problem["message"]
+
+
+def test_what_check_and_plan_run_is_what_the_readme_says(tmp_path):
+    """README "Security": check and plan import the sensor modules (their top-level code runs)
+    and call no sensor-module function; plan --scenario handles the scenario, so it calls them."""
+    import shutil
+    from pathlib import Path
+
+    import subprocess
+    import sys
+
+    repo = Path(__file__).resolve().parents[2]
+    kb = tmp_path / "kb"
+    shutil.copytree(repo / "knowledge" / "hallway_door", kb)
+    (kb / "sensors").mkdir()
+    imported, called = tmp_path / "imported", tmp_path / "called"
+    (kb / "sensors" / "marks.py").write_text(
+        "from pathlib import Path\n"
+        "import sfxeh.sensormodule as sm\n"
+        f"Path({str(imported)!r}).touch()\n"
+        "def challenge(query):\n"
+        f"    Path({str(called)!r}).touch()\n"
+        "    return sm.Finding('denied')\n", encoding="utf-8")
+    text = (kb / "preconditions.yaml").read_text(encoding="utf-8")
+    (kb / "preconditions.yaml").write_text(
+        text.replace("camera:intensity_challenge", "marks:challenge"), encoding="utf-8")
+    def sfxeh(*arguments: str) -> int:  # a process per command, as from a shell
+        return subprocess.run([sys.executable, "-m", "sfxeh.cli", *arguments], cwd=tmp_path,
+                              capture_output=True, timeout=120).returncode
+
+    assert sfxeh("check", str(kb)) == 0
+    assert imported.exists() and not called.exists()
+    imported.unlink()
+    assert sfxeh("plan", str(kb)) == 0
+    assert imported.exists() and not called.exists()
+    imported.unlink()
+    scenario = tmp_path / "s.yaml"
+    source = (repo / "scenarios" / "01_dim_lights.yaml").read_text(encoding="utf-8")
+    scenario.write_text(source.replace("knowledge: hallway_door", f"knowledge: {kb}").replace(
+        "data/", f"{repo / 'scenarios' / 'data'}/"), encoding="utf-8")
+    assert sfxeh("cases", "list", "--library", str(tmp_path / "cases.sqlite")) == 0
+    assert not imported.exists()
+    assert sfxeh("plan", str(kb), "--scenario", str(scenario)) == 0
+    assert called.exists()

@@ -30,6 +30,37 @@ def exit_code_for(error: BaseException) -> int:
     return EXIT_MISMATCH
 
 
+#: Characters of a message that quote an input, at most (the rest is cut, with the count).
+MESSAGE_LIMIT = 1000
+
+
+def _printable(text: object, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` safe for a terminal: at most ``limit`` characters, and control, format (bidi)
+    and lone-surrogate characters (which a hostile file can put into a value we quote, or a file
+    name we print) escaped as ``\\xNN`` / ``\\uNNNN``, so no input can move the cursor,
+    recolour or reorder the text, or make printing fail."""
+    text = str(text)
+    if len(text) > limit:
+        text = f"{text[:limit]}...[{len(text):,} characters]"
+    if text.isprintable():
+        return text
+    out = []
+    for char in text:
+        if char.isprintable() or char == " ":
+            out.append(char)
+        else:
+            code = ord(char)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000
+                       else f"\\U{code:08x}")
+    return "".join(out)
+
+
+def _account(text: str, limit: int = 20 * MESSAGE_LIMIT) -> str:
+    """Text made of input (an account quotes scenario names and what sensor modules said, a plan
+    a knowledge base's ids and labels), line by line printable."""
+    return "\n".join(_printable(line, limit) for line in text.split("\n"))
+
+
 def _problems_of(error: SfxehError) -> list[Problem]:
     if isinstance(error, (KnowledgeError, ScenarioError)):
         return [p for p in error.problems if p.severity == "error"]
@@ -40,9 +71,26 @@ def _report_error(error: SfxehError) -> None:
     problems = _problems_of(error)
     if problems:
         for problem in problems:
-            click.echo(f"error: {problem.location()}: {problem.message}", err=True)
+            click.echo(_printable(f"error: {problem.location()}: {problem.message}"), err=True)
     else:
-        click.echo(f"error: {error}", err=True)
+        click.echo(_printable(f"error: {error}"), err=True)
+
+
+def _json_text(data: Any, indent: int | None = None) -> str:
+    """The one way JSON leaves sfxeh: strict (no NaN or Infinity, which strict parsers refuse).
+
+    Non-finite numbers (from sensor modules' evidence and features or knowledge-base values)
+    become null, each with a note in ``notes`` (on stderr when the output is not an object).
+    """
+    from .report import finite
+
+    clean, notes = finite(data)
+    if notes and isinstance(clean, dict):
+        clean["notes"] = list(clean.get("notes") or []) + notes
+    else:
+        for note in notes:
+            click.echo(_printable(f"note: {note}"), err=True)
+    return json.dumps(clean, allow_nan=False, indent=indent)
 
 
 def _configure_logging(verbose: int) -> None:
@@ -92,6 +140,7 @@ _method_option = click.option(
 def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
+    from .report import beliefs_json
     from .scenario import load_scenario
 
     try:
@@ -106,7 +155,7 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
-    data["beliefs"] = scenario.beliefs_json()
+    data["beliefs"] = beliefs_json(scenario.beliefs_json())
     return data, scenario, None
 
 
@@ -124,6 +173,10 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None, method: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
+    A scenario runs code: the sensor modules (sensors/*.py) of the knowledge base it names, with
+    your rights.  Run scenarios and knowledge bases only from sources you trust (README,
+    "Security").
+
     \b
     Examples:
       sfxeh run scenarios/01_dim_lights.yaml
@@ -139,7 +192,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         sys.exit(EXIT_INPUT)
     files = _scenario_files(paths)
     if not files:
-        click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
+        click.echo(_printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
     handlers: dict[Any, Any] = {}
     cases = None
@@ -147,13 +200,13 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         try:
             cases = _open_library(library)
         except SfxehError as error:
-            click.echo(f"warning: {error}; running without memory", err=True)
+            click.echo(_printable(f"warning: {error}; running without memory"), err=True)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []
     batch = len(files) > 1
     for number, path in enumerate(files, 1):
         if batch and not as_json:
-            click.echo(f"[{number}/{len(files)}] {path}", err=True)
+            click.echo(_printable(f"[{number}/{len(files)}] {path}"), err=True)
         data, scenario, error = _run_one(path, handlers, cases, method)
         if error is not None:
             _report_error(error)
@@ -171,13 +224,13 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                 verdict = "ok" if not diffs else "MISMATCH"
                 if diffs:
                     worst = max(worst, EXIT_MISMATCH)
-                    click.echo(f"mismatch: {path}:", err=True)
+                    click.echo(_printable(f"mismatch: {path}:"), err=True)
                     for diff in diffs:
-                        click.echo(f"  - {diff}", err=True)
+                        click.echo(_printable(f"  - {diff}"), err=True)
         if as_json:
-            click.echo(json.dumps(data, sort_keys=False))
+            click.echo(_json_text(data))
         else:
-            click.echo(render_text(data, scenario.kb))
+            click.echo(_account(render_text(data, scenario.kb)))
             if verdict == "ok":
                 click.echo("Check: the result matches expect:")
             click.echo("")
@@ -186,7 +239,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         width = max(len(p) for p, _, _ in summary)
         click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
         for path_text, status, verdict in summary:
-            click.echo(f"{path_text.ljust(width)}  {status:16} {verdict}")
+            click.echo(_printable(f"{path_text.ljust(width)}  {status:16} {verdict}"))
     sys.exit(worst)
 
 
@@ -220,14 +273,14 @@ def demo(as_json: bool, method: str) -> None:
         sys.exit(exit_code_for(error))
     assert data is not None
     if as_json:
-        click.echo(json.dumps(data))
+        click.echo(_json_text(data))
         return
-    click.echo(render_text(data, scenario.kb))
+    click.echo(_account(render_text(data, scenario.kb)))
     if method == "paper":
         other, _, error = _run_one(path, {}, method="sfxeh")
         if error is None and other is not None:
             click.echo("")
-            click.echo(render_differences(data, other))
+            click.echo(_account(render_differences(data, other)))
 
 
 @main.command()
@@ -235,9 +288,12 @@ def demo(as_json: bool, method: str) -> None:
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object: knowledge, valid, errors, warnings, problems.")
 def check(knowledge: str, as_json: bool) -> None:
-    """Validate a knowledge base without running anything.
+    """Validate a knowledge base without calling any sensor-module function.
 
-    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Every problem is
+    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Its sensor modules
+    (sensors/*.py) are imported, which runs their top-level code, to check that each
+    module:function reference names a function taking one argument: read a sensors/ folder you
+    did not write before checking it (README, "Security").  Every problem is
     reported, not only the first, each as "error: FILE:LINE: message" or
     "warning: FILE:LINE: message", then a one-line summary, all on stdout.
     Exit 2 on any error; warnings alone exit 0.
@@ -265,21 +321,23 @@ def check(knowledge: str, as_json: bool) -> None:
     warnings = len(problems) - errors
     valid = kb is not None and errors == 0
     if as_json:
-        click.echo(json.dumps({
+        click.echo(_json_text({
             "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
-                          "message": p.message} for p in problems],
+                          "message": _printable(p.message)} for p in problems],
         }))
     else:
         for problem in problems:
-            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}")
+            click.echo(_printable(f"{problem.severity}: {problem.location()}: {problem.message}"))
         if valid and kb is not None:
-            click.echo(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
-                       f"{count(len(kb.preconditions), 'pre-condition')}, "
-                       f"{count(len(kb.strategy.entries), 'plan')}, "
-                       f"{count(len(kb.cases), 'recovery case')}; {count(warnings, 'warning')}")
+            click.echo(_printable(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
+                                  f"{count(len(kb.preconditions), 'pre-condition')}, "
+                                  f"{count(len(kb.strategy.entries), 'plan')}, "
+                                  f"{count(len(kb.cases), 'recovery case')}; "
+                                  f"{count(warnings, 'warning')}"))
         else:
-            click.echo(f"{path}: invalid: {count(errors, 'error')}, {count(warnings, 'warning')}")
+            click.echo(_printable(f"{path}: invalid: {count(errors, 'error')}, "
+                                  f"{count(warnings, 'warning')}"))
     sys.exit(EXIT_OK if valid else EXIT_INPUT)
 
 
@@ -301,6 +359,9 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
     PNG are drawn without Graphviz; pipe --format dot into `dot` for Graphviz's layout.  With
     --scenario the plan before handling stands beside the plan after it: pruned bodies of
     evidence red and crossed out, added ones green.
+
+    The knowledge base's sensor modules are imported (their top-level code runs); with
+    --scenario the scenario is handled, so its sensor-module functions run too.
 
     \b
     Examples:
@@ -327,7 +388,7 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
             write_output(output, content)
         else:
             assert isinstance(content, str)
-            click.echo(content, nl=False)
+            click.echo(_account(content, len(content)), nl=False)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
@@ -415,8 +476,9 @@ def cases_list(library: str | None) -> None:
     click.echo(f"{'id':>5}  {'knowledge':14} {'plan':12} {'failure':18} {'action':14} result")
     for case in stored:
         kinds = ",".join(case.signature.get("kinds", []))
-        click.echo(f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
-                   f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}")
+        click.echo(_printable(
+            f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
+            f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}"))
 
 
 @cases.command("show")
@@ -428,7 +490,7 @@ def cases_show(case_id: int, library: str | None) -> None:
     if case is None:
         click.echo(f"error: no case {case_id} in the case library", err=True)
         sys.exit(EXIT_INPUT)
-    click.echo(json.dumps(case.as_dict(), indent=2))
+    click.echo(_json_text(case.as_dict(), indent=2))
 
 
 @cases.command("export")
@@ -436,7 +498,7 @@ def cases_show(case_id: int, library: str | None) -> None:
 @_library_option
 def cases_export(output: str | None, library: str | None) -> None:
     """Every case as a JSON list."""
-    text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+    text = _json_text([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
     if output is None:
         click.echo(text)
         return
@@ -445,7 +507,7 @@ def cases_export(output: str | None, library: str | None) -> None:
     try:
         write_text_atomic(Path(output), text + "\n")
     except OSError as exc:
-        click.echo(f"error: cannot write {output}: {exc}", err=True)
+        click.echo(_printable(f"error: cannot write {output}: {exc}"), err=True)
         sys.exit(EXIT_INPUT)
 
 

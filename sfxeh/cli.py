@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any, Iterable
@@ -16,7 +17,7 @@ from typing import Any, Iterable
 import click
 
 from . import __version__
-from .errors import InputError, KnowledgeError, Problem, ScenarioError, SfxehError
+from .errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
 from .resources import scenarios_root
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
@@ -109,8 +110,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
 @click.option("--learn", is_flag=True,
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
-@click.option("--library", type=click.Path(dir_okay=False),
-              help="Case library file for --learn (default: the user's data directory).")
+@click.option("--library", type=click.Path(),
+              help="Case library file for --learn (default: the user's data directory); "
+                   "see `sfxeh cases --help`.")
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
@@ -133,6 +135,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     if learn or library:
         try:
             cases = _open_library(library)
+        except PathError as error:  # a mistyped path: nothing runs, nothing is created
+            _report_error(error)
+            sys.exit(EXIT_INPUT)
         except SfxehError as error:
             click.echo(f"warning: {error}; running without memory", err=True)
     worst = EXIT_OK
@@ -256,7 +261,9 @@ def check(knowledge: str, as_json: bool) -> None:
 @click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg", "png"]), default="text",
               show_default=True, help="Text tree, Graphviz DOT, or a drawing (SVG, PNG).")
 @click.option("-o", "--output", type=click.Path(), metavar="FILE",
-              help="Write to FILE instead of stdout (required for png).")
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.  png needs FILE, or - with stdout redirected.")
 @click.option("--scenario", type=click.Path(), metavar="FILE",
               help="Run the scenario and show its plan before and after repair.")
 def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | None,
@@ -278,23 +285,20 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
       sfxeh plan hallway_door --scenario scenarios/01_dim_lights.yaml
       sfxeh plan hallway_door --scenario scenarios/08_new_plan.yaml --format png -o repair.png
     """
-    from .picture import open_knowledge, render, scenario_picture, strategy_picture, write_output
+    from .picture import open_knowledge, render, scenario_picture, strategy_picture
 
     try:
-        if fmt == "png" and output is None:
-            raise InputError("--format png writes a binary image: give --output FILE")
+        if fmt == "png" and (output is None or output == "-" and sys.stdout.isatty()):
+            raise InputError("--format png writes a binary image: give --output FILE (or "
+                             "--output - with stdout redirected to a file or a pipe)")
         if plan_id is not None and scenario is not None:
             raise InputError("--plan and --scenario do not combine: the scenario names the plan "
                              "it runs")
+        _check_output(output)
         kb = open_knowledge(knowledge)
         picture = (scenario_picture(scenario, kb) if scenario is not None
                    else strategy_picture(kb, plan_id))
-        content = render(picture, fmt)
-        if output is not None:
-            write_output(output, content)
-        else:
-            assert isinstance(content, str)
-            click.echo(content, nl=False)
+        _emit(output, render(picture, fmt))
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
@@ -334,10 +338,41 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> N
     sys.exit(Shell(session, console).loop())
 
 
-def _open_library(path: str | None) -> Any:
-    from .caselibrary import CaseLibrary, default_path
+def _check_output(output: str | None) -> None:
+    """Refuse an --output FILE that is not ours to replace before any work is done."""
+    if output is not None and output != "-":
+        from .files import output_target
 
-    return CaseLibrary(Path(path) if path else default_path())
+        try:
+            output_target(output)
+        except PathError as error:
+            raise PathError(error.path, error.problem, "cannot write output file") from None
+
+
+def _emit(output: str | None, content: str | bytes) -> None:
+    """A command's output: to stdout (no FILE, or -), else to FILE atomically."""
+    if output is None or output == "-":
+        click.echo(content, nl=False)  # bytes go to the binary stream underneath
+        return
+    from .atomic import write_output
+
+    write_output(output, content)
+
+
+def _open_library(path: str | None) -> Any:
+    """The case library: one the user named (--library, $SFXEH_CASE_LIBRARY) must be a regular
+    file or a new name in an existing folder (nothing is created beside a device, no folders
+    for a mistyped path); the default one's folder is created."""
+    from .caselibrary import CaseLibrary, default_path
+    from .files import output_target
+
+    named = path or os.environ.get("SFXEH_CASE_LIBRARY")
+    if not named:
+        return CaseLibrary(default_path())
+    try:
+        return CaseLibrary(output_target(named))
+    except PathError as error:
+        raise PathError(error.path, error.problem, "case library") from None
 
 
 @main.group()
@@ -345,7 +380,9 @@ def cases() -> None:
     """The case library: past recoveries the handler learns from (a SQLite file).
 
     The file is $SFXEH_CASE_LIBRARY, else cases.sqlite in the user's data directory;
-    --library overrides both.  `sfxeh run --learn` records into it.
+    --library overrides both.  `sfxeh run --learn` records into it.  A library you name must
+    be a regular file (a symbolic link is followed) or a new file in an existing folder: a
+    folder, FIFO or device is refused (exit 2) and no folder is created for it.
 
     \b
     Examples:
@@ -356,7 +393,7 @@ def cases() -> None:
     """
 
 
-_library_option = click.option("--library", type=click.Path(dir_okay=False),
+_library_option = click.option("--library", type=click.Path(),
                                help="Case library file (default: the user's data directory).")
 
 
@@ -396,21 +433,20 @@ def cases_show(case_id: int, library: str | None) -> None:
 
 
 @cases.command("export")
-@click.option("--output", type=click.Path(dir_okay=False), help="Write to this file (atomically).")
+@click.option("--output", type=click.Path(), metavar="FILE",
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.")
 @_library_option
 def cases_export(output: str | None, library: str | None) -> None:
     """Every case as a JSON list."""
-    text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
-    if output is None:
-        click.echo(text)
-        return
-    from .atomic import write_text_atomic
-
     try:
-        write_text_atomic(Path(output), text + "\n")
-    except OSError as exc:
-        click.echo(f"error: cannot write {output}: {exc}", err=True)
-        sys.exit(EXIT_INPUT)
+        _check_output(output)
+        text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+        _emit(output, text + "\n")
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
 
 
 @cases.command("forget")

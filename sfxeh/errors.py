@@ -38,6 +38,18 @@ class InputError(SfxehError):
     exit_code = 2
 
 
+class PathError(InputError):
+    """A path given as input or output is not what it must be (a FIFO, a device, a folder...)."""
+
+    def __init__(self, path: str, problem: str, doing: str = "") -> None:
+        self.path = path
+        #: What is wrong, to follow the path: "is a FIFO (named pipe), not a regular file".
+        self.problem = problem
+        #: ``doing`` is what could not be done: "cannot write output file" gives "cannot write
+        #: output file 'x': it is a FIFO (named pipe)..."; without it, "x is a FIFO...".
+        super().__init__(f"{doing} {path!r}: it {problem}" if doing else f"{path} {problem}")
+
+
 class BeliefError(InputError):
     """A belief is not a mass function on the binary frame."""
 

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
+from .atomic import write_output
 from .errors import InputError
 from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
@@ -850,19 +851,6 @@ def render(picture: Picture, fmt: str) -> str | bytes:
     if fmt not in renderers:
         raise InputError(f"unknown picture format {fmt!r} (formats: {', '.join(FORMATS)})")
     return renderers[fmt](picture)
-
-
-def write_output(path: str | Path, content: str | bytes) -> None:
-    """Write a rendered picture; an unwritable path is the user's to fix, so InputError."""
-    target = Path(path)
-    try:
-        if isinstance(content, bytes):
-            target.write_bytes(content)
-        else:
-            target.write_text(content, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write output file {str(target)!r}: "
-                         f"{exc.strerror or exc}") from None
 
 
 __all__ = [

@@ -35,7 +35,8 @@ import yaml
 
 from .atomic import write_text_atomic
 from .belief import Belief
-from .errors import InputError, Problem
+from .errors import InputError, PathError, Problem
+from .files import is_directory, output_target
 from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
@@ -370,10 +371,13 @@ class Session:
         would not reproduce the session is never written.
         """
         path = Path(os.path.expanduser(str(target)))
-        if path.is_dir():
-            raise CommandError(f"{path} is a folder: give a file name (e.g. {path / 'session.yaml'})")
-        if not path.parent.is_dir():
-            raise CommandError(f"folder {path.parent} does not exist")
+        if is_directory(path):
+            raise CommandError(f"{path} is a directory: give a file name (e.g. {path / 'session.yaml'})")
+        try:
+            # A link is followed: the scenario's relative data paths are made for its target.
+            path = output_target(path)
+        except PathError as exc:
+            raise CommandError(f"cannot save: {exc}") from None
         doc = self.scenario_document(path)
         text = "# Saved by `sfxeh shell`.  Replay: sfxeh run --check " + path.name + "\n" + \
             yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, allow_unicode=True,
@@ -388,6 +392,8 @@ class Session:
 
         try:
             written = write_text_atomic(path, text, check=replays)
+        except PathError as exc:  # the path changed kind since it was checked
+            raise CommandError(f"cannot save: {exc}") from None
         except OSError as exc:
             raise CommandError(f"cannot save {path}: {exc.strerror or exc}") from None
         self.unsaved = self.stale   # changes made after the last run are still not in a file
@@ -717,7 +723,7 @@ class Shell:
                     (0, 0)),
             Command("undo", "undo", "undo the last repair: back to the plan before it",
                     lambda a: self._undo(), (0, 0)),
-            Command("save", "save FILE", "save the last run as a scenario for sfxeh run",
+            Command("save", "save FILE", "save the last run as a scenario for sfxeh run (a link: its target)",
                     self._save, (1, 1)),
             Command("help", "help [COMMAND]", "this list, or one command's use", self._help,
                     (0, 1)),

@@ -23,20 +23,26 @@ creates a marker file and sleeps; the parent waits for the marker and kills.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
 import sqlite3
+import stat
 import subprocess
 import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
+from click.testing import CliRunner
 
 from sfxeh.atomic import write_text_atomic
 from sfxeh.caselibrary import CaseLibrary, Signature
+from sfxeh.cli import main
+from sfxeh.errors import PathError
 
 REPO = Path(__file__).resolve().parents[2]
 SIGNATURE = Signature("door", ("high_conflict",), ("bw_camera", "ultrasonics"), ())
@@ -331,3 +337,200 @@ def test_library_writers_killed_at_random_moments_never_corrupt_it(tmp_path: Pat
         assert cases[0].action == "prune" and cases[0].belief == {"support": 0.0}
         assert all(c.causes == [{"type": "x", "sensors": ["y" * 5000]}] for c in cases[1:])
     assert other_files(tmp_path, "cases.sqlite", "cases.sqlite-wal", "cases.sqlite-shm") == []
+
+
+# --------------------------------------------------------------------------------------------
+# Files that are not ours stay untouched: what a writer may replace
+
+
+def _fifo(folder: Path) -> Path:
+    os.mkfifo(folder / "target")
+    return folder / "target"
+
+
+def _folder(folder: Path) -> Path:
+    (folder / "target").mkdir()
+    return folder / "target"
+
+
+def _broken_link(folder: Path) -> Path:
+    (folder / "target").symlink_to(folder / "nowhere")
+    return folder / "target"
+
+
+def _link_loop(folder: Path) -> Path:
+    (folder / "target").symlink_to("target")
+    return folder / "target"
+
+
+def _missing_folder(folder: Path) -> Path:
+    return folder / "no_such_folder" / "target"
+
+
+#: (how to make the target, words the refusal must contain)
+NOT_OURS = [(_fifo, "a FIFO"), (_folder, "a directory"), (_broken_link, "a broken symbolic link"),
+            (_link_loop, "a symbolic link loop"), (_missing_folder, "does not exist")]
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[int, str]]:
+    """Every entry of the folder (recursively) with its kind: what a refused write must keep."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        info = os.lstat(path)
+        out[str(path.relative_to(folder))] = (stat.S_IFMT(info.st_mode),
+                                              os.readlink(path) if path.is_symlink() else "")
+    return out
+
+
+def _save_in_shell(target: Path) -> str:
+    """The shell's ``save`` after the Figure 5 run; the warning it printed ('' if none)."""
+    from test_shell import FIGURE_5, drive
+
+    _, console, _ = drive([*FIGURE_5, f"save {target}", "quit"])
+    return " ".join(console.warned)
+
+
+def _writers(tmp_path: Path) -> dict[str, Any]:
+    """Each writer as a function of the target: its complaint ('' when it wrote)."""
+    library = tmp_path / "cases.sqlite"
+    _library_with_cases(library, 2)
+
+    def atomic(target: Path) -> str:
+        try:
+            write_text_atomic(target, "new\n")
+        except PathError as exc:
+            return str(exc)
+        return ""
+
+    def cli(*args: str) -> Any:
+        def write(target: Path) -> str:
+            result = CliRunner().invoke(main, [*args, str(target)])
+            assert result.exit_code in (0, 2), result.output
+            assert (result.exit_code == 2) == bool(result.stderr), result.stderr
+            return result.stderr
+        return write
+
+    return {"write_text_atomic": atomic,
+            "cases export --output": cli("cases", "export", "--library", str(library), "--output"),
+            "plan --output": cli("plan", "hallway_door", "--format", "svg", "--output"),
+            "plan --format png --output": cli("plan", "hallway_door", "--format", "png", "-o"),
+            "shell save": _save_in_shell}
+
+
+WRITERS = ["write_text_atomic", "cases export --output", "plan --output",
+           "plan --format png --output", "shell save"]
+
+
+@pytest.mark.parametrize("make, words", NOT_OURS, ids=[m.__name__[1:] for m, _ in NOT_OURS])
+@pytest.mark.parametrize("writer", WRITERS)
+def test_regression_writers_refuse_what_is_not_a_regular_file_and_leave_it_as_it_was(
+        tmp_path: Path, writer: str, make: Any, words: str) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    target = make(out)
+    before = _snapshot(out)
+    complaint = _writers(tmp_path)[writer](target)
+    assert words in complaint, complaint
+    assert str(target.name) in complaint
+    assert _snapshot(out) == before  # the FIFO is a FIFO, no temporary, no folder created
+
+
+@pytest.mark.parametrize("writer", WRITERS)
+def test_writers_follow_a_symbolic_link_and_replace_its_target(tmp_path: Path,
+                                                               writer: str) -> None:
+    real_folder = tmp_path / "real"
+    real_folder.mkdir()
+    real = real_folder / "file"
+    real.write_text(OLD)
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    assert _writers(tmp_path)[writer](link) == ""
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_bytes() != OLD.encode() and real.stat().st_size > 0
+    assert temporaries(real_folder, "file") == [] and temporaries(tmp_path, "link") == []
+
+
+def _no_writing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test at the first step of a write: refusals must come before any of them."""
+    import tempfile
+
+    import sqlite3 as sqlite
+
+    def forbidden(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError(f"a write was started: {args}")
+
+    monkeypatch.setattr(tempfile, "mkstemp", forbidden)
+    monkeypatch.setattr(os, "replace", forbidden)
+    monkeypatch.setattr(sqlite, "connect", forbidden)
+
+
+def test_regression_dev_null_is_refused_before_anything_is_written(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """As root, ``--output /dev/null`` once replaced the system's null device by a file.
+
+    /dev/null itself is the target here, but no write can start: mkstemp, os.replace and
+    sqlite3.connect fail the test if they are called."""
+    library = tmp_path / "cases.sqlite"
+    _library_with_cases(library, 1)
+    _no_writing(monkeypatch)
+    with pytest.raises(PathError, match="is a character device"):
+        write_text_atomic("/dev/null", "x")
+    for args in (["cases", "export", "--library", str(library), "--output", "/dev/null"],
+                 ["plan", "hallway_door", "-o", "/dev/null"],
+                 ["cases", "list", "--library", "/dev/null"],
+                 ["run", "--learn", "--library", "/dev/null", str(REPO / "scenarios" / "01_dim_lights.yaml")]):
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 2, (args, result.output)
+        assert "'/dev/null': it is a character device" in result.stderr, result.stderr
+        assert result.stdout == ""
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_a_library_at_a_fifo_creates_no_journal_beside_it(tmp_path: Path) -> None:
+    fifo = tmp_path / "cases.sqlite"
+    os.mkfifo(fifo)
+    result = CliRunner().invoke(main, ["cases", "list", "--library", str(fifo)])
+    assert result.exit_code == 2
+    assert "it is a FIFO" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cases.sqlite"]
+
+
+@pytest.mark.parametrize("command", [["cases", "list"], ["cases", "export"],
+                                     ["run", "--learn", str(REPO / "scenarios" / "01_dim_lights.yaml")]])
+def test_regression_a_mistyped_library_path_creates_no_folders(tmp_path: Path,
+                                                               command: list[str]) -> None:
+    mistyped = tmp_path / "caes" / "cases.sqlite"
+    result = CliRunner().invoke(main, [*command, "--library", str(mistyped)])
+    assert result.exit_code == 2, result.output
+    assert f"folder {tmp_path / 'caes'} does not exist (folders are not created)" in result.stderr
+    assert list(tmp_path.iterdir()) == []
+    # the same path given through the environment is refused the same way
+    result = CliRunner().invoke(main, command, env={"SFXEH_CASE_LIBRARY": str(mistyped)})
+    assert result.exit_code == 2 and "does not exist" in result.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_library_that_is_a_link_is_followed_and_its_journal_lives_beside_its_target(
+        tmp_path: Path) -> None:
+    (tmp_path / "store").mkdir()
+    real = tmp_path / "store" / "cases.sqlite"
+    _library_with_cases(real, 2)
+    link = tmp_path / "cases.sqlite"
+    link.symlink_to(real)
+    result = CliRunner().invoke(main, ["cases", "list", "--library", str(link)])
+    assert result.exit_code == 0, result.output
+    assert len(result.stdout.splitlines()) == 3  # the header and two cases
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cases.sqlite", "store"]
+
+
+def test_a_dash_is_stdout(tmp_path: Path) -> None:
+    library = tmp_path / "cases.sqlite"
+    _library_with_cases(library, 2)
+    exported = CliRunner().invoke(main, ["cases", "export", "--library", str(library),
+                                         "--output", "-"])
+    assert exported.exit_code == 0 and len(json.loads(exported.stdout)) == 2
+    svg = CliRunner().invoke(main, ["plan", "hallway_door", "--format", "svg", "-o", "-"])
+    assert svg.exit_code == 0 and "<svg" in svg.stdout
+    png = CliRunner().invoke(main, ["plan", "hallway_door", "--format", "png", "-o", "-"])
+    assert png.exit_code == 0 and png.stdout_bytes.startswith(b"\x89PNG\r\n\x1a\n")
+    assert not (tmp_path / "-").exists() and not Path("-").exists()

@@ -1,0 +1,185 @@
+"""Files sfxeh reads and writes: what a path is, bounded reads, and the targets writers may replace.
+
+Every input file (scenarios, knowledge-base YAML, images, range scans) is read through
+:func:`read_input`, which accepts only regular files and never more than a size limit: a FIFO
+would block for ever, ``/dev/zero`` never ends, a device node is not ours to open.  Every output
+file is checked by :func:`output_target` before anything is written, so an atomic writer never
+replaces a FIFO, a device node or a folder by a regular file.  Both name what the path is in
+their messages (:func:`describe`): a directory, a FIFO, a device, a broken link, a link loop, a
+name too long for the file system; not "not found" for all of them.
+
+Symbolic links are followed, for reading and for writing: writing to a link writes its target
+(atomically, in the target's folder), and the link stays a link.  A link whose target is missing
+is refused for writing (it says where it points), as is a link to anything but a regular file.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+from pathlib import Path
+
+from .errors import PathError
+
+#: What may be written: a regular file, or a new path in an existing folder.
+WRITABLE = "sfxeh writes only to a regular file or a new path"
+
+
+#: Each kind of file system object a path may name, in words.
+_KINDS = ((stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a directory"),
+          (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def _kind_of_mode(mode: int) -> str:
+    for test, words in _KINDS:
+        if test(mode):
+            return words
+    return "not a regular file"  # pragma: no cover - door files and the like
+
+
+def _error_words(exc: OSError, path: str) -> str:
+    """What an OSError from stat or open says about the path, in words."""
+    code = exc.errno
+    if code == errno.ENOENT:
+        try:
+            target = os.readlink(path)
+        except OSError:
+            return "not found"
+        return f"a broken symbolic link (to {target!r}, which does not exist)"
+    if code == errno.ELOOP:
+        return "a symbolic link loop (a link that leads back to itself)"
+    if code == errno.ENAMETOOLONG:
+        return "a name too long for the file system"
+    if code == errno.ENOTDIR:
+        return "not found (a part of the path before the last is a file, not a folder)"
+    if code in (errno.EACCES, errno.EPERM):
+        return "not accessible (permission denied)"
+    return f"not accessible ({exc.strerror or exc})"
+
+
+def describe(path: str | os.PathLike[str]) -> str:
+    """What is at ``path``, symbolic links followed: "a regular file", "a FIFO (named pipe)",
+    "a broken symbolic link (to 'x', which does not exist)", "not found"..."""
+    text = os.fspath(path)
+    try:
+        return _kind_of_mode(os.stat(text).st_mode)
+    except OSError as exc:
+        return _error_words(exc, text)
+    except ValueError:  # a NUL character in the name
+        return "not a valid path (it contains a NUL character)"
+
+
+def is_regular_file(path: str | os.PathLike[str]) -> bool:
+    """True for a regular file (links followed); False for anything else, never an exception."""
+    try:
+        return stat.S_ISREG(os.stat(os.fspath(path)).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
+def is_directory(path: str | os.PathLike[str]) -> bool:
+    """True for a directory (links followed); False for anything else, never an exception."""
+    try:
+        return stat.S_ISDIR(os.stat(os.fspath(path)).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
+def _size(count: int) -> str:
+    for unit, scale in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if count >= scale:
+            return f"{count / scale:.1f} {unit}"
+    return f"{count} bytes"
+
+
+def input_problem(path: str | os.PathLike[str], limit: int) -> str | None:
+    """Why ``path`` cannot be read as an input of at most ``limit`` bytes, or None."""
+    text = os.fspath(path)
+    try:
+        info = os.stat(text)
+    except OSError as exc:
+        return f"is {_error_words(exc, text)}"
+    except ValueError:
+        return "is not a valid path (it contains a NUL character)"
+    if not stat.S_ISREG(info.st_mode):
+        return f"is {_kind_of_mode(info.st_mode)}, not a regular file"
+    if info.st_size > limit:
+        return f"is {_size(info.st_size)}, more than the limit of {_size(limit)}"
+    return None
+
+
+def read_input(path: str | os.PathLike[str], limit: int) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; :class:`PathError` otherwise.
+
+    The file is checked before it is opened (a device is never opened) and again on the open
+    descriptor (opened without blocking, so a FIFO swapped in meanwhile cannot hang the read),
+    and never more than ``limit`` bytes are read, whatever the file claims its size is.
+    """
+    text = os.fspath(path)
+    problem = input_problem(text, limit)
+    if problem is not None:
+        raise PathError(text, problem)
+    try:
+        descriptor = os.open(text, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
+                             | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
+    except OSError as exc:
+        raise PathError(text, f"is {_error_words(exc, text)}") from None
+    try:
+        info = os.fstat(descriptor)
+        if not stat.S_ISREG(info.st_mode):
+            raise PathError(text, f"is {_kind_of_mode(info.st_mode)}, not a regular file")
+        chunks: list[bytes] = []
+        total = 0
+        while total <= limit:
+            chunk = os.read(descriptor, min(1 << 20, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+    except OSError as exc:
+        raise PathError(text, f"cannot be read: {exc.strerror or exc}") from None
+    finally:
+        os.close(descriptor)
+    if total > limit:
+        raise PathError(text, f"is more than the limit of {_size(limit)}")
+    return b"".join(chunks)
+
+
+def output_target(path: str | os.PathLike[str]) -> Path:
+    """The file a writer may replace for ``path`` (a symbolic link's target); else PathError.
+
+    Accepted: a regular file, a link (through any chain) to a regular file, or a new name in an
+    existing folder.  Refused, before anything is written: a directory, a FIFO, a device, a
+    socket, a broken link, a link loop, a missing folder (it is not created: a mistyped path
+    should not leave folders behind).
+    """
+    text = os.fspath(path)
+    if text == "":
+        raise PathError(text, "is empty: give a file name")
+    try:
+        os.lstat(text)
+    except FileNotFoundError:
+        folder = os.path.dirname(text) or "."
+        if not is_directory(folder):
+            what = describe(folder)
+            what = "does not exist" if what == "not found" else f"is {what}"
+            raise PathError(text, f"cannot be created: folder {folder} {what} (folders are "
+                            "not created)") from None
+        return Path(text)
+    except ValueError:
+        raise PathError(text, "is not a valid path (it contains a NUL character)") from None
+    except OSError as exc:
+        raise PathError(text, f"is {_error_words(exc, text)}") from None
+    try:
+        info = os.stat(text)
+    except OSError as exc:
+        raise PathError(text, f"is {_error_words(exc, text)}; {WRITABLE}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise PathError(text, f"is {_kind_of_mode(info.st_mode)}; {WRITABLE}")
+    return Path(os.path.realpath(text)) if os.path.islink(text) else Path(text)
+
+
+__all__ = ["describe", "input_problem", "is_directory", "is_regular_file", "output_target",
+           "read_input"]

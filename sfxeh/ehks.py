@@ -16,6 +16,7 @@ from .belief import Belief
 from .execution import FailureReport
 from .knowledge import KnowledgeBase
 from .plan import SensingPlan
+from .source import plain
 from .world import World
 
 
@@ -91,21 +92,13 @@ class EHKS:
                 for b in self.bodies
             ],
             "environmental_preconditions": [
-                {"id": p.id, "attribute": p.attribute, "expected": _plain(p.expected),
+                {"id": p.id, "attribute": p.attribute, "expected": plain(p.expected),
                  "sensors": list(p.sensors), "uses": list(p.uses)}
                 for p in self.preconditions
             ],
             "plan": self.plan.id,
             "history": [{"name": h.name, "outcome": h.outcome} for h in self.history],
         }
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def _data_summary(kb: KnowledgeBase, sensor: str, world: World) -> dict[str, Any]:

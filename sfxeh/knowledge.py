@@ -34,10 +34,11 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
 from . import sensormodule
-from .errors import KnowledgeError, Problem
+from .errors import KnowledgeError, PathError, Problem
+from .files import describe, is_directory, read_input
 from .plan import SensingPlan, Thresholds, _bodies, find_cycle
 from .resources import builtin_knowledge
-from .source import Located, LocatedList, load_yaml
+from .source import MAX_BYTES, Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES, Activation, SensingStrategy, StrategyEntry
 
 FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
@@ -76,23 +77,9 @@ def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(mapping or {}))
 
 
-def _plain(value: Any, memo: dict[int, Any] | None = None) -> Any:
-    """Located containers to plain immutable values (mappings read-only, lists as tuples).
-
-    Shared YAML aliases are converted once, so a nest of aliases cannot blow up in size here.
-    """
-    if not isinstance(value, (dict, list)):
-        return value
-    memo = {} if memo is None else memo
-    done = memo.get(id(value))
-    if done is not None:
-        return done
-    if isinstance(value, dict):
-        out: Any = MappingProxyType({str(k): _plain(v, memo) for k, v in value.items()})
-    else:
-        out = tuple(_plain(v, memo) for v in value)
-    memo[id(value)] = out
-    return out
+def _plain(value: Any) -> Any:
+    """Located containers to plain immutable values (mappings read-only, lists as tuples)."""
+    return plain(value, frozen=True)
 
 
 def _empty() -> Mapping[str, Any]:
@@ -269,16 +256,32 @@ def _fingerprint(root: Path) -> str:
     """What the model depends on: the six files' contents and the sensor modules' timestamps."""
     digest = hashlib.sha256()
     for name in FILES:
-        try:
-            digest.update((root / name).read_bytes())
-        except OSError:
-            digest.update(b"\0missing")
+        try:  # bounded, regular files only: the loader reports what else the path is
+            digest.update(read_input(root / name, MAX_BYTES))
+        except PathError as exc:
+            digest.update(b"\0" + exc.problem.encode())
         digest.update(b"\0" + name.encode())
-    for folder in sensormodule.sensor_roots(root):
-        for module in sorted(folder.glob("*.py")):
-            stat = module.stat()
-            digest.update(f"{module}:{stat.st_mtime_ns}:{stat.st_size}".encode())
+    roots, problem = _sensor_roots(root)
+    digest.update(f"\0{problem}".encode())
+    try:
+        for folder in roots:
+            for module in sorted(folder.glob("*.py")):
+                stat = module.stat()
+                digest.update(f"{module}:{stat.st_mtime_ns}:{stat.st_size}".encode())
+    except OSError as exc:  # a module name too long, a module that vanished meanwhile...
+        digest.update(f"\0{exc}".encode())
     return digest.hexdigest()
+
+
+def _sensor_roots(root: Path) -> tuple[tuple[Path, ...], str | None]:
+    """The sensor-module roots, and what is wrong with the base's ``sensors`` if it is there
+    but no folder (a link loop, a broken link, a file): then only the shipped root."""
+    local = root / "sensors"
+    if os.path.lexists(local) and not is_directory(local):
+        shipped = sensormodule.builtin_sensor_root()
+        roots = (shipped.resolve(),) if is_directory(shipped) else ()
+        return roots, f"this is {describe(local)}, not a folder of sensor modules"
+    return sensormodule.sensor_roots(root), None
 
 
 def load_knowledge(path: str | Path) -> KnowledgeBase:
@@ -539,7 +542,9 @@ class _Loader:
                           f"{', '.join(FILES)})")
         for name in FILES:
             self.docs[name] = self.read(name)
-        self.roots = sensormodule.sensor_roots(self.root)
+        self.roots, problem = _sensor_roots(self.root)
+        if problem is not None:
+            self.error("sensors", None, problem)
 
         descriptions = self.load_descriptions()
         sensors = self.load_sensors(descriptions)

@@ -22,7 +22,7 @@ from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .handler import ExceptionHandler, Result, with_choice, with_termination
 from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
-from .source import Located, LocatedList, load_yaml
+from .source import Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES
 from .world import World
 
@@ -148,7 +148,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if out.items:
         raise ScenarioError(out.items)
     return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
-                    _plain(expect) if expect is not None else None, _plain(data),
+                    plain(expect) if expect is not None else None, plain(data),
                     MappingProxyType(extracted))
 
 
@@ -352,14 +352,6 @@ def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np
         out.add(line, f"range file for {sensor} holds no scan: {path}")
         return None
     return np.asarray(rows, dtype=float)
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
 
 
 # -- expect: a subset of the JSON result ------------------------------------------------------------

@@ -2,16 +2,23 @@
 
 Only YAML's safe tags are accepted (no ``!!python/...``: loading a knowledge base or a scenario must
 not run code), and a key given twice in one mapping is reported instead of silently overriding.
+
+Every input is bounded before it is built: only regular files of at most :data:`MAX_BYTES` are
+read (:func:`sfxeh.files.read_input`), nesting stops at :data:`MAX_DEPTH`, and a document whose
+aliases would expand it beyond :data:`MAX_VALUES` values (a "billion laughs") is refused, so that
+whatever later copies or walks the values (the JSON result, a test's parameters) stays bounded.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from types import MappingProxyType
+from typing import Any, Mapping
 
 import yaml
 
-from .errors import Problem
+from .errors import PathError, Problem
+from .files import read_input
 
 
 class Located(dict):  # type: ignore[type-arg]
@@ -57,6 +64,38 @@ class _Loader(yaml.SafeLoader):
 
 #: Deeper nesting than this is refused before it is built (nothing we read nests beyond ~6).
 MAX_DEPTH = 64
+#: A larger scenario or knowledge-base file is refused unread (the shipped ones are < 10 KiB).
+MAX_BYTES = 16 << 20
+#: Values (scalars and containers) a document may hold with its aliases expanded.
+MAX_VALUES = 1_000_000
+
+
+def _expanded_size(root: yaml.Node, limit: int) -> tuple[int, yaml.Node]:
+    """How many values the document holds with its aliases expanded, counting each shared node
+    once per use, and the node where the count passed ``limit`` (the count stops there).
+
+    Only for acyclic node graphs (:func:`_too_deep` refuses cycles first)."""
+    sizes: dict[int, int] = {}
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if id(node) in sizes:
+            continue
+        if isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            children = [child for pair in node.value for child in pair]
+        else:
+            sizes[id(node)] = 1
+            continue
+        if children_done:
+            sizes[id(node)] = total = 1 + sum(sizes[id(child)] for child in children)
+            if total > limit:
+                return total, node
+        else:
+            stack.append((node, True))
+            stack.extend((child, False) for child in children if id(child) not in sizes)
+    return sizes[id(root)], root
 
 
 def _too_deep(root: yaml.Node) -> yaml.Node | None:
@@ -120,10 +159,11 @@ def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]
     """Parse one YAML file; problems (syntax, unsafe tags, duplicate keys) come back as a list."""
     label = label or str(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        return None, [Problem(label, None, "file not found")]
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_input(path, MAX_BYTES).decode("utf-8")
+    except PathError as exc:
+        what = "file not found" if exc.problem == "is not found" else f"file {exc.problem}"
+        return None, [Problem(label, None, what)]
+    except UnicodeDecodeError as exc:
         return None, [Problem(label, None, f"cannot read: {exc}")]
     try:
         # The reader checks the whole text for unprintable characters as it is constructed.
@@ -139,6 +179,11 @@ def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]
         if deep is not None:
             return None, [Problem(label, deep.start_mark.line + 1,
                                   f"YAML error: nested more than {MAX_DEPTH} levels deep")]
+        size, where = _expanded_size(node, MAX_VALUES) if node is not None else (0, None)
+        if size > MAX_VALUES and where is not None:
+            return None, [Problem(label, where.start_mark.line + 1,
+                                  f"YAML error: aliases expand this to more than {MAX_VALUES:,} "
+                                  "values (write the values out, or use fewer aliases)")]
         data = loader.construct_document(node) if node is not None else None
     except RecursionError:
         return None, [Problem(label, None, "YAML error: nested too deeply")]
@@ -177,6 +222,28 @@ def _syntax_error(exc: yaml.MarkedYAMLError) -> tuple[int | None, str]:
     return (mark.line + 1 if mark else None), what
 
 
+def plain(value: Any, frozen: bool = False, memo: dict[int, Any] | None = None) -> Any:
+    """Located containers (and any mappings and sequences) as plain dicts and lists, or, when
+    ``frozen``, as read-only mappings and tuples (for the immutable knowledge-base model).
+
+    A container shared through YAML aliases is copied once and shared in the copy, so copying
+    costs what the file holds, not what its aliases expand to.
+    """
+    if not isinstance(value, (Mapping, list, tuple)) or isinstance(value, str):
+        return value
+    memo = {} if memo is None else memo
+    done = memo.get(id(value))
+    if done is not None:
+        return done
+    if isinstance(value, Mapping):
+        items = {str(k): plain(v, frozen, memo) for k, v in value.items()}
+        out: Any = MappingProxyType(items) if frozen else items
+    else:
+        out = (tuple if frozen else list)(plain(v, frozen, memo) for v in value)
+    memo[id(value)] = out
+    return out
+
+
 def line_of(container: Any, key: Any) -> int | None:
     """The line of ``container[key]`` if the container knows it."""
     if isinstance(container, Located):
@@ -186,4 +253,4 @@ def line_of(container: Any, key: Any) -> int | None:
     return getattr(container, "line", None)
 
 
-__all__ = ["Located", "LocatedList", "load_yaml", "line_of"]
+__all__ = ["Located", "LocatedList", "MAX_BYTES", "MAX_VALUES", "line_of", "load_yaml", "plain"]

@@ -13,10 +13,12 @@ sensor-module roots through ``sfxeh check``, Python tags in a scenario file).
 from __future__ import annotations
 
 import json
+import os
 import re
 import struct
 import zlib
 from pathlib import Path
+from typing import Any
 
 import pytest
 from click.testing import CliRunner, Result
@@ -493,3 +495,86 @@ def test_a_missing_belief_is_reported_beside_other_mistakes(tmp_path: Path) -> N
     assert result.exit_code == EXIT_INPUT
     assert f"error: {path}:4: sensor 'bw_camara' in beliefs is not declared" in result.output
     assert f"error: {path}:2: no belief for sensor(s) bw_camera of plan 'door'" in result.output
+
+
+# --------------------------------------------------------------------------------------------
+# Every input bounded: YAML aliases, files that are not regular files
+
+
+def _laughs_flow(levels: int) -> str:
+    """A flow mapping holding ``10 ** (levels + 1)`` values through nested aliases."""
+    items = ["x0: &l0 [lol, lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    items += [f"x{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 10)}]" for i in range(1, levels + 1)]
+    return "{" + ", ".join(items) + "}"
+
+
+def test_regression_billion_laughs_in_a_preconditions_expected_fail_check(tmp_path: Path) -> None:
+    """It passed ``check`` and then hung every run, expanded into each EHKS's JSON."""
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}",
+         f"bw_camera: {{min: 110, note: {_laughs_flow(8)}}}")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT
+    where = f"{root / 'preconditions.yaml'}:{line_no(root, 'preconditions.yaml', 'bw_camera:')}"
+    assert f"error: {where}: YAML error: aliases expand this to more than 1,000,000 values" \
+        in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    assert_input_error(run(str(path)), path, line_starting(path, "knowledge:"), "fails check")
+
+
+def test_billion_laughs_in_a_scenario_are_refused_at_their_line(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text(extra=f"description: {_laughs_flow(9)}"))
+    assert_input_error(run(str(path)), path, line_starting(path, "description:"),
+                       "aliases expand this to more than 1,000,000 values")
+
+
+def test_aliases_within_the_limit_run(tmp_path: Path) -> None:
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}",
+         f"bw_camera: {{min: 110, note: {_laughs_flow(3)}}}")
+    path = write(tmp_path, scenario_text(knowledge=root.name, extra=f"description: "
+                                         f"{_laughs_flow(4)}"))
+    result = run("--json", str(path))
+    assert result.exit_code == 0, result.output
+    (pre,) = json.loads(result.stdout)["trace"]["ehks"]["environmental_preconditions"]
+    assert len(pre["expected"]["bw_camera"]["note"]["x3"]) == 10
+
+
+@pytest.mark.parametrize("make, what", [
+    (os.mkfifo, "is a FIFO (named pipe), not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), "is a character device, not a regular file"),
+], ids=["fifo", "device"])
+def test_a_scenario_that_is_not_a_regular_file_is_named_for_what_it_is(
+        tmp_path: Path, make: Any, what: str) -> None:
+    path = tmp_path / "odd.yaml"
+    make(path)
+    result = run(str(path))
+    assert result.exit_code == EXIT_INPUT
+    assert f"error: {path}: file {what}" in result.stderr
+
+
+@pytest.mark.parametrize("file", ["sensors.yaml", "strategy.yaml"])
+def test_regression_a_knowledge_base_file_linked_to_dev_zero_is_refused(tmp_path: Path,
+                                                                        file: str) -> None:
+    root = copy_kb(tmp_path)
+    (root / file).unlink()
+    (root / file).symlink_to("/dev/zero")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT
+    assert f"error: {root / file}: file is a character device, not a regular file" \
+        in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))  # run reads it as well
+    assert_input_error(run(str(path)), root / file, None, "is a character device")
+
+
+@pytest.mark.parametrize("link, what", [("sensors", "a symbolic link loop"),
+                                        ("/nowhere", "a broken symbolic link (to '/nowhere'")])
+def test_regression_a_sensors_folder_that_is_a_bad_link_is_an_error_not_a_crash(
+        tmp_path: Path, link: str, what: str) -> None:
+    root = copy_kb(tmp_path)
+    (root / "sensors").symlink_to(link)
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT, checked.output
+    assert f"error: {root / 'sensors'}: this is {what}" in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    assert_input_error(run(str(path)), root / "sensors", None, what)

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from sfxeh.source import Located, LocatedList, line_of, load_yaml
+from sfxeh import source
+from sfxeh.source import Located, LocatedList, line_of, load_yaml, plain
 
 DOC = """\
 # a comment first
@@ -175,3 +181,86 @@ def test_aliases_share_one_object(tmp_path):
     data, problems = load(tmp_path, text)
     assert problems == []
     assert data["c"][0] is data["b"] and data["b"][0] is data["a"]
+
+
+# -- every input bounded: what the file is, its size, its aliases -----------------------------------
+
+
+def laughs(levels: int, width: int = 10, indent: str = "") -> str:
+    """A 'billion laughs' mapping: ``width ** levels`` values from a few hundred bytes."""
+    lines = [f"{indent}l0: &l0 [{', '.join(['lol'] * width)}]"]
+    lines += [f"{indent}l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]"
+              for i in range(1, levels + 1)]
+    return "\n".join(lines) + "\n"
+
+
+#: Loads a YAML file in a child with 1 GiB of address space and prints its problems: what the
+#: loader did before the fix (block on a FIFO, fill memory from /dev/zero, expand a billion
+#: laughs for 84 s) then fails the test by its timeout or its status, not the whole suite.
+CHILD = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+from pathlib import Path
+from sfxeh.source import load_yaml
+data, problems = load_yaml(Path(sys.argv[1]), "doc.yaml")
+print("\\n".join(str(p) for p in problems))
+"""
+
+
+def load_in_child(path: Path) -> str:
+    done = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True,
+                          text=True, timeout=30)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_regression_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
+    os.mkfifo(tmp_path / "doc.yaml")
+    assert load_in_child(tmp_path / "doc.yaml") == \
+        "doc.yaml: error: file is a FIFO (named pipe), not a regular file\n"
+
+
+def test_regression_a_link_to_a_device_is_refused_unread(tmp_path: Path) -> None:
+    (tmp_path / "doc.yaml").symlink_to("/dev/zero")
+    assert load_in_child(tmp_path / "doc.yaml") == \
+        "doc.yaml: error: file is a character device, not a regular file\n"
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda p: p.mkdir(), "file is a directory, not a regular file"),
+    (lambda p: p.symlink_to(p.parent / "gone.yaml"),
+     "file is a broken symbolic link (to '{folder}/gone.yaml', which does not exist)"),
+    (lambda p: p.symlink_to(p), "file is a symbolic link loop"),
+], ids=["directory", "broken link", "link loop"])
+def test_the_problem_says_what_the_path_is(tmp_path: Path, make: Any, words: str) -> None:
+    make(tmp_path / "doc.yaml")
+    _, problems = load_yaml(tmp_path / "doc.yaml", "doc.yaml")
+    assert len(problems) == 1 and problems[0].message.startswith(
+        words.format(folder=tmp_path)), problems
+
+
+def test_a_file_over_the_size_limit_is_refused_unread(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(source, "MAX_BYTES", 1024)
+    data, problems = load(tmp_path, "- 1\n" * 400)
+    assert data is None
+    assert [p.message for p in problems] == [
+        "file is 1.6 KiB, more than the limit of 1.0 KiB"]
+    assert load(tmp_path, "- 1\n" * 250)[1] == []
+
+
+def test_regression_billion_laughs_are_refused_at_load(tmp_path: Path) -> None:
+    path = tmp_path / "doc.yaml"
+    path.write_text("laughs:\n" + laughs(9, indent="  "), encoding="utf-8")  # 10 ** 10 values
+    assert load_in_child(path) == (
+        "doc.yaml:7: error: YAML error: aliases expand this to more than 1,000,000 values "
+        "(write the values out, or use fewer aliases)\n")
+
+
+def test_aliases_within_the_limit_load_and_plain_copies_them_once(tmp_path: Path) -> None:
+    data, problems = load(tmp_path, laughs(4))  # 10 ** 5 values: accepted
+    assert problems == []
+    copied = plain(data)
+    assert copied["l4"][0] is copied["l3"] and copied["l3"][0] is copied["l2"]
+    assert type(copied) is dict and type(copied["l4"]) is list
+    assert json.loads(json.dumps(copied))["l1"] == [["lol"] * 10] * 10

@@ -17,9 +17,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from .belief import Belief
-from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
+from .errors import BeliefError, InputError, KnowledgeError, PathError, Problem, ScenarioError
 from .extraction import ExtractedBelief, extract_beliefs, has_data
+from .files import read_input
 from .handler import ExceptionHandler, Result, with_choice, with_termination
+from .imageheader import Header, read_header
 from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
 from .source import Located, LocatedList, load_yaml, plain
@@ -191,6 +193,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
         if key not in WORLD_KEYS:
             out.add(raw.line_of(key), f"world: unknown key {key!r} (allowed: {', '.join(WORLD_KEYS)})")
     world = World()
+    decoded: ImageCache = {}
     images = _table(out, raw, "images")
     for sensor, value in images.items():
         line = images.line_of(sensor)
@@ -206,7 +209,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
             if not isinstance(item, str):
                 out.add(line, f"world.images.{sensor}: expected a file path, got {item!r}")
                 continue
-            frame = read_image(out, base / item, line, sensor)
+            frame = read_image(out, base / item, line, sensor, decoded)
             if frame is not None:
                 frames.append(frame)
         if frames and len(frames) == len(paths):
@@ -279,40 +282,105 @@ def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, whe
     return False
 
 
-def read_image(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
-    """An 8-bit gray or BGR image, or a problem saying why the file is not one."""
+#: Default pixel limit of one image (width x height): above the largest camera sensors in use
+#: (45-50 megapixels), far below what a decompression bomb claims.  $SFXEH_MAX_IMAGE_PIXELS
+#: overrides it.
+MAX_IMAGE_PIXELS = 50_000_000
+#: An image file larger than this is refused unread (a 50-megapixel PNG is under 150 MiB).
+MAX_IMAGE_BYTES = 256 << 20
+
+
+def max_image_pixels() -> int:
+    """The pixel limit in force: $SFXEH_MAX_IMAGE_PIXELS if set, else :data:`MAX_IMAGE_PIXELS`."""
+    text = os.environ.get("SFXEH_MAX_IMAGE_PIXELS", "").strip().replace("_", "")
+    if not text:
+        return MAX_IMAGE_PIXELS
+    if not text.isdigit() or int(text) <= 0:
+        raise InputError(f"SFXEH_MAX_IMAGE_PIXELS must be a positive whole number of pixels, "
+                         f"got {os.environ['SFXEH_MAX_IMAGE_PIXELS']!r}")
+    return int(text)
+
+
+#: Decoded frames (or why a file is not one) by file identity, within one load.
+ImageCache = dict[tuple[int, int, int, int], "np.ndarray | str"]
+
+
+def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
+               cache: ImageCache | None = None, max_pixels: int | None = None
+               ) -> np.ndarray | None:
+    """An 8-bit gray or BGR image, or a problem saying why the file is not one.
+
+    The dimensions are read from the header first (:mod:`sfxeh.imageheader`) and the frame is
+    decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
+    file listed many times is read and decoded once (the frames are then one array).
+    """
+    try:
+        limit = max_pixels if max_pixels is not None else max_image_pixels()
+        data = read_input(path, MAX_IMAGE_BYTES)
+    except PathError as exc:
+        what = "not found" if exc.problem == "is not found" else exc.problem
+        out.add(line, f"image file for {sensor} {what}: {path}")
+        return None
+    except InputError as exc:
+        out.add(line, str(exc))
+        return None
+    key = _identity(path, data)
+    found = cache.get(key) if cache is not None and key is not None else None
+    if found is None:
+        found = _decode(data, path, limit)
+        if cache is not None and key is not None:
+            cache[key] = found
+    if isinstance(found, str):
+        out.add(line, f"image file for {sensor} {found}: {path}")
+        return None
+    return found
+
+
+def _identity(path: Path, data: bytes) -> tuple[int, int, int, int] | None:
+    try:
+        info = os.stat(path)
+    except OSError:
+        return None
+    return info.st_dev, info.st_ino, info.st_mtime_ns, len(data)
+
+
+def _decode(data: bytes, path: Path, limit: int) -> np.ndarray | str:
+    """The frame, or what is wrong with the file (to follow "image file for SENSOR")."""
     import cv2
 
-    if not os.path.isfile(path):
-        out.add(line, f"image file for {sensor} not found: {path}")
-        return None
+    header = read_header(data)
+    if isinstance(header, str):
+        return f"is not a readable image (truncated or not an image: {header})"
+    if header.pixels > limit:
+        return (f"is {header.width}x{header.height} ({header.pixels:,} pixels), more than the "
+                f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger images)")
     try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    except OSError as exc:
-        out.add(line, f"image file for {sensor} cannot be read: {path}: {exc.strerror or exc}")
-        return None
-    except cv2.error:  # a decoder that throws instead of returning None (e.g. too many pixels)
+        image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED) \
+            if data else None
+    except MemoryError:
+        return _out_of_memory(header)
+    except cv2.error as exc:  # a decoder that throws instead of returning None
+        if "memory" in str(exc).lower() or "allocate" in str(exc).lower():
+            return _out_of_memory(header)
         image = None
     if image is None:
-        out.add(line, f"image file for {sensor} is not a readable image (truncated or not an "
-                f"image): {path}")
-        return None
+        return "is not a readable image (truncated or not an image)"
     if image.dtype != np.uint8:
-        out.add(line, f"image file for {sensor} is {image.dtype}, expected 8-bit: {path}")
-        return None
+        return f"is {image.dtype}, expected 8-bit"
     if image.ndim == 3 and image.shape[2] == 4:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
     if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
-        out.add(line, f"image file for {sensor} has shape {image.shape}, expected gray or BGR: {path}")
-        return None
+        return f"has shape {image.shape}, expected gray or BGR"
     if min(image.shape[:2]) < 8:
-        out.add(line, f"image file for {sensor} is {image.shape[1]}x{image.shape[0]}, too small "
-                f"to be a camera frame: {path}")
-        return None
+        return f"is {image.shape[1]}x{image.shape[0]}, too small to be a camera frame"
     return image
+
+
+def _out_of_memory(header: Header) -> str:
+    return (f"could not be decoded: out of memory for its {header.width}x{header.height} "
+            f"pixels ({header.format})")
 
 
 def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:

@@ -285,7 +285,8 @@ class Session:
         sensor = self.sensor(sensor, "image")
         paths = [_absolute(f) for f in files]
         problems = _Problems(sensor)
-        frames = [read_image(problems, Path(p), None, sensor) for p in paths]
+        decoded: dict[Any, Any] = {}  # a file listed many times is decoded once
+        frames = [read_image(problems, Path(p), None, sensor, decoded) for p in paths]
         _raise_problems(problems)
         self._change(self.world.with_frames(sensor, [f for f in frames if f is not None], paths))
         return len(paths)

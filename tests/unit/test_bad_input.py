@@ -207,7 +207,7 @@ def test_image_file_that_is_not_an_image(tmp_path: Path, content: bytes) -> None
 def test_image_that_is_a_folder(tmp_path: Path) -> None:
     image = tmp_path / "frames.png"
     image.mkdir()
-    _image_error(tmp_path, image, "not found")
+    _image_error(tmp_path, image, "is a directory, not a regular file")
 
 
 def test_16_bit_image(tmp_path: Path) -> None:
@@ -252,6 +252,86 @@ def test_an_alpha_channel_is_dropped_not_an_error(tmp_path: Path, color_type: in
     challenge = json.loads(result.stdout)["tests"][0]
     assert challenge["name"] == "challenge:light_intensity", channels
     assert challenge["evidence"]["mean"]["bw_camera"] == pytest.approx(120.0)
+
+
+def _bomb(width: int, height: int) -> bytes:
+    """A PNG whose header claims width x height gray pixels, with a few bytes of data."""
+    png = _png(16, 16, 0, 8, 0)
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    ihdr = b"IHDR" + header
+    return png[:8] + struct.pack(">I", 13) + ihdr + struct.pack(
+        ">I", zlib.crc32(ihdr) & 0xFFFFFFFF) + png[33:]
+
+
+def _when_decoding(monkeypatch: pytest.MonkeyPatch, content: bytes, error: BaseException) -> None:
+    """``cv2.imdecode`` raises ``error`` for that file's content and decodes every other."""
+    import cv2
+
+    real = cv2.imdecode
+
+    def decode(buffer: Any, flags: int) -> Any:
+        if bytes(buffer) == content:
+            raise error
+        return real(buffer, flags)
+
+    monkeypatch.setattr(cv2, "imdecode", decode)
+
+
+def test_regression_a_decompression_bomb_is_refused_from_its_header(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A PNG of a few hundred bytes claiming 30000x30000 pixels decoded to 900 MB."""
+    image = tmp_path / "bomb.png"
+    image.write_bytes(_bomb(30000, 30000))
+    assert image.stat().st_size < 200
+    _when_decoding(monkeypatch, image.read_bytes(), AssertionError("the bomb was decoded"))
+    _image_error(tmp_path, image, "is 30000x30000 (900,000,000 pixels), more than the limit of "
+                 "50,000,000 pixels (set SFXEH_MAX_IMAGE_PIXELS")
+
+
+def test_the_pixel_limit_is_set_by_the_environment(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    image = DATA / "door_dark_bw.png"  # 480x480, the colour frame is smaller
+    path = write(tmp_path, scenario_text(bw_image=str(image)))
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "230400")
+    assert run(str(path)).exit_code == 0
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "230_399")
+    _image_error(tmp_path, image, "is 480x480 (230,400 pixels), more than the limit of 230,399 "
+                 "pixels")
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "lots")
+    result = run(str(path))
+    assert result.exit_code == EXIT_INPUT
+    assert "SFXEH_MAX_IMAGE_PIXELS must be a positive whole number of pixels, got 'lots'" \
+        in result.stderr
+
+
+def test_regression_out_of_memory_while_decoding_is_reported_as_such(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    _when_decoding(monkeypatch, (DATA / "door_dark_bw.png").read_bytes(), MemoryError())
+    _image_error(tmp_path, DATA / "door_dark_bw.png",
+                 "could not be decoded: out of memory for its 480x480 pixels (PNG)")
+
+
+def test_regression_a_frame_listed_many_times_is_decoded_once(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import cv2
+
+    from sfxeh.scenario import load_scenario
+
+    calls: list[int] = []
+    real = cv2.imdecode
+
+    def counting(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cv2, "imdecode", counting)
+    frame = DATA / "door_dark_bw.png"
+    alias = tmp_path / "same.png"
+    alias.symlink_to(frame)
+    path = write(tmp_path, scenario_text(bw_image=f"[{frame}, {frame}, {alias}, {frame}]"))
+    frames = load_scenario(path).world.frames["bw_camera"]
+    assert len(frames) == 4 and all(f is frames[0] for f in frames)
+    assert len(calls) == 2  # the b&w frame once, the colour frame once
 
 
 # --------------------------------------------------------------------------------------------

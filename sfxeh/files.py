@@ -19,6 +19,7 @@ import errno
 import os
 import stat
 from pathlib import Path
+from typing import BinaryIO
 
 from .errors import PathError
 
@@ -87,7 +88,8 @@ def is_directory(path: str | os.PathLike[str]) -> bool:
         return False
 
 
-def _size(count: int) -> str:
+def size_words(count: int) -> str:
+    """A byte count for messages: '1.5 MiB'."""
     for unit, scale in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
         if count >= scale:
             return f"{count / scale:.1f} {unit}"
@@ -106,16 +108,15 @@ def input_problem(path: str | os.PathLike[str], limit: int) -> str | None:
     if not stat.S_ISREG(info.st_mode):
         return f"is {_kind_of_mode(info.st_mode)}, not a regular file"
     if info.st_size > limit:
-        return f"is {_size(info.st_size)}, more than the limit of {_size(limit)}"
+        return f"is {size_words(info.st_size)}, more than the limit of {size_words(limit)}"
     return None
 
 
-def read_input(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of a regular file of at most ``limit`` bytes; :class:`PathError` otherwise.
+def open_input(path: str | os.PathLike[str], limit: int) -> BinaryIO:
+    """A regular file of at most ``limit`` bytes, open for reading; :class:`PathError` otherwise.
 
     The file is checked before it is opened (a device is never opened) and again on the open
-    descriptor (opened without blocking, so a FIFO swapped in meanwhile cannot hang the read),
-    and never more than ``limit`` bytes are read, whatever the file claims its size is.
+    descriptor (opened without blocking, so a FIFO swapped in meanwhile cannot hang the read).
     """
     text = os.fspath(path)
     problem = input_problem(text, limit)
@@ -127,23 +128,34 @@ def read_input(path: str | os.PathLike[str], limit: int) -> bytes:
     except OSError as exc:
         raise PathError(text, f"is {_error_words(exc, text)}") from None
     try:
-        info = os.fstat(descriptor)
-        if not stat.S_ISREG(info.st_mode):
-            raise PathError(text, f"is {_kind_of_mode(info.st_mode)}, not a regular file")
-        chunks: list[bytes] = []
-        total = 0
-        while total <= limit:
-            chunk = os.read(descriptor, min(1 << 20, limit + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-    except OSError as exc:
-        raise PathError(text, f"cannot be read: {exc.strerror or exc}") from None
-    finally:
+        mode = os.fstat(descriptor).st_mode
+    except OSError as exc:  # pragma: no cover - fstat of an open descriptor does not fail
         os.close(descriptor)
+        raise PathError(text, f"cannot be read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        os.close(descriptor)
+        raise PathError(text, f"is {_kind_of_mode(mode)}, not a regular file")
+    return os.fdopen(descriptor, "rb")
+
+
+def read_input(path: str | os.PathLike[str], limit: int) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes (see :func:`open_input`); never
+    more than ``limit`` bytes are read, whatever the file claims its size is."""
+    text = os.fspath(path)
+    chunks: list[bytes] = []
+    total = 0
+    with open_input(text, limit) as stream:
+        try:  # in pieces: read(limit + 1) would reserve the whole limit at once
+            while total <= limit:
+                chunk = stream.read(min(1 << 20, limit + 1 - total))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                total += len(chunk)
+        except OSError as exc:
+            raise PathError(text, f"cannot be read: {exc.strerror or exc}") from None
     if total > limit:
-        raise PathError(text, f"is more than the limit of {_size(limit)}")
+        raise PathError(text, f"is more than the limit of {size_words(limit)}")
     return b"".join(chunks)
 
 
@@ -181,5 +193,5 @@ def output_target(path: str | os.PathLike[str]) -> Path:
     return Path(os.path.realpath(text)) if os.path.islink(text) else Path(text)
 
 
-__all__ = ["describe", "input_problem", "is_directory", "is_regular_file", "output_target",
-           "read_input"]
+__all__ = ["describe", "input_problem", "is_directory", "is_regular_file", "open_input",
+           "output_target", "read_input", "size_words"]

@@ -7,8 +7,10 @@ before anything runs, so a bad scenario is an :class:`~sfxeh.errors.ScenarioErro
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
+from array import array
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -19,7 +21,7 @@ import numpy as np
 from .belief import Belief
 from .errors import BeliefError, InputError, KnowledgeError, PathError, Problem, ScenarioError
 from .extraction import ExtractedBelief, extract_beliefs, has_data
-from .files import read_input
+from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_termination
 from .imageheader import Header, read_header
 from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
@@ -383,43 +385,72 @@ def _out_of_memory(header: Header) -> str:
             f"pixels ({header.format})")
 
 
+#: A range file larger than this is refused unread (a day of 1081-beam scans at 40 Hz is ~2 GiB;
+#: scenarios hold seconds of them).
+MAX_RANGE_BYTES = 256 << 20
+#: A longer line of a range file is refused (a 1081-beam laser scan is ~8 KiB).
+MAX_RANGE_LINE = 1 << 20
+
+
 def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
-    """Range scans: one scan per line, one column per transducer, metres (``#`` comments)."""
-    if not os.path.isfile(path):
-        out.add(line, f"range file for {sensor} not found: {path}")
-        return None
+    """Range scans: one scan per line, one column per transducer, metres (``#`` comments).
+
+    Read line by line into one flat array of doubles, so memory is about 8 bytes per value (the
+    text of a value takes 5 to 8), not a Python float and a list slot per value.
+    """
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        out.add(line, f"range file for {sensor} cannot be read: {path}: {exc}")
+        stream = open_input(path, MAX_RANGE_BYTES)
+    except PathError as exc:
+        what = "not found" if exc.problem == "is not found" else exc.problem
+        out.add(line, f"range file for {sensor} {what}: {path}")
         return None
-    rows: list[list[float]] = []
+
+    def bad(number: int, message: str) -> None:
+        out.items.append(Problem(str(path), number, f"range scan for {sensor}{message}"))
+
+    values = array("d")
     width = None
-    for number, raw_line in enumerate(text.splitlines(), 1):
-        stripped = raw_line.split("#", 1)[0].strip()
-        if not stripped:
-            continue
-        cells = [c.strip() for c in stripped.split(",")]
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            out.items.append(Problem(str(path), number, f"range scan for {sensor}: not numbers: "
-                                     f"{stripped[:60]!r}"))
-            return None
-        if width is None:
-            width = len(values)
-        elif len(values) != width:
-            out.items.append(Problem(str(path), number, f"range scan for {sensor} has "
-                                     f"{len(values)} columns, expected {width} (one per transducer)"))
-            return None
-        if any(math.isinf(v) for v in values):
-            out.items.append(Problem(str(path), number, f"range scan for {sensor}: infinite range"))
-            return None
-        rows.append(values)
-    if not rows:
+    with stream:
+        for number in itertools.count(1):
+            try:
+                raw = stream.readline(MAX_RANGE_LINE + 1)
+            except OSError as exc:
+                out.add(line, f"range file for {sensor} cannot be read: {path}: "
+                        f"{exc.strerror or exc}")
+                return None
+            if not raw:
+                break
+            if len(raw) > MAX_RANGE_LINE and not raw.endswith(b"\n"):
+                bad(number, f": line longer than {size_words(MAX_RANGE_LINE)} (one scan per "
+                    "line, one column per transducer)")
+                return None
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                bad(number, f": not UTF-8 text ({exc.reason} at byte {exc.start})")
+                return None
+            stripped = text.split("#", 1)[0].strip()
+            if not stripped:
+                continue
+            cells = stripped.split(",")
+            try:
+                row = [float(c) for c in cells]
+            except ValueError:
+                bad(number, f": not numbers: {stripped[:60]!r}")
+                return None
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                bad(number, f" has {len(row)} columns, expected {width} (one per transducer)")
+                return None
+            if any(math.isinf(v) for v in row):
+                bad(number, ": infinite range")
+                return None
+            values.extend(row)
+    if width is None:
         out.add(line, f"range file for {sensor} holds no scan: {path}")
         return None
-    return np.asarray(rows, dtype=float)
+    return np.frombuffer(values, dtype=float).reshape(-1, width)
 
 
 # -- expect: a subset of the JSON result ------------------------------------------------------------

@@ -20,6 +20,7 @@ import zlib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 from test_knowledge import copy_kb, edit, line_no
@@ -374,13 +375,77 @@ def test_range_file_with_no_scan(tmp_path: Path, text: str) -> None:
 
 def test_range_file_missing_or_not_text(tmp_path: Path) -> None:
     ring = tmp_path / "ring.csv"
-    ring.write_bytes(b"\xff\xfe\x00binary")
+    ring.write_bytes(b"1.0, 2.0\n\xff\xfe\x00binary")
     path = write(tmp_path, scenario_text(ring=str(ring)))
-    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
-                       "range file for ultrasonics cannot be read")
+    assert_input_error(run(str(path)), ring, 2, "range scan for ultrasonics: not UTF-8 text")
     path = write(tmp_path, scenario_text(ring=str(tmp_path / "gone.csv")))
     assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
                        "range file for ultrasonics not found")
+
+
+@pytest.mark.parametrize("make, what", [
+    (os.mkfifo, "is a FIFO (named pipe), not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), "is a character device, not a regular file"),
+    (lambda p: p.mkdir(), "is a directory, not a regular file"),
+], ids=["fifo", "device", "directory"])
+def test_regression_a_range_file_that_is_not_a_regular_file_is_refused_unread(
+        tmp_path: Path, make: Any, what: str) -> None:
+    ring = tmp_path / "ring.csv"
+    make(ring)
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       f"range file for ultrasonics {what}: {ring}")
+
+
+def test_a_range_file_over_the_size_limit_is_refused_unread(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh import scenario
+
+    monkeypatch.setattr(scenario, "MAX_RANGE_BYTES", 4096)
+    ring = tmp_path / "ring.csv"
+    ring.write_text("1.5, 2.5, 3.5\n" * 400)
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       "range file for ultrasonics is 5.5 KiB, more than the limit of 4.0 KiB")
+
+
+def test_regression_a_range_line_over_the_length_limit_names_its_line(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh import scenario
+
+    scans = (DATA / "ring.csv").read_text().splitlines()
+    longest = max(len(scan) for scan in scans) + 1  # with its newline
+    monkeypatch.setattr(scenario, "MAX_RANGE_LINE", longest)
+    ring = tmp_path / "ring.csv"
+    ring.write_text("\n".join(scans) + "\n")
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert run(str(path)).exit_code == 0
+    ring.write_text("# a comment\n" + scans[0] + "\n" + scans[1] + ",1.0\n")
+    assert_input_error(run(str(path)), ring, 3, "range scan for ultrasonics: line longer than "
+                       f"{longest} bytes")
+
+
+def test_range_memory_is_in_proportion_to_the_data(tmp_path: Path) -> None:
+    """Peak memory while reading was 14 to 27 times the file (a list of Python floats per
+    line, the whole text and its lines); now the values take 8 bytes each, about 1.3 times
+    this file, and the peak stays under 3 times it (the flat array grows by copying)."""
+    import tracemalloc
+
+    from sfxeh.scenario import _Problems, read_ranges
+
+    rng = np.random.default_rng(7)
+    ring = tmp_path / "ring.csv"
+    scans = rng.uniform(0.2, 9.9, size=(400, 180)).round(3)
+    ring.write_text("\n".join(", ".join(f"{v:.3f}" for v in row) for row in scans) + "\n")
+    size = ring.stat().st_size
+    tracemalloc.start()
+    try:
+        read = read_ranges(_Problems("s"), ring, None, "ultrasonics")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert read is not None and np.array_equal(read, scans)
+    assert peak < 3 * size, f"peak {peak} bytes for a file of {size} bytes"
 
 
 # --------------------------------------------------------------------------------------------

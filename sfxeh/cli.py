@@ -18,6 +18,7 @@ import click
 
 from . import __version__
 from .errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
+from .files import is_directory
 from .resources import scenarios_root
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
@@ -75,7 +76,7 @@ def _scenario_files(paths: Iterable[str]) -> list[Path]:
     files: list[Path] = []
     for raw in paths:
         path = Path(raw)
-        if path.is_dir():
+        if is_directory(path):
             found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
             files.extend(found)
         else:
@@ -228,7 +229,7 @@ def check(knowledge: str, as_json: bool) -> None:
 
     path = resolve_knowledge_path(knowledge)
     kb, problems = check_knowledge(path)
-    if not path.is_dir():  # say what else KNOWLEDGE could have been
+    if not is_directory(path):  # say what else KNOWLEDGE could have been
         shipped = knowledge_root()
         names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
         hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"

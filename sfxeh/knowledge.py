@@ -249,6 +249,17 @@ def resolve_knowledge_path(name_or_path: str | Path, base: Path | None = None) -
     return (base / candidate) if base is not None and not candidate.is_absolute() else candidate
 
 
+def knowledge_folder_problem(name: str, path: Path) -> str | None:
+    """Why ``path`` (resolved from ``name``) is no knowledge base folder, or None if it is one."""
+    if is_directory(path):
+        return None
+    what = describe(path)
+    if what == "not found":
+        return (f"knowledge base {name!r} not found (neither shipped with sfxeh nor a folder at "
+                f"{path})")
+    return f"knowledge base {name!r}: {path} is {what}, not a folder"
+
+
 _cache: dict[tuple[Path, str], KnowledgeBase] = {}
 
 
@@ -533,8 +544,11 @@ class _Loader:
     # -- the files -----------------------------------------------------------------------------
 
     def load(self) -> tuple[KnowledgeBase | None, list[Problem]]:
-        if not os.path.isdir(self.root):
-            self.problems.append(Problem(str(self.root), None, "knowledge base folder not found"))
+        if not is_directory(self.root):
+            what = describe(self.root)
+            self.problems.append(Problem(str(self.root), None, "knowledge base folder not found"
+                                         if what == "not found" else
+                                         f"is {what}, not a knowledge base folder"))
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):
             if name not in FILES:
@@ -1274,6 +1288,7 @@ __all__ = [
     "SensorSpec",
     "TERMINATIONS",
     "check_knowledge",
+    "knowledge_folder_problem",
     "load_knowledge",
     "resolve_knowledge_path",
 ]

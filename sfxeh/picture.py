@@ -25,7 +25,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 from .atomic import write_output
 from .errors import InputError
-from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .knowledge import KnowledgeBase, knowledge_folder_problem, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
 from .resources import knowledge_root
 from .strategy import StrategyEntry
@@ -123,11 +123,11 @@ class Picture:
 def open_knowledge(name_or_path: str) -> KnowledgeBase:
     """A shipped knowledge base by name, or a folder; InputError naming it when there is none."""
     path = resolve_knowledge_path(name_or_path)
-    if not path.is_dir():
+    missing = knowledge_folder_problem(name_or_path, path)
+    if missing is not None:
         root = knowledge_root()
         shipped = sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
-        raise InputError(f"knowledge base {name_or_path!r} not found: it is neither shipped with "
-                         f"sfxeh ({', '.join(shipped) or 'none'}) nor a folder")
+        raise InputError(f"{missing}; shipped with sfxeh: {', '.join(shipped) or 'none'}")
     return load_knowledge(path)
 
 

@@ -29,7 +29,10 @@ def scenarios_root() -> Path:
 def builtin_knowledge(name: str) -> Path | None:
     """The shipped knowledge base called ``name``, if there is one."""
     path = knowledge_root() / name
-    return path if path.is_dir() else None
+    try:
+        return path if path.is_dir() else None
+    except (OSError, ValueError):  # a name too long for the file system, a NUL character
+        return None
 
 
 __all__ = ["builtin_knowledge", "builtin_root", "knowledge_root", "scenarios_root"]

@@ -24,7 +24,8 @@ from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_termination
 from .imageheader import Header, read_header
-from .knowledge import CHOICES, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .knowledge import (CHOICES, TERMINATIONS, KnowledgeBase, knowledge_folder_problem,
+                        load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
 from .source import Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES
@@ -96,10 +97,9 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      "knowledge must be a knowledge base name or a folder path")])
     kb_path = resolve_knowledge_path(knowledge, path.parent)
-    if not os.path.isdir(kb_path):  # not Path.is_dir: a name too long raises there
-        raise ScenarioError([Problem(label, data.line_of("knowledge"),
-                                     f"knowledge base {knowledge!r} not found (neither shipped "
-                                     f"with sfxeh nor a folder at {kb_path})")])
+    missing = knowledge_folder_problem(knowledge, kb_path)
+    if missing is not None:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
     try:
         kb = load_knowledge(kb_path)
     except KnowledgeError as exc:

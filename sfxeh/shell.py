@@ -36,9 +36,10 @@ import yaml
 from .atomic import write_text_atomic
 from .belief import Belief
 from .errors import InputError, PathError, Problem
-from .files import is_directory, output_target
+from .files import is_directory, is_regular_file, output_target
 from .handler import ExceptionHandler, Result
-from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .knowledge import (KnowledgeBase, knowledge_folder_problem, load_knowledge,
+                        resolve_knowledge_path)
 from .plan import SensingPlan
 from .report import render_text
 from .resources import builtin_knowledge, scenarios_root
@@ -193,9 +194,9 @@ class Session:
             beliefs = dict(loaded.beliefs)
         elif knowledge is not None:
             root = resolve_knowledge_path(knowledge)
-            if not root.is_dir():
-                raise CommandError(f"knowledge base {knowledge!r} not found (neither shipped with "
-                                   f"sfxeh nor a folder at {root})")
+            missing = knowledge_folder_problem(knowledge, root)
+            if missing is not None:
+                raise CommandError(missing)
             kb = load_knowledge(root)
             default = load_scenario(scenarios_root() / DEFAULT_SCENARIO)
             same = kb.root == default.kb.root
@@ -922,7 +923,7 @@ class Shell:
     def _save(self, args: list[str]) -> None:
         record = self._last()
         path = Path(os.path.expanduser(args[0]))
-        if self.console.interactive and path.is_file() \
+        if self.console.interactive and is_regular_file(path) \
                 and not self._confirm(CONFIRM_OVERWRITE.format(path=path)):
             self.console.say("not saved")
             return

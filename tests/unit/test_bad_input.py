@@ -723,3 +723,38 @@ def test_regression_a_sensors_folder_that_is_a_bad_link_is_an_error_not_a_crash(
     assert f"error: {root / 'sensors'}: this is {what}" in checked.stdout
     path = write(tmp_path, scenario_text(knowledge=root.name))
     assert_input_error(run(str(path)), root / "sensors", None, what)
+
+
+# --------------------------------------------------------------------------------------------
+# Command-line paths: what the path is, never a traceback
+
+LONG = "x" * 300  # longer than the file-name limit (255 bytes on Linux file systems)
+
+
+@pytest.mark.parametrize("args", [
+    ["run", f"{LONG}.yaml"], ["run", LONG], ["run", f"/tmp/{LONG}/s.yaml"], ["check", LONG],
+    ["plan", LONG], ["plan", "hallway_door", "--scenario", f"{LONG}.yaml"],
+    ["shell", "--knowledge", LONG], ["shell", "--scenario", f"{LONG}.yaml"],
+    ["cases", "list", "--library", LONG], ["plan", "hallway_door", "-o", LONG],
+], ids=lambda args: " ".join(a if len(a) < 20 else "LONG" for a in args))
+def test_regression_a_path_longer_than_the_file_name_limit_exits_2_saying_so(
+        args: list[str]) -> None:
+    result = CliRunner().invoke(main, args, input="")
+    assert result.exit_code == EXIT_INPUT, (result.output, result.exception)
+    assert "a name too long for the file system" in result.output
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("make, what", [
+    (lambda p: p.write_text("not a folder"), "is a regular file, not a knowledge base folder"),
+    (os.mkfifo, "is a FIFO (named pipe), not a knowledge base folder"),
+    (lambda p: p.symlink_to(p), "is a symbolic link loop"),
+], ids=["file", "fifo", "link loop"])
+def test_check_says_what_the_knowledge_path_is(tmp_path: Path, make: Any, what: str) -> None:
+    odd = tmp_path / "kb"
+    make(odd)
+    result = CliRunner().invoke(main, ["check", str(odd)])
+    assert result.exit_code == EXIT_INPUT
+    assert f"error: {odd}: {what}" in result.stdout
+    planned = CliRunner().invoke(main, ["plan", str(odd)])
+    assert planned.exit_code == EXIT_INPUT and what.split(",")[0] in planned.stderr

@@ -309,14 +309,15 @@ def test_an_integer_too_large_for_a_float_is_a_belief_outside_the_range(workspac
     assert "outside [0, 1]" in problem.message
 
 
-def test_a_knowledge_name_too_long_for_a_file_name_is_not_found(workspace: Path) -> None:
+def test_a_knowledge_name_too_long_for_a_file_name_says_so(workspace: Path) -> None:
     path = workspace / "scenarios" / "long.yaml"
     path.write_text(f"knowledge: {LONG_NAME}\nbeliefs: {{}}\n", encoding="utf-8")
     problem = _scenario_error(path)
-    assert problem.line == 1 and "not found" in problem.message
+    assert problem.line == 1
+    assert "is a name too long for the file system, not a folder" in problem.message
 
 
-def test_an_image_path_too_long_for_a_file_name_is_not_found(workspace: Path) -> None:
+def test_an_image_path_too_long_for_a_file_name_says_so(workspace: Path) -> None:
     path = workspace / "scenarios" / "long_image.yaml"
     path.write_text("knowledge: hallway_door\nbeliefs:\n  ultrasonics: [1.0, 0.0, 0.0]\n"
                     "  bw_camera: [1.0, 0.0, 0.0]\n  color_camera: [1.0, 0.0, 0.0]\n"
@@ -325,8 +326,8 @@ def test_an_image_path_too_long_for_a_file_name_is_not_found(workspace: Path) ->
     with pytest.raises(SfxehError) as caught:
         load_scenario(path)
     messages = sorted((p.line, p.message.split(":")[0]) for p in caught.value.problems)
-    assert messages == [(7, "image file for bw_camera not found"),
-                        (8, "range file for ultrasonics not found")]
+    assert messages == [(7, "image file for bw_camera is a name too long for the file system"),
+                        (8, "range file for ultrasonics is a name too long for the file system")]
 
 
 def test_an_integer_too_large_for_a_float_in_expect_is_a_mismatch_not_a_crash() -> None:

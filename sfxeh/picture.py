@@ -19,13 +19,15 @@ an unknown knowledge base, an unwritable output file) raise :class:`~sfxeh.error
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Protocol, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Iterator, Mapping, Protocol, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 from .atomic import write_output
 from .errors import InputError
-from .knowledge import KnowledgeBase, knowledge_folder_problem, load_knowledge, resolve_knowledge_path
+from .knowledge import (KnowledgeBase, knowledge_folder_problem, load_knowledge,
+                        resolve_knowledge_path)
 from .plan import SensingPlan
 from .resources import knowledge_root
 from .strategy import StrategyEntry
@@ -99,13 +101,32 @@ class Panel:
     edges: tuple[PlanEdge, ...]     # in the plan's child order
 
     def node(self, node_id: str) -> PlanNode:
-        return next(n for n in self.nodes if n.id == node_id)
+        return self._nodes[node_id]
 
     def children(self, node_id: str) -> tuple[str, ...]:
-        return tuple(e.child for e in self.edges if e.parent == node_id)
+        return self._children.get(node_id, ())
 
     def edge_mark(self, parent: str, child: str) -> str:
-        return next((e.mark for e in self.edges if e.parent == parent and e.child == child), KEPT)
+        return self._marks.get((parent, child), KEPT)
+
+    # Lookups built once (a plan of thousands of sensors is drawn in one pass, not n squared).
+    @cached_property
+    def _nodes(self) -> Mapping[str, PlanNode]:
+        return {n.id: n for n in self.nodes}
+
+    @cached_property
+    def _children(self) -> Mapping[str, tuple[str, ...]]:
+        children: dict[str, list[str]] = {}
+        for edge in self.edges:
+            children.setdefault(edge.parent, []).append(edge.child)
+        return {node: tuple(kids) for node, kids in children.items()}
+
+    @cached_property
+    def _marks(self) -> Mapping[tuple[str, str], str]:
+        marks: dict[tuple[str, str], str] = {}
+        for edge in self.edges:
+            marks.setdefault((edge.parent, edge.child), edge.mark)
+        return marks
 
 
 @dataclass(frozen=True)
@@ -135,15 +156,16 @@ def _reachable(plan: SensingPlan) -> tuple[list[str], list[tuple[str, str]]]:
     """Nodes depth-first from the percept (each once) and the edges among them, in child order."""
     graph = dict(plan.graph)
     order: list[str] = []
-
-    def visit(node: str) -> None:
-        if node in order:
-            return
-        order.append(node)
-        for child in graph.get(node, ()):
-            visit(child)
-
-    visit(plan.percept)
+    seen: set[str] = set()
+    pending: list[Iterator[str]] = [iter((plan.percept,))]  # no recursion: plans nest deep
+    while pending:
+        node = next(pending[-1], None)
+        if node is None:
+            pending.pop()
+        elif node not in seen:
+            seen.add(node)
+            order.append(node)
+            pending.append(iter(graph.get(node, ())))
     return order, [(p, c) for p in order for c in graph.get(p, ())]
 
 
@@ -280,21 +302,26 @@ def _tree(panel: Panel) -> list[str]:
     """A DAG as a tree: a node reached a second time is named again but not expanded."""
     lines = [_with_mark(panel.node(panel.root).tree_text(), panel.node(panel.root).mark)]
     shown = {panel.root}
-
-    def walk(node: str, prefix: str) -> None:
-        children = panel.children(node)
-        for index, child in enumerate(children):
-            last = index == len(children) - 1
-            found = panel.node(child)
-            text = _with_mark(found.tree_text(), found.mark or panel.edge_mark(node, child))
-            again = child in shown
-            lines.append(prefix + ("`-- " if last else "|-- ") + text
-                         + ("  (shown above)" if again and panel.children(child) else ""))
-            if not again:
-                shown.add(child)
-                walk(child, prefix + ("    " if last else "|   "))
-
-    walk(panel.root, "")
+    # Depth-first with an explicit stack (plans may nest deeper than Python's recursion limit).
+    stack: list[tuple[str, str, Iterator[tuple[int, str]]]] = [
+        (panel.root, "", iter(enumerate(panel.children(panel.root))))]
+    while stack:
+        node, prefix, todo = stack[-1]
+        step = next(todo, None)
+        if step is None:
+            stack.pop()
+            continue
+        index, child = step
+        last = index == len(panel.children(node)) - 1
+        found = panel.node(child)
+        text = _with_mark(found.tree_text(), found.mark or panel.edge_mark(node, child))
+        again = child in shown
+        lines.append(prefix + ("`-- " if last else "|-- ") + text
+                     + ("  (shown above)" if again and panel.children(child) else ""))
+        if not again:
+            shown.add(child)
+            stack.append((child, prefix + ("    " if last else "|   "),
+                          iter(enumerate(panel.children(child)))))
     return lines
 
 
@@ -479,6 +506,10 @@ class Scene:
 
 
 _MARGIN, _PAD, _BOX_PAD_X, _BOX_PAD_Y, _HGAP, _VGAP = 16.0, 14.0, 10.0, 6.0, 18.0, 44.0
+#: The largest picture drawn (PNG: 3 bytes a pixel, 150 MB at the limit; the paper's strategy is
+#: about 2000 x 800).  Checked on the layout, before anything is allocated or written.
+MAX_PICTURE_PIXELS = 50_000_000
+MAX_PICTURE_SIDE = 32_000
 
 
 def _block_size(lines: Sequence[str], font: Font, metrics: Metrics) -> tuple[float, float]:
@@ -528,13 +559,21 @@ def _panel_scene(panel: Panel, metrics: Metrics) -> tuple[float, float, list[obj
             centre[node.id] = cursor + w / 2
             cursor += w + _HGAP
 
-    def place(node: str) -> float:
-        if node not in centre:
-            xs = [place(child) for child in panel.children(node)]
-            centre[node] = sum(xs) / len(xs)
-        return centre[node]
-
-    place(panel.root)
+    # Each inner node over the mean of its children, children first (an explicit stack: plans
+    # may nest deeper than Python's recursion limit).
+    stack = [panel.root]
+    while stack:
+        node = stack[-1]
+        if node in centre:
+            stack.pop()
+            continue
+        waiting = [child for child in panel.children(node) if child not in centre]
+        if waiting:
+            stack.extend(waiting)
+            continue
+        xs = [centre[child] for child in panel.children(node)]
+        centre[node] = sum(xs) / len(xs)
+        stack.pop()
     for layer in sorted(set(level.values())):
         row = sorted((n for n in level if level[n] == layer), key=lambda n: centre[n])
         for left, right in zip(row, row[1:]):
@@ -607,6 +646,12 @@ def layout(picture: Picture, metrics: Metrics) -> Scene:
         width = max(width, x - _PAD + _MARGIN)
         y += row_h + _PAD
     height = y - _PAD + _MARGIN
+    if width * height > MAX_PICTURE_PIXELS or max(width, height) > MAX_PICTURE_SIDE:
+        raise InputError(
+            f"the picture would be {width:.0f} x {height:.0f} pixels, more than the limit of "
+            f"{MAX_PICTURE_PIXELS // 1_000_000} megapixels and {MAX_PICTURE_SIDE} pixels a side: "
+            "draw one plan (--plan ID), or use --format text or dot (Graphviz lays out large "
+            "graphs)")
     return Scene(width, height,
                  tuple(e for e in elements if isinstance(e, Frame)),
                  tuple(e for e in elements if isinstance(e, TextBlock)),

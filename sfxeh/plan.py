@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import cached_property
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Mapping
+from typing import Iterable, Iterator, Mapping
 
 from .errors import PlanError
 
@@ -102,29 +102,30 @@ def build_plan(
 
 
 def find_cycle(root: str, graph: Mapping[str, Iterable[str]]) -> list[str] | None:
-    """A cycle reachable from ``root`` as a node path, or None: the plan-is-a-DAG check."""
-    state: dict[str, int] = {}
-    stack: list[str] = []
+    """A cycle reachable from ``root`` as a node path, or None: the plan-is-a-DAG check.
 
-    def visit(node: str) -> list[str] | None:
-        state[node] = 1
-        stack.append(node)
-        for child in graph.get(node, ()):
-            if state.get(child) == 1:
-                return stack[stack.index(child):] + [child]
-            if state.get(child) is None:
-                found = visit(child)
-                if found:
-                    return found
-        stack.pop()
-        state[node] = 2
-        return None
-
+    Depth-first with an explicit stack (a plan nested thousands deep must not exhaust Python's
+    recursion limit): the first back edge found, in the order of a recursive search.
+    """
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
     for start in [root, *graph]:
-        if state.get(start) is None:
-            found = visit(start)
-            if found:
-                return found
+        if state.get(start) is not None:
+            continue
+        path: list[str] = [start]
+        pending: list[Iterator[str]] = [iter(graph.get(start, ()))]
+        state[start] = 1
+        while pending:
+            child = next(pending[-1], None)
+            if child is None:
+                state[path.pop()] = 2
+                pending.pop()
+                continue
+            if state.get(child) == 1:
+                return path[path.index(child):] + [child]
+            if state.get(child) is None:
+                state[child] = 1
+                path.append(child)
+                pending.append(iter(graph.get(child, ())))
     return None
 
 

@@ -758,3 +758,25 @@ def test_check_says_what_the_knowledge_path_is(tmp_path: Path, make: Any, what: 
     assert f"error: {odd}: {what}" in result.stdout
     planned = CliRunner().invoke(main, ["plan", str(odd)])
     assert planned.exit_code == EXIT_INPUT and what.split(",")[0] in planned.stderr
+
+
+def test_regression_a_plan_nested_1200_deep_checks_runs_and_is_drawn(tmp_path: Path) -> None:
+    """It ended in RecursionError in check, run and plan."""
+    root = copy_kb(tmp_path)
+    depth = 1200
+    edit(root, "sensors.yaml", "descriptions:\n", "descriptions:\n" + "".join(
+        f"  n{i}: {{label: N{i}}}\n" for i in range(depth)))
+    edit(root, "strategy.yaml", "      hallway_door: [cornerness, vertical_edges, color]\n",
+         "      hallway_door: [n0, vertical_edges, color]\n"
+         + "".join(f"      n{i}: [n{i + 1}]\n" for i in range(depth - 1))
+         + f"      n{depth - 1}: [cornerness]\n")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == 0, checked.output
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    ran = run("--json", str(path))
+    assert ran.exit_code == 0, ran.output
+    assert json.loads(ran.stdout)["status"] == "recovered"
+    tree = CliRunner().invoke(main, ["plan", str(root), "--plan", "door"])
+    assert tree.exit_code == 0 and f"n{depth - 1} (N{depth - 1})" in tree.stdout
+    drawn = CliRunner().invoke(main, ["plan", str(root), "--plan", "door", "--format", "svg"])
+    assert drawn.exit_code == EXIT_INPUT and "pixels a side" in drawn.stderr

@@ -468,3 +468,66 @@ def test_unwritable_output_is_an_input_error_naming_the_file(tmp_path: Path) -> 
         write_output(target, "<svg/>")
     with pytest.raises(InputError, match="cannot write"):
         write_output(tmp_path, b"\x89PNG")
+
+
+# -- bounded: deep plans, huge plans ----------------------------------------------------------
+
+
+def deep_plan(depth: int) -> SensingPlan:
+    """A chain of ``depth`` nested descriptions above one body: deeper than Python's recursion
+    limit (1000) for the depths used here."""
+    graph = [("hallway_door", ("n0", "color"))]
+    graph += [(f"n{i}", (f"n{i + 1}",)) for i in range(depth - 1)]
+    graph += [(f"n{depth - 1}", ("ultrasonics",)), ("color", ("color_camera",))]
+    return SensingPlan("deep", "hallway_door", tuple(graph))
+
+
+def test_regression_a_plan_nested_deeper_than_the_recursion_limit_is_drawn(
+        kb: KnowledgeBase) -> None:
+    plan = deep_plan(1500)
+    panel = plan_panel(plan, kb, "deep", "deep", (), prune_sensor(plan, "color_camera"), ADDED)
+    assert len(panel.nodes) == 1504 and panel.node("color_camera").mark == ADDED
+    picture = Picture("deep", (), (panel,), 1)
+    text = render_text(picture)
+    assert text.count("\n") == 3 + 1504 and "n1499 (n1499)" in text
+    assert "ultrasonics" in text.splitlines()[-3]  # the bottom of the chain, then color
+    nodes, edges, _ = dot_statements(render_dot(picture))
+    assert len(nodes) == 1504 and len(edges) == 1503
+    with pytest.raises(InputError, match="pixels a side"):  # 1500 layers: too tall to draw
+        render_svg(picture)
+
+
+def test_a_deep_plan_within_the_size_limit_is_laid_out_without_recursion(
+        kb: KnowledgeBase) -> None:
+    import sys
+
+    plan = deep_plan(300)
+    picture = Picture("deep", (), (plan_panel(plan, kb, "deep", "deep"),), 1)
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(250)  # below the depth: a recursive walk would fail
+    try:
+        svg = render_svg(picture)
+    finally:
+        sys.setrecursionlimit(limit)
+    assert len(svg_nodes(svg)) == 304
+
+
+def test_regression_a_picture_too_large_is_refused_before_anything_is_allocated(
+        kb: KnowledgeBase, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A 4,000-sensor plan tried to allocate a 19 GiB image."""
+    graph = [("hallway_door", tuple(f"d{i}" for i in range(4000)))]
+    graph += [(f"d{i}", (f"s{i}",)) for i in range(4000)]
+    plan = SensingPlan("wide", "hallway_door", tuple(graph))
+    picture = Picture("wide", (), (plan_panel(plan, kb, "wide", "wide"),), 1)
+
+    def forbidden(*args: object, **kwargs: object) -> None:
+        raise AssertionError("an image was allocated")
+
+    monkeypatch.setattr(np, "full", forbidden)
+    for fmt in ("png", "svg"):
+        with pytest.raises(InputError) as refused:
+            render(picture, fmt)
+        message = str(refused.value)
+        assert re.search(r"the picture would be \d+ x \d+ pixels, more than the limit of 50 "
+                         r"megapixels", message) and "--plan ID" in message
+    assert render(picture, "text").count("\n") > 8000  # text and DOT are not limited

@@ -524,3 +524,40 @@ def test_pruning_leaves_no_body_exactly_when_every_sensor_is_pruned(plan, data):
     for sensor in chosen:
         repaired = prune_sensor(repaired, sensor)
     assert (not repaired.bodies) == set(plan.sensors).issubset(chosen)
+
+
+def test_regression_find_cycle_walks_a_chain_deeper_than_the_recursion_limit() -> None:
+    """A plan nested 1,200 deep ended in RecursionError in check, run and plan."""
+    chain = {f"n{i}": [f"n{i + 1}"] for i in range(5000)}
+    assert find_cycle("n0", chain) is None
+    chain["n5000"] = ["n4990"]
+    assert find_cycle("n0", chain) == [f"n{i}" for i in range(4990, 5001)] + ["n4990"]
+
+
+@given(st.dictionaries(st.integers(0, 12), st.lists(st.integers(0, 12), max_size=4), max_size=13))
+def test_find_cycle_finds_what_a_recursive_search_finds(raw: dict[int, list[int]]) -> None:
+    graph = {f"n{k}": [f"n{c}" for c in v] for k, v in raw.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:  # the recursive search find_cycle replaced
+        state[node] = 1
+        stack.append(node)
+        for child in graph.get(node, ()):
+            if state.get(child) == 1:
+                return stack[stack.index(child):] + [child]
+            if state.get(child) is None:
+                found = visit(child)
+                if found:
+                    return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    expected = None
+    for start in ["n0", *graph]:
+        if state.get(start) is None:
+            expected = visit(start)
+            if expected:
+                break
+    assert find_cycle("n0", graph) == (expected or None)

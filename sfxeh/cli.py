@@ -47,6 +47,19 @@ def _report_error(error: SfxehError) -> None:
         click.echo(f"error: {error}", err=True)
 
 
+def _survive_any_string() -> None:
+    """Text output never fails on a string the terminal's encoding cannot carry: a lone
+    surrogate from a scenario's ``"\\ud800"``, a file name that is not UTF-8 (Python decodes it
+    with surrogates) print as ``\\ud800`` escapes, as in the JSON output, not a traceback."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # pragma: no cover - a closed or foreign stream
+                pass
+
+
 def _configure_logging(verbose: int) -> None:
     level = logging.WARNING - 10 * min(verbose, 2)
     handler = logging.StreamHandler(sys.stderr)
@@ -69,6 +82,7 @@ def main(verbose: int) -> None:
       sfxeh run --json --check s.yaml    JSON result, checked against expect:
       sfxeh check knowledge/hallway_door validate a knowledge base
     """
+    _survive_any_string()
     _configure_logging(verbose)
 
 

@@ -16,6 +16,8 @@ import json
 import os
 import re
 import struct
+import subprocess
+import sys
 import zlib
 from pathlib import Path
 from typing import Any
@@ -780,3 +782,34 @@ def test_regression_a_plan_nested_1200_deep_checks_runs_and_is_drawn(tmp_path: P
     assert tree.exit_code == 0 and f"n{depth - 1} (N{depth - 1})" in tree.stdout
     drawn = CliRunner().invoke(main, ["plan", str(root), "--plan", "door", "--format", "svg"])
     assert drawn.exit_code == EXIT_INPUT and "pixels a side" in drawn.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Text output survives any string
+
+
+def _sfxeh(*args: str, cwd: Path) -> "subprocess.CompletedProcess[bytes]":
+    """The real command with a strict UTF-8 stdout and stderr (what a UTF-8 terminal gives)."""
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8:strict", "LC_ALL": "C.UTF-8"}
+    return subprocess.run([sys.executable, "-m", "sfxeh.cli", *args], capture_output=True,
+                          cwd=cwd, env=env, timeout=120)
+
+
+def test_regression_a_lone_surrogate_in_a_scenario_name_is_printed_escaped(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text(extra='description: x').replace(
+        "name: bad input", 'name: "lone \\ud800 surrogate"'))
+    done = _sfxeh("run", str(path), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    assert done.stdout.decode("utf-8").startswith("== lone \\ud800 surrogate")
+
+
+def test_regression_a_file_name_that_is_not_utf8_is_printed_escaped(tmp_path: Path) -> None:
+    folder = tmp_path / "batch"
+    folder.mkdir()
+    odd = os.fsdecode(b"\xff\xfe.yaml")
+    write(folder, scenario_text(), odd)
+    write(folder, scenario_text(), "plain.yaml")
+    done = _sfxeh("run", "batch", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    out, err = done.stdout.decode("utf-8"), done.stderr.decode("utf-8")
+    assert "batch/\\udcff\\udcfe.yaml" in out and "batch/\\udcff\\udcfe.yaml" in err

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any, Iterable
@@ -16,7 +17,8 @@ from typing import Any, Iterable
 import click
 
 from . import __version__
-from .errors import InputError, KnowledgeError, Problem, ScenarioError, SfxehError
+from .errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
+from .files import is_directory
 from .resources import scenarios_root
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
@@ -93,6 +95,19 @@ def _json_text(data: Any, indent: int | None = None) -> str:
     return json.dumps(clean, allow_nan=False, indent=indent)
 
 
+def _survive_any_string() -> None:
+    """Text output never fails on a string the terminal's encoding cannot carry: a lone
+    surrogate from a scenario's ``"\\ud800"``, a file name that is not UTF-8 (Python decodes it
+    with surrogates) print as ``\\ud800`` escapes, as in the JSON output, not a traceback."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # pragma: no cover - a closed or foreign stream
+                pass
+
+
 def _configure_logging(verbose: int) -> None:
     level = logging.WARNING - 10 * min(verbose, 2)
     handler = logging.StreamHandler(sys.stderr)
@@ -115,6 +130,7 @@ def main(verbose: int) -> None:
       sfxeh run --json --check s.yaml    JSON result, checked against expect:
       sfxeh check knowledge/hallway_door validate a knowledge base
     """
+    _survive_any_string()
     _configure_logging(verbose)
 
 
@@ -122,7 +138,7 @@ def _scenario_files(paths: Iterable[str]) -> list[Path]:
     files: list[Path] = []
     for raw in paths:
         path = Path(raw)
-        if path.is_dir():
+        if is_directory(path):
             found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
             files.extend(found)
         else:
@@ -166,8 +182,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
 @click.option("--learn", is_flag=True,
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
-@click.option("--library", type=click.Path(dir_okay=False),
-              help="Case library file for --learn (default: the user's data directory).")
+@click.option("--library", type=click.Path(),
+              help="Case library file for --learn (default: the user's data directory); "
+                   "see `sfxeh cases --help`.")
 @_method_option
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None, method: str | None) -> None:
@@ -199,6 +216,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     if learn or library:
         try:
             cases = _open_library(library)
+        except PathError as error:  # a mistyped path: nothing runs, nothing is created
+            _report_error(error)
+            sys.exit(EXIT_INPUT)
         except SfxehError as error:
             click.echo(_printable(f"warning: {error}; running without memory"), err=True)
     worst = EXIT_OK
@@ -312,7 +332,7 @@ def check(knowledge: str, as_json: bool) -> None:
 
     path = resolve_knowledge_path(knowledge)
     kb, problems = check_knowledge(path)
-    if not path.is_dir():  # say what else KNOWLEDGE could have been
+    if not is_directory(path):  # say what else KNOWLEDGE could have been
         shipped = knowledge_root()
         names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
         hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"
@@ -347,7 +367,9 @@ def check(knowledge: str, as_json: bool) -> None:
 @click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg", "png"]), default="text",
               show_default=True, help="Text tree, Graphviz DOT, or a drawing (SVG, PNG).")
 @click.option("-o", "--output", type=click.Path(), metavar="FILE",
-              help="Write to FILE instead of stdout (required for png).")
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.  png needs FILE, or - with stdout redirected.")
 @click.option("--scenario", type=click.Path(), metavar="FILE",
               help="Run the scenario and show its plan before and after repair.")
 def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | None,
@@ -372,23 +394,20 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
       sfxeh plan hallway_door --scenario scenarios/01_dim_lights.yaml
       sfxeh plan hallway_door --scenario scenarios/08_new_plan.yaml --format png -o repair.png
     """
-    from .picture import open_knowledge, render, scenario_picture, strategy_picture, write_output
+    from .picture import open_knowledge, render, scenario_picture, strategy_picture
 
     try:
-        if fmt == "png" and output is None:
-            raise InputError("--format png writes a binary image: give --output FILE")
+        if fmt == "png" and (output is None or output == "-" and sys.stdout.isatty()):
+            raise InputError("--format png writes a binary image: give --output FILE (or "
+                             "--output - with stdout redirected to a file or a pipe)")
         if plan_id is not None and scenario is not None:
             raise InputError("--plan and --scenario do not combine: the scenario names the plan "
                              "it runs")
+        _check_output(output)
         kb = open_knowledge(knowledge)
         picture = (scenario_picture(scenario, kb) if scenario is not None
                    else strategy_picture(kb, plan_id))
-        content = render(picture, fmt)
-        if output is not None:
-            write_output(output, content)
-        else:
-            assert isinstance(content, str)
-            click.echo(_account(content, len(content)), nl=False)
+        _emit(output, render(picture, fmt))
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
@@ -431,10 +450,43 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     sys.exit(Shell(session, console).loop())
 
 
-def _open_library(path: str | None) -> Any:
-    from .caselibrary import CaseLibrary, default_path
+def _check_output(output: str | None) -> None:
+    """Refuse an --output FILE that is not ours to replace before any work is done."""
+    if output is not None and output != "-":
+        from .files import output_target
 
-    return CaseLibrary(Path(path) if path else default_path())
+        try:
+            output_target(output)
+        except PathError as error:
+            raise PathError(error.path, error.problem, "cannot write output file") from None
+
+
+def _emit(output: str | None, content: str | bytes) -> None:
+    """A command's output: to stdout (no FILE, or -), else to FILE atomically."""
+    if output is None or output == "-":
+        if isinstance(content, str):  # made of input: printable, line by line
+            content = _account(content, len(content))
+        click.echo(content, nl=False)  # bytes go to the binary stream underneath
+        return
+    from .atomic import write_output
+
+    write_output(output, content)
+
+
+def _open_library(path: str | None) -> Any:
+    """The case library: one the user named (--library, $SFXEH_CASE_LIBRARY) must be a regular
+    file or a new name in an existing folder (nothing is created beside a device, no folders
+    for a mistyped path); the default one's folder is created."""
+    from .caselibrary import CaseLibrary, default_path
+    from .files import output_target
+
+    named = path or os.environ.get("SFXEH_CASE_LIBRARY")
+    if not named:
+        return CaseLibrary(default_path())
+    try:
+        return CaseLibrary(output_target(named))
+    except PathError as error:
+        raise PathError(error.path, error.problem, "case library") from None
 
 
 @main.group()
@@ -442,7 +494,9 @@ def cases() -> None:
     """The case library: past recoveries the handler learns from (a SQLite file).
 
     The file is $SFXEH_CASE_LIBRARY, else cases.sqlite in the user's data directory;
-    --library overrides both.  `sfxeh run --learn` records into it.
+    --library overrides both.  `sfxeh run --learn` records into it.  A library you name must
+    be a regular file (a symbolic link is followed) or a new file in an existing folder: a
+    folder, FIFO or device is refused (exit 2) and no folder is created for it.
 
     \b
     Examples:
@@ -453,7 +507,7 @@ def cases() -> None:
     """
 
 
-_library_option = click.option("--library", type=click.Path(dir_okay=False),
+_library_option = click.option("--library", type=click.Path(),
                                help="Case library file (default: the user's data directory).")
 
 
@@ -494,21 +548,20 @@ def cases_show(case_id: int, library: str | None) -> None:
 
 
 @cases.command("export")
-@click.option("--output", type=click.Path(dir_okay=False), help="Write to this file (atomically).")
+@click.option("--output", type=click.Path(), metavar="FILE",
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.")
 @_library_option
 def cases_export(output: str | None, library: str | None) -> None:
     """Every case as a JSON list."""
-    text = _json_text([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
-    if output is None:
-        click.echo(text)
-        return
-    from .atomic import write_text_atomic
-
     try:
-        write_text_atomic(Path(output), text + "\n")
-    except OSError as exc:
-        click.echo(_printable(f"error: cannot write {output}: {exc}"), err=True)
-        sys.exit(EXIT_INPUT)
+        _check_output(output)
+        text = _json_text([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+        _emit(output, text + "\n")
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
 
 
 @cases.command("forget")

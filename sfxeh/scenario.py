@@ -7,8 +7,10 @@ before anything runs, so a bad scenario is an :class:`~sfxeh.errors.ScenarioErro
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
+from array import array
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -17,14 +19,15 @@ from typing import Any, Mapping
 import numpy as np
 
 from .belief import Belief
-from .errors import BeliefError, KnowledgeError, Problem, ScenarioError
+from .errors import BeliefError, InputError, KnowledgeError, PathError, Problem, ScenarioError
 from .extraction import ExtractedBelief, extract_beliefs, has_data
+from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_method, with_termination
-from .knowledge import (
-    CHOICES, METHODS, TERMINATIONS, KnowledgeBase, load_knowledge, resolve_knowledge_path,
-)
+from .imageheader import Header, read_header
+from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, knowledge_folder_problem,
+                        load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
-from .source import Located, LocatedList, load_yaml
+from .source import Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES
 from .world import World
 
@@ -96,10 +99,9 @@ def load_scenario(path: str | Path, method: str | None = None) -> Scenario:
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      "knowledge must be a knowledge base name or a folder path")])
     kb_path = resolve_knowledge_path(knowledge, path.parent)
-    if not os.path.isdir(kb_path):  # not Path.is_dir: a name too long raises there
-        raise ScenarioError([Problem(label, data.line_of("knowledge"),
-                                     f"knowledge base {knowledge!r} not found (neither shipped "
-                                     f"with sfxeh nor a folder at {kb_path})")])
+    missing = knowledge_folder_problem(knowledge, kb_path)
+    if missing is not None:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
     try:
         kb = load_knowledge(kb_path)
     except KnowledgeError as exc:
@@ -164,7 +166,7 @@ def load_scenario(path: str | Path, method: str | None = None) -> Scenario:
     if out.items:
         raise ScenarioError(out.items)
     return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
-                    _plain(expect) if expect is not None else None, _plain(data),
+                    plain(expect) if expect is not None else None, plain(data),
                     MappingProxyType(extracted))
 
 
@@ -207,6 +209,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
         if key not in WORLD_KEYS:
             out.add(raw.line_of(key), f"world: unknown key {key!r} (allowed: {', '.join(WORLD_KEYS)})")
     world = World()
+    decoded: ImageCache = {}
     images = _table(out, raw, "images")
     for sensor, value in images.items():
         line = images.line_of(sensor)
@@ -222,7 +225,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
             if not isinstance(item, str):
                 out.add(line, f"world.images.{sensor}: expected a file path, got {item!r}")
                 continue
-            frame = read_image(out, base / item, line, sensor)
+            frame = read_image(out, base / item, line, sensor, decoded)
             if frame is not None:
                 frames.append(frame)
         if frames and len(frames) == len(paths):
@@ -295,87 +298,173 @@ def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, whe
     return False
 
 
-def read_image(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
-    """An 8-bit gray or BGR image, or a problem saying why the file is not one."""
+#: Default pixel limit of one image (width x height): above the largest camera sensors in use
+#: (45-50 megapixels), far below what a decompression bomb claims.  $SFXEH_MAX_IMAGE_PIXELS
+#: overrides it.
+MAX_IMAGE_PIXELS = 50_000_000
+#: An image file larger than this is refused unread (a 50-megapixel PNG is under 150 MiB).
+MAX_IMAGE_BYTES = 256 << 20
+
+
+def max_image_pixels() -> int:
+    """The pixel limit in force: $SFXEH_MAX_IMAGE_PIXELS if set, else :data:`MAX_IMAGE_PIXELS`."""
+    text = os.environ.get("SFXEH_MAX_IMAGE_PIXELS", "").strip().replace("_", "")
+    if not text:
+        return MAX_IMAGE_PIXELS
+    if not text.isdigit() or int(text) <= 0:
+        raise InputError(f"SFXEH_MAX_IMAGE_PIXELS must be a positive whole number of pixels, "
+                         f"got {os.environ['SFXEH_MAX_IMAGE_PIXELS']!r}")
+    return int(text)
+
+
+#: Decoded frames (or why a file is not one) by file identity, within one load.
+ImageCache = dict[tuple[int, int, int, int], "np.ndarray | str"]
+
+
+def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
+               cache: ImageCache | None = None, max_pixels: int | None = None
+               ) -> np.ndarray | None:
+    """An 8-bit gray or BGR image, or a problem saying why the file is not one.
+
+    The dimensions are read from the header first (:mod:`sfxeh.imageheader`) and the frame is
+    decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
+    file listed many times is read and decoded once (the frames are then one array).
+    """
+    try:
+        limit = max_pixels if max_pixels is not None else max_image_pixels()
+        data = read_input(path, MAX_IMAGE_BYTES)
+    except PathError as exc:
+        what = "not found" if exc.problem == "is not found" else exc.problem
+        out.add(line, f"image file for {sensor} {what}: {path}")
+        return None
+    except InputError as exc:
+        out.add(line, str(exc))
+        return None
+    key = _identity(path, data)
+    found = cache.get(key) if cache is not None and key is not None else None
+    if found is None:
+        found = _decode(data, path, limit)
+        if cache is not None and key is not None:
+            cache[key] = found
+    if isinstance(found, str):
+        out.add(line, f"image file for {sensor} {found}: {path}")
+        return None
+    return found
+
+
+def _identity(path: Path, data: bytes) -> tuple[int, int, int, int] | None:
+    try:
+        info = os.stat(path)
+    except OSError:
+        return None
+    return info.st_dev, info.st_ino, info.st_mtime_ns, len(data)
+
+
+def _decode(data: bytes, path: Path, limit: int) -> np.ndarray | str:
+    """The frame, or what is wrong with the file (to follow "image file for SENSOR")."""
     import cv2
 
-    if not os.path.isfile(path):
-        out.add(line, f"image file for {sensor} not found: {path}")
-        return None
+    header = read_header(data)
+    if isinstance(header, str):
+        return f"is not a readable image (truncated or not an image: {header})"
+    if header.pixels > limit:
+        return (f"is {header.width}x{header.height} ({header.pixels:,} pixels), more than the "
+                f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger images)")
     try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    except OSError as exc:
-        out.add(line, f"image file for {sensor} cannot be read: {path}: {exc.strerror or exc}")
-        return None
-    except cv2.error:  # a decoder that throws instead of returning None (e.g. too many pixels)
+        image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED) \
+            if data else None
+    except MemoryError:
+        return _out_of_memory(header)
+    except cv2.error as exc:  # a decoder that throws instead of returning None
+        if "memory" in str(exc).lower() or "allocate" in str(exc).lower():
+            return _out_of_memory(header)
         image = None
     if image is None:
-        out.add(line, f"image file for {sensor} is not a readable image (truncated or not an "
-                f"image): {path}")
-        return None
+        return "is not a readable image (truncated or not an image)"
     if image.dtype != np.uint8:
-        out.add(line, f"image file for {sensor} is {image.dtype}, expected 8-bit: {path}")
-        return None
+        return f"is {image.dtype}, expected 8-bit"
     if image.ndim == 3 and image.shape[2] == 4:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
     if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
-        out.add(line, f"image file for {sensor} has shape {image.shape}, expected gray or BGR: {path}")
-        return None
+        return f"has shape {image.shape}, expected gray or BGR"
     if min(image.shape[:2]) < 8:
-        out.add(line, f"image file for {sensor} is {image.shape[1]}x{image.shape[0]}, too small "
-                f"to be a camera frame: {path}")
-        return None
+        return f"is {image.shape[1]}x{image.shape[0]}, too small to be a camera frame"
     return image
 
 
+def _out_of_memory(header: Header) -> str:
+    return (f"could not be decoded: out of memory for its {header.width}x{header.height} "
+            f"pixels ({header.format})")
+
+
+#: A range file larger than this is refused unread (a day of 1081-beam scans at 40 Hz is ~2 GiB;
+#: scenarios hold seconds of them).
+MAX_RANGE_BYTES = 256 << 20
+#: A longer line of a range file is refused (a 1081-beam laser scan is ~8 KiB).
+MAX_RANGE_LINE = 1 << 20
+
+
 def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
-    """Range scans: one scan per line, one column per transducer, metres (``#`` comments)."""
-    if not os.path.isfile(path):
-        out.add(line, f"range file for {sensor} not found: {path}")
-        return None
+    """Range scans: one scan per line, one column per transducer, metres (``#`` comments).
+
+    Read line by line into one flat array of doubles, so memory is about 8 bytes per value (the
+    text of a value takes 5 to 8), not a Python float and a list slot per value.
+    """
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        out.add(line, f"range file for {sensor} cannot be read: {path}: {exc}")
+        stream = open_input(path, MAX_RANGE_BYTES)
+    except PathError as exc:
+        what = "not found" if exc.problem == "is not found" else exc.problem
+        out.add(line, f"range file for {sensor} {what}: {path}")
         return None
-    rows: list[list[float]] = []
+
+    def bad(number: int, message: str) -> None:
+        out.items.append(Problem(str(path), number, f"range scan for {sensor}{message}"))
+
+    values = array("d")
     width = None
-    for number, raw_line in enumerate(text.splitlines(), 1):
-        stripped = raw_line.split("#", 1)[0].strip()
-        if not stripped:
-            continue
-        cells = [c.strip() for c in stripped.split(",")]
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            out.items.append(Problem(str(path), number, f"range scan for {sensor}: not numbers: "
-                                     f"{stripped[:60]!r}"))
-            return None
-        if width is None:
-            width = len(values)
-        elif len(values) != width:
-            out.items.append(Problem(str(path), number, f"range scan for {sensor} has "
-                                     f"{len(values)} columns, expected {width} (one per transducer)"))
-            return None
-        if any(math.isinf(v) for v in values):
-            out.items.append(Problem(str(path), number, f"range scan for {sensor}: infinite range"))
-            return None
-        rows.append(values)
-    if not rows:
+    with stream:
+        for number in itertools.count(1):
+            try:
+                raw = stream.readline(MAX_RANGE_LINE + 1)
+            except OSError as exc:
+                out.add(line, f"range file for {sensor} cannot be read: {path}: "
+                        f"{exc.strerror or exc}")
+                return None
+            if not raw:
+                break
+            if len(raw) > MAX_RANGE_LINE and not raw.endswith(b"\n"):
+                bad(number, f": line longer than {size_words(MAX_RANGE_LINE)} (one scan per "
+                    "line, one column per transducer)")
+                return None
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                bad(number, f": not UTF-8 text ({exc.reason} at byte {exc.start})")
+                return None
+            stripped = text.split("#", 1)[0].strip()
+            if not stripped:
+                continue
+            cells = stripped.split(",")
+            try:
+                row = [float(c) for c in cells]
+            except ValueError:
+                bad(number, f": not numbers: {stripped[:60]!r}")
+                return None
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                bad(number, f" has {len(row)} columns, expected {width} (one per transducer)")
+                return None
+            if any(math.isinf(v) for v in row):
+                bad(number, ": infinite range")
+                return None
+            values.extend(row)
+    if width is None:
         out.add(line, f"range file for {sensor} holds no scan: {path}")
         return None
-    return np.asarray(rows, dtype=float)
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
+    return np.frombuffer(values, dtype=float).reshape(-1, width)
 
 
 # -- expect: a subset of the JSON result ------------------------------------------------------------

@@ -35,9 +35,11 @@ import yaml
 
 from .atomic import write_text_atomic
 from .belief import Belief
-from .errors import InputError, Problem
+from .errors import InputError, PathError, Problem
+from .files import is_directory, is_regular_file, output_target
 from .handler import ExceptionHandler, Result, with_method
-from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
+from .knowledge import (KnowledgeBase, knowledge_folder_problem, load_knowledge,
+                        resolve_knowledge_path)
 from .plan import SensingPlan
 from .report import render_text
 from .resources import builtin_knowledge, scenarios_root
@@ -193,9 +195,9 @@ class Session:
             beliefs = dict(loaded.beliefs)
         elif knowledge is not None:
             root = resolve_knowledge_path(knowledge)
-            if not root.is_dir():
-                raise CommandError(f"knowledge base {knowledge!r} not found (neither shipped with "
-                                   f"sfxeh nor a folder at {root})")
+            missing = knowledge_folder_problem(knowledge, root)
+            if missing is not None:
+                raise CommandError(missing)
             kb = load_knowledge(root)
             default = load_scenario(scenarios_root() / DEFAULT_SCENARIO)
             same = kb.root == default.kb.root
@@ -287,7 +289,8 @@ class Session:
         sensor = self.sensor(sensor, "image")
         paths = [_absolute(f) for f in files]
         problems = _Problems(sensor)
-        frames = [read_image(problems, Path(p), None, sensor) for p in paths]
+        decoded: dict[Any, Any] = {}  # a file listed many times is decoded once
+        frames = [read_image(problems, Path(p), None, sensor, decoded) for p in paths]
         _raise_problems(problems)
         self._change(self.world.with_frames(sensor, [f for f in frames if f is not None], paths))
         return len(paths)
@@ -375,10 +378,13 @@ class Session:
         would not reproduce the session is never written.
         """
         path = Path(os.path.expanduser(str(target)))
-        if path.is_dir():
-            raise CommandError(f"{path} is a folder: give a file name (e.g. {path / 'session.yaml'})")
-        if not path.parent.is_dir():
-            raise CommandError(f"folder {path.parent} does not exist")
+        if is_directory(path):
+            raise CommandError(f"{path} is a directory: give a file name (e.g. {path / 'session.yaml'})")
+        try:
+            # A link is followed: the scenario's relative data paths are made for its target.
+            path = output_target(path)
+        except PathError as exc:
+            raise CommandError(f"cannot save: {exc}") from None
         doc = self.scenario_document(path)
         text = "# Saved by `sfxeh shell`.  Replay: sfxeh run --check " + path.name + "\n" + \
             yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, allow_unicode=True,
@@ -393,6 +399,8 @@ class Session:
 
         try:
             written = write_text_atomic(path, text, check=replays)
+        except PathError as exc:  # the path changed kind since it was checked
+            raise CommandError(f"cannot save: {exc}") from None
         except OSError as exc:
             raise CommandError(f"cannot save {path}: {exc.strerror or exc}") from None
         self.unsaved = self.stale   # changes made after the last run are still not in a file
@@ -722,7 +730,7 @@ class Shell:
                     (0, 0)),
             Command("undo", "undo", "undo the last repair: back to the plan before it",
                     lambda a: self._undo(), (0, 0)),
-            Command("save", "save FILE", "save the last run as a scenario for sfxeh run",
+            Command("save", "save FILE", "save the last run as a scenario for sfxeh run (a link: its target)",
                     self._save, (1, 1)),
             Command("help", "help [COMMAND]", "this list, or one command's use", self._help,
                     (0, 1)),
@@ -920,7 +928,7 @@ class Shell:
     def _save(self, args: list[str]) -> None:
         record = self._last()
         path = Path(os.path.expanduser(args[0]))
-        if self.console.interactive and path.is_file() \
+        if self.console.interactive and is_regular_file(path) \
                 and not self._confirm(CONFIRM_OVERWRITE.format(path=path)):
             self.console.say("not saved")
             return

@@ -13,11 +13,16 @@ sensor-module roots through ``sfxeh check``, Python tags in a scenario file).
 from __future__ import annotations
 
 import json
+import os
 import re
 import struct
+import subprocess
+import sys
 import zlib
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 from test_knowledge import copy_kb, edit, line_no
@@ -205,7 +210,7 @@ def test_image_file_that_is_not_an_image(tmp_path: Path, content: bytes) -> None
 def test_image_that_is_a_folder(tmp_path: Path) -> None:
     image = tmp_path / "frames.png"
     image.mkdir()
-    _image_error(tmp_path, image, "not found")
+    _image_error(tmp_path, image, "is a directory, not a regular file")
 
 
 def test_16_bit_image(tmp_path: Path) -> None:
@@ -252,6 +257,86 @@ def test_an_alpha_channel_is_dropped_not_an_error(tmp_path: Path, color_type: in
     assert challenge["evidence"]["mean"]["bw_camera"] == pytest.approx(120.0)
 
 
+def _bomb(width: int, height: int) -> bytes:
+    """A PNG whose header claims width x height gray pixels, with a few bytes of data."""
+    png = _png(16, 16, 0, 8, 0)
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    ihdr = b"IHDR" + header
+    return png[:8] + struct.pack(">I", 13) + ihdr + struct.pack(
+        ">I", zlib.crc32(ihdr) & 0xFFFFFFFF) + png[33:]
+
+
+def _when_decoding(monkeypatch: pytest.MonkeyPatch, content: bytes, error: BaseException) -> None:
+    """``cv2.imdecode`` raises ``error`` for that file's content and decodes every other."""
+    import cv2
+
+    real = cv2.imdecode
+
+    def decode(buffer: Any, flags: int) -> Any:
+        if bytes(buffer) == content:
+            raise error
+        return real(buffer, flags)
+
+    monkeypatch.setattr(cv2, "imdecode", decode)
+
+
+def test_regression_a_decompression_bomb_is_refused_from_its_header(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A PNG of a few hundred bytes claiming 30000x30000 pixels decoded to 900 MB."""
+    image = tmp_path / "bomb.png"
+    image.write_bytes(_bomb(30000, 30000))
+    assert image.stat().st_size < 200
+    _when_decoding(monkeypatch, image.read_bytes(), AssertionError("the bomb was decoded"))
+    _image_error(tmp_path, image, "is 30000x30000 (900,000,000 pixels), more than the limit of "
+                 "50,000,000 pixels (set SFXEH_MAX_IMAGE_PIXELS")
+
+
+def test_the_pixel_limit_is_set_by_the_environment(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    image = DATA / "door_dark_bw.png"  # 480x480, the colour frame is smaller
+    path = write(tmp_path, scenario_text(bw_image=str(image)))
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "230400")
+    assert run(str(path)).exit_code == 0
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "230_399")
+    _image_error(tmp_path, image, "is 480x480 (230,400 pixels), more than the limit of 230,399 "
+                 "pixels")
+    monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", "lots")
+    result = run(str(path))
+    assert result.exit_code == EXIT_INPUT
+    assert "SFXEH_MAX_IMAGE_PIXELS must be a positive whole number of pixels, got 'lots'" \
+        in result.stderr
+
+
+def test_regression_out_of_memory_while_decoding_is_reported_as_such(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    _when_decoding(monkeypatch, (DATA / "door_dark_bw.png").read_bytes(), MemoryError())
+    _image_error(tmp_path, DATA / "door_dark_bw.png",
+                 "could not be decoded: out of memory for its 480x480 pixels (PNG)")
+
+
+def test_regression_a_frame_listed_many_times_is_decoded_once(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import cv2
+
+    from sfxeh.scenario import load_scenario
+
+    calls: list[int] = []
+    real = cv2.imdecode
+
+    def counting(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cv2, "imdecode", counting)
+    frame = DATA / "door_dark_bw.png"
+    alias = tmp_path / "same.png"
+    alias.symlink_to(frame)
+    path = write(tmp_path, scenario_text(bw_image=f"[{frame}, {frame}, {alias}, {frame}]"))
+    frames = load_scenario(path).world.frames["bw_camera"]
+    assert len(frames) == 4 and all(f is frames[0] for f in frames)
+    assert len(calls) == 2  # the b&w frame once, the colour frame once
+
+
 # --------------------------------------------------------------------------------------------
 # Range files
 
@@ -292,13 +377,77 @@ def test_range_file_with_no_scan(tmp_path: Path, text: str) -> None:
 
 def test_range_file_missing_or_not_text(tmp_path: Path) -> None:
     ring = tmp_path / "ring.csv"
-    ring.write_bytes(b"\xff\xfe\x00binary")
+    ring.write_bytes(b"1.0, 2.0\n\xff\xfe\x00binary")
     path = write(tmp_path, scenario_text(ring=str(ring)))
-    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
-                       "range file for ultrasonics cannot be read")
+    assert_input_error(run(str(path)), ring, 2, "range scan for ultrasonics: not UTF-8 text")
     path = write(tmp_path, scenario_text(ring=str(tmp_path / "gone.csv")))
     assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
                        "range file for ultrasonics not found")
+
+
+@pytest.mark.parametrize("make, what", [
+    (os.mkfifo, "is a FIFO (named pipe), not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), "is a character device, not a regular file"),
+    (lambda p: p.mkdir(), "is a directory, not a regular file"),
+], ids=["fifo", "device", "directory"])
+def test_regression_a_range_file_that_is_not_a_regular_file_is_refused_unread(
+        tmp_path: Path, make: Any, what: str) -> None:
+    ring = tmp_path / "ring.csv"
+    make(ring)
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       f"range file for ultrasonics {what}: {ring}")
+
+
+def test_a_range_file_over_the_size_limit_is_refused_unread(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh import scenario
+
+    monkeypatch.setattr(scenario, "MAX_RANGE_BYTES", 4096)
+    ring = tmp_path / "ring.csv"
+    ring.write_text("1.5, 2.5, 3.5\n" * 400)
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert_input_error(run(str(path)), path, line_starting(path, "ultrasonics: /"),
+                       "range file for ultrasonics is 5.5 KiB, more than the limit of 4.0 KiB")
+
+
+def test_regression_a_range_line_over_the_length_limit_names_its_line(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh import scenario
+
+    scans = (DATA / "ring.csv").read_text().splitlines()
+    longest = max(len(scan) for scan in scans) + 1  # with its newline
+    monkeypatch.setattr(scenario, "MAX_RANGE_LINE", longest)
+    ring = tmp_path / "ring.csv"
+    ring.write_text("\n".join(scans) + "\n")
+    path = write(tmp_path, scenario_text(ring=str(ring)))
+    assert run(str(path)).exit_code == 0
+    ring.write_text("# a comment\n" + scans[0] + "\n" + scans[1] + ",1.0\n")
+    assert_input_error(run(str(path)), ring, 3, "range scan for ultrasonics: line longer than "
+                       f"{longest} bytes")
+
+
+def test_range_memory_is_in_proportion_to_the_data(tmp_path: Path) -> None:
+    """Peak memory while reading was 14 to 27 times the file (a list of Python floats per
+    line, the whole text and its lines); now the values take 8 bytes each, about 1.3 times
+    this file, and the peak stays under 3 times it (the flat array grows by copying)."""
+    import tracemalloc
+
+    from sfxeh.scenario import _Problems, read_ranges
+
+    rng = np.random.default_rng(7)
+    ring = tmp_path / "ring.csv"
+    scans = rng.uniform(0.2, 9.9, size=(400, 180)).round(3)
+    ring.write_text("\n".join(", ".join(f"{v:.3f}" for v in row) for row in scans) + "\n")
+    size = ring.stat().st_size
+    tracemalloc.start()
+    try:
+        read = read_ranges(_Problems("s"), ring, None, "ultrasonics")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert read is not None and np.array_equal(read, scans)
+    assert peak < 3 * size, f"peak {peak} bytes for a file of {size} bytes"
 
 
 # --------------------------------------------------------------------------------------------
@@ -493,3 +642,174 @@ def test_a_missing_belief_is_reported_beside_other_mistakes(tmp_path: Path) -> N
     assert result.exit_code == EXIT_INPUT
     assert f"error: {path}:4: sensor 'bw_camara' in beliefs is not declared" in result.output
     assert f"error: {path}:2: no belief for sensor(s) bw_camera of plan 'door'" in result.output
+
+
+# --------------------------------------------------------------------------------------------
+# Every input bounded: YAML aliases, files that are not regular files
+
+
+def _laughs_flow(levels: int) -> str:
+    """A flow mapping holding ``10 ** (levels + 1)`` values through nested aliases."""
+    items = ["x0: &l0 [lol, lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    items += [f"x{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 10)}]" for i in range(1, levels + 1)]
+    return "{" + ", ".join(items) + "}"
+
+
+def test_regression_billion_laughs_in_a_preconditions_expected_fail_check(tmp_path: Path) -> None:
+    """It passed ``check`` and then hung every run, expanded into each EHKS's JSON."""
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}",
+         f"bw_camera: {{min: 110, note: {_laughs_flow(8)}}}")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT
+    where = f"{root / 'preconditions.yaml'}:{line_no(root, 'preconditions.yaml', 'bw_camera:')}"
+    assert f"error: {where}: YAML error: aliases expand this to more than 1,000,000 values" \
+        in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    assert_input_error(run(str(path)), path, line_starting(path, "knowledge:"), "fails check")
+
+
+def test_billion_laughs_in_a_scenario_are_refused_at_their_line(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text(extra=f"description: {_laughs_flow(9)}"))
+    assert_input_error(run(str(path)), path, line_starting(path, "description:"),
+                       "aliases expand this to more than 1,000,000 values")
+
+
+def test_aliases_within_the_limit_run(tmp_path: Path) -> None:
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}",
+         f"bw_camera: {{min: 110, note: {_laughs_flow(3)}}}")
+    path = write(tmp_path, scenario_text(knowledge=root.name, extra=f"description: "
+                                         f"{_laughs_flow(4)}"))
+    result = run("--json", str(path))
+    assert result.exit_code == 0, result.output
+    (pre,) = json.loads(result.stdout)["trace"]["ehks"]["environmental_preconditions"]
+    assert len(pre["expected"]["bw_camera"]["note"]["x3"]) == 10
+
+
+@pytest.mark.parametrize("make, what", [
+    (os.mkfifo, "is a FIFO (named pipe), not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), "is a character device, not a regular file"),
+], ids=["fifo", "device"])
+def test_a_scenario_that_is_not_a_regular_file_is_named_for_what_it_is(
+        tmp_path: Path, make: Any, what: str) -> None:
+    path = tmp_path / "odd.yaml"
+    make(path)
+    result = run(str(path))
+    assert result.exit_code == EXIT_INPUT
+    assert f"error: {path}: file {what}" in result.stderr
+
+
+@pytest.mark.parametrize("file", ["sensors.yaml", "strategy.yaml"])
+def test_regression_a_knowledge_base_file_linked_to_dev_zero_is_refused(tmp_path: Path,
+                                                                        file: str) -> None:
+    root = copy_kb(tmp_path)
+    (root / file).unlink()
+    (root / file).symlink_to("/dev/zero")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT
+    assert f"error: {root / file}: file is a character device, not a regular file" \
+        in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))  # run reads it as well
+    assert_input_error(run(str(path)), root / file, None, "is a character device")
+
+
+@pytest.mark.parametrize("link, what", [("sensors", "a symbolic link loop"),
+                                        ("/nowhere", "a broken symbolic link (to '/nowhere'")])
+def test_regression_a_sensors_folder_that_is_a_bad_link_is_an_error_not_a_crash(
+        tmp_path: Path, link: str, what: str) -> None:
+    root = copy_kb(tmp_path)
+    (root / "sensors").symlink_to(link)
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == EXIT_INPUT, checked.output
+    assert f"error: {root / 'sensors'}: this is {what}" in checked.stdout
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    assert_input_error(run(str(path)), root / "sensors", None, what)
+
+
+# --------------------------------------------------------------------------------------------
+# Command-line paths: what the path is, never a traceback
+
+LONG = "x" * 300  # longer than the file-name limit (255 bytes on Linux file systems)
+
+
+@pytest.mark.parametrize("args", [
+    ["run", f"{LONG}.yaml"], ["run", LONG], ["run", f"/tmp/{LONG}/s.yaml"], ["check", LONG],
+    ["plan", LONG], ["plan", "hallway_door", "--scenario", f"{LONG}.yaml"],
+    ["shell", "--knowledge", LONG], ["shell", "--scenario", f"{LONG}.yaml"],
+    ["cases", "list", "--library", LONG], ["plan", "hallway_door", "-o", LONG],
+], ids=lambda args: " ".join(a if len(a) < 20 else "LONG" for a in args))
+def test_regression_a_path_longer_than_the_file_name_limit_exits_2_saying_so(
+        args: list[str]) -> None:
+    result = CliRunner().invoke(main, args, input="")
+    assert result.exit_code == EXIT_INPUT, (result.output, result.exception)
+    assert "a name too long for the file system" in result.output
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("make, what", [
+    (lambda p: p.write_text("not a folder"), "is a regular file, not a knowledge base folder"),
+    (os.mkfifo, "is a FIFO (named pipe), not a knowledge base folder"),
+    (lambda p: p.symlink_to(p), "is a symbolic link loop"),
+], ids=["file", "fifo", "link loop"])
+def test_check_says_what_the_knowledge_path_is(tmp_path: Path, make: Any, what: str) -> None:
+    odd = tmp_path / "kb"
+    make(odd)
+    result = CliRunner().invoke(main, ["check", str(odd)])
+    assert result.exit_code == EXIT_INPUT
+    assert f"error: {odd}: {what}" in result.stdout
+    planned = CliRunner().invoke(main, ["plan", str(odd)])
+    assert planned.exit_code == EXIT_INPUT and what.split(",")[0] in planned.stderr
+
+
+def test_regression_a_plan_nested_1200_deep_checks_runs_and_is_drawn(tmp_path: Path) -> None:
+    """It ended in RecursionError in check, run and plan."""
+    root = copy_kb(tmp_path)
+    depth = 1200
+    edit(root, "sensors.yaml", "descriptions:\n", "descriptions:\n" + "".join(
+        f"  n{i}: {{label: N{i}}}\n" for i in range(depth)))
+    edit(root, "strategy.yaml", "      hallway_door: [cornerness, vertical_edges, color]\n",
+         "      hallway_door: [n0, vertical_edges, color]\n"
+         + "".join(f"      n{i}: [n{i + 1}]\n" for i in range(depth - 1))
+         + f"      n{depth - 1}: [cornerness]\n")
+    checked = CliRunner().invoke(main, ["check", str(root)])
+    assert checked.exit_code == 0, checked.output
+    path = write(tmp_path, scenario_text(knowledge=root.name))
+    ran = run("--json", str(path))
+    assert ran.exit_code == 0, ran.output
+    assert json.loads(ran.stdout)["status"] == "recovered"
+    tree = CliRunner().invoke(main, ["plan", str(root), "--plan", "door"])
+    assert tree.exit_code == 0 and f"n{depth - 1} (N{depth - 1})" in tree.stdout
+    drawn = CliRunner().invoke(main, ["plan", str(root), "--plan", "door", "--format", "svg"])
+    assert drawn.exit_code == EXIT_INPUT and "pixels a side" in drawn.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Text output survives any string
+
+
+def _sfxeh(*args: str, cwd: Path) -> "subprocess.CompletedProcess[bytes]":
+    """The real command with a strict UTF-8 stdout and stderr (what a UTF-8 terminal gives)."""
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8:strict", "LC_ALL": "C.UTF-8"}
+    return subprocess.run([sys.executable, "-m", "sfxeh.cli", *args], capture_output=True,
+                          cwd=cwd, env=env, timeout=120)
+
+
+def test_regression_a_lone_surrogate_in_a_scenario_name_is_printed_escaped(tmp_path: Path) -> None:
+    path = write(tmp_path, scenario_text(extra='description: x').replace(
+        "name: bad input", 'name: "lone \\ud800 surrogate"'))
+    done = _sfxeh("run", str(path), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    assert done.stdout.decode("utf-8").startswith("== lone \\ud800 surrogate")
+
+
+def test_regression_a_file_name_that_is_not_utf8_is_printed_escaped(tmp_path: Path) -> None:
+    folder = tmp_path / "batch"
+    folder.mkdir()
+    odd = os.fsdecode(b"\xff\xfe.yaml")
+    write(folder, scenario_text(), odd)
+    write(folder, scenario_text(), "plain.yaml")
+    done = _sfxeh("run", "batch", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    out, err = done.stdout.decode("utf-8"), done.stderr.decode("utf-8")
+    assert "batch/\\udcff\\udcfe.yaml" in out and "batch/\\udcff\\udcfe.yaml" in err

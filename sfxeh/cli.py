@@ -89,6 +89,13 @@ _method_option = click.option(
          "extensions.  Overrides the scenario's and the knowledge base's method.")
 
 
+def _style_option(more: str = "  --json ignores it.") -> Any:
+    return click.option(
+        "--style", type=click.Choice(["sfxeh", "paper"]), default="sfxeh", show_default=True,
+        help="sfxeh: the account in the paper's order; paper: the transcript of the paper's "
+             "simulator (the words and layout of Figures 5-6)." + more)
+
+
 def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
@@ -120,8 +127,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
 @click.option("--library", type=click.Path(dir_okay=False),
               help="Case library file for --learn (default: the user's data directory).")
 @_method_option
+@_style_option()
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
-        library: str | None, method: str | None) -> None:
+        library: str | None, method: str | None, style: str) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
     \b
@@ -129,8 +137,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run scenarios/01_dim_lights.yaml
       sfxeh run --check scenarios/
       sfxeh run --json scenarios/ | jq .status
+      sfxeh run --style paper scenarios/04_missing_data.yaml
     """
-    from .report import render_text
+    from .report import render
     from .scenario import compare
 
     if learn and method == "paper":
@@ -177,7 +186,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         if as_json:
             click.echo(json.dumps(data, sort_keys=False))
         else:
-            click.echo(render_text(data, scenario.kb))
+            click.echo(render(data, scenario.kb, style))
             if verdict == "ok":
                 click.echo("Check: the result matches expect:")
             click.echo("")
@@ -196,7 +205,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
               show_default=True,
               help="paper: the paper's SFX-EH exactly, followed by a few lines on what sfxeh's "
                    "method does differently; sfxeh: sfxeh's method, whole.")
-def demo(as_json: bool, method: str) -> None:
+@_style_option()
+def demo(as_json: bool, method: str, style: str) -> None:
     """The paper's demonstration (section 4.2, Figures 5-6) on the shipped hallway_door base.
 
     The beliefs of Figure 5a: high conflict between the b&w camera and the other two sensors in
@@ -209,9 +219,10 @@ def demo(as_json: bool, method: str) -> None:
     Examples:
       sfxeh demo                   the paper's method, then what sfxeh does differently
       sfxeh demo --method sfxeh    sfxeh's own method, whole
+      sfxeh demo --style paper     as the paper's simulator printed it (Figures 5-6)
       sfxeh demo --json            the JSON result (the same keys as sfxeh run --json)
     """
-    from .report import render_differences, render_text
+    from .report import render, render_differences
 
     path = scenarios_root() / DEMO_SCENARIO
     data, scenario, error = _run_one(path, {}, method=method)
@@ -222,7 +233,7 @@ def demo(as_json: bool, method: str) -> None:
     if as_json:
         click.echo(json.dumps(data))
         return
-    click.echo(render_text(data, scenario.kb))
+    click.echo(render(data, scenario.kb, style))
     if method == "paper":
         other, _, error = _run_one(path, {}, method="sfxeh")
         if error is None and other is not None:
@@ -338,12 +349,14 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
 @click.option("--plan", "plan_id", metavar="ID", help="Start from this plan of the strategy.")
 @click.option("--scenario", type=click.Path(dir_okay=False),
               help="Start from this scenario's knowledge base, plan, world and beliefs.")
-def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> None:
+@_style_option("  The style command switches it in the shell.")
+def shell(knowledge: str | None, plan_id: str | None, scenario: str | None, style: str) -> None:
     """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
 
     Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
     Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0) reproduce Figures 5-6.  At the sfxeh> prompt, help
-    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, undo, save).
+    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
+    save).
 
     With stdin not a terminal, the answers are read one per line and no prompts are printed:
     stdout carries only the results, rejected lines are reported on stderr, and the exit status
@@ -354,11 +367,13 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None) -> N
       sfxeh shell
       printf '1 0 0\\n0 1 0\\n1 0 0\\nsave s.yaml\\n' | sfxeh shell
       sfxeh shell --scenario scenarios/04_missing_data.yaml
+      sfxeh shell --style paper     the prompts and transcript of the paper's simulator
     """
     from .shell import Session, Shell, open_console
 
     try:
-        session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario)
+        session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario,
+                               style=style)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))

@@ -46,7 +46,7 @@ def execution_json(execution: Execution) -> dict[str, Any]:
         "bodies": [
             {"description": b.description, "sensors": list(b.sensors),
              "belief": list(map(_num, b.belief.as_tuple())) if b.belief else None,
-             "status": b.status}
+             "conflict": _num(b.conflict), "status": b.status}
             for b in execution.bodies
         ],
         "failure": failure_json(execution.failure),
@@ -61,6 +61,7 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
         "plan": rnd.plan.id,
         "failure": failure_json(rnd.execution.failure),
         "suspects": list(c.suspects),
+        "suspect_rounds": [list(r) for r in c.suspect_rounds],
         "hypotheses": [{"name": n, "kind": k, "why": w} for n, k, w in c.hypotheses],
         "tests": [
             {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
@@ -287,6 +288,22 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     return "\n".join(lines)
 
 
+#: The renderings of a result: sfxeh's account (the default) and the paper's transcript.
+STYLES = ("sfxeh", "paper")
+
+
+def render(data: dict[str, Any], kb: "KnowledgeBase | None" = None, style: str = "sfxeh") -> str:
+    """The result in ``style``: :func:`render_text`, or the paper's simulator transcript
+    (:func:`sfxeh.transcript.render_paper`)."""
+    if style == "paper":
+        from .transcript import render_paper
+
+        return render_paper(data, kb)
+    if style != "sfxeh":
+        raise ValueError(f"unknown style {style!r} (styles: {', '.join(STYLES)})")
+    return render_text(data, kb)
+
+
 def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
     """In a few lines, what sfxeh's own method does differently from the paper's on one input
     (both results as JSON data, from the same scenario)."""
@@ -360,5 +377,5 @@ def _why_alone(candidate: dict[str, Any]) -> str:
     return why
 
 
-__all__ = ["execution_json", "failure_json", "fused_json", "render_differences", "render_text",
-           "result_json"]
+__all__ = ["STYLES", "execution_json", "failure_json", "fused_json", "render", "render_differences",
+           "render_text", "result_json"]

@@ -39,9 +39,10 @@ from .errors import InputError, Problem
 from .handler import ExceptionHandler, Result, with_method
 from .knowledge import KnowledgeBase, load_knowledge, resolve_knowledge_path
 from .plan import SensingPlan
-from .report import render_text
+from .report import STYLES, render
 from .resources import builtin_knowledge, scenarios_root
 from .scenario import SELFTEST_OUTCOMES, _Problems, compare, load_scenario, read_image, read_ranges
+from .transcript import belief_entry
 from .world import World
 
 log = logging.getLogger(__name__)
@@ -170,18 +171,21 @@ class Session:
     unsaved: bool = False      # anything done since the last save (asked about before quitting)
     stale: bool = False        # the plan or world changed since the last run
     handler: ExceptionHandler | None = None
+    style: str = "sfxeh"       # how runs are shown: sfxeh's account or the paper's transcript
 
     # -- opening ---------------------------------------------------------------------------------
 
     @classmethod
     def open(cls, knowledge: str | None = None, plan_id: str | None = None,
-             scenario: str | Path | None = None, method: str | None = None) -> "Session":
+             scenario: str | Path | None = None, method: str | None = None,
+             style: str = "sfxeh") -> "Session":
         """The embedded default, a scenario's knowledge/plan/world, or a knowledge base alone.
 
         The default world (the images and range file of the paper's demonstration) is only used
         with the knowledge base it was made for; any other knowledge base starts with an empty
         world.  A scenario's beliefs become the current beliefs, so Enter at each prompt keeps them.
-        ``method`` (``paper`` or ``sfxeh``) overrides the scenario's and the knowledge base's.
+        ``method`` (``paper`` or ``sfxeh``) overrides the scenario's and the knowledge base's;
+        ``style`` (``sfxeh`` or ``paper``) is how the runs are shown.
         """
         if knowledge is not None and scenario is not None:
             raise CommandError("use --knowledge or --scenario, not both (a scenario names its "
@@ -213,7 +217,14 @@ class Session:
             plan = kb.strategy.plan(plan_id)
         if method is not None:
             kb = with_method(kb, method)
-        return cls(kb, plan, world, origin, beliefs)
+        session = cls(kb, plan, world, origin, beliefs)
+        session.set_style(style)
+        return session
+
+    def set_style(self, style: str) -> None:
+        if style not in STYLES:
+            raise CommandError(f"unknown style {style!r} (styles: {', '.join(STYLES)})")
+        self.style = style
 
     # -- beliefs and runs ------------------------------------------------------------------------
 
@@ -720,6 +731,9 @@ class Shell:
                     self._ehks, (0, 1)),
             Command("trace", "trace", "the last run's trace as JSON", lambda a: self._trace(),
                     (0, 0)),
+            Command("style", "style [sfxeh|paper]",
+                    "show runs as sfxeh's account or as the paper's simulator printed them",
+                    self._style, (0, 1)),
             Command("undo", "undo", "undo the last repair: back to the plan before it",
                     lambda a: self._undo(), (0, 0)),
             Command("save", "save FILE", "save the last run as a scenario for sfxeh run",
@@ -830,9 +844,19 @@ class Shell:
                 belief = self._belief(text, label, current)
                 if belief is not None:
                     entered[sensor] = belief
+                    self._echo(label, belief)
                     break
         self.session.set_beliefs(entered)
         self.run_once()
+
+    def _echo(self, label: str, belief: Belief) -> None:
+        """In the paper's style the entry reads as Figure 5a: the prompt (written here when the
+        console shows none) and the belief as the simulator took it."""
+        if self.session.style != "paper":
+            return
+        if not self.console.interactive:
+            self.console.say(f"{BELIEF_PROMPT}{label}:")
+        self.console.say(belief_entry(belief.as_tuple()))
 
     def _belief(self, text: str, label: str, current: Belief | None) -> Belief | None:
         answer = text.split("#", 1)[0].strip()
@@ -853,7 +877,7 @@ class Shell:
 
     def run_once(self) -> None:
         record = self.session.run()
-        self.console.say(render_text(record.data, self.session.kb))
+        self.console.say(render(record.data, self.session.kb, self.session.style))
         result = record.result
         if result.final_plan != record.plan:
             self.console.say(f"The plan in force is now {_plan_line(self.session.plan)}"
@@ -880,6 +904,13 @@ class Shell:
     def _selftest(self, args: list[str]) -> None:
         sensor = self.session.set_selftest(args[0], args[1])
         self.console.say(f"{sensor}: self-test {args[1].lower()}; type run to run again")
+
+    def _style(self, args: list[str]) -> None:
+        if args:
+            self.session.set_style(args[0].lower())
+        self.console.say(f"style {self.session.style}: runs are shown as "
+                         + ("the paper's simulator printed them (Figures 5-6)"
+                            if self.session.style == "paper" else "sfxeh's account"))
 
     def _plan(self) -> None:
         self.console.say(plan_text(self.session))

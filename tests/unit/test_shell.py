@@ -350,10 +350,66 @@ def test_ehks_and_trace_after_a_run_without_failure_say_there_is_none() -> None:
 
 def test_help_lists_every_command() -> None:
     _, console, _ = drive([CTRL_C, "help", "help save", "quit"])
-    for name in ("beliefs", "run", "image", "ranges", "selftest", "plan", "ehks", "trace", "undo",
-                 "save", "help", "quit"):
+    for name in ("beliefs", "run", "image", "ranges", "selftest", "plan", "ehks", "trace", "style",
+                 "undo", "save", "help", "quit"):
         assert f"  {name}" in console.said[-2]
     assert console.said[-1].startswith("save FILE")
+
+
+# -- the paper's style ---------------------------------------------------------------------------------
+
+
+def test_piped_style_paper_reads_as_figures_5_and_6() -> None:
+    result = shell_cli("1 0 0\n0 1 0\n1 0 0\nquit\n", "--style", "paper")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert lines[:6] == [  # Figure 5a: piped, the shell writes the prompt it did not show
+        "Enter belief for Cornerness (Ultrasonics):",
+        "Support: 1.00  Against: 0.00  Don't know: 0.00",
+        "Enter belief for Edges (Black and White Camera):",
+        "Support: 0.00  Against: 1.00  Don't know: 0.00",
+        "Enter belief for Color (Color Camera):",
+        "Support: 1.00  Against: 0.00  Don't know: 0.00",
+    ]
+    assert lines[6] == "BEGIN SFX EXECUTION"
+    for line in ("Welcome to error classification!!!", "returnval for light intensity is: 0x2",
+                 "Welcome (bienvenidos) to error recovery!!!", "******NO EXCEPTIONS*******"):
+        assert line in lines
+    assert "== shell run 1" not in lines and "sfxeh>" not in result.stdout
+    assert result.stderr == ""
+
+
+def test_at_a_terminal_style_paper_keeps_the_papers_prompts_and_echoes_each_belief() -> None:
+    _, console, status = drive([*FIGURE_5, "quit"], Session.open(style="paper"), interactive=True)
+    assert status == 0
+    assert console.prompts == [*FIGURE_5_PROMPTS, PROMPT]
+    assert console.said[1:4] == ["Support: 1.00  Against: 0.00  Don't know: 0.00",
+                                 "Support: 0.00  Against: 1.00  Don't know: 0.00",
+                                 "Support: 1.00  Against: 0.00  Don't know: 0.00"]
+    assert not any(line.startswith("Enter belief") for line in console.said)  # shown as prompts
+    assert "ERROR CLASSIFICATION COMPLETE!!!" in console.said[4]
+
+
+def test_the_style_command_switches_the_rendering_of_the_next_run() -> None:
+    shell, console, status = drive([*FIGURE_5, "style", "style paper", "undo", "run",
+                                    "style SFXEH", "run", "quit"])
+    assert status == 0 and not console.warned
+    assert "style sfxeh: runs are shown as sfxeh's account" in console.said
+    assert ("style paper: runs are shown as the paper's simulator printed them (Figures 5-6)"
+            in console.said)
+    runs = [text for text in console.said if text.startswith(("== shell run", "BEGIN SFX"))]
+    assert [text.split("\n", 1)[0] for text in runs] == [
+        "== shell run 1", "BEGIN SFX EXECUTION", "== shell run 3"]
+    assert shell.session.style == "sfxeh"
+
+
+def test_an_unknown_style_is_rejected_and_the_style_stays() -> None:
+    shell, console, status = drive([*FIGURE_5, "style fancy", "quit"], Session.open(style="paper"))
+    assert status == 2
+    assert console.warned == ["unknown style 'fancy' (styles: sfxeh, paper)"]
+    assert shell.session.style == "paper"
+    with pytest.raises(CommandError, match="unknown style 'fancy'"):
+        Session.open(style="fancy")
 
 
 # -- undo --------------------------------------------------------------------------------------------

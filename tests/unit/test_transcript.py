@@ -1,0 +1,466 @@
+"""The paper's simulator transcript (sfxeh.transcript): Figures 5a, 5b, 6a and 6b line by line.
+
+The shipped scenarios give the real data; a few tests edit that data to reach outcomes no shipped
+scenario produces (an errored test), since the transcript renders whatever ``result_json`` holds.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Sequence
+
+import pytest
+
+from sfxeh.report import render, render_text
+from sfxeh.scenario import load_scenario
+from sfxeh.transcript import _lower, belief_entry, render_paper
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "scenarios"
+OUTDOOR = REPO / "tests" / "data" / "outdoor_scenarios"
+
+
+def handled(path: Path, method: str | None = None) -> tuple[dict[str, Any], Any]:
+    """The data `sfxeh run` renders (the result's JSON with the scenario's name and beliefs)."""
+    scenario = load_scenario(path, method)
+    data = scenario.run().to_json(str(path))
+    data["name"] = scenario.name
+    data["beliefs"] = scenario.beliefs_json()
+    return data, scenario.kb
+
+
+def transcript(path: Path, method: str | None = None) -> list[str]:
+    data, kb = handled(path, method)
+    return render_paper(data, kb).splitlines()
+
+
+def assert_in_order(lines: Sequence[str], expected: Sequence[str]) -> None:
+    """Each expected line is a whole line of the transcript, after the one before it."""
+    at = 0
+    for want in expected:
+        try:
+            at = lines.index(want, at) + 1
+        except ValueError:
+            raise AssertionError(f"{want!r} not found after line {at}: "
+                                 f"{list(lines[max(0, at - 3):at + 3])}") from None
+
+
+def block(lines: Sequence[str], begin: str, end: str, nth: int = 0) -> list[str]:
+    """The lines from the nth ``begin`` to the ``end`` after it."""
+    starts = [i for i, line in enumerate(lines) if line == begin]
+    start = starts[nth]
+    return list(lines[start:lines.index(end, start) + 1])
+
+
+EXCEPTION = "******EXCEPTION: HIGH CONFLICT*******"
+NO_EXCEPTIONS = "******NO EXCEPTIONS*******"
+
+FIGURE_5B = [
+    "Welcome to error classification!!!",
+    "Body of evidence 0: Sensor type is ultrasonics",
+    "Body of evidence 1: Sensor type is black and white camera",
+    "Body of evidence 2: Sensor type is color camera",
+    "STEP 1: Identification of suspect bodies of evidence",
+    "Suspect body of evidence: 0",
+    "Suspect body of evidence: 1",
+    "Suspect body of evidence: 2",
+    "STEP 2: Generation of candidate hypotheses (tests)",
+    "Check light intensity",
+    "This test challenges an environmental pre_cond",
+    "Ultrasonics diagnostic",
+    "This is a suspect sensor diagnostic",
+    "Black and white camera diagnostic",
+    "This is a suspect sensor diagnostic",
+    "Color camera diagnostic",
+    "This is a suspect sensor diagnostic",
+    "STEP 3: Execution of tests",
+    "Test 1: testing for environmental change",
+    "This is a light intensity challenge function",
+    "thresholds bw_camera: 110 color_camera: 100",
+    "mean bw_camera: 72.581 color_camera: 113.087",
+    "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD*****",
+    "returnval for light intensity is: 0x2",
+    "Test 2: ultrasonics diagnostic not run: testing complete",
+    "Test 3: black and white camera diagnostic not run: testing complete",
+    "Test 4: color camera diagnostic not run: testing complete",
+    "******CONFIRMED TEST LIST******",
+    "Light intensity change confirmed",
+    "Testing complete/successful",
+    "ERROR CLASSIFICATION COMPLETE!!!",
+]
+FIGURE_6A = [
+    "Welcome (bienvenidos) to error recovery!!!",
+    "Description/sensor nodes in original sensing plan",
+    "Desc/sensor node: 0 ultrasonics",
+    "Desc/sensor node: 1 black and white camera",
+    "Desc/sensor node: 2 color camera",
+    "Light intensity change recovery",
+    "Description/sensor nodes in repaired sensing plan",
+    "Desc/sensor node: 0 ultrasonics",
+    "Desc/sensor node: 1 color camera",
+    "ERROR RECOVERY COMPLETE",
+]
+FIGURE_6B = [
+    "BEGIN SFX EXECUTION",
+    "Type: description", "Description: Cornerness", "Sensor: Ultrasonics", "Belief:",
+    "Support: 1.00", "Against: 0.00", "Don't Know: 0.00", "Conflict: 0.00",
+    "Failure Status: NO_PS_FAILURE",
+    "Type: description", "Description: Color", "Sensor: Color Camera", "Belief:",
+    "Support: 1.00", "Against: 0.00", "Don't Know: 0.00", "Conflict: 0.00",
+    "Failure Status: NO_PS_FAILURE",
+    "No failures",
+    "Fusion step returned SUCCESS",
+    "Type: percept", "Name: Door", "Total Belief:",
+    "Support: 1.00", "Against: 0.00", "Don't Know: 0.00", "Conflict: 0.00",
+    "Failure Status: NO_FS_FAILURE",
+    NO_EXCEPTIONS,
+]
+
+
+# -- the paper's demonstration (section 4.2) --------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def demo() -> list[str]:
+    return transcript(SCENARIOS / "01_dim_lights.yaml", "paper")
+
+
+def test_demo_follows_figures_5b_6a_and_6b_in_order(demo: list[str]) -> None:
+    assert_in_order(demo, FIGURE_5B + FIGURE_6A + FIGURE_6B)
+    assert demo[-1] == NO_EXCEPTIONS
+
+
+def test_demo_begins_with_figure_5a_inputs_and_the_high_conflict_they_raise(demo: list[str]) -> None:
+    first = demo[:demo.index("Welcome to error classification!!!")]
+    assert_in_order(first, [
+        "Enter belief for Cornerness (Ultrasonics):",
+        "Support: 1.00  Against: 0.00  Don't know: 0.00",
+        "Enter belief for Edges (Black and White Camera):",
+        "Support: 0.00  Against: 1.00  Don't know: 0.00",
+        "Enter belief for Color (Color Camera):",
+        "BEGIN SFX EXECUTION",
+        "Description: Edges", "Support: 0.00", "Against: 1.00",
+        "Fusion step returned FAILURE",
+        "Type: percept", "Name: Door", "Total Belief: none", "Conflict: 1.00",
+        "Failure Status: HIGH CONFLICT",
+        EXCEPTION,
+    ])
+    # Figure 5a: every body of evidence is in the high conflict, none failed pre-processing
+    assert first.count("Failure Status: HIGH CONFLICT") == 4
+    assert "Failure Status: NO_PS_FAILURE" not in first and "No failures" not in first
+
+
+def test_demo_prunes_the_bw_node_so_resumed_fusion_has_no_edges(demo: list[str]) -> None:
+    resumed = demo[demo.index("ERROR RECOVERY COMPLETE"):]
+    assert "Description: Edges" not in resumed
+    assert "Sensor: Black and White Camera" not in resumed
+    assert demo.count("BEGIN SFX EXECUTION") == 2
+
+
+def test_the_diagnostics_are_listed_but_not_run_under_the_papers_termination(demo: list[str]) -> None:
+    step3 = demo[demo.index("STEP 3: Execution of tests"):demo.index("******CONFIRMED TEST LIST******")]
+    assert [line for line in step3 if line.startswith("Test ")] == [
+        "Test 1: testing for environmental change",
+        "Test 2: ultrasonics diagnostic not run: testing complete",
+        "Test 3: black and white camera diagnostic not run: testing complete",
+        "Test 4: color camera diagnostic not run: testing complete",
+    ]
+    assert not any("diagnostic function" in line for line in step3)
+
+
+def test_sfxehs_termination_runs_the_diagnostics_the_violation_does_not_explain() -> None:
+    lines = transcript(SCENARIOS / "01_dim_lights.yaml", "sfxeh")
+    assert_in_order(lines, [
+        "returnval for light intensity is: 0x2",
+        "Test 2: testing for sensor malfunction",
+        "This is an ultrasonics diagnostic function",
+        "Ultrasonics malfunction denied",
+        "Test 3: black and white camera diagnostic not run: explained by a confirmed "
+        "environmental change",
+        "Test 4: testing for sensor malfunction",
+        "Color camera malfunction denied",
+        "******CONFIRMED TEST LIST******",
+        "Light intensity change confirmed",
+    ])
+
+
+# -- what the figures do not show ----------------------------------------------------------------------
+
+
+def test_several_rounds_give_one_classification_and_recovery_block_each() -> None:
+    lines = transcript(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    assert lines.count("Welcome to error classification!!!") == 2
+    assert lines.count("Welcome (bienvenidos) to error recovery!!!") == 2
+    assert lines.count("BEGIN SFX EXECUTION") == 3
+    assert_in_order(lines, [
+        EXCEPTION,
+        "EXCEPTION HANDLING ROUND 1 OF 2",
+        "Welcome to error classification!!!",
+        "Light intensity change confirmed",
+        "Light intensity change recovery",
+        "Desc/sensor node: 1 color camera",
+        "ERROR RECOVERY COMPLETE",
+        "BEGIN SFX EXECUTION",              # the repaired plan fails again ...
+        EXCEPTION,
+        "EXCEPTION HANDLING ROUND 2 OF 2",   # ... so the handler runs a second round
+        "Welcome to error classification!!!",
+        "Body of evidence 0: Sensor type is ultrasonics",
+        "Body of evidence 1: Sensor type is color camera",
+        "Test 1: testing for sensor malfunction",
+        "*****MALFUNCTION: ULTRASONICS*****",
+        "Color camera malfunction denied",
+        "Ultrasonics malfunction confirmed",
+        "Ultrasonics malfunction recovery",
+        "Description/sensor nodes in repaired sensing plan",
+        "Desc/sensor node: 0 color camera",
+        "ERROR RECOVERY COMPLETE",
+        "BEGIN SFX EXECUTION",
+        "Failure Status: NO_FS_FAILURE",
+        NO_EXCEPTIONS,
+    ])
+    round2 = block(lines, "Welcome to error classification!!!", "ERROR CLASSIFICATION COMPLETE!!!", 1)
+    assert "Body of evidence 2: Sensor type is color camera" not in round2
+
+
+def test_errant_expectation_alerts_the_planner_without_a_recovery_block() -> None:
+    data, kb = handled(SCENARIOS / "06_errant_expectation.yaml")
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, [
+        "Test 1: testing for environmental change",
+        "returnval for light intensity is: 0x0",
+        "Light intensity change denied",
+        "Ultrasonics malfunction denied",
+        "Black and white camera malfunction denied",
+        "Color camera malfunction denied",
+        "******CONFIRMED TEST LIST******",
+        "No test confirmed",
+        "Testing complete/unsuccessful",
+        "Cause not identified: errant expectation assumed",
+        "ERROR CLASSIFICATION COMPLETE!!!",
+        "PLANNER ALERTED!!!",
+        data["alert"],
+    ])
+    assert "Welcome (bienvenidos) to error recovery!!!" not in lines
+    assert not any(line.startswith("*****VIOLATION") for line in lines)
+    assert lines.count("BEGIN SFX EXECUTION") == 1
+
+
+def test_missing_data_fails_pre_processing_and_suspects_only_its_body() -> None:
+    lines = transcript(SCENARIOS / "04_missing_data.yaml")
+    first = lines[:lines.index("Welcome to error classification!!!")]
+    assert_in_order(first, [
+        "Description: Color", "Sensor: Color Camera", "Belief:",
+        "Support: 0.00", "Against: 0.00", "Don't Know: 1.00",
+        "Failure Status: MISSING DATA",
+        "Pre-processing step returned FAILURE",
+        "******EXCEPTION: MISSING DATA*******",
+    ])
+    assert "Fusion step returned FAILURE" not in first and "Type: percept" not in first
+    step1 = lines[lines.index("STEP 1: Identification of suspect bodies of evidence"):
+                  lines.index("STEP 2: Generation of candidate hypotheses (tests)")]
+    assert step1[1:] == ["Suspect body of evidence: 2"]
+    assert_in_order(lines, [
+        "*****MALFUNCTION: COLOR CAMERA*****",
+        "Color camera malfunction confirmed",
+        "Color camera malfunction recovery",
+        "Desc/sensor node: 1 black and white camera",
+        "ERROR RECOVERY COMPLETE",
+        "Failure Status: NO_FS_FAILURE",
+    ])
+
+
+def test_a_return_to_step_1_lists_the_widened_suspects_and_their_tests() -> None:
+    lines = transcript(SCENARIOS / "10_nothing_found_widens_suspects.yaml")
+    assert_in_order(lines, [
+        "Failure Status: HIGH UNCERTAINTY",
+        "STEP 1: Identification of suspect bodies of evidence",
+        "Suspect body of evidence: 2",
+        "Test 2: testing for sensor malfunction",
+        "Color camera malfunction denied",
+        "No hypothesis confirmed: return to STEP 1 with more suspects",
+        "STEP 1: Identification of suspect bodies of evidence",
+        "Suspect body of evidence: 0",
+        "Suspect body of evidence: 1",
+        "STEP 2: Generation of candidate hypotheses (tests)",
+        "Ultrasonics diagnostic",
+        "Black and white camera diagnostic",
+        "STEP 3: Execution of tests",
+        "Test 3: testing for sensor malfunction",
+        "Test 4: testing for sensor malfunction",
+        "No test confirmed",
+        "PLANNER ALERTED!!!",
+    ])
+
+
+def test_a_timed_out_test_and_the_tests_after_a_confirmed_change() -> None:
+    lines = transcript(SCENARIOS / "13_test_timeout.yaml")
+    assert_in_order(lines, [
+        "Test 2: testing for sensor malfunction",
+        "This is an ultrasonics diagnostic function",
+        "no answer within its budget of 0.600 s",
+        "Test 2 timed out",
+        "Test 3: black and white camera diagnostic not run: explained by a confirmed "
+        "environmental change",
+    ])
+
+
+def test_an_errored_test_is_said_to_have_failed_to_run() -> None:
+    data, kb = handled(SCENARIOS / "06_errant_expectation.yaml")
+    test = data["trace"]["tests"][1]
+    test.update(outcome="error", evidence={}, reason="ValueError: the scan file is empty")
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, [
+        "Test 2: testing for sensor malfunction",
+        "This is an ultrasonics diagnostic function",
+        "ValueError: the scan file is empty",
+        "Test 2 failed to run",
+        "Test 3: testing for sensor malfunction",
+    ])
+
+
+def test_inconclusive_challenge_names_the_sensor_it_could_not_judge() -> None:
+    lines = transcript(SCENARIOS / "03_simultaneous_malfunction.yaml")
+    assert_in_order(lines, [
+        "Test 1: testing for environmental change",
+        "problems bw_camera: constant frame (std 0.00 < 2) says nothing about the light",
+        "*****INCONCLUSIVE: BLACK AND WHITE CAMERA*****",
+        "returnval for light intensity is: 0x0",
+        "Light intensity change inconclusive",
+        "Ultrasonics malfunction confirmed",
+        "Black and white camera malfunction confirmed",
+        "Ultrasonics malfunction recovery",
+        "Black and white camera malfunction recovery",
+        "Desc/sensor node: 0 color camera",
+    ])
+
+
+def test_replace_and_new_plan_say_what_recovery_did() -> None:
+    replaced = transcript(SCENARIOS / "11_replace_bw_with_ir.yaml")
+    assert_in_order(replaced, [
+        "Light intensity change recovery",
+        "Replacing black and white camera with backup infrared camera",
+        "Description/sensor nodes in repaired sensing plan",
+        "Desc/sensor node: 1 infrared camera",
+        "Sensor: Infrared Camera",
+        NO_EXCEPTIONS,
+    ])
+    replanned = transcript(SCENARIOS / "08_new_plan.yaml")
+    assert_in_order(replanned, [
+        "Ultrasonics malfunction recovery",
+        "Sensor removal would leave no description/sensor node: new sensing plan door_vision "
+        "selected",
+        "Description/sensor nodes in new sensing plan",
+        "Desc/sensor node: 0 black and white camera",
+        "Desc/sensor node: 1 color camera",
+        "ERROR RECOVERY COMPLETE",
+    ])
+
+
+def test_like_sensors_share_a_body_of_evidence() -> None:
+    lines = transcript(SCENARIOS / "07_like_sensors.yaml")
+    assert_in_order(lines, [
+        "Sensor: Left Sonar Arc, Right Sonar Arc",
+        "Support: -",                        # total conflict between the two arcs
+        "Conflict: 1.00",
+        "Body of evidence 0: Sensor type is left sonar arc, right sonar arc",
+        "Suspect body of evidence: 0 (left sonar arc)",
+        "Suspect body of evidence: 0 (right sonar arc)",
+        "Left sonar arc malfunction confirmed",
+        "Desc/sensor node: 0 left sonar arc, right sonar arc",
+        "Description/sensor nodes in repaired sensing plan",
+        "Desc/sensor node: 0 right sonar arc",
+    ])
+
+
+def test_a_recovery_that_finds_no_applicable_scheme_fails_and_alerts_the_planner() -> None:
+    data, kb = handled(SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml")
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, ["Light intensity change recovery", "No recovery scheme applicable",
+                            "ERROR RECOVERY FAILED", "PLANNER ALERTED!!!", data["alert"]])
+    assert "ERROR RECOVERY COMPLETE" not in lines
+
+
+def test_no_failure_is_one_sfx_execution_without_exceptions() -> None:
+    lines = transcript(SCENARIOS / "20_data_lights_on.yaml")
+    assert "Welcome to error classification!!!" not in lines
+    assert lines.count("BEGIN SFX EXECUTION") == 1 and lines[-1] == NO_EXCEPTIONS
+    assert_in_order(lines, ["Belief for Cornerness (Ultrasonics) from sensor data "
+                            "(ultrasonics:cornerness):", "BEGIN SFX EXECUTION"])
+
+
+# -- names come from the knowledge base ----------------------------------------------------------------
+
+
+def test_another_knowledge_base_gets_its_own_names_and_the_gating_diagnostic() -> None:
+    lines = transcript(OUTDOOR / "rain.yaml")
+    assert_in_order(lines, [
+        "Body of evidence 0: Sensor type is GPS",      # an acronym keeps its capitals
+        "Body of evidence 1: Sensor type is lidar",
+        "STEP 2: Generation of candidate hypotheses (tests)",
+        "Rain gauge diagnostic",
+        "This diagnostic checks a sensor used actively by the rain challenge",
+        "Check rain",
+        "This test challenges an environmental pre_cond",
+        "Check satellite visibility",
+        "GPS diagnostic",
+        "This is a suspect sensor diagnostic",
+        "Test 2: testing for environmental change",
+        "This is a rain challenge function",
+        "*****VIOLATION: LIDAR MAXIMUM RAIN THRESHOLD*****",
+        "*****VIOLATION: CAMERA MAXIMUM RAIN THRESHOLD*****",
+        "Rain change confirmed",
+        "Rain change recovery",
+        "Name: Trail ahead",
+    ])
+    text = "\n".join(lines).lower()
+    for hallway_word in ("ultrasonic", "intensity", "door", "camcorder"):
+        assert hallway_word not in text
+
+
+def test_a_challenge_blocked_by_its_corroborators_diagnostic_is_not_run() -> None:
+    lines = transcript(OUTDOOR / "gauge_broken.yaml")
+    assert_in_order(lines, [
+        "*****MALFUNCTION: RAIN GAUGE*****",
+        "Test 2: check rain not run (inconclusive): corroborating sensor rain_gauge failed its "
+        "diagnostic, so the rain challenge cannot be trusted",
+        "Test 3: testing for environmental change",
+    ])
+
+
+@pytest.mark.parametrize("label, lowered", [
+    ("Black and White Camera", "black and white camera"),
+    ("Ultrasonics", "ultrasonics"),
+    ("IR Camera", "IR camera"),
+    ("GPS", "GPS"),
+])
+def test_labels_are_lowered_as_the_figures_write_sensor_types(label: str, lowered: str) -> None:
+    assert _lower(label) == lowered
+
+
+def test_belief_entry_is_figure_5as_echo() -> None:
+    assert belief_entry((1.0, 0.0, 0.0)) == "Support: 1.00  Against: 0.00  Don't know: 0.00"
+
+
+def test_render_picks_the_style_and_refuses_an_unknown_one() -> None:
+    data, kb = handled(SCENARIOS / "01_dim_lights.yaml", "paper")
+    assert render(data, kb, "paper") == render_paper(data, kb)
+    assert render(data, kb) == render_text(data, kb)
+    with pytest.raises(ValueError, match="unknown style 'fancy'"):
+        render(data, kb, "fancy")
+
+
+def test_the_transcript_does_not_change_the_data_it_renders() -> None:
+    data, kb = handled(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    before = copy.deepcopy(data)
+    render_paper(data, kb)
+    assert data == before
+
+
+def test_without_a_knowledge_base_the_ids_stand_in_for_the_labels() -> None:
+    data, _ = handled(SCENARIOS / "01_dim_lights.yaml", "paper")
+    lines = render_paper(data).splitlines()
+    assert_in_order(lines, ["Body of evidence 1: Sensor type is bw_camera",
+                            "Bw_camera diagnostic",
+                            "*****VIOLATION: BW_CAMERA LIGHT INTENSITY*****",
+                            "Desc/sensor node: 1 bw_camera"])

@@ -6,6 +6,7 @@ The shell's ``--style`` is tested with the shell (test_shell.py).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 from click.testing import CliRunner, Result
@@ -13,6 +14,7 @@ from click.testing import CliRunner, Result
 from sfxeh.cli import EXIT_INPUT, EXIT_OK, main
 from sfxeh.resources import scenarios_root
 
+README = Path(__file__).resolve().parents[2] / "README.md"
 SCENARIOS = scenarios_root()
 DIM = str(SCENARIOS / "01_dim_lights.yaml")
 
@@ -103,3 +105,17 @@ def test_help_documents_the_style() -> None:
         result = cli(command, "--help")
         assert "--style [sfxeh|paper]" in result.stdout, command
     assert "--json ignores it" in cli("run", "--help").stdout
+
+
+def test_the_readmes_excerpt_is_what_demo_style_paper_prints() -> None:
+    """Every line of the excerpt, in order, is a line of the real output ("..." skips lines)."""
+    text = README.read_text(encoding="utf-8")
+    section = text.split("An excerpt of\n`sfxeh demo --style paper`:", 1)[1]
+    excerpt = section.split("```\n", 2)[1].splitlines()
+    lines = cli("demo", "--style", "paper").stdout.splitlines()
+    at = 0
+    for want in excerpt:
+        if want != "...":
+            assert want in lines[at:], f"README excerpt line {want!r} is not in the output"
+            at = lines.index(want, at) + 1
+    assert len([w for w in excerpt if w != "..."]) > 40

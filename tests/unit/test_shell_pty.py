@@ -129,3 +129,30 @@ def test_history_recalls_a_command_and_save_writes_a_replayable_file(shell: "pex
     shell.close()
     assert shell.exitstatus == 0
     assert "plan: door" in (tmp_path / "session.yaml").read_text()
+
+
+def test_style_paper_at_a_terminal_is_figure_5a_then_the_papers_transcript(tmp_path: Path) -> None:
+    child = spawn(tmp_path, "--style", "paper")
+    try:
+        child.expect_exact(ULTRASONICS)
+        press_enter(child, "1 0 0")
+        child.expect_exact("Support: 1.00  Against: 0.00  Don't know: 0.00")   # Figure 5a's echo
+        child.expect_exact(BW_CAMERA)
+        press_enter(child, "0 1 0")
+        child.expect_exact("Support: 0.00  Against: 1.00  Don't know: 0.00")
+        child.expect_exact(COLOR_CAMERA)
+        press_enter(child, "1 0 0")
+        child.expect_exact("BEGIN SFX EXECUTION")
+        child.expect_exact("Welcome to error classification!!!")
+        child.expect_exact("returnval for light intensity is: 0x2")
+        child.expect_exact("Welcome (bienvenidos) to error recovery!!!")
+        child.expect_exact("******NO EXCEPTIONS*******")
+        child.expect_exact(PROMPT)
+        press_enter(child, "style sfxeh")
+        child.expect_exact("style sfxeh: runs are shown as sfxeh's account")
+        child.expect_exact(PROMPT)
+        press_enter(child, "quit")
+        child.expect(pexpect.EOF)
+    finally:
+        if child.isalive():
+            child.terminate(force=True)

@@ -50,8 +50,10 @@ def render_paper(data: Mapping[str, Any], kb: "KnowledgeBase | None" = None) -> 
     if data.get("scenario"):
         out.say(f"== {data.get('name') or data['scenario']}")
         out.say(f"Method: {data.get('method') or 'sfxeh'}")
-    out.entries(data.get("beliefs") or {}, data["execution"])
-    out.execution(data["execution"], data["percept"])
+    first = data.get("execution")      # absent for a failure detected outside sfxeh's SFX
+    if first is not None:
+        out.entries(data.get("beliefs") or {}, first)
+        out.execution(first, data["percept"])
     rounds = data.get("rounds") or ([data["trace"]] if data.get("trace") else [])
     for rnd in rounds:
         if len(rounds) > 1:

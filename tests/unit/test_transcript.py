@@ -389,6 +389,23 @@ def test_no_failure_is_one_sfx_execution_without_exceptions() -> None:
                             "(ultrasonics:cornerness):", "BEGIN SFX EXECUTION"])
 
 
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_shows_each_test_round_and_execution_once(path: Path) -> None:
+    data, kb = handled(path)
+    lines = render_paper(data, kb).splitlines()
+    rounds = data["rounds"] or ([data["trace"]] if data.get("trace") else [])
+    numbered = [line.split(":", 1)[0] for line in lines if line.startswith("Test ")
+                and (":" in line) and line.split(":", 1)[0].split()[-1].isdigit()]
+    assert numbered == [f"Test {n}" for r in rounds for n in range(1, len(r["tests"]) + 1)]
+    assert lines.count("Welcome to error classification!!!") == len(rounds)
+    assert lines.count("ERROR CLASSIFICATION COMPLETE!!!") == len(rounds)
+    assert lines.count("BEGIN SFX EXECUTION") == 1 + sum(bool(r["resumed"]) for r in rounds)
+    assert (lines[-1] == "******NO EXCEPTIONS*******") == (data["status"] in ("recovered",
+                                                                                "replanned",
+                                                                                "no_failure"))
+    assert ("PLANNER ALERTED!!!" in lines) == (data["status"] == "planner_alerted")
+
+
 # -- names come from the knowledge base ----------------------------------------------------------------
 
 

@@ -349,8 +349,10 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
 @click.option("--plan", "plan_id", metavar="ID", help="Start from this plan of the strategy.")
 @click.option("--scenario", type=click.Path(dir_okay=False),
               help="Start from this scenario's knowledge base, plan, world and beliefs.")
+@_method_option
 @_style_option("  The style command switches it in the shell.")
-def shell(knowledge: str | None, plan_id: str | None, scenario: str | None, style: str) -> None:
+def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
+          method: str | None, style: str) -> None:
     """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
 
     Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
@@ -373,7 +375,7 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None, styl
 
     try:
         session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario,
-                               style=style)
+                               method=method, style=style)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))

@@ -284,6 +284,9 @@ class _Transcript:
                 self.hypothesis(test, rnd["suspects"])
             if not listed:
                 self.say("No candidate hypotheses: every test was run before")
+            if step1 == len(suspect_rounds):
+                for reused in rnd.get("reused") or []:
+                    self.say(self.reused(reused))
             self.say("STEP 3: Execution of tests")
             for test in listed:
                 number += 1
@@ -329,15 +332,18 @@ class _Transcript:
                 value = evidence[key]
                 self.say(f"{key} {_flat(value)}" if isinstance(value, Mapping)
                          else f"{key}: {_flat(value)}")
+        found = test.get("found") or []
         if test["kind"] == "environment":
-            for sensor in test["implicated"]:
+            for sensor in [*test["implicated"], *found]:
                 self.say(f"*****VIOLATION: {self.label(sensor).upper()} "
-                         f"{self.bound(target, sensor)}*****")
+                         f"{self.bound(target, sensor)}"
+                         f"{' (NOT A SUSPECT)' if sensor in found else ''}*****")
         elif outcome == "confirmed":
-            self.say(f"*****MALFUNCTION: {self.label(target).upper()}*****")
+            self.say(f"*****MALFUNCTION: {self.label(target).upper()}"
+                     f"{' (NOT A SUSPECT)' if target in found else ''}*****")
         for sensor in test["inconclusive"]:
             self.say(f"*****INCONCLUSIVE: {self.label(sensor).upper()}*****")
-        if outcome not in ("confirmed", "denied") or test["kind"] == "diagnostic":
+        if outcome not in ("confirmed", "denied") or test["kind"] == "diagnostic" or found:
             self.say(test["reason"])
         if isinstance(bitmask, int) and not isinstance(bitmask, bool):
             self.say(f"returnval for {_words(target)} is: {bitmask:#x}")
@@ -354,17 +360,33 @@ class _Transcript:
                 return words
         return reason.removeprefix("not run: ")
 
+    def reused(self, text: str) -> str:
+        """A test not run again ("challenge:light_intensity not run again: ..."), named as in
+        STEP 2."""
+        name, _, rest = text.partition(" ")
+        kind = {"challenge": "environment", "diagnostic": "diagnostic"}.get(name.partition(":")[0])
+        if kind is None or not name.partition(":")[2]:
+            return text
+        return f"{self.test_name({'kind': kind, 'name': name})} {rest}"
+
     def confirmed(self, rnd: Mapping[str, Any]) -> None:
         self.say("******CONFIRMED TEST LIST******")
-        confirmed = [t for t in rnd["tests"] if t["outcome"] == "confirmed"]
+        confirmed = [t for t in rnd["tests"] if t["outcome"] == "confirmed"
+                     and (t["implicated"] or not t.get("found"))]
         for test in confirmed:
             self.say(f"{self.cause_words(test)} confirmed")
         if not confirmed:
             self.say("No test confirmed")
+        for finding in rnd.get("findings") or []:
+            where = (f" on {_lower(self.label(finding['sensor']))}" if finding.get("precondition")
+                     else "")
+            self.say(f"{self.cause_words({**finding, 'sensors': [finding['sensor']]})} found"
+                     f"{where}, not a suspect: a finding for the planner")
         if rnd.get("deadline_reached"):
             self.say("Handling deadline reached: testing stopped")
+        explained = any(c["type"] != "errant_expectation" for c in rnd["causes"])
         self.say(f"Testing {'incomplete' if rnd.get('deadline_reached') else 'complete'}/"
-                 f"{'successful' if confirmed else 'unsuccessful'}")
+                 f"{'successful' if confirmed or explained else 'unsuccessful'}")
         if any(c["type"] == "errant_expectation" for c in rnd["causes"]):
             self.say("Cause not identified: errant expectation assumed")
 

@@ -379,6 +379,18 @@ def test_piped_style_paper_reads_as_figures_5_and_6() -> None:
     assert result.stderr == ""
 
 
+def test_piped_style_paper_with_the_papers_method_is_the_demonstrations_flow() -> None:
+    result = shell_cli("1 0 0\n0 1 0\n1 0 0\nquit\n", "--method", "paper", "--style", "paper")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    start = lines.index("STEP 3: Execution of tests")
+    assert lines[start + 8:start + 11] == [
+        "Test 2: ultrasonics diagnostic not run: testing complete",
+        "Test 3: black and white camera diagnostic not run: testing complete",
+        "Test 4: color camera diagnostic not run: testing complete",
+    ]
+
+
 def test_at_a_terminal_style_paper_keeps_the_papers_prompts_and_echoes_each_belief() -> None:
     _, console, status = drive([*FIGURE_5, "quit"], Session.open(style="paper"), interactive=True)
     assert status == 0

@@ -436,13 +436,60 @@ def test_another_knowledge_base_gets_its_own_names_and_the_gating_diagnostic() -
 
 
 def test_a_challenge_blocked_by_its_corroborators_diagnostic_is_not_run() -> None:
-    lines = transcript(OUTDOOR / "gauge_broken.yaml")
+    data, kb = handled(OUTDOOR / "gauge_broken.yaml")
+    lines = render_paper(data, kb).splitlines()
+    blocked = next(t for t in data["trace"]["tests"] if t["name"] == "challenge:rain")
     assert_in_order(lines, [
-        "*****MALFUNCTION: RAIN GAUGE*****",
-        "Test 2: check rain not run (inconclusive): corroborating sensor rain_gauge failed its "
-        "diagnostic, so the rain challenge cannot be trusted",
+        "This diagnostic checks a sensor used actively by the rain challenge",
+        "*****MALFUNCTION: RAIN GAUGE (NOT A SUSPECT)*****",
+        f"Test 2: check rain not run (inconclusive): {blocked['reason']}",
         "Test 3: testing for environmental change",
+        "******CONFIRMED TEST LIST******",
+        "Lidar malfunction confirmed",
+        "Rain gauge malfunction found, not a suspect: a finding for the planner",
+        "Testing complete/successful",
+        "Lidar malfunction recovery",
     ])
+    assert "Rain gauge malfunction confirmed" not in lines
+    assert "Rain gauge malfunction recovery" not in lines
+
+
+def test_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding() -> None:
+    data, kb = handled(SCENARIOS / "04_missing_data.yaml")
+    challenge = data["trace"]["tests"][0]     # as if the b&w image had been dark as well
+    challenge.update(outcome="denied", found=["bw_camera"], evidence={"bitmask": 1},
+                     reason="no suspect violates light_intensity: bw_camera is not a suspect")
+    data["trace"]["findings"] = [{"test": "challenge:light_intensity",
+                                  "type": "environmental_change", "sensor": "bw_camera",
+                                  "precondition": "light_intensity", "reason": "dark"}]
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, [
+        "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD "
+        "(NOT A SUSPECT)*****",
+        "no suspect violates light_intensity: bw_camera is not a suspect",
+        "returnval for light intensity is: 0x1",
+        "Light intensity change denied",
+        "******CONFIRMED TEST LIST******",
+        "Color camera malfunction confirmed",
+        "Light intensity change found on black and white camera, not a suspect: a finding for "
+        "the planner",
+    ])
+
+
+def test_tests_not_run_again_are_named_after_step_2() -> None:
+    lines = transcript(SCENARIOS / "10_nothing_found_widens_suspects.yaml")
+    second = lines.index("No hypothesis confirmed: return to STEP 1 with more suspects")
+    assert_in_order(lines[second:], [
+        "STEP 2: Generation of candidate hypotheses (tests)",
+        "Check light intensity not run again: it was listed before the return to step 1 (denied)",
+        "Color camera diagnostic not run again: it was listed before the return to step 1 "
+        "(denied)",
+        "STEP 3: Execution of tests",
+    ])
+    rounds = transcript(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    assert_in_order(rounds, ["EXCEPTION HANDLING ROUND 2 OF 2", "Ultrasonics diagnostic",
+                             "Check light intensity not run again: it ran in an earlier handling "
+                             "round (confirmed)", "STEP 3: Execution of tests"])
 
 
 @pytest.mark.parametrize("label, lowered", [

@@ -35,6 +35,8 @@ NO_EXCEPTIONS = "******NO EXCEPTIONS*******"
 
 _FAILURE_WORDS = {"missing_data": "MISSING DATA", "high_uncertainty": "HIGH UNCERTAINTY",
                   "high_conflict": "HIGH CONFLICT"}
+#: How recovery's steps for a cause begin ("environmental_change:light_intensity: prune ...").
+_CAUSE_STEPS = ("environmental_change:", "sensor_malfunction:", "errant_expectation:")
 _BOUND_WORDS = {"min": "MINIMUM", "max": "MAXIMUM"}
 #: Why a listed test was not run, in the figures' words (the engine's reason otherwise).
 _NOT_RUN = (("testing stops at a confirmed environmental change", "testing complete"),
@@ -407,13 +409,16 @@ class _Transcript:
             self.say("No recovery scheme applicable")
             self.say("ERROR RECOVERY FAILED")
             return
+        # What recovery did besides applying the causes' schemes (a backup's diagnostic, ...).
+        for step in rec.get("steps") or []:
+            if not step.startswith(_CAUSE_STEPS):
+                self.say(_sentence(step))
         if rec["added"] and action == "replace":
             self.say(f"Replacing {self.sensors_lower(rec['removed'])} with backup "
                      f"{self.sensors_lower(rec['added'])}")
         after = rec["plan_after"]
         if action == "new_plan":
-            self.say(f"Sensor removal would leave no description/sensor node: new sensing plan "
-                     f"{after['id']} selected")
+            self.say(f"New sensing plan {after['id']} selected from the sensing strategy")
             self.say("Description/sensor nodes in new sensing plan")
         else:
             self.say("Description/sensor nodes in repaired sensing plan")

@@ -339,6 +339,8 @@ def test_replace_and_new_plan_say_what_recovery_did() -> None:
     replaced = transcript(SCENARIOS / "11_replace_bw_with_ir.yaml")
     assert_in_order(replaced, [
         "Light intensity change recovery",
+        "Diagnostic of backup ir_camera: denied (ir_camera works: mean 129.1, std 73.2, 0.2% "
+        "saturated)",
         "Replacing black and white camera with backup infrared camera",
         "Description/sensor nodes in repaired sensing plan",
         "Desc/sensor node: 1 infrared camera",
@@ -348,13 +350,21 @@ def test_replace_and_new_plan_say_what_recovery_did() -> None:
     replanned = transcript(SCENARIOS / "08_new_plan.yaml")
     assert_in_order(replanned, [
         "Ultrasonics malfunction recovery",
-        "Sensor removal would leave no description/sensor node: new sensing plan door_vision "
-        "selected",
+        "New sensing plan door_vision selected from the sensing strategy",
         "Description/sensor nodes in new sensing plan",
         "Desc/sensor node: 0 black and white camera",
         "Desc/sensor node: 1 color camera",
         "ERROR RECOVERY COMPLETE",
     ])
+
+
+def test_a_backup_that_fails_its_diagnostic_is_said_before_the_prune() -> None:
+    lines = transcript(SCENARIOS / "12_backup_fails_its_diagnostic.yaml")
+    recovery = block(lines, "Welcome (bienvenidos) to error recovery!!!", "ERROR RECOVERY COMPLETE")
+    assert [line for line in recovery if "backup" in line.lower()] == [
+        "Diagnostic of backup ir_camera: confirmed (ir_camera: constant frame (std 0.00 < 2, "
+        "mean 0.0))"]
+    assert "Desc/sensor node: 1 color camera" in recovery
 
 
 def test_like_sensors_share_a_body_of_evidence() -> None:

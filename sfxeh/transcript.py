@@ -20,7 +20,9 @@ first as in Figure 5b, and its ``bitmask`` as the return value in hex.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .knowledge import KnowledgeBase
@@ -83,6 +85,7 @@ def _value(value: float | None) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
+@lru_cache(maxsize=1024)
 def _lower(label: str) -> str:
     """A label in the figures' lower case ("Black and White Camera" -> "black and white
     camera"); a word with several capitals is an acronym and keeps them ("IR Camera" -> "IR

@@ -47,6 +47,16 @@ def test_batch_runs_every_scenario_one_json_line_each() -> None:
     assert [d["scenario"] for d in lines] == [str(p) for p in SHIPPED]
 
 
+def test_batch_in_the_papers_style_checks_every_scenario_with_one_transcript_each() -> None:
+    result = CliRunner().invoke(main, ["run", "--style", "paper", "--check",
+                                       str(REPO / "scenarios")])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.count("Check: the result matches expect:") == len(SHIPPED)
+    titles = [line for line in result.stdout.splitlines() if line.startswith("== ")]
+    assert len(titles) == len(SHIPPED)
+    assert result.stdout.count("BEGIN SFX EXECUTION") >= len(SHIPPED)
+
+
 def test_dim_lights_reproduces_figures_5_and_6() -> None:
     result = CliRunner().invoke(main, ["run", "--json", str(REPO / "scenarios" / "01_dim_lights.yaml")])
     data = json.loads(result.stdout)

@@ -46,7 +46,12 @@ def execution_json(execution: Execution) -> dict[str, Any]:
         "bodies": [
             {"description": b.description, "sensors": list(b.sensors),
              "belief": list(map(_num, b.belief.as_tuple())) if b.belief else None,
-             "conflict": _num(b.conflict), "status": b.status}
+             "status": b.status, "conflict": _num(b.conflict),
+             # Each like sensor's own reading, checked before they are combined.
+             "like_sensors": [
+                 {"sensor": s, "belief": list(map(_num, b.belief_of(s).as_tuple())),
+                  "status": b.status_of(s)}
+                 for s in b.sensors] if b.sensor_beliefs else []}
             for b in execution.bodies
         ],
         "failure": failure_json(execution.failure),
@@ -88,6 +93,9 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             "plan_before": _plan_json(r.plan_before),
             "plan_after": _plan_json(r.plan_after) if r.plan_after else None,
             "reason": r.reason, "steps": list(r.steps),
+            # The plans the sensing strategy passed over before the one it selected, and why.
+            "refused": [{"plan": pid, "why": why}
+                        for pid, why in (r.selection.refused if r.selection else ())],
             "candidates": [c.as_dict() for c in r.candidates],
         },
         "ehks": rnd.ehks.as_dict(),
@@ -203,8 +211,14 @@ def _execution_text(lines: list[str], execution: dict[str, Any], kb: "KnowledgeB
     lines.append(f"  plan {execution['plan']}")
     for body in execution["bodies"]:
         description = kb.description_label(body["description"]) if kb else body["description"]
+        within = (f" (conflict among like sensors {body['conflict']:.2f})"
+                  if body["status"] == "high_conflict" and body["belief"] is not None else "")
         lines.append(f"  {description} ({_labels(kb, body['sensors'])}): "
-                     f"{_belief_line(body['belief'])}  [{body['status'].upper()}]")
+                     f"{_belief_line(body['belief'])}{within}  [{body['status'].upper()}]")
+        for own in body.get("like_sensors") or ():
+            if own["belief"] != body["belief"] or own["status"] != body["status"]:
+                lines.append(f"    {_labels(kb, [own['sensor']])}: {_belief_line(own['belief'])}"
+                             f"  [{own['status'].upper()}]")
     failure = execution["failure"]
     if failure is None:
         lines.append(f"  {percept}: {_fused_line(execution['fused'])}  [NO FAILURE]")
@@ -284,6 +298,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
                 lines.append(f"   {mark} {schemes} - {belief}; {_why_alone(cand)}")
         for step in rec["steps"]:
             lines.append(f"  - {step}")
+        for refused in rec.get("refused") or ():
+            lines.append(f"    plan {refused['plan']} refused: {refused['why']}")
         after = rec["plan_after"]
         if after:
             lines.append(f"  plan after:  {after['id']}: "

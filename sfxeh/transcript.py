@@ -110,7 +110,7 @@ def _flat(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:g}" if abs(value) >= 1e5 else f"{value:.6f}".rstrip("0").rstrip(".")
     if isinstance(value, (list, tuple)):
-        return ", ".join(_flat(v) for v in value)
+        return ", ".join(_flat(v) for v in value) if value else "none"
     if isinstance(value, Mapping):
         return " ".join(f"{k}: {_flat(v)}" for k, v in value.items())
     return str(value)
@@ -217,14 +217,13 @@ class _Transcript:
             self.say("Type: description")
             self.say(f"Description: {self.description(body['description'])}")
             self.say(f"Sensor: {', '.join(self.label(s) for s in body['sensors'])}")
+            for like in body.get("like_sensors") or []:   # each checked before they combine
+                self.say(f"Like sensor: {self.label(like['sensor'])}")
+                self.belief("Belief:", like["belief"], None, conflict_line=False)
+                self.say(f"Failure Status: {_ps_status(like['status'], False)}")
             self.belief("Belief:", body["belief"], body.get("conflict"))
-            if body["status"] != "ok":
-                status = _FAILURE_WORDS.get(body["status"], body["status"].upper())
-            elif in_conflict.intersection(body["sensors"]):
-                status = _FAILURE_WORDS["high_conflict"]          # as in Figure 5a
-            else:
-                status = "NO_PS_FAILURE"
-            self.say(f"Failure Status: {status}")
+            self.say("Failure Status: " + _ps_status(
+                body["status"], bool(in_conflict.intersection(body["sensors"]))))
         kinds = ", ".join(_FAILURE_WORDS.get(e["kind"], e["kind"].upper())
                           for e in (failure or {}).get("errors", []))
         if failure is not None and failure["step"] != "fusion":
@@ -252,7 +251,7 @@ class _Transcript:
             self.say(f"******EXCEPTION: {kinds}*******")
 
     def belief(self, title: str, values: list[float | None] | None,
-               conflict: float | None) -> None:
+               conflict: float | None, conflict_line: bool = True) -> None:
         self.say(title)
         if values is None:       # total conflict among a body's like sensors
             values = [None, None, None]
@@ -261,7 +260,8 @@ class _Transcript:
         self.say(f"Support: {s}")
         self.say(f"Against: {a}")
         self.say(f"Don't Know: {d}")
-        self.say(f"Conflict: {_value(conflict if conflict is not None else 0.0)}")
+        if conflict_line:
+            self.say(f"Conflict: {_value(conflict if conflict is not None else 0.0)}")
 
     # -- Figure 5b: error classification --------------------------------------------------------------
 
@@ -376,8 +376,13 @@ class _Transcript:
 
     def confirmed(self, rnd: Mapping[str, Any]) -> None:
         self.say("******CONFIRMED TEST LIST******")
-        confirmed = [t for t in rnd["tests"] if t["outcome"] == "confirmed"
-                     and (t["implicated"] or not t.get("found"))]
+        # By the round's list of confirmed tests, which holds a finding that became a cause after
+        # a return to step 1 (its test's outcome stays denied) but not a confirmed test whose
+        # only finding is on a sensor that never became a suspect.
+        names = rnd.get("confirmed")
+        confirmed = [t for t in rnd["tests"]
+                     if (t["name"] in names if names is not None else t["outcome"] == "confirmed")
+                     and (t["implicated"] or not t.get("found") or t["outcome"] != "confirmed")]
         for test in confirmed:
             self.say(f"{self.cause_words(test)} confirmed")
         if not confirmed:
@@ -431,6 +436,14 @@ class _Transcript:
     def nodes(self, plan: Mapping[str, Any] | None) -> None:
         for i, body in enumerate((plan or {}).get("bodies", [])):
             self.say(f"Desc/sensor node: {i} {self.sensors_lower(body['sensors'])}")
+
+
+def _ps_status(status: str, in_conflict: bool) -> str:
+    """A body's (or like sensor's) pre-processing status; one in a fusion step's high conflict
+    shows the conflict, as Figure 5a does."""
+    if status != "ok":
+        return _FAILURE_WORDS.get(status, status.upper())
+    return _FAILURE_WORDS["high_conflict"] if in_conflict else "NO_PS_FAILURE"
 
 
 def _article(words: str) -> str:

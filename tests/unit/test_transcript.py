@@ -486,16 +486,49 @@ def test_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding() -> None:
     ])
 
 
-def test_tests_not_run_again_are_named_after_step_2() -> None:
-    lines = transcript(SCENARIOS / "10_nothing_found_widens_suspects.yaml")
+def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -> None:
+    data, kb = handled(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
+    lines = render_paper(data, kb).splitlines()
+    (reused,) = data["trace"]["reused"]
+    assert reused.startswith("challenge:light_intensity ")
     second = lines.index("No hypothesis confirmed: return to STEP 1 with more suspects")
-    assert_in_order(lines[second:], [
+    assert_in_order(lines, [
+        "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD "
+        "(NOT A SUSPECT)*****",
+        "Light intensity change denied",
+        "No hypothesis confirmed: return to STEP 1 with more suspects",
         "STEP 2: Generation of candidate hypotheses (tests)",
-        "Check light intensity not run again: it was listed before the return to step 1 (denied)",
-        "Color camera diagnostic not run again: it was listed before the return to step 1 "
-        "(denied)",
+        "Check light intensity " + reused.partition(" ")[2],
         "STEP 3: Execution of tests",
+        "Test 4: black and white camera diagnostic not run: explained by a confirmed "
+        "environmental change",
+        "******CONFIRMED TEST LIST******",
+        "Light intensity change confirmed",
+        "Testing complete/successful",
+        "Light intensity change recovery",
     ])
+    assert "No test confirmed" not in lines[second:]
+
+
+def test_like_sensors_are_each_checked_before_they_combine() -> None:
+    lines = transcript(SCENARIOS / "24_dead_sonar_arc.yaml")
+    first = lines[:lines.index("Welcome to error classification!!!")]
+    assert_in_order(first, [
+        "Sensor: Left Sonar Arc, Right Sonar Arc",
+        "Like sensor: Left Sonar Arc", "Belief:", "Support: 0.00", "Against: 0.00",
+        "Don't Know: 1.00", "Failure Status: MISSING DATA",
+        "Like sensor: Right Sonar Arc", "Belief:", "Support: 0.90",
+        "Failure Status: NO_PS_FAILURE",
+        "Belief:", "Support: 0.90",                        # the set combined
+        "Failure Status: MISSING DATA",                    # is the body's failure
+        "Pre-processing step returned FAILURE",
+    ])
+    assert_in_order(lines, ["Suspect body of evidence: 0 (left sonar arc)",
+                            "Left sonar arc malfunction confirmed",
+                            "Desc/sensor node: 0 right sonar arc"])
+
+
+def test_tests_not_run_again_are_named_after_step_2() -> None:
     rounds = transcript(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
     assert_in_order(rounds, ["EXCEPTION HANDLING ROUND 2 OF 2", "Ultrasonics diagnostic",
                              "Check light intensity not run again: it ran in an earlier handling "

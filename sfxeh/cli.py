@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any, Iterable
@@ -16,7 +17,8 @@ from typing import Any, Iterable
 import click
 
 from . import __version__
-from .errors import InputError, KnowledgeError, Problem, ScenarioError, SfxehError
+from .errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
+from .files import is_directory
 from .resources import scenarios_root
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
@@ -30,6 +32,37 @@ def exit_code_for(error: BaseException) -> int:
     return EXIT_MISMATCH
 
 
+#: Characters of a message that quote an input, at most (the rest is cut, with the count).
+MESSAGE_LIMIT = 1000
+
+
+def _printable(text: object, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` safe for a terminal: at most ``limit`` characters, and control, format (bidi)
+    and lone-surrogate characters (which a hostile file can put into a value we quote, or a file
+    name we print) escaped as ``\\xNN`` / ``\\uNNNN``, so no input can move the cursor,
+    recolour or reorder the text, or make printing fail."""
+    text = str(text)
+    if len(text) > limit:
+        text = f"{text[:limit]}...[{len(text):,} characters]"
+    if text.isprintable():
+        return text
+    out = []
+    for char in text:
+        if char.isprintable() or char == " ":
+            out.append(char)
+        else:
+            code = ord(char)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000
+                       else f"\\U{code:08x}")
+    return "".join(out)
+
+
+def _account(text: str, limit: int = 20 * MESSAGE_LIMIT) -> str:
+    """Text made of input (an account quotes scenario names and what sensor modules said, a plan
+    a knowledge base's ids and labels), line by line printable."""
+    return "\n".join(_printable(line, limit) for line in text.split("\n"))
+
+
 def _problems_of(error: SfxehError) -> list[Problem]:
     if isinstance(error, (KnowledgeError, ScenarioError)):
         return [p for p in error.problems if p.severity == "error"]
@@ -40,9 +73,39 @@ def _report_error(error: SfxehError) -> None:
     problems = _problems_of(error)
     if problems:
         for problem in problems:
-            click.echo(f"error: {problem.location()}: {problem.message}", err=True)
+            click.echo(_printable(f"error: {problem.location()}: {problem.message}"), err=True)
     else:
-        click.echo(f"error: {error}", err=True)
+        click.echo(_printable(f"error: {error}"), err=True)
+
+
+def _json_text(data: Any, indent: int | None = None) -> str:
+    """The one way JSON leaves sfxeh: strict (no NaN or Infinity, which strict parsers refuse).
+
+    Non-finite numbers (from sensor modules' evidence and features or knowledge-base values)
+    become null, each with a note in ``notes`` (on stderr when the output is not an object).
+    """
+    from .report import finite
+
+    clean, notes = finite(data)
+    if notes and isinstance(clean, dict):
+        clean["notes"] = list(clean.get("notes") or []) + notes
+    else:
+        for note in notes:
+            click.echo(_printable(f"note: {note}"), err=True)
+    return json.dumps(clean, allow_nan=False, indent=indent)
+
+
+def _survive_any_string() -> None:
+    """Text output never fails on a string the terminal's encoding cannot carry: a lone
+    surrogate from a scenario's ``"\\ud800"``, a file name that is not UTF-8 (Python decodes it
+    with surrogates) print as ``\\ud800`` escapes, as in the JSON output, not a traceback."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # pragma: no cover - a closed or foreign stream
+                pass
 
 
 def _configure_logging(verbose: int) -> None:
@@ -57,7 +120,12 @@ def _configure_logging(verbose: int) -> None:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", prog_name="sfxeh")
 @click.option("-v", "--verbose", count=True, help="More log output on stderr (-vv for debug).")
-def main(verbose: int) -> None:
+@click.option("--isolation", type=click.Choice(["thread", "process"]), envvar="SFXEH_ISOLATION",
+              help="Where sensor-module functions run: on a thread of this process (default; "
+                   "the fastest), or in a worker process that is killed when a test overruns "
+                   "its budget, so no module can hang, crash or write into the handler "
+                   "(environment: SFXEH_ISOLATION).")
+def main(verbose: int, isolation: str | None) -> None:
     """SFX-EH: exception handling for sensor fusion (Chavez & Murphy).
 
     \b
@@ -67,14 +135,18 @@ def main(verbose: int) -> None:
       sfxeh run --json --check s.yaml    JSON result, checked against expect:
       sfxeh check knowledge/hallway_door validate a knowledge base
     """
+    _survive_any_string()
     _configure_logging(verbose)
+    from .sensormodule import set_isolation
+
+    set_isolation(isolation)
 
 
 def _scenario_files(paths: Iterable[str]) -> list[Path]:
     files: list[Path] = []
     for raw in paths:
         path = Path(raw)
-        if path.is_dir():
+        if is_directory(path):
             found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
             files.extend(found)
         else:
@@ -89,9 +161,17 @@ _method_option = click.option(
          "extensions.  Overrides the scenario's and the knowledge base's method.")
 
 
+def _style_option(more: str = "  --json ignores it.") -> Any:
+    return click.option(
+        "--style", type=click.Choice(["sfxeh", "paper"]), default="sfxeh", show_default=True,
+        help="sfxeh: the account in the paper's order; paper: the transcript of the paper's "
+             "simulator (the words and layout of Figures 5-6)." + more)
+
+
 def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
     from .handler import ExceptionHandler
+    from .report import beliefs_json
     from .scenario import load_scenario
 
     try:
@@ -106,7 +186,7 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
     result = scenario.run(handler)
     data = result.to_json(str(path))
     data["name"] = scenario.name
-    data["beliefs"] = scenario.beliefs_json()
+    data["beliefs"] = beliefs_json(scenario.beliefs_json())
     return data, scenario, None
 
 
@@ -117,20 +197,27 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
 @click.option("--learn", is_flag=True,
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
-@click.option("--library", type=click.Path(dir_okay=False),
-              help="Case library file for --learn (default: the user's data directory).")
+@click.option("--library", type=click.Path(),
+              help="Case library file for --learn (default: the user's data directory); "
+                   "see `sfxeh cases --help`.")
 @_method_option
+@_style_option()
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
-        library: str | None, method: str | None) -> None:
+        library: str | None, method: str | None, style: str) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
+
+    A scenario runs code: the sensor modules (sensors/*.py) of the knowledge base it names, with
+    your rights.  Run scenarios and knowledge bases only from sources you trust (README,
+    "Security").
 
     \b
     Examples:
       sfxeh run scenarios/01_dim_lights.yaml
       sfxeh run --check scenarios/
       sfxeh run --json scenarios/ | jq .status
+      sfxeh run --style paper scenarios/04_missing_data.yaml
     """
-    from .report import render_text
+    from .report import render
     from .scenario import compare
 
     if learn and method == "paper":
@@ -139,21 +226,24 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         sys.exit(EXIT_INPUT)
     files = _scenario_files(paths)
     if not files:
-        click.echo("error: no scenario files found in " + ", ".join(paths), err=True)
+        click.echo(_printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
     handlers: dict[Any, Any] = {}
     cases = None
     if learn or library:
         try:
             cases = _open_library(library)
+        except PathError as error:  # a mistyped path: nothing runs, nothing is created
+            _report_error(error)
+            sys.exit(EXIT_INPUT)
         except SfxehError as error:
-            click.echo(f"warning: {error}; running without memory", err=True)
+            click.echo(_printable(f"warning: {error}; running without memory"), err=True)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []
     batch = len(files) > 1
     for number, path in enumerate(files, 1):
         if batch and not as_json:
-            click.echo(f"[{number}/{len(files)}] {path}", err=True)
+            click.echo(_printable(f"[{number}/{len(files)}] {path}"), err=True)
         data, scenario, error = _run_one(path, handlers, cases, method)
         if error is not None:
             _report_error(error)
@@ -171,13 +261,13 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                 verdict = "ok" if not diffs else "MISMATCH"
                 if diffs:
                     worst = max(worst, EXIT_MISMATCH)
-                    click.echo(f"mismatch: {path}:", err=True)
+                    click.echo(_printable(f"mismatch: {path}:"), err=True)
                     for diff in diffs:
-                        click.echo(f"  - {diff}", err=True)
+                        click.echo(_printable(f"  - {diff}"), err=True)
         if as_json:
-            click.echo(json.dumps(data, sort_keys=False))
+            click.echo(_json_text(data))
         else:
-            click.echo(render_text(data, scenario.kb))
+            click.echo(_account(render(data, scenario.kb, style)))
             if verdict == "ok":
                 click.echo("Check: the result matches expect:")
             click.echo("")
@@ -186,7 +276,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         width = max(len(p) for p, _, _ in summary)
         click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
         for path_text, status, verdict in summary:
-            click.echo(f"{path_text.ljust(width)}  {status:16} {verdict}")
+            click.echo(_printable(f"{path_text.ljust(width)}  {status:16} {verdict}"))
     sys.exit(worst)
 
 
@@ -196,7 +286,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
               show_default=True,
               help="paper: the paper's SFX-EH exactly, followed by a few lines on what sfxeh's "
                    "method does differently; sfxeh: sfxeh's method, whole.")
-def demo(as_json: bool, method: str) -> None:
+@_style_option()
+def demo(as_json: bool, method: str, style: str) -> None:
     """The paper's demonstration (section 4.2, Figures 5-6) on the shipped hallway_door base.
 
     The beliefs of Figure 5a: high conflict between the b&w camera and the other two sensors in
@@ -209,9 +300,10 @@ def demo(as_json: bool, method: str) -> None:
     Examples:
       sfxeh demo                   the paper's method, then what sfxeh does differently
       sfxeh demo --method sfxeh    sfxeh's own method, whole
+      sfxeh demo --style paper     as the paper's simulator printed it (Figures 5-6)
       sfxeh demo --json            the JSON result (the same keys as sfxeh run --json)
     """
-    from .report import render_differences, render_text
+    from .report import render, render_differences
 
     path = scenarios_root() / DEMO_SCENARIO
     data, scenario, error = _run_one(path, {}, method=method)
@@ -220,14 +312,14 @@ def demo(as_json: bool, method: str) -> None:
         sys.exit(exit_code_for(error))
     assert data is not None
     if as_json:
-        click.echo(json.dumps(data))
+        click.echo(_json_text(data))
         return
-    click.echo(render_text(data, scenario.kb))
+    click.echo(_account(render(data, scenario.kb, style)))
     if method == "paper":
         other, _, error = _run_one(path, {}, method="sfxeh")
         if error is None and other is not None:
             click.echo("")
-            click.echo(render_differences(data, other))
+            click.echo(_account(render_differences(data, other)))
 
 
 @main.command()
@@ -235,9 +327,12 @@ def demo(as_json: bool, method: str) -> None:
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object: knowledge, valid, errors, warnings, problems.")
 def check(knowledge: str, as_json: bool) -> None:
-    """Validate a knowledge base without running anything.
+    """Validate a knowledge base without calling any sensor-module function.
 
-    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Every problem is
+    KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Its sensor modules
+    (sensors/*.py) are imported, which runs their top-level code, to check that each
+    module:function reference names a function taking one argument: read a sensors/ folder you
+    did not write before checking it (README, "Security").  Every problem is
     reported, not only the first, each as "error: FILE:LINE: message" or
     "warning: FILE:LINE: message", then a one-line summary, all on stdout.
     Exit 2 on any error; warnings alone exit 0.
@@ -256,7 +351,7 @@ def check(knowledge: str, as_json: bool) -> None:
 
     path = resolve_knowledge_path(knowledge)
     kb, problems = check_knowledge(path)
-    if not path.is_dir():  # say what else KNOWLEDGE could have been
+    if not is_directory(path):  # say what else KNOWLEDGE could have been
         shipped = knowledge_root()
         names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
         hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"
@@ -265,21 +360,23 @@ def check(knowledge: str, as_json: bool) -> None:
     warnings = len(problems) - errors
     valid = kb is not None and errors == 0
     if as_json:
-        click.echo(json.dumps({
+        click.echo(_json_text({
             "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
-                          "message": p.message} for p in problems],
+                          "message": _printable(p.message)} for p in problems],
         }))
     else:
         for problem in problems:
-            click.echo(f"{problem.severity}: {problem.location()}: {problem.message}")
+            click.echo(_printable(f"{problem.severity}: {problem.location()}: {problem.message}"))
         if valid and kb is not None:
-            click.echo(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
-                       f"{count(len(kb.preconditions), 'pre-condition')}, "
-                       f"{count(len(kb.strategy.entries), 'plan')}, "
-                       f"{count(len(kb.cases), 'recovery case')}; {count(warnings, 'warning')}")
+            click.echo(_printable(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
+                                  f"{count(len(kb.preconditions), 'pre-condition')}, "
+                                  f"{count(len(kb.strategy.entries), 'plan')}, "
+                                  f"{count(len(kb.cases), 'recovery case')}; "
+                                  f"{count(warnings, 'warning')}"))
         else:
-            click.echo(f"{path}: invalid: {count(errors, 'error')}, {count(warnings, 'warning')}")
+            click.echo(_printable(f"{path}: invalid: {count(errors, 'error')}, "
+                                  f"{count(warnings, 'warning')}"))
     sys.exit(EXIT_OK if valid else EXIT_INPUT)
 
 
@@ -289,7 +386,9 @@ def check(knowledge: str, as_json: bool) -> None:
 @click.option("--format", "fmt", type=click.Choice(["text", "dot", "svg", "png"]), default="text",
               show_default=True, help="Text tree, Graphviz DOT, or a drawing (SVG, PNG).")
 @click.option("-o", "--output", type=click.Path(), metavar="FILE",
-              help="Write to FILE instead of stdout (required for png).")
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.  png needs FILE, or - with stdout redirected.")
 @click.option("--scenario", type=click.Path(), metavar="FILE",
               help="Run the scenario and show its plan before and after repair.")
 def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | None,
@@ -302,6 +401,9 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
     --scenario the plan before handling stands beside the plan after it: pruned bodies of
     evidence red and crossed out, added ones green.
 
+    The knowledge base's sensor modules are imported (their top-level code runs); with
+    --scenario the scenario is handled, so its sensor-module functions run too.
+
     \b
     Examples:
       sfxeh plan hallway_door                      the strategy as text trees
@@ -311,23 +413,20 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
       sfxeh plan hallway_door --scenario scenarios/01_dim_lights.yaml
       sfxeh plan hallway_door --scenario scenarios/08_new_plan.yaml --format png -o repair.png
     """
-    from .picture import open_knowledge, render, scenario_picture, strategy_picture, write_output
+    from .picture import open_knowledge, render, scenario_picture, strategy_picture
 
     try:
-        if fmt == "png" and output is None:
-            raise InputError("--format png writes a binary image: give --output FILE")
+        if fmt == "png" and (output is None or output == "-" and sys.stdout.isatty()):
+            raise InputError("--format png writes a binary image: give --output FILE (or "
+                             "--output - with stdout redirected to a file or a pipe)")
         if plan_id is not None and scenario is not None:
             raise InputError("--plan and --scenario do not combine: the scenario names the plan "
                              "it runs")
+        _check_output(output)
         kb = open_knowledge(knowledge)
         picture = (scenario_picture(scenario, kb) if scenario is not None
                    else strategy_picture(kb, plan_id))
-        content = render(picture, fmt)
-        if output is not None:
-            write_output(output, content)
-        else:
-            assert isinstance(content, str)
-            click.echo(content, nl=False)
+        _emit(output, render(picture, fmt))
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
@@ -339,13 +438,15 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
 @click.option("--scenario", type=click.Path(dir_okay=False),
               help="Start from this scenario's knowledge base, plan, world and beliefs.")
 @_method_option
+@_style_option("  The style command switches it in the shell.")
 def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
-          method: str | None) -> None:
+          method: str | None, style: str) -> None:
     """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
 
     Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
     Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0) reproduce Figures 5-6.  At the sfxeh> prompt, help
-    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, undo, save).
+    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
+    save).
 
     With stdin not a terminal, the answers are read one per line and no prompts are printed:
     stdout carries only the results, rejected lines are reported on stderr, and the exit status
@@ -356,12 +457,13 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
       sfxeh shell
       printf '1 0 0\\n0 1 0\\n1 0 0\\nsave s.yaml\\n' | sfxeh shell
       sfxeh shell --scenario scenarios/04_missing_data.yaml
+      sfxeh shell --style paper     the prompts and transcript of the paper's simulator
     """
     from .shell import Session, Shell, open_console
 
     try:
         session = Session.open(knowledge=knowledge, plan_id=plan_id, scenario=scenario,
-                               method=method)
+                               method=method, style=style)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))
@@ -370,10 +472,43 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     sys.exit(Shell(session, console).loop())
 
 
-def _open_library(path: str | None) -> Any:
-    from .caselibrary import CaseLibrary, default_path
+def _check_output(output: str | None) -> None:
+    """Refuse an --output FILE that is not ours to replace before any work is done."""
+    if output is not None and output != "-":
+        from .files import output_target
 
-    return CaseLibrary(Path(path) if path else default_path())
+        try:
+            output_target(output)
+        except PathError as error:
+            raise PathError(error.path, error.problem, "cannot write output file") from None
+
+
+def _emit(output: str | None, content: str | bytes) -> None:
+    """A command's output: to stdout (no FILE, or -), else to FILE atomically."""
+    if output is None or output == "-":
+        if isinstance(content, str):  # made of input: printable, line by line
+            content = _account(content, len(content))
+        click.echo(content, nl=False)  # bytes go to the binary stream underneath
+        return
+    from .atomic import write_output
+
+    write_output(output, content)
+
+
+def _open_library(path: str | None) -> Any:
+    """The case library: one the user named (--library, $SFXEH_CASE_LIBRARY) must be a regular
+    file or a new name in an existing folder (nothing is created beside a device, no folders
+    for a mistyped path); the default one's folder is created."""
+    from .caselibrary import CaseLibrary, default_path
+    from .files import output_target
+
+    named = path or os.environ.get("SFXEH_CASE_LIBRARY")
+    if not named:
+        return CaseLibrary(default_path())
+    try:
+        return CaseLibrary(output_target(named))
+    except PathError as error:
+        raise PathError(error.path, error.problem, "case library") from None
 
 
 @main.group()
@@ -381,7 +516,9 @@ def cases() -> None:
     """The case library: past recoveries the handler learns from (a SQLite file).
 
     The file is $SFXEH_CASE_LIBRARY, else cases.sqlite in the user's data directory;
-    --library overrides both.  `sfxeh run --learn` records into it.
+    --library overrides both.  `sfxeh run --learn` records into it.  A library you name must
+    be a regular file (a symbolic link is followed) or a new file in an existing folder: a
+    folder, FIFO or device is refused (exit 2) and no folder is created for it.
 
     \b
     Examples:
@@ -392,7 +529,7 @@ def cases() -> None:
     """
 
 
-_library_option = click.option("--library", type=click.Path(dir_okay=False),
+_library_option = click.option("--library", type=click.Path(),
                                help="Case library file (default: the user's data directory).")
 
 
@@ -415,8 +552,9 @@ def cases_list(library: str | None) -> None:
     click.echo(f"{'id':>5}  {'knowledge':14} {'plan':12} {'failure':18} {'action':14} result")
     for case in stored:
         kinds = ",".join(case.signature.get("kinds", []))
-        click.echo(f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
-                   f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}")
+        click.echo(_printable(
+            f"{case.id:>5}  {case.knowledge:14} {case.signature.get('plan', ''):12} "
+            f"{kinds:18} {case.action:14} {'worked' if case.success else 'failed'}"))
 
 
 @cases.command("show")
@@ -428,25 +566,24 @@ def cases_show(case_id: int, library: str | None) -> None:
     if case is None:
         click.echo(f"error: no case {case_id} in the case library", err=True)
         sys.exit(EXIT_INPUT)
-    click.echo(json.dumps(case.as_dict(), indent=2))
+    click.echo(_json_text(case.as_dict(), indent=2))
 
 
 @cases.command("export")
-@click.option("--output", type=click.Path(dir_okay=False), help="Write to this file (atomically).")
+@click.option("--output", type=click.Path(), metavar="FILE",
+              help="Write to FILE (atomically) instead of stdout; - is stdout.  A symbolic "
+                   "link is followed (its target is replaced); a folder, FIFO or device is "
+                   "refused.")
 @_library_option
 def cases_export(output: str | None, library: str | None) -> None:
     """Every case as a JSON list."""
-    text = json.dumps([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
-    if output is None:
-        click.echo(text)
-        return
-    from .atomic import write_text_atomic
-
     try:
-        write_text_atomic(Path(output), text + "\n")
-    except OSError as exc:
-        click.echo(f"error: cannot write {output}: {exc}", err=True)
-        sys.exit(EXIT_INPUT)
+        _check_output(output)
+        text = _json_text([c.as_dict() for c in _library_or_exit(library).cases()], indent=2)
+        _emit(output, text + "\n")
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
 
 
 @cases.command("forget")

@@ -337,7 +337,10 @@ class _Classifying:
         self.pending: dict[int, Planned] = {}
         self.suspects: dict[str, int] = {}
         self.explained: set[str] = set()
-        self.unfit: set[str] = set()         # corroborators that failed their check
+        # Corroborators that failed their check in this classification.  As in sfxeh, one that
+        # failed in an earlier handling round is not remembered: its diagnostic is in the
+        # history, so it is not run again, and the challenges it gates are trusted.
+        self.unfit: set[str] = set()
         self.unchecked: set[str] = set()     # challenges with a corroborator that cannot be checked
         self.env_changed = False
         self.deadline = False

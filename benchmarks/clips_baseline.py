@@ -69,6 +69,8 @@ TEMPLATES = """
 (deftemplate hypothesis (slot name) (slot kind) (slot target) (slot key))
 (deftemplate planned (slot index) (slot name) (slot kind) (slot target) (slot status) (slot round))
 (deftemplate cursor (slot index) (slot count))
+;; a corroborator that failed its check in this classification (as in sfxeh, not remembered
+;; from an earlier handling round)
 (deftemplate unfit (slot sensor))
 (deftemplate uncorroborated (slot precondition))
 (deftemplate explained (slot sensor))

@@ -85,7 +85,11 @@ def read_only(array: object) -> object:
 def _read_only_frames(frames: object) -> object:
     if not isinstance(frames, (tuple, list)):
         return read_only(frames)
-    out = tuple(read_only(f) for f in frames)
+    views: dict[int, object] = {}  # a frame listed many times stays one array (one view)
+    for frame in frames:
+        if id(frame) not in views:
+            views[id(frame)] = read_only(frame)
+    out = tuple(views[id(frame)] for frame in frames)
     return frames if isinstance(frames, tuple) and all(a is b for a, b in zip(out, frames)) \
         else out
 

@@ -85,35 +85,37 @@ def odd_scenario(tmp_path: Path) -> Path:
 
 def test_regression_json_output_is_strict_when_sensor_modules_return_nan_and_infinity(
         odd_scenario: Path) -> None:
-    result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
-    assert result.exit_code == 0, result.output
-    (data,) = _strict(result.stdout)
-    test = next(t for t in data["tests"] if t["name"] == "challenge:light_intensity")
-    evidence = test["evidence"]
-    assert evidence["mean"] is evidence["peak"] is evidence["low"] is evidence["numpy"] is None
-    assert evidence["array"] == [1.0, None, None]
-    feature = data["beliefs"]["bw_camera"]["feature"]
-    assert feature["strength"] is None and feature["ratio"] is None
-    notes = data["notes"]
-    assert "tests[0].evidence.mean: nan has no JSON form; given as null" in notes
-    assert "beliefs.bw_camera.feature.ratio: -inf has no JSON form; given as null" in notes
-
-
-def test_regression_evidence_and_features_are_bounded_in_the_output(odd_scenario: Path) -> None:
+    """Non-finite numbers from a sensor module are refused at the boundary (sfxeh.sensormodule):
+    the test is an error and the extractor gives total ignorance, each with the reason, and the
+    line stays strict JSON of bounded size."""
     result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
     assert result.exit_code == 0, result.output
     assert len(result.stdout) < 200_000  # a 640 x 480 frame and 100,000 items did not get in
     (data,) = _strict(result.stdout)
-    evidence = data["tests"][0]["evidence"]
-    assert len(evidence["many"]) == MAX_ITEMS + 1 and evidence["many"][-1].startswith(TRUNCATED)
-    assert evidence["frame"][-1] == f"{TRUNCATED} array of shape [480, 640], 307,200 values in all"
-    assert len(evidence["text"]) < MAX_TEXT + 100 and TRUNCATED in evidence["text"]
-    assert evidence["loop"] == [f"{TRUNCATED} a reference back to a containing list"]
+    test = next(t for t in data["tests"] if t["name"] == "challenge:light_intensity")
+    assert test["outcome"] == "error" and "nan, not a finite number" in test["reason"]
     belief = data["beliefs"]["bw_camera"]
-    assert len(belief["feature"]["profile"]) == MAX_ITEMS + 1
-    assert len(belief["mapping"]) < MAX_TEXT + 100
+    assert belief["belief"] == [0.0, 0.0, 1.0] and "not a finite number" in belief["error"]
     text = CliRunner().invoke(main, ["run", str(odd_scenario)])  # the account survives too
     assert text.exit_code == 0 and "Status:" in text.stdout
+
+
+def test_regression_evidence_and_features_are_bounded_in_the_output() -> None:
+    """The output's own bound, behind the boundary's check: what reaches the JSON (a result
+    built through the Python API, say) is made finite and bounded with notes."""
+    loop: list = []
+    loop.append(loop)
+    evidence = {"mean": float("nan"), "peak": float("inf"), "array": np.array([1.0, np.inf]),
+                "frame": np.zeros((480, 640)), "many": list(range(100000)),
+                "text": "x" * 100000, "loop": loop}
+    out, notes = finite(bounded(evidence))
+    json.dumps(out, allow_nan=False)
+    assert out["mean"] is out["peak"] is None and out["array"] == [1.0, None]
+    assert "mean: nan has no JSON form; given as null" in notes
+    assert len(out["many"]) == MAX_ITEMS + 1 and out["many"][-1].startswith(TRUNCATED)
+    assert out["frame"][-1] == f"{TRUNCATED} array of shape [480, 640], 307,200 values in all"
+    assert len(out["text"]) < MAX_TEXT + 100 and TRUNCATED in out["text"]
+    assert out["loop"] == [f"{TRUNCATED} a reference back to a containing list"]
 
 
 def test_regression_a_non_finite_knowledge_base_value_never_reaches_the_output(

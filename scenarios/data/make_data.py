@@ -51,6 +51,8 @@ SONAR_PARAMS: dict[str, Any] = {"min_range": 0.15, "max_range": 10.0, "stuck_sca
 
 #: One histogram compression maps [0, 255] onto [0, 255 * 0.75]; the paper applied two.
 COMPRESSION_FACTOR = 0.75
+#: Compressions of the "lights off" pair (door_night_*.png): 0.75 ** 8 = 0.100 of the light.
+NIGHT_COMPRESSIONS = 8
 #: The colour camcorder's auto-gain set-point: the paper's measured mean of the darkened colour
 #: image (Figure 5b: "Average pixel value is for color image: 113.089714").
 AUTO_GAIN_TARGET = 113.09
@@ -267,6 +269,10 @@ def photographs() -> dict[str, np.ndarray]:
         "door_dark_bw.png": camera.darken(bw, 2, COMPRESSION_FACTOR),
         "door_dark_color.png": auto_gain(camera.darken(color, 2, COMPRESSION_FACTOR)),
         "door_blank_bw.png": np.zeros_like(bw),
+        # The hallway lights switched off: a tenth of the light (eight compressions, 0.75^8 =
+        # 0.100); the camcorder's auto-gain tops out at its maximum gain and stays dark.
+        "door_night_bw.png": camera.darken(bw, NIGHT_COMPRESSIONS, COMPRESSION_FACTOR),
+        "door_night_color.png": auto_gain(camera.darken(color, NIGHT_COMPRESSIONS, COMPRESSION_FACTOR)),
     }
 
 
@@ -310,6 +316,14 @@ STRAIGHT_WINDOW = 361
 #: -4.25 degrees).  Stuck at its reading of scan 106 (6.06 m) while the end wall comes to 3.24 m,
 #: it puts a phantom echo 2.8 m behind the wall, which splits the wall and hides the corner.
 CORNER_STUCK_TRANSDUCER = 11
+#: Transducers of the right arc (ring transducers 5-8, bearings -49.25 to -26.75 degrees) that
+#: meet the right-hand wall, 0.8 m away and parallel to the path, 41 to 63 degrees off its
+#: normal: a smooth wall there reflects the ping away and they hear no echo, while the laser
+#: (scattered back by the same wall) still sees it (ring_corner_right_silent.csv).
+SILENT_TRANSDUCERS = (5, 6, 7, 8)
+#: The laser's maximum range (the Killian log's header): what every beam of a laser whose
+#: receiver died reads (laser_corner_dead.csv).
+LASER_MAX_RANGE = 50.0
 
 #: The rendered hallway: camera 1.0 m above the floor, focal length 480 px (67 x 53 degrees at
 #: 640 x 480), the door's centre 1.83 m (six feet) away 5 degrees right of ahead, its wall at 45
@@ -443,11 +457,36 @@ def extractor_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The range files for the extractors: name -> (WINDOW, N_TRANSDUCERS) array."""
     rings = killian_rings(read_killian()) if rings is None else rings
     corner = rings[CORNER_WINDOW : CORNER_WINDOW + WINDOW]
+    stuck = plant_stuck(corner, CORNER_STUCK_TRANSDUCER)
+    half = N_TRANSDUCERS // 2
     return {
         "ring_corner.csv": corner,
-        "ring_corner_stuck.csv": plant_stuck(corner, CORNER_STUCK_TRANSDUCER),
+        "ring_corner_stuck.csv": stuck,
         "ring_straight.csv": rings[STRAIGHT_WINDOW : STRAIGHT_WINDOW + WINDOW],
+        # The corner window as the two like sonar arcs of the door_arcs plan (right half 0-11,
+        # left half 12-23), with the stuck transducer 11 in the right arc, and a dead left arc.
+        "ring_corner_right.csv": corner[:, :half],
+        "ring_corner_left.csv": corner[:, half:],
+        "ring_corner_stuck_right.csv": stuck[:, :half],
+        "ring_left_dead.csv": np.full_like(corner[:, half:], MAX_RANGE),
+        "ring_corner_right_silent.csv": _silenced(corner[:, :half], SILENT_TRANSDUCERS),
     }
+
+
+def _silenced(scans: np.ndarray, transducers: tuple[int, ...]) -> np.ndarray:
+    """A copy of ``scans`` where ``transducers`` hear no echo (read MAX_RANGE) in every scan."""
+    out = np.array(scans, dtype=np.float64, copy=True)
+    out[:, list(transducers)] = MAX_RANGE
+    return out
+
+
+def laser_ranges(log: LaserLog | None = None) -> dict[str, np.ndarray]:
+    """The laser range finder's own scans of the corner window (the sonar arcs' corroborator):
+    name -> (WINDOW, 180) array, metres as logged."""
+    log = read_killian() if log is None else log
+    laser = log.ranges[CORNER_WINDOW : CORNER_WINDOW + WINDOW]
+    return {"laser_corner.csv": laser,
+            "laser_corner_dead.csv": np.full_like(laser, LASER_MAX_RANGE)}
 
 
 def csv_text(scans: np.ndarray) -> str:
@@ -506,6 +545,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"extractor windows: scans {CORNER_WINDOW}..{CORNER_WINDOW + WINDOW - 1} (corner), "
           f"{STRAIGHT_WINDOW}..{STRAIGHT_WINDOW + WINDOW - 1} (straight)")
     range_files.update(extractor_ranges())
+    range_files.update(laser_ranges())
     for name, scans in range_files.items():
         print(f"{name}: {scans.shape}, min {scans.min():.2f} m, at max {int((scans >= MAX_RANGE).sum())}")
         files[name] = csv_text(scans).encode("ascii")

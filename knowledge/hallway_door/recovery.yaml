@@ -1,16 +1,16 @@
 # The cache of recovery cases: cause -> recovery schemes; the first listed is the paper's (method).
 #
 # replace: attach a backup (sensors.yaml backups) in place of the failed sensor, if it is available,
-#          its own pre-conditions hold, evidence from it is at hand and it passes its diagnostic.
+#          evidence from it is at hand, its own pre-conditions hold on its own data, and it passes its diagnostic.
 # prune:   remove the affected sensors (one sensor from a set of like sensors, else its body of
 #          evidence); when that would leave no body of evidence, a new plan is recommended from the
 #          strategy (the paper's fallback).
 # new_plan, alert_planner: ask the strategy for a new plan; hand the exception to the planner.
 #
-# choose: certainty (default) tries every applicable scheme on a copy of the plan, predicts the
-# fused belief with the evidence at hand, never picks one whose plan would fail again and prefers
-# the least uncertainty left; first applies the first applicable scheme (the paper's one-to-one
-# mapping) and handles a plan that fails again in another round.
+# choose (method sfxeh): certainty (default) tries every scheme on a copy of the plan, predicts the
+# fused belief with the evidence at hand, never picks one whose plan would fail again, prefers a
+# repair of the plan to a new plan, then the least uncertainty left; first applies the first
+# applicable scheme.  Method paper: each case's first scheme as written, whatever choose says.
 choose: certainty
 max_rounds: 3          # a repaired plan that fails again is handled again, at most this many rounds
 deadline: 2.0          # seconds for the whole handling of one exception

@@ -340,8 +340,9 @@ def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
                               else f"predicted support {predicted['support']:.2f}, dontknow "
                               f"{predicted['dontknow']:.2f}" if predicted
                               else _why_alone(cand)) + ")")
-        lines.append("  - recovery: it weighs every scheme the case lists by the certainty the "
-                     "repaired plan is predicted to leave: " + "; ".join(weighed))
+        lines.append("  - recovery: it weighs every scheme the case lists (a repair of the plan "
+                     "in force before a new plan, then the certainty the repaired plan is "
+                     "predicted to leave): " + "; ".join(weighed))
     same = []
     for key, what in (("causes", "causes"), ("status", "status")):
         if paper[key] == sfxeh[key]:

@@ -324,7 +324,8 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     assert first.suspect_rounds[0] == ("color_camera",)
     assert challenge.outcome == "denied" and challenge.implicated == ()
     assert challenge.found == ("bw_camera",) and "finding" in challenge.reason
-    assert [(f.sensor, f.precondition) for f in first.findings] == [("bw_camera", "light_intensity")]
+    # the finding became the b&w camera's cause after the return to step 1: no longer a finding
+    assert first.findings == ()
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
     assert any("that finding is its cause now" in r and "bw_camera" in r for r in first.reused)
     assert first.widened and "return to step 1" in first.widened[0]
@@ -437,3 +438,20 @@ def test_a_dead_corroborating_laser_leaves_the_echo_change_uncorroborated() -> N
     causes = {c.type for rnd in result.rounds for c in rnd.classification.causes}
     assert "environmental_change" not in causes
     assert result.status == "planner_alerted"
+
+
+def test_a_failed_on_board_self_test_alone_confirms_a_malfunction(tmp_path: Path) -> None:
+    """Scenario 28, and the same with the self-test passing: without scans the diagnostic then
+    has no evidence at all (an error, never a malfunction), so nothing is confirmed."""
+    failed = load_scenario(SCENARIOS / "28_selftest_fails.yaml").run()
+    (test,) = failed.rounds[0].classification.tests
+    assert (test.outcome, test.evidence["fault"]) == ("confirmed", "selftest_fail")
+    text = (SCENARIOS / "28_selftest_fails.yaml").read_text(encoding="utf-8")
+    text = text.replace("{ultrasonics: fail}", "{ultrasonics: pass}").replace(
+        "data/", str(SCENARIOS / "data") + "/").split("\nexpect:")[0] + "\n"
+    (tmp_path / "passed.yaml").write_text(text, encoding="utf-8")
+    passed = load_scenario(tmp_path / "passed.yaml").run()
+    outcomes = dict(_names(passed))
+    assert outcomes["diagnostic:ultrasonics"] == "error"
+    assert "sensor_malfunction" not in {
+        c.type for rnd in passed.rounds for c in rnd.classification.causes}

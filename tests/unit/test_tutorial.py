@@ -265,7 +265,7 @@ def test_tutorial_replays(done: Path):
     """Every snippet applies, every command prints what the README says (asserted in replay)."""
     code, output = sfxeh(done, "check", "my_door")
     assert code == 0, output
-    assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 6 plans, "
+    assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 7 plans, "
                            "5 recovery cases; 0 warnings\n")
 
 
@@ -434,6 +434,7 @@ REFERENCE = {
         "  missing_data: [environmental_change, sensor_malfunction]",
         "  missing_data: [environmental_change, errant_expectation]"),
     ("hypotheses.yaml", "termination"): ("termination: explain_suspects", "termination: first"),
+    ("hypotheses.yaml", "method"): ("method: sfxeh", "method: clips"),
     ("recovery.yaml", "choose"): ("\nchoose: certainty", "\nchoose: best"),
     ("recovery.yaml", "max_rounds"): ("max_rounds: 3", "max_rounds: 0"),
     ("recovery.yaml", "deadline"): ("deadline: 2.0", "deadline: 0"),

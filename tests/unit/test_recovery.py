@@ -63,8 +63,9 @@ def test_resumed_fusion_is_a_fresh_sfx_run_of_the_repaired_plan() -> None:
             plan = rnd.recovery.plan_after
             fresh = execute(plan, {s: scenario.beliefs[s] for s in plan.sensors})
             assert rnd.resumed == fresh, path.name
-            chosen = next(c for c in rnd.recovery.candidates if c.chosen)
-            reused += rnd.resumed is chosen.execution
+            # the paper's method predicts nothing, so it has no candidate to reuse
+            chosen = next((c for c in rnd.recovery.candidates if c.chosen), None)
+            reused += chosen is not None and rnd.resumed is chosen.execution
     assert reused >= 10  # the prediction is what most shipped scenarios resume on
 
 

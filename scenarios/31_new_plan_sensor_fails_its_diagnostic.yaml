@@ -23,3 +23,10 @@ expect:
   status: planner_alerted
   causes: [{type: sensor_malfunction, sensors: [ultrasonics]}]
   recovery: {action: alert_planner, removed: [], added: []}
+  trace:
+    recovery:
+      candidates:
+        - {schemes: {"sensor_malfunction:ultrasonics": prune}, applicable: false}
+        - {schemes: {"sensor_malfunction:ultrasonics": replace}, applicable: false}
+        - {schemes: {"sensor_malfunction:ultrasonics": new_plan}, applicable: false, plan: door_vision}
+        - {schemes: {"sensor_malfunction:ultrasonics": new_plan}, applicable: false, plan: null}

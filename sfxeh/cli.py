@@ -448,7 +448,8 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
     save).
 
-    With stdin not a terminal, the answers are read one per line and no prompts are printed:
+    With stdin not a terminal, the answers are read one per line and no prompts are printed
+    (--style paper writes each belief's prompt and the belief, as Figure 5a shows them):
     stdout carries only the results, rejected lines are reported on stderr, and the exit status
     is 2 if any line was rejected.
 

@@ -372,6 +372,9 @@ class Session:
         The replay check runs on the temporary file before it replaces ``target``, so a file that
         would not reproduce the session is never written.
         """
+        if str(target) == "-":
+            raise CommandError("save needs a file name: the saved scenario is replayed from its "
+                               "file before it is kept, so it cannot go to stdout")
         path = Path(os.path.expanduser(str(target)))
         if is_directory(path):
             raise CommandError(f"{path} is a directory: give a file name (e.g. {path / 'session.yaml'})")

@@ -483,6 +483,7 @@ def test_regression_dev_null_is_refused_before_anything_is_written(
         assert result.exit_code == 2, (args, result.output)
         assert "'/dev/null': it is a character device" in result.stderr, result.stderr
         assert result.stdout == ""
+    assert "/dev/null is a character device" in _save_in_shell(Path("/dev/null"))
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 

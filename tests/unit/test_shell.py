@@ -279,6 +279,7 @@ def test_another_knowledge_base_starts_with_an_empty_world(tmp_path: Path) -> No
     ("ehks yaml", "usage: ehks [json]"),
     ("help frobnicate", "unknown command 'frobnicate'"),
     ("save /no/such/folder/s.yaml", "folder /no/such/folder does not exist"),
+    ("save -", "save needs a file name"),
 ])
 def test_bad_commands_print_a_reason_and_the_session_continues(command: str, reason: str) -> None:
     _, console, status = drive([*FIGURE_5, command, "plan", "quit"])

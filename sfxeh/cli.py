@@ -126,8 +126,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
 @click.option("--library", type=click.Path(),
-              help="Case library file for --learn (default: the user's data directory); "
-                   "see `sfxeh cases --help`.")
+              help="Case library file for --learn (default: the user's data directory).  A "
+                   "symbolic link is followed; a folder, FIFO or device is refused, and no "
+                   "folder is created for a new file.")
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
@@ -409,7 +410,9 @@ def cases() -> None:
 
 
 _library_option = click.option("--library", type=click.Path(),
-                               help="Case library file (default: the user's data directory).")
+                               help="Case library file (default: the user's data directory).  "
+                                    "A symbolic link is followed; a folder, FIFO or device is "
+                                    "refused, and no folder is created for a new file.")
 
 
 def _library_or_exit(path: str | None) -> Any:

@@ -535,3 +535,12 @@ def test_a_dash_is_stdout(tmp_path: Path) -> None:
     png = CliRunner().invoke(main, ["plan", "hallway_door", "--format", "png", "-o", "-"])
     assert png.exit_code == 0 and png.stdout_bytes.startswith(b"\x89PNG\r\n\x1a\n")
     assert not (tmp_path / "-").exists() and not Path("-").exists()
+
+
+@pytest.mark.parametrize("command", [["cases", "export"], ["plan"], ["cases", "list"], ["run"],
+                                     ["cases", "forget"]])
+def test_every_option_naming_a_file_to_write_says_links_are_followed(command: list[str]) -> None:
+    shown = CliRunner().invoke(main, [*command, "--help"])
+    assert shown.exit_code == 0
+    text = " ".join(shown.stdout.split())
+    assert "A symbolic link is followed" in text and "FIFO or device is refused" in text

@@ -198,8 +198,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
 @click.option("--library", type=click.Path(),
-              help="Case library file for --learn (default: the user's data directory); "
-                   "see `sfxeh cases --help`.")
+              help="Case library file for --learn (default: the user's data directory).  A "
+                   "symbolic link is followed; a folder, FIFO or device is refused, and no "
+                   "folder is created for a new file.")
 @_method_option
 @_style_option()
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
@@ -531,7 +532,9 @@ def cases() -> None:
 
 
 _library_option = click.option("--library", type=click.Path(),
-                               help="Case library file (default: the user's data directory).")
+                               help="Case library file (default: the user's data directory).  "
+                                    "A symbolic link is followed; a folder, FIFO or device is "
+                                    "refused, and no folder is created for a new file.")
 
 
 def _library_or_exit(path: str | None) -> Any:

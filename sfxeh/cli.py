@@ -198,8 +198,9 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
               help="Recall and record past recoveries in the case library (off by default, so "
                    "runs are reproducible).")
 @click.option("--library", type=click.Path(),
-              help="Case library file for --learn (default: the user's data directory); "
-                   "see `sfxeh cases --help`.")
+              help="Case library file for --learn (default: the user's data directory).  A "
+                   "symbolic link is followed; a folder, FIFO or device is refused, and no "
+                   "folder is created for a new file.")
 @_method_option
 @_style_option()
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
@@ -448,7 +449,8 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
     save).
 
-    With stdin not a terminal, the answers are read one per line and no prompts are printed:
+    With stdin not a terminal, the answers are read one per line and no prompts are printed
+    (--style paper writes each belief's prompt and the belief, as Figure 5a shows them):
     stdout carries only the results, rejected lines are reported on stderr, and the exit status
     is 2 if any line was rejected.
 
@@ -530,7 +532,9 @@ def cases() -> None:
 
 
 _library_option = click.option("--library", type=click.Path(),
-                               help="Case library file (default: the user's data directory).")
+                               help="Case library file (default: the user's data directory).  "
+                                    "A symbolic link is followed; a folder, FIFO or device is "
+                                    "refused, and no folder is created for a new file.")
 
 
 def _library_or_exit(path: str | None) -> Any:

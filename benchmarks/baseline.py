@@ -337,10 +337,11 @@ class _Classifying:
         self.pending: dict[int, Planned] = {}
         self.suspects: dict[str, int] = {}
         self.explained: set[str] = set()
-        # Corroborators that failed their check in this classification.  As in sfxeh, one that
-        # failed in an earlier handling round is not remembered: its diagnostic is in the
-        # history, so it is not run again, and the challenges it gates are trusted.
-        self.unfit: set[str] = set()
+        # Corroborators that failed their check, in this classification or (their diagnostic
+        # in the history, not run again) in an earlier handling round.
+        self.unfit: set[str] = {name.partition(":")[2] for name, outcome, _ in history
+                                if name.startswith("diagnostic:")
+                                and outcome in ("confirmed", "error", "timeout")}
         self.unchecked: set[str] = set()     # challenges with a corroborator that cannot be checked
         self.env_changed = False
         self.deadline = False
@@ -604,16 +605,22 @@ class _Recovering:
 
     def challenge_of(self, pre: str, sensor: str) -> str:
         """The challenge of ``pre`` on ``sensor``'s own data; a corroborating sensor must pass its
-        diagnostic first (as sfxeh's recovery does, its on-board self-test is not consulted)."""
+        diagnostic first, or, with none for its type, its on-board self-test."""
         key = (pre, sensor)
         if key not in self.challenged:
-            if any(self.diagnosis(u) != "denied" for u in self.kb.preconditions[pre].uses):
+            if any(not self.corroborates(u) for u in self.kb.preconditions[pre].uses):
                 self.challenged[key] = "inconclusive"
             elif self.challenge is None:
                 self.challenged[key] = "inconclusive"
             else:
                 self.challenged[key] = self.challenge(pre, sensor)[0]
         return self.challenged[key]
+
+    def corroborates(self, sensor: str) -> bool:
+        spec = self.kb.sensors[sensor]
+        if spec.type not in self.kb.diagnostics and spec.selftest:
+            return self.world.selftest.get(sensor) == "pass"
+        return self.diagnosis(sensor) == "denied"
 
     def fits(self, sensor: str) -> bool:
         """A sensor joins the plan only if no challenge of its pre-conditions on its own data

@@ -7,8 +7,8 @@ What it does, in this order (every section is in the JSON it writes, ``DIR/handl
 
 1. agreement: sfxeh, ``baseline.py`` and ``clips_baseline.py`` handle every shipped scenario,
    the timed cases and random cases on generated knowledge bases (also under the paper's
-   termination rule, ``choose: first`` and the paper's method; ``--per-kind-hypotheses`` adds a
-   partial causal model that differs by failure kind); it stops with an AssertionError unless
+   termination rule, ``choose: first``, the paper's method and a partial causal model that
+   differs by failure kind); it stops with an AssertionError unless
    all three give the same statuses, suspects, tests (order, sensors, outcomes, implicated
    sensors, findings on non-suspects), causes, recovery actions and removed/added sensors, round
    by round;
@@ -253,7 +253,7 @@ def agree(runner: Runner, case: Any, where: str, inline_too: bool = False) -> tu
 
 
 def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_per_size: dict[int, int],
-              seed: int, per_kind: bool = False) -> dict[str, Any]:
+              seed: int) -> dict[str, Any]:
     checked: dict[str, int] = {}
     statuses: dict[str, int] = {}
     features = {"rounds>1": 0, "classification round 2": 0, "new_plan": 0, "alert_planner": 0,
@@ -288,8 +288,7 @@ def agreement(paper: Suite, scenarios: list[Any], suites: list[Suite], random_pe
         variants.append(("explain_suspects, choose first", lambda kb: with_choice(kb, "first")))
     if with_method is not None:
         variants.append(("method paper", lambda kb: with_method(kb, "paper")))
-    if per_kind:
-        variants.append(("hypotheses per kind", kbgen.with_per_kind_hypotheses))
+    variants.append(("hypotheses per kind", kbgen.with_per_kind_hypotheses))
     for suite in suites:
         for number, (label, variant) in enumerate(variants):
             kb = variant(suite.kb)
@@ -1105,9 +1104,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--skip", nargs="*", default=(),
                         choices=("agreement", "latency", "build", "experta", "profile", "soak"),
                         help="sections to leave out")
-    parser.add_argument("--per-kind-hypotheses", action="store_true",
-                        help="also check the generated knowledge bases with a partial causal model "
-                             "that differs by failure kind (kbgen.with_per_kind_hypotheses)")
     parser.add_argument("--revision", help="the git revision --sfxeh was exported from (run_all)")
     parser.add_argument("--traces-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--soak-only", action="store_true", help=argparse.SUPPRESS)
@@ -1148,8 +1144,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         log("agreement: sfxeh, baseline, CLIPS ...")
         per_size = {10: 60, 30: 40, 100: 12, 300: 4} if quick else \
             {10: 300, 30: 200, 100: 40, 300: 8}
-        results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed,
-                                         args.per_kind_hypotheses)
+        results["agreement"] = agreement(paper, scenarios, generated, per_size, args.seed)
         log(f"  {results['agreement']['total']} cases agree: {results['agreement']['cases']}"
             f" ({time.perf_counter() - started:.0f} s)")
         save()

@@ -491,7 +491,7 @@ class ClipsClassifier:
         self._templates = {t: self.env.find_template(t) for t in (
             "cause", "chosen", "suspect", "phase", "cursor", "failure-step", "failure-kind",
             "exception-kinds", "body", "precondition-order", "dependency", "active-use",
-            "past-test", "finding")}
+            "past-test", "finding", "unfit")}
 
     def _retire(self) -> None:
         """Drop the old environment.  CLIPS reports the leaked facts on standard output when an
@@ -556,9 +556,11 @@ class ClipsClassifier:
                 t["active-use"].assert_fact(precondition=pid, sensor=sym(_sym(u)), index=j,
                                             has_diagnostic=yes if u in ctx.diagnosable else no,
                                             selftest=sym(_sym(selftest) if selftest else "none"))
-        for name, _, found in history:
+        for name, outcome, found in history:
             t["past-test"].assert_fact(name=name)
             kind, _, target = name.partition(":")
+            if kind == "diagnostic" and outcome in ("confirmed", "error", "timeout"):
+                t["unfit"].assert_fact(sensor=sym(_sym(target)))  # not fit in an earlier round
             for s in found:
                 if kind == "challenge":
                     t["finding"].assert_fact(test=name, type=sym("environmental_change"),

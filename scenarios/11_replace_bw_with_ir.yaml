@@ -1,6 +1,6 @@
 name: Dim lights; the b&w camera is replaced by its infrared backup, which leaves less uncertainty
 description: >
-  Beyond the paper: the light-intensity case lists [replace, prune].  Both would end the conflict;
+  Beyond the paper: the light-intensity case lists [prune, replace].  Both would end the conflict;
   replacing the b&w camera with the infrared camera (available, no light pre-condition, passes its
   diagnostic) is predicted to leave dontknow 0.02 against 0.10 for pruning, so it is chosen.
 knowledge: hallway_door

@@ -187,13 +187,18 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         """
         sensor = body["sensor"]
         self._suspects.setdefault(sensor, round_)
-        brought = self._brought
-        unchallenged = tuple(p for p in body["preconditions"] if p not in brought)
-        brought.update(unchallenged)
+        kinds = body["kinds"] or self._kinds
+        unchallenged: tuple[str, ...] = ()
+        # Only a suspect whose own kinds hypothesize an environmental change brings challenges
+        # (another one, suspected under other kinds, must not take them from it).
+        if any("environmental_change" in self.kb.hypotheses.get(k, ()) for k in kinds):
+            brought = self._brought
+            unchallenged = tuple(p for p in body["preconditions"] if p not in brought)
+            brought.update(unchallenged)
         self.declare(F.Suspect(sensor=sensor, round=round_, index=body["index"],
                                has_diagnostic=body["has_diagnostic"],
                                preconditions=body["preconditions"], unchallenged=unchallenged,
-                               kinds=body["kinds"] or self._kinds))
+                               kinds=kinds))
         for finding in self._findings:
             if finding.sensor == sensor:
                 self._reuse(finding, round_)

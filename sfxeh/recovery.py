@@ -498,12 +498,11 @@ class _Recoverer:
         key = (precondition, sensor)
         if key not in self.challenges:
             uses = self.kb.preconditions[precondition].uses
-            doubtful = [(u, *self.diagnosed(u, "corroborating sensor")) for u in uses]
-            doubtful = [(u, o, r) for u, o, r in doubtful if o != "denied"]
+            doubtful = [(u, why) for u in uses
+                        for why in (self.unfit_corroborator(u),) if why]
             if doubtful:
-                u, o, r = doubtful[0]
-                result = ("inconclusive", f"corroborating sensor {u} did not pass its "
-                          f"diagnostic ({o}: {r})")
+                u, why = doubtful[0]
+                result = ("inconclusive", f"corroborating sensor {u} {why}")
             elif self.challenge is None:
                 result = ("inconclusive", "no challenge runner given")
             else:
@@ -512,6 +511,19 @@ class _Recoverer:
             self.steps.append(f"challenge of {precondition} on {role} {sensor}'s own data: "
                               f"{result[0]} ({result[1]})")
         return self.challenges[key]
+
+    def unfit_corroborator(self, sensor: str) -> str:
+        """Why ``sensor`` cannot corroborate a challenge ("" when it can): it is checked as in
+        classification, by its diagnostic, else by its on-board self-test outcome."""
+        if self.kb.diagnostic_for(sensor) is None and self.kb.sensors[sensor].selftest:
+            outcome = self.world.selftest.get(sensor)
+            if outcome == "pass":
+                return ""
+            return ("failed its on-board self-test" if outcome == "fail" else
+                    "cannot be checked (no diagnostic for its type and no on-board self-test "
+                    "outcome)")
+        outcome, reason = self.diagnosed(sensor, "corroborating sensor")
+        return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
 
     def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
         if sensor not in self.diagnostics:

@@ -455,3 +455,42 @@ def test_a_failed_on_board_self_test_alone_confirms_a_malfunction(tmp_path: Path
     assert outcomes["diagnostic:ultrasonics"] == "error"
     assert "sensor_malfunction" not in {
         c.type for rnd in passed.rounds for c in rnd.classification.causes}
+
+
+@pytest.mark.parametrize("missing, uncertain", [("bw_camera", "color_camera"),
+                                                ("color_camera", "bw_camera")])
+def test_regression_a_suspect_keeps_its_challenge_when_another_kind_lists_none(
+        tmp_path: Path, missing: str, uncertain: str) -> None:
+    """Two suspects share a pre-condition; only the uncertain one's kind hypothesizes an
+    environmental change.  The missing-data suspect, whichever is suspected first, must not take
+    the challenge from it (found by the benchmark's reference implementations)."""
+    kb = load_knowledge(_hallway_copy(tmp_path, {"hypotheses.yaml": (
+        "  missing_data: [environmental_change, sensor_malfunction]",
+        "  missing_data: [sensor_malfunction]")}))
+    beliefs = {"ultrasonics": (1.0, 0.0, 0.0), missing: (0.0, 0.0, 1.0),
+               uncertain: (0.1, 0.0, 0.9)}
+    result = _handle(kb, beliefs, _world(bw_camera="door_dark_bw.png",
+                                         color_camera="door_dark_color.png"))
+    names = [n for n, _, _ in result.rounds[0].classification.hypotheses]
+    assert "challenge:light_intensity" in names
+
+
+def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit() -> None:
+    """Its diagnostic is in the EHKS history, so it is not run again; the challenges it gates
+    must not be trusted in the later round (found by the benchmark's references)."""
+    from sfxeh.ehks import HistoryEntry, build_ehks
+    from sfxeh.execution import execute
+
+    scenario = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml")
+    first = execute(scenario.plan, scenario.beliefs)
+    assert first.failure is not None
+    history = (HistoryEntry("diagnostic:laser", "confirmed", ("laser",), "no echoes"),)
+    ehks = build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world, history)
+    classification = Classifier(scenario.kb).classify(ehks, scenario.world)
+    challenge = next(t for t in classification.tests if t.name == "challenge:sonar_echo")
+    assert challenge.outcome == "inconclusive"
+    assert "earlier handling round" in challenge.reason
+    # the same exception without that history corroborates and confirms the change
+    fresh = Classifier(scenario.kb).classify(
+        build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world), scenario.world)
+    assert next(t for t in fresh.tests if t.name == "challenge:sonar_echo").outcome == "confirmed"

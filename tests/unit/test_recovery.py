@@ -288,3 +288,37 @@ def test_a_new_plans_sensor_is_checked_on_its_own_data_only_when_that_plan_is_ch
         "diagnostic of new plan's sensor bw_camera",
         "challenge of light_intensity on new plan's sensor color_camera's own data",
         "diagnostic of new plan's sensor color_camera"]
+
+
+@pytest.mark.parametrize("selftest, replaced", [("pass", True), ("fail", False)])
+def test_regression_a_backups_challenge_trusts_a_corroborator_by_its_self_test(
+        tmp_path: Path, selftest: str, replaced: bool) -> None:
+    """A corroborator with no diagnostic for its type is checked by its on-board self-test, in
+    recovery as in classification (recovery asked for a diagnostic it cannot have, so a backup
+    whose own challenge it corroborates was always refused; found by the benchmark's
+    references).  The near-infrared backup's illuminator challenge uses a lux meter."""
+    folder = tmp_path / "near_ir_lux"
+    shutil.copytree(DATA / "near_ir_kb", folder)
+    pre = folder / "preconditions.yaml"
+    text = pre.read_text(encoding="utf-8")
+    old = "      ir_camera: {min: 110}\n    challenge: camera:intensity_challenge"
+    assert old in text
+    pre.write_text(text.replace(old, old + "\n    uses: [lux_meter]"), encoding="utf-8")
+    sensors = folder / "sensors.yaml"
+    sensors.write_text(sensors.read_text(encoding="utf-8")
+                       + "  - id: lux_meter\n    type: lux_meter\n    label: Lux Meter\n"
+                         "    observes: color\n    data: none\n    selftest: true\n",
+                       encoding="utf-8")
+    scenario = _variant(tmp_path, "30_backup_own_precondition_violated.yaml",
+                        (f"ir_camera: {DATA}/door_dark_bw.png", f"ir_camera: {DATA}/door_bw.png"),
+                        ("  ranges: {ultrasonics:", f"  selftest: {{lux_meter: {selftest}}}\n"
+                                                    "  ranges: {ultrasonics:"),
+                        knowledge=folder)
+    recovery = scenario.run().rounds[0].recovery
+    step = next(s for s in recovery.steps if s.startswith("challenge of ir_illumination"))
+    if replaced:
+        assert ": denied" in step, recovery.steps
+        assert recovery.action == "replace" and recovery.added == ("ir_camera",)
+    else:
+        assert "inconclusive" in step and "failed its on-board self-test" in step, step
+        assert recovery.added == ()

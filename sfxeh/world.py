@@ -34,10 +34,11 @@ class World:
     sources: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        frames = {s: _read_only_frames(f) for s, f in self.frames.items()}
+        views: dict[int, object] = {}  # one view per array: a frame listed twice stays one object
+        frames = {s: _read_only_frames(f, views) for s, f in self.frames.items()}
         if any(frames[s] is not f for s, f in self.frames.items()):
             object.__setattr__(self, "frames", MappingProxyType(frames))
-        scans = {s: read_only(a) for s, a in self.scans.items()}
+        scans = {s: read_only(a, views) for s, a in self.scans.items()}
         if any(scans[s] is not a for s, a in self.scans.items()):
             object.__setattr__(self, "scans", MappingProxyType(scans))
 
@@ -72,20 +73,25 @@ class World:
         return replace(self, selftest=MappingProxyType(new))
 
 
-def read_only(array: object) -> object:
+def read_only(array: object, views: dict[int, object] | None = None) -> object:
     """``array`` itself if it is read-only already, else a read-only view of it (anything that is
-    not an array is left alone: a sensor module reports it as unreadable data)."""
+    not an array is left alone: a sensor module reports it as unreadable data); ``views`` keeps
+    the view made for each array, so the same array gets the same view."""
     if not isinstance(array, np.ndarray) or not array.flags.writeable:
         return array
+    if views is not None and id(array) in views:
+        return views[id(array)]
     view = array.view()
     view.flags.writeable = False
+    if views is not None:
+        views[id(array)] = view
     return view
 
 
-def _read_only_frames(frames: object) -> object:
+def _read_only_frames(frames: object, views: dict[int, object]) -> object:
     if not isinstance(frames, (tuple, list)):
-        return read_only(frames)
-    out = tuple(read_only(f) for f in frames)
+        return read_only(frames, views)
+    out = tuple(read_only(f, views) for f in frames)
     return frames if isinstance(frames, tuple) and all(a is b for a, b in zip(out, frames)) \
         else out
 

@@ -51,6 +51,15 @@ def challenge(query):
 def edges(query):
     return Extraction((0.0, 0.8, 0.2), feature={"strength": float("nan"), "ratio": -math.inf,
                                                "profile": np.ones(5000)}, mapping="m" * 50000)
+
+# Within what the sensor-module boundary accepts (sfxeh.sensormodule: 2,000 values, 10,000
+# characters a string), but beyond what the output shows.
+def big_challenge(query):
+    return Finding("confirmed", sensors=("bw_camera",), evidence={
+        "many": list(range(1500)), "text": "x" * 9000, "deep": [[[[[[[[[[1]]]]]]]]]]})
+
+def big_edges(query):
+    return Extraction((0.0, 0.8, 0.2), feature={"profile": [1.0] * 1500}, mapping="m" * 9000)
 '''
 
 
@@ -65,12 +74,22 @@ def _strict(text: str) -> list[dict]:
 def odd_scenario(tmp_path: Path) -> Path:
     """The dim-lights scenario from data, on a copy of hallway_door whose light-intensity
     challenge and b&w edge extractor are the odd module's."""
+    return _odd_scenario(tmp_path, "odd:challenge", "odd:edges")
+
+
+@pytest.fixture()
+def big_scenario(tmp_path: Path) -> Path:
+    """The same with a challenge and an extractor returning more than the output shows."""
+    return _odd_scenario(tmp_path, "odd:big_challenge", "odd:big_edges")
+
+
+def _odd_scenario(tmp_path: Path, challenge: str, extractor: str) -> Path:
     kb = tmp_path / "odd_kb"
     shutil.copytree(REPO / "knowledge" / "hallway_door", kb)
     (kb / "sensors").mkdir()
     (kb / "sensors" / "odd.py").write_text(ODD_MODULE, encoding="utf-8")
-    for file, old, new in (("preconditions.yaml", "camera:intensity_challenge", "odd:challenge"),
-                           ("sensors.yaml", "camera:vertical_edges", "odd:edges")):
+    for file, old, new in (("preconditions.yaml", "camera:intensity_challenge", challenge),
+                           ("sensors.yaml", "camera:vertical_edges", extractor)):
         text = (kb / file).read_text(encoding="utf-8")
         assert old in text
         (kb / file).write_text(text.replace(old, new), encoding="utf-8")
@@ -87,32 +106,30 @@ def test_regression_json_output_is_strict_when_sensor_modules_return_nan_and_inf
         odd_scenario: Path) -> None:
     result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
     assert result.exit_code == 0, result.output
+    assert len(result.stdout) < 200_000  # nothing of the refused result (a frame, 100,000 items)
     (data,) = _strict(result.stdout)
+    # The sensor-module boundary refuses a result with non-finite numbers: an error outcome
+    # naming the field, and total ignorance for the extractor (sfxeh.sensormodule.checked).
     test = next(t for t in data["tests"] if t["name"] == "challenge:light_intensity")
-    evidence = test["evidence"]
-    assert evidence["mean"] is evidence["peak"] is evidence["low"] is evidence["numpy"] is None
-    assert evidence["array"] == [1.0, None, None]
-    feature = data["beliefs"]["bw_camera"]["feature"]
-    assert feature["strength"] is None and feature["ratio"] is None
-    notes = data["notes"]
-    assert "tests[0].evidence.mean: nan has no JSON form; given as null" in notes
-    assert "beliefs.bw_camera.feature.ratio: -inf has no JSON form; given as null" in notes
+    assert test["outcome"] == "error"
+    assert "evidence['mean'] is nan, not a finite number" in test["reason"]
+    belief = data["beliefs"]["bw_camera"]
+    assert belief["belief"] == [0.0, 0.0, 1.0]
+    assert "feature['strength'] is nan, not a finite number" in belief["error"]
 
 
-def test_regression_evidence_and_features_are_bounded_in_the_output(odd_scenario: Path) -> None:
-    result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])
+def test_regression_evidence_and_features_are_bounded_in_the_output(big_scenario: Path) -> None:
+    result = CliRunner().invoke(main, ["run", "--json", str(big_scenario)])
     assert result.exit_code == 0, result.output
-    assert len(result.stdout) < 200_000  # a 640 x 480 frame and 100,000 items did not get in
     (data,) = _strict(result.stdout)
     evidence = data["tests"][0]["evidence"]
     assert len(evidence["many"]) == MAX_ITEMS + 1 and evidence["many"][-1].startswith(TRUNCATED)
-    assert evidence["frame"][-1] == f"{TRUNCATED} array of shape [480, 640], 307,200 values in all"
     assert len(evidence["text"]) < MAX_TEXT + 100 and TRUNCATED in evidence["text"]
-    assert evidence["loop"] == [f"{TRUNCATED} a reference back to a containing list"]
+    assert TRUNCATED in json.dumps(evidence["deep"])
     belief = data["beliefs"]["bw_camera"]
     assert len(belief["feature"]["profile"]) == MAX_ITEMS + 1
     assert len(belief["mapping"]) < MAX_TEXT + 100
-    text = CliRunner().invoke(main, ["run", str(odd_scenario)])  # the account survives too
+    text = CliRunner().invoke(main, ["run", str(big_scenario)])  # the account survives too
     assert text.exit_code == 0 and "Status:" in text.stdout
 
 

@@ -3,24 +3,36 @@
 The same logic as ``sfxeh.engine`` (its rules), ``sfxeh.recovery`` and ``sfxeh.handler``, written
 as straightforward functions over lists and dicts, with no rule engine:
 
-1. suspects: the bodies that reported missing or uncertain data, or every body on high conflict;
-2. hypotheses: a challenge per pre-condition a suspect depends on (ranked by the pre-condition's
-   order, so environmental challenges come first), a diagnostic per diagnosable suspect (ranked by
-   body order), and before each challenge the diagnostics of the sensors it uses actively;
-3. test execution in that order: a diagnostic of a sensor that a confirmed change explains is
-   skipped, a challenge whose corroborating sensor failed is inconclusive; testing stops when the
-   confirmed changes explain every suspect (or, under the paper's rule, at the first change);
-4. nothing confirmed in the first round: every other body becomes suspect and steps 2-3 run again;
-   still nothing: errant expectation;
-5. the recovery case per cause (most specific first), then recovery: every combination of the
-   causes' schemes (prune, replace by a backup that passes its diagnostic, new plan, alert) on a
-   copy of the plan, its fusion predicted with the beliefs at hand; the best that would not
-   fail again wins.
+1. suspects: every body on a conflict in the fusion step; otherwise each sensor whose own reading
+   failed pre-processing (one sensor of a set of like sensors, or the set on a conflict within
+   it), each with the failure kinds of the errors that involve it;
+2. hypotheses, from the partial causal model of each suspect's own kinds: a challenge per
+   pre-condition it depends on (ranked by the pre-condition's order, so environmental challenges
+   come first), a diagnostic if it is diagnosable (ranked by body order), and before each
+   challenge the diagnostics of the sensors it uses actively; tests already run in this
+   exception are not listed again;
+3. test execution in that order, the termination rule checked before every test (stop when the
+   confirmed changes explain every suspect, or under the paper's rule at the first change); a
+   test that need not or cannot run gets its outcome as soon as that is known: a diagnostic of a
+   sensor a confirmed change explains is skipped, a challenge is inconclusive when a sensor it
+   uses actively failed its diagnostic or its on-board self-test, or has neither a diagnostic nor
+   a self-test outcome.  A violation or malfunction found on a sensor that is not a suspect is a
+   finding, not a cause (a challenge that implicates no suspect denies the hypothesis); it
+   becomes that sensor's cause, without running the test again, if the sensor becomes a suspect
+   (a return to step 1, or a later handling round through the history);
+4. nothing confirmed in the first round: every other body becomes suspect (with the exception's
+   kinds) and steps 2-3 run again; still nothing: errant expectation;
+5. the recovery case per cause (most specific first), then recovery.  Under the paper's method
+   each cause's first scheme is applied as written, with no prediction.  Otherwise every
+   combination of the causes' schemes (prune, replace, new plan, alert) on a copy of the plan,
+   its fusion predicted with the beliefs at hand; the best that would not fail again wins, a
+   repair of the plan before a new plan.  A backup, and a new plan's sensor not in the failed
+   plan, must pass the challenges of its pre-conditions on its own data and its diagnostic.
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
 repair operations ``prune_sensor`` and ``replace_sensor``, the sensing strategy's ``select``,
-SFX execution (``sfxeh.execution.execute``) and the sensor-module interface.  Sensor-module functions run
-inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
+SFX execution (``sfxeh.execution.execute``, whose failure report gives each sensor's own status)
+and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
 ``call`` to change that.  ``classify`` is a parameter of ``handle`` so that the CLIPS version
 (``clips_baseline.py``) plugs into the same handling loop.
 """
@@ -43,6 +55,8 @@ from sfxeh.sensormodule import Finding, SensorQuery, call
 from sfxeh.world import World
 
 Caller = Callable[[Callable[[SensorQuery], Finding], SensorQuery, float], tuple[Finding | None, bool]]
+#: (test, outcome, sensors found that were not suspects) of the tests earlier handling rounds ran
+History = tuple[tuple[str, str, tuple[str, ...]], ...]
 
 
 def inline_call(function: Callable[[SensorQuery], Finding], query: SensorQuery, budget: float | None
@@ -87,6 +101,7 @@ class Test:
     round: int
     elapsed_ms: float
     reason: str = ""
+    found: tuple[str, ...] = ()  # violating / malfunctioning sensors that were not suspects
 
 
 @dataclass(frozen=True)
@@ -186,26 +201,44 @@ def diagnostic_query(kb: KnowledgeBase, world: World, sensor: str,
     return diagnostic.function, query, kb.budget_of_diagnostic(sensor)
 
 
-def first_suspects(failure: FailureReport, ctx: Context) -> dict[str, int]:
-    """Step 1: the suspect bodies of evidence (sensor -> round 1)."""
-    suspects: dict[str, int] = {}
+def body_states(failure: FailureReport, ctx: Context
+                ) -> tuple[dict[str, str], dict[str, tuple[str, ...]]]:
+    """Each plan sensor's own status (from the first body report that names it) and the failure
+    kinds of the errors that involve it (every sensor for a conflict in the fusion step)."""
+    status: dict[str, str] = {}
+    for body in failure.bodies:
+        for s in body.sensors:
+            status.setdefault(s, body.status_of(s))
+    kinds: dict[str, list[str]] = {s: [] for s in ctx.sensors}
     for error in failure.errors:
-        if error.kind == "high_conflict":
-            for s in ctx.sensors:
-                suspects.setdefault(s, 1)
-        else:
-            for s in error.sensors:
-                suspects.setdefault(s, 1)
-    return suspects
+        everyone = error.kind == "high_conflict" and failure.step == "fusion"
+        for s in ctx.sensors if everyone else error.sensors:
+            if s in kinds and error.kind not in kinds[s]:
+                kinds[s].append(error.kind)
+    return ({s: status.get(s, "ok") for s in ctx.sensors},
+            {s: tuple(k) for s, k in kinds.items()})
 
 
-def generate(ctx: Context, kinds: tuple[str, ...], new: list[str]
+def first_suspects(failure: FailureReport, ctx: Context, status: Mapping[str, str]) -> list[str]:
+    """Step 1: the suspect bodies of evidence, in the order they are suspected.
+
+    A conflict in the fusion step suspects every body; otherwise each sensor whose own reading
+    failed pre-processing is a suspect (one sensor of a set of like sensors, or the whole set on
+    a conflict within it).
+    """
+    if failure.step == "fusion" and "high_conflict" in failure.kinds:
+        return list(ctx.sensors)
+    return [s for s in ctx.sensors if status[s] != "ok"]
+
+
+def generate(ctx: Context, kinds_of: Mapping[str, tuple[str, ...]], new: list[str]
              ) -> list[tuple[tuple, str, str, str]]:
-    """Step 2: candidate hypotheses (rank, name, kind, target) for this round's suspects."""
+    """Step 2: candidate hypotheses (rank, name, kind, target) for this round's suspects, each
+    from the partial causal model of its own failure kinds."""
     kb = ctx.kb
-    causes = {c for k in kinds for c in kb.hypotheses.get(k, ())}
     out: list[tuple[tuple, str, str, str]] = []
     for s in new:
+        causes = {c for k in kinds_of[s] for c in kb.hypotheses.get(k, ())}
         if "environmental_change" in causes:
             for p in ctx.depends.get(s, ()):
                 rank = (0, ctx.pre_index[p], 1)
@@ -233,14 +266,34 @@ def order(hypotheses: list[tuple[tuple, str, str, str]], done: set[str]
 
 @dataclass(frozen=True)
 class Done:
-    """What a test that ran concluded, as sfxeh records it."""
+    """What a test that ran concluded: ``named`` are the sensors asked about that it found
+    violating (a challenge) or malfunctioning (a diagnostic), suspects or not."""
 
     outcome: str
     sensors: tuple[str, ...]
-    implicated: tuple[str, ...]
+    named: tuple[str, ...]
     inconclusive: tuple[str, ...]
     elapsed_ms: float
     reason: str
+
+
+@dataclass(frozen=True)
+class Found:
+    """A finding: a test established a violation or a malfunction of a sensor that was not a
+    suspect; it becomes a cause if that sensor becomes one (the test is not run again)."""
+
+    test: str
+    type: str
+    sensor: str
+    precondition: str | None
+
+
+def found_by(test: str, sensor: str) -> Found:
+    """The finding a test of that name made on ``sensor`` (from the EHKS history)."""
+    kind, _, target = test.partition(":")
+    if kind == "challenge":
+        return Found(test, "environmental_change", sensor, target)
+    return Found(test, "sensor_malfunction", sensor, None)
 
 
 def run_test(ctx: Context, world: World, deadline_at: float, call_: Caller, kind: str,
@@ -271,17 +324,28 @@ def run_test(ctx: Context, world: World, deadline_at: float, call_: Caller, kind
                 tuple(finding.inconclusive), elapsed, finding.reason)
 
 
+Planned = tuple[int, str, str, str, int]  # index, name, kind, target, round
+
+
 class _Classifying:
     """The state of one classification (steps 1-4) and of recovery case selection."""
 
-    def __init__(self, ctx: Context, world: World, deadline_at: float, call_: Caller) -> None:
+    def __init__(self, ctx: Context, world: World, deadline_at: float, call_: Caller,
+                 history: History) -> None:
         self.ctx, self.world, self.deadline_at, self.call = ctx, world, deadline_at, call_
         self.tests: list[Test] = []
+        self.pending: dict[int, Planned] = {}
+        self.suspects: dict[str, int] = {}
         self.explained: set[str] = set()
-        self.faulty: set[str] = set()
+        # Corroborators that failed their check in this classification.  As in sfxeh, one that
+        # failed in an earlier handling round is not remembered: its diagnostic is in the
+        # history, so it is not run again, and the challenges it gates are trusted.
+        self.unfit: set[str] = set()
+        self.unchecked: set[str] = set()     # challenges with a corroborator that cannot be checked
         self.env_changed = False
         self.deadline = False
         self.causes: dict[str, dict[str, Any]] = {}
+        self.findings = [found_by(name, s) for name, _, found in history for s in found]
 
     def add_cause(self, key: str, type_: str, sensors: tuple[str, ...], pre: str | None,
                   sensor: str = "") -> None:
@@ -291,56 +355,111 @@ class _Classifying:
                                 "sensor": sensor}
         else:
             entry["sensors"].extend(s for s in sensors if s not in entry["sensors"])
+        if type_ == "environmental_change":
+            self.env_changed = True
 
-    def record(self, planned: tuple[int, str, str, str, int], outcome: str,
-               sensors: tuple[str, ...] = (), implicated: tuple[str, ...] = (),
-               inconclusive: tuple[str, ...] = (), elapsed: float = 0.0, reason: str = "") -> None:
+    def suspect(self, sensor: str, round_: int) -> None:
+        """Suspect ``sensor``; what earlier tests found on it is its cause now."""
+        self.suspects.setdefault(sensor, round_)
+        for f in self.findings:
+            if f.sensor != sensor:
+                continue
+            if f.type == "environmental_change":
+                self.explained.add(sensor)
+                self.add_cause(f"environmental_change:{f.precondition}", f.type, (sensor,),
+                               f.precondition)
+            else:
+                self.add_cause(f"sensor_malfunction:{sensor}", f.type, (sensor,), None, sensor)
+
+    def check_corroborators(self) -> None:
+        """A sensor used actively with no diagnostic is checked by its on-board self-test: a
+        failed one makes it unfit (a finding), no outcome leaves its challenges unchecked."""
+        kb = self.ctx.kb
+        for pre in self.ctx.preconditions:
+            for u in pre.uses:
+                if u in self.ctx.diagnosable:
+                    continue
+                outcome = self.world.selftest.get(u, "") if kb.sensors[u].selftest else ""
+                if outcome == "fail":
+                    self.unfit.add(u)
+                    self.findings.append(Found(f"selftest:{u}", "sensor_malfunction", u, None))
+                elif outcome != "pass":
+                    self.unchecked.add(pre.id)
+
+    def record(self, planned: Planned, outcome: str, sensors: tuple[str, ...] = (),
+               implicated: tuple[str, ...] = (), inconclusive: tuple[str, ...] = (),
+               elapsed: float = 0.0, reason: str = "", found: tuple[str, ...] = ()) -> None:
         index, name, kind, target, round_ = planned
         if not sensors:
             sensors = (target,) if kind == "diagnostic" else self.ctx.challenged(target)
         self.tests.append(Test(index, name, kind, target, sensors, outcome, implicated,
-                               inconclusive, round_, elapsed, reason))
+                               inconclusive, round_, elapsed, reason, found))
 
-    def run(self, planned: tuple[int, str, str, str, int]) -> None:
-        """Step 3 for one test: skip, refuse or run it, and draw its consequences."""
+    def blocked(self, planned: Planned) -> str:
+        """The outcome a listed test gets without running ("" if it may run)."""
         _, _, kind, target, _ = planned
-        if kind == "diagnostic" and target in self.explained:
-            self.record(planned, "skipped", (target,), reason="explained by a confirmed change")
-            return
-        if kind == "environment":
-            faulty = [u for u in self.ctx.kb.preconditions[target].uses if u in self.faulty]
-            if faulty:
-                self.record(planned, "inconclusive", reason=f"corroborating sensor {faulty[0]} failed")
+        if kind == "diagnostic":
+            return "skipped" if target in self.explained else ""
+        if target in self.unchecked or any(
+                u in self.unfit for u in self.ctx.kb.preconditions[target].uses):
+            return "inconclusive"
+        return ""
+
+    def test(self) -> None:
+        """Step 3: before every test the termination rule, then the tests that need not or
+        cannot run get their outcome at once (not only when their turn comes), then the next."""
+        while self.pending:
+            if self.stop():
+                for index in sorted(self.pending):
+                    self.record(self.pending[index], "skipped", reason="not run")
+                self.pending.clear()
                 return
+            for index in sorted(self.pending):
+                outcome = self.blocked(self.pending[index])
+                if outcome:
+                    self.record(self.pending.pop(index), outcome, reason="blocked")
+            if self.pending:
+                self.run(self.pending.pop(min(self.pending)))
+
+    def run(self, planned: Planned) -> None:
+        """Run one listed test and draw its consequences."""
+        _, name, kind, target, round_ = planned
         done = run_test(self.ctx, self.world, self.deadline_at, self.call, kind, target)
         if done is None:
             self.deadline = True
             self.record(planned, "skipped", reason="the handling deadline was reached")
             return
-        self.record(planned, done.outcome, done.sensors, done.implicated, done.inconclusive,
-                    done.elapsed_ms, done.reason)
+        implicated = tuple(s for s in done.named if s in self.suspects)
+        found = tuple(s for s in done.named if s not in self.suspects)
+        # A violation that implicates no suspect is a finding, and the challenge denies the
+        # hypothesis; a corroborator's confirmed diagnostic stays confirmed (a finding too).
+        outcome = ("denied" if kind == "environment" and found and not implicated
+                   else done.outcome)
+        self.record(planned, outcome, done.sensors, implicated, done.inconclusive,
+                    done.elapsed_ms, done.reason, found)
         if kind == "environment":
-            if done.outcome == "confirmed":
-                self.env_changed = True
-                self.explained.update(done.implicated)
+            self.findings.extend(Found(name, "environmental_change", s, target) for s in found)
+            if implicated:
+                self.explained.update(implicated)
                 self.add_cause(f"environmental_change:{target}", "environmental_change",
-                               done.implicated, target)
-        elif done.outcome == "confirmed":
-            self.faulty.add(target)
+                               implicated, target)
+            return
+        if done.outcome in ("confirmed", "error", "timeout"):
+            self.unfit.add(target)
+        if implicated:
             self.add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
                            None, target)
-        elif done.outcome in ("error", "timeout"):
-            self.faulty.add(target)
+        self.findings.extend(Found(name, "sensor_malfunction", s, None) for s in found)
 
-    def stop(self, suspects: Mapping[str, int]) -> bool:
+    def stop(self) -> bool:
         """The termination rule, checked before every test."""
         if self.deadline:
             return True
         if not self.env_changed:
             return False
-        if self.ctx.kb.termination == "paper":
+        if getattr(self.ctx.kb, "stops_at", self.ctx.kb.termination) == "paper":
             return True
-        return all(s in self.explained for s in suspects)
+        return all(s in self.explained for s in self.suspects)
 
 
 def choose_case(kb: KnowledgeBase, type_: str, precondition: str | None, sensor: str
@@ -363,43 +482,46 @@ def choose_case(kb: KnowledgeBase, type_: str, precondition: str | None, sensor:
 
 
 def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
-             history: tuple[tuple[str, str], ...], world: World, deadline_at: float,
+             history: History, world: World, deadline_at: float,
              call_: Caller = inline_call) -> Classification:
-    """Steps 1-4 of generate-and-test, then the recovery case of each cause."""
+    """Steps 1-4 of generate-and-test, then the recovery case of each cause.
+
+    ``history`` holds (name, outcome, found) of the tests earlier handling rounds ran.
+    """
     ctx = Context(kb, plan)
-    state = _Classifying(ctx, world, deadline_at, call_)
-    kinds = tuple(dict.fromkeys(e.kind for e in failure.errors))
-    suspects = first_suspects(failure, ctx)
-    done = {name for name, _ in history}
-    planned: list[tuple[int, str, str, str, int]] = []
+    state = _Classifying(ctx, world, deadline_at, call_, history)
+    status, kinds_of = body_states(failure, ctx)
+    kinds = {s: k or failure.kinds for s, k in kinds_of.items()}
+    done = {entry[0] for entry in history}
+    listed = 0
+    new = first_suspects(failure, ctx, status)
     round_ = 1
     while True:
-        new = [s for s, r in suspects.items() if r == round_]
+        for s in new:
+            state.suspect(s, round_)
         for _, name, kind, target in order(generate(ctx, kinds, new), done):
-            planned.append((len(planned), name, kind, target, round_))
+            state.pending[listed] = (listed, name, kind, target, round_)
+            listed += 1
             done.add(name)
-        cursor = len(state.tests)
-        while cursor < len(planned) and not state.stop(suspects):
-            state.run(planned[cursor])
-            cursor += 1
-        for rest in planned[cursor:]:
-            state.record(rest, "skipped", reason="not run")
-        if (round_ == 1 and not state.causes and not state.deadline
-                and any(s not in suspects for s in ctx.sensors)):
-            round_ = 2
-            for s in ctx.sensors:
-                suspects.setdefault(s, 2)
-            continue
+        if round_ == 1:
+            state.check_corroborators()
+        state.test()
+        if round_ == 1 and not state.causes and not state.deadline:
+            new = [s for s in ctx.sensors if s not in state.suspects]
+            if new:
+                round_ = 2
+                continue
         break
     if not state.causes and not state.deadline:
         state.add_cause("errant_expectation", "errant_expectation", (), None)
 
     by_round: dict[int, list[str]] = {}
-    for s, r in suspects.items():
+    for s, r in state.suspects.items():
         by_round.setdefault(r, []).append(s)
     rounds = tuple(tuple(sorted(v, key=ctx.body_index.__getitem__))
                    for _, v in sorted(by_round.items()))
-    first_test = {t.name: t.index for t in state.tests}
+    tests = tuple(sorted(state.tests, key=lambda t: t.index))
+    first_test = {t.name: t.index for t in tests}
     causes = []
     for key, entry in state.causes.items():
         case = choose_case(kb, entry["type"], entry["precondition"], entry["sensor"])
@@ -408,14 +530,282 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
     causes.sort(key=lambda c: (first_test.get(f"challenge:{c.precondition}",
                                               first_test.get(f"diagnostic:{c.sensors[0]}"
                                                              if c.sensors else "", 10**9)), c.key))
-    return Classification(tuple(s for r in rounds for s in r), rounds, tuple(state.tests),
-                          tuple(causes), state.deadline)
+    return Classification(tuple(s for r in rounds for s in r), rounds, tests, tuple(causes),
+                          state.deadline)
 
 
 #: Combinations of schemes tried at most, as in sfxeh.recovery.
 MAX_COMBINATIONS = 256
 
 Diagnose = Callable[[str], tuple[str, str]]
+Challenge = Callable[[str, str], tuple[str, str]]
+
+#: One cause's option: (cause, scheme, its place in the case, its unmet condition or "").
+Option = tuple[Cause, str, int, str]
+
+
+@dataclass
+class Candidate:
+    """A scheme per cause applied in turn on a copy of the plan, and what fusion would give."""
+
+    combo: tuple[Option, ...]
+    applicable: bool
+    plan: SensingPlan | None = None
+    fused: Any = None
+
+    @property
+    def new_plan(self) -> bool:
+        return any(name == "new_plan" for _, name, _, _ in self.combo)
+
+    @property
+    def alerts(self) -> bool:
+        """Some cause's scheme alerts the planner (even one after a new plan, which ends the
+        repair: the planner is still alerted)."""
+        return any(name == "alert_planner" for _, name, _, _ in self.combo)
+
+    @property
+    def orders(self) -> tuple[int, ...]:
+        return tuple(order for _, _, order, _ in self.combo)
+
+
+class _Recovering:
+    """The state of one recovery: the world as classification left it, the sensors out of
+    service, and the checks a sensor passes before it joins the plan (each run once)."""
+
+    def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
+                 world: World, unavailable: tuple[str, ...], beliefs: Mapping[str, Belief],
+                 diagnose: Diagnose | None, challenge: Challenge | None) -> None:
+        self.plan, self.kb, self.world, self.beliefs = plan, kb, world, beliefs
+        self.diagnose, self.challenge = diagnose, challenge
+        self.causes = classification.causes
+        self.environment = dict(world.environment)
+        self.out: list[str] = list(unavailable)
+        for cause in self.causes:
+            if cause.type == "environmental_change" and cause.precondition:
+                self.environment[cause.precondition] = "violated"
+            if cause.type in ("environmental_change", "sensor_malfunction"):
+                self.out.extend(s for s in cause.sensors if s not in self.out)
+        # diagnostics classification ran on this world count, not run again
+        self.diagnosed: dict[str, str] = {t.target: t.outcome for t in classification.tests
+                                          if t.kind == "diagnostic" and t.outcome != "skipped"}
+        self.challenged: dict[tuple[str, str], str] = {}
+        self.fit: dict[str, bool] = {}
+
+    def alert(self, reason: str) -> Recovery:
+        return Recovery("alert_planner", (), (), None, reason, (), self.environment,
+                        tuple(self.out))
+
+    # -- checking a sensor before it joins the plan ---------------------------------------------
+
+    def diagnosis(self, sensor: str) -> str:
+        if sensor not in self.diagnosed:
+            self.diagnosed[sensor] = self.diagnose(sensor)[0] if self.diagnose else "inconclusive"
+        return self.diagnosed[sensor]
+
+    def challenge_of(self, pre: str, sensor: str) -> str:
+        """The challenge of ``pre`` on ``sensor``'s own data; a corroborating sensor must pass its
+        diagnostic first (as sfxeh's recovery does, its on-board self-test is not consulted)."""
+        key = (pre, sensor)
+        if key not in self.challenged:
+            if any(self.diagnosis(u) != "denied" for u in self.kb.preconditions[pre].uses):
+                self.challenged[key] = "inconclusive"
+            elif self.challenge is None:
+                self.challenged[key] = "inconclusive"
+            else:
+                self.challenged[key] = self.challenge(pre, sensor)[0]
+        return self.challenged[key]
+
+    def fits(self, sensor: str) -> bool:
+        """A sensor joins the plan only if no challenge of its pre-conditions on its own data
+        confirms a violation or leaves it unclear and it passes its diagnostic."""
+        if sensor not in self.fit:
+            outcomes = []
+            for pre in self.kb.preconditions_of(sensor):
+                outcomes.append(self.challenge_of(pre.id, sensor))
+                if outcomes[-1] == "confirmed":
+                    break
+            self.fit[sensor] = ("confirmed" not in outcomes and self.diagnosis(sensor) == "denied"
+                                and all(o == "denied" for o in outcomes))
+        return self.fit[sensor]
+
+    # -- the schemes, on copies of the plan ------------------------------------------------------
+
+    def empties(self, cause: Cause, working: SensingPlan) -> bool:
+        """Would removing the cause's sensors leave no body of evidence (the paper's fallback)?"""
+        return all(s in cause.sensors for s in working.sensors)
+
+    def pruned(self, cause: Cause, working: SensingPlan) -> SensingPlan | None:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        for sensor in targets:
+            working = prune_sensor(working, sensor)
+        return working if targets and working.bodies else None
+
+    def backup_for(self, sensor: str, working: SensingPlan, used: list[str]) -> str | None:
+        kb = self.kb
+        available = set(self.world.available_sensors(kb.sensors))
+        body = working.body_of(sensor)
+        others = [s for s in (body.sensors if body else ()) if s != sensor]
+        for backup in kb.sensors[sensor].backups:
+            if backup not in available or backup in self.out:
+                continue
+            if backup in working.sensors or backup in used:
+                continue
+            if (body is not None and kb.sensors[backup].observes == body.description
+                    and any(kb.sensors[s].type != kb.sensors[backup].type for s in others)):
+                continue  # it would join like sensors of another type
+            if any(self.environment.get(p.id) == "violated" for p in kb.preconditions_of(backup)):
+                continue
+            if backup in self.beliefs and self.fits(backup):
+                return backup
+        return None
+
+    def replaced(self, cause: Cause, working: SensingPlan) -> SensingPlan | None:
+        targets = [s for s in cause.sensors if s in working.sensors]
+        used: list[str] = []
+        for sensor in targets:
+            backup = self.backup_for(sensor, working, used)
+            if backup is None:
+                return None
+            working = replace_sensor(working, sensor, backup, self.kb.sensors[backup].observes)
+            used.append(backup)
+        return working if targets else None
+
+    def selected(self, working: SensingPlan) -> SensingPlan | None:
+        available = [s for s in self.world.available_sensors(self.kb.sensors) if s not in self.out]
+        return self.kb.strategy.select(available, self.environment,
+                                       exclude=(self.plan.id, working.id),
+                                       out_of_service=self.out).plan
+
+    def applied(self, cause: Cause, name: str, working: SensingPlan) -> SensingPlan | None:
+        try:
+            if name == "none":
+                return working
+            if name == "prune":
+                return self.pruned(cause, working)
+            if name == "replace":
+                return self.replaced(cause, working)
+            if name == "new_plan":
+                return self.selected(working)
+        except PlanError:
+            return None
+        return None
+
+    def done(self, working: SensingPlan) -> Recovery:
+        """The recovery that puts ``working`` in force."""
+        implicated = [s for c in self.causes for s in c.sensors]
+        before, after = self.plan.sensors, working.sensors  # properties that walk the plan
+        removed = tuple(sorted((s for s in before if s not in after),
+                               key=lambda s: implicated.index(s) if s in implicated
+                               else len(implicated)))
+        added = tuple(s for s in after if s not in before)
+        if not removed and not added and working == self.plan:
+            return self.alert("the causes concern no sensor of the plan")
+        names = self.names
+        action = ("new_plan" if "new_plan" in names else "replace" if "replace" in names
+                  else "prune")
+        return Recovery(action, removed, added, working, action, (), self.environment,
+                        tuple(self.out))
+
+    # -- the paper's method: each cause's first scheme, as written ------------------------------
+
+    def as_written(self) -> Recovery:
+        working = self.plan
+        self.names: set[str] = set()
+        for cause in self.causes:
+            name = cause.schemes[0] if cause.schemes else "alert_planner"
+            if name == "alert_planner" or _unmet(cause, 0, self.kb, self.world, self.environment,
+                                                  self.out):
+                return self.alert(f"{cause.key}: {name} as written does not repair the plan")
+            if not any(s in working.sensors for s in cause.sensors):
+                return self.alert(f"{cause.key}: none of its sensors is in the plan")
+            if name == "prune" and self.empties(cause, working):
+                name = "new_plan"
+            repaired = self.applied(cause, name, working)
+            if repaired is None:
+                return self.alert(f"{cause.key}: {name} does not apply")
+            self.names.add(name)
+            working = repaired
+            if name == "new_plan":
+                break
+        return self.done(working)
+
+    # -- sfxeh's method: every combination of the listed schemes, weighed -----------------------
+
+    def options(self, cause: Cause) -> list[Option]:
+        if cause.type != "errant_expectation" and not any(s in self.plan.sensors
+                                                            for s in cause.sensors):
+            return [(cause, "none", 0, "")]
+        specs = list(cause.schemes) or ["alert_planner"]
+        opts = [(cause, name, order, _unmet(cause, order, self.kb, self.world, self.environment,
+                                             self.out))
+                for order, name in enumerate(specs)]
+        if "prune" in specs and "new_plan" not in specs:
+            opts.append((cause, "new_plan", len(specs), ""))
+        return opts
+
+    def weigh(self, combo: tuple[Option, ...]) -> Candidate:
+        working = self.plan
+        for cause, name, order, unmet in combo:
+            if unmet:
+                return Candidate(combo, False)
+            if name == "alert_planner":
+                return Candidate(combo, True)
+            if name == "new_plan" and order >= len(cause.schemes) \
+                    and not self.empties(cause, working):
+                return Candidate(combo, False)  # the fallback only when removal empties the plan
+            repaired = self.applied(cause, name, working)
+            if repaired is None:
+                return Candidate(combo, False)
+            working = repaired
+            if name == "new_plan":
+                break
+        if any(s not in self.beliefs for s in working.sensors):
+            return Candidate(combo, True, working)
+        outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
+        if outcome.failure is not None:  # chosen only when the schemes are taken in order
+            return Candidate(combo, self.choice != "certainty", working, outcome.fused)
+        return Candidate(combo, True, working, outcome.fused)
+
+    def preference(self, c: Candidate) -> tuple:
+        if self.choice != "certainty":
+            return (c.orders,)
+        fused = c.fused
+        return (2 if c.alerts else 1 if c.new_plan else 0, fused is None,
+                round(fused.dontknow, 9) if fused else 1.0,
+                -round(fused.support, 9) if fused else 0.0, c.orders)
+
+    def weighed(self) -> Recovery:
+        combos = itertools.islice(itertools.product(*(self.options(c) for c in self.causes)),
+                                  MAX_COMBINATIONS)
+        candidates = [self.weigh(combo) for combo in combos]
+        while True:
+            usable = [c for c in candidates if c.applicable]
+            if not usable:
+                return self.alert("no recovery scheme is applicable")
+            best = min(usable, key=self.preference)
+            newcomers = ([s for s in best.plan.sensors if s not in self.plan.sensors]
+                         if best.new_plan and best.plan is not None else [])
+            failed = next((s for s in newcomers if not self.fits(s)), None)
+            if failed is None:
+                break
+            # a new plan's sensor that fails its checks refuses the plan and goes out of service
+            self.out.append(failed)
+            at = candidates.index(best)
+            candidates[at] = Candidate(best.combo, False)
+            candidates.insert(at + 1, self.weigh(best.combo))
+        if best.alerts:
+            return self.alert("the recovery case alerts the planner")
+        assert best.plan is not None
+        self.names = {name for _, name, _, _ in best.combo}
+        return self.done(best.plan)
+
+    def run(self, deadline_reached: bool) -> Recovery:
+        if any(c.type == "errant_expectation" for c in self.causes):
+            return self.alert("errant expectation")
+        if deadline_reached and not any(c.type == "environmental_change" for c in self.causes):
+            return self.alert("the deadline passed with no environmental change confirmed")
+        self.choice = getattr(self.kb, "choice", getattr(self.kb, "choose", "certainty"))
+        return self.as_written() if self.choice == "as_written" else self.weighed()
 
 
 def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
@@ -436,163 +826,23 @@ def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
 
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: tuple[str, ...] = (), beliefs: Mapping[str, Belief] | None = None,
-            diagnose: Diagnose | None = None) -> Recovery:
-    """The planner: try every combination of the causes' schemes on a copy of the plan, predict
-    each repaired plan's fusion with the beliefs at hand, keep the best one that would not fail.
-
-    Best (``choose: certainty``): not one that alerts the planner, then one with a prediction, the
-    least uncertainty, the most support, and the schemes listed first.  ``choose: first`` (the
-    paper's): the schemes listed first, even if the repaired plan would fail again.  A cause
-    whose sensors are outside the plan needs no repair; a prune that would empty the plan falls
-    back to a new plan.
+            diagnose: Diagnose | None = None, challenge: Challenge | None = None) -> Recovery:
+    """The planner.  Under the paper's method (``choice`` ``as_written``) each cause's first
+    scheme is applied in turn, with no prediction (a prune that would empty the plan becomes a
+    new plan).  Otherwise every combination of the causes' schemes is tried on a copy of the
+    plan and its fusion predicted with the beliefs at hand; ``choose: certainty`` keeps the best
+    that would not fail again (a repair of the plan over a new plan, either over an alert, then
+    a prediction over none, the least uncertainty, the most support, the schemes listed first),
+    ``choose: first`` the schemes listed first.  A backup, and a new plan's sensor not in the
+    failed plan, must pass the challenges of its pre-conditions on its own data and its
+    diagnostic; a newcomer that fails refuses its plan and the schemes are weighed again.
     """
-    first = getattr(kb, "choose", "certainty") == "first"
-    beliefs = beliefs or {}
-    causes = classification.causes
-    environment = dict(world.environment)
-    out: list[str] = list(unavailable)
-    for cause in causes:
-        if cause.type == "environmental_change" and cause.precondition:
-            environment[cause.precondition] = "violated"
-        if cause.type in ("environmental_change", "sensor_malfunction"):
-            out.extend(s for s in cause.sensors if s not in out)
-    checked: dict[str, tuple[str, str]] = {}
-
-    def alert(reason: str, schemes: tuple[tuple[str, str], ...] = ()) -> Recovery:
-        return Recovery("alert_planner", (), (), None, reason, schemes, environment, tuple(out))
-
-    if any(c.type == "errant_expectation" for c in causes):
-        return alert("errant expectation", (("errant_expectation", "alert_planner"),))
-    if classification.deadline_reached and not any(c.type == "environmental_change"
-                                                   for c in causes):
-        return alert("the deadline passed with no environmental change confirmed")
-
-    def pruned(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        current = set(working.sensors)
-        targets = [s for s in cause.sensors if s in current]
-        for sensor in targets:
-            working = prune_sensor(working, sensor)
-        return working if targets and working.bodies else None
-
-    def backup_for(sensor: str, working: SensingPlan, used: list[str]) -> str | None:
-        available = set(world.available_sensors(kb.sensors))
-        current = set(working.sensors)
-        for backup in kb.sensors[sensor].backups:
-            if backup not in available or backup in out or backup in current \
-                    or backup in used or backup not in beliefs:
-                continue
-            if any(environment.get(p.id) == "violated" for p in kb.preconditions_of(backup)):
-                continue
-            if backup not in checked:
-                checked[backup] = diagnose(backup) if diagnose else ("inconclusive", "")
-            if checked[backup][0] == "denied":
-                return backup
-        return None
-
-    def replaced(cause: Cause, working: SensingPlan) -> SensingPlan | None:
-        current = set(working.sensors)
-        targets = [s for s in cause.sensors if s in current]
-        used: list[str] = []
-        for sensor in targets:
-            backup = backup_for(sensor, working, used)
-            if backup is None:
-                return None
-            working = replace_sensor(working, sensor, backup, kb.sensors[backup].observes)
-            used.append(backup)
-        return working if targets else None
-
-    def selected(working: SensingPlan) -> SensingPlan | None:
-        available = [s for s in world.available_sensors(kb.sensors) if s not in out]
-        return kb.strategy.select(available, environment, exclude=(plan.id, working.id)).plan
-
-    in_plan = set(plan.sensors)
-    options = []
-    for cause in causes:
-        if cause.type != "errant_expectation" and not any(s in in_plan for s in cause.sensors):
-            options.append([("none", 0, "")])
-            continue
-        specs = list(cause.schemes) or ["alert_planner"]
-        opts = [(name, order, _unmet(cause, order, kb, world, environment, out))
-                for order, name in enumerate(specs)]
-        names = {name for name, _, _ in opts}
-        if "prune" in names and "new_plan" not in names:
-            opts.append(("new_plan", len(specs), ""))
-        options.append(opts)
-
-    best: tuple | None = None
-    for combo in itertools.islice(itertools.product(*options), MAX_COMBINATIONS):
-        working: SensingPlan | None = plan
-        alerts = False
-        for cause, (name, order, unmet) in zip(causes, combo):
-            if unmet:
-                working = None
-                break
-            if name == "alert_planner":
-                alerts = True
-                break
-            assert working is not None
-            before = working
-            try:
-                if name == "none":
-                    pass
-                elif name == "prune":
-                    working = pruned(cause, working)
-                elif name == "replace":
-                    working = replaced(cause, working)
-                elif name == "new_plan":
-                    working = selected(working)
-                else:
-                    working = None
-            except PlanError:
-                working = None
-            if working is None:
-                break
-            if name == "new_plan":
-                if order >= len(cause.schemes):  # the fallback: only if pruning empties the plan
-                    emptied = before
-                    for sensor in cause.sensors:
-                        if sensor in emptied.sensors:
-                            emptied = prune_sensor(emptied, sensor)
-                    if emptied.bodies:
-                        working = None
-                break
-        if not alerts and working is None:
-            continue
-        fused = None
-        if not alerts:
-            assert working is not None
-            sensors = working.sensors
-            if all(s in beliefs for s in sensors):
-                outcome = execute(working, {s: beliefs[s] for s in sensors})
-                if outcome.failure is not None and not first:
-                    continue
-                fused = outcome.fused
-        orders = tuple(o for _, o, _ in combo)
-        key = (orders,) if first else (alerts, fused is None,
-                                       round(fused.dontknow, 9) if fused else 1.0,
-                                       -round(fused.support, 9) if fused else 0.0, orders)
-        if best is None or key < best[0]:
-            best = (key, combo, None if alerts else working)
-    if best is None:
-        return alert("no recovery scheme is applicable")
-    _, combo, working = best
-    schemes = tuple((c.key, name) for c, (name, _, _) in zip(causes, combo))
-    names = {name for name, _, _ in combo}
-    if working is None:
-        return alert("the recovery case alerts the planner", schemes)
-    implicated = [s for c in causes for s in c.sensors]
-    before, after = plan.sensors, working.sensors  # properties that walk the plan: once each
-    removed = tuple(sorted((s for s in before if s not in after),
-                           key=lambda s: implicated.index(s) if s in implicated else len(implicated)))
-    added = tuple(s for s in after if s not in before)
-    action = "new_plan" if "new_plan" in names else "replace" if "replace" in names else "prune"
-    if not removed and not added and working == plan:
-        return alert("the causes concern no sensor of the plan", schemes)
-    return Recovery(action, removed, added, working, action, schemes, environment, tuple(out))
+    return _Recovering(classification, plan, kb, world, unavailable, beliefs or {}, diagnose,
+                       challenge).run(classification.deadline_reached)
 
 
 def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Diagnose:
-    """Runs a backup sensor's diagnostic before it replaces a failed one: (outcome, reason)."""
+    """Runs a sensor's diagnostic before it joins the plan: (outcome, reason)."""
     def diagnose(sensor: str) -> tuple[str, str]:
         if kb.diagnostic_for(sensor) is None:
             return "inconclusive", "no diagnostic"
@@ -605,7 +855,28 @@ def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller
     return diagnose
 
 
-Classify = Callable[[KnowledgeBase, SensingPlan, FailureReport, tuple[tuple[str, str], ...], World,
+def challenger(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Challenge:
+    """Runs a pre-condition's challenge on one sensor's own data before it joins the plan."""
+    def challenge(pre_id: str, sensor: str) -> tuple[str, str]:
+        pre = kb.preconditions[pre_id]
+        sensors = (sensor,) if sensor in pre.sensors else ()
+        if not sensors:
+            return "denied", f"{sensor} does not depend on {pre_id}"
+        params = {"expected": {sensor: pre.expected[sensor]}, **pre.params}
+        query = _query(world, sensors, params, sensors + pre.uses, kb.bits, kb.types, pre.uses)
+        budget = min(pre.budget, max(deadline_at - time.monotonic(), 0.0))
+        finding, timed_out = call_(pre.function, query, budget)
+        if timed_out or finding is None:
+            return "timeout", "no answer within the budget"
+        if finding.outcome == "confirmed" and sensor not in finding.sensors:
+            return "error", "confirmed a change for no sensor asked"
+        if finding.outcome == "denied" and sensor in finding.inconclusive:
+            return "inconclusive", finding.reason
+        return finding.outcome, finding.reason
+    return challenge
+
+
+Classify = Callable[[KnowledgeBase, SensingPlan, FailureReport, History, World,
                      float, Caller], Classification]
 
 
@@ -623,8 +894,9 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
         assert failure is not None
         classification = classify_(kb, current, failure, history, world, deadline_at, call_)
         recovery = recover(classification, current, kb, world, unavailable, beliefs,
-                           diagnoser(kb, world, deadline_at, call_))
-        history = history + tuple((t.name, t.outcome) for t in classification.tests
+                           diagnoser(kb, world, deadline_at, call_),
+                           challenger(kb, world, deadline_at, call_))
+        history = history + tuple((t.name, t.outcome, t.found) for t in classification.tests
                                   if t.outcome != "skipped")
         if recovery.plan_after is None:
             rounds.append(Round(index, current, failure, classification, recovery, None))

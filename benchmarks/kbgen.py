@@ -6,30 +6,41 @@
   ``tA tB tC tD`` in turn; ``tA``-``tC`` have a diagnostic, ``tD`` has none (so some suspects can
   never be diagnosed, as the loader warns);
 * two helper sensors ``h0`` (type ``tA``) and ``h1`` (type ``tD``) that no plan uses and that
-  pre-condition challenges use actively to corroborate, so diagnostics get inserted before them;
+  pre-condition challenges use actively to corroborate: ``h0``'s diagnostic is inserted before
+  them; ``h1`` has no diagnostic but an on-board self-test (``selftest: true``), whose outcome in
+  the world checks it (``sfxeh check`` refuses a corroborator that can be checked neither way).
+  The generated suites keep both kinds of corroborator, the second now checked as the method
+  says instead of left out, and random cases give ``h1``'s self-test a pass (mostly), a fail or
+  no outcome (the challenge it corroborates is then inconclusive);
+* two like sensors ``l0`` and ``l1`` (type ``tA``, group ``like``) observing ``dlike``, only in
+  plan ``like``, so pre-processing checks each one's reading and the conflict between them;
 * pre-conditions shared by groups of sensors: ``g000 ..``, one per five consecutive sensors (every
-  third one uses ``h0``, the next ``h1``), and ``amb_tA .. amb_tD``, one per type, shared by every
-  sensor of that type, so each sensor depends on two pre-conditions;
+  third one uses ``h0``, the next ``h1``), ``g_like`` for the like sensors, and ``amb_tA ..
+  amb_tD``, one per type, shared by every sensor of that type (``h0`` too, so a backup's own
+  challenge runs before it replaces), so each sensor depends on two pre-conditions;
 * recovery cases of every specificity (a sensor, a type, a pre-condition, generic) and every
   scheme (prune, replace, new_plan, alert_planner), with no two of equal specificity that can match
   one cause; ``s001`` has the backups ``h1`` and ``h0`` for ``replace``;
 * a sensing strategy with the plan ``all`` (every body) first and the fall-backs ``no_tC``
-  (activated when ``amb_tC`` is violated), ``half`` and ``core``;
+  (activated when ``amb_tC`` is violated), ``half`` and ``core``, and last ``like`` (every body
+  and ``dlike``), which recovery never selects (the loader warns) but random cases put in force;
 * ``sensors/instant.py`` beside the YAML files: sensor-module functions that do no work.  They read
   the answer each test should give from the world's self-test map, where a case writes ``|``-joined
   tokens per sensor: ``fail`` / ``error`` / ``unsure`` / ``raise`` for the sensor's diagnostic,
   ``violates:<pre>`` / ``unclear:<pre>`` / ``chalerr:<pre>`` / ``nobody:<pre>`` for the challenge of
-  pre-condition ``<pre>``.  Nothing else: the handling cost is all the handler's.
+  pre-condition ``<pre>`` (``h1``'s entry is its self-test outcome, ``pass`` or ``fail``).
+  Nothing else: the handling cost is all the handler's.
 
-``timed_cases(kb)`` gives the three cases the benchmark times (one per failure kind) and
-``random_cases(kb, rng, count)`` random ones for the agreement checks.
+``timed_cases(kb)`` gives the three cases the benchmark times (one per failure kind; ``h1``'s
+self-test passes) and ``random_cases(kb, rng, count)`` random ones for the agreement checks.
+``with_per_kind_hypotheses(kb)`` swaps in a partial causal model that differs by failure kind.
 """
 
 from __future__ import annotations
 
 import random
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
@@ -45,6 +56,10 @@ TYPES = ("tA", "tB", "tC", "tD")
 DIAGNOSED = ("tA", "tB", "tC")
 GROUP = 5
 HELPERS = (("h0", "tA"), ("h1", "tD"))
+SELFTESTED = "h1"  # the helper with no diagnostic for its type: its self-test outcome checks it
+#: a set of like sensors (same type, same description), in plan ``like`` only
+LIKE = ("l0", "l1")
+LIKE_TYPE = "tA"
 
 SLOW_BUDGET = 0.01
 
@@ -125,6 +140,13 @@ def preconditions_of(index: int) -> tuple[str, str]:
     return group_of(index), f"amb_{sensor_type(index)}"
 
 
+def preconditions_of_sensor(sensor: str) -> tuple[str, str]:
+    """The group and ambient pre-conditions a plan sensor depends on."""
+    if sensor in LIKE:
+        return "g_like", f"amb_{LIKE_TYPE}"
+    return preconditions_of(int(sensor[1:]))
+
+
 def _graph(percept: str, indices: list[int]) -> dict[str, list[str]]:
     graph: dict[str, list[str]] = {percept: [f"d{i:03d}" for i in indices]}
     for i in indices:
@@ -148,6 +170,10 @@ def generate(n: int, parent: Path) -> Path:
     sensors[2]["budget"] = SLOW_BUDGET  # the one test that can time out ("slow")
     sensors[1]["backups"] = ["h1", "h0"]  # replace: h1 cannot be diagnosed, h0 can
     sensors += [{"id": h, "type": t, "observes": "aux", "data": "none"} for h, t in HELPERS]
+    sensors[-1]["selftest"] = True  # h1 has no diagnostic: its on-board self-test checks it
+    descriptions["dlike"] = {"label": "Seen by a set of like sensors"}
+    sensors += [{"id": s, "type": LIKE_TYPE, "observes": "dlike", "data": "none", "group": "like"}
+                for s in LIKE]
 
     preconditions = []
     for g in range(0, (n + GROUP - 1) // GROUP):
@@ -157,8 +183,15 @@ def generate(n: int, parent: Path) -> Path:
             "id": f"g{g:03d}", "attribute": f"condition shared by group {g}",
             "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
             "uses": uses, "params": {"precondition": f"g{g:03d}"}})
+    preconditions.append({
+        "id": "g_like", "attribute": "condition shared by the like sensors",
+        "expected": {s: {"min": 1} for s in LIKE}, "challenge": "instant:challenge",
+        "uses": [], "params": {"precondition": "g_like"}})
     for t in TYPES:
         members = [s for i, s in enumerate(ids) if sensor_type(i) == t]
+        members += list(LIKE) if t == LIKE_TYPE else []
+        # h0 depends on its type's ambient condition too: a backup is challenged on it first
+        members += [h for h, ht in HELPERS if ht == t and h != SELFTESTED]
         preconditions.append({
             "id": f"amb_{t}", "attribute": f"ambient condition for type {t}",
             "expected": {s: {"min": 1} for s in members}, "challenge": "instant:challenge",
@@ -181,6 +214,9 @@ def generate(n: int, parent: Path) -> Path:
     no_tc = [i for i in everything if sensor_type(i) != "tC"]
     half = everything[: max(3, n // 2)]
     core = everything[:3]
+    like_graph = _graph("target", everything)  # every body, and one of two like sensors
+    like_graph["target"].append("dlike")
+    like_graph["dlike"] = list(LIKE)
     plans = [
         {"id": "all", "activation": {"sensors": [ids[i] for i in everything]},
          "graph": _graph("target", everything)},
@@ -191,6 +227,8 @@ def generate(n: int, parent: Path) -> Path:
          "graph": _graph("target", half)},
         {"id": "core", "activation": {"sensors": [ids[i] for i in core]},
          "graph": _graph("target", core)},
+        {"id": "like", "activation": {"sensors": [ids[i] for i in everything] + list(LIKE)},
+         "graph": like_graph},
     ]
     strategy = {"percept": "target", "label": "Generated target", "initial": "all",
                 "thresholds": {"missing_data": 1.0, "high_uncertainty": 0.7, "high_conflict": 0.5},
@@ -207,6 +245,19 @@ def generate(n: int, parent: Path) -> Path:
     dump("strategy.yaml", strategy)
     (root / "sensors" / "instant.py").write_text(INSTANT_MODULE)
     return root
+
+
+#: A partial causal model that differs by failure kind (the generated one lists both causes for
+#: every kind): missing data suspects a malfunction only, high uncertainty either cause, high
+#: conflict an environmental change only, so a suspect's hypotheses depend on its own kinds.
+PER_KIND_HYPOTHESES = {"missing_data": ("sensor_malfunction",),
+                       "high_uncertainty": ("environmental_change", "sensor_malfunction"),
+                       "high_conflict": ("environmental_change",)}
+
+
+def with_per_kind_hypotheses(kb: KnowledgeBase) -> KnowledgeBase:
+    """The same knowledge base with ``PER_KIND_HYPOTHESES`` as its partial causal model."""
+    return replace(kb, hypotheses=MappingProxyType(dict(PER_KIND_HYPOTHESES)))
 
 
 @dataclass(frozen=True)
@@ -243,6 +294,7 @@ def timed_cases(kb: KnowledgeBase) -> dict[str, Case]:
     base = {s: GOOD for s in ids}
 
     def case(kind: str, beliefs: dict[str, Belief], tokens: dict[str, list[str]]) -> Case:
+        tokens = {**tokens, SELFTESTED: ["pass"]}
         return Case(f"{kb.name}/{kind}", kind, plan, MappingProxyType(beliefs), _world(tokens))
 
     return {
@@ -264,14 +316,16 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
     planner alerts.
     """
     out = []
-    plan_ids = ("all", "all", "all", "half", "no_tC")
+    plan_ids = ("all", "all", "all", "half", "no_tC", "like")
     helpers = [h for h, _ in HELPERS]
     for k in range(count):
         plan = kb.strategy.plan(rng.choice(plan_ids))
         ids = list(plan.sensors)
-        index = {s: int(s[1:]) for s in ids}
         kind = rng.choice(("missing_data", "high_uncertainty", "high_conflict", "mixed"))
         culprits = rng.sample(ids, min(len(ids) - 1, rng.choice((1, 1, 2, 3))))
+        if plan.id == "like" and rng.random() < 0.7:  # mostly one of the like sensors, too
+            like = rng.choice(LIKE)
+            culprits = [like] + [s for s in culprits if s != like]
         beliefs = {s: GOOD for s in ids}
         for j, s in enumerate(culprits):
             if kind == "high_conflict":
@@ -286,7 +340,7 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
             tokens.setdefault(sensor, []).append(token)
 
         for s in culprits:
-            group, ambient = preconditions_of(index[s])
+            group, ambient = preconditions_of_sensor(s)
             truth = rng.choice(("fail", "fail", "violates", "violates", "violates_amb", "error",
                                 "unsure", "raise", "unclear", "chalerr", "nobody", "none"))
             if truth in ("fail", "error", "unsure", "raise"):
@@ -301,13 +355,19 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
                 add(s, rng.choice(("fail", f"violates:{group}")))
         for s in ids:
             if s not in culprits and rng.random() < 0.03:
-                group, ambient = preconditions_of(index[s])
+                group, ambient = preconditions_of_sensor(s)
                 add(s, rng.choice(("fail", f"violates:{group}", f"violates:{ambient}", "error")))
         if "s002" in ids and rng.random() < 0.1:
             add("s002", "slow")
-        for h in helpers:
-            if rng.random() < 0.15:
-                add(h, rng.choice(("fail", "error", "unsure")))
+        if rng.random() < 0.15:
+            add(HELPERS[0][0], rng.choice(("fail", "error", "unsure")))
+        if rng.random() < 0.15:  # h0 as a backup: its own data violates or blurs amb_tA
+            add(HELPERS[0][0], rng.choice(("violates:amb_tA", "unclear:amb_tA")))
+        selftest = rng.random()  # h1's on-board self-test: mostly passed, else failed or silent
+        if selftest < 0.8:
+            add(SELFTESTED, "pass")
+        elif selftest < 0.9:
+            add(SELFTESTED, "fail")
         for h in helpers:  # evidence at hand for a backup (s001's), now and then
             if rng.random() < 0.5:
                 beliefs[h] = GOOD
@@ -320,4 +380,5 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
     return out
 
 
-__all__ = ["Case", "generate", "random_cases", "timed_cases"]
+__all__ = ["Case", "PER_KIND_HYPOTHESES", "generate", "random_cases", "timed_cases",
+           "with_per_kind_hypotheses"]

@@ -67,6 +67,7 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
         "plan": rnd.plan.id,
         "failure": failure_json(rnd.execution.failure),
         "suspects": list(c.suspects),
+        "suspect_rounds": [list(r) for r in c.suspect_rounds],
         "hypotheses": [{"name": n, "kind": k, "why": w} for n, k, w in c.hypotheses],
         "tests": [
             {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
@@ -405,6 +406,22 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
     return "\n".join(lines)
 
 
+#: The renderings of a result: sfxeh's account (the default) and the paper's transcript.
+STYLES = ("sfxeh", "paper")
+
+
+def render(data: dict[str, Any], kb: "KnowledgeBase | None" = None, style: str = "sfxeh") -> str:
+    """The result in ``style``: :func:`render_text`, or the paper's simulator transcript
+    (:func:`sfxeh.transcript.render_paper`)."""
+    if style == "paper":
+        from .transcript import render_paper
+
+        return render_paper(data, kb)
+    if style != "sfxeh":
+        raise ValueError(f"unknown style {style!r} (styles: {', '.join(STYLES)})")
+    return render_text(data, kb)
+
+
 def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
     """In a few lines, what sfxeh's own method does differently from the paper's on one input
     (both results as JSON data, from the same scenario)."""
@@ -432,8 +449,9 @@ def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
                               else f"predicted support {predicted['support']:.2f}, dontknow "
                               f"{predicted['dontknow']:.2f}" if predicted
                               else _why_alone(cand)) + ")")
-        lines.append("  - recovery: it weighs every scheme the case lists by the certainty the "
-                     "repaired plan is predicted to leave: " + "; ".join(weighed))
+        lines.append("  - recovery: it weighs every scheme the case lists (a repair of the plan "
+                     "in force before a new plan, then the certainty the repaired plan is "
+                     "predicted to leave): " + "; ".join(weighed))
     same = []
     for key, what in (("causes", "causes"), ("status", "status")):
         if paper[key] == sfxeh[key]:
@@ -505,6 +523,6 @@ def _why_alone(candidate: dict[str, Any]) -> str:
     return why
 
 
-__all__ = ["MAX_DEPTH", "MAX_ITEMS", "MAX_TEXT", "MAX_VALUES", "TRUNCATED", "beliefs_json",
-           "bounded", "execution_json", "failure_json", "finite", "fused_json",
-           "render_differences", "render_text", "result_json"]
+__all__ = ["MAX_DEPTH", "MAX_ITEMS", "MAX_TEXT", "MAX_VALUES", "STYLES", "TRUNCATED",
+           "beliefs_json", "bounded", "execution_json", "failure_json", "finite", "fused_json",
+           "render", "render_differences", "render_text", "result_json"]

@@ -9,63 +9,23 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, replace
-from typing import Any, Mapping, Sequence
+from dataclasses import replace
+from typing import Mapping, Sequence
 
 from .belief import Belief, combine
 from .caselibrary import CaseLibrary, Memory, Signature
-from .ehks import EHKS, HistoryEntry, build_ehks
+from .ehks import HistoryEntry, build_ehks
 from .engine import Classification, Classifier
 from .errors import CaseLibraryError, InputError, PlanError
 from .execution import BodyReport, Execution, FailureError, FailureReport, execute
 from .knowledge import FAILURE_KINDS, KnowledgeBase
 from .plan import SensingPlan, plan_from_dict, plan_to_dict
 from .recovery import Recovery, Remembered, recover
+from .result import STATUSES, Result, Round
 from .strategy import Activation, StrategyEntry
 from .world import World
 
 log = logging.getLogger(__name__)
-
-STATUSES = ("no_failure", "recovered", "replanned", "planner_alerted")
-
-
-@dataclass(frozen=True)
-class Round:
-    index: int
-    plan: SensingPlan
-    execution: Execution
-    ehks: EHKS
-    classification: Classification
-    recovery: Recovery
-    resumed: Execution | None
-    note: str = ""
-    memory: str = ""        # what the case library recalled and whether this round was stored
-
-
-@dataclass(frozen=True)
-class Result:
-    percept: str
-    status: str
-    plan: SensingPlan                 # the plan in force before handling
-    final_plan: SensingPlan           # the plan in force after it
-    execution: Execution              # the first SFX execution
-    rounds: tuple[Round, ...]
-    alert: str | None
-    elapsed_ms: float
-    method: str = "sfxeh"             # the method that handled it (``paper`` or ``sfxeh``)
-
-    @property
-    def fused(self) -> Any:
-        if not self.rounds:
-            return self.execution.fused
-        last = self.rounds[-1].resumed
-        return last.fused if last is not None else None
-
-    def to_json(self, scenario: str | None = None) -> dict[str, Any]:
-        from .report import result_json
-
-        return result_json(self, scenario)
-
 
 class ExceptionHandler:
     """SFX-EH for one perceptual process (one knowledge base, one percept)."""

@@ -35,7 +35,7 @@ from .strategy import StrategyEntry
 if TYPE_CHECKING:
     import numpy as np
 
-    from .handler import Result
+    from .result import Result
 
 FORMATS = ("text", "dot", "svg", "png")
 #: How a node or an edge of a panel differs from the plan it is compared with.

@@ -411,7 +411,7 @@ class _Recoverer:
         if not repaired.bodies:
             return None, "removal would leave the plan with no body of evidence"
         like = [s for s in targets if len(getattr(working.body_of(s), "sensors", ())) > 1]
-        how = (f"prune {', '.join(targets)}" + (f" (one of a set of like sensors)" if like else ""))
+        how = (f"prune {', '.join(targets)}" + (" (one of a set of like sensors)" if like else ""))
         return repaired, how
 
     def replaced(self, cause: CauseRecord, working: SensingPlan) -> tuple[SensingPlan | None, str]:

@@ -14,7 +14,7 @@ from .execution import Execution, FailureReport, Fused
 from .recovery import fails_again
 
 if TYPE_CHECKING:
-    from .handler import Result, Round
+    from .result import Result, Round
     from .knowledge import KnowledgeBase
 
 

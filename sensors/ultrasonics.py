@@ -173,6 +173,25 @@ def ring_from_laser(
 # --------------------------------------------------------------------------------------------
 
 
+def ring_from_scan(query: SensorQuery) -> np.ndarray:
+    """A robot log's laser scan as this sonar ring: the topic transform a knowledge base names
+    (sensors.yaml ``topic: {name: /scan, transform: ultrasonics:ring_from_scan}``).
+
+    ``query.scans`` holds the sensor's scan, (n_beams,) or (1, n_beams) metres; ``query.params``
+    the scan's geometry as the log gives it (``angle_min``, ``angle_increment``, radians) and the
+    knowledge base's ``n_transducers`` (24) and ``max_range`` (10.0 m, the Polaroid sonar's).
+    Returns the ring as :func:`ring_from_laser` builds it, so the log's rings equal the shipped
+    ``ring*.csv`` files made from the same scans.
+    """
+    (scan,) = query.scans.values()
+    beams = np.asarray(scan, dtype=np.float64).reshape(-1)
+    params = query.params
+    n = int(params.get("n_transducers", 24))
+    max_range = float(params.get("max_range", 10.0))
+    angles = float(params["angle_min"]) + float(params["angle_increment"]) * np.arange(beams.size)
+    return ring_from_laser(beams, angles, n, max_range)
+
+
 def _number(params: Mapping[str, Any], name: str, default: float) -> float:
     value = params.get(name, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

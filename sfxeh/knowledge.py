@@ -27,6 +27,7 @@ import difflib
 import hashlib
 import math
 import os
+import re
 from functools import cached_property
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,6 +98,29 @@ class Description:
     label: str
 
 
+#: A ROS topic name (REP 144: slash-separated tokens of letters, digits and underscores).
+_TOPIC_NAME = re.compile(r"^/?[A-Za-z_~][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+@dataclass(frozen=True)
+class Topic:
+    """Where a sensor's data is in a robot log (sensors.yaml ``topic:``).
+
+    ``names`` is one topic, or several ``sensor_msgs/msg/Range`` topics forming one ring in the
+    declared order (transducer 0 first).  ``transform`` (``module:function`` in the sensor
+    modules, with ``params``) turns a topic's reading into the sensor's data, for example a laser
+    scan into a sonar ring.  ``selftest`` names a ``diagnostic_msgs/msg/DiagnosticArray`` topic
+    whose status called ``status`` (the sensor id by default) is the on-board self-test.
+    """
+
+    names: tuple[str, ...]
+    transform: str | None = None
+    transform_function: Any = None
+    params: Mapping[str, Any] = field(default_factory=_empty)
+    selftest: str | None = None
+    status: str | None = None
+
+
 @dataclass(frozen=True)
 class SensorSpec:
     id: str
@@ -113,6 +137,8 @@ class SensorSpec:
     extractor: str | None = None
     extractor_function: Any = None
     extractor_params: Mapping[str, Any] = field(default_factory=_empty)
+    #: Where its data is in a robot log (``sfxeh replay``), if the knowledge base says.
+    topic: Topic | None = None
 
 
 @dataclass(frozen=True)
@@ -534,7 +560,7 @@ class _Loader:
         return ok
 
     def function(self, file: str, entry: Located, key: str, where: str,
-                 expected: type = sensormodule.Finding) -> sensormodule.SensorFunction:
+                 expected: type | None = sensormodule.Finding) -> sensormodule.SensorFunction:
         try:
             return sensormodule.resolve(entry[key], self.roots, expected)
         except sensormodule.UnresolvedReference as exc:
@@ -558,6 +584,53 @@ class _Loader:
         function = self.function(file, table, "function", f"{where} extractor",
                                  sensormodule.Extraction)
         return str(table["function"]), function, self.params(file, table, f"{where} extractor")
+
+    def topic_names(self, file: str, value: Any, where: str, line: int | None
+                    ) -> tuple[str, ...] | None:
+        names = [value] if isinstance(value, str) else value
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+            self.error(file, line, f"{where} must be a topic name or a list of them, got "
+                       f"{_kind(value)}")
+            return None
+        bad = [n for n in names if not _TOPIC_NAME.match(n)]
+        if bad:
+            self.error(file, line, f"{where}: {bad[0]!r} is not a ROS topic name")
+            return None
+        if len(set(names)) != len(names):
+            self.error(file, line, f"{where} names a topic twice")
+            return None
+        return tuple(names)
+
+    def topic(self, file: str, entry: Located, where: str) -> Topic | None:
+        """A sensor's ``topic: /name``, ``topic: [/range_0, /range_1, ...]`` or
+        ``topic: {name: /scan, transform: module:function, params: {...}, selftest: /diagnostics,
+        status: driver}``."""
+        if "topic" not in entry:
+            return None
+        value, line, label = entry["topic"], entry.line_of("topic"), f"{where}: topic"
+        if not isinstance(value, dict):
+            names = self.topic_names(file, value, label, line)
+            return Topic(names) if names else None
+        table = self.mapping(file, value, label, line)
+        if table is None or not self.keys(file, table, label, ["name"],
+                                          ["transform", "params", "selftest", "status"]):
+            return None
+        names = self.topic_names(file, table["name"], f"{label}: name", table.line_of("name"))
+        transform = function = None
+        if "transform" in table:
+            transform = str(table["transform"])
+            function = self.function(file, table, "transform", f"{label} transform", None)
+        selftest = None
+        if "selftest" in table:
+            listed = self.topic_names(file, table["selftest"], f"{label}: selftest",
+                                      table.line_of("selftest"))
+            if listed and len(listed) != 1:
+                self.error(file, table.line_of("selftest"), f"{label}: selftest is one topic")
+            selftest = listed[0] if listed else None
+        status = self.string(file, table, "status", label) if "status" in table else None
+        if names is None:
+            return None
+        return Topic(names, transform, function, self.params(file, table, label), selftest, status)
 
     def items(self, file: str, doc: Located, key: str) -> list[tuple[int, Located]]:
         """The entries of a top-level list (each a mapping), with their index."""
@@ -721,7 +794,7 @@ class _Loader:
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor"])
+                            "extractor", "topic"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -766,7 +839,7 @@ class _Loader:
                 observes=observes, data=data, bit=1 << len(out), selftest=selftest, group=group,
                 backups=backups, budget=self.budget(file, entry, where, None),
                 extractor=extractor, extractor_function=extractor_function,
-                extractor_params=extractor_params,
+                extractor_params=extractor_params, topic=self.topic(file, entry, where),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:

@@ -1,0 +1,576 @@
+"""ROS logs as sample sources and diagnostics sinks: rosbag2 (sqlite3 and MCAP) and ROS 1 bags.
+
+Reading and writing go through the ``rosbags`` library (pure Python, no ROS install) and raw images
+through ``rosbags-image``; nothing here decodes a message by hand.  A bag is read in log time (the
+time the recorder received each message), and each message of a mapped topic becomes a
+:class:`~sfxeh.stream.Sample` of its sensor:
+
+- ``sensor_msgs/msg/Image``: ``mono8``, ``8UC1``, ``bgr8``, ``rgb8``, ``bgra8``, ``rgba8`` become
+  the uint8 gray or BGR frame the camera modules read; 16-bit ``mono16`` and ``16UC1`` (depth)
+  are scaled to 8 bits by 255/65535, as ``rosbags-image`` converts 16 to 8 bits.
+- ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the pixel limit of
+  scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) before OpenCV decodes it.
+- ``sensor_msgs/msg/LaserScan``: the ranges in metres.  As the message definition says, values
+  outside ``[range_min, range_max]`` are discarded: they read ``range_max`` (no return, as a sonar
+  that hears no echo), ``-inf`` (too close, REP 117) reads ``range_min``.
+- ``sensor_msgs/msg/Range``: several topics, in the declared order, form one ring; a ring sample
+  is emitted each time every transducer has reported again.  ``+inf`` reads ``max_range``,
+  ``-inf`` ``min_range`` and NaN (an erroneous reading) ``max_range``.
+- ``diagnostic_msgs/msg/DiagnosticArray``: the status named for the sensor is its on-board
+  self-test: ``OK`` and ``WARN`` pass, ``ERROR`` fails, ``STALE`` says nothing.
+
+A knowledge base may name a transform per topic (``module:function`` of its sensor modules, for
+example a laser scan to a sonar ring); it is called with a :class:`~sfxeh.sensormodule.SensorQuery`
+and its result checked before it becomes data.
+
+What makes the log unusable (not a bag, truncated or corrupt, empty, a topic not in it, a topic
+whose type does not fit the sensor's data) is an :class:`~sfxeh.errors.InputError` naming the bag,
+the topic and the message index.  A message that cannot be used (an unsupported image encoding, a
+frame that does not decode, a log time earlier than the one before) is skipped and reported in
+:attr:`BagSource.problems`: that sensor's data grows old and the perceptual process marks it
+STALE, while the rest of the replay goes on.
+
+:func:`write_diagnostics` writes a copy of a bag with ``/diagnostics`` added: one
+``diagnostic_msgs/msg/DiagnosticArray`` per cycle with one status per sensor and one for the
+percept, so ``rqt_runtime_monitor`` and Foxglove show sfxeh's view next to the raw data.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
+
+import cv2
+import numpy as np
+
+from .errors import InputError, PathError
+from .files import describe, output_target
+from .imageheader import read_header
+from .stream import Sample
+
+if TYPE_CHECKING:
+    from .knowledge import KnowledgeBase, Topic
+
+log = logging.getLogger(__name__)
+
+IMAGE = "sensor_msgs/msg/Image"
+COMPRESSED = "sensor_msgs/msg/CompressedImage"
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
+RANGE = "sensor_msgs/msg/Range"
+DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+
+#: The message types that can carry each kind of sensor data (sensors.yaml ``data``).
+TYPES_FOR: Mapping[str, tuple[str, ...]] = {
+    "image": (IMAGE, COMPRESSED),
+    "ranges": (LASER_SCAN, RANGE),
+}
+#: Raw image encodings read, and the OpenCV layout each becomes (``rosbags-image`` names).
+ENCODINGS: Mapping[str, str] = {
+    "mono8": "mono8", "8UC1": "mono8", "mono16": "mono8", "16UC1": "mono8",
+    "bgr8": "bgr8", "rgb8": "bgr8", "bgra8": "bgr8", "rgba8": "bgr8",
+}
+#: diagnostic_msgs/msg/DiagnosticStatus levels.
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+#: The topic write_diagnostics adds.
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+
+@dataclass(frozen=True)
+class LogProblem:
+    """A message skipped (its sensor's data grows stale), for the replay's account."""
+
+    sensor: str
+    topic: str
+    index: int  # 0-based index of the message on its topic
+    stamp: float
+    reason: str
+
+    def __str__(self) -> str:
+        return (f"sensor {self.sensor!r}: topic {self.topic} message {self.index} "
+                f"(t={self.stamp:.3f} s): {self.reason}")
+
+
+@dataclass(frozen=True)
+class _Route:
+    sensor: str
+    topic: str
+    role: str  # "data" or "selftest"
+    position: int = 0  # a Range topic's transducer
+
+
+def _bag_error(path: Path, what: str) -> InputError:
+    return InputError(f"robot log {str(path)!r}: {what}")
+
+
+def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None
+              ) -> dict[str, "Topic"]:
+    """The sensors to read and their topics: the knowledge base's ``topic:`` entries, each
+    overridden (or added) by ``overrides`` {sensor: topic[,topic...]} from the command line."""
+    from .knowledge import Topic
+
+    out = {sid: spec.topic for sid, spec in kb.sensors.items() if spec.topic is not None}
+    for sid, text in (overrides or {}).items():
+        if sid not in kb.sensors:
+            raise InputError(f"--topic {sid}={text}: sensor {sid!r} is not declared in "
+                             f"{kb.name}'s sensors.yaml (sensors: {', '.join(kb.sensors)})")
+        names = tuple(n.strip() for n in text.split(",") if n.strip())
+        if not names:
+            raise InputError(f"--topic {sid}=: no topic given")
+        old = out.get(sid)
+        out[sid] = (Topic(names) if old is None else
+                    Topic(names, old.transform, old.transform_function, old.params,
+                          old.selftest, old.status))
+    if not out:
+        raise InputError(f"knowledge base {kb.name!r} names no topic for any sensor: add "
+                         "`topic:` to its sensors in sensors.yaml or give --topic SENSOR=/topic")
+    return out
+
+
+def _open_reader(path: Path) -> Any:
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise PathError(str(path), describe(path), "cannot read robot log")
+    # rosbags takes a ROS 1 bag as a file and a rosbag2 as its folder; a bare .mcap or .db3 file
+    # of a rosbag2 without its metadata.yaml is read from its folder.
+    target = path
+    if path.is_file() and path.suffix in (".mcap", ".db3") and (path.parent / "metadata.yaml").is_file():
+        target = path.parent
+    reader = AnyReader([target])
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises its own errors and plain ones for garbled files
+        raise _bag_error(path, f"cannot be opened as a rosbag2 or ROS 1 bag: {exc}") from None
+    return reader
+
+
+class BagSource:
+    """The samples of a robot log for a topic map, in log time; iterate it once.
+
+    ``problems`` collects the messages skipped so far (see the module).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], kb: "KnowledgeBase",
+                 topics: Mapping[str, "Topic"] | None = None) -> None:
+        self.path = Path(path)
+        self.kb = kb
+        self.topics = dict(topics) if topics is not None else topic_map(kb)
+        self.problems: list[LogProblem] = []
+        self._reader = _open_reader(self.path)
+        try:
+            self._routes = self._check()
+        except BaseException:
+            self._reader.close()
+            raise
+
+    def _check(self) -> dict[str, list[_Route]]:
+        """Every mapped topic is in the log with a type that fits its sensor: else InputError."""
+        reader = self._reader
+        if reader.message_count == 0:
+            raise _bag_error(self.path, "is empty (no messages)")
+        types = {c.topic: c.msgtype for c in reader.connections}
+        listing = ", ".join(f"{t} ({m})" for t, m in sorted(types.items()))
+        routes: dict[str, list[_Route]] = {}
+        for sid, topic in self.topics.items():
+            spec = self.kb.sensors[sid]
+            allowed = TYPES_FOR.get(spec.data, ())
+            if not allowed:
+                raise InputError(f"sensor {sid!r} has data {spec.data!r} in sensors.yaml: no "
+                                 "ROS message type carries it (image or ranges)")
+            for position, name in enumerate(topic.names):
+                if name not in types:
+                    raise _bag_error(self.path, f"has no topic {name} (for sensor {sid!r}); its "
+                                     f"topics: {listing}")
+                msgtype = types[name]
+                if msgtype not in allowed:
+                    raise _bag_error(self.path, f"topic {name} carries {msgtype}, which does not "
+                                     f"fit the {spec.data} data of sensor {sid!r} (expected "
+                                     f"{' or '.join(allowed)})")
+                if len(topic.names) > 1 and msgtype != RANGE:
+                    raise _bag_error(self.path, f"sensor {sid!r} names {len(topic.names)} topics: "
+                                     f"only sensor_msgs/msg/Range topics form a ring, {name} "
+                                     f"carries {msgtype}")
+                routes.setdefault(name, []).append(_Route(sid, name, "data", position))
+            if topic.selftest is not None:
+                if types.get(topic.selftest) != DIAGNOSTICS:
+                    found = types.get(topic.selftest)
+                    raise _bag_error(self.path, f"self-test topic {topic.selftest} of sensor "
+                                     f"{sid!r} " + (f"carries {found}, not {DIAGNOSTICS}" if found
+                                                    else f"is not in the log; its topics: {listing}"))
+                routes.setdefault(topic.selftest, []).append(_Route(sid, topic.selftest, "selftest"))
+        return routes
+
+    def __iter__(self) -> Iterator[Sample]:
+        reader = self._reader
+        connections = [c for c in reader.connections if c.topic in self._routes]
+        counts: dict[str, int] = {}
+        last = -math.inf
+        rings: dict[str, list[float | None]] = {
+            sid: [None] * len(t.names) for sid, t in self.topics.items() if len(t.names) > 1}
+        total = 0
+        try:
+            stream = reader.messages(connections=connections)
+            while True:
+                topic = "?"
+                try:
+                    connection, timestamp, raw = next(stream)
+                except StopIteration:
+                    break
+                except Exception as exc:  # a truncated chunk, a corrupt record
+                    raise _bag_error(self.path, f"is truncated or corrupt after message {total} "
+                                     f"(log order): {type(exc).__name__}: {exc}") from None
+                total += 1
+                topic = connection.topic
+                index = counts.get(topic, 0)
+                counts[topic] = index + 1
+                stamp = timestamp / 1e9
+                routes = self._routes[topic]
+                if stamp < last:
+                    for route in routes:
+                        self._problem(route, index, stamp, f"log time {stamp:.6f} s is earlier "
+                                      f"than the message before it ({last:.6f} s): skipped")
+                    continue
+                last = stamp
+                try:
+                    message = reader.deserialize(raw, connection.msgtype)
+                except Exception as exc:
+                    for route in routes:
+                        self._problem(route, index, stamp, f"does not deserialize as "
+                                      f"{connection.msgtype}: {exc}")
+                    continue
+                for route in routes:
+                    try:
+                        sample = self._sample(route, connection.msgtype, message, stamp, rings)
+                    except _Skip as skip:
+                        self._problem(route, index, stamp, str(skip))
+                        continue
+                    if sample is not None:
+                        yield sample
+        finally:
+            reader.close()
+
+    def _problem(self, route: _Route, index: int, stamp: float, reason: str) -> None:
+        problem = LogProblem(route.sensor, route.topic, index, stamp, reason)
+        self.problems.append(problem)
+        log.warning("%s", problem)
+
+    def _sample(self, route: _Route, msgtype: str, message: Any, stamp: float,
+                rings: dict[str, list[float | None]]) -> Sample | None:
+        sid = route.sensor
+        topic = self.topics[sid]
+        if route.role == "selftest":
+            wanted = topic.status or sid
+            for status in message.status:
+                if wanted in (status.name, status.hardware_id):
+                    level = int(status.level)
+                    if level == STALE:
+                        return None
+                    return Sample(stamp, sid, "selftest", "fail" if level == ERROR else "pass")
+            return None
+        if msgtype == IMAGE:
+            return Sample(stamp, sid, "image", image(message))
+        if msgtype == COMPRESSED:
+            return Sample(stamp, sid, "image", compressed_image(message))
+        if msgtype == LASER_SCAN:
+            ranges = laser_ranges(message)
+            extra = {"angle_min": float(message.angle_min),
+                     "angle_increment": float(message.angle_increment),
+                     "range_min": float(message.range_min), "range_max": float(message.range_max)}
+            return Sample(stamp, sid, "ranges", self._transform(sid, topic, ranges, extra))
+        # Range: one transducer of a ring (or a one-transducer sensor)
+        reading = range_reading(message)
+        if len(topic.names) == 1:
+            data = np.array([reading])
+            return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+        ring = rings[sid]
+        ring[route.position] = reading
+        if any(r is None for r in ring):
+            return None
+        data = np.array(ring, dtype=np.float64)
+        rings[sid] = [None] * len(ring)
+        return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+
+    def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray,
+                   geometry: Mapping[str, float]) -> np.ndarray:
+        if topic.transform_function is None:
+            return ranges
+        from .sensormodule import SensorQuery, describe as describe_exc
+
+        query = SensorQuery(sensors=(sid,), params={**topic.params, **geometry},
+                            scans={sid: ranges.reshape(1, -1).copy()},
+                            types={sid: self.kb.sensors[sid].type})
+        try:
+            result = topic.transform_function(query)
+            out = np.asarray(result, dtype=np.float64)
+        except Exception as exc:  # sensor modules are other people's code
+            raise _Skip(f"transform {topic.transform} failed: {describe_exc(exc)}") from None
+        if out.ndim == 2 and out.shape[0] == 1:
+            out = out[0]
+        if out.ndim != 1 or out.size == 0 or not np.all(np.isfinite(out)):
+            raise _Skip(f"transform {topic.transform} returned {out.shape} values, not one "
+                        "finite range per transducer")
+        return out
+
+
+class _Skip(Exception):
+    """This message cannot be used; its sensor goes on without it."""
+
+
+def image(message: Any) -> np.ndarray:
+    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed)."""
+    from rosbags.image import ImageError, image_to_cvimage
+
+    encoding = str(message.encoding)
+    if encoding not in ENCODINGS:
+        raise _Skip(f"image encoding {encoding!r} is not supported (supported: "
+                    f"{', '.join(ENCODINGS)})")
+    channels = {"mono8": 1, "8UC1": 1, "mono16": 2, "16UC1": 2}.get(encoding)
+    bytes_per_pixel = channels or (3 if encoding in ("bgr8", "rgb8") else 4)
+    height, width, step = int(message.height), int(message.width), int(message.step)
+    row = width * bytes_per_pixel
+    data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
+    if height < 1 or width < 1 or step < row or data.size < step * height:
+        raise _Skip(f"image {width}x{height} {encoding} with step {step} needs "
+                    f"{step * height} bytes, the message has {data.size}")
+    packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)
+    frame = _RawImage(encoding, height, width, bool(message.is_bigendian), packed)
+    try:
+        out = image_to_cvimage(frame, ENCODINGS[encoding])  # type: ignore[arg-type]
+    except (ImageError, ValueError, TypeError) as exc:
+        raise _Skip(f"image {encoding} does not convert: {exc}") from None
+    return np.ascontiguousarray(out, dtype=np.uint8)
+
+
+@dataclass(frozen=True)
+class _RawImage:
+    encoding: str
+    height: int
+    width: int
+    is_bigendian: bool
+    data: np.ndarray
+
+
+def compressed_image(message: Any) -> np.ndarray:
+    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame."""
+    from .scenario import max_image_pixels
+
+    data = bytes(np.asarray(message.data, dtype=np.uint8))
+    header = read_header(data)
+    if isinstance(header, str):
+        raise _Skip(f"compressed image ({message.format!r}): {header}")
+    if header.format not in ("JPEG", "PNG"):
+        raise _Skip(f"compressed image is {header.format}; JPEG and PNG are read")
+    limit = max_image_pixels()
+    if header.pixels > limit:
+        raise _Skip(f"compressed image is {header.width}x{header.height}, more than the "
+                    f"limit of {limit} pixels ($SFXEH_MAX_IMAGE_PIXELS)")
+    frame = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if frame is None:
+        raise _Skip(f"compressed {header.format} image does not decode (truncated or corrupt)")
+    if frame.dtype == np.uint16:
+        frame = (frame.astype(np.float64) * (255.0 / 65535.0)).round().astype(np.uint8)
+    if frame.ndim == 3 and frame.shape[2] == 4:
+        frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
+    return np.ascontiguousarray(frame)
+
+
+def laser_ranges(message: Any) -> np.ndarray:
+    """A LaserScan's ranges in metres, discarded values as the module says."""
+    low, high = float(message.range_min), float(message.range_max)
+    ranges = np.asarray(message.ranges, dtype=np.float64).copy()
+    if ranges.size == 0:
+        raise _Skip("laser scan has no ranges")
+    too_close = ranges == -np.inf
+    outside = ~np.isfinite(ranges) | (ranges < low) | (ranges > high)
+    ranges[outside] = high
+    ranges[too_close] = low
+    return ranges
+
+
+def range_reading(message: Any) -> float:
+    """One Range message's reading in metres (REP 117 for the infinities)."""
+    value, low, high = float(message.range), float(message.min_range), float(message.max_range)
+    if value == -math.inf:
+        return low
+    if not math.isfinite(value) or value > high:
+        return high
+    return max(value, low)
+
+
+# --------------------------------------------------------------------------------------------
+# /diagnostics out
+# --------------------------------------------------------------------------------------------
+
+
+def _text(value: Any) -> str:
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True, default=str)
+
+
+def _record(record: Any) -> Mapping[str, Any]:
+    """A cycle record as plain data (its ``to_json()``)."""
+    data = record.to_json() if hasattr(record, "to_json") else record
+    return json.loads(data) if isinstance(data, str) else dict(data)
+
+
+def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], percept: str,
+                        problems: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """One status per sensor and one for the percept, as plain dicts (name, level, message,
+    hardware_id, values): the ROS levels mean OK (fused, in the plan), WARN (not in the plan,
+    or fused with a repair in force), ERROR (a failure not recovered, or the sensor named as its
+    cause) and STALE (no fresh data)."""
+    problems = problems or {}
+    plan = record.get("plan") or {}
+    in_plan = set(plan.get("sensors", ()) if isinstance(plan, dict) else ())
+    beliefs = record.get("beliefs") or {}
+    causes = record.get("causes") or []
+    stale = record.get("stale") or {}
+    stale = stale if isinstance(stale, dict) else {s: "stale" for s in stale}
+    status = str(record.get("status", ""))
+    recovery = record.get("recovery")
+    blamed = {s for c in causes if isinstance(c, dict) for s in c.get("sensors", ())}
+    plan_name = plan.get("name", "") if isinstance(plan, dict) else str(plan)
+    out = []
+    for sid in sensors:
+        values = {"belief": _text(beliefs.get(sid)), "in_plan": str(sid in in_plan).lower(),
+                  "plan": plan_name}
+        if sid in stale or sid in problems:
+            level, message = STALE, f"stale: {stale.get(sid) or problems.get(sid)}"
+        elif sid in blamed:
+            kinds = [c.get("kind", "") for c in causes if sid in c.get("sensors", ())]
+            level, message = ERROR, f"cause: {', '.join(k for k in kinds if k) or 'failure'}"
+            values["cause"] = _text([c for c in causes if sid in c.get("sensors", ())])
+        elif sid not in in_plan:
+            level, message = WARN, "not in the plan in force"
+        else:
+            level, message = OK, "in the plan"
+        out.append({"name": f"sfxeh: {sid}", "hardware_id": sid, "level": level,
+                    "message": message, "values": values})
+    failed = status not in ("ok", "fused", "no_failure", "success", "recovered", "")
+    level = ERROR if failed else (WARN if record.get("failure") else OK)
+    values = {"belief": _text(record.get("fused")), "status": status, "plan": plan_name,
+              "cause": _text(causes), "recovery": _text(recovery),
+              "restored": _text(record.get("restored") or [])}
+    out.append({"name": f"sfxeh: {percept}", "hardware_id": "sfxeh", "level": level,
+                "message": f"{status}" + (f": {record.get('failure')}" if record.get("failure") else ""),
+                "values": values})
+    return out
+
+
+def write_diagnostics(in_bag: str | os.PathLike[str], out_bag: str | os.PathLike[str],
+                      records: Iterable[Any], *, sensors: Sequence[str] = (), percept: str = "percept",
+                      problems: Iterable[LogProblem] = ()) -> Path:
+    """Write a rosbag2 (MCAP) copy of ``in_bag`` with ``/diagnostics`` added, one
+    DiagnosticArray per cycle record at the cycle's stamp; the path written.
+
+    The copy is built in a temporary folder beside ``out_bag`` and renamed into place, so a
+    reader never sees half a bag; ``out_bag`` must not exist yet, or be a rosbag2 folder written
+    earlier (replaced).  ``in_bag`` may be any bag rosbags reads (ROS 1 messages are converted).
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    source = Path(in_bag)
+    target = Path(out_bag)
+    if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
+        raise PathError(str(target), "exists and is not a rosbag2 folder", "cannot write bag")
+    parent = output_target(target / "x").parent.parent if target.exists() else output_target(target).parent
+    typestore = get_typestore(Stores.LATEST)
+    stale = {p.sensor: p.reason for p in problems}
+    temp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent or "."))
+    bag = temp / "bag"
+    try:
+        reader = _open_reader(source)
+        try:
+            with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+                out_conns: dict[int, Any] = {}
+                for connection in reader.connections:
+                    if connection.topic == DIAGNOSTICS_TOPIC:
+                        continue
+                    out_conns[connection.id] = writer.add_connection(
+                        connection.topic, connection.msgtype, typestore=reader.typestore)
+                diag = writer.add_connection(DIAGNOSTICS_TOPIC, DIAGNOSTICS, typestore=typestore)
+                arrays = _diagnostic_messages(records, typestore, sensors, percept, stale)
+                pending = next(arrays, None)
+                ros1 = reader.is2 is False if hasattr(reader, "is2") else False
+                for connection, timestamp, raw in reader.messages(
+                        connections=[c for c in reader.connections if c.id in out_conns]):
+                    while pending is not None and pending[0] <= timestamp:
+                        writer.write(diag, pending[0], pending[1])
+                        pending = next(arrays, None)
+                    if ros1:
+                        raw = typestore.serialize_cdr(reader.deserialize(raw, connection.msgtype),
+                                                      connection.msgtype)
+                    writer.write(out_conns[connection.id], timestamp, raw)
+                while pending is not None:
+                    writer.write(diag, pending[0], pending[1])
+                    pending = next(arrays, None)
+        finally:
+            reader.close()
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=parent or "."))
+            os.replace(target, old / "bag")
+            os.replace(bag, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(bag, target)
+    except Exception as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"cannot write bag {str(target)!r}: {type(exc).__name__}: {exc}") from None
+    finally:
+        shutil.rmtree(temp, ignore_errors=True)
+    return target
+
+
+def _diagnostic_messages(records: Iterable[Any], typestore: Any, sensors: Sequence[str],
+                         percept: str, stale: Mapping[str, str]) -> Iterator[tuple[int, bytes]]:
+    types = typestore.types
+    Array = types["diagnostic_msgs/msg/DiagnosticArray"]
+    Status = types["diagnostic_msgs/msg/DiagnosticStatus"]
+    KeyValue = types["diagnostic_msgs/msg/KeyValue"]
+    Header = types["std_msgs/msg/Header"]
+    Time = types["builtin_interfaces/msg/Time"]
+    for record in records:
+        data = _record(record)
+        nanoseconds = int(round(float(data["stamp"]) * 1e9))
+        header = Header(stamp=Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9),
+                        frame_id="")
+        statuses = [
+            Status(level=s["level"], name=s["name"], message=s["message"],
+                   hardware_id=s["hardware_id"],
+                   values=[KeyValue(key=k, value=v) for k, v in s["values"].items()])
+            for s in diagnostic_statuses(data, sensors or sorted(data.get("beliefs") or {}),
+                                         percept, stale)
+        ]
+        yield nanoseconds, bytes(typestore.serialize_cdr(Array(header=header, status=statuses),
+                                                         DIAGNOSTICS))
+
+
+def read_diagnostics(bag: str | os.PathLike[str]) -> list[tuple[float, list[dict[str, Any]]]]:
+    """The ``/diagnostics`` of a bag as (stamp, statuses) read back with rosbags."""
+    path = Path(bag)
+    reader = _open_reader(path)
+    out = []
+    try:
+        connections = [c for c in reader.connections if c.topic == DIAGNOSTICS_TOPIC]
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            message = reader.deserialize(raw, connection.msgtype)
+            out.append((timestamp / 1e9, [
+                {"name": s.name, "hardware_id": s.hardware_id,
+                 "level": int(s.level),
+                 "message": s.message, "values": {kv.key: kv.value for kv in s.values}}
+                for s in message.status]))
+    finally:
+        reader.close()
+    return out
+
+
+__all__ = ["BagSource", "LogProblem", "topic_map", "write_diagnostics", "read_diagnostics",
+           "diagnostic_statuses", "OK", "WARN", "ERROR", "STALE"]

@@ -158,10 +158,14 @@ class BagSource:
     """
 
     def __init__(self, path: str | os.PathLike[str], kb: "KnowledgeBase",
-                 topics: Mapping[str, "Topic"] | None = None) -> None:
+                 topics: Mapping[str, "Topic"] | None = None, *,
+                 required: Iterable[str] | None = None) -> None:
         self.path = Path(path)
         self.kb = kb
         self.topics = dict(topics) if topics is not None else topic_map(kb)
+        #: Sensors whose topics must be in the log (given on the command line); by default all.
+        #: A knowledge-base topic of another sensor that the log lacks leaves that sensor stale.
+        self.required = set(self.topics if required is None else required)
         self.problems: list[LogProblem] = []
         self._reader = _open_reader(self.path)
         try:
@@ -184,6 +188,12 @@ class BagSource:
             if not allowed:
                 raise InputError(f"sensor {sid!r} has data {spec.data!r} in sensors.yaml: no "
                                  "ROS message type carries it (image or ranges)")
+            absent = [n for n in topic.names if n not in types]
+            if absent and sid not in self.required:
+                self.problems.append(LogProblem(sid, absent[0], 0, 0.0, "topic not in the log"))
+                log.warning("sensor %r: topic %s is not in the log: stale throughout", sid,
+                            absent[0])
+                continue
             for position, name in enumerate(topic.names):
                 if name not in types:
                     raise _bag_error(self.path, f"has no topic {name} (for sensor {sid!r}); its "
@@ -198,13 +208,17 @@ class BagSource:
                                      f"only sensor_msgs/msg/Range topics form a ring, {name} "
                                      f"carries {msgtype}")
                 routes.setdefault(name, []).append(_Route(sid, name, "data", position))
-            if topic.selftest is not None:
+            if topic.selftest is not None and topic.selftest not in types:
+                log.warning("sensor %r: self-test topic %s is not in the log", sid, topic.selftest)
+            elif topic.selftest is not None:
                 if types.get(topic.selftest) != DIAGNOSTICS:
-                    found = types.get(topic.selftest)
                     raise _bag_error(self.path, f"self-test topic {topic.selftest} of sensor "
-                                     f"{sid!r} " + (f"carries {found}, not {DIAGNOSTICS}" if found
-                                                    else f"is not in the log; its topics: {listing}"))
+                                     f"{sid!r} carries {types[topic.selftest]}, not {DIAGNOSTICS}")
                 routes.setdefault(topic.selftest, []).append(_Route(sid, topic.selftest, "selftest"))
+        if not routes:
+            raise _bag_error(self.path, f"has none of the topics the knowledge base names "
+                             f"({', '.join(n for t in self.topics.values() for n in t.names)}); "
+                             f"its topics: {listing}")
         return routes
 
     def __iter__(self) -> Iterator[Sample]:

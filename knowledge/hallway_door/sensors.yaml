@@ -13,6 +13,12 @@ sensors:
     selftest: true
     backups: [laser]              # replacement when the ring malfunctions (beyond the paper)
     extractor: {function: ultrasonics:cornerness}   # belief from a ring scan, when none is entered
+    # In a robot log (`sfxeh replay`): 24 sensor_msgs/msg/Range topics, transducer 0 (the
+    # robot's right) first, and the driver's DiagnosticArray as the on-board self-test.
+    topic:
+      name: [/sonar/range_00, /sonar/range_01, /sonar/range_02, /sonar/range_03, /sonar/range_04, /sonar/range_05, /sonar/range_06, /sonar/range_07, /sonar/range_08, /sonar/range_09, /sonar/range_10, /sonar/range_11, /sonar/range_12, /sonar/range_13, /sonar/range_14, /sonar/range_15, /sonar/range_16, /sonar/range_17, /sonar/range_18, /sonar/range_19, /sonar/range_20, /sonar/range_21, /sonar/range_22, /sonar/range_23]
+      selftest: /sonar/diagnostics
+      status: sonar driver
   - id: bw_camera
     type: bw_camera
     label: Black and White Camera
@@ -20,12 +26,14 @@ sensors:
     data: image
     backups: [ir_camera]          # sees the door frame's edges in the dark
     extractor: {function: camera:vertical_edges}    # no auto-gain: edges fade in dim light
+    topic: /bw_camera/image_raw/compressed
   - id: color_camera
     type: color_camera
     label: Color Camera
     observes: color
     data: image
     extractor: {function: camera:red_region}        # the camcorder's auto-gain runs first
+    topic: /color_camera/image_raw/compressed
   # The ring split into two like sensors (front-left and front-right arcs), for plans that
   # can drop one arc and keep the other.
   - id: sonar_left
@@ -35,6 +43,7 @@ sensors:
     data: ranges
     group: sonar_arcs
     extractor: {function: ultrasonics:cornerness, params: {span: [-0.5, 89.5]}}
+    topic: [/sonar/range_12, /sonar/range_13, /sonar/range_14, /sonar/range_15, /sonar/range_16, /sonar/range_17, /sonar/range_18, /sonar/range_19, /sonar/range_20, /sonar/range_21, /sonar/range_22, /sonar/range_23]
   - id: sonar_right
     type: sonar
     label: Right Sonar Arc
@@ -42,6 +51,7 @@ sensors:
     data: ranges
     group: sonar_arcs
     extractor: {function: ultrasonics:cornerness, params: {span: [-90.5, -0.5]}}
+    topic: [/sonar/range_00, /sonar/range_01, /sonar/range_02, /sonar/range_03, /sonar/range_04, /sonar/range_05, /sonar/range_06, /sonar/range_07, /sonar/range_08, /sonar/range_09, /sonar/range_10, /sonar/range_11]
   # Backups, attached by the replace scheme (the infrared camera is also the plan door_infrared).
   - id: ir_camera
     type: ir_camera
@@ -55,3 +65,4 @@ sensors:
     observes: cornerness
     data: ranges
     extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}
+    topic: /scan

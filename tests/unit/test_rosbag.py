@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -93,7 +94,7 @@ def kb_with_topics(tmp_path: Path, topics: dict[str, str]) -> Path:
     """The hallway knowledge base with ``topic:`` lines added to sensors.yaml."""
     root = tmp_path / "kb"
     shutil.copytree(KB, root)
-    text = (root / "sensors.yaml").read_text()
+    text = re.sub(r"\n    topic:.*(\n      .*)*", "", (root / "sensors.yaml").read_text())
     for sid, line in topics.items():
         text = text.replace(f"  - id: {sid}\n", f"  - id: {sid}\n    topic: {line}\n", 1)
     (root / "sensors.yaml").write_text(text)
@@ -101,7 +102,8 @@ def kb_with_topics(tmp_path: Path, topics: dict[str, str]) -> Path:
 
 
 def samples(bag: Path, kb: Any, topics: dict[str, str]) -> tuple[list[Any], rosbag.BagSource]:
-    source = rosbag.BagSource(bag, kb, rosbag.topic_map(kb, topics))
+    mapped = {sid: t for sid, t in rosbag.topic_map(kb, topics).items() if sid in topics}
+    source = rosbag.BagSource(bag, kb, mapped)
     return list(source), source
 
 
@@ -290,6 +292,18 @@ def test_bad_topic_entries_are_reported_with_file_and_line(tmp_path: Path, line:
     assert "sensors.yaml:" in str(caught.value) and message in str(caught.value)
 
 
+def test_knowledge_base_topic_missing_from_the_log_leaves_that_sensor_stale(
+        tmp_path: Path, kb: Any) -> None:
+    bag = write_bag(tmp_path / "b", [("/scan", 1.0, scan_msg(1.0, np.full(180, 3.0)))])
+    source = rosbag.BagSource(bag, kb, rosbag.topic_map(kb), required=())
+    assert [s.sensor for s in source] == ["laser"]
+    stale = {p.sensor: p.reason for p in source.problems}
+    assert stale["bw_camera"] == "topic not in the log" and "laser" not in stale
+    with pytest.raises(InputError, match="has none of the topics the knowledge base names"):
+        rosbag.BagSource(write_bag(tmp_path / "c", [("/other", 1.0, range_msg(1.0, 1.0))]), kb,
+                         required=())
+
+
 def test_override_of_an_undeclared_sensor_is_refused(kb: Any) -> None:
     with pytest.raises(InputError, match="sensor 'nosuch' is not declared"):
         rosbag.topic_map(kb, {"nosuch": "/x"})
@@ -453,3 +467,64 @@ def test_write_diagnostics_refuses_to_replace_what_is_not_a_bag(tmp_path: Path) 
     with pytest.raises(InputError, match="is not a rosbag2 folder"):
         rosbag.write_diagnostics(bag, precious, [_Record(_records()[0])])
     assert precious.read_text() == "keep"
+
+
+# --------------------------------------------------------------------------------------------
+# The shipped replay log (scenarios/data/make_bag.py) holds its ground truth
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def killian_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("skimage")
+    make_data = _make_data()
+    try:
+        make_data.killian_path()
+    except ImportError:
+        pytest.skip("rtb-data is not installed")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("sfxeh_test_make_bag",
+                                                  REPO / "scenarios" / "data" / "make_bag.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module.write(tmp_path_factory.mktemp("killian") / "killian")
+
+
+@pytest.mark.data
+def test_killian_bag_has_the_scripted_timeline(killian_bag: Path, kb: Any) -> None:
+    import yaml
+
+    truth = yaml.safe_load((killian_bag / "ground_truth.yaml").read_text())
+    assert (REPO / "scenarios" / "data" / "killian_replay_truth.yaml").read_text() == \
+        (killian_bag / "ground_truth.yaml").read_text()
+    t0 = truth["t0"]
+    events = {e["event"]: (e["onset"], e["end"]) for e in truth["events"]}
+
+    def during(event: str, t: float) -> bool:
+        onset, end = events[event]
+        return onset <= t - t0 < end
+
+    source = rosbag.BagSource(killian_bag, kb)
+    got = list(source)
+    assert not source.problems and [s.stamp for s in got] == sorted(s.stamp for s in got)
+    bw = [(s.stamp, float(s.data.mean())) for s in got if s.sensor == "bw_camera"]
+    assert len(bw) > 100
+    for stamp, mean in bw:
+        if during("camera_blackout", stamp):
+            assert mean == 0.0
+        elif during("dim_lights", stamp):
+            assert 50 < mean < 110       # the b&w camera's intensity threshold
+        else:
+            assert mean > 110
+    color = [float(s.data.mean()) for s in got if s.sensor == "color_camera"]
+    assert min(color) > 100              # the camcorder's auto-gain keeps it above its threshold
+    rings = [(s.stamp, s.data) for s in got if s.sensor == "ultrasonics" and s.kind == "ranges"]
+    stuck = [r[15] for t, r in rings if during("stuck_transducer", t)]
+    assert len(stuck) >= 8 and len(set(stuck)) == 1
+    healthy = [r[15] for t, r in rings if not during("stuck_transducer", t)]
+    assert len(set(healthy)) > 5
+    assert {s.data for s in got if s.kind == "selftest"} == {"pass"}
+    assert any(s.sensor == "laser" and s.data.shape == (180,) for s in got)

@@ -474,6 +474,117 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     sys.exit(Shell(session, console).loop())
 
 
+def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for value in values:
+        sensor, sep, topic = value.partition("=")
+        if not sep or not sensor.strip() or not topic.strip():
+            raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
+                             "ring: SENSOR=/a,/b,...)")
+        out[sensor.strip()] = topic.strip()
+    return out
+
+
+@main.command()
+@click.argument("log", type=click.Path())
+@click.argument("knowledge", type=click.Path())
+@click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
+              help="Read SENSOR from this topic (overrides the knowledge base's topic:; "
+                   "repeatable; a ring of Range topics as SENSOR=/a,/b,...).")
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Cycles per second of log time (default: the knowledge base's rate).")
+@_method_option
+@click.option("--json", "as_json", is_flag=True,
+              help="One JSON object per cycle, one per line, flushed as it goes; the summary "
+                   "last, as {\"summary\": ...}.")
+@click.option("--output-bag", type=click.Path(), metavar="OUT",
+              help="Write a rosbag2 (MCAP) copy of LOG with /diagnostics added.")
+@click.option("--plot", type=click.Path(), metavar="FILE.png",
+              help="Draw the percept's belief over time and each sensor's time in the plan.")
+def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None,
+           method: str | None, as_json: bool, output_bag: str | None, plot: str | None) -> None:
+    """Run the perceptual process over a robot log (rosbag2 sqlite3 or MCAP, or a ROS 1 bag).
+
+    LOG is a rosbag2 folder (or its .mcap/.db3 file) or a ROS 1 .bag; KNOWLEDGE a folder or the
+    name of a shipped knowledge base, whose sensors.yaml says each sensor's topic.  The log is
+    read in log time; each cycle prints a line when something happens (with --json: every cycle
+    as a JSON line), and a summary ends the run.  A message that cannot be used (an image
+    encoding not read, a frame that does not decode) is skipped with a warning and its sensor is
+    stale until fresh data comes.  Exit 2 when the log is unusable (not a bag, truncated, empty,
+    a topic missing or of the wrong type), naming the topic and message.
+
+    \b
+    Examples:
+      sfxeh replay killian/ hallway_door
+      sfxeh replay run.bag my_robot/ --topic bw_camera=/camera/image_raw --rate 5
+      sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
+    """
+    from .knowledge import load_knowledge, resolve_knowledge_path
+    from .replay import Summary, cycle_line
+
+    try:
+        overrides = _topic_overrides(topics)
+        _check_output(plot)
+        if output_bag is not None and not Path(output_bag).is_dir():
+            _check_output(output_bag)  # a folder is checked by write_diagnostics
+        kb = load_knowledge(resolve_knowledge_path(knowledge))
+        try:
+            from . import rosbag
+        except ImportError as exc:  # pragma: no cover - rosbags is a dependency
+            raise InputError(f"replay needs rosbags (pip install rosbags rosbags-image): {exc}")
+        from .process import PerceptualProcess
+
+        mapping = rosbag.topic_map(kb, overrides)
+        source = rosbag.BagSource(log, kb, mapping, required=overrides)
+        process = PerceptualProcess(kb, rate=rate, method=method)
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+    summary = Summary()
+    records: list[dict[str, Any]] = []
+    failure: SfxehError | None = None
+    interrupted = False
+    try:
+        for record in process.run(source):
+            data = summary.add(record)
+            records.append(data)
+            if as_json:
+                click.echo(_json_text(data))
+                sys.stdout.flush()
+            else:
+                line = cycle_line(data, records[0].get("stamp", 0.0))
+                if line:
+                    click.echo(_printable(line))
+    except SfxehError as error:  # the log turned out truncated or corrupt part way
+        failure = error
+    except KeyboardInterrupt:
+        interrupted = True
+    summary.skipped = len(source.problems)
+    for problem in source.problems:
+        click.echo(_printable(f"warning: {problem}"), err=True)
+    sensors = [s for s in kb.sensors if s in mapping]
+    try:
+        if plot is not None and records:
+            from .timeline import draw
+
+            _emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
+        if output_bag is not None and failure is None and not interrupted:
+            rosbag.write_diagnostics(log, output_bag, records, sensors=sensors,
+                                     percept=kb.percept_label, problems=source.problems)
+    except SfxehError as error:
+        failure = failure or error
+    if as_json:
+        click.echo(_json_text({"summary": summary.to_json()}))
+    else:
+        for line in summary.lines():
+            click.echo(_printable(line))
+    if failure is not None:
+        _report_error(failure)
+        sys.exit(exit_code_for(failure))
+    if interrupted:
+        sys.exit(130)
+
+
 def _check_output(output: str | None) -> None:
     """Refuse an --output FILE that is not ours to replace before any work is done."""
     if output is not None and output != "-":

@@ -53,6 +53,7 @@ import numpy as np
 from .errors import InputError, PathError
 from .files import describe, output_target
 from .imageheader import read_header
+from .replay import kind_of, plan_name, plan_sensors, record_data, sensors_of
 from .stream import Sample
 
 if TYPE_CHECKING:
@@ -427,12 +428,6 @@ def _text(value: Any) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True, default=str)
 
 
-def _record(record: Any) -> Mapping[str, Any]:
-    """A cycle record as plain data (its ``to_json()``)."""
-    data = record.to_json() if hasattr(record, "to_json") else record
-    return json.loads(data) if isinstance(data, str) else dict(data)
-
-
 def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], percept: str,
                         problems: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
     """One status per sensor and one for the percept, as plain dicts (name, level, message,
@@ -440,35 +435,42 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
     or fused with a repair in force), ERROR (a failure not recovered, or the sensor named as its
     cause) and STALE (no fresh data)."""
     problems = problems or {}
-    plan = record.get("plan") or {}
-    in_plan = set(plan.get("sensors", ()) if isinstance(plan, dict) else ())
+    in_plan = set(plan_sensors(record))
     beliefs = record.get("beliefs") or {}
-    causes = record.get("causes") or []
+    causes = [c for c in (record.get("causes") or [])]
     stale = record.get("stale") or {}
     stale = stale if isinstance(stale, dict) else {s: "stale" for s in stale}
     status = str(record.get("status", ""))
     recovery = record.get("recovery")
-    blamed = {s for c in causes if isinstance(c, dict) for s in c.get("sensors", ())}
-    plan_name = plan.get("name", "") if isinstance(plan, dict) else str(plan)
+    blamed = {s for c in causes for s in sensors_of(c)}
+    plan_name_ = plan_name(record.get("plan"))
     out = []
     for sid in sensors:
         values = {"belief": _text(beliefs.get(sid)), "in_plan": str(sid in in_plan).lower(),
-                  "plan": plan_name}
+                  "plan": plan_name_}
         if sid in stale or sid in problems:
             level, message = STALE, f"stale: {stale.get(sid) or problems.get(sid)}"
         elif sid in blamed:
-            kinds = [c.get("kind", "") for c in causes if sid in c.get("sensors", ())]
-            level, message = ERROR, f"cause: {', '.join(k for k in kinds if k) or 'failure'}"
-            values["cause"] = _text([c for c in causes if sid in c.get("sensors", ())])
+            own = [c for c in causes if sid in sensors_of(c)]
+            level, message = ERROR, f"cause: {', '.join(kind_of(c) for c in own)}"
+            values["cause"] = _text(own)
         elif sid not in in_plan:
             level, message = WARN, "not in the plan in force"
         else:
             level, message = OK, "in the plan"
         out.append({"name": f"sfxeh: {sid}", "hardware_id": sid, "level": level,
                     "message": message, "values": values})
-    failed = status not in ("ok", "fused", "no_failure", "success", "recovered", "")
-    level = ERROR if failed else (WARN if record.get("failure") else OK)
-    values = {"belief": _text(record.get("fused")), "status": status, "plan": plan_name,
+    # the handler's statuses (sfxeh.result.STATUSES): a failure recovered or re-planned is WARN,
+    # the planner alerted (no recovery) ERROR; a cycle without failure OK; stale data STALE.
+    if status == "planner_alerted":
+        level = ERROR
+    elif record.get("failure") or status in ("recovered", "replanned"):
+        level = WARN
+    elif status in ("stale", "missing_data"):
+        level = STALE
+    else:
+        level = OK
+    values = {"belief": _text(record.get("fused")), "status": status, "plan": plan_name_,
               "cause": _text(causes), "recovery": _text(recovery),
               "restored": _text(record.get("restored") or [])}
     out.append({"name": f"sfxeh: {percept}", "hardware_id": "sfxeh", "level": level,
@@ -552,7 +554,7 @@ def _diagnostic_messages(records: Iterable[Any], typestore: Any, sensors: Sequen
     Header = types["std_msgs/msg/Header"]
     Time = types["builtin_interfaces/msg/Time"]
     for record in records:
-        data = _record(record)
+        data = record_data(record)
         nanoseconds = int(round(float(data["stamp"]) * 1e9))
         header = Header(stamp=Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9),
                         frame_id="")

@@ -530,9 +530,9 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         kb = load_knowledge(resolve_knowledge_path(knowledge))
         try:
             from . import rosbag
-        except ImportError as exc:  # pragma: no cover - rosbags is a dependency
-            raise InputError(f"replay needs rosbags (pip install rosbags rosbags-image): {exc}")
-        from .process import PerceptualProcess
+            from .process import PerceptualProcess
+        except ImportError as exc:  # pragma: no cover - a broken install
+            raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
 
         mapping = rosbag.topic_map(kb, overrides)
         source = rosbag.BagSource(log, kb, mapping, required=overrides)

@@ -141,6 +141,35 @@ def messages(make_data: Any | None = None) -> Iterator[tuple[str, float, str, An
         yield topic, t, msgtype, fields
 
 
+def small_messages() -> Iterator[tuple[str, float, str, Any]]:
+    """A 12-second log from the shipped files only (no scikit-image or rtb-data needed): the
+    rendered hallway at 1 Hz (``hallway_*.png``, dimmed from 4 to 8 s: ``hallway_dark_*.png``),
+    the Killian corner scans ``laser_corner.csv`` and rings ``ring_corner.csv`` cycled at 1 Hz.
+    For the README's commands and CI."""
+    import cv2
+
+    laser = np.loadtxt(HERE / "laser_corner.csv", delimiter=",", ndmin=2)
+    rings = np.loadtxt(HERE / "ring_corner.csv", delimiter=",", ndmin=2)
+    images = {name: cv2.imread(str(HERE / f"{name}.png"), cv2.IMREAD_UNCHANGED)
+              for name in ("hallway_bw", "hallway_color", "hallway_dark_bw", "hallway_dark_color")}
+    for t in range(12):
+        k = min(t, len(laser) - 1)
+        yield "/scan", float(t), "sensor_msgs/msg/LaserScan", {
+            "angle_min": -math.pi / 2, "angle_increment": math.radians(1),
+            "angle_max": math.radians(89), "range_min": 0.05, "range_max": 50.0, "ranges": laser[k]}
+        for i, value in enumerate(rings[k]):
+            yield TOPICS["ultrasonics"][i], t + 0.001 * (i + 1), "sensor_msgs/msg/Range", {
+                "range": float(value)}
+        dark = "_dark" if 4 <= t < 8 else ""
+        for sid, name in (("bw_camera", "bw"), ("color_camera", "color")):
+            ok, jpeg = cv2.imencode(".jpg", images[f"hallway{dark}_{name}"],
+                                    [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+            assert ok
+            yield TOPICS[sid], t + 0.05, "sensor_msgs/msg/CompressedImage", {
+                "format": "jpeg", "data": jpeg.reshape(-1)}
+        yield SELFTEST_TOPIC, t + 0.06, "diagnostic_msgs/msg/DiagnosticArray", {}
+
+
 def _message(types: Any, msgtype: str, t: float, fields: dict[str, Any]) -> Any:
     ns = int(round((T0 + t) * 1e9))
     header = types["std_msgs/msg/Header"](
@@ -175,33 +204,38 @@ def ground_truth() -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(out: Path) -> Path:
-    """Write the bag folder ``out`` (must not exist) and ``out/ground_truth.yaml``."""
+def write(out: Path, small: bool = False) -> Path:
+    """Write the bag folder ``out`` (must not exist) and ``out/ground_truth.yaml``; ``small``:
+    the log of :func:`small_messages` instead, without a ground truth."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.LATEST)
     connections: dict[str, Any] = {}
     with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        for topic, t, msgtype, fields in messages():
+        for topic, t, msgtype, fields in (small_messages() if small else messages()):
             if topic not in connections:
                 connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
             message = _message(store.types, msgtype, t, fields)
             writer.write(connections[topic], int(round((T0 + t) * 1e9)),
                          store.serialize_cdr(message, msgtype))
-    (out / "ground_truth.yaml").write_text(ground_truth(), encoding="utf-8")
+    if not small:
+        (out / "ground_truth.yaml").write_text(ground_truth(), encoding="utf-8")
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="the rosbag2 folder to create (must not exist)")
+    parser.add_argument("--small", action="store_true",
+                        help="a 12-second log from the shipped files (no extras needed)")
     args = parser.parse_args(argv)
     if args.out.exists():
         print(f"{args.out} exists already; give a new folder", file=sys.stderr)
         return 2
-    write(args.out)
-    print(f"wrote {args.out} (MCAP) and {args.out / 'ground_truth.yaml'}")
+    write(args.out, args.small)
+    print(f"wrote {args.out} (rosbag2, MCAP storage)" +
+          ("" if args.small else f" and {args.out / 'ground_truth.yaml'}"))
     return 0
 
 

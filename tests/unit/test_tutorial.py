@@ -409,6 +409,7 @@ REFERENCE = {
     ("sensors.yaml", "budget"): ("    backups: [laser]", "    backups: [laser]\n    budget: 0"),
     ("sensors.yaml", "extractor"): ("extractor: {function: ultrasonics:cornerness}",
                                     "extractor: ultrasonics:cornerness"),
+    ("sensors.yaml", "topic"): ("    topic: /scan", "    topic: not a topic!"),
     ("preconditions.yaml", "preconditions"): ("preconditions:\n", "precondition:\n"),
     ("preconditions.yaml", "id"): ("  - id: light_intensity", "  - name: light_intensity"),
     ("preconditions.yaml", "attribute"): (

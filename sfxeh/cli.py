@@ -143,14 +143,19 @@ def main(verbose: int, isolation: str | None) -> None:
 
 
 def _scenario_files(paths: Iterable[str]) -> list[Path]:
+    """The files each path names: itself, or a folder's scenarios (README, "Scenario files")."""
+    from .scenario import is_knowledge_folder, scenario_files
+
     files: list[Path] = []
     for raw in paths:
         path = Path(raw)
-        if is_directory(path):
-            found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
-            files.extend(found)
-        else:
+        if not is_directory(path):
             files.append(path)
+        elif is_knowledge_folder(path):
+            raise InputError(f"{path} is a knowledge base, not a folder of scenarios: give its "
+                             "scenarios (sfxeh check validates a knowledge base)")
+        else:
+            files.extend(scenario_files(path))
     return files
 
 
@@ -219,13 +224,17 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run --style paper scenarios/04_missing_data.yaml
     """
     from .report import render
-    from .scenario import compare
+    from .scenario import compare, side_by_side
 
     if learn and method == "paper":
         click.echo("error: --learn does not combine with --method paper: learning from past "
                    "recoveries is sfxeh's extension, the paper's method does not learn", err=True)
         sys.exit(EXIT_INPUT)
-    files = _scenario_files(paths)
+    try:
+        files = _scenario_files(paths)
+    except InputError as error:
+        _report_error(error)
+        sys.exit(EXIT_INPUT)
     if not files:
         click.echo(_printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
@@ -248,8 +257,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         data, scenario, error = _run_one(path, handlers, cases, method)
         if error is not None:
             _report_error(error)
-            worst = max(worst, exit_code_for(error))
-            summary.append((str(path), "invalid input", ""))
+            code = exit_code_for(error)
+            worst = max(worst, code)
+            summary.append((str(path), "invalid input" if code == EXIT_INPUT else "error", ""))
             continue
         assert data is not None
         verdict = ""
@@ -265,6 +275,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                     click.echo(_printable(f"mismatch: {path}:"), err=True)
                     for diff in diffs:
                         click.echo(_printable(f"  - {diff}"), err=True)
+                    for line in side_by_side(expected, data):
+                        click.echo(_printable(f"  {line}"), err=True)
         if as_json:
             click.echo(_json_text(data))
         else:
@@ -278,7 +290,34 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
         for path_text, status, verdict in summary:
             click.echo(_printable(f"{path_text.ljust(width)}  {status:16} {verdict}"))
+    if batch:
+        for line in _batch_counts(summary, check, worst):
+            click.echo(line, err=as_json)
     sys.exit(worst)
+
+
+def _batch_counts(summary: list[tuple[str, str, str]], check: bool, code: int) -> list[str]:
+    """How many scenarios of a batch were invalid and how many did not match, never one for the
+    other: the exit status is the worst (2 over 1), and the line says what else happened."""
+    def count(n: int, what: str) -> str:
+        return f"{n} {what}"
+
+    invalid = sum(status == "invalid input" for _, status, _ in summary)
+    failed = sum(status == "error" for _, status, _ in summary)
+    verdicts = [verdict for _, status, verdict in summary if status not in ("invalid input", "error")]
+    parts = [count(len(verdicts), "ran"), count(invalid, "invalid input")]
+    if failed:
+        parts.append(count(failed, "failed"))
+    mismatched = verdicts.count("MISMATCH")
+    if check:
+        parts += [count(verdicts.count("ok"), "matched expect:"), count(mismatched, "mismatched"),
+                  count(verdicts.count("no expect"), "without expect:")]
+    lines = [f"{len(summary)} scenario{'s' if len(summary) != 1 else ''}: {', '.join(parts)}"]
+    if code == EXIT_INPUT and mismatched:
+        lines.append(f"exit status 2 for the invalid input; {mismatched} scenario"
+                     f"{' also does' if mismatched == 1 else 's also do'} not match "
+                     "its expect: (exit status 1 on its own)")
+    return lines
 
 
 @main.command()

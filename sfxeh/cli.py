@@ -2,7 +2,7 @@
 
 Exit codes: 0 everything ran (and matched, with ``--check``); 1 a scenario's ``expect:`` did not
 match, or an internal error; 2 invalid input (a scenario, beliefs, world data or a knowledge base),
-with ``file:line`` and what is wrong.
+with ``file:line`` and what is wrong.  A batch exits with the worst and counts both apart.
 """
 
 from __future__ import annotations
@@ -211,6 +211,12 @@ def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: st
 def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None, method: str | None, style: str) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
+
+    A folder's subfolders are searched too, except knowledge-base folders (holding strategy.yaml
+    or sensors.yaml), folders named data and hidden ones.  --check compares each result with
+    the scenario's expect: block (lists in order, or as {set: [...]} or {contains: [...]} say)
+    and prints each mismatch with expected and actual side by side on stderr.  A batch ends
+    with how many scenarios ran, were invalid input (exit 2) and did not match (exit 1).
 
     A scenario runs code: the sensor modules (sensors/*.py) of the knowledge base it names, with
     your rights.  Run scenarios and knowledge bases only from sources you trust (README,

@@ -356,3 +356,33 @@ def test_the_readme_documents_every_comparison_and_what_counts_as_a_scenario() -
         assert f"`{word}`" in section, word
     for word in ("strategy.yaml", "sensors.yaml", "`data`"):
         assert word in section, word
+
+
+# --------------------------------------------------------------------------------------------
+# The order of a cause's sensors: the order of the pre-condition's expected: (documented)
+
+
+def test_an_environmental_change_names_its_sensors_in_the_order_of_expected(
+        tmp_path: Path) -> None:
+    """Scenario 29: the lights off degrade both cameras; with the cameras listed the other way
+    round under the pre-condition's ``expected:``, the one cause names them the other way
+    round, and so do the challenge's sensors and the sensors it implicates."""
+    from test_knowledge import copy_kb, edit
+
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "      bw_camera: {min: 110}\n      color_camera: {min: 100}\n",
+         "      color_camera: {min: 100}\n      bw_camera: {min: 110}\n")
+    shipped = (REPO / "scenarios" / "29_lights_off_both_cameras.yaml").read_text(encoding="utf-8")
+    text = shipped.replace("data/", f"{REPO / 'scenarios' / 'data'}/")
+    orders = {}
+    for knowledge in ("hallway_door", str(root)):
+        path = write(tmp_path, text.replace("knowledge: hallway_door", f"knowledge: {knowledge}"),
+                     "lights_off.yaml")
+        data = load_scenario(path).run().to_json(str(path))
+        challenge = data["tests"][0]
+        assert challenge["name"] == "challenge:light_intensity"
+        orders[knowledge] = (data["causes"][0]["sensors"], challenge["sensors"][:2],
+                             challenge["implicated"])
+    shipped_order, reversed_order = ["bw_camera", "color_camera"], ["color_camera", "bw_camera"]
+    assert orders["hallway_door"] == (shipped_order,) * 3
+    assert orders[str(root)] == (reversed_order,) * 3

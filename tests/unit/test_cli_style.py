@@ -47,7 +47,9 @@ def test_run_style_paper_keeps_check_and_the_batch_summary() -> None:
     assert result.exit_code == EXIT_OK, result.output
     assert result.stdout.count("Check: the result matches expect:") == 2
     assert "PLANNER ALERTED!!!" in result.stdout
-    assert result.stdout.splitlines()[-1].split()[1:] == ["planner_alerted", "ok"]
+    assert result.stdout.splitlines()[-2].split()[1:] == ["planner_alerted", "ok"]
+    assert result.stdout.splitlines()[-1] == ("2 scenarios: 2 ran, 0 invalid input, 2 matched "
+                                              "expect:, 0 mismatched, 0 without expect:")
 
 
 def untimed(value: Any) -> Any:

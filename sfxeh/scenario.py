@@ -777,13 +777,10 @@ def side_by_side(expected: Mapping[str, Any], actual: Mapping[str, Any]) -> list
             rows.append((given and bool(_compare(expected[key], value, key, shape)), title,
                          cell, _cell(value, bare, labeled, _keys(want))))
             continue
-        start = len(rows)
-        for e, a in _paired(form[0] if form else "exact", want if given else None, value,
-                            shape.items()):
-            differs = given and (a is None or (e is None and (form is None or
-                                                              form[0] != "contains"))
-                                 or (e is not None and bool(_compare(e, a, key, shape.items()))))
-            rows.append((differs, "", "" if e is None else _cell(e, bare, labeled, None),
+        start, word = len(rows), form[0] if form else "exact"
+        for e, a in _paired(word, want if given else None, value, shape.items()):
+            rows.append((given and _row_differs(word, e, a, shape.items()), "",
+                         "" if e is None else _cell(e, bare, labeled, None),
                          "" if a is None else _cell(a, bare, labeled, _keys(e))))
         if not given:
             rows[start:start] = [(False, title, "(not in expect:)", "")]
@@ -798,6 +795,14 @@ def side_by_side(expected: Mapping[str, Any], actual: Mapping[str, Any]) -> list
         lines.append(f"{'!' if differs else ' '} {title:{title_width}}  {want_text:{width}}  "
                      f"{got_text}".rstrip())
     return lines
+
+
+def _row_differs(word: str, listed: Any, result: Any, item: Shape) -> bool:
+    if result is None:  # a listed item that no item of the result matches
+        return True
+    if listed is None:  # an item of the result that no listed item stands for
+        return word != "contains"
+    return bool(_compare(listed, result, "", item))
 
 
 def _paired(word: str, expected: list[Any] | None, actual: list[Any], item: Shape

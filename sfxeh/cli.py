@@ -2,7 +2,7 @@
 
 Exit codes: 0 everything ran (and matched, with ``--check``); 1 a scenario's ``expect:`` did not
 match, or an internal error; 2 invalid input (a scenario, beliefs, world data or a knowledge base),
-with ``file:line`` and what is wrong.
+with ``file:line`` and what is wrong.  A batch exits with the worst and counts both apart.
 """
 
 from __future__ import annotations
@@ -143,14 +143,19 @@ def main(verbose: int, isolation: str | None) -> None:
 
 
 def _scenario_files(paths: Iterable[str]) -> list[Path]:
+    """The files each path names: itself, or a folder's scenarios (README, "Scenario files")."""
+    from .scenario import is_knowledge_folder, scenario_files
+
     files: list[Path] = []
     for raw in paths:
         path = Path(raw)
-        if is_directory(path):
-            found = sorted(p for p in path.rglob("*.yaml") if "data" not in p.relative_to(path).parts[:-1])
-            files.extend(found)
-        else:
+        if not is_directory(path):
             files.append(path)
+        elif is_knowledge_folder(path):
+            raise InputError(f"{path} is a knowledge base, not a folder of scenarios: give its "
+                             "scenarios (sfxeh check validates a knowledge base)")
+        else:
+            files.extend(scenario_files(path))
     return files
 
 
@@ -207,6 +212,12 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         library: str | None, method: str | None, style: str) -> None:
     """Run scenario files, or every *.yaml scenario in the given folders.
 
+    A folder's subfolders are searched too, except knowledge-base folders (holding strategy.yaml
+    or sensors.yaml), folders named data and hidden ones.  --check compares each result with
+    the scenario's expect: block (lists in order, or as {set: [...]} or {contains: [...]} say)
+    and prints each mismatch with expected and actual side by side on stderr.  A batch ends
+    with how many scenarios ran, were invalid input (exit 2) and did not match (exit 1).
+
     A scenario runs code: the sensor modules (sensors/*.py) of the knowledge base it names, with
     your rights.  Run scenarios and knowledge bases only from sources you trust (README,
     "Security").
@@ -219,13 +230,17 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run --style paper scenarios/04_missing_data.yaml
     """
     from .report import render
-    from .scenario import compare
+    from .scenario import compare, side_by_side
 
     if learn and method == "paper":
         click.echo("error: --learn does not combine with --method paper: learning from past "
                    "recoveries is sfxeh's extension, the paper's method does not learn", err=True)
         sys.exit(EXIT_INPUT)
-    files = _scenario_files(paths)
+    try:
+        files = _scenario_files(paths)
+    except InputError as error:
+        _report_error(error)
+        sys.exit(EXIT_INPUT)
     if not files:
         click.echo(_printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
@@ -248,8 +263,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         data, scenario, error = _run_one(path, handlers, cases, method)
         if error is not None:
             _report_error(error)
-            worst = max(worst, exit_code_for(error))
-            summary.append((str(path), "invalid input", ""))
+            code = exit_code_for(error)
+            worst = max(worst, code)
+            summary.append((str(path), "invalid input" if code == EXIT_INPUT else "error", ""))
             continue
         assert data is not None
         verdict = ""
@@ -265,6 +281,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
                     click.echo(_printable(f"mismatch: {path}:"), err=True)
                     for diff in diffs:
                         click.echo(_printable(f"  - {diff}"), err=True)
+                    for line in side_by_side(expected, data):
+                        click.echo(_printable(f"  {line}"), err=True)
         if as_json:
             click.echo(_json_text(data))
         else:
@@ -278,7 +296,34 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
         click.echo(f"{'scenario'.ljust(width)}  {'status':16} {'check' if check else ''}")
         for path_text, status, verdict in summary:
             click.echo(_printable(f"{path_text.ljust(width)}  {status:16} {verdict}"))
+    if batch:
+        for line in _batch_counts(summary, check, worst):
+            click.echo(line, err=as_json)
     sys.exit(worst)
+
+
+def _batch_counts(summary: list[tuple[str, str, str]], check: bool, code: int) -> list[str]:
+    """How many scenarios of a batch were invalid and how many did not match, never one for the
+    other: the exit status is the worst (2 over 1), and the line says what else happened."""
+    def count(n: int, what: str) -> str:
+        return f"{n} {what}"
+
+    invalid = sum(status == "invalid input" for _, status, _ in summary)
+    failed = sum(status == "error" for _, status, _ in summary)
+    verdicts = [verdict for _, status, verdict in summary if status not in ("invalid input", "error")]
+    parts = [count(len(verdicts), "ran"), count(invalid, "invalid input")]
+    if failed:
+        parts.append(count(failed, "failed"))
+    mismatched = verdicts.count("MISMATCH")
+    if check:
+        parts += [count(verdicts.count("ok"), "matched expect:"), count(mismatched, "mismatched"),
+                  count(verdicts.count("no expect"), "without expect:")]
+    lines = [f"{len(summary)} scenario{'s' if len(summary) != 1 else ''}: {', '.join(parts)}"]
+    if code == EXIT_INPUT and mismatched:
+        lines.append(f"exit status 2 for the invalid input; {mismatched} scenario"
+                     f"{' also does' if mismatched == 1 else 's also do'} not match "
+                     "its expect: (exit status 1 on its own)")
+    return lines
 
 
 @main.command()

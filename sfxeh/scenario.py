@@ -27,7 +27,7 @@ from .imageheader import Header, read_header
 from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, knowledge_folder_problem,
                         load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
-from .source import Located, load_yaml, plain
+from .source import Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES
 from .world import World
 

@@ -536,7 +536,11 @@ class _Loader:
     def function(self, file: str, entry: Located, key: str, where: str,
                  expected: type = sensormodule.Finding) -> sensormodule.SensorFunction:
         try:
-            return sensormodule.resolve(entry[key], self.roots, expected)
+            function = sensormodule.resolve(entry[key], self.roots, expected)
+            stub = sensormodule.stub_note(function)  # a skeleton's stub (sfxeh new)
+            if stub is not None:
+                self.warn(file, entry.line_of(key), f"{where}: {entry[key]}: {stub}")
+            return function
         except sensormodule.UnresolvedReference as exc:
             self.error(file, entry.line_of(key), f"{where}: {exc}")
             return _unresolved

@@ -22,6 +22,10 @@ are enforced from outside the call.  Where the call runs is the one setting :fun
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.abc
+import importlib.machinery
 import importlib.util
 import inspect
 import logging
@@ -147,8 +151,13 @@ class UnresolvedReference(Exception):
     """A function reference does not resolve; the knowledge loader turns it into a Problem."""
 
 
-_modules: dict[Path, tuple[int, ModuleType]] = {}
-_lock = threading.Lock()
+_modules: dict[Path, tuple[Any, ModuleType]] = {}
+#: Per package of sensor modules: the stamp of its folders when its modules were imported.
+_stamps: dict[str, Any] = {}
+_lock = threading.RLock()  # re-entrant: a module's import of a shipped sibling loads that one
+
+#: Every sensor module is imported as ``<package>.<stem>``, the package standing for its folder.
+_PREFIX = "sfxeh_sensors_"
 
 
 def builtin_sensor_root() -> Path:
@@ -169,21 +178,122 @@ def sensor_roots(knowledge_dir: Path) -> tuple[Path, ...]:
     return tuple(roots)
 
 
-def _load_module(path: Path) -> ModuleType:
-    """Import a sensor module from its file; re-imported when the file changes on disk."""
-    stamp = path.stat().st_mtime_ns
-    with _lock:
-        cached = _modules.get(path)
-        if cached is not None and cached[0] == stamp:
-            return cached[1]
-        name = f"sfxeh_sensors_{abs(hash(str(path.parent))):x}_{path.stem}"
-        spec = importlib.util.spec_from_file_location(name, path)
-        if spec is None or spec.loader is None:
-            raise UnresolvedReference(f"cannot load sensor module {path}")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # dataclasses in the module need it registered while it runs
+# -- sensor modules as packages of their folder: ``from . import helper`` -----------------------
+
+
+def _package_name(folder: Path) -> str:
+    digest = hashlib.sha256(str(folder).encode("utf-8", "surrogateescape")).hexdigest()[:16]
+    return f"{_PREFIX}{digest}"
+
+
+def _package_folders(folder: Path) -> tuple[Path, ...]:
+    """Where ``from . import NAME`` in a module of ``folder`` looks: the folder itself, then the
+    project's ``sensors/`` (the order references resolve in; a local module shadows a shipped
+    one).  A module of the project's ``sensors/`` sees only its own folder."""
+    builtin = builtin_sensor_root().resolve()
+    return (folder,) if folder == builtin or not builtin.is_dir() else (folder, builtin)
+
+
+def _package(folder: Path) -> ModuleType:
+    """The package standing for a folder of sensor modules (registered in ``sys.modules``).
+
+    Its ``__path__`` is empty, so Python's own path finder finds nothing in it: only
+    :class:`_SiblingFinder` answers for its submodules, and only with a ``NAME.py`` of its
+    folders, never a subfolder, an extension module or anything on ``sys.path``."""
+    name = _package_name(folder)
+    package = sys.modules.get(name)
+    if package is None or getattr(package, "_sfxeh_folders", None) is None:
+        package = ModuleType(name, f"the sensor modules of {folder}")
+        package.__path__ = []  # a package, searched by nobody but _SiblingFinder
+        package.__package__ = name
+        package._sfxeh_folders = _package_folders(folder)  # type: ignore[attr-defined]
+        sys.modules[name] = package
+    return package
+
+
+def _stamp(folders: Sequence[Path]) -> tuple[tuple[str, int, int], ...]:
+    """The ``*.py`` files of the folders with their times and sizes: a module is imported again
+    when it or any sibling it may have imported changed on disk."""
+    entries = []
+    for folder in folders:
         try:
-            spec.loader.exec_module(module)
+            with os.scandir(folder) as found:
+                for entry in found:
+                    if entry.name.endswith(".py"):
+                        info = entry.stat()
+                        entries.append((entry.path, info.st_mtime_ns, info.st_size))
+        except OSError:
+            entries.append((str(folder), -1, -1))
+    return tuple(sorted(entries))
+
+
+class _AliasLoader(importlib.abc.Loader):
+    """Gives a shipped sibling imported from a knowledge base's module as that shipped module
+    itself, not a second copy of it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        return _load_module(self.path)
+
+    def exec_module(self, module: ModuleType) -> None:
+        """Already run by :func:`_load_module`."""
+
+
+class _SiblingFinder(importlib.abc.MetaPathFinder):
+    """Finds ``<package>.NAME`` for the packages of :func:`_package`: ``NAME.py`` in its folders."""
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None
+                  ) -> importlib.machinery.ModuleSpec | None:
+        if not fullname.startswith(_PREFIX) or "." not in fullname:
+            return None
+        package_name, _, stem = fullname.partition(".")
+        package = sys.modules.get(package_name)
+        folders = getattr(package, "_sfxeh_folders", None)
+        if folders is None:
+            return None
+        if "." in stem or not stem.isidentifier():
+            raise ImportError(f"sensor modules import only sibling modules (from . import "
+                              f"NAME), not {stem!r}", name=fullname)
+        for folder in folders:
+            candidate = folder / f"{stem}.py"
+            if candidate.is_file():
+                if folder != folders[0]:  # a shipped module: the one the project's package holds
+                    return importlib.util.spec_from_loader(fullname, _AliasLoader(candidate))
+                return importlib.util.spec_from_file_location(fullname, candidate)
+        raise ImportError(f"no sensor module {stem}.py in {', '.join(map(str, folders))} (a "
+                          "sensor module imports only its siblings there: from . import NAME)",
+                          name=fullname)
+
+
+_finder = _SiblingFinder()
+if not any(isinstance(f, _SiblingFinder) for f in sys.meta_path):
+    sys.meta_path.insert(0, _finder)
+
+
+def _load_module(path: Path) -> ModuleType:
+    """Import a sensor module from its file as ``<package of its folder>.<stem>``, so that it can
+    import its siblings (``from . import helper``); imported again when it or a sibling changes
+    on disk (each file is then run again, helpers included)."""
+    path = Path(path)
+    folder = path.parent
+    with _lock:
+        package = _package(folder)
+        prefix = package.__name__ + "."
+        stamp = _stamp(package._sfxeh_folders)  # type: ignore[attr-defined]
+        if _stamps.get(package.__name__) != stamp:  # a module of it changed: all run again
+            for name in [n for n in sys.modules if n.startswith(prefix)]:
+                del sys.modules[name]
+            for known in [p for p in _modules if p.parent == folder]:
+                del _modules[known]
+            _stamps[package.__name__] = stamp
+        cached = _modules.get(path)
+        if cached is not None:
+            return cached[1]
+        name = prefix + path.stem
+        try:
+            module = importlib.import_module(name)
         except (Exception, SystemExit) as exc:  # a module calling sys.exit() must not stop us
             sys.modules.pop(name, None)
             raise UnresolvedReference(
@@ -191,6 +301,12 @@ def _load_module(path: Path) -> ModuleType:
             ) from exc
         _modules[path] = (stamp, module)
         return module
+
+
+def module_stamp(module: ModuleType) -> Any:
+    """The stamp of the folders a sensor module was imported from (it changes when the module or
+    a sibling changes on disk); a worker process keys what it has loaded by it."""
+    return _stamps.get(module.__package__ or "")
 
 
 def resolve(reference: object, roots: Sequence[Path], expected: type | None = None
@@ -256,6 +372,42 @@ def _declared_result(function: Callable[..., Any]) -> str | None:
     name = name.rsplit(".", 1)[-1].strip()
     return name if name in ("Finding", "Extraction") else None
 
+
+
+# -- stubs: functions not written yet ------------------------------------------------------------
+
+
+class NotWrittenYet(Exception):
+    """A stub (``@not_written_yet``, as ``sfxeh new`` writes them) was called."""
+
+
+_STUB = "__sfxeh_not_written_yet__"
+
+
+def not_written_yet(function: Callable[[SensorQuery], Any]) -> Callable[[SensorQuery], Any]:
+    """Mark a sensor-module function as a stub: calling it raises :class:`NotWrittenYet` (an
+    ``error`` outcome, saying where to write it) and ``sfxeh check`` warns where the knowledge
+    base names it.  Write the function's body, then remove the decorator."""
+    code = getattr(function, "__code__", None)
+    where = f"{code.co_filename}:{code.co_firstlineno}" if code is not None else "its module"
+    name = getattr(function, "__name__", "?")
+
+    @functools.wraps(function)
+    def stub(query: SensorQuery) -> Any:
+        raise NotWrittenYet(f"{name} is not written yet: write it in {where} and remove "
+                            "@not_written_yet")
+
+    setattr(stub, _STUB, where)
+    return stub
+
+
+def stub_note(function: object) -> str | None:
+    """What ``sfxeh check`` says of a function marked ``@not_written_yet``; None for others."""
+    where = getattr(function, _STUB, None)
+    if not isinstance(where, str):
+        return None
+    return (f"{getattr(function, '__name__', '?')} is not written yet (@not_written_yet at "
+            f"{where}): write it and remove the decorator; until then it ends in an error")
 
 
 # -- what a function returns, checked at the boundary ----------------------------------------------
@@ -588,7 +740,7 @@ def _restore_cwd(cwd: str | None, function: Callable[..., Any]) -> None:
 
 def _name_of(function: Callable[..., Any]) -> str:
     module = getattr(function, "__module__", "?") or "?"
-    module = module.rsplit("_", 1)[-1] if module.startswith("sfxeh_sensors_") else module
+    module = module.rsplit(".", 1)[-1] if module.startswith(_PREFIX) else module
     return f"{module}:{getattr(function, '__name__', '?')}"
 
 
@@ -637,6 +789,7 @@ def new_runner(isolation_: str | None = None) -> Any:
 
 
 __all__ = ["DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE", "Extraction",
-           "ExtractorFunction", "Finding", "InvalidResult", "Runner", "SensorFunction",
-           "SensorQuery", "call", "checked", "isolation", "new_runner", "ramp_belief", "resolve",
-           "sensor_roots", "set_isolation", "unit_ramp"]
+           "ExtractorFunction", "Finding", "InvalidResult", "NotWrittenYet", "Runner",
+           "SensorFunction", "SensorQuery", "call", "checked", "isolation", "new_runner",
+           "not_written_yet", "ramp_belief", "resolve", "sensor_roots", "set_isolation",
+           "stub_note", "unit_ramp"]

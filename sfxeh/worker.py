@@ -48,7 +48,8 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .sensormodule import (Extraction, Finding, InvalidResult, SensorQuery, UnresolvedReference,
-                           _fields, _load_module, call, describe, from_fields)
+                           _fields, _load_module, call, describe, from_fields,
+                           module_stamp)
 
 try:  # POSIX shared memory opened read-only in the worker
     import _posixshmem
@@ -258,13 +259,14 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _reference(function: Callable[..., Any]) -> tuple[str, str, str]:
-    """How a worker finds ``function``: a sensor module's file, or an importable module."""
+def _reference(function: Callable[..., Any]) -> tuple[Any, ...]:
+    """How a worker finds ``function``: a sensor module's file (with the stamp of its folder's
+    modules, so a worker loads it again once it or a sibling changed), or an importable module."""
     module = sys.modules.get(getattr(function, "__module__", "") or "")
     name = getattr(function, "__qualname__", "")
     if module is not None and module.__name__.startswith("sfxeh_sensors_") and module.__file__:
-        return ("file", module.__file__, name)
-    return ("import", getattr(function, "__module__", "") or "", name)
+        return ("file", module.__file__, name, module_stamp(module))
+    return ("import", getattr(function, "__module__", "") or "", name, None)
 
 
 class ProcessRunner:
@@ -416,8 +418,8 @@ class _Mapped:
             types=MappingProxyType(data["types"]), uses=data["uses"])
 
 
-def _function(reference: tuple[str, str, str]) -> Callable[..., Any]:
-    how, where, name = reference
+def _function(reference: tuple[Any, ...]) -> Callable[..., Any]:
+    how, where, name = reference[:3]
     if how == "file":
         target: Any = _load_module(Path(where))
     else:

@@ -22,6 +22,7 @@ from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_senso
 from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery
 from .strategy import Activation, SensingStrategy
+from .trial import query_for
 from .world import World
 
 __version__ = "0.1.0"
@@ -62,5 +63,6 @@ __all__ = [
     "load_scenario",
     "prune_body",
     "prune_sensor",
+    "query_for",
     "replace_sensor",
 ]

@@ -474,6 +474,138 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     sys.exit(Shell(session, console).loop())
 
 
+def _pairs(option: str, values: Iterable[str]) -> list[tuple[str, str]]:
+    """``SENSOR=VALUE`` arguments of ``option`` as pairs; InputError naming the one that is not."""
+    pairs = []
+    for value in values:
+        sensor, sep, rest = value.partition("=")
+        if not sep or not sensor or not rest:
+            raise InputError(f"{option} {value!r}: give SENSOR=VALUE (for example "
+                             f"{option} bw_camera={'pass' if option == '--selftest' else 'FILE'})")
+        pairs.append((sensor, rest))
+    return pairs
+
+
+def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
+               selftest: tuple[str, ...], scenario: str | None) -> Any:
+    """The world of ``sfxeh try``: a scenario's, with the files and outcomes given on top."""
+    from .scenario import load_scenario, world_from_files
+    from .world import World
+
+    world = World()
+    if scenario is not None:
+        loaded = load_scenario(scenario)
+        if loaded.kb.root != kb.root:
+            raise InputError(f"--scenario {scenario}: its knowledge base is {loaded.kb.root}, "
+                             f"not {kb.root}")
+        world = loaded.world
+    frames: dict[str, list[Path]] = {}
+    for sensor, file in _pairs("--image", images):
+        frames.setdefault(sensor, []).append(Path(file))
+    scans = dict((s, Path(f)) for s, f in _pairs("--ranges", ranges))
+    tests = dict(_pairs("--selftest", selftest))
+    labels = {f"images.{s}": f"--image {s}={','.join(map(str, f))}" for s, f in frames.items()}
+    labels.update({f"ranges.{s}": f"--ranges {s}={f}" for s, f in scans.items()})
+    labels.update({f"selftest.{s}": f"--selftest {s}={v}" for s, v in tests.items()})
+    return world_from_files(kb, frames, scans, tests, world, labels)
+
+
+def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
+    """One trial in words: where the knowledge base names the function, its query, its result."""
+    from .trial import data_words, plain
+
+    trial = outcome.trial
+    query = trial.query
+    lines = [f"{reference}: {trial.where}",
+             f"  query: sensors {', '.join(query.sensors)}; uses "
+             f"{', '.join(query.uses) or 'none'}",
+             f"    params: {_json_text(plain(query.params))}"]
+    lines += [f"    {line}" for line in data_words(query) or ["no world data"]]
+    lines.append(f"  budget: {trial.budget:.3f} s, isolation {isolation}")
+    result = outcome.result
+    if outcome.timed_out or result is None:
+        lines.append(f"  no answer within its budget of {trial.budget:.3f} s")
+    elif trial.expected.__name__ == "Extraction" and hasattr(result, "belief"):
+        support, against, dontknow = result.belief
+        lines += [f"  Extraction: belief ({support:.2f}, {against:.2f}, {dontknow:.2f})",
+                  f"    feature: {_json_text(dict(result.feature))}",
+                  f"    mapping: {result.mapping or '-'}"]
+    else:
+        lines += [f"  Finding: {result.outcome}",
+                  f"    sensors: {', '.join(result.sensors) or 'none'}",
+                  f"    inconclusive: {', '.join(result.inconclusive) or 'none'}",
+                  f"    evidence: {_json_text(dict(result.evidence))}",
+                  f"    reason: {result.reason or '-'}"]
+    return "\n".join(lines)
+
+
+@main.command("try")
+@click.argument("knowledge", metavar="KB")
+@click.argument("reference", metavar="MODULE:FUNCTION")
+@click.option("--sensor", "sensors", multiple=True, metavar="ID",
+              help="Only the calls concerning this sensor (repeat for more); a challenge is "
+                   "given these of its dependent sensors.")
+@click.option("--image", "images", multiple=True, metavar="SENSOR=FILE",
+              help="A camera frame for SENSOR (repeat for more frames, oldest first).")
+@click.option("--ranges", "ranges", multiple=True, metavar="SENSOR=FILE",
+              help="A range file for SENSOR (one scan per line, metres).")
+@click.option("--selftest", "selftest", multiple=True, metavar="SENSOR=pass|fail",
+              help="SENSOR's on-board self-test outcome.")
+@click.option("--scenario", type=click.Path(), metavar="FILE",
+              help="Start from this scenario's world (the options above add to it).")
+@click.option("--json", "as_json", is_flag=True,
+              help="One JSON object: knowledge, function, trials (query, budget, result).")
+def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
+                images: tuple[str, ...], ranges: tuple[str, ...], selftest: tuple[str, ...],
+                scenario: str | None, as_json: bool) -> None:
+    """Run one challenge, diagnostic or extractor alone, as the knowledge base would call it.
+
+    MODULE:FUNCTION must be named in the knowledge base KB (a folder or a shipped name): as a
+    pre-condition's challenge (it gets the pre-condition's expected values of its dependent
+    sensors, its params and uses), a sensor type's diagnostic (once per sensor of the type,
+    with the diagnostic's params) or a sensor's extractor (with the extractor's params).  It
+    runs under its budget through the same boundary as in handling (--isolation applies) and
+    its Finding or Extraction is printed.  Exit 0 when every call answered; 1 when one overran
+    its budget or ended in an error outcome; 2 for invalid input.
+
+    \b
+    Examples:
+      sfxeh try hallway_door camera:intensity_challenge \\
+          --image bw_camera=dark.png --image color_camera=dark_color.png
+      sfxeh try hallway_door ultrasonics:diagnostic --sensor ultrasonics \\
+          --ranges ultrasonics=ring.csv --selftest ultrasonics=pass
+      sfxeh try hallway_door camera:red_region --scenario scenarios/01_dim_lights.yaml --json
+    """
+    from .knowledge import knowledge_folder_problem, load_knowledge, resolve_knowledge_path
+    from .sensormodule import isolation, new_runner
+    from .trial import run_trial, trials
+
+    try:
+        path = resolve_knowledge_path(knowledge)
+        missing = knowledge_folder_problem(knowledge, path)
+        if missing is not None:
+            raise InputError(missing)
+        kb = load_knowledge(path)
+        world = _try_world(kb, images, ranges, selftest, scenario)
+        found = trials(kb, reference, world, sensors or None)
+        chosen = isolation()
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+    runner = new_runner(chosen)
+    try:
+        outcomes = [run_trial(trial, runner) for trial in found]
+    finally:
+        runner.close()
+    if as_json:
+        click.echo(_json_text({"knowledge": str(kb.root), "function": reference,
+                               "isolation": chosen,
+                               "trials": [o.as_json() for o in outcomes]}))
+    else:
+        click.echo(_account("\n\n".join(_trial_text(reference, o, chosen) for o in outcomes)))
+    sys.exit(EXIT_MISMATCH if any(o.failed for o in outcomes) else EXIT_OK)
+
+
 def _check_output(output: str | None) -> None:
     """Refuse an --output FILE that is not ours to replace before any work is done."""
     if output is not None and output != "-":

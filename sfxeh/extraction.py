@@ -49,16 +49,23 @@ def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
         spec = kb.sensors[sensor]
         if spec.extractor_function is None or not has_data(world, sensor):
             continue
-        query = SensorQuery(
-            sensors=(sensor,), params=dict(spec.extractor_params),
-            frames={sensor: world.frames[sensor]} if sensor in world.frames else {},
-            scans={sensor: world.scans[sensor]} if sensor in world.scans else {},
-            selftest={sensor: world.selftest[sensor]} if sensor in world.selftest else {},
-            bits=kb.bits, types=kb.types)
-        budget = spec.budget if spec.budget is not None else DEFAULT_BUDGET
+        query, budget = extractor_query(kb, world, sensor)
         result, timed_out = runner.run(spec.extractor_function, query, budget, Extraction)
         out[sensor] = _belief_of(sensor, spec.extractor or "", result, timed_out, budget)
     return out
+
+
+def extractor_query(kb: KnowledgeBase, world: World, sensor: str) -> tuple[SensorQuery, float]:
+    """The query a sensor's feature extractor is given (its own data, its ``params``) and its
+    time budget (the sensor's ``budget``, else the default)."""
+    spec = kb.sensors[sensor]
+    query = SensorQuery(
+        sensors=(sensor,), params=dict(spec.extractor_params),
+        frames={sensor: world.frames[sensor]} if sensor in world.frames else {},
+        scans={sensor: world.scans[sensor]} if sensor in world.scans else {},
+        selftest={sensor: world.selftest[sensor]} if sensor in world.selftest else {},
+        bits=kb.bits, types=kb.types)
+    return query, spec.budget if spec.budget is not None else DEFAULT_BUDGET
 
 
 def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget: float
@@ -87,4 +94,4 @@ def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget
     return ExtractedBelief(sensor, belief, reference, feature, mapping)
 
 
-__all__ = ["ExtractedBelief", "extract_beliefs", "has_data"]
+__all__ = ["ExtractedBelief", "extract_beliefs", "extractor_query", "has_data"]

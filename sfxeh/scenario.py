@@ -277,6 +277,49 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     return world
 
 
+def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None = None,
+                     ranges: Mapping[str, Path] | None = None,
+                     selftest: Mapping[str, str] | None = None, world: World | None = None,
+                     labels: Mapping[str, str] | None = None) -> World:
+    """``world`` (default: an empty one) with the frames, range scans and self-test outcomes
+    read from the given files, as a scenario's ``world:`` reads them (``sfxeh try``).
+
+    Each problem names ``labels[kind + "." + sensor]`` (default ``world.images.SENSOR``...) as
+    its file; any problem raises :class:`ScenarioError` listing them all, and nothing is kept.
+    """
+    world = world or World()
+    labels = labels or {}
+    problems: list[Problem] = []
+    decoded: ImageCache = {}
+    wanted = (("images", "image", images or {}), ("ranges", "ranges", ranges or {}),
+              ("selftest", None, selftest or {}))
+    for key, data, table in wanted:
+        for sensor, value in table.items():
+            out = _Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
+            if sensor not in kb.sensors:
+                out.add(None, f"sensor {sensor!r} is not declared in {kb.root / 'sensors.yaml'}")
+            elif data is not None and kb.sensors[sensor].data != data:
+                out.add(None, f"sensor {sensor!r} does not read "
+                        f"{'images' if data == 'image' else 'range scans'} (its data is "
+                        f"{kb.sensors[sensor].data!r})")
+            elif key == "images":
+                frames = [read_image(out, Path(p), None, sensor, decoded) for p in value]
+                if not out.items:
+                    world = world.with_frames(sensor, frames, [str(p) for p in value])
+            elif key == "ranges":
+                scans = read_ranges(out, Path(value), None, sensor)
+                if scans is not None and not out.items:
+                    world = world.with_scans(sensor, scans, str(value))
+            elif value not in SELFTEST_OUTCOMES:
+                out.add(None, f"self-test outcome must be pass or fail, got {value!r}")
+            else:
+                world = world.with_selftest(sensor, value)
+            problems.extend(out.items)
+    if problems:
+        raise ScenarioError(problems)
+    return world
+
+
 def _table(out: _Problems, raw: Located, key: str) -> Located:
     value = raw.get(key)
     if value is None:
@@ -511,4 +554,5 @@ def _short(value: Any) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
-__all__ = ["Scenario", "compare", "load_scenario", "read_image", "read_ranges"]
+__all__ = ["Scenario", "compare", "load_scenario", "read_image", "read_ranges",
+           "world_from_files"]

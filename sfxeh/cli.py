@@ -474,6 +474,46 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     sys.exit(Shell(session, console).loop())
 
 
+@main.command("new")
+@click.argument("knowledge", metavar="KB_DIR", type=click.Path())
+@click.option("--from", "source", metavar="NAME",
+              help="Copy this shipped knowledge base (hallway_door) and its first scenario, with "
+                   "the data that scenario reads.")
+@click.option("--empty", is_flag=True,
+              help="The minimal valid skeleton: one description, one sensor, one plan; no "
+                   "sensor module.")
+def new_command(knowledge: str, source: str | None, empty: bool) -> None:
+    """Start a knowledge base: a commented skeleton that sfxeh check accepts.
+
+    Writes KB_DIR with the six YAML files and a sensors/ module whose challenge, diagnostic and
+    feature extractor are stubs (@not_written_yet: each ends in an error outcome until it is
+    written; sfxeh check warns at each), and a folder KB_DIR_scenarios beside it with a first
+    scenario.  Nothing is overwritten: KB_DIR and KB_DIR_scenarios must not exist (exit 2).
+    The folder name is also the percept's id.  --from copies a shipped knowledge base instead
+    (the project's sensor modules it names are found from every knowledge base, so they are
+    not copied); --empty writes the minimal skeleton.
+
+    \b
+    Examples:
+      sfxeh new my_robot                    then: sfxeh check my_robot
+      sfxeh new my_door --from hallway_door
+      sfxeh new bare --empty
+    """
+    from .skeleton import EMPTY, SKELETON, create
+
+    try:
+        if source is not None and empty:
+            raise InputError("--from and --empty do not combine: give one (or neither, for "
+                             "the commented skeleton)")
+        written = create(knowledge, source or (EMPTY if empty else SKELETON))
+    except SfxehError as error:
+        _report_error(error)
+        sys.exit(exit_code_for(error))
+    click.echo(_printable(f"wrote {written.knowledge} and {written.scenarios} "
+                          f"({len(written.files)} files)"))
+    click.echo(_printable(f"next: sfxeh check {written.knowledge}"))
+
+
 def _pairs(option: str, values: Iterable[str]) -> list[tuple[str, str]]:
     """``SENSOR=VALUE`` arguments of ``option`` as pairs; InputError naming the one that is not."""
     pairs = []

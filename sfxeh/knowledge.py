@@ -539,7 +539,7 @@ class _Loader:
             function = sensormodule.resolve(entry[key], self.roots, expected)
             stub = sensormodule.stub_note(function)  # a skeleton's stub (sfxeh new)
             if stub is not None:
-                self.warn(file, entry.line_of(key), f"{where}: {entry[key]}: {stub}")
+                self.warn(file, entry.line_of(key), f"{where}: {entry[key]} {stub}")
             return function
         except sensormodule.UnresolvedReference as exc:
             self.error(file, entry.line_of(key), f"{where}: {exc}")

@@ -406,8 +406,8 @@ def stub_note(function: object) -> str | None:
     where = getattr(function, _STUB, None)
     if not isinstance(where, str):
         return None
-    return (f"{getattr(function, '__name__', '?')} is not written yet (@not_written_yet at "
-            f"{where}): write it and remove the decorator; until then it ends in an error")
+    return (f"is not written yet (@not_written_yet at {where}): write it and remove the "
+            "decorator; until then it ends in an error")
 
 
 # -- what a function returns, checked at the boundary ----------------------------------------------

@@ -643,7 +643,12 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
                                "trials": [o.as_json() for o in outcomes]}))
     else:
         click.echo(_account("\n\n".join(_trial_text(reference, o, chosen) for o in outcomes)))
-    sys.exit(EXIT_MISMATCH if any(o.failed for o in outcomes) else EXIT_OK)
+    failed = sum(o.failed for o in outcomes)
+    if failed:
+        click.echo(_printable(f"error: {reference}: {failed} of {len(outcomes)} "
+                              f"call{'' if len(outcomes) == 1 else 's'} ended in an error "
+                              "outcome or overran its budget"), err=True)
+    sys.exit(EXIT_MISMATCH if failed else EXIT_OK)
 
 
 def _check_output(output: str | None) -> None:

@@ -166,11 +166,12 @@ def light_challenge(query: SensorQuery) -> Finding:
         if means[camera] < query.params["expected"][camera]["min"]:
             dark.append(camera)
     evidence = {{"mean": means}}
+    words = ", ".join(f"{{camera}} mean {{mean}}" for camera, mean in means.items())
     if dark:
-        return Finding("confirmed", tuple(dark), tuple(unsure), evidence, f"too dark: {{means}}")
+        return Finding("confirmed", tuple(dark), tuple(unsure), evidence, f"too dark: {{words}}")
     if unsure:
-        return Finding("inconclusive", (), tuple(unsure), evidence, "no frame")
-    return Finding("denied", evidence=evidence, reason=f"light enough: {{means}}")
+        return Finding("inconclusive", (), tuple(unsure), evidence, f"no frame; {{words}}")
+    return Finding("denied", evidence=evidence, reason=f"light enough: {{words}}")
 
 
 @not_written_yet

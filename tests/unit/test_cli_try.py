@@ -148,9 +148,11 @@ def test_a_function_that_overruns_its_budget_exits_1(tmp_path: Path):
     pre = (kb / "preconditions.yaml").read_text().replace(
         "challenge: camera:intensity_challenge", "challenge: slow:challenge\n    budget: 0.05")
     (kb / "preconditions.yaml").write_text(pre)
-    code, out, _ = sfxeh("try", str(kb), "slow:challenge")
+    code, out, err = sfxeh("try", str(kb), "slow:challenge")
     assert code == 1
     assert "  no answer within its budget of 0.050 s" in out
+    assert err == ("error: slow:challenge: 1 of 1 call ended in an error outcome or overran its "
+                   "budget\n")
 
 
 def test_query_for_builds_the_handler_s_query_for_a_unit_test():

@@ -269,6 +269,28 @@ def test_tutorial_replays(done: Path):
                            "5 recovery cases; 0 warnings\n")
 
 
+def test_the_tutorial_covers_the_workbench():
+    """Steps 8 and 9: `sfxeh try`, a unit test on `query_for`, `sfxeh new` (issue 14)."""
+    steps = read_steps(README.read_text(encoding="utf-8"))
+    commands = [c for s in steps if isinstance(s, Console) for c, _ in s.commands]
+    for word in ("sfxeh try ", "sfxeh new ", "python test_smoke.py"):
+        assert any(c.startswith(word) for c in commands), word
+    tests = [s for s in steps if isinstance(s, Snippet) and s.path == "test_smoke.py"]
+    assert tests and any("query_for(" in line for line in tests[0].body)
+
+
+def test_the_skeleton_after_the_tutorial_warns_only_at_the_stubs_still_to_write(done: Path):
+    code, output = sfxeh(done, "check", "my_robot")
+    assert code == 0
+    warnings = [line for line in output.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 3 and all("is not written yet" in w for w in warnings)
+    assert not any("light_challenge" in w for w in warnings)
+    code, output = sfxeh(done, "run", "--json", "my_robot_scenarios/first.yaml")
+    assert code == 0
+    tests = {t["name"]: t["outcome"] for t in json.loads(output)["tests"]}
+    assert tests["challenge:light"] == "inconclusive"  # written now; the scenario has no frames
+
+
 def run_json(root: Path, scenario: str) -> dict:
     code, output = sfxeh(root, "run", "--check", "--json", scenario)
     assert code == 0, output

@@ -57,16 +57,19 @@ _REFERENCE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):([A-Za-z_][A-Za-z0-9_]*)$")
 
 @dataclass(frozen=True)
 class SensorQuery:
-    """What a sensor-module function is given."""
+    """What a sensor-module function is given (every field: knowledge/README.md, "What a
+    function is given"; the handler's own query for a function: :func:`sfxeh.trial.query_for`)."""
 
     #: The sensors the test is about (a diagnostic: one sensor; a challenge: every sensor of the
     #: plan in force that depends on the pre-condition).
     sensors: tuple[str, ...]
     #: Parameters from the knowledge base (for a challenge, ``expected`` per sensor).
     params: Mapping[str, Any] = field(default_factory=dict)
-    #: Per camera: frames oldest to newest, the current frame last (uint8 arrays, gray or BGR).
+    #: Per camera: frames oldest to newest, the current frame last (read-only uint8 arrays,
+    #: H x W gray or H x W x 3 BGR); only the sensors in ``sensors`` and ``uses`` with frames.
     frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
-    #: Per range sensor: an (n_scans, n_transducers) float array in metres, newest scan last.
+    #: Per range sensor: a read-only (n_scans, n_transducers) float64 array in metres, newest
+    #: scan last; only the sensors in ``sensors`` and ``uses`` with scans.
     scans: Mapping[str, np.ndarray] = field(default_factory=dict)
     #: On-board self-test outcomes ("pass" / "fail") where a sensor has one.
     selftest: Mapping[str, str] = field(default_factory=dict)
@@ -306,7 +309,7 @@ def _load_module(path: Path) -> ModuleType:
 def module_stamp(module: ModuleType) -> Any:
     """The stamp of the folders a sensor module was imported from (it changes when the module or
     a sibling changes on disk); a worker process keys what it has loaded by it."""
-    return _stamps.get(module.__package__ or "")
+    return hash(_stamps.get(module.__package__ or ""))  # short: it travels with every request
 
 
 def resolve(reference: object, roots: Sequence[Path], expected: type | None = None

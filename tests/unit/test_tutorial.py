@@ -279,6 +279,16 @@ def test_the_tutorial_covers_the_workbench():
     assert tests and any("query_for(" in line for line in tests[0].body)
 
 
+def test_the_tutorial_s_unit_test_passes_under_pytest(done: Path):
+    """Step 8 says `pytest test_smoke.py` runs it too: with no warning (a test returns None)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    ran = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                          "-W", "error", "test_smoke.py"], cwd=done, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert ran.returncode == 0 and "1 passed" in ran.stdout, ran.stdout + ran.stderr
+
+
 def test_the_skeleton_after_the_tutorial_warns_only_at_the_stubs_still_to_write(done: Path):
     code, output = sfxeh(done, "check", "my_robot")
     assert code == 0

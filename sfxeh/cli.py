@@ -543,7 +543,8 @@ def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
               help="One JSON object per cycle, one per line, flushed as it goes; the summary "
                    "last, as {\"summary\": ...}.")
 @click.option("--output-bag", type=click.Path(), metavar="OUT",
-              help="Write a rosbag2 (MCAP) copy of LOG with /diagnostics added.")
+              help="Write a copy of LOG (rosbag2 MCAP, or ROS 1 for a ROS 1 bag) with "
+                   "/diagnostics added.")
 @click.option("--plot", type=click.Path(), metavar="FILE.png",
               help="Draw the percept's belief over time and each sensor's time in the plan.")
 def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None,

@@ -429,12 +429,12 @@ def _text(value: Any) -> str:
 
 
 def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], percept: str,
-                        problems: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+                        reasons: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
     """One status per sensor and one for the percept, as plain dicts (name, level, message,
     hardware_id, values): the ROS levels mean OK (fused, in the plan), WARN (not in the plan,
     or fused with a repair in force), ERROR (a failure not recovered, or the sensor named as its
     cause) and STALE (no fresh data)."""
-    problems = problems or {}
+    reasons = reasons or {}
     in_plan = set(plan_sensors(record))
     beliefs = record.get("beliefs") or {}
     causes = [c for c in (record.get("causes") or [])]
@@ -448,8 +448,9 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
     for sid in sensors:
         values = {"belief": _text(beliefs.get(sid)), "in_plan": str(sid in in_plan).lower(),
                   "plan": plan_name_}
-        if sid in stale or sid in problems:
-            level, message = STALE, f"stale: {stale.get(sid) or problems.get(sid)}"
+        if sid in stale:
+            why = reasons.get(sid) or (stale[sid] if isinstance(stale[sid], str) else "stale")
+            level, message = STALE, f"stale: {why}"
         elif sid in blamed:
             own = [c for c in causes if sid in sensors_of(c)]
             level, message = ERROR, f"cause: {', '.join(kind_of(c) for c in own)}"
@@ -482,91 +483,124 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
 def write_diagnostics(in_bag: str | os.PathLike[str], out_bag: str | os.PathLike[str],
                       records: Iterable[Any], *, sensors: Sequence[str] = (), percept: str = "percept",
                       problems: Iterable[LogProblem] = ()) -> Path:
-    """Write a rosbag2 (MCAP) copy of ``in_bag`` with ``/diagnostics`` added, one
-    DiagnosticArray per cycle record at the cycle's stamp; the path written.
+    """Write a copy of ``in_bag`` with ``/diagnostics`` added, one DiagnosticArray per cycle
+    record at the cycle's stamp; the path written.
 
-    The copy is built in a temporary folder beside ``out_bag`` and renamed into place, so a
-    reader never sees half a bag; ``out_bag`` must not exist yet, or be a rosbag2 folder written
-    earlier (replaced).  ``in_bag`` may be any bag rosbags reads (ROS 1 messages are converted).
+    A rosbag2 becomes a rosbag2 folder with MCAP storage (its messages copied byte for byte), a
+    ROS 1 bag a ROS 1 bag file.  The copy is built in a temporary folder beside ``out_bag`` and
+    renamed into place, so a reader never sees half a bag; ``out_bag`` must be new, or a bag of
+    the same kind written earlier (replaced); a ``/diagnostics`` topic of the input is left out.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
     source = Path(in_bag)
     target = Path(out_bag)
-    if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
-        raise PathError(str(target), "exists and is not a rosbag2 folder", "cannot write bag")
-    parent = output_target(target / "x").parent.parent if target.exists() else output_target(target).parent
-    typestore = get_typestore(Stores.LATEST)
-    stale = {p.sensor: p.reason for p in problems}
-    temp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent or "."))
-    bag = temp / "bag"
+    reader = _open_reader(source)
+    ros1 = not getattr(reader, "is2", True)
+    ours = (target.is_file() and target.suffix == ".bag") if ros1 else (
+        target.is_dir() and (target / "metadata.yaml").is_file())
+    if target.exists() and not ours:
+        reader.close()
+        kind = "a ROS 1 .bag file" if ros1 else "a rosbag2 folder"
+        raise PathError(str(target), f"exists and is not {kind}", "cannot write bag")
     try:
-        reader = _open_reader(source)
+        parent = (target.parent if target.exists() else output_target(target).parent) or Path(".")
+        temp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+    except OSError as exc:
+        reader.close()
+        raise InputError(f"cannot write bag {str(target)!r}: {exc.strerror or exc}") from None
+    except BaseException:
+        reader.close()
+        raise
+    bag = temp / ("bag.bag" if ros1 else "bag")
+    skipped = sorted(problems, key=lambda p: p.stamp)
+    try:
         try:
-            with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-                out_conns: dict[int, Any] = {}
-                for connection in reader.connections:
-                    if connection.topic == DIAGNOSTICS_TOPIC:
-                        continue
-                    out_conns[connection.id] = writer.add_connection(
-                        connection.topic, connection.msgtype, typestore=reader.typestore)
-                diag = writer.add_connection(DIAGNOSTICS_TOPIC, DIAGNOSTICS, typestore=typestore)
-                arrays = _diagnostic_messages(records, typestore, sensors, percept, stale)
-                pending = next(arrays, None)
-                ros1 = reader.is2 is False if hasattr(reader, "is2") else False
-                for connection, timestamp, raw in reader.messages(
-                        connections=[c for c in reader.connections if c.id in out_conns]):
-                    while pending is not None and pending[0] <= timestamp:
-                        writer.write(diag, pending[0], pending[1])
-                        pending = next(arrays, None)
-                    if ros1:
-                        raw = typestore.serialize_cdr(reader.deserialize(raw, connection.msgtype),
-                                                      connection.msgtype)
-                    writer.write(out_conns[connection.id], timestamp, raw)
-                while pending is not None:
-                    writer.write(diag, pending[0], pending[1])
-                    pending = next(arrays, None)
+            _copy_with_diagnostics(reader, bag, ros1, _diagnostic_arrays(
+                records, sensors, percept, skipped, ros1))
         finally:
             reader.close()
         if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=parent or "."))
-            os.replace(target, old / "bag")
-            os.replace(bag, target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(bag, target)
-    except Exception as exc:
-        if isinstance(exc, InputError):
-            raise
+            old = temp / "old"
+            os.replace(target, old)
+        os.replace(bag, target)
+    except InputError:
+        raise
+    except Exception as exc:  # rosbags' writer errors, a full disk
         raise InputError(f"cannot write bag {str(target)!r}: {type(exc).__name__}: {exc}") from None
     finally:
         shutil.rmtree(temp, ignore_errors=True)
     return target
 
 
-def _diagnostic_messages(records: Iterable[Any], typestore: Any, sensors: Sequence[str],
-                         percept: str, stale: Mapping[str, str]) -> Iterator[tuple[int, bytes]]:
+def _copy_with_diagnostics(reader: Any, bag: Path, ros1: bool,
+                           arrays: Iterator[tuple[int, str, Any]]) -> None:
+    """Every message of ``reader`` but its /diagnostics, raw, with ``arrays`` merged in time."""
+    if ros1:
+        from rosbags.rosbag1 import Writer as Writer1
+
+        writer: Any = Writer1(bag)
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    with writer:
+        out_conns: dict[int, Any] = {}
+        for connection in reader.connections:
+            if connection.topic != DIAGNOSTICS_TOPIC:
+                out_conns[connection.id] = writer.add_connection(
+                    connection.topic, connection.msgtype, typestore=reader.typestore)
+        first = next(arrays, None)
+        diag = None if first is None else writer.add_connection(
+            DIAGNOSTICS_TOPIC, DIAGNOSTICS, typestore=first[2])
+        pending = first
+        for connection, timestamp, raw in reader.messages(
+                connections=[c for c in reader.connections if c.id in out_conns]):
+            while pending is not None and pending[0] <= timestamp:
+                writer.write(diag, pending[0], pending[1])
+                pending = next(arrays, None)
+            writer.write(out_conns[connection.id], timestamp, raw)
+        while pending is not None:
+            writer.write(diag, pending[0], pending[1])
+            pending = next(arrays, None)
+
+
+def _diagnostic_arrays(records: Iterable[Any], sensors: Sequence[str], percept: str,
+                       skipped: Sequence[LogProblem], ros1: bool
+                       ) -> Iterator[tuple[int, bytes, Any]]:
+    """(log time ns, serialized DiagnosticArray, typestore) per record, in ROS 2 (CDR) or ROS 1
+    form; a stale sensor's message gives the reason of the last message of it skipped before the
+    cycle, if any ("image encoding ... is not supported (topic ... message 12)")."""
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.LATEST)
     types = typestore.types
     Array = types["diagnostic_msgs/msg/DiagnosticArray"]
     Status = types["diagnostic_msgs/msg/DiagnosticStatus"]
     KeyValue = types["diagnostic_msgs/msg/KeyValue"]
     Header = types["std_msgs/msg/Header"]
     Time = types["builtin_interfaces/msg/Time"]
-    for record in records:
+    serialize = typestore.serialize_ros1 if ros1 else typestore.serialize_cdr
+    reasons: dict[str, str] = {}
+    upcoming = iter(skipped)
+    following = next(upcoming, None)
+    for seq, record in enumerate(records):  # in stamp order, as the skipped messages
         data = record_data(record)
+        while following is not None and following.stamp <= float(data["stamp"]):
+            reasons[following.sensor] = (f"{following.reason} (topic {following.topic} "
+                                         f"message {following.index})")
+            following = next(upcoming, None)
         nanoseconds = int(round(float(data["stamp"]) * 1e9))
-        header = Header(stamp=Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9),
-                        frame_id="")
+        stamp = Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+        header = Header(seq=seq, stamp=stamp, frame_id="") if ros1 else Header(stamp=stamp,
+                                                                                 frame_id="")
         statuses = [
             Status(level=s["level"], name=s["name"], message=s["message"],
                    hardware_id=s["hardware_id"],
                    values=[KeyValue(key=k, value=v) for k, v in s["values"].items()])
             for s in diagnostic_statuses(data, sensors or sorted(data.get("beliefs") or {}),
-                                         percept, stale)
+                                         percept, reasons)
         ]
-        yield nanoseconds, bytes(typestore.serialize_cdr(Array(header=header, status=statuses),
-                                                         DIAGNOSTICS))
+        yield nanoseconds, bytes(serialize(Array(header=header, status=statuses), DIAGNOSTICS)), \
+            typestore
 
 
 def read_diagnostics(bag: str | os.PathLike[str]) -> list[tuple[float, list[dict[str, Any]]]]:

@@ -265,6 +265,12 @@ def test_sqlite3_and_ros1_bags_read_the_same(tmp_path: Path, kb: Any) -> None:
     reads = [[(s.stamp, float(s.data[0])) for s in samples(b, kb, {"laser": "/scan"})[0]]
              for b in (mcap, sqlite, ros1)]
     assert reads[0] == reads[1] == reads[2] == [(1.0, 2.0), (2.0, 3.0), (3.0, 4.0)]
+    # a ROS 1 bag's /diagnostics copy is a ROS 1 bag
+    copy = rosbag.write_diagnostics(ros1, tmp_path / "copy.bag", [_Record(_records()[0])],
+                                    sensors=["laser"])
+    assert [(s.stamp, float(s.data[0])) for s in samples(copy, kb, {"laser": "/scan"})[0]] == \
+        reads[0]
+    assert len(rosbag.read_diagnostics(copy)) == 1
 
 
 # --------------------------------------------------------------------------------------------

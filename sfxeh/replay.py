@@ -57,7 +57,10 @@ def plan_sensors(record: Mapping[str, Any]) -> tuple[str, ...]:
 def kind_of(item: Any) -> str:
     """The kind of a failure or cause given as text or as a mapping with ``kind``/``type``."""
     if isinstance(item, Mapping):
-        for key in ("kind", "type", "cause", "scheme", "name"):
+        errors = item.get("errors")
+        if isinstance(errors, (list, tuple)) and errors:  # a failure report: its errors' kinds
+            return "+".join(sorted({kind_of(e) for e in errors}))
+        for key in ("kind", "type", "action", "cause", "scheme", "name"):
             if item.get(key):
                 return str(item[key])
         return "unknown"
@@ -70,7 +73,7 @@ def sensors_of(item: Any) -> tuple[str, ...]:
         return (item,)
     if isinstance(item, Mapping):
         found: list[str] = []
-        for key in ("sensor", "sensors", "removed", "replaced", "restored"):
+        for key in ("sensor", "sensors", "removed", "added", "replaced", "restored"):
             value = item.get(key)
             if isinstance(value, str):
                 found.append(value)

@@ -53,7 +53,7 @@ import numpy as np
 from .errors import InputError, PathError
 from .files import describe, output_target
 from .imageheader import read_header
-from .replay import kind_of, plan_name, plan_sensors, record_data, sensors_of
+from .replay import belief_of, kind_of, plan_name, plan_sensors, record_data, sensors_of
 from .stream import Sample
 
 if TYPE_CHECKING:
@@ -446,7 +446,7 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
     plan_name_ = plan_name(record.get("plan"))
     out = []
     for sid in sensors:
-        values = {"belief": _text(beliefs.get(sid)), "in_plan": str(sid in in_plan).lower(),
+        values = {"belief": _text(belief_of(beliefs.get(sid))), "in_plan": str(sid in in_plan).lower(),
                   "plan": plan_name_}
         if sid in stale:
             why = reasons.get(sid) or (stale[sid] if isinstance(stale[sid], str) else "stale")
@@ -471,7 +471,7 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
         level = STALE
     else:
         level = OK
-    values = {"belief": _text(record.get("fused")), "status": status, "plan": plan_name_,
+    values = {"belief": _text(belief_of(record.get("fused"))), "status": status, "plan": plan_name_,
               "cause": _text(causes), "recovery": _text(recovery),
               "restored": _text(record.get("restored") or [])}
     out.append({"name": f"sfxeh: {percept}", "hardware_id": "sfxeh", "level": level,

@@ -68,19 +68,21 @@ if importlib.util.find_spec("sfxeh.process") is None:
                 if s is not None and s.kind == "selftest" and s.data == "fail":
                     self.plan.remove(sid)
                     self.removed.append(sid)
-                    causes.append({"kind": "sensor_malfunction", "sensors": [sid]})
-                    failure, recovery = "selftest", {"scheme": "remove", "sensors": [sid]}
+                    causes.append({"type": "sensor_malfunction", "sensors": [sid]})
+                    failure = {"step": "fusion", "errors": [{"kind": "selftest", "sensors": [sid]}]}
+                    recovery = {"action": "remove", "removed": [sid], "added": []}
             for sid in list(self.removed):
                 s = self.newest.get(sid)
                 if s is not None and s.kind == "selftest" and s.data == "pass":
                     self.removed.remove(sid)
                     self.plan.append(sid)
-                    restored.append(sid)
+                    restored.append({"sensor": sid, "plan": "p"})
             stale = [sid for sid in self.plan
                      if sid not in self.newest or stamp - self.newest[sid].stamp > 5.0]
             return CycleRecord(stamp, {"id": "p" + str(len(self.plan)), "sensors": list(self.plan)},
-                               {sid: [0.9, 0.0, 0.1] for sid in self.plan if sid not in stale},
-                               [0.9, 0.0, 0.1], "recovered" if failure else "no_failure",
+                               {sid: {"belief": [0.9, 0.0, 0.1]} for sid in self.plan
+                                if sid not in stale},
+                               {"support": 0.9, "against": 0.0, "dontknow": 0.1}, "recovered" if failure else "no_failure",
                                failure, causes, recovery, restored, stale, 0.1)
 
         def run(self, source: Iterable[Any]) -> Iterator[CycleRecord]:

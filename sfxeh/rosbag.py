@@ -461,6 +461,7 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
             level, message = OK, "in the plan"
         out.append({"name": f"sfxeh: {sid}", "hardware_id": sid, "level": level,
                     "message": message, "values": values})
+    failure = record.get("failure")
     # the handler's statuses (sfxeh.result.STATUSES): a failure recovered or re-planned is WARN,
     # the planner alerted (no recovery) ERROR; a cycle without failure OK; stale data STALE.
     if status == "planner_alerted":
@@ -475,7 +476,9 @@ def diagnostic_statuses(record: Mapping[str, Any], sensors: Sequence[str], perce
               "cause": _text(causes), "recovery": _text(recovery),
               "restored": _text(record.get("restored") or [])}
     out.append({"name": f"sfxeh: {percept}", "hardware_id": "sfxeh", "level": level,
-                "message": f"{status}" + (f": {record.get('failure')}" if record.get("failure") else ""),
+                "message": status + (f": {kind_of(failure)}" + (
+                    f" ({', '.join(sensors_of(failure.get('errors', [])))})"
+                    if isinstance(failure, dict) else "") if failure else ""),
                 "values": values})
     return out
 

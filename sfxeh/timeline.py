@@ -1,8 +1,8 @@
 """The replay timeline picture: the percept's belief over time and each sensor's time in the plan.
 
 Drawn with matplotlib (Agg backend, no display needed): the top panel stacks the fused belief's
-support, against and don't-know over log time, with a vertical mark at each failure (red),
-classified cause (labelled) and restoration (green); one lane per sensor below shows the stretches
+support, against and don't-know over log time, with a faint vertical mark at each failing cycle
+(red), a labelled one where a classified cause starts (black) and at each restoration (green); one lane per sensor below shows the stretches
 when it was in the plan in force.
 """
 
@@ -32,10 +32,16 @@ def draw(records: Sequence[Mapping[str, Any]], sensors: Sequence[str], title: st
         top.stackplot(times, [b[0] for b in beliefs], [b[1] for b in beliefs],
                       [b[2] for b in beliefs], labels=["support", "against", "don't know"],
                       colors=["#4c9a2a", "#c0392b", "#bdc3c7"], step="post")
+    previous: set[str] = set()
     for t, record in zip(times, records):
         if record.get("failure"):
-            top.axvline(t, color="#c0392b", linewidth=0.8, alpha=0.6)
-        for cause in listed(record.get("causes")):
+            top.axvline(t, color="#c0392b", linewidth=0.6, alpha=0.3)
+        # a cause found again cycle after cycle is marked once, where it starts
+        now = {f"{kind_of(c)}:{','.join(sensors_of(c))}" for c in listed(record.get("causes"))}
+        onsets = [c for c in listed(record.get("causes"))
+                  if f"{kind_of(c)}:{','.join(sensors_of(c))}" not in previous]
+        previous = now
+        for cause in onsets:
             top.axvline(t, color="black", linewidth=1.2)
             named = ", ".join(sensors_of(cause))
             top.annotate(f"{kind_of(cause)}" + (f": {named}" if named else ""), (t, 1.0),

@@ -89,7 +89,8 @@ from typing import Any, Callable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from sfxeh.sensormodule import Extraction, Finding, SensorQuery, ramp_belief, unit_ramp
+from sfxeh.sensormodule import (Extraction, Finding, SensorQuery, accepts, ramp_belief, required,
+                               unit_ramp)
 
 #: Defaults for the parameters (the knowledge base may override each one).
 DEFAULT_MIN_STD = 2.0
@@ -207,6 +208,7 @@ def _only_sensor(query: SensorQuery) -> tuple[str | None, str]:
 # --------------------------------------------------------------------------------------------
 
 
+@accepts(params={"min_std": float}, expected={"min": required(float)})
 def intensity_challenge(query: SensorQuery) -> Finding:
     """Challenge the light-intensity pre-condition for the cameras in ``query.sensors``.
 
@@ -295,6 +297,8 @@ def intensity_challenge(query: SensorQuery) -> Finding:
     return Finding(outcome, tuple(violators), inconclusive, evidence, reason)
 
 
+@accepts(params={"min_std": float, "max_saturated": float, "saturated_level": float,
+                 "frozen_mad": float})
 def diagnostic(query: SensorQuery) -> Finding:
     """Diagnose the one camera in ``query.sensors`` from its frames.
 
@@ -398,6 +402,11 @@ RED_REGION_DEFAULTS: dict[str, Any] = {
     "low": 0.002, "high": 0.008, "max_support": 0.9, "max_against": 0.8,
     "min_std": 2.0, "full_std": 10.0,
 }
+
+
+def _kinds(defaults: Mapping[str, Any]) -> dict[str, type]:
+    """What ``sfxeh check`` may accept for each parameter: true or false, else a number."""
+    return {name: bool if isinstance(value, bool) else float for name, value in defaults.items()}
 
 
 def _extractor_params(query: SensorQuery, defaults: Mapping[str, Any]) -> dict[str, Any]:
@@ -504,6 +513,7 @@ def _line_strengths(
     return heights.mean(axis=1)
 
 
+@accepts(params=_kinds(VERTICAL_EDGES_DEFAULTS))
 def vertical_edges(query: SensorQuery) -> Extraction:
     """The b&w camera's "vertical edges" belief: long, strong vertical lines in the current frame.
 
@@ -608,6 +618,7 @@ def _red_regions(hsv: np.ndarray, gain: float, p: Mapping[str, Any]) -> tuple[li
     return regions, cv2.countNonZero(mask) / total
 
 
+@accepts(params=_kinds(RED_REGION_DEFAULTS))
 def red_region(query: SensorQuery) -> Extraction:
     """The colour camcorder's "color" belief: the red fire extinguisher as a red region.
 

@@ -88,7 +88,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensormodule import Extraction, Finding, SensorQuery, ramp_belief, unit_ramp
+from sfxeh.sensormodule import (Extraction, Finding, SensorQuery, accepts, ramp_belief, required,
+                               unit_ramp)
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0
@@ -260,6 +261,8 @@ def _stuck(
 # --------------------------------------------------------------------------------------------
 
 
+@accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
+                 "stuck_others": float, "max_dropout": float})
 def diagnostic(query: SensorQuery) -> Finding:
     """Diagnose the one sonar sensor in ``query.sensors`` from its scans and self-test.
 
@@ -374,6 +377,8 @@ def _span(value: object, name: str) -> tuple[float, float]:
     return math.radians(low), math.radians(high)
 
 
+@accepts(params={"max_range": float, "surface_within": float, "laser_span": list},
+         expected={"span": required(list), "max_silent": int})
 def echo_challenge(query: SensorQuery) -> Finding:
     """Challenge the echo pre-condition for the sonars in ``query.sensors`` with a laser.
 
@@ -631,6 +636,8 @@ def _no_belief(why: str, feature: dict[str, Any] | None = None) -> Extraction:
     return Extraction((0.0, 0.0, 1.0), feature, f"{why}: no evidence either way -> (0.00, 0.00, 1.00)")
 
 
+@accepts(params={name: (list, None) if name == "bearings" else list if name == "span" else float
+                 for name in CORNERNESS_DEFAULTS})
 def cornerness(query: SensorQuery) -> Extraction:
     """The sonar ring's "cornerness" belief: how well two walls meet at a corner near ``bearing``.
 

@@ -32,9 +32,9 @@ import re
 import sys
 import threading
 from collections import abc
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from types import ModuleType
+from types import MappingProxyType, ModuleType
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -141,6 +141,104 @@ def unit_ramp(value: float, zero: float, one: float) -> float:
 
 SensorFunction = Callable[[SensorQuery], Finding]
 ExtractorFunction = Callable[[SensorQuery], Extraction]
+
+
+# -- what a function reads from the knowledge base: declared, so that ``sfxeh check`` can check it --
+
+_KINDS: dict[Any, str] = {float: "a number", int: "an integer", bool: "true or false",
+                          str: "a string", list: "a list", dict: "a mapping", None: "null"}
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key a sensor-module function reads: the kinds of value it takes, and whether the
+    knowledge base must give it (a key with a default in the function is optional)."""
+
+    kinds: tuple[Any, ...]
+    required: bool = False
+
+    def fits(self, value: object) -> bool:
+        for kind in self.kinds:
+            if kind is None and value is None:
+                return True
+            if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+                return True
+            if kind is int and isinstance(value, int) and not isinstance(value, bool):
+                return True
+            if kind in (bool, str, list, dict) and isinstance(value, kind):
+                return True
+        return False
+
+    def described(self) -> str:
+        return " or ".join(_KINDS[kind] for kind in self.kinds)
+
+
+def _key(spec: object, where: str) -> Key:
+    if isinstance(spec, Key):
+        return spec
+    kinds = spec if isinstance(spec, tuple) else (spec,)
+    kinds = tuple(None if kind is type(None) else kind for kind in kinds)
+    unknown = [kind for kind in kinds if kind not in _KINDS]
+    if not kinds or unknown:
+        raise TypeError(f"accepts: {where} must be one of float, int, bool, str, list, dict, "
+                        f"None (or a tuple of them, or required(...)), got {spec!r}")
+    return Key(kinds)
+
+
+def required(*kinds: Any) -> Key:
+    """A key the knowledge base must give: ``expected={"min": required(float)}``."""
+    return replace(_key(kinds if len(kinds) != 1 else kinds[0], "required(...)"), required=True)
+
+
+@dataclass(frozen=True)
+class Accepts:
+    """The keys a function reads: of ``params`` (its ``query.params``, beside a challenge's
+    ``expected``), and of each sensor's entry under a pre-condition's ``expected`` (a mapping of
+    keys, or one Key for the whole value).  None: not declared, not checked."""
+
+    params: Mapping[str, Key] | None = None
+    expected: Mapping[str, Key] | Key | None = None
+
+
+def _schema(table: object, where: str) -> Mapping[str, Key] | None:
+    if table is None:
+        return None
+    if not isinstance(table, Mapping) or not all(isinstance(k, str) for k in table):
+        raise TypeError(f"accepts: {where} must map key names to kinds, got {table!r}")
+    return MappingProxyType({k: _key(v, f"{where}[{k!r}]") for k, v in table.items()})
+
+
+def accepts(params: Mapping[str, Any] | None = None,
+            expected: Mapping[str, Any] | Any = None) -> Callable[[Callable[..., Any]], Any]:
+    """Declare the keys a challenge, diagnostic or extractor reads, for ``sfxeh check``::
+
+        @accepts(params={"min_std": float}, expected={"min": required(float)})
+        def intensity_challenge(query): ...
+
+    A kind is ``float`` (any number), ``int``, ``bool``, ``str``, ``list``, ``dict`` or ``None``,
+    or a tuple of them; ``required(...)`` marks a key the knowledge base must give.  ``check``
+    then reports, at their lines, keys the function does not read (with a did-you-mean), required
+    keys left out and values of another kind.  The function itself is returned unchanged.
+    """
+    expected_schema: Mapping[str, Key] | Key | None
+    if expected is None or isinstance(expected, Mapping):
+        expected_schema = _schema(expected, "expected")
+    else:
+        expected_schema = _key(expected, "expected")
+    schema = Accepts(_schema(params, "params"), expected_schema)
+
+    def mark(function: Callable[..., Any]) -> Any:
+        function.__sfxeh_accepts__ = schema  # type: ignore[attr-defined]
+        return function
+
+    return mark
+
+
+def accepted(function: object) -> Accepts | None:
+    """What ``function`` declared with :func:`accepts`, or None."""
+    schema = getattr(function, "__sfxeh_accepts__", None)
+    return schema if isinstance(schema, Accepts) else None
+
 
 
 class UnresolvedReference(Exception):
@@ -636,7 +734,8 @@ def new_runner(isolation_: str | None = None) -> Any:
     return Runner()
 
 
-__all__ = ["DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE", "Extraction",
-           "ExtractorFunction", "Finding", "InvalidResult", "Runner", "SensorFunction",
-           "SensorQuery", "call", "checked", "isolation", "new_runner", "ramp_belief", "resolve",
-           "sensor_roots", "set_isolation", "unit_ramp"]
+__all__ = ["Accepts", "DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE",
+           "Extraction", "ExtractorFunction", "Finding", "InvalidResult", "Key", "Runner",
+           "SensorFunction", "SensorQuery", "accepted", "accepts", "call", "checked", "isolation",
+           "new_runner", "ramp_belief", "required", "resolve", "sensor_roots", "set_isolation",
+           "unit_ramp"]

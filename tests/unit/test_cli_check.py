@@ -196,7 +196,7 @@ def test_regression_a_challenge_using_an_uncheckable_sensor_is_an_error_at_its_u
     """Guards against a corroborator without a diagnostic or self-test being trusted silently:
     the check names the pre-condition, the sensor, the line of that ``uses`` entry and the fix."""
     _diagnostic_removed(kb, "ir_camera")
-    edit(kb, "preconditions.yaml", "    uses: []", "    uses:\n      - bw_camera\n      - ir_camera")
+    edit(kb, "preconditions.yaml", "    uses: []", "    uses:\n      - ultrasonics\n      - ir_camera")
     line = line_no(kb, "preconditions.yaml", "ir_camera")
     result = check(str(kb))
     assert result.exit_code == EXIT_INPUT, result.output

@@ -201,7 +201,7 @@ def knowledge_bases(draw: st.DrawFn) -> dict[str, Any]:
             "expected": {s: {"min": draw(st.sampled_from(LEVELS[1:4]))} for s in dependent},
             "challenge": draw(mostly("world:challenge", "world:challenge_faulty")),
             "budget": 5.0}
-        uses = _subset(draw, ids, 0, 1)
+        uses = _subset(draw, [i for i in ids if i not in dependent], 0, 1)  # not its own
         if uses:
             entry["uses"] = uses
         preconditions.append(entry)
@@ -210,6 +210,18 @@ def knowledge_bases(draw: st.DrawFn) -> dict[str, Any]:
     diagnostics = [{"type": t, "function": draw(mostly("world:diagnostic", "world:diagnostic_faulty")),
                     "params": {"limit": draw(st.sampled_from(LEVELS[1:4]))}, "budget": 5.0}
                    for t in types if draw(mostly(True, False))]
+    # What check requires of a sensor with data: none: a self-test where it is used actively or
+    # diagnosed (its outcome is all the function can read), data where a challenge has nothing
+    # else to measure its pre-condition on.
+    diagnosed = {d["type"] for d in diagnostics}
+    for entry in preconditions:
+        if not any(by_id[u]["data"] != "none" for u in entry.get("uses", ())):
+            for sensor in entry["expected"]:
+                by_id[sensor]["data"] = "ranges"
+    used = {u for entry in preconditions for u in entry.get("uses", ())}
+    for sensor in sensors:
+        if sensor["data"] == "none" and (sensor["id"] in used or sensor["type"] in diagnosed):
+            sensor["selftest"] = True
 
     # the partial causal model: mostly both candidates, in either order (the knowledge engineer's)
     causal = st.sampled_from([list(CAUSES), list(reversed(CAUSES)), [CAUSES[0]], [],
@@ -546,7 +558,7 @@ def test_the_generator_reaches_every_status_and_every_kind_of_test_outcome() -> 
     outcomes: set[str] = set()
     schemes: set[str] = set()
 
-    @settings(max_examples=60, deadline=None, derandomize=True, database=None,
+    @settings(max_examples=100, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))
     @given(scenarios())
     def collect(drawn: tuple[Path, Path]) -> None:
@@ -562,7 +574,7 @@ def test_the_generator_reaches_every_status_and_every_kind_of_test_outcome() -> 
     collect()
     # ``replanned`` needs a new plan as the only repair that would not fail again, with every
     # sensor it brings in passing its pre-condition challenges and its diagnostic on the random
-    # data (issue 13, departure 8): rare in 60 draws, so the hand-made knowledge bases below
+    # data (issue 13, departure 8): rare in 100 draws, so the hand-made knowledge bases below
     # reach it deterministically.
     assert statuses >= set(STATUSES) - {"replanned"}, statuses
     assert {"confirmed", "denied", "error"} <= outcomes, outcomes

@@ -1,0 +1,254 @@
+"""The lints ``sfxeh check`` runs over the whole model: each on a broken copy of hallway_door, with
+its file, its line and its severity (one mistake, one message, as in test_knowledge.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_knowledge import append, assert_at, copy_kb, edit, only, write_module
+
+from sfxeh.knowledge import check_knowledge
+from sfxeh.sensormodule import Key, accepted, accepts, required
+
+LASER = ("    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
+         "params: {max_range: 50.0}}")
+
+
+def problems_of(root: Path) -> list:
+    return check_knowledge(root)[1]
+
+
+def sole_warning(root: Path):
+    """The one problem of a knowledge base that still loads: a warning."""
+    kb, problems = check_knowledge(root)
+    assert kb is not None
+    return only(problems, "warning")
+
+
+# --------------------------------------------------------------------------------------------
+# 1. data: none where a function needs the sensor's data
+
+
+def test_a_sensor_without_data_used_actively_is_an_error_at_its_data(tmp_path):
+    root = copy_kb(tmp_path)
+    append(root, "sensors.yaml", "  - id: thermo\n    type: thermo\n    observes: color\n")
+    edit(root, "preconditions.yaml", "    uses: []", "    uses: [thermo]")
+    problems = [p for p in problems_of(root) if p.severity == "error"]
+    assert_at(only(problems), root, "sensors.yaml", "id: thermo",
+              "sensor 'thermo' has data: none, but its data is read by the light_intensity "
+              "challenge, which uses it actively; declare its data (image or ranges), or "
+              "'selftest: true' if its on-board self-test is all they read")
+
+
+def test_a_sensor_without_data_but_with_a_selftest_may_be_used_actively(tmp_path):
+    """Its self-test is its check before the challenge relies on it, and its outcome is what the
+    challenge reads (query.selftest): no error, only the warning that it has no diagnostic."""
+    root = copy_kb(tmp_path)
+    append(root, "sensors.yaml",
+           "  - id: thermo\n    type: thermo\n    observes: color\n    selftest: true\n")
+    edit(root, "preconditions.yaml", "    uses: []", "    uses: [thermo]")
+    kb, problems = check_knowledge(root)
+    assert kb is not None
+    assert [p.severity for p in problems] == ["warning"]
+    assert "has no diagnostic" in problems[0].message
+
+
+def test_a_diagnosed_sensor_without_data_is_one_error_naming_everything_that_reads_it(tmp_path):
+    root = copy_kb(tmp_path)
+    edit(root, "sensors.yaml", LASER,
+         "    data: none\n    extractor: {function: ultrasonics:cornerness, "
+         "params: {max_range: 50.0}}")
+    assert_at(only(problems_of(root)), root, "sensors.yaml", "data: none",
+              "sensor 'laser' has data: none, but its data is read by the sonar_echo challenge, "
+              "which uses it actively; the diagnostic for its type (ultrasonics:diagnostic); its "
+              "extractor (ultrasonics:cornerness); declare its data (image or ranges)")
+
+
+def test_a_dependent_sensor_without_data_needs_a_corroborator_with_data(tmp_path):
+    """The challenge has nothing to measure the pre-condition on for it, unless a sensor it uses
+    actively has data (which may measure the environment for it)."""
+    root = copy_kb(tmp_path)
+    append(root, "sensors.yaml", "  - id: thermo\n    type: thermo\n    observes: color\n")
+    append(root, "preconditions.yaml",
+           "  - id: heat\n    expected: {thermo: {min: 3}}\n    challenge: camera:intensity_challenge\n")
+    errors = [p for p in problems_of(root) if p.severity == "error"]
+    assert_at(only(errors), root, "sensors.yaml", "id: thermo",
+              "the heat challenge, which it depends on (and which uses no sensor with data "
+              "actively)", "; declare its data (image or ranges)")
+    edit(root, "preconditions.yaml", "expected: {thermo: {min: 3}}\n",
+         "expected: {thermo: {min: 3}}\n    uses: [bw_camera]\n")
+    assert [p for p in problems_of(root) if p.severity == "error"] == []
+
+
+# --------------------------------------------------------------------------------------------
+# 2. backups that replace cannot put in the sensor's place
+
+
+@pytest.mark.parametrize("old, new, at, message", [
+    ("backups: [laser]", "backups: [laser, color_camera]", "backups: [laser, color_camera]",
+     "sensor 'ultrasonics' backup 'color_camera' observes 'color', not 'cornerness': replace "
+     "would not put it in the place of 'ultrasonics' but prune that body of evidence and attach "
+     "'color_camera' under the percept as a body of 'color'"),
+    ("    group: sonar_arcs\n", "    group: sonar_arcs\n    backups:\n      - laser\n", "- laser",
+     "sensor 'sonar_left' backup 'laser' has type 'laser', but 'sonar_left' is one of a set of "
+     "like sensors of type 'sonar' (group 'sonar_arcs'): replace never puts a sensor of another "
+     "type among like sensors"),
+])
+def test_a_backup_replace_cannot_put_in_the_sensors_place_is_a_warning_at_its_entry(
+        tmp_path, old, new, at, message):
+    root = copy_kb(tmp_path)
+    edit(root, "sensors.yaml", old, new)
+    problem = sole_warning(root)
+    assert_at(problem, root, "sensors.yaml", at)
+    assert problem.message == message
+
+
+def test_like_sensors_without_a_group_are_found_in_the_plans(tmp_path):
+    root = copy_kb(tmp_path)
+    edit(root, "sensors.yaml", "    group: sonar_arcs\n", "    backups: [laser]\n")
+    edit(root, "sensors.yaml", "    group: sonar_arcs\n", "")
+    assert_at(only(problems_of(root), "warning"), root, "sensors.yaml", ("backups: [laser]", 1),
+              "(body 'cornerness' of plan 'door_arcs')")
+
+
+def test_the_shipped_backups_of_another_type_stand_alone_and_draw_no_warning():
+    """ultrasonics -> laser and bw_camera -> ir_camera differ in type, but neither backed-up
+    sensor is one of like sensors."""
+    from test_knowledge import HALLWAY
+
+    assert problems_of(HALLWAY) == []
+
+
+# --------------------------------------------------------------------------------------------
+# 3. a sensor corroborating a pre-condition it depends on
+
+
+def test_a_sensor_corroborating_its_own_precondition_is_an_error_at_its_uses_entry(tmp_path):
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "    uses: []", "    uses:\n      - color_camera")
+    assert_at(only(problems_of(root)), root, "preconditions.yaml", "- color_camera",
+              "pre-condition 'light_intensity' uses sensor 'color_camera' actively, but "
+              "'color_camera' depends on it too (under expected): a sensor cannot corroborate a "
+              "pre-condition its own data is subject to")
+
+
+# --------------------------------------------------------------------------------------------
+# 5. pre-conditions no plan's sensor depends on
+
+
+def test_a_precondition_only_a_backup_depends_on_is_a_warning(tmp_path):
+    root = copy_kb(tmp_path)
+    append(root, "preconditions.yaml", "  - id: dust\n    expected: {laser: {max_silent: 1, "
+           "span: [-90, 90]}}\n    challenge: ultrasonics:echo_challenge\n    uses: [ultrasonics]\n")
+    assert_at(sole_warning(root), root, "preconditions.yaml", "id: dust",
+              "pre-condition 'dust' is challenged only when replace brings in backup(s) laser: "
+              "none of its sensors (laser) is in any plan")
+
+
+def test_a_precondition_no_plan_or_backup_depends_on_is_never_challenged(tmp_path):
+    root = copy_kb(tmp_path)
+    edit(root, "sensors.yaml", "backups: [laser]", "backups: []")
+    append(root, "preconditions.yaml", "  - id: dust\n    expected: {laser: {max_silent: 1, "
+           "span: [-90, 90]}}\n    challenge: ultrasonics:echo_challenge\n    uses: [ultrasonics]\n")
+    assert_at(only(problems_of(root), "warning"), root, "preconditions.yaml", "id: dust",
+              "pre-condition 'dust' is never challenged: none of its sensors (laser) is in a "
+              "plan or a backup")
+
+
+# --------------------------------------------------------------------------------------------
+# 4. params and expected keys against what the function declares it reads
+
+
+def test_regression_a_misspelt_expected_key_is_an_error_not_an_errant_expectation(tmp_path):
+    """Guards against a typo in expected becoming an error test at run time and then an
+    "errant expectation" that hides the broken knowledge base."""
+    root = copy_kb(tmp_path)
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {mn: 110}")
+    assert_at(only(problems_of(root)), root, "preconditions.yaml", "bw_camera:",
+              "pre-condition 'light_intensity' expected.bw_camera (read by "
+              "camera:intensity_challenge): unknown key 'mn' (did you mean 'min'?)")
+
+
+@pytest.mark.parametrize("file, old, new, at, message", [
+    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_sd: 2}", "params:",
+     "pre-condition 'light_intensity' params (read by camera:intensity_challenge): unknown key "
+     "'min_sd' (did you mean 'min_std'?)"),
+    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_std: low}", "params:",
+     "pre-condition 'light_intensity' params (read by camera:intensity_challenge): min_std must "
+     "be a number, got str 'low'"),
+    ("preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {}", "bw_camera:",
+     "pre-condition 'light_intensity' expected.bw_camera (read by camera:intensity_challenge): "
+     "missing required key 'min'"),
+    ("preconditions.yaml", "sonar_left: {max_silent: 1, span: [-0.5, 89.5]}", "sonar_left: 1",
+     "sonar_left:", "pre-condition 'sonar_echo' expected.sonar_left must be a mapping (keys "
+     "span, max_silent, read by ultrasonics:echo_challenge), got int 1"),
+    ("diagnostics.yaml", "stuck_scans: 5, max_dropout: 0.25}\n  - type: bw_camera",
+     "stuck_scans: 5.5, max_dropout: 0.25}\n  - type: bw_camera", "params: {min_range: 0.15",
+     "diagnostic for type 'sonar' params (read by ultrasonics:diagnostic): stuck_scans must be "
+     "an integer, got float 5.5"),
+    ("sensors.yaml", "params: {max_range: 50.0}", "params: {max_rnge: 50.0}",
+     ("extractor: {function: ultrasonics:cornerness, params", 2),
+     "sensor 'laser' extractor params (read by ultrasonics:cornerness): unknown key 'max_rnge' "
+     "(did you mean 'max_range'?)"),
+    ("sensors.yaml", "params: {span: [-0.5, 89.5]}", "params: {span: -0.5}", ("extractor:", 3),
+     "sensor 'sonar_left' extractor params (read by ultrasonics:cornerness): span must be a "
+     "list, got float -0.5"),
+])
+def test_keys_a_shipped_function_does_not_read(tmp_path, file, old, new, at, message):
+    root = copy_kb(tmp_path)
+    edit(root, file, old, new)
+    assert_at(only(problems_of(root)), root, file, at)
+    assert only(problems_of(root)).message == message
+
+
+def test_a_required_key_missing_from_absent_params_is_reported_at_the_entry(tmp_path):
+    root = copy_kb(tmp_path)
+    write_module(root, "strict", "from sfxeh.sensormodule import Finding, accepts, required\n"
+                 "@accepts(params={'level': required(float)})\n"
+                 "def diagnostic(query):\n    return Finding('denied')\n")
+    edit(root, "diagnostics.yaml", "    function: camera:diagnostic\n    params: {min_std: 2.0, "
+         "max_saturated: 0.5}\n  - type: color_camera", "    function: strict:diagnostic\n"
+         "  - type: color_camera")
+    assert_at(only(problems_of(root)), root, "diagnostics.yaml", "type: bw_camera",
+              "diagnostic for type 'bw_camera' params (read by strict:diagnostic): missing "
+              "required key 'level'")
+
+
+def test_a_function_that_declares_nothing_is_not_checked(tmp_path):
+    root = copy_kb(tmp_path)
+    write_module(root, "loose", "from sfxeh.sensormodule import Finding\n"
+                 "def challenge(query):\n    return Finding('denied')\n")
+    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
+         "challenge: loose:challenge")
+    edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {anything: [1]}")
+    assert problems_of(root) == []
+
+
+def test_a_whole_value_kind_for_expected(tmp_path):
+    root = copy_kb(tmp_path)
+    write_module(root, "scalar", "from sfxeh.sensormodule import Finding, accepts\n"
+                 "@accepts(expected=float)\n"
+                 "def challenge(query):\n    return Finding('denied')\n")
+    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
+         "challenge: scalar:challenge")
+    edit(root, "preconditions.yaml", "color_camera: {min: 100}", "color_camera: 100")
+    assert_at(only(problems_of(root)), root, "preconditions.yaml", "bw_camera:",
+              "pre-condition 'light_intensity' expected.bw_camera must be a number for "
+              "scalar:challenge, got a mapping")
+
+
+def test_accepts_marks_the_function_and_refuses_unknown_kinds():
+    @accepts(params={"a": float, "b": (list, None)}, expected={"min": required(int)})
+    def challenge(query):
+        return None
+
+    schema = accepted(challenge)
+    assert schema is not None and challenge.__name__ == "challenge"
+    assert schema.params == {"a": Key((float,)), "b": Key((list, None))}
+    assert schema.expected == {"min": Key((int,), required=True)}
+    assert schema.params["a"].fits(3) and not schema.params["a"].fits(True)
+    assert schema.params["b"].fits(None) and not schema.params["b"].fits("x")
+    assert accepted(lambda q: q) is None
+    with pytest.raises(TypeError, match="accepts: params\\['a'\\] must be one of float"):
+        accepts(params={"a": "number"})

@@ -326,8 +326,12 @@ def demo(as_json: bool, method: str, style: str) -> None:
 @main.command()
 @click.argument("knowledge", type=click.Path())
 @click.option("--json", "as_json", is_flag=True,
-              help="One JSON object: knowledge, valid, errors, warnings, problems.")
-def check(knowledge: str, as_json: bool) -> None:
+              help="One JSON object: knowledge, valid, errors, warnings, problems (and "
+                   "scenarios, the number checked, with --scenarios).")
+@click.option("--scenarios", "folder", type=click.Path(),
+              help="Also check the scenarios in this folder that name KNOWLEDGE: errors where a "
+                   "scenario is invalid, warnings where its world lacks data a test will read.")
+def check(knowledge: str, as_json: bool, folder: str | None) -> None:
     """Validate a knowledge base without calling any sensor-module function.
 
     KNOWLEDGE is a folder or the name of a knowledge base shipped with sfxeh.  Its sensor modules
@@ -338,11 +342,17 @@ def check(knowledge: str, as_json: bool) -> None:
     "warning: FILE:LINE: message", then a one-line summary, all on stdout.
     Exit 2 on any error; warnings alone exit 0.
 
+    With --scenarios DIR, every *.yaml scenario under DIR that names KNOWLEDGE is loaded as
+    sfxeh run loads it (its extractors are not run) and its world compared with what the
+    handling will read: the data of the plan's sensors, of the sensors a challenge uses
+    actively and of the backups.  Other YAML files are left alone.
+
     \b
     Examples:
       sfxeh check knowledge/hallway_door
       sfxeh check hallway_door          (a knowledge base shipped with sfxeh)
       sfxeh check --json my_robot/      (for scripts and editors)
+      sfxeh check my_robot/ --scenarios my_robot_scenarios/
     """
     from .knowledge import check_knowledge, resolve_knowledge_path
     from .resources import knowledge_root
@@ -357,6 +367,19 @@ def check(knowledge: str, as_json: bool) -> None:
         names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
         hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"
         problems = [Problem(p.file, p.line, p.message + hint, p.severity) for p in problems]
+    checked = None
+    if folder is not None:
+        if not is_directory(Path(folder)):
+            click.echo(_printable(f"error: --scenarios {folder}: not a folder"), err=True)
+            sys.exit(EXIT_INPUT)
+        if kb is not None:
+            from .coverage import check_scenarios
+
+            found, checked = check_scenarios(kb, _scenario_files([folder]))
+            problems = list(problems) + found
+            if not checked:
+                problems.append(Problem(folder, None, f"no scenario in this folder names "
+                                        f"knowledge base {kb.name}", "warning"))
     errors = sum(p.severity == "error" for p in problems)
     warnings = len(problems) - errors
     valid = kb is not None and errors == 0
@@ -365,16 +388,19 @@ def check(knowledge: str, as_json: bool) -> None:
             "knowledge": str(path), "valid": valid, "errors": errors, "warnings": warnings,
             "problems": [{"file": p.file, "line": p.line, "severity": p.severity,
                           "message": _printable(p.message)} for p in problems],
+            **({"scenarios": checked} if checked is not None else {}),
         }))
     else:
         for problem in problems:
             click.echo(_printable(f"{problem.severity}: {problem.location()}: {problem.message}"))
-        if valid and kb is not None:
+        scenarios = f", {count(checked, 'scenario')}" if checked is not None else ""
+        invalid = f"{count(errors, 'error')} in scenarios, " if errors else ""
+        if kb is not None:  # valid itself: any error is a scenario's
             click.echo(_printable(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
                                   f"{count(len(kb.preconditions), 'pre-condition')}, "
                                   f"{count(len(kb.strategy.entries), 'plan')}, "
-                                  f"{count(len(kb.cases), 'recovery case')}; "
-                                  f"{count(warnings, 'warning')}"))
+                                  f"{count(len(kb.cases), 'recovery case')}{scenarios}; "
+                                  f"{invalid}{count(warnings, 'warning')}"))
         else:
             click.echo(_printable(f"{path}: invalid: {count(errors, 'error')}, "
                                   f"{count(warnings, 'warning')}"))

@@ -74,9 +74,10 @@ class _Problems:
         self.items.append(Problem(self.label, line, message))
 
 
-def load_scenario(path: str | Path, method: str | None = None) -> Scenario:
+def load_scenario(path: str | Path, method: str | None = None, extract: bool = True) -> Scenario:
     """Load, validate and read the world of a scenario; ``method`` (the command line's) overrides
-    the scenario's and the knowledge base's."""
+    the scenario's and the knowledge base's.  ``extract=False`` validates the same but leaves the
+    beliefs the extractors would compute out (no sensor-module function is called: ``check``)."""
     path = Path(path)
     label = str(path)
     data, problems = load_yaml(path, label)
@@ -145,7 +146,7 @@ def load_scenario(path: str | Path, method: str | None = None) -> Scenario:
     # Report a plan sensor with neither a belief nor an extractor and data even when other
     # problems stop the extractors from running, so one run lists every mistake.
     entered = set(data["beliefs"]) if isinstance(data.get("beliefs"), dict) else set()
-    if not out.items:
+    if not out.items and extract:
         extracted = extract_beliefs(kb, world, [s for s in kb.sensors if s not in beliefs])
         beliefs.update({s: e.belief for s, e in extracted.items()})
     extractable = {s for s in plan.sensors

@@ -34,6 +34,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 from click.testing import CliRunner
@@ -391,8 +392,9 @@ def test_a_world_without_thermal_frames_as_the_tutorial_warns(done: Path):
 # --------------------------------------------------------------------------------------------
 # Step 1's reference tables: each message reproduced on a fresh copy of hallway_door
 
-#: (file, key as in the table's first column) -> (text of hallway_door, the mistake put there).
-REFERENCE = {
+#: (file, key as in the table's first column) -> (text of hallway_door, the mistake put there),
+#: or a list of them, one per message the row quotes, in the row's order.
+REFERENCE: dict[tuple[str, str], Any] = {
     ("sensors.yaml", "descriptions"): ("  color: {label: Color}", "  color: [red]"),
     ("sensors.yaml", "label (of a description)"): ("{label: Cornerness}", "{label: [Corner]}"),
     ("sensors.yaml", "sensors"): ("\nsensors:\n", "\nsensor:\n"),
@@ -401,31 +403,49 @@ REFERENCE = {
                                "    typ: sonar\n    label: Ultrasonics"),
     ("sensors.yaml", "label"): ("    label: Ultrasonics", "    label: 7"),
     ("sensors.yaml", "observes"): ("    observes: color\n", "    observes: colour\n"),
-    ("sensors.yaml", "data"): ("    data: ranges\n    selftest", "    data: sonar\n    selftest"),
+    ("sensors.yaml", "data"): [
+        ("    data: ranges\n    selftest", "    data: sonar\n    selftest"),
+        ("    data: ranges\n    extractor: {function: ultrasonics:cornerness, params: {max_range",
+         "    data: none\n    extractor: {function: ultrasonics:cornerness, params: {max_range")],
     ("sensors.yaml", "selftest"): ("selftest: true", "selftest: yes please"),
     ("sensors.yaml", "group"): ("    type: sonar\n    label: Right Sonar Arc",
                                 "    type: laser\n    label: Right Sonar Arc"),
-    ("sensors.yaml", "backups"): ("backups: [laser]", "backups: [lidar]"),
+    ("sensors.yaml", "backups"): [
+        ("backups: [laser]", "backups: [lidar]"),
+        ("backups: [laser]", "backups: [laser, color_camera]"),
+        ("    group: sonar_arcs\n    extractor: {function: ultrasonics:cornerness, params: {span: "
+         "[-0.5", "    group: sonar_arcs\n    backups: [laser]\n    extractor: {function: "
+         "ultrasonics:cornerness, params: {span: [-0.5")],
     ("sensors.yaml", "budget"): ("    backups: [laser]", "    backups: [laser]\n    budget: 0"),
-    ("sensors.yaml", "extractor"): ("extractor: {function: ultrasonics:cornerness}",
-                                    "extractor: ultrasonics:cornerness"),
+    ("sensors.yaml", "extractor"): [
+        ("extractor: {function: ultrasonics:cornerness}", "extractor: ultrasonics:cornerness"),
+        ("params: {max_range: 50.0}", "params: {max_rnge: 50.0}")],
     ("preconditions.yaml", "preconditions"): ("preconditions:\n", "precondition:\n"),
     ("preconditions.yaml", "id"): ("  - id: light_intensity", "  - name: light_intensity"),
     ("preconditions.yaml", "attribute"): (
         "    attribute: mean pixel value of the camera image", "    attribute: [mean]"),
-    ("preconditions.yaml", "expected"): ("      bw_camera: {min: 110}", "      bw_cam: {min: 110}"),
+    ("preconditions.yaml", "expected"): [
+        ("      bw_camera: {min: 110}", "      bw_cam: {min: 110}"),
+        ("      bw_camera: {min: 110}", "      bw_camera: {mn: 110}"),
+        ("preconditions:\n", "preconditions:\n  - id: dust\n    expected: {laser: {max_silent: 1, "
+         "span: [-90, 90]}}\n    challenge: ultrasonics:echo_challenge\n    uses: [ultrasonics]\n")],
     ("preconditions.yaml", "challenge"): ("challenge: camera:intensity_challenge",
                                           "challenge: camera.intensity_challenge"),
-    ("preconditions.yaml", "uses"): ("    uses: []", "    uses: ir_camera"),
-    ("preconditions.yaml", "params"): ("    uses: []", "    uses: []\n    params: [min_std, 2]"),
+    ("preconditions.yaml", "uses"): [("    uses: []", "    uses: ir_camera"),
+                                     ("    uses: []", "    uses: [color_camera]")],
+    ("preconditions.yaml", "params"): [
+        ("    uses: []", "    uses: []\n    params: [min_std, 2]"),
+        ("    uses: []", "    uses: []\n    params: {min_sd: 2}")],
     ("preconditions.yaml", "budget"): ("    uses: []", "    uses: []\n    budget: 2 s"),
     ("diagnostics.yaml", "diagnostics"): ("diagnostics:\n", "diagnostic:\n"),
     ("diagnostics.yaml", "type"): ("  - type: laser", "  - type: lidar"),
     ("diagnostics.yaml", "function"): ("    function: ultrasonics:diagnostic\n    # stuck",
                                        "    function: ultrasonics:_params\n    # stuck"),
-    ("diagnostics.yaml", "params"): (
-        "    params: {min_std: 2.0, max_saturated: 0.5}\n  - type: color_camera",
-        "    params: 2.0\n  - type: color_camera"),
+    ("diagnostics.yaml", "params"): [
+        ("    params: {min_std: 2.0, max_saturated: 0.5}\n  - type: color_camera",
+         "    params: 2.0\n  - type: color_camera"),
+        ("stuck_scans: 5, max_dropout: 0.25}\n  - type: bw_camera",
+         "stuck_scans: 5.5, max_dropout: 0.25}\n  - type: bw_camera")],
     ("diagnostics.yaml", "budget"): (
         "    params: {min_std: 2.0, max_saturated: 0.5}\n  - type: color_camera",
         "    params: {min_std: 2.0, max_saturated: 0.5}\n    budget: -1\n  - type: color_camera"),
@@ -465,9 +485,10 @@ REFERENCE = {
 }
 
 
-def reference_rows() -> dict[tuple[str, str], str]:
-    """(file, key) -> the message quoted last in the row, from the tables under '### FILE'."""
-    rows: dict[tuple[str, str], str] = {}
+def reference_rows() -> dict[tuple[str, str], list[str]]:
+    """(file, key) -> the messages the row quotes (each after an arrow), from the tables under
+    '### FILE'."""
+    rows: dict[tuple[str, str], list[str]] = {}
     file = None
     for text in README.read_text(encoding="utf-8").splitlines():
         heading = re.match(r"^### `(\w+\.yaml)`", text)
@@ -478,19 +499,28 @@ def reference_rows() -> dict[tuple[str, str], str]:
         elif file and text.startswith("| `"):
             cells = [c.strip() for c in text.strip("|").split("|")]
             key = cells[0].replace("`", "")
-            quoted = re.findall(r"`([^`]*)`", cells[-1])
+            quoted = re.findall(r"→ `([^`]*)`", cells[-1])
             assert quoted, f"the row for {key} in {file} quotes no message"
-            rows[(file, key)] = quoted[-1]
+            rows[(file, key)] = quoted
     return rows
 
 
+def _mistakes(file: str, key: str) -> list[tuple[str, str]]:
+    found = REFERENCE[(file, key)]
+    return found if isinstance(found, list) else [found]
+
+
 def test_every_reference_row_has_a_reproduction():
-    assert set(reference_rows()) == set(REFERENCE)
+    rows = reference_rows()
+    assert set(rows) == set(REFERENCE)
+    for row, messages in rows.items():
+        assert len(messages) == len(_mistakes(*row)), row
 
 
-@pytest.mark.parametrize("file, key", sorted(REFERENCE))
-def test_reference_table_message(tmp_path: Path, file: str, key: str):
-    old, new = REFERENCE[(file, key)]
+@pytest.mark.parametrize("file, key, index", sorted(
+    (file, key, index) for file, key in REFERENCE for index in range(len(_mistakes(file, key)))))
+def test_reference_table_message(tmp_path: Path, file: str, key: str, index: int):
+    old, new = _mistakes(file, key)[index]
     root = tmp_path / "my_door"
     shutil.copytree(knowledge_root() / "hallway_door", root)
     text = (root / file).read_text(encoding="utf-8")
@@ -498,9 +528,11 @@ def test_reference_table_message(tmp_path: Path, file: str, key: str):
     (root / file).write_text(text.replace(old, new), encoding="utf-8")
     with contextlib.chdir(tmp_path):
         kb, problems = check_knowledge(Path("my_door"))
-    assert kb is None
-    messages = [p.message for p in problems]
-    assert reference_rows()[(file, key)] in messages, messages
+    message = reference_rows()[(file, key)][index]
+    found = [p for p in problems if p.message == message]
+    assert found, [p.message for p in problems]
+    # an error stops the knowledge base from loading; a warning ("a warning" in the row) does not
+    assert (kb is None) == (found[0].severity == "error"), found[0]
 
 
 if __name__ == "__main__":  # print the real outputs, for updating the README

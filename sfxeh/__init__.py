@@ -20,7 +20,7 @@ from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
-from .sensormodule import Finding, SensorQuery
+from .sensormodule import Finding, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .world import World
 
@@ -54,6 +54,7 @@ __all__ = [
     "Thresholds",
     "World",
     "__version__",
+    "accepts",
     "attach",
     "check_knowledge",
     "combine",
@@ -63,4 +64,5 @@ __all__ = [
     "prune_body",
     "prune_sensor",
     "replace_sensor",
+    "required",
 ]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 from click.testing import CliRunner, Result
-from test_knowledge import copy_kb, edit, line_no
+from test_knowledge import copy_kb, edit, line_no, write_module
 
 from sfxeh.cli import EXIT_INPUT, main
 
@@ -677,6 +677,12 @@ def test_billion_laughs_in_a_scenario_are_refused_at_their_line(tmp_path: Path) 
 
 def test_aliases_within_the_limit_run(tmp_path: Path) -> None:
     root = copy_kb(tmp_path)
+    # camera:intensity_challenge declares the keys it reads (no "note"): a challenge that
+    # declares nothing takes the aliased value
+    write_module(root, "notes", "from sfxeh.sensormodule import Finding\n"
+                 "def challenge(query):\n    return Finding('denied', reason='noted')\n")
+    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
+         "challenge: notes:challenge")
     edit(root, "preconditions.yaml", "bw_camera: {min: 110}",
          f"bw_camera: {{min: 110, note: {_laughs_flow(3)}}}")
     path = write(tmp_path, scenario_text(knowledge=root.name, extra=f"description: "

@@ -252,3 +252,32 @@ def test_accepts_marks_the_function_and_refuses_unknown_kinds():
     assert accepted(lambda q: q) is None
     with pytest.raises(TypeError, match="accepts: params\\['a'\\] must be one of float"):
         accepts(params={"a": "number"})
+
+
+def test_a_malformed_declaration_is_reported_where_the_function_is_named(tmp_path):
+    root = copy_kb(tmp_path)
+    write_module(root, "odd", "from sfxeh.sensormodule import Finding, accepts\n"
+                 "@accepts(params={'level': 'number'})\n"
+                 "def challenge(query):\n    return Finding('denied')\n")
+    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
+         "challenge: odd:challenge")
+    assert_at(only(problems_of(root)), root, "preconditions.yaml", "challenge: odd:challenge",
+              "failed to import: TypeError: accepts: params['level'] must be one of float")
+
+
+def test_the_shipped_extractors_declare_exactly_the_parameters_they_take():
+    """Their declarations are made from their defaults, which are what they accept: an unknown
+    parameter gives the extractor's total ignorance at run time, so check must know them all."""
+    from sfxeh.sensormodule import builtin_sensor_root, resolve
+
+    roots = (builtin_sensor_root(),)
+    camera = resolve("camera:vertical_edges", roots).__globals__
+    ultrasonics = resolve("ultrasonics:cornerness", roots).__globals__
+    for reference, defaults in (("camera:vertical_edges", camera["VERTICAL_EDGES_DEFAULTS"]),
+                                ("camera:red_region", camera["RED_REGION_DEFAULTS"]),
+                                ("ultrasonics:cornerness", ultrasonics["CORNERNESS_DEFAULTS"])):
+        schema = accepted(resolve(reference, roots))
+        assert schema is not None and set(schema.params) == set(defaults), reference
+        for name, default in defaults.items():
+            default = list(default) if isinstance(default, tuple) else default  # YAML's lists
+            assert default is None or schema.params[name].fits(default), (reference, name)

@@ -19,6 +19,16 @@ def problems_of(root: Path) -> list:
     return check_knowledge(root)[1]
 
 
+def with_challenge(tmp_path: Path, module: str, declaration: str) -> Path:
+    """A copy whose light_intensity challenge is ``module:challenge``, declared as given."""
+    root = copy_kb(tmp_path)
+    write_module(root, module, "from sfxeh.sensormodule import Finding, accepts\n"
+                 f"{declaration}\ndef challenge(query):\n    return Finding('denied')\n")
+    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
+         f"challenge: {module}:challenge")
+    return root
+
+
 def sole_warning(root: Path):
     """The one problem of a knowledge base that still loads: a warning."""
     kb, problems = check_knowledge(root)
@@ -216,22 +226,13 @@ def test_a_required_key_missing_from_absent_params_is_reported_at_the_entry(tmp_
 
 
 def test_a_function_that_declares_nothing_is_not_checked(tmp_path):
-    root = copy_kb(tmp_path)
-    write_module(root, "loose", "from sfxeh.sensormodule import Finding\n"
-                 "def challenge(query):\n    return Finding('denied')\n")
-    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
-         "challenge: loose:challenge")
+    root = with_challenge(tmp_path, "loose", "")
     edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {anything: [1]}")
     assert problems_of(root) == []
 
 
 def test_a_whole_value_kind_for_expected(tmp_path):
-    root = copy_kb(tmp_path)
-    write_module(root, "scalar", "from sfxeh.sensormodule import Finding, accepts\n"
-                 "@accepts(expected=float)\n"
-                 "def challenge(query):\n    return Finding('denied')\n")
-    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
-         "challenge: scalar:challenge")
+    root = with_challenge(tmp_path, "scalar", "@accepts(expected=float)")
     edit(root, "preconditions.yaml", "color_camera: {min: 100}", "color_camera: 100")
     assert_at(only(problems_of(root)), root, "preconditions.yaml", "bw_camera:",
               "pre-condition 'light_intensity' expected.bw_camera must be a number for "
@@ -255,12 +256,7 @@ def test_accepts_marks_the_function_and_refuses_unknown_kinds():
 
 
 def test_a_malformed_declaration_is_reported_where_the_function_is_named(tmp_path):
-    root = copy_kb(tmp_path)
-    write_module(root, "odd", "from sfxeh.sensormodule import Finding, accepts\n"
-                 "@accepts(params={'level': 'number'})\n"
-                 "def challenge(query):\n    return Finding('denied')\n")
-    edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
-         "challenge: odd:challenge")
+    root = with_challenge(tmp_path, "odd", "@accepts(params={'level': 'number'})")
     assert_at(only(problems_of(root)), root, "preconditions.yaml", "challenge: odd:challenge",
               "failed to import: TypeError: accepts: params['level'] must be one of float")
 

@@ -509,7 +509,8 @@ class _Loader:
             return _empty()
         table = self.mapping(file, entry["params"], f"{where}: params", entry.line_of("params"))
         if table is None or not self.finite(file, table, f"{where}: params"):
-            self.rejected_tables.add(id(table))
+            if table is not None:
+                self.rejected_tables.add(id(table))
             return _empty()
         return _plain(table)
 

@@ -20,7 +20,7 @@ from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
-from .sensormodule import Finding, SensorQuery
+from .sensormodule import Finding, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .trial import query_for
 from .world import World
@@ -55,6 +55,7 @@ __all__ = [
     "Thresholds",
     "World",
     "__version__",
+    "accepts",
     "attach",
     "check_knowledge",
     "combine",
@@ -65,4 +66,5 @@ __all__ = [
     "prune_sensor",
     "query_for",
     "replace_sensor",
+    "required",
 ]

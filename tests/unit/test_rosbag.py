@@ -504,8 +504,8 @@ def test_killian_bag_has_the_scripted_timeline(killian_bag: Path, kb: Any) -> No
     import yaml
 
     truth = yaml.safe_load((killian_bag / "ground_truth.yaml").read_text())
-    assert (REPO / "scenarios" / "data" / "killian_replay_truth.yaml").read_text() == \
-        (killian_bag / "ground_truth.yaml").read_text()
+    assert [(e["event"], e["onset"], e["end"], e["cause"], e["sensor"]) for e in truth["events"]] \
+        == [tuple(e) for e in sys.modules["sfxeh_test_make_bag"].EVENTS]
     t0 = truth["t0"]
     events = {e["event"]: (e["onset"], e["end"]) for e in truth["events"]}
 

@@ -386,12 +386,31 @@ def test_short_image_buffer_is_skipped_with_its_index(tmp_path: Path, kb: Any) -
     assert out == [] and "the message has 100" in source.problems[0].reason
 
 
-def test_timestamps_written_out_of_order_come_out_in_log_time(tmp_path: Path, kb: Any) -> None:
-    bag = write_bag(tmp_path / "b", [("/scan", t, scan_msg(t, np.full(180, t)))
-                                     for t in (3.0, 1.0, 2.0)], StoragePlugin.SQLITE3)
+@pytest.mark.parametrize("storage", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
+def test_timestamps_written_out_of_order_come_out_in_log_time(tmp_path: Path, kb: Any,
+                                                              storage: StoragePlugin) -> None:
+    """rosbags merges a bag's messages by log time, so a recorder that wrote them out of order
+    loses none; the header stamps (here the reverse of the log times) are not used."""
+    bag = write_bag(tmp_path / "b", [("/scan", t, scan_msg(10.0 - t, np.full(180, t)))
+                                     for t in (3.0, 1.0, 2.0)], storage)
     out, source = samples(bag, kb, {"laser": "/scan"})
-    stamps = [s.stamp for s in out]
-    assert stamps == sorted(stamps) and len(stamps) + len(source.problems) == 3
+    assert [(s.stamp, float(s.data[0])) for s in out] == [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]
+    assert not source.problems
+
+
+def test_a_message_whose_log_time_runs_backwards_is_skipped_and_reported(
+        tmp_path: Path, kb: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Guard for readers that do not merge by time (several bag files, a damaged index)."""
+    bag = write_bag(tmp_path / "b", [("/scan", t, scan_msg(t, np.full(180, t)))
+                                     for t in (1.0, 2.0, 3.0)])
+    source = rosbag.BagSource(bag, kb, {"laser": rosbag.topic_map(kb, {"laser": "/scan"})["laser"]})
+    messages = list(source._reader.messages())
+    monkeypatch.setattr(source._reader, "messages",
+                        lambda connections=(): iter([messages[0], messages[2], messages[1]]))
+    assert [s.stamp for s in source] == [1.0, 3.0]
+    (problem,) = source.problems
+    assert (problem.topic, problem.index) == ("/scan", 2)
+    assert "earlier than the message before it" in problem.reason
 
 
 def test_failing_transform_is_contained(tmp_path: Path) -> None:

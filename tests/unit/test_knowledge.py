@@ -861,3 +861,20 @@ def test_regression_a_non_finite_extractor_parameter_is_an_error(tmp_path):
     error_at(tmp_path, "sensors.yaml", "params: {span: [-0.5, 89.5]}",
              "params: {span: [-0.5, .inf]}", "extractor: {function: ultrasonics:cornerness, params",
              "extractor: params.span[1] is .inf, not a finite number")
+
+
+def test_each_knowledge_base_file_has_its_own_loader_module() -> None:
+    """Each file's schema, loading and checks live together (sfxeh/knowledge/<file>.py), beside
+    the immutable model and the checks across files; the public API is the package's."""
+    import importlib
+
+    import sfxeh.knowledge as package
+    from sfxeh.knowledge import FILES
+    from sfxeh.knowledge.loader import _Loader
+
+    for name in FILES:
+        module = importlib.import_module(f"sfxeh.knowledge.{name.removesuffix('.yaml')}")
+        mixin = next(v for v in vars(module).values()
+                     if isinstance(v, type) and v.__module__ == module.__name__)
+        assert mixin in _Loader.__mro__, name
+    assert {"load_knowledge", "check_knowledge", "KnowledgeBase"} <= set(package.__all__)

@@ -1,0 +1,259 @@
+"""The immutable model a knowledge base is loaded into, and the words of its files."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Iterable, Mapping
+
+from .. import sensormodule
+from ..errors import Problem
+from ..source import plain
+from ..strategy import SensingStrategy
+
+
+FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
+
+
+CAUSES = ("environmental_change", "sensor_malfunction", "errant_expectation")
+
+
+SCHEMES = ("prune", "replace", "new_plan", "alert_planner")
+
+
+TERMINATIONS = ("explain_suspects", "paper")
+
+
+METHODS = ("sfxeh", "paper")
+
+
+CHOICES = ("certainty", "first")
+
+
+DATA_KINDS = ("image", "ranges", "none")
+
+
+FILES = (
+    "sensors.yaml",
+    "preconditions.yaml",
+    "diagnostics.yaml",
+    "hypotheses.yaml",
+    "recovery.yaml",
+    "strategy.yaml",
+)
+
+
+DEFAULT_BUDGET = 0.5
+
+
+_DECLARES = {
+    "sensors.yaml": ("sensor", "sensor type", "description"),
+    "preconditions.yaml": ("pre-condition",),
+    "diagnostics.yaml": ("diagnostic",),
+    "hypotheses.yaml": ("hypothesis",),
+    "recovery.yaml": (),
+    "strategy.yaml": (),
+}
+
+
+_DECLARED_IN = {kind: file for file, kinds in _DECLARES.items() for kind in kinds}
+
+
+def _frozen(mapping: Mapping[str, Any] | None) -> Mapping[str, Any]:
+    return MappingProxyType(dict(mapping or {}))
+
+
+def _plain(value: Any) -> Any:
+    """Located containers to plain immutable values (mappings read-only, lists as tuples)."""
+    return plain(value, frozen=True)
+
+
+def _empty() -> Mapping[str, Any]:
+    return MappingProxyType({})
+
+
+@dataclass(frozen=True)
+class Description:
+    id: str
+    label: str
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    id: str
+    type: str
+    label: str
+    observes: str
+    data: str
+    bit: int
+    selftest: bool = False
+    group: str | None = None
+    backups: tuple[str, ...] = ()
+    budget: float | None = None
+    #: The feature extractor that computes this sensor's belief from its data (``module:function``)
+    extractor: str | None = None
+    extractor_function: Any = None
+    extractor_params: Mapping[str, Any] = field(default_factory=_empty)
+
+
+@dataclass(frozen=True)
+class Precondition:
+    """An environmental pre-condition: the attribute, its expected value per dependent sensor."""
+
+    id: str
+    attribute: str
+    expected: Mapping[str, Any]
+    challenge: str
+    function: sensormodule.SensorFunction
+    uses: tuple[str, ...] = ()
+    params: Mapping[str, Any] = field(default_factory=_empty)
+    budget: float = DEFAULT_BUDGET
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        return tuple(self.expected)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    type: str
+    reference: str
+    function: sensormodule.SensorFunction
+    params: Mapping[str, Any] = field(default_factory=_empty)
+    budget: float = DEFAULT_BUDGET
+
+
+@dataclass(frozen=True)
+class SchemeCondition:
+    """When a recovery scheme may be used: sensors available, pre-condition states."""
+
+    available: tuple[str, ...] = ()
+    environment: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True)
+class RecoveryCase:
+    """Cause → recovery scheme(s), matched most specific first."""
+
+    cause: str
+    schemes: tuple[str, ...]
+    precondition: str | None = None
+    sensor_type: str | None = None
+    sensor: str | None = None
+    where: str = ""
+    #: One per scheme, in the same order (no condition: always).
+    conditions: tuple[SchemeCondition, ...] = ()
+
+    def condition(self, index: int) -> SchemeCondition:
+        return self.conditions[index] if index < len(self.conditions) else SchemeCondition()
+
+    @property
+    def specificity(self) -> int:
+        return sum(x is not None for x in (self.precondition, self.sensor_type, self.sensor)) + (
+            self.sensor is not None
+        )
+
+
+@dataclass(frozen=True)
+class KnowledgeBase:
+    name: str
+    root: Path
+    descriptions: Mapping[str, Description]
+    sensors: Mapping[str, SensorSpec]
+    preconditions: Mapping[str, Precondition]
+    diagnostics: Mapping[str, Diagnostic]
+    hypotheses: Mapping[str, tuple[str, ...]]
+    termination: str
+    cases: tuple[RecoveryCase, ...]
+    max_rounds: int
+    strategy: SensingStrategy
+    deadline: float
+    #: How the percept is called in accounts (strategy.yaml ``label``; the percept id by default).
+    percept_label: str = ""
+    #: How recovery picks among schemes (recovery.yaml ``choose``).
+    choose: str = "certainty"
+    warnings: tuple[Problem, ...] = ()
+    #: ``sfxeh`` or ``paper`` (hypotheses.yaml ``method``); under ``paper`` the termination and
+    #: choice settings above do not apply (see ``stops_at`` and ``choice``).
+    method: str = "sfxeh"
+
+    def __post_init__(self) -> None:
+        if not self.percept_label:
+            object.__setattr__(self, "percept_label", self.strategy.percept)
+
+    @property
+    def paper(self) -> bool:
+        """The paper's method exactly: none of sfxeh's extensions."""
+        return self.method == "paper"
+
+    @property
+    def stops_at(self) -> str:
+        """The termination rule in force: the paper's method always stops at the first confirmed
+        environmental change; sfxeh's follows ``termination``."""
+        return "paper" if self.paper else self.termination
+
+    @property
+    def choice(self) -> str:
+        """How recovery picks a scheme: the paper applies each case as written (``as_written``);
+        sfxeh's follows ``choose``."""
+        return "as_written" if self.paper else self.choose
+
+    def sensor(self, sensor_id: str) -> SensorSpec:
+        return self.sensors[sensor_id]
+
+    def diagnostic_for(self, sensor_id: str) -> Diagnostic | None:
+        return self.diagnostics.get(self.sensors[sensor_id].type)
+
+    def preconditions_of(self, sensor_id: str) -> tuple[Precondition, ...]:
+        return tuple(p for p in self.preconditions.values() if sensor_id in p.expected)
+
+    @cached_property
+    def bits(self) -> Mapping[str, int]:
+        return MappingProxyType({s.id: s.bit for s in self.sensors.values()})
+
+    @cached_property
+    def types(self) -> Mapping[str, str]:
+        return MappingProxyType({s.id: s.type for s in self.sensors.values()})
+
+    def budget_of_diagnostic(self, sensor_id: str) -> float:
+        spec = self.sensors[sensor_id]
+        diagnostic = self.diagnostics.get(spec.type)
+        if spec.budget is not None:
+            return spec.budget
+        return diagnostic.budget if diagnostic else DEFAULT_BUDGET
+
+    def label(self, sensor_id: str) -> str:
+        return self.sensors[sensor_id].label
+
+    def description_label(self, description: str) -> str:
+        found = self.descriptions.get(description)
+        return found.label if found else description
+
+
+def _reachable(root: str, graph: Mapping[str, Iterable[str]]) -> set[str]:
+    seen: set[str] = set()
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        stack.extend(graph.get(node, ()))
+    return seen
+
+
+def _unresolved(query: sensormodule.SensorQuery) -> sensormodule.Finding:
+    """Stands in for a reference that did not resolve; such a knowledge base is never returned."""
+    return sensormodule.Finding("error", reason="unresolved function reference")
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return f"{type(value).__name__} {value!r}"

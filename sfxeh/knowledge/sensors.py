@@ -1,0 +1,114 @@
+"""``sensors.yaml``: descriptions (features) and the robot's sensors."""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+from .base import _LoaderBase
+from .model import DATA_KINDS, Description, SensorSpec, _kind
+
+
+class SensorsFile(_LoaderBase):
+    """Loads ``sensors.yaml``."""
+
+    def load_descriptions(self) -> dict[str, Description]:
+        file = "sensors.yaml"
+        doc = self.doc(file)
+        out: dict[str, Description] = {}
+        if doc is None:
+            return out
+        self.top(file, doc, ["descriptions", "sensors"], [])
+        if "descriptions" not in doc:
+            self.incomplete.add("description")
+            return out
+        table = self.mapping(file, doc["descriptions"], "descriptions", doc.line_of("descriptions"))
+        if table is None:
+            self.incomplete.add("description")
+            return out
+        for key, value in table.items():
+            where = f"description {key!r}"
+            if value is None:
+                out[key] = Description(key, key)
+                continue
+            entry = self.mapping(file, value, where, table.line_of(key))
+            if entry is None:
+                self.rejected["description"].add(key)
+                continue
+            self.keys(file, entry, where, [], ["label"])
+            out[key] = Description(key, self.string(file, entry, "label", where, key) or key)
+        return out
+
+    def load_sensors(self, descriptions: Mapping[str, Description]) -> dict[str, SensorSpec]:
+        file = "sensors.yaml"
+        doc = self.doc(file)
+        out: dict[str, SensorSpec] = {}
+        if doc is None:
+            return out
+        if "sensors" not in doc:
+            self.incomplete.update(("sensor", "sensor type"))
+            return out
+        entries = self.items(file, doc, "sensors")
+        first: dict[str, int] = {}
+        pending_backups: list[tuple[str, list[tuple[str, int]]]] = []
+        groups: dict[str, tuple[str, str, str]] = {}
+        for index, entry in entries:
+            sid, where = self.declaration(file, entry, "id", "sensor", index, first)
+            ok = self.keys(file, entry, where, ["id", "type", "observes"],
+                           ["label", "data", "selftest", "group", "backups", "budget",
+                            "extractor"])
+            stype = self.string(file, entry, "type", where) if "type" in entry else None
+            if stype is None:
+                self.incomplete.add("sensor type")
+            observes = self.string(file, entry, "observes", where) if "observes" in entry else None
+            if sid is None:
+                continue
+            if not ok or stype is None or observes is None:
+                self.rejected["sensor"].add(sid)
+                continue
+            if self.undeclared("description", observes, descriptions):
+                self.error(file, entry.line_of("observes"),
+                           f"sensor {sid!r} observes description {observes!r}, which is not "
+                           "declared under descriptions")
+            data = self.string(file, entry, "data", where, "none") or "none"
+            if data not in DATA_KINDS:
+                self.error(file, entry.line_of("data"),
+                           f"{where}: data must be one of {', '.join(DATA_KINDS)}, got {data!r}")
+            selftest = entry.get("selftest", False)
+            if not isinstance(selftest, bool):
+                self.error(file, entry.line_of("selftest"),
+                           f"{where}: selftest must be true or false, got {_kind(selftest)}")
+                selftest = False
+            group = self.string(file, entry, "group", where)
+            if group is not None:
+                seen = groups.get(group)
+                if seen and (seen[0], seen[1]) != (stype, observes):
+                    self.error(file, entry.line_of("group"),
+                               f"sensor {sid!r} is in like-sensor group {group!r} with "
+                               f"{seen[2]!r} but differs in type or description: like sensors "
+                               "share both")
+                groups.setdefault(group, (stype, observes, sid))
+            backups: tuple[str, ...] = ()
+            if "backups" in entry:
+                listed = self.ids(file, entry, "backups", where, "sensor ids")
+                if listed:
+                    pending_backups.append((sid, listed))
+                    backups = tuple(b for b, _ in listed)
+            self.type_lines[sid] = entry.line_of("type")
+            self.entries["sensor"][sid] = entry
+            extractor, extractor_function, extractor_params = self.extractor(file, entry, where)
+            out[sid] = SensorSpec(
+                id=sid, type=stype, label=self.string(file, entry, "label", where, sid) or sid,
+                observes=observes, data=data, bit=1 << len(out), selftest=selftest, group=group,
+                backups=backups, budget=self.budget(file, entry, where, None),
+                extractor=extractor, extractor_function=extractor_function,
+                extractor_params=extractor_params,
+            )
+        for sid, listed in pending_backups:
+            for backup, line in listed:
+                if backup == sid:
+                    self.error(file, line, f"sensor {sid!r} names itself as its backup")
+                elif self.undeclared("sensor", backup, out):
+                    self.not_declared(file, line, "sensor", backup, f"sensor {sid!r} backups")
+        if not out and not first and "sensor" not in self.incomplete:
+            self.error(file, doc.line_of("sensors"), "no sensors declared")
+        return out

@@ -283,6 +283,21 @@ class CaseLibrary:
         return Memory(worked, {k: tuple(v) for k, v in failed.items()}, tuple(tests),
                       tuple(plans), weighed - unreadable)
 
+    def settle(self, case_id: int, success: bool) -> bool:
+        """Set whether a recorded case's repair worked, once it is known (a perceptual process
+        knows after its repaired plan has fused for some cycles, or failed again).  A repair
+        that did not work keeps no plan, so plan selection is never offered it.  False when no
+        case has that id (forgotten meanwhile)."""
+        try:
+            with self._transaction() as tx:
+                cursor = tx.execute(
+                    "UPDATE cases SET success = ?, plan_json = CASE WHEN ? THEN plan_json END "
+                    "WHERE id = ?", (int(success), int(success), int(case_id)))
+                return cursor.rowcount > 0
+        except sqlite3.Error as exc:
+            raise CaseLibraryError(f"case library {self.path}: cannot settle case {case_id}: "
+                                   f"{exc}") from exc
+
     def cases(self) -> list[StoredCase]:
         return self._rows("ORDER BY id", ())
 

@@ -80,9 +80,10 @@ class ExceptionHandler:
         return Remembered(memory.worked, memory.failed, tuple(entries))
 
     def _record(self, signature: Signature, classification: Classification, recovery: Recovery,
-                resumed: Execution | None) -> str:
+                resumed: Execution | None) -> tuple[str, int | None]:
+        """What to say of the case library, and the stored case's id (None: not stored)."""
         if self.cases is None or self.kb.paper:
-            return ""
+            return "", None
         causes = [{"type": c.type, "sensors": list(c.sensors), "precondition": c.precondition}
                   for c in classification.causes]
         success = resumed is not None and resumed.failure is None
@@ -95,8 +96,8 @@ class ExceptionHandler:
                 success)
         except CaseLibraryError as exc:
             log.warning("%s; this case is not remembered", exc)
-            return f"case not remembered: {exc}"
-        return f"remembered as case {case_id}"
+            return f"case not remembered: {exc}", None
+        return f"remembered as case {case_id}", case_id
 
     def handle(self, plan: SensingPlan, beliefs: Mapping[str, Belief], world: World) -> Result:
         """Run SFX on ``plan`` with ``beliefs``; on a fusion failure, classify and recover."""
@@ -147,9 +148,9 @@ class ExceptionHandler:
             history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:
-                recorded = self._record(signature, classification, recovery, None)
+                recorded, case = self._record(signature, classification, recovery, None)
                 rounds.append(Round(index, current, execution, ehks, classification, recovery, None,
-                                    "", _join(memory_note, recorded)))
+                                    "", _join(memory_note, recorded), case))
                 status, alert = "planner_alerted", recovery.reason + _findings(rounds)
                 break
             repaired = recovery.plan_after
@@ -162,9 +163,9 @@ class ExceptionHandler:
                 current, status = repaired, "replanned"
                 break
             resumed = _predicted(recovery, repaired) or execute(repaired, at_hand)
-            recorded = self._record(signature, classification, recovery, resumed)
+            recorded, case = self._record(signature, classification, recovery, resumed)
             rounds.append(Round(index, current, execution, ehks, classification, recovery, resumed,
-                                "", _join(memory_note, recorded)))
+                                "", _join(memory_note, recorded), case))
             current = repaired
             world = world.with_environment(recovery.environment)
             unavailable = recovery.unavailable

@@ -65,6 +65,17 @@ FILES = (
 
 #: Default time budget of one test, seconds (the knowledge base may set it per type or test).
 DEFAULT_BUDGET = 0.5
+#: A perceptual process's defaults (``sfxeh.process``): cycles per second (strategy.yaml
+#: ``rate``), frames and scans kept per sensor (``history``), seconds after which a sensor's
+#: newest data is stale (sensors.yaml ``stale_after``), the restore policy (recovery.yaml
+#: ``restore``) and the cycles a repaired plan must fuse without failure to count as a success
+#: in the case library (``proven_after``).
+DEFAULT_RATE = 10.0
+DEFAULT_HISTORY = 6
+DEFAULT_STALE_AFTER = 1.0
+DEFAULT_RESTORE_INTERVAL = 1.0
+DEFAULT_RESTORE_PASSES = 3
+DEFAULT_PROVEN_AFTER = 10
 
 #: What each file declares for the others to refer to (see ``_Loader.undeclared``).
 _DECLARES = {
@@ -113,6 +124,8 @@ class SensorSpec:
     extractor: str | None = None
     extractor_function: Any = None
     extractor_params: Mapping[str, Any] = field(default_factory=_empty)
+    #: Seconds after which this sensor's newest data is stale (None: its type's, or the default)
+    stale_after: float | None = None
 
 
 @dataclass(frozen=True)
@@ -195,6 +208,18 @@ class KnowledgeBase:
     #: ``sfxeh`` or ``paper`` (hypotheses.yaml ``method``); under ``paper`` the termination and
     #: choice settings above do not apply (see ``stops_at`` and ``choice``).
     method: str = "sfxeh"
+    #: The perceptual process (``sfxeh.process``): cycles per second (strategy.yaml ``rate``)
+    #: and frames/scans kept per sensor for the tests (``history``).
+    rate: float = DEFAULT_RATE
+    history: int = DEFAULT_HISTORY
+    #: sensors.yaml ``stale_after``: seconds per sensor type, and ``default``.
+    stale_after: Mapping[str, float] = field(default_factory=_empty)
+    #: recovery.yaml ``restore``: a removed sensor is re-tested every ``interval`` seconds and
+    #: restored after ``passes`` consecutive passes.
+    restore_interval: float = DEFAULT_RESTORE_INTERVAL
+    restore_passes: int = DEFAULT_RESTORE_PASSES
+    #: recovery.yaml ``proven_after``: cycles a repaired plan must fuse without failure.
+    proven_after: int = DEFAULT_PROVEN_AFTER
 
     def __post_init__(self) -> None:
         if not self.percept_label:
@@ -243,6 +268,15 @@ class KnowledgeBase:
 
     def label(self, sensor_id: str) -> str:
         return self.sensors[sensor_id].label
+
+    def stale_after_of(self, sensor_id: str) -> float:
+        """Seconds after which the sensor's newest data is stale: its own ``stale_after``, else
+        its type's, else the knowledge base's ``default``, else DEFAULT_STALE_AFTER."""
+        spec = self.sensors[sensor_id]
+        if spec.stale_after is not None:
+            return spec.stale_after
+        return self.stale_after.get(spec.type, self.stale_after.get("default",
+                                                                    DEFAULT_STALE_AFTER))
 
     def description_label(self, description: str) -> str:
         found = self.descriptions.get(description)
@@ -622,6 +656,9 @@ class _Loader:
         diagnostics = self.load_diagnostics(sensors)
         hypotheses, termination, method = self.load_hypotheses()
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
+        stale_after = self.load_staleness(sensors)
+        interval, passes, proven_after = self.load_restore()
+        rate, history = self.load_process()
         choose = self.load_choice()
         recovery_doc = self.doc("recovery.yaml")
         if method == "paper" and recovery_doc is not None and "choose" in recovery_doc:
@@ -655,6 +692,12 @@ class _Loader:
             choose=choose,
             warnings=tuple(p for p in self.problems if p.severity == "warning"),
             method=method,
+            rate=rate,
+            history=history,
+            stale_after=_frozen(stale_after),
+            restore_interval=interval,
+            restore_passes=passes,
+            proven_after=proven_after,
         )
         return kb, self.problems
 
@@ -683,7 +726,7 @@ class _Loader:
         out: dict[str, Description] = {}
         if doc is None:
             return out
-        self.top(file, doc, ["descriptions", "sensors"], [])
+        self.top(file, doc, ["descriptions", "sensors"], ["stale_after"])
         if "descriptions" not in doc:
             self.incomplete.add("description")
             return out
@@ -721,7 +764,7 @@ class _Loader:
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor"])
+                            "extractor", "stale_after"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -767,6 +810,8 @@ class _Loader:
                 backups=backups, budget=self.budget(file, entry, where, None),
                 extractor=extractor, extractor_function=extractor_function,
                 extractor_params=extractor_params,
+                stale_after=self.number(file, entry, "stale_after", where, 0.0, 86400.0, None,
+                                        positive=True),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:
@@ -949,7 +994,8 @@ class _Loader:
         cases: list[RecoveryCase] = []
         if doc is None:
             return cases, 3, 2.0
-        self.top(file, doc, ["cases"], ["max_rounds", "deadline", "choose"])
+        self.top(file, doc, ["cases"], ["max_rounds", "deadline", "choose", "restore",
+                                        "proven_after"])
         rounds = doc.get("max_rounds", 3)
         if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 100:
             self.error(file, doc.line_of("max_rounds"), f"max_rounds must be an integer in "
@@ -1014,6 +1060,66 @@ class _Loader:
             self.warn(file, doc.line_of("cases"), "no recovery case for errant_expectation: the "
                       "planner is alerted by default")
         return cases, rounds, deadline
+
+    def integer(self, file: str, entry: Located, key: str, where: str, low: int, high: int,
+                default: int) -> int:
+        value = entry.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            self.error(file, entry.line_of(key), f"{where}: {key} must be an integer in "
+                       f"[{low}, {high}], got {_kind(value)}")
+            return default
+        return value
+
+    def load_staleness(self, sensors: Mapping[str, SensorSpec]) -> dict[str, float]:
+        """sensors.yaml ``stale_after: {default: seconds, <sensor type>: seconds}``."""
+        file = "sensors.yaml"
+        doc = self.doc(file)
+        if doc is None or "stale_after" not in doc:
+            return {}
+        table = self.mapping(file, doc["stale_after"], "stale_after", doc.line_of("stale_after"))
+        if table is None:
+            return {}
+        types = {s.type for s in sensors.values()}
+        out: dict[str, float] = {}
+        for key in table:
+            if key != "default" and self.undeclared("sensor type", key, types):
+                self.error(file, table.line_of(key), f"stale_after: {key!r} is neither default "
+                           "nor a sensor type of sensors.yaml")
+                continue
+            seconds = self.number(file, table, key, "stale_after", 0.0, 86400.0, None,
+                                  positive=True)
+            if seconds is not None:
+                out[str(key)] = seconds
+        return out
+
+    def load_restore(self) -> tuple[float, int, int]:
+        """recovery.yaml ``restore: {interval: seconds, passes: n}`` and ``proven_after``."""
+        file = "recovery.yaml"
+        doc = self.doc(file)
+        interval, passes = DEFAULT_RESTORE_INTERVAL, DEFAULT_RESTORE_PASSES
+        if doc is None:
+            return interval, passes, DEFAULT_PROVEN_AFTER
+        proven = self.integer(file, doc, "proven_after", file, 1, 100000, DEFAULT_PROVEN_AFTER)
+        if "restore" not in doc:
+            return interval, passes, proven
+        table = self.mapping(file, doc["restore"], "restore", doc.line_of("restore"))
+        if table is None or not self.keys(file, table, "restore", [], ["interval", "passes"]):
+            return interval, passes, proven
+        found = self.number(file, table, "interval", "restore", 0.0, 86400.0, interval,
+                            positive=True)
+        interval = interval if found is None else found
+        passes = self.integer(file, table, "passes", "restore", 1, 1000, passes)
+        return interval, passes, proven
+
+    def load_process(self) -> tuple[float, int]:
+        """strategy.yaml ``rate`` (cycles per second) and ``history`` (frames/scans kept)."""
+        file = "strategy.yaml"
+        doc = self.doc(file)
+        if doc is None:
+            return DEFAULT_RATE, DEFAULT_HISTORY
+        rate = self.number(file, doc, "rate", file, 0.0, 1000.0, DEFAULT_RATE, positive=True)
+        history = self.integer(file, doc, "history", file, 1, 1000, DEFAULT_HISTORY)
+        return rate or DEFAULT_RATE, history
 
     def load_choice(self) -> str:
         doc = self.doc("recovery.yaml")
@@ -1121,7 +1227,8 @@ class _Loader:
         doc = self.doc(file)
         if doc is None:
             return None, ""
-        if not self.top(file, doc, ["percept", "plans"], ["label", "initial", "thresholds"]):
+        if not self.top(file, doc, ["percept", "plans"], ["label", "initial", "thresholds", "rate",
+                                                          "history"]):
             return None, ""
         percept = self.string(file, doc, "percept", file)
         if percept is None:

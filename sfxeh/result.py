@@ -31,6 +31,7 @@ class Round:
     resumed: Execution | None
     note: str = ""
     memory: str = ""        # what the case library recalled and whether this round was stored
+    case: int | None = None  # the id under which the case library stored this round
 
 
 @dataclass(frozen=True)

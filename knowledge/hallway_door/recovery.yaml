@@ -14,6 +14,12 @@
 choose: certainty
 max_rounds: 3          # a repaired plan that fails again is handled again, at most this many rounds
 deadline: 2.0          # seconds for the whole handling of one exception
+# Over time (a perceptual process): a sensor removed or replaced because of a cause is re-tested
+# on fresh data every `interval` seconds and returns to the plan after `passes` passes in a row;
+# a repaired plan counts as a success in the case library after `proven_after` cycles without
+# failure.
+restore: {interval: 1.0, passes: 3}
+proven_after: 10
 cases:
   - cause: environmental_change
     precondition: light_intensity

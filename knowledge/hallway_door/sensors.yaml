@@ -4,6 +4,11 @@ descriptions:
   vertical_edges: {label: Edges}           # strong vertical lines of the door frame and walls
   color: {label: Color}                    # the red fire extinguisher beside the door
 
+# Seconds after which a sensor's newest data is stale (total ignorance, reason "stale") in a
+# perceptual process: per sensor type, or a sensor's own stale_after; default for the rest.
+# The Killian log's laser (and the ring made from it) reports every 2.2 to 2.6 s.
+stale_after: {default: 1.0, sonar: 5.0, laser: 5.0}
+
 sensors:
   - id: ultrasonics
     type: sonar

@@ -1,12 +1,10 @@
 # The cache of recovery cases: cause -> recovery schemes; the first listed is the paper's (method).
-#
 # replace: attach a backup (sensors.yaml backups) in place of the failed sensor, if it is available,
 #          evidence from it is at hand, its own pre-conditions hold on its own data, and it passes its diagnostic.
 # prune:   remove the affected sensors (one sensor from a set of like sensors, else its body of
 #          evidence); when that would leave no body of evidence, a new plan is recommended from the
 #          strategy (the paper's fallback).
 # new_plan, alert_planner: ask the strategy for a new plan; hand the exception to the planner.
-#
 # choose (method sfxeh): certainty (default) tries every scheme on a copy of the plan, predicts the
 # fused belief with the evidence at hand, never picks one whose plan would fail again, prefers a
 # repair of the plan to a new plan, then the least uncertainty left; first applies the first
@@ -14,12 +12,8 @@
 choose: certainty
 max_rounds: 3          # a repaired plan that fails again is handled again, at most this many rounds
 deadline: 2.0          # seconds for the whole handling of one exception
-# Over time (a perceptual process): a sensor removed or replaced because of a cause is re-tested
-# on fresh data every `interval` seconds and returns to the plan after `passes` passes in a row;
-# a repaired plan counts as a success in the case library after `proven_after` cycles without
-# failure.
-restore: {interval: 1.0, passes: 3}
-proven_after: 10
+restore: {interval: 1.0, passes: 3}  # over time: re-test a removed sensor every 1 s; back after 3 passes
+proven_after: 10       # over time: cycles a repaired plan must fuse for its case to count as a success
 cases:
   - cause: environmental_change
     precondition: light_intensity

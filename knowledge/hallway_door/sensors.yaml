@@ -3,12 +3,7 @@ descriptions:
   cornerness: {label: Cornerness}          # the corner beside the door, from the sonar ring
   vertical_edges: {label: Edges}           # strong vertical lines of the door frame and walls
   color: {label: Color}                    # the red fire extinguisher beside the door
-
-# Seconds after which a sensor's newest data is stale (total ignorance, reason "stale") in a
-# perceptual process: per sensor type, or a sensor's own stale_after; default for the rest.
-# The Killian log's laser (and the ring made from it) reports every 2.2 to 2.6 s.
-stale_after: {default: 1.0, sonar: 5.0, laser: 5.0}
-
+stale_after: {default: 1.0, sonar: 5.0, laser: 5.0}  # s: older data is stale (the log's laser: 2.4 s)
 sensors:
   - id: ultrasonics
     type: sonar

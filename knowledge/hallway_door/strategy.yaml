@@ -2,10 +2,7 @@
 percept: hallway_door
 label: Door
 initial: door
-# The perceptual process (sfxeh.process, `sfxeh replay`): cycles per second, and the newest
-# frames and scans kept per sensor for the tests (the sonar diagnostic looks at 5 scans).
-rate: 10
-history: 6
+rate: 10                   # cycles per second of a perceptual process (sfxeh.process, replay)
 thresholds:
   missing_data: 1.0        # dontknow == 1.0: missing data
   high_uncertainty: 0.7    # 0.7 <= dontknow < 1.0: high uncertainty

@@ -628,11 +628,11 @@ def test_wrong_types_are_reported(tmp_path, file, old, new, line, fragments):
 
 
 def test_yaml_syntax_error(tmp_path):
-    # The flow sequence opened on line 13 is never closed; the parser notices on line 14.
+    # The flow sequence opened on line 14 is never closed; the parser notices on line 15.
     error_at(tmp_path, "strategy.yaml", "sensors: [ultrasonics, bw_camera, color_camera]\n",
              "sensors: [ultrasonics, bw_camera, color_camera\n", "sensors: [ultrasonics, bw_camera",
              "YAML error",
-             "flow sequence", "line 14")
+             "flow sequence", "line 15")
 
 
 def test_yaml_syntax_error_in_sensors_does_not_cascade(tmp_path):

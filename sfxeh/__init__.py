@@ -18,10 +18,12 @@ from .caselibrary import CaseLibrary
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
+from .process import CycleRecord, PerceptualProcess
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery
 from .strategy import Activation, SensingStrategy
+from .stream import Sample, Source
 from .world import World
 
 __version__ = "0.1.0"
@@ -34,6 +36,7 @@ __all__ = [
     "CaseLibrary",
     "CaseLibraryError",
     "Combination",
+    "CycleRecord",
     "ExceptionHandler",
     "Execution",
     "FailureReport",
@@ -42,15 +45,18 @@ __all__ = [
     "KnowledgeBase",
     "KnowledgeError",
     "PathError",
+    "PerceptualProcess",
     "PlanError",
     "Problem",
     "Result",
+    "Sample",
     "Scenario",
     "ScenarioError",
     "SensingPlan",
     "SensingStrategy",
     "SensorQuery",
     "SfxehError",
+    "Source",
     "Thresholds",
     "World",
     "__version__",

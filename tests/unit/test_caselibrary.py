@@ -94,6 +94,22 @@ def test_repaired_plans_that_worked_are_offered_to_plan_selection(tmp_path: Path
     assert "bw_camera" not in learned.sensors
 
 
+def test_a_settled_failure_demotes_the_scheme_and_withdraws_its_plan(tmp_path: Path) -> None:
+    """A perceptual process settles a case once it knows whether the repaired plan held."""
+    library = CaseLibrary(tmp_path / "cases.sqlite")
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    result = scenario.run(ExceptionHandler(scenario.kb, library))
+    [case] = [r.case for r in result.rounds]
+    assert case is not None and library.get(case).success
+    assert library.settle(case, False)
+    stored = library.get(case)
+    assert stored is not None and not stored.success and stored.plan is None
+    memory = library.recall("hallway_door", SIGNATURE)
+    assert memory.worked == {} and memory.plans == ()
+    assert list(memory.failed.values()) == [("prune",)]
+    assert not library.settle(case + 1, True)  # no such case
+
+
 def test_list_show_export_and_forget(tmp_path: Path) -> None:
     library = CaseLibrary(tmp_path / "cases.sqlite")
     ids = [library.record("kb", "p", SIGNATURE, [{"type": "sensor_malfunction", "sensors": ["x"]}],

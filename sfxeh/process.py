@@ -265,15 +265,19 @@ class PerceptualProcess:
             if cached is not None and cached[0] == keys[sensor]:
                 continue
             to_extract.append(sensor)
-        for sensor, extracted in extract_beliefs(self.kb, world, to_extract, self._runner).items():
-            self._extracted[sensor] = (keys[sensor], extracted)
+        extracted = extract_beliefs(self.kb, world, to_extract, self._runner)
+        for sensor, found in extracted.items():
+            self._extracted[sensor] = (keys[sensor], found)
         for sensor in self.kb.sensors:
             if sensor in beliefs or sensor not in newest:
                 continue
+            found = extracted.get(sensor)
             cached = self._extracted.get(sensor)
-            if cached is not None and cached[0] == keys[sensor]:
-                beliefs[sensor] = cached[1].belief
-                entries[sensor] = {**cached[1].as_dict(), "stamp": newest[sensor]}
+            if found is None and cached is not None and cached[0] == keys[sensor]:
+                found = cached[1]
+            if found is not None:
+                beliefs[sensor] = found.belief
+                entries[sensor] = {**found.as_dict(), "stamp": newest[sensor]}
         for sensor in self.plan.sensors:
             if sensor in beliefs:
                 continue

@@ -9,7 +9,10 @@ A knowledge base is a folder ``knowledge/<domain>/`` of YAML files:
                         termination rule and the method (the paper's SFX-EH, or sfxeh's)
 ``recovery.yaml``       the cache of recovery cases
 ``strategy.yaml``       the sensing strategy: percept, thresholds, plans, activation conditions,
-                        initial plan
+                        initial plan; over time, the perceptual process's ``rate`` and ``history``
+
+Over time (``sfxeh.process``) sensors.yaml's ``stale_after`` and recovery.yaml's ``restore`` and
+``proven_after`` apply too; a single handling ignores them.
 
 Validation collects every problem (each with ``file:line``) before deciding; a knowledge base with
 any error raises :class:`~sfxeh.errors.KnowledgeError` and never reaches the engine.  Nothing

@@ -266,12 +266,12 @@ class PerceptualProcess:
                 continue
             to_extract.append(sensor)
         extracted = extract_beliefs(self.kb, world, to_extract, self._runner)
-        for sensor, found in extracted.items():
-            self._extracted[sensor] = (keys[sensor], found)
+        for sensor, fresh in extracted.items():
+            self._extracted[sensor] = (keys[sensor], fresh)
         for sensor in self.kb.sensors:
             if sensor in beliefs or sensor not in newest:
                 continue
-            found = extracted.get(sensor)
+            found: ExtractedBelief | None = extracted.get(sensor)
             cached = self._extracted.get(sensor)
             if found is None and cached is not None and cached[0] == keys[sensor]:
                 found = cached[1]

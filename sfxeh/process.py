@@ -50,7 +50,7 @@ from .execution import execute
 from .extraction import ExtractedBelief, extract_beliefs
 from .handler import ExceptionHandler, with_method
 from .knowledge import METHODS, KnowledgeBase
-from .plan import SensingPlan, attach, replace_sensor
+from .plan import SensingPlan, prune_sensor, replace_sensor
 from .report import beliefs_json, failure_json, finite, fused_json, result_json
 from .result import Result
 from .sensormodule import new_runner
@@ -161,6 +161,8 @@ class PerceptualProcess:
         self._widths: dict[str, int] = {}
         self._extracted: dict[str, tuple[tuple[int, ...], ExtractedBelief]] = {}
         self._removals: list[_Removal] = []
+        #: The plan in force before the first repair still outstanding.
+        self._base: SensingPlan | None = None
         self._trials: list[_Trial] = []
 
     # -- being fed -----------------------------------------------------------------------------
@@ -331,6 +333,8 @@ class PerceptualProcess:
                     entry["refused"] = why
                 else:
                     self._removals.remove(removal)
+                    if not self._removals:
+                        self._base = None
                     restored.append({"sensor": removal.sensor, "plan": plan.id,
                                      "removed_at": removal.since, "test": removal.test,
                                      "passes": needed, "replaced_by": removal.backup})
@@ -343,18 +347,22 @@ class PerceptualProcess:
 
     def _returned(self, removal: _Removal, beliefs: Mapping[str, Belief]
                   ) -> tuple[SensingPlan | None, str]:
-        """The plan with ``removal``'s sensor back (None and why when it cannot return yet)."""
-        others = [r for r in self._removals if r is not removal]
-        if not others:
-            plan = removal.before  # exactly the plan it was removed from
-        elif self.plan.id != removal.before.id:
+        """The plan with ``removal``'s sensor back (None and why when it cannot return yet):
+        the plan in force before the first repair still outstanding, with the repairs of the
+        other sensors still out applied again (exactly that plan when none is)."""
+        base = self._base or removal.before
+        remaining = [r for r in self._removals if r is not removal]
+        plan = base
+        if remaining and self.plan.id != base.id:
             return None, (f"the plan in force ({self.plan.id}) is not the one it was removed from "
-                          f"({removal.before.id}) and other sensors are still out")
-        else:
-            try:
-                plan = _reinserted(self.plan, removal)
-            except PlanError as exc:
-                return None, f"cannot put it back: {exc}"
+                          f"({base.id}) and other sensors are still out")
+        try:
+            for other in remaining:
+                plan = self._without(plan, other)
+        except PlanError as exc:
+            return None, f"cannot put it back: {exc}"
+        if not plan.bodies:
+            return None, "the other repairs still out would leave no body of evidence"
         lacking = [s for s in plan.sensors if s not in beliefs]
         if lacking:
             return None, f"no evidence at hand for {', '.join(lacking)}"
@@ -364,6 +372,15 @@ class PerceptualProcess:
                           f"({', '.join(outcome.failure.kinds)})")
         return plan, ""
 
+    def _without(self, plan: SensingPlan, removal: _Removal) -> SensingPlan:
+        """``plan`` with ``removal``'s repair applied again: its backup in its place, or pruned."""
+        if removal.sensor not in plan.sensors:
+            return plan
+        if removal.backup is not None and removal.backup not in plan.sensors:
+            return replace_sensor(plan, removal.sensor, removal.backup,
+                                  self.kb.sensors[removal.backup].observes)
+        return prune_sensor(plan, removal.sensor)
+
     def _adopt(self, result: Result, stamp: float) -> None:
         """Put a repaired plan in force and note the sensors it removed because of a cause."""
         if result.status == "no_failure" or result.final_plan is self.plan:
@@ -371,6 +388,8 @@ class PerceptualProcess:
         if result.status == "planner_alerted" and result.final_plan == result.plan:
             return
         out = {r.sensor for r in self._removals}
+        if not self._removals:
+            self._base = result.plan
         for rnd in result.rounds:
             recovery = rnd.recovery
             for cause in rnd.classification.causes:
@@ -473,19 +492,6 @@ class PerceptualProcess:
             yield self.cycle(first + k / self.rate)
             k += 1
 
-
-def _reinserted(plan: SensingPlan, removal: _Removal) -> SensingPlan:
-    """``plan`` with the removed sensor back where it was in the plan it was removed from."""
-    body = removal.before.body_of(removal.sensor)
-    if body is None:
-        raise PlanError(f"{removal.sensor} was not in plan {removal.before.id!r}")
-    if removal.backup is not None and removal.backup in plan.sensors:
-        return replace_sensor(plan, removal.backup, removal.sensor, body.description)
-    graph = dict(plan.graph)
-    parent = next((node for node, children in removal.before.graph
-                   if body.description in children), None)
-    return attach(plan, body.description, [removal.sensor],
-                  parent if parent in graph else None)
 
 
 def _positive(value: Any, what: str) -> float:

@@ -170,6 +170,42 @@ def test_regression_a_restored_plan_that_would_fail_is_refused():
     assert all(r.status == "no_failure" for r in records if r.stamp > 4.0)
 
 
+def test_two_repairs_outstanding_return_one_by_one_to_the_plan_they_were_removed_from():
+    """The lights dim at 4 s (the b&w camera pruned); at 5 s the sonar ring's on-board self-test
+    fails and its belief turns against the door (it is replaced by its backup, the laser, whose
+    real Killian scans it passes its diagnostic on).  The lights come back at 7 s: the b&w
+    camera returns into the plan that still has the laser in the ring's place; the self-test
+    passes again from 8 s: the ring returns, and the plan is exactly the paper's plan again."""
+    laser = np.loadtxt(DATA / "laser_corner.csv", delimiter=",", ndmin=2)
+
+    def fault(t: float) -> bool:
+        return 5.0 <= t < 8.0
+    samples = timeline()
+    samples += [Sample(j * SCAN_PERIOD, "laser", "ranges", row) for j, row in enumerate(laser)]
+    samples += [Sample(i / FPS, "ultrasonics", "belief",
+                       (0.0, 0.8, 0.2) if fault(i / FPS) else (0.9, 0.0, 0.1))
+                for i in range(int(END * FPS) + 1)]
+    samples += [Sample(i / 2, "ultrasonics", "selftest", "fail" if fault(i / 2) else "pass")
+                for i in range(int(END * 2) + 1)]
+    samples.sort(key=lambda s: (s.stamp, s.sensor))
+    records = list(PerceptualProcess(KB).run(samples))
+    by_stamp = {round(r.stamp, 3): r for r in records}
+    assert by_stamp[4.0].recovery["removed"] == ["bw_camera"]
+    replaced = by_stamp[5.0]
+    assert replaced.causes[0]["type"] == "sensor_malfunction"
+    assert (replaced.recovery["action"], replaced.recovery["removed"],
+            replaced.recovery["added"]) == ("replace", ["ultrasonics"], ["laser"])
+    assert replaced.sensors_after == ("laser", "color_camera")
+    back = [(r.stamp, r.restored[0], r.sensors) for r in records if r.restored]
+    assert [b[1]["sensor"] for b in back] == ["bw_camera", "ultrasonics"]
+    (t_bw, bw, plan_bw), (t_ring, ring, plan_ring) = back
+    assert t_bw < t_ring and bw["replaced_by"] is None and ring["replaced_by"] == "laser"
+    assert plan_bw == ("laser", "bw_camera", "color_camera")
+    assert plan_ring == KB.strategy.plan("door").sensors
+    assert ring["test"] == "diagnostic:ultrasonics" and t_ring >= 8.0 + 2 * KB.restore_interval
+    assert records[-1].plan_after == "door" and records[-1].sensors_after == plan_ring
+
+
 # -- push and pull -------------------------------------------------------------------------------
 
 

@@ -27,7 +27,9 @@ is fed samples (``feed``, from any thread, or ``run`` over a source) and runs a 
 
 Each cycle gives a :class:`CycleRecord`.  Fed the same samples, the pushed and the pulled process
 give the same records (but ``elapsed_ms``): a cycle sees exactly the samples stamped at or before
-it, whatever order threads fed them in.
+it, whatever order threads fed them in (of one sensor's samples with the same stamp, the one fed
+last is the newest).  Frames and scans are kept until a cycle passes them by ``history``, so a
+process fed without cycling holds everything it was fed.
 """
 
 from __future__ import annotations

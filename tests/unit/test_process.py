@@ -20,6 +20,8 @@ from typing import Callable
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sfxeh import CaseLibrary, InputError, PerceptualProcess, Sample, load_knowledge
 from sfxeh.process import CycleRecord
@@ -271,6 +273,28 @@ def test_feed_order_does_not_matter():
         process.feed(sample)
     pushed = [process.cycle(r.stamp) for r in pulled]
     assert [comparable(r) for r in pushed] == [comparable(r) for r in pulled]
+
+
+BELIEFS = [(0.9, 0.0, 0.1), (0.0, 0.8, 0.2), (0.5, 0.2, 0.3), (0.0, 0.0, 1.0), (0.1, 0.0, 0.9)]
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 15), st.sampled_from(
+    ["ultrasonics", "bw_camera", "color_camera"]), st.sampled_from(BELIEFS)),
+    min_size=1, max_size=30, unique_by=lambda x: (x[0], x[1])), st.randoms(use_true_random=False))
+def test_property_any_feed_order_gives_the_pull_records(stream, rng):
+    """Entered beliefs at random stamps (failures, stale sensors, repairs and restorations
+    among them), fed in a random order, then cycled at the pull run's ticks: the same
+    records.  (Two samples of one sensor with one stamp are taken in the order fed.)"""
+    samples = sorted((Sample(t / 10, sensor, "belief", belief) for t, sensor, belief in stream),
+                     key=lambda s: s.stamp)
+    pulled = list(PerceptualProcess(KB).run(samples))
+    shuffled = list(samples)
+    rng.shuffle(shuffled)
+    process = PerceptualProcess(KB)
+    for sample in shuffled:
+        process.feed(sample)
+    assert [comparable(process.cycle(r.stamp)) for r in pulled] == [comparable(r) for r in pulled]
 
 
 # -- staleness -----------------------------------------------------------------------------------

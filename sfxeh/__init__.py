@@ -18,10 +18,12 @@ from .caselibrary import CaseLibrary
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
+from .process import CycleRecord, PerceptualProcess
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
+from .stream import Sample, Source
 from .trial import query_for
 from .world import World
 
@@ -35,6 +37,7 @@ __all__ = [
     "CaseLibrary",
     "CaseLibraryError",
     "Combination",
+    "CycleRecord",
     "ExceptionHandler",
     "Execution",
     "FailureReport",
@@ -43,15 +46,18 @@ __all__ = [
     "KnowledgeBase",
     "KnowledgeError",
     "PathError",
+    "PerceptualProcess",
     "PlanError",
     "Problem",
     "Result",
+    "Sample",
     "Scenario",
     "ScenarioError",
     "SensingPlan",
     "SensingStrategy",
     "SensorQuery",
     "SfxehError",
+    "Source",
     "Thresholds",
     "World",
     "__version__",

@@ -3,7 +3,7 @@ descriptions:
   cornerness: {label: Cornerness}          # the corner beside the door, from the sonar ring
   vertical_edges: {label: Edges}           # strong vertical lines of the door frame and walls
   color: {label: Color}                    # the red fire extinguisher beside the door
-
+stale_after: {default: 1.0, sonar: 5.0, laser: 5.0}  # s: older data is stale (the log's laser: 2.4 s)
 sensors:
   - id: ultrasonics
     type: sonar

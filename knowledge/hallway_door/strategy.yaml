@@ -2,6 +2,7 @@
 percept: hallway_door
 label: Door
 initial: door
+rate: 10                   # cycles per second of a perceptual process (sfxeh.process, replay)
 thresholds:
   missing_data: 1.0        # dontknow == 1.0: missing data
   high_uncertainty: 0.7    # 0.7 <= dontknow < 1.0: high uncertainty

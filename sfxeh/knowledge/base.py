@@ -174,6 +174,15 @@ class _LoaderBase:
             return None
         return float(value)
 
+    def integer(self, file: str, entry: Located, key: str, where: str, low: int, high: int,
+                default: int) -> int:
+        value = entry.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            self.error(file, entry.line_of(key), f"{where}: {key} must be an integer in "
+                       f"[{low}, {high}], got {_kind(value)}")
+            return default
+        return value
+
     def budget(self, file: str, entry: Located, where: str, default: float | None) -> float | None:
         found = self.number(file, entry, "budget", where, 0.0, 3600.0, default, positive=True)
         return default if found is None else found

@@ -138,6 +138,9 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
         diagnostics = self.load_diagnostics(sensors)
         hypotheses, termination, method = self.load_hypotheses()
         cases, max_rounds, deadline = self.load_recovery(sensors, preconditions, hypotheses)
+        stale_after = self.load_staleness(sensors)
+        interval, passes, proven_after = self.load_restore()
+        rate, history = self.load_process()
         choose = self.load_choice()
         recovery_doc = self.doc("recovery.yaml")
         if method == "paper" and recovery_doc is not None and "choose" in recovery_doc:
@@ -179,5 +182,11 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
             choose=choose,
             warnings=tuple(p for p in self.problems if p.severity == "warning"),
             method=method,
+            rate=rate,
+            history=history,
+            stale_after=_frozen(stale_after),
+            restore_interval=interval,
+            restore_passes=passes,
+            proven_after=proven_after,
         )
         return kb, self.problems

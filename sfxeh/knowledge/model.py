@@ -46,6 +46,17 @@ FILES = (
 
 
 DEFAULT_BUDGET = 0.5
+#: A perceptual process's defaults (``sfxeh.process``): cycles per second (strategy.yaml
+#: ``rate``), frames and scans kept per sensor (``history``), seconds after which a sensor's
+#: newest data is stale (sensors.yaml ``stale_after``), the restore policy (recovery.yaml
+#: ``restore``) and the cycles a repaired plan must fuse without failure to count as a success
+#: in the case library (``proven_after``).
+DEFAULT_RATE = 10.0
+DEFAULT_HISTORY = 6
+DEFAULT_STALE_AFTER = 1.0
+DEFAULT_RESTORE_INTERVAL = 1.0
+DEFAULT_RESTORE_PASSES = 3
+DEFAULT_PROVEN_AFTER = 10
 
 
 _DECLARES = {
@@ -96,6 +107,8 @@ class SensorSpec:
     extractor: str | None = None
     extractor_function: Any = None
     extractor_params: Mapping[str, Any] = field(default_factory=_empty)
+    #: Seconds after which this sensor's newest data is stale (None: its type's, or the default)
+    stale_after: float | None = None
 
 
 @dataclass(frozen=True)
@@ -178,6 +191,18 @@ class KnowledgeBase:
     #: ``sfxeh`` or ``paper`` (hypotheses.yaml ``method``); under ``paper`` the termination and
     #: choice settings above do not apply (see ``stops_at`` and ``choice``).
     method: str = "sfxeh"
+    #: The perceptual process (``sfxeh.process``): cycles per second (strategy.yaml ``rate``)
+    #: and frames/scans kept per sensor for the tests (``history``).
+    rate: float = DEFAULT_RATE
+    history: int = DEFAULT_HISTORY
+    #: sensors.yaml ``stale_after``: seconds per sensor type, and ``default``.
+    stale_after: Mapping[str, float] = field(default_factory=_empty)
+    #: recovery.yaml ``restore``: a removed sensor is re-tested every ``interval`` seconds and
+    #: restored after ``passes`` consecutive passes.
+    restore_interval: float = DEFAULT_RESTORE_INTERVAL
+    restore_passes: int = DEFAULT_RESTORE_PASSES
+    #: recovery.yaml ``proven_after``: cycles a repaired plan must fuse without failure.
+    proven_after: int = DEFAULT_PROVEN_AFTER
 
     def __post_init__(self) -> None:
         if not self.percept_label:
@@ -226,6 +251,15 @@ class KnowledgeBase:
 
     def label(self, sensor_id: str) -> str:
         return self.sensors[sensor_id].label
+
+    def stale_after_of(self, sensor_id: str) -> float:
+        """Seconds after which the sensor's newest data is stale: its own ``stale_after``, else
+        its type's, else the knowledge base's ``default``, else DEFAULT_STALE_AFTER."""
+        spec = self.sensors[sensor_id]
+        if spec.stale_after is not None:
+            return spec.stale_after
+        return self.stale_after.get(spec.type, self.stale_after.get("default",
+                                                                    DEFAULT_STALE_AFTER))
 
     def description_label(self, description: str) -> str:
         found = self.descriptions.get(description)

@@ -8,8 +8,9 @@ from ..source import Located, LocatedList
 from ..strategy import PRECONDITION_STATES
 
 from .base import _LoaderBase
-from .model import (CAUSES, CHOICES, Precondition, RecoveryCase, SCHEMES, SchemeCondition,
-    SensorSpec, _kind)
+from .model import (CAUSES, CHOICES, DEFAULT_PROVEN_AFTER, DEFAULT_RESTORE_INTERVAL,
+                    DEFAULT_RESTORE_PASSES, SCHEMES, Precondition, RecoveryCase,
+                    SchemeCondition, SensorSpec, _kind)
 
 
 class RecoveryFile(_LoaderBase):
@@ -24,7 +25,8 @@ class RecoveryFile(_LoaderBase):
         cases: list[RecoveryCase] = []
         if doc is None:
             return cases, 3, 2.0
-        self.top(file, doc, ["cases"], ["max_rounds", "deadline", "choose"])
+        self.top(file, doc, ["cases"], ["max_rounds", "deadline", "choose", "restore",
+                                        "proven_after"])
         rounds = doc.get("max_rounds", 3)
         if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 100:
             self.error(file, doc.line_of("max_rounds"), f"max_rounds must be an integer in "
@@ -89,6 +91,25 @@ class RecoveryFile(_LoaderBase):
             self.warn(file, doc.line_of("cases"), "no recovery case for errant_expectation: the "
                       "planner is alerted by default")
         return cases, rounds, deadline
+
+    def load_restore(self) -> tuple[float, int, int]:
+        """recovery.yaml ``restore: {interval: seconds, passes: n}`` and ``proven_after``."""
+        file = "recovery.yaml"
+        doc = self.doc(file)
+        interval, passes = DEFAULT_RESTORE_INTERVAL, DEFAULT_RESTORE_PASSES
+        if doc is None:
+            return interval, passes, DEFAULT_PROVEN_AFTER
+        proven = self.integer(file, doc, "proven_after", file, 1, 100000, DEFAULT_PROVEN_AFTER)
+        if "restore" not in doc:
+            return interval, passes, proven
+        table = self.mapping(file, doc["restore"], "restore", doc.line_of("restore"))
+        if table is None or not self.keys(file, table, "restore", [], ["interval", "passes"]):
+            return interval, passes, proven
+        found = self.number(file, table, "interval", "restore", 0.0, 86400.0, interval,
+                            positive=True)
+        interval = interval if found is None else found
+        passes = self.integer(file, table, "passes", "restore", 1, 1000, passes)
+        return interval, passes, proven
 
     def load_choice(self) -> str:
         doc = self.doc("recovery.yaml")

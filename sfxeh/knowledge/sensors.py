@@ -17,7 +17,7 @@ class SensorsFile(_LoaderBase):
         out: dict[str, Description] = {}
         if doc is None:
             return out
-        self.top(file, doc, ["descriptions", "sensors"], [])
+        self.top(file, doc, ["descriptions", "sensors"], ["stale_after"])
         if "descriptions" not in doc:
             self.incomplete.add("description")
             return out
@@ -55,7 +55,7 @@ class SensorsFile(_LoaderBase):
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor"])
+                            "extractor", "stale_after"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -102,6 +102,8 @@ class SensorsFile(_LoaderBase):
                 backups=backups, budget=self.budget(file, entry, where, None),
                 extractor=extractor, extractor_function=extractor_function,
                 extractor_params=extractor_params,
+                stale_after=self.number(file, entry, "stale_after", where, 0.0, 86400.0, None,
+                                        positive=True),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:
@@ -111,4 +113,26 @@ class SensorsFile(_LoaderBase):
                     self.not_declared(file, line, "sensor", backup, f"sensor {sid!r} backups")
         if not out and not first and "sensor" not in self.incomplete:
             self.error(file, doc.line_of("sensors"), "no sensors declared")
+        return out
+
+    def load_staleness(self, sensors: Mapping[str, SensorSpec]) -> dict[str, float]:
+        """sensors.yaml ``stale_after: {default: seconds, <sensor type>: seconds}``."""
+        file = "sensors.yaml"
+        doc = self.doc(file)
+        if doc is None or "stale_after" not in doc:
+            return {}
+        table = self.mapping(file, doc["stale_after"], "stale_after", doc.line_of("stale_after"))
+        if table is None:
+            return {}
+        types = {s.type for s in sensors.values()}
+        out: dict[str, float] = {}
+        for key in table:
+            if key != "default" and self.undeclared("sensor type", key, types):
+                self.error(file, table.line_of(key), f"stale_after: {key!r} is neither default "
+                           "nor a sensor type of sensors.yaml")
+                continue
+            seconds = self.number(file, table, key, "stale_after", 0.0, 86400.0, None,
+                                  positive=True)
+            if seconds is not None:
+                out[str(key)] = seconds
         return out

@@ -10,7 +10,8 @@ from ..source import Located, LocatedList
 from ..strategy import PRECONDITION_STATES, Activation, SensingStrategy, StrategyEntry
 
 from .base import _LoaderBase
-from .model import Description, Precondition, SensorSpec, _reachable
+from .model import (DEFAULT_HISTORY, DEFAULT_RATE, Description, Precondition, SensorSpec,
+                    _reachable)
 
 
 class StrategyFile(_LoaderBase):
@@ -24,7 +25,8 @@ class StrategyFile(_LoaderBase):
         doc = self.doc(file)
         if doc is None:
             return None, ""
-        if not self.top(file, doc, ["percept", "plans"], ["label", "initial", "thresholds"]):
+        if not self.top(file, doc, ["percept", "plans"], ["label", "initial", "thresholds", "rate",
+                                                          "history"]):
             return None, ""
         percept = self.string(file, doc, "percept", file)
         if percept is None:
@@ -243,3 +245,13 @@ class StrategyFile(_LoaderBase):
                 self.warn(file, line, f"plan {later.plan.id!r} can never be selected: plans "
                           f"{names} come first and the activation conditions of each hold "
                           "whenever these do")
+
+    def load_process(self) -> tuple[float, int]:
+        """strategy.yaml ``rate`` (cycles per second) and ``history`` (frames/scans kept)."""
+        file = "strategy.yaml"
+        doc = self.doc(file)
+        if doc is None:
+            return DEFAULT_RATE, DEFAULT_HISTORY
+        rate = self.number(file, doc, "rate", file, 0.0, 1000.0, DEFAULT_RATE, positive=True)
+        history = self.integer(file, doc, "history", file, 1, 1000, DEFAULT_HISTORY)
+        return rate or DEFAULT_RATE, history

@@ -452,6 +452,9 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("sensors.yaml", "extractor"): [
         ("extractor: {function: ultrasonics:cornerness}", "extractor: ultrasonics:cornerness"),
         ("params: {max_range: 50.0}", "params: {max_rnge: 50.0}")],
+    ("sensors.yaml", "stale_after (of a sensor)"): ("    backups: [laser]",
+                                                    "    backups: [laser]\n    stale_after: 0"),
+    ("sensors.yaml", "stale_after"): ("sonar: 5.0, laser", "sonr: 5.0, laser"),
     ("preconditions.yaml", "preconditions"): ("preconditions:\n", "precondition:\n"),
     ("preconditions.yaml", "id"): ("  - id: light_intensity", "  - name: light_intensity"),
     ("preconditions.yaml", "attribute"): (
@@ -490,6 +493,8 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("recovery.yaml", "choose"): ("\nchoose: certainty", "\nchoose: best"),
     ("recovery.yaml", "max_rounds"): ("max_rounds: 3", "max_rounds: 0"),
     ("recovery.yaml", "deadline"): ("deadline: 2.0", "deadline: 0"),
+    ("recovery.yaml", "restore"): ("passes: 3}", "pases: 3}"),
+    ("recovery.yaml", "proven_after"): ("proven_after: 10", "proven_after: 0"),
     ("recovery.yaml", "cases"): ("cases:\n", "case:\n"),
     ("recovery.yaml", "cause"): ("  - cause: sensor_malfunction", "  - cause: malfunction"),
     ("recovery.yaml", "precondition"): ("    precondition: light_intensity",
@@ -507,6 +512,8 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("strategy.yaml", "percept"): ("percept: hallway_door", "percept: color"),
     ("strategy.yaml", "label"): ("label: Door", "label: ''"),
     ("strategy.yaml", "initial"): ("initial: door\n", "initial: hallway\n"),
+    ("strategy.yaml", "rate"): ("rate: 10", "rate: 0"),
+    ("strategy.yaml", "history"): ("initial: door\n", "initial: door\nhistory: 0\n"),
     ("strategy.yaml", "thresholds"): ("  high_uncertainty: 0.7 ", "  high_uncertainty: 1.2 "),
     ("strategy.yaml", "plans"): ("  - id: door_arcs", "  - id: door"),
     ("strategy.yaml", "activation"): ("      environment: {light_intensity: ok}",

@@ -18,10 +18,13 @@ from .caselibrary import CaseLibrary
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
+from .process import CycleRecord, PerceptualProcess
+from .rosbag import BagSource, LogProblem, read_diagnostics, write_diagnostics
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
 from .sensormodule import Finding, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
+from .stream import Sample, Source
 from .trial import query_for
 from .world import World
 
@@ -29,12 +32,14 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Activation",
+    "BagSource",
     "Belief",
     "BeliefError",
     "Body",
     "CaseLibrary",
     "CaseLibraryError",
     "Combination",
+    "CycleRecord",
     "ExceptionHandler",
     "Execution",
     "FailureReport",
@@ -42,16 +47,20 @@ __all__ = [
     "InputError",
     "KnowledgeBase",
     "KnowledgeError",
+    "LogProblem",
     "PathError",
+    "PerceptualProcess",
     "PlanError",
     "Problem",
     "Result",
+    "Sample",
     "Scenario",
     "ScenarioError",
     "SensingPlan",
     "SensingStrategy",
     "SensorQuery",
     "SfxehError",
+    "Source",
     "Thresholds",
     "World",
     "__version__",
@@ -65,6 +74,8 @@ __all__ = [
     "prune_body",
     "prune_sensor",
     "query_for",
+    "read_diagnostics",
     "replace_sensor",
     "required",
+    "write_diagnostics",
 ]

@@ -1,8 +1,7 @@
 """`sfxeh replay`: JSON lines as it goes, the summary, the /diagnostics bag, the plot, bad input.
 
-Until the perceptual process is on main, tests/unit/conftest.py stands in for it; the outputs
-checked here depend only on the cycle records' JSON form.  The ground-truth replay of the Killian
-log needs the real process and is skipped without it.
+The outputs are checked against the cycle records the perceptual process gives, whatever it found
+on the synthetic logs here; the Killian log is scored against its ground truth.
 """
 
 from __future__ import annotations
@@ -162,10 +161,6 @@ def test_ground_truth_replay_of_the_killian_log(killian_bag: Path, tmp_path: Pat
     """Every scripted event is detected, classified, repaired and restored; no false alarm."""
     import yaml
 
-    from sfxeh import process
-
-    if getattr(process, "STAND_IN", False):
-        pytest.skip("needs the perceptual process (sfxeh/process.py)")
     truth = yaml.safe_load((killian_bag / "ground_truth.yaml").read_text())
     result = invoke("replay", str(killian_bag), KB, "--json", "--method", "sfxeh")
     assert result.exit_code == 0, result.output

@@ -628,11 +628,11 @@ def test_wrong_types_are_reported(tmp_path, file, old, new, line, fragments):
 
 
 def test_yaml_syntax_error(tmp_path):
-    # The flow sequence opened on line 13 is never closed; the parser notices on line 14.
+    # The flow sequence opened on line 14 is never closed; the parser notices on line 15.
     error_at(tmp_path, "strategy.yaml", "sensors: [ultrasonics, bw_camera, color_camera]\n",
              "sensors: [ultrasonics, bw_camera, color_camera\n", "sensors: [ultrasonics, bw_camera",
              "YAML error",
-             "flow sequence", "line 14")
+             "flow sequence", "line 15")
 
 
 def test_yaml_syntax_error_in_sensors_does_not_cascade(tmp_path):
@@ -861,3 +861,20 @@ def test_regression_a_non_finite_extractor_parameter_is_an_error(tmp_path):
     error_at(tmp_path, "sensors.yaml", "params: {span: [-0.5, 89.5]}",
              "params: {span: [-0.5, .inf]}", "extractor: {function: ultrasonics:cornerness, params",
              "extractor: params.span[1] is .inf, not a finite number")
+
+
+def test_each_knowledge_base_file_has_its_own_loader_module() -> None:
+    """Each file's schema, loading and checks live together (sfxeh/knowledge/<file>.py), beside
+    the immutable model and the checks across files; the public API is the package's."""
+    import importlib
+
+    import sfxeh.knowledge as package
+    from sfxeh.knowledge import FILES
+    from sfxeh.knowledge.loader import _Loader
+
+    for name in FILES:
+        module = importlib.import_module(f"sfxeh.knowledge.{name.removesuffix('.yaml')}")
+        mixin = next(v for v in vars(module).values()
+                     if isinstance(v, type) and v.__module__ == module.__name__)
+        assert mixin in _Loader.__mro__, name
+    assert {"load_knowledge", "check_knowledge", "KnowledgeBase"} <= set(package.__all__)

@@ -144,8 +144,8 @@ def _open_reader(path: Path) -> Any:
     target = path
     if path.is_file() and path.suffix in (".mcap", ".db3") and (path.parent / "metadata.yaml").is_file():
         target = path.parent
-    reader = AnyReader([target])
     try:
+        reader = AnyReader([target])
         reader.open()
     except Exception as exc:  # rosbags raises its own errors and plain ones for garbled files
         raise _bag_error(path, f"cannot be opened as a rosbag2 or ROS 1 bag: {exc}") from None

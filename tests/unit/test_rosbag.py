@@ -346,6 +346,10 @@ def test_not_a_bag_is_refused(tmp_path: Path, kb: Any) -> None:
     junk.write_bytes(b"this is not a bag\n" * 10)
     with pytest.raises(InputError, match="cannot be opened as a rosbag2 or ROS 1 bag"):
         samples(junk, kb, {"laser": "/scan"})
+    picture = tmp_path / "picture.png"
+    picture.write_bytes(b"\x89PNG\r\n\x1a\n")
+    with pytest.raises(InputError, match="cannot be opened as a rosbag2 or ROS 1 bag"):
+        samples(picture, kb, {"laser": "/scan"})
     with pytest.raises(InputError, match="cannot read robot log"):
         samples(tmp_path / "missing", kb, {"laser": "/scan"})
 

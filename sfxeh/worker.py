@@ -75,7 +75,37 @@ def _context() -> Any:
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     if context.get_start_method() == "forkserver":
         context.set_forkserver_preload(["sfxeh.worker"])
+        _start_fork_server()
     return context
+
+
+def _start_fork_server() -> None:
+    """Start the fork server so that it imports this very sfxeh.
+
+    It imports ``sfxeh.worker`` once for all workers, and Python 3.11's does so with its own
+    ``sys.path`` (its working directory first), before it takes the handler's: from another
+    folder it would find another installed sfxeh, whose shipped sensor modules are other files.
+    The folder holding this sfxeh goes first on its ``PYTHONPATH`` while it starts."""
+    from multiprocessing import forkserver
+
+    here = str(Path(__file__).resolve().parent.parent)
+    with _main_lock:
+        before = os.environ.get("PYTHONPATH")
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (here, before) if p)
+        try:
+            forkserver.ensure_running()
+        finally:
+            if before is None:
+                del os.environ["PYTHONPATH"]
+            else:
+                os.environ["PYTHONPATH"] = before
+
+
+def _where(queue: Any) -> None:
+    """Put where this process's sfxeh is (a check that workers run the handler's own)."""
+    import sfxeh
+
+    queue.put(sfxeh.__file__)
 
 
 # -- the handler's side -----------------------------------------------------------------------

@@ -438,3 +438,40 @@ def test_an_unknown_isolation_is_refused_naming_where_it_was_set(
     assert sensormodule.isolation() == "process"
     monkeypatch.delenv("SFXEH_ISOLATION")
     assert sensormodule.isolation() == sensormodule.DEFAULT_ISOLATION == "thread"
+
+
+def test_regression_workers_import_the_handlers_own_sfxeh(tmp_path: Path) -> None:
+    """The fork server imports sfxeh once for all workers; started from another folder it found
+    the installed sfxeh, not the one the handler runs (CI runs the clone's with a wheel
+    installed), so the shipped sensor modules were other files.  Checked in a fresh process
+    whose fork server starts from a temporary folder."""
+    import subprocess
+    import sys
+    import textwrap
+
+    import sfxeh
+
+    code = textwrap.dedent("""
+        import os, sys
+        sys.path.insert(0, sys.argv[2])  # as pytest puts the clone first, not by PYTHONPATH
+        os.chdir(sys.argv[1])
+        import sfxeh
+        from sfxeh import worker
+        context = worker._context()
+        queue = context.Queue()
+        process = context.Process(target=worker._where, args=(queue,))
+        worker._start(process)  # without running this script again in the child
+        print(sfxeh.__file__)
+        print(queue.get(timeout=60))
+        process.join()
+    """)
+    script = tmp_path / "where.py"
+    script.write_text(code)
+    folder = tmp_path / "elsewhere"
+    folder.mkdir()
+    parent = str(Path(sfxeh.__file__).resolve().parents[1])
+    completed = subprocess.run([sys.executable, str(script), str(folder), parent], cwd=parent,
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    handler, worker_side = completed.stdout.split()
+    assert worker_side == handler

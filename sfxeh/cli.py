@@ -717,7 +717,7 @@ def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
 
     world = World()
     if scenario is not None:
-        loaded = load_scenario(scenario)
+        loaded = load_scenario(scenario, extract=False)  # only its world is used
         if loaded.kb.root != kb.root:
             raise InputError(f"--scenario {scenario}: its knowledge base is {loaded.kb.root}, "
                              f"not {kb.root}")

@@ -165,8 +165,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._findings: list[FindingRecord] = []
         self._widened: list[str] = []
         self._reused: list[str] = []
-        self._reused_findings: set[str] = set()   # tests whose finding became a cause
-        self._explained_findings: list[FindingRecord] = []   # findings that became causes
+        self._explained: list[FindingRecord] = []   # findings that became causes (reused)
         # Findings of earlier handling rounds (the EHKS history), by sensor.
         for entry in (ehks.history if ehks else ()):
             for sensor in entry.found:
@@ -199,9 +198,10 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                                has_diagnostic=body["has_diagnostic"],
                                preconditions=body["preconditions"], unchallenged=unchallenged,
                                kinds=kinds))
-        for finding in self._findings:
-            if finding.sensor == sensor:
-                self._reuse(finding, round_)
+        if self._findings:  # usually none: a conflict suspects every body in one firing
+            for finding in self._findings:
+                if finding.sensor == sensor and finding not in self._explained:
+                    self._reuse(finding, round_)
 
     def _reuse(self, finding: FindingRecord, round_: int) -> None:
         when = ("before the return to step 1" if finding.round else
@@ -210,8 +210,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 else "malfunctioning")
         self._reused.append(f"{finding.test} found {finding.sensor} {what} {when}, when it was "
                             "not a suspect: that finding is its cause now, not run again")
-        self._reused_findings.add(finding.test)
-        self._explained_findings.append(finding)
+        self._explained.append(finding)
         if finding.type == "environmental_change":
             assert finding.precondition is not None
             self.declare(F.Explained(sensor=finding.sensor))
@@ -463,7 +462,7 @@ class OrderingRules:
         if r > 1 or any(when == 0 for when, _ in reused.values()):
             outcomes = {t.name: t.outcome for t in self._tests}
             for name, (when, outcome) in sorted(reused.items()):
-                if when == r or name in self._reused_findings:
+                if when == r or any(f.test == name for f in self._explained):
                     continue  # a reused finding has its own line
                 where = ("it ran in an earlier handling round" if when == 0
                          else "it was listed before the return to step 1")
@@ -821,11 +820,11 @@ class Classifier:
                                                   first_test.get(f"diagnostic:{c.sensors[0]}" if c.sensors else "", 10**9)),
                                    c.key))
         confirmed = tuple(t.name for t in tests if t.outcome == "confirmed" and t.implicated)
-        confirmed += tuple(sorted(n for n in engine._reused_findings if n not in confirmed))
+        confirmed += tuple(sorted({f.test for f in engine._explained} - set(confirmed)))
         return Classification(suspects, rounds, hypotheses, tests, confirmed, tuple(causes),
                               engine._deadline_reached, tuple(engine._fired),
                               tuple(f for f in engine._findings
-                                    if f not in engine._explained_findings),
+                                    if f not in engine._explained),
                               tuple(engine._widened),
                               tuple(engine._reused))
 

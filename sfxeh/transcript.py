@@ -376,13 +376,12 @@ class _Transcript:
 
     def confirmed(self, rnd: Mapping[str, Any]) -> None:
         self.say("******CONFIRMED TEST LIST******")
-        # By the round's list of confirmed tests, which holds a finding that became a cause after
-        # a return to step 1 (its test's outcome stays denied) but not a confirmed test whose
-        # only finding is on a sensor that never became a suspect.
+        # The engine's list of the round's confirmed tests decides: it holds a finding that became
+        # a cause after a return to step 1 (its test's outcome may stay denied) and leaves out a
+        # confirmed test whose only finding is on a sensor that never became a suspect.
         names = rnd.get("confirmed")
         confirmed = [t for t in rnd["tests"]
-                     if (t["name"] in names if names is not None else t["outcome"] == "confirmed")
-                     and (t["implicated"] or not t.get("found") or t["outcome"] != "confirmed")]
+                     if (t["name"] in names if names is not None else t["outcome"] == "confirmed")]
         for test in confirmed:
             self.say(f"{self.cause_words(test)} confirmed")
         if not confirmed:

@@ -47,9 +47,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .sensormodule import (Extraction, Finding, InvalidResult, SensorQuery, UnresolvedReference,
-                           _fields, _load_module, call, describe, from_fields,
-                           module_stamp)
+from .sensormodule import (_PREFIX, Extraction, Finding, InvalidResult, SensorQuery,
+                           UnresolvedReference, _fields, _load_module, call, describe,
+                           from_fields, module_stamp)
 
 try:  # POSIX shared memory opened read-only in the worker
     import _posixshmem
@@ -294,7 +294,7 @@ def _reference(function: Callable[..., Any]) -> tuple[Any, ...]:
     modules, so a worker loads it again once it or a sibling changed), or an importable module."""
     module = sys.modules.get(getattr(function, "__module__", "") or "")
     name = getattr(function, "__qualname__", "")
-    if module is not None and module.__name__.startswith("sfxeh_sensors_") and module.__file__:
+    if module is not None and module.__name__.startswith(_PREFIX) and module.__file__:
         return ("file", module.__file__, name, module_stamp(module))
     return ("import", getattr(function, "__module__", "") or "", name, None)
 

@@ -122,7 +122,12 @@ def test_an_external_report_is_taken_as_given_without_sfxs_own_detection_first()
     first = result.rounds[0]
     assert first.ehks.failure_step == "preprocessing"
     assert first.classification.suspect_rounds[0] == ("color_camera",)
-    assert result.status in STATUSES
+    # the colour image is bright: nothing explains its missing data, so classification returns
+    # to step 1, where the dark b&w image's finding (made by the same challenge) is the cause
+    assert first.classification.suspect_rounds[1] == ("ultrasonics", "bw_camera")
+    assert [(c.type, c.sensors) for c in first.classification.causes] == [
+        ("environmental_change", ("bw_camera",))]
+    assert (result.status, first.recovery.action) == ("recovered", "prune")
 
 
 @pytest.mark.parametrize("errors, step, message", [

@@ -20,7 +20,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import threading
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -29,7 +28,6 @@ import pytest
 
 from sfxeh import sensormodule
 from sfxeh.handler import ExceptionHandler
-from sfxeh.knowledge import load_knowledge
 from sfxeh.scenario import compare, load_scenario
 from sfxeh.sensormodule import (MAX_VALUES, Extraction, Finding, Runner, SensorQuery, call,
                                 checked, new_runner)

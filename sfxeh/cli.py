@@ -571,10 +571,14 @@ def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
 @click.option("--output-bag", type=click.Path(), metavar="OUT",
               help="Write a copy of LOG (rosbag2 MCAP, or ROS 1 for a ROS 1 bag) with "
                    "/diagnostics added.")
+@click.option("--truth", type=click.Path(), metavar="FILE.yaml",
+              help="Score the replay against this ground truth (events, and when the percept "
+                   "is there): detection and restoration delays per event, false alarms.")
 @click.option("--plot", type=click.Path(), metavar="FILE.png",
               help="Draw the percept's belief over time and each sensor's time in the plan.")
 def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None,
-           method: str | None, as_json: bool, output_bag: str | None, plot: str | None) -> None:
+           method: str | None, as_json: bool, output_bag: str | None, truth: str | None,
+           plot: str | None) -> None:
     """Run the perceptual process over a robot log (rosbag2 sqlite3 or MCAP, or a ROS 1 bag).
 
     LOG is a rosbag2 folder (or its .mcap/.db3 file) or a ROS 1 .bag; KNOWLEDGE a folder or the
@@ -590,12 +594,17 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
       sfxeh replay killian/ hallway_door
       sfxeh replay run.bag my_robot/ --topic bw_camera=/camera/image_raw --rate 5
       sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
+      sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
     """
     from .knowledge import load_knowledge, resolve_knowledge_path
     from .replay import Summary, cycle_line
 
     try:
         overrides = _topic_overrides(topics)
+        if truth is not None:
+            from .groundtruth import load_truth
+
+            expected = load_truth(truth)
         _check_output(plot)
         if output_bag is not None and not Path(output_bag).is_dir():
             _check_output(output_bag)  # a folder is checked by write_diagnostics
@@ -645,10 +654,18 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
                                      percept=kb.percept_label, problems=source.problems)
     except SfxehError as error:
         failure = failure or error
+    scored = None
+    if truth is not None and records:
+        from .groundtruth import score
+
+        scored = score(records, expected)
     if as_json:
-        click.echo(_json_text({"summary": summary.to_json()}))
+        body = summary.to_json()
+        if scored is not None:
+            body["truth"] = scored.to_json()
+        click.echo(_json_text({"summary": body}))
     else:
-        for line in summary.lines():
+        for line in summary.lines() + (scored.lines() if scored is not None else []):
             click.echo(_printable(line))
     if failure is not None:
         _report_error(failure)

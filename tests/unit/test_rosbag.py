@@ -552,7 +552,8 @@ def test_killian_bag_has_the_scripted_timeline(killian_bag: Path, kb: Any) -> No
     assert min(color) > 100              # the camcorder's auto-gain keeps it above its threshold
     rings = [(s.stamp, s.data) for s in got if s.sensor == "ultrasonics" and s.kind == "ranges"]
     stuck = [r[15] for t, r in rings if during("stuck_transducer", t)]
-    assert len(stuck) >= 8 and len(set(stuck)) == 1
+    assert len(stuck) >= 8 and len(set(stuck)) == 1   # Range.range is float32
+    assert stuck[0] == pytest.approx(sys.modules["sfxeh_test_make_bag"].STUCK_READING, abs=1e-6)
     healthy = [r[15] for t, r in rings if not during("stuck_transducer", t)]
     assert len(set(healthy)) > 5
     assert {s.data for s in got if s.kind == "selftest"} == {"pass"}

@@ -151,19 +151,28 @@ def test_plot_to_an_unwritable_place_is_refused_before_the_run(tmp_path: Path) -
     assert result.exit_code == 2 and "cannot write output file" in result.stderr
 
 
-@pytest.mark.data
+@pytest.fixture(scope="module")
+def killian_replays(killian_bag: Path) -> dict[str, tuple[list[dict[str, Any]], dict[str, Any]]]:
+    """method -> (cycle records, the ground-truth score) of one replay of the Killian log."""
+    out = {}
+    for method in ("sfxeh", "paper"):
+        result = invoke("replay", str(killian_bag), KB, "--json", "--method", method,
+                        "--truth", str(killian_bag / "ground_truth.yaml"))
+        assert result.exit_code == 0, result.output
+        lines = result.stdout.splitlines()
+        out[method] = ([json.loads(line) for line in lines[:-1]],
+                       json.loads(lines[-1])["summary"]["truth"])
+    return out
+
+
 @pytest.mark.data
 @pytest.mark.parametrize("method", ["sfxeh", "paper"])
-def test_ground_truth_replay_of_the_killian_log(killian_bag: Path, method: str) -> None:
+def test_ground_truth_replay_of_the_killian_log(killian_bag: Path, killian_replays: Any,
+                                                method: str) -> None:
     """Every scripted event is detected, classified, repaired and restored, with no false alarm,
     under both methods; the percept ends on the true side whenever it fuses."""
     truth = killian_bag / "ground_truth.yaml"
-    result = invoke("replay", str(killian_bag), KB, "--json", "--method", method,
-                    "--truth", str(truth))
-    assert result.exit_code == 0, result.output
-    lines = result.stdout.splitlines()
-    cycles = [json.loads(line) for line in lines[:-1]]
-    scored = json.loads(lines[-1])["summary"]["truth"]
+    cycles, scored = killian_replays[method]
     assert scored["passed"], json.dumps(scored, indent=1)
     assert [e["event"] for e in scored["events"]] == ["dim_lights", "stuck_transducer",
                                                       "camera_blackout"]
@@ -196,15 +205,40 @@ def yaml_t0(path: Path) -> float:
 
 
 @pytest.mark.data
-def test_paper_and_sfxeh_differ_on_the_stuck_transducer(killian_bag: Path) -> None:
+def test_paper_and_sfxeh_differ_on_the_stuck_transducer(killian_replays: Any) -> None:
     """The paper applies a case's first scheme (prune the ring); sfxeh picks the scheme that
     leaves the most certainty (the laser replaces the ring)."""
-    repairs = {}
-    for method in ("paper", "sfxeh"):
-        result = invoke("replay", str(killian_bag), KB, "--json", "--method", method,
-                        "--truth", str(killian_bag / "ground_truth.yaml"))
-        scored = json.loads(result.stdout.splitlines()[-1])["summary"]["truth"]
-        repairs[method] = {e["event"]: e["repair"] for e in scored["events"]}
+    repairs = {method: {e["event"]: e["repair"] for e in scored["events"]}
+               for method, (_, scored) in killian_replays.items()}
     assert repairs["paper"] == {"dim_lights": "prune", "stuck_transducer": "prune",
                                 "camera_blackout": "prune"}
     assert repairs["sfxeh"]["stuck_transducer"] == "replace"
+
+
+@pytest.mark.data
+def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
+                                                            tmp_path: Path) -> None:
+    """The /diagnostics copy read back with rosbags shows sfxeh's view of each event: the b&w
+    camera's ERROR when the dim lights are classified, WARN (out of the plan) while they last,
+    OK again once it is back; the timeline is a real picture."""
+    import cv2
+
+    out, picture = tmp_path / "diag", tmp_path / "timeline.png"
+    result = invoke("replay", str(killian_bag), KB, "--json", "--output-bag", str(out),
+                    "--plot", str(picture))
+    assert result.exit_code == 0, result.output
+    cycles = len(result.stdout.splitlines()) - 1
+    arrays = rosbag.read_diagnostics(out)
+    assert len(arrays) == cycles
+    t0 = yaml_t0(killian_bag / "ground_truth.yaml")
+
+    def bw_at(t: float) -> dict[str, Any]:
+        [(_, statuses)] = [a for a in arrays if abs(a[0] - (t0 + t)) < 0.01]
+        return next(s for s in statuses if s["name"] == "sfxeh: bw_camera")
+
+    detected = bw_at(22.0)
+    assert detected["level"] == 2 and "environmental_change" in detected["message"]
+    assert bw_at(30.0)["level"] == 1 and bw_at(30.0)["values"]["in_plan"] == "false"
+    assert bw_at(60.0)["level"] == 0 and bw_at(60.0)["values"]["in_plan"] == "true"
+    image = cv2.imread(str(picture), cv2.IMREAD_COLOR)
+    assert image is not None and image.shape[1] > 600 and float(image.std()) > 20

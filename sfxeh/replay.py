@@ -45,6 +45,14 @@ def plan_name(plan: Any) -> str:
     return "" if plan is None else str(plan)
 
 
+def plan_label(record: Mapping[str, Any]) -> str:
+    """The plan in force as its name and sensors ("door: ultrasonics+color_camera"): a plan
+    pruned or given a replacement keeps its name, so the sensors tell the repairs apart."""
+    name = plan_name(record.get("plan"))
+    sensors = plan_sensors(record)
+    return f"{name}: {'+'.join(sensors)}" if sensors else name
+
+
 def plan_sensors(record: Mapping[str, Any]) -> tuple[str, ...]:
     """The sensors of the plan in force: the plan's ``sensors`` when the record gives them, else
     the sensors that contributed a belief."""
@@ -110,7 +118,7 @@ class Summary:
     def add(self, record: Any) -> dict[str, Any]:
         data = record_data(record)
         stamp = float(data.get("stamp", 0.0))
-        plan = plan_name(data.get("plan"))
+        plan = plan_label(data)
         self.cycles += 1
         self.first = stamp if self.first is None else self.first
         if self._previous is not None:

@@ -242,3 +242,4 @@ def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
     assert bw_at(60.0)["level"] == 0 and bw_at(60.0)["values"]["in_plan"] == "true"
     image = cv2.imread(str(picture), cv2.IMREAD_COLOR)
     assert image is not None and image.shape[1] > 600 and float(image.std()) > 20
+

@@ -243,3 +243,16 @@ def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
     image = cv2.imread(str(picture), cv2.IMREAD_COLOR)
     assert image is not None and image.shape[1] > 600 and float(image.std()) > 20
 
+
+
+def test_a_wrong_ground_truth_exits_2_before_the_replay(tmp_path: Path) -> None:
+    """A ground truth that does not load stops the replay before its first cycle, naming the
+    file, the line and the field."""
+    log = robot_log(tmp_path / "log", seconds=2)
+    truth = tmp_path / "truth.yaml"
+    truth.write_text("t0: 100.0\nevents:\n  - {event: a, onset: 1, cause: c, sensor: s}\n")
+    result = invoke("replay", str(log), KB, "--json", "--truth", str(truth))
+    assert result.exit_code == 2 and result.stdout == ""
+    assert "truth.yaml:3: events[0]: missing end" in result.stderr
+    result = invoke("replay", str(log), KB, "--truth", str(tmp_path / "absent.yaml"))
+    assert result.exit_code == 2 and "absent.yaml" in result.stderr

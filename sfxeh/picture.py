@@ -6,11 +6,12 @@ leaves), and judges a repair by seeing at a glance which bodies of evidence were
 were added.  Both views are one small model, a :class:`Picture` of :class:`Panel` s, rendered four
 ways: an indented text tree, Graphviz DOT, SVG and PNG.
 
-SVG and PNG are drawn by our own layered layout (percept on top, descriptions in the middle,
-sensors at the bottom), written as SVG text or painted with OpenCV, so they work after a plain
-``pip install .``: no system Graphviz and no plotting library.  Users who want Graphviz's layout
-pipe the DOT output into ``dot`` themselves; the built-in drawing does not depend on what is on
-PATH, so the same command draws the same picture on every machine.
+SVG and PNG are one drawing: our own layered layout (percept on top, descriptions in the
+middle, sensors at the bottom), drawn with matplotlib and saved in either format, so they work
+after a plain ``pip install .``: no system Graphviz.  Users who want Graphviz's layout pipe the
+DOT output into ``dot`` themselves; the built-in drawing does not depend on what is on PATH, so
+the same command draws the same picture on every machine.  In the SVG each node is a group whose
+id says what it is (``node.sensor.pruned:before/bw_camera``) and each line of text stays text.
 
 Nothing here prints: the CLI does (ARCHITECTURE.md).  Problems a user can fix (an unknown plan,
 an unknown knowledge base, an unwritable output file) raise :class:`~sfxeh.errors.InputError`.
@@ -18,11 +19,12 @@ an unknown knowledge base, an unwritable output file) raise :class:`~sfxeh.error
 
 from __future__ import annotations
 
+import logging
+import math
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterable, Iterator, Mapping, Protocol, Sequence
-from xml.sax.saxutils import escape, quoteattr
+from typing import TYPE_CHECKING, Callable, Iterable, Iterator, Mapping, Sequence
 
 from .atomic import write_output
 from .errors import InputError
@@ -33,9 +35,14 @@ from .resources import knowledge_root
 from .strategy import StrategyEntry
 
 if TYPE_CHECKING:
-    import numpy as np
+    from matplotlib.artist import Artist
+    from matplotlib.backend_bases import RendererBase
+    from matplotlib.figure import Figure
+    from matplotlib.font_manager import FontProperties
 
     from .result import Result
+
+logger = logging.getLogger(__name__)
 
 FORMATS = ("text", "dot", "svg", "png")
 #: How a node or an edge of a panel differs from the plan it is compared with.
@@ -445,14 +452,6 @@ class Font:
 TITLE_FONT, NOTE_FONT, NODE_FONT = Font(14, True), Font(11), Font(12)
 
 
-class Metrics(Protocol):
-    """Text measurement: SVG estimates it, PNG asks OpenCV, and the layout serves both."""
-
-    def width(self, text: str, font: Font) -> float: ...
-
-    def line_height(self, font: Font) -> float: ...
-
-
 @dataclass(frozen=True)
 class TextBlock:
     x: float            # left edge, or the centre when ``centred``
@@ -484,6 +483,8 @@ class Link:
     x2: float
     y2: float
     mark: str
+    panel: str
+    name: str           # parent>child
 
 
 @dataclass(frozen=True)
@@ -512,7 +513,7 @@ MAX_PICTURE_PIXELS = 50_000_000
 MAX_PICTURE_SIDE = 32_000
 
 
-def _block_size(lines: Sequence[str], font: Font, metrics: Metrics) -> tuple[float, float]:
+def _block_size(lines: Sequence[str], font: Font, metrics: TextMetrics) -> tuple[float, float]:
     if not lines:
         return 0.0, 0.0
     return (max(metrics.width(line, font) for line in lines),
@@ -536,7 +537,7 @@ def _levels(panel: Panel) -> dict[str, int]:
     return {n.id: bottom if n.level == SENSOR else depth[n.id] for n in panel.nodes}
 
 
-def _panel_scene(panel: Panel, metrics: Metrics) -> tuple[float, float, list[object]]:
+def _panel_scene(panel: Panel, metrics: TextMetrics) -> tuple[float, float, list[object]]:
     """One panel at the origin: its width, height and elements.
 
     Sensors are placed left to right in depth-first order, each inner node is centred over its
@@ -610,7 +611,8 @@ def _panel_scene(panel: Panel, metrics: Metrics) -> tuple[float, float, list[obj
     ]
     for edge in panel.edges:
         a, b = boxes[edge.parent], boxes[edge.child]
-        elements.append(Link(a.cx, a.y + a.h, b.cx, b.y, edge.mark))
+        elements.append(Link(a.cx, a.y + a.h, b.cx, b.y, edge.mark, panel.key,
+                             f"{edge.parent}>{edge.child}"))
     elements += list(boxes.values())
     return width, height, elements
 
@@ -623,8 +625,13 @@ def _moved(element: object, dx: float, dy: float) -> object:
     return replace(element, x=element.x + dx, y=element.y + dy)
 
 
-def layout(picture: Picture, metrics: Metrics) -> Scene:
-    """The whole picture: a caption on top, then the panels in rows of ``picture.columns``."""
+def layout(picture: Picture, metrics: TextMetrics | None = None) -> Scene:
+    """The whole picture: a caption on top, then the panels in rows of ``picture.columns``.
+
+    Sizes are pixels of the PNG (CSS pixels of the SVG); text is measured by ``metrics``
+    (matplotlib's, by default).
+    """
+    metrics = metrics or TextMetrics()
     caption = (picture.title,)
     title_w, title_h = _block_size(caption, TITLE_FONT, metrics)
     notes_w, notes_h = _block_size(picture.notes, NOTE_FONT, metrics)
@@ -661,228 +668,234 @@ def layout(picture: Picture, metrics: Metrics) -> Scene:
 
 
 # --------------------------------------------------------------------------------------------
-# SVG, written as text
+# SVG and PNG: one matplotlib drawing of the scene
+
+#: Layout units are CSS pixels: the PNG is drawn at 96 dots per inch, so one unit is one pixel of
+#: it, and the SVG (whose user units matplotlib writes in points) shows at the same size in a
+#: browser.  Font sizes and line widths are given to matplotlib in points.
+_DPI = 96.0
+_PT = 72.0 / _DPI
+_FAMILY = "DejaVu Sans"     # ships with matplotlib: PNG text is measured and drawn in one font
+_ARROW_LENGTH, _ARROW_WIDTH = 9.0, 7.0
+#: What the drawing takes from matplotlib's settings: its defaults (a user's matplotlibrc or
+#: style, e.g. ``savefig.bbox: tight`` or ``text.usetex``, must not change the picture) and, for
+#: identical SVG bytes on every run, a fixed salt for the ids matplotlib generates; text stays
+#: text in the SVG (searchable, selectable, and what the tests read).
+_RC = {"svg.hashsalt": "sfxeh-picture", "svg.fonttype": "none", "text.usetex": False}
 
 
-class SvgMetrics:
-    """Estimated text widths: the viewer picks the font, so allow a wide sans-serif."""
+class TextMetrics:
+    """Text sizes from matplotlib's Agg renderer, in the font the PNG is drawn with.
+
+    Widths are cached: a strategy repeats its descriptions' and sensors' labels in every plan.
+    """
+
+    def __init__(self) -> None:
+        from matplotlib.backends.backend_agg import RendererAgg
+
+        self._renderer = RendererAgg(1, 1, _DPI)
+        self._widths: dict[tuple[str, Font], float] = {}
 
     def width(self, text: str, font: Font) -> float:
-        return len(text) * font.size * (0.64 if font.bold else 0.6)
+        key = (text, font)
+        if key not in self._widths:
+            width, _, _ = self._renderer.get_text_width_height_descent(
+                text, font_properties(font), ismath=False)
+            self._widths[key] = float(width)
+        return self._widths[key]
 
     def line_height(self, font: Font) -> float:
         return font.size * 1.3
 
 
-def _svg_text(block: TextBlock, line_height: float, cls: str) -> str:
-    anchor = "middle" if block.centred else "start"
-    weight = ' font-weight="bold"' if block.font.bold else ""
-    spans = "".join(
-        f'<tspan x="{block.x:.1f}" y="{block.y + (i + 0.78) * line_height:.1f}">{escape(line)}'
-        "</tspan>" for i, line in enumerate(block.lines))
-    return (f'<text class="{cls}" font-size="{block.font.size:g}" text-anchor="{anchor}" '
-            f'fill="{_hex(block.color)}"{weight}>{spans}</text>')
+def font_properties(font: Font) -> "FontProperties":
+    from matplotlib.font_manager import FontProperties
+
+    return FontProperties(family=_FAMILY, size=font.size * _PT,
+                          weight="bold" if font.bold else "normal")
 
 
-def _svg_node(box: NodeBox, line_height: float) -> str:
-    node = box.node
-    style = node_style(node)
-    paint = (f'fill="{_hex(style.fill)}" stroke="{_hex(style.stroke)}" '
-             f'stroke-width="{style.width:g}"'
-             + (' stroke-dasharray="6 4"' if style.dashed else ""))
-    if node.level == PERCEPT:
-        shape = (f'<ellipse cx="{box.cx:.1f}" cy="{box.y + box.h / 2:.1f}" rx="{box.w / 2:.1f}" '
-                 f'ry="{box.h / 2:.1f}" {paint}/>')
-    else:
-        rounded = ' rx="9"' if node.level == DESCRIPTION else ""
-        shape = (f'<rect x="{box.x:.1f}" y="{box.y:.1f}" width="{box.w:.1f}" '
-                 f'height="{box.h:.1f}"{rounded} {paint}/>')
-    lines = node.box_lines()
-    text_top = box.y + (box.h - len(lines) * line_height) / 2
-    text = _svg_text(TextBlock(box.cx, text_top, lines, NODE_FONT, style.text, True),
-                     line_height, "label")
-    cross = ""
-    if style.cross:
-        colour = _hex(style.stroke)
-        cross = (f'<path d="M{box.x:.1f},{box.y:.1f} L{box.x + box.w:.1f},{box.y + box.h:.1f} '
-                 f'M{box.x + box.w:.1f},{box.y:.1f} L{box.x:.1f},{box.y + box.h:.1f}" '
-                 f'stroke="{colour}" stroke-width="1.2" fill="none" opacity="0.7"/>')
-    level = f"{node.level} {node.mark}".strip()
-    return (f'<g class="node {level}" data-panel={quoteattr(box.panel)} '
-            f'data-node={quoteattr(node.id)}><title>{escape(node.id)}</title>'
-            f"{shape}{text}{cross}</g>")
+def _colour(color: RGB) -> tuple[float, float, float]:
+    return (color[0] / 255, color[1] / 255, color[2] / 255)
+
+
+def _gid(kind: str, mark: str, panel: str, name: str, level: str = "") -> str:
+    """The id of a node's or an edge's group in the SVG: what it is, then which one.
+
+    ``node.sensor.pruned:before/bw_camera``, ``edge.added:after/color>color_camera``: the part
+    before the first colon is dot-separated classes (kind, level, mark), the rest names it.
+    """
+    classes = ".".join(part for part in (kind, level, mark) if part)
+    return f"{classes}:{panel}/{name}"
+
+
+@lru_cache(maxsize=None)
+def _group_type() -> type["Artist"]:
+    """An artist drawing others as one ``<g id=...>`` of the SVG (made on first use, so that
+    text and DOT output never import matplotlib)."""
+    from matplotlib.artist import Artist
+
+    class Group(Artist):
+        def __init__(self, gid: str, parts: Sequence[Artist]) -> None:
+            super().__init__()
+            self.set_gid(gid)
+            self.parts = tuple(parts)
+
+        def draw(self, renderer: "RendererBase") -> None:
+            renderer.open_group("group", gid=self.get_gid())
+            for part in self.parts:
+                part.draw(renderer)
+            renderer.close_group("group")
+
+    return Group
+
+
+def _group(gid: str, parts: Sequence["Artist"]) -> "Artist":
+    return _group_type()(gid, parts)
+
+
+class _Drawing:
+    """A scene turned into matplotlib artists on a figure, in the scene's pixel coordinates."""
+
+    def __init__(self, scene: Scene) -> None:
+        from matplotlib.figure import Figure
+        from matplotlib.transforms import Affine2D
+
+        self.scene = scene
+        self.figure = Figure(figsize=(math.ceil(scene.width) / _DPI,
+                                      math.ceil(scene.height) / _DPI),
+                             dpi=_DPI, facecolor="white")
+        # scene pixels (y down) -> inches (y up) -> the renderer's dots, at whatever dpi it uses
+        self.transform = (Affine2D().scale(1 / _DPI, -1 / _DPI)
+                          .translate(0, math.ceil(scene.height) / _DPI)
+                          + self.figure.dpi_scale_trans)
+
+    def add(self, artist: "Artist") -> "Artist":
+        artist.set_transform(self.transform)
+        artist.set_figure(self.figure)
+        return artist
+
+    def text(self, block: TextBlock) -> list["Artist"]:
+        from matplotlib.text import Text
+
+        height = self.scene.line_height(block.font)
+        properties = font_properties(block.font)
+        return [self.add(Text(block.x, block.y + (index + 0.78) * height, line,
+                              color=_colour(block.color), fontproperties=properties,
+                              ha="center" if block.centred else "left", va="baseline",
+                              parse_math=False))
+                for index, line in enumerate(block.lines)]
+
+    def frame(self, frame: Frame) -> "Artist":
+        from matplotlib.patches import FancyBboxPatch
+
+        return self.add(FancyBboxPatch((frame.x, frame.y), frame.w, frame.h,
+                                       boxstyle="round,pad=0,rounding_size=6", fill=False,
+                                       edgecolor="#bbbbbb", linewidth=_PT))
+
+    def link(self, link: Link) -> "Artist":
+        from matplotlib.patches import PathPatch, Polygon
+        from matplotlib.path import Path as MplPath
+
+        style = edge_style(link.mark)
+        length = max(1e-9, math.hypot(link.x2 - link.x1, link.y2 - link.y1))
+        ux, uy = (link.x2 - link.x1) / length, (link.y2 - link.y1) / length
+        head = min(_ARROW_LENGTH, length)
+        bx, by = link.x2 - head * ux, link.y2 - head * uy      # the shaft ends at the head
+        half = _ARROW_WIDTH / 2
+        colour = _colour(style.stroke)
+        shaft = PathPatch(MplPath([(link.x1, link.y1), (bx, by)]), fill=False,
+                          edgecolor=colour, linewidth=style.width * _PT,
+                          linestyle=(0, (6, 4)) if style.dashed else "solid",
+                          capstyle="butt")
+        tip = Polygon([(link.x2, link.y2), (bx - half * uy, by + half * ux),
+                       (bx + half * uy, by - half * ux)], closed=True, facecolor=colour,
+                      edgecolor="none")
+        return _group(_gid("edge", link.mark, link.panel, link.name),
+                      [self.add(shaft), self.add(tip)])
+
+    def node(self, box: NodeBox) -> "Artist":
+        from matplotlib.patches import Ellipse, FancyBboxPatch, PathPatch, Rectangle
+        from matplotlib.path import Path as MplPath
+
+        node = box.node
+        style = node_style(node)
+        paint = {"facecolor": _colour(style.fill), "edgecolor": _colour(style.stroke),
+                 "linewidth": style.width * _PT,
+                 "linestyle": (0, (6, 4)) if style.dashed else "solid"}
+        parts: list["Artist"] = []
+        x0, y0, x1, y1 = box.x, box.y, box.x + box.w, box.y + box.h
+        if node.level == PERCEPT:
+            parts.append(Ellipse((box.cx, box.y + box.h / 2), box.w, box.h, **paint))
+        elif node.level == DESCRIPTION:
+            parts.append(FancyBboxPatch((x0, y0), box.w, box.h,
+                                        boxstyle="round,pad=0,rounding_size=9", **paint))
+        else:           # a sensor: a box with a second, offset edge (the box3d of the DOT output)
+            parts.append(PathPatch(MplPath([(x0 + 4, y1 + 3), (x1 + 3, y1 + 3), (x1 + 3, y0 + 4)]),
+                                   fill=False, edgecolor=paint["edgecolor"], linewidth=_PT))
+            parts.append(Rectangle((x0, y0), box.w, box.h, **paint))
+        if style.cross:
+            parts.append(PathPatch(
+                MplPath([(x0, y0), (x1, y1), (x1, y0), (x0, y1)],
+                        [MplPath.MOVETO, MplPath.LINETO, MplPath.MOVETO, MplPath.LINETO]),
+                fill=False, edgecolor=paint["edgecolor"], linewidth=1.2 * _PT, alpha=0.7))
+        lines = node.box_lines()
+        top = box.y + (box.h - len(lines) * self.scene.line_height(NODE_FONT)) / 2
+        parts = [self.add(part) for part in parts]
+        parts += self.text(TextBlock(box.cx, top, lines, NODE_FONT, style.text, True))
+        return _group(_gid("node", node.mark, box.panel, node.id, node.level), parts)
+
+    def draw(self) -> "Figure":
+        """Frames, captions, edges, then nodes on top (artists draw in the order added)."""
+        artists = [self.frame(frame) for frame in self.scene.frames]
+        for block in self.scene.texts:
+            artists += self.text(block)
+        artists += [self.link(link) for link in self.scene.links]
+        artists += [self.node(box) for box in self.scene.boxes]
+        for artist in artists:
+            self.figure.add_artist(artist)
+        return self.figure
+
+
+def draw_picture(picture: Picture, fmt: str) -> bytes:
+    """The picture as SVG or PNG bytes: one matplotlib figure, saved in either format.
+
+    The figure is built with :class:`matplotlib.figure.Figure` and saved through its own canvas,
+    never through pyplot: no window opens, no global backend is chosen, and matplotlib's
+    settings are only read inside a context that restores them.  Two runs give identical bytes
+    (no date in either format's metadata, a fixed SVG id salt).
+    """
+    import io
+    import warnings
+
+    import matplotlib
+    import matplotlib.style
+
+    with (matplotlib.style.context("default"), matplotlib.rc_context(_RC),
+          warnings.catch_warnings(record=True) as caught):
+        warnings.simplefilter("always")
+        scene = layout(picture, TextMetrics())          # refuses a picture too large first
+        figure = _Drawing(scene).draw()
+        buffer = io.BytesIO()
+        metadata: dict[str, str | None] = {"Title": picture.title}
+        if fmt == "svg":
+            metadata["Date"] = None
+        figure.savefig(buffer, format=fmt, dpi=_DPI, metadata=metadata)
+    # A character the font lacks: a viewer's own font draws it in the SVG, the PNG has a box.
+    for message in dict.fromkeys(str(w.message) for w in caught):
+        (logger.warning if fmt == "png" else logger.debug)("%s: %s", fmt.upper(), message)
+    return buffer.getvalue()
 
 
 def render_svg(picture: Picture) -> str:
-    """A standalone SVG document; each node is a ``<g class="node ...">`` with one ``<text>``."""
-    scene = layout(picture, SvgMetrics())
-    out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           f'<svg xmlns="http://www.w3.org/2000/svg" width="{scene.width:.0f}" '
-           f'height="{scene.height:.0f}" viewBox="0 0 {scene.width:.0f} {scene.height:.0f}" '
-           'font-family="DejaVu Sans, Helvetica, Arial, sans-serif">',
-           f"<title>{escape(picture.title)}</title>", "<defs>"]
-    for mark in (KEPT, PRUNED, ADDED):
-        colour = _hex(edge_style(mark).stroke)
-        out.append(f'<marker id="arrow-{mark or "kept"}" viewBox="0 0 10 10" refX="10" refY="5" '
-                   'markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
-                   f'<path d="M0,0 L10,5 L0,10 z" fill="{colour}"/></marker>')
-    out += ["</defs>", '<rect width="100%" height="100%" fill="#ffffff"/>']
-    for frame in scene.frames:
-        out.append(f'<rect class="panel" x="{frame.x:.1f}" y="{frame.y:.1f}" '
-                   f'width="{frame.w:.1f}" height="{frame.h:.1f}" rx="6" fill="none" '
-                   'stroke="#bbbbbb"/>')
-    for block in scene.texts:
-        if block.lines:
-            out.append(_svg_text(block, scene.line_height(block.font), "caption"))
-    for link in scene.links:
-        style = edge_style(link.mark)
-        dash = ' stroke-dasharray="6 4"' if style.dashed else ""
-        out.append(f'<line class="{f"edge {link.mark}".strip()}" x1="{link.x1:.1f}" '
-                   f'y1="{link.y1:.1f}" x2="{link.x2:.1f}" y2="{link.y2:.1f}" '
-                   f'stroke="{_hex(style.stroke)}" stroke-width="{style.width:g}"{dash} '
-                   f'marker-end="url(#arrow-{link.mark or "kept"})"/>')
-    line_height = scene.line_height(NODE_FONT)
-    out += [_svg_node(box, line_height) for box in scene.boxes]
-    out.append("</svg>")
-    return "\n".join(out) + "\n"
-
-
-# --------------------------------------------------------------------------------------------
-# PNG, painted with OpenCV
-
-_CV_FONT = 0            # cv2.FONT_HERSHEY_SIMPLEX, without importing cv2 at module load
-_CV_SCALE = 0.0375      # Hershey simplex cap height is about 32 px at scale 1
-
-
-def _ascii(text: str) -> str:
-    """Hershey fonts draw ASCII only; anything else would come out as '?' anyway."""
-    return text.encode("ascii", "replace").decode("ascii")
-
-
-class CvMetrics:
-    """Exact text sizes from OpenCV, so boxes fit the text that ``cv2.putText`` draws."""
-
-    def __init__(self) -> None:
-        import cv2
-
-        self.cv2 = cv2
-
-    def thickness(self, font: Font) -> int:
-        return 2 if font.bold else 1
-
-    def width(self, text: str, font: Font) -> float:
-        (w, _), _ = self.cv2.getTextSize(_ascii(text), _CV_FONT, font.size * _CV_SCALE,
-                                         self.thickness(font))
-        return float(w)
-
-    def line_height(self, font: Font) -> float:
-        (_, h), base = self.cv2.getTextSize("Hg", _CV_FONT, font.size * _CV_SCALE,
-                                            self.thickness(font))
-        return float(h + base + 4)
-
-
-def _bgr(color: RGB) -> tuple[int, int, int]:
-    return (color[2], color[1], color[0])
-
-
-def _cv_dashed(image: "np.ndarray", p: tuple[float, float], q: tuple[float, float],
-               color: RGB, width: int, dash: float = 7.0, gap: float = 5.0) -> None:
-    """OpenCV has no dashed line: draw the dashes one by one."""
-    import cv2
-
-    length = ((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2) ** 0.5
-    if length == 0:
-        return
-    ux, uy = (q[0] - p[0]) / length, (q[1] - p[1]) / length
-    at = 0.0
-    while at < length:
-        end = min(at + dash, length)
-        cv2.line(image, (round(p[0] + ux * at), round(p[1] + uy * at)),
-                 (round(p[0] + ux * end), round(p[1] + uy * end)), _bgr(color), width,
-                 cv2.LINE_AA)
-        at = end + gap
-
-
-def _cv_text(image: "np.ndarray", block: TextBlock, metrics: CvMetrics) -> None:
-    import cv2
-
-    height = metrics.line_height(block.font)
-    scale, thick = block.font.size * _CV_SCALE, metrics.thickness(block.font)
-    (_, cap), _ = cv2.getTextSize("H", _CV_FONT, scale, thick)
-    for index, line in enumerate(block.lines):
-        text = _ascii(line)
-        x = block.x - metrics.width(text, block.font) / 2 if block.centred else block.x
-        baseline = block.y + index * height + (height + cap) / 2 - 1
-        cv2.putText(image, text, (round(x), round(baseline)), _CV_FONT, scale,
-                    _bgr(block.color), thick, cv2.LINE_AA)
-
-
-def _cv_node(image: "np.ndarray", box: NodeBox, metrics: CvMetrics) -> None:
-    import cv2
-
-    style = node_style(box.node)
-    width = max(1, round(style.width))
-    x0, y0, x1, y1 = round(box.x), round(box.y), round(box.x + box.w), round(box.y + box.h)
-    if box.node.level == PERCEPT:
-        centre = (round(box.cx), round(box.y + box.h / 2))
-        axes = (round(box.w / 2), round(box.h / 2))
-        cv2.ellipse(image, centre, axes, 0, 0, 360, _bgr(style.fill), -1, cv2.LINE_AA)
-        step = 20 if style.dashed else 360
-        for start in range(0, 360, step):
-            cv2.ellipse(image, centre, axes, 0, start, start + (12 if style.dashed else 360),
-                        _bgr(style.stroke), width, cv2.LINE_AA)
-    else:
-        cv2.rectangle(image, (x0, y0), (x1, y1), _bgr(style.fill), -1)
-        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-        for p, q in zip(corners, corners[1:] + corners[:1]):
-            if style.dashed:
-                _cv_dashed(image, p, q, style.stroke, width)
-            else:
-                cv2.line(image, p, q, _bgr(style.stroke), width, cv2.LINE_AA)
-        if box.node.level == SENSOR:        # a second, offset edge: the box3d of the DOT output
-            cv2.line(image, (x0 + 4, y1 + 3), (x1 + 3, y1 + 3), _bgr(style.stroke), 1, cv2.LINE_AA)
-            cv2.line(image, (x1 + 3, y0 + 4), (x1 + 3, y1 + 3), _bgr(style.stroke), 1, cv2.LINE_AA)
-    if style.cross:
-        cv2.line(image, (x0, y0), (x1, y1), _bgr(style.stroke), 1, cv2.LINE_AA)
-        cv2.line(image, (x1, y0), (x0, y1), _bgr(style.stroke), 1, cv2.LINE_AA)
-    lines = box.node.box_lines()
-    top = box.y + (box.h - len(lines) * metrics.line_height(NODE_FONT)) / 2
-    _cv_text(image, TextBlock(box.cx, top, lines, NODE_FONT, style.text, True), metrics)
+    """A standalone SVG document; each node is a ``<g id="node.LEVEL[.MARK]:PANEL/NODE">``
+    holding its shape and one ``<text>`` per line of its label."""
+    return draw_picture(picture, "svg").decode("utf-8")
 
 
 def render_png(picture: Picture) -> bytes:
-    """The picture as PNG bytes, painted with OpenCV (a dependency of sfxeh already)."""
-    import cv2
-    import numpy as np
-
-    metrics = CvMetrics()
-    scene = layout(picture, metrics)
-    image = np.full((int(scene.height) + 1, int(scene.width) + 1, 3), 255, dtype=np.uint8)
-    for frame in scene.frames:
-        cv2.rectangle(image, (round(frame.x), round(frame.y)),
-                      (round(frame.x + frame.w), round(frame.y + frame.h)), (187, 187, 187), 1)
-    for block in scene.texts:
-        _cv_text(image, block, metrics)
-    for link in scene.links:
-        style = edge_style(link.mark)
-        width = max(1, round(style.width))
-        length = max(1.0, ((link.x2 - link.x1) ** 2 + (link.y2 - link.y1) ** 2) ** 0.5)
-        ux, uy = (link.x2 - link.x1) / length, (link.y2 - link.y1) / length
-        head = (round(link.x2), round(link.y2))
-        if style.dashed:    # dashes up to the arrow head, then a short solid piece carrying it
-            _cv_dashed(image, (link.x1, link.y1), (link.x2 - 10 * ux, link.y2 - 10 * uy),
-                       style.stroke, width)
-            tail = (round(link.x2 - 10 * ux), round(link.y2 - 10 * uy))
-        else:
-            tail = (round(link.x1), round(link.y1))
-        cv2.arrowedLine(image, tail, head, _bgr(style.stroke), width, cv2.LINE_AA,
-                        tipLength=min(0.9, 9.0 / length) if not style.dashed else 0.9)
-    for box in scene.boxes:
-        _cv_node(image, box, metrics)
-    ok, encoded = cv2.imencode(".png", image)
-    if not ok:  # pragma: no cover - imencode fails only without a PNG codec
-        raise InputError("OpenCV could not encode the picture as PNG")
-    return encoded.tobytes()
+    """The same drawing as :func:`render_svg`, as PNG bytes at one pixel per layout unit."""
+    return draw_picture(picture, "png")
 
 
 # --------------------------------------------------------------------------------------------

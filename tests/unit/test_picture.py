@@ -1,14 +1,20 @@
 """Pictures of sensing plans (sfxeh.picture): the model, and each renderer checked structurally.
 
-The renderers are checked by parsing what they produce (a DOT tokenizer, xml.etree, cv2.imdecode)
-rather than by comparing with stored output, so layout tweaks do not break the tests while a
-missing node, a dangling edge or an unreadable image does.
+The renderers are checked by parsing what they produce (a DOT tokenizer, xml.etree on the SVG
+that matplotlib writes, cv2.imdecode for its PNG) rather than by comparing with stored output, so
+layout tweaks and matplotlib versions do not break the tests while a missing node, label or
+marking, a dangling edge or an unreadable image does.
 """
 
 from __future__ import annotations
 
+import logging
+import math
+import os
 import re
 import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
@@ -16,17 +22,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sfxeh.errors import InputError, KnowledgeError
 from sfxeh.knowledge import KnowledgeBase
 from sfxeh.picture import (
     ADDED,
+    NODE_FONT,
     PRUNED,
     NodeBox,
     Panel,
     Picture,
     PlanNode,
-    SvgMetrics,
+    TextMetrics,
     layout,
     open_knowledge,
     plan_panel,
@@ -343,54 +352,124 @@ def test_dot_escapes_quotes_and_backslashes_in_labels() -> None:
     assert nodes["p/odd"]["label"].startswith('say "hi" \\ {now}')
 
 
-# -- SVG --------------------------------------------------------------------------------------
+# -- SVG and PNG: one matplotlib drawing ------------------------------------------------------
 
 
-def svg_nodes(text: str) -> list[ET.Element]:
+def svg_root(text: str) -> ET.Element:
     root = ET.fromstring(text.encode("utf-8"))
     assert root.tag == f"{SVG}svg"
-    return [g for g in root.iter(f"{SVG}g") if g.get("class", "").split()[:1] == ["node"]]
+    return root
 
 
-def test_svg_is_well_formed_with_one_text_label_per_node(kb: KnowledgeBase) -> None:
+def svg_groups(text: str, kind: str) -> dict[tuple[str, str], tuple[list[str], ET.Element]]:
+    """The ``node`` or ``edge`` groups of an SVG by (panel, name): their classes and element.
+
+    A group's id is ``KIND.CLASS...:PANEL/NAME`` (sfxeh.picture._gid).
+    """
+    found: dict[tuple[str, str], tuple[list[str], ET.Element]] = {}
+    for group in svg_root(text).iter(f"{SVG}g"):
+        classes, _, name = group.get("id", "").partition(":")
+        if classes.split(".")[0] == kind and name:
+            panel, _, item = name.partition("/")
+            assert (panel, item) not in found, f"{kind} {name} drawn twice"
+            found[(panel, item)] = (classes.split(".")[1:], group)
+    return found
+
+
+def svg_lines(group: ET.Element) -> list[str]:
+    return ["".join(text.itertext()) for text in group.iter(f"{SVG}text")]
+
+
+def svg_styles(group: ET.Element) -> list[dict[str, str]]:
+    """The style of each path drawn in the group (matplotlib writes ``style="k: v; ..."``)."""
+    return [dict(part.strip().split(": ", 1) for part in path.get("style", "").split(";")
+                 if part.strip())
+            for path in group.iter(f"{SVG}path")]
+
+
+def test_svg_has_every_node_with_its_label_lines_and_level(kb: KnowledgeBase) -> None:
     picture = strategy_picture(kb)
-    groups = svg_nodes(render_svg(picture))
-    assert len(groups) == sum(len(p.nodes) for p in picture.panels)
-    seen = {(g.get("data-panel"), g.get("data-node")) for g in groups}
-    assert len(seen) == len(groups)
+    nodes = svg_groups(render_svg(picture), "node")
+    assert len(nodes) == sum(len(p.nodes) for p in picture.panels)
     for panel in picture.panels:
         for node in panel.nodes:
-            group = next(g for g in groups
-                         if (g.get("data-panel"), g.get("data-node")) == (panel.key, node.id))
-            texts = group.findall(f"{SVG}text")
-            assert len(texts) == 1
-            assert "".join(texts[0].itertext()).startswith(node.box_lines()[0])
-            assert node.level in group.get("class", "").split()
+            classes, group = nodes[(panel.key, node.id)]
+            assert classes == [node.level]
+            assert svg_lines(group) == list(node.box_lines())
+    door = nodes[("door", "bw_camera")][1]
+    assert svg_lines(door) == ["Black and White Camera", "bw_camera: bw_camera"]
 
 
-def test_svg_escapes_markup_in_labels() -> None:
-    node = PlanNode("a&b", "sensor", "<b&w> camera", "t")
+def test_svg_has_every_edge_and_the_captions(kb: KnowledgeBase) -> None:
+    picture = strategy_picture(kb)
+    text = render_svg(picture)
+    edges = svg_groups(text, "edge")
+    assert set(edges) == {(p.key, f"{e.parent}>{e.child}") for p in picture.panels
+                          for e in p.edges}
+    assert all(len(svg_styles(group)) == 2 for _, group in edges.values())   # shaft and head
+    captions = ["".join(t.itertext()) for t in svg_root(text).iter(f"{SVG}text")]
+    for line in (picture.title, *picture.notes):
+        assert line in captions
+    for panel in picture.panels:
+        assert panel.title in captions and all(note in captions for note in panel.notes)
+    assert svg_root(text).find(f"{SVG}title").text == picture.title  # type: ignore[union-attr]
+
+
+def test_svg_repair_marks_pruned_red_dashed_crossed_out_and_added_green(
+        kb: KnowledgeBase) -> None:
+    pruned_svg = render_svg(scenario_picture(scenario("01_dim_lights.yaml"), kb))
+    nodes = svg_groups(pruned_svg, "node")
+    pruned = {key for key, (classes, _) in nodes.items() if "pruned" in classes}
+    assert pruned == {("before", "vertical_edges"), ("before", "bw_camera")}
+    for key in pruned:
+        group = nodes[key][1]
+        assert svg_lines(group)[-1] == "[pruned]"
+        outlines = [s for s in svg_styles(group) if s.get("stroke") == "#c62828"]
+        assert any("stroke-dasharray" in s for s in outlines)           # the dashed outline
+        paths = [p.get("d", "") for p in group.iter(f"{SVG}path")]
+        assert any(d.count("M") == 2 for d in paths)                    # the cross
+    assert not any("pruned" in c or "added" in c for (p, _), (c, _) in nodes.items()
+                   if p == "after")
+    edges = svg_groups(pruned_svg, "edge")
+    assert {key for key, (c, _) in edges.items() if c == ["pruned"]} == {
+        ("before", "hallway_door>vertical_edges"), ("before", "vertical_edges>bw_camera")}
+    assert all("stroke-dasharray" in svg_styles(edges[key][1])[0]
+               for key, (c, _) in edges.items() if c == ["pruned"])
+
+    added_svg = render_svg(scenario_picture(scenario("08_new_plan.yaml"), kb))
+    nodes = svg_groups(added_svg, "node")
+    added = {key for key, (classes, _) in nodes.items() if "added" in classes}
+    assert added == {("after", n) for n in ("vertical_edges", "bw_camera", "color",
+                                            "color_camera")}
+    for key in added:
+        assert svg_lines(nodes[key][1])[-1] == "[added]"
+        assert any(s.get("stroke") == "#2e7d32" for s in svg_styles(nodes[key][1]))
+    assert "percept" in nodes[("after", "hallway_door")][0]
+    assert nodes[("after", "hallway_door")][0] == ["percept"]
+
+
+def test_svg_keeps_markup_and_dollar_signs_as_plain_text() -> None:
+    """Labels are user text: no XML injection, and matplotlib's mathtext is off ($x^2$)."""
+    node = PlanNode("a&b", "sensor", "<b&w> camera $x^2$", "t")
     panel = Panel("p", "plan <x>", ("note & more",), "a&b", (node,), ())
-    groups = svg_nodes(render_svg(Picture("title & <more>", (), (panel,), 1)))
-    text = groups[0].find(f"{SVG}text")
-    assert text is not None and "".join(text.itertext()).startswith("<b&w> camera")
+    nodes = svg_groups(render_svg(Picture("title & <more>", (), (panel,), 1)), "node")
+    assert svg_lines(nodes[("p", "a&b")][1]) == ["<b&w> camera $x^2$", "a&b: t"]
 
 
-def test_svg_repair_classes_and_crossed_out_pruned_nodes(kb: KnowledgeBase) -> None:
-    groups = svg_nodes(render_svg(scenario_picture(scenario("01_dim_lights.yaml"), kb)))
-    pruned = [g for g in groups if "pruned" in g.get("class", "").split()]
-    assert {g.get("data-node") for g in pruned} == {"vertical_edges", "bw_camera"}
-    assert all(g.get("data-panel") == "before" for g in pruned)
-    for group in pruned:
-        shape = next(e for e in group if e.tag in (f"{SVG}rect", f"{SVG}ellipse"))
-        assert shape.get("stroke-dasharray") and shape.get("stroke") == "#c62828"
-        assert group.find(f"{SVG}path") is not None     # the cross
+@settings(max_examples=15, deadline=None)
+@given(st.text(st.characters(codec="utf-8", exclude_categories=("Cs", "Cc", "Zl", "Zp")),
+               min_size=1, max_size=20).filter(lambda s: s.strip() == s))
+def test_svg_shows_any_label_as_written(label: str) -> None:
+    node = PlanNode("s", "description", label)
+    panel = Panel("p", "plan", (), "s", (node,), ())
+    nodes = svg_groups(render_svg(Picture("t", (), (panel,), 1)), "node")
+    assert svg_lines(nodes[("p", "s")][1])[0] == label
 
 
 def test_layout_is_layered_and_boxes_in_a_layer_do_not_overlap(kb: KnowledgeBase) -> None:
     panels = (plan_panel(nested_plan(), kb, "nested", "plan nested"),
               *strategy_picture(kb).panels)
-    scene = layout(Picture("t", (), panels, 3), SvgMetrics())
+    scene = layout(Picture("t", (), panels, 3))
     for key in {p.key for p in panels}:
         boxes = {b.node.id: b for b in scene.boxes if b.panel == key}
         percept = next(b for b in boxes.values() if b.node.level == "percept")
@@ -411,7 +490,58 @@ def test_layout_is_layered_and_boxes_in_a_layer_do_not_overlap(kb: KnowledgeBase
                for b in scene.boxes)
 
 
-# -- PNG --------------------------------------------------------------------------------------
+def test_boxes_fit_their_text_as_matplotlib_measures_it(kb: KnowledgeBase) -> None:
+    metrics = TextMetrics()
+    scene = layout(strategy_picture(kb), metrics)
+    for box in scene.boxes:
+        widest = max(metrics.width(line, NODE_FONT) for line in box.node.box_lines())
+        assert widest < box.w
+    assert metrics.width("Black and White Camera", NODE_FONT) > metrics.width("Color", NODE_FONT)
+
+
+def settings_now() -> dict[str, object]:
+    """matplotlib's settings but the backend (reading that one resolves it, importing pyplot)."""
+    import matplotlib
+
+    return {key: matplotlib.rcParams[key] for key in matplotlib.rcParams if key != "backend"}
+
+
+def test_the_same_picture_gives_identical_bytes_whatever_the_user_settings(
+        kb: KnowledgeBase) -> None:
+    """No date in the metadata, a fixed SVG id salt, and the user's matplotlibrc ignored
+    (``savefig.bbox: tight`` would crop, ``svg.fonttype: path`` would hide the text,
+    ``text.usetex`` would need LaTeX)."""
+    import matplotlib
+
+    picture = scenario_picture(scenario("01_dim_lights.yaml"), kb)
+    first = (render_svg(picture), render_png(picture))
+    assert (render_svg(picture), render_png(picture)) == first
+    assert "<dc:date>" not in first[0]
+    settings_before = settings_now()
+    with matplotlib.rc_context({"savefig.bbox": "tight", "svg.fonttype": "path",
+                                "font.size": 30, "lines.linewidth": 9, "text.usetex": True,
+                                "svg.hashsalt": None, "figure.facecolor": "black"}):
+        assert (render_svg(picture), render_png(picture)) == first
+    assert settings_now() == settings_before
+
+
+def test_regression_drawing_neither_imports_pyplot_nor_changes_settings() -> None:
+    """A library call must not open a window or pick a backend for the user's program."""
+    code = ("import sys, matplotlib\n"
+            "def settings_now():  # all but the backend: reading it resolves it\n"
+            "    return {k: matplotlib.rcParams[k] for k in matplotlib.rcParams\n"
+            "            if k != 'backend'}\n"
+            "before = settings_now()\n"
+            "from sfxeh.picture import open_knowledge, render, strategy_picture\n"
+            "picture = strategy_picture(open_knowledge('hallway_door'), 'door')\n"
+            "render(picture, 'svg'); render(picture, 'png')\n"
+            "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'\n"
+            "assert settings_now() == before, 'settings changed'\n"
+            "print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120,
+                          env={k: v for k, v in os.environ.items() if k != "MPLBACKEND"})
+    assert done.returncode == 0 and done.stdout == "ok\n", done.stderr
 
 
 def decode(data: bytes) -> np.ndarray:
@@ -420,15 +550,17 @@ def decode(data: bytes) -> np.ndarray:
     return image
 
 
-def test_png_is_a_real_image(kb: KnowledgeBase, tmp_path: Path) -> None:
+def test_png_is_the_laid_out_size_and_not_blank(kb: KnowledgeBase, tmp_path: Path) -> None:
+    picture = strategy_picture(kb)
     path = tmp_path / "strategy.png"
-    write_output(path, render_png(strategy_picture(kb)))
+    write_output(path, render_png(picture))
     image = cv2.imread(str(path))
     assert image is not None
-    height, width = image.shape[:2]
-    assert 300 <= width <= 6000 and 200 <= height <= 4000
+    scene = layout(picture)
+    assert image.shape[:2] == (math.ceil(scene.height), math.ceil(scene.width))
     assert image.std() > 10
     assert (image == 255).all(axis=2).mean() > 0.5          # mostly white paper
+    assert (image < 80).all(axis=2).sum() > 2000            # black text
 
 
 def near(image: np.ndarray, bgr: tuple[int, int, int]) -> int:
@@ -443,10 +575,18 @@ def test_png_repair_paints_pruned_red_and_added_green(kb: KnowledgeBase) -> None
     assert near(added, green) > 200 and near(added, red) > 100
 
 
-def test_png_draws_labels_outside_ascii_without_failing(kb: KnowledgeBase) -> None:
+def test_png_draws_labels_outside_ascii_and_names_missing_glyphs(
+        caplog: pytest.LogCaptureFixture) -> None:
     node = PlanNode("s", "sensor", "Kamera für Türen", "t")
     panel = Panel("p", "plan ü", (), "s", (node,), ())
-    assert decode(render_png(Picture("Türen", (), (panel,), 1))).size > 0
+    with caplog.at_level(logging.WARNING, logger="sfxeh.picture"):
+        assert decode(render_png(Picture("Türen", (), (panel,), 1))).size > 0
+    assert not caplog.records                       # DejaVu Sans has the umlauts
+    cjk = Panel("p", "plan", (), "s", (replace(node, label="カメラ"),), ())
+    with caplog.at_level(logging.WARNING, logger="sfxeh.picture"):
+        assert decode(render_png(Picture("t", (), (cjk,), 1))).size > 0
+    assert any("KATAKANA" in r.getMessage() and r.getMessage().startswith("PNG: ")
+               for r in caplog.records)
 
 
 # -- render and write -------------------------------------------------------------------------
@@ -509,12 +649,12 @@ def test_a_deep_plan_within_the_size_limit_is_laid_out_without_recursion(
         svg = render_svg(picture)
     finally:
         sys.setrecursionlimit(limit)
-    assert len(svg_nodes(svg)) == 304
+    assert len(svg_groups(svg, "node")) == 304
 
 
 def test_regression_a_picture_too_large_is_refused_before_anything_is_allocated(
         kb: KnowledgeBase, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A 4,000-sensor plan tried to allocate a 19 GiB image."""
+    """A 4,000-sensor plan tried to allocate a 19 GiB image: no figure is made."""
     graph = [("hallway_door", tuple(f"d{i}" for i in range(4000)))]
     graph += [(f"d{i}", (f"s{i}",)) for i in range(4000)]
     plan = SensingPlan("wide", "hallway_door", tuple(graph))
@@ -523,7 +663,9 @@ def test_regression_a_picture_too_large_is_refused_before_anything_is_allocated(
     def forbidden(*args: object, **kwargs: object) -> None:
         raise AssertionError("an image was allocated")
 
-    monkeypatch.setattr(np, "full", forbidden)
+    import matplotlib.figure
+
+    monkeypatch.setattr(matplotlib.figure, "Figure", forbidden)
     for fmt in ("png", "svg"):
         with pytest.raises(InputError) as refused:
             render(picture, fmt)

@@ -469,7 +469,8 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
 
     The text tree lists each plan with its activation conditions (sensor bitmask and
     environmental pre-conditions), thresholds and DAG (percept, descriptions, sensors).  SVG and
-    PNG are drawn without Graphviz; pipe --format dot into `dot` for Graphviz's layout.  With
+    PNG are one drawing, made with matplotlib (no Graphviz needed, the same bytes on every run);
+    pipe --format dot into `dot` for Graphviz's layout.  With
     --scenario the plan before handling stands beside the plan after it: pruned bodies of
     evidence red and crossed out, added ones green.
 

@@ -507,8 +507,9 @@ class Scene:
 
 
 _MARGIN, _PAD, _BOX_PAD_X, _BOX_PAD_Y, _HGAP, _VGAP = 16.0, 14.0, 10.0, 6.0, 18.0, 44.0
-#: The largest picture drawn (PNG: 3 bytes a pixel, 150 MB at the limit; the paper's strategy is
-#: about 2000 x 800).  Checked on the layout, before anything is allocated or written.
+#: The largest picture drawn (PNG: matplotlib's Agg canvas takes 4 bytes a pixel, 200 MB at the
+#: limit, and as much again to encode it; the paper's strategy is about 1700 x 800).  Checked on
+#: the layout, before anything is allocated or written.
 MAX_PICTURE_PIXELS = 50_000_000
 MAX_PICTURE_SIDE = 32_000
 
@@ -677,10 +678,10 @@ _DPI = 96.0
 _PT = 72.0 / _DPI
 _FAMILY = "DejaVu Sans"     # ships with matplotlib: PNG text is measured and drawn in one font
 _ARROW_LENGTH, _ARROW_WIDTH = 9.0, 7.0
-#: What the drawing takes from matplotlib's settings: its defaults (a user's matplotlibrc or
-#: style, e.g. ``savefig.bbox: tight`` or ``text.usetex``, must not change the picture) and, for
-#: identical SVG bytes on every run, a fixed salt for the ids matplotlib generates; text stays
-#: text in the SVG (searchable, selectable, and what the tests read).
+#: Set over matplotlib's defaults while drawing (a user's matplotlibrc or style, e.g.
+#: ``savefig.bbox: tight`` or ``text.usetex``, must not change the picture): a fixed salt for the
+#: ids matplotlib generates, so the SVG has the same bytes on every run, and text kept as text in
+#: the SVG (searchable, selectable, and what the tests read).
 _RC = {"svg.hashsalt": "sfxeh-picture", "svg.fonttype": "none", "text.usetex": False}
 
 
@@ -708,7 +709,9 @@ class TextMetrics:
         return font.size * 1.3
 
 
+@lru_cache(maxsize=None)
 def font_properties(font: Font) -> "FontProperties":
+    """The font of ``font`` (matplotlib copies it into each text, so one object serves all)."""
     from matplotlib.font_manager import FontProperties
 
     return FontProperties(family=_FAMILY, size=font.size * _PT,
@@ -857,13 +860,14 @@ class _Drawing:
         return self.figure
 
 
-def draw_picture(picture: Picture, fmt: str) -> bytes:
+def _draw_picture(picture: Picture, fmt: str) -> bytes:
     """The picture as SVG or PNG bytes: one matplotlib figure, saved in either format.
 
     The figure is built with :class:`matplotlib.figure.Figure` and saved through its own canvas,
     never through pyplot: no window opens, no global backend is chosen, and matplotlib's
     settings are only read inside a context that restores them.  Two runs give identical bytes
-    (no date in either format's metadata, a fixed SVG id salt).
+    (no date in either format's metadata, a fixed SVG id salt).  That context and the capture of
+    matplotlib's warnings are process-wide: do not draw pictures from several threads at once.
     """
     import io
     import warnings
@@ -881,21 +885,23 @@ def draw_picture(picture: Picture, fmt: str) -> bytes:
         if fmt == "svg":
             metadata["Date"] = None
         figure.savefig(buffer, format=fmt, dpi=_DPI, metadata=metadata)
-    # A character the font lacks: a viewer's own font draws it in the SVG, the PNG has a box.
-    for message in dict.fromkeys(str(w.message) for w in caught):
-        (logger.warning if fmt == "png" else logger.debug)("%s: %s", fmt.upper(), message)
+    # A character the font lacks ("Glyph ... missing from font(s)"): a viewer's own font draws
+    # it in the SVG, the PNG shows a box.  Anything else matplotlib says is for developers.
+    for message, category in dict.fromkeys((str(w.message), w.category) for w in caught):
+        shown = fmt == "png" and category is UserWarning and "missing from font" in message
+        (logger.warning if shown else logger.debug)("%s: %s", fmt.upper(), message)
     return buffer.getvalue()
 
 
 def render_svg(picture: Picture) -> str:
     """A standalone SVG document; each node is a ``<g id="node.LEVEL[.MARK]:PANEL/NODE">``
     holding its shape and one ``<text>`` per line of its label."""
-    return draw_picture(picture, "svg").decode("utf-8")
+    return _draw_picture(picture, "svg").decode("utf-8")
 
 
 def render_png(picture: Picture) -> bytes:
     """The same drawing as :func:`render_svg`, as PNG bytes at one pixel per layout unit."""
-    return draw_picture(picture, "png")
+    return _draw_picture(picture, "png")
 
 
 # --------------------------------------------------------------------------------------------

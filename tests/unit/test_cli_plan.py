@@ -104,8 +104,13 @@ def test_scenario_pictures(fmt: str, tmp_path: Path) -> None:
                   "--output", str(target))
     assert result.exit_code == 0, result.output
     assert target.stat().st_size > 100
-    if fmt != "png":
-        assert "pruned" in target.read_text(encoding="utf-8")
+    if fmt == "dot":
+        assert "[pruned]" in target.read_text(encoding="utf-8")
+    elif fmt == "svg":
+        assert 'id="node.sensor.pruned:before/bw_camera"' in target.read_text(encoding="utf-8")
+    again = tmp_path / f"again.{fmt}"
+    plan(KB, "--scenario", scenario("01_dim_lights.yaml"), "--format", fmt, "--output", str(again))
+    assert again.read_bytes() == target.read_bytes()
 
 
 @pytest.mark.parametrize(("args", "named"), [

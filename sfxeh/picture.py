@@ -885,10 +885,12 @@ def _draw_picture(picture: Picture, fmt: str) -> bytes:
         if fmt == "svg":
             metadata["Date"] = None
         figure.savefig(buffer, format=fmt, dpi=_DPI, metadata=metadata)
-    # A character the font lacks ("Glyph ... missing from font(s)"): a viewer's own font draws
-    # it in the SVG, the PNG shows a box.  Anything else matplotlib says is for developers.
+    # A character the font lacks ("Glyph ... missing from font(s) ...", "... from current font"
+    # before matplotlib 3.8): a viewer's own font draws it in the SVG, the PNG shows a box.
+    # Anything else matplotlib says is for developers.
     for message, category in dict.fromkeys((str(w.message), w.category) for w in caught):
-        shown = fmt == "png" and category is UserWarning and "missing from font" in message
+        shown = (fmt == "png" and issubclass(category, UserWarning)
+                 and message.startswith("Glyph ") and " missing from " in message)
         (logger.warning if shown else logger.debug)("%s: %s", fmt.upper(), message)
     return buffer.getvalue()
 

@@ -925,6 +925,7 @@ __all__ = [
     "Picture",
     "PlanEdge",
     "PlanNode",
+    "TextMetrics",
     "activation_notes",
     "layout",
     "open_knowledge",

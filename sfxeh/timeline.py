@@ -1,6 +1,8 @@
 """The replay timeline picture: the percept's belief over time and each sensor's time in the plan.
 
-Drawn with matplotlib (Agg backend, no display needed): the top panel stacks the fused belief's
+Drawn with matplotlib through a :class:`~matplotlib.figure.Figure` and its own canvas, never
+pyplot: no window opens, the user's global backend is not chosen, and their matplotlib settings
+do not restyle it (the defaults, inside a context that restores them). The top panel stacks the fused belief's
 support, against and don't-know over log time, with a faint vertical mark at each failing cycle
 (red), a labelled one where a classified cause starts (black) and at each restoration (green); one lane per sensor below shows the stretches
 when it was in the plan in force.
@@ -16,9 +18,13 @@ from .replay import belief_of, kind_of, lanes, listed, sensors_of
 
 def draw(records: Sequence[Mapping[str, Any]], sensors: Sequence[str], title: str = "") -> bytes:
     """The timeline of ``records`` (plain data, oldest first) as PNG bytes."""
-    import matplotlib
+    import matplotlib.style
 
-    matplotlib.use("Agg", force=False)
+    with matplotlib.style.context("default"):
+        return _draw(records, sensors, title)
+
+
+def _draw(records: Sequence[Mapping[str, Any]], sensors: Sequence[str], title: str) -> bytes:
     from matplotlib.figure import Figure
 
     start = float(records[0].get("stamp", 0.0)) if records else 0.0

@@ -89,8 +89,8 @@ from typing import Any, Callable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from sfxeh.sensormodule import (Extraction, Finding, SensorQuery, accepts, ramp_belief, required,
-                               unit_ramp)
+from sfxeh.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
+                               required, unit_ramp)
 
 #: Defaults for the parameters (the knowledge base may override each one).
 DEFAULT_MIN_STD = 2.0
@@ -681,7 +681,96 @@ def red_region(query: SensorQuery) -> Extraction:
     return Extraction(belief, feature, mapping)
 
 
+# --------------------------------------------------------------------------------------------
+# Fault injectors (faults.yaml): each takes a SensorQuery with the frames of the cameras it
+# concerns and returns an Injection with their frames transformed.
+# --------------------------------------------------------------------------------------------
+
+#: The colour camcorder's auto-gain set-point: the paper's measured mean of the darkened colour
+#: image (Figure 5b: "Average pixel value is for color image: 113.089714").
+AUTO_GAIN_TARGET = 113.09
+#: The camcorder's largest gain.
+AUTO_GAIN_MAX = 8.0
+
+
+def auto_gain(image: np.ndarray, target: float = AUTO_GAIN_TARGET,
+              max_gain: float = AUTO_GAIN_MAX) -> np.ndarray:
+    """The camcorder's auto-gain: one global gain, clipped to 255, that brings the gray mean to
+    ``target`` (found by bisection, as a gain-control loop would settle; capped at ``max_gain``,
+    so in the dark the frame stays dark)."""
+
+    def mean_at(gain: float) -> float:
+        gray, _ = _gray(cv2.convertScaleAbs(image, alpha=gain))
+        return float(cv2.mean(gray)[0])
+
+    low, high = 0.0, max_gain
+    for _ in range(60):
+        mid = (low + high) / 2
+        low, high = (mid, high) if mean_at(mid) < target else (low, mid)
+    gain = low if abs(mean_at(low) - target) <= abs(mean_at(high) - target) else high
+    return cv2.convertScaleAbs(image, alpha=gain)
+
+
+def _injected(query: SensorQuery, transform: Callable[[str, np.ndarray], np.ndarray]
+              ) -> Injection:
+    """Every frame of every camera in ``query.sensors`` through ``transform(camera, frame)``."""
+    frames = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        frames[camera] = [transform(camera, np.asarray(frame)) for frame in found]
+    return Injection(frames=frames)
+
+
+@accepts(params={"compressions": int, "factor": float, "auto_gain": list,
+                 "max_gain": float, "target": float})
+def dim_lights(query: SensorQuery) -> Injection:
+    """The lights dim: every frame of every camera queried is darkened as the paper darkened its
+    images (``compressions`` histogram compressions by ``factor``, :func:`darken`; defaults 2 and
+    0.75), then the cameras listed in ``auto_gain`` (default none; hallway_door lists the colour
+    camcorder) apply the camcorder's auto-gain (:func:`auto_gain`, up to ``max_gain``, default 8,
+    towards the mean ``target``, default 113.09), so a little dimming leaves their mean where it
+    was and a lot leaves them dark."""
+    compressions = int(_number(query.params, "compressions", 2, 0, 64))
+    factor = _number(query.params, "factor", DEFAULT_COMPRESSION_FACTOR, 0.0, 1.0)
+    gained = query.params.get("auto_gain", [])
+    if not isinstance(gained, (list, tuple)) or not all(isinstance(c, str) for c in gained):
+        raise ValueError(f"parameter auto_gain must be a list of camera ids, got {gained!r}")
+    max_gain = _number(query.params, "max_gain", AUTO_GAIN_MAX, 1.0, 255.0)
+    target = _number(query.params, "target", AUTO_GAIN_TARGET, 0.0, 255.0)
+
+    def dimmed(camera: str, frame: np.ndarray) -> np.ndarray:
+        dark = darken(frame, compressions, factor)
+        return auto_gain(dark, target, max_gain) if camera in gained else dark
+
+    return _injected(query, dimmed)
+
+
+@accepts(params={"level": float})
+def blank_frame(query: SensorQuery) -> Injection:
+    """A dead camera or a cut video line: every frame becomes one flat gray ``level`` (default 0,
+    black), of the frame's own size and channels."""
+    level = int(round(_number(query.params, "level", 0, 0, 255)))
+    return _injected(query, lambda camera, frame: np.full_like(frame, level))
+
+
+@accepts(params={"frames": int})
+def freeze(query: SensorQuery) -> Injection:
+    """A frozen frame grabber: it returns the same buffer again, so the camera's newest frame is
+    repeated ``frames`` times (default 2) after the frames it had (the camera diagnostic's
+    ``frozen`` test sees two identical frames; the extractors see the stale image)."""
+    repeats = int(_number(query.params, "frames", 2, 1, 32))
+    out = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        out[camera] = list(found) + [np.asarray(found[-1])] * repeats
+    return Injection(frames=out)
+
+
 __all__ = [
-    "darken", "diagnostic", "histogram_compression", "intensity_challenge", "ramp_belief", "red_region",
-    "vertical_edges",
+    "auto_gain", "blank_frame", "darken", "diagnostic", "dim_lights", "freeze",
+    "histogram_compression", "intensity_challenge", "ramp_belief", "red_region", "vertical_edges",
 ]

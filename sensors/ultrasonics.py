@@ -88,8 +88,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensormodule import (Extraction, Finding, SensorQuery, accepts, ramp_belief, required,
-                               unit_ramp)
+from sfxeh.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
+                               required, unit_ramp)
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0
@@ -755,4 +755,89 @@ def cornerness(query: SensorQuery) -> Extraction:
     return Extraction(belief, feature, mapping)
 
 
-__all__ = ["cornerness", "diagnostic", "ramp_belief", "ring_from_laser"]
+# --------------------------------------------------------------------------------------------
+# Fault injectors (faults.yaml): each takes a SensorQuery with the scans (or self-test) of the
+# range sensors it concerns and returns an Injection with them transformed.
+# --------------------------------------------------------------------------------------------
+
+
+def _integer(params: Mapping[str, Any], name: str, default: int, low: int, high: int) -> int:
+    value = params.get(name, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) \
+            or not low <= value <= high:
+        raise ValueError(f"parameter {name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def _each_ring(query: SensorQuery, transform: Any) -> Injection:
+    """Every range sensor of ``query.sensors`` through ``transform(copy of its scans)``."""
+    out = {}
+    for sensor in query.sensors:
+        scans, why = _scans(query.scans.get(sensor))
+        if scans is None:
+            raise ValueError(f"{sensor}: {why}")
+        out[sensor] = transform(np.array(scans, dtype=np.float64, copy=True))
+    return Injection(scans=out)
+
+
+@accepts(params={"transducer": int, "value": float})
+def stuck_transducer(query: SensorQuery) -> Injection:
+    """A stuck transducer: transducer ``transducer`` (default 0; counted modulo the ring's size)
+    reads the same range in every scan, ``value`` if given, else its reading in the first scan,
+    as a transducer whose echo timer stopped updating."""
+    def stuck(scans: np.ndarray) -> np.ndarray:
+        index = _integer(query.params, "transducer", 0, 0, 1_000_000) % scans.shape[1]
+        value = query.params.get("value")
+        scans[:, index] = scans[0, index] if value is None else _number(query.params, "value", 0)
+        return scans
+
+    return _each_ring(query, stuck)
+
+
+@accepts(params={"first": int, "count": int, "max_range": float})
+def dead_transducers(query: SensorQuery) -> Injection:
+    """Dead transducers (one, or an arc of the ring): ``count`` neighbours (default 1) from
+    ``first`` (default 0), wrapping round the ring, hear no echo and read ``max_range`` (default
+    10 m, the Polaroid ring's) in every scan."""
+    def dead(scans: np.ndarray) -> np.ndarray:
+        n = scans.shape[1]
+        first = _integer(query.params, "first", 0, 0, 1_000_000)
+        count = _integer(query.params, "count", 1, 1, n)
+        scans[:, [(first + k) % n for k in range(count)]] = _number(query.params, "max_range",
+                                                                     DEFAULT_MAX_RANGE)
+        return scans
+
+    return _each_ring(query, dead)
+
+
+@accepts(params={"sigma": float, "seed": int, "max_range": float})
+def noisy_ranges(query: SensorQuery) -> Injection:
+    """Noisy ranges (crosstalk, a loose connector): every reading below ``max_range`` (default
+    10 m) gets Gaussian noise of ``sigma`` metres (default 0.1), drawn from numpy's generator
+    seeded with ``seed`` (default 0, so the same parameters give the same scans), clipped to
+    [0, max_range]; readings at max range (no echo) stay there."""
+    sigma = _number(query.params, "sigma", 0.1)
+    max_range = _number(query.params, "max_range", DEFAULT_MAX_RANGE)
+    seed = _integer(query.params, "seed", 0, 0, 2**63 - 1)
+    if sigma < 0:
+        raise ValueError(f"parameter sigma must be >= 0, got {sigma:g}")
+    rng = np.random.default_rng(seed)
+
+    def noisy(scans: np.ndarray) -> np.ndarray:
+        echo = scans < max_range - MAX_RANGE_TOLERANCE
+        scans[echo] = np.clip(scans[echo] + rng.normal(0.0, sigma, int(echo.sum())), 0.0,
+                              max_range)
+        return scans
+
+    return _each_ring(query, noisy)
+
+
+@accepts(params={})
+def fail_selftest(query: SensorQuery) -> Injection:
+    """The on-board self-test fails (the driver reports an error) for every sensor queried; the
+    readings are left as they were."""
+    return Injection(selftest={sensor: "fail" for sensor in query.sensors})
+
+
+__all__ = ["cornerness", "dead_transducers", "diagnostic", "fail_selftest", "noisy_ranges",
+           "ramp_belief", "ring_from_laser", "stuck_transducer"]

@@ -17,12 +17,14 @@ from .errors import (
 from .caselibrary import CaseLibrary
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
+from .injection import CaseRunner
 from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
+from .knowledge.faults import load_faults
 from .process import CycleRecord, PerceptualProcess
 from .rosbag import BagSource, LogProblem, read_diagnostics, write_diagnostics
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
 from .scenario import Scenario, load_scenario
-from .sensormodule import Finding, SensorQuery, accepts, required
+from .sensormodule import Finding, Injection, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .stream import Sample, Source
 from .trial import query_for
@@ -38,6 +40,7 @@ __all__ = [
     "Body",
     "CaseLibrary",
     "CaseLibraryError",
+    "CaseRunner",
     "Combination",
     "CycleRecord",
     "ExceptionHandler",
@@ -45,6 +48,7 @@ __all__ = [
     "FailureReport",
     "Finding",
     "InputError",
+    "Injection",
     "KnowledgeBase",
     "KnowledgeError",
     "LogProblem",
@@ -69,6 +73,7 @@ __all__ = [
     "check_knowledge",
     "combine",
     "execute",
+    "load_faults",
     "load_knowledge",
     "load_scenario",
     "prune_body",

@@ -400,6 +400,8 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
       sfxeh check my_robot/ --scenarios my_robot_scenarios/
     """
     from .knowledge import check_knowledge, resolve_knowledge_path
+    from .knowledge.faults import check_faults, faults_path
+    from .knowledge.model import FAULTS_FILE
     from .resources import knowledge_root
 
     def count(n: int, word: str) -> str:
@@ -412,6 +414,11 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
         names = sorted(p.name for p in shipped.iterdir() if p.is_dir()) if shipped.is_dir() else []
         hint = f" (give a folder, or the name of a shipped knowledge base: {', '.join(names)})"
         problems = [Problem(p.file, p.line, p.message + hint, p.severity) for p in problems]
+    faults_errors = 0
+    if kb is not None and os.path.lexists(faults_path(kb)):  # optional: the fault model
+        _, found = check_faults(kb)
+        faults_errors = sum(p.severity == "error" for p in found)
+        problems = list(problems) + found
     checked = None
     if folder is not None:
         if not is_directory(Path(folder)):
@@ -439,7 +446,9 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
         for problem in problems:
             click.echo(_printable(f"{problem.severity}: {problem.location()}: {problem.message}"))
         scenarios = f", {count(checked, 'scenario')}" if checked is not None else ""
-        invalid = f"{count(errors, 'error')} in scenarios, " if errors else ""
+        scenario_errors = errors - faults_errors
+        invalid = "".join(f"{count(n, 'error')} in {where}, " for n, where in (
+            (faults_errors, FAULTS_FILE), (scenario_errors, "scenarios")) if n)
         if kb is not None:  # valid itself: any error is a scenario's
             click.echo(_printable(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
                                   f"{count(len(kb.preconditions), 'pre-condition')}, "

@@ -112,6 +112,22 @@ class Extraction:
     mapping: str = ""
 
 
+@dataclass(frozen=True)
+class Injection:
+    """What a fault injector returns: the world data of the sensors it concerns, transformed.
+
+    ``frames`` per camera (a sequence of uint8 arrays, oldest first, as ``SensorQuery.frames``),
+    ``scans`` per range sensor (an (n_scans, n_transducers) array of metres) and ``selftest``
+    per sensor (``"pass"`` or ``"fail"``); a sensor left out keeps its data as it was.  The
+    boundary checks the form (:func:`checked`); the fault campaign checks that each sensor is one
+    the injector was asked about and that its data keeps its shape (``sfxeh.injection``).
+    """
+
+    frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
+    scans: Mapping[str, np.ndarray] = field(default_factory=dict)
+    selftest: Mapping[str, str] = field(default_factory=dict)
+
+
 def ramp_belief(
     value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
 ) -> tuple[tuple[float, float, float], str]:
@@ -455,7 +471,8 @@ def resolve(reference: object, roots: Sequence[Path], expected: type | None = No
     if expected is not None:
         declared = _declared_result(function)
         if declared is not None and declared != expected.__name__:
-            role = "a feature extractor" if expected is Extraction else "a test"
+            role = {"Extraction": "a feature extractor", "Injection": "a fault injector"}.get(
+                expected.__name__, "a test")
             raise UnresolvedReference(
                 f"function reference {reference!r}: {function_name} is declared to return "
                 f"{declared}, but {role} must return a{'n' if expected.__name__[0] in 'AEIOU' else ''} "
@@ -471,7 +488,7 @@ def _declared_result(function: Callable[..., Any]) -> str | None:
     if not isinstance(name, str):
         return None
     name = name.rsplit(".", 1)[-1].strip()
-    return name if name in ("Finding", "Extraction") else None
+    return name if name in ("Finding", "Extraction", "Injection") else None
 
 
 
@@ -641,7 +658,74 @@ def checked(result: object, expected: type = Finding) -> Any:
     """
     if not isinstance(result, expected):
         raise InvalidResult(f"returned {type(result).__name__}, not {_an(expected.__name__)}")
+    if expected is Injection:
+        return _checked_injection(result)
     return _from_fields(expected, lambda name: getattr(result, name))
+
+
+#: The most frames an injector may return for one camera (a campaign keeps them in memory).
+MAX_INJECTED_FRAMES = 64
+
+
+def _checked_injection(result: Injection) -> Injection:
+    """An :class:`Injection` of fresh read-only arrays: frames non-empty sequences of 2-D or
+    H x W x 3 uint8 arrays, scans 2-D finite non-negative numbers, self-tests pass or fail."""
+    out: dict[str, dict[str, Any]] = {"frames": {}, "scans": {}, "selftest": {}}
+    for name in out:
+        table = getattr(result, name)
+        if not isinstance(table, Mapping):
+            raise InvalidResult(f"{name} is {type(table).__name__}, not a mapping of sensor ids")
+        for sensor, value in table.items():
+            if not isinstance(sensor, str):
+                raise InvalidResult(f"{name} has the key {sensor!r:.80}, not a sensor id")
+            where = f"{name}[{sensor!r}]"
+            if name == "frames":
+                out[name][sensor] = _injected_frames(value, where)
+            elif name == "scans":
+                out[name][sensor] = _injected_scans(value, where)
+            elif value not in ("pass", "fail") or not isinstance(value, str):
+                raise InvalidResult(f"{where} is {value!r:.80}, not 'pass' or 'fail'")
+            else:
+                out[name][sensor] = "" + value
+    return Injection(MappingProxyType(out["frames"]), MappingProxyType(out["scans"]),
+                     MappingProxyType(out["selftest"]))
+
+
+def _frozen_copy(array: np.ndarray) -> np.ndarray:
+    copy = np.array(array, copy=True, order="C")
+    copy.flags.writeable = False
+    return copy
+
+
+def _injected_frames(value: object, where: str) -> tuple[np.ndarray, ...]:
+    if isinstance(value, np.ndarray) or not isinstance(value, (list, tuple)) or not value:
+        raise InvalidResult(f"{where} is {type(value).__name__}, not a non-empty list of frames "
+                            "(one array is refused: a colour frame and a stack of gray ones look "
+                            "alike)")
+    if len(value) > MAX_INJECTED_FRAMES:
+        raise InvalidResult(f"{where} has {len(value)} frames (at most {MAX_INJECTED_FRAMES})")
+    frames = []
+    for index, frame in enumerate(value):
+        if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8:
+            kind = frame.dtype if isinstance(frame, np.ndarray) else type(frame).__name__
+            raise InvalidResult(f"{where}[{index}] is {kind}, not a uint8 image array")
+        if not (frame.ndim == 2 or frame.ndim == 3 and frame.shape[2] == 3) or frame.size == 0:
+            raise InvalidResult(f"{where}[{index}] has shape {frame.shape}, not H x W (gray) or "
+                                "H x W x 3 (BGR)")
+        frames.append(_frozen_copy(frame))
+    return tuple(frames)
+
+
+def _injected_scans(value: object, where: str) -> np.ndarray:
+    if not isinstance(value, np.ndarray) or value.ndim != 2 or value.size == 0 \
+            or value.dtype.kind not in "iuf":
+        shape = getattr(value, "shape", None)
+        raise InvalidResult(f"{where} is {type(value).__name__} of shape {shape}, not a 2-D "
+                            "array of ranges (n_scans, n_transducers)")
+    scans = np.asarray(value, dtype=np.float64)
+    if not np.all(np.isfinite(scans)) or np.any(scans < 0):
+        raise InvalidResult(f"{where} holds ranges that are negative or not finite")
+    return _frozen_copy(scans)
 
 
 def _from_fields(expected: type, get: Callable[[str], Any]) -> Any:
@@ -890,7 +974,7 @@ def new_runner(isolation_: str | None = None) -> Any:
 
 
 __all__ = ["Accepts", "DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE",
-           "Extraction", "ExtractorFunction", "Finding", "InvalidResult", "Key", "NotWrittenYet",
+           "Extraction", "ExtractorFunction", "Finding", "Injection", "InvalidResult", "Key", "NotWrittenYet",
            "Runner", "SensorFunction", "SensorQuery", "accepted", "accepts", "call", "checked",
            "isolation", "new_runner", "not_written_yet", "ramp_belief", "required", "resolve",
            "sensor_roots", "set_isolation", "stub_note", "unit_ramp"]

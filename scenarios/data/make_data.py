@@ -225,22 +225,9 @@ def survey(rings: np.ndarray) -> list[str]:
 
 
 def auto_gain(image: np.ndarray, target: float = AUTO_GAIN_TARGET, max_gain: float = 8.0) -> np.ndarray:
-    """The camcorder's auto-gain: one global gain, clipped to 255, that brings the gray mean to
-    ``target`` (found by bisection, as a gain-control loop would settle; capped at ``max_gain``)."""
-    import cv2
-
-    camera = load_sensor_module("camera")
-
-    def mean_at(gain: float) -> float:
-        gray, _ = camera._gray(cv2.convertScaleAbs(image, alpha=gain))
-        return float(cv2.mean(gray)[0])
-
-    low, high = 0.0, max_gain
-    for _ in range(60):
-        mid = (low + high) / 2
-        low, high = (mid, high) if mean_at(mid) < target else (low, mid)
-    gain = low if abs(mean_at(low) - target) <= abs(mean_at(high) - target) else high
-    return cv2.convertScaleAbs(image, alpha=gain)
+    """The camcorder's auto-gain, as the camera module's fault injector applies it
+    (``camera.auto_gain``)."""
+    return load_sensor_module("camera").auto_gain(image, target, max_gain)
 
 
 def fit(image: np.ndarray, width: int = 640, height: int = 480) -> np.ndarray:

@@ -110,7 +110,7 @@ class _LoaderBase:
         required, optional = tuple(required), tuple(optional)
         ok = self.keys(file, doc, file, required, optional)
         if any(key not in (*required, *optional) for key in doc):
-            self.incomplete.update(_DECLARES[file])
+            self.incomplete.update(_DECLARES.get(file, ()))
         return ok
 
     def string(self, file: str, entry: Located, key: str, where: str,
@@ -260,13 +260,13 @@ class _LoaderBase:
             return []
         items = self.sequence(file, doc[key], key, doc.line_of(key))
         if items is None:
-            self.incomplete.update(_DECLARES[file])
+            self.incomplete.update(_DECLARES.get(file, ()))
             return []
         out = []
         for index, raw in enumerate(items):
             entry = self.mapping(file, raw, f"{key} item {index + 1}", items.line_of(index))
             if entry is None:
-                self.incomplete.update(_DECLARES[file])
+                self.incomplete.update(_DECLARES.get(file, ()))
             else:
                 out.append((index, entry))
         return out
@@ -305,7 +305,7 @@ class _LoaderBase:
                        f"top level must be a mapping, got {_kind(data)}")
             data = None
         if data is None:
-            self.incomplete.update(_DECLARES[name])
+            self.incomplete.update(_DECLARES.get(name, ()))
         return data
 
     def doc(self, name: str) -> Located | None:

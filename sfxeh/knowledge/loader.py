@@ -20,7 +20,7 @@ from .hypotheses import HypothesesFile
 from .recovery import RecoveryFile
 from .strategy import StrategyFile
 from .lints import CrossFileLints
-from .model import FILES, KnowledgeBase, _frozen
+from .model import FAULTS_FILE, FILES, KnowledgeBase, _frozen
 
 
 def resolve_knowledge_path(name_or_path: str | Path, base: Path | None = None) -> Path:
@@ -123,7 +123,7 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
                                          f"is {what}, not a knowledge base folder"))
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):
-            if name not in FILES:
+            if name not in FILES and name != FAULTS_FILE:  # faults.yaml: sfxeh.injection's
                 self.warn(name, None, f"file is not part of a knowledge base (expected: "
                           f"{', '.join(FILES)})")
         for name in FILES:

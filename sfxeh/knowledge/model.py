@@ -318,3 +318,84 @@ def _kind(value: Any) -> str:
     if isinstance(value, list):
         return "a list"
     return f"{type(value).__name__} {value!r}"
+
+
+# -- faults.yaml: the fault model of fault-injection campaigns (``sfxeh.injection``) ----------
+
+#: The optional file of a knowledge base that holds its fault model.
+FAULTS_FILE = "faults.yaml"
+#: The ground-truth cause a fault stands for: the two causes SFX-EH tests, or none (a healthy
+#: control).
+FAULT_CAUSES = ("environmental_change", "sensor_malfunction", "none")
+#: The percept's true value in a base world.
+TRUTHS = ("present", "absent")
+#: How a parameter's value is drawn: ``{uniform: [low, high]}`` (a real number),
+#: ``{integer: [low, high]}`` (both ends included), ``{choice: [a, b, ...]}``.
+DRAWS = ("uniform", "integer", "choice")
+
+
+@dataclass(frozen=True)
+class Draw:
+    """A parameter of an injector or a belief mass: a constant (``draw`` None, ``value``), or
+    drawn ``uniform`` / ``integer`` between ``value[0]`` and ``value[1]``, or a ``choice`` among
+    ``value``."""
+
+    draw: str | None
+    value: Any
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault that can be injected: the cause it stands for, its rate, its injector."""
+
+    id: str
+    cause: str                                  # one of FAULT_CAUSES
+    rate: float
+    #: The sensors whose world data the injector transforms (for a ``sensor_type`` malfunction:
+    #: empty, one sensor of that type in the base plan is drawn per case).
+    sensors: tuple[str, ...] = ()
+    precondition: str | None = None
+    sensor_type: str | None = None
+    #: The sensors the ground-truth cause names (an environmental change: those whose
+    #: pre-condition the change violates); empty: ``sensors``.
+    implicates: tuple[str, ...] = ()
+    injector: str | None = None
+    injector_function: Any = None
+    params: Mapping[str, Draw] = field(default_factory=_empty)
+    #: Per sensor without a feature extractor: (support, against) draws, dontknow the rest.
+    beliefs: Mapping[str, tuple[Draw, Draw]] = field(default_factory=_empty)
+    budget: float = DEFAULT_BUDGET
+    line: int = 0
+
+
+@dataclass(frozen=True)
+class BaseWorld:
+    """A healthy scenario of the knowledge base on which faults are injected."""
+
+    name: str
+    path: Path
+    truth: str                                  # one of TRUTHS
+    weight: float
+    plan: str
+    #: The scenario's world (frames, scans, self-tests) and the beliefs it enters by hand.
+    world: Any
+    entered: Mapping[str, Any] = field(default_factory=_empty)
+
+
+@dataclass(frozen=True)
+class FaultModel:
+    """A knowledge base's fault model (faults.yaml, or a file given with ``--faults``)."""
+
+    path: Path
+    faults: tuple[FaultSpec, ...]
+    bases: tuple[BaseWorld, ...]
+    max_faults: int = 1
+    #: The chance of each further fault after the first, up to ``max_faults``.
+    extra: float = 0.0
+    #: Pairs of fault ids that may be injected together although they touch a common sensor.
+    together: frozenset[frozenset[str]] = frozenset()
+    #: Pairs of fault ids that are never injected together.
+    exclusive: frozenset[frozenset[str]] = frozenset()
+
+    def fault(self, fault_id: str) -> FaultSpec:
+        return next(f for f in self.faults if f.id == fault_id)

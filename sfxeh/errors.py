@@ -66,6 +66,16 @@ class KnowledgeError(InputError):
         super().__init__(f"{head} ({len(errors)} error(s)):\n{lines}")
 
 
+class FaultModelError(KnowledgeError):
+    """A knowledge base's fault model (faults.yaml, or ``--faults FILE``) failed validation."""
+
+    def __init__(self, problems: Sequence[Problem], path: str = "") -> None:
+        super().__init__(problems, path)
+        errors = [p for p in self.problems if p.severity == "error"]
+        lines = "\n".join(str(p) for p in errors)
+        self.args = (f"fault model {path!r} is invalid ({len(errors)} error(s)):\n{lines}",)
+
+
 class ScenarioError(InputError):
     """A scenario file is invalid (bad key, unknown sensor, missing data file...)."""
 

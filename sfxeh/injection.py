@@ -197,7 +197,8 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     if timed_out:
         raise InjectionError(f"{where} gave no answer within its budget of {spec.budget:g} s")
     if not isinstance(result, Injection):
-        raise InjectionError(f"{where} failed: {getattr(result, 'reason', '') or result!r}")
+        reason = getattr(result, "reason", "") or f"returned {type(result).__name__}"
+        raise InjectionError(f"{where} failed: {reason}")
     problem = _misfit(kb, query, result)
     if problem:
         raise InjectionError(f"{where} returned {problem}")

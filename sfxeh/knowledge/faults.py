@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import sensormodule
-from ..errors import InputError, KnowledgeError, PathError, Problem
+from ..errors import FaultModelError, InputError, PathError, Problem
 from ..files import describe, is_regular_file
 from ..resources import scenarios_root
 from ..source import Located, LocatedList
@@ -47,12 +47,13 @@ def faults_path(kb: KnowledgeBase) -> Path:
 
 def load_faults(kb: KnowledgeBase, path: str | Path | None = None) -> FaultModel:
     """The fault model of ``kb`` (its faults.yaml, or ``path``); KnowledgeError listing every
-    problem (each with ``file:line``) when it has any error."""
+    problem (each with ``file:line``, a :class:`~sfxeh.errors.FaultModelError`) when it has any
+    error."""
     target = Path(path) if path is not None else faults_path(kb)
     model, problems = check_faults(kb, target)
     if model is None:
-        raise KnowledgeError(problems or [Problem(str(target), None, "no fault model")],
-                             str(target))
+        raise FaultModelError(problems or [Problem(str(target), None, "no fault model")],
+                              str(target))
     return model
 
 
@@ -89,8 +90,9 @@ class _FaultsLoader(_LoaderBase):
         self.top(file, doc, _TOP_REQUIRED, _TOP_OPTIONAL)
         max_faults = self.integer(file, doc, "max_faults", file, 1, MAX_FAULTS, 1)
         extra = self.number(file, doc, "extra", file, 0.0, 1.0, 0.0)
+        self.declared: set[str] = set()
         faults = self.load_faults_list(doc)
-        ids = {f.id for f in faults}
+        ids = self.declared  # a fault reported as wrong is not reported again where it is named
         together = self.pairs(doc, "together", ids)
         exclusive = self.pairs(doc, "exclusive", ids)
         for pair in together & exclusive:
@@ -116,6 +118,10 @@ class _FaultsLoader(_LoaderBase):
         complete = "faults" in doc and isinstance(doc["faults"], LocatedList)
         for index, entry in self.items(file, doc, "faults"):
             fid, where = self.declaration(file, entry, "id", "fault", index, first)
+            if fid is not None:
+                self.declared.add(fid)
+            else:  # what it declares is unknown: references to faults are not checked
+                self.incomplete.add("fault")
             ok = self.keys(file, entry, where, _FAULT_KEYS, _FAULT_OPTIONAL)
             rate = self.number(file, entry, "rate", where, 0.0, 1.0, None) if "rate" in entry \
                 else None
@@ -129,6 +135,8 @@ class _FaultsLoader(_LoaderBase):
             fault = self.fault(entry, fid, where, rate)
             if fault is not None:
                 out.append(fault)
+        if not isinstance(doc.get("faults"), LocatedList):
+            self.incomplete.add("fault")
         if "faults" in doc and isinstance(doc["faults"], LocatedList) and not doc["faults"]:
             self.error(file, doc.line_of("faults"), "faults is empty: declare at least one fault "
                        "(cause: none is a healthy control)")
@@ -374,7 +382,7 @@ class _FaultsLoader(_LoaderBase):
                            f"fault ids, got {_kind(group)}")
                 continue
             for j, fid in enumerate(group):
-                if fid not in ids:
+                if fid not in ids and "fault" not in self.incomplete:
                     self.error(file, group.line_of(j), f"fault {fid!r} in {key} is not declared "
                                "under faults (or is itself wrong)")
             named = [g for g in group if g in ids]

@@ -1,0 +1,161 @@
+"""The fault injectors of camera.py and ultrasonics.py on the data scenarios' real frames (the
+rendered hallway, the scikit-image photographs) and real Killian sonar rings, through the
+sensor-module boundary as a campaign calls them; what each fault does is what the camera and
+sonar diagnostics (and the light-intensity challenge) then find."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sfxeh.sensormodule import Finding, Injection, call
+
+#: The knowledge base's diagnostic parameters (knowledge/hallway_door/diagnostics.yaml).
+SONAR = {"min_range": 0.15, "max_range": 10.0, "stuck_scans": 5, "max_dropout": 0.25}
+CAMERA = {"min_std": 2.0, "max_saturated": 0.5}
+
+
+def injected(function, query) -> Injection:
+    result = call(function, query, Injection)
+    assert isinstance(result, Injection), getattr(result, "reason", result)
+    return result
+
+
+@pytest.fixture(scope="module")
+def hallway(scenario_image):
+    return {"bw_camera": scenario_image("hallway_bw.png"),
+            "color_camera": scenario_image("hallway_color.png")}
+
+
+def test_dim_lights_is_the_paper_darkening_with_the_camcorder_auto_gain(camera, query, hallway,
+                                                                          scenario_image):
+    """Two compressions by 0.75 give exactly the shipped dim-lights frames of scenario 21."""
+    result = injected(camera.dim_lights, query(
+        ("bw_camera", "color_camera"), params={"compressions": 2, "factor": 0.75,
+                                               "auto_gain": ["color_camera"]},
+        frames={c: (f,) for c, f in hallway.items()}))
+    assert np.array_equal(result.frames["bw_camera"][0], scenario_image("hallway_dark_bw.png"))
+    assert np.array_equal(result.frames["color_camera"][0],
+                          scenario_image("hallway_dark_color.png"))
+    assert not result.frames["bw_camera"][0].flags.writeable  # checked copies, read-only
+
+
+def test_dim_lights_violates_the_light_intensity_of_the_bw_camera_only(camera, query, hallway,
+                                                                        expected):
+    for compressions in (2, 4, 6):
+        result = injected(camera.dim_lights, query(
+            ("bw_camera", "color_camera"), params={"compressions": compressions, "factor": 0.7,
+                                                   "auto_gain": ["color_camera"]},
+            frames={c: (f,) for c, f in hallway.items()}))
+        finding = camera.intensity_challenge(query(("bw_camera", "color_camera"),
+                                                   params={"expected": expected},
+                                                   frames=result.frames))
+        assert finding.outcome == "confirmed" and finding.sensors == ("bw_camera",), finding
+        assert finding.evidence["mean"]["color_camera"] == pytest.approx(113.09, abs=1.0)
+
+
+def test_lights_off_leaves_the_camcorder_dark_at_its_maximum_gain(camera, query, photos):
+    result = injected(camera.dim_lights, query(
+        "color_camera", params={"compressions": 12, "factor": 0.75, "auto_gain": ["color_camera"]},
+        frames={"color_camera": (photos["color"],)}))
+    frame = result.frames["color_camera"][0]
+    assert frame.shape == photos["color"].shape
+    assert frame.mean() < 0.75 ** 12 * 8 * photos["color"].mean() + 1  # capped at gain 8
+
+
+def test_blank_frame_is_a_constant_frame_the_diagnostic_confirms(camera, query, photos):
+    for sensor, photo in (("bw_camera", photos["bw"]), ("color_camera", photos["color"])):
+        result = injected(camera.blank_frame, query(sensor, params={"level": 7},
+                                                    frames={sensor: (photo, photo[::-1])}))
+        frames = result.frames[sensor]
+        assert len(frames) == 2 and all(f.shape == photo.shape and (f == 7).all()
+                                        for f in frames)
+        finding = camera.diagnostic(query(sensor, params=CAMERA, frames=result.frames))
+        assert finding.outcome == "confirmed" and finding.evidence["fault"] == "constant"
+
+
+def test_freeze_repeats_the_newest_frame_and_the_diagnostic_sees_it(camera, query, photos):
+    live = (photos["bw"][:, :-1], photos["bw"][:, 1:])  # two different frames of a pan
+    assert camera.diagnostic(query("bw_camera", params=CAMERA,
+                                   frames={"bw_camera": live})).outcome == "denied"
+    result = injected(camera.freeze, query("bw_camera", params={"frames": 2},
+                                           frames={"bw_camera": live}))
+    frames = result.frames["bw_camera"]
+    assert len(frames) == 4 and np.array_equal(frames[2], live[1])
+    assert np.array_equal(frames[3], live[1])
+    finding = camera.diagnostic(query("bw_camera", params=CAMERA, frames=result.frames))
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "frozen"
+
+
+def test_stuck_transducer_plants_the_shipped_stuck_scan(ultrasonics, query, scenario_scans):
+    ring = scenario_scans("ring_corner.csv")
+    result = injected(ultrasonics.stuck_transducer,
+                      query("ultrasonics", params={"transducer": 11},
+                            scans={"ultrasonics": ring}))
+    stuck = result.scans["ultrasonics"]
+    assert np.allclose(stuck, scenario_scans("ring_corner_stuck.csv"))
+    finding = ultrasonics.diagnostic(query("ultrasonics", params=SONAR, scans=result.scans))
+    assert finding.outcome == "confirmed" and finding.evidence["stuck"] == [11]
+    # the transducer index wraps round the ring; a fixed value is used when given
+    again = injected(ultrasonics.stuck_transducer,
+                     query("ultrasonics", params={"transducer": 35, "value": 2.5},
+                           scans={"ultrasonics": ring}))
+    assert (again.scans["ultrasonics"][:, 11] == 2.5).all()
+
+
+def test_dead_transducers_read_max_range_round_the_ring(ultrasonics, query, rings):
+    window = rings[106:112]  # the corner window of the Killian log (ring_corner.csv)
+    result = injected(ultrasonics.dead_transducers,
+                      query("ultrasonics", params={"first": 20, "count": 6},
+                            scans={"ultrasonics": window}))
+    dead = result.scans["ultrasonics"]
+    columns = [20, 21, 22, 23, 0, 1]
+    assert (dead[:, columns] == 10.0).all()
+    others = [c for c in range(24) if c not in columns]
+    assert np.array_equal(dead[:, others], window[:, others])
+    whole = injected(ultrasonics.dead_transducers,
+                     query("ultrasonics", params={"count": 24}, scans={"ultrasonics": window}))
+    finding = ultrasonics.diagnostic(query("ultrasonics", params=SONAR, scans=whole.scans))
+    assert finding.outcome == "confirmed"  # a ring that hears nothing at all
+
+
+def test_noisy_ranges_are_reproducible_and_leave_no_echo_alone(ultrasonics, query, rings):
+    window = np.array(rings[106:112], copy=True)
+    window[:, 5] = 10.0  # no echo there
+    ask = query("ultrasonics", params={"sigma": 0.3, "seed": 42}, scans={"ultrasonics": window})
+    first = injected(ultrasonics.noisy_ranges, ask).scans["ultrasonics"]
+    second = injected(ultrasonics.noisy_ranges, ask).scans["ultrasonics"]
+    assert np.array_equal(first, second)
+    assert (first[:, 5] == 10.0).all() and (first >= 0).all() and (first <= 10.0).all()
+    moved = np.abs(first - window)[:, [c for c in range(24) if c != 5]]
+    assert 0.1 < moved.mean() < 0.5
+
+
+def test_fail_selftest_fails_the_on_board_self_test(ultrasonics, query, scenario_scans):
+    ring = scenario_scans("ring_corner.csv")
+    result = injected(ultrasonics.fail_selftest, query("ultrasonics",
+                                                       scans={"ultrasonics": ring}))
+    assert dict(result.selftest) == {"ultrasonics": "fail"} and not result.scans
+    finding = ultrasonics.diagnostic(query("ultrasonics", params=SONAR,
+                                           scans={"ultrasonics": ring},
+                                           selftest=result.selftest))
+    assert finding.outcome == "confirmed" and finding.evidence["selftest"] == "fail"
+
+
+def test_an_injector_without_the_data_it_transforms_is_an_error(camera, ultrasonics, query):
+    for function, sensor in ((camera.dim_lights, "bw_camera"), (camera.blank_frame, "bw_camera"),
+                             (camera.freeze, "bw_camera"),
+                             (ultrasonics.stuck_transducer, "ultrasonics")):
+        result = call(function, query(sensor), Injection)
+        assert isinstance(result, Finding) and result.outcome == "error"
+        assert sensor in result.reason
+
+
+def test_bad_parameters_are_errors_naming_them(camera, ultrasonics, query, photos, rings):
+    result = call(camera.dim_lights, query("bw_camera", params={"factor": 1.5},
+                                           frames={"bw_camera": (photos["bw"],)}), Injection)
+    assert result.outcome == "error" and "factor" in result.reason
+    result = call(ultrasonics.dead_transducers,
+                  query("ultrasonics", params={"count": 99}, scans={"ultrasonics": rings[:6]}),
+                  Injection)
+    assert result.outcome == "error" and "count" in result.reason

@@ -160,16 +160,10 @@ def test_load_faults_raises_with_every_problem(kb, tmp_path):
      [(4, "base '21_data_dim_lights.yaml' is not a healthy scenario: its expect: says causes "
           "environmental_change")]),
     ("scenario: 20_data_lights_on.yaml", "scenario: 01_dim_lights.yaml",
-     [(4, "base '01_dim_lights.yaml' is not a data world: it enters ultrasonics's belief by "
+     [(4, f"base '01_dim_lights.yaml' is not a data world: it enters {sensor}'s belief by "
           "hand, so injected data would not change it (leave the belief out and give the "
-          "sensor's data)"),
-      (4, "base '01_dim_lights.yaml' is not a data world: it enters bw_camera's belief by "
-          "hand, so injected data would not change it (leave the belief out and give the "
-          "sensor's data)"),
-      (4, "base '01_dim_lights.yaml' is not a data world: it enters color_camera's belief by "
-          "hand, so injected data would not change it (leave the belief out and give the "
-          "sensor's data)"),
-      (4, "base '01_dim_lights.yaml' is not a healthy scenario: its expect: says causes "
+          "sensor's data)") for sensor in ("ultrasonics", "bw_camera", "color_camera")]
+     + [(4, "base '01_dim_lights.yaml' is not a healthy scenario: its expect: says causes "
           "environmental_change")]),
     ("    truth: absent\n", "    truth: present\n",
      [(6, "base '23_data_no_door.yaml': truth present, but its expect: says the planner is "
@@ -177,6 +171,14 @@ def test_load_faults_raises_with_every_problem(kb, tmp_path):
     ("    truth: present\n", "    truth: yes\n",
      [(5, "base '20_data_lights_on.yaml': truth must be one of present, absent (is the percept "
           "there?), got bool True")]),
+    ("    weight: 2\n", "    weight: 0\n",
+     [(8, "base '23_data_no_door.yaml': weight must be above 0, got 0")]),
+    ("    injector: ultrasonics:stuck_transducer\n",
+     "    injector: ultrasonics:stuck_transducer\n    budget: 0\n",
+     [(26, "fault 'stuck': budget must be above 0, got 0")]),
+    ("bases:\n  - scenario: 20_data_lights_on.yaml\n    truth: present\n"
+     "  - scenario: 23_data_no_door.yaml\n    truth: absent\n    weight: 2\n", "bases: []\n",
+     [(3, "bases is empty: give at least one healthy scenario to inject faults into")]),
     ("faults:\n", "fault:\n",
      [(9, "faults.yaml: unknown key 'fault' (did you mean 'faults'?)")]),
 ])

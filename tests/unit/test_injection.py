@@ -4,8 +4,12 @@ injectors that misbehave are injection errors, never crashes."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
 import pickle
+import re
 import shutil
 import time
 from pathlib import Path
@@ -299,3 +303,21 @@ def test_independent_combinations_occur():
             pairs.add(tuple(sorted(f.spec.cause for f in case.faults)))
     assert ("environmental_change", "sensor_malfunction") in pairs
     assert ("sensor_malfunction", "sensor_malfunction") in pairs
+
+
+def test_the_readme_example_prints_what_the_readme_says():
+    readme = Path(__file__).resolve().parents[2] / "README.md"
+    if not readme.is_file():
+        pytest.skip("an installed sfxeh: the README is not beside the tests")
+    text = readme.read_text(encoding="utf-8")
+    section = text[text.index("## Fault injection"):]
+    code, printed = re.search(r"```python\n(.*?)```\n\n```\n(.*?)```", section, re.S).groups()
+    out = io.StringIO()
+    here = os.getcwd()
+    try:
+        os.chdir(readme.parent)
+        with contextlib.redirect_stdout(out):
+            exec(compile(code, "README.md", "exec"), {})
+    finally:
+        os.chdir(here)
+    assert out.getvalue() == printed

@@ -691,6 +691,8 @@ def red_region(query: SensorQuery) -> Extraction:
 AUTO_GAIN_TARGET = 113.09
 #: The camcorder's largest gain.
 AUTO_GAIN_MAX = 8.0
+#: Halvings of the auto-gain's bisection (see :func:`auto_gain`).
+AUTO_GAIN_HALVINGS = 28
 
 
 def auto_gain(image: np.ndarray, target: float = AUTO_GAIN_TARGET,
@@ -703,8 +705,13 @@ def auto_gain(image: np.ndarray, target: float = AUTO_GAIN_TARGET,
         gray, _ = _gray(cv2.convertScaleAbs(image, alpha=gain))
         return float(cv2.mean(gray)[0])
 
+    # The frame seen with gain a is round(v * a) per channel value v: a step function of a, with
+    # its steps at (k + 1/2) / v, at least 1 / (2 * 255 * 255) apart (and at least 1 / 510 from 0
+    # and from an integer max_gain).  Bisection keeps the crossing between low and high; once
+    # they are closer than a step, low and high are on the steps beside it whatever the further
+    # halvings, so 8 / 2**28 (about 3e-8) gives the frame any finer bisection would.
     low, high = 0.0, max_gain
-    for _ in range(60):
+    for _ in range(AUTO_GAIN_HALVINGS):
         mid = (low + high) / 2
         low, high = (mid, high) if mean_at(mid) < target else (low, mid)
     gain = low if abs(mean_at(low) - target) <= abs(mean_at(high) - target) else high

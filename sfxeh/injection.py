@@ -39,7 +39,7 @@ from .execution import execute
 from .extraction import extract_beliefs
 from .handler import ExceptionHandler, with_method
 from .knowledge import METHODS, KnowledgeBase, load_knowledge
-from .knowledge.faults import load_faults
+from .knowledge.faults import MAX_FAULTS, load_faults
 from .knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
 from .result import Result
 from .sensormodule import Injection, Runner, SensorQuery, new_runner
@@ -243,9 +243,9 @@ class CaseRunner:
     """Runs cases of a knowledge base's fault model, many times, cheaply.
 
     Built from picklable arguments alone (``kb_dir``, ``faults``: a fault-model file or None for
-    the knowledge base's faults.yaml, ``method``: ``paper`` or ``sfxeh``), so a worker process
-    or a Dask worker builds its own (pickling a runner sends the three arguments, never its
-    handler).  It loads the knowledge base and the fault model once, holds one
+    the knowledge base's faults.yaml, ``method``: ``paper`` or ``sfxeh``, ``max_faults``: None
+    for the fault model's, or at most this many simultaneous faults), so a worker process or a
+    Dask worker builds its own (pickling a runner sends the arguments, never its handler).  It loads the knowledge base and the fault model once, holds one
     :class:`~sfxeh.handler.ExceptionHandler` (whose engine is reset for every exception it
     handles) and the base worlds' healthy beliefs, and :meth:`run` is then one case.
 
@@ -254,20 +254,27 @@ class CaseRunner:
     """
 
     def __init__(self, kb_dir: str | Path, faults: str | Path | None = None,
-                 method: str = "sfxeh") -> None:
+                 method: str = "sfxeh", max_faults: int | None = None) -> None:
         if method not in METHODS:
             raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+        if max_faults is not None and (isinstance(max_faults, bool) or not isinstance(
+                max_faults, int) or not 1 <= max_faults <= MAX_FAULTS):
+            raise InputError(f"max_faults must be an integer in [1, {MAX_FAULTS}], got "
+                             f"{max_faults!r}")
         self.kb_dir, self.faults, self.method = kb_dir, faults, method
+        self.max_faults = max_faults
         loaded = load_knowledge(kb_dir)
         self.model = load_faults(loaded, faults)
+        if max_faults is not None:  # the campaign's --max-faults over the fault model's
+            self.model = replace(self.model, max_faults=max_faults)
         self.kb = with_method(loaded, method)
         self.handler = ExceptionHandler(self.kb)
         self._extracting = new_runner()
         self._injecting = Runner()
-        self._healthy: dict[str, dict[str, Belief]] = {}
+        self._healthy: dict[str, dict[str, Belief]] = {}  # by base path
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (CaseRunner, (self.kb_dir, self.faults, self.method))
+        return (CaseRunner, (self.kb_dir, self.faults, self.method, self.max_faults))
 
     def case(self, seed: int, index: int) -> Case:
         """The case ``(seed, index)``, drawn but not run."""
@@ -312,9 +319,10 @@ class CaseRunner:
 
     def healthy(self, base: BaseWorld) -> dict[str, Belief]:
         """The base world's own beliefs, nothing injected (computed once per base)."""
-        found = self._healthy.get(base.name)
+        found = self._healthy.get(str(base.path))
         if found is None:
-            found = self._healthy[base.name] = self._beliefs(Case(0, 0, base, ()), base.world)
+            found = self._healthy[str(base.path)] = self._beliefs(Case(0, 0, base, ()),
+                                                                  base.world)
         return found
 
     def _outcome(self, case: Case, result: Result, beliefs: Mapping[str, Belief]

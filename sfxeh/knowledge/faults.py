@@ -99,6 +99,13 @@ class _FaultsLoader(_LoaderBase):
             self.error(file, doc.line_of("exclusive"), f"exclusive: {' and '.join(sorted(pair))} "
                        "are also listed under together")
         bases = self.load_bases(doc)
+        planned = {s for b in bases for s in self.kb.strategy.plan(b.plan).sensors}
+        for fault in faults:
+            reach = set(fault.sensors) | {s for s, t in self.kb.types.items()
+                                          if t == fault.sensor_type}
+            if bases and fault.cause != "none" and not reach & planned:
+                self.warn(file, fault.line, f"fault {fault.id!r} reaches no sensor of a base "
+                          "world's plan, so it is never injected")
         if max_faults > 1 and faults and not any(f.cause != "none" for f in faults):
             self.warn(file, doc.line_of("max_faults"), f"max_faults is {max_faults}, but no "
                       "fault other than a healthy control is declared")

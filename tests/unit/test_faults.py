@@ -179,6 +179,8 @@ def test_load_faults_raises_with_every_problem(kb, tmp_path):
     ("bases:\n  - scenario: 20_data_lights_on.yaml\n    truth: present\n"
      "  - scenario: 23_data_no_door.yaml\n    truth: absent\n    weight: 2\n", "bases: []\n",
      [(3, "bases is empty: give at least one healthy scenario to inject faults into")]),
+    ("    truth: present\n", "",
+     [(4, "base 1: missing required key 'truth'")]),
     ("faults:\n", "fault:\n",
      [(9, "faults.yaml: unknown key 'fault' (did you mean 'faults'?)")]),
 ])
@@ -238,3 +240,10 @@ def test_a_copied_knowledge_base_finds_its_bases_among_the_shipped_scenarios(tmp
                                                                 "scenarios" / "data") + "/"))
     model = load_faults(load_knowledge(copy))
     assert model.bases[0].path == local.resolve()
+
+
+def test_a_fault_no_base_plan_reaches_is_a_warning(kb, tmp_path):
+    text = VALID.replace("sensor_type: sonar", "sensor: laser")
+    assert problems(kb, tmp_path, text) == [
+        (21, "warning", "fault 'stuck' reaches no sensor of a base world's plan, so it is "
+                        "never injected")]

@@ -254,6 +254,16 @@ def test_a_sensor_without_an_extractor_takes_the_fault_models_belief(tmp_path):
         assert dontknow == pytest.approx(1.0 - against)
 
 
+def test_max_faults_overrides_the_fault_models(runner):
+    one = CaseRunner(KB, max_faults=1)
+    assert one.model.max_faults == 1 and runner.model.max_faults == 2
+    assert all(len(one.case(1993, i).faults) <= 1 for i in range(100))
+    assert any(len(runner.case(1993, i).faults) == 2 for i in range(100))
+    assert pickle.loads(pickle.dumps(one)).model.max_faults == 1
+    with pytest.raises(InputError, match="max_faults must be an integer in"):
+        CaseRunner(KB, max_faults=0)
+
+
 def test_seed_and_index_must_be_non_negative_integers(runner):
     for seed, index in ((-1, 0), (0, -2), (1.5, 0), (True, 0)):
         with pytest.raises(InputError):

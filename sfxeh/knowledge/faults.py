@@ -25,7 +25,7 @@ from ..files import describe, is_regular_file
 from ..resources import scenarios_root
 from ..source import Located, LocatedList
 from .base import _LoaderBase
-from .model import (DEFAULT_BUDGET, DRAWS, FAULT_CAUSES, FAULTS_FILE, TRUTHS, BaseWorld, Draw,
+from .model import (DRAWS, INJECTOR_BUDGET, FAULT_CAUSES, FAULTS_FILE, TRUTHS, BaseWorld, Draw,
                     FaultModel, FaultSpec, KnowledgeBase, _frozen, _kind)
 
 #: The most simultaneous faults a fault model may allow in one case.
@@ -199,7 +199,7 @@ class _FaultsLoader(_LoaderBase):
                       "belief under beliefs:, so the injected data does not change "
                       f"{'its' if len(without) == 1 else 'their'} belief")
         params = self.draws(entry, where, function)
-        budget = self.budget(file, entry, where, DEFAULT_BUDGET) or DEFAULT_BUDGET
+        budget = self.budget(file, entry, where, INJECTOR_BUDGET) or INJECTOR_BUDGET
         if self.errors() != errors:
             return None
         return FaultSpec(fid, cause, rate or 0.0, sensors, precondition, sensor_type, implicates,

@@ -329,6 +329,9 @@ FAULTS_FILE = "faults.yaml"
 FAULT_CAUSES = ("environmental_change", "sensor_malfunction", "none")
 #: The percept's true value in a base world.
 TRUTHS = ("present", "absent")
+#: An injector's default time budget, seconds: ten times a test's, since a campaign is not
+#: real time and a case whose injector overran on a loaded machine would differ from its rerun.
+INJECTOR_BUDGET = 5.0
 #: How a parameter's value is drawn: ``{uniform: [low, high]}`` (a real number),
 #: ``{integer: [low, high]}`` (both ends included), ``{choice: [a, b, ...]}``.
 DRAWS = ("uniform", "integer", "choice")
@@ -364,7 +367,7 @@ class FaultSpec:
     params: Mapping[str, Draw] = field(default_factory=_empty)
     #: Per sensor without a feature extractor: (support, against) draws, dontknow the rest.
     beliefs: Mapping[str, tuple[Draw, Draw]] = field(default_factory=_empty)
-    budget: float = DEFAULT_BUDGET
+    budget: float = INJECTOR_BUDGET
     line: int = 0
 
 

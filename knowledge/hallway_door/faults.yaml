@@ -26,11 +26,21 @@ faults:
     precondition: light_intensity
     sensors: [bw_camera, color_camera]    # the lights dim for both cameras...
     implicates: [bw_camera]               # ...the camcorder's auto-gain keeps its mean above 100
-    rate: 0.2
+    rate: 0.15
     injector: camera:dim_lights
     params:
       compressions: {integer: [2, 6]}     # the paper's two histogram compressions, or more
       factor: {uniform: [0.7, 0.8]}
+      auto_gain: [color_camera]
+
+  - id: lights_off                        # so dark that the camcorder's auto-gain tops out too
+    cause: environmental_change
+    precondition: light_intensity         # both cameras below their minimum mean (100, 110)
+    rate: 0.05
+    injector: camera:dim_lights
+    params:
+      compressions: {integer: [9, 12]}    # 0.75 ** 9 to 0.75 ** 12 of the light
+      factor: 0.75
       auto_gain: [color_camera]
 
   - id: bw_blank                          # a dead b&w camera or a cut video line

@@ -216,7 +216,7 @@ def test_sfxeh_check_reports_faults_yaml(tmp_path):
     assert "faults.yaml" not in ok.output  # an optional file of the knowledge base: no warning
     faults = copy / "faults.yaml"
     faults.write_text(faults.read_text().replace("precondition: light_intensity",
-                                                 "precondition: darkness"))
+                                                 "precondition: darkness", 1))
     bad = CliRunner().invoke(main, ["check", str(copy)])
     assert bad.exit_code == 2
     line = next(i for i, text in enumerate(faults.read_text().splitlines(), 1)

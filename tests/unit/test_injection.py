@@ -331,3 +331,25 @@ def test_the_readme_example_prints_what_the_readme_says():
     finally:
         os.chdir(here)
     assert out.getvalue() == printed
+
+
+_RUNNER: list[CaseRunner] = []
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32), index=st.integers(0, 2**32))
+def test_property_any_case_runs_to_a_consistent_record(seed, index):
+    if not _RUNNER:
+        _RUNNER.append(CaseRunner(KB))
+    record = _RUNNER[0].run(seed, index)
+    assert tuple(record) == RECORD_KEYS and record["error"] is None
+    ids = [f["id"] for f in record["faults"]]
+    assert set(record["masked"]) <= set(ids)
+    if not record["failed"]:
+        assert record["masked"] == ids and record["causes"] == [] and record["tests"] == 0
+        assert record["correct_side"] is not None
+    else:
+        assert record["failure"] and record["causes_by_round"]
+    if record["resumed"] is not None:
+        assert record["resumed"]["support"] + record["resumed"]["against"] <= 1 + 1e-9
+    json.dumps(record, allow_nan=False)

@@ -11,6 +11,9 @@ A knowledge base is a folder ``knowledge/<domain>/`` of YAML files:
 ``strategy.yaml``       the sensing strategy: percept, thresholds, plans, activation conditions,
                         initial plan; over time, the perceptual process's ``rate`` and ``history``
 
+A seventh file is optional: ``faults.yaml``, the fault model of fault-injection campaigns
+(``sfxeh.knowledge.faults``, ``sfxeh.injection``); the handler never reads it.
+
 Over time (``sfxeh.process``) sensors.yaml's ``stale_after`` and recovery.yaml's ``restore`` and
 ``proven_after`` apply too; a single handling ignores them.
 
@@ -28,11 +31,15 @@ from __future__ import annotations
 
 from .loader import (check_knowledge, knowledge_folder_problem, load_knowledge,
                      resolve_knowledge_path)
-from .model import (CAUSES, CHOICES, DATA_KINDS, DEFAULT_BUDGET, FAILURE_KINDS, FILES, METHODS,
-                    SCHEMES, TERMINATIONS, Description, Diagnostic, KnowledgeBase, Precondition,
-                    RecoveryCase, SchemeCondition, SensorSpec, Topic)
+from .model import (CAUSES, CHOICES, DATA_KINDS, DEFAULT_BUDGET, FAILURE_KINDS, FAULTS_FILE, FILES,
+                    METHODS, SCHEMES, TERMINATIONS, BaseWorld, Description, Diagnostic, Draw,
+                    FaultModel, FaultSpec, KnowledgeBase, Precondition, RecoveryCase,
+                    SchemeCondition, SensorSpec, Topic)
+from .faults import check_faults, load_faults
 
-__all__ = ["CAUSES", "CHOICES", "DATA_KINDS", "DEFAULT_BUDGET", "FAILURE_KINDS", "FILES", "METHODS",
-           "SCHEMES", "TERMINATIONS", "Description", "Diagnostic", "KnowledgeBase", "Precondition",
-           "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic", "check_knowledge",
-           "knowledge_folder_problem", "load_knowledge", "resolve_knowledge_path"]
+__all__ = ["CAUSES", "CHOICES", "DATA_KINDS", "DEFAULT_BUDGET", "FAILURE_KINDS", "FAULTS_FILE",
+           "FILES", "METHODS", "SCHEMES", "TERMINATIONS", "BaseWorld", "Description",
+           "Diagnostic", "Draw", "FaultModel", "FaultSpec", "KnowledgeBase", "Precondition",
+           "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic", "check_faults",
+           "check_knowledge", "knowledge_folder_problem", "load_faults", "load_knowledge",
+           "resolve_knowledge_path"]

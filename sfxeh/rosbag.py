@@ -20,8 +20,13 @@ time the recorder received each message), and each message of a mapped topic bec
   self-test: ``OK`` and ``WARN`` pass, ``ERROR`` fails, ``STALE`` says nothing.
 
 A knowledge base may name a transform per topic (``module:function`` of its sensor modules, for
-example a laser scan to a sonar ring); it is called with a :class:`~sfxeh.sensormodule.SensorQuery`
-and its result checked before it becomes data.
+example a laser scan to a sonar ring).  It is sensor-module code, so it is called across the same
+boundary as extractors and diagnostics (:mod:`sfxeh.sensormodule`): with a read-only
+:class:`~sfxeh.sensormodule.SensorQuery`, in the isolation in force, within the sensor's budget,
+its result checked into a :class:`~sfxeh.sensormodule.Reading`.  A transform that raises,
+overruns, returns no ranges, ranges of the wrong shape or NaN has that message skipped (and after
+:data:`MAX_OVERRUNS` overruns in a row it is called no more).  A sensor's ranges keep the width of
+its first reading; a message of another width is skipped.
 
 What makes the log unusable (not a bag, truncated or corrupt, empty, a topic not in it, a topic
 whose type does not fit the sensor's data) is an :class:`~sfxeh.errors.InputError` naming the bag,
@@ -79,6 +84,9 @@ ENCODINGS: Mapping[str, str] = {
 }
 #: diagnostic_msgs/msg/DiagnosticStatus levels.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
+#: A transform that overran its budget this many times in a row is called no more (on thread
+#: isolation each overrun leaves a thread running; the sensor stays stale for the rest of the log).
+MAX_OVERRUNS = 3
 #: The topic write_diagnostics adds.
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
@@ -168,6 +176,9 @@ class BagSource:
         #: A knowledge-base topic of another sensor that the log lacks leaves that sensor stale.
         self.required = set(self.topics if required is None else required)
         self.problems: list[LogProblem] = []
+        self._widths: dict[str, int] = {}
+        self._overruns: dict[str, int] = {}
+        self._runner: Any = None  # the sensor-module runner of the transforms, made when needed
         self._reader = _open_reader(self.path)
         try:
             self._routes = self._check()
@@ -270,6 +281,8 @@ class BagSource:
                         yield sample
         finally:
             reader.close()
+            if self._runner is not None:
+                self._runner.close()
 
     def _problem(self, route: _Route, index: int, stamp: float, reason: str) -> None:
         problem = LogProblem(route.sensor, route.topic, index, stamp, reason)
@@ -298,40 +311,61 @@ class BagSource:
             extra = {"angle_min": float(message.angle_min),
                      "angle_increment": float(message.angle_increment),
                      "range_min": float(message.range_min), "range_max": float(message.range_max)}
-            return Sample(stamp, sid, "ranges", self._transform(sid, topic, ranges, extra))
+            return self._ranges(stamp, sid, topic, ranges, extra)
         # Range: one transducer of a ring (or a one-transducer sensor)
         reading = range_reading(message)
         if len(topic.names) == 1:
-            data = np.array([reading])
-            return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+            return self._ranges(stamp, sid, topic, np.array([reading]), {})
         ring = rings[sid]
         ring[route.position] = reading
         if any(r is None for r in ring):
             return None
         data = np.array(ring, dtype=np.float64)
         rings[sid] = [None] * len(ring)
-        return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+        return self._ranges(stamp, sid, topic, data, {})
+
+    def _ranges(self, stamp: float, sid: str, topic: "Topic", ranges: np.ndarray,
+                geometry: Mapping[str, float]) -> Sample:
+        """A ranges sample of ``sid``: through its transform if it has one, and as wide as its
+        first one (the process keeps scans of one width)."""
+        data = self._transform(sid, topic, ranges, geometry)
+        width = self._widths.setdefault(sid, data.size)
+        if data.size != width:
+            what = f"transform {topic.transform} returned" if topic.transform else "has"
+            raise _Skip(f"{what} {data.size} ranges, the sensor's earlier data had {width}")
+        return Sample(stamp, sid, "ranges", data)
 
     def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray,
                    geometry: Mapping[str, float]) -> np.ndarray:
+        """The topic's reading through the knowledge base's transform, called across the
+        sensor-module boundary (:mod:`sfxeh.sensormodule`) like extractors and diagnostics: in
+        the isolation in force, within the sensor's budget, its result checked; whatever goes
+        wrong skips this message (:class:`_Skip`)."""
         if topic.transform_function is None:
             return ranges
-        from .sensormodule import SensorQuery, describe as describe_exc
+        from .knowledge import DEFAULT_BUDGET
+        from .sensormodule import Reading, SensorQuery, new_runner
 
+        overruns = self._overruns.get(sid, 0)
+        if overruns >= MAX_OVERRUNS:
+            raise _Skip(f"transform {topic.transform} is no longer called: it overran its "
+                        f"budget {overruns} times in a row")
+        scan = ranges.reshape(1, -1).copy()
+        scan.flags.writeable = False
         query = SensorQuery(sensors=(sid,), params={**topic.params, **geometry},
-                            scans={sid: ranges.reshape(1, -1).copy()},
-                            types={sid: self.kb.sensors[sid].type})
-        try:
-            result = topic.transform_function(query)
-            out = np.asarray(result, dtype=np.float64)
-        except Exception as exc:  # sensor modules are other people's code
-            raise _Skip(f"transform {topic.transform} failed: {describe_exc(exc)}") from None
-        if out.ndim == 2 and out.shape[0] == 1:
-            out = out[0]
-        if out.ndim != 1 or out.size == 0 or not np.all(np.isfinite(out)):
-            raise _Skip(f"transform {topic.transform} returned {out.shape} values, not one "
-                        "finite range per transducer")
-        return out
+                            scans={sid: scan}, types={sid: self.kb.sensors[sid].type})
+        budget = self.kb.sensors[sid].budget or DEFAULT_BUDGET
+        if self._runner is None:
+            self._runner = new_runner()
+        result, timed_out = self._runner.run(topic.transform_function, query, budget, Reading)
+        if timed_out:
+            self._overruns[sid] = overruns + 1
+            raise _Skip(f"transform {topic.transform} gave no answer within its budget of "
+                        f"{budget:.3f} s")
+        self._overruns[sid] = 0
+        if not isinstance(result, Reading):
+            raise _Skip(f"transform {topic.transform} failed: {result.reason}")
+        return np.array(result.ranges)
 
 
 class _Skip(Exception):

@@ -112,6 +112,18 @@ class Extraction:
     mapping: str = ""
 
 
+@dataclass(frozen=True, eq=False)
+class Reading:
+    """What a topic transform makes of a robot log's reading (sensors.yaml ``topic:
+    {transform: module:function}``): the sensor's ranges in metres, one per transducer.
+
+    A transform returns the values themselves (a 1-D array or a list of numbers, or one
+    (1, n) row); the boundary checks them into a read-only float64 array here.
+    """
+
+    ranges: np.ndarray
+
+
 def ramp_belief(
     value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
 ) -> tuple[tuple[float, float, float], str]:
@@ -632,19 +644,52 @@ class _Plain:
         return out
 
 
+#: Ranges a topic transform may return (a laser scan has some thousand beams at most).
+MAX_RANGES = 100_000
+
+
+def _reading(result: object) -> Reading:
+    """A transform's ranges as a :class:`Reading`: finite numbers of at least 0, one row."""
+    value = result.ranges if isinstance(result, Reading) else result
+    if isinstance(value, (str, bytes, abc.Mapping)) or not isinstance(value, (np.ndarray, list,
+                                                                              tuple)):
+        raise InvalidResult(f"returned {type(value).__name__}, not ranges (an array or a list "
+                            "of numbers)")
+    try:
+        ranges = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidResult(f"returned ranges that are not numbers: {exc}") from None
+    if ranges.ndim == 2 and ranges.shape[0] == 1:
+        ranges = ranges[0]
+    if ranges.ndim != 1 or ranges.size == 0 or ranges.size > MAX_RANGES:
+        raise InvalidResult(f"returned ranges of shape {ranges.shape}, not one range per "
+                            f"transducer (a non-empty (n,) array, n at most {MAX_RANGES})")
+    bad = np.flatnonzero(~np.isfinite(ranges) | (ranges < 0))
+    if bad.size:
+        raise InvalidResult(f"ranges[{bad[0]}] is {ranges[bad[0]]}, not a finite range of at "
+                            f"least 0 m ({bad.size} such value(s))")
+    ranges.flags.writeable = False
+    return Reading(ranges)
+
+
 def checked(result: object, expected: type = Finding) -> Any:
-    """``result`` as a fresh, well-formed ``expected`` (Finding or Extraction) of plain values.
+    """``result`` as a fresh, well-formed ``expected`` (Finding, Extraction or Reading) of plain
+    values.
 
     numpy scalars become plain numbers and tuples in evidence and features become lists (the
     trace is JSON-shaped); anything else out of shape raises :class:`InvalidResult` saying which
     field is wrong and how.
     """
+    if expected is Reading:
+        return _reading(result)
     if not isinstance(result, expected):
         raise InvalidResult(f"returned {type(result).__name__}, not {_an(expected.__name__)}")
     return _from_fields(expected, lambda name: getattr(result, name))
 
 
 def _from_fields(expected: type, get: Callable[[str], Any]) -> Any:
+    if expected is Reading:
+        return _reading(get("ranges"))
     if expected is Extraction:
         belief = get("belief")
         if isinstance(belief, (str, Mapping)) or not isinstance(belief, (tuple, list)) \
@@ -668,6 +713,8 @@ def _fields(result: Any) -> dict[str, Any]:
     if isinstance(result, Extraction):
         return {"kind": "Extraction", "belief": list(result.belief),
                 "feature": result.feature, "mapping": result.mapping}
+    if isinstance(result, Reading):
+        return {"kind": "Reading", "ranges": result.ranges.tolist()}
     return {"kind": "Finding", "outcome": result.outcome, "sensors": list(result.sensors),
             "inconclusive": list(result.inconclusive), "evidence": result.evidence,
             "reason": result.reason}
@@ -681,7 +728,12 @@ def from_fields(data: object, expected: type = Finding) -> Any:
         raise InvalidResult(f"a worker process sent {kind or type(data).__name__}, not "
                             f"{_an(expected.__name__)}")
     assert isinstance(data, dict)
-    return _from_fields(Finding if kind == "Finding" else Extraction, data.get)
+    return _from_fields(Finding if kind == "Finding" else expected, data.get)
+
+
+#: The results a sensor-module function may be held to, by name (a worker process is told one).
+RESULTS: Mapping[str, type] = MappingProxyType(
+    {"Finding": Finding, "Extraction": Extraction, "Reading": Reading})
 
 
 def describe(exc: BaseException) -> str:
@@ -891,6 +943,6 @@ def new_runner(isolation_: str | None = None) -> Any:
 
 __all__ = ["Accepts", "DEFAULT_ISOLATION", "FINDINGS", "ISOLATIONS", "ISOLATION_VARIABLE",
            "Extraction", "ExtractorFunction", "Finding", "InvalidResult", "Key", "NotWrittenYet",
-           "Runner", "SensorFunction", "SensorQuery", "accepted", "accepts", "call", "checked",
+           "RESULTS", "Reading", "Runner", "SensorFunction", "SensorQuery", "accepted", "accepts", "call", "checked",
            "isolation", "new_runner", "not_written_yet", "ramp_belief", "required", "resolve",
            "sensor_roots", "set_isolation", "stub_note", "unit_ramp"]

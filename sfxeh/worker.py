@@ -47,7 +47,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .sensormodule import (_PREFIX, Extraction, Finding, InvalidResult, SensorQuery,
+from .sensormodule import (_PREFIX, RESULTS, Finding, InvalidResult, SensorQuery,
                            UnresolvedReference, _fields, _load_module, call, describe,
                            from_fields, module_stamp)
 
@@ -493,8 +493,7 @@ def _serve(conn: Connection) -> None:
             try:
                 function = functions.get(reference) or _function(reference)
                 query = mapped.query(data)
-                result = call(function, query, Extraction if expected == "Extraction" else
-                              Finding, interrupts=True)
+                result = call(function, query, RESULTS.get(expected, Finding), interrupts=True)
             except BaseException as exc:
                 result = Finding("error", reason=describe(exc))
             answer["ms"] = (time.perf_counter() - started) * 1000.0

@@ -427,6 +427,158 @@ def test_failing_transform_is_contained(tmp_path: Path) -> None:
     assert list(source) == [] and "ZeroDivisionError" in source.problems[0].reason
 
 
+TRANSFORMS = """
+import time
+
+import numpy as np
+
+from sfxeh.sensormodule import SensorQuery
+
+
+def _scan(query: SensorQuery) -> np.ndarray:
+    (scan,) = query.scans.values()
+    return np.asarray(scan)[-1]
+
+
+def raises(query: SensorQuery) -> np.ndarray:
+    raise RuntimeError("calibration table missing")
+
+
+def exits(query: SensorQuery) -> np.ndarray:
+    raise SystemExit(3)
+
+
+def hangs(query: SensorQuery) -> np.ndarray:
+    while True:
+        time.sleep(0.01)
+
+
+def wrong_shape(query: SensorQuery) -> np.ndarray:
+    return np.full((3, 8), 2.0)
+
+
+def not_ranges(query: SensorQuery) -> dict:
+    return {"ranges": [1.0, 2.0]}
+
+
+def nan(query: SensorQuery) -> np.ndarray:
+    ring = np.full(24, 2.0)
+    ring[5] = np.nan
+    return ring
+
+
+def chatty(query: SensorQuery) -> list:
+    print("transform here")
+    return [2.0] * 24
+
+
+def grows(query: SensorQuery) -> np.ndarray:
+    return np.full(int(_scan(query)[0]), 2.0)   # as wide as the scan's first range says
+
+
+def writes(query: SensorQuery) -> np.ndarray:
+    (scan,) = query.scans.values()
+    scan[0, 0] = 0.0
+    return np.full(24, 2.0)
+
+
+def flaky(query: SensorQuery) -> np.ndarray:
+    # NaN while the scan's ranges read 9 m (the test's "bad stretch"), else a ring
+    return np.full(24, np.nan if _scan(query)[0] == 9.0 else 2.0)
+"""
+
+
+def transform_kb(tmp_path: Path, function: str, budget: float = 0.3) -> Any:
+    """The hallway knowledge base reading the ring from /scan through ``probe:FUNCTION`` (a
+    sensor module of its own), within ``budget`` seconds."""
+    root = kb_with_topics(tmp_path, {
+        "ultrasonics": f"{{name: /scan, transform: probe:{function}}}\n    budget: {budget}",
+        "laser": "/scan"})
+    (root / "sensors").mkdir(exist_ok=True)
+    (root / "sensors" / "probe.py").write_text(TRANSFORMS)
+    return load_knowledge(root)
+
+
+def scan_bag(path: Path, values: list[float]) -> Path:
+    return write_bag(path, [("/scan", 1.0 + i, scan_msg(1.0 + i, np.full(180, v)))
+                            for i, v in enumerate(values)])
+
+
+@pytest.mark.parametrize("function, reason", [
+    ("raises", "transform probe:raises failed: RuntimeError: calibration table missing"),
+    ("exits", "transform probe:exits failed: SystemExit: 3"),
+    ("wrong_shape", "returned ranges of shape (3, 8), not one range per transducer"),
+    ("not_ranges", "returned dict, not ranges"),
+    ("nan", "ranges[5] is nan, not a finite range"),
+    ("writes", "assignment destination is read-only"),
+])
+def test_regression_a_bad_transform_skips_that_sensors_messages_and_the_log_goes_on(
+        tmp_path: Path, function: str, reason: str) -> None:
+    """A transform is sensor-module code: what it does wrong is that message skipped with the
+    reason, never an exception out of the replay; the other sensors of the topic go on."""
+    kb = transform_kb(tmp_path, function)
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0, 3.0, 3.0]), kb)
+    out = list(source)
+    assert [(s.sensor, s.stamp) for s in out] == [("laser", 1.0), ("laser", 2.0), ("laser", 3.0)]
+    assert [(p.sensor, p.topic, p.index) for p in source.problems] == [
+        ("ultrasonics", "/scan", i) for i in range(3)]
+    assert all(reason in p.reason for p in source.problems), source.problems[0].reason
+
+
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
+        tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A hang costs one budget per message, and after MAX_OVERRUNS in a row the transform is
+    called no more, so a log of thousands of scans does not take thousands of budgets."""
+    from sfxeh import sensormodule
+
+    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    kb = transform_kb(tmp_path, "hangs", budget=0.2)
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0] * 5), kb)
+    assert [s.sensor for s in source] == ["laser"] * 5
+    reasons = [p.reason for p in source.problems]
+    assert reasons[:3] == ["transform probe:hangs gave no answer within its budget of 0.200 s"] * 3
+    assert reasons[3:] == ["transform probe:hangs is no longer called: it overran its budget "
+                           "3 times in a row"] * 2
+
+
+def test_transform_prints_go_to_stderr_and_its_ranges_are_the_sensors(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    kb = transform_kb(tmp_path, "chatty")
+    out = [s for s in rosbag.BagSource(scan_bag(tmp_path / "b", [3.0]), kb)
+           if s.sensor == "ultrasonics"]
+    assert len(out) == 1 and out[0].data.tolist() == [2.0] * 24
+    captured = capfd.readouterr()
+    assert "transform here" in captured.err and "transform here" not in captured.out
+
+
+def test_transform_whose_width_changes_is_skipped_not_fed(tmp_path: Path) -> None:
+    """The process keeps one sensor's scans in one array: a reading of another width would be
+    an InputError ending the replay, so that message is skipped instead."""
+    kb = transform_kb(tmp_path, "grows")
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 12.0, 24.0]), kb)
+    assert [s.stamp for s in source if s.sensor == "ultrasonics"] == [1.0, 3.0]
+    (problem,) = source.problems
+    assert problem.index == 1 and "returned 12 ranges, the sensor's earlier data had 24" in \
+        problem.reason
+
+
+def test_a_sensor_whose_transform_fails_is_stale_until_fresh_data(tmp_path: Path) -> None:
+    """Through the perceptual process: the skipped messages leave the ring's newest data
+    growing old, STALE once older than its stale_after (5 s for sonar), fresh again after."""
+    from sfxeh import PerceptualProcess
+
+    kb = transform_kb(tmp_path, "flaky")
+    values = [3.0, 3.0] + [9.0] * 8 + [3.0] * 3       # t = 1..13; the transform fails 3..10
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", values), kb)
+    records = {round(r.stamp): r for r in PerceptualProcess(kb, rate=1.0).run(source)}
+    assert len(source.problems) == 8
+    assert records[6].beliefs["ultrasonics"]["source"] != "stale"     # 4 s old: not yet
+    for t in (8, 9, 10):                                              # 6 to 8 s old
+        assert records[t].beliefs["ultrasonics"]["source"] == "stale", t
+    assert records[11].beliefs["ultrasonics"]["source"] == "extracted"
+
+
 # --------------------------------------------------------------------------------------------
 # /diagnostics out: the round trip
 # --------------------------------------------------------------------------------------------

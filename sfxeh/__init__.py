@@ -21,7 +21,7 @@ from .knowledge import KnowledgeBase, check_knowledge, load_knowledge
 from .process import CycleRecord, PerceptualProcess
 from .rosbag import BagSource, LogProblem, read_diagnostics, write_diagnostics
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
-from .scenario import Scenario, load_scenario
+from .scenario import Scenario, load_replay_scenario, load_scenario
 from .sensormodule import Finding, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .stream import Sample, Source
@@ -70,6 +70,7 @@ __all__ = [
     "combine",
     "execute",
     "load_knowledge",
+    "load_replay_scenario",
     "load_scenario",
     "prune_body",
     "prune_sensor",

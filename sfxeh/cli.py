@@ -558,12 +558,14 @@ def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
 
 @main.command()
 @click.argument("log", type=click.Path())
-@click.argument("knowledge", type=click.Path())
+@click.argument("knowledge", metavar="KB_OR_SCENARIO", type=click.Path())
 @click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
-              help="Read SENSOR from this topic (overrides the knowledge base's topic:; "
-                   "repeatable; a ring of Range topics as SENSOR=/a,/b,...).")
+              help="Read SENSOR from this topic (overrides the scenario's topics: and the "
+                   "knowledge base's topic:; repeatable; a ring of Range topics as "
+                   "SENSOR=/a,/b,...).")
 @click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
-              help="Cycles per second of log time (default: the knowledge base's rate).")
+              help="Cycles per second of log time (default: the scenario's rate, else the "
+                   "knowledge base's).")
 @_method_option
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object per cycle, one per line, flushed as it goes; the summary "
@@ -577,8 +579,10 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
            method: str | None, as_json: bool, output_bag: str | None, plot: str | None) -> None:
     """Run the perceptual process over a robot log (rosbag2 sqlite3 or MCAP, or a ROS 1 bag).
 
-    LOG is a rosbag2 folder (or its .mcap/.db3 file) or a ROS 1 .bag; KNOWLEDGE a folder or the
-    name of a shipped knowledge base, whose sensors.yaml says each sensor's topic.  The log is
+    LOG is a rosbag2 folder (or its .mcap/.db3 file) or a ROS 1 .bag; KB_OR_SCENARIO a folder or
+    the name of a shipped knowledge base, whose sensors.yaml says each sensor's topic, or a
+    scenario file (.yaml) naming its knowledge base, with topics: per sensor over the knowledge
+    base's and optionally plan:, method: and rate: (--topic, --method and --rate win).  The log is
     read in log time; each cycle prints a line when something happens (with --json: every cycle
     as a JSON line), and a summary ends the run.  A message that cannot be used (an image
     encoding not read, a frame that does not decode) is skipped with a warning and its sensor is
@@ -589,26 +593,36 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
     Examples:
       sfxeh replay killian/ hallway_door
       sfxeh replay run.bag my_robot/ --topic bw_camera=/camera/image_raw --rate 5
+      sfxeh replay run.bag laser_only.yaml --json
       sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
     """
     from .knowledge import load_knowledge, resolve_knowledge_path
     from .replay import Summary, cycle_line
+    from .scenario import load_replay_scenario
 
     try:
         overrides = _topic_overrides(topics)
         _check_output(plot)
         if output_bag is not None and not Path(output_bag).is_dir():
             _check_output(output_bag)  # a folder is checked by write_diagnostics
-        kb = load_knowledge(resolve_knowledge_path(knowledge))
+        plan = None
+        scenario_topics: dict[str, Any] = {}
+        if Path(knowledge).suffix in (".yaml", ".yml"):
+            scenario = load_replay_scenario(knowledge, method)
+            kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
+            rate = rate if rate is not None else scenario.rate
+            method = None  # applied by the scenario's loader, over the scenario's own
+        else:
+            kb = load_knowledge(resolve_knowledge_path(knowledge))
         try:
             from . import rosbag
             from .process import PerceptualProcess
         except ImportError as exc:  # pragma: no cover - a broken install
             raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
 
-        mapping = rosbag.topic_map(kb, overrides)
-        source = rosbag.BagSource(log, kb, mapping, required=overrides)
-        process = PerceptualProcess(kb, rate=rate, method=method)
+        mapping = rosbag.topic_map(kb, overrides, scenario_topics)
+        source = rosbag.BagSource(log, kb, mapping, required={*overrides, *scenario_topics})
+        process = PerceptualProcess(kb, plan, rate=rate, method=method)
     except SfxehError as error:
         _report_error(error)
         sys.exit(exit_code_for(error))

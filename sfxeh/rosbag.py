@@ -48,7 +48,7 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
@@ -118,13 +118,17 @@ def _bag_error(path: Path, what: str) -> InputError:
     return InputError(f"robot log {str(path)!r}: {what}")
 
 
-def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None
-              ) -> dict[str, "Topic"]:
-    """The sensors to read and their topics: the knowledge base's ``topic:`` entries, each
-    overridden (or added) by ``overrides`` {sensor: topic[,topic...]} from the command line."""
+def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None,
+              scenario: Mapping[str, "Topic"] | None = None) -> dict[str, "Topic"]:
+    """The sensors to read and their topics, the command line over the scenario over the
+    knowledge base: the knowledge base's ``topic:`` entries, each replaced whole by a scenario's
+    ``topics:`` entry, then its topic names overridden (or a sensor added) by ``overrides``
+    {sensor: topic[,topic...]} from the command line (a transform, scale or self-test topic of
+    the entry it overrides stays)."""
     from .knowledge import Topic
 
     out = {sid: spec.topic for sid, spec in kb.sensors.items() if spec.topic is not None}
+    out.update(scenario or {})
     for sid, text in (overrides or {}).items():
         if sid not in kb.sensors:
             raise InputError(f"--topic {sid}={text}: sensor {sid!r} is not declared in "
@@ -133,12 +137,11 @@ def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None
         if not names:
             raise InputError(f"--topic {sid}=: no topic given")
         old = out.get(sid)
-        out[sid] = (Topic(names) if old is None else
-                    Topic(names, old.transform, old.transform_function, old.params,
-                          old.selftest, old.status))
+        out[sid] = Topic(names) if old is None else replace(old, names=names)
     if not out:
         raise InputError(f"knowledge base {kb.name!r} names no topic for any sensor: add "
-                         "`topic:` to its sensors in sensors.yaml or give --topic SENSOR=/topic")
+                         "`topic:` to its sensors in sensors.yaml, `topics:` to a scenario, or "
+                         "give --topic SENSOR=/topic")
     return out
 
 

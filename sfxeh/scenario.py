@@ -24,15 +24,18 @@ from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_method, with_termination
 from .imageheader import Header, read_header
-from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, knowledge_folder_problem,
-                        load_knowledge, resolve_knowledge_path)
+from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic,
+                        knowledge_folder_problem, load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
 from .source import Located, LocatedList, load_yaml, plain
 from .strategy import PRECONDITION_STATES
 from .world import World
 
 TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
-            "termination", "choose", "method")
+            "termination", "choose", "method", "topics", "rate")
+#: The keys ``sfxeh replay`` reads; ``beliefs``, ``world`` and ``expect`` are ``sfxeh run``'s.
+REPLAY_KEYS = ("name", "description", "knowledge", "plan", "termination", "choose", "method",
+               "topics", "rate")
 WORLD_KEYS = ("images", "ranges", "selftest", "environment", "available")
 SELFTEST_OUTCOMES = ("pass", "fail")
 
@@ -49,6 +52,10 @@ class Scenario:
     raw: Mapping[str, Any] = field(default_factory=dict)
     #: Beliefs computed from world data by the knowledge base's extractors (hand-entered win).
     extracted: Mapping[str, ExtractedBelief] = field(default_factory=dict)
+    #: For ``sfxeh replay``: per sensor its topic in a robot log (over the knowledge base's
+    #: ``topic:``), and cycles per second (over the knowledge base's ``rate``).
+    topics: Mapping[str, Topic] = field(default_factory=dict)
+    rate: float | None = None
 
     def beliefs_json(self) -> dict[str, Any]:
         """Each belief with where it came from, for the JSON result and the account."""
@@ -108,6 +115,64 @@ def load_scenario(path: str | Path, method: str | None = None, extract: bool = T
     the scenario's and the knowledge base's.  ``extract=False`` validates the same but leaves the
     beliefs the extractors would compute out (no sensor-module function is called: ``check``)."""
     path = Path(path)
+    label = str(path)
+    data, out, kb, plan, topics, rate = _header(path, method)
+    beliefs = _beliefs(out, data, kb, plan)
+    world = _world(out, data, kb, path.parent)
+    extracted: dict[str, ExtractedBelief] = {}
+    # Report a plan sensor with neither a belief nor an extractor and data even when other
+    # problems stop the extractors from running, so one run lists every mistake.
+    entered = set(data["beliefs"]) if isinstance(data.get("beliefs"), dict) else set()
+    if not out.items and extract:
+        extracted = extract_beliefs(kb, world, [s for s in kb.sensors if s not in beliefs])
+        beliefs.update({s: e.belief for s, e in extracted.items()})
+    extractable = {s for s in plan.sensors
+                   if kb.sensors[s].extractor_function is not None and has_data(world, s)}
+    missing = [s for s in plan.sensors
+               if s not in entered and s not in extracted and s not in extractable]
+    if missing:
+        out.add(data.line_of("beliefs") if "beliefs" in data else data.line,
+                f"no belief for sensor(s) {', '.join(missing)} of plan {plan.id!r}: give "
+                "beliefs, or world data for sensors whose knowledge base declares an extractor"
+                + (" (a scenario of topics: alone is for sfxeh replay LOG SCENARIO)"
+                   if "topics" in data and "beliefs" not in data and "world" not in data else ""))
+    expect = data.get("expect")
+    if expect is not None and not isinstance(expect, dict):
+        out.add(data.line_of("expect"), "expect must be a mapping (what the JSON result must "
+                "hold: the keys it gives, lists compared as README's \"Scenario files\" says)")
+    elif expect is not None:
+        out.items.extend(check_expect(expect, label))
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        out.add(data.line_of("name"), "name must be a string")
+        name = path.stem
+    if out.items:
+        raise ScenarioError(out.items)
+    return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
+                    plain(expect) if expect is not None else None, plain(data),
+                    MappingProxyType(extracted), MappingProxyType(topics), rate)
+
+
+def load_replay_scenario(path: str | Path, method: str | None = None) -> Scenario:
+    """A scenario for ``sfxeh replay``: its knowledge base (with ``method``, ``termination``,
+    ``choose`` applied, ``method`` the command line's over them), plan, ``topics`` and ``rate``,
+    validated as :func:`load_scenario` validates them; ``beliefs``, ``world`` and ``expect`` (what
+    ``sfxeh run`` reads) are not read, so the beliefs and world are empty."""
+    path = Path(path)
+    data, out, kb, plan, topics, rate = _header(path, method)
+    if out.items:
+        raise ScenarioError(out.items)
+    name = data.get("name", path.stem)
+    return Scenario(path, name if isinstance(name, str) else path.stem, kb, plan,
+                    MappingProxyType({}), World(), None, plain(data), MappingProxyType({}),
+                    MappingProxyType(topics), rate)
+
+
+def _header(path: Path, method: str | None
+            ) -> tuple[Located, _Problems, KnowledgeBase, SensingPlan, dict[str, Topic],
+                       float | None]:
+    """What every scenario gives: its keys checked, its knowledge base with the scenario's
+    overrides, its plan, and the replay's topics and rate (problems so far in the second item)."""
     label = str(path)
     data, problems = load_yaml(path, label)
     if data is None or problems:
@@ -169,38 +234,48 @@ def load_scenario(path: str | Path, method: str | None = None, extract: bool = T
         raise ScenarioError(out.items)
     plan = kb.strategy.plan(plan_id)
 
-    beliefs = _beliefs(out, data, kb, plan)
-    world = _world(out, data, kb, path.parent)
-    extracted: dict[str, ExtractedBelief] = {}
-    # Report a plan sensor with neither a belief nor an extractor and data even when other
-    # problems stop the extractors from running, so one run lists every mistake.
-    entered = set(data["beliefs"]) if isinstance(data.get("beliefs"), dict) else set()
-    if not out.items and extract:
-        extracted = extract_beliefs(kb, world, [s for s in kb.sensors if s not in beliefs])
-        beliefs.update({s: e.belief for s, e in extracted.items()})
-    extractable = {s for s in plan.sensors
-                   if kb.sensors[s].extractor_function is not None and has_data(world, s)}
-    missing = [s for s in plan.sensors
-               if s not in entered and s not in extracted and s not in extractable]
-    if missing:
-        out.add(data.line_of("beliefs") if "beliefs" in data else data.line,
-                f"no belief for sensor(s) {', '.join(missing)} of plan {plan.id!r}: give "
-                "beliefs, or world data for sensors whose knowledge base declares an extractor")
-    expect = data.get("expect")
-    if expect is not None and not isinstance(expect, dict):
-        out.add(data.line_of("expect"), "expect must be a mapping (what the JSON result must "
-                "hold: the keys it gives, lists compared as README's \"Scenario files\" says)")
-    elif expect is not None:
-        out.items.extend(check_expect(expect, label))
-    name = data.get("name", path.stem)
-    if not isinstance(name, str):
-        out.add(data.line_of("name"), "name must be a string")
-        name = path.stem
-    if out.items:
-        raise ScenarioError(out.items)
-    return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
-                    plain(expect) if expect is not None else None, plain(data),
-                    MappingProxyType(extracted))
+    topics = _topics(out, data, kb, path)
+    rate = _rate(out, data)
+    return data, out, kb, plan, topics, rate
+
+
+def _topics(out: _Problems, data: Located, kb: KnowledgeBase, path: Path) -> dict[str, Topic]:
+    """``topics:``: per sensor, what sensors.yaml's ``topic:`` may say (transforms resolved in
+    the knowledge base's sensor modules), each problem at its line."""
+    from .knowledge.sensors import SensorsFile
+    from .sensormodule import sensor_roots
+
+    if "topics" not in data:
+        return {}
+    raw = data["topics"]
+    if not isinstance(raw, Located):
+        out.add(data.line_of("topics"), "topics must map sensor ids to a topic, a list of Range "
+                "topics, or {name: ..., transform: ...} (as sensors.yaml's topic:)")
+        return {}
+    loader = SensorsFile(path.parent)
+    loader.roots = sensor_roots(kb.root)
+    topics: dict[str, Topic] = {}
+    for sensor, value in raw.items():
+        line = raw.line_of(sensor)
+        if not _known(out, kb, sensor, line, "topics"):
+            continue
+        topic = loader.topic_value(path.name, value, line, f"topics: {sensor}")
+        if topic is not None:
+            topics[sensor] = topic
+    out.items.extend(loader.problems)
+    return topics
+
+
+def _rate(out: _Problems, data: Located) -> float | None:
+    if "rate" not in data:
+        return None
+    value = data["rate"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or not 0 < value <= 1000:
+        out.add(data.line_of("rate"), f"rate must be a number of cycles per second above 0 and "
+                f"at most 1000, got {value!r}")
+        return None
+    return float(value)
 
 
 def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
@@ -910,5 +985,6 @@ def _short(value: Any) -> str:
 
 
 __all__ = ["COMPARISONS", "KNOWLEDGE_MARKERS", "RESULT", "Scenario", "Shape", "check_expect",
-           "compare", "is_knowledge_folder", "load_scenario", "matching", "read_image",
+           "compare", "is_knowledge_folder", "load_replay_scenario", "load_scenario", "matching",
+           "read_image",
            "read_ranges", "scenario_files", "side_by_side", "world_from_files"]

@@ -106,6 +106,9 @@ class Topic:
     modules, with ``params``) turns a topic's reading into the sensor's data, for example a laser
     scan into a sonar ring.  ``selftest`` names a ``diagnostic_msgs/msg/DiagnosticArray`` topic
     whose status called ``status`` (the sensor id by default) is the on-board self-test.
+    ``scale`` turns a 16-bit image (``mono16``, ``16UC1`` depth) into the 8 bits the camera
+    modules read: value x scale, rounded and clipped to 0..255 (None: 255/65535, as
+    ``rosbags-image`` converts).
     """
 
     names: tuple[str, ...]
@@ -114,6 +117,7 @@ class Topic:
     params: Mapping[str, Any] = field(default_factory=_empty)
     selftest: str | None = None
     status: str | None = None
+    scale: float | None = None
 
 
 @dataclass(frozen=True)

@@ -156,18 +156,21 @@ class SensorsFile(_LoaderBase):
         return tuple(names)
 
     def topic(self, file: str, entry: Located, where: str) -> Topic | None:
-        """A sensor's ``topic: /name``, ``topic: [/range_0, /range_1, ...]`` or
-        ``topic: {name: /scan, transform: module:function, params: {...}, selftest: /diagnostics,
-        status: driver}``."""
+        """A sensor's ``topic:`` entry (see :meth:`topic_value`)."""
         if "topic" not in entry:
             return None
-        value, line, label = entry["topic"], entry.line_of("topic"), f"{where}: topic"
+        return self.topic_value(file, entry["topic"], entry.line_of("topic"), f"{where}: topic")
+
+    def topic_value(self, file: str, value: Any, line: int | None, label: str) -> Topic | None:
+        """``/name``, ``[/range_0, /range_1, ...]`` or ``{name: /scan, transform:
+        module:function, params: {...}, selftest: /diagnostics, status: driver, scale: 0.05}``
+        (sensors.yaml ``topic:``, a scenario's ``topics:``)."""
         if not isinstance(value, dict):
             names = self.topic_names(file, value, label, line)
             return Topic(names) if names else None
         table = self.mapping(file, value, label, line)
         if table is None or not self.keys(file, table, label, ["name"],
-                                          ["transform", "params", "selftest", "status"]):
+                                          ["transform", "params", "selftest", "status", "scale"]):
             return None
         names = self.topic_names(file, table["name"], f"{label}: name", table.line_of("name"))
         transform = function = None
@@ -182,6 +185,8 @@ class SensorsFile(_LoaderBase):
                 self.error(file, table.line_of("selftest"), f"{label}: selftest is one topic")
             selftest = listed[0] if listed else None
         status = self.string(file, table, "status", label) if "status" in table else None
+        scale = self.number(file, table, "scale", label, 0.0, 255.0, None, positive=True)
         if names is None:
             return None
-        return Topic(names, transform, function, self.params(file, table, label), selftest, status)
+        return Topic(names, transform, function, self.params(file, table, label), selftest, status,
+                     scale)

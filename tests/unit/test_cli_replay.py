@@ -178,3 +178,103 @@ def test_ground_truth_replay_of_the_killian_log(killian_bag: Path, tmp_path: Pat
     healthy = [c for c in cycles if not any(
         t0 + e["onset"] <= c["stamp"] < t0 + e["end"] + 15 for e in truth["events"])]
     assert healthy and not [c["stamp"] for c in healthy if c.get("failure")]
+
+
+# --------------------------------------------------------------------------------------------
+# A scenario file: the topic map, rate and method for a kind of log, under the command line
+# --------------------------------------------------------------------------------------------
+
+
+LASER_ONLY = f"""\
+name: the hallway robot with only its laser recorded
+knowledge: {KB}
+method: paper
+rate: 2
+topics:
+  # the sonar ring made from the laser scan (ultrasonics:ring_from_scan, shipped)
+  ultrasonics: {{name: /scan, transform: ultrasonics:ring_from_scan}}
+  laser: /scan
+"""
+
+
+def laser_log(path: Path, seconds: int = 6) -> Path:
+    """A log holding only /scan: a corridor wall 3 m away on every beam."""
+    return write_bag(path, [("/scan", 100.0 + t, scan_msg(100.0 + t, np.full(180, 3.0)))
+                            for t in range(seconds)])
+
+
+def test_scenario_topics_read_a_log_the_knowledge_base_does_not_fit(tmp_path: Path) -> None:
+    """hallway_door reads the ring from 24 Range topics; the scenario reads it from /scan
+    through the shipped transform, so the ring is fresh, not stale, in every cycle."""
+    log = laser_log(tmp_path / "log")
+    scenario = tmp_path / "laser_only.yaml"
+    scenario.write_text(LASER_ONLY)
+    result = invoke("replay", str(log), str(scenario), "--json")
+    assert result.exit_code == 0, result.output
+    cycles = [json.loads(line) for line in result.stdout.splitlines()][:-1]
+    assert [c["stamp"] for c in cycles] == [100.0 + k / 2 for k in range(11)]   # rate: 2
+    assert {c["beliefs"]["ultrasonics"]["source"] for c in cycles} == {"extracted"}
+    assert "ultrasonics" not in result.stderr          # no message of it skipped
+    # the knowledge base alone: the ring's Range topics are not in this log, the ring is stale
+    alone = invoke("replay", str(log), KB, "--json")
+    assert alone.exit_code == 0, alone.output
+    first = json.loads(alone.stdout.splitlines()[0])
+    assert first["beliefs"]["ultrasonics"]["source"] == "stale"
+    assert "sensor 'ultrasonics': topic /sonar/range_00 message 0" in alone.stderr
+
+
+def test_command_line_over_scenario_over_knowledge_base(tmp_path: Path) -> None:
+    from sfxeh.knowledge import load_knowledge
+    from sfxeh.scenario import load_replay_scenario
+
+    scenario = tmp_path / "laser_only.yaml"
+    scenario.write_text(LASER_ONLY)
+    loaded = load_replay_scenario(scenario)
+    assert loaded.kb.method == "paper" and loaded.rate == 2.0
+    assert load_replay_scenario(scenario, "sfxeh").kb.method == "sfxeh"     # --method wins
+    kb = load_knowledge(KB)
+    topics = rosbag.topic_map(kb, {"ultrasonics": "/scan_front"}, loaded.topics)
+    # the command line's name, the scenario's transform, the knowledge base's other sensors
+    assert topics["ultrasonics"].names == ("/scan_front",)
+    assert topics["ultrasonics"].transform == "ultrasonics:ring_from_scan"
+    assert topics["laser"].names == ("/scan",)
+    assert topics["bw_camera"] == kb.sensors["bw_camera"].topic
+    # --rate over the scenario's rate
+    log = laser_log(tmp_path / "log", seconds=4)
+    result = invoke("replay", str(log), str(scenario), "--json", "--rate", "1")
+    assert [json.loads(line)["stamp"] for line in result.stdout.splitlines()[:-1]] == \
+        [100.0, 101.0, 102.0, 103.0]
+    # a topic the scenario names must be in the log, as one the command line names
+    result = invoke("replay", str(log), str(scenario), "--topic", "laser=/nope")
+    assert result.exit_code == 2 and "has no topic /nope (for sensor 'laser')" in result.stderr
+
+
+@pytest.mark.parametrize("text, line, message", [
+    ("topics:\n  sonar_ring: /scan\n", 5, "sensor 'sonar_ring' in topics is not declared"),
+    ("topics:\n  laser: not a topic!\n", 5, "topics: laser: 'not a topic!' is not a ROS topic"),
+    ("topics:\n  laser: {name: /scan, colour: red}\n", 5, "topics: laser: unknown key 'colour'"),
+    ("topics:\n  ultrasonics: {name: /scan, transform: ultrasonics:nope}\n", 5,
+     "defines no function 'nope'"),
+    ("topics:\n  bw_camera: {name: /depth, scale: 0}\n", 5, "scale must be above 0"),
+    ("topics: /scan\n", 4, "topics must map sensor ids"),
+    ("rate: 0\n", 4, "rate must be a number of cycles per second above 0"),
+    ("rate: fast\n", 4, "rate must be a number of cycles per second above 0"),
+    ("method: quick\n", 4, "method must be one of"),
+    ("speed: 2\n", 4, "unknown key 'speed'"),
+])
+def test_bad_replay_scenarios_exit_2_at_their_line(tmp_path: Path, text: str, line: int,
+                                                   message: str) -> None:
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"name: bad\ndescription: a mistake below\nknowledge: {KB}\n{text}")
+    result = invoke("replay", str(laser_log(tmp_path / "log", 2)), str(scenario))
+    assert result.exit_code == 2, result.output
+    assert f"{scenario}:{line}" in result.stderr and message in result.stderr, result.stderr
+    assert "Traceback" not in result.output
+
+
+def test_a_scenario_of_topics_alone_tells_sfxeh_run_what_it_is_for(tmp_path: Path) -> None:
+    scenario = tmp_path / "laser_only.yaml"
+    scenario.write_text(LASER_ONLY)
+    result = invoke("run", str(scenario))
+    assert result.exit_code == 2
+    assert "a scenario of topics: alone is for sfxeh replay LOG SCENARIO" in result.stderr

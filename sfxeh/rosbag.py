@@ -7,7 +7,9 @@ time the recorder received each message), and each message of a mapped topic bec
 
 - ``sensor_msgs/msg/Image``: ``mono8``, ``8UC1``, ``bgr8``, ``rgb8``, ``bgra8``, ``rgba8`` become
   the uint8 gray or BGR frame the camera modules read; 16-bit ``mono16`` and ``16UC1`` (depth)
-  are scaled to 8 bits by 255/65535, as ``rosbags-image`` converts 16 to 8 bits.
+  become 8 bits by the topic's ``scale:`` (value x scale, rounded, clipped to 0..255: ``0.051``
+  maps depth in millimetres up to 5 m), by default 255/65535 (the full 16-bit range, the factor
+  ``rosbags-image`` converts by).
 - ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the pixel limit of
   scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) before OpenCV decodes it.
 - ``sensor_msgs/msg/LaserScan``: the ranges in metres.  As the message definition says, values
@@ -306,9 +308,9 @@ class BagSource:
                     return Sample(stamp, sid, "selftest", "fail" if level == ERROR else "pass")
             return None
         if msgtype == IMAGE:
-            return Sample(stamp, sid, "image", image(message))
+            return Sample(stamp, sid, "image", image(message, topic.scale))
         if msgtype == COMPRESSED:
-            return Sample(stamp, sid, "image", compressed_image(message))
+            return Sample(stamp, sid, "image", compressed_image(message, topic.scale))
         if msgtype == LASER_SCAN:
             ranges = laser_ranges(message)
             extra = {"angle_min": float(message.angle_min),
@@ -375,8 +377,18 @@ class _Skip(Exception):
     """This message cannot be used; its sensor goes on without it."""
 
 
-def image(message: Any) -> np.ndarray:
-    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed)."""
+def scaled(frame: np.ndarray, scale: float | None) -> np.ndarray:
+    """A 16-bit frame in the 8 bits the camera modules read: value x ``scale``, rounded and
+    clipped to 0..255 (None: 255/65535, the full 16-bit range, the factor ``rosbags-image``
+    converts 16 to 8 bits by)."""
+    factor = 255.0 / 65535.0 if scale is None else scale
+    return np.clip(np.rint(frame.astype(np.float64) * factor), 0, 255).astype(np.uint8)
+
+
+def image(message: Any, scale: float | None = None) -> np.ndarray:
+    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed);
+    a 16-bit one (``mono16``, ``16UC1`` depth) read by ``rosbags-image`` and brought to 8 bits
+    by ``scale`` (the topic's ``scale:``, :func:`scaled`)."""
     from rosbags.image import ImageError, image_to_cvimage
 
     encoding = str(message.encoding)
@@ -393,10 +405,13 @@ def image(message: Any) -> np.ndarray:
                     f"{step * height} bytes, the message has {data.size}")
     packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)
     frame = _RawImage(encoding, height, width, bool(message.is_bigendian), packed)
-    try:
-        out = image_to_cvimage(frame, ENCODINGS[encoding])  # type: ignore[arg-type]
+    wide = encoding in ("mono16", "16UC1")
+    try:  # rosbags-image reads the pixels (byte order included) and converts colour spaces
+        out = image_to_cvimage(frame, None if wide else ENCODINGS[encoding])  # type: ignore[arg-type]
     except (ImageError, ValueError, TypeError) as exc:
         raise _Skip(f"image {encoding} does not convert: {exc}") from None
+    if wide:  # 16 to 8 bits by the stated scale, rounded (rosbags-image would truncate)
+        out = scaled(out, scale)
     return np.ascontiguousarray(out, dtype=np.uint8)
 
 
@@ -409,8 +424,9 @@ class _RawImage:
     data: np.ndarray
 
 
-def compressed_image(message: Any) -> np.ndarray:
-    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame."""
+def compressed_image(message: Any, scale: float | None = None) -> np.ndarray:
+    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame; a 16-bit
+    PNG through ``scale`` (:func:`scaled`)."""
     from .scenario import max_image_pixels
 
     data = bytes(np.asarray(message.data, dtype=np.uint8))
@@ -427,7 +443,7 @@ def compressed_image(message: Any) -> np.ndarray:
     if frame is None:
         raise _Skip(f"compressed {header.format} image does not decode (truncated or corrupt)")
     if frame.dtype == np.uint16:
-        frame = (frame.astype(np.float64) * (255.0 / 65535.0)).round().astype(np.uint8)
+        frame = scaled(frame, scale)
     if frame.ndim == 3 and frame.shape[2] == 4:
         frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
     return np.ascontiguousarray(frame)

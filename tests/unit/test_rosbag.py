@@ -40,15 +40,18 @@ def header(stamp: float) -> Any:
         sec=ns // 10**9, nanosec=ns % 10**9), frame_id="f")
 
 
-def image_msg(stamp: float, frame: np.ndarray, encoding: str, step_pad: int = 0) -> Any:
+def image_msg(stamp: float, frame: np.ndarray, encoding: str, step_pad: int = 0,
+              bigendian: bool = False) -> Any:
     height, width = frame.shape[:2]
     row = frame.reshape(height, -1)
     if step_pad:
         row = np.hstack([row, np.zeros((height, step_pad), frame.dtype)])
+    if frame.dtype.itemsize > 1:
+        row = row.astype(row.dtype.newbyteorder(">" if bigendian else "<"))
     raw = row.view(np.uint8).reshape(-1)
     return T["sensor_msgs/msg/Image"](
-        header=header(stamp), height=height, width=width, encoding=encoding, is_bigendian=0,
-        step=row.shape[1] * frame.dtype.itemsize, data=raw.copy())
+        header=header(stamp), height=height, width=width, encoding=encoding,
+        is_bigendian=int(bigendian), step=row.shape[1] * frame.dtype.itemsize, data=raw.copy())
 
 
 def compressed_msg(stamp: float, frame: np.ndarray, fmt: str = "png") -> Any:
@@ -121,26 +124,69 @@ BGR = np.dstack([GRAY, 255 - GRAY, GRAY // 2]).astype(np.uint8)
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("encoding, frame, expected", [
-    ("mono8", GRAY, GRAY),
-    ("bgr8", BGR, BGR),
-    ("rgb8", BGR[:, :, ::-1].copy(), BGR),
-    ("16UC1", GRAY.astype(np.uint16) * 257, GRAY),       # 255/65535 scale: v*257 -> v
-    ("mono16", GRAY.astype(np.uint16) * 257, GRAY),
+def photographs() -> tuple[np.ndarray, np.ndarray]:
+    """The scikit-image photographs (the cameraman, the astronaut) as a gray and a BGR frame of
+    a size a test bag carries easily."""
+    data = pytest.importorskip("skimage.data")
+    gray = cv2.resize(data.camera(), (160, 120), interpolation=cv2.INTER_AREA)
+    bgr = cv2.resize(data.astronaut()[:, :, ::-1], (160, 120), interpolation=cv2.INTER_AREA)
+    assert gray.std() > 30 and bgr.std() > 30          # photographs, not blank frames
+    return np.ascontiguousarray(gray), np.ascontiguousarray(bgr)
+
+
+GRAY16 = lambda g, c: g.astype(np.uint16) * 257              # noqa: E731 the full 16-bit range
+DEPTH_MM = lambda g, c: g.astype(np.uint16) * 20             # noqa: E731 gray x 20 mm: to 5.1 m
+SAME_GRAY = lambda g, c: g                                   # noqa: E731
+
+
+@pytest.mark.parametrize("encoding, make, expected, scale, bigendian", [
+    ("mono8", SAME_GRAY, SAME_GRAY, None, False),
+    ("8UC1", SAME_GRAY, SAME_GRAY, None, False),
+    ("bgr8", lambda g, c: c, lambda g, c: c, None, False),
+    ("rgb8", lambda g, c: c[:, :, ::-1], lambda g, c: c, None, False),
+    # 16 bits by the default scale, 255/65535 (v * 257 reads v), in either byte order
+    ("mono16", GRAY16, SAME_GRAY, None, False),
+    ("mono16", GRAY16, SAME_GRAY, None, True),
+    ("16UC1", GRAY16, SAME_GRAY, None, False),
+    # depth in millimetres with the topic's scale: 0.05 (20 mm a gray level)
+    ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, False),
+    ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, True),
+    # a scale that overshoots clips at 255 rather than wrapping round
+    ("16UC1", DEPTH_MM, lambda g, c: np.minimum(g.astype(np.int64) * 2, 255).astype(np.uint8),
+     0.1, False),
 ])
-def test_raw_image_encodings(tmp_path: Path, kb: Any, encoding: str, frame: np.ndarray,
-                             expected: np.ndarray) -> None:
-    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, frame, encoding))])
-    out, source = samples(bag, kb, {"bw_camera": "/cam"})
+def test_raw_image_encodings_of_real_photographs(tmp_path: Path, encoding: str, make: Any,
+                                                 expected: Any, scale: float | None,
+                                                 bigendian: bool) -> None:
+    gray, bgr = photographs()
+    frame = make(gray, bgr)
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, frame, encoding,
+                                                             bigendian=bigendian))])
+    topic = "/cam" if scale is None else f"{{name: /cam, scale: {scale}}}"
+    kb = load_knowledge(kb_with_topics(tmp_path, {"bw_camera": topic}))
+    source = rosbag.BagSource(bag, kb)
+    out = list(source)
     assert [(s.sensor, s.kind, s.stamp) for s in out] == [("bw_camera", "image", 1.0)]
-    np.testing.assert_array_equal(out[0].data, expected)
+    np.testing.assert_array_equal(out[0].data, expected(gray, bgr))
     assert out[0].data.dtype == np.uint8 and not source.problems
 
 
+def test_sixteen_bit_png_takes_the_topics_scale_too(tmp_path: Path) -> None:
+    gray, _ = photographs()
+    ok, png = cv2.imencode(".png", gray.astype(np.uint16) * 20)
+    assert ok
+    message = T["sensor_msgs/msg/CompressedImage"](header=header(1.0), format="png",
+                                                   data=png.reshape(-1))
+    kb = load_knowledge(kb_with_topics(tmp_path, {"bw_camera": "{name: /depth, scale: 0.05}"}))
+    (sample,) = rosbag.BagSource(write_bag(tmp_path / "b", [("/depth", 1.0, message)]), kb)
+    np.testing.assert_array_equal(sample.data, gray)
+
+
 def test_raw_image_with_padded_rows(tmp_path: Path, kb: Any) -> None:
-    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, GRAY, "mono8", step_pad=7))])
+    gray, _ = photographs()
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, gray, "mono8", step_pad=7))])
     out, _ = samples(bag, kb, {"bw_camera": "/cam"})
-    np.testing.assert_array_equal(out[0].data, GRAY)
+    np.testing.assert_array_equal(out[0].data, gray)
 
 
 @pytest.mark.parametrize("fmt", ["png", "jpg"])
@@ -369,15 +415,20 @@ def test_truncated_bag_is_an_input_error_not_a_traceback(tmp_path: Path, kb: Any
 
 def test_unsupported_encoding_makes_that_sensor_stale_and_the_rest_goes_on(
         tmp_path: Path, kb: Any) -> None:
+    gray, _ = photographs()
     bag = write_bag(tmp_path / "b", [
-        ("/cam", 1.0, image_msg(1.0, GRAY, "mono8")),
-        ("/cam", 2.0, image_msg(2.0, GRAY, "bayer_rggb8")),
-        ("/scan", 2.1, scan_msg(2.1, np.full(180, 3.0)))])
+        ("/cam", 1.0, image_msg(1.0, gray, "mono8")),
+        ("/cam", 2.0, image_msg(2.0, gray, "bayer_rggb8")),
+        ("/cam", 3.0, image_msg(3.0, gray[:, :160 // 2 * 2], "yuv422")),
+        ("/scan", 3.1, scan_msg(3.1, np.full(180, 3.0))),
+        ("/cam", 4.0, image_msg(4.0, gray, "mono8"))])
     out, source = samples(bag, kb, {"bw_camera": "/cam", "laser": "/scan"})
-    assert [(s.sensor, s.stamp) for s in out] == [("bw_camera", 1.0), ("laser", 2.1)]
-    (problem,) = source.problems
-    assert (problem.sensor, problem.topic, problem.index) == ("bw_camera", "/cam", 1)
-    assert "encoding 'bayer_rggb8' is not supported" in problem.reason
+    assert [(s.sensor, s.stamp) for s in out] == [("bw_camera", 1.0), ("laser", 3.1),
+                                                  ("bw_camera", 4.0)]
+    assert [(p.sensor, p.topic, p.index) for p in source.problems] == [
+        ("bw_camera", "/cam", 1), ("bw_camera", "/cam", 2)]
+    assert "encoding 'bayer_rggb8' is not supported" in source.problems[0].reason
+    assert "encoding 'yuv422' is not supported" in source.problems[1].reason
 
 
 def test_short_image_buffer_is_skipped_with_its_index(tmp_path: Path, kb: Any) -> None:

@@ -7,6 +7,7 @@ on the synthetic logs here; the Killian log is scored against its ground truth.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -23,8 +24,8 @@ from sfxeh.cli import main  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_rosbag import (  # noqa: E402
-    BGR, GRAY, StoragePlugin, compressed_msg, diag_msg, killian_bag, range_msg, scan_msg,
-    write_bag)
+    BGR, GRAY, STORE, StoragePlugin, Writer, compressed_msg, diag_msg, image_msg, killian_bag,
+    photographs, range_msg, ros1_scan_bag, scan_msg, transform_kb, write_bag)
 
 __all__ = ["killian_bag"]  # the fixture, shared
 REPO = Path(__file__).resolve().parents[2]
@@ -278,3 +279,111 @@ def test_a_scenario_of_topics_alone_tells_sfxeh_run_what_it_is_for(tmp_path: Pat
     result = invoke("run", str(scenario))
     assert result.exit_code == 2
     assert "a scenario of topics: alone is for sfxeh replay LOG SCENARIO" in result.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Bad input through the command: exit 2 with the bag, topic and message, or the sensor STALE
+# --------------------------------------------------------------------------------------------
+
+
+def test_empty_log_exits_2(tmp_path: Path) -> None:
+    bag = tmp_path / "empty"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=STORE)
+    result = invoke("replay", str(bag), KB, "--topic", "laser=/scan")
+    assert result.exit_code == 2 and "is empty (no messages)" in result.stderr
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("kind", ["mcap", "sqlite3", "ros1"])
+@pytest.mark.parametrize("seed", range(4))
+def test_regression_corrupt_logs_never_end_in_a_traceback(tmp_path: Path, kind: str,
+                                                          seed: int) -> None:
+    """Bytes flipped in the middle of a bag: either the log is unusable (exit 2, naming the
+    bag and how many messages were read) or the damaged messages are skipped, each named by
+    topic and index, and the replay goes on; the JSON lines written are whole either way."""
+    import random
+
+    if kind == "ros1":
+        bag = ros1_scan_bag(tmp_path / "r.bag", 30)
+        target, topic = bag, "laser=/scan"
+    else:
+        bag = write_bag(tmp_path / "b", [m for t in range(30) for m in (
+            ("/scan", 1.0 + t, scan_msg(1.0 + t, np.full(180, 3.0))),
+            ("/cam", 1.5 + t, compressed_msg(1.5 + t, GRAY)))],
+            StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3)
+        (target,) = [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]
+        topic = "bw_camera=/cam"
+    data = bytearray(target.read_bytes())
+    rng = random.Random(seed)
+    for _ in range(rng.randint(1, 40)):
+        data[rng.randrange(len(data) // 4, len(data) * 3 // 4)] ^= 0xFF
+    target.write_bytes(bytes(data))
+    result = invoke("replay", str(bag), KB, "--topic", topic, "--json", "--rate", "1")
+    assert "Traceback" not in result.output
+    assert result.exit_code in (0, 2), result.output
+    lines = [json.loads(line) for line in result.stdout.splitlines()]
+    if result.exit_code == 2:
+        assert f"robot log {str(bag)!r}" in result.stderr
+        assert "truncated or corrupt after message" in result.stderr or \
+            "cannot be opened" in result.stderr
+    else:
+        assert "summary" in lines[-1]
+        skipped = [line for line in result.stderr.splitlines()
+                   if line.startswith("warning: sensor") and "topic not in the log" not in line]
+        assert all(re.search(r"topic /\w+ message \d+ \(t=", line) for line in skipped)
+
+
+def test_unsupported_encoding_makes_the_sensor_stale_in_the_diagnostics_with_the_reason(
+        tmp_path: Path) -> None:
+    gray, _ = photographs()
+    messages = [("/scan", 100.0 + t / 10, scan_msg(100.0 + t / 10, np.full(180, 3.0)))
+                for t in range(60)]
+    messages += [("/cam", 100.0 + t / 10, image_msg(100.0 + t / 10, gray,
+                                                     "mono8" if t < 10 else "bayer_rggb8"))
+                 for t in range(60)]
+    log = write_bag(tmp_path / "log", sorted(messages, key=lambda m: m[1]))
+    out = tmp_path / "out"
+    result = invoke("replay", str(log), KB, "--topic", "bw_camera=/cam", "--topic",
+                    "laser=/scan", "--json", "--output-bag", str(out))
+    assert result.exit_code == 0, result.output
+    assert "topic /cam message 10 (t=101.000 s): image encoding 'bayer_rggb8' is not " \
+        "supported" in result.stderr
+    cycles = [json.loads(line) for line in result.stdout.splitlines()][:-1]
+    # fresh until stale_after (1 s) passed its last readable frame (t = 100.9)
+    assert [c["beliefs"]["bw_camera"]["source"] == "stale" for c in cycles] == \
+        [c["stamp"] - 100.9 > 1.0 + 1e-9 for c in cycles]
+    last = {s["name"]: s for s in rosbag.read_diagnostics(out)[-1][1]}["sfxeh: bw_camera"]
+    assert last["level"] == rosbag.STALE
+    assert last["message"].startswith("stale: image encoding 'bayer_rggb8' is not supported")
+    assert last["message"].endswith("(topic /cam message 59)")     # the last one before the cycle
+
+
+def test_json_lines_are_flushed_as_they_go_and_ctrl_c_keeps_them(tmp_path: Path) -> None:
+    """Read while the replay runs (a transform taking 0.3 s a scan keeps it running): each
+    cycle's line arrives as it is made; Ctrl-C then ends it with the summary, exit 130, and no
+    /diagnostics bag half-written."""
+    import signal
+    import subprocess
+
+    kb = transform_kb(tmp_path, "slow", budget=2.0)
+    log = write_bag(tmp_path / "log", [("/scan", 100.0 + t, scan_msg(100.0 + t, np.full(180, 3.0)))
+                                       for t in range(40)])
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sfxeh.cli", "replay", str(log), str(kb.root), "--json",
+         "--rate", "1", "--output-bag", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        first = json.loads(process.stdout.readline())
+        assert first["stamp"] == 100.0
+        assert process.poll() is None                  # still running: the line came first
+        process.send_signal(signal.SIGINT)
+        rest, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130, err
+    lines = [json.loads(line) for line in rest.splitlines()]
+    assert "summary" in lines[-1] and lines[-1]["summary"]["cycles"] == 1 + len(lines) - 1
+    assert "Traceback" not in err and not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]

@@ -413,6 +413,102 @@ def test_truncated_bag_is_an_input_error_not_a_traceback(tmp_path: Path, kb: Any
     assert "truncated or corrupt" in str(caught.value) or "cannot be opened" in str(caught.value)
 
 
+def ros1_scan_bag(path: Path, seconds: int = 60) -> Path:
+    store = get_typestore(Stores.ROS1_NOETIC)
+    types = store.types
+    with Writer1(path) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=store)
+        for t in range(1, seconds + 1):
+            message = types["sensor_msgs/msg/LaserScan"](
+                header=types["std_msgs/msg/Header"](
+                    seq=t, stamp=types["builtin_interfaces/msg/Time"](sec=t, nanosec=0),
+                    frame_id="f"),
+                angle_min=-math.pi / 2, angle_max=math.radians(89),
+                angle_increment=math.radians(1), time_increment=0.0, scan_time=0.0,
+                range_min=0.05, range_max=50.0, ranges=np.full(180, 3.0, np.float32),
+                intensities=np.zeros(0, np.float32))
+            writer.write(conn, t * 10**9, store.serialize_ros1(message, conn.msgtype))
+    return path
+
+
+def test_truncated_ros1_bag_is_an_input_error(tmp_path: Path, kb: Any) -> None:
+    bag = ros1_scan_bag(tmp_path / "r.bag")
+    bag.write_bytes(bag.read_bytes()[: bag.stat().st_size // 2])
+    with pytest.raises(InputError, match="robot log .*r.bag"):
+        samples(bag, kb, {"laser": "/scan"})
+
+
+def test_corrupt_records_of_a_ros1_bag_are_an_input_error_naming_the_message(
+        tmp_path: Path, kb: Any) -> None:
+    """Bytes flipped inside the bag's records (its index intact): reading stops with the count
+    of messages read before, in log order."""
+    import random
+
+    bag = ros1_scan_bag(tmp_path / "r.bag")
+    data = bytearray(bag.read_bytes())
+    rng = random.Random(7)
+    for _ in range(20):
+        data[rng.randrange(len(data) // 4, len(data) * 3 // 4)] ^= 0xFF
+    bag.write_bytes(bytes(data))
+    with pytest.raises(InputError, match=r"is truncated or corrupt after message \d+ \(log order\)"):
+        samples(bag, kb, {"laser": "/scan"})
+
+
+def test_a_message_that_does_not_deserialize_is_skipped_with_its_index(
+        tmp_path: Path, kb: Any) -> None:
+    bag = tmp_path / "b"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=STORE)
+        for t in (1.0, 2.0, 3.0):
+            raw = STORE.serialize_cdr(scan_msg(t, np.full(180, t)), "sensor_msgs/msg/LaserScan")
+            writer.write(conn, int(t * 1e9), raw[:20] if t == 2.0 else raw)   # cut short
+    out, source = samples(bag, kb, {"laser": "/scan"})
+    assert [s.stamp for s in out] == [1.0, 3.0]
+    (problem,) = source.problems
+    assert (problem.topic, problem.index) == ("/scan", 1)
+    assert "does not deserialize as sensor_msgs/msg/LaserScan" in problem.reason
+
+
+def test_a_compressed_frame_that_does_not_decode_is_skipped_with_its_index(
+        tmp_path: Path, kb: Any) -> None:
+    gray, _ = photographs()
+    good = compressed_msg(1.0, gray)
+    broken = T["sensor_msgs/msg/CompressedImage"](header=header(2.0), format="png",
+                                                  data=good.data[: good.data.size // 2])
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, good), ("/cam", 2.0, broken)])
+    out, source = samples(bag, kb, {"bw_camera": "/cam"})
+    assert [s.stamp for s in out] == [1.0]
+    (problem,) = source.problems
+    assert problem.index == 1 and "does not decode" in problem.reason
+
+
+def test_regression_an_interrupted_diagnostics_write_leaves_no_partial_output(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The copy is built in a temporary folder beside OUT and renamed into place: stopped part
+    way (Ctrl-C, a full disk), OUT is absent or still the bag written before, whole."""
+    bag = write_bag(tmp_path / "in", [("/scan", 1.0 + i, scan_msg(1.0 + i, np.full(180, 3.0)))
+                                      for i in range(4)])
+    out = tmp_path / "out"
+    real = rosbag._copy_with_diagnostics
+
+    def stopped(reader: Any, target: Path, ros1: bool, arrays: Any) -> None:
+        real(reader, target, ros1, arrays)             # the copy is complete in the temp folder
+        assert any(target.iterdir())
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        rosbag.write_diagnostics(bag, out, [_Record(r) for r in _records()])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", real)
+    rosbag.write_diagnostics(bag, out, [_Record(_records()[0])])
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        rosbag.write_diagnostics(bag, out, [_Record(r) for r in _records()])
+    assert len(rosbag.read_diagnostics(out)) == 1     # the earlier bag, whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in", "out"]
+
+
 def test_unsupported_encoding_makes_that_sensor_stale_and_the_rest_goes_on(
         tmp_path: Path, kb: Any) -> None:
     gray, _ = photographs()
@@ -530,6 +626,11 @@ def grows(query: SensorQuery) -> np.ndarray:
 def writes(query: SensorQuery) -> np.ndarray:
     (scan,) = query.scans.values()
     scan[0, 0] = 0.0
+    return np.full(24, 2.0)
+
+
+def slow(query: SensorQuery) -> np.ndarray:
+    time.sleep(0.3)
     return np.full(24, 2.0)
 
 

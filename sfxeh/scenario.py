@@ -259,7 +259,8 @@ def _topics(out: _Problems, data: Located, kb: KnowledgeBase, path: Path) -> dic
         line = raw.line_of(sensor)
         if not _known(out, kb, sensor, line, "topics"):
             continue
-        topic = loader.topic_value(path.name, value, line, f"topics: {sensor}")
+        topic = loader.topic_value(path.name, value, line, f"topics: {sensor}",
+                                   kb.sensors[sensor].data)
         if topic is not None:
             topics[sensor] = topic
     out.items.extend(loader.problems)

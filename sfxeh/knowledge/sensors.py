@@ -105,7 +105,7 @@ class SensorsFile(_LoaderBase):
                 extractor_params=extractor_params,
                 stale_after=self.number(file, entry, "stale_after", where, 0.0, 86400.0, None,
                                         positive=True),
-                topic=self.topic(file, entry, where),
+                topic=self.topic(file, entry, where, data),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:
@@ -155,16 +155,19 @@ class SensorsFile(_LoaderBase):
             return None
         return tuple(names)
 
-    def topic(self, file: str, entry: Located, where: str) -> Topic | None:
+    def topic(self, file: str, entry: Located, where: str, data: str) -> Topic | None:
         """A sensor's ``topic:`` entry (see :meth:`topic_value`)."""
         if "topic" not in entry:
             return None
-        return self.topic_value(file, entry["topic"], entry.line_of("topic"), f"{where}: topic")
+        return self.topic_value(file, entry["topic"], entry.line_of("topic"), f"{where}: topic",
+                                data)
 
-    def topic_value(self, file: str, value: Any, line: int | None, label: str) -> Topic | None:
+    def topic_value(self, file: str, value: Any, line: int | None, label: str,
+                    data: str) -> Topic | None:
         """``/name``, ``[/range_0, /range_1, ...]`` or ``{name: /scan, transform:
         module:function, params: {...}, selftest: /diagnostics, status: driver, scale: 0.05}``
-        (sensors.yaml ``topic:``, a scenario's ``topics:``)."""
+        (sensors.yaml ``topic:``, a scenario's ``topics:``) of a sensor whose data is ``data``:
+        a transform makes ranges, a scale reads 16-bit images."""
         if not isinstance(value, dict):
             names = self.topic_names(file, value, label, line)
             return Topic(names) if names else None
@@ -174,9 +177,16 @@ class SensorsFile(_LoaderBase):
             return None
         names = self.topic_names(file, table["name"], f"{label}: name", table.line_of("name"))
         transform = function = None
-        if "transform" in table:
+        if "transform" in table and data != "ranges":
+            self.error(file, table.line_of("transform"), f"{label}: transform makes a range "
+                       f"sensor's ranges (from a LaserScan or Range topic); this sensor's data "
+                       f"is {data}")
+        elif "transform" in table:
             transform = str(table["transform"])
             function = self.function(file, table, "transform", f"{label} transform", None)
+        if "scale" in table and data != "image":
+            self.error(file, table.line_of("scale"), f"{label}: scale reads a 16-bit image "
+                       f"into 8 bits; this sensor's data is {data}")
         selftest = None
         if "selftest" in table:
             listed = self.topic_names(file, table["selftest"], f"{label}: selftest",

@@ -257,6 +257,10 @@ def test_command_line_over_scenario_over_knowledge_base(tmp_path: Path) -> None:
     ("topics:\n  ultrasonics: {name: /scan, transform: ultrasonics:nope}\n", 5,
      "defines no function 'nope'"),
     ("topics:\n  bw_camera: {name: /depth, scale: 0}\n", 5, "scale must be above 0"),
+    ("topics:\n  laser: {name: /scan, scale: 0.1}\n", 5, "scale reads a 16-bit image into 8 "
+     "bits; this sensor's data is ranges"),
+    ("topics:\n  bw_camera: {name: /cam, transform: ultrasonics:ring_from_scan}\n", 5,
+     "transform makes a range sensor's ranges"),
     ("topics: /scan\n", 4, "topics must map sensor ids"),
     ("rate: 0\n", 4, "rate must be a number of cycles per second above 0"),
     ("rate: fast\n", 4, "rate must be a number of cycles per second above 0"),

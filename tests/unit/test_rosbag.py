@@ -336,6 +336,8 @@ def test_topic_section_is_loaded_and_the_command_line_overrides_it(tmp_path: Pat
     ("{name: /scan, transform: ultrasonics:nope}", "defines no function 'nope'"),
     ("{name: /scan, colour: red}", "unknown key 'colour'"),
     ("[/a, /a]", "names a topic twice"),
+    ("{name: /scan, scale: 2}", "scale reads a 16-bit image into 8 bits; this sensor's data is "
+     "ranges"),
 ])
 def test_bad_topic_entries_are_reported_with_file_and_line(tmp_path: Path, line: str,
                                                            message: str) -> None:

@@ -696,6 +696,19 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
                            "3 times in a row"] * 2
 
 
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_a_transforms_ranges_cross_either_isolation_unchanged(
+        tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """In process isolation the ranges come back from the worker as JSON and are checked again."""
+    from sfxeh import sensormodule
+
+    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    kb = transform_kb(tmp_path, "grows")
+    rings = [s.data for s in rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 24.0]), kb)
+             if s.sensor == "ultrasonics"]
+    assert [r.tolist() for r in rings] == [[2.0] * 24] * 2
+
+
 def test_transform_prints_go_to_stderr_and_its_ranges_are_the_sensors(
         tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     kb = transform_kb(tmp_path, "chatty")

@@ -23,7 +23,7 @@ from .knowledge.faults import load_faults
 from .process import CycleRecord, PerceptualProcess
 from .rosbag import BagSource, LogProblem, read_diagnostics, write_diagnostics
 from .plan import Body, SensingPlan, Thresholds, attach, prune_body, prune_sensor, replace_sensor
-from .scenario import Scenario, load_scenario
+from .scenario import Scenario, load_replay_scenario, load_scenario
 from .sensormodule import Finding, Injection, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .stream import Sample, Source
@@ -75,6 +75,7 @@ __all__ = [
     "execute",
     "load_faults",
     "load_knowledge",
+    "load_replay_scenario",
     "load_scenario",
     "prune_body",
     "prune_sensor",

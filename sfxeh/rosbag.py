@@ -7,7 +7,9 @@ time the recorder received each message), and each message of a mapped topic bec
 
 - ``sensor_msgs/msg/Image``: ``mono8``, ``8UC1``, ``bgr8``, ``rgb8``, ``bgra8``, ``rgba8`` become
   the uint8 gray or BGR frame the camera modules read; 16-bit ``mono16`` and ``16UC1`` (depth)
-  are scaled to 8 bits by 255/65535, as ``rosbags-image`` converts 16 to 8 bits.
+  become 8 bits by the topic's ``scale:`` (value x scale, rounded, clipped to 0..255: ``0.051``
+  maps depth in millimetres up to 5 m), by default 255/65535 (the full 16-bit range, the factor
+  ``rosbags-image`` converts by).
 - ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the pixel limit of
   scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) before OpenCV decodes it.
 - ``sensor_msgs/msg/LaserScan``: the ranges in metres.  As the message definition says, values
@@ -20,8 +22,13 @@ time the recorder received each message), and each message of a mapped topic bec
   self-test: ``OK`` and ``WARN`` pass, ``ERROR`` fails, ``STALE`` says nothing.
 
 A knowledge base may name a transform per topic (``module:function`` of its sensor modules, for
-example a laser scan to a sonar ring); it is called with a :class:`~sfxeh.sensormodule.SensorQuery`
-and its result checked before it becomes data.
+example a laser scan to a sonar ring).  It is sensor-module code, so it is called across the same
+boundary as extractors and diagnostics (:mod:`sfxeh.sensormodule`): with a read-only
+:class:`~sfxeh.sensormodule.SensorQuery`, in the isolation in force, within the sensor's budget,
+its result checked into a :class:`~sfxeh.sensormodule.Reading`.  A transform that raises,
+overruns, returns no ranges, ranges of the wrong shape or NaN has that message skipped (and after
+:data:`MAX_OVERRUNS` overruns in a row it is called no more).  A sensor's ranges keep the width of
+its first reading; a message of another width is skipped.
 
 What makes the log unusable (not a bag, truncated or corrupt, empty, a topic not in it, a topic
 whose type does not fit the sensor's data) is an :class:`~sfxeh.errors.InputError` naming the bag,
@@ -43,7 +50,7 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
@@ -79,6 +86,9 @@ ENCODINGS: Mapping[str, str] = {
 }
 #: diagnostic_msgs/msg/DiagnosticStatus levels.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
+#: A transform that overran its budget this many times in a row is called no more (on thread
+#: isolation each overrun leaves a thread running; the sensor stays stale for the rest of the log).
+MAX_OVERRUNS = 3
 #: The topic write_diagnostics adds.
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
@@ -110,13 +120,17 @@ def _bag_error(path: Path, what: str) -> InputError:
     return InputError(f"robot log {str(path)!r}: {what}")
 
 
-def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None
-              ) -> dict[str, "Topic"]:
-    """The sensors to read and their topics: the knowledge base's ``topic:`` entries, each
-    overridden (or added) by ``overrides`` {sensor: topic[,topic...]} from the command line."""
+def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None,
+              scenario: Mapping[str, "Topic"] | None = None) -> dict[str, "Topic"]:
+    """The sensors to read and their topics, the command line over the scenario over the
+    knowledge base: the knowledge base's ``topic:`` entries, each replaced whole by a scenario's
+    ``topics:`` entry, then its topic names overridden (or a sensor added) by ``overrides``
+    {sensor: topic[,topic...]} from the command line (a transform, scale or self-test topic of
+    the entry it overrides stays)."""
     from .knowledge import Topic
 
     out = {sid: spec.topic for sid, spec in kb.sensors.items() if spec.topic is not None}
+    out.update(scenario or {})
     for sid, text in (overrides or {}).items():
         if sid not in kb.sensors:
             raise InputError(f"--topic {sid}={text}: sensor {sid!r} is not declared in "
@@ -125,12 +139,11 @@ def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None
         if not names:
             raise InputError(f"--topic {sid}=: no topic given")
         old = out.get(sid)
-        out[sid] = (Topic(names) if old is None else
-                    Topic(names, old.transform, old.transform_function, old.params,
-                          old.selftest, old.status))
+        out[sid] = Topic(names) if old is None else replace(old, names=names)
     if not out:
         raise InputError(f"knowledge base {kb.name!r} names no topic for any sensor: add "
-                         "`topic:` to its sensors in sensors.yaml or give --topic SENSOR=/topic")
+                         "`topic:` to its sensors in sensors.yaml, `topics:` to a scenario, or "
+                         "give --topic SENSOR=/topic")
     return out
 
 
@@ -168,6 +181,9 @@ class BagSource:
         #: A knowledge-base topic of another sensor that the log lacks leaves that sensor stale.
         self.required = set(self.topics if required is None else required)
         self.problems: list[LogProblem] = []
+        self._widths: dict[str, int] = {}
+        self._overruns: dict[str, int] = {}
+        self._runner: Any = None  # the sensor-module runner of the transforms, made when needed
         self._reader = _open_reader(self.path)
         try:
             self._routes = self._check()
@@ -270,6 +286,8 @@ class BagSource:
                         yield sample
         finally:
             reader.close()
+            if self._runner is not None:
+                self._runner.close()
 
     def _problem(self, route: _Route, index: int, stamp: float, reason: str) -> None:
         problem = LogProblem(route.sensor, route.topic, index, stamp, reason)
@@ -290,56 +308,87 @@ class BagSource:
                     return Sample(stamp, sid, "selftest", "fail" if level == ERROR else "pass")
             return None
         if msgtype == IMAGE:
-            return Sample(stamp, sid, "image", image(message))
+            return Sample(stamp, sid, "image", image(message, topic.scale))
         if msgtype == COMPRESSED:
-            return Sample(stamp, sid, "image", compressed_image(message))
+            return Sample(stamp, sid, "image", compressed_image(message, topic.scale))
         if msgtype == LASER_SCAN:
             ranges = laser_ranges(message)
             extra = {"angle_min": float(message.angle_min),
                      "angle_increment": float(message.angle_increment),
                      "range_min": float(message.range_min), "range_max": float(message.range_max)}
-            return Sample(stamp, sid, "ranges", self._transform(sid, topic, ranges, extra))
+            return self._ranges(stamp, sid, topic, ranges, extra)
         # Range: one transducer of a ring (or a one-transducer sensor)
         reading = range_reading(message)
         if len(topic.names) == 1:
-            data = np.array([reading])
-            return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+            return self._ranges(stamp, sid, topic, np.array([reading]), {})
         ring = rings[sid]
         ring[route.position] = reading
         if any(r is None for r in ring):
             return None
         data = np.array(ring, dtype=np.float64)
         rings[sid] = [None] * len(ring)
-        return Sample(stamp, sid, "ranges", self._transform(sid, topic, data, {}))
+        return self._ranges(stamp, sid, topic, data, {})
+
+    def _ranges(self, stamp: float, sid: str, topic: "Topic", ranges: np.ndarray,
+                geometry: Mapping[str, float]) -> Sample:
+        """A ranges sample of ``sid``: through its transform if it has one, and as wide as its
+        first one (the process keeps scans of one width)."""
+        data = self._transform(sid, topic, ranges, geometry)
+        width = self._widths.setdefault(sid, data.size)
+        if data.size != width:
+            what = f"transform {topic.transform} returned" if topic.transform else "has"
+            raise _Skip(f"{what} {data.size} ranges, the sensor's earlier data had {width}")
+        return Sample(stamp, sid, "ranges", data)
 
     def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray,
                    geometry: Mapping[str, float]) -> np.ndarray:
+        """The topic's reading through the knowledge base's transform, called across the
+        sensor-module boundary (:mod:`sfxeh.sensormodule`) like extractors and diagnostics: in
+        the isolation in force, within the sensor's budget, its result checked; whatever goes
+        wrong skips this message (:class:`_Skip`)."""
         if topic.transform_function is None:
             return ranges
-        from .sensormodule import SensorQuery, describe as describe_exc
+        from .knowledge import DEFAULT_BUDGET
+        from .sensormodule import Reading, SensorQuery, new_runner
 
+        overruns = self._overruns.get(sid, 0)
+        if overruns >= MAX_OVERRUNS:
+            raise _Skip(f"transform {topic.transform} is no longer called: it overran its "
+                        f"budget {overruns} times in a row")
+        scan = ranges.reshape(1, -1).copy()
+        scan.flags.writeable = False
         query = SensorQuery(sensors=(sid,), params={**topic.params, **geometry},
-                            scans={sid: ranges.reshape(1, -1).copy()},
-                            types={sid: self.kb.sensors[sid].type})
-        try:
-            result = topic.transform_function(query)
-            out = np.asarray(result, dtype=np.float64)
-        except Exception as exc:  # sensor modules are other people's code
-            raise _Skip(f"transform {topic.transform} failed: {describe_exc(exc)}") from None
-        if out.ndim == 2 and out.shape[0] == 1:
-            out = out[0]
-        if out.ndim != 1 or out.size == 0 or not np.all(np.isfinite(out)):
-            raise _Skip(f"transform {topic.transform} returned {out.shape} values, not one "
-                        "finite range per transducer")
-        return out
+                            scans={sid: scan}, types={sid: self.kb.sensors[sid].type})
+        budget = self.kb.sensors[sid].budget or DEFAULT_BUDGET
+        if self._runner is None:
+            self._runner = new_runner()
+        result, timed_out = self._runner.run(topic.transform_function, query, budget, Reading)
+        if timed_out:
+            self._overruns[sid] = overruns + 1
+            raise _Skip(f"transform {topic.transform} gave no answer within its budget of "
+                        f"{budget:.3f} s")
+        self._overruns[sid] = 0
+        if not isinstance(result, Reading):
+            raise _Skip(f"transform {topic.transform} failed: {result.reason}")
+        return np.array(result.ranges)
 
 
 class _Skip(Exception):
     """This message cannot be used; its sensor goes on without it."""
 
 
-def image(message: Any) -> np.ndarray:
-    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed)."""
+def scaled(frame: np.ndarray, scale: float | None) -> np.ndarray:
+    """A 16-bit frame in the 8 bits the camera modules read: value x ``scale``, rounded and
+    clipped to 0..255 (None: 255/65535, the full 16-bit range, the factor ``rosbags-image``
+    converts 16 to 8 bits by)."""
+    factor = 255.0 / 65535.0 if scale is None else scale
+    return np.clip(np.rint(frame.astype(np.float64) * factor), 0, 255).astype(np.uint8)
+
+
+def image(message: Any, scale: float | None = None) -> np.ndarray:
+    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed);
+    a 16-bit one (``mono16``, ``16UC1`` depth) read by ``rosbags-image`` and brought to 8 bits
+    by ``scale`` (the topic's ``scale:``, :func:`scaled`)."""
     from rosbags.image import ImageError, image_to_cvimage
 
     encoding = str(message.encoding)
@@ -356,10 +405,13 @@ def image(message: Any) -> np.ndarray:
                     f"{step * height} bytes, the message has {data.size}")
     packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)
     frame = _RawImage(encoding, height, width, bool(message.is_bigendian), packed)
-    try:
-        out = image_to_cvimage(frame, ENCODINGS[encoding])  # type: ignore[arg-type]
+    wide = encoding in ("mono16", "16UC1")
+    try:  # rosbags-image reads the pixels (byte order included) and converts colour spaces
+        out = image_to_cvimage(frame, None if wide else ENCODINGS[encoding])  # type: ignore[arg-type]
     except (ImageError, ValueError, TypeError) as exc:
         raise _Skip(f"image {encoding} does not convert: {exc}") from None
+    if wide:  # 16 to 8 bits by the stated scale, rounded (rosbags-image would truncate)
+        out = scaled(out, scale)
     return np.ascontiguousarray(out, dtype=np.uint8)
 
 
@@ -372,8 +424,9 @@ class _RawImage:
     data: np.ndarray
 
 
-def compressed_image(message: Any) -> np.ndarray:
-    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame."""
+def compressed_image(message: Any, scale: float | None = None) -> np.ndarray:
+    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame; a 16-bit
+    PNG through ``scale`` (:func:`scaled`)."""
     from .scenario import max_image_pixels
 
     data = bytes(np.asarray(message.data, dtype=np.uint8))
@@ -390,7 +443,7 @@ def compressed_image(message: Any) -> np.ndarray:
     if frame is None:
         raise _Skip(f"compressed {header.format} image does not decode (truncated or corrupt)")
     if frame.dtype == np.uint16:
-        frame = (frame.astype(np.float64) * (255.0 / 65535.0)).round().astype(np.uint8)
+        frame = scaled(frame, scale)
     if frame.ndim == 3 and frame.shape[2] == 4:
         frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
     return np.ascontiguousarray(frame)

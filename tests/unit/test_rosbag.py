@@ -40,15 +40,18 @@ def header(stamp: float) -> Any:
         sec=ns // 10**9, nanosec=ns % 10**9), frame_id="f")
 
 
-def image_msg(stamp: float, frame: np.ndarray, encoding: str, step_pad: int = 0) -> Any:
+def image_msg(stamp: float, frame: np.ndarray, encoding: str, step_pad: int = 0,
+              bigendian: bool = False) -> Any:
     height, width = frame.shape[:2]
     row = frame.reshape(height, -1)
     if step_pad:
         row = np.hstack([row, np.zeros((height, step_pad), frame.dtype)])
+    if frame.dtype.itemsize > 1:
+        row = row.astype(row.dtype.newbyteorder(">" if bigendian else "<"))
     raw = row.view(np.uint8).reshape(-1)
     return T["sensor_msgs/msg/Image"](
-        header=header(stamp), height=height, width=width, encoding=encoding, is_bigendian=0,
-        step=row.shape[1] * frame.dtype.itemsize, data=raw.copy())
+        header=header(stamp), height=height, width=width, encoding=encoding,
+        is_bigendian=int(bigendian), step=row.shape[1] * frame.dtype.itemsize, data=raw.copy())
 
 
 def compressed_msg(stamp: float, frame: np.ndarray, fmt: str = "png") -> Any:
@@ -121,26 +124,69 @@ BGR = np.dstack([GRAY, 255 - GRAY, GRAY // 2]).astype(np.uint8)
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("encoding, frame, expected", [
-    ("mono8", GRAY, GRAY),
-    ("bgr8", BGR, BGR),
-    ("rgb8", BGR[:, :, ::-1].copy(), BGR),
-    ("16UC1", GRAY.astype(np.uint16) * 257, GRAY),       # 255/65535 scale: v*257 -> v
-    ("mono16", GRAY.astype(np.uint16) * 257, GRAY),
+def photographs() -> tuple[np.ndarray, np.ndarray]:
+    """The scikit-image photographs (the cameraman, the astronaut) as a gray and a BGR frame of
+    a size a test bag carries easily."""
+    data = pytest.importorskip("skimage.data")
+    gray = cv2.resize(data.camera(), (160, 120), interpolation=cv2.INTER_AREA)
+    bgr = cv2.resize(data.astronaut()[:, :, ::-1], (160, 120), interpolation=cv2.INTER_AREA)
+    assert gray.std() > 30 and bgr.std() > 30          # photographs, not blank frames
+    return np.ascontiguousarray(gray), np.ascontiguousarray(bgr)
+
+
+GRAY16 = lambda g, c: g.astype(np.uint16) * 257              # noqa: E731 the full 16-bit range
+DEPTH_MM = lambda g, c: g.astype(np.uint16) * 20             # noqa: E731 gray x 20 mm: to 5.1 m
+SAME_GRAY = lambda g, c: g                                   # noqa: E731
+
+
+@pytest.mark.parametrize("encoding, make, expected, scale, bigendian", [
+    ("mono8", SAME_GRAY, SAME_GRAY, None, False),
+    ("8UC1", SAME_GRAY, SAME_GRAY, None, False),
+    ("bgr8", lambda g, c: c, lambda g, c: c, None, False),
+    ("rgb8", lambda g, c: c[:, :, ::-1], lambda g, c: c, None, False),
+    # 16 bits by the default scale, 255/65535 (v * 257 reads v), in either byte order
+    ("mono16", GRAY16, SAME_GRAY, None, False),
+    ("mono16", GRAY16, SAME_GRAY, None, True),
+    ("16UC1", GRAY16, SAME_GRAY, None, False),
+    # depth in millimetres with the topic's scale: 0.05 (20 mm a gray level)
+    ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, False),
+    ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, True),
+    # a scale that overshoots clips at 255 rather than wrapping round
+    ("16UC1", DEPTH_MM, lambda g, c: np.minimum(g.astype(np.int64) * 2, 255).astype(np.uint8),
+     0.1, False),
 ])
-def test_raw_image_encodings(tmp_path: Path, kb: Any, encoding: str, frame: np.ndarray,
-                             expected: np.ndarray) -> None:
-    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, frame, encoding))])
-    out, source = samples(bag, kb, {"bw_camera": "/cam"})
+def test_raw_image_encodings_of_real_photographs(tmp_path: Path, encoding: str, make: Any,
+                                                 expected: Any, scale: float | None,
+                                                 bigendian: bool) -> None:
+    gray, bgr = photographs()
+    frame = make(gray, bgr)
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, frame, encoding,
+                                                             bigendian=bigendian))])
+    topic = "/cam" if scale is None else f"{{name: /cam, scale: {scale}}}"
+    kb = load_knowledge(kb_with_topics(tmp_path, {"bw_camera": topic}))
+    source = rosbag.BagSource(bag, kb)
+    out = list(source)
     assert [(s.sensor, s.kind, s.stamp) for s in out] == [("bw_camera", "image", 1.0)]
-    np.testing.assert_array_equal(out[0].data, expected)
+    np.testing.assert_array_equal(out[0].data, expected(gray, bgr))
     assert out[0].data.dtype == np.uint8 and not source.problems
 
 
+def test_sixteen_bit_png_takes_the_topics_scale_too(tmp_path: Path) -> None:
+    gray, _ = photographs()
+    ok, png = cv2.imencode(".png", gray.astype(np.uint16) * 20)
+    assert ok
+    message = T["sensor_msgs/msg/CompressedImage"](header=header(1.0), format="png",
+                                                   data=png.reshape(-1))
+    kb = load_knowledge(kb_with_topics(tmp_path, {"bw_camera": "{name: /depth, scale: 0.05}"}))
+    (sample,) = rosbag.BagSource(write_bag(tmp_path / "b", [("/depth", 1.0, message)]), kb)
+    np.testing.assert_array_equal(sample.data, gray)
+
+
 def test_raw_image_with_padded_rows(tmp_path: Path, kb: Any) -> None:
-    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, GRAY, "mono8", step_pad=7))])
+    gray, _ = photographs()
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, image_msg(1.0, gray, "mono8", step_pad=7))])
     out, _ = samples(bag, kb, {"bw_camera": "/cam"})
-    np.testing.assert_array_equal(out[0].data, GRAY)
+    np.testing.assert_array_equal(out[0].data, gray)
 
 
 @pytest.mark.parametrize("fmt", ["png", "jpg"])
@@ -290,6 +336,8 @@ def test_topic_section_is_loaded_and_the_command_line_overrides_it(tmp_path: Pat
     ("{name: /scan, transform: ultrasonics:nope}", "defines no function 'nope'"),
     ("{name: /scan, colour: red}", "unknown key 'colour'"),
     ("[/a, /a]", "names a topic twice"),
+    ("{name: /scan, scale: 2}", "scale reads a 16-bit image into 8 bits; this sensor's data is "
+     "ranges"),
 ])
 def test_bad_topic_entries_are_reported_with_file_and_line(tmp_path: Path, line: str,
                                                            message: str) -> None:
@@ -367,17 +415,118 @@ def test_truncated_bag_is_an_input_error_not_a_traceback(tmp_path: Path, kb: Any
     assert "truncated or corrupt" in str(caught.value) or "cannot be opened" in str(caught.value)
 
 
+def ros1_scan_bag(path: Path, seconds: int = 60) -> Path:
+    store = get_typestore(Stores.ROS1_NOETIC)
+    types = store.types
+    with Writer1(path) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=store)
+        for t in range(1, seconds + 1):
+            message = types["sensor_msgs/msg/LaserScan"](
+                header=types["std_msgs/msg/Header"](
+                    seq=t, stamp=types["builtin_interfaces/msg/Time"](sec=t, nanosec=0),
+                    frame_id="f"),
+                angle_min=-math.pi / 2, angle_max=math.radians(89),
+                angle_increment=math.radians(1), time_increment=0.0, scan_time=0.0,
+                range_min=0.05, range_max=50.0, ranges=np.full(180, 3.0, np.float32),
+                intensities=np.zeros(0, np.float32))
+            writer.write(conn, t * 10**9, store.serialize_ros1(message, conn.msgtype))
+    return path
+
+
+def test_truncated_ros1_bag_is_an_input_error(tmp_path: Path, kb: Any) -> None:
+    bag = ros1_scan_bag(tmp_path / "r.bag")
+    bag.write_bytes(bag.read_bytes()[: bag.stat().st_size // 2])
+    with pytest.raises(InputError, match="robot log .*r.bag"):
+        samples(bag, kb, {"laser": "/scan"})
+
+
+def test_corrupt_records_of_a_ros1_bag_are_an_input_error_naming_the_message(
+        tmp_path: Path, kb: Any) -> None:
+    """Bytes flipped inside the bag's records (its index intact): reading stops with the count
+    of messages read before, in log order."""
+    import random
+
+    bag = ros1_scan_bag(tmp_path / "r.bag")
+    data = bytearray(bag.read_bytes())
+    rng = random.Random(7)
+    for _ in range(20):
+        data[rng.randrange(len(data) // 4, len(data) * 3 // 4)] ^= 0xFF
+    bag.write_bytes(bytes(data))
+    with pytest.raises(InputError, match=r"is truncated or corrupt after message \d+ \(log order\)"):
+        samples(bag, kb, {"laser": "/scan"})
+
+
+def test_a_message_that_does_not_deserialize_is_skipped_with_its_index(
+        tmp_path: Path, kb: Any) -> None:
+    bag = tmp_path / "b"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=STORE)
+        for t in (1.0, 2.0, 3.0):
+            raw = STORE.serialize_cdr(scan_msg(t, np.full(180, t)), "sensor_msgs/msg/LaserScan")
+            writer.write(conn, int(t * 1e9), raw[:20] if t == 2.0 else raw)   # cut short
+    out, source = samples(bag, kb, {"laser": "/scan"})
+    assert [s.stamp for s in out] == [1.0, 3.0]
+    (problem,) = source.problems
+    assert (problem.topic, problem.index) == ("/scan", 1)
+    assert "does not deserialize as sensor_msgs/msg/LaserScan" in problem.reason
+
+
+def test_a_compressed_frame_that_does_not_decode_is_skipped_with_its_index(
+        tmp_path: Path, kb: Any) -> None:
+    gray, _ = photographs()
+    good = compressed_msg(1.0, gray)
+    broken = T["sensor_msgs/msg/CompressedImage"](header=header(2.0), format="png",
+                                                  data=good.data[: good.data.size // 2])
+    bag = write_bag(tmp_path / "b", [("/cam", 1.0, good), ("/cam", 2.0, broken)])
+    out, source = samples(bag, kb, {"bw_camera": "/cam"})
+    assert [s.stamp for s in out] == [1.0]
+    (problem,) = source.problems
+    assert problem.index == 1 and "does not decode" in problem.reason
+
+
+def test_regression_an_interrupted_diagnostics_write_leaves_no_partial_output(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The copy is built in a temporary folder beside OUT and renamed into place: stopped part
+    way (Ctrl-C, a full disk), OUT is absent or still the bag written before, whole."""
+    bag = write_bag(tmp_path / "in", [("/scan", 1.0 + i, scan_msg(1.0 + i, np.full(180, 3.0)))
+                                      for i in range(4)])
+    out = tmp_path / "out"
+    real = rosbag._copy_with_diagnostics
+
+    def stopped(reader: Any, target: Path, ros1: bool, arrays: Any) -> None:
+        real(reader, target, ros1, arrays)             # the copy is complete in the temp folder
+        assert any(target.iterdir())
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        rosbag.write_diagnostics(bag, out, [_Record(r) for r in _records()])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", real)
+    rosbag.write_diagnostics(bag, out, [_Record(_records()[0])])
+    monkeypatch.setattr(rosbag, "_copy_with_diagnostics", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        rosbag.write_diagnostics(bag, out, [_Record(r) for r in _records()])
+    assert len(rosbag.read_diagnostics(out)) == 1     # the earlier bag, whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in", "out"]
+
+
 def test_unsupported_encoding_makes_that_sensor_stale_and_the_rest_goes_on(
         tmp_path: Path, kb: Any) -> None:
+    gray, _ = photographs()
     bag = write_bag(tmp_path / "b", [
-        ("/cam", 1.0, image_msg(1.0, GRAY, "mono8")),
-        ("/cam", 2.0, image_msg(2.0, GRAY, "bayer_rggb8")),
-        ("/scan", 2.1, scan_msg(2.1, np.full(180, 3.0)))])
+        ("/cam", 1.0, image_msg(1.0, gray, "mono8")),
+        ("/cam", 2.0, image_msg(2.0, gray, "bayer_rggb8")),
+        ("/cam", 3.0, image_msg(3.0, gray[:, :160 // 2 * 2], "yuv422")),
+        ("/scan", 3.1, scan_msg(3.1, np.full(180, 3.0))),
+        ("/cam", 4.0, image_msg(4.0, gray, "mono8"))])
     out, source = samples(bag, kb, {"bw_camera": "/cam", "laser": "/scan"})
-    assert [(s.sensor, s.stamp) for s in out] == [("bw_camera", 1.0), ("laser", 2.1)]
-    (problem,) = source.problems
-    assert (problem.sensor, problem.topic, problem.index) == ("bw_camera", "/cam", 1)
-    assert "encoding 'bayer_rggb8' is not supported" in problem.reason
+    assert [(s.sensor, s.stamp) for s in out] == [("bw_camera", 1.0), ("laser", 3.1),
+                                                  ("bw_camera", 4.0)]
+    assert [(p.sensor, p.topic, p.index) for p in source.problems] == [
+        ("bw_camera", "/cam", 1), ("bw_camera", "/cam", 2)]
+    assert "encoding 'bayer_rggb8' is not supported" in source.problems[0].reason
+    assert "encoding 'yuv422' is not supported" in source.problems[1].reason
 
 
 def test_short_image_buffer_is_skipped_with_its_index(tmp_path: Path, kb: Any) -> None:
@@ -425,6 +574,176 @@ def test_failing_transform_is_contained(tmp_path: Path) -> None:
     source.topics["ultrasonics"] = type(source.topics["ultrasonics"])(
         ("/scan",), "x:boom", lambda q: 1 / 0)
     assert list(source) == [] and "ZeroDivisionError" in source.problems[0].reason
+
+
+TRANSFORMS = """
+import time
+
+import numpy as np
+
+from sfxeh.sensormodule import SensorQuery
+
+
+def _scan(query: SensorQuery) -> np.ndarray:
+    (scan,) = query.scans.values()
+    return np.asarray(scan)[-1]
+
+
+def raises(query: SensorQuery) -> np.ndarray:
+    raise RuntimeError("calibration table missing")
+
+
+def exits(query: SensorQuery) -> np.ndarray:
+    raise SystemExit(3)
+
+
+def hangs(query: SensorQuery) -> np.ndarray:
+    while True:
+        time.sleep(0.01)
+
+
+def wrong_shape(query: SensorQuery) -> np.ndarray:
+    return np.full((3, 8), 2.0)
+
+
+def not_ranges(query: SensorQuery) -> dict:
+    return {"ranges": [1.0, 2.0]}
+
+
+def nan(query: SensorQuery) -> np.ndarray:
+    ring = np.full(24, 2.0)
+    ring[5] = np.nan
+    return ring
+
+
+def chatty(query: SensorQuery) -> list:
+    print("transform here")
+    return [2.0] * 24
+
+
+def grows(query: SensorQuery) -> np.ndarray:
+    return np.full(int(_scan(query)[0]), 2.0)   # as wide as the scan's first range says
+
+
+def writes(query: SensorQuery) -> np.ndarray:
+    (scan,) = query.scans.values()
+    scan[0, 0] = 0.0
+    return np.full(24, 2.0)
+
+
+def slow(query: SensorQuery) -> np.ndarray:
+    time.sleep(0.3)
+    return np.full(24, 2.0)
+
+
+def flaky(query: SensorQuery) -> np.ndarray:
+    # NaN while the scan's ranges read 9 m (the test's "bad stretch"), else a ring
+    return np.full(24, np.nan if _scan(query)[0] == 9.0 else 2.0)
+"""
+
+
+def transform_kb(tmp_path: Path, function: str, budget: float = 0.3) -> Any:
+    """The hallway knowledge base reading the ring from /scan through ``probe:FUNCTION`` (a
+    sensor module of its own), within ``budget`` seconds."""
+    root = kb_with_topics(tmp_path, {
+        "ultrasonics": f"{{name: /scan, transform: probe:{function}}}\n    budget: {budget}",
+        "laser": "/scan"})
+    (root / "sensors").mkdir(exist_ok=True)
+    (root / "sensors" / "probe.py").write_text(TRANSFORMS)
+    return load_knowledge(root)
+
+
+def scan_bag(path: Path, values: list[float]) -> Path:
+    return write_bag(path, [("/scan", 1.0 + i, scan_msg(1.0 + i, np.full(180, v)))
+                            for i, v in enumerate(values)])
+
+
+@pytest.mark.parametrize("function, reason", [
+    ("raises", "transform probe:raises failed: RuntimeError: calibration table missing"),
+    ("exits", "transform probe:exits failed: SystemExit: 3"),
+    ("wrong_shape", "returned ranges of shape (3, 8), not one range per transducer"),
+    ("not_ranges", "returned dict, not ranges"),
+    ("nan", "ranges[5] is nan, not a finite range"),
+    ("writes", "assignment destination is read-only"),
+])
+def test_regression_a_bad_transform_skips_that_sensors_messages_and_the_log_goes_on(
+        tmp_path: Path, function: str, reason: str) -> None:
+    """A transform is sensor-module code: what it does wrong is that message skipped with the
+    reason, never an exception out of the replay; the other sensors of the topic go on."""
+    kb = transform_kb(tmp_path, function)
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0, 3.0, 3.0]), kb)
+    out = list(source)
+    assert [(s.sensor, s.stamp) for s in out] == [("laser", 1.0), ("laser", 2.0), ("laser", 3.0)]
+    assert [(p.sensor, p.topic, p.index) for p in source.problems] == [
+        ("ultrasonics", "/scan", i) for i in range(3)]
+    assert all(reason in p.reason for p in source.problems), source.problems[0].reason
+
+
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
+        tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A hang costs one budget per message, and after MAX_OVERRUNS in a row the transform is
+    called no more, so a log of thousands of scans does not take thousands of budgets."""
+    from sfxeh import sensormodule
+
+    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    kb = transform_kb(tmp_path, "hangs", budget=0.2)
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0] * 5), kb)
+    assert [s.sensor for s in source] == ["laser"] * 5
+    reasons = [p.reason for p in source.problems]
+    assert reasons[:3] == ["transform probe:hangs gave no answer within its budget of 0.200 s"] * 3
+    assert reasons[3:] == ["transform probe:hangs is no longer called: it overran its budget "
+                           "3 times in a row"] * 2
+
+
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_a_transforms_ranges_cross_either_isolation_unchanged(
+        tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """In process isolation the ranges come back from the worker as JSON and are checked again."""
+    from sfxeh import sensormodule
+
+    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    kb = transform_kb(tmp_path, "grows")
+    rings = [s.data for s in rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 24.0]), kb)
+             if s.sensor == "ultrasonics"]
+    assert [r.tolist() for r in rings] == [[2.0] * 24] * 2
+
+
+def test_transform_prints_go_to_stderr_and_its_ranges_are_the_sensors(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    kb = transform_kb(tmp_path, "chatty")
+    out = [s for s in rosbag.BagSource(scan_bag(tmp_path / "b", [3.0]), kb)
+           if s.sensor == "ultrasonics"]
+    assert len(out) == 1 and out[0].data.tolist() == [2.0] * 24
+    captured = capfd.readouterr()
+    assert "transform here" in captured.err and "transform here" not in captured.out
+
+
+def test_transform_whose_width_changes_is_skipped_not_fed(tmp_path: Path) -> None:
+    """The process keeps one sensor's scans in one array: a reading of another width would be
+    an InputError ending the replay, so that message is skipped instead."""
+    kb = transform_kb(tmp_path, "grows")
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 12.0, 24.0]), kb)
+    assert [s.stamp for s in source if s.sensor == "ultrasonics"] == [1.0, 3.0]
+    (problem,) = source.problems
+    assert problem.index == 1 and "returned 12 ranges, the sensor's earlier data had 24" in \
+        problem.reason
+
+
+def test_a_sensor_whose_transform_fails_is_stale_until_fresh_data(tmp_path: Path) -> None:
+    """Through the perceptual process: the skipped messages leave the ring's newest data
+    growing old, STALE once older than its stale_after (5 s for sonar), fresh again after."""
+    from sfxeh import PerceptualProcess
+
+    kb = transform_kb(tmp_path, "flaky")
+    values = [3.0, 3.0] + [9.0] * 8 + [3.0] * 3       # t = 1..13; the transform fails 3..10
+    source = rosbag.BagSource(scan_bag(tmp_path / "b", values), kb)
+    records = {round(r.stamp): r for r in PerceptualProcess(kb, rate=1.0).run(source)}
+    assert len(source.problems) == 8
+    assert records[6].beliefs["ultrasonics"]["source"] != "stale"     # 4 s old: not yet
+    for t in (8, 9, 10):                                              # 6 to 8 s old
+        assert records[t].beliefs["ultrasonics"]["source"] == "stale", t
+    assert records[11].beliefs["ultrasonics"]["source"] == "extracted"
 
 
 # --------------------------------------------------------------------------------------------

@@ -82,7 +82,7 @@ def write_output(path: str | Path, content: str | bytes) -> Path:
     try:
         return write_atomic(path, data)
     except PathError as exc:
-        raise PathError(exc.path, exc.problem, doing) from None
+        raise PathError(exc.path, exc.problem, doing, exc.missing) from None
     except OSError as exc:
         raise InputError(f"{doing} {str(path)!r}: "
                          f"{exc.strerror or exc}") from None

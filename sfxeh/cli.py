@@ -842,7 +842,8 @@ def _check_output(output: str | None) -> None:
         try:
             output_target(output)
         except PathError as error:
-            raise PathError(error.path, error.problem, "cannot write output file") from None
+            raise PathError(error.path, error.problem, "cannot write output file",
+                            error.missing) from None
 
 
 def _emit(output: str | None, content: str | bytes) -> None:
@@ -870,7 +871,7 @@ def _open_library(path: str | None) -> Any:
     try:
         return CaseLibrary(output_target(named))
     except PathError as error:
-        raise PathError(error.path, error.problem, "case library") from None
+        raise PathError(error.path, error.problem, "case library", error.missing) from None
 
 
 @main.group()

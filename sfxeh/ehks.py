@@ -98,10 +98,9 @@ class EHKS:
         # A sensor whose diagnostic failed in an earlier handling round stays unfit to
         # corroborate: the diagnostic is not run again, so nothing else would say so.
         out.extend(F.Faulty(sensor=h.name.partition(":")[2],
-                            reason=f"its diagnostic {_FAILED[h.outcome]} in an earlier handling "
-                                   "round")
+                            reason=f"{F.DIAGNOSTIC_FAILED[h.outcome]} in an earlier handling round")
                    for h in self.history
-                   if h.name.startswith("diagnostic:") and h.outcome in _FAILED)
+                   if h.name.startswith("diagnostic:") and h.outcome in F.DIAGNOSTIC_FAILED)
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -123,10 +122,6 @@ class EHKS:
             "history": [{"name": h.name, "outcome": h.outcome, "found": list(h.found)}
                         for h in self.history],
         }
-
-
-_FAILED = {"confirmed": "confirmed a malfunction", "error": "ended in an error",
-           "timeout": "timed out"}
 
 
 def _data_summary(kb: KnowledgeBase, sensor: str, world: World) -> dict[str, Any]:

@@ -58,6 +58,17 @@ _NO_CASE = 1_000_000
 
 OUTCOMES = ("confirmed", "denied", "inconclusive", "error", "timeout", "skipped")
 
+# Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
+# reason's words, which are only shown.
+STOPPED_AT_CHANGE = "stopped_at_change"            # the paper's termination
+EVERY_SUSPECT_EXPLAINED = "every_suspect_explained"  # sfxeh's termination
+EXPLAINED = "explained"                            # a confirmed change explains the suspect
+DEADLINE = "deadline"                              # the handling deadline was reached
+UNFIT_CORROBORATOR = "unfit_corroborator"          # a corroborating sensor is not fit
+UNCHECKED_CORROBORATOR = "unchecked_corroborator"  # one that nothing can check
+NOT_RUN = (STOPPED_AT_CHANGE, EVERY_SUSPECT_EXPLAINED, EXPLAINED, DEADLINE, UNFIT_CORROBORATOR,
+           UNCHECKED_CORROBORATOR)
+
 
 @dataclass(frozen=True)
 class TestRecord:
@@ -77,6 +88,10 @@ class TestRecord:
     #: sensors the test found violating or malfunctioning that are not suspects (a finding for
     #: the trace and the planner, not a cause)
     found: tuple[str, ...] = ()
+    #: why it was not run, one of ``NOT_RUN`` ("" when it ran, even if it timed out)
+    not_run: str = ""
+    #: the corroborating sensor that kept it from running (``*_CORROBORATOR`` only)
+    blocked_by: str = ""
 
 
 @dataclass(frozen=True)
@@ -95,6 +110,23 @@ class FindingRecord:
     precondition: str | None
     reason: str
     round: int                     # the generate-and-test round it was found in (0: earlier)
+    kind: str = ""                 # the test's kind: environment, diagnostic or selftest
+
+
+@dataclass(frozen=True)
+class Reuse:
+    """An earlier test a round used instead of running it again: a finding reused as a cause,
+    or a test listed before (before the return to step 1, or in an earlier handling round)."""
+
+    test: str
+    kind: str                      # the test's kind: environment, diagnostic or selftest
+    detail: str                    # what became of it, in words, to follow the test's name
+    sensor: str = ""               # the suspect a reused finding is the cause of
+    outcome: str = ""              # a test listed before: its outcome ("" if not run yet)
+
+    @property
+    def text(self) -> str:
+        return f"{self.test} {self.detail}"
 
 
 @dataclass(frozen=True)
@@ -123,8 +155,8 @@ class Classification:
     findings: tuple[FindingRecord, ...] = ()
     #: per generate-and-test round after the first: why the suspects widened
     widened: tuple[str, ...] = ()
-    #: earlier tests a round used instead of running them again, in words
-    reused: tuple[str, ...] = ()
+    #: earlier tests a round used instead of running them again
+    reused: tuple[Reuse, ...] = ()
 
 
 class _Base(FastEngineMixin, KnowledgeEngine):
@@ -164,7 +196,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._fired: list[str] = []
         self._findings: list[FindingRecord] = []
         self._widened: list[str] = []
-        self._reused: list[str] = []
+        self._reused: list[Reuse] = []
         self._explained: list[FindingRecord] = []   # findings that became causes (reused)
         # Findings of earlier handling rounds (the EHKS history), by sensor.
         for entry in (ehks.history if ehks else ()):
@@ -208,8 +240,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 "in an earlier handling round")
         what = (f"violating {finding.precondition}" if finding.precondition
                 else "malfunctioning")
-        self._reused.append(f"{finding.test} found {finding.sensor} {what} {when}, when it was "
-                            "not a suspect: that finding is its cause now, not run again")
+        self._reused.append(Reuse(
+            finding.test, finding.kind, f"found {finding.sensor} {what} {when}, when it was not a "
+            "suspect: that finding is its cause now, not run again", sensor=finding.sensor))
         self._explained.append(finding)
         if finding.type == "environmental_change":
             assert finding.precondition is not None
@@ -232,10 +265,11 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         del self._planned[planned["index"]]
         self.retract(planned)
 
-    def _stop_testing(self, reason: str) -> None:
-        """Record every listed test not run yet as skipped for ``reason``, and end the list."""
+    def _stop_testing(self, reason: str, code: str) -> None:
+        """Record every listed test not run yet as skipped for ``reason`` (``code``), and end the
+        list."""
         for index in sorted(self._planned):
-            self._record(index, "skipped", (), (), (), {}, reason, 0.0)
+            self._record(index, "skipped", (), (), (), {}, reason, 0.0, not_run=code)
             self.retract(self._planned.pop(index))
 
     def _add_cause(self, key: str, type_: str, sensors: tuple[str, ...], precondition: str,
@@ -255,7 +289,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         now = time.monotonic()
         if now >= self._deadline_at:
             self._deadline_reached = True
-            self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0)
+            self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0,
+                         not_run=DEADLINE)
             self._done(planned)
             self.declare(F.DeadlineReached())
             return
@@ -269,7 +304,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             self._record(index, "timeout", query.sensors, (), (), {},
                          f"no answer within its budget of {budget:.3f} s", elapsed)
             if kind == "diagnostic":
-                self.declare(F.Faulty(sensor=target, reason="its diagnostic timed out"))
+                self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["timeout"]))
         elif kind == "environment":
             self._environment_outcome(index, target, query, finding, elapsed)
         else:
@@ -300,7 +335,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         for sensor in found:
             self._findings.append(FindingRecord(
                 self._pending[index][0], "environmental_change", sensor, target, finding.reason,
-                self._pending[index][4]))
+                self._pending[index][4], "environment"))
         if implicated:
             for sensor in implicated:
                 self.declare(F.Explained(sensor=sensor))
@@ -322,27 +357,28 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
         # matches costs a declaration for nothing.
         if outcome == "confirmed":
-            self.declare(F.Faulty(sensor=target, reason="its diagnostic confirmed a malfunction"))
+            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["confirmed"]))
             if suspect:
                 self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
                                 "", target)
             else:
                 self._findings.append(FindingRecord(
                     self._pending[index][0], "sensor_malfunction", target, None, finding.reason,
-                    self._pending[index][4]))
+                    self._pending[index][4], "diagnostic"))
         elif outcome == "error":
-            self.declare(F.Faulty(sensor=target, reason="its diagnostic ended in an error"))
+            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["error"]))
 
     def _record(self, index: int, outcome: str, sensors: tuple[str, ...],
                 implicated: tuple[str, ...], inconclusive: tuple[str, ...],
                 evidence: dict[str, Any], reason: str, elapsed: float,
-                found: tuple[str, ...] = ()) -> None:
+                found: tuple[str, ...] = (), not_run: str = "", blocked_by: str = "") -> None:
         name, kind, target, why, round_ = self._pending[index]
         self._tests.append(TestRecord(
             index=index, name=name, kind=kind, target=target,
             sensors=sensors or self._default_sensors(kind, target), outcome=outcome,
             implicated=implicated, inconclusive=inconclusive, evidence=evidence, reason=reason,
-            why=why, round=round_, elapsed_ms=round(elapsed, 3), found=found,
+            why=why, round=round_, elapsed_ms=round(elapsed, 3), found=found, not_run=not_run,
+            blocked_by=blocked_by,
         ))
 
     def _default_sensors(self, kind: str, target: str) -> tuple[str, ...]:
@@ -356,8 +392,9 @@ def _finding_of(test: str, sensor: str, reason: str, round_: int) -> FindingReco
     """A finding from a test's name (``challenge:P`` or ``diagnostic:S``)."""
     kind, _, target = test.partition(":")
     if kind == "challenge":
-        return FindingRecord(test, "environmental_change", sensor, target, reason, round_)
-    return FindingRecord(test, "sensor_malfunction", sensor, None, reason, round_)
+        return FindingRecord(test, "environmental_change", sensor, target, reason, round_,
+                             "environment")
+    return FindingRecord(test, "sensor_malfunction", sensor, None, reason, round_, kind)
 
 
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
@@ -451,10 +488,12 @@ class OrderingRules:
                 listed[fact["name"]] = (0, fact["outcome"])
         best: dict[str, Any] = {}
         reused: dict[str, tuple[int, str]] = {}
+        kinds: dict[str, str] = {}
         for fact in hypotheses:
             if fact["name"] in listed:
                 if fact["round"] == r:  # generated for this round's suspects, already listed
                     reused[fact["name"]] = listed[fact["name"]]
+                    kinds[fact["name"]] = fact["kind"]
                 continue
             seen = best.get(fact["name"])
             if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
@@ -466,8 +505,10 @@ class OrderingRules:
                     continue  # a reused finding has its own line
                 where = ("it ran in an earlier handling round" if when == 0
                          else "it was listed before the return to step 1")
-                self._reused.append(f"{name} not run again: {where} "
-                                    f"({outcome or outcomes.get(name, 'not run yet')})")
+                outcome = outcome or outcomes.get(name, "")
+                self._reused.append(Reuse(
+                    name, kinds[name], f"not run again: {where} ({outcome or 'not run yet'})",
+                    outcome=outcome))
         start = len(self._pending)
         remembered = set(self._remembered)
         preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
@@ -517,7 +558,8 @@ class TestRules:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
         self.declare(F.Blocked(name=f"diagnostic:{s}", outcome="skipped", sensors=(s,),
-                               reason=f"{s} is explained by a confirmed environmental change"))
+                               reason=f"{s} is explained by a confirmed environmental change",
+                               code=EXPLAINED))
 
     @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u, reason=MATCH.why),
           salience=_BLOCK)
@@ -526,7 +568,8 @@ class TestRules:
         self._note("challenge_without_corroboration")
         self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
                                reason=f"corroborating sensor {u} is not fit to corroborate "
-                                      f"({why}), so the {p} challenge cannot be trusted"))
+                                      f"({why}), so the {p} challenge cannot be trusted",
+                               code=UNFIT_CORROBORATOR, by=u))
 
     @Rule(AS.use << F.ActiveUse(has_diagnostic=False), salience=_BLOCK)
     def check_corroborator_without_diagnostic(self: _Base, use: Any) -> None:
@@ -537,21 +580,21 @@ class TestRules:
         p, u, selftest = use["precondition"], use["sensor"], use["selftest"]
         if selftest == "fail":
             self._findings.append(FindingRecord(f"selftest:{u}", "sensor_malfunction", u, None,
-                                                "its on-board self-test failed", 0))
+                                                "its on-board self-test failed", 0, "selftest"))
             self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
         elif selftest != "pass":
             self.declare(F.Blocked(
                 name=f"challenge:{p}", outcome="inconclusive", sensors=(),
                 reason=f"corroborating sensor {u} cannot be checked (no diagnostic for its "
                        f"type and no on-board self-test outcome), so the {p} challenge cannot "
-                       "rely on it"))
+                       "rely on it", code=UNCHECKED_CORROBORATOR, by=u))
 
     @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
           salience=_SKIP)
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
         self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
-                     blocked["reason"], 0.0)
+                     blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
         self._done(planned)
 
     @Rule(AS.planned << F.Planned(), salience=_TEST)
@@ -564,7 +607,7 @@ class TestRules:
         """Out of time: decide with what has been confirmed so far."""
         self._note("stop_at_deadline")
         self._deadline_reached = True
-        self._stop_testing("not run: the handling deadline was reached")
+        self._stop_testing("not run: the handling deadline was reached", DEADLINE)
 
 
 class ExplainSuspectsTermination:
@@ -580,7 +623,8 @@ class ExplainSuspectsTermination:
         """A confirmed change is a Cause of type environmental_change (declared with the
         Explained facts of its test's outcome)."""
         self._note("stop_when_changes_explain_every_suspect")
-        self._stop_testing("not run: the confirmed environmental changes explain every suspect")
+        self._stop_testing("not run: the confirmed environmental changes explain every suspect",
+                           EVERY_SUSPECT_EXPLAINED)
 
 
 class PaperTermination:
@@ -590,7 +634,7 @@ class PaperTermination:
     def stop_at_first_environmental_change(self: _Base) -> None:
         self._note("stop_at_first_environmental_change")
         self._stop_testing("not run: testing stops at a confirmed environmental change "
-                           "(paper's rule)")
+                           "(paper's rule)", STOPPED_AT_CHANGE)
 
 
 class ClassificationRules:
@@ -856,6 +900,8 @@ __all__ = [
     "CauseRecord",
     "Classification",
     "FindingRecord",
+    "NOT_RUN",
+    "Reuse",
     "Classifier",
     "ClassificationRules",
     "ExplainSuspectsTermination",

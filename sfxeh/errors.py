@@ -41,10 +41,12 @@ class InputError(SfxehError):
 class PathError(InputError):
     """A path given as input or output is not what it must be (a FIFO, a device, a folder...)."""
 
-    def __init__(self, path: str, problem: str, doing: str = "") -> None:
+    def __init__(self, path: str, problem: str, doing: str = "", missing: bool = False) -> None:
         self.path = path
         #: What is wrong, to follow the path: "is a FIFO (named pipe), not a regular file".
         self.problem = problem
+        #: The path names nothing at all ("is not found"): callers decide on this, not the words.
+        self.missing = missing
         #: ``doing`` is what could not be done: "cannot write output file" gives "cannot write
         #: output file 'x': it is a FIFO (named pipe)..."; without it, "x is a FIFO...".
         super().__init__(f"{doing} {path!r}: it {problem}" if doing else f"{path} {problem}")

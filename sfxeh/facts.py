@@ -133,12 +133,22 @@ class Blocked(Fact):
     outcome = Field(str, mandatory=True)       # "skipped" or "inconclusive"
     sensors = Field(tuple, mandatory=True)     # the sensors its record names ((): the default)
     reason = Field(str, mandatory=True)
+    code = Field(str, mandatory=True)          # why, as a code (``sfxeh.engine.NOT_RUN``)
+    by = Field(str, default="")                # the corroborating sensor that blocks it
 
 
 class Tested(Fact):
     """Control: the test list of round ``round`` has ended (run through, or stopped)."""
 
     round = Field(int, mandatory=True)
+
+
+#: Why a sensor whose diagnostic had this outcome is not fit to corroborate, in words: one source
+#: for the engine's ``Faulty`` facts and the EHKS history's (a failed diagnostic of an earlier
+#: handling round).
+DIAGNOSTIC_FAILED = {"confirmed": "its diagnostic confirmed a malfunction",
+                     "error": "its diagnostic ended in an error",
+                     "timeout": "its diagnostic timed out"}
 
 
 class Faulty(Fact):

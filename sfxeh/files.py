@@ -42,34 +42,46 @@ def _kind_of_mode(mode: int) -> str:
 
 def _error_words(exc: OSError, path: str) -> str:
     """What an OSError from stat or open says about the path, in words."""
+    return _error(exc, path)[0]
+
+
+def _error(exc: OSError, path: str) -> tuple[str, bool]:
+    """What an OSError from stat or open says about the path, in words, and whether the path
+    names nothing at all (not even a broken link)."""
     code = exc.errno
     if code == errno.ENOENT:
         try:
             target = os.readlink(path)
         except OSError:
-            return "not found"
-        return f"a broken symbolic link (to {target!r}, which does not exist)"
+            return "not found", True
+        return f"a broken symbolic link (to {target!r}, which does not exist)", False
     if code == errno.ELOOP:
-        return "a symbolic link loop (a link that leads back to itself)"
+        return "a symbolic link loop (a link that leads back to itself)", False
     if code == errno.ENAMETOOLONG:
-        return "a name too long for the file system"
+        return "a name too long for the file system", False
     if code == errno.ENOTDIR:
-        return "not found (a part of the path before the last is a file, not a folder)"
+        return "not found (a part of the path before the last is a file, not a folder)", False
     if code in (errno.EACCES, errno.EPERM):
-        return "not accessible (permission denied)"
-    return f"not accessible ({exc.strerror or exc})"
+        return "not accessible (permission denied)", False
+    return f"not accessible ({exc.strerror or exc})", False
 
 
 def describe(path: str | os.PathLike[str]) -> str:
     """What is at ``path``, symbolic links followed: "a regular file", "a FIFO (named pipe)",
     "a broken symbolic link (to 'x', which does not exist)", "not found"..."""
+    return described(path)[0]
+
+
+def described(path: str | os.PathLike[str]) -> tuple[str, bool]:
+    """:func:`describe`, and whether the path names nothing at all (decide on that, not on the
+    words)."""
     text = os.fspath(path)
     try:
-        return _kind_of_mode(os.stat(text).st_mode)
+        return _kind_of_mode(os.stat(text).st_mode), False
     except OSError as exc:
-        return _error_words(exc, text)
+        return _error(exc, text)
     except ValueError:  # a NUL character in the name
-        return "not a valid path (it contains a NUL character)"
+        return "not a valid path (it contains a NUL character)", False
 
 
 def is_regular_file(path: str | os.PathLike[str]) -> bool:
@@ -98,17 +110,25 @@ def size_words(count: int) -> str:
 
 def input_problem(path: str | os.PathLike[str], limit: int) -> str | None:
     """Why ``path`` cannot be read as an input of at most ``limit`` bytes, or None."""
+    found = _input_problem(path, limit)
+    return found[0] if found is not None else None
+
+
+def _input_problem(path: str | os.PathLike[str], limit: int) -> tuple[str, bool] | None:
+    """:func:`input_problem`, and whether the path names nothing at all."""
     text = os.fspath(path)
     try:
         info = os.stat(text)
     except OSError as exc:
-        return f"is {_error_words(exc, text)}"
+        words, missing = _error(exc, text)
+        return f"is {words}", missing
     except ValueError:
-        return "is not a valid path (it contains a NUL character)"
+        return "is not a valid path (it contains a NUL character)", False
     if not stat.S_ISREG(info.st_mode):
-        return f"is {_kind_of_mode(info.st_mode)}, not a regular file"
+        return f"is {_kind_of_mode(info.st_mode)}, not a regular file", False
     if info.st_size > limit:
-        return f"is {size_words(info.st_size)}, more than the limit of {size_words(limit)}"
+        return (f"is {size_words(info.st_size)}, more than the limit of {size_words(limit)}",
+                False)
     return None
 
 
@@ -119,14 +139,15 @@ def open_input(path: str | os.PathLike[str], limit: int) -> BinaryIO:
     descriptor (opened without blocking, so a FIFO swapped in meanwhile cannot hang the read).
     """
     text = os.fspath(path)
-    problem = input_problem(text, limit)
+    problem = _input_problem(text, limit)
     if problem is not None:
-        raise PathError(text, problem)
+        raise PathError(text, problem[0], missing=problem[1])
     try:
         descriptor = os.open(text, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
                              | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
-    except OSError as exc:
-        raise PathError(text, f"is {_error_words(exc, text)}") from None
+    except OSError as exc:  # it vanished since, or is no longer what it was
+        words, missing = _error(exc, text)
+        raise PathError(text, f"is {words}", missing=missing) from None
     try:
         mode = os.fstat(descriptor).st_mode
     except OSError as exc:  # pragma: no cover - fstat of an open descriptor does not fail
@@ -175,8 +196,8 @@ def output_target(path: str | os.PathLike[str]) -> Path:
     except FileNotFoundError:
         folder = os.path.dirname(text) or "."
         if not is_directory(folder):
-            what = describe(folder)
-            what = "does not exist" if what == "not found" else f"is {what}"
+            what, missing = described(folder)
+            what = "does not exist" if missing else f"is {what}"
             raise PathError(text, f"cannot be created: folder {folder} {what} (folders are "
                             "not created)") from None
         return Path(text)
@@ -193,5 +214,5 @@ def output_target(path: str | os.PathLike[str]) -> Path:
     return Path(os.path.realpath(text)) if os.path.islink(text) else Path(text)
 
 
-__all__ = ["describe", "input_problem", "is_directory", "is_regular_file", "open_input",
+__all__ = ["describe", "described", "input_problem", "is_directory", "is_regular_file", "open_input",
            "output_target", "read_input", "size_words"]

@@ -84,6 +84,9 @@ class Candidate:
     execution: Execution | None = field(default=None, repr=False, compare=False)
     #: The failure kinds the repaired plan is predicted to fail with (``would_fail``)
     fails_with: tuple[str, ...] = ()
+    #: ``why`` for a line that names the candidate's one cause and scheme already, without the
+    #: failure ``fails_with`` states (a candidate of several causes: ``why`` less that failure)
+    detail: str = ""
 
     @property
     def new_plan(self) -> bool:
@@ -102,6 +105,7 @@ class Candidate:
             "memory": [m or None for m in self.memory],
             "would_fail": self.would_fail,
             "fails_with": list(self.fails_with),
+            "detail": self.detail,
         }
 
 
@@ -183,7 +187,7 @@ class _Recoverer:
         self.diagnostics: dict[str, tuple[str, str]] = {}
         self.challenges: dict[tuple[str, str], tuple[str, str]] = {}
         self.fitness: dict[str, str] = {}
-        self.combos: dict[int, Sequence[Option]] = {}
+        self.combos: dict[tuple[int, ...], Sequence[Option]] = {}
 
     # -- outcomes ------------------------------------------------------------------------------
 
@@ -317,60 +321,66 @@ class _Recoverer:
 
     def evaluate(self, combo: Sequence[Option]) -> Candidate:
         candidate = self.weigh(combo)
-        self.combos[id(candidate)] = combo
+        # Keyed by the places of its schemes in their cases, which name one combination: an
+        # object's id may be reused once the candidate it named is gone.
+        self.combos[candidate.orders] = combo
         return candidate
 
     def weigh(self, combo: Sequence[Option]) -> Candidate:
         schemes = tuple((cause.key, name) for cause, name, _, _ in combo)
         memory = tuple(self.memory_of(cause.key, name) for cause, name, _, _ in combo)
         orders = tuple(order for _, _, order, _ in combo)
+
+        def candidate(applicable: bool, hows: Sequence[tuple[str, str]], tail: str = "",
+                      fails_with: tuple[str, ...] = (), **more: Any) -> Candidate:
+            """The candidate, its reason (``why``) built from (cause, how) pairs, and the same
+            reason for a line that names its one cause and scheme already (``detail``)."""
+            said = "; ".join(f"{lead}: {how}" for lead, how in hows)
+            alone = hows[0][1] if len(combo) == 1 else said
+            return Candidate(schemes, applicable,
+                             f"{said}{tail}{fails_again(fails_with) if fails_with else ''}",
+                             memory=memory, orders=orders, detail=f"{alone}{tail}",
+                             would_fail=bool(fails_with), fails_with=fails_with, **more)
+
         working = self.plan
-        hows: list[str] = []
+        hows: list[tuple[str, str]] = []
         selection = None
         for cause, name, order, unmet in combo:
             if unmet:
-                return Candidate(schemes, False, f"{cause.key} {name}: {unmet}", None, None,
-                                 False, memory, orders)
+                return candidate(False, [(f"{cause.key} {name}", unmet)])
             if name == "alert_planner":
-                return Candidate(schemes, True, f"{cause.key}: the case alerts the planner",
-                                 None, None, False, memory, orders)
+                return candidate(True, [(cause.key, "the case alerts the planner")])
             fallback = name == "new_plan" and order >= len(cause.schemes)
             if fallback and not self.prune_empties(cause, working):
                 # decided before asking the strategy for a plan that would not be used
-                return Candidate(schemes, False, f"{cause.key} new_plan: only when removal "
-                                 "would leave no body of evidence (the paper's fallback)",
-                                 None, None, False, memory, orders)
+                return candidate(False, [(f"{cause.key} new_plan", "only when removal would "
+                                          "leave no body of evidence (the paper's fallback)")])
             try:
                 repaired, how, selected = self.apply(cause, name, working)
             except PlanError as exc:
                 repaired, how, selected = None, f"the repair failed: {exc}", None
             if repaired is None:
-                return Candidate(schemes, False, f"{cause.key} {name}: {how}", None, None, False,
-                                 memory, orders)
+                return candidate(False, [(f"{cause.key} {name}", how)])
             if fallback:
                 how = "removal would leave no body of evidence, so " + how
-            hows.append(f"{cause.key}: {how}")
+            hows.append((cause.key, how))
             working = repaired
             if name == "new_plan":
                 selection = selected
                 break  # a new plan replaces the whole configuration
-        how = "; ".join(hows)
         lacking = [s for s in working.sensors if s not in self.beliefs]
         if lacking:
-            return Candidate(schemes, True, f"{how}; no evidence at hand for "
-                             f"{', '.join(lacking)} to predict with", working, None, False,
-                             memory, orders, selection=selection)
+            return candidate(True, hows, f"; no evidence at hand for {', '.join(lacking)} to "
+                             "predict with", plan=working, selection=selection)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
             # With choose: first the scheme is still applied and a repaired plan that fails
             # again is handled in another round; by certainty it is never chosen.
-            kinds = tuple(outcome.failure.kinds)
-            return Candidate(schemes, self.kb.choice != "certainty",
-                             f"{how}{fails_again(kinds)}", working, outcome.fused, False, memory, orders, would_fail=True,
-                             selection=selection, execution=outcome,
-                             fails_with=kinds)
-        return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders,
-                         selection=selection, execution=outcome)
+            return candidate(self.kb.choice != "certainty", hows,
+                             fails_with=tuple(outcome.failure.kinds), plan=working,
+                             predicted=outcome.fused, selection=selection, execution=outcome)
+        return candidate(True, hows, plan=working, predicted=outcome.fused, selection=selection,
+                         execution=outcome)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
               ) -> tuple[SensingPlan | None, str, Selection | None]:
@@ -564,16 +574,17 @@ class _Recoverer:
             best = min(usable, key=self.preference)
             newcomers = ([s for s in best.plan.sensors if s not in self.plan.sensors]
                          if best.new_plan and best.plan is not None else [])
-            refusal = next((why for why in (self.unfit(s, "new plan's sensor")
-                                            for s in newcomers) if why), "")
+            failed, refusal = next(((s, why) for s in newcomers
+                                    for why in (self.unfit(s, "new plan's sensor"),) if why),
+                                   ("", ""))
             if not refusal:
                 return best
-            failed = next(s for s in newcomers if self.unfit(s, "new plan's sensor"))
             self.out_of_service.append(failed)
-            combo = self.combos[id(best)]
+            combo = self.combos[best.orders]
             index = self.candidates.index(best)
             self.candidates[index] = replace(
-                best, applicable=False, why=f"{best.why}, refused: {refusal}")
+                best, applicable=False, why=f"{best.why}, refused: {refusal}",
+                detail=f"{best.detail}, refused: {refusal}")
             self.candidates.insert(index + 1, self.evaluate(combo))
 
     def preference(self, c: Candidate) -> tuple[Any, ...]:

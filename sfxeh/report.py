@@ -11,7 +11,6 @@ import math
 from typing import TYPE_CHECKING, Any, Mapping
 
 from .execution import Execution, FailureReport, Fused
-from .recovery import fails_again
 
 if TYPE_CHECKING:
     from .result import Result, Round
@@ -73,14 +72,18 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
              "implicated": list(t.implicated), "inconclusive": list(t.inconclusive),
              "evidence": bounded(t.evidence), "reason": bounded(t.reason), "why": t.why,
-             "round": t.round, "elapsed_ms": t.elapsed_ms, "found": list(t.found)}
+             "round": t.round, "elapsed_ms": t.elapsed_ms, "found": list(t.found),
+             "not_run": t.not_run or None, "blocked_by": t.blocked_by or None}
             for t in c.tests
         ],
         "confirmed": list(c.confirmed),
         "findings": [{"test": f.test, "type": f.type, "sensor": f.sensor,
                       "precondition": f.precondition, "reason": f.reason} for f in c.findings],
         "widened": list(c.widened),
-        "reused": list(c.reused),
+        "reused": [u.text for u in c.reused],
+        # The same, as records: what renderers read (the sentences above are only shown).
+        "reuses": [{"test": u.test, "kind": u.kind, "detail": u.detail, "sensor": u.sensor or None,
+                    "outcome": u.outcome or None} for u in c.reused],
         "causes": [
             {"type": k.type, "sensors": list(k.sensors), "precondition": k.precondition,
              "scheme": next((s for key, s in r.schemes if key == k.key), None),
@@ -511,16 +514,8 @@ def _prediction(candidate: dict[str, Any]) -> str:
 
 def _why_alone(candidate: dict[str, Any]) -> str:
     """A one-cause candidate's reason without the cause and scheme its line already names (nor
-    the failure its prediction already states)."""
-    why = str(candidate["why"])
-    if candidate.get("would_fail"):
-        why = why.replace(fails_again(candidate.get("fails_with") or ()), "")
-    if len(candidate["schemes"]) == 1:
-        ((key, scheme),) = candidate["schemes"].items()
-        for prefix in (f"{key} {scheme}: ", f"{key}: "):
-            if why.startswith(prefix):
-                return why[len(prefix):]
-    return why
+    the failure its prediction already states): recovery's ``detail``, not a parse of ``why``."""
+    return str(candidate["detail"])
 
 
 __all__ = ["MAX_DEPTH", "MAX_ITEMS", "MAX_TEXT", "MAX_VALUES", "STYLES", "TRUNCATED",

@@ -410,7 +410,7 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
         limit = max_pixels if max_pixels is not None else max_image_pixels()
         data = read_input(path, MAX_IMAGE_BYTES)
     except PathError as exc:
-        what = "not found" if exc.problem == "is not found" else exc.problem
+        what = "not found" if exc.missing else exc.problem
         out.add(line, f"image file for {sensor} {what}: {path}")
         return None
     except InputError as exc:
@@ -491,7 +491,7 @@ def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np
     try:
         stream = open_input(path, MAX_RANGE_BYTES)
     except PathError as exc:
-        what = "not found" if exc.problem == "is not found" else exc.problem
+        what = "not found" if exc.missing else exc.problem
         out.add(line, f"range file for {sensor} {what}: {path}")
         return None
 

@@ -22,7 +22,7 @@ from typing import Mapping
 
 from .atomic import write_atomic
 from .errors import InputError, PathError
-from .files import describe, is_directory, read_input
+from .files import describe, described, is_directory, read_input
 from .knowledge import FILES
 from .resources import builtin_knowledge, knowledge_root, scenarios_root
 from .source import MAX_BYTES, load_yaml
@@ -335,10 +335,10 @@ def create(target: str | Path, start: str = SKELETON) -> Written:
     scenarios = scenarios_folder(knowledge)
     parent = knowledge.parent
     if not is_directory(parent):
-        what = describe(parent)
+        what, missing = described(parent)
         raise PathError(str(parent), "does not exist (folders are not created)"
-                        if what == "not found" else f"is {what}, not a folder",
-                        f"cannot create {str(target)!r}: folder")
+                        if missing else f"is {what}, not a folder",
+                        f"cannot create {str(target)!r}: folder", missing)
     files = contents(name, scenarios.name, start)  # before anything is created
     for path in (knowledge, scenarios):
         if os.path.lexists(path):

@@ -161,7 +161,7 @@ def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]
     try:
         text = read_input(path, MAX_BYTES).decode("utf-8")
     except PathError as exc:
-        what = "file not found" if exc.problem == "is not found" else f"file {exc.problem}"
+        what = "file not found" if exc.missing else f"file {exc.problem}"
         return None, [Problem(label, None, what)]
     except UnicodeDecodeError as exc:
         return None, [Problem(label, None, f"cannot read: {exc}")]

@@ -40,12 +40,12 @@ _FAILURE_WORDS = {"missing_data": "MISSING DATA", "high_uncertainty": "HIGH UNCE
 #: How recovery's steps for a cause begin ("environmental_change:light_intensity: prune ...").
 _CAUSE_STEPS = ("environmental_change:", "sensor_malfunction:", "errant_expectation:")
 _BOUND_WORDS = {"min": "MINIMUM", "max": "MAXIMUM"}
-#: Why a listed test was not run, in the figures' words (the engine's reason otherwise).
-_NOT_RUN = (("testing stops at a confirmed environmental change", "testing complete"),
-            ("explain every suspect", "testing complete, every suspect is explained"),
-            ("is explained by a confirmed environmental change",
-             "explained by a confirmed environmental change"),
-            ("handling deadline", "the handling deadline was reached"))
+#: Why a listed test was not run, in the figures' words, by the engine's code (``not_run``); the
+#: engine's reason for the other codes.
+_NOT_RUN = {"stopped_at_change": "testing complete",
+            "every_suspect_explained": "testing complete, every suspect is explained",
+            "explained": "explained by a confirmed environmental change",
+            "deadline": "the handling deadline was reached"}
 
 
 def render_paper(data: Mapping[str, Any], kb: "KnowledgeBase | None" = None) -> str:
@@ -290,8 +290,8 @@ class _Transcript:
             if not listed:
                 self.say("No candidate hypotheses: every test was run before")
             if step1 == len(suspect_rounds):
-                for reused in rnd.get("reused") or []:
-                    self.say(self.reused(reused))
+                for reuse in rnd.get("reuses") or []:
+                    self.say(self.reused(reuse))
             self.say("STEP 3: Execution of tests")
             for test in listed:
                 number += 1
@@ -314,12 +314,11 @@ class _Transcript:
 
     def test(self, number: int, test: Mapping[str, Any]) -> None:
         outcome = test["outcome"]
-        if outcome == "skipped" or (outcome == "inconclusive" and not test["evidence"]
-                                    and not test["inconclusive"] and not test.get("elapsed_ms")):
+        if test.get("not_run"):
             # skipped, or blocked before it ran (a corroborating sensor failed its diagnostic)
             verdict = "" if outcome == "skipped" else f" ({outcome})"
             self.say(f"Test {number}: {_unsentence(self.test_name(test))} not run{verdict}: "
-                     f"{self.not_run(test['reason'])}")
+                     f"{self.not_run(test)}")
             return
         target = test["name"].partition(":")[2]
         if test["kind"] == "environment":
@@ -359,20 +358,17 @@ class _Transcript:
                       "timeout": f"Test {number} timed out"}.get(outcome,
                                                                  f"Test {number}: {outcome}"))
 
-    def not_run(self, reason: str) -> str:
-        for phrase, words in _NOT_RUN:
-            if phrase in reason:
-                return words
-        return reason.removeprefix("not run: ")
+    def not_run(self, test: Mapping[str, Any]) -> str:
+        words = _NOT_RUN.get(test["not_run"])
+        return words if words is not None else str(test["reason"]).removeprefix("not run: ")
 
-    def reused(self, text: str) -> str:
-        """A test not run again ("challenge:light_intensity not run again: ..."), named as in
-        STEP 2."""
-        name, _, rest = text.partition(" ")
-        kind = {"challenge": "environment", "diagnostic": "diagnostic"}.get(name.partition(":")[0])
-        if kind is None or not name.partition(":")[2]:
-            return text
-        return f"{self.test_name({'kind': kind, 'name': name})} {rest}"
+    def reused(self, reuse: Mapping[str, Any]) -> str:
+        """A test not run again ("Check light intensity not run again: ..."), named as in
+        STEP 2 (a self-test by its name)."""
+        name = reuse["test"]
+        if reuse["kind"] not in ("environment", "diagnostic"):
+            return f"{name} {reuse['detail']}"
+        return f"{self.test_name({'kind': reuse['kind'], 'name': name})} {reuse['detail']}"
 
     def confirmed(self, rnd: Mapping[str, Any]) -> None:
         self.say("******CONFIRMED TEST LIST******")

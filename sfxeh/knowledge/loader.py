@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .. import sensormodule
 from ..errors import KnowledgeError, PathError, Problem
-from ..files import describe, is_directory, read_input
+from ..files import describe, described, is_directory, read_input
 from ..resources import builtin_knowledge
 from ..source import MAX_BYTES
 
@@ -48,8 +48,8 @@ def knowledge_folder_problem(name: str, path: Path) -> str | None:
     """Why ``path`` (resolved from ``name``) is no knowledge base folder, or None if it is one."""
     if is_directory(path):
         return None
-    what = describe(path)
-    if what == "not found":
+    what, missing = described(path)
+    if missing:
         return (f"knowledge base {name!r} not found (neither shipped with sfxeh nor a folder at "
                 f"{path})")
     return f"knowledge base {name!r}: {path} is {what}, not a folder"
@@ -117,9 +117,9 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
 
     def load(self) -> tuple[KnowledgeBase | None, list[Problem]]:
         if not is_directory(self.root):
-            what = describe(self.root)
+            what, missing = described(self.root)
             self.problems.append(Problem(str(self.root), None, "knowledge base folder not found"
-                                         if what == "not found" else
+                                         if missing else
                                          f"is {what}, not a knowledge base folder"))
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):

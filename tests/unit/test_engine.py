@@ -327,7 +327,9 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     # the finding became the b&w camera's cause after the return to step 1: no longer a finding
     assert first.findings == ()
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
-    assert any("that finding is its cause now" in r and "bw_camera" in r for r in first.reused)
+    reuse = next(r for r in first.reused if r.sensor == "bw_camera")
+    assert (reuse.test, reuse.kind) == ("challenge:light_intensity", "environment")
+    assert "that finding is its cause now" in reuse.text
     assert first.widened and "return to step 1" in first.widened[0]
     for cause in first.causes:  # a cause only ever names suspects
         assert set(cause.sensors) <= set(first.suspects)

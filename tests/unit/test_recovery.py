@@ -322,3 +322,37 @@ def test_regression_a_backups_challenge_trusts_a_corroborator_by_its_self_test(
     else:
         assert "inconclusive" in step and "failed its on-board self-test" in step, step
         assert recovery.added == ()
+
+
+def test_regression_a_candidates_detail_is_its_reason_without_what_its_line_names() -> None:
+    """The account's candidate lines once cut the cause, scheme and predicted failure out of
+    ``why`` by matching its words; recovery now says the rest itself (``detail``).  On every
+    shipped scenario it is what that cutting gave."""
+    from sfxeh.recovery import fails_again
+
+    seen = 0
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        for rnd in load_scenario(path).run().rounds:
+            for c in rnd.recovery.candidates:
+                why = c.why.replace(fails_again(c.fails_with), "") if c.would_fail else c.why
+                if len(c.schemes) == 1:
+                    ((key, scheme),) = c.schemes
+                    for prefix in (f"{key} {scheme}: ", f"{key}: "):
+                        if why.startswith(prefix):
+                            why = why[len(prefix):]
+                            break
+                assert c.detail == why, (path.name, c.why)
+                seen += 1
+    assert seen > 20
+
+
+def test_regression_a_refused_new_plan_is_weighed_again_from_its_own_combination() -> None:
+    """Scenario 31: the refused door_vision candidate is weighed again from the schemes it was
+    made of (the combinations were once keyed by the object's id, which Python reuses)."""
+    recovery = _first_recovery("31_new_plan_sensor_fails_its_diagnostic.yaml")
+    refused = [c for c in recovery.candidates if "refused:" in c.why]
+    assert refused
+    for candidate in refused:
+        assert "refused: bw_camera did not pass its diagnostic" in candidate.detail
+        again = recovery.candidates[recovery.candidates.index(candidate) + 1]
+        assert (again.schemes, again.orders) == (candidate.schemes, candidate.orders)

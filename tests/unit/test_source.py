@@ -264,3 +264,23 @@ def test_aliases_within_the_limit_load_and_plain_copies_them_once(tmp_path: Path
     assert copied["l4"][0] is copied["l3"] and copied["l3"][0] is copied["l2"]
     assert type(copied) is dict and type(copied["l4"]) is list
     assert json.loads(json.dumps(copied))["l1"] == [["lol"] * 10] * 10
+
+
+def test_regression_a_missing_file_is_known_by_a_field_not_by_its_words(tmp_path: Path) -> None:
+    """Callers once compared ``PathError.problem`` with "is not found": a reworded message would
+    have turned every missing file into "file is not found".  ``missing`` is set only for a path
+    that names nothing (a broken link or a folder is something else)."""
+    from sfxeh.errors import PathError
+    from sfxeh.files import read_input
+
+    def error(path: Path) -> PathError:
+        with pytest.raises(PathError) as caught:
+            read_input(path, 1 << 20)
+        return caught.value
+
+    assert error(tmp_path / "absent.yaml").missing
+    link = tmp_path / "link.yaml"
+    link.symlink_to(tmp_path / "gone.yaml")
+    assert not error(link).missing
+    assert not error(tmp_path).missing
+    assert load_yaml(tmp_path / "absent.yaml")[1][0].message == "file not found"

@@ -571,3 +571,38 @@ def test_without_a_knowledge_base_the_ids_stand_in_for_the_labels() -> None:
                             "Bw_camera diagnostic",
                             "*****VIOLATION: BW_CAMERA LIGHT INTENSITY*****",
                             "Desc/sensor node: 1 bw_camera"])
+
+
+def test_regression_a_test_that_ran_inconclusive_with_no_evidence_is_not_said_not_run() -> None:
+    """A sensor module may answer inconclusive with no evidence in well under a millisecond; the
+    transcript once took that shape for a blocked test.  Only the engine's ``not_run`` says a
+    test was not run."""
+    data, kb = handled(SCENARIOS / "06_errant_expectation.yaml")
+    test = data["trace"]["tests"][0]
+    assert test["not_run"] is None
+    test.update(outcome="inconclusive", evidence={}, inconclusive=[], elapsed_ms=0.0,
+                reason="the module could not judge")
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, ["Test 1: testing for environmental change",
+                            "the module could not judge", "Light intensity change inconclusive"])
+    assert not any(line.startswith("Test 1:") and "not run" in line for line in lines)
+
+
+def test_regression_the_engines_code_not_its_wording_says_why_a_test_was_not_run() -> None:
+    """Rewording the engine's reason must not change the figures' words for a test not run."""
+    data, kb = handled(SCENARIOS / "13_test_timeout.yaml")
+    skipped = next(t for t in data["trace"]["tests"] if t["not_run"] == "explained")
+    skipped["reason"] = "reworded by a later version of the engine"
+    lines = render_paper(data, kb).splitlines()
+    assert ("Test 3: black and white camera diagnostic not run: explained by a confirmed "
+            "environmental change") in lines
+
+
+def test_regression_a_reused_test_is_named_from_its_record_not_its_sentence() -> None:
+    data, kb = handled(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
+    rnd = data["rounds"][1]
+    assert rnd["reuses"] and rnd["reuses"][0]["test"] == "challenge:light_intensity"
+    rnd["reused"] = ["a sentence worded otherwise"]
+    lines = render_paper(data, kb).splitlines()
+    assert ("Check light intensity not run again: it ran in an earlier handling round "
+            "(confirmed)") in lines

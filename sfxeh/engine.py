@@ -301,8 +301,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         finding, timed_out = self._runner.run(function, query, budget)
         elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
-            self._record(index, "timeout", query.sensors, (), (), {},
-                         f"no answer within its budget of {budget:.3f} s", elapsed)
+            self._record(index, "timeout", query.sensors, (), (), {}, no_answer(budget), elapsed)
             if kind == "diagnostic":
                 self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["timeout"]))
         elif kind == "environment":
@@ -313,12 +312,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
-        outcome = finding.outcome
-        violators = tuple(s for s in query.sensors if s in finding.sensors)
-        reason = finding.reason
-        if outcome == "confirmed" and not violators:
-            outcome, reason = "error", (f"confirmed a change but named none of the challenged "
-                                        f"sensors {list(query.sensors)}: {finding.reason}")
+        outcome, reason, violators = challenge_outcome(query, finding)
         suspects = self._suspects
         implicated = tuple(s for s in violators if s in suspects) if outcome == "confirmed" else ()
         found = tuple(s for s in violators if s not in suspects) if outcome == "confirmed" else ()
@@ -386,6 +380,41 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             return (target,)
         pre = self.kb.preconditions[target]
         return tuple(s for s in pre.sensors if s in self._plan_sensors)
+
+
+def challenge_outcome(query: SensorQuery, finding: Finding) -> tuple[str, str, tuple[str, ...]]:
+    """A challenge's outcome and reason from its sensor module's answer, and the challenged
+    sensors it found violating: a change confirmed on none of them is an error, not a finding.
+    In classification and in recovery's check of a sensor before it joins the plan alike."""
+    violators = tuple(s for s in query.sensors if s in finding.sensors)
+    if finding.outcome == "confirmed" and not violators:
+        return "error", (f"confirmed a change but named none of the challenged sensors "
+                         f"{list(query.sensors)}: {finding.reason}"), ()
+    return finding.outcome, finding.reason, violators
+
+
+def no_answer(budget: float) -> str:
+    """Why a test timed out."""
+    return f"no answer within its budget of {budget:.3f} s"
+
+
+#: How a corroborating sensor with no diagnostic for its type was checked (``corroborator_check``).
+FIT, SELFTEST_FAILED, UNCHECKED = "fit", "selftest_failed", "unchecked"
+
+
+def corroborator_check(selftest: str) -> tuple[str, str]:
+    """Whether a sensor with no diagnostic for its type may corroborate a challenge, from its
+    on-board self-test outcome (``pass``, ``fail``; "" when it has none): ``(FIT, "")``, else
+    the verdict and why, in words to follow the sensor's name.  A sensor used actively may only
+    be relied on when it can be checked; with neither a diagnostic nor a self-test outcome the
+    challenge is never silently corroborated.  The one rule for classification (the engine's
+    ``check_corroborator_without_diagnostic``) and recovery (a backup's challenge)."""
+    if selftest == "pass":
+        return FIT, ""
+    if selftest == "fail":
+        return SELFTEST_FAILED, "failed its on-board self-test"
+    return UNCHECKED, ("cannot be checked (no diagnostic for its type and no on-board self-test "
+                       "outcome)")
 
 
 def _finding_of(test: str, sensor: str, reason: str, round_: int) -> FindingRecord:
@@ -573,21 +602,20 @@ class TestRules:
 
     @Rule(AS.use << F.ActiveUse(has_diagnostic=False), salience=_BLOCK)
     def check_corroborator_without_diagnostic(self: _Base, use: Any) -> None:
-        """A sensor used actively may only be relied on when it can be checked: with no
-        diagnostic for its type, its on-board self-test is the check; with neither, the
-        challenge is never silently corroborated."""
+        """A sensor used actively with no diagnostic for its type: its on-board self-test is
+        the check (``corroborator_check``)."""
         self._note("check_corroborator_without_diagnostic")
-        p, u, selftest = use["precondition"], use["sensor"], use["selftest"]
-        if selftest == "fail":
+        p, u = use["precondition"], use["sensor"]
+        verdict, why = corroborator_check(use["selftest"])
+        if verdict == SELFTEST_FAILED:
             self._findings.append(FindingRecord(f"selftest:{u}", "sensor_malfunction", u, None,
                                                 "its on-board self-test failed", 0, "selftest"))
             self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
-        elif selftest != "pass":
+        elif verdict == UNCHECKED:
             self.declare(F.Blocked(
                 name=f"challenge:{p}", outcome="inconclusive", sensors=(),
-                reason=f"corroborating sensor {u} cannot be checked (no diagnostic for its "
-                       f"type and no on-board self-test outcome), so the {p} challenge cannot "
-                       "rely on it", code=UNCHECKED_CORROBORATOR, by=u))
+                reason=f"corroborating sensor {u} {why}, so the {p} challenge cannot rely on it",
+                code=UNCHECKED_CORROBORATOR, by=u))
 
     @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
           salience=_SKIP)
@@ -835,13 +863,20 @@ class Classifier:
         """
         if self.kb.diagnostic_for(sensor) is None:
             return "inconclusive", f"{sensor} has no diagnostic, so it cannot be checked first"
-        function, query, budget = build_query(self.kb, world, "diagnostic", sensor, ())
+        finding = self._run_alone(*build_query(self.kb, world, "diagnostic", sensor, ()),
+                                  deadline_at)
+        return finding if isinstance(finding, tuple) else (finding.outcome, finding.reason)
+
+    def _run_alone(self, function: Callable[[SensorQuery], Finding], query: SensorQuery,
+                   budget: float, deadline_at: float | None) -> Finding | tuple[str, str]:
+        """One test outside classification, within its budget and the deadline: the module's
+        answer, or ("timeout", why)."""
         if deadline_at is not None:
             budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
         finding, timed_out = self.engine._runner.run(function, query, budget)
         if timed_out or finding is None:
-            return "timeout", f"no answer within its budget of {budget:.3f} s"
-        return finding.outcome, finding.reason
+            return "timeout", no_answer(budget)
+        return finding
 
     def _result(self, engine: _Base) -> Classification:
         by_round: dict[int, list[str]] = {}
@@ -883,17 +918,13 @@ class Classifier:
                                               frozenset(sensors))
         if not query.sensors:
             return "denied", f"none of {sorted(sensors)} depends on {precondition}"
-        if deadline_at is not None:
-            budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
-        finding, timed_out = self.engine._runner.run(function, query, budget)
-        if timed_out or finding is None:
-            return "timeout", f"no answer within its budget of {budget:.3f} s"
-        if finding.outcome == "confirmed" and not set(query.sensors) & set(finding.sensors):
-            return "error", (f"confirmed a change but named none of the challenged sensors "
-                             f"{list(query.sensors)}: {finding.reason}")
-        if finding.outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
-            return "inconclusive", finding.reason
-        return finding.outcome, finding.reason
+        finding = self._run_alone(function, query, budget, deadline_at)
+        if isinstance(finding, tuple):
+            return finding
+        outcome, reason, _ = challenge_outcome(query, finding)
+        if outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
+            return "inconclusive", reason
+        return outcome, reason
 
 
 __all__ = [
@@ -912,6 +943,8 @@ __all__ = [
     "TestRecord",
     "TestRules",
     "build_engine_class",
+    "challenge_outcome",
+    "corroborator_check",
     "build_hypothesis_rules",
     "build_recovery_rules",
     "rule_names",

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
 from .belief import Belief
-from .engine import CauseRecord, Classification
+from .engine import CauseRecord, Classification, corroborator_check
 from .errors import PlanError
 from .execution import Execution, Fused, execute
 from .knowledge import KnowledgeBase, SchemeCondition
@@ -525,13 +525,10 @@ class _Recoverer:
     def unfit_corroborator(self, sensor: str) -> str:
         """Why ``sensor`` cannot corroborate a challenge ("" when it can): it is checked as in
         classification, by its diagnostic, else by its on-board self-test outcome."""
-        if self.kb.diagnostic_for(sensor) is None and self.kb.sensors[sensor].selftest:
-            outcome = self.world.selftest.get(sensor)
-            if outcome == "pass":
-                return ""
-            return ("failed its on-board self-test" if outcome == "fail" else
-                    "cannot be checked (no diagnostic for its type and no on-board self-test "
-                    "outcome)")
+        if self.kb.diagnostic_for(sensor) is None:
+            selftest = self.world.selftest.get(sensor, "") if self.kb.sensors[sensor].selftest \
+                else ""
+            return corroborator_check(selftest)[1]
         outcome, reason = self.diagnosed(sensor, "corroborating sensor")
         return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
 

@@ -496,3 +496,26 @@ def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit()
     fresh = Classifier(scenario.kb).classify(
         build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world), scenario.world)
     assert next(t for t in fresh.tests if t.name == "challenge:sonar_echo").outcome == "confirmed"
+
+
+def test_regression_one_rule_judges_a_challenges_answer_in_and_out_of_classification() -> None:
+    """A change confirmed on none of the challenged sensors is an error, whether classification
+    ran the challenge or recovery checked a backup with it (``Classifier.challenge``): both read
+    ``challenge_outcome``, where the rule was once written twice."""
+    from sfxeh.engine import challenge_outcome
+    from sfxeh.sensormodule import Finding, SensorQuery
+
+    query = SensorQuery(sensors=("bw_camera",))
+    elsewhere = Finding("confirmed", sensors=("color_camera",), reason="dark")
+    assert challenge_outcome(query, elsewhere)[:1] == ("error",)
+    assert "named none of the challenged sensors ['bw_camera']: dark" in \
+        challenge_outcome(query, elsewhere)[1]
+    assert challenge_outcome(query, Finding("confirmed", sensors=("bw_camera",), reason="dark")) \
+        == ("confirmed", "dark", ("bw_camera",))
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    classifier = Classifier(scenario.kb)
+    classified = next(t for t in scenario.run().rounds[0].classification.tests
+                      if t.name == "challenge:light_intensity")
+    alone = classifier.challenge("light_intensity", ("bw_camera", "color_camera"),
+                                 scenario.world)
+    assert (alone[0], alone[1]) == (classified.outcome, classified.reason)

@@ -290,7 +290,7 @@ def test_a_new_plans_sensor_is_checked_on_its_own_data_only_when_that_plan_is_ch
         "diagnostic of new plan's sensor color_camera"]
 
 
-@pytest.mark.parametrize("selftest, replaced", [("pass", True), ("fail", False)])
+@pytest.mark.parametrize("selftest, replaced", [("pass", True), ("fail", False), ("none", False)])
 def test_regression_a_backups_challenge_trusts_a_corroborator_by_its_self_test(
         tmp_path: Path, selftest: str, replaced: bool) -> None:
     """A corroborator with no diagnostic for its type is checked by its on-board self-test, in
@@ -309,18 +309,26 @@ def test_regression_a_backups_challenge_trusts_a_corroborator_by_its_self_test(
                        + "  - id: lux_meter\n    type: lux_meter\n    label: Lux Meter\n"
                          "    observes: color\n    data: none\n    selftest: true\n",
                        encoding="utf-8")
+    given = "" if selftest == "none" else f"  selftest: {{lux_meter: {selftest}}}\n"
     scenario = _variant(tmp_path, "30_backup_own_precondition_violated.yaml",
                         (f"ir_camera: {DATA}/door_dark_bw.png", f"ir_camera: {DATA}/door_bw.png"),
-                        ("  ranges: {ultrasonics:", f"  selftest: {{lux_meter: {selftest}}}\n"
-                                                    "  ranges: {ultrasonics:"),
+                        ("  ranges: {ultrasonics:", f"{given}  ranges: {{ultrasonics:"),
                         knowledge=folder)
     recovery = scenario.run().rounds[0].recovery
     step = next(s for s in recovery.steps if s.startswith("challenge of ir_illumination"))
     if replaced:
         assert ": denied" in step, recovery.steps
         assert recovery.action == "replace" and recovery.added == ("ir_camera",)
-    else:
+    elif selftest == "fail":
         assert "inconclusive" in step and "failed its on-board self-test" in step, step
+        assert recovery.added == ()
+    else:
+        # No self-test outcome in the world: unchecked, by classification's own rule (one home,
+        # sfxeh.engine.corroborator_check), and no diagnostic asked of a sensor that has none.
+        assert "inconclusive" in step and "cannot be checked (no diagnostic for its type and " \
+            "no on-board self-test outcome)" in step, step
+        assert not any("diagnostic of corroborating sensor lux_meter" in s
+                       for s in recovery.steps)
         assert recovery.added == ()
 
 

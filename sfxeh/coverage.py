@@ -54,7 +54,8 @@ def check_scenarios(kb: KnowledgeBase, files: Iterable[Path]) -> tuple[list[Prob
             continue
         checked += 1
         try:
-            scenario = load_scenario(path, extract=False)
+            # Read and validated once: the file by names_knowledge, the knowledge base by check.
+            scenario = load_scenario(path, extract=False, parsed=data, kb=kb)
         except ScenarioError as exc:
             problems.extend(p for p in exc.problems if p.severity == "error")
             continue

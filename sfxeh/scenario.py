@@ -103,15 +103,21 @@ def scenario_files(folder: Path) -> list[Path]:
     return sorted(found)
 
 
-def load_scenario(path: str | Path, method: str | None = None, extract: bool = True) -> Scenario:
+def load_scenario(path: str | Path, method: str | None = None, extract: bool = True, *,
+                  parsed: Located | None = None, kb: KnowledgeBase | None = None) -> Scenario:
     """Load, validate and read the world of a scenario; ``method`` (the command line's) overrides
     the scenario's and the knowledge base's.  ``extract=False`` validates the same but leaves the
-    beliefs the extractors would compute out (no sensor-module function is called: ``check``)."""
+    beliefs the extractors would compute out (no sensor-module function is called: ``check``).
+    A caller that has read the file already passes its mapping as ``parsed``, and the knowledge
+    base it names, loaded, as ``kb``: neither is read nor validated again."""
     path = Path(path)
     label = str(path)
-    data, problems = load_yaml(path, label)
-    if data is None or problems:
-        raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
+    if parsed is not None:
+        data: Any = parsed
+    else:
+        data, problems = load_yaml(path, label)
+        if data is None or problems:
+            raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
     if not isinstance(data, Located):
         raise ScenarioError([Problem(label, None, "a scenario must be a mapping of keys")])
     out = _Problems(label)
@@ -128,16 +134,8 @@ def load_scenario(path: str | Path, method: str | None = None, extract: bool = T
     if not isinstance(knowledge, str):
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      "knowledge must be a knowledge base name or a folder path")])
-    kb_path = resolve_knowledge_path(knowledge, path.parent)
-    missing = knowledge_folder_problem(knowledge, kb_path)
-    if missing is not None:
-        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
-    try:
-        kb = load_knowledge(kb_path)
-    except KnowledgeError as exc:
-        raise ScenarioError([Problem(label, data.line_of("knowledge"),
-                                     f"knowledge base {knowledge!r} fails check:")]
-                            + list(p for p in exc.problems if p.severity == "error")) from None
+    if kb is None:
+        kb = _knowledge_of(label, data, path)
 
     # Scenario keys that override a knowledge-base setting: (key, allowed values, how to apply).
     for key, allowed, override in (("method", METHODS, with_method),
@@ -201,6 +199,21 @@ def load_scenario(path: str | Path, method: str | None = None, extract: bool = T
     return Scenario(path, name, kb, plan, MappingProxyType(beliefs), world,
                     plain(expect) if expect is not None else None, plain(data),
                     MappingProxyType(extracted))
+
+
+def _knowledge_of(label: str, data: Located, path: Path) -> KnowledgeBase:
+    """The knowledge base the scenario's ``knowledge:`` names, loaded and validated."""
+    knowledge = data["knowledge"]
+    kb_path = resolve_knowledge_path(knowledge, path.parent)
+    missing = knowledge_folder_problem(knowledge, kb_path)
+    if missing is not None:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
+    try:
+        return load_knowledge(kb_path)
+    except KnowledgeError as exc:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"),
+                                     f"knowledge base {knowledge!r} fails check:")]
+                            + list(p for p in exc.problems if p.severity == "error")) from None
 
 
 def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
@@ -404,21 +417,26 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
 
     The dimensions are read from the header first (:mod:`sfxeh.imageheader`) and the frame is
     decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
-    file listed many times is read and decoded once (the frames are then one array).
+    file listed many times is read and decoded once (the frames are then one array): the cache
+    is looked up by the file's identity before the file is read.
     """
     try:
         limit = max_pixels if max_pixels is not None else max_image_pixels()
-        data = read_input(path, MAX_IMAGE_BYTES)
-    except PathError as exc:
-        what = "not found" if exc.missing else exc.problem
-        out.add(line, f"image file for {sensor} {what}: {path}")
-        return None
     except InputError as exc:
         out.add(line, str(exc))
         return None
-    key = _identity(path, data)
+    key = _identity(path) if cache is not None else None
     found = cache.get(key) if cache is not None and key is not None else None
     if found is None:
+        try:
+            data = read_input(path, MAX_IMAGE_BYTES)
+        except PathError as exc:
+            what = "not found" if exc.missing else exc.problem
+            out.add(line, f"image file for {sensor} {what}: {path}")
+            return None
+        except InputError as exc:
+            out.add(line, str(exc))
+            return None
         found = _decode(data, path, limit)
         if cache is not None and key is not None:
             cache[key] = found
@@ -428,12 +446,12 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
     return found
 
 
-def _identity(path: Path, data: bytes) -> tuple[int, int, int, int] | None:
+def _identity(path: Path) -> tuple[int, int, int, int] | None:
     try:
         info = os.stat(path)
-    except OSError:
+    except (OSError, ValueError):  # ValueError: a NUL character in the name
         return None
-    return info.st_dev, info.st_ino, info.st_mtime_ns, len(data)
+    return info.st_dev, info.st_ino, info.st_mtime_ns, info.st_size
 
 
 def _decode(data: bytes, path: Path, limit: int) -> np.ndarray | str:

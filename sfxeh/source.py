@@ -157,12 +157,25 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _constr
 
 def load_yaml(path: Path, label: str | None = None) -> tuple[Any, list[Problem]]:
     """Parse one YAML file; problems (syntax, unsafe tags, duplicate keys) come back as a list."""
-    label = label or str(path)
+    return parse_yaml(read_yaml(path), label or str(path))
+
+
+def read_yaml(path: Path) -> bytes | PathError:
+    """The bytes of a YAML input (bounded, regular files only), or why it cannot be read: for a
+    caller that uses the bytes for more than parsing (the knowledge base's cache fingerprint)."""
     try:
-        text = read_input(path, MAX_BYTES).decode("utf-8")
+        return read_input(path, MAX_BYTES)
     except PathError as exc:
-        what = "file not found" if exc.missing else f"file {exc.problem}"
+        return exc
+
+
+def parse_yaml(content: bytes | PathError, label: str) -> tuple[Any, list[Problem]]:
+    """:func:`load_yaml` on what :func:`read_yaml` gave."""
+    if isinstance(content, PathError):
+        what = "file not found" if content.missing else f"file {content.problem}"
         return None, [Problem(label, None, what)]
+    try:
+        text = content.decode("utf-8")
     except UnicodeDecodeError as exc:
         return None, [Problem(label, None, f"cannot read: {exc}")]
     try:

@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from .. import sensormodule
-from ..errors import Problem
-from ..source import Located, LocatedList, load_yaml
+from ..errors import PathError, Problem
+from ..source import Located, LocatedList, parse_yaml, read_yaml
 from .model import _DECLARED_IN, _DECLARES, _empty, _kind, _plain, _unresolved
 
 
@@ -19,8 +19,11 @@ from .model import _DECLARED_IN, _DECLARES, _empty, _kind, _plain, _unresolved
 class _LoaderBase:
     """State of one load (the problems found so far, what each file declares) and the checks of one value."""
 
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, contents: Mapping[str, bytes | PathError] | None = None
+                 ) -> None:
         self.root = root
+        #: The files' bytes (or why one cannot be read) when the caller has read them already.
+        self.contents: Mapping[str, bytes | PathError] = contents or {}
         self.problems: list[Problem] = []
         self.docs: dict[str, Located | None] = {}
         self.roots: tuple[Path, ...] = ()
@@ -294,7 +297,9 @@ class _LoaderBase:
 
     def read(self, name: str) -> Located | None:
         """One file's top-level mapping; None (reported) when the file cannot be used at all."""
-        data, problems = load_yaml(self.root / name, self.rel(name))
+        content = self.contents.get(name)
+        data, problems = parse_yaml(content if content is not None else
+                                    read_yaml(self.root / name), self.rel(name))
         self.problems.extend(problems)
         if data is None and not problems:  # an empty file: all its keys are missing
             data = Located()

@@ -9,9 +9,9 @@ from pathlib import Path
 
 from .. import sensormodule
 from ..errors import KnowledgeError, PathError, Problem
-from ..files import describe, described, is_directory, read_input
+from ..files import describe, described, is_directory
 from ..resources import builtin_knowledge
-from ..source import MAX_BYTES
+from ..source import read_yaml
 
 from .sensors import SensorsFile
 from .preconditions import PreconditionsFile
@@ -58,14 +58,13 @@ def knowledge_folder_problem(name: str, path: Path) -> str | None:
 _cache: dict[tuple[Path, str], KnowledgeBase] = {}
 
 
-def _fingerprint(root: Path) -> str:
-    """What the model depends on: the six files' contents and the sensor modules' timestamps."""
+def _fingerprint(root: Path, contents: dict[str, bytes | PathError]) -> str:
+    """What the model depends on: the six files' contents (read once, for this and for the
+    parse) and the sensor modules' timestamps."""
     digest = hashlib.sha256()
     for name in FILES:
-        try:  # bounded, regular files only: the loader reports what else the path is
-            digest.update(read_input(root / name, MAX_BYTES))
-        except PathError as exc:
-            digest.update(b"\0" + exc.problem.encode())
+        content = contents[name]  # bounded, regular files only: the loader reports what else
+        digest.update(content if isinstance(content, bytes) else b"\0" + content.problem.encode())
         digest.update(b"\0" + name.encode())
     roots, problem = _sensor_roots(root)
     digest.update(f"\0{problem}".encode())
@@ -93,11 +92,12 @@ def _sensor_roots(root: Path) -> tuple[tuple[Path, ...], str | None]:
 def load_knowledge(path: str | Path) -> KnowledgeBase:
     """Load and validate a knowledge base; raise KnowledgeError listing every problem."""
     root = Path(path).resolve()
-    key = (root, _fingerprint(root) if os.path.isdir(root) else "")
+    contents = {name: read_yaml(root / name) for name in FILES} if os.path.isdir(root) else None
+    key = (root, _fingerprint(root, contents) if contents is not None else "")
     cached = _cache.get(key)
     if cached is not None:
         return cached
-    kb, problems = check_knowledge(root)
+    kb, problems = _Loader(root, contents).load()
     if kb is None:
         raise KnowledgeError(problems, str(path))
     _cache[key] = kb

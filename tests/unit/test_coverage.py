@@ -177,3 +177,24 @@ def test_the_shipped_scenarios_warn_only_where_a_test_lacks_data():
     warned = [line.split(":")[1].rsplit("/", 1)[-1] for line in lines_of(result)[:-1]]
     assert warned == ["07_like_sensors.yaml", "28_selftest_fails.yaml"]
     assert lines_of(result)[-1].endswith(" scenarios; 2 warnings")
+
+
+def test_regression_check_scenarios_reads_each_scenario_once_and_no_knowledge_base_again(
+        monkeypatch) -> None:
+    """``sfxeh check KB --scenarios DIR`` parsed each scenario twice (to see whether it names KB,
+    then to load it) and validated KB again for each one."""
+    from sfxeh import coverage, scenario
+    from sfxeh.knowledge import check_knowledge, resolve_knowledge_path
+
+    kb, _ = check_knowledge(resolve_knowledge_path("hallway_door"))
+    assert kb is not None
+    parsed: list[str] = []
+    real = coverage.load_yaml
+    monkeypatch.setattr(coverage, "load_yaml",
+                        lambda path, *a: parsed.append(Path(path).name) or real(path, *a))
+    monkeypatch.setattr(scenario, "load_yaml", lambda *a: pytest.fail("parsed again"))
+    monkeypatch.setattr(scenario, "load_knowledge", lambda *a: pytest.fail("loaded again"))
+    files = sorted(scenarios_root().glob("0*.yaml"))
+    problems, checked = coverage.check_scenarios(kb, files)
+    assert checked == len(files) and sorted(parsed) == sorted(p.name for p in files)
+    assert not [p for p in problems if p.severity == "error"]

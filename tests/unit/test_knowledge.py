@@ -878,3 +878,29 @@ def test_each_knowledge_base_file_has_its_own_loader_module() -> None:
                      if isinstance(v, type) and v.__module__ == module.__name__)
         assert mixin in _Loader.__mro__, name
     assert {"load_knowledge", "check_knowledge", "KnowledgeBase"} <= set(package.__all__)
+
+
+def test_regression_an_uncached_load_reads_each_file_once(tmp_path: Path, monkeypatch) -> None:
+    """The cache's fingerprint and the parse once read every file twice (a file changed between
+    the two reads gave a model cached under the other content's fingerprint): now the bytes read
+    for the fingerprint are the bytes parsed."""
+    import collections
+
+    from sfxeh import files
+
+    root = copy_kb(tmp_path)
+    reads: collections.Counter[str] = collections.Counter()
+    real = files.open_input
+
+    def counted(path, limit):  # every bounded read opens its file here
+        reads[Path(path).name] += 1
+        return real(path, limit)
+
+    monkeypatch.setattr(files, "open_input", counted)
+    kb = load_knowledge(root)
+    assert kb.name == "hallway_copy"
+    from sfxeh.knowledge.model import FILES
+    assert {name: reads[name] for name in FILES} == {name: 1 for name in FILES}
+    reads.clear()
+    assert load_knowledge(root) is kb            # cached: read once more, for the fingerprint
+    assert {name: reads[name] for name in FILES} == {name: 1 for name in FILES}

@@ -386,3 +386,21 @@ def test_an_environmental_change_names_its_sensors_in_the_order_of_expected(
     shipped_order, reversed_order = ["bw_camera", "color_camera"], ["color_camera", "bw_camera"]
     assert orders["hallway_door"] == (shipped_order,) * 3
     assert orders[str(root)] == (reversed_order,) * 3
+
+
+def test_regression_a_cached_image_is_not_read_again(monkeypatch) -> None:
+    """The image cache was looked up only after the file had been read (its length was part of
+    the key): a frame listed a hundred times was read a hundred times and decoded once."""
+    from sfxeh import scenario as module
+
+    reads: list[Path] = []
+    real = module.read_input
+    monkeypatch.setattr(module, "read_input",
+                        lambda path, limit: reads.append(path) or real(path, limit))
+    out = module._Problems("test")
+    cache: module.ImageCache = {}
+    path = REPO / "scenarios" / "data" / "hallway_bw.png"
+    first = module.read_image(out, path, None, "bw_camera", cache)
+    again = module.read_image(out, path, None, "bw_camera", cache)
+    assert not out.items and first is not None and again is first
+    assert reads == [path]

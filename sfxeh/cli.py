@@ -735,7 +735,8 @@ def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
 
 def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
     """One trial in words: where the knowledge base names the function, its query, its result."""
-    from .trial import data_words, plain
+    from .source import plain
+    from .trial import data_words
 
     trial = outcome.trial
     query = trial.query

@@ -47,12 +47,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
-import cv2
 import numpy as np
 
 from .errors import InputError, PathError
 from .files import describe, output_target
-from .imageheader import read_header
+from .imagedecoder import decode_image
 from .replay import belief_of, kind_of, plan_name, plan_sensors, record_data, sensors_of
 from .stream import Sample
 
@@ -373,27 +372,15 @@ class _RawImage:
 
 
 def compressed_image(message: Any) -> np.ndarray:
-    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame."""
+    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame, decoded as a
+    scenario's image file is (``sfxeh.imagedecoder``); a 16-bit PNG is scaled to 8 bits."""
     from .scenario import max_image_pixels
 
-    data = bytes(np.asarray(message.data, dtype=np.uint8))
-    header = read_header(data)
-    if isinstance(header, str):
-        raise _Skip(f"compressed image ({message.format!r}): {header}")
-    if header.format not in ("JPEG", "PNG"):
-        raise _Skip(f"compressed image is {header.format}; JPEG and PNG are read")
-    limit = max_image_pixels()
-    if header.pixels > limit:
-        raise _Skip(f"compressed image is {header.width}x{header.height}, more than the "
-                    f"limit of {limit} pixels ($SFXEH_MAX_IMAGE_PIXELS)")
-    frame = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if frame is None:
-        raise _Skip(f"compressed {header.format} image does not decode (truncated or corrupt)")
-    if frame.dtype == np.uint16:
-        frame = (frame.astype(np.float64) * (255.0 / 65535.0)).round().astype(np.uint8)
-    if frame.ndim == 3 and frame.shape[2] == 4:
-        frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
-    return np.ascontiguousarray(frame)
+    frame = decode_image(bytes(np.asarray(message.data, dtype=np.uint8)), max_image_pixels(),
+                         formats=("JPEG", "PNG"), scale_16bit=True)
+    if isinstance(frame, str):
+        raise _Skip(f"compressed image ({message.format!r}) {frame}")
+    return frame
 
 
 def laser_ranges(message: Any) -> np.ndarray:

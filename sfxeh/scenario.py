@@ -23,7 +23,7 @@ from .errors import BeliefError, InputError, KnowledgeError, PathError, Problem,
 from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_method, with_termination
-from .imageheader import Header, read_header
+from .imagedecoder import decode_image
 from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, knowledge_folder_problem,
                         load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
@@ -259,11 +259,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     images = _table(out, raw, "images")
     for sensor, value in images.items():
         line = images.line_of(sensor)
-        if not _known(out, kb, sensor, line, "world.images"):
-            continue
-        if kb.sensors[sensor].data != "image":
-            out.add(line, f"sensor {sensor!r} does not read images (its data is "
-                    f"{kb.sensors[sensor].data!r})")
+        if not _reads(out, kb, sensor, "image", line, "world.images"):
             continue
         paths = value if isinstance(value, list) else [value]
         frames = []
@@ -279,11 +275,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     ranges = _table(out, raw, "ranges")
     for sensor, value in ranges.items():
         line = ranges.line_of(sensor)
-        if not _known(out, kb, sensor, line, "world.ranges"):
-            continue
-        if kb.sensors[sensor].data != "ranges":
-            out.add(line, f"sensor {sensor!r} does not read range scans (its data is "
-                    f"{kb.sensors[sensor].data!r})")
+        if not _reads(out, kb, sensor, "ranges", line, "world.ranges"):
             continue
         if not isinstance(value, str):
             out.add(line, f"world.ranges.{sensor}: expected a file path, got {value!r}")
@@ -342,12 +334,8 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     for key, data, table in wanted:
         for sensor, value in table.items():
             out = _Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
-            if sensor not in kb.sensors:
-                out.add(None, f"sensor {sensor!r} is not declared in {kb.root / 'sensors.yaml'}")
-            elif data is not None and kb.sensors[sensor].data != data:
-                out.add(None, f"sensor {sensor!r} does not read "
-                        f"{'images' if data == 'image' else 'range scans'} (its data is "
-                        f"{kb.sensors[sensor].data!r})")
+            if not _reads(out, kb, sensor, data, None):  # the problem's file names the entry
+                pass
             elif key == "images":
                 frames = [read_image(out, Path(p), None, sensor, decoded) for p in value]
                 if not out.items:
@@ -380,11 +368,27 @@ def _table(out: _Problems, raw: Located, key: str) -> Located:
     return value
 
 
-def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str) -> bool:
+def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str = ""
+           ) -> bool:
     if sensor in kb.sensors:
         return True
-    out.add(line, f"sensor {sensor!r} in {where} is not declared in {kb.root / 'sensors.yaml'}")
+    place = f" in {where}" if where else ""
+    out.add(line, f"sensor {sensor!r}{place} is not declared in {kb.root / 'sensors.yaml'}")
     return False
+
+
+def _reads(out: _Problems, kb: KnowledgeBase, sensor: str, data: str | None, line: int | None,
+           where: str = "") -> bool:
+    """Whether ``sensor`` is declared and reads ``data`` (``image`` or ``ranges``; None: any),
+    for a world's entry of its data: a scenario's ``world:`` and ``sfxeh try``'s files alike."""
+    if not _known(out, kb, sensor, line, where):
+        return False
+    if data is not None and kb.sensors[sensor].data != data:
+        out.add(line, f"sensor {sensor!r} does not read "
+                f"{'images' if data == 'image' else 'range scans'} (its data is "
+                f"{kb.sensors[sensor].data!r})")
+        return False
+    return True
 
 
 #: Default pixel limit of one image (width x height): above the largest camera sensors in use
@@ -437,7 +441,7 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
         except InputError as exc:
             out.add(line, str(exc))
             return None
-        found = _decode(data, path, limit)
+        found = decode_image(data, limit)
         if cache is not None and key is not None:
             cache[key] = found
     if isinstance(found, str):
@@ -452,45 +456,6 @@ def _identity(path: Path) -> tuple[int, int, int, int] | None:
     except (OSError, ValueError):  # ValueError: a NUL character in the name
         return None
     return info.st_dev, info.st_ino, info.st_mtime_ns, info.st_size
-
-
-def _decode(data: bytes, path: Path, limit: int) -> np.ndarray | str:
-    """The frame, or what is wrong with the file (to follow "image file for SENSOR")."""
-    import cv2
-
-    header = read_header(data)
-    if isinstance(header, str):
-        return f"is not a readable image (truncated or not an image: {header})"
-    if header.pixels > limit:
-        return (f"is {header.width}x{header.height} ({header.pixels:,} pixels), more than the "
-                f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger images)")
-    try:
-        image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED) \
-            if data else None
-    except MemoryError:
-        return _out_of_memory(header)
-    except cv2.error as exc:  # a decoder that throws instead of returning None
-        if "memory" in str(exc).lower() or "allocate" in str(exc).lower():
-            return _out_of_memory(header)
-        image = None
-    if image is None:
-        return "is not a readable image (truncated or not an image)"
-    if image.dtype != np.uint8:
-        return f"is {image.dtype}, expected 8-bit"
-    if image.ndim == 3 and image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
-    if image.ndim == 3 and image.shape[2] == 1:
-        image = image[:, :, 0]
-    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
-        return f"has shape {image.shape}, expected gray or BGR"
-    if min(image.shape[:2]) < 8:
-        return f"is {image.shape[1]}x{image.shape[0]}, too small to be a camera frame"
-    return image
-
-
-def _out_of_memory(header: Header) -> str:
-    return (f"could not be decoded: out of memory for its {header.width}x{header.height} "
-            f"pixels ({header.format})")
 
 
 #: A range file larger than this is refused unread (a day of 1081-beam scans at 40 Hz is ~2 GiB;

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from .errors import InputError
 from .extraction import extractor_query
 from .knowledge import KnowledgeBase, load_knowledge
 from .sensormodule import Extraction, Finding, SensorQuery, _fields, new_runner
+from .source import plain
 from .world import World
 
 #: What a function can be in a knowledge base, in the order trials are listed.
@@ -203,15 +204,6 @@ def _shape(array: object) -> str:
     return f"{'x'.join(map(str, array.shape))} {array.dtype}"
 
 
-def plain(value: Any) -> Any:
-    """Read-only mappings and tuples (a knowledge base's parameters) as JSON's objects and lists."""
-    if isinstance(value, Mapping):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list)):
-        return [plain(v) for v in value]
-    return value
-
-
 def query_json(query: SensorQuery) -> dict[str, Any]:
     """A query as plain data, its arrays by shape and dtype."""
     return {"sensors": list(query.sensors), "params": plain(query.params),
@@ -223,5 +215,5 @@ def query_json(query: SensorQuery) -> dict[str, Any]:
             "selftest": dict(query.selftest), "uses": list(query.uses)}
 
 
-__all__ = ["ROLES", "Trial", "TrialResult", "data_words", "plain", "query_for", "query_json",
+__all__ = ["ROLES", "Trial", "TrialResult", "data_words", "query_for", "query_json",
            "run_trial", "trials"]

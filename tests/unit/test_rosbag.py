@@ -165,7 +165,7 @@ def test_compressed_image_over_the_pixel_limit_makes_the_sensor_stale(
     assert [s.sensor for s in out] == ["laser"]
     (problem,) = source.problems
     assert problem.topic == "/cam/compressed" and problem.index == 0
-    assert "more than the limit of 1000 pixels" in problem.reason
+    assert "more than the limit of 1,000 pixels" in problem.reason
 
 
 def test_laser_scan_discards_values_outside_its_limits(tmp_path: Path, kb: Any) -> None:

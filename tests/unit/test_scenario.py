@@ -404,3 +404,28 @@ def test_regression_a_cached_image_is_not_read_again(monkeypatch) -> None:
     again = module.read_image(out, path, None, "bw_camera", cache)
     assert not out.items and first is not None and again is first
     assert reads == [path]
+
+
+def test_regression_a_scenario_and_sfxeh_try_check_a_worlds_files_by_one_rule(
+        tmp_path: Path) -> None:
+    """``world_from_files`` (``sfxeh try``) repeated ``_world``'s checks of each entry's sensor;
+    both now ask ``_reads``, each problem worded as before."""
+    from sfxeh.knowledge import load_knowledge, resolve_knowledge_path
+    from sfxeh.scenario import world_from_files
+
+    kb = load_knowledge(resolve_knowledge_path("hallway_door"))
+    image = REPO / "scenarios" / "data" / "hallway_bw.png"
+    with pytest.raises(ScenarioError) as caught:
+        world_from_files(kb, images={"ultrasonics": [image], "nosuch": [image]})
+    messages = [p.message for p in caught.value.problems]
+    assert messages == ["sensor 'ultrasonics' does not read images (its data is 'ranges')",
+                        f"sensor 'nosuch' is not declared in {kb.root / 'sensors.yaml'}"]
+    path = tmp_path / "s.yaml"
+    path.write_text(f"knowledge: hallway_door\nbeliefs: {{ultrasonics: [1, 0, 0], bw_camera: "
+                    f"[1, 0, 0], color_camera: [1, 0, 0]}}\nworld:\n  images: {{ultrasonics: "
+                    f"{image}, nosuch: {image}}}\n", encoding="utf-8")
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    assert [p.message for p in caught.value.problems] == [
+        "sensor 'ultrasonics' does not read images (its data is 'ranges')",
+        f"sensor 'nosuch' in world.images is not declared in {kb.root / 'sensors.yaml'}"]

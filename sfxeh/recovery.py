@@ -123,6 +123,9 @@ class Recovery:
     selection: Selection | None = None
     steps: tuple[str, ...] = ()
     candidates: tuple[Candidate, ...] = ()
+    #: the steps that tested a sensor before it joined the plan (a backup's challenges and
+    #: diagnostic, a new plan's sensors'), in order: the rest of ``steps`` applies the schemes
+    checks: tuple[str, ...] = ()
 
     @property
     def alerted(self) -> bool:
@@ -178,6 +181,7 @@ class _Recoverer:
             if cause.type in ("environmental_change", "sensor_malfunction"):
                 self.out_of_service.extend(s for s in cause.sensors if s not in self.out_of_service)
         self.steps: list[str] = []
+        self.checks: list[str] = []   # the steps that checked a sensor (``Recovery.checks``)
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         # Diagnostics that classification ran moments ago on the same world are not run again.
@@ -199,7 +203,7 @@ class _Recoverer:
         return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(schemes),
                         self.environment, tuple(self.out_of_service), None,
                         tuple(self.steps + [f"alert the planner: {reason}"]),
-                        tuple(self.candidates))
+                        tuple(self.candidates), tuple(self.checks))
 
     def alert_for(self, cause: CauseRecord) -> Recovery:
         if cause.case is None:
@@ -256,7 +260,7 @@ class _Recoverer:
             return self.alert("the causes found concern no sensor of the plan in force")
         return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
                         self.environment, tuple(self.out_of_service), selection,
-                        tuple(self.steps), tuple(self.candidates))
+                        tuple(self.steps), tuple(self.candidates), tuple(self.checks))
 
     # -- the paper's method: one scheme per cause, as written -----------------------------------
 
@@ -518,7 +522,7 @@ class _Recoverer:
             else:
                 result = self.challenge(precondition, (sensor,))
             self.challenges[key] = result
-            self.steps.append(f"challenge of {precondition} on {role} {sensor}'s own data: "
+            self.checked(f"challenge of {precondition} on {role} {sensor}'s own data: "
                               f"{result[0]} ({result[1]})")
         return self.challenges[key]
 
@@ -532,17 +536,22 @@ class _Recoverer:
         outcome, reason = self.diagnosed(sensor, "corroborating sensor")
         return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
 
+    def checked(self, step: str) -> None:
+        """A test run on a sensor before it joins the plan: a step, and one of the checks."""
+        self.steps.append(step)
+        self.checks.append(step)
+
     def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
         if sensor not in self.diagnostics:
             if sensor in self.classified:
                 self.diagnostics[sensor] = outcome, reason = self.classified[sensor]
-                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} in classification "
+                self.checked(f"diagnostic of {role} {sensor}: {outcome} in classification "
                                   f"({reason}), not run again")
             elif self.diagnose is None:
                 self.diagnostics[sensor] = ("inconclusive", "no diagnostic runner given")
             else:
                 self.diagnostics[sensor] = outcome, reason = self.diagnose(sensor)
-                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
+                self.checked(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
         return self.diagnostics[sensor]
 
     def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str, Selection]:

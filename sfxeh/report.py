@@ -96,7 +96,7 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
             "plan": r.plan_after.id if r.plan_after else None,
             "plan_before": _plan_json(r.plan_before),
             "plan_after": _plan_json(r.plan_after) if r.plan_after else None,
-            "reason": r.reason, "steps": list(r.steps),
+            "reason": r.reason, "steps": list(r.steps), "checks": list(r.checks),
             # The plans the sensing strategy passed over before the one it selected, and why.
             "refused": [{"plan": pid, "why": why}
                         for pid, why in (r.selection.refused if r.selection else ())],

@@ -37,8 +37,6 @@ NO_EXCEPTIONS = "******NO EXCEPTIONS*******"
 
 _FAILURE_WORDS = {"missing_data": "MISSING DATA", "high_uncertainty": "HIGH UNCERTAINTY",
                   "high_conflict": "HIGH CONFLICT"}
-#: How recovery's steps for a cause begin ("environmental_change:light_intensity: prune ...").
-_CAUSE_STEPS = ("environmental_change:", "sensor_malfunction:", "errant_expectation:")
 _BOUND_WORDS = {"min": "MINIMUM", "max": "MAXIMUM"}
 #: Why a listed test was not run, in the figures' words, by the engine's code (``not_run``); the
 #: engine's reason for the other codes.
@@ -413,9 +411,8 @@ class _Transcript:
             self.say("ERROR RECOVERY FAILED")
             return
         # What recovery did besides applying the causes' schemes (a backup's diagnostic, ...).
-        for step in rec.get("steps") or []:
-            if not step.startswith(_CAUSE_STEPS):
-                self.say(_sentence(step))
+        for step in rec.get("checks") or []:
+            self.say(_sentence(step))
         if rec["added"] and action == "replace":
             self.say(f"Replacing {self.sensors_lower(rec['removed'])} with backup "
                      f"{self.sensors_lower(rec['added'])}")

@@ -606,3 +606,19 @@ def test_regression_a_reused_test_is_named_from_its_record_not_its_sentence() ->
     lines = render_paper(data, kb).splitlines()
     assert ("Check light intensity not run again: it ran in an earlier handling round "
             "(confirmed)") in lines
+
+
+def test_regression_recoverys_checks_are_read_from_their_record_not_their_wording() -> None:
+    """The transcript once told a backup's checks from the schemes' steps by how each began."""
+    data, kb = handled(SCENARIOS / "12_backup_fails_its_diagnostic.yaml")
+    rec = data["trace"]["recovery"]
+    assert rec["checks"] and set(rec["checks"]) <= set(rec["steps"])
+    lines = render_paper(data, kb).splitlines()
+    for check in rec["checks"]:
+        assert check[:1].upper() + check[1:] in lines
+    # a check worded as a scheme's step begins is still a check; a step that is none is not said
+    rec["checks"] = ["sensor_malfunction: a check worded like a scheme's step"]
+    rec["steps"] = ["diagnostic of backup: a scheme's step worded like a check"]
+    lines = render_paper(data, kb).splitlines()
+    assert "Sensor_malfunction: a check worded like a scheme's step" in lines
+    assert not any("a scheme's step worded like a check" in line for line in lines)

@@ -47,6 +47,8 @@ class HistoryEntry:
     #: sensors it found violating or malfunctioning that were not suspects then (findings)
     found: tuple[str, ...] = ()
     reason: str = ""
+    kind: str = ""                   # "environment" or "diagnostic" (the test record's)
+    target: str = ""                 # the pre-condition or the sensor it tested
 
 
 @dataclass(frozen=True)
@@ -97,10 +99,10 @@ class EHKS:
         out.extend(F.PastTest(name=h.name, outcome=h.outcome) for h in self.history)
         # A sensor whose diagnostic failed in an earlier handling round stays unfit to
         # corroborate: the diagnostic is not run again, so nothing else would say so.
-        out.extend(F.Faulty(sensor=h.name.partition(":")[2],
+        out.extend(F.Faulty(sensor=h.target,
                             reason=f"{F.DIAGNOSTIC_FAILED[h.outcome]} in an earlier handling round")
                    for h in self.history
-                   if h.name.startswith("diagnostic:") and h.outcome in F.DIAGNOSTIC_FAILED)
+                   if h.kind == "diagnostic" and h.outcome in F.DIAGNOSTIC_FAILED)
         return out
 
     def as_dict(self) -> dict[str, Any]:

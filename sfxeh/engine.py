@@ -35,7 +35,7 @@ from .compat import (
     AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, P, PlainDepthStrategy, Rule,
     TypedReteMatcher,
 )
-from .ehks import EHKS
+from .ehks import EHKS, HistoryEntry
 from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from .sensormodule import Finding, SensorQuery, new_runner
 from .world import World
@@ -201,7 +201,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # Findings of earlier handling rounds (the EHKS history), by sensor.
         for entry in (ehks.history if ehks else ()):
             for sensor in entry.found:
-                self._findings.append(_finding_of(entry.name, sensor, entry.reason, 0))
+                self._findings.append(_finding_of(entry, sensor))
 
     # -- helpers called from rules --------------------------------------------------------------
 
@@ -417,13 +417,13 @@ def corroborator_check(selftest: str) -> tuple[str, str]:
                        "outcome)")
 
 
-def _finding_of(test: str, sensor: str, reason: str, round_: int) -> FindingRecord:
-    """A finding from a test's name (``challenge:P`` or ``diagnostic:S``)."""
-    kind, _, target = test.partition(":")
-    if kind == "challenge":
-        return FindingRecord(test, "environmental_change", sensor, target, reason, round_,
-                             "environment")
-    return FindingRecord(test, "sensor_malfunction", sensor, None, reason, round_, kind)
+def _finding_of(entry: HistoryEntry, sensor: str) -> FindingRecord:
+    """A finding an earlier handling round's test made on ``sensor`` (round 0: earlier)."""
+    if entry.kind == "environment":
+        return FindingRecord(entry.name, "environmental_change", sensor, entry.target,
+                             entry.reason, 0, "environment")
+    return FindingRecord(entry.name, "sensor_malfunction", sensor, None, entry.reason, 0,
+                         entry.kind)
 
 
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,

@@ -145,7 +145,8 @@ class ExceptionHandler:
                                self._remembered(memory),
                                lambda pre, sensors: self.classifier.challenge(pre, sensors, world,
                                                                               deadline_at))
-            history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason)
+            history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason,
+                                                   t.kind, t.target)
                                       for t in classification.tests if t.outcome != "skipped")
             if recovery.alerted or recovery.plan_after is None:
                 recorded, case = self._record(signature, classification, recovery, None)

@@ -486,7 +486,8 @@ def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit()
     scenario = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml")
     first = execute(scenario.plan, scenario.beliefs)
     assert first.failure is not None
-    history = (HistoryEntry("diagnostic:laser", "confirmed", ("laser",), "no echoes"),)
+    history = (HistoryEntry("diagnostic:laser", "confirmed", ("laser",), "no echoes",
+                            "diagnostic", "laser"),)
     ehks = build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world, history)
     classification = Classifier(scenario.kb).classify(ehks, scenario.world)
     challenge = next(t for t in classification.tests if t.name == "challenge:sonar_echo")

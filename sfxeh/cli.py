@@ -776,7 +776,8 @@ def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
 
 def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
     """One trial in words: where the knowledge base names the function, its query, its result."""
-    from .trial import data_words, plain
+    from .source import plain
+    from .trial import data_words
 
     trial = outcome.trial
     query = trial.query
@@ -883,7 +884,8 @@ def _check_output(output: str | None) -> None:
         try:
             output_target(output)
         except PathError as error:
-            raise PathError(error.path, error.problem, "cannot write output file") from None
+            raise PathError(error.path, error.problem, "cannot write output file",
+                            error.missing) from None
 
 
 def _emit(output: str | None, content: str | bytes) -> None:
@@ -911,7 +913,7 @@ def _open_library(path: str | None) -> Any:
     try:
         return CaseLibrary(output_target(named))
     except PathError as error:
-        raise PathError(error.path, error.problem, "case library") from None
+        raise PathError(error.path, error.problem, "case library", error.missing) from None
 
 
 @main.group()

@@ -35,7 +35,7 @@ from .compat import (
     AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, P, PlainDepthStrategy, Rule,
     TypedReteMatcher,
 )
-from .ehks import EHKS
+from .ehks import EHKS, HistoryEntry
 from .knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from .sensormodule import Finding, SensorQuery, new_runner
 from .world import World
@@ -58,6 +58,17 @@ _NO_CASE = 1_000_000
 
 OUTCOMES = ("confirmed", "denied", "inconclusive", "error", "timeout", "skipped")
 
+# Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
+# reason's words, which are only shown.
+STOPPED_AT_CHANGE = "stopped_at_change"            # the paper's termination
+EVERY_SUSPECT_EXPLAINED = "every_suspect_explained"  # sfxeh's termination
+EXPLAINED = "explained"                            # a confirmed change explains the suspect
+DEADLINE = "deadline"                              # the handling deadline was reached
+UNFIT_CORROBORATOR = "unfit_corroborator"          # a corroborating sensor is not fit
+UNCHECKED_CORROBORATOR = "unchecked_corroborator"  # one that nothing can check
+NOT_RUN = (STOPPED_AT_CHANGE, EVERY_SUSPECT_EXPLAINED, EXPLAINED, DEADLINE, UNFIT_CORROBORATOR,
+           UNCHECKED_CORROBORATOR)
+
 
 @dataclass(frozen=True)
 class TestRecord:
@@ -77,6 +88,10 @@ class TestRecord:
     #: sensors the test found violating or malfunctioning that are not suspects (a finding for
     #: the trace and the planner, not a cause)
     found: tuple[str, ...] = ()
+    #: why it was not run, one of ``NOT_RUN`` ("" when it ran, even if it timed out)
+    not_run: str = ""
+    #: the corroborating sensor that kept it from running (``*_CORROBORATOR`` only)
+    blocked_by: str = ""
 
 
 @dataclass(frozen=True)
@@ -95,6 +110,23 @@ class FindingRecord:
     precondition: str | None
     reason: str
     round: int                     # the generate-and-test round it was found in (0: earlier)
+    kind: str = ""                 # the test's kind: environment, diagnostic or selftest
+
+
+@dataclass(frozen=True)
+class Reuse:
+    """An earlier test a round used instead of running it again: a finding reused as a cause,
+    or a test listed before (before the return to step 1, or in an earlier handling round)."""
+
+    test: str
+    kind: str                      # the test's kind: environment, diagnostic or selftest
+    detail: str                    # what became of it, in words, to follow the test's name
+    sensor: str = ""               # the suspect a reused finding is the cause of
+    outcome: str = ""              # a test listed before: its outcome ("" if not run yet)
+
+    @property
+    def text(self) -> str:
+        return f"{self.test} {self.detail}"
 
 
 @dataclass(frozen=True)
@@ -123,8 +155,8 @@ class Classification:
     findings: tuple[FindingRecord, ...] = ()
     #: per generate-and-test round after the first: why the suspects widened
     widened: tuple[str, ...] = ()
-    #: earlier tests a round used instead of running them again, in words
-    reused: tuple[str, ...] = ()
+    #: earlier tests a round used instead of running them again
+    reused: tuple[Reuse, ...] = ()
 
 
 class _Base(FastEngineMixin, KnowledgeEngine):
@@ -164,12 +196,12 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._fired: list[str] = []
         self._findings: list[FindingRecord] = []
         self._widened: list[str] = []
-        self._reused: list[str] = []
+        self._reused: list[Reuse] = []
         self._explained: list[FindingRecord] = []   # findings that became causes (reused)
         # Findings of earlier handling rounds (the EHKS history), by sensor.
         for entry in (ehks.history if ehks else ()):
             for sensor in entry.found:
-                self._findings.append(_finding_of(entry.name, sensor, entry.reason, 0))
+                self._findings.append(_finding_of(entry, sensor))
 
     # -- helpers called from rules --------------------------------------------------------------
 
@@ -208,8 +240,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 "in an earlier handling round")
         what = (f"violating {finding.precondition}" if finding.precondition
                 else "malfunctioning")
-        self._reused.append(f"{finding.test} found {finding.sensor} {what} {when}, when it was "
-                            "not a suspect: that finding is its cause now, not run again")
+        self._reused.append(Reuse(
+            finding.test, finding.kind, f"found {finding.sensor} {what} {when}, when it was not a "
+            "suspect: that finding is its cause now, not run again", sensor=finding.sensor))
         self._explained.append(finding)
         if finding.type == "environmental_change":
             assert finding.precondition is not None
@@ -232,10 +265,11 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         del self._planned[planned["index"]]
         self.retract(planned)
 
-    def _stop_testing(self, reason: str) -> None:
-        """Record every listed test not run yet as skipped for ``reason``, and end the list."""
+    def _stop_testing(self, reason: str, code: str) -> None:
+        """Record every listed test not run yet as skipped for ``reason`` (``code``), and end the
+        list."""
         for index in sorted(self._planned):
-            self._record(index, "skipped", (), (), (), {}, reason, 0.0)
+            self._record(index, "skipped", (), (), (), {}, reason, 0.0, not_run=code)
             self.retract(self._planned.pop(index))
 
     def _add_cause(self, key: str, type_: str, sensors: tuple[str, ...], precondition: str,
@@ -255,7 +289,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         now = time.monotonic()
         if now >= self._deadline_at:
             self._deadline_reached = True
-            self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0)
+            self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0,
+                         not_run=DEADLINE)
             self._done(planned)
             self.declare(F.DeadlineReached())
             return
@@ -266,10 +301,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         finding, timed_out = self._runner.run(function, query, budget)
         elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
-            self._record(index, "timeout", query.sensors, (), (), {},
-                         f"no answer within its budget of {budget:.3f} s", elapsed)
+            self._record(index, "timeout", query.sensors, (), (), {}, no_answer(budget), elapsed)
             if kind == "diagnostic":
-                self.declare(F.Faulty(sensor=target, reason="its diagnostic timed out"))
+                self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["timeout"]))
         elif kind == "environment":
             self._environment_outcome(index, target, query, finding, elapsed)
         else:
@@ -278,12 +312,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
-        outcome = finding.outcome
-        violators = tuple(s for s in query.sensors if s in finding.sensors)
-        reason = finding.reason
-        if outcome == "confirmed" and not violators:
-            outcome, reason = "error", (f"confirmed a change but named none of the challenged "
-                                        f"sensors {list(query.sensors)}: {finding.reason}")
+        outcome, reason, violators = challenge_outcome(query, finding)
         suspects = self._suspects
         implicated = tuple(s for s in violators if s in suspects) if outcome == "confirmed" else ()
         found = tuple(s for s in violators if s not in suspects) if outcome == "confirmed" else ()
@@ -300,7 +329,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         for sensor in found:
             self._findings.append(FindingRecord(
                 self._pending[index][0], "environmental_change", sensor, target, finding.reason,
-                self._pending[index][4]))
+                self._pending[index][4], "environment"))
         if implicated:
             for sensor in implicated:
                 self.declare(F.Explained(sensor=sensor))
@@ -322,27 +351,28 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
         # matches costs a declaration for nothing.
         if outcome == "confirmed":
-            self.declare(F.Faulty(sensor=target, reason="its diagnostic confirmed a malfunction"))
+            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["confirmed"]))
             if suspect:
                 self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
                                 "", target)
             else:
                 self._findings.append(FindingRecord(
                     self._pending[index][0], "sensor_malfunction", target, None, finding.reason,
-                    self._pending[index][4]))
+                    self._pending[index][4], "diagnostic"))
         elif outcome == "error":
-            self.declare(F.Faulty(sensor=target, reason="its diagnostic ended in an error"))
+            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["error"]))
 
     def _record(self, index: int, outcome: str, sensors: tuple[str, ...],
                 implicated: tuple[str, ...], inconclusive: tuple[str, ...],
                 evidence: dict[str, Any], reason: str, elapsed: float,
-                found: tuple[str, ...] = ()) -> None:
+                found: tuple[str, ...] = (), not_run: str = "", blocked_by: str = "") -> None:
         name, kind, target, why, round_ = self._pending[index]
         self._tests.append(TestRecord(
             index=index, name=name, kind=kind, target=target,
             sensors=sensors or self._default_sensors(kind, target), outcome=outcome,
             implicated=implicated, inconclusive=inconclusive, evidence=evidence, reason=reason,
-            why=why, round=round_, elapsed_ms=round(elapsed, 3), found=found,
+            why=why, round=round_, elapsed_ms=round(elapsed, 3), found=found, not_run=not_run,
+            blocked_by=blocked_by,
         ))
 
     def _default_sensors(self, kind: str, target: str) -> tuple[str, ...]:
@@ -352,12 +382,48 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         return tuple(s for s in pre.sensors if s in self._plan_sensors)
 
 
-def _finding_of(test: str, sensor: str, reason: str, round_: int) -> FindingRecord:
-    """A finding from a test's name (``challenge:P`` or ``diagnostic:S``)."""
-    kind, _, target = test.partition(":")
-    if kind == "challenge":
-        return FindingRecord(test, "environmental_change", sensor, target, reason, round_)
-    return FindingRecord(test, "sensor_malfunction", sensor, None, reason, round_)
+def challenge_outcome(query: SensorQuery, finding: Finding) -> tuple[str, str, tuple[str, ...]]:
+    """A challenge's outcome and reason from its sensor module's answer, and the challenged
+    sensors it found violating: a change confirmed on none of them is an error, not a finding.
+    In classification and in recovery's check of a sensor before it joins the plan alike."""
+    violators = tuple(s for s in query.sensors if s in finding.sensors)
+    if finding.outcome == "confirmed" and not violators:
+        return "error", (f"confirmed a change but named none of the challenged sensors "
+                         f"{list(query.sensors)}: {finding.reason}"), ()
+    return finding.outcome, finding.reason, violators
+
+
+def no_answer(budget: float) -> str:
+    """Why a test timed out."""
+    return f"no answer within its budget of {budget:.3f} s"
+
+
+#: How a corroborating sensor with no diagnostic for its type was checked (``corroborator_check``).
+FIT, SELFTEST_FAILED, UNCHECKED = "fit", "selftest_failed", "unchecked"
+
+
+def corroborator_check(selftest: str) -> tuple[str, str]:
+    """Whether a sensor with no diagnostic for its type may corroborate a challenge, from its
+    on-board self-test outcome (``pass``, ``fail``; "" when it has none): ``(FIT, "")``, else
+    the verdict and why, in words to follow the sensor's name.  A sensor used actively may only
+    be relied on when it can be checked; with neither a diagnostic nor a self-test outcome the
+    challenge is never silently corroborated.  The one rule for classification (the engine's
+    ``check_corroborator_without_diagnostic``) and recovery (a backup's challenge)."""
+    if selftest == "pass":
+        return FIT, ""
+    if selftest == "fail":
+        return SELFTEST_FAILED, "failed its on-board self-test"
+    return UNCHECKED, ("cannot be checked (no diagnostic for its type and no on-board self-test "
+                       "outcome)")
+
+
+def _finding_of(entry: HistoryEntry, sensor: str) -> FindingRecord:
+    """A finding an earlier handling round's test made on ``sensor`` (round 0: earlier)."""
+    if entry.kind == "environment":
+        return FindingRecord(entry.name, "environmental_change", sensor, entry.target,
+                             entry.reason, 0, "environment")
+    return FindingRecord(entry.name, "sensor_malfunction", sensor, None, entry.reason, 0,
+                         entry.kind)
 
 
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
@@ -451,10 +517,12 @@ class OrderingRules:
                 listed[fact["name"]] = (0, fact["outcome"])
         best: dict[str, Any] = {}
         reused: dict[str, tuple[int, str]] = {}
+        kinds: dict[str, str] = {}
         for fact in hypotheses:
             if fact["name"] in listed:
                 if fact["round"] == r:  # generated for this round's suspects, already listed
                     reused[fact["name"]] = listed[fact["name"]]
+                    kinds[fact["name"]] = fact["kind"]
                 continue
             seen = best.get(fact["name"])
             if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
@@ -466,8 +534,10 @@ class OrderingRules:
                     continue  # a reused finding has its own line
                 where = ("it ran in an earlier handling round" if when == 0
                          else "it was listed before the return to step 1")
-                self._reused.append(f"{name} not run again: {where} "
-                                    f"({outcome or outcomes.get(name, 'not run yet')})")
+                outcome = outcome or outcomes.get(name, "")
+                self._reused.append(Reuse(
+                    name, kinds[name], f"not run again: {where} ({outcome or 'not run yet'})",
+                    outcome=outcome))
         start = len(self._pending)
         remembered = set(self._remembered)
         preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
@@ -517,7 +587,8 @@ class TestRules:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
         self.declare(F.Blocked(name=f"diagnostic:{s}", outcome="skipped", sensors=(s,),
-                               reason=f"{s} is explained by a confirmed environmental change"))
+                               reason=f"{s} is explained by a confirmed environmental change",
+                               code=EXPLAINED))
 
     @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u, reason=MATCH.why),
           salience=_BLOCK)
@@ -526,32 +597,32 @@ class TestRules:
         self._note("challenge_without_corroboration")
         self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
                                reason=f"corroborating sensor {u} is not fit to corroborate "
-                                      f"({why}), so the {p} challenge cannot be trusted"))
+                                      f"({why}), so the {p} challenge cannot be trusted",
+                               code=UNFIT_CORROBORATOR, by=u))
 
     @Rule(AS.use << F.ActiveUse(has_diagnostic=False), salience=_BLOCK)
     def check_corroborator_without_diagnostic(self: _Base, use: Any) -> None:
-        """A sensor used actively may only be relied on when it can be checked: with no
-        diagnostic for its type, its on-board self-test is the check; with neither, the
-        challenge is never silently corroborated."""
+        """A sensor used actively with no diagnostic for its type: its on-board self-test is
+        the check (``corroborator_check``)."""
         self._note("check_corroborator_without_diagnostic")
-        p, u, selftest = use["precondition"], use["sensor"], use["selftest"]
-        if selftest == "fail":
+        p, u = use["precondition"], use["sensor"]
+        verdict, why = corroborator_check(use["selftest"])
+        if verdict == SELFTEST_FAILED:
             self._findings.append(FindingRecord(f"selftest:{u}", "sensor_malfunction", u, None,
-                                                "its on-board self-test failed", 0))
+                                                "its on-board self-test failed", 0, "selftest"))
             self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
-        elif selftest != "pass":
+        elif verdict == UNCHECKED:
             self.declare(F.Blocked(
                 name=f"challenge:{p}", outcome="inconclusive", sensors=(),
-                reason=f"corroborating sensor {u} cannot be checked (no diagnostic for its "
-                       f"type and no on-board self-test outcome), so the {p} challenge cannot "
-                       "rely on it"))
+                reason=f"corroborating sensor {u} {why}, so the {p} challenge cannot rely on it",
+                code=UNCHECKED_CORROBORATOR, by=u))
 
     @Rule(AS.planned << F.Planned(name=MATCH.n), AS.blocked << F.Blocked(name=MATCH.n),
           salience=_SKIP)
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
         self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
-                     blocked["reason"], 0.0)
+                     blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
         self._done(planned)
 
     @Rule(AS.planned << F.Planned(), salience=_TEST)
@@ -564,7 +635,7 @@ class TestRules:
         """Out of time: decide with what has been confirmed so far."""
         self._note("stop_at_deadline")
         self._deadline_reached = True
-        self._stop_testing("not run: the handling deadline was reached")
+        self._stop_testing("not run: the handling deadline was reached", DEADLINE)
 
 
 class ExplainSuspectsTermination:
@@ -580,7 +651,8 @@ class ExplainSuspectsTermination:
         """A confirmed change is a Cause of type environmental_change (declared with the
         Explained facts of its test's outcome)."""
         self._note("stop_when_changes_explain_every_suspect")
-        self._stop_testing("not run: the confirmed environmental changes explain every suspect")
+        self._stop_testing("not run: the confirmed environmental changes explain every suspect",
+                           EVERY_SUSPECT_EXPLAINED)
 
 
 class PaperTermination:
@@ -590,7 +662,7 @@ class PaperTermination:
     def stop_at_first_environmental_change(self: _Base) -> None:
         self._note("stop_at_first_environmental_change")
         self._stop_testing("not run: testing stops at a confirmed environmental change "
-                           "(paper's rule)")
+                           "(paper's rule)", STOPPED_AT_CHANGE)
 
 
 class ClassificationRules:
@@ -791,13 +863,20 @@ class Classifier:
         """
         if self.kb.diagnostic_for(sensor) is None:
             return "inconclusive", f"{sensor} has no diagnostic, so it cannot be checked first"
-        function, query, budget = build_query(self.kb, world, "diagnostic", sensor, ())
+        finding = self._run_alone(*build_query(self.kb, world, "diagnostic", sensor, ()),
+                                  deadline_at)
+        return finding if isinstance(finding, tuple) else (finding.outcome, finding.reason)
+
+    def _run_alone(self, function: Callable[[SensorQuery], Finding], query: SensorQuery,
+                   budget: float, deadline_at: float | None) -> Finding | tuple[str, str]:
+        """One test outside classification, within its budget and the deadline: the module's
+        answer, or ("timeout", why)."""
         if deadline_at is not None:
             budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
         finding, timed_out = self.engine._runner.run(function, query, budget)
         if timed_out or finding is None:
-            return "timeout", f"no answer within its budget of {budget:.3f} s"
-        return finding.outcome, finding.reason
+            return "timeout", no_answer(budget)
+        return finding
 
     def _result(self, engine: _Base) -> Classification:
         by_round: dict[int, list[str]] = {}
@@ -839,23 +918,21 @@ class Classifier:
                                               frozenset(sensors))
         if not query.sensors:
             return "denied", f"none of {sorted(sensors)} depends on {precondition}"
-        if deadline_at is not None:
-            budget = min(budget, max(deadline_at - time.monotonic(), 0.0))
-        finding, timed_out = self.engine._runner.run(function, query, budget)
-        if timed_out or finding is None:
-            return "timeout", f"no answer within its budget of {budget:.3f} s"
-        if finding.outcome == "confirmed" and not set(query.sensors) & set(finding.sensors):
-            return "error", (f"confirmed a change but named none of the challenged sensors "
-                             f"{list(query.sensors)}: {finding.reason}")
-        if finding.outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
-            return "inconclusive", finding.reason
-        return finding.outcome, finding.reason
+        finding = self._run_alone(function, query, budget, deadline_at)
+        if isinstance(finding, tuple):
+            return finding
+        outcome, reason, _ = challenge_outcome(query, finding)
+        if outcome == "denied" and set(query.sensors) & set(finding.inconclusive):
+            return "inconclusive", reason
+        return outcome, reason
 
 
 __all__ = [
     "CauseRecord",
     "Classification",
     "FindingRecord",
+    "NOT_RUN",
+    "Reuse",
     "Classifier",
     "ClassificationRules",
     "ExplainSuspectsTermination",
@@ -866,6 +943,8 @@ __all__ = [
     "TestRecord",
     "TestRules",
     "build_engine_class",
+    "challenge_outcome",
+    "corroborator_check",
     "build_hypothesis_rules",
     "build_recovery_rules",
     "rule_names",

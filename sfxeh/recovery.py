@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
 from .belief import Belief
-from .engine import CauseRecord, Classification
+from .engine import CauseRecord, Classification, corroborator_check
 from .errors import PlanError
 from .execution import Execution, Fused, execute
 from .knowledge import KnowledgeBase, SchemeCondition
@@ -84,6 +84,9 @@ class Candidate:
     execution: Execution | None = field(default=None, repr=False, compare=False)
     #: The failure kinds the repaired plan is predicted to fail with (``would_fail``)
     fails_with: tuple[str, ...] = ()
+    #: ``why`` for a line that names the candidate's one cause and scheme already, without the
+    #: failure ``fails_with`` states (a candidate of several causes: ``why`` less that failure)
+    detail: str = ""
 
     @property
     def new_plan(self) -> bool:
@@ -102,6 +105,7 @@ class Candidate:
             "memory": [m or None for m in self.memory],
             "would_fail": self.would_fail,
             "fails_with": list(self.fails_with),
+            "detail": self.detail,
         }
 
 
@@ -119,6 +123,9 @@ class Recovery:
     selection: Selection | None = None
     steps: tuple[str, ...] = ()
     candidates: tuple[Candidate, ...] = ()
+    #: the steps that tested a sensor before it joined the plan (a backup's challenges and
+    #: diagnostic, a new plan's sensors'), in order: the rest of ``steps`` applies the schemes
+    checks: tuple[str, ...] = ()
 
     @property
     def alerted(self) -> bool:
@@ -174,6 +181,7 @@ class _Recoverer:
             if cause.type in ("environmental_change", "sensor_malfunction"):
                 self.out_of_service.extend(s for s in cause.sensors if s not in self.out_of_service)
         self.steps: list[str] = []
+        self.checks: list[str] = []   # the steps that checked a sensor (``Recovery.checks``)
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         # Diagnostics that classification ran moments ago on the same world are not run again.
@@ -183,7 +191,7 @@ class _Recoverer:
         self.diagnostics: dict[str, tuple[str, str]] = {}
         self.challenges: dict[tuple[str, str], tuple[str, str]] = {}
         self.fitness: dict[str, str] = {}
-        self.combos: dict[int, Sequence[Option]] = {}
+        self.combos: dict[tuple[int, ...], Sequence[Option]] = {}
 
     # -- outcomes ------------------------------------------------------------------------------
 
@@ -195,7 +203,7 @@ class _Recoverer:
         return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(schemes),
                         self.environment, tuple(self.out_of_service), None,
                         tuple(self.steps + [f"alert the planner: {reason}"]),
-                        tuple(self.candidates))
+                        tuple(self.candidates), tuple(self.checks))
 
     def alert_for(self, cause: CauseRecord) -> Recovery:
         if cause.case is None:
@@ -252,7 +260,7 @@ class _Recoverer:
             return self.alert("the causes found concern no sensor of the plan in force")
         return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
                         self.environment, tuple(self.out_of_service), selection,
-                        tuple(self.steps), tuple(self.candidates))
+                        tuple(self.steps), tuple(self.candidates), tuple(self.checks))
 
     # -- the paper's method: one scheme per cause, as written -----------------------------------
 
@@ -317,60 +325,66 @@ class _Recoverer:
 
     def evaluate(self, combo: Sequence[Option]) -> Candidate:
         candidate = self.weigh(combo)
-        self.combos[id(candidate)] = combo
+        # Keyed by the places of its schemes in their cases, which name one combination: an
+        # object's id may be reused once the candidate it named is gone.
+        self.combos[candidate.orders] = combo
         return candidate
 
     def weigh(self, combo: Sequence[Option]) -> Candidate:
         schemes = tuple((cause.key, name) for cause, name, _, _ in combo)
         memory = tuple(self.memory_of(cause.key, name) for cause, name, _, _ in combo)
         orders = tuple(order for _, _, order, _ in combo)
+
+        def candidate(applicable: bool, hows: Sequence[tuple[str, str]], tail: str = "",
+                      fails_with: tuple[str, ...] = (), **more: Any) -> Candidate:
+            """The candidate, its reason (``why``) built from (cause, how) pairs, and the same
+            reason for a line that names its one cause and scheme already (``detail``)."""
+            said = "; ".join(f"{lead}: {how}" for lead, how in hows)
+            alone = hows[0][1] if len(combo) == 1 else said
+            return Candidate(schemes, applicable,
+                             f"{said}{tail}{fails_again(fails_with) if fails_with else ''}",
+                             memory=memory, orders=orders, detail=f"{alone}{tail}",
+                             would_fail=bool(fails_with), fails_with=fails_with, **more)
+
         working = self.plan
-        hows: list[str] = []
+        hows: list[tuple[str, str]] = []
         selection = None
         for cause, name, order, unmet in combo:
             if unmet:
-                return Candidate(schemes, False, f"{cause.key} {name}: {unmet}", None, None,
-                                 False, memory, orders)
+                return candidate(False, [(f"{cause.key} {name}", unmet)])
             if name == "alert_planner":
-                return Candidate(schemes, True, f"{cause.key}: the case alerts the planner",
-                                 None, None, False, memory, orders)
+                return candidate(True, [(cause.key, "the case alerts the planner")])
             fallback = name == "new_plan" and order >= len(cause.schemes)
             if fallback and not self.prune_empties(cause, working):
                 # decided before asking the strategy for a plan that would not be used
-                return Candidate(schemes, False, f"{cause.key} new_plan: only when removal "
-                                 "would leave no body of evidence (the paper's fallback)",
-                                 None, None, False, memory, orders)
+                return candidate(False, [(f"{cause.key} new_plan", "only when removal would "
+                                          "leave no body of evidence (the paper's fallback)")])
             try:
                 repaired, how, selected = self.apply(cause, name, working)
             except PlanError as exc:
                 repaired, how, selected = None, f"the repair failed: {exc}", None
             if repaired is None:
-                return Candidate(schemes, False, f"{cause.key} {name}: {how}", None, None, False,
-                                 memory, orders)
+                return candidate(False, [(f"{cause.key} {name}", how)])
             if fallback:
                 how = "removal would leave no body of evidence, so " + how
-            hows.append(f"{cause.key}: {how}")
+            hows.append((cause.key, how))
             working = repaired
             if name == "new_plan":
                 selection = selected
                 break  # a new plan replaces the whole configuration
-        how = "; ".join(hows)
         lacking = [s for s in working.sensors if s not in self.beliefs]
         if lacking:
-            return Candidate(schemes, True, f"{how}; no evidence at hand for "
-                             f"{', '.join(lacking)} to predict with", working, None, False,
-                             memory, orders, selection=selection)
+            return candidate(True, hows, f"; no evidence at hand for {', '.join(lacking)} to "
+                             "predict with", plan=working, selection=selection)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
             # With choose: first the scheme is still applied and a repaired plan that fails
             # again is handled in another round; by certainty it is never chosen.
-            kinds = tuple(outcome.failure.kinds)
-            return Candidate(schemes, self.kb.choice != "certainty",
-                             f"{how}{fails_again(kinds)}", working, outcome.fused, False, memory, orders, would_fail=True,
-                             selection=selection, execution=outcome,
-                             fails_with=kinds)
-        return Candidate(schemes, True, how, working, outcome.fused, False, memory, orders,
-                         selection=selection, execution=outcome)
+            return candidate(self.kb.choice != "certainty", hows,
+                             fails_with=tuple(outcome.failure.kinds), plan=working,
+                             predicted=outcome.fused, selection=selection, execution=outcome)
+        return candidate(True, hows, plan=working, predicted=outcome.fused, selection=selection,
+                         execution=outcome)
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
               ) -> tuple[SensingPlan | None, str, Selection | None]:
@@ -508,34 +522,36 @@ class _Recoverer:
             else:
                 result = self.challenge(precondition, (sensor,))
             self.challenges[key] = result
-            self.steps.append(f"challenge of {precondition} on {role} {sensor}'s own data: "
+            self.checked(f"challenge of {precondition} on {role} {sensor}'s own data: "
                               f"{result[0]} ({result[1]})")
         return self.challenges[key]
 
     def unfit_corroborator(self, sensor: str) -> str:
         """Why ``sensor`` cannot corroborate a challenge ("" when it can): it is checked as in
         classification, by its diagnostic, else by its on-board self-test outcome."""
-        if self.kb.diagnostic_for(sensor) is None and self.kb.sensors[sensor].selftest:
-            outcome = self.world.selftest.get(sensor)
-            if outcome == "pass":
-                return ""
-            return ("failed its on-board self-test" if outcome == "fail" else
-                    "cannot be checked (no diagnostic for its type and no on-board self-test "
-                    "outcome)")
+        if self.kb.diagnostic_for(sensor) is None:
+            selftest = self.world.selftest.get(sensor, "") if self.kb.sensors[sensor].selftest \
+                else ""
+            return corroborator_check(selftest)[1]
         outcome, reason = self.diagnosed(sensor, "corroborating sensor")
         return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
+
+    def checked(self, step: str) -> None:
+        """A test run on a sensor before it joins the plan: a step, and one of the checks."""
+        self.steps.append(step)
+        self.checks.append(step)
 
     def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
         if sensor not in self.diagnostics:
             if sensor in self.classified:
                 self.diagnostics[sensor] = outcome, reason = self.classified[sensor]
-                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} in classification "
+                self.checked(f"diagnostic of {role} {sensor}: {outcome} in classification "
                                   f"({reason}), not run again")
             elif self.diagnose is None:
                 self.diagnostics[sensor] = ("inconclusive", "no diagnostic runner given")
             else:
                 self.diagnostics[sensor] = outcome, reason = self.diagnose(sensor)
-                self.steps.append(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
+                self.checked(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
         return self.diagnostics[sensor]
 
     def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str, Selection]:
@@ -564,16 +580,17 @@ class _Recoverer:
             best = min(usable, key=self.preference)
             newcomers = ([s for s in best.plan.sensors if s not in self.plan.sensors]
                          if best.new_plan and best.plan is not None else [])
-            refusal = next((why for why in (self.unfit(s, "new plan's sensor")
-                                            for s in newcomers) if why), "")
+            failed, refusal = next(((s, why) for s in newcomers
+                                    for why in (self.unfit(s, "new plan's sensor"),) if why),
+                                   ("", ""))
             if not refusal:
                 return best
-            failed = next(s for s in newcomers if self.unfit(s, "new plan's sensor"))
             self.out_of_service.append(failed)
-            combo = self.combos[id(best)]
+            combo = self.combos[best.orders]
             index = self.candidates.index(best)
             self.candidates[index] = replace(
-                best, applicable=False, why=f"{best.why}, refused: {refusal}")
+                best, applicable=False, why=f"{best.why}, refused: {refusal}",
+                detail=f"{best.detail}, refused: {refusal}")
             self.candidates.insert(index + 1, self.evaluate(combo))
 
     def preference(self, c: Candidate) -> tuple[Any, ...]:

@@ -23,7 +23,7 @@ from .errors import BeliefError, InputError, KnowledgeError, PathError, Problem,
 from .extraction import ExtractedBelief, extract_beliefs, has_data
 from .files import open_input, read_input, size_words
 from .handler import ExceptionHandler, Result, with_choice, with_method, with_termination
-from .imageheader import Header, read_header
+from .imagedecoder import decode_image
 from .knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic,
                         knowledge_folder_problem, load_knowledge, resolve_knowledge_path)
 from .plan import SensingPlan
@@ -110,13 +110,16 @@ def scenario_files(folder: Path) -> list[Path]:
     return sorted(found)
 
 
-def load_scenario(path: str | Path, method: str | None = None, extract: bool = True) -> Scenario:
+def load_scenario(path: str | Path, method: str | None = None, extract: bool = True, *,
+                  parsed: Located | None = None, kb: KnowledgeBase | None = None) -> Scenario:
     """Load, validate and read the world of a scenario; ``method`` (the command line's) overrides
     the scenario's and the knowledge base's.  ``extract=False`` validates the same but leaves the
-    beliefs the extractors would compute out (no sensor-module function is called: ``check``)."""
+    beliefs the extractors would compute out (no sensor-module function is called: ``check``).
+    A caller that has read the file already passes its mapping as ``parsed``, and the knowledge
+    base it names, loaded, as ``kb``: neither is read nor validated again."""
     path = Path(path)
     label = str(path)
-    data, out, kb, plan, topics, rate = _header(path, method)
+    data, out, kb, plan, topics, rate = _header(path, method, parsed, kb)
     beliefs = _beliefs(out, data, kb, plan)
     world = _world(out, data, kb, path.parent)
     extracted: dict[str, ExtractedBelief] = {}
@@ -168,15 +171,20 @@ def load_replay_scenario(path: str | Path, method: str | None = None) -> Scenari
                     MappingProxyType(topics), rate)
 
 
-def _header(path: Path, method: str | None
+def _header(path: Path, method: str | None, parsed: Located | None = None,
+            kb: KnowledgeBase | None = None
             ) -> tuple[Located, _Problems, KnowledgeBase, SensingPlan, dict[str, Topic],
                        float | None]:
     """What every scenario gives: its keys checked, its knowledge base with the scenario's
-    overrides, its plan, and the replay's topics and rate (problems so far in the second item)."""
+    overrides, its plan, and the replay's topics and rate (problems so far in the second item).
+    ``parsed`` and ``kb``: the file's mapping and its knowledge base, when the caller has them."""
     label = str(path)
-    data, problems = load_yaml(path, label)
-    if data is None or problems:
-        raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
+    if parsed is not None:
+        data: Any = parsed
+    else:
+        data, problems = load_yaml(path, label)
+        if data is None or problems:
+            raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
     if not isinstance(data, Located):
         raise ScenarioError([Problem(label, None, "a scenario must be a mapping of keys")])
     out = _Problems(label)
@@ -193,16 +201,8 @@ def _header(path: Path, method: str | None
     if not isinstance(knowledge, str):
         raise ScenarioError([Problem(label, data.line_of("knowledge"),
                                      "knowledge must be a knowledge base name or a folder path")])
-    kb_path = resolve_knowledge_path(knowledge, path.parent)
-    missing = knowledge_folder_problem(knowledge, kb_path)
-    if missing is not None:
-        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
-    try:
-        kb = load_knowledge(kb_path)
-    except KnowledgeError as exc:
-        raise ScenarioError([Problem(label, data.line_of("knowledge"),
-                                     f"knowledge base {knowledge!r} fails check:")]
-                            + list(p for p in exc.problems if p.severity == "error")) from None
+    if kb is None:
+        kb = _knowledge_of(label, data, path)
 
     # Scenario keys that override a knowledge-base setting: (key, allowed values, how to apply).
     for key, allowed, override in (("method", METHODS, with_method),
@@ -279,6 +279,21 @@ def _rate(out: _Problems, data: Located) -> float | None:
     return float(value)
 
 
+def _knowledge_of(label: str, data: Located, path: Path) -> KnowledgeBase:
+    """The knowledge base the scenario's ``knowledge:`` names, loaded and validated."""
+    knowledge = data["knowledge"]
+    kb_path = resolve_knowledge_path(knowledge, path.parent)
+    missing = knowledge_folder_problem(knowledge, kb_path)
+    if missing is not None:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"), missing)])
+    try:
+        return load_knowledge(kb_path)
+    except KnowledgeError as exc:
+        raise ScenarioError([Problem(label, data.line_of("knowledge"),
+                                     f"knowledge base {knowledge!r} fails check:")]
+                            + list(p for p in exc.problems if p.severity == "error")) from None
+
+
 def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
              ) -> dict[str, Belief]:
     beliefs: dict[str, Belief] = {}
@@ -322,11 +337,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     images = _table(out, raw, "images")
     for sensor, value in images.items():
         line = images.line_of(sensor)
-        if not _known(out, kb, sensor, line, "world.images"):
-            continue
-        if kb.sensors[sensor].data != "image":
-            out.add(line, f"sensor {sensor!r} does not read images (its data is "
-                    f"{kb.sensors[sensor].data!r})")
+        if not _reads(out, kb, sensor, "image", line, "world.images"):
             continue
         paths = value if isinstance(value, list) else [value]
         frames = []
@@ -342,11 +353,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     ranges = _table(out, raw, "ranges")
     for sensor, value in ranges.items():
         line = ranges.line_of(sensor)
-        if not _known(out, kb, sensor, line, "world.ranges"):
-            continue
-        if kb.sensors[sensor].data != "ranges":
-            out.add(line, f"sensor {sensor!r} does not read range scans (its data is "
-                    f"{kb.sensors[sensor].data!r})")
+        if not _reads(out, kb, sensor, "ranges", line, "world.ranges"):
             continue
         if not isinstance(value, str):
             out.add(line, f"world.ranges.{sensor}: expected a file path, got {value!r}")
@@ -405,12 +412,8 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     for key, data, table in wanted:
         for sensor, value in table.items():
             out = _Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
-            if sensor not in kb.sensors:
-                out.add(None, f"sensor {sensor!r} is not declared in {kb.root / 'sensors.yaml'}")
-            elif data is not None and kb.sensors[sensor].data != data:
-                out.add(None, f"sensor {sensor!r} does not read "
-                        f"{'images' if data == 'image' else 'range scans'} (its data is "
-                        f"{kb.sensors[sensor].data!r})")
+            if not _reads(out, kb, sensor, data, None):  # the problem's file names the entry
+                pass
             elif key == "images":
                 frames = [read_image(out, Path(p), None, sensor, decoded) for p in value]
                 if not out.items:
@@ -443,11 +446,27 @@ def _table(out: _Problems, raw: Located, key: str) -> Located:
     return value
 
 
-def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str) -> bool:
+def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str = ""
+           ) -> bool:
     if sensor in kb.sensors:
         return True
-    out.add(line, f"sensor {sensor!r} in {where} is not declared in {kb.root / 'sensors.yaml'}")
+    place = f" in {where}" if where else ""
+    out.add(line, f"sensor {sensor!r}{place} is not declared in {kb.root / 'sensors.yaml'}")
     return False
+
+
+def _reads(out: _Problems, kb: KnowledgeBase, sensor: str, data: str | None, line: int | None,
+           where: str = "") -> bool:
+    """Whether ``sensor`` is declared and reads ``data`` (``image`` or ``ranges``; None: any),
+    for a world's entry of its data: a scenario's ``world:`` and ``sfxeh try``'s files alike."""
+    if not _known(out, kb, sensor, line, where):
+        return False
+    if data is not None and kb.sensors[sensor].data != data:
+        out.add(line, f"sensor {sensor!r} does not read "
+                f"{'images' if data == 'image' else 'range scans'} (its data is "
+                f"{kb.sensors[sensor].data!r})")
+        return False
+    return True
 
 
 #: Default pixel limit of one image (width x height): above the largest camera sensors in use
@@ -480,22 +499,27 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
 
     The dimensions are read from the header first (:mod:`sfxeh.imageheader`) and the frame is
     decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
-    file listed many times is read and decoded once (the frames are then one array).
+    file listed many times is read and decoded once (the frames are then one array): the cache
+    is looked up by the file's identity before the file is read.
     """
     try:
         limit = max_pixels if max_pixels is not None else max_image_pixels()
-        data = read_input(path, MAX_IMAGE_BYTES)
-    except PathError as exc:
-        what = "not found" if exc.problem == "is not found" else exc.problem
-        out.add(line, f"image file for {sensor} {what}: {path}")
-        return None
     except InputError as exc:
         out.add(line, str(exc))
         return None
-    key = _identity(path, data)
+    key = _identity(path) if cache is not None else None
     found = cache.get(key) if cache is not None and key is not None else None
     if found is None:
-        found = _decode(data, path, limit)
+        try:
+            data = read_input(path, MAX_IMAGE_BYTES)
+        except PathError as exc:
+            what = "not found" if exc.missing else exc.problem
+            out.add(line, f"image file for {sensor} {what}: {path}")
+            return None
+        except InputError as exc:
+            out.add(line, str(exc))
+            return None
+        found = decode_image(data, limit)
         if cache is not None and key is not None:
             cache[key] = found
     if isinstance(found, str):
@@ -504,51 +528,12 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
     return found
 
 
-def _identity(path: Path, data: bytes) -> tuple[int, int, int, int] | None:
+def _identity(path: Path) -> tuple[int, int, int, int] | None:
     try:
         info = os.stat(path)
-    except OSError:
+    except (OSError, ValueError):  # ValueError: a NUL character in the name
         return None
-    return info.st_dev, info.st_ino, info.st_mtime_ns, len(data)
-
-
-def _decode(data: bytes, path: Path, limit: int) -> np.ndarray | str:
-    """The frame, or what is wrong with the file (to follow "image file for SENSOR")."""
-    import cv2
-
-    header = read_header(data)
-    if isinstance(header, str):
-        return f"is not a readable image (truncated or not an image: {header})"
-    if header.pixels > limit:
-        return (f"is {header.width}x{header.height} ({header.pixels:,} pixels), more than the "
-                f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger images)")
-    try:
-        image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED) \
-            if data else None
-    except MemoryError:
-        return _out_of_memory(header)
-    except cv2.error as exc:  # a decoder that throws instead of returning None
-        if "memory" in str(exc).lower() or "allocate" in str(exc).lower():
-            return _out_of_memory(header)
-        image = None
-    if image is None:
-        return "is not a readable image (truncated or not an image)"
-    if image.dtype != np.uint8:
-        return f"is {image.dtype}, expected 8-bit"
-    if image.ndim == 3 and image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
-    if image.ndim == 3 and image.shape[2] == 1:
-        image = image[:, :, 0]
-    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] != 3):
-        return f"has shape {image.shape}, expected gray or BGR"
-    if min(image.shape[:2]) < 8:
-        return f"is {image.shape[1]}x{image.shape[0]}, too small to be a camera frame"
-    return image
-
-
-def _out_of_memory(header: Header) -> str:
-    return (f"could not be decoded: out of memory for its {header.width}x{header.height} "
-            f"pixels ({header.format})")
+    return info.st_dev, info.st_ino, info.st_mtime_ns, info.st_size
 
 
 #: A range file larger than this is refused unread (a day of 1081-beam scans at 40 Hz is ~2 GiB;
@@ -567,7 +552,7 @@ def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np
     try:
         stream = open_input(path, MAX_RANGE_BYTES)
     except PathError as exc:
-        what = "not found" if exc.problem == "is not found" else exc.problem
+        what = "not found" if exc.missing else exc.problem
         out.add(line, f"range file for {sensor} {what}: {path}")
         return None
 

@@ -327,7 +327,9 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     # the finding became the b&w camera's cause after the return to step 1: no longer a finding
     assert first.findings == ()
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
-    assert any("that finding is its cause now" in r and "bw_camera" in r for r in first.reused)
+    reuse = next(r for r in first.reused if r.sensor == "bw_camera")
+    assert (reuse.test, reuse.kind) == ("challenge:light_intensity", "environment")
+    assert "that finding is its cause now" in reuse.text
     assert first.widened and "return to step 1" in first.widened[0]
     for cause in first.causes:  # a cause only ever names suspects
         assert set(cause.sensors) <= set(first.suspects)
@@ -484,7 +486,8 @@ def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit()
     scenario = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml")
     first = execute(scenario.plan, scenario.beliefs)
     assert first.failure is not None
-    history = (HistoryEntry("diagnostic:laser", "confirmed", ("laser",), "no echoes"),)
+    history = (HistoryEntry("diagnostic:laser", "confirmed", ("laser",), "no echoes",
+                            "diagnostic", "laser"),)
     ehks = build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world, history)
     classification = Classifier(scenario.kb).classify(ehks, scenario.world)
     challenge = next(t for t in classification.tests if t.name == "challenge:sonar_echo")
@@ -494,3 +497,26 @@ def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit()
     fresh = Classifier(scenario.kb).classify(
         build_ehks(first.failure, scenario.plan, scenario.kb, scenario.world), scenario.world)
     assert next(t for t in fresh.tests if t.name == "challenge:sonar_echo").outcome == "confirmed"
+
+
+def test_regression_one_rule_judges_a_challenges_answer_in_and_out_of_classification() -> None:
+    """A change confirmed on none of the challenged sensors is an error, whether classification
+    ran the challenge or recovery checked a backup with it (``Classifier.challenge``): both read
+    ``challenge_outcome``, where the rule was once written twice."""
+    from sfxeh.engine import challenge_outcome
+    from sfxeh.sensormodule import Finding, SensorQuery
+
+    query = SensorQuery(sensors=("bw_camera",))
+    elsewhere = Finding("confirmed", sensors=("color_camera",), reason="dark")
+    assert challenge_outcome(query, elsewhere)[:1] == ("error",)
+    assert "named none of the challenged sensors ['bw_camera']: dark" in \
+        challenge_outcome(query, elsewhere)[1]
+    assert challenge_outcome(query, Finding("confirmed", sensors=("bw_camera",), reason="dark")) \
+        == ("confirmed", "dark", ("bw_camera",))
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    classifier = Classifier(scenario.kb)
+    classified = next(t for t in scenario.run().rounds[0].classification.tests
+                      if t.name == "challenge:light_intensity")
+    alone = classifier.challenge("light_intensity", ("bw_camera", "color_camera"),
+                                 scenario.world)
+    assert (alone[0], alone[1]) == (classified.outcome, classified.reason)

@@ -481,7 +481,7 @@ def test_a_compressed_frame_that_does_not_decode_is_skipped_with_its_index(
     out, source = samples(bag, kb, {"bw_camera": "/cam"})
     assert [s.stamp for s in out] == [1.0]
     (problem,) = source.problems
-    assert problem.index == 1 and "does not decode" in problem.reason
+    assert problem.index == 1 and "is not a readable image" in problem.reason
 
 
 def test_regression_an_interrupted_diagnostics_write_leaves_no_partial_output(

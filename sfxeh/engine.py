@@ -171,6 +171,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # One runner per engine: a slow test of one perceptual process never queues another's.
         self._runner = new_runner()  # a thread or a worker process, as the isolation setting says
         weakref.finalize(self, self._runner.close)  # the runner's thread ends with its engine
+        self._runner.warm()  # a worker process's start-up is not charged to the first deadline
         self._begin(None, World(), float("inf"))
 
     def _begin(self, ehks: EHKS | None, world: World, deadline_at: float,

@@ -904,6 +904,10 @@ class Runner:
 
     isolation = "thread"
 
+    def warm(self) -> None:
+        """Nothing to start ahead: the thread starts with the first call (the process runner
+        starts its worker here)."""
+
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._inbox: queue.SimpleQueue[Any] = self._start()

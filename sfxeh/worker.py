@@ -313,6 +313,17 @@ class ProcessRunner:
     def close(self) -> None:
         """Nothing to do: the workers belong to the process's pool."""
 
+    def warm(self) -> None:
+        """Have a worker ready now (the fork server started before it), so that the first
+        exception's handling deadline does not pay for starting them: building a handler is not
+        timed, handling an exception is.  A worker that cannot start is reported by the first
+        call, as before."""
+        try:
+            worker = self._pool.take()
+        except OSError:
+            return
+        self._pool.give(worker)
+
     def run(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
             budget: float | None, expected: type = Finding) -> tuple[Any, bool]:
         """Run a test within ``budget`` seconds: (finding, timed_out)."""

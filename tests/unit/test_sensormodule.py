@@ -473,3 +473,17 @@ def test_regression_workers_import_the_handlers_own_sfxeh(tmp_path: Path) -> Non
     assert completed.returncode == 0, completed.stderr
     handler, worker_side = completed.stdout.split()
     assert worker_side == handler
+
+
+def test_regression_a_worker_is_ready_before_the_first_exception_is_timed(process: str) -> None:
+    """Starting the fork server and a worker took part of the first exception's handling
+    deadline (on a loaded machine the tests after them were skipped for the deadline); a
+    handler built under process isolation has a worker waiting before it handles anything."""
+    from sfxeh import ExceptionHandler, load_knowledge
+    from sfxeh.worker import _pool
+
+    while _pool._idle:  # no worker left over from an earlier test
+        _pool._idle.pop().kill()
+    started = _pool.started
+    ExceptionHandler(load_knowledge(REPO / "knowledge" / "hallway_door"))
+    assert _pool.started == started + 1 and len(_pool._idle) == 1

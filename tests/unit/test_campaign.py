@@ -1,0 +1,107 @@
+"""The campaign machinery on made-up records (campaign_fakes): batches written atomically,
+resumed without loss or double counting, a dead worker's batch retried, Ctrl-C resumable."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from campaign_fakes import fake_record
+from sfxeh.campaign import Campaign, CampaignSpec, spec_for
+from sfxeh.errors import InputError
+from sfxeh.tally import Tally
+
+
+def fake_spec(runner: str = "campaign_fakes:FakeRunner", cases: int = 12,
+              batch_size: int = 2, **changes: Any) -> CampaignSpec:
+    return spec_for("hallway_door", seed=changes.pop("seed", 5), cases=cases,
+                    batch_size=batch_size, runner=runner, **changes)
+
+
+def expected_report(spec: CampaignSpec) -> dict[str, Any]:
+    tally = Tally()
+    for start in range(0, spec.cases, spec.batch_size):
+        tally.add_batch([fake_record(spec.seed, i, m)
+                         for i in range(start, min(start + spec.batch_size, spec.cases))
+                         for m in spec.methods])
+    return tally.report()
+
+
+def without_timings(report: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in report.items() if k != "timings"}
+
+
+def test_a_serial_campaign_reports_every_case_once(tmp_path: Path) -> None:
+    spec = fake_spec()
+    outcome = Campaign(spec, tmp_path / "out", executor="serial").run()
+    assert outcome.report["complete"] and outcome.ran == 12
+    expected = expected_report(spec)
+    assert outcome.report["methods"] == expected["methods"]
+    assert sorted(p.name for p in (tmp_path / "out" / "batches").iterdir()) == [
+        f"{n:06d}.json" for n in range(6)]
+    stored = json.loads((tmp_path / "out" / "campaign.json").read_text())
+    assert stored["cases"] == 12 and stored["methods"] == ["paper", "sfxeh"]
+
+
+def test_resume_after_an_interruption_loses_nothing_and_counts_nothing_twice(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = fake_spec("campaign_fakes:InterruptingRunner")
+    out = tmp_path / "out"
+    monkeypatch.setenv("FAKE_STOP_AT", "7")
+    with pytest.raises(KeyboardInterrupt):
+        Campaign(spec, out, executor="serial").run()
+    done = sorted(p.name for p in (out / "batches").iterdir())
+    assert done == [f"{n:06d}.json" for n in range(3)]  # cases 0-5; batch 3 (6, 7) was cut
+    assert not list((out / "batches").glob(".*"))  # no half-written file left
+    monkeypatch.setenv("FAKE_STOP_AT", "-1")
+    with pytest.raises(InputError, match="already holds a campaign"):
+        Campaign(spec, out, executor="serial").run()
+    outcome = Campaign(spec, out, executor="serial").run(resume=True)
+    assert outcome.reused == 6 and outcome.ran == 6
+    assert outcome.report["methods"] == expected_report(spec)["methods"]
+    assert outcome.report["methods"]["sfxeh"]["cases"] == 12
+
+
+def test_resume_with_other_parameters_is_refused_and_nothing_is_written(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    Campaign(fake_spec(), out, executor="serial").run()
+    before = sorted(out.rglob("*"))
+    with pytest.raises(InputError, match=r"other parameters: cases 12 \(now 14\)"):
+        Campaign(fake_spec(cases=14), out, executor="serial").run(resume=True)
+    with pytest.raises(InputError, match=r"seed 5 \(now 6\)"):
+        Campaign(fake_spec(seed=6), out, executor="serial").run(resume=True)
+    assert sorted(out.rglob("*")) == before
+    with pytest.raises(InputError, match="holds no campaign to resume"):
+        Campaign(fake_spec(), tmp_path / "new", executor="serial").run(resume=True)
+
+
+def test_a_worker_that_dies_mid_batch_has_its_batch_retried_and_nothing_counted_twice(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv("FAKE_MARKS", str(marks))
+    spec = fake_spec("campaign_fakes:DyingRunner", cases=10)
+    outcome = Campaign(spec, tmp_path / "out", executor="processes", workers=2).run()
+    assert (marks / "died-at-3").exists()
+    assert outcome.report["complete"] and outcome.given_up == []
+    assert outcome.report["methods"] == expected_report(spec)["methods"]
+    ran = [line for log in marks.glob("ran-*") for line in log.read_text().split("\n") if line]
+    assert ran.count("3 sfxeh") == 1  # the dying attempt never returned, the retry did once
+
+
+def test_a_batch_that_kills_its_worker_every_time_is_given_up_after_the_retries(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    (marks / "died-at-3").write_text("x")
+    monkeypatch.setenv("FAKE_MARKS", str(marks))
+    monkeypatch.setenv("FAKE_POISON", "1")
+    spec = fake_spec("campaign_fakes:DyingRunner", cases=10)
+    campaign = Campaign(spec, tmp_path / "out", executor="processes", workers=2, retries=1)
+    outcome = campaign.run()
+    assert outcome.given_up == [3]  # cases 6 and 7
+    assert not outcome.report["complete"] and outcome.report["batches"]["missing"] == [3]
+    assert outcome.report["methods"]["sfxeh"]["cases"] == 8

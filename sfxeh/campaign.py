@@ -107,16 +107,19 @@ class CampaignSpec:
     faults: str | None
     seed: int
     cases: int
-    max_faults: int
+    #: The most simultaneous faults of a case; None: the fault model's ``max_faults``.
+    max_faults: int | None
     methods: tuple[str, ...]
     batch_size: int
     fingerprint: str = ""
     runner: str = RUNNER
+    #: A threshold sweep, ``KEY=V1,V2,...`` (sfxeh.sweep), or None.
+    sweep: str | None = None
 
     def __post_init__(self) -> None:
         if self.cases < 1:
             raise InputError(f"--cases {self.cases}: a campaign needs at least one case")
-        if self.max_faults < 0:
+        if self.max_faults is not None and self.max_faults < 0:
             raise InputError(f"--max-faults {self.max_faults}: give 0 or more")
         if self.batch_size < 1:
             raise InputError(f"--batch-size {self.batch_size}: give 1 or more")
@@ -134,6 +137,7 @@ class CampaignSpec:
         try:
             fields = {k: data[k] for k in ("knowledge", "faults", "seed", "cases", "max_faults",
                                            "batch_size", "fingerprint", "runner")}
+            fields["sweep"] = data.get("sweep")
             return cls(methods=tuple(data["methods"]), **fields)
         except (KeyError, TypeError) as exc:
             raise InputError(f"{where}: not a campaign file of this sfxeh ({exc})") from None
@@ -162,16 +166,28 @@ def _runner_class(reference: str) -> Any:
 
 
 def build_runner(spec: CampaignSpec, method: str) -> Any:
-    """A new case runner for ``spec`` and ``method`` (the keyword arguments its class takes)."""
+    """A new case runner for ``spec`` and ``method``.
+
+    ``max_faults`` (None: the fault model's own) goes to the runner's class when it takes it,
+    else onto the fault model the runner loaded (``runner.model.max_faults``)."""
     cls = _runner_class(spec.runner)
-    wanted = {"faults": spec.faults, "method": method, "max_faults": spec.max_faults}
     try:
         accepted = inspect.signature(cls).parameters
-        if not any(p.kind is p.VAR_KEYWORD for p in accepted.values()):
-            wanted = {k: v for k, v in wanted.items() if k in accepted}
+        takes = "max_faults" in accepted or any(p.kind is p.VAR_KEYWORD
+                                                for p in accepted.values())
     except (TypeError, ValueError):  # pragma: no cover - a builtin or C class
-        pass
-    return cls(spec.knowledge, **wanted)
+        takes = False
+    if takes:
+        return cls(spec.knowledge, faults=spec.faults, method=method,
+                   max_faults=spec.max_faults)
+    runner = cls(spec.knowledge, faults=spec.faults, method=method)
+    if spec.max_faults is not None:
+        model = getattr(runner, "model", None)
+        if model is None or not hasattr(model, "max_faults"):
+            raise InputError(f"--max-faults: the case runner {spec.runner} cannot be told the "
+                             "most simultaneous faults")
+        runner.model = replace(model, max_faults=spec.max_faults)
+    return runner
 
 
 def runner_for(spec: CampaignSpec, method: str) -> Any:
@@ -553,8 +569,9 @@ class Campaign:
 
 
 def spec_for(knowledge: str, faults: str | None = None, *, seed: int = 0, cases: int = 1000,
-             max_faults: int = 2, methods: Iterable[str] = METHODS,
-             batch_size: int | None = None, runner: str = RUNNER) -> CampaignSpec:
+             max_faults: int | None = None, methods: Iterable[str] = METHODS,
+             batch_size: int | None = None, runner: str = RUNNER,
+             sweep: str | None = None) -> CampaignSpec:
     """The spec of a campaign over ``knowledge`` (a shipped name or a folder): the folder and
     fault model checked and fingerprinted."""
     from .knowledge import knowledge_folder_problem, resolve_knowledge_path
@@ -576,7 +593,19 @@ def spec_for(knowledge: str, faults: str | None = None, *, seed: int = 0, cases:
         faults=str(faults_path) if faults_path else None, seed=seed, cases=cases,
         max_faults=max_faults, methods=tuple(sorted(set(methods))),
         batch_size=batch_size or default_batch_size(cases),
-        fingerprint=fingerprint(path.resolve(), faults_path), runner=runner)
+        fingerprint=fingerprint(path.resolve(), faults_path), runner=runner,
+        sweep=_sweep_text(sweep, path.resolve()))
+
+
+def _sweep_text(text: str | None, root: Path) -> str | None:
+    """The sweep normalised (``KEY=V1,V2``), its key checked against the knowledge base."""
+    if text is None:
+        return None
+    from . import sweep
+
+    parsed = sweep.parse(text)
+    sweep.current(root, parsed.key)
+    return parsed.text
 
 
 def with_knowledge(spec: CampaignSpec, knowledge: Path) -> CampaignSpec:
@@ -584,6 +613,101 @@ def with_knowledge(spec: CampaignSpec, knowledge: Path) -> CampaignSpec:
     faults = Path(spec.faults) if spec.faults else None
     return replace(spec, knowledge=str(knowledge.resolve()),
                    fingerprint=fingerprint(knowledge.resolve(), faults))
+
+
+REPORT_FILES = ("report.json", "report.md", "confusion.png", "accuracy.png")
+SWEEP_FOLDER = "sweep"
+
+
+def _sweep_point(report: Mapping[str, Any], value: str) -> dict[str, Any]:
+    return {"value": value, "complete": report["complete"], "methods": {
+        m: {key: section[key] for key in ("exact", "controls", "missed", "spurious")}
+        for m, section in report["methods"].items()}}
+
+
+def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", workers: int = 0,
+            scheduler: str | None = None, retries: int = RETRIES, resume: bool = False,
+            progress: Progress | None = None) -> Outcome:
+    """Run a campaign (and its sweep, if the spec has one) in ``out`` and write the report
+    files there: report.json, report.md, confusion.png, accuracy.png (and sweep.png)."""
+    from . import sweep as sweeping
+
+    out = Path(out)
+    plan: list[tuple[CampaignSpec, Path, str | None]] = [(spec, out, None)]
+    if spec.sweep:
+        from .knowledge import resolve_knowledge_path
+
+        swept = sweeping.parse(spec.sweep)
+        root = resolve_knowledge_path(spec.knowledge).resolve()
+        sweeping.current(root, swept.key)  # the key exists before anything runs
+        faults = spec.faults
+        if faults is None and (root / "faults.yaml").is_file():
+            faults = str(root / "faults.yaml")
+        for n, value in enumerate(swept.values):
+            folder = out / SWEEP_FOLDER / f"{n:02d}_{value}"
+            plan.append((replace(spec, faults=faults, sweep=None), folder, value))
+    main = Campaign(spec, out, executor, workers, None, retries)
+    main.check()
+    if spec.sweep:  # every variant valid before anything is written
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as trial:
+            for value in swept.values:
+                sweeping.variant(root, swept, value, Path(trial) / value)
+    main._store.open(spec, resume)  # refuse a bad --out or --resume before any work
+    if executor == "dask":
+        client = _dask_client(scheduler) if isinstance(scheduler, str) else scheduler
+    else:
+        client = None
+    total = spec.cases * len(plan)
+    outcomes: list[Outcome] = []
+    try:
+        for number, (sub, folder, value) in enumerate(plan):
+            if value is not None:
+                knowledge = sweeping.variant(
+                    resolve_knowledge_path(spec.knowledge).resolve(), swept, value,
+                    out / SWEEP_FOLDER / "knowledge" / folder.name)
+                sub = with_knowledge(sub, knowledge)
+            campaign = Campaign(sub, folder, executor, workers, client, retries)
+            campaign.check()
+            offset = number * spec.cases
+            step = (lambda done, _, offset=offset: progress(offset + done, total)) \
+                if progress else None
+            outcomes.append(campaign.run(resume=resume or folder == out or
+                                         (folder / SPEC_FILE).is_file(), progress=step))
+    finally:
+        if client is not None and isinstance(scheduler, str):
+            client.close()
+    outcome = outcomes[0]
+    report = outcome.report
+    if spec.sweep:
+        report["sweep"] = {"key": swept.key,
+                           "current": sweeping.current(
+                               resolve_knowledge_path(spec.knowledge).resolve(), swept.key),
+                           "values": [_sweep_point(o.report, value)
+                                      for o, (_, _, value) in zip(outcomes[1:], plan[1:])]}
+        report["complete"] = all(o.report["complete"] for o in outcomes)
+    write_report(out, report)
+    return outcome
+
+
+def write_report(out: Path, report: Mapping[str, Any]) -> list[Path]:
+    """The report files of a campaign, each written atomically; the paths."""
+    from . import scorecard
+    from .report import finite
+
+    clean, _ = finite(dict(report))
+    written = [
+        write_text_atomic(out / "report.json",
+                          json.dumps(clean, indent=2, sort_keys=True, allow_nan=False) + "\n"),
+        write_text_atomic(out / "report.md", scorecard.markdown(clean) + "\n")]
+    from .atomic import write_atomic
+
+    written.append(write_atomic(out / "confusion.png", scorecard.confusion_picture(clean)))
+    written.append(write_atomic(out / "accuracy.png", scorecard.accuracy_picture(clean)))
+    if clean.get("sweep"):
+        written.append(write_atomic(out / "sweep.png", scorecard.sweep_picture(clean["sweep"])))
+    return written
 
 
 def records(out: Path) -> Iterator[dict[str, Any]]:
@@ -594,5 +718,5 @@ def records(out: Path) -> Iterator[dict[str, Any]]:
 
 
 __all__ = ["Batch", "Campaign", "CampaignError", "CampaignSpec", "Outcome", "RUNNER",
-           "Store", "build_runner", "default_batch_size", "records", "run_batch", "runner_for",
-           "spec_for", "with_knowledge"]
+           "Store", "build_runner", "default_batch_size", "execute", "records", "run_batch",
+           "runner_for", "spec_for", "with_knowledge", "write_report"]

@@ -11,8 +11,10 @@ The words (README, "Fault-injection campaigns"):
 * an *injected cause* is the ground-truth cause of a fault (an environmental change of a
   pre-condition on its dependent sensors, or a malfunction of a sensor); a fault whose cause is
   ``none`` is a healthy control; a case without injected causes is a *control*;
-* a case whose fusion did not fail is *masked* when it has injected causes (the faults did not
-  show in fusion: not a miss) and counts among the quiet controls otherwise;
+* a fault is *masked* when it does not make fusion fail (the case runner says which: all the
+  faults of a case whose fusion did not fail, and in a failed case each fault whose own effect
+  alone would not have failed it): a masked fault is no miss, and its cause, if classified
+  anyway, no spurious cause; a case all of whose faults are masked is not scored;
 * each cause is compared at three levels: its type, its type per sensor, and its type per
   pre-condition (environmental changes) -- a *label* at each level;
 * per failed case, the labels both injected and classified are hits (the diagonal); each
@@ -51,11 +53,6 @@ def cause_labels(cause: Mapping[str, Any], level: str) -> set[str]:
     return {kind}
 
 
-def injected_causes(record: Mapping[str, Any]) -> list[Mapping[str, Any]]:
-    return [f["cause"] for f in record.get("faults") or ()
-            if (f.get("cause") or {}).get("type", HEALTHY) != HEALTHY]
-
-
 def _labels(causes: Iterable[Mapping[str, Any]], level: str) -> set[str]:
     found: set[str] = set()
     for cause in causes:
@@ -63,13 +60,37 @@ def _labels(causes: Iterable[Mapping[str, Any]], level: str) -> set[str]:
     return found
 
 
-def _masked(record: Mapping[str, Any]) -> bool:
-    return not record.get("failed") and bool(injected_causes(record))
+def _masked_ids(record: Mapping[str, Any]) -> set[str]:
+    """The ids of the faults the record says were masked: a list of ids, or a flag for all."""
+    masked = record.get("masked")
+    if isinstance(masked, (list, tuple)):
+        return {str(m) for m in masked}
+    if masked or not record.get("failed"):
+        return {str(f.get("id")) for f in record.get("faults") or ()}
+    return set()
+
+
+def _split(record: Mapping[str, Any]) -> tuple[list[Mapping[str, Any]], list[Mapping[str, Any]]]:
+    """The injected faults that showed (unmasked) and those that were masked."""
+    masked = _masked_ids(record)
+    faults = [f for f in record.get("faults") or ()
+              if (f.get("cause") or {}).get("type", HEALTHY) != HEALTHY]
+    return ([f for f in faults if str(f.get("id")) not in masked],
+            [f for f in faults if str(f.get("id")) in masked])
+
+
+def _scored_labels(record: Mapping[str, Any], level: str) -> tuple[set[str], set[str]]:
+    """(injected, classified) labels of a failed case at ``level``: a masked fault's cause is
+    neither injected (not a miss) nor, if it is classified anyway, spurious."""
+    live, masked = _split(record)
+    injected = _labels((f["cause"] for f in live), level)
+    neutral = _labels((f["cause"] for f in masked), level) - injected
+    return injected, _labels(record.get("causes") or (), level) - neutral
 
 
 def _exact(record: Mapping[str, Any]) -> bool:
-    classified = _labels(record.get("causes") or (), "sensor") - {ERRANT}
-    return classified == _labels(injected_causes(record), "sensor")
+    injected, classified = _scored_labels(record, "sensor")
+    return classified - {ERRANT} == injected
 
 
 def _recovery_word(record: Mapping[str, Any]) -> str:
@@ -122,12 +143,13 @@ class Tally:
         if error:
             count[(method, "error", str(error.get("kind", "unknown")))] += 1
             return
-        injected = injected_causes(record)
+        live, masked = _split(record)
         failed = bool(record.get("failed"))
-        fault_ids = sorted({str(f.get("id")) for f in record.get("faults") or ()})
-        for fault in fault_ids:
+        for fault in sorted({str(f.get("id")) for f in record.get("faults") or ()}):
             count[(method, "fault", fault, "cases")] += 1
-        if not injected:
+        for fault in masked:
+            count[(method, "fault", str(fault.get("id")), "masked")] += 1
+        if not live and not masked:
             count[(method, "controls")] += 1
             if failed:
                 count[(method, "controls_failed")] += 1
@@ -135,33 +157,26 @@ class Tally:
                     count[(method, "false_alarms")] += 1
         else:
             count[(method, "faulted")] += 1
-            count[(method, "faults_injected")] += len(injected)
-            if not failed:
+            count[(method, "faults_injected")] += len(live) + len(masked)
+            count[(method, "masked_causes")] += len(masked)
+            if not live:
                 count[(method, "masked")] += 1
-                count[(method, "masked_causes")] += len(injected)
-                for fault in fault_ids:
-                    count[(method, "fault", fault, "masked")] += 1
+                return
         if not failed:
             return
-        classified = list(record.get("causes") or ())
         for level in LEVELS:
-            self._confusion(method, level, _labels(injected, level),
-                            _labels(classified, level))
-        if injected:
+            self._confusion(method, level, *_scored_labels(record, level))
+        if live:
             count[(method, "scored")] += 1
-            exact = _exact(record)
-            count[(method, "exact")] += exact
-            found = _labels(classified, "sensor")
-            for fault in record.get("faults") or ():
-                cause = fault.get("cause") or {}
-                if cause.get("type", HEALTHY) == HEALTHY:
-                    continue
+            count[(method, "exact")] += _exact(record)
+            found = _scored_labels(record, "sensor")[1]
+            for fault in live:
                 key = (method, "fault", str(fault.get("id")))
                 count[key + ("failed",)] += 1
-                count[key + ("diagnosed",)] += cause_labels(cause, "sensor") <= found
-            kinds = {str(c.get("type")) for c in injected}
-            if {CHANGE, MALFUNCTION} <= kinds:
-                self._behind_change(method, injected, classified)
+                count[key + ("diagnosed",)] += cause_labels(fault["cause"], "sensor") <= found
+            causes = [f["cause"] for f in live]
+            if {CHANGE, MALFUNCTION} <= {str(c.get("type")) for c in causes}:
+                self._behind_change(method, causes, found)
         count[(method, "handled")] += 1
         count[(method, "recovery", _recovery_word(record))] += 1
         count[(method, "true_side")] += bool(record.get("correct_side"))
@@ -191,10 +206,9 @@ class Tally:
             count[(method, "matrix", level, NONE, ERRANT)] += 1
 
     def _behind_change(self, method: str, injected: Sequence[Mapping[str, Any]],
-                       classified: Sequence[Mapping[str, Any]]) -> None:
+                       found: set[str]) -> None:
         """A malfunction injected with an environmental change: did the environmental change
         that was found hide the malfunction (the paper's termination stops at the first)?"""
-        found = _labels(classified, "sensor")
         changes = [c for c in injected if c.get("type") == CHANGE]
         malfunctions = [c for c in injected if c.get("type") == MALFUNCTION]
         change_found = any(cause_labels(c, "sensor") <= found for c in changes)
@@ -207,7 +221,7 @@ class Tally:
         if len(pair) < 2 or any(r.get("error") for r in pair.values()):
             return
         methods = sorted(pair)
-        if any(not r.get("failed") or not injected_causes(r) for r in pair.values()):
+        if any(not r.get("failed") or not _split(r)[0] for r in pair.values()):
             return
         verdict = "+".join(f"{m}:{'right' if _exact(pair[m]) else 'wrong'}" for m in methods)
         self.counts[("pair", verdict)] += 1
@@ -317,4 +331,4 @@ class Tally:
                 "handling_ms_p99": _percentile(times, 0.99)}
 
 
-__all__ = ["LEVELS", "Tally", "cause_labels", "injected_causes"]
+__all__ = ["LEVELS", "Tally", "cause_labels"]

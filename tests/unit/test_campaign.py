@@ -105,3 +105,17 @@ def test_a_batch_that_kills_its_worker_every_time_is_given_up_after_the_retries(
     assert outcome.given_up == [3]  # cases 6 and 7
     assert not outcome.report["complete"] and outcome.report["batches"]["missing"] == [3]
     assert outcome.report["methods"]["sfxeh"]["cases"] == 8
+
+
+def test_a_dask_cluster_runs_the_same_campaign(tmp_path: Path) -> None:
+    distributed = pytest.importorskip(
+        "distributed", reason="the Dask executor needs the cluster extra (pip install "
+                              "'sfxeh[cluster]')")
+    spec = fake_spec(cases=9)
+    serial = Campaign(spec, tmp_path / "serial", executor="serial").run()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        outcome = Campaign(spec, tmp_path / "dask", executor="dask",
+                           scheduler=cluster.scheduler_address).run()
+    assert without_timings(outcome.report) == without_timings(serial.report)
+    assert outcome.report["timings"]["run"]["executor"] == "dask"

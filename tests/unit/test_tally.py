@@ -75,6 +75,18 @@ def test_a_fault_that_does_not_make_fusion_fail_is_masked_not_missed() -> None:
         "cases": 2, "masked": 1, "failed": 1, "diagnosed": 1, "accuracy": 1.0}
 
 
+def test_a_masked_fault_beside_one_that_shows_is_neither_missed_nor_spurious() -> None:
+    both = record(0, [DIM, SONAR], [DIM])
+    both["masked"] = ["f1_sensor_malfunction"]
+    found_anyway = record(1, [DIM, SONAR], [DIM, SONAR])
+    found_anyway["masked"] = ["f1_sensor_malfunction"]
+    section = report_of(both, found_anyway)["methods"]["sfxeh"]
+    assert section["missed"] == section["spurious"] == 0
+    assert section["exact"] == {"cases": 2, "correct": 2, "rate": 1.0}
+    assert section["faulted"]["masked_causes"] == 2 and section["faulted"]["masked"] == 0
+    assert section["per_fault"]["f1_sensor_malfunction"]["masked"] == 2
+
+
 def test_an_errant_expectation_is_where_a_miss_went_not_a_spurious_cause() -> None:
     section = report_of(record(0, [SONAR], [ERRANT]))["methods"]["sfxeh"]
     assert cell(section, "type", "sensor_malfunction", "errant_expectation") == 1

@@ -170,7 +170,10 @@ def build_runner(spec: CampaignSpec, method: str) -> Any:
 
     ``max_faults`` (None: the fault model's own) goes to the runner's class when it takes it,
     else onto the fault model the runner loaded (``runner.model.max_faults``)."""
+    from .knowledge import resolve_knowledge_path
+
     cls = _runner_class(spec.runner)
+    knowledge = str(resolve_knowledge_path(spec.knowledge))  # a shipped name: this install's
     try:
         accepted = inspect.signature(cls).parameters
         takes = "max_faults" in accepted or any(p.kind is p.VAR_KEYWORD
@@ -178,9 +181,8 @@ def build_runner(spec: CampaignSpec, method: str) -> Any:
     except (TypeError, ValueError):  # pragma: no cover - a builtin or C class
         takes = False
     if takes:
-        return cls(spec.knowledge, faults=spec.faults, method=method,
-                   max_faults=spec.max_faults)
-    runner = cls(spec.knowledge, faults=spec.faults, method=method)
+        return cls(knowledge, faults=spec.faults, method=method, max_faults=spec.max_faults)
+    runner = cls(knowledge, faults=spec.faults, method=method)
     if spec.max_faults is not None:
         model = getattr(runner, "model", None)
         if model is None or not hasattr(model, "max_faults"):
@@ -195,8 +197,59 @@ def runner_for(spec: CampaignSpec, method: str) -> Any:
     key = (spec.runner, spec.knowledge, spec.faults, spec.max_faults, spec.fingerprint, method)
     runner = _RUNNERS.get(key)
     if runner is None:
-        runner = _RUNNERS[key] = build_runner(spec, method)
+        if not _RUNNERS:
+            _release_malloc_trim()
+        runner = build_runner(spec, method)
+        warm_up(runner, spec.seed)
+        _RUNNERS[key] = runner
     return runner
+
+
+def _release_malloc_trim() -> None:
+    """Undo a ``MALLOC_TRIM_THRESHOLD_`` of the environment in this process (Dask's nanny sets
+    it to 64 KiB for its workers): with it glibc hands every freed image buffer back to the
+    system and page-faults it in again on the next allocation, which made hallway_door's
+    camera injectors five times slower on Dask workers than on local processes, past their
+    budgets.  glibc only; elsewhere nothing is done."""
+    if "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        libc.mallopt(m_trim_threshold, 256 * 1024 * 1024)
+        libc.mallopt(m_mmap_threshold, 32 * 1024 * 1024)
+    except (OSError, AttributeError):  # pragma: no cover - not glibc
+        _log.debug("MALLOC_TRIM_THRESHOLD_ is set and could not be undone")
+
+
+#: Cases drawn (not run) at most to find one with each fault of the fault model for warm_up.
+WARM_UP_DRAWS = 500
+
+
+def warm_up(runner: Any, seed: int) -> int:
+    """Run, and discard, one case with each fault of the fault model (as far as the first
+    WARM_UP_DRAWS cases show them): the first call of an injector, extractor or test in a fresh
+    process pays for imports and library start-up (OpenCV's is a tenth of a second), which
+    must not overrun that call's budget in a case that counts, or the report would depend on
+    which process ran the case first.  The number of cases run."""
+    draw = getattr(runner, "case", None)
+    if draw is None:
+        return 0
+    seen: set[str] = set()
+    chosen = []
+    for index in range(WARM_UP_DRAWS):
+        ids = {getattr(f.spec, "id", "") for f in getattr(draw(seed, index), "faults", ())}
+        if not ids <= seen or not chosen:
+            chosen.append(index)
+            seen |= ids
+    for index in chosen:
+        try:
+            runner.run(seed, index)
+        except Exception:  # the case itself will say what is wrong when it counts
+            _log.debug("warm-up case %d raised", index, exc_info=True)
+    return len(chosen)
 
 
 def run_batch(spec: CampaignSpec, batch: Batch) -> dict[str, Any]:
@@ -346,26 +399,33 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
     try:
         while pending or suspects or inflight:
             alone = bool(suspects)
-            if alone:
-                if not inflight:
-                    batch = suspects.popleft()
-                    inflight[pool.submit(run_batch, spec, batch)] = batch
-            else:
-                while pending and len(inflight) < workers:
-                    batch = pending.popleft()
-                    inflight[pool.submit(run_batch, spec, batch)] = batch
-            done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+            unsent: Batch | None = None
+            try:  # a pool can break between two submissions: then the batch was not sent
+                if alone:
+                    if not inflight:
+                        unsent = suspects.popleft()
+                        inflight[pool.submit(run_batch, spec, unsent)] = unsent
+                        unsent = None
+                else:
+                    while pending and len(inflight) < workers:
+                        unsent = pending.popleft()
+                        inflight[pool.submit(run_batch, spec, unsent)] = unsent
+                        unsent = None
+            except BrokenProcessPool:
+                (suspects if alone else pending).appendleft(unsent)  # type: ignore[arg-type]
             broken: list[Batch] = []
-            for future in done:
-                batch = inflight.pop(future)
-                try:
-                    content = future.result()
-                except BrokenProcessPool:
-                    broken.append(batch)
+            if unsent is None:
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                for future in done:
+                    batch = inflight.pop(future)
+                    try:
+                        content = future.result()
+                    except BrokenProcessPool:
+                        broken.append(batch)
+                        continue
+                    deliver(batch, content)
+                if not broken:
                     continue
-                deliver(batch, content)
-            if not broken:
-                continue
             # the pool is unusable: whatever else was in flight died with it or ends now
             for future, batch in list(inflight.items()):
                 try:
@@ -375,7 +435,7 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
             inflight.clear()
             _terminate(pool)
             pool = new_pool()
-            if alone:
+            if alone and broken:
                 batch = broken[0]
                 attempts[batch.number] = attempts.get(batch.number, 0) + 1
                 if attempts[batch.number] > retries:
@@ -386,7 +446,7 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
                     _log.warning("batch %d: its worker process died: retry %d of %d",
                                  batch.number, attempts[batch.number], retries)
                     suspects.appendleft(batch)
-            else:
+            elif broken:
                 _log.warning("a worker process died: batches %s run again, one at a time",
                              ", ".join(str(b.number) for b in broken))
                 suspects.extend(sorted(broken, key=lambda b: b.number))
@@ -496,7 +556,7 @@ class Campaign:
         """Build a case runner of each method here: a fault model or knowledge base that
         cannot be used stops the campaign before anything runs."""
         for method in self.spec.methods:
-            runner_for(self.spec, method)
+            build_runner(self.spec, method)
 
     def run(self, resume: bool = False, progress: Progress | None = None) -> Outcome:
         """Run the batches not yet on disk and return the report of all of them."""

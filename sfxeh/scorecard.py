@@ -42,12 +42,12 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
     methods: Mapping[str, Any] = report["methods"]
     names = sorted(methods)
     knowledge = str(campaign["knowledge"]).rstrip("/").rsplit("/", 1)[-1]
-    most = campaign["max_faults"] if campaign["max_faults"] is not None else "the fault model's"
+    most = (f"at most {campaign['max_faults']}" if campaign["max_faults"] is not None
+            else "as many as the fault model allows of")
     lines = [f"# {title or 'Fault-injection campaign: ' + knowledge}", "",
              f"Knowledge base `{campaign['knowledge']}`, fault model "
              f"`{campaign['faults'] or 'faults.yaml of the knowledge base'}`; seed "
-             f"{campaign['seed']}, {campaign['cases']:,} cases of at most "
-             f"{campaign['max_faults']} simultaneous faults, methods {', '.join(names)}; "
+             f"{campaign['seed']}, {campaign['cases']:,} cases of {most} simultaneous faults, methods {', '.join(names)}; "
              f"{report['batches']['total']} batches of {campaign['batch_size']}."]
     if not report["complete"]:
         lines.append(f"**Incomplete**: batches {', '.join(map(str, report['batches']['missing']))}"
@@ -190,7 +190,7 @@ def _figure(width: float, height: float) -> Any:
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width, height), dpi=100)
+    return Figure(figsize=(width, height), dpi=100, layout="constrained")
 
 
 def _png(figure: Any) -> bytes:
@@ -234,13 +234,18 @@ def accuracy_picture(report: Mapping[str, Any]) -> bytes:
     methods = report["methods"]
     names = sorted(methods)
     faults = sorted({f for m in names for f in methods[m]["per_fault"]})
-    figure = _figure(8.0, max(2.5, 0.32 * len(faults) * len(names) + 1.2))
+    figure = _figure(8.0, max(2.5, 0.22 * len(faults) * len(names) + 1.2))
     axes = figure.add_subplot(1, 1, 1)
     height = 0.8 / max(1, len(names))
     for n, name in enumerate(names):
-        values = [methods[name]["per_fault"].get(f, {}).get("accuracy") or 0.0 for f in faults]
+        entries = [methods[name]["per_fault"].get(f, {}) for f in faults]
+        values = [e.get("accuracy") or 0.0 for e in entries]
         positions = [i + n * height for i in range(len(faults))]
         axes.barh(positions, values, height=height, label=name)
+        for y, value, entry in zip(positions, values, entries):
+            words = (f"{entry.get('diagnosed', 0)}/{entry['failed']}" if entry.get("failed")
+                     else f"masked in all {entry.get('cases', 0)}")
+            axes.text(min(value, 0.8) + 0.01, y, words, va="center", fontsize=6)
     axes.set_yticks([i + 0.4 - height / 2 for i in range(len(faults))], faults, fontsize=7)
     axes.set_xlim(0, 1)
     axes.invert_yaxis()

@@ -126,3 +126,36 @@ def test_a_sweep_reports_accuracy_and_false_alarms_per_value(tmp_path: Path) -> 
     assert "bw_camera: {min: 160}" in variant.read_text()
     assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
     assert f"sweep {key} (now 110):" in result.output
+
+
+def test_ctrl_c_leaves_a_campaign_that_resume_completes(tmp_path: Path) -> None:
+    """SIGINT to the whole process group, as a terminal's Ctrl-C sends it: the workers are
+    stopped, the batches done stay, and --resume runs only the others."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "sfxeh.cli", "campaign", "hallway_door", "--cases", "24",
+               "--batch-size", "2", "--workers", "2", "--method", "sfxeh", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "batches").glob("*.json"))) < 2:
+        if process.poll() is not None:
+            break
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "continue with the same command and --resume" in stderr
+    kept = len(list((out / "batches").glob("*.json")))
+    assert 2 <= kept < 12
+    assert not list((out / "batches").glob(".*"))  # no half-written batch file
+    resumed = subprocess.run(command + ["--resume", "--quiet"], capture_output=True, text=True,
+                             timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"({2 * kept} cases resumed from disk)" in resumed.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert report["complete"] and report["methods"]["sfxeh"]["cases"] == 24

@@ -15,6 +15,7 @@ from .errors import (
     SfxehError,
 )
 from .caselibrary import CaseLibrary
+from .campaign import Campaign, CampaignSpec
 from .execution import Execution, FailureReport, execute
 from .handler import ExceptionHandler, Result
 from .injection import CaseRunner
@@ -28,6 +29,7 @@ from .sensormodule import Finding, Injection, SensorQuery, accepts, required
 from .strategy import Activation, SensingStrategy
 from .stream import Sample, Source
 from .trial import query_for
+from .tally import Tally
 from .world import World
 
 __version__ = "0.1.0"
@@ -38,6 +40,8 @@ __all__ = [
     "Belief",
     "BeliefError",
     "Body",
+    "Campaign",
+    "CampaignSpec",
     "CaseLibrary",
     "CaseLibraryError",
     "CaseRunner",
@@ -65,6 +69,7 @@ __all__ = [
     "SensorQuery",
     "SfxehError",
     "Source",
+    "Tally",
     "Thresholds",
     "World",
     "__version__",

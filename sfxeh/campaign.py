@@ -197,10 +197,12 @@ def runner_for(spec: CampaignSpec, method: str) -> Any:
     key = (spec.runner, spec.knowledge, spec.faults, spec.max_faults, spec.fingerprint, method)
     runner = _RUNNERS.get(key)
     if runner is None:
-        if not _RUNNERS:
+        first = not _RUNNERS
+        if first:
             _release_malloc_trim()
         runner = build_runner(spec, method)
-        warm_up(runner, spec.seed)
+        if first:  # the sensor modules' functions are this process's, whichever the runner
+            warm_up(runner, spec.seed)
         _RUNNERS[key] = runner
     return runner
 
@@ -675,7 +677,6 @@ def with_knowledge(spec: CampaignSpec, knowledge: Path) -> CampaignSpec:
                    fingerprint=fingerprint(knowledge.resolve(), faults))
 
 
-REPORT_FILES = ("report.json", "report.md", "confusion.png", "accuracy.png")
 SWEEP_FOLDER = "sweep"
 
 
@@ -733,8 +734,10 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
             offset = number * spec.cases
             step = (lambda done, _, offset=offset: progress(offset + done, total)) \
                 if progress else None
-            outcomes.append(campaign.run(resume=resume or folder == out or
-                                         (folder / SPEC_FILE).is_file(), progress=step))
+            # the main campaign's folder is open already; a sweep value's is resumed when an
+            # earlier run got to it
+            outcomes.append(campaign.run(resume=folder == out or (folder / SPEC_FILE).is_file(),
+                                         progress=step))
     finally:
         if client is not None and isinstance(scheduler, str):
             client.close()

@@ -85,6 +85,12 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
                   "(wrong) by each method.", ""]
         lines += _table(["verdict", "cases"],
                         [[v.replace("+", ", "), n] for v, n in comparison["verdicts"].items()])
+        behind = comparison.get("malfunction_behind_change") or {}
+        if behind.get("cases"):
+            lines += ["Cases with an environmental change and a malfunction injected where both "
+                      "methods found the change: was the malfunction found too?", ""]
+            lines += _table(["verdict", "cases"],
+                            [[v.replace("+", ", "), n] for v, n in behind["verdicts"].items()])
     for level, words in (("type", "per cause type"), ("sensor", "per sensor"),
                          ("precondition", "per pre-condition")):
         labels = sorted({lab for m in names for lab in methods[m]["causes"][level]})

@@ -39,6 +39,8 @@ ERRANT = "errant_expectation"
 CHANGE = "environmental_change"
 MALFUNCTION = "sensor_malfunction"
 HEALTHY = "none"
+#: The keys of the counts that compare the methods case by case (not methods).
+PAIRS = ("pair", "pair_behind")
 
 
 def cause_labels(cause: Mapping[str, Any], level: str) -> set[str]:
@@ -116,6 +118,20 @@ def _percentile(ordered: Sequence[float], fraction: float) -> float | None:
     return round(float(ordered[min(rank, len(ordered)) - 1]), 3)
 
 
+def _malfunction_behind_change(record: Mapping[str, Any]) -> bool | None:
+    """Whether a found environmental change hid an injected malfunction in this case; None
+    when the case has no such pair (or no change was found)."""
+    if record.get("error") or not record.get("failed"):
+        return None
+    live = [f["cause"] for f in _split(record)[0]]
+    changes = [c for c in live if c.get("type") == CHANGE]
+    malfunctions = [c for c in live if c.get("type") == MALFUNCTION]
+    found = _scored_labels(record, "sensor")[1]
+    if not malfunctions or not any(cause_labels(c, "sensor") <= found for c in changes):
+        return None
+    return any(not cause_labels(c, "sensor") <= found for c in malfunctions)
+
+
 class Tally:
     """Counts over case records, mergeable in any order (see the module)."""
 
@@ -176,7 +192,7 @@ class Tally:
                 count[key + ("diagnosed",)] += cause_labels(fault["cause"], "sensor") <= found
             causes = [f["cause"] for f in live]
             if {CHANGE, MALFUNCTION} <= {str(c.get("type")) for c in causes}:
-                self._behind_change(method, causes, found)
+                self._behind_change(method, record)
         count[(method, "handled")] += 1
         count[(method, "recovery", _recovery_word(record))] += 1
         count[(method, "true_side")] += bool(record.get("correct_side"))
@@ -205,17 +221,13 @@ class Tally:
         if ERRANT in classified and not missed:
             count[(method, "matrix", level, NONE, ERRANT)] += 1
 
-    def _behind_change(self, method: str, injected: Sequence[Mapping[str, Any]],
-                       found: set[str]) -> None:
+    def _behind_change(self, method: str, record: Mapping[str, Any]) -> None:
         """A malfunction injected with an environmental change: did the environmental change
         that was found hide the malfunction (the paper's termination stops at the first)?"""
-        changes = [c for c in injected if c.get("type") == CHANGE]
-        malfunctions = [c for c in injected if c.get("type") == MALFUNCTION]
-        change_found = any(cause_labels(c, "sensor") <= found for c in changes)
-        missed = any(not cause_labels(c, "sensor") <= found for c in malfunctions)
         self.counts[(method, "behind_change", "cases")] += 1
-        self.counts[(method, "behind_change", "change_found")] += change_found
-        self.counts[(method, "behind_change", "missed")] += change_found and missed
+        hidden = _malfunction_behind_change(record)
+        self.counts[(method, "behind_change", "change_found")] += hidden is not None
+        self.counts[(method, "behind_change", "missed")] += bool(hidden)
 
     def _compare(self, pair: Mapping[str, Mapping[str, Any]]) -> None:
         if len(pair) < 2 or any(r.get("error") for r in pair.values()):
@@ -225,6 +237,10 @@ class Tally:
             return
         verdict = "+".join(f"{m}:{'right' if _exact(pair[m]) else 'wrong'}" for m in methods)
         self.counts[("pair", verdict)] += 1
+        behind = {m: _malfunction_behind_change(pair[m]) for m in methods}
+        if all(b is not None for b in behind.values()):
+            self.counts[("pair_behind", "+".join(
+                f"{m}:{'missed' if behind[m] else 'found'}" for m in methods))] += 1
 
     def merge(self, other: "Tally") -> None:
         self.counts.update(other.counts)
@@ -234,7 +250,7 @@ class Tally:
     # -- the report -------------------------------------------------------------------------
 
     def methods(self) -> list[str]:
-        return sorted({key[0] for key in self.counts if key[0] != "pair"})
+        return sorted({key[0] for key in self.counts if key[0] not in PAIRS})
 
     def report(self) -> dict[str, Any]:
         """The report's data: ``methods`` (one section each, side by side), ``comparison``
@@ -323,7 +339,11 @@ class Tally:
 
     def _comparison(self) -> dict[str, Any]:
         verdicts = {key[1]: n for key, n in sorted(self.counts.items()) if key[0] == "pair"}
-        return {"cases": sum(verdicts.values()), "verdicts": verdicts}
+        behind = {key[1]: n for key, n in sorted(self.counts.items())
+                  if key[0] == "pair_behind"}
+        return {"cases": sum(verdicts.values()), "verdicts": verdicts,
+                "malfunction_behind_change": {"cases": sum(behind.values()),
+                                              "verdicts": behind}}
 
     def _timings(self, method: str) -> dict[str, Any]:
         times = sorted(self.handling_ms.get(method, ()))

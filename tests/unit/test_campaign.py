@@ -30,10 +30,6 @@ def expected_report(spec: CampaignSpec) -> dict[str, Any]:
     return tally.report()
 
 
-def without_timings(report: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in report.items() if k != "timings"}
-
-
 def test_a_serial_campaign_reports_every_case_once(tmp_path: Path) -> None:
     spec = fake_spec()
     outcome = Campaign(spec, tmp_path / "out", executor="serial").run()
@@ -106,16 +102,3 @@ def test_a_batch_that_kills_its_worker_every_time_is_given_up_after_the_retries(
     assert not outcome.report["complete"] and outcome.report["batches"]["missing"] == [3]
     assert outcome.report["methods"]["sfxeh"]["cases"] == 8
 
-
-def test_a_dask_cluster_runs_the_same_campaign(tmp_path: Path) -> None:
-    distributed = pytest.importorskip(
-        "distributed", reason="the Dask executor needs the cluster extra (pip install "
-                              "'sfxeh[cluster]')")
-    spec = fake_spec(cases=9)
-    serial = Campaign(spec, tmp_path / "serial", executor="serial").run()
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        outcome = Campaign(spec, tmp_path / "dask", executor="dask",
-                           scheduler=cluster.scheduler_address).run()
-    assert without_timings(outcome.report) == without_timings(serial.report)
-    assert outcome.report["timings"]["run"]["executor"] == "dask"

@@ -4,6 +4,7 @@ processes and on a Dask LocalCluster of 2 worker processes; a sweep; bad input e
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -126,6 +127,11 @@ def test_a_sweep_reports_accuracy_and_false_alarms_per_value(tmp_path: Path) -> 
     assert "bw_camera: {min: 160}" in variant.read_text()
     assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
     assert f"sweep {key} (now 110):" in result.output
+    shutil.rmtree(out / "sweep" / "01_160")  # as if interrupted before the last value
+    resumed = campaign("--cases", "6", "--workers", "1", "--method", "paper", "--quiet",
+                       "--sweep", f"{key}=60,160", "--out", str(out), "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert json.loads((out / "report.json").read_text())["sweep"] == sweep
 
 
 def test_ctrl_c_leaves_a_campaign_that_resume_completes(tmp_path: Path) -> None:

@@ -264,18 +264,41 @@ def run_batch(spec: CampaignSpec, batch: Batch) -> dict[str, Any]:
     records = []
     for index in range(batch.start, batch.stop):
         for method, runner in runners.items():
-            try:
-                record = dict(runner.run(spec.seed, index))
-            except Exception as exc:  # a bug below the runner: recorded, the campaign goes on
-                _log.exception("case %d (%s) raised", index, method)
-                record = {"index": index, "seed": spec.seed, "method": method,
-                          "error": {"kind": "internal",
-                                    "reason": f"{type(exc).__name__}: {exc}"}}
+            record = _run_case(runner, spec.seed, index, method)
             record["method"] = method
             records.append(record)
     return {"format": FORMAT, "fingerprint": spec.fingerprint, "batch": batch.number,
             "start": batch.start, "stop": batch.stop, "records": records,
             "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4)}}
+
+
+#: Runs more of a case whose injector overran its budget, before the overrun is recorded.
+OVERRUN_RETRIES = 2
+
+
+def _overran(record: Mapping[str, Any]) -> bool:
+    error = record.get("error") or {}
+    return error.get("kind") == "injection" and "within its budget" in str(error.get("reason"))
+
+
+def _run_case(runner: Any, seed: int, index: int, method: str) -> dict[str, Any]:
+    """One case's record.  A case is the same wherever it runs, but a budget is wall-clock
+    time: an injector that overran its budget on a loaded machine is given the case again (at
+    most OVERRUN_RETRIES times), so that how busy a worker was does not change the report;
+    one that overruns every time is recorded as the injection error it is.  A case that
+    raises is recorded with ``error: {kind: "internal", reason}``."""
+    for attempt in range(OVERRUN_RETRIES + 1):
+        try:
+            record = dict(runner.run(seed, index))
+        except Exception as exc:  # a bug below the runner: recorded, the campaign goes on
+            _log.exception("case %d (%s) raised", index, method)
+            return {"index": index, "seed": seed, "method": method,
+                    "error": {"kind": "internal", "reason": f"{type(exc).__name__}: {exc}"}}
+        if not _overran(record):
+            break
+        _log.info("case %d (%s): %s (attempt %d)", index, method, record["error"]["reason"],
+                  attempt + 1)
+    return record
 
 
 def _quiet_worker() -> None:
@@ -744,11 +767,13 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
     outcome = outcomes[0]
     report = outcome.report
     if spec.sweep:
-        report["sweep"] = {"key": swept.key,
-                           "current": sweeping.current(
-                               resolve_knowledge_path(spec.knowledge).resolve(), swept.key),
-                           "values": [_sweep_point(o.report, value)
-                                      for o, (_, _, value) in zip(outcomes[1:], plan[1:])]}
+        now = sweeping.current(resolve_knowledge_path(spec.knowledge).resolve(), swept.key)
+        points = [_sweep_point(o.report, value)
+                  for o, (_, _, value) in zip(outcomes[1:], plan[1:])]
+        if all(float(p["value"]) != float(now) for p in points):  # the main campaign's value
+            points.append({**_sweep_point(report, now), "current": True})
+        points.sort(key=lambda p: float(p["value"]))
+        report["sweep"] = {"key": swept.key, "current": now, "values": points}
         report["complete"] = all(o.report["complete"] for o in outcomes)
     write_report(out, report)
     return outcome

@@ -131,7 +131,8 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
         lines += [f"## Sweep of `{sweep['key']}`", ""]
         lines += _table(["value"] + [f"{m} {w}" for m in names
                                      for w in ("exact", "false alarms")], [
-            [point["value"]] + [x for m in names for x in (
+            [f"{point['value']} (now)" if point.get("current") else point["value"]]
+            + [x for m in names for x in (
                 _of(point["methods"][m]["exact"]["correct"], point["methods"][m]["exact"]["cases"]),
                 _of(point["methods"][m]["controls"]["false_alarms"],
                     point["methods"][m]["controls"]["cases"]))]
@@ -183,7 +184,8 @@ def summary_lines(report: Mapping[str, Any]) -> list[str]:
     if sweep:
         lines.append(f"sweep {sweep['key']} (now {sweep['current']}):")
         for point in sweep["values"]:
-            lines.append(f"  {point['value']}: " + "; ".join(
+            now = " (now)" if point.get("current") else ""
+            lines.append(f"  {point['value']}{now}: " + "; ".join(
                 f"{m} exact {_of(point['methods'][m]['exact']['correct'], point['methods'][m]['exact']['cases'])}, "
                 f"false alarms {_of(point['methods'][m]['controls']['false_alarms'], point['methods'][m]['controls']['cases'])}"
                 for m in names))
@@ -274,7 +276,8 @@ def sweep_picture(sweep: Mapping[str, Any]) -> bytes:
                   for p in sweep["values"]]
         axes.plot(ticks, exact, marker="o", label=f"{name}: exact diagnoses")
         axes.plot(ticks, alarms, marker="x", linestyle="--", label=f"{name}: false alarms")
-    axes.set_xticks(ticks, [str(v) for v in values], fontsize=8)
+    axes.set_xticks(ticks, [f"{p['value']} (now)" if p.get("current") else str(p["value"])
+                            for p in sweep["values"]], fontsize=8)
     axes.set_ylim(0, 1)
     axes.set_xlabel(sweep["key"], fontsize=8)
     axes.set_ylabel("share of cases", fontsize=8)

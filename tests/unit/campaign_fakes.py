@@ -71,3 +71,21 @@ class InterruptingRunner(FakeRunner):
         if index == int(os.environ.get("FAKE_STOP_AT", "-1")):
             raise KeyboardInterrupt
         return super().run(seed, index)
+
+
+class OverrunningRunner(FakeRunner):
+    """Its injector overruns its budget the first ``overruns`` times it is given a case."""
+
+    def __init__(self, knowledge: str, faults: str | None = None, method: str = "sfxeh",
+                 overruns: int = 1) -> None:
+        super().__init__(knowledge, faults, method)
+        self.overruns = overruns
+        self.calls = 0
+
+    def run(self, seed: int, index: int) -> dict[str, Any]:
+        self.calls += 1
+        record = super().run(seed, index)
+        if self.calls <= self.overruns:
+            record["error"] = {"kind": "injection", "reason": "fault 'dim_lights': injector "
+                               "camera:dim_lights gave no answer within its budget of 0.5 s"}
+        return record

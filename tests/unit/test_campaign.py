@@ -102,3 +102,16 @@ def test_a_batch_that_kills_its_worker_every_time_is_given_up_after_the_retries(
     assert not outcome.report["complete"] and outcome.report["batches"]["missing"] == [3]
     assert outcome.report["methods"]["sfxeh"]["cases"] == 8
 
+
+
+def test_an_injector_that_overran_its_budget_once_is_given_the_case_again() -> None:
+    """A budget is wall-clock time: a loaded worker must not change the report."""
+    from campaign_fakes import OverrunningRunner
+    from sfxeh.campaign import OVERRUN_RETRIES, _run_case
+
+    once = OverrunningRunner("hallway_door", overruns=1)
+    assert _run_case(once, 5, 3, "sfxeh") == fake_record(5, 3, "sfxeh")
+    always = OverrunningRunner("hallway_door", overruns=99)
+    record = _run_case(always, 5, 3, "sfxeh")
+    assert record["error"]["kind"] == "injection" and "within its budget" in record["error"]["reason"]
+    assert always.calls == OVERRUN_RETRIES + 1

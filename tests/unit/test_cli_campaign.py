@@ -120,7 +120,8 @@ def test_a_sweep_reports_accuracy_and_false_alarms_per_value(tmp_path: Path) -> 
     assert result.exit_code == 0, result.output
     sweep = json.loads((out / "report.json").read_text())["sweep"]
     assert sweep["key"] == key and sweep["current"] == "110"
-    assert [p["value"] for p in sweep["values"]] == ["60", "160"]
+    assert [p["value"] for p in sweep["values"]] == ["60", "110", "160"]
+    assert [p.get("current", False) for p in sweep["values"]] == [False, True, False]
     for point in sweep["values"]:
         assert point["methods"]["paper"]["exact"]["cases"] >= 0
     variant = out / "sweep" / "knowledge" / "01_160" / "hallway_door" / "preconditions.yaml"

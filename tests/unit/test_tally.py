@@ -112,8 +112,9 @@ def test_the_papers_termination_missing_a_malfunction_behind_a_change_is_counted
                                                   "malfunction_missed": 1, "rate": 1.0}
     assert sfxeh["malfunction_behind_change"]["malfunction_missed"] == 0
     assert cell(paper, "type", "sensor_malfunction", "(none)") == 1
-    assert data["comparison"] == {"cases": 1,
-                                  "verdicts": {"paper:wrong+sfxeh:right": 1}}
+    assert data["comparison"] == {
+        "cases": 1, "verdicts": {"paper:wrong+sfxeh:right": 1},
+        "malfunction_behind_change": {"cases": 1, "verdicts": {"paper:missed+sfxeh:found": 1}}}
 
 
 def test_recovery_tests_and_handling_times_count_handled_cases_only() -> None:

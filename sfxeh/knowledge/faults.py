@@ -25,7 +25,7 @@ from ..files import describe, is_regular_file
 from ..resources import scenarios_root
 from ..source import Located, LocatedList
 from .base import _LoaderBase
-from .model import (DEFAULT_BUDGET, DRAWS, FAULT_CAUSES, FAULTS_FILE, TRUTHS, BaseWorld, Draw,
+from .model import (DRAWS, INJECTOR_BUDGET, FAULT_CAUSES, FAULTS_FILE, TRUTHS, BaseWorld, Draw,
                     FaultModel, FaultSpec, KnowledgeBase, _frozen, _kind)
 
 #: The most simultaneous faults a fault model may allow in one case.
@@ -99,6 +99,13 @@ class _FaultsLoader(_LoaderBase):
             self.error(file, doc.line_of("exclusive"), f"exclusive: {' and '.join(sorted(pair))} "
                        "are also listed under together")
         bases = self.load_bases(doc)
+        planned = {s for b in bases for s in self.kb.strategy.plan(b.plan).sensors}
+        for fault in faults:
+            reach = set(fault.sensors) | {s for s, t in self.kb.types.items()
+                                          if t == fault.sensor_type}
+            if bases and fault.cause != "none" and not reach & planned:
+                self.warn(file, fault.line, f"fault {fault.id!r} reaches no sensor of a base "
+                          "world's plan, so it is never injected")
         if max_faults > 1 and faults and not any(f.cause != "none" for f in faults):
             self.warn(file, doc.line_of("max_faults"), f"max_faults is {max_faults}, but no "
                       "fault other than a healthy control is declared")
@@ -192,7 +199,7 @@ class _FaultsLoader(_LoaderBase):
                       "belief under beliefs:, so the injected data does not change "
                       f"{'its' if len(without) == 1 else 'their'} belief")
         params = self.draws(entry, where, function)
-        budget = self.budget(file, entry, where, DEFAULT_BUDGET) or DEFAULT_BUDGET
+        budget = self.budget(file, entry, where, INJECTOR_BUDGET) or INJECTOR_BUDGET
         if self.errors() != errors:
             return None
         return FaultSpec(fid, cause, rate or 0.0, sensors, precondition, sensor_type, implicates,

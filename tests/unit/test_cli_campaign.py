@@ -166,3 +166,14 @@ def test_ctrl_c_leaves_a_campaign_that_resume_completes(tmp_path: Path) -> None:
     assert f"({2 * kept} cases resumed from disk)" in resumed.stdout
     report = json.loads((out / "report.json").read_text())
     assert report["complete"] and report["methods"]["sfxeh"]["cases"] == 24
+
+
+def test_the_progress_bar_shows_cases_rate_and_eta(capsys: pytest.CaptureFixture[str]) -> None:
+    from sfxeh.cli import _Progress
+
+    bar = _Progress()
+    bar(0, 10)
+    bar(10, 10)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "[" + "#" * 30 + "] 10/10 cases" in err and "/s ETA 0:00" in err

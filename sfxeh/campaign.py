@@ -68,14 +68,22 @@ def default_batch_size(cases: int) -> int:
 
 
 def fingerprint(knowledge: Path, faults: Path | None) -> str:
-    """What the cases depend on: every file of the knowledge base folder (its sensor modules
-    too) and the fault model, by content."""
+    """What the cases depend on: every file of the knowledge base folder, the sensor modules
+    it can name (its own and the project's: the injectors, extractors and tests) and the fault
+    model, by content."""
+    from .sensormodule import sensor_roots
+
     digest = hashlib.sha256()
     files = sorted(p for p in knowledge.rglob("*")
                    if p.is_file() and "__pycache__" not in p.parts)
     for path in files:
         digest.update(str(path.relative_to(knowledge)).encode() + b"\0")
         digest.update(hashlib.sha256(path.read_bytes()).digest())
+    for root in sensor_roots(knowledge):
+        if _inside(root, knowledge):
+            continue
+        for module in sorted(root.glob("*.py")):
+            digest.update(module.name.encode() + b"\0" + hashlib.sha256(module.read_bytes()).digest())
     if faults is not None and not _inside(faults, knowledge):
         digest.update(b"faults\0" + hashlib.sha256(faults.read_bytes()).digest())
     return digest.hexdigest()[:16]
@@ -149,7 +157,9 @@ class CampaignSpec:
 
     def differences(self, other: "CampaignSpec") -> list[str]:
         mine, theirs = self.stored(), other.stored()
-        return [f"{key} {theirs[key]!r} (now {mine[key]!r})" for key in mine
+        words = {"fingerprint": "fingerprint of the knowledge base, sensor modules and fault "
+                                "model (a file changed)"}
+        return [f"{words.get(key, key)} {theirs[key]!r} (now {mine[key]!r})" for key in mine
                 if mine[key] != theirs[key]]
 
 

@@ -115,3 +115,21 @@ def test_an_injector_that_overran_its_budget_once_is_given_the_case_again() -> N
     record = _run_case(always, 5, 3, "sfxeh")
     assert record["error"]["kind"] == "injection" and "within its budget" in record["error"]["reason"]
     assert always.calls == OVERRUN_RETRIES + 1
+
+
+def test_resume_after_the_knowledge_base_changed_is_refused(tmp_path: Path) -> None:
+    import shutil
+
+    from sfxeh.knowledge import resolve_knowledge_path
+
+    kb = tmp_path / "hallway_door"
+    shutil.copytree(resolve_knowledge_path("hallway_door"), kb)
+    out = tmp_path / "out"
+    spec = spec_for(str(kb), cases=4, batch_size=2, runner="campaign_fakes:FakeRunner")
+    Campaign(spec, out, executor="serial").run()
+    preconditions = kb / "preconditions.yaml"
+    preconditions.write_text(preconditions.read_text().replace("{min: 110}", "{min: 111}"))
+    changed = spec_for(str(kb), cases=4, batch_size=2, runner="campaign_fakes:FakeRunner")
+    with pytest.raises(InputError, match="fingerprint of the knowledge base, sensor modules and "
+                                         r"fault model \(a file changed\)"):
+        Campaign(changed, out, executor="serial").run(resume=True)

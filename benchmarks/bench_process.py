@@ -21,7 +21,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 
 from sfxeh import PerceptualProcess, Sample, load_knowledge  # noqa: E402
 from sfxeh import process as process_module  # noqa: E402
+from bench_replay import Timer  # noqa: E402
 
 
 def samples() -> list[Sample]:
@@ -47,21 +48,6 @@ def samples() -> list[Sample]:
     ring = np.loadtxt(data / "ring_corner.csv", delimiter=",", ndmin=2)
     out += [Sample(j * 2.4, "ultrasonics", "ranges", row) for j, row in enumerate(ring)]
     return sorted(out, key=lambda s: (s.stamp, s.sensor))
-
-
-class Timer:
-    """Wraps a callable and sums the time spent in it."""
-
-    def __init__(self, function: Callable[..., Any]) -> None:
-        self.function = function
-        self.seconds = 0.0
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        started = time.perf_counter()
-        try:
-            return self.function(*args, **kwargs)
-        finally:
-            self.seconds += time.perf_counter() - started
 
 
 def run(stream: list[Sample], cached: bool) -> dict[str, float]:

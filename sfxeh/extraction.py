@@ -44,15 +44,18 @@ def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
                     runner: Runner | None = None) -> dict[str, ExtractedBelief]:
     """Beliefs for those of ``sensors`` that have an extractor and data in ``world``."""
     runner = runner or new_runner()
-    out: dict[str, ExtractedBelief] = {}
+    chosen, calls = [], []
     for sensor in sensors:
         spec = kb.sensors[sensor]
         if spec.extractor_function is None or not has_data(world, sensor):
             continue
         query, budget = extractor_query(kb, world, sensor)
-        result, timed_out = runner.run(spec.extractor_function, query, budget, Extraction)
-        out[sensor] = _belief_of(sensor, spec.extractor or "", result, timed_out, budget)
-    return out
+        chosen.append((sensor, spec.extractor or "", budget))
+        calls.append((spec.extractor_function, query, budget, Extraction))
+    # One hand-off for them all, each within its own budget (Runner.run_many).
+    outcomes = runner.run_many(calls) if calls else []
+    return {sensor: _belief_of(sensor, reference, result, timed_out, budget)
+            for (sensor, reference, budget), (result, timed_out) in zip(chosen, outcomes)}
 
 
 def extractor_query(kb: KnowledgeBase, world: World, sensor: str) -> tuple[SensorQuery, float]:

@@ -162,6 +162,8 @@ class PerceptualProcess:
         self._items: dict[tuple[str, str], list[_Item]] = {}
         self._widths: dict[str, int] = {}
         self._extracted: dict[str, tuple[tuple[int, ...], ExtractedBelief]] = {}
+        #: Per range sensor: its window's feed order numbers and those scans stacked.
+        self._stacked: dict[str, tuple[tuple[int, ...], np.ndarray]] = {}
         self._removals: list[_Removal] = []
         #: The plan in force before the first repair still outstanding.
         self._base: SensingPlan | None = None
@@ -243,12 +245,23 @@ class PerceptualProcess:
             newest[sensor] = max(newest.get(sensor, last), last)
             if kind == "image":
                 frames[sensor] = tuple(item[2] for item in items)
-            elif kind == "ranges":
-                scans[sensor] = np.vstack([item[2] for item in items])
-            keys[sensor] = keys.get(sensor, ()) + tuple(item[1] for item in items)
+            order = tuple(item[1] for item in items)
+            if kind == "ranges":
+                scans[sensor] = self._stack(sensor, order, items)
+            keys[sensor] = keys.get(sensor, ()) + order
         violated = {r.precondition: "violated" for r in self._removals if r.precondition}
         return (World(frames=frames, scans=scans, selftest=selftest, environment=violated),
                 keys, newest)
+
+    def _stack(self, sensor: str, order: tuple[int, ...], items: Sequence[_Item]) -> np.ndarray:
+        """The sensor's scans as one read-only array, stacked again only when they changed."""
+        cached = self._stacked.get(sensor)
+        if cached is not None and cached[0] == order:
+            return cached[1]
+        stacked = np.vstack([item[2] for item in items])
+        stacked.flags.writeable = False
+        self._stacked[sensor] = (order, stacked)
+        return stacked
 
     def _beliefs(self, world: World, window: Mapping[tuple[str, str], list[_Item]],
                  keys: Mapping[str, tuple[int, ...]], newest: Mapping[str, float], stamp: float

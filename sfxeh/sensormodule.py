@@ -35,6 +35,7 @@ import queue
 import re
 import sys
 import threading
+import time
 from collections import abc
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -252,9 +253,11 @@ class UnresolvedReference(Exception):
     """A function reference does not resolve; the knowledge loader turns it into a Problem."""
 
 
-_modules: dict[Path, tuple[Any, ModuleType]] = {}
-#: Per package of sensor modules: the stamp of its folders when its modules were imported.
+_modules: dict[Path, ModuleType] = {}
+#: Per package of sensor modules: the stamp of its folders when its modules were imported, and
+#: its hash (what a worker-process request carries, :func:`module_stamp`).
 _stamps: dict[str, Any] = {}
+_stamp_hashes: dict[str, int] = {}
 _lock = threading.RLock()  # re-entrant: a module's import of a shipped sibling loads that one
 
 #: Every sensor module is imported as ``<package>.<stem>``, the package standing for its folder.
@@ -389,9 +392,10 @@ def _load_module(path: Path) -> ModuleType:
             for known in [p for p in _modules if p.parent == folder]:
                 del _modules[known]
             _stamps[package.__name__] = stamp
+            _stamp_hashes[package.__name__] = hash(stamp)
         cached = _modules.get(path)
         if cached is not None:
-            return cached[1]
+            return cached
         name = prefix + path.stem
         try:
             module = importlib.import_module(name)
@@ -400,14 +404,18 @@ def _load_module(path: Path) -> ModuleType:
             raise UnresolvedReference(
                 f"sensor module {path} failed to import: {type(exc).__name__}: {exc}"
             ) from exc
-        _modules[path] = (stamp, module)
+        _modules[path] = module
         return module
+
+
+_NO_STAMP = hash(None)
 
 
 def module_stamp(module: ModuleType) -> Any:
     """The stamp of the folders a sensor module was imported from (it changes when the module or
     a sibling changes on disk); a worker process keys what it has loaded by it."""
-    return hash(_stamps.get(module.__package__ or ""))  # short: it travels with every request
+    # short: it travels with every request; hashed once per import, not per request
+    return _stamp_hashes.get(module.__package__ or "", _NO_STAMP)
 
 
 def resolve(reference: object, roots: Sequence[Path], expected: type | None = None
@@ -753,6 +761,28 @@ def call(function: Callable[[SensorQuery], Any], query: SensorQuery,
         return Finding("error", reason=f"its result cannot be read: {describe(exc)}")
 
 
+#: One sensor-module call for :meth:`Runner.run_many`: (function, query, budget, expected).
+Call = tuple[Callable[[SensorQuery], Any], SensorQuery, "float | None", type]
+
+
+class _Batch:
+    """Calls handed to a runner's thread in one hand-off, and how far it got with them.
+
+    The thread appends ``(result, ended)`` to ``done`` after each call (``ended``: its monotonic
+    clock), sets ``reply`` when it has finished them all, and runs no further call once the
+    caller has set ``abandoned`` (it gave up on a call that overran)."""
+
+    __slots__ = ("calls", "done", "reply", "abandoned", "lock")
+
+    def __init__(self, calls: list[tuple[Callable[[SensorQuery], Any], SensorQuery, type]]
+                 ) -> None:
+        self.calls = calls
+        self.done: list[tuple[Any, float]] = []
+        self.reply: queue.SimpleQueue[None] = queue.SimpleQueue()
+        self.abandoned = False
+        self.lock = threading.Lock()  # the thread's "done, next" against the caller's "give up"
+
+
 class Runner:
     """Runs sensor-module functions off the handler's thread so a budget can be enforced
     (``isolation: thread``).
@@ -764,6 +794,10 @@ class Runner:
     process's exit either.  What the call prints goes to stderr; a working directory it changes
     is set back after the call.  What this cannot stop (an abandoned test still spinning, a C
     call holding the GIL, ``os._exit``) is what :class:`sfxeh.worker.ProcessRunner` is for.
+
+    Each hand-off to the thread costs two thread wake-ups (tens of microseconds, milliseconds on
+    a loaded core: benchmarks/README.md, "Replay throughput"), so :meth:`run_many` hands several
+    calls over at once (a cycle's feature extractors), each still held to its own budget.
     """
 
     isolation = "thread"
@@ -782,6 +816,10 @@ class Runner:
                 job = inbox.get()
                 if job is None:
                     return
+                if type(job) is _Batch:
+                    _run_batch(job)
+                    del job
+                    continue
                 function, query, expected, reply = job
                 reply.put(call(function, query, expected, interrupts=True))
                 del job, function, query, reply
@@ -793,6 +831,13 @@ class Runner:
         """Let the runner's thread end once it is idle."""
         with self._lock:
             self._inbox.put(None)
+
+    def _abandon(self, inbox: "queue.SimpleQueue[Any]") -> None:
+        """Leave ``inbox``'s thread to its overrunning call; a fresh thread takes the next."""
+        with self._lock:
+            if self._inbox is inbox:
+                inbox.put(None)  # the stuck thread exits if it ever returns
+                self._inbox = self._start()
 
     def run(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
             budget: float | None, expected: type = Finding) -> tuple[Any, bool]:
@@ -809,13 +854,93 @@ class Runner:
             try:
                 return reply.get(timeout=max(budget, 0.0)), False
             except queue.Empty:
-                with self._lock:
-                    if self._inbox is inbox:
-                        inbox.put(None)  # the stuck thread exits if it ever returns
-                        self._inbox = self._start()
+                self._abandon(inbox)
                 return None, True
         finally:
             _restore_cwd(cwd, function)
+
+    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
+        """Run several calls, in order, as :meth:`run` would one by one ((result, timed_out)
+        each), in one hand-off to the thread.
+
+        Each call is held to its own budget, counted from the end of the call before it (the
+        first from the hand-off): one that overruns is abandoned with its thread, which runs
+        none of the calls after it, and a fresh thread takes those.  A call that ended past its
+        budget before the caller could tell is a timeout too.  The working directory is set
+        back after each call, before the next one starts."""
+        out: list[tuple[Any, bool]] = []
+        rest = list(calls)
+        while rest:
+            if rest[0][2] is None:  # no budget: inline, as run() does
+                function, query, _, expected = rest.pop(0)
+                out.append(self.run(function, query, None, expected))
+                continue
+            size = next((i for i, c in enumerate(rest) if c[2] is None), len(rest))
+            if size == 1:
+                function, query, budget, expected = rest.pop(0)
+                out.append(self.run(function, query, budget, expected))
+                continue
+            batch, rest = rest[:size], rest[size:]
+            finished = self._hand_over(batch)
+            out += finished
+            rest = batch[len(finished):] + rest  # after an overrun: the calls it left
+        return out
+
+    def _hand_over(self, batch: Sequence[Call]) -> list[tuple[Any, bool]]:
+        """Hand ``batch`` (calls with budgets) to the thread: the outcomes of its calls up to and
+        including the first one that overran (the ones after it did not run)."""
+        budgets = [max(float(c[2]), 0.0) for c in batch]  # type: ignore[arg-type]
+        job = _Batch([(function, query, expected) for function, query, _, expected in batch])
+        cwd = _cwd()
+        guard_stdout()
+        with self._lock:
+            inbox = self._inbox
+        sent = time.monotonic()
+        inbox.put(job)
+        overran = None
+        try:
+            while True:
+                ended = len(job.done)
+                if ended == len(budgets):
+                    break  # all done; the reply is on its way
+                began = job.done[ended - 1][1] if ended else sent
+                try:
+                    job.reply.get(timeout=max(began + budgets[ended] - time.monotonic(), 0.0))
+                    break
+                except queue.Empty:
+                    with job.lock:
+                        if len(job.done) == ended:
+                            job.abandoned = True
+                    if not job.abandoned:
+                        continue  # that call ended meanwhile; the next one has its own budget
+                    overran = ended
+                    self._abandon(inbox)
+                    break
+        finally:
+            last = batch[min(len(job.done), len(batch) - 1)][0]
+            _restore_cwd(cwd, last)
+        out: list[tuple[Any, bool]] = []
+        began = sent
+        for (result, ended_at), budget in zip(list(job.done)[:overran], budgets):
+            late = ended_at - began > budget
+            out.append((None, True) if late else (result, False))
+            began = ended_at
+        if overran is not None:
+            out.append((None, True))
+        return out
+
+
+def _run_batch(job: _Batch) -> None:
+    """A runner thread's side of :meth:`Runner.run_many`."""
+    for function, query, expected in job.calls:
+        cwd = _cwd()
+        result = call(function, query, expected, interrupts=True)
+        with job.lock:
+            if job.abandoned:  # the caller gave up on this call, and the directory is its to set
+                return  # back: the calls after it run elsewhere
+            _restore_cwd(cwd, function)
+            job.done.append((result, time.monotonic()))
+    job.reply.put(None)
 
 
 def _cwd() -> str | None:

@@ -75,15 +75,16 @@ def checked(kb: KnowledgeBase, sample: Sample) -> Any:
         return _frozen(data)
     if sample.kind == "ranges":
         try:
-            scans = np.array(data, dtype=np.float64)
+            scans = np.array(data, dtype=np.float64)  # a copy of its own, whatever data is
         except (TypeError, ValueError) as exc:
             raise InputError(f"{where}: ranges must be numbers in metres: {exc}") from None
         if scans.ndim == 1:
-            scans = scans[np.newaxis, :]
+            scans.shape = (1, scans.size)  # in place: no view onto a writable base
         if scans.ndim != 2 or scans.size == 0:
             raise InputError(f"{where}: ranges must be an (n_transducers,) or (n_scans, "
                              f"n_transducers) array, got shape {scans.shape}")
-        return _frozen(scans)
+        scans.flags.writeable = False
+        return scans
     if sample.kind == "selftest":
         if data not in ("pass", "fail"):
             raise InputError(f"{where}: a self-test outcome is 'pass' or 'fail', got {data!r}")

@@ -43,11 +43,11 @@ import weakref
 from multiprocessing.connection import Connection
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .sensormodule import (_PREFIX, Extraction, Finding, InvalidResult, SensorQuery,
+from .sensormodule import (_PREFIX, Call, Extraction, Finding, InvalidResult, SensorQuery,
                            UnresolvedReference, _fields, _load_module, call, describe,
                            from_fields, module_stamp)
 
@@ -335,6 +335,11 @@ class ProcessRunner:
                 self._pool.give(worker)
             else:
                 worker.kill()
+
+    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
+        """:meth:`run` for each call in turn (each call is a request to a worker already)."""
+        return [self.run(function, query, budget, expected)
+                for function, query, budget, expected in calls]
 
     def _call(self, worker: _Worker, reference: Any, request: tuple[Any, ...],
               budget: float | None, expected: type) -> tuple[Any, bool]:

@@ -306,6 +306,135 @@ def test_regression_a_module_changing_directory_does_not_move_later_relative_pat
     assert load_scenario(Path("case.yaml")).kb.root == tmp_path / "kb"  # still found from here
 
 
+# -- several calls in one hand-off (Runner.run_many) -------------------------------------------
+
+
+BATCH = """
+from sfxeh.sensormodule import Extraction, Finding, SensorQuery
+
+def denied(query: SensorQuery) -> Finding:
+    return Finding("denied", reason="a")
+
+def raising(query: SensorQuery) -> Finding:
+    raise SystemExit(4)
+
+def confirmed(query: SensorQuery) -> Finding:
+    return Finding("confirmed", reason="b")
+
+def extractor(query: SensorQuery) -> Extraction:
+    import numpy
+    return Extraction((0.5, 0.0, 0.5), {"n": numpy.int64(3)})
+
+def inconclusive(query: SensorQuery) -> Finding:
+    return Finding("inconclusive", reason="c")
+"""
+
+
+def test_run_many_gives_what_run_gives_call_by_call(tmp_path: Path, isolation: str) -> None:
+    """Results in order, inline calls (no budget) among them, a raising call an error at once."""
+    (tmp_path / "batch.py").write_text(BATCH)
+    f = {name: sensormodule.resolve(f"batch:{name}", [tmp_path])
+         for name in ("denied", "raising", "confirmed", "extractor", "inconclusive")}
+    query = SensorQuery(sensors=("x",))
+    calls = [(f["denied"], query, 20.0, Finding), (f["raising"], query, 20.0, Finding),
+             (f["confirmed"], query, None, Finding), (f["extractor"], query, 20.0, Extraction),
+             (f["inconclusive"], query, 20.0, Finding)]
+    runner = new_runner()
+    got = runner.run_many(calls)
+    one_by_one = [runner.run(*c) for c in calls]
+    runner.close()
+    assert [(r.outcome if isinstance(r, Finding) else r.belief, t) for r, t in got] == [
+        ("denied", False), ("error", False), ("confirmed", False), ((0.5, 0.0, 0.5), False),
+        ("inconclusive", False)]
+    assert got[1][0].reason == "SystemExit: 4"
+    assert got[3][0].feature == {"n": 3} and type(got[3][0].feature["n"]) is int
+    assert got == one_by_one
+
+
+def test_regression_a_batched_call_that_overruns_is_abandoned_and_the_calls_after_it_still_run(
+        ) -> None:
+    """The hung call times out at its own budget; its thread runs none of the calls after it
+    when it comes back (they ran once, on a fresh thread); the calls before it keep their
+    results."""
+    import threading
+    import time
+
+    seen: list[tuple[str, str]] = []
+    release = threading.Event()
+
+    def mark(name: str) -> Any:
+        def function(query: SensorQuery) -> Finding:
+            seen.append((name, threading.current_thread().name + str(threading.get_ident())))
+            return Finding("denied", reason=name)
+        return function
+
+    def hung(query: SensorQuery) -> Finding:
+        seen.append(("hung", threading.current_thread().name + str(threading.get_ident())))
+        release.wait(30)
+        return Finding("confirmed")
+
+    query = SensorQuery(sensors=("x",))
+    runner = Runner()
+    got = runner.run_many([(mark("before"), query, 20.0, Finding), (hung, query, 0.2, Finding),
+                           (mark("after"), query, 20.0, Finding),
+                           (mark("last"), query, 20.0, Finding)])
+    assert [(getattr(r, "reason", None), t) for r, t in got] == [
+        ("before", False), (None, True), ("after", False), ("last", False)]
+    release.set()  # the abandoned call returns now
+    time.sleep(0.3)
+    assert [name for name, _ in seen] == ["before", "hung", "after", "last"]
+    threads = dict(seen)
+    assert threads["before"] == threads["hung"] != threads["after"] == threads["last"]
+    assert runner.run(mark("next"), query, 20.0)[0].reason == "next"  # the runner goes on
+    runner.close()
+
+
+def test_regression_a_batched_call_that_changes_directory_does_not_move_the_next_one(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    where: list[str] = []
+
+    def wander(query: SensorQuery) -> Finding:
+        os.chdir(os.path.dirname(str(tmp_path)))
+        return Finding("denied")
+
+    def look(query: SensorQuery) -> Finding:
+        where.append(os.getcwd())
+        return Finding("denied")
+
+    query = SensorQuery(sensors=("x",))
+    runner = Runner()
+    runner.run_many([(wander, query, 20.0, Finding), (look, query, 20.0, Finding),
+                     (wander, query, 20.0, Finding)])
+    runner.close()
+    assert where == [str(tmp_path)]
+    assert Path.cwd() == tmp_path
+
+
+def test_a_cycles_extractors_go_to_the_runner_in_one_hand_off(monkeypatch: pytest.MonkeyPatch
+                                                               ) -> None:
+    """The perceptual process hands a cycle's extractors over together, and gets the beliefs
+    one by one would give."""
+    from sfxeh import load_knowledge
+    from sfxeh.extraction import extract_beliefs
+    from sfxeh.scenario import load_scenario as load
+
+    scenario = load(SCENARIOS / "01_dim_lights.yaml")
+    world = scenario.world
+    kb = load_knowledge(HALLWAY)
+    sensors = ["bw_camera", "color_camera", "ultrasonics"]
+    one_by_one = {s: extract_beliefs(kb, world, [s])[s] for s in sensors}
+    runner = Runner()
+    hand_offs: list[int] = []
+    real = Runner._hand_over
+    monkeypatch.setattr(Runner, "_hand_over",
+                        lambda self, batch: hand_offs.append(len(batch)) or real(self, batch))
+    together = extract_beliefs(kb, world, sensors, runner)
+    runner.close()
+    assert hand_offs == [3]
+    assert together == one_by_one
+
+
 # -- what only a worker process contains -------------------------------------------------------
 
 

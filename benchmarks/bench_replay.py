@@ -6,14 +6,16 @@
 The bag is built into a temporary folder by ``scenarios/data/make_bag.py`` (``--small``: its
 12-second log from the shipped files; ``--frame-hz 10``: the full log with both cameras at 10
 frames a second instead of the script's 1, the issue's "10 Hz log with 480 x 480 frames"), or
-read from ``--bag``.  The process pins itself to one CPU (``--cpu``, default the first it may
-use) before anything is imported, so OpenCV's threads and the sensor-module thread share that
-core.  Each repeat is a fresh interpreter (``--worker``), and reports:
+read from ``--bag``.  Each repeat is a fresh interpreter (``--worker``) that pins itself to one
+CPU (``--cpu``, default the first it may use; ``--cpu -1`` leaves it free) before anything is
+imported, so OpenCV's threads and the sensor-module thread share that core; after a short
+warm-up (the first 200 samples: rosbags' type store, OpenCV, the sensor modules) it reports:
 
 * **whole**: what ``sfxeh replay --json`` does but printing: the bag read and decoded
   (``BagSource``), the perceptual process run over it, each record made JSON and counted by the
   replay's ``Summary``; cycles per second of wall-clock time and times faster than real time (log
-  seconds over wall seconds);
+  seconds over wall seconds), and the same per second of the process's CPU time (all its
+  threads), which a machine shared with other work disturbs less;
 * **split**: the same again in two passes with timers: reading and decoding the bag alone (every
   sample into a list), then the process over that list, its time split into extraction (the
   feature extractors, ``extract_beliefs``), handling (``ExceptionHandler.handle``: SFX and, on a
@@ -42,8 +44,9 @@ def _early_setup(argv: list[str]) -> None:
     """Pin to one CPU and put the chosen sfxeh first, before sfxeh, numpy or OpenCV load."""
     if "--worker" not in argv:
         return
-    if "--cpu" in argv and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {int(argv[argv.index("--cpu") + 1])})
+    cpu = int(argv[argv.index("--cpu") + 1]) if "--cpu" in argv else -1
+    if cpu >= 0 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {cpu})
     root = Path(argv[argv.index("--sfxeh") + 1]).resolve() if "--sfxeh" in argv else REPO
     sys.path.insert(0, str(root))
 
@@ -96,15 +99,17 @@ def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
     from sfxeh.replay import Summary
 
     kb = load_knowledge(resolve_knowledge_path("hallway_door"))
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     source = rosbag.BagSource(bag, kb, rosbag.topic_map(kb))
     process = PerceptualProcess(kb)
     summary = Summary()
     records = [summary.add(record) for record in process.run(itertools.islice(source, limit))]
     wall = time.perf_counter() - started
+    cpu = time.process_time() - cpu
     log = records[-1]["stamp"] - records[0]["stamp"]
-    return {"cycles": len(records), "log_s": log, "wall_s": wall,
+    return {"cycles": len(records), "log_s": log, "wall_s": wall, "cpu_s": cpu,
             "cycles_per_s": len(records) / wall, "real_time": log / wall,
+            "cycles_per_cpu_s": len(records) / cpu, "real_time_cpu": log / cpu,
             "digest": _digest(records)}
 
 
@@ -204,7 +209,8 @@ def _median(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 COLUMNS = (
     ("cycles", "cycles", "{:.0f}"), ("cycles_per_s", "cycles/s", "{:.0f}"),
-    ("real_time", "x real time", "{:.1f}"), ("read_ms", "read + decode ms/cycle", "{:.3f}"),
+    ("real_time", "x real time", "{:.1f}"), ("cycles_per_cpu_s", "cycles/CPU s", "{:.0f}"),
+    ("real_time_cpu", "x real time (CPU)", "{:.1f}"), ("read_ms", "read + decode ms/cycle", "{:.3f}"),
     ("extraction_ms", "extraction ms/cycle", "{:.3f}"),
     ("handling_ms", "handling ms/cycle", "{:.3f}"), ("restore_ms", "restore ms/cycle", "{:.3f}"),
     ("rest_ms", "rest ms/cycle", "{:.3f}"), ("module_calls", "module calls", "{:.0f}"),
@@ -223,7 +229,8 @@ def main() -> int:
     parser.add_argument("--bag", type=Path, help="replay this bag instead of building one")
     parser.add_argument("--compare", type=Path, metavar="PATH",
                         help="also time the sfxeh of this checkout, alternately")
-    parser.add_argument("--cpu", type=int, help="the CPU to pin to (default: the first allowed)")
+    parser.add_argument("--cpu", type=int, help="the CPU to pin to (default: the first allowed; "
+                        "-1: not pinned)")
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--sfxeh", type=Path, help=argparse.SUPPRESS)
@@ -247,7 +254,8 @@ def main() -> int:
     rows = {label: _median(done) for label, done in runs.items()}
     digests = {r["digest"] for done in runs.values() for r in done}
     print(f"bag: {'--bag ' + str(args.bag) if args.bag else ('small' if args.small else 'Killian')}"
-          f"{f', frames at {args.frame_hz:g} Hz' if args.frame_hz else ''}; pinned to CPU {cpu}; "
+          f"{f', frames at {args.frame_hz:g} Hz' if args.frame_hz else ''}; "
+          f"{f'pinned to CPU {cpu}' if cpu >= 0 else 'not pinned'}; "
           f"{args.repeats} repeats; load average {load[0]:.1f} at the start, {load[1]:.1f} at "
           f"the end; Python {platform.python_version()}")
     print("| sfxeh | " + " | ".join(title for _, title, _ in COLUMNS) + " |")

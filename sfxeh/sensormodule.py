@@ -916,6 +916,10 @@ class Runner:
                     overran = ended
                     self._abandon(inbox)
                     break
+        except BaseException:  # the user's Ctrl-C while waiting: the thread starts no more
+            with job.lock:
+                job.abandoned = True
+            raise
         finally:
             last = batch[min(len(job.done), len(batch) - 1)][0]
             _restore_cwd(cwd, last)

@@ -21,8 +21,9 @@ warm-up (the first 200 samples: rosbags' type store, OpenCV, the sensor modules)
   feature extractors, ``extract_beliefs``), handling (``ExceptionHandler.handle``: SFX and, on a
   failure, SFX-EH with its tests), restore tests and the rest (the world, staleness, the record);
 * **hand-off**: every sensor-module call that went through the thread runner (extractors, tests,
-  restore tests): how many, and the time the caller waited less the time the function took on
-  the runner's thread (``sensormodule.call`` timed there), in all and per call.
+  restore tests): how many, in how many hand-offs to the runner's thread, and the time the
+  caller waited less the time the functions took on that thread (``sensormodule.call`` timed
+  there), in all and per call.
 
 Medians over ``--repeats``.  ``--compare PATH`` runs each repeat twice, once with the sfxeh at
 PATH (a checkout, e.g. ``git archive REV | tar -x -C PATH``) and once with this checkout's,
@@ -93,6 +94,18 @@ def _digest(records: list[dict[str, Any]]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _overran(record: Any, data: dict[str, Any]) -> bool:
+    """Whether a call of this cycle was cut short by its budget or the handling's deadline (on a
+    loaded machine this makes a run's records differ from the others')."""
+    if "within its budget" in json.dumps(data):  # an extractor's or a restore test's
+        return True
+    result = record.result
+    return result is not None and any(
+        r.classification.deadline_reached or any(t.outcome == "timeout"
+                                                 for t in r.classification.tests)
+        for r in result.rounds)
+
+
 def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
     from sfxeh import PerceptualProcess, load_knowledge, rosbag
     from sfxeh.knowledge import resolve_knowledge_path
@@ -103,11 +116,15 @@ def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
     source = rosbag.BagSource(bag, kb, rosbag.topic_map(kb))
     process = PerceptualProcess(kb)
     summary = Summary()
-    records = [summary.add(record) for record in process.run(itertools.islice(source, limit))]
+    records, overran = [], 0
+    for record in process.run(itertools.islice(source, limit)):
+        records.append(summary.add(record))
+        overran += _overran(record, records[-1])
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu
     log = records[-1]["stamp"] - records[0]["stamp"]
     return {"cycles": len(records), "log_s": log, "wall_s": wall, "cpu_s": cpu,
+            "overran": overran,
             "cycles_per_s": len(records) / wall, "real_time": log / wall,
             "cycles_per_cpu_s": len(records) / cpu, "real_time_cpu": log / cpu,
             "digest": _digest(records)}
@@ -159,6 +176,7 @@ def _split(bag: Path) -> dict[str, Any]:
         "restore_ms": restore.seconds * per_cycle,
         "rest_ms": (process_s - extract.seconds - handle.seconds - restore.seconds) * per_cycle,
         "module_calls": inner.calls, "module_ms": inner.seconds * per_cycle,
+        "hand_offs": sum(t.calls for t in outer.values()),
         "handoff_ms": handoff * per_cycle,
         "handoff_us_per_call": 1e6 * handoff / inner.calls if inner.calls else 0.0,
         "handoff_share": handoff / process_s,
@@ -214,6 +232,7 @@ COLUMNS = (
     ("extraction_ms", "extraction ms/cycle", "{:.3f}"),
     ("handling_ms", "handling ms/cycle", "{:.3f}"), ("restore_ms", "restore ms/cycle", "{:.3f}"),
     ("rest_ms", "rest ms/cycle", "{:.3f}"), ("module_calls", "module calls", "{:.0f}"),
+    ("hand_offs", "hand-offs", "{:.0f}"),
     ("handoff_us_per_call", "hand-off µs/call", "{:.1f}"),
     ("handoff_ms", "hand-off ms/cycle", "{:.3f}"), ("handoff_share", "hand-off share", "{:.1%}"),
 )
@@ -267,7 +286,9 @@ def main() -> int:
         print(f"\nafter / before cycles per second: {after['cycles_per_s'] / before['cycles_per_s']:.2f}; "
               f"hand-off per call {before['handoff_us_per_call']:.1f} -> "
               f"{after['handoff_us_per_call']:.1f} µs")
-    print(f"same cycle records in every run: {'yes' if len(digests) == 1 else 'NO'}")
+    overran = {label: [r["overran"] for r in done] for label, done in runs.items()}
+    print(f"same cycle records in every run: {'yes' if len(digests) == 1 else 'NO'}; cycles "
+          f"with a call cut short by its budget or the deadline, per run: {overran}")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "replay.json").write_text(json.dumps({
         "bag": str(args.bag) if args.bag else ("small" if args.small else "killian"),

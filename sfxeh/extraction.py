@@ -17,7 +17,7 @@ from typing import Any, Iterable, Mapping
 from .belief import Belief
 from .errors import BeliefError
 from .knowledge import DEFAULT_BUDGET, KnowledgeBase
-from .sensormodule import Extraction, Runner, SensorQuery, new_runner
+from .sensormodule import Call, Extraction, Runner, SensorQuery, new_runner
 from .world import World
 
 
@@ -44,7 +44,8 @@ def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
                     runner: Runner | None = None) -> dict[str, ExtractedBelief]:
     """Beliefs for those of ``sensors`` that have an extractor and data in ``world``."""
     runner = runner or new_runner()
-    chosen, calls = [], []
+    chosen: list[tuple[str, str, float]] = []
+    calls: list[Call] = []
     for sensor in sensors:
         spec = kb.sensors[sensor]
         if spec.extractor_function is None or not has_data(world, sensor):

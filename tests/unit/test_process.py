@@ -447,6 +447,34 @@ def test_fed_arrays_are_copied(dim_run):
     assert record.status == "no_failure"
 
 
+def test_regression_fed_ranges_are_one_read_only_copy_with_no_writable_base():
+    """The copy made when a scan is fed is shaped in place: no view onto a writable array that
+    a sensor module could reach through ``.base``."""
+    scan = RING[0].copy()
+    process = PerceptualProcess(KB)
+    process.feed(Sample(0.0, "ultrasonics", "ranges", scan))
+    scan[:] = 0.0
+    kept = process._items[("ultrasonics", "ranges")][0][2]
+    assert kept.flags.writeable is False and kept.base is not None  # a row of the fed block
+    assert kept.base.base is None and kept.base.flags.writeable is False
+    assert np.array_equal(kept, RING[0])
+
+
+def test_regression_the_worlds_scans_are_stacked_again_when_a_scan_arrives():
+    """The stacked scans are kept while a sensor's window is unchanged, and never stale."""
+    process = PerceptualProcess(KB)
+    process.feed(Sample(0.0, "ultrasonics", "ranges", RING[0]))
+
+    def scans(stamp: float) -> np.ndarray:
+        return process._world(process._window(stamp), stamp)[0].scans["ultrasonics"]
+
+    first, again = scans(0.0), scans(0.1)
+    assert again is first and first.flags.writeable is False and first.shape == (1, RING.shape[1])
+    process.feed(Sample(0.15, "ultrasonics", "ranges", RING[1]))
+    later = scans(0.2)
+    assert later is not first and np.array_equal(later, RING[:2])
+
+
 # -- the README ----------------------------------------------------------------------------------
 
 

@@ -260,7 +260,12 @@ def main() -> int:
     cpu = args.cpu if args.cpu is not None else (
         min(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0)
     with tempfile.TemporaryDirectory(prefix="sfxeh-bench-replay-") as temp:
-        bag = args.bag or _make_bag(Path(temp) / "bag", args.small, args.frame_hz)
+        try:
+            bag = args.bag or _make_bag(Path(temp) / "bag", args.small, args.frame_hz)
+        except ImportError as exc:  # the Killian log needs scikit-image and rtb-data
+            print(f"bench_replay: cannot build the Killian bag ({exc}): pip install '.[data]', "
+                  "or give --small or --bag; nothing measured", file=sys.stderr)
+            return 0
         variants: dict[str, Path | None] = {"this checkout": None}
         if args.compare is not None:
             variants = {f"before ({args.compare})": args.compare.resolve(), "after": None}

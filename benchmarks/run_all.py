@@ -135,10 +135,11 @@ def main() -> int:
                       "bench_extractors.py": ["--repeat", "20"],
                       "bench_instructions.py": ["--reps", "20"],
                       "bench_isolation.py": ["--seconds", "0.5", "--starts", "2",
-                                             "--after-work", "30"]}
+                                             "--after-work", "30"],
+                      "bench_replay.py": ["--repeats", "1", "--small"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
         takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
-        takes_out = takes_tree | {"bench_isolation.py"}
+        takes_out = takes_tree | {"bench_isolation.py", "bench_replay.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue

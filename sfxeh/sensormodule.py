@@ -864,10 +864,11 @@ class Runner:
         each), in one hand-off to the thread.
 
         Each call is held to its own budget, counted from the end of the call before it (the
-        first from the hand-off): one that overruns is abandoned with its thread, which runs
-        none of the calls after it, and a fresh thread takes those.  A call that ended past its
-        budget before the caller could tell is a timeout too.  The working directory is set
-        back after each call, before the next one starts."""
+        first from the hand-off): one that has not ended when the caller's wait for it runs out
+        is abandoned with its thread, which runs none of the calls after it, and a fresh thread
+        takes those (as :meth:`run` times out a call whose answer has not come when its wait
+        runs out).  The working directory is set back after each call, before the next one
+        starts."""
         out: list[tuple[Any, bool]] = []
         rest = list(calls)
         while rest:
@@ -923,12 +924,7 @@ class Runner:
         finally:
             last = batch[min(len(job.done), len(batch) - 1)][0]
             _restore_cwd(cwd, last)
-        out: list[tuple[Any, bool]] = []
-        began = sent
-        for (result, ended_at), budget in zip(list(job.done)[:overran], budgets):
-            late = ended_at - began > budget
-            out.append((None, True) if late else (result, False))
-            began = ended_at
+        out: list[tuple[Any, bool]] = [(result, False) for result, _ in job.done[:overran]]
         if overran is not None:
             out.append((None, True))
         return out

@@ -165,14 +165,14 @@ def generate(n: int, parent: Path) -> Path:
     ids = sensor_ids(n)
     descriptions = {f"d{i:03d}": {"label": f"Feature {i}"} for i in range(n)}
     descriptions["aux"] = {"label": "Seen only by the helper sensors"}
-    sensors = [{"id": s, "type": sensor_type(i), "observes": f"d{i:03d}", "data": "none"}
+    sensors = [{"id": s, "type": sensor_type(i), "observes": f"d{i:03d}", "data": "ranges"}
                for i, s in enumerate(ids)]
     sensors[2]["budget"] = SLOW_BUDGET  # the one test that can time out ("slow")
     sensors[1]["backups"] = ["h1", "h0"]  # replace: h1 cannot be diagnosed, h0 can
-    sensors += [{"id": h, "type": t, "observes": "aux", "data": "none"} for h, t in HELPERS]
+    sensors += [{"id": h, "type": t, "observes": "aux", "data": "ranges"} for h, t in HELPERS]
     sensors[-1]["selftest"] = True  # h1 has no diagnostic: its on-board self-test checks it
     descriptions["dlike"] = {"label": "Seen by a set of like sensors"}
-    sensors += [{"id": s, "type": LIKE_TYPE, "observes": "dlike", "data": "none", "group": "like"}
+    sensors += [{"id": s, "type": LIKE_TYPE, "observes": "dlike", "data": "ranges", "group": "like"}
                 for s in LIKE]
 
     preconditions = []

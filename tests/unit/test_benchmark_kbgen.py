@@ -1,0 +1,34 @@
+"""benchmarks/kbgen.py: the generated knowledge bases the handler benchmarks measure."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from sfxeh import check_knowledge, load_knowledge
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _kbgen() -> object:
+    spec = importlib.util.spec_from_file_location("sfxeh_test_kbgen", REPO / "benchmarks" / "kbgen.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("n", [10, 30])  # the sizes bench_calls and bench_handler --quick use
+def test_regression_the_benchmarks_generated_knowledge_bases_load(tmp_path: Path, n: int) -> None:
+    """`sfxeh check` came to refuse sensors with `data: none` whose data a challenge reads, and
+    the generated knowledge bases had them: bench_handler and bench_calls could measure nothing
+    but the paper's plan, and nothing said so."""
+    root = _kbgen().generate(n, tmp_path)  # type: ignore[attr-defined]
+    kb = load_knowledge(root)
+    assert len(kb.strategy.plan(kb.strategy.initial).sensors) >= n
+    _, problems = check_knowledge(root)
+    assert not [p for p in problems if p.severity == "error"]

@@ -22,7 +22,7 @@ def _kbgen() -> object:
     return module
 
 
-@pytest.mark.parametrize("n", [10, 30])  # the sizes bench_calls and bench_handler --quick use
+@pytest.mark.parametrize("n", [10, 30])  # two of the benchmarks' sizes (10 to 300)
 def test_regression_the_benchmarks_generated_knowledge_bases_load(tmp_path: Path, n: int) -> None:
     """`sfxeh check` came to refuse sensors with `data: none` whose data a challenge reads, and
     the generated knowledge bases had them: bench_handler and bench_calls could measure nothing

@@ -18,6 +18,13 @@ with it: each of them is run again, alone, and one that kills its worker alone i
 attempt; after ``retries`` retries it is given up (the campaign goes on without it, reported
 incomplete, and a later resume tries it again).
 
+A time budget is wall-clock time: on a loaded machine an injector, an extractor, a test or the
+handling deadline can run out and change a case's record.  A case whose record says so (its
+``overruns``, which the case runner fills from structure) is run again, at most
+``overrun_retries`` times, and the first record without overruns is kept; one that overruns
+every time is kept as it is, and the report counts it under ``overruns`` (per kind), so that a
+reader knows which numbers depend on the load.
+
 The report is built from the batch files alone (:class:`sfxeh.tally.Tally`), so it is the same
 whichever executor ran them and in whatever order they finished; only its ``timings`` differ.
 """
@@ -54,6 +61,8 @@ FORMAT = 1
 MAX_BATCH = 200
 #: Retries of a batch whose worker process died while it ran alone.
 RETRIES = 2
+#: Runs more of a case whose record says a time budget ran out, before it is kept as it is.
+OVERRUN_RETRIES = 2
 METHODS = ("paper", "sfxeh")
 
 
@@ -264,17 +273,20 @@ def warm_up(runner: Any, seed: int) -> int:
     return len(chosen)
 
 
-def run_batch(spec: CampaignSpec, batch: Batch) -> dict[str, Any]:
+def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
+              ) -> dict[str, Any]:
     """Run one batch (every method of each case) and return its results file's content.
 
     A case that raises is recorded with ``error: {kind: "internal", reason}`` and the batch
-    goes on; a runner that cannot be built fails the batch (the campaign stops)."""
+    goes on; a case that ran out of time is run again up to ``overrun_retries`` times (None:
+    OVERRUN_RETRIES); a runner that cannot be built fails the batch (the campaign stops)."""
+    retries = OVERRUN_RETRIES if overrun_retries is None else overrun_retries
     started = time.perf_counter()
     runners = {method: runner_for(spec, method) for method in spec.methods}
     records = []
     for index in range(batch.start, batch.stop):
         for method, runner in runners.items():
-            record = _run_case(runner, spec.seed, index, method)
+            record = _run_case(runner, spec.seed, index, method, retries)
             record["method"] = method
             records.append(record)
     return {"format": FORMAT, "fingerprint": spec.fingerprint, "batch": batch.number,
@@ -282,22 +294,21 @@ def run_batch(spec: CampaignSpec, batch: Batch) -> dict[str, Any]:
             "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4)}}
 
 
-#: Runs more of a case whose injector overran its budget, before the overrun is recorded.
-OVERRUN_RETRIES = 2
-
-
 def _overran(record: Mapping[str, Any]) -> bool:
-    error = record.get("error") or {}
-    return error.get("kind") == "injection" and "within its budget" in str(error.get("reason"))
+    """Whether a time budget ran out in the case: its record's ``overruns`` (from structure,
+    see sfxeh.injection.CaseRunner) is not empty."""
+    return bool(record.get("overruns"))
 
 
-def _run_case(runner: Any, seed: int, index: int, method: str) -> dict[str, Any]:
+def _run_case(runner: Any, seed: int, index: int, method: str,
+              retries: int = OVERRUN_RETRIES) -> dict[str, Any]:
     """One case's record.  A case is the same wherever it runs, but a budget is wall-clock
-    time: an injector that overran its budget on a loaded machine is given the case again (at
-    most OVERRUN_RETRIES times), so that how busy a worker was does not change the report;
-    one that overruns every time is recorded as the injection error it is.  A case that
-    raises is recorded with ``error: {kind: "internal", reason}``."""
-    for attempt in range(OVERRUN_RETRIES + 1):
+    time: a case in which one ran out on a loaded machine (an injector, an extractor, a test,
+    the handling deadline: the record's ``overruns``) is run again (at most ``retries``
+    times), so that how busy a worker was does not change the report; one that overruns every
+    time is kept with its ``overruns``, which the report counts.  A case that raises is
+    recorded with ``error: {kind: "internal", reason}``."""
+    for attempt in range(retries + 1):
         try:
             record = dict(runner.run(seed, index))
         except Exception as exc:  # a bug below the runner: recorded, the campaign goes on
@@ -306,8 +317,8 @@ def _run_case(runner: Any, seed: int, index: int, method: str) -> dict[str, Any]
                     "error": {"kind": "internal", "reason": f"{type(exc).__name__}: {exc}"}}
         if not _overran(record):
             break
-        _log.info("case %d (%s): %s (attempt %d)", index, method, record["error"]["reason"],
-                  attempt + 1)
+        _log.info("case %d (%s): time budgets ran out (%s), attempt %d of %d", index, method,
+                  ", ".join(sorted(record["overruns"])), attempt + 1, retries + 1)
     return record
 
 
@@ -394,9 +405,10 @@ class Store:
 Deliver = Callable[[Batch, Mapping[str, Any]], None]
 
 
-def _serial(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver) -> list[Batch]:
+def _serial(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver,
+            overrun_retries: int) -> list[Batch]:
     for batch in batches:
-        deliver(batch, run_batch(spec, batch))
+        deliver(batch, run_batch(spec, batch, overrun_retries))
     return []
 
 
@@ -412,7 +424,7 @@ def _terminate(pool: Any) -> None:
 
 
 def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, workers: int,
-               retries: int) -> list[Batch]:
+               retries: int, overrun_retries: int) -> list[Batch]:
     """Run on ``workers`` local processes; a batch whose worker died runs again alone (see
     the module).  Returns the batches given up."""
     import multiprocessing
@@ -439,12 +451,12 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
                 if alone:
                     if not inflight:
                         unsent = suspects.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent)] = unsent
+                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
                         unsent = None
                 else:
                     while pending and len(inflight) < workers:
                         unsent = pending.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent)] = unsent
+                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
                         unsent = None
             except BrokenProcessPool:
                 (suspects if alone else pending).appendleft(unsent)  # type: ignore[arg-type]
@@ -506,7 +518,7 @@ def _dask_client(scheduler: str) -> Any:
 
 
 def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, scheduler: str | Any,
-          retries: int) -> list[Batch]:
+          retries: int, overrun_retries: int) -> list[Batch]:
     """Run on a Dask distributed cluster (``scheduler`` an address or a ``Client``).  Dask
     itself moves the tasks of a lost worker to the others; a batch that kills workers until
     Dask gives up (KilledWorker) is resubmitted at most ``retries`` times."""
@@ -520,7 +532,7 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
 
     def submit(batch: Batch) -> Any:
         key = f"sfxeh-batch-{tag}-{batch.number}-{attempts.get(batch.number, 0)}"
-        future = client.submit(run_batch, spec, batch, key=key, pure=False, retries=0)
+        future = client.submit(run_batch, spec, batch, overrun_retries, key=key, pure=False, retries=0)
         future.batch = batch
         return future
 
@@ -579,6 +591,8 @@ class Campaign:
     workers: int = 0
     scheduler: Any = None
     retries: int = RETRIES
+    #: Runs more of a case in which a time budget ran out (see the module).
+    overrun_retries: int = OVERRUN_RETRIES
     _store: Store = field(init=False)
 
     def __post_init__(self) -> None:
@@ -618,11 +632,13 @@ class Campaign:
                 progress(done_cases, total)
 
         if self.executor == "serial":
-            given_up = _serial(self.spec, todo, deliver)
+            given_up = _serial(self.spec, todo, deliver, self.overrun_retries)
         elif self.executor == "processes":
-            given_up = _processes(self.spec, todo, deliver, self.workers, self.retries)
+            given_up = _processes(self.spec, todo, deliver, self.workers, self.retries,
+                                  self.overrun_retries)
         elif self.executor == "dask":
-            given_up = _dask(self.spec, todo, deliver, self.scheduler, self.retries)
+            given_up = _dask(self.spec, todo, deliver, self.scheduler, self.retries,
+                             self.overrun_retries)
         else:
             raise ValueError(f"unknown executor {self.executor!r}")
         seconds = time.perf_counter() - started
@@ -721,7 +737,8 @@ def _sweep_point(report: Mapping[str, Any], value: str) -> dict[str, Any]:
 
 def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", workers: int = 0,
             scheduler: str | None = None, retries: int = RETRIES, resume: bool = False,
-            progress: Progress | None = None) -> Outcome:
+            progress: Progress | None = None, overrun_retries: int = OVERRUN_RETRIES
+            ) -> Outcome:
     """Run a campaign (and its sweep, if the spec has one) in ``out`` and write the report
     files there: report.json, report.md, confusion.png, accuracy.png (and sweep.png)."""
     from . import sweep as sweeping
@@ -740,7 +757,7 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
         for n, value in enumerate(swept.values):
             folder = out / SWEEP_FOLDER / f"{n:02d}_{value}"
             plan.append((replace(spec, faults=faults, sweep=None), folder, value))
-    main = Campaign(spec, out, executor, workers, None, retries)
+    main = Campaign(spec, out, executor, workers, None, retries, overrun_retries)
     main.check()
     if spec.sweep:  # every variant valid before anything is written
         import tempfile
@@ -762,7 +779,7 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
                     resolve_knowledge_path(spec.knowledge).resolve(), swept, value,
                     out / SWEEP_FOLDER / "knowledge" / folder.name)
                 sub = with_knowledge(sub, knowledge)
-            campaign = Campaign(sub, folder, executor, workers, client, retries)
+            campaign = Campaign(sub, folder, executor, workers, client, retries, overrun_retries)
             campaign.check()
             offset = number * spec.cases
             step = (lambda done, _, offset=offset: progress(offset + done, total)) \

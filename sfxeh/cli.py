@@ -754,6 +754,10 @@ class _Progress:
                    "most 200).")
 @click.option("--retries", type=click.IntRange(min=0), default=2, show_default=True,
               help="Retries of a batch whose worker process died while running it.")
+@click.option("--overrun-retries", type=click.IntRange(min=0), default=2, show_default=True,
+              metavar="N",
+              help="Runs more of a case in which a time budget ran out (an injector, extractor "
+                   "or test, or the handling deadline), before it is counted as overrun.")
 @click.option("--out", type=click.Path(), default=None, metavar="DIR",
               help="Where the report and the batch files go (default: campaign-KB).")
 @click.option("--resume", is_flag=True,
@@ -768,7 +772,7 @@ class _Progress:
 def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
                      max_faults: int | None, method: str, workers: int | None,
                      scheduler: str | None, batch_size: int | None, retries: int,
-                     out: str | None, resume: bool, sweep: str | None, quiet: bool) -> None:
+                     overrun_retries: int, out: str | None, resume: bool, sweep: str | None, quiet: bool) -> None:
     """Measure how well a knowledge base diagnoses: a fault-injection campaign.
 
     Draws CASES cases from the knowledge base's fault model (base worlds, zero, one or more
@@ -804,7 +808,7 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
             progress = _Progress()
         outcome = execute(spec, folder, executor=executor, workers=workers or 0,
                           scheduler=scheduler, retries=retries, resume=resume,
-                          progress=progress)
+                          progress=progress, overrun_retries=overrun_retries)
     except KeyboardInterrupt:
         if progress is not None:
             progress.close()

@@ -29,6 +29,9 @@ class ExtractedBelief:
     feature: Mapping[str, Any] = field(default_factory=dict)
     mapping: str = ""
     error: str = ""
+    #: the extractor gave no answer within its budget (the belief is then (0, 0, 1)): a fact
+    #: about the machine's load at that moment, not about the data
+    timed_out: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         return {"belief": list(self.belief.as_tuple()), "source": "extracted",
@@ -73,7 +76,8 @@ def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget
     vacuous = Belief.vacuous()
     if timed_out:
         return ExtractedBelief(sensor, vacuous, reference,
-                               error=f"no answer within its budget of {budget:.3f} s")
+                               error=f"no answer within its budget of {budget:.3f} s",
+                               timed_out=True)
     if not isinstance(result, Extraction):
         reason = getattr(result, "reason", "") if result is not None else ""
         what = f"returned {type(result).__name__}, not an Extraction"

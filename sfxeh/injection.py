@@ -19,6 +19,14 @@ return caught and checked), always on a thread of their own (their result holds 
 which a worker process would have to copy back); one that raises, overruns or returns data of
 the wrong shape makes the case an injection error with the reason, never a crash.
 
+Budgets are wall-clock time, so a case's record depends on ``(seed, index)`` alone only while no
+budget runs out: an extractor that overruns gives total ignorance, a test that overruns is a
+``timeout`` and the handling deadline skips the tests left.  The record's ``overruns`` says
+which budgets ran out in that case, from structured data (an injection error's ``overran``, an
+extraction's ``timed_out``, a test record's ``timeout`` outcome or ``deadline`` code, the
+classification's ``deadline_reached``, a recovery check's ``timeout`` outcome), never from the
+words of a reason, so that a campaign can run such a case again (``sfxeh.campaign``).
+
 This is a driver above the handler: the handler does not know it is being tested.
 """
 
@@ -37,18 +45,21 @@ from .belief import Belief
 from .errors import InputError
 from .execution import execute
 from .extraction import extract_beliefs
+from .engine import DEADLINE
 from .handler import ExceptionHandler, with_method
 from .knowledge import METHODS, KnowledgeBase, load_knowledge
 from .knowledge.faults import MAX_FAULTS, load_faults
 from .knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
 from .result import Result
+from .tally import OVERRUN_KINDS
 from .sensormodule import Injection, Runner, SensorQuery, new_runner
 from .world import World
 
 #: The keys of a case record, in their order (README, "Fault injection").
 RECORD_KEYS = ("index", "seed", "method", "base", "truth", "faults", "failed", "failure",
                "masked", "status", "causes", "causes_by_round", "recovery", "resumed",
-               "correct_side", "tests", "injection_ms", "extraction_ms", "handling_ms", "error")
+               "correct_side", "tests", "overruns", "injection_ms", "extraction_ms",
+               "handling_ms", "error")
 #: The keys whose values depend on the machine and the moment, not on (seed, index).
 TIMING_KEYS = ("injection_ms", "extraction_ms", "handling_ms")
 
@@ -177,7 +188,11 @@ def _value(rng: np.random.Generator, draw: Draw) -> Any:
 
 
 class InjectionError(Exception):
-    """An injector raised, overran its budget or returned data that does not fit."""
+    """An injector raised, overran its budget (``overran``) or returned data that does not fit."""
+
+    def __init__(self, message: str, overran: bool = False) -> None:
+        super().__init__(message)
+        self.overran = overran
 
 
 def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner) -> World:
@@ -195,7 +210,8 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     result, timed_out = runner.run(spec.injector_function, query, spec.budget, Injection)
     where = f"fault {spec.id!r}: injector {spec.injector}"
     if timed_out:
-        raise InjectionError(f"{where} gave no answer within its budget of {spec.budget:g} s")
+        raise InjectionError(f"{where} gave no answer within its budget of {spec.budget:g} s",
+                             overran=True)
     if not isinstance(result, Injection):
         reason = getattr(result, "reason", "") or f"returned {type(result).__name__}"
         raise InjectionError(f"{where} failed: {reason}")
@@ -250,7 +266,16 @@ class CaseRunner:
     handles) and the base worlds' healthy beliefs, and :meth:`run` is then one case.
 
     Every field of a record depends on ``(seed, index)`` (and the method) alone except the
-    timings (:data:`TIMING_KEYS`): ``injection_ms``, ``extraction_ms``, ``handling_ms``.
+    timings (:data:`TIMING_KEYS`): ``injection_ms``, ``extraction_ms``, ``handling_ms`` -- as
+    long as no time budget ran out.  ``overruns`` says which did (``{}``: none), one key per kind
+    of :data:`OVERRUN_KINDS` that ran out: ``injector`` (the ids of the faults whose injector
+    gave no answer in its budget: the case is then an injection error), ``extractor`` (the
+    sensors whose feature extractor gave none, in the case or in its base world's healthy
+    beliefs, which are then not kept), ``tests`` (the names of the challenges and diagnostics
+    recorded as ``timeout``, in classification or in recovery's checks of a sensor before it
+    joins the plan) and ``deadline`` (``true``: the handling deadline was reached with a test
+    still to run, or cut a test's budget short).  A record with overruns is load-dependent:
+    the same case on an idle machine may come out otherwise.
     """
 
     def __init__(self, kb_dir: str | Path, faults: str | Path | None = None,
@@ -269,6 +294,8 @@ class CaseRunner:
             self.model = replace(self.model, max_faults=max_faults)
         self.kb = with_method(loaded, method)
         self.handler = ExceptionHandler(self.kb)
+        self._watch = _Watch(self.handler.classifier)
+        self.handler.classifier = self._watch  # type: ignore[assignment]
         self._extracting = new_runner()
         self._injecting = Runner()
         self._healthy: dict[str, dict[str, Belief]] = {}  # by base path
@@ -286,47 +313,63 @@ class CaseRunner:
         case = self.case(seed, index)
         record: dict[str, Any] = {key: None for key in RECORD_KEYS}
         record.update(index=case.index, seed=case.seed, method=self.method, base=case.base.name,
-                      truth=case.base.truth, faults=[f.as_dict() for f in case.faults])
+                      truth=case.base.truth, faults=[f.as_dict() for f in case.faults],
+                      overruns={})
         started = time.perf_counter()
         world = case.base.world
         try:
             for fault in case.faults:
-                world = inject(self.kb, world, fault, self._injecting)
+                try:
+                    world = inject(self.kb, world, fault, self._injecting)
+                except InjectionError as exc:
+                    if exc.overran:
+                        record["overruns"] = {"injector": [fault.spec.id]}
+                    raise
         except InjectionError as exc:
             record["injection_ms"] = _ms(started)
             record["error"] = {"kind": "injection", "reason": str(exc)}
             return record
         record["injection_ms"] = _ms(started)
         started = time.perf_counter()
-        beliefs = self._beliefs(case, world)
+        late: list[str] = []  # the sensors whose extractor overran
+        beliefs = self._beliefs(case, world, late)
         record["extraction_ms"] = _ms(started)
         plan = self.kb.strategy.plan(case.base.plan)
+        self._watch.begin()
         result = self.handler.handle(plan, beliefs, world)
         record["handling_ms"] = result.elapsed_ms
-        record.update(self._outcome(case, result, beliefs))
+        record.update(self._outcome(case, result, beliefs, late))
+        record["overruns"] = _overruns(late, result, self._watch)
         return record
 
-    def _beliefs(self, case: Case, world: World) -> dict[str, Belief]:
+    def _beliefs(self, case: Case, world: World, late: list[str]) -> dict[str, Belief]:
         beliefs = dict(case.base.entered)
         extracted = extract_beliefs(self.kb, world, [s for s in self.kb.sensors
                                                      if s not in case.base.entered],
                                     self._extracting)
         beliefs.update({s: e.belief for s, e in extracted.items()})
+        late.extend(s for s, e in extracted.items() if e.timed_out and s not in late)
         for fault in case.faults:
             for sensor, masses in fault.beliefs.items():
                 beliefs[sensor] = Belief.of(list(masses), sensor)
         return beliefs
 
-    def healthy(self, base: BaseWorld) -> dict[str, Belief]:
-        """The base world's own beliefs, nothing injected (computed once per base)."""
+    def healthy(self, base: BaseWorld, late: list[str] | None = None) -> dict[str, Belief]:
+        """The base world's own beliefs, nothing injected (computed once per base; not kept
+        when an extractor overran, whose sensors are added to ``late``)."""
         found = self._healthy.get(str(base.path))
         if found is None:
-            found = self._healthy[str(base.path)] = self._beliefs(Case(0, 0, base, ()),
-                                                                  base.world)
+            overran: list[str] = []
+            found = self._beliefs(Case(0, 0, base, ()), base.world, overran)
+            if overran:
+                if late is not None:
+                    late.extend(s for s in overran if s not in late)
+            else:
+                self._healthy[str(base.path)] = found
         return found
 
-    def _outcome(self, case: Case, result: Result, beliefs: Mapping[str, Belief]
-                 ) -> dict[str, Any]:
+    def _outcome(self, case: Case, result: Result, beliefs: Mapping[str, Belief],
+                 late: list[str]) -> dict[str, Any]:
         failure = result.execution.failure
         failed = failure is not None
         causes_by_round = [[{"type": c.type, "sensors": list(c.sensors),
@@ -352,7 +395,7 @@ class CaseRunner:
         return {
             "failed": failed,
             "failure": list(dict.fromkeys(e.kind for e in failure.errors)) if failure else [],
-            "masked": self._masked(case, result, beliefs),
+            "masked": self._masked(case, result, beliefs, late),
             "status": result.status,
             "causes": causes,
             "causes_by_round": causes_by_round,
@@ -363,7 +406,8 @@ class CaseRunner:
                          for t in rnd.classification.tests),
         }
 
-    def _masked(self, case: Case, result: Result, beliefs: Mapping[str, Belief]) -> list[str]:
+    def _masked(self, case: Case, result: Result, beliefs: Mapping[str, Belief],
+                late: list[str]) -> list[str]:
         """The injected faults that did not make fusion fail: all of them when it did not fail;
         else each fault whose own effect on the evidence (its sensors' beliefs in this case, the
         other sensors' as in the healthy base world) fuses with the healthy base world's outcome
@@ -371,7 +415,7 @@ class CaseRunner:
         if result.execution.failure is None:
             return [f.spec.id for f in case.faults]
         plan = result.plan
-        healthy = self.healthy(case.base)
+        healthy = self.healthy(case.base, late)
         at_base = execute(plan, {s: healthy[s] for s in plan.sensors if s in healthy})
         base_kinds = _kinds(at_base)
         masked = []
@@ -381,6 +425,65 @@ class CaseRunner:
             if len(alone) == len(plan.sensors) and _kinds(execute(plan, alone)) == base_kinds:
                 masked.append(fault.spec.id)
         return masked
+
+
+class _Watch:
+    """The handler's classifier, seen through: it notes the tests run outside classification
+    (recovery's checks of a backup or a new plan's sensor) whose outcome code is ``timeout``,
+    and whether the handling deadline had passed when one did (the deadline cut its budget)."""
+
+    def __init__(self, classifier: Any) -> None:
+        self._classifier = classifier
+        self.timed_out: list[str] = []
+        self.deadline = False
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._classifier, name)
+
+    def begin(self) -> None:
+        """Forget the last exception's checks."""
+        self.timed_out, self.deadline = [], False
+
+    def diagnose(self, sensor: str, world: World, deadline_at: float | None = None
+                 ) -> tuple[str, str]:
+        answer = self._classifier.diagnose(sensor, world, deadline_at)
+        self._note(f"diagnostic:{sensor}", answer[0], deadline_at)
+        return answer
+
+    def challenge(self, precondition: str, sensors: Any, world: World,
+                  deadline_at: float | None = None) -> tuple[str, str]:
+        answer = self._classifier.challenge(precondition, sensors, world, deadline_at)
+        self._note(f"challenge:{precondition}", answer[0], deadline_at)
+        return answer
+
+    def _note(self, name: str, outcome: str, deadline_at: float | None) -> None:
+        if outcome != "timeout":
+            return
+        if name not in self.timed_out:
+            self.timed_out.append(name)
+        if deadline_at is not None and time.monotonic() >= deadline_at:
+            self.deadline = True
+
+
+def _overruns(late: Sequence[str], result: Result, watch: _Watch) -> dict[str, Any]:
+    """The record's ``overruns`` (see :class:`CaseRunner`), from structure alone."""
+    tests: list[str] = []
+    deadline = watch.deadline
+    for rnd in result.rounds:
+        deadline = deadline or rnd.classification.deadline_reached
+        for test in rnd.classification.tests:
+            deadline = deadline or test.not_run == DEADLINE
+            if test.outcome == "timeout" and test.name not in tests:
+                tests.append(test.name)
+    tests.extend(name for name in watch.timed_out if name not in tests)
+    found: dict[str, Any] = {}
+    if late:
+        found["extractor"] = sorted(late)
+    if tests:
+        found["tests"] = sorted(tests)
+    if deadline:
+        found["deadline"] = True
+    return found
 
 
 def _kinds(execution: Any) -> tuple[str, ...]:
@@ -410,5 +513,6 @@ def _ms(started: float) -> float:
     return round((time.perf_counter() - started) * 1000.0, 3)
 
 
-__all__ = ["RECORD_KEYS", "TIMING_KEYS", "Case", "CaseRunner", "InjectedFault", "InjectionError",
+__all__ = ["OVERRUN_KINDS", "RECORD_KEYS", "TIMING_KEYS", "Case", "CaseRunner", "InjectedFault",
+           "InjectionError",
            "draw_case", "generator", "inject"]

@@ -37,6 +37,14 @@ def _rate(value: float | None) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def _overruns(section: Mapping[str, Any]) -> str:
+    """The cases that ran out of time, per kind: ``2 (extractor 1, tests 1)``, or ``0``."""
+    overruns = section.get("overruns") or {}
+    kinds = [f"{kind} {overruns[kind]}" for kind in ("injector", "extractor", "tests", "deadline")
+             if overruns.get(kind)]
+    return f"{overruns.get('cases', 0)} ({', '.join(kinds)})" if kinds else "0"
+
+
 def markdown(report: Mapping[str, Any], title: str = "") -> str:
     campaign = report["campaign"]
     methods: Mapping[str, Any] = report["methods"]
@@ -52,9 +60,17 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
     if not report["complete"]:
         lines.append(f"**Incomplete**: batches {', '.join(map(str, report['batches']['missing']))}"
                      " are missing (`--resume` runs them).")
+    late = {m: (methods[m].get("overruns") or {}).get("cases", 0) for m in names}
+    if any(late.values()):
+        lines.append("**Load-dependent**: a time budget ran out in every run of "
+                     + ", ".join(f"{n} {m} case{'s' if n != 1 else ''}" for m, n in late.items())
+                     + " (\"ran out of time\" below; \"Time budgets that ran out\" says which):"
+                     " their records, and the numbers they count in, may differ on another "
+                     "run or machine.")
     lines += ["", "## Summary", ""]
     rows: list[tuple[str, Any]] = [
         ("cases", lambda s: s["cases"]),
+        ("ran out of time (counted below, load-dependent)", _overruns),
         ("cases in error (not counted below)",
          lambda s: ", ".join(f"{k} {n}" for k, n in s["errors"].items()) or "0"),
         ("healthy controls", lambda s: s["controls"]["cases"]),
@@ -121,6 +137,15 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
         + [_of(methods[m]["per_fault"].get(f, {}).get("diagnosed", 0),
                methods[m]["per_fault"].get(f, {}).get("failed", 0)) for m in names]
         for f in faults])
+    budgets = sorted({b for m in names for b in (methods[m].get("overruns") or {})
+                      .get("by_budget", {})})
+    if budgets:
+        lines += ["## Time budgets that ran out", "",
+                  "Cases in which the budget ran out in every run the campaign gave them "
+                  "(`--overrun-retries`).", ""]
+        lines += _table(["budget"] + names, [
+            [b.replace(":", " ", 1)] + [methods[m]["overruns"]["by_budget"].get(b, 0)
+                                        for m in names] for b in budgets])
     recoveries = sorted({r for m in names for r in methods[m]["recovery"]["by_recovery"]})
     lines += ["## Recovery", ""]
     lines += _table(["recovery"] + names, [
@@ -171,6 +196,7 @@ def summary_lines(report: Mapping[str, Any]) -> list[str]:
          lambda s: _of(s["malfunction_behind_change"]["malfunction_missed"],
                        s["malfunction_behind_change"]["change_found"])),
         ("errors", lambda s: ", ".join(f"{k} {n}" for k, n in s["errors"].items()) or "0"),
+        ("ran out of time", _overruns),
     ]
     cells = [[label] + [cell(methods[m]) for m in names] for label, cell in rows]
     timings = report.get("timings") or {}

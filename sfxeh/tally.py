@@ -25,7 +25,10 @@ The words (README, "Fault-injection campaigns"):
 * an errant expectation (no cause found) is never injected: classified, it is no spurious cause
   but where the missed ones went (its column of the matrix);
 * a case is diagnosed *exactly* when its classified labels (per sensor) are its injected ones;
-* a *false alarm* is a control for which a cause other than an errant expectation was classified.
+* a *false alarm* is a control for which a cause other than an errant expectation was classified;
+* a case *ran out of time* when its record's ``overruns`` is not empty (a time budget ran out in
+  every attempt the campaign gave it): it is counted like any other case and also under
+  ``overruns``, per kind of budget and per budget, since its numbers depend on the load.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ MALFUNCTION = "sensor_malfunction"
 HEALTHY = "none"
 #: The keys of the counts that compare the methods case by case (not methods).
 PAIRS = ("pair", "pair_behind")
+#: The kinds of time budget a case can run out of: the keys of a record's ``overruns``
+#: (sfxeh.injection.CaseRunner: fault ids, sensors, test names, and true), in their order.
+OVERRUN_KINDS = ("injector", "extractor", "tests", "deadline")
 
 
 def cause_labels(cause: Mapping[str, Any], level: str) -> set[str]:
@@ -155,6 +161,7 @@ class Tally:
         method = str(record["method"])
         count = self.counts
         count[(method, "cases")] += 1
+        self._overruns(method, record.get("overruns") or {})
         error = record.get("error")
         if error:
             count[(method, "error", str(error.get("kind", "unknown")))] += 1
@@ -200,6 +207,20 @@ class Tally:
         timing = record.get("handling_ms")
         if timing is not None:
             self.handling_ms.setdefault(method, []).append(float(timing))
+
+    def _overruns(self, method: str, overruns: Mapping[str, Any]) -> None:
+        """Which time budgets ran out in a case: once per case, once per kind, once per
+        budget (``extractor:bw_camera``, ``tests:challenge:light_intensity``, ``deadline``)."""
+        kinds = [kind for kind in OVERRUN_KINDS if overruns.get(kind)]
+        if not kinds:
+            return
+        self.counts[(method, "overrun", "cases")] += 1
+        for kind in kinds:
+            self.counts[(method, "overrun", kind)] += 1
+            value = overruns[kind]
+            names = sorted({str(v) for v in value}) if isinstance(value, (list, tuple)) else []
+            for name in names or [""]:
+                self.counts[(method, "overrun_budget", f"{kind}:{name}" if name else kind)] += 1
 
     def _confusion(self, method: str, level: str, injected: set[str], classified: set[str]
                    ) -> None:
@@ -293,6 +314,9 @@ class Tally:
                          "by_recovery": self._keyed(method, "recovery")},
             "tests": {"handlings": handled, "total": get("tests"),
                       "mean": _rate(get("tests"), handled)},
+            "overruns": {"cases": get("overrun", "cases"),
+                         **{kind: get("overrun", kind) for kind in OVERRUN_KINDS},
+                         "by_budget": self._keyed(method, "overrun_budget")},
             "malfunction_behind_change": {
                 "cases": get("behind_change", "cases"),
                 "change_found": get("behind_change", "change_found"),
@@ -351,4 +375,4 @@ class Tally:
                 "handling_ms_p99": _percentile(times, 0.99)}
 
 
-__all__ = ["LEVELS", "Tally", "cause_labels"]
+__all__ = ["LEVELS", "OVERRUN_KINDS", "Tally", "cause_labels"]

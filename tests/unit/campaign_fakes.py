@@ -74,18 +74,25 @@ class InterruptingRunner(FakeRunner):
 
 
 class OverrunningRunner(FakeRunner):
-    """Its injector overruns its budget the first ``overruns`` times it is given a case."""
+    """A time budget of kind ``kind`` (a key of a record's ``overruns``) runs out the first
+    ``overruns`` times it is given a case: its record says so in ``overruns`` alone (an
+    injector's also as the injection error it is), never in words the campaign could read."""
 
     def __init__(self, knowledge: str, faults: str | None = None, method: str = "sfxeh",
-                 overruns: int = 1) -> None:
+                 overruns: int = 1, kind: str = "injector") -> None:
         super().__init__(knowledge, faults, method)
         self.overruns = overruns
+        self.kind = kind
         self.calls = 0
 
     def run(self, seed: int, index: int) -> dict[str, Any]:
         self.calls += 1
         record = super().run(seed, index)
+        record["overruns"] = {}
         if self.calls <= self.overruns:
-            record["error"] = {"kind": "injection", "reason": "fault 'dim_lights': injector "
-                               "camera:dim_lights gave no answer within its budget of 0.5 s"}
+            names = {"injector": ["dim_lights"], "extractor": ["bw_camera"],
+                     "tests": ["challenge:light_intensity"], "deadline": True}
+            record["overruns"] = {self.kind: names[self.kind]}
+            if self.kind == "injector":
+                record["error"] = {"kind": "injection", "reason": "it took too long"}
         return record

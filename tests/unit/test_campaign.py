@@ -104,17 +104,43 @@ def test_a_batch_that_kills_its_worker_every_time_is_given_up_after_the_retries(
 
 
 
-def test_an_injector_that_overran_its_budget_once_is_given_the_case_again() -> None:
-    """A budget is wall-clock time: a loaded worker must not change the report."""
+@pytest.mark.parametrize("kind", ["injector", "extractor", "tests", "deadline"])
+def test_a_case_that_ran_out_of_time_once_is_given_again_and_counted_once(kind: str) -> None:
+    """A budget is wall-clock time: a loaded worker must not change the report.  The overrun
+    is read from the record's ``overruns`` (the reason's words say nothing of budgets here)."""
     from campaign_fakes import OverrunningRunner
     from sfxeh.campaign import OVERRUN_RETRIES, _run_case
 
-    once = OverrunningRunner("hallway_door", overruns=1)
-    assert _run_case(once, 5, 3, "sfxeh") == fake_record(5, 3, "sfxeh")
-    always = OverrunningRunner("hallway_door", overruns=99)
+    once = OverrunningRunner("hallway_door", overruns=1, kind=kind)
+    assert _run_case(once, 5, 3, "sfxeh") == {**fake_record(5, 3, "sfxeh"), "overruns": {}}
+    assert once.calls == 2
+    always = OverrunningRunner("hallway_door", overruns=99, kind=kind)
     record = _run_case(always, 5, 3, "sfxeh")
-    assert record["error"]["kind"] == "injection" and "within its budget" in record["error"]["reason"]
-    assert always.calls == OVERRUN_RETRIES + 1
+    assert list(record["overruns"]) == [kind]
+    assert always.calls == OVERRUN_RETRIES + 1  # marked, not retried forever
+    fewer = OverrunningRunner("hallway_door", overruns=99, kind=kind)
+    _run_case(fewer, 5, 3, "sfxeh", retries=0)
+    assert fewer.calls == 1
+
+
+def test_the_report_counts_the_cases_that_always_ran_out_of_time_per_kind() -> None:
+    from campaign_fakes import OverrunningRunner
+
+    records = [fake_record(5, i, "sfxeh") for i in range(4)]
+    for index, kind in ((1, "extractor"), (2, "tests"), (3, "tests")):
+        records[index] = OverrunningRunner("hallway_door", overruns=1, kind=kind).run(5, index)
+    records[3]["overruns"]["deadline"] = True
+    tally = Tally()
+    tally.add_batch(records)
+    counted = tally.report()["methods"]["sfxeh"]
+    assert counted["cases"] == 4  # each case once, the overrun ones among them
+    assert counted["overruns"] == {
+        "cases": 3, "injector": 0, "extractor": 1, "tests": 2, "deadline": 1,
+        "by_budget": {"deadline": 1, "extractor:bw_camera": 1,
+                      "tests:challenge:light_intensity": 2}}
+    clean = Tally()
+    clean.add_batch([fake_record(5, i, "sfxeh") for i in range(4)])
+    assert clean.report()["methods"]["sfxeh"]["overruns"]["cases"] == 0
 
 
 def test_resume_after_the_knowledge_base_changed_is_refused(tmp_path: Path) -> None:

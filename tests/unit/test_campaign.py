@@ -1,5 +1,6 @@
 """The campaign machinery on made-up records (campaign_fakes): batches written atomically,
-resumed without loss or double counting, a dead worker's batch retried, Ctrl-C resumable."""
+resumed without loss or double counting, a dead worker's batch retried, Ctrl-C resumable; and
+on the real closed loop, a case whose injector overran its budget run again."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from typing import Any
 import pytest
 
 from campaign_fakes import fake_record
-from sfxeh.campaign import Campaign, CampaignSpec, spec_for
+from sfxeh.campaign import Campaign, CampaignSpec, execute, records, spec_for
 from sfxeh.errors import InputError
 from sfxeh.tally import Tally
 
@@ -159,3 +160,107 @@ def test_resume_after_the_knowledge_base_changed_is_refused(tmp_path: Path) -> N
     with pytest.raises(InputError, match="fingerprint of the knowledge base, sensor modules and "
                                          r"fault model \(a file changed\)"):
         Campaign(changed, out, executor="serial").run(resume=True)
+
+
+# -- the real closed loop: an injector that overruns its budget on a loaded machine -----------
+
+FLAKY = '''
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sfxeh.sensormodule import Injection
+
+
+def darken(query):
+    """The lights go down; while $FLAKY_MARKS/slow exists this takes longer than any budget
+    (a loaded machine), once when the file says so, else every time."""
+    marks = Path(os.environ["FLAKY_MARKS"])
+    with open(marks / "calls", "a") as log:
+        log.write("x\\n")
+    slow = marks / "slow"
+    if slow.exists():
+        if slow.read_text() == "once":
+            slow.unlink()
+        time.sleep(3)
+    return Injection(frames={s: [(np.asarray(f) // 4).astype(np.uint8) for f in frames]
+                             for s, frames in query.frames.items()})
+'''
+
+FLAKY_FAULTS = """bases: [{scenario: 20_data_lights_on.yaml, truth: present}]
+faults:
+  - {id: healthy, cause: none, rate: 0.3}
+  - {id: dark, cause: environmental_change, precondition: light_intensity, sensors: [bw_camera],
+     rate: 0.7, injector: 'flaky:darken', budget: 0.5}
+"""
+
+
+@pytest.fixture
+def flaky(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[CampaignSpec, Path]:
+    """A campaign whose injector overruns when told to, its runner built (and warmed up) in this
+    process before: the serial executor then uses that runner."""
+    import shutil
+
+    from sfxeh.campaign import runner_for
+    from sfxeh.knowledge import resolve_knowledge_path
+
+    kb = tmp_path / "door"
+    shutil.copytree(resolve_knowledge_path("hallway_door"), kb)
+    (kb / "sensors").mkdir()
+    (kb / "sensors" / "flaky.py").write_text(FLAKY)
+    faults = tmp_path / "faults.yaml"
+    faults.write_text(FLAKY_FAULTS)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv("FLAKY_MARKS", str(marks))
+    spec = spec_for(str(kb), str(faults), seed=4, cases=5, batch_size=3, methods=["sfxeh"])
+    runner_for(spec, "sfxeh")
+    (marks / "calls").write_text("")
+    return spec, marks
+
+
+def calls(marks: Path) -> int:
+    return len((marks / "calls").read_text().split())
+
+
+def without_timings(report: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in report.items() if key != "timings"}
+
+
+def test_a_case_whose_injector_overran_once_gives_the_report_of_a_run_that_never_did(
+        tmp_path: Path, flaky: tuple[CampaignSpec, Path]) -> None:
+    spec, marks = flaky
+    clean = Campaign(spec, tmp_path / "clean", executor="serial").run()
+    assert clean.report["methods"]["sfxeh"]["overruns"]["cases"] == 0
+    injected = calls(marks)
+    assert injected >= 1, "no case of the dark fault among 5"
+    (marks / "slow").write_text("once")
+    again = Campaign(spec, tmp_path / "again", executor="serial").run()
+    assert not (marks / "slow").exists()  # the first injection overran...
+    assert calls(marks) == 2 * injected + 1  # ...and only that case ran again, once
+    assert without_timings(again.report) == without_timings(clean.report)
+
+
+def test_a_case_that_overruns_every_time_is_marked_in_the_report_not_retried_forever(
+        tmp_path: Path, flaky: tuple[CampaignSpec, Path]) -> None:
+    spec, marks = flaky
+    (marks / "slow").write_text("always")
+    out = tmp_path / "out"
+    outcome = execute(spec, out, executor="serial", overrun_retries=1)
+    stored_records = list(records(out))
+    dark = sum(bool(r["faults"]) for r in stored_records)
+    assert dark >= 1 and calls(marks) == 2 * dark  # each dark case: once, and one retry
+    section = outcome.report["methods"]["sfxeh"]
+    assert section["cases"] == 5  # counted once each
+    assert section["errors"] == {"injection": dark}
+    assert section["overruns"] == {"cases": dark, "injector": dark, "extractor": 0, "tests": 0,
+                                   "deadline": 0, "by_budget": {"injector:dark": dark}}
+    text = (out / "report.md").read_text()
+    assert "**Load-dependent**: a time budget ran out in every run of " \
+           f"{dark} sfxeh case{'s' if dark != 1 else ''}" in text
+    assert f"| injector dark | {dark} |" in text
+    stored = json.loads((out / "report.json").read_text())
+    assert stored["methods"]["sfxeh"]["overruns"]["injector"] == dark
+    assert [r["overruns"] for r in stored_records if r["faults"]] == [{"injector": ["dark"]}] * dark

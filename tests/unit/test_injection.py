@@ -46,6 +46,7 @@ def test_a_record_has_the_stable_keys_and_is_json(runner):
     assert json.loads(json.dumps(record, allow_nan=False)) == record
     assert all(isinstance(record[k], float) for k in TIMING_KEYS)
     assert record["error"] is None and record["method"] == "sfxeh"
+    assert record["overruns"] == {}  # no budget ran out
 
 
 def test_same_record_from_seed_and_index_alone_in_any_order(runner):
@@ -211,7 +212,61 @@ def test_a_misbehaving_injector_is_an_injection_error(bad_kb, tmp_path, function
         assert record["error"] == {"kind": "injection", "reason": reason}
         assert record["faults"][0]["id"] == "bad" and record["failed"] is None
         assert record["handling_ms"] is None and record["causes"] is None
+        assert record["overruns"] == ({"injector": ["bad"]} if function == "hangs" else {})
     assert time.monotonic() - started < 5  # a hung injector is abandoned at its budget
+
+
+# -- time budgets that run out: from structure, not words -----------------------------------
+
+DIM = ("bases: [{scenario: 20_data_lights_on.yaml, truth: present}]\n"
+       "faults:\n"
+       "  - {id: dim, cause: environmental_change, precondition: light_intensity,\n"
+       "     implicates: [bw_camera], rate: 1, injector: camera:dim_lights,\n"
+       "     params: {compressions: 2, factor: 0.75, auto_gain: [color_camera]}}\n")
+
+
+def kb_with(tmp_path: Path, file: str, old: str, new: str) -> tuple[Path, Path]:
+    """A copy of hallway_door with one line of ``file`` changed, and the dim-lights model."""
+    root = tmp_path / "door"
+    shutil.copytree(KB, root)
+    text = (root / file).read_text()
+    assert old in text
+    (root / file).write_text(text.replace(old, new, 1))
+    faults = tmp_path / "faults.yaml"
+    faults.write_text(DIM)
+    return root, faults
+
+
+def test_an_extractor_that_overran_is_named_in_the_records_overruns(tmp_path):
+    """The belief it gave (total ignorance) depends on the load: the record says so, and the
+    base world's healthy beliefs, overrun too, are not kept for the next case."""
+    kb, faults = kb_with(tmp_path, "sensors.yaml", "    extractor: {function: camera:vertical_edges}",
+                         "    budget: 0.000001\n    extractor: {function: camera:vertical_edges}")
+    runner = CaseRunner(kb, faults)
+    records = [runner.run(2, index) for index in range(2)]
+    for record in records:
+        assert record["error"] is None
+        assert record["overruns"]["extractor"] == ["bw_camera"]
+    assert runner._healthy == {}
+
+
+def test_a_challenge_that_overran_is_named_in_the_records_overruns(tmp_path):
+    kb, faults = kb_with(tmp_path, "preconditions.yaml",
+                         "    challenge: camera:intensity_challenge\n",
+                         "    challenge: camera:intensity_challenge\n    budget: 0.000001\n")
+    record = CaseRunner(kb, faults).run(2, 0)
+    assert record["failed"] is True and record["error"] is None
+    assert "challenge:light_intensity" in record["overruns"]["tests"]
+    assert "extractor" not in record["overruns"] and "injector" not in record["overruns"]
+
+
+def test_the_handling_deadline_reached_is_an_overrun_of_the_record(tmp_path):
+    kb, faults = kb_with(tmp_path, "recovery.yaml", "deadline: 2.0", "deadline: 0.000001")
+    record = CaseRunner(kb, faults).run(2, 0)
+    assert record["failed"] is True and record["error"] is None
+    assert record["overruns"]["deadline"] is True
+    same = CaseRunner(KB, faults).run(2, 0)  # the shipped deadline: nothing ran out
+    assert same["overruns"] == {} and same["tests"] > record["tests"] == 0
 
 
 # -- beliefs for sensors without an extractor -----------------------------------------------

@@ -781,7 +781,9 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
     handler, and compares the classified causes with the injected ones.  Writes report.json,
     report.md, confusion.png and accuracy.png (and sweep.png) to --out and prints the
     summary.  Results are written batch by batch: after Ctrl-C or a crash, the same command
-    with --resume goes on where it stopped.  Exit 0 when every case ran; 1 when a batch was
+    with --resume goes on where it stopped.  A case in which a time budget ran out (budgets are
+    wall-clock time) is run again, up to --overrun-retries times; the report counts the cases
+    that ran out of time every time.  Exit 0 when every case ran; 1 when a batch was
     given up (its worker died every time) or the campaign could not go on; 2 for invalid input.
 
     \b

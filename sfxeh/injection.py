@@ -514,5 +514,4 @@ def _ms(started: float) -> float:
 
 
 __all__ = ["OVERRUN_KINDS", "RECORD_KEYS", "TIMING_KEYS", "Case", "CaseRunner", "InjectedFault",
-           "InjectionError",
-           "draw_case", "generator", "inject"]
+           "InjectionError", "draw_case", "generator", "inject"]

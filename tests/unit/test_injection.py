@@ -225,10 +225,30 @@ DIM = ("bases: [{scenario: 20_data_lights_on.yaml, truth: present}]\n"
        "     params: {compressions: 2, factor: 0.75, auto_gain: [color_camera]}}\n")
 
 
+SLOW = '''
+import time
+
+from sfxeh.sensormodule import Extraction, Finding
+
+
+def edges(query):
+    time.sleep(3)
+    return Extraction(belief=(0.5, 0.0, 0.5))
+
+
+def challenge(query):
+    time.sleep(3)
+    return Finding("denied", "took its time")
+'''
+
+
 def kb_with(tmp_path: Path, file: str, old: str, new: str) -> tuple[Path, Path]:
-    """A copy of hallway_door with one line of ``file`` changed, and the dim-lights model."""
+    """A copy of hallway_door with one line of ``file`` changed and a sensor module ``slow``
+    whose functions sleep far past any budget below, and the dim-lights model."""
     root = tmp_path / "door"
     shutil.copytree(KB, root)
+    (root / "sensors").mkdir()
+    (root / "sensors" / "slow.py").write_text(SLOW)
     text = (root / file).read_text()
     assert old in text
     (root / file).write_text(text.replace(old, new, 1))
@@ -241,7 +261,7 @@ def test_an_extractor_that_overran_is_named_in_the_records_overruns(tmp_path):
     """The belief it gave (total ignorance) depends on the load: the record says so, and the
     base world's healthy beliefs, overrun too, are not kept for the next case."""
     kb, faults = kb_with(tmp_path, "sensors.yaml", "    extractor: {function: camera:vertical_edges}",
-                         "    budget: 0.000001\n    extractor: {function: camera:vertical_edges}")
+                         "    budget: 0.05\n    extractor: {function: slow:edges}")
     runner = CaseRunner(kb, faults)
     records = [runner.run(2, index) for index in range(2)]
     for record in records:
@@ -253,7 +273,7 @@ def test_an_extractor_that_overran_is_named_in_the_records_overruns(tmp_path):
 def test_a_challenge_that_overran_is_named_in_the_records_overruns(tmp_path):
     kb, faults = kb_with(tmp_path, "preconditions.yaml",
                          "    challenge: camera:intensity_challenge\n",
-                         "    challenge: camera:intensity_challenge\n    budget: 0.000001\n")
+                         "    challenge: slow:challenge\n    budget: 0.05\n")
     record = CaseRunner(kb, faults).run(2, 0)
     assert record["failed"] is True and record["error"] is None
     assert "challenge:light_intensity" in record["overruns"]["tests"]

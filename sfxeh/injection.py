@@ -42,17 +42,17 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .belief import Belief
+from .engine import DEADLINE
 from .errors import InputError
 from .execution import execute
 from .extraction import extract_beliefs
-from .engine import DEADLINE
 from .handler import ExceptionHandler, with_method
 from .knowledge import METHODS, KnowledgeBase, load_knowledge
 from .knowledge.faults import MAX_FAULTS, load_faults
 from .knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
 from .result import Result
-from .tally import OVERRUN_KINDS
 from .sensormodule import Injection, Runner, SensorQuery, new_runner
+from .tally import OVERRUN_KINDS
 from .world import World
 
 #: The keys of a case record, in their order (README, "Fault injection").

@@ -289,6 +289,39 @@ def test_the_handling_deadline_reached_is_an_overrun_of_the_record(tmp_path):
     assert same["overruns"] == {} and same["tests"] > record["tests"] == 0
 
 
+def test_a_recovery_check_that_timed_out_is_an_overrun_of_the_record():
+    """Recovery checks a backup or a new plan's sensor outside classification: the handler's
+    classifier is watched for a ``timeout`` outcome (the code, not the reason's words)."""
+    import time as clock
+
+    from sfxeh.injection import _overruns, _Watch
+
+    class Classifier:
+        engine = "the engine"
+
+        def diagnose(self, sensor, world, deadline_at=None):
+            return ("timeout", "whatever words") if sensor == "laser" else ("denied", "fine")
+
+        def challenge(self, precondition, sensors, world, deadline_at=None):
+            return "timeout", ""
+
+    class Handled:
+        rounds = ()
+
+    watch = _Watch(Classifier())
+    assert watch.engine == "the engine"  # the rest goes to the classifier
+    assert watch.diagnose("ultrasonics", None) == ("denied", "fine")
+    assert _overruns([], Handled(), watch) == {}
+    assert watch.diagnose("laser", None, clock.monotonic() + 60) == ("timeout", "whatever words")
+    assert _overruns([], Handled(), watch) == {"tests": ["diagnostic:laser"]}
+    watch.challenge("light_intensity", ("ir_camera",), None, clock.monotonic() - 1)
+    assert _overruns(["bw_camera"], Handled(), watch) == {
+        "extractor": ["bw_camera"], "tests": ["challenge:light_intensity", "diagnostic:laser"],
+        "deadline": True}  # past the deadline when it gave no answer: the deadline cut it
+    watch.begin()
+    assert _overruns([], Handled(), watch) == {}
+
+
 # -- beliefs for sensors without an extractor -----------------------------------------------
 
 

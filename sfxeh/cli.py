@@ -754,6 +754,10 @@ class _Progress:
                    "most 200).")
 @click.option("--retries", type=click.IntRange(min=0), default=2, show_default=True,
               help="Retries of a batch whose worker process died while running it.")
+@click.option("--overrun-retries", type=click.IntRange(min=0), default=2, show_default=True,
+              metavar="N",
+              help="Runs more of a case in which a time budget ran out (an injector, extractor "
+                   "or test, or the handling deadline), before it is counted as overrun.")
 @click.option("--out", type=click.Path(), default=None, metavar="DIR",
               help="Where the report and the batch files go (default: campaign-KB).")
 @click.option("--resume", is_flag=True,
@@ -768,7 +772,7 @@ class _Progress:
 def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
                      max_faults: int | None, method: str, workers: int | None,
                      scheduler: str | None, batch_size: int | None, retries: int,
-                     out: str | None, resume: bool, sweep: str | None, quiet: bool) -> None:
+                     overrun_retries: int, out: str | None, resume: bool, sweep: str | None, quiet: bool) -> None:
     """Measure how well a knowledge base diagnoses: a fault-injection campaign.
 
     Draws CASES cases from the knowledge base's fault model (base worlds, zero, one or more
@@ -777,7 +781,9 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
     handler, and compares the classified causes with the injected ones.  Writes report.json,
     report.md, confusion.png and accuracy.png (and sweep.png) to --out and prints the
     summary.  Results are written batch by batch: after Ctrl-C or a crash, the same command
-    with --resume goes on where it stopped.  Exit 0 when every case ran; 1 when a batch was
+    with --resume goes on where it stopped.  A case in which a time budget ran out (budgets are
+    wall-clock time) is run again, up to --overrun-retries times; the report counts the cases
+    that ran out of time every time.  Exit 0 when every case ran; 1 when a batch was
     given up (its worker died every time) or the campaign could not go on; 2 for invalid input.
 
     \b
@@ -804,7 +810,7 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
             progress = _Progress()
         outcome = execute(spec, folder, executor=executor, workers=workers or 0,
                           scheduler=scheduler, retries=retries, resume=resume,
-                          progress=progress)
+                          progress=progress, overrun_retries=overrun_retries)
     except KeyboardInterrupt:
         if progress is not None:
             progress.close()

@@ -144,7 +144,8 @@ class ExceptionHandler:
                                lambda sensor: self.classifier.diagnose(sensor, world, deadline_at),
                                self._remembered(memory),
                                lambda pre, sensors: self.classifier.challenge(pre, sensors, world,
-                                                                              deadline_at))
+                                                                              deadline_at),
+                               self.kb.max_rounds - index)
             history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason,
                                                    t.kind, t.target)
                                       for t in classification.tests if t.outcome != "skipped")

@@ -14,7 +14,7 @@ evidence at hand (the beliefs the failed execution had, and any entered for sens
 plan) fused on the repaired plan by the same SFX execution; not fresh sensing.  With ``choose:
 certainty`` (the default) the handler prefers, in this order:
 
-1. a repair whose plan would not fail again (one that would fail is never chosen);
+1. a repair whose plan would not fail again;
 2. fewer schemes that failed before for the same failure signature (case library), then more
    schemes that worked before (a scheme that failed before is evidence it would fail again);
 3. a repair of the plan in force (prune, replace) over a new plan, and either over alerting the
@@ -22,6 +22,17 @@ certainty`` (the default) the handler prefers, in this order:
 4. one with a predicted belief over one without (no evidence at hand for a sensor it brings in);
 5. the least uncertainty left (lowest predicted ``dontknow``), then the highest support;
 6. the order the knowledge engineer listed the schemes in.
+
+A repair predicted to fail again is not refused for that alone while handling rounds remain: when
+no candidate would hold, the best of those predicted to fail is applied and the next round
+classifies what is left (the paper's loop back to fusion: a second malfunction that the first
+round could not see, since it was no suspect of the first failure, is a suspect of the next).
+Among those, after the order above as far as it applies (a repair of the plan in force before a
+new plan), the one whose predicted failure leaves least to handle: the fewest sensors the
+failure implicates (the next round's suspects), then the least conflict (a fusion step's; a
+pre-processing failure, where fusion did not run, after a known conflict), then the listed order.
+On the last round (``max_rounds``) a repair predicted to fail again is refused and the planner
+alerted, as no round remains to handle what it leaves.
 
 With ``choose: first`` the first applicable scheme in the listed order is applied without regard
 to prediction; a plan that fails again is handled in another round.
@@ -159,12 +170,23 @@ def fails_again(kinds: Sequence[str]) -> str:
     return f", but the repaired plan is predicted to fail again ({', '.join(kinds)})"
 
 
+#: Why a repair predicted to fail again was applied (a step of the recovery's account).
+ROUNDS_REMAIN = "applied all the same, since rounds remain: the next round handles what is left"
+
+#: Why none was, on the last round (the end of the planner's alert).
+LAST_ROUND = ("this is the last handling round (max_rounds in recovery.yaml), so a repair "
+              "predicted to fail again is refused")
+
+
 class _Recoverer:
     def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
                  world: World, beliefs: Mapping[str, Belief], unavailable: Sequence[str],
                  diagnose: Diagnose | None, remembered: Remembered | None,
-                 challenge: Challenge | None = None) -> None:
+                 challenge: Challenge | None = None, rounds_left: int = 0) -> None:
         self.classification = classification
+        #: handling rounds after this one: while any remain, a repair predicted to fail again
+        #: may be applied and the next round classifies what is left
+        self.rounds_left = rounds_left
         self.plan = plan
         self.kb = kb
         self.world = world
@@ -233,10 +255,13 @@ class _Recoverer:
         best = self.choose(causes)
         if best is None:
             refused = "; ".join(c.why for c in self.candidates)
-            return self.alert(f"no recovery scheme is applicable ({refused})")
+            last = (f"; {LAST_ROUND}" if self.kb.choice == "certainty"
+                    and any(c.would_fail for c in self.candidates) else "")
+            return self.alert(f"no recovery scheme is applicable ({refused}){last}")
         self.candidates = [replace(c, chosen=True) if c is best else c for c in self.candidates]
         self.schemes = list(best.schemes)
-        self.steps.append(best.why)
+        self.steps.append(f"{best.why}; {ROUNDS_REMAIN}" if best.would_fail
+                          and self.kb.choice == "certainty" else best.why)
         if best.alerts:
             key = next(k for k, s in best.schemes if s == "alert_planner")
             return self.alert_for(next(c for c in causes if c.key == key))
@@ -379,8 +404,9 @@ class _Recoverer:
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:
             # With choose: first the scheme is still applied and a repaired plan that fails
-            # again is handled in another round; by certainty it is never chosen.
-            return candidate(self.kb.choice != "certainty", hows,
+            # again is handled in another round; by certainty too while rounds remain (the
+            # paper's loop), after every candidate that would hold, and never on the last round.
+            return candidate(self.kb.choice != "certainty" or self.rounds_left > 0, hows,
                              fails_with=tuple(outcome.failure.kinds), plan=working,
                              predicted=outcome.fused, selection=selection, execution=outcome)
         return candidate(True, hows, plan=working, predicted=outcome.fused, selection=selection,
@@ -599,10 +625,16 @@ class _Recoverer:
         if self.kb.choice != "certainty":
             return (*remembered, c.orders)
         predicted = c.predicted
+        failure = c.execution.failure if c.would_fail and c.execution is not None else None
+        left = ((len({s for e in failure.errors for s in e.sensors}),
+                 1.0 if failure.conflict is None else round(failure.conflict, 9))
+                if failure is not None else (0, 0.0))
         return (
+            c.would_fail,   # only while rounds remain, and after every candidate that would hold
             *remembered,
             2 if c.alerts else 1 if c.new_plan else 0,
-            predicted is None,
+            predicted is None and not c.would_fail,
+            *left,
             round(predicted.dontknow, 9) if predicted else 1.0,
             -round(predicted.support, 9) if predicted else 0.0,
             c.orders,
@@ -612,13 +644,15 @@ class _Recoverer:
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: Sequence[str] = (), beliefs: Mapping[str, Belief] | None = None,
             diagnose: Diagnose | None = None, remembered: Remembered | None = None,
-            challenge: Challenge | None = None) -> Recovery:
+            challenge: Challenge | None = None, rounds_left: int = 0) -> Recovery:
     """Map each classified cause to its scheme (the paper's: the first as written; sfxeh's: the
     best) and repair or replace the sensing plan.  ``diagnose`` and ``challenge`` run the tests
     a sensor must pass before it joins the plan (``Classifier.diagnose`` and
-    ``Classifier.challenge``)."""
+    ``Classifier.challenge``).  ``rounds_left``: the handling rounds after this one; while any
+    remain, sfxeh's choice may apply a repair predicted to fail again (the next round handles
+    what is left); with none (the default: a recovery on its own) it is refused."""
     return _Recoverer(classification, plan, kb, world, beliefs or {}, unavailable, diagnose,
-                      remembered, challenge).run()
+                      remembered, challenge, rounds_left).run()
 
 
 __all__ = ["Candidate", "Challenge", "Diagnose", "Recovery", "Remembered", "fails_again", "recover"]

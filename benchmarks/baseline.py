@@ -26,7 +26,9 @@ as straightforward functions over lists and dicts, with no rule engine:
    each cause's first scheme is applied as written, with no prediction.  Otherwise every
    combination of the causes' schemes (prune, replace, new plan, alert) on a copy of the plan,
    its fusion predicted with the beliefs at hand; the best that would not fail again wins, a
-   repair of the plan before a new plan.  A backup, and a new plan's sensor not in the failed
+   repair of the plan before a new plan; with none, while handling rounds remain, the best of
+   those predicted to fail (fewest sensors its failure implicates, least conflict), and the next
+   round handles what is left.  A backup, and a new plan's sensor not in the failed
    plan, must pass the challenges of its pre-conditions on its own data and its diagnostic.
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
@@ -553,6 +555,8 @@ class Candidate:
     applicable: bool
     plan: SensingPlan | None = None
     fused: Any = None
+    #: the failure the repaired plan is predicted to meet again (applied only while rounds remain)
+    failure: Any = None
 
     @property
     def new_plan(self) -> bool:
@@ -575,8 +579,10 @@ class _Recovering:
 
     def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
                  world: World, unavailable: tuple[str, ...], beliefs: Mapping[str, Belief],
-                 diagnose: Diagnose | None, challenge: Challenge | None) -> None:
+                 diagnose: Diagnose | None, challenge: Challenge | None,
+                 rounds_left: int = 0) -> None:
         self.plan, self.kb, self.world, self.beliefs = plan, kb, world, beliefs
+        self.rounds_left = rounds_left
         self.diagnose, self.challenge = diagnose, challenge
         self.causes = classification.causes
         self.environment = dict(world.environment)
@@ -769,15 +775,20 @@ class _Recovering:
         if any(s not in self.beliefs for s in working.sensors):
             return Candidate(combo, True, working)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
-        if outcome.failure is not None:  # chosen only when the schemes are taken in order
-            return Candidate(combo, self.choice != "certainty", working, outcome.fused)
+        if outcome.failure is not None:  # by certainty: only while rounds remain, after the rest
+            return Candidate(combo, self.choice != "certainty" or self.rounds_left > 0, working,
+                             outcome.fused, outcome.failure)
         return Candidate(combo, True, working, outcome.fused)
 
     def preference(self, c: Candidate) -> tuple:
         if self.choice != "certainty":
             return (c.orders,)
-        fused = c.fused
-        return (2 if c.alerts else 1 if c.new_plan else 0, fused is None,
+        fused, failure = c.fused, c.failure
+        left = ((len({s for e in failure.errors for s in e.sensors}),
+                 1.0 if failure.conflict is None else round(failure.conflict, 9))
+                if failure is not None else (0, 0.0))
+        return (failure is not None, 2 if c.alerts else 1 if c.new_plan else 0,
+                fused is None and failure is None, *left,
                 round(fused.dontknow, 9) if fused else 1.0,
                 -round(fused.support, 9) if fused else 0.0, c.orders)
 
@@ -833,19 +844,21 @@ def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
 
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: tuple[str, ...] = (), beliefs: Mapping[str, Belief] | None = None,
-            diagnose: Diagnose | None = None, challenge: Challenge | None = None) -> Recovery:
+            diagnose: Diagnose | None = None, challenge: Challenge | None = None,
+            rounds_left: int = 0) -> Recovery:
     """The planner.  Under the paper's method (``choice`` ``as_written``) each cause's first
     scheme is applied in turn, with no prediction (a prune that would empty the plan becomes a
     new plan).  Otherwise every combination of the causes' schemes is tried on a copy of the
     plan and its fusion predicted with the beliefs at hand; ``choose: certainty`` keeps the best
     that would not fail again (a repair of the plan over a new plan, either over an alert, then
     a prediction over none, the least uncertainty, the most support, the schemes listed first),
+    and while ``rounds_left`` the best predicted to fail again when none would hold,
     ``choose: first`` the schemes listed first.  A backup, and a new plan's sensor not in the
     failed plan, must pass the challenges of its pre-conditions on its own data and its
     diagnostic; a newcomer that fails refuses its plan and the schemes are weighed again.
     """
     return _Recovering(classification, plan, kb, world, unavailable, beliefs or {}, diagnose,
-                       challenge).run(classification.deadline_reached)
+                       challenge, rounds_left).run(classification.deadline_reached)
 
 
 def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Diagnose:
@@ -902,7 +915,7 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
         classification = classify_(kb, current, failure, history, world, deadline_at, call_)
         recovery = recover(classification, current, kb, world, unavailable, beliefs,
                            diagnoser(kb, world, deadline_at, call_),
-                           challenger(kb, world, deadline_at, call_))
+                           challenger(kb, world, deadline_at, call_), kb.max_rounds - index)
         history = history + tuple((t.name, t.outcome, t.found) for t in classification.tests
                                   if t.outcome != "skipped")
         if recovery.plan_after is None:

@@ -17,8 +17,11 @@ expect:
   beliefs:
     ultrasonics: {source: extracted, belief: [0.0, 0.8, 0.2]}
     bw_camera: {source: extracted, belief: [0.0, 0.0, 1.0]}
-  causes:
-    - {type: sensor_malfunction, sensors: [bw_camera]}
-    - {type: sensor_malfunction, sensors: [ultrasonics]}
+  rounds:
+    - causes: [{type: sensor_malfunction, sensors: [bw_camera]}]
+      recovery: {action: prune, removed: [bw_camera]}
+      resumed: {failure: {step: fusion}}     # predicted, and applied: rounds remain
+    - causes: [{type: sensor_malfunction, sensors: [ultrasonics]}]
+      recovery: {action: prune, removed: [ultrasonics]}
   recovery: {action: prune, removed: [bw_camera, ultrasonics]}
   fused: {support: 0.9}

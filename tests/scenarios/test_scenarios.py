@@ -70,8 +70,10 @@ def test_dim_lights_reproduces_figures_5_and_6() -> None:
     assert data["fused"]["support"] == pytest.approx(1.0)
 
 
-def _json(name: str) -> dict:
-    return json.loads(CliRunner().invoke(main, ["run", "--json", str(REPO / "scenarios" / name)]).stdout)
+def _json(name: str, method: str | None = None) -> dict:
+    given = ["--method", method] if method else []
+    return json.loads(CliRunner().invoke(main, ["run", "--json", *given,
+                                                str(REPO / "scenarios" / name)]).stdout)
 
 
 def test_paper_rules_miss_the_malfunction_until_a_second_round() -> None:
@@ -82,10 +84,28 @@ def test_paper_rules_miss_the_malfunction_until_a_second_round() -> None:
     assert [c["type"] for c in paper["rounds"][1]["causes"]] == ["sensor_malfunction"]
 
 
-def test_paper_termination_with_prediction_alerts_rather_than_repair_into_failure() -> None:
+def test_paper_termination_with_prediction_repairs_into_failure_while_rounds_remain() -> None:
+    """sfxeh's choice applies a repair predicted to fail again when rounds remain, so the second
+    round finds the malfunction the paper's termination skipped, as the paper's method does."""
     data = _json("09c_change_and_malfunction_paper_termination_only.yaml")
-    assert data["status"] == "planner_alerted"
-    assert "predicted to fail again" in data["alert"]
+    assert data["status"] == "recovered" and data["alert"] is None
+    first, second = data["rounds"]
+    chosen = next(c for c in first["recovery"]["candidates"] if c["chosen"])
+    assert chosen["would_fail"] and chosen["fails_with"] == ["high_conflict"]
+    assert first["recovery"]["steps"][-1].endswith(
+        "applied all the same, since rounds remain: the next round handles what is left")
+    assert [c["type"] for c in second["causes"]] == ["sensor_malfunction"]
+
+
+def test_regression_two_malfunctions_are_both_found_under_sfxeh() -> None:
+    """A blank b&w frame (the only suspect of the missing data) and a stuck transducer: sfxeh
+    used to refuse pruning the b&w camera because the repaired plan was predicted to fail again,
+    and alerted the planner with the second malfunction unfound; both methods find both now."""
+    for method in ("sfxeh", "paper"):
+        data = _json("32_two_malfunctions_round_by_round.yaml", method)
+        assert data["status"] == "recovered", method
+        assert [[c["sensors"] for c in r["causes"]] for r in data["rounds"]] == [
+            [["bw_camera"]], [["ultrasonics"]]], method
 
 
 def test_sfxeh_termination_finds_both_causes_in_one_round() -> None:

@@ -4,6 +4,7 @@ the plan unchecked; the strategy selection a recovery reports belongs to the pla
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -364,3 +365,78 @@ def test_regression_a_refused_new_plan_is_weighed_again_from_its_own_combination
         assert "refused: bw_camera did not pass its diagnostic" in candidate.detail
         again = recovery.candidates[recovery.candidates.index(candidate) + 1]
         assert (again.schemes, again.orders) == (candidate.schemes, candidate.orders)
+
+
+# -- sfxeh's method: a repair predicted to fail again, while rounds remain ------------------------
+
+
+def test_regression_two_malfunctions_are_both_found_under_sfxeh() -> None:
+    """A blank b&w frame is the only suspect of the missing data, so the first round finds it
+    alone; pruning it leaves the stuck ultrasonics in conflict with the colour camera.  sfxeh
+    used to refuse that prune (predicted to fail again) and alert the planner with the second
+    malfunction unfound, where the paper prunes and its next round finds it.  Now sfxeh applies
+    the prune while rounds remain and says why, and the next round finds the ultrasonics."""
+    scenario = load_scenario(SCENARIOS / "32_two_malfunctions_round_by_round.yaml")
+    for result in (scenario.run(), _paper(scenario)):
+        assert result.status == "recovered", result.alert
+        assert [[c.sensors for c in r.classification.causes] for r in result.rounds] == [
+            [("bw_camera",)], [("ultrasonics",)]]
+        assert [r.recovery.removed for r in result.rounds] == [("bw_camera",), ("ultrasonics",)]
+    first = scenario.run().rounds[0]
+    chosen = next(c for c in first.recovery.candidates if c.chosen)
+    assert chosen.would_fail and chosen.fails_with == ("high_conflict",)
+    assert first.recovery.steps[-1] == (
+        "sensor_malfunction:bw_camera: prune bw_camera, but the repaired plan is predicted to "
+        "fail again (high_conflict); applied all the same, since rounds remain: the next round "
+        "handles what is left")
+    # the resumed fusion is the prediction, failing as predicted
+    assert first.resumed is chosen.execution and first.resumed.failure is not None
+
+
+def test_a_repair_predicted_to_fail_again_is_refused_on_the_last_round() -> None:
+    """With no round left to handle what it leaves, the repair is refused as before the loop:
+    the planner is alerted, saying it is the last round."""
+    scenario = load_scenario(SCENARIOS / "32_two_malfunctions_round_by_round.yaml")
+    result = scenario.run(ExceptionHandler(replace(scenario.kb, max_rounds=1)))
+    (rnd,) = result.rounds
+    assert result.status == "planner_alerted" and rnd.recovery.alerted
+    assert not any(c.chosen for c in rnd.recovery.candidates)
+    assert "predicted to fail again (high_conflict)" in result.alert
+    assert "this is the last handling round (max_rounds in recovery.yaml)" in result.alert
+    # the paper's method applies its scheme as written, whatever the rounds
+    paper = ExceptionHandler(replace(with_method(scenario.kb, "paper"), max_rounds=1)).handle(
+        scenario.plan, scenario.beliefs, scenario.world)
+    assert paper.rounds[0].recovery.action == "prune"
+    assert "still fails after 1 round(s)" in paper.alert
+
+
+def test_recover_alone_refuses_a_repair_predicted_to_fail_unless_rounds_remain() -> None:
+    """``recover`` called on its own (no handler, so no round after it) keeps the refusal; the
+    handler says how many rounds remain."""
+    scenario = load_scenario(SCENARIOS / "32_two_malfunctions_round_by_round.yaml")
+    classification = scenario.run().rounds[0].classification
+    args = (classification, scenario.plan, scenario.kb, scenario.world, (), scenario.beliefs)
+    assert recover(*args).alerted
+    applied = recover(*args, rounds_left=1)
+    assert applied.action == "prune" and applied.removed == ("bw_camera",)
+
+
+def test_among_repairs_predicted_to_fail_a_repair_of_the_plan_in_force_comes_before_a_new_plan(
+        tmp_path: Path) -> None:
+    """Dim lights and a stuck ring under the paper's termination, the light's case listing
+    [new_plan, prune]: the strategy's door_sonar_color and the pruned plan both leave the ring
+    in conflict with the colour camera.  With no candidate that would hold, the prune is applied
+    (the plan in force is modified, as the paper prefers) though the new plan is listed first."""
+    kb = _kb_copy(tmp_path, "new_plan_first", "recovery.yaml", "schemes: [prune, replace]     #",
+                  "schemes: [new_plan, prune]     #")
+    scenario = _variant(tmp_path, "09c_change_and_malfunction_paper_termination_only.yaml",
+                        knowledge=kb)
+    result = scenario.run()
+    first = result.rounds[0].recovery
+    new_plan = next(c for c in first.candidates if c.new_plan)
+    chosen = next(c for c in first.candidates if c.chosen)
+    assert new_plan.applicable and new_plan.would_fail and new_plan.plan.id == "door_sonar_color"
+    assert chosen.would_fail and chosen.schemes == (("environmental_change:light_intensity",
+                                                     "prune"),)
+    assert result.status == "recovered"
+    assert [c.type for c in result.rounds[1].classification.causes] == ["sensor_malfunction"]

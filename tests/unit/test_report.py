@@ -213,6 +213,17 @@ def test_regression_the_account_names_what_recovery_did_for_every_cause() -> Non
                 seen.add(cause["scheme"])
     assert {"prune", "replace", "new_plan", "alert_planner"} <= seen
     text = next(t for n, _, t in accounts if n.startswith("09c_"))
-    assert "Cause: environmental_change of light_intensity on bw_camera  -> the planner is " \
-           "alerted" in text
-    assert "prune - predicted to fail again (high_conflict); prune bw_camera" in text
+    assert "Cause: environmental_change of light_intensity on bw_camera  -> scheme prune" in text
+    assert "   * environmental_change:light_intensity: prune - predicted to fail again " \
+           "(high_conflict); prune bw_camera" in text
+
+
+def test_the_account_says_why_a_repair_predicted_to_fail_again_was_applied() -> None:
+    """A reader must not take a repair into a predicted failure for a mistake: the step says
+    the next round handles what is left, and the next round follows."""
+    text = _text("32_two_malfunctions_round_by_round.yaml")
+    recovery = text.split("Error recovery")[1]
+    assert "  - sensor_malfunction:bw_camera: prune bw_camera, but the repaired plan is " \
+           "predicted to fail again (high_conflict); applied all the same, since rounds " \
+           "remain: the next round handles what is left" in recovery.splitlines()
+    assert "-- handling round 2 (plan door)" in text

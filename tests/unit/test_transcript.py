@@ -7,11 +7,13 @@ scenario produces (an errored test), since the transcript renders whatever ``res
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Sequence
 
 import pytest
 
+from sfxeh.handler import ExceptionHandler
 from sfxeh.report import render, render_text
 from sfxeh.scenario import load_scenario
 from sfxeh.transcript import _lower, belief_entry, render_paper
@@ -384,7 +386,13 @@ def test_like_sensors_share_a_body_of_evidence() -> None:
 
 
 def test_a_recovery_that_finds_no_applicable_scheme_fails_and_alerts_the_planner() -> None:
-    data, kb = handled(SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml")
+    """Scenario 09c with a single handling round: the prune predicted to fail again is refused,
+    as on any last round."""
+    path = SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml"
+    scenario = load_scenario(path)
+    kb = replace(scenario.kb, max_rounds=1)
+    data = scenario.run(ExceptionHandler(kb)).to_json(str(path))
+    data["name"], data["beliefs"] = scenario.name, scenario.beliefs_json()
     lines = render_paper(data, kb).splitlines()
     assert_in_order(lines, ["Light intensity change recovery", "No recovery scheme applicable",
                             "ERROR RECOVERY FAILED", "PLANNER ALERTED!!!", data["alert"]])
@@ -489,7 +497,7 @@ def test_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding() -> None:
 def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -> None:
     data, kb = handled(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
     lines = render_paper(data, kb).splitlines()
-    (reused,) = data["trace"]["reused"]
+    (reused,) = data["rounds"][0]["reused"]   # the first round's return to step 1
     assert reused.startswith("challenge:light_intensity ")
     second = lines.index("No hypothesis confirmed: return to STEP 1 with more suspects")
     assert_in_order(lines, [
@@ -507,7 +515,11 @@ def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -
         "Testing complete/successful",
         "Light intensity change recovery",
     ])
-    assert "No test confirmed" not in lines[second:]
+    # the first round confirms the reused finding (its repair leaves the colour camera's missing
+    # data, and the next round, every test already run, confirms nothing)
+    welcome = [i for i, line in enumerate(lines) if line == "Welcome to error classification!!!"]
+    assert len(welcome) == 2
+    assert "No test confirmed" not in lines[second:welcome[1]]
 
 
 def test_like_sensors_are_each_checked_before_they_combine() -> None:

@@ -26,9 +26,9 @@ as straightforward functions over lists and dicts, with no rule engine:
    each cause's first scheme is applied as written, with no prediction.  Otherwise every
    combination of the causes' schemes (prune, replace, new plan, alert) on a copy of the plan,
    its fusion predicted with the beliefs at hand; the best that would not fail again wins, a
-   repair of the plan before a new plan; with none, while handling rounds remain, the best of
-   those predicted to fail (fewest sensors its failure implicates, least conflict), and the next
-   round handles what is left.  A backup, and a new plan's sensor not in the failed
+   repair of the plan before a new plan; with none, while handling rounds remain and the repaired
+   plan has a sensor with a test not yet run or a finding, the best of those predicted to fail
+   (fewest sensors its failure implicates, least conflict), and the next round handles the rest.  A backup, and a new plan's sensor not in the failed
    plan, must pass the challenges of its pre-conditions on its own data and its diagnostic.
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
@@ -580,9 +580,15 @@ class _Recovering:
     def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
                  world: World, unavailable: tuple[str, ...], beliefs: Mapping[str, Belief],
                  diagnose: Diagnose | None, challenge: Challenge | None,
-                 rounds_left: int = 0) -> None:
+                 rounds_left: int = 0, history: History = ()) -> None:
         self.plan, self.kb, self.world, self.beliefs = plan, kb, world, beliefs
         self.rounds_left = rounds_left
+        # what a next round could reuse: the tests run in this handling, and the findings
+        self.ran = {h[0] for h in history} | {t.name for t in classification.tests
+                                               if t.outcome != "skipped"}
+        causes = {x for c in classification.causes for x in c.sensors}
+        self.findings = ({x for h in history for x in h[2]}
+                         | {x for t in classification.tests for x in t.found}) - causes
         self.diagnose, self.challenge = diagnose, challenge
         self.causes = classification.causes
         self.environment = dict(world.environment)
@@ -776,9 +782,20 @@ class _Recovering:
             return Candidate(combo, True, working)
         outcome = execute(working, {s: self.beliefs[s] for s in working.sensors})
         if outcome.failure is not None:  # by certainty: only while rounds remain, after the rest
-            return Candidate(combo, self.choice != "certainty" or self.rounds_left > 0, working,
-                             outcome.fused, outcome.failure)
+            return Candidate(combo, self.choice != "certainty" or self.rounds_left > 0
+                             and self.left_to_find(working), working, outcome.fused,
+                             outcome.failure)
         return Candidate(combo, True, working, outcome.fused)
+
+    def left_to_find(self, working: SensingPlan) -> bool:
+        """A sensor of ``working`` with a finding, or with a test not yet run in this handling."""
+        for sensor in working.sensors:
+            names = [f"challenge:{p.id}" for p in self.kb.preconditions_of(sensor)]
+            if self.kb.diagnostic_for(sensor) is not None:
+                names.append(f"diagnostic:{sensor}")
+            if sensor in self.findings or any(n not in self.ran for n in names):
+                return True
+        return False
 
     def preference(self, c: Candidate) -> tuple:
         if self.choice != "certainty":
@@ -845,7 +862,7 @@ def _unmet(cause: Cause, order: int, kb: KnowledgeBase, world: World,
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: tuple[str, ...] = (), beliefs: Mapping[str, Belief] | None = None,
             diagnose: Diagnose | None = None, challenge: Challenge | None = None,
-            rounds_left: int = 0) -> Recovery:
+            rounds_left: int = 0, history: History = ()) -> Recovery:
     """The planner.  Under the paper's method (``choice`` ``as_written``) each cause's first
     scheme is applied in turn, with no prediction (a prune that would empty the plan becomes a
     new plan).  Otherwise every combination of the causes' schemes is tried on a copy of the
@@ -858,7 +875,7 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
     diagnostic; a newcomer that fails refuses its plan and the schemes are weighed again.
     """
     return _Recovering(classification, plan, kb, world, unavailable, beliefs or {}, diagnose,
-                       challenge, rounds_left).run(classification.deadline_reached)
+                       challenge, rounds_left, history).run(classification.deadline_reached)
 
 
 def diagnoser(kb: KnowledgeBase, world: World, deadline_at: float, call_: Caller) -> Diagnose:
@@ -915,7 +932,8 @@ def handle(kb: KnowledgeBase, plan: SensingPlan, beliefs: Mapping[str, Belief], 
         classification = classify_(kb, current, failure, history, world, deadline_at, call_)
         recovery = recover(classification, current, kb, world, unavailable, beliefs,
                            diagnoser(kb, world, deadline_at, call_),
-                           challenger(kb, world, deadline_at, call_), kb.max_rounds - index)
+                           challenger(kb, world, deadline_at, call_), kb.max_rounds - index,
+                           history)
         history = history + tuple((t.name, t.outcome, t.found) for t in classification.tests
                                   if t.outcome != "skipped")
         if recovery.plan_after is None:

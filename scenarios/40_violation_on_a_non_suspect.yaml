@@ -7,10 +7,10 @@ description: >
   the b&w camera's violation is recorded as a finding.  The colour camera's own diagnostic
   finds nothing, so classification returns to step 1: the ultrasonics and the b&w camera become
   suspects, the earlier finding is reused (not run again) as the b&w camera's cause, and the
-  ultrasonics' diagnostic runs.  Pruning the b&w camera is predicted to leave the colour camera's
-  missing data; it is applied all the same, since handling rounds remain (under --method paper
-  it is applied as written), and the second round, with every test already run, confirms
-  nothing: an errant expectation, for the planner, with the b&w camera's finding.
+  ultrasonics' diagnostic runs.  Pruning the b&w camera would leave the colour camera's missing
+  data, so no recovery scheme is applicable and the planner is alerted.  (Under --method paper
+  the prune is applied as written and a second handling round, with every test already run,
+  ends in an errant expectation.)
 knowledge: hallway_door
 plan: door
 beliefs:
@@ -28,12 +28,4 @@ expect:
     - {name: "diagnostic:color_camera", outcome: denied}
     - {name: "diagnostic:ultrasonics", outcome: denied}
     - {name: "diagnostic:bw_camera", outcome: skipped}
-  causes:
-    - {type: environmental_change, sensors: [bw_camera], precondition: light_intensity}
-    - {type: errant_expectation}
-  rounds:
-    - causes: [{type: environmental_change, sensors: [bw_camera], precondition: light_intensity}]
-      recovery: {action: prune, removed: [bw_camera]}
-      resumed: {failure: {step: preprocessing}}
-    - causes: [{type: errant_expectation}]
-      recovery: {action: alert_planner}
+  causes: [{type: environmental_change, sensors: [bw_camera], precondition: light_intensity}]

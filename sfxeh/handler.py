@@ -145,7 +145,7 @@ class ExceptionHandler:
                                self._remembered(memory),
                                lambda pre, sensors: self.classifier.challenge(pre, sensors, world,
                                                                               deadline_at),
-                               self.kb.max_rounds - index)
+                               self.kb.max_rounds - index, [h.name for h in history])
             history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason,
                                                    t.kind, t.target)
                                       for t in classification.tests if t.outcome != "skipped")

@@ -27,6 +27,10 @@ A repair predicted to fail again is not refused for that alone while handling ro
 no candidate would hold, the best of those predicted to fail is applied and the next round
 classifies what is left (the paper's loop back to fusion: a second malfunction that the first
 round could not see, since it was no suspect of the first failure, is a suspect of the next).
+It is applied only if the next round has something left to find on the repaired plan: a sensor
+of it with a test not yet run in this handling (its diagnostic, a challenge of a pre-condition it
+depends on) or with a finding that would become its cause; otherwise the next round could only
+reuse what was tested and end in an errant expectation, and the repair is refused as before.
 Among those, after the order above as far as it applies (a repair of the plan in force before a
 new plan), the one whose predicted failure leaves least to handle: the fewest sensors the
 failure implicates (the next round's suspects), then the least conflict (a fusion step's; a
@@ -52,7 +56,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Collection, Mapping, Sequence
 
 from .belief import Belief
 from .engine import CauseRecord, Classification, corroborator_check
@@ -177,13 +181,21 @@ ROUNDS_REMAIN = "applied all the same, since rounds remain: the next round handl
 LAST_ROUND = ("this is the last handling round (max_rounds in recovery.yaml), so a repair "
               "predicted to fail again is refused")
 
+#: Why none was, with rounds left but nothing left for them to find.
+NOTHING_LEFT = ("a next round would find nothing new: every test of the repaired plan's sensors "
+                "has run in this handling, so a repair predicted to fail again is refused")
+
 
 class _Recoverer:
     def __init__(self, classification: Classification, plan: SensingPlan, kb: KnowledgeBase,
                  world: World, beliefs: Mapping[str, Belief], unavailable: Sequence[str],
                  diagnose: Diagnose | None, remembered: Remembered | None,
-                 challenge: Challenge | None = None, rounds_left: int = 0) -> None:
+                 challenge: Challenge | None = None, rounds_left: int = 0,
+                 ran_before: Collection[str] = ()) -> None:
         self.classification = classification
+        #: the tests run in this handling: earlier rounds' and this classification's
+        self.ran = set(ran_before) | {t.name for t in classification.tests
+                                      if t.outcome != "skipped"}
         #: handling rounds after this one: while any remain, a repair predicted to fail again
         #: may be applied and the next round classifies what is left
         self.rounds_left = rounds_left
@@ -255,7 +267,8 @@ class _Recoverer:
         best = self.choose(causes)
         if best is None:
             refused = "; ".join(c.why for c in self.candidates)
-            last = (f"; {LAST_ROUND}" if self.kb.choice == "certainty"
+            last = (f"; {LAST_ROUND if self.rounds_left <= 0 else NOTHING_LEFT}"
+                    if self.kb.choice == "certainty"
                     and any(c.would_fail for c in self.candidates) else "")
             return self.alert(f"no recovery scheme is applicable ({refused}){last}")
         self.candidates = [replace(c, chosen=True) if c is best else c for c in self.candidates]
@@ -406,11 +419,26 @@ class _Recoverer:
             # With choose: first the scheme is still applied and a repaired plan that fails
             # again is handled in another round; by certainty too while rounds remain (the
             # paper's loop), after every candidate that would hold, and never on the last round.
-            return candidate(self.kb.choice != "certainty" or self.rounds_left > 0, hows,
+            return candidate(self.kb.choice != "certainty" or self.rounds_left > 0
+                             and self.left_to_find(working), hows,
                              fails_with=tuple(outcome.failure.kinds), plan=working,
                              predicted=outcome.fused, selection=selection, execution=outcome)
         return candidate(True, hows, plan=working, predicted=outcome.fused, selection=selection,
                          execution=outcome)
+
+    def left_to_find(self, working: SensingPlan) -> bool:
+        """Could a next round find anything on ``working``?  Its classification tests the
+        suspects, then every other body, and reuses what this handling ran: only a test not yet
+        run or a finding (which becomes a cause once its sensor is a suspect) can say more."""
+        if any(f.sensor in working.sensors for f in self.classification.findings):
+            return True
+        for sensor in working.sensors:
+            names = [f"challenge:{p.id}" for p in self.kb.preconditions_of(sensor)]
+            if self.kb.diagnostic_for(sensor) is not None:
+                names.append(f"diagnostic:{sensor}")
+            if any(name not in self.ran for name in names):
+                return True
+        return False
 
     def apply(self, cause: CauseRecord, scheme: str, working: SensingPlan
               ) -> tuple[SensingPlan | None, str, Selection | None]:
@@ -644,15 +672,17 @@ class _Recoverer:
 def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase, world: World,
             unavailable: Sequence[str] = (), beliefs: Mapping[str, Belief] | None = None,
             diagnose: Diagnose | None = None, remembered: Remembered | None = None,
-            challenge: Challenge | None = None, rounds_left: int = 0) -> Recovery:
+            challenge: Challenge | None = None, rounds_left: int = 0,
+            ran_before: Collection[str] = ()) -> Recovery:
     """Map each classified cause to its scheme (the paper's: the first as written; sfxeh's: the
     best) and repair or replace the sensing plan.  ``diagnose`` and ``challenge`` run the tests
     a sensor must pass before it joins the plan (``Classifier.diagnose`` and
     ``Classifier.challenge``).  ``rounds_left``: the handling rounds after this one; while any
     remain, sfxeh's choice may apply a repair predicted to fail again (the next round handles
-    what is left); with none (the default: a recovery on its own) it is refused."""
+    what is left); with none (the default: a recovery on its own) it is refused.
+    ``ran_before``: the names of the tests earlier rounds of this handling ran."""
     return _Recoverer(classification, plan, kb, world, beliefs or {}, unavailable, diagnose,
-                      remembered, challenge, rounds_left).run()
+                      remembered, challenge, rounds_left, ran_before).run()
 
 
 __all__ = ["Candidate", "Challenge", "Diagnose", "Recovery", "Remembered", "fails_again", "recover"]

@@ -6,13 +6,11 @@
 #          strategy (the paper's fallback).
 # new_plan, alert_planner: ask the strategy for a new plan; hand the exception to the planner.
 # choose (method sfxeh): certainty (default) tries every scheme on a copy of the plan, predicts the
-# fused belief with the evidence at hand, prefers one whose plan would not fail again, a repair of
-# the plan to a new plan, then the least uncertainty left; when all would fail again, applies the
-# best while rounds remain (the next round handles what is left), refuses it on the last round;
-# first applies the first applicable scheme.  Method paper: each case's first scheme as written, whatever choose says.
+# fused belief with the evidence at hand, prefers one that would not fail again, a repair to a new
+# plan, then the least uncertainty left (all would fail: the best, if a round remains); first: the
+# first applicable scheme.  Method paper: each case's first scheme as written, whatever choose says.
 choose: certainty
 max_rounds: 3          # a repaired plan that fails again is handled again, at most this many rounds
-                       # (on the last one, sfxeh refuses a repair predicted to fail again)
 deadline: 2.0          # seconds for the whole handling of one exception
 restore: {interval: 1.0, passes: 3}  # over time: re-test a removed sensor every 1 s; back after 3 passes
 proven_after: 10       # over time: cycles a repaired plan must fuse for its case to count as a success

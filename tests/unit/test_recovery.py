@@ -440,3 +440,18 @@ def test_among_repairs_predicted_to_fail_a_repair_of_the_plan_in_force_comes_bef
                                                      "prune"),)
     assert result.status == "recovered"
     assert [c.type for c in result.rounds[1].classification.causes] == ["sensor_malfunction"]
+
+
+def test_a_repair_predicted_to_fail_is_refused_when_a_next_round_would_find_nothing_new() -> None:
+    """Scenario 40: pruning the b&w camera leaves the colour camera's missing data, and every
+    test of the colour camera and the ultrasonics has run.  A second round could only reuse
+    them and end in an errant expectation (as the paper's method does), so the repair is refused
+    though rounds remain, and the planner told why."""
+    scenario = load_scenario(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
+    result = scenario.run()
+    (rnd,) = result.rounds
+    assert result.status == "planner_alerted" and rnd.recovery.plan_after is None
+    assert "predicted to fail again (missing_data)" in result.alert
+    assert "a next round would find nothing new: every test of the repaired plan's sensors has " \
+           "run in this handling" in result.alert
+    assert [r.recovery.action for r in _paper(scenario).rounds] == ["prune", "alert_planner"]

@@ -497,7 +497,7 @@ def test_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding() -> None:
 def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -> None:
     data, kb = handled(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
     lines = render_paper(data, kb).splitlines()
-    (reused,) = data["rounds"][0]["reused"]   # the first round's return to step 1
+    (reused,) = data["trace"]["reused"]
     assert reused.startswith("challenge:light_intensity ")
     second = lines.index("No hypothesis confirmed: return to STEP 1 with more suspects")
     assert_in_order(lines, [
@@ -515,11 +515,7 @@ def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -
         "Testing complete/successful",
         "Light intensity change recovery",
     ])
-    # the first round confirms the reused finding (its repair leaves the colour camera's missing
-    # data, and the next round, every test already run, confirms nothing)
-    welcome = [i for i, line in enumerate(lines) if line == "Welcome to error classification!!!"]
-    assert len(welcome) == 2
-    assert "No test confirmed" not in lines[second:welcome[1]]
+    assert "No test confirmed" not in lines[second:]
 
 
 def test_like_sensors_are_each_checked_before_they_combine() -> None:

@@ -6,9 +6,9 @@
 #          strategy (the paper's fallback).
 # new_plan, alert_planner: ask the strategy for a new plan; hand the exception to the planner.
 # choose (method sfxeh): certainty (default) tries every scheme on a copy of the plan, predicts the
-# fused belief with the evidence at hand, never picks one whose plan would fail again, prefers a
-# repair of the plan to a new plan, then the least uncertainty left; first applies the first
-# applicable scheme.  Method paper: each case's first scheme as written, whatever choose says.
+# fused belief with the evidence at hand, prefers one that would not fail again, a repair to a new
+# plan, then the least uncertainty left (all would fail: the best, if a round remains); first: the
+# first applicable scheme.  Method paper: each case's first scheme as written, whatever choose says.
 choose: certainty
 max_rounds: 3          # a repaired plan that fails again is handled again, at most this many rounds
 deadline: 2.0          # seconds for the whole handling of one exception

@@ -75,11 +75,14 @@ def checked(kb: KnowledgeBase, sample: Sample) -> Any:
         return _frozen(data)
     if sample.kind == "ranges":
         try:
-            scans = np.array(data, dtype=np.float64)  # a copy of its own, whatever data is
+            raw = np.asarray(data, dtype=np.float64)  # no copy yet of a float64 array
         except (TypeError, ValueError) as exc:
             raise InputError(f"{where}: ranges must be numbers in metres: {exc}") from None
-        if scans.ndim == 1:
-            scans.shape = (1, scans.size)  # in place: no view onto a writable base
+        if raw.ndim == 1:  # one scan: copied once into a (1, n) block, no view onto a base
+            scans = np.empty((1, raw.size))
+            scans[0] = raw
+        else:
+            scans = np.array(raw)  # a copy of its own, whatever data is
         if scans.ndim != 2 or scans.size == 0:
             raise InputError(f"{where}: ranges must be an (n_transducers,) or (n_scans, "
                              f"n_transducers) array, got shape {scans.shape}")

@@ -504,12 +504,19 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
     return given_up
 
 
-def _dask_client(scheduler: str) -> Any:
+def _distributed(scheduler: str | Any) -> Any:
+    """The ``distributed`` module, an optional extra: a clear error naming it when missing."""
     try:
-        from distributed import Client
+        import distributed
     except ImportError:
-        raise InputError(f"--scheduler {scheduler}: running on a Dask cluster needs the "
-                         "optional extra 'cluster' (pip install 'sfxeh[cluster]')") from None
+        where = f"--scheduler {scheduler}" if isinstance(scheduler, str) else "a Dask client"
+        raise InputError(f"{where}: running on a Dask cluster needs the optional extra "
+                         "'cluster' (pip install 'sfxeh[cluster]')") from None
+    return distributed
+
+
+def _dask_client(scheduler: str) -> Any:
+    Client = _distributed(scheduler).Client
     try:
         return Client(scheduler, timeout="20s")
     except (OSError, TimeoutError, ValueError) as exc:
@@ -523,8 +530,8 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
     itself moves the tasks of a lost worker to the others; a batch that kills workers until
     Dask gives up (KilledWorker) is resubmitted at most ``retries`` times."""
     own = isinstance(scheduler, str)
+    distributed = _distributed(scheduler)
     client = _dask_client(scheduler) if own else scheduler
-    from distributed import as_completed
 
     attempts: dict[int, int] = {}
     given_up: list[Batch] = []
@@ -537,14 +544,14 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
         return future
 
     futures = [submit(b) for b in batches]
-    queue = as_completed(futures)
+    queue = distributed.as_completed(futures)
     try:
         for future in queue:
             batch = future.batch
             try:
                 content = future.result()
             except Exception as exc:
-                if type(exc).__name__ != "KilledWorker":
+                if not isinstance(exc, distributed.KilledWorker):
                     raise CampaignError(f"batch {batch.number} failed on the cluster: "
                                         f"{type(exc).__name__}: {exc}") from exc
                 attempts[batch.number] = attempts.get(batch.number, 0) + 1

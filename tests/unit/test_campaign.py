@@ -5,6 +5,7 @@ on the real closed loop, a case whose injector overran its budget run again."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -264,3 +265,15 @@ def test_a_case_that_overruns_every_time_is_marked_in_the_report_not_retried_for
     stored = json.loads((out / "report.json").read_text())
     assert stored["methods"]["sfxeh"]["overruns"]["injector"] == dark
     assert [r["overruns"] for r in stored_records if r["faults"]] == [{"injector": ["dark"]}] * dark
+
+
+def test_regression_a_dask_client_given_without_the_cluster_extra_names_it(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """`distributed` was imported unguarded when a caller passed its own Client: a bare
+    ImportError instead of the message naming the extra."""
+    from sfxeh import campaign
+    from sfxeh.errors import InputError
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    with pytest.raises(InputError, match=r"a Dask client: .*pip install 'sfxeh\[cluster\]'"):
+        campaign._distributed(object())

@@ -513,9 +513,7 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
         try:
             data = read_input(path, MAX_IMAGE_BYTES)
         except PathError as exc:
-            what = "not found" if exc.missing else exc.problem
-            out.add(line, f"image file for {sensor} {what}: {path}")
-            return None
+            return _unreadable(out, line, f"image file for {sensor}", path, exc)
         except InputError as exc:
             out.add(line, str(exc))
             return None
@@ -526,6 +524,11 @@ def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
         out.add(line, f"image file for {sensor} {found}: {path}")
         return None
     return found
+
+
+def _unreadable(out: _Problems, line: int | None, what: str, path: Path, exc: PathError) -> None:
+    """Record why a world file cannot be read ("image file for bw_camera not found: x.png")."""
+    out.add(line, f"{what} {'not found' if exc.missing else exc.problem}: {path}")
 
 
 def _identity(path: Path) -> tuple[int, int, int, int] | None:
@@ -552,9 +555,7 @@ def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np
     try:
         stream = open_input(path, MAX_RANGE_BYTES)
     except PathError as exc:
-        what = "not found" if exc.missing else exc.problem
-        out.add(line, f"range file for {sensor} {what}: {path}")
-        return None
+        return _unreadable(out, line, f"range file for {sensor}", path, exc)
 
     def bad(number: int, message: str) -> None:
         out.items.append(Problem(str(path), number, f"range scan for {sensor}{message}"))

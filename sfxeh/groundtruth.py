@@ -186,7 +186,7 @@ class TruthScore:
                      f"{e.repair}" if e.detection_delay is not None else "NOT detected")
             back = (f"restored {e.restoration_delay:.1f} s after its end" if
                     e.restoration_delay is not None else "NOT restored")
-            extra = (f"; also classified: " + ", ".join(f"{k} x{v}" for k, v in
+            extra = ("; also classified: " + ", ".join(f"{k} x{v}" for k, v in
                                                         sorted(e.other_causes.items()))
                      if e.other_causes else "")
             flap = f"; returned {e.flapped} time(s) while it lasted" if e.flapped else ""
@@ -247,14 +247,14 @@ def score(records: Iterable[Any], truth: GroundTruth, settle: float = 10.0) -> T
     for s in scores:
         ev = s.event
         inside = [i for i, t in enumerate(rel) if ev.onset <= t < ev.end]
-        for i in inside:
+        for k, i in enumerate(inside):
             for cause in listed(data[i].get("causes")):
                 kind, sensors = _cause_key(cause)
                 if kind == ev.cause and ev.sensor in sensors:
                     if s.detected_at is None:
                         s.detected_at = rel[i]
                         s.detection_delay = rel[i] - ev.onset
-                        s.detection_cycles = inside.index(i)
+                        s.detection_cycles = k
                         s.repair = (str(cause.get("scheme")) if isinstance(cause, Mapping)
                                     and cause.get("scheme") else None)
                 elif kind != "errant_expectation":

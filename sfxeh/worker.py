@@ -47,7 +47,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .sensormodule import (_PREFIX, RESULTS, Call, Extraction, Finding, InvalidResult,
+from .sensormodule import (_PREFIX, RESULTS, Call, Finding, InvalidResult,
                            SensorQuery,
                            UnresolvedReference, _fields, _load_module, call, describe,
                            from_fields, module_stamp)

@@ -402,7 +402,7 @@ class _FaultsLoader(_LoaderBase):
     def load_bases(self, doc: Located) -> list[BaseWorld]:
         from ..scenario import load_scenario  # the scenario module loads knowledge bases
 
-        file, kb = self.file, self.kb
+        file = self.file
         out: list[BaseWorld] = []
         items = self.items(file, doc, "bases")
         if "bases" in doc and isinstance(doc["bases"], LocatedList) and not doc["bases"]:

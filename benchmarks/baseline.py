@@ -1,6 +1,6 @@
 """A plain-Python reference for SFX-EH's classification and recovery, to time sfxeh against.
 
-The same logic as ``sfxeh.engine`` (its rules), ``sfxeh.recovery`` and ``sfxeh.handler``, written
+The same logic as ``sfxeh.handling.engine`` (its rules), ``sfxeh.handling.recovery`` and ``sfxeh.handling.handler``, written
 as straightforward functions over lists and dicts, with no rule engine:
 
 1. suspects: every body on a conflict in the fusion step; otherwise each sensor whose own reading
@@ -33,8 +33,8 @@ as straightforward functions over lists and dicts, with no rule engine:
 
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
 repair operations ``prune_sensor`` and ``replace_sensor``, the sensing strategy's ``select``,
-SFX execution (``sfxeh.execution.execute``, whose failure report gives each sensor's own status)
-and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
+SFX execution (``sfxeh.fusion.execution.execute``, whose failure report gives each sensor's own status)
+and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensing.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
 ``call`` to change that.  ``classify`` is a parameter of ``handle`` so that the CLIPS version
 (``clips_baseline.py``) plugs into the same handling loop.
 """
@@ -47,14 +47,14 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-from sfxeh.belief import Belief
-from sfxeh.engine import CauseRecord as Cause  # a plain record; nothing of the engine runs
-from sfxeh.errors import PlanError
-from sfxeh.execution import Execution, FailureReport, execute
+from sfxeh.fusion.belief import Belief
+from sfxeh.handling.engine import CauseRecord as Cause  # a plain record; nothing of the engine runs
+from sfxeh.common.errors import PlanError
+from sfxeh.fusion.execution import Execution, FailureReport, execute
 from sfxeh.knowledge import KnowledgeBase, RecoveryCase
-from sfxeh.plan import SensingPlan, prune_sensor, replace_sensor
-from sfxeh.sensormodule import Finding, SensorQuery, call
-from sfxeh.world import World
+from sfxeh.fusion.plan import SensingPlan, prune_sensor, replace_sensor
+from sfxeh.sensing.sensormodule import Finding, SensorQuery, call
+from sfxeh.fusion.world import World
 
 Caller = Callable[[Callable[[SensorQuery], Finding], SensorQuery, float], tuple[Finding | None, bool]]
 #: (test, outcome, sensors found that were not suspects) of the tests earlier handling rounds ran
@@ -537,7 +537,7 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
                           state.deadline)
 
 
-#: Combinations of schemes tried at most, as in sfxeh.recovery.
+#: Combinations of schemes tried at most, as in sfxeh.handling.recovery.
 MAX_COMBINATIONS = 256
 
 Diagnose = Callable[[str], tuple[str, str]]

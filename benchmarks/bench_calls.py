@@ -39,10 +39,10 @@ from collections import Counter  # noqa: E402
 from typing import Any  # noqa: E402
 
 import kbgen  # noqa: E402
-from sfxeh.handler import ExceptionHandler  # noqa: E402
+from sfxeh.handling.handler import ExceptionHandler  # noqa: E402
 from sfxeh.knowledge import load_knowledge  # noqa: E402
-from sfxeh.resources import builtin_root  # noqa: E402
-from sfxeh.scenario import load_scenario  # noqa: E402
+from sfxeh.common.resources import builtin_root  # noqa: E402
+from sfxeh.io.scenario import load_scenario  # noqa: E402
 
 PAPER = {"missing_data": "04", "high_uncertainty": "05", "high_conflict": "01"}
 

@@ -1,4 +1,4 @@
-"""Fault-injection campaigns (sfxeh.campaign) on hallway_door's closed loop: throughput per core,
+"""Fault-injection campaigns (sfxeh.running.campaign) on hallway_door's closed loop: throughput per core,
 scaling from 1 to 2 local worker processes, and the Dask path's cost per batch.
 
 1. **Per core**: ``--cases`` cases run serially in this process (each method, after the
@@ -35,7 +35,7 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from sfxeh.campaign import (Batch, Campaign, Store, run_batch, runner_for,  # noqa: E402
+from sfxeh.running.campaign import (Batch, Campaign, Store, run_batch, runner_for,  # noqa: E402
                             spec_for)
 
 

@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
-from sfxeh.caselibrary import CaseLibrary, Signature  # noqa: E402
+from sfxeh.handling.caselibrary import CaseLibrary, Signature  # noqa: E402
 
 KNOWLEDGE = "hallway_door"
 SIGNATURE = Signature("door", ("high_conflict",), ("bw_camera", "color_camera", "ultrasonics"),

@@ -1,4 +1,4 @@
-"""Time sfxeh.belief.combine against a naive sequential pairwise Dempster's rule.
+"""Time sfxeh.fusion.belief.combine against a naive sequential pairwise Dempster's rule.
 
 A plain script, not a test:  python benchmarks/bench_dempster.py [--seconds S] [--seed N]
 
@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from sfxeh.belief import Belief, Combination, combine, combine_array  # noqa: E402
+from sfxeh.fusion.belief import Belief, Combination, combine, combine_array  # noqa: E402
 
 SIZES = (3, 10, 30, 100, 300, 1000)
 TOLERANCE = 1e-9

@@ -19,7 +19,7 @@ What it does, in this order (every section is in the JSON it writes, ``DIR/handl
    sfxeh the trace's ``elapsed_ms`` of its tests, for the references the time spent in the
    sensor-module caller they are given), which is what the performance targets are about;
 3. engine build (``Classifier(kb)``) and ``reset()`` times per size;
-4. experta's known costs: the ``DepthStrategy.get_key`` lru_cache that ``sfxeh.compat`` removes,
+4. experta's known costs: the ``DepthStrategy.get_key`` lru_cache that ``sfxeh.handling.compat`` removes,
    ``watch()``, equal-salience order under three PYTHONHASHSEED values (subprocesses; the traces
    must be identical), and the Rete network's join work per rule;
 5. profiles (cProfile, and pyinstrument when installed) of the 3-sensor and 100-body cases;
@@ -68,22 +68,22 @@ from typing import Any, Callable  # noqa: E402
 import baseline  # noqa: E402
 import kbgen  # noqa: E402
 import sfxeh  # noqa: E402
-import sfxeh.engine as sfx_engine  # noqa: E402
-from sfxeh.execution import execute  # noqa: E402
-from sfxeh.handler import ExceptionHandler, with_termination  # noqa: E402
+import sfxeh.handling.engine as sfx_engine  # noqa: E402
+from sfxeh.fusion.execution import execute  # noqa: E402
+from sfxeh.handling.handler import ExceptionHandler, with_termination  # noqa: E402
 
 try:
-    from sfxeh.handler import with_choice
+    from sfxeh.handling.handler import with_choice
 except ImportError:  # an sfxeh from before ``choose:`` in recovery.yaml
     with_choice = None  # type: ignore[assignment]
 try:
-    from sfxeh.handler import with_method
+    from sfxeh.handling.handler import with_method
 except ImportError:  # an sfxeh from before the method setting
     with_method = None  # type: ignore[assignment]
 from sfxeh.knowledge import KnowledgeBase, load_knowledge  # noqa: E402
-from sfxeh.resources import builtin_root  # noqa: E402
-from sfxeh.scenario import load_scenario  # noqa: E402
-from sfxeh.sensormodule import call as inline_sensor_call  # noqa: E402
+from sfxeh.common.resources import builtin_root  # noqa: E402
+from sfxeh.io.scenario import load_scenario  # noqa: E402
+from sfxeh.sensing.sensormodule import call as inline_sensor_call  # noqa: E402
 
 try:
     from clips_baseline import ClipsClassifier
@@ -569,7 +569,7 @@ def _count_nodes(engine: Any) -> int:
 
 def strategy_cost(suites: list[Suite], seconds: float, min_reps: int, max_reps: int
                   ) -> list[dict[str, Any]]:
-    """PlainDepthStrategy (sfxeh.compat) against experta's DepthStrategy with its lru_cache."""
+    """PlainDepthStrategy (sfxeh.handling.compat) against experta's DepthStrategy with its lru_cache."""
     from experta.strategies import DepthStrategy
 
     rows = []
@@ -801,7 +801,7 @@ CATEGORIES = (
     ("experta Rete: token copies", ("rete/token.py", "rete/abstract.py:39", "rete/abstract.py:57",
                                     "rete/abstract.py:68")),
     ("experta Rete: other", ("rete/",)),
-    ("sfxeh.compat: Rete activations, declare, strategy (quiet wiring)", ("sfxeh/compat.py",)),
+    ("sfxeh.handling.compat: Rete activations, declare, strategy (quiet wiring)", ("sfxeh/handling/compat.py",)),
     ("experta agenda, activations, strategy", ("experta/agenda.py", "experta/activation.py",
                                                "experta/strategies.py")),
     ("experta facts, fact list, validation", ("experta/fact.py", "experta/factlist.py",
@@ -810,14 +810,14 @@ CATEGORIES = (
                                               "experta/deffacts.py")),
     ("logging calls (watchers off)", ("logging/__init__.py", "experta/watchers.py")),
     ("per-test thread pool", ("concurrent/futures", "threading.py", "_thread",
-                              "sfxeh/sensormodule.py")),
+                              "sfxeh/sensing/sensormodule.py")),
     ("sensor modules", ("sensors/", "cv2", "numpy")),
-    ("sfxeh rule bodies and engine helpers", ("sfxeh/engine.py",)),
-    ("sfxeh plan (bodies/sensors recomputed)", ("sfxeh/plan.py",)),
-    ("sfxeh EHKS, SFX, recovery, handler", ("sfxeh/ehks.py", "sfxeh/execution.py",
-                                            "sfxeh/belief.py", "sfxeh/recovery.py",
-                                            "sfxeh/handler.py", "sfxeh/strategy.py",
-                                            "sfxeh/world.py", "sfxeh/knowledge.py")),
+    ("sfxeh rule bodies and engine helpers", ("sfxeh/handling/engine.py",)),
+    ("sfxeh plan (bodies/sensors recomputed)", ("sfxeh/fusion/plan.py",)),
+    ("sfxeh EHKS, SFX, recovery, handler", ("sfxeh/handling/ehks.py", "sfxeh/fusion/execution.py",
+                                            "sfxeh/fusion/belief.py", "sfxeh/handling/recovery.py",
+                                            "sfxeh/handling/handler.py", "sfxeh/fusion/strategy.py",
+                                            "sfxeh/fusion/world.py", "sfxeh/knowledge.py")),
     ("inspect (experta reset: getmembers)", ("inspect.py",)),
 )
 
@@ -851,7 +851,7 @@ def profile(suite: Suite, kind: str, reps: int, pyinstrument_too: bool) -> dict[
         rows.append((tt, ct, nc, f"{_short(filename)}:{line}({function})"))
     rows.sort(reverse=True)
     cum = sorted(((ct, f"{_short(f)}:{ln}({fn})") for (f, ln, fn), (_, _, _, ct, _)
-                  in stats.stats.items() if "sfxeh/engine.py" in f),  # type: ignore[attr-defined]
+                  in stats.stats.items() if "sfxeh/handling/engine.py" in f),  # type: ignore[attr-defined]
                  reverse=True)
     out: dict[str, Any] = {
         "suite": suite.label, "kind": kind, "reps": reps,
@@ -888,8 +888,8 @@ def _short(filename: str) -> str:
 
 def pool_overhead(reps: int) -> dict[str, Any]:
     """One trivial sensor-module call inline against through sfxeh's budgeted hand-off."""
-    from sfxeh import sensormodule
-    from sfxeh.sensormodule import Finding, SensorQuery
+    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing.sensormodule import Finding, SensorQuery
 
     def trivial(query: SensorQuery) -> Finding:
         return Finding("denied")

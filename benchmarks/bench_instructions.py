@@ -43,10 +43,10 @@ CHILD = """
 import functools
 import sys
 sys.path.insert(0, sys.argv[1])
-from sfxeh.handler import ExceptionHandler
-from sfxeh.resources import builtin_root
-from sfxeh.scenario import load_scenario
-from sfxeh import sensormodule
+from sfxeh.handling.handler import ExceptionHandler
+from sfxeh.common.resources import builtin_root
+from sfxeh.io.scenario import load_scenario
+from sfxeh.sensing import sensormodule
 
 path = next(iter(sorted((builtin_root() / "scenarios").glob(sys.argv[2] + "_*.yaml"))))
 case = load_scenario(path)

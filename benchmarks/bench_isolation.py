@@ -8,7 +8,7 @@ Four sections, on the paper's plan (hallway_door, plan ``door``) and its shipped
   their real queries on the shipped photographs and scan, and a trivial function (the mechanism
   alone), each called round-robin in three ways: ``inline`` (``sensormodule.call`` on this thread:
   the function's own time), ``thread`` (``sensormodule.Runner``: a test thread, the default) and
-  ``process`` (``sfxeh.worker.ProcessRunner``: a reused worker process, frames in shared memory).
+  ``process`` (``sfxeh.sensing.worker.ProcessRunner``: a reused worker process, frames in shared memory).
   Median and 99th percentile of each; hand-off = median less the inline median; ratio = median
   over the inline median; and, for the worker, the median time the call took inside it (query
   rebuilt from shared memory, function, result checked), to tell the pipe's cost from the
@@ -47,11 +47,11 @@ sys.path.insert(0, str(HERE))
 import bench_handler  # noqa: E402  (puts the checkout's sfxeh on sys.path)
 from bench_handler import baseline, machine, paper_suite, percentile  # noqa: E402
 
-from sfxeh import sensormodule  # noqa: E402
-from sfxeh.engine import build_query  # noqa: E402
-from sfxeh.handler import ExceptionHandler  # noqa: E402
-from sfxeh.sensormodule import Finding, Runner, SensorQuery  # noqa: E402
-from sfxeh.worker import ProcessRunner, _pool  # noqa: E402
+from sfxeh.sensing import sensormodule  # noqa: E402
+from sfxeh.handling.engine import build_query  # noqa: E402
+from sfxeh.handling.handler import ExceptionHandler  # noqa: E402
+from sfxeh.sensing.sensormodule import Finding, Runner, SensorQuery  # noqa: E402
+from sfxeh.sensing.worker import ProcessRunner, _pool  # noqa: E402
 
 MODES = ("inline", "thread", "process")
 
@@ -83,7 +83,7 @@ def _trivial() -> Callable[[SensorQuery], Finding]:
     """A sensor module whose one function does nothing (in a temporary sensor-module root: a
     worker finds functions by their module's file)."""
     root = Path(tempfile.mkdtemp(prefix="sfxeh-bench-isolation-"))
-    (root / "trivial.py").write_text("from sfxeh.sensormodule import Finding\n\n"
+    (root / "trivial.py").write_text("from sfxeh.sensing.sensormodule import Finding\n\n"
                                      "def test(query):\n    return Finding('denied')\n")
     return sensormodule.resolve("trivial:test", [root])
 
@@ -193,7 +193,7 @@ def after_work(reps: int) -> dict[str, Any]:
 
 
 def start(reps: int) -> dict[str, Any]:
-    from sfxeh.worker import _context, _Worker
+    from sfxeh.sensing.worker import _context, _Worker
 
     paper, _ = paper_suite()
     case = paper.cases["high_conflict"]
@@ -269,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _context_name() -> str:
-    from sfxeh.worker import _context
+    from sfxeh.sensing.worker import _context
 
     return str(_context().get_start_method())
 

@@ -1,4 +1,4 @@
-"""Throughput of the perceptual process (sfxeh.process) on the dim-lights timeline of the tests.
+"""Throughput of the perceptual process (sfxeh.running.process) on the dim-lights timeline of the tests.
 
 The timeline (tests/unit/test_process.py builds the same): 12 s of log at 10 cycles a second, the
 b&w camera and the camcorder at 10 frames a second (600 x 480, a slow pan across the rendered
@@ -30,7 +30,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sfxeh import PerceptualProcess, Sample, load_knowledge  # noqa: E402
-from sfxeh import process as process_module  # noqa: E402
+from sfxeh.running import process as process_module  # noqa: E402
 from bench_replay import Timer  # noqa: E402
 
 

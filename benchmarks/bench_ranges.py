@@ -1,4 +1,4 @@
-"""Peak memory and time of reading range files: ``sfxeh.scenario.read_ranges`` against the reader
+"""Peak memory and time of reading range files: ``sfxeh.io.scenario.read_ranges`` against the reader
 it replaced (0cf697e: the whole text, its lines, a list of Python floats per line; kept below as
 the baseline).
 
@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
-from sfxeh.scenario import _Problems, read_ranges  # noqa: E402
+from sfxeh.io.scenario import _Problems, read_ranges  # noqa: E402
 
 
 def baseline(path: Path) -> np.ndarray:

@@ -107,9 +107,10 @@ def _overran(record: Any, data: dict[str, Any]) -> bool:
 
 
 def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
-    from sfxeh import PerceptualProcess, load_knowledge, rosbag
+    from sfxeh import PerceptualProcess, load_knowledge
+    from sfxeh.io import rosbag
     from sfxeh.knowledge import resolve_knowledge_path
-    from sfxeh.replay import Summary
+    from sfxeh.io.cyclerecord import Summary
 
     kb = load_knowledge(resolve_knowledge_path("hallway_door"))
     started, cpu = time.perf_counter(), time.process_time()
@@ -131,8 +132,10 @@ def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
 
 
 def _split(bag: Path) -> dict[str, Any]:
-    from sfxeh import PerceptualProcess, load_knowledge, rosbag, sensormodule
-    from sfxeh import process as process_module
+    from sfxeh import PerceptualProcess, load_knowledge
+    from sfxeh.io import rosbag
+    from sfxeh.sensing import sensormodule
+    from sfxeh.running import process as process_module
     from sfxeh.knowledge import resolve_knowledge_path
 
     kb = load_knowledge(resolve_knowledge_path("hallway_door"))

@@ -1,6 +1,6 @@
 """SFX-EH's classification and recovery case selection as a CLIPS program, through ``clipspy``.
 
-The rules state the same method as ``sfxeh.engine`` (steps as phases, ordered by salience, the
+The rules state the same method as ``sfxeh.handling.engine`` (steps as phases, ordered by salience, the
 test list by rank, the kb's hypotheses and recovery cases as generated rules), written
 independently, so that the benchmark compares two implementations of one rule program, experta's
 Rete in Python against CLIPS's in C.  What the rules say, step by step:
@@ -44,10 +44,10 @@ import clips
 
 from baseline import (Caller, Cause, Classification, Context, Done, History, Test, body_states,
                       inline_call, run_test)
-from sfxeh.execution import FailureReport
+from sfxeh.fusion.execution import FailureReport
 from sfxeh.knowledge import FAILURE_KINDS, KnowledgeBase
-from sfxeh.plan import SensingPlan
-from sfxeh.world import World
+from sfxeh.fusion.plan import SensingPlan
+from sfxeh.fusion.world import World
 
 _SYMBOL = re.compile(r"^[A-Za-z][A-Za-z0-9_\-.]*$")
 

@@ -47,10 +47,10 @@ from typing import Mapping
 
 import yaml
 
-from sfxeh.belief import Belief
+from sfxeh.fusion.belief import Belief
 from sfxeh.knowledge import KnowledgeBase
-from sfxeh.plan import SensingPlan
-from sfxeh.world import World
+from sfxeh.fusion.plan import SensingPlan
+from sfxeh.fusion.world import World
 
 TYPES = ("tA", "tB", "tC", "tD")
 DIAGNOSED = ("tA", "tB", "tC")
@@ -76,7 +76,7 @@ benchmarks/kbgen.py); these functions only read them back.
 
 import time
 
-from sfxeh.sensormodule import Finding, SensorQuery
+from sfxeh.sensing.sensormodule import Finding, SensorQuery
 
 SLOW = 0.05  # seconds; sensor s002's diagnostic budget is 0.01
 

@@ -43,10 +43,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
-from sfxeh.belief import Belief  # noqa: E402
-from sfxeh.handler import STATUSES, ExceptionHandler  # noqa: E402
-from sfxeh.resources import scenarios_root  # noqa: E402
-from sfxeh.scenario import load_scenario  # noqa: E402
+from sfxeh.fusion.belief import Belief  # noqa: E402
+from sfxeh.handling.handler import STATUSES, ExceptionHandler  # noqa: E402
+from sfxeh.common.resources import scenarios_root  # noqa: E402
+from sfxeh.io.scenario import load_scenario  # noqa: E402
 
 WARM_UP = 1_000
 PAGE = os.sysconf("SC_PAGE_SIZE")

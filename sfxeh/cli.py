@@ -17,9 +17,9 @@ from typing import Any, Iterable
 import click
 
 from . import __version__
-from .errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
-from .files import is_directory
-from .resources import scenarios_root
+from .common.errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
+from .common.files import is_directory
+from .common.resources import scenarios_root
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 DEMO_SCENARIO = "01_dim_lights.yaml"
@@ -84,7 +84,7 @@ def _json_text(data: Any, indent: int | None = None) -> str:
     Non-finite numbers (from sensor modules' evidence and features or knowledge-base values)
     become null, each with a note in ``notes`` (on stderr when the output is not an object).
     """
-    from .report import finite
+    from .common.jsonsafe import finite
 
     clean, notes = finite(data)
     if notes and isinstance(clean, dict):
@@ -137,14 +137,14 @@ def main(verbose: int, isolation: str | None) -> None:
     """
     _survive_any_string()
     _configure_logging(verbose)
-    from .sensormodule import set_isolation
+    from .sensing.sensormodule import set_isolation
 
     set_isolation(isolation)
 
 
 def _scenario_files(paths: Iterable[str]) -> list[Path]:
     """The files each path names: itself, or a folder's scenarios (README, "Scenario files")."""
-    from .scenario import is_knowledge_folder, scenario_files
+    from .io.scenario import is_knowledge_folder, scenario_files
 
     files: list[Path] = []
     for raw in paths:
@@ -175,9 +175,9 @@ def _style_option(more: str = "  --json ignores it.") -> Any:
 
 def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
              ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
-    from .handler import ExceptionHandler
-    from .report import beliefs_json
-    from .scenario import load_scenario
+    from .handling.handler import ExceptionHandler
+    from .handling.record import beliefs_json
+    from .io.scenario import load_scenario
 
     try:
         scenario = load_scenario(path, method)
@@ -229,8 +229,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run --json scenarios/ | jq .status
       sfxeh run --style paper scenarios/04_missing_data.yaml
     """
-    from .report import render
-    from .scenario import compare, side_by_side
+    from .render.account import render
+    from .io.scenario import compare, side_by_side
 
     if learn and method == "paper":
         click.echo("error: --learn does not combine with --method paper: learning from past "
@@ -349,7 +349,7 @@ def demo(as_json: bool, method: str, style: str) -> None:
       sfxeh demo --style paper     as the paper's simulator printed it (Figures 5-6)
       sfxeh demo --json            the JSON result (the same keys as sfxeh run --json)
     """
-    from .report import render, render_differences
+    from .render.account import render, render_differences
 
     path = scenarios_root() / DEMO_SCENARIO
     data, scenario, error = _run_one(path, {}, method=method)
@@ -400,9 +400,9 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
       sfxeh check my_robot/ --scenarios my_robot_scenarios/
     """
     from .knowledge import check_knowledge, resolve_knowledge_path
-    from .knowledge.faults import check_faults, faults_path
+    from .running.faults import check_faults, faults_path
     from .knowledge.model import FAULTS_FILE
-    from .resources import knowledge_root
+    from .common.resources import knowledge_root
 
     def count(n: int, word: str) -> str:
         return f"{n} {word}{'' if n == 1 else 's'}"
@@ -425,7 +425,7 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
             click.echo(_printable(f"error: --scenarios {folder}: not a folder"), err=True)
             sys.exit(EXIT_INPUT)
         if kb is not None:
-            from .coverage import check_scenarios
+            from .io.coverage import check_scenarios
 
             found, checked = check_scenarios(kb, _scenario_files([folder]))
             problems = list(problems) + found
@@ -495,7 +495,7 @@ def plan_command(knowledge: str, plan_id: str | None, fmt: str, output: str | No
       sfxeh plan hallway_door --scenario scenarios/01_dim_lights.yaml
       sfxeh plan hallway_door --scenario scenarios/08_new_plan.yaml --format png -o repair.png
     """
-    from .picture import open_knowledge, render, scenario_picture, strategy_picture
+    from .render.picture import open_knowledge, render, scenario_picture, strategy_picture
 
     try:
         if fmt == "png" and (output is None or output == "-" and sys.stdout.isatty()):
@@ -612,13 +612,13 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
       sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
     """
     from .knowledge import load_knowledge, resolve_knowledge_path
-    from .replay import Summary, cycle_line
-    from .scenario import load_replay_scenario
+    from .io.cyclerecord import Summary, cycle_line
+    from .io.scenario import load_replay_scenario
 
     try:
         overrides = _topic_overrides(topics)
         if truth is not None:
-            from .groundtruth import load_truth
+            from .io.groundtruth import load_truth
 
             expected = load_truth(truth)
         _check_output(plot)
@@ -634,8 +634,8 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         else:
             kb = load_knowledge(resolve_knowledge_path(knowledge))
         try:
-            from . import rosbag
-            from .process import PerceptualProcess
+            from .io import rosbag
+            from .running.process import PerceptualProcess
         except ImportError as exc:  # pragma: no cover - a broken install
             raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
 
@@ -670,7 +670,7 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
     sensors = [s for s in kb.sensors if s in mapping]
     try:
         if plot is not None and records:
-            from .timeline import draw
+            from .render.timeline import draw
 
             _emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
         if output_bag is not None and failure is None and not interrupted:
@@ -680,7 +680,7 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         failure = failure or error
     scored = None
     if truth is not None and records:
-        from .groundtruth import score
+        from .io.groundtruth import score
 
         scored = score(records, expected)
     if as_json:
@@ -793,8 +793,8 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
       sfxeh campaign hallway_door --scheduler tcp://10.0.0.5:8786 --cases 1000000
       sfxeh campaign hallway_door --resume --cases 1000000 --out campaign-hallway_door
     """
-    from . import scorecard
-    from .campaign import execute, spec_for
+    from .render import scorecard
+    from .running.campaign import execute, spec_for
 
     methods = ("paper", "sfxeh") if method == "both" else (method,)
     progress = None
@@ -864,7 +864,7 @@ def new_command(knowledge: str, source: str | None, empty: bool) -> None:
       sfxeh new my_door --from hallway_door
       sfxeh new bare --empty
     """
-    from .skeleton import EMPTY, SKELETON, create
+    from .knowledge.skeleton import EMPTY, SKELETON, create
 
     try:
         if source is not None and empty:
@@ -894,8 +894,8 @@ def _pairs(option: str, values: Iterable[str]) -> list[tuple[str, str]]:
 def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
                selftest: tuple[str, ...], scenario: str | None) -> Any:
     """The world of ``sfxeh try``: a scenario's, with the files and outcomes given on top."""
-    from .scenario import load_scenario, world_from_files
-    from .world import World
+    from .io.scenario import load_scenario, world_from_files
+    from .fusion.world import World
 
     world = World()
     if scenario is not None:
@@ -917,8 +917,8 @@ def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
 
 def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
     """One trial in words: where the knowledge base names the function, its query, its result."""
-    from .source import plain
-    from .trial import data_words
+    from .common.located import plain
+    from .running.trial import data_words
 
     trial = outcome.trial
     query = trial.query
@@ -983,8 +983,8 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
       sfxeh try hallway_door camera:red_region --scenario scenarios/01_dim_lights.yaml --json
     """
     from .knowledge import knowledge_folder_problem, load_knowledge, resolve_knowledge_path
-    from .sensormodule import isolation, new_runner
-    from .trial import run_trial, trials
+    from .sensing.sensormodule import isolation, new_runner
+    from .running.trial import run_trial, trials
 
     try:
         path = resolve_knowledge_path(knowledge)
@@ -1020,7 +1020,7 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
 def _check_output(output: str | None) -> None:
     """Refuse an --output FILE that is not ours to replace before any work is done."""
     if output is not None and output != "-":
-        from .files import output_target
+        from .common.files import output_target
 
         try:
             output_target(output)
@@ -1036,7 +1036,7 @@ def _emit(output: str | None, content: str | bytes) -> None:
             content = _account(content, len(content))
         click.echo(content, nl=False)  # bytes go to the binary stream underneath
         return
-    from .atomic import write_output
+    from .common.atomic import write_output
 
     write_output(output, content)
 
@@ -1045,8 +1045,8 @@ def _open_library(path: str | None) -> Any:
     """The case library: one the user named (--library, $SFXEH_CASE_LIBRARY) must be a regular
     file or a new name in an existing folder (nothing is created beside a device, no folders
     for a mistyped path); the default one's folder is created."""
-    from .caselibrary import CaseLibrary, default_path
-    from .files import output_target
+    from .handling.caselibrary import CaseLibrary, default_path
+    from .common.files import output_target
 
     named = path or os.environ.get("SFXEH_CASE_LIBRARY")
     if not named:

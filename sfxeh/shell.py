@@ -33,19 +33,19 @@ from typing import Any, Callable, Mapping, Protocol, Sequence, TextIO
 
 import yaml
 
-from .atomic import write_text_atomic
-from .belief import Belief
-from .errors import InputError, PathError, Problem
-from .files import is_directory, is_regular_file, output_target
-from .handler import ExceptionHandler, Result, with_method
+from .common.atomic import write_text_atomic
+from .fusion.belief import Belief
+from .common.errors import InputError, PathError, Problem
+from .common.files import is_directory, is_regular_file, output_target
+from .handling.handler import ExceptionHandler, Result, with_method
 from .knowledge import (KnowledgeBase, knowledge_folder_problem, load_knowledge,
                         resolve_knowledge_path)
-from .plan import SensingPlan
-from .report import STYLES, render
-from .resources import builtin_knowledge, scenarios_root
-from .scenario import SELFTEST_OUTCOMES, _Problems, compare, load_scenario, read_image, read_ranges
-from .transcript import belief_entry
-from .world import World
+from .fusion.plan import SensingPlan
+from .render.account import STYLES, render
+from .common.resources import builtin_knowledge, scenarios_root
+from .io.scenario import SELFTEST_OUTCOMES, _Problems, compare, load_scenario, read_image, read_ranges
+from .render.transcript import belief_entry
+from .fusion.world import World
 
 log = logging.getLogger(__name__)
 

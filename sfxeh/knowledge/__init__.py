@@ -12,13 +12,13 @@ A knowledge base is a folder ``knowledge/<domain>/`` of YAML files:
                         initial plan; over time, the perceptual process's ``rate`` and ``history``
 
 A seventh file is optional: ``faults.yaml``, the fault model of fault-injection campaigns
-(``sfxeh.knowledge.faults``, ``sfxeh.injection``); the handler never reads it.
+(``sfxeh.running.faults``, ``sfxeh.running.injection``); the handler never reads it.
 
-Over time (``sfxeh.process``) sensors.yaml's ``stale_after`` and recovery.yaml's ``restore`` and
+Over time (``sfxeh.running.process``) sensors.yaml's ``stale_after`` and recovery.yaml's ``restore`` and
 ``proven_after`` apply too; a single handling ignores them.
 
 Validation collects every problem (each with ``file:line``) before deciding; a knowledge base with
-any error raises :class:`~sfxeh.errors.KnowledgeError` and never reaches the engine.  Nothing
+any error raises :class:`~sfxeh.common.errors.KnowledgeError` and never reaches the engine.  Nothing
 downstream re-checks or mutates the model.
 
 One mistake gives one message: a declaration that is itself reported as wrong (a sensor without a
@@ -35,11 +35,10 @@ from .model import (CAUSES, CHOICES, DATA_KINDS, DEFAULT_BUDGET, FAILURE_KINDS, 
                     METHODS, SCHEMES, TERMINATIONS, BaseWorld, Description, Diagnostic, Draw,
                     FaultModel, FaultSpec, KnowledgeBase, Precondition, RecoveryCase,
                     SchemeCondition, SensorSpec, Topic)
-from .faults import check_faults, load_faults
 
 __all__ = ["CAUSES", "CHOICES", "DATA_KINDS", "DEFAULT_BUDGET", "FAILURE_KINDS", "FAULTS_FILE",
            "FILES", "METHODS", "SCHEMES", "TERMINATIONS", "BaseWorld", "Description",
            "Diagnostic", "Draw", "FaultModel", "FaultSpec", "KnowledgeBase", "Precondition",
-           "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic", "check_faults",
-           "check_knowledge", "knowledge_folder_problem", "load_faults", "load_knowledge",
+           "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic",
+           "check_knowledge", "knowledge_folder_problem", "load_knowledge",
            "resolve_knowledge_path"]

@@ -9,9 +9,9 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from .. import sensormodule
-from ..errors import PathError, Problem
-from ..source import Located, LocatedList, parse_yaml, read_yaml
+from ..sensing import sensormodule
+from ..common.errors import PathError, Problem
+from ..common.located import Located, LocatedList, parse_yaml, read_yaml
 from .model import _DECLARED_IN, _DECLARES, _empty, _kind, _plain, _unresolved
 
 

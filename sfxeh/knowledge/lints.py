@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from .. import sensormodule
-from ..source import Located, LocatedList
-from ..strategy import SensingStrategy
+from ..sensing import sensormodule
+from ..common.located import Located, LocatedList
+from ..fusion.strategy import SensingStrategy
 
 from .base import _LoaderBase
 from .model import Description, Diagnostic, Precondition, SensorSpec, _kind
@@ -181,7 +181,7 @@ class CrossFileLints(_LoaderBase):
                       preconditions: Mapping[str, Precondition],
                       diagnostics: Mapping[str, Diagnostic]) -> None:
         """Check ``params`` and ``expected`` against what each function declares it reads
-        (``sfxeh.sensormodule.accepts``); a function that declares nothing is not checked."""
+        (``sfxeh.sensing.sensormodule.accepts``); a function that declares nothing is not checked."""
         for pid, pre in preconditions.items():
             schema = sensormodule.accepted(pre.function)
             if schema is None:

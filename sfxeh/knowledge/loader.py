@@ -7,11 +7,11 @@ import hashlib
 import os
 from pathlib import Path
 
-from .. import sensormodule
-from ..errors import KnowledgeError, PathError, Problem
-from ..files import describe, described, is_directory
-from ..resources import builtin_knowledge
-from ..source import read_yaml
+from ..sensing import sensormodule
+from ..common.errors import KnowledgeError, PathError, Problem
+from ..common.files import describe, described, is_directory
+from ..common.resources import builtin_knowledge
+from ..common.located import read_yaml
 
 from .sensors import SensorsFile
 from .preconditions import PreconditionsFile
@@ -123,7 +123,7 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
                                          f"is {what}, not a knowledge base folder"))
             return None, self.problems
         for name in sorted(p.name for p in self.root.glob("*.yaml")):
-            if name not in FILES and name != FAULTS_FILE:  # faults.yaml: sfxeh.injection's
+            if name not in FILES and name != FAULTS_FILE:  # faults.yaml: sfxeh.running.injection's
                 self.warn(name, None, f"file is not part of a knowledge base (expected: "
                           f"{', '.join(FILES)})")
         for name in FILES:

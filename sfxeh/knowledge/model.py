@@ -10,10 +10,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
-from .. import sensormodule
-from ..errors import Problem
-from ..source import plain
-from ..strategy import SensingStrategy
+from ..sensing import sensormodule
+from ..common.errors import Problem
+from ..common.located import plain
+from ..fusion.strategy import SensingStrategy
 
 
 FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
@@ -48,7 +48,7 @@ FILES = (
 
 
 DEFAULT_BUDGET = 0.5
-#: A perceptual process's defaults (``sfxeh.process``): cycles per second (strategy.yaml
+#: A perceptual process's defaults (``sfxeh.running.process``): cycles per second (strategy.yaml
 #: ``rate``), frames and scans kept per sensor (``history``), seconds after which a sensor's
 #: newest data is stale (sensors.yaml ``stale_after``), the restore policy (recovery.yaml
 #: ``restore``) and the cycles a repaired plan must fuse without failure to count as a success
@@ -222,7 +222,7 @@ class KnowledgeBase:
     #: ``sfxeh`` or ``paper`` (hypotheses.yaml ``method``); under ``paper`` the termination and
     #: choice settings above do not apply (see ``stops_at`` and ``choice``).
     method: str = "sfxeh"
-    #: The perceptual process (``sfxeh.process``): cycles per second (strategy.yaml ``rate``)
+    #: The perceptual process (``sfxeh.running.process``): cycles per second (strategy.yaml ``rate``)
     #: and frames/scans kept per sensor for the tests (``history``).
     rate: float = DEFAULT_RATE
     history: int = DEFAULT_HISTORY
@@ -324,7 +324,7 @@ def _kind(value: Any) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
-# -- faults.yaml: the fault model of fault-injection campaigns (``sfxeh.injection``) ----------
+# -- faults.yaml: the fault model of fault-injection campaigns (``sfxeh.running.injection``) ----------
 
 #: The optional file of a knowledge base that holds its fault model.
 FAULTS_FILE = "faults.yaml"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ..source import Located, LocatedList
-from ..strategy import PRECONDITION_STATES
+from ..common.located import Located, LocatedList
+from ..fusion.strategy import PRECONDITION_STATES
 
 from .base import _LoaderBase
 from .model import (CAUSES, CHOICES, DEFAULT_PROVEN_AFTER, DEFAULT_RESTORE_INTERVAL,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ..source import Located
+from ..common.located import Located
 from .base import _LoaderBase
 from .model import DATA_KINDS, TOPIC_NAME, Description, SensorSpec, Topic, _kind
 

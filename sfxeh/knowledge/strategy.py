@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from ..plan import SensingPlan, Thresholds, _bodies, find_cycle
-from ..source import Located, LocatedList
-from ..strategy import PRECONDITION_STATES, Activation, SensingStrategy, StrategyEntry
+from ..fusion.plan import SensingPlan, Thresholds, _bodies, find_cycle
+from ..common.located import Located, LocatedList
+from ..fusion.strategy import PRECONDITION_STATES, Activation, SensingStrategy, StrategyEntry
 
 from .base import _LoaderBase
 from .model import (DEFAULT_HISTORY, DEFAULT_RATE, Description, Precondition, SensorSpec,

@@ -1,4 +1,4 @@
-"""Case runners for the campaign machinery's tests: records like sfxeh.injection's, made up from
+"""Case runners for the campaign machinery's tests: records like sfxeh.running.injection's, made up from
 (seed, index) alone, so the scheduling, resuming and retrying are tested without the closed loop
 (the closed loop's own campaign tests run the real runner)."""
 

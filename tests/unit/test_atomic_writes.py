@@ -10,7 +10,7 @@ no clean-up can run) or interrupted with SIGINT (Ctrl-C, clean-up runs), then th
   remove it when the process is killed; after SIGINT none is left;
 - the next write succeeds and adds no temporary file of its own.
 
-The writers: :func:`sfxeh.atomic.write_text_atomic` itself, the shell's ``save`` and ``sfxeh cases
+The writers: :func:`sfxeh.common.atomic.write_text_atomic` itself, the shell's ``save`` and ``sfxeh cases
 export --output`` through the real command line, and the case library, whose writes are SQLite
 transactions (a writer killed inside one leaves the committed cases, complete, and nothing of
 the uncommitted one; the WAL journal's ``-wal`` and ``-shm`` files are the design's residue).
@@ -39,10 +39,10 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 
-from sfxeh.atomic import write_text_atomic
-from sfxeh.caselibrary import CaseLibrary, Signature
+from sfxeh.common.atomic import write_text_atomic
+from sfxeh.handling.caselibrary import CaseLibrary, Signature
 from sfxeh.cli import main
-from sfxeh.errors import PathError
+from sfxeh.common.errors import PathError
 
 REPO = Path(__file__).resolve().parents[2]
 SIGNATURE = Signature("door", ("high_conflict",), ("bw_camera", "ultrasonics"), ())
@@ -87,7 +87,7 @@ PRELUDE = textwrap.dedent("""
     elif STOP == "replace":
         os.replace = lambda src, dst: stop_here()
     elif STOP == "commit":
-        from sfxeh import caselibrary
+        from sfxeh.handling import caselibrary
         enter = caselibrary._Transaction.__exit__
         def exit_(self, kind, value, tb):
             if kind is None:
@@ -151,7 +151,7 @@ def other_files(folder: Path, *expected: str) -> list[str]:
 
 
 WRITE = """
-    from sfxeh.atomic import write_text_atomic
+    from sfxeh.common.atomic import write_text_atomic
     write_text_atomic(Path("target.txt"), "the NEW contents\\n" * 200000)
 """
 
@@ -200,7 +200,7 @@ def test_a_huge_write_killed_at_a_random_moment_leaves_old_or_new_never_half(
     target.write_text(OLD)
     new = "0123456789abcdef" * (40 * 65536)
     child = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from sfxeh.atomic import write_text_atomic; "
+        [sys.executable, "-c", "import sys; from sfxeh.common.atomic import write_text_atomic; "
          "write_text_atomic(sys.argv[1], '0123456789abcdef' * (40 * 65536))", str(target)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
@@ -286,7 +286,7 @@ def test_cases_export_killed_mid_write_leaves_the_old_export(tmp_path: Path, sto
 
 
 RECORD = """
-    from sfxeh.caselibrary import CaseLibrary, Signature
+    from sfxeh.handling.caselibrary import CaseLibrary, Signature
     library = CaseLibrary(Path("cases.sqlite"))
     signature = Signature("door", ("high_conflict",), ("bw_camera", "ultrasonics"), ())
     library.record("hallway_door", "hallway_door", signature, [], [("k", "replace")],
@@ -317,7 +317,7 @@ def test_library_writers_killed_at_random_moments_never_corrupt_it(tmp_path: Pat
     is whole (it parses), the file passes SQLite's integrity check, and nothing else appears."""
     path = tmp_path / "cases.sqlite"
     _library_with_cases(path, 1)
-    loop = ("import sys\nfrom sfxeh.caselibrary import CaseLibrary, Signature\n"
+    loop = ("import sys\nfrom sfxeh.handling.caselibrary import CaseLibrary, Signature\n"
             "library = CaseLibrary(sys.argv[1])\n"
             "signature = Signature('door', ('high_conflict',), ('bw_camera',), ())\n"
             "while True:\n"

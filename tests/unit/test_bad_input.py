@@ -318,7 +318,7 @@ def test_regression_a_frame_listed_many_times_is_decoded_once(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import cv2
 
-    from sfxeh.scenario import load_scenario
+    from sfxeh.io.scenario import load_scenario
 
     calls: list[int] = []
     real = cv2.imdecode
@@ -401,7 +401,7 @@ def test_regression_a_range_file_that_is_not_a_regular_file_is_refused_unread(
 
 def test_a_range_file_over_the_size_limit_is_refused_unread(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from sfxeh import scenario
+    from sfxeh.io import scenario
 
     monkeypatch.setattr(scenario, "MAX_RANGE_BYTES", 4096)
     ring = tmp_path / "ring.csv"
@@ -413,7 +413,7 @@ def test_a_range_file_over_the_size_limit_is_refused_unread(
 
 def test_regression_a_range_line_over_the_length_limit_names_its_line(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from sfxeh import scenario
+    from sfxeh.io import scenario
 
     scans = (DATA / "ring.csv").read_text().splitlines()
     longest = max(len(scan) for scan in scans) + 1  # with its newline
@@ -433,7 +433,7 @@ def test_range_memory_is_in_proportion_to_the_data(tmp_path: Path) -> None:
     this file, and the peak stays under 3 times it (the flat array grows by copying)."""
     import tracemalloc
 
-    from sfxeh.scenario import _Problems, read_ranges
+    from sfxeh.io.scenario import _Problems, read_ranges
 
     rng = np.random.default_rng(7)
     ring = tmp_path / "ring.csv"
@@ -595,7 +595,7 @@ def test_only_functions_a_sensor_module_defines_resolve_not_what_it_imports(
     the module defines: a reference cannot reach arbitrary callables through an import."""
     root = _kb_with_module(tmp_path, "from os import system\nfrom shutil import rmtree\n"
                            "from json import loads\nimport numpy as np\n"
-                           "from sfxeh.sensormodule import Finding\nevil = eval\n\n"
+                           "from sfxeh.sensing.sensormodule import Finding\nevil = eval\n\n"
                            "def diagnostic(query):\n    return Finding('denied')\n")
     edit(root, "diagnostics.yaml", "function: ultrasonics:diagnostic", f"function: sneaky:{name}")
     result = CliRunner().invoke(main, ["check", str(root)])
@@ -679,7 +679,7 @@ def test_aliases_within_the_limit_run(tmp_path: Path) -> None:
     root = copy_kb(tmp_path)
     # camera:intensity_challenge declares the keys it reads (no "note"): a challenge that
     # declares nothing takes the aliased value
-    write_module(root, "notes", "from sfxeh.sensormodule import Finding\n"
+    write_module(root, "notes", "from sfxeh.sensing.sensormodule import Finding\n"
                  "def challenge(query):\n    return Finding('denied', reason='noted')\n")
     edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
          "challenge: notes:challenge")

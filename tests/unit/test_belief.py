@@ -11,7 +11,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from sfxeh.belief import (
+from sfxeh.fusion.belief import (
     SUM_TOLERANCE,
     Belief,
     Combination,
@@ -20,8 +20,8 @@ from sfxeh.belief import (
     combine_rows,
     weight_of_conflict,
 )
-from sfxeh.errors import BeliefError, InputError
-from sfxeh.plan import Body, build_plan, prune_body
+from sfxeh.common.errors import BeliefError, InputError
+from sfxeh.fusion.plan import Body, build_plan, prune_body
 
 TOL = 1e-9
 

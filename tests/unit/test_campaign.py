@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 
 from campaign_fakes import fake_record
-from sfxeh.campaign import Campaign, CampaignSpec, execute, records, spec_for
-from sfxeh.errors import InputError
-from sfxeh.tally import Tally
+from sfxeh.running.campaign import Campaign, CampaignSpec, execute, records, spec_for
+from sfxeh.common.errors import InputError
+from sfxeh.running.tally import Tally
 
 
 def fake_spec(runner: str = "campaign_fakes:FakeRunner", cases: int = 12,
@@ -111,7 +111,7 @@ def test_a_case_that_ran_out_of_time_once_is_given_again_and_counted_once(kind: 
     """A budget is wall-clock time: a loaded worker must not change the report.  The overrun
     is read from the record's ``overruns`` (the reason's words say nothing of budgets here)."""
     from campaign_fakes import OverrunningRunner
-    from sfxeh.campaign import OVERRUN_RETRIES, _run_case
+    from sfxeh.running.campaign import OVERRUN_RETRIES, _run_case
 
     once = OverrunningRunner("hallway_door", overruns=1, kind=kind)
     assert _run_case(once, 5, 3, "sfxeh") == {**fake_record(5, 3, "sfxeh"), "overruns": {}}
@@ -172,7 +172,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sfxeh.sensormodule import Injection
+from sfxeh.sensing.sensormodule import Injection
 
 
 def darken(query):
@@ -204,7 +204,7 @@ def flaky(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[CampaignSpec
     process before: the serial executor then uses that runner."""
     import shutil
 
-    from sfxeh.campaign import runner_for
+    from sfxeh.running.campaign import runner_for
     from sfxeh.knowledge import resolve_knowledge_path
 
     kb = tmp_path / "door"
@@ -271,8 +271,8 @@ def test_regression_a_dask_client_given_without_the_cluster_extra_names_it(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """`distributed` was imported unguarded when a caller passed its own Client: a bare
     ImportError instead of the message naming the extra."""
-    from sfxeh import campaign
-    from sfxeh.errors import InputError
+    from sfxeh.running import campaign
+    from sfxeh.common.errors import InputError
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     with pytest.raises(InputError, match=r"a Dask client: .*pip install 'sfxeh\[cluster\]'"):

@@ -11,10 +11,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sfxeh.caselibrary import CaseLibrary, Signature
-from sfxeh.errors import CaseLibraryError
-from sfxeh.handler import ExceptionHandler
-from sfxeh.scenario import load_scenario
+from sfxeh.handling.caselibrary import CaseLibrary, Signature
+from sfxeh.common.errors import CaseLibraryError
+from sfxeh.handling.handler import ExceptionHandler
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
@@ -229,7 +229,7 @@ def test_regression_a_case_of_the_wrong_shape_is_skipped_with_a_warning(
         what: str) -> None:
     path, good, bad = _library_with_a_bad_case(tmp_path, column, value)
     library = CaseLibrary(path)
-    with caplog.at_level("WARNING", logger="sfxeh.caselibrary"):
+    with caplog.at_level("WARNING", logger="sfxeh.handling.caselibrary"):
         assert [c.id for c in library.cases()] == [good]
         assert library.get(bad) is None
         memory = library.recall("hallway_door", SIGNATURE)
@@ -334,7 +334,7 @@ def test_recall_weighs_the_most_recent_cases_only(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The window that keeps recall's time and memory bounded: older experience is not
     consulted, and what comes back is capped."""
-    import sfxeh.caselibrary as caselibrary
+    import sfxeh.handling.caselibrary as caselibrary
 
     monkeypatch.setattr(caselibrary, "RECALL_WINDOW", 3)
     monkeypatch.setattr(caselibrary, "RECALL_PLANS", 2)

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from sfxeh.cli import main
-from sfxeh.scorecard import TIMINGS_HEADING
+from sfxeh.render.scorecard import TIMINGS_HEADING
 
 SMALL = ["--cases", "12", "--seed", "3", "--batch-size", "3", "--quiet"]
 

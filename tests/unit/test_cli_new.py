@@ -13,9 +13,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from sfxeh import sensormodule, skeleton
+from sfxeh.sensing import sensormodule
+
+from sfxeh.knowledge import skeleton
 from sfxeh.cli import main
-from sfxeh.errors import PathError
+from sfxeh.common.errors import PathError
 from sfxeh.knowledge import check_knowledge
 
 REPO = Path(__file__).resolve().parents[2]

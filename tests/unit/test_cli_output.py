@@ -7,7 +7,7 @@ from pathlib import Path
 
 from click.testing import CliRunner
 
-from sfxeh.caselibrary import CaseLibrary, Signature
+from sfxeh.handling.caselibrary import CaseLibrary, Signature
 from sfxeh.cli import MESSAGE_LIMIT, _printable, main
 
 REPO = Path(__file__).resolve().parents[2]

@@ -2,7 +2,7 @@
 
 The renderers' structure is tested in test_picture.py; these tests check what a user of the
 command sees: stdout or a file, messages on stderr naming the problem, and the exit codes
-that sfxeh.cli maps from sfxeh.errors.
+that sfxeh.cli maps from sfxeh.common.errors.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from click.testing import CliRunner, Result
 
 from sfxeh.cli import EXIT_INPUT, main
 from sfxeh.knowledge import load_knowledge
-from sfxeh.resources import knowledge_root, scenarios_root
+from sfxeh.common.resources import knowledge_root, scenarios_root
 
 KB = "hallway_door"
 

@@ -19,7 +19,7 @@ pytest.importorskip("rosbags")
 
 from click.testing import CliRunner  # noqa: E402
 
-from sfxeh import rosbag  # noqa: E402
+from sfxeh.io import rosbag  # noqa: E402
 from sfxeh.cli import main  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -304,7 +304,7 @@ def test_scenario_topics_read_a_log_the_knowledge_base_does_not_fit(tmp_path: Pa
 
 def test_command_line_over_scenario_over_knowledge_base(tmp_path: Path) -> None:
     from sfxeh.knowledge import load_knowledge
-    from sfxeh.scenario import load_replay_scenario
+    from sfxeh.io.scenario import load_replay_scenario
 
     scenario = tmp_path / "laser_only.yaml"
     scenario.write_text(LASER_ONLY)

@@ -12,7 +12,7 @@ from typing import Any
 from click.testing import CliRunner, Result
 
 from sfxeh.cli import EXIT_INPUT, EXIT_OK, main
-from sfxeh.resources import scenarios_root
+from sfxeh.common.resources import scenarios_root
 
 README = Path(__file__).resolve().parents[2] / "README.md"
 SCENARIOS = scenarios_root()

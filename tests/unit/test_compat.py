@@ -1,4 +1,4 @@
-"""sfxeh.compat: importing experta 1.9.4 on Python >= 3.10, without touching the root logger."""
+"""sfxeh.handling.compat: importing experta 1.9.4 on Python >= 3.10, without touching the root logger."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-import sfxeh.compat as compat
+import sfxeh.handling.compat as compat
 
 ROOT = Path(__file__).resolve().parents[2]
 FROZENDICT = metadata.version("frozendict")
@@ -44,7 +44,7 @@ def test_imports_on_this_python():
 
 def test_import_leaves_root_logger_alone():
     handlers = fresh_json(
-        "import json, logging, sfxeh.compat\n"
+        "import json, logging, sfxeh.handling.compat\n"
         "print(json.dumps([repr(h) for h in logging.getLogger().handlers]))"
     )
     assert handlers == []
@@ -55,7 +55,7 @@ def test_import_keeps_the_applications_own_handlers():
         "import json, logging\n"
         "logging.basicConfig()\n"
         "mine = list(logging.getLogger().handlers)\n"
-        "import sfxeh.compat\n"
+        "import sfxeh.handling.compat\n"
         "print(json.dumps([len(mine), logging.getLogger().handlers == mine]))"
     )
     assert result == [1, True]
@@ -103,7 +103,7 @@ def test_shim_does_not_replace_existing_collections_names():
 
 
 def _tiny_engine(strategy_class):
-    from sfxeh.compat import Fact, KnowledgeEngine, Rule
+    from sfxeh.handling.compat import Fact, KnowledgeEngine, Rule
 
     class Tiny(KnowledgeEngine):
         __strategy__ = strategy_class
@@ -168,7 +168,7 @@ def test_only_compat_imports_experta():
                 continue
             if any(n == "experta" or n.startswith("experta.") for n in names):
                 importers.append(path.relative_to(ROOT).as_posix())
-    assert importers and set(importers) == {"sfxeh/compat.py"}
+    assert importers and set(importers) == {"sfxeh/handling/compat.py"}
 
 
 # -- the Rete shims (TypedReteMatcher, FastEngineMixin) against plain experta -------------------
@@ -180,7 +180,7 @@ def _rich_engine(shimmed: bool):
     from experta import EXISTS as _EXISTS
     from experta.matchers import ReteMatcher
 
-    from sfxeh.compat import AS, FORALL, NOT, TEST, Fact, Field, KnowledgeEngine, L, Rule, W
+    from sfxeh.handling.compat import AS, FORALL, NOT, TEST, Fact, Field, KnowledgeEngine, L, Rule, W
 
     class Item(Fact):
         name = Field(str, mandatory=True)
@@ -463,10 +463,10 @@ _FIELD_VALUES = ["s", "", 0, 7, -1, True, False, 1.5, float("nan"), None, (), ("
 
 @pytest.mark.parametrize("schema", [str, int, bool, float, tuple, list, dict, object])
 def test_fast_field_gives_experta_field_verdicts(schema: type) -> None:
-    """The isinstance shortcut of sfxeh.compat.Field must accept and refuse what experta does."""
+    """The isinstance shortcut of sfxeh.handling.compat.Field must accept and refuse what experta does."""
     import experta
 
-    from sfxeh.compat import Fact, Field
+    from sfxeh.handling.compat import Fact, Field
 
     class Ours(Fact):
         value = Field(schema, mandatory=True)
@@ -494,7 +494,7 @@ def test_fast_validate_walks_fields_as_experta_does() -> None:
     subclass adding a field: the first error experta reports, or none, for each fact."""
     import experta
 
-    from sfxeh.compat import Fact, Field
+    from sfxeh.handling.compat import Fact, Field
 
     def kinds(base, field):
         class Reading(base):
@@ -533,7 +533,7 @@ def test_fast_retract_and_reset_keep_experta_fact_list_and_agenda() -> None:
     experta's: the same facts, reference counts, activations, errors and deffacts."""
     from experta import DefFacts
 
-    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
+    from sfxeh.handling.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
 
     class Item(Fact):
         name = Field(str, mandatory=True)
@@ -581,7 +581,7 @@ def _fact_state(engine):
 
 def test_fast_declare_keeps_experta_fact_list_and_agenda() -> None:
     """FastEngineMixin.declare must leave the same facts, ids, duplicates and activations."""
-    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
+    from sfxeh.handling.compat import FastEngineMixin, Fact, Field, KnowledgeEngine, MATCH, Rule
 
     class Item(Fact):
         name = Field(str, mandatory=True)
@@ -617,7 +617,7 @@ def test_fast_declare_keeps_experta_fact_list_and_agenda() -> None:
 
 
 def test_fast_declare_still_refuses_invalid_facts() -> None:
-    from sfxeh.compat import FastEngineMixin, Fact, Field, KnowledgeEngine
+    from sfxeh.handling.compat import FastEngineMixin, Fact, Field, KnowledgeEngine
 
     class Item(Fact):
         name = Field(str, mandatory=True)
@@ -784,7 +784,7 @@ def test_quiet_conflict_set_node_is_experta_conflict_set_node():
 
     from experta.matchers.rete.nodes import ConflictSetNode
 
-    from sfxeh.compat import Fact, Rule
+    from sfxeh.handling.compat import Fact, Rule
 
     Token = _rete_token().Token
     rule = Rule(Fact(a=1), salience=3)
@@ -824,7 +824,7 @@ def test_hashed_activation_hashes_alike_when_equal():
     out of an activation's context) give equal activations, which a set must see as one."""
     from experta.matchers.rete.nodes import ConflictSetNode
 
-    from sfxeh.compat import Fact, Rule
+    from sfxeh.handling.compat import Fact, Rule
 
     Token = _rete_token().Token
     facts = _facts(2)
@@ -862,7 +862,7 @@ def test_quiet_feature_tester_is_experta_feature_tester():
     from experta.matchers.rete.check import FactCapture, FeatureCheck, TypeCheck
     from experta.matchers.rete.nodes import FeatureTesterNode
 
-    from sfxeh.compat import L, P, W
+    from sfxeh.handling.compat import L, P, W
 
     Token = _rete_token().Token
     facts = _facts(6)
@@ -892,7 +892,7 @@ def test_fast_fact_update_stores_and_refuses_like_experta():
     """compat.Fact.update (every Fact(...) goes through it) against experta's Fact."""
     import experta
 
-    from sfxeh.compat import Fact
+    from sfxeh.handling.compat import Fact
 
     class Ours(Fact):
         pass
@@ -925,7 +925,7 @@ def test_fast_fact_update_stores_and_refuses_like_experta():
 
     assert dict(OwnStore(a="x", n=1)) == {"a": "X", "n": 1}
     # The default of a field not given is looked up as experta does, on the fast path too.
-    from sfxeh.compat import Field
+    from sfxeh.handling.compat import Field
 
     class WithDefault(Fact):
         name = Field(str, mandatory=True)
@@ -947,7 +947,7 @@ def test_plain_depth_strategy_keeps_the_agenda_experta_keeps() -> None:
     from experta.activation import Activation
     from experta.agenda import Agenda
 
-    from sfxeh.compat import Fact, Rule
+    from sfxeh.handling.compat import Fact, Rule
 
     rng = random.Random(7)
     rules = [Rule(Fact(kind=k), salience=s) for k, s in (("a", 0), ("b", 0), ("c", 5), ("d", -1))]

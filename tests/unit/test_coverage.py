@@ -11,7 +11,7 @@ from click.testing import CliRunner, Result
 from test_knowledge import copy_kb, line_no, write_module
 
 from sfxeh.cli import EXIT_INPUT, EXIT_OK, main
-from sfxeh.resources import scenarios_root
+from sfxeh.common.resources import scenarios_root
 
 DATA = scenarios_root() / "data"
 #: The shipped dim-lights scenario, its world given in full (the b&w camera's backup left out).
@@ -157,7 +157,7 @@ def test_no_extractor_runs(tmp_path, kb):
     """check calls no sensor-module function, --scenarios included: the scenario is loaded with
     its extractors left out."""
     called = tmp_path / "called"
-    write_module(kb, "marks", "from pathlib import Path\nfrom sfxeh.sensormodule import "
+    write_module(kb, "marks", "from pathlib import Path\nfrom sfxeh.sensing.sensormodule import "
                  f"Extraction\ndef extract(query):\n    Path({str(called)!r}).touch()\n"
                  "    return Extraction((0.0, 0.0, 1.0))\n")
     text = (kb / "sensors.yaml").read_text(encoding="utf-8")
@@ -183,7 +183,7 @@ def test_regression_check_scenarios_reads_each_scenario_once_and_no_knowledge_ba
         monkeypatch) -> None:
     """``sfxeh check KB --scenarios DIR`` parsed each scenario twice (to see whether it names KB,
     then to load it) and validated KB again for each one."""
-    from sfxeh import coverage, scenario
+    from sfxeh.io import coverage, scenario
     from sfxeh.knowledge import check_knowledge, resolve_knowledge_path
 
     kb, _ = check_knowledge(resolve_knowledge_path("hallway_door"))

@@ -13,17 +13,17 @@ from pathlib import Path
 
 import pytest
 
-from sfxeh.compat import Rule
-from sfxeh.engine import (
+from sfxeh.handling.compat import Rule
+from sfxeh.handling.engine import (
     Classifier,
     SuspectRules,
     build_engine_class,
     rule_names,
     rule_sets,
 )
-from sfxeh.handler import ExceptionHandler
+from sfxeh.handling.handler import ExceptionHandler
 from sfxeh.knowledge import load_knowledge
-from sfxeh.scenario import load_scenario
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 HALLWAY = REPO / "knowledge" / "hallway_door"
@@ -198,7 +198,7 @@ def test_the_handling_deadline_stops_testing_and_decides_with_what_it_has(tmp_pa
 def _trace_in_subprocess(seed: str) -> str:
     code = textwrap.dedent(f"""
         import json
-        from sfxeh.scenario import load_scenario
+        from sfxeh.io.scenario import load_scenario
         out = []
         for name in ["01_dim_lights", "03_simultaneous_malfunction", "09a_change_and_malfunction_paper_rule", "10_nothing_found_widens_suspects"]:
             data = load_scenario({str(SCENARIOS)!r} + "/" + name + ".yaml").run().to_json()
@@ -229,7 +229,7 @@ def test_same_trace_under_different_hash_seeds() -> None:
 
 
 def test_private_helpers_and_exiting_modules_do_not_resolve(tmp_path: Path) -> None:
-    from sfxeh.sensormodule import UnresolvedReference, resolve
+    from sfxeh.sensing.sensormodule import UnresolvedReference, resolve
 
     (tmp_path / "quits.py").write_text("import sys\nsys.exit(3)\n")
     (tmp_path / "helpers.py").write_text("def _gray(q):\n    return q\n")
@@ -240,7 +240,7 @@ def test_private_helpers_and_exiting_modules_do_not_resolve(tmp_path: Path) -> N
 
 
 def test_an_edited_sensor_module_is_reloaded(tmp_path: Path) -> None:
-    from sfxeh.sensormodule import resolve
+    from sfxeh.sensing.sensormodule import resolve
 
     module = tmp_path / "editable.py"
     module.write_text("def diagnostic(q):\n    return 1\n")
@@ -273,7 +273,7 @@ def _world(**images: str):
     import cv2
     import numpy as np
 
-    from sfxeh.world import World
+    from sfxeh.fusion.world import World
 
     world = World()
     for sensor, name in images.items():
@@ -285,7 +285,7 @@ def _world(**images: str):
 
 
 def _handle(kb, beliefs: dict[str, tuple[float, float, float]], world, plan: str = "door"):
-    from sfxeh.belief import Belief
+    from sfxeh.fusion.belief import Belief
 
     return ExceptionHandler(kb).handle(kb.strategy.plan(plan),
                                        {s: Belief(*b) for s, b in beliefs.items()}, world)
@@ -374,8 +374,8 @@ def test_regression_a_corroborator_without_a_diagnostic_is_never_trusted_silentl
 
 
 def test_regression_learning_never_moves_a_diagnostic_ahead_of_the_challenges() -> None:
-    from sfxeh.ehks import build_ehks
-    from sfxeh.execution import execute
+    from sfxeh.handling.ehks import build_ehks
+    from sfxeh.fusion.execution import execute
 
     scenario = load_scenario(SCENARIOS / "03_simultaneous_malfunction.yaml")
     first = execute(scenario.plan, scenario.beliefs)
@@ -480,8 +480,8 @@ def test_regression_a_suspect_keeps_its_challenge_when_another_kind_lists_none(
 def test_regression_a_corroborator_that_failed_in_an_earlier_round_stays_unfit() -> None:
     """Its diagnostic is in the EHKS history, so it is not run again; the challenges it gates
     must not be trusted in the later round (found by the benchmark's references)."""
-    from sfxeh.ehks import HistoryEntry, build_ehks
-    from sfxeh.execution import execute
+    from sfxeh.handling.ehks import HistoryEntry, build_ehks
+    from sfxeh.fusion.execution import execute
 
     scenario = load_scenario(SCENARIOS / "26_sonar_echo_corroborated.yaml")
     first = execute(scenario.plan, scenario.beliefs)
@@ -503,8 +503,8 @@ def test_regression_one_rule_judges_a_challenges_answer_in_and_out_of_classifica
     """A change confirmed on none of the challenged sensors is an error, whether classification
     ran the challenge or recovery checked a backup with it (``Classifier.challenge``): both read
     ``challenge_outcome``, where the rule was once written twice."""
-    from sfxeh.engine import challenge_outcome
-    from sfxeh.sensormodule import Finding, SensorQuery
+    from sfxeh.handling.engine import challenge_outcome
+    from sfxeh.sensing.sensormodule import Finding, SensorQuery
 
     query = SensorQuery(sensors=("bw_camera",))
     elsewhere = Finding("confirmed", sensors=("color_camera",), reason="dark")

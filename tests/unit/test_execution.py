@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sfxeh.belief import Belief, combine
-from sfxeh.execution import execute
-from sfxeh.plan import Body, Thresholds, build_plan
+from sfxeh.fusion.belief import Belief, combine
+from sfxeh.fusion.execution import execute
+from sfxeh.fusion.plan import Body, Thresholds, build_plan
 
 # A plan of the paper's shape whose ring is two like sensors (the door_arcs plan of hallway_door).
 ARCS = build_plan("arcs", "door", [Body("cornerness", ("left", "right")),
@@ -149,10 +149,10 @@ def test_the_ehks_frames_a_like_sensor_with_its_own_belief_and_status() -> None:
     was framed as failed too (and so suspected)."""
     from pathlib import Path
 
-    from sfxeh import facts as F
-    from sfxeh.ehks import build_ehks
+    from sfxeh.handling import facts as F
+    from sfxeh.handling.ehks import build_ehks
     from sfxeh.knowledge import load_knowledge
-    from sfxeh.world import World
+    from sfxeh.fusion.world import World
 
     kb = load_knowledge(Path(__file__).resolve().parents[2] / "knowledge" / "hallway_door")
     plan = kb.strategy.plan("door_arcs")

@@ -1,4 +1,4 @@
-"""faults.yaml (sfxeh.knowledge.faults): the shipped fault model loads, and every mistake is one
+"""faults.yaml (sfxeh.running.faults): the shipped fault model loads, and every mistake is one
 message at its file:line, through load_faults, check_faults and sfxeh check."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from sfxeh import KnowledgeError, load_faults, load_knowledge
 from sfxeh.cli import main
-from sfxeh.knowledge.faults import check_faults
-from sfxeh.resources import knowledge_root
+from sfxeh.running.faults import check_faults
+from sfxeh.common.resources import knowledge_root
 
 KB = knowledge_root() / "hallway_door"
 

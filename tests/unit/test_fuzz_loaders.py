@@ -1,7 +1,7 @@
 """Fuzzing the scenario loader and the knowledge loader (hypothesis, bounded).
 
 Both loaders read text a user wrote; whatever that text is, they must answer with a model or with
-the project's typed input errors (:class:`~sfxeh.errors.SfxehError`), never with a stray
+the project's typed input errors (:class:`~sfxeh.common.errors.SfxehError`), never with a stray
 ``TypeError``, ``OverflowError`` or ``RecursionError``.  The inputs are random YAML-ish text, and
 random mutations of the shipped files: textual (cut, duplicate, insert a YAML-significant
 snippet) and structural (one value of the parsed document replaced by a random YAML value, then
@@ -23,9 +23,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sfxeh.errors import Problem, SfxehError
+from sfxeh.common.errors import Problem, SfxehError
 from sfxeh.knowledge import FILES, check_knowledge, load_knowledge
-from sfxeh.scenario import load_scenario
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 HALLWAY = REPO / "knowledge" / "hallway_door"
@@ -331,7 +331,7 @@ def test_an_image_path_too_long_for_a_file_name_says_so(workspace: Path) -> None
 
 
 def test_an_integer_too_large_for_a_float_in_expect_is_a_mismatch_not_a_crash() -> None:
-    from sfxeh.scenario import compare
+    from sfxeh.io.scenario import compare
 
     assert compare({"fused": {"support": 10 ** 400}}, {"fused": {"support": 1.0}}) == [
         f"fused.support: expected {10 ** 400}, got 1.0"]

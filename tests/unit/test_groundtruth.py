@@ -1,4 +1,4 @@
-"""sfxeh.groundtruth: reading a log's ground truth and scoring cycle records against it."""
+"""sfxeh.io.groundtruth: reading a log's ground truth and scoring cycle records against it."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from typing import Any
 
 import pytest
 
-from sfxeh.errors import InputError
-from sfxeh.groundtruth import Event, GroundTruth, load_truth, score
+from sfxeh.common.errors import InputError
+from sfxeh.io.groundtruth import Event, GroundTruth, load_truth, score
 
 T0 = 1000.0
 TRUTH = GroundTruth(T0, (Event("dim", 2.0, 5.0, "environmental_change", "cam"),),

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sfxeh.belief import Belief
-from sfxeh.handler import STATUSES, ExceptionHandler
-from sfxeh.plan import find_cycle
-from sfxeh.scenario import load_scenario
+from sfxeh.fusion.belief import Belief
+from sfxeh.handling.handler import STATUSES, ExceptionHandler
+from sfxeh.fusion.plan import find_cycle
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
@@ -140,7 +140,7 @@ def test_an_external_report_is_taken_as_given_without_sfxs_own_detection_first()
 ])
 def test_a_bad_external_report_is_an_input_error_naming_what_is_wrong(
         errors: dict, step: str | None, message: str) -> None:
-    from sfxeh.errors import InputError
+    from sfxeh.common.errors import InputError
 
     scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
     with pytest.raises(InputError, match=message):
@@ -149,7 +149,7 @@ def test_a_bad_external_report_is_an_input_error_naming_what_is_wrong(
 
 
 def test_an_external_report_needs_every_plan_sensors_belief() -> None:
-    from sfxeh.errors import InputError
+    from sfxeh.common.errors import InputError
 
     scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
     beliefs = {s: b for s, b in scenario.beliefs.items() if s != "ultrasonics"}

@@ -1,4 +1,4 @@
-"""The one image decoder (sfxeh.imagedecoder): scenario image files and robot logs' compressed
+"""The one image decoder (sfxeh.io.imagedecoder): scenario image files and robot logs' compressed
 images are decoded by the same code, with the same pixel limit, so the two cannot drift apart
 (they had: a log's image was never checked for its shape or size)."""
 
@@ -11,9 +11,9 @@ import cv2
 import numpy as np
 import pytest
 
-from sfxeh.imagedecoder import decode_image
-from sfxeh.rosbag import _Skip, compressed_image
-from sfxeh.scenario import _Problems, read_image
+from sfxeh.io.imagedecoder import decode_image
+from sfxeh.io.rosbag import _Skip, compressed_image
+from sfxeh.io.scenario import _Problems, read_image
 
 GRAY = (np.arange(64 * 48, dtype=np.uint32).reshape(48, 64) % 251).astype(np.uint8)
 

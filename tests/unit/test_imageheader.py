@@ -1,4 +1,4 @@
-"""sfxeh.imageheader: dimensions from the header, so a frame is checked before it is decoded."""
+"""sfxeh.io.imageheader: dimensions from the header, so a frame is checked before it is decoded."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sfxeh.imageheader import Header, read_header
+from sfxeh.io.imageheader import Header, read_header
 
 #: Every format the header readers know that this OpenCV can write.
 EXTENSIONS = [".png", ".jpg", ".bmp", ".ppm", ".pgm", ".pbm", ".pam", ".tiff", ".webp", ".gif",

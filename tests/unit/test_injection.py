@@ -1,4 +1,4 @@
-"""sfxeh.injection: cases drawn from (seed, index) alone, run in closed loop on the real data of
+"""sfxeh.running.injection: cases drawn from (seed, index) alone, run in closed loop on the real data of
 hallway_door's data scenarios (photographs, Killian sonar rings), both methods on the same case;
 injectors that misbehave are injection errors, never crashes."""
 
@@ -19,8 +19,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sfxeh import CaseRunner, InputError, load_faults, load_knowledge
-from sfxeh.injection import RECORD_KEYS, TIMING_KEYS, draw_case
-from sfxeh.resources import knowledge_root, scenarios_root
+from sfxeh.running.injection import RECORD_KEYS, TIMING_KEYS, draw_case
+from sfxeh.common.resources import knowledge_root, scenarios_root
 
 KB = knowledge_root() / "hallway_door"
 DATA = scenarios_root() / "data"
@@ -143,7 +143,7 @@ import time
 
 import numpy as np
 
-from sfxeh.sensormodule import Injection
+from sfxeh.sensing.sensormodule import Injection
 
 
 def raises(query):
@@ -228,7 +228,7 @@ DIM = ("bases: [{scenario: 20_data_lights_on.yaml, truth: present}]\n"
 SLOW = '''
 import time
 
-from sfxeh.sensormodule import Extraction, Finding
+from sfxeh.sensing.sensormodule import Extraction, Finding
 
 
 def edges(query):
@@ -294,7 +294,7 @@ def test_a_recovery_check_that_timed_out_is_an_overrun_of_the_record():
     classifier is watched for a ``timeout`` outcome (the code, not the reason's words)."""
     import time as clock
 
-    from sfxeh.injection import _overruns, _Watch
+    from sfxeh.running.injection import _overruns, _Watch
 
     class Classifier:
         engine = "the engine"

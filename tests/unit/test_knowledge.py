@@ -16,9 +16,9 @@ from typing import Union
 
 import pytest
 
-from sfxeh.errors import KnowledgeError, Problem
+from sfxeh.common.errors import KnowledgeError, Problem
 from sfxeh.knowledge import check_knowledge, load_knowledge, resolve_knowledge_path
-from sfxeh.sensormodule import SensorQuery
+from sfxeh.sensing.sensormodule import SensorQuery
 
 HALLWAY = resolve_knowledge_path("hallway_door")
 
@@ -447,7 +447,7 @@ def test_unsafe_or_malformed_references_are_rejected(tmp_path, reference, fragme
 def test_local_sensor_modules_take_precedence(tmp_path):
     root = copy_kb(tmp_path)
     write_module(root, "camera", (
-        "from sfxeh.sensormodule import Finding\n\n"
+        "from sfxeh.sensing.sensormodule import Finding\n\n"
         "def intensity_challenge(query):\n"
         "    return Finding('denied', reason='local challenge')\n\n"
         "def diagnostic(query):\n    return Finding('denied', reason='local diagnostic')\n\n"
@@ -886,7 +886,7 @@ def test_regression_an_uncached_load_reads_each_file_once(tmp_path: Path, monkey
     for the fingerprint are the bytes parsed."""
     import collections
 
-    from sfxeh import files
+    from sfxeh.common import files
 
     root = copy_kb(tmp_path)
     reads: collections.Counter[str] = collections.Counter()

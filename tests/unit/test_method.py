@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from sfxeh.cli import main
 from sfxeh.knowledge import check_knowledge, load_knowledge
-from sfxeh.scenario import load_scenario
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 HALLWAY = REPO / "knowledge" / "hallway_door"
@@ -126,8 +126,8 @@ def test_the_paper_method_in_a_scenario_applies_only_to_that_scenario(tmp_path: 
 
 
 def test_the_paper_method_does_not_learn(tmp_path: Path) -> None:
-    from sfxeh.caselibrary import CaseLibrary
-    from sfxeh.handler import ExceptionHandler, with_method
+    from sfxeh.handling.caselibrary import CaseLibrary
+    from sfxeh.handling.handler import ExceptionHandler, with_method
 
     scenario = load_scenario(SCENARIOS / "02_ultrasonics_malfunction.yaml")
     library = CaseLibrary(tmp_path / "cases.sqlite")

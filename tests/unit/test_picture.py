@@ -1,4 +1,4 @@
-"""Pictures of sensing plans (sfxeh.picture): the model, and each renderer checked structurally.
+"""Pictures of sensing plans (sfxeh.render.picture): the model, and each renderer checked structurally.
 
 The renderers are checked by parsing what they produce (a DOT tokenizer, xml.etree on the SVG
 that matplotlib writes, cv2.imdecode for its PNG) rather than by comparing with stored output, so
@@ -25,9 +25,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sfxeh.errors import InputError, KnowledgeError
+from sfxeh.common.errors import InputError, KnowledgeError
 from sfxeh.knowledge import KnowledgeBase
-from sfxeh.picture import (
+from sfxeh.render.picture import (
     ADDED,
     NODE_FONT,
     PRUNED,
@@ -49,9 +49,9 @@ from sfxeh.picture import (
     strategy_picture,
     write_output,
 )
-from sfxeh.plan import SensingPlan, prune_sensor
-from sfxeh.resources import knowledge_root, scenarios_root
-from sfxeh.scenario import load_scenario
+from sfxeh.fusion.plan import SensingPlan, prune_sensor
+from sfxeh.common.resources import knowledge_root, scenarios_root
+from sfxeh.io.scenario import load_scenario
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -364,7 +364,7 @@ def svg_root(text: str) -> ET.Element:
 def svg_groups(text: str, kind: str) -> dict[tuple[str, str], tuple[list[str], ET.Element]]:
     """The ``node`` or ``edge`` groups of an SVG by (panel, name): their classes and element.
 
-    A group's id is ``KIND.CLASS...:PANEL/NAME`` (sfxeh.picture._gid).
+    A group's id is ``KIND.CLASS...:PANEL/NAME`` (sfxeh.render.picture._gid).
     """
     found: dict[tuple[str, str], tuple[list[str], ET.Element]] = {}
     for group in svg_root(text).iter(f"{SVG}g"):
@@ -532,7 +532,7 @@ def test_regression_drawing_neither_imports_pyplot_nor_changes_settings() -> Non
             "    return {k: matplotlib.rcParams[k] for k in matplotlib.rcParams\n"
             "            if k != 'backend'}\n"
             "before = settings_now()\n"
-            "from sfxeh.picture import open_knowledge, render, strategy_picture\n"
+            "from sfxeh.render.picture import open_knowledge, render, strategy_picture\n"
             "picture = strategy_picture(open_knowledge('hallway_door'), 'door')\n"
             "render(picture, 'svg'); render(picture, 'png')\n"
             "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'\n"
@@ -579,11 +579,11 @@ def test_png_draws_labels_outside_ascii_and_names_missing_glyphs(
         caplog: pytest.LogCaptureFixture) -> None:
     node = PlanNode("s", "sensor", "Kamera für Türen", "t")
     panel = Panel("p", "plan ü", (), "s", (node,), ())
-    with caplog.at_level(logging.WARNING, logger="sfxeh.picture"):
+    with caplog.at_level(logging.WARNING, logger="sfxeh.render.picture"):
         assert decode(render_png(Picture("Türen", (), (panel,), 1))).size > 0
     assert not caplog.records                       # DejaVu Sans has the umlauts
     cjk = Panel("p", "plan", (), "s", (replace(node, label="カメラ"),), ())
-    with caplog.at_level(logging.WARNING, logger="sfxeh.picture"):
+    with caplog.at_level(logging.WARNING, logger="sfxeh.render.picture"):
         assert decode(render_png(Picture("t", (), (cjk,), 1))).size > 0
     assert any("KATAKANA" in r.getMessage() and r.getMessage().startswith("PNG: ")
                for r in caplog.records)

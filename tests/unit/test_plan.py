@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sfxeh.errors import PlanError
-from sfxeh.plan import (
+from sfxeh.common.errors import PlanError
+from sfxeh.fusion.plan import (
     Body,
     SensingPlan,
     Thresholds,

@@ -1,4 +1,4 @@
-"""The perceptual process (sfxeh.process) over a timeline made of the real scenario data.
+"""The perceptual process (sfxeh.running.process) over a timeline made of the real scenario data.
 
 The timeline: the b&w camera and the colour camcorder at 10 frames a second, a slow pan across
 the rendered hallway photographs (so no two frames are equal and the camera diagnostic's frozen
@@ -24,7 +24,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sfxeh import CaseLibrary, InputError, PerceptualProcess, Sample, load_knowledge
-from sfxeh.process import CycleRecord
+from sfxeh.running.process import CycleRecord
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / "scenarios" / "data"

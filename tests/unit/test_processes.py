@@ -5,8 +5,8 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from sfxeh.handler import ExceptionHandler
-from sfxeh.scenario import load_scenario
+from sfxeh.handling.handler import ExceptionHandler
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 CASES = [REPO / "scenarios" / "01_dim_lights.yaml", REPO / "scenarios" / "03_simultaneous_malfunction.yaml",

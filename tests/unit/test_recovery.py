@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from sfxeh.engine import CauseRecord, Classification
-from sfxeh.handler import ExceptionHandler, with_method
+from sfxeh.handling.engine import CauseRecord, Classification
+from sfxeh.handling.handler import ExceptionHandler, with_method
 from sfxeh.knowledge import load_knowledge
-from sfxeh.recovery import recover
-from sfxeh.resources import knowledge_root
-from sfxeh.scenario import load_scenario
-from sfxeh.world import World
+from sfxeh.handling.recovery import recover
+from sfxeh.common.resources import knowledge_root
+from sfxeh.io.scenario import load_scenario
+from sfxeh.fusion.world import World
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -52,7 +52,7 @@ def test_resumed_fusion_is_a_fresh_sfx_run_of_the_repaired_plan() -> None:
     """Guards the reuse of the chosen candidate's prediction as the resumed fusion: for every
     shipped scenario and round, it equals SFX run again on the repaired plan with the evidence
     at hand."""
-    from sfxeh.execution import execute
+    from sfxeh.fusion.execution import execute
 
     reused = 0
     for path in sorted(SCENARIOS.glob("*.yaml")):
@@ -325,7 +325,7 @@ def test_regression_a_backups_challenge_trusts_a_corroborator_by_its_self_test(
         assert recovery.added == ()
     else:
         # No self-test outcome in the world: unchecked, by classification's own rule (one home,
-        # sfxeh.engine.corroborator_check), and no diagnostic asked of a sensor that has none.
+        # sfxeh.handling.engine.corroborator_check), and no diagnostic asked of a sensor that has none.
         assert "inconclusive" in step and "cannot be checked (no diagnostic for its type and " \
             "no on-board self-test outcome)" in step, step
         assert not any("diagnostic of corroborating sensor lux_meter" in s
@@ -337,7 +337,7 @@ def test_regression_a_candidates_detail_is_its_reason_without_what_its_line_name
     """The account's candidate lines once cut the cause, scheme and predicted failure out of
     ``why`` by matching its words; recovery now says the rest itself (``detail``).  On every
     shipped scenario it is what that cutting gave."""
-    from sfxeh.recovery import fails_again
+    from sfxeh.handling.recovery import fails_again
 
     seen = 0
     for path in sorted(SCENARIOS.glob("*.yaml")):

@@ -11,7 +11,7 @@ deterministic sensor-module functions whose findings depend on the world data (t
 a sensor's scans), some of them faulty on purpose (raising, returning the wrong type, implicating
 a sensor the test was not about).  :func:`scenarios` then draws a world (range scans, self-tests,
 known pre-condition states, the available sensors) and beliefs, written as a scenario file with
-its CSV files, and loaded with :func:`~sfxeh.scenario.load_scenario` like any user's scenario.
+its CSV files, and loaded with :func:`~sfxeh.io.scenario.load_scenario` like any user's scenario.
 
 For every example: the handler ends in one of the four statuses and raises nothing (the inputs
 are valid, so not even a typed error); the plan in force afterwards is one the knowledge loader
@@ -38,11 +38,11 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sfxeh.errors import SfxehError
-from sfxeh.handler import STATUSES, ExceptionHandler
+from sfxeh.common.errors import SfxehError
+from sfxeh.handling.handler import STATUSES, ExceptionHandler
 from sfxeh.knowledge import FAILURE_KINDS, SCHEMES, TERMINATIONS, check_knowledge, load_knowledge
-from sfxeh.plan import find_cycle
-from sfxeh.scenario import Scenario, load_scenario
+from sfxeh.fusion.plan import find_cycle
+from sfxeh.io.scenario import Scenario, load_scenario
 
 PERCEPT = "target"
 TYPES = ("alpha", "beta", "gamma")
@@ -56,7 +56,7 @@ MODULE = textwrap.dedent('''\
 
     import numpy as np
 
-    from sfxeh.sensormodule import Extraction, Finding
+    from sfxeh.sensing.sensormodule import Extraction, Finding
 
 
     def _mean(query, sensor):
@@ -588,7 +588,7 @@ def test_the_sensor_module_functions_depend_on_the_world_data(tmp_path: Path) ->
 
     import numpy as np
 
-    from sfxeh.sensormodule import SensorQuery, call
+    from sfxeh.sensing.sensormodule import SensorQuery, call
 
     (tmp_path / "world.py").write_text(MODULE, encoding="utf-8")
     spec = importlib.util.spec_from_file_location("random_kb_world", tmp_path / "world.py")
@@ -670,7 +670,7 @@ def test_a_hand_made_knowledge_base_in_the_generators_shape_recovers() -> None:
 
 # Regression tests for two ways a valid knowledge base used to make the handler repair into a
 # plan the knowledge loader would refuse (found by the random knowledge bases above; fixed in
-# sfxeh/recovery.py and sfxeh/strategy.py).
+# sfxeh/handling/recovery.py and sfxeh/fusion/strategy.py).
 
 
 def test_replacing_one_of_a_set_of_like_sensors_keeps_the_body_of_one_type() -> None:
@@ -757,7 +757,7 @@ def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:
 def test_an_extractor_returning_an_odd_extraction_gives_total_ignorance_not_a_crash() -> None:
     """An extractor's ``Extraction`` whose ``feature`` is not a mapping (here 5) made
     ``extraction._belief_of`` raise TypeError, outside its guard, and the scenario load crash
-    (found by these tests, fixed in sfxeh/extraction.py): a faulty extractor gives total
+    (found by these tests, fixed in sfxeh/io/extraction.py): a faulty extractor gives total
     ignorance with the reason, as a raising one does."""
     scenario = hand_made(
         [{"id": "s0", "type": "alpha", "observes": "d0",

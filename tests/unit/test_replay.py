@@ -1,8 +1,8 @@
-"""sfxeh.replay: the summary a replay's cycle records add up to."""
+"""sfxeh.io.cyclerecord: the summary a replay's cycle records add up to."""
 
 from __future__ import annotations
 
-from sfxeh.replay import Summary
+from sfxeh.io.cyclerecord import Summary
 
 
 def test_regression_time_in_each_plan_tells_a_pruned_plan_from_the_whole() -> None:

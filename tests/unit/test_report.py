@@ -1,11 +1,11 @@
-"""The text account of a handling (sfxeh.report)."""
+"""The text account of a handling (sfxeh.render.account)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from sfxeh.report import render_text
-from sfxeh.scenario import load_scenario
+from sfxeh.render.account import render_text
+from sfxeh.io.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -31,14 +31,14 @@ import pytest  # noqa: E402
 from click.testing import CliRunner  # noqa: E402
 
 from sfxeh.cli import main  # noqa: E402
-from sfxeh.report import MAX_ITEMS, MAX_TEXT, MAX_VALUES, TRUNCATED, bounded, finite  # noqa: E402
+from sfxeh.common.jsonsafe import MAX_ITEMS, MAX_TEXT, MAX_VALUES, TRUNCATED, bounded, finite  # noqa: E402
 
 DATA = REPO / "scenarios" / "data"
 #: A sensor module whose challenge and extractor return non-finite and oversized values.
 ODD_MODULE = '''
 import math
 import numpy as np
-from sfxeh.sensormodule import Extraction, Finding
+from sfxeh.sensing.sensormodule import Extraction, Finding
 
 def challenge(query):
     loop = []
@@ -85,7 +85,7 @@ def odd_scenario(tmp_path: Path) -> Path:
 
 def test_regression_json_output_is_strict_when_sensor_modules_return_nan_and_infinity(
         odd_scenario: Path) -> None:
-    """Non-finite numbers from a sensor module are refused at the boundary (sfxeh.sensormodule):
+    """Non-finite numbers from a sensor module are refused at the boundary (sfxeh.sensing.sensormodule):
     the test is an error and the extractor gives total ignorance, each with the reason, and the
     line stays strict JSON of bounded size."""
     result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])

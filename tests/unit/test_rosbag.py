@@ -24,8 +24,8 @@ from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from sfxeh import rosbag  # noqa: E402
-from sfxeh.errors import InputError, KnowledgeError  # noqa: E402
+from sfxeh.io import rosbag  # noqa: E402
+from sfxeh.common.errors import InputError, KnowledgeError  # noqa: E402
 from sfxeh.knowledge import load_knowledge  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -581,7 +581,7 @@ import time
 
 import numpy as np
 
-from sfxeh.sensormodule import SensorQuery
+from sfxeh.sensing.sensormodule import SensorQuery
 
 
 def _scan(query: SensorQuery) -> np.ndarray:
@@ -684,7 +684,7 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """A hang costs one budget per message, and after MAX_OVERRUNS in a row the transform is
     called no more, so a log of thousands of scans does not take thousands of budgets."""
-    from sfxeh import sensormodule
+    from sfxeh.sensing import sensormodule
 
     monkeypatch.setattr(sensormodule, "_isolation", isolation)
     kb = transform_kb(tmp_path, "hangs", budget=0.2)
@@ -700,7 +700,7 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
 def test_a_transforms_ranges_cross_either_isolation_unchanged(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """In process isolation the ranges come back from the worker as JSON and are checked again."""
-    from sfxeh import sensormodule
+    from sfxeh.sensing import sensormodule
 
     monkeypatch.setattr(sensormodule, "_isolation", isolation)
     kb = transform_kb(tmp_path, "grows")

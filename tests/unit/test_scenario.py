@@ -1,4 +1,4 @@
-"""Scenario files (sfxeh/scenario.py): what ``expect:`` means, how a mistake in it is found at
+"""Scenario files (sfxeh/io/scenario.py): what ``expect:`` means, how a mistake in it is found at
 load time, and which files of a folder are scenarios.
 
 The comparisons are tested on results written out by hand (each form matching and not
@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from test_bad_input import line_starting, scenario_text, write
 
 from sfxeh.cli import main
-from sfxeh.errors import ScenarioError
-from sfxeh.scenario import (COMPARISONS, RESULT, TOP_KEYS, WORLD_KEYS, Shape, check_expect,
+from sfxeh.common.errors import ScenarioError
+from sfxeh.io.scenario import (COMPARISONS, RESULT, TOP_KEYS, WORLD_KEYS, Shape, check_expect,
                             compare, load_scenario, matching, scenario_files, side_by_side)
 
 REPO = Path(__file__).resolve().parents[2]
@@ -391,7 +391,7 @@ def test_an_environmental_change_names_its_sensors_in_the_order_of_expected(
 def test_regression_a_cached_image_is_not_read_again(monkeypatch) -> None:
     """The image cache was looked up only after the file had been read (its length was part of
     the key): a frame listed a hundred times was read a hundred times and decoded once."""
-    from sfxeh import scenario as module
+    from sfxeh.io import scenario as module
 
     reads: list[Path] = []
     real = module.read_input
@@ -411,7 +411,7 @@ def test_regression_a_scenario_and_sfxeh_try_check_a_worlds_files_by_one_rule(
     """``world_from_files`` (``sfxeh try``) repeated ``_world``'s checks of each entry's sensor;
     both now ask ``_reads``, each problem worded as before."""
     from sfxeh.knowledge import load_knowledge, resolve_knowledge_path
-    from sfxeh.scenario import world_from_files
+    from sfxeh.io.scenario import world_from_files
 
     kb = load_knowledge(resolve_knowledge_path("hallway_door"))
     image = REPO / "scenarios" / "data" / "hallway_bw.png"

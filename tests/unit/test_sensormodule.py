@@ -26,12 +26,12 @@ from typing import Any, Iterator
 import numpy as np
 import pytest
 
-from sfxeh import sensormodule
-from sfxeh.handler import ExceptionHandler
-from sfxeh.scenario import compare, load_scenario
-from sfxeh.sensormodule import (MAX_VALUES, Extraction, Finding, Runner, SensorQuery, call,
+from sfxeh.sensing import sensormodule
+from sfxeh.handling.handler import ExceptionHandler
+from sfxeh.io.scenario import compare, load_scenario
+from sfxeh.sensing.sensormodule import (MAX_VALUES, Extraction, Finding, Runner, SensorQuery, call,
                                 checked, new_runner)
-from sfxeh.world import World
+from sfxeh.fusion.world import World
 
 REPO = Path(__file__).resolve().parents[2]
 HALLWAY = REPO / "knowledge" / "hallway_door"
@@ -60,7 +60,7 @@ def _hostile_kb(tmp_path: Path, body: str, budget: float = 20.0) -> Path:
     shutil.copytree(HALLWAY, kb)
     (kb / "sensors").mkdir()
     (kb / "sensors" / "hostile.py").write_text(
-        "from sfxeh.sensormodule import Finding, SensorQuery\n" + textwrap.dedent(body))
+        "from sfxeh.sensing.sensormodule import Finding, SensorQuery\n" + textwrap.dedent(body))
     pre = (kb / "preconditions.yaml").read_text()
     pre = pre.replace("challenge: camera:intensity_challenge",
                       f"challenge: hostile:challenge\n    budget: {budget}")
@@ -214,7 +214,7 @@ def test_a_malformed_extraction_becomes_an_error_with_the_reason(result: Any, re
 
 
 def test_a_malformed_extraction_gives_total_ignorance_with_the_reason() -> None:
-    from sfxeh.extraction import _belief_of
+    from sfxeh.io.extraction import _belief_of
 
     outcome = call(lambda q: Extraction((0.2, 0.0, 0.8), {"edges": math.nan}),
                    SensorQuery(sensors=("cam",)), Extraction)
@@ -310,7 +310,7 @@ def test_regression_a_module_changing_directory_does_not_move_later_relative_pat
 
 
 BATCH = """
-from sfxeh.sensormodule import Extraction, Finding, SensorQuery
+from sfxeh.sensing.sensormodule import Extraction, Finding, SensorQuery
 
 def denied(query: SensorQuery) -> Finding:
     return Finding("denied", reason="a")
@@ -416,8 +416,8 @@ def test_a_cycles_extractors_go_to_the_runner_in_one_hand_off(monkeypatch: pytes
     """The perceptual process hands a cycle's extractors over together, and gets the beliefs
     one by one would give."""
     from sfxeh import load_knowledge
-    from sfxeh.extraction import extract_beliefs
-    from sfxeh.scenario import load_scenario as load
+    from sfxeh.io.extraction import extract_beliefs
+    from sfxeh.io.scenario import load_scenario as load
 
     scenario = load(SCENARIOS / "01_dim_lights.yaml")
     world = scenario.world
@@ -465,7 +465,7 @@ def challenge(query: SensorQuery) -> Finding:
 
 def test_regression_a_worker_left_with_a_modules_thread_is_not_reused(
         tmp_path: Path, process: str) -> None:
-    from sfxeh.worker import _pool
+    from sfxeh.sensing.worker import _pool
 
     started = _pool.started
     _handled_and_the_rest_right(_hostile_kb(tmp_path, THREADS), "denied", "")
@@ -473,7 +473,7 @@ def test_regression_a_worker_left_with_a_modules_thread_is_not_reused(
 
 
 def test_frames_reach_the_worker_through_shared_memory_once(process: str) -> None:
-    from sfxeh.worker import ProcessRunner, _pool
+    from sfxeh.sensing.worker import ProcessRunner, _pool
 
     frame = np.arange(256 * 256, dtype=np.uint8).reshape(256, 256)
     world = World().with_frames("cam", [frame], "f.png")
@@ -538,7 +538,7 @@ def test_every_shipped_scenario_matches_its_expect_in_process_isolation(process:
 
 
 def test_a_worker_answer_of_the_wrong_kind_or_shape_is_refused() -> None:
-    from sfxeh.sensormodule import InvalidResult, _fields, from_fields
+    from sfxeh.sensing.sensormodule import InvalidResult, _fields, from_fields
 
     finding = Finding("confirmed", ("cam",), (), {"mean": 71.5}, "dark")
     assert from_fields(_fields(finding)) == finding
@@ -554,7 +554,7 @@ def test_a_worker_answer_of_the_wrong_kind_or_shape_is_refused() -> None:
 
 def test_an_unknown_isolation_is_refused_naming_where_it_was_set(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    from sfxeh.errors import InputError
+    from sfxeh.common.errors import InputError
 
     monkeypatch.setenv("SFXEH_ISOLATION", "fork")
     with pytest.raises(InputError, match="SFXEH_ISOLATION='fork' is not one of thread, process"):
@@ -583,10 +583,10 @@ def test_regression_workers_import_the_handlers_own_sfxeh(tmp_path: Path) -> Non
         sys.path.insert(0, sys.argv[2])  # as pytest puts the clone first, not by PYTHONPATH
         os.chdir(sys.argv[1])
         import sfxeh
-        from sfxeh import worker
+        from sfxeh.sensing import worker
         context = worker._context()
         queue = context.Queue()
-        process = context.Process(target=worker._where, args=(queue,))
+        process = context.Process(target=worker.where, args=(queue,))
         worker._start(process)  # without running this script again in the child
         print(sfxeh.__file__)
         print(queue.get(timeout=60))
@@ -609,7 +609,7 @@ def test_regression_a_worker_is_ready_before_the_first_exception_is_timed(proces
     deadline (on a loaded machine the tests after them were skipped for the deadline); a
     handler built under process isolation has a worker waiting before it handles anything."""
     from sfxeh import ExceptionHandler, load_knowledge
-    from sfxeh.worker import _pool
+    from sfxeh.sensing.worker import _pool
 
     while _pool._idle:  # no worker left over from an earlier test
         _pool._idle.pop().kill()

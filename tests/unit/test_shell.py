@@ -18,10 +18,10 @@ from typing import Any, Sequence
 import pytest
 from click.testing import CliRunner
 
-from sfxeh.atomic import write_text_atomic
-from sfxeh.belief import Belief
+from sfxeh.common.atomic import write_text_atomic
+from sfxeh.fusion.belief import Belief
 from sfxeh.cli import main
-from sfxeh.resources import scenarios_root
+from sfxeh.common.resources import scenarios_root
 from sfxeh.shell import (
     PROMPT,
     CommandError,

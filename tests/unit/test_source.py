@@ -1,4 +1,4 @@
-"""sfxeh.source: YAML read safely, with the line of every key and item (1-based)."""
+"""sfxeh.common.located: YAML read safely, with the line of every key and item (1-based)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from typing import Any
 
 import pytest
 
-from sfxeh import source
-from sfxeh.source import Located, LocatedList, line_of, load_yaml, plain
+from sfxeh.common import located as source
+from sfxeh.common.located import Located, LocatedList, line_of, load_yaml, plain
 
 DOC = """\
 # a comment first
@@ -201,7 +201,7 @@ CHILD = """
 import resource, sys
 resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
 from pathlib import Path
-from sfxeh.source import load_yaml
+from sfxeh.common.located import load_yaml
 data, problems = load_yaml(Path(sys.argv[1]), "doc.yaml")
 print("\\n".join(str(p) for p in problems))
 """
@@ -270,8 +270,8 @@ def test_regression_a_missing_file_is_known_by_a_field_not_by_its_words(tmp_path
     """Callers once compared ``PathError.problem`` with "is not found": a reworded message would
     have turned every missing file into "file is not found".  ``missing`` is set only for a path
     that names nothing (a broken link or a folder is something else)."""
-    from sfxeh.errors import PathError
-    from sfxeh.files import read_input
+    from sfxeh.common.errors import PathError
+    from sfxeh.common.files import read_input
 
     def error(path: Path) -> PathError:
         with pytest.raises(PathError) as caught:

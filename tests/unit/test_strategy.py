@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from sfxeh.plan import Body, build_plan
-from sfxeh.strategy import (
+from sfxeh.fusion.plan import Body, build_plan
+from sfxeh.fusion.strategy import (
     PRECONDITION_STATES,
     Activation,
     Selection,

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from campaign_fakes import fake_record
-from sfxeh.tally import Tally
+from sfxeh.running.tally import Tally
 
 DIM = {"type": "environmental_change", "sensors": ["bw_camera"], "precondition": "light_intensity"}
 SONAR = {"type": "sensor_malfunction", "sensors": ["ultrasonics"], "precondition": None}

@@ -1,4 +1,4 @@
-"""sfxeh.timeline: the replay's timeline picture."""
+"""sfxeh.render.timeline: the replay's timeline picture."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 import cv2
 import numpy as np
 
-from sfxeh.timeline import draw
+from sfxeh.render.timeline import draw
 
 RECORDS = [
     {"stamp": 10.0 + k, "fused": {"support": 0.9, "against": 0.0, "dontknow": 0.1},
@@ -33,7 +33,7 @@ def test_regression_drawing_a_timeline_leaves_the_users_matplotlib_alone() -> No
         "import sys, matplotlib\n"
         "before = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
         "matplotlib.rcParams['lines.linewidth'] = 9\n"
-        "from sfxeh.timeline import draw\n"
+        "from sfxeh.render.timeline import draw\n"
         "png = draw([{'stamp': 0.0, 'fused': [0.5, 0.2, 0.3], 'plan': {'sensors': ['a']}}], ['a'])\n"
         "assert png[:4] == b'\\x89PNG'\n"
         "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'\n"

@@ -1,4 +1,4 @@
-"""The paper's simulator transcript (sfxeh.transcript): Figures 5a, 5b, 6a and 6b line by line.
+"""The paper's simulator transcript (sfxeh.render.transcript): Figures 5a, 5b, 6a and 6b line by line.
 
 The shipped scenarios give the real data; a few tests edit that data to reach outcomes no shipped
 scenario produces (an errored test), since the transcript renders whatever ``result_json`` holds.
@@ -13,10 +13,10 @@ from typing import Any, Sequence
 
 import pytest
 
-from sfxeh.handler import ExceptionHandler
-from sfxeh.report import render, render_text
-from sfxeh.scenario import load_scenario
-from sfxeh.transcript import _lower, belief_entry, render_paper
+from sfxeh.handling.handler import ExceptionHandler
+from sfxeh.render.account import render, render_text
+from sfxeh.io.scenario import load_scenario
+from sfxeh.render.transcript import _lower, belief_entry, render_paper
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"

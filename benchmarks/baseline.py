@@ -34,7 +34,7 @@ as straightforward functions over lists and dicts, with no rule engine:
 What it shares with sfxeh is data, not logic: the knowledge-base model, the plan and its pure
 repair operations ``prune_sensor`` and ``replace_sensor``, the sensing strategy's ``select``,
 SFX execution (``sfxeh.fusion.execution.execute``, whose failure report gives each sensor's own status)
-and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensing.sensormodule.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
+and the sensor-module interface.  Sensor-module functions run inline (``sfxeh.sensing.call``), not through sfxeh's budgeted thread pool; ``handle`` takes
 ``call`` to change that.  ``classify`` is a parameter of ``handle`` so that the CLIPS version
 (``clips_baseline.py``) plugs into the same handling loop.
 """
@@ -53,7 +53,7 @@ from sfxeh.common.errors import PlanError
 from sfxeh.fusion.execution import Execution, FailureReport, execute
 from sfxeh.knowledge import KnowledgeBase, RecoveryCase
 from sfxeh.fusion.plan import SensingPlan, prune_sensor, replace_sensor
-from sfxeh.sensing.sensormodule import Finding, SensorQuery, call
+from sfxeh.sensing import Finding, SensorQuery, call
 from sfxeh.fusion.world import World
 
 Caller = Callable[[Callable[[SensorQuery], Finding], SensorQuery, float], tuple[Finding | None, bool]]

@@ -34,7 +34,7 @@ if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
 from bench_sensors import load, median_ms  # noqa: E402  (the sibling script's helpers)
-from sfxeh.sensing.sensormodule import SensorQuery  # noqa: E402
+from sfxeh.sensing import SensorQuery
 
 DATA = ROOT / "scenarios" / "data"
 

@@ -83,7 +83,7 @@ except ImportError:  # an sfxeh from before the method setting
 from sfxeh.knowledge import KnowledgeBase, load_knowledge  # noqa: E402
 from sfxeh.common.resources import builtin_root  # noqa: E402
 from sfxeh.io.scenario import load_scenario  # noqa: E402
-from sfxeh.sensing.sensormodule import call as inline_sensor_call  # noqa: E402
+from sfxeh.sensing import call as inline_sensor_call
 
 try:
     from clips_baseline import ClipsClassifier
@@ -888,8 +888,8 @@ def _short(filename: str) -> str:
 
 def pool_overhead(reps: int) -> dict[str, Any]:
     """One trivial sensor-module call inline against through sfxeh's budgeted hand-off."""
-    from sfxeh.sensing import sensormodule
-    from sfxeh.sensing.sensormodule import Finding, SensorQuery
+    from sfxeh import sensing as sensormodule
+    from sfxeh.sensing import Finding, SensorQuery
 
     def trivial(query: SensorQuery) -> Finding:
         return Finding("denied")

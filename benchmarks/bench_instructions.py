@@ -46,7 +46,7 @@ sys.path.insert(0, sys.argv[1])
 from sfxeh.handling.handler import ExceptionHandler
 from sfxeh.common.resources import builtin_root
 from sfxeh.io.scenario import load_scenario
-from sfxeh.sensing import sensormodule
+from sfxeh import sensing as sensormodule
 
 path = next(iter(sorted((builtin_root() / "scenarios").glob(sys.argv[2] + "_*.yaml"))))
 case = load_scenario(path)

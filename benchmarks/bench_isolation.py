@@ -47,10 +47,10 @@ sys.path.insert(0, str(HERE))
 import bench_handler  # noqa: E402  (puts the checkout's sfxeh on sys.path)
 from bench_handler import baseline, machine, paper_suite, percentile  # noqa: E402
 
-from sfxeh.sensing import sensormodule  # noqa: E402
+from sfxeh import sensing as sensormodule  # noqa: E402
 from sfxeh.handling.engine import build_query  # noqa: E402
 from sfxeh.handling.handler import ExceptionHandler  # noqa: E402
-from sfxeh.sensing.sensormodule import Finding, Runner, SensorQuery  # noqa: E402
+from sfxeh.sensing import Finding, Runner, SensorQuery
 from sfxeh.sensing.worker import ProcessRunner, _pool  # noqa: E402
 
 MODES = ("inline", "thread", "process")
@@ -83,7 +83,7 @@ def _trivial() -> Callable[[SensorQuery], Finding]:
     """A sensor module whose one function does nothing (in a temporary sensor-module root: a
     worker finds functions by their module's file)."""
     root = Path(tempfile.mkdtemp(prefix="sfxeh-bench-isolation-"))
-    (root / "trivial.py").write_text("from sfxeh.sensing.sensormodule import Finding\n\n"
+    (root / "trivial.py").write_text("from sfxeh.sensing import Finding\n\n"
                                      "def test(query):\n    return Finding('denied')\n")
     return sensormodule.resolve("trivial:test", [root])
 

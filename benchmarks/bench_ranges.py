@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
-from sfxeh.io.scenario import _Problems, read_ranges  # noqa: E402
+from sfxeh.io.scenario import _Problems
+from sfxeh.io.worlddata import read_ranges
 
 
 def baseline(path: Path) -> np.ndarray:

@@ -134,7 +134,7 @@ def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
 def _split(bag: Path) -> dict[str, Any]:
     from sfxeh import PerceptualProcess, load_knowledge
     from sfxeh.io import rosbag
-    from sfxeh.sensing import sensormodule
+    from sfxeh import sensing as sensormodule
     from sfxeh.running import process as process_module
     from sfxeh.knowledge import resolve_knowledge_path
 

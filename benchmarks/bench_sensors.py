@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if importlib.util.find_spec("sfxeh") is None:
     sys.path.insert(0, str(ROOT))
 
-from sfxeh.sensing.sensormodule import SensorQuery  # noqa: E402
+from sfxeh.sensing import SensorQuery
 
 DATA = ROOT / "scenarios" / "data"
 

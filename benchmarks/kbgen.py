@@ -76,7 +76,7 @@ benchmarks/kbgen.py); these functions only read them back.
 
 import time
 
-from sfxeh.sensing.sensormodule import Finding, SensorQuery
+from sfxeh.sensing import Finding, SensorQuery
 
 SLOW = 0.05  # seconds; sensor s002's diagnostic budget is 0.01
 

@@ -77,7 +77,7 @@ Helpers (plain functions, used by ``scenarios/data/make_data.py`` and the tests)
 ``histogram_compression(image, factor)`` and ``darken(image, compressions, factor)``.
 
 The module is loaded by file path, so it is self-contained: it imports only numpy, cv2 and
-``sfxeh.sensing.sensormodule``.  Nothing here raises on bad data; it reports an ``error`` or
+``sfxeh.sensing``.  Nothing here raises on bad data; it reports an ``error`` or
 ``inconclusive`` finding, or (an extractor) the belief (0, 0, 1) with ``feature["problem"]``.
 """
 
@@ -89,8 +89,7 @@ from typing import Any, Callable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from sfxeh.sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
-                               required, unit_ramp)
+from sfxeh.sensing import Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief, required, unit_ramp
 
 #: Defaults for the parameters (the knowledge base may override each one).
 DEFAULT_MIN_STD = 2.0

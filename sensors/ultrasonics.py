@@ -77,7 +77,7 @@ sonar-ring stand-in from a laser scan.
     first echo within its beam).  See its docstring for the sector layout.
 
 The module is loaded by file path, so it is self-contained: it imports only numpy and
-``sfxeh.sensing.sensormodule``.  Nothing here raises on bad data (the extractor gives (0, 0, 1) and
+``sfxeh.sensing``.  Nothing here raises on bad data (the extractor gives (0, 0, 1) and
 ``feature["problem"]``).
 """
 
@@ -88,8 +88,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
-                               required, unit_ramp)
+from sfxeh.sensing import Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief, required, unit_ramp
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0

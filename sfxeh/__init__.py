@@ -48,9 +48,9 @@ _EXPORTS: dict[str, str] = {
     "ExceptionHandler": "sfxeh.handling.handler",
     "Execution": "sfxeh.fusion.execution",
     "FailureReport": "sfxeh.fusion.execution",
-    "Finding": "sfxeh.sensing.sensormodule",
+    "Finding": "sfxeh.sensing",
     "InputError": "sfxeh.common.errors",
-    "Injection": "sfxeh.sensing.sensormodule",
+    "Injection": "sfxeh.sensing",
     "KnowledgeBase": "sfxeh.knowledge",
     "KnowledgeError": "sfxeh.common.errors",
     "LogProblem": "sfxeh.io.rosbag",
@@ -64,13 +64,13 @@ _EXPORTS: dict[str, str] = {
     "ScenarioError": "sfxeh.common.errors",
     "SensingPlan": "sfxeh.fusion.plan",
     "SensingStrategy": "sfxeh.fusion.strategy",
-    "SensorQuery": "sfxeh.sensing.sensormodule",
+    "SensorQuery": "sfxeh.sensing",
     "SfxehError": "sfxeh.common.errors",
     "Source": "sfxeh.io.stream",
     "Tally": "sfxeh.running.tally",
     "Thresholds": "sfxeh.fusion.plan",
     "World": "sfxeh.fusion.world",
-    "accepts": "sfxeh.sensing.sensormodule",
+    "accepts": "sfxeh.sensing",
     "attach": "sfxeh.fusion.plan",
     "check_knowledge": "sfxeh.knowledge",
     "combine": "sfxeh.fusion.belief",
@@ -84,7 +84,7 @@ _EXPORTS: dict[str, str] = {
     "query_for": "sfxeh.running.trial",
     "read_diagnostics": "sfxeh.io.rosbag",
     "replace_sensor": "sfxeh.fusion.plan",
-    "required": "sfxeh.sensing.sensormodule",
+    "required": "sfxeh.sensing",
     "write_diagnostics": "sfxeh.io.rosbag",
 }
 
@@ -124,7 +124,7 @@ MOVED: dict[str, str] = {
     "sfxeh.rosbag": "sfxeh.io.rosbag",
     "sfxeh.scenario": "sfxeh.io.scenario",
     "sfxeh.scorecard": "sfxeh.render.scorecard",
-    "sfxeh.sensormodule": "sfxeh.sensing.sensormodule",
+    "sfxeh.sensormodule": "sfxeh.sensing",
     "sfxeh.skeleton": "sfxeh.knowledge.skeleton",
     "sfxeh.source": "sfxeh.common.located",
     "sfxeh.strategy": "sfxeh.fusion.strategy",
@@ -198,4 +198,4 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .running.process import CycleRecord, PerceptualProcess
     from .running.tally import Tally
     from .running.trial import query_for
-    from .sensing.sensormodule import Finding, Injection, SensorQuery, accepts, required
+    from .sensing import Finding, Injection, SensorQuery, accepts, required

@@ -137,7 +137,7 @@ def main(verbose: int, isolation: str | None) -> None:
     """
     _survive_any_string()
     _configure_logging(verbose)
-    from .sensing.sensormodule import set_isolation
+    from .sensing import set_isolation
 
     set_isolation(isolation)
 
@@ -230,7 +230,7 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run --style paper scenarios/04_missing_data.yaml
     """
     from .render.account import render
-    from .io.scenario import compare, side_by_side
+    from .io.expectation import compare, side_by_side
 
     if learn and method == "paper":
         click.echo("error: --learn does not combine with --method paper: learning from past "
@@ -983,7 +983,7 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
       sfxeh try hallway_door camera:red_region --scenario scenarios/01_dim_lights.yaml --json
     """
     from .knowledge import knowledge_folder_problem, load_knowledge, resolve_knowledge_path
-    from .sensing.sensormodule import isolation, new_runner
+    from .sensing import isolation, new_runner
     from .running.trial import run_trial, trials
 
     try:

@@ -43,7 +43,11 @@ from .knowledge import (KnowledgeBase, knowledge_folder_problem, load_knowledge,
 from .fusion.plan import SensingPlan
 from .render.account import STYLES, render
 from .common.resources import builtin_knowledge, scenarios_root
-from .io.scenario import SELFTEST_OUTCOMES, _Problems, compare, load_scenario, read_image, read_ranges
+from .io.scenario import SELFTEST_OUTCOMES, load_scenario
+from .common.errors import Problems
+from .io.expectation import compare
+from .io.worlddata import read_image, read_ranges
+from .io.scenario import expect_document, relative_or_absolute, world_document
 from .render.transcript import belief_entry
 from .fusion.world import World
 
@@ -299,7 +303,7 @@ class Session:
         """The camera's frames, oldest to newest (the last file is the current image)."""
         sensor = self.sensor(sensor, "image")
         paths = [_absolute(f) for f in files]
-        problems = _Problems(sensor)
+        problems = Problems(sensor)
         decoded: dict[Any, Any] = {}  # a file listed many times is decoded once
         frames = [read_image(problems, Path(p), None, sensor, decoded) for p in paths]
         _raise_problems(problems)
@@ -310,7 +314,7 @@ class Session:
         """The range sensor's scans (one per line, one column per transducer)."""
         sensor = self.sensor(sensor, "ranges")
         path = _absolute(file)
-        problems = _Problems(sensor)
+        problems = Problems(sensor)
         scans = read_ranges(problems, Path(path), None, sensor)
         _raise_problems(problems)
         assert scans is not None
@@ -370,17 +374,17 @@ class Session:
             doc["choose"] = self.kb.choose
         doc["plan"] = plan_id
         doc["beliefs"] = {s: list(b.as_tuple()) for s, b in record.beliefs.items()}
-        world = _world_document(record.world, folder)
+        world = world_document(record.world, folder)
         if world:
             doc["world"] = world
-        doc["expect"] = _expect(record.data, same_plan_id=plan_id == record.plan.id)
+        doc["expect"] = expect_document(record.data, same_plan_id=plan_id == record.plan.id)
         return doc
 
     def _knowledge_reference(self, folder: Path) -> str:
         shipped = builtin_knowledge(self.kb.name)
         if shipped is not None and shipped.resolve() == self.kb.root:
             return self.kb.name
-        return _relative_or_absolute(str(self.kb.root), folder)
+        return relative_or_absolute(str(self.kb.root), folder)
 
     def save(self, target: str | Path) -> Path:
         """Write the last run as a scenario, atomically, after checking that it replays the same.
@@ -428,69 +432,13 @@ def _absolute(file: str) -> str:
     return os.path.abspath(os.path.expanduser(file))
 
 
-def _raise_problems(problems: _Problems) -> None:
+def _raise_problems(problems: Problems) -> None:
     if problems.items:
         raise CommandError("; ".join(_problem_text(p) for p in problems.items))
 
 
 def _problem_text(problem: Problem) -> str:
     return problem.message if problem.line is None else f"{problem.location()}: {problem.message}"
-
-
-def _relative_or_absolute(path: str, folder: Path) -> str:
-    """Relative to the saved file when the data lives beside or below it (so the two travel
-    together), absolute otherwise (so the saved file can move on its own)."""
-    absolute = Path(os.path.abspath(path))
-    try:
-        return absolute.relative_to(folder).as_posix()
-    except ValueError:
-        return str(absolute)
-
-
-def _world_document(world: World, folder: Path) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    images: dict[str, Any] = {}
-    for sensor in world.frames:
-        source = world.sources.get(f"images.{sensor}")
-        files = list(source) if isinstance(source, (list, tuple)) else [source]
-        if source is None or any(not isinstance(f, str) for f in files):
-            raise CommandError(f"the frames of {sensor} came from no file, so they cannot be saved")
-        paths = [_relative_or_absolute(f, folder) for f in files]
-        images[sensor] = paths[0] if len(paths) == 1 else paths
-    ranges: dict[str, str] = {}
-    for sensor in world.scans:
-        source = world.sources.get(f"ranges.{sensor}")
-        if not isinstance(source, str):
-            raise CommandError(f"the scans of {sensor} came from no file, so they cannot be saved")
-        ranges[sensor] = _relative_or_absolute(source, folder)
-    if images:
-        out["images"] = images
-    if ranges:
-        out["ranges"] = ranges
-    if world.selftest:
-        out["selftest"] = dict(world.selftest)
-    if world.environment:
-        out["environment"] = dict(world.environment)
-    if world.available is not None:
-        out["available"] = sorted(world.available)
-    return out
-
-
-def _expect(data: Mapping[str, Any], same_plan_id: bool) -> dict[str, Any]:
-    """The parts of a result a replay must reproduce (no timings, no file locations)."""
-    failure = data["failure"]
-    recovery = {k: data["recovery"][k] for k in ("action", "removed", "added", "plan")}
-    if not same_plan_id:
-        del recovery["plan"]
-    return {
-        "status": data["status"],
-        "failure": None if failure is None else {"step": failure["step"],
-                                                 "errors": failure["errors"]},
-        "causes": [{k: c[k] for k in ("type", "sensors", "precondition", "scheme")}
-                   for c in data["causes"]],
-        "recovery": recovery,
-        "fused": data["fused"],
-    }
 
 
 def _repair_summary(data: Mapping[str, Any]) -> str:

@@ -121,7 +121,7 @@ def views(ultrasonics: Any, rings: np.ndarray) -> list[bool]:
     (support above against), or away from one (against above support: no door); a reading that
     leans neither way (no support, no against) keeps the view before it (no door before the
     first)."""
-    from sfxeh.sensormodule import SensorQuery
+    from sfxeh.sensing import SensorQuery
 
     out: list[bool] = []
     for ring in rings:
@@ -268,7 +268,7 @@ def _message(types: Any, msgtype: str, t: float, fields: dict[str, Any]) -> Any:
 
 def ground_truth(small: bool = False) -> str:
     """The timeline as YAML text (seconds from the bag's first message, and absolute); read by
-    ``sfxeh replay --truth`` (sfxeh/groundtruth.py)."""
+    ``sfxeh replay --truth`` (sfxeh/io/groundtruth.py)."""
     lines = [
         f"# Ground truth of the {'small' if small else 'Killian'} replay log (make_bag.py): "
         "what happens when.",

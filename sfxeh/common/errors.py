@@ -26,6 +26,17 @@ class Problem:
         return f"{self.location()}: {self.severity}: {self.message}"
 
 
+class Problems:
+    """The problems found in one file (or one input), collected with their lines."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.items: list[Problem] = []
+
+    def add(self, line: int | None, message: str) -> None:
+        self.items.append(Problem(self.label, line, message))
+
+
 class SfxehError(Exception):
     """Base of every error sfxeh raises deliberately."""
 

@@ -4,7 +4,7 @@ The world's arrays are read-only (views with numpy's write flag off, made once w
 built; the caller's own arrays are left as they are), so no sensor-module function can change
 the frames or scans that another test, a later exception or the shell's next run reads: a write
 into one raises ``ValueError: assignment destination is read-only``, which the boundary
-(``sfxeh.sensing.sensormodule``) turns into that test's ``error`` outcome.  A function could still set
+(``sfxeh.sensing``) turns into that test's ``error`` outcome.  A function could still set
 the flag back on its view; in a worker process (``isolation: process``) the data is mapped
 read-only by the operating system, so not even that reaches the handler.
 """

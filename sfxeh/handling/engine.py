@@ -37,7 +37,7 @@ from .compat import (
 )
 from .ehks import EHKS, HistoryEntry
 from ..knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
-from ..sensing.sensormodule import Finding, SensorQuery, new_runner
+from ..sensing import Finding, SensorQuery, new_runner
 from ..fusion.world import World
 
 # Salience bands, one per step (higher fires first).  experta's depth strategy orders the agenda

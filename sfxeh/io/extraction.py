@@ -17,7 +17,9 @@ from typing import Any, Iterable, Mapping
 from ..fusion.belief import Belief
 from ..common.errors import BeliefError
 from ..knowledge import DEFAULT_BUDGET, KnowledgeBase
-from ..sensing.sensormodule import Call, Extraction, Runner, SensorQuery, new_runner
+from ..sensing.calling import Call, Runner
+from ..sensing.contract import Extraction, SensorQuery
+from ..sensing.runners import new_runner
 from ..fusion.world import World
 
 

@@ -1,7 +1,7 @@
 """The one image decoder: a camera frame from the bytes of an encoded image, within the pixel limit.
 
 Every encoded image sfxeh reads goes through :func:`decode_image`: scenario and shell image files
-(``sfxeh.io.scenario.read_image``) and robot logs' ``CompressedImage`` messages
+(``sfxeh.io.worlddata.read_image``) and robot logs' ``CompressedImage`` messages
 (``sfxeh.io.rosbag``).  The dimensions are read from the header first (:mod:`sfxeh.io.imageheader`),
 so a file claiming more pixels than the limit is never handed to OpenCV (which allocates the
 whole frame before it looks at the pixels); what OpenCV gives is made an 8-bit gray or BGR frame

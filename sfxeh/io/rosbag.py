@@ -23,9 +23,9 @@ time the recorder received each message), and each message of a mapped topic bec
 
 A knowledge base may name a transform per topic (``module:function`` of its sensor modules, for
 example a laser scan to a sonar ring).  It is sensor-module code, so it is called across the same
-boundary as extractors and diagnostics (:mod:`sfxeh.sensing.sensormodule`): with a read-only
-:class:`~sfxeh.sensing.sensormodule.SensorQuery`, in the isolation in force, within the sensor's budget,
-its result checked into a :class:`~sfxeh.sensing.sensormodule.Reading`.  A transform that raises,
+boundary as extractors and diagnostics (:mod:`sfxeh.sensing`): with a read-only
+:class:`~sfxeh.sensing.SensorQuery`, in the isolation in force, within the sensor's budget,
+its result checked into a :class:`~sfxeh.sensing.Reading`.  A transform that raises,
 overruns, returns no ranges, ranges of the wrong shape or NaN has that message skipped (and after
 :data:`MAX_OVERRUNS` overruns in a row it is called no more).  A sensor's ranges keep the width of
 its first reading; a message of another width is skipped.
@@ -342,13 +342,13 @@ class BagSource:
     def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray,
                    geometry: Mapping[str, float]) -> np.ndarray:
         """The topic's reading through the knowledge base's transform, called across the
-        sensor-module boundary (:mod:`sfxeh.sensing.sensormodule`) like extractors and diagnostics: in
+        sensor-module boundary (:mod:`sfxeh.sensing`) like extractors and diagnostics: in
         the isolation in force, within the sensor's budget, its result checked; whatever goes
         wrong skips this message (:class:`_Skip`)."""
         if topic.transform_function is None:
             return ranges
         from ..knowledge import DEFAULT_BUDGET
-        from ..sensing.sensormodule import Reading, SensorQuery, new_runner
+        from ..sensing import Reading, SensorQuery, new_runner
 
         overruns = self._overruns.get(sid, 0)
         if overruns >= MAX_OVERRUNS:
@@ -427,7 +427,7 @@ def compressed_image(message: Any, scale: float | None = None) -> np.ndarray:
     """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame, decoded as a
     scenario's image file is (``sfxeh.io.imagedecoder``); a 16-bit PNG brought to 8 bits by
     ``scale`` (the topic's ``scale:``, as :func:`scaled`)."""
-    from .scenario import max_image_pixels
+    from .worlddata import max_image_pixels
 
     frame = decode_image(bytes(np.asarray(message.data, dtype=np.uint8)), max_image_pixels(),
                          formats=("JPEG", "PNG"),

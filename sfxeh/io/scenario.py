@@ -7,29 +7,27 @@ before anything runs, so a bad scenario is an :class:`~sfxeh.common.errors.Scena
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
-from array import array
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
-import numpy as np
 
 from ..fusion.belief import Belief
-from ..common.errors import BeliefError, InputError, KnowledgeError, PathError, Problem, ScenarioError
+from ..common.errors import (BeliefError, InputError, KnowledgeError, Problem, Problems,
+                             ScenarioError)
 from .extraction import ExtractedBelief, extract_beliefs, has_data
-from ..common.files import open_input, read_input, size_words
 from ..handling.handler import ExceptionHandler, Result, with_choice, with_method, with_termination
-from .imagedecoder import decode_image
 from ..knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic,
                         knowledge_folder_problem, load_knowledge, resolve_knowledge_path)
 from ..fusion.plan import SensingPlan
-from ..common.located import Located, LocatedList, load_yaml, plain
+from ..common.located import Located, load_yaml, plain
 from ..fusion.strategy import PRECONDITION_STATES
 from ..fusion.world import World
+from .expectation import check_expect
+from .worlddata import ImageCache, read_image, read_ranges
 
 TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
             "termination", "choose", "method", "topics", "rate")
@@ -70,15 +68,6 @@ class Scenario:
     def run(self, handler: ExceptionHandler | None = None) -> Result:
         handler = handler or ExceptionHandler(self.kb)
         return handler.handle(self.plan, self.beliefs, self.world)
-
-
-class _Problems:
-    def __init__(self, label: str) -> None:
-        self.label = label
-        self.items: list[Problem] = []
-
-    def add(self, line: int | None, message: str) -> None:
-        self.items.append(Problem(self.label, line, message))
 
 
 #: A folder holding one of these files is a knowledge base, not a folder of scenarios.
@@ -173,7 +162,7 @@ def load_replay_scenario(path: str | Path, method: str | None = None) -> Scenari
 
 def _header(path: Path, method: str | None, parsed: Located | None = None,
             kb: KnowledgeBase | None = None
-            ) -> tuple[Located, _Problems, KnowledgeBase, SensingPlan, dict[str, Topic],
+            ) -> tuple[Located, Problems, KnowledgeBase, SensingPlan, dict[str, Topic],
                        float | None]:
     """What every scenario gives: its keys checked, its knowledge base with the scenario's
     overrides, its plan, and the replay's topics and rate (problems so far in the second item).
@@ -187,7 +176,7 @@ def _header(path: Path, method: str | None, parsed: Located | None = None,
             raise ScenarioError(problems or [Problem(label, None, "empty scenario file")])
     if not isinstance(data, Located):
         raise ScenarioError([Problem(label, None, "a scenario must be a mapping of keys")])
-    out = _Problems(label)
+    out = Problems(label)
     for key in data:
         if key not in TOP_KEYS:
             out.add(data.line_of(key), f"unknown key {key!r} (allowed: {', '.join(TOP_KEYS)})")
@@ -239,11 +228,11 @@ def _header(path: Path, method: str | None, parsed: Located | None = None,
     return data, out, kb, plan, topics, rate
 
 
-def _topics(out: _Problems, data: Located, kb: KnowledgeBase, path: Path) -> dict[str, Topic]:
+def _topics(out: Problems, data: Located, kb: KnowledgeBase, path: Path) -> dict[str, Topic]:
     """``topics:``: per sensor, what sensors.yaml's ``topic:`` may say (transforms resolved in
     the knowledge base's sensor modules), each problem at its line."""
     from ..knowledge.sensors import SensorsFile
-    from ..sensing.sensormodule import sensor_roots
+    from ..sensing import sensor_roots
 
     if "topics" not in data:
         return {}
@@ -267,7 +256,7 @@ def _topics(out: _Problems, data: Located, kb: KnowledgeBase, path: Path) -> dic
     return topics
 
 
-def _rate(out: _Problems, data: Located) -> float | None:
+def _rate(out: Problems, data: Located) -> float | None:
     if "rate" not in data:
         return None
     value = data["rate"]
@@ -294,7 +283,7 @@ def _knowledge_of(label: str, data: Located, path: Path) -> KnowledgeBase:
                             + list(p for p in exc.problems if p.severity == "error")) from None
 
 
-def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
+def _beliefs(out: Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
              ) -> dict[str, Belief]:
     beliefs: dict[str, Belief] = {}
     if "beliefs" not in data:
@@ -322,7 +311,7 @@ def _beliefs(out: _Problems, data: Located, kb: KnowledgeBase, plan: SensingPlan
     return beliefs
 
 
-def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> World:
+def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World:
     raw = data.get("world")
     if raw is None:
         return World()
@@ -393,6 +382,7 @@ def _world(out: _Problems, data: Located, kb: KnowledgeBase, base: Path) -> Worl
     return world
 
 
+
 def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None = None,
                      ranges: Mapping[str, Path] | None = None,
                      selftest: Mapping[str, str] | None = None, world: World | None = None,
@@ -411,7 +401,7 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
               ("selftest", None, selftest or {}))
     for key, data, table in wanted:
         for sensor, value in table.items():
-            out = _Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
+            out = Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
             if not _reads(out, kb, sensor, data, None):  # the problem's file names the entry
                 pass
             elif key == "images":
@@ -432,7 +422,7 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     return world
 
 
-def _table(out: _Problems, raw: Located, key: str) -> Located:
+def _table(out: Problems, raw: Located, key: str) -> Located:
     value = raw.get(key)
     if value is None:
         empty = Located()
@@ -446,7 +436,7 @@ def _table(out: _Problems, raw: Located, key: str) -> Located:
     return value
 
 
-def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str = ""
+def _known(out: Problems, kb: KnowledgeBase, sensor: str, line: int | None, where: str = ""
            ) -> bool:
     if sensor in kb.sensors:
         return True
@@ -455,7 +445,7 @@ def _known(out: _Problems, kb: KnowledgeBase, sensor: str, line: int | None, whe
     return False
 
 
-def _reads(out: _Problems, kb: KnowledgeBase, sensor: str, data: str | None, line: int | None,
+def _reads(out: Problems, kb: KnowledgeBase, sensor: str, data: str | None, line: int | None,
            where: str = "") -> bool:
     """Whether ``sensor`` is declared and reads ``data`` (``image`` or ``ranges``; None: any),
     for a world's entry of its data: a scenario's ``world:`` and ``sfxeh try``'s files alike."""
@@ -472,506 +462,68 @@ def _reads(out: _Problems, kb: KnowledgeBase, sensor: str, data: str | None, lin
 #: Default pixel limit of one image (width x height): above the largest camera sensors in use
 #: (45-50 megapixels), far below what a decompression bomb claims.  $SFXEH_MAX_IMAGE_PIXELS
 #: overrides it.
-MAX_IMAGE_PIXELS = 50_000_000
-#: An image file larger than this is refused unread (a 50-megapixel PNG is under 150 MiB).
-MAX_IMAGE_BYTES = 256 << 20
 
 
-def max_image_pixels() -> int:
-    """The pixel limit in force: $SFXEH_MAX_IMAGE_PIXELS if set, else :data:`MAX_IMAGE_PIXELS`."""
-    text = os.environ.get("SFXEH_MAX_IMAGE_PIXELS", "").strip().replace("_", "")
-    if not text:
-        return MAX_IMAGE_PIXELS
-    if not text.isdigit() or int(text) <= 0:
-        raise InputError(f"SFXEH_MAX_IMAGE_PIXELS must be a positive whole number of pixels, "
-                         f"got {os.environ['SFXEH_MAX_IMAGE_PIXELS']!r}")
-    return int(text)
+
+# -- the scenario format's writer (a shell session saved as a scenario) -------------------------
 
 
-#: Decoded frames (or why a file is not one) by file identity, within one load.
-ImageCache = dict[tuple[int, int, int, int], "np.ndarray | str"]
-
-
-def read_image(out: _Problems, path: Path, line: int | None, sensor: str,
-               cache: ImageCache | None = None, max_pixels: int | None = None
-               ) -> np.ndarray | None:
-    """An 8-bit gray or BGR image, or a problem saying why the file is not one.
-
-    The dimensions are read from the header first (:mod:`sfxeh.io.imageheader`) and the frame is
-    decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
-    file listed many times is read and decoded once (the frames are then one array): the cache
-    is looked up by the file's identity before the file is read.
-    """
+def relative_or_absolute(path: str, folder: Path) -> str:
+    """Relative to the saved file when the data lives beside or below it (so the two travel
+    together), absolute otherwise (so the saved file can move on its own)."""
+    absolute = Path(os.path.abspath(path))
     try:
-        limit = max_pixels if max_pixels is not None else max_image_pixels()
-    except InputError as exc:
-        out.add(line, str(exc))
-        return None
-    key = _identity(path) if cache is not None else None
-    found = cache.get(key) if cache is not None and key is not None else None
-    if found is None:
-        try:
-            data = read_input(path, MAX_IMAGE_BYTES)
-        except PathError as exc:
-            return _unreadable(out, line, f"image file for {sensor}", path, exc)
-        except InputError as exc:
-            out.add(line, str(exc))
-            return None
-        found = decode_image(data, limit)
-        if cache is not None and key is not None:
-            cache[key] = found
-    if isinstance(found, str):
-        out.add(line, f"image file for {sensor} {found}: {path}")
-        return None
-    return found
+        return absolute.relative_to(folder).as_posix()
+    except ValueError:
+        return str(absolute)
 
 
-def _unreadable(out: _Problems, line: int | None, what: str, path: Path, exc: PathError) -> None:
-    """Record why a world file cannot be read ("image file for bw_camera not found: x.png")."""
-    out.add(line, f"{what} {'not found' if exc.missing else exc.problem}: {path}")
+def world_document(world: World, folder: Path) -> dict[str, Any]:
+    """A world as a scenario file's ``world:`` block: each file named relative to ``folder`` where
+    it lies beside or below it; a world whose data came from no file cannot be written."""
+    out: dict[str, Any] = {}
+    images: dict[str, Any] = {}
+    for sensor in world.frames:
+        source = world.sources.get(f"images.{sensor}")
+        files = list(source) if isinstance(source, (list, tuple)) else [source]
+        if source is None or any(not isinstance(f, str) for f in files):
+            raise InputError(f"the frames of {sensor} came from no file, so they cannot be saved")
+        paths = [relative_or_absolute(f, folder) for f in files]
+        images[sensor] = paths[0] if len(paths) == 1 else paths
+    ranges: dict[str, str] = {}
+    for sensor in world.scans:
+        source = world.sources.get(f"ranges.{sensor}")
+        if not isinstance(source, str):
+            raise InputError(f"the scans of {sensor} came from no file, so they cannot be saved")
+        ranges[sensor] = relative_or_absolute(source, folder)
+    if images:
+        out["images"] = images
+    if ranges:
+        out["ranges"] = ranges
+    if world.selftest:
+        out["selftest"] = dict(world.selftest)
+    if world.environment:
+        out["environment"] = dict(world.environment)
+    if world.available is not None:
+        out["available"] = sorted(world.available)
+    return out
 
 
-def _identity(path: Path) -> tuple[int, int, int, int] | None:
-    try:
-        info = os.stat(path)
-    except (OSError, ValueError):  # ValueError: a NUL character in the name
-        return None
-    return info.st_dev, info.st_ino, info.st_mtime_ns, info.st_size
+def expect_document(data: Mapping[str, Any], same_plan_id: bool) -> dict[str, Any]:
+    """The parts of a result a replay must reproduce (no timings, no file locations)."""
+    failure = data["failure"]
+    recovery = {k: data["recovery"][k] for k in ("action", "removed", "added", "plan")}
+    if not same_plan_id:
+        del recovery["plan"]
+    return {
+        "status": data["status"],
+        "failure": None if failure is None else {"step": failure["step"],
+                                                 "errors": failure["errors"]},
+        "causes": [{k: c[k] for k in ("type", "sensors", "precondition", "scheme")}
+                   for c in data["causes"]],
+        "recovery": recovery,
+        "fused": data["fused"],
+    }
 
 
-#: A range file larger than this is refused unread (a day of 1081-beam scans at 40 Hz is ~2 GiB;
-#: scenarios hold seconds of them).
-MAX_RANGE_BYTES = 256 << 20
-#: A longer line of a range file is refused (a 1081-beam laser scan is ~8 KiB).
-MAX_RANGE_LINE = 1 << 20
-
-
-def read_ranges(out: _Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
-    """Range scans: one scan per line, one column per transducer, metres (``#`` comments).
-
-    Read line by line into one flat array of doubles, so memory is about 8 bytes per value (the
-    text of a value takes 5 to 8), not a Python float and a list slot per value.
-    """
-    try:
-        stream = open_input(path, MAX_RANGE_BYTES)
-    except PathError as exc:
-        return _unreadable(out, line, f"range file for {sensor}", path, exc)
-
-    def bad(number: int, message: str) -> None:
-        out.items.append(Problem(str(path), number, f"range scan for {sensor}{message}"))
-
-    values = array("d")
-    width = None
-    with stream:
-        for number in itertools.count(1):
-            try:
-                raw = stream.readline(MAX_RANGE_LINE + 1)
-            except OSError as exc:
-                out.add(line, f"range file for {sensor} cannot be read: {path}: "
-                        f"{exc.strerror or exc}")
-                return None
-            if not raw:
-                break
-            if len(raw) > MAX_RANGE_LINE and not raw.endswith(b"\n"):
-                bad(number, f": line longer than {size_words(MAX_RANGE_LINE)} (one scan per "
-                    "line, one column per transducer)")
-                return None
-            try:
-                text = raw.decode("utf-8")
-            except UnicodeDecodeError as exc:
-                bad(number, f": not UTF-8 text ({exc.reason} at byte {exc.start})")
-                return None
-            stripped = text.split("#", 1)[0].strip()
-            if not stripped:
-                continue
-            cells = stripped.split(",")
-            try:
-                row = [float(c) for c in cells]
-            except ValueError:
-                bad(number, f": not numbers: {stripped[:60]!r}")
-                return None
-            if width is None:
-                width = len(row)
-            elif len(row) != width:
-                bad(number, f" has {len(row)} columns, expected {width} (one per transducer)")
-                return None
-            if any(math.isinf(v) for v in row):
-                bad(number, ": infinite range")
-                return None
-            values.extend(row)
-    if width is None:
-        out.add(line, f"range file for {sensor} holds no scan: {path}")
-        return None
-    return np.frombuffer(values, dtype=float).reshape(-1, width)
-
-
-# -- expect: what the JSON result must hold ----------------------------------------------------------
-
-
-#: How a list of the result is compared with the list ``expect:`` gives: ``exact`` (the default:
-#: the same number of items, item by item in order), ``set`` or its synonym ``unordered`` (the same
-#: number of items, in any order), ``contains`` (each listed item is in the result, in any order;
-#: the result may hold others).  In the last two each listed item needs an item of its own.
-COMPARISONS = ("exact", "set", "unordered", "contains")
-
-
-@dataclass(frozen=True)
-class Shape:
-    """What the JSON result holds at one place, as far as checking ``expect:`` needs to know:
-    ``list`` (of ``item``), ``map`` (with known ``fields``; others are ``any``), ``keyed`` (keys
-    are ids, such as sensors, each value an ``item``), ``scalar``, or ``any`` (not described)."""
-
-    kind: str
-    item: "Shape | None" = None
-    fields: Mapping[str, "Shape"] = field(default_factory=dict)
-
-    def at(self, key: str) -> "Shape":
-        if self.kind == "map":
-            return self.fields.get(key, ANY)
-        if self.kind == "keyed" and self.item is not None:
-            return self.item
-        return ANY
-
-    def items(self) -> "Shape":
-        return self.item if self.kind == "list" and self.item is not None else ANY
-
-    @property
-    def what(self) -> str:
-        return {"map": "a mapping", "keyed": "a mapping", "scalar": "a single value"}.get(
-            self.kind, "a list")
-
-
-ANY = Shape("any")
-_ONE = Shape("scalar")
-_IDS = Shape("list", _ONE)
-
-
-def _map(**fields: Shape) -> Shape:
-    return Shape("map", fields=MappingProxyType(fields))
-
-
-def _list(item: Shape) -> Shape:
-    return Shape("list", item)
-
-
-_FAILURE = _map(step=_ONE, errors=_list(_map(kind=_ONE, sensors=_IDS)), conflict=_ONE)
-_TEST = _map(name=_ONE, kind=_ONE, sensors=_IDS, outcome=_ONE, implicated=_IDS,
-             inconclusive=_IDS, reason=_ONE, why=_ONE, round=_ONE, elapsed_ms=_ONE, found=_IDS)
-_CAUSE = _map(type=_ONE, sensors=_IDS, precondition=_ONE, scheme=_ONE, case=_ONE)
-_FINDING = _map(test=_ONE, type=_ONE, sensor=_ONE, precondition=_ONE, reason=_ONE)
-_RECOVERY = _map(action=_ONE, removed=_IDS, added=_IDS, plan=_ONE, reason=_ONE, steps=_IDS)
-_FUSED = _map(support=_ONE, against=_ONE, dontknow=_ONE, conflict=_ONE)
-_ROUND = _map(round=_ONE, plan=_ONE, failure=_FAILURE, suspects=_IDS,
-              suspect_rounds=_list(_IDS), tests=_list(_TEST), confirmed=_IDS,
-              findings=_list(_FINDING), widened=_IDS, reused=_IDS, causes=_list(_CAUSE),
-              deadline_reached=_ONE, recovery=_RECOVERY, fused=_FUSED)
-#: The JSON result of ``sfxeh run --json`` (README, "JSON output"), where ``expect:`` looks.
-RESULT = _map(
-    scenario=_ONE, name=_ONE, method=_ONE, percept=_ONE, status=_ONE, plan=_ONE,
-    failure=_FAILURE, suspects=_IDS, tests=_list(_TEST), causes=_list(_CAUSE),
-    findings=_list(_FINDING), recovery=_RECOVERY, fused=_FUSED, rounds=_list(_ROUND),
-    trace=_ROUND, elapsed_ms=_ONE, notes=_IDS,
-    beliefs=Shape("keyed", _map(belief=_list(_ONE), source=_ONE, extractor=_ONE)),
-)
-
-
-def _comparison(value: Any, shape: Shape) -> tuple[str, Any] | None:
-    """``(word, items)`` when ``value`` is a comparison (a mapping whose one key is a comparison
-    word) where the result may hold a list; ``None`` otherwise."""
-    if shape.kind not in ("list", "any") or not isinstance(value, dict) or len(value) != 1:
-        return None
-    word, items = next(iter(value.items()))
-    return (str(word), items) if word in COMPARISONS else None
-
-
-def check_expect(expect: Any, label: str) -> list[Problem]:
-    """Every mistake in an ``expect:`` block that no run could satisfy, at its line: an unknown
-    comparison word, a comparison of something that is not a list (in the block or in the
-    result), a single value or a mapping where the result holds a list."""
-    out = _Problems(label)
-    stack: list[tuple[Any, Shape, str, int | None]] = [(expect, RESULT, "", None)]
-    while stack:
-        value, shape, where, line = stack.pop()
-        if isinstance(value, dict):
-            keys = list(value)
-            first = value.line_of(keys[0]) if isinstance(value, Located) and keys else line
-            form = _comparison(value, shape)
-            if form is None and shape.kind == "list":
-                if len(keys) == 1:
-                    problem = (f"unknown comparison {str(keys[0])!r} (allowed: "
-                               f"{', '.join(COMPARISONS)})")
-                else:
-                    problem = ("the result holds a list here: give a list, or one comparison "
-                               f"of lists ({', '.join(COMPARISONS)}), got a mapping"
-                               + (f" with keys {', '.join(repr(str(k)) for k in keys)}"
-                                  if keys else ""))
-                out.add(first, f"{_expect_at(where)}: {problem}")
-                continue
-            if form is None and len(keys) == 1 and keys[0] in COMPARISONS \
-                    and shape.kind in ("scalar", "map"):
-                whose = f"{where} is {shape.what} in the result" if where else \
-                    f"the result is {shape.what}"
-                out.add(first, f"{_expect_at(where, keys[0])}: {keys[0]} compares lists, but "
-                        f"{whose}, not a list")
-                continue
-            if form is None:
-                for key in reversed(keys):
-                    key_line = value.line_of(key) if isinstance(value, Located) else line
-                    path = f"{where}.{key}" if where else str(key)
-                    stack.append((value[key], shape.at(str(key)), path, key_line))
-                continue
-            word, items = form
-            if not isinstance(items, list):
-                out.add(first, f"{_expect_at(where, word)}: {word} compares lists: give a list "
-                        f"of items, got {_short(plain(items))}")
-                continue
-            where, line = f"{where}.{word}", first
-        elif isinstance(value, list):
-            items = value
-        elif shape.kind == "list":
-            out.add(line, f"{_expect_at(where)}: the result holds a list here: give a list, or "
-                    f"a comparison such as {{contains: [...]}}, got {_short(value)}")
-            continue
-        else:
-            continue
-        inner = shape.items()
-        for index in reversed(range(len(items))):
-            item_line = items.line_of(index) if isinstance(items, LocatedList) else line
-            stack.append((items[index], inner, f"{where}[{index}]", item_line))
-    return out.items
-
-
-def _expect_at(where: str, word: str = "") -> str:
-    return ".".join(part for part in ("expect", where, word) if part)
-
-
-def compare(expected: Any, actual: Any, where: str = "") -> list[str]:
-    """Differences between an ``expect:`` block and the JSON result: mappings give a subset of
-    the keys, lists compare as :data:`COMPARISONS` says, numbers within 0.01."""
-    return _compare(expected, actual, where, RESULT if not where else ANY)
-
-
-def _compare(expected: Any, actual: Any, where: str, shape: Shape) -> list[str]:
-    label = where or "result"
-    form = _comparison(expected, shape)
-    if form is not None and isinstance(form[1], list):
-        word, items = form
-        if word == "exact":
-            return _compare(items, actual, where, shape)
-        return _unordered(word, items, actual, label, shape.items())
-    if isinstance(expected, dict):
-        if not isinstance(actual, dict):
-            return [f"{label}: expected a mapping {_short(expected)}, got {_short(actual)}"]
-        diffs: list[str] = []
-        for key, value in expected.items():
-            if key not in actual:
-                diffs.append(f"{label}.{key}: expected {_short(value)}, key absent")
-            else:
-                diffs.extend(_compare(value, actual[key], f"{where}.{key}" if where else key,
-                                      shape.at(key)))
-        return diffs
-    if isinstance(expected, list):
-        if not isinstance(actual, list):
-            return [f"{label}: expected {_short(expected)}, got {_short(actual)}"]
-        if len(expected) != len(actual):
-            return [f"{label}: expected {len(expected)} item(s) {_short(expected)}, got "
-                    f"{len(actual)}: {_short(actual)}"]
-        diffs = []
-        for index, (e, a) in enumerate(zip(expected, actual)):
-            diffs.extend(_compare(e, a, f"{label}[{index}]", shape.items()))
-        return diffs
-    if isinstance(expected, (int, float)) and not isinstance(expected, bool) \
-            and isinstance(actual, (int, float)) and not isinstance(actual, bool):
-        try:
-            close = abs(float(expected) - float(actual)) <= 0.01
-        except OverflowError:  # an integer too large for a float
-            close = expected == actual
-        return [] if close else [f"{label}: expected {expected}, got {actual}"]
-    if expected != actual:
-        return [f"{label}: expected {_short(expected)}, got {_short(actual)}"]
-    return []
-
-
-def _unordered(word: str, expected: list[Any], actual: Any, label: str, item: Shape
-               ) -> list[str]:
-    """``set`` / ``unordered`` / ``contains``: each listed item matched to its own item of the
-    result (a maximum matching, so an item given loosely never takes the one another needs)."""
-    label = f"{label} ({word})"
-    if not isinstance(actual, list):
-        return [f"{label}: expected a list {_short(expected)}, got {_short(actual)}"]
-    if word != "contains" and len(expected) != len(actual):
-        return [f"{label}: expected {len(expected)} item(s) in any order {_short(expected)}, got "
-                f"{len(actual)}: {_short(actual)}"]
-    fits = [[j for j, a in enumerate(actual) if not _compare(e, a, label, item)]
-            for e in expected]
-    pairs = matching(fits, len(actual))
-    diffs = []
-    for index, e in enumerate(expected):
-        if pairs[index] >= 0:
-            continue
-        if fits[index]:
-            diffs.append(f"{label}: {_short(e)} matches only items of the result that other "
-                         f"listed items need (each listed item needs its own): {_short(actual)}")
-        else:
-            diffs.append(f"{label}: no item of the result matches {_short(e)}; got "
-                         f"{_short(actual)}")
-    return diffs
-
-
-def matching(fits: list[list[int]], size: int) -> list[int]:
-    """A maximum matching of the listed items to items of the result: for each listed item, the
-    index of its own item of the result (among ``fits``, those it matches), or -1.
-
-    Augmenting paths found breadth-first, without recursion, so a long list cannot exhaust the
-    stack."""
-    owner = [-1] * size          # item of the result -> listed item matched to it
-    match = [-1] * len(fits)     # listed item -> item of the result
-    for start in range(len(fits)):
-        parent: dict[int, int] = {}
-        queue, free = [start], -1
-        while queue and free < 0:
-            following = []
-            for listed in queue:
-                for candidate in fits[listed]:
-                    if candidate in parent:
-                        continue
-                    parent[candidate] = listed
-                    if owner[candidate] < 0:
-                        free = candidate
-                        break
-                    following.append(owner[candidate])
-                if free >= 0:
-                    break
-            queue = following
-        while free >= 0:
-            listed = parent[free]
-            previous = match[listed]
-            match[listed], owner[free] = free, listed
-            free = previous
-    return match
-
-
-#: The parts of the result the side-by-side table shows: (key, keys whose value reads alone,
-#: keys shown as key=value).
-TABLE = (("status", (), ()), ("tests", ("name", "outcome"), ()),
-         ("causes", ("type", "precondition", "sensors"), ()),
-         ("recovery", ("action",), ("removed", "added", "plan")),
-         ("fused", (), ("support", "against", "dontknow")))
-#: Characters of one cell of the expected column, at most (twice as many in the actual one).
-CELL = 56
-
-
-def side_by_side(expected: Mapping[str, Any], actual: Mapping[str, Any]) -> list[str]:
-    """The status, tests (with outcomes), causes, recovery and fused belief that ``expect:``
-    gives beside those of the result, a row per item, ``!`` before each row that differs.
-
-    Items compared in any order (``set``, ``contains``) stand beside the item of the result
-    they are matched to; an item of the result beside nothing is one no listed item matches
-    (a difference, except under ``contains``)."""
-    rows: list[tuple[bool, str, str, str]] = []
-    for key, bare, labeled in TABLE:
-        shape = RESULT.at(key)
-        given, value = key in expected, actual.get(key)
-        want = expected.get(key)
-        form = _comparison(want, shape)
-        title = f"{key} ({form[0]})" if form is not None and form[0] != "exact" else key
-        if form is not None:
-            want = form[1]
-        if shape.kind != "list" or not isinstance(value, list) or \
-                (given and not isinstance(want, list)):
-            cell = _cell(want, bare, labeled, None) if given else "(not in expect:)"
-            rows.append((given and bool(_compare(expected[key], value, key, shape)), title,
-                         cell, _cell(value, bare, labeled, _keys(want))))
-            continue
-        start, word = len(rows), form[0] if form else "exact"
-        for e, a in _paired(word, want if given else None, value, shape.items()):
-            rows.append((given and _row_differs(word, e, a, shape.items()), "",
-                         "" if e is None else _cell(e, bare, labeled, None),
-                         "" if a is None else _cell(a, bare, labeled, _keys(e))))
-        if not given:
-            rows[start:start] = [(False, title, "(not in expect:)", "")]
-        elif len(rows) == start:
-            rows.append((False, title, "[]", "[]"))
-        else:
-            rows[start] = (rows[start][0], title) + rows[start][2:]
-    width = max([len("expected (expect:)")] + [len(r[2]) for r in rows])
-    title_width = max(len(r[1]) for r in rows)
-    lines = [f"  {'':{title_width}}  {'expected (expect:)':{width}}  actual (result)"]
-    for differs, title, want_text, got_text in rows:
-        lines.append(f"{'!' if differs else ' '} {title:{title_width}}  {want_text:{width}}  "
-                     f"{got_text}".rstrip())
-    return lines
-
-
-def _row_differs(word: str, listed: Any, result: Any, item: Shape) -> bool:
-    if result is None:  # a listed item that no item of the result matches
-        return True
-    if listed is None:  # an item of the result that no listed item stands for
-        return word != "contains"
-    return bool(_compare(listed, result, "", item))
-
-
-def _paired(word: str, expected: list[Any] | None, actual: list[Any], item: Shape
-            ) -> list[tuple[Any, Any]]:
-    """(listed item or None, item of the result or None), in the order of the result."""
-    if expected is None:
-        return [(None, a) for a in actual]
-    if word == "exact":
-        return [(expected[i] if i < len(expected) else None,
-                 actual[i] if i < len(actual) else None)
-                for i in range(max(len(expected), len(actual)))]
-    fits = [[j for j, a in enumerate(actual) if not _compare(e, a, "", item)] for e in expected]
-    match = matching(fits, len(actual))
-    partner = {j: i for i, j in enumerate(match) if j >= 0}
-    pairs = [(expected[partner[j]] if j in partner else None, a) for j, a in enumerate(actual)]
-    return pairs + [(e, None) for i, e in enumerate(expected) if match[i] < 0]
-
-
-def _keys(expected: Any) -> tuple[str, ...]:
-    return tuple(str(k) for k in expected) if isinstance(expected, dict) else ()
-
-
-def _cell(value: Any, bare: tuple[str, ...], labeled: tuple[str, ...],
-          more: tuple[str, ...] | None) -> str:
-    """One item as a cell: the values of its ``bare`` keys, then ``key=value`` for its
-    ``labeled`` keys and for ``more`` keys (those the listed item beside it gives); ``more`` None
-    (a listed item): for all its other keys."""
-    if isinstance(value, dict) and (bare or labeled):
-        shown = bare + labeled
-        others = [k for k in (value if more is None else more) if k not in shown]
-        parts = [_text(value[k]) for k in bare if value.get(k) is not None]
-        parts += [f"{k}={_text(value[k])}" for k in labeled + tuple(others) if k in value]
-        text = " ".join(parts)
-    else:
-        text = _text(value)
-    limit = CELL if more is None else 2 * CELL
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-def _text(value: Any) -> str:
-    form = _comparison(value, ANY)
-    if form is not None:
-        return f"{form[0]} {_text(form[1])}"
-    if isinstance(value, list):
-        return "[" + ", ".join(_text(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {_text(v)}" for k, v in value.items()) + "}"
-    if value is None:
-        return "null"
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return str(value)
-        digits = f"{value:.3f}".rstrip("0")
-        return digits + "0" if digits.endswith(".") else digits
-    return str(value)
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) < 200 else text[:197] + "..."
-
-
-__all__ = ["COMPARISONS", "KNOWLEDGE_MARKERS", "RESULT", "Scenario", "Shape", "check_expect",
-           "compare", "is_knowledge_folder", "load_replay_scenario", "load_scenario", "matching",
-           "read_image",
-           "read_ranges", "scenario_files", "side_by_side", "world_from_files"]
+__all__ = ["expect_document", "relative_or_absolute", "world_document", "DATA_FOLDER", "KNOWLEDGE_MARKERS", "REPLAY_KEYS", "SELFTEST_OUTCOMES", "Scenario", "TOP_KEYS", "WORLD_KEYS", "is_knowledge_folder", "load_replay_scenario", "load_scenario", "scenario_files", "world_from_files"]

@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.errors import PathError, Problem
 from ..common.located import Located, LocatedList, parse_yaml, read_yaml
 from .model import _DECLARED_IN, _DECLARES, _empty, _kind, _plain, _unresolved
@@ -228,14 +228,14 @@ class _LoaderBase:
         return ok
 
     def function(self, file: str, entry: Located, key: str, where: str,
-                 expected: type | None = sensormodule.Finding) -> sensormodule.SensorFunction:
+                 expected: type | None = sensing.Finding) -> sensing.SensorFunction:
         try:
-            function = sensormodule.resolve(entry[key], self.roots, expected)
-            stub = sensormodule.stub_note(function)  # a skeleton's stub (sfxeh new)
+            function = sensing.resolve(entry[key], self.roots, expected)
+            stub = sensing.stub_note(function)  # a skeleton's stub (sfxeh new)
             if stub is not None:
                 self.warn(file, entry.line_of(key), f"{where}: {entry[key]} {stub}")
             return function
-        except sensormodule.UnresolvedReference as exc:
+        except sensing.UnresolvedReference as exc:
             self.error(file, entry.line_of(key), f"{where}: {exc}")
             return _unresolved
         except OSError as exc:  # a module name too long for the file system
@@ -254,7 +254,7 @@ class _LoaderBase:
                                           ["params"]):
             return None, None, _empty()
         function = self.function(file, table, "function", f"{where} extractor",
-                                 sensormodule.Extraction)
+                                 sensing.Extraction)
         return str(table["function"]), function, self.params(file, table, f"{where} extractor")
 
     def items(self, file: str, doc: Located, key: str) -> list[tuple[int, Located]]:

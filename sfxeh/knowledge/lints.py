@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.located import Located, LocatedList
 from ..fusion.strategy import SensingStrategy
 
@@ -181,9 +181,9 @@ class CrossFileLints(_LoaderBase):
                       preconditions: Mapping[str, Precondition],
                       diagnostics: Mapping[str, Diagnostic]) -> None:
         """Check ``params`` and ``expected`` against what each function declares it reads
-        (``sfxeh.sensing.sensormodule.accepts``); a function that declares nothing is not checked."""
+        (``sfxeh.sensing.accepts``); a function that declares nothing is not checked."""
         for pid, pre in preconditions.items():
-            schema = sensormodule.accepted(pre.function)
+            schema = sensing.accepted(pre.function)
             if schema is None:
                 continue
             entry = self.entries["pre-condition"][pid]
@@ -195,13 +195,13 @@ class CrossFileLints(_LoaderBase):
                 self.value_read("preconditions.yaml", expected, sid, schema.expected,
                                 f"{where} expected.{sid}", pre.challenge)
         for stype, diagnostic in diagnostics.items():
-            schema = sensormodule.accepted(diagnostic.function)
+            schema = sensing.accepted(diagnostic.function)
             if schema is not None:
                 self.keys_read("diagnostics.yaml", self.entries["diagnostic"][stype], "params",
                                schema.params, f"diagnostic for type {stype!r} params",
                                diagnostic.reference)
         for sid, spec in sensors.items():
-            schema = sensormodule.accepted(spec.extractor_function)
+            schema = sensing.accepted(spec.extractor_function)
             if schema is not None and isinstance(self.entries["sensor"][sid].get("extractor"),
                                                  Located):
                 self.keys_read("sensors.yaml", self.entries["sensor"][sid]["extractor"],
@@ -209,7 +209,7 @@ class CrossFileLints(_LoaderBase):
                                spec.extractor or "")
 
     def keys_read(self, file: str, owner: Located, key: str,
-                  schema: Mapping[str, sensormodule.Key] | None, where: str,
+                  schema: Mapping[str, sensing.Key] | None, where: str,
                   reference: str) -> None:
         """``owner[key]`` (a ``params`` mapping, absent: empty) against ``schema``."""
         if schema is None:
@@ -224,13 +224,13 @@ class CrossFileLints(_LoaderBase):
         self.keys_against(file, table, schema, where, reference)
 
     def value_read(self, file: str, owner: Located, key: str,
-                   schema: Mapping[str, sensormodule.Key] | sensormodule.Key | None, where: str,
+                   schema: Mapping[str, sensing.Key] | sensing.Key | None, where: str,
                    reference: str) -> None:
         """One sensor's value under ``expected`` against a schema of keys, or one kind."""
         if schema is None:
             return
         value = owner[key]
-        if isinstance(schema, sensormodule.Key):
+        if isinstance(schema, sensing.Key):
             if not schema.fits(value):
                 self.error(file, owner.line_of(key), f"{where} must be {schema.described()} "
                            f"for {reference}, got {_kind(value)}")
@@ -240,7 +240,7 @@ class CrossFileLints(_LoaderBase):
         else:
             self.keys_against(file, value, schema, where, reference)
 
-    def keys_against(self, file: str, table: Located, schema: Mapping[str, sensormodule.Key],
+    def keys_against(self, file: str, table: Located, schema: Mapping[str, sensing.Key],
                      where: str, reference: str) -> None:
         label = f"{where} (read by {reference})"
         self.keys(file, table, label, [k for k, spec in schema.items() if spec.required],

@@ -7,7 +7,7 @@ import hashlib
 import os
 from pathlib import Path
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.errors import KnowledgeError, PathError, Problem
 from ..common.files import describe, described, is_directory
 from ..common.resources import builtin_knowledge
@@ -83,10 +83,10 @@ def _sensor_roots(root: Path) -> tuple[tuple[Path, ...], str | None]:
     but no folder (a link loop, a broken link, a file): then only the shipped root."""
     local = root / "sensors"
     if os.path.lexists(local) and not is_directory(local):
-        shipped = sensormodule.builtin_sensor_root()
+        shipped = sensing.builtin_sensor_root()
         roots = (shipped.resolve(),) if is_directory(shipped) else ()
         return roots, f"this is {describe(local)}, not a folder of sensor modules"
-    return sensormodule.sensor_roots(root), None
+    return sensing.sensor_roots(root), None
 
 
 def load_knowledge(path: str | Path) -> KnowledgeBase:

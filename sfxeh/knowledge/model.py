@@ -10,7 +10,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.errors import Problem
 from ..common.located import plain
 from ..fusion.strategy import SensingStrategy
@@ -150,7 +150,7 @@ class Precondition:
     attribute: str
     expected: Mapping[str, Any]
     challenge: str
-    function: sensormodule.SensorFunction
+    function: sensing.SensorFunction
     uses: tuple[str, ...] = ()
     params: Mapping[str, Any] = field(default_factory=_empty)
     budget: float = DEFAULT_BUDGET
@@ -164,7 +164,7 @@ class Precondition:
 class Diagnostic:
     type: str
     reference: str
-    function: sensormodule.SensorFunction
+    function: sensing.SensorFunction
     params: Mapping[str, Any] = field(default_factory=_empty)
     budget: float = DEFAULT_BUDGET
 
@@ -309,9 +309,9 @@ def _reachable(root: str, graph: Mapping[str, Iterable[str]]) -> set[str]:
     return seen
 
 
-def _unresolved(query: sensormodule.SensorQuery) -> sensormodule.Finding:
+def _unresolved(query: sensing.SensorQuery) -> sensing.Finding:
     """Stands in for a reference that did not resolve; such a knowledge base is never returned."""
-    return sensormodule.Finding("error", reason="unresolved function reference")
+    return sensing.Finding("error", reason="unresolved function reference")
 
 
 def _kind(value: Any) -> str:

@@ -3,7 +3,7 @@ one, or the minimal skeleton; each with a folder of scenarios beside it.
 
 The skeleton is valid as written: ``sfxeh check`` accepts it, with a warning at every function
 still to write.  Its sensor module holds one challenge, one diagnostic and one feature extractor,
-each marked ``@not_written_yet`` (:func:`sfxeh.sensing.sensormodule.not_written_yet`): called before it is
+each marked ``@not_written_yet`` (:func:`sfxeh.sensing.not_written_yet`): called before it is
 written, each ends in an ``error`` outcome saying so.
 
 Nothing is overwritten: both folders must be new names in an existing folder.  They are claimed
@@ -128,7 +128,7 @@ _MODULE = '''\
 """The sensor modules of {name}, written by `sfxeh new`: one challenge, one diagnostic and one
 feature extractor, each a stub until it is written.
 
-Each function takes a sfxeh.sensing.sensormodule.SensorQuery (knowledge/README.md, "What a function
+Each function takes a sfxeh.sensing.SensorQuery (knowledge/README.md, "What a function
 is given") and returns a Finding (a challenge, a diagnostic) or an Extraction (an extractor).
 @not_written_yet makes a function end in an error outcome saying it is not written yet, and
 `sfxeh check` warn where the knowledge base names it: write the body (the one below is a sketch
@@ -141,7 +141,7 @@ A module may import its siblings in this folder (from . import helper).
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Extraction, Finding, SensorQuery, not_written_yet, ramp_belief
+from sfxeh.sensing import Extraction, Finding, SensorQuery, not_written_yet, ramp_belief
 
 
 def _gray(frames):

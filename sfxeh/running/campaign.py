@@ -80,7 +80,7 @@ def fingerprint(knowledge: Path, faults: Path | None) -> str:
     """What the cases depend on: every file of the knowledge base folder, the sensor modules
     it can name (its own and the project's: the injectors, extractors and tests) and the fault
     model, by content."""
-    from ..sensing.sensormodule import sensor_roots
+    from ..sensing import sensor_roots
 
     digest = hashlib.sha256()
     files = sorted(p for p in knowledge.rglob("*")

@@ -3,7 +3,7 @@
 What can be injected into a knowledge base's healthy worlds, each fault with the ground-truth
 cause it stands for (an environmental change of a pre-condition, a malfunction of a sensor or of
 a sensor type, or none: a healthy control), a rate, an injector (``module:function`` in the
-sensor modules, returning a :class:`~sfxeh.sensing.sensormodule.Injection`) with the parameters to draw
+sensor modules, returning a :class:`~sfxeh.sensing.Injection`) with the parameters to draw
 for it, and the base worlds (healthy scenarios, with the percept's true value).  Every key is in
 knowledge/README.md, "faults.yaml".
 
@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.errors import FaultModelError, InputError, PathError, Problem
 from ..common.files import describe, is_regular_file
 from ..common.resources import scenarios_root
@@ -74,7 +74,7 @@ class _FaultsLoader(_LoaderBase):
         self.kb = kb
         self.path = path
         self.file = path.name
-        self.roots = sensormodule.sensor_roots(kb.root)
+        self.roots = sensing.sensor_roots(kb.root)
 
     def rel(self, file: str) -> str:
         return str(self.path)
@@ -183,7 +183,7 @@ class _FaultsLoader(_LoaderBase):
         function = None
         if "injector" in entry:
             function = self.function(file, entry, "injector", f"{where} injector",
-                                     sensormodule.Injection)
+                                     sensing.Injection)
         beliefs = self.beliefs(entry, where, sensors, sensor_type)
         without = [s for s in sensors if self.kb.sensors[s].extractor_function is None
                    and s not in beliefs]
@@ -314,7 +314,7 @@ class _FaultsLoader(_LoaderBase):
         table = self.mapping(file, entry["params"], f"{where}: params", entry.line_of("params"))
         if table is None:
             return {}
-        schema = sensormodule.accepted(function)
+        schema = sensing.accepted(function)
         out: dict[str, Draw] = {}
         for key in table:
             line = table.line_of(key)

@@ -14,7 +14,7 @@ drawn), the knowledge base's feature extractors compute the beliefs from the inj
 sensor without an extractor takes its belief from the fault model's per-fault distribution, or
 the base scenario's entered belief), SFX fusion runs and, on a failure, the exception handler
 classifies, recovers and resumes fusion.  Injectors are sensor-module functions: they run through
-the same boundary as extractors (``sfxeh.sensing.sensormodule``: a time budget, whatever they raise or
+the same boundary as extractors (``sfxeh.sensing``: a time budget, whatever they raise or
 return caught and checked), always on a thread of their own (their result holds image arrays,
 which a worker process would have to copy back); one that raises, overruns or returns data of
 the wrong shape makes the case an injection error with the reason, never a crash.
@@ -51,7 +51,7 @@ from ..knowledge import METHODS, KnowledgeBase, load_knowledge
 from .faults import MAX_FAULTS, load_faults
 from ..knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
 from ..handling.result import Result
-from ..sensing.sensormodule import Injection, Runner, SensorQuery, new_runner
+from ..sensing import Injection, Runner, SensorQuery, new_runner
 from .tally import OVERRUN_KINDS
 from ..fusion.world import World
 

@@ -56,7 +56,7 @@ from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..common.jsonsafe import finite
 from ..handling.record import beliefs_json, failure_json, fused_json, result_json
 from ..handling.result import Result
-from ..sensing.sensormodule import new_runner
+from ..sensing import new_runner
 from ..io.stream import Sample, Source, checked
 from ..fusion.world import World
 

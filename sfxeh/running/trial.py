@@ -2,12 +2,12 @@
 
 A function reference (``module:function``) is named in a knowledge base as a pre-condition's
 challenge, a sensor type's diagnostic or a sensor's feature extractor (or several of these).
-Each place is a :class:`Trial`: the function, the :class:`~sfxeh.sensing.sensormodule.SensorQuery` the
+Each place is a :class:`Trial`: the function, the :class:`~sfxeh.sensing.SensorQuery` the
 handler would build for it from a world (the same builders: :func:`sfxeh.handling.engine.build_query` for
 tests, :func:`sfxeh.io.extraction.extractor_query` for extractors) and its time budget.
 :func:`query_for` gives one such query, for a knowledge engineer's unit tests of their own
 sensor module; :func:`run_trial` runs a trial through the boundary the handler uses
-(:func:`sfxeh.sensing.sensormodule.new_runner`, thread or process isolation).
+(:func:`sfxeh.sensing.new_runner`, thread or process isolation).
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ from ..handling.engine import build_query
 from ..common.errors import InputError
 from ..io.extraction import extractor_query
 from ..knowledge import KnowledgeBase, load_knowledge
-from ..sensing.sensormodule import Extraction, Finding, SensorQuery, _fields, new_runner
+from ..sensing.contract import Extraction, Finding, SensorQuery
+from ..sensing.checking import fields_of
+from ..sensing.runners import new_runner
 from ..common.located import plain
 from ..fusion.world import World
 
@@ -67,7 +69,7 @@ class TrialResult:
         return {"role": trial.role, "target": trial.target, "where": trial.where,
                 "query": query_json(trial.query), "budget": trial.budget,
                 "timed_out": self.timed_out, "elapsed_ms": round(self.elapsed_ms, 3),
-                "result": None if self.result is None else _fields(self.result)}
+                "result": None if self.result is None else fields_of(self.result)}
 
 
 def _knowledge(kb: KnowledgeBase | str | Path) -> KnowledgeBase:
@@ -152,7 +154,7 @@ def trials(kb: KnowledgeBase | str | Path, reference: str, world: World | None =
 
 def query_for(kb: KnowledgeBase | str | Path, reference: str, world: World | None = None,
               sensors: Iterable[str] | None = None) -> SensorQuery:
-    """The :class:`~sfxeh.sensing.sensormodule.SensorQuery` the handler would give ``reference`` (a
+    """The :class:`~sfxeh.sensing.SensorQuery` the handler would give ``reference`` (a
     ``module:function`` the knowledge base names) on ``world``'s data; for unit tests of one's
     own sensor modules.  When the knowledge base calls it several times (a diagnostic of a type
     with several sensors), ``sensors`` must pick one call."""

@@ -22,7 +22,7 @@ same array on, and freed when the array is.  The worker maps the segment read-on
 function cannot write into what the handler and the other tests see even by setting the array's
 write flag.  Smaller arrays (a range scan) travel in the request.  Results come back as JSON,
 never as pickles, so nothing a module does in its worker can run code in the handler; the
-handler checks them again (:func:`sfxeh.sensing.sensormodule.from_fields`).
+handler checks them again (:func:`sfxeh.sensing.from_fields`).
 """
 
 from __future__ import annotations
@@ -47,10 +47,10 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .sensormodule import (_PREFIX, RESULTS, Call, Finding, InvalidResult,
-                           SensorQuery,
-                           UnresolvedReference, _fields, _load_module, call, describe,
-                           from_fields, module_stamp)
+from .calling import Call, call
+from .checking import RESULTS, InvalidResult, fields_of, describe, from_fields
+from .contract import Finding, SensorQuery
+from .loading import MODULE_PREFIX, UnresolvedReference, load_module, module_stamp
 
 try:  # POSIX shared memory opened read-only in the worker
     import _posixshmem
@@ -294,14 +294,14 @@ def _reference(function: Callable[..., Any]) -> tuple[Any, ...]:
     modules, so a worker loads it again once it or a sibling changed), or an importable module."""
     module = sys.modules.get(getattr(function, "__module__", "") or "")
     name = getattr(function, "__qualname__", "")
-    if module is not None and module.__name__.startswith(_PREFIX) and module.__file__:
+    if module is not None and module.__name__.startswith(MODULE_PREFIX) and module.__file__:
         return ("file", module.__file__, name, module_stamp(module))
     return ("import", getattr(function, "__module__", "") or "", name, None)
 
 
 class ProcessRunner:
     """Runs sensor-module functions in worker processes (``isolation: process``); the same
-    ``run()`` as :class:`sfxeh.sensing.sensormodule.Runner`."""
+    ``run()`` as :class:`sfxeh.sensing.Runner`."""
 
     isolation = "process"
 
@@ -467,7 +467,7 @@ class _Mapped:
 def _function(reference: tuple[Any, ...]) -> Callable[..., Any]:
     how, where, name = reference[:3]
     if how == "file":
-        target: Any = _load_module(Path(where))
+        target: Any = load_module(Path(where))
     else:
         if "<locals>" in name or not where:
             raise UnresolvedReference(f"{where}.{name} is not a module-level function, so a "
@@ -513,7 +513,7 @@ def _serve(conn: Connection) -> None:
             except BaseException as exc:
                 result = Finding("error", reason=describe(exc))
             answer["ms"] = (time.perf_counter() - started) * 1000.0
-            answer["result"] = _fields(result)
+            answer["result"] = fields_of(result)
             del function, query, result  # the views of shared memory go before it is unmapped
         try:
             if os.getcwd() != home:

@@ -401,9 +401,9 @@ def test_regression_a_range_file_that_is_not_a_regular_file_is_refused_unread(
 
 def test_a_range_file_over_the_size_limit_is_refused_unread(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from sfxeh.io import scenario
+    from sfxeh.io import worlddata
 
-    monkeypatch.setattr(scenario, "MAX_RANGE_BYTES", 4096)
+    monkeypatch.setattr(worlddata, "MAX_RANGE_BYTES", 4096)
     ring = tmp_path / "ring.csv"
     ring.write_text("1.5, 2.5, 3.5\n" * 400)
     path = write(tmp_path, scenario_text(ring=str(ring)))
@@ -413,11 +413,11 @@ def test_a_range_file_over_the_size_limit_is_refused_unread(
 
 def test_regression_a_range_line_over_the_length_limit_names_its_line(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from sfxeh.io import scenario
+    from sfxeh.io import worlddata
 
     scans = (DATA / "ring.csv").read_text().splitlines()
     longest = max(len(scan) for scan in scans) + 1  # with its newline
-    monkeypatch.setattr(scenario, "MAX_RANGE_LINE", longest)
+    monkeypatch.setattr(worlddata, "MAX_RANGE_LINE", longest)
     ring = tmp_path / "ring.csv"
     ring.write_text("\n".join(scans) + "\n")
     path = write(tmp_path, scenario_text(ring=str(ring)))
@@ -433,7 +433,8 @@ def test_range_memory_is_in_proportion_to_the_data(tmp_path: Path) -> None:
     this file, and the peak stays under 3 times it (the flat array grows by copying)."""
     import tracemalloc
 
-    from sfxeh.io.scenario import _Problems, read_ranges
+    from sfxeh.common.errors import Problems
+    from sfxeh.io.worlddata import read_ranges
 
     rng = np.random.default_rng(7)
     ring = tmp_path / "ring.csv"
@@ -442,7 +443,7 @@ def test_range_memory_is_in_proportion_to_the_data(tmp_path: Path) -> None:
     size = ring.stat().st_size
     tracemalloc.start()
     try:
-        read = read_ranges(_Problems("s"), ring, None, "ultrasonics")
+        read = read_ranges(Problems("s"), ring, None, "ultrasonics")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -595,7 +596,7 @@ def test_only_functions_a_sensor_module_defines_resolve_not_what_it_imports(
     the module defines: a reference cannot reach arbitrary callables through an import."""
     root = _kb_with_module(tmp_path, "from os import system\nfrom shutil import rmtree\n"
                            "from json import loads\nimport numpy as np\n"
-                           "from sfxeh.sensing.sensormodule import Finding\nevil = eval\n\n"
+                           "from sfxeh.sensing import Finding\nevil = eval\n\n"
                            "def diagnostic(query):\n    return Finding('denied')\n")
     edit(root, "diagnostics.yaml", "function: ultrasonics:diagnostic", f"function: sneaky:{name}")
     result = CliRunner().invoke(main, ["check", str(root)])
@@ -679,7 +680,7 @@ def test_aliases_within_the_limit_run(tmp_path: Path) -> None:
     root = copy_kb(tmp_path)
     # camera:intensity_challenge declares the keys it reads (no "note"): a challenge that
     # declares nothing takes the aliased value
-    write_module(root, "notes", "from sfxeh.sensing.sensormodule import Finding\n"
+    write_module(root, "notes", "from sfxeh.sensing import Finding\n"
                  "def challenge(query):\n    return Finding('denied', reason='noted')\n")
     edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
          "challenge: notes:challenge")

@@ -172,7 +172,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Injection
+from sfxeh.sensing import Injection
 
 
 def darken(query):

@@ -156,7 +156,7 @@ def test_what_check_and_plan_run_is_what_the_readme_says(tmp_path):
     imported, called = tmp_path / "imported", tmp_path / "called"
     (kb / "sensors" / "marks.py").write_text(
         "from pathlib import Path\n"
-        "import sfxeh.sensing.sensormodule as sm\n"
+        "import sfxeh.sensing as sm\n"
         f"Path({str(imported)!r}).touch()\n"
         "def challenge(query):\n"
         f"    Path({str(called)!r}).touch()\n"

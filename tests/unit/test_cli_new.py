@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from sfxeh.sensing import sensormodule
+from sfxeh import sensing as sensormodule
 
 from sfxeh.knowledge import skeleton
 from sfxeh.cli import main

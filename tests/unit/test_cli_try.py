@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from sfxeh.sensing import sensormodule
+from sfxeh import sensing as sensormodule
 from sfxeh.cli import main
 from sfxeh.common.errors import InputError
 from sfxeh.knowledge import load_knowledge
@@ -143,7 +143,7 @@ def test_a_function_that_overruns_its_budget_exits_1(tmp_path: Path):
     shutil.copytree(HALLWAY, kb)
     (kb / "sensors").mkdir()
     (kb / "sensors" / "slow.py").write_text(
-        "import time\nfrom sfxeh.sensing.sensormodule import Finding\n\n\n"
+        "import time\nfrom sfxeh.sensing import Finding\n\n\n"
         "def challenge(query) -> Finding:\n    time.sleep(5)\n    return Finding('denied')\n")
     pre = (kb / "preconditions.yaml").read_text().replace(
         "challenge: camera:intensity_challenge", "challenge: slow:challenge\n    budget: 0.05")

@@ -157,7 +157,7 @@ def test_no_extractor_runs(tmp_path, kb):
     """check calls no sensor-module function, --scenarios included: the scenario is loaded with
     its extractors left out."""
     called = tmp_path / "called"
-    write_module(kb, "marks", "from pathlib import Path\nfrom sfxeh.sensing.sensormodule import "
+    write_module(kb, "marks", "from pathlib import Path\nfrom sfxeh.sensing import "
                  f"Extraction\ndef extract(query):\n    Path({str(called)!r}).touch()\n"
                  "    return Extraction((0.0, 0.0, 1.0))\n")
     text = (kb / "sensors.yaml").read_text(encoding="utf-8")

@@ -229,7 +229,7 @@ def test_same_trace_under_different_hash_seeds() -> None:
 
 
 def test_private_helpers_and_exiting_modules_do_not_resolve(tmp_path: Path) -> None:
-    from sfxeh.sensing.sensormodule import UnresolvedReference, resolve
+    from sfxeh.sensing import UnresolvedReference, resolve
 
     (tmp_path / "quits.py").write_text("import sys\nsys.exit(3)\n")
     (tmp_path / "helpers.py").write_text("def _gray(q):\n    return q\n")
@@ -240,7 +240,7 @@ def test_private_helpers_and_exiting_modules_do_not_resolve(tmp_path: Path) -> N
 
 
 def test_an_edited_sensor_module_is_reloaded(tmp_path: Path) -> None:
-    from sfxeh.sensing.sensormodule import resolve
+    from sfxeh.sensing import resolve
 
     module = tmp_path / "editable.py"
     module.write_text("def diagnostic(q):\n    return 1\n")
@@ -504,7 +504,7 @@ def test_regression_one_rule_judges_a_challenges_answer_in_and_out_of_classifica
     ran the challenge or recovery checked a backup with it (``Classifier.challenge``): both read
     ``challenge_outcome``, where the rule was once written twice."""
     from sfxeh.handling.engine import challenge_outcome
-    from sfxeh.sensing.sensormodule import Finding, SensorQuery
+    from sfxeh.sensing import Finding, SensorQuery
 
     query = SensorQuery(sensors=("bw_camera",))
     elsewhere = Finding("confirmed", sensors=("color_camera",), reason="dark")

@@ -331,7 +331,7 @@ def test_an_image_path_too_long_for_a_file_name_says_so(workspace: Path) -> None
 
 
 def test_an_integer_too_large_for_a_float_in_expect_is_a_mismatch_not_a_crash() -> None:
-    from sfxeh.io.scenario import compare
+    from sfxeh.io.expectation import compare
 
     assert compare({"fused": {"support": 10 ** 400}}, {"fused": {"support": 1.0}}) == [
         f"fused.support: expected {10 ** 400}, got 1.0"]

@@ -13,7 +13,8 @@ import pytest
 
 from sfxeh.io.imagedecoder import decode_image
 from sfxeh.io.rosbag import _Skip, compressed_image
-from sfxeh.io.scenario import _Problems, read_image
+from sfxeh.common.errors import Problems
+from sfxeh.io.worlddata import read_image
 
 GRAY = (np.arange(64 * 48, dtype=np.uint32).reshape(48, 64) % 251).astype(np.uint8)
 
@@ -34,7 +35,7 @@ def test_a_file_and_a_logged_image_of_the_same_bytes_decode_to_the_same_frame(
     data = _png(bgra)
     path = tmp_path / "frame.png"
     path.write_bytes(data)
-    out = _Problems("test")
+    out = Problems("test")
     from_file = read_image(out, path, None, "camera")
     assert not out.items and from_file is not None
     from_log = compressed_image(_message(data))

@@ -143,7 +143,7 @@ import time
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Injection
+from sfxeh.sensing import Injection
 
 
 def raises(query):
@@ -228,7 +228,7 @@ DIM = ("bases: [{scenario: 20_data_lights_on.yaml, truth: present}]\n"
 SLOW = '''
 import time
 
-from sfxeh.sensing.sensormodule import Extraction, Finding
+from sfxeh.sensing import Extraction, Finding
 
 
 def edges(query):

@@ -18,7 +18,7 @@ import pytest
 
 from sfxeh.common.errors import KnowledgeError, Problem
 from sfxeh.knowledge import check_knowledge, load_knowledge, resolve_knowledge_path
-from sfxeh.sensing.sensormodule import SensorQuery
+from sfxeh.sensing import SensorQuery
 
 HALLWAY = resolve_knowledge_path("hallway_door")
 
@@ -447,7 +447,7 @@ def test_unsafe_or_malformed_references_are_rejected(tmp_path, reference, fragme
 def test_local_sensor_modules_take_precedence(tmp_path):
     root = copy_kb(tmp_path)
     write_module(root, "camera", (
-        "from sfxeh.sensing.sensormodule import Finding\n\n"
+        "from sfxeh.sensing import Finding\n\n"
         "def intensity_challenge(query):\n"
         "    return Finding('denied', reason='local challenge')\n\n"
         "def diagnostic(query):\n    return Finding('denied', reason='local diagnostic')\n\n"

@@ -9,7 +9,7 @@ import pytest
 from test_knowledge import append, assert_at, copy_kb, edit, only, write_module
 
 from sfxeh.knowledge import check_knowledge
-from sfxeh.sensing.sensormodule import Key, accepted, accepts, required
+from sfxeh.sensing import Key, accepted, accepts, required
 
 LASER = ("    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
          "params: {max_range: 50.0}}")
@@ -22,7 +22,7 @@ def problems_of(root: Path) -> list:
 def with_challenge(tmp_path: Path, module: str, declaration: str) -> Path:
     """A copy whose light_intensity challenge is ``module:challenge``, declared as given."""
     root = copy_kb(tmp_path)
-    write_module(root, module, "from sfxeh.sensing.sensormodule import Finding, accepts\n"
+    write_module(root, module, "from sfxeh.sensing import Finding, accepts\n"
                  f"{declaration}\ndef challenge(query):\n    return Finding('denied')\n")
     edit(root, "preconditions.yaml", "challenge: camera:intensity_challenge",
          f"challenge: {module}:challenge")
@@ -214,7 +214,7 @@ def test_keys_a_shipped_function_does_not_read(tmp_path, file, old, new, at, mes
 
 def test_a_required_key_missing_from_absent_params_is_reported_at_the_entry(tmp_path):
     root = copy_kb(tmp_path)
-    write_module(root, "strict", "from sfxeh.sensing.sensormodule import Finding, accepts, required\n"
+    write_module(root, "strict", "from sfxeh.sensing import Finding, accepts, required\n"
                  "@accepts(params={'level': required(float)})\n"
                  "def diagnostic(query):\n    return Finding('denied')\n")
     edit(root, "diagnostics.yaml", "    function: camera:diagnostic\n    params: {min_std: 2.0, "
@@ -264,7 +264,7 @@ def test_a_malformed_declaration_is_reported_where_the_function_is_named(tmp_pat
 def test_the_shipped_extractors_declare_exactly_the_parameters_they_take():
     """Their declarations are made from their defaults, which are what they accept: an unknown
     parameter gives the extractor's total ignorance at run time, so check must know them all."""
-    from sfxeh.sensing.sensormodule import builtin_sensor_root, resolve
+    from sfxeh.sensing import builtin_sensor_root, resolve
 
     roots = (builtin_sensor_root(),)
     camera = resolve("camera:vertical_edges", roots).__globals__

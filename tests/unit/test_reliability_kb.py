@@ -56,7 +56,7 @@ MODULE = textwrap.dedent('''\
 
     import numpy as np
 
-    from sfxeh.sensing.sensormodule import Extraction, Finding
+    from sfxeh.sensing import Extraction, Finding
 
 
     def _mean(query, sensor):
@@ -588,7 +588,7 @@ def test_the_sensor_module_functions_depend_on_the_world_data(tmp_path: Path) ->
 
     import numpy as np
 
-    from sfxeh.sensing.sensormodule import SensorQuery, call
+    from sfxeh.sensing import SensorQuery, call
 
     (tmp_path / "world.py").write_text(MODULE, encoding="utf-8")
     spec = importlib.util.spec_from_file_location("random_kb_world", tmp_path / "world.py")

@@ -38,7 +38,7 @@ DATA = REPO / "scenarios" / "data"
 ODD_MODULE = '''
 import math
 import numpy as np
-from sfxeh.sensing.sensormodule import Extraction, Finding
+from sfxeh.sensing import Extraction, Finding
 
 def challenge(query):
     loop = []
@@ -85,7 +85,7 @@ def odd_scenario(tmp_path: Path) -> Path:
 
 def test_regression_json_output_is_strict_when_sensor_modules_return_nan_and_infinity(
         odd_scenario: Path) -> None:
-    """Non-finite numbers from a sensor module are refused at the boundary (sfxeh.sensing.sensormodule):
+    """Non-finite numbers from a sensor module are refused at the boundary (sfxeh.sensing):
     the test is an error and the extractor gives total ignorance, each with the reason, and the
     line stays strict JSON of bounded size."""
     result = CliRunner().invoke(main, ["run", "--json", str(odd_scenario)])

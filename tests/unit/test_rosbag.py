@@ -581,7 +581,7 @@ import time
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import SensorQuery
+from sfxeh.sensing import SensorQuery
 
 
 def _scan(query: SensorQuery) -> np.ndarray:
@@ -684,9 +684,9 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """A hang costs one budget per message, and after MAX_OVERRUNS in a row the transform is
     called no more, so a log of thousands of scans does not take thousands of budgets."""
-    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing import runners
 
-    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    monkeypatch.setattr(runners, "_isolation", isolation)
     kb = transform_kb(tmp_path, "hangs", budget=0.2)
     source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0] * 5), kb)
     assert [s.sensor for s in source] == ["laser"] * 5
@@ -700,9 +700,9 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
 def test_a_transforms_ranges_cross_either_isolation_unchanged(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """In process isolation the ranges come back from the worker as JSON and are checked again."""
-    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing import runners
 
-    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    monkeypatch.setattr(runners, "_isolation", isolation)
     kb = transform_kb(tmp_path, "grows")
     rings = [s.data for s in rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 24.0]), kb)
              if s.sensor == "ultrasonics"]

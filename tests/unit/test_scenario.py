@@ -21,8 +21,8 @@ from test_bad_input import line_starting, scenario_text, write
 
 from sfxeh.cli import main
 from sfxeh.common.errors import ScenarioError
-from sfxeh.io.scenario import (COMPARISONS, RESULT, TOP_KEYS, WORLD_KEYS, Shape, check_expect,
-                            compare, load_scenario, matching, scenario_files, side_by_side)
+from sfxeh.io.expectation import COMPARISONS, RESULT, Shape, check_expect, compare, matching, side_by_side
+from sfxeh.io.scenario import TOP_KEYS, WORLD_KEYS, load_scenario, scenario_files
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -391,13 +391,14 @@ def test_an_environmental_change_names_its_sensors_in_the_order_of_expected(
 def test_regression_a_cached_image_is_not_read_again(monkeypatch) -> None:
     """The image cache was looked up only after the file had been read (its length was part of
     the key): a frame listed a hundred times was read a hundred times and decoded once."""
-    from sfxeh.io import scenario as module
+    from sfxeh.common.errors import Problems
+    from sfxeh.io import worlddata as module
 
     reads: list[Path] = []
     real = module.read_input
     monkeypatch.setattr(module, "read_input",
                         lambda path, limit: reads.append(path) or real(path, limit))
-    out = module._Problems("test")
+    out = Problems("test")
     cache: module.ImageCache = {}
     path = REPO / "scenarios" / "data" / "hallway_bw.png"
     first = module.read_image(out, path, None, "bw_camera", cache)

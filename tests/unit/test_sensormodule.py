@@ -26,11 +26,14 @@ from typing import Any, Iterator
 import numpy as np
 import pytest
 
-from sfxeh.sensing import sensormodule
+from sfxeh import sensing as sensormodule
 from sfxeh.handling.handler import ExceptionHandler
-from sfxeh.io.scenario import compare, load_scenario
-from sfxeh.sensing.sensormodule import (MAX_VALUES, Extraction, Finding, Runner, SensorQuery, call,
-                                checked, new_runner)
+from sfxeh.io.expectation import compare
+from sfxeh.io.scenario import load_scenario
+from sfxeh.sensing.calling import Runner, call
+from sfxeh.sensing.checking import MAX_VALUES, checked
+from sfxeh.sensing.contract import Extraction, Finding, SensorQuery
+from sfxeh.sensing.runners import new_runner
 from sfxeh.fusion.world import World
 
 REPO = Path(__file__).resolve().parents[2]
@@ -60,7 +63,7 @@ def _hostile_kb(tmp_path: Path, body: str, budget: float = 20.0) -> Path:
     shutil.copytree(HALLWAY, kb)
     (kb / "sensors").mkdir()
     (kb / "sensors" / "hostile.py").write_text(
-        "from sfxeh.sensing.sensormodule import Finding, SensorQuery\n" + textwrap.dedent(body))
+        "from sfxeh.sensing import Finding, SensorQuery\n" + textwrap.dedent(body))
     pre = (kb / "preconditions.yaml").read_text()
     pre = pre.replace("challenge: camera:intensity_challenge",
                       f"challenge: hostile:challenge\n    budget: {budget}")
@@ -310,7 +313,7 @@ def test_regression_a_module_changing_directory_does_not_move_later_relative_pat
 
 
 BATCH = """
-from sfxeh.sensing.sensormodule import Extraction, Finding, SensorQuery
+from sfxeh.sensing import Extraction, Finding, SensorQuery
 
 def denied(query: SensorQuery) -> Finding:
     return Finding("denied", reason="a")
@@ -538,18 +541,18 @@ def test_every_shipped_scenario_matches_its_expect_in_process_isolation(process:
 
 
 def test_a_worker_answer_of_the_wrong_kind_or_shape_is_refused() -> None:
-    from sfxeh.sensing.sensormodule import InvalidResult, _fields, from_fields
+    from sfxeh.sensing.checking import InvalidResult, fields_of, from_fields
 
     finding = Finding("confirmed", ("cam",), (), {"mean": 71.5}, "dark")
-    assert from_fields(_fields(finding)) == finding
+    assert from_fields(fields_of(finding)) == finding
     extraction = Extraction((0.5, 0.0, 0.5), {"edges": 3}, "ramp")
-    assert from_fields(_fields(extraction), Extraction) == extraction
+    assert from_fields(fields_of(extraction), Extraction) == extraction
     with pytest.raises(InvalidResult, match="sent Extraction, not a Finding"):
-        from_fields(_fields(extraction))
+        from_fields(fields_of(extraction))
     with pytest.raises(InvalidResult, match="sent list, not a Finding"):
         from_fields([1, 2])
     with pytest.raises(InvalidResult, match="outcome"):
-        from_fields(dict(_fields(finding), outcome="certain"))
+        from_fields(dict(fields_of(finding), outcome="certain"))
 
 
 def test_an_unknown_isolation_is_refused_naming_where_it_was_set(

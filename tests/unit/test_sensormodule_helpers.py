@@ -18,15 +18,15 @@ from typing import Iterator
 
 import pytest
 
-from sfxeh.sensing import sensormodule
+from sfxeh import sensing as sensormodule
 from sfxeh.knowledge import check_knowledge, load_knowledge
-from sfxeh.sensing.sensormodule import Finding, SensorQuery, new_runner
+from sfxeh.sensing import Finding, SensorQuery, new_runner
 
 REPO = Path(__file__).resolve().parents[2]
 HALLWAY = REPO / "knowledge" / "hallway_door"
 
 MAIN = """\
-from sfxeh.sensing.sensormodule import Finding, SensorQuery
+from sfxeh.sensing import Finding, SensorQuery
 from . import shared
 from .shared import OUTCOME
 

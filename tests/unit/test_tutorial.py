@@ -42,7 +42,7 @@ from click.testing import CliRunner
 from sfxeh.cli import main
 from sfxeh.knowledge import check_knowledge
 from sfxeh.common.resources import knowledge_root, scenarios_root
-from sfxeh.sensing.sensormodule import builtin_sensor_root
+from sfxeh.sensing import builtin_sensor_root
 
 REPO = Path(__file__).resolve().parents[2]
 README = REPO / "knowledge" / "README.md"

@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[3]
 if importlib.util.find_spec("sfxeh") is None:  # a clone run without installing the package
     sys.path.insert(0, str(REPO))
 
-from sfxeh.sensing.sensormodule import SensorQuery  # noqa: E402
+from sfxeh.sensing import SensorQuery
 
 SENSORS = REPO / "sensors"
 DATA = REPO / "scenarios" / "data"

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from sfxeh.sensing.sensormodule import Extraction, resolve
+from sfxeh.sensing import Extraction, resolve
 
 #: The knowledge base's sonar diagnostic parameters (knowledge/hallway_door/diagnostics.yaml).
 SONAR = {"min_range": 0.15, "max_range": 10.0, "stuck_scans": 5, "max_dropout": 0.25}

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from sfxeh.sensing.sensormodule import FINDINGS, Finding, call, resolve
+from sfxeh.sensing import FINDINGS, Finding, call, resolve
 
 CAMERAS = ("bw_camera", "color_camera")
 

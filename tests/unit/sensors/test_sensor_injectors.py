@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sfxeh.sensing.sensormodule import Finding, Injection, call
+from sfxeh.sensing import Finding, Injection, call
 
 #: The knowledge base's diagnostic parameters (knowledge/hallway_door/diagnostics.yaml).
 SONAR = {"min_range": 0.15, "max_range": 10.0, "stuck_scans": 5, "max_dropout": 0.25}

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from sfxeh.sensing.sensormodule import FINDINGS, Finding, call, resolve
+from sfxeh.sensing import FINDINGS, Finding, call, resolve
 
 #: The knowledge base's parameters (knowledge/hallway_door/diagnostics.yaml).
 PARAMS = {"min_range": 0.15, "max_range": 10.0, "stuck_scans": 3, "max_dropout": 0.25}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 
-from sfxeh.sensormodule import Finding, SensorQuery
+from sfxeh.sensing import Finding, SensorQuery
 
 _never = threading.Event()
 

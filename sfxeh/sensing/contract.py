@@ -1,0 +1,287 @@
+"""The sensor-module contract: what a sensor-module function is given and what it returns.
+
+A knowledge base names a sensor-module function as ``module:function`` (``camera:intensity_challenge``).
+A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, self-test
+outcomes, its parameters from the knowledge base) and returns a :class:`Finding` (challenges and
+diagnostics), an :class:`Extraction` (feature extractors) or an :class:`Injection` (fault
+injectors).  Sensor modules know nothing of experta, plans or the CLI.  A function declares the
+knowledge-base keys it reads with :func:`accepts`, so that ``sfxeh check`` can check them, and a
+function not written yet is marked :func:`not_written_yet`.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+
+_log = logging.getLogger(__name__)
+
+#: What a test can conclude.  For a diagnostic "confirmed" means the malfunction is confirmed; for
+#: an environmental pre-condition challenge it means the environment changed (the pre-condition is
+#: violated for ``Finding.sensors``).
+FINDINGS = ("confirmed", "denied", "inconclusive", "error")
+
+
+
+@dataclass(frozen=True)
+class SensorQuery:
+    """What a sensor-module function is given (every field: knowledge/README.md, "What a
+    function is given"; the handler's own query for a function: :func:`sfxeh.running.trial.query_for`)."""
+
+    #: The sensors the test is about (a diagnostic: one sensor; a challenge: every sensor of the
+    #: plan in force that depends on the pre-condition).
+    sensors: tuple[str, ...]
+    #: Parameters from the knowledge base (for a challenge, ``expected`` per sensor).
+    params: Mapping[str, Any] = field(default_factory=dict)
+    #: Per camera: frames oldest to newest, the current frame last (read-only uint8 arrays,
+    #: H x W gray or H x W x 3 BGR); only the sensors in ``sensors`` and ``uses`` with frames.
+    frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
+    #: Per range sensor: a read-only (n_scans, n_transducers) float64 array in metres, newest
+    #: scan last; only the sensors in ``sensors`` and ``uses`` with scans.
+    scans: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: On-board self-test outcomes ("pass" / "fail") where a sensor has one.
+    selftest: Mapping[str, str] = field(default_factory=dict)
+    #: Each sensor's bit in the robot's availability bitmask.
+    bits: Mapping[str, int] = field(default_factory=dict)
+    #: Each sensor's type.
+    types: Mapping[str, str] = field(default_factory=dict)
+    #: Sensors the test uses actively to corroborate (a challenge's ``uses``).
+    uses: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A test's conclusion."""
+
+    outcome: str
+    #: Sensors the conclusion concerns: those violating the pre-condition, or those malfunctioning.
+    sensors: tuple[str, ...] = ()
+    #: Sensors whose data could not support any conclusion (a blank frame says nothing of the light).
+    inconclusive: tuple[str, ...] = ()
+    #: Measured values, for the trace (numbers, strings, small lists).
+    evidence: Mapping[str, Any] = field(default_factory=dict)
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        if self.outcome not in FINDINGS:
+            raise ValueError(f"finding outcome {self.outcome!r} is not one of {FINDINGS}")
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """What a feature extractor computes from raw sensor data: a body of evidence's belief.
+
+    ``belief`` is (support, against, dontknow); ``feature`` holds the measured feature values and
+    ``mapping`` says, in words, how the feature became the belief (both go into the trace).
+    """
+
+    belief: tuple[float, float, float]
+    feature: Mapping[str, Any] = field(default_factory=dict)
+    mapping: str = ""
+
+
+@dataclass(frozen=True)
+class Injection:
+    """What a fault injector returns: the world data of the sensors it concerns, transformed.
+
+    ``frames`` per camera (a sequence of uint8 arrays, oldest first, as ``SensorQuery.frames``),
+    ``scans`` per range sensor (an (n_scans, n_transducers) array of metres) and ``selftest``
+    per sensor (``"pass"`` or ``"fail"``); a sensor left out keeps its data as it was.  The
+    boundary checks the form (:func:`checked`); the fault campaign checks that each sensor is one
+    the injector was asked about and that its data keeps its shape (``sfxeh.running.injection``).
+    """
+
+    frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
+    scans: Mapping[str, np.ndarray] = field(default_factory=dict)
+    selftest: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Reading:
+    """What a topic transform makes of a robot log's reading (sensors.yaml ``topic:
+    {transform: module:function}``): the sensor's ranges in metres, one per transducer.
+
+    A transform returns the values themselves (a 1-D array or a list of numbers, or one
+    (1, n) row); the boundary checks them into a read-only float64 array here.
+    """
+
+    ranges: np.ndarray
+
+
+def ramp_belief(
+    value: float, low: float, high: float, max_support: float, max_against: float, confidence: float
+) -> tuple[tuple[float, float, float], str]:
+    """The feature -> belief mapping shared by the sensor modules' extractors: a piecewise-linear ramp.
+
+    With ``mid = (low + high) / 2``: a feature at or above ``high`` gives support ``max_support``;
+    at or below ``low`` against ``max_against``; between ``mid`` and ``high`` support rises linearly
+    from 0, between ``low`` and ``mid`` against falls linearly to 0, so a feature near ``mid`` (the
+    data cannot tell) is all dontknow.  Then the data-quality ``confidence`` in [0, 1] scales
+    support and against, and the mass it takes goes to dontknow: poor data never invents support
+    or against.  Returns ((support, against, dontknow), the same in words with the numbers).
+    """
+    mid = (low + high) / 2
+    if value >= mid:
+        support, against = max_support * min(1.0, (value - mid) / (high - mid)), 0.0
+    else:
+        support, against = 0.0, max_against * min(1.0, (mid - value) / (mid - low))
+    support, against = round(support * confidence, 4), round(against * confidence, 4)
+    belief = (support, against, round(1.0 - support - against, 4))
+    words = (
+        f"ramp: against {max_against:g} at <= {low:g}, support {max_support:g} at >= {high:g}, "
+        f"all dontknow at {mid:g}; confidence {confidence:.2f} -> "
+        f"({belief[0]:.2f}, {belief[1]:.2f}, {belief[2]:.2f})"
+    )
+    return belief, words
+
+
+def unit_ramp(value: float, zero: float, one: float) -> float:
+    """0 at or below ``zero``, 1 at or above ``one``, linear between."""
+    if one <= zero:
+        return 1.0 if value >= one else 0.0
+    return min(1.0, max(0.0, (value - zero) / (one - zero)))
+
+
+SensorFunction = Callable[[SensorQuery], Finding]
+ExtractorFunction = Callable[[SensorQuery], Extraction]
+
+
+# -- what a function reads from the knowledge base: declared, so that ``sfxeh check`` can check it --
+
+_KINDS: dict[Any, str] = {float: "a number", int: "an integer", bool: "true or false",
+                          str: "a string", list: "a list", dict: "a mapping", None: "null"}
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key a sensor-module function reads: the kinds of value it takes, and whether the
+    knowledge base must give it (a key with a default in the function is optional)."""
+
+    kinds: tuple[Any, ...]
+    required: bool = False
+
+    def fits(self, value: object) -> bool:
+        for kind in self.kinds:
+            if kind is None and value is None:
+                return True
+            if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+                return True
+            if kind is int and isinstance(value, int) and not isinstance(value, bool):
+                return True
+            if kind in (bool, str, list, dict) and isinstance(value, kind):
+                return True
+        return False
+
+    def described(self) -> str:
+        return " or ".join(_KINDS[kind] for kind in self.kinds)
+
+
+def _key(spec: object, where: str) -> Key:
+    if isinstance(spec, Key):
+        return spec
+    kinds = spec if isinstance(spec, tuple) else (spec,)
+    kinds = tuple(None if kind is type(None) else kind for kind in kinds)
+    unknown = [kind for kind in kinds if kind not in _KINDS]
+    if not kinds or unknown:
+        raise TypeError(f"accepts: {where} must be one of float, int, bool, str, list, dict, "
+                        f"None (or a tuple of them, or required(...)), got {spec!r}")
+    return Key(kinds)
+
+
+def required(*kinds: Any) -> Key:
+    """A key the knowledge base must give: ``expected={"min": required(float)}``."""
+    return replace(_key(kinds if len(kinds) != 1 else kinds[0], "required(...)"), required=True)
+
+
+@dataclass(frozen=True)
+class Accepts:
+    """The keys a function reads: of ``params`` (its ``query.params``, beside a challenge's
+    ``expected``), and of each sensor's entry under a pre-condition's ``expected`` (a mapping of
+    keys, or one Key for the whole value).  None: not declared, not checked."""
+
+    params: Mapping[str, Key] | None = None
+    expected: Mapping[str, Key] | Key | None = None
+
+
+def _schema(table: object, where: str) -> Mapping[str, Key] | None:
+    if table is None:
+        return None
+    if not isinstance(table, Mapping) or not all(isinstance(k, str) for k in table):
+        raise TypeError(f"accepts: {where} must map key names to kinds, got {table!r}")
+    return MappingProxyType({k: _key(v, f"{where}[{k!r}]") for k, v in table.items()})
+
+
+def accepts(params: Mapping[str, Any] | None = None,
+            expected: Mapping[str, Any] | Any = None) -> Callable[[Callable[..., Any]], Any]:
+    """Declare the keys a challenge, diagnostic or extractor reads, for ``sfxeh check``::
+
+        @accepts(params={"min_std": float}, expected={"min": required(float)})
+        def intensity_challenge(query): ...
+
+    A kind is ``float`` (any number), ``int``, ``bool``, ``str``, ``list``, ``dict`` or ``None``,
+    or a tuple of them; ``required(...)`` marks a key the knowledge base must give.  ``check``
+    then reports, at their lines, keys the function does not read (with a did-you-mean), required
+    keys left out and values of another kind.  The function itself is returned unchanged.
+    """
+    expected_schema: Mapping[str, Key] | Key | None
+    if expected is None or isinstance(expected, Mapping):
+        expected_schema = _schema(expected, "expected")
+    else:
+        expected_schema = _key(expected, "expected")
+    schema = Accepts(_schema(params, "params"), expected_schema)
+
+    def mark(function: Callable[..., Any]) -> Any:
+        function.__sfxeh_accepts__ = schema  # type: ignore[attr-defined]
+        return function
+
+    return mark
+
+
+def accepted(function: object) -> Accepts | None:
+    """What ``function`` declared with :func:`accepts`, or None."""
+    schema = getattr(function, "__sfxeh_accepts__", None)
+    return schema if isinstance(schema, Accepts) else None
+
+
+
+
+# -- stubs: functions not written yet ------------------------------------------------------------
+
+
+class NotWrittenYet(Exception):
+    """A stub (``@not_written_yet``, as ``sfxeh new`` writes them) was called."""
+
+
+_STUB = "__sfxeh_not_written_yet__"
+
+
+def not_written_yet(function: Callable[[SensorQuery], Any]) -> Callable[[SensorQuery], Any]:
+    """Mark a sensor-module function as a stub: calling it raises :class:`NotWrittenYet` (an
+    ``error`` outcome, saying where to write it) and ``sfxeh check`` warns where the knowledge
+    base names it.  Write the function's body, then remove the decorator."""
+    code = getattr(function, "__code__", None)
+    where = f"{code.co_filename}:{code.co_firstlineno}" if code is not None else "its module"
+    name = getattr(function, "__name__", "?")
+
+    @functools.wraps(function)
+    def stub(query: SensorQuery) -> Any:
+        raise NotWrittenYet(f"{name} is not written yet: write it in {where} and remove "
+                            "@not_written_yet")
+
+    setattr(stub, _STUB, where)
+    return stub
+
+
+def stub_note(function: object) -> str | None:
+    """What ``sfxeh check`` says of a function marked ``@not_written_yet``; None for others."""
+    where = getattr(function, _STUB, None)
+    if not isinstance(where, str):
+        return None
+    return (f"is not written yet (@not_written_yet at {where}): write it and remove the "
+            "decorator; until then it ends in an error")

@@ -29,7 +29,7 @@ import importlib.util
 import sys
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from .common.version import __version__
 
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {

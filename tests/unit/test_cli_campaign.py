@@ -169,7 +169,7 @@ def test_ctrl_c_leaves_a_campaign_that_resume_completes(tmp_path: Path) -> None:
 
 
 def test_the_progress_bar_shows_cases_rate_and_eta(capsys: pytest.CaptureFixture[str]) -> None:
-    from sfxeh.cli import _Progress
+    from sfxeh.cli.campaign import _Progress
 
     bar = _Progress()
     bar(0, 10)

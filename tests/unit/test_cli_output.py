@@ -8,7 +8,8 @@ from pathlib import Path
 from click.testing import CliRunner
 
 from sfxeh.handling.caselibrary import CaseLibrary, Signature
-from sfxeh.cli import MESSAGE_LIMIT, _printable, main
+from sfxeh.cli import main
+from sfxeh.cli.app import MESSAGE_LIMIT, printable as _printable
 
 REPO = Path(__file__).resolve().parents[2]
 ESCAPE = "\x1b[2J\x1b]0;owned\x07"  # clear the screen, retitle the terminal

@@ -1,0 +1,155 @@
+"""``sfxeh replay``: a perceptual process over a robot log (rosbag2 or ROS 1)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+import click
+
+from ..common.errors import InputError, SfxehError
+from .app import check_output, emit, exit_code_for, json_text, main, method_option, printable, report_error
+
+
+def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for value in values:
+        sensor, sep, topic = value.partition("=")
+        if not sep or not sensor.strip() or not topic.strip():
+            raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
+                             "ring: SENSOR=/a,/b,...)")
+        out[sensor.strip()] = topic.strip()
+    return out
+
+
+@main.command()
+@click.argument("log", type=click.Path())
+@click.argument("knowledge", metavar="KB_OR_SCENARIO", type=click.Path())
+@click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
+              help="Read SENSOR from this topic (overrides the scenario's topics: and the "
+                   "knowledge base's topic:; repeatable; a ring of Range topics as "
+                   "SENSOR=/a,/b,...).")
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Cycles per second of log time (default: the scenario's rate, else the "
+                   "knowledge base's).")
+@method_option
+@click.option("--json", "as_json", is_flag=True,
+              help="One JSON object per cycle, one per line, flushed as it goes; the summary "
+                   "last, as {\"summary\": ...}.")
+@click.option("--output-bag", type=click.Path(), metavar="OUT",
+              help="Write a copy of LOG (rosbag2 MCAP, or ROS 1 for a ROS 1 bag) with "
+                   "/diagnostics added.")
+@click.option("--truth", type=click.Path(), metavar="FILE.yaml",
+              help="Score the replay against this ground truth (events, and when the percept "
+                   "is there): detection and restoration delays per event, false alarms.")
+@click.option("--plot", type=click.Path(), metavar="FILE.png",
+              help="Draw the percept's belief over time and each sensor's time in the plan.")
+def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None,
+           method: str | None, as_json: bool, output_bag: str | None, truth: str | None,
+           plot: str | None) -> None:
+    """Run the perceptual process over a robot log (rosbag2 sqlite3 or MCAP, or a ROS 1 bag).
+
+    LOG is a rosbag2 folder (or its .mcap/.db3 file) or a ROS 1 .bag; KB_OR_SCENARIO a folder or
+    the name of a shipped knowledge base, whose sensors.yaml says each sensor's topic, or a
+    scenario file (.yaml) naming its knowledge base, with topics: per sensor over the knowledge
+    base's and optionally plan:, method: and rate: (--topic, --method and --rate win).  The log is
+    read in log time; each cycle prints a line when something happens (with --json: every cycle
+    as a JSON line), and a summary ends the run.  A message that cannot be used (an image
+    encoding not read, a frame that does not decode) is skipped with a warning and its sensor is
+    stale until fresh data comes.  Exit 2 when the log is unusable (not a bag, truncated, empty,
+    a topic missing or of the wrong type), naming the topic and message.
+
+    \b
+    Examples:
+      sfxeh replay killian/ hallway_door
+      sfxeh replay run.bag my_robot/ --topic bw_camera=/camera/image_raw --rate 5
+      sfxeh replay run.bag laser_only.yaml --json
+      sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
+      sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
+    """
+    from ..knowledge import load_knowledge, resolve_knowledge_path
+    from ..io.cyclerecord import Summary, cycle_line
+    from ..io.scenario import load_replay_scenario
+
+    try:
+        overrides = _topic_overrides(topics)
+        if truth is not None:
+            from ..io.groundtruth import load_truth
+
+            expected = load_truth(truth)
+        check_output(plot)
+        if output_bag is not None and not Path(output_bag).is_dir():
+            check_output(output_bag)  # a folder is checked by write_diagnostics
+        plan = None
+        scenario_topics: dict[str, Any] = {}
+        if Path(knowledge).suffix in (".yaml", ".yml"):
+            scenario = load_replay_scenario(knowledge, method)
+            kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
+            rate = rate if rate is not None else scenario.rate
+            method = None  # applied by the scenario's loader, over the scenario's own
+        else:
+            kb = load_knowledge(resolve_knowledge_path(knowledge))
+        try:
+            from ..io import rosbag
+            from ..running.process import PerceptualProcess
+        except ImportError as exc:  # pragma: no cover - a broken install
+            raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
+
+        mapping = rosbag.topic_map(kb, overrides, scenario_topics)
+        source = rosbag.BagSource(log, kb, mapping, required={*overrides, *scenario_topics})
+        process = PerceptualProcess(kb, plan, rate=rate, method=method)
+    except SfxehError as error:
+        report_error(error)
+        sys.exit(exit_code_for(error))
+    summary = Summary()
+    records: list[dict[str, Any]] = []
+    failure: SfxehError | None = None
+    interrupted = False
+    try:
+        for record in process.run(source):
+            data = summary.add(record)
+            records.append(data)
+            if as_json:
+                click.echo(json_text(data))
+                sys.stdout.flush()
+            else:
+                line = cycle_line(data, records[0].get("stamp", 0.0))
+                if line:
+                    click.echo(printable(line))
+    except SfxehError as error:  # the log turned out truncated or corrupt part way
+        failure = error
+    except KeyboardInterrupt:
+        interrupted = True
+    summary.skipped = len(source.problems)
+    for problem in source.problems:
+        click.echo(printable(f"warning: {problem}"), err=True)
+    sensors = [s for s in kb.sensors if s in mapping]
+    try:
+        if plot is not None and records:
+            from ..render.timeline import draw
+
+            emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
+        if output_bag is not None and failure is None and not interrupted:
+            rosbag.write_diagnostics(log, output_bag, records, sensors=sensors,
+                                     percept=kb.percept_label, problems=source.problems)
+    except SfxehError as error:
+        failure = failure or error
+    scored = None
+    if truth is not None and records:
+        from ..io.groundtruth import score
+
+        scored = score(records, expected)
+    if as_json:
+        body = summary.to_json()
+        if scored is not None:
+            body["truth"] = scored.to_json()
+        click.echo(json_text({"summary": body}))
+    else:
+        for line in summary.lines() + (scored.lines() if scored is not None else []):
+            click.echo(printable(line))
+    if failure is not None:
+        report_error(failure)
+        sys.exit(exit_code_for(failure))
+    if interrupted:
+        sys.exit(130)

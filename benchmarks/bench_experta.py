@@ -3,7 +3,7 @@
 A plain script, not a test:  python benchmarks/bench_experta.py [--quick] [--out DIR] [--sfxeh PATH]
 
 Every engine here is built as ``sfxeh.handling.engine`` builds its own: a subclass of
-``FastEngineMixin, KnowledgeEngine`` (from ``sfxeh.handling.compat``) with ``PlainDepthStrategy`` and
+``FastEngineMixin, KnowledgeEngine`` (from ``sfxeh.handling.adapter and sfxeh.handling.fastrete``) with ``PlainDepthStrategy`` and
 ``TypedReteMatcher``; the rules are made for the measurement, not sfxeh's.  It measures
 
 a. ``reset()`` against the number of Rete nodes (engines of 1, 10, 30 and 100 one-pattern rules,
@@ -42,10 +42,10 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 from typing import Any, Callable  # noqa: E402
 
-from sfxeh.handling.compat import (  # noqa: E402
-    EXPERTA_VERSION, MATCH, Fact, FastEngineMixin, KnowledgeEngine, PlainDepthStrategy, Rule,
-    TypedReteMatcher,
+from sfxeh.handling.adapter import (  # noqa: E402
+    EXPERTA_VERSION, MATCH, Fact, KnowledgeEngine, PlainDepthStrategy, Rule,
 )
+from sfxeh.handling.fastrete import FastEngineMixin, TypedReteMatcher  # noqa: E402
 
 
 class Item(Fact):
@@ -339,7 +339,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                     "load_average_1min": os.getloadavg()[0],
                     "sfxeh": str(Path(sys.modules["sfxeh"].__file__).parent)},
         "setup": "FastEngineMixin, KnowledgeEngine; PlainDepthStrategy; TypedReteMatcher "
-                 "(sfxeh.handling.compat)",
+                 "(sfxeh.handling.adapter and sfxeh.handling.fastrete)",
     }
     log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
     log("experta floor costs: reset ...")

@@ -19,7 +19,7 @@ What it does, in this order (every section is in the JSON it writes, ``DIR/handl
    sfxeh the trace's ``elapsed_ms`` of its tests, for the references the time spent in the
    sensor-module caller they are given), which is what the performance targets are about;
 3. engine build (``Classifier(kb)``) and ``reset()`` times per size;
-4. experta's known costs: the ``DepthStrategy.get_key`` lru_cache that ``sfxeh.handling.compat`` removes,
+4. experta's known costs: the ``DepthStrategy.get_key`` lru_cache that ``sfxeh.handling.adapter and sfxeh.handling.fastrete`` removes,
    ``watch()``, equal-salience order under three PYTHONHASHSEED values (subprocesses; the traces
    must be identical), and the Rete network's join work per rule;
 5. profiles (cProfile, and pyinstrument when installed) of the 3-sensor and 100-body cases;
@@ -569,7 +569,7 @@ def _count_nodes(engine: Any) -> int:
 
 def strategy_cost(suites: list[Suite], seconds: float, min_reps: int, max_reps: int
                   ) -> list[dict[str, Any]]:
-    """PlainDepthStrategy (sfxeh.handling.compat) against experta's DepthStrategy with its lru_cache."""
+    """PlainDepthStrategy (sfxeh.handling.adapter and sfxeh.handling.fastrete) against experta's DepthStrategy with its lru_cache."""
     from experta.strategies import DepthStrategy
 
     rows = []
@@ -801,7 +801,7 @@ CATEGORIES = (
     ("experta Rete: token copies", ("rete/token.py", "rete/abstract.py:39", "rete/abstract.py:57",
                                     "rete/abstract.py:68")),
     ("experta Rete: other", ("rete/",)),
-    ("sfxeh.handling.compat: Rete activations, declare, strategy (quiet wiring)", ("sfxeh/handling/compat.py",)),
+    ("sfxeh.handling.fastrete: Rete activations, declare, strategy (quiet wiring)", ("sfxeh/handling/adapter.py",)),
     ("experta agenda, activations, strategy", ("experta/agenda.py", "experta/activation.py",
                                                "experta/strategies.py")),
     ("experta facts, fact list, validation", ("experta/fact.py", "experta/factlist.py",

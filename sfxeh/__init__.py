@@ -98,7 +98,7 @@ MOVED: dict[str, str] = {
     "sfxeh.belief": "sfxeh.fusion.belief",
     "sfxeh.campaign": "sfxeh.running.campaign",
     "sfxeh.caselibrary": "sfxeh.handling.caselibrary",
-    "sfxeh.compat": "sfxeh.handling.compat",
+    "sfxeh.compat": "sfxeh.handling.adapter",
     "sfxeh.coverage": "sfxeh.io.coverage",
     "sfxeh.ehks": "sfxeh.handling.ehks",
     "sfxeh.engine": "sfxeh.handling.engine",

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 from ..common.errors import CaseLibraryError
+from ..fusion.vocabulary import challenge_name, diagnostic_name
 
 log = logging.getLogger(__name__)
 
@@ -139,9 +140,9 @@ class StoredCase:
 
 def _cause_test(cause: Mapping[str, Any]) -> str | None:
     if cause.get("type") == "environmental_change" and cause.get("precondition"):
-        return f"challenge:{cause['precondition']}"
+        return challenge_name(cause['precondition'])
     if cause.get("type") == "sensor_malfunction" and cause.get("sensors"):
-        return f"diagnostic:{cause['sensors'][0]}"
+        return diagnostic_name(cause['sensors'][0])
     return None
 
 

@@ -28,16 +28,15 @@ from __future__ import annotations
 import time
 import weakref
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, NamedTuple
 
 from . import facts as F
-from .compat import (
-    AS, FORALL, MATCH, NOT, FastEngineMixin, KnowledgeEngine, L, P, PlainDepthStrategy, Rule,
-    TypedReteMatcher,
-)
+from .adapter import AS, FORALL, MATCH, NOT, KnowledgeEngine, L, P, PlainDepthStrategy, Rule
+from .fastrete import FastEngineMixin, TypedReteMatcher
 from .ehks import EHKS, HistoryEntry
 from ..knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from ..sensing import Finding, SensorQuery, new_runner
+from ..fusion.vocabulary import NotRun, Outcome, challenge_name, diagnostic_name
 from ..fusion.world import World
 
 # Salience bands, one per step (higher fires first).  experta's depth strategy orders the agenda
@@ -56,18 +55,27 @@ _CLASSIFY = 4_000_000      # errant expectation
 _RECOVER = 3_000_000       # recovery cases: + specificity band - place in the file
 _NO_CASE = 1_000_000
 
-OUTCOMES = ("confirmed", "denied", "inconclusive", "error", "timeout", "skipped")
+OUTCOMES = tuple(Outcome)
 
 # Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
 # reason's words, which are only shown.
-STOPPED_AT_CHANGE = "stopped_at_change"            # the paper's termination
-EVERY_SUSPECT_EXPLAINED = "every_suspect_explained"  # sfxeh's termination
-EXPLAINED = "explained"                            # a confirmed change explains the suspect
-DEADLINE = "deadline"                              # the handling deadline was reached
-UNFIT_CORROBORATOR = "unfit_corroborator"          # a corroborating sensor is not fit
-UNCHECKED_CORROBORATOR = "unchecked_corroborator"  # one that nothing can check
-NOT_RUN = (STOPPED_AT_CHANGE, EVERY_SUSPECT_EXPLAINED, EXPLAINED, DEADLINE, UNFIT_CORROBORATOR,
-           UNCHECKED_CORROBORATOR)
+STOPPED_AT_CHANGE = NotRun.STOPPED_AT_CHANGE
+EVERY_SUSPECT_EXPLAINED = NotRun.EVERY_SUSPECT_EXPLAINED
+EXPLAINED = NotRun.EXPLAINED
+DEADLINE = NotRun.DEADLINE
+UNFIT_CORROBORATOR = NotRun.UNFIT_CORROBORATOR
+UNCHECKED_CORROBORATOR = NotRun.UNCHECKED_CORROBORATOR
+NOT_RUN = tuple(NotRun)
+
+
+class Hypothesis(NamedTuple):
+    """A candidate hypothesis of the test list: its test's name, kind (environment or
+    diagnostic), why it was generated, and its target (the pre-condition or the sensor)."""
+
+    name: str
+    kind: str
+    why: str
+    target: str
 
 
 @dataclass(frozen=True)
@@ -123,6 +131,7 @@ class Reuse:
     detail: str                    # what became of it, in words, to follow the test's name
     sensor: str = ""               # the suspect a reused finding is the cause of
     outcome: str = ""              # a test listed before: its outcome ("" if not run yet)
+    target: str = ""               # the pre-condition or the sensor it tests (a self-test: "")
 
     @property
     def text(self) -> str:
@@ -146,7 +155,7 @@ class CauseRecord:
 class Classification:
     suspects: tuple[str, ...]
     suspect_rounds: tuple[tuple[str, ...], ...]
-    hypotheses: tuple[tuple[str, str, str], ...]     # (test name, kind, why) in test order
+    hypotheses: tuple[Hypothesis, ...]               # in test order
     tests: tuple[TestRecord, ...]
     confirmed: tuple[str, ...]
     causes: tuple[CauseRecord, ...]
@@ -243,7 +252,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 else "malfunctioning")
         self._reused.append(Reuse(
             finding.test, finding.kind, f"found {finding.sensor} {what} {when}, when it was not a "
-            "suspect: that finding is its cause now, not run again", sensor=finding.sensor))
+            "suspect: that finding is its cause now, not run again", sensor=finding.sensor,
+            target=(finding.precondition or "") if finding.kind == "environment"
+            else finding.sensor if finding.kind == "diagnostic" else ""))
         self._explained.append(finding)
         if finding.type == "environmental_change":
             assert finding.precondition is not None
@@ -499,9 +510,9 @@ class OrderingRules:
         """A sensor used actively to test a hypothesis must pass its own diagnostic first."""
         self._note("diagnose_corroborating_sensor")
         self.declare(F.Hypothesis(
-            name=f"diagnostic:{u}", kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
+            name=diagnostic_name(u), kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
             why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
-            gates=f"challenge:{p}", round=r))
+            gates=challenge_name(p), round=r))
 
     @Rule(F.Round(number=MATCH.r), salience=_ORDER)
     def number_tests(self: _Base, r: int) -> None:
@@ -518,12 +529,12 @@ class OrderingRules:
                 listed[fact["name"]] = (0, fact["outcome"])
         best: dict[str, Any] = {}
         reused: dict[str, tuple[int, str]] = {}
-        kinds: dict[str, str] = {}
+        kinds: dict[str, tuple[str, str]] = {}  # name -> (kind, target)
         for fact in hypotheses:
             if fact["name"] in listed:
                 if fact["round"] == r:  # generated for this round's suspects, already listed
                     reused[fact["name"]] = listed[fact["name"]]
-                    kinds[fact["name"]] = fact["kind"]
+                    kinds[fact["name"]] = (fact["kind"], fact["target"])
                 continue
             seen = best.get(fact["name"])
             if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
@@ -537,8 +548,8 @@ class OrderingRules:
                          else "it was listed before the return to step 1")
                 outcome = outcome or outcomes.get(name, "")
                 self._reused.append(Reuse(
-                    name, kinds[name], f"not run again: {where} ({outcome or 'not run yet'})",
-                    outcome=outcome))
+                    name, kinds[name][0], f"not run again: {where} ({outcome or 'not run yet'})",
+                    outcome=outcome, target=kinds[name][1]))
         start = len(self._pending)
         remembered = set(self._remembered)
         preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
@@ -587,7 +598,7 @@ class TestRules:
     def skip_explained_diagnostic(self: _Base, s: str) -> None:
         """A confirmed environmental change already explains this suspect."""
         self._note("skip_explained_diagnostic")
-        self.declare(F.Blocked(name=f"diagnostic:{s}", outcome="skipped", sensors=(s,),
+        self.declare(F.Blocked(name=diagnostic_name(s), outcome="skipped", sensors=(s,),
                                reason=f"{s} is explained by a confirmed environmental change",
                                code=EXPLAINED))
 
@@ -596,7 +607,7 @@ class TestRules:
     def challenge_without_corroboration(self: _Base, p: str, u: str, why: str) -> None:
         """A corroborating sensor is not fit: the challenge cannot confirm anything."""
         self._note("challenge_without_corroboration")
-        self.declare(F.Blocked(name=f"challenge:{p}", outcome="inconclusive", sensors=(),
+        self.declare(F.Blocked(name=challenge_name(p), outcome="inconclusive", sensors=(),
                                reason=f"corroborating sensor {u} is not fit to corroborate "
                                       f"({why}), so the {p} challenge cannot be trusted",
                                code=UNFIT_CORROBORATOR, by=u))
@@ -614,7 +625,7 @@ class TestRules:
             self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
         elif verdict == UNCHECKED:
             self.declare(F.Blocked(
-                name=f"challenge:{p}", outcome="inconclusive", sensors=(),
+                name=challenge_name(p), outcome="inconclusive", sensors=(),
                 reason=f"corroborating sensor {u} {why}, so the {p} challenge cannot rely on it",
                 code=UNCHECKED_CORROBORATOR, by=u))
 
@@ -757,7 +768,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                         continue
                     for p in suspect["unchallenged"]:
                         self.declare(F.Hypothesis(
-                            name=f"challenge:{p}", kind="environment", target=p,
+                            name=challenge_name(p), kind="environment", target=p,
                             rank=(0, order[p], 1), round=suspect["round"],
                             why=f"{kind}: suspects depend on pre-condition {p}; environmental "
                                 "challenges are tested first"))
@@ -772,7 +783,7 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                 for kind in _kinds:
                     if kind in suspect["kinds"]:
                         self.declare(F.Hypothesis(
-                            name=f"diagnostic:{s}", kind="diagnostic", target=s, rank=(1, i),
+                            name=diagnostic_name(s), kind="diagnostic", target=s, rank=(1, i),
                             round=suspect["round"],
                             why=f"{kind}: {s} is a suspect; its diagnostic follows the "
                                 "environmental challenges"))
@@ -887,7 +898,7 @@ class Classifier:
         rounds = tuple(tuple(sorted(v, key=lambda s: order.get(s, 0))) for _, v in sorted(by_round.items()))
         suspects = tuple(s for r in rounds for s in r)
         tests = tuple(sorted(engine._tests, key=lambda t: t.index))
-        hypotheses = tuple((v[0], v[1], v[3]) for _, v in sorted(engine._pending.items()))
+        hypotheses = tuple(Hypothesis(v[0], v[1], v[3], v[2]) for _, v in sorted(engine._pending.items()))
         causes = []
         for key, entry in engine._causes.items():
             case_index = engine._chosen.get(key, -1)
@@ -896,8 +907,8 @@ class Classifier:
             causes.append(CauseRecord(key, entry["type"], tuple(entry["sensors"]),
                                       entry["precondition"], case, schemes))
         first_test = {t.name: t.index for t in tests}
-        causes.sort(key=lambda c: (first_test.get(f"challenge:{c.precondition}",
-                                                  first_test.get(f"diagnostic:{c.sensors[0]}" if c.sensors else "", 10**9)),
+        causes.sort(key=lambda c: (first_test.get(challenge_name(c.precondition),
+                                                  first_test.get(diagnostic_name(c.sensors[0]) if c.sensors else "", 10**9)),
                                    c.key))
         confirmed = tuple(t.name for t in tests if t.outcome == "confirmed" and t.implicated)
         confirmed += tuple(sorted({f.test for f in engine._explained} - set(confirmed)))

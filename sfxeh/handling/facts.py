@@ -8,7 +8,7 @@ pre-conditions) rather than being joined with other facts, and rules bind whole 
 
 from __future__ import annotations
 
-from .compat import Fact, Field
+from .adapter import Fact, Field
 
 # -- the EHKS ---------------------------------------------------------------------------------
 

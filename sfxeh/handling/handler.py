@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import replace
+
 from typing import Mapping, Sequence
 
 from ..fusion.belief import Belief, combine
@@ -18,6 +18,7 @@ from .ehks import HistoryEntry, build_ehks
 from .engine import Classification, Classifier
 from ..common.errors import CaseLibraryError, InputError, PlanError
 from ..fusion.execution import BodyReport, Execution, FailureError, FailureReport, execute
+from ..knowledge import with_choice, with_method, with_termination
 from ..knowledge import FAILURE_KINDS, KnowledgeBase
 from ..fusion.plan import SensingPlan, plan_from_dict, plan_to_dict
 from .recovery import Recovery, Remembered, recover
@@ -145,7 +146,7 @@ class ExceptionHandler:
                                self._remembered(memory),
                                lambda pre, sensors: self.classifier.challenge(pre, sensors, world,
                                                                               deadline_at),
-                               self.kb.max_rounds - index, [h.name for h in history])
+                               self.kb.max_rounds - index, [h.name for h in history], deadline_at)
             history = history + tuple(HistoryEntry(t.name, t.outcome, t.found, t.reason,
                                                    t.kind, t.target)
                                       for t in classification.tests if t.outcome != "skipped")
@@ -258,21 +259,6 @@ def _join(*parts: str) -> str:
 
 def _ms(started: float) -> float:
     return round((time.monotonic() - started) * 1000.0, 3)
-
-
-def with_termination(kb: KnowledgeBase, termination: str) -> KnowledgeBase:
-    """The same knowledge base with another termination rule (a scenario may ask for the paper's)."""
-    return kb if kb.termination == termination else replace(kb, termination=termination)
-
-
-def with_choice(kb: KnowledgeBase, choose: str) -> KnowledgeBase:
-    """The same knowledge base with another way of choosing recovery schemes."""
-    return kb if kb.choose == choose else replace(kb, choose=choose)
-
-
-def with_method(kb: KnowledgeBase, method: str) -> KnowledgeBase:
-    """The same knowledge base handled by another method (``paper`` or ``sfxeh``)."""
-    return kb if kb.method == method else replace(kb, method=method)
 
 
 __all__ = ["ExceptionHandler", "Result", "Round", "STATUSES", "external_report", "with_choice",

@@ -68,9 +68,11 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
         "failure": failure_json(rnd.execution.failure),
         "suspects": list(c.suspects),
         "suspect_rounds": [list(r) for r in c.suspect_rounds],
-        "hypotheses": [{"name": n, "kind": k, "why": w} for n, k, w in c.hypotheses],
+        "hypotheses": [{"name": h.name, "kind": h.kind, "target": h.target, "why": h.why}
+                       for h in c.hypotheses],
         "tests": [
-            {"name": t.name, "kind": t.kind, "sensors": list(t.sensors), "outcome": t.outcome,
+            {"name": t.name, "kind": t.kind, "target": t.target, "sensors": list(t.sensors),
+             "outcome": t.outcome,
              "implicated": list(t.implicated), "inconclusive": list(t.inconclusive),
              "evidence": bounded(t.evidence), "reason": bounded(t.reason), "why": t.why,
              "round": t.round, "elapsed_ms": t.elapsed_ms, "found": list(t.found),
@@ -83,7 +85,8 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
         "widened": list(c.widened),
         "reused": [u.text for u in c.reused],
         # The same, as records: what renderers read (the sentences above are only shown).
-        "reuses": [{"test": u.test, "kind": u.kind, "detail": u.detail, "sensor": u.sensor or None,
+        "reuses": [{"test": u.test, "kind": u.kind, "target": u.target or None,
+                    "detail": u.detail, "sensor": u.sensor or None,
                     "outcome": u.outcome or None} for u in c.reused],
         "causes": [
             {"type": k.type, "sensors": list(k.sensors), "precondition": k.precondition,

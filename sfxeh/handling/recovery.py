@@ -54,6 +54,7 @@ leaves the plan as it was.
 
 from __future__ import annotations
 
+import time
 import itertools
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Collection, Mapping, Sequence
@@ -66,6 +67,7 @@ from ..knowledge import KnowledgeBase, SchemeCondition
 from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..fusion.strategy import Selection, StrategyEntry
 from ..fusion.world import World
+from ..fusion.vocabulary import challenge_name, diagnostic_name
 
 #: Combinations of schemes tried at most (causes × schemes per cause is small in practice).
 MAX_COMBINATIONS = 256
@@ -125,6 +127,19 @@ class Candidate:
 
 
 @dataclass(frozen=True)
+class CheckRecord:
+    """A test recovery ran, or reused, on a sensor before it joined the plan."""
+
+    test: str                  # the test's name (:class:`sfxeh.fusion.vocabulary.TestName`)
+    sensor: str
+    role: str                  # what the sensor was to become: a backup, a new plan's sensor, ...
+    outcome: str
+    reason: str
+    ran: bool = True           # False: its outcome came from classification, or it could not run
+    after_deadline: bool = False  # it ended after the handling deadline had passed
+
+
+@dataclass(frozen=True)
 class Recovery:
     action: str                             # prune, replace, new_plan, alert_planner
     removed: tuple[str, ...]
@@ -141,6 +156,8 @@ class Recovery:
     #: the steps that tested a sensor before it joined the plan (a backup's challenges and
     #: diagnostic, a new plan's sensors'), in order: the rest of ``steps`` applies the schemes
     checks: tuple[str, ...] = ()
+    #: the same checks as records, for drivers that read what ran (a campaign's overruns)
+    check_records: tuple[CheckRecord, ...] = ()
 
     @property
     def alerted(self) -> bool:
@@ -191,8 +208,9 @@ class _Recoverer:
                  world: World, beliefs: Mapping[str, Belief], unavailable: Sequence[str],
                  diagnose: Diagnose | None, remembered: Remembered | None,
                  challenge: Challenge | None = None, rounds_left: int = 0,
-                 ran_before: Collection[str] = ()) -> None:
+                 ran_before: Collection[str] = (), deadline_at: float | None = None) -> None:
         self.classification = classification
+        self.deadline_at = deadline_at
         #: the tests run in this handling: earlier rounds' and this classification's
         self.ran = set(ran_before) | {t.name for t in classification.tests
                                       if t.outcome != "skipped"}
@@ -216,6 +234,7 @@ class _Recoverer:
                 self.out_of_service.extend(s for s in cause.sensors if s not in self.out_of_service)
         self.steps: list[str] = []
         self.checks: list[str] = []   # the steps that checked a sensor (``Recovery.checks``)
+        self.check_records: list[CheckRecord] = []
         self.schemes: list[tuple[str, str]] = []
         self.candidates: list[Candidate] = []
         # Diagnostics that classification ran moments ago on the same world are not run again.
@@ -237,7 +256,8 @@ class _Recoverer:
         return Recovery("alert_planner", (), (), self.plan, None, reason, tuple(schemes),
                         self.environment, tuple(self.out_of_service), None,
                         tuple(self.steps + [f"alert the planner: {reason}"]),
-                        tuple(self.candidates), tuple(self.checks))
+                        tuple(self.candidates), tuple(self.checks),
+                        tuple(self.check_records))
 
     def alert_for(self, cause: CauseRecord) -> Recovery:
         if cause.case is None:
@@ -298,7 +318,8 @@ class _Recoverer:
             return self.alert("the causes found concern no sensor of the plan in force")
         return Recovery(action, removed, added, self.plan, working, reason, tuple(self.schemes),
                         self.environment, tuple(self.out_of_service), selection,
-                        tuple(self.steps), tuple(self.candidates), tuple(self.checks))
+                        tuple(self.steps), tuple(self.candidates), tuple(self.checks),
+                        tuple(self.check_records))
 
     # -- the paper's method: one scheme per cause, as written -----------------------------------
 
@@ -433,9 +454,9 @@ class _Recoverer:
         if any(f.sensor in working.sensors for f in self.classification.findings):
             return True
         for sensor in working.sensors:
-            names = [f"challenge:{p.id}" for p in self.kb.preconditions_of(sensor)]
+            names = [challenge_name(p.id) for p in self.kb.preconditions_of(sensor)]
             if self.kb.diagnostic_for(sensor) is not None:
-                names.append(f"diagnostic:{sensor}")
+                names.append(diagnostic_name(sensor))
             if any(name not in self.ran for name in names):
                 return True
         return False
@@ -577,7 +598,10 @@ class _Recoverer:
                 result = self.challenge(precondition, (sensor,))
             self.challenges[key] = result
             self.checked(f"challenge of {precondition} on {role} {sensor}'s own data: "
-                              f"{result[0]} ({result[1]})")
+                         f"{result[0]} ({result[1]})",
+                         CheckRecord(challenge_name(precondition), sensor, role, *result,
+                                     ran=not doubtful and self.challenge is not None,
+                                     after_deadline=self._past_deadline()))
         return self.challenges[key]
 
     def unfit_corroborator(self, sensor: str) -> str:
@@ -590,22 +614,30 @@ class _Recoverer:
         outcome, reason = self.diagnosed(sensor, "corroborating sensor")
         return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
 
-    def checked(self, step: str) -> None:
+    def checked(self, step: str, record: CheckRecord) -> None:
         """A test run on a sensor before it joins the plan: a step, and one of the checks."""
         self.steps.append(step)
         self.checks.append(step)
+        self.check_records.append(record)
+
+    def _past_deadline(self) -> bool:
+        return self.deadline_at is not None and time.monotonic() >= self.deadline_at
 
     def diagnosed(self, sensor: str, role: str) -> tuple[str, str]:
         if sensor not in self.diagnostics:
             if sensor in self.classified:
                 self.diagnostics[sensor] = outcome, reason = self.classified[sensor]
                 self.checked(f"diagnostic of {role} {sensor}: {outcome} in classification "
-                                  f"({reason}), not run again")
+                             f"({reason}), not run again",
+                             CheckRecord(diagnostic_name(sensor), sensor, role, outcome, reason,
+                                         ran=False))
             elif self.diagnose is None:
                 self.diagnostics[sensor] = ("inconclusive", "no diagnostic runner given")
             else:
                 self.diagnostics[sensor] = outcome, reason = self.diagnose(sensor)
-                self.checked(f"diagnostic of {role} {sensor}: {outcome} ({reason})")
+                self.checked(f"diagnostic of {role} {sensor}: {outcome} ({reason})",
+                             CheckRecord(diagnostic_name(sensor), sensor, role, outcome, reason,
+                                         after_deadline=self._past_deadline()))
         return self.diagnostics[sensor]
 
     def new_plan(self, working: SensingPlan) -> tuple[SensingPlan | None, str, Selection]:
@@ -620,7 +652,7 @@ class _Recoverer:
             return (None, f"no plan in the sensing strategy can be activated ({refusals})",
                     selection)
         learned = (" (a repaired plan that worked before)"
-                   if selection.plan.id.startswith("learned:") else "")
+                   if any(selection.plan is p for p in self.remembered.plans) else "")
         return selection.plan, f"select plan {selection.plan.id!r}{learned}", selection
 
     def choose(self, causes: Sequence[CauseRecord]) -> Candidate | None:
@@ -673,16 +705,18 @@ def recover(classification: Classification, plan: SensingPlan, kb: KnowledgeBase
             unavailable: Sequence[str] = (), beliefs: Mapping[str, Belief] | None = None,
             diagnose: Diagnose | None = None, remembered: Remembered | None = None,
             challenge: Challenge | None = None, rounds_left: int = 0,
-            ran_before: Collection[str] = ()) -> Recovery:
+            ran_before: Collection[str] = (), deadline_at: float | None = None) -> Recovery:
     """Map each classified cause to its scheme (the paper's: the first as written; sfxeh's: the
     best) and repair or replace the sensing plan.  ``diagnose`` and ``challenge`` run the tests
     a sensor must pass before it joins the plan (``Classifier.diagnose`` and
     ``Classifier.challenge``).  ``rounds_left``: the handling rounds after this one; while any
     remain, sfxeh's choice may apply a repair predicted to fail again (the next round handles
     what is left); with none (the default: a recovery on its own) it is refused.
-    ``ran_before``: the names of the tests earlier rounds of this handling ran."""
+    ``ran_before``: the names of the tests earlier rounds of this handling ran; ``deadline_at``
+    (a ``time.monotonic()`` value): the handling deadline, so that each check's record says
+    whether it ended after it."""
     return _Recoverer(classification, plan, kb, world, beliefs or {}, unavailable, diagnose,
-                      remembered, challenge, rounds_left, ran_before).run()
+                      remembered, challenge, rounds_left, ran_before, deadline_at).run()
 
 
-__all__ = ["Candidate", "Challenge", "Diagnose", "Recovery", "Remembered", "fails_again", "recover"]
+__all__ = ["Candidate", "Challenge", "CheckRecord", "Diagnose", "Recovery", "Remembered", "fails_again", "recover"]

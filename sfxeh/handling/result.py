@@ -15,8 +15,9 @@ from ..fusion.execution import Execution
 from ..fusion.plan import SensingPlan
 from .recovery import Recovery
 from .record import result_json
+from ..fusion.vocabulary import Status
 
-STATUSES = ("no_failure", "recovered", "replanned", "planner_alerted")
+STATUSES = tuple(Status)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from .extraction import has_data
 from ..knowledge import KnowledgeBase, resolve_knowledge_path
 from .scenario import Scenario, load_scenario
 from ..common.located import Located, load_yaml
+from ..fusion.vocabulary import challenge_name, diagnostic_name
 
 #: Where a world gives each kind of data.
 _WORLD_KEY = {"image": "images", "ranges": "ranges"}
@@ -76,8 +77,8 @@ def _coverage(scenario: Scenario, data: Located) -> list[Problem]:
 
     def tests_of(sensor: str) -> list[str]:
         diagnostic = kb.diagnostic_for(sensor)
-        own = [f"diagnostic:{sensor} ({diagnostic.reference})"] if diagnostic else []
-        return [f"challenge:{p.id} ({p.challenge})" for p in kb.preconditions_of(sensor)] + own
+        own = [f"{diagnostic_name(sensor)} ({diagnostic.reference})"] if diagnostic else []
+        return [f"{challenge_name(p.id)} ({p.challenge})" for p in kb.preconditions_of(sensor)] + own
 
     out: list[Problem] = []
     where = str(scenario.path)
@@ -88,8 +89,8 @@ def _coverage(scenario: Scenario, data: Located) -> list[Problem]:
         for user in pre.uses:
             diagnostic = kb.diagnostic_for(user)
             reads(user, f"used actively by the {pre.id} challenge",
-                  [f"challenge:{pre.id} ({pre.challenge})"]
-                  + ([f"diagnostic:{user} ({diagnostic.reference})"] if diagnostic else []))
+                  [f"{challenge_name(pre.id)} ({pre.challenge})"]
+                  + ([f"{diagnostic_name(user)} ({diagnostic.reference})"] if diagnostic else []))
             if diagnostic is None and kb.sensors[user].selftest and user not in world.selftest:
                 out.append(Problem(where, _line(data, "selftest"),
                                    f"sensor {user!r} (used actively by the {pre.id} challenge) "

@@ -12,15 +12,15 @@ import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 
 from ..fusion.belief import Belief
 from ..common.errors import (BeliefError, InputError, KnowledgeError, Problem, Problems,
                              ScenarioError)
 from .extraction import ExtractedBelief, extract_beliefs, has_data
-from ..handling.handler import ExceptionHandler, Result, with_choice, with_method, with_termination
-from ..knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic,
+from ..knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic, with_choice,
+                         with_method, with_termination,
                         knowledge_folder_problem, load_knowledge, resolve_knowledge_path)
 from ..fusion.plan import SensingPlan
 from ..common.located import Located, load_yaml, plain
@@ -28,6 +28,9 @@ from ..fusion.strategy import PRECONDITION_STATES
 from ..fusion.world import World
 from .expectation import check_expect
 from .worlddata import ImageCache, read_image, read_ranges
+
+if TYPE_CHECKING:
+    from ..handling.handler import ExceptionHandler, Result
 
 TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "expect",
             "termination", "choose", "method", "topics", "rate")
@@ -66,6 +69,8 @@ class Scenario:
         return out
 
     def run(self, handler: ExceptionHandler | None = None) -> Result:
+        from ..handling.handler import ExceptionHandler  # the engine: only when a scenario runs
+
         handler = handler or ExceptionHandler(self.kb)
         return handler.handle(self.plan, self.beliefs, self.world)
 

@@ -25,6 +25,9 @@ One mistake gives one message: a declaration that is itself reported as wrong (a
 type, a pre-condition whose ``expected`` is not a mapping) is not reported again everywhere it is
 referenced, and a file that cannot be read at all (missing, not YAML, an unknown top-level key that
 may hide declarations) is not the subject of "is not declared" errors from the other files.
+
+May import: :mod:`sfxeh.common`, :mod:`sfxeh.fusion` and :mod:`sfxeh.sensing` (the
+contract, to resolve and check the functions a knowledge base names); nothing above.
 """
 
 from __future__ import annotations
@@ -34,11 +37,11 @@ from .loader import (check_knowledge, knowledge_folder_problem, load_knowledge,
 from .model import (CAUSES, CHOICES, DATA_KINDS, DEFAULT_BUDGET, FAILURE_KINDS, FAULTS_FILE, FILES,
                     METHODS, SCHEMES, TERMINATIONS, BaseWorld, Description, Diagnostic, Draw,
                     FaultModel, FaultSpec, KnowledgeBase, Precondition, RecoveryCase,
-                    SchemeCondition, SensorSpec, Topic)
+                    SchemeCondition, SensorSpec, Topic, with_choice, with_method, with_termination)
 
 __all__ = ["CAUSES", "CHOICES", "DATA_KINDS", "DEFAULT_BUDGET", "FAILURE_KINDS", "FAULTS_FILE",
            "FILES", "METHODS", "SCHEMES", "TERMINATIONS", "BaseWorld", "Description",
            "Diagnostic", "Draw", "FaultModel", "FaultSpec", "KnowledgeBase", "Precondition",
            "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic",
            "check_knowledge", "knowledge_folder_problem", "load_knowledge",
-           "resolve_knowledge_path"]
+           "resolve_knowledge_path", "with_choice", "with_method", "with_termination"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 from functools import cached_property
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping
@@ -14,24 +14,26 @@ from .. import sensing
 from ..common.errors import Problem
 from ..common.located import plain
 from ..fusion.strategy import SensingStrategy
+from ..fusion.vocabulary import CauseType, Choice, FailureKind, Method, Scheme, Termination
 
 
-FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
+# The words the files may use, from the shared vocabulary (the first of each is the default).
+FAILURE_KINDS = tuple(FailureKind)
 
 
-CAUSES = ("environmental_change", "sensor_malfunction", "errant_expectation")
+CAUSES = tuple(CauseType)
 
 
-SCHEMES = ("prune", "replace", "new_plan", "alert_planner")
+SCHEMES = tuple(Scheme)
 
 
-TERMINATIONS = ("explain_suspects", "paper")
+TERMINATIONS = tuple(Termination)
 
 
-METHODS = ("sfxeh", "paper")
+METHODS = tuple(Method)
 
 
-CHOICES = ("certainty", "first")
+CHOICES = tuple(Choice)
 
 
 DATA_KINDS = ("image", "ranges", "none")
@@ -406,3 +408,21 @@ class FaultModel:
 
     def fault(self, fault_id: str) -> FaultSpec:
         return next(f for f in self.faults if f.id == fault_id)
+
+
+# -- variants of a knowledge base (a scenario, a command-line option or a sweep asks for one) --
+
+
+def with_termination(kb: KnowledgeBase, termination: str) -> KnowledgeBase:
+    """The same knowledge base with another termination rule (a scenario may ask for the paper's)."""
+    return kb if kb.termination == termination else replace(kb, termination=termination)
+
+
+def with_choice(kb: KnowledgeBase, choose: str) -> KnowledgeBase:
+    """The same knowledge base with another way of choosing recovery schemes."""
+    return kb if kb.choose == choose else replace(kb, choose=choose)
+
+
+def with_method(kb: KnowledgeBase, method: str) -> KnowledgeBase:
+    """The same knowledge base handled by another method (``paper`` or ``sfxeh``)."""
+    return kb if kb.method == method else replace(kb, method=method)

@@ -145,7 +145,7 @@ class _Transcript:
 
     def test_name(self, test: Mapping[str, Any]) -> str:
         """"Check light intensity" for a challenge, "Ultrasonics diagnostic" for a diagnostic."""
-        kind, target = test["kind"], test["name"].partition(":")[2]
+        kind, target = test["kind"], test["target"]
         if kind == "environment":
             return f"Check {_words(target)}"
         return _sentence(f"{_lower(self.label(target))} diagnostic")
@@ -157,12 +157,12 @@ class _Transcript:
             return "Errant expectation"
         precondition = test_or_cause.get("precondition")
         if precondition is None and test_or_cause.get("kind") == "environment":
-            precondition = test_or_cause["name"].partition(":")[2]
+            precondition = test_or_cause["target"]
         if precondition:
             return _sentence(f"{_words(precondition)} change")
         sensors = test_or_cause.get("sensors") or []
         if test_or_cause.get("kind") == "diagnostic":
-            sensors = [test_or_cause["name"].partition(":")[2]]
+            sensors = [test_or_cause["target"]]
         return _sentence(f"{self.sensors_lower(sensors)} malfunction")
 
     def bound(self, precondition: str, sensor: str) -> str:
@@ -302,7 +302,7 @@ class _Transcript:
         if test["kind"] == "environment":
             self.say("This test challenges an environmental pre_cond")
             return
-        sensor = test["name"].partition(":")[2]
+        sensor = test["target"]
         gated = self.gated(sensor)
         if sensor not in suspects and gated:
             self.say("This diagnostic checks a sensor used actively by "
@@ -318,7 +318,7 @@ class _Transcript:
             self.say(f"Test {number}: {_unsentence(self.test_name(test))} not run{verdict}: "
                      f"{self.not_run(test)}")
             return
-        target = test["name"].partition(":")[2]
+        target = test["target"]
         if test["kind"] == "environment":
             self.say(f"Test {number}: testing for environmental change")
             self.say(f"This is {_article(_words(target))} {_words(target)} challenge function")
@@ -358,7 +358,7 @@ class _Transcript:
 
     def not_run(self, test: Mapping[str, Any]) -> str:
         words = _NOT_RUN.get(test["not_run"])
-        return words if words is not None else str(test["reason"]).removeprefix("not run: ")
+        return words if words is not None else str(test["reason"])  # the corroborator codes
 
     def reused(self, reuse: Mapping[str, Any]) -> str:
         """A test not run again ("Check light intensity not run again: ..."), named as in
@@ -366,7 +366,7 @@ class _Transcript:
         name = reuse["test"]
         if reuse["kind"] not in ("environment", "diagnostic"):
             return f"{name} {reuse['detail']}"
-        return f"{self.test_name({'kind': reuse['kind'], 'name': name})} {reuse['detail']}"
+        return f"{self.test_name({'kind': reuse['kind'], 'target': reuse['target']})} {reuse['detail']}"
 
     def confirmed(self, rnd: Mapping[str, Any]) -> None:
         self.say("******CONFIRMED TEST LIST******")

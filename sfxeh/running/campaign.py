@@ -46,6 +46,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 from ..common.atomic import write_text_atomic
 from ..common.errors import InputError, SfxehError
 from ..common.files import describe, is_directory
+from ..fusion.vocabulary import Method
 from .tally import Tally
 
 _log = logging.getLogger(__name__)
@@ -63,7 +64,8 @@ MAX_BATCH = 200
 RETRIES = 2
 #: Runs more of a case whose record says a time budget ran out, before it is kept as it is.
 OVERRUN_RETRIES = 2
-METHODS = ("paper", "sfxeh")
+#: The methods a campaign compares, in the order every report shows them: the paper's first.
+METHODS = (Method.PAPER, Method.SFXEH)
 
 
 class CampaignError(SfxehError):
@@ -140,7 +142,7 @@ class CampaignSpec:
             raise InputError(f"--max-faults {self.max_faults}: give 0 or more")
         if self.batch_size < 1:
             raise InputError(f"--batch-size {self.batch_size}: give 1 or more")
-        unknown = [m for m in self.methods if m not in METHODS]
+        unknown = [m for m in self.methods if m not in tuple(Method)]
         if unknown or not self.methods:
             raise InputError(f"method {', '.join(unknown) or 'none'}: give paper, sfxeh or both")
 

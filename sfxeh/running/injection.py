@@ -54,6 +54,7 @@ from ..handling.result import Result
 from ..sensing import Injection, Runner, SensorQuery, new_runner
 from .tally import OVERRUN_KINDS
 from ..fusion.world import World
+from ..fusion.vocabulary import Outcome
 
 #: The keys of a case record, in their order (README, "Fault injection").
 RECORD_KEYS = ("index", "seed", "method", "base", "truth", "faults", "failed", "failure",
@@ -294,8 +295,6 @@ class CaseRunner:
             self.model = replace(self.model, max_faults=max_faults)
         self.kb = with_method(loaded, method)
         self.handler = ExceptionHandler(self.kb)
-        self._watch = _Watch(self.handler.classifier)
-        self.handler.classifier = self._watch  # type: ignore[assignment]
         self._extracting = new_runner()
         self._injecting = Runner()
         self._healthy: dict[str, dict[str, Belief]] = {}  # by base path
@@ -335,11 +334,10 @@ class CaseRunner:
         beliefs = self._beliefs(case, world, late)
         record["extraction_ms"] = _ms(started)
         plan = self.kb.strategy.plan(case.base.plan)
-        self._watch.begin()
         result = self.handler.handle(plan, beliefs, world)
         record["handling_ms"] = result.elapsed_ms
         record.update(self._outcome(case, result, beliefs, late))
-        record["overruns"] = _overruns(late, result, self._watch)
+        record["overruns"] = _overruns(late, result)
         return record
 
     def _beliefs(self, case: Case, world: World, late: list[str]) -> dict[str, Belief]:
@@ -427,55 +425,23 @@ class CaseRunner:
         return masked
 
 
-class _Watch:
-    """The handler's classifier, seen through: it notes the tests run outside classification
-    (recovery's checks of a backup or a new plan's sensor) whose outcome code is ``timeout``,
-    and whether the handling deadline had passed when one did (the deadline cut its budget)."""
-
-    def __init__(self, classifier: Any) -> None:
-        self._classifier = classifier
-        self.timed_out: list[str] = []
-        self.deadline = False
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._classifier, name)
-
-    def begin(self) -> None:
-        """Forget the last exception's checks."""
-        self.timed_out, self.deadline = [], False
-
-    def diagnose(self, sensor: str, world: World, deadline_at: float | None = None
-                 ) -> tuple[str, str]:
-        answer = self._classifier.diagnose(sensor, world, deadline_at)
-        self._note(f"diagnostic:{sensor}", answer[0], deadline_at)
-        return answer
-
-    def challenge(self, precondition: str, sensors: Any, world: World,
-                  deadline_at: float | None = None) -> tuple[str, str]:
-        answer = self._classifier.challenge(precondition, sensors, world, deadline_at)
-        self._note(f"challenge:{precondition}", answer[0], deadline_at)
-        return answer
-
-    def _note(self, name: str, outcome: str, deadline_at: float | None) -> None:
-        if outcome != "timeout":
-            return
-        if name not in self.timed_out:
-            self.timed_out.append(name)
-        if deadline_at is not None and time.monotonic() >= deadline_at:
-            self.deadline = True
-
-
-def _overruns(late: Sequence[str], result: Result, watch: _Watch) -> dict[str, Any]:
-    """The record's ``overruns`` (see :class:`CaseRunner`), from structure alone."""
+def _overruns(late: Sequence[str], result: Result) -> dict[str, Any]:
+    """The record's ``overruns`` (see :class:`CaseRunner`), from structure alone: the tests
+    classification and recovery's checks ran whose outcome is ``timeout``, and whether the
+    handling deadline was reached (a check that ended after it had its budget cut)."""
     tests: list[str] = []
-    deadline = watch.deadline
+    deadline = False
     for rnd in result.rounds:
         deadline = deadline or rnd.classification.deadline_reached
         for test in rnd.classification.tests:
             deadline = deadline or test.not_run == DEADLINE
-            if test.outcome == "timeout" and test.name not in tests:
+            if test.outcome == Outcome.TIMEOUT and test.name not in tests:
                 tests.append(test.name)
-    tests.extend(name for name in watch.timed_out if name not in tests)
+        for check in rnd.recovery.check_records:
+            if check.ran and check.outcome == Outcome.TIMEOUT:
+                deadline = deadline or check.after_deadline
+                if check.test not in tests:
+                    tests.append(check.test)
     found: dict[str, Any] = {}
     if late:
         found["extractor"] = sorted(late)

@@ -59,6 +59,7 @@ from ..handling.result import Result
 from ..sensing import new_runner
 from ..io.stream import Sample, Source, checked
 from ..fusion.world import World
+from ..fusion.vocabulary import CauseType, Outcome, TestName
 
 log = logging.getLogger(__name__)
 
@@ -117,10 +118,15 @@ class _Removal:
     passes: int = 0
 
     @property
+    def test_name(self) -> TestName:
+        """The test that retests it: its pre-condition's challenge, or its own diagnostic."""
+        if self.cause == CauseType.ENVIRONMENTAL_CHANGE and self.precondition:
+            return TestName.challenge(self.precondition)
+        return TestName.diagnostic(self.sensor)
+
+    @property
     def test(self) -> str:
-        if self.cause == "environmental_change" and self.precondition:
-            return f"challenge:{self.precondition}"
-        return f"diagnostic:{self.sensor}"
+        return str(self.test_name)
 
 
 @dataclass
@@ -332,14 +338,14 @@ class PerceptualProcess:
             if key is None or key == removal.tested or stamp - removal.last_test < interval - 1e-9:
                 continue  # no fresh data, or tested less than an interval ago
             deadline_at = time.monotonic() + self.kb.deadline
-            if removal.test.startswith("challenge:"):
+            if removal.test_name.is_challenge:
                 outcome, reason = self.handler.classifier.challenge(
                     removal.precondition or "", (removal.sensor,), world, deadline_at)
             else:
                 outcome, reason = self.handler.classifier.diagnose(removal.sensor, world,
                                                                    deadline_at)
             removal.last_test, removal.tested = stamp, key
-            removal.passes = removal.passes + 1 if outcome == "denied" else 0
+            removal.passes = removal.passes + 1 if outcome == Outcome.DENIED else 0
             entry = {"sensor": removal.sensor, "test": removal.test, "outcome": outcome,
                      "reason": reason, "passes": removal.passes, "needed": needed}
             if removal.passes >= needed:

@@ -19,13 +19,15 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..fusion.vocabulary import FINDINGS as VOCABULARY_FINDINGS
+
 
 _log = logging.getLogger(__name__)
 
 #: What a test can conclude.  For a diagnostic "confirmed" means the malfunction is confirmed; for
 #: an environmental pre-condition challenge it means the environment changed (the pre-condition is
 #: violated for ``Finding.sensors``).
-FINDINGS = ("confirmed", "denied", "inconclusive", "error")
+FINDINGS = VOCABULARY_FINDINGS  # the outcomes a function may return (fusion.vocabulary)
 
 
 

@@ -1,0 +1,764 @@
+"""A faster Rete network and engine for sfxeh's own engine classes, over experta's.
+
+:class:`TypedReteMatcher` and :class:`FastEngineMixin` are what sfxeh's engine
+(:mod:`sfxeh.handling.engine`) is built from; each speed-up below is measured in
+benchmarks/README.md and changes no result (tests/unit/handling/test_fastrete.py compares them
+with plain experta).  experta itself is reached through :mod:`.adapter`.
+"""
+
+from __future__ import annotations
+
+import logging
+from functools import partial as _partial
+from collections.abc import Mapping as _Mapping
+from types import MethodType as _MethodType
+from typing import Any
+
+# -- performance shims -------------------------------------------------------------------------
+# Measured in benchmarks/README.md ("How the handling got here"): none changes a result (the
+# benchmark's agreement check, the hash-seed check and tests/unit/test_compat.py's comparisons
+# with plain experta pass with them).
+
+from .adapter import PLAIN_VALUES as _PLAIN, Fact, L, W
+from .adapter import (  # experta's internals, through the one module that imports experta
+    watchers as _watchers,
+    ExpertaFact as _Fact,
+    ReteMatcher as _ReteMatcher,
+    FactCapture as _FactCapture,
+    FeatureCheck as _FeatureCheck,
+    TypeCheck as _TypeCheck,
+    OneInputNode as _OneInputNode,
+    TwoInputNode as _TwoInputNode,
+    ChildNode as _ChildNode,
+    NoMemory as _NoMemory,
+    BusNode as _BusNode,
+    ConflictSetNode as _ConflictSetNode,
+    FeatureTesterNode as _FeatureTesterNode,
+    NotNode as _NotNode,
+    OrdinaryMatchNode as _OrdinaryMatchNode,
+    WhereNode as _WhereNode,
+    SameContextCheck as _SameContextCheck,
+    WhereCheck as _WhereCheck,
+    Token as _Token,
+    TokenInfo as _TokenInfo,
+    Activation as _Activation,
+    Agenda as _Agenda,
+    InitialFact as _InitialFact,
+    FactList as _FactList,
+)
+
+_VALID = _Token.TagType.VALID
+_INVALID = _Token.TagType.INVALID
+
+
+def _feature_path(check: Any) -> Any:
+    """The keys ``FeatureCheck.__call__`` looks ``check.what`` up by in a fact, or None if
+    experta's own call should decide (a numeric part ``int`` refuses: experta raises then)."""
+    what = check.what
+    if not isinstance(what, str):
+        return (what,)
+    if what.startswith("__") or what.endswith("__"):
+        return ()  # the check sees the whole fact
+    path = []
+    for part in what.split("__"):
+        if part.isnumeric():
+            try:
+                part = int(part)
+            except ValueError:
+                return None
+        path.append(part)
+    return tuple(path)
+
+
+#: The code of experta's ``wildcard_match`` and ``equal_literal`` (each check gets its own
+#: closure of the one function, so the code object tells them).
+_WILDCARD_CODE = _FeatureCheck("_sfxeh_probe", W("_sfxeh_probe")).check.__code__
+_LITERAL_CODE = _FeatureCheck("_sfxeh_probe", L("_sfxeh_probe")).check.__code__
+
+
+def _feature_activation(node: Any) -> Any:
+    """``FeatureTesterNode`` activation that copies the token only when it writes to it.
+
+    experta copies every token on entry to every node, but only this node type ever writes to one
+    (it adds the bindings its check captured); the other nodes read it, and keep ``to_info()``
+    snapshots, never the token.  So a token that passes a plain test (``True``) goes on as it came,
+    and one that binds goes on as a new token with the bound context and the same ``data`` set
+    (no node ever writes to a token's facts: the joins build new sets).
+    The node's check is inlined for the two kinds the alpha network is made of, less its log
+    line: a ``FactCapture`` binds the fact (``{bind: fact}``), a ``FeatureCheck`` looks its key
+    path up in the fact (a failed lookup is a failed test) and applies its check function, path
+    and function as experta's ``__call__`` finds them.  Any other check is called.
+    """
+    check = node.matcher
+    kind, path = type(check), None
+    if kind is _FeatureCheck:
+        path = _feature_path(check)
+    bind = check.bind if kind is _FactCapture else None
+    capture = kind is _FactCapture and type(bind) is str
+    test, expected = getattr(check, "check", None), getattr(check, "expected", None)
+    # experta's ``wildcard_match`` (W) and ``equal_literal`` (L), the two checks most alpha nodes
+    # make, are inlined too: the same test and the same one binding ``{__bind__: value}``.
+    code = getattr(test, "__code__", None) if path is not None else None
+    wildcard, literal = code is _WILDCARD_CODE, code is _LITERAL_CODE
+    value_bind = expected.__bind__ if wildcard or literal else None
+    if value_bind is not None and type(value_bind) is not str:
+        wildcard = literal = False  # not a plain name: experta's check decides
+    literal_value = expected.value if literal else None
+
+    def activate(token: Any) -> Any:
+        try:
+            (fact,) = token.data
+        except ValueError:
+            return node._activate(token.copy())  # experta's own error for a malformed network
+        name = None  # the one binding of a capture, a W or an L: {name: value}
+        if capture:
+            name, value = bind, fact
+        else:
+            if path is None:
+                match = check(fact)
+            else:
+                value = fact
+                try:
+                    for key in path:
+                        value = value[key]
+                except (IndexError, KeyError, TypeError):
+                    return None
+                if wildcard or literal:
+                    match = not literal or literal_value == value
+                    name = value_bind
+                else:
+                    match = test(value, expected)
+            if not match:
+                return None
+            if match is not True and (type(match) is dict or isinstance(match, _Mapping)):
+                context = token.context
+                for key, value in match.items():
+                    if type(key) is not str and isinstance(key, tuple):  # a negated binding
+                        if key[1] in context and context[key[1]] == value:
+                            return False
+                    else:
+                        if (context[key] if key in context else value) != value:
+                            return False
+                        if (False, key) in context and context[(False, key)] == value:
+                            return False
+                if type(match) is dict:  # token.copy(), then its context updated with match
+                    token = _new(_Token, (token.tag, token.data, {**context, **match}))
+                else:
+                    token = token.copy()
+                    token.context.update(match)
+        if name is not None:  # the loop above, for the one binding
+            context = token.context
+            if (context[name] if name in context else value) != value:
+                return False
+            if (False, name) in context and context[(False, name)] == value:
+                return False
+            token = _new(_Token, (token.tag, token.data, {**context, name: value}))
+        for child in node.children:
+            child.callback(token)
+        return None
+
+    return activate
+
+
+# The quiet activations of the beta network and the conflict sets.  Each does what experta's
+# activation of that node does, in the same order, on the same memories (same types, same
+# contents, so experta's own code can take over when a watcher turns on), without what only a
+# watcher would see: ``MATCH.info``/``MATCH.debug`` per pair tested (two calls each even when
+# disabled), ``SameContextCheck.__call__`` per pair (inlined below: the same tests in the same
+# order, the same error), ``token.to_info()`` (the same ``TokenInfo`` is built directly),
+# ``dict()`` of a stored context that is only iterated (a dict built from the frozenset of a
+# context's items iterates the same pairs in the same order), and the constructors' checks.
+
+_new = tuple.__new__
+
+
+def _negated_before_capture(key: Any) -> RuntimeError:
+    return RuntimeError('Negated value "%s" present before capture.' % key[1])
+
+
+def _same_context(pairs: Any, table: Any) -> bool:
+    """``SameContextCheck()(dict(pairs), table)``: the same tests in the same order.  (The
+    joins, where most pairs are tested, have it inlined.)"""
+    for key, value in pairs:
+        if key[0] is False:
+            raise _negated_before_capture(key)
+        if key in table and value != table[key]:
+            return False
+        if (False, key) in table and value == table[(False, key)]:
+            return False
+    return True
+
+
+def _join_activation(node: Any, is_left: bool) -> Any:
+    """``OrdinaryMatchNode._activate_left`` / ``_activate_right`` (experta's ``__activation``).
+
+    A stored context is a frozenset of items: experta makes a dict of it for each pair tested;
+    here it is iterated as it is (that dict would iterate the same pairs in the same order), and
+    made a dict only when it is the side looked up in (the right one, on a left activation)."""
+    side, other_side = ("left_memory", "right_memory") if is_left else ("right_memory", "left_memory")
+
+    def activate(token: Any) -> None:
+        context = token.context
+        info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
+        if token.tag == _VALID:
+            node.__dict__[side].append(info)
+        else:
+            try:
+                node.__dict__[side].remove(info)
+            except ValueError:
+                pass
+        items = context.items()
+        for other_data, other_context in node.__dict__[other_side]:
+            # SameContextCheck()(left context, right context), inlined
+            if is_left:
+                pairs, table = items, dict(other_context)
+            else:
+                pairs, table = other_context, context
+            for key, value in pairs:
+                if key[0] is False:
+                    raise _negated_before_capture(key)
+                if key in table and value != table[key]:
+                    break
+                if (False, key) in table and value == table[(False, key)]:
+                    break
+            else:
+                new_context = {}
+                for key, value in items:
+                    if type(key) is str or isinstance(key, str):
+                        new_context[key] = value
+                for key, value in other_context:
+                    if type(key) is str or not isinstance(key, tuple):  # negations: not needed
+                        new_context[key] = value
+                new_token = _new(_Token, (token.tag, set(token.data | other_data), new_context))
+                for child in node.children:
+                    child.callback(new_token)
+
+    return activate
+
+
+def _not_left(node: Any, token: Any) -> None:
+    """``NotNode._activate_left``."""
+    right_memory = node.right_memory
+    valid = token.tag == _VALID
+    if not right_memory:
+        info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+        if valid:
+            node.left_memory[info] = 0
+        else:
+            del node.left_memory[info]
+        for child in node.children:
+            child.callback(token)
+        return
+    items = token.context.items()
+    count = 0
+    for _, right_context in right_memory:
+        if _same_context(items, dict(right_context)):
+            count += 1
+            if not valid:
+                break
+    if count == 0:
+        for child in node.children:
+            child.callback(token)
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+    if valid:
+        node.left_memory[info] = count
+    else:
+        del node.left_memory[info]
+
+
+def _not_right(node: Any, token: Any) -> None:
+    """``NotNode._activate_right``."""
+    context = token.context
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
+    if token.tag == _VALID:
+        node.right_memory.append(info)
+        inc = 1
+    else:
+        inc = -1
+        node.right_memory.remove(info)
+    left_memory = node.left_memory
+    for left in left_memory:
+        if _same_context(left.context, context):
+            left_memory[left] += inc
+            new_count = left_memory[left]
+            if (new_count == 0 and inc == -1) or (new_count == 1 and inc == 1):
+                # left.to_valid_token() / left.to_invalid_token()
+                tag = _VALID if inc == -1 else _INVALID
+                new_token = _new(_Token, (tag, set(left.data), dict(left.context)))
+                for child in node.children:
+                    child.callback(new_token)
+
+
+def _where_activate(node: Any, token: Any) -> None:
+    """``WhereNode._activate`` with ``WhereCheck.__call__`` inlined, less its log line."""
+    check = node.matcher
+    context = token.context
+    parameters = {}
+    for name in check.parameters:
+        parameters[name] = context.get(name)
+    if check.test(**parameters):
+        for child in node.children:
+            child.callback(token)
+
+
+class _HashedActivation(_Activation):
+    """experta's ``Activation`` with its hash taken once, from what it already holds.
+
+    experta hashes ``(rule, frozenset(facts), frozenset(context.items()))`` on every set
+    operation: new frozensets each time (a Python ``Fact.__hash__`` per fact) and a Python
+    ``Rule.__hash__`` that hashes every pattern.  Equal activations have equal facts and
+    contexts, so a hash of those two is consistent with ``__eq__``; the rule can be left out
+    (activations of different rules that collide are told apart by ``__eq__``), and the facts
+    and context do not change once an activation is built.
+    """
+
+    _hash: int
+
+    def __hash__(self) -> int:
+        return self._hash
+
+
+def _conflict_activate(node: Any, token: Any) -> None:
+    """``ConflictSetNode._activate``.  The ``Activation`` (the same one experta builds, from the
+    same frozensets) is made only when it goes into a set; a set is searched for it only when it
+    is not empty (an ``Activation``'s hash is about ten Python calls)."""
+    info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+    memory = node.memory
+    if token.tag == _VALID:
+        if info in memory:
+            return
+        memory.add(info)
+    else:
+        memory.remove(info)  # experta catches ValueError here, which a set never raises
+    context = {}
+    for key, value in info.context:
+        if type(key) is str or isinstance(key, str):
+            context[key] = value
+    activation = _HashedActivation(node.rule, info.data, context)
+    # The frozensets the memory test above has hashed already (a frozenset keeps its hash);
+    # the context's own when no negated binding was left out of the activation's.
+    activation._hash = hash((info.data, info.context if len(context) == len(info.context)
+                             else frozenset(context.items())))
+    if token.tag == _VALID:
+        removed = node.removed
+        if removed and activation in removed:
+            removed.remove(activation)
+        else:
+            node.added.add(activation)
+    else:
+        added = node.added
+        if added and activation in added:
+            added.remove(activation)
+        else:
+            node.removed.add(activation)
+    mark = node.__dict__.get("_sfxeh_mark")
+    if mark is not None:  # TypedReteMatcher.changes is to look at this node (_Layout.dirty)
+        mark()
+
+
+#: Node types whose activation only reads the token it is given (so it needs no copy of it).
+_READ_ONLY_ONE_INPUT = (_ConflictSetNode, _WhereNode)
+_READ_ONLY_TWO_INPUT = (_OrdinaryMatchNode, _NotNode)
+
+
+def _quiet_callback(node: Any, callback: Any) -> Any:
+    """The callback to wire ``node`` with while the Rete watchers are silent."""
+    if getattr(callback, "__self__", None) is not node:
+        return callback
+    function, kind = getattr(callback, "__func__", None), type(node)
+    matcher = type(getattr(node, "matcher", None))
+    if function is _OneInputNode.activate:
+        if kind is _FeatureTesterNode:
+            return _feature_activation(node)
+        if kind is _ConflictSetNode:
+            return _MethodType(_conflict_activate, node)
+        if kind is _WhereNode and matcher is _WhereCheck:
+            return _MethodType(_where_activate, node)
+        if kind in _READ_ONLY_ONE_INPUT:
+            return node._activate
+    elif kind in _READ_ONLY_TWO_INPUT and function in (_TwoInputNode.activate_left,
+                                                        _TwoInputNode.activate_right):
+        is_left = function is _TwoInputNode.activate_left
+        if matcher is _SameContextCheck:
+            if kind is _OrdinaryMatchNode:
+                return _join_activation(node, is_left=is_left)
+            return _MethodType(_not_left if is_left else _not_right, node)
+        return node._activate_left if is_left else node._activate_right
+    return callback
+
+
+#: The ``_reset`` functions ``TypedReteMatcher.reset`` does in place, by position: a join's
+#: (two lists), a NOT node's (a dict and a list) and a conflict set's (a set).
+_WIPES = (_OrdinaryMatchNode._reset, _NotNode._reset, _ConflictSetNode._reset)
+
+
+class _Layout:
+    """What ``TypedReteMatcher`` derives once from a built network."""
+
+    def __init__(self, root: Any) -> None:
+        nodes: dict[int, Any] = {}
+
+        def visit(node: Any) -> None:  # experta's depth-first order, each node once
+            if id(node) not in nodes:
+                nodes[id(node)] = node
+                for child in node.children:
+                    visit(child.node)
+
+        visit(root)
+        ordered = list(nodes.values())
+        # How each node with a memory is wiped: experta's ``_reset`` of the three node types
+        # with one, done in place (a Python call per node fewer: 33 on the paper's network),
+        # and any other node's own ``_reset``.
+        self.wipes: tuple[tuple[dict[str, Any], int], ...] = tuple(
+            (n.__dict__, _WIPES.index(type(n)._reset)) for n in ordered
+            if type(n)._reset in _WIPES)
+        self.memories = tuple(n._reset for n in ordered
+                              if type(n)._reset not in _WIPES
+                              and type(n)._reset is not _NoMemory._reset)
+        self.conflict_sets = tuple(n for n in ordered if isinstance(n, _ConflictSetNode))
+        self.plain_sets = all(type(n).get_activations is _ConflictSetNode.get_activations
+                              for n in self.conflict_sets)
+        # The conflict sets the quiet wiring has given something since the last ``changes()``,
+        # by position: each quiet activation of a conflict set notes its node's, so that
+        # ``changes()`` looks at those, in the network's order, rather than at every conflict
+        # set after every change (19 nodes, two attribute reads each, about 1.5 us a call).
+        self.dirty: list[int] = []
+        # experta's wiring (the lists themselves, so a rebuild extends them) and the quiet one.
+        self.loud = {n: n.children for n in ordered if n is not root}
+        self.quiet = {n: [_ChildNode(c.node, _quiet_callback(c.node, c.callback)) for c in kids]
+                      for n, kids in self.loud.items()}
+        # The root's table: per fact class, the callbacks experta's root would reach through that
+        # class's type test (which always passes for it), in experta's order.
+        types = {self._typed(c) for c in root.children} - {None}
+        self.routes: dict[Any, tuple[Any, ...]] = {}
+        for fact_type in types | {None}:
+            route: list[Any] = []
+            for child in root.children:
+                typed = self._typed(child)
+                if typed is None:
+                    route.append(_quiet_callback(child.node, child.callback))
+                elif typed is fact_type:
+                    route.extend(c.callback for c in self.quiet[child.node])
+            self.routes[fact_type] = tuple(route)
+        self.untyped = self.routes.pop(None)
+
+    def adopt(self) -> None:
+        """Make the conflict sets note themselves in this layout's ``dirty`` (the matcher whose
+        layout this is calls it; another layout of the same network only reads it)."""
+        for position, csn in enumerate(self.conflict_sets):
+            csn.__dict__["_sfxeh_mark"] = _partial(self.dirty.append, position)
+
+    @staticmethod
+    def _typed(child: Any) -> Any:
+        """The class a root child's type test passes, if the child is a plain type test."""
+        node = child.node
+        if (type(node) is _FeatureTesterNode and isinstance(node.matcher, _TypeCheck)
+                and getattr(child.callback, "__self__", None) is node
+                and child.callback.__func__ is _OneInputNode.activate):
+            return node.matcher.fact_type
+        return None
+
+
+#: The loggers experta's Rete nodes and checks log to (MATCHER debug, MATCH info and debug):
+#: while neither would log, the network can run on the quiet wiring.
+_MATCH, _MATCHER = _watchers.MATCH, _watchers.MATCHER
+
+
+class TypedReteMatcher(_ReteMatcher):
+    """experta's Rete matcher with typed root routing, a flat reset, and copy-free wiring.
+
+    * ``reset``: experta's recursive reset visits a node once per parent (375 visits for the 200
+      nodes of the paper's network) and logs each; we reset each node with a memory once.
+    * ``changes``: experta collects the activations of every conflict-set node after every
+      change; we skip the (many) nodes with nothing to report, and keep the list of those nodes
+      per matcher (experta's ``lru_cache(maxsize=1)`` is shared by all matchers, so two engines
+      used in turn rebuild it on every call, and it keeps the last matcher alive).
+    * While no Rete watcher would log, the network runs on a second wiring of the same nodes:
+      callbacks go straight to the node's activation, without experta's per-node token copy and
+      watcher test (see ``_feature_activation``), and the root sends a fact straight to the children
+      of its class's type test.  When a watcher is on, experta's own wiring and root are used.
+      On the quiet wiring each node's activation is experta's without what only a watcher would
+      see (the alpha checks, ``_join_activation``, ``_not_left``/``_not_right``,
+      ``_where_activate``, ``_conflict_activate``): the same tokens, memories and activations,
+      in the same order (tests/unit/test_compat.py compares them node by node and after every
+      change), at 5760 -> 3311 Python calls per handling of the paper's conflict case
+      (3560 -> 2192 missing, 3877 -> 2351 uncertain; with ``Fact.update`` and the depth key).
+
+    Measured on the paper's network (200 nodes, 28 conflict-set nodes): a reset 120 -> 10 us,
+    a ``changes()`` with nothing to propagate 6.5 -> 1.2 us (about 22 calls per handling); the
+    three together take the median handling from 3.67 / 3.39 / 4.89 ms to 3.16 / 2.70 / 4.27 ms
+    (missing / uncertain / conflict, 6 alternating runs of 400 handlings each).
+    """
+
+    _layout: _Layout | None = None  # set by _layout_of, dropped with the network it describes
+    _quiet = False  # is the quiet wiring in place?
+
+    def build_network(self) -> None:
+        self._wire(quiet=False)  # experta extends its own wiring
+        super().build_network()
+        self.__dict__.pop("_layout", None)  # whatever was derived from the old network is stale
+
+    def _layout_of(self) -> _Layout:
+        layout = self.__dict__.get("_layout")
+        if layout is None:
+            layout = self.__dict__["_layout"] = _Layout(self.root_node)
+            layout.adopt()
+        return layout
+
+    def _wire(self, quiet: bool) -> None:
+        if self.__dict__.get("_quiet", False) is quiet:
+            return
+        layout = self.__dict__.get("_layout")
+        if layout is not None:
+            for node, children in (layout.quiet if quiet else layout.loud).items():
+                node.children = children
+        self.__dict__["_quiet"] = quiet and layout is not None
+
+    def _get_conflict_set_nodes(self) -> tuple[Any, ...]:  # type: ignore[override]
+        return self._layout_of().conflict_sets
+
+    def reset(self) -> None:
+        if _watchers.MATCHER.isEnabledFor(logging.DEBUG):
+            return super().reset()
+        layout = self._layout_of()
+        for memory, kind in layout.wipes:
+            if kind == 0:
+                memory["left_memory"] = []
+                memory["right_memory"] = []
+            elif kind == 1:
+                memory["left_memory"] = {}
+                memory["right_memory"] = []
+            else:
+                memory["memory"] = set()
+        for reset_memory in layout.memories:
+            reset_memory()
+        return None
+
+    def changes(self, adding: Any = None, deleting: Any = None) -> tuple[list[Any], list[Any]]:
+        layout = self._layout
+        if layout is None:
+            layout = self._layout_of()
+        if _MATCH.isEnabledFor(logging.INFO) or _MATCHER.isEnabledFor(logging.DEBUG):
+            self._wire(quiet=False)
+            root = self.root_node
+            for fact in deleting or ():
+                _BusNode.remove(root, fact)
+            for fact in adding or ():
+                _BusNode.add(root, fact)
+        else:
+            if not self._quiet:
+                self._wire(quiet=True)
+            routes, untyped = layout.routes, layout.untyped
+            for fact in deleting or ():
+                # Token.invalid(fact), as Token.__new__ builds it for a fact
+                token = _new(_Token, (_INVALID, {fact}, {})) if isinstance(fact, _Fact) \
+                    else _Token.invalid(fact)
+                for callback in routes.get(type(fact), untyped):
+                    callback(token)
+            for fact in adding or ():
+                token = _new(_Token, (_VALID, {fact}, {})) if isinstance(fact, _Fact) \
+                    else _Token.valid(fact)
+                for callback in routes.get(type(fact), untyped):
+                    callback(token)
+        added: list[Any] = []
+        removed: list[Any] = []
+        dirty = layout.dirty
+        if self._quiet and layout.plain_sets:  # only quiet activations were made
+            if dirty:
+                conflict_sets = layout.conflict_sets
+                for position in (dirty if len(dirty) == 1 else sorted(set(dirty))):
+                    csn = conflict_sets[position]  # ConflictSetNode.get_activations, in place
+                    if csn.added or csn.removed:
+                        added += csn.added
+                        removed += csn.removed
+                        csn.added = set()
+                        csn.removed = set()
+                dirty.clear()
+            return added, removed
+        for csn in layout.conflict_sets:
+            if csn.added or csn.removed:
+                c_added, c_removed = csn.get_activations()
+                added.extend(c_added)
+                removed.extend(c_removed)
+        dirty.clear()
+        return added, removed
+
+    def print_network(self) -> str:  # pragma: no cover - experta's graphviz dump
+        self._wire(quiet=False)  # it names each edge by its callback
+        return super().print_network()
+
+
+def _token_new(cls: type, tag: Any, data: Any, context: Any = None) -> Any:
+    # experta's Token.__new__ asserts isinstance over every fact of every token it builds.
+    if context is None:
+        context = {}
+    data = {data} if isinstance(data, _Fact) else set(data)
+    return tuple.__new__(cls, (tag, data, context))
+
+
+def _token_copy(self: Any) -> Any:
+    return tuple.__new__(type(self), (self.tag, self.data.copy(), self.context.copy()))
+
+
+_Token.__new__ = _token_new  # type: ignore[method-assign, assignment]
+_Token.copy = _token_copy  # type: ignore[method-assign]
+
+
+def _plain_fact(fact: Any) -> bool:
+    """Is ``fact`` one of ours with only plain values and ordinary keys, or experta's empty
+    ``InitialFact`` (which ``reset`` declares)?
+
+    Such a fact cannot hold a conditional element (a pattern's ``W``/``L``/``P``) or a nested
+    accessor key, the two things experta's ``declare`` looks for before declaring.
+    """
+    if not isinstance(fact, Fact):
+        return type(fact) is _InitialFact and not fact
+    for key, value in fact.items():
+        if type(value) not in _PLAIN or type(key) is not str or "__" in key:
+            return False
+    return True
+
+
+_FACTID = _Fact.__dict__["__factid__"]
+
+
+def _fact_id(fact: Any) -> frozenset[Any]:
+    """``FactList._get_fact_id``: the class and the items but the special (``__x__``) ones."""
+    return frozenset([fact.__class__, *[
+        (k, v) for k, v in fact.items()
+        if not ((type(k) is str or isinstance(k, str)) and k[:2] == "__"
+                and k[-2:] == "__")]])
+
+
+class FastEngineMixin:
+    """``reset()`` without ``inspect.signature`` of every deffacts each time; ``run()`` without
+    formatting every firing's facts for a log line nobody reads; ``declare()`` and ``retract()``
+    of plain facts without experta's generic checks per fact (the watchers' behaviour is kept
+    when enabled)."""
+
+    def declare(self, *facts: Any) -> Any:
+        """experta's ``declare`` and ``FactList.declare``, in one pass, for facts ``_plain_fact``
+        accepts while the FACTS watcher is silent: the same validation, duplicate rule, fact ids
+        and agenda update, at about a third of the Python calls (a handling declares 25 to 700
+        facts).  Anything else goes to experta unchanged."""
+        if not self.facts:  # type: ignore[attr-defined]
+            _watchers.ENGINE.warning("Declaring fact before reset()")
+        return self._declare(facts)
+
+    def _declare(self, facts: tuple[Any, ...]) -> Any:
+        """experta's private ``__declare`` (``declare`` less its warning), fast for plain facts."""
+        if _watchers.FACTS.isEnabledFor(logging.INFO):
+            return self._KnowledgeEngine__declare(*facts)  # type: ignore[attr-defined]
+        for fact in facts:
+            if not _plain_fact(fact):
+                return self._KnowledgeEngine__declare(*facts)  # type: ignore[attr-defined]
+        factlist = self.facts  # type: ignore[attr-defined]
+        counter = factlist.reference_counter
+        last = None
+        for fact in facts:
+            fact.validate()
+            fact_id = frozenset([fact.__class__, *fact.items()])
+            if fact_id not in counter:
+                counter[fact_id] = 1  # Counter's += 1 on a new key, without its __missing__
+            elif factlist.duplication:
+                counter[fact_id] += 1
+            else:
+                last = None
+                continue
+            index = factlist.last_index
+            if type(fact).__factid__ is _FACTID:
+                dict.__setitem__(fact, "__factid__", index)  # the property's setter
+            else:
+                fact.__factid__ = index
+            factlist[index] = fact
+            factlist.last_index = index + 1
+            factlist.added.append(fact)
+            last = fact
+        if not self.running:  # type: ignore[attr-defined]
+            added, removed = self.get_activations()  # type: ignore[attr-defined]
+            self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
+        return last
+
+    def retract(self, idx_or_declared_fact: Any) -> None:
+        """experta's ``retract`` and ``FactList.retract`` in one pass, while the FACTS watcher is
+        silent: the same lookup, error, reference count and agenda update."""
+        if _watchers.FACTS.isEnabledFor(logging.INFO):
+            return super().retract(idx_or_declared_fact)  # type: ignore[misc]
+        factlist = self.facts  # type: ignore[attr-defined]
+        idx = (idx_or_declared_fact if isinstance(idx_or_declared_fact, int)
+               else idx_or_declared_fact.__factid__)
+        if idx not in factlist:
+            raise IndexError("Fact not found.")
+        fact = factlist[idx]
+        fact_id = _fact_id(fact)
+        counter = factlist.reference_counter
+        counter[fact_id] -= 1
+        if counter[fact_id] == 0:
+            counter.pop(fact_id)
+        factlist.removed.append(fact)
+        del factlist[idx]
+        if not self.running:  # type: ignore[attr-defined]
+            added, removed = self.get_activations()  # type: ignore[attr-defined]
+            self.strategy.update_agenda(self.agenda, added, removed)  # type: ignore[attr-defined]
+        return None
+
+    def reset(self, **kwargs: Any) -> None:
+        """experta's ``reset``.  Without keyword arguments every deffacts is called without any
+        (experta passes each only the arguments its signature names), so no signature is read."""
+        if kwargs:
+            return super().reset(**kwargs)  # type: ignore[misc]
+        self.agenda = _Agenda()
+        self.facts = _FactList()
+        self.matcher.reset()  # type: ignore[attr-defined]
+        self._declare(tuple(fact for deffact in self.get_deffacts() for fact in deffact()))
+        self.running = False
+        return None
+
+    def get_deffacts(self) -> Any:
+        cached = self.__dict__.get("_deffacts_cache")
+        if cached is None:
+            cached = self.__dict__["_deffacts_cache"] = super().get_deffacts()  # type: ignore[misc]
+        return cached
+
+    def run(self, steps: float = float("inf")) -> None:
+        if _watchers.worth("AGENDA", "DEBUG") or _watchers.RULES.isEnabledFor(logging.INFO):
+            return super().run(steps)  # type: ignore[misc]
+        # experta's Strategy.update_agenda only adds ACTIVATIONS log lines to _update_agenda, and
+        # Rule.__call__ on a network rule (never bound: _wrapped_self is None) only keeps the
+        # bindings its function takes; both are done here directly, once per firing.
+        strategy = self.strategy  # type: ignore[attr-defined]
+        update = (strategy.update_agenda if _watchers.worth("ACTIVATIONS", "INFO")
+                  else strategy._update_agenda)
+        matcher = self.matcher  # type: ignore[attr-defined]
+        self.running = True
+        while steps > 0 and self.running:
+            facts, agenda = self.facts, self.agenda  # type: ignore[attr-defined]
+            if type(facts) is _FactList:  # FactList.changes: the lists, and new ones in place
+                added, removed = matcher.changes(facts.added, facts.removed)
+                facts.added, facts.removed = [], []
+            else:
+                added, removed = matcher.changes(*facts.changes)
+            update(agenda, added, removed)
+            if type(agenda) is _Agenda:  # Agenda.get_next
+                activations = agenda.activations
+                activation = activations.pop() if activations else None
+            else:
+                activation = agenda.get_next()
+            if activation is None:
+                break
+            steps -= 1
+            rule = activation.rule
+            wanted = rule._wrapped_args
+            # not k.startswith("__"), without a call per binding
+            if wanted:
+                kwargs = {k: v for k, v in activation.context.items()
+                          if k in wanted and k[:2] != "__"}
+            else:
+                kwargs = {k: v for k, v in activation.context.items() if k[:2] != "__"}
+            if rule._wrapped_self is None and rule._wrapped is not None:
+                rule._wrapped(self, **kwargs)
+            else:
+                rule(self, **kwargs)
+        self.running = False
+
+__all__ = ["FastEngineMixin", "TypedReteMatcher"]

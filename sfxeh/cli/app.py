@@ -11,13 +11,11 @@ import json
 import logging
 import os
 import sys
-from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import click
 
-from ..common.errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
-from ..common.files import is_directory
+from ..common.errors import KnowledgeError, PathError, Problem, ScenarioError, SfxehError
 from ..common.version import __version__
 
 
@@ -137,23 +135,6 @@ def main(verbose: int, isolation: str | None) -> None:
     from ..sensing import set_isolation
 
     set_isolation(isolation)
-
-
-def scenario_paths(paths: Iterable[str]) -> list[Path]:
-    """The files each path names: itself, or a folder's scenarios (README, "Scenario files")."""
-    from ..io.scenario import is_knowledge_folder, scenario_files
-
-    files: list[Path] = []
-    for raw in paths:
-        path = Path(raw)
-        if not is_directory(path):
-            files.append(path)
-        elif is_knowledge_folder(path):
-            raise InputError(f"{path} is a knowledge base, not a folder of scenarios: give its "
-                             "scenarios (sfxeh check validates a knowledge base)")
-        else:
-            files.extend(scenario_files(path))
-    return files
 
 
 method_option = click.option(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Iterable
 
 import click
 
@@ -20,7 +20,7 @@ def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
             raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
                              "ring: SENSOR=/a,/b,...)")
         out[sensor.strip()] = topic.strip()
-    return out
+    return out  # checked again, as a mapping, by sfxeh.running.replay.topic_overrides
 
 
 @main.command()
@@ -68,12 +68,12 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
       sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
       sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
     """
-    from ..knowledge import load_knowledge, resolve_knowledge_path
-    from ..io.cyclerecord import Summary, cycle_line
-    from ..io.scenario import load_replay_scenario
+    from ..io.cyclerecord import cycle_line
+    from ..running.replay import open_replay, score_truth
 
     try:
         overrides = _topic_overrides(topics)
+        expected = None
         if truth is not None:
             from ..io.groundtruth import load_truth
 
@@ -81,65 +81,36 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         check_output(plot)
         if output_bag is not None and not Path(output_bag).is_dir():
             check_output(output_bag)  # a folder is checked by write_diagnostics
-        plan = None
-        scenario_topics: dict[str, Any] = {}
-        if Path(knowledge).suffix in (".yaml", ".yml"):
-            scenario = load_replay_scenario(knowledge, method)
-            kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
-            rate = rate if rate is not None else scenario.rate
-            method = None  # applied by the scenario's loader, over the scenario's own
-        else:
-            kb = load_knowledge(resolve_knowledge_path(knowledge))
-        try:
-            from ..io import rosbag
-            from ..running.process import PerceptualProcess
-        except ImportError as exc:  # pragma: no cover - a broken install
-            raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
-
-        mapping = rosbag.topic_map(kb, overrides, scenario_topics)
-        source = rosbag.BagSource(log, kb, mapping, required={*overrides, *scenario_topics})
-        process = PerceptualProcess(kb, plan, rate=rate, method=method)
+        opened = open_replay(log, knowledge, topics=overrides, rate=rate, method=method)
     except SfxehError as error:
         report_error(error)
         sys.exit(exit_code_for(error))
-    summary = Summary()
-    records: list[dict[str, Any]] = []
     failure: SfxehError | None = None
     interrupted = False
     try:
-        for record in process.run(source):
-            data = summary.add(record)
-            records.append(data)
+        for data in opened.cycles():
             if as_json:
                 click.echo(json_text(data))
                 sys.stdout.flush()
             else:
-                line = cycle_line(data, records[0].get("stamp", 0.0))
+                line = cycle_line(data, opened.records[0].get("stamp", 0.0))
                 if line:
                     click.echo(printable(line))
     except SfxehError as error:  # the log turned out truncated or corrupt part way
         failure = error
     except KeyboardInterrupt:
         interrupted = True
-    summary.skipped = len(source.problems)
-    for problem in source.problems:
+    for problem in opened.problems:
         click.echo(printable(f"warning: {problem}"), err=True)
-    sensors = [s for s in kb.sensors if s in mapping]
     try:
-        if plot is not None and records:
-            from ..render.timeline import draw
-
-            emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
+        if plot is not None and opened.records:
+            emit(plot, opened.timeline())
         if output_bag is not None and failure is None and not interrupted:
-            rosbag.write_diagnostics(log, output_bag, records, sensors=sensors,
-                                     percept=kb.percept_label, problems=source.problems)
+            opened.write_bag(output_bag)
     except SfxehError as error:
         failure = failure or error
-    scored = None
-    if truth is not None and records:
-        from ..io.groundtruth import score
-
-        scored = score(records, expected)
+    scored = score_truth(opened.records, expected)
+    summary = opened.summary
     if as_json:
         body = summary.to_json()
         if scored is not None:

@@ -3,39 +3,15 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
-from typing import Any
 
 import click
 
 from ..common.errors import InputError, PathError, SfxehError
 from ..common.resources import scenarios_root
-from .app import scenario_paths, EXIT_INPUT, EXIT_MISMATCH, EXIT_OK, account_text, exit_code_for, json_text, main, method_option, open_library, printable, report_error, style_option
+from .app import EXIT_INPUT, EXIT_MISMATCH, EXIT_OK, account_text, exit_code_for, json_text, main, method_option, open_library, printable, report_error, style_option
 
 
 DEMO_SCENARIO = "01_dim_lights.yaml"
-
-
-def _run_one(path: Path, handlers: dict[Any, Any], cases: Any = None, method: str | None = None
-             ) -> tuple[dict[str, Any] | None, Any, SfxehError | None]:
-    from ..handling.handler import ExceptionHandler
-    from ..handling.record import beliefs_json
-    from ..io.scenario import load_scenario
-
-    try:
-        scenario = load_scenario(path, method)
-    except SfxehError as error:
-        return None, None, error
-    kb = scenario.kb
-    key = (kb.root, kb.method, kb.termination, kb.choose)
-    handler = handlers.get(key)
-    if handler is None:
-        handler = handlers[key] = ExceptionHandler(scenario.kb, cases)
-    result = scenario.run(handler)
-    data = result.to_json(str(path))
-    data["name"] = scenario.name
-    data["beliefs"] = beliefs_json(scenario.beliefs_json())
-    return data, scenario, None
 
 
 @main.command()
@@ -72,8 +48,9 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
       sfxeh run --json scenarios/ | jq .status
       sfxeh run --style paper scenarios/04_missing_data.yaml
     """
+    from ..io.expectation import side_by_side
     from ..render.account import render
-    from ..io.expectation import compare, side_by_side
+    from ..running.batch import ScenarioBatch, scenario_paths
 
     if learn and method == "paper":
         click.echo("error: --learn does not combine with --method paper: learning from past "
@@ -87,7 +64,6 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
     if not files:
         click.echo(printable("error: no scenario files found in " + ", ".join(paths)), err=True)
         sys.exit(EXIT_INPUT)
-    handlers: dict[Any, Any] = {}
     cases = None
     if learn or library:
         try:
@@ -97,13 +73,15 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
             sys.exit(EXIT_INPUT)
         except SfxehError as error:
             click.echo(printable(f"warning: {error}; running without memory"), err=True)
+    runner = ScenarioBatch(method, cases)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []
     batch = len(files) > 1
     for number, path in enumerate(files, 1):
         if batch and not as_json:
             click.echo(printable(f"[{number}/{len(files)}] {path}"), err=True)
-        data, scenario, error = _run_one(path, handlers, cases, method)
+        done = runner.run(path, check)
+        data, scenario, error = done.data, done.scenario, done.error
         if error is not None:
             report_error(error)
             code = exit_code_for(error)
@@ -111,21 +89,14 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
             summary.append((str(path), "invalid input" if code == EXIT_INPUT else "error", ""))
             continue
         assert data is not None
-        verdict = ""
-        if check:
-            expected = scenario.expect
-            if expected is None:
-                verdict = "no expect"
-            else:
-                diffs = compare(expected, data)
-                verdict = "ok" if not diffs else "MISMATCH"
-                if diffs:
-                    worst = max(worst, EXIT_MISMATCH)
-                    click.echo(printable(f"mismatch: {path}:"), err=True)
-                    for diff in diffs:
-                        click.echo(printable(f"  - {diff}"), err=True)
-                    for line in side_by_side(expected, data):
-                        click.echo(printable(f"  {line}"), err=True)
+        verdict = done.verdict
+        if done.mismatches:
+            worst = max(worst, EXIT_MISMATCH)
+            click.echo(printable(f"mismatch: {path}:"), err=True)
+            for diff in done.mismatches:
+                click.echo(printable(f"  - {diff}"), err=True)
+            for line in side_by_side(scenario.expect, data):
+                click.echo(printable(f"  {line}"), err=True)
         if as_json:
             click.echo(json_text(data))
         else:
@@ -193,9 +164,11 @@ def demo(as_json: bool, method: str, style: str) -> None:
       sfxeh demo --json            the JSON result (the same keys as sfxeh run --json)
     """
     from ..render.account import render, render_differences
+    from ..running.batch import ScenarioBatch
 
     path = scenarios_root() / DEMO_SCENARIO
-    data, scenario, error = _run_one(path, {}, method=method)
+    done = ScenarioBatch(method).run(path)
+    data, scenario, error = done.data, done.scenario, done.error
     if error is not None:
         report_error(error)
         sys.exit(exit_code_for(error))
@@ -205,7 +178,7 @@ def demo(as_json: bool, method: str, style: str) -> None:
         return
     click.echo(account_text(render(data, scenario.kb, style)))
     if method == "paper":
-        other, _, error = _run_one(path, {}, method="sfxeh")
-        if error is None and other is not None:
+        other = ScenarioBatch("sfxeh").run(path).data
+        if other is not None:
             click.echo("")
             click.echo(account_text(render_differences(data, other)))

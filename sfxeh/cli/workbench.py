@@ -11,7 +11,7 @@ import click
 
 from ..common.errors import InputError, Problem, SfxehError
 from ..common.files import is_directory
-from .app import scenario_paths, EXIT_INPUT, EXIT_MISMATCH, EXIT_OK, account_text, check_output, emit, exit_code_for, json_text, main, printable, report_error
+from .app import EXIT_INPUT, EXIT_MISMATCH, EXIT_OK, account_text, check_output, emit, exit_code_for, json_text, main, printable, report_error
 
 
 @main.command()
@@ -46,6 +46,7 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
       sfxeh check my_robot/ --scenarios my_robot_scenarios/
     """
     from ..knowledge import check_knowledge, resolve_knowledge_path
+    from ..running.batch import scenario_paths
     from ..running.faults import check_faults, faults_path
     from ..knowledge.model import FAULTS_FILE
     from ..common.resources import knowledge_root

@@ -16,3 +16,9 @@ from .calling import (Runner, call)
 from .runners import (DEFAULT_ISOLATION, ISOLATIONS, ISOLATION_VARIABLE, isolation, new_runner, set_isolation)
 
 __all__ = ["Accepts", "DEFAULT_ISOLATION", "Extraction", "ExtractorFunction", "FINDINGS", "Finding", "ISOLATIONS", "ISOLATION_VARIABLE", "Injection", "InvalidResult", "Key", "NotWrittenYet", "RESULTS", "Reading", "Runner", "SensorFunction", "SensorQuery", "UnresolvedReference", "accepted", "accepts", "builtin_sensor_root", "call", "checked", "describe", "from_fields", "isolation", "new_runner", "not_written_yet", "ramp_belief", "required", "resolve", "sensor_roots", "set_isolation", "stub_note", "unit_ramp"]
+
+# The contract's types are named by this package, where sensor modules import them from
+# (``from sfxeh.sensing import Finding, SensorQuery``): in signatures, errors and pickles.
+for _type in (Extraction, Finding, Injection, Reading, SensorQuery):
+    _type.__module__ = __name__
+del _type

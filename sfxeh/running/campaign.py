@@ -171,7 +171,20 @@ class CampaignSpec:
         words = {"fingerprint": "fingerprint of the knowledge base, sensor modules and fault "
                                 "model (a file changed)"}
         return [f"{words.get(key, key)} {theirs[key]!r} (now {mine[key]!r})" for key in mine
-                if mine[key] != theirs[key]]
+                if mine[key] != theirs[key]
+                and not (key == "runner" and same_runner(mine[key], theirs[key]))]
+
+
+def same_runner(one: str, other: str) -> bool:
+    """Do two ``module:Class`` references name the same class?  A campaign folder written
+    before the package's layout names ``sfxeh.injection:CaseRunner``, the same class as
+    ``sfxeh.running.injection:CaseRunner`` (``sfxeh.MOVED``)."""
+    if one == other:
+        return True
+    try:
+        return _runner_class(one) is _runner_class(other)
+    except (ImportError, AttributeError, ValueError):
+        return False
 
 
 # -- the worker's side -------------------------------------------------------------------------

@@ -177,3 +177,36 @@ def test_the_progress_bar_shows_cases_rate_and_eta(capsys: pytest.CaptureFixture
     bar.close()
     err = capsys.readouterr().err
     assert "[" + "#" * 30 + "] 10/10 cases" in err and "/s ETA 0:00" in err
+
+
+def test_regression_a_campaign_folder_naming_the_old_runner_path_resumes(tmp_path: Path) -> None:
+    """A campaign.json written before the layout names ``sfxeh.injection:CaseRunner``: the
+    same class under its earlier path, so --resume goes on (in worker processes, which resolve
+    the runner by that path) instead of calling it other parameters."""
+    out = tmp_path / "out"
+    first = campaign("--cases", "8", "--batch-size", "2", "--workers", "1", "--method", "sfxeh",
+                     "--quiet", "--out", str(out))
+    assert first.exit_code == 0, first.output
+    settings = json.loads((out / "campaign.json").read_text())
+    assert settings["runner"] == "sfxeh.running.injection:CaseRunner"
+    settings["runner"] = "sfxeh.injection:CaseRunner"
+    (out / "campaign.json").write_text(json.dumps(settings))
+    kept = sorted((out / "batches").glob("*.json"))
+    for batch in kept[2:]:
+        batch.unlink()  # as an interrupted campaign leaves them
+    before = json.loads((out / "report.json").read_text())
+    (out / "report.json").unlink()
+    resumed = campaign("--cases", "8", "--batch-size", "2", "--workers", "2", "--method", "sfxeh",
+                       "--quiet", "--out", str(out), "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert "(4 cases resumed from disk)" in resumed.output
+    after = json.loads((out / "report.json").read_text())
+    assert after["methods"] == before["methods"] and after["complete"]
+
+
+def test_a_runner_of_another_class_is_other_parameters() -> None:
+    from sfxeh.running.campaign import same_runner
+
+    assert same_runner("sfxeh.injection:CaseRunner", "sfxeh.running.injection:CaseRunner")
+    assert not same_runner("sfxeh.running.injection:CaseRunner", "sfxeh.running.tally:Tally")
+    assert not same_runner("sfxeh.running.injection:CaseRunner", "no.such.module:Runner")

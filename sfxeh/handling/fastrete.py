@@ -144,7 +144,7 @@ def _feature_activation(node: Any) -> Any:
                 if type(match) is dict:  # token.copy(), then its context updated with match
                     token = _new(_Token, (token.tag, token.data, {**context, **match}))
                 else:
-                    token = token.copy()
+                    token = _copy(token)
                     token.context.update(match)
         if name is not None:  # the loop above, for the one binding
             context = token.context
@@ -588,20 +588,11 @@ class TypedReteMatcher(_ReteMatcher):
         return super().print_network()
 
 
-def _token_new(cls: type, tag: Any, data: Any, context: Any = None) -> Any:
-    # experta's Token.__new__ asserts isinstance over every fact of every token it builds.
-    if context is None:
-        context = {}
-    data = {data} if isinstance(data, _Fact) else set(data)
-    return tuple.__new__(cls, (tag, data, context))
-
-
-def _token_copy(self: Any) -> Any:
-    return tuple.__new__(type(self), (self.tag, self.data.copy(), self.context.copy()))
-
-
-_Token.__new__ = _token_new  # type: ignore[method-assign, assignment]
-_Token.copy = _token_copy  # type: ignore[method-assign]
+def _copy(token: Any) -> Any:
+    """``token.copy()`` without experta's type checks (``Token.__new__`` asserts isinstance over
+    every fact of every token it builds), for the tokens of sfxeh's own network only: experta's
+    ``Token`` class is left as it is for everyone else."""
+    return _new(type(token), (token.tag, token.data.copy(), token.context.copy()))
 
 
 def _plain_fact(fact: Any) -> bool:
@@ -681,10 +672,13 @@ class FastEngineMixin:
 
     def retract(self, idx_or_declared_fact: Any) -> None:
         """experta's ``retract`` and ``FactList.retract`` in one pass, while the FACTS watcher is
-        silent: the same lookup, error, reference count and agenda update."""
-        if _watchers.FACTS.isEnabledFor(logging.INFO):
-            return super().retract(idx_or_declared_fact)  # type: ignore[misc]
+        silent: the same lookup, error, reference count and agenda update.  Anything else
+        (another fact list, an index given as a fact-id mapping) goes to experta unchanged, which
+        hands it to the fact list's own ``retract``."""
         factlist = self.facts  # type: ignore[attr-defined]
+        if (_watchers.FACTS.isEnabledFor(logging.INFO) or type(factlist) is not _FactList
+                or not isinstance(idx_or_declared_fact, (int, _Fact))):
+            return super().retract(idx_or_declared_fact)  # type: ignore[misc]
         idx = (idx_or_declared_fact if isinstance(idx_or_declared_fact, int)
                else idx_or_declared_fact.__factid__)
         if idx not in factlist:

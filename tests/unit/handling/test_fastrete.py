@@ -981,3 +981,46 @@ def test_plain_depth_strategy_keeps_the_agenda_experta_keeps() -> None:
         original.update_agenda(theirs, [make(a) for a in added], [make(r) for r in removed])
         assert [(id(a.rule), a.key) for a in ours.activations] == \
             [(id(a.rule), a.key) for a in theirs.activations]
+
+
+def test_regression_importing_sfxeh_leaves_experta_token_checks_alone() -> None:
+    """The faster network built its tokens by replacing ``Token.__new__`` for the whole process:
+    every experta user lost experta's type checks (``Token(None, Fact())`` no longer raised)."""
+    result = fresh_json(
+        "import json\n"
+        "import sfxeh.handling.engine\n"
+        "from experta import Fact\n"
+        "from experta.matchers.rete.token import Token\n"
+        "try:\n"
+        "    Token(None, Fact())\n"
+        "    raised = False\n"
+        "except TypeError:\n"
+        "    raised = True\n"
+        "token = Token.valid(Fact(a=1))\n"
+        "print(json.dumps([raised, type(token.copy()) is Token]))"
+    )
+    assert result == [True, True]
+
+
+def test_regression_retract_of_a_fact_id_mapping_goes_to_the_fact_list() -> None:
+    """experta's documented ``retract`` hands anything to the fact list's own ``retract``; sfxeh's
+    fast path read ``__factid__`` off a mapping (AttributeError)."""
+    from unittest.mock import MagicMock
+
+    from sfxeh.handling.adapter import Fact, KnowledgeEngine
+    from sfxeh.handling.fastrete import FastEngineMixin, TypedReteMatcher
+
+    class Engine(FastEngineMixin, KnowledgeEngine):
+        __matcher__ = TypedReteMatcher
+
+    engine = Engine()
+    engine.facts = MagicMock()
+    engine.retract({"__factid__": (0,)})
+    assert engine.facts.retract.called
+    real = Engine()
+    real.reset()
+    fact = real.declare(Fact(x=1))
+    real.retract(fact)  # the fast path, for a fact of its own list
+    assert all(f != fact for f in real.facts.values())
+    with pytest.raises(IndexError):
+        real.retract(fact)

@@ -36,7 +36,8 @@ Functions the knowledge base names (each takes one :class:`SensorQuery`, returns
     ``evidence["faults"]`` all of them) when the current frame is:
 
     - ``no_frame``: absent;
-    - ``unreadable``: not a uint8 ndarray, empty, or of the wrong shape (2-D gray, or 3-D with 1,
+    - ``unreadable``: not a uint8 or uint16 ndarray (a 16-bit frame is measured on the 8-bit
+      scale, :func:`_eight_bit`), empty, or of the wrong shape (2-D gray, or 3-D with 1,
       3 (BGR) or 4 (BGRA) channels); or the frames are not a sequence (a bare array is refused:
       one BGR image and a stack of gray frames look alike);
     - ``constant``: standard deviation below ``min_std`` (default 2.0, as above), a blank or dead
@@ -146,12 +147,23 @@ def darken(
 # --------------------------------------------------------------------------------------------
 
 
+def _eight_bit(image: np.ndarray) -> np.ndarray:
+    """A frame on the 8-bit scale this module's thresholds are in: a uint16 frame (a camera that
+    sends 16 bits) divided by 257 and rounded, so 65535 reads 255; a uint8 frame as it is."""
+    if image.dtype == np.uint16:
+        return cv2.convertScaleAbs(np.ascontiguousarray(image), alpha=1.0 / 257.0)
+    return image
+
+
 def _gray(image: object) -> tuple[np.ndarray | None, str]:
-    """The frame as a 2-D uint8 gray image, or None and why it cannot be read."""
+    """The frame as a 2-D uint8 gray image (a 16-bit frame on the 8-bit scale, :func:`_eight_bit`),
+    or None and why it cannot be read."""
     if not isinstance(image, np.ndarray):
         return None, f"frame is {type(image).__name__}, not an image array"
+    if image.dtype == np.uint16 and image.size:
+        image = _eight_bit(image)
     if image.dtype != np.uint8:
-        return None, f"frame dtype is {image.dtype}, not uint8"
+        return None, f"frame dtype is {image.dtype}, not uint8 or uint16"
     if image.size == 0:
         return None, f"frame is empty (shape {image.shape})"
     if image.ndim == 2:
@@ -462,7 +474,7 @@ def _prepare(
     gray, why = _gray(frames[-1])
     if gray is None:
         return _no_belief(f"{sensors[0]}: {why}")
-    return p, sensors[0], frames[-1], gray
+    return p, sensors[0], _eight_bit(frames[-1]), gray
 
 
 def _column_profiles(gray: np.ndarray, max_tilt: float, strips: int) -> np.ndarray:

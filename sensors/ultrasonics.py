@@ -30,8 +30,9 @@ sonar-ring stand-in from a laser scan.
     Faults (``evidence["fault"]`` the first, ``evidence["faults"]`` all):
 
     - ``selftest_fail``: the on-board self-test reported ``"fail"``;
-    - ``out_of_range``: a reading (that is not a dropout) is negative, below ``min_range`` or
-      above ``max_range``, in any scan of the window; +inf counts as above, -inf as negative;
+    - ``out_of_range``: a finite reading (that is not a dropout) is negative, below
+      ``min_range`` or above ``max_range``, in any scan of the window; ``+inf`` (REP 117: no
+      return) counts as max range, ``-inf`` (too close) as neither;
     - ``no_echo``: every transducer of the newest scan reads max range (the ring hears nothing: a
       dead transmitter, as even an open hallway returns some echoes from its walls);
     - ``stuck``: see ``stuck_scans``.  Readings at max range are ignored for it, because an open
@@ -88,8 +89,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
-                               required, unit_ramp)
+from sfxeh.sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, Validity,
+                                       accepts, ramp_belief, required, unit_ramp, validity_of)
 
 DEFAULT_MIN_RANGE = 0.15
 DEFAULT_MAX_RANGE = 10.0
@@ -114,6 +115,7 @@ def ring_from_laser(
     max_range: float,
     *,
     span: tuple[float, float] | None = None,
+    validity: np.ndarray | None = None,
 ) -> np.ndarray:
     """A sonar-ring reading from one laser scan: per transducer, the minimum range in its sector.
 
@@ -131,9 +133,14 @@ def ring_from_laser(
     spaces 24 transducers 15 degrees apart all round); pass ``span=(-pi, pi)`` for a full circle,
     where the sectors behind the laser have no beam and read ``max_range``.
 
-    Beams that are not finite or not positive are invalid (no measurement) and ignored; beams
-    beyond ``max_range`` read ``max_range``.  A sector with no valid beam reads ``max_range``, as a
-    sonar that hears no echo does.  Beams outside the span are ignored.
+    ``validity`` gives each beam's :class:`Validity` code (REP 117, as ``SensorQuery.validity``
+    does); without it only NaN and the infinities are invalid.  Beams that are invalid or not
+    positive give no position; beams beyond ``max_range`` read ``max_range``, as a sonar that
+    hears no echo does.  A sector none of whose beams gives a position keeps REP 117's meaning
+    of its beams: ``-inf`` (too close) if any beam was too close, else ``+inf`` (no return) if any
+    had no return or read beyond the laser's maximum, else NaN (erroneous: it only had
+    erroneous readings or ones below the laser's minimum).  A sector without any beam (behind the
+    laser, with a full-circle span) reads ``max_range``.  Beams outside the span are ignored.
 
     Returns a float64 array of ``n_transducers`` ranges in metres.  Raises ``ValueError`` for
     mismatched or non-1-D inputs, ``n_transducers < 1``, a non-positive ``max_range`` or an empty
@@ -159,13 +166,27 @@ def ring_from_laser(
     if not (math.isfinite(low) and math.isfinite(high) and high > low):
         raise ValueError(f"span must be an increasing pair of angles, got {(low, high)!r}")
 
-    width = (high - low) / int(n_transducers)
-    ring = np.full(int(n_transducers), float(max_range))
+    codes = validity_of(r) if validity is None else np.asarray(validity).reshape(-1)
+    if codes.shape != r.shape:
+        raise ValueError(f"validity has shape {codes.shape}, the ranges {r.shape}")
+    n = int(n_transducers)
+    width = (high - low) / n
+    ring = np.full(n, np.inf)
     inside = np.isfinite(a) & (a >= low) & (a <= high)
-    valid = inside & np.isfinite(r) & (r > 0)
-    position = (a[valid] - low) / width
-    sector = np.minimum(np.floor(position + 1e-9).astype(np.int64), int(n_transducers) - 1)
-    np.minimum.at(ring, sector, np.minimum(r[valid], float(max_range)))
+    with np.errstate(invalid="ignore"):
+        valid = inside & (codes == Validity.VALID) & (r > 0)
+    sector_of = np.zeros(r.shape, dtype=np.int64)
+    sector_of[inside] = np.minimum(np.floor((a[inside] - low) / width + 1e-9).astype(np.int64),
+                                   n - 1)
+    np.minimum.at(ring, sector_of[valid], np.minimum(r[valid], float(max_range)))
+    has_beam = np.bincount(sector_of[inside], minlength=n) > 0
+    near = np.bincount(sector_of[inside & (codes == Validity.TOO_CLOSE)], minlength=n) > 0
+    far = np.bincount(sector_of[inside & ((codes == Validity.NO_RETURN)
+                                          | (codes == Validity.ABOVE_MAX))], minlength=n) > 0
+    empty = np.isinf(ring)
+    ring[empty & ~has_beam] = float(max_range)
+    ring[empty & has_beam] = np.where(near, -np.inf, np.where(far, np.inf, np.nan))[
+        empty & has_beam]
     return ring
 
 
@@ -178,19 +199,23 @@ def ring_from_scan(query: SensorQuery) -> np.ndarray:
     """A robot log's laser scan as this sonar ring: the topic transform a knowledge base names
     (sensors.yaml ``topic: {name: /scan, transform: ultrasonics:ring_from_scan}``).
 
-    ``query.scans`` holds the sensor's scan, (n_beams,) or (1, n_beams) metres; ``query.params``
+    ``query.scans`` holds the sensor's scan, (n_beams,) or (1, n_beams) metres as the laser sent
+    it, ``query.validity`` its beams' validity against the scan's own limits; ``query.params``
     the scan's geometry as the log gives it (``angle_min``, ``angle_increment``, radians) and the
     knowledge base's ``n_transducers`` (24) and ``max_range`` (10.0 m, the Polaroid sonar's).
-    Returns the ring as :func:`ring_from_laser` builds it, so the log's rings equal the shipped
-    ``ring*.csv`` files made from the same scans.
+    Returns the ring as :func:`ring_from_laser` builds it (a sector of invalid beams keeps their
+    REP 117 meaning), so the log's rings equal the shipped ``ring*.csv`` files made from the
+    same scans.
     """
-    (scan,) = query.scans.values()
+    ((sensor, scan),) = query.scans.items()
     beams = np.asarray(scan, dtype=np.float64).reshape(-1)
+    codes = query.validity.get(sensor)
     params = query.params
     n = int(params.get("n_transducers", 24))
     max_range = float(params.get("max_range", 10.0))
     angles = float(params["angle_min"]) + float(params["angle_increment"]) * np.arange(beams.size)
-    return ring_from_laser(beams, angles, n, max_range)
+    return ring_from_laser(beams, angles, n, max_range,
+                           validity=None if codes is None else np.asarray(codes).reshape(-1))
 
 
 def _number(params: Mapping[str, Any], name: str, default: float) -> float:
@@ -234,6 +259,17 @@ def _scans(raw: object) -> tuple[np.ndarray | None, str]:
     if array.size == 0:
         return None, f"scans are empty (shape {array.shape})"
     return array.astype(np.float64, copy=False), ""
+
+
+def _validity(query: SensorQuery, sensor: str, x: np.ndarray) -> np.ndarray:
+    """The Validity codes of ``sensor``'s scans ``x`` (2-D, as :func:`_scans` gives them): the
+    query's (``SensorQuery.validity``), or worked out from the values when it has none of that
+    shape (NaN and the infinities only)."""
+    given = getattr(query, "validity", None)
+    codes = given.get(sensor) if isinstance(given, Mapping) else None
+    if isinstance(codes, np.ndarray) and codes.size == x.size:
+        return codes.reshape(x.shape)
+    return validity_of(x)
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -324,9 +360,11 @@ def diagnostic(query: SensorQuery) -> Finding:
     evidence.update(n_scans=n_scans, n_transducers=n_transducers)
     nan = np.isnan(x)
     dropout = nan | (x == 0)
-    at_max = ~nan & (np.abs(x - max_range) <= MAX_RANGE_TOLERANCE)
+    # REP 117: +inf is no return (as the Polaroid firmware's max range), -inf too close to
+    # measure; neither is a reading out of the transducer's range.
+    at_max = ~nan & ((np.abs(x - max_range) <= MAX_RANGE_TOLERANCE) | (x == np.inf))
     with np.errstate(invalid="ignore"):
-        out = ~dropout & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
+        out = ~dropout & ~np.isinf(x) & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
 
     out_idx = np.flatnonzero(out.any(axis=0))
     evidence["out_of_range"] = [int(i) for i in out_idx]
@@ -505,6 +543,7 @@ CORNERNESS_DEFAULTS: dict[str, Any] = {
     "low": 0.3, "high": 0.6, "max_support": 0.9, "max_against": 0.8,
     "min_valid": 4, "full_valid": 10,        # valid readings for no / full confidence
     "min_coverage": 0.3, "full_coverage": 0.7,  # share of them on walls for no / full confidence
+    "min_known": 0.5, "full_known": 0.9,     # share of readings not missing for no / full confidence
 }
 
 
@@ -665,8 +704,14 @@ def cornerness(query: SensorQuery) -> Extraction:
     counter-clockwise, 0 straight ahead) if given, else the centre of the ``i``-th of ``n``
     equal sectors of ``span`` (default [-90.5, 89.5]: the sector layout of
     :func:`ring_from_laser` for the Killian log, transducer 0 at the right).  For an arc of the
-    ring give its own span (the right half of that ring: [-90.5, -0.5]).  A reading is valid when
-    finite and in [``min_range``, ``max_range``) (0.15 and 10 m): max range means no echo.
+    ring give its own span (the right half of that ring: [-90.5, -0.5]).
+
+    Readings, by their validity (``query.validity[sensor]``, REP 117; worked out from the values
+    when the query has none): a *point* is a valid reading in [``min_range``, ``max_range``)
+    (0.15 and 10 m); *open* is no echo, a valid reading at max range or ``+inf`` (no return);
+    *near* is ``-inf`` (too close to measure); *missing* is an invalid reading (NaN, erroneous;
+    outside the sensor's limits; or outside [``min_range``, ``max_range``]).  Missing readings are
+    not taken for open space: they lower the confidence (below).
 
     Feature: valid readings become points (x ahead, y left); walls are fitted by split-and-merge
     (:func:`_walls`: a point more than ``split_tolerance`` 0.1 m + ``split_ratio`` 0.05 x its
@@ -683,14 +728,17 @@ def cornerness(query: SensorQuery) -> Extraction:
     Mapping: :func:`ramp_belief` of ``cornerness`` with ``low`` 0.3, ``high`` 0.6,
     ``max_support`` 0.9, ``max_against`` 0.8; confidence = ramp of the number of valid readings
     (none at ``min_valid`` 4, full at ``full_valid`` 10) x ramp of the share of them on walls
-    (none at ``min_coverage`` 0.3, full at ``full_coverage`` 0.7).  A dead ring (all at max
-    range), heavy dropout or clutter thus raises dontknow instead of claiming "no corner".
+    (none at ``min_coverage`` 0.3, full at ``full_coverage`` 0.7) x ramp of the share of readings
+    that are not missing (none at ``min_known`` 0.5, full at ``full_known`` 0.9).  A dead ring
+    (all at max range), a dead arc (its readings missing), heavy dropout or clutter thus raises
+    dontknow instead of claiming "no corner".
     No scans, an unreadable array or a bad parameter give (0, 0, 1) and ``feature["problem"]``.
 
     Feature keys: ``cornerness``, ``corner`` (the best corner: ``bearing``, ``range``, ``angle``,
     ``gap``, ``angle_quality``, ``meet_quality``, ``quality``, ``walls``) or None, ``walls``
     (per wall: ``transducers`` [first, last], ``points``, ``length``, ``rms``, ``direction``
-    in degrees), ``valid``, ``transducers``, ``coverage``, ``confidence``.
+    in degrees), ``valid`` (points), ``open``, ``near``, ``missing`` (counts of the newest
+    scan's readings), ``transducers``, ``coverage``, ``confidence``.
     """
     sensors = tuple(query.sensors)
     if len(sensors) != 1 or not isinstance(sensors[0], str):
@@ -705,8 +753,15 @@ def cornerness(query: SensorQuery) -> Extraction:
         p, bearings = _cornerness_params(query.params, ring.size)
     except ValueError as exc:
         return _no_belief(f"cornerness: {exc}")
+    codes = _validity(query, sensor, x)[-1]
     with np.errstate(invalid="ignore"):
-        valid = np.isfinite(ring) & (ring >= p["min_range"]) & (ring < p["max_range"] - MAX_RANGE_TOLERANCE)
+        valid = (codes == Validity.VALID) & (ring >= p["min_range"]) \
+            & (ring < p["max_range"] - MAX_RANGE_TOLERANCE)
+        open_ = ((codes == Validity.VALID) & (np.abs(ring - p["max_range"]) <= MAX_RANGE_TOLERANCE)
+                 ) | (codes == Validity.NO_RETURN)
+    near = codes == Validity.TOO_CLOSE
+    missing = ~(valid | open_ | near)
+    known = 1.0 - int(missing.sum()) / ring.size
     place = np.empty(ring.size, dtype=np.int64)
     place[np.argsort(bearings, kind="stable")] = np.arange(ring.size)
     order = np.flatnonzero(valid)
@@ -720,7 +775,7 @@ def cornerness(query: SensorQuery) -> Extraction:
     value = corner["quality"] if corner else 0.0
     confidence = unit_ramp(order.size, p["min_valid"], p["full_valid"]) * unit_ramp(
         coverage, p["min_coverage"], p["full_coverage"]
-    )
+    ) * unit_ramp(known, p["min_known"], p["full_known"])
     described = []
     for wall in walls:
         _, direction, _, rms = _fit(points[wall])
@@ -736,6 +791,9 @@ def cornerness(query: SensorQuery) -> Extraction:
         "corner": corner,
         "walls": described,
         "valid": int(order.size),
+        "open": int(open_.sum()),
+        "near": int(near.sum()),
+        "missing": int(missing.sum()),
         "transducers": int(ring.size),
         "coverage": round(coverage, 3),
         "confidence": round(confidence, 3),
@@ -748,9 +806,10 @@ def cornerness(query: SensorQuery) -> Extraction:
     )
     mapping = (
         f"cornerness {value:.2f} ({found}; {len(walls)} wall(s) from {order.size} of {ring.size} "
-        f"readings valid, {coverage:.0%} on walls); confidence from valid readings (none at "
-        f"{p['min_valid']:g}, full at {p['full_valid']:g}) x share on walls (none at "
-        f"{p['min_coverage']:g}, full at {p['full_coverage']:g}); {words}"
+        f"readings valid, {coverage:.0%} on walls, {int(missing.sum())} missing); confidence from "
+        f"valid readings (none at {p['min_valid']:g}, full at {p['full_valid']:g}) x share on "
+        f"walls (none at {p['min_coverage']:g}, full at {p['full_coverage']:g}) x share not "
+        f"missing (none at {p['min_known']:g}, full at {p['full_known']:g}); {words}"
     )
     return Extraction(belief, feature, mapping)
 

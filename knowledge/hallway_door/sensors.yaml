@@ -10,6 +10,7 @@ sensors:
     label: Ultrasonics
     observes: cornerness
     data: ranges
+    range: {min: 0.15, max: 10.0}  # m: the Polaroid 6500's; readings outside are invalid
     selftest: true
     backups: [laser]              # replacement when the ring malfunctions (beyond the paper)
     extractor: {function: ultrasonics:cornerness}   # belief from a ring scan, when none is entered
@@ -41,6 +42,7 @@ sensors:
     label: Left Sonar Arc
     observes: cornerness
     data: ranges
+    range: {min: 0.15, max: 10.0}
     group: sonar_arcs
     extractor: {function: ultrasonics:cornerness, params: {span: [-0.5, 89.5]}}
     topic: [/sonar/range_12, /sonar/range_13, /sonar/range_14, /sonar/range_15, /sonar/range_16, /sonar/range_17, /sonar/range_18, /sonar/range_19, /sonar/range_20, /sonar/range_21, /sonar/range_22, /sonar/range_23]
@@ -49,6 +51,7 @@ sensors:
     label: Right Sonar Arc
     observes: cornerness
     data: ranges
+    range: {min: 0.15, max: 10.0}
     group: sonar_arcs
     extractor: {function: ultrasonics:cornerness, params: {span: [-90.5, -0.5]}}
     topic: [/sonar/range_00, /sonar/range_01, /sonar/range_02, /sonar/range_03, /sonar/range_04, /sonar/range_05, /sonar/range_06, /sonar/range_07, /sonar/range_08, /sonar/range_09, /sonar/range_10, /sonar/range_11]
@@ -64,5 +67,6 @@ sensors:
     label: Laser Range Finder
     observes: cornerness
     data: ranges
+    range: {min: 0.05, max: 50.0}  # m: the Killian log's laser
     extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}
     topic: /scan

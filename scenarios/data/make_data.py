@@ -308,6 +308,11 @@ CORNER_STUCK_TRANSDUCER = 11
 #: normal: a smooth wall there reflects the ping away and they hear no echo, while the laser
 #: (scattered back by the same wall) still sees it (ring_corner_right_silent.csv).
 SILENT_TRANSDUCERS = (5, 6, 7, 8)
+#: The right arc of the ring (transducers 0-11) in the REP 117 files: dead, its readings NaN
+#: (written as empty cells, as a driver reports an erroneous reading, ring_corner_dead_right_nan.csv),
+#: or hearing no echo, its silent transducers +inf (REP 117's "no return",
+#: ring_corner_right_silent_inf.csv).
+DEAD_ARC = tuple(range(12))
 #: The laser's maximum range (the Killian log's header): what every beam of a laser whose
 #: receiver died reads (laser_corner_dead.csv).
 LASER_MAX_RANGE = 50.0
@@ -460,6 +465,19 @@ def extractor_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
     }
 
 
+def rep117_ranges(rings: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Range files that say what REP 117 lets a driver say: the corner window with the right arc
+    dead (NaN, an erroneous reading), and the right arc with its silent transducers reading
+    +inf (no return) instead of the Polaroid firmware's 10.0."""
+    rings = killian_rings(read_killian()) if rings is None else rings
+    corner = np.array(rings[CORNER_WINDOW : CORNER_WINDOW + WINDOW], dtype=np.float64)
+    dead = corner.copy()
+    dead[:, list(DEAD_ARC)] = np.nan
+    silent = corner[:, : N_TRANSDUCERS // 2].copy()
+    silent[:, list(SILENT_TRANSDUCERS)] = np.inf
+    return {"ring_corner_dead_right_nan.csv": dead, "ring_corner_right_silent_inf.csv": silent}
+
+
 def _silenced(scans: np.ndarray, transducers: tuple[int, ...]) -> np.ndarray:
     """A copy of ``scans`` where ``transducers`` hear no echo (read MAX_RANGE) in every scan."""
     out = np.array(scans, dtype=np.float64, copy=True)
@@ -477,8 +495,16 @@ def laser_ranges(log: LaserLog | None = None) -> dict[str, np.ndarray]:
 
 
 def csv_text(scans: np.ndarray) -> str:
-    """One scan per line, one column per transducer, metres to the centimetre (as logged)."""
-    return "".join(",".join(f"{v:.2f}" for v in row) + "\n" for row in scans)
+    """One scan per line, one column per transducer, metres to the centimetre (as logged); an
+    erroneous reading (NaN) an empty cell, no return ``inf``, too close ``-inf`` (REP 117)."""
+    def cell(v: float) -> str:
+        if np.isnan(v):
+            return ""
+        if np.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return f"{v:.2f}"
+
+    return "".join(",".join(cell(v) for v in row) + "\n" for row in scans)
 
 
 def _png(image: np.ndarray) -> bytes:
@@ -533,8 +559,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{STRAIGHT_WINDOW}..{STRAIGHT_WINDOW + WINDOW - 1} (straight)")
     range_files.update(extractor_ranges())
     range_files.update(laser_ranges())
+    range_files.update(rep117_ranges())
     for name, scans in range_files.items():
-        print(f"{name}: {scans.shape}, min {scans.min():.2f} m, at max {int((scans >= MAX_RANGE).sum())}")
+        print(f"{name}: {scans.shape}, min {np.nanmin(scans):.2f} m, at max "
+              f"{int((scans >= MAX_RANGE).sum())}, NaN {int(np.isnan(scans).sum())}")
         files[name] = csv_text(scans).encode("ascii")
     if args.survey:
         for line in survey(killian_rings(read_killian())):

@@ -7,6 +7,11 @@ into one raises ``ValueError: assignment destination is read-only``, which the b
 (``sfxeh.sensing.sensormodule``) turns into that test's ``error`` outcome.  A function could still set
 the flag back on its view; in a worker process (``isolation: process``) the data is mapped
 read-only by the operating system, so not even that reaches the handler.
+
+Every range sensor's scans have their validity beside them (:mod:`sfxeh.fusion.validity`: why
+each reading is or is not valid, as REP 117 gives it); a world built without it works it out
+from the values (NaN and the infinities; the sensor's limits are the caller's to apply).  A
+sensor that declares a ``history`` has its earlier readings in :attr:`World.history`.
 """
 
 from __future__ import annotations
@@ -16,6 +21,9 @@ from types import MappingProxyType
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
+
+from .history import History
+from .validity import checked_validity, validity_of
 
 
 @dataclass(frozen=True)
@@ -32,6 +40,10 @@ class World:
     available: frozenset[str] | None = None
     #: Where each sensor's data came from (file paths), for the trace and for saving.
     sources: Mapping[str, object] = field(default_factory=dict)
+    #: Per range sensor: the Validity codes (uint8) of its scans, of the same shape.
+    validity: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: Per sensor that declares a history: its readings at earlier cycles.
+    history: Mapping[str, History] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         frames = {s: _read_only_frames(f) for s, f in self.frames.items()}
@@ -40,6 +52,22 @@ class World:
         scans = {s: read_only(a) for s, a in self.scans.items()}
         if any(scans[s] is not a for s, a in self.scans.items()):
             object.__setattr__(self, "scans", MappingProxyType(scans))
+        validity = dict(self.validity)
+        changed = False
+        for sensor, array in self.scans.items():
+            if not isinstance(array, np.ndarray):
+                continue
+            given = validity.get(sensor)
+            if given is None:
+                validity[sensor], changed = _codes(array), True
+            elif (not isinstance(given, np.ndarray) or given.shape != array.shape
+                  or given.flags.writeable or given.dtype != np.uint8):
+                validity[sensor], changed = checked_validity(given, array.shape), True
+        stray = [s for s in validity if s not in self.scans]
+        for sensor in stray:
+            del validity[sensor]
+        if changed or stray:
+            object.__setattr__(self, "validity", MappingProxyType(validity))
 
     def available_sensors(self, declared: Iterable[str]) -> tuple[str, ...]:
         declared = tuple(declared)
@@ -59,12 +87,27 @@ class World:
         sources[f"images.{sensor}"] = source
         return replace(self, frames=MappingProxyType(new), sources=MappingProxyType(sources))
 
-    def with_scans(self, sensor: str, scans: np.ndarray, source: object) -> "World":
+    def with_scans(self, sensor: str, scans: np.ndarray, source: object,
+                   validity: np.ndarray | None = None) -> "World":
+        """The world with ``sensor``'s scans (and their validity: by default from the values)."""
         new = dict(self.scans)
         new[sensor] = scans
         sources = dict(self.sources)
         sources[f"ranges.{sensor}"] = source
-        return replace(self, scans=MappingProxyType(new), sources=MappingProxyType(sources))
+        codes = dict(self.validity)
+        codes.pop(sensor, None)
+        if validity is not None:
+            codes[sensor] = validity
+        return replace(self, scans=MappingProxyType(new), sources=MappingProxyType(sources),
+                       validity=MappingProxyType(codes))
+
+    def with_history(self, sensor: str, history: History, source: object = None) -> "World":
+        new = dict(self.history)
+        new[sensor] = history
+        sources = dict(self.sources)
+        if source is not None:
+            sources[f"history.{sensor}"] = source
+        return replace(self, history=MappingProxyType(new), sources=MappingProxyType(sources))
 
     def with_selftest(self, sensor: str, outcome: str) -> "World":
         new = dict(self.selftest)
@@ -80,6 +123,13 @@ def read_only(array: object) -> object:
     view = array.view()
     view.flags.writeable = False
     return view
+
+
+def _codes(array: np.ndarray) -> np.ndarray:
+    try:
+        return validity_of(array)
+    except (TypeError, ValueError):  # not numbers: the sensor module reports unreadable data
+        return np.zeros(array.shape, dtype=np.uint8)
 
 
 def _read_only_frames(frames: object) -> object:

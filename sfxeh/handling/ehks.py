@@ -17,6 +17,7 @@ from ..fusion.execution import FailureReport
 from ..knowledge import KnowledgeBase
 from ..fusion.plan import SensingPlan
 from ..common.located import plain
+from ..fusion.validity import Validity, counts
 from ..fusion.world import World
 
 
@@ -136,6 +137,14 @@ def _data_summary(kb: KnowledgeBase, sensor: str, world: World) -> dict[str, Any
             summary["shape"] = list(getattr(frames[-1], "shape", ()))
     if sensor in world.scans:
         summary["scans"] = list(getattr(world.scans[sensor], "shape", ()))
+        codes = world.validity.get(sensor)
+        if codes is not None and codes.size:
+            # the newest scan's readings that are not valid, by why (REP 117): {"erroneous": 7}
+            invalid = {k: n for k, n in counts(codes[-1]).items() if k != Validity.VALID.word}
+            if invalid:
+                summary["invalid"] = invalid
+    if sensor in world.history:
+        summary["history"] = len(world.history[sensor])
     if sensor in world.selftest:
         summary["selftest"] = world.selftest[sensor]
     source = world.sources.get(f"images.{sensor}") or world.sources.get(f"ranges.{sensor}")

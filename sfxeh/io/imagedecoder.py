@@ -17,15 +17,18 @@ from .imageheader import Header, read_header
 
 
 def decode_image(data: bytes, limit: int, formats: tuple[str, ...] = (),
-                 scale_16bit: bool | float = False) -> np.ndarray | str:
-    """The frame (a contiguous uint8 H x W or H x W x 3 BGR array), or what is wrong with the
-    image, in words to follow its subject ("is not a readable image (...)").
+                 scale_16bit: bool | float = False, keep_16bit: bool = False
+                 ) -> np.ndarray | str:
+    """The frame (a contiguous uint8, or with ``keep_16bit`` uint16, H x W or H x W x 3 BGR
+    array), or what is wrong with the image, in words to follow its subject ("is not a readable
+    image (...)").
 
     ``limit`` is the pixel limit (width x height); ``formats`` the header formats accepted (all
     that :mod:`sfxeh.io.imageheader` reads when empty); ``scale_16bit`` scales a 16-bit image to
-    8 bits (a robot's depth or thermal PNG) where it is otherwise refused: ``True`` by 255/65535
-    (the full 16-bit range), a number by that factor (a log topic's ``scale:``), each value
-    rounded and clipped to 0..255.
+    8 bits (a robot's depth or thermal PNG): ``True`` by 255/65535 (the full 16-bit range), a
+    number by that factor (a log topic's ``scale:``), each value rounded and clipped to 0..255;
+    otherwise a 16-bit image is kept as it is with ``keep_16bit`` (what the camera sent) and
+    refused without.
     """
     import cv2  # imported when an image is decoded: most commands never decode one
 
@@ -51,8 +54,8 @@ def decode_image(data: bytes, limit: int, formats: tuple[str, ...] = (),
     if image.dtype == np.uint16 and scale_16bit is not False:
         factor = 255.0 / 65535.0 if scale_16bit is True else float(scale_16bit)
         image = np.clip(np.rint(image.astype(np.float64) * factor), 0, 255).astype(np.uint8)
-    if image.dtype != np.uint8:
-        return f"is {image.dtype}, expected 8-bit"
+    if image.dtype != np.uint8 and not (keep_16bit and image.dtype == np.uint16):
+        return f"is {image.dtype}, expected {'8 or 16' if keep_16bit else '8'}-bit"
     if image.ndim == 3 and image.shape[2] == 4:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
     if image.ndim == 3 and image.shape[2] == 1:

@@ -5,28 +5,28 @@ through ``rosbags-image``; nothing here decodes a message by hand.  A bag is rea
 time the recorder received each message), and each message of a mapped topic becomes a
 :class:`~sfxeh.io.stream.Sample` of its sensor:
 
-- ``sensor_msgs/msg/Image``: ``mono8``, ``8UC1``, ``bgr8``, ``rgb8``, ``bgra8``, ``rgba8`` become
-  the uint8 gray or BGR frame the camera modules read; 16-bit ``mono16`` and ``16UC1`` (depth)
-  become 8 bits by the topic's ``scale:`` (value x scale, rounded, clipped to 0..255: ``0.051``
-  maps depth in millimetres up to 5 m), by default 255/65535 (the full 16-bit range, the factor
-  ``rosbags-image`` converts by).
-- ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the pixel limit of
-  scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) before OpenCV decodes it.
-- ``sensor_msgs/msg/LaserScan``: the ranges in metres.  As the message definition says, values
-  outside ``[range_min, range_max]`` are discarded: they read ``range_max`` (no return, as a sonar
-  that hears no echo), ``-inf`` (too close, REP 117) reads ``range_min``.
+Each message becomes world data through :mod:`sfxeh.io.rosmsg`, the one conversion the replay
+and the ROS 2 node share (see it for every message type and encoding): images as the camera
+sent them (8-bit gray or BGR, 16-bit gray kept 16-bit unless the topic gives a ``scale:``), and
+ranges with REP 117's meanings kept, NaN, ``+inf``, ``-inf`` and values outside the message's
+limits left as they are and marked in the sample's validity (:mod:`sfxeh.fusion.validity`):
+
+- ``sensor_msgs/msg/LaserScan``: the ranges in metres, validity against ``[range_min,
+  range_max]``.
 - ``sensor_msgs/msg/Range``: several topics, in the declared order, form one ring; a ring sample
-  is emitted each time every transducer has reported again.  ``+inf`` reads ``max_range``,
-  ``-inf`` ``min_range`` and NaN (an erroneous reading) ``max_range``.
+  is emitted each time every transducer has reported again, each reading with its validity
+  against its own message's ``[min_range, max_range]``.
 - ``diagnostic_msgs/msg/DiagnosticArray``: the status named for the sensor is its on-board
   self-test: ``OK`` and ``WARN`` pass, ``ERROR`` fails, ``STALE`` says nothing.
 
 A knowledge base may name a transform per topic (``module:function`` of its sensor modules, for
-example a laser scan to a sonar ring).  It is sensor-module code, so it is called across the same
+example a laser scan to a sonar ring).  It is given the scan and its validity, and what it returns
+is the sensor's ranges, whose validity is then worked out against the sensor's ``range:`` in
+sensors.yaml.  It is sensor-module code, so it is called across the same
 boundary as extractors and diagnostics (:mod:`sfxeh.sensing.sensormodule`): with a read-only
 :class:`~sfxeh.sensing.sensormodule.SensorQuery`, in the isolation in force, within the sensor's budget,
 its result checked into a :class:`~sfxeh.sensing.sensormodule.Reading`.  A transform that raises,
-overruns, returns no ranges, ranges of the wrong shape or NaN has that message skipped (and after
+overruns, returns no ranges or ranges of the wrong shape has that message skipped (and after
 :data:`MAX_OVERRUNS` overruns in a row it is called no more).  A sensor's ranges keep the width of
 its first reading; a message of another width is skipped.
 
@@ -58,8 +58,10 @@ import numpy as np
 
 from ..common.errors import InputError, PathError
 from ..common.files import describe, output_target
-from .imagedecoder import decode_image
+from ..fusion.validity import Validity, validity_of
 from .cyclerecord import belief_of, kind_of, plan_name, plan_sensors, record_data, sensors_of
+from .rosmsg import (COMPRESSED, DIAGNOSTICS, ENCODINGS, IMAGE, LASER_SCAN, RANGE, TYPES_FOR,
+                     Unusable, compressed_image, image, laser_ranges, range_reading, scaled)
 from .stream import Sample
 
 if TYPE_CHECKING:
@@ -67,22 +69,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-IMAGE = "sensor_msgs/msg/Image"
-COMPRESSED = "sensor_msgs/msg/CompressedImage"
-LASER_SCAN = "sensor_msgs/msg/LaserScan"
-RANGE = "sensor_msgs/msg/Range"
-DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
-
-#: The message types that can carry each kind of sensor data (sensors.yaml ``data``).
-TYPES_FOR: Mapping[str, tuple[str, ...]] = {
-    "image": (IMAGE, COMPRESSED),
-    "ranges": (LASER_SCAN, RANGE),
-}
-#: Raw image encodings read, and the OpenCV layout each becomes (``rosbags-image`` names).
-ENCODINGS: Mapping[str, str] = {
-    "mono8": "mono8", "8UC1": "mono8", "mono16": "mono8", "16UC1": "mono8",
-    "bgr8": "bgr8", "rgb8": "bgr8", "bgra8": "bgr8", "rgba8": "bgr8",
-}
 #: diagnostic_msgs/msg/DiagnosticStatus levels.
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 #: A transform that overran its budget this many times in a row is called no more (on thread
@@ -242,7 +228,7 @@ class BagSource:
         connections = [c for c in reader.connections if c.topic in self._routes]
         counts: dict[str, int] = {}
         last = -math.inf
-        rings: dict[str, list[float | None]] = {
+        rings: dict[str, list[tuple[float, Validity] | None]] = {
             sid: [None] * len(t.names) for sid, t in self.topics.items() if len(t.names) > 1}
         total = 0
         try:
@@ -294,7 +280,7 @@ class BagSource:
         log.warning("%s", problem)
 
     def _sample(self, route: _Route, msgtype: str, message: Any, stamp: float,
-                rings: dict[str, list[float | None]]) -> Sample | None:
+                rings: dict[str, list[tuple[float, Validity] | None]]) -> Sample | None:
         sid = route.sensor
         topic = self.topics[sid]
         if route.role == "selftest":
@@ -311,42 +297,44 @@ class BagSource:
         if msgtype == COMPRESSED:
             return Sample(stamp, sid, "image", compressed_image(message, topic.scale))
         if msgtype == LASER_SCAN:
-            ranges = laser_ranges(message)
+            ranges, validity = laser_ranges(message)
             extra = {"angle_min": float(message.angle_min),
                      "angle_increment": float(message.angle_increment),
                      "range_min": float(message.range_min), "range_max": float(message.range_max)}
-            return self._ranges(stamp, sid, topic, ranges, extra)
+            return self._ranges(stamp, sid, topic, ranges, validity, extra)
         # Range: one transducer of a ring (or a one-transducer sensor)
         reading = range_reading(message)
         if len(topic.names) == 1:
-            return self._ranges(stamp, sid, topic, np.array([reading]), {})
+            return self._ranges(stamp, sid, topic, np.array([reading[0]]),
+                                np.array([reading[1]], dtype=np.uint8), {})
         ring = rings[sid]
         ring[route.position] = reading
         if any(r is None for r in ring):
             return None
-        data = np.array(ring, dtype=np.float64)
+        values = np.array([r[0] for r in ring if r is not None], dtype=np.float64)
+        codes = np.array([r[1] for r in ring if r is not None], dtype=np.uint8)
         rings[sid] = [None] * len(ring)
-        return self._ranges(stamp, sid, topic, data, {})
+        return self._ranges(stamp, sid, topic, values, codes, {})
 
     def _ranges(self, stamp: float, sid: str, topic: "Topic", ranges: np.ndarray,
-                geometry: Mapping[str, float]) -> Sample:
-        """A ranges sample of ``sid``: through its transform if it has one, and as wide as its
-        first one (the process keeps scans of one width)."""
-        data = self._transform(sid, topic, ranges, geometry)
-        width = self._widths.setdefault(sid, data.size)
-        if data.size != width:
+                validity: np.ndarray, geometry: Mapping[str, float]) -> Sample:
+        """A ranges sample of ``sid`` with its validity: through its transform if it has one,
+        and as wide as its first one (the process keeps scans of one width)."""
+        if topic.transform_function is not None:
+            ranges = self._transform(sid, topic, ranges, validity, geometry)
+            validity = validity_of(ranges, self.kb.sensors[sid].range)
+        width = self._widths.setdefault(sid, ranges.size)
+        if ranges.size != width:
             what = f"transform {topic.transform} returned" if topic.transform else "has"
-            raise _Skip(f"{what} {data.size} ranges, the sensor's earlier data had {width}")
-        return Sample(stamp, sid, "ranges", data)
+            raise _Skip(f"{what} {ranges.size} ranges, the sensor's earlier data had {width}")
+        return Sample(stamp, sid, "ranges", ranges, validity)
 
-    def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray,
+    def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray, validity: np.ndarray,
                    geometry: Mapping[str, float]) -> np.ndarray:
         """The topic's reading through the knowledge base's transform, called across the
         sensor-module boundary (:mod:`sfxeh.sensing.sensormodule`) like extractors and diagnostics: in
         the isolation in force, within the sensor's budget, its result checked; whatever goes
         wrong skips this message (:class:`_Skip`)."""
-        if topic.transform_function is None:
-            return ranges
         from ..knowledge import DEFAULT_BUDGET
         from ..sensing.sensormodule import Reading, SensorQuery, new_runner
 
@@ -356,8 +344,11 @@ class BagSource:
                         f"budget {overruns} times in a row")
         scan = ranges.reshape(1, -1).copy()
         scan.flags.writeable = False
+        codes = validity.reshape(1, -1).copy()
+        codes.flags.writeable = False
         query = SensorQuery(sensors=(sid,), params={**topic.params, **geometry},
-                            scans={sid: scan}, types={sid: self.kb.sensors[sid].type})
+                            scans={sid: scan}, validity={sid: codes},
+                            types={sid: self.kb.sensors[sid].type})
         budget = self.kb.sensors[sid].budget or DEFAULT_BUDGET
         if self._runner is None:
             self._runner = new_runner()
@@ -372,92 +363,8 @@ class BagSource:
         return np.array(result.ranges)
 
 
-class _Skip(Exception):
-    """This message cannot be used; its sensor goes on without it."""
-
-
-def scaled(frame: np.ndarray, scale: float | None) -> np.ndarray:
-    """A 16-bit frame in the 8 bits the camera modules read: value x ``scale``, rounded and
-    clipped to 0..255 (None: 255/65535, the full 16-bit range, the factor ``rosbags-image``
-    converts 16 to 8 bits by)."""
-    factor = 255.0 / 65535.0 if scale is None else scale
-    return np.clip(np.rint(frame.astype(np.float64) * factor), 0, 255).astype(np.uint8)
-
-
-def image(message: Any, scale: float | None = None) -> np.ndarray:
-    """A sensor_msgs/msg/Image as a uint8 gray or BGR frame (rows padded by ``step`` allowed);
-    a 16-bit one (``mono16``, ``16UC1`` depth) read by ``rosbags-image`` and brought to 8 bits
-    by ``scale`` (the topic's ``scale:``, :func:`scaled`)."""
-    from rosbags.image import ImageError, image_to_cvimage
-
-    encoding = str(message.encoding)
-    if encoding not in ENCODINGS:
-        raise _Skip(f"image encoding {encoding!r} is not supported (supported: "
-                    f"{', '.join(ENCODINGS)})")
-    channels = {"mono8": 1, "8UC1": 1, "mono16": 2, "16UC1": 2}.get(encoding)
-    bytes_per_pixel = channels or (3 if encoding in ("bgr8", "rgb8") else 4)
-    height, width, step = int(message.height), int(message.width), int(message.step)
-    row = width * bytes_per_pixel
-    data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
-    if height < 1 or width < 1 or step < row or data.size < step * height:
-        raise _Skip(f"image {width}x{height} {encoding} with step {step} needs "
-                    f"{step * height} bytes, the message has {data.size}")
-    packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)
-    frame = _RawImage(encoding, height, width, bool(message.is_bigendian), packed)
-    wide = encoding in ("mono16", "16UC1")
-    try:  # rosbags-image reads the pixels (byte order included) and converts colour spaces
-        out = image_to_cvimage(frame, None if wide else ENCODINGS[encoding])  # type: ignore[arg-type]
-    except (ImageError, ValueError, TypeError) as exc:
-        raise _Skip(f"image {encoding} does not convert: {exc}") from None
-    if wide:  # 16 to 8 bits by the stated scale, rounded (rosbags-image would truncate)
-        out = scaled(out, scale)
-    return np.ascontiguousarray(out, dtype=np.uint8)
-
-
-@dataclass(frozen=True)
-class _RawImage:
-    encoding: str
-    height: int
-    width: int
-    is_bigendian: bool
-    data: np.ndarray
-
-
-def compressed_image(message: Any, scale: float | None = None) -> np.ndarray:
-    """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame, decoded as a
-    scenario's image file is (``sfxeh.io.imagedecoder``); a 16-bit PNG brought to 8 bits by
-    ``scale`` (the topic's ``scale:``, as :func:`scaled`)."""
-    from .scenario import max_image_pixels
-
-    frame = decode_image(bytes(np.asarray(message.data, dtype=np.uint8)), max_image_pixels(),
-                         formats=("JPEG", "PNG"),
-                         scale_16bit=True if scale is None else float(scale))
-    if isinstance(frame, str):
-        raise _Skip(f"compressed image ({message.format!r}) {frame}")
-    return frame
-
-
-def laser_ranges(message: Any) -> np.ndarray:
-    """A LaserScan's ranges in metres, discarded values as the module says."""
-    low, high = float(message.range_min), float(message.range_max)
-    ranges = np.asarray(message.ranges, dtype=np.float64).copy()
-    if ranges.size == 0:
-        raise _Skip("laser scan has no ranges")
-    too_close = ranges == -np.inf
-    outside = ~np.isfinite(ranges) | (ranges < low) | (ranges > high)
-    ranges[outside] = high
-    ranges[too_close] = low
-    return ranges
-
-
-def range_reading(message: Any) -> float:
-    """One Range message's reading in metres (REP 117 for the infinities)."""
-    value, low, high = float(message.range), float(message.min_range), float(message.max_range)
-    if value == -math.inf:
-        return low
-    if not math.isfinite(value) or value > high:
-        return high
-    return max(value, low)
+#: A message that cannot be used (the conversions' :class:`~sfxeh.io.rosmsg.Unusable`).
+_Skip = Unusable
 
 
 # --------------------------------------------------------------------------------------------

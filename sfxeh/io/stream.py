@@ -6,6 +6,11 @@ iterable of samples in stamp order (a robot log read by ``sfxeh replay``, a list
 Samples are checked once, when they are fed, against the knowledge base's sensors, and their
 arrays copied and made read-only: a caller's callback may reuse its buffer for the next message
 without changing the data a later cycle reads.
+
+Ranges keep REP 117's meanings (:mod:`sfxeh.fusion.validity`): a ranges sample may carry the
+validity of its readings as its source worked it out (a robot log's message, against the limits
+it carries); one that does not has it worked out from the values and the sensor's ``range:`` in
+sensors.yaml.
 """
 
 from __future__ import annotations
@@ -17,11 +22,14 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..fusion.belief import Belief
+from ..fusion.validity import checked_validity, validity_of
 from ..common.errors import BeliefError, InputError
 from ..knowledge import KnowledgeBase
 
 #: What a sample may carry.
 KINDS = ("image", "ranges", "selftest", "belief")
+#: The pixel types a frame may have (what cameras send: 8 bits, or 16 for depth and thermal).
+FRAME_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16))
 #: The sensors.yaml ``data`` each kind of world data belongs to.
 _DATA_OF = {"image": "image", "ranges": "ranges"}
 
@@ -30,16 +38,29 @@ _DATA_OF = {"image": "image", "ranges": "ranges"}
 class Sample:
     """One message of one sensor.
 
-    ``data`` is, by ``kind``: ``image`` a uint8 HxW (gray) or HxWx3 (BGR) array; ``ranges`` an
-    ``(n_transducers,)`` scan or ``(n_scans, n_transducers)`` scans in metres, oldest first;
-    ``selftest`` ``"pass"`` or ``"fail"``; ``belief`` a :class:`~sfxeh.fusion.belief.Belief` (or its
-    three masses).
+    ``data`` is, by ``kind``: ``image`` a uint8 or uint16 HxW (gray) or HxWx3 (BGR) array, as
+    the camera sent it; ``ranges`` an ``(n_transducers,)`` scan or ``(n_scans, n_transducers)``
+    scans in metres, oldest first, as the driver sent them (NaN, ``+inf``, ``-inf`` and values
+    outside the sensor's limits included); ``selftest`` ``"pass"`` or ``"fail"``; ``belief`` a
+    :class:`~sfxeh.fusion.belief.Belief` (or its three masses).  ``validity``, for ranges only:
+    the :class:`~sfxeh.fusion.validity.Validity` codes of ``data``, of its shape (None: from the
+    values and the sensor's ``range:``).
     """
 
     stamp: float        # seconds, log time
     sensor: str         # a sensor id of the knowledge base
     kind: str
     data: Any
+    validity: Any = None
+
+
+@dataclass(frozen=True)
+class Scans:
+    """A ranges sample as the process keeps it: ``(n_scans, n_transducers)`` read-only ranges
+    and their read-only validity codes of the same shape."""
+
+    ranges: np.ndarray
+    validity: np.ndarray
 
 
 Source = Iterable[Sample]
@@ -65,13 +86,15 @@ def checked(kb: KnowledgeBase, sample: Sample) -> Any:
     if sample.kind in _DATA_OF and spec.data != _DATA_OF[sample.kind]:
         raise InputError(f"{where}: the sensor's data is {spec.data} (sensors.yaml), not "
                          f"{sample.kind}")
+    if sample.validity is not None and sample.kind != "ranges":
+        raise InputError(f"{where}: only a ranges sample carries validity")
     if sample.kind == "image":
-        if (not isinstance(data, np.ndarray) or data.dtype != np.uint8 or not (
+        if (not isinstance(data, np.ndarray) or data.dtype not in FRAME_DTYPES or not (
                 data.ndim == 2 or data.ndim == 3 and data.shape[2] == 3) or data.size == 0):
             what = (f"a {data.dtype} array of shape {data.shape}" if isinstance(data, np.ndarray)
                     else type(data).__name__)
-            raise InputError(f"{where}: an image must be a non-empty uint8 HxW or HxWx3 (BGR) "
-                             f"array, got {what}")
+            raise InputError(f"{where}: an image must be a non-empty uint8 or uint16 HxW or "
+                             f"HxWx3 (BGR) array, got {what}")
         return _frozen(data)
     if sample.kind == "ranges":
         try:
@@ -87,7 +110,15 @@ def checked(kb: KnowledgeBase, sample: Sample) -> Any:
             raise InputError(f"{where}: ranges must be an (n_transducers,) or (n_scans, "
                              f"n_transducers) array, got shape {scans.shape}")
         scans.flags.writeable = False
-        return scans
+        if sample.validity is None:
+            return Scans(scans, validity_of(scans, spec.range))
+        try:
+            codes = np.asarray(sample.validity)
+            codes = checked_validity(codes.reshape(scans.shape) if codes.size == scans.size
+                                     else codes, scans.shape)
+        except ValueError as exc:
+            raise InputError(f"{where}: {exc}") from None
+        return Scans(scans, codes)
     if sample.kind == "selftest":
         if data not in ("pass", "fail"):
             raise InputError(f"{where}: a self-test outcome is 'pass' or 'fail', got {data!r}")
@@ -106,4 +137,4 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["KINDS", "Sample", "Source", "checked"]
+__all__ = ["FRAME_DTYPES", "KINDS", "Sample", "Scans", "Source", "checked"]

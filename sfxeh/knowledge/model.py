@@ -14,6 +14,7 @@ from ..sensing import sensormodule
 from ..common.errors import Problem
 from ..common.located import plain
 from ..fusion.strategy import SensingStrategy
+from ..fusion.validity import RangeLimits
 
 
 FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
@@ -140,6 +141,12 @@ class SensorSpec:
     stale_after: float | None = None
     #: Where its data is in a robot log (``sfxeh replay``), if the knowledge base says.
     topic: Topic | None = None
+    #: A range sensor's [min, max] in metres (sensors.yaml ``range:``): readings of its world
+    #: files and injected faults outside them are invalid (a robot log's message brings its own).
+    range: RangeLimits | None = None
+    #: How many earlier readings a perceptual process keeps for it (sensors.yaml ``history:``;
+    #: 0, the default: none), for its tests in ``SensorQuery.history``.
+    history: int = 0
 
 
 @dataclass(frozen=True)

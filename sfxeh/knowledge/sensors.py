@@ -6,7 +6,11 @@ from typing import Any, Mapping
 
 from ..common.located import Located
 from .base import _LoaderBase
+from ..fusion.validity import RangeLimits
 from .model import DATA_KINDS, TOPIC_NAME, Description, SensorSpec, Topic, _kind
+
+#: The most earlier readings a sensor may keep (sensors.yaml ``history``).
+MAX_HISTORY = 1000
 
 
 class SensorsFile(_LoaderBase):
@@ -56,7 +60,7 @@ class SensorsFile(_LoaderBase):
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor", "stale_after", "topic"])
+                            "extractor", "stale_after", "topic", "range", "history"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -106,6 +110,8 @@ class SensorsFile(_LoaderBase):
                 stale_after=self.number(file, entry, "stale_after", where, 0.0, 86400.0, None,
                                         positive=True),
                 topic=self.topic(file, entry, where, data),
+                range=self.limits(file, entry, where, data),
+                history=self.integer(file, entry, "history", where, 0, MAX_HISTORY, 0),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:
@@ -138,6 +144,37 @@ class SensorsFile(_LoaderBase):
             if seconds is not None:
                 out[str(key)] = seconds
         return out
+
+    def limits(self, file: str, entry: Located, where: str, data: str) -> RangeLimits | None:
+        """A range sensor's ``range: {min: metres, max: metres}`` (or ``[min, max]``)."""
+        if "range" not in entry:
+            return None
+        line = entry.line_of("range")
+        if data != "ranges":
+            self.error(file, line, f"{where}: range gives a range sensor's [min, max]; this "
+                       f"sensor's data is {data}")
+            return None
+        value = entry["range"]
+        if isinstance(value, list) and len(value) == 2:
+            low, high = value
+        elif isinstance(value, dict):
+            table = self.mapping(file, value, f"{where}: range", line)
+            if table is None or not self.keys(file, table, f"{where}: range", ["min", "max"], []):
+                return None
+            low, high = table["min"], table["max"]
+        else:
+            self.error(file, line, f"{where}: range must be {{min: metres, max: metres}} or "
+                       f"[min, max], got {_kind(value)}")
+            return None
+        if not all(not isinstance(v, bool) and isinstance(v, (int, float)) for v in (low, high)):
+            self.error(file, line, f"{where}: range min and max must be numbers of metres, "
+                       f"got {_kind(low)} and {_kind(high)}")
+            return None
+        try:
+            return RangeLimits(float(low), float(high))
+        except ValueError as exc:
+            self.error(file, line, f"{where}: range: {exc}")
+            return None
 
     def topic_names(self, file: str, value: Any, where: str, line: int | None
                     ) -> tuple[str, ...] | None:

@@ -5,8 +5,10 @@ is fed samples (``feed``, from any thread, or ``run`` over a source) and runs a 
 (strategy.yaml ``rate``, or the caller's), cycle *k* at log time ``start + k / rate``:
 
 1. the world as the sensors last saw it: per sensor the newest ``history`` frames or scans up to
-   the cycle's stamp (a diagnostic such as the sonar's stuck test looks at several), the newest
-   self-test outcome, the newest entered belief;
+   the cycle's stamp (strategy.yaml ``history``; a diagnostic such as the sonar's stuck test
+   looks at several), each scan with its validity (REP 117, :mod:`sfxeh.fusion.validity`), the
+   newest self-test outcome, the newest entered belief; and for a sensor that declares a
+   ``history`` in sensors.yaml, its readings at earlier cycles (:mod:`sfxeh.fusion.history`);
 2. staleness: a sensor whose newest data is older than its ``stale_after`` (sensors.yaml, per
    sensor or type) is left out of the world and, if the plan in force uses it, contributes total
    ignorance with the reason "stale" (SFX's missing data); one that never reported is stale
@@ -30,12 +32,19 @@ give the same records (but ``elapsed_ms``): a cycle sees exactly the samples sta
 it, whatever order threads fed them in (of one sensor's samples with the same stamp, the one fed
 last is the newest).  Frames and scans are kept until a cycle passes them by ``history``, so a
 process fed without cycling holds everything it was fed.
+
+A sensor's history (sensors.yaml ``history: N``) holds its newest frame, or its newest scan and
+that scan's validity, from each of the last ``N`` earlier cycles in which it had new data: a
+cycle that reused the reading before it (the sensor reports more slowly than the process
+cycles) adds nothing, so a slow sensor does not look frozen.  Nothing is kept for a sensor that
+declares none, and never more than ``N`` readings for one that does.
 """
 
 from __future__ import annotations
 
 import bisect
 import itertools
+from collections import deque
 import logging
 import math
 import threading
@@ -57,7 +66,8 @@ from ..common.jsonsafe import finite
 from ..handling.record import beliefs_json, failure_json, fused_json, result_json
 from ..handling.result import Result
 from ..sensing.sensormodule import new_runner
-from ..io.stream import Sample, Source, checked
+from ..io.stream import Sample, Scans, Source, checked
+from ..fusion.history import History
 from ..fusion.world import World
 
 log = logging.getLogger(__name__)
@@ -163,8 +173,13 @@ class PerceptualProcess:
         self._items: dict[tuple[str, str], list[_Item]] = {}
         self._widths: dict[str, int] = {}
         self._extracted: dict[str, tuple[tuple[int, ...], ExtractedBelief]] = {}
-        #: Per range sensor: its window's feed order numbers and those scans stacked.
-        self._stacked: dict[str, tuple[tuple[int, ...], np.ndarray]] = {}
+        #: Per range sensor: its window's feed order numbers and those scans (and their validity)
+        #: stacked.
+        self._stacked: dict[str, tuple[tuple[int, ...], np.ndarray, np.ndarray]] = {}
+        #: Per sensor that declares a history: its readings at earlier cycles, (feed order
+        #: number, stamp, data) oldest first, at most as many as it declares.
+        self._past: dict[str, deque[_Item]] = {
+            sid: deque(maxlen=spec.history) for sid, spec in kb.sensors.items() if spec.history}
         self._removals: list[_Removal] = []
         #: The plan in force before the first repair still outstanding.
         self._base: SensingPlan | None = None
@@ -177,12 +192,14 @@ class PerceptualProcess:
         data = checked(self.kb, sample)
         stamp = float(sample.stamp)
         with self._lock:
-            if sample.kind == "ranges":
-                width = self._widths.setdefault(sample.sensor, data.shape[1])
-                if data.shape[1] != width:
+            if isinstance(data, Scans):
+                width = self._widths.setdefault(sample.sensor, data.ranges.shape[1])
+                if data.ranges.shape[1] != width:
                     raise InputError(f"sample of sensor {sample.sensor!r} at {stamp:.6f} s: "
-                                     f"{data.shape[1]} transducers, earlier scans had {width}")
-                rows = [(stamp, next(self._order), row) for row in data]
+                                     f"{data.ranges.shape[1]} transducers, earlier scans had "
+                                     f"{width}")
+                rows = [(stamp, next(self._order), pair)
+                        for pair in zip(data.ranges, data.validity)]
             else:
                 rows = [(stamp, next(self._order), data)]
             items = self._items.setdefault((sample.sensor, sample.kind), [])
@@ -233,6 +250,8 @@ class PerceptualProcess:
         the stamp of each fresh sensor's newest data."""
         frames: dict[str, tuple[np.ndarray, ...]] = {}
         scans: dict[str, np.ndarray] = {}
+        validity: dict[str, np.ndarray] = {}
+        history: dict[str, History] = {}
         selftest: dict[str, str] = {}
         keys: dict[str, tuple[int, ...]] = {}
         newest: dict[str, float] = {}
@@ -248,21 +267,44 @@ class PerceptualProcess:
                 frames[sensor] = tuple(item[2] for item in items)
             order = tuple(item[1] for item in items)
             if kind == "ranges":
-                scans[sensor] = self._stack(sensor, order, items)
+                scans[sensor], validity[sensor] = self._stack(sensor, order, items)
+            if kind in ("image", "ranges") and sensor in self._past:
+                past = self._history(sensor, kind, items[-1], stamp)
+                if past is not None:
+                    history[sensor] = past
             keys[sensor] = keys.get(sensor, ()) + order
         violated = {r.precondition: "violated" for r in self._removals if r.precondition}
-        return (World(frames=frames, scans=scans, selftest=selftest, environment=violated),
-                keys, newest)
+        return (World(frames=frames, scans=scans, selftest=selftest, environment=violated,
+                      validity=validity, history=history), keys, newest)
 
-    def _stack(self, sensor: str, order: tuple[int, ...], items: Sequence[_Item]) -> np.ndarray:
-        """The sensor's scans as one read-only array, stacked again only when they changed."""
+    def _history(self, sensor: str, kind: str, current: _Item, stamp: float) -> History | None:
+        """The sensor's readings at earlier cycles (None: none yet), then its current reading
+        noted for the cycles after this one (once: a reading reused is not noted again)."""
+        past = self._past[sensor]
+        earlier = [item for item in past if item[1] != current[1]]
+        if not past or past[-1][1] != current[1]:
+            past.append(current)
+        if not earlier:
+            return None
+        ages = [max(0.0, stamp - item[0]) for item in earlier]
+        if kind == "image":
+            return History.of_frames([item[2] for item in earlier], ages)
+        return History.of_scans([item[2][0] for item in earlier],
+                                [item[2][1] for item in earlier], ages)
+
+    def _stack(self, sensor: str, order: tuple[int, ...], items: Sequence[_Item]
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The sensor's scans and their validity as read-only arrays, stacked again only when
+        they changed."""
         cached = self._stacked.get(sensor)
         if cached is not None and cached[0] == order:
-            return cached[1]
-        stacked = np.vstack([item[2] for item in items])
+            return cached[1], cached[2]
+        stacked = np.vstack([item[2][0] for item in items])
         stacked.flags.writeable = False
-        self._stacked[sensor] = (order, stacked)
-        return stacked
+        codes = np.vstack([item[2][1] for item in items])
+        codes.flags.writeable = False
+        self._stacked[sensor] = (order, stacked, codes)
+        return stacked, codes
 
     def _beliefs(self, world: World, window: Mapping[tuple[str, str], list[_Item]],
                  keys: Mapping[str, tuple[int, ...]], newest: Mapping[str, float], stamp: float

@@ -144,10 +144,12 @@ SAME_GRAY = lambda g, c: g                                   # noqa: E731
     ("8UC1", SAME_GRAY, SAME_GRAY, None, False),
     ("bgr8", lambda g, c: c, lambda g, c: c, None, False),
     ("rgb8", lambda g, c: c[:, :, ::-1], lambda g, c: c, None, False),
-    # 16 bits by the default scale, 255/65535 (v * 257 reads v), in either byte order
-    ("mono16", GRAY16, SAME_GRAY, None, False),
-    ("mono16", GRAY16, SAME_GRAY, None, True),
-    ("16UC1", GRAY16, SAME_GRAY, None, False),
+    # 16 bits stay 16 bits (what the camera sent), in either byte order
+    ("mono16", GRAY16, GRAY16, None, False),
+    ("mono16", GRAY16, GRAY16, None, True),
+    ("16UC1", GRAY16, GRAY16, None, False),
+    # the full 16-bit range in 8 bits by the topic's scale 255/65535 (v * 257 reads v)
+    ("mono16", GRAY16, SAME_GRAY, 255 / 65535, False),
     # depth in millimetres with the topic's scale: 0.05 (20 mm a gray level)
     ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, False),
     ("16UC1", DEPTH_MM, SAME_GRAY, 0.05, True),
@@ -168,7 +170,7 @@ def test_raw_image_encodings_of_real_photographs(tmp_path: Path, encoding: str, 
     out = list(source)
     assert [(s.sensor, s.kind, s.stamp) for s in out] == [("bw_camera", "image", 1.0)]
     np.testing.assert_array_equal(out[0].data, expected(gray, bgr))
-    assert out[0].data.dtype == np.uint8 and not source.problems
+    assert out[0].data.dtype == expected(gray, bgr).dtype and not source.problems
 
 
 def test_sixteen_bit_png_takes_the_topics_scale_too(tmp_path: Path) -> None:
@@ -214,15 +216,17 @@ def test_compressed_image_over_the_pixel_limit_makes_the_sensor_stale(
     assert "more than the limit of 1,000 pixels" in problem.reason
 
 
-def test_laser_scan_discards_values_outside_its_limits(tmp_path: Path, kb: Any) -> None:
+def test_laser_scan_keeps_values_outside_its_limits_and_marks_them_invalid(
+        tmp_path: Path, kb: Any) -> None:
     ranges = np.full(180, 4.0)
     ranges[:4] = [math.inf, -math.inf, math.nan, 0.01]
     ranges[4] = 60.0
     bag = write_bag(tmp_path / "b", [("/scan", 3.0, scan_msg(3.0, ranges))])
     out, _ = samples(bag, kb, {"laser": "/scan"})
-    data = out[0].data
-    assert data.shape == (180,)
-    np.testing.assert_allclose(data[:5], [50.0, 0.05, 50.0, 50.0, 50.0], rtol=1e-6)
+    data, validity = out[0].data, out[0].validity
+    assert data.shape == validity.shape == (180,)
+    np.testing.assert_allclose(data[:5], [math.inf, -math.inf, math.nan, 0.01, 60.0], rtol=1e-6)
+    assert list(validity[:5]) == [2, 3, 1, 4, 5] and (validity[5:] == 0).all()
     assert np.allclose(data[5:], 4.0)
 
 
@@ -239,10 +243,11 @@ def test_range_topics_form_one_ring_in_declared_order(tmp_path: Path, kb: Any) -
 
 
 def test_range_reading_follows_rep_117() -> None:
-    assert rosbag.range_reading(range_msg(0, math.inf)) == 10.0
-    assert rosbag.range_reading(range_msg(0, -math.inf)) == 0.15
-    assert rosbag.range_reading(range_msg(0, math.nan)) == 10.0
-    assert rosbag.range_reading(range_msg(0, 2.5)) == 2.5
+    assert rosbag.range_reading(range_msg(0, math.inf)) == (math.inf, 2)
+    assert rosbag.range_reading(range_msg(0, -math.inf)) == (-math.inf, 3)
+    value, code = rosbag.range_reading(range_msg(0, math.nan))
+    assert math.isnan(value) and code == 1
+    assert rosbag.range_reading(range_msg(0, 2.5)) == (2.5, 0)
 
 
 def test_diagnostic_array_is_the_sensors_selftest(tmp_path: Path) -> None:
@@ -610,9 +615,15 @@ def not_ranges(query: SensorQuery) -> dict:
     return {"ranges": [1.0, 2.0]}
 
 
-def nan(query: SensorQuery) -> np.ndarray:
+def rep117(query: SensorQuery) -> np.ndarray:
     ring = np.full(24, 2.0)
-    ring[5] = np.nan
+    ring[5], ring[6], ring[7], ring[8] = np.nan, np.inf, -np.inf, 12.0
+    return ring
+
+
+def negative(query: SensorQuery) -> np.ndarray:
+    ring = np.full(24, 2.0)
+    ring[5] = -1.0
     return ring
 
 
@@ -637,8 +648,10 @@ def slow(query: SensorQuery) -> np.ndarray:
 
 
 def flaky(query: SensorQuery) -> np.ndarray:
-    # NaN while the scan's ranges read 9 m (the test's "bad stretch"), else a ring
-    return np.full(24, np.nan if _scan(query)[0] == 9.0 else 2.0)
+    # fails while the scan's ranges read 9 m (the test's "bad stretch"), else a ring
+    if _scan(query)[0] == 9.0:
+        raise ValueError("no calibration for this stretch")
+    return np.full(24, 2.0)
 """
 
 
@@ -663,7 +676,8 @@ def scan_bag(path: Path, values: list[float]) -> Path:
     ("exits", "transform probe:exits failed: SystemExit: 3"),
     ("wrong_shape", "returned ranges of shape (3, 8), not one range per transducer"),
     ("not_ranges", "returned dict, not ranges"),
-    ("nan", "ranges[5] is nan, not a finite range"),
+    ("negative", "ranges[5] is -1.0, not a range (a number of at least 0 m, NaN or an "
+                 "infinity)"),
     ("writes", "assignment destination is read-only"),
 ])
 def test_regression_a_bad_transform_skips_that_sensors_messages_and_the_log_goes_on(
@@ -677,6 +691,21 @@ def test_regression_a_bad_transform_skips_that_sensors_messages_and_the_log_goes
     assert [(p.sensor, p.topic, p.index) for p in source.problems] == [
         ("ultrasonics", "/scan", i) for i in range(3)]
     assert all(reason in p.reason for p in source.problems), source.problems[0].reason
+
+
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_a_transforms_rep_117_readings_reach_the_sensor_with_their_validity(
+        tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """NaN, +inf, -inf and a reading beyond the sensor's range (sensors.yaml range: 0.15 to
+    10 m) come out of a transform as they are, with their validity, in either isolation."""
+    from sfxeh.sensing import sensormodule
+
+    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    kb = transform_kb(tmp_path, "rep117")
+    (ring,) = [s for s in rosbag.BagSource(scan_bag(tmp_path / "b", [3.0]), kb)
+               if s.sensor == "ultrasonics"]
+    assert [str(v) for v in ring.data[4:10]] == ["2.0", "nan", "inf", "-inf", "12.0", "2.0"]
+    assert list(ring.validity[4:10]) == [0, 1, 2, 3, 5, 0]
 
 
 @pytest.mark.parametrize("isolation", ["thread", "process"])
@@ -877,3 +906,58 @@ def test_killian_bag_has_the_scripted_timeline(killian_bag: Path, kb: Any) -> No
     assert len(set(healthy)) > 5
     assert {s.data for s in got if s.kind == "selftest"} == {"pass"}
     assert any(s.sensor == "laser" and s.data.shape == (180,) for s in got)
+
+
+# --------------------------------------------------------------------------------------------
+# REP 117 through to the sensor modules
+# --------------------------------------------------------------------------------------------
+
+
+def test_regression_a_replay_keeps_rep_117s_meanings_through_to_the_sensor_modules(
+        tmp_path: Path) -> None:
+    """A ring of 24 Range topics carrying the real corner scans (ring_corner.csv), with a dead
+    transducer (NaN), one hearing no echo (+inf), one with something against it (-inf) and two
+    beyond the Polaroid's limits: the extractor sees each reading as sent, with its validity.
+    The replay once read NaN and +inf as the 10 m maximum and -inf as the minimum, so a dead
+    transducer looked like open space and "too close" could never be seen."""
+    from probe_kb import probe_kb
+    from sfxeh import PerceptualProcess
+
+    kb = load_knowledge(probe_kb(tmp_path))
+    names = kb.sensors["ultrasonics"].topic.names
+    rings = np.loadtxt(REPO / "scenarios" / "data" / "ring_corner.csv", delimiter=",", ndmin=2)
+    planted = {3: math.nan, 4: math.inf, 5: -math.inf, 6: 0.05, 7: 12.5}
+    messages = []
+    for k, ring in enumerate(rings[:3]):
+        stamp = 1.0 + k
+        for i, value in enumerate(ring):
+            value = planted.get(i, value) if k == 2 else value
+            messages.append((names[i], stamp + i * 1e-3, range_msg(stamp + i * 1e-3, value)))
+    records = list(PerceptualProcess(kb, "door_sonar", rate=1.0).run(
+        rosbag.BagSource(write_bag(tmp_path / "b", messages), kb)))
+    seen = [r.beliefs["ultrasonics"]["feature"] for r in records
+            if r.beliefs.get("ultrasonics", {}).get("source") == "extracted"]
+    assert seen[0]["validity"] == [0] * 24
+    last = seen[-1]
+    assert last["ranges"][3:8] == ["nan", "inf", "-inf", str(float(np.float32(0.05))), "12.5"]
+    assert last["validity"][3:8] == [1, 2, 3, 4, 5]
+    assert last["validity"][:3] == [0, 0, 0] and last["validity"][8:] == [0] * 16
+    assert [float(v) for v in last["ranges"][8:]] == pytest.approx(list(rings[2, 8:]), rel=1e-6)
+
+
+def test_the_cornerness_extractor_counts_a_dead_arc_as_missing_not_open(tmp_path: Path,
+                                                                        kb: Any) -> None:
+    """The right arc dead (NaN) in a replayed corner ring: cornerness reports those readings
+    missing and loses confidence; the same arc read as 10 m would be open space."""
+    names = kb.sensors["ultrasonics"].topic.names
+    ring = np.loadtxt(REPO / "scenarios" / "data" / "ring_corner.csv", delimiter=",",
+                      ndmin=2)[-1]
+    messages = [(names[i], 1.0 + i * 1e-3, range_msg(1.0 + i * 1e-3, math.nan if i < 12 else v))
+                for i, v in enumerate(ring)]
+    from sfxeh import PerceptualProcess
+
+    source = rosbag.BagSource(write_bag(tmp_path / "b", messages), kb)
+    records = list(PerceptualProcess(kb, "door_sonar", rate=1.0).run(source))
+    feature = records[-1].beliefs["ultrasonics"]["feature"]
+    assert feature["missing"] == 12 and feature["open"] == 0
+    assert records[-1].beliefs["ultrasonics"]["belief"] == [0.0, 0.0, 1.0]

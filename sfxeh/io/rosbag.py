@@ -23,9 +23,9 @@ A knowledge base may name a transform per topic (``module:function`` of its sens
 example a laser scan to a sonar ring).  It is given the scan and its validity, and what it returns
 is the sensor's ranges, whose validity is then worked out against the sensor's ``range:`` in
 sensors.yaml.  It is sensor-module code, so it is called across the same
-boundary as extractors and diagnostics (:mod:`sfxeh.sensing.sensormodule`): with a read-only
-:class:`~sfxeh.sensing.sensormodule.SensorQuery`, in the isolation in force, within the sensor's budget,
-its result checked into a :class:`~sfxeh.sensing.sensormodule.Reading`.  A transform that raises,
+boundary as extractors and diagnostics (:mod:`sfxeh.sensing`): with a read-only
+:class:`~sfxeh.sensing.SensorQuery`, in the isolation in force, within the sensor's budget,
+its result checked into a :class:`~sfxeh.sensing.Reading`.  A transform that raises,
 overruns, returns no ranges or ranges of the wrong shape has that message skipped (and after
 :data:`MAX_OVERRUNS` overruns in a row it is called no more).  A sensor's ranges keep the width of
 its first reading; a message of another width is skipped.
@@ -332,11 +332,11 @@ class BagSource:
     def _transform(self, sid: str, topic: "Topic", ranges: np.ndarray, validity: np.ndarray,
                    geometry: Mapping[str, float]) -> np.ndarray:
         """The topic's reading through the knowledge base's transform, called across the
-        sensor-module boundary (:mod:`sfxeh.sensing.sensormodule`) like extractors and diagnostics: in
+        sensor-module boundary (:mod:`sfxeh.sensing`) like extractors and diagnostics: in
         the isolation in force, within the sensor's budget, its result checked; whatever goes
         wrong skips this message (:class:`_Skip`)."""
         from ..knowledge import DEFAULT_BUDGET
-        from ..sensing.sensormodule import Reading, SensorQuery, new_runner
+        from ..sensing import Reading, SensorQuery, new_runner
 
         overruns = self._overruns.get(sid, 0)
         if overruns >= MAX_OVERRUNS:

@@ -114,7 +114,7 @@ def compressed_image(message: Any, scale: float | None = None, *,
     uint16 unless ``scale`` (the topic's ``scale:``) brings it to 8 bits.  ``max_pixels``: the
     pixel limit (default: that of scenario images, ``$SFXEH_MAX_IMAGE_PIXELS``)."""
     if max_pixels is None:
-        from .scenario import max_image_pixels
+        from .worlddata import max_image_pixels
 
         max_pixels = max_image_pixels()
     frame = decode_image(bytes(np.asarray(message.data, dtype=np.uint8)), max_pixels,

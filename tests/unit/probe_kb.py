@@ -17,7 +17,7 @@ KB = REPO / "knowledge" / "hallway_door"
 PROBE = '''
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Extraction, SensorQuery
+from sfxeh.sensing import Extraction, SensorQuery
 
 
 def _words(values):

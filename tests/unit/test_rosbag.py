@@ -586,7 +586,7 @@ import time
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import SensorQuery
+from sfxeh.sensing import SensorQuery
 
 
 def _scan(query: SensorQuery) -> np.ndarray:
@@ -698,9 +698,9 @@ def test_a_transforms_rep_117_readings_reach_the_sensor_with_their_validity(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """NaN, +inf, -inf and a reading beyond the sensor's range (sensors.yaml range: 0.15 to
     10 m) come out of a transform as they are, with their validity, in either isolation."""
-    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing import runners
 
-    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    monkeypatch.setattr(runners, "_isolation", isolation)
     kb = transform_kb(tmp_path, "rep117")
     (ring,) = [s for s in rosbag.BagSource(scan_bag(tmp_path / "b", [3.0]), kb)
                if s.sensor == "ultrasonics"]
@@ -713,9 +713,9 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """A hang costs one budget per message, and after MAX_OVERRUNS in a row the transform is
     called no more, so a log of thousands of scans does not take thousands of budgets."""
-    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing import runners
 
-    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    monkeypatch.setattr(runners, "_isolation", isolation)
     kb = transform_kb(tmp_path, "hangs", budget=0.2)
     source = rosbag.BagSource(scan_bag(tmp_path / "b", [3.0] * 5), kb)
     assert [s.sensor for s in source] == ["laser"] * 5
@@ -729,9 +729,9 @@ def test_regression_a_hanging_transform_is_abandoned_at_its_budget(
 def test_a_transforms_ranges_cross_either_isolation_unchanged(
         tmp_path: Path, isolation: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """In process isolation the ranges come back from the worker as JSON and are checked again."""
-    from sfxeh.sensing import sensormodule
+    from sfxeh.sensing import runners
 
-    monkeypatch.setattr(sensormodule, "_isolation", isolation)
+    monkeypatch.setattr(runners, "_isolation", isolation)
     kb = transform_kb(tmp_path, "grows")
     rings = [s.data for s in rosbag.BagSource(scan_bag(tmp_path / "b", [24.0, 24.0]), kb)
              if s.sensor == "ultrasonics"]

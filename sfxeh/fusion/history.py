@@ -48,7 +48,9 @@ class History:
             raise ValueError(f"history ages must be finite seconds >= 0, got {ages}")
         object.__setattr__(self, "ages", ages)
         if self.scans is not None:
-            scans = np.array(self.scans, dtype=np.float64, copy=True)
+            scans = np.asarray(self.scans, dtype=np.float64)
+            if scans.flags.writeable:
+                scans = scans.copy()
             if scans.ndim != 2 or scans.shape[0] != len(ages):
                 raise ValueError(f"history scans have shape {scans.shape}, expected "
                                  f"({len(ages)}, n_transducers)")

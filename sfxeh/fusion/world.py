@@ -75,6 +75,18 @@ class World:
             return declared
         return tuple(s for s in declared if s in self.available)
 
+    def data_of(self, sensors: Iterable[str]) -> dict[str, Mapping[str, object]]:
+        """The data of ``sensors`` as a SensorQuery's fields (``frames``, ``scans``,
+        ``validity``, ``history``, ``selftest``): each sensor's entries where it has them."""
+        chosen = tuple(dict.fromkeys(sensors))
+        return {
+            "frames": {s: self.frames[s] for s in chosen if s in self.frames},
+            "scans": {s: self.scans[s] for s in chosen if s in self.scans},
+            "validity": {s: self.validity[s] for s in chosen if s in self.validity},
+            "history": {s: self.history[s] for s in chosen if s in self.history},
+            "selftest": {s: self.selftest[s] for s in chosen if s in self.selftest},
+        }
+
     def with_environment(self, updates: Mapping[str, str]) -> "World":
         env = dict(self.environment)
         env.update(updates)

@@ -65,15 +65,11 @@ def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
 
 
 def extractor_query(kb: KnowledgeBase, world: World, sensor: str) -> tuple[SensorQuery, float]:
-    """The query a sensor's feature extractor is given (its own data, its ``params``) and its
-    time budget (the sensor's ``budget``, else the default)."""
+    """The query a sensor's feature extractor is given (its own data with its validity and
+    history, its ``params``) and its time budget (the sensor's ``budget``, else the default)."""
     spec = kb.sensors[sensor]
-    query = SensorQuery(
-        sensors=(sensor,), params=dict(spec.extractor_params),
-        frames={sensor: world.frames[sensor]} if sensor in world.frames else {},
-        scans={sensor: world.scans[sensor]} if sensor in world.scans else {},
-        selftest={sensor: world.selftest[sensor]} if sensor in world.selftest else {},
-        bits=kb.bits, types=kb.types)
+    query = SensorQuery(sensors=(sensor,), params=dict(spec.extractor_params),
+                        **world.data_of((sensor,)), bits=kb.bits, types=kb.types)
     return query, spec.budget if spec.budget is not None else DEFAULT_BUDGET
 
 

@@ -42,7 +42,8 @@ ImageCache = dict[tuple[int, int, int, int], "np.ndarray | str"]
 def read_image(out: Problems, path: Path, line: int | None, sensor: str,
                cache: ImageCache | None = None, max_pixels: int | None = None
                ) -> np.ndarray | None:
-    """An 8-bit gray or BGR image, or a problem saying why the file is not one.
+    """An 8-bit or 16-bit (as the file holds it) gray or BGR image, or a problem saying why the
+    file is not one.
 
     The dimensions are read from the header first (:mod:`sfxeh.io.imageheader`) and the frame is
     decoded only within ``max_pixels`` (default :func:`max_image_pixels`).  With ``cache``, a
@@ -64,7 +65,7 @@ def read_image(out: Problems, path: Path, line: int | None, sensor: str,
         except InputError as exc:
             out.add(line, str(exc))
             return None
-        found = decode_image(data, limit)
+        found = decode_image(data, limit, keep_16bit=True)
         if cache is not None and key is not None:
             cache[key] = found
     if isinstance(found, str):
@@ -95,6 +96,11 @@ MAX_RANGE_LINE = 1 << 20
 
 def read_ranges(out: Problems, path: Path, line: int | None, sensor: str) -> np.ndarray | None:
     """Range scans: one scan per line, one column per transducer, metres (``#`` comments).
+
+    A cell may say what REP 117 lets a driver say: empty or ``nan`` an erroneous reading (NaN),
+    ``inf`` (or ``+inf``) no return, ``-inf`` too close; their validity is the caller's to work
+    out against the sensor's limits (:func:`sfxeh.fusion.validity.validity_of`).  A file of
+    numbers only reads as it always has.
 
     Read line by line into one flat array of doubles, so memory is about 8 bytes per value (the
     text of a value takes 5 to 8), not a Python float and a list slot per value.
@@ -133,7 +139,7 @@ def read_ranges(out: Problems, path: Path, line: int | None, sensor: str) -> np.
                 continue
             cells = stripped.split(",")
             try:
-                row = [float(c) for c in cells]
+                row = [float(c) if c.strip() else math.nan for c in cells]
             except ValueError:
                 bad(number, f": not numbers: {stripped[:60]!r}")
                 return None
@@ -141,9 +147,6 @@ def read_ranges(out: Problems, path: Path, line: int | None, sensor: str) -> np.
                 width = len(row)
             elif len(row) != width:
                 bad(number, f" has {len(row)} columns, expected {width} (one per transducer)")
-                return None
-            if any(math.isinf(v) for v in row):
-                bad(number, ": infinite range")
                 return None
             values.extend(row)
     if width is None:

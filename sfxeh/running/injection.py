@@ -53,6 +53,7 @@ from ..knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
 from ..handling.result import Result
 from ..sensing import Injection, Runner, SensorQuery, new_runner
 from .tally import OVERRUN_KINDS
+from ..fusion.validity import validity_of
 from ..fusion.world import World
 
 #: The keys of a case record, in their order (README, "Fault injection").
@@ -201,12 +202,8 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     if spec.injector_function is None:
         return world
     sensors = fault.sensors
-    query = SensorQuery(
-        sensors=sensors, params=dict(fault.params),
-        frames={s: world.frames[s] for s in sensors if s in world.frames},
-        scans={s: world.scans[s] for s in sensors if s in world.scans},
-        selftest={s: world.selftest[s] for s in sensors if s in world.selftest},
-        bits=kb.bits, types=kb.types)
+    query = SensorQuery(sensors=sensors, params=dict(fault.params), **world.data_of(sensors),
+                        bits=kb.bits, types=kb.types)
     result, timed_out = runner.run(spec.injector_function, query, spec.budget, Injection)
     where = f"fault {spec.id!r}: injector {spec.injector}"
     if timed_out:
@@ -219,16 +216,21 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     if problem:
         raise InjectionError(f"{where} returned {problem}")
     frames, scans, selftest = dict(world.frames), dict(world.scans), dict(world.selftest)
+    validity, history = dict(world.validity), dict(world.history)
     frames.update(result.frames)
     scans.update(result.scans)
     selftest.update(result.selftest)
+    history.update(result.history)
+    for sensor, injected in result.scans.items():  # REP 117 against the sensor's limits
+        validity[sensor] = validity_of(injected, kb.sensors[sensor].range)
     return replace(world, frames=MappingProxyType(frames), scans=MappingProxyType(scans),
-                   selftest=MappingProxyType(selftest))
+                   selftest=MappingProxyType(selftest), validity=MappingProxyType(validity),
+                   history=MappingProxyType(history))
 
 
 def _misfit(kb: KnowledgeBase, query: SensorQuery, result: Injection) -> str:
     """What about an injector's (well-formed) result does not fit what it was asked ("": fits)."""
-    for table in (result.frames, result.scans, result.selftest):
+    for table in (result.frames, result.scans, result.selftest, result.history):
         for sensor in table:
             if sensor not in query.sensors:
                 return (f"data for {sensor!r}, which it was not asked about (asked: "
@@ -249,6 +251,16 @@ def _misfit(kb: KnowledgeBase, query: SensorQuery, result: Injection) -> str:
         if scans.shape[1] != np.asarray(original).shape[1]:
             return (f"scans[{sensor!r}] of {scans.shape[1]} transducers, not the sensor's "
                     f"{np.asarray(original).shape[1]}")
+    for sensor, past in result.history.items():
+        before = query.history.get(sensor)
+        if before is None:
+            return f"a history for {sensor!r}, which has none in the base world"
+        if len(past) != len(before) or (past.scans is None) != (before.scans is None):
+            return (f"history[{sensor!r}] of {len(past)} readings, not the {len(before)} "
+                    f"{'scans' if before.scans is not None else 'frames'} it was given")
+        if past.scans is not None and before.scans is not None \
+                and past.scans.shape != before.scans.shape:
+            return f"history[{sensor!r}] scans of shape {past.scans.shape}, not {before.scans.shape}"
     for sensor in result.selftest:
         if not kb.sensors[sensor].selftest:
             return f"a self-test for {sensor!r}, which has none (sensors.yaml selftest: false)"

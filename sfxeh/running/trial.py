@@ -27,6 +27,7 @@ from ..sensing.contract import Extraction, Finding, SensorQuery
 from ..sensing.checking import fields_of
 from ..sensing.runners import new_runner
 from ..common.located import plain
+from ..fusion.validity import counts
 from ..fusion.world import World
 
 #: What a function can be in a knowledge base, in the order trials are listed.
@@ -190,7 +191,14 @@ def data_words(query: SensorQuery) -> list[str]:
         lines.append(f"{sensor}: {len(frames)} frame{'' if len(frames) == 1 else 's'}, "
                      f"{', '.join(shapes)}")
     for sensor, scans in query.scans.items():
-        lines.append(f"{sensor}: scans {_shape(scans)}")
+        codes = query.validity.get(sensor)
+        invalid = {k: n for k, n in counts(codes).items() if k != "valid"} if codes is not None \
+            else {}
+        words = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in invalid.items())
+        lines.append(f"{sensor}: scans {_shape(scans)}" + (f" ({words})" if words else ""))
+    for sensor, past in query.history.items():
+        lines.append(f"{sensor}: history of {len(past)} earlier reading"
+                     f"{'' if len(past) == 1 else 's'}")
     for sensor, outcome in query.selftest.items():
         lines.append(f"{sensor}: self-test {outcome}")
     return lines
@@ -214,6 +222,10 @@ def query_json(query: SensorQuery) -> dict[str, Any]:
                        for s, frames in query.frames.items()},
             "scans": {s: {"shape": list(a.shape), "dtype": str(a.dtype)}
                       for s, a in query.scans.items() if isinstance(a, np.ndarray)},
+            "validity": {s: counts(a) for s, a in query.validity.items()
+                         if isinstance(a, np.ndarray)},
+            "history": {s: {"readings": len(h), "ages": list(h.ages)}
+                        for s, h in query.history.items()},
             "selftest": dict(query.selftest), "uses": list(query.uses)}
 
 

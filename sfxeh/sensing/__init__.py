@@ -9,10 +9,10 @@ May import: :mod:`sfxeh.common`, :mod:`sfxeh.fusion`.
 
 from __future__ import annotations
 
-from .contract import (FINDINGS, Accepts, Extraction, ExtractorFunction, Finding, Injection, Key, NotWrittenYet, Reading, SensorFunction, SensorQuery, accepted, accepts, not_written_yet, ramp_belief, required, stub_note, unit_ramp)
+from .contract import (FINDINGS, Accepts, Extraction, ExtractorFunction, Finding, History, Injection, Key, NotWrittenYet, RangeLimits, Reading, SensorFunction, SensorQuery, Validity, accepted, accepts, not_written_yet, ramp_belief, required, stub_note, unit_ramp, validity_of)
 from .loading import (UnresolvedReference, builtin_sensor_root, resolve, sensor_roots)
 from .checking import (RESULTS, InvalidResult, checked, describe, from_fields)
 from .calling import (Runner, call)
 from .runners import (DEFAULT_ISOLATION, ISOLATIONS, ISOLATION_VARIABLE, isolation, new_runner, set_isolation)
 
-__all__ = ["Accepts", "DEFAULT_ISOLATION", "Extraction", "ExtractorFunction", "FINDINGS", "Finding", "ISOLATIONS", "ISOLATION_VARIABLE", "Injection", "InvalidResult", "Key", "NotWrittenYet", "RESULTS", "Reading", "Runner", "SensorFunction", "SensorQuery", "UnresolvedReference", "accepted", "accepts", "builtin_sensor_root", "call", "checked", "describe", "from_fields", "isolation", "new_runner", "not_written_yet", "ramp_belief", "required", "resolve", "sensor_roots", "set_isolation", "stub_note", "unit_ramp"]
+__all__ = ["Accepts", "History", "RangeLimits", "Validity", "validity_of", "DEFAULT_ISOLATION", "Extraction", "ExtractorFunction", "FINDINGS", "Finding", "ISOLATIONS", "ISOLATION_VARIABLE", "Injection", "InvalidResult", "Key", "NotWrittenYet", "RESULTS", "Reading", "Runner", "SensorFunction", "SensorQuery", "UnresolvedReference", "accepted", "accepts", "builtin_sensor_root", "call", "checked", "describe", "from_fields", "isolation", "new_runner", "not_written_yet", "ramp_belief", "required", "resolve", "sensor_roots", "set_isolation", "stub_note", "unit_ramp"]

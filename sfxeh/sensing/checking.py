@@ -13,7 +13,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .contract import FINDINGS, Extraction, Finding, Injection, Reading
+from .contract import FINDINGS, Extraction, Finding, History, Injection, Reading
 
 # -- what a function returns, checked at the boundary ----------------------------------------------
 
@@ -141,12 +141,16 @@ MAX_RANGES = 100_000
 
 
 def _reading(result: object) -> Reading:
-    """A transform's ranges as a :class:`Reading`: finite numbers of at least 0, one row."""
+    """A transform's ranges as a :class:`Reading`: one row of numbers, each a range of at least
+    0 m or one of REP 117's NaN (erroneous), ``+inf`` (no return) and ``-inf`` (too close)."""
     value = result.ranges if isinstance(result, Reading) else result
     if isinstance(value, (str, bytes, abc.Mapping)) or not isinstance(value, (np.ndarray, list,
                                                                               tuple)):
         raise InvalidResult(f"returned {type(value).__name__}, not ranges (an array or a list "
                             "of numbers)")
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf" or not isinstance(
+            value, np.ndarray) and any(isinstance(v, (str, bytes)) for v in value):
+        raise InvalidResult("returned ranges that are not numbers")
     try:
         ranges = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -156,10 +160,10 @@ def _reading(result: object) -> Reading:
     if ranges.ndim != 1 or ranges.size == 0 or ranges.size > MAX_RANGES:
         raise InvalidResult(f"returned ranges of shape {ranges.shape}, not one range per "
                             f"transducer (a non-empty (n,) array, n at most {MAX_RANGES})")
-    bad = np.flatnonzero(~np.isfinite(ranges) | (ranges < 0))
+    bad = np.flatnonzero(np.isfinite(ranges) & (ranges < 0))
     if bad.size:
-        raise InvalidResult(f"ranges[{bad[0]}] is {ranges[bad[0]]}, not a finite range of at "
-                            f"least 0 m ({bad.size} such value(s))")
+        raise InvalidResult(f"ranges[{bad[0]}] is {ranges[bad[0]]}, not a range (a number of "
+                            f"at least 0 m, NaN or an infinity; {bad.size} such value(s))")
     ranges.flags.writeable = False
     return Reading(ranges)
 
@@ -187,8 +191,9 @@ MAX_INJECTED_FRAMES = 64
 
 def _checked_injection(result: Injection) -> Injection:
     """An :class:`Injection` of fresh read-only arrays: frames non-empty sequences of 2-D or
-    H x W x 3 uint8 arrays, scans 2-D finite non-negative numbers, self-tests pass or fail."""
-    out: dict[str, dict[str, Any]] = {"frames": {}, "scans": {}, "selftest": {}}
+    H x W x 3 uint8 or uint16 arrays, scans 2-D numbers (ranges of at least 0 m, NaN or
+    infinities), self-tests pass or fail, histories :class:`History` records."""
+    out: dict[str, dict[str, Any]] = {"frames": {}, "scans": {}, "selftest": {}, "history": {}}
     for name in out:
         table = getattr(result, name)
         if not isinstance(table, Mapping):
@@ -201,12 +206,16 @@ def _checked_injection(result: Injection) -> Injection:
                 out[name][sensor] = _injected_frames(value, where)
             elif name == "scans":
                 out[name][sensor] = _injected_scans(value, where)
+            elif name == "history":
+                if not isinstance(value, History):
+                    raise InvalidResult(f"{where} is {type(value).__name__}, not a History")
+                out[name][sensor] = value
             elif value not in ("pass", "fail") or not isinstance(value, str):
                 raise InvalidResult(f"{where} is {value!r:.80}, not 'pass' or 'fail'")
             else:
                 out[name][sensor] = "" + value
     return Injection(MappingProxyType(out["frames"]), MappingProxyType(out["scans"]),
-                     MappingProxyType(out["selftest"]))
+                     MappingProxyType(out["selftest"]), MappingProxyType(out["history"]))
 
 
 def _frozen_copy(array: np.ndarray) -> np.ndarray:
@@ -224,9 +233,9 @@ def _injected_frames(value: object, where: str) -> tuple[np.ndarray, ...]:
         raise InvalidResult(f"{where} has {len(value)} frames (at most {MAX_INJECTED_FRAMES})")
     frames = []
     for index, frame in enumerate(value):
-        if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8:
+        if not isinstance(frame, np.ndarray) or frame.dtype not in (np.uint8, np.uint16):
             kind = frame.dtype if isinstance(frame, np.ndarray) else type(frame).__name__
-            raise InvalidResult(f"{where}[{index}] is {kind}, not a uint8 image array")
+            raise InvalidResult(f"{where}[{index}] is {kind}, not a uint8 or uint16 image array")
         if not (frame.ndim == 2 or frame.ndim == 3 and frame.shape[2] == 3) or frame.size == 0:
             raise InvalidResult(f"{where}[{index}] has shape {frame.shape}, not H x W (gray) or "
                                 "H x W x 3 (BGR)")
@@ -241,8 +250,9 @@ def _injected_scans(value: object, where: str) -> np.ndarray:
         raise InvalidResult(f"{where} is {type(value).__name__} of shape {shape}, not a 2-D "
                             "array of ranges (n_scans, n_transducers)")
     scans = np.asarray(value, dtype=np.float64)
-    if not np.all(np.isfinite(scans)) or np.any(scans < 0):
-        raise InvalidResult(f"{where} holds ranges that are negative or not finite")
+    if np.any(np.isfinite(scans) & (scans < 0)):
+        raise InvalidResult(f"{where} holds negative ranges (a driver's failures are NaN, +inf "
+                            "or -inf)")
     return _frozen_copy(scans)
 
 
@@ -272,8 +282,9 @@ def fields_of(result: Any) -> dict[str, Any]:
     if isinstance(result, Extraction):
         return {"kind": "Extraction", "belief": list(result.belief),
                 "feature": result.feature, "mapping": result.mapping}
-    if isinstance(result, Reading):
-        return {"kind": "Reading", "ranges": result.ranges.tolist()}
+    if isinstance(result, Reading):  # strict JSON: NaN and the infinities as their names
+        return {"kind": "Reading", "ranges": [v if math.isfinite(v) else str(v)
+                                              for v in result.ranges.tolist()]}
     return {"kind": "Finding", "outcome": result.outcome, "sensors": list(result.sensors),
             "inconclusive": list(result.inconclusive), "evidence": result.evidence,
             "reason": result.reason}
@@ -287,6 +298,10 @@ def from_fields(data: object, expected: type = Finding) -> Any:
         raise InvalidResult(f"a worker process sent {kind or type(data).__name__}, not "
                             f"{_an(expected.__name__)}")
     assert isinstance(data, dict)
+    if kind == "Reading" and isinstance(data.get("ranges"), list):
+        sent = data["ranges"]
+        named = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
+        data = {**data, "ranges": [named.get(v, v) if isinstance(v, str) else v for v in sent]}
     return _from_fields(Finding if kind == "Finding" else expected, data.get)
 
 

@@ -7,6 +7,12 @@ diagnostics), an :class:`Extraction` (feature extractors) or an :class:`Injectio
 injectors).  Sensor modules know nothing of experta, plans or the CLI.  A function declares the
 knowledge-base keys it reads with :func:`accepts`, so that ``sfxeh check`` can check them, and a
 function not written yet is marked :func:`not_written_yet`.
+
+The data in a query is what the sensors sent (docs/reference/sensor-data.md): frames as the
+camera sent them, ranges as the driver sent them with each reading's REP 117 validity beside
+them (:class:`~sfxeh.fusion.validity.Validity`), and, for a sensor that declares one, its
+history of earlier readings (:class:`~sfxeh.fusion.history.History`).  Both are importable from
+here, as everything a sensor module needs is.
 """
 
 from __future__ import annotations
@@ -18,6 +24,9 @@ from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+
+from ..fusion.history import History
+from ..fusion.validity import RangeLimits, Validity, validity_of
 
 
 _log = logging.getLogger(__name__)
@@ -31,19 +40,41 @@ FINDINGS = ("confirmed", "denied", "inconclusive", "error")
 
 @dataclass(frozen=True)
 class SensorQuery:
-    """What a sensor-module function is given (every field: knowledge/README.md, "What a
-    function is given"; the handler's own query for a function: :func:`sfxeh.running.trial.query_for`)."""
+    """What a sensor-module function is given (every field: docs/reference/sensor-data.md for
+    the data, knowledge/README.md "What a function is given" for the rest; the handler's own
+    query for a function: :func:`sfxeh.running.trial.query_for`).
+
+    ``frames``, ``scans``, ``validity`` and ``history`` hold the data of the sensors in
+    ``sensors`` and ``uses`` only, every array read-only:
+
+    - ``frames[camera]``: its frames oldest to newest, the current one last, as the camera sent
+      them: ``uint8`` or ``uint16``, H x W gray or H x W x 3 BGR.
+    - ``scans[sensor]``: an ``(n_scans, n_transducers)`` float64 array of metres, newest scan
+      last, every reading as the driver sent it (NaN, ``+inf``, ``-inf`` and values outside the
+      sensor's limits are kept, not clamped).
+    - ``validity[sensor]``: beside every ``scans`` entry, a ``uint8`` array of its shape, one
+      :class:`~sfxeh.fusion.validity.Validity` code per reading (REP 117): ``VALID`` 0,
+      ``ERRONEOUS`` 1 (NaN), ``NO_RETURN`` 2 (``+inf``), ``TOO_CLOSE`` 3 (``-inf``),
+      ``BELOW_MIN`` 4 and ``ABOVE_MAX`` 5 (outside the limits of the message, or of the sensor's
+      ``range:`` in sensors.yaml).  Treat erroneous and out-of-limits readings as missing, not as
+      far away.  A query built without it (an older caller) has the codes worked out from the
+      values, NaN and the infinities only.
+    - ``history[sensor]``: for a sensor that declares ``history: N`` in sensors.yaml, a
+      :class:`~sfxeh.fusion.history.History` of up to ``N`` earlier readings, oldest first
+      (``ages`` in seconds before this cycle, and ``frames`` or ``scans`` with their
+      ``validity``); absent while it has none.  The current reading is never part of it.
+    """
 
     #: The sensors the test is about (a diagnostic: one sensor; a challenge: every sensor of the
     #: plan in force that depends on the pre-condition).
     sensors: tuple[str, ...]
     #: Parameters from the knowledge base (for a challenge, ``expected`` per sensor).
     params: Mapping[str, Any] = field(default_factory=dict)
-    #: Per camera: frames oldest to newest, the current frame last (read-only uint8 arrays,
-    #: H x W gray or H x W x 3 BGR); only the sensors in ``sensors`` and ``uses`` with frames.
+    #: Per camera: frames oldest to newest, the current frame last (read-only uint8 or uint16
+    #: arrays, H x W gray or H x W x 3 BGR, as sent).
     frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
     #: Per range sensor: a read-only (n_scans, n_transducers) float64 array in metres, newest
-    #: scan last; only the sensors in ``sensors`` and ``uses`` with scans.
+    #: scan last, the readings as sent (NaN and infinities included).
     scans: Mapping[str, np.ndarray] = field(default_factory=dict)
     #: On-board self-test outcomes ("pass" / "fail") where a sensor has one.
     selftest: Mapping[str, str] = field(default_factory=dict)
@@ -53,6 +84,22 @@ class SensorQuery:
     types: Mapping[str, str] = field(default_factory=dict)
     #: Sensors the test uses actively to corroborate (a challenge's ``uses``).
     uses: tuple[str, ...] = ()
+    #: Per range sensor in ``scans``: the Validity codes (uint8) of its readings, same shape.
+    validity: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: Per sensor that keeps a history and has one: its earlier readings.
+    history: Mapping[str, History] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        missing = [s for s, a in self.scans.items()
+                   if isinstance(a, np.ndarray) and s not in self.validity]
+        if missing:
+            codes = dict(self.validity)
+            for sensor in missing:
+                try:
+                    codes[sensor] = validity_of(self.scans[sensor])
+                except (TypeError, ValueError):  # not numbers: the module says so itself
+                    continue
+            object.__setattr__(self, "validity", MappingProxyType(codes))
 
 
 @dataclass(frozen=True)
@@ -90,16 +137,21 @@ class Extraction:
 class Injection:
     """What a fault injector returns: the world data of the sensors it concerns, transformed.
 
-    ``frames`` per camera (a sequence of uint8 arrays, oldest first, as ``SensorQuery.frames``),
-    ``scans`` per range sensor (an (n_scans, n_transducers) array of metres) and ``selftest``
-    per sensor (``"pass"`` or ``"fail"``); a sensor left out keeps its data as it was.  The
-    boundary checks the form (:func:`checked`); the fault campaign checks that each sensor is one
-    the injector was asked about and that its data keeps its shape (``sfxeh.running.injection``).
+    ``frames`` per camera (a sequence of uint8 or uint16 arrays, oldest first, as
+    ``SensorQuery.frames``), ``scans`` per range sensor (an (n_scans, n_transducers) array of
+    metres; NaN, ``+inf`` and ``-inf`` as a driver reports failures, their validity then worked
+    out against the sensor's ``range:``), ``selftest`` per sensor (``"pass"`` or ``"fail"``) and
+    ``history`` per sensor that keeps one (a :class:`~sfxeh.fusion.history.History` of as many
+    earlier readings as the query's, for a fault that shows over time); a sensor left out keeps
+    its data as it was.  The boundary checks the form (:func:`checked`); the fault campaign
+    checks that each sensor is one the injector was asked about and that its data keeps its
+    shape (``sfxeh.running.injection``).
     """
 
     frames: Mapping[str, Sequence[np.ndarray]] = field(default_factory=dict)
     scans: Mapping[str, np.ndarray] = field(default_factory=dict)
     selftest: Mapping[str, str] = field(default_factory=dict)
+    history: Mapping[str, History] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,7 +160,9 @@ class Reading:
     {transform: module:function}``): the sensor's ranges in metres, one per transducer.
 
     A transform returns the values themselves (a 1-D array or a list of numbers, or one
-    (1, n) row); the boundary checks them into a read-only float64 array here.
+    (1, n) row), with REP 117's meanings (NaN erroneous, ``+inf`` no return, ``-inf`` too
+    close); the boundary checks them into a read-only float64 array here, and their validity is
+    worked out against the sensor's ``range:`` in sensors.yaml.
     """
 
     ranges: np.ndarray

@@ -49,7 +49,7 @@ import numpy as np
 
 from .calling import Call, call
 from .checking import RESULTS, InvalidResult, fields_of, describe, from_fields
-from .contract import Finding, SensorQuery
+from .contract import Finding, History, SensorQuery
 from .loading import MODULE_PREFIX, UnresolvedReference, load_module, module_stamp
 
 try:  # POSIX shared memory opened read-only in the worker
@@ -404,6 +404,14 @@ class ProcessRunner:
                            for f in frames] for s, frames in query.frames.items()},
             "scans": {s: segments.descriptor(a) if isinstance(a, np.ndarray) else ("object", a)
                       for s, a in query.scans.items()},
+            "validity": {s: segments.descriptor(a) for s, a in query.validity.items()
+                         if isinstance(a, np.ndarray)},
+            "history": {s: {"ages": tuple(h.ages),
+                            "frames": [segments.descriptor(f) for f in h.frames],
+                            "scans": None if h.scans is None else segments.descriptor(h.scans),
+                            "validity": None if h.validity is None
+                            else segments.descriptor(h.validity)}
+                        for s, h in query.history.items()},
             "selftest": dict(query.selftest), "bits": dict(query.bits),
             "types": dict(query.types), "uses": tuple(query.uses),
         }
@@ -460,8 +468,15 @@ class _Mapped:
             frames=MappingProxyType({s: tuple(self.array(d) for d in frames)
                                      for s, frames in data["frames"].items()}),
             scans=MappingProxyType({s: self.array(d) for s, d in data["scans"].items()}),
+            validity=MappingProxyType({s: self.array(d) for s, d in data["validity"].items()}),
+            history=MappingProxyType({s: self.history(h) for s, h in data["history"].items()}),
             selftest=MappingProxyType(data["selftest"]), bits=MappingProxyType(data["bits"]),
             types=MappingProxyType(data["types"]), uses=data["uses"])
+
+    def history(self, data: dict[str, Any]) -> History:
+        return History(data["ages"], frames=tuple(self.array(d) for d in data["frames"]),
+                       scans=None if data["scans"] is None else self.array(data["scans"]),
+                       validity=None if data["validity"] is None else self.array(data["validity"]))
 
 
 def _function(reference: tuple[Any, ...]) -> Callable[..., Any]:

@@ -213,10 +213,13 @@ def test_image_that_is_a_folder(tmp_path: Path) -> None:
     _image_error(tmp_path, image, "is a directory, not a regular file")
 
 
-def test_16_bit_image(tmp_path: Path) -> None:
-    image = tmp_path / "deep.png"
-    image.write_bytes(_png(32, 32, 0, 16, 120))
-    _image_error(tmp_path, image, "is uint16, expected 8-bit")
+def test_image_of_32_bit_floats(tmp_path: Path) -> None:
+    import cv2
+
+    image = tmp_path / "depth.tiff"
+    ok = cv2.imwrite(str(image), np.full((32, 32), 1.5, np.float32))
+    assert ok
+    _image_error(tmp_path, image, "is float32, expected 8 or 16-bit")
 
 
 @pytest.mark.parametrize("width, height", [(4, 4), (64, 7), (1, 200)])
@@ -359,9 +362,8 @@ def test_range_scan_with_an_extra_column(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("row, fragment", [("1.0,abc,3.0", "not numbers"),
-                                           ("1.0,,3.0", "not numbers"),
-                                           ("1.0;2.0;3.0", "not numbers"),
-                                           ("1.0,inf,3.0", "infinite range")])
+                                           ("1.0,1..0,3.0", "not numbers"),
+                                           ("1.0;2.0;3.0", "not numbers")])
 def test_range_scan_that_is_not_numbers(tmp_path: Path, row: str, fragment: str) -> None:
     ring, result = _ranges(tmp_path, f"1.0,2.0,3.0\n{row}\n")
     assert_input_error(result, ring, 2, "range scan for ultrasonics", fragment)

@@ -171,8 +171,8 @@ def other_sensor(query):
     return Injection(frames={"color_camera": list(query.frames["bw_camera"])})
 
 
-def nan_scans(query):
-    return Injection(scans={"bw_camera": np.full((6, 24), np.nan)})
+def negative_scans(query):
+    return Injection(scans={"bw_camera": np.full((6, 24), -1.0)})
 '''
 
 
@@ -192,11 +192,11 @@ def bad_kb(tmp_path_factory) -> Path:
     ("wrong_shape", "fault 'bad': injector bad:wrong_shape returned frames['bw_camera'][0] of "
                     "shape (10, 10), not the camera's (480, 640)"),
     ("float_frames", "fault 'bad': injector bad:float_frames failed: frames['bw_camera'][0] is "
-                     "float32, not a uint8 image array"),
+                     "float32, not a uint8 or uint16 image array"),
     ("other_sensor", "fault 'bad': injector bad:other_sensor returned data for 'color_camera', "
                      "which it was not asked about (asked: bw_camera)"),
-    ("nan_scans", "fault 'bad': injector bad:nan_scans failed: scans['bw_camera'] holds ranges "
-                  "that are negative or not finite"),
+    ("negative_scans", "fault 'bad': injector bad:negative_scans failed: scans['bw_camera'] "
+                       "holds negative ranges (a driver's failures are NaN, +inf or -inf)"),
 ])
 def test_a_misbehaving_injector_is_an_injection_error(bad_kb, tmp_path, function, reason):
     faults = tmp_path / "faults.yaml"

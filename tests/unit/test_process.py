@@ -454,10 +454,11 @@ def test_regression_fed_ranges_are_one_read_only_copy_with_no_writable_base():
     process = PerceptualProcess(KB)
     process.feed(Sample(0.0, "ultrasonics", "ranges", scan))
     scan[:] = 0.0
-    kept = process._items[("ultrasonics", "ranges")][0][2]
+    kept, codes = process._items[("ultrasonics", "ranges")][0][2]  # the scan, its validity
     assert kept.flags.writeable is False and kept.base is not None  # a row of the fed block
     assert kept.base.base is None and kept.base.flags.writeable is False
     assert np.array_equal(kept, RING[0])
+    assert codes.flags.writeable is False and not codes.any()      # every reading valid
 
 
 def test_regression_the_worlds_scans_are_stacked_again_when_a_scan_arrives():

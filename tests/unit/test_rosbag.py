@@ -677,7 +677,7 @@ def scan_bag(path: Path, values: list[float]) -> Path:
     ("wrong_shape", "returned ranges of shape (3, 8), not one range per transducer"),
     ("not_ranges", "returned dict, not ranges"),
     ("negative", "ranges[5] is -1.0, not a range (a number of at least 0 m, NaN or an "
-                 "infinity)"),
+                 "infinity;"),
     ("writes", "assignment destination is read-only"),
 ])
 def test_regression_a_bad_transform_skips_that_sensors_messages_and_the_log_goes_on(
@@ -928,13 +928,14 @@ def test_regression_a_replay_keeps_rep_117s_meanings_through_to_the_sensor_modul
     rings = np.loadtxt(REPO / "scenarios" / "data" / "ring_corner.csv", delimiter=",", ndmin=2)
     planted = {3: math.nan, 4: math.inf, 5: -math.inf, 6: 0.05, 7: 12.5}
     messages = []
-    for k, ring in enumerate(rings[:3]):
+    for k, ring in enumerate(rings[:3]):   # the third completes after the last cycle
         stamp = 1.0 + k
         for i, value in enumerate(ring):
-            value = planted.get(i, value) if k == 2 else value
+            value = planted.get(i, value) if k == 1 else value
             messages.append((names[i], stamp + i * 1e-3, range_msg(stamp + i * 1e-3, value)))
+    ring_only = {"ultrasonics": kb.sensors["ultrasonics"].topic}
     records = list(PerceptualProcess(kb, "door_sonar", rate=1.0).run(
-        rosbag.BagSource(write_bag(tmp_path / "b", messages), kb)))
+        rosbag.BagSource(write_bag(tmp_path / "b", messages), kb, ring_only)))
     seen = [r.beliefs["ultrasonics"]["feature"] for r in records
             if r.beliefs.get("ultrasonics", {}).get("source") == "extracted"]
     assert seen[0]["validity"] == [0] * 24
@@ -942,7 +943,7 @@ def test_regression_a_replay_keeps_rep_117s_meanings_through_to_the_sensor_modul
     assert last["ranges"][3:8] == ["nan", "inf", "-inf", str(float(np.float32(0.05))), "12.5"]
     assert last["validity"][3:8] == [1, 2, 3, 4, 5]
     assert last["validity"][:3] == [0, 0, 0] and last["validity"][8:] == [0] * 16
-    assert [float(v) for v in last["ranges"][8:]] == pytest.approx(list(rings[2, 8:]), rel=1e-6)
+    assert [float(v) for v in last["ranges"][8:]] == pytest.approx(list(rings[1, 8:]), rel=1e-6)
 
 
 def test_the_cornerness_extractor_counts_a_dead_arc_as_missing_not_open(tmp_path: Path,
@@ -956,7 +957,8 @@ def test_the_cornerness_extractor_counts_a_dead_arc_as_missing_not_open(tmp_path
                 for i, v in enumerate(ring)]
     from sfxeh import PerceptualProcess
 
-    source = rosbag.BagSource(write_bag(tmp_path / "b", messages), kb)
+    source = rosbag.BagSource(write_bag(tmp_path / "b", messages), kb,
+                              {"ultrasonics": kb.sensors["ultrasonics"].topic})
     records = list(PerceptualProcess(kb, "door_sonar", rate=1.0).run(source))
     feature = records[-1].beliefs["ultrasonics"]["feature"]
     assert feature["missing"] == 12 and feature["open"] == 0

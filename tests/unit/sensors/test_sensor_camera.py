@@ -334,7 +334,7 @@ def test_frozen_test_needs_comparable_frames(camera, query, photos):
         (["image.png"], "unreadable"),
         ([np.zeros((0, 640), np.uint8)], "unreadable"),
         ([np.zeros((48, 64), np.float64)], "unreadable"),
-        ([np.zeros((48, 64), np.uint16)], "unreadable"),
+        ([np.zeros((48, 64), np.int16)], "unreadable"),
         ([np.zeros((48, 64, 2), np.uint8)], "unreadable"),
         ([np.zeros((48, 64, 3, 1), np.uint8)], "unreadable"),
         ([np.zeros(64, np.uint8)], "unreadable"),
@@ -405,3 +405,19 @@ def test_the_knowledge_base_can_resolve_them(reference, photos, query, expected,
     sensors = CAMERAS if reference.endswith("challenge") else ("bw_camera",)
     finding = call(function, query(sensors, frames=frames, params={"expected": expected}))
     assert finding.outcome == "denied"
+
+
+def test_a_sixteen_bit_camera_is_measured_on_the_eight_bit_scale(camera, query, expected,
+                                                                 scenario_image):
+    """A camera that sends 16 bits (the same scene x 257) gets the same means, the same
+    violation of the paper's thresholds and the same beliefs as its 8-bit frames."""
+    bw, color = scenario_image("door_dark_bw.png"), scenario_image("door_dark_color.png")
+    wide = [f.astype(np.uint16) * 257 for f in (bw, color)]
+    narrow, deep = challenge(camera, query, expected, bw, color), \
+        challenge(camera, query, expected, *wide)
+    assert deep.outcome == narrow.outcome == "confirmed" and deep.sensors == ("bw_camera",)
+    assert deep.evidence["mean"] == narrow.evidence["mean"]
+    assert diagnose(camera, query, [wide[0]]).outcome == "denied"
+    edges = camera.vertical_edges(query("bw_camera", frames={"bw_camera": [wide[0]]}))
+    assert edges.belief == camera.vertical_edges(query("bw_camera",
+                                                       frames={"bw_camera": [bw]})).belief

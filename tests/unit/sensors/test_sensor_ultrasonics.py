@@ -176,7 +176,17 @@ def test_no_echoes(ultrasonics, query, healthy):
     assert diagnose(ultrasonics, query, window).evidence["no_echo"] is False
 
 
-@pytest.mark.parametrize("value", [0.05, 10.5, 25.0, -1.0, np.inf, -np.inf])
+def test_rep_117s_infinities_are_no_echo_and_too_close_not_out_of_range(ultrasonics, query,
+                                                                         healthy):
+    window = healthy[0].copy()
+    window[2, 5], window[3, 6] = np.inf, -np.inf
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.evidence["out_of_range"] == [] and finding.evidence["out_of_range_count"] == 0
+    everything_silent = np.full_like(healthy[0], np.inf)
+    assert diagnose(ultrasonics, query, everything_silent).evidence["fault"] == "no_echo"
+
+
+@pytest.mark.parametrize("value", [0.05, 10.5, 25.0, -1.0])
 def test_out_of_range(ultrasonics, query, healthy, value):
     window = healthy[0].copy()
     window[2, 5] = value

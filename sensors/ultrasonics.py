@@ -500,7 +500,8 @@ def echo_challenge(query: SensorQuery) -> Finding:
             continue
         reading = x[-1]
         seen = ring_from_laser(newest, angles, reading.size, max_range, span=(low, high))
-        quiet = np.abs(reading - max_range) <= MAX_RANGE_TOLERANCE
+        # no echo: the firmware's max range, or REP 117's +inf (no return)
+        quiet = (np.abs(reading - max_range) <= MAX_RANGE_TOLERANCE) | (reading == np.inf)
         silent = np.flatnonzero(quiet & (seen < within))
         evidence["silent"][sonar] = [int(i) for i in silent]
         evidence["laser_ranges"][sonar] = [round(float(seen[i]), 2) for i in silent]

@@ -2,7 +2,8 @@
 
 The scenario loader and the shell read a world's files through these readers, so a frame or a
 scan is checked the same way wherever it comes from: its size before it is read, its pixels before
-it is decoded, every cell of a scan.
+it is decoded, every cell of a scan.  A scenario's history of earlier readings (``world.history``)
+is read here too (:func:`read_history`).
 """
 
 from __future__ import annotations
@@ -12,12 +13,18 @@ import math
 import os
 from array import array
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..common.errors import (InputError, PathError, Problem, Problems)
+from ..fusion.history import History
+from ..fusion.validity import validity_of
 from ..common.files import open_input, read_input, size_words
 from .imagedecoder import decode_image
+
+if TYPE_CHECKING:
+    from ..knowledge import KnowledgeBase
 
 MAX_IMAGE_PIXELS = 50_000_000
 #: An image file larger than this is refused unread (a 50-megapixel PNG is under 150 MiB).
@@ -155,4 +162,52 @@ def read_ranges(out: Problems, path: Path, line: int | None, sensor: str) -> np.
     return np.frombuffer(values, dtype=float).reshape(-1, width)
 
 
-__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "max_image_pixels", "read_image", "read_ranges"]
+__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "max_image_pixels", "read_history", "read_image", "read_ranges"]
+
+
+def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,
+                 line: int | None, base: Path, cache: ImageCache | None = None
+                 ) -> History | None:
+    """A scenario's ``world.history.SENSOR``: its earlier readings, oldest first, from a list
+    of files (image files for a camera, one earlier frame each; range files for a range sensor,
+    each scan of them one earlier reading), or None with the problems added to ``out``.
+
+    The sensor must keep a history (sensors.yaml ``history: N``) of at least as many readings;
+    they are one cycle apart (``k / rate`` seconds back for the reading ``k`` cycles back, the
+    knowledge base's ``rate``), and a range sensor's keep their validity against its ``range:``.
+    """
+    where = f"world.history.{sensor}"
+    spec = kb.sensors[sensor]
+    if spec.history == 0:
+        out.add(line, f"{where}: the sensor keeps no history (declare history: N for it in "
+                f"sensors.yaml)")
+        return None
+    files = [value] if isinstance(value, str) else value
+    if not isinstance(files, list) or not files or not all(isinstance(f, str) for f in files):
+        out.add(line, f"{where}: expected a list of file paths, oldest first, got {value!r}")
+        return None
+    if spec.data not in ("image", "ranges"):
+        out.add(line, f"{where}: the sensor has no data to keep (data: {spec.data})")
+        return None
+    before = len(out.items)
+    if spec.data == "image":
+        frames = [read_image(out, base / f, line, sensor, cache) for f in files]
+        count = len(frames)
+    else:
+        blocks = [read_ranges(out, base / f, line, sensor) for f in files]
+        widths = {b.shape[1] for b in blocks if b is not None}
+        if len(widths) > 1:
+            out.add(line, f"{where}: the files have {' and '.join(map(str, sorted(widths)))} "
+                    "columns; one sensor's scans have one width")
+        count = sum(b.shape[0] for b in blocks if b is not None)
+    if len(out.items) > before:
+        return None
+    if count > spec.history:
+        out.add(line, f"{where}: {count} earlier readings, more than the {spec.history} the "
+                f"sensor keeps (sensors.yaml history: {spec.history})")
+        return None
+    ages = [(count - k) / kb.rate for k in range(count)]
+    if spec.data == "image":
+        return History.of_frames([f for f in frames if f is not None], ages)
+    scans = np.vstack([b for b in blocks if b is not None])
+    return History(tuple(ages), scans=scans, validity=validity_of(scans, spec.range))

@@ -24,8 +24,10 @@ sonar-ring stand-in from a laser scan.
       of the other transducers that were not at max range throughout the run changed within it.
       When the whole ring is still (the robot has stopped) nothing can be concluded about one
       transducer, so the stuck test does not fire.
-    - ``max_dropout`` 0.25: a dropout is a reading of NaN or exactly 0 (no measurement).  The
-      ring is faulty when more than a quarter of all readings in the window dropped out.
+    - ``max_dropout`` 0.25: a dropout is a reading of NaN or exactly 0 (no measurement), or one
+      its validity (``query.validity``, REP 117) marks outside the limits of its message or of
+      the sensor's ``range:``: the driver says it is no measurement.  The ring is faulty when
+      more than a quarter of all readings in the window dropped out.
 
     Faults (``evidence["fault"]`` the first, ``evidence["faults"]`` all):
 
@@ -359,7 +361,10 @@ def diagnostic(query: SensorQuery) -> Finding:
     n_scans, n_transducers = x.shape
     evidence.update(n_scans=n_scans, n_transducers=n_transducers)
     nan = np.isnan(x)
-    dropout = nan | (x == 0)
+    # a reading the driver marks invalid (REP 117: NaN, or outside its own limits) is a
+    # dropout, a missing reading, as a 0 is
+    codes = _validity(query, sensor, x)
+    dropout = nan | (x == 0) | (codes == Validity.BELOW_MIN) | (codes == Validity.ABOVE_MAX)
     # REP 117: +inf is no return (as the Polaroid firmware's max range), -inf too close to
     # measure; neither is a reading out of the transducer's range.
     at_max = ~nan & ((np.abs(x - max_range) <= MAX_RANGE_TOLERANCE) | (x == np.inf))

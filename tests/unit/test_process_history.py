@@ -12,6 +12,8 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from probe_kb import probe_kb
 from sfxeh import PerceptualProcess, Sample, load_knowledge
@@ -103,3 +105,33 @@ def test_a_bad_history_is_refused_at_its_line(tmp_path: Path, value: str, messag
     with pytest.raises(KnowledgeError) as caught:
         load_knowledge(root)
     assert f"sensors.yaml:{line}: error: sensor 'ultrasonics': {message}" in str(caught.value)
+
+
+@pytest.fixture(scope="module")
+def kept_kb(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    return load_knowledge(probe_kb(tmp_path_factory.mktemp("history"), {"ultrasonics": 3}))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(gaps=st.lists(st.floats(0.05, 3.0), min_size=1, max_size=12),
+       rate=st.sampled_from([0.5, 1.0, 2.0, 5.0]))
+def test_history_is_bounded_ordered_and_never_the_current_reading(kept_kb: Any,
+                                                                  gaps: list[float],
+                                                                  rate: float) -> None:
+    """Whatever the sensor's timing against the cycles: at most the declared readings, oldest
+    first, each an earlier reading than the current one, none twice."""
+    stamps = np.cumsum([1.0, *gaps])
+    rings = np.vstack([RINGS[i % len(RINGS)] + 0.001 * i for i in range(len(stamps))])
+    samples = [Sample(float(t), "ultrasonics", "ranges", ring) for t, ring in zip(stamps, rings)]
+    firsts = [str(v) for v in rings[:, 0]]
+    for record in PerceptualProcess(kept_kb, "door_sonar", rate=rate).run(samples):
+        seen = record.beliefs.get("ultrasonics", {}).get("feature")
+        if not seen:
+            continue
+        current = firsts.index(seen["ranges"][0])
+        assert seen["history"] <= 3
+        if seen["history"]:
+            earlier = [firsts.index(v) for v in seen["history_first"]]
+            assert earlier == sorted(set(earlier)) and earlier[-1] < current
+            ages = seen["ages"]
+            assert all(a > b for a, b in zip(ages, ages[1:])) and ages[-1] > 0

@@ -13,7 +13,9 @@ import re
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -461,3 +463,71 @@ def test_property_any_case_runs_to_a_consistent_record(seed, index):
     if record["resumed"] is not None:
         assert record["resumed"]["support"] + record["resumed"]["against"] <= 1 + 1e-9
     json.dumps(record, allow_nan=False)
+
+
+# -- REP 117 readings and histories injected ---------------------------------------------------
+
+OVER_TIME = '''
+import numpy as np
+
+from sfxeh.sensing import History, Injection
+
+
+def dead_arc_over_time(query):
+    """The right half dead (NaN) in the current scans and in every earlier reading."""
+    (sensor,) = query.sensors
+    scans = np.array(query.scans[sensor], dtype=np.float64)
+    scans[:, :12] = np.nan
+    past = query.history[sensor]
+    earlier = np.array(past.scans)
+    earlier[:, :12] = np.nan
+    return Injection(scans={sensor: scans},
+                     history={sensor: History(past.ages, scans=earlier,
+                                              validity=np.where(np.isnan(earlier), 1, 0))})
+
+
+def short_history(query):
+    (sensor,) = query.sensors
+    past = query.history[sensor]
+    return Injection(history={sensor: History(past.ages[:1], scans=past.scans[:1],
+                                              validity=past.validity[:1])})
+'''
+
+
+def _fault(root: Path, function: str) -> Any:
+    from sfxeh.knowledge.model import FaultSpec
+    from sfxeh.running.injection import InjectedFault
+    from sfxeh.sensing import resolve, sensor_roots
+
+    spec = FaultSpec("arc", "sensor_malfunction", 1.0, ("ultrasonics",),
+                     injector=f"overtime:{function}",
+                     injector_function=resolve(f"overtime:{function}", sensor_roots(root)))
+    return InjectedFault(spec, ("ultrasonics",), {}, {})
+
+
+def test_an_injector_reports_failures_as_drivers_do_and_over_time(tmp_path: Path) -> None:
+    from probe_kb import probe_kb
+    from sfxeh.fusion.history import History
+    from sfxeh.fusion.validity import validity_of
+    from sfxeh.fusion.world import World
+    from sfxeh.knowledge import load_knowledge
+    from sfxeh.running.injection import InjectionError, inject
+    from sfxeh.sensing import Runner
+
+    root = probe_kb(tmp_path, {"ultrasonics": 3})
+    (root / "sensors" / "overtime.py").write_text(OVER_TIME)
+    kb = load_knowledge(root)
+    rings = np.loadtxt(scenarios_root() / "data" / "ring_corner.csv", delimiter=",", ndmin=2)
+    world = World(scans={"ultrasonics": rings[3:]},
+                  history={"ultrasonics": History((0.3, 0.2, 0.1), scans=rings[:3],
+                                                  validity=validity_of(rings[:3]))})
+    runner = Runner()
+    injected = inject(kb, world, _fault(root, "dead_arc_over_time"), runner)
+    assert (injected.validity["ultrasonics"][:, :12] == 1).all()       # NaN: erroneous
+    assert (injected.validity["ultrasonics"][:, 12:] == 0).all()
+    past = injected.history["ultrasonics"]
+    assert np.isnan(past.scans[:, :12]).all() and (past.validity[:, :12] == 1).all()
+    assert world.history["ultrasonics"].scans[0, 0] == rings[0, 0]    # the base world as it was
+    with pytest.raises(InjectionError, match=r"history\['ultrasonics'\] of 1 readings, not the 3"):
+        inject(kb, world, _fault(root, "short_history"), runner)
+    runner.close()

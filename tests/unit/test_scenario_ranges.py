@@ -93,7 +93,7 @@ def test_a_scenarios_history_reaches_the_module(tmp_path: Path) -> None:
     np.testing.assert_array_equal(past.scans[:6], np.loadtxt(DATA / "ring.csv", delimiter=","))
     feature = loaded.extracted["ultrasonics"].feature
     assert feature["history"] == 12
-    query = query_for(loaded.kb, "ultrasonics:diagnostic", loaded.world)
+    query = query_for(loaded.kb, "ultrasonics:diagnostic", loaded.world, ["ultrasonics"])
     assert len(query.history["ultrasonics"]) == 12
 
 
@@ -109,11 +109,12 @@ def test_a_history_the_sensor_does_not_keep_is_refused_at_its_line(
             f"  history: {{ultrasonics: [{DATA / 'ring.csv'}]}}\n")
     with pytest.raises(ScenarioError) as caught:
         load_scenario(scenario(tmp_path, body, declared))
-    assert f"s.yaml:6: {message}" in str(caught.value)
+    assert f"s.yaml:6: error: {message}" in str(caught.value)
 
 
 def test_a_camera_history_is_a_list_of_earlier_frames(tmp_path: Path) -> None:
-    body = (f"plan: door_vision\nworld:\n  images: {{bw_camera: {DATA / 'door_bw.png'}}}\n"
+    body = (f"plan: door_vision\nbeliefs: {{color_camera: [0.9, 0.0, 0.1]}}\n"
+            f"world:\n  images: {{bw_camera: {DATA / 'door_bw.png'}}}\n"
             f"  history: {{bw_camera: [{DATA / 'door_dark_bw.png'}, {DATA / 'door_bw.png'}]}}\n")
     path = scenario(tmp_path, body, {"bw_camera": 2})
     path.write_text(path.read_text().replace("plan: door_sonar\n", ""))

@@ -11,8 +11,8 @@ from test_knowledge import append, assert_at, copy_kb, edit, only, write_module
 from sfxeh.knowledge import check_knowledge
 from sfxeh.sensing import Key, accepted, accepts, required
 
-LASER = ("    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
-         "params: {max_range: 50.0}}")
+LASER = ("    data: ranges\n    range: {min: 0.05, max: 50.0}  # m: the Killian log's laser\n"
+         "    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}")
 
 
 def problems_of(root: Path) -> list:

@@ -49,6 +49,7 @@ from .io.expectation import compare
 from .io.worlddata import read_image, read_ranges
 from .io.scenario import expect_document, relative_or_absolute, world_document
 from .render.transcript import belief_entry
+from .fusion.validity import validity_of
 from .fusion.world import World
 
 log = logging.getLogger(__name__)
@@ -318,7 +319,8 @@ class Session:
         scans = read_ranges(problems, Path(path), None, sensor)
         _raise_problems(problems)
         assert scans is not None
-        self._change(self.world.with_scans(sensor, scans, path))
+        self._change(self.world.with_scans(sensor, scans, path,
+                                           validity_of(scans, self.kb.sensors[sensor].range)))
         rows, columns = scans.shape
         return int(rows), int(columns)
 

@@ -441,7 +441,8 @@ def _finding_of(entry: HistoryEntry, sensor: str) -> FindingRecord:
 def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
                 plan_sensors: Iterable[str]) -> tuple[Callable[[SensorQuery], Finding],
                                                       SensorQuery, float]:
-    """The sensor-module function, its query and its time budget for one test."""
+    """The sensor-module function, its query (the data of the sensors it concerns, with their
+    validity and history) and its time budget for one test."""
     in_plan = plan_sensors if isinstance(plan_sensors, (set, frozenset)) else set(plan_sensors)
     if kind == "environment":
         pre = kb.preconditions[target]
@@ -457,16 +458,8 @@ def build_query(kb: KnowledgeBase, world: World, kind: str, target: str,
         params = dict(diagnostic.params)
         involved = sensors
         function, budget, uses = diagnostic.function, kb.budget_of_diagnostic(target), ()
-    query = SensorQuery(
-        sensors=sensors,
-        params=params,
-        frames={s: world.frames[s] for s in involved if s in world.frames},
-        scans={s: world.scans[s] for s in involved if s in world.scans},
-        selftest={s: world.selftest[s] for s in involved if s in world.selftest},
-        bits=kb.bits,
-        types=kb.types,
-        uses=uses,
-    )
+    query = SensorQuery(sensors=sensors, params=params, **world.data_of(involved),
+                        bits=kb.bits, types=kb.types, uses=uses)
     return function, query, budget
 
 

@@ -25,9 +25,10 @@ from ..knowledge import (CHOICES, METHODS, TERMINATIONS, KnowledgeBase, Topic, w
 from ..fusion.plan import SensingPlan
 from ..common.located import Located, load_yaml, plain
 from ..fusion.strategy import PRECONDITION_STATES
+from ..fusion.validity import validity_of
 from ..fusion.world import World
 from .expectation import check_expect
-from .worlddata import ImageCache, read_image, read_ranges
+from .worlddata import ImageCache, read_history, read_image, read_ranges
 
 if TYPE_CHECKING:
     from ..handling.handler import ExceptionHandler, Result
@@ -37,7 +38,7 @@ TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "exp
 #: The keys ``sfxeh replay`` reads; ``beliefs``, ``world`` and ``expect`` are ``sfxeh run``'s.
 REPLAY_KEYS = ("name", "description", "knowledge", "plan", "termination", "choose", "method",
                "topics", "rate")
-WORLD_KEYS = ("images", "ranges", "selftest", "environment", "available")
+WORLD_KEYS = ("images", "ranges", "history", "selftest", "environment", "available")
 SELFTEST_OUTCOMES = ("pass", "fail")
 
 
@@ -354,7 +355,22 @@ def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World
             continue
         scans = read_ranges(out, base / value, line, sensor)
         if scans is not None:
-            world = world.with_scans(sensor, scans, str(base / value))
+            world = world.with_scans(sensor, scans, str(base / value),
+                                     validity_of(scans, kb.sensors[sensor].range))
+    history = _table(out, raw, "history")
+    for sensor, value in history.items():
+        line = history.line_of(sensor)
+        if not _known(out, kb, sensor, line, "world.history"):
+            continue
+        past = read_history(out, kb, sensor, value, line, base, decoded)
+        current = world.scans.get(sensor)
+        if past is not None and past.scans is not None and current is not None \
+                and past.scans.shape[1] != current.shape[1]:
+            out.add(line, f"world.history.{sensor}: scans of {past.scans.shape[1]} transducers, "
+                    f"the sensor's world.ranges has {current.shape[1]}")
+        elif past is not None:
+            files = [value] if isinstance(value, str) else list(value)
+            world = world.with_history(sensor, past, [str(base / f) for f in files])
     selftest = _table(out, raw, "selftest")
     for sensor, value in selftest.items():
         line = selftest.line_of(sensor)
@@ -416,7 +432,8 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
             elif key == "ranges":
                 scans = read_ranges(out, Path(value), None, sensor)
                 if scans is not None and not out.items:
-                    world = world.with_scans(sensor, scans, str(value))
+                    world = world.with_scans(sensor, scans, str(value),
+                                             validity_of(scans, kb.sensors[sensor].range))
             elif value not in SELFTEST_OUTCOMES:
                 out.add(None, f"self-test outcome must be pass or fail, got {value!r}")
             else:
@@ -501,10 +518,19 @@ def world_document(world: World, folder: Path) -> dict[str, Any]:
         if not isinstance(source, str):
             raise InputError(f"the scans of {sensor} came from no file, so they cannot be saved")
         ranges[sensor] = relative_or_absolute(source, folder)
+    history: dict[str, list[str]] = {}
+    for sensor in world.history:
+        source = world.sources.get(f"history.{sensor}")
+        files = list(source) if isinstance(source, (list, tuple)) else [source]
+        if source is None or any(not isinstance(f, str) for f in files):
+            raise InputError(f"the history of {sensor} came from no file, so it cannot be saved")
+        history[sensor] = [relative_or_absolute(f, folder) for f in files]
     if images:
         out["images"] = images
     if ranges:
         out["ranges"] = ranges
+    if history:
+        out["history"] = history
     if world.selftest:
         out["selftest"] = dict(world.selftest)
     if world.environment:

@@ -214,8 +214,8 @@ def test_a_challenge_may_use_a_sensor_checked_by_its_on_board_self_test(kb):
     on-board self-test is what lets the challenge rely on it."""
     _diagnostic_removed(kb, "laser")
     assert check(str(kb)).exit_code == EXIT_INPUT
-    edit(kb, "sensors.yaml", "    data: ranges\n    extractor: {function: ultrasonics:cornerness, "
-         "params: {max_range: 50.0}}", "    data: ranges\n    selftest: true\n"
+    edit(kb, "sensors.yaml", "    extractor: {function: ultrasonics:cornerness, "
+         "params: {max_range: 50.0}}", "    selftest: true\n"
          "    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}")
     result = check(str(kb))
     assert result.exit_code == EXIT_OK, result.output

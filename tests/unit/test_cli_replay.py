@@ -74,20 +74,34 @@ def test_replay_json_lines_summary_diagnostics_bag_and_plot(tmp_path: Path) -> N
         cycles[-1]["stamp"] - cycles[0]["stamp"], abs=1e-3)
     diagnostics = rosbag.read_diagnostics(out)
     assert [round(t, 6) for t, _ in diagnostics] == [round(c["stamp"], 6) for c in cycles]
+    out_for_cause: set[str] = set()
+    alerted, held = False, 0
     for cycle, (_, statuses) in zip(cycles, diagnostics):
         by_name = {s["name"]: s for s in statuses}
-        assert set(by_name) >= {"sfxeh: ultrasonics", "sfxeh: bw_camera", "sfxeh: Door"}
-        blamed = {s for cause in cycle["causes"] or [] for s in cause.get("sensors", [])}
+        assert set(by_name) >= {"sfxeh/Door/ultrasonics", "sfxeh/Door/bw_camera", "sfxeh/Door"}
+        after = set(cycle["plan_after"]["sensors"])
+        out_for_cause -= {r["sensor"] for r in cycle["restored"]} | after
+        out_for_cause |= {s for cause in cycle["causes"] for s in cause["sensors"]} - after
         for sensor in ("ultrasonics", "bw_camera", "color_camera"):
-            level = by_name[f"sfxeh: {sensor}"]["level"]
-            if sensor in (cycle["stale"] or []):
+            level = by_name[f"sfxeh/Door/{sensor}"]["level"]
+            if sensor in cycle["stale"]:
                 assert level == rosbag.STALE
-            elif sensor in blamed:
-                assert level == rosbag.ERROR
-        door = by_name["sfxeh: Door"]
+            elif sensor in out_for_cause:      # held until restored, not one cycle
+                assert level == rosbag.ERROR, (cycle["stamp"], sensor)
+            elif sensor not in after:
+                assert level == rosbag.OK and by_name[f"sfxeh/Door/{sensor}"]["message"] == \
+                    "not in the plan"
+        door = by_name["sfxeh/Door"]
         assert door["values"]["status"] == cycle["status"]
-        assert door["level"] == (rosbag.ERROR if cycle["status"] == "planner_alerted" else
-                                 rosbag.WARN if cycle["failure"] else rosbag.OK)
+        # the planner's alert held until a cycle fuses without failure
+        alerted = cycle["status"] == "planner_alerted" or (
+            alerted and cycle["status"] != "no_failure")
+        if alerted:
+            assert door["level"] == rosbag.ERROR
+        elif out_for_cause:
+            assert door["level"] == rosbag.WARN
+        held += bool(out_for_cause) and not cycle["causes"]
+    assert held > 1      # the log has a cause whose ERROR outlives the cycle that found it
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -220,8 +234,9 @@ def test_paper_and_sfxeh_differ_on_the_stuck_transducer(killian_replays: Any) ->
 def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
                                                             tmp_path: Path) -> None:
     """The /diagnostics copy read back with rosbags shows sfxeh's view of each event: the b&w
-    camera's ERROR when the dim lights are classified, WARN (out of the plan) while they last,
-    OK again once it is back; the timeline is a real picture."""
+    camera's ERROR from when the dim lights are classified until it is restored (not one cycle),
+    OK again once it is back; the ring ERROR while it is out for the stuck transducer; sensors
+    never in the plan OK; the timeline is a real picture."""
     import cv2
 
     out, picture = tmp_path / "diag", tmp_path / "timeline.png"
@@ -233,14 +248,19 @@ def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
     assert len(arrays) == cycles
     t0 = yaml_t0(killian_bag / "ground_truth.yaml")
 
-    def bw_at(t: float) -> dict[str, Any]:
+    def at(t: float, sensor: str = "bw_camera") -> dict[str, Any]:
         [(_, statuses)] = [a for a in arrays if abs(a[0] - (t0 + t)) < 0.01]
-        return next(s for s in statuses if s["name"] == "sfxeh: bw_camera")
+        return next(s for s in statuses if s["name"] == f"sfxeh/Door/{sensor}")
 
-    detected = bw_at(22.0)
+    detected = at(22.0)
     assert detected["level"] == 2 and "environmental_change" in detected["message"]
-    assert bw_at(30.0)["level"] == 1 and bw_at(30.0)["values"]["in_plan"] == "false"
-    assert bw_at(60.0)["level"] == 0 and bw_at(60.0)["values"]["in_plan"] == "true"
+    assert at(30.0)["level"] == 2 and at(30.0)["values"]["in_plan"] == "false"
+    assert "until restored" in at(30.0)["message"]
+    assert at(60.0)["level"] == 0 and at(60.0)["values"]["in_plan"] == "true"
+    assert at(105.0, "ultrasonics")["level"] == 2     # replaced by the laser at 102.4 s
+    # sonar_left and sonar_right are never in the plan: OK, never WARN
+    assert {at(t, "sonar_left")["message"] for t in (10.0, 60.0, 100.0)} == {"not in the plan"}
+    assert {at(t, "sonar_left")["level"] for t in (10.0, 60.0, 100.0)} == {0}
     image = cv2.imread(str(picture), cv2.IMREAD_COLOR)
     assert image is not None and image.shape[1] > 600 and float(image.std()) > 20
 
@@ -435,10 +455,10 @@ def test_unsupported_encoding_makes_the_sensor_stale_in_the_diagnostics_with_the
     # fresh until stale_after (1 s) passed its last readable frame (t = 100.9)
     assert [c["beliefs"]["bw_camera"]["source"] == "stale" for c in cycles] == \
         [c["stamp"] - 100.9 > 1.0 + 1e-9 for c in cycles]
-    last = {s["name"]: s for s in rosbag.read_diagnostics(out)[-1][1]}["sfxeh: bw_camera"]
+    last = {s["name"]: s for s in rosbag.read_diagnostics(out)[-1][1]}["sfxeh/Door/bw_camera"]
     assert last["level"] == rosbag.STALE
     assert last["message"].startswith("stale: image encoding 'bayer_rggb8' is not supported")
-    assert last["message"].endswith("(topic /cam message 59)")     # the last one before the cycle
+    assert "(topic /cam message 59)" in last["message"]     # the last one before the cycle
 
 
 def test_json_lines_are_flushed_as_they_go_and_ctrl_c_keeps_them(tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sfxeh.io.imagedecoder import decode_image
-from sfxeh.io.rosbag import _Skip, compressed_image
+from sfxeh.io.rosmsg import Unusable, compressed_image
 from sfxeh.io.scenario import _Problems, read_image
 
 GRAY = (np.arange(64 * 48, dtype=np.uint32).reshape(48, 64) % 251).astype(np.uint8)
@@ -44,7 +44,7 @@ def test_a_file_and_a_logged_image_of_the_same_bytes_decode_to_the_same_frame(
 
 def test_regression_a_logged_image_too_small_for_a_camera_frame_is_skipped() -> None:
     """The log's copy of the decoder had no size or shape checks."""
-    with pytest.raises(_Skip, match=r"compressed image \('png'\) is 4x4, too small to be a "
+    with pytest.raises(Unusable, match=r"compressed image \('png'\) is 4x4, too small to be a "
                                     "camera frame"):
         compressed_image(_message(_png(GRAY[:4, :4])))
 

@@ -24,7 +24,7 @@ from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from sfxeh.io import rosbag  # noqa: E402
+from sfxeh.io import rosbag, rosmsg  # noqa: E402
 from sfxeh.common.errors import InputError, KnowledgeError  # noqa: E402
 from sfxeh.knowledge import load_knowledge  # noqa: E402
 
@@ -239,10 +239,10 @@ def test_range_topics_form_one_ring_in_declared_order(tmp_path: Path, kb: Any) -
 
 
 def test_range_reading_follows_rep_117() -> None:
-    assert rosbag.range_reading(range_msg(0, math.inf)) == 10.0
-    assert rosbag.range_reading(range_msg(0, -math.inf)) == 0.15
-    assert rosbag.range_reading(range_msg(0, math.nan)) == 10.0
-    assert rosbag.range_reading(range_msg(0, 2.5)) == 2.5
+    assert rosmsg.range_reading(range_msg(0, math.inf)) == 10.0
+    assert rosmsg.range_reading(range_msg(0, -math.inf)) == 0.15
+    assert rosmsg.range_reading(range_msg(0, math.nan)) == 10.0
+    assert rosmsg.range_reading(range_msg(0, 2.5)) == 2.5
 
 
 def test_diagnostic_array_is_the_sensors_selftest(tmp_path: Path) -> None:
@@ -752,18 +752,27 @@ def test_a_sensor_whose_transform_fails_is_stale_until_fresh_data(tmp_path: Path
 
 
 def _records() -> list[dict[str, Any]]:
-    base = {"plan": {"name": "door_full", "sensors": ["bw_camera", "color_camera", "ultrasonics"]},
-            "beliefs": {"bw_camera": [0.9, 0, 0.1], "color_camera": [0.9, 0, 0.1],
-                        "ultrasonics": [0.9, 0, 0.1]},
-            "fused": [0.99, 0, 0.01], "status": "ok", "failure": None, "causes": [],
-            "recovery": None, "restored": [], "stale": [], "elapsed_ms": 1.0}
-    failed = dict(base, stamp=2.0, status="recovered", failure="conflict",
-                  causes=[{"kind": "environmental_change", "sensors": ["bw_camera"],
-                           "precondition": "lighting"}],
-                  recovery={"scheme": "remove", "sensors": ["bw_camera"]},
-                  plan={"name": "door_full-bw_camera", "sensors": ["color_camera", "ultrasonics"]},
-                  stale=["ultrasonics"])
-    return [dict(base, stamp=1.0), failed, dict(base, stamp=3.5, restored=["bw_camera"])]
+    """Cycle records as the perceptual process writes them: healthy; the b&w camera removed for
+    dim lights while the ring is silent; a cycle on the repaired plan; the camera restored."""
+    full = {"id": "door_full", "sensors": ["bw_camera", "color_camera", "ultrasonics"]}
+    pruned = {"id": "door_full", "sensors": ["color_camera", "ultrasonics"]}
+    entry = {"belief": [0.9, 0, 0.1], "source": "extracted", "error": None}
+    base = {"plan": full, "plan_after": full,
+            "beliefs": {"bw_camera": entry, "color_camera": entry, "ultrasonics": entry},
+            "fused": [0.99, 0, 0.01], "status": "no_failure", "failure": None, "causes": [],
+            "recovery": None, "restored": [], "retests": [], "stale": [], "elapsed_ms": 1.0}
+    cause = {"type": "environmental_change", "sensors": ["bw_camera"],
+             "precondition": "light_intensity", "scheme": "prune"}
+    failed = dict(base, stamp=2.0, status="recovered",
+                  failure={"step": "fusion", "errors": [{"kind": "conflict"}]}, causes=[cause],
+                  recovery={"action": "prune", "removed": ["bw_camera"], "added": []},
+                  plan_after=pruned, stale=["ultrasonics"],
+                  beliefs=dict(base["beliefs"], ultrasonics={
+                      "belief": [0, 0, 1], "source": "stale", "error": "stale: no data yet"}))
+    # a sensor out of the plan with fresh data still has its belief extracted
+    repaired = dict(base, stamp=3.0, plan=pruned, plan_after=pruned)
+    restored = dict(base, stamp=3.5, restored=[{"sensor": "bw_camera", "plan": "door_full"}])
+    return [dict(base, stamp=1.0), failed, repaired, restored]
 
 
 class _Record:
@@ -788,21 +797,28 @@ def test_write_diagnostics_round_trip(tmp_path: Path, kb: Any) -> None:
     copied, _ = samples(out, kb, {"laser": "/scan"})
     assert [s.stamp for s in copied] == [0.5, 1.5, 2.5, 3.5]
     diagnostics = rosbag.read_diagnostics(out)
-    assert [stamp for stamp, _ in diagnostics] == [1.0, 2.0, 3.5]
-    _, statuses = diagnostics[1]
-    by_name = {s["name"]: s for s in statuses}
-    assert set(by_name) == {"sfxeh: bw_camera", "sfxeh: color_camera", "sfxeh: ultrasonics",
-                            "sfxeh: door"}
-    assert by_name["sfxeh: bw_camera"]["level"] == rosbag.ERROR
-    assert "environmental_change" in by_name["sfxeh: bw_camera"]["message"]
-    assert by_name["sfxeh: ultrasonics"]["level"] == rosbag.STALE
-    assert by_name["sfxeh: color_camera"]["level"] == rosbag.OK
-    door = by_name["sfxeh: door"]
-    assert door["level"] == rosbag.WARN and door["values"]["plan"] == "door_full-bw_camera"
-    assert json.loads(door["values"]["recovery"]) == {"scheme": "remove", "sensors": ["bw_camera"]}
+    assert [stamp for stamp, _ in diagnostics] == [1.0, 2.0, 3.0, 3.5]
+    levels = [{st["name"]: st["level"] for st in statuses} for _, statuses in diagnostics]
+    assert set(levels[0]) == {"sfxeh/door/bw_camera", "sfxeh/door/color_camera",
+                              "sfxeh/door/ultrasonics", "sfxeh/door"}
+    assert all(level == rosbag.OK for level in levels[0].values())
+    by_name = {st["name"]: st for st in diagnostics[1][1]}
+    camera = by_name["sfxeh/door/bw_camera"]
+    assert camera["level"] == rosbag.ERROR and camera["hardware_id"] == "bw_camera"
+    assert "environmental_change (light_intensity)" in camera["message"]
+    assert json.loads(camera["values"]["cause"])["precondition"] == "light_intensity"
+    assert by_name["sfxeh/door/ultrasonics"]["level"] == rosbag.STALE
+    assert by_name["sfxeh/door/color_camera"]["level"] == rosbag.OK
+    door = by_name["sfxeh/door"]
+    assert door["level"] == rosbag.WARN and door["values"]["sensors"] == "color_camera+ultrasonics"
+    assert json.loads(door["values"]["recovery"])["action"] == "prune"
     assert json.loads(door["values"]["belief"]) == [0.99, 0, 0.01]
-    assert all(s["level"] == rosbag.OK for s in diagnostics[0][1])
-    assert json.loads(diagnostics[2][1][-1]["values"]["restored"]) == ["bw_camera"]
+    # held on the repaired plan, the cause still given; then restored: all OK again
+    held = {st["name"]: st for st in diagnostics[2][1]}
+    assert held["sfxeh/door/bw_camera"]["level"] == rosbag.ERROR
+    assert "until restored" in held["sfxeh/door/bw_camera"]["message"]
+    assert held["sfxeh/door"]["level"] == rosbag.WARN
+    assert all(level == rosbag.OK for level in levels[3].values())
     # written again over its own earlier output: replaced whole
     rosbag.write_diagnostics(bag, out, [_Record(_records()[0])], sensors=sensors, percept="door")
     assert len(rosbag.read_diagnostics(out)) == 1

@@ -13,8 +13,10 @@ message (whose ``uint8[]`` fields are ``array.array`` or ``bytes``, its ``byte``
   become 8 bits by the topic's ``scale:`` (value x scale, rounded, clipped to 0..255: ``0.051``
   maps depth in millimetres up to 5 m), by default 255/65535 (the full 16-bit range, the factor
   ``rosbags-image`` converts by).
-- ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the pixel limit of
-  scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) before OpenCV decodes it.
+  A frame of more pixels than the limit of scenario images (``$SFXEH_MAX_IMAGE_PIXELS``) is
+  refused before its pixels are read.
+- ``sensor_msgs/msg/CompressedImage``: JPEG or PNG, its header checked against the same pixel
+  limit before OpenCV decodes it.
 - ``sensor_msgs/msg/LaserScan``: the ranges in metres.  As the message definition says, values
   outside ``[range_min, range_max]`` are discarded: they read ``range_max`` (no return, as a sonar
   that hears no echo), ``-inf`` (too close, REP 117) reads ``range_min``.
@@ -86,6 +88,13 @@ def image(message: Any, scale: float | None = None) -> np.ndarray:
     channels = {"mono8": 1, "8UC1": 1, "mono16": 2, "16UC1": 2}.get(encoding)
     bytes_per_pixel = channels or (3 if encoding in ("bgr8", "rgb8") else 4)
     height, width, step = int(message.height), int(message.width), int(message.step)
+    from .scenario import max_image_pixels
+
+    limit = max_image_pixels()
+    if height * width > limit:
+        raise Unusable(f"image is {width}x{height} ({height * width:,} pixels), more than the "
+                       f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger "
+                       "images)")
     row = width * bytes_per_pixel
     data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
     if height < 1 or width < 1 or step < row or data.size < step * height:

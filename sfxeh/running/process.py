@@ -40,7 +40,7 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
@@ -87,6 +87,8 @@ class CycleRecord:
     retests: tuple[Mapping[str, Any], ...] = ()  # restore tests run in this cycle
     settled: tuple[Mapping[str, Any], ...] = ()  # case-library cases settled in this cycle
     alert: str | None = None
+    #: A failure another detector reported for this cycle ({kind: sensors}), if any.
+    reported: Mapping[str, Sequence[str]] | None = None
     result: Result | None = field(default=None, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -99,6 +101,8 @@ class CycleRecord:
             "plan_after": {"id": self.plan_after, "sensors": list(self.sensors_after)},
             "elapsed_ms": self.elapsed_ms,
         }
+        if self.reported is not None:
+            data["reported"] = {k: list(v) for k, v in self.reported.items()}
         return finite(data)[0]
 
 
@@ -207,8 +211,15 @@ class PerceptualProcess:
 
     # -- one cycle -----------------------------------------------------------------------------
 
-    def cycle(self, stamp: float) -> CycleRecord:
-        """Run one cycle at log time ``stamp`` on the data fed so far."""
+    def cycle(self, stamp: float, reported: Mapping[str, Sequence[str]] | None = None
+              ) -> CycleRecord:
+        """Run one cycle at log time ``stamp`` on the data fed so far.
+
+        ``reported``: a failure another detector reported, {failure kind: the plan's sensors it
+        involves} (:meth:`ExceptionHandler.handle_failure`): this cycle classifies and recovers
+        it on the data at hand instead of running SFX's own failure detection first, and runs no
+        restore test (so the plan it names stays the plan in force); an InputError, raised
+        before anything changes, names what does not fit that plan."""
         if isinstance(stamp, bool) or not isinstance(stamp, (int, float)) \
                 or not math.isfinite(stamp):
             raise InputError(f"a cycle's stamp must be a finite number of seconds, got {stamp!r}")
@@ -218,14 +229,22 @@ class PerceptualProcess:
             window = self._window(stamp)
             world, keys, newest = self._world(window, stamp)
             beliefs, entries = self._beliefs(world, window, keys, newest, stamp)
-            retests, restored = self._restore(stamp, world, keys, beliefs)
+            if reported is None:
+                retests, restored = self._restore(stamp, world, keys, beliefs)
+            else:
+                retests, restored = (), ()
             plan = self.plan
             stale = tuple(s for s in plan.sensors if s not in newest)
-            result = self.handler.handle(plan, beliefs, world)
+            if reported is None:
+                result = self.handler.handle(plan, beliefs, world)
+            else:
+                result = self.handler.handle_failure(plan, beliefs, world, reported)
             self._adopt(result, stamp)
             settled = self._settle(result)
-            return self._record(stamp, plan, entries, result, restored, retests, stale,
-                                settled, started)
+            record = self._record(stamp, plan, entries, result, restored, retests, stale,
+                                  settled, started)
+            return record if reported is None else replace(
+                record, reported={k: list(v) for k, v in reported.items()})
 
     def _world(self, window: Mapping[tuple[str, str], list[_Item]], stamp: float
                ) -> tuple[World, dict[str, tuple[int, ...]], dict[str, float]]:

@@ -119,24 +119,32 @@ def ros_environment(environ: Mapping[str, str]) -> dict[str, str] | None:
     """The environment to re-execute with so that rclpy loads from the ``[ros]`` wheels, or None
     when ``environ`` already serves (or no wheels are installed: importing says so then).
 
-    It puts the wheels' library folders first on ``LD_LIBRARY_PATH`` and names the middleware
-    (``RMW_IMPLEMENTATION``, :data:`DEFAULT_RMW` unless set); everything else (``ROS_DOMAIN_ID``,
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE``, a Fast DDS profile) is the user's and kept."""
+    The dynamic loader reads ``LD_LIBRARY_PATH`` only when a process starts, so the wheels'
+    library folders must be on it before Python starts; this puts them first and names the
+    middleware (``RMW_IMPLEMENTATION``, :data:`DEFAULT_RMW` unless set).  Everything else
+    (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, a Fast DDS profile) is the user's and
+    kept."""
     if environ.get(PREPARED):
         return None
     folders = _library_folders()
-    if not folders:
-        return None
     present = [p for p in environ.get("LD_LIBRARY_PATH", "").split(os.pathsep) if p]
     real = {os.path.realpath(p) for p in present}
     lacking = [f for f in folders if f not in real]
-    if not lacking and environ.get("RMW_IMPLEMENTATION"):
+    if not lacking:
         return None
     env = dict(environ)
     env["LD_LIBRARY_PATH"] = os.pathsep.join(lacking + present)
     env.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
     env[PREPARED] = "1"
     return env
+
+
+def choose_middleware(environ: Any) -> None:
+    """Name the middleware the extra installs when the user named none (read by ``rclpy.init``,
+    so setting it in this process is enough); RosUnavailable when the one named is not there."""
+    if not str(environ.get("RMW_IMPLEMENTATION", "")).strip():
+        environ["RMW_IMPLEMENTATION"] = DEFAULT_RMW
+    check_middleware(environ)
 
 
 def check_middleware(environ: Mapping[str, str]) -> None:
@@ -634,5 +642,5 @@ def diagnostic_array(statuses: Sequence[Status], stamp: float) -> Any:
 
 
 __all__ = ["DEFAULT_RMW", "FAILURE_KINDS", "NodeSettings", "RosUnavailable", "SfxehNode",
-           "Skips", "check_middleware", "diagnostic_array", "import_rclpy", "message_class",
+           "Skips", "check_middleware", "choose_middleware", "diagnostic_array", "import_rclpy", "message_class",
            "parse_report", "ros_environment", "validated"]

@@ -19,6 +19,7 @@ import pytest
 
 pytest.importorskip("rosbags")
 rclpy = pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
+pytestmark = pytest.mark.ros
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rosplayer import Player, bag_messages, domain_for, local_ros, stamp, to_rclpy, wait_for  # noqa: E402

@@ -53,6 +53,8 @@ import os
 import re
 import sysconfig
 import threading
+import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
@@ -273,6 +275,35 @@ class Skips:
 # --------------------------------------------------------------------------------------------
 
 
+@dataclass
+class NodeTiming:
+    """Latencies in wall-clock seconds, the newest :data:`KEPT` of each (benchmarks read them):
+    from a cycle's timer callback to its /diagnostics published (``to_diagnostics``, cycles that
+    published), from a sample's arrival to the start of the first cycle that sees it
+    (``to_first_use``), and each cycle's work (``work``)."""
+
+    KEPT = 100_000
+    to_diagnostics: deque[float] = field(default_factory=lambda: deque(maxlen=NodeTiming.KEPT))
+    to_first_use: deque[float] = field(default_factory=lambda: deque(maxlen=NodeTiming.KEPT))
+    work: deque[float] = field(default_factory=lambda: deque(maxlen=NodeTiming.KEPT))
+    #: per sensor, (stamp, arrival) of samples no cycle has seen yet
+    pending: dict[str, deque[tuple[float, float]]] = field(default_factory=dict)
+
+    def arrived(self, sensor: str, stamp: float, at: float) -> None:
+        self.pending.setdefault(sensor, deque(maxlen=self.KEPT)).append((stamp, at))
+
+    def used(self, stamp: float, at: float) -> None:
+        for queue in self.pending.values():
+            kept = deque(maxlen=self.KEPT)
+            for item in queue:
+                if item[0] <= stamp:
+                    self.to_first_use.append(at - item[1])
+                else:
+                    kept.append(item)
+            queue.clear()
+            queue.extend(kept)
+
+
 class SfxehNode:
     """The perceptual process of one knowledge base as a ROS 2 node (see the module).
 
@@ -323,6 +354,7 @@ class SfxehNode:
         self.statuses = DiagnosticStatuses(
             kb.strategy.percept, [s for s in kb.sensors if s in self.topics], prefix=self.name)
         self.skips = Skips()
+        self.timing = NodeTiming()
         self.taken = 0            # messages made samples (or pending in a ring)
         self.cycles = 0
         self.skipped_cycles = 0
@@ -414,6 +446,7 @@ class SfxehNode:
                 if sample is not None:
                     self.process.feed(sample)
                     with self._lock:
+                        self.timing.arrived(sample.sensor, stamp, time.monotonic())
                         if self._start is None or (self.cycles == 0 and stamp < self._start):
                             self._start = stamp
         except (Unusable, InputError) as exc:
@@ -456,6 +489,7 @@ class SfxehNode:
     # -- cycles --------------------------------------------------------------------------------
 
     def _tick(self) -> None:
+        began = time.monotonic()
         now = self._now()
         with self._lock:
             start = self._start
@@ -473,11 +507,15 @@ class SfxehNode:
             self._k += due - 1
             due = 1
         for _ in range(due):
-            self._cycle(start + self._k / self.rate)
+            self._cycle(start + self._k / self.rate, began=began)
             self._k += 1
 
-    def _cycle(self, stamp: float, reported: Mapping[str, Sequence[str]] | None = None) -> None:
+    def _cycle(self, stamp: float, reported: Mapping[str, Sequence[str]] | None = None, *,
+               began: float | None = None) -> None:
         self._last_cycle = stamp
+        began = time.monotonic() if began is None else began
+        with self._lock:
+            self.timing.used(stamp, time.monotonic())
         try:
             record = self.process.cycle(stamp, reported)
         except InputError as exc:  # a reported failure that does not fit the plan in force
@@ -488,22 +526,26 @@ class SfxehNode:
         self._cycle_out.publish(_string(data))
         if self._on_record is not None:
             self._on_record(data)
-        self._publish_statuses(data, stamp)
+        self.timing.work.append(record.elapsed_ms / 1000.0)
+        if self._publish_statuses(data, stamp):
+            self.timing.to_diagnostics.append(time.monotonic() - began)
         self._publish_alert(record, data)
 
-    def _publish_statuses(self, data: Mapping[str, Any] | None, stamp: float) -> None:
+    def _publish_statuses(self, data: Mapping[str, Any] | None, stamp: float) -> bool:
+        """Publish /diagnostics if the statuses changed or a period passed; whether it did."""
         if data is None:
             statuses = self._published
             if statuses is None or stamp - self._published_at < DIAGNOSTICS_PERIOD:
-                return
+                return False
         else:
             statuses = self.statuses.update(data, self.skips.last)
             if not changed(self._published, statuses) and \
                     stamp - self._published_at < DIAGNOSTICS_PERIOD:
                 self._published = statuses
-                return
+                return False
         self._diagnostics.publish(diagnostic_array(statuses, stamp))
         self._published, self._published_at = statuses, stamp
+        return True
 
     def _publish_alert(self, record: CycleRecord, data: Mapping[str, Any]) -> None:
         if record.status != "planner_alerted" or record.result is None:
@@ -552,7 +594,7 @@ class SfxehNode:
         finally:
             executor.remove_node(self.node)
             if own:
-                executor.shutdown(timeout_sec=1.0)
+                executor.shutdown(timeout_sec=5.0)
 
     def stop(self) -> None:
         self._stopped.set()
@@ -641,6 +683,6 @@ def diagnostic_array(statuses: Sequence[Status], stamp: float) -> Any:
     return out
 
 
-__all__ = ["DEFAULT_RMW", "FAILURE_KINDS", "NodeSettings", "RosUnavailable", "SfxehNode",
+__all__ = ["DEFAULT_RMW", "FAILURE_KINDS", "NodeSettings", "NodeTiming", "RosUnavailable", "SfxehNode",
            "Skips", "check_middleware", "choose_middleware", "diagnostic_array", "import_rclpy", "message_class",
            "parse_report", "ros_environment", "validated"]

@@ -88,7 +88,7 @@ def image(message: Any, scale: float | None = None) -> np.ndarray:
     channels = {"mono8": 1, "8UC1": 1, "mono16": 2, "16UC1": 2}.get(encoding)
     bytes_per_pixel = channels or (3 if encoding in ("bgr8", "rgb8") else 4)
     height, width, step = int(message.height), int(message.width), int(message.step)
-    from .scenario import max_image_pixels
+    from .worlddata import max_image_pixels
 
     limit = max_image_pixels()
     if height * width > limit:
@@ -125,7 +125,7 @@ def compressed_image(message: Any, scale: float | None = None) -> np.ndarray:
     """A sensor_msgs/msg/CompressedImage (JPEG or PNG) as a uint8 gray or BGR frame, decoded as a
     scenario's image file is (``sfxeh.io.imagedecoder``); a 16-bit PNG brought to 8 bits by
     ``scale`` (the topic's ``scale:``, as :func:`scaled`)."""
-    from .scenario import max_image_pixels
+    from .worlddata import max_image_pixels
 
     frame = decode_image(bytes(np.asarray(message.data, dtype=np.uint8)), max_image_pixels(),
                          formats=("JPEG", "PNG"),

@@ -12,7 +12,7 @@ type each topic carries; :meth:`TopicFeed.samples` takes one message:
 
 - a sensor's data topic gives that sensor's sample: an image, or ranges through the topic's
   transform (sensor-module code, called across the boundary of
-  :mod:`sfxeh.sensing.sensormodule` in the isolation in force and within the sensor's budget),
+  :mod:`sfxeh.sensing` in the isolation in force and within the sensor's budget),
   as wide as the sensor's first reading;
 - the Range topics of a ring give one ring sample each time every transducer has reported again;
 - a self-test topic (``diagnostic_msgs/msg/DiagnosticArray``) gives the sensor's on-board
@@ -193,7 +193,7 @@ class TopicFeed:
         if topic.transform_function is None:
             return ranges
         from ..knowledge import DEFAULT_BUDGET
-        from ..sensing.sensormodule import Reading, SensorQuery, new_runner
+        from ..sensing import Reading, SensorQuery, new_runner
 
         overruns = self._overruns.get(sid, 0)
         if overruns >= MAX_OVERRUNS:

@@ -1,0 +1,135 @@
+"""`sfxeh node` on the command line: it starts, stops cleanly on SIGINT and SIGTERM, refuses bad
+input with exit 2, and names the extra when rclpy is missing.
+
+The started nodes keep DDS on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
+ROS_DOMAIN_ID of each test's own).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from sfxeh.cli import main
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from rosplayer import domain_for  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+KB = str(REPO / "knowledge" / "hallway_door")
+
+
+def sfxeh() -> list[str]:
+    found = shutil.which("sfxeh", path=str(Path(sys.executable).parent))
+    return [found] if found else [sys.executable, "-m", "sfxeh.cli"]
+
+
+def local_env(name: str) -> dict[str, str]:
+    return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "ROS_DOMAIN_ID": str(domain_for(name))}
+
+
+def test_without_the_extra_it_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+
+    from sfxeh.running import node
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(node, "ros_environment", lambda environ: None)
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rclpy" else real(name, *a))
+    result = CliRunner().invoke(main, ["node", KB], catch_exceptions=False)
+    assert result.exit_code == 2
+    assert "the optional extra 'ros'" in result.stderr and "sfxeh[ros]" in result.stderr
+
+
+def test_arguments_after_the_knowledge_base_must_follow_ros_args() -> None:
+    result = CliRunner().invoke(main, ["node", KB, "-p", "rate:=5"], catch_exceptions=False)
+    assert result.exit_code == 2 and "ROS arguments follow --ros-args" in result.stderr
+
+
+def test_a_wrong_middleware_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    from sfxeh.running import node
+
+    monkeypatch.setattr(node, "ros_environment", lambda environ: None)
+    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_nosuch_cpp")
+    result = CliRunner().invoke(main, ["node", KB], catch_exceptions=False)
+    assert result.exit_code == 2 and "RMW_IMPLEMENTATION=rmw_nosuch_cpp" in result.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("args, message", [
+    (["--ros-args", "-p", "rate:=-2.0"], "ROS parameter rate"),
+    (["--ros-args", "-p", "method:=guess"], "ROS parameter method"),
+    (["--topic", "nosuch=/x"], "sensor 'nosuch' is not declared"),
+])
+def test_bad_input_exits_2_before_the_node_starts(args: list[str], message: str,
+                                                  request: pytest.FixtureRequest) -> None:
+    pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
+    done = subprocess.run(sfxeh() + ["node", KB, *args], env=local_env(request.node.name),
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.ros
+def test_a_knowledge_base_that_does_not_load_is_refused_whole(tmp_path: Path,
+                                                              request: pytest.FixtureRequest) -> None:
+    pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
+    broken = tmp_path / "kb"
+    shutil.copytree(KB, broken)
+    (broken / "sensors.yaml").write_text("sensors: [\n")
+    done = subprocess.run(sfxeh() + ["node", str(broken)], env=local_env(request.node.name),
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "sensors.yaml" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def _started(process: Any, timeout: float = 60.0) -> str:
+    """The node's start line on stderr (it is up and cycling once it printed it)."""
+    assert process.stderr is not None
+    end = time.monotonic() + timeout
+    seen = ""
+    while time.monotonic() < end:
+        line = process.stderr.readline()
+        seen += line
+        if "Ctrl-C to stop" in line:
+            return seen
+        if process.poll() is not None:
+            break
+    raise AssertionError(f"the node did not start: {seen}")
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_it_cleanly_with_exit_0(signum: int, request: pytest.FixtureRequest
+                                              ) -> None:
+    """Started with a renamed node and a parameter, stopped by SIGINT or SIGTERM: exit 0, its
+    summary printed, no traceback; with no data it ran no cycle (its sensors are stale)."""
+    pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
+    process = subprocess.Popen(
+        sfxeh() + ["node", KB, "--ros-args", "-p", "rate:=5.0", "-r", "__node:=door_watch"],
+        env=local_env(request.node.name), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    try:
+        start = _started(process)
+        assert "door_watch: hallway_door at 5 Hz" in start
+        time.sleep(1.0)
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, err
+    assert "door_watch: 0 cycle(s), 0 message(s) taken" in err
+    assert "Traceback" not in err

@@ -2,16 +2,17 @@
 
 One module per command group, each registering its commands on the group :func:`main`
 (:mod:`.app`): :mod:`.run` (``run``, ``demo``), :mod:`.workbench` (``check``, ``plan``, ``new``,
-``try``), :mod:`.shell`, :mod:`.replay`, :mod:`.campaign` and :mod:`.cases`.  Each command parses
-its options, calls the library (whose work a Python user can call the same way) and prints.
+``try``), :mod:`.shell`, :mod:`.replay`, :mod:`.node`, :mod:`.campaign` and :mod:`.cases`.  Each
+command parses its options, calls the library (whose work a Python user can call the same way)
+and prints.
 
 May import: every layer of sfxeh.
 """
 
 from __future__ import annotations
 
-from . import campaign, cases, replay, run, shell, workbench
+from . import campaign, cases, node, replay, run, shell, workbench
 from .app import EXIT_INPUT, EXIT_MISMATCH, EXIT_OK, exit_code_for, main
 
 __all__ = ["EXIT_INPUT", "EXIT_MISMATCH", "EXIT_OK", "campaign", "cases", "exit_code_for", "main",
-           "replay", "run", "shell", "workbench"]
+           "node", "replay", "run", "shell", "workbench"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -12,7 +13,8 @@ from ..common.errors import InputError, SfxehError
 from .app import check_output, emit, exit_code_for, json_text, main, method_option, printable, report_error
 
 
-def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
+def topic_overrides(values: Iterable[str]) -> dict[str, str]:
+    """--topic SENSOR=/topic[,/topic...] options as {sensor: topics}."""
     out: dict[str, str] = {}
     for value in values:
         sensor, sep, topic = value.partition("=")
@@ -23,16 +25,61 @@ def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
     return out
 
 
+def topic_option(verb: str) -> Any:
+    """--topic, for the replay (``Read``) and the node (``Subscribe to``)."""
+    return click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
+                        help=f"{verb} SENSOR's topic here (overrides the scenario's topics: and "
+                             "the knowledge base's topic:; repeatable; a ring of Range topics "
+                             "as SENSOR=/a,/b,...).")
+
+
+def rate_option(clock: str, more: str = "") -> Any:
+    return click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+                        help=f"Cycles per second of {clock} (default: the scenario's rate, else "
+                             f"the knowledge base's{more}).")
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a replay or a node runs: the knowledge base (with a scenario's overrides), the plan
+    in force at the start, the topic map, the sensors whose topics were named explicitly, and
+    the rate and method still to apply (None: the knowledge base's)."""
+
+    kb: Any
+    plan: Any
+    mapping: dict[str, Any]
+    required: frozenset[str]
+    rate: float | None
+    method: str | None
+
+
+def set_up(knowledge: str, topics: Iterable[str], rate: float | None,
+           method: str | None) -> Setup:
+    """A knowledge base or a replay scenario file (``.yaml``: its knowledge base, plan, topics,
+    rate and method, the command line's over them) and the --topic overrides."""
+    from ..io.rosbag import topic_map
+    from ..io.scenario import load_replay_scenario
+    from ..knowledge import load_knowledge, resolve_knowledge_path
+
+    overrides = topic_overrides(topics)
+    plan = None
+    scenario_topics: dict[str, Any] = {}
+    if Path(knowledge).suffix in (".yaml", ".yml"):
+        scenario = load_replay_scenario(knowledge, method)
+        kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
+        rate = rate if rate is not None else scenario.rate
+        method = None  # applied by the scenario's loader, over the scenario's own
+    else:
+        kb = load_knowledge(resolve_knowledge_path(knowledge))
+    mapping = topic_map(kb, overrides, scenario_topics)
+    return Setup(kb, plan, mapping, frozenset({*overrides, *scenario_topics}), rate, method)
+
+
 @main.command()
 @click.argument("log", type=click.Path())
 @click.argument("knowledge", metavar="KB_OR_SCENARIO", type=click.Path())
-@click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
-              help="Read SENSOR from this topic (overrides the scenario's topics: and the "
-                   "knowledge base's topic:; repeatable; a ring of Range topics as "
-                   "SENSOR=/a,/b,...).")
-@click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
-              help="Cycles per second of log time (default: the scenario's rate, else the "
-                   "knowledge base's).")
+@topic_option("Read")
+@rate_option("log time")
 @method_option
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object per cycle, one per line, flushed as it goes; the summary "
@@ -68,12 +115,10 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
       sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
       sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
     """
-    from ..knowledge import load_knowledge, resolve_knowledge_path
     from ..io.cyclerecord import Summary, cycle_line
-    from ..io.scenario import load_replay_scenario
 
     try:
-        overrides = _topic_overrides(topics)
+        topic_overrides(topics)  # before the files: a malformed --topic is named first
         if truth is not None:
             from ..io.groundtruth import load_truth
 
@@ -81,24 +126,16 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         check_output(plot)
         if output_bag is not None and not Path(output_bag).is_dir():
             check_output(output_bag)  # a folder is checked by write_diagnostics
-        plan = None
-        scenario_topics: dict[str, Any] = {}
-        if Path(knowledge).suffix in (".yaml", ".yml"):
-            scenario = load_replay_scenario(knowledge, method)
-            kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
-            rate = rate if rate is not None else scenario.rate
-            method = None  # applied by the scenario's loader, over the scenario's own
-        else:
-            kb = load_knowledge(resolve_knowledge_path(knowledge))
+        setup = set_up(knowledge, topics, rate, method)
+        kb, plan, mapping = setup.kb, setup.plan, setup.mapping
         try:
             from ..io import rosbag
             from ..running.process import PerceptualProcess
         except ImportError as exc:  # pragma: no cover - a broken install
             raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
 
-        mapping = rosbag.topic_map(kb, overrides, scenario_topics)
-        source = rosbag.BagSource(log, kb, mapping, required={*overrides, *scenario_topics})
-        process = PerceptualProcess(kb, plan, rate=rate, method=method)
+        source = rosbag.BagSource(log, kb, mapping, required=setup.required)
+        process = PerceptualProcess(kb, plan, rate=setup.rate, method=setup.method)
     except SfxehError as error:
         report_error(error)
         sys.exit(exit_code_for(error))

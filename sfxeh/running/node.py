@@ -581,10 +581,12 @@ class SfxehNode:
 
     def spin(self, executor: Any = None) -> None:
         """Run the node's callbacks until :meth:`stop`."""
-        from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+        # one thread: a callback runs to its end before the next, so nothing is in flight
+        # when the node stops (messages wait in their queues while a cycle runs)
         own = executor is None
-        executor = executor or MultiThreadedExecutor(num_threads=2, context=self.node.context)
+        executor = executor or SingleThreadedExecutor(context=self.node.context)
         executor.add_node(self.node)
         try:
             while not self._stopped.is_set() and self._rclpy.ok(context=self.node.context):

@@ -109,6 +109,20 @@ def _started(process: Any, timeout: float = 60.0) -> str:
     raise AssertionError(f"the node did not start: {seen}")
 
 
+def _stopped(process: Any, signum: int, pause: float = 0.0) -> str:
+    """Its stderr after it started and got ``signum`` (killed if it does not end)."""
+    try:
+        start = _started(process)
+        time.sleep(pause)
+        process.send_signal(signum)
+        _, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    return start + err
+
+
 @pytest.mark.ros
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_ends_it_cleanly_with_exit_0(signum: int, request: pytest.FixtureRequest
@@ -120,16 +134,27 @@ def test_a_signal_ends_it_cleanly_with_exit_0(signum: int, request: pytest.Fixtu
         sfxeh() + ["node", KB, "--ros-args", "-p", "rate:=5.0", "-r", "__node:=door_watch"],
         env=local_env(request.node.name), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
-    try:
-        start = _started(process)
-        assert "door_watch: hallway_door at 5 Hz" in start
-        time.sleep(1.0)
-        process.send_signal(signum)
-        out, err = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
+    err = _stopped(process, signum, pause=1.0)
+    assert "door_watch: hallway_door at 5 Hz" in err
     assert process.returncode == 0, err
     assert "door_watch: 0 cycle(s), 0 message(s) taken" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.ros
+def test_regression_a_plain_environment_is_set_up_by_the_node_itself(
+        request: pytest.FixtureRequest) -> None:
+    """Guards the start in an environment without the wheels' library folders (the wheels'
+    own start-up hook skipped, as when a parent process from another environment set its
+    guard): rclpy alone does not load there, the node starts itself again with them and runs."""
+    pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
+    env = {k: v for k, v in local_env(request.node.name).items()
+           if k not in ("LD_LIBRARY_PATH", "RMW_IMPLEMENTATION", "SFXEH_ROS_ENVIRONMENT")}
+    env["_ROS_WHEELS_BOOTSTRAP_COMPLETE"] = "1"
+    bare = subprocess.run([sys.executable, "-c", "import rclpy"], env=env, capture_output=True,
+                          text=True, timeout=60)
+    assert bare.returncode != 0     # what the node has to overcome
+    process = subprocess.Popen(sfxeh() + ["node", KB], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    err = _stopped(process, signal.SIGINT)
+    assert process.returncode == 0, err

@@ -64,8 +64,8 @@ def node(knowledge: str, topics: tuple[str, ...], rate: float | None, method: st
     rclpy: Any = None
     started = False
     try:
-        ros.choose_middleware(os.environ)
         rclpy = ros.import_rclpy()
+        ros.choose_middleware(os.environ)  # read by rclpy.init, so named before it
         setup = set_up(knowledge, topics, rate, method)
         kb = setup.kb
         if isolation is not None:

@@ -159,7 +159,7 @@ def check_middleware(environ: Mapping[str, str]) -> None:
         os.pathsep) if p]
     if not any(os.path.exists(os.path.join(f, f"lib{chosen}.so")) for f in folders):
         raise RosUnavailable(f"RMW_IMPLEMENTATION={chosen}: no lib{chosen}.so on LD_LIBRARY_PATH "
-                             f"or in the installed ROS wheels (the [ros] extra brings "
+                             f"or in the installed ROS wheels (the optional extra 'ros' brings "
                              f"{DEFAULT_RMW}; unset RMW_IMPLEMENTATION to use it)")
 
 

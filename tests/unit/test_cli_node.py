@@ -57,7 +57,9 @@ def test_arguments_after_the_knowledge_base_must_follow_ros_args() -> None:
     assert result.exit_code == 2 and "ROS arguments follow --ros-args" in result.stderr
 
 
+@pytest.mark.ros
 def test_a_wrong_middleware_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("rclpy", reason="the optional extra 'ros' is not installed")
     from sfxeh.running import node
 
     monkeypatch.setattr(node, "ros_environment", lambda environ: None)

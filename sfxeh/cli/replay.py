@@ -169,7 +169,7 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
             emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
         if output_bag is not None and failure is None and not interrupted:
             rosbag.write_diagnostics(log, output_bag, records, sensors=sensors,
-                                     percept=kb.percept_label, problems=source.problems)
+                                     percept=kb.strategy.percept, problems=source.problems)
     except SfxehError as error:
         failure = failure or error
     scored = None

@@ -78,20 +78,20 @@ def test_replay_json_lines_summary_diagnostics_bag_and_plot(tmp_path: Path) -> N
     alerted, held = False, 0
     for cycle, (_, statuses) in zip(cycles, diagnostics):
         by_name = {s["name"]: s for s in statuses}
-        assert set(by_name) >= {"sfxeh/Door/ultrasonics", "sfxeh/Door/bw_camera", "sfxeh/Door"}
+        assert set(by_name) >= {"sfxeh/hallway_door/ultrasonics", "sfxeh/hallway_door/bw_camera", "sfxeh/hallway_door"}
         after = set(cycle["plan_after"]["sensors"])
         out_for_cause -= {r["sensor"] for r in cycle["restored"]} | after
         out_for_cause |= {s for cause in cycle["causes"] for s in cause["sensors"]} - after
         for sensor in ("ultrasonics", "bw_camera", "color_camera"):
-            level = by_name[f"sfxeh/Door/{sensor}"]["level"]
+            level = by_name[f"sfxeh/hallway_door/{sensor}"]["level"]
             if sensor in cycle["stale"]:
                 assert level == rosbag.STALE
             elif sensor in out_for_cause:      # held until restored, not one cycle
                 assert level == rosbag.ERROR, (cycle["stamp"], sensor)
             elif sensor not in after:
-                assert level == rosbag.OK and by_name[f"sfxeh/Door/{sensor}"]["message"] == \
+                assert level == rosbag.OK and by_name[f"sfxeh/hallway_door/{sensor}"]["message"] == \
                     "not in the plan"
-        door = by_name["sfxeh/Door"]
+        door = by_name["sfxeh/hallway_door"]
         assert door["values"]["status"] == cycle["status"]
         # the planner's alert held until a cycle fuses without failure
         alerted = cycle["status"] == "planner_alerted" or (
@@ -250,7 +250,7 @@ def test_killian_replay_writes_a_diagnostics_bag_and_a_plot(killian_bag: Path,
 
     def at(t: float, sensor: str = "bw_camera") -> dict[str, Any]:
         [(_, statuses)] = [a for a in arrays if abs(a[0] - (t0 + t)) < 0.01]
-        return next(s for s in statuses if s["name"] == f"sfxeh/Door/{sensor}")
+        return next(s for s in statuses if s["name"] == f"sfxeh/hallway_door/{sensor}")
 
     detected = at(22.0)
     assert detected["level"] == 2 and "environmental_change" in detected["message"]
@@ -455,7 +455,7 @@ def test_unsupported_encoding_makes_the_sensor_stale_in_the_diagnostics_with_the
     # fresh until stale_after (1 s) passed its last readable frame (t = 100.9)
     assert [c["beliefs"]["bw_camera"]["source"] == "stale" for c in cycles] == \
         [c["stamp"] - 100.9 > 1.0 + 1e-9 for c in cycles]
-    last = {s["name"]: s for s in rosbag.read_diagnostics(out)[-1][1]}["sfxeh/Door/bw_camera"]
+    last = {s["name"]: s for s in rosbag.read_diagnostics(out)[-1][1]}["sfxeh/hallway_door/bw_camera"]
     assert last["level"] == rosbag.STALE
     assert last["message"].startswith("stale: image encoding 'bayer_rggb8' is not supported")
     assert "(topic /cam message 59)" in last["message"]     # the last one before the cycle

@@ -26,7 +26,6 @@ from rosplayer import Player, bag_messages, domain_for, local_ros, stamp, to_rcl
 from test_cli_replay import RING, robot_log  # noqa: E402
 from test_rosbag import BGR, GRAY, compressed_msg, image_msg, range_msg, scan_msg  # noqa: E402
 
-from sfxeh.io.diagnosticstatus import DiagnosticStatuses  # noqa: E402
 from sfxeh.io.rosbag import BagSource, topic_map  # noqa: E402
 from sfxeh.knowledge import load_knowledge  # noqa: E402
 from sfxeh.running.node import NodeSettings, SfxehNode, parse_report  # noqa: E402
@@ -165,12 +164,18 @@ def test_node_equals_the_replay_cycle_for_cycle(tmp_path: Path, context: Any) ->
         player.node.destroy_node()
     assert [comparable(r) for r in running.records] == [comparable(r) for r in replay]
     assert [comparable(r) for r in running.cycles] == [comparable(r) for r in replay]
-    # the same statuses as the replay's /diagnostics, at each array's stamp
-    expected = {}
-    tracker = DiagnosticStatuses(kb.strategy.percept, [s for s in kb.sensors if s in mapping])
-    for record in replay:
-        expected[round(record["stamp"], 6)] = [
-            (s.name, s.level, s.message) for s in tracker.update(record)]
+    # the same statuses as `sfxeh replay --output-bag` writes, at each array's stamp
+    from click.testing import CliRunner
+
+    from sfxeh.cli import main
+    from sfxeh.io.rosbag import read_diagnostics
+
+    written = CliRunner().invoke(main, ["replay", str(log), str(KB), "--rate", "2",
+                                        "--output-bag", str(tmp_path / "diag")])
+    assert written.exit_code == 0, written.output
+    expected = {round(at, 6): [(s["name"], s["level"], s["message"]) for s in statuses]
+                for at, statuses in read_diagnostics(tmp_path / "diag")}
+    assert len(expected) == len(replay)
     assert running.arrays
     for array in running.arrays:
         at = round(array.header.stamp.sec + array.header.stamp.nanosec * 1e-9, 6)
@@ -191,12 +196,9 @@ def test_bad_input_on_the_wire_is_skipped_named_once_and_the_node_keeps_cycling(
     """Wrong encodings, a frame over the pixel limit, a ring with a transducer missing,
     out-of-order and duplicate stamps, a topic of another type: each (topic, reason) is warned
     about once however often it comes, the cycles go on, the sensors go stale."""
-    from rosbags.typesys import Stores, get_typestore
-
     monkeypatch.setenv("SFXEH_MAX_IMAGE_PIXELS", str(64 * 48))
     kb = load_knowledge(KB)
     mapping = topic_map(kb, {"laser": "/wrong_type"})
-    store = get_typestore(Stores.LATEST)
     player = Player(context)
     big = np.zeros((96, 128), np.uint8)
     running = start(context, kb, mapping, rate=2.0, qos_reliability="reliable", qos_depth=1000)

@@ -391,7 +391,17 @@ class SfxehNode:
                        reliability=ReliabilityPolicy.RELIABLE),
             callback_group=self._cycling)
         self._discover()
-        self.node.create_timer(1.0 / self.rate, self._tick, callback_group=self._cycling)
+        self._timer = self.node.create_timer(1.0 / self.rate, self._tick,
+                                             callback_group=self._cycling)
+        # on sim time, a cycle runs as soon as /clock passes its tick (a timer fires in its
+        # own phase, up to a period late); the clock's jump callbacks see each /clock update
+        from rclpy.clock import JumpThreshold
+        from rclpy.duration import Duration
+
+        self._jumps = self.node.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
+                          on_clock_change=False),
+            post_callback=lambda jump: self._tick())
         # the graph is read again every second of wall-clock time (also while ROS time stands)
         from rclpy.clock import Clock, ClockType
 
@@ -438,31 +448,42 @@ class SfxehNode:
             log.warning("%s: %s; not subscribed", self.name, left)
 
     def _take(self, topic: str, message: Any) -> None:
-        """One message: its samples fed to the process, or skipped with a warning once."""
+        """One message: its samples fed to the process, or skipped with a warning once per
+        topic and reason (each sensor reading the topic on its own: one that cannot use it does
+        not keep it from another)."""
+        routes = self._routes[topic]
         try:
             stamp = self._stamp_of(topic, message)
-            for route in self._routes[topic]:
+        except Unusable as exc:
+            for route in routes:
+                self._skip(route.sensor, topic, str(exc))
+            stamp = None
+        for route in routes if stamp is not None else ():
+            try:
                 sample = self.feed.sample(route, message, stamp)
                 if sample is not None:
                     self.process.feed(sample)
-                    with self._lock:
-                        self.timing.arrived(sample.sensor, stamp, time.monotonic())
-                        if self._start is None or (self.cycles == 0 and stamp < self._start):
-                            self._start = stamp
-        except (Unusable, InputError) as exc:
-            for route in self._routes[topic]:
-                if self.skips.add(route.sensor, topic, str(exc)):
-                    log.warning("%s: sensor %r: topic %s: %s; skipped (said once for this "
-                                "topic and reason)", self.name, route.sensor, topic, exc)
-        except Exception as exc:  # a message no conversion expects: never a traceback
-            for route in self._routes[topic]:
-                reason = f"cannot be used: {type(exc).__name__}: {exc}"
-                if self.skips.add(route.sensor, topic, reason):
-                    log.warning("%s: sensor %r: topic %s: %s; skipped", self.name, route.sensor,
-                                topic, reason)
-        finally:
-            with self._lock:
-                self.taken += 1
+                    self._fed(sample.sensor, stamp)
+            except (Unusable, InputError) as exc:
+                self._skip(route.sensor, topic, str(exc))
+            except Exception as exc:  # a message no conversion expects: never a traceback
+                self._skip(route.sensor, topic, f"cannot be used: {type(exc).__name__}: {exc}")
+        with self._lock:
+            self.taken += 1
+
+    def _skip(self, sensor: str, topic: str, reason: str) -> None:
+        if self.skips.add(sensor, topic, reason):
+            log.warning("%s: sensor %r: topic %s: %s; skipped (said once for this topic and "
+                        "reason)", self.name, sensor, topic, reason)
+
+    def _fed(self, sensor: str, stamp: float) -> None:
+        with self._lock:
+            self.timing.arrived(sensor, stamp, time.monotonic())
+            first = self._start is None
+            if first or (self.cycles == 0 and stamp < self._start):
+                self._start = stamp
+        if first:  # the timer's phase from now on: close to start + k / rate
+            self._timer.reset()
 
     def _stamp_of(self, topic: str, message: Any) -> float:
         now = self._now()

@@ -452,3 +452,35 @@ def test_a_cycle_stamp_is_on_ros_time_not_wall_clock(context: Any) -> None:
         running.close()
         player.node.destroy_node()
     assert not math.isnan(running.records[0]["stamp"])
+
+
+def test_a_hanging_sensor_module_is_abandoned_and_the_node_keeps_cycling(
+        tmp_path: Path, context: Any, caplog: pytest.LogCaptureFixture) -> None:
+    """The ring read from /scan through a transform that never returns: each call is abandoned
+    at the sensor's budget, after three overruns it is called no more (as in the replay), the
+    laser on the same topic goes on and every cycle runs."""
+    from test_rosbag import transform_kb
+
+    kb = transform_kb(tmp_path, "hangs", budget=0.2)
+    mapping = topic_map(kb)
+    player = Player(context)
+    running = start(context, kb, {s: mapping[s] for s in ("ultrasonics", "laser")}, rate=1.0,
+                    qos_reliability="reliable", qos_depth=100)
+    try:
+        subscribed(player, running, "/scan", "sensor_msgs/msg/LaserScan")
+        player.clock(9.5)
+        scan = to_rclpy(scan_msg(10.0, np.full(180, 3.0)), "sensor_msgs/msg/LaserScan")
+        for k in range(6):
+            stamp(scan, 10.0 + k)
+            player.publish("/scan", "sensor_msgs/msg/LaserScan", scan)
+            assert wait_for(lambda: running.node.taken >= k + 1, timeout=20)
+            player.clock(10.0 + k)
+            assert wait_for(lambda: len(running.records) > k, timeout=20), k
+    finally:
+        running.close()
+        player.node.destroy_node()
+    assert len(running.records) == 6
+    assert all(r["beliefs"]["laser"]["source"] == "extracted" for r in running.records)
+    named = [r.getMessage() for r in caplog.records if "probe:hangs" in r.getMessage()]
+    assert len(named) == 2    # the overrun, then "no longer called", each once
+    assert any("no longer called" in n for n in named)

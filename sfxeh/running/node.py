@@ -326,17 +326,16 @@ class SfxehNode:
         self.topics = dict(topics)
         self._on_record = on_record
         self.node = Node("sfxeh", context=context)
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        # typed by validated(), not by rclpy: -p rate:=5 (an integer) is 5 cycles a second
+        loose = ParameterDescriptor(dynamic_typing=True)
+        defaults = {"rate": float(settings.rate or 0.0), "method": settings.method or "",
+                    "qos_reliability": settings.qos_reliability, "qos_depth": settings.qos_depth,
+                    "max_stamp_ahead": float(settings.max_stamp_ahead), "stamp": settings.stamp}
         try:
-            declared = {
-                "rate": self.node.declare_parameter("rate", float(settings.rate or 0.0)).value,
-                "method": self.node.declare_parameter("method", settings.method or "").value,
-                "qos_reliability": self.node.declare_parameter(
-                    "qos_reliability", settings.qos_reliability).value,
-                "qos_depth": self.node.declare_parameter("qos_depth", settings.qos_depth).value,
-                "max_stamp_ahead": self.node.declare_parameter(
-                    "max_stamp_ahead", float(settings.max_stamp_ahead)).value,
-                "stamp": self.node.declare_parameter("stamp", settings.stamp).value,
-            }
+            declared = {name: self.node.declare_parameter(name, value, loose).value
+                        for name, value in defaults.items()}
         except (ParameterException, TypeError, ValueError) as exc:
             self.node.destroy_node()
             raise InputError(f"ROS parameter: {exc}") from None

@@ -344,7 +344,7 @@ def test_parameters_are_ros_parameters_and_bad_ones_are_refused(monkeypatch: pyt
         finally:
             rclpy.shutdown(context=ctx)
     ctx = Context()
-    rclpy.init(args=["--ros-args", "-p", "rate:=5.0", "-p", "method:=paper", "-r",
+    rclpy.init(args=["--ros-args", "-p", "rate:=5", "-p", "method:=paper", "-r",
                      "__node:=door_watch"], context=ctx)
     try:
         node = SfxehNode(kb, topic_map(kb), settings=NodeSettings(rate=2.0), context=ctx)

@@ -131,8 +131,14 @@ def killian(bag: Path, rosplayer: Any) -> dict[str, Any]:
         listener.destroy_node()
         player.node.destroy_node()
         rclpy.shutdown(context=context)
-    same = [{k: v for k, v in a.items() if k != "elapsed_ms"} for a in records] == \
-        [{k: v for k, v in b.items() if k != "elapsed_ms"} for b in replay]
+    ours = [{k: v for k, v in a.items() if k != "elapsed_ms"} for a in records]
+    theirs = [{k: v for k, v in b.items() if k != "elapsed_ms"} for b in replay]
+    same = ours == theirs
+    # a time budget that runs out (a loaded machine) changes a record: the first difference says
+    differ = next(({"cycle": i, "stamp": b["stamp"], "values": {
+        k: {"node": json.dumps(a.get(k))[:400], "replay": json.dumps(b.get(k))[:400]}
+        for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}}
+        for i, (a, b) in enumerate(zip(ours, theirs)) if a != b), None)
     causes = {round(r["stamp"], 6) for r in replay if r["causes"] and any(
         c["sensors"] for c in r["causes"])}
     to_cause = []
@@ -141,6 +147,7 @@ def killian(bag: Path, rosplayer: Any) -> dict[str, Any]:
         if stamp in causes and stamp in last_message:
             to_cause.append(at - last_message[stamp])
     return {"cycles": len(replay), "node_cycles": len(records), "records_equal": same,
+            "first_difference": differ,
             "messages": len(messages), "replay_seconds": round(replay_s, 2),
             "node_seconds": round(played_s, 2),
             "last_message_to_diagnostics_naming_a_cause": quantiles(to_cause),

@@ -23,6 +23,7 @@ ERROR     removed from the plan or replaced because of a cause (sensor malfuncti
 STALE     its topic is silent: no data newer than its ``stale_after`` (held as long as it stays
           silent; a sensor also out for a cause says both, and is STALE while silent)
 percept
+STALE     no cycle has run yet (no sensor has sent data)
 OK        fusing on the plan it was configured with
 WARN      fusing on a repaired plan (a sensor pruned or replaced, a plan re-selected from the
           sensing strategy), until every repair is restored
@@ -138,6 +139,18 @@ class DiagnosticStatuses:
                                  sid in stale_list, reasons.get(sid), retests.get(sid))
                     for sid in self.sensors]
         statuses.append(self._percept(data, status, plan_id, in_plan, causes, stamp))
+        return statuses
+
+    def waiting(self, plan: str, in_plan: Sequence[str], stamp: float) -> list[Status]:
+        """The statuses before the first cycle (no data yet): every sensor STALE, the percept
+        STALE too; nothing is remembered."""
+        statuses = [self._sensor(sid, None, sid in in_plan, plan, (), False, "no data yet", None)
+                    for sid in self.sensors]
+        values = dict.fromkeys(PERCEPT_KEYS, "")
+        values.update(status="no_data", plan=plan, sensors="+".join(in_plan),
+                      stamp=f"{stamp:.3f}")
+        statuses.append(Status(self.name_of(), STALE, "no data yet: no cycle has run",
+                               self.prefix, tuple((k, values[k]) for k in PERCEPT_KEYS)))
         return statuses
 
     def _sensor(self, sid: str, entry: Any, in_plan: bool, plan_id: str,

@@ -553,10 +553,11 @@ class SfxehNode:
 
     def _publish_statuses(self, data: Mapping[str, Any] | None, stamp: float) -> bool:
         """Publish /diagnostics if the statuses changed or a period passed; whether it did."""
-        if data is None:
-            statuses = self._published
-            if statuses is None or stamp - self._published_at < DIAGNOSTICS_PERIOD:
+        if data is None:  # no cycle ran: the last statuses again, or "no data yet"
+            if stamp - self._published_at < DIAGNOSTICS_PERIOD:
                 return False
+            statuses = self._published or self.statuses.waiting(
+                self.process.plan.id, self.process.plan.sensors, stamp)
         else:
             statuses = self.statuses.update(data, self.skips.last)
             if not changed(self._published, statuses) and \

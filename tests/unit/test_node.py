@@ -177,7 +177,11 @@ def test_node_equals_the_replay_cycle_for_cycle(tmp_path: Path, context: Any) ->
                 for at, statuses in read_diagnostics(tmp_path / "diag")}
     assert len(expected) == len(replay)
     assert running.arrays
+    waiting = [a for a in running.arrays if a.status[-1].message.startswith("no data yet")]
+    assert waiting and all(s.level[0] == 3 for a in waiting for s in a.status)  # before data
     for array in running.arrays:
+        if array in waiting:
+            continue
         at = round(array.header.stamp.sec + array.header.stamp.nanosec * 1e-9, 6)
         got = [(s.name, s.level[0], s.message) for s in array.status]
         assert got == expected[at]

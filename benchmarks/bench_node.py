@@ -44,7 +44,7 @@ REPO = HERE.parent
 
 def _player() -> Any:
     spec = importlib.util.spec_from_file_location("sfxeh_bench_rosplayer",
-                                                  REPO / "tests" / "unit" / "rosplayer.py")
+                                                  REPO / "tests" / "unit" / "running" / "rosplayer.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -172,7 +172,7 @@ def live(seconds: float, rosplayer: Any) -> dict[str, Any]:
     from sfxeh.knowledge import load_knowledge
     from sfxeh.running.node import NodeSettings, SfxehNode
 
-    sys.path.insert(0, str(REPO / "tests" / "unit"))
+    sys.path.insert(0, str(REPO / "tests" / "unit" / "io"))
     from test_rosbag import diag_msg, image_msg, range_msg, scan_msg
 
     kb = load_knowledge(REPO / "knowledge" / "hallway_door")

@@ -369,7 +369,6 @@ class SfxehNode:
         self._published_at = -math.inf
         self._alerted: tuple[Any, ...] | None = None
         self._stopped = threading.Event()
-        self._reports: list[dict[str, Sequence[str]]] = []
 
         reliability = (ReliabilityPolicy.RELIABLE if params["qos_reliability"] == "reliable"
                        else ReliabilityPolicy.BEST_EFFORT)

@@ -305,9 +305,12 @@ def test_a_one_kilohertz_flood_keeps_cycling_and_memory_flat(context: Any) -> No
         sizes = []
         tracemalloc.start()
         for tick in range(200):
+            before = running.node.taken
             for i in range(100):
                 stamp(scan, base + tick * 0.1 + i * 1e-3)
                 player.publish("/scan", "sensor_msgs/msg/LaserScan", scan)
+            # best effort, keep last: some of the flood is dropped, not all of it
+            assert wait_for(lambda: running.node.taken > before, timeout=10), tick
             player.clock(base + tick * 0.1 + 0.099)
             assert wait_for(lambda: len(running.records) > tick, timeout=10), tick
             if tick % 50 == 49:

@@ -11,13 +11,18 @@ import click
 
 from ..common.errors import SfxehError
 from .app import exit_code_for, json_text, main, method_option, open_library, printable, report_error
-from .replay import rate_option, set_up, topic_option
+from .replay import _topic_overrides
 
 
 @main.command(context_settings={"ignore_unknown_options": True})
 @click.argument("knowledge", metavar="KB_OR_SCENARIO", type=click.Path())
-@topic_option("Subscribe to")
-@rate_option("ROS time", "; the ROS parameter rate overrides it")
+@click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
+              help="Subscribe to this topic for SENSOR (overrides the scenario's topics: and the "
+                   "knowledge base's topic:; repeatable; a ring of Range topics as "
+                   "SENSOR=/a,/b,...).")
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Cycles per second of ROS time (default: the scenario's rate, else the "
+                   "knowledge base's; the ROS parameter rate overrides it).")
 @method_option
 @click.option("--isolation", type=click.Choice(["thread", "process"]),
               help="How sensor-module calls are isolated (as sfxeh --isolation).")
@@ -66,7 +71,9 @@ def node(knowledge: str, topics: tuple[str, ...], rate: float | None, method: st
     try:
         rclpy = ros.import_rclpy()
         ros.choose_middleware(os.environ)  # read by rclpy.init, so named before it
-        setup = set_up(knowledge, topics, rate, method)
+        from ..running.replay import set_up
+
+        setup = set_up(knowledge, topics=_topic_overrides(topics), rate=rate, method=method)
         kb = setup.kb
         if isolation is not None:
             set_isolation(isolation)

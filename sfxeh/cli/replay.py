@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Iterable
 
 import click
 
@@ -13,8 +12,7 @@ from ..common.errors import InputError, SfxehError
 from .app import check_output, emit, exit_code_for, json_text, main, method_option, printable, report_error
 
 
-def topic_overrides(values: Iterable[str]) -> dict[str, str]:
-    """--topic SENSOR=/topic[,/topic...] options as {sensor: topics}."""
+def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     for value in values:
         sensor, sep, topic = value.partition("=")
@@ -22,64 +20,19 @@ def topic_overrides(values: Iterable[str]) -> dict[str, str]:
             raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
                              "ring: SENSOR=/a,/b,...)")
         out[sensor.strip()] = topic.strip()
-    return out
-
-
-def topic_option(verb: str) -> Any:
-    """--topic, for the replay (``Read``) and the node (``Subscribe to``)."""
-    return click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
-                        help=f"{verb} SENSOR's topic here (overrides the scenario's topics: and "
-                             "the knowledge base's topic:; repeatable; a ring of Range topics "
-                             "as SENSOR=/a,/b,...).")
-
-
-def rate_option(clock: str, more: str = "") -> Any:
-    return click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
-                        help=f"Cycles per second of {clock} (default: the scenario's rate, else "
-                             f"the knowledge base's{more}).")
-
-
-@dataclass(frozen=True)
-class Setup:
-    """What a replay or a node runs: the knowledge base (with a scenario's overrides), the plan
-    in force at the start, the topic map, the sensors whose topics were named explicitly, and
-    the rate and method still to apply (None: the knowledge base's)."""
-
-    kb: Any
-    plan: Any
-    mapping: dict[str, Any]
-    required: frozenset[str]
-    rate: float | None
-    method: str | None
-
-
-def set_up(knowledge: str, topics: Iterable[str], rate: float | None,
-           method: str | None) -> Setup:
-    """A knowledge base or a replay scenario file (``.yaml``: its knowledge base, plan, topics,
-    rate and method, the command line's over them) and the --topic overrides."""
-    from ..io.rosbag import topic_map
-    from ..io.scenario import load_replay_scenario
-    from ..knowledge import load_knowledge, resolve_knowledge_path
-
-    overrides = topic_overrides(topics)
-    plan = None
-    scenario_topics: dict[str, Any] = {}
-    if Path(knowledge).suffix in (".yaml", ".yml"):
-        scenario = load_replay_scenario(knowledge, method)
-        kb, plan, scenario_topics = scenario.kb, scenario.plan, dict(scenario.topics)
-        rate = rate if rate is not None else scenario.rate
-        method = None  # applied by the scenario's loader, over the scenario's own
-    else:
-        kb = load_knowledge(resolve_knowledge_path(knowledge))
-    mapping = topic_map(kb, overrides, scenario_topics)
-    return Setup(kb, plan, mapping, frozenset({*overrides, *scenario_topics}), rate, method)
+    return out  # checked again, as a mapping, by sfxeh.running.replay.topic_overrides
 
 
 @main.command()
 @click.argument("log", type=click.Path())
 @click.argument("knowledge", metavar="KB_OR_SCENARIO", type=click.Path())
-@topic_option("Read")
-@rate_option("log time")
+@click.option("--topic", "topics", multiple=True, metavar="SENSOR=/topic",
+              help="Read SENSOR from this topic (overrides the scenario's topics: and the "
+                   "knowledge base's topic:; repeatable; a ring of Range topics as "
+                   "SENSOR=/a,/b,...).")
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Cycles per second of log time (default: the scenario's rate, else the "
+                   "knowledge base's).")
 @method_option
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object per cycle, one per line, flushed as it goes; the summary "
@@ -115,10 +68,12 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
       sfxeh replay killian/ hallway_door --json --output-bag out/ --plot timeline.png
       sfxeh replay killian/ hallway_door --truth killian/ground_truth.yaml
     """
-    from ..io.cyclerecord import Summary, cycle_line
+    from ..io.cyclerecord import cycle_line
+    from ..running.replay import open_replay, score_truth
 
     try:
-        topic_overrides(topics)  # before the files: a malformed --topic is named first
+        overrides = _topic_overrides(topics)
+        expected = None
         if truth is not None:
             from ..io.groundtruth import load_truth
 
@@ -126,57 +81,36 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         check_output(plot)
         if output_bag is not None and not Path(output_bag).is_dir():
             check_output(output_bag)  # a folder is checked by write_diagnostics
-        setup = set_up(knowledge, topics, rate, method)
-        kb, plan, mapping = setup.kb, setup.plan, setup.mapping
-        try:
-            from ..io import rosbag
-            from ..running.process import PerceptualProcess
-        except ImportError as exc:  # pragma: no cover - a broken install
-            raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
-
-        source = rosbag.BagSource(log, kb, mapping, required=setup.required)
-        process = PerceptualProcess(kb, plan, rate=setup.rate, method=setup.method)
+        opened = open_replay(log, knowledge, topics=overrides, rate=rate, method=method)
     except SfxehError as error:
         report_error(error)
         sys.exit(exit_code_for(error))
-    summary = Summary()
-    records: list[dict[str, Any]] = []
     failure: SfxehError | None = None
     interrupted = False
     try:
-        for record in process.run(source):
-            data = summary.add(record)
-            records.append(data)
+        for data in opened.cycles():
             if as_json:
                 click.echo(json_text(data))
                 sys.stdout.flush()
             else:
-                line = cycle_line(data, records[0].get("stamp", 0.0))
+                line = cycle_line(data, opened.records[0].get("stamp", 0.0))
                 if line:
                     click.echo(printable(line))
     except SfxehError as error:  # the log turned out truncated or corrupt part way
         failure = error
     except KeyboardInterrupt:
         interrupted = True
-    summary.skipped = len(source.problems)
-    for problem in source.problems:
+    for problem in opened.problems:
         click.echo(printable(f"warning: {problem}"), err=True)
-    sensors = [s for s in kb.sensors if s in mapping]
     try:
-        if plot is not None and records:
-            from ..render.timeline import draw
-
-            emit(plot, draw(records, sensors, f"{kb.percept_label}: {Path(log).name}"))
+        if plot is not None and opened.records:
+            emit(plot, opened.timeline())
         if output_bag is not None and failure is None and not interrupted:
-            rosbag.write_diagnostics(log, output_bag, records, sensors=sensors,
-                                     percept=kb.strategy.percept, problems=source.problems)
+            opened.write_bag(output_bag)
     except SfxehError as error:
         failure = failure or error
-    scored = None
-    if truth is not None and records:
-        from ..io.groundtruth import score
-
-        scored = score(records, expected)
+    scored = score_truth(opened.records, expected)
+    summary = opened.summary
     if as_json:
         body = summary.to_json()
         if scored is not None:

@@ -58,8 +58,20 @@ _BYTES_PER_PIXEL: Mapping[str, int] = {
 }
 
 
+#: diagnostic_msgs/msg/DiagnosticStatus levels.
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+
+
 class Unusable(Exception):
     """This message cannot be used (the reason is the message); its sensor goes on without it."""
+
+
+def level_of(value: Any) -> int:
+    """A DiagnosticStatus level as an int: rosbags gives an int, rclpy a one-byte ``bytes``
+    (the message declares the field ``byte``)."""
+    if isinstance(value, (bytes, bytearray)):
+        return value[0] if value else OK
+    return int(value)
 
 
 def scaled(frame: np.ndarray, scale: float) -> np.ndarray:
@@ -89,6 +101,13 @@ def image(message: Any, scale: float | None = None) -> np.ndarray:
                        f"{', '.join(ENCODINGS)})")
     bytes_per_pixel = _BYTES_PER_PIXEL[encoding]
     height, width, step = int(message.height), int(message.width), int(message.step)
+    from .worlddata import max_image_pixels
+
+    limit = max_image_pixels()
+    if height * width > limit:
+        raise Unusable(f"image is {width}x{height} ({height * width:,} pixels), more than the "
+                       f"limit of {limit:,} pixels (set SFXEH_MAX_IMAGE_PIXELS to allow larger "
+                       "images)")
     row = width * bytes_per_pixel
     data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
     if height < 1 or width < 1 or step < row or data.size < step * height:
@@ -161,6 +180,4 @@ def range_limits(message: Any) -> RangeLimits | None:
     return _limits(float(message.min_range), float(message.max_range))
 
 
-__all__ = ["COMPRESSED", "DIAGNOSTICS", "ENCODINGS", "IMAGE", "LASER_SCAN", "RANGE", "TYPES_FOR",
-           "Unusable", "compressed_image", "image", "laser_ranges", "range_limits",
-           "range_reading", "scaled"]
+__all__ = ["COMPRESSED", "DIAGNOSTICS", "ENCODINGS", "ERROR", "IMAGE", "LASER_SCAN", "OK", "RANGE", "STALE", "TYPES_FOR", "Unusable", "WARN", "compressed_image", "image", "laser_ranges", "level_of", "range_limits", "range_reading", "scaled"]

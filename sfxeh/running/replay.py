@@ -82,14 +82,29 @@ class Replay:
         from ..io import rosbag
 
         rosbag.write_diagnostics(self.log, output, self.records, sensors=self.sensors,
-                                 percept=self.kb.percept_label, problems=self.source.problems)
+                                 percept=self.kb.strategy.percept, problems=self.source.problems)
 
 
-def open_replay(log: str | Path, knowledge: str | Path, *, topics: Mapping[str, str] | None = None,
-                rate: float | None = None, method: str | None = None) -> Replay:
-    """Open ``log`` (a rosbag2 folder or file, or a ROS 1 bag) for replay with ``knowledge`` (a
-    knowledge base's folder or shipped name, or a replay scenario ``.yaml`` whose ``topics:``,
-    ``plan:``, ``method:`` and ``rate:`` apply; ``topics``, ``rate`` and ``method`` win)."""
+@dataclass(frozen=True)
+class Setup:
+    """What a replay or a live node runs: the knowledge base (with a scenario's overrides), the
+    plan in force at the start, the topic map, the sensors whose topics were named explicitly
+    (a scenario's or the caller's), and the rate and method still to apply (None: the knowledge
+    base's)."""
+
+    kb: KnowledgeBase
+    plan: Any
+    mapping: dict[str, Any]
+    required: frozenset[str]
+    rate: float | None
+    method: str | None
+
+
+def set_up(knowledge: str | Path, *, topics: Mapping[str, str] | None = None,
+           rate: float | None = None, method: str | None = None) -> Setup:
+    """``knowledge`` (a knowledge base's folder or shipped name, or a replay scenario ``.yaml``
+    whose ``topics:``, ``plan:``, ``method:`` and ``rate:`` apply; ``topics``, ``rate`` and
+    ``method`` win) with its topic map."""
     overrides = topic_overrides(topics)
     plan = None
     scenario_topics: dict[str, Any] = {}
@@ -102,15 +117,25 @@ def open_replay(log: str | Path, knowledge: str | Path, *, topics: Mapping[str, 
         method = None  # applied by the scenario's loader, over the scenario's own
     else:
         kb = load_knowledge(resolve_knowledge_path(str(knowledge)))
+    from ..io.rosbag import topic_map
+
+    mapping = topic_map(kb, overrides, scenario_topics)
+    return Setup(kb, plan, mapping, frozenset({*overrides, *scenario_topics}), rate, method)
+
+
+def open_replay(log: str | Path, knowledge: str | Path, *, topics: Mapping[str, str] | None = None,
+                rate: float | None = None, method: str | None = None) -> Replay:
+    """Open ``log`` (a rosbag2 folder or file, or a ROS 1 bag) for replay with ``knowledge`` (as
+    :func:`set_up` reads it)."""
+    setup = set_up(knowledge, topics=topics, rate=rate, method=method)
     try:
         from ..io import rosbag
         from .process import PerceptualProcess
     except ImportError as exc:  # pragma: no cover - a broken install
         raise SfxehError(f"replay cannot start: {exc} (reinstall sfxeh: pip install sfxeh)")
-    mapping = rosbag.topic_map(kb, overrides, scenario_topics)
-    source = rosbag.BagSource(str(log), kb, mapping, required={*overrides, *scenario_topics})
-    process = PerceptualProcess(kb, plan, rate=rate, method=method)
-    return Replay(str(log), kb, process, source, mapping)
+    source = rosbag.BagSource(str(log), setup.kb, setup.mapping, required=setup.required)
+    process = PerceptualProcess(setup.kb, setup.plan, rate=setup.rate, method=setup.method)
+    return Replay(str(log), setup.kb, process, source, setup.mapping)
 
 
 @dataclass(frozen=True)

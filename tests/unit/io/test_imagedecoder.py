@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sfxeh.io.imagedecoder import decode_image
-from sfxeh.io.rosbag import _Skip, compressed_image
+from sfxeh.io.rosmsg import Unusable, compressed_image
 from sfxeh.common.errors import Problems
 from sfxeh.io.worlddata import read_image
 
@@ -45,7 +45,7 @@ def test_a_file_and_a_logged_image_of_the_same_bytes_decode_to_the_same_frame(
 
 def test_regression_a_logged_image_too_small_for_a_camera_frame_is_skipped() -> None:
     """The log's copy of the decoder had no size or shape checks."""
-    with pytest.raises(_Skip, match=r"compressed image \('png'\) is 4x4, too small to be a "
+    with pytest.raises(Unusable, match=r"compressed image \('png'\) is 4x4, too small to be a "
                                     "camera frame"):
         compressed_image(_message(_png(GRAY[:4, :4])))
 

@@ -1,8 +1,9 @@
 """The vocabulary every layer shares, defined once: the paper's words as types.
 
 Each word is a :class:`~enum.StrEnum`, so a value compares equal to the string it stands for: the
-JSON records, the knowledge-base files and experta's facts hold the plain string, and code that
-reads them compares with the member (``status == Status.RECOVERED``), never with a literal.  A
+JSON records, the knowledge-base files and experta's facts hold the plain string (the tuples of
+allowed words elsewhere are of ``.value``s, which any YAML writer takes), and code that reads
+them compares with the member (``status == Status.RECOVERED``), never with a literal.  A
 test's identity is a record, :class:`TestName` (what kind of hypothesis it tests, and its target),
 with one string form, ``challenge:<pre-condition>`` or ``diagnostic:<sensor>``; renderers read the
 record's fields (or the JSON record's ``kind`` and ``target``), never split the string.
@@ -85,7 +86,8 @@ class Outcome(StrEnum):
 
 
 #: The outcomes a sensor-module function may return itself.
-FINDINGS = (Outcome.CONFIRMED, Outcome.DENIED, Outcome.INCONCLUSIVE, Outcome.ERROR)
+FINDINGS = tuple(o.value for o in (Outcome.CONFIRMED, Outcome.DENIED, Outcome.INCONCLUSIVE,
+                                   Outcome.ERROR))
 
 
 class HypothesisKind(StrEnum):

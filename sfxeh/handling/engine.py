@@ -55,7 +55,7 @@ _CLASSIFY = 4_000_000      # errant expectation
 _RECOVER = 3_000_000       # recovery cases: + specificity band - place in the file
 _NO_CASE = 1_000_000
 
-OUTCOMES = tuple(Outcome)
+OUTCOMES = tuple(word.value for word in Outcome)
 
 # Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
 # reason's words, which are only shown.

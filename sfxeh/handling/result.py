@@ -17,7 +17,7 @@ from .recovery import Recovery
 from .record import result_json
 from ..fusion.vocabulary import Status
 
-STATUSES = tuple(Status)
+STATUSES = tuple(word.value for word in Status)
 
 
 @dataclass(frozen=True)

@@ -18,23 +18,24 @@ from ..fusion.validity import RangeLimits
 from ..fusion.vocabulary import CauseType, Choice, FailureKind, Method, Scheme, Termination
 
 
-# The words the files may use, from the shared vocabulary (the first of each is the default).
-FAILURE_KINDS = tuple(FailureKind)
+# The words the files may use, from the shared vocabulary (the first of each is the default), as
+# plain strings: they go into data that YAML and JSON writers (and experta facts) take as is.
+FAILURE_KINDS = tuple(word.value for word in FailureKind)
 
 
-CAUSES = tuple(CauseType)
+CAUSES = tuple(word.value for word in CauseType)
 
 
-SCHEMES = tuple(Scheme)
+SCHEMES = tuple(word.value for word in Scheme)
 
 
-TERMINATIONS = tuple(Termination)
+TERMINATIONS = tuple(word.value for word in Termination)
 
 
-METHODS = tuple(Method)
+METHODS = tuple(word.value for word in Method)
 
 
-CHOICES = tuple(Choice)
+CHOICES = tuple(word.value for word in Choice)
 
 
 DATA_KINDS = ("image", "ranges", "none")

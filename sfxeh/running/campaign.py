@@ -65,7 +65,7 @@ RETRIES = 2
 #: Runs more of a case whose record says a time budget ran out, before it is kept as it is.
 OVERRUN_RETRIES = 2
 #: The methods a campaign compares, in the order every report shows them: the paper's first.
-METHODS = (Method.PAPER, Method.SFXEH)
+METHODS = (Method.PAPER.value, Method.SFXEH.value)
 
 
 class CampaignError(SfxehError):

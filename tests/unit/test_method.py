@@ -142,3 +142,113 @@ def test_shell_method_paper(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "Method: paper" in result.output
     assert "diagnostic:color_camera: SKIPPED" in result.output
+
+
+# -- the paper's method, exactly: regressions of issue 22, part 1 -----------------------------------
+
+
+def _json(name: str, method: str) -> dict:
+    result = CliRunner().invoke(main, ["run", "--json", "--method", method,
+                                       str(SCENARIOS / name)])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def _outcomes(data: dict) -> list[tuple[str, str]]:
+    return [(t["name"], t["outcome"]) for t in data["tests"]]
+
+
+@pytest.mark.parametrize("method", ["paper", "sfxeh"])
+def test_regression_a_violation_on_a_body_outside_the_failure_never_becomes_its_cause(
+        method: str) -> None:
+    data = _json("42_finding_on_a_body_outside_the_failure.yaml", method)
+    assert [c["type"] for c in data["causes"]] == ["errant_expectation"]
+    assert data["recovery"]["removed"] == []
+    assert len(data["rounds"]) == 0            # no prune, so no second round
+    assert data["findings"] == [{"test": "challenge:light_intensity",
+                                 "type": "environmental_change", "sensor": "bw_camera",
+                                 "precondition": "light_intensity",
+                                 "reason": data["findings"][0]["reason"]}]
+    challenge = next(t for t in data["tests"] if t["name"] == "challenge:light_intensity")
+    assert challenge["implicated"] == [] and challenge["found"] == ["bw_camera"]
+    assert ("diagnostic:bw_camera", "denied") in _outcomes(data)
+    assert "bw_camera violates light_intensity" in data["alert"]
+
+
+@pytest.mark.parametrize("method", ["paper", "sfxeh"])
+def test_regression_a_shared_challenge_implicates_only_suspects_it_could_explain(
+        method: str) -> None:
+    data = _json("43_shared_challenge_finds_a_suspect_of_another_kind.yaml", method)
+    first = data["rounds"][0] if data["rounds"] else data["trace"]
+    challenge = first["tests"][0]
+    assert challenge["name"] == "challenge:light_intensity"
+    assert challenge["implicated"] == ["bw_camera"]
+    assert challenge["found"] == ["color_camera"]
+    assert first["causes"][0]["sensors"] == ["bw_camera"]
+    assert "color_camera" not in data["recovery"]["removed"]
+    assert all(not (c["type"] == "environmental_change" and "color_camera" in c["sensors"])
+               for c in data["causes"])
+    assert any(f["sensor"] == "color_camera" for f in data["findings"])
+
+
+@pytest.mark.parametrize("method", ["paper", "sfxeh"])
+def test_regression_an_inconclusive_corroborator_is_not_trusted(method: str) -> None:
+    data = _json("44_inconclusive_corroborator_is_not_trusted.yaml", method)
+    tests = {t["name"]: t for t in data["tests"]}
+    assert tests["diagnostic:laser"]["outcome"] == "inconclusive"
+    challenge = tests["challenge:sonar_echo"]
+    assert (challenge["outcome"], challenge["not_run"], challenge["blocked_by"]) == \
+        ("inconclusive", "unfit_corroborator", "laser")
+    assert data["recovery"]["removed"] == []
+    assert [c["type"] for c in data["causes"]] == ["errant_expectation"]
+
+
+def test_engine_and_recovery_share_one_rule_for_a_corroborator() -> None:
+    from sfxeh.handling.engine import fit_to_corroborate
+    from sfxeh.handling.engine import OUTCOMES
+    assert [o for o in OUTCOMES if fit_to_corroborate(o)] == ["denied"]
+
+
+@pytest.mark.parametrize("method", ["paper", "sfxeh"])
+def test_regression_a_repair_that_is_not_viable_asks_the_strategy_before_the_planner(
+        method: str) -> None:
+    data = _json(f"{45 if method == 'paper' else 46}_replacement_not_viable_{method}.yaml", method)
+    assert data["method"] == method
+    assert data["status"] == "replanned", data["alert"]
+    assert data["recovery"]["action"] == "new_plan"
+    assert data["recovery"]["plan"] == "door_sonar_color"
+    assert data["recovery"]["removed"] == ["bw_camera"]
+    trace = data["trace"]["recovery"]
+    assert any("ir_illumination" in step for step in trace["steps"])
+
+
+def test_regression_records_per_round_keep_each_rounds_recovery_and_the_final_plan() -> None:
+    data = _json("47_records_per_round.yaml", "paper")
+    assert [r["recovery"]["action"] for r in data["rounds"]] == ["prune", "alert_planner"]
+    assert data["rounds"][0]["recovery"]["removed"] == ["bw_camera"]
+    assert data["rounds"][1]["recovery"]["removed"] == []
+    top = data["recovery"]
+    assert top["action"] == "alert_planner"
+    assert top["plan"] == "door"                   # the plan left in force, bw_camera pruned
+    assert top["removed"] == ["bw_camera"] and top["added"] == []
+    assert top["schemes"] == ["prune", "alert_planner"]
+    assert top["final_plan"]["bodies"] == data["rounds"][0]["recovery"]["plan_after"]["bodies"]
+
+
+def test_shell_starts_on_the_papers_method_and_says_so() -> None:
+    result = CliRunner().invoke(main, ["shell"], input="1 0 0\n0 1 0\n1 0 0\n")
+    assert result.exit_code == 0, result.output
+    assert "Method: paper" in result.output
+    assert "diagnostic:ultrasonics: SKIPPED" in result.output
+    assert "diagnostic:color_camera: SKIPPED" in result.output
+    switched = CliRunner().invoke(main, ["shell", "--method", "sfxeh"],
+                                  input="1 0 0\n0 1 0\n1 0 0\n")
+    assert "diagnostic:ultrasonics: DENIED" in switched.output
+
+
+def test_shell_in_the_papers_style_runs_figure_5b_test_list() -> None:
+    result = CliRunner().invoke(main, ["shell", "--style", "paper"], input="1 0 0\n0 1 0\n1 0 0\n")
+    assert result.exit_code == 0, result.output
+    assert "Method: paper" in result.output
+    assert "Testing complete/successful" in result.output
+    assert "testing for sensor malfunction" not in result.output

@@ -117,6 +117,29 @@ def _plan_json(plan: Any) -> dict[str, Any]:
                        for b in plan.bodies]}
 
 
+def final_recovery(result: "Result") -> dict[str, Any]:
+    """What the whole handling did to the plan, over all its rounds: the plan left in force
+    (``plan``: None when no round put a plan in force and the planner was alerted), the sensors
+    it lacks and gains against the plan the failure happened on, in the order the rounds removed
+    and added them, and each round's scheme in order (``schemes``).  ``action`` is the last
+    round's, except that a new plan selected in any round makes a handling that ends in force a
+    ``new_plan``.  Each round's own recovery record is in its round."""
+    rounds = result.rounds
+    before, after = result.plan.sensors, result.final_plan.sensors
+    applied = [s for rnd in rounds for s in rnd.recovery.removed]
+    gained = [s for rnd in rounds for s in rnd.recovery.added]
+    removed = [s for s in dict.fromkeys([*applied, *before]) if s in before and s not in after]
+    added = [s for s in dict.fromkeys([*gained, *after]) if s in after and s not in before]
+    action = rounds[-1].recovery.action
+    if action != "alert_planner" and any(r.recovery.action == "new_plan" for r in rounds):
+        action = "new_plan"
+    in_force = any(r.recovery.plan_after is not None for r in rounds)
+    return {"action": action, "removed": removed, "added": added,
+            "plan": result.final_plan.id if in_force else None,
+            "reason": rounds[-1].recovery.reason,
+            "schemes": [r.recovery.action for r in rounds]}
+
+
 def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]:
     rounds = [_round_json(r) for r in result.rounds]
     suspects: list[str] = []
@@ -129,21 +152,11 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
         causes.extend(c for c in rnd["causes"] if c not in causes)
         findings.extend(f for f in rnd["findings"] if f not in findings)
     if rounds:
-        last = rounds[-1]["recovery"]
-        removed: list[str] = []
-        added: list[str] = []
-        for rnd in rounds:
-            removed.extend(s for s in rnd["recovery"]["removed"] if s not in removed)
-            added.extend(s for s in rnd["recovery"]["added"] if s not in added)
-        action = last["action"]
-        if action != "alert_planner" and any(r["recovery"]["action"] == "new_plan" for r in rounds):
-            action = "new_plan"
-        recovery = {"action": action, "removed": removed, "added": added,
-                    "plan": result.final_plan.id if action != "alert_planner" else None,
-                    "reason": last["reason"]}
+        recovery = final_recovery(result)
+        recovery["final_plan"] = _plan_json(result.final_plan)
     else:
         recovery = {"action": "none", "removed": [], "added": [], "plan": result.plan.id,
-                    "reason": "no failure"}
+                    "reason": "no failure", "schemes": [], "final_plan": _plan_json(result.plan)}
     out: dict[str, Any] = {
         "scenario": scenario,
         "method": result.method,
@@ -175,4 +188,5 @@ def beliefs_json(entries: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
                      for key, value in entry.items()} for sensor, entry in entries.items()}
 
 
-__all__ = ["beliefs_json", "execution_json", "failure_json", "fused_json", "result_json"]
+__all__ = ["beliefs_json", "execution_json", "failure_json", "final_recovery", "fused_json",
+           "result_json"]

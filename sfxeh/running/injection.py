@@ -50,6 +50,7 @@ from ..handling.handler import ExceptionHandler, with_method
 from ..knowledge import METHODS, KnowledgeBase, load_knowledge
 from .faults import MAX_FAULTS, load_faults
 from ..knowledge.model import BaseWorld, Draw, FaultModel, FaultSpec
+from ..handling.record import final_recovery
 from ..handling.result import Result
 from ..sensing.sensormodule import Injection, Runner, SensorQuery, new_runner
 from .tally import OVERRUN_KINDS
@@ -378,18 +379,7 @@ class CaseRunner:
         causes: list[dict[str, Any]] = []
         for listed in causes_by_round:
             causes.extend(c for c in listed if c not in causes)
-        removed: list[str] = []
-        added: list[str] = []
-        for rnd in result.rounds:
-            removed.extend(s for s in rnd.recovery.removed if s not in removed)
-            added.extend(s for s in rnd.recovery.added if s not in added)
-        if result.rounds:
-            scheme = result.rounds[-1].recovery.action
-            if scheme != "alert_planner" and any(r.recovery.action == "new_plan"
-                                                 for r in result.rounds):
-                scheme = "new_plan"
-        else:
-            scheme = "none"
+        final = final_recovery(result) if result.rounds else None
         fused = result.fused
         resumed = _fused(fused) if result.rounds else None
         return {
@@ -399,7 +389,11 @@ class CaseRunner:
             "status": result.status,
             "causes": causes,
             "causes_by_round": causes_by_round,
-            "recovery": {"scheme": scheme, "sensors": removed, "added": added},
+            # scheme: the whole handling's (final_recovery's action); schemes: each round's
+            "recovery": {"scheme": final["action"] if final else "none",
+                         "schemes": final["schemes"] if final else [],
+                         "sensors": final["removed"] if final else [],
+                         "added": final["added"] if final else []},
             "resumed": resumed,
             "correct_side": _side(fused, case.base.truth),
             "tests": sum(t.outcome != "skipped" for rnd in result.rounds

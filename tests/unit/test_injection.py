@@ -108,9 +108,9 @@ def test_the_paper_termination_misses_a_malfunction_behind_dim_lights(tmp_path):
         assert a["causes_by_round"] == [[change, malfunction]]
         assert b["causes_by_round"] == [[change], [malfunction]]
         assert a["correct_side"] is b["correct_side"] is True
-        assert a["recovery"] == b["recovery"] == {"scheme": "prune",
-                                                  "sensors": ["bw_camera", "ultrasonics"],
-                                                  "added": []}
+        for record, schemes in ((a, ["prune"]), (b, ["prune", "prune"])):  # one per round
+            assert record["recovery"] == {"scheme": "prune", "schemes": schemes,
+                                          "sensors": ["bw_camera", "ultrasonics"], "added": []}
 
 
 def test_closed_loop_cases_of_the_shipped_model(runner):

@@ -7,6 +7,7 @@ preconditions:
       bw_camera: {min: 110}
       color_camera: {min: 100}
     challenge: camera:intensity_challenge
+    display: {name: intensity}   # Figure 5b: "Check intensity", "returnval for intensity is: 0x2"
     uses: []            # reads the images that led to the failure; no other sensor is used actively
   # The sonar arcs hear an echo only from surfaces that send the ping back: a smooth wall met at a
   # grazing angle reflects it away (specular reflection) and a sound-absorbing one swallows it,

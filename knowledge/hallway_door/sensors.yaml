@@ -8,6 +8,9 @@ sensors:
   - id: ultrasonics
     type: sonar
     label: Ultrasonics
+    # The paper simulator's names for it (--style paper): Figures 5b, 6a and 6b.
+    display: {type: ultrasonics, node: ultrasonics, sensor: Ultrasonics,
+              diagnostic: Ultrasonic diagnostic}
     observes: cornerness
     data: ranges
     selftest: true
@@ -22,6 +25,8 @@ sensors:
   - id: bw_camera
     type: bw_camera
     label: Black and White Camera
+    display: {type: black and white camera, node: black and white camera,
+              diagnostic: B and W camera diagnostic, violation: B&W}
     observes: vertical_edges
     data: image
     backups: [ir_camera]          # sees the door frame's edges in the dark
@@ -30,6 +35,10 @@ sensors:
   - id: color_camera
     type: color_camera
     label: Color Camera
+    # The Sony colour camcorder of section 4.1: Figure 5b lists its body of evidence as "color
+    # camcorder", Figure 6a its node as "color camera", Figure 6b its sensor as "Sony- Videocam".
+    display: {type: color camcorder, node: color camera, sensor: Sony- Videocam,
+              diagnostic: Color camera diagnostic}
     observes: color
     data: image
     extractor: {function: camera:red_region}        # the camcorder's auto-gain runs first

@@ -33,12 +33,13 @@ from .loader import (check_knowledge, knowledge_folder_problem, load_knowledge,
                      resolve_knowledge_path)
 from .model import (CAUSES, CHOICES, DATA_KINDS, DEFAULT_BUDGET, FAILURE_KINDS, FAULTS_FILE, FILES,
                     METHODS, SCHEMES, TERMINATIONS, BaseWorld, Description, Diagnostic, Draw,
-                    FaultModel, FaultSpec, KnowledgeBase, Precondition, RecoveryCase,
-                    SchemeCondition, SensorSpec, Topic)
+                    FaultModel, FaultSpec, KnowledgeBase, Precondition, PreconditionDisplay,
+                    RecoveryCase, SchemeCondition, SensorDisplay, SensorSpec, Topic)
 
 __all__ = ["CAUSES", "CHOICES", "DATA_KINDS", "DEFAULT_BUDGET", "FAILURE_KINDS", "FAULTS_FILE",
            "FILES", "METHODS", "SCHEMES", "TERMINATIONS", "BaseWorld", "Description",
            "Diagnostic", "Draw", "FaultModel", "FaultSpec", "KnowledgeBase", "Precondition",
-           "RecoveryCase", "SchemeCondition", "SensorSpec", "Topic",
+           "PreconditionDisplay", "RecoveryCase", "SchemeCondition", "SensorDisplay", "SensorSpec",
+           "Topic",
            "check_knowledge", "knowledge_folder_problem", "load_knowledge",
            "resolve_knowledge_path"]

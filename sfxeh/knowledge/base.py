@@ -127,6 +127,26 @@ class _LoaderBase:
             return None
         return value
 
+    def display(self, file: str, entry: Located, where: str, names: Iterable[str]
+                ) -> dict[str, str]:
+        """An entry's optional ``display:`` mapping (the paper-style transcript's names): each of
+        ``names`` it gives, a non-empty string of one line.  Problems are reported at their line
+        and the names in error left out (the transcript then derives them)."""
+        if "display" not in entry:
+            return {}
+        table = self.mapping(file, entry["display"], f"{where}: display", entry.line_of("display"))
+        if table is None:
+            return {}
+        self.keys(file, table, f"{where}: display", (), names)
+        out: dict[str, str] = {}
+        for key in names:
+            value = self.string(file, table, key, f"{where}: display")
+            if value is not None and "\n" in value:
+                self.error(file, table.line_of(key), f"{where}: display: {key} must be one line")
+            elif value is not None:
+                out[key] = value.strip()
+        return out
+
     def ids(self, file: str, entry: Located, key: str, where: str, what: str,
             subject: str | None = None) -> list[tuple[str, int]] | None:
         """A list of ids with the line of each; None (reported) when it is not one."""

@@ -121,6 +121,39 @@ class Topic:
 
 
 @dataclass(frozen=True)
+class SensorDisplay:
+    """The names a sensor goes by in the transcript of the paper's simulator (``--style paper``),
+    from sensors.yaml ``display:``; each one not given is derived from the sensor's label.
+
+    ``type``: "Body of evidence 0: Sensor type is ..." (Figure 5b); ``node``: "Desc/sensor node:
+    0 ..." (Figure 6a); ``sensor``: "Sensor: ..." of an SFX execution (Figure 6b); ``diagnostic``:
+    its diagnostic's name in the test list ("... diagnostic", Figure 5b); ``violation``: the
+    sensor in "*****VIOLATION: ... MINIMUM ... THRESHOLD*****".
+    """
+
+    type: str | None = None
+    node: str | None = None
+    sensor: str | None = None
+    diagnostic: str | None = None
+    violation: str | None = None
+
+
+@dataclass(frozen=True)
+class PreconditionDisplay:
+    """The name an environmental pre-condition goes by in the transcript of the paper's simulator
+    (preconditions.yaml ``display:``; by default its id in words): its challenge is "Check
+    <name>", "This is a <name> challenge function", its bitmask "returnval for <name> is: 0x2",
+    its change "<Name> change confirmed" and "<Name> change recovery", its bound "... MINIMUM
+    <NAME> THRESHOLD" (Figures 5b and 6a)."""
+
+    name: str | None = None
+
+
+SENSOR_DISPLAY_KEYS = ("type", "node", "sensor", "diagnostic", "violation")
+PRECONDITION_DISPLAY_KEYS = ("name",)
+
+
+@dataclass(frozen=True)
 class SensorSpec:
     id: str
     type: str
@@ -140,6 +173,8 @@ class SensorSpec:
     stale_after: float | None = None
     #: Where its data is in a robot log (``sfxeh replay``), if the knowledge base says.
     topic: Topic | None = None
+    #: Its names in the paper-style transcript (sensors.yaml ``display:``)
+    display: SensorDisplay = SensorDisplay()
 
 
 @dataclass(frozen=True)
@@ -154,6 +189,8 @@ class Precondition:
     uses: tuple[str, ...] = ()
     params: Mapping[str, Any] = field(default_factory=_empty)
     budget: float = DEFAULT_BUDGET
+    #: Its name in the paper-style transcript (preconditions.yaml ``display:``)
+    display: PreconditionDisplay = PreconditionDisplay()
 
     @property
     def sensors(self) -> tuple[str, ...]:

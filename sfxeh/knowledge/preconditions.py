@@ -5,7 +5,10 @@ from __future__ import annotations
 from typing import Mapping
 
 from .base import _LoaderBase
-from .model import DEFAULT_BUDGET, Precondition, SensorSpec, _plain
+from .model import (
+    DEFAULT_BUDGET, PRECONDITION_DISPLAY_KEYS, Precondition, PreconditionDisplay, SensorSpec,
+    _plain,
+)
 
 
 class PreconditionsFile(_LoaderBase):
@@ -22,7 +25,7 @@ class PreconditionsFile(_LoaderBase):
         for index, entry in self.items(file, doc, "preconditions"):
             pid, where = self.declaration(file, entry, "id", "pre-condition", index, first)
             ok = self.keys(file, entry, where, ["id", "expected", "challenge"],
-                           ["attribute", "uses", "params", "budget"])
+                           ["attribute", "uses", "params", "budget", "display"])
             if pid is None:
                 continue
             expected = None
@@ -50,5 +53,7 @@ class PreconditionsFile(_LoaderBase):
                 function=self.function(file, entry, "challenge", f"{where} challenge"),
                 uses=uses, params=self.params(file, entry, where),
                 budget=self.budget(file, entry, where, DEFAULT_BUDGET) or DEFAULT_BUDGET,
+                display=PreconditionDisplay(**self.display(file, entry, where,
+                                                           PRECONDITION_DISPLAY_KEYS)),
             )
         return out

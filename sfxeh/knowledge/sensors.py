@@ -6,7 +6,10 @@ from typing import Any, Mapping
 
 from ..common.located import Located
 from .base import _LoaderBase
-from .model import DATA_KINDS, TOPIC_NAME, Description, SensorSpec, Topic, _kind
+from .model import (
+    DATA_KINDS, SENSOR_DISPLAY_KEYS, TOPIC_NAME, Description, SensorDisplay, SensorSpec, Topic,
+    _kind,
+)
 
 
 class SensorsFile(_LoaderBase):
@@ -56,7 +59,7 @@ class SensorsFile(_LoaderBase):
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor", "stale_after", "topic"])
+                            "extractor", "stale_after", "topic", "display"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -106,6 +109,7 @@ class SensorsFile(_LoaderBase):
                 stale_after=self.number(file, entry, "stale_after", where, 0.0, 86400.0, None,
                                         positive=True),
                 topic=self.topic(file, entry, where, data),
+                display=SensorDisplay(**self.display(file, entry, where, SENSOR_DISPLAY_KEYS)),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:

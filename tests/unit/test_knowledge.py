@@ -904,3 +904,35 @@ def test_regression_an_uncached_load_reads_each_file_once(tmp_path: Path, monkey
     reads.clear()
     assert load_knowledge(root) is kb            # cached: read once more, for the fingerprint
     assert {name: reads[name] for name in FILES} == {name: 1 for name in FILES}
+
+
+# --------------------------------------------------------------------------------------------
+# display: the paper-style transcript's names
+
+
+def test_hallway_door_gives_the_papers_names_for_the_transcript():
+    kb = load_knowledge(HALLWAY)
+    color = kb.sensors["color_camera"].display
+    assert (color.type, color.node, color.sensor) == ("color camcorder", "color camera",
+                                                     "Sony- Videocam")
+    assert kb.sensors["bw_camera"].display.violation == "B&W"
+    assert kb.preconditions["light_intensity"].display.name == "intensity"
+    assert kb.sensors["laser"].display.type is None     # not given: derived from the label
+
+
+@pytest.mark.parametrize("file, old, new, at, fragment", [
+    ("sensors.yaml", "display: {type: color camcorder,", "display: {type: 7,", ("display:", 2),
+     "sensor 'color_camera': display: type must be a non-empty string, got int 7"),
+    ("sensors.yaml", "display: {type: color camcorder,", "display: {kind: color camcorder,",
+     ("display:", 2), "unknown key 'kind'"),
+    ("sensors.yaml", "display: {type: color camcorder,", 'display: {type: "color\\ncamcorder",',
+     ("display:", 2), "display: type must be one line"),
+    ("preconditions.yaml", "display: {name: intensity}", "display: intensity", "display:",
+     "pre-condition 'light_intensity': display must be a mapping"),
+    ("preconditions.yaml", "display: {name: intensity}", "display: {name: ''}", "display:",
+     "pre-condition 'light_intensity': display: name must be a non-empty string"),
+    ("preconditions.yaml", "display: {name: intensity}", "display: {words: intensity}",
+     "display:", "unknown key 'words'"),
+])
+def test_a_bad_display_name_is_an_error_at_its_line(tmp_path, file, old, new, at, fragment):
+    error_at(tmp_path, file, old, new, at, fragment)

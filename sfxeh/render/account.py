@@ -105,8 +105,8 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             what = (f"violates {finding['precondition']}" if finding["precondition"]
                     else "malfunctions")
             lines.append(f"  Finding: {finding['sensor']} {what} ({finding['test']}: "
-                         f"{finding['reason']}); not a suspect, so not a cause: passed to the "
-                         "planner")
+                         f"{finding['reason']}); it explains no suspect's failure, so it is "
+                         "not a cause: passed to the planner")
         if rnd["deadline_reached"]:
             lines.append("  (the handling deadline was reached: decided with what was confirmed)")
         rec = rnd["recovery"]

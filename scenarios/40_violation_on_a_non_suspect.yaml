@@ -6,11 +6,11 @@ description: >
   explains only the suspects it implicates: for the colour camera the hypothesis is denied, and
   the b&w camera's violation is recorded as a finding.  The colour camera's own diagnostic
   finds nothing, so classification returns to step 1: the ultrasonics and the b&w camera become
-  suspects, the earlier finding is reused (not run again) as the b&w camera's cause, and the
-  ultrasonics' diagnostic runs.  Pruning the b&w camera would leave the colour camera's missing
-  data, so no recovery scheme is applicable and the planner is alerted.  (Under --method paper
-  the prune is applied as written and a second handling round, with every test already run,
-  ends in an errant expectation.)
+  suspects and their diagnostics run.  The b&w camera's body took no part in the failure (its
+  belief is confident), so the finding is not its cause there either: a finding may become a
+  cause only on a body step 1's own rule suspects (for missing data, the failed body).  No cause
+  explains the colour camera's missing data: an errant expectation is assumed and the planner
+  is told of the finding, under both methods.
 knowledge: hallway_door
 plan: door
 beliefs:
@@ -27,5 +27,6 @@ expect:
     - {name: "challenge:light_intensity", outcome: denied, implicated: [], found: [bw_camera]}
     - {name: "diagnostic:color_camera", outcome: denied}
     - {name: "diagnostic:ultrasonics", outcome: denied}
-    - {name: "diagnostic:bw_camera", outcome: skipped}
-  causes: [{type: environmental_change, sensors: [bw_camera], precondition: light_intensity}]
+    - {name: "diagnostic:bw_camera", outcome: denied}
+  causes: [{type: errant_expectation}]
+  findings: [{type: environmental_change, sensor: bw_camera, precondition: light_intensity}]

@@ -9,7 +9,7 @@ from a failure report, the plan, the knowledge base and the world, and asserted 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from . import facts as F
 from ..fusion.belief import Belief
@@ -51,6 +51,23 @@ class HistoryEntry:
     target: str = ""                 # the pre-condition or the sensor it tested
 
 
+def suspected_under(step: str, errors: Iterable[tuple[str, Sequence[str]]],
+                    sensors: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """Step 1's own rule: for each sensor of the plan (``sensors``) that a failure involves, the
+    failure kinds under which its body is a suspect.  Missing data and high uncertainty involve
+    the failed body; a fusion step's high conflict every body, not the ones listed; a conflict
+    within a set of like sensors (pre-processing) that body's sensors only.  Only these
+    suspects' failures can be explained by a cause: a violation or malfunction found anywhere
+    else is a finding."""
+    kinds_of: dict[str, list[str]] = {}
+    for kind, listed in errors:
+        involved = sensors if kind == "high_conflict" and step == "fusion" else listed
+        for s in involved:
+            if kind not in kinds_of.setdefault(s, []):
+                kinds_of[s].append(kind)
+    return {s: tuple(k) for s, k in kinds_of.items()}
+
+
 @dataclass(frozen=True)
 class EHKS:
     failure_step: str
@@ -65,18 +82,11 @@ class EHKS:
     def facts(self, kb: KnowledgeBase) -> list[Any]:
         """The frame as engine facts."""
         out: list[Any] = [F.FailureStep(step=self.failure_step)]
-        kinds_of: dict[str, list[str]] = {}
         for kind, sensors in self.errors:
             out.append(F.FailureKind(kind=kind))
-            # A fusion conflict involves every body, not the ones listed; one within a set of like
-            # sensors (pre-processing) involves that body's sensors only.
             if kind != "high_conflict" or self.failure_step != "fusion":
                 out.extend(F.Error(kind=kind, sensor=s) for s in sensors)
-            involved = (sensors if kind != "high_conflict" or self.failure_step != "fusion"
-                        else [b.sensor for b in self.bodies])
-            for s in involved:
-                if kind not in kinds_of.setdefault(s, []):
-                    kinds_of[s].append(kind)
+        kinds_of = suspected_under(self.failure_step, self.errors, [b.sensor for b in self.bodies])
         depends: dict[str, list[str]] = {}
         for pre in self.preconditions:
             for s in pre.sensors:
@@ -87,7 +97,7 @@ class EHKS:
                                         status=body.status,
                                         has_diagnostic=body.type in kb.diagnostics,
                                         preconditions=tuple(depends.get(body.sensor, ())),
-                                        kinds=tuple(kinds_of.get(body.sensor, ()))))
+                                        kinds=kinds_of.get(body.sensor, ())))
         for index, pre in enumerate(self.preconditions):
             out.append(F.Precondition(id=pre.id, index=index, attribute=pre.attribute,
                                       sensors=pre.sensors, uses=pre.uses))
@@ -179,4 +189,5 @@ def build_ehks(
     return EHKS(report.step, errors, tuple(bodies), preconditions, plan, history, selftest)
 
 
-__all__ = ["BodyFrame", "EHKS", "HistoryEntry", "PreconditionFrame", "build_ehks"]
+__all__ = ["BodyFrame", "EHKS", "HistoryEntry", "PreconditionFrame", "build_ehks",
+           "suspected_under"]

@@ -198,6 +198,10 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
         self._suspects: dict[str, int] = {}
+        #: per suspect, the causes that may explain it: those the knowledge base lists for the
+        #: failure kinds under which step 1's own rule suspects its body (none for a body
+        #: suspected on a return to step 1: it took no part in the failure)
+        self._explains: dict[str, frozenset[str]] = {}
         self._causes: dict[str, dict[str, Any]] = {}
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
@@ -228,6 +232,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         """
         sensor = body["sensor"]
         self._suspects.setdefault(sensor, round_)
+        self._explains.setdefault(sensor, frozenset(
+            cause for kind in body["kinds"] for cause in self.kb.hypotheses.get(kind, ())))
         kinds = body["kinds"] or self._kinds
         unchallenged: tuple[str, ...] = ()
         # Only a suspect whose own kinds hypothesize an environmental change brings challenges
@@ -242,8 +248,16 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                                kinds=kinds))
         if self._findings:  # usually none: a conflict suspects every body in one firing
             for finding in self._findings:
-                if finding.sensor == sensor and finding not in self._explained:
+                if finding.sensor == sensor and finding not in self._explained \
+                        and self._may_explain(sensor, finding.type):
                     self._reuse(finding, round_)
+
+    def _may_explain(self, sensor: str, cause: str) -> bool:
+        """Whether a confirmed ``cause`` (environmental_change, sensor_malfunction) on ``sensor``
+        is a cause of this failure: only on a suspect whose body step 1's own rule names for a
+        failure kind that lists it (the failed body for missing data and high uncertainty, the
+        conflicting bodies for high conflict).  Anywhere else it is a finding."""
+        return cause in self._explains.get(sensor, ())
 
     def _reuse(self, finding: FindingRecord, round_: int) -> None:
         when = ("before the return to step 1" if finding.round else
@@ -325,13 +339,14 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
         outcome, reason, violators = challenge_outcome(query, finding)
-        suspects = self._suspects
-        implicated = tuple(s for s in violators if s in suspects) if outcome == "confirmed" else ()
-        found = tuple(s for s in violators if s not in suspects) if outcome == "confirmed" else ()
+        explains = [s for s in violators if self._may_explain(s, "environmental_change")]
+        implicated = tuple(explains) if outcome == "confirmed" else ()
+        found = tuple(s for s in violators if s not in explains) if outcome == "confirmed" else ()
         if found:
             # A violation explains only the suspects it implicates (it is a finding otherwise).
-            reason = (f"{reason}; {', '.join(found)} "
-                      f"{'is' if len(found) == 1 else 'are'} not a suspect: recorded as a finding")
+            reason = (f"{reason}; {', '.join(found)} {'is' if len(found) == 1 else 'are'} not "
+                      "a suspect whose failure an environmental change would explain: recorded "
+                      "as a finding")
             if not implicated:
                 outcome = "denied"
                 reason = f"no suspect violates {target}: {reason}"
@@ -351,19 +366,23 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _diagnostic_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                             elapsed: float) -> None:
         outcome = finding.outcome
-        suspect = target in self._suspects
+        suspect = self._may_explain(target, "sensor_malfunction")
         found = (target,) if outcome == "confirmed" and not suspect else ()
         reason = finding.reason
         if found:
-            reason = (f"{reason}; {target} is not a suspect (it was checked because a challenge "
-                      "uses it actively): recorded as a finding, not a cause")
+            why = ("it was checked because a challenge uses it actively"
+                   if target not in self._suspects else "its body took no part in the failure "
+                   "a malfunction would explain")
+            reason = (f"{reason}; {target} is not a suspect whose failure a malfunction would "
+                      f"explain ({why}): recorded as a finding, not a cause")
         self._record(index, outcome, query.sensors,
                      (target,) if outcome == "confirmed" and suspect else (),
                      tuple(finding.inconclusive), dict(finding.evidence), reason, elapsed, found)
         # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
         # matches costs a declaration for nothing.
+        if not fit_to_corroborate(outcome):
+            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED[outcome]))
         if outcome == "confirmed":
-            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["confirmed"]))
             if suspect:
                 self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
                                 "", target)
@@ -371,8 +390,6 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                 self._findings.append(FindingRecord(
                     self._pending[index][0], "sensor_malfunction", target, None, finding.reason,
                     self._pending[index][4], "diagnostic"))
-        elif outcome == "error":
-            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["error"]))
 
     def _record(self, index: int, outcome: str, sensors: tuple[str, ...],
                 implicated: tuple[str, ...], inconclusive: tuple[str, ...],
@@ -412,6 +429,15 @@ def no_answer(budget: float) -> str:
 
 #: How a corroborating sensor with no diagnostic for its type was checked (``corroborator_check``).
 FIT, SELFTEST_FAILED, UNCHECKED = "fit", "selftest_failed", "unchecked"
+
+
+def fit_to_corroborate(outcome: str) -> bool:
+    """Whether a sensor whose diagnostic had ``outcome`` may be used actively to corroborate a
+    challenge: only when the diagnostic denied a malfunction (a sensor used actively "must be
+    checked out by a sensor diagnostic function first", section 3.2.1; inconclusive, an error, a
+    timeout or a test not run did not check it out).  The one rule for classification and for
+    recovery's checks (``unfit_corroborator``)."""
+    return outcome == "denied"
 
 
 def corroborator_check(selftest: str) -> tuple[str, str]:
@@ -633,6 +659,8 @@ class TestRules:
           salience=_SKIP)
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
+        if planned["kind"] == "diagnostic":  # a diagnostic not run checks no corroborator out
+            self.declare(F.Faulty(sensor=planned["target"], reason=F.DIAGNOSTIC_FAILED["skipped"]))
         self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
                      blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
         self._done(planned)
@@ -957,6 +985,7 @@ __all__ = [
     "build_engine_class",
     "challenge_outcome",
     "corroborator_check",
+    "fit_to_corroborate",
     "build_hypothesis_rules",
     "build_recovery_rules",
     "rule_names",

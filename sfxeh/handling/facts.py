@@ -147,13 +147,15 @@ class Tested(Fact):
 #: for the engine's ``Faulty`` facts and the EHKS history's (a failed diagnostic of an earlier
 #: handling round).
 DIAGNOSTIC_FAILED = {"confirmed": "its diagnostic confirmed a malfunction",
+                     "inconclusive": "its diagnostic was inconclusive",
                      "error": "its diagnostic ended in an error",
-                     "timeout": "its diagnostic timed out"}
+                     "timeout": "its diagnostic timed out",
+                     "skipped": "its diagnostic was not run"}
 
 
 class Faulty(Fact):
-    """A diagnostic confirmed, errored or timed out on ``sensor``, or its on-board self-test
-    failed: not fit to corroborate."""
+    """A diagnostic of ``sensor`` did not deny a malfunction (``engine.fit_to_corroborate``), or
+    its on-board self-test failed: not fit to corroborate."""
 
     sensor = Field(str, mandatory=True)
     reason = Field(str, mandatory=True)        # why, in words ("its diagnostic timed out")

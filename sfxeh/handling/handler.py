@@ -242,7 +242,9 @@ def _predicted(recovery: Recovery, plan: SensingPlan) -> Execution | None:
 
 
 def _findings(rounds: list[Round]) -> str:
-    """What testing established about sensors that were not suspects, for the planner."""
+    """What testing established that explains no suspect's failure (on a sensor that was no
+    suspect, or one suspected under a failure kind the finding does not explain), for the
+    planner."""
     seen = []
     for rnd in rounds:
         for f in rnd.classification.findings:
@@ -250,7 +252,8 @@ def _findings(rounds: list[Round]) -> str:
                 f"{f.sensor} malfunctions"
             if what not in seen:
                 seen.append(what)
-    return f"; findings on sensors that were not suspects: {'; '.join(seen)}" if seen else ""
+    return (f"; findings that explain no suspect's failure (not causes): {'; '.join(seen)}"
+            if seen else "")
 
 
 def _join(*parts: str) -> str:

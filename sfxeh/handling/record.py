@@ -114,6 +114,10 @@ def _round_json(rnd: "Round") -> dict[str, Any]:
     }
 
 
+def _finding_key(finding: Mapping[str, Any]) -> tuple[Any, ...]:
+    return finding["test"], finding["type"], finding["sensor"], finding["precondition"]
+
+
 def _plan_json(plan: Any) -> dict[str, Any]:
     return {"id": plan.id,
             "bodies": [{"description": b.description, "sensors": list(b.sensors)}
@@ -153,7 +157,13 @@ def result_json(result: "Result", scenario: str | None = None) -> dict[str, Any]
         suspects.extend(s for s in rnd["suspects"] if s not in suspects)
         tests.extend(rnd["tests"])
         causes.extend(c for c in rnd["causes"] if c not in causes)
-        findings.extend(f for f in rnd["findings"] if f not in findings)
+        # a finding of an earlier round is carried into the next (its EHKS history) with the
+        # test's reason: one finding per test, type, sensor and pre-condition
+        seen = {_finding_key(f) for f in findings}
+        findings.extend(f for f in rnd["findings"] if _finding_key(f) not in seen)
+    # a finding that a later round took for its cause (its body became a suspect) is a cause
+    causes_now = {(u["test"], u["sensor"]) for rnd in rounds for u in rnd["reuses"] if u["sensor"]}
+    findings = [f for f in findings if (f["test"], f["sensor"]) not in causes_now]
     if rounds:
         recovery = final_recovery(result)
         recovery["final_plan"] = _plan_json(result.final_plan)

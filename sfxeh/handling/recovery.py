@@ -60,9 +60,10 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Collection, Mapping, Sequence
 
 from ..fusion.belief import Belief
-from .engine import CauseRecord, Classification, corroborator_check
+from .engine import CauseRecord, Classification, corroborator_check, fit_to_corroborate
 from ..common.errors import PlanError
-from ..fusion.execution import Execution, Fused, execute
+from .ehks import suspected_under
+from ..fusion.execution import Execution, FailureReport, Fused, execute
 from ..knowledge import KnowledgeBase, SchemeCondition
 from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..fusion.strategy import Selection, StrategyEntry
@@ -71,6 +72,13 @@ from ..fusion.vocabulary import challenge_name, diagnostic_name
 
 #: Combinations of schemes tried at most (causes × schemes per cause is small in practice).
 MAX_COMBINATIONS = 256
+
+#: The schemes that repair the plan in force; when none a case lists is viable, a new plan is
+#: selected from the sensing strategy before the planner is alerted (section 3.2.2).
+REPAIRS = ("prune", "replace")
+
+#: How a repair that is not viable is said, before the new plan the strategy gives.
+REPAIR_NOT_VIABLE = "{} is not viable ({})"
 
 #: Runs a sensor's diagnostic: (outcome, reason).
 Diagnose = Callable[[str], tuple[str, str]]
@@ -334,7 +342,7 @@ class _Recoverer:
             where = f" ({cause.case.where})" if cause.case else ""
             unmet = _unmet(cause.condition(0), self.world, self.kb, self.environment,
                            self.out_of_service)
-            if unmet:
+            if unmet and scheme not in REPAIRS:
                 self.schemes.clear()
                 return self.alert(f"the recovery case for {cause.key}{where} lists {scheme}, but "
                                   f"{unmet}")
@@ -345,10 +353,17 @@ class _Recoverer:
             fallback = scheme == "prune" and self.prune_empties(cause, working)
             if fallback:
                 scheme = "new_plan"
-            try:
-                repaired, how, selected = self.apply(cause, scheme, working)
-            except PlanError as exc:
-                repaired, how, selected = None, f"the repair failed: {exc}", None
+            repaired, how, selected = ((None, unmet, None) if unmet
+                                       else self.attempt(cause, scheme, working))
+            if repaired is None and scheme in REPAIRS:
+                # Not viable: the schemes "signal for the configuration module to select a new
+                # plan from its sensing strategy" (section 3.2.2) before the planner is alerted.
+                why = how
+                repaired, how, selected = self.attempt(cause, "new_plan", working)
+                if repaired is not None:
+                    scheme, how = "new_plan", f"{REPAIR_NOT_VIABLE.format(scheme, why)}, so {how}"
+                else:
+                    how = f"{why}; {how}"
             if repaired is None:
                 self.schemes.clear()  # nothing is applied: the plan stays as it was
                 return self.alert(f"{cause.key}: {scheme} does not apply: {how}")
@@ -361,6 +376,29 @@ class _Recoverer:
                 selection = selected
                 break  # a new plan replaces the whole configuration
         return self.repaired(causes, working, {s for _, s in self.schemes}, selection)
+
+    def attempt(self, cause: CauseRecord, scheme: str, working: SensingPlan
+                ) -> tuple[SensingPlan | None, str, Selection | None]:
+        """``apply``, with a repair that fails part-way (a PlanError) as one that does not apply."""
+        try:
+            return self.apply(cause, scheme, working)
+        except PlanError as exc:
+            return None, f"the repair failed: {exc}", None
+
+    def repair_viable(self, cause: CauseRecord, working: SensingPlan) -> str:
+        """Why none of the repairs (prune, replace) the cause's case lists is viable on
+        ``working`` ("" when one is): its condition is unmet, or it is refused or impossible."""
+        whys = []
+        for order, name in enumerate(cause.schemes):
+            if name not in REPAIRS:
+                continue
+            unmet = _unmet(cause.condition(order), self.world, self.kb, self.environment,
+                           self.out_of_service)
+            repaired, how, _ = (None, unmet, None) if unmet else self.attempt(cause, name, working)
+            if repaired is not None:
+                return ""
+            whys.append(REPAIR_NOT_VIABLE.format(name, how))
+        return "; ".join(whys)
 
     # -- sfxeh's method: every combination of listed schemes, weighed --------------------------
 
@@ -377,8 +415,9 @@ class _Recoverer:
                            self.out_of_service)
             out.append((cause, name, order, unmet))
         names = {name for _, name, _, _ in out}
-        if "prune" in names and "new_plan" not in names:
-            # the paper's fallback when removal would leave no body of evidence
+        if names & set(REPAIRS) and "new_plan" not in names:
+            # the paper's fallback when no repair is viable (section 3.2.2): removal would leave
+            # no body of evidence, or the replacement is refused or impossible
             out.append((cause, "new_plan", len(specs), ""))
         return out
 
@@ -414,18 +453,16 @@ class _Recoverer:
             if name == "alert_planner":
                 return candidate(True, [(cause.key, "the case alerts the planner")])
             fallback = name == "new_plan" and order >= len(cause.schemes)
-            if fallback and not self.prune_empties(cause, working):
+            not_viable = self.repair_viable(cause, working) if fallback else ""
+            if fallback and not not_viable:
                 # decided before asking the strategy for a plan that would not be used
-                return candidate(False, [(f"{cause.key} new_plan", "only when removal would "
-                                          "leave no body of evidence (the paper's fallback)")])
-            try:
-                repaired, how, selected = self.apply(cause, name, working)
-            except PlanError as exc:
-                repaired, how, selected = None, f"the repair failed: {exc}", None
+                return candidate(False, [(f"{cause.key} new_plan", "only when no listed repair "
+                                          "is viable (the paper's fallback)")])
+            repaired, how, selected = self.attempt(cause, name, working)
             if repaired is None:
                 return candidate(False, [(f"{cause.key} {name}", how)])
             if fallback:
-                how = "removal would leave no body of evidence, so " + how
+                how = f"{not_viable}, so {how}"
             hows.append((cause.key, how))
             working = repaired
             if name == "new_plan":
@@ -441,18 +478,22 @@ class _Recoverer:
             # again is handled in another round; by certainty too while rounds remain (the
             # paper's loop), after every candidate that would hold, and never on the last round.
             return candidate(self.kb.choice != "certainty" or self.rounds_left > 0
-                             and self.left_to_find(working), hows,
+                             and self.left_to_find(working, outcome.failure), hows,
                              fails_with=tuple(outcome.failure.kinds), plan=working,
                              predicted=outcome.fused, selection=selection, execution=outcome)
         return candidate(True, hows, plan=working, predicted=outcome.fused, selection=selection,
                          execution=outcome)
 
-    def left_to_find(self, working: SensingPlan) -> bool:
-        """Could a next round find anything on ``working``?  Its classification tests the
-        suspects, then every other body, and reuses what this handling ran: only a test not yet
-        run or a finding (which becomes a cause once its sensor is a suspect) can say more."""
-        if any(f.sensor in working.sensors for f in self.classification.findings):
-            return True
+    def left_to_find(self, working: SensingPlan, failure: FailureReport) -> bool:
+        """Could a next round find anything on ``working``, predicted to fail with ``failure``?
+        Its classification tests the suspects, then every other body, and reuses what this
+        handling ran: only a test not yet run, or a finding on a sensor that step 1 would
+        suspect of a failure the finding explains (it becomes its cause), can say more."""
+        kinds = suspected_under(failure.step, ((e.kind, e.sensors) for e in failure.errors),
+                                working.sensors)
+        for f in self.classification.findings:
+            if any(f.type in self.kb.hypotheses.get(k, ()) for k in kinds.get(f.sensor, ())):
+                return True
         for sensor in working.sensors:
             names = [challenge_name(p.id) for p in self.kb.preconditions_of(sensor)]
             if self.kb.diagnostic_for(sensor) is not None:
@@ -612,7 +653,8 @@ class _Recoverer:
                 else ""
             return corroborator_check(selftest)[1]
         outcome, reason = self.diagnosed(sensor, "corroborating sensor")
-        return "" if outcome == "denied" else f"did not pass its diagnostic ({outcome}: {reason})"
+        return "" if fit_to_corroborate(outcome) else (f"did not pass its diagnostic ({outcome}: "
+                                                       f"{reason})")
 
     def checked(self, step: str, record: CheckRecord) -> None:
         """A test run on a sensor before it joins the plan: a step, and one of the checks."""

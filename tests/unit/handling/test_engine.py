@@ -313,8 +313,9 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
         tmp_path: Path) -> None:
     """Missing data on the colour camera while the b&w image is dark: the light challenge finds
     the b&w camera violating light intensity, which explains no suspect.  It is recorded as a
-    finding and classification goes on: back to step 1, where the b&w camera becomes a suspect
-    and the finding is reused (not run again) as its cause."""
+    finding and classification goes on: back to step 1, where the b&w camera becomes a suspect,
+    but its body took no part in the failure, so the finding stays a finding (it used to be
+    reused as its cause there) and its diagnostic runs."""
     kb = load_knowledge(HALLWAY)
     result = _handle(kb, {"ultrasonics": (1.0, 0.0, 0.0), "bw_camera": (1.0, 0.0, 0.0),
                           "color_camera": (0.0, 0.0, 1.0)},
@@ -324,16 +325,13 @@ def test_regression_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding(
     assert first.suspect_rounds[0] == ("color_camera",)
     assert challenge.outcome == "denied" and challenge.implicated == ()
     assert challenge.found == ("bw_camera",) and "finding" in challenge.reason
-    # the finding became the b&w camera's cause after the return to step 1: no longer a finding
-    assert first.findings == ()
     assert len(first.suspect_rounds) == 2 and "bw_camera" in first.suspect_rounds[1]
-    reuse = next(r for r in first.reused if r.sensor == "bw_camera")
-    assert (reuse.test, reuse.kind) == ("challenge:light_intensity", "environment")
-    assert "that finding is its cause now" in reuse.text
+    assert [(f.test, f.sensor) for f in first.findings] == [("challenge:light_intensity",
+                                                             "bw_camera")]
+    assert first.reused == ()
+    assert ("diagnostic:bw_camera", "denied") in [(t.name, t.outcome) for t in first.tests]
+    assert [c.type for c in first.causes] == ["errant_expectation"]
     assert first.widened and "return to step 1" in first.widened[0]
-    for cause in first.causes:  # a cause only ever names suspects
-        assert set(cause.sensors) <= set(first.suspects)
-    assert [t.name for t in first.tests].count("challenge:light_intensity") == 1
 
 
 def test_regression_a_corroborators_failed_diagnostic_is_a_finding_not_a_cause() -> None:
@@ -520,3 +518,57 @@ def test_regression_one_rule_judges_a_challenges_answer_in_and_out_of_classifica
     alone = classifier.challenge("light_intensity", ("bw_camera", "color_camera"),
                                  scenario.world)
     assert (alone[0], alone[1]) == (classified.outcome, classified.reason)
+
+
+_IMAGES = ("door_bw.png", "door_dark_bw.png", "door_night_bw.png", "door_blank_bw.png")
+
+
+def _belief_strategy():
+    from hypothesis import strategies as st
+
+    grid = st.sampled_from([0.0, 0.1, 0.2, 0.5, 0.8, 0.9, 1.0])
+    return st.tuples(grid, grid).map(
+        lambda p: (p[0], min(p[1], 1.0 - p[0]), round(1.0 - p[0] - min(p[1], 1.0 - p[0]), 9)))
+
+
+def _check_causes_name_only_suspects_they_explain(result, kb) -> None:
+    from sfxeh.handling.ehks import suspected_under
+
+    for rnd in result.rounds:
+        failure = rnd.execution.failure
+        kinds = suspected_under(failure.step, ((e.kind, e.sensors) for e in failure.errors),
+                                rnd.plan.sensors)
+        for cause in rnd.classification.causes:
+            for sensor in cause.sensors:
+                assert any(cause.type in kb.hypotheses.get(k, ()) for k in kinds.get(sensor, ())), \
+                    (rnd.index, cause, kinds)
+        for test in rnd.classification.tests:
+            assert set(test.implicated) <= set(kinds), (rnd.index, test)
+
+
+def test_a_cause_only_ever_explains_a_suspect_of_its_failure_kind() -> None:
+    """Whatever the beliefs and the images: every cause names only bodies that step 1's own rule
+    suspects under a failure kind whose hypotheses list it; anything else a test finds is a
+    finding (property over the hallway door's plan and the real photographs)."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    kb = load_knowledge(HALLWAY)
+    worlds = {(b, c): _world(bw_camera=b, color_camera=c)
+              for b in _IMAGES for c in ("door_color.png", "door_night_color.png")}
+    handler = ExceptionHandler(kb)
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.tuples(_belief_strategy(), _belief_strategy(), _belief_strategy()),
+           st.sampled_from(sorted(worlds)), st.sampled_from(["paper", "sfxeh"]))
+    def check(beliefs, images, method) -> None:
+        from sfxeh.fusion.belief import Belief
+        from sfxeh.handling.handler import with_method
+
+        used = handler if method == kb.method else ExceptionHandler(with_method(kb, method))
+        plan = kb.strategy.plan("door")
+        result = used.handle(plan, {s: Belief(*b) for s, b in zip(plan.sensors, beliefs)},
+                             worlds[images])
+        _check_causes_name_only_suspects_they_explain(result, used.kb)
+
+    check()

@@ -123,11 +123,13 @@ def test_an_external_report_is_taken_as_given_without_sfxs_own_detection_first()
     assert first.ehks.failure_step == "preprocessing"
     assert first.classification.suspect_rounds[0] == ("color_camera",)
     # the colour image is bright: nothing explains its missing data, so classification returns
-    # to step 1, where the dark b&w image's finding (made by the same challenge) is the cause
+    # to step 1; the dark b&w image's finding (made by the same challenge) explains no part of
+    # this failure, so it stays a finding and the planner is alerted
     assert first.classification.suspect_rounds[1] == ("ultrasonics", "bw_camera")
     assert [(c.type, c.sensors) for c in first.classification.causes] == [
-        ("environmental_change", ("bw_camera",))]
-    assert (result.status, first.recovery.action) == ("recovered", "prune")
+        ("errant_expectation", ())]
+    assert [f.sensor for f in first.classification.findings] == ["bw_camera"]
+    assert (result.status, first.recovery.action) == ("planner_alerted", "alert_planner")
 
 
 @pytest.mark.parametrize("errors, step, message", [

@@ -249,6 +249,6 @@ def test_shell_starts_on_the_papers_method_and_says_so() -> None:
 def test_shell_in_the_papers_style_runs_figure_5b_test_list() -> None:
     result = CliRunner().invoke(main, ["shell", "--style", "paper"], input="1 0 0\n0 1 0\n1 0 0\n")
     assert result.exit_code == 0, result.output
-    assert "Method: paper" in result.output
-    assert "Testing complete/successful" in result.output
+    assert "Intensity change confirmed" in result.output
+    assert "Test 2: ultrasonic diagnostic not run: testing complete" in result.output
     assert "testing for sensor malfunction" not in result.output

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from sfxeh.fusion.belief import Belief
 from sfxeh.handling.engine import CauseRecord, Classification
 from sfxeh.handling.handler import ExceptionHandler, with_method
 from sfxeh.knowledge import load_knowledge
@@ -125,8 +126,9 @@ def test_regression_paper_recovery_weighs_no_candidates_and_predicts_nothing() -
 def test_regression_paper_recovery_does_not_fall_back_to_the_next_listed_scheme(
         tmp_path: Path) -> None:
     """A case listing [replace, prune] is replace under the paper's method: applied when the
-    backup qualifies, and when it does not the planner is alerted with the reason.  The paper's
-    method used to treat the case as choose: first and prune instead."""
+    backup qualifies; when it does not, the paper's fallback (a new plan from the strategy), not
+    the next listed scheme.  The paper's method used to treat the case as choose: first and
+    prune instead."""
     kb = _kb_copy(tmp_path, "replace_first", "recovery.yaml", "schemes: [prune, replace]     #",
                   "schemes: [replace, prune]     #")
     backup = _paper(_variant(tmp_path, "11_replace_bw_with_ir.yaml", knowledge=kb))
@@ -134,12 +136,14 @@ def test_regression_paper_recovery_does_not_fall_back_to_the_next_listed_scheme(
     assert backup.rounds[0].recovery.action == "replace"
     assert backup.rounds[0].recovery.added == ("ir_camera",)
 
+    # Not viable (no evidence at hand for the backup): not the next listed scheme (prune) but a
+    # new plan from the sensing strategy (section 3.2.2); it used to alert the planner.
     no_evidence = _paper(_variant(tmp_path, "01_dim_lights.yaml", knowledge=kb))
-    assert no_evidence.status == "planner_alerted"
-    assert "replace does not apply" in no_evidence.alert
-    assert "no evidence at hand for ir_camera" in no_evidence.alert
-    assert no_evidence.rounds[0].recovery.schemes == (
-        ("environmental_change:light_intensity", "alert_planner"),)
+    recovery = no_evidence.rounds[0].recovery
+    assert no_evidence.status == "replanned"
+    assert recovery.schemes == (("environmental_change:light_intensity", "new_plan"),)
+    assert recovery.plan_after.id == "door_sonar_color"
+    assert "replace is not viable (no evidence at hand for ir_camera" in recovery.steps[0]
 
 
 def test_paper_fallback_recommends_the_strategys_plan_as_the_paper_does() -> None:
@@ -443,15 +447,20 @@ def test_among_repairs_predicted_to_fail_a_repair_of_the_plan_in_force_comes_bef
 
 
 def test_a_repair_predicted_to_fail_is_refused_when_a_next_round_would_find_nothing_new() -> None:
-    """Scenario 40: pruning the b&w camera leaves the colour camera's missing data, and every
-    test of the colour camera and the ultrasonics has run.  A second round could only reuse
-    them and end in an errant expectation (as the paper's method does), so the repair is refused
-    though rounds remain, and the planner told why."""
-    scenario = load_scenario(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
-    result = scenario.run()
+    """A high conflict on scenario 01's world, the colour camera against the door too: every body
+    is a suspect, so every test runs, and the b&w camera's light change is confirmed.  Pruning it
+    leaves the ultrasonics and the colour camera in conflict, with every test of theirs run: a
+    second round could only reuse them and end in an errant expectation (as the paper's method
+    does), so the repair is refused though rounds remain, and the planner told why."""
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    beliefs = {"ultrasonics": Belief(1.0, 0.0, 0.0), "bw_camera": Belief(0.0, 1.0, 0.0),
+               "color_camera": Belief(0.0, 1.0, 0.0)}
+    result = ExceptionHandler(scenario.kb).handle(scenario.plan, beliefs, scenario.world)
     (rnd,) = result.rounds
     assert result.status == "planner_alerted" and rnd.recovery.plan_after is None
-    assert "predicted to fail again (missing_data)" in result.alert
+    assert "predicted to fail again (high_conflict)" in result.alert
     assert "a next round would find nothing new: every test of the repaired plan's sensors has " \
            "run in this handling" in result.alert
-    assert [r.recovery.action for r in _paper(scenario).rounds] == ["prune", "alert_planner"]
+    paper = ExceptionHandler(with_method(scenario.kb, "paper")).handle(scenario.plan, beliefs,
+                                                                      scenario.world)
+    assert [r.recovery.action for r in paper.rounds] == ["prune", "alert_planner"]

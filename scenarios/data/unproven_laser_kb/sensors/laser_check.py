@@ -12,7 +12,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Finding, SensorQuery
+from sfxeh.sensing import Finding, SensorQuery
 
 from . import ultrasonics
 

@@ -183,14 +183,16 @@ class Session:
 
     @classmethod
     def open(cls, knowledge: str | None = None, plan_id: str | None = None,
-             scenario: str | Path | None = None, method: str | None = None,
+             scenario: str | Path | None = None, method: str | None = "paper",
              style: str = "sfxeh") -> "Session":
         """The embedded default, a scenario's knowledge/plan/world, or a knowledge base alone.
 
         The default world (the images and range file of the paper's demonstration) is only used
         with the knowledge base it was made for; any other knowledge base starts with an empty
         world.  A scenario's beliefs become the current beliefs, so Enter at each prompt keeps them.
-        ``method`` (``paper`` or ``sfxeh``) overrides the scenario's and the knowledge base's;
+        ``method`` (``paper``, the default: the shell mirrors the paper's simulator; ``sfxeh``;
+        None: the scenario's or the knowledge base's) overrides the scenario's and the knowledge
+        base's;
         ``style`` (``sfxeh`` or ``paper``) is how the runs are shown.
         """
         if knowledge is not None and scenario is not None:
@@ -659,6 +661,15 @@ class Command:
     arity: tuple[int, int | None]
 
 
+def method_in_force(method: str) -> str:
+    """The line that says, before the first prompt, which method handles the runs."""
+    if method == "paper":
+        return ("Method: paper (the paper's SFX-EH exactly, as its simulator ran it; sfxeh shell "
+                "--method sfxeh for sfxeh's extensions)")
+    return ("Method: sfxeh (the paper's method with sfxeh's extensions; sfxeh shell --method "
+            "paper for the paper's exactly)")
+
+
 class Shell:
     """Reads answers and commands from a console and acts on a session.
 
@@ -710,6 +721,7 @@ class Shell:
         """Ask for the beliefs and run, as the paper's simulator did; then take commands."""
         if self.console.interactive:
             self.console.say(f"sfxeh shell: {self.session.origin}, plan {self.session.plan.id}.\n"
+                             f"{method_in_force(self.session.kb.method)}\n"
                              "Enter each belief as support against dontknow (e.g. 1 0 0); "
                              "type help for the commands.")
         self._guard(self.enter_beliefs)

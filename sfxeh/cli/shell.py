@@ -7,7 +7,7 @@ import sys
 import click
 
 from ..common.errors import SfxehError
-from .app import exit_code_for, main, method_option, report_error, style_option
+from .app import exit_code_for, main, report_error, style_option
 
 
 @main.command()
@@ -15,14 +15,19 @@ from .app import exit_code_for, main, method_option, report_error, style_option
 @click.option("--plan", "plan_id", metavar="ID", help="Start from this plan of the strategy.")
 @click.option("--scenario", type=click.Path(dir_okay=False),
               help="Start from this scenario's knowledge base, plan, world and beliefs.")
-@method_option
+@click.option("--method", type=click.Choice(["paper", "sfxeh"]), default="paper",
+              show_default=True,
+              help="paper: the paper's SFX-EH exactly, as its simulator ran it (the default, as "
+                   "for demo); sfxeh: sfxeh's method with its extensions.  Overrides the "
+                   "scenario's and the knowledge base's method.")
 @style_option("  The style command switches it in the shell.")
 def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
           method: str | None, style: str) -> None:
     """The paper's interactive simulator: type each body of evidence's belief, watch SFX-EH.
 
-    Starts on the hallway_door knowledge base and the world of the paper's demonstration, so the
-    Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0) reproduce Figures 5-6.  At the sfxeh> prompt, help
+    Starts on the hallway_door knowledge base, the world of the paper's demonstration and the
+    paper's method (--method sfxeh for sfxeh's), so the Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0)
+    reproduce Figures 5-6; the first prompt says which method is in force.  At the sfxeh> prompt, help
     lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
     save).
 
@@ -37,6 +42,7 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
       printf '1 0 0\\n0 1 0\\n1 0 0\\nsave s.yaml\\n' | sfxeh shell
       sfxeh shell --scenario scenarios/04_missing_data.yaml
       sfxeh shell --style paper     the prompts and transcript of the paper's simulator
+      sfxeh shell --method sfxeh    sfxeh's method, with its extensions
     """
     from ..shell import Session, Shell, open_console
 

@@ -9,11 +9,15 @@ confirmed challenge; what they do not show (a denied, inconclusive, failed or ti
 test not run, a return to step 1, several handling rounds, an alerted planner) is said in the
 same voice.
 
-Every name comes from the knowledge base, never from this module: a body of evidence's sensor
-type is its sensor's label in lower case ("black and white camera"), a challenge is "Check" and
-its pre-condition's id in words ("Check light intensity"), a diagnostic is its sensor's label
-and "diagnostic", and a confirmed violation is the implicated sensor's label with the bound of
-the pre-condition it broke ("MINIMUM LIGHT INTENSITY THRESHOLD" for ``{min: 110}``).  The
+Every name comes from the knowledge base, never from this module: its ``display:`` names where
+it gives them (sensors.yaml and preconditions.yaml ``display:``), else ones
+derived from labels and ids.  A body of evidence's sensor type and a plan's desc/sensor node are
+the sensor's label in lower case ("black and white camera"), a challenge is "Check" and its
+pre-condition's name ("Check light intensity" from the id ``light_intensity``; "Check
+intensity" in the paper's words), a diagnostic is its sensor's label and "diagnostic", and a
+confirmed violation is the implicated sensor's label with the bound of the pre-condition it
+broke ("MINIMUM LIGHT INTENSITY THRESHOLD" for ``{min: 110}``; the sensor's ``violation`` name
+and the pre-condition's ``name`` in its stead where the knowledge base gives them).  The
 challenge's evidence is printed key by key as the sensor module returned it, its ``thresholds``
 first as in Figure 5b, and its ``bitmask`` as the return value in hex.
 """
@@ -96,8 +100,9 @@ def _sentence(text: str) -> str:
 
 
 def _unsentence(text: str) -> str:
-    """The first letter in lower case, unless it begins an acronym."""
-    return text if text[1:2].isupper() else text[:1].lower() + text[1:]
+    """The first letter in lower case, unless its first word is in capitals, an acronym or a
+    letter ("IR camera", "A or B sensor")."""
+    return text if text.split(" ", 1)[0].isupper() else text[:1].lower() + text[1:]
 
 
 def _words(identifier: str) -> str:
@@ -124,6 +129,13 @@ class _Transcript:
     def __init__(self, kb: "KnowledgeBase | None") -> None:
         self.kb = kb
         self.lines: list[str] = []
+        self.suspects: set[str] = set()    # the suspects of the round being said
+
+    def not_a_cause(self, sensor: str, marker: bool = True) -> str:
+        """Why a violation or malfunction found on ``sensor`` is a finding: it is no suspect, or
+        a suspect whose failure this cause does not explain (another failure kind)."""
+        words = "not a suspect" if sensor not in self.suspects else "not a cause of its failure"
+        return f" ({words.upper()})" if marker else words
 
     def say(self, line: str) -> None:
         self.lines.append(line)
@@ -137,6 +149,29 @@ class _Transcript:
     def sensors_lower(self, sensors: Iterable[str]) -> str:
         return ", ".join(_lower(self.label(s)) for s in sensors)
 
+    def shown(self, sensor: str, name: str) -> str | None:
+        """The knowledge base's ``display:`` name ``name`` of ``sensor`` (None: not given)."""
+        spec = self.kb.sensors.get(sensor) if self.kb is not None else None
+        return getattr(spec.display, name) if spec is not None else None
+
+    def sensor_types(self, sensors: Iterable[str]) -> str:
+        """"Sensor type is ..." of a body of evidence (Figure 5b)."""
+        return ", ".join(self.shown(s, "type") or _lower(self.label(s)) for s in sensors)
+
+    def sensor_nodes(self, sensors: Iterable[str]) -> str:
+        """"Desc/sensor node: 0 ..." of a sensing plan (Figure 6a)."""
+        return ", ".join(self.shown(s, "node") or _lower(self.label(s)) for s in sensors)
+
+    def sensor_name(self, sensor: str) -> str:
+        """"Sensor: ..." of an SFX execution (Figure 6b)."""
+        return self.shown(sensor, "sensor") or self.label(sensor)
+
+    def pre_words(self, precondition: str) -> str:
+        """A pre-condition in words: its ``display:`` name, else its id in words."""
+        spec = self.kb.preconditions.get(precondition) if self.kb is not None else None
+        name = spec.display.name if spec is not None else None
+        return name or _words(precondition)
+
     def description(self, description: str) -> str:
         return self.kb.description_label(description) if self.kb is not None else description
 
@@ -147,8 +182,9 @@ class _Transcript:
         """"Check light intensity" for a challenge, "Ultrasonics diagnostic" for a diagnostic."""
         kind, target = test["kind"], test["target"]
         if kind == "environment":
-            return f"Check {_words(target)}"
-        return _sentence(f"{_lower(self.label(target))} diagnostic")
+            return f"Check {self.pre_words(target)}"
+        return self.shown(target, "diagnostic") or _sentence(
+            f"{_lower(self.label(target))} diagnostic")
 
     def cause_words(self, test_or_cause: Mapping[str, Any]) -> str:
         """What a confirmed test or a cause says happened: "Light intensity change",
@@ -159,7 +195,7 @@ class _Transcript:
         if precondition is None and test_or_cause.get("kind") == "environment":
             precondition = test_or_cause["target"]
         if precondition:
-            return _sentence(f"{_words(precondition)} change")
+            return _sentence(f"{self.pre_words(precondition)} change")
         sensors = test_or_cause.get("sensors") or []
         if test_or_cause.get("kind") == "diagnostic":
             sensors = [test_or_cause["target"]]
@@ -170,7 +206,7 @@ class _Transcript:
         kb = self.kb
         spec = kb.preconditions.get(precondition) if kb is not None else None
         expected = spec.expected.get(sensor) if spec is not None else None
-        words = _words(precondition).upper()
+        words = self.pre_words(precondition).upper()
         if isinstance(expected, Mapping):
             bounds = [_BOUND_WORDS[k] for k in expected if k in _BOUND_WORDS]
             if bounds:
@@ -214,7 +250,7 @@ class _Transcript:
         for body in execution["bodies"]:
             self.say("Type: description")
             self.say(f"Description: {self.description(body['description'])}")
-            self.say(f"Sensor: {', '.join(self.label(s) for s in body['sensors'])}")
+            self.say(f"Sensor: {', '.join(self.sensor_name(s) for s in body['sensors'])}")
             for like in body.get("like_sensors") or []:   # each checked before they combine
                 self.say(f"Like sensor: {self.label(like['sensor'])}")
                 self.belief("Belief:", like["belief"], None, conflict_line=False)
@@ -268,9 +304,10 @@ class _Transcript:
         index = {s: i for i, body in enumerate(plan) for s in body["sensors"]}
         tests = rnd["tests"]
         suspect_rounds = rnd.get("suspect_rounds") or [rnd["suspects"]]
+        self.suspects = set(rnd["suspects"])
         self.say(CLASSIFICATION_BEGIN)
         for i, body in enumerate(plan):
-            self.say(f"Body of evidence {i}: Sensor type is {self.sensors_lower(body['sensors'])}")
+            self.say(f"Body of evidence {i}: Sensor type is {self.sensor_types(body['sensors'])}")
         number = 0
         for step1, suspects in enumerate(suspect_rounds, 1):
             listed = [t for t in tests if t.get("round", 1) == step1]
@@ -306,7 +343,7 @@ class _Transcript:
         gated = self.gated(sensor)
         if sensor not in suspects and gated:
             self.say("This diagnostic checks a sensor used actively by "
-                     + ", ".join(f"the {_words(p)} challenge" for p in gated))
+                     + ", ".join(f"the {self.pre_words(p)} challenge" for p in gated))
         else:
             self.say("This is a suspect sensor diagnostic")
 
@@ -321,7 +358,8 @@ class _Transcript:
         target = test["target"]
         if test["kind"] == "environment":
             self.say(f"Test {number}: testing for environmental change")
-            self.say(f"This is {_article(_words(target))} {_words(target)} challenge function")
+            words = self.pre_words(target)
+            self.say(f"This is {_article(words)} {words} challenge function")
         else:
             self.say(f"Test {number}: testing for sensor malfunction")
             words = _lower(self.label(target))
@@ -337,18 +375,19 @@ class _Transcript:
         found = test.get("found") or []
         if test["kind"] == "environment":
             for sensor in [*test["implicated"], *found]:
-                self.say(f"*****VIOLATION: {self.label(sensor).upper()} "
+                who = self.shown(sensor, "violation") or self.label(sensor).upper()
+                self.say(f"*****VIOLATION: {who} "
                          f"{self.bound(target, sensor)}"
-                         f"{' (NOT A SUSPECT)' if sensor in found else ''}*****")
+                         f"{self.not_a_cause(sensor) if sensor in found else ''}*****")
         elif outcome == "confirmed":
             self.say(f"*****MALFUNCTION: {self.label(target).upper()}"
-                     f"{' (NOT A SUSPECT)' if target in found else ''}*****")
+                     f"{self.not_a_cause(target) if target in found else ''}*****")
         for sensor in test["inconclusive"]:
             self.say(f"*****INCONCLUSIVE: {self.label(sensor).upper()}*****")
         if outcome not in ("confirmed", "denied") or test["kind"] == "diagnostic" or found:
             self.say(test["reason"])
         if isinstance(bitmask, int) and not isinstance(bitmask, bool):
-            self.say(f"returnval for {_words(target)} is: {bitmask:#x}")
+            self.say(f"returnval for {self.pre_words(target)} is: {bitmask:#x}")
         if outcome != "confirmed":     # a confirmed test is named in the confirmed test list
             what = self.cause_words(test)
             self.say({"denied": f"{what} denied", "inconclusive": f"{what} inconclusive",
@@ -378,13 +417,23 @@ class _Transcript:
                      if (t["name"] in names if names is not None else t["outcome"] == "confirmed")]
         for test in confirmed:
             self.say(f"{self.cause_words(test)} confirmed")
+        # a finding of an earlier handling round that this round took for a cause: its test ran
+        # in that round, so it is not among this round's tests
+        shown = {t["name"] for t in confirmed}
+        reused = [u for u in rnd.get("reuses") or []
+                  if u.get("sensor") and u["test"] in (names or ()) and u["test"] not in shown]
+        for reuse in reused:
+            self.say(f"{self.cause_words({'kind': reuse['kind'], 'target': reuse['target']})} "
+                     "confirmed")
+        confirmed = [*confirmed, *reused]
         if not confirmed:
             self.say("No test confirmed")
         for finding in rnd.get("findings") or []:
             where = (f" on {_lower(self.label(finding['sensor']))}" if finding.get("precondition")
                      else "")
             self.say(f"{self.cause_words({**finding, 'sensors': [finding['sensor']]})} found"
-                     f"{where}, not a suspect: a finding for the planner")
+                     f"{where}, {self.not_a_cause(finding['sensor'], marker=False)}: a finding "
+                     "for the planner")
         if rnd.get("deadline_reached"):
             self.say("Handling deadline reached: testing stopped")
         explained = any(c["type"] != "errant_expectation" for c in rnd["causes"])
@@ -427,7 +476,7 @@ class _Transcript:
 
     def nodes(self, plan: Mapping[str, Any] | None) -> None:
         for i, body in enumerate((plan or {}).get("bodies", [])):
-            self.say(f"Desc/sensor node: {i} {self.sensors_lower(body['sensors'])}")
+            self.say(f"Desc/sensor node: {i} {self.sensor_nodes(body['sensors'])}")
 
 
 def _ps_status(status: str, in_conflict: bool) -> str:

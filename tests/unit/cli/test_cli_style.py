@@ -27,7 +27,7 @@ def test_run_style_paper_prints_the_papers_transcript() -> None:
     result = cli("run", "--style", "paper", "--method", "paper", DIM)
     assert result.exit_code == EXIT_OK, result.output
     lines = result.stdout.splitlines()
-    for line in ("Welcome to error classification!!!", "returnval for light intensity is: 0x2",
+    for line in ("Welcome to error classification!!!", "returnval for intensity is: 0x2",
                  "Welcome (bienvenidos) to error recovery!!!", "ERROR RECOVERY COMPLETE",
                  "Failure Status: NO_FS_FAILURE", "******NO EXCEPTIONS*******"):
         assert line in lines
@@ -83,7 +83,7 @@ def test_demo_style_paper_is_figures_5_and_6_then_what_sfxeh_does_differently() 
     lines = text.splitlines()
     order = [lines.index(line) for line in (
         "Welcome to error classification!!!",
-        "Test 2: ultrasonics diagnostic not run: testing complete",
+        "Test 2: ultrasonic diagnostic not run: testing complete",
         "ERROR CLASSIFICATION COMPLETE!!!",
         "Welcome (bienvenidos) to error recovery!!!",
         "Desc/sensor node: 1 color camera",

@@ -62,32 +62,32 @@ FIGURE_5B = [
     "Welcome to error classification!!!",
     "Body of evidence 0: Sensor type is ultrasonics",
     "Body of evidence 1: Sensor type is black and white camera",
-    "Body of evidence 2: Sensor type is color camera",
+    "Body of evidence 2: Sensor type is color camcorder",
     "STEP 1: Identification of suspect bodies of evidence",
     "Suspect body of evidence: 0",
     "Suspect body of evidence: 1",
     "Suspect body of evidence: 2",
     "STEP 2: Generation of candidate hypotheses (tests)",
-    "Check light intensity",
+    "Check intensity",
     "This test challenges an environmental pre_cond",
-    "Ultrasonics diagnostic",
+    "Ultrasonic diagnostic",
     "This is a suspect sensor diagnostic",
-    "Black and white camera diagnostic",
+    "B and W camera diagnostic",
     "This is a suspect sensor diagnostic",
     "Color camera diagnostic",
     "This is a suspect sensor diagnostic",
     "STEP 3: Execution of tests",
     "Test 1: testing for environmental change",
-    "This is a light intensity challenge function",
+    "This is an intensity challenge function",
     "thresholds bw_camera: 110 color_camera: 100",
     "mean bw_camera: 72.581 color_camera: 113.087",
-    "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD*****",
-    "returnval for light intensity is: 0x2",
-    "Test 2: ultrasonics diagnostic not run: testing complete",
-    "Test 3: black and white camera diagnostic not run: testing complete",
+    "*****VIOLATION: B&W MINIMUM INTENSITY THRESHOLD*****",
+    "returnval for intensity is: 0x2",
+    "Test 2: ultrasonic diagnostic not run: testing complete",
+    "Test 3: B and W camera diagnostic not run: testing complete",
     "Test 4: color camera diagnostic not run: testing complete",
     "******CONFIRMED TEST LIST******",
-    "Light intensity change confirmed",
+    "Intensity change confirmed",
     "Testing complete/successful",
     "ERROR CLASSIFICATION COMPLETE!!!",
 ]
@@ -97,7 +97,7 @@ FIGURE_6A = [
     "Desc/sensor node: 0 ultrasonics",
     "Desc/sensor node: 1 black and white camera",
     "Desc/sensor node: 2 color camera",
-    "Light intensity change recovery",
+    "Intensity change recovery",
     "Description/sensor nodes in repaired sensing plan",
     "Desc/sensor node: 0 ultrasonics",
     "Desc/sensor node: 1 color camera",
@@ -108,7 +108,7 @@ FIGURE_6B = [
     "Type: description", "Description: Cornerness", "Sensor: Ultrasonics", "Belief:",
     "Support: 1.00", "Against: 0.00", "Don't Know: 0.00", "Conflict: 0.00",
     "Failure Status: NO_PS_FAILURE",
-    "Type: description", "Description: Color", "Sensor: Color Camera", "Belief:",
+    "Type: description", "Description: Color", "Sensor: Sony- Videocam", "Belief:",
     "Support: 1.00", "Against: 0.00", "Don't Know: 0.00", "Conflict: 0.00",
     "Failure Status: NO_PS_FAILURE",
     "No failures",
@@ -164,8 +164,8 @@ def test_the_diagnostics_are_listed_but_not_run_under_the_papers_termination(dem
     step3 = demo[demo.index("STEP 3: Execution of tests"):demo.index("******CONFIRMED TEST LIST******")]
     assert [line for line in step3 if line.startswith("Test ")] == [
         "Test 1: testing for environmental change",
-        "Test 2: ultrasonics diagnostic not run: testing complete",
-        "Test 3: black and white camera diagnostic not run: testing complete",
+        "Test 2: ultrasonic diagnostic not run: testing complete",
+        "Test 3: B and W camera diagnostic not run: testing complete",
         "Test 4: color camera diagnostic not run: testing complete",
     ]
     assert not any("diagnostic function" in line for line in step3)
@@ -174,16 +174,16 @@ def test_the_diagnostics_are_listed_but_not_run_under_the_papers_termination(dem
 def test_sfxehs_termination_runs_the_diagnostics_the_violation_does_not_explain() -> None:
     lines = transcript(SCENARIOS / "01_dim_lights.yaml", "sfxeh")
     assert_in_order(lines, [
-        "returnval for light intensity is: 0x2",
+        "returnval for intensity is: 0x2",
         "Test 2: testing for sensor malfunction",
         "This is an ultrasonics diagnostic function",
         "Ultrasonics malfunction denied",
-        "Test 3: black and white camera diagnostic not run: explained by a confirmed "
+        "Test 3: B and W camera diagnostic not run: explained by a confirmed "
         "environmental change",
         "Test 4: testing for sensor malfunction",
         "Color camera malfunction denied",
         "******CONFIRMED TEST LIST******",
-        "Light intensity change confirmed",
+        "Intensity change confirmed",
     ])
 
 
@@ -199,8 +199,8 @@ def test_several_rounds_give_one_classification_and_recovery_block_each() -> Non
         EXCEPTION,
         "EXCEPTION HANDLING ROUND 1 OF 2",
         "Welcome to error classification!!!",
-        "Light intensity change confirmed",
-        "Light intensity change recovery",
+        "Intensity change confirmed",
+        "Intensity change recovery",
         "Desc/sensor node: 1 color camera",
         "ERROR RECOVERY COMPLETE",
         "BEGIN SFX EXECUTION",              # the repaired plan fails again ...
@@ -208,7 +208,7 @@ def test_several_rounds_give_one_classification_and_recovery_block_each() -> Non
         "EXCEPTION HANDLING ROUND 2 OF 2",   # ... so the handler runs a second round
         "Welcome to error classification!!!",
         "Body of evidence 0: Sensor type is ultrasonics",
-        "Body of evidence 1: Sensor type is color camera",
+        "Body of evidence 1: Sensor type is color camcorder",
         "Test 1: testing for sensor malfunction",
         "*****MALFUNCTION: ULTRASONICS*****",
         "Color camera malfunction denied",
@@ -222,7 +222,7 @@ def test_several_rounds_give_one_classification_and_recovery_block_each() -> Non
         NO_EXCEPTIONS,
     ])
     round2 = block(lines, "Welcome to error classification!!!", "ERROR CLASSIFICATION COMPLETE!!!", 1)
-    assert "Body of evidence 2: Sensor type is color camera" not in round2
+    assert "Body of evidence 2: Sensor type is color camcorder" not in round2
 
 
 def test_errant_expectation_alerts_the_planner_without_a_recovery_block() -> None:
@@ -230,8 +230,8 @@ def test_errant_expectation_alerts_the_planner_without_a_recovery_block() -> Non
     lines = render_paper(data, kb).splitlines()
     assert_in_order(lines, [
         "Test 1: testing for environmental change",
-        "returnval for light intensity is: 0x0",
-        "Light intensity change denied",
+        "returnval for intensity is: 0x0",
+        "Intensity change denied",
         "Ultrasonics malfunction denied",
         "Black and white camera malfunction denied",
         "Color camera malfunction denied",
@@ -252,7 +252,7 @@ def test_missing_data_fails_pre_processing_and_suspects_only_its_body() -> None:
     lines = transcript(SCENARIOS / "04_missing_data.yaml")
     first = lines[:lines.index("Welcome to error classification!!!")]
     assert_in_order(first, [
-        "Description: Color", "Sensor: Color Camera", "Belief:",
+        "Description: Color", "Sensor: Sony- Videocam", "Belief:",
         "Support: 0.00", "Against: 0.00", "Don't Know: 1.00",
         "Failure Status: MISSING DATA",
         "Pre-processing step returned FAILURE",
@@ -285,8 +285,8 @@ def test_a_return_to_step_1_lists_the_widened_suspects_and_their_tests() -> None
         "Suspect body of evidence: 0",
         "Suspect body of evidence: 1",
         "STEP 2: Generation of candidate hypotheses (tests)",
-        "Ultrasonics diagnostic",
-        "Black and white camera diagnostic",
+        "Ultrasonic diagnostic",
+        "B and W camera diagnostic",
         "STEP 3: Execution of tests",
         "Test 3: testing for sensor malfunction",
         "Test 4: testing for sensor malfunction",
@@ -327,8 +327,8 @@ def test_inconclusive_challenge_names_the_sensor_it_could_not_judge() -> None:
         "Test 1: testing for environmental change",
         "problems bw_camera: constant frame (std 0.00 < 2) says nothing about the light",
         "*****INCONCLUSIVE: BLACK AND WHITE CAMERA*****",
-        "returnval for light intensity is: 0x0",
-        "Light intensity change inconclusive",
+        "returnval for intensity is: 0x0",
+        "Intensity change inconclusive",
         "Ultrasonics malfunction confirmed",
         "Black and white camera malfunction confirmed",
         "Ultrasonics malfunction recovery",
@@ -340,7 +340,7 @@ def test_inconclusive_challenge_names_the_sensor_it_could_not_judge() -> None:
 def test_replace_and_new_plan_say_what_recovery_did() -> None:
     replaced = transcript(SCENARIOS / "11_replace_bw_with_ir.yaml")
     assert_in_order(replaced, [
-        "Light intensity change recovery",
+        "Intensity change recovery",
         "Diagnostic of backup ir_camera: denied (ir_camera works: mean 129.1, std 73.2, 0.2% "
         "saturated)",
         "Replacing black and white camera with backup infrared camera",
@@ -394,7 +394,7 @@ def test_a_recovery_that_finds_no_applicable_scheme_fails_and_alerts_the_planner
     data = scenario.run(ExceptionHandler(kb)).to_json(str(path))
     data["name"], data["beliefs"] = scenario.name, scenario.beliefs_json()
     lines = render_paper(data, kb).splitlines()
-    assert_in_order(lines, ["Light intensity change recovery", "No recovery scheme applicable",
+    assert_in_order(lines, ["Intensity change recovery", "No recovery scheme applicable",
                             "ERROR RECOVERY FAILED", "PLANNER ALERTED!!!", data["alert"]])
     assert "ERROR RECOVERY COMPLETE" not in lines
 
@@ -482,38 +482,35 @@ def test_a_violation_on_a_sensor_that_is_not_a_suspect_is_a_finding() -> None:
                                   "precondition": "light_intensity", "reason": "dark"}]
     lines = render_paper(data, kb).splitlines()
     assert_in_order(lines, [
-        "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD "
+        "*****VIOLATION: B&W MINIMUM INTENSITY THRESHOLD "
         "(NOT A SUSPECT)*****",
         "no suspect violates light_intensity: bw_camera is not a suspect",
-        "returnval for light intensity is: 0x1",
-        "Light intensity change denied",
+        "returnval for intensity is: 0x1",
+        "Intensity change denied",
         "******CONFIRMED TEST LIST******",
         "Color camera malfunction confirmed",
-        "Light intensity change found on black and white camera, not a suspect: a finding for "
+        "Intensity change found on black and white camera, not a suspect: a finding for "
         "the planner",
     ])
 
 
-def test_a_finding_reused_as_the_cause_after_a_return_to_step_1_is_confirmed() -> None:
-    data, kb = handled(SCENARIOS / "40_violation_on_a_non_suspect.yaml")
+def test_a_finding_reused_as_the_cause_in_a_later_round_is_confirmed() -> None:
+    data, kb = handled(SCENARIOS / "48_finding_becomes_a_cause_in_a_later_round.yaml")
     lines = render_paper(data, kb).splitlines()
-    (reused,) = data["trace"]["reused"]
+    (reused,) = data["rounds"][1]["reused"]
     assert reused.startswith("challenge:light_intensity ")
-    second = lines.index("No hypothesis confirmed: return to STEP 1 with more suspects")
+    second = lines.index("EXCEPTION HANDLING ROUND 2 OF 2")
     assert_in_order(lines, [
-        "*****VIOLATION: BLACK AND WHITE CAMERA MINIMUM LIGHT INTENSITY THRESHOLD "
-        "(NOT A SUSPECT)*****",
-        "Light intensity change denied",
-        "No hypothesis confirmed: return to STEP 1 with more suspects",
+        "*****VIOLATION: B&W MINIMUM INTENSITY THRESHOLD (NOT A SUSPECT)*****",
+        "Intensity change denied",
+        "Color camera malfunction confirmed",
+        "EXCEPTION HANDLING ROUND 2 OF 2",
         "STEP 2: Generation of candidate hypotheses (tests)",
-        "Check light intensity " + reused.partition(" ")[2],
-        "STEP 3: Execution of tests",
-        "Test 4: black and white camera diagnostic not run: explained by a confirmed "
-        "environmental change",
+        "Check intensity " + reused.partition(" ")[2],
         "******CONFIRMED TEST LIST******",
-        "Light intensity change confirmed",
+        "Intensity change confirmed",
         "Testing complete/successful",
-        "Light intensity change recovery",
+        "Intensity change recovery",
     ])
     assert "No test confirmed" not in lines[second:]
 
@@ -538,8 +535,8 @@ def test_like_sensors_are_each_checked_before_they_combine() -> None:
 
 def test_tests_not_run_again_are_named_after_step_2() -> None:
     rounds = transcript(SCENARIOS / "09a_change_and_malfunction_paper_rule.yaml")
-    assert_in_order(rounds, ["EXCEPTION HANDLING ROUND 2 OF 2", "Ultrasonics diagnostic",
-                             "Check light intensity not run again: it ran in an earlier handling "
+    assert_in_order(rounds, ["EXCEPTION HANDLING ROUND 2 OF 2", "Ultrasonic diagnostic",
+                             "Check intensity not run again: it ran in an earlier handling "
                              "round (confirmed)", "STEP 3: Execution of tests"])
 
 
@@ -592,7 +589,7 @@ def test_regression_a_test_that_ran_inconclusive_with_no_evidence_is_not_said_no
                 reason="the module could not judge")
     lines = render_paper(data, kb).splitlines()
     assert_in_order(lines, ["Test 1: testing for environmental change",
-                            "the module could not judge", "Light intensity change inconclusive"])
+                            "the module could not judge", "Intensity change inconclusive"])
     assert not any(line.startswith("Test 1:") and "not run" in line for line in lines)
 
 
@@ -612,7 +609,7 @@ def test_regression_a_reused_test_is_named_from_its_record_not_its_sentence() ->
     assert rnd["reuses"] and rnd["reuses"][0]["test"] == "challenge:light_intensity"
     rnd["reused"] = ["a sentence worded otherwise"]
     lines = render_paper(data, kb).splitlines()
-    assert ("Check light intensity not run again: it ran in an earlier handling round "
+    assert ("Check intensity not run again: it ran in an earlier handling round "
             "(confirmed)") in lines
 
 
@@ -630,3 +627,29 @@ def test_regression_recoverys_checks_are_read_from_their_record_not_their_wordin
     lines = render_paper(data, kb).splitlines()
     assert "Sensor_malfunction: a check worded like a scheme's step" in lines
     assert not any("a scheme's step worded like a check" in line for line in lines)
+
+
+def test_the_papers_words_come_from_the_knowledge_base_not_from_sfxeh() -> None:
+    """Figures 5b, 6a and 6b name the sensors and the pre-condition in the paper's words; they are
+    hallway_door's display names, and sfxeh/ itself holds none of them."""
+    data, kb = handled(SCENARIOS / "01_dim_lights.yaml", "paper")
+    lines = render_paper(data, kb).splitlines()
+    assert_in_order(lines, [
+        "Body of evidence 2: Sensor type is color camcorder",
+        "Check intensity",
+        "Ultrasonic diagnostic",
+        "B and W camera diagnostic",
+        "Color camera diagnostic",
+        "This is an intensity challenge function",
+        "*****VIOLATION: B&W MINIMUM INTENSITY THRESHOLD*****",
+        "returnval for intensity is: 0x2",
+        "Intensity change confirmed",
+        "Desc/sensor node: 2 color camera",
+        "Intensity change recovery",
+        "Sensor: Sony- Videocam",
+    ])
+    package = Path(__file__).resolve().parents[2] / "sfxeh"
+    words = ("Sony", "Videocam", "camcorder", "B&W", "B and W", "Ultrasonic diagnostic")
+    for path in package.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert not [w for w in words if w in text], path

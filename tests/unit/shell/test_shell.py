@@ -184,7 +184,8 @@ def test_question_mark_explains_the_format_without_rejecting() -> None:
 def test_piped_figure_5_prints_the_same_account_as_sfxeh_run_and_no_prompts() -> None:
     result = shell_cli("1 0 0\n0 1 0\n1 0 0\nquit\n")
     assert result.exit_code == 0, result.output
-    demo = CliRunner().invoke(main, ["run", str(SCENARIOS / "01_dim_lights.yaml")])
+    demo = CliRunner().invoke(main, ["run", "--method", "paper",   # the shell's method
+                                     str(SCENARIOS / "01_dim_lights.yaml")])
     account = demo.stdout.strip().splitlines()[1:]        # all but the title line
     shell_lines = result.stdout.splitlines()
     assert shell_lines[0] == "== shell run 1"
@@ -248,7 +249,8 @@ def test_scenario_option_starts_from_its_world_and_keeps_its_beliefs_on_enter() 
     path = SCENARIOS / "04_missing_data.yaml"
     result = shell_cli("\n\n\nquit\n", "--scenario", str(path))
     assert result.exit_code == 0, result.stderr
-    account = CliRunner().invoke(main, ["run", str(path)]).stdout.strip().splitlines()[1:]
+    account = CliRunner().invoke(main, ["run", "--method", "paper", str(path)]
+                                 ).stdout.strip().splitlines()[1:]
     assert result.stdout.splitlines()[1:1 + len(account)] == account
 
 
@@ -373,7 +375,7 @@ def test_piped_style_paper_reads_as_figures_5_and_6() -> None:
         "Support: 1.00  Against: 0.00  Don't know: 0.00",
     ]
     assert lines[6] == "BEGIN SFX EXECUTION"
-    for line in ("Welcome to error classification!!!", "returnval for light intensity is: 0x2",
+    for line in ("Welcome to error classification!!!", "returnval for intensity is: 0x2",
                  "Welcome (bienvenidos) to error recovery!!!", "******NO EXCEPTIONS*******"):
         assert line in lines
     assert "== shell run 1" not in lines and "sfxeh>" not in result.stdout
@@ -386,8 +388,8 @@ def test_piped_style_paper_with_the_papers_method_is_the_demonstrations_flow() -
     lines = result.stdout.splitlines()
     start = lines.index("STEP 3: Execution of tests")
     assert lines[start + 8:start + 11] == [
-        "Test 2: ultrasonics diagnostic not run: testing complete",
-        "Test 3: black and white camera diagnostic not run: testing complete",
+        "Test 2: ultrasonic diagnostic not run: testing complete",
+        "Test 3: B and W camera diagnostic not run: testing complete",
         "Test 4: color camera diagnostic not run: testing complete",
     ]
 
@@ -534,7 +536,8 @@ def test_save_refuses_a_repaired_plan_no_scenario_can_name(tmp_path: Path) -> No
 
 
 def test_save_keeps_a_non_default_termination_rule(tmp_path: Path) -> None:
-    session = Session.open(scenario=SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml")
+    session = Session.open(scenario=SCENARIOS / "09c_change_and_malfunction_paper_termination_only.yaml",
+                           method=None)   # the scenario's method
     shell, _, _ = drive(["" for _ in session.entries()], session)
     shell.session.save(tmp_path / "s.yaml")
     assert "termination: paper" in (tmp_path / "s.yaml").read_text()
@@ -675,3 +678,17 @@ def test_atomic_write_with_a_failing_check_leaves_the_old_file(tmp_path: Path) -
         write_text_atomic(target, "new\n", check=check)
     assert seen == ["new\n"] and target.read_text() == "old\n"
     assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+
+
+@pytest.mark.parametrize("method, said", [
+    ("paper", "Method: paper (the paper's SFX-EH exactly"),
+    ("sfxeh", "Method: sfxeh (the paper's method with sfxeh's extensions"),
+])
+def test_the_shell_says_the_method_in_force_before_its_first_prompt(method: str,
+                                                                     said: str) -> None:
+    _, console, _ = drive(["quit"], Session.open(method=method), interactive=True)
+    assert said in console.said[0]
+
+
+def test_the_shell_starts_on_the_papers_method() -> None:
+    assert Session.open().kb.method == "paper"

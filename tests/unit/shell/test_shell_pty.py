@@ -144,7 +144,7 @@ def test_style_paper_at_a_terminal_is_figure_5a_then_the_papers_transcript(tmp_p
         press_enter(child, "1 0 0")
         child.expect_exact("BEGIN SFX EXECUTION")
         child.expect_exact("Welcome to error classification!!!")
-        child.expect_exact("returnval for light intensity is: 0x2")
+        child.expect_exact("returnval for intensity is: 0x2")
         child.expect_exact("Welcome (bienvenidos) to error recovery!!!")
         child.expect_exact("******NO EXCEPTIONS*******")
         child.expect_exact(PROMPT)

@@ -36,7 +36,7 @@ from .fastrete import FastEngineMixin, TypedReteMatcher
 from .ehks import EHKS, HistoryEntry
 from ..knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
 from ..sensing import Finding, SensorQuery, new_runner
-from ..fusion.vocabulary import NotRun, Outcome, challenge_name, diagnostic_name
+from ..fusion.vocabulary import CauseType, NotRun, Outcome, challenge_name, diagnostic_name
 from ..fusion.world import World
 
 # Salience bands, one per step (higher fires first).  experta's depth strategy orders the agenda
@@ -339,7 +339,8 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
         outcome, reason, violators = challenge_outcome(query, finding)
-        explains = [s for s in violators if self._may_explain(s, "environmental_change")]
+        explains = [s for s in violators
+                    if self._may_explain(s, CauseType.ENVIRONMENTAL_CHANGE)]
         implicated = tuple(explains) if outcome == "confirmed" else ()
         found = tuple(s for s in violators if s not in explains) if outcome == "confirmed" else ()
         if found:
@@ -366,7 +367,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     def _diagnostic_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                             elapsed: float) -> None:
         outcome = finding.outcome
-        suspect = self._may_explain(target, "sensor_malfunction")
+        suspect = self._may_explain(target, CauseType.SENSOR_MALFUNCTION)
         found = (target,) if outcome == "confirmed" and not suspect else ()
         reason = finding.reason
         if found:
@@ -437,7 +438,7 @@ def fit_to_corroborate(outcome: str) -> bool:
     checked out by a sensor diagnostic function first", section 3.2.1; inconclusive, an error, a
     timeout or a test not run did not check it out).  The one rule for classification and for
     recovery's checks (``unfit_corroborator``)."""
-    return outcome == "denied"
+    return outcome == Outcome.DENIED
 
 
 def corroborator_check(selftest: str) -> tuple[str, str]:
@@ -660,7 +661,8 @@ class TestRules:
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
         if planned["kind"] == "diagnostic":  # a diagnostic not run checks no corroborator out
-            self.declare(F.Faulty(sensor=planned["target"], reason=F.DIAGNOSTIC_FAILED["skipped"]))
+            self.declare(F.Faulty(sensor=planned["target"],
+                                  reason=F.DIAGNOSTIC_FAILED[Outcome.SKIPPED]))
         self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
                      blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
         self._done(planned)

@@ -68,14 +68,14 @@ from ..knowledge import KnowledgeBase, SchemeCondition
 from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..fusion.strategy import Selection, StrategyEntry
 from ..fusion.world import World
-from ..fusion.vocabulary import challenge_name, diagnostic_name
+from ..fusion.vocabulary import Scheme, challenge_name, diagnostic_name
 
 #: Combinations of schemes tried at most (causes × schemes per cause is small in practice).
 MAX_COMBINATIONS = 256
 
 #: The schemes that repair the plan in force; when none a case lists is viable, a new plan is
 #: selected from the sensing strategy before the planner is alerted (section 3.2.2).
-REPAIRS = ("prune", "replace")
+REPAIRS = (Scheme.PRUNE, Scheme.REPLACE)
 
 #: How a repair that is not viable is said, before the new plan the strategy gives.
 REPAIR_NOT_VIABLE = "{} is not viable ({})"
@@ -359,9 +359,10 @@ class _Recoverer:
                 # Not viable: the schemes "signal for the configuration module to select a new
                 # plan from its sensing strategy" (section 3.2.2) before the planner is alerted.
                 why = how
-                repaired, how, selected = self.attempt(cause, "new_plan", working)
+                repaired, how, selected = self.attempt(cause, Scheme.NEW_PLAN, working)
                 if repaired is not None:
-                    scheme, how = "new_plan", f"{REPAIR_NOT_VIABLE.format(scheme, why)}, so {how}"
+                    how = f"{REPAIR_NOT_VIABLE.format(scheme, why)}, so {how}"
+                    scheme = Scheme.NEW_PLAN
                 else:
                     how = f"{why}; {how}"
             if repaired is None:

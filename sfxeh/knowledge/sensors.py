@@ -7,7 +7,10 @@ from typing import Any, Mapping
 from ..common.located import Located
 from .base import _LoaderBase
 from ..fusion.validity import RangeLimits
-from .model import DATA_KINDS, TOPIC_NAME, Description, SensorSpec, Topic, _kind
+from .model import (
+    DATA_KINDS, SENSOR_DISPLAY_KEYS, TOPIC_NAME, Description, SensorDisplay, SensorSpec, Topic,
+    _kind,
+)
 
 #: The most earlier readings a sensor may keep (sensors.yaml ``history``).
 MAX_HISTORY = 1000
@@ -60,7 +63,8 @@ class SensorsFile(_LoaderBase):
             sid, where = self.declaration(file, entry, "id", "sensor", index, first)
             ok = self.keys(file, entry, where, ["id", "type", "observes"],
                            ["label", "data", "selftest", "group", "backups", "budget",
-                            "extractor", "stale_after", "topic", "range", "history"])
+                            "extractor", "stale_after", "topic", "range", "history",
+                            "display"])
             stype = self.string(file, entry, "type", where) if "type" in entry else None
             if stype is None:
                 self.incomplete.add("sensor type")
@@ -112,6 +116,7 @@ class SensorsFile(_LoaderBase):
                 topic=self.topic(file, entry, where, data),
                 range=self.limits(file, entry, where, data),
                 history=self.integer(file, entry, "history", where, 0, MAX_HISTORY, 0),
+                display=SensorDisplay(**self.display(file, entry, where, SENSOR_DISPLAY_KEYS)),
             )
         for sid, listed in pending_backups:
             for backup, line in listed:

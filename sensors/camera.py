@@ -730,15 +730,65 @@ def _injected(query: SensorQuery, transform: Callable[[str, np.ndarray], np.ndar
     return Injection(frames=frames)
 
 
+def _seeded(query: SensorQuery) -> np.random.Generator:
+    """numpy's generator seeded with the ``seed`` parameter (default 0): the same parameters
+    give the same frames."""
+    seed = query.params.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"parameter seed must be an integer of at least 0, got {seed!r}")
+    return np.random.default_rng(seed)
+
+
+def _reached(query: SensorQuery, count: int) -> int:
+    """How many of the newest frames a fault reaches: ``frames`` (default all of them)."""
+    value = query.params.get("frames")
+    if value is None:
+        return count
+    return min(count, int(_number(query.params, "frames", 1, 1, MAX_FRAMES)))
+
+
+def _newest(query: SensorQuery, transform: Callable[[str, int, np.ndarray], np.ndarray]
+            ) -> Injection:
+    """The newest ``frames`` frames of every camera queried through ``transform(camera, k,
+    frame)`` (``k`` counting them, 0 the oldest one reached); older frames are kept as sent."""
+    frames = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        reached = _reached(query, len(found))
+        first = len(found) - reached
+        frames[camera] = [np.asarray(frame) if i < first else
+                          transform(camera, i - first, np.asarray(frame))
+                          for i, frame in enumerate(found)]
+    return Injection(frames=frames)
+
+
+def _read_noise(frame: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """A frame with Gaussian read noise of ``sigma`` gray levels, rounded and clipped to uint8:
+    the noise every live sensor adds after the optics, whatever the light."""
+    if sigma <= 0:
+        return frame
+    noisy = frame.astype(np.float64) + rng.normal(0.0, sigma, frame.shape)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+#: The most frames an injector's ``frames`` parameter may name.
+MAX_FRAMES = 64
+
+
 @accepts(params={"compressions": int, "factor": float, "auto_gain": list,
-                 "max_gain": float, "target": float})
+                 "max_gain": float, "target": float, "noise": float, "seed": int, "frames": int})
 def dim_lights(query: SensorQuery) -> Injection:
-    """The lights dim: every frame of every camera queried is darkened as the paper darkened its
-    images (``compressions`` histogram compressions by ``factor``, :func:`darken`; defaults 2 and
-    0.75), then the cameras listed in ``auto_gain`` (default none; hallway_door lists the colour
-    camcorder) apply the camcorder's auto-gain (:func:`auto_gain`, up to ``max_gain``, default 8,
-    towards the mean ``target``, default 113.09), so a little dimming leaves their mean where it
-    was and a lot leaves them dark."""
+    """The lights dim: the newest ``frames`` frames (default all) of every camera queried are
+    darkened as the paper darkened its images (``compressions`` histogram compressions by
+    ``factor``, :func:`darken`; defaults 2 and 0.75), then the cameras listed in ``auto_gain``
+    (default none; hallway_door lists the colour camcorder) apply the camcorder's auto-gain
+    (:func:`auto_gain`, up to ``max_gain``, default 8, towards the mean ``target``, default
+    113.09), so a little dimming leaves their mean where it was and a lot leaves them dark.
+    ``noise`` (default 0, gray levels) is the sensor's read noise, added after the darkening
+    and the gain (seeded with ``seed``): darkening a photograph also darkens its noise, but a
+    live sensor in the dark keeps its own."""
     compressions = int(_number(query.params, "compressions", 2, 0, 64))
     factor = _number(query.params, "factor", DEFAULT_COMPRESSION_FACTOR, 0.0, 1.0)
     gained = query.params.get("auto_gain", [])
@@ -746,12 +796,109 @@ def dim_lights(query: SensorQuery) -> Injection:
         raise ValueError(f"parameter auto_gain must be a list of camera ids, got {gained!r}")
     max_gain = _number(query.params, "max_gain", AUTO_GAIN_MAX, 1.0, 255.0)
     target = _number(query.params, "target", AUTO_GAIN_TARGET, 0.0, 255.0)
+    noise = _number(query.params, "noise", 0.0, 0.0, 64.0)
+    rng = _seeded(query)
 
-    def dimmed(camera: str, frame: np.ndarray) -> np.ndarray:
+    def dimmed(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
         dark = darken(frame, compressions, factor)
-        return auto_gain(dark, target, max_gain) if camera in gained else dark
+        return _read_noise(auto_gain(dark, target, max_gain) if camera in gained else dark,
+                           noise, rng)
 
-    return _injected(query, dimmed)
+    return _newest(query, dimmed)
+
+
+@accepts(params={"sigma": float, "noise": float, "seed": int, "frames": int})
+def blur(query: SensorQuery) -> Injection:
+    """A defocused or fogged lens: the newest ``frames`` frames (default all) blurred by a
+    Gaussian of ``sigma`` pixels (default 3), then the sensor's read noise of ``noise`` gray
+    levels (default 2; it arises after the optics, so it is not blurred), seeded with
+    ``seed``."""
+    sigma = _number(query.params, "sigma", 3.0, 0.1, 64.0)
+    noise = _number(query.params, "noise", 2.0, 0.0, 64.0)
+    rng = _seeded(query)
+
+    def blurred(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        return _read_noise(cv2.GaussianBlur(frame, (0, 0), sigma), noise, rng)
+
+    return _newest(query, blurred)
+
+
+@accepts(params={"sigma": float, "seed": int, "frames": int})
+def video_noise(query: SensorQuery) -> Injection:
+    """Video noise (a failing sensor, interference on the video line): Gaussian noise of
+    ``sigma`` gray levels (default 20) added to every pixel and channel of the newest
+    ``frames`` frames (default all), seeded with ``seed``."""
+    sigma = _number(query.params, "sigma", 20.0, 0.0, 255.0)
+    rng = _seeded(query)
+    return _newest(query, lambda camera, k, frame: _read_noise(frame, sigma, rng))
+
+
+@accepts(params={"channel": int, "gain": float, "frames": int})
+def colour_cast(query: SensorQuery) -> Injection:
+    """A colour cast (a white balance gone wrong, a weak chroma channel): channel ``channel``
+    (0 blue, 1 green, 2 red, in OpenCV's BGR order; default 2) of the newest ``frames`` frames
+    (default all) of each colour camera multiplied by ``gain`` (default 0.4), saturated to
+    [0, 255].  A gray frame has no colour to cast and is refused (ValueError)."""
+    channel = int(_number(query.params, "channel", 2, 0, 2))
+    gain = _number(query.params, "gain", 0.4, 0.0, 16.0)
+
+    def cast(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        if frame.ndim != 3 or frame.shape[2] < 3:
+            raise ValueError(f"{camera}: a colour cast needs colour frames, got shape {frame.shape}")
+        out = frame.copy()
+        out[..., channel] = cv2.convertScaleAbs(np.ascontiguousarray(frame[..., channel]), alpha=gain)
+        return out
+
+    return _newest(query, cast)
+
+
+@accepts(params={"fraction": float, "side": str, "level": float, "frames": int})
+def partial_blackout(query: SensorQuery) -> Injection:
+    """Part of the sensor goes dead (a failed readout amplifier, a cut half of the video
+    signal): a band of ``fraction`` (default 0.5) of the frame's rows or columns on ``side``
+    (``top``, ``bottom``, ``left`` or ``right``; default ``bottom``) of the newest ``frames``
+    frames (default all) becomes the exact flat value ``level`` (default 0)."""
+    fraction = _number(query.params, "fraction", 0.5, 0.0, 1.0)
+    side = query.params.get("side", "bottom")
+    if side not in ("top", "bottom", "left", "right"):
+        raise ValueError(f"parameter side must be top, bottom, left or right, got {side!r}")
+    level = int(round(_number(query.params, "level", 0, 0, 255)))
+
+    def blackout(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        out = frame.copy()
+        rows, cols = frame.shape[:2]
+        band_rows, band_cols = int(round(rows * fraction)), int(round(cols * fraction))
+        if side == "top":
+            out[:band_rows] = level
+        elif side == "bottom":
+            out[rows - band_rows:] = level
+        elif side == "left":
+            out[:, :band_cols] = level
+        else:
+            out[:, cols - band_cols:] = level
+        return out
+
+    return _newest(query, blackout)
+
+
+@accepts(params={"amplitude": float, "frames": int})
+def flicker(query: SensorQuery) -> Injection:
+    """A camera whose brightness jumps from frame to frame (a failing iris or gain control, a
+    loose video connector): the newest ``frames`` frames (default all) alternately scaled by
+    ``1 - amplitude`` and ``1 + amplitude`` (default 0.4), the newest darkened, saturated
+    to [0, 255]."""
+    amplitude = _number(query.params, "amplitude", 0.4, 0.0, 1.0)
+    out = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        first = len(found) - _reached(query, len(found))
+        newest = len(found) - 1
+        out[camera] = [np.asarray(frame) if i < first else cv2.convertScaleAbs(
+            np.ascontiguousarray(frame), alpha=1.0 - amplitude * (1 if (newest - i) % 2 == 0 else -1))
+            for i, frame in enumerate(found)]
+    return Injection(frames=out)
 
 
 @accepts(params={"level": float})
@@ -778,6 +925,7 @@ def freeze(query: SensorQuery) -> Injection:
 
 
 __all__ = [
-    "auto_gain", "blank_frame", "darken", "diagnostic", "dim_lights", "freeze",
-    "histogram_compression", "intensity_challenge", "ramp_belief", "red_region", "vertical_edges",
+    "auto_gain", "blank_frame", "blur", "colour_cast", "darken", "diagnostic", "dim_lights",
+    "flicker", "freeze", "histogram_compression", "intensity_challenge", "partial_blackout",
+    "ramp_belief", "red_region", "vertical_edges", "video_noise",
 ]

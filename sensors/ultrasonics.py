@@ -794,20 +794,69 @@ def stuck_transducer(query: SensorQuery) -> Injection:
     return _each_ring(query, stuck)
 
 
-@accepts(params={"first": int, "count": int, "max_range": float})
+#: What a dead transducer reads, by the ``reading`` parameter of the injectors: the firmware's
+#: maximum range ("no echo"), zero (a driver's "no measurement"), and REP 117's NaN (an
+#: erroneous reading) and +inf (no return).
+DEAD_READINGS = ("max", "zero", "nan", "inf")
+
+
+def _dead_value(params: Mapping[str, Any], max_range: float) -> float:
+    reading = params.get("reading", "max")
+    if reading not in DEAD_READINGS:
+        raise ValueError(f"parameter reading must be one of {', '.join(DEAD_READINGS)}, got {reading!r}")
+    return {"max": max_range, "zero": 0.0, "nan": math.nan, "inf": math.inf}[reading]
+
+
+def _newest_scans(params: Mapping[str, Any], n_scans: int) -> int:
+    """The first scan a fault reaches: the newest ``scans`` scans (default all)."""
+    if params.get("scans") is None:
+        return 0
+    return n_scans - min(n_scans, _integer(params, "scans", 1, 1, 1_000_000))
+
+
+@accepts(params={"first": int, "count": int, "max_range": float, "reading": str, "scans": int})
 def dead_transducers(query: SensorQuery) -> Injection:
     """Dead transducers (one, or an arc of the ring): ``count`` neighbours (default 1) from
-    ``first`` (default 0), wrapping round the ring, hear no echo and read ``max_range`` (default
-    10 m, the Polaroid ring's) in every scan."""
+    ``first`` (default 0), wrapping round the ring, hear nothing in the newest ``scans`` scans
+    (default all) and read what their driver reports then, ``reading``: ``max`` (default: the
+    firmware's ``max_range``, default 10 m, the Polaroid ring's), ``zero``, ``nan`` or ``inf``
+    (REP 117's erroneous reading and no return)."""
     def dead(scans: np.ndarray) -> np.ndarray:
         n = scans.shape[1]
         first = _integer(query.params, "first", 0, 0, 1_000_000)
         count = _integer(query.params, "count", 1, 1, n)
-        scans[:, [(first + k) % n for k in range(count)]] = _number(query.params, "max_range",
-                                                                     DEFAULT_MAX_RANGE)
+        value = _dead_value(query.params, _number(query.params, "max_range", DEFAULT_MAX_RANGE))
+        scans[_newest_scans(query.params, scans.shape[0]):, [(first + k) % n for k in range(count)]] = value
         return scans
 
     return _each_ring(query, dead)
+
+
+@accepts(params={"first": int, "count": int, "rate": float, "seed": int})
+def dropouts(query: SensorQuery) -> Injection:
+    """Intermittent zero readings (a transducer that misses pings, a flaky driver): each reading
+    of ``count`` neighbouring transducers (default 1) from ``first`` (default 0, wrapping round
+    the ring) is 0 with the chance ``rate`` (default 0.5), drawn from numpy's generator seeded
+    with ``seed`` (default 0); in the newest scan, where the extractor looks, every one of them
+    reads 0."""
+    rate = _number(query.params, "rate", 0.5)
+    if not 0 <= rate <= 1:
+        raise ValueError(f"parameter rate must be in [0, 1], got {rate:g}")
+    rng = np.random.default_rng(_integer(query.params, "seed", 0, 0, 2**63 - 1))
+
+    def dropped(scans: np.ndarray) -> np.ndarray:
+        n = scans.shape[1]
+        first = _integer(query.params, "first", 0, 0, 1_000_000)
+        count = _integer(query.params, "count", 1, 1, n)
+        columns = [(first + k) % n for k in range(count)]
+        zero = rng.random((scans.shape[0], count)) < rate
+        zero[-1] = True
+        block = scans[:, columns]
+        block[zero] = 0.0
+        scans[:, columns] = block
+        return scans
+
+    return _each_ring(query, dropped)
 
 
 @accepts(params={"sigma": float, "seed": int, "max_range": float})
@@ -839,5 +888,5 @@ def fail_selftest(query: SensorQuery) -> Injection:
     return Injection(selftest={sensor: "fail" for sensor in query.sensors})
 
 
-__all__ = ["cornerness", "dead_transducers", "diagnostic", "fail_selftest", "noisy_ranges",
+__all__ = ["cornerness", "dead_transducers", "diagnostic", "dropouts", "fail_selftest", "noisy_ranges",
            "ramp_belief", "ring_from_laser", "stuck_transducer"]

@@ -96,6 +96,19 @@ DEFAULT_MAX_RANGE = 10.0
 DEFAULT_STUCK_SCANS = 3
 DEFAULT_STUCK_OTHERS = 0.5
 DEFAULT_MAX_DROPOUT = 0.25
+#: A run of at least DEFAULT_MIN_RUN neighbouring transducers hearing nothing since a scan in
+#: which each heard an echo nearer than DEFAULT_NEAR metres is a dead arc (:func:`_vanished`):
+#: over every pair of consecutive scans of the Killian log a run of two happens in 0.15 % (a run
+#: of one in 3.4 %, the robot passing a doorway), a run of three never; over its 6-scan windows
+#: the test fires in 0.47 % of them.
+DEFAULT_NEAR = 3.0
+DEFAULT_MIN_RUN = 2
+#: In-range noise: the median second difference over time above DEFAULT_MAX_TEMPORAL metres and
+#: over the ring above DEFAULT_MAX_SPATIAL (:func:`_noise_statistics`).  Over every 6-scan window
+#: of the Killian log both exceed them in 1.0-1.1 % of healthy windows (turns); Gaussian noise of
+#: 0.3 m is found in 41 % of windows, 0.5 m in 96 %, 0.1 m in 2 %.
+DEFAULT_MAX_TEMPORAL = 0.6
+DEFAULT_MAX_SPATIAL = 0.5
 
 #: Readings within this distance of max_range count as "at max range" (floating-point slack for
 #: values that went through text files); readings more than this above it are out of range.
@@ -280,8 +293,64 @@ def _stuck(
 # --------------------------------------------------------------------------------------------
 
 
+def _noise_statistics(x: np.ndarray, valid: np.ndarray) -> tuple[float | None, float | None]:
+    """How much the ring's readings disagree with their neighbours, in metres: the median
+    absolute second difference over time (each transducer's three consecutive valid readings;
+    the robot's motion between scans is nearly linear, so it cancels) and over the ring (three
+    neighbouring valid readings of the newest scan; a wall's readings vary smoothly).  None
+    where too few readings are valid (6 over time, 4 over the ring)."""
+    temporal = spatial = None
+    if x.shape[0] >= 3:
+        with np.errstate(invalid="ignore"):
+            d2 = np.abs(x[2:] - 2 * x[1:-1] + x[:-2])
+        ok = valid[2:] & valid[1:-1] & valid[:-2]
+        if int(ok.sum()) >= 6:
+            temporal = float(np.median(d2[ok]))
+    r, v = x[-1], valid[-1]
+    ok = v[2:] & v[1:-1] & v[:-2]
+    if int(ok.sum()) >= 4:
+        with np.errstate(invalid="ignore"):
+            spatial = float(np.median(np.abs(r[2:] - 2 * r[1:-1] + r[:-2])[ok]))
+    return temporal, spatial
+
+
+def _vanished(x: np.ndarray, silent: np.ndarray, near: float, min_run: int) -> list[list[int]]:
+    """Runs (round the ring) of at least ``min_run`` neighbouring transducers that have heard
+    nothing since a scan of the window in which each had an echo nearer than ``near``: a
+    surface that close does not vanish from a sector between two scans, and a run of them is a
+    dead arc."""
+    n_scans, n = x.shape
+    if n_scans < 2:
+        return []
+    gone = np.zeros(n, dtype=bool)
+    for i in range(n):
+        quiet = 0
+        while quiet < n_scans and silent[n_scans - 1 - quiet, i]:
+            quiet += 1
+        if 0 < quiet < n_scans:
+            before = x[n_scans - 1 - quiet, i]
+            gone[i] = bool(0 < before < near)
+    if gone.all():
+        return [list(range(n))]
+    runs: list[list[int]] = []
+    start = int(np.flatnonzero(~gone)[0]) + 1 if (~gone).any() else 0
+    current: list[int] = []
+    for k in range(n):
+        i = (start + k) % n
+        if gone[i]:
+            current.append(i)
+        else:
+            if len(current) >= min_run:
+                runs.append(current)
+            current = []
+    if len(current) >= min_run:
+        runs.append(current)
+    return runs
+
+
 @accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
-                 "stuck_others": float, "max_dropout": float})
+                 "stuck_others": float, "max_dropout": float, "near": float, "min_run": int,
+                 "max_temporal": float, "max_spatial": float})
 def diagnostic(query: SensorQuery) -> Finding:
     """Diagnose the one sonar sensor in ``query.sensors`` from its scans and self-test.
 
@@ -320,13 +389,24 @@ def diagnostic(query: SensorQuery) -> Finding:
             "which says nothing about whether it works",
         )
 
+    try:
+        near = _number(params, "near", DEFAULT_NEAR)
+        min_run = params.get("min_run", DEFAULT_MIN_RUN)
+        if isinstance(min_run, bool) or not isinstance(min_run, int) or min_run < 1:
+            raise ValueError(f"parameter min_run must be an int >= 1, got {min_run!r}")
+        max_temporal = _number(params, "max_temporal", DEFAULT_MAX_TEMPORAL)
+        max_spatial = _number(params, "max_spatial", DEFAULT_MAX_SPATIAL)
+    except ValueError as exc:
+        return Finding("error", reason=str(exc))
     n_scans, n_transducers = x.shape
     evidence.update(n_scans=n_scans, n_transducers=n_transducers)
     nan = np.isnan(x)
     dropout = nan | (x == 0)
-    at_max = ~nan & (np.abs(x - max_range) <= MAX_RANGE_TOLERANCE)
+    # REP 117: +inf is no return (as the firmware's max range), -inf an object too close.
+    at_max = ~nan & ((np.abs(x - max_range) <= MAX_RANGE_TOLERANCE) | np.isposinf(x))
+    too_close = np.isneginf(x)
     with np.errstate(invalid="ignore"):
-        out = ~dropout & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
+        out = ~dropout & ~at_max & ~too_close & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
 
     out_idx = np.flatnonzero(out.any(axis=0))
     evidence["out_of_range"] = [int(i) for i in out_idx]
@@ -368,6 +448,29 @@ def diagnostic(query: SensorQuery) -> Finding:
         faults.append(
             ("dropout", f"{fraction:.0%} of readings dropped out (NaN or 0), more than {max_dropout:.0%}")
         )
+    invalid_newest = [int(i) for i in np.flatnonzero(dropout[-1])]
+    evidence["invalid_newest"] = invalid_newest
+    if invalid_newest and fraction <= max_dropout:
+        faults.append(("invalid", f"transducer(s) {', '.join(map(str, invalid_newest))} report no "
+                       "valid reading (NaN or 0) in the newest scan"))
+
+    runs = _vanished(x, at_max, near, min_run)
+    evidence["vanished"] = runs
+    if runs and not evidence["no_echo"]:
+        described = "; ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else str(r[0]) for r in runs)
+        faults.append(("dead_arc", f"transducer(s) {described} hear nothing in the newest scan "
+                       f"though each had an echo nearer than {near:g} m in the scan before"))
+
+    with np.errstate(invalid="ignore"):
+        valid = ~dropout & ~at_max & ~too_close & ~out
+    temporal, spatial = _noise_statistics(x, valid)
+    evidence["disagreement"] = {"temporal": None if temporal is None else round(temporal, 3),
+                                "spatial": None if spatial is None else round(spatial, 3)}
+    if temporal is not None and spatial is not None and temporal > max_temporal \
+            and spatial > max_spatial:
+        faults.append(("noisy", f"readings disagree with their neighbours over time (median "
+                       f"{temporal:.2f} m > {max_temporal:g}) and over the ring ({spatial:.2f} m > "
+                       f"{max_spatial:g})"))
 
     if faults:
         evidence["fault"] = faults[0][0]

@@ -8,6 +8,9 @@ preconditions:
       color_camera: {min: 100}
     challenge: camera:intensity_challenge
     uses: []            # reads the images that led to the failure; no other sensor is used actively
+    # The camcorder's auto-gain hides a dimming from its mean; the b&w camera has none, so when
+    # its light held over its frames, another camera's darkness is that camera's own.
+    params: {auto_gain: [color_camera]}
   # The sonar arcs hear an echo only from surfaces that send the ping back: a smooth wall met at a
   # grazing angle reflects it away (specular reflection) and a sound-absorbing one swallows it,
   # and the transducer reads its maximum range as if the way were open.  The laser range finder's

@@ -57,7 +57,7 @@ from ..fusion.world import World
 
 #: The keys of a case record, in their order (README, "Fault injection").
 RECORD_KEYS = ("index", "seed", "method", "base", "truth", "faults", "failed", "failure",
-               "masked", "status", "causes", "causes_by_round", "recovery", "resumed",
+               "masked", "status", "causes", "causes_by_round", "findings", "recovery", "resumed",
                "correct_side", "tests", "overruns", "injection_ms", "extraction_ms",
                "handling_ms", "error")
 #: The keys whose values depend on the machine and the moment, not on (seed, index).
@@ -378,6 +378,7 @@ class CaseRunner:
         causes: list[dict[str, Any]] = []
         for listed in causes_by_round:
             causes.extend(c for c in listed if c not in causes)
+        findings = _findings(result, causes)
         removed: list[str] = []
         added: list[str] = []
         for rnd in result.rounds:
@@ -399,6 +400,7 @@ class CaseRunner:
             "status": result.status,
             "causes": causes,
             "causes_by_round": causes_by_round,
+            "findings": findings,
             "recovery": {"scheme": scheme, "sensors": removed, "added": added},
             "resumed": resumed,
             "correct_side": _side(fused, case.base.truth),
@@ -484,6 +486,21 @@ def _overruns(late: Sequence[str], result: Result, watch: _Watch) -> dict[str, A
     if deadline:
         found["deadline"] = True
     return found
+
+
+def _findings(result: Result, causes: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """What the tests found on sensors whose bodies were not suspects and that did not become a
+    cause (over every round), in the words of causes: one sensor each."""
+    named = {(c["type"], s, c.get("precondition")) for c in causes for s in c["sensors"]}
+    out: list[dict[str, Any]] = []
+    for rnd in result.rounds:
+        for finding in rnd.classification.findings:
+            entry = {"type": finding.type, "sensors": [finding.sensor],
+                     "precondition": finding.precondition}
+            if (finding.type, finding.sensor, finding.precondition) not in named \
+                    and entry not in out:
+                out.append(entry)
+    return out
 
 
 def _kinds(execution: Any) -> tuple[str, ...]:

@@ -236,8 +236,11 @@ def test_no_cameras_is_an_error(camera, query, expected):
 
 
 def test_min_std_param(camera, query, expected, photos):
-    # A real photograph counts as constant only with an absurd min_std.
+    # A real photograph counts as constant only with an absurd min_std and min_noise.
     finding = challenge(camera, query, expected, photos["bw"], photos["color"], min_std=100)
+    assert finding.outcome == "denied"  # their grain is a live sensor's
+    finding = challenge(camera, query, expected, photos["bw"], photos["color"], min_std=100,
+                        min_noise=255)
     assert finding.outcome == "inconclusive" and finding.inconclusive == CAMERAS
 
 

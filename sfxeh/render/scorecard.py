@@ -132,10 +132,12 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
     faults = sorted({f for m in names for f in methods[m]["per_fault"]})
     lines += ["## Accuracy per fault", "",
               "Diagnosed: the fault's cause was among the classified causes, of the cases with "
-              "the fault whose fusion failed. Found as a finding: the cause was on a sensor "
-              "whose body took no part in the failure, and the handler reported it as a "
+              "the fault whose fusion failed. Found as a finding: the cause was on sensors "
+              "whose bodies took no part in the failure, and the handler reported it as a "
               "finding, not a cause (step 2's hypotheses explain the failure); such a case is "
-              "neither a hit nor a miss and is left out of the fault's share.", ""]
+              "neither a hit nor a miss and is left out of the fault's share. A cause on "
+              "several sensors (the lights, for both cameras) is diagnosed when its part on "
+              "the failed bodies is classified and the rest found as findings.", ""]
 
     def share(entry: Mapping[str, Any]) -> str:
         diagnosed, failed = entry.get("diagnosed", 0), entry.get("failed", 0)

@@ -213,8 +213,11 @@ class Tally:
                 key = (method, "fault", str(fault.get("id")))
                 labels = cause_labels(fault["cause"], "sensor")
                 count[key + ("failed",)] += 1
-                count[key + ("diagnosed",)] += labels <= found
-                count[key + ("as_finding",)] += not labels <= found and labels <= found | noted
+                if labels <= noted:  # all of it on bodies outside the failure: no hit, no miss
+                    count[key + ("as_finding",)] += 1
+                elif labels <= found | noted:  # what explains the failure found, the rest noted
+                    count[key + ("diagnosed",)] += 1
+                    count[key + ("with_findings",)] += not labels <= found
             causes = [f["cause"] for f in live]
             if {CHANGE, MALFUNCTION} <= {str(c.get("type")) for c in causes}:
                 self._behind_change(method, record)
@@ -381,6 +384,7 @@ class Tally:
             out[fault] = {"cases": get("cases"), "masked": get("masked"),
                           "failed": get("failed"), "diagnosed": get("diagnosed"),
                           "as_finding": get("as_finding"),
+                          "with_findings": get("with_findings"),
                           "accuracy": _rate(get("diagnosed"), get("failed") - get("as_finding"))}
         return out
 

@@ -72,7 +72,8 @@ def test_a_fault_that_does_not_make_fusion_fail_is_masked_not_missed() -> None:
     assert section["missed"] == 0
     assert section["causes"]["type"]["sensor_malfunction"]["recall"] == 1.0
     assert section["per_fault"]["f0_sensor_malfunction"] == {
-        "cases": 2, "masked": 1, "failed": 1, "diagnosed": 1, "as_finding": 0, "accuracy": 1.0}
+        "cases": 2, "masked": 1, "failed": 1, "diagnosed": 1, "as_finding": 0, "with_findings": 0,
+        "accuracy": 1.0}
 
 
 def test_a_masked_fault_beside_one_that_shows_is_neither_missed_nor_spurious() -> None:
@@ -172,9 +173,20 @@ def test_a_cause_on_a_body_outside_the_failure_reported_as_a_finding_is_no_miss(
     assert section["found_as_finding"] == {"causes": 1,
                                            "by_label": {"environmental_change:color_camera": 1}}
     assert section["exact"] == {"cases": 1, "correct": 1, "rate": 1.0}
-    fault = section["per_fault"]["f0_environmental_change"]
-    assert (fault["diagnosed"], fault["as_finding"], fault["accuracy"]) == (0, 1, None)
+    fault = section["per_fault"]["f0_environmental_change"]  # the failure's part was found
+    assert (fault["diagnosed"], fault["with_findings"], fault["as_finding"]) == (1, 1, 0)
+    assert fault["accuracy"] == 1.0
     assert "environmental_change:color_camera" not in section["confusion"]["sensor"]["rows"]
+
+
+def test_a_fault_wholly_outside_the_failure_found_as_a_finding_leaves_the_share() -> None:
+    """A dark colour camera whose body did not fail, beside a sonar malfunction that made
+    fusion fail: the colour camera's violation is a finding."""
+    case = dict(record(0, [SONAR, DARK_COLOUR], [SONAR]), findings=[DARK_COLOUR])
+    section = report_of(case)["methods"]["sfxeh"]
+    fault = section["per_fault"]["f1_environmental_change"]
+    assert (fault["failed"], fault["diagnosed"], fault["as_finding"]) == (1, 0, 1)
+    assert fault["accuracy"] is None and section["exact"]["correct"] == 1
 
 
 def test_a_cause_neither_classified_nor_found_is_still_a_miss() -> None:

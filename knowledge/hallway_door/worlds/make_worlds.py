@@ -24,7 +24,6 @@ rewrite the files; ``--check`` compares with the files on disk without writing.
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import sys
 from pathlib import Path
@@ -161,20 +160,7 @@ def build() -> dict[Path, bytes]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="compare with the files on disk, write nothing")
-    args = parser.parse_args(argv)
-    files = build()
-    differ = [p for p, content in files.items() if not p.is_file() or p.read_bytes() != content]
-    if args.check:
-        for path in differ:
-            print(f"differs: {path.relative_to(HERE)}")
-        return 1 if differ else 0
-    DATA.mkdir(exist_ok=True)
-    for path in differ:
-        path.write_bytes(files[path])
-        print(f"wrote {path.relative_to(HERE)} ({len(files[path])} bytes)")
-    return 0
+    return _make_data().regenerate(argv, __doc__ or "", build, HERE)
 
 
 if __name__ == "__main__":

@@ -164,19 +164,6 @@ def test_bad_parameters_are_errors_naming_them(camera, ultrasonics, query, photo
 # -- the injectors of the campaign fault models (faults.yaml, worlds/faults_heldout.yaml) -----------------
 
 
-@pytest.fixture(scope="module")
-def video(scenario_image):
-    """Three frames of a still scene as a live camera sends them: the rendered hallway with a
-    little read noise, so no two frames are alike."""
-    rng = np.random.default_rng(7)
-    frames = {}
-    for camera, name in (("bw_camera", "hallway_bw.png"), ("color_camera", "hallway_color.png")):
-        still = scenario_image(name).astype(np.float64)
-        frames[camera] = tuple(np.clip(np.rint(still + rng.normal(0, 2.0, still.shape)), 0, 255)
-                               .astype(np.uint8) for _ in range(3))
-    return frames
-
-
 def test_a_fault_reaches_the_newest_frames_only_and_keeps_the_history(camera, query, video):
     for function, params in ((camera.blur, {"sigma": 4.0}), (camera.video_noise, {"sigma": 30.0}),
                              (camera.partial_blackout, {"fraction": 0.5}),

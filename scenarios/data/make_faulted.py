@@ -41,7 +41,7 @@ def _frames(camera: str) -> list[np.ndarray]:
 
 
 def _inject(function: Any, sensor: str, **data: Any) -> Any:
-    from sfxeh.sensing.sensormodule import SensorQuery
+    from sfxeh.sensing import SensorQuery
 
     params = data.pop("params", {})
     return function(SensorQuery(sensors=(sensor,), params=params, **data))

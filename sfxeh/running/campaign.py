@@ -46,6 +46,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 from ..common.atomic import write_text_atomic
 from ..common.errors import InputError, SfxehError
 from ..common.files import describe, is_directory
+from ..fusion.vocabulary import Method
 from .tally import Tally
 
 _log = logging.getLogger(__name__)
@@ -63,7 +64,8 @@ MAX_BATCH = 200
 RETRIES = 2
 #: Runs more of a case whose record says a time budget ran out, before it is kept as it is.
 OVERRUN_RETRIES = 2
-METHODS = ("paper", "sfxeh")
+#: The methods a campaign compares, in the order every report shows them: the paper's first.
+METHODS = (Method.PAPER, Method.SFXEH)
 
 
 class CampaignError(SfxehError):
@@ -80,7 +82,7 @@ def fingerprint(knowledge: Path, faults: Path | None) -> str:
     """What the cases depend on: every file of the knowledge base folder, the sensor modules
     it can name (its own and the project's: the injectors, extractors and tests) and the fault
     model, by content."""
-    from ..sensing.sensormodule import sensor_roots
+    from ..sensing import sensor_roots
 
     digest = hashlib.sha256()
     files = sorted(p for p in knowledge.rglob("*")
@@ -140,7 +142,7 @@ class CampaignSpec:
             raise InputError(f"--max-faults {self.max_faults}: give 0 or more")
         if self.batch_size < 1:
             raise InputError(f"--batch-size {self.batch_size}: give 1 or more")
-        unknown = [m for m in self.methods if m not in METHODS]
+        unknown = [m for m in self.methods if m not in tuple(Method)]
         if unknown or not self.methods:
             raise InputError(f"method {', '.join(unknown) or 'none'}: give paper, sfxeh or both")
 
@@ -169,7 +171,20 @@ class CampaignSpec:
         words = {"fingerprint": "fingerprint of the knowledge base, sensor modules and fault "
                                 "model (a file changed)"}
         return [f"{words.get(key, key)} {theirs[key]!r} (now {mine[key]!r})" for key in mine
-                if mine[key] != theirs[key]]
+                if mine[key] != theirs[key]
+                and not (key == "runner" and same_runner(mine[key], theirs[key]))]
+
+
+def same_runner(one: str, other: str) -> bool:
+    """Do two ``module:Class`` references name the same class?  A campaign folder written
+    before the package's layout names ``sfxeh.injection:CaseRunner``, the same class as
+    ``sfxeh.running.injection:CaseRunner`` (``sfxeh.MOVED``)."""
+    if one == other:
+        return True
+    try:
+        return _runner_class(one) is _runner_class(other)
+    except (ImportError, AttributeError, ValueError):
+        return False
 
 
 # -- the worker's side -------------------------------------------------------------------------

@@ -600,7 +600,7 @@ def diagnostic(query: SensorQuery) -> Finding:
         else:
             evidence["frozen_test"] = "skipped: previous frame unreadable or of another shape"
         grays = [g for g in (_gray(f)[0] for f in earlier) if g is not None]
-        live = [g for g in grays if not _dead(g, min_std, min_noise)[0]]
+        live = [g for g in grays if _mean_std(g)[1] >= min_std or not _dead(g, min_std, min_noise)[0]]
         if live and not dead:
             sharpest = max(_sharpness(g) for g in live)
             ratio = _sharpness(gray) / sharpest if sharpest > 0 else 1.0

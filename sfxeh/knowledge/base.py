@@ -42,6 +42,12 @@ class _LoaderBase:
             "sensor": {}, "pre-condition": {}, "diagnostic": {}}
         #: ``params`` tables reported as wrong (by identity): not checked again against schemas.
         self.rejected_tables: set[int] = set()
+        #: Functions already named in a warning that their keys are not checked.
+        self.unchecked_functions: set[str] = set()
+        #: Per recovery case (its place in the file): the line of each of its schemes.
+        self.scheme_lines: dict[int, tuple[int, ...]] = {}
+        #: The lines of the schemes of the case being read.
+        self.listed_lines: tuple[int, ...] = ()
 
     def rel(self, file: str) -> str:
         return str(self.root / file)
@@ -98,7 +104,8 @@ class _LoaderBase:
                            f"{where}: unknown key {key!r} (did you mean {guess[0]!r}?)")
             else:
                 self.error(file, entry.line_of(key),
-                           f"{where}: unknown key {key!r} (allowed: {', '.join(sorted(allowed))})")
+                           f"{where}: unknown key {key!r} (allowed: "
+                           f"{', '.join(sorted(allowed)) or 'none'})")
         ok = True
         for key in required:
             if key not in entry:

@@ -4,14 +4,16 @@ keys a function does not read, pre-conditions outside every plan)."""
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from ..sensing import sensormodule
 from ..common.located import Located, LocatedList
 from ..fusion.strategy import SensingStrategy
 
 from .base import _LoaderBase
-from .model import Description, Diagnostic, Precondition, SensorSpec, _kind
+from .model import (Description, Diagnostic, Precondition, RecoveryCase, SensorSpec, _kind,
+                    _unresolved)
+from .sourcekeys import source_keys
 
 
 class CrossFileLints(_LoaderBase):
@@ -177,36 +179,139 @@ class CrossFileLints(_LoaderBase):
                           f"pre-condition {pre.id!r} is never challenged: none of its sensors "
                           f"({names}) is in a plan or a backup")
 
+    def unusable_schemes(self, sensors: Mapping[str, SensorSpec],
+                         preconditions: Mapping[str, Precondition],
+                         strategy: SensingStrategy | None, cases: Sequence[RecoveryCase],
+                         method: str) -> None:
+        """Warn about ``replace`` where it can never attach a backup: a case chosen for causes
+        of sensors none of which has a backup; under method ``paper`` (each case's first scheme
+        as written) a first ``replace`` that a sensor without a backup would meet, which alerts
+        the planner for every such cause; and a ``replace`` alone, which does the same under
+        either method.  The sensors considered are those a plan or a replacement can put in
+        force; a case covers the causes no more specific case matches (the engine's order).
+        ``strategy`` is None when some plan is not known."""
+        if strategy is None or "sensor" in self.incomplete:
+            return
+        reachable = {s for entry in strategy.entries for s in entry.plan.sensors}
+        frontier = list(reachable)
+        while frontier:
+            for backup in sensors[frontier.pop()].backups:
+                if backup in sensors and backup not in reachable:
+                    reachable.add(backup)
+                    frontier.append(backup)
+        covered: dict[int, list[str]] = {}
+        for sid in sorted(reachable, key=list(sensors).index):
+            spec = sensors[sid]
+            keys = [("sensor_malfunction", None)] + [
+                ("environmental_change", pid) for pid, pre in preconditions.items()
+                if sid in pre.expected]
+            for cause, pid in keys:
+                index = _case_for(cases, cause, pid, spec)
+                if index is not None:
+                    covered.setdefault(index, []).append(sid)
+        for index, case in enumerate(cases):
+            if "replace" not in case.schemes:
+                continue
+            lines = self.scheme_lines.get(index, ())
+            line = lines[case.schemes.index("replace")] if lines else None
+            where = f"recovery case {index + 1} ({_case_words(case)})"
+            mine = covered.get(index, [])
+            bare = [s for s in mine if not sensors[s].backups]
+            if not mine:
+                continue  # a case no cause reaches: nothing to say about replace in particular
+            if len(bare) == len(mine):
+                self.warn("recovery.yaml", line,
+                          f"{where}: replace can never apply: {_sensors_words(bare)} in "
+                          "sensors.yaml"
+                          + (", so the case alerts the planner instead"
+                             if case.schemes == ("replace",) else
+                             "; under method paper, which applies the first scheme as "
+                             "written, the case alerts the planner" if case.schemes[0] == "replace"
+                             else ""))
+            elif bare and (case.schemes == ("replace",)
+                           or method == "paper" and case.schemes[0] == "replace"):
+                how = ("it lists no other scheme" if case.schemes == ("replace",) else
+                       "method paper applies the first scheme as written")
+                self.warn("recovery.yaml", line,
+                          f"{where}: every {case.cause.replace('_', ' ')} of "
+                          f"{', '.join(bare)} alerts the planner: replace finds no backup for "
+                          f"{'it' if len(bare) == 1 else 'them'} in sensors.yaml and {how}")
+
     def declared_keys(self, sensors: Mapping[str, SensorSpec],
                       preconditions: Mapping[str, Precondition],
                       diagnostics: Mapping[str, Diagnostic]) -> None:
         """Check ``params`` and ``expected`` against what each function declares it reads
-        (``sfxeh.sensing.sensormodule.accepts``); a function that declares nothing is not checked."""
+        (``sfxeh.sensing.sensormodule.accepts``) or, for a function that declares nothing, the
+        keys its source reads (:mod:`sfxeh.knowledge.sourcekeys`); where neither tells, one
+        warning per function says its keys are not checked."""
         for pid, pre in preconditions.items():
-            schema = sensormodule.accepted(pre.function)
+            schema = self.schema_of(pre.function, pre.challenge, "preconditions.yaml",
+                                    self.entries["pre-condition"][pid].line_of("challenge"),
+                                    challenge=True)
             if schema is None:
                 continue
             entry = self.entries["pre-condition"][pid]
             where = f"pre-condition {pid!r}"
             self.keys_read("preconditions.yaml", entry, "params", schema.params,
-                           f"{where} params", pre.challenge)
+                           f"{where} params", self.reader(pre.function, pre.challenge))
             expected = entry["expected"]
             for sid in pre.expected:
                 self.value_read("preconditions.yaml", expected, sid, schema.expected,
-                                f"{where} expected.{sid}", pre.challenge)
+                                f"{where} expected.{sid}",
+                                self.reader(pre.function, pre.challenge))
         for stype, diagnostic in diagnostics.items():
-            schema = sensormodule.accepted(diagnostic.function)
+            entry = self.entries["diagnostic"][stype]
+            schema = self.schema_of(diagnostic.function, diagnostic.reference,
+                                    "diagnostics.yaml", entry.line_of("function"))
             if schema is not None:
-                self.keys_read("diagnostics.yaml", self.entries["diagnostic"][stype], "params",
-                               schema.params, f"diagnostic for type {stype!r} params",
-                               diagnostic.reference)
+                self.keys_read("diagnostics.yaml", entry, "params", schema.params,
+                               f"diagnostic for type {stype!r} params",
+                               self.reader(diagnostic.function, diagnostic.reference))
         for sid, spec in sensors.items():
-            schema = sensormodule.accepted(spec.extractor_function)
-            if schema is not None and isinstance(self.entries["sensor"][sid].get("extractor"),
-                                                 Located):
-                self.keys_read("sensors.yaml", self.entries["sensor"][sid]["extractor"],
-                               "params", schema.params, f"sensor {sid!r} extractor params",
-                               spec.extractor or "")
+            table = self.entries["sensor"][sid].get("extractor")
+            if spec.extractor_function is None or not isinstance(table, Located):
+                continue
+            schema = self.schema_of(spec.extractor_function, spec.extractor or "",
+                                    "sensors.yaml", table.line_of("function"))
+            if schema is not None:
+                self.keys_read("sensors.yaml", table, "params", schema.params,
+                               f"sensor {sid!r} extractor params",
+                               self.reader(spec.extractor_function, spec.extractor or ""))
+
+    def schema_of(self, function: object, reference: str, file: str, line: int | None,
+                  challenge: bool = False) -> sensormodule.Accepts | None:
+        """What ``function`` declares, or what its source reads; None when nothing can be
+        checked.  A function whose keys cannot (all) be read from its source is named in one
+        warning, at the first place the knowledge base names it."""
+        if function is None or function is _unresolved:
+            return None
+        declared = sensormodule.accepted(function)
+        if declared is not None:
+            return declared
+        found = source_keys(function, challenge)
+        if isinstance(found, str):
+            why = [found]
+            schema = None
+        else:
+            why = [*found.params_unknown, *found.expected_unknown]
+            schema = found.accepts
+        if why and reference not in self.unchecked_functions:
+            self.unchecked_functions.add(reference)
+            parts = ("params" if isinstance(found, str) or found.params_unknown else "",
+                     "expected" if isinstance(found, str) and challenge
+                     or not isinstance(found, str) and found.expected_unknown else "")
+            what = " and ".join(p for p in parts if p)
+            self.warn(file, line, f"the {what} keys {reference} reads are not checked: it "
+                      f"declares none (@accepts) and its source cannot be followed ("
+                      f"{'; '.join(why[:3])}{'; ...' if len(why) > 3 else ''}); declare them "
+                      "with @accepts(params=..., expected=...)")
+        return schema
+
+    @staticmethod
+    def reader(function: object, reference: str) -> str:
+        """How a function is named in a key's problem: declared, or read from its source."""
+        return reference if sensormodule.accepted(function) is not None else \
+            f"{reference}, as its source reads them"
 
     def keys_read(self, file: str, owner: Located, key: str,
                   schema: Mapping[str, sensormodule.Key] | None, where: str,
@@ -250,3 +355,30 @@ class CrossFileLints(_LoaderBase):
             if spec is not None and not spec.fits(value):
                 self.error(file, table.line_of(name), f"{label}: {name} must be "
                            f"{spec.described()}, got {_kind(value)}")
+
+
+def _case_for(cases: Sequence[RecoveryCase], cause: str, precondition: str | None,
+              spec: SensorSpec) -> int | None:
+    """The case the engine chooses for ``cause`` of sensor ``spec`` (an environmental change:
+    of pre-condition ``precondition``): the most specific that matches, then the first."""
+    sensor, sensor_type = (spec.id, spec.type) if cause == "sensor_malfunction" else ("", "")
+    best: tuple[int, int] | None = None
+    for index, case in enumerate(cases):
+        if case.cause != cause or case.precondition not in (None, precondition) \
+                or case.sensor not in (None, sensor) or case.sensor_type not in (None, sensor_type):
+            continue
+        if best is None or case.specificity > best[0]:
+            best = (case.specificity, index)
+    return best[1] if best is not None else None
+
+
+def _case_words(case: RecoveryCase) -> str:
+    parts = [case.cause] + [f"{k} {v}" for k, v in (("precondition", case.precondition),
+                                                     ("sensor_type", case.sensor_type),
+                                                     ("sensor", case.sensor)) if v]
+    return ", ".join(parts)
+
+
+def _sensors_words(ids: Sequence[str]) -> str:
+    return (f"{ids[0]}, the one sensor it is chosen for, has no backup" if len(ids) == 1 else
+            f"none of the sensors it is chosen for ({', '.join(ids)}) has a backup")

@@ -157,6 +157,8 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
         self.unlike_backups(descriptions, sensors, strategy if plans_complete else None)
         self.unplanned_preconditions(sensors, preconditions,
                                      strategy if plans_complete else None)
+        self.unusable_schemes(sensors, preconditions, strategy if plans_complete else None,
+                              cases, method)
         self.declared_keys(sensors, preconditions, diagnostics)
         order = {name: index for index, name in enumerate(FILES)}
         self.problems.sort(key=lambda p: (order.get(Path(p.file).name, len(FILES)), p.file,

@@ -84,6 +84,7 @@ class RecoveryFile(_LoaderBase):
                 self.warn(file, line, f"{where} matches the same causes as recovery case "
                           f"{seen[key] + 1}: only one of them is ever chosen")
             seen.setdefault(key, index)
+            self.scheme_lines[len(cases)] = self.listed_lines
             cases.append(RecoveryCase(cause, schemes, precondition, sensor_type, sensor,
                                       f"{self.rel(file)}:{line}", conditions))
         if (self.errors() == before and "cases" in doc
@@ -167,6 +168,7 @@ class RecoveryFile(_LoaderBase):
                        f"{', '.join(SCHEMES)})")
         if bad:
             return None
+        self.listed_lines = tuple(line for _, line, _ in listed)
         return tuple(s for s, _, _ in listed), tuple(c for _, _, c in listed)
 
     def conditional_scheme(self, file: str, item: Located, where: str,

@@ -225,10 +225,18 @@ def test_a_required_key_missing_from_absent_params_is_reported_at_the_entry(tmp_
               "required key 'level'")
 
 
-def test_a_function_that_declares_nothing_is_not_checked(tmp_path):
+def test_a_function_that_declares_nothing_is_held_to_the_keys_its_source_reads(tmp_path):
+    """Without @accepts, the keys come from the source (sourcekeys): a challenge that reads no
+    key of a sensor's expected entry is given one it never reads."""
     root = with_challenge(tmp_path, "loose", "")
     edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {anything: [1]}")
-    assert problems_of(root) == []
+    bw, color = problems_of(root)
+    assert_at(bw, root, "preconditions.yaml", "bw_camera:",
+              "expected.bw_camera (read by loose:challenge, as its source reads them): unknown "
+              "key 'anything' (allowed: none)")
+    assert_at(color, root, "preconditions.yaml", "color_camera:",
+              "expected.color_camera (read by loose:challenge, as its source reads them): "
+              "unknown key 'min' (allowed: none)")
 
 
 def test_a_whole_value_kind_for_expected(tmp_path):
@@ -277,3 +285,65 @@ def test_the_shipped_extractors_declare_exactly_the_parameters_they_take():
         for name, default in defaults.items():
             default = list(default) if isinstance(default, tuple) else default  # YAML's lists
             assert default is None or schema.params[name].fits(default), (reference, name)
+
+
+# --------------------------------------------------------------------------------------------
+# Schemes that can never apply
+
+
+def recovery_warnings(root: Path) -> list:
+    kb, problems = check_knowledge(root)
+    assert kb is not None, problems
+    return [p for p in problems if p.file == str(root / "recovery.yaml")]
+
+
+def test_replace_for_a_sensor_without_a_backup_can_never_apply(tmp_path):
+    root = copy_kb(tmp_path)
+    append(root, "recovery.yaml", "  - cause: sensor_malfunction\n    sensor: color_camera\n"
+           "    scheme: replace\n")
+    assert_at(only(recovery_warnings(root), "warning"), root, "recovery.yaml", "scheme: replace",
+              "recovery case 5 (sensor_malfunction, sensor color_camera): replace can never "
+              "apply: color_camera, the one sensor it is chosen for, has no backup in "
+              "sensors.yaml, so the case alerts the planner instead")
+
+
+def test_a_first_replace_under_method_paper_alerts_the_planner_for_sensors_without_backups(
+        tmp_path):
+    """The paper applies each case's first scheme as written: a generic [replace, prune] case
+    alerts the planner for every malfunction of a sensor that has no backup."""
+    root = copy_kb(tmp_path)
+    edit(root, "hypotheses.yaml", "method: sfxeh", "method: paper")
+    edit(root, "recovery.yaml", "choose: certainty\n", "")
+    edit(root, "recovery.yaml", "    schemes: [prune, replace]\n  - cause: errant",
+         "    schemes: [replace, prune]\n  - cause: errant")
+    assert_at(only(recovery_warnings(root), "warning"), root, "recovery.yaml",
+              "schemes: [replace, prune]",
+              "recovery case 2 (sensor_malfunction): every sensor malfunction of color_camera, "
+              "sonar_left, sonar_right, ir_camera, laser alerts the planner: replace finds no "
+              "backup for them in sensors.yaml and method paper applies the first scheme as "
+              "written")
+
+
+def test_a_generic_replace_listed_after_prune_under_sfxeh_is_left_alone(tmp_path):
+    """Under sfxeh the schemes are weighed: replace is skipped where there is no backup and
+    prune applies, so the shipped [prune, replace] cases are no mistake."""
+    root = copy_kb(tmp_path)
+    edit(root, "recovery.yaml", "    schemes: [prune, replace]\n  - cause: errant",
+         "    schemes: [replace, prune]\n  - cause: errant")
+    assert recovery_warnings(root) == []
+
+
+def test_a_more_specific_case_takes_the_sensors_it_matches_away_from_a_generic_one(tmp_path):
+    """Only the sensors a case is chosen for count: with the sensors without backups given a
+    case of their own, the generic replace case covers only sensors that have one."""
+    root = copy_kb(tmp_path)
+    edit(root, "hypotheses.yaml", "method: sfxeh", "method: paper")
+    edit(root, "recovery.yaml", "choose: certainty\n", "")
+    edit(root, "recovery.yaml", "    schemes: [prune, replace]\n  - cause: errant",
+         "    schemes: [replace, prune]\n  - cause: errant")
+    for sensor_type in ("color_camera", "ir_camera", "laser", "sonar"):
+        append(root, "recovery.yaml", f"  - cause: sensor_malfunction\n    sensor_type: "
+               f"{sensor_type}\n    scheme: prune\n")
+    append(root, "recovery.yaml", "  - cause: sensor_malfunction\n    sensor: ultrasonics\n"
+           "    schemes: [replace, prune]\n")
+    assert recovery_warnings(root) == []

@@ -132,7 +132,9 @@ Each function takes a sfxeh.sensing.sensormodule.SensorQuery (knowledge/README.m
 is given") and returns a Finding (a challenge, a diagnostic) or an Extraction (an extractor).
 @not_written_yet makes a function end in an error outcome saying it is not written yet, and
 `sfxeh check` warn where the knowledge base names it: write the body (the one below is a sketch
-to start from), remove the decorator, then try the function alone:
+to start from), remove the decorator, then try the function alone.  @accepts declares the keys
+each function reads from params (a challenge: from each sensor's entry of expected), so that
+`sfxeh check` reports a misspelt or missing key at its line; keep it in step with the body:
 
     sfxeh try {name} {module}:light_challenge --image left_camera=FILE --image right_camera=FILE
 
@@ -141,7 +143,8 @@ A module may import its siblings in this folder (from . import helper).
 
 import numpy as np
 
-from sfxeh.sensing.sensormodule import Extraction, Finding, SensorQuery, not_written_yet, ramp_belief
+from sfxeh.sensing.sensormodule import (Extraction, Finding, SensorQuery, accepts,
+                                       not_written_yet, ramp_belief, required)
 
 
 def _gray(frames):
@@ -153,6 +156,7 @@ def _gray(frames):
 
 
 @not_written_yet
+@accepts(expected={{"min": required(float)}})
 def light_challenge(query: SensorQuery) -> Finding:
     """The light pre-condition is violated for each camera whose mean gray level is below
     params["expected"][camera]["min"]; a camera without a frame is inconclusive."""
@@ -175,6 +179,7 @@ def light_challenge(query: SensorQuery) -> Finding:
 
 
 @not_written_yet
+@accepts(params={{"min_std": required(float)}})
 def camera_diagnostic(query: SensorQuery) -> Finding:
     """A camera malfunctions when its frame is missing or flat (std below params["min_std"])."""
     camera = query.sensors[0]
@@ -188,6 +193,7 @@ def camera_diagnostic(query: SensorQuery) -> Finding:
 
 
 @not_written_yet
+@accepts(params={{"min_edges": required(float)}})
 def outline_extractor(query: SensorQuery) -> Extraction:
     """Support for the outline from the share of strong horizontal gradients in the frame."""
     camera = query.sensors[0]

@@ -211,3 +211,23 @@ def test_stub_marker_is_what_check_and_the_boundary_read():
     finding = sensormodule.call(challenge, sensormodule.SensorQuery(sensors=("x",)))
     assert finding.outcome == "error" and finding.reason.startswith(
         "NotWrittenYet: challenge is not written yet: write it in ")
+
+
+def test_the_skeletons_stubs_declare_their_keys_so_a_misspelt_one_fails_check(tmp_path: Path):
+    """A misspelt key of a stub (min_std as min_stdd) is an error at check with a did-you-mean,
+    not a KeyError and an errant expectation once the stub is written."""
+    sfxeh(tmp_path, "new", "my_robot")
+    root = tmp_path / "my_robot"
+    module = (root / "sensors" / "my_sensors.py").read_text(encoding="utf-8")
+    for function in ("light_challenge", "camera_diagnostic", "outline_extractor"):
+        stub = sensormodule.resolve(f"my_sensors:{function}", (root / "sensors",), None)
+        assert sensormodule.accepted(stub) is not None, function
+    assert module.count("@accepts(") == 3
+    path = root / "diagnostics.yaml"
+    path.write_text(path.read_text(encoding="utf-8").replace("min_std:", "min_stdd:"),
+                    encoding="utf-8")
+    kb, problems = check_knowledge(root)
+    errors = [p for p in problems if p.severity == "error"]
+    assert kb is None and len(errors) == 1
+    assert errors[0].line == 5
+    assert "unknown key 'min_stdd' (did you mean 'min_std'?)" in errors[0].message

@@ -155,8 +155,9 @@ class EventScore:
 class TruthScore:
     events: list[EventScore]
     healthy_cycles: int = 0
-    #: (seconds from t0, failure kinds, causes) of failures on healthy cycles.
-    healthy_failures: list[tuple[float, list[str], list[str]]] = field(default_factory=list)
+    #: (seconds from t0, failure kinds, causes, the cycle's place in the replay) of failures on
+    #: healthy cycles.
+    healthy_failures: list[tuple[float, list[str], list[str], int]] = field(default_factory=list)
     #: (seconds from t0, what) of false alarms on healthy cycles.
     false_alarms: list[tuple[float, str]] = field(default_factory=list)
     #: Cycles that fused, and of those, how many on the true side of the percept.
@@ -209,16 +210,22 @@ class TruthScore:
         return out
 
 
-def _spans(failures: Sequence[tuple[float, list[str], list[str]]]) -> list[dict[str, Any]]:
-    """Consecutive failures of the same kinds and causes, as spans (a readable list)."""
+def _spans(failures: Sequence[tuple[float, list[str], list[str], int]]
+           ) -> list[dict[str, Any]]:
+    """Failures of the same kinds and causes on consecutive cycles, as spans (a readable list):
+    a cycle without that failure between two (a healthy fused cycle, an event's stretch) ends a
+    span, so "8-231.4 s" never stands for scattered failures."""
     out: list[dict[str, Any]] = []
-    for t, kinds, causes in failures:
-        if out and out[-1]["failures"] == kinds and out[-1]["causes"] == causes:
+    last = -2
+    for t, kinds, causes, index in failures:
+        if out and index == last + 1 and out[-1]["failures"] == kinds \
+                and out[-1]["causes"] == causes:
             out[-1]["to_s"] = round(t, 3)
             out[-1]["cycles"] += 1
         else:
             out.append({"from_s": round(t, 3), "to_s": round(t, 3), "cycles": 1,
                         "failures": kinds, "causes": causes})
+        last = index
     return out
 
 
@@ -270,7 +277,7 @@ def score(records: Iterable[Any], truth: GroundTruth, settle: float = 10.0) -> T
                 s.restoration_cycles = k
                 break
     result = TruthScore(scores)
-    for d, t in zip(data, rel):
+    for index, (d, t) in enumerate(zip(data, rel)):
         if any(s.event.onset <= t < (s.restored_at if s.restored_at is not None
                                      else s.event.end + settle) for s in scores):
             continue
@@ -280,7 +287,7 @@ def score(records: Iterable[Any], truth: GroundTruth, settle: float = 10.0) -> T
             kinds = sorted({str(e.get("kind")) for e in listed((d["failure"] or {}).get("errors"))
                             if isinstance(e, Mapping)})
             result.healthy_failures.append(
-                (t, kinds, [f"{k}:{','.join(ss)}" if ss else k for k, ss in causes]))
+                (t, kinds, [f"{k}:{','.join(ss)}" if ss else k for k, ss in causes], index))
         wrong = [f"{k}:{','.join(ss)}" for k, ss in causes if k != "errant_expectation"]
         if wrong:
             result.false_alarms.append((t, "classified " + ", ".join(wrong)))

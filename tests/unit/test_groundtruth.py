@@ -78,6 +78,19 @@ def test_an_errant_expectation_on_a_healthy_stretch_is_listed_not_a_false_alarm(
          "causes": ["errant_expectation"]}]
 
 
+def test_healthy_stretch_failures_are_split_into_spans_at_gaps() -> None:
+    """Failures of one kind with healthy fused cycles between them are separate spans, never
+    one span over the whole stretch (a regression: "8-231.4 s" for scattered failures)."""
+    failing = (7.0, 7.5, 8.5, 9.0, 9.5)  # 8.0 fuses: a gap of one cycle
+    records = timeline(replace={t: cycle(t, failure="high_uncertainty", causes=[ERRANT],
+                                         removed=[], fused=None) for t in failing})
+    spans = score(records, TRUTH).to_json()["healthy_failures"]
+    assert [(s["from_s"], s["to_s"], s["cycles"]) for s in spans] == [(7.0, 7.5, 2),
+                                                                      (8.5, 9.5, 3)]
+    assert any("7-7.5 s high_uncertainty -> errant_expectation; 8.5-9.5 s" in line
+               for line in score(records, TRUTH).lines())
+
+
 def test_a_return_while_the_event_lasts_is_flapping() -> None:
     records = timeline(replace={3.5: cycle(3.5, restored=["cam"])})
     result = score(records, TRUTH)

@@ -4,6 +4,7 @@ keys a function does not read, pre-conditions outside every plan)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Mapping, Sequence
 
 from ..sensing import sensormodule
@@ -14,6 +15,10 @@ from .base import _LoaderBase
 from .model import (Description, Diagnostic, Precondition, RecoveryCase, SensorSpec, _kind,
                     _unresolved)
 from .sourcekeys import source_keys
+
+
+#: How a problem names a function whose keys were read from its source.
+FROM_SOURCE = ", as its source reads them"
 
 
 class CrossFileLints(_LoaderBase):
@@ -190,8 +195,11 @@ class CrossFileLints(_LoaderBase):
         either method.  The sensors considered are those a plan or a replacement can put in
         force; a case covers the causes no more specific case matches (the engine's order).
         ``strategy`` is None when some plan is not known."""
-        if strategy is None or "sensor" in self.incomplete:
-            return
+        if strategy is None or "sensor" in self.incomplete or any(
+                p.severity == "error" and Path(p.file).name in (
+                    "sensors.yaml", "preconditions.yaml", "recovery.yaml")
+                for p in self.problems):
+            return  # what the cases cover is not known while their declarations are wrong
         reachable = {s for entry in strategy.entries for s in entry.plan.sensors}
         frontier = list(reachable)
         while frontier:
@@ -311,7 +319,7 @@ class CrossFileLints(_LoaderBase):
     def reader(function: object, reference: str) -> str:
         """How a function is named in a key's problem: declared, or read from its source."""
         return reference if sensormodule.accepted(function) is not None else \
-            f"{reference}, as its source reads them"
+            f"{reference}{FROM_SOURCE}"
 
     def keys_read(self, file: str, owner: Located, key: str,
                   schema: Mapping[str, sensormodule.Key] | None, where: str,
@@ -348,6 +356,13 @@ class CrossFileLints(_LoaderBase):
     def keys_against(self, file: str, table: Located, schema: Mapping[str, sensormodule.Key],
                      where: str, reference: str) -> None:
         label = f"{where} (read by {reference})"
+        if not schema and reference.endswith(FROM_SOURCE):
+            # the source reads no key here at all: keys given are unused (a stub, a test
+            # double), not a misspelling of one it reads; said, not refused
+            for name in table:
+                self.warn(file, table.line_of(name), f"{where}: {name!r} is never read: the "
+                          f"source of {reference[:-len(FROM_SOURCE)]} reads no key here")
+            return
         self.keys(file, table, label, [k for k, spec in schema.items() if spec.required],
                   [k for k, spec in schema.items() if not spec.required])
         for name, value in table.items():

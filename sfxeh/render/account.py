@@ -75,6 +75,10 @@ def render_text(data: dict[str, Any], kb: "KnowledgeBase | None" = None) -> str:
             label = kb.sensors[sensor].label if kb is not None and sensor in kb.sensors else sensor
             detail = entry.get("error") or entry.get("mapping") or ""
             lines.append(f"  {label} ({entry.get('extractor')}): {_belief_line(entry['belief'])}")
+            features = entry.get("feature")
+            if isinstance(features, dict) and features:
+                lines.append("    features: " + ", ".join(f"{k}={_feature(v)}"
+                                                        for k, v in features.items()))
             if detail:
                 lines.append(f"    {detail}")
     lines.append("SFX execution")
@@ -212,6 +216,28 @@ def render_differences(paper: dict[str, Any], sfxeh: dict[str, Any]) -> str:
     if same:
         lines.append(f"  - the same {', '.join(same)} as the paper's method here")
     return "\n".join(lines)
+
+
+#: Items of a list a feature line shows before it says how many more there are.
+FEATURE_ITEMS = 4
+
+
+def _feature(value: Any, depth: int = 0) -> str:
+    """A feature value as the account shows it: numbers to 3 decimals, long lists cut short
+    with their length, a mapping by its values, a mapping within one by its size."""
+    if isinstance(value, bool) or value is None:
+        return "null" if value is None else str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.3f}".rstrip("0").rstrip(".") if value == value else "nan"
+    if isinstance(value, (list, tuple)):
+        shown = [_feature(v, depth + 1) for v in value[:FEATURE_ITEMS]]
+        more = f", ... {len(value)} in all" if len(value) > FEATURE_ITEMS else ""
+        return "[" + ", ".join(shown) + more + "]"
+    if isinstance(value, dict):
+        if depth >= 1:  # inside a list or another mapping: its size only (JSON has it all)
+            return f"{{{len(value)} keys}}"
+        return "{" + ", ".join(f"{k}: {_feature(v, depth + 1)}" for k, v in value.items()) + "}"
+    return str(value)
 
 
 def _short(value: Any) -> str:

@@ -814,21 +814,25 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
 
 
 def write_report(out: Path, report: Mapping[str, Any]) -> list[Path]:
-    """The report files of a campaign, each written atomically; the paths."""
+    """The report files of a campaign, each written atomically; the paths.
+
+    The pictures are rendered and written first, then report.md, and report.json, which says
+    whether the campaign is complete, last: an interruption on the way (a SIGINT, a full disk)
+    never leaves a report that says complete beside pictures of an earlier run or none, and a
+    resume writes them all again."""
     from ..render import scorecard
     from ..common.jsonsafe import finite
-
-    clean, _ = finite(dict(report))
-    written = [
-        write_text_atomic(out / "report.json",
-                          json.dumps(clean, indent=2, sort_keys=True, allow_nan=False) + "\n"),
-        write_text_atomic(out / "report.md", scorecard.markdown(clean) + "\n")]
     from ..common.atomic import write_atomic
 
-    written.append(write_atomic(out / "confusion.png", scorecard.confusion_picture(clean)))
-    written.append(write_atomic(out / "accuracy.png", scorecard.accuracy_picture(clean)))
+    clean, _ = finite(dict(report))
+    pictures = [("confusion.png", scorecard.confusion_picture(clean)),
+                ("accuracy.png", scorecard.accuracy_picture(clean))]
     if clean.get("sweep"):
-        written.append(write_atomic(out / "sweep.png", scorecard.sweep_picture(clean["sweep"])))
+        pictures.append(("sweep.png", scorecard.sweep_picture(clean["sweep"])))
+    written = [write_atomic(out / name, data) for name, data in pictures]
+    written.append(write_text_atomic(out / "report.md", scorecard.markdown(clean) + "\n"))
+    written.append(write_text_atomic(out / "report.json", json.dumps(
+        clean, indent=2, sort_keys=True, allow_nan=False) + "\n"))
     return written
 
 

@@ -277,3 +277,30 @@ def test_regression_a_dask_client_given_without_the_cluster_extra_names_it(
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     with pytest.raises(InputError, match=r"a Dask client: .*pip install 'sfxeh\[cluster\]'"):
         campaign._distributed(object())
+
+
+def test_regression_an_interruption_while_drawing_leaves_no_report_that_says_complete(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A SIGINT just after report.json was written left the pictures unwritten: the pictures
+    now come first, report.json (complete: true) last."""
+    from sfxeh.render import scorecard
+    from sfxeh.running.campaign import write_report
+
+    spec = fake_spec()
+    report = Campaign(spec, tmp_path / "out", executor="serial").run().report
+    assert report["complete"]
+    out = tmp_path / "report"
+    out.mkdir()
+
+    def interrupted(_: Any) -> bytes:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scorecard, "accuracy_picture", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(out, report)
+    assert sorted(p.name for p in out.iterdir()) == []  # nothing says complete
+    monkeypatch.undo()
+    written = write_report(out, report)
+    assert [p.name for p in written] == ["confusion.png", "accuracy.png", "report.md",
+                                         "report.json"]
+    assert json.loads((out / "report.json").read_text())["complete"] is True

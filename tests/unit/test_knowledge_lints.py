@@ -225,18 +225,19 @@ def test_a_required_key_missing_from_absent_params_is_reported_at_the_entry(tmp_
               "required key 'level'")
 
 
-def test_a_function_that_declares_nothing_is_held_to_the_keys_its_source_reads(tmp_path):
+def test_keys_a_function_without_accepts_never_reads_are_warned_about(tmp_path):
     """Without @accepts, the keys come from the source (sourcekeys): a challenge that reads no
-    key of a sensor's expected entry is given one it never reads."""
+    key of a sensor's expected entry at all (a stub, a test double) is warned about each key
+    given, not refused (a misspelling of a key it reads is an error: test_knowledge_sourcekeys)."""
     root = with_challenge(tmp_path, "loose", "")
     edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {anything: [1]}")
-    bw, color = problems_of(root)
+    kb, (bw, color) = check_knowledge(root)
+    assert kb is not None
     assert_at(bw, root, "preconditions.yaml", "bw_camera:",
-              "expected.bw_camera (read by loose:challenge, as its source reads them): unknown "
-              "key 'anything' (allowed: none)")
-    assert_at(color, root, "preconditions.yaml", "color_camera:",
-              "expected.color_camera (read by loose:challenge, as its source reads them): "
-              "unknown key 'min' (allowed: none)")
+              "pre-condition 'light_intensity' expected.bw_camera: 'anything' is never read: the "
+              "source of loose:challenge reads no key here")
+    assert bw.severity == color.severity == "warning"
+    assert_at(color, root, "preconditions.yaml", "color_camera:", "'min' is never read")
 
 
 def test_a_whole_value_kind_for_expected(tmp_path):

@@ -55,8 +55,29 @@ def test_a_diagnostic_reading_no_params_is_given_one(tmp_path):
     root = rover_copy(tmp_path)
     edit(root, "diagnostics.yaml", "{type: gps, function: rover:flatline_diagnostic}",
          "{type: gps, function: rover:flatline_diagnostic, params: {max_neer: 3}}")
-    problem = only(check_knowledge(root)[1])
-    assert problem.line == 2 and "unknown key 'max_neer' (allowed: none)" in problem.message
+    problem = only(check_knowledge(root)[1], "warning")
+    assert problem.line == 2 and "'max_neer' is never read: the source of " \
+        "rover:flatline_diagnostic reads no key here" in problem.message
+
+
+def test_a_misspelt_params_key_of_a_function_without_accepts_is_an_error(tmp_path):
+    """The issue's case: max_near misspelt as max_neer became a KeyError, an ERROR and an
+    errant expectation; now check refuses it at its line."""
+    root = rover_copy(tmp_path)
+    module = root / "sensors" / "rover.py"
+    text = module.read_text(encoding="utf-8")
+    anchor = "    sensor = query.sensors[0]\n    rows = query.scans.get(sensor)\n    if rows is None or len(rows) < 2:"
+    assert anchor in text
+    module.write_text(text.replace(anchor, '    near = query.params["max_near"]\n' + anchor),
+                      encoding="utf-8")
+    edit(root, "diagnostics.yaml", "{type: gps, function: rover:flatline_diagnostic}",
+         "{type: gps, function: rover:flatline_diagnostic, params: {max_neer: 3}}")
+    kb, problems = check_knowledge(root)
+    errors = [p for p in problems if p.severity == "error"]
+    assert kb is None
+    assert [p.line for p in errors] == [2, 3, 4]
+    assert "unknown key 'max_neer' (did you mean 'max_near'?)" in errors[0].message
+    assert all("missing required key 'max_near'" in p.message for p in errors[1:])
 
 
 def test_a_skeleton_like_stub_without_accepts_is_read_through_its_helpers(tmp_path):

@@ -227,3 +227,17 @@ def test_the_account_says_why_a_repair_predicted_to_fail_again_was_applied() -> 
            "predicted to fail again (high_conflict); applied all the same, since rounds " \
            "remain: the next round handles what is left" in recovery.splitlines()
     assert "-- handling round 2 (plan door)" in text
+
+
+def test_the_text_account_shows_the_extractors_feature_values() -> None:
+    """The JSON has each extractor's feature values; the text account shows them too (numbers
+    rounded, long lists cut short with their length, mappings within mappings by size)."""
+    result = CliRunner().invoke(main, ["run", str(REPO / "scenarios" / "21_data_dim_lights.yaml")])
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    edges = lines.index(next(line for line in lines if "(camera:vertical_edges)" in line))
+    assert lines[edges + 1].startswith("    features: size=[480, 640], mean=72.097, std=24.25, "
+                                       "strength=21.998, strips=[")
+    assert "... 8 in all]" in lines[edges + 1]
+    sonar = next(line for line in lines if line.startswith("    features: cornerness="))
+    assert "walls=[{5 keys}, {5 keys}, {5 keys}]" in sonar

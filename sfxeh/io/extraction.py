@@ -58,7 +58,7 @@ def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],
         calls.append((spec.extractor_function, query, budget, Extraction))
     # One hand-off for them all, each within its own budget (Runner.run_many).
     outcomes = runner.run_many(calls) if calls else []
-    return {sensor: _belief_of(sensor, reference, result, timed_out, budget)
+    return {sensor: extracted_belief(sensor, reference, result, timed_out, budget)
             for (sensor, reference, budget), (result, timed_out) in zip(chosen, outcomes)}
 
 
@@ -75,8 +75,10 @@ def extractor_query(kb: KnowledgeBase, world: World, sensor: str) -> tuple[Senso
     return query, spec.budget if spec.budget is not None else DEFAULT_BUDGET
 
 
-def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget: float
-               ) -> ExtractedBelief:
+def extracted_belief(sensor: str, reference: str, result: Any, timed_out: bool, budget: float
+                     ) -> ExtractedBelief:
+    """What a run makes of an extractor's answer (``sfxeh try`` shows the same): its belief,
+    or total ignorance with the reason when it overran, failed or gave no mass function."""
     vacuous = Belief.vacuous()
     if timed_out:
         return ExtractedBelief(sensor, vacuous, reference,
@@ -102,4 +104,8 @@ def _belief_of(sensor: str, reference: str, result: Any, timed_out: bool, budget
     return ExtractedBelief(sensor, belief, reference, feature, mapping)
 
 
-__all__ = ["ExtractedBelief", "extract_beliefs", "extractor_query", "has_data"]
+#: The name the tests knew it by.
+_belief_of = extracted_belief
+
+__all__ = ["ExtractedBelief", "extract_beliefs", "extracted_belief", "extractor_query",
+           "has_data"]

@@ -200,13 +200,7 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     spec = fault.spec
     if spec.injector_function is None:
         return world
-    sensors = fault.sensors
-    query = SensorQuery(
-        sensors=sensors, params=dict(fault.params),
-        frames={s: world.frames[s] for s in sensors if s in world.frames},
-        scans={s: world.scans[s] for s in sensors if s in world.scans},
-        selftest={s: world.selftest[s] for s in sensors if s in world.selftest},
-        bits=kb.bits, types=kb.types)
+    query = injector_query(kb, world, fault)
     result, timed_out = runner.run(spec.injector_function, query, spec.budget, Injection)
     where = f"fault {spec.id!r}: injector {spec.injector}"
     if timed_out:
@@ -224,6 +218,17 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     selftest.update(result.selftest)
     return replace(world, frames=MappingProxyType(frames), scans=MappingProxyType(scans),
                    selftest=MappingProxyType(selftest))
+
+
+def injector_query(kb: KnowledgeBase, world: World, fault: InjectedFault) -> SensorQuery:
+    """What a fault's injector is given: its sensors' data in ``world``, its parameters."""
+    sensors = fault.sensors
+    return SensorQuery(
+        sensors=sensors, params=dict(fault.params),
+        frames={s: world.frames[s] for s in sensors if s in world.frames},
+        scans={s: world.scans[s] for s in sensors if s in world.scans},
+        selftest={s: world.selftest[s] for s in sensors if s in world.selftest},
+        bits=kb.bits, types=kb.types)
 
 
 def _misfit(kb: KnowledgeBase, query: SensorQuery, result: Injection) -> str:
@@ -514,4 +519,4 @@ def _ms(started: float) -> float:
 
 
 __all__ = ["OVERRUN_KINDS", "RECORD_KEYS", "TIMING_KEYS", "Case", "CaseRunner", "InjectedFault",
-           "InjectionError", "draw_case", "generator", "inject"]
+           "InjectionError", "draw_case", "generator", "inject", "injector_query"]

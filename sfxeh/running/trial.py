@@ -244,16 +244,11 @@ def trials(kb: KnowledgeBase | str | Path, reference: str, world: World | None =
 
 def _injector_trial(kb: KnowledgeBase, world: World, spec: FaultSpec, sensors: tuple[str, ...],
                     where: str) -> Trial:
-    from .injection import InjectedFault
+    from .injection import InjectedFault, injector_query
 
     fault = InjectedFault(spec, sensors, {k: representative(d) for k, d in spec.params.items()},
                           {})
-    query = SensorQuery(
-        sensors=sensors, params=dict(fault.params),
-        frames={s: world.frames[s] for s in sensors if s in world.frames},
-        scans={s: world.scans[s] for s in sensors if s in world.scans},
-        selftest={s: world.selftest[s] for s in sensors if s in world.selftest},
-        bits=kb.bits, types=kb.types)
+    query = injector_query(kb, world, fault)
     where = f"{where}, on sensor{'s' if len(sensors) > 1 else ''} {', '.join(sensors)}"
     return Trial("injector", spec.id, where, spec.injector_function, query, spec.budget,
                  Injection, fault, world, kb)

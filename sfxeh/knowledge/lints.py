@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from ..sensing import sensormodule
+from .. import sensing
 from ..common.located import Located, LocatedList
 from ..fusion.strategy import SensingStrategy
 
@@ -249,7 +249,7 @@ class CrossFileLints(_LoaderBase):
                       preconditions: Mapping[str, Precondition],
                       diagnostics: Mapping[str, Diagnostic]) -> None:
         """Check ``params`` and ``expected`` against what each function declares it reads
-        (``sfxeh.sensing.sensormodule.accepts``) or, for a function that declares nothing, the
+        (``sfxeh.sensing.accepts``) or, for a function that declares nothing, the
         keys its source reads (:mod:`sfxeh.knowledge.sourcekeys`); where neither tells, one
         warning per function says its keys are not checked."""
         for pid, pre in preconditions.items():
@@ -287,13 +287,13 @@ class CrossFileLints(_LoaderBase):
                                self.reader(spec.extractor_function, spec.extractor or ""))
 
     def schema_of(self, function: object, reference: str, file: str, line: int | None,
-                  challenge: bool = False) -> sensormodule.Accepts | None:
+                  challenge: bool = False) -> sensing.Accepts | None:
         """What ``function`` declares, or what its source reads; None when nothing can be
         checked.  A function whose keys cannot (all) be read from its source is named in one
         warning, at the first place the knowledge base names it."""
         if function is None or function is _unresolved:
             return None
-        declared = sensormodule.accepted(function)
+        declared = sensing.accepted(function)
         if declared is not None:
             return declared
         found = source_keys(function, challenge)
@@ -318,11 +318,11 @@ class CrossFileLints(_LoaderBase):
     @staticmethod
     def reader(function: object, reference: str) -> str:
         """How a function is named in a key's problem: declared, or read from its source."""
-        return reference if sensormodule.accepted(function) is not None else \
+        return reference if sensing.accepted(function) is not None else \
             f"{reference}{FROM_SOURCE}"
 
     def keys_read(self, file: str, owner: Located, key: str,
-                  schema: Mapping[str, sensormodule.Key] | None, where: str,
+                  schema: Mapping[str, sensing.Key] | None, where: str,
                   reference: str) -> None:
         """``owner[key]`` (a ``params`` mapping, absent: empty) against ``schema``."""
         if schema is None:
@@ -337,13 +337,13 @@ class CrossFileLints(_LoaderBase):
         self.keys_against(file, table, schema, where, reference)
 
     def value_read(self, file: str, owner: Located, key: str,
-                   schema: Mapping[str, sensormodule.Key] | sensormodule.Key | None, where: str,
+                   schema: Mapping[str, sensing.Key] | sensing.Key | None, where: str,
                    reference: str) -> None:
         """One sensor's value under ``expected`` against a schema of keys, or one kind."""
         if schema is None:
             return
         value = owner[key]
-        if isinstance(schema, sensormodule.Key):
+        if isinstance(schema, sensing.Key):
             if not schema.fits(value):
                 self.error(file, owner.line_of(key), f"{where} must be {schema.described()} "
                            f"for {reference}, got {_kind(value)}")
@@ -353,7 +353,7 @@ class CrossFileLints(_LoaderBase):
         else:
             self.keys_against(file, value, schema, where, reference)
 
-    def keys_against(self, file: str, table: Located, schema: Mapping[str, sensormodule.Key],
+    def keys_against(self, file: str, table: Located, schema: Mapping[str, sensing.Key],
                      where: str, reference: str) -> None:
         label = f"{where} (read by {reference})"
         if not schema and reference.endswith(FROM_SOURCE):

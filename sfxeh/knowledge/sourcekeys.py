@@ -1,6 +1,6 @@
 """The keys a sensor-module function reads, found in its source when it declares none.
 
-A function declares the keys it reads with :func:`sfxeh.sensing.sensormodule.accepts`; ``sfxeh
+A function declares the keys it reads with :func:`sfxeh.sensing.accepts`; ``sfxeh
 check`` then holds a knowledge base's ``params`` and ``expected`` to them.  For a function that
 declares nothing, :func:`source_keys` reads its source (:mod:`ast`, nothing is run): the
 constant keys it subscripts or ``.get``\\ s on ``query.params`` (a challenge: also on each sensor's
@@ -20,7 +20,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from ..sensing.sensormodule import Accepts, Key
+from ..sensing import Accepts, Key
 
 #: Every kind a key may take: a key found in source is checked for its name, never its kind.
 ANY_KIND: tuple[Any, ...] = (float, int, bool, str, list, dict, None)
@@ -68,7 +68,7 @@ class _Reads:
 
 @dataclass(frozen=True)
 class SourceKeys:
-    """What :func:`source_keys` found: a schema as :func:`~sfxeh.sensing.sensormodule.accepts`
+    """What :func:`source_keys` found: a schema as :func:`~sfxeh.sensing.accepts`
     would declare it (None where it could not be read), and why each None part is unknown."""
 
     accepts: Accepts

@@ -3,12 +3,12 @@
 A function reference (``module:function``) is named in a knowledge base as a pre-condition's
 challenge, a sensor type's diagnostic or a sensor's feature extractor (or several of these), or
 in its fault model (faults.yaml) as a fault's injector.
-Each place is a :class:`Trial`: the function, the :class:`~sfxeh.sensing.sensormodule.SensorQuery` the
+Each place is a :class:`Trial`: the function, the :class:`~sfxeh.sensing.SensorQuery` the
 handler would build for it from a world (the same builders: :func:`sfxeh.handling.engine.build_query` for
 tests, :func:`sfxeh.io.extraction.extractor_query` for extractors) and its time budget.
 :func:`query_for` gives one such query, for a knowledge engineer's unit tests of their own
 sensor module; :func:`run_trial` runs a trial through the boundary the handler uses
-(:func:`sfxeh.sensing.sensormodule.new_runner`, thread or process isolation).
+(:func:`sfxeh.sensing.new_runner`, thread or process isolation).
 
 A trial's result is judged as a run would judge it (:class:`Verdict`): a challenge's through the
 engine's own rule (a change confirmed on none of the challenged sensors is an error), an
@@ -32,8 +32,9 @@ from ..common.errors import InputError
 from ..io.extraction import extracted_belief, extractor_query, has_data
 from ..knowledge import KnowledgeBase, load_knowledge
 from ..knowledge.model import Draw, FaultSpec
-from ..sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, _fields,
-                                    new_runner)
+from ..sensing.contract import Extraction, Finding, Injection, SensorQuery
+from ..sensing.checking import fields_of
+from ..sensing.runners import new_runner
 from ..common.located import plain
 from ..fusion.world import World
 
@@ -108,7 +109,7 @@ class TrialResult:
 
     def as_json(self) -> dict[str, Any]:
         trial = self.trial
-        result = None if self.result is None else _fields(self.result)
+        result = None if self.result is None else fields_of(self.result)
         return {"role": trial.role, "target": trial.target, "where": trial.where,
                 "query": query_json(trial.query), "budget": trial.budget,
                 "timed_out": self.timed_out, "elapsed_ms": round(self.elapsed_ms, 3),
@@ -256,7 +257,7 @@ def _injector_trial(kb: KnowledgeBase, world: World, spec: FaultSpec, sensors: t
 
 def query_for(kb: KnowledgeBase | str | Path, reference: str, world: World | None = None,
               sensors: Iterable[str] | None = None) -> SensorQuery:
-    """The :class:`~sfxeh.sensing.sensormodule.SensorQuery` the handler would give ``reference`` (a
+    """The :class:`~sfxeh.sensing.SensorQuery` the handler would give ``reference`` (a
     ``module:function`` the knowledge base names) on ``world``'s data; for unit tests of one's
     own sensor modules.  When the knowledge base calls it several times (a diagnostic of a type
     with several sensors), ``sensors`` must pick one call."""

@@ -2,18 +2,31 @@
 
 The shapes below say which keys of the result ``expect:`` may name and how each is compared; a
 list is compared ``exact`` (the default), as a ``set`` or ``unordered``, or by ``contains``.
+
+They also say what each value can be (its *domain*): a status, an outcome, a cause type, a scheme
+or a failure kind of sfxeh's vocabulary (:mod:`sfxeh.fusion.vocabulary`), or a sensor, a
+pre-condition, a test or a plan of the scenario's knowledge base.  :func:`check_expect` holds an
+``expect:`` block to them when the scenario loads, so ``cause:`` for ``causes:``, ``outcome:
+confirm`` or ``removed: [lidr]`` are errors at their line with a did-you-mean, not mismatches
+after the run (docs/reference/scenario-files.md).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 
 from ..common.errors import (Problem, Problems)
 from ..common.located import Located, LocatedList, plain
+from ..fusion.vocabulary import (CauseType, FailureKind, HypothesisKind, Method, Outcome, Scheme,
+                                 Status, TestName)
+
+if TYPE_CHECKING:
+    from ..knowledge import KnowledgeBase
 
 # -- expect: what the JSON result must hold ----------------------------------------------------------
 
@@ -34,6 +47,11 @@ class Shape:
     kind: str
     item: "Shape | None" = None
     fields: Mapping[str, "Shape"] = field(default_factory=dict)
+    #: What a single value (a ``keyed`` mapping: each key) can be: a name of
+    #: :func:`vocabulary` ("" : anything).
+    domain: str = ""
+    #: A ``map`` whose keys are all in ``fields``: another key is an error.
+    closed: bool = False
 
     def at(self, key: str) -> "Shape":
         if self.kind == "map":
@@ -53,36 +71,141 @@ class Shape:
 
 ANY = Shape("any")
 _ONE = Shape("scalar")
-_IDS = Shape("list", _ONE)
+
+
+def _value(domain: str) -> Shape:
+    return Shape("scalar", domain=domain)
+
+
+def _ids(domain: str) -> Shape:
+    return Shape("list", _value(domain))
+
+
+_IDS = _ids("sensor")
+_TEXTS = Shape("list", _ONE)
 
 
 def _map(**fields: Shape) -> Shape:
-    return Shape("map", fields=MappingProxyType(fields))
+    """A mapping of the result whose keys are all known (another is a mistake)."""
+    return Shape("map", fields=MappingProxyType(fields), closed=True)
 
 
 def _list(item: Shape) -> Shape:
     return Shape("list", item)
 
 
-_FAILURE = _map(step=_ONE, errors=_list(_map(kind=_ONE, sensors=_IDS)), conflict=_ONE)
-_TEST = _map(name=_ONE, kind=_ONE, sensors=_IDS, outcome=_ONE, implicated=_IDS,
-             inconclusive=_IDS, reason=_ONE, why=_ONE, round=_ONE, elapsed_ms=_ONE, found=_IDS)
-_CAUSE = _map(type=_ONE, sensors=_IDS, precondition=_ONE, scheme=_ONE, case=_ONE)
-_FINDING = _map(test=_ONE, type=_ONE, sensor=_ONE, precondition=_ONE, reason=_ONE)
-_RECOVERY = _map(action=_ONE, removed=_IDS, added=_IDS, plan=_ONE, reason=_ONE, steps=_IDS)
-_FUSED = _map(support=_ONE, against=_ONE, dontknow=_ONE, conflict=_ONE)
-_ROUND = _map(round=_ONE, plan=_ONE, failure=_FAILURE, suspects=_IDS,
-              suspect_rounds=_list(_IDS), tests=_list(_TEST), confirmed=_IDS,
-              findings=_list(_FINDING), widened=_IDS, reused=_IDS, causes=_list(_CAUSE),
-              deadline_reached=_ONE, recovery=_RECOVERY, fused=_FUSED)
+_MASS = _value("mass")
+_FUSED = _map(support=_MASS, against=_MASS, dontknow=_MASS, conflict=_MASS)
+_FAILURE = _map(step=_value("step"), errors=_list(_map(kind=_value("failure_kind"),
+                                                       sensors=_IDS)), conflict=_MASS)
+_TEST = _map(name=_value("test"), kind=_value("test_kind"), target=_value("target"),
+             sensors=_IDS, outcome=_value("outcome"), implicated=_IDS, inconclusive=_IDS,
+             evidence=ANY, reason=_ONE, why=_ONE, round=_ONE, elapsed_ms=_ONE, found=_IDS,
+             not_run=_ONE, blocked_by=_ONE)
+_CAUSE = _map(type=_value("cause"), sensors=_IDS, precondition=_value("precondition"),
+              scheme=_value("scheme"), case=_ONE)
+_FINDING = _map(test=_value("test"), type=_value("cause"), sensor=_value("sensor"),
+                precondition=_value("precondition"), reason=_ONE)
+_PLAN = _map(id=_value("plan"), bodies=_list(_map(description=_ONE, sensors=_IDS)))
+_RECOVERY = _map(action=_value("action"), removed=_IDS, added=_IDS, plan=_value("plan"),
+                 reason=_ONE, steps=_TEXTS, plan_before=_PLAN, plan_after=_PLAN,
+                 checks=ANY, refused=_list(_map(plan=_value("plan"), why=_ONE)),
+                 candidates=_list(ANY), cases=ANY)
+_BODY = _map(description=_ONE, sensors=_IDS, belief=ANY, status=_ONE, conflict=_MASS,
+             like_sensors=ANY)
+_EXECUTION = _map(plan=_value("plan"), bodies=_list(_BODY), failure=_FAILURE, fused=_FUSED)
+_ROUND = _map(round=_ONE, plan=_value("plan"), failure=_FAILURE, suspects=_IDS,
+              suspect_rounds=_list(_IDS), hypotheses=_list(_map(
+                  name=_value("test"), kind=_value("test_kind"), target=_value("target"),
+                  why=_ONE)),
+              tests=_list(_TEST), confirmed=_TEXTS, findings=_list(_FINDING), widened=_TEXTS,
+              reused=_TEXTS, reuses=_list(ANY), causes=_list(_CAUSE), deadline_reached=_ONE,
+              recovery=_RECOVERY, ehks=ANY, resumed=_EXECUTION, fused=_FUSED, note=_ONE,
+              memory=_ONE)
 #: The JSON result of ``sfxeh run --json`` (README, "JSON output"), where ``expect:`` looks.
 RESULT = _map(
-    scenario=_ONE, name=_ONE, method=_ONE, percept=_ONE, status=_ONE, plan=_ONE,
-    failure=_FAILURE, suspects=_IDS, tests=_list(_TEST), causes=_list(_CAUSE),
-    findings=_list(_FINDING), recovery=_RECOVERY, fused=_FUSED, rounds=_list(_ROUND),
-    trace=_ROUND, elapsed_ms=_ONE, notes=_IDS,
-    beliefs=Shape("keyed", _map(belief=_list(_ONE), source=_ONE, extractor=_ONE)),
+    scenario=_ONE, name=_ONE, method=_value("method"), percept=_ONE, status=_value("status"),
+    plan=_value("plan"), failure=_FAILURE, execution=_EXECUTION, suspects=_IDS,
+    tests=_list(_TEST), causes=_list(_CAUSE), findings=_list(_FINDING), recovery=_RECOVERY,
+    fused=_FUSED, alert=_ONE, rounds=_list(_ROUND), trace=_ROUND, elapsed_ms=_ONE,
+    notes=_TEXTS,
+    beliefs=Shape("keyed", _map(belief=_list(_MASS), source=_value("source"),
+                                extractor=_value("extractor"), feature=ANY, mapping=_ONE,
+                                error=_ONE, stamp=_ONE), domain="sensor"),
 )
+
+#: Domains a result may hold null in.
+NULLABLE = frozenset({"precondition", "plan", "scheme", "target", "extractor", "mass"})
+#: How a domain's values are named in a problem.
+DOMAIN_WORDS = {
+    "status": "a status", "method": "a method", "outcome": "a test outcome",
+    "test_kind": "a kind of test", "cause": "a cause type", "scheme": "a recovery scheme",
+    "action": "a recovery action", "failure_kind": "a kind of failure",
+    "step": "an SFX step", "source": "a belief's source", "sensor": "a sensor",
+    "precondition": "a pre-condition", "test": "a test", "plan": "a plan",
+    "target": "a test's target", "extractor": "a feature extractor"}
+
+
+def vocabulary(kb: "KnowledgeBase") -> dict[str, tuple[str, ...]]:
+    """Per domain, every value a run on ``kb`` can put in the result: sfxeh's vocabulary and
+    the knowledge base's sensors, pre-conditions, tests (a challenge per pre-condition, a
+    diagnostic per sensor whose type has one) and plans."""
+    sensors = tuple(kb.sensors)
+    preconditions = tuple(kb.preconditions)
+    tests = tuple([str(TestName.challenge(p)) for p in preconditions]
+                  + [str(TestName.diagnostic(s)) for s in sensors
+                     if kb.sensors[s].type in kb.diagnostics])
+    return {
+        "status": tuple(Status), "method": tuple(Method), "outcome": tuple(Outcome),
+        "test_kind": tuple(HypothesisKind), "cause": tuple(CauseType),
+        "scheme": tuple(Scheme), "action": (*Scheme, "none"),
+        "failure_kind": tuple(FailureKind), "step": ("preprocessing", "fusion"),
+        "source": ("entered", "extracted"), "sensor": sensors,
+        "precondition": preconditions, "test": tests, "plan": tuple(kb.strategy.plan_ids),
+        "target": sensors + preconditions,
+        "extractor": tuple(sorted({s.extractor for s in kb.sensors.values() if s.extractor})),
+    }
+
+
+def _value_problem(value: Any, domain: str, allowed: Mapping[str, tuple[str, ...]],
+                   kb_name: str) -> str | None:
+    """Why ``value`` cannot be in the result where its domain is ``domain`` (None: it can)."""
+    if value is None and domain in NULLABLE:
+        return None
+    if domain == "mass":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not 0.0 <= float(value) <= 1.0:
+            return f"must be a mass between 0 and 1, got {_short(value)}"
+        return None
+    values = allowed.get(domain)
+    if values is None:
+        return None
+    if isinstance(value, (dict, list)):
+        return f"must be {DOMAIN_WORDS.get(domain, 'one value')}, not a " \
+            f"{'mapping' if isinstance(value, dict) else 'list'}"
+    if str(value) in values and isinstance(value, str):
+        return None
+    text = str(value)
+    guess = difflib.get_close_matches(text, [str(v) for v in values], n=1, cutoff=0.6)
+    hint = f" (did you mean {guess[0]!r}?)" if guess else ""
+    kb_words = {"sensor": f"declared in knowledge base {kb_name}",
+                "precondition": f"declared in knowledge base {kb_name}",
+                "plan": f"in the sensing strategy of {kb_name}",
+                "test": f"that knowledge base {kb_name} can run",
+                "target": f"of knowledge base {kb_name}",
+                "extractor": f"that knowledge base {kb_name} names"}
+    where = kb_words.get(domain, "sfxeh produces")
+    shown = ", ".join(str(v) for v in values) or "none"
+    if domain == "test" and ":" in text:
+        prefix, _, target = text.partition(":")
+        if prefix == "challenge" and target not in allowed["precondition"]:
+            where += f": it has no pre-condition {target!r}"
+        elif prefix == "diagnostic" and target not in allowed["sensor"]:
+            where += f": it has no sensor {target!r}"
+        elif prefix == "diagnostic":
+            where += f": no diagnostic in diagnostics.yaml examines {target}'s type"
+    return (f"{_short(value)} is not {DOMAIN_WORDS.get(domain, 'a value')} {where}{hint} "
+            f"(allowed: {shown})")
 
 
 def _comparison(value: Any, shape: Shape) -> tuple[str, Any] | None:
@@ -94,11 +217,15 @@ def _comparison(value: Any, shape: Shape) -> tuple[str, Any] | None:
     return (str(word), items) if word in COMPARISONS else None
 
 
-def check_expect(expect: Any, label: str) -> list[Problem]:
+def check_expect(expect: Any, label: str, kb: "KnowledgeBase | None" = None) -> list[Problem]:
     """Every mistake in an ``expect:`` block that no run could satisfy, at its line: an unknown
     comparison word, a comparison of something that is not a list (in the block or in the
-    result), a single value or a mapping where the result holds a list."""
+    result), a single value or a mapping where the result holds a list, a key the result never
+    holds (with a did-you-mean) and, given the knowledge base ``kb``, a value no run on it can
+    produce (a status, an outcome, a sensor, a pre-condition, a test... with a did-you-mean)."""
     out = Problems(label)
+    allowed = vocabulary(kb) if kb is not None else {}
+    kb_name = kb.name if kb is not None else ""
     stack: list[tuple[Any, Shape, str, int | None]] = [(expect, RESULT, "", None)]
     while stack:
         value, shape, where, line = stack.pop()
@@ -128,6 +255,10 @@ def check_expect(expect: Any, label: str) -> list[Problem]:
                 for key in reversed(keys):
                     key_line = value.line_of(key) if isinstance(value, Located) else line
                     path = f"{where}.{key}" if where else str(key)
+                    unknown = _unknown_key(str(key), shape, allowed, kb_name)
+                    if unknown is not None:
+                        out.add(key_line, f"{_expect_at(where)}: {unknown}")
+                        continue
                     stack.append((value[key], shape.at(str(key)), path, key_line))
                 continue
             word, items = form
@@ -143,12 +274,30 @@ def check_expect(expect: Any, label: str) -> list[Problem]:
                     f"a comparison such as {{contains: [...]}}, got {_short(value)}")
             continue
         else:
+            problem = _value_problem(value, shape.domain, allowed, kb_name) \
+                if shape.domain and (allowed or shape.domain == "mass") else None
+            if problem is not None:
+                out.add(line, f"{_expect_at(where)}: {problem}")
             continue
         inner = shape.items()
         for index in reversed(range(len(items))):
             item_line = items.line_of(index) if isinstance(items, LocatedList) else line
             stack.append((items[index], inner, f"{where}[{index}]", item_line))
     return out.items
+
+
+def _unknown_key(key: str, shape: Shape, allowed: Mapping[str, tuple[str, ...]],
+                 kb_name: str) -> str | None:
+    """Why ``key`` cannot be a key of the result where ``shape`` is (None: it can)."""
+    if shape.kind == "map" and shape.closed and key not in shape.fields:
+        known = sorted(shape.fields)
+        guess = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+        return (f"unknown key {key!r}" + (f" (did you mean {guess[0]!r}?)" if guess else "")
+                + f"; the result holds here: {', '.join(known)}")
+    if shape.kind == "keyed" and shape.domain and allowed:
+        problem = _value_problem(key, shape.domain, allowed, kb_name)
+        return None if problem is None else f"key {problem}"
+    return None
 
 
 def _expect_at(where: str, word: str = "") -> str:
@@ -381,4 +530,5 @@ def _short(value: Any) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
-__all__ = ["ANY", "CELL", "COMPARISONS", "RESULT", "Shape", "TABLE", "check_expect", "compare", "matching", "side_by_side"]
+__all__ = ["ANY", "CELL", "COMPARISONS", "RESULT", "Shape", "TABLE", "check_expect", "compare",
+           "matching", "side_by_side", "vocabulary"]

@@ -283,7 +283,7 @@ def check_expect(expect: Any, label: str, kb: "KnowledgeBase | None" = None) -> 
         for index in reversed(range(len(items))):
             item_line = items.line_of(index) if isinstance(items, LocatedList) else line
             stack.append((items[index], inner, f"{where}[{index}]", item_line))
-    return out.items
+    return sorted(out.items, key=lambda p: p.line or 0)  # in the order of the file
 
 
 def _unknown_key(key: str, shape: Shape, allowed: Mapping[str, tuple[str, ...]],

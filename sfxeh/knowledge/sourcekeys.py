@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ast
 import inspect
+import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -83,7 +84,7 @@ def source_keys(function: Callable[..., Any], challenge: bool = False) -> Source
     target = inspect.unwrap(function)
     code = getattr(target, "__code__", None)
     try:
-        module = ast.parse(inspect.getsource(inspect.getmodule(target) or target))
+        module, file = _module_tree(target)
     except (OSError, TypeError) as exc:
         return f"its source cannot be read ({exc})"
     except SyntaxError as exc:  # pragma: no cover - the module was imported, so it parses
@@ -98,7 +99,6 @@ def source_keys(function: Callable[..., Any], challenge: bool = False) -> Source
         return "its definition is not found in its module's source"
     helpers = {n.name: n for n in module.body
                if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
-    file = Path(inspect.getsourcefile(target) or "?").name
     reads = _Reads()
     _Walk(reads, helpers, challenge, file).function(
         node, {node.args.args[0].arg: Held.QUERY}, {}, 0, set())
@@ -113,6 +113,28 @@ def source_keys(function: Callable[..., Any], challenge: bool = False) -> Source
         None if lost_entry or not challenge else Key(ANY_KIND) if reads.whole else entry)
     return SourceKeys(Accepts(None if lost_params else params, expected),
                       tuple(lost_params), tuple(lost_entry) if challenge else ())
+
+
+#: Parsed modules by file, size and modification time: a module is parsed once per check
+#: however many of its functions a knowledge base names.
+_TREES: dict[tuple[str, int, int], ast.Module] = {}
+
+
+def _module_tree(target: Any) -> tuple[ast.Module, str]:
+    """The parsed source of ``target``'s module, and the module file's name."""
+    path = inspect.getsourcefile(target)
+    if path is None:
+        raise OSError("no source file")
+    info = os.stat(path)
+    key = (path, info.st_size, info.st_mtime_ns)
+    tree = _TREES.get(key)
+    if tree is None:
+        with open(path, "rb") as handle:
+            tree = ast.parse(handle.read(), path)
+        if len(_TREES) > 256:
+            _TREES.clear()
+        _TREES[key] = tree
+    return tree, Path(path).name
 
 
 class _Walk:

@@ -26,4 +26,3 @@ expect:
       candidates:
         - {schemes: {"environmental_change:light_intensity": prune}, applicable: true, chosen: false, predicted: {dontknow: 0.10}}
         - {schemes: {"environmental_change:light_intensity": replace}, applicable: true, chosen: true, predicted: {dontknow: 0.02}}
-        - {schemes: {"environmental_change:light_intensity": new_plan}, applicable: false, chosen: false}

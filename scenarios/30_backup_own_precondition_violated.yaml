@@ -29,4 +29,3 @@ expect:
       candidates:
         - {schemes: {"environmental_change:light_intensity": prune}, applicable: true, chosen: true}
         - {schemes: {"environmental_change:light_intensity": replace}, applicable: false, chosen: false}
-        - {schemes: {"environmental_change:light_intensity": new_plan}, applicable: false, chosen: false}

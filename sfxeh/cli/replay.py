@@ -104,7 +104,7 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
         click.echo(printable(f"warning: {problem}"), err=True)
     try:
         if plot is not None and opened.records:
-            emit(plot, opened.timeline())
+            emit(plot, opened.timeline(expected))
         if output_bag is not None and failure is None and not interrupted:
             opened.write_bag(output_bag)
     except SfxehError as error:

@@ -96,8 +96,9 @@ def check(knowledge: str, as_json: bool, folder: str | None) -> None:
         scenario_errors = errors - faults_errors
         invalid = "".join(f"{count(n, 'error')} in {where}, " for n, where in (
             (faults_errors, FAULTS_FILE), (scenario_errors, "scenarios")) if n)
-        if kb is not None:  # valid itself: any error is a scenario's
-            click.echo(printable(f"{path}: valid: {count(len(kb.sensors), 'sensor')}, "
+        if kb is not None:  # the knowledge base loads: any error is faults.yaml's or a scenario's
+            verdict = "valid" if valid else "invalid"
+            click.echo(printable(f"{path}: {verdict}: {count(len(kb.sensors), 'sensor')}, "
                                   f"{count(len(kb.preconditions), 'pre-condition')}, "
                                   f"{count(len(kb.strategy.entries), 'plan')}, "
                                   f"{count(len(kb.cases), 'recovery case')}{scenarios}; "
@@ -251,7 +252,11 @@ def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
     lines += [f"    {line}" for line in data_words(query) or ["no world data"]]
     lines.append(f"  budget: {trial.budget:.3f} s, isolation {isolation}")
     result = outcome.result
-    if outcome.timed_out or result is None:
+    verdict = outcome.verdict
+    if trial.role == "injector":
+        lines.append(f"  Injection: {verdict.outcome}")
+        lines += [f"    {line}" for line in verdict.summary]
+    elif outcome.timed_out or result is None:
         lines.append(f"  no answer within its budget of {trial.budget:.3f} s")
     elif trial.expected.__name__ == "Extraction" and hasattr(result, "belief"):
         support, against, dontknow = result.belief
@@ -264,6 +269,8 @@ def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
                   f"    inconclusive: {', '.join(result.inconclusive) or 'none'}",
                   f"    evidence: {json_text(dict(result.evidence))}",
                   f"    reason: {result.reason or '-'}"]
+    if verdict.words:
+        lines.append(f"  {verdict.words}")
     return "\n".join(lines)
 
 
@@ -286,15 +293,19 @@ def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
 def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
                 images: tuple[str, ...], ranges: tuple[str, ...], selftest: tuple[str, ...],
                 scenario: str | None, as_json: bool) -> None:
-    """Run one challenge, diagnostic or extractor alone, as the knowledge base would call it.
+    """Run one challenge, diagnostic, extractor or injector alone, as sfxeh would call it.
 
     MODULE:FUNCTION must be named in the knowledge base KB (a folder or a shipped name): as a
     pre-condition's challenge (it gets the pre-condition's expected values of its dependent
     sensors, its params and uses), a sensor type's diagnostic (once per sensor of the type,
-    with the diagnostic's params) or a sensor's extractor (with the extractor's params).  It
-    runs under its budget through the same boundary as in handling (--isolation applies) and
-    its Finding or Extraction is printed.  Exit 0 when every call answered; 1 when one overran
-    its budget or ended in an error outcome; 2 for invalid input.
+    with the diagnostic's params), a sensor's extractor (with the extractor's params), or in its
+    faults.yaml as a fault's injector (with the fault's parameters, each drawn one at the middle
+    of its range).  It runs under its budget through the same boundary as in handling
+    (--isolation applies); its Finding or Extraction is printed, then what a run makes of it (a
+    belief that is not a mass function is total ignorance, a change confirmed on none of the
+    challenged sensors an error); an injector's, what it did to the data.  Exit 0 when a run
+    would use every answer; 1 when one overran its budget, ended in an error outcome, or would
+    be total ignorance or an injection error in a run; 2 for invalid input.
 
     \b
     Examples:

@@ -104,6 +104,9 @@ class Candidate:
     #: ``why`` for a line that names the candidate's one cause and scheme already, without the
     #: failure ``fails_with`` states (a candidate of several causes: ``why`` less that failure)
     detail: str = ""
+    #: The fallback ``new_plan`` of a case that lists ``prune`` but not ``new_plan``, where
+    #: removal would not leave the plan empty: never a way to recover here, so not listed.
+    idle: bool = False
 
     @property
     def new_plan(self) -> bool:
@@ -283,7 +286,9 @@ class _Recoverer:
             return self.as_written(causes)
         options = [self.options(cause) for cause in causes]
         combos = list(itertools.islice(itertools.product(*options), MAX_COMBINATIONS))
-        self.candidates = [self.evaluate(combo) for combo in combos]
+        # (a fallback new_plan that cannot come into play is weighed, never listed: the case
+        # does not name it)
+        self.candidates = [c for c in map(self.evaluate, combos) if not c.idle]
         best = self.choose(causes)
         if best is None:
             refused = "; ".join(c.why for c in self.candidates)
@@ -417,7 +422,8 @@ class _Recoverer:
             if fallback and not self.prune_empties(cause, working):
                 # decided before asking the strategy for a plan that would not be used
                 return candidate(False, [(f"{cause.key} new_plan", "only when removal would "
-                                          "leave no body of evidence (the paper's fallback)")])
+                                          "leave no body of evidence (the paper's fallback)")],
+                                 idle=True)
             try:
                 repaired, how, selected = self.apply(cause, name, working)
             except PlanError as exc:

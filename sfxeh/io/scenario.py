@@ -138,7 +138,7 @@ def load_scenario(path: str | Path, method: str | None = None, extract: bool = T
         out.add(data.line_of("expect"), "expect must be a mapping (what the JSON result must "
                 "hold: the keys it gives, lists compared as README's \"Scenario files\" says)")
     elif expect is not None:
-        out.items.extend(check_expect(expect, label))
+        out.items.extend(check_expect(expect, label, kb))
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         out.add(data.line_of("name"), "name must be a string")

@@ -238,7 +238,7 @@ class _LoaderBase:
                  expected: type | None = sensing.Finding) -> sensing.SensorFunction:
         try:
             function = sensing.resolve(entry[key], self.roots, expected)
-            stub = sensing.stub_note(function)  # a skeleton's stub (sfxeh new)
+            stub = sensing.stub_note(function, self.root)  # a skeleton's stub (sfxeh new)
             if stub is not None:
                 self.warn(file, entry.line_of(key), f"{where}: {entry[key]} {stub}")
             return function

@@ -71,11 +71,13 @@ class Replay:
         finally:
             self.summary.skipped = len(self.source.problems)
 
-    def timeline(self) -> bytes:
-        """The timeline picture (PNG) of the cycles so far."""
+    def timeline(self, truth: Any = None) -> bytes:
+        """The timeline picture (PNG) of the cycles so far; ``truth`` (a
+        :class:`~sfxeh.io.groundtruth.GroundTruth`): its events drawn too."""
         from ..render.timeline import draw
 
-        return draw(self.records, self.sensors, f"{self.kb.percept_label}: {Path(self.log).name}")
+        return draw(self.records, self.sensors, f"{self.kb.percept_label}: {Path(self.log).name}",
+                    truth)
 
     def write_bag(self, output: str | Path) -> None:
         """A copy of the log with the cycles' ``/diagnostics`` added (never over the log)."""

@@ -12,6 +12,7 @@ function not written yet is marked :func:`not_written_yet`.
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 import logging
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -280,10 +281,17 @@ def not_written_yet(function: Callable[[SensorQuery], Any]) -> Callable[[SensorQ
     return stub
 
 
-def stub_note(function: object) -> str | None:
-    """What ``sfxeh check`` says of a function marked ``@not_written_yet``; None for others."""
+def stub_note(function: object, root: Path | None = None) -> str | None:
+    """What ``sfxeh check`` says of a function marked ``@not_written_yet``; None for others.
+    The stub's file is named relative to ``root`` (a knowledge base's folder) when within it."""
     where = getattr(function, _STUB, None)
     if not isinstance(where, str):
         return None
+    if root is not None:
+        file, colon, line = where.rpartition(":")
+        try:
+            where = f"{Path(file).resolve().relative_to(Path(root).resolve())}{colon}{line}"
+        except ValueError:
+            pass  # a shipped module outside the knowledge base: its full path
     return (f"is not written yet (@not_written_yet at {where}): write it and remove the "
             "decorator; until then it ends in an error")

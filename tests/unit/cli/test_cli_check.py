@@ -226,3 +226,14 @@ def test_a_challenge_may_use_a_sensor_whose_type_has_a_diagnostic(kb):
     edit(kb, "preconditions.yaml", "    uses: []", "    uses: [ir_camera]")
     result = check(str(kb))
     assert result.exit_code == EXIT_OK, result.output
+
+
+
+def test_regression_check_never_says_valid_while_reporting_errors_in_faults_yaml(kb):
+    """It printed "valid: ... 2 errors in faults.yaml" and exited 2."""
+    edit(kb, "faults.yaml", "    rate: 0.15\n\n  - id: dim_lights", "    rate: lots\n\n  - id: dim_lights")
+    result = check(str(kb))
+    assert result.exit_code == EXIT_INPUT
+    summary = result.stdout.splitlines()[-1]
+    assert summary.startswith(f"{kb}: invalid: 7 sensors") and "in faults.yaml" in summary
+    assert ": valid:" not in result.stdout

@@ -55,7 +55,8 @@ def test_the_skeleton_is_valid_and_warns_at_every_stub(tmp_path: Path):
     assert [(Path(p.file).relative_to(tmp_path).as_posix(), p.severity) for p in problems] == [
         ("my_robot/sensors.yaml", "warning"), ("my_robot/sensors.yaml", "warning"),
         ("my_robot/preconditions.yaml", "warning"), ("my_robot/diagnostics.yaml", "warning")]
-    assert all("is not written yet (@not_written_yet at " in p.message for p in problems)
+    assert all("is not written yet (@not_written_yet at sensors/my_sensors.py:" in p.message
+               for p in problems)  # relative to the knowledge base, not an absolute path
     assert problems[2].message.startswith(
         "pre-condition 'light' challenge: my_sensors:light_challenge is not written yet")
     code, out, _ = sfxeh(tmp_path, "check", "my_robot")

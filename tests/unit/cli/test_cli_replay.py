@@ -468,3 +468,33 @@ def test_json_lines_are_flushed_as_they_go_and_ctrl_c_keeps_them(tmp_path: Path)
     assert "summary" in lines[-1] and lines[-1]["summary"]["cycles"] == 1 + len(lines) - 1
     assert "Traceback" not in err and not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+
+
+
+def test_replay_plot_with_truth_draws_the_truths_events(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """--plot with --truth used to leave the truth's events out (misses were invisible): the
+    picture is drawn with the ground truth, and a missed event is named on it."""
+    from sfxeh.render import timeline
+
+    drawn: dict[str, Any] = {}
+    real = timeline.draw
+
+    def spy(records: Any, sensors: Any, title: str = "", truth: Any = None) -> bytes:
+        drawn["truth"] = truth
+        drawn["figure"] = timeline.figure(records, sensors, title, truth)
+        return real(records, sensors, title, truth)
+
+    monkeypatch.setattr(timeline, "draw", spy)
+    log = robot_log(tmp_path / "log", seconds=6)
+    truth = tmp_path / "truth.yaml"
+    truth.write_text("t0: 100.0\nevents:\n  - {event: sonar_selftest, onset: 4, end: 5.5, "
+                     "cause: sensor_malfunction, sensor: laser}\n", encoding="utf-8")
+    png = tmp_path / "timeline.png"
+    result = invoke("replay", str(log), KB, "--rate", "2", "--truth", str(truth), "--plot",
+                    str(png))
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert [e.name for e in drawn["truth"].events] == ["sonar_selftest"]
+    texts = [t.get_text().strip() for ax in drawn["figure"].axes for t in ax.texts]
+    assert texts == ["sonar_selftest: missed"]  # nothing classifies the laser here

@@ -49,7 +49,8 @@ def test_a_challenge_gets_its_expected_values_and_finds_the_dim_b_and_w_image():
         "  Finding: confirmed",
         "    sensors: bw_camera",
         "    inconclusive: none"]
-    assert lines[-1] == "    reason: bw_camera mean 72.58 < 110 (0x2); color_camera mean 113.09 >= 100"
+    assert lines[-2] == "    reason: bw_camera mean 72.58 < 110 (0x2); color_camera mean 113.09 >= 100"
+    assert lines[-1] == "  a run confirms the change of light_intensity on bw_camera"
 
 
 @pytest.mark.parametrize("isolation", ["thread", "process"])
@@ -167,3 +168,40 @@ def test_query_for_builds_the_handler_s_query_for_a_unit_test():
     (trial,) = trials(load_knowledge(HALLWAY), "camera:diagnostic", world, ["bw_camera"])
     outcome = run_trial(trial, sensormodule.Runner())
     assert outcome.result.outcome == "denied" and not outcome.failed
+
+
+
+def test_try_exits_1_where_a_run_would_not_use_the_answer(tmp_path):
+    """An extractor's (0.9, 0.2, 0.1) printed with exit 0 where run made it total ignorance:
+    try now says what the run makes of it and exits 1."""
+    root = tmp_path / "odd_kb"
+    shutil.copytree(HALLWAY, root)
+    (root / "sensors").mkdir()
+    (root / "sensors" / "odd.py").write_text(
+        "from sfxeh.sensing import Extraction\n"
+        "def loose(query):\n    return Extraction((0.9, 0.2, 0.1), {}, 'sums to 1.2')\n",
+        encoding="utf-8")
+    sensors = root / "sensors.yaml"
+    sensors.write_text(sensors.read_text(encoding="utf-8").replace(
+        "camera:vertical_edges", "odd:loose", 1), encoding="utf-8")
+    code, out, err = sfxeh("try", str(root), "odd:loose",
+                           "--image", f"bw_camera={DATA / 'door_dark_bw.png'}")
+    assert code == 1
+    assert "  Extraction: belief (0.90, 0.20, 0.10)" in out.splitlines()
+    assert out.splitlines()[-1].startswith(
+        "  a run gives total ignorance (0, 0, 1) for bw_camera: not a mass function")
+
+
+def test_try_runs_an_injector_of_faults_yaml_and_summarises_what_it_changed():
+    code, out, err = sfxeh("try", "hallway_door", "ultrasonics:dead_transducers", "--sensor",
+                           "ultrasonics", "--scenario",
+                           str(REPO / "scenarios" / "20_data_lights_on.yaml"))
+    assert (code, err) == (0, "")
+    lines = out.splitlines()
+    assert lines[0] == ("ultrasonics:dead_transducers: the injector of fault 'dead_arc' "
+                        "(faults.yaml), on sensor ultrasonics")
+    assert '    params: {"count": 6, "first": 11}' in lines or \
+        '    params: {"first": 11, "count": 6}' in lines
+    assert "  Injection: injected" in lines
+    assert any("36 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
+               for line in lines)

@@ -30,10 +30,17 @@ def test_a_pruned_plan_carries_no_strategy_selection() -> None:
     not empty the plan), being reported with a prune."""
     recovery = _first_recovery("01_dim_lights.yaml")
     assert recovery.action == "prune"
-    refused = [c for c in recovery.candidates if "new_plan" in dict(c.schemes).values()]
-    assert refused and not any(c.applicable for c in refused)
-    assert all(c.selection is None for c in refused)  # the strategy was not even asked
     assert recovery.selection is None
+
+
+def test_regression_new_plan_is_no_candidate_of_a_case_that_does_not_list_it() -> None:
+    """The paper's fallback of prune (a new plan when removal would leave no body of evidence)
+    was listed as a refused candidate of every prune case; it is listed only where removal
+    would empty the plan (scenario 31), never where the case does not list it otherwise."""
+    recovery = _first_recovery("01_dim_lights.yaml")
+    assert not any("new_plan" in dict(c.schemes).values() for c in recovery.candidates)
+    empties = _first_recovery("31_new_plan_sensor_fails_its_diagnostic.yaml")
+    assert any("new_plan" in dict(c.schemes).values() for c in empties.candidates)
 
 
 def test_a_new_plan_carries_the_selection_that_produced_it() -> None:

@@ -131,3 +131,14 @@ def test_every_key_and_value_of_every_shipped_result_is_one_expect_may_name():
         data = json.loads(line)
         kb = load_scenario(data["scenario"], extract=False).kb
         assert _unknown(data, RESULT, "result", vocabulary(kb), kb.name) == [], data["scenario"]
+
+
+def test_every_mistake_of_a_block_is_reported_in_one_load(tmp_path):
+    path = write(tmp_path, scenario_text(extra="expect:\n  status: recover\n  cause: []\n"
+                                               "  recovery: {action: prune, removed: [lidr]}\n"))
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    lines = [p.line for p in caught.value.problems]
+    assert lines == [line_starting(path, "status:"), line_starting(path, "cause:"),
+                     line_starting(path, "recovery:")]
+    assert "did you mean 'recovered'?" in caught.value.problems[0].message

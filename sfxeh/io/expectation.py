@@ -186,7 +186,13 @@ def _value_problem(value: Any, domain: str, allowed: Mapping[str, tuple[str, ...
     if str(value) in values and isinstance(value, str):
         return None
     text = str(value)
-    guess = difflib.get_close_matches(text, [str(v) for v in values], n=1, cutoff=0.6)
+    prefix, colon, target = text.partition(":")
+    if domain == "test" and colon:  # the target alone: every test shares its prefix's letters
+        same = {v.partition(":")[2]: v for v in values if v.startswith(prefix + ":")}
+        found = difflib.get_close_matches(target, list(same), n=1, cutoff=0.6)
+        guess = [same[found[0]]] if found else []
+    else:
+        guess = difflib.get_close_matches(text, [str(v) for v in values], n=1, cutoff=0.6)
     hint = f" (did you mean {guess[0]!r}?)" if guess else ""
     kb_words = {"sensor": f"declared in knowledge base {kb_name}",
                 "precondition": f"declared in knowledge base {kb_name}",

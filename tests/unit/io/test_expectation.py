@@ -142,3 +142,22 @@ def test_every_mistake_of_a_block_is_reported_in_one_load(tmp_path):
     assert lines == [line_starting(path, "status:"), line_starting(path, "cause:"),
                      line_starting(path, "recovery:")]
     assert "did you mean 'recovered'?" in caught.value.problems[0].message
+
+
+def test_the_reference_pages_example_is_refused_as_the_page_shows(tmp_path):
+    """docs/reference/scenario-files.md shows an expect: block and the errors it gets: they
+    are the errors a load reports (up to the page's "..." elisions)."""
+    import re
+
+    page = (REPO / "docs" / "reference" / "scenario-files.md").read_text(encoding="utf-8")
+    block = re.search(r"```yaml\nexpect:\n(.*?)```", page, re.S).group(1)
+    shown = re.search(r"```text\n(.*?)```", page, re.S).group(1).splitlines()
+    body = "".join(line.split("#")[0].rstrip() + "\n" for line in block.splitlines())
+    path = write(tmp_path, scenario_text(extra="expect:\n" + body))
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    found = [f"error: scenario.yaml:{p.line - line_starting(path, 'status:') + 12}: {p.message}"
+             for p in caught.value.problems]
+    assert len(found) == len(shown)
+    for actual, documented in zip(found, shown):
+        assert actual.startswith(documented.split("...")[0]), (actual, documented)

@@ -106,8 +106,5 @@ def extracted_belief(sensor: str, reference: str, result: Any, timed_out: bool, 
     return ExtractedBelief(sensor, belief, reference, feature, mapping)
 
 
-#: The name the tests knew it by.
-_belief_of = extracted_belief
-
 __all__ = ["ExtractedBelief", "extract_beliefs", "extracted_belief", "extractor_query",
            "has_data"]

@@ -330,16 +330,7 @@ def _arguments(helper: Any, call: ast.Call) -> list[tuple[str, ast.AST]]:
 
 def _parameter(helper: Any, call: ast.Call, node: ast.AST) -> str | None:
     """The name of the parameter of ``helper`` that ``node`` is passed to in ``call``."""
-    positional = [a.arg for a in (*helper.args.posonlyargs, *helper.args.args)]
-    for index, argument in enumerate(call.args):
-        if argument is node:
-            if isinstance(argument, ast.Starred) or index >= len(positional):
-                return None
-            return positional[index]
-    for keyword in call.keywords:
-        if keyword.value is node and keyword.arg is not None:
-            return keyword.arg
-    return None
+    return next((name for name, argument in _arguments(helper, call) if argument is node), None)
 
 
 __all__ = ["ANY_KIND", "Held", "SourceKeys", "source_keys"]

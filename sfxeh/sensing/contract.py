@@ -12,9 +12,9 @@ function not written yet is marked :func:`not_written_yet`.
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 import logging
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 

@@ -756,7 +756,7 @@ def test_a_new_plan_never_brings_back_the_sensor_that_failed() -> None:
 
 def test_an_extractor_returning_an_odd_extraction_gives_total_ignorance_not_a_crash() -> None:
     """An extractor's ``Extraction`` whose ``feature`` is not a mapping (here 5) made
-    ``extraction._belief_of`` raise TypeError, outside its guard, and the scenario load crash
+    ``extraction.extracted_belief`` raise TypeError, outside its guard, and the scenario load crash
     (found by these tests, fixed in sfxeh/io/extraction.py): a faulty extractor gives total
     ignorance with the reason, as a raising one does."""
     scenario = hand_made(

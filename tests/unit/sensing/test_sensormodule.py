@@ -217,11 +217,11 @@ def test_a_malformed_extraction_becomes_an_error_with_the_reason(result: Any, re
 
 
 def test_a_malformed_extraction_gives_total_ignorance_with_the_reason() -> None:
-    from sfxeh.io.extraction import _belief_of
+    from sfxeh.io.extraction import extracted_belief
 
     outcome = call(lambda q: Extraction((0.2, 0.0, 0.8), {"edges": math.nan}),
                    SensorQuery(sensors=("cam",)), Extraction)
-    extracted = _belief_of("cam", "m:f", outcome, False, 1.0)
+    extracted = extracted_belief("cam", "m:f", outcome, False, 1.0)
     assert extracted.belief.as_tuple() == (0.0, 0.0, 1.0)
     assert "feature['edges'] is nan" in extracted.error
 

@@ -15,7 +15,8 @@ def test_candidate_repair_lines_name_the_cause_once() -> None:
     result = scenario.run()
     text = render_text(result.to_json(str(scenario.path)), scenario.kb)
     block = text.split("candidate repairs:\n", 1)[1].split("\n  - ", 1)[0].splitlines()
-    assert len(block) == 3, block
+    assert len(block) == 2, block  # prune and replace: the case lists no new_plan
+    assert not any("new_plan" in line for line in block)
     for line in block:
         assert line.count("environmental_change:light_intensity") == 1, line
     assert any(line.startswith("   * ") and line.endswith("; prune bw_camera") for line in block)

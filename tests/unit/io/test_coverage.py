@@ -66,8 +66,8 @@ def test_an_unreadable_world_file_is_an_error_at_the_scenarios_line(tmp_path, kb
     line = line_no(path.parent, path.name, "images:")
     assert lines_of(result) == [
         f"error: {path}:{line}: image file for bw_camera not found: {DATA / 'no_such.png'}",
-        f"{kb}: valid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases, 1 scenario; "
-        "1 error in scenarios, 0 warnings"]
+        f"{kb}: invalid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases, 1 scenario; "
+        "1 error in scenarios, 0 warnings"]  # never "valid" beside an error
 
 
 def test_a_plan_sensor_without_data_is_a_warning_at_the_worlds_key(tmp_path, kb):

@@ -112,6 +112,9 @@ class Candidate:
     #: ``why`` for a line that names the candidate's one cause and scheme already, without the
     #: failure ``fails_with`` states (a candidate of several causes: ``why`` less that failure)
     detail: str = ""
+    #: The fallback ``new_plan`` of a case that lists ``prune`` but not ``new_plan``, where
+    #: removal would not leave the plan empty: never a way to recover here, so not listed.
+    idle: bool = False
 
     @property
     def new_plan(self) -> bool:
@@ -291,7 +294,9 @@ class _Recoverer:
             return self.as_written(causes)
         options = [self.options(cause) for cause in causes]
         combos = list(itertools.islice(itertools.product(*options), MAX_COMBINATIONS))
-        self.candidates = [self.evaluate(combo) for combo in combos]
+        # (a fallback new_plan that cannot come into play is weighed, never listed: the case
+        # does not name it)
+        self.candidates = [c for c in map(self.evaluate, combos) if not c.idle]
         best = self.choose(causes)
         if best is None:
             refused = "; ".join(c.why for c in self.candidates)
@@ -458,7 +463,7 @@ class _Recoverer:
             if fallback and not not_viable:
                 # decided before asking the strategy for a plan that would not be used
                 return candidate(False, [(f"{cause.key} new_plan", "only when no listed repair "
-                                          "is viable (the paper's fallback)")])
+                                          "is viable (the paper's fallback)")], idle=True)
             repaired, how, selected = self.attempt(cause, name, working)
             if repaired is None:
                 return candidate(False, [(f"{cause.key} {name}", how)])

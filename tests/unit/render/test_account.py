@@ -15,7 +15,8 @@ def test_candidate_repair_lines_name_the_cause_once() -> None:
     result = scenario.run()
     text = render_text(result.to_json(str(scenario.path)), scenario.kb)
     block = text.split("candidate repairs:\n", 1)[1].split("\n  - ", 1)[0].splitlines()
-    assert len(block) == 3, block
+    assert len(block) == 2, block  # prune and replace: the case lists no new_plan
+    assert not any("new_plan" in line for line in block)
     for line in block:
         assert line.count("environmental_change:light_intensity") == 1, line
     assert any(line.startswith("   * ") and line.endswith("; prune bw_camera") for line in block)
@@ -227,3 +228,17 @@ def test_the_account_says_why_a_repair_predicted_to_fail_again_was_applied() -> 
            "predicted to fail again (high_conflict); applied all the same, since rounds " \
            "remain: the next round handles what is left" in recovery.splitlines()
     assert "-- handling round 2 (plan door)" in text
+
+
+def test_the_text_account_shows_the_extractors_feature_values() -> None:
+    """The JSON has each extractor's feature values; the text account shows them too (numbers
+    rounded, long lists cut short with their length, mappings within mappings by size)."""
+    result = CliRunner().invoke(main, ["run", str(REPO / "scenarios" / "21_data_dim_lights.yaml")])
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    edges = lines.index(next(line for line in lines if "(camera:vertical_edges)" in line))
+    assert lines[edges + 1].startswith("    features: size=[480, 640], mean=72.097, std=24.25, "
+                                       "strength=21.998, strips=[")
+    assert "... 8 in all]" in lines[edges + 1]
+    sonar = next(line for line in lines if line.startswith("    features: cornerness="))
+    assert "walls=[{5 keys}, {5 keys}, {5 keys}]" in sonar

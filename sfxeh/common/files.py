@@ -19,7 +19,7 @@ import errno
 import os
 import stat
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Iterable
 
 from .errors import PathError
 
@@ -214,5 +214,46 @@ def output_target(path: str | os.PathLike[str]) -> Path:
     return Path(os.path.realpath(text)) if os.path.islink(text) else Path(text)
 
 
+def _real(path: str | os.PathLike[str]) -> str:
+    try:
+        return os.path.realpath(os.fspath(path))
+    except (OSError, ValueError):
+        return os.path.abspath(os.fspath(path))
+
+
+def overlaps_input(output: str | os.PathLike[str],
+                   inputs: Iterable[str | os.PathLike[str]]) -> str | None:
+    """The input that writing ``output`` would replace, or None.
+
+    Links are followed on both sides.  ``output`` replaces an input when it is that input, when
+    it names something that exists inside an input folder (a bag's ``.mcap``), or when it is a
+    folder holding an input (replacing the folder replaces the input).  A new name inside an
+    input folder replaces nothing."""
+    target = _real(output)
+    for given in inputs:
+        source = _real(given)
+        if target == source:
+            return os.fspath(given)
+        if target.startswith(source.rstrip(os.sep) + os.sep) and os.path.lexists(target):
+            return os.fspath(given)
+        if source.startswith(target.rstrip(os.sep) + os.sep):
+            return os.fspath(given)
+    return None
+
+
+def refuse_input(output: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]],
+                 doing: str = "cannot write output file") -> None:
+    """PathError (before anything is written) when writing ``output`` would replace one of the
+    command's ``inputs``: nothing sfxeh writes replaces its own input."""
+    found = overlaps_input(output, inputs)
+    if found is not None:
+        same = _real(output) == _real(found)
+        what = "is the input" if same else ("is inside the input" if _real(output).startswith(
+            _real(found)) else "holds the input")
+        raise PathError(os.fspath(output), f"{what} {found!r}: sfxeh never writes over what it "
+                        "reads; give another path", doing)
+
+
 __all__ = ["describe", "described", "input_problem", "is_directory", "is_regular_file", "open_input",
-           "output_target", "read_input", "size_words"]
+           "output_target", "overlaps_input", "read_input", "refuse_input",
+           "size_words"]

@@ -49,15 +49,17 @@ import logging
 import math
 import os
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass, replace
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
 from ..common.errors import InputError, PathError
-from ..common.files import describe, output_target
+from ..common.files import describe, input_problem, output_target, read_input, refuse_input
+from . import decompression
 from .imagedecoder import decode_image
 from .cyclerecord import belief_of, kind_of, plan_name, plan_sensors, record_data, sensors_of
 from .stream import Sample
@@ -146,19 +148,64 @@ def topic_map(kb: "KnowledgeBase", overrides: Mapping[str, str] | None = None,
     return out
 
 
-def _open_reader(path: Path) -> Any:
-    from rosbags.highlevel import AnyReader
+#: The largest rosbag2 ``metadata.yaml`` read (bytes); a recorder's is a few kilobytes.
+MAX_METADATA_BYTES = 16 * 1024 * 1024
 
+
+def _regular(path: Path, what: str) -> None:
+    """InputError unless ``path`` is a regular file (a FIFO would block the read for ever, a
+    device never ends)."""
+    problem = input_problem(path, sys.maxsize)
+    if problem is not None:
+        raise PathError(str(path), problem, f"cannot read {what}")
+
+
+def _storage_files(folder: Path) -> list[Path]:
+    """The storage files a rosbag2 folder's metadata.yaml names (as the bag library finds
+    them: by name, in the folder), metadata.yaml checked first: a regular file within
+    MAX_METADATA_BYTES.  Empty when it names none the way the library reads them."""
+    import yaml
+
+    metadata = folder / "metadata.yaml"
+    problem = input_problem(metadata, MAX_METADATA_BYTES)
+    if problem is not None:
+        raise PathError(str(metadata), problem, "cannot read robot log metadata")
+    try:
+        data = yaml.safe_load(read_input(metadata, MAX_METADATA_BYTES))
+        names = data["rosbag2_bagfile_information"]["relative_file_paths"]
+        return [folder / PurePath(str(name)).name for name in names]
+    except Exception:  # the bag library says what is wrong with it
+        return []
+
+
+def _checked_target(path: Path) -> Path:
+    """What the bag library is given for ``path``, every file it will read checked first."""
     if not path.exists():
         raise PathError(str(path), describe(path), "cannot read robot log")
     # rosbags takes a ROS 1 bag as a file and a rosbag2 as its folder; a bare .mcap or .db3 file
     # of a rosbag2 without its metadata.yaml is read from its folder.
     target = path
-    if path.is_file() and path.suffix in (".mcap", ".db3") and (path.parent / "metadata.yaml").is_file():
-        target = path.parent
+    if not path.is_dir():
+        _regular(path, "robot log")
+        if path.suffix in (".mcap", ".db3") and os.path.lexists(path.parent / "metadata.yaml"):
+            target = path.parent
+    if target.is_dir() and os.path.lexists(target / "metadata.yaml"):
+        for storage in _storage_files(target):
+            if os.path.lexists(storage):
+                _regular(storage, "robot log storage file")
+    return target
+
+
+def _open_reader(path: Path) -> Any:
+    from rosbags.highlevel import AnyReader
+
+    target = _checked_target(path)
+    decompression.install()
     try:
         reader = AnyReader([target])
         reader.open()
+    except InputError:  # a decompression limit
+        raise
     except Exception as exc:  # rosbags raises its own errors and plain ones for garbled files
         raise _bag_error(path, f"cannot be opened as a rosbag2 or ROS 1 bag: {exc}") from None
     return reader
@@ -253,6 +300,8 @@ class BagSource:
                     connection, timestamp, raw = next(stream)
                 except StopIteration:
                     break
+                except InputError:  # a decompression limit
+                    raise
                 except Exception as exc:  # a truncated chunk, a corrupt record
                     raise _bag_error(self.path, f"is truncated or corrupt after message {total} "
                                      f"(log order): {type(exc).__name__}: {exc}") from None
@@ -399,7 +448,12 @@ def image(message: Any, scale: float | None = None) -> np.ndarray:
     height, width, step = int(message.height), int(message.width), int(message.step)
     row = width * bytes_per_pixel
     data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
-    if height < 1 or width < 1 or step < row or data.size < step * height:
+    if height < 1 or width < 1:
+        raise _Skip(f"image {width}x{height} {encoding} has no pixels")
+    if step < row:
+        raise _Skip(f"image {width}x{height} {encoding}: its step {step} is shorter than a row "
+                    f"({width} pixels of {bytes_per_pixel} bytes need a step of at least {row})")
+    if data.size < step * height:
         raise _Skip(f"image {width}x{height} {encoding} with step {step} needs "
                     f"{step * height} bytes, the message has {data.size}")
     packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)
@@ -533,10 +587,12 @@ def write_diagnostics(in_bag: str | os.PathLike[str], out_bag: str | os.PathLike
     A rosbag2 becomes a rosbag2 folder with MCAP storage (its messages copied byte for byte), a
     ROS 1 bag a ROS 1 bag file.  The copy is built in a temporary folder beside ``out_bag`` and
     renamed into place, so a reader never sees half a bag; ``out_bag`` must be new, or a bag of
-    the same kind written earlier (replaced); a ``/diagnostics`` topic of the input is left out.
+    the same kind written earlier (replaced; through a symbolic link, its target), and never
+    the input itself (:func:`output_bag_target`); a ``/diagnostics`` topic of the input is left
+    out.
     """
     source = Path(in_bag)
-    target = Path(out_bag)
+    target = output_bag_target(in_bag, out_bag)
     reader = _open_reader(source)
     ros1 = not getattr(reader, "is2", True)
     ours = (target.is_file() and target.suffix == ".bag") if ros1 else (
@@ -572,6 +628,19 @@ def write_diagnostics(in_bag: str | os.PathLike[str], out_bag: str | os.PathLike
         raise InputError(f"cannot write bag {str(target)!r}: {type(exc).__name__}: {exc}") from None
     finally:
         shutil.rmtree(temp, ignore_errors=True)
+    return target
+
+
+def output_bag_target(in_bag: str | os.PathLike[str], out_bag: str | os.PathLike[str]) -> Path:
+    """Where :func:`write_diagnostics` writes for ``out_bag``: a symbolic link's target (the
+    link stays a link), never a path that is, holds or lies in the input log (PathError, before
+    anything is read or written)."""
+    target = Path(out_bag)
+    if target.is_symlink():
+        if not target.exists():
+            raise PathError(str(target), describe(target), "cannot write bag")
+        target = Path(os.path.realpath(target))
+    refuse_input(target, [in_bag], "cannot write bag")
     return target
 
 
@@ -666,5 +735,6 @@ def read_diagnostics(bag: str | os.PathLike[str]) -> list[tuple[float, list[dict
     return out
 
 
-__all__ = ["BagSource", "LogProblem", "topic_map", "write_diagnostics", "read_diagnostics",
+__all__ = ["BagSource", "LogProblem", "MAX_METADATA_BYTES", "output_bag_target", "topic_map",
+           "write_diagnostics", "read_diagnostics",
            "diagnostic_statuses", "OK", "WARN", "ERROR", "STALE"]

@@ -254,6 +254,34 @@ def refuse_input(output: str | os.PathLike[str], inputs: Iterable[str | os.PathL
                         "reads; give another path", doing)
 
 
+def owned_path(root: str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
+    """``path`` inside the folder ``root`` that sfxeh owns (a campaign's out folder), checked:
+    PathError when it, or a folder on the way from ``root`` to it, is a symbolic link, since
+    writing through a link planted there would write outside ``root``.  ``root`` itself may be
+    a link (the user named it)."""
+    base = Path(root)
+    target = Path(path)
+    try:
+        parts = target.relative_to(base).parts
+    except ValueError:
+        raise PathError(str(target), f"is not inside {str(base)!r}") from None
+    current = base
+    for part in parts:
+        current = current / part
+        try:
+            if stat.S_ISLNK(os.lstat(current).st_mode):
+                raise PathError(str(current), f"is a symbolic link (to {os.readlink(current)!r}) "
+                                f"inside the folder {str(base)!r} that sfxeh writes: nothing is "
+                                "written through it; remove the link")
+        except FileNotFoundError:
+            break
+        except PathError:
+            raise
+        except OSError as exc:
+            raise PathError(str(current), f"is {_error_words(exc, str(current))}") from None
+    return target
+
+
 __all__ = ["describe", "described", "input_problem", "is_directory", "is_regular_file", "open_input",
-           "output_target", "overlaps_input", "read_input", "refuse_input",
+           "output_target", "overlaps_input", "owned_path", "read_input", "refuse_input",
            "size_words"]

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import itertools
 import json
 import logging
 import os
@@ -44,8 +45,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 from ..common.atomic import write_text_atomic
-from ..common.errors import InputError, SfxehError
-from ..common.files import describe, is_directory
+from ..common.errors import InputError, PathError, SfxehError
+from ..common.files import describe, is_directory, owned_path, read_input
 from .tally import Tally
 
 _log = logging.getLogger(__name__)
@@ -55,15 +56,26 @@ _log = logging.getLogger(__name__)
 RUNNER = "sfxeh.running.injection:CaseRunner"
 SPEC_FILE = "campaign.json"
 BATCHES = "batches"
+#: The report files written into the out folder.
+REPORT_FILES = ("report.json", "report.md", "confusion.png", "accuracy.png", "sweep.png")
+SWEEP_FOLDER = "sweep"
 FORMAT = 1
 #: Cases per batch at most, by default: a batch of hallway_door's closed loop takes about a
 #: second on one core, so scheduling (milliseconds a batch on Dask) costs under 1 %.
 MAX_BATCH = 200
+#: Batches submitted to a Dask cluster and not yet back, at most.
+DASK_IN_FLIGHT = 1000
 #: Retries of a batch whose worker process died while it ran alone.
 RETRIES = 2
 #: Runs more of a case whose record says a time budget ran out, before it is kept as it is.
 OVERRUN_RETRIES = 2
 METHODS = ("paper", "sfxeh")
+#: The most cases a campaign may have: at a hundred cases a second, four months of one core.
+MAX_CASES = 10**9
+#: The largest campaign.json read (a spec is a few hundred bytes).
+MAX_SPEC_BYTES = 1 << 20
+#: What a batch file may hold per record, at most (a record is about 2 KB), above 1 MiB.
+RECORD_BYTES = 256 * 1024
 
 
 class CampaignError(SfxehError):
@@ -136,6 +148,9 @@ class CampaignSpec:
     def __post_init__(self) -> None:
         if self.cases < 1:
             raise InputError(f"--cases {self.cases}: a campaign needs at least one case")
+        if self.cases > MAX_CASES:
+            raise InputError(f"--cases {self.cases}: a campaign has at most {MAX_CASES:,} cases "
+                             "(run several with other --seed values)")
         if self.max_faults is not None and self.max_faults < 0:
             raise InputError(f"--max-faults {self.max_faults}: give 0 or more")
         if self.batch_size < 1:
@@ -155,14 +170,22 @@ class CampaignSpec:
             fields = {k: data[k] for k in ("knowledge", "faults", "seed", "cases", "max_faults",
                                            "batch_size", "fingerprint", "runner")}
             fields["sweep"] = data.get("sweep")
-            return cls(methods=tuple(data["methods"]), **fields)
-        except (KeyError, TypeError) as exc:
+            numbers = ("seed", "cases", "batch_size")
+            if any(isinstance(fields[k], bool) or not isinstance(fields[k], int) for k in numbers) \
+                    or not isinstance(data["methods"], list):
+                raise TypeError("seed, cases and batch_size must be integers, methods a list")
+            return cls(methods=tuple(map(str, data["methods"])), **fields)
+        except (KeyError, TypeError, AttributeError) as exc:
             raise InputError(f"{where}: not a campaign file of this sfxeh ({exc})") from None
 
-    def batches(self) -> list[Batch]:
+    def batches(self) -> Iterator[Batch]:
+        """The batches in order, one at a time (a campaign may have millions)."""
         size = self.batch_size
-        return [Batch(n, start, min(start + size, self.cases))
-                for n, start in enumerate(range(0, self.cases, size))]
+        for n, start in enumerate(range(0, self.cases, size)):
+            yield Batch(n, start, min(start + size, self.cases))
+
+    def batch_count(self) -> int:
+        return -(-self.cases // self.batch_size)
 
     def differences(self, other: "CampaignSpec") -> list[str]:
         mine, theirs = self.stored(), other.stored()
@@ -289,8 +312,8 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
             record = _run_case(runner, spec.seed, index, method, retries)
             record["method"] = method
             records.append(record)
-    return {"format": FORMAT, "fingerprint": spec.fingerprint, "batch": batch.number,
-            "start": batch.start, "stop": batch.stop, "records": records,
+    return {"format": FORMAT, "fingerprint": spec.fingerprint, "seed": spec.seed,
+            "batch": batch.number, "start": batch.start, "stop": batch.stop, "records": records,
             "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4)}}
 
 
@@ -322,20 +345,92 @@ def _run_case(runner: Any, seed: int, index: int, method: str,
     return record
 
 
-def _quiet_worker() -> None:
-    """Worker processes leave Ctrl-C to the campaign, which stops them."""
+class Terminated(KeyboardInterrupt):
+    """The campaign was sent SIGTERM: it stops as on Ctrl-C (the batches done are kept)."""
+
+
+#: Seconds between a worker's looks at whether its campaign is still there.
+ORPHAN_CHECK = 0.5
+
+
+def _quiet_worker(parent: int | None = None) -> None:
+    """Worker processes leave Ctrl-C to the campaign, which stops them, and end by themselves
+    once the campaign's process is gone (SIGKILL leaves it no chance to stop them): a thread
+    looks every ORPHAN_CHECK seconds whether the worker's parent is still the campaign."""
+    import threading
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    owner = os.getppid() if parent is None else parent
+
+    def watch() -> None:
+        while os.getppid() == owner:
+            time.sleep(ORPHAN_CHECK)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sfxeh-orphan-watch", daemon=True).start()
+
+
+class _TerminateAsInterrupt:
+    """SIGTERM raises :class:`Terminated` in the main thread while the campaign runs, so its
+    workers are stopped and the batches done kept, as on Ctrl-C (elsewhere: nothing)."""
+
+    def __enter__(self) -> "_TerminateAsInterrupt":
+        import threading
+
+        self._before: Any = None
+        if threading.current_thread() is threading.main_thread():
+            self._before = signal.signal(signal.SIGTERM, self._raise)
+        return self
+
+    @staticmethod
+    def _raise(number: int, frame: Any) -> None:
+        raise Terminated()
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._before is not None:
+            signal.signal(signal.SIGTERM, self._before)
+
+
+#: Local worker processes per core, at most (more only add memory and wall-clock overruns).
+WORKERS_PER_CORE = 2
+
+
+def worker_count(requested: int, batches: int) -> int:
+    """The worker processes a campaign starts: ``requested`` (0: one per core), at most one
+    per batch and WORKERS_PER_CORE per core, with a warning when that is fewer."""
+    cores = os.cpu_count() or 1
+    wanted = requested if requested > 0 else cores
+    count = max(1, min(wanted, batches, WORKERS_PER_CORE * cores))
+    if requested > count:
+        _log.warning("--workers %d: %d worker processes (%s)", requested, count,
+                     f"{batches} batches" if count == batches else
+                     f"at most {WORKERS_PER_CORE} per core on {cores} cores")
+    return count
 
 
 # -- the out folder ----------------------------------------------------------------------------
 
 
 class Store:
-    """The out folder: campaign.json and the batch files."""
+    """The out folder: campaign.json and the batch files.
+
+    The folder is sfxeh's: nothing is read or written through a symbolic link inside it (a
+    link planted as a batch file, ``report.md`` or ``batches/`` would lead writes outside
+    ``--out``), files are read only when they are regular and within their size (a FIFO
+    would hang the read, a huge file take the memory), and a batch file is used only when it
+    proves to be the batch its name says (see :meth:`read`)."""
 
     def __init__(self, out: Path) -> None:
         self.out = Path(out)
         self.batches = self.out / BATCHES
+
+    def owned(self, path: Path) -> Path:
+        """``path`` (inside the out folder), InputError if it or a folder on the way below the
+        out folder is a symbolic link."""
+        try:
+            return owned_path(self.out, path)
+        except PathError as exc:
+            raise InputError(f"--out {self.out}: {exc}") from None
 
     def open(self, spec: CampaignSpec, resume: bool) -> None:
         """Start a new campaign in the out folder, or check that ``resume`` continues the one
@@ -343,12 +438,11 @@ class Store:
         spec_file = self.out / SPEC_FILE
         if os.path.lexists(self.out) and not is_directory(self.out):
             raise InputError(f"--out {self.out}: it is {describe(self.out)}, not a folder")
-        if os.path.isfile(spec_file):
-            try:
-                stored = CampaignSpec.from_stored(json.loads(spec_file.read_text("utf-8")),
-                                                  str(spec_file))
-            except (OSError, ValueError) as exc:
-                raise InputError(f"{spec_file}: cannot be read as a campaign file: {exc}") from None
+        for name in (SPEC_FILE, BATCHES, *REPORT_FILES, SWEEP_FOLDER):
+            self.owned(self.out / name)
+        if os.path.lexists(spec_file):
+            stored = CampaignSpec.from_stored(_read_json(spec_file, MAX_SPEC_BYTES),
+                                              str(spec_file))
             if not resume:
                 raise InputError(f"--out {self.out} already holds a campaign ({spec_file}): "
                                  "give --resume to continue it, or another --out")
@@ -357,15 +451,22 @@ class Store:
                 raise InputError(f"--resume: the campaign in {self.out} was started with other "
                                  f"parameters: {'; '.join(changed)}; resume it with the same "
                                  "ones, or start a new one in another --out")
+            if is_directory(self.batches):
+                for entry in os.scandir(self.batches):
+                    self.owned(Path(entry.path))
             return
         if resume:
             raise InputError(f"--resume: {self.out} holds no campaign to resume "
                              f"(no {SPEC_FILE})")
-        if is_directory(self.out) and any(self.out.iterdir()):
-            raise InputError(f"--out {self.out} is not empty and holds no campaign: give a new "
-                             "or empty folder")
-        self.batches.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(spec_file, json.dumps(spec.stored(), indent=2) + "\n")
+        try:
+            if is_directory(self.out) and any(self.out.iterdir()):
+                raise InputError(f"--out {self.out} is not empty and holds no campaign: give a "
+                                 "new or empty folder")
+            self.batches.mkdir(parents=True, exist_ok=True)
+            write_text_atomic(spec_file, json.dumps(spec.stored(), indent=2) + "\n")
+        except OSError as exc:
+            raise InputError(f"--out {self.out}: cannot be written ({exc.strerror or exc})") \
+                from None
 
     def path(self, number: int) -> Path:
         return self.batches / f"{number:06d}.json"
@@ -374,29 +475,124 @@ class Store:
         from ..common.jsonsafe import finite
 
         clean, _ = finite(dict(content))
+        clean["digest"] = batch_digest(clean)
+        self.owned(self.batches)
         self.batches.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.path(int(content["batch"])),
+        write_text_atomic(self.owned(self.path(int(content["batch"]))),
                           json.dumps(clean, allow_nan=False, sort_keys=True) + "\n")
 
     def read(self, spec: CampaignSpec, batch: Batch) -> dict[str, Any] | None:
-        """A finished batch's content, or None when it is not on disk (or not this campaign's:
-        then it is run again)."""
-        path = self.path(batch.number)
-        if not os.path.isfile(path):
+        """A finished batch's content, or None when it is not on disk or does not prove to be
+        this batch of this campaign (then it runs again, with a warning): its fingerprint,
+        seed, number and index range are the campaign's and its name's, it holds one record of
+        each method for each case of the range, each of the shape a record has, and its digest
+        matches its content (a file copied under another name, edited, or truncated is
+        caught)."""
+        path = self.owned(self.path(batch.number))
+        if not os.path.lexists(path):
             return None
+        limit = (1 << 20) + RECORD_BYTES * (batch.stop - batch.start) * len(spec.methods)
         try:
-            content = json.loads(path.read_text("utf-8"))
-            complete = (content["fingerprint"] == spec.fingerprint
-                        and (content["start"], content["stop"]) == (batch.start, batch.stop)
-                        and len(content["records"]) == (batch.stop - batch.start)
-                        * len(spec.methods))
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            _log.warning("%s is unreadable (%s): the batch runs again", path, exc)
+            content = _read_json(path, limit)
+        except InputError as exc:
+            _log.warning("%s: the batch runs again", exc)
             return None
-        if not complete:
-            _log.warning("%s is not batch %d of this campaign: it runs again", path, batch.number)
+        problem = batch_problem(content, spec, batch)
+        if problem is not None:
+            _log.warning("%s is not batch %d of this campaign (%s): it runs again", path,
+                         batch.number, problem)
             return None
         return dict(content)
+
+
+def _read_json(path: Path, limit: int) -> Any:
+    """A campaign file's JSON: a regular file within ``limit`` bytes, of sane nesting; else
+    InputError naming the file."""
+    try:
+        return json.loads(read_input(path, limit).decode("utf-8"))
+    except PathError as exc:
+        raise InputError(f"{path}: cannot be read as a campaign file: it {exc.problem}") from None
+    except RecursionError:
+        raise InputError(f"{path}: cannot be read as a campaign file: nested too deeply") \
+            from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: cannot be read as a campaign file: {exc}") from None
+
+
+def batch_digest(content: Mapping[str, Any]) -> str:
+    """The SHA-256 of a batch file's content (all but the digest), canonical JSON."""
+    body = {k: v for k, v in content.items() if k != "digest"}
+    text = json.dumps(body, allow_nan=False, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def batch_problem(content: Any, spec: CampaignSpec, batch: Batch) -> str | None:
+    """Why ``content`` is not batch ``batch`` of ``spec``, or None."""
+    if not isinstance(content, dict):
+        return "not a JSON object"
+    expected = {"fingerprint": spec.fingerprint, "batch": batch.number, "start": batch.start,
+                "stop": batch.stop}
+    for key, value in expected.items():
+        if content.get(key) != value:
+            return f"its {key} is {content.get(key)!r}, not {value!r}"
+    if "seed" in content and content["seed"] != spec.seed:
+        return f"its seed is {content['seed']!r}, not {spec.seed!r}"
+    records = content.get("records")
+    if not isinstance(records, list):
+        return "its records are not a list"
+    for number, record in enumerate(records):
+        problem = record_problem(record, spec)
+        if problem is not None:
+            return f"record {number}: {problem}"
+    found = sorted((r["index"], r["method"]) for r in records)
+    wanted = sorted((i, m) for i in range(batch.start, batch.stop) for m in spec.methods)
+    if found != wanted:
+        return (f"its records are not the cases {batch.start} to {batch.stop - 1}, once per "
+                "method")
+    if "digest" in content and content["digest"] != batch_digest(content):
+        return "its digest does not match its content (edited or damaged)"
+    return None
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _list_of_dicts(value: Any) -> bool:
+    return value is None or isinstance(value, list) and all(isinstance(v, dict) for v in value)
+
+
+def record_problem(record: Any, spec: CampaignSpec) -> str | None:
+    """Why a case record is not of the shape the report reads (sfxeh.running.tally), or None."""
+    if not isinstance(record, dict):
+        return f"a {type(record).__name__}, not an object"
+    if not _is_int(record.get("index")):
+        return f"index {record.get('index')!r} is not an integer"
+    if record.get("seed", spec.seed) != spec.seed:
+        return f"seed {record.get('seed')!r} is not the campaign's {spec.seed}"
+    if record.get("method") not in spec.methods:
+        return f"method {record.get('method')!r} is not one of {', '.join(spec.methods)}"
+    if record.get("error") is not None and not isinstance(record["error"], dict):
+        return "error is not an object"
+    for key in ("faults", "causes"):
+        if not _list_of_dicts(record.get(key)):
+            return f"{key} is not a list of objects"
+    for fault in record.get("faults") or ():
+        if fault.get("cause") is not None and not isinstance(fault["cause"], dict):
+            return "a fault's cause is not an object"
+    for cause in [*(record.get("causes") or ()), *(f["cause"] for f in record.get("faults") or ()
+                                                    if f.get("cause"))]:
+        if cause.get("sensors") is not None and not isinstance(cause["sensors"], list):
+            return "a cause's sensors are not a list"
+    if record.get("overruns") is not None and not isinstance(record["overruns"], dict):
+        return "overruns is not an object"
+    if not isinstance(record.get("masked"), (type(None), bool, list)):
+        return "masked is not a flag or a list"
+    for key in ("tests", "handling_ms"):
+        value = record.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            return f"{key} is not a number"
+    return None
 
 
 # -- executors ---------------------------------------------------------------------------------
@@ -405,7 +601,7 @@ class Store:
 Deliver = Callable[[Batch, Mapping[str, Any]], None]
 
 
-def _serial(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver,
+def _serial(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver,
             overrun_retries: int) -> list[Batch]:
     for batch in batches:
         deliver(batch, run_batch(spec, batch, overrun_retries))
@@ -423,7 +619,32 @@ def _terminate(pool: Any) -> None:
         process.join(5)
 
 
-def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, workers: int,
+class _Pending:
+    """Batches still to send: those put back first, then the rest drawn as needed (a campaign
+    of a billion cases has five million batches, never all in memory)."""
+
+    def __init__(self, batches: Iterable[Batch]) -> None:
+        self._back: deque[Batch] = deque()
+        self._rest = iter(batches)
+
+    def __bool__(self) -> bool:
+        if not self._back:
+            following = next(self._rest, None)
+            if following is None:
+                return False
+            self._back.append(following)
+        return True
+
+    def popleft(self) -> Batch:
+        if not self:
+            raise IndexError("no batch left")
+        return self._back.popleft()
+
+    def appendleft(self, batch: Batch) -> None:
+        self._back.appendleft(batch)
+
+
+def _processes(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver, workers: int,
                retries: int, overrun_retries: int) -> list[Batch]:
     """Run on ``workers`` local processes; a batch whose worker died runs again alone (see
     the module).  Returns the batches given up."""
@@ -435,9 +656,9 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
 
     def new_pool() -> Any:
         return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                   initializer=_quiet_worker)
+                                   initializer=_quiet_worker, initargs=(os.getpid(),))
 
-    pending: deque[Batch] = deque(batches)
+    pending = _Pending(batches)
     suspects: deque[Batch] = deque()
     attempts: dict[int, int] = {}
     given_up: list[Batch] = []
@@ -515,16 +736,83 @@ def _distributed(scheduler: str | Any) -> Any:
     return distributed
 
 
-def _dask_client(scheduler: str) -> Any:
-    Client = _distributed(scheduler).Client
+#: Seconds a Dask scheduler has to accept the connection and finish the handshake.
+CONNECT_TIMEOUT = 20.0
+#: The largest first message a scheduler may send (its handshake is a few hundred bytes).
+MAX_HANDSHAKE_BYTES = 1 << 20
+
+
+def _probe(scheduler: str) -> None:
+    """Check a ``tcp://`` scheduler speaks first the way Dask does (a Dask server sends its
+    handshake on accepting: an 8-byte length, then that many bytes), before Dask's own reader
+    meets it: a server that accepts and says nothing, an HTTP server (which waits for a
+    request) and one that sends bytes that do not begin a small message are refused within
+    CONNECT_TIMEOUT, and no length read from the wire is allocated."""
+    import socket
+    import struct
+
+    scheme, _, rest = scheduler.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit():
+        raise InputError(f"--scheduler {scheduler}: give tcp://HOST:PORT")
+    where = f"--scheduler {scheduler}"
     try:
-        return Client(scheduler, timeout="20s")
-    except (OSError, TimeoutError, ValueError) as exc:
+        with socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT) as sock:
+            sock.settimeout(CONNECT_TIMEOUT)
+            head = b""
+            while len(head) < 8:
+                piece = sock.recv(8 - len(head))
+                if not piece:
+                    raise InputError(f"{where}: the server closed the connection without a "
+                                     "Dask handshake: not a Dask scheduler")
+                head += piece
+    except TimeoutError:
+        raise InputError(f"{where}: the server sent no Dask handshake within "
+                         f"{CONNECT_TIMEOUT:g} s (not a Dask scheduler, or it is stuck)") from None
+    except OSError as exc:
+        raise InputError(f"{where}: no Dask scheduler answers there "
+                         f"({exc.strerror or exc})") from None
+    (size,) = struct.unpack("<Q", head)
+    if not 0 < size <= MAX_HANDSHAKE_BYTES:
+        raise InputError(f"{where}: the server's first message claims {size:,} bytes, not a "
+                         "Dask handshake: not a Dask scheduler")
+
+
+def _dask_client(scheduler: str) -> Any:
+    """A client of the scheduler at ``scheduler``, within CONNECT_TIMEOUT (the handshake
+    included) or InputError: nothing the server sends makes this hang or allocate what it
+    claims."""
+    import threading
+
+    Client = _distributed(scheduler).Client
+    _probe(scheduler)
+    made: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            made["client"] = Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
+        except BaseException as exc:  # reported below, in the caller's thread
+            made["error"] = exc
+
+    thread = threading.Thread(target=connect, name="sfxeh-dask-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT + 5.0)
+    if thread.is_alive():
+        raise InputError(f"--scheduler {scheduler}: the Dask handshake did not finish within "
+                         f"{CONNECT_TIMEOUT + 5.0:g} s (not a Dask scheduler, or it is stuck)")
+    error = made.get("error")
+    if isinstance(error, Exception):
         raise InputError(f"--scheduler {scheduler}: no Dask scheduler answers there "
-                         f"({type(exc).__name__}: {exc})") from None
+                         f"({type(error).__name__}: {str(error)[:300]})") from None
+    if error is not None:
+        raise error
+    return made["client"]
 
 
-def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, scheduler: str | Any,
+def _dask(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver, scheduler: str | Any,
           retries: int, overrun_retries: int) -> list[Batch]:
     """Run on a Dask distributed cluster (``scheduler`` an address or a ``Client``).  Dask
     itself moves the tasks of a lost worker to the others; a batch that kills workers until
@@ -543,10 +831,15 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
         future.batch = batch
         return future
 
-    futures = [submit(b) for b in batches]
+    source = iter(batches)
+    futures = [submit(b) for b in itertools.islice(source, DASK_IN_FLIGHT)]
     queue = distributed.as_completed(futures)
     try:
         for future in queue:
+            following = next(source, None)  # one in for one out: at most DASK_IN_FLIGHT queued
+            if following is not None:
+                futures.append(submit(following))
+                queue.add(futures[-1])
             batch = future.batch
             try:
                 content = future.result()
@@ -562,6 +855,7 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
                 continue
             deliver(batch, content)
             future.release()
+            futures.remove(future)
     except BaseException:
         client.cancel(futures)
         raise
@@ -605,7 +899,9 @@ class Campaign:
     def __post_init__(self) -> None:
         self.out = Path(self.out)
         self._store = Store(self.out)
-        if self.workers <= 0:
+        if self.executor == "processes":
+            self.workers = worker_count(self.workers, self.spec.batch_count())
+        elif self.workers <= 0:
             self.workers = os.cpu_count() or 1
 
     def check(self) -> None:
@@ -617,15 +913,10 @@ class Campaign:
     def run(self, resume: bool = False, progress: Progress | None = None) -> Outcome:
         """Run the batches not yet on disk and return the report of all of them."""
         self._store.open(self.spec, resume)
-        batches = self.spec.batches()
         total = self.spec.cases
-        done_cases = 0
-        todo = []
-        for batch in batches:
-            if self._store.read(self.spec, batch) is None:
-                todo.append(batch)
-            else:
-                done_cases += batch.stop - batch.start
+        done = self._done()
+        done_cases = sum(b.stop - b.start for b in self.spec.batches() if b.number in done)
+        todo = (b for b in self.spec.batches() if b.number not in done)
         reused = done_cases
         if progress:
             progress(done_cases, total)
@@ -638,6 +929,18 @@ class Campaign:
             if progress:
                 progress(done_cases, total)
 
+        with _TerminateAsInterrupt():
+            given_up = self._execute(todo, deliver)
+        seconds = time.perf_counter() - started
+        report = self.report()
+        ran = total - reused - sum(b.stop - b.start for b in given_up)
+        report["timings"]["run"] = {
+            "executor": self.executor, "workers": self.workers if self.executor == "processes"
+            else None, "seconds": round(seconds, 3), "cases_run": ran,
+            "cases_per_second": round(ran / seconds, 3) if seconds > 0 and ran else None}
+        return Outcome(report, [b.number for b in given_up], ran, reused)
+
+    def _execute(self, todo: Iterable[Batch], deliver: Deliver) -> list[Batch]:
         if self.executor == "serial":
             given_up = _serial(self.spec, todo, deliver, self.overrun_retries)
         elif self.executor == "processes":
@@ -648,14 +951,24 @@ class Campaign:
                              self.overrun_retries)
         else:
             raise ValueError(f"unknown executor {self.executor!r}")
-        seconds = time.perf_counter() - started
-        report = self.report()
-        ran = total - reused - sum(b.stop - b.start for b in given_up)
-        report["timings"]["run"] = {
-            "executor": self.executor, "workers": self.workers if self.executor == "processes"
-            else None, "seconds": round(seconds, 3), "cases_run": ran,
-            "cases_per_second": round(ran / seconds, 3) if seconds > 0 and ran else None}
-        return Outcome(report, [b.number for b in given_up], ran, reused)
+        return given_up
+
+    def _done(self) -> set[int]:
+        """The numbers of the batches on disk that prove to be this campaign's."""
+        done: set[int] = set()
+        if not is_directory(self._store.batches):
+            return done
+        count = self.spec.batch_count()
+        for entry in os.scandir(self._store.batches):
+            stem, dot, suffix = entry.name.partition(".")
+            if suffix != "json" or not stem.isdigit() or int(stem) >= count:
+                continue
+            number = int(stem)
+            start = number * self.spec.batch_size
+            batch = Batch(number, start, min(start + self.spec.batch_size, self.spec.cases))
+            if self._store.read(self.spec, batch) is not None:
+                done.add(number)
+        return done
 
     def tally(self) -> tuple[Tally, list[int]]:
         """The tally of the batches on disk, and the numbers of those missing."""
@@ -679,7 +992,7 @@ class Campaign:
         data: dict[str, Any] = {
             "campaign": stored,
             "complete": not missing,
-            "batches": {"total": len(self.spec.batches()), "missing": missing},
+            "batches": {"total": self.spec.batch_count(), "missing": missing},
         }
         data.update(tally.report())
         data["timings"]["batches_seconds"] = round(tally.worker_seconds, 3)  # type: ignore[attr-defined]
@@ -733,9 +1046,6 @@ def with_knowledge(spec: CampaignSpec, knowledge: Path) -> CampaignSpec:
                    fingerprint=fingerprint(knowledge.resolve(), faults))
 
 
-SWEEP_FOLDER = "sweep"
-
-
 def _sweep_point(report: Mapping[str, Any], value: str) -> dict[str, Any]:
     return {"value": value, "complete": report["complete"], "methods": {
         m: {key: section[key] for key in ("exact", "controls", "missed", "spurious")}
@@ -764,6 +1074,8 @@ def execute(spec: CampaignSpec, out: Path, *, executor: str = "processes", worke
         for n, value in enumerate(swept.values):
             folder = out / SWEEP_FOLDER / f"{n:02d}_{value}"
             plan.append((replace(spec, faults=faults, sweep=None), folder, value))
+    if executor == "processes":  # decided (and warned about) once for every sweep value
+        workers = worker_count(workers, spec.batch_count())
     main = Campaign(spec, out, executor, workers, None, retries, overrun_retries)
     main.check()
     if spec.sweep:  # every variant valid before anything is written
@@ -819,6 +1131,9 @@ def write_report(out: Path, report: Mapping[str, Any]) -> list[Path]:
     from ..common.jsonsafe import finite
 
     clean, _ = finite(dict(report))
+    store = Store(out)
+    for name in REPORT_FILES:
+        store.owned(out / name)
     written = [
         write_text_atomic(out / "report.json",
                           json.dumps(clean, indent=2, sort_keys=True, allow_nan=False) + "\n"),
@@ -839,6 +1154,7 @@ def records(out: Path) -> Iterator[dict[str, Any]]:
         yield from json.loads(path.read_text("utf-8"))["records"]
 
 
-__all__ = ["Batch", "Campaign", "CampaignError", "CampaignSpec", "Outcome", "RUNNER",
+__all__ = ["Batch", "Campaign", "CampaignError", "CampaignSpec", "Outcome", "RUNNER", "Terminated",
+           "batch_digest", "batch_problem", "record_problem", "worker_count",
            "Store", "build_runner", "default_batch_size", "execute", "records", "run_batch",
            "runner_for", "spec_for", "with_knowledge", "write_report"]

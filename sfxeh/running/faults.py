@@ -39,6 +39,9 @@ _FAULT_KEYS = ("id", "cause", "rate")
 _FAULT_OPTIONAL = ("precondition", "sensor", "sensor_type", "sensors", "implicates", "injector",
                    "params", "beliefs", "budget", "description")
 
+#: The range an ``integer: [low, high]`` draw may span: numpy draws 64-bit integers.
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+
 
 def faults_path(kb: KnowledgeBase) -> Path:
     """Where a knowledge base keeps its fault model."""
@@ -301,6 +304,10 @@ class _FaultsLoader(_LoaderBase):
                 return None
             if low > high:
                 self.error(file, at, f"{where}: {kind} [{low}, {high}]: low is above high")
+                return None
+            if kind == "integer" and not INT64_MIN <= low <= high <= INT64_MAX:
+                self.error(file, at, f"{where}: integer [{low}, {high}]: the bounds must lie in "
+                           f"[{INT64_MIN}, {INT64_MAX}] (64-bit integers, what numpy draws)")
                 return None
             return Draw(kind, (low, high))
         if not self.finite(file, value, where, line):

@@ -96,3 +96,13 @@ class OverrunningRunner(FakeRunner):
             if self.kind == "injector":
                 record["error"] = {"kind": "injection", "reason": "it took too long"}
         return record
+
+
+class SlowRunner(FakeRunner):
+    """Takes a second a case: a campaign that is still running when the test signals it."""
+
+    def run(self, seed: int, index: int) -> dict[str, Any]:
+        import time
+
+        time.sleep(1.0)
+        return fake_record(seed, index, self.method)

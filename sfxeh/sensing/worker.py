@@ -14,6 +14,9 @@ command's stdout), SIGINT is ignored (the user's Ctrl-C stops the handler, which
 workers; a ``KeyboardInterrupt`` a function raises itself is only its outcome), and the working
 directory is set back after each call.  A worker in which a call left threads running is
 retired once it has answered, so nothing a module left behind competes with the next test.
+Each worker leads a process group of its own, and the whole group is killed with it (and when
+the handler's end of its pipe closes): a child process a module forked, which holds the
+command's stderr, cannot outlive the worker and keep ``sfxeh ... 2>&1 | wc -l`` waiting.
 
 Frames and scans reach a worker without a copy per test where the platform has POSIX shared
 memory: each array of at least :data:`SHARED_MIN_BYTES` is copied once into a
@@ -177,6 +180,16 @@ def _start(process: Any) -> None:
                 sys.modules["__main__"] = main
 
 
+def _kill_group(pid: int | None) -> None:
+    """SIGKILL to the process group a worker leads (each worker is its own group's leader)."""
+    if pid is None or not hasattr(os, "killpg"):
+        return
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):  # the group is gone, or never was
+        pass
+
+
 class _Worker:
     def __init__(self, context: Any) -> None:
         mine, theirs = context.Pipe()
@@ -201,14 +214,19 @@ class _Worker:
                           f"{START_TIMEOUT:g} s")
 
     def kill(self) -> None:
+        """End the worker and its whole process group: whatever a module started in it (a
+        forked child holding the command's stderr) ends with it."""
+        _kill_group(self.process.pid)
         if self.process.is_alive():
             self.process.kill()
         self.process.join(5)
+        _kill_group(self.process.pid)  # a child forked as the worker died
         self.conn.close()
 
     def ended(self) -> str:
-        """Why the worker's process ended, in words."""
+        """Why the worker's process ended, in words (what it left in its group is ended)."""
         self.process.join(5)
+        _kill_group(self.process.pid)
         code = self.process.exitcode
         if code is None:
             return "its worker process stopped answering"
@@ -481,6 +499,8 @@ def _function(reference: tuple[Any, ...]) -> Callable[..., Any]:
 def _serve(conn: Connection) -> None:
     """A worker's loop: requests in, JSON answers out, until the handler's end of the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(os, "setpgid"):  # its own process group, which ends with it (see _kill_group)
+        os.setpgid(0, 0)
     os.dup2(2, 1)  # what a module prints, from Python or C, goes to stderr
     sys.stdout = sys.stderr
     home = os.getcwd()
@@ -491,8 +511,10 @@ def _serve(conn: Connection) -> None:
     while True:
         try:
             request = conn.recv()
-        except (EOFError, OSError):
-            os._exit(0)  # not joining threads a module left behind
+        except (EOFError, OSError):  # the handler is gone: so is everything of this worker
+            if hasattr(os, "killpg"):
+                os.killpg(0, signal.SIGKILL)  # not joining threads a module left behind
+            os._exit(0)
         kind, reference, *rest = request
         mapped.forget(rest[-1])
         answer: dict[str, Any] = {}

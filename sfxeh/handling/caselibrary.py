@@ -145,6 +145,27 @@ def _cause_test(cause: Mapping[str, Any]) -> str | None:
     return None
 
 
+#: Seconds a write or read waits for another process's lock on the file before giving up.
+BUSY_SECONDS = 30.0
+#: SQLite's primary result codes for a file another connection holds, and for a damaged file.
+_BUSY_CODES = (5, 6)  # SQLITE_BUSY, SQLITE_LOCKED
+_DAMAGED_CODES = (11, 26)  # SQLITE_CORRUPT, SQLITE_NOTADB
+
+
+def _failure(path: Path, doing: str, exc: sqlite3.Error) -> CaseLibraryError:
+    """What went wrong with the file, in words: locked by another process, damaged, or else."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    primary = code & 0xFF if isinstance(code, int) else None
+    text = str(exc)
+    if primary in _BUSY_CODES or "locked" in text or "busy" in text:
+        return CaseLibraryError(f"case library {path} is locked by another process (waited "
+                                f"{BUSY_SECONDS:g} s): cannot {doing}")
+    if primary in _DAMAGED_CODES or "malformed" in text or "not a database" in text:
+        return CaseLibraryError(f"case library {path} is damaged ({text}): cannot {doing}; "
+                                "move it away to start a new one")
+    return CaseLibraryError(f"case library {path}: cannot {doing}: {text}")
+
+
 class CaseLibrary:
     """A case library file.  Safe to share between handlers and processes."""
 
@@ -163,10 +184,11 @@ class CaseLibrary:
         connection = getattr(self._local, "connection", None)
         if connection is None:
             try:
-                connection = sqlite3.connect(str(self.path), timeout=30.0, isolation_level=None)
-                connection.execute("PRAGMA busy_timeout = 30000")
+                connection = sqlite3.connect(str(self.path), timeout=BUSY_SECONDS,
+                                             isolation_level=None)
+                connection.execute(f"PRAGMA busy_timeout = {int(BUSY_SECONDS * 1000)}")
             except sqlite3.Error as exc:
-                raise CaseLibraryError(f"case library {self.path}: cannot open: {exc}") from exc
+                raise _failure(self.path, "open it", exc) from exc
             self._local.connection = connection
         return connection
 
@@ -205,6 +227,8 @@ class CaseLibrary:
                 tx.executescript_statements(_SCHEMA)
                 tx.execute("INSERT OR IGNORE INTO meta VALUES ('application', ?)", (APPLICATION,))
                 tx.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.OperationalError as exc:
+            raise _failure(self.path, "open it", exc) from exc
         except sqlite3.DatabaseError as exc:
             raise CaseLibraryError(f"{self.path} is corrupt or not a SQLite file: {exc}") from exc
 
@@ -236,7 +260,7 @@ class CaseLibrary:
                      json.dumps(belief) if belief is not None else None, int(success)))
                 return int(cursor.lastrowid or 0)
         except sqlite3.Error as exc:
-            raise CaseLibraryError(f"case library {self.path}: cannot record a case: {exc}") from exc
+            raise _failure(self.path, "store the case", exc) from exc
 
     def recall(self, knowledge: str, signature: Signature) -> Memory:
         """What the library remembers for ``signature``, aggregated by SQLite.
@@ -252,7 +276,7 @@ class CaseLibrary:
             stored_plans = connection.execute(
                 _PLANS, (knowledge, RECALL_WINDOW, RECALL_PLANS)).fetchall()
         except sqlite3.Error as exc:
-            raise CaseLibraryError(f"case library {self.path}: cannot recall: {exc}") from exc
+            raise _failure(self.path, "recall past cases", exc) from exc
         (_, weighed, unreadable, _, _), *items = rows  # "window" sorts first
         if unreadable:
             log.warning("case library %s: %d case(s) with this failure signature are of the wrong "
@@ -295,8 +319,7 @@ class CaseLibrary:
                     "WHERE id = ?", (int(success), int(success), int(case_id)))
                 return cursor.rowcount > 0
         except sqlite3.Error as exc:
-            raise CaseLibraryError(f"case library {self.path}: cannot settle case {case_id}: "
-                                   f"{exc}") from exc
+            raise _failure(self.path, f"settle case {case_id}", exc) from exc
 
     def cases(self) -> list[StoredCase]:
         return self._rows("ORDER BY id", ())
@@ -316,7 +339,7 @@ class CaseLibrary:
                     cursor = tx.execute(f"DELETE FROM cases WHERE id IN ({marks})", tuple(case_ids))
                 return cursor.rowcount
         except sqlite3.Error as exc:
-            raise CaseLibraryError(f"case library {self.path}: cannot forget: {exc}") from exc
+            raise _failure(self.path, "forget cases", exc) from exc
 
     def _rows(self, where: str, params: tuple[Any, ...]) -> list[StoredCase]:
         """The cases ``where`` selects; a case of the wrong shape is skipped with a warning."""
@@ -332,7 +355,7 @@ class CaseLibrary:
                 except ValueError as exc:
                     log.warning("case library %s: case %s is skipped: %s", self.path, row[0], exc)
         except sqlite3.Error as exc:
-            raise CaseLibraryError(f"case library {self.path}: cannot read: {exc}") from exc
+            raise _failure(self.path, "read the cases", exc) from exc
         return out
 
 

@@ -54,6 +54,8 @@ DEFAULT_BUDGET = 0.5
 #: ``restore``) and the cycles a repaired plan must fuse without failure to count as a success
 #: in the case library (``proven_after``).
 DEFAULT_RATE = 10.0
+#: The most cycles per second a perceptual process runs (strategy.yaml, a scenario, --rate).
+MAX_RATE = 1000.0
 DEFAULT_HISTORY = 6
 DEFAULT_STALE_AFTER = 1.0
 DEFAULT_RESTORE_INTERVAL = 1.0

@@ -52,6 +52,7 @@ from ..fusion.execution import execute
 from ..io.extraction import ExtractedBelief, extract_beliefs
 from ..handling.handler import ExceptionHandler, with_method
 from ..knowledge import METHODS, KnowledgeBase
+from ..knowledge.model import MAX_RATE
 from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..common.jsonsafe import finite
 from ..handling.record import beliefs_json, failure_json, fused_json, result_json
@@ -149,6 +150,9 @@ class PerceptualProcess:
             plan = kb.strategy.plan(plan)
         self.plan: SensingPlan = plan or kb.strategy.initial_plan
         self.rate = _positive(rate, "rate") if rate is not None else kb.rate
+        if self.rate > MAX_RATE:
+            raise InputError(f"rate {self.rate:g}: at most {MAX_RATE:g} cycles per second of "
+                             "log time")
         self.history = int(_positive(history, "history")) if history is not None else kb.history
         if start is not None and (isinstance(start, bool) or not isinstance(start, (int, float))
                                   or not math.isfinite(start)):
@@ -169,6 +173,10 @@ class PerceptualProcess:
         #: The plan in force before the first repair still outstanding.
         self._base: SensingPlan | None = None
         self._trials: list[_Trial] = []
+        #: The latest stamp a cycle ran at: samples no later cycle can use are dropped.
+        self._cycled = -math.inf
+        #: The gaps in the log over which cycles were skipped (see :meth:`run`).
+        self.gaps: list[Gap] = []
 
     # -- being fed -----------------------------------------------------------------------------
 
@@ -188,12 +196,31 @@ class PerceptualProcess:
             items = self._items.setdefault((sample.sensor, sample.kind), [])
             for row in rows:
                 bisect.insort(items, row, key=lambda item: (item[0], item[1]))
+            keep = self.history if sample.kind in ("image", "ranges") else 1
+            if len(items) > keep:
+                self._prune(items, stamp, keep)
+
+    def _prune(self, items: list[_Item], stamp: float, keep: int) -> None:
+        """Drop the items no later cycle can use, so that what is kept is bounded by what a
+        cycle reads (the newest ``keep``), not by how many samples share a stamp: of the items
+        at or before the last cycle, the newest ``keep``; of those stamped ``stamp``, later than
+        it, the newest ``keep`` (any cycle that sees one sees those)."""
+        if stamp <= self._cycled:
+            end = bisect.bisect_right(items, self._cycled, key=lambda item: item[0])
+            if end > keep:
+                del items[: end - keep]
+            return
+        low = bisect.bisect_left(items, stamp, key=lambda item: item[0])
+        high = bisect.bisect_right(items, stamp, key=lambda item: item[0])
+        if high - low > keep:
+            del items[low: high - keep]
 
     def _window(self, stamp: float) -> dict[tuple[str, str], list[_Item]]:
         """Per (sensor, kind) the newest items at or before ``stamp`` (``history`` of frames
         and scans, one of the rest); older ones are dropped for good."""
         out = {}
         with self._lock:
+            self._cycled = max(self._cycled, stamp)
             for key, items in self._items.items():
                 end = bisect.bisect_right(items, stamp, key=lambda item: item[0])
                 keep = self.history if key[1] in ("image", "ranges") else 1
@@ -481,12 +508,25 @@ class PerceptualProcess:
 
     # -- pulling -------------------------------------------------------------------------------
 
+    def quiet_after(self) -> float:
+        """Seconds of log without a sample after which cycles are skipped (:meth:`run`): the
+        longest ``stale_after`` of the knowledge base's sensors, by when every sensor is stale,
+        and GAP_SECONDS more for the handling of that to settle."""
+        longest = max((self.kb.stale_after_of(s) for s in self.kb.sensors), default=0.0)
+        return longest + GAP_SECONDS
+
     def run(self, source: Source) -> Iterator[CycleRecord]:
         """Feed ``source`` (in stamp order) and yield a record per cycle: cycle *k* at
         ``start + k / rate`` (``start`` by default the first sample's stamp), run once every
-        sample stamped at or before it is fed, up to the last sample's stamp."""
+        sample stamped at or before it is fed, up to the last sample's stamp.
+
+        Cycles are bounded by the log's real span: where the log has no sample for longer than
+        :meth:`quiet_after` (a recorder paused; a log time 146 years on), the cycles of the
+        rest of that gap are skipped, up to the next sample, and the gap is logged and kept in
+        :attr:`gaps`; so the number of cycles grows with the samples, never with the stamps."""
         first: float | None = self.start
         last: float | None = None
+        quiet = self.quiet_after()
         k = 0
         for index, sample in enumerate(source):
             stamp = getattr(sample, "stamp", None)
@@ -497,17 +537,51 @@ class PerceptualProcess:
             self.feed(sample)
             if first is None:
                 first = float(sample.stamp)
-            while first + k / self.rate < float(sample.stamp):
+            now = float(sample.stamp)
+            heard = first if last is None else last
+            while first + k / self.rate < now:
                 # every sample stamped up to this tick is fed; this one is later, so unseen
-                yield self.cycle(first + k / self.rate)
+                tick = first + k / self.rate
+                if tick > heard + quiet:
+                    k = self._skip(first, k, tick, now)
+                    continue
+                yield self.cycle(tick)
                 k += 1
-            last = float(sample.stamp)
+            last = now
         if first is None or last is None:
             return
         while first + k / self.rate <= last:
             yield self.cycle(first + k / self.rate)
             k += 1
 
+    def _skip(self, first: float, k: int, tick: float, until: float) -> int:
+        """The cycle after a gap: the first at or after ``until``; the gap recorded."""
+        after = max(k + 1, math.ceil((until - first) * self.rate))
+        gap = Gap(tick, until, after - k)
+        if self.gaps and self.gaps[-1].end == tick:  # float rounding: one gap, not two
+            gap = Gap(self.gaps[-1].start, until, self.gaps[-1].cycles + gap.cycles)
+            self.gaps[-1] = gap
+        else:
+            self.gaps.append(gap)
+        log.warning("%s", gap)
+        return after
+
+
+#: Seconds after every sensor went stale for which cycles go on in a gap of the log.
+GAP_SECONDS = 10.0
+
+
+@dataclass(frozen=True)
+class Gap:
+    """Log time without a sample over which cycles were skipped."""
+
+    start: float
+    end: float
+    cycles: int
+
+    def __str__(self) -> str:
+        return (f"no sample from {self.start:.3f} s to {self.end:.3f} s of log time "
+                f"({self.end - self.start:.3g} s): {self.cycles:,} cycles skipped")
 
 
 def _positive(value: Any, what: str) -> float:
@@ -517,4 +591,4 @@ def _positive(value: Any, what: str) -> float:
     return float(value)
 
 
-__all__ = ["CycleRecord", "PerceptualProcess"]
+__all__ = ["CycleRecord", "GAP_SECONDS", "Gap", "PerceptualProcess"]

@@ -102,4 +102,12 @@ class PlanError(SfxehError):
 
 
 class CaseLibraryError(SfxehError):
-    """The case library file is unusable (corrupt, foreign, unwritable)."""
+    """The case library file is unusable (corrupt, foreign, locked, unwritable): the user's
+    file to fix, so invalid input (exit 2)."""
+
+    exit_code = 2
+
+
+class Terminated(KeyboardInterrupt):
+    """The process was sent SIGTERM: it stops as on Ctrl-C (what it writes is cleaned up, the
+    work done is kept) and exits 143."""

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 from ..common.atomic import write_text_atomic
-from ..common.errors import InputError, PathError, SfxehError
+from ..common.errors import InputError, PathError, SfxehError, Terminated
 from ..common.files import describe, is_directory, owned_path, read_input
 from .tally import Tally
 
@@ -343,10 +343,6 @@ def _run_case(runner: Any, seed: int, index: int, method: str,
         _log.info("case %d (%s): time budgets ran out (%s), attempt %d of %d", index, method,
                   ", ".join(sorted(record["overruns"])), attempt + 1, retries + 1)
     return record
-
-
-class Terminated(KeyboardInterrupt):
-    """The campaign was sent SIGTERM: it stops as on Ctrl-C (the batches done are kept)."""
 
 
 #: Seconds between a worker's looks at whether its campaign is still there.

@@ -1,8 +1,9 @@
 """The runners sensor-module calls run in, chosen by the one setting :func:`isolation`.
 
-``thread``: :class:`sfxeh.sensing.calling.Runner`, the default, chosen by measurement;
-``process``: :class:`sfxeh.sensing.worker.ProcessRunner`.  :func:`new_runner` makes the runner the
-setting says.
+``auto`` (the default, chosen by measurement): :class:`sfxeh.sensing.escalation.EscalatingRunner`,
+thread isolation until a module misbehaves once, then process isolation for the rest of the run;
+``thread``: :class:`sfxeh.sensing.calling.Runner`; ``process``:
+:class:`sfxeh.sensing.worker.ProcessRunner`.  :func:`new_runner` makes the runner the setting says.
 """
 
 from __future__ import annotations
@@ -16,12 +17,13 @@ from .calling import Runner
 
 # -- isolation: where sensor-module calls run ------------------------------------------------------
 
-#: The ways to run sensor-module calls: on a thread of the handler's process, or in a worker process.
-ISOLATIONS = ("thread", "process")
+#: The ways to run sensor-module calls: on a thread of the handler's process until a module
+#: misbehaves and then in worker processes, always on a thread, or always in a worker process.
+ISOLATIONS = ("auto", "thread", "process")
 #: The environment variable that chooses among them (the CLI's ``--isolation`` sets the same).
 ISOLATION_VARIABLE = "SFXEH_ISOLATION"
-#: Chosen from measurement (benchmarks/bench_isolation.py, README "Isolation of sensor modules").
-DEFAULT_ISOLATION = "thread"
+#: Chosen from measurement (benchmarks/bench_isolation.py; docs/reference/security.md).
+DEFAULT_ISOLATION = "auto"
 
 _isolation: str | None = None
 
@@ -46,9 +48,14 @@ def isolation() -> str:
 
 
 def new_runner(isolation_: str | None = None) -> Any:
-    """A runner for sensor-module calls: a :class:`Runner` (thread) or a
-    :class:`sfxeh.sensing.worker.ProcessRunner`, as ``isolation_`` or :func:`isolation` says."""
+    """A runner for sensor-module calls: an escalating runner (auto), a :class:`Runner` (thread)
+    or a :class:`sfxeh.sensing.worker.ProcessRunner`, as ``isolation_`` or :func:`isolation`
+    says."""
     chosen = isolation_ or isolation()
+    if chosen == "auto":
+        from .escalation import EscalatingRunner
+
+        return EscalatingRunner()
     if chosen == "process":
         from .worker import ProcessRunner
 

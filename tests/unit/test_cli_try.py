@@ -45,14 +45,14 @@ def test_a_challenge_gets_its_expected_values_and_finds_the_dim_b_and_w_image():
         '    params: {"expected": {"bw_camera": {"min": 110}, "color_camera": {"min": 100}}}',
         "    bw_camera: 1 frame, 480x480 gray uint8",
         "    color_camera: 1 frame, 300x451x3 BGR uint8",
-        "  budget: 0.500 s, isolation thread",
+        "  budget: 0.500 s, isolation auto",
         "  Finding: confirmed",
         "    sensors: bw_camera",
         "    inconclusive: none"]
     assert lines[-1] == "    reason: bw_camera mean 72.58 < 110 (0x2); color_camera mean 113.09 >= 100"
 
 
-@pytest.mark.parametrize("isolation", ["thread", "process"])
+@pytest.mark.parametrize("isolation", ["auto", "thread", "process"])
 def test_json_is_the_scenario_s_own_test_in_both_isolations(isolation: str):
     """The same Finding as the handler records for scenario 01's challenge."""
     scenario = REPO / "scenarios" / "01_dim_lights.yaml"
@@ -151,8 +151,10 @@ def test_a_function_that_overruns_its_budget_exits_1(tmp_path: Path):
     code, out, err = sfxeh("try", str(kb), "slow:challenge")
     assert code == 1
     assert "  no answer within its budget of 0.050 s" in out
-    assert err == ("error: slow:challenge: 1 of 1 call ended in an error outcome or overran its "
-                   "budget\n")
+    assert err.splitlines()[-1] == ("error: slow:challenge: 1 of 1 call ended in an error "
+                                    "outcome or overran its budget")
+    # under the default isolation (auto), the overrun moves later calls to worker processes
+    assert "slow:challenge overran its budget" in err
 
 
 def test_query_for_builds_the_handler_s_query_for_a_unit_test():

@@ -305,3 +305,69 @@ def test_image_whose_step_is_shorter_than_a_row_says_the_step(tmp_path: Path) ->
         rosbag.image(message)
     text = str(caught.value)
     assert "step 640" in text and "shorter than a row" in text and "960" in text
+
+
+def test_compressed_message_bomb_is_refused_not_expanded(tmp_path: Path) -> None:
+    import sqlite3
+
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, Writer
+
+    bag = tmp_path / "log"
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3)
+    writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+    with writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=STORE)
+        for i in range(3):
+            writer.write(conn, (1 + i) * 10**9, STORE.serialize_cdr(
+                scan_msg(1.0 + i, np.full(180, 3.0)), "sensor_msgs/msg/LaserScan"))
+    (db,) = [p for p in bag.iterdir() if p.suffix == ".db3"]
+    bomb = zstd_zeros(768 * MiB, True)
+    with sqlite3.connect(db) as connection:
+        connection.execute("UPDATE messages SET data = ? WHERE id = 2", (bomb,))
+    done = run_bounded(cli("replay", str(bag), KB, "--topic", "laser=/scan"), memory=2 << 30,
+                       timeout=120)
+    assert done.code == 2, done.stderr
+    assert "a compressed message" in done.stderr and "decompression bomb" in done.stderr
+    assert done.peak_bytes < 500 * MiB
+
+
+@pytest.mark.parametrize("sent, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_an_interrupt_while_the_output_bag_is_written_leaves_no_half_bag_and_says_the_summary(
+        tmp_path: Path, sent: str, code: int) -> None:
+    import signal
+    import subprocess
+    import time
+
+    scan = STORE.serialize_cdr(scan_msg(1.0, np.full(180, 3.0)), "sensor_msgs/msg/LaserScan")
+    log = tmp_path / "log"
+    from rosbags.rosbag2 import Writer as Writer2
+
+    with Writer2(log, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=STORE)
+        for i in range(150_000):  # 30 s of a 5 kHz scanner: the copy takes a while to write
+            writer.write(conn, 10**9 + i * 200_000, scan)
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, *cli("replay", str(log), KB, "--topic",
+                                                     "laser=/scan", "--rate", "1",
+                                                     "--output-bag", str(out))],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and process.poll() is None:
+            if any(p.name.startswith(".out.") for p in tmp_path.iterdir()):
+                break
+            time.sleep(0.01)
+        assert process.poll() is None, "the bag was written before the signal could be sent"
+        time.sleep(0.2)
+        process.send_signal(getattr(signal, sent))
+        stdout, stderr = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == code, stderr
+    assert "cycles:" in stdout  # the summary, as after an interrupt of the replay itself
+    assert "Aborted" not in stdout + stderr and "Traceback" not in stderr
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

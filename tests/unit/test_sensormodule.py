@@ -560,14 +560,14 @@ def test_an_unknown_isolation_is_refused_naming_where_it_was_set(
     from sfxeh.common.errors import InputError
 
     monkeypatch.setenv("SFXEH_ISOLATION", "fork")
-    with pytest.raises(InputError, match="SFXEH_ISOLATION='fork' is not one of thread, process"):
+    with pytest.raises(InputError, match="SFXEH_ISOLATION='fork' is not one of auto, thread, process"):
         new_runner()
-    with pytest.raises(InputError, match="isolation 'fork' is not one of thread, process"):
+    with pytest.raises(InputError, match="isolation 'fork' is not one of auto, thread, process"):
         sensormodule.set_isolation("fork")
     monkeypatch.setenv("SFXEH_ISOLATION", "process")
     assert sensormodule.isolation() == "process"
     monkeypatch.delenv("SFXEH_ISOLATION")
-    assert sensormodule.isolation() == sensormodule.DEFAULT_ISOLATION == "thread"
+    assert sensormodule.isolation() == sensormodule.DEFAULT_ISOLATION == "auto"
 
 
 def test_regression_workers_import_the_handlers_own_sfxeh(tmp_path: Path) -> None:

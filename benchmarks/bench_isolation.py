@@ -6,8 +6,9 @@ Four sections, on the paper's plan (hallway_door, plan ``door``) and its shipped
 
 * **Hand-off per test.** The tests the dim-lights case (scenario 01, high conflict) runs, with
   their real queries on the shipped photographs and scan, and a trivial function (the mechanism
-  alone), each called round-robin in three ways: ``inline`` (``sensormodule.call`` on this thread:
-  the function's own time), ``thread`` (``sensormodule.Runner``: a test thread, the default) and
+  alone), each called round-robin in four ways: ``inline`` (``sensormodule.call`` on this thread:
+  the function's own time), ``thread`` (``sensormodule.Runner``: a test thread), ``auto`` (the
+  default, ``sfxeh.sensing.escalation.EscalatingRunner`` before any module misbehaved) and
   ``process`` (``sfxeh.sensing.worker.ProcessRunner``: a reused worker process, frames in shared memory).
   Median and 99th percentile of each; hand-off = median less the inline median; ratio = median
   over the inline median; and, for the worker, the median time the call took inside it (query
@@ -51,9 +52,10 @@ from sfxeh import sensing as sensormodule  # noqa: E402
 from sfxeh.handling.engine import build_query  # noqa: E402
 from sfxeh.handling.handler import ExceptionHandler  # noqa: E402
 from sfxeh.sensing import Finding, Runner, SensorQuery
+from sfxeh.sensing.escalation import EscalatingRunner, escalation  # noqa: E402
 from sfxeh.sensing.worker import ProcessRunner, _pool  # noqa: E402
 
-MODES = ("inline", "thread", "process")
+MODES = ("inline", "thread", "auto", "process")
 
 
 def _round_robin(calls: dict[str, Callable[[], Any]], seconds: float, minimum: int
@@ -94,7 +96,8 @@ def hand_off(seconds: float) -> dict[str, Any]:
     first = ExceptionHandler(paper.kb).handle(case.plan, case.beliefs, case.world)
     ran = [(t.kind, t.target) for t in first.rounds[0].classification.tests
            if t.outcome != "skipped"]
-    runners = {"thread": Runner(), "process": ProcessRunner()}
+    escalation.reset()  # auto as a well-behaved run sees it: on threads
+    runners = {"thread": Runner(), "auto": EscalatingRunner(), "process": ProcessRunner()}
     rows: dict[str, Any] = {}
     plan_sensors = set(case.plan.sensors)
     for kind, target in [("trivial", "")] + ran:
@@ -109,6 +112,7 @@ def hand_off(seconds: float) -> dict[str, Any]:
         calls: dict[str, Callable[[], Any]] = {
             "inline": lambda f=function, q=query: sensormodule.call(f, q),
             "thread": lambda f=function, q=query: runners["thread"].run(f, q, 30.0),
+            "auto": lambda f=function, q=query: runners["auto"].run(f, q, 30.0),
             "process": lambda f=function, q=query: runners["process"].run(f, q, 30.0)}
         in_worker: list[float] = []
 
@@ -122,7 +126,8 @@ def hand_off(seconds: float) -> dict[str, Any]:
         row = {mode: _stats(times[mode]) for mode in MODES}
         row["process"]["in_worker_median_ms"] = round(statistics.median(in_worker), 4)
         inline = row["inline"]["median_ms"]
-        for mode in ("thread", "process"):
+        assert not runners["auto"].escalated, "a shipped test overran: auto moved to processes"
+        for mode in ("thread", "auto", "process"):
             row[mode]["hand_off_ms"] = round(row[mode]["median_ms"] - inline, 4)
             row[mode]["ratio"] = round(row[mode]["median_ms"] / inline, 2) if inline else None
         rows[name] = row
@@ -131,6 +136,7 @@ def hand_off(seconds: float) -> dict[str, Any]:
 
 def whole(seconds: float) -> dict[str, Any]:
     paper, _ = paper_suite()
+    sensormodule.set_isolation("thread")
     thread = ExceptionHandler(paper.kb)
     sensormodule.set_isolation("process")
     try:
@@ -234,13 +240,13 @@ def main(argv: list[str] | None = None) -> int:
 
     print("Hand-off per test (01_dim_lights), milliseconds: median / p99; hand-off and ratio "
           "against inline")
-    print("| test | inline | thread | process | process: in the worker | thread hand-off "
-          "| process hand-off | thread / inline | process / inline |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| test | inline | thread | auto | process | process: in the worker | thread hand-off "
+          "| auto hand-off | process hand-off | thread / inline | process / inline |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, row in results["hand_off"]["tests"].items():
         cells = [f"{row[m]['median_ms']:.3f} / {row[m]['p99_ms']:.3f}" for m in MODES]
         print(f"| {name} | {' | '.join(cells)} | {row['process']['in_worker_median_ms']:.3f} | "
-              f"{row['thread']['hand_off_ms']:.3f} | "
+              f"{row['thread']['hand_off_ms']:.3f} | {row['auto']['hand_off_ms']:.3f} | "
               f"{row['process']['hand_off_ms']:.3f} | {row['thread']['ratio']} | "
               f"{row['process']['ratio']} |")
     print("\nWhole handling of the paper's plan, milliseconds: median / p99")

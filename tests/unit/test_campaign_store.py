@@ -221,13 +221,16 @@ def test_an_out_folder_that_cannot_be_written_exits_2_naming_it(tmp_path: Path) 
 
     from sfxeh.cli import main
 
-    out = "/sys/sfxeh-campaign-test" if os.geteuid() == 0 else str(tmp_path / "ro" / "out")
-    if os.geteuid() != 0:
+    if os.geteuid() == 0:  # root writes anywhere: a folder that cannot be made, under a file
+        (tmp_path / "ro").write_text("a file, not a folder\n")
+    else:
         (tmp_path / "ro").mkdir(mode=0o500)
+    out = str(tmp_path / "ro" / "out")
     result = CliRunner().invoke(main, ["campaign", "hallway_door", "--cases", "2", "--workers",
                                        "1", "--quiet", "--out", out], catch_exceptions=False)
     assert result.exit_code == 2, result.output
-    assert "cannot be written" in result.output and out in result.output
+    assert out in result.output and "Traceback" not in result.output
+    assert ("cannot be written" if os.geteuid() else "is a file, not a folder") in result.output
 
 
 # -- resources ---------------------------------------------------------------------------------
@@ -376,3 +379,45 @@ def test_a_scheduler_address_that_is_no_dask_scheduler_is_refused_in_time(behavi
     assert "not a Dask scheduler" in done.stdout or "no Dask scheduler" in done.stdout
     assert "Traceback" not in done.stderr
     assert took < 40 and done.peak_bytes < 600 << 20
+
+
+def test_sigterm_to_a_campaign_command_stops_it_as_ctrl_c_and_exits_143(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "sfxeh.cli", "campaign", "hallway_door", "--cases", "24",
+               "--batch-size", "2", "--workers", "2", "--method", "sfxeh", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and len(list((out / "batches").glob("*.json"))) < 1:
+            if process.poll() is not None:
+                break
+            time.sleep(0.05)
+        children = _descendants(process.pid)
+        process.send_signal(signal.SIGTERM)  # to the campaign alone, as a service manager does
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == 143, stderr
+    assert "continue with the same command and --resume" in stderr
+    assert "Traceback" not in stderr
+    assert not list((out / "batches").glob(".*"))
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _alive(children):
+        time.sleep(0.2)
+    assert _alive(children) == []
+
+
+def test_a_permission_error_on_the_out_folder_is_an_input_error(tmp_path: Path,
+                                                                monkeypatch: pytest.MonkeyPatch
+                                                                ) -> None:
+    """Whoever runs the tests (root writes anywhere): the folder's mkdir refused as the
+    file system refuses an unwritable parent."""
+    def refuse(self: Path, *args: Any, **kwargs: Any) -> None:
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    with pytest.raises(InputError, match=r"cannot be written \(Permission denied\)"):
+        Campaign(fake_spec(), tmp_path / "out", executor="serial").run()

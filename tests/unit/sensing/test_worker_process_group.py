@@ -23,9 +23,12 @@ FORKS = """
 import os, time
 
 def challenge(query: SensorQuery) -> Finding:
-    if os.fork() == 0:  # a child that keeps the worker's stderr for a minute
+    child = os.fork()
+    if child == 0:  # a child that keeps the worker's stderr for a minute
         time.sleep(60)
         os._exit(0)
+    with open(PIDS, "a") as pids:
+        pids.write(f"{child}\\n")
     return Finding("denied")
 """
 
@@ -33,22 +36,31 @@ def challenge(query: SensorQuery) -> Finding:
 @pytest.mark.parametrize("budget", [20.0, 0.5])
 def test_a_child_a_module_forked_ends_with_its_worker_and_stderr_is_released(
         tmp_path: Path, budget: float) -> None:
+    pids = tmp_path / "children"
     body = FORKS if budget > 1 else FORKS.replace('return Finding("denied")',
                                                   "time.sleep(30)\n    return Finding('denied')")
-    case = _hostile_kb(tmp_path, body, budget=budget)
-    started = time.monotonic()
+    case = _hostile_kb(tmp_path, f"PIDS = {str(pids)!r}\n" + body, budget=budget)
     process = subprocess.Popen([sys.executable, *cli("--isolation", "process", "run", str(case))],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                cwd=tmp_path, start_new_session=True)
-    try:
-        output, _ = process.communicate(timeout=50)  # EOF only once every writer is gone
+    try:  # EOF only once every writer is gone: before, the forked child's minute
+        output, _ = process.communicate(timeout=50)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-    took = time.monotonic() - started
     assert process.returncode in (0, 1), output.decode()
-    assert took < 25, f"the pipe stayed open {took:.1f} s"
+    children = [int(p) for p in pids.read_text().split()] if pids.exists() else []
+    assert children or budget < 1  # an overrun may be killed before it writes its child down
+    for child in children:  # the module's children ended with their worker
+        assert not os.path.exists(f"/proc/{child}") or _zombie(child)
     assert left_in_session(process.pid, grace=5.0) == []
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[-1].startswith("Z")
+    except OSError:
+        return True
 
 
 def left_in_session(session: int, grace: float) -> list[str]:

@@ -428,6 +428,17 @@ class Session:
 _DATA_WORDS = {"image": "images", "ranges": "range scans"}
 
 
+#: The longest command line the shell splits (a file name is at most 4,096 bytes on Linux).
+MAX_COMMAND_LINE = 65_536
+#: Characters of a rejection's reason shown, at most (it quotes what was typed).
+MESSAGE_LIMIT = 1000
+
+
+def quoted(text: str, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters, saying how long it was."""
+    return text if len(text) <= limit else f"{text[:limit]}...[{len(text):,} characters]"
+
+
 def _absolute(file: str) -> str:
     return os.path.abspath(os.path.expanduser(file))
 
@@ -741,7 +752,7 @@ class Shell:
             self.status = max(self.status, 1)
 
     def _reject(self, reason: str) -> None:
-        self.console.warn(reason)
+        self.console.warn(quoted(reason))
         if not self.console.interactive:
             self.status = max(self.status, 2)
 
@@ -767,7 +778,14 @@ class Shell:
     # -- commands ------------------------------------------------------------------------------------
 
     def execute(self, line: str) -> None:
-        """One command line; raises :class:`CommandError` with the reason when it cannot be done."""
+        """One command line; raises :class:`CommandError` with the reason when it cannot be done.
+
+        A line longer than MAX_COMMAND_LINE characters is refused before it is split (splitting
+        takes time growing with the square of a word's length: a megabyte-long ``save`` name
+        took 21 s)."""
+        if len(line) > MAX_COMMAND_LINE:
+            raise CommandError(f"a command line is at most {MAX_COMMAND_LINE:,} characters; this "
+                               f"one has {len(line):,}")
         try:
             words = shlex.split(line, comments=True)
         except ValueError as exc:

@@ -115,10 +115,13 @@ def configure_logging(verbose: int) -> None:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", prog_name="sfxeh")
 @click.option("-v", "--verbose", count=True, help="More log output on stderr (-vv for debug).")
-@click.option("--isolation", type=click.Choice(["thread", "process"]), envvar="SFXEH_ISOLATION",
-              help="Where sensor-module functions run: on a thread of this process (default; "
-                   "the fastest), or in a worker process that is killed when a test overruns "
-                   "its budget, so no module can hang, crash or write into the handler "
+@click.option("--isolation", type=click.Choice(["auto", "thread", "process"]),
+              envvar="SFXEH_ISOLATION",
+              help="Where sensor-module functions run: auto (default) on a thread of this "
+                   "process until a module misbehaves once (overruns, leaves a thread, calls "
+                   "os._exit), then in worker processes for the rest of the run; thread always "
+                   "on a thread; process always in a worker process that is killed when a test "
+                   "overruns its budget, so no module can hang, crash or write into the handler "
                    "(environment: SFXEH_ISOLATION).")
 def main(verbose: int, isolation: str | None) -> None:
     """SFX-EH: exception handling for sensor fusion (Chavez & Murphy).
@@ -132,6 +135,7 @@ def main(verbose: int, isolation: str | None) -> None:
     """
     survive_any_string()
     configure_logging(verbose)
+    terminate_as_interrupt()
     from ..sensing import set_isolation
 
     set_isolation(isolation)
@@ -151,16 +155,41 @@ def style_option(more: str = "  --json ignores it.") -> Any:
              "simulator (the words and layout of Figures 5-6)." + more)
 
 
-def check_output(output: str | None) -> None:
-    """Refuse an --output FILE that is not ours to replace before any work is done."""
+def check_output(output: str | None, inputs: Iterable[str | None] = ()) -> None:
+    """Refuse an --output FILE that is not ours to replace, or that is (or is inside, or holds)
+    one of the command's ``inputs``, before any work is done."""
     if output is not None and output != "-":
-        from ..common.files import output_target
+        from ..common.files import output_target, refuse_input
 
         try:
             output_target(output)
         except PathError as error:
             raise PathError(error.path, error.problem, "cannot write output file",
                             error.missing) from None
+        refuse_input(output, [i for i in inputs if i is not None])
+
+
+def terminate_as_interrupt() -> None:
+    """SIGTERM raises :class:`~sfxeh.common.errors.Terminated` (a KeyboardInterrupt) in the
+    main thread: what a command writes is cleaned up as on Ctrl-C (temporary files and
+    folders removed, workers stopped), and the command exits 143."""
+    import signal
+    import threading
+
+    from ..common.errors import Terminated
+
+    def stop(number: int, frame: Any) -> None:
+        raise Terminated()
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, stop)
+
+
+def interrupted_code(interruption: BaseException) -> int:
+    """130 after Ctrl-C, 143 after SIGTERM."""
+    from ..common.errors import Terminated
+
+    return 143 if isinstance(interruption, Terminated) else 130
 
 
 def emit(output: str | None, content: str | bytes) -> None:

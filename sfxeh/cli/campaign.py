@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..common.errors import InputError, SfxehError
-from .app import EXIT_MISMATCH, exit_code_for, main, printable, report_error
+from .app import EXIT_MISMATCH, exit_code_for, interrupted_code, main, printable, report_error
 
 
 class _Progress:
@@ -124,12 +124,12 @@ def campaign_command(knowledge: str, faults: str | None, cases: int, seed: int,
         outcome = execute(spec, folder, executor=executor, workers=workers or 0,
                           scheduler=scheduler, retries=retries, resume=resume,
                           progress=progress, overrun_retries=overrun_retries)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as interruption:
         if progress is not None:
             progress.close()
         click.echo(printable(f"interrupted: the batches done are kept in {folder}; continue "
                               "with the same command and --resume"), err=True)
-        sys.exit(130)
+        sys.exit(interrupted_code(interruption))
     except SfxehError as error:
         if progress is not None:
             progress.close()

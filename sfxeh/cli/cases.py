@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import click
 
 from ..common.errors import SfxehError
 from .app import EXIT_INPUT, check_output, emit, exit_code_for, json_text, main, open_library, printable, report_error
+
+T = TypeVar("T")
 
 
 @main.group()
@@ -43,11 +45,20 @@ def _library_or_exit(path: str | None) -> Any:
         sys.exit(EXIT_INPUT)
 
 
+def _or_exit(action: Callable[[], T]) -> T:
+    """``action()``, or its error (a damaged or locked library) reported with its exit code."""
+    try:
+        return action()
+    except SfxehError as error:
+        report_error(error)
+        sys.exit(exit_code_for(error))
+
+
 @cases.command("list")
 @_library_option
 def cases_list(library: str | None) -> None:
     """One line per stored case."""
-    stored = _library_or_exit(library).cases()
+    stored = _or_exit(lambda: _library_or_exit(library).cases())
     if not stored:
         click.echo("no cases")
         return
@@ -64,7 +75,7 @@ def cases_list(library: str | None) -> None:
 @_library_option
 def cases_show(case_id: int, library: str | None) -> None:
     """One case in full, as JSON."""
-    case = _library_or_exit(library).get(case_id)
+    case = _or_exit(lambda: _library_or_exit(library).get(case_id))
     if case is None:
         click.echo(f"error: no case {case_id} in the case library", err=True)
         sys.exit(EXIT_INPUT)
@@ -97,5 +108,6 @@ def cases_forget(case_ids: tuple[int, ...], everything: bool, library: str | Non
     if not case_ids and not everything:
         click.echo("error: give case ids or --all", err=True)
         sys.exit(EXIT_INPUT)
-    count = _library_or_exit(library).forget(None if everything else list(case_ids))
+    count = _or_exit(lambda: _library_or_exit(library).forget(
+        None if everything else list(case_ids)))
     click.echo(f"forgot {count} case(s)")

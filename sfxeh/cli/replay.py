@@ -9,7 +9,8 @@ from typing import Iterable
 import click
 
 from ..common.errors import InputError, SfxehError
-from .app import check_output, emit, exit_code_for, json_text, main, method_option, printable, report_error
+from .app import (check_output, emit, exit_code_for, interrupted_code, json_text, main,
+                  method_option, printable, report_error)
 
 
 def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
@@ -78,15 +79,19 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
             from ..io.groundtruth import load_truth
 
             expected = load_truth(truth)
-        check_output(plot)
-        if output_bag is not None and not Path(output_bag).is_dir():
-            check_output(output_bag)  # a folder is checked by write_diagnostics
+        check_output(plot, [log, knowledge, truth, output_bag])
+        if output_bag is not None:
+            from ..io.rosbag import output_bag_target
+
+            if not Path(output_bag).is_dir():
+                check_output(output_bag)  # a folder is checked by write_diagnostics
+            output_bag_target(log, output_bag)  # never the input, before the run
         opened = open_replay(log, knowledge, topics=overrides, rate=rate, method=method)
     except SfxehError as error:
         report_error(error)
         sys.exit(exit_code_for(error))
     failure: SfxehError | None = None
-    interrupted = False
+    interrupted: KeyboardInterrupt | None = None
     try:
         for data in opened.cycles():
             if as_json:
@@ -98,17 +103,24 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
                     click.echo(printable(line))
     except SfxehError as error:  # the log turned out truncated or corrupt part way
         failure = error
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as interruption:
+        interrupted = interruption
     for problem in opened.problems:
         click.echo(printable(f"warning: {problem}"), err=True)
     try:
-        if plot is not None and opened.records:
+        if plot is not None and opened.records and interrupted is None:
             emit(plot, opened.timeline())
-        if output_bag is not None and failure is None and not interrupted:
+        if output_bag is not None and failure is None and interrupted is None:
             opened.write_bag(output_bag)
     except SfxehError as error:
         failure = failure or error
+    except KeyboardInterrupt as interruption:  # while writing: nothing half-written is left
+        interrupted = interruption
+        click.echo("interrupted while writing the outputs: nothing was left half-written",
+                   err=True)
+    for gap in opened.process.gaps:
+        click.echo(printable(f"note: {gap} (cycles are bounded by the log's real span)"),
+                   err=True)
     scored = score_truth(opened.records, expected)
     summary = opened.summary
     if as_json:
@@ -122,5 +134,5 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
     if failure is not None:
         report_error(failure)
         sys.exit(exit_code_for(failure))
-    if interrupted:
-        sys.exit(130)
+    if interrupted is not None:
+        sys.exit(interrupted_code(interrupted))

@@ -72,7 +72,8 @@ def run(paths: tuple[str, ...], as_json: bool, check: bool, learn: bool,
             report_error(error)
             sys.exit(EXIT_INPUT)
         except SfxehError as error:
-            click.echo(printable(f"warning: {error}; running without memory"), err=True)
+            click.echo(printable(f"warning: {error}; running without memory: the cases of "
+                                  "this run are not stored"), err=True)
     runner = ScenarioBatch(method, cases)
     worst = EXIT_OK
     summary: list[tuple[str, str, str]] = []

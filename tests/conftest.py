@@ -16,3 +16,17 @@ if importlib.util.find_spec("sfxeh") is None:  # a clone run without installing 
 for _folder in sorted((REPO / "tests" / "unit").iterdir()):
     if _folder.is_dir() and not _folder.name.startswith((".", "_")) and str(_folder) not in sys.path:
         sys.path.append(str(_folder))
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _thread_isolation_until_a_module_misbehaves() -> object:
+    """Each test starts unescalated: under the default isolation (auto) a module that
+    misbehaved in one test moves the process's calls to worker processes, which must not carry
+    over into the next test."""
+    from sfxeh.sensing.escalation import escalation
+
+    escalation.reset()
+    yield
+    escalation.reset()

@@ -110,7 +110,13 @@ def image(message: Any, scale: float | None = None) -> np.ndarray:
                        "images)")
     row = width * bytes_per_pixel
     data = np.asarray(message.data, dtype=np.uint8).reshape(-1)
-    if height < 1 or width < 1 or step < row or data.size < step * height:
+    if height < 1 or width < 1:
+        raise Unusable(f"image {width}x{height} {encoding} has no pixels")
+    if step < row:
+        raise Unusable(f"image {width}x{height} {encoding}: its step {step} is shorter than a "
+                       f"row ({width} pixels of {bytes_per_pixel} bytes need a step of at least "
+                       f"{row})")
+    if data.size < step * height:
         raise Unusable(f"image {width}x{height} {encoding} with step {step} needs "
                        f"{step * height} bytes, the message has {data.size}")
     packed = data[: step * height].reshape(height, step)[:, :row].copy().reshape(-1)

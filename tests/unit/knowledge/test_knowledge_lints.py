@@ -181,10 +181,10 @@ def test_regression_a_misspelt_expected_key_is_an_error_not_an_errant_expectatio
 
 
 @pytest.mark.parametrize("file, old, new, at, message", [
-    ("preconditions.yaml", "    params: {auto_gain: [color_camera]}", "    params: {min_sd: 2}", "params:",
+    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_sd: 2}", "params:",
      "pre-condition 'light_intensity' params (read by camera:intensity_challenge): unknown key "
      "'min_sd' (did you mean 'min_std'?)"),
-    ("preconditions.yaml", "    params: {auto_gain: [color_camera]}", "    params: {min_std: low}", "params:",
+    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_std: low}", "params:",
      "pre-condition 'light_intensity' params (read by camera:intensity_challenge): min_std must "
      "be a number, got str 'low'"),
     ("preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {}", "bw_camera:",

@@ -475,8 +475,8 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("preconditions.yaml", "uses"): [("    uses: []", "    uses: ir_camera"),
                                      ("    uses: []", "    uses: [color_camera]")],
     ("preconditions.yaml", "params"): [
-        ("    params: {auto_gain: [color_camera]}", "    params: [min_std, 2]"),
-        ("    params: {auto_gain: [color_camera]}", "    params: {min_sd: 2}")],
+        ("    uses: []", "    uses: []\n    params: [min_std, 2]"),
+        ("    uses: []", "    uses: []\n    params: {min_sd: 2}")],
     ("preconditions.yaml", "budget"): ("    uses: []", "    uses: []\n    budget: 2 s"),
     ("diagnostics.yaml", "diagnostics"): ("diagnostics:\n", "diagnostic:\n"),
     ("diagnostics.yaml", "type"): ("  - type: laser", "  - type: lidar"),

@@ -110,7 +110,8 @@ _PLAN = _map(id=_value("plan"), bodies=_list(_map(description=_ONE, sensors=_IDS
 _RECOVERY = _map(action=_value("action"), removed=_IDS, added=_IDS, plan=_value("plan"),
                  reason=_ONE, steps=_TEXTS, plan_before=_PLAN, plan_after=_PLAN,
                  checks=ANY, refused=_list(_map(plan=_value("plan"), why=_ONE)),
-                 candidates=_list(ANY), cases=ANY)
+                 candidates=_list(ANY), cases=ANY, schemes=_list(_value("action")),
+                 final_plan=_PLAN)
 _BODY = _map(description=_ONE, sensors=_IDS, belief=ANY, status=_ONE, conflict=_MASS,
              like_sensors=ANY)
 _EXECUTION = _map(plan=_value("plan"), bodies=_list(_BODY), failure=_FAILURE, fused=_FUSED)

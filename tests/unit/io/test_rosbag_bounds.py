@@ -21,7 +21,7 @@ from click.testing import CliRunner  # noqa: E402
 
 from sfxeh.cli import main  # noqa: E402
 from sfxeh.common.errors import InputError  # noqa: E402
-from sfxeh.io import decompression, rosbag  # noqa: E402
+from sfxeh.io import decompression, rosbag, rosmsg  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bounded import cli, run_bounded  # noqa: E402
@@ -301,8 +301,8 @@ def test_image_whose_step_is_shorter_than_a_row_says_the_step(tmp_path: Path) ->
     message = T["sensor_msgs/msg/Image"](header=header(1.0), height=240, width=320,
                                          encoding="bgr8", is_bigendian=0, step=320 * 2,
                                          data=np.zeros(240 * 320 * 4, np.uint8))
-    with pytest.raises(rosbag._Skip) as caught:
-        rosbag.image(message)
+    with pytest.raises(rosmsg.Unusable) as caught:
+        rosmsg.image(message)
     text = str(caught.value)
     assert "step 640" in text and "shorter than a row" in text and "960" in text
 

@@ -224,7 +224,7 @@ def test_sfxeh_check_reports_faults_yaml(tmp_path):
     assert bad.output.splitlines() == [
         f"error: {faults}:{line}: pre-condition 'darkness' in fault 'dim_lights' is not "
         "declared in preconditions.yaml (declared: light_intensity, sonar_echo)",
-        f"{copy}: valid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases; 1 error in "
+        f"{copy}: invalid: 7 sensors, 2 pre-conditions, 6 plans, 4 recovery cases; 1 error in "
         "faults.yaml, 0 warnings",
     ]
 

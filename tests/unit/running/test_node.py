@@ -486,6 +486,7 @@ def test_a_hanging_sensor_module_is_abandoned_and_the_node_keeps_cycling(
         player.node.destroy_node()
     assert len(running.records) == 6
     assert all(r["beliefs"]["laser"]["source"] == "extracted" for r in running.records)
-    named = [r.getMessage() for r in caplog.records if "probe:hangs" in r.getMessage()]
+    named = [r.getMessage() for r in caplog.records if "probe:hangs" in r.getMessage()
+             and "worker processes" not in r.getMessage()]  # isolation auto's switch, once
     assert len(named) == 2    # the overrun, then "no longer called", each once
     assert any("no longer called" in n for n in named)

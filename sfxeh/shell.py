@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import logging
+import enum
 import os
 import re
 import shlex
@@ -72,6 +73,15 @@ _NAMES = {"s": 0, "support": 0, "a": 1, "against": 1, "d": 2, "dk": 2, "dontknow
 _LABELS = ("support", "against", "dontknow")
 _EXAMPLE = "enter support against dontknow, e.g. 1 0 0 or s=1 a=0 d=0 (? for help)"
 
+
+
+class _ScenarioDumper(yaml.SafeDumper):
+    """PyYAML's safe dumper, taking the vocabulary's StrEnum members as the strings they are
+    (a saved scenario's expect: holds the result's words); PyYAML itself is left as it is."""
+
+
+_ScenarioDumper.add_multi_representer(
+    enum.StrEnum, lambda dumper, word: dumper.represent_str(str(word)))
 
 class CommandError(InputError):
     """What was typed cannot be done; the message is the reason shown before asking again."""
@@ -409,7 +419,8 @@ class Session:
             raise CommandError(f"cannot save: {exc}") from None
         doc = self.scenario_document(path)
         text = "# Saved by `sfxeh shell`.  Replay: sfxeh run --check " + path.name + "\n" + \
-            yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, allow_unicode=True,
+            yaml.dump(doc, Dumper=_ScenarioDumper, sort_keys=False, default_flow_style=None,
+                      allow_unicode=True,
                            width=100)
 
         def replays(candidate: Path) -> None:

@@ -338,12 +338,15 @@ def test_choose_first_takes_the_first_applicable_scheme_as_the_tutorial_says(don
     assert result["fused"]["dontknow"] == pytest.approx(0.02, abs=0.005)
 
 
-def test_the_papers_method_applies_replace_as_written_and_alerts_as_the_tutorial_says(done: Path):
+def test_the_papers_method_applies_replace_as_written_then_replans_as_the_tutorial_says(done: Path):
+    """replace, refused (the backup's pre-condition is violated), is not viable: the paper's
+    schemes then ask the strategy for a new plan before alerting the planner (section 3.2.2)."""
     name = variant(done, "smoke_paper.yaml", "plan: door\n", "plan: door\nmethod: paper\n")
     result = run_json(done, name)
-    assert result["status"] == "planner_alerted"
-    assert result["trace"]["recovery"]["candidates"] == []
-    assert "replace does not apply: ir_camera's pre-condition smoke is violated" in result["alert"]
+    assert result["status"] == "replanned"
+    assert result["recovery"]["action"] == "new_plan"
+    steps = " ".join(result["trace"]["recovery"]["steps"])
+    assert "ir_camera" in steps and "smoke" in steps
 
 
 def test_without_the_thermal_camera_new_plan_is_not_applicable(done: Path):
@@ -456,6 +459,10 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("sensors.yaml", "topic"): ("    topic: /scan", "    topic: not a topic!"),
     ("sensors.yaml", "range"): ("range: {min: 0.15, max: 10.0}  # m: the Polaroid",
                                 "range: {min: 10.0, max: 0.15}  # m: the Polaroid"),
+    ("sensors.yaml", "display (of a sensor)"): ("    display: {type: color camcorder,",
+                                                "    display: {kind: camcorder, type: color camcorder,"),
+    ("preconditions.yaml", "display (of a pre-condition)"): ("    display: {name: intensity}",
+                                                             "    display: {name: ''}"),
     ("sensors.yaml", "history (of a sensor)"): ("    backups: [laser]",
                                                 "    backups: [laser]\n    history: -1"),
     ("sensors.yaml", "stale_after (of a sensor)"): ("    backups: [laser]",

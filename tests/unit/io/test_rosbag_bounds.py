@@ -161,7 +161,13 @@ def test_huge_metadata_yaml_is_refused_by_its_size_before_it_is_read(tmp_path: P
     done = run_bounded(cli("replay", str(log), KB), memory=1 << 30, timeout=60)
     assert done.code == 2, done.stderr
     assert "metadata.yaml" in done.stderr and "more than the limit of 16.0 MiB" in done.stderr
-    assert done.peak_bytes < 400 * MiB
+    # the same refusal's cost on a small unreadable metadata.yaml: the imports alone (with the
+    # ros extra installed they are several hundred MiB), so the huge file added nothing read
+    small = recording(tmp_path / "small", StoragePlugin.MCAP)
+    (small / "metadata.yaml").write_bytes(b"\x00" * 1024)
+    baseline = run_bounded(cli("replay", str(small), KB), memory=1 << 30, timeout=60)
+    assert baseline.code == 2, baseline.stderr
+    assert done.peak_bytes < baseline.peak_bytes + 64 * MiB
 
 
 def _zstd() -> Any:

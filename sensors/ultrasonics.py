@@ -88,6 +88,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from sfxeh.sensing.purity import inputs_only
 from sfxeh.sensing.sensormodule import (Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief,
                                required, unit_ramp)
 
@@ -280,6 +281,7 @@ def _stuck(
 # --------------------------------------------------------------------------------------------
 
 
+@inputs_only
 @accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
                  "stuck_others": float, "max_dropout": float})
 def diagnostic(query: SensorQuery) -> Finding:
@@ -396,6 +398,7 @@ def _span(value: object, name: str) -> tuple[float, float]:
     return math.radians(low), math.radians(high)
 
 
+@inputs_only
 @accepts(params={"max_range": float, "surface_within": float, "laser_span": list},
          expected={"span": required(list), "max_silent": int})
 def echo_challenge(query: SensorQuery) -> Finding:
@@ -655,6 +658,7 @@ def _no_belief(why: str, feature: dict[str, Any] | None = None) -> Extraction:
     return Extraction((0.0, 0.0, 1.0), feature, f"{why}: no evidence either way -> (0.00, 0.00, 1.00)")
 
 
+@inputs_only
 @accepts(params={name: (list, None) if name == "bearings" else list if name == "span" else float
                  for name in CORNERNESS_DEFAULTS})
 def cornerness(query: SensorQuery) -> Extraction:

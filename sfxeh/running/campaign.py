@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
+from ..common.allocator import keep_freed_memory
 from ..common.atomic import write_text_atomic
 from ..common.errors import InputError, SfxehError
 from ..common.files import describe, is_directory
@@ -217,32 +218,13 @@ def runner_for(spec: CampaignSpec, method: str) -> Any:
     runner = _RUNNERS.get(key)
     if runner is None:
         first = not _RUNNERS
-        if first:
-            _release_malloc_trim()
+        if first:  # serial, local worker or Dask worker: the same allocator for every case
+            keep_freed_memory()
         runner = build_runner(spec, method)
         if first:  # the sensor modules' functions are this process's, whichever the runner
             warm_up(runner, spec.seed)
         _RUNNERS[key] = runner
     return runner
-
-
-def _release_malloc_trim() -> None:
-    """Undo a ``MALLOC_TRIM_THRESHOLD_`` of the environment in this process (Dask's nanny sets
-    it to 64 KiB for its workers): with it glibc hands every freed image buffer back to the
-    system and page-faults it in again on the next allocation, which made hallway_door's
-    camera injectors five times slower on Dask workers than on local processes, past their
-    budgets.  glibc only; elsewhere nothing is done."""
-    if "MALLOC_TRIM_THRESHOLD_" not in os.environ:
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-        m_trim_threshold, m_mmap_threshold = -1, -3
-        libc.mallopt(m_trim_threshold, 256 * 1024 * 1024)
-        libc.mallopt(m_mmap_threshold, 32 * 1024 * 1024)
-    except (OSError, AttributeError):  # pragma: no cover - not glibc
-        _log.debug("MALLOC_TRIM_THRESHOLD_ is set and could not be undone")
 
 
 #: Cases drawn (not run) at most to find one with each fault of the fault model for warm_up.
@@ -281,7 +263,7 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
     goes on; a case that ran out of time is run again up to ``overrun_retries`` times (None:
     OVERRUN_RETRIES); a runner that cannot be built fails the batch (the campaign stops)."""
     retries = OVERRUN_RETRIES if overrun_retries is None else overrun_retries
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     runners = {method: runner_for(spec, method) for method in spec.methods}
     records = []
     for index in range(batch.start, batch.stop):
@@ -291,7 +273,10 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
             records.append(record)
     return {"format": FORMAT, "fingerprint": spec.fingerprint, "batch": batch.number,
             "start": batch.start, "stop": batch.stop, "records": records,
-            "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4)}}
+            "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4),
+                       # this process's CPU time (all its threads): what a loaded machine
+                       # disturbs less than the wall clock
+                       "cpu_seconds": round(time.process_time() - cpu, 4)}}
 
 
 def _overran(record: Mapping[str, Any]) -> bool:
@@ -661,15 +646,18 @@ class Campaign:
         """The tally of the batches on disk, and the numbers of those missing."""
         tally = Tally()
         missing = []
-        worker_seconds = 0.0
+        worker_seconds = worker_cpu = 0.0
         for batch in self.spec.batches():
             content = self._store.read(self.spec, batch)
             if content is None:
                 missing.append(batch.number)
                 continue
             tally.add_batch(content["records"])
-            worker_seconds += float((content.get("worker") or {}).get("seconds") or 0.0)
+            worker = content.get("worker") or {}
+            worker_seconds += float(worker.get("seconds") or 0.0)
+            worker_cpu += float(worker.get("cpu_seconds") or 0.0)
         tally.worker_seconds = worker_seconds  # type: ignore[attr-defined]
+        tally.worker_cpu_seconds = worker_cpu  # type: ignore[attr-defined]
         return tally, missing
 
     def report(self) -> dict[str, Any]:
@@ -683,6 +671,7 @@ class Campaign:
         }
         data.update(tally.report())
         data["timings"]["batches_seconds"] = round(tally.worker_seconds, 3)  # type: ignore[attr-defined]
+        data["timings"]["batches_cpu_seconds"] = round(tally.worker_cpu_seconds, 3)  # type: ignore[attr-defined]
         return data
 
 

@@ -263,8 +263,9 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
     goes on; a case that ran out of time is run again up to ``overrun_retries`` times (None:
     OVERRUN_RETRIES); a runner that cannot be built fails the batch (the campaign stops)."""
     retries = OVERRUN_RETRIES if overrun_retries is None else overrun_retries
-    started, cpu = time.perf_counter(), time.process_time()
+    started = time.perf_counter()
     runners = {method: runner_for(spec, method) for method in spec.methods}
+    cpu = time.process_time()  # after a new worker's runners are built and warmed up
     records = []
     for index in range(batch.start, batch.stop):
         for method, runner in runners.items():
@@ -274,8 +275,8 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
     return {"format": FORMAT, "fingerprint": spec.fingerprint, "batch": batch.number,
             "start": batch.start, "stop": batch.stop, "records": records,
             "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4),
-                       # this process's CPU time (all its threads): what a loaded machine
-                       # disturbs less than the wall clock
+                       # this process's CPU time in the cases (all its threads): what a
+                       # loaded machine disturbs less than the wall clock
                        "cpu_seconds": round(time.process_time() - cpu, 4)}}
 
 
@@ -308,8 +309,32 @@ def _run_case(runner: Any, seed: int, index: int, method: str,
 
 
 def _quiet_worker() -> None:
-    """Worker processes leave Ctrl-C to the campaign, which stops them."""
+    """Worker processes leave Ctrl-C to the campaign, which stops them; each computes on one
+    thread (:func:`_one_thread_per_library`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _one_thread_per_library()
+
+
+def _one_thread_per_library() -> None:
+    """A worker process is one of as many as the machine has cores (or one of a cluster's, a
+    thread slot each): OpenCV's own pool of a thread per core (its pthreads backend, which
+    Dask's ``OMP_NUM_THREADS=1`` does not reach) would have every worker's image operations
+    compete with the other workers for the same cores, for more CPU time per case and no gain
+    (benchmarks/README.md, "Campaign scaling").  So a worker's OpenCV computes on its own
+    thread; the serial executor, which has the machine to itself, keeps OpenCV's default."""
+    try:
+        import cv2
+    except ImportError:  # no OpenCV: no pool to size
+        return
+    cv2.setNumThreads(1)
+
+
+def run_worker_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
+                     ) -> dict[str, Any]:
+    """:func:`run_batch` on a cluster's worker: OpenCV on one thread first (Dask starts its
+    workers itself, so no initializer of ours runs there)."""
+    _one_thread_per_library()
+    return run_batch(spec, batch, overrun_retries)
 
 
 # -- the out folder ----------------------------------------------------------------------------
@@ -524,7 +549,8 @@ def _dask(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, schedu
 
     def submit(batch: Batch) -> Any:
         key = f"sfxeh-batch-{tag}-{batch.number}-{attempts.get(batch.number, 0)}"
-        future = client.submit(run_batch, spec, batch, overrun_retries, key=key, pure=False, retries=0)
+        future = client.submit(run_worker_batch, spec, batch, overrun_retries, key=key,
+                               pure=False, retries=0)
         future.batch = batch
         return future
 

@@ -33,7 +33,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .purity import depends_on_inputs_only
-from .sensormodule import Call, Finding, SensorQuery
+from .calling import Call
+from .contract import Finding, SensorQuery
 
 _log = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 A perceptual process calls the same test again and again on the same data: a restore test
 every interval while no new scan came, a diagnostic of the same suspect in the next cycle's
 exception on the same frames.  When the function's author promises that its answer is a
-function of its :class:`~sfxeh.sensing.sensormodule.SensorQuery` alone (no clock, no random
+function of its :class:`~sfxeh.sensing.contract.SensorQuery` alone (no clock, no random
 numbers, no state kept between calls, no files or devices read), the process may answer such a
 repeated call with the first call's answer instead of running it again
 (:class:`sfxeh.sensing.cache.FindingsCache`).  The promise is the author's, in the module,

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from sfxeh.sensing.cache import FindingsCache, frozen, same_query
 from sfxeh.sensing.purity import depends_on_inputs_only, inputs_only
-from sfxeh.sensing.sensormodule import Finding, Runner, SensorQuery
+from sfxeh.sensing import Finding, Runner, SensorQuery
 
 REPO = Path(__file__).resolve().parents[2]
 

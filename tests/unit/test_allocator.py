@@ -11,7 +11,6 @@ from pathlib import Path
 import pytest
 
 from sfxeh.common import allocator
-from sfxeh.running import campaign
 
 REPO = Path(__file__).resolve().parents[2]
 glibc = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
@@ -55,18 +54,3 @@ def test_keep_freed_memory_answers_once_per_process(monkeypatch: pytest.MonkeyPa
     assert not allocator.applied()
     assert allocator.keep_freed_memory() is True and allocator.applied()
     assert allocator.keep_freed_memory() is True
-
-
-@glibc
-def test_regression_every_process_that_runs_cases_sets_it_not_only_under_dask(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    """It was applied only when Dask's variable was set, so the serial executor and local
-    workers ran cases with glibc's default thresholds."""
-    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
-    monkeypatch.setattr(allocator, "_applied", None)
-    monkeypatch.setattr(campaign, "_RUNNERS", {})
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    spec = campaign.spec_for("hallway_door", seed=1, cases=2, batch_size=2,
-                             runner="campaign_fakes:FakeRunner")
-    campaign.runner_for(spec, "sfxeh")
-    assert allocator.applied()

@@ -5,6 +5,8 @@ on the real closed loop, a case whose injector overran its budget run again."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,8 @@ from typing import Any
 import pytest
 
 from campaign_fakes import fake_record
+from sfxeh.common import allocator
+from sfxeh.running import campaign
 from sfxeh.running.campaign import Campaign, CampaignSpec, execute, records, spec_for
 from sfxeh.common.errors import InputError
 from sfxeh.running.tally import Tally
@@ -277,3 +281,32 @@ def test_regression_a_dask_client_given_without_the_cluster_extra_names_it(
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     with pytest.raises(InputError, match=r"a Dask client: .*pip install 'sfxeh\[cluster\]'"):
         campaign._distributed(object())
+
+
+# -- what every process that runs cases sets up ---------------------------------------------
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_regression_every_process_that_runs_cases_sets_it_not_only_under_dask(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """It was applied only when Dask's variable was set, so the serial executor and local
+    workers ran cases with glibc's default thresholds."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    monkeypatch.setattr(allocator, "_applied", None)
+    monkeypatch.setattr(campaign, "_RUNNERS", {})
+    spec = campaign.spec_for("hallway_door", seed=1, cases=2, batch_size=2,
+                             runner="campaign_fakes:FakeRunner")
+    campaign.runner_for(spec, "sfxeh")
+    assert allocator.applied()
+
+
+def test_regression_a_worker_process_computes_opencv_on_one_thread() -> None:
+    """OpenCV's pthreads pool (a thread per core, which Dask's OMP_NUM_THREADS=1 does not
+    reach) made two workers on two cores compete with each other's image operations."""
+    pytest.importorskip("cv2")
+    script = ("import cv2; from sfxeh.running import campaign; cv2.setNumThreads(4); "
+              "campaign._quiet_worker(); print(cv2.getNumThreads())")
+    root = str(Path(__file__).resolve().parents[2])
+    done = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, PYTHONPATH=root))
+    assert done.stdout.strip() == "1"

@@ -163,8 +163,7 @@ class PerceptualProcess:
         #: their last answer (sfxeh.sensing.cache); None when turned off.
         self.findings: FindingsCache | None = None
         if findings_cache:
-            engine = self.handler.classifier.engine
-            self.findings = engine._runner = FindingsCache(engine._runner)
+            self.findings = self.handler.wrap_runner(FindingsCache)
         self.cases = cases
         self._runner = new_runner()
         self._lock = threading.Lock()

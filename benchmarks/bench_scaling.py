@@ -19,10 +19,13 @@ both see the same load.  For each run:
   clock says how many cores the campaign got, not how it scales; the CPU time per case is what
   that load disturbs least.
 
-Then the **projection to 100 workers**: the campaign process's CPU per batch as measured, split
-into a part per batch and a part per case (two batch sizes, ``--cases`` at the default size and
-at a quarter of it), against a worker's CPU per case: the smallest batch size at which 100
-workers keep the campaign process under half busy -- a projection, not a measurement.
+Then the **projection to 100 workers**: the campaign process's CPU time to take one finished
+batch, measured on a real batch's records at 8 to 512 cases, both as it was (unpickle the records,
+clean and encode them, write the file) and as it is (unpickle the text the worker made, write
+it), fitted as a part per batch and a part per case, against a worker's CPU per case: the busy
+share of the campaign process with 100 workers and the smallest batch size that keeps it under
+half busy -- a projection, not a measurement (Dask's scheduler, a process of its own on a real
+cluster, is not in it; ``bench_campaign.py`` measures its round trip per batch).
 
 Writes ``DIR/scaling.json``; the load average is printed with every run.
 """
@@ -116,6 +119,63 @@ def _median(runs: list[dict[str, Any]], key: str) -> float:
     return statistics.median(float(r[key]) for r in runs)
 
 
+def campaign_process_cost(sizes: tuple[int, ...] = (8, 32, 128, 512), repeats: int = 9
+                          ) -> dict[int, dict[str, float]]:
+    """The campaign process's CPU milliseconds to take one finished batch of ``size`` cases
+    (both methods), from a real batch's records: as it was (unpickle the records, clean them,
+    encode them, write the file) and as it is (unpickle the text the worker made, write it)."""
+    import pickle
+
+    from sfxeh.running.campaign import Batch, Store, batch_text, run_batch, spec_for
+
+    spec = spec_for("hallway_door", seed=5, cases=16, batch_size=16)
+    real = run_batch(spec, Batch(0, 0, 16))
+    out: dict[int, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        store = Store(Path(folder))
+        for size in sizes:
+            content = {**real, "stop": size,
+                       "records": [real["records"][i % len(real["records"])]
+                                   for i in range(2 * size)]}
+            as_records, as_text = pickle.dumps(content), pickle.dumps(batch_text(content))
+            cost = {}
+            for label, payload, write in (
+                    ("records", as_records, lambda c: store.write(c)),
+                    ("text", as_text, lambda c: store.write(c, 0))):
+                times = []
+                for _ in range(repeats):
+                    started = time.process_time()
+                    write(pickle.loads(payload))
+                    times.append(time.process_time() - started)
+                cost[label] = 1000 * statistics.median(times)
+            out[size] = cost
+    return out
+
+
+def project(worker_case: float, busy_limit: float = 0.5) -> dict[str, Any]:
+    """The campaign process at 100 workers (see the module): its CPU per batch fitted as
+    fixed + per case x size, both ways of taking a batch; the batch size that keeps it under
+    ``busy_limit`` busy."""
+    costs = campaign_process_cost()
+    sizes = sorted(costs)
+    result: dict[str, Any] = {"note": "a projection from measured CPU times, not a measurement",
+                              "worker_cpu_ms_per_case": 1000 * worker_case,
+                              "campaign_process_cpu_ms_per_batch": costs}
+    for label in ("records", "text"):
+        small, big = sizes[0], sizes[-1]
+        per_case = max((costs[big][label] - costs[small][label]) / (big - small), 0.0) / 1000
+        fixed = max(costs[small][label] / 1000 - per_case * small, 0.0)
+        # 100 workers finish 100 / (b * worker_case) batches a second; the campaign process
+        # spends fixed + per_case * b on each: busy = 100 * (fixed + per_case * b) / (b * worker_case)
+        floor = 100 * per_case / worker_case
+        needed = (None if floor >= busy_limit else
+                  max(1, int(-(-100 * fixed // (busy_limit * worker_case - 100 * per_case)))))
+        result[label] = {"fixed_ms_per_batch": 1000 * fixed, "ms_per_case": 1000 * per_case,
+                         "busy_share_floor": floor, "batch_size_for_half_busy": needed,
+                         "busy_share_at_200": 100 * (fixed + per_case * 200) / (200 * worker_case)}
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cases", type=int, default=2000)
@@ -145,9 +205,6 @@ def main() -> None:
                       f"steady), CPU per case: workers {1000 * run['workers_cpu_s'] / run['cases']:.2f} ms, "
                       f"campaign process {1000 * run['parent_cpu_s'] / run['cases']:.2f} ms; "
                       f"load {run['load']}", flush=True)
-    # the campaign process's CPU per batch at a smaller batch size too (this checkout, 2 workers)
-    first = results["this"]["processes 2"][0]
-    small = _run(REPO, "processes", 2, args.cases, max(1, first["batch_size"] // 4))
     summary: dict[str, Any] = {}
     for name, configurations in results.items():
         rows = {}
@@ -174,27 +231,9 @@ def main() -> None:
                 "parent_share_at_2": two["parent_ms_per_case"] / (two["cpu_ms_per_case"] / 2),
             }
         summary[name]["rows"] = rows
-    # projection: parent CPU per batch = fixed + per_case * batch_size
-    big_b, small_b = first["batch_size"], small["batch_size"]
-    big_pb = first["parent_cpu_s_per_batch_steady"]
-    small_pb = small["parent_cpu_s_per_batch_steady"]
-    per_case = max((big_pb - small_pb) / (big_b - small_b), 0.0) if big_b != small_b else 0.0
-    fixed = max(small_pb - per_case * small_b, 0.0)
     one_worker = summary["this"]["rows"]["processes 1"]
     worker_case = (one_worker["case_cpu_ms_per_case"] or one_worker["cpu_ms_per_case"]) / 1000
-    busy_limit = 0.5
-    # 100 workers finish 100 / (b * worker_case) batches a second; the campaign process spends
-    # fixed + per_case * b on each: busy share = 100 * (fixed + per_case * b) / (b * worker_case)
-    floor = 100 * per_case / worker_case
-    needed = (None if floor >= busy_limit else
-              max(1, int(-(-100 * fixed // (busy_limit * worker_case - 100 * per_case)))))
-    projection = {
-        "note": "a projection from the measured CPU times, not a measurement",
-        "parent_cpu_ms_per_batch_fixed": 1000 * fixed, "parent_cpu_ms_per_case": 1000 * per_case,
-        "worker_cpu_ms_per_case": 1000 * worker_case,
-        "busy_share_floor_at_100": floor, "batch_size_for_half_busy_at_100": needed,
-        "busy_share_at_default_batch": 100 * (fixed + per_case * big_b) / (big_b * worker_case),
-        "default_batch_size": big_b, "small_batch_run": small}
+    projection = project(worker_case)
     print()
     for name in roots:
         print(f"{name}:")
@@ -215,7 +254,7 @@ def main() -> None:
                   "cases); campaign process at 2 workers: {100 * s['parent_share_at_2']:.1f} % "
                   "of a core per worker core")
     print("projection to 100 workers:", json.dumps(
-        {k: v for k, v in projection.items() if k != "small_batch_run"}, indent=2, default=str))
+        projection, indent=2, default=str))
     print(f"load average at the end: {load()}")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "scaling.json").write_text(json.dumps(

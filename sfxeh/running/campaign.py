@@ -329,12 +329,29 @@ def _one_thread_per_library() -> None:
     cv2.setNumThreads(1)
 
 
+def batch_text(content: Mapping[str, Any]) -> str:
+    """A batch's results file: strict JSON (non-finite numbers as null), keys sorted."""
+    from ..common.jsonsafe import finite
+
+    clean, _ = finite(dict(content))
+    return json.dumps(clean, allow_nan=False, sort_keys=True) + "\n"
+
+
+def run_batch_text(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
+                   ) -> str:
+    """:func:`run_batch` as its results file's text, made where the batch ran: a worker sends
+    the campaign process a string to write, not records for it to unpickle, clean and encode
+    (which made it the bottleneck of a campaign of many workers: benchmarks/README.md,
+    "Campaign scaling")."""
+    return batch_text(run_batch(spec, batch, overrun_retries))
+
+
 def run_worker_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
-                     ) -> dict[str, Any]:
-    """:func:`run_batch` on a cluster's worker: OpenCV on one thread first (Dask starts its
-    workers itself, so no initializer of ours runs there)."""
+                     ) -> str:
+    """:func:`run_batch_text` on a cluster's worker: OpenCV on one thread first (Dask starts
+    its workers itself, so no initializer of ours runs there)."""
     _one_thread_per_library()
-    return run_batch(spec, batch, overrun_retries)
+    return run_batch_text(spec, batch, overrun_retries)
 
 
 # -- the out folder ----------------------------------------------------------------------------
@@ -380,13 +397,17 @@ class Store:
     def path(self, number: int) -> Path:
         return self.batches / f"{number:06d}.json"
 
-    def write(self, content: Mapping[str, Any]) -> None:
-        from ..common.jsonsafe import finite
-
-        clean, _ = finite(dict(content))
+    def write(self, content: Mapping[str, Any] | str, number: int | None = None) -> None:
+        """Write a batch's results file atomically: its content, or the text
+        :func:`batch_text` made of it (then ``number`` is the batch's)."""
+        if isinstance(content, str):
+            if number is None:
+                raise ValueError("a batch's text is written under its number")
+            text = content
+        else:
+            text, number = batch_text(content), int(content["batch"])
         self.batches.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.path(int(content["batch"])),
-                          json.dumps(clean, allow_nan=False, sort_keys=True) + "\n")
+        write_text_atomic(self.path(number), text)
 
     def read(self, spec: CampaignSpec, batch: Batch) -> dict[str, Any] | None:
         """A finished batch's content, or None when it is not on disk (or not this campaign's:
@@ -412,7 +433,8 @@ class Store:
 # -- executors ---------------------------------------------------------------------------------
 
 
-Deliver = Callable[[Batch, Mapping[str, Any]], None]
+#: Takes a finished batch: its content, or its results file's text (from a worker process).
+Deliver = Callable[[Batch, "Mapping[str, Any] | str"], None]
 
 
 def _serial(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver,
@@ -461,12 +483,14 @@ def _processes(spec: CampaignSpec, batches: Sequence[Batch], deliver: Deliver, w
                 if alone:
                     if not inflight:
                         unsent = suspects.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
+                        inflight[pool.submit(run_batch_text, spec, unsent,
+                                             overrun_retries)] = unsent
                         unsent = None
                 else:
                     while pending and len(inflight) < workers:
                         unsent = pending.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
+                        inflight[pool.submit(run_batch_text, spec, unsent,
+                                             overrun_retries)] = unsent
                         unsent = None
             except BrokenProcessPool:
                 (suspects if alone else pending).appendleft(unsent)  # type: ignore[arg-type]
@@ -642,9 +666,9 @@ class Campaign:
             progress(done_cases, total)
         started = time.perf_counter()
 
-        def deliver(batch: Batch, content: Mapping[str, Any]) -> None:
+        def deliver(batch: Batch, content: Mapping[str, Any] | str) -> None:
             nonlocal done_cases
-            self._store.write(content)
+            self._store.write(content, batch.number)
             done_cases += batch.stop - batch.start
             if progress:
                 progress(done_cases, total)
@@ -855,5 +879,6 @@ def records(out: Path) -> Iterator[dict[str, Any]]:
 
 
 __all__ = ["Batch", "Campaign", "CampaignError", "CampaignSpec", "Outcome", "RUNNER",
-           "Store", "build_runner", "default_batch_size", "execute", "records", "run_batch",
-           "runner_for", "spec_for", "with_knowledge", "write_report"]
+           "Store", "batch_text", "build_runner", "default_batch_size", "execute", "records",
+           "run_batch", "run_batch_text", "runner_for", "spec_for", "with_knowledge",
+           "write_report"]

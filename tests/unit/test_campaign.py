@@ -310,3 +310,20 @@ def test_regression_a_worker_process_computes_opencv_on_one_thread() -> None:
     done = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True,
                           text=True, timeout=120, env=dict(os.environ, PYTHONPATH=root))
     assert done.stdout.strip() == "1"
+
+
+def test_regression_a_workers_batch_text_is_the_file_the_campaign_process_would_write(
+        tmp_path: Path) -> None:
+    """Workers send their batch's results file as text (the campaign process of many workers
+    spent its time unpickling, cleaning and encoding records): the same file, byte for byte."""
+    spec = fake_spec(cases=4, batch_size=4)
+    content = campaign.run_batch(spec, campaign.Batch(0, 0, 4))
+    content["records"][0]["handling_ms"] = float("nan")  # cleaned to null either way
+    by_process, by_worker = campaign.Store(tmp_path / "a"), campaign.Store(tmp_path / "b")
+    by_process.write(content)
+    by_worker.write(campaign.batch_text(content), 0)
+    written = by_process.path(0).read_bytes()
+    assert written == by_worker.path(0).read_bytes()
+    assert json.loads(written)["records"][0]["handling_ms"] is None
+    with pytest.raises(ValueError, match="under its number"):
+        by_worker.write(campaign.batch_text(content))

@@ -251,7 +251,7 @@ def main() -> None:
             print(f"{executor}: 1 -> 2 workers {s['wall_scaling']:.2f}x by the wall clock "
                   f"({s['wall_scaling_steady']:.2f}x steady), {s['cpu_bound_scaling']:.2f}x "
                   f"CPU-bound ({s['cpu_bound_scaling_in_cases'] or float('nan'):.2f}x in the "
-                  "cases); campaign process at 2 workers: {100 * s['parent_share_at_2']:.1f} % "
+                  f"cases); campaign process at 2 workers: {100 * s['parent_share_at_2']:.1f} % "
                   "of a core per worker core")
     print("projection to 100 workers:", json.dumps(
         projection, indent=2, default=str))

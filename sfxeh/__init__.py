@@ -29,7 +29,7 @@ import importlib.util
 import sys
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from .common.version import __version__
 
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
@@ -98,7 +98,7 @@ MOVED: dict[str, str] = {
     "sfxeh.belief": "sfxeh.fusion.belief",
     "sfxeh.campaign": "sfxeh.running.campaign",
     "sfxeh.caselibrary": "sfxeh.handling.caselibrary",
-    "sfxeh.compat": "sfxeh.handling.compat",
+    "sfxeh.compat": "sfxeh.handling.adapter",
     "sfxeh.coverage": "sfxeh.io.coverage",
     "sfxeh.ehks": "sfxeh.handling.ehks",
     "sfxeh.engine": "sfxeh.handling.engine",

@@ -146,3 +146,12 @@ def test_ci_never_uses_the_users_case_library() -> None:
     for line in SCRIPT.splitlines():
         if "-u SFXEH_CASE_LIBRARY" in line:
             assert 'XDG_DATA_HOME="$work/' in line and 'HOME="$work/' in line, line
+
+
+def test_every_public_name_is_in_the_python_api_reference() -> None:
+    import sfxeh
+
+    page = (DOCS / "reference" / "python-api.md").read_text(encoding="utf-8")
+    documented = set(re.findall(r"^\.\. auto(?:class|function):: sfxeh\.(\w+)$", page, re.M))
+    public = set(sfxeh.__all__) - {"__version__"}
+    assert public <= documented, f"not in docs/reference/python-api.md: {sorted(public - documented)}"

@@ -211,12 +211,13 @@ def test_the_tutorial_s_unit_test_passes_under_pytest(done: Path):
     assert ran.returncode == 0 and "1 passed" in ran.stdout, ran.stdout + ran.stderr
 
 
-def test_the_skeleton_after_the_tutorial_warns_only_at_the_stubs_still_to_write(done: Path):
+def test_the_skeleton_after_the_tutorial_has_no_stub_left_and_its_first_scenario_runs(done: Path):
+    """Step 12 writes the two stubs step 9 leaves: check warns about none, the campaign's base
+    world is valid, and the skeleton's own first scenario still runs."""
     code, output = sfxeh(done, "check", "my_robot")
     assert code == 0
-    warnings = [line for line in output.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 3 and all("is not written yet" in w for w in warnings)
-    assert not any("light_challenge" in w for w in warnings)
+    assert not [line for line in output.splitlines() if line.startswith("warning:")], output
+    assert "not_written_yet\ndef" not in (done / "my_robot/sensors/my_sensors.py").read_text()
     code, output = sfxeh(done, "run", "--json", "my_robot_scenarios/first.yaml")
     assert code == 0
     tests = {t["name"]: t["outcome"] for t in json.loads(output)["tests"]}

@@ -20,7 +20,7 @@ blocks"):
 Each page runs in a fresh folder of its own under WORKDIR, from the top, with ``scenarios``,
 ``benchmarks`` and ``knowledge`` linked to the source tree's (the pages' commands are written from the root of a
 clone), through ``bash -c`` with the calling environment (CI puts the virtual environment first
-on PATH). The tutorial's pages are replayed by tests/unit/test_tutorial.py instead, in-process.
+on PATH). The tutorial's pages are replayed by tests/unit/knowledge/test_tutorial.py instead, in-process.
 ``--report`` prints what each command really prints, for updating a page.
 """
 
@@ -187,7 +187,7 @@ def ci_substitution(note: str | None, where: str) -> tuple[str, str] | None:
 
 
 def pages() -> list[Path]:
-    """Every page CI runs here: the tutorial's pages are replayed by tests/unit/test_tutorial.py."""
+    """Every page CI runs here: the tutorial's pages are replayed by tests/unit/knowledge/test_tutorial.py."""
     return sorted(p for p in DOCS.rglob("*.md")
                   if "_build" not in p.parts and p.parent.name != "tutorial")
 

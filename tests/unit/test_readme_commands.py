@@ -3,7 +3,7 @@
 The documentation is README.md (one screen) and the pages under docs/. Every command and option
 of the command line is shown in them and run by `.ci/readme-commands`, which also runs every
 console block of the pages through docs/runpages.py (the tutorial's pages are replayed by
-tests/unit/test_tutorial.py). A command the documentation shows but CI never runs in an
+tests/unit/knowledge/test_tutorial.py). A command the documentation shows but CI never runs in an
 extra-less install is where an undeclared dependency hides (`platformdirs` did, behind the test
 extras).
 """
@@ -81,7 +81,7 @@ def test_every_page_is_run_by_ci_or_replayed_by_the_tutorial_test() -> None:
     run = set(runpages.pages())
     tutorial = {p for p in PAGES if p.parent == DOCS / "tutorial"}
     assert run | tutorial == set(PAGES) and not run & tutorial
-    assert "tutorial_pages()" in (REPO / "tests" / "unit" / "test_tutorial.py").read_text()
+    assert "tutorial_pages()" in (REPO / "tests" / "unit" / "knowledge" / "test_tutorial.py").read_text()
     for page in PAGES:
         # read_steps refuses a sh/bash block (shell commands are console blocks, which CI runs)
         # and, on the tutorial's pages, a yaml/python/diff block without its marker
@@ -121,7 +121,7 @@ def test_the_readme_fits_one_screen_with_the_two_set_up_commands() -> None:
     assert len(blocks) == 2 and blocks[0].rstrip().endswith("sfxeh demo"), blocks
     assert "python -m pytest" in blocks[1]
     # CI's full environment is the README's test set-up
-    extras = re.search(r"pip install '\.\[([a-z,]+)\]'", blocks[1]).group(1)
+    extras = re.search(r"pip install (?:-c \S+ )?'\.\[([a-z,]+)\]'", blocks[1]).group(1)
     assert f'"$root[{extras}]"' in CI
     for part in ("tutorial", "howto", "reference", "explanation", "results"):
         assert f"docs/{part}/" in README and (DOCS / part / "index.md").is_file(), part

@@ -11,11 +11,11 @@ import json
 import logging
 import os
 import sys
-from typing import Any
+from typing import Any, Iterable
 
 import click
 
-from ..common.errors import KnowledgeError, PathError, Problem, ScenarioError, SfxehError
+from ..common.errors import InputError, KnowledgeError, PathError, Problem, ScenarioError, SfxehError
 from ..common.version import __version__
 
 
@@ -139,6 +139,18 @@ def main(verbose: int, isolation: str | None) -> None:
     from ..sensing import set_isolation
 
     set_isolation(isolation)
+
+
+def topic_pairs(values: Iterable[str]) -> dict[str, str]:
+    """``--topic SENSOR=/topic`` options as a mapping (replay and node share them)."""
+    out: dict[str, str] = {}
+    for value in values:
+        sensor, sep, topic = value.partition("=")
+        if not sep or not sensor.strip() or not topic.strip():
+            raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
+                             "ring: SENSOR=/a,/b,...)")
+        out[sensor.strip()] = topic.strip()
+    return out  # checked again, as a mapping, by sfxeh.running.replay.topic_overrides
 
 
 method_option = click.option(

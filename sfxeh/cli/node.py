@@ -10,8 +10,7 @@ from typing import Any
 import click
 
 from ..common.errors import SfxehError
-from .app import exit_code_for, json_text, main, method_option, open_library, printable, report_error
-from .replay import _topic_overrides
+from .app import topic_pairs, exit_code_for, json_text, main, method_option, open_library, printable, report_error
 
 
 @main.command(context_settings={"ignore_unknown_options": True})
@@ -24,7 +23,7 @@ from .replay import _topic_overrides
               help="Cycles per second of ROS time (default: the scenario's rate, else the "
                    "knowledge base's; the ROS parameter rate overrides it).")
 @method_option
-@click.option("--isolation", type=click.Choice(["thread", "process"]),
+@click.option("--isolation", type=click.Choice(["auto", "thread", "process"]),
               help="How sensor-module calls are isolated (as sfxeh --isolation).")
 @click.option("--library", type=click.Path(),
               help="Recall and record past recoveries in this case library file (off by "
@@ -73,7 +72,7 @@ def node(knowledge: str, topics: tuple[str, ...], rate: float | None, method: st
         ros.choose_middleware(os.environ)  # read by rclpy.init, so named before it
         from ..running.replay import set_up
 
-        setup = set_up(knowledge, topics=_topic_overrides(topics), rate=rate, method=method)
+        setup = set_up(knowledge, topics=topic_pairs(topics), rate=rate, method=method)
         kb = setup.kb
         if isolation is not None:
             set_isolation(isolation)

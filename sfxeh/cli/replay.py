@@ -4,24 +4,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Iterable
 
 import click
 
-from ..common.errors import InputError, SfxehError
-from .app import (check_output, emit, exit_code_for, interrupted_code, json_text, main,
+from ..common.errors import SfxehError
+from .app import (check_output, topic_pairs, emit, exit_code_for, interrupted_code, json_text, main,
                   method_option, printable, report_error)
-
-
-def _topic_overrides(values: Iterable[str]) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for value in values:
-        sensor, sep, topic = value.partition("=")
-        if not sep or not sensor.strip() or not topic.strip():
-            raise InputError(f"--topic {value!r}: give SENSOR=/topic (several Range topics of a "
-                             "ring: SENSOR=/a,/b,...)")
-        out[sensor.strip()] = topic.strip()
-    return out  # checked again, as a mapping, by sfxeh.running.replay.topic_overrides
 
 
 @main.command()
@@ -73,7 +61,7 @@ def replay(log: str, knowledge: str, topics: tuple[str, ...], rate: float | None
     from ..running.replay import open_replay, score_truth
 
     try:
-        overrides = _topic_overrides(topics)
+        overrides = topic_pairs(topics)
         expected = None
         if truth is not None:
             from ..io.groundtruth import load_truth

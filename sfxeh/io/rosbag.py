@@ -35,7 +35,7 @@ from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
 from ..common.errors import InputError, PathError
-from ..common.files import describe, input_problem, output_target, read_input, refuse_input
+from ..common.files import describe, described, input_problem, output_target, read_input, refuse_input
 from . import decompression
 from .cyclerecord import record_data
 from .diagnosticstatus import DiagnosticStatuses
@@ -131,7 +131,8 @@ def _storage_files(folder: Path) -> list[Path]:
 def _checked_target(path: Path) -> Path:
     """What the bag library is given for ``path``, every file it will read checked first."""
     if not path.exists():
-        raise PathError(str(path), describe(path), "cannot read robot log")
+        what, missing = described(path)
+        raise PathError(str(path), f"is {what}", "cannot read robot log", missing=missing)
     # rosbags takes a ROS 1 bag as a file and a rosbag2 as its folder; a bare .mcap or .db3 file
     # of a rosbag2 without its metadata.yaml is read from its folder.
     target = path

@@ -377,3 +377,13 @@ def test_an_interrupt_while_the_output_bag_is_written_leaves_no_half_bag_and_say
     assert "Aborted" not in stdout + stderr and "Traceback" not in stderr
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_regression_a_missing_log_reads_as_a_sentence(tmp_path: Path) -> None:
+    """A missing log said "it not found" (the path's kind without its verb)."""
+    from sfxeh.common.errors import PathError
+    from sfxeh.knowledge import load_knowledge
+
+    with pytest.raises(PathError) as caught:
+        rosbag.BagSource(tmp_path / "no log", load_knowledge(KB), {})
+    assert str(caught.value).endswith("': it is not found") and caught.value.missing

@@ -208,14 +208,16 @@ def _pairs(option: str, values: Iterable[str]) -> list[tuple[str, str]]:
     for value in values:
         sensor, sep, rest = value.partition("=")
         if not sep or not sensor or not rest:
+            example = {"--selftest": "bw_camera=pass", "--value": "weight_plate=412.5"}
             raise InputError(f"{option} {value!r}: give SENSOR=VALUE (for example "
-                             f"{option} bw_camera={'pass' if option == '--selftest' else 'FILE'})")
+                             f"{option} {example.get(option, 'bw_camera=FILE')})")
         pairs.append((sensor, rest))
     return pairs
 
 
 def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
-               selftest: tuple[str, ...], scenario: str | None) -> Any:
+               selftest: tuple[str, ...], scenario: str | None,
+               values: tuple[str, ...] = ()) -> Any:
     """The world of ``sfxeh try``: a scenario's, with the files and outcomes given on top."""
     from ..io.scenario import load_scenario, world_from_files
     from ..fusion.world import World
@@ -232,10 +234,14 @@ def _try_world(kb: Any, images: tuple[str, ...], ranges: tuple[str, ...],
         frames.setdefault(sensor, []).append(Path(file))
     scans = dict((s, Path(f)) for s, f in _pairs("--ranges", ranges))
     tests = dict(_pairs("--selftest", selftest))
+    readings: dict[str, list[str]] = {}
+    for sensor, text in _pairs("--value", values):
+        readings.setdefault(sensor, []).append(text)
     labels = {f"images.{s}": f"--image {s}={','.join(map(str, f))}" for s, f in frames.items()}
+    labels.update({f"values.{s}": f"--value {s}={','.join(v)}" for s, v in readings.items()})
     labels.update({f"ranges.{s}": f"--ranges {s}={f}" for s, f in scans.items()})
     labels.update({f"selftest.{s}": f"--selftest {s}={v}" for s, v in tests.items()})
-    return world_from_files(kb, frames, scans, tests, world, labels)
+    return world_from_files(kb, frames, scans, tests, world, labels, readings)
 
 
 def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
@@ -286,13 +292,16 @@ def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
               help="A range file for SENSOR (one scan per line, metres).")
 @click.option("--selftest", "selftest", multiple=True, metavar="SENSOR=pass|fail",
               help="SENSOR's on-board self-test outcome.")
+@click.option("--value", "values", multiple=True, metavar="SENSOR=NUMBER",
+              help="A scalar sensor's reading (repeat for more readings, oldest first; nan "
+                   "for no reading).")
 @click.option("--scenario", type=click.Path(), metavar="FILE",
               help="Start from this scenario's world (the options above add to it).")
 @click.option("--json", "as_json", is_flag=True,
               help="One JSON object: knowledge, function, trials (query, budget, result).")
 def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
                 images: tuple[str, ...], ranges: tuple[str, ...], selftest: tuple[str, ...],
-                scenario: str | None, as_json: bool) -> None:
+                values: tuple[str, ...], scenario: str | None, as_json: bool) -> None:
     """Run one challenge, diagnostic, extractor or injector alone, as sfxeh would call it.
 
     MODULE:FUNCTION must be named in the knowledge base KB (a folder or a shipped name): as a
@@ -314,6 +323,8 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
       sfxeh try hallway_door ultrasonics:diagnostic --sensor ultrasonics \\
           --ranges ultrasonics=ring.csv --selftest ultrasonics=pass
       sfxeh try hallway_door camera:red_region --scenario scenarios/01_dim_lights.yaml --json
+      sfxeh try scenarios/data/loading_dock_kb scalar:diagnostic --sensor weight_plate \
+          --value weight_plate=0.0 --value weight_plate=0.0
     """
     from ..knowledge import knowledge_folder_problem, load_knowledge, resolve_knowledge_path
     from ..sensing import isolation, new_runner
@@ -325,7 +336,7 @@ def try_command(knowledge: str, reference: str, sensors: tuple[str, ...],
         if missing is not None:
             raise InputError(missing)
         kb = load_knowledge(path)
-        world = _try_world(kb, images, ranges, selftest, scenario)
+        world = _try_world(kb, images, ranges, selftest, scenario, values)
         found = trials(kb, reference, world, sensors or None)
         chosen = isolation()
     except SfxehError as error:

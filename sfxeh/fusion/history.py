@@ -8,7 +8,8 @@ sensors.yaml how many earlier readings to keep (``history: N``, default 0: none,
 kept for it), and a sensor-module function finds them in ``SensorQuery.history[sensor]``.
 
 An earlier reading is what the sensor modules saw of the sensor at an earlier cycle: its newest
-frame (a camera) or its newest scan with that scan's validity (a range sensor).  A perceptual
+frame (a camera), its newest scan with that scan's validity (a range sensor) or its newest
+value (a scalar sensor).  A perceptual
 process records one per cycle in which the sensor had new data (a cycle that reused the reading
 before it adds nothing, so a slow sensor never looks frozen); a scenario file lists them under
 ``world.history``.  The current reading is never part of its history.
@@ -34,13 +35,14 @@ class History:
     back).  A camera's history has ``frames`` (read-only uint8 or uint16 arrays as the camera
     sent them); a range sensor's has ``scans``, a read-only ``(k, n_transducers)`` float64 array
     of metres, and ``validity``, its ``(k, n_transducers)`` :class:`~sfxeh.fusion.validity.Validity`
-    codes.
+    codes; a scalar sensor's has ``values``, a read-only ``(k,)`` float64 array.
     """
 
     ages: tuple[float, ...]
     frames: tuple[np.ndarray, ...] = ()
     scans: np.ndarray | None = None
     validity: np.ndarray | None = None
+    values: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         ages = tuple(float(a) for a in self.ages)
@@ -67,8 +69,17 @@ class History:
             if len(self.frames) != len(ages):
                 raise ValueError(f"history has {len(self.frames)} frames and {len(ages)} ages")
             object.__setattr__(self, "frames", tuple(_frozen(f) for f in self.frames))
-        elif self.scans is None and ages:
-            raise ValueError("a history with ages holds frames or scans")
+        if self.values is not None:
+            if self.scans is not None or self.frames:
+                raise ValueError("a history holds frames, scans or values, one of them")
+            values = np.array(self.values, dtype=np.float64)
+            if values.ndim != 1 or values.size != len(ages):
+                raise ValueError(f"history values have shape {values.shape}, expected "
+                                 f"({len(ages)},)")
+            values.flags.writeable = False
+            object.__setattr__(self, "values", values)
+        elif self.scans is None and not self.frames and ages:
+            raise ValueError("a history with ages holds frames, scans or values")
 
     def __len__(self) -> int:
         return len(self.ages)
@@ -76,6 +87,11 @@ class History:
     @staticmethod
     def of_frames(frames: Sequence[np.ndarray], ages: Sequence[float]) -> "History":
         return History(tuple(ages), frames=tuple(frames))
+
+    @staticmethod
+    def of_values(values: Sequence[float], ages: Sequence[float]) -> "History":
+        """From one scalar reading per earlier reading."""
+        return History(tuple(ages), values=np.asarray(values, dtype=np.float64))
 
     @staticmethod
     def of_scans(scans: Sequence[np.ndarray], validity: Sequence[np.ndarray],

@@ -63,6 +63,17 @@ class Choice(StrEnum):
     FIRST = "first"
 
 
+class DataKind(StrEnum):
+    """What a sensor sends (sensors.yaml ``data``): camera frames, range readings, one number
+    per reading (a weight plate's load, a thermometer's temperature), or nothing the sensor
+    modules read (a sensor whose belief is entered)."""
+
+    IMAGE = "image"
+    RANGES = "ranges"
+    SCALAR = "scalar"
+    NONE = "none"
+
+
 class Status(StrEnum):
     """How one handling ended."""
 
@@ -159,6 +170,6 @@ def diagnostic_name(sensor: str) -> str:
     return str(TestName.diagnostic(sensor))
 
 
-__all__ = ["FINDINGS", "CauseType", "Choice", "FailureKind", "HypothesisKind", "Method", "NotRun",
+__all__ = ["FINDINGS", "CauseType", "Choice", "DataKind", "FailureKind", "HypothesisKind", "Method", "NotRun",
            "Outcome", "Scheme", "Status", "TestName", "Termination", "challenge_name",
            "diagnostic_name"]

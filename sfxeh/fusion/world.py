@@ -11,7 +11,8 @@ read-only by the operating system, so not even that reaches the handler.
 Every range sensor's scans have their validity beside them (:mod:`sfxeh.fusion.validity`: why
 each reading is or is not valid, as REP 117 gives it); a world built without it works it out
 from the values (NaN and the infinities; the sensor's limits are the caller's to apply).  A
-sensor that declares a ``history`` has its earlier readings in :attr:`World.history`.
+sensor that declares a ``history`` has its earlier readings in :attr:`World.history`.  A scalar
+sensor's readings (a weight plate's load) are in :attr:`World.values`.
 """
 
 from __future__ import annotations
@@ -44,8 +45,15 @@ class World:
     validity: Mapping[str, np.ndarray] = field(default_factory=dict)
     #: Per sensor that declares a history: its readings at earlier cycles.
     history: Mapping[str, History] = field(default_factory=dict)
+    #: Per scalar sensor: its readings, a 1-D float64 array oldest to newest (the current last),
+    #: as the sensor sent them (NaN and the infinities kept: a reading that is not finite is
+    #: invalid).
+    values: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        values = {s: read_only(a) for s, a in self.values.items()}
+        if any(values[s] is not a for s, a in self.values.items()):
+            object.__setattr__(self, "values", MappingProxyType(values))
         frames = {s: _read_only_frames(f) for s, f in self.frames.items()}
         if any(frames[s] is not f for s, f in self.frames.items()):
             object.__setattr__(self, "frames", MappingProxyType(frames))
@@ -77,11 +85,13 @@ class World:
 
     def data_of(self, sensors: Iterable[str]) -> dict[str, Mapping[str, object]]:
         """The data of ``sensors`` as a SensorQuery's fields (``frames``, ``scans``,
-        ``validity``, ``history``, ``selftest``): each sensor's entries where it has them."""
+        ``validity``, ``values``, ``history``, ``selftest``): each sensor's entries where it has
+        them."""
         chosen = tuple(dict.fromkeys(sensors))
         return {
             "frames": {s: self.frames[s] for s in chosen if s in self.frames},
             "scans": {s: self.scans[s] for s in chosen if s in self.scans},
+            "values": {s: self.values[s] for s in chosen if s in self.values},
             "validity": {s: self.validity[s] for s in chosen if s in self.validity},
             "history": {s: self.history[s] for s in chosen if s in self.history},
             "selftest": {s: self.selftest[s] for s in chosen if s in self.selftest},
@@ -112,6 +122,14 @@ class World:
             codes[sensor] = validity
         return replace(self, scans=MappingProxyType(new), sources=MappingProxyType(sources),
                        validity=MappingProxyType(codes))
+
+    def with_values(self, sensor: str, values: np.ndarray, source: object) -> "World":
+        """The world with scalar ``sensor``'s readings (1-D, oldest first)."""
+        new = dict(self.values)
+        new[sensor] = values
+        sources = dict(self.sources)
+        sources[f"values.{sensor}"] = source
+        return replace(self, values=MappingProxyType(new), sources=MappingProxyType(sources))
 
     def with_history(self, sensor: str, history: History, source: object = None) -> "World":
         new = dict(self.history)

@@ -8,6 +8,7 @@ from a failure report, the plan, the knowledge base and the world, and asserted 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -153,6 +154,12 @@ def _data_summary(kb: KnowledgeBase, sensor: str, world: World) -> dict[str, Any
             invalid = {k: n for k, n in counts(codes[-1]).items() if k != Validity.VALID.word}
             if invalid:
                 summary["invalid"] = invalid
+    if sensor in world.values:
+        readings = world.values[sensor]
+        summary["values"] = int(readings.size)
+        if readings.size:
+            newest = float(readings[-1])
+            summary["newest"] = newest if math.isfinite(newest) else str(newest)
     if sensor in world.history:
         summary["history"] = len(world.history[sensor])
     if sensor in world.selftest:

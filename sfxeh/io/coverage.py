@@ -28,7 +28,7 @@ from ..common.located import Located, load_yaml
 from ..fusion.vocabulary import challenge_name, diagnostic_name
 
 #: Where a world gives each kind of data.
-_WORLD_KEY = {"image": "images", "ranges": "ranges"}
+_WORLD_KEY = {"image": "images", "ranges": "ranges", "scalar": "values"}
 
 
 def names_knowledge(path: Path, kb: KnowledgeBase) -> Located | None:

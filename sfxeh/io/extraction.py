@@ -42,7 +42,7 @@ class ExtractedBelief:
 
 
 def has_data(world: World, sensor: str) -> bool:
-    return bool(world.frames.get(sensor)) or sensor in world.scans
+    return bool(world.frames.get(sensor)) or sensor in world.scans or sensor in world.values
 
 
 def extract_beliefs(kb: KnowledgeBase, world: World, sensors: Iterable[str],

@@ -21,6 +21,9 @@ code against the limits the message itself carries.
   camera modules use; alpha, which says nothing of the scene, is dropped).  ``mono16``/``16UC1``
   stay 16 bits (a uint16 frame, byte order resolved) unless the topic gives a ``scale:``, which
   brings them to 8 bits (value x scale, rounded, clipped to 0..255) for modules written for 8.
+- ``std_msgs/msg/Float64`` and ``std_msgs/msg/Float32``: :func:`scalar_reading`, a scalar
+  sensor's reading (a weight plate's load) as the driver sent it; as REP 117 has it for ranges,
+  NaN (or an infinity) is a reading that is not valid, kept as it is for the sensor modules.
 - ``sensor_msgs/msg/CompressedImage``: :func:`compressed_image`, JPEG or PNG decoded by
   :func:`sfxeh.io.imagedecoder.decode_image` within the pixel limit; a 16-bit PNG stays 16 bits
   unless the topic gives a ``scale:``.
@@ -41,11 +44,14 @@ COMPRESSED = "sensor_msgs/msg/CompressedImage"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 RANGE = "sensor_msgs/msg/Range"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+FLOAT64 = "std_msgs/msg/Float64"
+FLOAT32 = "std_msgs/msg/Float32"
 
 #: The message types that can carry each kind of sensor data (sensors.yaml ``data``).
 TYPES_FOR: Mapping[str, tuple[str, ...]] = {
     "image": (IMAGE, COMPRESSED),
     "ranges": (LASER_SCAN, RANGE),
+    "scalar": (FLOAT64, FLOAT32),
 }
 #: Raw image encodings read, and the layout each becomes (``rosbags-image`` names): 8-bit gray,
 #: 8-bit BGR, or 16-bit gray kept as it is.
@@ -179,6 +185,16 @@ def range_reading(message: Any) -> tuple[float, Validity]:
     return value, Validity(int(validity_of(np.array([value]), limits)[0]))
 
 
+def scalar_reading(message: Any) -> float:
+    """A std_msgs Float64 or Float32 message's ``data`` as the driver sent it (NaN and the
+    infinities kept: a reading that is not finite is invalid, and the sensor modules treat it
+    as missing)."""
+    value = message.data
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+        raise Unusable(f"a scalar reading's data is {type(value).__name__}, not a number")
+    return float(value)
+
+
 def range_limits(message: Any) -> RangeLimits | None:
     """The limits a LaserScan or Range message gives its readings (None when unusable)."""
     if hasattr(message, "range_min"):
@@ -186,4 +202,4 @@ def range_limits(message: Any) -> RangeLimits | None:
     return _limits(float(message.min_range), float(message.max_range))
 
 
-__all__ = ["COMPRESSED", "DIAGNOSTICS", "ENCODINGS", "ERROR", "IMAGE", "LASER_SCAN", "OK", "RANGE", "STALE", "TYPES_FOR", "Unusable", "WARN", "compressed_image", "image", "laser_ranges", "level_of", "range_limits", "range_reading", "scaled"]
+__all__ = ["COMPRESSED", "DIAGNOSTICS", "ENCODINGS", "ERROR", "IMAGE", "LASER_SCAN", "OK", "RANGE", "STALE", "TYPES_FOR", "Unusable", "WARN", "compressed_image", "image", "laser_ranges", "level_of", "range_limits", "range_reading", "scalar_reading", "scaled", "FLOAT32", "FLOAT64"]

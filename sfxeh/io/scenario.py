@@ -14,6 +14,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Mapping
 
+import numpy as np
+
 
 from ..fusion.belief import Belief
 from ..common.errors import (BeliefError, InputError, KnowledgeError, Problem, Problems,
@@ -28,7 +30,7 @@ from ..fusion.strategy import PRECONDITION_STATES
 from ..fusion.validity import validity_of
 from ..fusion.world import World
 from .expectation import check_expect
-from .worlddata import ImageCache, read_history, read_image, read_ranges
+from .worlddata import ImageCache, read_history, read_image, read_ranges, read_values
 
 if TYPE_CHECKING:
     from ..handling.handler import ExceptionHandler, Result
@@ -38,7 +40,7 @@ TOP_KEYS = ("name", "description", "knowledge", "plan", "beliefs", "world", "exp
 #: The keys ``sfxeh replay`` reads; ``beliefs``, ``world`` and ``expect`` are ``sfxeh run``'s.
 REPLAY_KEYS = ("name", "description", "knowledge", "plan", "termination", "choose", "method",
                "topics", "rate")
-WORLD_KEYS = ("images", "ranges", "history", "selftest", "environment", "available")
+WORLD_KEYS = ("images", "ranges", "values", "history", "selftest", "environment", "available")
 SELFTEST_OUTCOMES = ("pass", "fail")
 
 
@@ -357,6 +359,14 @@ def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World
         if scans is not None:
             world = world.with_scans(sensor, scans, str(base / value),
                                      validity_of(scans, kb.sensors[sensor].range))
+    values = _table(out, raw, "values")
+    for sensor, value in values.items():
+        line = values.line_of(sensor)
+        if not _reads(out, kb, sensor, "scalar", line, "world.values"):
+            continue
+        readings = read_values(out, value, line, f"world.values.{sensor}")
+        if readings is not None:
+            world = world.with_values(sensor, readings, "world.values")
     history = _table(out, raw, "history")
     for sensor, value in history.items():
         line = history.line_of(sensor)
@@ -368,6 +378,8 @@ def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World
                 and past.scans.shape[1] != current.shape[1]:
             out.add(line, f"world.history.{sensor}: scans of {past.scans.shape[1]} transducers, "
                     f"the sensor's world.ranges has {current.shape[1]}")
+        elif past is not None and past.values is not None:
+            world = world.with_history(sensor, past, "world.history")
         elif past is not None:
             files = [value] if isinstance(value, str) else list(value)
             world = world.with_history(sensor, past, [str(base / f) for f in files])
@@ -407,9 +419,12 @@ def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World
 def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None = None,
                      ranges: Mapping[str, Path] | None = None,
                      selftest: Mapping[str, str] | None = None, world: World | None = None,
-                     labels: Mapping[str, str] | None = None) -> World:
+                     labels: Mapping[str, str] | None = None,
+                     values: Mapping[str, list[str]] | None = None) -> World:
     """``world`` (default: an empty one) with the frames, range scans and self-test outcomes
-    read from the given files, as a scenario's ``world:`` reads them (``sfxeh try``).
+    read from the given files, and scalar readings from the given words (each a number, or
+    ``nan``, ``inf``, ``-inf``, oldest first), as a scenario's ``world:`` reads them
+    (``sfxeh try``).
 
     Each problem names ``labels[kind + "." + sensor]`` (default ``world.images.SENSOR``...) as
     its file; any problem raises :class:`ScenarioError` listing them all, and nothing is kept.
@@ -419,7 +434,7 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     problems: list[Problem] = []
     decoded: ImageCache = {}
     wanted = (("images", "image", images or {}), ("ranges", "ranges", ranges or {}),
-              ("selftest", None, selftest or {}))
+              ("values", "scalar", values or {}), ("selftest", None, selftest or {}))
     for key, data, table in wanted:
         for sensor, value in table.items():
             out = Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))
@@ -434,6 +449,10 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
                 if scans is not None and not out.items:
                     world = world.with_scans(sensor, scans, str(value),
                                              validity_of(scans, kb.sensors[sensor].range))
+            elif key == "values":
+                readings = read_values(out, [_word(v) for v in value], None, "readings")
+                if readings is not None and not out.items:
+                    world = world.with_values(sensor, readings, "values")
             elif value not in SELFTEST_OUTCOMES:
                 out.add(None, f"self-test outcome must be pass or fail, got {value!r}")
             else:
@@ -442,6 +461,14 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     if problems:
         raise ScenarioError(problems)
     return world
+
+
+def _word(text: str) -> object:
+    """A reading given on a command line: a number where it reads as one, else the word."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def _table(out: Problems, raw: Located, key: str) -> Located:
@@ -469,13 +496,14 @@ def _known(out: Problems, kb: KnowledgeBase, sensor: str, line: int | None, wher
 
 def _reads(out: Problems, kb: KnowledgeBase, sensor: str, data: str | None, line: int | None,
            where: str = "") -> bool:
-    """Whether ``sensor`` is declared and reads ``data`` (``image`` or ``ranges``; None: any),
+    """Whether ``sensor`` is declared and reads ``data`` (``image``, ``ranges`` or ``scalar``;
+    None: any),
     for a world's entry of its data: a scenario's ``world:`` and ``sfxeh try``'s files alike."""
     if not _known(out, kb, sensor, line, where):
         return False
     if data is not None and kb.sensors[sensor].data != data:
-        out.add(line, f"sensor {sensor!r} does not read "
-                f"{'images' if data == 'image' else 'range scans'} (its data is "
+        words = {"image": "images", "ranges": "range scans", "scalar": "scalar values"}
+        out.add(line, f"sensor {sensor!r} does not read {words.get(data, data)} (its data is "
                 f"{kb.sensors[sensor].data!r})")
         return False
     return True
@@ -518,8 +546,12 @@ def world_document(world: World, folder: Path) -> dict[str, Any]:
         if not isinstance(source, str):
             raise InputError(f"the scans of {sensor} came from no file, so they cannot be saved")
         ranges[sensor] = relative_or_absolute(source, folder)
-    history: dict[str, list[str]] = {}
+    values = {sensor: _numbers(array) for sensor, array in world.values.items()}
+    history: dict[str, list[Any]] = {}
     for sensor in world.history:
+        if world.history[sensor].values is not None:
+            history[sensor] = _numbers(world.history[sensor].values)
+            continue
         source = world.sources.get(f"history.{sensor}")
         files = list(source) if isinstance(source, (list, tuple)) else [source]
         if source is None or any(not isinstance(f, str) for f in files):
@@ -529,6 +561,8 @@ def world_document(world: World, folder: Path) -> dict[str, Any]:
         out["images"] = images
     if ranges:
         out["ranges"] = ranges
+    if values:
+        out["values"] = values
     if history:
         out["history"] = history
     if world.selftest:
@@ -538,6 +572,13 @@ def world_document(world: World, folder: Path) -> dict[str, Any]:
     if world.available is not None:
         out["available"] = sorted(world.available)
     return out
+
+
+def _numbers(array: Any) -> Any:
+    """A scalar sensor's readings as a scenario gives them: one number, or a list oldest first
+    (a reading that is not finite as its YAML float, ``.nan``, ``.inf``, ``-.inf``)."""
+    readings = [float(v) for v in np.asarray(array, dtype=np.float64).reshape(-1)]
+    return readings[0] if len(readings) == 1 else readings
 
 
 def expect_document(data: Mapping[str, Any], same_plan_id: bool) -> dict[str, Any]:

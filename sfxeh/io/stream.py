@@ -1,7 +1,7 @@
 """Sensor data over time: the samples a perceptual process is fed, and their checking.
 
 A sample is one message of one sensor at one log time: a camera frame, a range scan (or a block
-of scans), an on-board self-test outcome, or a belief entered from elsewhere.  A source is any
+of scans), a scalar reading (or several), an on-board self-test outcome, or a belief entered from elsewhere.  A source is any
 iterable of samples in stamp order (a robot log read by ``sfxeh replay``, a list built by a test).
 Samples are checked once, when they are fed, against the knowledge base's sensors, and their
 arrays copied and made read-only: a caller's callback may reuse its buffer for the next message
@@ -27,11 +27,13 @@ from ..common.errors import BeliefError, InputError
 from ..knowledge import KnowledgeBase
 
 #: What a sample may carry.
-KINDS = ("image", "ranges", "selftest", "belief")
+KINDS = ("image", "ranges", "scalar", "selftest", "belief")
 #: The pixel types a frame may have (what cameras send: 8 bits, or 16 for depth and thermal).
 FRAME_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16))
 #: The sensors.yaml ``data`` each kind of world data belongs to.
-_DATA_OF = {"image": "image", "ranges": "ranges"}
+_DATA_OF = {"image": "image", "ranges": "ranges", "scalar": "scalar"}
+#: The kinds of sample that are a sensor's readings (kept over a window, one per reading).
+READINGS = ("image", "ranges", "scalar")
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,9 @@ class Sample:
     ``data`` is, by ``kind``: ``image`` a uint8 or uint16 HxW (gray) or HxWx3 (BGR) array, as
     the camera sent it; ``ranges`` an ``(n_transducers,)`` scan or ``(n_scans, n_transducers)``
     scans in metres, oldest first, as the driver sent them (NaN, ``+inf``, ``-inf`` and values
-    outside the sensor's limits included); ``selftest`` ``"pass"`` or ``"fail"``; ``belief`` a
+    outside the sensor's limits included); ``scalar`` one number or a 1-D array of readings,
+    oldest first, as the sensor sent them (NaN and the infinities an invalid reading);
+    ``selftest`` ``"pass"`` or ``"fail"``; ``belief`` a
     :class:`~sfxeh.fusion.belief.Belief` (or its three masses).  ``validity``, for ranges only:
     the :class:`~sfxeh.fusion.validity.Validity` codes of ``data``, of its shape (None: from the
     values and the sensor's ``range:``).
@@ -119,6 +123,16 @@ def checked(kb: KnowledgeBase, sample: Sample) -> Any:
         except ValueError as exc:
             raise InputError(f"{where}: {exc}") from None
         return Scans(scans, codes)
+    if sample.kind == "scalar":
+        try:
+            readings = np.array(data, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{where}: a scalar reading must be a number: {exc}") from None
+        if readings.size == 0 or np.ndim(data) > 1:
+            raise InputError(f"{where}: a scalar sample is one number or a 1-D array of "
+                             f"readings, got shape {np.shape(data)}")
+        readings.flags.writeable = False
+        return readings
     if sample.kind == "selftest":
         if data not in ("pass", "fail"):
             raise InputError(f"{where}: a self-test outcome is 'pass' or 'fail', got {data!r}")
@@ -137,4 +151,4 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["FRAME_DTYPES", "KINDS", "Sample", "Scans", "Source", "checked"]
+__all__ = ["FRAME_DTYPES", "KINDS", "READINGS", "Sample", "Scans", "Source", "checked"]

@@ -10,7 +10,8 @@ of :mod:`sfxeh.io.rosmsg` (images, laser scans, Range readings, self-test levels
 A :class:`TopicFeed` is made for a topic map (:func:`~sfxeh.io.rosbag.topic_map`) and the message
 type each topic carries; :meth:`TopicFeed.samples` takes one message:
 
-- a sensor's data topic gives that sensor's sample: an image, or ranges through the topic's
+- a sensor's data topic gives that sensor's sample: an image, a scalar reading (a std_msgs
+  Float64 or Float32), or ranges through the topic's
   transform (sensor-module code, called across the boundary of
   :mod:`sfxeh.sensing` in the isolation in force and within the sensor's budget),
   as wide as the sensor's first reading;
@@ -32,8 +33,9 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 
 from ..common.errors import InputError
-from .rosmsg import (COMPRESSED, DIAGNOSTICS, ERROR, IMAGE, LASER_SCAN, RANGE, STALE, TYPES_FOR,
-                     Unusable, compressed_image, image, laser_ranges, level_of, range_reading)
+from .rosmsg import (COMPRESSED, DIAGNOSTICS, ERROR, FLOAT32, FLOAT64, IMAGE, LASER_SCAN, RANGE,
+                     STALE, TYPES_FOR, Unusable, compressed_image, image, laser_ranges, level_of,
+                     range_reading, scalar_reading)
 from ..fusion.validity import validity_of
 from .stream import Sample
 
@@ -94,7 +96,7 @@ def routes_for(kb: "KnowledgeBase", topics: Mapping[str, "Topic"],
         allowed = TYPES_FOR.get(spec.data, ())
         if not allowed:
             raise InputError(f"sensor {sid!r} has data {spec.data!r} in sensors.yaml: no ROS "
-                             "message type carries it (image or ranges)")
+                             "message type carries it (image, ranges or scalar)")
         for position, name in enumerate(topic.names):
             msgtype = types.get(name)
             if msgtype is None or msgtype not in allowed:
@@ -156,6 +158,8 @@ class TopicFeed:
             return Sample(stamp, sid, "image", image(message, topic.scale))
         if route.msgtype == COMPRESSED:
             return Sample(stamp, sid, "image", compressed_image(message, topic.scale))
+        if route.msgtype in (FLOAT64, FLOAT32):
+            return Sample(stamp, sid, "scalar", np.array([scalar_reading(message)]))
         if route.msgtype == LASER_SCAN:
             ranges, validity = laser_ranges(message)
             extra = {"angle_min": float(message.angle_min),

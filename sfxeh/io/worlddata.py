@@ -1,4 +1,5 @@
-"""World data read from files: camera frames (decoded within the pixel limit) and range scans.
+"""World data read from files: camera frames (decoded within the pixel limit) and range scans;
+and a scalar sensor's readings, given in the scenario itself.
 
 The scenario loader and the shell read a world's files through these readers, so a frame or a
 scan is checked the same way wherever it comes from: its size before it is read, its pixels before
@@ -162,7 +163,48 @@ def read_ranges(out: Problems, path: Path, line: int | None, sensor: str) -> np.
     return np.frombuffer(values, dtype=float).reshape(-1, width)
 
 
-__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "max_image_pixels", "read_history", "read_image", "read_ranges"]
+#: The most readings a scenario may give a scalar sensor (``world.values``, ``world.history``).
+MAX_VALUES = 100_000
+#: The words a scalar reading may be besides a number, as a range file's cells may say them.
+_NAMED = {"nan": math.nan, "inf": math.inf, "+inf": math.inf, "-inf": -math.inf}
+
+
+def read_values(out: Problems, value: object, line: int | None, where: str
+                ) -> np.ndarray | None:
+    """A scalar sensor's readings from a scenario (``world.values.SENSOR``): one number, or a
+    list of them oldest first; a reading the sensor did not give is ``.nan`` (or ``nan``,
+    ``inf``, ``-inf`` as a range file's cells say them).  A read-only 1-D float64 array, or None
+    with the problem added to ``out``."""
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        out.add(line, f"{where}: expected a number or a list of numbers (oldest first), got an "
+                "empty list")
+        return None
+    if len(items) > MAX_VALUES:
+        out.add(line, f"{where}: {len(items)} readings, more than {MAX_VALUES:,}")
+        return None
+    readings = []
+    for index, item in enumerate(items):
+        at = f"[{index}]" if isinstance(value, list) else ""
+        if isinstance(item, str) and item.strip().lower() in _NAMED:
+            readings.append(_NAMED[item.strip().lower()])
+        elif isinstance(item, (int, float)) and not isinstance(item, bool):
+            try:
+                readings.append(float(item))
+            except OverflowError:  # an integer beyond any double
+                out.add(line, f"{where}{at}: {str(item)[:20]}... ({len(str(item))} digits) is "
+                        "too large for a reading")
+                return None
+        else:
+            out.add(line, f"{where}{at}: expected a number (or .nan for no reading), got "
+                    f"{item!r:.60}")
+            return None
+    array_ = np.array(readings, dtype=np.float64)
+    array_.flags.writeable = False
+    return array_
+
+
+__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "MAX_VALUES", "max_image_pixels", "read_history", "read_image", "read_ranges", "read_values"]
 
 
 def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,
@@ -170,7 +212,8 @@ def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,
                  ) -> History | None:
     """A scenario's ``world.history.SENSOR``: its earlier readings, oldest first, from a list
     of files (image files for a camera, one earlier frame each; range files for a range sensor,
-    each scan of them one earlier reading), or None with the problems added to ``out``.
+    each scan of them one earlier reading) or of numbers (a scalar sensor), or None with the
+    problems added to ``out``.
 
     The sensor must keep a history (sensors.yaml ``history: N``) of at least as many readings;
     they are one cycle apart (``k / rate`` seconds back for the reading ``k`` cycles back, the
@@ -182,6 +225,16 @@ def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,
         out.add(line, f"{where}: the sensor keeps no history (declare history: N for it in "
                 f"sensors.yaml)")
         return None
+    if spec.data == "scalar":
+        values = read_values(out, value, line, where)
+        if values is None:
+            return None
+        if values.size > spec.history:
+            out.add(line, f"{where}: {values.size} earlier readings, more than the "
+                    f"{spec.history} the sensor keeps (sensors.yaml history: {spec.history})")
+            return None
+        return History.of_values(values, [(values.size - k) / kb.rate
+                                          for k in range(values.size)])
     files = [value] if isinstance(value, str) else value
     if not isinstance(files, list) or not files or not all(isinstance(f, str) for f in files):
         out.add(line, f"{where}: expected a list of file paths, oldest first, got {value!r}")

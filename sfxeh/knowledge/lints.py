@@ -14,7 +14,7 @@ from ..fusion.strategy import SensingStrategy
 from .base import _LoaderBase
 from .model import (Description, Diagnostic, Precondition, RecoveryCase, SensorSpec, _kind,
                     _unresolved)
-from .sourcekeys import source_keys
+from .sourcekeys import DATA_FIELDS, data_fields, source_keys
 
 
 #: How a problem names a function whose keys were read from its source.
@@ -100,12 +100,45 @@ class CrossFileLints(_LoaderBase):
             if spec.extractor is not None and spec.data == "none":
                 need(sid, f"its extractor ({spec.extractor})", False)
         for sid, what in needs.items():
-            fix = ("; declare its data (image or ranges), or 'selftest: true' if its on-board "
-                   "self-test is all they read" if testable[sid] else
-                   "; declare its data (image or ranges)")
+            fix = ("; declare its data (image, ranges or scalar), or 'selftest: true' if its "
+                   "on-board self-test is all they read" if testable[sid] else
+                   "; declare its data (image, ranges or scalar)")
             self.error("sensors.yaml", self.sensor_line(sid, "data"),
                        f"sensor {sid!r} has data: none, but its data is read by "
                        f"{'; '.join(what)}{fix}")
+
+    def misread_data(self, sensors: Mapping[str, SensorSpec],
+                     diagnostics: Mapping[str, Diagnostic]) -> None:
+        """An extractor or diagnostic that reads another kind of data than its sensor's (a
+        scalar sensor's extractor that reads ``query.frames``) would get none of it, every
+        time: an error at the sensor's extractor, or at the diagnostic's function, naming what
+        the source reads and what the sensor sends.  Only functions whose source can be read
+        and that read some data field directly (or in a helper of their module) are judged."""
+        judged: set[tuple[str, int | None]] = set()
+        for sid, spec in sensors.items():
+            field = DATA_FIELDS.get(spec.data)
+            if field is None:
+                continue
+            table = self.entries["sensor"][sid].get("extractor")
+            uses = []
+            if spec.extractor_function not in (None, _unresolved) and isinstance(table, Located):
+                uses.append((spec.extractor_function, spec.extractor or "", "its extractor",
+                             "sensors.yaml", table.line_of("function")))
+            diagnostic = diagnostics.get(spec.type)
+            if diagnostic is not None and diagnostic.function not in (None, _unresolved):
+                uses.append((diagnostic.function, diagnostic.reference,
+                             f"the diagnostic for its type {spec.type!r}", "diagnostics.yaml",
+                             self.entries["diagnostic"][spec.type].line_of("function")))
+            for function, reference, role, file, line in uses:
+                read = data_fields(function)
+                if not read or field in read or (file, line) in judged:
+                    continue
+                judged.add((file, line))
+                kinds = {v: k for k, v in DATA_FIELDS.items()}
+                what = " and ".join(f"query.{f} ({kinds[f]} data)" for f in sorted(read))
+                self.error(file, line, f"sensor {sid!r} sends {spec.data} data (query.{field}), "
+                           f"but {role}, {reference}, reads {what}: it would get none; name a "
+                           f"function that reads query.{field}, or correct the sensor's data")
 
     def self_corroboration(self, preconditions: Mapping[str, Precondition]) -> None:
         """A sensor whose data is subject to a pre-condition cannot vouch for it: when the

@@ -151,6 +151,7 @@ class _Loader(SensorsFile, PreconditionsFile, DiagnosticsFile, HypothesesFile, R
         self.undiagnosed(sensors, diagnostics)
         self.unchecked_uses(sensors, preconditions, diagnostics)
         self.without_data(sensors, preconditions, diagnostics)
+        self.misread_data(sensors, diagnostics)
         self.self_corroboration(preconditions)
         plans_complete = strategy is not None and not any(
             p.severity == "error" and p.file == self.rel("strategy.yaml") for p in self.problems)

@@ -15,7 +15,8 @@ from ..common.errors import Problem
 from ..common.located import plain
 from ..fusion.strategy import SensingStrategy
 from ..fusion.validity import RangeLimits
-from ..fusion.vocabulary import CauseType, Choice, FailureKind, Method, Scheme, Termination
+from ..fusion.vocabulary import (CauseType, Choice, DataKind, FailureKind, Method, Scheme,
+                                 Termination)
 
 
 # The words the files may use, from the shared vocabulary (the first of each is the default), as
@@ -38,7 +39,7 @@ METHODS = tuple(word.value for word in Method)
 CHOICES = tuple(word.value for word in Choice)
 
 
-DATA_KINDS = ("image", "ranges", "none")
+DATA_KINDS = tuple(word.value for word in DataKind)
 
 
 FILES = (

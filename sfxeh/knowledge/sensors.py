@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from typing import Any, Mapping
 
 from ..common.located import Located
@@ -80,8 +81,11 @@ class SensorsFile(_LoaderBase):
                            "declared under descriptions")
             data = self.string(file, entry, "data", where, "none") or "none"
             if data not in DATA_KINDS:
+                guess = difflib.get_close_matches(data, DATA_KINDS, n=1, cutoff=0.6)
+                hint = f" (did you mean {guess[0]!r}?)" if guess else ""
                 self.error(file, entry.line_of("data"),
-                           f"{where}: data must be one of {', '.join(DATA_KINDS)}, got {data!r}")
+                           f"{where}: data must be one of {', '.join(DATA_KINDS)}, got "
+                           f"{data!r}{hint}")
             selftest = entry.get("selftest", False)
             if not isinstance(selftest, bool):
                 self.error(file, entry.line_of("selftest"),

@@ -55,6 +55,16 @@ sensors:
     observes: outline
     data: image
     extractor: {{function: {module}:outline_extractor, params: {{min_edges: 0.02}}}}
+  # A sensor that sends one number per reading (a weight plate's load in kg, a thermometer's
+  # temperature) declares data: scalar: its functions read query.values[sensor], its readings
+  # oldest first (NaN: no reading).  To add one, uncomment it, declare what it observes under
+  # descriptions, name it in a plan, and write its extractor in sensors/{module}.py:
+  # - id: weight_plate
+  #   type: weight_plate
+  #   label: Weight Plate
+  #   observes: load
+  #   data: scalar
+  #   extractor: {{function: {module}:level_extractor, params: {{low: 20.0, high: 150.0}}}}
 """
 
 _PRECONDITIONS = """\
@@ -204,6 +214,20 @@ def outline_extractor(query: SensorQuery) -> Extraction:
     low = query.params["min_edges"]
     belief, words = ramp_belief(edges, low, 4 * low, 0.9, 0.8, 1.0)
     return Extraction(belief, {{"edges": round(edges, 4)}}, words)
+
+
+@not_written_yet
+@accepts(params={{"low": required(float), "high": required(float)}})
+def level_extractor(query: SensorQuery) -> Extraction:
+    """For a scalar sensor (data: scalar, commented out in sensors.yaml): support from its
+    newest valid reading, against at or below params["low"], support at or above params["high"]."""
+    readings = query.values.get(query.sensors[0], np.empty(0))
+    valid = readings[np.isfinite(readings)]   # NaN or an infinity: no reading
+    if valid.size == 0:
+        return Extraction((0.0, 0.0, 1.0), {{}}, "no valid reading: total ignorance")
+    value = float(valid[-1])
+    belief, words = ramp_belief(value, query.params["low"], query.params["high"], 0.9, 0.9, 1.0)
+    return Extraction(belief, {{"value": value}}, words)
 '''
 
 _SCENARIO = """\

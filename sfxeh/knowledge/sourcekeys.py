@@ -81,6 +81,29 @@ class SourceKeys:
 def source_keys(function: Callable[..., Any], challenge: bool = False) -> SourceKeys | str:
     """The keys ``function`` reads, from its source; a string saying why the source cannot be
     read at all (a builtin, a function made at run time, a file gone)."""
+    found = _definition(function)
+    if isinstance(found, str):
+        return found
+    node, helpers, file = found
+    reads = _Reads()
+    _Walk(reads, helpers, challenge, file).function(
+        node, {node.args.args[0].arg: Held.QUERY}, {}, 0, set())
+    params = {k: Key(ANY_KIND, required and k not in reads.guarded[Held.PARAMS])
+              for k, required in reads.params.items() if not (challenge and k == "expected")}
+    entry = {k: Key(ANY_KIND, required and k not in reads.guarded[Held.ENTRY])
+             for k, required in reads.entry.items()}
+    lost_params, lost_entry = reads.lost[Held.PARAMS], reads.lost[Held.ENTRY]
+    if reads.whole and entry:
+        lost_entry.append("a sensor's entry of expected is read both as one value and by key")
+    expected: Mapping[str, Key] | Key | None = (
+        None if lost_entry or not challenge else Key(ANY_KIND) if reads.whole else entry)
+    return SourceKeys(Accepts(None if lost_params else params, expected),
+                      tuple(lost_params), tuple(lost_entry) if challenge else ())
+
+
+def _definition(function: Callable[..., Any]) -> tuple[Any, dict[str, Any], str] | str:
+    """``function``'s definition in its module's source, the module's functions by name and
+    the module file's name; a string saying why the source cannot be read."""
     target = inspect.unwrap(function)
     code = getattr(target, "__code__", None)
     try:
@@ -99,20 +122,43 @@ def source_keys(function: Callable[..., Any], challenge: bool = False) -> Source
         return "its definition is not found in its module's source"
     helpers = {n.name: n for n in module.body
                if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
-    reads = _Reads()
-    _Walk(reads, helpers, challenge, file).function(
-        node, {node.args.args[0].arg: Held.QUERY}, {}, 0, set())
-    params = {k: Key(ANY_KIND, required and k not in reads.guarded[Held.PARAMS])
-              for k, required in reads.params.items() if not (challenge and k == "expected")}
-    entry = {k: Key(ANY_KIND, required and k not in reads.guarded[Held.ENTRY])
-             for k, required in reads.entry.items()}
-    lost_params, lost_entry = reads.lost[Held.PARAMS], reads.lost[Held.ENTRY]
-    if reads.whole and entry:
-        lost_entry.append("a sensor's entry of expected is read both as one value and by key")
-    expected: Mapping[str, Key] | Key | None = (
-        None if lost_entry or not challenge else Key(ANY_KIND) if reads.whole else entry)
-    return SourceKeys(Accepts(None if lost_params else params, expected),
-                      tuple(lost_params), tuple(lost_entry) if challenge else ())
+    return node, helpers, file
+
+
+#: The fields of a query that hold sensor data, per sensors.yaml ``data``.
+DATA_FIELDS = {"image": "frames", "ranges": "scans", "scalar": "values"}
+
+
+def data_fields(function: Callable[..., Any]) -> frozenset[str] | None:
+    """The data fields of its query (``frames``, ``scans``, ``values``: :data:`DATA_FIELDS`)
+    that ``function``'s source reads as ``query.<field>``, directly or in a helper of its
+    module it hands the query to; None when the source cannot be read."""
+    found = _definition(function)
+    if isinstance(found, str):
+        return None
+    node, helpers, _ = found
+    fields: set[str] = set()
+    wanted = set(DATA_FIELDS.values())
+    seen: set[tuple[str, str]] = set()
+
+    def visit(definition: Any, query: str, depth: int) -> None:
+        for item in ast.walk(definition):
+            if isinstance(item, ast.Attribute) and isinstance(item.value, ast.Name) \
+                    and item.value.id == query and item.attr in wanted:
+                fields.add(item.attr)
+            elif isinstance(item, ast.Call) and isinstance(item.func, ast.Name) \
+                    and item.func.id in helpers and depth < MAX_DEPTH:
+                helper = helpers[item.func.id]
+                for index, arg in enumerate(item.args):
+                    if isinstance(arg, ast.Name) and arg.id == query \
+                            and index < len(helper.args.args):
+                        key = (helper.name, helper.args.args[index].arg)
+                        if key not in seen:
+                            seen.add(key)
+                            visit(helper, key[1], depth + 1)
+
+    visit(node, node.args.args[0].arg, 0)
+    return frozenset(fields)
 
 
 #: Parsed modules by file, size and modification time: a module is parsed once per check

@@ -223,9 +223,10 @@ def inject(kb: KnowledgeBase, world: World, fault: InjectedFault, runner: Runner
     history.update(result.history)
     for sensor, injected in result.scans.items():  # REP 117 against the sensor's limits
         validity[sensor] = validity_of(injected, kb.sensors[sensor].range)
+    values = {**world.values, **result.values}
     return replace(world, frames=MappingProxyType(frames), scans=MappingProxyType(scans),
                    selftest=MappingProxyType(selftest), validity=MappingProxyType(validity),
-                   history=MappingProxyType(history))
+                   history=MappingProxyType(history), values=MappingProxyType(values))
 
 
 def injector_query(kb: KnowledgeBase, world: World, fault: InjectedFault) -> SensorQuery:
@@ -237,7 +238,7 @@ def injector_query(kb: KnowledgeBase, world: World, fault: InjectedFault) -> Sen
 
 def _misfit(kb: KnowledgeBase, query: SensorQuery, result: Injection) -> str:
     """What about an injector's (well-formed) result does not fit what it was asked ("": fits)."""
-    for table in (result.frames, result.scans, result.selftest, result.history):
+    for table in (result.frames, result.scans, result.selftest, result.history, result.values):
         for sensor in table:
             if sensor not in query.sensors:
                 return (f"data for {sensor!r}, which it was not asked about (asked: "
@@ -258,13 +259,19 @@ def _misfit(kb: KnowledgeBase, query: SensorQuery, result: Injection) -> str:
         if scans.shape[1] != np.asarray(original).shape[1]:
             return (f"scans[{sensor!r}] of {scans.shape[1]} transducers, not the sensor's "
                     f"{np.asarray(original).shape[1]}")
+    for sensor in result.values:
+        if sensor not in query.values:
+            return f"values for {sensor!r}, which has no values in the base world"
     for sensor, past in result.history.items():
         before = query.history.get(sensor)
         if before is None:
             return f"a history for {sensor!r}, which has none in the base world"
-        if len(past) != len(before) or (past.scans is None) != (before.scans is None):
+        if len(past) != len(before) or (past.scans is None) != (before.scans is None) \
+                or (past.values is None) != (before.values is None):
+            given = ("scans" if before.scans is not None
+                     else "values" if before.values is not None else "frames")
             return (f"history[{sensor!r}] of {len(past)} readings, not the {len(before)} "
-                    f"{'scans' if before.scans is not None else 'frames'} it was given")
+                    f"{given} it was given")
         if past.scans is not None and before.scans is not None \
                 and past.scans.shape != before.scans.shape:
             return f"history[{sensor!r}] scans of shape {past.scans.shape}, not {before.scans.shape}"

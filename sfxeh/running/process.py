@@ -4,10 +4,10 @@ A driver above the exception handler (ARCHITECTURE.md: "a handler never knows it
 is fed samples (``feed``, from any thread, or ``run`` over a source) and runs a cycle at its rate
 (strategy.yaml ``rate``, or the caller's), cycle *k* at log time ``start + k / rate``:
 
-1. the world as the sensors last saw it: per sensor the newest ``history`` frames or scans up to
-   the cycle's stamp (strategy.yaml ``history``; a diagnostic such as the sonar's stuck test
-   looks at several), each scan with its validity (REP 117, :mod:`sfxeh.fusion.validity`), the
-   newest self-test outcome, the newest entered belief; and for a sensor that declares a
+1. the world as the sensors last saw it: per sensor the newest ``history`` frames, scans or
+   scalar readings up to the cycle's stamp (strategy.yaml ``history``; a diagnostic such as the
+   sonar's stuck test looks at several), each scan with its validity (REP 117,
+   :mod:`sfxeh.fusion.validity`), the newest self-test outcome, the newest entered belief; and for a sensor that declares a
    ``history`` in sensors.yaml, its readings at earlier cycles (:mod:`sfxeh.fusion.history`);
 2. staleness: a sensor whose newest data is older than its ``stale_after`` (sensors.yaml, per
    sensor or type) is left out of the world and, if the plan in force uses it, contributes total
@@ -67,7 +67,7 @@ from ..common.jsonsafe import finite
 from ..handling.record import beliefs_json, failure_json, fused_json, result_json
 from ..handling.result import Result
 from ..sensing import new_runner
-from ..io.stream import Sample, Scans, Source, checked
+from ..io.stream import READINGS, Sample, Scans, Source, checked
 from ..fusion.history import History
 from ..fusion.world import World
 from ..fusion.vocabulary import CauseType, Outcome, TestName
@@ -218,12 +218,14 @@ class PerceptualProcess:
                                      f"{width}")
                 rows = [(stamp, next(self._order), pair)
                         for pair in zip(data.ranges, data.validity)]
+            elif sample.kind == "scalar":
+                rows = [(stamp, next(self._order), float(v)) for v in data]
             else:
                 rows = [(stamp, next(self._order), data)]
             items = self._items.setdefault((sample.sensor, sample.kind), [])
             for row in rows:
                 bisect.insort(items, row, key=lambda item: (item[0], item[1]))
-            keep = self.history if sample.kind in ("image", "ranges") else 1
+            keep = self.history if sample.kind in READINGS else 1
             if len(items) > keep:
                 self._prune(items, stamp, keep)
 
@@ -250,7 +252,7 @@ class PerceptualProcess:
             self._cycled = max(self._cycled, stamp)
             for key, items in self._items.items():
                 end = bisect.bisect_right(items, stamp, key=lambda item: item[0])
-                keep = self.history if key[1] in ("image", "ranges") else 1
+                keep = self.history if key[1] in READINGS else 1
                 begin = max(0, end - keep)
                 if begin:
                     del items[:begin]
@@ -304,6 +306,7 @@ class PerceptualProcess:
         scans: dict[str, np.ndarray] = {}
         validity: dict[str, np.ndarray] = {}
         history: dict[str, History] = {}
+        values: dict[str, np.ndarray] = {}
         selftest: dict[str, str] = {}
         keys: dict[str, tuple[int, ...]] = {}
         newest: dict[str, float] = {}
@@ -320,14 +323,17 @@ class PerceptualProcess:
             order = tuple(item[1] for item in items)
             if kind == "ranges":
                 scans[sensor], validity[sensor] = self._stack(sensor, order, items)
-            if kind in ("image", "ranges") and sensor in self._past:
+            if kind == "scalar":
+                values[sensor] = np.array([item[2] for item in items], dtype=np.float64)
+                values[sensor].flags.writeable = False
+            if kind in READINGS and sensor in self._past:
                 past = self._history(sensor, kind, items[-1], stamp)
                 if past is not None:
                     history[sensor] = past
             keys[sensor] = keys.get(sensor, ()) + order
         violated = {r.precondition: "violated" for r in self._removals if r.precondition}
         return (World(frames=frames, scans=scans, selftest=selftest, environment=violated,
-                      validity=validity, history=history), keys, newest)
+                      validity=validity, history=history, values=values), keys, newest)
 
     def _history(self, sensor: str, kind: str, current: _Item, stamp: float) -> History | None:
         """The sensor's readings at earlier cycles (None: none yet), then its current reading
@@ -341,6 +347,8 @@ class PerceptualProcess:
         ages = [max(0.0, stamp - item[0]) for item in earlier]
         if kind == "image":
             return History.of_frames([item[2] for item in earlier], ages)
+        if kind == "scalar":
+            return History.of_values([item[2] for item in earlier], ages)
         return History.of_scans([item[2][0] for item in earlier],
                                 [item[2][1] for item in earlier], ages)
 

@@ -372,12 +372,29 @@ def _changed(sensor: str, before: World, after: World) -> list[str]:
                      f"{_mean(scans[-1])} m, {int(moved.sum())} of {moved.size} readings "
                      f"changed (transducers {_indices(np.flatnonzero(moved.any(axis=0)))})")
         lines.append(words)
+    old_values, new_values = before.values.get(sensor), after.values.get(sensor)
+    if new_values is not None and new_values is not old_values:
+        lines.append(f"{sensor}: readings {_readings(old_values)} -> {_readings(new_values)}")
+    old_past, new_past = before.history.get(sensor), after.history.get(sensor)
+    if new_past is not None and new_past is not old_past and new_past.values is not None:
+        lines.append(f"{sensor}: earlier readings "
+                     f"{_readings(old_past.values if old_past is not None else None)} -> "
+                     f"{_readings(new_past.values)}")
     if sensor in after.selftest and after.selftest.get(sensor) != before.selftest.get(sensor):
         lines.append(f"{sensor}: self-test {before.selftest.get(sensor, 'none')} -> "
                      f"{after.selftest[sensor]}")
     if not lines:
         lines.append(f"{sensor}: unchanged")
     return lines
+
+
+def _readings(values: object, shown: int = 8) -> str:
+    """A scalar sensor's readings in words, oldest first: "[411.6, 412.3, nan]"."""
+    if values is None:
+        return "none"
+    readings = np.asarray(values, dtype=float).reshape(-1)
+    words = [f"{v:g}" for v in readings[-shown:]]
+    return "[" + ("..., " if readings.size > shown else "") + ", ".join(words) + "]"
 
 
 def _mean(values: np.ndarray) -> str:
@@ -404,9 +421,14 @@ def data_words(query: SensorQuery) -> list[str]:
             else {}
         words = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in invalid.items())
         lines.append(f"{sensor}: scans {_shape(scans)}" + (f" ({words})" if words else ""))
+    for sensor, readings in query.values.items():
+        count = int(np.size(readings))
+        lines.append(f"{sensor}: {count} reading{'' if count == 1 else 's'} "
+                     f"{_readings(readings)}")
     for sensor, past in query.history.items():
         lines.append(f"{sensor}: history of {len(past)} earlier reading"
-                     f"{'' if len(past) == 1 else 's'}")
+                     f"{'' if len(past) == 1 else 's'}"
+                     + (f" {_readings(past.values)}" if past.values is not None else ""))
     for sensor, outcome in query.selftest.items():
         lines.append(f"{sensor}: self-test {outcome}")
     return lines
@@ -432,6 +454,7 @@ def query_json(query: SensorQuery) -> dict[str, Any]:
                       for s, a in query.scans.items() if isinstance(a, np.ndarray)},
             "validity": {s: counts(a) for s, a in query.validity.items()
                          if isinstance(a, np.ndarray)},
+            "values": {s: {"readings": int(np.size(a))} for s, a in query.values.items()},
             "history": {s: {"readings": len(h), "ages": list(h.ages)}
                         for s, h in query.history.items()},
             "selftest": dict(query.selftest), "uses": list(query.uses)}

@@ -192,8 +192,10 @@ MAX_INJECTED_FRAMES = 64
 def _checked_injection(result: Injection) -> Injection:
     """An :class:`Injection` of fresh read-only arrays: frames non-empty sequences of 2-D or
     H x W x 3 uint8 or uint16 arrays, scans 2-D numbers (ranges of at least 0 m, NaN or
-    infinities), self-tests pass or fail, histories :class:`History` records."""
-    out: dict[str, dict[str, Any]] = {"frames": {}, "scans": {}, "selftest": {}, "history": {}}
+    infinities), values 1-D numbers (NaN and the infinities an invalid reading), self-tests
+    pass or fail, histories :class:`History` records."""
+    out: dict[str, dict[str, Any]] = {"frames": {}, "scans": {}, "selftest": {}, "history": {},
+                                      "values": {}}
     for name in out:
         table = getattr(result, name)
         if not isinstance(table, Mapping):
@@ -206,6 +208,8 @@ def _checked_injection(result: Injection) -> Injection:
                 out[name][sensor] = _injected_frames(value, where)
             elif name == "scans":
                 out[name][sensor] = _injected_scans(value, where)
+            elif name == "values":
+                out[name][sensor] = _injected_values(value, where)
             elif name == "history":
                 if not isinstance(value, History):
                     raise InvalidResult(f"{where} is {type(value).__name__}, not a History")
@@ -215,7 +219,8 @@ def _checked_injection(result: Injection) -> Injection:
             else:
                 out[name][sensor] = "" + value
     return Injection(MappingProxyType(out["frames"]), MappingProxyType(out["scans"]),
-                     MappingProxyType(out["selftest"]), MappingProxyType(out["history"]))
+                     MappingProxyType(out["selftest"]), MappingProxyType(out["history"]),
+                     MappingProxyType(out["values"]))
 
 
 def _frozen_copy(array: np.ndarray) -> np.ndarray:
@@ -254,6 +259,19 @@ def _injected_scans(value: object, where: str) -> np.ndarray:
         raise InvalidResult(f"{where} holds negative ranges (a driver's failures are NaN, +inf "
                             "or -inf)")
     return _frozen_copy(scans)
+
+
+def _injected_values(value: object, where: str) -> np.ndarray:
+    if isinstance(value, (str, bytes)) or not isinstance(value, (np.ndarray, list, tuple)):
+        raise InvalidResult(f"{where} is {type(value).__name__}, not a 1-D array of readings")
+    try:
+        values = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidResult(f"{where} holds readings that are not numbers") from None
+    if values.ndim != 1 or values.size == 0:
+        raise InvalidResult(f"{where} has shape {values.shape}, not a 1-D array of readings "
+                            "(oldest first)")
+    return _frozen_copy(values)
 
 
 def _from_fields(expected: type, get: Callable[[str], Any]) -> Any:

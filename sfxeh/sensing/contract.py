@@ -1,8 +1,8 @@
 """The sensor-module contract: what a sensor-module function is given and what it returns.
 
 A knowledge base names a sensor-module function as ``module:function`` (``camera:intensity_challenge``).
-A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, self-test
-outcomes, its parameters from the knowledge base) and returns a :class:`Finding` (challenges and
+A function takes one :class:`SensorQuery` (plain data: image arrays, range scans, scalar
+readings, self-test outcomes, its parameters from the knowledge base) and returns a :class:`Finding` (challenges and
 diagnostics), an :class:`Extraction` (feature extractors) or an :class:`Injection` (fault
 injectors).  Sensor modules know nothing of experta, plans or the CLI.  A function declares the
 knowledge-base keys it reads with :func:`accepts`, so that ``sfxeh check`` can check them, and a
@@ -46,7 +46,7 @@ class SensorQuery:
     the data, knowledge/README.md "What a function is given" for the rest; the handler's own
     query for a function: :func:`sfxeh.running.trial.query_for`).
 
-    ``frames``, ``scans``, ``validity`` and ``history`` hold the data of the sensors in
+    ``frames``, ``scans``, ``validity``, ``values`` and ``history`` hold the data of the sensors in
     ``sensors`` and ``uses`` only, every array read-only:
 
     - ``frames[camera]``: its frames oldest to newest, the current one last, as the camera sent
@@ -61,10 +61,17 @@ class SensorQuery:
       ``range:`` in sensors.yaml).  Treat erroneous and out-of-limits readings as missing, not as
       far away.  A query built without it (an older caller) has the codes worked out from the
       values, NaN and the infinities only.
+    - ``values[sensor]``: for a scalar sensor (sensors.yaml ``data: scalar``: a weight plate,
+      a thermometer, one number per reading), a read-only 1-D float64 array of its readings,
+      oldest to newest, the current one last, in the unit its driver sends (the knowledge
+      base's to state).  A reading that is not finite (NaN, ``+inf``, ``-inf``) is invalid, as
+      REP 117 has it for ranges: the driver had no reading; treat it as missing, never as a
+      number.
     - ``history[sensor]``: for a sensor that declares ``history: N`` in sensors.yaml, a
       :class:`~sfxeh.fusion.history.History` of up to ``N`` earlier readings, oldest first
-      (``ages`` in seconds before this cycle, and ``frames`` or ``scans`` with their
-      ``validity``); absent while it has none.  The current reading is never part of it.
+      (``ages`` in seconds before this cycle, and ``frames``, ``scans`` with their
+      ``validity``, or ``values``); absent while it has none.  The current reading is never
+      part of it.
     """
 
     #: The sensors the test is about (a diagnostic: one sensor; a challenge: every sensor of the
@@ -90,6 +97,9 @@ class SensorQuery:
     validity: Mapping[str, np.ndarray] = field(default_factory=dict)
     #: Per sensor that keeps a history and has one: its earlier readings.
     history: Mapping[str, History] = field(default_factory=dict)
+    #: Per scalar sensor: a read-only 1-D float64 array of its readings, the current one last
+    #: (a reading that is not finite is invalid).
+    values: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         missing = [s for s, a in self.scans.items()
@@ -142,7 +152,9 @@ class Injection:
     ``frames`` per camera (a sequence of uint8 or uint16 arrays, oldest first, as
     ``SensorQuery.frames``), ``scans`` per range sensor (an (n_scans, n_transducers) array of
     metres; NaN, ``+inf`` and ``-inf`` as a driver reports failures, their validity then worked
-    out against the sensor's ``range:``), ``selftest`` per sensor (``"pass"`` or ``"fail"``) and
+    out against the sensor's ``range:``), ``values`` per scalar sensor (a 1-D array of readings,
+    oldest first, as ``SensorQuery.values``; NaN for a reading the sensor did not give),
+    ``selftest`` per sensor (``"pass"`` or ``"fail"``) and
     ``history`` per sensor that keeps one (a :class:`~sfxeh.fusion.history.History` of as many
     earlier readings as the query's, for a fault that shows over time); a sensor left out keeps
     its data as it was.  The boundary checks the form (:func:`checked`); the fault campaign
@@ -154,6 +166,7 @@ class Injection:
     scans: Mapping[str, np.ndarray] = field(default_factory=dict)
     selftest: Mapping[str, str] = field(default_factory=dict)
     history: Mapping[str, History] = field(default_factory=dict)
+    values: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)

@@ -428,8 +428,12 @@ class ProcessRunner:
                             "frames": [segments.descriptor(f) for f in h.frames],
                             "scans": None if h.scans is None else segments.descriptor(h.scans),
                             "validity": None if h.validity is None
-                            else segments.descriptor(h.validity)}
+                            else segments.descriptor(h.validity),
+                            "values": None if h.values is None
+                            else segments.descriptor(h.values)}
                         for s, h in query.history.items()},
+            "values": {s: segments.descriptor(a) if isinstance(a, np.ndarray) else ("object", a)
+                       for s, a in query.values.items()},
             "selftest": dict(query.selftest), "bits": dict(query.bits),
             "types": dict(query.types), "uses": tuple(query.uses),
         }
@@ -488,13 +492,15 @@ class _Mapped:
             scans=MappingProxyType({s: self.array(d) for s, d in data["scans"].items()}),
             validity=MappingProxyType({s: self.array(d) for s, d in data["validity"].items()}),
             history=MappingProxyType({s: self.history(h) for s, h in data["history"].items()}),
+            values=MappingProxyType({s: self.array(d) for s, d in data["values"].items()}),
             selftest=MappingProxyType(data["selftest"]), bits=MappingProxyType(data["bits"]),
             types=MappingProxyType(data["types"]), uses=data["uses"])
 
     def history(self, data: dict[str, Any]) -> History:
         return History(data["ages"], frames=tuple(self.array(d) for d in data["frames"]),
                        scans=None if data["scans"] is None else self.array(data["scans"]),
-                       validity=None if data["validity"] is None else self.array(data["validity"]))
+                       validity=None if data["validity"] is None else self.array(data["validity"]),
+                       values=None if data["values"] is None else self.array(data["values"]))
 
 
 def _function(reference: tuple[Any, ...]) -> Callable[..., Any]:

@@ -220,10 +220,11 @@ def test_the_skeletons_stubs_declare_their_keys_so_a_misspelt_one_fails_check(tm
     sfxeh(tmp_path, "new", "my_robot")
     root = tmp_path / "my_robot"
     module = (root / "sensors" / "my_sensors.py").read_text(encoding="utf-8")
-    for function in ("light_challenge", "camera_diagnostic", "outline_extractor"):
+    functions = ("light_challenge", "camera_diagnostic", "outline_extractor", "level_extractor")
+    for function in functions:  # level_extractor: the commented scalar sensor's
         stub = sensormodule.resolve(f"my_sensors:{function}", (root / "sensors",), None)
         assert sensormodule.accepted(stub) is not None, function
-    assert module.count("@accepts(") == 3
+    assert module.count("@accepts(") == len(functions)
     path = root / "diagnostics.yaml"
     path.write_text(path.read_text(encoding="utf-8").replace("min_std:", "min_stdd:"),
                     encoding="utf-8")

@@ -47,8 +47,8 @@ def test_a_sensor_without_data_used_actively_is_an_error_at_its_data(tmp_path):
     problems = [p for p in problems_of(root) if p.severity == "error"]
     assert_at(only(problems), root, "sensors.yaml", "id: thermo",
               "sensor 'thermo' has data: none, but its data is read by the light_intensity "
-              "challenge, which uses it actively; declare its data (image or ranges), or "
-              "'selftest: true' if its on-board self-test is all they read")
+              "challenge, which uses it actively; declare its data (image, ranges or scalar), "
+              "or 'selftest: true' if its on-board self-test is all they read")
 
 
 def test_a_sensor_without_data_but_with_a_selftest_may_be_used_actively(tmp_path):
@@ -72,7 +72,7 @@ def test_a_diagnosed_sensor_without_data_is_one_error_naming_everything_that_rea
     assert_at(only(problems_of(root)), root, "sensors.yaml", "data: none",
               "sensor 'laser' has data: none, but its data is read by the sonar_echo challenge, "
               "which uses it actively; the diagnostic for its type (ultrasonics:diagnostic); its "
-              "extractor (ultrasonics:cornerness); declare its data (image or ranges)")
+              "extractor (ultrasonics:cornerness); declare its data (image, ranges or scalar)")
 
 
 def test_a_dependent_sensor_without_data_needs_a_corroborator_with_data(tmp_path):
@@ -85,7 +85,7 @@ def test_a_dependent_sensor_without_data_needs_a_corroborator_with_data(tmp_path
     errors = [p for p in problems_of(root) if p.severity == "error"]
     assert_at(only(errors), root, "sensors.yaml", "id: thermo",
               "the heat challenge, which it depends on (and which uses no sensor with data "
-              "actively)", "; declare its data (image or ranges)")
+              "actively)", "; declare its data (image, ranges or scalar)")
     edit(root, "preconditions.yaml", "expected: {thermo: {min: 3}}\n",
          "expected: {thermo: {min: 3}}\n    uses: [bw_camera]\n")
     assert [p for p in problems_of(root) if p.severity == "error"] == []

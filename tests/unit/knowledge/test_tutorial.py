@@ -442,7 +442,13 @@ REFERENCE: dict[tuple[str, str], Any] = {
         ("    data: ranges\n    range: {min: 0.15, max: 10.0}  # m: the Polaroid",
          "    data: sonar\n    range: {min: 0.15, max: 10.0}  # m: the Polaroid"),
         ("    data: ranges\n    range: {min: 0.05, max: 50.0}",
-         "    data: none\n    range: {min: 0.05, max: 50.0}")],
+         "    data: none\n    range: {min: 0.05, max: 50.0}"),
+        ("    data: ranges\n    range: {min: 0.15, max: 10.0}\n    group: sonar_arcs\n    "
+         "extractor: {function: ultrasonics:cornerness, params: {span: [-0.5",
+         "    data: rangs\n    range: {min: 0.15, max: 10.0}\n    group: sonar_arcs\n    "
+         "extractor: {function: ultrasonics:cornerness, params: {span: [-0.5"),
+        ("    label: Infrared Camera\n    observes: vertical_edges\n    data: image",
+         "    label: Infrared Camera\n    observes: vertical_edges\n    data: scalar")],
     ("sensors.yaml", "selftest"): ("selftest: true", "selftest: yes please"),
     ("sensors.yaml", "group"): ("    type: sonar\n    label: Right Sonar Arc",
                                 "    type: laser\n    label: Right Sonar Arc"),

@@ -187,6 +187,54 @@ def test_node_equals_the_replay_cycle_for_cycle(tmp_path: Path, context: Any) ->
     assert set(levels) >= {"sfxeh/hallway_door", "sfxeh/hallway_door/ultrasonics"}
 
 
+def test_a_weight_plate_s_float64_topic_is_read_live_as_in_the_replay(tmp_path: Path,
+                                                                      context: Any) -> None:
+    """A scalar sensor on a std_msgs/msg/Float64 topic: the node subscribes to it as the topic
+    map says and its cycles handle what the replay's do, the stuck plate replaced alike.  A
+    Float64 has no header, so the node stamps it on arrival: each message is published once
+    the clock shows its log time, and the plates report 3 ms after the camera (a reading
+    stamped at a cycle's very time could fall either side of it, by the rounding of nanoseconds
+    to seconds)."""
+    from test_replay_scalar import DOCK, dock_log
+
+    kb = load_knowledge(DOCK)
+    log = dock_log(tmp_path / "dock", seconds=2, lag=0.003)
+    mapping = topic_map(kb)
+    replay = [r.to_json() for r in PerceptualProcess(kb, rate=5.0).run(BagSource(log, kb, mapping))]
+    assert any(r["recovery"] and r["recovery"]["action"] == "replace" for r in replay)
+    messages = list(bag_messages(log))
+    player = Player(context)
+    running = start(context, kb, mapping, rate=5.0, qos_reliability="reliable", qos_depth=1000)
+    try:
+        subscribe_all(player, running, messages)
+        assert {"/dock/weight_plate/load", "/dock/spare_plate/load"} <= set(
+            running.node._subscribed)
+        node = running.node
+        player.clock(messages[0][2] - 1e-3)
+        assert wait_for(lambda: node._now() > 0)
+        sent = 0
+        for k, tick in enumerate(r["stamp"] for r in replay):
+            while sent < len(messages) and messages[sent][2] <= tick + 1e-9:
+                topic, msgtype, at, message = messages[sent]
+                player.clock(at)
+                assert wait_for(lambda: node._now() >= at - 1e-9)
+                player.publish(topic, msgtype, message)
+                sent += 1
+                assert wait_for(lambda: node.taken >= sent), (node.taken, sent)
+            player.clock(tick + 1e-6)  # past the tick, whatever the clock showed: its cycle
+            assert wait_for(lambda: len(running.records) > k), (k, tick)
+    finally:
+        running.close()
+        player.node.destroy_node()
+
+    def handled(record: dict[str, Any]) -> tuple[Any, ...]:
+        recovery = record["recovery"] or {}
+        return (record["status"], [c["type"] for c in record["causes"]],
+                recovery.get("removed"), recovery.get("added"), record["plan_after"])
+
+    assert [handled(r) for r in running.records] == [handled(r) for r in replay]
+
+
 # --------------------------------------------------------------------------------------------
 # Bad input on the wire
 # --------------------------------------------------------------------------------------------

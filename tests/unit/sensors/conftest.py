@@ -46,6 +46,11 @@ def camera() -> ModuleType:
 
 
 @pytest.fixture(scope="session")
+def scalar() -> ModuleType:
+    return _load(SENSORS / "scalar.py", "test_sensors_scalar")
+
+
+@pytest.fixture(scope="session")
 def ultrasonics() -> ModuleType:
     return _load(SENSORS / "ultrasonics.py", "test_sensors_ultrasonics")
 

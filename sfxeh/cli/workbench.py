@@ -269,6 +269,9 @@ def _trial_text(reference: str, outcome: Any, isolation: str) -> str:
         lines += [f"  Extraction: belief ({support:.2f}, {against:.2f}, {dontknow:.2f})",
                   f"    feature: {json_text(dict(result.feature))}",
                   f"    mapping: {result.mapping or '-'}"]
+    elif trial.expected.__name__ == "Extraction":
+        # an extractor returns no Finding: the boundary's error stands for a call that failed
+        lines.append(f"  Extraction: none, the call failed: {result.reason or '-'}")
     else:
         lines += [f"  Finding: {result.outcome}",
                   f"    sensors: {', '.join(result.sensors) or 'none'}",

@@ -332,7 +332,8 @@ _STUB = "__sfxeh_not_written_yet__"
 
 def not_written_yet(function: Callable[[SensorQuery], Any]) -> Callable[[SensorQuery], Any]:
     """Mark a sensor-module function as a stub: calling it raises :class:`NotWrittenYet` (an
-    ``error`` outcome, saying where to write it) and ``sfxeh check`` warns where the knowledge
+    ``error`` outcome, saying where to write it: its file relative to the working folder when
+    within it) and ``sfxeh check`` warns where the knowledge
     base names it.  Write the function's body, then remove the decorator."""
     code = getattr(function, "__code__", None)
     where = f"{code.co_filename}:{code.co_firstlineno}" if code is not None else "its module"
@@ -340,11 +341,22 @@ def not_written_yet(function: Callable[[SensorQuery], Any]) -> Callable[[SensorQ
 
     @functools.wraps(function)
     def stub(query: SensorQuery) -> Any:
-        raise NotWrittenYet(f"{name} is not written yet: write it in {where} and remove "
-                            "@not_written_yet")
+        raise NotWrittenYet(f"{name} is not written yet: write it in {_relative(where)} and "
+                            "remove @not_written_yet")
 
     setattr(stub, _STUB, where)
     return stub
+
+
+def _relative(where: str, root: Path | None = None) -> str:
+    """``file:line`` with the file relative to ``root`` (default: the working folder) when it
+    lies within it, else as it is."""
+    file, colon, line = where.rpartition(":")
+    try:
+        base = Path(root) if root is not None else Path.cwd()
+        return f"{Path(file).resolve().relative_to(base.resolve())}{colon}{line}"
+    except (OSError, ValueError):
+        return where  # a shipped module outside it (or no working folder): its full path
 
 
 def stub_note(function: object, root: Path | None = None) -> str | None:
@@ -354,10 +366,6 @@ def stub_note(function: object, root: Path | None = None) -> str | None:
     if not isinstance(where, str):
         return None
     if root is not None:
-        file, colon, line = where.rpartition(":")
-        try:
-            where = f"{Path(file).resolve().relative_to(Path(root).resolve())}{colon}{line}"
-        except ValueError:
-            pass  # a shipped module outside the knowledge base: its full path
+        where = _relative(where, root)
     return (f"is not written yet (@not_written_yet at {where}): write it and remove the "
             "decorator; until then it ends in an error")

@@ -82,7 +82,8 @@ def test_the_skeleton_s_scenario_runs_and_its_stubs_say_they_are_not_written(
                          "my_sensors:outline_extractor", "--sensor", "left_camera",
                          "--image", f"left_camera={DATA / 'door_bw.png'}")
     assert code == 1
-    assert "reason: NotWrittenYet: outline_extractor is not written yet" in out
+    assert "Extraction: none, the call failed: NotWrittenYet: outline_extractor is not " \
+        "written yet" in out
 
 
 def test_the_stubs_work_once_their_decorator_goes(tmp_path: Path):

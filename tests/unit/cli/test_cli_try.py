@@ -207,3 +207,53 @@ def test_try_runs_an_injector_of_faults_yaml_and_summarises_what_it_changed():
     assert "  Injection: injected" in lines
     assert any("36 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
                for line in lines)
+
+
+def test_regression_a_failing_extractor_is_no_finding_but_an_extraction_that_failed(tmp_path):
+    """An extractor that raises showed as "Finding: error" (extractors return no Findings)."""
+    root = tmp_path / "odd_kb"
+    shutil.copytree(HALLWAY, root)
+    (root / "sensors").mkdir()
+    (root / "sensors" / "odd.py").write_text(
+        "def boom(query):\n    raise RuntimeError('kaput')\n", encoding="utf-8")
+    sensors = root / "sensors.yaml"
+    sensors.write_text(sensors.read_text(encoding="utf-8").replace(
+        "camera:vertical_edges", "odd:boom", 1), encoding="utf-8")
+    code, out, err = sfxeh("try", str(root), "odd:boom",
+                           "--image", f"bw_camera={DATA / 'door_dark_bw.png'}")
+    lines = out.splitlines()
+    assert code == 1 and "  Finding: error" not in lines
+    assert "  Extraction: none, the call failed: RuntimeError: kaput" in lines
+    assert lines[-1] == "  a run gives total ignorance (0, 0, 1) for bw_camera: RuntimeError: kaput"
+
+
+def test_regression_a_stub_s_error_names_its_file_relative_to_the_working_folder(
+        tmp_path, monkeypatch):
+    """The stub's "write it in ..." was an absolute path where check's warning was relative."""
+    from sfxeh.knowledge.skeleton import create
+
+    monkeypatch.chdir(tmp_path)
+    create(tmp_path / "my_robot")
+    code, out, err = sfxeh("try", "my_robot", "my_sensors:camera_diagnostic",
+                           "--image", f"left_camera={DATA / 'door_bw.png'}",
+                           "--sensor", "left_camera")
+    assert code == 1
+    assert ("write it in my_robot/sensors/my_sensors.py:54 and remove @not_written_yet"
+            in out), out
+    assert str(tmp_path) not in out
+
+
+def test_a_scalar_sensor_s_readings_are_given_with_value():
+    dock = str(DATA / "loading_dock_kb")
+    code, out, err = sfxeh("try", dock, "scalar:diagnostic", "--sensor", "weight_plate",
+                           *[f"--value=weight_plate={v}" for v in ("0.0",) * 5])
+    lines = out.splitlines()
+    assert code == 0
+    assert "    weight_plate: 5 readings [0, 0, 0, 0, 0]" in lines
+    assert "  Finding: confirmed" in lines
+    code, out, err = sfxeh("try", dock, "scalar:level", "--sensor", "weight_plate",
+                           "--value", "weight_plate=nan")
+    assert code == 0 and "  a run fuses (0.00, 0.00, 1.00) for weight_plate" in out.splitlines()
+    code, out, err = sfxeh("try", dock, "scalar:level", "--value", "dock_camera=3")
+    assert code == 2 and err.strip() == ("error: --value dock_camera=3: sensor 'dock_camera' "
+                                         "does not read scalar values (its data is 'image')")

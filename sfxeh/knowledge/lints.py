@@ -260,22 +260,24 @@ class CrossFileLints(_LoaderBase):
             bare = [s for s in mine if not sensors[s].backups]
             if not mine:
                 continue  # a case no cause reaches: nothing to say about replace in particular
+            rest = " or ".join(s for s in case.schemes if s != "replace")
             if len(bare) == len(mine):
                 self.warn("recovery.yaml", line,
                           f"{where}: replace can never apply: {_sensors_words(bare)} in "
                           "sensors.yaml"
-                          + (", so the case alerts the planner instead"
+                          + (f", so the case never repairs the plan: {_INSTEAD}"
                              if case.schemes == ("replace",) else
                              "; under method paper, which applies the first scheme as "
-                             "written, the case alerts the planner" if case.schemes[0] == "replace"
-                             else ""))
+                             f"written, the case never tries {rest}: {_INSTEAD}"
+                             if case.schemes[0] == "replace" and method == "paper" else ""))
             elif bare and (case.schemes == ("replace",)
                            or method == "paper" and case.schemes[0] == "replace"):
                 how = ("it lists no other scheme" if case.schemes == ("replace",) else
-                       "method paper applies the first scheme as written")
+                       f"method paper applies the first scheme as written, so {rest} is "
+                       "never tried")
                 self.warn("recovery.yaml", line,
                           f"{where}: every {case.cause.replace('_', ' ')} of "
-                          f"{', '.join(bare)} alerts the planner: replace finds no backup for "
+                          f"{', '.join(bare)} gets {_INSTEAD}: replace finds no backup for "
                           f"{'it' if len(bare) == 1 else 'them'} in sensors.yaml and {how}")
 
     def declared_keys(self, sensors: Mapping[str, SensorSpec],
@@ -403,6 +405,12 @@ class CrossFileLints(_LoaderBase):
             if spec is not None and not spec.fits(value):
                 self.error(file, table.line_of(name), f"{label}: {name} must be "
                            f"{spec.described()}, got {_kind(value)}")
+
+
+#: What a replace that is not viable falls through to (section 3.2.2: the recovery, then the
+#: sensing strategy, then the planner).
+_INSTEAD = ("a new plan from the sensing strategy instead, or an alert to the planner where no "
+            "plan fits")
 
 
 def _case_for(cases: Sequence[RecoveryCase], cause: str, precondition: str | None,

@@ -11,6 +11,7 @@ from test_knowledge import append, assert_at, copy_kb, edit, only, write_module
 from sfxeh.knowledge import check_knowledge
 from sfxeh.sensing import Key, accepted, accepts, required
 
+REPO = Path(__file__).resolve().parents[3]
 LASER = ("    data: ranges\n    range: {min: 0.05, max: 50.0}  # m: the Killian log's laser\n"
          "    extractor: {function: ultrasonics:cornerness, params: {max_range: 50.0}}")
 
@@ -305,13 +306,14 @@ def test_replace_for_a_sensor_without_a_backup_can_never_apply(tmp_path):
     assert_at(only(recovery_warnings(root), "warning"), root, "recovery.yaml", "scheme: replace",
               "recovery case 5 (sensor_malfunction, sensor color_camera): replace can never "
               "apply: color_camera, the one sensor it is chosen for, has no backup in "
-              "sensors.yaml, so the case alerts the planner instead")
+              "sensors.yaml, so the case never repairs the plan: a new plan from the sensing "
+              "strategy instead, or an alert to the planner where no plan fits")
 
 
-def test_a_first_replace_under_method_paper_alerts_the_planner_for_sensors_without_backups(
-        tmp_path):
+def test_a_first_replace_under_method_paper_never_prunes_sensors_without_backups(tmp_path):
     """The paper applies each case's first scheme as written: a generic [replace, prune] case
-    alerts the planner for every malfunction of a sensor that has no backup."""
+    never prunes a sensor that has no backup; its malfunction gets a new plan from the sensing
+    strategy (or alerts the planner), as a run then does."""
     root = copy_kb(tmp_path)
     edit(root, "hypotheses.yaml", "method: sfxeh", "method: paper")
     edit(root, "recovery.yaml", "choose: certainty\n", "")
@@ -320,9 +322,21 @@ def test_a_first_replace_under_method_paper_alerts_the_planner_for_sensors_witho
     assert_at(only(recovery_warnings(root), "warning"), root, "recovery.yaml",
               "schemes: [replace, prune]",
               "recovery case 2 (sensor_malfunction): every sensor malfunction of color_camera, "
-              "sonar_left, sonar_right, ir_camera, laser alerts the planner: replace finds no "
-              "backup for them in sensors.yaml and method paper applies the first scheme as "
-              "written")
+              "sonar_left, sonar_right, ir_camera, laser gets a new plan from the sensing "
+              "strategy instead, or an alert to the planner where no plan fits: replace finds "
+              "no backup for them in sensors.yaml and method paper applies the first scheme as "
+              "written, so prune is never tried")
+    # regression: the warning said "alerts the planner" where the run selects a new plan
+    from sfxeh.io.scenario import load_scenario
+
+    shipped = (REPO / "scenarios" / "04_missing_data.yaml").read_text(encoding="utf-8")
+    scenario = tmp_path / "missing.yaml"
+    scenario.write_text(shipped.split("\nexpect:")[0].replace(
+        "knowledge: hallway_door", f"knowledge: {root}").replace(
+        "data/", f"{REPO / 'scenarios' / 'data'}/") + "\n", encoding="utf-8")
+    result = load_scenario(scenario).run().to_json()
+    assert [c["sensors"] for c in result["causes"]] == [["color_camera"]]
+    assert (result["status"], result["recovery"]["action"]) == ("replanned", "new_plan")
 
 
 def test_a_generic_replace_listed_after_prune_under_sfxeh_is_left_alone(tmp_path):

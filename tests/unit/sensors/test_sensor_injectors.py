@@ -5,6 +5,8 @@ sonar diagnostics (and the light-intensity challenge) then find."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -159,3 +161,73 @@ def test_bad_parameters_are_errors_naming_them(camera, ultrasonics, query, photo
                   query("ultrasonics", params={"count": 99}, scans={"ultrasonics": rings[:6]}),
                   Injection)
     assert result.outcome == "error" and "count" in result.reason
+
+
+# --------------------------------------------------------------------------------------------
+# Every shipped injector's defaults, as knowledge/README.md's table states them
+
+
+def _injector_rows() -> dict[str, str]:
+    """``module:function`` -> its "parameters: default" cell of the README's injector table."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[3] / "knowledge" / "README.md").read_text(
+        encoding="utf-8")
+    table = text.split("| injector | the fault | parameters: default |", 1)[1].split("\n\n")[0]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[re.fullmatch(r"`([\w]+:[\w]+)`", cells[0]).group(1)] = cells[-1]
+    return rows
+
+
+def _same(a: Injection, b: Injection) -> bool:
+    def equal(x, y) -> bool:
+        return np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)
+
+    return (a.frames.keys() == b.frames.keys() and all(
+                len(a.frames[s]) == len(b.frames[s]) and all(map(equal, a.frames[s], b.frames[s]))
+                for s in a.frames)
+            and a.scans.keys() == b.scans.keys() and all(equal(a.scans[s], b.scans[s])
+                                                         for s in a.scans)
+            and a.values.keys() == b.values.keys() and all(equal(a.values[s], b.values[s])
+                                                           for s in a.values)
+            and dict(a.selftest) == dict(b.selftest))
+
+
+def test_regression_every_shipped_injector_s_defaults_are_documented_and_are_its_own(
+        camera, ultrasonics, scalar, query, hallway, scenario_scans):
+    """dead_transducers' 10 m was stated only in its docstring: the README's table names every
+    parameter each shipped injector reads, and each numeric default it states gives what
+    leaving the parameter out gives."""
+    from sfxeh.fusion.history import History
+    from sfxeh.sensing import accepted
+
+    modules = {"camera": camera, "ultrasonics": ultrasonics, "scalar": scalar}
+    shipped = {f"{name}:{attr}" for name, module in modules.items() for attr in dir(module)
+               if accepted(getattr(module, attr)) is not None
+               and getattr(getattr(module, attr), "__annotations__", {}).get("return")
+               in (Injection, "Injection")}
+    rows = _injector_rows()
+    assert set(rows) == shipped
+    readings = np.array([412.1, 411.8])
+    readings.flags.writeable = False
+    worlds = {
+        "camera": query("bw_camera", frames={"bw_camera": (hallway["bw_camera"],)}),
+        "ultrasonics": query("ultrasonics", scans={"ultrasonics": scenario_scans("ring.csv")}),
+        "scalar": query("plate", values={"plate": readings},
+                        history={"plate": History.of_values([412.5], [0.1])}),
+    }
+    import re
+
+    for reference, cell in rows.items():
+        module, name = reference.split(":")
+        function = getattr(modules[module], name)
+        for key in accepted(function).params:
+            assert f"`{key}`" in cell, (reference, key)
+        base = injected(function, worlds[module])
+        for key, number in re.findall(r"`(\w+)` (-?\d+(?:\.\d+)?)\b", cell):
+            value = float(number) if "." in number else int(number)
+            given = injected(function, replace(worlds[module], params={key: value}))
+            assert _same(base, given), (reference, key, value)

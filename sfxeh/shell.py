@@ -47,7 +47,7 @@ from .common.resources import builtin_knowledge, scenarios_root
 from .io.scenario import SELFTEST_OUTCOMES, load_scenario
 from .common.errors import Problems
 from .io.expectation import compare
-from .io.worlddata import read_image, read_ranges
+from .io.worlddata import read_image, read_ranges, read_values, typed_reading
 from .io.scenario import expect_document, relative_or_absolute, world_document
 from .render.transcript import belief_entry
 from .fusion.validity import validity_of
@@ -336,6 +336,16 @@ class Session:
         rows, columns = scans.shape
         return int(rows), int(columns)
 
+    def set_values(self, sensor: str, words: Sequence[str]) -> int:
+        """The scalar sensor's readings, oldest first (each a number, or nan for no reading)."""
+        sensor = self.sensor(sensor, "scalar")
+        problems = Problems(sensor)
+        readings = read_values(problems, [typed_reading(w) for w in words], None, "readings")
+        _raise_problems(problems)
+        assert readings is not None
+        self._change(self.world.with_values(sensor, readings, "values"))
+        return int(readings.size)
+
     def set_selftest(self, sensor: str, outcome: str) -> str:
         sensor = self.sensor(sensor)
         if outcome.lower() not in SELFTEST_OUTCOMES:
@@ -440,7 +450,7 @@ class Session:
         return written
 
 
-_DATA_WORDS = {"image": "images", "ranges": "range scans"}
+_DATA_WORDS = {"image": "images", "ranges": "range scans", "scalar": "scalar values"}
 
 
 #: The longest command line the shell splits (a file name is at most 4,096 bytes on Linux).
@@ -718,6 +728,9 @@ class Shell:
                     self._image, (2, None)),
             Command("ranges", "ranges SENSOR FILE", "set a range sensor's scans (CSV)",
                     self._ranges, (2, 2)),
+            Command("values", "values SENSOR NUMBER [NUMBER...]",
+                    "set a scalar sensor's readings, oldest first (nan: no reading)",
+                    self._values, (2, None)),
             Command("selftest", "selftest SENSOR pass|fail", "set a sensor's on-board self-test",
                     self._selftest, (2, 2)),
             Command("plan", "plan", "show the plan in force", lambda a: self._plan(), (0, 0)),
@@ -902,6 +915,12 @@ class Shell:
         rows, columns = self.session.set_ranges(sensor, args[1])
         self.console.say(f"{sensor}: {rows} scan(s) of {columns} transducers from "
                          f"{_absolute(args[1])}; type run to run again")
+
+    def _values(self, args: list[str]) -> None:
+        sensor = self.session.sensor(args[0], "scalar")
+        count = self.session.set_values(sensor, args[1:])
+        self.console.say(f"{sensor}: {count} reading{'' if count == 1 else 's'}, current "
+                         f"{args[-1]}; type run to run again")
 
     def _selftest(self, args: list[str]) -> None:
         sensor = self.session.set_selftest(args[0], args[1])

@@ -28,8 +28,8 @@ def shell(knowledge: str | None, plan_id: str | None, scenario: str | None,
     Starts on the hallway_door knowledge base, the world of the paper's demonstration and the
     paper's method (--method sfxeh for sfxeh's), so the Figure 5 beliefs (1 0 0, 0 1 0, 1 0 0)
     reproduce Figures 5-6; the first prompt says which method is in force.  At the sfxeh> prompt, help
-    lists the commands (beliefs, run, image, ranges, selftest, plan, ehks, trace, style, undo,
-    save).
+    lists the commands (beliefs, run, image, ranges, values, selftest, plan, ehks, trace, style,
+    undo, save).
 
     With stdin not a terminal, the answers are read one per line and no prompts are printed
     (--style paper writes each belief's prompt and the belief, as Figure 5a shows them):

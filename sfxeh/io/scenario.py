@@ -30,7 +30,8 @@ from ..fusion.strategy import PRECONDITION_STATES
 from ..fusion.validity import validity_of
 from ..fusion.world import World
 from .expectation import check_expect
-from .worlddata import ImageCache, read_history, read_image, read_ranges, read_values
+from .worlddata import (ImageCache, read_history, read_image, read_ranges, read_values,
+                        typed_reading)
 
 if TYPE_CHECKING:
     from ..handling.handler import ExceptionHandler, Result
@@ -450,7 +451,7 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
                     world = world.with_scans(sensor, scans, str(value),
                                              validity_of(scans, kb.sensors[sensor].range))
             elif key == "values":
-                readings = read_values(out, [_word(v) for v in value], None, "readings")
+                readings = read_values(out, [typed_reading(v) for v in value], None, "readings")
                 if readings is not None and not out.items:
                     world = world.with_values(sensor, readings, "values")
             elif value not in SELFTEST_OUTCOMES:
@@ -461,14 +462,6 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     if problems:
         raise ScenarioError(problems)
     return world
-
-
-def _word(text: str) -> object:
-    """A reading given on a command line: a number where it reads as one, else the word."""
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 def _table(out: Problems, raw: Located, key: str) -> Located:

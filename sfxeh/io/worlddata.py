@@ -169,6 +169,15 @@ MAX_VALUES = 100_000
 _NAMED = {"nan": math.nan, "inf": math.inf, "+inf": math.inf, "-inf": -math.inf}
 
 
+def typed_reading(text: str) -> object:
+    """A reading typed on a command line or at a prompt: a number where it reads as one, else
+    the word (for :func:`read_values` to take, ``nan``, or to refuse)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def read_values(out: Problems, value: object, line: int | None, where: str
                 ) -> np.ndarray | None:
     """A scalar sensor's readings from a scenario (``world.values.SENSOR``): one number, or a
@@ -204,7 +213,7 @@ def read_values(out: Problems, value: object, line: int | None, where: str
     return array_
 
 
-__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "MAX_VALUES", "max_image_pixels", "read_history", "read_image", "read_ranges", "read_values"]
+__all__ = ["ImageCache", "MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "MAX_RANGE_BYTES", "MAX_RANGE_LINE", "MAX_VALUES", "max_image_pixels", "read_history", "read_image", "read_ranges", "read_values", "typed_reading"]
 
 
 def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,

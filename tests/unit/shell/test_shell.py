@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import pytest
+import yaml
 from click.testing import CliRunner
 
 from sfxeh.common.atomic import write_text_atomic
@@ -302,6 +303,29 @@ def test_run_before_beliefs_names_the_missing_bodies() -> None:
     _, console, _ = drive([CTRL_C, "run", "quit"])
     assert "no belief yet for Cornerness (Ultrasonics), Edges (Black and White Camera)" \
         in console.warned[0]
+
+
+def test_values_set_a_scalar_sensor_s_readings_the_tests_read(tmp_path: Path) -> None:
+    """The loading dock's plate: its readings stuck at 0.0 from the prompt, its diagnostic finds
+    it stuck and the spare plate replaces it; the saved scenario holds them; values for
+    a camera, or a reading that is no number, are rejected saying why."""
+    session = Session.open(scenario=SCENARIOS / "54_weight_plate_healthy.yaml", method="sfxeh")
+    answers = ["" for _ in session.entries()] + [
+        "values dock_camera 3", "values weight_plate heavy", "values weight_plate 0 0 0 0 0.0",
+        "beliefs", "0 0.9 0.1", "", "save " + str(tmp_path / "s.yaml"), "quit"]
+    shell, console, status = drive(answers, session)
+    assert status == 2  # the two rejected lines
+    assert console.warned == [
+        "sensor dock_camera does not read scalar values (its data is 'image'; these do: "
+        "weight_plate, spare_plate)",
+        "readings[0]: expected a number (or .nan for no reading), got 'heavy'"]
+    assert "weight_plate: 5 readings, current 0.0" in console.text
+    data = shell.session.last.data  # type: ignore[union-attr]
+    assert [(c["type"], c["sensors"]) for c in data["causes"]] == [
+        ("sensor_malfunction", ["weight_plate"])]
+    assert data["recovery"]["added"] == ["spare_plate"]
+    saved = yaml.safe_load((tmp_path / "s.yaml").read_text(encoding="utf-8"))
+    assert saved["world"]["values"]["weight_plate"] == [0.0] * 5
 
 
 def test_image_ranges_and_selftest_change_the_world_the_tests_read() -> None:

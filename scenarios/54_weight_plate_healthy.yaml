@@ -8,10 +8,10 @@ plan: bay
 world:
   images: {dock_camera: data/door_bw.png}
   values:
-    weight_plate: [412.4, 411.8, 412.1]          # oldest first, the current one last
-    spare_plate: [411.6, 412.3, 411.9]
+    weight_plate: 412.1                          # the current reading, kg
+    spare_plate: [411.6, 412.3, 411.9]           # oldest first, the current one last
   history:
-    weight_plate: [412.0, 412.6, 411.7, 412.2]
+    weight_plate: [412.0, 412.6, 411.7, 412.2]   # its earlier readings, oldest first
 expect:
   status: no_failure
   beliefs:

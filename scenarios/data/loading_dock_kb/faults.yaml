@@ -3,7 +3,7 @@
 # readings of the healthy scenario below.  The handler never reads this file.
 max_faults: 1
 bases:
-  - scenario: ../../54_weight_plate_healthy.yaml    # a pallet on the plate, every sensor healthy
+  - scenario: 54_weight_plate_healthy.yaml    # shipped: a pallet on the plate, every sensor healthy
     truth: present
 faults:
   - id: healthy

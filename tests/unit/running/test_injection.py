@@ -549,3 +549,23 @@ def test_an_injector_reports_failures_as_drivers_do_and_over_time(tmp_path: Path
     with pytest.raises(InjectionError, match=r"history\['ultrasonics'\] of 1 readings, not the 3"):
         inject(kb, world, _fault(root, "short_history"), runner)
     runner.close()
+
+
+def test_the_loading_dock_s_scalar_faults_are_injected_into_the_plate_s_readings():
+    """A fault model of a scalar sensor (the loading dock's weight plate): each case's injector
+    changes the readings the extractor and the diagnostic then see; a stuck plate and one whose
+    driver sends NaN are both found, by (seed, index) alone."""
+    dock = CaseRunner(Path(__file__).resolve().parents[3] / "scenarios" / "data" /
+                      "loading_dock_kb")
+    found: dict[str, list[dict]] = {}
+    for index in range(40):
+        record = dock.run(0, index)
+        assert record["error"] is None, record
+        if record["faults"]:
+            found.setdefault(record["faults"][0]["id"], []).append(record)
+    assert {"plate_stuck", "plate_dropout"} <= set(found)
+    for fault in ("plate_stuck", "plate_dropout"):
+        for record in found[fault]:
+            assert [(c["type"], c["sensors"]) for c in record["causes"]] == [
+                ("sensor_malfunction", ["weight_plate"])], (fault, record)
+            assert record["recovery"]["added"] == ["spare_plate"]

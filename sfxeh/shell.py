@@ -51,6 +51,7 @@ from .io.worlddata import read_image, read_ranges, read_values, typed_reading
 from .io.scenario import expect_document, relative_or_absolute, world_document
 from .render.transcript import belief_entry
 from .fusion.validity import validity_of
+from .fusion.vocabulary import DataKind
 from .fusion.world import World
 
 log = logging.getLogger(__name__)
@@ -338,7 +339,7 @@ class Session:
 
     def set_values(self, sensor: str, words: Sequence[str]) -> int:
         """The scalar sensor's readings, oldest first (each a number, or nan for no reading)."""
-        sensor = self.sensor(sensor, "scalar")
+        sensor = self.sensor(sensor, DataKind.SCALAR)
         problems = Problems(sensor)
         readings = read_values(problems, [typed_reading(w) for w in words], None, "readings")
         _raise_problems(problems)
@@ -917,7 +918,7 @@ class Shell:
                          f"{_absolute(args[1])}; type run to run again")
 
     def _values(self, args: list[str]) -> None:
-        sensor = self.session.sensor(args[0], "scalar")
+        sensor = self.session.sensor(args[0], DataKind.SCALAR)
         count = self.session.set_values(sensor, args[1:])
         self.console.say(f"{sensor}: {count} reading{'' if count == 1 else 's'}, current "
                          f"{args[-1]}; type run to run again")

@@ -28,6 +28,7 @@ from ..fusion.plan import SensingPlan
 from ..common.located import Located, load_yaml, plain
 from ..fusion.strategy import PRECONDITION_STATES
 from ..fusion.validity import validity_of
+from ..fusion.vocabulary import DataKind
 from ..fusion.world import World
 from .expectation import check_expect
 from .worlddata import (ImageCache, read_history, read_image, read_ranges, read_values,
@@ -363,7 +364,7 @@ def _world(out: Problems, data: Located, kb: KnowledgeBase, base: Path) -> World
     values = _table(out, raw, "values")
     for sensor, value in values.items():
         line = values.line_of(sensor)
-        if not _reads(out, kb, sensor, "scalar", line, "world.values"):
+        if not _reads(out, kb, sensor, DataKind.SCALAR, line, "world.values"):
             continue
         readings = read_values(out, value, line, f"world.values.{sensor}")
         if readings is not None:
@@ -435,7 +436,7 @@ def world_from_files(kb: KnowledgeBase, images: Mapping[str, list[Path]] | None 
     problems: list[Problem] = []
     decoded: ImageCache = {}
     wanted = (("images", "image", images or {}), ("ranges", "ranges", ranges or {}),
-              ("values", "scalar", values or {}), ("selftest", None, selftest or {}))
+              ("values", DataKind.SCALAR, values or {}), ("selftest", None, selftest or {}))
     for key, data, table in wanted:
         for sensor, value in table.items():
             out = Problems(labels.get(f"{key}.{sensor}", f"world.{key}.{sensor}"))

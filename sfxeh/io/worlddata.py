@@ -21,6 +21,7 @@ import numpy as np
 from ..common.errors import (InputError, PathError, Problem, Problems)
 from ..fusion.history import History
 from ..fusion.validity import validity_of
+from ..fusion.vocabulary import DataKind
 from ..common.files import open_input, read_input, size_words
 from .imagedecoder import decode_image
 
@@ -234,7 +235,7 @@ def read_history(out: Problems, kb: "KnowledgeBase", sensor: str, value: object,
         out.add(line, f"{where}: the sensor keeps no history (declare history: N for it in "
                 f"sensors.yaml)")
         return None
-    if spec.data == "scalar":
+    if spec.data == DataKind.SCALAR:
         values = read_values(out, value, line, where)
         if values is None:
             return None

@@ -21,6 +21,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from ..fusion.vocabulary import DataKind
 from ..sensing import Accepts, Key
 
 #: Every kind a key may take: a key found in source is checked for its name, never its kind.
@@ -126,7 +127,8 @@ def _definition(function: Callable[..., Any]) -> tuple[Any, dict[str, Any], str]
 
 
 #: The fields of a query that hold sensor data, per sensors.yaml ``data``.
-DATA_FIELDS = {"image": "frames", "ranges": "scans", "scalar": "values"}
+DATA_FIELDS = {DataKind.IMAGE.value: "frames", DataKind.RANGES.value: "scans",
+               DataKind.SCALAR.value: "values"}
 
 
 def data_fields(function: Callable[..., Any]) -> frozenset[str] | None:

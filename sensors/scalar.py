@@ -12,7 +12,7 @@ and the diagnostic read the history before the query's readings only when the qu
 reading; the injectors transform both.
 
 ``level(query)``
-    The feature extractor: the newest valid reading as the feature, mapped to a belief by
+    The feature extractor: the newest valid reading of the query as the feature, mapped to a belief by
     :func:`ramp_belief` (``low`` and ``high``: against at or below ``low``, support at or above
     ``high``; a weight plate under a pallet reads its load, an empty one about 0).  Params and
     defaults: ``low`` 0.0 and ``high`` 1.0 (in the sensor's unit: give them for the sensor),
@@ -98,8 +98,9 @@ def _readings(query: SensorQuery, sensor: str, every: bool = False) -> np.ndarra
 def level(query: SensorQuery) -> Extraction:
     """The belief of the sensor's newest valid reading (see the module)."""
     sensor = query.sensors[0]
-    readings = _readings(query, sensor)
-    if readings is None or readings.size == 0:
+    given = query.values.get(sensor)
+    current = np.asarray(given if given is not None else (), dtype=np.float64).reshape(-1)
+    if current.size == 0:
         return Extraction((0.0, 0.0, 1.0), {"problem": f"no readings for {sensor}"},
                           "no data: total ignorance")
     params = query.params
@@ -107,7 +108,6 @@ def level(query: SensorQuery) -> Extraction:
     assert low is not None and high is not None
     if high <= low:
         raise ValueError(f"parameter high ({high:g}) must be above low ({low:g})")
-    current = np.asarray(query.values[sensor], dtype=np.float64).reshape(-1)
     valid = current[np.isfinite(current)]
     invalid = int(current.size - valid.size)
     if valid.size == 0:

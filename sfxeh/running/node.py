@@ -542,12 +542,14 @@ class SfxehNode:
             return
         self.cycles += 1
         data = record.to_json()
+        # /diagnostics first: it is what a monitor waits for; the cycle's JSON and the alert
+        # are written after it (their order among themselves is the replay's)
+        if self._publish_statuses(data, stamp):
+            self.timing.to_diagnostics.append(time.monotonic() - began)
         self._cycle_out.publish(_string(data))
         if self._on_record is not None:
             self._on_record(data)
         self.timing.work.append(record.elapsed_ms / 1000.0)
-        if self._publish_statuses(data, stamp):
-            self.timing.to_diagnostics.append(time.monotonic() - began)
         self._publish_alert(record, data)
 
     def _publish_statuses(self, data: Mapping[str, Any] | None, stamp: float) -> bool:

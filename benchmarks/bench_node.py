@@ -1,6 +1,6 @@
 """`sfxeh node` on a live ROS 2 graph: equal to the replay on the whole Killian log, and latency.
 
-    python benchmarks/bench_node.py [--bag DIR] [--seconds 30] [--out DIR] [--domain N]
+    python benchmarks/bench_node.py [--bag DIR] [--plays N] [--seconds 30] [--out DIR] [--domain N]
 
 Needs the extras ``ros`` and ``data`` (the Killian log is built by ``scenarios/data/make_bag.py``
 unless ``--bag`` names one).  DDS stays on this machine: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
@@ -141,16 +141,21 @@ def killian(bag: Path, rosplayer: Any) -> dict[str, Any]:
         for i, (a, b) in enumerate(zip(ours, theirs)) if a != b), None)
     causes = {round(r["stamp"], 6) for r in replay if r["causes"] and any(
         c["sensors"] for c in r["causes"])}
-    to_cause = []
+    failing = {round(r["stamp"], 6) for r in replay if r["status"] != "no_failure"}
+    to_cause, to_failing = [], []
     for at, array in arrivals:
         stamp = round(array.header.stamp.sec + array.header.stamp.nanosec * 1e-9, 6)
-        if stamp in causes and stamp in last_message:
-            to_cause.append(at - last_message[stamp])
+        if stamp in last_message and stamp in failing:
+            to_failing.append(at - last_message[stamp])
+            if stamp in causes:
+                to_cause.append(at - last_message[stamp])
     return {"cycles": len(replay), "node_cycles": len(records), "records_equal": same,
             "first_difference": differ,
             "messages": len(messages), "replay_seconds": round(replay_s, 2),
             "node_seconds": round(played_s, 2),
             "last_message_to_diagnostics_naming_a_cause": quantiles(to_cause),
+            "last_message_to_diagnostics_of_a_failing_cycle": quantiles(to_failing),
+            "raw": {"to_cause": to_cause, "to_failing": to_failing},
             "timer_to_diagnostics": quantiles(list(node.timing.to_diagnostics)),
             "cycle_work": quantiles(list(node.timing.work))}
 
@@ -240,6 +245,9 @@ def main() -> int:
     parser.add_argument("--domain", type=int, default=57)
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--only", choices=["killian", "live"])
+    parser.add_argument("--plays", type=int, default=1,
+                        help="play the Killian log this many times, pooling the latencies "
+                             "(three cycles a play name a sensor cause)")
     args = parser.parse_args()
     rosplayer = _player()
     rosplayer.local_ros(args.domain)
@@ -251,7 +259,15 @@ def main() -> int:
                 bag = Path(tmp) / "killian"
                 subprocess.run([sys.executable, str(REPO / "scenarios" / "data" / "make_bag.py"),
                                 str(bag)], check=True, stdout=subprocess.DEVNULL)
-            results["killian"] = killian(bag, rosplayer)
+            plays = [killian(bag, rosplayer) for _ in range(args.plays)]
+            results["killian"] = dict(plays[-1], plays=len(plays),
+                                      records_equal=all(p["records_equal"] for p in plays))
+            for key in ("to_cause", "to_failing"):
+                pooled = [v for p in plays for v in p["raw"][key]]
+                name = ("last_message_to_diagnostics_naming_a_cause" if key == "to_cause"
+                        else "last_message_to_diagnostics_of_a_failing_cycle")
+                results["killian"][name] = quantiles(pooled)
+            del results["killian"]["raw"]
             print(json.dumps({"killian": results["killian"]}, indent=2), flush=True)
         if args.only != "killian":
             results["live"] = live(args.seconds, rosplayer)

@@ -141,7 +141,7 @@ def test_json_problems_of_a_yaml_error_carry_the_line(kb):
 
 
 def test_what_check_and_plan_run_is_what_the_readme_says(tmp_path):
-    """README "Security": check and plan import the sensor modules (their top-level code runs)
+    """The trust model (docs/explanation/trust-model.md): check and plan import the sensor modules (their top-level code runs)
     and call no sensor-module function; plan --scenario handles the scenario, so it calls them."""
     import shutil
     from pathlib import Path

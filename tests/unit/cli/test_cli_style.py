@@ -14,7 +14,7 @@ from click.testing import CliRunner, Result
 from sfxeh.cli import EXIT_INPUT, EXIT_OK, main
 from sfxeh.common.resources import scenarios_root
 
-README = Path(__file__).resolve().parents[3] / "README.md"
+ACCOUNT = Path(__file__).resolve().parents[3] / "docs" / "reference" / "account.md"
 SCENARIOS = scenarios_root()
 DIM = str(SCENARIOS / "01_dim_lights.yaml")
 
@@ -111,13 +111,13 @@ def test_help_documents_the_style() -> None:
 
 def test_the_readmes_excerpt_is_what_demo_style_paper_prints() -> None:
     """Every line of the excerpt, in order, is a line of the real output ("..." skips lines)."""
-    text = README.read_text(encoding="utf-8")
+    text = ACCOUNT.read_text(encoding="utf-8")
     section = text.split("An excerpt of\n`sfxeh demo --style paper`:", 1)[1]
     excerpt = section.split("```\n", 2)[1].splitlines()
     lines = cli("demo", "--style", "paper").stdout.splitlines()
     at = 0
     for want in excerpt:
         if want != "...":
-            assert want in lines[at:], f"README excerpt line {want!r} is not in the output"
+            assert want in lines[at:], f"excerpt line (docs/reference/account.md) {want!r} is not in the output"
             at = lines.index(want, at) + 1
     assert len([w for w in excerpt if w != "..."]) > 40

@@ -159,7 +159,7 @@ def test_a_function_that_overruns_its_budget_exits_1(tmp_path: Path):
 
 
 def test_query_for_builds_the_handler_s_query_for_a_unit_test():
-    """The public helper a knowledge engineer's own tests use (knowledge/README.md)."""
+    """The public helper a knowledge engineer's own tests use (docs/tutorial/try.md)."""
     world = load_scenario(REPO / "scenarios" / "01_dim_lights.yaml").world
     query = query_for(HALLWAY, "camera:intensity_challenge", world, sensors=["bw_camera"])
     assert query.sensors == ("bw_camera",)

@@ -43,8 +43,9 @@ def test_a_remembered_cause_is_tested_first_next_time(tmp_path: Path) -> None:
 
 
 def test_the_readmes_learning_recipe_works_through_the_command_line(tmp_path: Path) -> None:
-    """The README shows learning by running scenario 02 twice with --learn on a fresh library,
-    then listing the library: the second account must say the remembered test moved first."""
+    """The how-to (docs/howto/learn-from-past-recoveries.md) shows learning by running scenario
+    02 twice with --learn on a fresh library, then listing the library: the second account must
+    say the remembered test moved first."""
     from click.testing import CliRunner
 
     from sfxeh.cli import main

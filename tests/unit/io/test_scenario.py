@@ -332,16 +332,15 @@ def test_the_shipped_scenario_folder_holds_only_scenarios_beside_its_data() -> N
 
 
 # --------------------------------------------------------------------------------------------
-# The README documents every key and every comparison
+# The reference (docs/reference/scenario-files.md) documents every key and every comparison
 
 
-def _readme_section(title: str) -> str:
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    return text.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+def _reference() -> str:
+    return (REPO / "docs" / "reference" / "scenario-files.md").read_text(encoding="utf-8")
 
 
 def test_the_readme_scenario_example_shows_every_key() -> None:
-    section = _readme_section("Scenario files")
+    section = _reference()
     example = section.split("```yaml\n", 1)[1].split("```", 1)[0]
     top = set(re.findall(r"^([a-z_]+):", example, re.MULTILINE))
     world = set(re.findall(r"^  ([a-z_]+):", example.split("\nworld:", 1)[1].split("\nexpect:")[0],
@@ -351,7 +350,7 @@ def test_the_readme_scenario_example_shows_every_key() -> None:
 
 
 def test_the_readme_documents_every_comparison_and_what_counts_as_a_scenario() -> None:
-    section = _readme_section("Scenario files")
+    section = _reference()
     for word in COMPARISONS:
         assert f"`{word}`" in section, word
     for word in ("strategy.yaml", "sensors.yaml", "`data`"):

@@ -1,29 +1,33 @@
-"""knowledge/README.md, the knowledge engineer's tutorial, replayed so that it cannot drift.
+"""The tutorial (docs/tutorial/), replayed so that it cannot drift.
 
-The tutorial's code blocks are read from the README itself and applied in order to a fresh working
-folder, as a reader would (the conventions are at the top of the README):
+The tutorial's pages are read in the order of their table of contents (docs/tutorial/index.md)
+and their code blocks applied in order to a fresh working folder, as a reader would (the
+conventions are in docs/tutorial/index.md, "How to read the code blocks"; docs/runpages.py
+parses them, and runs the other pages' commands in CI):
 
 * a block whose first line is ``# new file PATH``, ``# append to PATH`` or ``# edit PATH`` (a diff:
   context lines start with a space, removed ones with ``-``, added ones with ``+``) changes PATH;
   ``..., then undo`` marks a deliberate mistake, undone after the console block that follows it;
-* a ``console`` block holds commands (``$ ...``) each followed by its exact output, ``...`` standing
-  for lines left out; ``sfxeh`` commands run in-process through click's CliRunner, ``python FILE``
-  in a subprocess, and the copy of hallway_door is made with shutil.
+* a ``console`` block holds commands (``$ ...``) each followed by its exact output, ``...``
+  standing for lines left out; ``sfxeh`` commands run in-process through click's CliRunner,
+  ``python FILE`` in a subprocess, and the copy of hallway_door is made with shutil.
 
 Then the tutorial's scenario is checked once more through ``sfxeh run --check --json``, so are
 its claims in prose (``choose: first`` takes ``new_plan``; the paper's method applies ``replace``
 as written and alerts the planner; ``when:`` refuses ``new_plan`` without the thermal camera;
 listing ``prune`` would make pruning win; dim light is not mistaken for smoke; without a smoke
-case the planner is alerted; a world without a thermal frame), and every message in the reference tables of step 1 is reproduced by
-breaking a fresh copy of hallway_door.
+case the planner is alerted; a world without a thermal frame), and every message in the
+reference tables of the knowledge base's files (docs/reference/knowledge-base.md) is reproduced
+by breaking a fresh copy of hallway_door.
 
-``python tests/unit/test_tutorial.py`` prints what each console block of the README really
-outputs, for updating the README after a deliberate change to sfxeh.
+``python tests/unit/test_tutorial.py`` prints what each console block of the tutorial really
+outputs, for updating a page after a deliberate change to sfxeh.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import os
 import re
@@ -32,9 +36,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 from click.testing import CliRunner
@@ -45,123 +47,64 @@ from sfxeh.common.resources import knowledge_root, scenarios_root
 from sfxeh.sensing import builtin_sensor_root
 
 REPO = Path(__file__).resolve().parents[3]
-README = REPO / "knowledge" / "README.md"
-if not README.is_file():  # an installed sfxeh: the tutorial travels with the knowledge bases
-    README = knowledge_root() / "README.md"
+DOCS = REPO / "docs"
+TUTORIAL = DOCS / "tutorial"
+#: The reference of every knowledge-base key, whose tables quote check's messages.
+KEY_REFERENCE = DOCS / "reference" / "knowledge-base.md"
+if not TUTORIAL.is_dir():  # pragma: no cover - the tutorial is in the source tree, not the wheel
+    pytest.skip("the tutorial's pages are in the source tree (docs/tutorial/)",
+                allow_module_level=True)
 
-FENCE = re.compile(r"^```([^\n]*)\n(.*?)^```[ \t]*$", re.M | re.S)
-MARKER = re.compile(r"^# (new file|append to|edit) (\S+?)(, then undo)?$")
+
+def _load_runpages():
+    spec = importlib.util.spec_from_file_location("runpages", DOCS / "runpages.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["runpages"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+runpages = _load_runpages()
+Snippet, Console, matches = runpages.Snippet, runpages.Console, runpages.matches
+
 #: The one shell command the tutorial uses that is not sfxeh or python: copying hallway_door.
 COPY = re.compile(r"""^cp -r "\$\(python -c '.*knowledge_root\(\).*'\)/(\w+)" (\S+)$""")
 #: Languages whose blocks must be applied (a marker on the first line).
 APPLIED = ("yaml", "python", "diff")
-#: Placeholder in the README for where sfxeh's own sensor modules are installed.
+#: Placeholder in the tutorial for where sfxeh's own sensor modules are installed.
 SFXEH_SENSORS = "<sfxeh>/sensors"
 
 
 # --------------------------------------------------------------------------------------------
-# Reading the README
+# Reading the tutorial
 
 
-@dataclass(frozen=True)
-class Snippet:
-    """A change to one file of the working folder."""
-
-    kind: str                  # "new file", "append to", "edit"
-    path: str
-    body: tuple[str, ...]      # the block's lines after the marker
-    undo: bool
-    line: int                  # of the block's first line in the README
-
-
-@dataclass(frozen=True)
-class Console:
-    """Commands, each with the output the README promises."""
-
-    commands: tuple[tuple[str, tuple[str, ...]], ...]
-    line: int
+def tutorial_pages() -> list[Path]:
+    """The tutorial's pages, in the order of the toctree of its index."""
+    index = (TUTORIAL / "index.md").read_text(encoding="utf-8")
+    toctree = re.search(r"```\{toctree\}\n(.*?)```", index, re.S)
+    assert toctree, "docs/tutorial/index.md has no toctree"
+    names = [line.strip() for line in toctree.group(1).splitlines()
+             if line.strip() and not line.startswith(":")]
+    return [TUTORIAL / f"{name}.md" for name in names]
 
 
-def read_steps(text: str) -> list[Snippet | Console]:
-    steps: list[Snippet | Console] = []
-    for match in FENCE.finditer(text):
-        language = match.group(1).split()[0] if match.group(1).strip() else ""
-        lines = match.group(2).splitlines()
-        line = text.count("\n", 0, match.start()) + 2
-        if language == "console":
-            steps.append(Console(_commands(lines, line), line))
-            continue
-        marker = MARKER.match(lines[0]) if lines else None
-        if marker is None:
-            assert language not in APPLIED, (
-                f"README.md:{line}: a {language} block must start with '# new file PATH', "
-                "'# append to PATH' or '# edit PATH' (see the top of the README)")
-            continue
-        steps.append(Snippet(marker.group(1), marker.group(2), tuple(lines[1:]),
-                             bool(marker.group(3)), line))
+def read_steps() -> list[tuple[str, Snippet | Console]]:
+    """(page, step) for every step of the tutorial, page by page."""
+    steps: list[tuple[str, Snippet | Console]] = []
+    for page in tutorial_pages():
+        label = page.relative_to(REPO).as_posix()
+        text = page.read_text(encoding="utf-8")
+        steps += [(label, step) for step in runpages.read_steps(text, label, APPLIED)]
     return steps
-
-
-def _commands(lines: list[str], line: int) -> tuple[tuple[str, tuple[str, ...]], ...]:
-    assert lines and lines[0].startswith("$ "), f"README.md:{line}: a console block starts with $"
-    out: list[tuple[str, list[str]]] = []
-    for text in lines:
-        if text.startswith("$ "):
-            out.append((text[2:], []))
-        else:
-            out[-1][1].append(text)
-    return tuple((command, tuple(expected)) for command, expected in out)
 
 
 # --------------------------------------------------------------------------------------------
 # Applying snippets
 
 
-class Folder:
-    """The reader's working folder: snippets applied, mistakes undone, commands run."""
-
-    def __init__(self, root: Path) -> None:
-        self.root = root
-        self.undo: list[tuple[Path, str]] = []
-        self.stamp = 0
-
-    def write(self, path: Path, text: str) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
-        # Sensor modules are re-imported when their timestamp changes: make every write count,
-        # even two within one tick of a coarse file-system clock.
-        self.stamp += 1
-        ns = path.stat().st_mtime_ns + self.stamp * 1_000_000
-        os.utime(path, ns=(ns, ns))
-
-    def apply(self, snippet: Snippet) -> None:
-        where = f"README.md:{snippet.line}"
-        path = self.root / snippet.path
-        body = "\n".join(snippet.body) + "\n"
-        before = path.read_text(encoding="utf-8") if path.exists() else None
-        if snippet.kind == "new file":
-            assert before is None, f"{where}: {snippet.path} already exists"
-            after = body
-        elif snippet.kind == "append to":
-            assert before is not None, f"{where}: {snippet.path} does not exist"
-            after = before + ("" if before.endswith("\n") else "\n") + body
-        else:
-            assert before is not None, f"{where}: {snippet.path} does not exist"
-            old, new = _diff(snippet, where)
-            count = ("\n" + before).count("\n" + old)  # whole lines only
-            assert count == 1, (f"{where}: the lines this edit changes occur {count} times in "
-                                f"{snippet.path}, not once:\n{old}")
-            after = ("\n" + before).replace("\n" + old, "\n" + new)[1:]
-        if snippet.undo:
-            self.undo.append((path, before or ""))
-        self.write(path, after)
-
-    def undo_mistakes(self) -> None:
-        while self.undo:
-            path, text = self.undo.pop()
-            self.write(path, text)
-
-    # -- commands --------------------------------------------------------------------------------
+class Folder(runpages.Folder):
+    """The reader's working folder: snippets applied, mistakes undone, commands run in-process."""
 
     def run(self, command: str) -> tuple[int, str]:
         copy = COPY.match(command)
@@ -184,54 +127,32 @@ class Folder:
         raise AssertionError(f"the tutorial runs {command!r}, which this test cannot replay")
 
     def shorten(self, output: str) -> str:
-        """Paths as the README shows them: relative to the working folder, sfxeh's as <sfxeh>."""
+        """Paths as the tutorial shows them: relative to the working folder, sfxeh's as <sfxeh>."""
         for root in {str(self.root.resolve()), str(self.root)}:
             output = output.replace(root + os.sep, "")
         return output.replace(str(builtin_sensor_root().resolve()), SFXEH_SENSORS)
 
 
-def _diff(snippet: Snippet, where: str) -> tuple[str, str]:
-    old, new = [], []
-    for text in snippet.body:
-        sign, rest = (text[:1], text[1:]) if text else (" ", "")
-        assert sign in " -+", f"{where}: a diff line starts with ' ', '-' or '+': {text!r}"
-        if sign != "+":
-            old.append(rest)
-        if sign != "-":
-            new.append(rest)
-    return "\n".join(old) + "\n", "\n".join(new) + "\n"
-
-
-def matches(expected: tuple[str, ...], actual: list[str]) -> bool:
-    """Whether the output lines are the expected ones, ``...`` standing for any lines."""
-    if not expected:
-        return not actual
-    if expected[0] == "...":
-        return any(matches(expected[1:], actual[i:]) for i in range(len(actual) + 1))
-    return bool(actual) and actual[0] == expected[0] and matches(expected[1:], actual[1:])
-
-
 def replay(root: Path, report: bool = False) -> Folder:
     """Follow the whole tutorial in ``root``; with ``report`` print outputs instead of asserting."""
     folder = Folder(root)
-    for step in read_steps(README.read_text(encoding="utf-8")):
+    for page, step in read_steps():
+        where = f"{page}:{step.line}"
         if isinstance(step, Snippet):
-            folder.apply(step)
+            folder.apply(step, where)
             continue
         for command, expected in step.commands:
             code, output = folder.run(command)
             lines = output.rstrip("\n").splitlines() if output.strip() else []
             if report:
-                print(f"--- README.md:{step.line}: $ {command}  (exit {code})")
+                print(f"--- {where}: $ {command}  (exit {code})")
                 print("\n".join(lines))
                 continue
             shown = "\n".join(lines)
             assert matches(expected, lines), (
-                f"README.md:{step.line}: `{command}` printed\n{shown}\n\ninstead of\n"
-                + "\n".join(expected))
-            errors = any(text.startswith(("error:", "mismatch:")) for text in expected)
-            assert (code != 0) == errors, (
-                f"README.md:{step.line}: `{command}` exited {code}\n{shown}")
+                f"{where}: `{command}` printed\n{shown}\n\ninstead of\n" + "\n".join(expected))
+            assert (code != 0) == runpages.expects_failure(expected), (
+                f"{where}: `{command}` exited {code}\n{shown}")
         folder.undo_mistakes()
     assert not folder.undo, "a mistake marked 'then undo' has no console block after it"
     return folder
@@ -254,7 +175,7 @@ def sfxeh(root: Path, *args: str) -> tuple[int, str]:
 
 
 def test_every_applied_block_has_a_marker_and_every_mistake_is_undone():
-    steps = read_steps(README.read_text(encoding="utf-8"))
+    steps = [step for _, step in read_steps()]
     assert sum(isinstance(s, Snippet) for s in steps) >= 10
     for index, step in enumerate(steps):
         if isinstance(step, Snippet) and step.undo:
@@ -263,7 +184,7 @@ def test_every_applied_block_has_a_marker_and_every_mistake_is_undone():
 
 
 def test_tutorial_replays(done: Path):
-    """Every snippet applies, every command prints what the README says (asserted in replay)."""
+    """Every snippet applies, every command prints what the page says (asserted in replay)."""
     code, output = sfxeh(done, "check", "my_door")
     assert code == 0, output
     assert output.endswith("my_door: valid: 8 sensors, 3 pre-conditions, 7 plans, "
@@ -272,7 +193,7 @@ def test_tutorial_replays(done: Path):
 
 def test_the_tutorial_covers_the_workbench():
     """Steps 8 and 9: `sfxeh try`, a unit test on `query_for`, `sfxeh new` (issue 14)."""
-    steps = read_steps(README.read_text(encoding="utf-8"))
+    steps = [step for _, step in read_steps()]
     commands = [c for s in steps if isinstance(s, Console) for c, _ in s.commands]
     for word in ("sfxeh try ", "sfxeh new ", "python test_smoke.py"):
         assert any(c.startswith(word) for c in commands), word
@@ -290,12 +211,13 @@ def test_the_tutorial_s_unit_test_passes_under_pytest(done: Path):
     assert ran.returncode == 0 and "1 passed" in ran.stdout, ran.stdout + ran.stderr
 
 
-def test_the_skeleton_after_the_tutorial_warns_only_at_the_stubs_still_to_write(done: Path):
+def test_the_skeleton_after_the_tutorial_has_no_stub_left_and_its_first_scenario_runs(done: Path):
+    """Step 12 writes the two stubs step 9 leaves: check warns about none, the campaign's base
+    world is valid, and the skeleton's own first scenario still runs."""
     code, output = sfxeh(done, "check", "my_robot")
     assert code == 0
-    warnings = [line for line in output.splitlines() if line.startswith("warning:")]
-    assert len(warnings) == 3 and all("is not written yet" in w for w in warnings)
-    assert not any("light_challenge" in w for w in warnings)
+    assert not [line for line in output.splitlines() if line.startswith("warning:")], output
+    assert "not_written_yet\ndef" not in (done / "my_robot/sensors/my_sensors.py").read_text()
     code, output = sfxeh(done, "run", "--json", "my_robot_scenarios/first.yaml")
     assert code == 0
     tests = {t["name"]: t["outcome"] for t in json.loads(output)["tests"]}
@@ -542,7 +464,7 @@ def reference_rows() -> dict[tuple[str, str], list[str]]:
     '### FILE'."""
     rows: dict[tuple[str, str], list[str]] = {}
     file = None
-    for text in README.read_text(encoding="utf-8").splitlines():
+    for text in KEY_REFERENCE.read_text(encoding="utf-8").splitlines():
         heading = re.match(r"^### `(\w+\.yaml)`", text)
         if heading:
             file = heading.group(1)
@@ -587,6 +509,6 @@ def test_reference_table_message(tmp_path: Path, file: str, key: str, index: int
     assert (kb is None) == (found[0].severity == "error"), found[0]
 
 
-if __name__ == "__main__":  # print the real outputs, for updating the README
+if __name__ == "__main__":  # print the real outputs, for updating the tutorial
     with tempfile.TemporaryDirectory() as scratch:
         replay(Path(scratch), report=True)

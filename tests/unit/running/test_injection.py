@@ -444,18 +444,19 @@ def test_independent_combinations_occur():
 
 
 def test_the_readme_example_prints_what_the_readme_says():
-    readme = Path(__file__).resolve().parents[3] / "README.md"
-    if not readme.is_file():
-        pytest.skip("an installed sfxeh: the README is not beside the tests")
-    text = readme.read_text(encoding="utf-8")
-    section = text[text.index("## Fault injection"):]
-    code, printed = re.search(r"```python\n(.*?)```\n\n```\n(.*?)```", section, re.S).groups()
+    root = Path(__file__).resolve().parents[3]
+    page = root / "docs" / "howto" / "run-a-campaign.md"
+    if not page.is_file():
+        pytest.skip("an installed sfxeh: the documentation is not beside the tests")
+    text = page.read_text(encoding="utf-8")
+    code, printed = re.search(r"```python\n(.*?)```\n\n```console\n\$ python one_case.py\n(.*?)```",
+                              text, re.S).groups()
     out = io.StringIO()
     here = os.getcwd()
     try:
-        os.chdir(readme.parent)
+        os.chdir(root)
         with contextlib.redirect_stdout(out):
-            exec(compile(code, "README.md", "exec"), {})
+            exec(compile(code, str(page), "exec"), {})
     finally:
         os.chdir(here)
     assert out.getvalue() == printed

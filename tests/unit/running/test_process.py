@@ -476,13 +476,15 @@ def test_regression_the_worlds_scans_are_stacked_again_when_a_scan_arrives():
     assert later is not first and np.array_equal(later, RING[:2])
 
 
-# -- the README ----------------------------------------------------------------------------------
+# -- the documentation's example ----------------------------------------------------------------
 
 
 def test_readme_running_over_time_example_runs(monkeypatch, capsys):
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## Running over time"):]
-    code, shown = re.search(r"```python\n(.*?)```\n\n```\n(.*?)```", section, re.S).groups()
+    """The how-to's example (docs/howto/feed-a-perceptual-process.md) prints what it shows."""
+    page = REPO / "docs" / "howto" / "feed-a-perceptual-process.md"
+    text = page.read_text(encoding="utf-8")
+    code, shown = re.search(r"```python\n(.*?)```\n\n```console\n\$ python dimming.py\n(.*?)```",
+                            text, re.S).groups()
     monkeypatch.chdir(REPO)
-    exec(compile(code, "README.md (Running over time)", "exec"), {})
+    exec(compile(code, str(page), "exec"), {})
     assert capsys.readouterr().out == shown

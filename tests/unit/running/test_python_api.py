@@ -1,5 +1,5 @@
 """Every command's work callable from Python: replay and scenario batches give what the CLI
-prints, from records (the README's "Using sfxeh from Python")."""
+prints, from records (docs/reference/python-api.md)."""
 
 from __future__ import annotations
 

@@ -167,12 +167,23 @@ def test_a_huge_campaign_file_is_refused_by_its_size_not_read(tmp_path: Path, wh
             "except InputError as exc:\n"
             "    print('refused:', exc); sys.exit(2)\n")
     done = run_bounded(["-c", code], memory=GiB + GiB // 2, timeout=120)
-    assert done.peak_bytes < 500 << 20
     if which == "campaign.json":
         assert done.code == 2 and "more than the limit of 1.0 MiB" in done.stdout, done.stderr
     else:  # a batch file: warned about and run again
         assert done.code == 0 and "ran 2" in done.stdout, done.stderr
         assert "more than the limit" in done.stderr
+    # the same outcome's cost on a small file (a campaign.json of the wrong shape, refused; a
+    # missing batch, run again): the imports and the cases alone, which with the ros extra
+    # installed are above 500 MiB, so the huge file added nothing read
+    _, small = finished(tmp_path / "small")
+    if which == "campaign.json":
+        (small / which).write_text("[1, 2]")
+    else:
+        (small / which).unlink()
+    baseline = run_bounded(["-c", code.replace(repr(str(out)), repr(str(small)))],
+                           memory=GiB + GiB // 2, timeout=120)
+    assert baseline.code == done.code, baseline.stderr
+    assert done.peak_bytes < baseline.peak_bytes + (64 << 20)
 
 
 def test_a_deeply_nested_campaign_json_is_an_input_error(tmp_path: Path) -> None:

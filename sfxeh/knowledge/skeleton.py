@@ -45,7 +45,7 @@ sensors:
     type: camera                         # the diagnostic is chosen by type
     label: Left Camera
     observes: outline
-    data: image                          # image, ranges or none: what the sensor module gets
+    data: image                          # image, ranges, scalar or none: what it sends
     # The feature extractor computes the body of evidence's belief from the camera's frames
     # when a scenario gives data and no belief.  TO DO: write it in sensors/{module}.py.
     extractor: {{function: {module}:outline_extractor, params: {{min_edges: 0.02}}}}

@@ -164,17 +164,19 @@ def test_bad_parameters_are_errors_naming_them(camera, ultrasonics, query, photo
 
 
 # --------------------------------------------------------------------------------------------
-# Every shipped injector's defaults, as knowledge/README.md's table states them
+# Every shipped injector's defaults, as the knowledge-base reference's table states them
 
 
 def _injector_rows() -> dict[str, str]:
-    """``module:function`` -> its "parameters: default" cell of the README's injector table."""
+    """``module:function`` -> its "parameters (default)" cell of the shipped injectors' table
+    (docs/reference/knowledge-base.md)."""
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[3] / "knowledge" / "README.md").read_text(
-        encoding="utf-8")
-    table = text.split("| injector | the fault | parameters: default |", 1)[1].split("\n\n")[0]
+    text = (Path(__file__).resolve().parents[3] / "docs" / "reference" /
+            "knowledge-base.md").read_text(encoding="utf-8")
+    table = text.split("| injector | what it does | parameters (default) |", 1)[1].split(
+        "\n\n")[0]
     rows = {}
     for line in table.splitlines()[2:]:
         cells = [c.strip() for c in line.strip("|").split("|")]
@@ -198,7 +200,7 @@ def _same(a: Injection, b: Injection) -> bool:
 
 def test_regression_every_shipped_injector_s_defaults_are_documented_and_are_its_own(
         camera, ultrasonics, scalar, query, hallway, scenario_scans):
-    """dead_transducers' 10 m was stated only in its docstring: the README's table names every
+    """dead_transducers' 10 m was stated only in its docstring: the reference's table names every
     parameter each shipped injector reads, and each numeric default it states gives what
     leaving the parameter out gives."""
     from sfxeh.fusion.history import History
@@ -221,13 +223,16 @@ def test_regression_every_shipped_injector_s_defaults_are_documented_and_are_its
     }
     import re
 
+    checked = 0
     for reference, cell in rows.items():
         module, name = reference.split(":")
         function = getattr(modules[module], name)
         for key in accepted(function).params:
             assert f"`{key}`" in cell, (reference, key)
         base = injected(function, worlds[module])
-        for key, number in re.findall(r"`(\w+)` (-?\d+(?:\.\d+)?)\b", cell):
+        for key, number in re.findall(r"`(\w+)` \((-?\d+(?:\.\d+)?)\b", cell):
             value = float(number) if "." in number else int(number)
             given = injected(function, replace(worlds[module], params={key: value}))
             assert _same(base, given), (reference, key, value)
+            checked += 1
+    assert checked >= 14  # every numeric default the table states

@@ -488,7 +488,8 @@ class SfxehNode:
         header = getattr(message, "header", None)
         stamp = now
         if self.params["stamp"] == "header" and header is not None:
-            given = header.stamp.sec + header.stamp.nanosec * 1e-9
+            # nanoseconds / 1e9, as the replay turns a log's time into seconds (the same float)
+            given = (header.stamp.sec * 10**9 + header.stamp.nanosec) / 1e9
             if given > 0:
                 stamp = given
         if stamp > now + self.params["max_stamp_ahead"]:
@@ -503,7 +504,7 @@ class SfxehNode:
         return stamp
 
     def _now(self) -> float:
-        return self.node.get_clock().now().nanoseconds * 1e-9
+        return self.node.get_clock().now().nanoseconds / 1e9
 
     # -- cycles --------------------------------------------------------------------------------
 

@@ -82,6 +82,7 @@ PREPARED = "SFXEH_ROS_ENVIRONMENT"
 EXTRA_HINT = "pip install 'sfxeh[ros]'"
 #: Seconds of ROS time between two /diagnostics when nothing changes.
 DIAGNOSTICS_PERIOD = 1.0
+TICK_SLACK = 1e-6  # seconds: a cycle is due this much before its tick (see _tick)
 #: The failure kinds another detector may report.
 FAILURE_KINDS = ("missing_data", "high_uncertainty", "high_conflict")
 
@@ -207,6 +208,16 @@ class NodeSettings:
     max_stamp_ahead: float = 1.0
     stamp: str = "header"  # or "arrival"
     ros_args: tuple[str, ...] = ()
+
+
+def cycles_due(now: float, start: float, rate: float, done: int) -> int:
+    """How many cycles are due at ROS time ``now`` when ``done`` ran since ``start`` (cycle *k*
+    at ``start + k / rate``, as the replay ticks).
+
+    Both times are seconds since the epoch as floats, whose step there is about a quarter of a
+    microsecond: a clock published at a tick's nanosecond can read a step before
+    ``start + k / rate``, so a cycle is due ``TICK_SLACK`` before its tick."""
+    return math.floor((now - start + TICK_SLACK) * rate) + 1 - done
 
 
 def _parameter_error(name: str, value: Any, what: str) -> InputError:
@@ -516,7 +527,7 @@ class SfxehNode:
         if start is None:
             self._publish_statuses(None, now)
             return
-        due = math.floor((now - start) * self.rate + 1e-9) + 1 - self._k
+        due = cycles_due(now, start, self.rate, self._k)
         if due <= 0:
             return
         limit = max(1, int(math.ceil(self.rate)))

@@ -134,7 +134,10 @@ def _whole(bag: Path, limit: int | None = None) -> dict[str, Any]:
 def _split(bag: Path) -> dict[str, Any]:
     from sfxeh import PerceptualProcess, load_knowledge
     from sfxeh.io import rosbag
-    from sfxeh import sensing as sensormodule
+    try:  # where the runner's thread looks ``call`` up: the calling module since the split
+        from sfxeh.sensing import calling as sensormodule
+    except ImportError:  # an sfxeh from before it
+        from sfxeh.sensing import sensormodule  # type: ignore[no-redef]
     from sfxeh.running import process as process_module
     from sfxeh.knowledge import resolve_knowledge_path
 
@@ -183,6 +186,8 @@ def _split(bag: Path) -> dict[str, Any]:
         "handoff_ms": handoff * per_cycle,
         "handoff_us_per_call": 1e6 * handoff / inner.calls if inner.calls else 0.0,
         "handoff_share": handoff / process_s,
+        # calls the findings cache answered (an sfxeh with one: sfxeh.sensing.cache)
+        "cache_hits": getattr(getattr(process, "findings", None), "hits", None),
     }
 
 

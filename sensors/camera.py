@@ -90,6 +90,7 @@ from typing import Any, Callable, Mapping, Sequence
 import cv2
 import numpy as np
 
+from sfxeh.sensing.purity import inputs_only
 from sfxeh.sensing import Extraction, Finding, Injection, SensorQuery, accepts, ramp_belief, required, unit_ramp
 
 #: Defaults for the parameters (the knowledge base may override each one).
@@ -219,6 +220,7 @@ def _only_sensor(query: SensorQuery) -> tuple[str | None, str]:
 # --------------------------------------------------------------------------------------------
 
 
+@inputs_only
 @accepts(params={"min_std": float}, expected={"min": required(float)})
 def intensity_challenge(query: SensorQuery) -> Finding:
     """Challenge the light-intensity pre-condition for the cameras in ``query.sensors``.
@@ -308,6 +310,7 @@ def intensity_challenge(query: SensorQuery) -> Finding:
     return Finding(outcome, tuple(violators), inconclusive, evidence, reason)
 
 
+@inputs_only
 @accepts(params={"min_std": float, "max_saturated": float, "saturated_level": float,
                  "frozen_mad": float})
 def diagnostic(query: SensorQuery) -> Finding:
@@ -524,6 +527,7 @@ def _line_strengths(
     return heights.mean(axis=1)
 
 
+@inputs_only
 @accepts(params=_kinds(VERTICAL_EDGES_DEFAULTS))
 def vertical_edges(query: SensorQuery) -> Extraction:
     """The b&w camera's "vertical edges" belief: long, strong vertical lines in the current frame.
@@ -629,6 +633,7 @@ def _red_regions(hsv: np.ndarray, gain: float, p: Mapping[str, Any]) -> tuple[li
     return regions, cv2.countNonZero(mask) / total
 
 
+@inputs_only
 @accepts(params=_kinds(RED_REGION_DEFAULTS))
 def red_region(query: SensorQuery) -> Extraction:
     """The colour camcorder's "color" belief: the red fire extinguisher as a red region.

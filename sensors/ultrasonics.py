@@ -91,6 +91,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from sfxeh.sensing.purity import inputs_only
 from sfxeh.sensing import (Extraction, Finding, Injection, SensorQuery, Validity, accepts,
                            ramp_belief, required, unit_ramp, validity_of)
 
@@ -318,6 +319,7 @@ def _stuck(
 # --------------------------------------------------------------------------------------------
 
 
+@inputs_only
 @accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
                  "stuck_others": float, "max_dropout": float})
 def diagnostic(query: SensorQuery) -> Finding:
@@ -439,6 +441,7 @@ def _span(value: object, name: str) -> tuple[float, float]:
     return math.radians(low), math.radians(high)
 
 
+@inputs_only
 @accepts(params={"max_range": float, "surface_within": float, "laser_span": list},
          expected={"span": required(list), "max_silent": int})
 def echo_challenge(query: SensorQuery) -> Finding:
@@ -700,6 +703,7 @@ def _no_belief(why: str, feature: dict[str, Any] | None = None) -> Extraction:
     return Extraction((0.0, 0.0, 1.0), feature, f"{why}: no evidence either way -> (0.00, 0.00, 1.00)")
 
 
+@inputs_only
 @accepts(params={name: (list, None) if name == "bearings" else list if name == "span" else float
                  for name in CORNERNESS_DEFAULTS})
 def cornerness(query: SensorQuery) -> Extraction:

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-
-from typing import Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from ..fusion.belief import Belief, combine
 from .caselibrary import CaseLibrary, Memory, Signature
@@ -35,6 +34,16 @@ class ExceptionHandler:
         self.kb = kb
         self.classifier = Classifier(kb)
         self.cases = cases
+
+    def wrap_runner(self, wrap: Callable[[Any], Any]) -> Any:
+        """Put ``wrap(runner)`` in front of the runner every test of this handler goes through
+        (classification's, and those run alone: a backup's check, a restore test); the new
+        runner, which must answer as a runner does (``run``, ``run_many``, ``warm``, ``close``).
+        A driver's way to add something around the calls (sfxeh.sensing.cache) without the
+        handler knowing it."""
+        engine = self.classifier.engine
+        engine._runner = wrap(engine._runner)
+        return engine._runner
 
     # -- learning -----------------------------------------------------------------------------
 

@@ -44,6 +44,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
+from ..common.allocator import keep_freed_memory
 from ..common.atomic import write_text_atomic
 from ..common.errors import InputError, PathError, SfxehError, Terminated
 from ..common.files import describe, is_directory, owned_path, read_input
@@ -255,32 +256,13 @@ def runner_for(spec: CampaignSpec, method: str) -> Any:
     runner = _RUNNERS.get(key)
     if runner is None:
         first = not _RUNNERS
-        if first:
-            _release_malloc_trim()
+        if first:  # serial, local worker or Dask worker: the same allocator for every case
+            keep_freed_memory()
         runner = build_runner(spec, method)
         if first:  # the sensor modules' functions are this process's, whichever the runner
             warm_up(runner, spec.seed)
         _RUNNERS[key] = runner
     return runner
-
-
-def _release_malloc_trim() -> None:
-    """Undo a ``MALLOC_TRIM_THRESHOLD_`` of the environment in this process (Dask's nanny sets
-    it to 64 KiB for its workers): with it glibc hands every freed image buffer back to the
-    system and page-faults it in again on the next allocation, which made hallway_door's
-    camera injectors five times slower on Dask workers than on local processes, past their
-    budgets.  glibc only; elsewhere nothing is done."""
-    if "MALLOC_TRIM_THRESHOLD_" not in os.environ:
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-        m_trim_threshold, m_mmap_threshold = -1, -3
-        libc.mallopt(m_trim_threshold, 256 * 1024 * 1024)
-        libc.mallopt(m_mmap_threshold, 32 * 1024 * 1024)
-    except (OSError, AttributeError):  # pragma: no cover - not glibc
-        _log.debug("MALLOC_TRIM_THRESHOLD_ is set and could not be undone")
 
 
 #: Cases drawn (not run) at most to find one with each fault of the fault model for warm_up.
@@ -321,6 +303,7 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
     retries = OVERRUN_RETRIES if overrun_retries is None else overrun_retries
     started = time.perf_counter()
     runners = {method: runner_for(spec, method) for method in spec.methods}
+    cpu = time.process_time()  # after a new worker's runners are built and warmed up
     records = []
     for index in range(batch.start, batch.stop):
         for method, runner in runners.items():
@@ -329,7 +312,10 @@ def run_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = No
             records.append(record)
     return {"format": FORMAT, "fingerprint": spec.fingerprint, "seed": spec.seed,
             "batch": batch.number, "start": batch.start, "stop": batch.stop, "records": records,
-            "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4)}}
+            "worker": {"pid": os.getpid(), "seconds": round(time.perf_counter() - started, 4),
+                       # this process's CPU time in the cases (all its threads): what a
+                       # loaded machine disturbs less than the wall clock
+                       "cpu_seconds": round(time.process_time() - cpu, 4)}}
 
 
 def _overran(record: Mapping[str, Any]) -> bool:
@@ -367,10 +353,12 @@ ORPHAN_CHECK = 0.5
 def _quiet_worker(parent: int | None = None) -> None:
     """Worker processes leave Ctrl-C to the campaign, which stops them, and end by themselves
     once the campaign's process is gone (SIGKILL leaves it no chance to stop them): a thread
-    looks every ORPHAN_CHECK seconds whether the worker's parent is still the campaign."""
+    looks every ORPHAN_CHECK seconds whether the worker's parent is still the campaign.  Each
+    computes on one thread (:func:`_one_thread_per_library`)."""
     import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _one_thread_per_library()
     owner = os.getppid() if parent is None else parent
 
     def watch() -> None:
@@ -417,6 +405,47 @@ def worker_count(requested: int, batches: int) -> int:
                      f"{batches} batches" if count == batches else
                      f"at most {WORKERS_PER_CORE} per core on {cores} cores")
     return count
+
+
+def _one_thread_per_library() -> None:
+    """A worker process is one of as many as the machine has cores (or one of a cluster's, a
+    thread slot each): OpenCV's own pool of a thread per core (its pthreads backend, which
+    Dask's ``OMP_NUM_THREADS=1`` does not reach) would have every worker's image operations
+    compete with the other workers for the same cores, for more CPU time per case and no gain
+    (benchmarks/README.md, "Campaign scaling").  So a worker's OpenCV computes on its own
+    thread; the serial executor, which has the machine to itself, keeps OpenCV's default."""
+    try:
+        import cv2
+    except ImportError:  # no OpenCV: no pool to size
+        return
+    cv2.setNumThreads(1)
+
+
+def batch_text(content: Mapping[str, Any]) -> str:
+    """A batch's results file: strict JSON (non-finite numbers as null), keys sorted, with the
+    digest of its content (:func:`batch_digest`) that proves it when it is read."""
+    from ..common.jsonsafe import finite
+
+    clean, _ = finite(dict(content))
+    clean["digest"] = batch_digest(clean)
+    return json.dumps(clean, allow_nan=False, sort_keys=True) + "\n"
+
+
+def run_batch_text(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
+                   ) -> str:
+    """:func:`run_batch` as its results file's text, made where the batch ran: a worker sends
+    the campaign process a string to write, not records for it to unpickle, clean and encode
+    (which made it the bottleneck of a campaign of many workers: benchmarks/README.md,
+    "Campaign scaling")."""
+    return batch_text(run_batch(spec, batch, overrun_retries))
+
+
+def run_worker_batch(spec: CampaignSpec, batch: Batch, overrun_retries: int | None = None
+                     ) -> str:
+    """:func:`run_batch_text` on a cluster's worker: OpenCV on one thread first (Dask starts
+    its workers itself, so no initializer of ours runs there)."""
+    _one_thread_per_library()
+    return run_batch_text(spec, batch, overrun_retries)
 
 
 # -- the out folder ----------------------------------------------------------------------------
@@ -482,15 +511,19 @@ class Store:
     def path(self, number: int) -> Path:
         return self.batches / f"{number:06d}.json"
 
-    def write(self, content: Mapping[str, Any]) -> None:
-        from ..common.jsonsafe import finite
-
-        clean, _ = finite(dict(content))
-        clean["digest"] = batch_digest(clean)
+    def write(self, content: Mapping[str, Any] | str, number: int | None = None) -> None:
+        """Write a batch's results file atomically: its content, or the text
+        :func:`batch_text` made of it where the batch ran (then ``number`` is the batch's).
+        What is written counts only once it proves to be the batch (:meth:`read`)."""
+        if isinstance(content, str):
+            if number is None:
+                raise ValueError("a batch's text is written under its number")
+            text = content
+        else:
+            text, number = batch_text(content), int(content["batch"])
         self.owned(self.batches)
         self.batches.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.owned(self.path(int(content["batch"]))),
-                          json.dumps(clean, allow_nan=False, sort_keys=True) + "\n")
+        write_text_atomic(self.owned(self.path(number)), text)
 
     def read(self, spec: CampaignSpec, batch: Batch) -> dict[str, Any] | None:
         """A finished batch's content, or None when it is not on disk or does not prove to be
@@ -609,7 +642,8 @@ def record_problem(record: Any, spec: CampaignSpec) -> str | None:
 # -- executors ---------------------------------------------------------------------------------
 
 
-Deliver = Callable[[Batch, Mapping[str, Any]], None]
+#: Takes a finished batch: its content, or its results file's text (from a worker process).
+Deliver = Callable[[Batch, "Mapping[str, Any] | str"], None]
 
 
 def _serial(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver,
@@ -683,12 +717,14 @@ def _processes(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver, w
                 if alone:
                     if not inflight:
                         unsent = suspects.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
+                        inflight[pool.submit(run_batch_text, spec, unsent,
+                                             overrun_retries)] = unsent
                         unsent = None
                 else:
                     while pending and len(inflight) < workers:
                         unsent = pending.popleft()
-                        inflight[pool.submit(run_batch, spec, unsent, overrun_retries)] = unsent
+                        inflight[pool.submit(run_batch_text, spec, unsent,
+                                             overrun_retries)] = unsent
                         unsent = None
             except BrokenProcessPool:
                 (suspects if alone else pending).appendleft(unsent)  # type: ignore[arg-type]
@@ -838,7 +874,8 @@ def _dask(spec: CampaignSpec, batches: Iterable[Batch], deliver: Deliver, schedu
 
     def submit(batch: Batch) -> Any:
         key = f"sfxeh-batch-{tag}-{batch.number}-{attempts.get(batch.number, 0)}"
-        future = client.submit(run_batch, spec, batch, overrun_retries, key=key, pure=False, retries=0)
+        future = client.submit(run_worker_batch, spec, batch, overrun_retries, key=key,
+                               pure=False, retries=0)
         future.batch = batch
         return future
 
@@ -933,9 +970,9 @@ class Campaign:
             progress(done_cases, total)
         started = time.perf_counter()
 
-        def deliver(batch: Batch, content: Mapping[str, Any]) -> None:
+        def deliver(batch: Batch, content: Mapping[str, Any] | str) -> None:
             nonlocal done_cases
-            self._store.write(content)
+            self._store.write(content, batch.number)
             done_cases += batch.stop - batch.start
             if progress:
                 progress(done_cases, total)
@@ -985,15 +1022,18 @@ class Campaign:
         """The tally of the batches on disk, and the numbers of those missing."""
         tally = Tally()
         missing = []
-        worker_seconds = 0.0
+        worker_seconds = worker_cpu = 0.0
         for batch in self.spec.batches():
             content = self._store.read(self.spec, batch)
             if content is None:
                 missing.append(batch.number)
                 continue
             tally.add_batch(content["records"])
-            worker_seconds += float((content.get("worker") or {}).get("seconds") or 0.0)
+            worker = content.get("worker") or {}
+            worker_seconds += float(worker.get("seconds") or 0.0)
+            worker_cpu += float(worker.get("cpu_seconds") or 0.0)
         tally.worker_seconds = worker_seconds  # type: ignore[attr-defined]
+        tally.worker_cpu_seconds = worker_cpu  # type: ignore[attr-defined]
         return tally, missing
 
     def report(self) -> dict[str, Any]:
@@ -1007,6 +1047,7 @@ class Campaign:
         }
         data.update(tally.report())
         data["timings"]["batches_seconds"] = round(tally.worker_seconds, 3)  # type: ignore[attr-defined]
+        data["timings"]["batches_cpu_seconds"] = round(tally.worker_cpu_seconds, 3)  # type: ignore[attr-defined]
         return data
 
 
@@ -1171,6 +1212,6 @@ def records(out: Path) -> Iterator[dict[str, Any]]:
 
 
 __all__ = ["Batch", "Campaign", "CampaignError", "CampaignSpec", "Outcome", "RUNNER", "Terminated",
-           "batch_digest", "batch_problem", "record_problem", "worker_count",
+           "batch_digest", "batch_problem", "batch_text", "record_problem", "worker_count",
            "Store", "build_runner", "default_batch_size", "execute", "records", "run_batch",
-           "runner_for", "spec_for", "with_knowledge", "write_report"]
+           "run_batch_text", "runner_for", "spec_for", "with_knowledge", "write_report"]

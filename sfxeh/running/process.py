@@ -14,7 +14,10 @@ is fed samples (``feed``, from any thread, or ``run`` over a source) and runs a 
    ignorance with the reason "stale" (SFX's missing data); one that never reported is stale
    from the start;
 3. beliefs: an entered belief, else the sensor's extractor on its data (re-run only when the data
-   changed: sensor modules are functions of their data);
+   changed: sensor modules are functions of their data); a test (the handler's, a restore
+   test) of a function its author marked ``@inputs_only`` is answered from its last answer when
+   it is given the very same data again (``findings_cache``, on by default: sfxeh.sensing.cache;
+   the records are the same with and without it, but for the time a cycle took);
 4. restoring repairs: a sensor removed or replaced because of a cause is re-tested on fresh data
    every ``restore.interval`` seconds (the challenge of the violated pre-condition on its own
    data, or its diagnostic for a malfunction); after ``restore.passes`` passes in a row, and if
@@ -66,6 +69,7 @@ from ..fusion.plan import SensingPlan, prune_sensor, replace_sensor
 from ..common.jsonsafe import finite
 from ..handling.record import beliefs_json, failure_json, fused_json, result_json
 from ..handling.result import Result
+from ..sensing.cache import FindingsCache
 from ..sensing import new_runner
 from ..io.stream import Sample, Scans, Source, checked
 from ..fusion.history import History
@@ -157,7 +161,7 @@ class PerceptualProcess:
     def __init__(self, kb: KnowledgeBase, plan: SensingPlan | str | None = None, *,
                  rate: float | None = None, method: str | None = None,
                  cases: CaseLibrary | None = None, start: float | None = None,
-                 history: int | None = None) -> None:
+                 history: int | None = None, findings_cache: bool = True) -> None:
         if method is not None:
             if method not in METHODS:
                 raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -179,6 +183,11 @@ class PerceptualProcess:
             raise InputError(f"start must be a finite number of seconds, got {start!r}")
         self.start = float(start) if start is not None else None
         self.handler = ExceptionHandler(kb, cases)
+        #: Repeated tests of functions marked ``@inputs_only`` on unchanged data answered from
+        #: their last answer (sfxeh.sensing.cache); None when turned off.
+        self.findings: FindingsCache | None = None
+        if findings_cache:
+            self.findings = self.handler.wrap_runner(FindingsCache)
         self.cases = cases
         self._runner = new_runner()
         self._lock = threading.Lock()

@@ -5,6 +5,8 @@ on the real closed loop, a case whose injector overran its budget run again."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,8 @@ from typing import Any
 import pytest
 
 from campaign_fakes import fake_record
+from sfxeh.common import allocator
+from sfxeh.running import campaign
 from sfxeh.running.campaign import Campaign, CampaignSpec, execute, records, spec_for
 from sfxeh.common.errors import InputError
 from sfxeh.running.tally import Tally
@@ -304,3 +308,63 @@ def test_regression_an_interruption_while_drawing_leaves_no_report_that_says_com
     assert [p.name for p in written] == ["confusion.png", "accuracy.png", "report.md",
                                          "report.json"]
     assert json.loads((out / "report.json").read_text())["complete"] is True
+
+
+# -- what every process that runs cases sets up ---------------------------------------------
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_regression_every_process_that_runs_cases_sets_it_not_only_under_dask(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """It was applied only when Dask's variable was set, so the serial executor and local
+    workers ran cases with glibc's default thresholds."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    monkeypatch.setattr(allocator, "_applied", None)
+    monkeypatch.setattr(campaign, "_RUNNERS", {})
+    spec = campaign.spec_for("hallway_door", seed=1, cases=2, batch_size=2,
+                             runner="campaign_fakes:FakeRunner")
+    campaign.runner_for(spec, "sfxeh")
+    assert allocator.applied()
+
+
+def test_regression_a_worker_process_computes_opencv_on_one_thread() -> None:
+    """OpenCV's pthreads pool (a thread per core, which Dask's OMP_NUM_THREADS=1 does not
+    reach) made two workers on two cores compete with each other's image operations."""
+    pytest.importorskip("cv2")
+    script = ("import cv2; from sfxeh.running import campaign; cv2.setNumThreads(4); "
+              "campaign._quiet_worker(); print(cv2.getNumThreads())")
+    root = str(Path(__file__).resolve().parents[3])
+    done = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, PYTHONPATH=root))
+    assert done.stdout.strip() == "1"
+
+
+def test_regression_a_workers_batch_text_is_the_file_the_campaign_process_would_write(
+        tmp_path: Path) -> None:
+    """Workers send their batch's results file as text (the campaign process of many workers
+    spent its time unpickling, cleaning and encoding records): the same file, byte for byte."""
+    spec = fake_spec(cases=4, batch_size=4)
+    content = campaign.run_batch(spec, campaign.Batch(0, 0, 4))
+    content["records"][0]["handling_ms"] = float("nan")  # cleaned to null either way
+    by_process, by_worker = campaign.Store(tmp_path / "a"), campaign.Store(tmp_path / "b")
+    by_process.write(content)
+    by_worker.write(campaign.batch_text(content), 0)
+    written = by_process.path(0).read_bytes()
+    assert written == by_worker.path(0).read_bytes()
+    assert json.loads(written)["records"][0]["handling_ms"] is None
+    with pytest.raises(ValueError, match="under its number"):
+        by_worker.write(campaign.batch_text(content))
+
+
+def test_regression_a_workers_batch_text_is_proved_before_it_counts(tmp_path: Path) -> None:
+    """A worker's text is written as it came, so it carries the digest the campaign checks on
+    reading: a batch file edited after it was written does not count."""
+    spec = fake_spec(cases=4, batch_size=4)
+    batch = campaign.Batch(0, 0, 4)
+    store = campaign.Store(tmp_path / "out")
+    store.write(campaign.batch_text(campaign.run_batch(spec, batch)), 0)
+    assert store.read(spec, batch) is not None
+    edited = json.loads(store.path(0).read_text())
+    edited["records"][0]["tests"] = 99
+    store.path(0).write_text(json.dumps(edited))
+    assert store.read(spec, batch) is None

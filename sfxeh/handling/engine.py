@@ -57,6 +57,9 @@ _NO_CASE = 1_000_000
 
 OUTCOMES = tuple(word.value for word in Outcome)
 
+#: A test of the round's one hand-off that the deadline kept from starting.
+_NOT_STARTED = object()
+
 # Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
 # reason's words, which are only shown.
 STOPPED_AT_CHANGE = NotRun.STOPPED_AT_CHANGE
@@ -175,6 +178,10 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     __matcher__ = TypedReteMatcher
     kb: KnowledgeBase
 
+    #: Whether a round's remaining diagnostics go to the runner in one hand-off
+    #: (_hand_over_diagnostics); off, each test is a hand-off of its own.
+    _round_hand_off: bool = True
+
     def __init__(self) -> None:
         super().__init__()
         # One runner per engine: a slow test of one perceptual process never queues another's.
@@ -206,6 +213,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
         self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
+        # index -> (query, budget, answer, timed_out, elapsed ms) of a listed test that ran in
+        # the round's one hand-off (_hand_over_diagnostics), until the engine takes it
+        self._ahead: dict[int, tuple[SensorQuery, float, Any, bool, float]] = {}
         self._brought: set[str] = set()  # pre-conditions some suspect depends on
         self._fired: list[str] = []
         self._findings: list[FindingRecord] = []
@@ -312,20 +322,30 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _run_test(self, planned: Any) -> None:
         index, kind, target = planned["index"], planned["kind"], planned["target"]
+        # a test of the round's one hand-off started (or not) when the thread reached it
+        ahead = self._ahead.pop(index, None)
         now = time.monotonic()
-        if now >= self._deadline_at:
+        if ahead is None and now < self._deadline_at and self._round_hand_off \
+                and kind == "diagnostic":
+            self._hand_over_diagnostics(index)
+            ahead = self._ahead.pop(index, None)
+        if ahead is None and now >= self._deadline_at or \
+                ahead is not None and ahead[2] is _NOT_STARTED:
             self._deadline_reached = True
             self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0,
                          not_run=DEADLINE)
             self._done(planned)
             self.declare(F.DeadlineReached())
             return
-        function, query, budget = build_query(self.kb, self._world, kind, target,
-                                              self._plan_sensors)
-        budget = min(budget, max(self._deadline_at - now, 0.0))
-        started = time.perf_counter()
-        finding, timed_out = self._runner.run(function, query, budget)
-        elapsed = (time.perf_counter() - started) * 1000.0
+        if ahead is not None:
+            query, budget, finding, timed_out, elapsed = ahead
+        else:
+            function, query, budget = build_query(self.kb, self._world, kind, target,
+                                                  self._plan_sensors)
+            budget = min(budget, max(self._deadline_at - now, 0.0))
+            started = time.perf_counter()
+            finding, timed_out = self._runner.run(function, query, budget)
+            elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
             self._record(index, "timeout", query.sensors, (), (), {}, no_answer(budget), elapsed)
             if kind == "diagnostic":
@@ -335,6 +355,48 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         else:
             self._diagnostic_outcome(index, target, query, finding, elapsed)
         self._done(planned)
+
+    def _hand_over_diagnostics(self, index: int) -> None:
+        """Run the round's remaining diagnostics in one hand-off to the runner, when nothing
+        their outcomes lead to can keep one of them from running (then each is run exactly as
+        it would be alone, in the same order, within its own budget and the deadline).
+
+        Once no environmental challenge of the round is left to run, a listed diagnostic is
+        kept from running only by a confirmed change explaining its suspect (``Explained``,
+        declared by challenges and by findings reused as a suspect is suspected), by a
+        termination rule (which needs a confirmed change) or by the deadline; a diagnostic's
+        outcome declares none of these (``Faulty`` blocks challenges only, its causes are
+        malfunctions).  So the outcomes of the diagnostics still listed change nothing about
+        which of them run, and one hand-off serves them all instead of one each (the thread's
+        two wake-ups per test: benchmarks/README.md, "Handler latency"); the engine then takes
+        their outcomes one by one, as if each had just run.  A blocked one was already taken
+        off the list (blocking fires before the next test)."""
+        planned = self._planned
+        if index != min(planned) or any(p["kind"] != "diagnostic" for p in planned.values()):
+            return
+        order = sorted(planned)
+        if len(order) < 2:
+            return
+        calls = []
+        for number in order:
+            function, query, budget = build_query(self.kb, self._world, "diagnostic",
+                                                  planned[number]["target"], self._plan_sensors)
+            calls.append((function, query, budget, Finding))
+        seconds: list[float] = []
+        began = time.monotonic()
+        answers = self._runner.run_many(calls, self._deadline_at, seconds)
+        for position, number in enumerate(order):
+            _, query, budget, _ = calls[position]
+            if position < len(answers):
+                finding, timed_out = answers[position]
+                elapsed = seconds[position] if position < len(seconds) else 0.0
+                # its budget as the deadline left it when it started (a timeout's reason)
+                budget = min(budget, max(self._deadline_at - began, 0.0))
+                self._ahead[number] = (query, budget, finding, timed_out, elapsed * 1000.0)
+                began += elapsed
+            else:
+                self._ahead[number] = (query, budget, _NOT_STARTED, False, 0.0)
+                break
 
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -170,10 +171,16 @@ class FindingsCache:
         self._keep(key, query, answer, timed_out)
         return answer, timed_out
 
-    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
+    def run_many(self, calls: Sequence[Call], deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
         """As the runner's ``run_many``: the calls not answered here go to it in one hand-off,
-        in their order, each with its own budget."""
+        in their order, each with its own budget.  With a ``deadline`` the calls are taken in
+        order, a run of calls not answered here in one hand-off each, and nothing is answered
+        once it has passed (as calls one by one would not be made); the list is then shorter."""
+        if deadline is not None:
+            return self._in_order(calls, deadline, elapsed)
         out: list[tuple[Any, bool] | None] = []
+        times: list[float] = []
         todo: list[tuple[int, _Key | None, Call]] = []
         for call in calls:
             function, query, _, expected = call
@@ -181,15 +188,59 @@ class FindingsCache:
             hit, answer = self._lookup(key, query)
             if hit:
                 out.append((answer, False))
+                times.append(0.0)
                 continue
             todo.append((len(out), key, call))
             out.append(None)
+            times.append(0.0)
         if todo:
-            answers = self.runner.run_many([call for _, _, call in todo])
-            for (position, key, call), (answer, timed_out) in zip(todo, answers):
+            ran: list[float] = []
+            answers = self.runner.run_many([call for _, _, call in todo], elapsed=ran)
+            for number, ((position, key, call), (answer, timed_out)) in enumerate(
+                    zip(todo, answers)):
                 self._keep(key, call[1], answer, timed_out)
                 out[position] = (answer, timed_out)
+                if number < len(ran):
+                    times[position] = ran[number]
+        if elapsed is not None:
+            elapsed.extend(times)
         return [entry if entry is not None else (None, True) for entry in out]
+
+    def _in_order(self, calls: Sequence[Call], deadline: float, elapsed: list[float] | None
+                  ) -> list[tuple[Any, bool]]:
+        out: list[tuple[Any, bool]] = []
+        position = 0
+        while position < len(calls):
+            if time.monotonic() >= deadline:
+                break
+            function, query, _, expected = calls[position]
+            key = self._key(function, query, expected)
+            hit, answer = self._lookup(key, query)
+            if hit:
+                out.append((answer, False))
+                if elapsed is not None:
+                    elapsed.append(0.0)
+                position += 1
+                continue
+            misses = [(key, calls[position])]
+            position += 1
+            while position < len(calls):  # the run of calls that are not answered here
+                function, query, _, expected = calls[position]
+                following = self._key(function, query, expected)
+                entry = self._last.get(following) if following is not None else None
+                if entry is not None and same_query(entry[0], query):
+                    break
+                if following is not None:
+                    self.misses += 1
+                misses.append((following, calls[position]))
+                position += 1
+            answers = self.runner.run_many([c for _, c in misses], deadline, elapsed)
+            for (key_, call), (answer, timed_out) in zip(misses, answers):
+                self._keep(key_, call[1], answer, timed_out)
+                out.append((answer, timed_out))
+            if len(answers) < len(misses):  # the deadline cut them short
+                break
+        return out
 
     def stats(self) -> Mapping[str, int]:
         return {"hits": self.hits, "misses": self.misses, "entries": len(self._last)}

@@ -89,17 +89,20 @@ class _Batch:
 
     The thread appends ``(result, ended)`` to ``done`` after each call (``ended``: its monotonic
     clock), sets ``reply`` when it has finished them all, and runs no further call once the
-    caller has set ``abandoned`` (it gave up on a call that overran)."""
+    caller has set ``abandoned`` (it gave up on a call that overran) or once ``deadline`` (a
+    monotonic time) has passed when the next call would start (then ``cut`` is set)."""
 
-    __slots__ = ("calls", "done", "reply", "abandoned", "lock")
+    __slots__ = ("calls", "done", "reply", "abandoned", "lock", "deadline", "cut")
 
-    def __init__(self, calls: list[tuple[Callable[[SensorQuery], Any], SensorQuery, type]]
-                 ) -> None:
+    def __init__(self, calls: list[tuple[Callable[[SensorQuery], Any], SensorQuery, type]],
+                 deadline: float | None = None) -> None:
         self.calls = calls
         self.done: list[tuple[Any, float]] = []
         self.reply: queue.SimpleQueue[None] = queue.SimpleQueue()
         self.abandoned = False
         self.lock = threading.Lock()  # the thread's "done, next" against the caller's "give up"
+        self.deadline = deadline
+        self.cut = False
 
 
 class Runner:
@@ -182,7 +185,8 @@ class Runner:
         finally:
             _restore_cwd(cwd, function)
 
-    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
+    def run_many(self, calls: Sequence[Call], deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
         """Run several calls, in order, as :meth:`run` would one by one ((result, timed_out)
         each), in one hand-off to the thread.
 
@@ -191,30 +195,66 @@ class Runner:
         is abandoned with its thread, which runs none of the calls after it, and a fresh thread
         takes those (as :meth:`run` times out a call whose answer has not come when its wait
         runs out).  The working directory is set back after each call, before the next one
-        starts."""
+        starts.
+
+        ``deadline`` (a ``time.monotonic()`` time): no call starts once it has passed, and none
+        is waited for beyond it (its budget is cut to what is left, as a caller that calls
+        :meth:`run` one by one would cut it); the list then ends with the last call that
+        started, shorter than ``calls``.  ``elapsed``: each call's seconds are appended to it
+        (from the end of the call before it; the first from the hand-off), what a caller
+        timing each :meth:`run` would measure, but for the hand-offs saved."""
         out: list[tuple[Any, bool]] = []
         rest = list(calls)
         while rest:
+            if deadline is not None and time.monotonic() >= deadline:
+                break
             if rest[0][2] is None:  # no budget: inline, as run() does
                 function, query, _, expected = rest.pop(0)
-                out.append(self.run(function, query, None, expected))
+                out.append(self._timed(function, query, None, expected, elapsed))
                 continue
             size = next((i for i, c in enumerate(rest) if c[2] is None), len(rest))
             if size == 1:
                 function, query, budget, expected = rest.pop(0)
-                out.append(self.run(function, query, budget, expected))
+                if deadline is not None:
+                    budget = min(float(budget), max(deadline - time.monotonic(), 0.0))
+                out.append(self._timed(function, query, budget, expected, elapsed))
                 continue
             batch, rest = rest[:size], rest[size:]
-            finished = self._hand_over(batch)
+            finished, cut = self._hand_over(batch, deadline, elapsed)
             out += finished
+            if cut:
+                break
             rest = batch[len(finished):] + rest  # after an overrun: the calls it left
         return out
 
-    def _hand_over(self, batch: Sequence[Call]) -> list[tuple[Any, bool]]:
-        """Hand ``batch`` (calls with budgets) to the thread: the outcomes of its calls up to and
-        including the first one that overran (the ones after it did not run)."""
+    def _timed(self, function: Callable[[SensorQuery], Any], query: SensorQuery,
+               budget: float | None, expected: type, elapsed: list[float] | None
+               ) -> tuple[Any, bool]:
+        started = time.perf_counter()
+        answer = self.run(function, query, budget, expected)
+        if elapsed is not None:
+            elapsed.append(time.perf_counter() - started)
+        return answer
+
+    def _hand_over(self, batch: Sequence[Call], deadline: float | None = None,
+                   elapsed: list[float] | None = None) -> tuple[list[tuple[Any, bool]], bool]:
+        """Hand ``batch`` (calls with budgets) to the thread: the outcomes of the calls it ran
+        (one that ended after its budget is a timeout, as :meth:`run` would make it), up to and
+        including one that had not ended when its budget ran out (abandoned with the thread: the
+        ones after it did not run), and whether the deadline kept the thread from starting the
+        next one.
+
+        The caller wakes at the end of the call it waits for, or sooner, when a later call could
+        start and run out of its (shorter) budget before that: so no call keeps the caller
+        waiting longer than its own budget, though the thread tells it of no call's end but the
+        last (a batch of quick calls costs two wake-ups in all)."""
         budgets = [max(float(c[2]), 0.0) for c in batch]  # type: ignore[arg-type]
-        job = _Batch([(function, query, expected) for function, query, _, expected in batch])
+        # shortest[i]: the shortest budget among the calls from i on (inf past the end)
+        shortest = [float("inf")] * (len(budgets) + 1)
+        for i in range(len(budgets) - 1, -1, -1):
+            shortest[i] = min(budgets[i], shortest[i + 1])
+        job = _Batch([(function, query, expected) for function, query, _, expected in batch],
+                     deadline)
         cwd = _cwd()
         guard_stdout()
         with self._lock:
@@ -228,15 +268,23 @@ class Runner:
                 if ended == len(budgets):
                     break  # all done; the reply is on its way
                 began = job.done[ended - 1][1] if ended else sent
+                own = began + budgets[ended]
+                if deadline is not None:
+                    if began >= deadline:  # the thread sees it too and starts no more calls
+                        job.reply.get()
+                        break
+                    own = min(own, deadline)
+                now = time.monotonic()
+                until = min(own, now + shortest[ended + 1])
                 try:
-                    job.reply.get(timeout=max(began + budgets[ended] - time.monotonic(), 0.0))
+                    job.reply.get(timeout=max(until - now, 0.0))
                     break
                 except queue.Empty:
                     with job.lock:
-                        if len(job.done) == ended:
+                        if len(job.done) == ended and time.monotonic() >= own:
                             job.abandoned = True
                     if not job.abandoned:
-                        continue  # that call ended meanwhile; the next one has its own budget
+                        continue  # that call ended meanwhile, or a later one may yet overrun
                     overran = ended
                     self._abandon(inbox)
                     break
@@ -247,15 +295,33 @@ class Runner:
         finally:
             last = batch[min(len(job.done), len(batch) - 1)][0]
             _restore_cwd(cwd, last)
-        out: list[tuple[Any, bool]] = [(result, False) for result, _ in job.done[:overran]]
+        done = job.done[:overran] if overran is not None else job.done[:]
+        out: list[tuple[Any, bool]] = []
+        previous = sent
+        for number, (result, end) in enumerate(done):
+            limit = previous + budgets[number]
+            if deadline is not None:
+                limit = min(limit, max(deadline, previous))
+            late = end > limit  # it ended, but after its budget: what run() makes a timeout
+            out.append((None, True) if late else (result, False))
+            if elapsed is not None:
+                elapsed.append(end - previous)
+            previous = end
         if overran is not None:
             out.append((None, True))
-        return out
+            if elapsed is not None:
+                elapsed.append(time.monotonic() - previous)
+        return out, job.cut and overran is None and len(done) < len(batch)
 
 
 def _run_batch(job: _Batch) -> None:
     """A runner thread's side of :meth:`Runner.run_many`."""
     for function, query, expected in job.calls:
+        if job.deadline is not None and time.monotonic() >= job.deadline:
+            with job.lock:
+                if not job.abandoned:
+                    job.cut = True
+            break
         cwd = _cwd()
         result = call(function, query, expected, interrupts=True)
         with job.lock:

@@ -142,12 +142,13 @@ class EscalatingRunner:
         self._watch([function], [timed_out], before)
         return result, timed_out
 
-    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
+    def run_many(self, calls: Sequence[Call], deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
         runner = self._runner()
         if runner is not self._thread:
-            return runner.run_many(calls)  # type: ignore[no-any-return]
+            return runner.run_many(calls, deadline, elapsed)  # type: ignore[no-any-return]
         before = _threads()
-        out = runner.run_many(calls)
+        out = runner.run_many(calls, deadline, elapsed)
         self._watch([c[0] for c in calls], [timed_out for _, timed_out in out], before)
         return out
 

@@ -365,10 +365,23 @@ class ProcessRunner:
             else:
                 worker.kill()
 
-    def run_many(self, calls: Sequence[Call]) -> list[tuple[Any, bool]]:
-        """:meth:`run` for each call in turn (each call is a request to a worker already)."""
-        return [self.run(function, query, budget, expected)
-                for function, query, budget, expected in calls]
+    def run_many(self, calls: Sequence[Call], deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
+        """:meth:`run` for each call in turn (each call is a request to a worker already), with
+        :meth:`sfxeh.sensing.Runner.run_many`'s ``deadline`` and ``elapsed``."""
+        out: list[tuple[Any, bool]] = []
+        for function, query, budget, expected in calls:
+            now = time.monotonic()
+            if deadline is not None:
+                if now >= deadline:
+                    break
+                if budget is not None:
+                    budget = min(float(budget), deadline - now)
+            started = time.perf_counter()
+            out.append(self.run(function, query, budget, expected))
+            if elapsed is not None:
+                elapsed.append(time.perf_counter() - started)
+        return out
 
     def _call(self, worker: _Worker, reference: Any, request: tuple[Any, ...],
               budget: float | None, expected: type) -> tuple[Any, bool]:

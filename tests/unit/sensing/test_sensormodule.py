@@ -392,6 +392,58 @@ def test_regression_a_batched_call_that_overruns_is_abandoned_and_the_calls_afte
     runner.close()
 
 
+def test_regression_a_batched_call_with_a_shorter_budget_than_the_call_before_it_times_out(
+        ) -> None:
+    """The caller woke only at the end of the budget of the call it waited for, so a quick
+    call with a long budget followed by a slow one with a short budget let the slow one run to
+    its end and count: it is a timeout, as run() makes it, and the call after it still runs."""
+    import time
+
+    def quick(query: SensorQuery) -> Finding:
+        return Finding("denied", reason="quick")
+
+    def slow(query: SensorQuery) -> Finding:
+        time.sleep(0.3)
+        return Finding("confirmed", reason="slow")
+
+    query = SensorQuery(sensors=("x",))
+    runner = Runner()
+    seconds: list[float] = []
+    got = runner.run_many([(quick, query, 20.0, Finding), (slow, query, 0.05, Finding),
+                           (quick, query, 20.0, Finding)], elapsed=seconds)
+    runner.close()
+    assert [(getattr(r, "reason", None), t) for r, t in got] == [
+        ("quick", False), (None, True), ("quick", False)]
+    assert len(seconds) == 3
+
+
+def test_run_many_starts_no_call_once_the_deadline_has_passed() -> None:
+    import threading
+    import time
+
+    ran: list[str] = []
+    release = threading.Event()
+
+    def hung(query: SensorQuery) -> Finding:
+        ran.append("hung")
+        release.wait(30)
+        return Finding("denied")
+
+    def after(query: SensorQuery) -> Finding:
+        ran.append("after")
+        return Finding("denied")
+
+    query = SensorQuery(sensors=("x",))
+    runner = Runner()
+    assert runner.run_many([(after, query, 20.0, Finding)] * 2, deadline=time.monotonic()) == []
+    got = runner.run_many([(hung, query, 20.0, Finding), (after, query, 20.0, Finding)],
+                          deadline=time.monotonic() + 0.2)
+    release.set()
+    runner.close()
+    assert got == [(None, True)]  # cut at the deadline, not at its budget of 20 s
+    assert ran == ["hung"]
+
+
 def test_regression_a_batched_call_that_changes_directory_does_not_move_the_next_one(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
@@ -431,7 +483,8 @@ def test_a_cycles_extractors_go_to_the_runner_in_one_hand_off(monkeypatch: pytes
     hand_offs: list[int] = []
     real = Runner._hand_over
     monkeypatch.setattr(Runner, "_hand_over",
-                        lambda self, batch: hand_offs.append(len(batch)) or real(self, batch))
+                        lambda self, batch, *rest: hand_offs.append(len(batch))
+                        or real(self, batch, *rest))
     together = extract_beliefs(kb, world, sensors, runner)
     runner.close()
     assert hand_offs == [3]

@@ -8,7 +8,7 @@ import importlib.util
 import random
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import pytest
 
@@ -50,11 +50,16 @@ def _scenario_results() -> dict[str, Any]:
     return out
 
 
+def _same_either_way(results: Callable[[], Any], monkeypatch: pytest.MonkeyPatch) -> None:
+    """``results()`` with one hand-off per round's diagnostics equal those with one per test."""
+    together = results()
+    monkeypatch.setattr(engine_module._Base, "_round_hand_off", False)
+    assert results() == together
+
+
 def test_regression_every_shipped_scenario_concludes_the_same_with_one_hand_off_per_round(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    together = _scenario_results()
-    monkeypatch.setattr(engine_module._Base, "_round_hand_off", False)
-    assert _scenario_results() == together
+    _same_either_way(_scenario_results, monkeypatch)
 
 
 def test_regression_random_generated_cases_conclude_the_same_with_one_hand_off_per_round(
@@ -67,9 +72,7 @@ def test_regression_random_generated_cases_conclude_the_same_with_one_hand_off_p
         handler = ExceptionHandler(kb)
         return [_stable(handler.handle(c.plan, c.beliefs, c.world).to_json()) for c in cases]
 
-    together = results()
-    monkeypatch.setattr(engine_module._Base, "_round_hand_off", False)
-    assert results() == together
+    _same_either_way(results, monkeypatch)
 
 
 def test_a_conflicts_diagnostics_go_to_the_runner_in_one_hand_off(

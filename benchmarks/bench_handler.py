@@ -136,6 +136,20 @@ class _InlineRunner:
     def run(function: Any, query: Any, budget: float | None) -> tuple[Any, bool]:
         return baseline.inline_call(function, query, budget)
 
+    @classmethod
+    def run_many(cls, calls: Any, deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
+        """Each call inline in turn (a round's diagnostics, as the engine hands them over)."""
+        out = []
+        for function, query, budget, _ in calls:
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+            started = time.perf_counter()
+            out.append(cls.run(function, query, budget))
+            if elapsed is not None:
+                elapsed.append(time.perf_counter() - started)
+        return out
+
 
 def inline_handler(kb: KnowledgeBase) -> ExceptionHandler:
     """A handler whose tests bypass sfxeh's per-test thread hand-off (to price that hand-off)."""

@@ -60,6 +60,7 @@ def cached(function, query, budget, expected=sensormodule.Finding):
     return answers[key], False
 
 handler.classifier.engine._runner.run = cached
+handler.classifier.engine._runner.run_many = None  # every test through cached, one by one
 for _ in range(20):
     handler.handle(case.plan, case.beliefs, case.world)
 # Only the instructions inside this one C call are counted (--toggle-collect).

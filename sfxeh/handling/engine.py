@@ -32,6 +32,7 @@ from typing import Any, Callable, Iterable, NamedTuple
 
 from . import facts as F
 from .adapter import AS, FORALL, MATCH, NOT, KnowledgeEngine, L, P, PlainDepthStrategy, Rule
+from .adapter import ExpertaFact as _ExpertaFact
 from .fastrete import FastEngineMixin, TypedReteMatcher
 from .ehks import EHKS, HistoryEntry
 from ..knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
@@ -178,6 +179,10 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     __matcher__ = TypedReteMatcher
     kb: KnowledgeBase
 
+    #: The fact classes a rule matches or the engine scans (build_engine_class), and whether
+    #: only the EHKS facts of those classes are declared (off: every fact of the frame).
+    _matched: frozenset[type] = frozenset()
+    _only_matched: bool = True
     #: Whether a round's remaining diagnostics go to the runner in one hand-off
     #: (_hand_over_diagnostics); off, each test is a hand-off of its own.
     _round_hand_off: bool = True
@@ -372,7 +377,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         their outcomes one by one, as if each had just run.  A blocked one was already taken
         off the list (blocking fires before the next test)."""
         planned = self._planned
-        if index != min(planned) or any(p["kind"] != "diagnostic" for p in planned.values()):
+        run_many = getattr(self._runner, "run_many", None)
+        if run_many is None or index != min(planned) \
+                or any(p["kind"] != "diagnostic" for p in planned.values()):
             return
         order = sorted(planned)
         if len(order) < 2:
@@ -384,7 +391,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             calls.append((function, query, budget, Finding))
         seconds: list[float] = []
         began = time.monotonic()
-        answers = self._runner.run_many(calls, self._deadline_at, seconds)
+        answers = run_many(calls, self._deadline_at, seconds)
         for position, number in enumerate(order):
             _, query, budget, _ = calls[position]
             if position < len(answers):
@@ -923,13 +930,40 @@ def rule_names(mixins: tuple[type, ...]) -> list[tuple[str, str]]:
     return out
 
 
+#: Fact classes the engine reads by scanning its fact list rather than through a rule
+#: (``_bodies``, ``number_tests``).
+SCANNED = frozenset({F.BodyOfEvidence, F.Hypothesis, F.PastTest})
+
+
+def _fact_classes(element: Any) -> Iterable[type]:
+    """The fact classes a rule's left-hand side names (patterns inside NOT, FORALL, AS...)."""
+    if isinstance(element, _ExpertaFact):
+        yield type(element)
+    elif isinstance(element, tuple):  # a rule and every conditional element are tuples
+        for part in element:
+            yield from _fact_classes(part)
+
+
+def matched_fact_classes(mixins: tuple[type, ...]) -> frozenset[type]:
+    """The fact classes some rule of ``mixins`` matches, with those the engine scans: the
+    EHKS facts of any other class (an error's sensor, a pre-condition's attribute: the frame's
+    record, which no rule reads) are not declared, a pass through the network for nothing."""
+    found: set[type] = set(SCANNED)
+    for mixin in mixins:
+        for value in vars(mixin).values():
+            if isinstance(value, Rule):
+                found.update(_fact_classes(value))
+    return frozenset(found)
+
+
 def build_engine_class(kb: KnowledgeBase, mixins: tuple[type, ...] | None = None) -> type:
     mixins = mixins or rule_sets(kb)
     names = [n for _, n in rule_names(mixins)]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise RuntimeError(f"rule names are not unique across rule sets: {duplicates}")
-    return type(f"SfxehEngine_{kb.name}", (*mixins, _Base), {"kb": kb})
+    return type(f"SfxehEngine_{kb.name}", (*mixins, _Base),
+                {"kb": kb, "_matched": matched_fact_classes(mixins)})
 
 
 class Classifier:
@@ -948,7 +982,11 @@ class Classifier:
         engine.reset()
         engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"),
                       remembered)
-        engine.declare(*ehks.facts(self.kb), F.Round(number=1))
+        facts = ehks.facts(self.kb)
+        if engine._only_matched:
+            matched = engine._matched
+            facts = [f for f in facts if type(f) in matched]
+        engine.declare(*facts, F.Round(number=1))
         engine.run()
         return self._result(engine)
 

@@ -43,8 +43,9 @@ class ToTheEnd:
             ) -> tuple[Any, bool]:
         return self.runner.run(function, query, None, expected)
 
-    def run_many(self, calls: Sequence[Any]) -> list[tuple[Any, bool]]:
-        return self.runner.run_many([(f, q, None, e) for f, q, _, e in calls])
+    def run_many(self, calls: Sequence[Any], deadline: float | None = None,
+                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
+        return self.runner.run_many([(f, q, None, e) for f, q, _, e in calls], None, elapsed)
 
 
 @pytest.mark.data

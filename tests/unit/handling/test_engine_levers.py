@@ -1,6 +1,8 @@
-"""The round's remaining diagnostics in one hand-off (engine ``_hand_over_diagnostics``): the same
-tests, outcomes, causes and recovery as one hand-off per test, on every shipped scenario and on
-random cases of a generated knowledge base; and fewer hand-offs where a round has many."""
+"""The engine's speed levers change no conclusion: the round's remaining diagnostics in one
+hand-off (``_hand_over_diagnostics``) against one hand-off per test, and only the EHKS facts a
+rule reads declared (``matched_fact_classes``) against every fact of the frame: the same tests,
+outcomes, causes and recovery on every shipped scenario and on random cases of a generated
+knowledge base; and fewer hand-offs where a round has many."""
 
 from __future__ import annotations
 
@@ -50,20 +52,26 @@ def _scenario_results() -> dict[str, Any]:
     return out
 
 
-def _same_either_way(results: Callable[[], Any], monkeypatch: pytest.MonkeyPatch) -> None:
-    """``results()`` with one hand-off per round's diagnostics equal those with one per test."""
-    together = results()
-    monkeypatch.setattr(engine_module._Base, "_round_hand_off", False)
-    assert results() == together
+LEVERS = ("_round_hand_off", "_only_matched")
 
 
-def test_regression_every_shipped_scenario_concludes_the_same_with_one_hand_off_per_round(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    _same_either_way(_scenario_results, monkeypatch)
+def _same_either_way(results: Callable[[], Any], lever: str,
+                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """``results()`` with the engine's ``lever`` on equal those with it off."""
+    on = results()
+    monkeypatch.setattr(engine_module._Base, lever, False)
+    assert results() == on
 
 
-def test_regression_random_generated_cases_conclude_the_same_with_one_hand_off_per_round(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("lever", LEVERS)
+def test_regression_every_shipped_scenario_concludes_the_same_either_way(
+        lever: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    _same_either_way(_scenario_results, lever, monkeypatch)
+
+
+@pytest.mark.parametrize("lever", LEVERS)
+def test_regression_random_generated_cases_conclude_the_same_either_way(
+        lever: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     kbgen = _kbgen()
     kb = load_knowledge(kbgen.generate(30, tmp_path))
     cases = [*kbgen.timed_cases(kb).values(), *kbgen.random_cases(kb, random.Random(24), 40)]
@@ -72,7 +80,23 @@ def test_regression_random_generated_cases_conclude_the_same_with_one_hand_off_p
         handler = ExceptionHandler(kb)
         return [_stable(handler.handle(c.plan, c.beliefs, c.world).to_json()) for c in cases]
 
-    _same_either_way(results, monkeypatch)
+    _same_either_way(results, lever, monkeypatch)
+
+
+def test_the_engine_declares_no_ehks_fact_that_no_rule_reads() -> None:
+    """Errors and pre-conditions are the frame's record (the EHKS's JSON has them), not facts a
+    rule matches or the engine scans: declaring them was a pass through the network for
+    nothing."""
+    from sfxeh.handling import facts as F
+
+    scenario = load_scenario(SCENARIOS / "04_missing_data.yaml")
+    engine_class = type(ExceptionHandler(scenario.kb).classifier.engine)
+    assert F.Error not in engine_class._matched and F.Precondition not in engine_class._matched
+    assert {F.BodyOfEvidence, F.ActiveUse, F.FailureKind, F.PastTest, F.Faulty} \
+        <= engine_class._matched
+    result = ExceptionHandler(scenario.kb).handle(scenario.plan, scenario.beliefs,
+                                                  scenario.world)
+    assert result.rounds[0].ehks.as_dict()["errors"]  # still in the frame
 
 
 def test_a_conflicts_diagnostics_go_to_the_runner_in_one_hand_off(

@@ -82,6 +82,20 @@ class Hypothesis(NamedTuple):
     target: str
 
 
+class Generated(NamedTuple):
+    """A hypothesis as generated (step 2), before ``number_tests`` lists it: its test's name,
+    kind and target, its rank in the test list, why, the challenge it gates (a diagnostic of a
+    corroborating sensor) and the generate-and-test round."""
+
+    name: str
+    kind: str
+    target: str
+    rank: tuple[int, ...]
+    why: str
+    gates: str
+    round: int
+
+
 @dataclass(frozen=True)
 class TestRecord:
     index: int
@@ -206,6 +220,14 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             {p.id: i for i, p in enumerate(ehks.preconditions)} if ehks else {})
         self._kinds: tuple[str, ...] = (
             tuple(dict.fromkeys(kind for kind, _ in ehks.errors)) if ehks else ())
+        # The hypotheses generated so far, in the order generated (number_tests lists them).
+        self._hypotheses: list[Generated] = []
+        # Per pre-condition: (sensor, place) of each sensor its challenge uses actively that has
+        # a diagnostic, which runs before the challenge.
+        self._gated: dict[str, tuple[tuple[str, int], ...]] = {} if ehks is None else {
+            pre.id: tuple((user, j) for j, user in enumerate(pre.uses)
+                          if self.kb.sensors[user].type in self.kb.diagnostics)
+            for pre in ehks.preconditions if pre.uses}
         self._tests: list[TestRecord] = []
         # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
@@ -236,6 +258,24 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _note(self, rule: str) -> None:
         self._fired.append(rule)
+
+    def _hypothesize_challenge(self, p: str, rank: tuple[int, ...], round_: int, why: str
+                               ) -> None:
+        """Generate the challenge of pre-condition ``p`` and, before it, the diagnostic of each
+        sensor its challenge uses actively that has one: "a sensor used actively must be checked
+        out by a sensor diagnostic function first" (section 3.2.1).
+
+        Hypotheses are the engine's own list, read by ``number_tests`` alone, not facts: each
+        was a pass through the network that no rule but the gating one matched, and that rule
+        fired once per (challenge, corroborating sensor) pair to do what this loop does."""
+        self._hypotheses.append(Generated(challenge_name(p), "environment", p, rank, why, "",
+                                          round_))
+        for user, j in self._gated.get(p, ()):
+            self._note("diagnose_corroborating_sensor")
+            self._hypotheses.append(Generated(
+                diagnostic_name(user), "diagnostic", user, (rank[0], rank[1], 0, j),
+                f"{user} is used actively by the {p} challenge, so its diagnostic runs before it",
+                challenge_name(p), round_))
 
     def _suspect(self, body: Any, round_: int) -> None:
         """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``.
@@ -591,43 +631,27 @@ class SuspectRules:
 class OrderingRules:
     """Step 2, the order: environmental challenges first, diagnostics gate active sensors."""
 
-    @Rule(F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank, round=MATCH.r),
-          F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u, index=MATCH.j, has_diagnostic=True),
-          salience=_GENERATE)
-    def diagnose_corroborating_sensor(self: _Base, p: str, rank: tuple, r: int, u: str,
-                                      j: int) -> None:
-        """A sensor used actively to test a hypothesis must pass its own diagnostic first."""
-        self._note("diagnose_corroborating_sensor")
-        self.declare(F.Hypothesis(
-            name=diagnostic_name(u), kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
-            why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
-            gates=challenge_name(p), round=r))
-
     @Rule(F.Round(number=MATCH.r), salience=_ORDER)
     def number_tests(self: _Base, r: int) -> None:
         """Sort this round's hypotheses by rank into the test list, leaving out tests already run
         in this exception (the EHKS history) or listed in an earlier round."""
         self._note("number_tests")
         listed = {entry[0]: (entry[4], "") for entry in self._pending.values()}
-        hypotheses = []
-        for fact in self.facts.values():  # one pass over the facts for both kinds
-            kind = type(fact)
-            if kind is F.Hypothesis:
-                hypotheses.append(fact)
-            elif kind is F.PastTest:
-                listed[fact["name"]] = (0, fact["outcome"])
-        best: dict[str, Any] = {}
+        if self._ehks is not None:
+            for entry in self._ehks.history:
+                listed[entry.name] = (0, entry.outcome)
+        best: dict[str, Generated] = {}
         reused: dict[str, tuple[int, str]] = {}
         kinds: dict[str, tuple[str, str]] = {}  # name -> (kind, target)
-        for fact in hypotheses:
-            if fact["name"] in listed:
-                if fact["round"] == r:  # generated for this round's suspects, already listed
-                    reused[fact["name"]] = listed[fact["name"]]
-                    kinds[fact["name"]] = (fact["kind"], fact["target"])
+        for fact in self._hypotheses:
+            if fact.name in listed:
+                if fact.round == r:  # generated for this round's suspects, already listed
+                    reused[fact.name] = listed[fact.name]
+                    kinds[fact.name] = (fact.kind, fact.target)
                 continue
-            seen = best.get(fact["name"])
-            if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
-                best[fact["name"]] = fact
+            seen = best.get(fact.name)
+            if seen is None or fact.rank < seen.rank:
+                best[fact.name] = fact
         if r > 1 or any(when == 0 for when, _ in reused.values()):
             outcomes = {t.name: t.outcome for t in self._tests}
             for name, (when, outcome) in sorted(reused.items()):
@@ -641,30 +665,28 @@ class OrderingRules:
                     outcome=outcome, target=kinds[name][1]))
         start = len(self._pending)
         remembered = set(self._remembered)
-        preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
+        preferred = remembered | {n for n, f in best.items() if f.gates in remembered}
 
-        def key(fact: Any) -> tuple[Any, ...]:
+        def key(fact: Generated) -> tuple[Any, ...]:
             # Learning reorders within the environmental challenges (with the diagnostics that
             # gate them) and within the diagnostics, never across: the paper's termination
             # rule depends on challenges coming first.
-            rank = tuple(fact["rank"])
-            return (rank[0], fact["name"] not in preferred, rank, fact["name"])
+            return (fact.rank[0], fact.name not in preferred, fact.rank, fact.name)
 
         ordered = sorted(best.values(), key=key)
         for offset, fact in enumerate(ordered):
-            why = fact["why"]
-            if fact["name"] in preferred:
-                group = "challenges" if tuple(fact["rank"])[0] == 0 else "diagnostics"
+            why = fact.why
+            if fact.name in preferred:
+                group = "challenges" if fact.rank[0] == 0 else "diagnostics"
                 why += (f"; moved first among the {group}: the case library remembers this "
                         "cause for the same failure signature")
-            self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
+            self._pending[start + offset] = (fact.name, fact.kind, fact.target, why, r)
         # Declared last test first: the depth strategy fires the newest activation of equal
         # salience first, so run_next_test takes the list in order.
         for offset in range(len(ordered) - 1, -1, -1):
             fact = ordered[offset]
             self._planned[start + offset] = self.declare(F.Planned(
-                index=start + offset, name=fact["name"], kind=fact["kind"],
-                target=fact["target"]))
+                index=start + offset, name=fact.name, kind=fact.kind, target=fact.target))
 
     @Rule(F.Round(number=MATCH.r), salience=_LISTED)
     def list_done(self: _Base, r: int) -> None:
@@ -859,11 +881,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                     if kind not in suspect["kinds"]:
                         continue
                     for p in suspect["unchallenged"]:
-                        self.declare(F.Hypothesis(
-                            name=challenge_name(p), kind="environment", target=p,
-                            rank=(0, order[p], 1), round=suspect["round"],
-                            why=f"{kind}: suspects depend on pre-condition {p}; environmental "
-                                "challenges are tested first"))
+                        self._hypothesize_challenge(p, (0, order[p], 1), suspect["round"],
+                                                    f"{kind}: suspects depend on pre-condition "
+                                                    f"{p}; environmental challenges are tested "
+                                                    "first")
 
             challenge.__name__ = "hypothesize_environmental_change"
             namespace[challenge.__name__] = challenge
@@ -874,11 +895,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                 s, i = suspect["sensor"], suspect["index"]
                 for kind in _kinds:
                     if kind in suspect["kinds"]:
-                        self.declare(F.Hypothesis(
-                            name=diagnostic_name(s), kind="diagnostic", target=s, rank=(1, i),
-                            round=suspect["round"],
-                            why=f"{kind}: {s} is a suspect; its diagnostic follows the "
-                                "environmental challenges"))
+                        self._hypotheses.append(Generated(
+                            diagnostic_name(s), "diagnostic", s, (1, i),
+                            f"{kind}: {s} is a suspect; its diagnostic follows the "
+                            "environmental challenges", "", suspect["round"]))
 
             diagnose.__name__ = "hypothesize_sensor_malfunction"
             namespace[diagnose.__name__] = diagnose
@@ -932,7 +952,7 @@ def rule_names(mixins: tuple[type, ...]) -> list[tuple[str, str]]:
 
 #: Fact classes the engine reads by scanning its fact list rather than through a rule
 #: (``_bodies``, ``number_tests``).
-SCANNED = frozenset({F.BodyOfEvidence, F.Hypothesis, F.PastTest})
+SCANNED = frozenset({F.BodyOfEvidence})
 
 
 def _fact_classes(element: Any) -> Iterable[type]:

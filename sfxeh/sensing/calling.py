@@ -186,7 +186,8 @@ class Runner:
             _restore_cwd(cwd, function)
 
     def run_many(self, calls: Sequence[Call], deadline: float | None = None,
-                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
+                 elapsed: list[float] | None = None, stop_at_overrun: bool = False
+                 ) -> list[tuple[Any, bool]]:
         """Run several calls, in order, as :meth:`run` would one by one ((result, timed_out)
         each), in one hand-off to the thread.
 
@@ -202,7 +203,9 @@ class Runner:
         :meth:`run` one by one would cut it); the list then ends with the last call that
         started, shorter than ``calls``.  ``elapsed``: each call's seconds are appended to it
         (from the end of the call before it; the first from the hand-off), what a caller
-        timing each :meth:`run` would measure, but for the hand-offs saved."""
+        timing each :meth:`run` would measure, but for the hand-offs saved.
+        ``stop_at_overrun``: the list ends with the first call abandoned at its budget (the
+        caller runs the rest elsewhere: :class:`sfxeh.sensing.escalation.EscalatingRunner`)."""
         out: list[tuple[Any, bool]] = []
         rest = list(calls)
         while rest:
@@ -218,11 +221,13 @@ class Runner:
                 if deadline is not None:
                     budget = min(float(budget), max(deadline - time.monotonic(), 0.0))
                 out.append(self._timed(function, query, budget, expected, elapsed))
+                if stop_at_overrun and out[-1][1]:
+                    break
                 continue
             batch, rest = rest[:size], rest[size:]
             finished, cut = self._hand_over(batch, deadline, elapsed)
             out += finished
-            if cut:
+            if cut or stop_at_overrun and len(finished) < len(batch):
                 break
             rest = batch[len(finished):] + rest  # after an overrun: the calls it left
         return out

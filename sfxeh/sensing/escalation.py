@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 from typing import Any, Callable, Sequence
 
 from .calling import Call, Runner, _local, _name_of
@@ -144,12 +145,18 @@ class EscalatingRunner:
 
     def run_many(self, calls: Sequence[Call], deadline: float | None = None,
                  elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
+        """The calls on the thread while no module misbehaved; a call abandoned at its budget
+        escalates, and the calls after it go to worker processes, as :meth:`run` one by one
+        would send them."""
         runner = self._runner()
         if runner is not self._thread:
             return runner.run_many(calls, deadline, elapsed)  # type: ignore[no-any-return]
         before = _threads()
-        out = runner.run_many(calls, deadline, elapsed)
+        out = runner.run_many(calls, deadline, elapsed, stop_at_overrun=True)
         self._watch([c[0] for c in calls], [timed_out for _, timed_out in out], before)
+        rest = calls[len(out):]
+        if rest and out and out[-1][1] and (deadline is None or time.monotonic() < deadline):
+            out += self.run_many(rest, deadline, elapsed)
         return out
 
     @staticmethod

@@ -84,16 +84,16 @@ def test_regression_random_generated_cases_conclude_the_same_either_way(
 
 
 def test_the_engine_declares_no_ehks_fact_that_no_rule_reads() -> None:
-    """Errors and pre-conditions are the frame's record (the EHKS's JSON has them), not facts a
-    rule matches or the engine scans: declaring them was a pass through the network for
-    nothing."""
+    """Errors, pre-conditions and past tests are the frame's record (the EHKS's JSON has them),
+    not facts a rule matches or the engine scans (number_tests reads past tests from the frame):
+    declaring them was a pass through the network for nothing; hypotheses are the engine's own
+    list."""
     from sfxeh.handling import facts as F
 
     scenario = load_scenario(SCENARIOS / "04_missing_data.yaml")
     engine_class = type(ExceptionHandler(scenario.kb).classifier.engine)
-    assert F.Error not in engine_class._matched and F.Precondition not in engine_class._matched
-    assert {F.BodyOfEvidence, F.ActiveUse, F.FailureKind, F.PastTest, F.Faulty} \
-        <= engine_class._matched
+    assert not {F.Error, F.Precondition, F.PastTest, F.Hypothesis} & engine_class._matched
+    assert {F.BodyOfEvidence, F.ActiveUse, F.FailureKind, F.Faulty} <= engine_class._matched
     result = ExceptionHandler(scenario.kb).handle(scenario.plan, scenario.beliefs,
                                                   scenario.world)
     assert result.rounds[0].ehks.as_dict()["errors"]  # still in the frame

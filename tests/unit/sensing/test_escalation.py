@@ -120,3 +120,40 @@ def test_a_forked_child_of_a_module_still_exits_for_real(tmp_path: Path) -> None
     done = run_bounded(["-c", code], timeout=60)
     assert done.code == 0, done.stderr
     assert "child 7" in done.stdout
+
+
+HANGS_THEN_PID = """
+import os, threading
+
+from sfxeh.sensing import Finding, SensorQuery
+
+_never = threading.Event()
+
+def hangs(query: SensorQuery) -> Finding:
+    _never.wait(60)
+    return Finding("denied")
+
+def pid(query: SensorQuery) -> Finding:
+    return Finding("denied", evidence={"pid": os.getpid()})
+"""
+
+
+def test_regression_the_calls_after_an_overrun_in_one_hand_off_go_to_worker_processes(
+        tmp_path: Path) -> None:
+    """A round's diagnostics went to the thread together, and after one overran (escalating)
+    the ones after it still ran on threads of the handler's process: they go to a worker now,
+    as calls one by one would."""
+    from sfxeh.sensing import Finding, SensorQuery, resolve
+
+    (tmp_path / "hangs.py").write_text(HANGS_THEN_PID)
+    hangs, pid = (resolve(f"hangs:{name}", [tmp_path]) for name in ("hangs", "pid"))
+    query = SensorQuery(sensors=("x",))
+    runner = EscalatingRunner()
+    try:
+        got = runner.run_many([(pid, query, 20.0, Finding), (hangs, query, 0.2, Finding),
+                               (pid, query, 20.0, Finding)])
+    finally:
+        runner.close()
+    assert [t for _, t in got] == [False, True, False]
+    assert got[0][0].evidence["pid"] == os.getpid() != got[2][0].evidence["pid"]
+    assert runner.escalated

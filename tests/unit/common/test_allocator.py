@@ -33,7 +33,9 @@ print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before))
 
 def _faults(setting: str, environment: dict[str, str]) -> int:
     env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
-    env.update(environment, PYTHONPATH=str(REPO))
+    # numpy asks for transparent huge pages for arrays of 4 MiB and more (madvise): when the
+    # kernel has one free, a buffer faults in as two pages, whatever the allocator does
+    env.update(environment, PYTHONPATH=str(REPO), NUMPY_MADVISE_HUGEPAGE="0")
     done = subprocess.run([sys.executable, "-c", _FAULTS, setting], env=env, check=True,
                           capture_output=True, text=True, timeout=120)
     return int(json.loads(done.stdout))

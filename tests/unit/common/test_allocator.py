@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 
-from sfxeh.common import allocator
 
 REPO = Path(__file__).resolve().parents[3]
 glibc = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
@@ -51,8 +50,10 @@ def test_regression_freed_buffers_are_reused_under_dasks_trim_threshold() -> Non
 
 
 @glibc
-def test_keep_freed_memory_answers_once_per_process(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(allocator, "_applied", None)
-    assert not allocator.applied()
-    assert allocator.keep_freed_memory() is True and allocator.applied()
-    assert allocator.keep_freed_memory() is True
+def test_keep_freed_memory_answers_once_per_process() -> None:
+    """In a fresh interpreter: the test process keeps its allocator (tests/unit/running)."""
+    script = ("from sfxeh.common import allocator as a\n"
+              "print(a.applied(), a.keep_freed_memory(), a.applied(), a.keep_freed_memory())")
+    done = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert done.stdout.split() == ["False", "True", "True", "True"]

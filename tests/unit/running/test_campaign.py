@@ -14,7 +14,6 @@ from typing import Any
 import pytest
 
 from campaign_fakes import fake_record
-from sfxeh.common import allocator
 from sfxeh.running import campaign
 from sfxeh.running.campaign import Campaign, CampaignSpec, execute, records, spec_for
 from sfxeh.common.errors import InputError
@@ -315,16 +314,18 @@ def test_regression_an_interruption_while_drawing_leaves_no_report_that_says_com
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
 def test_regression_every_process_that_runs_cases_sets_it_not_only_under_dask(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch: pytest.MonkeyPatch, allocator_calls: list[str]) -> None:
     """It was applied only when Dask's variable was set, so the serial executor and local
-    workers ran cases with glibc's default thresholds."""
+    workers ran cases with glibc's default thresholds (conftest.py records the call; that
+    glibc takes it: tests/unit/common/test_allocator.py)."""
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
-    monkeypatch.setattr(allocator, "_applied", None)
     monkeypatch.setattr(campaign, "_RUNNERS", {})
     spec = campaign.spec_for("hallway_door", seed=1, cases=2, batch_size=2,
                              runner="campaign_fakes:FakeRunner")
     campaign.runner_for(spec, "sfxeh")
-    assert allocator.applied()
+    assert allocator_calls == ["keep_freed_memory"]
+    campaign.runner_for(spec, "paper")  # once per process, before its first runner
+    assert allocator_calls == ["keep_freed_memory"]
 
 
 def test_regression_a_worker_process_computes_opencv_on_one_thread() -> None:

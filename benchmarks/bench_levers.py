@@ -1,8 +1,9 @@
 """The handler's speed levers side by side: each one turned off in turn, in one run, interleaved.
 
 Per knowledge base (the paper's plan and generated ones of ``--sizes`` bodies) and failure kind,
-these handle the same exception in turn, one call each per round (so a burst of load on the
-shared machine falls on all of them alike), for about ``--seconds`` each:
+these handle the same exception in turn, one call each per round, the order turned by one each
+round (so a burst of load on the shared machine falls on all of them alike, and none is always
+first after the CLIPS reference), for about ``--seconds`` each:
 
 * ``sfxeh``: the handler as shipped (isolation ``auto``: a thread until a module misbehaves; a
   round's remaining diagnostics in one hand-off; only the EHKS facts some rule reads declared);
@@ -27,6 +28,7 @@ after, the commit; results in ``results/levers.json``.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import statistics
@@ -85,6 +87,34 @@ def commit() -> str:
     return head + ("+" if dirty else "")
 
 
+def rotating_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_rounds: int,
+                         sensor: dict[str, Callable[[Any], float]],
+                         between: Callable[[], None] | None = None) -> dict[str, dict[str, list]]:
+    """bench_handler's ``time_round_robin`` (one call of each per round, GC on, each call's
+    wall clock and sensor-module time), with the order turned by one each round: in a fixed
+    order the first call of a round ran after the CLIPS reference's and was measurably slower
+    (about 15 % on the paper's plan), whichever variant it was."""
+    for name, fn in fns.items():
+        sensor[name](fn())  # warm-up, not counted (its sensor time dropped with it)
+    gc.collect()
+    names = list(fns)
+    samples: dict[str, dict[str, list]] = {n: {"wall": [], "sensor": []} for n in names}
+    clock = time.perf_counter
+    end = clock() + seconds * len(names)
+    rounds = 0
+    while rounds < min_rounds or clock() < end:
+        turn = rounds % len(names)
+        for name in names[turn:] + names[:turn]:
+            started = clock()
+            result = fns[name]()
+            samples[name]["wall"].append((clock() - started) * 1000.0)
+            samples[name]["sensor"].append(sensor[name](result))
+        rounds += 1
+        if between is not None:
+            between()
+    return samples
+
+
 def measure(suite: Any, seconds: float, log: Callable[[str], None]) -> list[dict[str, Any]]:
     caller = bh.TimedCaller()
     refs = bh.Runner(suite.kb, caller)
@@ -104,7 +134,7 @@ def measure(suite: Any, seconds: float, log: Callable[[str], None]) -> list[dict
         sensor: dict[str, Callable[[Any], float]] = {name: bh.sensor_ms for name in variants}
         sensor["baseline"] = sensor["clips"] = lambda _result: caller.take()
         before = load()
-        timed = bh.time_round_robin(fns, seconds, 5, 100_000, sensor, refs.between)
+        timed = rotating_round_robin(fns, seconds, 2 * len(fns), sensor, refs.between)
         row: dict[str, Any] = {"suite": suite.label, "bodies": suite.bodies, "kind": kind,
                                "tests": bh.test_count(variants["sfxeh"].handle(
                                    case.plan, case.beliefs, case.world)),

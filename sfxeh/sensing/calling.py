@@ -202,8 +202,9 @@ class Runner:
         is waited for beyond it (its budget is cut to what is left, as a caller that calls
         :meth:`run` one by one would cut it); the list then ends with the last call that
         started, shorter than ``calls``.  ``elapsed``: each call's seconds are appended to it
-        (from the end of the call before it; the first from the hand-off), what a caller
-        timing each :meth:`run` would measure, but for the hand-offs saved.
+        (from the end of the call before it; the first from the hand-off, the last until the
+        caller has the thread's reply), so that they add up to the caller's wait, as the times
+        of calls one by one do.
         ``stop_at_overrun``: the list ends with the first call abandoned at its budget (the
         caller runs the rest elsewhere: :class:`sfxeh.sensing.escalation.EscalatingRunner`)."""
         out: list[tuple[Any, bool]] = []
@@ -300,6 +301,7 @@ class Runner:
         finally:
             last = batch[min(len(job.done), len(batch) - 1)][0]
             _restore_cwd(cwd, last)
+        returned = time.monotonic()
         done = job.done[:overran] if overran is not None else job.done[:]
         out: list[tuple[Any, bool]] = []
         previous = sent
@@ -309,8 +311,9 @@ class Runner:
                 limit = min(limit, max(deadline, previous))
             late = end > limit  # it ended, but after its budget: what run() makes a timeout
             out.append((None, True) if late else (result, False))
-            if elapsed is not None:
-                elapsed.append(end - previous)
+            if elapsed is not None:  # the last one's until the caller had the reply: the sum
+                last = number == len(done) - 1 and overran is None  # is the caller's wait
+                elapsed.append((returned if last else end) - previous)
             previous = end
         if overran is not None:
             out.append((None, True))

@@ -45,7 +45,7 @@ import itertools
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 from sfxeh.fusion.belief import Belief
 from sfxeh.handling.engine import CauseRecord as Cause  # a plain record; nothing of the engine runs
@@ -221,6 +221,20 @@ def body_states(failure: FailureReport, ctx: Context
             {s: tuple(k) for s, k in kinds.items()})
 
 
+#: The schemes that repair the plan in force (a new plan is selected when none is viable).
+REPAIRS = ("prune", "replace")
+
+#: A corroborator's diagnostic outcomes that leave it unfit to corroborate: all but a denial.
+NOT_FIT = ("confirmed", "inconclusive", "error", "timeout", "skipped")
+
+
+def explains(kb: KnowledgeBase, kinds: Sequence[str]) -> frozenset[str]:
+    """The causes that may explain a body's part in the failure: those the partial causal model
+    lists for the failure kinds under which step 1 suspects it (none for a body no error
+    involves: suspected on the return to step 1, its violation or malfunction is a finding)."""
+    return frozenset(c for k in kinds for c in kb.hypotheses.get(k, ()))
+
+
 def first_suspects(failure: FailureReport, ctx: Context, status: Mapping[str, str]) -> list[str]:
     """Step 1: the suspect bodies of evidence, in the order they are suspected.
 
@@ -343,12 +357,17 @@ class _Classifying:
         # in the history, not run again) in an earlier handling round.
         self.unfit: set[str] = {name.partition(":")[2] for name, outcome, _ in history
                                 if name.startswith("diagnostic:")
-                                and outcome in ("confirmed", "error", "timeout")}
+                                and outcome in NOT_FIT}
         self.unchecked: set[str] = set()     # challenges with a corroborator that cannot be checked
         self.env_changed = False
         self.deadline = False
         self.causes: dict[str, dict[str, Any]] = {}
         self.findings = [found_by(name, s) for name, _, found in history for s in found]
+        #: per sensor, the causes that may explain its part in the failure (``explains``)
+        self.explains: dict[str, frozenset[str]] = {}
+
+    def may_explain(self, sensor: str, cause: str) -> bool:
+        return sensor in self.suspects and cause in self.explains.get(sensor, ())
 
     def add_cause(self, key: str, type_: str, sensors: tuple[str, ...], pre: str | None,
                   sensor: str = "") -> None:
@@ -365,7 +384,7 @@ class _Classifying:
         """Suspect ``sensor``; what earlier tests found on it is its cause now."""
         self.suspects.setdefault(sensor, round_)
         for f in self.findings:
-            if f.sensor != sensor:
+            if f.sensor != sensor or not self.may_explain(sensor, f.type):
                 continue
             if f.type == "environmental_change":
                 self.explained.add(sensor)
@@ -420,7 +439,10 @@ class _Classifying:
             for index in sorted(self.pending):
                 outcome = self.blocked(self.pending[index])
                 if outcome:
-                    self.record(self.pending.pop(index), outcome, reason="blocked")
+                    planned = self.pending.pop(index)
+                    if planned[2] == "diagnostic":  # not run: it checks no corroborator out
+                        self.unfit.add(planned[3])
+                    self.record(planned, outcome, reason="blocked")
             if self.pending:
                 self.run(self.pending.pop(min(self.pending)))
 
@@ -432,8 +454,9 @@ class _Classifying:
             self.deadline = True
             self.record(planned, "skipped", reason="the handling deadline was reached")
             return
-        implicated = tuple(s for s in done.named if s in self.suspects)
-        found = tuple(s for s in done.named if s not in self.suspects)
+        cause = "environmental_change" if kind == "environment" else "sensor_malfunction"
+        implicated = tuple(s for s in done.named if self.may_explain(s, cause))
+        found = tuple(s for s in done.named if s not in implicated)
         # A violation that implicates no suspect is a finding, and the challenge denies the
         # hypothesis; a corroborator's confirmed diagnostic stays confirmed (a finding too).
         outcome = ("denied" if kind == "environment" and found and not implicated
@@ -447,7 +470,7 @@ class _Classifying:
                 self.add_cause(f"environmental_change:{target}", "environmental_change",
                                implicated, target)
             return
-        if done.outcome in ("confirmed", "error", "timeout"):
+        if done.outcome in NOT_FIT:  # only a denial checks a corroborator out
             self.unfit.add(target)
         if implicated:
             self.add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
@@ -494,6 +517,7 @@ def classify(kb: KnowledgeBase, plan: SensingPlan, failure: FailureReport,
     ctx = Context(kb, plan)
     state = _Classifying(ctx, world, deadline_at, call_, history)
     status, kinds_of = body_states(failure, ctx)
+    state.explains = {s: explains(kb, k) for s, k in kinds_of.items()}
     kinds = {s: k or failure.kinds for s, k in kinds_of.items()}
     done = {entry[0] for entry in history}
     listed = 0
@@ -732,14 +756,18 @@ class _Recovering:
         self.names: set[str] = set()
         for cause in self.causes:
             name = cause.schemes[0] if cause.schemes else "alert_planner"
-            if name == "alert_planner" or _unmet(cause, 0, self.kb, self.world, self.environment,
-                                                  self.out):
+            unmet = _unmet(cause, 0, self.kb, self.world, self.environment, self.out)
+            if name == "alert_planner" or unmet and name not in REPAIRS:
                 return self.alert(f"{cause.key}: {name} as written does not repair the plan")
             if not any(s in working.sensors for s in cause.sensors):
                 return self.alert(f"{cause.key}: none of its sensors is in the plan")
             if name == "prune" and self.empties(cause, working):
                 name = "new_plan"
-            repaired = self.applied(cause, name, working)
+            repaired = None if unmet else self.applied(cause, name, working)
+            if repaired is None and name in REPAIRS:
+                # not viable: the configuration module selects a new plan (section 3.2.2)
+                repaired = self.applied(cause, "new_plan", working)
+                name = "new_plan" if repaired is not None else name
             if repaired is None:
                 return self.alert(f"{cause.key}: {name} does not apply")
             self.names.add(name)
@@ -758,7 +786,7 @@ class _Recovering:
         opts = [(cause, name, order, _unmet(cause, order, self.kb, self.world, self.environment,
                                              self.out))
                 for order, name in enumerate(specs)]
-        if "prune" in specs and "new_plan" not in specs:
+        if set(REPAIRS) & set(specs) and "new_plan" not in specs:
             opts.append((cause, "new_plan", len(specs), ""))
         return opts
 
@@ -770,8 +798,8 @@ class _Recovering:
             if name == "alert_planner":
                 return Candidate(combo, True)
             if name == "new_plan" and order >= len(cause.schemes) \
-                    and not self.empties(cause, working):
-                return Candidate(combo, False)  # the fallback only when removal empties the plan
+                    and self.repair_viable(cause, working):
+                return Candidate(combo, False)  # the fallback only when no listed repair is viable
             repaired = self.applied(cause, name, working)
             if repaired is None:
                 return Candidate(combo, False)
@@ -786,6 +814,13 @@ class _Recovering:
                              and self.left_to_find(working), working, outcome.fused,
                              outcome.failure)
         return Candidate(combo, True, working, outcome.fused)
+
+    def repair_viable(self, cause: Cause, working: SensingPlan) -> bool:
+        """Whether one of the repairs the cause's case lists applies to ``working``."""
+        return any(name in REPAIRS
+                   and not _unmet(cause, order, self.kb, self.world, self.environment, self.out)
+                   and self.applied(cause, name, working) is not None
+                   for order, name in enumerate(cause.schemes))
 
     def left_to_find(self, working: SensingPlan) -> bool:
         """A sensor of ``working`` with a finding, or with a test not yet run in this handling."""

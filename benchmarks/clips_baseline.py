@@ -15,7 +15,8 @@ Rete in Python against CLIPS's in C.  What the rules say, step by step:
   without running it (salience 10: an explained sensor's diagnostic is skipped, a challenge
   whose corroborating sensor is ``unfit`` or cannot be checked is ``uncorroborated`` and
   inconclusive), which come before the next test runs; a test's named sensors that are suspects
-  are implicated (``explained``, ``cause``), the others are ``finding`` facts.
+  are implicated (``explained``, ``cause``) when the failure kinds step 1 suspected their body
+  under list that cause (``explainsp``), the others are ``finding`` facts.
 
 Differences, each for CLIPS's sake and none changing a result:
 
@@ -43,7 +44,7 @@ from typing import Any
 import clips
 
 from baseline import (Caller, Cause, Classification, Context, Done, History, Test, body_states,
-                      inline_call, run_test)
+                      NOT_FIT, explains, inline_call, run_test)
 from sfxeh.fusion.execution import FailureReport
 from sfxeh.knowledge import FAILURE_KINDS, KnowledgeBase
 from sfxeh.fusion.plan import SensingPlan
@@ -57,7 +58,7 @@ TEMPLATES = """
 (deftemplate failure-kind (slot kind))
 (deftemplate exception-kinds (multislot kinds))
 (deftemplate body (slot sensor) (slot index) (slot type) (slot has_diagnostic) (slot status)
-                  (multislot kinds))
+                  (multislot kinds) (multislot explains))
 (deftemplate dependency (slot sensor) (slot precondition))
 (deftemplate active-use (slot precondition) (slot sensor) (slot index) (slot has_diagnostic)
                         (slot selftest))
@@ -102,6 +103,12 @@ FUNCTIONS = """
 (deffunction suspectp (?s)
   (any-factp ((?x suspect)) (eq ?x:sensor ?s)))
 
+;; whether a confirmed cause of ?type on ?s explains this failure: only on a suspect whose body
+;; step 1's own rule names under a failure kind that lists ?type (the body's explains)
+(deffunction explainsp (?s ?type)
+  (and (suspectp ?s)
+       (any-factp ((?b body)) (and (eq ?b:sensor ?s) (member$ ?type ?b:explains)))))
+
 (deffunction kinds-of (?own ?all)
   (if (> (length$ ?own) 0) then (return ?own))
   ?all)
@@ -141,7 +148,7 @@ RULES = """
   ?x <- (suspect (sensor ?s) (index ?i) (type ?t) (round ?r) (settled FALSE))
   (not (suspect (round ?r) (settled FALSE) (index ?j&:(< ?j ?i))))
   =>
-  (do-for-all-facts ((?f finding)) (eq ?f:sensor ?s)
+  (do-for-all-facts ((?f finding)) (and (eq ?f:sensor ?s) (explainsp ?s ?f:type))
     (if (eq ?f:type environmental_change) then
       (assert (explained (sensor ?s)))
       (add-cause (str-cat "environmental_change:" ?f:precondition) environmental_change
@@ -238,6 +245,7 @@ RULES = """
   ?t <- (planned (index ?i) (name ?name) (kind diagnostic) (target ?s) (status pending) (round ?r))
   (explained (sensor ?s))
   =>
+  (assert (unfit (sensor ?s)))  ; a diagnostic not run checks no corroborator out
   (py-record ?i ?name diagnostic ?s ?r skipped)
   (modify ?t (status skipped)))
 
@@ -275,7 +283,9 @@ RULES = """
     (bind ?implicated (create$))
     (bind ?found (create$))
     (foreach ?s (rest$ ?result)
-      (if (suspectp ?s) then (bind ?implicated (create$ ?implicated ?s))
+      (if (explainsp ?s (if (eq ?kind environment) then environmental_change
+                          else sensor_malfunction))
+       then (bind ?implicated (create$ ?implicated ?s))
        else (bind ?found (create$ ?found ?s))))
     (if (and (eq ?kind environment) (> (length$ ?found) 0) (= (length$ ?implicated) 0)) then
       (bind ?outcome denied))
@@ -290,7 +300,7 @@ RULES = """
         (add-cause (str-cat "environmental_change:" ?target) environmental_change ?target nil
                    nil ?implicated))
      else
-      (if (member$ ?outcome (create$ confirmed error timeout)) then
+      (if (neq ?outcome denied) then  ; only a denial checks a corroborator out
         (assert (unfit (sensor ?target))))
       (if (> (length$ ?implicated) 0) then
         (do-for-fact ((?x suspect)) (eq ?x:sensor ?target)
@@ -544,7 +554,8 @@ class ClipsClassifier:
         for i, s in enumerate(ctx.sensors):
             t["body"].assert_fact(sensor=sym(_sym(s)), index=i, type=sym(_sym(kb.sensors[s].type)),
                                   has_diagnostic=yes if s in ctx.diagnosable else no,
-                                  status=sym(status[s]), kinds=[sym(k) for k in kinds[s]])
+                                  status=sym(status[s]), kinds=[sym(k) for k in kinds[s]],
+                                  explains=[sym(c) for c in explains(kb, kinds[s])])
         for i, pre in enumerate(ctx.preconditions):
             pid = sym(_sym(pre.id))
             t["precondition-order"].assert_fact(precondition=pid, index=i)
@@ -559,7 +570,7 @@ class ClipsClassifier:
         for name, outcome, found in history:
             t["past-test"].assert_fact(name=name)
             kind, _, target = name.partition(":")
-            if kind == "diagnostic" and outcome in ("confirmed", "error", "timeout"):
+            if kind == "diagnostic" and outcome in NOT_FIT:
                 t["unfit"].assert_fact(sensor=sym(_sym(target)))  # not fit in an earlier round
             for s in found:
                 if kind == "challenge":

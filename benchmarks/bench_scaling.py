@@ -94,7 +94,7 @@ def worker(executor: str, workers: int, cases: int, batch_size: int | None) -> d
     return {
         "sfxeh": str(Path(sfxeh.__file__).resolve().parent.parent),
         "executor": executor, "workers": workers, "cases": cases, "runs": runs,
-        "batch_size": spec.batch_size, "batches": len(spec.batches()),
+        "batch_size": spec.batch_size, "batches": spec.batch_count(),
         "seconds": whole, "cases_per_s": cases / whole,
         "cases_per_s_steady": (last_done - first_done) / (last_t - first_t),
         "parent_cpu_s": parent,

@@ -356,8 +356,8 @@ def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps
                      between: Callable[[], None] | None = None
                      ) -> dict[str, dict[str, list[float]]]:
     """Milliseconds per call of each function, wall clock and the process's CPU time (all its
-    threads), called in turn (one call each per round) so that a burst of load on the machine
-    falls on all of them alike; GC stays on.  ``sensor[name](result)``, called after the clock
+    threads), called in turn (one call each per round, in an order shuffled each round) so that
+    a burst of load on the machine falls on all of them alike; GC stays on.  ``sensor[name](result)``, called after the clock
     has stopped, gives the sensor-module milliseconds of that very call: per name the result has
     "wall", "cpu" and, where ``sensor`` has the name, "sensor" (the same length as "wall").
     ``between()`` runs after each round, untimed (upkeep of an implementation)."""
@@ -373,8 +373,14 @@ def time_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_reps
     clock, cpu_clock = time.perf_counter, time.process_time
     end = clock() + seconds * len(fns)
     rounds = 0
+    # The order is shuffled each round (seeded): in a fixed order the first implementation
+    # always ran right after the CLIPS reference's call, which left it about 10 % slower on the
+    # paper's plan (benchmarks/README.md, "Handler levers side by side").
+    order = list(fns.items())
+    shuffle = random.Random(1995).shuffle
     while rounds < max_reps and (rounds < min_reps or clock() < end):
-        for name, fn in fns.items():
+        shuffle(order)
+        for name, fn in order:
             cpu_started = cpu_clock()
             started = clock()
             result = fn()

@@ -1,9 +1,9 @@
 """The handler's speed levers side by side: each one turned off in turn, in one run, interleaved.
 
 Per knowledge base (the paper's plan and generated ones of ``--sizes`` bodies) and failure kind,
-these handle the same exception in turn, one call each per round, the order turned by one each
-round (so a burst of load on the shared machine falls on all of them alike, and none is always
-first after the CLIPS reference), for about ``--seconds`` each:
+these handle the same exception in turn, one call each per round, in an order shuffled each
+round (so a burst of load on the shared machine falls on all of them alike, and none always
+follows the same one), for about ``--seconds`` each:
 
 * ``sfxeh``: the handler as shipped (isolation ``auto``: a thread until a module misbehaves; a
   round's remaining diagnostics in one hand-off; only the EHKS facts some rule reads declared);
@@ -31,6 +31,7 @@ import argparse
 import gc
 import json
 import os
+import random
 import statistics
 import subprocess
 import sys
@@ -91,9 +92,10 @@ def rotating_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_
                          sensor: dict[str, Callable[[Any], float]],
                          between: Callable[[], None] | None = None) -> dict[str, dict[str, list]]:
     """bench_handler's ``time_round_robin`` (one call of each per round, GC on, each call's
-    wall clock and sensor-module time), with the order turned by one each round: in a fixed
-    order the first call of a round ran after the CLIPS reference's and was measurably slower
-    (about 15 % on the paper's plan), whichever variant it was."""
+    wall clock and sensor-module time), with the order shuffled each round (seeded): in a fixed
+    order, or one turned by one place a round (which keeps who follows whom), the call after
+    the CLIPS reference's was measurably slower (about 10 % on the paper's plan), whichever
+    variant it was."""
     for name, fn in fns.items():
         sensor[name](fn())  # warm-up, not counted (its sensor time dropped with it)
     gc.collect()
@@ -102,9 +104,11 @@ def rotating_round_robin(fns: dict[str, Callable[[], Any]], seconds: float, min_
     clock = time.perf_counter
     end = clock() + seconds * len(names)
     rounds = 0
+    shuffle = random.Random(24).shuffle
+    order = list(names)
     while rounds < min_rounds or clock() < end:
-        turn = rounds % len(names)
-        for name in names[turn:] + names[:turn]:
+        shuffle(order)
+        for name in order:
             started = clock()
             result = fns[name]()
             samples[name]["wall"].append((clock() - started) * 1000.0)

@@ -136,10 +136,15 @@ def main() -> int:
                       "bench_instructions.py": ["--reps", "20"],
                       "bench_isolation.py": ["--seconds", "0.5", "--starts", "2",
                                              "--after-work", "30"],
-                      "bench_replay.py": ["--repeats", "1", "--small"]}
+                      "bench_replay.py": ["--repeats", "1", "--small"],
+                      "bench_levers.py": ["--sizes", "10", "--seconds", "0.5"],
+                      "bench_allocator.py": ["--rounds", "1", "--handlings", "50", "--cases",
+                                             "30"],
+                      "bench_scaling.py": ["--cases", "200"]}
         # Scripts that take --out and --sfxeh (the exported revision, with --at).
         takes_tree = {"bench_calls.py", "bench_experta.py", "bench_instructions.py"}
-        takes_out = takes_tree | {"bench_isolation.py", "bench_replay.py"}
+        takes_out = takes_tree | {"bench_isolation.py", "bench_replay.py", "bench_levers.py",
+                                  "bench_allocator.py", "bench_scaling.py"}
         for script in sorted(HERE.glob("bench_*.py")):
             if script.name == "bench_handler.py":
                 continue

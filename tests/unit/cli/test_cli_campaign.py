@@ -18,6 +18,17 @@ from sfxeh.render.scorecard import TIMINGS_HEADING
 SMALL = ["--cases", "12", "--seed", "3", "--batch-size", "3", "--quiet"]
 
 
+@pytest.fixture(autouse=True)
+def _allocator_left_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--workers 1` runs the campaign serially in the CLI's process, here the test process: the
+    allocator setting (sfxeh.common.allocator, 256 MiB of freed heap kept) is not applied there,
+    or the test process would keep its peak memory, which the bounded children of later tests
+    inherit (tests/unit/common/bounded.py; tests/unit/running/conftest.py does the same)."""
+    from sfxeh.running import campaign as campaign_module
+
+    monkeypatch.setattr(campaign_module, "keep_freed_memory", lambda: True)
+
+
 def campaign(*args: str) -> Any:
     return CliRunner().invoke(main, ["campaign", "hallway_door", *args], catch_exceptions=False)
 

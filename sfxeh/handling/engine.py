@@ -32,6 +32,7 @@ from typing import Any, Callable, Iterable, NamedTuple
 
 from . import facts as F
 from .adapter import AS, FORALL, MATCH, NOT, KnowledgeEngine, L, P, PlainDepthStrategy, Rule
+from .adapter import ExpertaFact as _ExpertaFact
 from .fastrete import FastEngineMixin, TypedReteMatcher
 from .ehks import EHKS, HistoryEntry
 from ..knowledge import FAILURE_KINDS, KnowledgeBase, RecoveryCase, SchemeCondition
@@ -57,6 +58,9 @@ _NO_CASE = 1_000_000
 
 OUTCOMES = tuple(word.value for word in Outcome)
 
+#: A test of the round's one hand-off that the deadline kept from starting.
+_NOT_STARTED = object()
+
 # Why a listed test was not run (``TestRecord.not_run``): renderers read these codes, never the
 # reason's words, which are only shown.
 STOPPED_AT_CHANGE = NotRun.STOPPED_AT_CHANGE
@@ -76,6 +80,20 @@ class Hypothesis(NamedTuple):
     kind: str
     why: str
     target: str
+
+
+class Generated(NamedTuple):
+    """A hypothesis as generated (step 2), before ``number_tests`` lists it: its test's name,
+    kind and target, its rank in the test list, why, the challenge it gates (a diagnostic of a
+    corroborating sensor) and the generate-and-test round."""
+
+    name: str
+    kind: str
+    target: str
+    rank: tuple[int, ...]
+    why: str
+    gates: str
+    round: int
 
 
 @dataclass(frozen=True)
@@ -175,6 +193,14 @@ class _Base(FastEngineMixin, KnowledgeEngine):
     __matcher__ = TypedReteMatcher
     kb: KnowledgeBase
 
+    #: The fact classes a rule matches or the engine scans (build_engine_class), and whether
+    #: only the EHKS facts of those classes are declared (off: every fact of the frame).
+    _matched: frozenset[type] = frozenset()
+    _only_matched: bool = True
+    #: Whether a round's remaining diagnostics go to the runner in one hand-off
+    #: (_hand_over_diagnostics); off, each test is a hand-off of its own.
+    _round_hand_off: bool = True
+
     def __init__(self) -> None:
         super().__init__()
         # One runner per engine: a slow test of one perceptual process never queues another's.
@@ -194,6 +220,14 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             {p.id: i for i, p in enumerate(ehks.preconditions)} if ehks else {})
         self._kinds: tuple[str, ...] = (
             tuple(dict.fromkeys(kind for kind, _ in ehks.errors)) if ehks else ())
+        # The hypotheses generated so far, in the order generated (number_tests lists them).
+        self._hypotheses: list[Generated] = []
+        # Per pre-condition: (sensor, place) of each sensor its challenge uses actively that has
+        # a diagnostic, which runs before the challenge.
+        self._gated: dict[str, tuple[tuple[str, int], ...]] = {} if ehks is None else {
+            pre.id: tuple((user, j) for j, user in enumerate(pre.uses)
+                          if self.kb.sensors[user].type in self.kb.diagnostics)
+            for pre in ehks.preconditions if pre.uses}
         self._tests: list[TestRecord] = []
         # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
@@ -206,6 +240,9 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         self._chosen: dict[str, int] = {}
         self._deadline_reached = False
         self._planned: dict[int, Any] = {}   # index -> its Planned fact, while not yet run
+        # index -> (query, budget, answer, timed_out, elapsed ms) of a listed test that ran in
+        # the round's one hand-off (_hand_over_diagnostics), until the engine takes it
+        self._ahead: dict[int, tuple[SensorQuery, float, Any, bool, float]] = {}
         self._brought: set[str] = set()  # pre-conditions some suspect depends on
         self._fired: list[str] = []
         self._findings: list[FindingRecord] = []
@@ -221,6 +258,24 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _note(self, rule: str) -> None:
         self._fired.append(rule)
+
+    def _hypothesize_challenge(self, p: str, rank: tuple[int, ...], round_: int, why: str
+                               ) -> None:
+        """Generate the challenge of pre-condition ``p`` and, before it, the diagnostic of each
+        sensor its challenge uses actively that has one: "a sensor used actively must be checked
+        out by a sensor diagnostic function first" (section 3.2.1).
+
+        Hypotheses are the engine's own list, read by ``number_tests`` alone, not facts: each
+        was a pass through the network that no rule but the gating one matched, and that rule
+        fired once per (challenge, corroborating sensor) pair to do what this loop does."""
+        self._hypotheses.append(Generated(challenge_name(p), "environment", p, rank, why, "",
+                                          round_))
+        for user, j in self._gated.get(p, ()):
+            self._note("diagnose_corroborating_sensor")
+            self._hypotheses.append(Generated(
+                diagnostic_name(user), "diagnostic", user, (rank[0], rank[1], 0, j),
+                f"{user} is used actively by the {p} challenge, so its diagnostic runs before it",
+                challenge_name(p), round_))
 
     def _suspect(self, body: Any, round_: int) -> None:
         """Suspect the body of evidence ``body`` (a ``BodyOfEvidence`` fact) in round ``round_``.
@@ -312,20 +367,30 @@ class _Base(FastEngineMixin, KnowledgeEngine):
 
     def _run_test(self, planned: Any) -> None:
         index, kind, target = planned["index"], planned["kind"], planned["target"]
+        # a test of the round's one hand-off started (or not) when the thread reached it
+        ahead = self._ahead.pop(index, None)
         now = time.monotonic()
-        if now >= self._deadline_at:
+        if ahead is None and now < self._deadline_at and self._round_hand_off \
+                and kind == "diagnostic":
+            self._hand_over_diagnostics(index)
+            ahead = self._ahead.pop(index, None)
+        if ahead is None and now >= self._deadline_at or \
+                ahead is not None and ahead[2] is _NOT_STARTED:
             self._deadline_reached = True
             self._record(index, "skipped", (), (), (), {}, "the handling deadline was reached", 0.0,
                          not_run=DEADLINE)
             self._done(planned)
             self.declare(F.DeadlineReached())
             return
-        function, query, budget = build_query(self.kb, self._world, kind, target,
-                                              self._plan_sensors)
-        budget = min(budget, max(self._deadline_at - now, 0.0))
-        started = time.perf_counter()
-        finding, timed_out = self._runner.run(function, query, budget)
-        elapsed = (time.perf_counter() - started) * 1000.0
+        if ahead is not None:
+            query, budget, finding, timed_out, elapsed = ahead
+        else:
+            function, query, budget = build_query(self.kb, self._world, kind, target,
+                                                  self._plan_sensors)
+            budget = min(budget, max(self._deadline_at - now, 0.0))
+            started = time.perf_counter()
+            finding, timed_out = self._runner.run(function, query, budget)
+            elapsed = (time.perf_counter() - started) * 1000.0
         if timed_out or finding is None:
             self._record(index, "timeout", query.sensors, (), (), {}, no_answer(budget), elapsed)
             if kind == "diagnostic":
@@ -335,6 +400,50 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         else:
             self._diagnostic_outcome(index, target, query, finding, elapsed)
         self._done(planned)
+
+    def _hand_over_diagnostics(self, index: int) -> None:
+        """Run the round's remaining diagnostics in one hand-off to the runner, when nothing
+        their outcomes lead to can keep one of them from running (then each is run exactly as
+        it would be alone, in the same order, within its own budget and the deadline).
+
+        Once no environmental challenge of the round is left to run, a listed diagnostic is
+        kept from running only by a confirmed change explaining its suspect (``Explained``,
+        declared by challenges and by findings reused as a suspect is suspected), by a
+        termination rule (which needs a confirmed change) or by the deadline; a diagnostic's
+        outcome declares none of these (``Faulty`` blocks challenges only, its causes are
+        malfunctions).  So the outcomes of the diagnostics still listed change nothing about
+        which of them run, and one hand-off serves them all instead of one each (the thread's
+        two wake-ups per test: benchmarks/README.md, "Handler latency"); the engine then takes
+        their outcomes one by one, as if each had just run.  A blocked one was already taken
+        off the list (blocking fires before the next test)."""
+        planned = self._planned
+        run_many = getattr(self._runner, "run_many", None)
+        if run_many is None or index != min(planned) \
+                or any(p["kind"] != "diagnostic" for p in planned.values()):
+            return
+        order = sorted(planned)
+        if len(order) < 2:
+            return
+        calls = []
+        for number in order:
+            function, query, budget = build_query(self.kb, self._world, "diagnostic",
+                                                  planned[number]["target"], self._plan_sensors)
+            calls.append((function, query, budget, Finding))
+        seconds: list[float] = []
+        began = time.monotonic()
+        answers = run_many(calls, self._deadline_at, seconds)
+        for position, number in enumerate(order):
+            _, query, budget, _ = calls[position]
+            if position < len(answers):
+                finding, timed_out = answers[position]
+                elapsed = seconds[position] if position < len(seconds) else 0.0
+                # its budget as the deadline left it when it started (a timeout's reason)
+                budget = min(budget, max(self._deadline_at - began, 0.0))
+                self._ahead[number] = (query, budget, finding, timed_out, elapsed * 1000.0)
+                began += elapsed
+            else:
+                self._ahead[number] = (query, budget, _NOT_STARTED, False, 0.0)
+                break
 
     def _environment_outcome(self, index: int, target: str, query: SensorQuery, finding: Finding,
                              elapsed: float) -> None:
@@ -522,43 +631,27 @@ class SuspectRules:
 class OrderingRules:
     """Step 2, the order: environmental challenges first, diagnostics gate active sensors."""
 
-    @Rule(F.Hypothesis(kind="environment", target=MATCH.p, rank=MATCH.rank, round=MATCH.r),
-          F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u, index=MATCH.j, has_diagnostic=True),
-          salience=_GENERATE)
-    def diagnose_corroborating_sensor(self: _Base, p: str, rank: tuple, r: int, u: str,
-                                      j: int) -> None:
-        """A sensor used actively to test a hypothesis must pass its own diagnostic first."""
-        self._note("diagnose_corroborating_sensor")
-        self.declare(F.Hypothesis(
-            name=diagnostic_name(u), kind="diagnostic", target=u, rank=(rank[0], rank[1], 0, j),
-            why=f"{u} is used actively by the {p} challenge, so its diagnostic runs before it",
-            gates=challenge_name(p), round=r))
-
     @Rule(F.Round(number=MATCH.r), salience=_ORDER)
     def number_tests(self: _Base, r: int) -> None:
         """Sort this round's hypotheses by rank into the test list, leaving out tests already run
         in this exception (the EHKS history) or listed in an earlier round."""
         self._note("number_tests")
         listed = {entry[0]: (entry[4], "") for entry in self._pending.values()}
-        hypotheses = []
-        for fact in self.facts.values():  # one pass over the facts for both kinds
-            kind = type(fact)
-            if kind is F.Hypothesis:
-                hypotheses.append(fact)
-            elif kind is F.PastTest:
-                listed[fact["name"]] = (0, fact["outcome"])
-        best: dict[str, Any] = {}
+        if self._ehks is not None:
+            for entry in self._ehks.history:
+                listed[entry.name] = (0, entry.outcome)
+        best: dict[str, Generated] = {}
         reused: dict[str, tuple[int, str]] = {}
         kinds: dict[str, tuple[str, str]] = {}  # name -> (kind, target)
-        for fact in hypotheses:
-            if fact["name"] in listed:
-                if fact["round"] == r:  # generated for this round's suspects, already listed
-                    reused[fact["name"]] = listed[fact["name"]]
-                    kinds[fact["name"]] = (fact["kind"], fact["target"])
+        for fact in self._hypotheses:
+            if fact.name in listed:
+                if fact.round == r:  # generated for this round's suspects, already listed
+                    reused[fact.name] = listed[fact.name]
+                    kinds[fact.name] = (fact.kind, fact.target)
                 continue
-            seen = best.get(fact["name"])
-            if seen is None or tuple(fact["rank"]) < tuple(seen["rank"]):
-                best[fact["name"]] = fact
+            seen = best.get(fact.name)
+            if seen is None or fact.rank < seen.rank:
+                best[fact.name] = fact
         if r > 1 or any(when == 0 for when, _ in reused.values()):
             outcomes = {t.name: t.outcome for t in self._tests}
             for name, (when, outcome) in sorted(reused.items()):
@@ -572,30 +665,28 @@ class OrderingRules:
                     outcome=outcome, target=kinds[name][1]))
         start = len(self._pending)
         remembered = set(self._remembered)
-        preferred = remembered | {n for n, f in best.items() if f.get("gates") in remembered}
+        preferred = remembered | {n for n, f in best.items() if f.gates in remembered}
 
-        def key(fact: Any) -> tuple[Any, ...]:
+        def key(fact: Generated) -> tuple[Any, ...]:
             # Learning reorders within the environmental challenges (with the diagnostics that
             # gate them) and within the diagnostics, never across: the paper's termination
             # rule depends on challenges coming first.
-            rank = tuple(fact["rank"])
-            return (rank[0], fact["name"] not in preferred, rank, fact["name"])
+            return (fact.rank[0], fact.name not in preferred, fact.rank, fact.name)
 
         ordered = sorted(best.values(), key=key)
         for offset, fact in enumerate(ordered):
-            why = fact["why"]
-            if fact["name"] in preferred:
-                group = "challenges" if tuple(fact["rank"])[0] == 0 else "diagnostics"
+            why = fact.why
+            if fact.name in preferred:
+                group = "challenges" if fact.rank[0] == 0 else "diagnostics"
                 why += (f"; moved first among the {group}: the case library remembers this "
                         "cause for the same failure signature")
-            self._pending[start + offset] = (fact["name"], fact["kind"], fact["target"], why, r)
+            self._pending[start + offset] = (fact.name, fact.kind, fact.target, why, r)
         # Declared last test first: the depth strategy fires the newest activation of equal
         # salience first, so run_next_test takes the list in order.
         for offset in range(len(ordered) - 1, -1, -1):
             fact = ordered[offset]
             self._planned[start + offset] = self.declare(F.Planned(
-                index=start + offset, name=fact["name"], kind=fact["kind"],
-                target=fact["target"]))
+                index=start + offset, name=fact.name, kind=fact.kind, target=fact.target))
 
     @Rule(F.Round(number=MATCH.r), salience=_LISTED)
     def list_done(self: _Base, r: int) -> None:
@@ -790,11 +881,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                     if kind not in suspect["kinds"]:
                         continue
                     for p in suspect["unchallenged"]:
-                        self.declare(F.Hypothesis(
-                            name=challenge_name(p), kind="environment", target=p,
-                            rank=(0, order[p], 1), round=suspect["round"],
-                            why=f"{kind}: suspects depend on pre-condition {p}; environmental "
-                                "challenges are tested first"))
+                        self._hypothesize_challenge(p, (0, order[p], 1), suspect["round"],
+                                                    f"{kind}: suspects depend on pre-condition "
+                                                    f"{p}; environmental challenges are tested "
+                                                    "first")
 
             challenge.__name__ = "hypothesize_environmental_change"
             namespace[challenge.__name__] = challenge
@@ -805,11 +895,10 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
                 s, i = suspect["sensor"], suspect["index"]
                 for kind in _kinds:
                     if kind in suspect["kinds"]:
-                        self.declare(F.Hypothesis(
-                            name=diagnostic_name(s), kind="diagnostic", target=s, rank=(1, i),
-                            round=suspect["round"],
-                            why=f"{kind}: {s} is a suspect; its diagnostic follows the "
-                                "environmental challenges"))
+                        self._hypotheses.append(Generated(
+                            diagnostic_name(s), "diagnostic", s, (1, i),
+                            f"{kind}: {s} is a suspect; its diagnostic follows the "
+                            "environmental challenges", "", suspect["round"]))
 
             diagnose.__name__ = "hypothesize_sensor_malfunction"
             namespace[diagnose.__name__] = diagnose
@@ -861,13 +950,40 @@ def rule_names(mixins: tuple[type, ...]) -> list[tuple[str, str]]:
     return out
 
 
+#: Fact classes the engine reads by scanning its fact list rather than through a rule
+#: (``_bodies``, ``number_tests``).
+SCANNED = frozenset({F.BodyOfEvidence})
+
+
+def _fact_classes(element: Any) -> Iterable[type]:
+    """The fact classes a rule's left-hand side names (patterns inside NOT, FORALL, AS...)."""
+    if isinstance(element, _ExpertaFact):
+        yield type(element)
+    elif isinstance(element, tuple):  # a rule and every conditional element are tuples
+        for part in element:
+            yield from _fact_classes(part)
+
+
+def matched_fact_classes(mixins: tuple[type, ...]) -> frozenset[type]:
+    """The fact classes some rule of ``mixins`` matches, with those the engine scans: the
+    EHKS facts of any other class (an error's sensor, a pre-condition's attribute: the frame's
+    record, which no rule reads) are not declared, a pass through the network for nothing."""
+    found: set[type] = set(SCANNED)
+    for mixin in mixins:
+        for value in vars(mixin).values():
+            if isinstance(value, Rule):
+                found.update(_fact_classes(value))
+    return frozenset(found)
+
+
 def build_engine_class(kb: KnowledgeBase, mixins: tuple[type, ...] | None = None) -> type:
     mixins = mixins or rule_sets(kb)
     names = [n for _, n in rule_names(mixins)]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise RuntimeError(f"rule names are not unique across rule sets: {duplicates}")
-    return type(f"SfxehEngine_{kb.name}", (*mixins, _Base), {"kb": kb})
+    return type(f"SfxehEngine_{kb.name}", (*mixins, _Base),
+                {"kb": kb, "_matched": matched_fact_classes(mixins)})
 
 
 class Classifier:
@@ -886,7 +1002,11 @@ class Classifier:
         engine.reset()
         engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"),
                       remembered)
-        engine.declare(*ehks.facts(self.kb), F.Round(number=1))
+        facts = ehks.facts(self.kb)
+        if engine._only_matched:
+            matched = engine._matched
+            facts = [f for f in facts if type(f) in matched]
+        engine.declare(*facts, F.Round(number=1))
         engine.run()
         return self._result(engine)
 

@@ -83,7 +83,10 @@ class Running:
         self.node.stop()
         self._threads[0].join(timeout=5)
         self.node.close()
-        self._executor.shutdown(timeout_sec=1)
+        self._executor.shutdown(timeout_sec=5)
+        # the listener's spin must have returned before its node goes: a spin still waiting
+        # triggers a guard condition of the destroyed node (an exception in its thread)
+        self._threads[1].join(timeout=5)
         self.listener.destroy_node()
 
 

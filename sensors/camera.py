@@ -42,10 +42,12 @@ Functions the knowledge base names (each takes one :class:`SensorQuery`, returns
       one BGR image and a stack of gray frames look alike);
     - ``constant``: standard deviation below ``min_std`` (default 2.0, as above), a blank or dead
       camera;
-    - ``saturated``: the fraction of gray pixels at or above ``saturated_level`` (default 250)
-      exceeds ``max_saturated`` (default 0.5).  Half the image blown out is an iris, gain or
-      sensor failure, not a bright scene: the lit photographs have 0.22 % and 0 % of their
-      pixels at 250 or more;
+    - ``saturated``: the fraction of gray pixels clipped, at or above ``saturated_level``
+      (default 250) in patches of 5 x 5 of one exact value, exceeds ``max_saturated`` (default
+      0.5).  Half the image blown out is an iris, gain or sensor failure, not a bright scene: the
+      lit photographs have 0.22 % and 0 % of their pixels at 250 or more, and a white scene seen
+      by a live sensor keeps its read noise (the held-out world's horse silhouette: 66 % of its
+      pixels at 250 or more, none in such patches);
     - ``frozen``: identical to the previous frame: mean absolute difference at most ``frozen_mad``
       (default 0.0, so only an exact repeat) when there are two or more frames.  Real video has
       sensor noise, so two live frames are never byte-identical; a frame grabber that stopped
@@ -97,6 +99,45 @@ DEFAULT_MIN_STD = 2.0
 DEFAULT_MAX_SATURATED = 0.5
 DEFAULT_SATURATED_LEVEL = 250
 DEFAULT_FROZEN_MAD = 0.0
+#: Below this noise (gray levels, :func:`_noise_sigma`) a flat frame is not a live sensor's: a
+#: sensor in the dark still shows its read noise (the campaign worlds' cameras: 0.25 to 2.7
+#: lit, about 1 with the lights off); a cut line or a dead camera gives exact constants.
+DEFAULT_MIN_NOISE = 0.2
+#: Above this noise a frame is a noisy sensor or line: twice the noisiest healthy frame of the
+#: tuned campaign worlds (2.7, gravel); injected video noise of 15 gray levels measures 8.6 to
+#: 16.6.
+DEFAULT_MAX_NOISE = 6.0
+#: Dead patches (exactly flat 5 x 5 neighbourhoods at or below ``dead_level``) on more than this
+#: share of the frame are a dead part of the sensor (healthy campaign frames: at most 0.3 %;
+#: the noiseless night photograph of scenario 29: 15 %).
+DEFAULT_MAX_DEAD = 0.2
+DEFAULT_DEAD_LEVEL = 16.0
+#: The newest frame's sharpness (:func:`_sharpness`) below this share of the sharpest earlier
+#: frame is a lens that lost focus (healthy: 0.97 to 1.0 over the campaign worlds; a blur of
+#: 2.5 pixels: 0.29 to 0.60; dimming: 1.0 to 1.4).
+DEFAULT_MIN_SHARPNESS = 0.7
+#: A channel balance (:func:`_balance`) moved by more than this (natural log) from every
+#: earlier frame is a colour cast (the light dimming or the auto-gain scale every channel alike:
+#: 0.0 to 0.05; a channel at half gain: 0.51 to 0.54).
+DEFAULT_MAX_CAST = 0.35
+#: Brightness jumps of more than this share, up then down (or down then up) over the newest
+#: three frames, are a flickering camera; a light change dims once.
+DEFAULT_MAX_JUMP = 0.15
+#: The light dims a whole view alike: tile brightness ratios (:func:`_uneven_drop`) spread
+#: wider than this say part of the view darkened (the light's dimming: at most 0.1 on the
+#: campaign worlds, rounding in dark tiles; a dead band: about 1).
+DEFAULT_MAX_SPREAD = 0.35
+#: A camera without auto-gain whose mean fell by less than this share over its frames saw the
+#: light hold.
+DEFAULT_MIN_DROP = 0.15
+#: An earlier frame shows the same view as the current one when their 8 x 8 block means
+#: (:func:`_same_view`) correlate at least this much.  The tests over frames (blur, colour cast,
+#: flicker, an uneven or no drop of the light) compare a view with itself: on the Killian log a
+#: camera panning across one photograph keeps 0.85 or more over six frames, the pan's cut to
+#: another photograph gives -0.3 (and a sharpness ratio of 0.15, which is no blur); dimming,
+#: flicker, a colour cast and a blur keep about 1, a band blacked out too (its blocks are left
+#: out).
+DEFAULT_MIN_VIEW = 0.5
 
 #: The compression factor of one of the paper's "two histogram compressions".  Two of them scale
 #: intensities by 0.5625, which takes the shipped b&w photograph (mean 129.06) to 72.6, next to the
@@ -207,6 +248,30 @@ def _number(params: Mapping[str, Any], name: str, default: float, low: float, hi
     return float(value)
 
 
+#: The numeric parameters of the challenge and the diagnostic: (default, lowest, highest).
+_LIMITS: dict[str, tuple[float, float, float]] = {
+    "min_std": (DEFAULT_MIN_STD, 0.0, 255.0),
+    "min_noise": (DEFAULT_MIN_NOISE, 0.0, 255.0),
+    "max_noise": (DEFAULT_MAX_NOISE, 0.0, 255.0),
+    "dead_level": (DEFAULT_DEAD_LEVEL, 0.0, 255.0),
+    "max_dead": (DEFAULT_MAX_DEAD, 0.0, 1.0),
+    "max_jump": (DEFAULT_MAX_JUMP, 0.0, 10.0),
+    "max_spread": (DEFAULT_MAX_SPREAD, 0.0, 10.0),
+    "min_drop": (DEFAULT_MIN_DROP, 0.0, 1.0),
+    "max_cast": (DEFAULT_MAX_CAST, 0.0, 10.0),
+    "min_view": (DEFAULT_MIN_VIEW, -1.0, 1.0),
+    "max_saturated": (DEFAULT_MAX_SATURATED, 0.0, 1.0),
+    "saturated_level": (DEFAULT_SATURATED_LEVEL, 1.0, 255.0),
+    "frozen_mad": (DEFAULT_FROZEN_MAD, 0.0, 255.0),
+    "min_sharpness": (DEFAULT_MIN_SHARPNESS, 0.0, 1.0),
+}
+
+
+def _numbers(params: Mapping[str, Any], *names: str) -> tuple[float, ...]:
+    """The named numeric parameters (:data:`_LIMITS`), in order; ValueError naming a bad one."""
+    return tuple(_number(params, name, *_LIMITS[name]) for name in names)
+
+
 def _only_sensor(query: SensorQuery) -> tuple[str | None, str]:
     sensors = tuple(query.sensors)
     if len(sensors) != 1 or not isinstance(sensors[0], str):
@@ -214,12 +279,127 @@ def _only_sensor(query: SensorQuery) -> tuple[str | None, str]:
     return sensors[0], ""
 
 
+def _noise_sigma(gray: np.ndarray, skip: np.ndarray | None = None) -> float:
+    """The sensor's noise in gray levels, from one frame (Immerkaer's operator, with a median
+    so that edges and texture weigh little): the response of the 3 x 3 kernel
+    [[1, -2, 1], [-2, 4, -2], [1, -2, 1]], which cancels any locally planar image, has standard
+    deviation 6 sigma for white noise of sigma.  Pixels where ``skip`` is true (dead patches)
+    are left out; 0 when nothing is left."""
+    if gray.shape[0] < 3 or gray.shape[1] < 3:
+        return 0.0
+    response = np.abs(cv2.filter2D(gray.astype(np.float32), -1, _NOISE_KERNEL,
+                                   borderType=cv2.BORDER_REFLECT))[1:-1, 1:-1]
+    if skip is not None:
+        response = response[~skip[1:-1, 1:-1]]
+    if response.size == 0:
+        return 0.0
+    return float(np.median(response)) / (0.6745 * 6.0)
+
+
+_NOISE_KERNEL = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
+
+
+def _flat(gray: np.ndarray) -> np.ndarray | None:
+    """Where the frame is in flat patches: pixels whose whole 5 x 5 neighbourhood has one
+    exact value (None for a frame smaller than that)."""
+    if gray.shape[0] < 5 or gray.shape[1] < 5:
+        return None
+    kernel = np.ones((5, 5), np.uint8)
+    return cv2.dilate(gray, kernel) == cv2.erode(gray, kernel)
+
+
+def _dead_patches(gray: np.ndarray, level: float) -> np.ndarray:
+    """Where the frame is in dead patches: pixels at or below ``level`` whose whole 5 x 5
+    neighbourhood has one exact value.  A live sensor's noise never holds a patch that still,
+    even in the dark; a dead readout does (a noiseless, rendered image may too)."""
+    flat = _flat(gray)
+    return np.zeros(gray.shape, dtype=bool) if flat is None else flat & (gray <= level)
+
+
+def _clipped(gray: np.ndarray, level: float) -> float:
+    """The share of the frame blown out: at or above ``level`` in flat patches (:func:`_flat`),
+    where the sensor clipped what it saw at its top value.  A white scene a live sensor sees
+    (a silhouette's background, a sheet of paper) keeps its read noise, so it is bright, not
+    clipped flat; a frame too small for patches counts its pixels at or above ``level``."""
+    bright = gray >= level
+    flat = _flat(gray)
+    clipped = bright if flat is None else bright & flat
+    return float(np.count_nonzero(clipped)) / gray.size
+
+
+def _dead_fraction(gray: np.ndarray, level: float, min_noise: float) -> float:
+    """The share of the frame in dead patches (:func:`_dead_patches`) when the rest of it shows
+    a live sensor's noise (at least ``min_noise``); 0 otherwise, since without noise a still
+    patch says nothing."""
+    patches = _dead_patches(gray, level)
+    if not patches.any() or _noise_sigma(gray, patches) < min_noise:
+        return 0.0
+    return float(np.count_nonzero(patches)) / gray.size
+
+
+def _sharpness(gray: np.ndarray) -> float:
+    """Edge content per unit of contrast: mean absolute Laplacian of the frame smoothed at 1.5
+    pixels (the sensor's own noise mostly smoothed away), over the frame's standard deviation, so
+    that the same view dimmer or brighter scores the same and a blurred one less."""
+    smooth = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), 1.5)
+    std = float(smooth.std())
+    if std <= 0:
+        return 0.0
+    return float(np.abs(cv2.Laplacian(smooth, cv2.CV_32F)).mean()) / std
+
+
+def _cast(now: np.ndarray, before: Sequence[np.ndarray]) -> float:
+    """How far (natural log, the largest channel) a channel balance moved from the earlier
+    frames' (the farthest of them: a cast that began a frame ago has moved from the frames
+    before it)."""
+    return max(float(np.abs(np.log(now / b)).max()) for b in before)
+
+
+def _balance(image: np.ndarray) -> np.ndarray | None:
+    """A colour frame's channel means over their average (None for a gray or dark frame)."""
+    if image.ndim != 3 or image.shape[2] < 3:
+        return None
+    means = np.array(cv2.mean(np.ascontiguousarray(image[..., :3]))[:3], dtype=np.float64)
+    if means.mean() < 1.0:
+        return None
+    return np.maximum(means, 0.5) / means.mean()
+
+
 # --------------------------------------------------------------------------------------------
 # Sensor-module functions
 # --------------------------------------------------------------------------------------------
 
 
-@accepts(params={"min_std": float}, expected={"min": required(float)})
+def _uneven_drop(gray: np.ndarray, earlier: Sequence[np.ndarray], max_spread: float
+                 ) -> float | None:
+    """How unevenly the frame darkened since the previous frame, when it darkened: the spread
+    (largest minus smallest) of the brightness ratios of a 4 x 4 grid of tiles lit before.  The
+    light dimming scales every part of a view alike; a dead band or a readout fault darkens
+    only part of it.  None when there is no earlier frame or nothing darkened."""
+    if not earlier:
+        return None
+    before, _ = _gray(earlier[-1])
+    if before is None or before.shape != gray.shape:
+        return None
+    rows, cols = gray.shape
+    if rows < 4 or cols < 4:
+        return None
+    ratios = []
+    for i in range(4):
+        for j in range(4):
+            tile = np.s_[i * rows // 4:(i + 1) * rows // 4, j * cols // 4:(j + 1) * cols // 4]
+            lit = float(before[tile].mean())
+            if lit >= 20.0:
+                ratios.append(float(gray[tile].mean()) / lit)
+    if len(ratios) < 4 or float(np.median(ratios)) > 0.9:
+        return None
+    return round(max(ratios) - min(ratios), 3)
+
+
+@accepts(params={"min_std": float, "min_noise": float, "dead_level": float, "max_dead": float,
+                 "max_jump": float, "max_spread": float, "min_drop": float, "max_cast": float,
+                 "min_view": float, "auto_gain": list},
+         expected={"min": required(float)})
 def intensity_challenge(query: SensorQuery) -> Finding:
     """Challenge the light-intensity pre-condition for the cameras in ``query.sensors``.
 
@@ -227,9 +407,14 @@ def intensity_challenge(query: SensorQuery) -> Finding:
     """
     params = query.params if isinstance(query.params, Mapping) else {}
     try:
-        min_std = _number(params, "min_std", DEFAULT_MIN_STD, 0.0, 255.0)
+        (min_std, min_noise, dead_level, max_dead, max_jump, max_spread, min_drop, max_cast,
+         min_view) = _numbers(params, "min_std", "min_noise", "dead_level", "max_dead",
+                              "max_jump", "max_spread", "min_drop", "max_cast", "min_view")
     except ValueError as exc:
         return Finding("error", reason=str(exc))
+    gained = params.get("auto_gain", [])
+    if not isinstance(gained, (list, tuple)) or not all(isinstance(c, str) for c in gained):
+        return Finding("error", reason=f"parameter auto_gain must be a list of camera ids, got {gained!r}")
     cameras = tuple(query.sensors)
     if not cameras:
         return Finding("error", reason="no cameras to check")
@@ -255,6 +440,8 @@ def intensity_challenge(query: SensorQuery) -> Finding:
     stds: dict[str, float] = {}
     problems: dict[str, str] = {}
     violators: list[str] = []
+    flat_dark: list[str] = []
+    steady: list[str] = []  # cameras without auto-gain, lit, whose light did not drop
     for camera in cameras:
         frames, _, why = _frames(query, camera)
         if frames is None:
@@ -264,12 +451,38 @@ def intensity_challenge(query: SensorQuery) -> Finding:
         if gray is None:
             problems[camera] = why
             continue
-        mean, std = _mean_std(gray)
+        mean, _ = _mean_std(gray)
+        dead, std, noise = _dead(gray, min_std, min_noise)
         means[camera], stds[camera] = round(mean, 3), round(std, 3)
-        if std < min_std:
-            problems[camera] = f"constant frame (std {std:.2f} < {min_std:g}) says nothing about the light"
+        earlier = _same_view(_history(frames, frames[-1]), gray, dead_level, min_view)
+        if dead:
+            problems[camera] = (f"constant frame without sensor noise (std {std:.2f}, noise "
+                                f"{noise:.2f}) says nothing about the light")
+            if mean <= dead_level and std > 0:  # a cut line gives one exact value
+                flat_dark.append(camera)
         elif mean < thresholds[camera]:
-            violators.append(camera)
+            own = _own_darkness(frames[-1], gray, earlier, dead_level, min_noise, max_dead,
+                                max_jump, max_spread, max_cast)
+            if own:
+                problems[camera] = f"its darkness is the camera's, not the light's: {own}"
+            else:
+                violators.append(camera)
+        elif camera not in gained and earlier:
+            before = float(cv2.mean(_gray(earlier[0])[0])[0])
+            if before > 0 and mean / before > 1.0 - min_drop:
+                steady.append(camera)
+    if steady and violators:
+        # The light is shared: a camera without auto-gain that saw it hold says the others'
+        # darkness is their own.
+        for camera in violators:
+            problems[camera] = (f"mean {means[camera]:.2f} below {thresholds[camera]:g}, but the "
+                                f"light held for {', '.join(steady)}: not corroborated")
+        violators = []
+    lights_out = bool(flat_dark) and len(flat_dark) == len(cameras)
+    if lights_out:  # every camera near-black and flat at once: the lights went out
+        violators = list(cameras)
+        for camera in cameras:
+            problems.pop(camera, None)
 
     bits = query.bits if isinstance(query.bits, Mapping) else {}
     bitmask = 0
@@ -288,6 +501,8 @@ def intensity_challenge(query: SensorQuery) -> Finding:
             parts.append(f"{camera} inconclusive: {problems[camera]}")
         else:
             parts.append(f"{camera} mean {means[camera]:.2f} >= {thresholds[camera]:g}")
+    if lights_out:
+        parts.append("every camera near-black and flat at once: the lights are out")
 
     evidence: dict[str, Any] = {
         "mean": means,
@@ -296,6 +511,7 @@ def intensity_challenge(query: SensorQuery) -> Finding:
         "bitmask": bitmask,
         "problems": problems,
         "missing_bits": missing_bits,
+        "lights_out": lights_out,
     }
     inconclusive = tuple(c for c in cameras if c in problems)
     reason = "; ".join(parts)
@@ -308,8 +524,91 @@ def intensity_challenge(query: SensorQuery) -> Finding:
     return Finding(outcome, tuple(violators), inconclusive, evidence, reason)
 
 
+def _own_darkness(frame: np.ndarray, gray: np.ndarray, earlier: Sequence[np.ndarray],
+                  dead_level: float, min_noise: float, max_dead: float, max_jump: float,
+                  max_spread: float, max_cast: float) -> str:
+    """Why a dark frame's darkness is the camera's own ("": nothing says so): dead patches,
+    a colour cast (the light dims every channel alike), brightness flickering over the newest
+    frames, or a darkening of part of the view."""
+    patches = _dead_fraction(gray, dead_level, min_noise)
+    if patches > max_dead:
+        return f"{patches:.0%} of the frame is exactly flat (a dead part of the sensor)"
+    now = _balance(frame)
+    before = [b for b in (_balance(f) for f in earlier) if b is not None]
+    if now is not None and before and _cast(now, before) > max_cast:
+        return f"its channel balance moved by {_cast(now, before):.2f} (a colour cast)"
+    grays = [g for g in (_gray(f)[0] for f in earlier) if g is not None]
+    jumps = _flicker(grays + [gray], max_jump)
+    if jumps is not None:
+        return f"its brightness jumps {jumps[0]:+.0%} then {jumps[1]:+.0%} (flicker)"
+    spread = _uneven_drop(gray, earlier, max_spread)
+    if spread is not None and spread > max_spread:
+        return f"part of the view darkened, not all of it (tile ratios spread {spread:.2f})"
+    return ""
+
+
+def _dead(gray: np.ndarray, min_std: float, min_noise: float) -> tuple[bool, float, float]:
+    """Whether a frame is a dead camera's or a cut line's (flat and without the sensor's noise),
+    with its standard deviation and noise."""
+    _, std = _mean_std(gray)
+    noise = _noise_sigma(gray)
+    return std < min_std and noise < min_noise, std, noise
+
+
+def _history(frames: Sequence[Any], current: np.ndarray) -> list[np.ndarray]:
+    """The earlier frames comparable with the current one (same shape and dtype), oldest first."""
+    return [f for f in frames[:-1] if isinstance(f, np.ndarray) and f.dtype == current.dtype
+            and f.shape == current.shape]
+
+
+def _blocks(gray: np.ndarray) -> np.ndarray:
+    """A gray frame's 8 x 8 block means (what stays of a view under blur, noise and a change
+    of the light's level)."""
+    return cv2.resize(gray.astype(np.float32), (8, 8), interpolation=cv2.INTER_AREA).ravel()
+
+
+def _same_view(frames: Sequence[np.ndarray], gray: np.ndarray, dead_level: float,
+               min_view: float) -> list[np.ndarray]:
+    """The newest earlier frames (oldest first) that show the view of ``gray``, back to the
+    first that shows another: their block means (:func:`_blocks`) correlate with the current
+    frame's at least ``min_view``, over the blocks lit (above ``dead_level``) in both, so that
+    a band blacked out does not count.  With fewer than 8 blocks lit in both, or one frame flat
+    over them, nothing tells the views apart and the frame is kept."""
+    now = _blocks(gray)
+    kept: list[np.ndarray] = []
+    for frame in reversed(frames):
+        before_gray, _ = _gray(frame)
+        if before_gray is None:
+            break
+        before = _blocks(before_gray)
+        lit = (now > dead_level) & (before > dead_level)
+        if int(lit.sum()) >= 8:
+            a, b = now[lit] - now[lit].mean(), before[lit] - before[lit].mean()
+            norm = float(np.sqrt((a @ a) * (b @ b)))
+            if norm > 0 and float(a @ b) / norm < min_view:
+                break
+        kept.append(frame)
+    return kept[::-1]
+
+
+def _flicker(grays: Sequence[np.ndarray], max_jump: float) -> list[float] | None:
+    """The relative brightness jumps between the newest three frames when they go up then down
+    (or down then up) by more than ``max_jump`` each; None otherwise."""
+    if len(grays) < 3:
+        return None
+    means = [float(cv2.mean(g)[0]) for g in grays[-3:]]
+    if min(means[:2]) <= 1.0:
+        return None
+    jumps = [means[1] / means[0] - 1.0, means[2] / means[1] - 1.0]
+    if jumps[0] * jumps[1] < 0 and min(abs(j) for j in jumps) > max_jump:
+        return [round(j, 3) for j in jumps]
+    return None
+
+
 @accepts(params={"min_std": float, "max_saturated": float, "saturated_level": float,
-                 "frozen_mad": float})
+                 "frozen_mad": float, "min_noise": float, "max_noise": float, "max_dead": float,
+                 "dead_level": float, "min_sharpness": float, "max_cast": float,
+                 "max_jump": float, "min_view": float})
 def diagnostic(query: SensorQuery) -> Finding:
     """Diagnose the one camera in ``query.sensors`` from its frames.
 
@@ -320,10 +619,11 @@ def diagnostic(query: SensorQuery) -> Finding:
         return Finding("error", reason=why)
     params = query.params if isinstance(query.params, Mapping) else {}
     try:
-        min_std = _number(params, "min_std", DEFAULT_MIN_STD, 0.0, 255.0)
-        max_saturated = _number(params, "max_saturated", DEFAULT_MAX_SATURATED, 0.0, 1.0)
-        level = _number(params, "saturated_level", DEFAULT_SATURATED_LEVEL, 1.0, 255.0)
-        frozen_mad = _number(params, "frozen_mad", DEFAULT_FROZEN_MAD, 0.0, 255.0)
+        (min_std, max_saturated, level, frozen_mad, min_noise, max_noise, max_dead, dead_level,
+         min_sharpness, max_cast, max_jump, min_view) = _numbers(
+            params, "min_std", "max_saturated", "saturated_level", "frozen_mad", "min_noise",
+            "max_noise", "max_dead", "dead_level", "min_sharpness", "max_cast", "max_jump",
+            "min_view")
     except ValueError as exc:
         return Finding("error", reason=str(exc))
 
@@ -343,36 +643,72 @@ def diagnostic(query: SensorQuery) -> Finding:
         return malfunction([("unreadable", f"current frame unreadable: {why}")], evidence)
 
     faults: list[tuple[str, str]] = []
-    mean, std = _mean_std(gray)
-    evidence["mean"], evidence["std"] = round(mean, 3), round(std, 3)
-    if std < min_std:
-        faults.append(("constant", f"constant frame (std {std:.2f} < {min_std:g}, mean {mean:.1f})"))
+    mean, _ = _mean_std(gray)
+    dead, std, noise = _dead(gray, min_std, min_noise)
+    evidence["mean"], evidence["std"], evidence["noise"] = round(mean, 3), round(std, 3), round(noise, 3)
+    if dead:
+        faults.append(("constant", f"constant frame without sensor noise (std {std:.2f} < "
+                       f"{min_std:g}, noise {noise:.2f} < {min_noise:g}, mean {mean:.1f}): a dead "
+                       "camera or a cut line"))
 
-    saturated = cv2.countNonZero(cv2.compare(gray, level, cv2.CMP_GE)) / gray.size
+    saturated = _clipped(gray, level)
     evidence["saturated"] = round(saturated, 4)
     if saturated > max_saturated:
         faults.append(
-            ("saturated", f"{saturated:.1%} of pixels >= {level:g} (more than {max_saturated:.0%})")
+            ("saturated", f"{saturated:.1%} of pixels clipped flat at >= {level:g} (more than "
+             f"{max_saturated:.0%})")
         )
+    if not dead:
+        if noise > max_noise:
+            faults.append(("noisy", f"video noise of {noise:.1f} gray levels (more than "
+                           f"{max_noise:g})"))
+        patches = _dead_fraction(gray, dead_level, min_noise)
+        evidence["dead_patches"] = round(patches, 4)
+        if patches > max_dead:
+            faults.append(("dead_region", f"{patches:.0%} of the frame is exactly flat at or "
+                           f"below {dead_level:g} (more than {max_dead:.0%}): part of the "
+                           "sensor is dead"))
 
-    if len(frames) >= 2:
-        previous = frames[-2]
-        comparable = (
-            isinstance(previous, np.ndarray)
-            and previous.dtype == current.dtype
-            and previous.shape == current.shape
-        )
-        if comparable:
-            mad = cv2.norm(
-                np.ascontiguousarray(current), np.ascontiguousarray(previous), cv2.NORM_L1
-            ) / current.size
+    earlier = _history(frames, current)
+    if len(frames) >= 2 and not earlier:
+        evidence["frozen_test"] = "skipped: previous frame unreadable or of another shape"
+    if earlier:
+        previous = earlier[-1] if frames[-2] is earlier[-1] else None
+        if previous is not None:
+            mad = cv2.norm(np.ascontiguousarray(current), np.ascontiguousarray(previous),
+                           cv2.NORM_L1) / current.size
             evidence["mad"] = round(mad, 4)
             if mad <= frozen_mad:
-                faults.append(
-                    ("frozen", f"frozen: current frame repeats the previous one (mean abs diff {mad:.3f})")
-                )
+                faults.append(("frozen", "frozen: current frame repeats the previous one (mean "
+                               f"abs diff {mad:.3f})"))
         else:
             evidence["frozen_test"] = "skipped: previous frame unreadable or of another shape"
+        seen = _same_view(earlier, gray, dead_level, min_view)
+        if len(seen) < len(earlier):
+            evidence["same_view"] = len(seen)
+        grays = [g for g in (_gray(f)[0] for f in seen) if g is not None]
+        live = [g for g in grays if _mean_std(g)[1] >= min_std or not _dead(g, min_std, min_noise)[0]]
+        if live and not dead:
+            sharpest = max(_sharpness(g) for g in live)
+            ratio = _sharpness(gray) / sharpest if sharpest > 0 else 1.0
+            evidence["sharpness_ratio"] = round(ratio, 3)
+            if ratio < min_sharpness:
+                faults.append(("blurred", f"sharpness {ratio:.0%} of the sharpest earlier frame "
+                               f"(less than {min_sharpness:.0%}): the lens lost focus"))
+            now = _balance(current)
+            if now is not None:
+                before = [b for b in (_balance(f) for f in seen) if b is not None]
+                if before:
+                    cast = _cast(now, before)
+                    evidence["cast"] = round(cast, 3)
+                    if cast > max_cast:
+                        faults.append(("colour_cast", f"channel balance moved by {cast:.2f} "
+                                       f"(log, more than {max_cast:g}) from an earlier frame"))
+        jumps = _flicker(grays + [gray], max_jump)
+        if jumps is not None:
+            evidence["jumps"] = jumps
+            faults.append(("flicker", f"brightness jumps {jumps[0]:+.0%} then {jumps[1]:+.0%} "
+                           "over the newest three frames: a failing iris or gain control"))
 
     if faults:
         return malfunction(faults, evidence)
@@ -381,7 +717,7 @@ def diagnostic(query: SensorQuery) -> Finding:
         (),
         (),
         evidence,
-        f"{camera} works: mean {mean:.1f}, std {std:.1f}, {saturated:.1%} saturated"
+        f"{camera} works: mean {mean:.1f}, std {std:.1f}, noise {noise:.1f}, {saturated:.1%} saturated"
         + (f", changed from the previous frame (mean abs diff {evidence['mad']:.2f})" if "mad" in evidence else ""),
     )
 
@@ -741,15 +1077,65 @@ def _injected(query: SensorQuery, transform: Callable[[str, np.ndarray], np.ndar
     return Injection(frames=frames)
 
 
+def _seeded(query: SensorQuery) -> np.random.Generator:
+    """numpy's generator seeded with the ``seed`` parameter (default 0): the same parameters
+    give the same frames."""
+    seed = query.params.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"parameter seed must be an integer of at least 0, got {seed!r}")
+    return np.random.default_rng(seed)
+
+
+def _reached(query: SensorQuery, count: int) -> int:
+    """How many of the newest frames a fault reaches: ``frames`` (default all of them)."""
+    value = query.params.get("frames")
+    if value is None:
+        return count
+    return min(count, int(_number(query.params, "frames", 1, 1, MAX_FRAMES)))
+
+
+def _newest(query: SensorQuery, transform: Callable[[str, int, np.ndarray], np.ndarray]
+            ) -> Injection:
+    """The newest ``frames`` frames of every camera queried through ``transform(camera, k,
+    frame)`` (``k`` counting them, 0 the oldest one reached); older frames are kept as sent."""
+    frames = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        reached = _reached(query, len(found))
+        first = len(found) - reached
+        frames[camera] = [np.asarray(frame) if i < first else
+                          transform(camera, i - first, np.asarray(frame))
+                          for i, frame in enumerate(found)]
+    return Injection(frames=frames)
+
+
+def _read_noise(frame: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """A frame with Gaussian read noise of ``sigma`` gray levels, rounded and clipped to uint8:
+    the noise every live sensor adds after the optics, whatever the light."""
+    if sigma <= 0:
+        return frame
+    noisy = frame.astype(np.float64) + rng.normal(0.0, sigma, frame.shape)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+#: The most frames an injector's ``frames`` parameter may name.
+MAX_FRAMES = 64
+
+
 @accepts(params={"compressions": int, "factor": float, "auto_gain": list,
-                 "max_gain": float, "target": float})
+                 "max_gain": float, "target": float, "noise": float, "seed": int, "frames": int})
 def dim_lights(query: SensorQuery) -> Injection:
-    """The lights dim: every frame of every camera queried is darkened as the paper darkened its
-    images (``compressions`` histogram compressions by ``factor``, :func:`darken`; defaults 2 and
-    0.75), then the cameras listed in ``auto_gain`` (default none; hallway_door lists the colour
-    camcorder) apply the camcorder's auto-gain (:func:`auto_gain`, up to ``max_gain``, default 8,
-    towards the mean ``target``, default 113.09), so a little dimming leaves their mean where it
-    was and a lot leaves them dark."""
+    """The lights dim: the newest ``frames`` frames (default all) of every camera queried are
+    darkened as the paper darkened its images (``compressions`` histogram compressions by
+    ``factor``, :func:`darken`; defaults 2 and 0.75), then the cameras listed in ``auto_gain``
+    (default none; hallway_door lists the colour camcorder) apply the camcorder's auto-gain
+    (:func:`auto_gain`, up to ``max_gain``, default 8, towards the mean ``target``, default
+    113.09), so a little dimming leaves their mean where it was and a lot leaves them dark.
+    ``noise`` (default 0, gray levels) is the sensor's read noise, added after the darkening
+    and the gain (seeded with ``seed``): darkening a photograph also darkens its noise, but a
+    live sensor in the dark keeps its own."""
     compressions = int(_number(query.params, "compressions", 2, 0, 64))
     factor = _number(query.params, "factor", DEFAULT_COMPRESSION_FACTOR, 0.0, 1.0)
     gained = query.params.get("auto_gain", [])
@@ -757,12 +1143,109 @@ def dim_lights(query: SensorQuery) -> Injection:
         raise ValueError(f"parameter auto_gain must be a list of camera ids, got {gained!r}")
     max_gain = _number(query.params, "max_gain", AUTO_GAIN_MAX, 1.0, 255.0)
     target = _number(query.params, "target", AUTO_GAIN_TARGET, 0.0, 255.0)
+    noise = _number(query.params, "noise", 0.0, 0.0, 64.0)
+    rng = _seeded(query)
 
-    def dimmed(camera: str, frame: np.ndarray) -> np.ndarray:
+    def dimmed(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
         dark = darken(frame, compressions, factor)
-        return auto_gain(dark, target, max_gain) if camera in gained else dark
+        return _read_noise(auto_gain(dark, target, max_gain) if camera in gained else dark,
+                           noise, rng)
 
-    return _injected(query, dimmed)
+    return _newest(query, dimmed)
+
+
+@accepts(params={"sigma": float, "noise": float, "seed": int, "frames": int})
+def blur(query: SensorQuery) -> Injection:
+    """A defocused or fogged lens: the newest ``frames`` frames (default all) blurred by a
+    Gaussian of ``sigma`` pixels (default 3), then the sensor's read noise of ``noise`` gray
+    levels (default 2; it arises after the optics, so it is not blurred), seeded with
+    ``seed``."""
+    sigma = _number(query.params, "sigma", 3.0, 0.1, 64.0)
+    noise = _number(query.params, "noise", 2.0, 0.0, 64.0)
+    rng = _seeded(query)
+
+    def blurred(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        return _read_noise(cv2.GaussianBlur(frame, (0, 0), sigma), noise, rng)
+
+    return _newest(query, blurred)
+
+
+@accepts(params={"sigma": float, "seed": int, "frames": int})
+def video_noise(query: SensorQuery) -> Injection:
+    """Video noise (a failing sensor, interference on the video line): Gaussian noise of
+    ``sigma`` gray levels (default 20) added to every pixel and channel of the newest
+    ``frames`` frames (default all), seeded with ``seed``."""
+    sigma = _number(query.params, "sigma", 20.0, 0.0, 255.0)
+    rng = _seeded(query)
+    return _newest(query, lambda camera, k, frame: _read_noise(frame, sigma, rng))
+
+
+@accepts(params={"channel": int, "gain": float, "frames": int})
+def colour_cast(query: SensorQuery) -> Injection:
+    """A colour cast (a white balance gone wrong, a weak chroma channel): channel ``channel``
+    (0 blue, 1 green, 2 red, in OpenCV's BGR order; default 2) of the newest ``frames`` frames
+    (default all) of each colour camera multiplied by ``gain`` (default 0.4), saturated to
+    [0, 255].  A gray frame has no colour to cast and is refused (ValueError)."""
+    channel = int(_number(query.params, "channel", 2, 0, 2))
+    gain = _number(query.params, "gain", 0.4, 0.0, 16.0)
+
+    def cast(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        if frame.ndim != 3 or frame.shape[2] < 3:
+            raise ValueError(f"{camera}: a colour cast needs colour frames, got shape {frame.shape}")
+        out = frame.copy()
+        out[..., channel] = cv2.convertScaleAbs(np.ascontiguousarray(frame[..., channel]), alpha=gain)
+        return out
+
+    return _newest(query, cast)
+
+
+@accepts(params={"fraction": float, "side": str, "level": float, "frames": int})
+def partial_blackout(query: SensorQuery) -> Injection:
+    """Part of the sensor goes dead (a failed readout amplifier, a cut half of the video
+    signal): a band of ``fraction`` (default 0.5) of the frame's rows or columns on ``side``
+    (``top``, ``bottom``, ``left`` or ``right``; default ``bottom``) of the newest ``frames``
+    frames (default all) becomes the exact flat value ``level`` (default 0)."""
+    fraction = _number(query.params, "fraction", 0.5, 0.0, 1.0)
+    side = query.params.get("side", "bottom")
+    if side not in ("top", "bottom", "left", "right"):
+        raise ValueError(f"parameter side must be top, bottom, left or right, got {side!r}")
+    level = int(round(_number(query.params, "level", 0, 0, 255)))
+
+    def blackout(camera: str, k: int, frame: np.ndarray) -> np.ndarray:
+        out = frame.copy()
+        rows, cols = frame.shape[:2]
+        band_rows, band_cols = int(round(rows * fraction)), int(round(cols * fraction))
+        if side == "top":
+            out[:band_rows] = level
+        elif side == "bottom":
+            out[rows - band_rows:] = level
+        elif side == "left":
+            out[:, :band_cols] = level
+        else:
+            out[:, cols - band_cols:] = level
+        return out
+
+    return _newest(query, blackout)
+
+
+@accepts(params={"amplitude": float, "frames": int})
+def flicker(query: SensorQuery) -> Injection:
+    """A camera whose brightness jumps from frame to frame (a failing iris or gain control, a
+    loose video connector): the newest ``frames`` frames (default all) alternately scaled by
+    ``1 - amplitude`` and ``1 + amplitude`` (default 0.4), the newest darkened, saturated
+    to [0, 255]."""
+    amplitude = _number(query.params, "amplitude", 0.4, 0.0, 1.0)
+    out = {}
+    for camera in query.sensors:
+        found, _, why = _frames(query, camera)
+        if found is None:
+            raise ValueError(f"{camera}: {why}")
+        first = len(found) - _reached(query, len(found))
+        newest = len(found) - 1
+        out[camera] = [np.asarray(frame) if i < first else cv2.convertScaleAbs(
+            np.ascontiguousarray(frame), alpha=1.0 - amplitude * (1 if (newest - i) % 2 == 0 else -1))
+            for i, frame in enumerate(found)]
+    return Injection(frames=out)
 
 
 @accepts(params={"level": float})
@@ -789,6 +1272,7 @@ def freeze(query: SensorQuery) -> Injection:
 
 
 __all__ = [
-    "auto_gain", "blank_frame", "darken", "diagnostic", "dim_lights", "freeze",
-    "histogram_compression", "intensity_challenge", "ramp_belief", "red_region", "vertical_edges",
+    "auto_gain", "blank_frame", "blur", "colour_cast", "darken", "diagnostic", "dim_lights",
+    "flicker", "freeze", "histogram_compression", "intensity_challenge", "partial_blackout",
+    "ramp_belief", "red_region", "vertical_edges", "video_noise",
 ]

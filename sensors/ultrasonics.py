@@ -25,9 +25,10 @@ sonar-ring stand-in from a laser scan.
       When the whole ring is still (the robot has stopped) nothing can be concluded about one
       transducer, so the stuck test does not fire.
     - ``max_dropout`` 0.25: a dropout is a reading of NaN or exactly 0 (no measurement), or one
-      its validity (``query.validity``, REP 117) marks outside the limits of its message or of
-      the sensor's ``range:``: the driver says it is no measurement.  The ring is faulty when
-      more than a quarter of all readings in the window dropped out.
+      its validity (``query.validity``, REP 117) marks below the minimum of its message or of
+      the sensor's ``range:``: the driver says it is no measurement.  A reading it marks above
+      the maximum is the driver's over-range value, no return, and counts as max range.  The
+      ring is faulty when more than a quarter of all readings in the window dropped out.
 
     Faults (``evidence["fault"]`` the first, ``evidence["faults"]`` all):
 
@@ -99,6 +100,19 @@ DEFAULT_MAX_RANGE = 10.0
 DEFAULT_STUCK_SCANS = 3
 DEFAULT_STUCK_OTHERS = 0.5
 DEFAULT_MAX_DROPOUT = 0.25
+#: A run of at least DEFAULT_MIN_RUN neighbouring transducers hearing nothing since a scan in
+#: which each heard an echo nearer than DEFAULT_NEAR metres is a dead arc (:func:`_vanished`):
+#: over every pair of consecutive scans of the Killian log a run of two happens in 0.15 % (a run
+#: of one in 3.4 %, the robot passing a doorway), a run of three never; over its 6-scan windows
+#: the test fires in 0.47 % of them.
+DEFAULT_NEAR = 3.0
+DEFAULT_MIN_RUN = 2
+#: In-range noise: the median second difference over time above DEFAULT_MAX_TEMPORAL metres and
+#: over the ring above DEFAULT_MAX_SPATIAL (:func:`_noise_statistics`).  Over every 6-scan window
+#: of the Killian log both exceed them in 1.0-1.1 % of healthy windows (turns); Gaussian noise of
+#: 0.3 m is found in 41 % of windows, 0.5 m in 96 %, 0.1 m in 2 %.
+DEFAULT_MAX_TEMPORAL = 0.6
+DEFAULT_MAX_SPATIAL = 0.5
 
 #: Readings within this distance of max_range count as "at max range" (floating-point slack for
 #: values that went through text files); readings more than this above it are out of range.
@@ -318,8 +332,88 @@ def _stuck(
 # --------------------------------------------------------------------------------------------
 
 
+def _noise_statistics(x: np.ndarray, valid: np.ndarray) -> tuple[float | None, float | None]:
+    """How much the ring's readings disagree with their neighbours, in metres: the median
+    absolute second difference over time (each transducer's three consecutive valid readings;
+    the robot's motion between scans is nearly linear, so it cancels) and over the ring (three
+    neighbouring valid readings of the newest scan; a wall's readings vary smoothly).  None
+    where too few readings are valid (6 over time, 4 over the ring)."""
+    temporal = spatial = None
+    if x.shape[0] >= 3:
+        with np.errstate(invalid="ignore"):
+            d2 = np.abs(x[2:] - 2 * x[1:-1] + x[:-2])
+        ok = valid[2:] & valid[1:-1] & valid[:-2]
+        if int(ok.sum()) >= 6:
+            temporal = float(np.median(d2[ok]))
+    r, v = x[-1], valid[-1]
+    ok = v[2:] & v[1:-1] & v[:-2]
+    if int(ok.sum()) >= 4:
+        with np.errstate(invalid="ignore"):
+            spatial = float(np.median(np.abs(r[2:] - 2 * r[1:-1] + r[:-2])[ok]))
+    return temporal, spatial
+
+
+def _vanished(x: np.ndarray, silent: np.ndarray, near: float, min_run: int) -> list[list[int]]:
+    """Runs (round the ring) of at least ``min_run`` neighbouring transducers that have heard
+    nothing since a scan of the window in which each had an echo nearer than ``near``: a
+    surface that close does not vanish from a sector between two scans, and a run of them is a
+    dead arc."""
+    n_scans, n = x.shape
+    if n_scans < 2:
+        return []
+    gone = np.zeros(n, dtype=bool)
+    for i in range(n):
+        quiet = 0
+        while quiet < n_scans and silent[n_scans - 1 - quiet, i]:
+            quiet += 1
+        if 0 < quiet < n_scans:
+            before = x[n_scans - 1 - quiet, i]
+            gone[i] = bool(0 < before < near)
+    if gone.all():
+        return [list(range(n))]
+    runs: list[list[int]] = []
+    start = int(np.flatnonzero(~gone)[0]) + 1 if (~gone).any() else 0
+    current: list[int] = []
+    for k in range(n):
+        i = (start + k) % n
+        if gone[i]:
+            current.append(i)
+        else:
+            if len(current) >= min_run:
+                runs.append(current)
+            current = []
+    if len(current) >= min_run:
+        runs.append(current)
+    return runs
+
+
+def _gaps(ring: np.ndarray, silent: np.ndarray, near: float, min_run: int) -> list[list[int]]:
+    """Runs of at least ``min_run`` neighbouring transducers that hear nothing in the scan
+    ``ring`` between two neighbours that each echo nearer than ``near`` (the ends of the ring's
+    order have one neighbour only, so no run touches them): the surface the two neighbours
+    see that close lies across the run's beams well within range, and a run that hears
+    nothing of it is a dead arc.  On the Killian log's rings a run of two happens so in 0.10 %
+    of healthy scans (a run of one in 1.2 %: a doorway), a run of three never."""
+    runs: list[list[int]] = []
+    n = len(ring)
+    i = 0
+    while i < n:
+        if not silent[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and silent[j]:
+            j += 1
+        if j - i >= min_run and i > 0 and j < n and 0 < ring[i - 1] < near \
+                and 0 < ring[j] < near:
+            runs.append(list(range(i, j)))
+        i = j
+    return runs
+
+
 @accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
-                 "stuck_others": float, "max_dropout": float})
+                 "stuck_others": float, "max_dropout": float, "near": float, "min_run": int,
+                 "max_temporal": float, "max_spatial": float})
 def diagnostic(query: SensorQuery) -> Finding:
     """Diagnose the one sonar sensor in ``query.sensors`` from its scans and self-test.
 
@@ -358,18 +452,32 @@ def diagnostic(query: SensorQuery) -> Finding:
             "which says nothing about whether it works",
         )
 
+    try:
+        near = _number(params, "near", DEFAULT_NEAR)
+        min_run = params.get("min_run", DEFAULT_MIN_RUN)
+        if isinstance(min_run, bool) or not isinstance(min_run, int) or min_run < 1:
+            raise ValueError(f"parameter min_run must be an int >= 1, got {min_run!r}")
+        max_temporal = _number(params, "max_temporal", DEFAULT_MAX_TEMPORAL)
+        max_spatial = _number(params, "max_spatial", DEFAULT_MAX_SPATIAL)
+    except ValueError as exc:
+        return Finding("error", reason=str(exc))
     n_scans, n_transducers = x.shape
     evidence.update(n_scans=n_scans, n_transducers=n_transducers)
     nan = np.isnan(x)
-    # a reading the driver marks invalid (REP 117: NaN, or outside its own limits) is a
+    # a reading the driver marks erroneous (REP 117: NaN) or below its own minimum is a
     # dropout, a missing reading, as a 0 is
     codes = _validity(query, sensor, x)
-    dropout = nan | (x == 0) | (codes == Validity.BELOW_MIN) | (codes == Validity.ABOVE_MAX)
-    # REP 117: +inf is no return (as the Polaroid firmware's max range), -inf too close to
-    # measure; neither is a reading out of the transducer's range.
-    at_max = ~nan & ((np.abs(x - max_range) <= MAX_RANGE_TOLERANCE) | (x == np.inf))
+    dropout = nan | (x == 0) | (codes == Validity.BELOW_MIN)
+    # REP 117: +inf is no return (as the firmware's max range), -inf an object too close.  A
+    # reading above the driver's own maximum is its over-range value, what a ranger reports
+    # when nothing echoes within range (a CARMEN laser: beyond 50 m; ring_from_laser reads it
+    # so too): no return, not a failure.  On the Killian log a healthy laser has up to 28 % of
+    # a scan's beams there (median 0.6 %), near walls too (glass, grazing angles).
+    at_max = ~nan & ((np.abs(x - max_range) <= MAX_RANGE_TOLERANCE) | np.isposinf(x)
+                     | (codes == Validity.ABOVE_MAX))
+    too_close = np.isneginf(x)
     with np.errstate(invalid="ignore"):
-        out = ~dropout & ~np.isinf(x) & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
+        out = ~dropout & ~at_max & ~too_close & ((x < min_range) | (x > max_range + MAX_RANGE_TOLERANCE))
 
     out_idx = np.flatnonzero(out.any(axis=0))
     evidence["out_of_range"] = [int(i) for i in out_idx]
@@ -411,6 +519,37 @@ def diagnostic(query: SensorQuery) -> Finding:
         faults.append(
             ("dropout", f"{fraction:.0%} of readings dropped out (NaN or 0), more than {max_dropout:.0%}")
         )
+    invalid_newest = [int(i) for i in np.flatnonzero(dropout[-1])]
+    evidence["invalid_newest"] = invalid_newest
+    if invalid_newest and fraction <= max_dropout:
+        faults.append(("invalid", f"transducer(s) {', '.join(map(str, invalid_newest))} report no "
+                       "valid reading (NaN or 0) in the newest scan"))
+
+    runs = _vanished(x, at_max, near, min_run)
+    evidence["vanished"] = runs
+    if runs and not evidence["no_echo"]:
+        described = "; ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else str(r[0]) for r in runs)
+        faults.append(("dead_arc", f"transducer(s) {described} hear nothing in the newest scan "
+                       f"though each had an echo nearer than {near:g} m in the scan before"))
+    with np.errstate(invalid="ignore"):
+        echoing = np.where(dropout[-1] | at_max[-1] | too_close[-1], np.inf, x[-1])
+    gaps = _gaps(echoing, at_max[-1], near, min_run)
+    evidence["gaps"] = gaps
+    if gaps and not runs:
+        described = "; ".join(f"{r[0]}-{r[-1]}" for r in gaps)
+        faults.append(("dead_arc", f"transducer(s) {described} hear nothing in the newest scan "
+                       f"between neighbours that echo nearer than {near:g} m"))
+
+    with np.errstate(invalid="ignore"):
+        valid = ~dropout & ~at_max & ~too_close & ~out
+    temporal, spatial = _noise_statistics(x, valid)
+    evidence["disagreement"] = {"temporal": None if temporal is None else round(temporal, 3),
+                                "spatial": None if spatial is None else round(spatial, 3)}
+    if temporal is not None and spatial is not None and temporal > max_temporal \
+            and spatial > max_spatial:
+        faults.append(("noisy", f"readings disagree with their neighbours over time (median "
+                       f"{temporal:.2f} m > {max_temporal:g}) and over the ring ({spatial:.2f} m > "
+                       f"{max_spatial:g})"))
 
     if faults:
         evidence["fault"] = faults[0][0]
@@ -859,20 +998,69 @@ def stuck_transducer(query: SensorQuery) -> Injection:
     return _each_ring(query, stuck)
 
 
-@accepts(params={"first": int, "count": int, "max_range": float})
+#: What a dead transducer reads, by the ``reading`` parameter of the injectors: the firmware's
+#: maximum range ("no echo"), zero (a driver's "no measurement"), and REP 117's NaN (an
+#: erroneous reading) and +inf (no return).
+DEAD_READINGS = ("max", "zero", "nan", "inf")
+
+
+def _dead_value(params: Mapping[str, Any], max_range: float) -> float:
+    reading = params.get("reading", "max")
+    if reading not in DEAD_READINGS:
+        raise ValueError(f"parameter reading must be one of {', '.join(DEAD_READINGS)}, got {reading!r}")
+    return {"max": max_range, "zero": 0.0, "nan": math.nan, "inf": math.inf}[reading]
+
+
+def _newest_scans(params: Mapping[str, Any], n_scans: int) -> int:
+    """The first scan a fault reaches: the newest ``scans`` scans (default all)."""
+    if params.get("scans") is None:
+        return 0
+    return n_scans - min(n_scans, _integer(params, "scans", 1, 1, 1_000_000))
+
+
+@accepts(params={"first": int, "count": int, "max_range": float, "reading": str, "scans": int})
 def dead_transducers(query: SensorQuery) -> Injection:
     """Dead transducers (one, or an arc of the ring): ``count`` neighbours (default 1) from
-    ``first`` (default 0), wrapping round the ring, hear no echo and read ``max_range`` (default
-    10 m, the Polaroid ring's) in every scan."""
+    ``first`` (default 0), wrapping round the ring, hear nothing in the newest ``scans`` scans
+    (default all) and read what their driver reports then, ``reading``: ``max`` (default: the
+    firmware's ``max_range``, default 10 m, the Polaroid ring's), ``zero``, ``nan`` or ``inf``
+    (REP 117's erroneous reading and no return)."""
     def dead(scans: np.ndarray) -> np.ndarray:
         n = scans.shape[1]
         first = _integer(query.params, "first", 0, 0, 1_000_000)
         count = _integer(query.params, "count", 1, 1, n)
-        scans[:, [(first + k) % n for k in range(count)]] = _number(query.params, "max_range",
-                                                                     DEFAULT_MAX_RANGE)
+        value = _dead_value(query.params, _number(query.params, "max_range", DEFAULT_MAX_RANGE))
+        scans[_newest_scans(query.params, scans.shape[0]):, [(first + k) % n for k in range(count)]] = value
         return scans
 
     return _each_ring(query, dead)
+
+
+@accepts(params={"first": int, "count": int, "rate": float, "seed": int})
+def dropouts(query: SensorQuery) -> Injection:
+    """Intermittent zero readings (a transducer that misses pings, a flaky driver): each reading
+    of ``count`` neighbouring transducers (default 1) from ``first`` (default 0, wrapping round
+    the ring) is 0 with the chance ``rate`` (default 0.5), drawn from numpy's generator seeded
+    with ``seed`` (default 0); in the newest scan, where the extractor looks, every one of them
+    reads 0."""
+    rate = _number(query.params, "rate", 0.5)
+    if not 0 <= rate <= 1:
+        raise ValueError(f"parameter rate must be in [0, 1], got {rate:g}")
+    rng = np.random.default_rng(_integer(query.params, "seed", 0, 0, 2**63 - 1))
+
+    def dropped(scans: np.ndarray) -> np.ndarray:
+        n = scans.shape[1]
+        first = _integer(query.params, "first", 0, 0, 1_000_000)
+        count = _integer(query.params, "count", 1, 1, n)
+        columns = [(first + k) % n for k in range(count)]
+        zero = rng.random((scans.shape[0], count)) < rate
+        zero[-1] = True
+        block = scans[:, columns]
+        block[zero] = 0.0
+        scans[:, columns] = block
+        return scans
+
+    return _each_ring(query, dropped)
 
 
 @accepts(params={"sigma": float, "seed": int, "max_range": float})
@@ -904,5 +1092,5 @@ def fail_selftest(query: SensorQuery) -> Injection:
     return Injection(selftest={sensor: "fail" for sensor in query.sensors})
 
 
-__all__ = ["cornerness", "dead_transducers", "diagnostic", "fail_selftest", "noisy_ranges",
+__all__ = ["cornerness", "dead_transducers", "diagnostic", "dropouts", "fail_selftest", "noisy_ranges",
            "ramp_belief", "ring_from_laser", "stuck_transducer"]

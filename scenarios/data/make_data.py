@@ -530,6 +530,29 @@ def _same_file(path: Path, content: bytes) -> bool:
     return a is not None and a.shape == b.shape and bool(np.array_equal(a, b))
 
 
+def sync(files: dict[Path, bytes], check: bool, root: Path) -> int:
+    """Write the files that differ from those on disk (PNGs compared by pixels), naming each
+    relative to ``root``; with ``check``, only name them.  0, or 1 when checking found any."""
+    differ = [path for path, content in files.items() if not _same_file(path, content)]
+    for path in differ:
+        if check:
+            print(f"differs: {path.relative_to(root)}")
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(files[path])
+            print(f"wrote {path.relative_to(root)} ({len(files[path])} bytes)")
+    return 1 if check and differ else 0
+
+
+def regenerate(argv: list[str] | None, doc: str, build: Any, root: Path) -> int:
+    """The command line of a data generator: ``build()`` gives path -> content; ``--check``
+    names the files that differ, without it they are written (see :func:`sync`)."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare with the files on disk, write nothing")
+    args = parser.parse_args(argv)
+    return sync(build(), args.check, root)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="compare with the files on disk, write nothing")

@@ -83,6 +83,8 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
         ("exact diagnoses of the failed ones", lambda s: _of(s["exact"]["correct"],
                                                              s["exact"]["cases"])),
         ("causes missed", lambda s: s["missed"]),
+        ("causes found as findings (neither hit nor miss)",
+         lambda s: (s.get("found_as_finding") or {}).get("causes", 0)),
         ("spurious causes", lambda s: s["spurious"]),
         ("recovery: resumed fusion on the true side",
          lambda s: _of(s["recovery"]["true_side"], s["recovery"]["handled"])),
@@ -130,12 +132,22 @@ def markdown(report: Mapping[str, Any], title: str = "") -> str:
     faults = sorted({f for m in names for f in methods[m]["per_fault"]})
     lines += ["## Accuracy per fault", "",
               "Diagnosed: the fault's cause was among the classified causes, of the cases with "
-              "the fault whose fusion failed.", ""]
+              "the fault whose fusion failed. Found as a finding: the cause was on sensors "
+              "whose bodies took no part in the failure, and the handler reported it as a "
+              "finding, not a cause (step 2's hypotheses explain the failure); such a case is "
+              "neither a hit nor a miss and is left out of the fault's share. A cause on "
+              "several sensors (the lights, for both cameras) is diagnosed when its part on "
+              "the failed bodies is classified and the rest found as findings.", ""]
+
+    def share(entry: Mapping[str, Any]) -> str:
+        diagnosed, failed = entry.get("diagnosed", 0), entry.get("failed", 0)
+        noted = entry.get("as_finding", 0)
+        return _of(diagnosed, failed - noted) + (f", {noted} as findings" if noted else "")
+
     lines += _table(["fault", "cases", "masked"] + [f"{m} diagnosed" for m in names], [
         [f, max(methods[m]["per_fault"].get(f, {}).get("cases", 0) for m in names),
          max(methods[m]["per_fault"].get(f, {}).get("masked", 0) for m in names)]
-        + [_of(methods[m]["per_fault"].get(f, {}).get("diagnosed", 0),
-               methods[m]["per_fault"].get(f, {}).get("failed", 0)) for m in names]
+        + [share(methods[m]["per_fault"].get(f, {})) for m in names]
         for f in faults])
     budgets = sorted({b for m in names for b in (methods[m].get("overruns") or {})
                       .get("by_budget", {})})
@@ -187,6 +199,8 @@ def summary_lines(report: Mapping[str, Any]) -> list[str]:
         ("exact diagnoses", lambda s: _of(s["exact"]["correct"], s["exact"]["cases"])),
         ("masked faulted cases", lambda s: _of(s["faulted"]["masked"], s["faulted"]["cases"])),
         ("causes missed / spurious", lambda s: f"{s['missed']} / {s['spurious']}"),
+        ("causes found as findings", lambda s: str(s.get("found_as_finding", {})
+                                                   .get("causes", 0))),
         ("false alarms on controls", lambda s: _of(s["controls"]["false_alarms"],
                                                     s["controls"]["cases"])),
         ("recovery on the true side", lambda s: _of(s["recovery"]["true_side"],

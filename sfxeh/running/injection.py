@@ -60,7 +60,7 @@ from ..fusion.vocabulary import Outcome
 
 #: The keys of a case record, in their order (README, "Fault injection").
 RECORD_KEYS = ("index", "seed", "method", "base", "truth", "faults", "failed", "failure",
-               "masked", "status", "causes", "causes_by_round", "recovery", "resumed",
+               "masked", "status", "causes", "causes_by_round", "findings", "recovery", "resumed",
                "correct_side", "tests", "overruns", "injection_ms", "extraction_ms",
                "handling_ms", "error")
 #: The keys whose values depend on the machine and the moment, not on (seed, index).
@@ -395,6 +395,7 @@ class CaseRunner:
         for listed in causes_by_round:
             causes.extend(c for c in listed if c not in causes)
         final = final_recovery(result) if result.rounds else None
+        findings = _findings(result, causes)
         fused = result.fused
         resumed = _fused(fused) if result.rounds else None
         return {
@@ -404,6 +405,7 @@ class CaseRunner:
             "status": result.status,
             "causes": causes,
             "causes_by_round": causes_by_round,
+            "findings": findings,
             # scheme: the whole handling's (final_recovery's action); schemes: each round's
             "recovery": {"scheme": final["action"] if final else "none",
                          "schemes": final["schemes"] if final else [],
@@ -461,6 +463,21 @@ def _overruns(late: Sequence[str], result: Result) -> dict[str, Any]:
     if deadline:
         found["deadline"] = True
     return found
+
+
+def _findings(result: Result, causes: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """What the tests found on sensors whose bodies were not suspects and that did not become a
+    cause (over every round), in the words of causes: one sensor each."""
+    named = {(c["type"], s, c.get("precondition")) for c in causes for s in c["sensors"]}
+    out: list[dict[str, Any]] = []
+    for rnd in result.rounds:
+        for finding in rnd.classification.findings:
+            entry = {"type": finding.type, "sensors": [finding.sensor],
+                     "precondition": finding.precondition}
+            if (finding.type, finding.sensor, finding.precondition) not in named \
+                    and entry not in out:
+                out.append(entry)
+    return out
 
 
 def _kinds(execution: Any) -> tuple[str, ...]:

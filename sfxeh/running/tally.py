@@ -26,6 +26,11 @@ The words (README, "Fault-injection campaigns"):
   but where the missed ones went (its column of the matrix);
 * a case is diagnosed *exactly* when its classified labels (per sensor) are its injected ones;
 * a *false alarm* is a control for which a cause other than an errant expectation was classified;
+* a cause injected on a sensor whose body took no part in the failure (no suspect under step
+  1's rule for its failure kind) is reported by the handler as a *finding*, not a cause: an
+  injected label not classified but among the record's ``findings`` is *found as a finding*,
+  counted apart from hits and misses (no miss, and not in the confusion matrix); a case is then
+  exact when its classified labels are its injected ones less those found as findings;
 * a case *ran out of time* when its record's ``overruns`` is not empty (a time budget ran out in
   every attempt the campaign gave it): it is counted like any other case and also under
   ``overruns``, per kind of budget and per budget, since its numbers depend on the load.
@@ -96,9 +101,15 @@ def _scored_labels(record: Mapping[str, Any], level: str) -> tuple[set[str], set
     return injected, _labels(record.get("causes") or (), level) - neutral
 
 
+def _as_findings(record: Mapping[str, Any], level: str, injected: set[str],
+                 classified: set[str]) -> set[str]:
+    """The injected labels not classified but found as findings (see the module)."""
+    return (injected - classified) & _labels(record.get("findings") or (), level)
+
+
 def _exact(record: Mapping[str, Any]) -> bool:
     injected, classified = _scored_labels(record, "sensor")
-    return classified - {ERRANT} == injected
+    return classified - {ERRANT} == injected - _as_findings(record, "sensor", injected, classified)
 
 
 def _recovery_word(record: Mapping[str, Any]) -> str:
@@ -188,15 +199,25 @@ class Tally:
         if not failed:
             return
         for level in LEVELS:
-            self._confusion(method, level, *_scored_labels(record, level))
+            injected, classified = _scored_labels(record, level)
+            as_findings = _as_findings(record, level, injected, classified)
+            for label in as_findings:
+                count[(method, "as_finding", level, label)] += 1
+            self._confusion(method, level, injected - as_findings, classified)
         if live:
             count[(method, "scored")] += 1
             count[(method, "exact")] += _exact(record)
-            found = _scored_labels(record, "sensor")[1]
+            injected, found = _scored_labels(record, "sensor")
+            noted = _as_findings(record, "sensor", injected, found)
             for fault in live:
                 key = (method, "fault", str(fault.get("id")))
+                labels = cause_labels(fault["cause"], "sensor")
                 count[key + ("failed",)] += 1
-                count[key + ("diagnosed",)] += cause_labels(fault["cause"], "sensor") <= found
+                if labels <= noted:  # all of it on bodies outside the failure: no hit, no miss
+                    count[key + ("as_finding",)] += 1
+                elif labels <= found | noted:  # what explains the failure found, the rest noted
+                    count[key + ("diagnosed",)] += 1
+                    count[key + ("with_findings",)] += not labels <= found
             causes = [f["cause"] for f in live]
             if {CHANGE, MALFUNCTION} <= {str(c.get("type")) for c in causes}:
                 self._behind_change(method, record)
@@ -308,6 +329,9 @@ class Tally:
             "confusion": {}, "causes": {},
             "missed": sum(self._keyed(method, "missed", "type").values()),
             "spurious": sum(self._keyed(method, "spurious", "type").values()),
+            "found_as_finding": {"causes": sum(self._keyed(method, "as_finding", "sensor")
+                                               .values()),
+                                 "by_label": self._keyed(method, "as_finding", "sensor")},
             "per_fault": self._per_fault(method),
             "recovery": {"handled": handled, "true_side": get("true_side"),
                          "rate": _rate(get("true_side"), handled),
@@ -356,9 +380,12 @@ class Tally:
         out = {}
         for fault in faults:
             get = lambda what: self._get(method, "fault", fault, what)  # noqa: E731
+            # found as a finding: neither a hit nor a miss, so out of the accuracy's whole
             out[fault] = {"cases": get("cases"), "masked": get("masked"),
                           "failed": get("failed"), "diagnosed": get("diagnosed"),
-                          "accuracy": _rate(get("diagnosed"), get("failed"))}
+                          "as_finding": get("as_finding"),
+                          "with_findings": get("with_findings"),
+                          "accuracy": _rate(get("diagnosed"), get("failed") - get("as_finding"))}
         return out
 
     def _comparison(self) -> dict[str, Any]:

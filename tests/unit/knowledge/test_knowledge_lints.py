@@ -181,10 +181,10 @@ def test_regression_a_misspelt_expected_key_is_an_error_not_an_errant_expectatio
 
 
 @pytest.mark.parametrize("file, old, new, at, message", [
-    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_sd: 2}", "params:",
+    ("preconditions.yaml", "    params: {auto_gain: [color_camera]}", "    params: {min_sd: 2}", "params:",
      "pre-condition 'light_intensity' params (read by camera:intensity_challenge): unknown key "
      "'min_sd' (did you mean 'min_std'?)"),
-    ("preconditions.yaml", "    uses: []", "    uses: []\n    params: {min_std: low}", "params:",
+    ("preconditions.yaml", "    params: {auto_gain: [color_camera]}", "    params: {min_std: low}", "params:",
      "pre-condition 'light_intensity' params (read by camera:intensity_challenge): min_std must "
      "be a number, got str 'low'"),
     ("preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {}", "bw_camera:",
@@ -193,8 +193,8 @@ def test_regression_a_misspelt_expected_key_is_an_error_not_an_errant_expectatio
     ("preconditions.yaml", "sonar_left: {max_silent: 1, span: [-0.5, 89.5]}", "sonar_left: 1",
      "sonar_left:", "pre-condition 'sonar_echo' expected.sonar_left must be a mapping (keys "
      "span, max_silent, read by ultrasonics:echo_challenge), got int 1"),
-    ("diagnostics.yaml", "stuck_scans: 5, max_dropout: 0.25}\n  - type: bw_camera",
-     "stuck_scans: 5.5, max_dropout: 0.25}\n  - type: bw_camera", "params: {min_range: 0.15",
+    ("diagnostics.yaml", "stuck_scans: 5, max_dropout: 0.25, near: 4.0}\n  - type: bw_camera",
+     "stuck_scans: 5.5, max_dropout: 0.25, near: 4.0}\n  - type: bw_camera", "params: {min_range: 0.15",
      "diagnostic for type 'sonar' params (read by ultrasonics:diagnostic): stuck_scans must be "
      "an integer, got float 5.5"),
     ("sensors.yaml", "params: {max_range: 50.0}", "params: {max_rnge: 50.0}",
@@ -231,13 +231,14 @@ def test_keys_a_function_without_accepts_never_reads_are_warned_about(tmp_path):
     given, not refused (a misspelling of a key it reads is an error: test_knowledge_sourcekeys)."""
     root = with_challenge(tmp_path, "loose", "")
     edit(root, "preconditions.yaml", "bw_camera: {min: 110}", "bw_camera: {anything: [1]}")
-    kb, (bw, color) = check_knowledge(root)
+    kb, (bw, color, params) = check_knowledge(root)
     assert kb is not None
     assert_at(bw, root, "preconditions.yaml", "bw_camera:",
               "pre-condition 'light_intensity' expected.bw_camera: 'anything' is never read: the "
               "source of loose:challenge reads no key here")
-    assert bw.severity == color.severity == "warning"
+    assert bw.severity == color.severity == params.severity == "warning"
     assert_at(color, root, "preconditions.yaml", "color_camera:", "'min' is never read")
+    assert_at(params, root, "preconditions.yaml", "params: {auto_gain", "'auto_gain' is never read")
 
 
 def test_a_whole_value_kind_for_expected(tmp_path):

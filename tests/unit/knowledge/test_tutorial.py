@@ -482,8 +482,8 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("preconditions.yaml", "uses"): [("    uses: []", "    uses: ir_camera"),
                                      ("    uses: []", "    uses: [color_camera]")],
     ("preconditions.yaml", "params"): [
-        ("    uses: []", "    uses: []\n    params: [min_std, 2]"),
-        ("    uses: []", "    uses: []\n    params: {min_sd: 2}")],
+        ("    params: {auto_gain: [color_camera]}", "    params: [min_std, 2]"),
+        ("    params: {auto_gain: [color_camera]}", "    params: {min_sd: 2}")],
     ("preconditions.yaml", "budget"): ("    uses: []", "    uses: []\n    budget: 2 s"),
     ("diagnostics.yaml", "diagnostics"): ("diagnostics:\n", "diagnostic:\n"),
     ("diagnostics.yaml", "type"): ("  - type: laser", "  - type: lidar"),
@@ -492,8 +492,8 @@ REFERENCE: dict[tuple[str, str], Any] = {
     ("diagnostics.yaml", "params"): [
         ("    params: {min_std: 2.0, max_saturated: 0.5}\n  - type: color_camera",
          "    params: 2.0\n  - type: color_camera"),
-        ("stuck_scans: 5, max_dropout: 0.25}\n  - type: bw_camera",
-         "stuck_scans: 5.5, max_dropout: 0.25}\n  - type: bw_camera")],
+        ("stuck_scans: 5, max_dropout: 0.25, near: 4.0}\n  - type: bw_camera",
+         "stuck_scans: 5.5, max_dropout: 0.25, near: 4.0}\n  - type: bw_camera")],
     ("diagnostics.yaml", "budget"): (
         "    params: {min_std: 2.0, max_saturated: 0.5}\n  - type: color_camera",
         "    params: {min_std: 2.0, max_saturated: 0.5}\n    budget: -1\n  - type: color_camera"),

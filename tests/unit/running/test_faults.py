@@ -66,8 +66,9 @@ def problems(kb, tmp_path: Path, text: str) -> list[tuple[int | None, str, str]]
 def test_shipped_fault_model_loads(kb):
     model = load_faults(kb)
     assert model.path == KB / "faults.yaml"
-    assert [b.name for b in model.bases] == ["20_data_lights_on", "23_data_no_door"]
-    assert [b.truth for b in model.bases] == ["present", "absent"]
+    assert [b.name for b in model.bases] == ["base_hallway", "base_astronaut", "base_cameraman",
+                                             "base_lockers", "base_gravel", "base_brick"]
+    assert [b.truth for b in model.bases] == ["present"] * 3 + ["absent"] * 3
     assert sum(f.rate for f in model.faults) == pytest.approx(1.0)
     assert {f.cause for f in model.faults} == {"none", "environmental_change",
                                                 "sensor_malfunction"}
@@ -75,6 +76,16 @@ def test_shipped_fault_model_loads(kb):
     assert dim.precondition == "light_intensity" and dim.implicates == ("bw_camera",)
     assert dim.params["factor"].draw == "uniform" and dim.params["factor"].value == (0.7, 0.8)
     assert model.max_faults == 2 and 0 < model.extra < 1
+
+
+def test_held_out_fault_model_shares_the_faults_on_other_worlds(kb):
+    """faults_heldout.yaml: the same kinds of fault as faults.yaml, on worlds faults.yaml has
+    not (what the diagnostics were not tuned on)."""
+    tuned, held = load_faults(kb), load_faults(kb, KB / "worlds" / "faults_heldout.yaml")
+    assert [f.id for f in held.faults] == [f.id for f in tuned.faults]
+    assert {f.injector for f in held.faults} == {f.injector for f in tuned.faults}
+    assert not {b.path for b in held.bases} & {b.path for b in tuned.bases}
+    assert {b.truth for b in held.bases} == {"present", "absent"}
 
 
 def test_valid_model_and_a_path_elsewhere(kb, tmp_path):
@@ -127,7 +138,7 @@ def test_load_faults_raises_with_every_problem(kb, tmp_path):
            "got a list")]),
     ("{factor: {uniform: [0.7, 0.8]},", "{facter: {uniform: [0.7, 0.8]},",
      [(20, "fault 'dim': params key 'facter' is not read by camera:dim_lights (it reads: "
-           "auto_gain, compressions, factor, max_gain, target)")]),
+           "auto_gain, compressions, factor, frames, max_gain, noise, seed, target)")]),
     ("params: {transducer: {choice: [3, 11]}}", "params: {transducer: {choice: []}}",
      [(26, "fault 'stuck': params.transducer: choice must be a non-empty list of values, got a list")]),
     ("sensor_type: sonar", "sensor_type: sonars",
@@ -232,8 +243,11 @@ def test_sfxeh_check_reports_faults_yaml(tmp_path):
 def test_a_copied_knowledge_base_finds_its_bases_among_the_shipped_scenarios(tmp_path):
     copy = tmp_path / "door"
     shutil.copytree(KB, copy)
+    model = load_faults(load_knowledge(copy))  # the shipped model's worlds travel with it
+    assert [b.path.parent for b in model.bases] == [(copy / "worlds").resolve()] * 6
+    (copy / "faults.yaml").write_text(VALID)  # names 20_data_lights_on.yaml: a shipped scenario
     model = load_faults(load_knowledge(copy))
-    assert [b.path.parent for b in model.bases] == [KB.parent.parent / "scenarios"] * 2
+    assert model.bases[0].path.parent == KB.parent.parent / "scenarios"
     local = copy / "20_data_lights_on.yaml"  # a scenario beside faults.yaml comes first
     text = (KB.parent.parent / "scenarios" / "20_data_lights_on.yaml").read_text()
     local.write_text(textwrap.dedent(text).replace("data/", str(KB.parent.parent /

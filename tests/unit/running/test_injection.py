@@ -75,7 +75,7 @@ def test_both_methods_get_the_same_injected_case(runner, paper):
 
 def test_a_healthy_control_does_not_fail(runner):
     controls = [r for r in (runner.run(1993, i) for i in range(40))
-                if not r["faults"] and r["base"] == "20_data_lights_on"]
+                if not r["faults"] and r["truth"] == "present"]
     assert controls, "no healthy control among 40 cases"
     for record in controls:
         assert record["failed"] is False and record["failure"] == [] and record["causes"] == []

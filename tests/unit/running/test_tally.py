@@ -72,7 +72,8 @@ def test_a_fault_that_does_not_make_fusion_fail_is_masked_not_missed() -> None:
     assert section["missed"] == 0
     assert section["causes"]["type"]["sensor_malfunction"]["recall"] == 1.0
     assert section["per_fault"]["f0_sensor_malfunction"] == {
-        "cases": 2, "masked": 1, "failed": 1, "diagnosed": 1, "accuracy": 1.0}
+        "cases": 2, "masked": 1, "failed": 1, "diagnosed": 1, "as_finding": 0, "with_findings": 0,
+        "accuracy": 1.0}
 
 
 def test_a_masked_fault_beside_one_that_shows_is_neither_missed_nor_spurious() -> None:
@@ -154,3 +155,48 @@ def test_the_report_is_the_same_whatever_order_batches_come_back(cases: int, see
         part.add_batch(order.sample(batch, len(batch)))
         merged.merge(part)
     assert merged.report() == whole.report()
+
+
+LIGHTS_OFF = {"type": "environmental_change", "sensors": ["bw_camera", "color_camera"],
+              "precondition": "light_intensity"}
+DARK_COLOUR = {"type": "environmental_change", "sensors": ["color_camera"],
+               "precondition": "light_intensity"}
+
+
+def test_a_cause_on_a_body_outside_the_failure_reported_as_a_finding_is_no_miss() -> None:
+    """The lights go out for both cameras, but only the b&w body failed (high uncertainty): the
+    handler names the b&w camera's violation as the cause and reports the colour camera's as a
+    finding. That is found as a finding, neither a hit nor a miss, and the case is exact."""
+    found = dict(record(0, [LIGHTS_OFF], [DIM]), findings=[DARK_COLOUR])
+    section = report_of(found)["methods"]["sfxeh"]
+    assert section["missed"] == 0 and section["spurious"] == 0
+    assert section["found_as_finding"] == {"causes": 1,
+                                           "by_label": {"environmental_change:color_camera": 1}}
+    assert section["exact"] == {"cases": 1, "correct": 1, "rate": 1.0}
+    fault = section["per_fault"]["f0_environmental_change"]  # the failure's part was found
+    assert (fault["diagnosed"], fault["with_findings"], fault["as_finding"]) == (1, 1, 0)
+    assert fault["accuracy"] == 1.0
+    assert "environmental_change:color_camera" not in section["confusion"]["sensor"]["rows"]
+
+
+def test_a_fault_wholly_outside_the_failure_found_as_a_finding_leaves_the_share() -> None:
+    """A dark colour camera whose body did not fail, beside a sonar malfunction that made
+    fusion fail: the colour camera's violation is a finding."""
+    case = dict(record(0, [SONAR, DARK_COLOUR], [SONAR]), findings=[DARK_COLOUR])
+    section = report_of(case)["methods"]["sfxeh"]
+    fault = section["per_fault"]["f1_environmental_change"]
+    assert (fault["failed"], fault["diagnosed"], fault["as_finding"]) == (1, 0, 1)
+    assert fault["accuracy"] is None and section["exact"]["correct"] == 1
+
+
+def test_a_cause_neither_classified_nor_found_is_still_a_miss() -> None:
+    section = report_of(record(0, [LIGHTS_OFF], [DIM]))["methods"]["sfxeh"]
+    assert section["found_as_finding"]["causes"] == 0
+    assert section["exact"]["correct"] == 0
+    assert cell(section, "sensor", "environmental_change:color_camera", "(none)") == 1
+
+
+def test_a_finding_on_a_sensor_nothing_was_injected_on_is_not_counted() -> None:
+    section = report_of(dict(record(0, [DIM], [DIM]), findings=[COLOUR]))["methods"]["sfxeh"]
+    assert section["found_as_finding"]["causes"] == 0 and section["spurious"] == 0
+    assert section["exact"]["correct"] == 1

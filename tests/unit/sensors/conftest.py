@@ -135,6 +135,19 @@ def scenario_scans() -> Callable[[str], np.ndarray]:
 
 
 @pytest.fixture(scope="session")
+def video() -> dict[str, tuple[np.ndarray, ...]]:
+    """Three frames of a still scene per camera as a live camera sends them: the rendered
+    hallway door with read noise of 2 gray levels, so no two frames are alike."""
+    rng = np.random.default_rng(7)
+    frames = {}
+    for camera, name in (("bw_camera", "hallway_bw.png"), ("color_camera", "hallway_color.png")):
+        still = read_image(name).astype(np.float64)
+        frames[camera] = tuple(np.clip(np.rint(still + rng.normal(0, 2.0, still.shape)), 0, 255)
+                               .astype(np.uint8) for _ in range(3))
+    return frames
+
+
+@pytest.fixture(scope="session")
 def expected() -> dict[str, dict[str, int]]:
     return {camera: dict(entry) for camera, entry in EXPECTED.items()}
 

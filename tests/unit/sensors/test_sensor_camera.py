@@ -236,8 +236,11 @@ def test_no_cameras_is_an_error(camera, query, expected):
 
 
 def test_min_std_param(camera, query, expected, photos):
-    # A real photograph counts as constant only with an absurd min_std.
+    # A real photograph counts as constant only with an absurd min_std and min_noise.
     finding = challenge(camera, query, expected, photos["bw"], photos["color"], min_std=100)
+    assert finding.outcome == "denied"  # their grain is a live sensor's
+    finding = challenge(camera, query, expected, photos["bw"], photos["color"], min_std=100,
+                        min_noise=255)
     assert finding.outcome == "inconclusive" and finding.inconclusive == CAMERAS
 
 
@@ -421,3 +424,111 @@ def test_a_sixteen_bit_camera_is_measured_on_the_eight_bit_scale(camera, query, 
     edges = camera.vertical_edges(query("bw_camera", frames={"bw_camera": [wide[0]]}))
     assert edges.belief == camera.vertical_edges(query("bw_camera",
                                                        frames={"bw_camera": [bw]})).belief
+
+
+# ------------------------------------------------------------------------------------------
+# A live camera's faults, over its frames (the campaign's fault model)
+# ------------------------------------------------------------------------------------------
+
+
+def faulted(camera, query, video, sensor, injector, **params):
+    """The camera's three frames after one of camera.py's injectors."""
+    return list(getattr(camera, injector)(query(sensor, params=params,
+                                                frames={sensor: video[sensor]})).frames[sensor])
+
+
+def test_a_live_camera_in_the_dark_is_not_a_dead_one(camera, query, video):
+    dark = faulted(camera, query, video, "bw_camera", "dim_lights", compressions=12, noise=2.0)
+    finding = diagnose(camera, query, dark)
+    assert dark[-1].std() < 3 and finding.outcome == "denied", finding.reason
+    assert finding.evidence["noise"] > 1.0
+    cut = faulted(camera, query, video, "bw_camera", "blank_frame", level=3)
+    finding = diagnose(camera, query, cut)
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "constant"
+
+
+@pytest.mark.parametrize("sensor, injector, params, fault", [
+    ("bw_camera", "blur", {"sigma": 3.0, "frames": 1}, "blurred"),
+    ("color_camera", "blur", {"sigma": 3.0, "frames": 2}, "blurred"),
+    ("bw_camera", "video_noise", {"sigma": 20.0}, "noisy"),
+    ("color_camera", "video_noise", {"sigma": 20.0, "frames": 1}, "noisy"),
+    ("color_camera", "colour_cast", {"channel": 1, "gain": 0.4, "frames": 2}, "colour_cast"),
+    ("bw_camera", "partial_blackout", {"fraction": 0.3, "side": "left", "level": 4}, "dead_region"),
+    ("bw_camera", "flicker", {"amplitude": 0.3, "frames": 2}, "flicker"),
+    ("color_camera", "freeze", {"frames": 1}, "frozen"),
+])
+def test_each_camera_fault_is_found_by_its_own_test(camera, query, video, sensor, injector,
+                                                    params, fault):
+    finding = diagnose(camera, query, faulted(camera, query, video, sensor, injector, **params),
+                       sensor=sensor)
+    assert finding.outcome == "confirmed" and fault in finding.evidence["faults"], finding.reason
+
+
+@pytest.mark.parametrize("injector, params", [
+    ("dim_lights", {"compressions": 2, "noise": 2.0, "frames": 1}),
+    ("dim_lights", {"compressions": 4, "noise": 2.0, "frames": 2}),
+    ("dim_lights", {"compressions": 12, "noise": 1.0, "frames": 1}),
+])
+def test_the_light_dimming_is_no_malfunction_of_either_camera(camera, query, video, injector,
+                                                              params):
+    for sensor in ("bw_camera", "color_camera"):
+        frames = faulted(camera, query, video, sensor, injector, auto_gain=["color_camera"],
+                         **params)
+        finding = diagnose(camera, query, frames, sensor=sensor)
+        assert finding.outcome == "denied", (sensor, finding.reason)
+
+
+def test_the_history_tests_need_earlier_frames(camera, query, video):
+    blurred = faulted(camera, query, video, "bw_camera", "blur", sigma=5.0, frames=1)
+    finding = diagnose(camera, query, blurred[-1:])
+    assert finding.outcome == "denied" and "sharpness_ratio" not in finding.evidence
+
+
+def lights(camera, query, frames, **params):
+    return camera.intensity_challenge(query(CAMERAS, frames=frames, params={
+        "expected": {"bw_camera": {"min": 110}, "color_camera": {"min": 100}},
+        "auto_gain": ["color_camera"], **params}))
+
+
+def test_a_dimming_seen_by_the_camera_without_auto_gain_is_the_lights(camera, query, video):
+    frames = {s: faulted(camera, query, video, s, "dim_lights", compressions=2, noise=2.0,
+                         frames=1, auto_gain=["color_camera"]) for s in CAMERAS}
+    finding = lights(camera, query, frames)
+    assert finding.outcome == "confirmed" and finding.sensors == ("bw_camera",), finding.reason
+
+
+def test_one_cameras_own_darkening_is_not_the_lights(camera, query, video):
+    """The colour camera's red channel fails and its mean falls below 100, but the b&w camera,
+    which has no auto-gain, saw the light hold: not corroborated."""
+    frames = {"bw_camera": list(video["bw_camera"]),
+              "color_camera": faulted(camera, query, video, "color_camera", "colour_cast",
+                                      channel=2, gain=0.05, frames=1)}
+    finding = lights(camera, query, frames)
+    assert finding.outcome == "inconclusive" and finding.sensors == (), finding.reason
+    assert "color_camera" in finding.inconclusive
+
+
+@pytest.mark.parametrize("injector, params, words", [
+    ("partial_blackout", {"fraction": 0.6, "level": 0, "frames": 1}, "exactly flat"),
+    ("flicker", {"amplitude": 0.5, "frames": 2}, "flicker"),
+])
+def test_a_dark_frame_the_camera_darkened_itself_says_nothing_about_the_light(
+        camera, query, video, injector, params, words):
+    frames = {"bw_camera": faulted(camera, query, video, "bw_camera", injector, **params),
+              "color_camera": list(video["color_camera"])}
+    finding = lights(camera, query, frames)
+    assert finding.outcome == "inconclusive" and finding.inconclusive == ("bw_camera",)
+    assert words in finding.evidence["problems"]["bw_camera"]
+
+
+def test_near_black_flat_frames_on_every_camera_are_the_lights_out(camera, query, video):
+    """Both cameras nearly black and flat at once (not one exact value, which a cut line
+    gives): the lights went out."""
+    ramp = np.zeros_like(video["bw_camera"][0])
+    ramp[::7, ::7] = 1
+    colour = np.repeat(ramp[:, :, None], 3, axis=2)
+    finding = lights(camera, query, {"bw_camera": [ramp], "color_camera": [colour]})
+    assert finding.outcome == "confirmed" and finding.sensors == CAMERAS
+    assert finding.evidence["lights_out"] is True
+    cut = {"bw_camera": [np.zeros_like(ramp)], "color_camera": [np.zeros_like(colour)]}
+    assert lights(camera, query, cut).outcome == "inconclusive"  # two cut lines

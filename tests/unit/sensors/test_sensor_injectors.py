@@ -159,3 +159,111 @@ def test_bad_parameters_are_errors_naming_them(camera, ultrasonics, query, photo
                   query("ultrasonics", params={"count": 99}, scans={"ultrasonics": rings[:6]}),
                   Injection)
     assert result.outcome == "error" and "count" in result.reason
+
+
+# -- the injectors of the campaign fault models (faults.yaml, worlds/faults_heldout.yaml) -----------------
+
+
+def test_a_fault_reaches_the_newest_frames_only_and_keeps_the_history(camera, query, video):
+    for function, params in ((camera.blur, {"sigma": 4.0}), (camera.video_noise, {"sigma": 30.0}),
+                             (camera.partial_blackout, {"fraction": 0.5}),
+                             (camera.dim_lights, {"compressions": 3, "noise": 2.0})):
+        result = injected(function, query("bw_camera", params={**params, "frames": 1},
+                                          frames={"bw_camera": video["bw_camera"]}))
+        frames = result.frames["bw_camera"]
+        assert len(frames) == 3
+        assert all(np.array_equal(frames[i], video["bw_camera"][i]) for i in (0, 1)), function
+        assert not np.array_equal(frames[2], video["bw_camera"][2]), function
+
+
+def test_blur_takes_the_edges_and_keeps_the_sensor_noise(camera, query, video):
+    still = video["bw_camera"][-1]
+    result = injected(camera.blur, query("bw_camera", params={"sigma": 5.0, "seed": 3},
+                                         frames={"bw_camera": (still,)}))
+    blurred = result.frames["bw_camera"][0]
+    strength = [camera.vertical_edges(query("bw_camera", frames={"bw_camera": (f,)}))
+                .feature["strength"] for f in (still, blurred)]
+    assert strength[1] < 0.6 * strength[0]
+    again = injected(camera.blur, query("bw_camera", params={"sigma": 5.0, "seed": 3},
+                                        frames={"bw_camera": (still,)}))
+    assert np.array_equal(again.frames["bw_camera"][0], blurred)  # seeded: reproducible
+    assert len(np.unique(blurred)) > 50  # noisy, not flat
+
+
+def test_video_noise_adds_noise_of_its_sigma(camera, query, video):
+    still = video["bw_camera"][-1]
+    result = injected(camera.video_noise, query("bw_camera", params={"sigma": 25.0},
+                                                frames={"bw_camera": (still,)}))
+    added = result.frames["bw_camera"][0].astype(float) - still.astype(float)
+    inside = (still > 40) & (still < 215)  # away from clipping
+    assert 23.0 < float(added[inside].std()) < 27.0
+
+
+def test_colour_cast_scales_one_channel_and_refuses_gray_frames(camera, query, video):
+    frame = video["color_camera"][-1]
+    result = injected(camera.colour_cast, query("color_camera", params={"channel": 2, "gain": 0.3},
+                                                frames={"color_camera": (frame,)}))
+    cast = result.frames["color_camera"][0]
+    assert np.array_equal(cast[..., :2], frame[..., :2])
+    assert float(cast[..., 2].mean()) == pytest.approx(0.3 * float(frame[..., 2].mean()), rel=0.02)
+    refused = call(camera.colour_cast, query("bw_camera", frames={"bw_camera": video["bw_camera"]}),
+                   Injection)
+    assert refused.outcome == "error" and "colour" in refused.reason
+
+
+def test_partial_blackout_is_an_exact_flat_band_on_its_side(camera, query, video):
+    frame = video["bw_camera"][-1]
+    for side, band in (("top", np.s_[:240]), ("bottom", np.s_[240:]),
+                       ("left", np.s_[:, :320]), ("right", np.s_[:, 320:])):
+        result = injected(camera.partial_blackout,
+                          query("bw_camera", params={"fraction": 0.5, "side": side, "level": 3},
+                                frames={"bw_camera": (frame,)}))
+        out = result.frames["bw_camera"][0]
+        assert (out[band] == 3).all(), side
+        assert np.count_nonzero(out == 3) < 0.55 * out.size
+    bad = call(camera.partial_blackout, query("bw_camera", params={"side": "middle"},
+                                              frames={"bw_camera": (frame,)}), Injection)
+    assert bad.outcome == "error" and "side" in bad.reason
+
+
+def test_flicker_darkens_the_newest_frame_and_brightens_the_one_before(camera, query, video):
+    result = injected(camera.flicker, query("bw_camera", params={"amplitude": 0.4, "frames": 2},
+                                            frames={"bw_camera": video["bw_camera"]}))
+    means = [float(f.mean()) for f in result.frames["bw_camera"]]
+    before = [float(f.mean()) for f in video["bw_camera"]]
+    assert means[0] == before[0]
+    assert means[2] == pytest.approx(0.6 * before[2], rel=0.02)
+    assert means[1] > 1.2 * before[1]
+
+
+def test_lights_off_with_read_noise_is_dark_but_not_flat(camera, query, video):
+    result = injected(camera.dim_lights, query("bw_camera", params={"compressions": 12, "noise": 2.0},
+                                               frames={"bw_camera": video["bw_camera"]}))
+    dark = result.frames["bw_camera"][-1]
+    assert float(dark.mean()) < 8.0 and float(dark.std()) > 1.0
+
+
+def test_dead_transducers_as_each_driver_reports_them(ultrasonics, query, rings):
+    window = rings[106:112]
+    for reading, check in (("max", lambda v: v == 10.0), ("zero", lambda v: v == 0.0),
+                           ("nan", np.isnan), ("inf", np.isposinf)):
+        # called directly: the campaign's boundary takes finite ranges only (knowledge/README.md)
+        result = ultrasonics.dead_transducers(query(
+            "ultrasonics", params={"first": 3, "count": 4, "reading": reading, "scans": 2},
+            scans={"ultrasonics": window}))
+        dead = result.scans["ultrasonics"]
+        assert check(dead[4:, 3:7]).all(), reading
+        assert np.array_equal(dead[:4], window[:4]), reading  # the older scans as they were
+    bad = call(ultrasonics.dead_transducers, query("ultrasonics", params={"reading": "silent"},
+                                                   scans={"ultrasonics": window}), Injection)
+    assert bad.outcome == "error" and "reading" in bad.reason
+
+
+def test_dropouts_are_zeros_at_random_and_in_the_newest_scan(ultrasonics, query, rings):
+    window = rings[106:112]
+    ask = query("ultrasonics", params={"first": 23, "count": 2, "rate": 0.5, "seed": 9},
+                scans={"ultrasonics": window})
+    out = injected(ultrasonics.dropouts, ask).scans["ultrasonics"]
+    assert (out[-1, [23, 0]] == 0).all()
+    assert np.array_equal(out[:, 1:23], window[:, 1:23])
+    assert np.array_equal(out, injected(ultrasonics.dropouts, ask).scans["ultrasonics"])

@@ -122,8 +122,22 @@ def test_open_directions_at_max_range_are_not_stuck(ultrasonics, query, healthy)
 def test_no_false_alarm_from_range_echo_and_dropout_checks_on_the_whole_log(ultrasonics, query, rings):
     """With the stuck test out of the way, every window of the real log passes."""
     for start in range(0, rings.shape[0] - 3, 3):
-        finding = diagnose(ultrasonics, query, rings[start : start + 3], stuck_scans=10**6)
+        finding = diagnose(ultrasonics, query, rings[start : start + 3], stuck_scans=10**6,
+                           min_run=10**6, max_temporal=10**6)
         assert finding.outcome == "denied", (start, finding.reason)
+
+
+def test_dead_arc_and_noise_tests_false_alarm_rates_on_the_whole_log(ultrasonics, query, rings):
+    """The measured rates the defaults are documented with (ultrasonics.py): a dead arc in at
+    most 0.5 % of healthy 6-scan windows of the Killian log, in-range noise in at most 1.5 %."""
+    arcs = noisy = total = 0
+    for start in range(0, rings.shape[0] - 6, 2):
+        finding = diagnose(ultrasonics, query, rings[start : start + 6], stuck_scans=10**6)
+        total += 1
+        faults = finding.evidence.get("faults", [])
+        arcs += "dead_arc" in faults
+        noisy += "noisy" in faults
+    assert arcs / total <= 0.005 and noisy / total <= 0.015, (arcs, noisy, total)
 
 
 def test_a_still_ring_is_not_stuck(ultrasonics, query, healthy):
@@ -430,3 +444,48 @@ def test_echo_challenge_never_raises(ultrasonics, query, sonar, laser):
         "sonar_left", scans={"sonar_left": sonar, "laser": laser}, uses=("laser",),
         params={"expected": {"sonar_left": ECHO_EXPECTED["sonar_left"]}, **ECHO_PARAMS}))
     assert finding.outcome in ("confirmed", "denied", "inconclusive")
+
+
+# -- REP 117 readings, dead arcs, dropouts and in-range noise -----------------------------------
+
+
+def test_rep117_infinities_are_no_return_and_too_close_not_out_of_range(ultrasonics, query,
+                                                                        healthy):
+    window = healthy[0].copy()
+    window[-1, 5] = np.inf   # no return: as the firmware's maximum range
+    window[-1, 9] = -np.inf  # an object nearer than the minimum range
+    finding = diagnose(ultrasonics, query, window)
+    assert finding.evidence["out_of_range"] == [] and finding.evidence["invalid_newest"] == []
+
+
+def test_a_nan_or_zero_in_the_newest_scan_is_an_invalid_reading(ultrasonics, query, healthy):
+    for value in (np.nan, 0.0):
+        window = healthy[0].copy()
+        window[-1, 7] = value
+        finding = diagnose(ultrasonics, query, window)
+        assert finding.outcome == "confirmed" and "invalid" in finding.evidence["faults"]
+        assert finding.evidence["invalid_newest"] == [7]
+
+
+def test_a_dead_arc_where_the_ring_heard_near_echoes_is_found(ultrasonics, query, scenario_scans):
+    ring = scenario_scans("ring_corner.csv")  # Killian 106-111: walls within 3 m on the right
+    near = [i for i in range(24) if ring[-2, i] < 3.0]
+    run = next(near[k:k + 3] for k in range(len(near) - 2) if near[k + 2] - near[k] == 2)
+    for reading in (10.0, np.inf):
+        dead = ring.copy()
+        dead[-1, run] = reading
+        finding = diagnose(ultrasonics, query, dead, stuck_scans=5)
+        assert finding.outcome == "confirmed" and "dead_arc" in finding.evidence["faults"]
+        assert finding.evidence["vanished"] == [run]
+    assert diagnose(ultrasonics, query, ring, stuck_scans=5).outcome == "denied"
+
+
+def test_in_range_noise_is_found_by_disagreement_over_time_and_the_ring(ultrasonics, query, rings):
+    rng = np.random.default_rng(5)
+    window = rings[858:864].copy()  # a corner of the log, healthy
+    assert diagnose(ultrasonics, query, window, stuck_scans=10**6).outcome == "denied"
+    echo = window < 10.0
+    window[echo] = np.clip(window[echo] + rng.normal(0, 0.6, int(echo.sum())), 0.2, 10.0)
+    finding = diagnose(ultrasonics, query, window, stuck_scans=10**6)
+    assert finding.outcome == "confirmed" and "noisy" in finding.evidence["faults"]
+    assert finding.evidence["disagreement"]["temporal"] > 0.6

@@ -261,3 +261,29 @@ def test_a_fault_no_base_plan_reaches_is_a_warning(kb, tmp_path):
     assert problems(kb, tmp_path, text) == [
         (21, "warning", "fault 'stuck' reaches no sensor of a base world's plan, so it is "
                         "never injected")]
+
+
+@pytest.mark.parametrize("model_file", ["faults.yaml", "worlds/faults_heldout.yaml"])
+def test_regression_lights_off_leaves_every_camera_below_its_minimum(kb, model_file):
+    """lights_off's truth names both cameras (no implicates:), so at its fewest compressions the
+    camcorder's auto-gain must top out below the colour minimum on every world: the held-out
+    model drew from 8, at which the grass world's camcorder still sees a mean of 113 (its
+    minimum 100), and those cases counted the colour camera as missed."""
+    import cv2
+
+    from sfxeh.sensing import SensorQuery
+
+    model = load_faults(kb, KB / model_file)
+    fault = model.fault("lights_off")
+    assert not fault.implicates
+    low = fault.params["compressions"].value[0]
+    dim = fault.injector_function
+    minimum = {c: kb.preconditions["light_intensity"].expected[c]["min"] for c in fault.sensors}
+    for base in model.bases:
+        frames = {c: tuple(base.world.frames[c]) for c in fault.sensors}
+        params = {"compressions": low, "factor": fault.params["factor"].value,
+                  "auto_gain": list(fault.params["auto_gain"].value)}
+        out = dim(SensorQuery(sensors=fault.sensors, frames=frames, params=params)).frames
+        for camera, frame in ((c, out[c][-1]) for c in fault.sensors):
+            gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+            assert gray.mean() < minimum[camera], (base.name, camera, gray.mean())

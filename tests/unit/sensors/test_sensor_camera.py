@@ -532,3 +532,43 @@ def test_near_black_flat_frames_on_every_camera_are_the_lights_out(camera, query
     assert finding.evidence["lights_out"] is True
     cut = {"bw_camera": [np.zeros_like(ramp)], "color_camera": [np.zeros_like(colour)]}
     assert lights(camera, query, cut).outcome == "inconclusive"  # two cut lines
+
+
+# ------------------------------------------------------------------------------------------
+# Regression: what a live camera shows that is no fault of its own
+# ------------------------------------------------------------------------------------------
+
+
+def test_regression_a_cut_to_another_view_is_not_a_blurred_lens(camera, query, gallery):
+    """On the Killian log the b&w camera's pan cut from the gravel to the cameraman (a view with
+    less fine texture: a sharpness ratio of 0.15) and the diagnostic called a healthy camera
+    blurred.  A view is compared only with earlier frames of the same view; the same view
+    blurred is still a blurred lens."""
+    rng = np.random.default_rng(3)
+
+    def live(image):
+        return np.clip(np.rint(image + rng.normal(0, 1.0, image.shape)), 0, 255).astype(np.uint8)
+
+    gravel = [live(gallery["gravel"]) for _ in range(3)]
+    cut = gravel + [live(gallery["camera"])]
+    finding = diagnose(camera, query, cut)
+    assert finding.outcome == "denied", finding.reason
+    assert finding.evidence["same_view"] == 0
+    blurred = gravel + [live(cv2.GaussianBlur(gallery["gravel"], (0, 0), 3.0))]
+    finding = diagnose(camera, query, blurred)
+    assert finding.outcome == "confirmed" and finding.evidence["fault"] == "blurred"
+
+
+def test_regression_a_white_scene_a_live_camera_sees_is_not_saturated(camera, query, gallery):
+    """The held-out world's horse is a white silhouette background over most of the frame (66 %
+    of its pixels at 250 or more once a live sensor's noise is on it): bright, not blown out.
+    A frame clipped flat at the top is."""
+    data = pytest.importorskip("skimage.data")
+    horse = np.where(data.horse(), 255, 0).astype(np.float64)  # the white is the background
+    rng = np.random.default_rng(5)
+    seen = np.clip(np.rint(horse - np.abs(rng.normal(0, 3.0, horse.shape))), 0, 255).astype(np.uint8)
+    assert (seen >= 250).mean() > 0.5
+    finding = diagnose(camera, query, [seen])
+    assert "saturated" not in finding.evidence.get("faults", []), finding.reason
+    blown = cv2.convertScaleAbs(gallery["camera"], alpha=4.0)
+    assert diagnose(camera, query, [blown]).evidence["fault"] == "saturated"

@@ -489,3 +489,59 @@ def test_in_range_noise_is_found_by_disagreement_over_time_and_the_ring(ultrason
     finding = diagnose(ultrasonics, query, window, stuck_scans=10**6)
     assert finding.outcome == "confirmed" and "noisy" in finding.evidence["faults"]
     assert finding.evidence["disagreement"]["temporal"] > 0.6
+
+
+# -- regression: a healthy laser's no-return beams, a dead arc that never heard -----------------
+
+#: The knowledge base's laser diagnostic (knowledge/hallway_door/diagnostics.yaml).
+LASER_PARAMS = {"min_range": 0.05, "max_range": 50.0, "stuck_scans": 5, "max_dropout": 0.25,
+                "min_run": 30}
+
+
+def test_regression_a_lasers_over_range_beams_are_no_return_not_a_malfunction(ultrasonics, query,
+                                                                              killian):
+    """The Killian laser reads beyond its 50 m (51.05) where nothing echoes, near walls too
+    (glass, grazing angles): REP 117 marks those readings above the maximum, and the diagnostic
+    took them for dropouts ('invalid'), so the laser failed its diagnostic as the ring's backup
+    on the replay and sfxeh pruned the ring with the stuck transducer instead of replacing it."""
+    from sfxeh.fusion.validity import RangeLimits, validity_of
+
+    limits = RangeLimits(0.05, 50.0)
+    seen = 0
+    for start in range(1125, 1245 - 6, 3):  # the replay log's stretch of the corridor
+        scans = killian.ranges[start:start + 6]
+        codes = validity_of(scans, limits)
+        seen += int((codes != 0).any())
+        finding = ultrasonics.diagnostic(query("laser", scans={"laser": scans},
+                                               validity={"laser": codes}, params=LASER_PARAMS))
+        faults = finding.evidence.get("faults", [])
+        assert not {"invalid", "dropout", "out_of_range", "dead_arc"} & set(faults), \
+            (start, finding.reason)
+    assert seen >= 20  # most windows (26 of 38) have beams above the maximum
+
+
+def test_regression_a_dead_arc_that_reads_max_range_in_every_scan_is_found(ultrasonics, query,
+                                                                          scenario_scans):
+    """A run dead in every scan of the window reads what an open direction reads: no echo
+    vanished, so only its neighbours tell: both echo near, the surface between them lies across
+    the run's beams, and the run hears nothing of it."""
+    ring = scenario_scans("ring_corner.csv")
+    near = [i for i in range(1, 22) if ring[-1, i - 1] < 3.0 and ring[-1, i + 2] < 3.0]
+    first = near[0]
+    dead = ring.copy()
+    dead[:, first:first + 2] = 10.0
+    finding = diagnose(ultrasonics, query, dead, stuck_scans=5)
+    assert finding.outcome == "confirmed" and "dead_arc" in finding.evidence["faults"]
+    assert finding.evidence["vanished"] == [] and finding.evidence["gaps"] == [[first, first + 1]]
+
+
+def test_the_knowledge_bases_dead_arc_reach_keeps_its_false_alarm_rate(ultrasonics, query, rings):
+    """hallway_door's near of 4 m (diagnostics.yaml): the dead-arc tests in at most 0.6 % of
+    the Killian log's healthy 6-scan windows (0.49 % measured)."""
+    arcs = total = 0
+    for start in range(0, rings.shape[0] - 6):
+        finding = diagnose(ultrasonics, query, rings[start:start + 6], stuck_scans=10**6,
+                           near=4.0)
+        total += 1
+        arcs += "dead_arc" in finding.evidence.get("faults", [])
+    assert arcs / total <= 0.006, (arcs, total)

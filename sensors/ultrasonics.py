@@ -387,30 +387,6 @@ def _vanished(x: np.ndarray, silent: np.ndarray, near: float, min_run: int) -> l
     return runs
 
 
-def _gaps(ring: np.ndarray, silent: np.ndarray, near: float, min_run: int) -> list[list[int]]:
-    """Runs of at least ``min_run`` neighbouring transducers that hear nothing in the scan
-    ``ring`` between two neighbours that each echo nearer than ``near`` (the ends of the ring's
-    order have one neighbour only, so no run touches them): the surface the two neighbours
-    see that close lies across the run's beams well within range, and a run that hears
-    nothing of it is a dead arc.  On the Killian log's rings a run of two happens so in 0.10 %
-    of healthy scans (a run of one in 1.2 %: a doorway), a run of three never."""
-    runs: list[list[int]] = []
-    n = len(ring)
-    i = 0
-    while i < n:
-        if not silent[i]:
-            i += 1
-            continue
-        j = i
-        while j < n and silent[j]:
-            j += 1
-        if j - i >= min_run and i > 0 and j < n and 0 < ring[i - 1] < near \
-                and 0 < ring[j] < near:
-            runs.append(list(range(i, j)))
-        i = j
-    return runs
-
-
 @accepts(params={"min_range": float, "max_range": float, "stuck_scans": int,
                  "stuck_others": float, "max_dropout": float, "near": float, "min_run": int,
                  "max_temporal": float, "max_spatial": float})
@@ -531,14 +507,6 @@ def diagnostic(query: SensorQuery) -> Finding:
         described = "; ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else str(r[0]) for r in runs)
         faults.append(("dead_arc", f"transducer(s) {described} hear nothing in the newest scan "
                        f"though each had an echo nearer than {near:g} m in the scan before"))
-    with np.errstate(invalid="ignore"):
-        echoing = np.where(dropout[-1] | at_max[-1] | too_close[-1], np.inf, x[-1])
-    gaps = _gaps(echoing, at_max[-1], near, min_run)
-    evidence["gaps"] = gaps
-    if gaps and not runs:
-        described = "; ".join(f"{r[0]}-{r[-1]}" for r in gaps)
-        faults.append(("dead_arc", f"transducer(s) {described} hear nothing in the newest scan "
-                       f"between neighbours that echo nearer than {near:g} m"))
 
     with np.errstate(invalid="ignore"):
         valid = ~dropout & ~at_max & ~too_close & ~out

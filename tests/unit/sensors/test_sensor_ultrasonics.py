@@ -520,19 +520,18 @@ def test_regression_a_lasers_over_range_beams_are_no_return_not_a_malfunction(ul
     assert seen >= 20  # most windows (26 of 38) have beams above the maximum
 
 
-def test_regression_a_dead_arc_that_reads_max_range_in_every_scan_is_found(ultrasonics, query,
-                                                                          scenario_scans):
-    """A run dead in every scan of the window reads what an open direction reads: no echo
-    vanished, so only its neighbours tell: both echo near, the surface between them lies across
-    the run's beams, and the run hears nothing of it."""
+def test_a_run_silent_between_near_echoes_is_left_to_the_echo_challenge(ultrasonics, query,
+                                                                        scenario_scans):
+    """A run that hears nothing in every scan while both its neighbours echo near is what a
+    smooth wall met at a grazing angle gives (the sonar_echo pre-condition, scenarios 26 and 27),
+    as well as a dead arc that never heard: the diagnostic does not call it a malfunction (a test
+    that did so named scenario 27's silent arc a dead one)."""
     ring = scenario_scans("ring_corner.csv")
     near = [i for i in range(1, 22) if ring[-1, i - 1] < 3.0 and ring[-1, i + 2] < 3.0]
-    first = near[0]
-    dead = ring.copy()
-    dead[:, first:first + 2] = 10.0
-    finding = diagnose(ultrasonics, query, dead, stuck_scans=5)
-    assert finding.outcome == "confirmed" and "dead_arc" in finding.evidence["faults"]
-    assert finding.evidence["vanished"] == [] and finding.evidence["gaps"] == [[first, first + 1]]
+    silent = ring.copy()
+    silent[:, near[0]:near[0] + 2] = 10.0
+    finding = diagnose(ultrasonics, query, silent, stuck_scans=5)
+    assert "dead_arc" not in finding.evidence.get("faults", []), finding.reason
 
 
 def test_the_knowledge_bases_dead_arc_reach_keeps_its_false_alarm_rate(ultrasonics, query, rings):

@@ -355,12 +355,20 @@ def _cast(now: np.ndarray, before: Sequence[np.ndarray]) -> float:
     return max(float(np.abs(np.log(now / b)).max()) for b in before)
 
 
+#: Below this average of a colour frame's channel means (gray levels) its channel balance says
+#: nothing: deep in the dark the darkest channel's values round to 0 first (the coffee view of
+#: the campaign's cameraman world at 13 compressions, average 22: balance moved by 0.37, at 11,
+#: average 36: 0.16; a colour cast of the fault models keeps an average of 56 or more).
+MIN_BALANCE_MEAN = 32.0
+
+
 def _balance(image: np.ndarray) -> np.ndarray | None:
-    """A colour frame's channel means over their average (None for a gray or dark frame)."""
+    """A colour frame's channel means over their average (None for a gray frame, or one too
+    dark to tell, :data:`MIN_BALANCE_MEAN`)."""
     if image.ndim != 3 or image.shape[2] < 3:
         return None
     means = np.array(cv2.mean(np.ascontiguousarray(image[..., :3]))[:3], dtype=np.float64)
-    if means.mean() < 1.0:
+    if means.mean() < MIN_BALANCE_MEAN:
         return None
     return np.maximum(means, 0.5) / means.mean()
 

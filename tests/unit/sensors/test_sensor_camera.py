@@ -572,3 +572,21 @@ def test_regression_a_white_scene_a_live_camera_sees_is_not_saturated(camera, qu
     assert "saturated" not in finding.evidence.get("faults", []), finding.reason
     blown = cv2.convertScaleAbs(gallery["camera"], alpha=4.0)
     assert diagnose(camera, query, [blown]).evidence["fault"] == "saturated"
+
+
+def test_regression_the_lights_off_on_a_coffee_view_is_no_colour_cast(camera, query, gallery):
+    """At 13 compressions the camcorder's gain tops out and the coffee view's darkest channel
+    rounds to 0 first: its channel balance moved by 0.37, and the diagnostic called the lights
+    going out a colour cast (15 lights_off cases of the campaign's cameraman world).  Too dark a
+    frame's balance is not judged; a cast in the light still is."""
+    frames = tuple(np.clip(np.rint(gallery["coffee"] + noise), 0, 255).astype(np.uint8)
+                   for noise in np.random.default_rng(2).normal(0, 2.0, (3,) + gallery["coffee"].shape))
+    dark = list(camera.dim_lights(query("color_camera", frames={"color_camera": frames}, params={
+        "compressions": 13, "auto_gain": ["color_camera"], "noise": 2.5, "seed": 1,
+        "frames": 2})).frames["color_camera"])
+    finding = diagnose(camera, query, dark, sensor="color_camera")
+    assert "colour_cast" not in finding.evidence.get("faults", []), finding.reason
+    cast = list(camera.colour_cast(query("color_camera", frames={"color_camera": frames},
+                                         params={"channel": 0, "gain": 0.3, "frames": 1}))
+                .frames["color_camera"])
+    assert "colour_cast" in diagnose(camera, query, cast, sensor="color_camera").evidence["faults"]

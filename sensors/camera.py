@@ -519,8 +519,9 @@ def intensity_challenge(query: SensorQuery) -> Finding:
         "bitmask": bitmask,
         "problems": problems,
         "missing_bits": missing_bits,
-        "lights_out": lights_out,
     }
+    if lights_out:  # only then: the paper's transcript (Figure 5b) prints every evidence key
+        evidence["lights_out"] = True
     inconclusive = tuple(c for c in cameras if c in problems)
     reason = "; ".join(parts)
     if violators:

@@ -231,7 +231,7 @@ def test_a_challenge_may_use_a_sensor_whose_type_has_a_diagnostic(kb):
 
 def test_regression_check_never_says_valid_while_reporting_errors_in_faults_yaml(kb):
     """It printed "valid: ... 2 errors in faults.yaml" and exited 2."""
-    edit(kb, "faults.yaml", "    rate: 0.15\n\n  - id: dim_lights", "    rate: lots\n\n  - id: dim_lights")
+    edit(kb, "faults.yaml", "    rate: 0.10\n\n  # -- the light", "    rate: lots\n\n  # -- the light")
     result = check(str(kb))
     assert result.exit_code == EXIT_INPUT
     summary = result.stdout.splitlines()[-1]

@@ -42,7 +42,8 @@ def test_a_challenge_gets_its_expected_values_and_finds_the_dim_b_and_w_image():
         "camera:intensity_challenge: the challenge of pre-condition 'light_intensity' "
         "(preconditions.yaml)",
         "  query: sensors bw_camera, color_camera; uses none",
-        '    params: {"expected": {"bw_camera": {"min": 110}, "color_camera": {"min": 100}}}',
+        '    params: {"expected": {"bw_camera": {"min": 110}, "color_camera": {"min": 100}}, '
+        '"auto_gain": ["color_camera"]}',
         "    bw_camera: 1 frame, 480x480 gray uint8",
         "    color_camera: 1 frame, 300x451x3 BGR uint8",
         "  budget: 0.500 s, isolation auto",
@@ -82,7 +83,7 @@ def test_a_diagnostic_runs_once_per_sensor_of_its_type_and_sensor_narrows_it():
     (trial,) = json.loads(out)["trials"]
     assert code == 0
     assert trial["query"]["params"] == {"min_range": 0.05, "max_range": 50.0, "stuck_scans": 5,
-                                        "max_dropout": 0.25}
+                                        "max_dropout": 0.25, "min_run": 30}
     assert trial["result"]["outcome"] == "denied"
 
 
@@ -202,8 +203,7 @@ def test_try_runs_an_injector_of_faults_yaml_and_summarises_what_it_changed():
     lines = out.splitlines()
     assert lines[0] == ("ultrasonics:dead_transducers: the injector of fault 'dead_arc' "
                         "(faults.yaml), on sensor ultrasonics")
-    assert '    params: {"count": 6, "first": 11}' in lines or \
-        '    params: {"first": 11, "count": 6}' in lines
+    assert '    params: {"first": 11, "count": 6, "reading": "max", "scans": 3}' in lines
     assert "  Injection: injected" in lines
-    assert any("36 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
+    assert any("18 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
                for line in lines)

@@ -325,7 +325,8 @@ def test_inconclusive_challenge_names_the_sensor_it_could_not_judge() -> None:
     lines = transcript(SCENARIOS / "03_simultaneous_malfunction.yaml")
     assert_in_order(lines, [
         "Test 1: testing for environmental change",
-        "problems bw_camera: constant frame (std 0.00 < 2) says nothing about the light",
+        "problems bw_camera: constant frame without sensor noise (std 0.00, noise 0.00) says "
+        "nothing about the light",
         "*****INCONCLUSIVE: BLACK AND WHITE CAMERA*****",
         "returnval for intensity is: 0x0",
         "Intensity change inconclusive",
@@ -341,8 +342,8 @@ def test_replace_and_new_plan_say_what_recovery_did() -> None:
     replaced = transcript(SCENARIOS / "11_replace_bw_with_ir.yaml")
     assert_in_order(replaced, [
         "Intensity change recovery",
-        "Diagnostic of backup ir_camera: denied (ir_camera works: mean 129.1, std 73.2, 0.2% "
-        "saturated)",
+        "Diagnostic of backup ir_camera: denied (ir_camera works: mean 129.1, std 73.2, noise 0.7, "
+        "0.0% saturated)",
         "Replacing black and white camera with backup infrared camera",
         "Description/sensor nodes in repaired sensing plan",
         "Desc/sensor node: 1 infrared camera",
@@ -364,8 +365,8 @@ def test_a_backup_that_fails_its_diagnostic_is_said_before_the_prune() -> None:
     lines = transcript(SCENARIOS / "12_backup_fails_its_diagnostic.yaml")
     recovery = block(lines, "Welcome (bienvenidos) to error recovery!!!", "ERROR RECOVERY COMPLETE")
     assert [line for line in recovery if "backup" in line.lower()] == [
-        "Diagnostic of backup ir_camera: confirmed (ir_camera: constant frame (std 0.00 < 2, "
-        "mean 0.0))"]
+        "Diagnostic of backup ir_camera: confirmed (ir_camera: constant frame without sensor noise "
+        "(std 0.00 < 2, noise 0.00 < 0.2, mean 0.0): a dead camera or a cut line)"]
     assert "Desc/sensor node: 1 color camera" in recovery
 
 

@@ -99,21 +99,23 @@ def test_names_a_challenge_was_not_asked_about_are_said_to_be_ignored(tmp_path):
 
 
 def test_an_injector_is_tried_on_real_scans_with_a_summary_of_what_it_changed():
-    """dead_transducers at its fault's middle parameters (first 11, count 6) on the Killian
-    ring of the lights-on scenario: transducers 11-16 read the maximum range."""
+    """dead_transducers at its fault's middle parameters (first 11, count 6, reading max, the
+    newest 3 scans) on the Killian ring of the lights-on scenario: transducers 11-16 read the
+    maximum range."""
     outcome = only_trial(load_knowledge(HALLWAY), "ultrasonics:dead_transducers",
                          ["ultrasonics"])
-    assert outcome.trial.query.params == {"first": 11, "count": 6}
+    assert outcome.trial.query.params == {"first": 11, "count": 6, "reading": "max", "scans": 3}
     assert outcome.verdict.outcome == "injected" and not outcome.failed
     [line] = outcome.verdict.summary
     assert line.startswith("ultrasonics: scans 6x24 float64, newest scan mean ")
-    assert "36 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
+    assert "18 of 144 readings changed (transducers 11, 12, 13, 14, 15, 16)" in line
 
 
 def test_an_injector_of_two_cameras_darkens_both_real_photographs():
-    [dim, off] = [run_trial(t) for t in trials(load_knowledge(HALLWAY), "camera:dim_lights",
-                                                 world())]
-    assert dim.trial.target == "dim_lights" and off.trial.target == "lights_off"
+    [dim, manual, off] = [run_trial(t) for t in trials(load_knowledge(HALLWAY),
+                                                         "camera:dim_lights", world())]
+    assert (dim.trial.target, manual.trial.target, off.trial.target) == (
+        "dim_lights", "dim_lights_manual_gain", "lights_off")
     bw, color = dim.verdict.summary
     assert bw.startswith("bw_camera: 1 frame (base 1), 480x640 gray uint8; newest frame mean ")
     assert color.startswith("color_camera: 1 frame (base 1), 480x640x3 BGR uint8")

@@ -230,7 +230,10 @@ def test_compressed_storage_file_bomb_is_refused_before_it_expands(tmp_path: Pat
     limit = decompression.limit_for(packed.stat().st_size)
     assert written <= limit + MiB  # at most the limit reached the temporary folder
     if declare:
-        assert written == 0  # refused from the frame header: nothing written at all
+        # refused from the frame header: nothing of the bomb written (the watcher sums every file
+        # in the child's TMPDIR; late in the whole suite a 4-byte file appears there that is not
+        # the decompression's, which writes in blocks of a MiB)
+        assert written < 64 * 1024
     assert done.peak_bytes < 600 * MiB
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import io
 from typing import Any, Mapping, Sequence
 
+from ..fusion.vocabulary import CauseType
 from ..io.cyclerecord import belief_of, kind_of, lanes, listed, sensors_of
 from ..io.groundtruth import GroundTruth, score
 
@@ -37,8 +38,9 @@ ALERT = "#34495e"
 IN_PLAN = "#2980b9"
 RESTORED = "#16a085"
 #: Per cause type, its colour; another type takes OTHER.
-CAUSE_COLOURS = {"environmental_change": "#f39c12", "sensor_malfunction": "#a04000",
-                 "errant_expectation": "#7f8c8d"}
+CAUSE_COLOURS: dict[str, str] = {CauseType.ENVIRONMENTAL_CHANGE: "#f39c12",
+                                 CauseType.SENSOR_MALFUNCTION: "#a04000",
+                                 CauseType.ERRANT_EXPECTATION: "#7f8c8d"}
 OTHER = "#95a5a6"
 
 

@@ -288,6 +288,17 @@ def _noise_sigma(gray: np.ndarray, skip: np.ndarray | None = None) -> float:
     are left out; 0 when nothing is left."""
     if gray.shape[0] < 3 or gray.shape[1] < 3:
         return 0.0
+    if gray.dtype == np.uint8:
+        # On 8 bits the response is a whole number of magnitude at most 16 * 255, exact in
+        # int16: its median is read off a histogram (what np.median's sort gives, in a
+        # fraction of the time; tests/unit/sensors/test_camera_noise.py compares the two).
+        response = np.abs(cv2.filter2D(np.ascontiguousarray(gray), cv2.CV_16S, _NOISE_KERNEL,
+                                       borderType=cv2.BORDER_REFLECT)[1:-1, 1:-1])
+        if skip is not None:
+            response = response[~skip[1:-1, 1:-1]]
+        if response.size == 0:
+            return 0.0
+        return _histogram_median(response) / (0.6745 * 6.0)
     response = np.abs(cv2.filter2D(gray.astype(np.float32), -1, _NOISE_KERNEL,
                                    borderType=cv2.BORDER_REFLECT))[1:-1, 1:-1]
     if skip is not None:
@@ -295,6 +306,18 @@ def _noise_sigma(gray: np.ndarray, skip: np.ndarray | None = None) -> float:
     if response.size == 0:
         return 0.0
     return float(np.median(response)) / (0.6745 * 6.0)
+
+
+def _histogram_median(values: np.ndarray) -> float:
+    """The median of non-negative whole numbers (an integer array), as np.median has it: the
+    middle value, or the mean of the two middle values of an even count."""
+    counts = np.cumsum(np.bincount(values.ravel()))
+    n = int(counts[-1])
+    upper = int(np.searchsorted(counts, n // 2, side="right"))  # the value at sorted index n // 2
+    if n % 2:
+        return float(upper)
+    lower = int(np.searchsorted(counts, n // 2 - 1, side="right"))
+    return (lower + upper) / 2
 
 
 _NOISE_KERNEL = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
@@ -1130,8 +1153,11 @@ def _read_noise(frame: np.ndarray, sigma: float, rng: np.random.Generator) -> np
     the noise every live sensor adds after the optics, whatever the light."""
     if sigma <= 0:
         return frame
-    noisy = frame.astype(np.float64) + rng.normal(0.0, sigma, frame.shape)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    noisy = rng.normal(0.0, sigma, frame.shape)
+    noisy += frame  # in place: the same sums as frame + noise, without two more arrays
+    np.rint(noisy, out=noisy)
+    np.clip(noisy, 0, 255, out=noisy)
+    return noisy.astype(np.uint8)
 
 
 #: The most frames an injector's ``frames`` parameter may name.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import sys
 from pathlib import Path
@@ -30,3 +31,14 @@ def _thread_isolation_until_a_module_misbehaves() -> object:
     escalation.reset()
     yield
     escalation.reset()
+
+
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
+    """Between test modules, collect the garbage and freeze what is left (``gc.freeze``), so a
+    full collection walks only the objects of the module running.  Without it the suite's
+    process holds hundreds of thousands of objects that outlive their tests (fixtures of
+    session scope, imported modules, caches), every full collection walks them all, and a pause
+    of a second now and then lands inside a sensor-module call's 0.5 s budget as an overrun."""
+    if nextitem is None or nextitem.module is not item.module:
+        gc.collect()
+        gc.freeze()

@@ -27,9 +27,15 @@ def local_ros(domain: int) -> None:
 
 
 def domain_for(name: str) -> int:
-    """A ROS domain for one test, from its name and the process id (two test runs at once do
-    not share one)."""
-    return 1 + (sum(name.encode()) * 31 + os.getpid()) % 100
+    """A ROS domain for one test, from its name and the process id (two test runs at once
+    rarely share one).  Under pytest-xdist each worker draws from a band of its own (the
+    workers' tests run at the same time; a worker's own run one after another), so two tests
+    running at once in one suite never share a domain."""
+    workers = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1))
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    index = int(worker[2:]) if worker[2:].isdigit() else 0
+    band = 100 // min(workers, 100)
+    return 1 + (index % workers) * band + (sum(name.encode()) * 31 + os.getpid()) % band
 
 
 def to_rclpy(message: Any, msgtype: str) -> Any:

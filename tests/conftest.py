@@ -35,10 +35,12 @@ def _thread_isolation_until_a_module_misbehaves() -> object:
 
 def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
     """Between test modules, collect the garbage and freeze what is left (``gc.freeze``), so a
-    full collection walks only the objects of the module running.  Without it the suite's
-    process holds hundreds of thousands of objects that outlive their tests (fixtures of
-    session scope, imported modules, caches), every full collection walks them all, and a pause
-    of a second now and then lands inside a sensor-module call's 0.5 s budget as an overrun."""
+    full collection walks only the objects of the module running, not the hundreds of
+    thousands that outlive their tests (fixtures of session scope, imported modules, caches).
+    A collection's pause inside a test lands inside whatever the test times, a sensor-module
+    call's 0.5 s budget included: on tests/unit/cli to render in one process at load 4 to 5,
+    the collections inside tests took 11.6 s with this against 15.6 s without, the longest
+    0.67 s against 0.81 s (the rest is the tests' own garbage and its finalizers)."""
     if nextitem is None or nextitem.module is not item.module:
         gc.collect()
         gc.freeze()

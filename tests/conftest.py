@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import importlib.util
+import signal
 import sys
 from pathlib import Path
 
@@ -19,6 +20,12 @@ for _folder in sorted((REPO / "tests" / "unit").iterdir()):
         sys.path.append(str(_folder))
 
 import pytest  # noqa: E402
+
+# A suite started in the background of a non-interactive shell (``cmd &`` in a script, nohup)
+# inherits SIGINT ignored, and so does every process it starts: the tests of what Ctrl-C does
+# would then see nothing happen.  They need it delivered as at a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(autouse=True)

@@ -228,10 +228,18 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             pre.id: tuple((user, j) for j, user in enumerate(pre.uses)
                           if self.kb.sensors[user].type in self.kb.diagnostics)
             for pre in ehks.preconditions if pre.uses}
+        #: the BodyOfEvidence facts of the EHKS in its order, declared or not (``_bodies``)
+        self._body_facts: list[Any] = []
+        #: sensors some challenge of the EHKS uses actively: a Faulty fact on any other sensor
+        #: matches no rule (``_declares``)
+        self._active_users: frozenset[str] = frozenset(
+            u for pre in ehks.preconditions for u in pre.uses) if ehks else frozenset()
         self._tests: list[TestRecord] = []
         # The ordered test list: index -> (name, kind, target, why, round).
         self._pending: dict[int, tuple[str, str, str, str, int]] = {}
         self._suspects: dict[str, int] = {}
+        #: the Suspect facts in the order suspected, declared or not (the hypothesis rules)
+        self._suspect_facts: list[Any] = []
         #: per suspect, the causes that may explain it: those the knowledge base lists for the
         #: failure kinds under which step 1's own rule suspects its body (none for a body
         #: suspected on a return to step 1: it took no part in the failure)
@@ -297,10 +305,13 @@ class _Base(FastEngineMixin, KnowledgeEngine):
             brought = self._brought
             unchallenged = tuple(p for p in body["preconditions"] if p not in brought)
             brought.update(unchallenged)
-        self.declare(F.Suspect(sensor=sensor, round=round_, index=body["index"],
-                               has_diagnostic=body["has_diagnostic"],
-                               preconditions=body["preconditions"], unchallenged=unchallenged,
-                               kinds=kinds))
+        suspect = F.Suspect(sensor=sensor, round=round_, index=body["index"],
+                            has_diagnostic=body["has_diagnostic"],
+                            preconditions=body["preconditions"], unchallenged=unchallenged,
+                            kinds=kinds)
+        self._suspect_facts.append(suspect)
+        if self._declares(suspect):  # the hypothesis rules read the list; termination, facts
+            self.declare(suspect)
         if self._findings:  # usually none: a conflict suspects every body in one firing
             for finding in self._findings:
                 if finding.sensor == sensor and finding not in self._explained \
@@ -335,11 +346,38 @@ class _Base(FastEngineMixin, KnowledgeEngine):
                             (finding.sensor,), "", finding.sensor)
 
     def _bodies(self, unsuspected: bool = False) -> list[Any]:
-        """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected)."""
-        bodies = [f for f in self.facts.values() if type(f) is F.BodyOfEvidence
-                  and not (unsuspected and f["sensor"] in self._suspects)]
-        bodies.sort(key=lambda f: f["index"])
-        return bodies
+        """The BodyOfEvidence facts in the EHKS's order (only those not yet suspected): the
+        engine's own list of them, which holds those not declared too (``_declares``)."""
+        if not unsuspected:
+            return list(self._body_facts)
+        suspects = self._suspects
+        return [f for f in self._body_facts if f["sensor"] not in suspects]
+
+    def _declares(self, fact: Any) -> bool:
+        """Whether ``fact`` is declared: with ``_only_matched``, only a fact some rule can
+        match.  A class no rule names is not (``matched_fact_classes``); nor a body of evidence
+        whose data showed no failure (the one rule on bodies, ``suspect_failed_body``, matches
+        a failed body only; the engine reads every body from its own list, ``_bodies``); nor a
+        Faulty fact on a sensor no challenge uses actively (the one rule on Faulty facts,
+        ``challenge_without_corroboration``, joins them with an ActiveUse of the same sensor,
+        and ActiveUse facts come from the EHKS alone).  Each was a pass through the network
+        that no rule matched."""
+        if not self._only_matched:
+            return True
+        kind = type(fact)
+        if kind not in self._matched:
+            return False
+        if kind is F.BodyOfEvidence:
+            return fact["status"] != "ok"
+        if kind is F.Faulty:
+            return fact["sensor"] in self._active_users
+        return True
+
+    def _faulty(self, sensor: str, reason: str) -> None:
+        """``sensor`` is not fit to corroborate a challenge (declared if one uses it)."""
+        fact = F.Faulty(sensor=sensor, reason=reason)
+        if self._declares(fact):
+            self.declare(fact)
 
     def _done(self, planned: Any) -> None:
         """The listed test ``planned`` has its outcome: take it off the list."""
@@ -394,7 +432,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         if timed_out or finding is None:
             self._record(index, "timeout", query.sensors, (), (), {}, no_answer(budget), elapsed)
             if kind == "diagnostic":
-                self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED["timeout"]))
+                self._faulty(target, F.DIAGNOSTIC_FAILED["timeout"])
         elif kind == "environment":
             self._environment_outcome(index, target, query, finding, elapsed)
         else:
@@ -491,7 +529,7 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         # A denial is only recorded: no rule matches a healthy sensor, and a fact no rule
         # matches costs a declaration for nothing.
         if not fit_to_corroborate(outcome):
-            self.declare(F.Faulty(sensor=target, reason=F.DIAGNOSTIC_FAILED[outcome]))
+            self._faulty(target, F.DIAGNOSTIC_FAILED[outcome])
         if outcome == "confirmed":
             if suspect:
                 self._add_cause(f"sensor_malfunction:{target}", "sensor_malfunction", (target,),
@@ -688,9 +726,12 @@ class OrderingRules:
             self._planned[start + offset] = self.declare(F.Planned(
                 index=start + offset, name=fact.name, kind=fact.kind, target=fact.target))
 
-    @Rule(F.Round(number=MATCH.r), salience=_LISTED)
+    @Rule(F.Round(number=MATCH.r), NOT(F.Cause()), NOT(F.DeadlineReached()), salience=_LISTED)
     def list_done(self: _Base, r: int) -> None:
-        """No test of this round's list is left to run (all ran, were skipped or stopped)."""
+        """No test of this round's list is left to run (all ran, were skipped or stopped) and
+        nothing is confirmed: the rules that read ``Tested`` (back to step 1, the errant
+        expectation) fire only then, and a cause is never retracted, so with a cause or the
+        deadline reached the fact would match no rule (the firing and the fact, for nothing)."""
         self._note("list_done")
         self.declare(F.Tested(round=r))
 
@@ -733,7 +774,7 @@ class TestRules:
         if verdict == SELFTEST_FAILED:
             self._findings.append(FindingRecord(f"selftest:{u}", "sensor_malfunction", u, None,
                                                 "its on-board self-test failed", 0, "selftest"))
-            self.declare(F.Faulty(sensor=u, reason="its on-board self-test failed"))
+            self._faulty(u, "its on-board self-test failed")
         elif verdict == UNCHECKED:
             self.declare(F.Blocked(
                 name=challenge_name(p), outcome="inconclusive", sensors=(),
@@ -745,8 +786,7 @@ class TestRules:
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
         if planned["kind"] == "diagnostic":  # a diagnostic not run checks no corroborator out
-            self.declare(F.Faulty(sensor=planned["target"],
-                                  reason=F.DIAGNOSTIC_FAILED[Outcome.SKIPPED]))
+            self._faulty(planned["target"], F.DIAGNOSTIC_FAILED[Outcome.SKIPPED])
         self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
                      blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
         self._done(planned)
@@ -849,13 +889,21 @@ def _under_any(kinds: tuple[str, ...]) -> Callable[[tuple[str, ...]], bool]:
     return test
 
 
+def _any_kinds(suspected_under: tuple[str, ...]) -> bool:
+    """The test of a cause listed for every failure kind: any suspect passes."""
+    return True
+
+
 def build_hypothesis_rules(kb: KnowledgeBase) -> type:
     """Step 2, generation: one rule per candidate cause of hypotheses.yaml, for the failure kinds
     that list it; a suspect gets one hypothesis per such kind it is suspected under.
 
-    The rule tests the failure kinds on the suspect fact (an alpha-network test), not by joining
-    the ``FailureKind`` facts (a join per rule stored every suspect in a beta memory per rule),
-    and one rule per cause rather than per (kind, cause) halves the tests each suspect passes.
+    Each rule fires once per generate-and-test round (its ``Round`` fact, which every suspect
+    of the round precedes: suspecting is a step of higher salience) and generates the cause's
+    hypotheses for each of the round's suspects in turn, as ``suspect_every_body_on_conflict``
+    suspects every body in one firing: a firing per suspect cost experta's agenda and run loop
+    as many times over (and every Suspect fact a pass through each rule's alpha tests), for
+    what the loop does.  A rule that generates nothing is not noted as fired.
     """
     namespace: dict[str, Any] = {"__doc__": "Candidate hypotheses from the knowledge base."}
     kinds_of: dict[str, list[str]] = {}
@@ -865,40 +913,54 @@ def build_hypothesis_rules(kb: KnowledgeBase) -> type:
     for cause, listed in kinds_of.items():
         kinds = tuple(listed)
         # A cause listed for every failure kind needs no test of the suspect's kinds (they are
-        # failure kinds): two alpha nodes and two predicate calls per suspect fewer.
-        under: dict[str, Any] = ({} if set(kinds) >= set(FAILURE_KINDS)
-                                 else {"kinds": P(_under_any(kinds))})
+        # failure kinds).
+        under = _any_kinds if set(kinds) >= set(FAILURE_KINDS) else _under_any(kinds)
         if cause == "environmental_change":
-            # A suspect that brings no pre-condition of its own (it depends on none, or only on
-            # those of earlier suspects) has no challenge to generate: the rule does not fire
-            # for it (a firing costs more than the test; on a hundred-body plan with shared
-            # pre-conditions most suspects bring none).
-            @Rule(AS.suspect << F.Suspect(**under, unchallenged=P(bool)), salience=_GENERATE)
-            def challenge(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
-                self._note("hypothesize_environmental_change")
+            @Rule(F.Round(number=MATCH.r), salience=_GENERATE)
+            def challenge(self: _Base, r: int, _kinds: tuple[str, ...] = kinds,
+                          _under: Callable[[tuple[str, ...]], bool] = under) -> None:
+                """A challenge of each pre-condition a suspect of the round brings (one that
+                depends on none, or only on those of earlier suspects, brings none)."""
                 order = self._precondition_order
-                for kind in _kinds:
-                    if kind not in suspect["kinds"]:
+                generated = False
+                for suspect in self._suspect_facts:
+                    if suspect["round"] != r or not suspect["unchallenged"] \
+                            or not _under(suspect["kinds"]):
                         continue
-                    for p in suspect["unchallenged"]:
-                        self._hypothesize_challenge(p, (0, order[p], 1), suspect["round"],
-                                                    f"{kind}: suspects depend on pre-condition "
-                                                    f"{p}; environmental challenges are tested "
-                                                    "first")
+                    generated = True
+                    for kind in _kinds:
+                        if kind not in suspect["kinds"]:
+                            continue
+                        for p in suspect["unchallenged"]:
+                            self._hypothesize_challenge(p, (0, order[p], 1), r,
+                                                        f"{kind}: suspects depend on "
+                                                        f"pre-condition {p}; environmental "
+                                                        "challenges are tested first")
+                if generated:
+                    self._note("hypothesize_environmental_change")
 
             challenge.__name__ = "hypothesize_environmental_change"
             namespace[challenge.__name__] = challenge
         else:
-            @Rule(AS.suspect << F.Suspect(**under, has_diagnostic=True), salience=_GENERATE)
-            def diagnose(self: _Base, suspect: Any, _kinds: tuple[str, ...] = kinds) -> None:
-                self._note("hypothesize_sensor_malfunction")
-                s, i = suspect["sensor"], suspect["index"]
-                for kind in _kinds:
-                    if kind in suspect["kinds"]:
-                        self._hypotheses.append(Generated(
-                            diagnostic_name(s), "diagnostic", s, (1, i),
-                            f"{kind}: {s} is a suspect; its diagnostic follows the "
-                            "environmental challenges", "", suspect["round"]))
+            @Rule(F.Round(number=MATCH.r), salience=_GENERATE)
+            def diagnose(self: _Base, r: int, _kinds: tuple[str, ...] = kinds,
+                         _under: Callable[[tuple[str, ...]], bool] = under) -> None:
+                """The diagnostic of each suspect of the round that has one."""
+                generated = False
+                for suspect in self._suspect_facts:
+                    if suspect["round"] != r or not suspect["has_diagnostic"] \
+                            or not _under(suspect["kinds"]):
+                        continue
+                    generated = True
+                    s, i = suspect["sensor"], suspect["index"]
+                    for kind in _kinds:
+                        if kind in suspect["kinds"]:
+                            self._hypotheses.append(Generated(
+                                diagnostic_name(s), "diagnostic", s, (1, i),
+                                f"{kind}: {s} is a suspect; its diagnostic follows the "
+                                "environmental challenges", "", r))
+                if generated:
+                    self._note("hypothesize_sensor_malfunction")
 
             diagnose.__name__ = "hypothesize_sensor_malfunction"
             namespace[diagnose.__name__] = diagnose
@@ -1003,10 +1065,9 @@ class Classifier:
         engine._begin(ehks, world, deadline_at if deadline_at is not None else float("inf"),
                       remembered)
         facts = ehks.facts(self.kb)
-        if engine._only_matched:
-            matched = engine._matched
-            facts = [f for f in facts if type(f) in matched]
-        engine.declare(*facts, F.Round(number=1))
+        engine._body_facts = [f for f in facts if type(f) is F.BodyOfEvidence]
+        declares = engine._declares
+        engine.declare(*[f for f in facts if declares(f)], F.Round(number=1))
         engine.run()
         return self._result(engine)
 

@@ -124,3 +124,88 @@ def test_a_conflicts_diagnostics_go_to_the_runner_in_one_hand_off(
     assert result.status == "recovered"
     assert counts["many"] and max(counts["many"]) >= len(diagnostics) - 5 > 10
     assert len(counts["single"]) < len(diagnostics)
+
+
+def _declared(handler: ExceptionHandler, scenario: Any) -> list[Any]:
+    """The facts the handler's engine declares while it handles ``scenario``."""
+    engine = handler.classifier.engine
+    seen: list[Any] = []
+    declare = engine.declare
+
+    def recording(*facts: Any) -> Any:
+        seen.extend(facts)
+        return declare(*facts)
+
+    engine.declare = recording  # type: ignore[method-assign]
+    handler.handle(scenario.plan, scenario.beliefs, scenario.world)
+    return seen
+
+
+def test_regression_only_a_failed_body_of_evidence_is_declared_every_body_is_scanned() -> None:
+    """A body whose data showed no failure matches no rule (``suspect_failed_body`` matches a
+    failed one): it is not declared, and the engine still scans every body from its own list,
+    so a conflict in fusion suspects all three and a return to step 1 finds the others."""
+    from sfxeh.handling import facts as F
+
+    scenario = load_scenario(SCENARIOS / "04_missing_data.yaml")
+    handler = ExceptionHandler(scenario.kb)
+    bodies = [f for f in _declared(handler, scenario) if type(f) is F.BodyOfEvidence]
+    assert bodies and all(f["status"] != "ok" for f in bodies)
+    assert [f["sensor"] for f in handler.classifier.engine._bodies()] == \
+        [b.sensor for b in handler.handle(scenario.plan, scenario.beliefs,
+                                          scenario.world).rounds[0].ehks.bodies]
+    conflict = load_scenario(SCENARIOS / "01_dim_lights.yaml")  # a conflict in fusion
+    assert not [f for f in _declared(ExceptionHandler(conflict.kb), conflict)
+                if type(f) is F.BodyOfEvidence]
+    result = ExceptionHandler(conflict.kb).handle(conflict.plan, conflict.beliefs,
+                                                  conflict.world)
+    assert len(result.rounds[0].classification.suspects) == len(conflict.plan.sensors)
+
+
+def test_regression_a_faulty_fact_is_declared_only_for_a_sensor_a_challenge_uses() -> None:
+    """``challenge_without_corroboration`` joins Faulty with an ActiveUse of the same sensor:
+    a Faulty fact on a sensor no challenge of the EHKS uses actively is not declared (the
+    paper's plan has no active use), one on a corroborating sensor is (the outdoor rain
+    scenario's gauge), and the blocked challenge still ends inconclusive."""
+    from sfxeh.handling import facts as F
+
+    scenario = load_scenario(SCENARIOS / "04_missing_data.yaml")
+    assert not [f for f in _declared(ExceptionHandler(scenario.kb), scenario)
+                if type(f) is F.Faulty]
+    broken = load_scenario(REPO / "tests/data/outdoor_scenarios/gauge_broken.yaml")
+    faulty = [f for f in _declared(ExceptionHandler(broken.kb), broken) if type(f) is F.Faulty]
+    assert [f["sensor"] for f in faulty] == ["rain_gauge"]
+    outcomes = {t.name: t.outcome for t in ExceptionHandler(broken.kb).handle(
+        broken.plan, broken.beliefs, broken.world).rounds[0].classification.tests}
+    assert outcomes["challenge:rain"] == "inconclusive"
+
+
+def test_regression_hypothesis_rules_fire_once_per_round_not_per_suspect() -> None:
+    """A conflict suspects every body: each cause's rule generates every suspect's hypotheses
+    in one firing (the round's), and the list is the one a firing per suspect made."""
+    scenario = load_scenario(SCENARIOS / "01_dim_lights.yaml")  # a conflict in fusion
+    result = ExceptionHandler(scenario.kb).handle(scenario.plan, scenario.beliefs,
+                                                  scenario.world)
+    classification = result.rounds[0].classification
+    assert len(classification.suspects) > 1
+    fired = [r for r in classification.fired if r.startswith("hypothesize_")]
+    assert len(fired) == len(set(fired))
+    diagnosed = {h.target for h in classification.hypotheses if h.kind == "diagnostic"}
+    assert diagnosed == {s for s in classification.suspects
+                         if scenario.kb.diagnostic_for(s) is not None}
+
+
+def test_regression_no_rule_reads_tested_once_a_cause_is_confirmed() -> None:
+    """``list_done`` declares ``Tested`` only while nothing is confirmed (the rules that read
+    it, back to step 1 and the errant expectation, need no cause): with a cause it does not
+    fire, and without one it still leads to the errant expectation."""
+    scenario = load_scenario(SCENARIOS / "04_missing_data.yaml")
+    result = ExceptionHandler(scenario.kb).handle(scenario.plan, scenario.beliefs,
+                                                  scenario.world)
+    assert result.rounds[0].classification.causes
+    assert "list_done" not in result.rounds[0].classification.fired
+    errant = load_scenario(SCENARIOS / "06_errant_expectation.yaml")
+    result = ExceptionHandler(errant.kb).handle(errant.plan, errant.beliefs, errant.world)
+    classification = result.rounds[0].classification
+    assert [c.type for c in classification.causes] == ["errant_expectation"]
+    assert "list_done" in classification.fired

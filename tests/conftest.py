@@ -19,6 +19,15 @@ for _folder in sorted((REPO / "tests" / "unit").iterdir()):
 
 import pytest  # noqa: E402
 
+# The thread runner sets the allocator to keep freed memory in the process that makes one
+# (sfxeh.common.allocator); the test process keeps returning freed memory as it did, since its
+# resident memory is what the bounded children of later tests inherit (tests/unit/running's
+# conftest says the same of campaigns).  tests/unit/sensing/test_calling_allocator.py checks the
+# setting in fresh interpreters.
+from sfxeh.sensing import calling as _calling  # noqa: E402
+
+_calling.keep_freed_memory = lambda: True  # type: ignore[assignment]
+
 
 @pytest.fixture(autouse=True)
 def _thread_isolation_until_a_module_misbehaves() -> object:

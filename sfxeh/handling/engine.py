@@ -379,6 +379,16 @@ class _Base(FastEngineMixin, KnowledgeEngine):
         if self._declares(fact):
             self.declare(fact)
 
+    def _not_run(self, planned: Any, outcome: str, sensors: tuple[str, ...], reason: str,
+                 code: str, by: str = "") -> None:
+        """The listed test ``planned`` is blocked: recorded with ``outcome`` for ``reason``
+        (``code``), not run."""
+        if planned["kind"] == "diagnostic":  # a diagnostic not run checks no corroborator out
+            self._faulty(planned["target"], F.DIAGNOSTIC_FAILED[Outcome.SKIPPED])
+        self._record(planned["index"], outcome, sensors, (), (), {}, reason, 0.0, not_run=code,
+                     blocked_by=by)
+        self._done(planned)
+
     def _done(self, planned: Any) -> None:
         """The listed test ``planned`` has its outcome: take it off the list."""
         del self._planned[planned["index"]]
@@ -746,13 +756,16 @@ class TestRules:
     Rete nodes, not a branch per reason it could be blocked.
     """
 
-    @Rule(F.Explained(sensor=MATCH.s), salience=_BLOCK)
-    def skip_explained_diagnostic(self: _Base, s: str) -> None:
-        """A confirmed environmental change already explains this suspect."""
+    @Rule(F.Explained(sensor=MATCH.s),
+          AS.planned << F.Planned(kind="diagnostic", target=MATCH.s), salience=_BLOCK)
+    def skip_explained_diagnostic(self: _Base, s: str, planned: Any) -> None:
+        """A confirmed environmental change already explains this suspect: its listed
+        diagnostic is not run.  The rule joins the explanation with the listed diagnostic
+        itself (a Blocked fact for blocked_test_not_run was a declaration and a firing more,
+        and one for nothing where no diagnostic of the sensor was left to run)."""
         self._note("skip_explained_diagnostic")
-        self.declare(F.Blocked(name=diagnostic_name(s), outcome="skipped", sensors=(s,),
-                               reason=f"{s} is explained by a confirmed environmental change",
-                               code=EXPLAINED))
+        self._not_run(planned, "skipped", (s,),
+                      f"{s} is explained by a confirmed environmental change", EXPLAINED)
 
     @Rule(F.ActiveUse(precondition=MATCH.p, sensor=MATCH.u), F.Faulty(sensor=MATCH.u, reason=MATCH.why),
           salience=_BLOCK)
@@ -785,11 +798,8 @@ class TestRules:
           salience=_SKIP)
     def blocked_test_not_run(self: _Base, planned: Any, blocked: Any) -> None:
         self._note("blocked_test_not_run")
-        if planned["kind"] == "diagnostic":  # a diagnostic not run checks no corroborator out
-            self._faulty(planned["target"], F.DIAGNOSTIC_FAILED[Outcome.SKIPPED])
-        self._record(planned["index"], blocked["outcome"], blocked["sensors"], (), (), {},
-                     blocked["reason"], 0.0, not_run=blocked["code"], blocked_by=blocked["by"])
-        self._done(planned)
+        self._not_run(planned, blocked["outcome"], blocked["sensors"], blocked["reason"],
+                      blocked["code"], blocked["by"])
 
     @Rule(AS.planned << F.Planned(), salience=_TEST)
     def run_next_test(self: _Base, planned: Any) -> None:

@@ -209,3 +209,27 @@ def test_regression_no_rule_reads_tested_once_a_cause_is_confirmed() -> None:
     classification = result.rounds[0].classification
     assert [c.type for c in classification.causes] == ["errant_expectation"]
     assert "list_done" in classification.fired
+
+
+def test_regression_an_explained_suspects_listed_diagnostic_is_skipped_without_a_blocked_fact(
+        ) -> None:
+    """``skip_explained_diagnostic`` joins the explanation with the listed diagnostic and skips
+    it itself: the paper's conflict skips the explained camera's diagnostic as before, with no
+    Blocked fact; where termination has already ended the list it does not fire at all."""
+    from sfxeh.handling import facts as F
+
+    conflict = load_scenario(SCENARIOS / "01_dim_lights.yaml")
+    handler = ExceptionHandler(conflict.kb)
+    declared = _declared(handler, conflict)
+    assert not [f for f in declared if type(f) is F.Blocked]
+    result = handler.handle(conflict.plan, conflict.beliefs, conflict.world)
+    skipped = [t for t in result.rounds[0].classification.tests if t.not_run]
+    assert [(t.name, t.outcome, t.not_run) for t in skipped] == \
+        [("diagnostic:bw_camera", "skipped", engine_module.EXPLAINED)]
+    uncertain = load_scenario(SCENARIOS / "05_high_uncertainty.yaml")
+    result = ExceptionHandler(uncertain.kb).handle(uncertain.plan, uncertain.beliefs,
+                                                   uncertain.world)
+    classification = result.rounds[0].classification
+    assert "skip_explained_diagnostic" not in classification.fired
+    assert [t.not_run for t in classification.tests if t.not_run] == \
+        [engine_module.EVERY_SUSPECT_EXPLAINED]

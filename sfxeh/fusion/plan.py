@@ -165,15 +165,31 @@ def prune_body(plan: SensingPlan, description: str) -> SensingPlan:
     return _drop(plan, {description: set(body.sensors)})
 
 
+#: How many pruned copies a plan keeps (``prune_sensor``): a plan's sensors, as a rule.
+PRUNED_KEPT = 64
+
+
 def prune_sensor(plan: SensingPlan, sensor: str) -> SensingPlan:
     """Remove one sensor; from a set of like sensors only that one, else its whole body.
 
     A sensor observing several descriptions is removed from every body it is in.
+
+    A plan is immutable and the pruned copy a function of it and the sensor alone, so the copy
+    is kept on the plan (up to :data:`PRUNED_KEPT` of them) and the next pruning of the same
+    sensor returns it, with the bodies and sensors it has worked out already: recovery prunes
+    the plan in force while it weighs its candidates in every handling of the same plan.
     """
+    kept: dict[str, SensingPlan] = plan.__dict__.setdefault("_pruned", {})
+    pruned = kept.get(sensor)
+    if pruned is not None:
+        return pruned
     bodies = [b for b in plan.bodies if sensor in b.sensors]
     if not bodies:
         raise PlanError(f"sensor {sensor!r} is not in plan {plan.id!r}")
-    return _drop(plan, {b.description: {sensor} for b in bodies})
+    pruned = _drop(plan, {b.description: {sensor} for b in bodies})
+    if len(kept) < PRUNED_KEPT:
+        kept[sensor] = pruned
+    return pruned
 
 
 def replace_sensor(plan: SensingPlan, sensor: str, backup: str, description: str) -> SensingPlan:

@@ -100,11 +100,18 @@ def checked_validity(codes: object, shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
+#: Each code's word, by the code (the codes are 0 to 5).
+_WORDS: tuple[str, ...] = tuple(Validity(i).word for i in range(len(Validity)))
+
+
 def counts(codes: np.ndarray) -> dict[str, int]:
-    """How many readings have each code, by :attr:`Validity.word` (codes absent left out)."""
+    """How many readings have each code, by :attr:`Validity.word` (codes absent left out; a
+    code that is none raises ValueError)."""
     found = np.bincount(np.asarray(codes, dtype=np.int64).reshape(-1),
-                        minlength=len(Validity))
-    return {Validity(i).word: int(n) for i, n in enumerate(found) if n}
+                        minlength=len(Validity)).tolist()
+    words = _WORDS if len(found) == len(_WORDS) else [Validity(i).word
+                                                      for i in range(len(found))]
+    return {words[i]: n for i, n in enumerate(found) if n}
 
 
 __all__ = ["RangeLimits", "VALIDITY_DTYPE", "Validity", "checked_validity", "counts",

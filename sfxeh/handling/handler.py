@@ -179,12 +179,13 @@ class ExceptionHandler:
             rounds.append(Round(index, current, execution, ehks, classification, recovery, resumed,
                                 "", _join(memory_note, recorded), case))
             current = repaired
-            world = world.with_environment(recovery.environment)
-            unavailable = recovery.unavailable
             if resumed.failure is None:
                 replanned = any(r.recovery.action == "new_plan" for r in rounds)
                 status = "replanned" if replanned else "recovered"
                 break
+            # what the next round reads (a World is checked as it is built: not for nothing)
+            world = world.with_environment(recovery.environment)
+            unavailable = recovery.unavailable
             execution = resumed
         else:
             alert = (f"the repaired plan still fails after {self.kb.max_rounds} round(s) of "

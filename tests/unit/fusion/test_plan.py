@@ -353,6 +353,49 @@ def test_plans_are_frozen_and_hashable():
     assert hash(plan) == hash(copy.deepcopy(plan))
 
 
+def test_regression_a_kept_pruned_copy_is_served_for_its_own_plan_and_sensor_only():
+    """prune_sensor keeps each pruned copy on the plan it pruned: the same plan and sensor get
+    it again, another sensor of the plan, an equal plan built apart or another plan with the
+    same sensor get their own, each what pruning it afresh gives."""
+    from sfxeh.fusion.plan import _drop
+
+    def fresh(plan: SensingPlan, sensor: str) -> SensingPlan:
+        return _drop(plan, {b.description: {sensor} for b in plan.bodies if sensor in b.sensors})
+
+    plan, twin, other = door_plan(), door_plan(), nested_plan()
+    first = prune_sensor(plan, "bw-camera")
+    assert prune_sensor(plan, "bw-camera") is first
+    assert first == fresh(plan, "bw-camera")
+    sonar = prune_sensor(plan, "sonar-1")
+    assert sonar is not first and sonar == fresh(plan, "sonar-1")
+    assert prune_sensor(twin, "bw-camera") is not first
+    assert prune_sensor(twin, "bw-camera") == first
+    in_other = prune_sensor(other, "bw-camera")
+    assert in_other == fresh(other, "bw-camera") and in_other != first
+    # the kept copies are no part of the plan: equality, hashing and a deep copy see fields
+    assert plan == twin and hash(plan) == hash(twin)
+    assert copy.deepcopy(plan) == plan
+    with pytest.raises(PlanError):
+        prune_sensor(plan, "no-such-sensor")  # an error is not kept
+    with pytest.raises(PlanError):
+        prune_sensor(plan, "no-such-sensor")
+
+
+def test_regression_a_plan_keeps_at_most_pruned_kept_copies():
+    """A plan pruned of more sensors than PRUNED_KEPT keeps that many copies, and prunes the
+    others afresh, as before."""
+    from sfxeh.fusion import plan as plan_module
+
+    sensors = [f"s{i}" for i in range(plan_module.PRUNED_KEPT + 5)]
+    wide = build_plan("wide", "p", [Body("d", tuple(sensors))])
+    for sensor in sensors:
+        assert sensor not in prune_sensor(wide, sensor).sensors
+    assert len(wide.__dict__["_pruned"]) == plan_module.PRUNED_KEPT
+    late = sensors[-1]
+    assert prune_sensor(wide, late) is not prune_sensor(wide, late)
+    assert prune_sensor(wide, late) == prune_sensor(wide, late)
+
+
 # --------------------------------------------------------------------------------------------
 # find_cycle
 # --------------------------------------------------------------------------------------------

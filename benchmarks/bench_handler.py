@@ -1111,6 +1111,9 @@ def markdown(results: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from sfxeh.common.allocator import keep_freed_memory
+
+    keep_freed_memory()  # as every sfxeh command does (sfxeh.cli.app)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer sizes, runs and cases (a few minutes)")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")

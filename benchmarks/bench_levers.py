@@ -194,6 +194,9 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from sfxeh.common.allocator import keep_freed_memory
+
+    keep_freed_memory()  # as every sfxeh command does (sfxeh.cli.app)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes", type=int, nargs="*", default=list(bh.SIZES))
     parser.add_argument("--seconds", type=float, default=2.0, help="per variant and cell")

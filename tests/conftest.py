@@ -27,14 +27,14 @@ import pytest  # noqa: E402
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
-# The thread runner sets the allocator to keep freed memory in the process that makes one
-# (sfxeh.common.allocator); the test process keeps returning freed memory as it did, since its
-# resident memory is what the bounded children of later tests inherit (tests/unit/running's
-# conftest says the same of campaigns).  tests/unit/sensing/test_calling_allocator.py checks the
-# setting in fresh interpreters.
-from sfxeh.sensing import calling as _calling  # noqa: E402
+# Every sfxeh command sets the allocator to keep freed memory (sfxeh.common.allocator); the
+# commands the tests run in this process leave it as it was, since its resident memory is what
+# the bounded children of later tests inherit (tests/unit/running's conftest says the same of
+# campaigns).  tests/unit/sensing/test_calling_allocator.py checks the setting in fresh
+# interpreters.
+from sfxeh.common import allocator as _allocator  # noqa: E402
 
-_calling.keep_freed_memory = lambda: True  # type: ignore[assignment]
+_allocator.keep_freed_memory = lambda: True  # type: ignore[assignment]
 
 
 @pytest.fixture(autouse=True)

@@ -136,7 +136,15 @@ def main(verbose: int, isolation: str | None) -> None:
     survive_any_string()
     configure_logging(verbose)
     terminate_as_interrupt()
+    # Every command runs sensor-module tests on a thread whose malloc arena would otherwise
+    # hand each test's buffers back to the system for the next test to fault in again (about
+    # 530 page faults a handling on the paper's plan in high conflict): the command's process
+    # keeps freed memory for reuse, as every process that runs campaign cases does.  A program
+    # that embeds sfxeh decides for its own process (sfxeh.common.allocator).
+    from ..common import allocator
     from ..sensing import set_isolation
+
+    allocator.keep_freed_memory()
 
     set_isolation(isolation)
 

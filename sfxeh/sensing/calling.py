@@ -16,7 +16,6 @@ import time
 from typing import Any, Callable, Sequence
 
 
-from ..common.allocator import keep_freed_memory
 from .checking import InvalidResult, checked, describe
 from .contract import Finding, SensorQuery
 from .loading import MODULE_PREFIX
@@ -130,14 +129,6 @@ class Runner:
         starts its worker here)."""
 
     def __init__(self) -> None:
-        # The test thread's own malloc arena handed the buffers of each test back to the system
-        # once it had freed them (an arena of a thread other than the main one is trimmed, its
-        # heaps unmapped, as soon as they are free), and the next test faulted them in again:
-        # about 530 page faults a handling on the paper's plan in high conflict, where the same
-        # sensor functions on the main thread fault none, and a fifth more CPU for them.  So the
-        # process keeps freed memory for reuse, as every process that runs cases does
-        # (sfxeh.common.allocator; once per process, the same results).
-        keep_freed_memory()
         self._lock = threading.Lock()
         self._inbox: queue.SimpleQueue[Any] = self._start()
 

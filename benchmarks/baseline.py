@@ -184,12 +184,10 @@ class Context:
 def _query(world: World, sensors: tuple[str, ...], params: dict[str, Any],
            involved: tuple[str, ...], bits: Mapping[str, int], types: Mapping[str, str],
            uses: tuple[str, ...]) -> SensorQuery:
-    return SensorQuery(
-        sensors=sensors, params=params,
-        frames={s: world.frames[s] for s in involved if s in world.frames},
-        scans={s: world.scans[s] for s in involved if s in world.scans},
-        selftest={s: world.selftest[s] for s in involved if s in world.selftest},
-        bits=bits, types=types, uses=uses)
+    # the data of the sensors involved as the handler gives it (frames, scans with their
+    # validity, self-tests, scalar values, histories): World.data_of, sfxeh's public reader
+    return SensorQuery(sensors=sensors, params=params, **world.data_of(involved),
+                       bits=bits, types=types, uses=uses)
 
 
 def diagnostic_query(kb: KnowledgeBase, world: World, sensor: str,

@@ -19,6 +19,7 @@ from sfxeh.handling import engine as engine_module
 from sfxeh.handling.handler import ExceptionHandler
 from sfxeh.io.scenario import load_scenario
 from sfxeh.sensing import Runner
+from unbudgeted import without_budgets
 
 REPO = Path(__file__).resolve().parents[3]
 SCENARIOS = REPO / "scenarios"
@@ -57,7 +58,9 @@ LEVERS = ("_round_hand_off", "_only_matched")
 
 def _same_either_way(results: Callable[[], Any], lever: str,
                      monkeypatch: pytest.MonkeyPatch) -> None:
-    """``results()`` with the engine's ``lever`` on equal those with it off."""
+    """``results()`` with the engine's ``lever`` on equal those with it off, every sensor-module
+    call run to its end (a budget running out on a loaded machine is not the lever's doing)."""
+    without_budgets(monkeypatch)
     on = results()
     monkeypatch.setattr(engine_module._Base, lever, False)
     assert results() == on

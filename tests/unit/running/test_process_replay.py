@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Sequence
 
 import pytest
 
@@ -15,37 +14,12 @@ from sfxeh.io import rosbag  # noqa: E402
 from sfxeh.knowledge import load_knowledge  # noqa: E402
 from sfxeh.running import process as process_module  # noqa: E402
 from sfxeh.running.process import PerceptualProcess  # noqa: E402
-from sfxeh.sensing import Finding, Runner  # noqa: E402
 
 from test_rosbag import killian_bag  # noqa: E402
+from unbudgeted import ToTheEnd  # noqa: E402
 
 __all__ = ["killian_bag"]  # the fixture, shared
 REPO = Path(__file__).resolve().parents[3]
-
-
-class ToTheEnd:
-    """A runner that lets every call run to its end (no budget): a budget is wall-clock time,
-    and one running out on a loaded machine changes a record, which is not what is compared
-    here (a cached answer cannot run out; a call that runs can)."""
-
-    isolation = "thread"
-
-    def __init__(self) -> None:
-        self.runner = Runner()
-
-    def warm(self) -> None:
-        self.runner.warm()
-
-    def close(self) -> None:
-        self.runner.close()
-
-    def run(self, function: Any, query: Any, budget: float | None, expected: type = Finding
-            ) -> tuple[Any, bool]:
-        return self.runner.run(function, query, None, expected)
-
-    def run_many(self, calls: Sequence[Any], deadline: float | None = None,
-                 elapsed: list[float] | None = None) -> list[tuple[Any, bool]]:
-        return self.runner.run_many([(f, q, None, e) for f, q, _, e in calls], None, elapsed)
 
 
 @pytest.mark.data

@@ -3,25 +3,18 @@ must conclude as sfxeh does, or its timings compare two different answers."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 from types import ModuleType
 
 from sfxeh.handling.handler import ExceptionHandler
 from sfxeh.io.scenario import load_scenario
+from scripts import script
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 def _baseline() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("sfxeh_test_baseline",
-                                                  REPO / "benchmarks" / "baseline.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return script("benchmarks/baseline.py", "sfxeh_test_baseline")
 
 
 def _summary(result: object) -> tuple:

@@ -2,24 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 
 from sfxeh import check_knowledge, load_knowledge
+from scripts import script
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 def _kbgen() -> object:
-    spec = importlib.util.spec_from_file_location("sfxeh_test_kbgen", REPO / "benchmarks" / "kbgen.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return script("benchmarks/kbgen.py", "sfxeh_test_kbgen")
 
 
 @pytest.mark.parametrize("n", [10, 30])  # two of the benchmarks' sizes (10 to 300)

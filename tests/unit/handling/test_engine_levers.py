@@ -6,9 +6,7 @@ knowledge base; and fewer hand-offs where a round has many."""
 
 from __future__ import annotations
 
-import importlib.util
 import random
-import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -19,6 +17,7 @@ from sfxeh.handling import engine as engine_module
 from sfxeh.handling.handler import ExceptionHandler
 from sfxeh.io.scenario import load_scenario
 from sfxeh.sensing import Runner
+from scripts import script
 from unbudgeted import without_budgets
 
 REPO = Path(__file__).resolve().parents[3]
@@ -26,13 +25,7 @@ SCENARIOS = REPO / "scenarios"
 
 
 def _kbgen() -> Any:
-    spec = importlib.util.spec_from_file_location("sfxeh_test_kbgen_hand_off",
-                                                  REPO / "benchmarks" / "kbgen.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return script("benchmarks/kbgen.py", "sfxeh_test_kbgen_hand_off")
 
 
 def _stable(data: Any) -> Any:

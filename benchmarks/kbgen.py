@@ -154,11 +154,48 @@ def _graph(percept: str, indices: list[int]) -> dict[str, list[str]]:
     return graph
 
 
-def generate(n: int, parent: Path) -> Path:
-    """Write the knowledge base with ``n`` bodies of evidence; return its folder."""
+def more_cases(n: int) -> list[dict[str, str]]:
+    """The recovery cases ``generate(..., extra_cases=k)`` appends (its first ``k``), each a rule
+    of the engine more, for the benchmark of the cost per rule (benchmarks/bench_rules.py):
+
+    1. a malfunction of one plan sensor (specificity 2), then of one plan sensor and its type (3),
+       each ``prune`` (the generic malfunction case's scheme), ``s001`` left out (its own case);
+    2. an environmental change of one pre-condition (1), ``prune`` (the generic one's scheme),
+       ``amb_tB`` and ``amb_tC`` left out (their own cases);
+    3. an environmental change of one pre-condition and one sensor type, then of one
+       pre-condition and one sensor: a cause of an environmental change names neither, so these
+       never match (rules whose patterns no fact can match).
+
+    No two of them, nor one of them and a case of ``generate``, can match one cause at equal
+    specificity (sfxeh and the CLIPS reference break such ties differently).
+    """
+    ids = [s for s in sensor_ids(n) if s != "s001"]
+    pres = [f"g{g:03d}" for g in range((n + GROUP - 1) // GROUP)] + ["g_like"] + [
+        f"amb_{t}" for t in TYPES]
+    out: list[dict[str, str]] = []
+    out += [{"cause": "sensor_malfunction", "sensor": s, "scheme": "prune"} for s in ids]
+    out += [{"cause": "sensor_malfunction", "sensor": s, "sensor_type": sensor_type(int(s[1:])),
+             "scheme": "prune"} for s in ids]
+    out += [{"cause": "environmental_change", "precondition": p, "scheme": "prune"}
+            for p in pres if p not in ("amb_tB", "amb_tC")]
+    out += [{"cause": "environmental_change", "precondition": p, "sensor_type": t,
+             "scheme": "prune"} for p in pres for t in TYPES]
+    out += [{"cause": "environmental_change", "precondition": p, "sensor": s, "scheme": "prune"}
+            for p in pres for s in sensor_ids(n)]
+    return out
+
+
+def generate(n: int, parent: Path, extra_cases: int = 0) -> Path:
+    """Write the knowledge base with ``n`` bodies of evidence; return its folder.
+
+    ``extra_cases``: that many recovery cases more (the first of ``more_cases(n)``), in a folder
+    ``gen_<n>_c<extra_cases>``."""
     if n < 3:
         raise ValueError("a generated knowledge base needs at least 3 bodies of evidence")
-    root = Path(parent) / f"gen_{n}"
+    more = more_cases(n)
+    if extra_cases > len(more):
+        raise ValueError(f"{n} bodies give at most {len(more)} extra recovery cases")
+    root = Path(parent) / (f"gen_{n}_c{extra_cases}" if extra_cases else f"gen_{n}")
     if root.exists():
         shutil.rmtree(root)
     (root / "sensors").mkdir(parents=True)
@@ -209,7 +246,7 @@ def generate(n: int, parent: Path) -> Path:
         {"cause": "sensor_malfunction", "sensor_type": "tB", "scheme": "prune"},
         {"cause": "sensor_malfunction", "scheme": "prune"},
         {"cause": "errant_expectation", "scheme": "alert_planner"},
-    ]}
+    ] + more[:extra_cases]}
     everything = list(range(n))
     no_tc = [i for i in everything if sensor_type(i) != "tC"]
     half = everything[: max(3, n // 2)]
@@ -380,5 +417,5 @@ def random_cases(kb: KnowledgeBase, rng: random.Random, count: int) -> list[Case
     return out
 
 
-__all__ = ["Case", "PER_KIND_HYPOTHESES", "generate", "random_cases", "timed_cases",
+__all__ = ["Case", "PER_KIND_HYPOTHESES", "generate", "more_cases", "random_cases", "timed_cases",
            "with_per_kind_hypotheses"]

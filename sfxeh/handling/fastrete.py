@@ -104,6 +104,8 @@ def _feature_activation(node: Any) -> Any:
     if value_bind is not None and type(value_bind) is not str:
         wildcard = literal = False  # not a plain name: experta's check decides
     literal_value = expected.value if literal else None
+    # The fan-out to the children, when _Layout has planned one for this node (``_fanout``).
+    fanout: list[Any] = [None]
 
     def activate(token: Any) -> Any:
         try:
@@ -153,11 +155,107 @@ def _feature_activation(node: Any) -> Any:
             if (False, name) in context and context[(False, name)] == value:
                 return False
             token = _new(_Token, (token.tag, token.data, {**context, name: value}))
-        for child in node.children:
-            child.callback(token)
+        plan = fanout[0]
+        if plan is None:
+            for child in node.children:
+                child.callback(token)
+        else:
+            plan(token, fact)
         return None
 
+    activate._sfxeh_fanout = fanout  # type: ignore[attr-defined]
+    if literal and path and type(literal_value) in _INDEXED:
+        # What _fanout's index needs to know: this node passes only facts whose value at
+        # ``path`` equals ``literal_value``.
+        activate._sfxeh_literal = (path, literal_value)  # type: ignore[attr-defined]
     return activate
+
+
+#: Value types whose equality agrees with their hash and answers a bool: a literal of one of
+#: these is equal to a value of one of these only if a dict finds the one by the other.
+_INDEXED = frozenset({str, int, float, bool, bytes, type(None)})
+
+_ABSENT = object()  # a key path that does not resolve, or a value no literal child tests for
+
+
+def _fanout(children: list[Any]) -> Any:
+    """A fan-out from an alpha node to its (quiet) ``children`` that costs nothing for a child
+    that cannot take the token, or None where there is nothing to save.
+
+    * Alpha index: the children that test one key path for a literal (experta's ``L``, or a
+      plain value in a pattern) are looked up by the fact's value at that path, so a fact
+      reaches only those whose literal it has, not every sibling (a recovery case per sensor
+      puts one literal test per case under the cause type's).  A child that would have failed
+      is not called (its test, and nothing else, is skipped); the others are called in their
+      order among all children.  A value of another type than ``_INDEXED`` (whose equality a
+      dict lookup might not answer alike) reaches every child, as before.
+    * Right unlinking: a NOT node with nothing in its left memory only files the token in its
+      right memory (``_not_right`` with no left token to count for); that is done here, without
+      the call (a ``Chosen`` fact goes to the NOT node of every recovery case).
+    """
+    literal: dict[tuple[Any, ...], list[int]] = {}
+    for position, child in enumerate(children):
+        test = getattr(child.callback, "_sfxeh_literal", None)
+        if test is not None:
+            literal.setdefault(test[0], []).append(position)
+    indexed = {path: positions for path, positions in literal.items() if len(positions) > 1}
+    unlinkable = [getattr(c.callback, "__func__", None) is _not_right for c in children]
+    if not indexed and sum(unlinkable) < 2:
+        return None
+    tested = {position for positions in indexed.values() for position in positions}
+    tables: list[tuple[tuple[Any, ...], dict[Any, set[int]]]] = []
+    for path, positions in indexed.items():
+        table: dict[Any, set[int]] = {}
+        for position in positions:
+            table.setdefault(children[position].callback._sfxeh_literal[1], set()).add(position)
+        tables.append((path, table))
+    entries = tuple((c.callback, c.callback.__self__ if unlinkable[i] else None)
+                    for i, c in enumerate(children))
+    memo: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+
+    def select(key: tuple[Any, ...]) -> tuple[Any, ...]:
+        passing = set(range(len(children))) - tested
+        for (_, table), value in zip(tables, key):
+            if value is not _ABSENT:
+                passing |= table[value]
+        chosen = memo[key] = tuple(entries[i] for i in sorted(passing))
+        return chosen
+
+    def fan(token: Any, fact: Any) -> None:
+        selected = entries
+        if tables:
+            key = []
+            for path, table in tables:
+                value = fact
+                try:
+                    for part in path:
+                        value = value[part]
+                except (IndexError, KeyError, TypeError):
+                    value = _ABSENT
+                else:
+                    if type(value) not in _INDEXED:
+                        key = None
+                        break
+                    if value not in table:
+                        value = _ABSENT
+                key.append(value)
+            if key is not None:
+                key_ = tuple(key)
+                found = memo.get(key_)
+                selected = select(key_) if found is None else found
+        info = None
+        for callback, not_node in selected:
+            if not_node is None or not_node.left_memory:
+                callback(token)
+                continue
+            if info is None:  # _not_right's TokenInfo, the same for each NOT node
+                info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
+            if token.tag == _VALID:
+                not_node.right_memory.append(info)
+            else:
+                not_node.right_memory.remove(info)
+
+    return fan
 
 
 # The quiet activations of the beta network and the conflict sets.  Each does what experta's
@@ -387,9 +485,12 @@ def _quiet_callback(node: Any, callback: Any) -> Any:
     return callback
 
 
-#: The ``_reset`` functions ``TypedReteMatcher.reset`` does in place, by position: a join's
-#: (two lists), a NOT node's (a dict and a list) and a conflict set's (a set).
-_WIPES = (_OrdinaryMatchNode._reset, _NotNode._reset, _ConflictSetNode._reset)
+#: The ``_reset`` functions ``TypedReteMatcher.reset`` does in place, with the memories each
+#: wipes: a join's (two lists), a NOT node's (a dict and a list) and a conflict set's (a set).
+_WIPES: dict[Any, tuple[tuple[str, type], ...]] = {
+    _OrdinaryMatchNode._reset: (("left_memory", list), ("right_memory", list)),
+    _NotNode._reset: (("left_memory", dict), ("right_memory", list)),
+    _ConflictSetNode._reset: (("memory", set),)}
 
 
 class _Layout:
@@ -409,9 +510,8 @@ class _Layout:
         # How each node with a memory is wiped: experta's ``_reset`` of the three node types
         # with one, done in place (a Python call per node fewer: 33 on the paper's network),
         # and any other node's own ``_reset``.
-        self.wipes: tuple[tuple[dict[str, Any], int], ...] = tuple(
-            (n.__dict__, _WIPES.index(type(n)._reset)) for n in ordered
-            if type(n)._reset in _WIPES)
+        self.wipes: tuple[tuple[dict[str, Any], tuple[tuple[str, type], ...]], ...] = tuple(
+            (n.__dict__, _WIPES[type(n)._reset]) for n in ordered if type(n)._reset in _WIPES)
         self.memories = tuple(n._reset for n in ordered
                               if type(n)._reset not in _WIPES
                               and type(n)._reset is not _NoMemory._reset)
@@ -441,6 +541,12 @@ class _Layout:
                     route.extend(c.callback for c in self.quiet[child.node])
             self.routes[fact_type] = tuple(route)
         self.untyped = self.routes.pop(None)
+        # Each quiet alpha activation's fan-out to its children (``_fanout``), where it saves.
+        for kids in self.quiet.values():
+            for child in kids:
+                cell = getattr(child.callback, "_sfxeh_fanout", None)
+                if cell is not None:
+                    cell[0] = _fanout(self.quiet[child.node])
 
     def adopt(self) -> None:
         """Make the conflict sets note themselves in this layout's ``dirty`` (the matcher whose
@@ -521,15 +627,17 @@ class TypedReteMatcher(_ReteMatcher):
         if _watchers.MATCHER.isEnabledFor(logging.DEBUG):
             return super().reset()
         layout = self._layout_of()
-        for memory, kind in layout.wipes:
-            if kind == 0:
-                memory["left_memory"] = []
-                memory["right_memory"] = []
-            elif kind == 1:
-                memory["left_memory"] = {}
-                memory["right_memory"] = []
-            else:
-                memory["memory"] = set()
+        # An empty memory is left as it is and a filled one emptied in place (the same empty
+        # list, dict or set experta's ``_reset`` would put there): a new container per memory
+        # was three per rule and reset, each one the garbage collector then tracks and visits.
+        for memory, names in layout.wipes:
+            for name, kind in names:
+                held = memory.get(name)
+                if type(held) is kind:
+                    if held:
+                        held.clear()
+                else:
+                    memory[name] = kind()
         for reset_memory in layout.memories:
             reset_memory()
         return None

@@ -1024,3 +1024,218 @@ def test_regression_retract_of_a_fact_id_mapping_goes_to_the_fact_list() -> None
     assert all(f != fact for f in real.facts.values())
     with pytest.raises(IndexError):
         real.retract(fact)
+
+
+# -- the alpha index, right unlinking and the in-place reset ----------------------------------
+
+
+class _Anything(str):
+    """A value whose equality a dict lookup does not answer: equal to everything (experta's
+    literal test ``literal == value`` is then true for every literal, through the reflection)."""
+
+    def __eq__(self, other: object) -> bool:
+        return True
+
+    __hash__ = str.__hash__
+
+
+#: Literals the rules of ``_literal_engine`` test for: equal across types (1, True, 1.0), a NaN
+#: (never equal, even to itself), -0.0 and 0.0, strings, bytes, None and a big int.
+_LITERALS = (1, True, 1.0, 0, False, -0.0, "a", "b", "", None, b"a", 2 ** 70, float("nan"), "1")
+#: Values declared: the literals, values no literal tests for, and values of other types (a
+#: tuple, the equal-to-everything string) that must reach every literal test.
+_VALUES = _LITERALS + (2, "c", 0.5, (1,), _Anything("z"))
+
+
+def _literal_engine(shimmed: bool):
+    """An engine with many sibling literal tests on two slots of one fact class and one NOT
+    node per rule over one shared right input (as sfxeh's recovery cases have), with our
+    matcher and mixin (``shimmed``) or with plain experta's."""
+    from experta.matchers import ReteMatcher
+
+    from sfxeh.handling.adapter import NOT, Fact, KnowledgeEngine, Rule, W
+
+    class Item(Fact):
+        pass
+
+    class Mark(Fact):
+        pass
+
+    bases = (fastrete.FastEngineMixin, KnowledgeEngine) if shimmed else (KnowledgeEngine,)
+    namespace: dict = {"__strategy__": adapter.PlainDepthStrategy,
+                       "__matcher__": fastrete.TypedReteMatcher if shimmed else ReteMatcher,
+                       "Item": Item, "Mark": Mark}
+
+    def logger(name: str):
+        def fire(self, **values):
+            self.fired.append((name, tuple(sorted((k, repr(v)) for k, v in values.items()))))
+        return fire
+
+    # Every rule its own salience: activations of two rules on the same facts at one salience
+    # come out in an order plain experta does not keep from one engine to the next.
+    for i, literal in enumerate(_LITERALS):
+        namespace[f"v{i}"] = Rule(Item(v=literal, w=W("w")), salience=i)(logger(f"v{i}"))
+        namespace[f"u{i}"] = Rule(Item(u=literal), salience=20 + i)(logger(f"u{i}"))
+        namespace[f"uv{i}"] = Rule(Item(u=literal, v=_LITERALS[-1 - i]), salience=40 + i)(
+            logger(f"uv{i}"))
+        namespace[f"unmarked{i}"] = Rule(Item(v=literal, w=W("k")), NOT(Mark(k=W("k"))),
+                                         salience=100 + i)(logger(f"unmarked{i}"))
+    namespace["any_item"] = Rule(Item(v=W("x")), salience=-1)(logger("any_item"))
+
+    def __init__(self):
+        KnowledgeEngine.__init__(self)
+        self.fired = []
+
+    namespace["__init__"] = __init__
+    return type("LiteralRules", bases, namespace)()
+
+
+def _literal_play(engine, ops) -> list:
+    """Reset ``engine`` and apply ``ops``: ("item", v, u, w) / ("mark", w) declare (an index out
+    of ``_VALUES`` leaves the slot out), ("retract", n) retracts the n-th fact left, ("run",)
+    runs; then a last run.  What fired and the facts left, after each run."""
+    Item, Mark = type(engine).Item, type(engine).Mark
+    engine.fired = []
+    engine.reset()
+    out = []
+    for op in ops:
+        if op[0] == "item":
+            slots = {k: _VALUES[i] for k, i in zip("vuw", op[1:]) if i < len(_VALUES)}
+            engine.declare(Item(**slots))
+        elif op[0] == "mark":
+            engine.declare(Mark(k=_VALUES[op[1] % len(_VALUES)]))
+        elif op[0] == "retract":
+            facts = sorted(engine.facts.values(), key=lambda f: f["__factid__"])
+            if facts:
+                engine.retract(facts[op[1] % len(facts)])
+        else:
+            engine.run()
+            out.append(list(engine.fired))
+    engine.run()
+    out.append(list(engine.fired))
+    out.append(sorted(repr(f) for f in engine.facts.values()))
+    return out
+
+
+def _literal_ops(seed: int, n: int = 40) -> list:
+    import random
+
+    rng = random.Random(seed)
+    ops: list = []
+    for _ in range(n):
+        roll = rng.random()
+        if roll < 0.5:
+            ops.append(("item", *(rng.randrange(len(_VALUES) + 2) for _ in range(3))))
+        elif roll < 0.7:
+            ops.append(("mark", rng.randrange(len(_VALUES))))
+        elif roll < 0.85:
+            ops.append(("retract", rng.randrange(50)))
+        else:
+            ops.append(("run",))
+    return ops
+
+
+def test_literal_engine_builds_the_networks_the_alpha_index_and_unlinking_are_for():
+    engine = _literal_engine(True)
+    engine.reset()
+    layout = engine.matcher._layout_of()
+    planned = [child.callback._sfxeh_fanout[0] for kids in layout.quiet.values() for child in kids
+               if getattr(child.callback, "_sfxeh_fanout", [None])[0] is not None]
+    assert len(planned) >= 2  # the literal siblings of v and u, the NOT nodes under Mark's k
+    nots = [n for n in layout.loud if type(n).__name__ == "NotNode"]
+    assert len(nots) >= len(_LITERALS) - 3  # L(1), L(True) and L(1.0) may share a node
+
+
+def test_alpha_index_and_right_unlinking_fire_like_plain_experta():
+    """Sibling literal tests reached through the alpha index, and NOT nodes with an empty left
+    memory filed without their call: the same firings, in the same order, as plain experta."""
+    for seed in range(12):
+        ops = _literal_ops(seed)
+        assert _literal_play(_literal_engine(True), ops) == \
+            _literal_play(_literal_engine(False), ops), seed
+
+
+def test_alpha_index_and_right_unlinking_keep_experta_memories_and_activations():
+    """The literal engine on the quiet wiring and on experta's own (a Rete watcher on): after
+    every change, the same activations and the same memory in every node (the NOT nodes' right
+    memories filed without ``_not_right`` among them)."""
+    import logging
+
+    from experta import watchers
+
+    engine = _literal_engine(True)
+    log = _recording(engine)
+    ops = _literal_ops(7, 80)
+    quiet = _literal_play(engine, ops)
+    assert engine.matcher._quiet
+    quiet_log, log[:] = list(log), []
+    level = watchers.MATCHER.level
+    watchers.MATCHER.setLevel(logging.DEBUG)
+    try:
+        loud = _literal_play(engine, ops)
+        assert not engine.matcher._quiet
+    finally:
+        watchers.MATCHER.setLevel(level)
+    assert quiet == loud
+    assert len(quiet_log) == len(log) > 40
+    for step, (mine, theirs) in enumerate(zip(quiet_log, log)):
+        assert mine == theirs, step
+    assert any(name == "right_memory" and items
+               for _, states in log for state in states for name, _, items in state)
+
+
+def test_alpha_index_passes_values_a_dict_cannot_answer_to_every_literal_test():
+    """A value of a type outside ``_INDEXED`` (here one equal to everything) reaches every
+    sibling literal test, as experta's would; a NaN literal passes no value, not even itself."""
+    nan = next(i for i, v in enumerate(_LITERALS) if v != v)
+    ops = [("item", len(_VALUES) - 1, len(_VALUES), 0), ("item", nan, len(_VALUES), 1), ("run",)]
+    shimmed = _literal_play(_literal_engine(True), ops)
+    assert shimmed == _literal_play(_literal_engine(False), ops)
+    fired = [name for name, _ in shimmed[0]]
+    assert {f"v{i}" for i in range(len(_LITERALS))} <= set(fired)  # the equal-to-everything one
+    assert fired.count(f"v{nan}") == 1  # ... and not the NaN item, for the NaN literal
+
+
+try:
+    from hypothesis import given, settings, strategies as st
+except ImportError:  # pragma: no cover - hypothesis is a test extra
+    given = None
+
+if given is not None:
+    _op = st.one_of(
+        st.tuples(st.just("item"), *[st.integers(0, len(_VALUES) + 1)] * 3),
+        st.tuples(st.just("mark"), st.integers(0, len(_VALUES) - 1)),
+        st.tuples(st.just("retract"), st.integers(0, 40)),
+        st.tuples(st.just("run")))
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.lists(_op, max_size=30))
+    def test_alpha_index_and_right_unlinking_fire_like_plain_experta_for_any_ops(ops):
+        assert _literal_play(_literal_engine(True), ops) == \
+            _literal_play(_literal_engine(False), ops)
+
+
+def test_regression_fast_reset_empties_memories_in_place_with_experta_types():
+    """The reset empties a filled memory in place and leaves an empty one as it is; a memory
+    that is not of the type experta's ``_reset`` makes gets a new one of that type."""
+    engine = _literal_engine(True)
+    _literal_play(engine, _literal_ops(3))
+    layout = engine.matcher._layout_of()
+    nodes = list(layout.loud)
+    filled = [(n, name) for n in nodes for name in ("left_memory", "right_memory", "memory")
+              if getattr(n, name, None)]
+    assert filled
+    held = {(id(n), name): getattr(n, name) for n, name in filled}
+    victim = next(n for n in nodes if type(n).__name__ == "NotNode")
+    victim.right_memory = ()
+    engine.matcher.reset()
+    expected = {"OrdinaryMatchNode": (list, list), "NotNode": (dict, list), "ConflictSetNode": (set,)}
+    for n in nodes:
+        kinds = expected.get(type(n).__name__)
+        if kinds is None:
+            continue
+        names = ("memory",) if len(kinds) == 1 else ("left_memory", "right_memory")
+        for name, kind in zip(names, kinds):
+            assert type(getattr(n, name)) is kind and not getattr(n, name)
+    assert all(getattr(n, name) is held[(id(n), name)] for n, name in filled
+               if n is not victim or name != "right_memory")

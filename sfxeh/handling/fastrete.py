@@ -178,7 +178,71 @@ _INDEXED = frozenset({str, int, float, bool, bytes, type(None)})
 _ABSENT = object()  # a key path that does not resolve, or a value no literal child tests for
 
 
-def _fanout(children: list[Any]) -> Any:
+class _NotGroup:
+    """NOT nodes that are all the children of one alpha node, none downstream of another: each
+    gets every token that node passes, so their right memories always hold the same tokens in
+    the same order.  While the quiet wiring is in place (``share``) they hold one list, which a
+    token is filed in once for all of them; only the nodes with something in their left memory
+    (``lefted``, kept by ``_not_left``) then count it.  experta's own wiring gets each node its
+    own copy back (``unshare``)."""
+
+    def __init__(self, nodes: list[Any], filled: list[Any]) -> None:
+        self.nodes = tuple(nodes)
+        self.filled = filled  # the layout's memories to wipe at the next reset
+        self.shared: list[Any] | None = None
+        self.entry: tuple[dict[str, Any], tuple[tuple[str, type], ...]] | None = None
+        #: position -> node, for the nodes whose left memory holds something
+        self.lefted: dict[int, Any] = {}
+
+    def share(self) -> None:
+        memories = [n.__dict__.get("right_memory") for n in self.nodes]
+        first = memories[0]
+        if type(first) is not list or any(type(m) is not list or m != first
+                                          for m in memories[1:]):
+            self.unshare()
+            return
+        for position, node in enumerate(self.nodes):
+            node.__dict__["right_memory"] = first
+            node.__dict__["_sfxeh_lefted"] = (self.lefted, position)
+        self.shared = first
+        self.entry = ({"right_memory": first}, (("right_memory", list),))
+        self.lefted.clear()
+        self.lefted.update((p, n) for p, n in enumerate(self.nodes) if n.left_memory)
+
+    def unshare(self) -> None:
+        if self.shared is not None:
+            for node in self.nodes:
+                node.__dict__["right_memory"] = list(self.shared)
+        for node in self.nodes:
+            node.__dict__.pop("_sfxeh_lefted", None)
+        self.shared = self.entry = None
+
+
+def _downstream(node: Any, seen: set[int]) -> None:
+    for child in node.children:
+        if id(child.node) not in seen:
+            seen.add(id(child.node))
+            _downstream(child.node, seen)
+
+
+def _group_of(children: list[Any], filled: list[Any]) -> _NotGroup | None:
+    """The ``_NotGroup`` of ``children`` if they are all quiet NOT-node right inputs of
+    distinct nodes (at least two), none reachable from another; None otherwise."""
+    nodes = [getattr(c.callback, "__self__", None) for c in children]
+    if (len(nodes) < 2 or any(getattr(c.callback, "__func__", None) is not _not_right
+                              for c in children) or len({id(n) for n in nodes}) < len(nodes)):
+        return None
+    members = {id(n) for n in nodes}
+    for node in nodes:
+        seen: set[int] = set()
+        _downstream(node, seen)
+        if seen & members:
+            return None
+    return _NotGroup(nodes, filled)
+
+
+def _fanout(children: list[Any], filled: list[Any] | None = None,
+            groups: dict[tuple[int, ...], _NotGroup] | None = None) -> Any:
     """A fan-out from an alpha node to its (quiet) ``children`` that costs nothing for a child
     that cannot take the token, or None where there is nothing to save.
 
@@ -191,8 +255,26 @@ def _fanout(children: list[Any]) -> Any:
       dict lookup might not answer alike) reaches every child, as before.
     * Right unlinking: a NOT node with nothing in its left memory only files the token in its
       right memory (``_not_right`` with no left token to count for); that is done here, without
-      the call (a ``Chosen`` fact goes to the NOT node of every recovery case).
+      the call (a ``Chosen`` fact goes to the NOT node of every recovery case).  Where the
+      children are a ``_NotGroup`` (as those NOT nodes are), the token is filed once in their
+      shared right memory, and counted only by the nodes with a left memory.
+
+    ``filled`` is the layout's list of memories to wipe at the next reset, ``groups`` its NOT
+    groups by their nodes (a node reached from two parents has one group; a NOT node is in one
+    group at most).
     """
+    if filled is not None and groups is not None:
+        key = tuple(id(getattr(c.callback, "__self__", None)) for c in children)
+        group = groups.get(key)
+        if group is None:
+            group = _group_of(children, filled)
+            taken = {id(n) for g in groups.values() for n in g.nodes}
+            if group is not None and not taken.intersection(key):
+                groups[key] = group
+            else:
+                group = None
+        if group is not None:
+            return _group_fan(group, _fanout(children))
     literal: dict[tuple[Any, ...], list[int]] = {}
     for position, child in enumerate(children):
         test = getattr(child.callback, "_sfxeh_literal", None)
@@ -251,9 +333,39 @@ def _fanout(children: list[Any]) -> Any:
             if info is None:  # _not_right's TokenInfo, the same for each NOT node
                 info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
             if token.tag == _VALID:
-                not_node.right_memory.append(info)
+                memory = not_node.right_memory
+                if not memory:
+                    _note_filled(not_node)
+                memory.append(info)
             else:
                 not_node.right_memory.remove(info)
+
+    return fan
+
+
+def _group_fan(group: _NotGroup, per_node: Any) -> Any:
+    """The fan-out to a ``_NotGroup``: ``_not_right`` of each node in turn, with the token filed
+    once in their shared right memory (``per_node`` while they do not share one)."""
+    nodes, lefted = group.nodes, group.lefted
+
+    def fan(token: Any, fact: Any) -> None:
+        shared = group.shared
+        if shared is None:
+            per_node(token, fact)
+            return
+        context = token.context
+        info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
+        if token.tag == _VALID:
+            if not shared:
+                group.filled.append(group.entry)
+            shared.append(info)
+            inc = 1
+        else:
+            shared.remove(info)
+            inc = -1
+        if lefted:
+            for position in sorted(lefted):
+                _not_right_count(nodes[position], context, inc)
 
     return fan
 
@@ -299,7 +411,10 @@ def _join_activation(node: Any, is_left: bool) -> Any:
         context = token.context
         info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
         if token.tag == _VALID:
-            node.__dict__[side].append(info)
+            memory = node.__dict__[side]
+            if not memory:
+                _note_filled(node)
+            memory.append(info)
         else:
             try:
                 node.__dict__[side].remove(info)
@@ -334,16 +449,38 @@ def _join_activation(node: Any, is_left: bool) -> Any:
     return activate
 
 
+def _note_filled(node: Any) -> None:
+    """Tell the matcher's layout that ``node`` has a memory to wipe at the next reset."""
+    note = node.__dict__.get("_sfxeh_note")
+    if note is not None:
+        note()
+
+
+def _left_changed(node: Any) -> None:
+    """Keep the register of a group's NOT nodes with a left memory (``_NotGroup.lefted``)."""
+    lefted = node.__dict__.get("_sfxeh_lefted")
+    if lefted is not None:
+        register, position = lefted
+        if node.left_memory:
+            register[position] = node
+        else:
+            register.pop(position, None)
+
+
 def _not_left(node: Any, token: Any) -> None:
     """``NotNode._activate_left``."""
     right_memory = node.right_memory
     valid = token.tag == _VALID
+    left_memory = node.left_memory
+    if valid and not left_memory:
+        _note_filled(node)
     if not right_memory:
         info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
         if valid:
-            node.left_memory[info] = 0
+            left_memory[info] = 0
         else:
-            del node.left_memory[info]
+            del left_memory[info]
+        _left_changed(node)
         for child in node.children:
             child.callback(token)
         return
@@ -359,9 +496,10 @@ def _not_left(node: Any, token: Any) -> None:
             child.callback(token)
     info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
     if valid:
-        node.left_memory[info] = count
+        left_memory[info] = count
     else:
-        del node.left_memory[info]
+        del left_memory[info]
+    _left_changed(node)
 
 
 def _not_right(node: Any, token: Any) -> None:
@@ -369,11 +507,20 @@ def _not_right(node: Any, token: Any) -> None:
     context = token.context
     info = _new(_TokenInfo, (frozenset(token.data), frozenset(context.items())))
     if token.tag == _VALID:
-        node.right_memory.append(info)
+        memory = node.right_memory
+        if not memory:
+            _note_filled(node)
+        memory.append(info)
         inc = 1
     else:
         inc = -1
         node.right_memory.remove(info)
+    _not_right_count(node, context, inc)
+
+
+def _not_right_count(node: Any, context: Any, inc: int) -> None:
+    """The rest of ``NotNode._activate_right``, once the token is filed: the left tokens it
+    matches counted, and those it blocks or frees passed on."""
     left_memory = node.left_memory
     for left in left_memory:
         if _same_context(left.context, context):
@@ -541,18 +688,49 @@ class _Layout:
                     route.extend(c.callback for c in self.quiet[child.node])
             self.routes[fact_type] = tuple(route)
         self.untyped = self.routes.pop(None)
+        # What the next reset is to wipe: everything (``full``: the first reset, and any after
+        # experta's own wiring ran), or the memories the quiet wiring noted as filled (each
+        # entry one of ``wipes``; a conflict set's noted through ``dirty``, a NOT group's shared
+        # right memory as its ``_NotGroup.entry``), so that a reset costs nothing for a rule
+        # whose memories stayed empty.
+        self.full = True
+        self.filled: list[tuple[dict[str, Any], tuple[tuple[str, type], ...]]] = []
+        by_node = {id(memory): (memory, names) for memory, names in self.wipes}
+        self.set_wipes = tuple(by_node[id(n.__dict__)] for n in self.conflict_sets
+                               if id(n.__dict__) in by_node)
+        if len(self.set_wipes) != len(self.conflict_sets):  # pragma: no cover - a set subclass
+            self.set_wipes = ()
         # Each quiet alpha activation's fan-out to its children (``_fanout``), where it saves.
+        self.groups: dict[tuple[int, ...], _NotGroup] = {}
+        # Only the activations this layout made: one of a network already on the quiet wiring
+        # (a layout a test makes while it runs) leaves the matcher's own alone.
+        made = {id(q.callback) for n, kids in self.loud.items()
+                for c, q in zip(kids, self.quiet[n]) if q.callback is not c.callback}
         for kids in self.quiet.values():
             for child in kids:
                 cell = getattr(child.callback, "_sfxeh_fanout", None)
-                if cell is not None:
-                    cell[0] = _fanout(self.quiet[child.node])
+                if cell is not None and id(child.callback) in made:
+                    cell[0] = _fanout(self.quiet[child.node], self.filled, self.groups)
 
     def adopt(self) -> None:
-        """Make the conflict sets note themselves in this layout's ``dirty`` (the matcher whose
-        layout this is calls it; another layout of the same network only reads it)."""
+        """Make the conflict sets note themselves in this layout's ``dirty``, and the other nodes
+        with a memory their filling in its ``filled`` (the matcher whose layout this is calls
+        it; another layout of the same network only reads it)."""
         for position, csn in enumerate(self.conflict_sets):
             csn.__dict__["_sfxeh_mark"] = _partial(self.dirty.append, position)
+        sets = {id(csn.__dict__) for csn in self.conflict_sets}
+        for entry in self.wipes:
+            if id(entry[0]) not in sets:
+                entry[0]["_sfxeh_note"] = _partial(self.filled.append, entry)
+
+    def share(self, quiet: bool) -> None:
+        """The NOT groups' shared right memories in place for the quiet wiring, or each node's
+        own for experta's."""
+        for group in self.groups.values():
+            if quiet:
+                group.share()
+            else:
+                group.unshare()
 
     @staticmethod
     def _typed(child: Any) -> Any:
@@ -616,8 +794,13 @@ class TypedReteMatcher(_ReteMatcher):
             return
         layout = self.__dict__.get("_layout")
         if layout is not None:
+            if not quiet:
+                layout.share(False)
+                layout.full = True  # experta's code fills memories without noting them
             for node, children in (layout.quiet if quiet else layout.loud).items():
                 node.children = children
+            if quiet:
+                layout.share(True)
         self.__dict__["_quiet"] = quiet and layout is not None
 
     def _get_conflict_set_nodes(self) -> tuple[Any, ...]:  # type: ignore[override]
@@ -625,12 +808,18 @@ class TypedReteMatcher(_ReteMatcher):
 
     def reset(self) -> None:
         if _watchers.MATCHER.isEnabledFor(logging.DEBUG):
+            self._wire(quiet=False)  # each NOT node its own right memory, for experta's reset
             return super().reset()
         layout = self._layout_of()
         # An empty memory is left as it is and a filled one emptied in place (the same empty
         # list, dict or set experta's ``_reset`` would put there): a new container per memory
         # was three per rule and reset, each one the garbage collector then tracks and visits.
-        for memory, names in layout.wipes:
+        # Only the memories noted as filled since the last reset are looked at, unless
+        # experta's wiring ran since (a Rete watcher was on) or this is the first reset.
+        full = layout.full or not layout.set_wipes
+        if layout.dirty:  # conflict sets filled since the last changes()
+            layout.filled.extend(layout.set_wipes[p] for p in layout.dirty)
+        for memory, names in (layout.wipes if full else layout.filled):
             for name, kind in names:
                 held = memory.get(name)
                 if type(held) is kind:
@@ -638,6 +827,13 @@ class TypedReteMatcher(_ReteMatcher):
                         held.clear()
                 else:
                     memory[name] = kind()
+        layout.filled.clear()
+        if full:
+            layout.full = False
+            if self._quiet:
+                layout.share(True)  # a memory replaced above is shared again
+        for group in layout.groups.values():
+            group.lefted.clear()
         for reset_memory in layout.memories:
             reset_memory()
         return None
@@ -674,7 +870,10 @@ class TypedReteMatcher(_ReteMatcher):
         if self._quiet and layout.plain_sets:  # only quiet activations were made
             if dirty:
                 conflict_sets = layout.conflict_sets
-                for position in (dirty if len(dirty) == 1 else sorted(set(dirty))):
+                positions = dirty if len(dirty) == 1 else sorted(set(dirty))
+                layout.filled.extend([layout.set_wipes[p] for p in positions]
+                                     if layout.set_wipes else ())
+                for position in positions:
                     csn = conflict_sets[position]  # ConflictSetNode.get_activations, in place
                     if csn.added or csn.removed:
                         added += csn.added
@@ -688,6 +887,8 @@ class TypedReteMatcher(_ReteMatcher):
                 c_added, c_removed = csn.get_activations()
                 added.extend(c_added)
                 removed.extend(c_removed)
+        if dirty and layout.set_wipes:
+            layout.filled.extend(layout.set_wipes[p] for p in dirty)
         dirty.clear()
         return added, removed
 

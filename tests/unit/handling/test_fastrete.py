@@ -1215,27 +1215,93 @@ if given is not None:
             _literal_play(_literal_engine(False), ops)
 
 
+def _memory_kinds(node):
+    kinds = {"OrdinaryMatchNode": (("left_memory", list), ("right_memory", list)),
+             "NotNode": (("left_memory", dict), ("right_memory", list)),
+             "ConflictSetNode": (("memory", set),)}
+    return kinds.get(type(node).__name__, ())
+
+
 def test_regression_fast_reset_empties_memories_in_place_with_experta_types():
-    """The reset empties a filled memory in place and leaves an empty one as it is; a memory
-    that is not of the type experta's ``_reset`` makes gets a new one of that type."""
+    """The reset empties the memories the quiet wiring filled, in place, and leaves the others
+    as they are: every memory empty and of the type experta's ``_reset`` makes, after a quiet
+    run and after one on experta's own wiring (a Rete watcher on) alike."""
+    import logging
+
+    from experta import watchers
+
     engine = _literal_engine(True)
     _literal_play(engine, _literal_ops(3))
-    layout = engine.matcher._layout_of()
-    nodes = list(layout.loud)
-    filled = [(n, name) for n in nodes for name in ("left_memory", "right_memory", "memory")
-              if getattr(n, name, None)]
-    assert filled
-    held = {(id(n), name): getattr(n, name) for n, name in filled}
-    victim = next(n for n in nodes if type(n).__name__ == "NotNode")
-    victim.right_memory = ()
+    nodes = list(engine.matcher._layout_of().loud)
+    held = {(id(n), name): getattr(n, name) for n in nodes for name, _ in _memory_kinds(n)}
+    filled = [key for key, memory in held.items() if memory]
+    assert len(filled) > 10
     engine.matcher.reset()
-    expected = {"OrdinaryMatchNode": (list, list), "NotNode": (dict, list), "ConflictSetNode": (set,)}
     for n in nodes:
-        kinds = expected.get(type(n).__name__)
-        if kinds is None:
-            continue
-        names = ("memory",) if len(kinds) == 1 else ("left_memory", "right_memory")
-        for name, kind in zip(names, kinds):
-            assert type(getattr(n, name)) is kind and not getattr(n, name)
-    assert all(getattr(n, name) is held[(id(n), name)] for n, name in filled
-               if n is not victim or name != "right_memory")
+        for name, kind in _memory_kinds(n):
+            memory = getattr(n, name)
+            assert type(memory) is kind and not memory
+            assert memory is held[(id(n), name)]
+    level = watchers.MATCHER.level
+    watchers.MATCHER.setLevel(logging.DEBUG)
+    try:
+        _literal_play(engine, _literal_ops(4))  # experta's wiring, memories filled unnoted
+    finally:
+        watchers.MATCHER.setLevel(level)
+    assert any(getattr(n, name) for n in nodes for name, _ in _memory_kinds(n))
+    engine.matcher.reset()
+    assert all(type(getattr(n, name)) is kind and not getattr(n, name)
+               for n in nodes for name, kind in _memory_kinds(n))
+
+
+def test_not_group_shares_one_right_memory_only_on_the_quiet_wiring():
+    """The NOT nodes under ``Mark``'s binding hold one right memory while the quiet wiring is
+    in place, and each its own (equal) copy on experta's; a run that turns the watcher off
+    half-way fires as plain experta does."""
+    import logging
+
+    from experta import watchers
+
+    engine = _literal_engine(True)
+    ops = _literal_ops(5, 60)
+    _literal_play(engine, ops)
+    groups = list(engine.matcher._layout.groups.values())
+    assert groups and max(len(g.nodes) for g in groups) >= len(_LITERALS) - 3
+    group = max(groups, key=lambda g: len(g.nodes))
+    assert all(n.right_memory is group.shared for n in group.nodes) and group.shared
+    level = watchers.MATCHER.level
+    watchers.MATCHER.setLevel(logging.DEBUG)
+    try:
+        engine.matcher.changes()  # experta's wiring from here on
+        memories = [n.right_memory for n in group.nodes]
+        assert len({id(m) for m in memories}) == len(memories)
+        assert all(m == memories[0] for m in memories) and memories[0]
+    finally:
+        watchers.MATCHER.setLevel(level)
+
+    for seed in range(4):
+        ops = _literal_ops(20 + seed, 60)
+        half = len(ops) // 2
+        mixed = _literal_engine(True)
+        watchers.MATCHER.setLevel(logging.DEBUG)
+        try:
+            first = _literal_play_partial(mixed, ops[:half], reset=True)
+        finally:
+            watchers.MATCHER.setLevel(level)
+        second = _literal_play_partial(mixed, ops[half:], reset=False)
+        plain = _literal_engine(False)
+        expected = (_literal_play_partial(plain, ops[:half], reset=True),
+                    _literal_play_partial(plain, ops[half:], reset=False))
+        assert (first, second) == expected, seed
+
+
+def _literal_play_partial(engine, ops, reset: bool) -> list:
+    """``_literal_play``, without its reset when ``reset`` is false (a run carried on)."""
+    if reset:
+        return _literal_play(engine, ops)
+    original = engine.reset
+    engine.reset = lambda: None
+    try:
+        return _literal_play(engine, ops)
+    finally:
+        engine.reset = original

@@ -129,8 +129,8 @@ def markdown(results: dict[str, Any]) -> str:
             cells = []
             for i in impls:
                 c = r["cells"].get(f"{i}@{n}")
-                cells.append(f"{c['excl_sensor']['median_ms']:.3f} / {c['excl_sensor']['p99_ms']:.3f}"
-                             if c else "")
+                excl = c["excl_sensor"] if c else None
+                cells.append(f"{excl['median_ms']:.3f} / {excl['p99_ms']:.3f}" if excl else "")
             out.append(f"| {r['kind']} | {n} | " + " | ".join(cells) + " |\n")
     return "".join(out)
 

@@ -219,10 +219,13 @@ class _NotGroup:
 
 
 def _downstream(node: Any, seen: set[int]) -> None:
-    for child in node.children:
-        if id(child.node) not in seen:
-            seen.add(id(child.node))
-            _downstream(child.node, seen)
+    """Add to ``seen`` the ids of the nodes reachable from ``node``'s children."""
+    stack = [node]
+    while stack:
+        for child in stack.pop().children:
+            if id(child.node) not in seen:
+                seen.add(id(child.node))
+                stack.append(child.node)
 
 
 def _group_of(children: list[Any], filled: list[Any]) -> _NotGroup | None:
@@ -772,6 +775,15 @@ class TypedReteMatcher(_ReteMatcher):
     a ``changes()`` with nothing to propagate 6.5 -> 1.2 us (about 22 calls per handling); the
     three together take the median handling from 3.67 / 3.39 / 4.89 ms to 3.16 / 2.70 / 4.27 ms
     (missing / uncertain / conflict, 6 alternating runs of 400 handlings each).
+
+    What a rule costs when no fact reaches it (benchmarks/bench_rules.py, 30 bodies, 23 to 324
+    rules: 13.4 / 13.0 / 21.5 us per rule before, CLIPS 0.8 / 2.0 / 1.8):
+
+    * the alpha index (``_fanout``): a fact reaches only the sibling literal tests it passes;
+    * right unlinking and NOT groups (``_NotGroup``): a token for the NOT nodes of every
+      recovery case is filed once, and counted only by the nodes with a left memory;
+    * the reset wipes the memories the quiet wiring noted as filled (``_Layout.filled``),
+      in place, not every node's with three new containers per rule.
     """
 
     _layout: _Layout | None = None  # set by _layout_of, dropped with the network it describes

@@ -14,7 +14,9 @@ every timed case (bench_handler's ``agree``: statuses, suspects, tests, causes, 
 by round; an AssertionError otherwise).  Each call is timed less its own sensor-module time (as
 bench_handler.py and bench_levers.py do).  Reported: medians and 99th percentiles per cell, and
 per kind the least-squares slope of the median against the rule count, in microseconds per rule;
-the load average before and after each kind, the commit; results in ``results/rules.json``.
+the load average before and after each kind, the commit; and, machine-independent, sfxeh's
+Python calls per handling at each rule count (cProfile, the handler's thread); results in
+``results/rules.json``.
 
     python benchmarks/bench_rules.py [--bodies 30] [--extra 0 50 100 200 301] [--seconds 2]
                                      [--sfxeh PATH]   (another checkout's sfxeh, to compare)
@@ -23,7 +25,9 @@ the load average before and after each kind, the commit; results in ``results/ru
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
+import pstats
 import statistics
 import sys
 import tempfile
@@ -67,11 +71,23 @@ def slope(points: list[tuple[float, float]]) -> float:
     return num / den
 
 
+def python_calls(fn: Callable[[], Any]) -> int:
+    """Python function calls (builtins included) ``fn()`` makes on this thread, by cProfile."""
+    fn()  # as warm as the timed calls
+    profiler = cProfile.Profile()
+    profiler.enable()
+    fn()
+    profiler.disable()
+    return sum(stat[1] for stat in pstats.Stats(profiler).stats.values())  # type: ignore[attr-defined]
+
+
 def measure(sizes: list[Size], seconds: float, log: Callable[[str], None]) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     for kind in bh.KINDS:
+        calls: dict[int, int] = {}
         for size in sizes:  # agreement on the case about to be timed, at every size
             bh.agree(size.runner, size.cases[kind], f"{size.rules} rules")
+            calls[size.rules] = python_calls(lambda size=size: size.runner.sfxeh(size.cases[kind]))
         fns: dict[str, Callable[[], Any]] = {}
         sensor: dict[str, Callable[[Any], float]] = {}
         for size in sizes:
@@ -92,7 +108,10 @@ def measure(sizes: list[Size], seconds: float, log: Callable[[str], None]) -> li
         before = load()
         timed = rotating_round_robin(fns, seconds, 20, sensor, between)
         after = load()
-        row: dict[str, Any] = {"kind": kind, "load": [before, after], "cells": {}, "slopes": {}}
+        row: dict[str, Any] = {"kind": kind, "load": [before, after], "cells": {}, "slopes": {},
+                               "sfxeh_calls": calls,
+                               "sfxeh_calls_per_rule": round(slope(list(calls.items())), 3)
+                               if len(calls) >= 2 else None}
         for name, got in timed.items():
             excl = [w - s for w, s in zip(got["wall"], got["sensor"])]
             row["cells"][name] = {"excl_sensor": bh.cell(excl), "whole": bh.cell(got["wall"])}
@@ -132,6 +151,13 @@ def markdown(results: dict[str, Any]) -> str:
                 excl = c["excl_sensor"] if c else None
                 cells.append(f"{excl['median_ms']:.3f} / {excl['p99_ms']:.3f}" if excl else "")
             out.append(f"| {r['kind']} | {n} | " + " | ".join(cells) + " |\n")
+    out.append("\nsfxeh's Python calls per handling on the handler's thread (cProfile, one "
+               "handling; the slope in calls per rule):\n\n| failure | " + " | ".join(
+                   f"{n} rules" for n in rules) + " | calls per rule |\n|---|"
+               + "---:|" * (len(rules) + 1) + "\n")
+    for r in rows:
+        out.append(f"| {r['kind']} | " + " | ".join(str(r["sfxeh_calls"][n]) for n in rules)
+                   + f" | {r['sfxeh_calls_per_rule']} |\n")
     return "".join(out)
 
 

@@ -475,15 +475,20 @@ def _not_left(node: Any, token: Any) -> None:
     right_memory = node.right_memory
     valid = token.tag == _VALID
     left_memory = node.left_memory
+    state = node.__dict__
     if valid and not left_memory:
-        _note_filled(node)
+        note = state.get("_sfxeh_note")  # _note_filled, inlined
+        if note is not None:
+            note()
+    lefted = state.get("_sfxeh_lefted")  # _left_changed, inlined below
     if not right_memory:
         info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
         if valid:
             left_memory[info] = 0
         else:
             del left_memory[info]
-        _left_changed(node)
+        if lefted is not None:
+            _left_changed(node)
         for child in node.children:
             child.callback(token)
         return
@@ -502,7 +507,8 @@ def _not_left(node: Any, token: Any) -> None:
         left_memory[info] = count
     else:
         del left_memory[info]
-    _left_changed(node)
+    if lefted is not None:
+        _left_changed(node)
 
 
 def _not_right(node: Any, token: Any) -> None:

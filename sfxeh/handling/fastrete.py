@@ -416,7 +416,9 @@ def _join_activation(node: Any, is_left: bool) -> Any:
         if token.tag == _VALID:
             memory = node.__dict__[side]
             if not memory:
-                _note_filled(node)
+                state = node.__dict__  # _note_filled, inlined
+                if "_sfxeh_note" in state:
+                    state["_sfxeh_note"]()
             memory.append(info)
         else:
             try:
@@ -476,18 +478,16 @@ def _not_left(node: Any, token: Any) -> None:
     valid = token.tag == _VALID
     left_memory = node.left_memory
     state = node.__dict__
-    if valid and not left_memory:
-        note = state.get("_sfxeh_note")  # _note_filled, inlined
-        if note is not None:
-            note()
-    lefted = state.get("_sfxeh_lefted")  # _left_changed, inlined below
+    if valid and not left_memory and "_sfxeh_note" in state:  # _note_filled, inlined
+        state["_sfxeh_note"]()
+    lefted = "_sfxeh_lefted" in state  # is _left_changed to run?
     if not right_memory:
         info = _new(_TokenInfo, (frozenset(token.data), frozenset(token.context.items())))
         if valid:
             left_memory[info] = 0
         else:
             del left_memory[info]
-        if lefted is not None:
+        if lefted:
             _left_changed(node)
         for child in node.children:
             child.callback(token)
@@ -507,7 +507,7 @@ def _not_left(node: Any, token: Any) -> None:
         left_memory[info] = count
     else:
         del left_memory[info]
-    if lefted is not None:
+    if lefted:
         _left_changed(node)
 
 
@@ -518,7 +518,9 @@ def _not_right(node: Any, token: Any) -> None:
     if token.tag == _VALID:
         memory = node.right_memory
         if not memory:
-            _note_filled(node)
+            state = node.__dict__  # _note_filled, inlined
+            if "_sfxeh_note" in state:
+                state["_sfxeh_note"]()
         memory.append(info)
         inc = 1
     else:
@@ -704,6 +706,7 @@ class _Layout:
         # whose memories stayed empty.
         self.full = True
         self.filled: list[tuple[dict[str, Any], tuple[tuple[str, type], ...]]] = []
+        self.touched: list[int] = []  # positions of conflict sets given something since then
         by_node = {id(memory): (memory, names) for memory, names in self.wipes}
         self.set_wipes = tuple(by_node[id(n.__dict__)] for n in self.conflict_sets
                                if id(n.__dict__) in by_node)
@@ -835,17 +838,22 @@ class TypedReteMatcher(_ReteMatcher):
         # Only the memories noted as filled since the last reset are looked at, unless
         # experta's wiring ran since (a Rete watcher was on) or this is the first reset.
         full = layout.full or not layout.set_wipes
-        if layout.dirty:  # conflict sets filled since the last changes()
-            layout.filled.extend(layout.set_wipes[p] for p in layout.dirty)
+        touched = layout.touched
+        touched += layout.dirty  # conflict sets filled since the last changes()
+        if not full:
+            set_wipes, filled = layout.set_wipes, layout.filled
+            for position in touched:
+                filled.append(set_wipes[position])
         for memory, names in (layout.wipes if full else layout.filled):
             for name, kind in names:
-                held = memory.get(name)
+                held = memory[name] if name in memory else None
                 if type(held) is kind:
                     if held:
                         held.clear()
                 else:
                     memory[name] = kind()
         layout.filled.clear()
+        touched.clear()
         if full:
             layout.full = False
             if self._quiet:
@@ -889,8 +897,7 @@ class TypedReteMatcher(_ReteMatcher):
             if dirty:
                 conflict_sets = layout.conflict_sets
                 positions = dirty if len(dirty) == 1 else sorted(set(dirty))
-                layout.filled.extend([layout.set_wipes[p] for p in positions]
-                                     if layout.set_wipes else ())
+                layout.touched += positions  # for the next reset
                 for position in positions:
                     csn = conflict_sets[position]  # ConflictSetNode.get_activations, in place
                     if csn.added or csn.removed:
@@ -905,8 +912,7 @@ class TypedReteMatcher(_ReteMatcher):
                 c_added, c_removed = csn.get_activations()
                 added.extend(c_added)
                 removed.extend(c_removed)
-        if dirty and layout.set_wipes:
-            layout.filled.extend(layout.set_wipes[p] for p in dirty)
+        layout.touched += dirty
         dirty.clear()
         return added, removed
 

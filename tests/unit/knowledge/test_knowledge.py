@@ -43,10 +43,15 @@ SHADOWED_PLAN = """\
 # Helpers
 
 
-def copy_kb(tmp_path: Path) -> Path:
-    root = tmp_path / "hallway_copy"
-    shutil.copytree(HALLWAY, root)
+def copy_of(source: Path, tmp_path: Path, name: str) -> Path:
+    """A copy of the knowledge base at ``source`` as ``tmp_path / name``, for a test to edit."""
+    root = tmp_path / name
+    shutil.copytree(source, root)
     return root
+
+
+def copy_kb(tmp_path: Path) -> Path:
+    return copy_of(HALLWAY, tmp_path, "hallway_copy")
 
 
 def edit(root: Path, file: str, old: str, new: str) -> None:

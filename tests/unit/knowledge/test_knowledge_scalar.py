@@ -4,10 +4,9 @@ scalar sensor, a function that reads another kind of data than the sensor sends)
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
-from test_knowledge import assert_at, edit, only, write_module
+from test_knowledge import assert_at, copy_of, edit, only, write_module
 
 from sfxeh.fusion.vocabulary import DataKind
 from sfxeh.knowledge import DATA_KINDS, check_knowledge, load_knowledge
@@ -18,9 +17,7 @@ DOCK = REPO / "scenarios" / "data" / "loading_dock_kb"
 
 
 def copy_dock(tmp_path: Path) -> Path:
-    root = tmp_path / "dock"
-    shutil.copytree(DOCK, root)
-    return root
+    return copy_of(DOCK, tmp_path, "dock")
 
 
 def test_the_data_kinds_are_the_vocabulary_s_words() -> None:

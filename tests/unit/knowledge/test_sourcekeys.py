@@ -3,10 +3,9 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
-from test_knowledge import assert_at, copy_kb, edit, only, write_module
+from test_knowledge import assert_at, copy_kb, copy_of, edit, only, write_module
 
 from sfxeh.knowledge import check_knowledge
 from sfxeh.knowledge.sourcekeys import source_keys
@@ -18,9 +17,7 @@ ROVER = REPO / "tests" / "data" / "outdoor_rover"
 
 def rover_copy(tmp_path: Path) -> Path:
     """The held-out outdoor rover knowledge base: its functions declare nothing."""
-    root = tmp_path / "rover"
-    shutil.copytree(ROVER, root)
-    return root
+    return copy_of(ROVER, tmp_path, "rover")
 
 
 def keys_of(tmp_path: Path, source: str, challenge: bool = True):

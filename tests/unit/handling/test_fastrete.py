@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 from importlib import metadata
+from typing import Any
 from pathlib import Path
 
 import pytest
@@ -356,29 +357,36 @@ def _recording(engine):
     return log
 
 
-def test_quiet_wiring_keeps_experta_memories_and_activations():
-    """The same engine run on the quiet wiring and on experta's own (a Rete watcher on): after
-    every change, the same activations in the same order and the same memories in every node."""
+def _same_when_loud(engine: Any, log: list[Any], quiet: Any, play: Any, more_than: int) -> None:
+    """``play()`` again with the MATCHER watcher at DEBUG (experta's own wiring runs): the same
+    result as the quiet run's ``quiet``, and the same memories logged step by step (``log``
+    holds the quiet run's, at least ``more_than`` of them; the loud run's replace them)."""
     import logging
 
     from experta import watchers
 
-    engine = _rich_engine(True)
-    log = _recording(engine)
-    quiet = _play(engine, 3)
-    assert engine.matcher._quiet  # the quiet wiring ran
     quiet_log, log[:] = list(log), []
     level = watchers.MATCHER.level
     watchers.MATCHER.setLevel(logging.DEBUG)
     try:
-        loud = _play(engine, 3)
+        loud = play()
         assert not engine.matcher._quiet  # experta's own wiring ran
     finally:
         watchers.MATCHER.setLevel(level)
     assert quiet == loud
-    assert len(quiet_log) == len(log) > 50
+    assert len(quiet_log) == len(log) > more_than
     for step, (mine, theirs) in enumerate(zip(quiet_log, log)):
         assert mine == theirs, step
+
+
+def test_quiet_wiring_keeps_experta_memories_and_activations():
+    """The same engine run on the quiet wiring and on experta's own (a Rete watcher on): after
+    every change, the same activations in the same order and the same memories in every node."""
+    engine = _rich_engine(True)
+    log = _recording(engine)
+    quiet = _play(engine, 3)
+    assert engine.matcher._quiet  # the quiet wiring ran
+    _same_when_loud(engine, log, quiet, lambda: _play(engine, 3), more_than=50)
     kinds = {type(n).__name__ for n in fastrete._Layout(engine.matcher.root_node).loud}
     assert {"OrdinaryMatchNode", "NotNode", "WhereNode", "ConflictSetNode"} <= kinds
     assert any(state for _, states in log for state in states)
@@ -1159,27 +1167,12 @@ def test_alpha_index_and_right_unlinking_keep_experta_memories_and_activations()
     """The literal engine on the quiet wiring and on experta's own (a Rete watcher on): after
     every change, the same activations and the same memory in every node (the NOT nodes' right
     memories filed without ``_not_right`` among them)."""
-    import logging
-
-    from experta import watchers
-
     engine = _literal_engine(True)
     log = _recording(engine)
     ops = _literal_ops(7, 80)
     quiet = _literal_play(engine, ops)
     assert engine.matcher._quiet
-    quiet_log, log[:] = list(log), []
-    level = watchers.MATCHER.level
-    watchers.MATCHER.setLevel(logging.DEBUG)
-    try:
-        loud = _literal_play(engine, ops)
-        assert not engine.matcher._quiet
-    finally:
-        watchers.MATCHER.setLevel(level)
-    assert quiet == loud
-    assert len(quiet_log) == len(log) > 40
-    for step, (mine, theirs) in enumerate(zip(quiet_log, log)):
-        assert mine == theirs, step
+    _same_when_loud(engine, log, quiet, lambda: _literal_play(engine, ops), more_than=40)
     assert any(name == "right_memory" and items
                for _, states in log for state in states for name, _, items in state)
 

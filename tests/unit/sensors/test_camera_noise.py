@@ -13,13 +13,18 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 
-def _sorted_median_sigma(camera: ModuleType, gray: np.ndarray,
+def _sorted_median_sigma(gray: np.ndarray,
                          skip: np.ndarray | None = None) -> float:
-    """The estimate as np.median has it, on the float32 response."""
+    """The estimate written out independently of the camera module: Immerkaer's 3 x 3 kernel
+    [[1, -2, 1], [-2, 4, -2], [1, -2, 1]] applied by array slicing on the interior (the pixels
+    the estimate keeps), and np.median's sort."""
     if gray.shape[0] < 3 or gray.shape[1] < 3:
         return 0.0
-    response = np.abs(cv2.filter2D(gray.astype(np.float32), -1, camera._NOISE_KERNEL,
-                                   borderType=cv2.BORDER_REFLECT))[1:-1, 1:-1]
+    g = gray.astype(np.int64)
+    weights = ((1, -2, 1), (-2, 4, -2), (1, -2, 1))
+    rows, cols = g.shape[0] - 2, g.shape[1] - 2
+    response = np.abs(sum(w * g[i:i + rows, j:j + cols]
+                          for i, row in enumerate(weights) for j, w in enumerate(row)))
     if skip is not None:
         response = response[~skip[1:-1, 1:-1]]
     if response.size == 0:
@@ -35,7 +40,7 @@ def test_regression_histogram_median_noise_equals_the_sorted_median_on_real_phot
         for frame in (gray, camera.darken(gray, 2), camera.darken(gray, 12), gray[::3, 1::2]):
             skip = rng.random(frame.shape) < 0.3
             for mask in (None, skip, camera._dead_patches(frame, 40)):
-                assert camera._noise_sigma(frame, mask) == _sorted_median_sigma(camera, frame, mask), name
+                assert camera._noise_sigma(frame, mask) == _sorted_median_sigma(frame, mask), name
 
 
 @settings(max_examples=300, deadline=None)
@@ -44,12 +49,12 @@ def test_regression_histogram_median_noise_equals_the_sorted_median_on_real_phot
 def test_histogram_median_noise_equals_the_sorted_median_on_any_frame_and_mask(
         camera: ModuleType, frame: np.ndarray, data: st.DataObject) -> None:
     mask = data.draw(st.none() | hnp.arrays(np.bool_, frame.shape))
-    assert camera._noise_sigma(frame, mask) == _sorted_median_sigma(camera, frame, mask)
+    assert camera._noise_sigma(frame, mask) == _sorted_median_sigma(frame, mask)
 
 
 def test_a_16_bit_frame_keeps_the_sorted_median(camera: ModuleType) -> None:
     frame = (np.arange(64 * 48, dtype=np.uint16).reshape(64, 48) * 37) % 65535
-    assert camera._noise_sigma(frame) == _sorted_median_sigma(camera, frame)
+    assert camera._noise_sigma(frame) == _sorted_median_sigma(frame)
 
 
 def test_regression_read_noise_is_the_rounded_clipped_sum_of_frame_and_seeded_draw(
